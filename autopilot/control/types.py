@@ -1,0 +1,79 @@
+"""Data that crosses the control core's boundary: measurement, reference, actuator command.
+
+Frame: world NWU (z up, the paper's inertial frame I), body FLU. Plain float tuples, not numpy,
+because the control tick is a hot path (design.md: small numpy arrays cost more than the maths).
+The simulator's measurement type carries the same field names, so either can be passed in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+Vec3 = tuple[float, float, float]
+ZERO3: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(slots=True)
+class Measurement:
+    """What the controller sees of the vehicle at time t."""
+
+    t: float = 0.0  # [s]
+    pos: Vec3 = ZERO3  # ξ [m], world
+    vel: Vec3 = ZERO3  # υ = ξ̇ [m/s], world (not body)
+    euler: Vec3 = ZERO3  # η = (φ, θ, ψ) [rad], ZYX
+    rates: Vec3 = ZERO3  # Ω_b = Ψ(η) η̇, body angular rate [rad/s], FLU
+
+
+@dataclass(slots=True)
+class Reference:
+    """A C² trajectory sample: ξd, ξ̇d, ξ̈d and ψd, ψ̇d, ψ̈d (Ψ1 needs ξ̈d)."""
+
+    pos: Vec3 = ZERO3
+    vel: Vec3 = ZERO3
+    acc: Vec3 = ZERO3
+    yaw: float = 0.0
+    yaw_rate: float = 0.0
+    yaw_acc: float = 0.0
+
+
+@dataclass(slots=True)
+class ActuatorCommand:
+    """Physical actuator set-points: rotor speeds Ω1 (upper), Ω2 (lower) and swashplate tilts."""
+
+    omega1: float = 0.0  # [rad/s]
+    omega2: float = 0.0  # [rad/s]
+    delta_cx: float = 0.0  # [rad]
+    delta_cy: float = 0.0  # [rad]
+
+
+@dataclass(slots=True)
+class SaturationFlags:
+    """Which limits the mixer hit this tick (as ArduPilot's AP_MotorsCoax `limit.*`)."""
+
+    thrust_upper: bool = False  # collective could not go higher
+    thrust_lower: bool = False  # collective could not go lower
+    roll: bool = False
+    pitch: bool = False
+    yaw: bool = False
+
+    def any(self) -> bool:
+        return self.thrust_upper or self.thrust_lower or self.roll or self.pitch or self.yaw
+
+
+@dataclass(slots=True)
+class ControllerInternals:
+    """The controller's internals, for telemetry and logs (all in the internal frame)."""
+
+    delta1: Vec3 = ZERO3  # δ1 = ξ − ξd
+    delta2: Vec3 = ZERO3  # δ2 = υ − ρ1
+    delta3: Vec3 = ZERO3  # δ3 = η − ηd
+    delta4: Vec3 = ZERO3  # δ4 = w − ρ3
+    theta1: Vec3 = ZERO3  # ϑ1, translational disturbance estimate [m/s²]
+    theta2: Vec3 = ZERO3  # ϑ2, rotational disturbance estimate [rad/s²]
+    eta_d: Vec3 = ZERO3  # ηd = (φd, θd, ψd) [rad]
+    thrust: float = 0.0  # Tz commanded [N]
+    torque: Vec3 = ZERO3  # Γa commanded [N·m], body
+    thrust_achieved: float = 0.0  # Tz after saturation [N]
+    torque_achieved: Vec3 = ZERO3  # Γa after saturation [N·m]
+    saturation: SaturationFlags = field(default_factory=SaturationFlags)
+    held_last_command: bool = False  # True when non-finite input made it hold the last command

@@ -1,0 +1,7 @@
+"""Simulated coaxial-rotor vehicle: physics, actuators, environment, sensors, simulator link.
+
+Internal frame (physics and control): world NWU (x north, y west, z up), body FLU
+(x forward, y left, z up). The paper's equations are written with z up; NWU/FLU makes the
+conversion to MAVLink's NED/FRD a pure sign flip (see `vehicle_sim.frames`).
+This package never imports `autopilot`.
+"""
