@@ -1,0 +1,133 @@
+"""Rotor-speed and swashplate-servo dynamics with limits (spec §9, our assumptions), and the ONE
+place where actuator commands are normalized for the simulator link.
+
+Models (commands are held constant over a physics step, i.e. zero-order hold):
+- rotor speed: Ω̇ = (Ωc − Ω)/τm, with Ωc clamped to [Ω_min, Ω_max] while armed and Ωc = 0 when
+  disarmed (the rotors spin down; Ω_min is an armed idle).
+- swashplate servo, per axis: δ̇ = clamp((δc − δ)/τs, −δ̇max, δ̇max), δc clamped to [−δmax, δmax]
+  (so |δ| ≤ δmax always); δc = 0 (centred) when disarmed.
+
+Both are solved EXACTLY over a step (exponential, or a linear rate-limited segment followed by
+the exponential), and sampled at the RK4 stage times 0, h/2, h, so the rigid-body integrator sees
+the true continuous actuator outputs instead of a per-step hold.
+
+Normalized form (what the simulator link carries): Ω_norm = Ω/Ω_max ∈ [0, 1],
+δ_norm = δ/δ_max ∈ [−1, 1]; see `normalize_command` / `denormalize_command`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from vehicle_sim.vehicle import ActuatorLimits
+
+Command4 = tuple[float, float, float, float]
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+def normalize_command(lim: ActuatorLimits, omega1: float, omega2: float, delta_cx: float, delta_cy: float) -> Command4:
+    """Physical (Ω1, Ω2 [rad/s], δcx, δcy [rad]) → (u0, u1, u2, u3) = (Ω1/Ωmax, Ω2/Ωmax, δcx/δmax, δcy/δmax), clamped."""
+    wm = lim.omega_max
+    dm = lim.delta_max
+    return (
+        _clamp(omega1 / wm, 0.0, 1.0),
+        _clamp(omega2 / wm, 0.0, 1.0),
+        _clamp(delta_cx / dm, -1.0, 1.0),
+        _clamp(delta_cy / dm, -1.0, 1.0),
+    )
+
+
+def denormalize_command(lim: ActuatorLimits, u0: float, u1: float, u2: float, u3: float) -> Command4:
+    """(u0, u1 ∈ [0, 1], u2, u3 ∈ [−1, 1]) → physical (Ω1, Ω2, δcx, δcy); out-of-range is clamped."""
+    wm = lim.omega_max
+    dm = lim.delta_max
+    return (
+        _clamp(u0, 0.0, 1.0) * wm,
+        _clamp(u1, 0.0, 1.0) * wm,
+        _clamp(u2, -1.0, 1.0) * dm,
+        _clamp(u3, -1.0, 1.0) * dm,
+    )
+
+
+def _servo_at(d0: float, dc: float, s: float, e_s: float, tau: float, rmax: float) -> float:
+    """Exact solution of δ̇ = clamp((δc − δ)/τ, ±rmax) at time s from δ(0) = d0 (e_s = e^{−s/τ})."""
+    e0 = dc - d0
+    band = rmax * tau  # |δc − δ| below which the lag, not the rate limit, is active
+    if -band <= e0 <= band:
+        return dc - e0 * e_s
+    sgn = 1.0 if e0 > 0.0 else -1.0
+    t_sw = (abs(e0) - band) / rmax  # end of the rate-limited (linear) segment
+    if s <= t_sw:
+        return d0 + sgn * rmax * s
+    return dc - sgn * band * math.exp(-(s - t_sw) / tau)
+
+
+class Actuators:
+    """Actuator states Ω1, Ω2, δcx, δcy and their values at the RK4 stage times of one step."""
+
+    __slots__ = (
+        "lim", "dt", "_em_h", "_em_1", "_es_h", "_es_1",
+        "w1", "w2", "dx", "dy",  # actual outputs at the current time
+        "c_w1", "c_w2", "c_dx", "c_dy",  # commands after limits (held over the step)
+        "armed",
+        "h_w1", "h_w2", "h_dx", "h_dy",  # outputs at mid-step (after advance)
+        "p_w1", "p_w2", "p_dx", "p_dy",  # outputs at the start of the last step
+    )
+
+    def __init__(self, lim: ActuatorLimits, dt: float, initial: Command4 = (0.0, 0.0, 0.0, 0.0)) -> None:
+        self.lim = lim
+        self.dt = dt
+        self._em_h = math.exp(-0.5 * dt / lim.motor_tau)
+        self._em_1 = math.exp(-dt / lim.motor_tau)
+        self._es_h = math.exp(-0.5 * dt / lim.servo_tau)
+        self._es_1 = math.exp(-dt / lim.servo_tau)
+        self.reset(initial)
+
+    def reset(self, initial: Command4) -> None:
+        w1, w2, dx, dy = initial
+        lim = self.lim
+        self.w1 = _clamp(w1, 0.0, lim.omega_max)
+        self.w2 = _clamp(w2, 0.0, lim.omega_max)
+        self.dx = _clamp(dx, -lim.delta_max, lim.delta_max)
+        self.dy = _clamp(dy, -lim.delta_max, lim.delta_max)
+        self.c_w1, self.c_w2, self.c_dx, self.c_dy = self.w1, self.w2, self.dx, self.dy
+        self.armed = False
+        self.h_w1, self.h_w2, self.h_dx, self.h_dy = self.w1, self.w2, self.dx, self.dy
+        self.p_w1, self.p_w2, self.p_dx, self.p_dy = self.w1, self.w2, self.dx, self.dy
+
+    def command(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool) -> None:
+        """Set the held command (physical units); applies the limits and the disarmed rule."""
+        lim = self.lim
+        self.armed = armed
+        if armed:
+            self.c_w1 = _clamp(omega1, lim.omega_min, lim.omega_max)
+            self.c_w2 = _clamp(omega2, lim.omega_min, lim.omega_max)
+            dm = lim.delta_max
+            self.c_dx = _clamp(delta_cx, -dm, dm)
+            self.c_dy = _clamp(delta_cy, -dm, dm)
+        else:
+            self.c_w1 = self.c_w2 = self.c_dx = self.c_dy = 0.0
+
+    def advance(self) -> None:
+        """Move the outputs one step; keeps start (p_*), mid (h_*) and end (current) values."""
+        lim = self.lim
+        self.p_w1, self.p_w2, self.p_dx, self.p_dy = self.w1, self.w2, self.dx, self.dy
+        c1, c2 = self.c_w1, self.c_w2
+        # Ω(s) = Ωc + (Ω0 − Ωc) e^{−s/τm}
+        self.h_w1 = c1 + (self.w1 - c1) * self._em_h
+        self.h_w2 = c2 + (self.w2 - c2) * self._em_h
+        self.w1 = c1 + (self.w1 - c1) * self._em_1
+        self.w2 = c2 + (self.w2 - c2) * self._em_1
+        tau, r, dt = lim.servo_tau, lim.servo_rate_max, self.dt
+        dx0, dy0 = self.dx, self.dy
+        self.h_dx = _servo_at(dx0, self.c_dx, 0.5 * dt, self._es_h, tau, r)
+        self.h_dy = _servo_at(dy0, self.c_dy, 0.5 * dt, self._es_h, tau, r)
+        self.dx = _servo_at(dx0, self.c_dx, dt, self._es_1, tau, r)
+        self.dy = _servo_at(dy0, self.c_dy, dt, self._es_1, tau, r)
+
+    @property
+    def outputs(self) -> Command4:
+        return (self.w1, self.w2, self.dx, self.dy)

@@ -1,0 +1,173 @@
+"""Rigid body of eq. (4), integrated with a unit quaternion (no Euler singularity), RK4, floats.
+
+State (world NWU, body FLU): ξ = (x, y, z), υ = ξ̇ (world), q = (qw, qx, qy, qz) body→world,
+Ω_b = (p, q, r) body rates. Equations (the plant form of spec §1.6):
+
+    ξ̇ = υ
+    m υ̇ = R(q) T + F_ext − m g e3 + F_drag          (R(q)T contains Tz R e3 + R ΣΓa, eq. 4)
+    J Ω̇_b = Γa + Γext − Ω_b × J Ω_b
+    q̇ = ½ q ⊗ (0, Ω_b)
+
+The rotor wrench (T, Γa) comes from the actuator outputs at the RK4 stage times 0, h/2, h;
+F_ext (world) and Γext (body) are held over the step; the quadratic air drag
+F_drag = −c |υ − w| (υ − w) is re-evaluated at each stage because it depends on υ.
+Pure Python floats: this runs at 1 kHz (design.md: small numpy arrays cost more than the maths).
+"""
+
+from __future__ import annotations
+
+import math
+
+Wrench = tuple[float, float, float, float, float, float]
+
+# Indices into the 13-float state list.
+X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, P, Q, R = range(13)
+
+
+def quat_from_euler(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """q for R = R_ψ R_θ R_φ (ZYX, spec §1.1)."""
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+def euler_from_quat(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
+    """η = (φ, θ, ψ), ZYX, from a unit quaternion (θ clipped to ±π/2 at gimbal lock)."""
+    sinp = 2.0 * (qw * qy - qz * qx)
+    sinp = 1.0 if sinp > 1.0 else -1.0 if sinp < -1.0 else sinp
+    return (
+        math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy)),
+        math.asin(sinp),
+        math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)),
+    )
+
+
+def rotate_to_world(qw: float, qx: float, qy: float, qz: float, bx: float, by: float, bz: float) -> tuple[float, float, float]:
+    """R(q) b for a unit quaternion."""
+    return (
+        (1.0 - 2.0 * (qy * qy + qz * qz)) * bx + 2.0 * (qx * qy - qw * qz) * by + 2.0 * (qx * qz + qw * qy) * bz,
+        2.0 * (qx * qy + qw * qz) * bx + (1.0 - 2.0 * (qx * qx + qz * qz)) * by + 2.0 * (qy * qz - qw * qx) * bz,
+        2.0 * (qx * qz - qw * qy) * bx + 2.0 * (qy * qz + qw * qx) * by + (1.0 - 2.0 * (qx * qx + qy * qy)) * bz,
+    )
+
+
+def rotate_to_body(qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float) -> tuple[float, float, float]:
+    """R(q)ᵀ w for a unit quaternion."""
+    return (
+        (1.0 - 2.0 * (qy * qy + qz * qz)) * wx + 2.0 * (qx * qy + qw * qz) * wy + 2.0 * (qx * qz - qw * qy) * wz,
+        2.0 * (qx * qy - qw * qz) * wx + (1.0 - 2.0 * (qx * qx + qz * qz)) * wy + 2.0 * (qy * qz + qw * qx) * wz,
+        2.0 * (qx * qz + qw * qy) * wx + 2.0 * (qy * qz - qw * qx) * wy + (1.0 - 2.0 * (qx * qx + qy * qy)) * wz,
+    )
+
+
+class RigidBody:
+    """Parameters and the RK4 step. The state is a plain list of 13 floats owned by the caller."""
+
+    __slots__ = ("m", "g", "jx", "jy", "jz")
+
+    def __init__(self, mass: float, g: float, inertia: tuple[float, float, float]) -> None:
+        self.m = mass
+        self.g = g
+        self.jx, self.jy, self.jz = inertia
+
+    def derivative(
+        self,
+        s: list[float],
+        wr: Wrench,
+        f_ext: tuple[float, float, float],
+        t_ext: tuple[float, float, float],
+        air: tuple[float, float, float],
+        c_drag: float,
+    ) -> tuple[float, ...]:
+        """ṡ (13 floats) at state s; used by the IMU (true acceleration) and by tests."""
+        d = self._f(s[VX], s[VY], s[VZ], s[QW], s[QX], s[QY], s[QZ], s[P], s[Q], s[R], wr, f_ext, t_ext, air, c_drag)
+        return (s[VX], s[VY], s[VZ], *d)
+
+    def _f(self, vx, vy, vz, qw, qx, qy, qz, p, q, r, wr, f_ext, t_ext, air, c_drag):  # noqa: ANN001
+        """(υ̇, q̇, Ω̇_b) as a 10-tuple; the position derivative is υ itself."""
+        fx, fy, fz, lx, ly, lz = wr
+        m = self.m
+        # R(q) T, world
+        qyy, qzz, qxx = qy * qy, qz * qz, qx * qx
+        qxy, qxz, qyz = qx * qy, qx * qz, qy * qz
+        qwx, qwy, qwz = qw * qx, qw * qy, qw * qz
+        ax = (1.0 - 2.0 * (qyy + qzz)) * fx + 2.0 * (qxy - qwz) * fy + 2.0 * (qxz + qwy) * fz + f_ext[0]
+        ay = 2.0 * (qxy + qwz) * fx + (1.0 - 2.0 * (qxx + qzz)) * fy + 2.0 * (qyz - qwx) * fz + f_ext[1]
+        az = 2.0 * (qxz - qwy) * fx + 2.0 * (qyz + qwx) * fy + (1.0 - 2.0 * (qxx + qyy)) * fz + f_ext[2]
+        if c_drag != 0.0:
+            # F_drag = −c |υ − w| (υ − w)
+            rx, ry, rz = vx - air[0], vy - air[1], vz - air[2]
+            k = -c_drag * math.sqrt(rx * rx + ry * ry + rz * rz)
+            ax += k * rx
+            ay += k * ry
+            az += k * rz
+        jx, jy, jz = self.jx, self.jy, self.jz
+        # J Ω̇ = Γ − Ω × JΩ
+        hx, hy, hz = jx * p, jy * q, jz * r
+        return (
+            ax / m,
+            ay / m,
+            az / m - self.g,
+            0.5 * (-qx * p - qy * q - qz * r),
+            0.5 * (qw * p + qy * r - qz * q),
+            0.5 * (qw * q + qz * p - qx * r),
+            0.5 * (qw * r + qx * q - qy * p),
+            (lx + t_ext[0] - (q * hz - r * hy)) / jx,
+            (ly + t_ext[1] - (r * hx - p * hz)) / jy,
+            (lz + t_ext[2] - (p * hy - q * hx)) / jz,
+        )
+
+    def rk4_step(
+        self,
+        s: list[float],
+        h: float,
+        wr0: Wrench,
+        wrh: Wrench,
+        wr1: Wrench,
+        f_ext: tuple[float, float, float],
+        t_ext: tuple[float, float, float],
+        air: tuple[float, float, float],
+        c_drag: float,
+    ) -> None:
+        """Advance s in place by h with classical RK4; renormalize q afterwards."""
+        f = self._f
+        x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = s
+        h2 = 0.5 * h
+        a1, b1, c1, w1, i1, j1, k1, p1, q1, r1 = f(vx, vy, vz, qw, qx, qy, qz, p, q, r, wr0, f_ext, t_ext, air, c_drag)
+        vx2, vy2, vz2 = vx + h2 * a1, vy + h2 * b1, vz + h2 * c1
+        a2, b2, c2, w2, i2, j2, k2, p2, q2, r2 = f(
+            vx2, vy2, vz2, qw + h2 * w1, qx + h2 * i1, qy + h2 * j1, qz + h2 * k1,
+            p + h2 * p1, q + h2 * q1, r + h2 * r1, wrh, f_ext, t_ext, air, c_drag,
+        )
+        vx3, vy3, vz3 = vx + h2 * a2, vy + h2 * b2, vz + h2 * c2
+        a3, b3, c3, w3, i3, j3, k3, p3, q3, r3 = f(
+            vx3, vy3, vz3, qw + h2 * w2, qx + h2 * i2, qy + h2 * j2, qz + h2 * k2,
+            p + h2 * p2, q + h2 * q2, r + h2 * r2, wrh, f_ext, t_ext, air, c_drag,
+        )
+        vx4, vy4, vz4 = vx + h * a3, vy + h * b3, vz + h * c3
+        a4, b4, c4, w4, i4, j4, k4, p4, q4, r4 = f(
+            vx4, vy4, vz4, qw + h * w3, qx + h * i3, qy + h * j3, qz + h * k3,
+            p + h * p3, q + h * q3, r + h * r3, wr1, f_ext, t_ext, air, c_drag,
+        )
+        h6 = h / 6.0
+        s[X] = x + h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
+        s[Y] = y + h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
+        s[Z] = z + h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
+        s[VX] = vx + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        s[VY] = vy + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+        s[VZ] = vz + h6 * (c1 + 2.0 * (c2 + c3) + c4)
+        nw = qw + h6 * (w1 + 2.0 * (w2 + w3) + w4)
+        nx = qx + h6 * (i1 + 2.0 * (i2 + i3) + i4)
+        ny = qy + h6 * (j1 + 2.0 * (j2 + j3) + j4)
+        nz = qz + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+        inv = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+        s[QW], s[QX], s[QY], s[QZ] = nw * inv, nx * inv, ny * inv, nz * inv
+        s[P] = p + h6 * (p1 + 2.0 * (p2 + p3) + p4)
+        s[Q] = q + h6 * (q1 + 2.0 * (q2 + q3) + q4)
+        s[R] = r + h6 * (r1 + 2.0 * (r2 + r3) + r4)

@@ -1,0 +1,164 @@
+"""Sensor models: a full-state measurement and an IMU, each with its own seeded noise streams.
+
+State sensor (what the paper's controller uses): ξ, υ (world), η (ZYX Euler), Ω_b (body rates),
+sampled every `rate_hz` (a divisor of the physics rate), corrupted by per-channel white Gaussian
+noise, and delivered `delay` seconds later (a whole number of physics steps). The measurement's
+`t` is the time the true state was SAMPLED, so with a delay `sim.t − meas.t = delay`.
+The paper's case c (spec §5.1, our reading): σ = 0.1 on position and velocity, σ = 0.01 on attitude
+and rates, a new sample every step (preset ``paper_c``). We add the rate noise to the BODY rates
+Ω_b (the measurement carries body rates); the paper says "attitude velocity", Euler rates
+η̇ = Ψ⁻¹Ω_b, which coincide with Ω_b at hover to first order.
+
+IMU: specific force f_b = R(q)ᵀ (υ̇ + g e3) (reads +g along body z when resting level) and gyro
+Ω_b, each + constant bias + white noise; biases are the configured value plus an optional
+seeded turn-on offset (std `*_bias_sigma`). No delay.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from vehicle_sim.rng import NormalStream
+
+Vec3 = tuple[float, float, float]
+ZERO3: Vec3 = (0.0, 0.0, 0.0)
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(slots=True)
+class StateMeasurement:
+    """Same field names as `autopilot.control.types.Measurement` (duck-type compatible)."""
+
+    t: float = 0.0  # sample time [s]
+    pos: Vec3 = ZERO3  # ξ [m], world NWU
+    vel: Vec3 = ZERO3  # υ [m/s], world
+    euler: Vec3 = ZERO3  # η = (φ, θ, ψ) [rad], ZYX, ψ wrapped to [−π, π)
+    rates: Vec3 = ZERO3  # Ω_b [rad/s], body FLU
+
+
+@dataclass(slots=True)
+class ImuSample:
+    t: float = 0.0
+    accel: Vec3 = ZERO3  # specific force, body FLU [m/s²]
+    gyro: Vec3 = ZERO3  # body rate [rad/s]
+
+
+@dataclass(frozen=True, slots=True)
+class StateSensorConfig:
+    rate_hz: float | None = None  # None = every physics step
+    delay: float = 0.0  # [s]
+    noise_pos: Vec3 = ZERO3  # σ per axis
+    noise_vel: Vec3 = ZERO3
+    noise_euler: Vec3 = ZERO3
+    noise_rates: Vec3 = ZERO3
+
+
+PAPER_C = StateSensorConfig(
+    noise_pos=(0.1, 0.1, 0.1), noise_vel=(0.1, 0.1, 0.1),
+    noise_euler=(0.01, 0.01, 0.01), noise_rates=(0.01, 0.01, 0.01),
+)
+
+
+@dataclass(frozen=True, slots=True)
+class ImuConfig:
+    rate_hz: float | None = None
+    accel_noise: float = 0.0  # σ [m/s²]
+    gyro_noise: float = 0.0  # σ [rad/s]
+    accel_bias: Vec3 = ZERO3
+    gyro_bias: Vec3 = ZERO3
+    accel_bias_sigma: float = 0.0  # seeded turn-on bias std
+    gyro_bias_sigma: float = 0.0
+
+
+def _noisy(v: Vec3, sig: Vec3, rng: NormalStream) -> Vec3:
+    n0, n1, n2 = rng.three()
+    return (v[0] + sig[0] * n0, v[1] + sig[1] * n1, v[2] + sig[2] * n2)
+
+
+class StateSensor:
+    """Sample / noise / delay pipeline for the full-state measurement."""
+
+    __slots__ = ("cfg", "every", "delay_steps", "_q", "latest", "_rng", "_on")
+
+    def __init__(self, cfg: StateSensorConfig, every: int, delay_steps: int, rngs: dict[str, NormalStream]) -> None:
+        self.cfg = cfg
+        self.every = every
+        self.delay_steps = delay_steps
+        self._q: deque[tuple[int, StateMeasurement]] = deque()
+        self._rng = rngs
+        self._on = tuple(any(s != 0.0 for s in sig) for sig in (cfg.noise_pos, cfg.noise_vel, cfg.noise_euler, cfg.noise_rates))
+        self.latest = StateMeasurement()
+
+    def _make(self, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> StateMeasurement:
+        c, on, r = self.cfg, self._on, self._rng
+        if on[0]:
+            pos = _noisy(pos, c.noise_pos, r["pos"])
+        if on[1]:
+            vel = _noisy(vel, c.noise_vel, r["vel"])
+        if on[2]:
+            e = _noisy(euler, c.noise_euler, r["euler"])
+            euler = (e[0], e[1], (e[2] + math.pi) % TWO_PI - math.pi)
+        if on[3]:
+            rates = _noisy(rates, c.noise_rates, r["rates"])
+        return StateMeasurement(t, pos, vel, euler, rates)
+
+    def prime(self, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> None:
+        """Initial sample at reset: available at once (the state is taken as constant before t0)."""
+        self._q.clear()
+        self.latest = self._make(t, pos, vel, euler, rates)
+
+    def due(self, k: int) -> bool:
+        return k % self.every == 0
+
+    def push(self, k: int, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> None:
+        """Sample at step k (time t); it becomes `latest` at step k + delay_steps."""
+        m = self._make(t, pos, vel, euler, rates)
+        if self.delay_steps == 0:
+            self.latest = m
+        else:
+            self._q.append((k + self.delay_steps, m))
+
+    def release(self, k: int) -> None:
+        q = self._q
+        while q and q[0][0] <= k:
+            self.latest = q.popleft()[1]
+
+
+class Imu:
+    """IMU sample from the true specific force and body rate."""
+
+    __slots__ = ("cfg", "every", "ab", "gb", "_ra", "_rg", "latest")
+
+    def __init__(self, cfg: ImuConfig, every: int, rngs: dict[str, NormalStream]) -> None:
+        self.cfg = cfg
+        self.every = every
+        self._ra = rngs["accel"]
+        self._rg = rngs["gyro"]
+        rb = rngs["bias"]
+        sa, sg = cfg.accel_bias_sigma, cfg.gyro_bias_sigma
+        # Turn-on biases are drawn even when σ = 0 so that changing σ never shifts other streams.
+        da = rb.three()
+        dg = rb.three()
+        self.ab = tuple(b + sa * d for b, d in zip(cfg.accel_bias, da, strict=True))
+        self.gb = tuple(b + sg * d for b, d in zip(cfg.gyro_bias, dg, strict=True))
+        self.latest = ImuSample()
+
+    def due(self, k: int) -> bool:
+        return k % self.every == 0
+
+    def sample(self, t: float, f_body: Vec3, rates: Vec3) -> None:
+        c, ab, gb = self.cfg, self.ab, self.gb
+        an, gn = c.accel_noise, c.gyro_noise
+        if an != 0.0:
+            n0, n1, n2 = self._ra.three()
+            acc = (f_body[0] + ab[0] + an * n0, f_body[1] + ab[1] + an * n1, f_body[2] + ab[2] + an * n2)
+        else:
+            acc = (f_body[0] + ab[0], f_body[1] + ab[1], f_body[2] + ab[2])
+        if gn != 0.0:
+            n0, n1, n2 = self._rg.three()
+            gyr = (rates[0] + gb[0] + gn * n0, rates[1] + gb[1] + gn * n1, rates[2] + gb[2] + gn * n2)
+        else:
+            gyr = (rates[0] + gb[0], rates[1] + gb[1], rates[2] + gb[2])
+        self.latest = ImuSample(t, acc, gyr)

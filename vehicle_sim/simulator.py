@@ -1,0 +1,308 @@
+"""The stepping simulator: actuators → rotor wrench → disturbances → rigid body (RK4) → ground →
+sensors, one fixed physics step per `step()` call.
+
+Typical use::
+
+    sim = Simulator({"initial": {"pos": [0, 0, 0.5]}, "inertia_scale": 1.5})
+    meas = sim.step(cmd, armed=True)             # cmd.omega1, .omega2, .delta_cx, .delta_cy
+    meas = sim.step_normalized(u0, u1, u2, u3)   # the simulator link's form
+    sim.t, sim.pos, sim.euler, sim.landed, sim.imu, sim.disturbance
+
+Ground contact (our simple model, not the paper's): a perfectly inelastic, full-friction contact
+at z = 0. While `landed` the vehicle is held (no sinking, no sliding, no rotation) until the
+world-vertical rotor force plus external force exceeds the weight; on touchdown (z < 0 in flight)
+it is placed at z = 0, its velocities zeroed and its attitude levelled keeping the yaw.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from vehicle_sim.actuators import Actuators, denormalize_command
+from vehicle_sim.disturbances import Disturbances, parse_disturbances
+from vehicle_sim.rigid_body import (
+    QW,
+    QX,
+    QY,
+    QZ,
+    VX,
+    VY,
+    VZ,
+    RigidBody,
+    Z,
+    euler_from_quat,
+    quat_from_euler,
+    rotate_to_body,
+)
+from vehicle_sim.rigid_body import P as IP
+from vehicle_sim.rigid_body import Q as IQ
+from vehicle_sim.rigid_body import R as IR
+from vehicle_sim.rng import NormalStream
+from vehicle_sim.rotor import hover_speeds, rotor_force, rotor_wrench
+from vehicle_sim.scenario import SimConfig, load_config, load_config_file
+from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
+
+Vec3 = tuple[float, float, float]
+ZERO3: Vec3 = (0.0, 0.0, 0.0)
+
+
+class CommandLike(Protocol):
+    omega1: float
+    omega2: float
+    delta_cx: float
+    delta_cy: float
+
+
+@dataclass(frozen=True, slots=True)
+class TrueDisturbance:
+    """The disturbance acting now, physical and in the observers' normalized coordinates."""
+
+    t: float
+    force: Vec3  # F_ext, world [N] (scheduled forces + air drag)
+    torque: Vec3  # Γext, body [N·m]
+    fbar: Vec3  # F̄ext = F_ext/m, world [m/s²]  (what ϑ1 estimates)
+    gbar: Vec3  # Γ̄ext = M_true⁻¹ Γext [rad/s²], η-coordinates (what ϑ2 estimates, up to ΔJ)
+    drag: Vec3  # the air-drag part of `force` [N]
+    air: Vec3  # air velocity, world [m/s]
+
+
+class Simulator:
+    """Fixed-step simulator of the coaxial vehicle; see the module docstring."""
+
+    def __init__(self, config: Any = None, file: str = "<scenario>") -> None:
+        self.reset(config, file)
+
+    @classmethod
+    def from_file(cls, path: str) -> Simulator:
+        sim = cls.__new__(cls)
+        sim.reset(load_config_file(path))
+        return sim
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, config: Any = None, file: str = "<scenario>") -> None:
+        """(Re)start from a scenario dict, a `SimConfig` or None (defaults); raises ConfigError."""
+        cfg = config if isinstance(config, SimConfig) else load_config(config, file)
+        self.cfg = cfg
+        pv = cfg.plant
+        self.dt = cfg.dt
+        self.mass = pv.body.mass
+        self.g = pv.body.g
+        self.J = pv.body.inertia
+        self.rotor = pv.rotor
+        self.limits = pv.actuators
+        self.body = RigidBody(pv.body.mass, pv.body.g, pv.body.inertia)
+        self.dist: Disturbances = parse_disturbances(cfg.disturbances_node, self.mass, cfg.seed, self.dt)
+        self._has_dist = bool(self.dist.elements)
+        self._c_drag = cfg.drag_coeff if self.dist.has_air else 0.0
+        self._acc = [0.0] * 12
+        self._fext: Vec3 = ZERO3
+        self._text: Vec3 = ZERO3
+        self._air: Vec3 = ZERO3
+        ini = cfg.initial
+        self.ground = cfg.ground
+        self.landed = cfg.ground and ini.pos[2] <= 0.0
+        q = quat_from_euler(*ini.euler)
+        self.s = [*ini.pos, *ini.vel, *q, *ini.rates]
+        rs = ini.rotor_speeds
+        if rs is None:
+            rs = (0.0, 0.0) if self.landed else "hover"
+        if rs == "hover":
+            rs = hover_speeds(pv)
+        self.act = Actuators(self.limits, self.dt, (rs[0], rs[1], ini.swashplate[0], ini.swashplate[1]))
+        # Until the first command arrives, hold the initial actuator state (armed iff spinning).
+        a = self.act
+        a.command(a.w1, a.w2, a.dx, a.dy, armed=(a.w1 > 0.0 or a.w2 > 0.0))
+        self.k = 0
+        self.t = 0.0
+        seed = cfg.seed
+        ss = cfg.state_sensor
+        every = 1 if ss.rate_hz is None else round(cfg.physics_rate_hz / ss.rate_hz)
+        self.sensor = StateSensor(
+            ss, every, round(ss.delay * cfg.physics_rate_hz),
+            {k: NormalStream(seed, f"sensors.state.{k}") for k in ("pos", "vel", "euler", "rates")},
+        )
+        ic = cfg.imu
+        self._imu = Imu(
+            ic, 1 if ic.rate_hz is None else round(cfg.physics_rate_hz / ic.rate_hz),
+            {k: NormalStream(seed, f"sensors.imu.{k}") for k in ("accel", "gyro", "bias")},
+        )
+        if self._has_dist:
+            self._eval_disturbance(0.0)
+        self.sensor.prime(0.0, self.pos, self.vel, self.euler, self.rates)
+        self._sample_imu()
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, cmd: CommandLike, armed: bool = True) -> StateMeasurement:
+        """Advance one physics step with a physical command (Ω [rad/s], δ [rad])."""
+        return self.step_physical(cmd.omega1, cmd.omega2, cmd.delta_cx, cmd.delta_cy, armed)
+
+    def step_normalized(self, u0: float, u1: float, u2: float, u3: float, armed: bool = True) -> StateMeasurement:
+        """Advance one step with the link's normalized command (Ω/Ω_max ∈ [0,1], δ/δ_max ∈ [−1,1])."""
+        w1, w2, dx, dy = denormalize_command(self.limits, u0, u1, u2, u3)
+        return self.step_physical(w1, w2, dx, dy, armed)
+
+    def step_physical(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool = True) -> StateMeasurement:
+        if not (math.isfinite(omega1) and math.isfinite(omega2) and math.isfinite(delta_cx) and math.isfinite(delta_cy)):
+            raise ValueError(f"non-finite actuator command {(omega1, omega2, delta_cx, delta_cy)!r}")
+        act = self.act
+        act.command(omega1, omega2, delta_cx, delta_cy, armed)
+        act.advance()
+        s = self.s
+        h = self.dt
+        rp = self.rotor
+        if self._has_dist:
+            self.dist.advance()
+            self._eval_disturbance(self.t + 0.5 * h)
+        f_ext, t_ext = self._fext, self._text
+        wrh = rotor_wrench(rp, act.h_w1, act.h_w2, act.h_dx, act.h_dy)
+        if self.landed:
+            qw, qx, qy, qz = s[QW], s[QX], s[QY], s[QZ]
+            fz_world = (2.0 * (qx * qz - qw * qy) * wrh[0] + 2.0 * (qy * qz + qw * qx) * wrh[1]
+                        + (1.0 - 2.0 * (qx * qx + qy * qy)) * wrh[2] + f_ext[2])
+            if fz_world > self.mass * self.g:  # lift-off: thrust (+ F_ext,z) exceeds weight
+                self.landed = False
+        if not self.landed:
+            wr0 = rotor_wrench(rp, act.p_w1, act.p_w2, act.p_dx, act.p_dy)
+            wr1 = rotor_wrench(rp, act.w1, act.w2, act.dx, act.dy)
+            self.body.rk4_step(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag)
+            if self.ground and s[Z] < 0.0:
+                self._touchdown()
+        self.k += 1
+        k = self.k
+        self.t = k * h
+        sen = self.sensor
+        if sen.due(k):
+            sen.push(k, self.t, self.pos, self.vel, self.euler, self.rates)
+        sen.release(k)
+        if self._imu.due(k):
+            self._sample_imu()
+        return sen.latest
+
+    def _eval_disturbance(self, t: float) -> None:
+        """Fill the held F_ext (world), Γext (body) and air velocity for the coming step."""
+        acc = self._acc
+        self.dist.evaluate(t, acc)
+        self._fext = (acc[0], acc[1], acc[2])
+        tx, ty, tz = acc[3], acc[4], acc[5]
+        if self.dist.has_norm_torque:
+            gx, gy, gz = acc[6], acc[7], acc[8]
+            phi, th, _ = self.euler
+            sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(th), math.cos(th)
+            jx, jy, jz = self.J
+            # Γext = M_true(η) Γ̄ext = J_true Ψ(η) Γ̄ext
+            tx += jx * (gx - st * gz)
+            ty += jy * (cf * gy + sf * ct * gz)
+            tz += jz * (-sf * gy + cf * ct * gz)
+        self._text = (tx, ty, tz)
+        self._air = (acc[9], acc[10], acc[11])
+
+    def _touchdown(self) -> None:
+        s = self.s
+        _, _, psi = euler_from_quat(s[QW], s[QX], s[QY], s[QZ])
+        s[Z] = 0.0
+        s[VX] = s[VY] = s[VZ] = 0.0
+        s[IP] = s[IQ] = s[IR] = 0.0
+        s[QW], s[QX], s[QY], s[QZ] = quat_from_euler(0.0, 0.0, psi)
+        self.landed = True
+
+    def _sample_imu(self) -> None:
+        s = self.s
+        if self.landed:
+            # υ̇ = 0: f_b = Rᵀ g e3
+            f_b = rotate_to_body(s[QW], s[QX], s[QY], s[QZ], 0.0, 0.0, self.g)
+        else:
+            # f_b = Rᵀ(υ̇ + g e3) = (T + Rᵀ(F_ext + F_drag))/m, T the body rotor force (eq. 4)
+            a = self.act
+            tx, ty, tz = rotor_force(self.rotor, a.w1, a.w2, a.dx, a.dy)
+            fx, fy, fz = self._fext
+            c = self._c_drag
+            if c != 0.0:
+                air = self._air
+                rx, ry, rz = s[VX] - air[0], s[VY] - air[1], s[VZ] - air[2]
+                kd = -c * math.sqrt(rx * rx + ry * ry + rz * rz)
+                fx, fy, fz = fx + kd * rx, fy + kd * ry, fz + kd * rz
+            if fx != 0.0 or fy != 0.0 or fz != 0.0:
+                bx, by, bz = rotate_to_body(s[QW], s[QX], s[QY], s[QZ], fx, fy, fz)
+                tx, ty, tz = tx + bx, ty + by, tz + bz
+            m = self.mass
+            f_b = (tx / m, ty / m, tz / m)
+        self._imu.sample(self.t, f_b, (s[IP], s[IQ], s[IR]))
+
+    # ------------------------------------------------------------------ true state (read only)
+    @property
+    def pos(self) -> Vec3:
+        s = self.s
+        return (s[0], s[1], s[2])
+
+    @property
+    def vel(self) -> Vec3:
+        s = self.s
+        return (s[3], s[4], s[5])
+
+    @property
+    def quaternion(self) -> tuple[float, float, float, float]:
+        """(w, x, y, z), body FLU → world NWU."""
+        s = self.s
+        return (s[6], s[7], s[8], s[9])
+
+    @property
+    def euler(self) -> Vec3:
+        s = self.s
+        return euler_from_quat(s[6], s[7], s[8], s[9])
+
+    @property
+    def rates(self) -> Vec3:
+        s = self.s
+        return (s[10], s[11], s[12])
+
+    @property
+    def rotor_speeds(self) -> tuple[float, float]:
+        return (self.act.w1, self.act.w2)
+
+    @property
+    def swashplate(self) -> tuple[float, float]:
+        return (self.act.dx, self.act.dy)
+
+    @property
+    def measurement(self) -> StateMeasurement:
+        return self.sensor.latest
+
+    @property
+    def imu(self) -> ImuSample:
+        return self._imu.latest
+
+    @property
+    def disturbance(self) -> TrueDisturbance:
+        """The true disturbance at the current time `t` and state (computed on demand)."""
+        acc = [0.0] * 12
+        if self._has_dist:
+            self.dist.evaluate(self.t, acc)
+        s = self.s
+        air = (acc[9], acc[10], acc[11])
+        drag = ZERO3
+        if self._c_drag != 0.0 and not self.landed:
+            rx, ry, rz = s[3] - air[0], s[4] - air[1], s[5] - air[2]
+            k = -self._c_drag * math.sqrt(rx * rx + ry * ry + rz * rz)
+            drag = (k * rx, k * ry, k * rz)
+        f = (acc[0] + drag[0], acc[1] + drag[1], acc[2] + drag[2])
+        m = self.mass
+        phi, th, _ = self.euler
+        sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(th), math.cos(th)
+        jx, jy, jz = self.J
+        gx, gy, gz = acc[6], acc[7], acc[8]
+        # physical part → Γ̄ = Ψ⁻¹(η) J⁻¹ Γ;  normalized part is Γ̄ itself
+        px, py, pz = acc[3] / jx, acc[4] / jy, acc[5] / jz
+        tt = st / ct
+        gbar = (
+            gx + px + sf * tt * py + cf * tt * pz,
+            gy + cf * py - sf * pz,
+            gz + (sf * py + cf * pz) / ct,
+        )
+        torque = (
+            acc[3] + jx * (gx - st * gz),
+            acc[4] + jy * (cf * gy + sf * ct * gz),
+            acc[5] + jz * (-sf * gy + cf * ct * gz),
+        )
+        return TrueDisturbance(self.t, f, torque, (f[0] / m, f[1] / m, f[2] / m), gbar, drag, air)
