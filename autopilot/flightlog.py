@@ -1,0 +1,141 @@
+"""Per-flight logs: a MAVLink telemetry log (.tlog) of the ground-station traffic and a CSV with one
+row per control tick.
+
+A flight starts at arming and ends at disarming. Files go to the logs directory as
+``<UTC date_time>_sys<ID>_<N>.tlog`` and ``.csv`` (N counts flights of this process; an existing
+name is never overwritten).
+
+- ``.tlog``: the format pymavlink's `mavutil.mavlink_connection` and MAVExplorer read: for every
+  packet, an 8-byte big-endian timestamp (µs since the Unix epoch, wall clock) followed by the raw
+  MAVLink packet, for traffic in both directions.
+- ``.csv``: a header row (`autopilot.loop.ROW_COLUMNS`) then one row per control tick, floats in
+  shortest round-trip form (`repr`), internal frame (NWU world, FLU body).
+
+Why buffered in memory and written with one `os.write` per file at least every `flush_s`
+(default 0.5 s): a killed autopilot loses at most that much, and a record is never split between
+two writes, so the file always ends on a record boundary (readable after SIGKILL). Buffers in
+the kernel survive the process; fsync is done only on close (power loss is not the threat here).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import struct
+import time
+from collections.abc import Sequence
+
+from autopilot.loop import ROW_COLUMNS
+
+log = logging.getLogger(__name__)
+
+_TLOG_TS = struct.Struct(">Q")
+
+
+def _row_format(columns: Sequence[str]) -> str:
+    return ",".join("%s" if c == "mode" else "%r" for c in columns) + "\n"
+
+
+class _RecordFile:
+    """An append-only file written in whole records (see module docstring)."""
+
+    def __init__(self, path: str, header: bytes = b"") -> None:
+        self.path = path
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self.buf = bytearray(header)
+        self.bytes_written = 0
+
+    def flush(self) -> None:
+        if self.buf:
+            view = memoryview(self.buf)
+            while view:  # a regular file takes it in one write; loop for completeness
+                n = os.write(self.fd, view)
+                view = view[n:]
+                self.bytes_written += n
+            self.buf.clear()
+
+    def close(self) -> None:
+        self.flush()
+        try:
+            os.fsync(self.fd)
+        finally:
+            os.close(self.fd)
+
+
+class FlightLog:
+    """Opens a log pair at arming, closes it at disarming; flushes at least every `flush_s`."""
+
+    def __init__(self, log_dir: str, sysid: int, columns: Sequence[str] = ROW_COLUMNS,
+                 flush_s: float = 0.5, enabled: bool = True) -> None:
+        self.log_dir = log_dir
+        self.sysid = sysid
+        self.columns = tuple(columns)
+        self.flush_s = flush_s
+        self.enabled = enabled
+        self._fmt = _row_format(self.columns)
+        self._csv: _RecordFile | None = None
+        self._tlog: _RecordFile | None = None
+        self._last_flush = 0.0
+        self.flights = 0
+        self.paths: list[tuple[str, str]] = []  # (csv, tlog) of every flight
+
+    @property
+    def active(self) -> bool:
+        return self._csv is not None
+
+    def _open(self) -> None:
+        os.makedirs(self.log_dir, exist_ok=True)
+        self.flights += 1
+        stamp = time.strftime("%Y-%m-%d_%H-%M-%S", time.gmtime())
+        base = os.path.join(self.log_dir, f"{stamp}_sys{self.sysid}_{self.flights}")
+        k = 0
+        name = base
+        while os.path.exists(name + ".csv") or os.path.exists(name + ".tlog"):
+            k += 1
+            name = f"{base}-{k}"
+        header = (",".join(self.columns) + "\n").encode()
+        self._csv = _RecordFile(name + ".csv", header)
+        self._tlog = _RecordFile(name + ".tlog")
+        self.paths.append((self._csv.path, self._tlog.path))
+        log.info("flight %d: logging to %s.{csv,tlog}", self.flights, name)
+
+    def _close(self) -> None:
+        for f in (self._csv, self._tlog):
+            if f is not None:
+                f.close()
+        log.info("flight %d: logs closed", self.flights)
+        self._csv = self._tlog = None
+
+    def on_tick(self, row: tuple, armed: bool, wall: float) -> None:
+        """Record a tick; arming opens a flight, disarming writes the row and closes it."""
+        if not self.enabled:
+            return
+        if self._csv is None:
+            if not armed:
+                return
+            self._open()
+            self._last_flush = wall
+        self._csv.buf += (self._fmt % row).encode()  # type: ignore[union-attr]
+        if not armed:
+            self._close()
+            return
+        if wall - self._last_flush >= self.flush_s:
+            self.flush()
+            self._last_flush = wall
+
+    def tap(self, packet: bytes) -> None:
+        """Called with every ground-station packet sent or received (only logged in flight)."""
+        f = self._tlog
+        if f is not None:
+            f.buf += _TLOG_TS.pack(int(time.time() * 1e6))
+            f.buf += packet
+
+    def flush(self) -> None:
+        for f in (self._csv, self._tlog):
+            if f is not None:
+                f.flush()
+
+    def close(self) -> None:
+        """End of the process: close an open flight (its last rows are kept)."""
+        if self._csv is not None:
+            self._close()

@@ -1,0 +1,260 @@
+"""The autopilot's fixed-rate loop, clocked by the simulator's time, and its tick statistics.
+
+One exchange with the simulator = one decoded measurement at lockstep time t. `AutopilotCore`
+runs every control tick due by t (ticks at k·Δt, Δt = 1/rate; at 500 Hz with 500 Hz exchanges
+exactly one) through commander → guidance → controller → mixer, and returns the normalized
+actuator channels for t. Motors are off (all channels 0, not armed) while disarmed.
+
+The core is transport-free: `autopilot.app` feeds it from UDP, `gcs_tools.inprocess` from memory,
+with the same encoded messages, so both give the same flight. The split of a tick into
+`on_measurement` (critical path: measurement in → controls out) and `after_tick` (statistics,
+log row, script bookkeeping) lets the caller send the controls first, so logging runs while the
+simulator steps.
+
+Tick statistics (wall clock, `time.perf_counter`):
+- period: wall time between successive tick starts;
+- compute: tick start (datagram received) → controls encoded and sent;
+- lateness: tick start − the wall time it was due. The due time of a tick at simulated time t in a
+  run paced at speed s is `t/s + c`, with c the smallest `wall − t/s` seen (the fastest delivery),
+  so lateness ≥ 0 measures jitter and delay against the best observed case. Unpaced (s = 0) runs
+  have no deadline: lateness is NaN.
+- missed: ticks whose due time passed more than one period before they ran, plus ticks skipped
+  because simulated time jumped past them.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from vehicle_sim.link_protocol import normalize_command
+
+log = logging.getLogger(__name__)
+
+NAN = math.nan
+
+
+@dataclass(slots=True)
+class TickWindow:
+    """Aggregates over a reporting window (reset after each GCS report)."""
+
+    n: int = 0
+    period_sum: float = 0.0
+    period_max: float = 0.0
+    compute_sum: float = 0.0
+    compute_max: float = 0.0
+    late_max: float = 0.0
+
+    def reset(self) -> None:
+        self.n = 0
+        self.period_sum = self.period_max = 0.0
+        self.compute_sum = self.compute_max = 0.0
+        self.late_max = 0.0
+
+
+@dataclass(slots=True)
+class TickStats:
+    """Per-tick statistics of the fixed-rate loop (see module docstring for the definitions)."""
+
+    period_nominal: float  # Δt [s]
+    speed: float = 0.0  # pacing of the run (0 = unpaced, lateness undefined)
+    ticks: int = 0
+    missed: int = 0
+    period: float = NAN  # last tick's values [s]
+    compute: float = NAN
+    lateness: float = NAN
+    compute_max: float = 0.0
+    lateness_max: float = 0.0
+    window: TickWindow = field(default_factory=TickWindow)
+    _last_start: float = NAN
+    _offset: float = math.inf  # c = min(wall − t/s)
+
+    def start(self, t_sim: float, wall: float) -> None:
+        """A tick for simulated time t_sim began at wall time `wall`."""
+        self.ticks += 1
+        w = self.window
+        if self._last_start == self._last_start:  # not NaN
+            p = wall - self._last_start
+            self.period = p
+            w.period_sum += p
+            if p > w.period_max:
+                w.period_max = p
+        self._last_start = wall
+        if self.speed > 0.0:
+            x = wall - t_sim / self.speed
+            if x < self._offset:
+                self._offset = x
+            late = x - self._offset
+            self.lateness = late
+            if late > self.lateness_max:
+                self.lateness_max = late
+            if late > w.late_max:
+                w.late_max = late
+            if late > self.period_nominal / self.speed:
+                self.missed += 1
+
+    def finish(self, wall_done: float) -> None:
+        """The tick's controls were sent at `wall_done`."""
+        c = wall_done - self._last_start
+        self.compute = c
+        if c > self.compute_max:
+            self.compute_max = c
+        w = self.window
+        w.n += 1
+        w.compute_sum += c
+        if c > w.compute_max:
+            w.compute_max = c
+
+    def rebase(self) -> None:
+        """Forget the wall-clock anchor (after a hold or a reconnect, the schedule restarts)."""
+        self._last_start = NAN
+        self._offset = math.inf
+
+
+# Column names of a per-tick row (CSV header and `gcs_tools.inprocess` results), internal frame
+# (NWU world, FLU body, ZYX Euler angles). δ1…δ4 = the backstepping errors, ϑ1/ϑ2 = the FTDO
+# estimates, u0…u3 = the normalized channels sent to the simulator.
+def _v(name: str) -> list[str]:
+    return [f"{name}_x", f"{name}_y", f"{name}_z"]
+
+
+ROW_COLUMNS: tuple[str, ...] = tuple(
+    ["t", "t_meas", *_v("pos"), *_v("vel"), "roll", "pitch", "yaw", *_v("rate"),
+     *_v("ref_pos"), *_v("ref_vel"), *_v("ref_acc"), "ref_yaw", "ref_yaw_rate",
+     *_v("delta1"), *_v("delta2"), *_v("delta3"), *_v("delta4"),
+     *_v("theta1"), *_v("theta2"), "roll_d", "pitch_d", "yaw_d",
+     "thrust", *_v("torque"), "thrust_ach", *_v("torque_ach"),
+     "omega1_cmd", "omega2_cmd", "delta_cx_cmd", "delta_cy_cmd", "u0", "u1", "u2", "u3",
+     "sat_thr_hi", "sat_thr_lo", "sat_roll", "sat_pitch", "sat_yaw", "held",
+     "armed", "motors_on", "mode",
+     "tick_period", "tick_compute", "tick_lateness", "ticks_missed"]
+)
+#: columns that depend on the wall clock (excluded when comparing runs for determinism)
+WALL_COLUMNS = ("tick_period", "tick_compute", "tick_lateness", "ticks_missed")
+
+_OFF = (0.0, 0.0, 0.0, 0.0)
+
+
+class AutopilotCore:
+    """Commander → guidance → controller → mixer at a fixed rate on the simulator's clock.
+
+    `commander` has the internal command interface and `update(t, meas, link_ok, thrust) ->
+    Setpoint`; `controller` has `reset(t, meas)`, `update(t, meas, ref) -> ActuatorCommand`
+    (physical) and `internals`; `limits` has omega_max and delta_max for the link normalization.
+    """
+
+    def __init__(self, commander: Any, controller: Any, limits: Any, rate_hz: float = 500.0,
+                 script: Any = None, speed: float = 0.0, stale_after: float = 0.1) -> None:
+        if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 10000.0):
+            raise ValueError(f"--rate must be in [1, 10000] Hz, got {rate_hz!r}")
+        self.commander = commander
+        self.controller = controller
+        self.limits = limits
+        self.period_usec = int(round(1e6 / rate_hz))
+        self.stats = TickStats(self.period_usec * 1e-6, speed=speed)
+        self.script = script
+        self.stale_after = stale_after
+        self.t0_usec: int | None = None  # first exchange time (script times are relative to it)
+        self._next_tick: int | None = None
+        self._u = _OFF
+        self._armed = False
+        self._ticked = False
+        self._setpoint: Any = None
+        self._cmd: Any = None
+        self._meas: Any = None
+        self._t = 0.0
+        self.last_reply_usec = -1  # exchange time of the last reply (to answer a resend in kind)
+
+    # -- critical path ------------------------------------------------------------------------
+    def on_measurement(self, m: Any, wall: float) -> tuple[float, float, float, float, bool]:
+        """Run the ticks due by exchange time m.time_usec; return (u0, u1, u2, u3, armed)."""
+        tu = m.time_usec
+        if tu == self.last_reply_usec:  # the simulator re-sent an exchange: same answer
+            self._ticked = False
+            return (*self._u, self._armed)
+        self.last_reply_usec = tu
+        if self._next_tick is None or tu < self._next_tick - self.period_usec:
+            # first exchange, or the simulator's clock went back (it was restarted)
+            if self._next_tick is not None:
+                log.warning("simulator time went back to %.3f s; re-syncing the loop", tu * 1e-6)
+            self.t0_usec = tu
+            self._next_tick = tu
+            self.stats.rebase()
+        if tu < self._next_tick:
+            self._ticked = False
+            return (*self._u, self._armed)
+        skipped = (tu - self._next_tick) // self.period_usec
+        if skipped:
+            self.stats.missed += skipped
+        self._next_tick += (skipped + 1) * self.period_usec
+        t = tu * 1e-6
+        self.stats.start(t, wall)
+        self._tick(t, m)
+        self._ticked = True
+        return (*self._u, self._armed)
+
+    def _tick(self, t: float, m: Any) -> None:
+        cmdr = self.commander
+        if self.script is not None:
+            self.script.run_due(t - self.t0_usec * 1e-6, cmdr)  # type: ignore[operator]
+        link_ok = m.have_state and (t - m.t) <= self.stale_after
+        ctl = self.controller
+        sp = cmdr.update(t, m, link_ok, ctl.internals.thrust_achieved)
+        if sp.reset_controller:
+            ctl.reset(t, m)
+        if sp.motors_on:
+            ref = sp.reference
+            cmd = ctl.update(t, m, ref)
+            self._u = normalize_command(self.limits, cmd.omega1, cmd.omega2, cmd.delta_cx,
+                                        cmd.delta_cy)
+            self._cmd = cmd
+        else:
+            self._u = _OFF
+            self._cmd = None
+        self._armed = bool(sp.armed)
+        self._setpoint = sp
+        self._meas = m
+        self._t = t
+
+    # -- after the reply ----------------------------------------------------------------------
+    def after_tick(self, wall_done: float) -> tuple | None:
+        """Finish the tick's statistics; return its log row (ROW_COLUMNS) or None if no tick ran."""
+        if not self._ticked:
+            return None
+        self._ticked = False
+        st = self.stats
+        st.finish(wall_done)
+        return self.row()
+
+    def row(self) -> tuple:
+        """The last tick as a row of ROW_COLUMNS (internal frame)."""
+        m = self._meas
+        sp = self._setpoint
+        ref = sp.reference
+        it = self.controller.internals
+        sat = it.saturation
+        cmd = self._cmd
+        c = (cmd.omega1, cmd.omega2, cmd.delta_cx, cmd.delta_cy) if cmd is not None else _OFF
+        st = self.stats
+        mode = getattr(getattr(sp, "status", None), "mode", "")
+        return (
+            self._t, m.t, *m.pos, *m.vel, *m.euler, *m.rates,
+            *ref.pos, *ref.vel, *ref.acc, ref.yaw, ref.yaw_rate,
+            *it.delta1, *it.delta2, *it.delta3, *it.delta4, *it.theta1, *it.theta2, *it.eta_d,
+            it.thrust, *it.torque, it.thrust_achieved, *it.torque_achieved,
+            *c, *self._u,
+            int(sat.thrust_upper), int(sat.thrust_lower), int(sat.roll), int(sat.pitch),
+            int(sat.yaw), int(it.held_last_command),
+            int(self._armed), int(bool(sp.motors_on)), getattr(mode, "name", str(mode)),
+            st.period, st.compute, st.lateness, st.missed,
+        )
+
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    @property
+    def quit_requested(self) -> bool:
+        return bool(self.script is not None and self.script.quit_requested)

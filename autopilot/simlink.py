@@ -1,0 +1,88 @@
+"""The autopilot's end of the simulator link over UDP (protocol: `vehicle_sim.link_protocol`).
+
+The autopilot announces itself with a HEARTBEAT to the simulator's port (every `announce_s`
+while nothing arrives, so a simulator started later, or one that lost us, finds us), then
+answers every exchange (HIL_SENSOR [+ ODOMETRY]) with HIL_ACTUATOR_CONTROLS for the same time.
+"""
+
+from __future__ import annotations
+
+import logging
+import select
+import socket
+import time
+
+from vehicle_sim.link_protocol import (
+    LOCALHOST,
+    ActuatorEncoder,
+    LinkError,
+    LinkMeasurement,
+    MeasurementDecoder,
+)
+
+log = logging.getLogger(__name__)
+
+
+class SimLinkClient:
+    """UDP socket to the simulator, decoding measurements and encoding actuator controls."""
+
+    def __init__(self, sim_port: int, sysid: int = 1, sim_host: str = LOCALHOST,
+                 announce_s: float = 0.25) -> None:
+        self.sim_addr = (sim_host, sim_port)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((LOCALHOST if sim_host == LOCALHOST else "0.0.0.0", 0))
+        self.sock.connect(self.sim_addr)  # only the simulator's datagrams reach us
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.decoder = MeasurementDecoder()
+        self.encoder = ActuatorEncoder(sysid)
+        self.announce_s = announce_s
+        self._last_announce = -1e18
+        self.bad_datagrams = 0
+        self._recv = self.sock.recv
+        self._send = self.sock.send
+
+    def announce(self, armed: bool = False) -> None:
+        try:
+            self._send(self.encoder.heartbeat(armed))
+        except ConnectionRefusedError:  # simulator not (yet) listening
+            pass
+        self._last_announce = time.monotonic()
+
+    def receive(self, timeout: float) -> LinkMeasurement | None:
+        """The next exchange's measurement, or None after `timeout` s (announcing meanwhile)."""
+        sock = self.sock
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                data = self._recv(65535, socket.MSG_DONTWAIT)
+            except BlockingIOError:
+                data = None
+            except ConnectionRefusedError:  # ICMP: the simulator's port is closed right now
+                data = None
+            if data is not None:
+                try:
+                    m = self.decoder.decode(data)
+                except LinkError as e:
+                    self.bad_datagrams += 1
+                    log.warning("simulator link: dropped a bad datagram (%s)", e)
+                    continue
+                if m is not None:
+                    return m
+                continue
+            now = time.monotonic()
+            if now >= deadline:
+                return None
+            if now - self._last_announce >= self.announce_s:
+                self.announce()
+            wait = min(deadline, self._last_announce + self.announce_s) - now
+            select.select([sock], [], [], max(wait, 0.0))
+
+    def send_controls(self, time_usec: int, u0: float, u1: float, u2: float, u3: float,
+                      armed: bool) -> None:
+        try:
+            self._send(self.encoder.encode(time_usec, u0, u1, u2, u3, armed))
+        except ConnectionRefusedError:
+            pass
+
+    def close(self) -> None:
+        self.sock.close()

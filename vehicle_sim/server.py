@@ -1,0 +1,290 @@
+"""`coax-sim`: the simulator served over the simulator link (UDP, `vehicle_sim.link_protocol`).
+
+Lockstep: the simulator publishes the measurement for time t and never steps past t until it
+has HIL_ACTUATOR_CONTROLS for t; then it runs the physics steps up to the next exchange
+(1 kHz physics, 500 Hz exchanges by default: two steps, commands held) and publishes again.
+
+- Speed: 1 = real time (each exchange is released at its wall-clock time), N = N× real time,
+  0 = as fast as the autopilot answers.
+- Before an autopilot speaks, time does not advance: the vehicle rests where the scenario puts
+  it (on the ground by default). The simulator answers whoever spoke last on its port, so a
+  restarted autopilot (new port) takes over.
+- If the autopilot goes silent, the simulator re-sends the pending measurement, holds time,
+  logs once that it is holding and waits; when controls for the pending time arrive it resumes.
+
+`SimLinkCore` is the transport-free part (also used by `gcs_tools.inprocess`); `SimServer` puts
+it on a UDP socket.
+"""
+
+from __future__ import annotations
+
+import argparse
+import errno
+import logging
+import math
+import signal
+import socket
+import sys
+import time
+from typing import Any
+
+from vehicle_sim.link_protocol import (
+    LOCALHOST,
+    ActuatorDecoder,
+    ActuatorFrame,
+    LinkError,
+    MeasurementEncoder,
+    endpoints,
+)
+from vehicle_sim.scenario import SimConfig, load_config, load_config_file
+from vehicle_sim.schema import ConfigError, load_yaml
+from vehicle_sim.simulator import Simulator
+
+log = logging.getLogger("coax-sim")
+
+DEFAULT_EXCHANGE_HZ = 500.0
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
+
+
+def load_scenario(path: str | None = None, seed: int | None = None) -> SimConfig:
+    """A scenario file (or the defaults), with an optional seed override; raises ConfigError."""
+    if path is None:
+        return load_config({} if seed is None else {"seed": seed})
+    if seed is None:
+        return load_config_file(path)
+    import os
+
+    data = dict(load_yaml(path))
+    data["seed"] = seed
+    return load_config(data, path, os.path.dirname(os.path.abspath(path)))
+
+
+class SimLinkCore:
+    """Simulator + lockstep bookkeeping + encoding: bytes in (controls), bytes out (measurement)."""
+
+    def __init__(self, sim: Simulator, exchange_hz: float = DEFAULT_EXCHANGE_HZ, sysid: int = 1,
+                 home_alt: float = DEFAULT_HOME[2]) -> None:
+        phys = sim.cfg.physics_rate_hz
+        ratio = phys / exchange_hz
+        if exchange_hz <= 0 or ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(
+                f"exchange rate {exchange_hz:g} Hz must divide the physics rate {phys:g} Hz")
+        self.sim = sim
+        self.steps = int(round(ratio))  # physics steps per exchange
+        self.encoder = MeasurementEncoder(sysid, home_alt)
+        self.decoder = ActuatorDecoder()
+        self.time_usec = int(round(sim.t * 1e6))
+        self.exchanges = 0
+        self._step = sim.step_normalized
+
+    @property
+    def t(self) -> float:
+        return self.sim.t
+
+    def measurement(self, force_state: bool = False) -> bytes:
+        """The datagram for the pending time (HIL_SENSOR + ODOMETRY when new or forced)."""
+        sim = self.sim
+        imu = sim.imu
+        return self.encoder.encode(self.time_usec, sim.measurement, imu.accel, imu.gyro,
+                                   sim.s[2], force_state)
+
+    def apply(self, frame: ActuatorFrame) -> bool:
+        """Step to the next exchange if `frame` answers the pending time; False if stale."""
+        if frame.time_usec != self.time_usec:
+            return False
+        u0, u1, u2, u3 = frame.u
+        armed = frame.armed
+        step = self._step
+        for _ in range(self.steps):
+            step(u0, u1, u2, u3, armed)
+        self.time_usec = int(round(self.sim.t * 1e6))
+        self.exchanges += 1
+        return True
+
+    def exchange(self, data: bytes) -> bytes | None:
+        """In-memory transport: controls datagram in → next measurement datagram (None if stale)."""
+        frame, _hb = self.decoder.decode(data)
+        if frame is None or not self.apply(frame):
+            return None
+        return self.measurement()
+
+
+class SimServer:
+    """`SimLinkCore` on a UDP socket; see the module docstring for the protocol."""
+
+    def __init__(self, core: SimLinkCore, port: int, host: str = LOCALHOST, speed: float = 1.0,
+                 hold_after: float = 1.0, resend_s: float = 0.1) -> None:
+        if not (math.isfinite(speed) and speed >= 0):
+            raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {speed!r}")
+        self.core = core
+        self.speed = speed
+        self.hold_after = hold_after
+        self.resend_s = resend_s
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((host, port))
+        except OSError as e:
+            self.sock.close()
+            what = "is already in use" if e.errno == errno.EADDRINUSE else f"cannot be bound ({e.strerror})"
+            raise OSError(e.errno, f"coax-sim: UDP port {port} {what}") from None
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.sock.settimeout(resend_s)
+        self.port = port
+        self.peer: tuple[str, int] | None = None
+        self.holding = False
+        self.stopping = False
+        self.overruns = 0  # exchanges released later than their wall-clock time (paced runs)
+
+    def stop(self, *_: Any) -> None:
+        self.stopping = True
+
+    def serve(self, duration: float | None = None) -> None:
+        """Serve until `stop()` (or SIGTERM/SIGINT via main) or until sim time ≥ duration."""
+        core = self.core
+        sock = self.sock
+        recvfrom = sock.recvfrom
+        sendto = sock.sendto
+        decode = core.decoder.decode
+        speed = self.speed
+        log.info("simulator link on udp %s:%d; waiting for the autopilot (t=%.3f s)",
+                 *sock.getsockname(), core.t)
+        last_heard = time.monotonic()
+        anchor_wall = 0.0
+        anchor_t = 0.0
+        next_status = time.monotonic() + 10.0
+        status_t = core.t
+        pending = b""
+        while not self.stopping:
+            if duration is not None and core.t >= duration - 1e-9:
+                log.info("reached t=%.3f s; stopping", core.t)
+                break
+            try:
+                data, addr = recvfrom(65535)
+            except TimeoutError:
+                self._on_silence(last_heard, pending)
+                continue
+            except ConnectionRefusedError:
+                continue
+            try:
+                frame, hb = decode(data)
+            except LinkError as e:
+                log.warning("dropped a bad datagram from %s:%d (%s)", *addr, e)
+                continue
+            if addr != self.peer:
+                if frame is None and not hb:
+                    continue
+                if self.peer is None:
+                    log.info("autopilot connected from %s:%d at t=%.3f s", *addr, core.t)
+                else:
+                    log.warning("autopilot now at %s:%d (was %s:%d); continuing at t=%.3f s",
+                                *addr, *self.peer, core.t)
+                self.peer = addr
+                self.holding = False
+                last_heard = time.monotonic()
+                anchor_wall, anchor_t = time.monotonic(), core.t
+                if frame is None or not core.apply(frame):
+                    pending = core.measurement(force_state=True)
+                    sendto(pending, addr)
+                    continue
+            else:
+                last_heard = time.monotonic()
+                if frame is None or not core.apply(frame):
+                    if hb and frame is None:  # re-announce of a waiting autopilot
+                        sendto(core.measurement(force_state=True), addr)
+                    continue
+            if self.holding:
+                log.info("autopilot answered again; resuming at t=%.3f s", core.t)
+                self.holding = False
+                anchor_wall, anchor_t = time.monotonic(), core.t
+            pending = core.measurement()
+            if speed > 0.0:
+                due = anchor_wall + (core.t - anchor_t) / speed
+                now = time.monotonic()
+                if due > now:
+                    time.sleep(due - now)
+                elif now - due > 0.002:
+                    self.overruns += 1
+            sendto(pending, addr)
+            now = time.monotonic()
+            if now >= next_status:
+                log.info("t=%.1f s, %.2f× real time", core.t, (core.t - status_t) / (now - next_status + 10.0))
+                next_status = now + 10.0
+                status_t = core.t
+
+    def _on_silence(self, last_heard: float, pending: bytes) -> None:
+        """No datagram for `resend_s`: re-send the pending exchange; say once that we hold."""
+        if self.peer is None:
+            return
+        silent = time.monotonic() - last_heard
+        if silent >= self.hold_after and not self.holding:
+            self.holding = True
+            log.warning("no actuator controls from the autopilot for %.1f s: holding at t=%.3f s "
+                        "and waiting for it", silent, self.core.t)
+        try:
+            self.sock.sendto(self.core.measurement(force_state=True), self.peer)
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def parse_home(text: str) -> tuple[float, float, float]:
+    """``LAT,LON,ALT`` in degrees and metres AMSL, range-checked."""
+    parts = text.split(",")
+    try:
+        lat, lon, alt = (float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"--home {text!r}: expected LAT,LON,ALT (degrees, degrees, metres)") from None
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and -500.0 <= alt <= 10000.0):
+        raise ValueError(f"--home {text!r}: lat must be in [-90, 90], lon in [-180, 180], "
+                         "alt in [-500, 10000] m")
+    return lat, lon, alt
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="coax-sim", description=__doc__.split("\n")[0])
+    p.add_argument("--instance", type=int, default=0, help="SITL instance N: port 4560+N, sysid N+1")
+    p.add_argument("--port", type=int, default=None, help="UDP port (default 4560 + instance)")
+    p.add_argument("--host", default=LOCALHOST, help="address to bind (default 127.0.0.1)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="1 = real time, N = N× real time, 0 = as fast as possible (default 1)")
+    p.add_argument("--scenario", default=None, help="scenario YAML (vehicle_sim.scenario keys)")
+    p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--home", default=",".join(f"{v:g}" for v in DEFAULT_HOME), help="LAT,LON,ALT of the origin")
+    p.add_argument("--rate", type=float, default=DEFAULT_EXCHANGE_HZ,
+                   help="exchanges per simulated second (must divide the physics rate; default 500)")
+    p.add_argument("--hold-after", type=float, default=1.0,
+                   help="seconds of autopilot silence before the simulator says it holds")
+    p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
+    p.add_argument("--log-level", default="INFO")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
+                        format="%(asctime)s coax-sim %(levelname)s %(message)s")
+    try:
+        ep = endpoints(args.instance)
+        home = parse_home(args.home)
+        sim = Simulator(load_scenario(args.scenario, args.seed))
+        core = SimLinkCore(sim, args.rate, ep.sysid, home[2])
+        server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
+                           args.speed, args.hold_after)
+    except (ConfigError, ValueError, OSError) as e:
+        print(f"coax-sim: error: {e}" if not str(e).startswith("coax-sim") else f"{e}",
+              file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, server.stop)
+    signal.signal(signal.SIGINT, server.stop)
+    try:
+        server.serve(args.duration)
+    finally:
+        server.close()
+    log.info("stopped at t=%.3f s after %d exchanges", core.t, core.exchanges)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
