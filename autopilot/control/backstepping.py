@@ -1,0 +1,204 @@
+"""Hierarchical backstepping of the paper (spec §2) with a pluggable disturbance observer.
+
+Per tick (spec §2.11), internal frame NWU/FLU:
+  1. δ1 = ξ − ξd, ρ1 = ξ̇d − K1 δ1, δ2 = υ − ρ1, Ψ1 = ρ̇1 = ξ̈d + K1(ξ̇d − υ)   [FIX sign of Ψ1]
+  2. ϑ1 from the translational observer; μξ = Ψ1 − ϑ1 − δ1 − K2 δ2;
+     Tz, φd, θd from eq. (34) (atan2 form, guards)
+  3. command filter → ηd, η̇d, η̈d (ψd, ψ̇d, ψ̈d from the reference)
+  4. w = Ψ^{-1}(η) Ω_b; δ3 = η − ηd (yaw wrapped), ρ3 = η̇d − K3 δ3, δ4 = w − ρ3,
+     ρ̇3 = η̈d − K3(w − η̇d), Ψ2 = M^{-1}C w + ρ̇3   [FIX: Ψ2 includes ρ̇3]
+  5. ϑ2 from the rotational observer; Γ̄a = Ψ2 − δ3 − ϑ2 − K4 δ4 (53); Γa = M Γ̄a = JΨΓ̄a
+  6. mixer (base class) → achieved Tz, Γa
+  7. observers and filter advance by explicit Euler with the tick dt, fed with the ACHIEVED
+     thrust and torque; the observer integral of a saturated axis is frozen (thrust limit or
+     tilt-limit guard → all translational axes; roll/pitch/yaw flag → that rotational axis).
+
+The observer is chosen by the subclass: FTDO (`ftdo`, the paper), none (`none`, case a),
+linear ESO (`eso`), adaptive (`adaptive`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import ClassVar
+
+from .attitude_map import thrust_and_attitude
+from .base import COMMON_GAINS, Controller
+from .command_filter import CommandFilter2
+from .gains import GainField, GainValue
+from .kinematics import minv_coriolis
+from .mixer import SAT_PITCH, SAT_ROLL, SAT_THRUST_LOWER, SAT_THRUST_UPPER, SAT_YAW
+from .observers import NullObserver
+from .types import Reference, Vec3
+
+_TWO_PI = 2.0 * math.pi
+
+BACKSTEPPING_GAINS: tuple[GainField, ...] = COMMON_GAINS + (
+    GainField("K1", 3, 0.0, 1e3, "position error gain K1", lo_open=True),
+    GainField("K2", 3, 0.0, 1e3, "velocity error gain K2", lo_open=True),
+    GainField("K3", 3, 0.0, 1e3, "attitude error gain K3", lo_open=True),
+    GainField("K4", 3, 0.0, 1e3, "Euler-rate error gain K4", lo_open=True),
+    GainField("filter_wn", 1, 0.0, 1e3, "command filter ωn [rad/s]", lo_open=True),
+    GainField("filter_zeta", 1, 0.0, 10.0, "command filter ζ", lo_open=True),
+)
+
+
+def _v3(g: Mapping[str, GainValue], key: str) -> Vec3:
+    v = g[key]
+    assert isinstance(v, tuple)
+    return v
+
+
+class BacksteppingController(Controller):
+    """Backstepping without disturbance estimation (ϑ1 = ϑ2 = 0): the paper's case a."""
+
+    name: ClassVar[str] = "none"
+    schema: ClassVar[tuple[GainField, ...]] = BACKSTEPPING_GAINS
+
+    def _make_observers(self, g: Mapping[str, GainValue]) -> tuple[object, object]:
+        return NullObserver(), NullObserver()
+
+    def _update_observer_gains(self, g: Mapping[str, GainValue]) -> None:
+        pass
+
+    def _apply_gains(self, new: Mapping[str, GainValue],
+                     old: Mapping[str, GainValue] | None) -> None:
+        a = self.airframe
+        self._m = a.mass
+        self._g = a.g
+        self._J = a.J
+        self._K1 = _v3(new, "K1")
+        self._K2 = _v3(new, "K2")
+        self._K3 = _v3(new, "K3")
+        self._K4 = _v3(new, "K4")
+        if old is None:
+            self.obs_t, self.obs_r = self._make_observers(new)
+            self.filter = CommandFilter2(float(new["filter_wn"]), float(new["filter_zeta"]))
+            self._s_limited = False
+        else:
+            self._update_observer_gains(new)
+            self.filter.wn = float(new["filter_wn"])
+            self.filter.zeta = float(new["filter_zeta"])
+
+    def _reset(self, t: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3) -> None:
+        from .kinematics import euler_rates
+
+        self.obs_t.reset(vel)  # υ̂(0) = υ(0) ⇔ δ̂2(0) = δ2(0); I1(0) = 0
+        self.obs_r.reset(euler_rates(eta, rates))  # ŵ(0) = w(0) ⇔ δ̂4(0) = δ4(0)
+        self._need_filter_init = True  # filter starts at the first raw ηd (in _control)
+
+    def _control(self, dt: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3,
+                 ref: Reference) -> tuple[float, float, float, float]:
+        K1 = self._K1
+        K2 = self._K2
+        K3 = self._K3
+        K4 = self._K4
+        rp = ref.pos
+        rv = ref.vel
+        ra = ref.acc
+        vx, vy, vz = vel
+        # Step 1: δ1 = ξ − ξd,  ρ1 = ξ̇d − K1 δ1
+        d1x = pos[0] - rp[0]
+        d1y = pos[1] - rp[1]
+        d1z = pos[2] - rp[2]
+        # Step 2: δ2 = υ − ρ1,  Ψ1 = ξ̈d + K1 (ξ̇d − υ)  [FIX]
+        d2x = vx - (rv[0] - K1[0] * d1x)
+        d2y = vy - (rv[1] - K1[1] * d1y)
+        d2z = vz - (rv[2] - K1[2] * d1z)
+        p1x = ra[0] + K1[0] * (rv[0] - vx)
+        p1y = ra[1] + K1[1] * (rv[1] - vy)
+        p1z = ra[2] + K1[2] * (rv[2] - vz)
+        th1 = self.obs_t.estimate(vel)  # ϑ1
+        # μξ = Ψ1 − ϑ1 − δ1 − K2 δ2  (30)–(31)
+        mux = p1x - th1[0] - d1x - K2[0] * d2x
+        muy = p1y - th1[1] - d1y - K2[1] * d2y
+        muz = p1z - th1[2] - d1z - K2[2] * d2z
+        psid = ref.yaw
+        tz, phid_raw, thd_raw, limited = thrust_and_attitude(
+            mux, muy, muz, psid, self._m, self._g, self._tilt_max, self._min_vert)
+        # Step 3: ηd, η̇d, η̈d from the command filter (ψ from the reference)
+        filt = self.filter
+        if self._need_filter_init:
+            filt.reset(phid_raw, thd_raw)  # x1(0) = raw ηd, x2(0) = 0
+            self._need_filter_init = False
+        phid, thd, dphid, dthd, ddphid, ddthd = filt.evaluate(phid_raw, thd_raw)
+        # w = Ψ^{-1}(η) Ω_b
+        phi, th, psi = eta
+        sphi = math.sin(phi)
+        cphi = math.cos(phi)
+        sth = math.sin(th)
+        cth = math.cos(th)
+        tth = sth / cth
+        p, q, r = rates
+        a = sphi * q + cphi * r
+        w0 = p + tth * a
+        w1 = cphi * q - sphi * r
+        w2 = a / cth
+        # δ3 = η − ηd,  ρ3 = η̇d − K3 δ3,  δ4 = w − ρ3
+        d3x = phi - phid
+        d3y = th - thd
+        d3z = (psi - psid + math.pi) % _TWO_PI - math.pi  # yaw error wrapped to [−π, π)
+        dpsid = ref.yaw_rate
+        d4x = w0 - (dphid - K3[0] * d3x)
+        d4y = w1 - (dthd - K3[1] * d3y)
+        d4z = w2 - (dpsid - K3[2] * d3z)
+        # Ψ2 = M^{-1} C w + ρ̇3,  ρ̇3 = η̈d − K3 (w − η̇d)  [FIX]
+        w = (w0, w1, w2)
+        mcw = minv_coriolis(eta, w, self._J)
+        p2x = mcw[0] + ddphid - K3[0] * (w0 - dphid)
+        p2y = mcw[1] + ddthd - K3[1] * (w1 - dthd)
+        p2z = mcw[2] + ref.yaw_acc - K3[2] * (w2 - dpsid)
+        th2 = self.obs_r.estimate(w)  # ϑ2
+        # Γ̄a = Ψ2 − δ3 − ϑ2 − K4 δ4  (53)
+        gx = p2x - d3x - th2[0] - K4[0] * d4x
+        gy = p2y - d3y - th2[1] - K4[1] * d4y
+        gz = p2z - d3z - th2[2] - K4[2] * d4z
+        # Γa = M Γ̄a = J Ψ(η) Γ̄a
+        jx, jy, jz = self._J
+        tphi = jx * (gx - sth * gz)
+        ttheta = jy * (cphi * gy + sphi * cth * gz)
+        tpsi = jz * (-sphi * gy + cphi * cth * gz)
+        # scratch for _commit
+        self._s_th = (th1, th2)
+        self._s_d1 = (d1x, d1y, d1z)
+        self._s_d2 = (d2x, d2y, d2z)
+        self._s_d3 = (d3x, d3y, d3z)
+        self._s_d4 = (d4x, d4y, d4z)
+        self._s_w = w
+        self._s_mcw = mcw
+        self._s_trig = (sphi, cphi, sth, cth, math.sin(psi), math.cos(psi))
+        self._s_acc = (ddphid, ddthd)
+        self._s_etad = (phid, thd, psid)
+        self._s_limited = limited
+        return tz, tphi, ttheta, tpsi
+
+    def _commit(self, dt: float, tz_a: float, tx_a: float, ty_a: float, tp_a: float,
+                mask: int) -> None:
+        sphi, cphi, sth, cth, sps, cps = self._s_trig
+        m = self._m
+        # translational model with the achieved thrust: f = (Tz/m) R_η e3 − g e3
+        k = tz_a / m
+        ft = (k * (cphi * sth * cps + sphi * sps), k * (cphi * sth * sps - sphi * cps),
+              k * cphi * cth - self._g)
+        # rotational model with the achieved torque: f = M^{-1}Γa − M^{-1}Cw = Ψ^{-1}J^{-1}Γa − ·
+        jx, jy, jz = self._J
+        ux = tx_a / jx
+        uy = ty_a / jy
+        uz = tp_a / jz
+        a = sphi * uy + cphi * uz
+        mcw = self._s_mcw
+        fr = (ux + sth / cth * a - mcw[0], cphi * uy - sphi * uz - mcw[1], a / cth - mcw[2])
+        ft_freeze = bool(mask & (SAT_THRUST_UPPER | SAT_THRUST_LOWER)) or self._s_limited
+        self.obs_t.integrate(dt, ft, self._s_d2, (ft_freeze, ft_freeze, ft_freeze))
+        self.obs_r.integrate(dt, fr, self._s_d4, (bool(mask & SAT_ROLL), bool(mask & SAT_PITCH),
+                                                  bool(mask & SAT_YAW)))
+        acc = self._s_acc
+        self.filter.advance(dt, acc[0], acc[1])
+        it = self.internals
+        it.delta1 = self._s_d1
+        it.delta2 = self._s_d2
+        it.delta3 = self._s_d3
+        it.delta4 = self._s_d4
+        it.theta1, it.theta2 = self._s_th
+        it.eta_d = self._s_etad

@@ -1,0 +1,204 @@
+"""What every controller shares: timing, non-finite guard, mixing, bumpless gain changes.
+
+A controller is a pure object: `reset(t, measurement)`, `update(t, measurement, reference)`
+→ `ActuatorCommand` in physical units, `internals` refreshed every tick, `set_gains(dict)`.
+No clocks: dt is the difference of successive `t` (the first tick after reset uses the
+configured `dt_nominal`); dt is clipped to [0, dt_max] so a stall cannot kick the integrators.
+
+Non-finite input (NaN/inf in the measurement, the reference or t) or a non-finite computed
+command never reaches the actuators: the controller HOLDS its last safe command (the hover command
+before any good tick), leaves its states untouched, sets `internals.held_last_command = True`,
+and logs one warning per episode (and one info line when inputs are finite again).
+
+Bumpless gains: `set_gains` evaluates the control law at the last inputs with the old and the new
+gains and adds the difference to (Tz, Γa) as an offset that decays with time constant
+`bumpless_tau`, so the command is continuous when gains change; observer integrals are rescaled
+so their estimate ϑ is continuous too.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+from .airframe import AirframeModel
+from .gains import GainField, GainValue, load_gains, parse_gains
+from .mixer import Mixer, flags_from_mask
+from .types import ActuatorCommand, ControllerInternals, Reference, Vec3
+
+log = logging.getLogger(__name__)
+
+COMMON_GAINS: tuple[GainField, ...] = (
+    GainField("dt_nominal", 1, 0.0, 1.0, "dt of the first tick after reset [s]", lo_open=True),
+    GainField("dt_max", 1, 0.0, 1.0, "largest dt integrated in one tick [s]", lo_open=True),
+    GainField("tilt_max", 1, 0.0, 1.4, "limit on |φd|, |θd| [rad]; 0 = off"),
+    GainField("min_vert_acc", 1, 0.0, 100.0, "floor on μz + g [m/s²]", lo_open=True),
+    GainField("exact_mixer", 0, 0, 0, "large-angle inverse map (asin) instead of Remark 1"),
+    GainField("combined_tilt", 0, 0, 0, "also limit √(δcx² + δcy²) ≤ δ_max"),
+    GainField("bumpless_tau", 1, 0.0, 100.0, "decay of the gain-change offset [s]",
+              lo_open=True),
+)
+
+
+class Controller(ABC):
+    """Base class; subclasses implement `_reset`, `_control`, `_commit`, `_apply_gains`."""
+
+    name: ClassVar[str] = "base"
+    schema: ClassVar[tuple[GainField, ...]] = COMMON_GAINS
+
+    def __init__(self, airframe: AirframeModel,
+                 gains: str | Mapping[str, Any] | None = None) -> None:
+        self.airframe = airframe
+        self._gains: dict[str, GainValue] = load_gains(self.name, self.schema, gains)
+        self.internals = ControllerInternals()
+        self._t_last: float | None = None
+        self._bump = (0.0, 0.0, 0.0, 0.0)
+        self._bump_on = False
+        self._last_in: tuple[Vec3, Vec3, Vec3, Vec3, Reference] | None = None
+        self._holding = False
+        self._reset_done = False
+        self._apply_common(self._gains)
+        self._apply_gains(self._gains, None)
+        self._last_cmd = self.mixer.hover()
+
+    # ----------------------------------------------------------------------------- gains
+    @property
+    def gains(self) -> dict[str, GainValue]:
+        """A copy of the current (validated) gains."""
+        return dict(self._gains)
+
+    def _apply_common(self, g: Mapping[str, GainValue]) -> None:
+        self._dt_nominal = float(g["dt_nominal"])  # type: ignore[arg-type]
+        self._dt_max = float(g["dt_max"])  # type: ignore[arg-type]
+        self._tilt_max = float(g["tilt_max"])  # type: ignore[arg-type]
+        self._min_vert = float(g["min_vert_acc"])  # type: ignore[arg-type]
+        self._bump_tau = float(g["bumpless_tau"])  # type: ignore[arg-type]
+        self.mixer = Mixer(self.airframe, exact=bool(g["exact_mixer"]),
+                           combined_tilt=bool(g["combined_tilt"]))
+
+    def set_gains(self, changes: Mapping[str, Any]) -> None:
+        """Validate and apply a subset of gains without a jump in the command (see module doc)."""
+        new = parse_gains(self.schema, changes, "<set_gains>", base=self._gains)
+        old_u = self._dry_run()
+        old = self._gains
+        self._gains = new
+        self._apply_common(new)
+        self._apply_gains(new, old)
+        new_u = self._dry_run()
+        if old_u is not None and new_u is not None:
+            b = self._bump
+            self._bump = (b[0] + old_u[0] - new_u[0], b[1] + old_u[1] - new_u[1],
+                          b[2] + old_u[2] - new_u[2], b[3] + old_u[3] - new_u[3])
+            self._bump_on = True
+        log.info("%s: gains changed: %s", self.name, sorted(changes))
+
+    def _dry_run(self) -> tuple[float, float, float, float] | None:
+        if self._last_in is None:
+            return None
+        pos, vel, eta, rates, ref = self._last_in
+        u = self._control(0.0, pos, vel, eta, rates, ref)
+        return u if math.isfinite(u[0] + u[1] + u[2] + u[3]) else None
+
+    # ----------------------------------------------------------------------------- ticks
+    def reset(self, t: float, measurement: Any) -> None:
+        """Initialise states from the measurement (observers: x̂(0) = x(0), I(0) = 0)."""
+        m = measurement
+        chk = t + sum(m.pos) + sum(m.vel) + sum(m.euler) + sum(m.rates)
+        if not math.isfinite(chk):
+            raise ValueError("reset() needs a finite measurement and t")
+        self._t_last = None
+        self._bump = (0.0, 0.0, 0.0, 0.0)
+        self._bump_on = False
+        self._holding = False
+        self._last_in = None
+        self._last_cmd = self.mixer.hover()
+        self.internals = ControllerInternals()
+        self._reset(t, m.pos, m.vel, m.euler, m.rates)
+        self._reset_done = True
+
+    def update(self, t: float, measurement: Any, reference: Reference) -> ActuatorCommand:
+        """One control tick; returns the actuator command for time t."""
+        m = measurement
+        r = reference
+        pos, vel, eta, rates = m.pos, m.vel, m.euler, m.rates
+        rp, rv, ra = r.pos, r.vel, r.acc
+        chk = (t + pos[0] + pos[1] + pos[2] + vel[0] + vel[1] + vel[2] + eta[0] + eta[1]
+               + eta[2] + rates[0] + rates[1] + rates[2] + rp[0] + rp[1] + rp[2] + rv[0]
+               + rv[1] + rv[2] + ra[0] + ra[1] + ra[2] + r.yaw + r.yaw_rate + r.yaw_acc)
+        if chk - chk != 0.0:  # NaN or ±inf somewhere (inf − inf = NaN)
+            return self._hold(t, "non-finite measurement or reference")
+        if not self._reset_done:
+            self.reset(t, m)
+        t_last = self._t_last
+        if t_last is None:
+            dt = self._dt_nominal
+        else:
+            dt = t - t_last
+            if dt < 0.0:
+                dt = 0.0
+            elif dt > self._dt_max:
+                dt = self._dt_max
+        self._t_last = t
+        u0, u1, u2, u3 = self._control(dt, pos, vel, eta, rates, r)
+        if self._bump_on:
+            b = self._bump
+            u0 += b[0]
+            u1 += b[1]
+            u2 += b[2]
+            u3 += b[3]
+            k = math.exp(-dt / self._bump_tau)
+            self._bump = (b[0] * k, b[1] * k, b[2] * k, b[3] * k)
+            if abs(self._bump[0]) + abs(self._bump[1]) + abs(self._bump[2]) + abs(
+                    self._bump[3]) < 1e-12:
+                self._bump_on = False
+        if not math.isfinite(u0 + u1 + u2 + u3):
+            return self._hold(t, "non-finite computed command")
+        o1, o2, dx, dy, tz_a, tx_a, ty_a, tp_a, mask = self.mixer.mix_raw(u0, u1, u2, u3)
+        self._commit(dt, tz_a, tx_a, ty_a, tp_a, mask)
+        it = self.internals
+        it.thrust = u0
+        it.torque = (u1, u2, u3)
+        it.thrust_achieved = tz_a
+        it.torque_achieved = (tx_a, ty_a, tp_a)
+        flags_from_mask(mask, it.saturation)
+        it.held_last_command = False
+        if self._holding:
+            self._holding = False
+            log.info("%s: finite input again at t=%.6f; control resumed", self.name, t)
+        self._last_in = (pos, vel, eta, rates, r)
+        cmd = ActuatorCommand(o1, o2, dx, dy)
+        self._last_cmd = cmd
+        return cmd
+
+    def _hold(self, t: float, why: str) -> ActuatorCommand:
+        if not self._holding:
+            log.warning("%s: %s at t=%r; holding the last safe command", self.name, why, t)
+            self._holding = True
+        if math.isfinite(t):
+            self._t_last = t if self._t_last is not None else None
+        self.internals.held_last_command = True
+        c = self._last_cmd
+        return ActuatorCommand(c.omega1, c.omega2, c.delta_cx, c.delta_cy)
+
+    # ----------------------------------------------------------------------------- hooks
+    @abstractmethod
+    def _apply_gains(self, new: Mapping[str, GainValue],
+                     old: Mapping[str, GainValue] | None) -> None:
+        """Take the gains into the working attributes (old is None at construction)."""
+
+    @abstractmethod
+    def _reset(self, t: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3) -> None:
+        """Initialise the controller states."""
+
+    @abstractmethod
+    def _control(self, dt: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3,
+                 ref: Reference) -> tuple[float, float, float, float]:
+        """(Tz, τφ, τθ, τψ) requested; must not change persistent state (scratch only)."""
+
+    @abstractmethod
+    def _commit(self, dt: float, tz_a: float, tx_a: float, ty_a: float, tp_a: float,
+                mask: int) -> None:
+        """Advance the states by dt with the achieved thrust and torque; fill internals."""

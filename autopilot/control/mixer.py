@@ -1,0 +1,184 @@
+"""Mixer: (Tz, Γa) → (Ω1, Ω2, δcx, δcy), with saturation and the ACHIEVED thrust and torque.
+
+Inverse of eqs. (2)–(3), Remark 1 with the corrected Ω1² sign (spec §1.7):
+
+    D   = κα γ2 + κβ γ1
+    Ω1² = (γ2 Tz + κβ τψ)/D          [FIX: the text prints γ2 Tz − κβ τψ]
+    Ω2² = (γ1 Tz − κα τψ)/D
+    δcx = −τφ/(d κβ Ω2²),  δcy = τθ/(d κβ Ω2²)
+
+The exact (large-angle) option uses δcx = −asin(τφ/(dκβΩ2²)), δcy = asin(τθ/(dκβΩ2² cos δcx))
+and re-solves the 2×2 system with κβ → κβ cos δcx cos δcy, a few fixed-point iterations.
+
+Saturation [ASSUMPTION], priority thrust > yaw > roll/pitch (as ArduPilot's AP_MotorsCoax, which
+reports the limits it hit in `limit.*`): Tz is clipped to what both rotors in [Ω_min, Ω_max] can
+give; τψ is clipped to the range that keeps both Ω_i² in [Ω_min², Ω_max²] at that Tz; δcx, δcy are
+clipped to ±δ_max (optionally the combined tilt √(δcx² + δcy²) ≤ δ_max). The achieved (Tz, Γa) are
+recomputed from the saturated actuators through the exact (2)–(3), so observers see what the
+vehicle is actually asked to do, not what the controller wished.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .airframe import AirframeModel
+from .types import ActuatorCommand, SaturationFlags, Vec3
+
+# Bits of the saturation mask returned by `Mixer.mix_raw`.
+SAT_THRUST_UPPER = 1
+SAT_THRUST_LOWER = 2
+SAT_ROLL = 4
+SAT_PITCH = 8
+SAT_YAW = 16
+
+
+def flags_from_mask(mask: int, out: SaturationFlags | None = None) -> SaturationFlags:
+    """Fill (or create) a SaturationFlags from a mask of SAT_* bits."""
+    f = out if out is not None else SaturationFlags()
+    f.thrust_upper = bool(mask & SAT_THRUST_UPPER)
+    f.thrust_lower = bool(mask & SAT_THRUST_LOWER)
+    f.roll = bool(mask & SAT_ROLL)
+    f.pitch = bool(mask & SAT_PITCH)
+    f.yaw = bool(mask & SAT_YAW)
+    return f
+
+
+@dataclass(slots=True)
+class MixOutput:
+    command: ActuatorCommand
+    thrust_achieved: float
+    torque_achieved: Vec3
+    saturation: SaturationFlags
+
+
+class Mixer:
+    """Inverse input map with limits; `mix_raw` is the allocation-light hot-path form."""
+
+    def __init__(self, airframe: AirframeModel, exact: bool = False,
+                 combined_tilt: bool = False, iterations: int = 3) -> None:
+        self.airframe = airframe
+        self.exact = exact
+        self.combined_tilt = combined_tilt
+        self.iterations = max(1, int(iterations))
+        a = airframe
+        self._ka = a.kappa_alpha
+        self._kb = a.kappa_beta
+        self._g1 = a.gamma1
+        self._g2 = a.gamma2
+        self._d = a.d
+        self._w2min = a.omega_min * a.omega_min
+        self._w2max = a.omega_max * a.omega_max
+        self._dmax = a.delta_max
+
+    def _rotors(self, tz: float, tpsi: float, kb: float) -> tuple[float, float, int]:
+        """Ω1², Ω2² for (Tz, τψ) with the lower-rotor thrust coefficient kb (κβ cδcx cδcy)."""
+        ka, g1, g2 = self._ka, self._g1, self._g2
+        lo, hi = self._w2min, self._w2max
+        mask = 0
+        tmax = (ka + kb) * hi
+        tmin = (ka + kb) * lo
+        if tz > tmax:
+            tz = tmax
+            mask |= SAT_THRUST_UPPER
+        elif not tz >= tmin:
+            tz = tmin
+            mask |= SAT_THRUST_LOWER
+        D = ka * g2 + kb * g1  # D = κα γ2 + κβ γ1
+        # τψ range keeping Ω1², Ω2² ∈ [lo, hi] at this Tz
+        ymin = max((D * lo - g2 * tz) / kb, (g1 * tz - D * hi) / ka)
+        ymax = min((D * hi - g2 * tz) / kb, (g1 * tz - D * lo) / ka)
+        if tpsi > ymax:
+            tpsi = ymax
+            mask |= SAT_YAW
+        elif tpsi < ymin:
+            tpsi = ymin
+            mask |= SAT_YAW
+        w1 = (g2 * tz + kb * tpsi) / D  # Ω1² (corrected sign, spec §1.7)
+        w2 = (g1 * tz - ka * tpsi) / D  # Ω2²
+        # rounding only: the clipping above already keeps both inside
+        w1 = lo if w1 < lo else (hi if w1 > hi else w1)
+        w2 = lo if w2 < lo else (hi if w2 > hi else w2)
+        return w1, w2, mask
+
+    def mix_raw(self, tz: float, tphi: float, ttheta: float,
+                tpsi: float) -> tuple[float, float, float, float, float, float, float, float, int]:
+        """(Ω1, Ω2, δcx, δcy, Tz_ach, τφ_ach, τθ_ach, τψ_ach, mask)."""
+        kb0 = self._kb
+        dkb = self._d * kb0
+        dmax = self._dmax
+        if self.exact:
+            kb = kb0
+            dcx = dcy = 0.0
+            for _ in range(self.iterations):
+                w1, w2, mask = self._rotors(tz, tpsi, kb)
+                s = -tphi / (dkb * w2)  # sin δcx
+                s = -1.0 if s < -1.0 else (1.0 if s > 1.0 else s)
+                dcx = math.asin(s)
+                s = ttheta / (dkb * w2 * math.cos(dcx))  # sin δcy
+                s = -1.0 if s < -1.0 else (1.0 if s > 1.0 else s)
+                dcy = math.asin(s)
+                if dcx > dmax:
+                    dcx = dmax
+                elif dcx < -dmax:
+                    dcx = -dmax
+                if dcy > dmax:
+                    dcy = dmax
+                elif dcy < -dmax:
+                    dcy = -dmax
+                kb = kb0 * math.cos(dcx) * math.cos(dcy)
+            w1, w2, mask = self._rotors(tz, tpsi, kb)
+            dcx_u = -math.asin(max(-1.0, min(1.0, tphi / (dkb * w2))))
+            dcy_u = math.asin(max(-1.0, min(1.0, ttheta / (dkb * w2 * math.cos(dcx)))))
+        else:
+            w1, w2, mask = self._rotors(tz, tpsi, kb0)
+            dcx_u = -tphi / (dkb * w2)  # δcx = −τφ/(d κβ Ω2²)
+            dcy_u = ttheta / (dkb * w2)  # δcy = τθ/(d κβ Ω2²)
+        dcx, dcy = dcx_u, dcy_u
+        if dcx > dmax:
+            dcx = dmax
+            mask |= SAT_ROLL
+        elif dcx < -dmax:
+            dcx = -dmax
+            mask |= SAT_ROLL
+        if dcy > dmax:
+            dcy = dmax
+            mask |= SAT_PITCH
+        elif dcy < -dmax:
+            dcy = -dmax
+            mask |= SAT_PITCH
+        if self.combined_tilt:
+            n2 = dcx * dcx + dcy * dcy
+            if n2 > dmax * dmax:
+                k = dmax / math.sqrt(n2)
+                dcx *= k
+                dcy *= k
+                mask |= SAT_ROLL | SAT_PITCH
+        # achieved, through the exact (2)–(3)
+        sx = math.sin(dcx)
+        cx = math.cos(dcx)
+        tz_a = self._ka * w1 + kb0 * cx * math.cos(dcy) * w2
+        tphi_a = -dkb * sx * w2
+        ttheta_a = dkb * math.sin(dcy) * cx * w2
+        tpsi_a = self._g1 * w1 - self._g2 * w2
+        return (math.sqrt(w1), math.sqrt(w2), dcx, dcy, tz_a, tphi_a, ttheta_a, tpsi_a, mask)
+
+    def mix(self, thrust: float, torque: Vec3) -> MixOutput:
+        """Convenience form returning typed objects (not for the hot path)."""
+        o1, o2, dx, dy, tz, ta, tb, tc, mask = self.mix_raw(thrust, torque[0], torque[1], torque[2])
+        return MixOutput(ActuatorCommand(o1, o2, dx, dy), tz, (ta, tb, tc), flags_from_mask(mask))
+
+    def forward(self, cmd: ActuatorCommand) -> tuple[float, Vec3]:
+        """(Tz, Γa) of an actuator command through the exact eqs. (2)–(3)."""
+        w1 = cmd.omega1 * cmd.omega1
+        w2 = cmd.omega2 * cmd.omega2
+        kb, d = self._kb, self._d
+        sx, cx = math.sin(cmd.delta_cx), math.cos(cmd.delta_cx)
+        tz = self._ka * w1 + kb * cx * math.cos(cmd.delta_cy) * w2
+        return tz, (-d * kb * sx * w2, d * kb * math.sin(cmd.delta_cy) * cx * w2,
+                    self._g1 * w1 - self._g2 * w2)
+
+    def hover(self) -> ActuatorCommand:
+        """The command for Tz = m g, Γa = 0."""
+        return self.mix(self.airframe.weight, (0.0, 0.0, 0.0)).command
