@@ -165,7 +165,8 @@ class FlightScript:
         elif c.verb == "takeoff":
             r = cmdr.takeoff(a[0]) if a else cmdr.takeoff()
         elif c.verb == "goto":
-            yaw = math.radians(a[3]) if len(a) > 3 else None
+            # MAVLink yaw (clockwise from north) → internal NWU yaw (counter-clockwise)
+            yaw = -math.radians(a[3]) if len(a) > 3 else None
             r = cmdr.goto_local(a[0], a[1], a[2], yaw=yaw)
         elif c.verb == "land":
             r = cmdr.land()

@@ -16,7 +16,6 @@ missed ticks since start (count), ``TICK_N`` ticks since start (count).
 
 from __future__ import annotations
 
-import errno
 import logging
 import math
 import socket
@@ -26,16 +25,12 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.loop import TickStats
-from vehicle_sim.link_protocol import LOCALHOST, Endpoints
+from vehicle_sim.link_protocol import LOCALHOST, Endpoints, PortError, bind_error
 
 log = logging.getLogger(__name__)
 
 Addr = tuple[str, int]
 MAX_RX_PER_POLL = 16  # bound on GCS work per control tick
-
-
-class PortInUseError(OSError):
-    """A port the autopilot must bind is taken; the message names it."""
 
 
 @dataclass(slots=True)
@@ -48,15 +43,13 @@ class _Udp:
 
 
 def bind_udp(host: str, port: int, what: str) -> socket.socket:
-    """A non-blocking UDP socket bound to host:port, or PortInUseError naming `what`."""
+    """A non-blocking UDP socket bound to host:port, or PortError naming `what` and the port."""
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         s.bind((host, port))
     except OSError as e:
         s.close()
-        if e.errno == errno.EADDRINUSE:
-            raise PortInUseError(e.errno, f"{what}: UDP port {port} is already in use") from None
-        raise PortInUseError(e.errno, f"{what}: cannot bind UDP {host}:{port}: {e.strerror}") from None
+        raise bind_error(what, host, port, e) from None
     s.setblocking(False)
     return s
 
@@ -78,7 +71,7 @@ class GcsLink:
                 p = mavlink.MAVLink(None)
                 p.robust_parsing = True
                 self.links.append(_Udp(name, s, (LOCALHOST, remote), parser=p))
-        except PortInUseError:
+        except PortError:
             self.close()
             raise
         self._next_report = -math.inf

@@ -142,7 +142,9 @@ class AutopilotCore:
 
     `commander` has the internal command interface and `update(t, meas, link_ok, thrust) ->
     Setpoint`; `controller` has `reset(t, meas)`, `update(t, meas, ref) -> ActuatorCommand`
-    (physical) and `internals`; `limits` has omega_max and delta_max for the link normalization.
+    (physical) and `internals`; `limits` has omega_min, omega_max, delta_max (spool-up and the
+    link normalization). Setpoint fields used: reference, armed, motors_on, spool,
+    reset_controller, status.mode.
     """
 
     def __init__(self, commander: Any, controller: Any, limits: Any, rate_hz: float = 500.0,
@@ -162,7 +164,7 @@ class AutopilotCore:
         self._armed = False
         self._ticked = False
         self._setpoint: Any = None
-        self._cmd: Any = None
+        self._cmd = _OFF
         self._meas: Any = None
         self._t = 0.0
         self.last_reply_usec = -1  # exchange time of the last reply (to answer a resend in kind)
@@ -205,14 +207,19 @@ class AutopilotCore:
         if sp.reset_controller:
             ctl.reset(t, m)
         if sp.motors_on:
-            ref = sp.reference
-            cmd = ctl.update(t, m, ref)
-            self._u = normalize_command(self.limits, cmd.omega1, cmd.omega2, cmd.delta_cx,
-                                        cmd.delta_cy)
-            self._cmd = cmd
+            cmd = ctl.update(t, m, sp.reference)
+            w1, w2 = cmd.omega1, cmd.omega2
+            s = sp.spool
+            if s < 1.0:  # spool-up / idle: Ω_i = Ω_min + spool·(Ω_i,cmd − Ω_min)
+                lo = self.limits.omega_min
+                w1 = lo + s * (w1 - lo)
+                w2 = lo + s * (w2 - lo)
+            c = (w1, w2, cmd.delta_cx, cmd.delta_cy)
+            self._u = normalize_command(self.limits, *c)
+            self._cmd = c
         else:
             self._u = _OFF
-            self._cmd = None
+            self._cmd = _OFF
         self._armed = bool(sp.armed)
         self._setpoint = sp
         self._meas = m
@@ -235,8 +242,6 @@ class AutopilotCore:
         ref = sp.reference
         it = self.controller.internals
         sat = it.saturation
-        cmd = self._cmd
-        c = (cmd.omega1, cmd.omega2, cmd.delta_cx, cmd.delta_cy) if cmd is not None else _OFF
         st = self.stats
         mode = getattr(getattr(sp, "status", None), "mode", "")
         return (
@@ -244,7 +249,7 @@ class AutopilotCore:
             *ref.pos, *ref.vel, *ref.acc, ref.yaw, ref.yaw_rate,
             *it.delta1, *it.delta2, *it.delta3, *it.delta4, *it.theta1, *it.theta2, *it.eta_d,
             it.thrust, *it.torque, it.thrust_achieved, *it.torque_achieved,
-            *c, *self._u,
+            *self._cmd, *self._u,
             int(sat.thrust_upper), int(sat.thrust_lower), int(sat.roll), int(sat.pitch),
             int(sat.yaw), int(it.held_last_command),
             int(self._armed), int(bool(sp.motors_on)), getattr(mode, "name", str(mode)),

@@ -122,9 +122,22 @@ __all__ = [
     "API_LOCAL_PORT", "API_REMOTE_PORT", "CH_DELTA_CX", "CH_DELTA_CY", "CH_OMEGA1", "CH_OMEGA2",
     "Endpoints", "FLAG_LOCKSTEP", "FrameCodec", "GCS_LOCAL_PORT", "GCS_REMOTE_PORT",
     "LinkMeasurement", "MODE_ARMED", "SIM_PORT", "ActuatorDecoder", "ActuatorEncoder",
-    "ActuatorFrame", "LinkError", "MeasurementDecoder", "MeasurementEncoder", "denormalize_command",
+    "ActuatorFrame", "LinkError", "MeasurementDecoder", "MeasurementEncoder", "PortError", "bind_error", "denormalize_command",
     "endpoints", "euler_to_quat", "iter_frames", "normalize_command", "quat_to_euler",
 ]
+
+
+class PortError(RuntimeError):
+    """A port a SITL process must bind is taken (or cannot be bound); the message names it."""
+
+
+def bind_error(what: str, host: str, port: int, err: OSError) -> PortError:
+    """One clear line for a failed bind."""
+    import errno
+
+    if err.errno == errno.EADDRINUSE:
+        return PortError(f"{what}: UDP port {port} is already in use")
+    return PortError(f"{what}: cannot bind UDP {host}:{port}: {err.strerror}")
 
 
 class LinkError(ValueError):

@@ -19,7 +19,6 @@ it on a UDP socket.
 from __future__ import annotations
 
 import argparse
-import errno
 import logging
 import math
 import signal
@@ -34,6 +33,8 @@ from vehicle_sim.link_protocol import (
     ActuatorFrame,
     LinkError,
     MeasurementEncoder,
+    PortError,
+    bind_error,
     endpoints,
 )
 from vehicle_sim.scenario import SimConfig, load_config, load_config_file
@@ -125,8 +126,7 @@ class SimServer:
             self.sock.bind((host, port))
         except OSError as e:
             self.sock.close()
-            what = "is already in use" if e.errno == errno.EADDRINUSE else f"cannot be bound ({e.strerror})"
-            raise OSError(e.errno, f"coax-sim: UDP port {port} {what}") from None
+            raise bind_error("coax-sim: simulator link", host, port, e) from None
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self.sock.settimeout(resend_s)
         self.port = port
@@ -272,9 +272,9 @@ def main(argv: list[str] | None = None) -> int:
         core = SimLinkCore(sim, args.rate, ep.sysid, home[2])
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
                            args.speed, args.hold_after)
-    except (ConfigError, ValueError, OSError) as e:
-        print(f"coax-sim: error: {e}" if not str(e).startswith("coax-sim") else f"{e}",
-              file=sys.stderr)
+    except (ConfigError, ValueError, PortError, OSError) as e:
+        msg = str(e)
+        print(msg if msg.startswith("coax-sim") else f"coax-sim: error: {msg}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, server.stop)
     signal.signal(signal.SIGINT, server.stop)

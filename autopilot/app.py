@@ -1,0 +1,217 @@
+"""`coax-autopilot`: the onboard software as a process, clocked by the simulator in SITL.
+
+Each exchange from the simulator (`autopilot.simlink`) runs the fixed-rate loop
+(`autopilot.loop.AutopilotCore`: commander → guidance → controller → mixer), answers with the
+actuator controls at once, then does the bounded non-critical work: the tick's log row
+(`autopilot.flightlog`), the ground-station links (`autopilot.gcs_link`), the flight script.
+
+Until the MAVLink services fly it, a flight script (`--script`, see `autopilot.flightscript`)
+drives the commander's internal command interface.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from autopilot.flightlog import FlightLog
+from autopilot.flightscript import FlightScript, ScriptError, load_script
+from autopilot.gcs_link import GcsLink
+from autopilot.loop import AutopilotCore
+from autopilot.simlink import SimLinkClient
+from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints
+
+log = logging.getLogger("coax-autopilot")
+
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
+
+
+@dataclass(slots=True)
+class AutopilotParts:
+    """Everything the loop needs, built the same way for a process and for one-process runs."""
+
+    core: AutopilotCore
+    commander: Any
+    controller: Any
+    registry: Any
+    airframe: Any
+
+
+def _vehicle_dict(path: str | None) -> tuple[dict, str]:
+    """The vehicle YAML (packaged glmav.yaml by default) as a dict, for AirframeModel.from_dict."""
+    import yaml
+
+    if path is None:
+        from importlib import resources
+
+        ref = resources.files("vehicle_sim").joinpath("data", "glmav.yaml")
+        return yaml.safe_load(ref.read_text(encoding="utf-8")), str(ref)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return yaml.safe_load(fh), path
+    except OSError as e:
+        raise ValueError(f"--vehicle {path}: cannot read: {e.strerror}") from None
+
+
+def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
+                    gains: str | dict | None = None, rate_hz: float = 500.0,
+                    script: str | list | None = None, speed: float = 0.0,
+                    home: tuple[float, float, float] = DEFAULT_HOME) -> AutopilotParts:
+    """Airframe model, controller, parameter registry, commander and the loop core."""
+    from autopilot.commander.commander import Commander
+    from autopilot.control import AirframeModel, make_controller
+    from autopilot.geo import GeoOrigin
+    from autopilot.params import ParamRegistry
+
+    d, src = _vehicle_dict(vehicle)
+    airframe = AirframeModel.from_dict(d, source=src)
+    ctl = make_controller(controller, airframe, gains)
+    registry = ParamRegistry()
+    commander = Commander(registry, hover_thrust=airframe.mass * airframe.g,
+                          origin=GeoOrigin(*home))
+    if isinstance(script, str):
+        script = load_script(script)
+    fs = FlightScript(list(script)) if script else None
+    core = AutopilotCore(commander, ctl, airframe, rate_hz=rate_hz, script=fs, speed=speed)
+    return AutopilotParts(core, commander, ctl, registry, airframe)
+
+
+class AutopilotApp:
+    """The process: simulator link + loop core + logs + GCS links."""
+
+    def __init__(self, parts: AutopilotParts, link: SimLinkClient, flightlog: FlightLog,
+                 gcs: GcsLink | None, duration: float | None = None) -> None:
+        self.parts = parts
+        self.link = link
+        self.flightlog = flightlog
+        self.gcs = gcs
+        self.duration = duration
+        self.stopping = False
+
+    def stop(self, *_: Any) -> None:
+        self.stopping = True
+
+    def run(self) -> int:
+        core = self.parts.core
+        link = self.link
+        flog = self.flightlog
+        gcs = self.gcs
+        perf = time.perf_counter
+        receive = link.receive
+        send = link.send_controls
+        on_measurement = core.on_measurement
+        after_tick = core.after_tick
+        connected = False
+        silent_warned = False
+        link.announce()
+        log.info("autopilot sysid %d: simulator link to udp %s:%d", link.encoder._ctl._sysid,
+                 *link.sim_addr)
+        t_now = 0.0
+        while not self.stopping:
+            m = receive(0.5)
+            if m is None:
+                if connected and not silent_warned:
+                    log.warning("simulator silent for 0.5 s at t=%.3f s; waiting for it", t_now)
+                    silent_warned = True
+                if gcs is not None:
+                    gcs.poll()
+                    gcs.service(perf(), t_now, core.stats, core.armed)
+                flog.flush()
+                continue
+            w0 = perf()
+            if not connected:
+                log.info("simulator connected at t=%.3f s", m.time_usec * 1e-6)
+                connected = True
+            if silent_warned:
+                log.info("simulator back at t=%.3f s", m.time_usec * 1e-6)
+                silent_warned = False
+            u0, u1, u2, u3, armed = on_measurement(m, w0)
+            send(m.time_usec, u0, u1, u2, u3, armed)
+            row = after_tick(perf())
+            if row is not None:
+                flog.on_tick(row, armed, w0)
+            t_now = m.time_usec * 1e-6
+            if gcs is not None:
+                gcs.poll()
+                gcs.service(w0, t_now - (core.t0_usec or 0) * 1e-6, core.stats, armed)
+            if core.quit_requested:
+                log.info("script: quit at t=%.3f s", t_now)
+                break
+            if self.duration is not None and t_now >= self.duration:
+                log.info("reached t=%.3f s; stopping", t_now)
+                break
+        flog.close()
+        return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="coax-autopilot", description=__doc__.split("\n")[0])
+    p.add_argument("--instance", type=int, default=0,
+                   help="SITL instance N: every port + N, MAVLink sysid N + 1")
+    p.add_argument("--sim-host", default=LOCALHOST)
+    p.add_argument("--sim-port", type=int, default=None, help="default 4560 + instance")
+    p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz] (default 500)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="the simulator's speed factor, for tick lateness (0 = unpaced)")
+    p.add_argument("--vehicle", default=None, help="vehicle YAML (default: packaged glmav.yaml)")
+    p.add_argument("--controller", default="ftdo", help="controller name (default ftdo)")
+    p.add_argument("--gains", default=None, help="gains YAML for the controller")
+    p.add_argument("--script", default=None,
+                   help='flight script, e.g. "t=0 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; '
+                        't=15 land" or a YAML file (see autopilot.flightscript)')
+    p.add_argument("--home", default=",".join(f"{v:g}" for v in DEFAULT_HOME),
+                   help="LAT,LON,ALT of home / the local origin")
+    p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
+    p.add_argument("--no-logs", action="store_true", help="write no flight logs")
+    p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
+    p.add_argument("--duration", type=float, default=None, help="exit at this simulated time [s]")
+    p.add_argument("--log-level", default="INFO")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
+                        format="%(asctime)s coax-autopilot %(levelname)s %(message)s")
+    from vehicle_sim.server import parse_home
+
+    gcs = None
+    try:
+        ep = endpoints(args.instance)
+        home = parse_home(args.home)
+        if not (math.isfinite(args.speed) and args.speed >= 0):
+            raise ValueError(f"--speed must be ≥ 0, got {args.speed}")
+        parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
+                                args.script, args.speed, home)
+        flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs)
+        if not args.no_gcs:
+            gcs = GcsLink(ep, tap=flog.tap)  # binds 18570+N and 14580+N
+        link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
+                             ep.sysid, args.sim_host)
+    except (ValueError, ScriptError, PortError, OSError) as e:
+        if gcs is not None:
+            gcs.close()
+        print(f"coax-autopilot: error: {e}", file=sys.stderr)
+        return 2
+    app = AutopilotApp(parts, link, flog, gcs, args.duration)
+    signal.signal(signal.SIGTERM, app.stop)
+    signal.signal(signal.SIGINT, app.stop)
+    if gcs is not None:
+        log.info("GCS link udp :%d -> %s:%d, API link udp :%d -> %s:%d", ep.gcs_local, LOCALHOST,
+                 ep.gcs_remote, ep.api_local, LOCALHOST, ep.api_remote)
+    try:
+        return app.run()
+    finally:
+        link.close()
+        if gcs is not None:
+            gcs.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

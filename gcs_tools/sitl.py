@@ -1,0 +1,202 @@
+"""`coax-sitl`: start the simulator and the autopilot as two processes, as a PX4 SITL does.
+
+    coax-sitl [--speed S] [--scenario FILE] [--home LAT,LON,ALT] [--instance N] [--script ...]
+
+prints the endpoints a ground station uses and runs until Ctrl-C / SIGTERM, which stop both
+children (SIGTERM, then SIGKILL after a grace period; the children also get SIGTERM if the
+launcher itself dies, via PR_SET_PDEATHSIG on Linux). A taken port, a bad option or a child that
+dies ends the launcher non-zero with one line saying which and why; a flight script's ``quit``
+ends it with 0.
+
+Subcommands: plain ``coax-sitl [options]`` (= ``coax-sitl start [options]``) starts the SITL;
+later issues register ``demo``, ``run FILE``, ``reproduce``, ``sweep`` in `SUBCOMMANDS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+from vehicle_sim.link_protocol import Endpoints, bind_error, endpoints
+
+DEFAULT_HOME = "47.397742,8.545594,488"
+GRACE_S = 3.0
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """Linux: the child gets SIGTERM when the launcher dies, so no orphan survives a SIGKILL."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
+
+
+def check_ports(ep: Endpoints, host: str = "0.0.0.0") -> str | None:
+    """The first port of the instance that cannot be bound, as one line; None if all are free."""
+    for what, port in (("simulator link", ep.sim_port), ("GCS link", ep.gcs_local),
+                       ("API link", ep.api_local)):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            return f"coax-sitl: {bind_error(what, host, port, e)} (instance {ep.instance}; " \
+                   f"try --instance N)"
+        finally:
+            s.close()
+    return None
+
+
+def add_start_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="1 = real time (default), N = N× real time, 0 = as fast as possible")
+    p.add_argument("--scenario", default=None, help="scenario YAML for the simulator's reset")
+    p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--home", default=DEFAULT_HOME, help=f"LAT,LON,ALT (default {DEFAULT_HOME})")
+    p.add_argument("--instance", type=int, default=0,
+                   help="instance N: every port + N, MAVLink sysid N + 1 (default 0)")
+    p.add_argument("--script", default=None, help="flight script for the autopilot "
+                   "(see coax-autopilot --help)")
+    p.add_argument("--controller", default="ftdo")
+    p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
+    p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
+    p.add_argument("--log-level", default="INFO", help="children's log level")
+
+
+class Launcher:
+    """Two child processes and the rules for stopping them."""
+
+    def __init__(self, args: argparse.Namespace, ep: Endpoints) -> None:
+        self.args = args
+        self.ep = ep
+        self.children: list[tuple[str, subprocess.Popen]] = []
+        self.stop_requested = False
+
+    def _spawn(self, name: str, module: str, extra: list[str]) -> None:
+        cmd = [sys.executable, "-m", module, *extra]
+        proc = subprocess.Popen(cmd, preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+        self.children.append((name, proc))
+
+    def start(self) -> None:
+        a = self.args
+        common = ["--instance", str(self.ep.instance), "--speed", repr(a.speed), "--home", a.home,
+                  "--log-level", a.log_level]
+        sim = list(common)
+        if a.scenario:
+            sim += ["--scenario", a.scenario]
+        if a.seed is not None:
+            sim += ["--seed", str(a.seed)]
+        if a.duration is not None:
+            sim += ["--duration", repr(a.duration)]
+        self._spawn("coax-sim", "vehicle_sim.server", sim)
+        ap = [*common, "--log-dir", a.log_dir, "--controller", a.controller]
+        if a.script:
+            ap += ["--script", a.script]
+        if a.duration is not None:
+            ap += ["--duration", repr(a.duration)]
+        self._spawn("coax-autopilot", "autopilot.app", ap)
+
+    def request_stop(self, *_: object) -> None:
+        self.stop_requested = True
+
+    def stop_all(self) -> None:
+        """SIGTERM every live child, wait up to GRACE_S, then SIGKILL."""
+        for _, p in self.children:
+            if p.poll() is None:
+                p.terminate()
+        deadline = time.monotonic() + GRACE_S
+        for _, p in self.children:
+            try:
+                p.wait(max(deadline - time.monotonic(), 0.01))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+    def supervise(self) -> int:
+        """Wait for a stop request or a child's exit; return the launcher's exit code."""
+        while not self.stop_requested:
+            for name, p in self.children:
+                rc = p.poll()
+                if rc is None:
+                    continue
+                if rc == 0 and name == "coax-autopilot":
+                    print("coax-sitl: the autopilot finished; stopping the simulator", flush=True)
+                    self.stop_all()
+                    return 0
+                if rc == 0 and self.args.duration is not None:
+                    self.stop_all()
+                    return 0
+                why = f"killed by signal {-rc}" if rc < 0 else f"exit code {rc}"
+                print(f"coax-sitl: {name} (pid {p.pid}) died ({why}); stopping", file=sys.stderr,
+                      flush=True)
+                self.stop_all()
+                return 1
+            time.sleep(0.1)
+        self.stop_all()
+        print("coax-sitl: stopped", flush=True)
+        return 0
+
+
+def cmd_start(args: argparse.Namespace) -> int:
+    try:
+        ep = endpoints(args.instance)
+        if not (args.speed >= 0):
+            raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {args.speed}")
+        from vehicle_sim.server import parse_home
+
+        parse_home(args.home)
+        if args.scenario and not os.path.isfile(args.scenario):
+            raise ValueError(f"--scenario {args.scenario}: no such file")
+    except ValueError as e:
+        print(f"coax-sitl: error: {e}", file=sys.stderr)
+        return 2
+    busy = check_ports(ep)
+    if busy:
+        print(busy, file=sys.stderr)
+        return 2
+    la = Launcher(args, ep)
+    signal.signal(signal.SIGTERM, la.request_stop)
+    signal.signal(signal.SIGINT, la.request_stop)
+    la.start()
+    for line in ep.ground_station_lines():
+        print(f"coax-sitl: {line}", flush=True)
+    print("coax-sitl: pids " + " ".join(f"{n}={p.pid}" for n, p in la.children), flush=True)
+    try:
+        return la.supervise()
+    finally:
+        la.stop_all()
+
+
+# name → (help, add_arguments, run). Later issues add demo, run, reproduce, sweep here.
+SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
+                             Callable[[argparse.Namespace], int]]] = {
+    "start": ("start the simulator and the autopilot (the default)", add_start_arguments, cmd_start),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="coax-sitl", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", metavar="{" + ",".join(SUBCOMMANDS) + "}")
+    for name, (help_, add, _run) in SUBCOMMANDS.items():
+        add(sub.add_parser(name, help=help_))
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
+        argv = ["start", *argv]  # plain `coax-sitl [options]` starts the SITL
+    args = build_parser().parse_args(argv)
+    return SUBCOMMANDS[args.command][2](args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
