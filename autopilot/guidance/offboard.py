@@ -1,0 +1,176 @@
+"""Offboard setpoint filter: any subset of position, velocity, acceleration, yaw, yaw rate in,
+a C² reference (ξd, ξ̇d, ξ̈d, ψd, ψ̇d, ψ̈d) out.
+
+Why a filter: external setpoints arrive at ~20 Hz as steps and may name only some quantities
+(MAVLink SET_POSITION_TARGET_* type_mask). The controller needs a continuous ξ̈d, so each axis
+runs a jerk-driven chain p̈' = j whose state (p, v, a) is the reference; a is the integral of a
+bounded jerk, hence continuous (C² position). The jerk comes from a saturated cascade
+
+    v* = sat(v_ff + kp (p_sp − p), v_max)      (position given)
+    a* = sat(a_ff + kv (v* − v),  a_max)       (velocity given or from the line above)
+    j  = sat(ka (a* − a),          j_max)
+
+with kp = ω/3, kv = ω, ka = 3ω: without saturation the characteristic polynomial is (s + ω)³
+(critically damped, no overshoot), so a step in p_sp settles without ringing, and with
+feed-forward of v and a a smooth stream (e.g. a circle) is followed with error O((ω_sp/ω)³).
+Yaw uses the same chain on the wrapped yaw error. Integration is exact for a constant jerk over
+each sub-step (≤ 2 ms), plain floats only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from autopilot.control.types import Reference
+
+from .planner import Limits, wrap_pi
+
+Vec3 = tuple[float, float, float]
+SUBSTEP = 0.002  # [s]
+
+
+@dataclass
+class OffboardTarget:
+    """The latest setpoint; None means "not given" (masked out in type_mask)."""
+
+    pos: Vec3 | None = None
+    vel: Vec3 | None = None
+    acc: Vec3 | None = None
+    yaw: float | None = None
+    yaw_rate: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("pos", "vel", "acc"):
+            v = getattr(self, name)
+            if v is not None:
+                if len(v) != 3 or not all(math.isfinite(c) for c in v):
+                    raise ValueError(f"offboard {name} {v!r} must be 3 finite numbers")
+                setattr(self, name, (float(v[0]), float(v[1]), float(v[2])))
+        for name in ("yaw", "yaw_rate"):
+            v = getattr(self, name)
+            if v is not None and not math.isfinite(v):
+                raise ValueError(f"offboard {name} {v!r} must be finite")
+        if self.pos is None and self.vel is None and self.acc is None and self.yaw is None \
+                and self.yaw_rate is None:
+            raise ValueError("offboard setpoint gives nothing (all fields masked)")
+
+
+def _sat(x: float, lim: float) -> float:
+    return lim if x > lim else (-lim if x < -lim else x)
+
+
+class OffboardFilter:
+    """Jerk-limited tracker of offboard setpoints (see module doc)."""
+
+    def __init__(self, limits: Limits, omega: float = 4.0) -> None:
+        if not (math.isfinite(omega) and omega > 0.0):
+            raise ValueError(f"offboard filter bandwidth {omega!r} must be > 0")
+        self.limits = limits
+        self.omega = omega
+        self.p = [0.0, 0.0, 0.0]
+        self.v = [0.0, 0.0, 0.0]
+        self.a = [0.0, 0.0, 0.0]
+        self.psi = 0.0
+        self.r = 0.0
+        self.ra = 0.0
+        self.t = 0.0
+        self.target = OffboardTarget(pos=(0.0, 0.0, 0.0))
+        self._hold_yaw = 0.0
+
+    def reset(self, t: float, ref: Reference) -> None:
+        """Start from the reference being flown now, so entering Offboard is seamless."""
+        self.t = t
+        self.p = list(ref.pos)
+        self.v = list(ref.vel)
+        self.a = list(ref.acc)
+        self.psi, self.r, self.ra = ref.yaw, ref.yaw_rate, ref.yaw_acc
+        self._hold_yaw = ref.yaw
+
+    def set_target(self, target: OffboardTarget) -> None:
+        """Replace the setpoint. Masked-out fields are ignored (MAVLink type_mask semantics):
+        without a position the axes follow velocity/acceleration; without yaw or yaw rate the
+        heading at this moment is held."""
+        self.target = target
+        if target.yaw is None and target.yaw_rate is None:
+            self._hold_yaw = self.psi
+
+    def step(self, t: float) -> Reference:
+        """Advance to time t and return the reference there."""
+        dt_total = t - self.t
+        if dt_total > 0.0:
+            n = max(1, int(math.ceil(dt_total / SUBSTEP - 1e-9)))
+            h = dt_total / n
+            for _ in range(n):
+                self._advance(h)
+            self.t = t
+        return Reference(
+            (self.p[0], self.p[1], self.p[2]),
+            (self.v[0], self.v[1], self.v[2]),
+            (self.a[0], self.a[1], self.a[2]),
+            wrap_pi(self.psi),
+            self.r,
+            self.ra,
+        )
+
+    # ---- internals -----------------------------------------------------------------------
+    def _advance(self, h: float) -> None:
+        w = self.omega
+        kp, kv, ka = w / 3.0, w, 3.0 * w
+        lim = self.limits
+        tg = self.target
+        vstar = [0.0, 0.0, 0.0]
+        # v* per axis, then limit the horizontal norm / vertical separately
+        for i in range(3):
+            vff = tg.vel[i] if tg.vel is not None else 0.0
+            if tg.pos is not None:
+                vstar[i] = vff + kp * (tg.pos[i] - self.p[i])
+            elif tg.vel is not None:
+                vstar[i] = vff
+            else:
+                vstar[i] = self.v[i]  # acceleration-only: velocity follows the integral
+        if tg.pos is not None or tg.vel is not None:
+            _limit_xy(vstar, lim.v_xy)
+            vstar[2] = min(max(vstar[2], -lim.v_down), lim.v_up)
+        astar = [0.0, 0.0, 0.0]
+        for i in range(3):
+            aff = tg.acc[i] if tg.acc is not None else 0.0
+            if tg.pos is not None or tg.vel is not None:
+                astar[i] = aff + kv * (vstar[i] - self.v[i])
+            else:
+                astar[i] = aff
+        _limit_xy(astar, lim.a_xy)
+        astar[2] = _sat(astar[2], lim.a_z)
+        for i in range(3):
+            j = _sat(ka * (astar[i] - self.a[i]), lim.j_max)
+            self._integrate(i, j, h)
+        # yaw: same chain on the wrapped yaw error
+        if tg.yaw is not None:
+            rstar = (tg.yaw_rate or 0.0) + kp * wrap_pi(tg.yaw - self.psi)
+        elif tg.yaw_rate is not None:
+            rstar = tg.yaw_rate
+        else:
+            rstar = kp * wrap_pi(self._hold_yaw - self.psi)
+        rstar = _sat(rstar, lim.yaw_rate)
+        rastar = _sat(kv * (rstar - self.r), lim.yaw_acc)
+        jy = ka * (rastar - self.ra)
+        self.psi += h * (self.r + h * (0.5 * self.ra + h * jy / 6.0))
+        self.r += h * (self.ra + 0.5 * h * jy)
+        self.ra += h * jy
+        # keep ψ bounded without changing its meaning
+        if self.psi > math.pi or self.psi < -math.pi:
+            self.psi = wrap_pi(self.psi)
+
+    def _integrate(self, i: int, j: float, h: float) -> None:
+        p, v, a = self.p[i], self.v[i], self.a[i]
+        self.p[i] = p + h * (v + h * (0.5 * a + h * j / 6.0))
+        self.v[i] = v + h * (a + 0.5 * h * j)
+        self.a[i] = a + h * j
+
+
+def _limit_xy(vec: list[float], lim: float) -> None:
+    n = math.hypot(vec[0], vec[1])
+    if n > lim:
+        s = lim / n
+        vec[0] *= s
+        vec[1] *= s
