@@ -9,8 +9,9 @@ State (world NWU, body FLU): ξ = (x, y, z), υ = ξ̇ (world), q = (qw, qx, qy,
     q̇ = ½ q ⊗ (0, Ω_b)
 
 The rotor wrench (T, Γa) comes from the actuator outputs at the RK4 stage times 0, h/2, h;
-F_ext (world) and Γext (body) are held over the step; the quadratic air drag
-F_drag = −c |υ − w| (υ − w) is re-evaluated at each stage because it depends on υ.
+F_ext (world) and Γext (body) are held over the step; the state-dependent terms, the quadratic
+air drag F_drag = −c |υ − w| (υ − w) and a normalized torque J Ψ(η) Γ̄ext, are re-evaluated at
+each stage.
 Pure Python floats: this runs at 1 kHz (design.md: small numpy arrays cost more than the maths).
 """
 
@@ -84,12 +85,13 @@ class RigidBody:
         t_ext: tuple[float, float, float],
         air: tuple[float, float, float],
         c_drag: float,
+        g_norm: tuple[float, float, float] | None = None,
     ) -> tuple[float, ...]:
-        """ṡ (13 floats) at state s; used by the IMU (true acceleration) and by tests."""
-        d = self._f(s[VX], s[VY], s[VZ], s[QW], s[QX], s[QY], s[QZ], s[P], s[Q], s[R], wr, f_ext, t_ext, air, c_drag)
+        """ṡ (13 floats) at state s (for tests and diagnostics)."""
+        d = self._f(s[VX], s[VY], s[VZ], s[QW], s[QX], s[QY], s[QZ], s[P], s[Q], s[R], wr, f_ext, t_ext, air, c_drag, g_norm)
         return (s[VX], s[VY], s[VZ], *d)
 
-    def _f(self, vx, vy, vz, qw, qx, qy, qz, p, q, r, wr, f_ext, t_ext, air, c_drag):  # noqa: ANN001
+    def _f(self, vx, vy, vz, qw, qx, qy, qz, p, q, r, wr, f_ext, t_ext, air, c_drag, g_norm):  # noqa: ANN001
         """(υ̇, q̇, Ω̇_b) as a 10-tuple; the position derivative is υ itself."""
         fx, fy, fz, lx, ly, lz = wr
         m = self.m
@@ -108,6 +110,16 @@ class RigidBody:
             ay += k * ry
             az += k * rz
         jx, jy, jz = self.jx, self.jy, self.jz
+        if g_norm is not None:
+            # Γext += J Ψ(η) Γ̄ext, with the third row of R = (−sθ, sφcθ, cφcθ) giving Ψ(η)
+            r20 = 2.0 * (qxz - qwy)
+            r21 = 2.0 * (qyz + qwx)
+            r22 = 1.0 - 2.0 * (qxx + qyy)
+            ct = math.sqrt(r21 * r21 + r22 * r22)
+            g1, g2, g3 = g_norm
+            lx = lx + jx * (g1 + r20 * g3)  # Γ̄1 − sθ Γ̄3
+            ly = ly + jy * ((r22 * g2) / ct + r21 * g3)  # cφ Γ̄2 + sφcθ Γ̄3
+            lz = lz + jz * ((-r21 * g2) / ct + r22 * g3)  # −sφ Γ̄2 + cφcθ Γ̄3
         # J Ω̇ = Γ − Ω × JΩ
         hx, hy, hz = jx * p, jy * q, jz * r
         return (
@@ -134,26 +146,31 @@ class RigidBody:
         t_ext: tuple[float, float, float],
         air: tuple[float, float, float],
         c_drag: float,
+        g_norm: tuple[float, float, float] | None = None,
     ) -> None:
-        """Advance s in place by h with classical RK4; renormalize q afterwards."""
+        """Advance s in place by h with classical RK4; renormalize q afterwards.
+
+        g_norm: a normalized torque Γ̄ext (rad/s², η-coordinates) applied as J Ψ(η) Γ̄ext at each
+        stage (the paper's normalized moment reading), or None.
+        """
         f = self._f
         x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = s
         h2 = 0.5 * h
-        a1, b1, c1, w1, i1, j1, k1, p1, q1, r1 = f(vx, vy, vz, qw, qx, qy, qz, p, q, r, wr0, f_ext, t_ext, air, c_drag)
+        a1, b1, c1, w1, i1, j1, k1, p1, q1, r1 = f(vx, vy, vz, qw, qx, qy, qz, p, q, r, wr0, f_ext, t_ext, air, c_drag, g_norm)
         vx2, vy2, vz2 = vx + h2 * a1, vy + h2 * b1, vz + h2 * c1
         a2, b2, c2, w2, i2, j2, k2, p2, q2, r2 = f(
             vx2, vy2, vz2, qw + h2 * w1, qx + h2 * i1, qy + h2 * j1, qz + h2 * k1,
-            p + h2 * p1, q + h2 * q1, r + h2 * r1, wrh, f_ext, t_ext, air, c_drag,
+            p + h2 * p1, q + h2 * q1, r + h2 * r1, wrh, f_ext, t_ext, air, c_drag, g_norm,
         )
         vx3, vy3, vz3 = vx + h2 * a2, vy + h2 * b2, vz + h2 * c2
         a3, b3, c3, w3, i3, j3, k3, p3, q3, r3 = f(
             vx3, vy3, vz3, qw + h2 * w2, qx + h2 * i2, qy + h2 * j2, qz + h2 * k2,
-            p + h2 * p2, q + h2 * q2, r + h2 * r2, wrh, f_ext, t_ext, air, c_drag,
+            p + h2 * p2, q + h2 * q2, r + h2 * r2, wrh, f_ext, t_ext, air, c_drag, g_norm,
         )
         vx4, vy4, vz4 = vx + h * a3, vy + h * b3, vz + h * c3
         a4, b4, c4, w4, i4, j4, k4, p4, q4, r4 = f(
             vx4, vy4, vz4, qw + h * w3, qx + h * i3, qy + h * j3, qz + h * k3,
-            p + h * p3, q + h * q3, r + h * r3, wr1, f_ext, t_ext, air, c_drag,
+            p + h * p3, q + h * q3, r + h * r3, wr1, f_ext, t_ext, air, c_drag, g_norm,
         )
         h6 = h / 6.0
         s[X] = x + h6 * (vx + 2.0 * (vx2 + vx3) + vx4)

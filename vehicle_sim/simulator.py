@@ -99,6 +99,7 @@ class Simulator:
         self._acc = [0.0] * 12
         self._fext: Vec3 = ZERO3
         self._text: Vec3 = ZERO3
+        self._gnorm: Vec3 | None = None
         self._air: Vec3 = ZERO3
         ini = cfg.initial
         self.ground = cfg.ground
@@ -166,7 +167,7 @@ class Simulator:
         if not self.landed:
             wr0 = rotor_wrench(rp, act.p_w1, act.p_w2, act.p_dx, act.p_dy)
             wr1 = rotor_wrench(rp, act.w1, act.w2, act.dx, act.dy)
-            self.body.rk4_step(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag)
+            self.body.rk4_step(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag, self._gnorm)
             if self.ground and s[Z] < 0.0:
                 self._touchdown()
         self.k += 1
@@ -185,17 +186,9 @@ class Simulator:
         acc = self._acc
         self.dist.evaluate(t, acc)
         self._fext = (acc[0], acc[1], acc[2])
-        tx, ty, tz = acc[3], acc[4], acc[5]
-        if self.dist.has_norm_torque:
-            gx, gy, gz = acc[6], acc[7], acc[8]
-            phi, th, _ = self.euler
-            sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(th), math.cos(th)
-            jx, jy, jz = self.J
-            # Γext = M_true(η) Γ̄ext = J_true Ψ(η) Γ̄ext
-            tx += jx * (gx - st * gz)
-            ty += jy * (cf * gy + sf * ct * gz)
-            tz += jz * (-sf * gy + cf * ct * gz)
-        self._text = (tx, ty, tz)
+        self._text = (acc[3], acc[4], acc[5])
+        # Γ̄ext of the normalized reading: the integrator applies Γext = M_true(η) Γ̄ext per stage
+        self._gnorm = (acc[6], acc[7], acc[8]) if self.dist.has_norm_torque else None
         self._air = (acc[9], acc[10], acc[11])
 
     def _touchdown(self) -> None:
