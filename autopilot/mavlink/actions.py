@@ -1,0 +1,214 @@
+"""Vehicle commands (MAVSDK's "action" plugin, vehicle side): arm, take off, land, return,
+modes, reposition, speed, home, mission start / pause, parameter storage.
+
+Each handler checks its parameters (NaN = unset where MAVLink allows it, anything else
+non-finite or out of range → MAV_RESULT_DENIED with a reason) and calls the commander's internal
+command interface, whose CommandResult gives the MAV_RESULT and the reason for a refusal.
+
+NAV_TAKEOFF param7 is read as follows (MAVSDK sends metres above home, QGroundControl's PX4 path
+sends AMSL):
+- NaN → the commander's default take-off altitude (MIS_TAKEOFF_ALT);
+- COMMAND_INT: the frame decides (GLOBAL / GLOBAL_INT = AMSL, *_RELATIVE_ALT* = above home);
+- COMMAND_LONG: AMSL when both the home altitude and param7 are above TKO_AMSL_MIN (100 m by
+  default), otherwise metres above home. With the SITL's default home at 488 m AMSL, MAVSDK's
+  2.0 and QGC's 490.0 both mean 2 m above home.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from autopilot.commander.modes import FlightMode
+
+from .commands import AMSL_FRAMES, GLOBAL_FRAMES, RELATIVE_ALT_FRAMES, CommandArgs, CommandService
+from .links import Link, Peer
+from .modes import ModeTable
+from .params import ParamService
+from .statustext import StatusTextService
+from .streams import Builders
+from .telemetry import TelemetryService
+
+M = mavlink
+FORCE_MAGIC = 21196  # COMPONENT_ARM_DISARM param2 that forces arming / disarming
+TKO_AMSL_MIN = 100.0  # [m] see module doc
+
+
+def _res(r) -> tuple[int, str]:
+    """CommandResult → (MAV_RESULT, reason)."""
+    return (r.mav_result, r.reason)
+
+
+class ActionService:
+    def __init__(
+        self,
+        commander,
+        commands: CommandService,
+        telemetry: TelemetryService,
+        builders: Builders,
+        modes: ModeTable,
+        params: ParamService,
+        text: StatusTextService,
+    ) -> None:
+        self.c = commander
+        self.tm = telemetry
+        self.b = builders
+        self.modes = modes
+        self.params = params
+        self.text = text
+        reg = commands.register
+        reg(M.MAV_CMD_COMPONENT_ARM_DISARM, self.arm_disarm)
+        reg(M.MAV_CMD_NAV_TAKEOFF, self.takeoff)
+        reg(M.MAV_CMD_NAV_LAND, self.land)
+        reg(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, self.rtl)
+        reg(M.MAV_CMD_DO_SET_MODE, self.set_mode)
+        reg(M.MAV_CMD_DO_SET_STANDARD_MODE, self.set_standard_mode)
+        reg(M.MAV_CMD_DO_REPOSITION, self.reposition)
+        reg(M.MAV_CMD_DO_CHANGE_SPEED, self.change_speed)
+        reg(M.MAV_CMD_DO_SET_HOME, self.set_home)
+        reg(M.MAV_CMD_MISSION_START, self.mission_start)
+        reg(M.MAV_CMD_DO_PAUSE_CONTINUE, self.pause_continue)
+        reg(M.MAV_CMD_PREFLIGHT_STORAGE, self.storage)
+        self.handlers = {"SET_MODE": self._on_set_mode_msg}
+
+    # ------------------------------------------------------------------ arming
+    def arm_disarm(self, link: Link, peer: Peer, a: CommandArgs):
+        p1, p2 = a.opt(1), a.opt(2)
+        force = p2 is not None and int(p2) == FORCE_MAGIC
+        if p1 == 1.0:
+            return _res(self.c.arm(force=force))
+        if p1 == 0.0:
+            return _res(self.c.disarm(force=force))
+        return M.MAV_RESULT_DENIED, f"param1 must be 1 (arm) or 0 (disarm), got {a.p[0]}"
+
+    # ------------------------------------------------------------------ take-off / land / return
+    def takeoff_altitude(self, a: CommandArgs) -> float | None:
+        """param7 → metres above home, or None for the default (module doc)."""
+        p7 = a.opt(7)
+        if p7 is None:
+            return None
+        if not math.isfinite(p7):
+            raise ValueError(f"altitude {p7} is not finite")
+        home_alt = self.b.home_alt(self.tm.snapshot)
+        if a.frame is not None:
+            if a.frame in RELATIVE_ALT_FRAMES:
+                return p7
+            if a.frame in AMSL_FRAMES:
+                return p7 - home_alt
+            raise ValueError(f"frame {a.frame} not supported for take-off")
+        if home_alt > TKO_AMSL_MIN and p7 > TKO_AMSL_MIN:
+            return p7 - home_alt
+        return p7
+
+    def takeoff(self, link: Link, peer: Peer, a: CommandArgs):
+        try:
+            alt = self.takeoff_altitude(a)
+        except ValueError as e:
+            return M.MAV_RESULT_DENIED, str(e)
+        if alt is not None and alt <= 0.0:
+            return M.MAV_RESULT_DENIED, f"take-off altitude {alt:.1f} m is not above home"
+        return _res(self.c.takeoff(alt))
+
+    def land(self, link: Link, peer: Peer, a: CommandArgs):
+        if a.lat_lon() not in (None, (0.0, 0.0)):
+            self.text.info("Land: landing at the current position (a land location is not used)")
+        return _res(self.c.land())
+
+    def rtl(self, link: Link, peer: Peer, a: CommandArgs):
+        return _res(self.c.return_to_launch())
+
+    # ------------------------------------------------------------------ modes
+    def _mode(self, mode: FlightMode | None, what: str):
+        if mode is None:
+            names = ", ".join(e.name for e in self.modes.entries)
+            return M.MAV_RESULT_DENIED, f"{what}: not a mode of this vehicle (modes: {names})"
+        return _res(self.c.set_mode(mode))
+
+    def set_mode(self, link: Link, peer: Peer, a: CommandArgs):
+        p1 = a.opt(1)
+        if p1 is not None and not int(p1) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return M.MAV_RESULT_DENIED, "only custom modes (base mode flag 1) are supported"
+        return self._mode(self.modes.from_set_mode(a.p[1], a.p[2]), f"mode {a.p[1]:g}/{a.p[2]:g}")
+
+    def _on_set_mode_msg(self, link: Link, peer: Peer, m) -> None:
+        """The old SET_MODE message (no ack exists for it: refusals are said in STATUSTEXT)."""
+        res, reason = self._mode(self.modes.from_set_mode(float(m.custom_mode), 0.0), f"SET_MODE {m.custom_mode}")
+        if res != M.MAV_RESULT_ACCEPTED:
+            self.text.warning(f"SET_MODE refused: {reason}")
+
+    def set_standard_mode(self, link: Link, peer: Peer, a: CommandArgs):
+        return self._mode(self.modes.from_standard(a.p[0]), f"standard mode {a.p[0]:g}")
+
+    # ------------------------------------------------------------------ go to
+    def reposition(self, link: Link, peer: Peer, a: CommandArgs):
+        """DO_REPOSITION: lat/lon (unset = stay), altitude (NaN = keep), yaw param4 [rad, NED]."""
+        if a.frame is not None and a.frame not in GLOBAL_FRAMES:
+            return M.MAV_RESULT_DENIED, f"frame {a.frame} not supported"
+        speed = a.opt(1)
+        yaw = a.opt(4)
+        ll = a.lat_lon()
+        alt = a.opt(7)
+        for v, name in ((speed, "speed"), (yaw, "yaw"), (alt, "altitude")):
+            if v is not None and not math.isfinite(v):
+                return M.MAV_RESULT_DENIED, f"{name} {v} is not finite"
+        lat, lon = ll if ll is not None else (math.nan, math.nan)
+        if speed is not None and speed > 0.0:
+            r = self.c.set_speed(speed, 1)
+            if not r.accepted:
+                return _res(r)
+        # param4 yaw is NED (clockwise from north); inside, ψ is about z up: ψ_nwu = −ψ_ned.
+        return _res(
+            self.c.goto_global(
+                lat,
+                lon,
+                alt if alt is not None else math.nan,
+                yaw=-yaw if yaw is not None else None,
+                relative_alt=a.frame in RELATIVE_ALT_FRAMES,
+            )
+        )
+
+    def change_speed(self, link: Link, peer: Peer, a: CommandArgs):
+        kind, speed = a.opt(1), a.opt(2)
+        if speed is None:
+            return M.MAV_RESULT_ACCEPTED  # unset = "no change"
+        return _res(self.c.set_speed(speed, int(kind) if kind is not None else 1))
+
+    def set_home(self, link: Link, peer: Peer, a: CommandArgs):
+        use_current = a.opt(1) == 1.0
+        if use_current:
+            return _res(self.c.set_home())
+        ll = a.lat_lon()
+        alt = a.opt(7)
+        if ll is None or alt is None or not math.isfinite(alt):
+            return M.MAV_RESULT_DENIED, "DO_SET_HOME needs param1=1 or a latitude, longitude and altitude"
+        if a.frame in RELATIVE_ALT_FRAMES:
+            alt += self.b.home_alt(self.tm.snapshot)
+        return _res(self.c.set_home(ll[0], ll[1], alt))
+
+    # ------------------------------------------------------------------ mission
+    def mission_start(self, link: Link, peer: Peer, a: CommandArgs):
+        first = a.opt(1)
+        if first is not None and first > 0:
+            r = self.c.set_current_item(int(first))
+            if not r.accepted:
+                return _res(r)
+        return _res(self.c.start_mission())
+
+    def pause_continue(self, link: Link, peer: Peer, a: CommandArgs):
+        p1 = a.opt(1)
+        if p1 == 0.0:
+            return _res(self.c.pause())
+        if p1 == 1.0:
+            return _res(self.c.resume())
+        return M.MAV_RESULT_DENIED, f"param1 must be 0 (pause) or 1 (continue), got {a.p[0]}"
+
+    # ------------------------------------------------------------------ storage
+    def storage(self, link: Link, peer: Peer, a: CommandArgs):
+        p1 = a.opt(1)
+        if p1 is None or p1 < 0 or p1 != int(p1):
+            return M.MAV_RESULT_DENIED, "PREFLIGHT_STORAGE param1 must be 0 (read), 1 (write) or 2 (defaults)"
+        res, reason = self.params.storage(int(p1))
+        if res == M.MAV_RESULT_ACCEPTED:
+            self.text.info(reason)
+        return res, reason

@@ -1,0 +1,107 @@
+"""The snapshot provider for the real autopilot: AutopilotCore + Commander → VehicleSnapshot.
+
+Why a separate adapter: the services only know ``VehicleSnapshot``; this is the one place that
+knows where the loop keeps the last measurement, setpoint, actuator command and tick statistics.
+It must be called at least once per control tick (``MavlinkServices.poll`` does), so that every
+commander event and mission-item-reached is handed over exactly once.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from autopilot.commander.modes import FlightMode, custom_mode
+from autopilot.control.types import ActuatorCommand
+from autopilot.geo import GeoOrigin
+
+from .vehicle import HomePosition, VehicleSnapshot
+
+M = mavlink
+PREARM_PERIOD_S = 0.5  # arming checks are re-evaluated at most this often (simulated time)
+
+
+class CoreSnapshotSource:
+    """Callable returning the current VehicleSnapshot (one object, updated in place)."""
+
+    def __init__(self, core, commander, controller, origin: tuple[float, float, float],
+                 stale_after: float = 0.1) -> None:
+        self.core = core
+        self.commander = commander
+        self.controller = controller
+        self.stale_after = stale_after
+        self.snap = VehicleSnapshot(origin=tuple(origin))
+        self._last_sp = None
+        self._prearm_t = -math.inf
+        self._provisional = False
+        self._origin = GeoOrigin(*origin)
+
+    def __call__(self) -> VehicleSnapshot:
+        s = self.snap
+        core = self.core
+        m = core._meas
+        sp = core._setpoint
+        if m is None or sp is None:
+            s.events, s.reached = (), ()
+            return s
+        s.t = core._t
+        s.pos, s.vel, s.euler, s.rates = m.pos, m.vel, m.euler, m.rates
+        s.valid = bool(getattr(m, "have_state", True)) and (core._t - m.t) <= self.stale_after
+        st = sp.status
+        s.armed = st.armed
+        cm = custom_mode(st.mode)
+        s.custom_mode = cm
+        s.intended_custom_mode = cm
+        s.landed_state = st.landed_state.value
+        if st.home is not None and st.home_global is not None:
+            h = s.home
+            if h is None or h.local != st.home or self._provisional:
+                s.home = HomePosition(*st.home_global, local=st.home)
+                self._provisional = False
+        elif s.valid and not st.armed:
+            # No home yet (the commander sets it at arming): publish the current position as
+            # the provisional home, as PX4 does from the first fix, so ground stations that
+            # wait for HOME_POSITION before arming (MAVSDK's health checks) can proceed.
+            h = s.home
+            if h is None or not self._provisional or _dist(h.local, m.pos) > 0.1:
+                self._provisional = True
+                s.home = HomePosition(*self._origin.to_global(*m.pos), local=tuple(m.pos))
+        else:
+            s.home = None
+        n = st.mission_count
+        s.mission_total = n
+        s.mission_seq = st.mission_current
+        if n == 0:
+            s.mission_state = M.MISSION_STATE_NO_MISSION
+        elif st.mission_finished:
+            s.mission_state = M.MISSION_STATE_COMPLETE
+        elif st.mode is FlightMode.MISSION and st.armed:
+            s.mission_state = M.MISSION_STATE_ACTIVE
+        elif getattr(self.commander, "_mission_paused", False):
+            s.mission_state = M.MISSION_STATE_PAUSED
+        else:
+            s.mission_state = M.MISSION_STATE_NOT_STARTED
+        c = core._cmd
+        s.actuators = ActuatorCommand(*c)
+        s.actuators_norm = core._u
+        s.internals = self.controller.internals
+        stats = core.stats
+        s.tick_period = stats.period if stats.period == stats.period else 0.0
+        s.tick_compute = stats.compute if stats.compute == stats.compute else 0.0
+        s.tick_late = stats.lateness if stats.lateness == stats.lateness else 0.0
+        s.tick_missed = stats.missed
+        if sp is not self._last_sp:  # a new tick: hand its events over once
+            s.events = tuple(sp.status.events)
+            s.reached = tuple(sp.status.reached)
+            self._last_sp = sp
+        else:
+            s.events, s.reached = (), ()
+        if s.t - self._prearm_t >= PREARM_PERIOD_S or s.t < self._prearm_t:
+            self._prearm_t = s.t
+            s.prearm_ok = not st.armed and not self.commander.arming_refusals()
+        return s
+
+
+def _dist(a, b) -> float:
+    return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)

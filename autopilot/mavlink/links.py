@@ -1,0 +1,267 @@
+"""Ground-station links: bound UDP sockets, peers learned from who speaks, per-peer MAVLink version.
+
+Why one socket per link and a peer table: PX4 SITL sends from a fixed local port (18570, 14580)
+to a default remote (QGC on 14550, MAVSDK on 14540), and answers whoever writes to that port.
+Several ground stations may share a link; each one gets telemetry, and replies go to the peer
+that asked. A peer heard speaking only MAVLink 1 gets MAVLink 1 frames (messages with an id
+above 255 cannot be sent to it and are skipped); everyone else gets MAVLink 2.
+"""
+
+from __future__ import annotations
+
+import errno
+import logging
+import math
+import socket
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from pymavlink.dialects.v20 import development as mavlink
+
+log = logging.getLogger(__name__)
+
+Addr = tuple[str, int]
+
+#: A learned peer that has been silent this long [s] stops receiving telemetry.
+PEER_TIMEOUT_S = 10.0
+#: Largest UDP datagram read at once (MAVLink 2 frames are ≤ 280 bytes; several may share one).
+MAX_DATAGRAM = 65535
+
+
+class LinkError(RuntimeError):
+    """A link could not be opened (port taken, bad endpoint spec)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Endpoint:
+    """Where a link listens and where it sends by default.
+
+    ``local`` None = an ephemeral port; ``remote`` None = no default remote (answer whoever speaks).
+    """
+
+    name: str
+    local: Addr | None
+    remote: Addr | None
+
+
+def parse_endpoint(spec: str, name: str | None = None) -> Endpoint:
+    """Parse ``udp:HOST:PORT`` (send to HOST:PORT from an ephemeral port) or
+    ``udpin:HOST:PORT`` (listen on HOST:PORT, answer whoever speaks), as for ``--mavlink``."""
+    parts = spec.split(":")
+    if len(parts) != 3 or parts[0] not in ("udp", "udpin", "udpout"):
+        raise LinkError(
+            f"--mavlink {spec!r}: expected udp:HOST:PORT (send to) or udpin:HOST:PORT (listen on)"
+        )
+    kind, host, port_s = parts
+    try:
+        port = int(port_s)
+    except ValueError:
+        port = -1
+    if not 1 <= port <= 65535:
+        raise LinkError(f"--mavlink {spec!r}: port must be an integer in 1..65535, got {port_s!r}")
+    if not host:
+        raise LinkError(f"--mavlink {spec!r}: empty host")
+    label = name or spec
+    if kind == "udpin":
+        return Endpoint(label, (host, port), None)
+    return Endpoint(label, None, (host, port))
+
+
+@dataclass(slots=True)
+class Peer:
+    """One ground station (address) on a link, and what we know about it."""
+
+    addr: Addr
+    permanent: bool = False  # the link's default remote: never expires
+    sysid: int = 0
+    compid: int = 0
+    heard_v1: bool = False
+    heard_v2: bool = False
+    last_heard: float = -math.inf
+    parser: mavlink.MAVLink | None = None
+
+    @property
+    def mavlink1(self) -> bool:
+        """True when the peer has only ever spoken MAVLink 1 (so it gets MAVLink 1 frames)."""
+        return self.heard_v1 and not self.heard_v2
+
+
+@dataclass(slots=True)
+class LinkStats:
+    """Counters for a link; bad input is counted, never silently dropped."""
+
+    rx_datagrams: int = 0
+    rx_messages: int = 0
+    rx_bad: int = 0  # bad CRC, bad length, bad prefix, unpack errors
+    rx_unknown: int = 0  # well-framed packets with a message id we do not know
+    rx_truncated: int = 0  # a datagram ending in the middle of a frame
+    tx_messages: int = 0
+    tx_bytes: int = 0
+    tx_errors: int = 0
+    tx_skipped_v1: int = 0  # MAVLink-2-only message not sent to a MAVLink 1 peer
+
+
+def _reset_parser(p: mavlink.MAVLink) -> None:
+    """Drop a partial frame: a UDP datagram is self-contained, so leftovers never complete."""
+    p.buf = bytearray()
+    p.buf_index = 0
+    p.expected_length = mavlink.HEADER_LEN_V1 + 2
+
+
+class Link:
+    """One bound, non-blocking UDP socket with a peer table and a MAVLink encoder."""
+
+    def __init__(
+        self,
+        endpoint: Endpoint,
+        sysid: int,
+        compid: int,
+        tap: Callable[[bytes], None] | None = None,
+    ) -> None:
+        self.name = endpoint.name
+        self.endpoint = endpoint
+        self.stats = LinkStats()
+        self.peers: dict[Addr, Peer] = {}
+        self.tap = tap  # called with every packet sent or received (for the .tlog)
+        self._enc = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._sysid = sysid
+        self._compid = compid
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            if endpoint.local is not None:
+                self.sock.bind(endpoint.local)
+            else:
+                self.sock.bind(("0.0.0.0", 0))
+        except OSError as e:
+            self.sock.close()
+            what = "in use" if e.errno == errno.EADDRINUSE else e.strerror
+            raise LinkError(
+                f"MAVLink link {endpoint.name!r}: cannot bind UDP {endpoint.local}: {what}"
+            ) from e
+        self.sock.setblocking(False)
+        if endpoint.remote is not None:
+            self.peers[endpoint.remote] = Peer(endpoint.remote, permanent=True)
+
+    @property
+    def local_port(self) -> int:
+        return self.sock.getsockname()[1]
+
+    def close(self) -> None:
+        self.sock.close()
+
+    # ------------------------------------------------------------------ receive
+    def receive(self, now: float, max_datagrams: int) -> list[tuple[Peer, object]]:
+        """Read at most ``max_datagrams`` datagrams; return decoded (peer, message) pairs.
+
+        Bounded so a flood cannot hold up the control tick; the rest waits in the socket buffer.
+        """
+        out: list[tuple[Peer, object]] = []
+        for _ in range(max_datagrams):
+            try:
+                data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError as e:  # e.g. ICMP port unreachable reported on a connected path
+                if e.errno in (errno.ECONNREFUSED, errno.ECONNRESET):
+                    continue
+                raise
+            self.stats.rx_datagrams += 1
+            addr = (addr[0], addr[1])
+            peer = self.peers.get(addr)
+            if peer is None:
+                peer = Peer(addr)
+                self.peers[addr] = peer
+                log.info("link %s: new peer %s:%d", self.name, addr[0], addr[1])
+            if peer.parser is None:
+                peer.parser = mavlink.MAVLink(None)
+                peer.parser.robust_parsing = True
+            msgs = peer.parser.parse_buffer(data) or []
+            if peer.parser.buf_len() > 0:
+                self.stats.rx_truncated += 1
+                _reset_parser(peer.parser)
+            for m in msgs:
+                mtype = m.get_type()
+                if mtype == "BAD_DATA":
+                    self.stats.rx_bad += 1
+                    continue
+                if mtype.startswith("UNKNOWN_"):
+                    self.stats.rx_unknown += 1
+                    continue
+                self.stats.rx_messages += 1
+                peer.last_heard = now
+                hdr = m.get_header()
+                peer.sysid = hdr.srcSystem
+                peer.compid = hdr.srcComponent
+                if m.get_msgbuf()[0] == mavlink.PROTOCOL_MARKER_V2:
+                    peer.heard_v2 = True
+                else:
+                    peer.heard_v1 = True
+                if self.tap is not None:
+                    self.tap(bytes(m.get_msgbuf()))
+                out.append((peer, m))
+        return out
+
+    def expire_peers(self, now: float) -> None:
+        """Forget learned peers that have been silent for PEER_TIMEOUT_S."""
+        stale = [
+            a
+            for a, p in self.peers.items()
+            if not p.permanent and now - p.last_heard > PEER_TIMEOUT_S
+        ]
+        for a in stale:
+            log.info("link %s: peer %s:%d timed out", self.name, a[0], a[1])
+            del self.peers[a]
+
+    # ------------------------------------------------------------------ send
+    def _pack(self, msg, v1: bool) -> bytes | None:
+        if v1 and msg.get_msgId() > 255:
+            self.stats.tx_skipped_v1 += 1
+            return None
+        buf = msg.pack(self._enc, force_mavlink1=v1)
+        self._enc.seq = (self._enc.seq + 1) % 256
+        return buf
+
+    def _sendto(self, buf: bytes, addr: Addr) -> None:
+        try:
+            self.sock.sendto(buf, addr)
+        except OSError as e:
+            # A full buffer or an unreachable peer must never stop the autopilot.
+            self.stats.tx_errors += 1
+            log.debug("link %s: send to %s failed: %s", self.name, addr, e)
+            return
+        self.stats.tx_messages += 1
+        self.stats.tx_bytes += len(buf)
+        if self.tap is not None:
+            self.tap(buf)
+
+    def send(self, msg, peer: Peer | None = None) -> None:
+        """Send to one peer, or (peer None) to every peer of this link."""
+        if peer is not None:
+            buf = self._pack(msg, peer.mavlink1)
+            if buf is not None:
+                self._sendto(buf, peer.addr)
+            return
+        buf2: bytes | None = None
+        buf1: bytes | None = None
+        for p in self.peers.values():
+            if p.mavlink1:
+                if buf1 is None:
+                    buf1 = self._pack(msg, True)
+                    if buf1 is None:
+                        continue
+                self._sendto(buf1, p.addr)
+            else:
+                if buf2 is None:
+                    buf2 = self._pack(msg, False)
+                self._sendto(buf2, p.addr)
+
+
+@dataclass(slots=True)
+class Requester:
+    """Who sent a request: the link and peer to answer, and its MAVLink ids."""
+
+    link: Link
+    peer: Peer
+    sysid: int
+    compid: int
+    extra: dict = field(default_factory=dict)

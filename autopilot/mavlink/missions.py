@@ -1,0 +1,434 @@
+"""The mission protocol for plan, fence and rally lists (MAVLink mission microservice).
+
+Upload (ground → vehicle): MISSION_COUNT → the vehicle asks for each item with
+MISSION_REQUEST_INT (or legacy MISSION_REQUEST) → MISSION_ITEM_INT / MISSION_ITEM → MISSION_ACK
+with the result. The vehicle drives an upload, so the timeout and retries are ours: an
+unanswered request is repeated after 1.5 s, at most 5 times (the protocol's defaults); a peer
+that never answers the INT request is asked with the legacy MISSION_REQUEST from the third try.
+Then the upload is cancelled (MISSION_ACK OPERATION_CANCELLED) and the old list is kept.
+
+Download: MISSION_REQUEST_LIST → MISSION_COUNT; the ground station asks item by item and the
+answer has the type it asked for (MISSION_ITEM_INT for MISSION_REQUEST_INT, MISSION_ITEM for
+MISSION_REQUEST).
+
+Units: items are kept as the commander's ``MissionItem`` (x/y degE7 for global frames, metres
+for local ones). MISSION_ITEM_INT carries local x/y as metres·1e4 and MISSION_ITEM carries
+degrees or metres as floats; the conversion is here, at the wire.
+
+A plan is accepted only if the commander accepts it (its validation gives the MAV_MISSION_RESULT
+and the reason, sent as STATUSTEXT); fence and rally lists are checked for their item types and
+kept for ground stations (not enforced in flight). Every accepted list is saved atomically and
+loaded at the next start.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from autopilot.commander.mission import MissionItem
+
+from .commands import GLOBAL_FRAMES, CommandArgs, CommandService
+from .links import Link, Peer
+from .outbox import Outbox
+from .statustext import StatusTextService
+from .storage import BackgroundWriter
+
+log = logging.getLogger(__name__)
+M = mavlink
+
+TIMEOUT_S = 1.5
+RETRIES = 5
+MAX_ITEMS = 500
+PLAN, FENCE, RALLY = M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY
+TYPE_NAMES = {PLAN: "mission", FENCE: "fence", RALLY: "rally"}
+FENCE_COMMANDS = frozenset(
+    {
+        M.MAV_CMD_NAV_FENCE_RETURN_POINT,
+        M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+        M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+        M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+    }
+)
+RALLY_COMMANDS = frozenset({M.MAV_CMD_NAV_RALLY_POINT})
+#: frames whose MISSION_ITEM_INT x/y are a local position in metres·1e4
+LOCAL_SCALED_FRAMES = frozenset(
+    {
+        M.MAV_FRAME_LOCAL_NED,
+        M.MAV_FRAME_LOCAL_ENU,
+        M.MAV_FRAME_LOCAL_OFFSET_NED,
+        M.MAV_FRAME_BODY_NED,
+        M.MAV_FRAME_BODY_OFFSET_NED,
+        M.MAV_FRAME_BODY_FRD,
+        M.MAV_FRAME_LOCAL_FRD,
+        M.MAV_FRAME_LOCAL_FLU,
+    }
+)
+_INVALID_PARAM = (
+    M.MAV_MISSION_INVALID_PARAM1,
+    M.MAV_MISSION_INVALID_PARAM2,
+    M.MAV_MISSION_INVALID_PARAM3,
+    M.MAV_MISSION_INVALID_PARAM4,
+)
+
+
+# ---------------------------------------------------------------------- wire ↔ MissionItem
+def item_from_wire(m, mission_type: int) -> MissionItem:
+    """MISSION_ITEM_INT or MISSION_ITEM → MissionItem (commander units)."""
+    is_int = m.get_type() == "MISSION_ITEM_INT"
+    x, y = m.x, m.y
+    if m.frame in GLOBAL_FRAMES:
+        if not is_int:
+            x = round(x * 1e7) if math.isfinite(x) else x
+            y = round(y * 1e7) if math.isfinite(y) else y
+    elif m.frame in LOCAL_SCALED_FRAMES and is_int:
+        x, y = x * 1e-4, y * 1e-4
+    return MissionItem(
+        seq=m.seq,
+        frame=m.frame,
+        command=m.command,
+        current=m.current,
+        autocontinue=m.autocontinue,
+        param1=m.param1,
+        param2=m.param2,
+        param3=m.param3,
+        param4=m.param4,
+        x=x,
+        y=y,
+        z=m.z,
+        mission_type=mission_type,
+    )
+
+
+def item_to_wire(it: MissionItem, as_int: bool, target: tuple[int, int], current: bool):
+    x, y = it.x, it.y
+    if as_int:
+        if it.frame in LOCAL_SCALED_FRAMES:
+            x, y = round(x * 1e4), round(y * 1e4)
+        x = int(x) if math.isfinite(x) else 0
+        y = int(y) if math.isfinite(y) else 0
+        cls = M.MAVLink_mission_item_int_message
+    else:
+        if it.frame in GLOBAL_FRAMES:
+            x, y = x * 1e-7, y * 1e-7
+        x, y = float(x), float(y)
+        cls = M.MAVLink_mission_item_message
+    return cls(
+        target[0],
+        target[1],
+        it.seq,
+        it.frame,
+        it.command,
+        1 if current else 0,
+        it.autocontinue,
+        it.param1,
+        it.param2,
+        it.param3,
+        it.param4,
+        x,
+        y,
+        it.z,
+        it.mission_type,
+    )
+
+
+def check_finite(m) -> int | None:
+    """A MAV_MISSION_RESULT for ±inf fields (NaN is allowed: it means "unset")."""
+    for i, v in enumerate((m.param1, m.param2, m.param3, m.param4)):
+        if math.isinf(v):
+            return _INVALID_PARAM[i]
+    if isinstance(m.x, float) and math.isinf(m.x):
+        return M.MAV_MISSION_INVALID_PARAM5_X
+    if isinstance(m.y, float) and math.isinf(m.y):
+        return M.MAV_MISSION_INVALID_PARAM6_Y
+    if math.isinf(m.z):
+        return M.MAV_MISSION_INVALID_PARAM7
+    return None
+
+
+# ---------------------------------------------------------------------- state
+@dataclass(slots=True)
+class _Upload:
+    link: Link
+    peer: Peer
+    mission_type: int
+    count: int
+    items: list[MissionItem] = field(default_factory=list)
+    last_tx: float = 0.0
+    retries: int = 0
+    legacy: bool = False
+
+    @property
+    def next_seq(self) -> int:
+        return len(self.items)
+
+
+class MissionStore:
+    """The accepted plan, fence and rally lists, persisted as one JSON file."""
+
+    def __init__(self, path: Path | None, writer: BackgroundWriter | None) -> None:
+        self.path = path
+        self.writer = writer
+        self.lists: dict[int, list[MissionItem]] = {PLAN: [], FENCE: [], RALLY: []}
+
+    def load(self) -> dict[int, list[MissionItem]]:
+        if self.path is None or not self.path.exists():
+            return self.lists
+        try:
+            data = json.loads(self.path.read_text(encoding="utf-8"))
+            for key, t in (("mission", PLAN), ("fence", FENCE), ("rally", RALLY)):
+                self.lists[t] = [MissionItem(**d) for d in data.get(key, [])]
+        except (OSError, ValueError, TypeError) as e:
+            log.error("%s: cannot load saved missions (%s); starting with none", self.path, e)
+        return self.lists
+
+    def set(self, mission_type: int, items: list[MissionItem]) -> None:
+        self.lists[mission_type] = list(items)
+        self.save()
+
+    def save(self) -> None:
+        if self.path is None or self.writer is None:
+            return
+        data = {
+            name: [asdict(i) for i in self.lists[t]]
+            for t, name in ((PLAN, "mission"), (FENCE, "fence"), (RALLY, "rally"))
+        }
+        self.writer.write(self.path, json.dumps(data, indent=1, allow_nan=True) + "\n")
+
+
+class MissionService:
+    """Serves the mission protocol for the commander."""
+
+    def __init__(
+        self,
+        commander,
+        outbox: Outbox,
+        text: StatusTextService,
+        commands: CommandService,
+        store: MissionStore,
+    ) -> None:
+        self.commander = commander
+        self.out = outbox
+        self.text = text
+        self.store = store
+        self.now = 0.0
+        self.upload: _Upload | None = None
+        self.uploads_done = 0
+        self.uploads_cancelled = 0
+        self.refused = 0
+        self._mission_seq = -1
+        self.handlers = {
+            "MISSION_COUNT": self._on_count,
+            "MISSION_ITEM_INT": self._on_item,
+            "MISSION_ITEM": self._on_item,
+            "MISSION_REQUEST_LIST": self._on_request_list,
+            "MISSION_REQUEST_INT": self._on_request,
+            "MISSION_REQUEST": self._on_request,
+            "MISSION_ACK": self._on_ack,
+            "MISSION_CLEAR_ALL": self._on_clear,
+            "MISSION_SET_CURRENT": self._on_set_current,
+        }
+        commands.register(M.MAV_CMD_DO_SET_MISSION_CURRENT, self._cmd_set_current)
+
+    # ------------------------------------------------------------------ start-up
+    def restore(self) -> None:
+        """Load the saved lists; hand the plan to the commander (refused → dropped, said why)."""
+        lists = self.store.load()
+        plan = lists[PLAN]
+        if plan:
+            code, reason = self.commander.set_mission(list(plan))
+            if code != M.MAV_MISSION_ACCEPTED:
+                self.text.warning(f"Saved mission not restored: {reason}")
+                lists[PLAN] = []
+            else:
+                log.info("restored a %d-item mission from %s", len(plan), self.store.path)
+
+    # ------------------------------------------------------------------ helpers
+    def _ack(self, link: Link, peer: Peer, code: int, mission_type: int) -> None:
+        self.out.reply(
+            link, peer, M.MAVLink_mission_ack_message(peer.sysid, peer.compid, code, mission_type)
+        )
+
+    def _request(self, up: _Upload) -> None:
+        cls = M.MAVLink_mission_request_message if up.legacy else M.MAVLink_mission_request_int_message
+        self.out.reply(
+            up.link,
+            up.peer,
+            cls(up.peer.sysid, up.peer.compid, up.next_seq, up.mission_type),
+        )
+        up.last_tx = self.now
+
+    # ------------------------------------------------------------------ upload
+    def _on_count(self, link: Link, peer: Peer, m) -> None:
+        mt = m.mission_type
+        if mt not in TYPE_NAMES:
+            self.refused += 1
+            self._ack(link, peer, M.MAV_MISSION_UNSUPPORTED, mt)
+            return
+        up = self.upload
+        if up is not None and up.peer is not peer:
+            self.refused += 1
+            self.text.warning("Mission upload refused: another upload is in progress")
+            self._ack(link, peer, M.MAV_MISSION_DENIED, mt)
+            return
+        if m.count > MAX_ITEMS:
+            self.refused += 1
+            self.text.warning(f"Mission upload refused: {m.count} items, at most {MAX_ITEMS}")
+            self._ack(link, peer, M.MAV_MISSION_NO_SPACE, mt)
+            return
+        if m.count == 0:
+            self.upload = None
+            self._finish(link, peer, mt, [])
+            return
+        self.upload = _Upload(link, peer, mt, m.count)
+        self._request(self.upload)
+
+    def _on_item(self, link: Link, peer: Peer, m) -> None:
+        up = self.upload
+        if up is None or up.peer is not peer or m.mission_type != up.mission_type:
+            return  # a stray or duplicate item: nothing is in progress for it
+        if m.seq != up.next_seq:
+            if m.seq > up.next_seq:
+                self._request(up)  # ask again for the one we need
+            return
+        bad = check_finite(m)
+        if bad is None and up.mission_type == FENCE and m.command not in FENCE_COMMANDS:
+            bad = M.MAV_MISSION_UNSUPPORTED
+        if bad is None and up.mission_type == RALLY and m.command not in RALLY_COMMANDS:
+            bad = M.MAV_MISSION_UNSUPPORTED
+        if bad is not None:
+            self.refused += 1
+            self.upload = None
+            self.text.warning(
+                f"{TYPE_NAMES[up.mission_type].capitalize()} item {m.seq} refused: "
+                f"{M.enums['MAV_MISSION_RESULT'][bad].name}"
+            )
+            self._ack(link, peer, bad, up.mission_type)
+            return
+        if m.get_type() == "MISSION_ITEM":
+            up.legacy = True  # this peer speaks the float protocol: keep asking in it
+        up.items.append(item_from_wire(m, up.mission_type))
+        up.retries = 0
+        if up.next_seq < up.count:
+            self._request(up)
+        else:
+            self.upload = None
+            self._finish(link, peer, up.mission_type, up.items)
+
+    def _finish(self, link: Link, peer: Peer, mt: int, items: list[MissionItem]) -> None:
+        if mt == PLAN:
+            code, reason = self.commander.set_mission(list(items))
+            if code != M.MAV_MISSION_ACCEPTED:
+                self.refused += 1
+                self.text.warning(f"Mission refused: {reason}")
+                self._ack(link, peer, code, mt)
+                return
+        self.store.set(mt, items)
+        self.uploads_done += 1
+        if mt != PLAN:  # the commander announces plans itself
+            what = TYPE_NAMES[mt].capitalize()
+            self.text.info(f"{what} accepted: {len(items)} items" if items else f"{what} cleared")
+        self._ack(link, peer, M.MAV_MISSION_ACCEPTED, mt)
+
+    # ------------------------------------------------------------------ download
+    def _on_request_list(self, link: Link, peer: Peer, m) -> None:
+        mt = m.mission_type
+        if mt not in TYPE_NAMES:
+            self._ack(link, peer, M.MAV_MISSION_UNSUPPORTED, mt)
+            return
+        n = len(self.store.lists[mt])
+        self.out.reply(link, peer, M.MAVLink_mission_count_message(peer.sysid, peer.compid, n, mt))
+
+    def _on_request(self, link: Link, peer: Peer, m) -> None:
+        mt = m.mission_type
+        items = self.store.lists.get(mt)
+        if items is None:
+            self._ack(link, peer, M.MAV_MISSION_UNSUPPORTED, mt)
+            return
+        if not 0 <= m.seq < len(items):
+            self.refused += 1
+            self._ack(link, peer, M.MAV_MISSION_INVALID_SEQUENCE, mt)
+            return
+        cur = mt == PLAN and m.seq == self._mission_seq
+        self.out.reply(
+            link,
+            peer,
+            item_to_wire(
+                items[m.seq], m.get_type() == "MISSION_REQUEST_INT", (peer.sysid, peer.compid), cur
+            ),
+        )
+
+    def _on_ack(self, link: Link, peer: Peer, m) -> None:
+        # End of a download (or a ground station aborting our upload).
+        up = self.upload
+        if up is not None and up.peer is peer and m.type != M.MAV_MISSION_ACCEPTED:
+            self.upload = None
+            self.uploads_cancelled += 1
+            self.text.warning("Mission upload cancelled by the ground station")
+
+    # ------------------------------------------------------------------ clear / current
+    def _on_clear(self, link: Link, peer: Peer, m) -> None:
+        types = list(TYPE_NAMES) if m.mission_type == M.MAV_MISSION_TYPE_ALL else [m.mission_type]
+        if any(t not in TYPE_NAMES for t in types):
+            self._ack(link, peer, M.MAV_MISSION_UNSUPPORTED, m.mission_type)
+            return
+        for t in types:
+            if t == PLAN:
+                code, reason = self.commander.set_mission([])
+                if code != M.MAV_MISSION_ACCEPTED:
+                    self.text.warning(f"Mission clear refused: {reason}")
+                    self._ack(link, peer, code, m.mission_type)
+                    return
+            self.store.lists[t] = []
+        self.store.save()
+        self.text.info("Mission cleared" if len(types) == 1 else "All missions cleared")
+        self._ack(link, peer, M.MAV_MISSION_ACCEPTED, m.mission_type)
+
+    def _set_current(self, seq: int):
+        return self.commander.set_current_item(seq)
+
+    def _on_set_current(self, link: Link, peer: Peer, m) -> None:
+        r = self._set_current(m.seq)
+        if not r.accepted:
+            self.refused += 1
+            self.text.warning(f"Set current item {m.seq} refused: {r.reason}")
+        self._mission_seq = -1  # force a MISSION_CURRENT on the next poll
+
+    def _cmd_set_current(self, link: Link, peer: Peer, a: CommandArgs):
+        seq = a.opt(1)
+        if seq is None or seq < 0 or seq != int(seq):
+            return M.MAV_RESULT_DENIED, "DO_SET_MISSION_CURRENT needs a sequence number"
+        r = self._set_current(int(seq))
+        self._mission_seq = -1
+        return (r.mav_result, r.reason)
+
+    # ------------------------------------------------------------------ poll
+    def poll(self, now: float, mission_seq: int, build_current) -> None:
+        self.now = now
+        up = self.upload
+        if up is not None and now - up.last_tx > TIMEOUT_S:
+            if up.retries >= RETRIES:
+                self.upload = None
+                self.uploads_cancelled += 1
+                self.text.warning(
+                    f"{TYPE_NAMES[up.mission_type].capitalize()} upload timed out at item "
+                    f"{up.next_seq} of {up.count}"
+                )
+                self._ack(up.link, up.peer, M.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
+            else:
+                up.retries += 1
+                if up.retries >= 2:
+                    up.legacy = not up.legacy  # try the other request type
+                self._request(up)
+        if mission_seq != self._mission_seq:
+            self._mission_seq = mission_seq
+            self.out.broadcast(build_current())
+
+    def item_reached(self, seq: int) -> None:
+        self.out.broadcast(M.MAVLink_mission_item_reached_message(seq))

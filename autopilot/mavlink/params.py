@@ -1,0 +1,249 @@
+"""The parameter protocol: PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET → PARAM_VALUE.
+
+Why everything is REAL32: QGroundControl and MAVSDK decode integer parameters bytewise while
+MAVProxy casts them; declaring every value MAV_PARAM_TYPE_REAL32 (an int param 3 is sent as 3.0)
+is read the same way by all three (mavlink-notes.md). Indices are the registry's definition
+order, so a ground station can re-request a missing one by index.
+
+A list request is streamed a few values per poll (bounded work per control tick). A set outside
+the allowed range is refused: the old value is echoed back in PARAM_VALUE (which is how the
+protocol says "no") and a STATUSTEXT names the range. Accepted sets are saved to the parameter
+file (the registry's atomic save) so they survive a restart; the save runs on a worker thread so
+an fsync never stalls a control tick.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from collections import deque
+from pathlib import Path
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from autopilot.params import ParamError, ParamRegistry
+
+from .links import Link, Peer
+from .outbox import Outbox
+from .statustext import StatusTextService
+
+log = logging.getLogger(__name__)
+
+REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
+
+
+def _param_id(raw) -> str:
+    """PARAM_* param_id: char[16], NUL-padded, not NUL-terminated when 16 long."""
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", "replace")
+    return raw.split("\x00", 1)[0]
+
+
+class ParamSaver:
+    """Saves the registry to its file off the control thread, coalescing bursts of sets."""
+
+    def __init__(self, registry: ParamRegistry, path: Path | None) -> None:
+        self.registry = registry
+        self.path = path
+        self._lock = threading.Lock()
+        self._pending = threading.Event()
+        self._stop = False
+        self.saves = 0
+        self.errors = 0
+        self._thread: threading.Thread | None = None
+        if path is not None:
+            self._thread = threading.Thread(target=self._run, name="param-saver", daemon=True)
+            self._thread.start()
+
+    def request(self) -> None:
+        if self.path is not None:
+            self._pending.set()
+
+    def save_now(self) -> None:
+        """Save synchronously (PREFLIGHT_STORAGE, shutdown)."""
+        if self.path is None:
+            raise ParamError("no parameter file configured")
+        with self._lock:
+            self.registry.save(self.path)
+            self.saves += 1
+
+    def _run(self) -> None:
+        while True:
+            self._pending.wait()
+            if self._stop:
+                return
+            self._pending.clear()
+            try:
+                self.save_now()
+            except Exception:  # disk full etc.: say so, keep flying
+                self.errors += 1
+                log.exception("saving parameters to %s failed", self.path)
+
+    def close(self) -> None:
+        """Flush a pending save and stop the worker."""
+        if self._thread is None:
+            return
+        if self._pending.is_set():
+            self._pending.clear()
+            try:
+                self.save_now()
+            except Exception:
+                log.exception("final parameter save failed")
+        self._stop = True
+        self._pending.set()
+        self._thread.join(timeout=2.0)
+        self._thread = None
+
+
+class ParamService:
+    """Serves one ParamRegistry over MAVLink."""
+
+    def __init__(
+        self,
+        registry: ParamRegistry,
+        outbox: Outbox,
+        text: StatusTextService,
+        param_file: Path | None = None,
+        per_poll: int = 4,
+    ) -> None:
+        self.registry = registry
+        self.out = outbox
+        self.text = text
+        self.saver = ParamSaver(registry, param_file)
+        self.per_poll = per_poll
+        # pending list streams: (link, peer, next index)
+        self._streams: deque[list] = deque()
+        self._pending_one: deque[tuple[Link, Peer | None, int]] = deque()
+        self.refused = 0
+        self.handlers = {
+            "PARAM_REQUEST_LIST": self._on_list,
+            "PARAM_REQUEST_READ": self._on_read,
+            "PARAM_SET": self._on_set,
+        }
+        # A change from anywhere (file load, another GCS, a callback) is announced to everyone.
+        registry.on_change(None, self._changed)
+        self._quiet = False
+        if param_file is not None and param_file.exists():
+            # Values saved by an earlier run; a bad entry is skipped with a warning, not fatal.
+            for problem in registry.load(param_file, strict=False):
+                text.warning(problem)
+            log.info("parameters loaded from %s", param_file)
+
+    # ------------------------------------------------------------------ encoding
+    def value_msg(self, index: int):
+        p = self.registry.by_index(index)
+        return mavlink.MAVLink_param_value_message(
+            p.name.encode("ascii"),
+            self.registry.get_float(p.name),
+            REAL32,
+            len(self.registry),
+            index,
+        )
+
+    # ------------------------------------------------------------------ handlers
+    def _on_list(self, link: Link, peer: Peer, msg) -> None:
+        # A repeated request from the same peer restarts its stream (QGC retries on timeout).
+        self._streams = deque(s for s in self._streams if not (s[0] is link and s[1] is peer))
+        self._streams.append([link, peer, 0])
+
+    def _on_read(self, link: Link, peer: Peer, msg) -> None:
+        idx = msg.param_index
+        if idx < 0:
+            name = _param_id(msg.param_id)
+            if name not in self.registry:
+                self.refused += 1
+                self.text.warning(f"Param read: unknown parameter {name!r}")
+                return
+            idx = self.registry.index_of(name)
+        elif idx >= len(self.registry):
+            self.refused += 1
+            self.text.warning(f"Param read: index {idx} out of range 0..{len(self.registry) - 1}")
+            return
+        self._pending_one.append((link, peer, idx))
+
+    def _on_set(self, link: Link, peer: Peer, msg) -> None:
+        name = _param_id(msg.param_id)
+        if name not in self.registry:
+            self.refused += 1
+            self.text.warning(f"Param set refused: unknown parameter {name!r}")
+            return
+        idx = self.registry.index_of(name)
+        value = msg.param_value
+        try:
+            if not math.isfinite(value):
+                raise ParamError(f"{name}: value {value} is not finite")
+            p = self.registry.spec(name)
+            old = self.registry.get(name)
+            # Values travel as float32: accept the float32 neighbour of a range bound.
+            new = self.registry.set(name, _snap_to_range(value, p.min, p.max))
+        except ParamError as e:
+            self.refused += 1
+            self.text.warning(f"Param set refused: {e}; allowed {self.registry.spec(name).range_text()}")
+            # The protocol's "no": echo the unchanged value to the asker.
+            self._pending_one.append((link, peer, idx))
+            return
+        if new != old:
+            self.saver.request()  # the change itself is broadcast to everyone by _changed
+        else:
+            self._pending_one.append((link, peer, idx))
+
+    def _changed(self, name: str, old, new) -> None:
+        if not self._quiet:
+            self._pending_one.append((None, None, self.registry.index_of(name)))  # type: ignore[arg-type]
+
+    # ------------------------------------------------------------------ poll
+    def poll(self) -> None:
+        budget = self.per_poll
+        sent_to: set = set()
+        while self._pending_one and budget > 0:
+            link, peer, idx = self._pending_one.popleft()
+            key = (id(link), id(peer), idx)
+            if key in sent_to:
+                continue
+            sent_to.add(key)
+            m = self.value_msg(idx)
+            if link is None:
+                self.out.broadcast(m)
+            else:
+                self.out.reply(link, peer, m)
+            budget -= 1
+        while self._streams and budget > 0:
+            s = self._streams[0]
+            link, peer, idx = s
+            self.out.reply(link, peer, self.value_msg(idx))
+            budget -= 1
+            s[2] += 1
+            if s[2] >= len(self.registry):
+                self._streams.popleft()
+
+    # ------------------------------------------------------------------ storage
+    def storage(self, action: int) -> tuple[int, str]:
+        """MAV_CMD_PREFLIGHT_STORAGE param1: 0 = read from file, 1 = write to file, 2 = defaults."""
+        try:
+            if action == 0:
+                if self.saver.path is None or not self.saver.path.exists():
+                    return mavlink.MAV_RESULT_FAILED, "no saved parameter file"
+                self.registry.load(self.saver.path, strict=False)
+                return mavlink.MAV_RESULT_ACCEPTED, f"parameters loaded from {self.saver.path}"
+            if action == 1:
+                self.saver.save_now()
+                return mavlink.MAV_RESULT_ACCEPTED, f"parameters saved to {self.saver.path}"
+            if action == 2:
+                self.registry.reset_all()
+                self.saver.request()
+                return mavlink.MAV_RESULT_ACCEPTED, "parameters reset to defaults"
+        except (ParamError, OSError) as e:
+            return mavlink.MAV_RESULT_FAILED, str(e)
+        return mavlink.MAV_RESULT_UNSUPPORTED, f"PREFLIGHT_STORAGE param1={action} not supported"
+
+    def close(self) -> None:
+        self.saver.close()
+
+
+def _snap_to_range(value: float, lo: float | None, hi: float | None) -> float:
+    """Undo float32 rounding at a bound (e.g. 0.1 arrives as 0.10000000149)."""
+    for b in (lo, hi):
+        if b is not None and abs(value - b) <= 1e-6 * max(1.0, abs(b)):
+            return float(b)
+    return value

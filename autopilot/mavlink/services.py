@@ -1,0 +1,240 @@
+"""``MavlinkServices``: the one object the autopilot loop holds for everything ground-station.
+
+Per control tick the loop calls ``poll(now)`` once. It reads at most ``max_rx`` datagrams per
+link, dispatches each message to the service that handles it, then lets every service send
+what is due (telemetry, parameter streams, mission retries, STATUSTEXT), each with a bounded
+budget. So a flood of ground-station traffic costs a bounded amount of time per tick and waits
+in the socket buffer instead of delaying control.
+
+Input filtering (counted in ``stats``): messages addressed to another system or component are
+ignored; our own echo (same sysid/compid) is ignored; a message without a handler is counted as
+unhandled; malformed, truncated and unknown packets are counted per link (``Link.stats``).
+A handler that raises is logged and counted, never propagated into the control loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from autopilot.params import ParamRegistry
+
+from .actions import ActionService
+from .battery import SimulatedBattery
+from .commands import CommandService
+from .identity import IdentityService
+from .links import Endpoint, Link, Peer
+from .missions import MissionService, MissionStore
+from .modes import ModeTable
+from .offboard import OffboardService
+from .outbox import Outbox
+from .params import ParamService
+from .statustext import StatusTextService
+from .storage import BackgroundWriter
+from .streams import Builders
+from .telemetry import TelemetryService
+from .vehicle import VehicleSnapshot
+
+log = logging.getLogger(__name__)
+M = mavlink
+
+#: Default stream rates [Hz] on every link (SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM change them).
+DEFAULT_RATES_HZ: dict[int, float] = {
+    M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    M.MAVLINK_MSG_ID_ATTITUDE: 20.0,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
+    M.MAVLINK_MSG_ID_ODOMETRY: 10.0,
+    M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
+    M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 2.0,
+    M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 5.0,
+    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+    M.MAVLINK_MSG_ID_DEBUG_VECT: 10.0,  # the controller's vectors (6 messages per period)
+    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 2.0,  # saturation, thrust, tick statistics
+}
+
+
+@dataclass(slots=True)
+class ServiceStats:
+    rx_dispatched: int = 0
+    rx_other_target: int = 0
+    rx_own_echo: int = 0
+    rx_unhandled: int = 0
+    handler_errors: int = 0
+
+
+class MavlinkServices:
+    """All MAVLink microservices over a set of links (see module doc)."""
+
+    def __init__(
+        self,
+        registry: ParamRegistry,
+        commander,
+        vehicle: Callable[[], VehicleSnapshot],
+        links: Sequence[Endpoint | Link],
+        *,
+        sysid: int = 1,
+        compid: int = M.MAV_COMP_ID_AUTOPILOT1,
+        param_file: Path | None = None,
+        mission_file: Path | None = None,
+        rotor_gammas: tuple[float, float] = (1.4765e-6, 1.3266e-6),
+        thrust_max: float = 8.0,
+        max_rx: int = 16,
+        clock: Callable[[], float] = time.monotonic,
+        tap: Callable[[bytes], None] | None = None,
+        restore_mission: bool = True,
+    ) -> None:
+        self.sysid, self.compid = sysid, compid
+        self.vehicle = vehicle
+        self.clock = clock
+        self.max_rx = max_rx
+        self.links: list[Link] = [
+            ln if isinstance(ln, Link) else Link(ln, sysid, compid, tap=tap) for ln in links
+        ]
+        self.stats = ServiceStats()
+        self.out = Outbox(self.links)
+        self.text = StatusTextService(self.out)
+        self.modes = ModeTable()
+        self.battery = SimulatedBattery(registry, *rotor_gammas)
+        self.builders = Builders(self.battery, self.modes, thrust_max)
+        self.commands = CommandService(self.out, self.text, sysid, compid)
+        self.telemetry = TelemetryService(self.out, self.commands)
+        self.identity = IdentityService(
+            self.out, self.telemetry, self.commands, self.builders, self.modes, sysid
+        )
+        self.params = ParamService(registry, self.out, self.text, param_file)
+        self._writer = BackgroundWriter() if mission_file is not None else None
+        self.missions = MissionService(
+            commander, self.out, self.text, self.commands, MissionStore(mission_file, self._writer)
+        )
+        self.actions = ActionService(
+            commander, self.commands, self.telemetry, self.builders, self.modes, self.params, self.text
+        )
+        self.offboard = OffboardService(commander, self.text, self.telemetry, self.builders)
+        self._add_streams()
+        self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
+        for svc in (
+            self.commands,
+            self.telemetry,
+            self.identity,
+            self.params,
+            self.missions,
+            self.actions,
+            self.offboard,
+        ):
+            for name, h in svc.handlers.items():
+                if name in self.handlers:
+                    raise RuntimeError(f"two services handle {name}")
+                self.handlers[name] = h
+        # Messages we hear and need not answer (other vehicles' and ground stations' traffic).
+        self._ignored = {"HEARTBEAT", "STATUSTEXT", "SYSTEM_TIME", "RADIO_STATUS"}
+        self.telemetry.snapshot = vehicle()
+        if restore_mission:
+            self.missions.restore()
+
+    def _add_streams(self) -> None:
+        b = self.builders
+        add = self.telemetry.add
+        r = DEFAULT_RATES_HZ
+        table = {
+            M.MAVLINK_MSG_ID_SYS_STATUS: b.sys_status,
+            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: b.extended_sys_state,
+            M.MAVLINK_MSG_ID_BATTERY_STATUS: b.battery_status,
+            M.MAVLINK_MSG_ID_GPS_RAW_INT: b.gps_raw_int,
+            M.MAVLINK_MSG_ID_HOME_POSITION: b.home_position,
+            M.MAVLINK_MSG_ID_ATTITUDE: b.attitude,
+            M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: b.attitude_quaternion,
+            M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: b.local_position_ned,
+            M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: b.global_position_int,
+            M.MAVLINK_MSG_ID_ODOMETRY: b.odometry,
+            M.MAVLINK_MSG_ID_VFR_HUD: b.vfr_hud,
+            M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: b.servo_output_raw,
+            M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: b.actuator_output_status,
+            M.MAVLINK_MSG_ID_MISSION_CURRENT: b.mission_current,
+            M.MAVLINK_MSG_ID_DEBUG_VECT: b.controller_vectors,
+            M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: b.controller_values,
+        }
+        for msgid, fn in table.items():
+            add(msgid, (lambda f: lambda s, a: f(s))(fn), r[msgid])
+
+    # ------------------------------------------------------------------ the per-tick call
+    def poll(self, now: float | None = None) -> None:
+        """Receive (bounded), dispatch, and send what is due. Call once per control tick."""
+        if now is None:
+            now = self.clock()
+        snap = self.vehicle()
+        self.telemetry.snapshot = snap
+        self.battery.update(snap.t, snap.actuators.omega1, snap.actuators.omega2)
+        self.offboard.now = now
+        self.missions.now = now
+        for link in self.links:
+            for peer, msg in link.receive(now, self.max_rx):
+                self._dispatch(link, peer, msg)
+        for ev in snap.events:
+            self.text.say(ev.severity, ev.text)
+        for seq in snap.reached:
+            self.missions.item_reached(seq)
+        self._update_comm_counters()
+        self.identity.poll()
+        self.missions.poll(
+            now, snap.mission_seq, lambda: self.builders.mission_current(snap)
+        )
+        self.telemetry.poll(now, self.links)
+        self.params.poll()
+        self.text.poll()
+        if int(now) != int(getattr(self, "_last_expire", -1.0)):
+            self._last_expire = now
+            for link in self.links:
+                link.expire_peers(now)
+
+    def _dispatch(self, link: Link, peer: Peer, msg) -> None:
+        hdr = msg.get_header()
+        if hdr.srcSystem == self.sysid and hdr.srcComponent == self.compid:
+            self.stats.rx_own_echo += 1
+            return
+        ts = getattr(msg, "target_system", 0)
+        tc = getattr(msg, "target_component", 0)
+        if (ts != 0 and ts != self.sysid) or (tc != 0 and tc != self.compid):
+            self.stats.rx_other_target += 1
+            return
+        name = msg.get_type()
+        h = self.handlers.get(name)
+        if h is None:
+            if name not in self._ignored:
+                self.stats.rx_unhandled += 1
+            return
+        self.stats.rx_dispatched += 1
+        try:
+            h(link, peer, msg)
+        except Exception:
+            self.stats.handler_errors += 1
+            log.exception("handling %s from %s failed", name, peer.addr)
+        self.telemetry.flush_requested()
+
+    def _update_comm_counters(self) -> None:
+        bad = sum(ln.stats.rx_bad + ln.stats.rx_truncated for ln in self.links)
+        total = sum(ln.stats.rx_datagrams for ln in self.links)
+        self.builders.comm_errors = bad
+        self.builders.comm_drop = int(10000 * bad / total) if total else 0
+
+    # ------------------------------------------------------------------ misc
+    def statustext(self, severity: int, text: str) -> None:
+        self.text.say(severity, text)
+
+    def close(self) -> None:
+        """Flush pending parameter and mission saves, close the sockets."""
+        self.params.close()
+        if self._writer is not None:
+            self._writer.close()
+        for link in self.links:
+            link.close()

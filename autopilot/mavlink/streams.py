@@ -1,0 +1,381 @@
+"""Builders: one VehicleSnapshot (NWU/FLU inside) → the telemetry messages (NED/FRD on the wire).
+
+Every frame change goes through ``vehicle_sim.frames`` and every global position through
+``autopilot.geo``: these builders only pick fields and scale units. What each message carries:
+
+- ATTITUDE / ATTITUDE_QUATERNION: η and Ω_b flipped to NED/FRD.
+- LOCAL_POSITION_NED / ODOMETRY: ξ, υ in NED about the geodetic origin; ODOMETRY velocity is in
+  the child frame BODY_FRD, as the message defines; covariances unknown (NaN first element).
+- GLOBAL_POSITION_INT / GPS_RAW_INT: the same state through the WGS84 tangent plane; the GPS is
+  the simulator's state (3D fix, 12 satellites, HDOP 0.8), not a noisy receiver model.
+- SERVO_OUTPUT_RAW: the four actuator channels of the simulator link as 1000..2000 µs
+  (Ω normalised 0..1, δ normalised −1..1); ACTUATOR_OUTPUT_STATUS: the physical values
+  [Ω1 rad/s, Ω2 rad/s, δcx rad, δcy rad].
+- The controller made visible (DEBUG_VECT, NED/FRD signs):
+  ``FTDO_TH1`` ϑ1 [m/s²], ``FTDO_TH2`` ϑ2 [rad/s²], ``ERR_POS`` δ1 = ξ − ξd [m],
+  ``ERR_VEL`` δ2 = υ − ρ1 [m/s], ``ERR_ATT`` δ3 = η − ηd [rad], ``ERR_RATE`` δ4 = w − ρ3 [rad/s];
+  NAMED_VALUE_FLOAT ``CTL_SAT`` saturation bits (1 thrust up, 2 thrust down, 4 roll, 8 pitch,
+  16 yaw, 32 held last command), ``CTL_TZ`` Tz [N], ``TICK_LATE`` / ``TICK_CPU`` [ms],
+  ``TICK_MISS`` missed ticks.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from autopilot.geo import GeoOrigin
+from vehicle_sim.frames import euler_flip, vec_flip
+
+from .battery import SimulatedBattery
+from .modes import ModeTable
+from .vehicle import VehicleSnapshot
+
+M = mavlink
+
+SENSORS = (
+    M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | M.MAV_SYS_STATUS_SENSOR_GPS
+    | M.MAV_SYS_STATUS_AHRS
+    | M.MAV_SYS_STATUS_SENSOR_BATTERY
+)
+CONTROL = (
+    M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+    | M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+    | M.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+    | M.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+    | M.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+    | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+)
+PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
+
+NAN21 = [math.nan] + [0.0] * 20
+
+
+def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """ZYX Euler → quaternion (w, x, y, z), body → world (same convention in both frames)."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+def world_to_body(euler: tuple[float, float, float], v: tuple[float, float, float]):
+    """v_b = R(η)ᵀ v_w with R = R_ψ R_θ R_φ (spec §1.1); frame-agnostic."""
+    phi, th, psi = euler
+    cf, sf, ct, st, cs, ss = (
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(th),
+        math.sin(th),
+        math.cos(psi),
+        math.sin(psi),
+    )
+    x, y, z = v
+    return (
+        ct * cs * x + ct * ss * y - st * z,
+        (sf * st * cs - cf * ss) * x + (sf * st * ss + cf * cs) * y + sf * ct * z,
+        (cf * st * cs + sf * ss) * x + (cf * st * ss - sf * cs) * y + cf * ct * z,
+    )
+
+
+def _i16(x: float) -> int:
+    return max(-32768, min(32767, int(round(x))))
+
+
+def _ms(t: float) -> int:
+    return int(t * 1000.0) & 0xFFFFFFFF
+
+
+def _us(t: float) -> int:
+    return max(0, int(round(t * 1e6)))
+
+
+class Builders:
+    """Message builders that share the geodetic origin, the battery and the mode table."""
+
+    def __init__(self, battery: SimulatedBattery, modes: ModeTable, thrust_max: float) -> None:
+        self.battery = battery
+        self.modes = modes
+        self.thrust_max = thrust_max  # [N], for VFR_HUD throttle
+        self._origin: GeoOrigin | None = None
+        self._origin_key: tuple | None = None
+        self._global_t = math.nan
+        self._global: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.comm_drop = 0  # 0.01 % units, set by the services from the link counters
+        self.comm_errors = 0
+
+    # ---- shared conversions -----------------------------------------------------------------
+    def origin(self, snap: VehicleSnapshot) -> GeoOrigin:
+        key = snap.origin
+        if key != self._origin_key:
+            self._origin = GeoOrigin(*key)
+            self._origin_key = key
+            self._global_t = math.nan
+        assert self._origin is not None
+        return self._origin
+
+    def global_pos(self, snap: VehicleSnapshot) -> tuple[float, float, float]:
+        """(lat°, lon°, alt AMSL m) of ξ, cached per snapshot time (several messages use it)."""
+        if snap.t != self._global_t:
+            self._global = self.origin(snap).to_global(*snap.pos)
+            self._global_t = snap.t
+        return self._global
+
+    def home_alt(self, snap: VehicleSnapshot) -> float:
+        return snap.home.alt if snap.home is not None else snap.origin[2]
+
+    # ---- identity ---------------------------------------------------------------------------
+    def heartbeat(self, snap: VehicleSnapshot):
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | self.modes.base_mode_flags(snap.custom_mode)
+        if snap.armed:
+            base |= M.MAV_MODE_FLAG_SAFETY_ARMED
+        if not snap.valid:
+            status = M.MAV_STATE_BOOT
+        elif snap.failsafe:
+            status = M.MAV_STATE_CRITICAL
+        elif snap.armed:
+            status = M.MAV_STATE_ACTIVE
+        else:
+            status = M.MAV_STATE_STANDBY
+        return M.MAVLink_heartbeat_message(
+            M.MAV_TYPE_COAXIAL, M.MAV_AUTOPILOT_GENERIC, base, snap.custom_mode, status, 3
+        )
+
+    def current_mode(self, snap: VehicleSnapshot):
+        return M.MAVLink_current_mode_message(
+            self.modes.standard_of(snap.custom_mode),
+            snap.custom_mode,
+            snap.intended_custom_mode or snap.custom_mode,
+        )
+
+    # ---- status -----------------------------------------------------------------------------
+    def sys_status(self, snap: VehicleSnapshot):
+        present = SENSORS | CONTROL | PREARM
+        enabled = SENSORS | PREARM | (CONTROL if snap.armed else 0)
+        health = (SENSORS | CONTROL) if snap.valid else 0
+        if snap.prearm_ok:
+            health |= PREARM
+        b = self.battery.state
+        load = 0
+        if snap.tick_period > 0.0:
+            load = min(1000, int(1000.0 * snap.tick_compute / snap.tick_period))
+        return M.MAVLink_sys_status_message(
+            present,
+            enabled,
+            health,
+            load,
+            min(65535, int(b.voltage * 1000.0)),
+            _i16(b.current * 100.0),
+            int(round(b.remaining * 100.0)),
+            min(10000, self.comm_drop),
+            min(65535, self.comm_errors),
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def extended_sys_state(self, snap: VehicleSnapshot):
+        return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, snap.landed_state)
+
+    def battery_status(self, snap: VehicleSnapshot):
+        b = self.battery.state
+        cell_mv = min(65534, int(b.voltage / max(1, b.cells) * 1000.0))
+        volts = [cell_mv] * min(b.cells, 10) + [65535] * (10 - min(b.cells, 10))
+        return M.MAVLink_battery_status_message(
+            0,
+            M.MAV_BATTERY_FUNCTION_ALL,
+            M.MAV_BATTERY_TYPE_LIPO,
+            32767,  # temperature unknown
+            volts,
+            _i16(b.current * 100.0),
+            int(b.consumed_mah),
+            int(b.consumed_wh * 36.0),  # hJ
+            int(round(b.remaining * 100.0)),
+            0,
+            M.MAV_BATTERY_CHARGE_STATE_OK if b.remaining > 0.15 else M.MAV_BATTERY_CHARGE_STATE_LOW,
+            [0, 0, 0, 0],
+            0,
+            0,
+        )
+
+    # ---- attitude and position --------------------------------------------------------------
+    def attitude(self, snap: VehicleSnapshot):
+        r, p, y = euler_flip(snap.euler)
+        wx, wy, wz = vec_flip(snap.rates)
+        return M.MAVLink_attitude_message(_ms(snap.t), r, p, y, wx, wy, wz)
+
+    def attitude_quaternion(self, snap: VehicleSnapshot):
+        q = euler_to_quat(*euler_flip(snap.euler))
+        wx, wy, wz = vec_flip(snap.rates)
+        return M.MAVLink_attitude_quaternion_message(
+            _ms(snap.t), q[0], q[1], q[2], q[3], wx, wy, wz, [0.0, 0.0, 0.0, 0.0]
+        )
+
+    def local_position_ned(self, snap: VehicleSnapshot):
+        x, y, z = vec_flip(snap.pos)
+        vx, vy, vz = vec_flip(snap.vel)
+        return M.MAVLink_local_position_ned_message(_ms(snap.t), x, y, z, vx, vy, vz)
+
+    def global_position_int(self, snap: VehicleSnapshot):
+        lat, lon, alt = self.global_pos(snap)
+        vx, vy, vz = vec_flip(snap.vel)
+        hdg = int(round(math.degrees(euler_flip(snap.euler)[2]) * 100.0)) % 36000
+        return M.MAVLink_global_position_int_message(
+            _ms(snap.t),
+            int(round(lat * 1e7)),
+            int(round(lon * 1e7)),
+            int(round(alt * 1000.0)),
+            int(round((alt - self.home_alt(snap)) * 1000.0)),
+            _i16(vx * 100.0),
+            _i16(vy * 100.0),
+            _i16(vz * 100.0),
+            hdg,
+        )
+
+    def gps_raw_int(self, snap: VehicleSnapshot):
+        lat, lon, alt = self.global_pos(snap)
+        vn, ve = snap.vel[0], -snap.vel[1]
+        gs = math.hypot(vn, ve)
+        cog = int(round(math.degrees(math.atan2(ve, vn)) * 100.0)) % 36000 if gs > 0.1 else 65535
+        fix = M.GPS_FIX_TYPE_3D_FIX if snap.valid else M.GPS_FIX_TYPE_NO_FIX
+        return M.MAVLink_gps_raw_int_message(
+            _us(snap.t),
+            fix,
+            int(round(lat * 1e7)),
+            int(round(lon * 1e7)),
+            int(round(alt * 1000.0)),
+            80,
+            120,
+            min(65534, int(gs * 100.0)),
+            cog,
+            12,
+        )
+
+    def vfr_hud(self, snap: VehicleSnapshot):
+        _, _, alt = self.global_pos(snap)
+        gs = math.hypot(snap.vel[0], snap.vel[1])
+        hdg = int(round(math.degrees(euler_flip(snap.euler)[2]))) % 360
+        thrust = snap.internals.thrust_achieved if snap.internals is not None else 0.0
+        throttle = int(round(100.0 * thrust / self.thrust_max)) if snap.armed else 0
+        return M.MAVLink_vfr_hud_message(gs, gs, hdg, max(0, min(100, throttle)), alt, snap.vel[2])
+
+    def home_position(self, snap: VehicleSnapshot):
+        h = snap.home
+        if h is None:
+            return None
+        x, y, z = vec_flip(h.local)
+        return M.MAVLink_home_position_message(
+            int(round(h.lat * 1e7)),
+            int(round(h.lon * 1e7)),
+            int(round(h.alt * 1000.0)),
+            x,
+            y,
+            z,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+            _us(snap.t),
+        )
+
+    def odometry(self, snap: VehicleSnapshot):
+        x, y, z = vec_flip(snap.pos)
+        e_ned = euler_flip(snap.euler)
+        q = euler_to_quat(*e_ned)
+        vb = world_to_body(e_ned, vec_flip(snap.vel))  # child frame BODY_FRD
+        wx, wy, wz = vec_flip(snap.rates)
+        return M.MAVLink_odometry_message(
+            _us(snap.t),
+            M.MAV_FRAME_LOCAL_NED,
+            M.MAV_FRAME_BODY_FRD,
+            x,
+            y,
+            z,
+            list(q),
+            vb[0],
+            vb[1],
+            vb[2],
+            wx,
+            wy,
+            wz,
+            NAN21,
+            NAN21,
+            0,
+            M.MAV_ESTIMATOR_TYPE_UNKNOWN,
+            100,
+        )
+
+    # ---- actuators --------------------------------------------------------------------------
+    def servo_output_raw(self, snap: VehicleSnapshot):
+        u = snap.actuators_norm if snap.armed else (0.0, 0.0, 0.0, 0.0)
+        pwm = (
+            int(1000 + 1000 * max(0.0, min(1.0, u[0]))),
+            int(1000 + 1000 * max(0.0, min(1.0, u[1]))),
+            int(1500 + 500 * max(-1.0, min(1.0, u[2]))),
+            int(1500 + 500 * max(-1.0, min(1.0, u[3]))),
+        )
+        return M.MAVLink_servo_output_raw_message(
+            _us(snap.t) & 0xFFFFFFFF, 0, *pwm, 0, 0, 0, 0, *([0] * 8)
+        )
+
+    def actuator_output_status(self, snap: VehicleSnapshot):
+        a = snap.actuators
+        vals = [a.omega1, a.omega2, a.delta_cx, a.delta_cy] + [0.0] * 28
+        return M.MAVLink_actuator_output_status_message(_us(snap.t), 4, vals)
+
+    # ---- the controller made visible ----------------------------------------------------------
+    def controller_vectors(self, snap: VehicleSnapshot):
+        c = snap.internals
+        if c is None:
+            return None
+        t = _us(snap.t)
+        out = []
+        for name, v in (
+            (b"FTDO_TH1", c.theta1),
+            (b"FTDO_TH2", c.theta2),
+            (b"ERR_POS", c.delta1),
+            (b"ERR_VEL", c.delta2),
+            (b"ERR_ATT", c.delta3),
+            (b"ERR_RATE", c.delta4),
+        ):
+            x, y, z = vec_flip(v)
+            out.append(M.MAVLink_debug_vect_message(name, t, x, y, z))
+        return out
+
+    def controller_values(self, snap: VehicleSnapshot):
+        ms = _ms(snap.t)
+        out = []
+        c = snap.internals
+        if c is not None:
+            s = c.saturation
+            bits = (
+                (1 if s.thrust_upper else 0)
+                | (2 if s.thrust_lower else 0)
+                | (4 if s.roll else 0)
+                | (8 if s.pitch else 0)
+                | (16 if s.yaw else 0)
+                | (32 if c.held_last_command else 0)
+            )
+            out.append(M.MAVLink_named_value_float_message(ms, b"CTL_SAT", float(bits)))
+            out.append(M.MAVLink_named_value_float_message(ms, b"CTL_TZ", c.thrust))
+        out.append(M.MAVLink_named_value_float_message(ms, b"TICK_LATE", snap.tick_late * 1e3))
+        out.append(M.MAVLink_named_value_float_message(ms, b"TICK_CPU", snap.tick_compute * 1e3))
+        out.append(M.MAVLink_named_value_float_message(ms, b"TICK_MISS", float(snap.tick_missed)))
+        return out
+
+    def mission_current(self, snap: VehicleSnapshot):
+        in_mission = 1 if self.modes.is_mission(snap.custom_mode) else 0
+        return M.MAVLink_mission_current_message(
+            snap.mission_seq, snap.mission_total, snap.mission_state, in_mission
+        )

@@ -1,0 +1,197 @@
+"""Telemetry streams: default rates per link, SET_MESSAGE_INTERVAL, REQUEST_MESSAGE,
+REQUEST_DATA_STREAM.
+
+Why per link: PX4 keeps one rate table per link, so MAVProxy asking for 4 Hz of everything on
+the GCS link (its REQUEST_DATA_STREAM habit) does not change what MAVSDK gets on the API link.
+Rates are in wall-clock seconds (the ``now`` passed to poll), so a ground station sees 1 Hz
+heartbeats whatever the simulation speed; message timestamps are the autopilot's clock.
+Each stream sends at most one message per poll, so the work per control tick is bounded.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from .commands import CommandArgs, CommandService
+from .links import Link, Peer
+from .outbox import Outbox
+from .vehicle import VehicleSnapshot
+
+log = logging.getLogger(__name__)
+M = mavlink
+
+#: builder(snapshot, request_param2 or None) → message, list of messages, or None (not available)
+Builder = Callable[[VehicleSnapshot, float | None], object]
+
+#: REQUEST_DATA_STREAM groups (MAV_DATA_STREAM) → message ids, as ArduPilot/MAVProxy expect.
+DATA_STREAMS: dict[int, tuple[int, ...]] = {
+    M.MAV_DATA_STREAM_RAW_SENSORS: (M.MAVLINK_MSG_ID_GPS_RAW_INT,),
+    M.MAV_DATA_STREAM_EXTENDED_STATUS: (
+        M.MAVLINK_MSG_ID_SYS_STATUS,
+        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+        M.MAVLINK_MSG_ID_BATTERY_STATUS,
+        M.MAVLINK_MSG_ID_MISSION_CURRENT,
+    ),
+    M.MAV_DATA_STREAM_RC_CHANNELS: (M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW,),
+    M.MAV_DATA_STREAM_POSITION: (
+        M.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+        M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+    ),
+    M.MAV_DATA_STREAM_EXTRA1: (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION),
+    M.MAV_DATA_STREAM_EXTRA2: (M.MAVLINK_MSG_ID_VFR_HUD,),
+    M.MAV_DATA_STREAM_EXTRA3: (
+        M.MAVLINK_MSG_ID_ODOMETRY,
+        M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS,
+        M.MAVLINK_MSG_ID_DEBUG_VECT,
+        M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+    ),
+}
+
+
+@dataclass(slots=True)
+class _Stream:
+    interval: float  # [s]; 0 = off
+    due: float = -math.inf
+
+
+class TelemetryService:
+    """Schedules the registered message builders on every link."""
+
+    def __init__(self, outbox: Outbox, commands: CommandService) -> None:
+        self.out = outbox
+        self._builders: dict[int, Builder] = {}
+        self._default: dict[int, float] = {}  # msgid → default interval [s]
+        self._streams: dict[int, dict[int, _Stream]] = {}  # id(link) → msgid → stream
+        self._earliest = -math.inf
+        self.snapshot = VehicleSnapshot()
+        self._after_ack: list[tuple[Link, Peer, list]] = []
+        commands.register(M.MAV_CMD_SET_MESSAGE_INTERVAL, self._cmd_set_interval)
+        commands.register(M.MAV_CMD_GET_MESSAGE_INTERVAL, self._cmd_get_interval)
+        commands.register(M.MAV_CMD_REQUEST_MESSAGE, self._cmd_request_message)
+        self.handlers = {"REQUEST_DATA_STREAM": self._on_request_data_stream}
+
+    # ------------------------------------------------------------------ registry
+    def add(self, msgid: int, builder: Builder, default_hz: float = 0.0) -> None:
+        """Make ``msgid`` requestable, and streamed at ``default_hz`` on every link (0 = off)."""
+        self._builders[msgid] = builder
+        self._default[msgid] = 1.0 / default_hz if default_hz > 0.0 else 0.0
+        for table in self._streams.values():
+            table[msgid] = _Stream(self._default[msgid])
+        self._earliest = -math.inf
+
+    def _table(self, link: Link) -> dict[int, _Stream]:
+        t = self._streams.get(id(link))
+        if t is None:
+            t = {mid: _Stream(iv) for mid, iv in self._default.items()}
+            self._streams[id(link)] = t
+        return t
+
+    def interval(self, link: Link, msgid: int) -> float:
+        s = self._table(link).get(msgid)
+        return s.interval if s is not None else 0.0
+
+    def set_interval(self, link: Link, msgid: int, interval_us: float) -> int:
+        """MAV_CMD_SET_MESSAGE_INTERVAL semantics: −1 off, 0 default, > 0 interval in µs."""
+        if msgid not in self._builders:
+            return M.MAV_RESULT_UNSUPPORTED
+        if not math.isfinite(interval_us) or interval_us < -1:
+            return M.MAV_RESULT_DENIED
+        s = self._table(link)[msgid]
+        if interval_us == -1:
+            s.interval = 0.0
+        elif interval_us == 0:
+            s.interval = self._default[msgid]
+        else:
+            s.interval = max(interval_us * 1e-6, 0.002)  # at most 500 Hz (the control rate)
+        s.due = -math.inf
+        self._earliest = -math.inf
+        return M.MAV_RESULT_ACCEPTED
+
+    # ------------------------------------------------------------------ requests
+    def build(self, msgid: int, arg: float | None = None) -> list:
+        b = self._builders.get(msgid)
+        if b is None:
+            return []
+        r = b(self.snapshot, arg)
+        if r is None:
+            return []
+        return r if isinstance(r, list) else [r]
+
+    def _cmd_request_message(self, link: Link, peer: Peer, a: CommandArgs):
+        msgid = a.opt(1)
+        if msgid is None or msgid != int(msgid) or int(msgid) not in self._builders:
+            return M.MAV_RESULT_UNSUPPORTED
+        msgs = self.build(int(msgid), a.opt(2))
+        if not msgs:
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"message {int(msgid)} not available yet"
+        # The COMMAND_ACK is sent by the dispatcher right after; the message follows it.
+        self._after_ack.append((link, peer, msgs))
+        return M.MAV_RESULT_ACCEPTED
+
+    def flush_requested(self) -> None:
+        """Send messages asked for by REQUEST_MESSAGE (after their COMMAND_ACK went out)."""
+        while self._after_ack:
+            link, peer, msgs = self._after_ack.pop(0)
+            for m in msgs:
+                self.out.reply(link, peer, m)
+
+    def _cmd_set_interval(self, link: Link, peer: Peer, a: CommandArgs):
+        msgid, iv = a.opt(1), a.opt(2)
+        if msgid is None or iv is None or msgid != int(msgid):
+            return M.MAV_RESULT_DENIED, "SET_MESSAGE_INTERVAL needs a message id and an interval"
+        return self.set_interval(link, int(msgid), iv)
+
+    def _cmd_get_interval(self, link: Link, peer: Peer, a: CommandArgs):
+        msgid = a.opt(1)
+        if msgid is None or int(msgid) not in self._builders:
+            return M.MAV_RESULT_UNSUPPORTED
+        iv = self.interval(link, int(msgid))
+        self._after_ack.append(
+            (
+                link,
+                peer,
+                [M.MAVLink_message_interval_message(int(msgid), int(iv * 1e6) if iv else -1)],
+            )
+        )
+        return M.MAV_RESULT_ACCEPTED
+
+    def _on_request_data_stream(self, link: Link, peer: Peer, m) -> None:
+        rate = m.req_message_rate
+        groups = (
+            list(DATA_STREAMS) if m.req_stream_id == M.MAV_DATA_STREAM_ALL else [m.req_stream_id]
+        )
+        for g in groups:
+            for msgid in DATA_STREAMS.get(g, ()):
+                if not m.start_stop or rate == 0:
+                    self.set_interval(link, msgid, -1)
+                else:
+                    self.set_interval(link, msgid, 1e6 / rate)
+
+    # ------------------------------------------------------------------ poll
+    def poll(self, now: float, links: list[Link]) -> None:
+        if now < self._earliest:
+            return
+        earliest = math.inf
+        built: dict[int, list] = {}
+        for link in links:
+            table = self._table(link)
+            for msgid, s in table.items():
+                if s.interval <= 0.0:
+                    continue
+                if now >= s.due:
+                    msgs = built.get(msgid)
+                    if msgs is None:
+                        msgs = self.build(msgid)
+                        built[msgid] = msgs
+                    for m in msgs:
+                        link.send(m)
+                    # keep the phase, but never try to catch up a backlog
+                    s.due = s.due + s.interval if now - s.due < s.interval else now + s.interval
+                if s.due < earliest:
+                    earliest = s.due
+        self._earliest = earliest
