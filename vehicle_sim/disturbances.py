@@ -44,6 +44,7 @@ from vehicle_sim.schema import Node
 
 Vec3 = tuple[float, float, float]
 INF = math.inf
+_ZERO12 = (0.0,) * 12
 
 TYPES = (
     "paper_force", "paper_moment",
@@ -78,10 +79,12 @@ class PaperProfile(Element):
 
     def add(self, t: float, acc: list[float]) -> None:
         o, w, k = self.offset, self.omega, self.scale
+        s_abs = None if self.continuous else math.sin(w * t)
         for i in range(3):
             ti = self.onsets[i]
             if t >= ti:  # H(t − t_i), H(0) = 1
-                acc[o + i] += k * self.amplitude[i] * math.sin(w * (t - ti if self.continuous else t))
+                sn = math.sin(w * (t - ti)) if s_abs is None else s_abs
+                acc[o + i] += k * self.amplitude[i] * sn
 
 
 @dataclass
@@ -173,8 +176,7 @@ class Disturbances:
             e.advance()
 
     def evaluate(self, t: float, acc: list[float]) -> None:
-        for i in range(12):
-            acc[i] = 0.0
+        acc[:] = _ZERO12
         for e in self.elements:
             e.add(t, acc)
 

@@ -72,11 +72,6 @@ class ImuConfig:
     gyro_bias_sigma: float = 0.0
 
 
-def _noisy(v: Vec3, sig: Vec3, rng: NormalStream) -> Vec3:
-    n0, n1, n2 = rng.three()
-    return (v[0] + sig[0] * n0, v[1] + sig[1] * n1, v[2] + sig[2] * n2)
-
-
 class StateSensor:
     """Sample / noise / delay pipeline for the full-state measurement."""
 
@@ -94,14 +89,21 @@ class StateSensor:
     def _make(self, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> StateMeasurement:
         c, on, r = self.cfg, self._on, self._rng
         if on[0]:
-            pos = _noisy(pos, c.noise_pos, r["pos"])
+            sg = c.noise_pos
+            n0, n1, n2 = r["pos"].three()
+            pos = (pos[0] + sg[0] * n0, pos[1] + sg[1] * n1, pos[2] + sg[2] * n2)
         if on[1]:
-            vel = _noisy(vel, c.noise_vel, r["vel"])
+            sg = c.noise_vel
+            n0, n1, n2 = r["vel"].three()
+            vel = (vel[0] + sg[0] * n0, vel[1] + sg[1] * n1, vel[2] + sg[2] * n2)
         if on[2]:
-            e = _noisy(euler, c.noise_euler, r["euler"])
-            euler = (e[0], e[1], (e[2] + math.pi) % TWO_PI - math.pi)
+            sg = c.noise_euler
+            n0, n1, n2 = r["euler"].three()
+            euler = (euler[0] + sg[0] * n0, euler[1] + sg[1] * n1, (euler[2] + sg[2] * n2 + math.pi) % TWO_PI - math.pi)
         if on[3]:
-            rates = _noisy(rates, c.noise_rates, r["rates"])
+            sg = c.noise_rates
+            n0, n1, n2 = r["rates"].three()
+            rates = (rates[0] + sg[0] * n0, rates[1] + sg[1] * n1, rates[2] + sg[2] * n2)
         return StateMeasurement(t, pos, vel, euler, rates)
 
     def prime(self, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> None:
@@ -109,8 +111,17 @@ class StateSensor:
         self._q.clear()
         self.latest = self._make(t, pos, vel, euler, rates)
 
-    def due(self, k: int) -> bool:
-        return k % self.every == 0
+    def push_state(self, k: int, t: float, s: list[float]) -> None:
+        """`push` from the simulator's 13-float state list (Euler angles from the quaternion)."""
+        qw, qx, qy, qz = s[6], s[7], s[8], s[9]
+        sinp = 2.0 * (qw * qy - qz * qx)
+        sinp = 1.0 if sinp > 1.0 else -1.0 if sinp < -1.0 else sinp
+        euler = (
+            math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy)),
+            math.asin(sinp),
+            math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)),
+        )
+        self.push(k, t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), euler, (s[10], s[11], s[12]))
 
     def push(self, k: int, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> None:
         """Sample at step k (time t); it becomes `latest` at step k + delay_steps."""
@@ -144,9 +155,6 @@ class Imu:
         self.ab = tuple(b + sa * d for b, d in zip(cfg.accel_bias, da, strict=True))
         self.gb = tuple(b + sg * d for b, d in zip(cfg.gyro_bias, dg, strict=True))
         self.latest = ImuSample()
-
-    def due(self, k: int) -> bool:
-        return k % self.every == 0
 
     def sample(self, t: float, f_body: Vec3, rates: Vec3) -> None:
         c, ab, gb = self.cfg, self.ab, self.gb

@@ -40,7 +40,7 @@ from vehicle_sim.rigid_body import P as IP
 from vehicle_sim.rigid_body import Q as IQ
 from vehicle_sim.rigid_body import R as IR
 from vehicle_sim.rng import NormalStream
-from vehicle_sim.rotor import hover_speeds, rotor_force, rotor_wrench
+from vehicle_sim.rotor import hover_speeds, rotor_wrench
 from vehicle_sim.scenario import SimConfig, load_config, load_config_file
 from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
 
@@ -115,6 +115,7 @@ class Simulator:
         # Until the first command arrives, hold the initial actuator state (armed iff spinning).
         a = self.act
         a.command(a.w1, a.w2, a.dx, a.dy, armed=(a.w1 > 0.0 or a.w2 > 0.0))
+        self._wr_end = rotor_wrench(self.rotor, a.w1, a.w2, a.dx, a.dy)
         self.k = 0
         self.t = 0.0
         seed = cfg.seed
@@ -157,7 +158,9 @@ class Simulator:
             self.dist.advance()
             self._eval_disturbance(self.t + 0.5 * h)
         f_ext, t_ext = self._fext, self._text
+        wr0 = self._wr_end  # the actuator state at the step start is the last step's end state
         wrh = rotor_wrench(rp, act.h_w1, act.h_w2, act.h_dx, act.h_dy)
+        wr1 = self._wr_end = rotor_wrench(rp, act.w1, act.w2, act.dx, act.dy)
         if self.landed:
             qw, qx, qy, qz = s[QW], s[QX], s[QY], s[QZ]
             fz_world = (2.0 * (qx * qz - qw * qy) * wrh[0] + 2.0 * (qy * qz + qw * qx) * wrh[1]
@@ -165,19 +168,18 @@ class Simulator:
             if fz_world > self.mass * self.g:  # lift-off: thrust (+ F_ext,z) exceeds weight
                 self.landed = False
         if not self.landed:
-            wr0 = rotor_wrench(rp, act.p_w1, act.p_w2, act.p_dx, act.p_dy)
-            wr1 = rotor_wrench(rp, act.w1, act.w2, act.dx, act.dy)
             self.body.rk4_step(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag, self._gnorm)
             if self.ground and s[Z] < 0.0:
                 self._touchdown()
         self.k += 1
         k = self.k
-        self.t = k * h
+        t = self.t = k * h
         sen = self.sensor
-        if sen.due(k):
-            sen.push(k, self.t, self.pos, self.vel, self.euler, self.rates)
-        sen.release(k)
-        if self._imu.due(k):
+        if k % sen.every == 0:
+            sen.push_state(k, t, s)
+        if sen.delay_steps:
+            sen.release(k)
+        if k % self._imu.every == 0:
             self._sample_imu()
         return sen.latest
 
@@ -207,8 +209,7 @@ class Simulator:
             f_b = rotate_to_body(s[QW], s[QX], s[QY], s[QZ], 0.0, 0.0, self.g)
         else:
             # f_b = Rᵀ(υ̇ + g e3) = (T + Rᵀ(F_ext + F_drag))/m, T the body rotor force (eq. 4)
-            a = self.act
-            tx, ty, tz = rotor_force(self.rotor, a.w1, a.w2, a.dx, a.dy)
+            tx, ty, tz = self._wr_end[0], self._wr_end[1], self._wr_end[2]
             fx, fy, fz = self._fext
             c = self._c_drag
             if c != 0.0:
