@@ -170,6 +170,7 @@ class BacksteppingController(Controller):
         self._s_trig = (sphi, cphi, sth, cth, math.sin(psi), math.cos(psi))
         self._s_acc = (ddphid, ddthd)
         self._s_etad = (phid, thd, psid)
+        self._s_mu = (mux, muy, muz, phid_raw, thd_raw)
         self._s_limited = limited
         return tz, tphi, ttheta, tpsi
 
@@ -202,3 +203,6 @@ class BacksteppingController(Controller):
         it.delta4 = self._s_d4
         it.theta1, it.theta2 = self._s_th
         it.eta_d = self._s_etad
+        mu = self._s_mu
+        it.mu = (mu[0], mu[1], mu[2])
+        it.eta_d_raw = (mu[3], mu[4], self._s_etad[2])

@@ -79,8 +79,8 @@ class Controller(ABC):
         self.mixer = Mixer(self.airframe, exact=bool(g["exact_mixer"]),
                            combined_tilt=bool(g["combined_tilt"]))
 
-    def set_gains(self, changes: Mapping[str, Any]) -> None:
-        """Validate and apply a subset of gains without a jump in the command (see module doc)."""
+    def set_gains(self, changes: Mapping[str, Any], bumpless: bool = True) -> None:
+        """Validate and apply a subset of gains; `bumpless` hides the jump (see module doc)."""
         new = parse_gains(self.schema, changes, "<set_gains>", base=self._gains)
         old_u = self._dry_run()
         old = self._gains
@@ -88,7 +88,7 @@ class Controller(ABC):
         self._apply_common(new)
         self._apply_gains(new, old)
         new_u = self._dry_run()
-        if old_u is not None and new_u is not None:
+        if bumpless and old_u is not None and new_u is not None:
             b = self._bump
             self._bump = (b[0] + old_u[0] - new_u[0], b[1] + old_u[1] - new_u[1],
                           b[2] + old_u[2] - new_u[2], b[3] + old_u[3] - new_u[3])

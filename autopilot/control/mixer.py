@@ -8,7 +8,8 @@ Inverse of eqs. (2)–(3), Remark 1 with the corrected Ω1² sign (spec §1.7):
     δcx = −τφ/(d κβ Ω2²),  δcy = τθ/(d κβ Ω2²)
 
 The exact (large-angle) option uses δcx = −asin(τφ/(dκβΩ2²)), δcy = asin(τθ/(dκβΩ2² cos δcx))
-and re-solves the 2×2 system with κβ → κβ cos δcx cos δcy, a few fixed-point iterations.
+and re-solves the 2×2 system with κβ → κβ cos δcx cos δcy, by fixed-point iteration until
+κβ cos δcx cos δcy settles (each pass shrinks the error by about δ², ≤ `iterations` passes).
 
 Saturation [ASSUMPTION], priority thrust > yaw > roll/pitch (as ArduPilot's AP_MotorsCoax, which
 reports the limits it hit in `limit.*`): Tz is clipped to what both rotors in [Ω_min, Ω_max] can
@@ -57,7 +58,7 @@ class Mixer:
     """Inverse input map with limits; `mix_raw` is the allocation-light hot-path form."""
 
     def __init__(self, airframe: AirframeModel, exact: bool = False,
-                 combined_tilt: bool = False, iterations: int = 3) -> None:
+                 combined_tilt: bool = False, iterations: int = 20) -> None:
         self.airframe = airframe
         self.exact = exact
         self.combined_tilt = combined_tilt
@@ -127,7 +128,11 @@ class Mixer:
                     dcy = dmax
                 elif dcy < -dmax:
                     dcy = -dmax
-                kb = kb0 * math.cos(dcx) * math.cos(dcy)
+                kb_new = kb0 * math.cos(dcx) * math.cos(dcy)  # κβ cδcx cδcy
+                done = abs(kb_new - kb) <= 1e-14 * kb0
+                kb = kb_new
+                if done:
+                    break
             w1, w2, mask = self._rotors(tz, tpsi, kb)
             dcx_u = -math.asin(max(-1.0, min(1.0, tphi / (dkb * w2))))
             dcy_u = math.asin(max(-1.0, min(1.0, ttheta / (dkb * w2 * math.cos(dcx)))))

@@ -135,13 +135,13 @@ class PidController(Controller):
         tphi = jx * alpha[0] + (jz - jy) * q * r
         ttheta = jy * alpha[1] + (jx - jz) * r * p
         tpsi = jz * alpha[2] + (jy - jx) * p * q
-        self._s = (ev, dv, er, dom, limited, (phid, thd, ref.yaw), rates,
+        self._s = (ev, dv, er, dom, limited, (phid, thd, ref.yaw), rates, (acc[0], acc[1], acc[2]),
                    (pos[0] - ref.pos[0], pos[1] - ref.pos[1], pos[2] - ref.pos[2]))
         return tz, tphi, ttheta, tpsi
 
     def _commit(self, dt: float, tz_a: float, tx_a: float, ty_a: float, tp_a: float,
                 mask: int) -> None:
-        ev, dv, er, dom, limited, etad, rates, d1 = self._s
+        ev, dv, er, dom, limited, etad, rates, mu, d1 = self._s
         freeze_v = bool(mask & (SAT_THRUST_UPPER | SAT_THRUST_LOWER)) or limited
         fr = (bool(mask & SAT_ROLL), bool(mask & SAT_PITCH), bool(mask & SAT_YAW))
         for i in range(3):
@@ -161,3 +161,5 @@ class PidController(Controller):
         it.theta1 = (self._iv[0], self._iv[1], self._iv[2])  # the velocity-loop integral term
         it.theta2 = (self._ir[0], self._ir[1], self._ir[2])  # the rate-loop integral term
         it.eta_d = etad
+        it.eta_d_raw = etad
+        it.mu = mu

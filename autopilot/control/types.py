@@ -71,6 +71,8 @@ class ControllerInternals:
     theta1: Vec3 = ZERO3  # ϑ1, translational disturbance estimate [m/s²]
     theta2: Vec3 = ZERO3  # ϑ2, rotational disturbance estimate [rad/s²]
     eta_d: Vec3 = ZERO3  # ηd = (φd, θd, ψd) [rad]
+    mu: Vec3 = ZERO3  # μξ, virtual translational control (30) [m/s²]
+    eta_d_raw: Vec3 = ZERO3  # (φd, θd, ψd) from eq. (34) before the command filter [rad]
     thrust: float = 0.0  # Tz commanded [N]
     torque: Vec3 = ZERO3  # Γa commanded [N·m], body
     thrust_achieved: float = 0.0  # Tz after saturation [N]

@@ -4,8 +4,8 @@ K1: [1.0, 1.0, 1.0]
 K2: [1.0, 1.0, 1.0]
 K3: [1.0, 1.0, 1.0]
 K4: [1.0, 1.0, 1.0]
-adapt_g_trans: [2.0, 2.0, 2.0]   # γt
-adapt_g_rot: [2.0, 2.0, 2.0]     # γr
+adapt_g_trans: [0.5, 0.5, 0.5]   # γt (larger γt or γr oscillate with ΔJ = 0.5 J)
+adapt_g_rot: [0.5, 0.5, 0.5]     # γr
 adapt_leak: 0.01                 # ε, σ-modification
 adapt_max_trans: 5.0             # |ϑ̂1,i| ≤ [m/s²]
 adapt_max_rot: 50.0              # |ϑ̂2,i| ≤ [rad/s²]
