@@ -32,7 +32,7 @@ def check_c2(samples, dt=DT, jerk_max=None):
     """Velocity and acceleration agree with the derivatives of position and velocity, and the
     acceleration never jumps: the discrete signature of a C² trajectory."""
     worst_jerk = 0.0
-    for (ta, a), (tb, b) in zip(samples, samples[1:]):
+    for (ta, a), (_tb, b) in zip(samples, samples[1:], strict=False):
         for i in range(3):
             dp = (b.pos[i] - a.pos[i]) / dt
             assert dp == pytest.approx(0.5 * (a.vel[i] + b.vel[i]), abs=2e-3), (ta, i)

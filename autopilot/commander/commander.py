@@ -126,6 +126,7 @@ class Commander:
         self._ground_since = 0.0
         self._plan = MissionPlan()
         self._mission_paused = False
+        self._reached_current = False  # the current item's "reached" was already reported
         self._speed_xy: float | None = None
         self._speed_up: float | None = None
         self._speed_dn: float | None = None
@@ -594,10 +595,11 @@ class Commander:
             return CommandResult.denied("Mission denied: no mission")
         if self._plan.finished:
             self._plan.reset(0)
+        resuming = self._mission_paused
         self._mission_paused = False
         self._set_mode(FlightMode.MISSION)
         if self.airborne:
-            self._mission_next_item()
+            self._mission_next_item(resume=resuming)
         elif self._armed and self._ground == Ground.IDLE:
             self._on_ground_armed()
         return CommandResult.ok()
@@ -638,8 +640,11 @@ class Commander:
             return tgt[2]
         return self._liftoff_z_for(None)
 
-    def _mission_next_item(self) -> None:
-        """Start the current item (running DO items on the way)."""
+    def _mission_next_item(self, resume: bool = False) -> None:
+        """Start the current item (running DO items on the way); `resume` re-flies it after a
+        pause without reporting it reached twice."""
+        if not resume:
+            self._reached_current = False
         idx, speeds = self._plan.resolve()
         for sp in speeds:
             self.set_speed(sp.param2, int(sp.param1))
@@ -699,6 +704,9 @@ class Commander:
             self._mission_next_item()
 
     def _reached_item(self, seq: int) -> None:
+        if self._reached_current:
+            return
+        self._reached_current = True
         self._reached.append(seq)
         self._event(f"Mission item {seq} reached")
 
