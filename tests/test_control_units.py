@@ -160,7 +160,10 @@ def test_inverse_map_round_trips(airframe, exact):
         assert tz2 == pytest.approx(out.thrust_achieved, rel=1e-12)
         assert tq2 == pytest.approx(out.torque_achieved, rel=1e-9, abs=1e-15)
         dmax = max(abs(out.command.delta_cx), abs(out.command.delta_cy))
-        tol_t = 1e-9 * tz if exact else 0.6 * dmax**2 * tz
+        c = out.command
+        # Remark 1 ignores cos δcx cos δcy: the lower rotor loses κβ Ω2² (δcx² + δcy²)/2
+        lost = airframe.kappa_beta * c.omega2**2 * (c.delta_cx**2 + c.delta_cy**2) / 2
+        tol_t = 1e-9 * tz if exact else 1.01 * lost
         assert abs(tz2 - tz) <= tol_t
         for a, b in zip(tq, tq2, strict=True):
             # sin δ vs δ (δ²/6) and the cos δcx factor of τθ (δ²/2): relative ≤ ⅔ δ²
