@@ -47,11 +47,13 @@ class _RecordFile:
 
     def flush(self) -> None:
         if self.buf:
-            view = memoryview(self.buf)
-            while view:  # a regular file takes it in one write; loop for completeness
-                n = os.write(self.fd, view)
-                view = view[n:]
-                self.bytes_written += n
+            with memoryview(self.buf) as whole:
+                view = whole
+                while view:  # a regular file takes it in one write; loop for completeness
+                    n = os.write(self.fd, view)
+                    view = view[n:]
+                    self.bytes_written += n
+                view.release()
             self.buf.clear()
 
     def close(self) -> None:

@@ -1,0 +1,126 @@
+"""Helpers for the SITL tests: real subprocesses on 127.0.0.1, ports chosen by `--instance`."""
+
+from __future__ import annotations
+
+import csv
+import glob
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+from vehicle_sim.link_protocol import endpoints
+
+PY = sys.executable
+WALL = ("tick_period", "tick_compute", "tick_lateness", "ticks_missed")
+
+
+def ports_free(instance: int) -> bool:
+    ep = endpoints(instance)
+    for port in (ep.sim_port, ep.gcs_local, ep.api_local, ep.gcs_remote, ep.api_remote):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            s.bind(("0.0.0.0", port))
+        except OSError:
+            return False
+        finally:
+            s.close()
+    return True
+
+
+def pick_instance(start: int) -> int:
+    """The first instance ≥ start whose ports are all free (tests of other files may run)."""
+    for n in range(start, start + 15):
+        if ports_free(n):
+            return n
+    raise RuntimeError(f"no free SITL instance in {start}..{start + 14}")
+
+
+class Proc:
+    """A child process with its stderr in a file (read while it runs) and certain cleanup."""
+
+    def __init__(self, args: list[str], log_path: str, cwd: str | None = None) -> None:
+        self.log_path = log_path
+        self._fh = open(log_path, "wb")
+        self.p = subprocess.Popen([PY, *args], stdout=self._fh, stderr=subprocess.STDOUT, cwd=cwd,
+                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+    @property
+    def pid(self) -> int:
+        return self.p.pid
+
+    def text(self) -> str:
+        with open(self.log_path, encoding="utf-8", errors="replace") as fh:
+            return fh.read()
+
+    def wait_text(self, needle: str, timeout: float = 30.0) -> str:
+        wait_for(lambda: needle in self.text(), timeout, f"{needle!r} in {self.log_path}")
+        return self.text()
+
+    def wait(self, timeout: float = 60.0) -> int:
+        try:
+            return self.p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            raise AssertionError(f"process did not exit in {timeout} s; log:\n{self.text()[-3000:]}") from None
+
+    def kill(self) -> None:
+        if self.p.poll() is None:
+            self.p.kill()
+            self.p.wait()
+        self._fh.close()
+
+    def signal(self, sig: int) -> None:
+        self.p.send_signal(sig)
+
+
+def wait_for(pred: Callable[[], bool], timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not pred():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.02)
+
+
+def pid_alive(pid: int) -> bool:
+    """True if `pid` exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def read_csv(path: str) -> tuple[list[str], list[list[str]]]:
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], rows[1:]
+
+
+def flight_csvs(log_dir: str) -> list[str]:
+    return sorted(glob.glob(os.path.join(log_dir, "*.csv")), key=os.path.getmtime)
+
+
+def column(header: list[str], rows: list[list[str]], name: str) -> list[float]:
+    i = header.index(name)
+    return [float(r[i]) for r in rows]
+
+
+def without_wall(header: list[str], rows: list[list[str]]) -> list[tuple[str, ...]]:
+    keep = [i for i, h in enumerate(header) if h not in WALL]
+    return [tuple(r[i] for i in keep) for r in rows]
+
+
+def stop_all(*procs: Proc) -> None:
+    for pr in procs:
+        if pr.p.poll() is None:
+            pr.signal(signal.SIGTERM)
+    for pr in procs:
+        try:
+            pr.p.wait(5)
+        except subprocess.TimeoutExpired:
+            pass
+        pr.kill()

@@ -1,0 +1,157 @@
+"""Simulator-link codec against pymavlink's own encoder/parser, frames on the wire, ports, channels."""
+
+from __future__ import annotations
+
+import math
+import random
+from types import SimpleNamespace
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from vehicle_sim import link_protocol as lp
+from vehicle_sim.vehicle import load_vehicle
+
+
+def _parser() -> mavlink.MAVLink:
+    p = mavlink.MAVLink(None)
+    p.robust_parsing = False
+    return p
+
+
+def _meas(t=0.25, pos=(1.0, -2.0, 3.0), vel=(0.3, -0.2, 0.5), euler=(0.1, -0.2, 2.5),
+          rates=(0.01, -0.02, 0.3)):
+    return SimpleNamespace(t=t, pos=pos, vel=vel, euler=euler, rates=rates)
+
+
+def test_measurement_frames_parse_with_pymavlink_in_ned_frd():
+    enc = lp.MeasurementEncoder(sysid=7, home_alt=488.0)
+    m = _meas()
+    data = enc.encode(250000, m, (0.1, 0.2, 9.81), (0.01, -0.02, 0.3), 3.0)
+    msgs = _parser().parse_buffer(data)
+    assert [x.get_type() for x in msgs] == ["HIL_SENSOR", "ODOMETRY"]
+    sensor, odom = msgs
+    assert sensor.get_srcSystem() == 7 and sensor.time_usec == 250000
+    # IMU in FRD: y and z flip
+    assert sensor.zacc == pytest.approx(-9.81, abs=1e-5)
+    assert sensor.ygyro == pytest.approx(0.02, abs=1e-7)
+    assert sensor.pressure_alt == pytest.approx(491.0)
+    assert odom.frame_id == mavlink.MAV_FRAME_LOCAL_NED
+    assert odom.child_frame_id == mavlink.MAV_FRAME_BODY_FRD
+    # a climb (z up = 3 m) is negative z (down) on MAVLink
+    assert odom.z == pytest.approx(-3.0) and odom.y == pytest.approx(2.0)
+    # attitude: NED quaternion of (φ, −θ, −ψ)
+    q = lp.euler_to_quat(0.1, 0.2, -2.5)
+    assert odom.q == pytest.approx(list(q), abs=1e-7)
+    # velocity in body FRD: |v| preserved, and rotating back gives the NED velocity
+    v_ned = (0.3, 0.2, -0.5)
+    vb = (odom.vx, odom.vy, odom.vz)
+    assert math.dist(vb, (0, 0, 0)) == pytest.approx(math.dist(v_ned, (0, 0, 0)), rel=1e-6)
+    back = lp._rot_body_to_world(q, vb)
+    assert back == pytest.approx(v_ned, abs=1e-6)
+    assert (odom.rollspeed, odom.pitchspeed, odom.yawspeed) == pytest.approx((0.01, 0.02, -0.3), abs=1e-7)
+    assert math.isnan(odom.pose_covariance[0]) and odom.quality == 100
+
+
+def test_nose_right_yaw_is_positive_on_the_wire():
+    enc = lp.MeasurementEncoder()
+    # internal NWU yaw of −0.5 rad = nose turned right (clockwise seen from above)
+    data = enc.encode(0, _meas(euler=(0.0, 0.0, -0.5), rates=(0.0, 0.0, -0.2)), (0, 0, 9.8), (0, 0, 0), 0.0)
+    odom = _parser().parse_buffer(data)[1]
+    w, x, y, z = odom.q
+    yaw_ned = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    assert yaw_ned == pytest.approx(0.5, abs=1e-6)
+    assert odom.yawspeed == pytest.approx(0.2, abs=1e-7)
+
+
+def test_measurement_round_trip_through_the_decoder():
+    rng = random.Random(3)
+    enc, dec = lp.MeasurementEncoder(), lp.MeasurementDecoder()
+    for k in range(200):
+        m = _meas(t=k * 0.002,
+                  pos=tuple(rng.uniform(-50, 50) for _ in range(3)),
+                  vel=tuple(rng.uniform(-5, 5) for _ in range(3)),
+                  euler=(rng.uniform(-1, 1), rng.uniform(-1.2, 1.2), rng.uniform(-3.1, 3.1)),
+                  rates=tuple(rng.uniform(-3, 3) for _ in range(3)))
+        out = dec.decode(enc.encode(k * 2000, m, (0.0, 0.0, 9.8), (0.1, 0.2, 0.3), m.pos[2]))
+        assert out is not None and out.time_usec == k * 2000 and out.have_state
+        assert out.t == pytest.approx(m.t, abs=1e-9)
+        # float32 on the wire: relative precision ~6e-8
+        assert out.pos == pytest.approx(m.pos, rel=1e-6, abs=1e-6)
+        assert out.vel == pytest.approx(m.vel, abs=2e-6)
+        assert out.euler == pytest.approx(m.euler, abs=2e-6)
+        assert out.rates == pytest.approx(m.rates, rel=1e-6, abs=1e-7)
+        assert out.gyro == pytest.approx((0.1, 0.2, 0.3), rel=1e-6)
+
+
+def test_odometry_only_when_the_state_sample_changes():
+    enc, dec = lp.MeasurementEncoder(), lp.MeasurementDecoder()
+    m = _meas(t=0.01)
+    first = enc.encode(10000, m, (0, 0, 9.8), (0, 0, 0), 0.0)
+    again = enc.encode(12000, m, (0, 0, 9.8), (0, 0, 0), 0.0)  # same sample (lower sensor rate)
+    forced = enc.encode(12000, m, (0, 0, 9.8), (0, 0, 0), 0.0, force_state=True)
+    assert [x.get_type() for x in _parser().parse_buffer(first)] == ["HIL_SENSOR", "ODOMETRY"]
+    assert [x.get_type() for x in _parser().parse_buffer(again)] == ["HIL_SENSOR"]
+    assert len(_parser().parse_buffer(forced)) == 2
+    dec.decode(first)
+    out = dec.decode(again)
+    assert out.time_usec == 12000 and out.t == pytest.approx(0.01) and out.pos == pytest.approx(m.pos)
+
+
+def test_actuator_controls_both_ways_with_pymavlink():
+    enc, dec = lp.ActuatorEncoder(sysid=2), lp.ActuatorDecoder()
+    data = enc.encode(4000, 0.66, 0.70, -0.25, 0.5, armed=True)
+    msg = _parser().parse_buffer(data)[0]
+    assert msg.get_type() == "HIL_ACTUATOR_CONTROLS"
+    assert msg.time_usec == 4000 and msg.flags & mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
+    assert msg.mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+    assert msg.controls[lp.CH_OMEGA1] == pytest.approx(0.66) and msg.controls[lp.CH_DELTA_CX] == pytest.approx(-0.25)
+    assert all(c == 0.0 for c in msg.controls[4:])
+    fr, hb = dec.decode(data)
+    assert not hb and fr.time_usec == 4000 and fr.armed and fr.lockstep
+    assert fr.u == pytest.approx((0.66, 0.70, -0.25, 0.5))
+    # pymavlink-encoded (MAVLink 2 truncates trailing zeros) decodes with ours
+    mav = mavlink.MAVLink(None, 1, 1)
+    pk = mavlink.MAVLink_hil_actuator_controls_message(77, [0.5, 0.25] + [0.0] * 14, 0, 0).pack(mav)
+    assert len(pk) < len(data)
+    fr, _ = dec.decode(pk)
+    assert fr.time_usec == 77 and fr.u == (0.5, 0.25, 0.0, 0.0) and not fr.armed and not fr.lockstep
+    fr, hb = dec.decode(enc.heartbeat())
+    assert fr is None and hb
+
+
+def test_corrupted_and_truncated_datagrams_raise():
+    data = bytearray(lp.ActuatorEncoder().encode(1, 0.5, 0.5, 0.0, 0.0, True))
+    data[20] ^= 0xFF
+    with pytest.raises(lp.LinkError, match="CRC"):
+        lp.ActuatorDecoder().decode(bytes(data))
+    with pytest.raises(lp.LinkError, match="truncated"):
+        lp.ActuatorDecoder().decode(bytes(data[:30]))
+    with pytest.raises(lp.LinkError, match="start byte"):
+        lp.ActuatorDecoder().decode(b"\x00\x01\x02")
+
+
+def test_channel_normalization_uses_the_vehicle_limits():
+    lim = load_vehicle().actuators
+    u = lp.normalize_command(lim, 238.3, 225.8, 0.1, -0.3)
+    assert u[0] == pytest.approx(238.3 / lim.omega_max) and u[3] == -1.0  # clamped at δ_max
+    back = lp.denormalize_command(lim, *u)
+    assert back[:3] == pytest.approx((238.3, 225.8, 0.1)) and back[3] == -lim.delta_max
+
+
+def test_endpoints_offset_by_instance():
+    e0, e3 = lp.endpoints(0), lp.endpoints(3)
+    assert (e0.sim_port, e0.gcs_local, e0.gcs_remote, e0.api_local, e0.api_remote, e0.sysid) == (
+        4560, 18570, 14550, 14580, 14540, 1)
+    assert (e3.sim_port, e3.gcs_local, e3.gcs_remote, e3.api_local, e3.api_remote, e3.sysid) == (
+        4563, 18573, 14553, 14583, 14543, 4)
+    for bad in (-1, 100, 1.5, True):
+        with pytest.raises(ValueError, match="instance"):
+            lp.endpoints(bad)
+
+
+def test_quaternion_euler_round_trip():
+    rng = random.Random(1)
+    for _ in range(500):
+        e = (rng.uniform(-3, 3), rng.uniform(-1.5, 1.5), rng.uniform(-3.1, 3.1))
+        assert lp.quat_to_euler(*lp.euler_to_quat(*e)) == pytest.approx(e, abs=1e-9)
