@@ -18,6 +18,15 @@ from vehicle_sim.simulator import Simulator
 AIR = {"pos": [0.0, 0.0, 100.0], "euler": [0.0, 0.0, 0.3]}
 CASES = {
     "hover, ideal sensors": {"ground": False, "initial": AIR},
+    # The paper's case c as the autopilot sees it: ΔJ = 0.5J, both disturbance profiles active
+    # (normalized reading), σ 0.1 / 0.01 state noise every step, ideal IMU.
+    "paper case c": {
+        "ground": False,
+        "initial": AIR,
+        "inertia_scale": 1.5,
+        "disturbances": [{"type": "paper_force", "onsets": [0, 0, 0]}, {"type": "paper_moment", "onsets": [0, 0, 0]}],
+        "sensors": {"state": {"noise": "paper_c"}},
+    },
     # The heaviest realistic set: paper case c (ΔJ, both disturbance profiles active, state noise
     # at 1 kHz) plus a noisy 1 kHz IMU, constant wind and a gust (drag evaluated per RK4 stage).
     "full: case c + IMU + wind + gust": {
@@ -72,8 +81,8 @@ def bench_rotorpy(steps: int, runs: int) -> float | None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=5000)
-    ap.add_argument("--runs", type=int, default=7)
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--runs", type=int, default=11)
     args = ap.parse_args()
     print(f"coaxpilot simulator step at 1 kHz (median of {args.runs} runs x {args.steps} steps)")
     results = {}
