@@ -57,6 +57,8 @@ class FlightResult:
     sat_ticks: int = 0
     sat_roll_pitch_ticks: int = 0
     held_ticks: int = 0
+    limit_violations: int = 0  # commands outside [Ω_min, Ω_max] or |δ| > δ_max (every tick)
+    first_saturation: float | None = None
     diverged: bool = False
     t_end: float = 0.0
 
@@ -91,13 +93,20 @@ def fly(controller: str, case: str, t_final: float = 60.0, gains: dict | None = 
     meas = sim.measurement
     ctl.reset(meas.t, meas)
     res = FlightResult(controller)
+    af = ctl.airframe
+    lo, hi, dmax = af.omega_min - 1e-9, af.omega_max + 1e-9, af.delta_max + 1e-12
     n_ticks = int(round(t_final * 1000.0)) // control_every
     k = 0
     for k in range(n_ticks):
         cmd = ctl.update(meas.t, meas, ref)
         it = ctl.internals
+        if not (lo <= cmd.omega1 <= hi and lo <= cmd.omega2 <= hi and abs(cmd.delta_cx) <= dmax
+                and abs(cmd.delta_cy) <= dmax):
+            res.limit_violations += 1
         if it.saturation.any():
             res.sat_ticks += 1
+            if res.first_saturation is None:
+                res.first_saturation = meas.t
         if it.saturation.roll or it.saturation.pitch:
             res.sat_roll_pitch_ticks += 1
         if it.held_last_command:
