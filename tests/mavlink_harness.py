@@ -79,6 +79,26 @@ class GcsClient:
                     return m
         return None
 
+    def recv_text(self, cond=None, timeout: float = 5.0) -> str | None:
+        """The next STATUSTEXT line (chunks reassembled by id) satisfying ``cond``."""
+        parts: dict[int, list[str]] = {}
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for m in self._read():
+                if m.get_type() != "STATUSTEXT":
+                    continue
+                if m.id == 0:
+                    text = m.text
+                else:
+                    chunk = parts.setdefault(m.id, [])
+                    chunk.append(m.text)
+                    if len(m.text) == 50:
+                        continue
+                    text = "".join(parts.pop(m.id))
+                if cond is None or cond(text):
+                    return text
+        return None
+
     def collect(self, types: str | tuple[str, ...], duration: float, cond=None) -> list:
         if isinstance(types, str):
             types = (types,)
@@ -107,7 +127,7 @@ class GcsClient:
 class Vehicle:
     """Simulator + autopilot + MAVLink services stepping in a background thread."""
 
-    def __init__(self, tmp: Path, remotes: list[tuple[str, int]], *, pace: float = 0.0,
+    def __init__(self, tmp: Path, remotes: list[tuple[str, int] | None], *, pace: float = 0.0,
                  scenario: dict | None = None, param_file: Path | None = None,
                  mission_file: Path | None = None, extra: list[Endpoint] | None = None,
                  sysid: int = 1) -> None:

@@ -172,14 +172,15 @@ class ParamService:
         value = msg.param_value
         try:
             if not math.isfinite(value):
-                raise ParamError(f"{name}: value {value} is not finite")
+                rng = self.registry.spec(name).range_text()
+                raise ParamError(f"{name}: value {value} is not finite; allowed {rng}")
             p = self.registry.spec(name)
             old = self.registry.get(name)
             # Values travel as float32: accept the float32 neighbour of a range bound.
             new = self.registry.set(name, _snap_to_range(value, p.min, p.max))
         except ParamError as e:
             self.refused += 1
-            self.text.warning(f"Param set refused: {e}; allowed {self.registry.spec(name).range_text()}")
+            self.text.warning(f"Param set refused: {e}")
             # The protocol's "no": echo the unchanged value to the asker.
             self._pending_one.append((link, peer, idx))
             return
@@ -235,7 +236,7 @@ class ParamService:
                 return mavlink.MAV_RESULT_ACCEPTED, "parameters reset to defaults"
         except (ParamError, OSError) as e:
             return mavlink.MAV_RESULT_FAILED, str(e)
-        return mavlink.MAV_RESULT_UNSUPPORTED, f"PREFLIGHT_STORAGE param1={action} not supported"
+        return mavlink.MAV_RESULT_DENIED, f"PREFLIGHT_STORAGE param1={action}: 0 read, 1 write, 2 defaults"
 
     def close(self) -> None:
         self.saver.close()
