@@ -76,14 +76,21 @@ class Simulator:
 
     @classmethod
     def from_file(cls, path: str) -> Simulator:
-        sim = cls.__new__(cls)
-        sim.reset(load_config_file(path))
-        return sim
+        return cls(load_config_file(path))
 
     # ------------------------------------------------------------------ reset
     def reset(self, config: Any = None, file: str = "<scenario>") -> None:
-        """(Re)start from a scenario dict, a `SimConfig` or None (defaults); raises ConfigError."""
-        cfg = config if isinstance(config, SimConfig) else load_config(config, file)
+        """(Re)start from a scenario dict, a `SimConfig`, a YAML path or None (defaults).
+
+        Raises ConfigError (file, key, allowed range) on bad input. Gust and noise streams restart
+        from the seed, so a reset with the same scenario replays the same flight bit for bit.
+        """
+        if isinstance(config, SimConfig):
+            cfg = config
+        elif isinstance(config, str):
+            cfg = load_config_file(config)
+        else:
+            cfg = load_config(config, file)
         self.cfg = cfg
         pv = cfg.plant
         self.dt = cfg.dt
@@ -112,9 +119,7 @@ class Simulator:
         if rs == "hover":
             rs = hover_speeds(pv)
         self.act = Actuators(self.limits, self.dt, (rs[0], rs[1], ini.swashplate[0], ini.swashplate[1]))
-        # Until the first command arrives, hold the initial actuator state (armed iff spinning).
         a = self.act
-        a.command(a.w1, a.w2, a.dx, a.dy, armed=(a.w1 > 0.0 or a.w2 > 0.0))
         self._wr_end = rotor_wrench(self.rotor, a.w1, a.w2, a.dx, a.dy)
         self.k = 0
         self.t = 0.0
