@@ -8,7 +8,7 @@ times in simulated seconds after the autopilot's first measurement::
 
     t=0 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; t=15 land; t=25 quit
 
-or a YAML file (``--script flight.yaml``) with a list of ``{t: 0.5, cmd: takeoff, args: [2]}``.
+(``#`` starts a comment to the end of the line) or a YAML file (``--script flight.yaml``) with a list of ``{t: 0.5, cmd: takeoff, args: [2]}``.
 
 Verbs: ``arm [force]``, ``disarm [force]``, ``takeoff [ALT_REL]``, ``goto NORTH EAST ALT_REL
 [YAW_DEG]`` (local, metres from home, yaw in degrees clockwise from north as on MAVLink),
@@ -87,8 +87,9 @@ def _check(src: str, i: int, t: Any, verb: Any, args: list[Any]) -> ScriptComman
 def parse_script(text: str, src: str = "--script") -> list[ScriptCommand]:
     """Parse the inline form; sorted by time (stable for equal times)."""
     cmds: list[ScriptCommand] = []
-    entries = [e.strip() for part in text.splitlines() for e in part.split(";")]
-    for i, e in enumerate(x for x in entries if x and not x.startswith("#")):
+    # a '#' comments out the rest of its line
+    entries = [e.strip() for line in text.splitlines() for e in line.split("#")[0].split(";")]
+    for i, e in enumerate(x for x in entries if x):
         words = e.split()
         if not words[0].startswith("t="):
             raise ScriptError(f"{src}: command {i + 1} {e!r}: must start with t=SECONDS")

@@ -199,8 +199,6 @@ class AutopilotCore:
 
     def _tick(self, t: float, m: Any) -> None:
         cmdr = self.commander
-        if self.script is not None:
-            self.script.run_due(t - self.t0_usec * 1e-6, cmdr)  # type: ignore[operator]
         link_ok = m.have_state and (t - m.t) <= self.stale_after
         ctl = self.controller
         sp = cmdr.update(t, m, link_ok, ctl.internals.thrust_achieved)
@@ -222,6 +220,10 @@ class AutopilotCore:
             self._cmd = _OFF
         self._armed = bool(sp.armed)
         self._setpoint = sp
+        if self.script is not None:
+            # after the commander's update, as a ground-station command arriving between ticks:
+            # it takes effect from the next tick (so ``t=0 arm`` sees a measurement first)
+            self.script.run_due(t - self.t0_usec * 1e-6, cmdr)  # type: ignore[operator]
         self._meas = m
         self._t = t
 

@@ -14,7 +14,8 @@ import time
 import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
-from sitl_support import (
+
+from tests.sitl_support import (
     Proc,
     column,
     flight_csvs,
@@ -25,7 +26,6 @@ from sitl_support import (
     wait_for,
     without_wall,
 )
-
 from vehicle_sim.link_protocol import endpoints
 
 FLIGHT = "t=0.1 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; t=14 land; t=25 quit"

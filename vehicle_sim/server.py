@@ -165,6 +165,7 @@ class SimServer:
                 continue
             except ConnectionRefusedError:
                 continue
+            t_pending = core.t
             try:
                 frame, hb = decode(data)
             except LinkError as e:
@@ -193,7 +194,7 @@ class SimServer:
                         sendto(core.measurement(force_state=True), addr)
                     continue
             if self.holding:
-                log.info("autopilot answered again; resuming at t=%.3f s", core.t)
+                log.info("autopilot answered again; resuming at t=%.3f s", t_pending)
                 self.holding = False
                 anchor_wall, anchor_t = time.monotonic(), core.t
             pending = core.measurement()
