@@ -50,7 +50,7 @@ class IdentityService:
         self.tm = telemetry
         self.modes = modes
         self.sysid = sysid
-        self._last_mode: int | None = None
+        self._last_mode: tuple[int, bool] | None = None
         b = builders
         telemetry.add(M.MAVLINK_MSG_ID_HEARTBEAT, lambda s, a: b.heartbeat(s), 1.0)
         telemetry.add(M.MAVLINK_MSG_ID_CURRENT_MODE, lambda s, a: b.current_mode(s), 0.5)
@@ -109,10 +109,12 @@ class IdentityService:
             self.out.reply(link, peer, M.MAVLink_timesync_message(now_ns, m.ts1))
 
     def poll(self) -> None:
-        """CURRENT_MODE (and a HEARTBEAT) at once on a mode change, not only at the stream rate."""
-        cm = self.tm.snapshot.custom_mode
-        if self._last_mode is not None and cm != self._last_mode:
+        """A HEARTBEAT and CURRENT_MODE at once on a mode or arming change, not only at 1 Hz
+        (MAVSDK's offboard start and QGC's arm button wait for the heartbeat to show it)."""
+        snap = self.tm.snapshot
+        state = (snap.custom_mode, snap.armed)
+        if self._last_mode is not None and state != self._last_mode:
             for mid in (M.MAVLINK_MSG_ID_HEARTBEAT, M.MAVLINK_MSG_ID_CURRENT_MODE):
                 for msg in self.tm.build(mid):
                     self.out.broadcast(msg)
-        self._last_mode = cm
+        self._last_mode = state
