@@ -117,3 +117,18 @@ def test_scenario_file_with_relative_vehicle_and_inline_vehicle_errors(tmp_path:
     sc.write_text(yaml.safe_dump({"disturbances": [{"type": "wind"}]}))
     with pytest.raises(ConfigError, match=rf"^{sc}: disturbances\[0\]\.velocity: missing required key"):
         load_config_file(str(sc))
+
+
+def test_packaged_scenarios_load_and_say_what_they_claim() -> None:
+    from vehicle_sim.scenario import PACKAGED_SCENARIOS, packaged_scenario
+
+    for name in PACKAGED_SCENARIOS:
+        cfg = load_config_file(packaged_scenario(name))
+        assert cfg.file.endswith(f"scenario_{name}.yaml")
+    ab = Simulator.from_file(packaged_scenario("paper_ab"))
+    assert ab.pos == (0.0, 0.0, 0.5) and ab.euler[2] == pytest.approx(0.3)
+    assert ab.J == pytest.approx(tuple(1.5 * j for j in load_vehicle().body.inertia))
+    c = load_config_file(packaged_scenario("paper_c"))
+    assert c.state_sensor.noise_pos == (0.1, 0.1, 0.1) and c.state_sensor.noise_rates == (0.01, 0.01, 0.01)
+    with pytest.raises(ConfigError, match="unknown scenario"):
+        packaged_scenario("paper_z")

@@ -10,11 +10,17 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 
 from vehicle_sim.rotor import hover_speeds
-from vehicle_sim.scenario import load_config, load_config_file
+from vehicle_sim.scenario import (
+    PACKAGED_SCENARIOS,
+    load_config,
+    load_config_file,
+    packaged_scenario,
+)
 from vehicle_sim.schema import ConfigError
 from vehicle_sim.simulator import Simulator
 
@@ -24,14 +30,17 @@ DEFAULT_SCENARIO = {"initial": {"pos": [0.0, 0.0, 0.5], "euler": [0.0, 0.0, 0.3]
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="coax-sim-demo", description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
-    ap.add_argument("--scenario", help="scenario YAML (default: in the air at the paper's ξ(0), ψ(0))")
+    ap.add_argument("--scenario", help="scenario YAML, or a packaged one: " + ", ".join(PACKAGED_SCENARIOS)
+                    + " (default: in the air at the paper's ξ(0), ψ(0), no disturbance)")
     ap.add_argument("--inertia-scale", type=float, default=None, help="plant J_true = s·J (paper ΔJ = 0.5J: 1.5)")
     args = ap.parse_args(argv)
     if not (args.duration > 0 and math.isfinite(args.duration)):
         print("coax-sim-demo: --duration must be a positive number of seconds", file=sys.stderr)
         return 2
     try:
-        if args.scenario:
+        if args.scenario in PACKAGED_SCENARIOS and not os.path.exists(args.scenario):
+            cfg = load_config_file(packaged_scenario(args.scenario))
+        elif args.scenario:
             cfg = load_config_file(args.scenario)
         else:
             sc = dict(DEFAULT_SCENARIO)

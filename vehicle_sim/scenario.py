@@ -180,9 +180,24 @@ def load_config(data: Any = None, file: str = "<scenario>", base_dir: str | None
     )
 
 
+PACKAGED_SCENARIOS = ("paper_ab", "paper_c", "paper_physical", "wind_gust")
+
+
+def packaged_scenario(name: str) -> str:
+    """Path of a scenario shipped in `vehicle_sim/data/scenario_<name>.yaml`."""
+    from importlib import resources
+
+    if name not in PACKAGED_SCENARIOS:
+        raise ConfigError("<packaged scenarios>", name, f"unknown scenario; one of {', '.join(PACKAGED_SCENARIOS)}")
+    return str(resources.files("vehicle_sim").joinpath("data", f"scenario_{name}.yaml"))
+
+
 def load_config_file(path: str) -> SimConfig:
     """A scenario YAML file; a relative `vehicle:` path is resolved against its directory."""
     return load_config(load_yaml(path), path, os.path.dirname(os.path.abspath(path)))
 
 
-__all__ = ["ConfigError", "InitialState", "SimConfig", "load_config", "load_config_file"]
+__all__ = [
+    "ConfigError", "InitialState", "PACKAGED_SCENARIOS", "SimConfig", "load_config", "load_config_file",
+    "packaged_scenario",
+]

@@ -82,7 +82,7 @@ class StateSensor:
         self.every = every
         self.delay_steps = delay_steps
         self._q: deque[tuple[int, StateMeasurement]] = deque()
-        self._rng = rngs
+        self._rng = (rngs["pos"], rngs["vel"], rngs["euler"], rngs["rates"])
         self._on = tuple(any(s != 0.0 for s in sig) for sig in (cfg.noise_pos, cfg.noise_vel, cfg.noise_euler, cfg.noise_rates))
         self.latest = StateMeasurement()
 
@@ -90,19 +90,19 @@ class StateSensor:
         c, on, r = self.cfg, self._on, self._rng
         if on[0]:
             sg = c.noise_pos
-            n0, n1, n2 = r["pos"].three()
+            n0, n1, n2 = r[0].three()
             pos = (pos[0] + sg[0] * n0, pos[1] + sg[1] * n1, pos[2] + sg[2] * n2)
         if on[1]:
             sg = c.noise_vel
-            n0, n1, n2 = r["vel"].three()
+            n0, n1, n2 = r[1].three()
             vel = (vel[0] + sg[0] * n0, vel[1] + sg[1] * n1, vel[2] + sg[2] * n2)
         if on[2]:
             sg = c.noise_euler
-            n0, n1, n2 = r["euler"].three()
+            n0, n1, n2 = r[2].three()
             euler = (euler[0] + sg[0] * n0, euler[1] + sg[1] * n1, (euler[2] + sg[2] * n2 + math.pi) % TWO_PI - math.pi)
         if on[3]:
             sg = c.noise_rates
-            n0, n1, n2 = r["rates"].three()
+            n0, n1, n2 = r[3].three()
             rates = (rates[0] + sg[0] * n0, rates[1] + sg[1] * n1, rates[2] + sg[2] * n2)
         return StateMeasurement(t, pos, vel, euler, rates)
 
@@ -121,7 +121,11 @@ class StateSensor:
             math.asin(sinp),
             math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)),
         )
-        self.push(k, t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), euler, (s[10], s[11], s[12]))
+        m = self._make(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), euler, (s[10], s[11], s[12]))
+        if self.delay_steps == 0:
+            self.latest = m
+        else:
+            self._q.append((k + self.delay_steps, m))
 
     def push(self, k: int, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> None:
         """Sample at step k (time t); it becomes `latest` at step k + delay_steps."""
