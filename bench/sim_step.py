@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from collections.abc import Callable
 
 from vehicle_sim.rotor import hover_speeds
 from vehicle_sim.simulator import Simulator
@@ -45,29 +46,27 @@ CASES = {
 }
 
 
-def bench_coax(cfg: dict, steps: int, runs: int) -> float:
-    """Median µs per step."""
-    out = []
-    for _ in range(runs):
-        sim = Simulator(cfg)
-        w1, w2 = hover_speeds(sim.cfg.plant)
-        step = sim.step_physical
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            step(w1, w2, 0.0, 0.0, True)
-        out.append((time.perf_counter() - t0) / steps * 1e6)
-    return statistics.median(out)
+def run_coax(cfg: dict, steps: int) -> float:
+    """µs per step of one run."""
+    sim = Simulator(cfg)
+    w1, w2 = hover_speeds(sim.cfg.plant)
+    step = sim.step_physical
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        step(w1, w2, 0.0, 0.0, True)
+    return (time.perf_counter() - t0) / steps * 1e6
 
 
-def bench_rotorpy(steps: int, runs: int) -> float | None:
+def rotorpy_runner() -> Callable[[int], float] | None:
+    """A function running RotorPy's default quadrotor for n steps (µs per step), or None."""
     try:
         import numpy as np
         from rotorpy.vehicles.crazyflie_params import quad_params
         from rotorpy.vehicles.multirotor import Multirotor
     except ImportError:
         return None
-    out = []
-    for _ in range(runs):
+
+    def run(steps: int) -> float:
         quad = Multirotor(quad_params)
         state = {k: np.array(v, dtype=float) for k, v in quad.initial_state.items()}
         hover = float(np.sqrt(quad.mass * 9.81 / (4 * quad_params["k_eta"])))
@@ -75,8 +74,9 @@ def bench_rotorpy(steps: int, runs: int) -> float | None:
         t0 = time.perf_counter()
         for _ in range(steps):
             state = quad.step(state, control, 1e-3)
-        out.append((time.perf_counter() - t0) / steps * 1e6)
-    return statistics.median(out)
+        return (time.perf_counter() - t0) / steps * 1e6
+
+    return run
 
 
 def main() -> None:
@@ -84,21 +84,29 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--runs", type=int, default=11)
     args = ap.parse_args()
+    rp = rotorpy_runner()
+    rp_steps = max(100, args.steps // 20)
+    # Round-robin: every round runs every configuration once, so load on this shared machine
+    # hits all of them alike and the ratios are measured under the same conditions.
+    times: dict[str, list[float]] = {name: [] for name in CASES}
+    rp_times: list[float] = []
+    for _ in range(args.runs):
+        for name, cfg in CASES.items():
+            times[name].append(run_coax(cfg, args.steps))
+        if rp is not None:
+            rp_times.append(rp(rp_steps))
     print(f"coaxpilot simulator step at 1 kHz (median of {args.runs} runs x {args.steps} steps)")
-    results = {}
-    for name, cfg in CASES.items():
-        us = bench_coax(cfg, args.steps, args.runs)
-        results[name] = us
-        print(f"  {name:38s} {us:8.2f} µs/step   {1e6 / us / 1000:8.1f} sim s per wall s")
-    rp_steps = max(200, args.steps // 20)
-    rp = bench_rotorpy(rp_steps, max(3, args.runs // 2))
+    med = {name: statistics.median(v) for name, v in times.items()}
+    for name, us in med.items():
+        print(f"  {name:38s} {us:8.2f} µs/step   {1e3 / us:8.1f} sim s per wall s")
     if rp is None:
         print("  rotorpy not importable: comparison skipped (pip install rotorpy)")
         return
-    print(f"RotorPy Multirotor.step, Crazyflie hover, 1 ms (median of {max(3, args.runs // 2)} runs x {rp_steps} steps)")
-    print(f"  {'rotorpy default quadrotor':38s} {rp:8.2f} µs/step   {1e6 / rp / 1000:8.1f} sim s per wall s")
-    for name, us in results.items():
-        print(f"  ratio rotorpy / coaxpilot [{name}]: {rp / us:.0f}x")
+    r = statistics.median(rp_times)
+    print(f"RotorPy Multirotor.step, Crazyflie hover, 1 ms (median of {args.runs} runs x {rp_steps} steps)")
+    print(f"  {'rotorpy default quadrotor':38s} {r:8.2f} µs/step   {1e3 / r:8.1f} sim s per wall s")
+    for name, us in med.items():
+        print(f"  ratio rotorpy / coaxpilot [{name}]: {r / us:.0f}x")
 
 
 if __name__ == "__main__":
