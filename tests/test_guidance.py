@@ -201,7 +201,7 @@ def test_offboard_tracks_circle_stream_with_feedforward():
     s = run_filter(f, 0.0, 30.0, targets)
     check_c2(s, dt=2e-3)
     err = [math.dist(r.pos, circle(t).pos) for t, r in s if t > 10.0]
-    assert max(err) < 0.06  # mostly the 50 ms sample-and-hold of the stream
+    assert max(err) < 0.01  # setpoints extrapolated between the 20 Hz messages
 
 
 def test_offboard_velocity_only_and_yaw_rate():

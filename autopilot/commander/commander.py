@@ -739,7 +739,7 @@ class Commander:
         self._ofb_target = target
         self._ofb_t = t
         if self._mode == FlightMode.OFFBOARD:
-            self._ofb.set_target(target)
+            self._ofb.set_target(target, t)
         return CommandResult.ok()
 
     def _start_offboard(self) -> CommandResult:
@@ -750,7 +750,7 @@ class Commander:
         self._phase = Phase.NONE
         self._traj = None
         self._ofb.reset(self._t, self._ref)
-        self._ofb.set_target(self._ofb_target)
+        self._ofb.set_target(self._ofb_target, self._ofb_t)
         if self._armed and self._ground == Ground.IDLE:
             self._on_ground_armed()
         return CommandResult.ok()
@@ -901,7 +901,7 @@ class Commander:
             self._climbing = False
             self._ofb.reset(self._t, self._ref)
             if self._ofb_target is not None:
-                self._ofb.set_target(self._ofb_target)
+                self._ofb.set_target(self._ofb_target, self._ofb_t)
             return
         if self._mode not in (FlightMode.TAKEOFF, FlightMode.MISSION):
             # the mode changed during the spool-up (Hold, Land, ...): do not take off

@@ -13,7 +13,10 @@ bounded jerk, hence continuous (C² position). The jerk comes from a saturated c
 with kp = ω/3, kv = ω, ka = 3ω: without saturation the characteristic polynomial is (s + ω)³
 (critically damped, no overshoot), so a step in p_sp settles without ringing, and with
 feed-forward of v and a a smooth stream (e.g. a circle) is followed with error O((ω_sp/ω)³).
-Yaw uses the same chain on the wrapped yaw error. Integration is exact for a constant jerk over
+A setpoint that carries a velocity (and acceleration) describes a moving point, so between
+stream messages it is extrapolated, p_sp(τ) = p + v τ + ½ a τ², instead of being held (a held
+20 Hz circle setpoint would lag by half a message period). Yaw uses the same chain on the
+wrapped yaw error. Integration is exact for a constant jerk over
 each sub-step (≤ 2 ms), plain floats only.
 """
 
@@ -76,6 +79,8 @@ class OffboardFilter:
         self.ra = 0.0
         self.t = 0.0
         self.target = OffboardTarget(pos=(0.0, 0.0, 0.0))
+        self._t_sp = 0.0  # when the current setpoint was given
+        self.max_extrapolation = 1.0  # [s] (the commander's stream timeout is shorter)
         self._hold_yaw = 0.0
 
     def reset(self, t: float, ref: Reference) -> None:
@@ -87,11 +92,12 @@ class OffboardFilter:
         self.psi, self.r, self.ra = ref.yaw, ref.yaw_rate, ref.yaw_acc
         self._hold_yaw = ref.yaw
 
-    def set_target(self, target: OffboardTarget) -> None:
+    def set_target(self, target: OffboardTarget, t: float | None = None) -> None:
         """Replace the setpoint. Masked-out fields are ignored (MAVLink type_mask semantics):
         without a position the axes follow velocity/acceleration; without yaw or yaw rate the
         heading at this moment is held."""
         self.target = target
+        self._t_sp = self.t if t is None else t
         if target.yaw is None and target.yaw_rate is None:
             self._hold_yaw = self.psi
 
@@ -101,8 +107,9 @@ class OffboardFilter:
         if dt_total > 0.0:
             n = max(1, int(math.ceil(dt_total / SUBSTEP - 1e-9)))
             h = dt_total / n
-            for _ in range(n):
-                self._advance(h)
+            for k in range(n):
+                tau = min(max(self.t + k * h - self._t_sp, 0.0), self.max_extrapolation)
+                self._advance(h, tau)
             self.t = t
         return Reference(
             (self.p[0], self.p[1], self.p[2]),
@@ -114,7 +121,7 @@ class OffboardFilter:
         )
 
     # ---- internals -----------------------------------------------------------------------
-    def _advance(self, h: float) -> None:
+    def _advance(self, h: float, tau: float) -> None:
         w = self.omega
         kp, kv, ka = w / 3.0, w, 3.0 * w
         lim = self.limits
@@ -122,9 +129,13 @@ class OffboardFilter:
         vstar = [0.0, 0.0, 0.0]
         # v* per axis, then limit the horizontal norm / vertical separately
         for i in range(3):
-            vff = tg.vel[i] if tg.vel is not None else 0.0
+            aff = tg.acc[i] if tg.acc is not None else 0.0
+            vff = tg.vel[i] + aff * tau if tg.vel is not None else 0.0
             if tg.pos is not None:
-                vstar[i] = vff + kp * (tg.pos[i] - self.p[i])
+                psp = tg.pos[i]
+                if tg.vel is not None:  # the setpoint moves: p + v τ + ½ a τ²
+                    psp += tau * (tg.vel[i] + 0.5 * aff * tau)
+                vstar[i] = vff + kp * (psp - self.p[i])
             elif tg.vel is not None:
                 vstar[i] = vff
             else:
