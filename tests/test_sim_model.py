@@ -112,7 +112,7 @@ def test_hover_holds_position_for_10_s(scale: float) -> None:
     assert not sim.landed
 
 
-def _spin_sim(rates: tuple[float, float, float]) -> Simulator:
+def _spin_sim(rates: tuple[float, float, float], euler: tuple[float, float, float] = (0.2, -0.1, 0.4)) -> Simulator:
     vehicle = {
         "name": "asym",
         "body": {"mass": 0.41, "g": 9.81, "inertia": [1.383e-3, 2.1e-3, 2.72e-4]},
@@ -120,7 +120,7 @@ def _spin_sim(rates: tuple[float, float, float]) -> Simulator:
         "actuators": {f: getattr(VC.actuators, f) for f in VC.actuators.__slots__},
     }
     return Simulator({"vehicle": vehicle, "ground": False,
-                      "initial": {"pos": [0, 0, 10], "euler": [0.2, -0.1, 0.4], "rates": list(rates), "rotor_speeds": [0, 0]}})
+                      "initial": {"pos": [0, 0, 10], "euler": list(euler), "rates": list(rates), "rotor_speeds": [0, 0]}})
 
 
 def test_torque_free_spin_conserves_momentum_and_energy() -> None:
@@ -237,3 +237,19 @@ def test_euler_and_quaternion_integration_agree() -> None:
     assert np.max(np.abs(np.array(s[:3]) - truth[:3])) < 1e-6
     assert np.max(np.abs(eta_q - truth[6:9])) < 1e-6
     assert abs(y[8] - 0.3) > 0.1  # it turned
+
+
+def test_quaternion_plant_flies_through_pitch_90_degrees() -> None:
+    """No Euler singularity inside: a pitch flip through θ = ±π/2 keeps |q| = 1 and the invariants."""
+    sim = _spin_sim((0.05, 6.0, 0.1), euler=(0.0, 0.0, 0.0))
+    jx, jy, jz = sim.J
+    e0 = 0.5 * (jx * 0.05 ** 2 + jy * 36.0 + jz * 0.01)
+    max_pitch = 0.0
+    for _ in range(2000):
+        sim.step_physical(0.0, 0.0, 0.0, 0.0, armed=False)
+        max_pitch = max(max_pitch, abs(sim.euler[1]))
+        assert abs(math.hypot(*sim.quaternion) - 1.0) < 1e-12
+    p, q, r = sim.rates
+    assert abs(0.5 * (jx * p * p + jy * q * q + jz * r * r) - e0) / e0 < 1e-9
+    assert max_pitch > 1.55  # it went through the gimbal-lock attitude
+    sim.disturbance  # noqa: B018  (must not raise at any attitude)

@@ -293,12 +293,16 @@ class Simulator:
         gx, gy, gz = acc[6], acc[7], acc[8]
         # physical part → Γ̄ = Ψ⁻¹(η) J⁻¹ Γ;  normalized part is Γ̄ itself
         px, py, pz = acc[3] / jx, acc[4] / jy, acc[5] / jz
-        tt = st / ct
-        gbar = (
-            gx + px + sf * tt * py + cf * tt * pz,
-            gy + cf * py - sf * pz,
-            gz + (sf * py + cf * pz) / ct,
-        )
+        if abs(ct) > 1e-12:
+            tt = st / ct
+            gbar = (
+                gx + px + sf * tt * py + cf * tt * pz,
+                gy + cf * py - sf * pz,
+                gz + (sf * py + cf * pz) / ct,
+            )
+        else:  # θ = ±π/2: M(η) is singular, Γ̄ext is undefined (only the Euler form breaks here)
+            nan = math.nan
+            gbar = (nan, nan, nan)
         torque = (
             acc[3] + jx * (gx - st * gz),
             acc[4] + jy * (cf * gy + sf * ct * gz),
