@@ -47,8 +47,3 @@ def hover_speeds(vc: VehicleConfig, thrust: float | None = None) -> tuple[float,
     d = rp.kappa_alpha * rp.gamma2 + rp.kappa_beta * rp.gamma1
     return math.sqrt(rp.gamma2 * tz / d), math.sqrt(rp.gamma1 * tz / d)
 
-
-def rotor_force(rp: RotorParams, w1: float, w2: float, dcx: float, dcy: float) -> tuple[float, float, float]:
-    """Only T = (Tx, Ty, Tz) of `rotor_wrench` (for the IMU's specific force)."""
-    w = rotor_wrench(rp, w1, w2, dcx, dcy)
-    return (w[0], w[1], w[2])
