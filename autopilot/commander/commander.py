@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Iterable
 from enum import Enum
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -81,8 +80,9 @@ class Phase(Enum):
     CLIMB = 8  # climbing to a take-off altitude
 
 
-def _finite3(v: Iterable[float]) -> bool:
-    return all(math.isfinite(c) for c in v)
+def _finite3(v: tuple[float, ...]) -> bool:
+    fin = math.isfinite
+    return fin(v[0]) and fin(v[1]) and fin(v[2])
 
 
 class Commander:
@@ -112,6 +112,8 @@ class Commander:
         self._spool_t0 = 0.0
         self._home: Vec3 | None = None
         self._home_by_command = False
+        self._home_global: Vec3 | None = None
+        self._home_global_key: tuple | None = None
         self._ref = Reference()
         self._traj: Trajectory | None = None
         self._phase = Phase.NONE
@@ -192,13 +194,22 @@ class Commander:
         return LandedState.IN_AIR
 
     @property
+    def mission_paused(self) -> bool:
+        return self._mission_paused
+
+    @property
     def airborne(self) -> bool:
         return self._armed and self._ground == Ground.AIRBORNE
 
     def home_global(self) -> Vec3 | None:
+        """Home as (lat°, lon°, alt m); cached, since telemetry asks every tick."""
         if self._home is None or self.origin is None:
             return None
-        return self.origin.to_global(*self._home)
+        key = (self._home, self.origin)
+        if self._home_global_key != key:
+            self._home_global_key = key
+            self._home_global = self.origin.to_global(*self._home)
+        return self._home_global
 
     def status(self, events: tuple[Event, ...] | None = None,
                reached: tuple[int, ...] | None = None) -> CommanderStatus:
@@ -213,6 +224,7 @@ class Commander:
             mission_current=min(self._plan.current, max(len(self._plan) - 1, 0)),
             mission_finished=self._plan.finished,
             spooling_up=self._ground == Ground.SPOOLUP,
+            mission_paused=self._mission_paused,
             events=tuple(self._events) if events is None else events,
             reached=tuple(self._reached) if reached is None else reached,
         )

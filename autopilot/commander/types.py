@@ -59,6 +59,7 @@ class CommanderStatus:
     mission_current: int  # seq of the current item (MISSION_CURRENT)
     mission_finished: bool
     spooling_up: bool
+    mission_paused: bool = False  # paused by Hold/pause(); `resume` continues the current item
     events: tuple[Event, ...] = ()  # new since the previous tick
     reached: tuple[int, ...] = ()  # MISSION_ITEM_REACHED seqs new since the previous tick
 
