@@ -23,7 +23,7 @@ from typing import Any
 from autopilot.flightlog import FlightLog
 from autopilot.flightscript import FlightScript, ScriptError, load_script
 from autopilot.gcs_link import GcsLink
-from autopilot.loop import AutopilotCore
+from autopilot.loop import AutopilotCore, quiet_gc
 from autopilot.simlink import SimLinkClient
 from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints
 
@@ -112,7 +112,7 @@ class AutopilotApp:
         link.announce()
         log.info("autopilot sysid %d: simulator link to udp %s:%d", link.encoder._ctl._sysid,
                  *link.sim_addr)
-        t_now = 0.0
+        t_now = t_first = w_first = 0.0
         while not self.stopping:
             m = receive(0.5)
             if m is None:
@@ -128,6 +128,7 @@ class AutopilotApp:
             if not connected:
                 log.info("simulator connected at t=%.3f s", m.time_usec * 1e-6)
                 connected = True
+                w_first, t_first = w0, m.time_usec * 1e-6
             if silent_warned:
                 log.info("simulator back at t=%.3f s", m.time_usec * 1e-6)
                 silent_warned = False
@@ -147,6 +148,12 @@ class AutopilotApp:
                 log.info("reached t=%.3f s; stopping", t_now)
                 break
         flog.close()
+        if connected and t_now > t_first:
+            wall = perf() - w_first
+            st = core.stats
+            log.info("ran %.3f simulated s in %.3f wall s (%.2f× real time); %d ticks, %d missed, "
+                     "compute max %.3f ms", t_now - t_first, wall, (t_now - t_first) / wall,
+                     st.ticks, st.missed, st.compute_max * 1e3)
         return 0
 
 
@@ -171,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-logs", action="store_true", help="write no flight logs")
     p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
     p.add_argument("--duration", type=float, default=None, help="exit at this simulated time [s]")
+    p.add_argument("--spin", type=float, default=None,
+                   help="busy-poll the simulator link this long [s] before sleeping "
+                        "(default 0.0003 at --speed 0, else 0)")
     p.add_argument("--log-level", default="INFO")
     return p
 
@@ -193,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
         if not args.no_gcs:
             gcs = GcsLink(ep, tap=flog.tap)  # binds 18570+N and 14580+N
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
-                             ep.sysid, args.sim_host)
+                             ep.sysid, args.sim_host,
+                             spin_s=args.spin if args.spin is not None else (0.0003 if args.speed == 0 else 0.0))
     except (ValueError, ScriptError, PortError, OSError) as e:
         if gcs is not None:
             gcs.close()
@@ -206,7 +217,8 @@ def main(argv: list[str] | None = None) -> int:
         log.info("GCS link udp :%d -> %s:%d, API link udp :%d -> %s:%d", ep.gcs_local, LOCALHOST,
                  ep.gcs_remote, ep.api_local, LOCALHOST, ep.api_remote)
     try:
-        return app.run()
+        with quiet_gc():
+            return app.run()
     finally:
         link.close()
         if gcs is not None:

@@ -24,8 +24,11 @@ Tick statistics (wall clock, `time.perf_counter`):
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import logging
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,6 +37,26 @@ from vehicle_sim.link_protocol import normalize_command
 log = logging.getLogger(__name__)
 
 NAN = math.nan
+
+
+@contextlib.contextmanager
+def quiet_gc(gen0: int = 100_000) -> Iterator[None]:
+    """Fewer cyclic-GC passes in a hot loop (restored on exit).
+
+    The loop allocates many short-lived tuples but no reference cycles, so the collector's
+    frequent young-generation passes (every 700 allocations by default) only cost time (~10 %
+    of an exchange, measured with bench/sitl_rtf.py). Objects created during setup are frozen
+    out of the collector's view. Reference counting still frees everything at once.
+    """
+    old = gc.get_threshold()
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(gen0, old[1], old[2])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
+        gc.unfreeze()
 
 
 @dataclass(slots=True)
@@ -228,14 +251,14 @@ class AutopilotCore:
         self._t = t
 
     # -- after the reply ----------------------------------------------------------------------
-    def after_tick(self, wall_done: float) -> tuple | None:
-        """Finish the tick's statistics; return its log row (ROW_COLUMNS) or None if no tick ran."""
+    def after_tick(self, wall_done: float, want_row: bool = True) -> tuple | None:
+        """Finish the tick's statistics; return its log row (ROW_COLUMNS), or None if no tick
+        ran (or `want_row` is False: nobody logs it)."""
         if not self._ticked:
             return None
         self._ticked = False
-        st = self.stats
-        st.finish(wall_done)
-        return self.row()
+        self.stats.finish(wall_done)
+        return self.row() if want_row else None
 
     def row(self) -> tuple:
         """The last tick as a row of ROW_COLUMNS (internal frame)."""

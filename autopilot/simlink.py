@@ -22,12 +22,14 @@ from vehicle_sim.link_protocol import (
 
 log = logging.getLogger(__name__)
 
+_DONTWAIT = socket.MSG_DONTWAIT
+
 
 class SimLinkClient:
     """UDP socket to the simulator, decoding measurements and encoding actuator controls."""
 
     def __init__(self, sim_port: int, sysid: int = 1, sim_host: str = LOCALHOST,
-                 announce_s: float = 0.25) -> None:
+                 announce_s: float = 0.25, spin_s: float = 0.0) -> None:
         self.sim_addr = (sim_host, sim_port)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((LOCALHOST if sim_host == LOCALHOST else "0.0.0.0", 0))
@@ -36,6 +38,9 @@ class SimLinkClient:
         self.decoder = MeasurementDecoder()
         self.encoder = ActuatorEncoder(sysid)
         self.announce_s = announce_s
+        # Busy-poll this long before sleeping in select(): in an unpaced lockstep run the reply
+        # comes within ~100 µs, and a sleeping process pays a scheduler wake-up per exchange.
+        self.spin_s = spin_s
         self._last_announce = -1e18
         self.bad_datagrams = 0
         self._recv = self.sock.recv
@@ -51,12 +56,17 @@ class SimLinkClient:
     def receive(self, timeout: float) -> LinkMeasurement | None:
         """The next exchange's measurement, or None after `timeout` s (announcing meanwhile)."""
         sock = self.sock
-        deadline = time.monotonic() + timeout
+        recv = self._recv
+        now = time.monotonic
+        deadline = now() + timeout
+        spin_until = now() + self.spin_s
         while True:
             try:
-                data = self._recv(65535, socket.MSG_DONTWAIT)
+                data = recv(65535, _DONTWAIT)
             except BlockingIOError:
                 data = None
+                if now() < spin_until:
+                    continue
             except ConnectionRefusedError:  # ICMP: the simulator's port is closed right now
                 data = None
             if data is not None:
@@ -69,12 +79,12 @@ class SimLinkClient:
                 if m is not None:
                     return m
                 continue
-            now = time.monotonic()
-            if now >= deadline:
+            t = now()
+            if t >= deadline:
                 return None
-            if now - self._last_announce >= self.announce_s:
+            if t - self._last_announce >= self.announce_s:
                 self.announce()
-            wait = min(deadline, self._last_announce + self.announce_s) - now
+            wait = min(deadline, self._last_announce + self.announce_s) - t
             select.select([sock], [], [], max(wait, 0.0))
 
     def send_controls(self, time_usec: int, u0: float, u1: float, u2: float, u3: float,

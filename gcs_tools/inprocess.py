@@ -22,7 +22,7 @@ from typing import Any
 
 from autopilot.app import DEFAULT_HOME, AutopilotParts, build_autopilot
 from autopilot.flightlog import FlightLog
-from autopilot.loop import ROW_COLUMNS
+from autopilot.loop import ROW_COLUMNS, quiet_gc
 from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder, endpoints
 from vehicle_sim.scenario import SimConfig, load_config
 from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore, load_scenario
@@ -95,6 +95,24 @@ def run_inprocess(
     enc = ActuatorEncoder(ep.sysid)
     flog = FlightLog(log_dir, ep.sysid) if log_dir is not None else None
     res = InprocessResult(ROW_COLUMNS, sim=sim, autopilot=parts)
+    perf = time.perf_counter
+    t_end_usec = int(round(duration * 1e6))
+    want = keep_rows or on_row is not None or flog is not None
+    with quiet_gc():
+        w_start = perf()
+        _loop(res, sim_core, ap, dec, enc, flog, t_end_usec, want, keep_rows, on_row)
+        res.wall_time = perf() - w_start
+    res.sim_time = sim.t
+    res.exchanges = sim_core.exchanges
+    if flog is not None:
+        flog.close()
+        res.log_paths = list(flog.paths)
+    return res
+
+
+def _loop(res: InprocessResult, sim_core: SimLinkCore, ap: Any, dec: MeasurementDecoder,
+          enc: ActuatorEncoder, flog: FlightLog | None, t_end_usec: int, want: bool,
+          keep_rows: bool, on_row: Callable[[tuple], None] | None) -> None:
     rows = res.rows
     perf = time.perf_counter
     on_measurement = ap.on_measurement
@@ -102,8 +120,6 @@ def run_inprocess(
     decode = dec.decode
     encode = enc.encode
     exchange = sim_core.exchange
-    t_end_usec = int(round(duration * 1e6))
-    w_start = perf()
     data = sim_core.measurement(force_state=True)  # what the server sends a new autopilot
     while True:
         m = decode(data)
@@ -114,7 +130,7 @@ def run_inprocess(
         w = perf()
         u0, u1, u2, u3, armed = on_measurement(m, w)
         ctl = encode(m.time_usec, u0, u1, u2, u3, armed)
-        row = after_tick(perf())
+        row = after_tick(perf(), want)
         if row is not None:
             if keep_rows:
                 rows.append(row)
@@ -128,10 +144,3 @@ def run_inprocess(
         if nxt is None:
             raise RuntimeError(f"simulator refused the controls for t={m.time_usec} µs")
         data = nxt
-    res.wall_time = perf() - w_start
-    res.sim_time = sim.t
-    res.exchanges = sim_core.exchanges
-    if flog is not None:
-        flog.close()
-        res.log_paths = list(flog.paths)
-    return res

@@ -287,6 +287,10 @@ class FrameCodec:
         return self.payload.unpack_from(payload)
 
 
+_EXTRA_BYTE: dict[int, bytes] = {mid: bytes((cls.crc_extra,)) for mid, cls in mavlink.mavlink_map.items()}
+_HDR_REST = struct.Struct("<BBBBBBHB")  # the header after the start byte
+
+
 def iter_frames(data: bytes) -> list[tuple[int, int, int, bytes]]:
     """Split a datagram into MAVLink frames, checking each CRC: [(msgid, sysid, compid, payload)].
 
@@ -297,30 +301,31 @@ def iter_frames(data: bytes) -> list[tuple[int, int, int, bytes]]:
     n = len(data)
     i = 0
     mv = memoryview(data)
+    unpack_hdr = _HDR_REST.unpack_from
+    extras = _EXTRA_BYTE
     while i < n:
         magic = data[i]
-        if magic == _MAGIC_V1:
+        if magic == _MAGIC_V2:
+            if i + 10 > n:
+                raise LinkError("truncated MAVLink 2 header")
+            plen, iflags, _cf, _seq, sysid, compid, lo, hi = unpack_hdr(data, i + 1)
+            end = i + 10 + plen
+            sig = _SIGNATURE_LEN if iflags & _IFLAG_SIGNED else 0
+            if end + 2 + sig > n:
+                raise LinkError("truncated MAVLink 2 frame")
+            msgid = lo | (hi << 16)
+            extra = extras.get(msgid)
+            if extra is not None:
+                if crc16(mv[i + 1:end].tobytes() + extra) != (data[end] | (data[end + 1] << 8)):
+                    raise LinkError(f"bad CRC on message id {msgid}")
+                out.append((msgid, sysid, compid, data[i + 10:end]))
+            i = end + 2 + sig
+        elif magic == _MAGIC_V1:
             if i + 1 >= n:
                 raise LinkError("truncated MAVLink 1 frame")
             i += 8 + data[i + 1]
-            continue
-        if magic != _MAGIC_V2:
+        else:
             raise LinkError(f"bad MAVLink start byte 0x{magic:02x} at offset {i}")
-        if i + 10 > n:
-            raise LinkError("truncated MAVLink 2 header")
-        plen = data[i + 1]
-        end = i + 10 + plen
-        sig = _SIGNATURE_LEN if data[i + 2] & _IFLAG_SIGNED else 0
-        if end + 2 + sig > n:
-            raise LinkError("truncated MAVLink 2 frame")
-        msgid = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
-        cls = mavlink.mavlink_map.get(msgid)
-        if cls is not None:
-            crc = crc16(mv[i + 1:end].tobytes() + bytes((cls.crc_extra,)))
-            if crc != (data[end] | (data[end + 1] << 8)):
-                raise LinkError(f"bad CRC on message id {msgid}")
-            out.append((msgid, data[i + 5], data[i + 6], data[i + 10:end]))
-        i = end + 2 + sig
     return out
 
 

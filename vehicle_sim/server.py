@@ -19,12 +19,16 @@ it on a UDP socket.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import gc
 import logging
 import math
+import select as _select
 import signal
 import socket
 import sys
 import time
+from collections.abc import Iterator
 from typing import Any
 
 from vehicle_sim.link_protocol import (
@@ -42,6 +46,21 @@ from vehicle_sim.schema import ConfigError, load_yaml
 from vehicle_sim.simulator import Simulator
 
 log = logging.getLogger("coax-sim")
+
+
+@contextlib.contextmanager
+def quiet_gc(gen0: int = 100_000) -> Iterator[None]:
+    """Fewer cyclic-GC passes in the serving loop, which allocates short-lived tuples but no
+    cycles (the same measure as `autopilot.loop.quiet_gc`; this package never imports autopilot)."""
+    old = gc.get_threshold()
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(gen0, old[1], old[2])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
+        gc.unfreeze()
 
 DEFAULT_EXCHANGE_HZ = 500.0
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
@@ -114,7 +133,7 @@ class SimServer:
     """`SimLinkCore` on a UDP socket; see the module docstring for the protocol."""
 
     def __init__(self, core: SimLinkCore, port: int, host: str = LOCALHOST, speed: float = 1.0,
-                 hold_after: float = 1.0, resend_s: float = 0.1) -> None:
+                 hold_after: float = 1.0, resend_s: float = 0.1, spin_s: float = 0.0003) -> None:
         if not (math.isfinite(speed) and speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {speed!r}")
         self.core = core
@@ -128,8 +147,11 @@ class SimServer:
             self.sock.close()
             raise bind_error("coax-sim: simulator link", host, port, e) from None
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-        self.sock.settimeout(resend_s)
+        self.sock.setblocking(False)  # waits are select() calls in serve()
         self.port = port
+        # Busy-poll this long for the controls before blocking: the autopilot answers within
+        # ~100 µs, and a blocked process pays a scheduler wake-up per exchange.
+        self.spin_s = spin_s
         self.peer: tuple[str, int] | None = None
         self.holding = False
         self.stopping = False
@@ -144,6 +166,26 @@ class SimServer:
         sock = self.sock
         recvfrom = sock.recvfrom
         sendto = sock.sendto
+        spin_s = self.spin_s
+        mono = time.monotonic
+        dontwait = socket.MSG_DONTWAIT
+
+        resend_s = self.resend_s
+        select = _select.select
+
+        def recv_spin() -> tuple[bytes, Any]:
+            """Next datagram: busy-poll for spin_s, then sleep in select() up to resend_s."""
+            until = mono() + spin_s
+            while True:
+                try:
+                    return recvfrom(65535, dontwait)
+                except BlockingIOError:
+                    if mono() >= until:
+                        break
+            if not select([sock], [], [], resend_s)[0]:
+                raise TimeoutError
+            return recvfrom(65535, dontwait)
+
         decode = core.decoder.decode
         speed = self.speed
         log.info("simulator link on udp %s:%d; waiting for the autopilot (t=%.3f s)",
@@ -159,11 +201,11 @@ class SimServer:
                 log.info("reached t=%.3f s; stopping", core.t)
                 break
             try:
-                data, addr = recvfrom(65535)
+                data, addr = recv_spin()
             except TimeoutError:
                 self._on_silence(last_heard, pending)
                 continue
-            except ConnectionRefusedError:
+            except (ConnectionRefusedError, BlockingIOError, InterruptedError):
                 continue
             t_pending = core.t
             try:
@@ -280,7 +322,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, server.stop)
     signal.signal(signal.SIGINT, server.stop)
     try:
-        server.serve(args.duration)
+        with quiet_gc():
+            server.serve(args.duration)
     finally:
         server.close()
     log.info("stopped at t=%.3f s after %d exchanges", core.t, core.exchanges)

@@ -1,0 +1,139 @@
+"""SITL throughput and real-time jitter (issue 4 benchmark).
+
+Setup: 1 kHz physics, 500 Hz control and exchanges, ftdo controller, the paper's normalized
+force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m and hovering.
+
+(a) one process (`gcs_tools.inprocess`): simulated seconds per wall second;
+(b) two processes over UDP lockstep (coax-sim --speed 0 + coax-autopilot): the same, as the
+    autopilot reports it (first exchange → last), logs and GCS links on as in normal use;
+(c) real time (--speed 1): control-tick lateness p50/p99/max and missed ticks, from the
+    flight CSV's per-tick columns.
+
+    python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
+    python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
+
+Prints medians of the runs and the ratio (a)/(b) measured in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import glob
+import os
+import re
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+
+from gcs_tools.inprocess import run_inprocess
+from vehicle_sim.link_protocol import endpoints
+
+SCENARIO = """\
+name: bench-hover-paper-disturbances
+inertia_scale: 1.5
+disturbances:
+  - {type: paper_force, reading: normalized}
+  - {type: paper_moment, reading: normalized}
+"""
+SCRIPT = "t=0 arm; t=0.2 takeoff 1.5"
+
+
+def _free_instance(start: int = 90) -> int:
+    for n in range(start, start + 9):
+        ep = endpoints(n)
+        ok = True
+        for port in (ep.sim_port, ep.gcs_local, ep.api_local):
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            try:
+                s.bind(("0.0.0.0", port))
+            except OSError:
+                ok = False
+            finally:
+                s.close()
+        if ok:
+            return n
+    raise RuntimeError("no free instance for the benchmark")
+
+
+def one_process(scenario: str, duration: float) -> float:
+    res = run_inprocess(duration, SCRIPT, scenario, keep_rows=False)
+    return res.real_time_factor
+
+
+def two_process(scenario: str, duration: float, speed: float, log_dir: str) -> tuple[float, str]:
+    """Run both processes; return (the autopilot's simulated s per wall s, its log text)."""
+    n = _free_instance()
+    sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.server", "--instance", str(n),
+                            "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING"])
+    try:
+        ap = subprocess.run(
+            [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
+             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir],
+            capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120)
+    finally:
+        sim.terminate()
+        sim.wait(10)
+    m = re.search(r"\(([\d.]+)× real time\)", ap.stderr)
+    if ap.returncode != 0 or m is None:
+        raise RuntimeError(f"autopilot failed (rc {ap.returncode}):\n{ap.stderr[-2000:]}")
+    return float(m.group(1)), ap.stderr
+
+
+def lateness(log_dir: str) -> tuple[list[float], int, int]:
+    """(per-tick lateness [s], missed ticks, ticks) from the newest flight CSV."""
+    path = max(glob.glob(os.path.join(log_dir, "*.csv")), key=os.path.getmtime)
+    with open(path, newline="") as fh:
+        r = csv.reader(fh)
+        h = next(r)
+        il, im = h.index("tick_lateness"), h.index("ticks_missed")
+        late, missed, n = [], 0, 0
+        for row in r:
+            n += 1
+            v = float(row[il])
+            if v == v:
+                late.append(v)
+            missed = int(float(row[im]))
+    return late, missed, n
+
+
+def pct(xs: list[float], p: float) -> float:
+    s = sorted(xs)
+    return s[min(len(s) - 1, int(round(p / 100.0 * (len(s) - 1))))]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated s per (a)/(b) run")
+    ap.add_argument("--rt-duration", type=float, default=60.0, help="simulated s of run (c)")
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--skip-rt", action="store_true", help="skip (c)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        scen = os.path.join(tmp, "scenario.yaml")
+        with open(scen, "w") as fh:
+            fh.write(SCENARIO)
+        a_runs, b_runs = [], []
+        for k in range(args.runs):  # interleaved, so both see the same machine load
+            a_runs.append(one_process(scen, args.duration))
+            b_runs.append(two_process(scen, args.duration, 0.0, os.path.join(tmp, f"b{k}"))[0])
+            print(f"run {k + 1}: (a) {a_runs[-1]:.2f}×  (b) {b_runs[-1]:.2f}×", flush=True)
+        a, b = statistics.median(a_runs), statistics.median(b_runs)
+        print(f"(a) one process:             {a:6.2f} simulated s per wall s (median of {args.runs}; target ≥ 25)")
+        print(f"(b) two processes, UDP lock: {b:6.2f} simulated s per wall s (median of {args.runs}; target ≥ 12)")
+        print(f"    ratio (a)/(b): {a / b:.2f}")
+        if not args.skip_rt:
+            d = os.path.join(tmp, "c")
+            two_process(scen, args.rt_duration, 1.0, d)
+            late, missed, n = lateness(d)
+            ms = [x * 1e3 for x in late]
+            print(f"(c) real time, {args.rt_duration:g} s, {n} ticks: lateness p50 {pct(ms, 50):.3f} ms, "
+                  f"p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; missed ticks {missed} "
+                  "(target p99 ≤ 1 ms, none missed)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
