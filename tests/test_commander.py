@@ -51,6 +51,7 @@ class IdealPlant:
         self.pos = (0.0, 0.0, 0.0)
         self.vel = (0.0, 0.0, 0.0)
         self.thrust = 0.0
+        self.offset = (0.0, 0.0, 0.0)  # measured minus flown position (a steady tracking error)
         self.events: list[str] = []
         self.reached: list[int] = []
         self.sp = c.update(0.0, meas(0.0), True, 0.0)
@@ -58,7 +59,8 @@ class IdealPlant:
     def run(self, seconds: float) -> None:
         for _ in range(int(round(seconds / DT))):
             self.t += DT
-            m = meas(self.t, self.pos, self.vel)
+            o = self.offset
+            m = meas(self.t, (self.pos[0] + o[0], self.pos[1] + o[1], self.pos[2] + o[2]), self.vel)
             sp = self.c.update(self.t, m, True, self.thrust)
             self.sp = sp
             self.events += [e.text for e in sp.events]

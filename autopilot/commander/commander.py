@@ -668,6 +668,9 @@ class Commander:
             return
         it = self._plan.items[idx]
         self._event(f"Mission item {idx}: {command_name(it.command)}")
+        if it.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self._start_rtl()
+            return
         tgt = item_target(it, self._frame_ctx())
         cur = self._ref.pos
         target = tuple(cur[i] if math.isnan(tgt[i]) else tgt[i] for i in range(3))
@@ -687,8 +690,6 @@ class Commander:
             else:
                 self._fly_to((target[0], target[1], cur[2]), yaw, Phase.GOTO)
                 self._acc_rad = self.params.get_float("MIS_ACC_RAD")
-        elif it.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            self._start_rtl()
 
     def _mission_tick(self) -> None:
         if self._plan.finished or not self._plan.items:
