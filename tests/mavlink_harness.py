@@ -79,6 +79,24 @@ class GcsClient:
                     return m
         return None
 
+    def drain(self) -> list:
+        """Everything already waiting in the socket, without blocking."""
+        self.sock.setblocking(False)
+        out = []
+        try:
+            while True:
+                try:
+                    data, _ = self.sock.recvfrom(65535)
+                except BlockingIOError:
+                    break
+                self.raw.append(data)
+                msgs = [m for m in (self.parser.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
+                self.received.extend(msgs)
+                out.extend(msgs)
+        finally:
+            self.sock.settimeout(0.05)
+        return out
+
     def recv_text(self, cond=None, timeout: float = 5.0) -> str | None:
         """The next STATUSTEXT line (chunks reassembled by id) satisfying ``cond``."""
         parts: dict[int, list[str]] = {}

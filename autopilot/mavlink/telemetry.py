@@ -155,7 +155,7 @@ class TelemetryService:
             (
                 link,
                 peer,
-                [M.MAVLink_message_interval_message(int(msgid), int(iv * 1e6) if iv else -1)],
+                [M.MAVLink_message_interval_message(int(msgid), round(iv * 1e6) if iv else -1)],
             )
         )
         return M.MAV_RESULT_ACCEPTED
