@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
-from tests.mavlink_harness import M, connect
 
 from autopilot.geo import GeoOrigin
 from autopilot.mavlink.identity import CAPABILITIES
+from tests.mavlink_harness import M, connect
 
 
 @pytest.fixture

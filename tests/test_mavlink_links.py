@@ -7,9 +7,9 @@ import socket
 import struct
 
 import pytest
-from tests.mavlink_harness import GcsClient, M, Vehicle, connect
 
 from autopilot.mavlink import Endpoint, Link, LinkError, parse_endpoint
+from tests.mavlink_harness import GcsClient, M, Vehicle, connect
 
 
 def test_parse_endpoint():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+
 from tests.mavlink_harness import M, connect
 
 REAL32 = M.MAV_PARAM_TYPE_REAL32
