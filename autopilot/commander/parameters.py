@@ -65,8 +65,9 @@ def limits_from(reg: ParamRegistry, v_xy: float | None = None, v_up: float | Non
                 v_down: float | None = None) -> Limits:
     """Guidance limits from the parameters (speeds can be overridden, e.g. DO_CHANGE_SPEED)."""
     g = reg.get_float
+    cruise = min(g("MPC_XY_CRUISE"), g("MPC_XY_VEL_MAX"))  # never above the maximum
     return Limits(
-        v_xy=g("MPC_XY_CRUISE") if v_xy is None else v_xy,
+        v_xy=cruise if v_xy is None else v_xy,
         v_up=g("MPC_Z_VEL_MAX_UP") if v_up is None else v_up,
         v_down=g("MPC_Z_VEL_MAX_DN") if v_down is None else v_down,
         a_xy=g("MPC_ACC_HOR"),
