@@ -109,6 +109,7 @@ class AutopilotApp:
         after_tick = core.after_tick
         connected = False
         silent_warned = False
+        was_armed = False
         link.announce()
         log.info("autopilot sysid %d: simulator link to udp %s:%d", link.encoder._ctl._sysid,
                  *link.sim_addr)
@@ -139,6 +140,9 @@ class AutopilotApp:
                 flog.on_tick(row, armed, w0)
             t_now = m.time_usec * 1e-6
             if gcs is not None:
+                if armed != was_armed:
+                    gcs.report_now()
+                    was_armed = armed
                 gcs.poll()
                 gcs.service(w0, t_now - (core.t0_usec or 0) * 1e-6, core.stats, armed)
             if core.quit_requested:

@@ -116,6 +116,11 @@ class GcsLink:
                 out.extend(msgs)
         return out
 
+    def report_now(self) -> None:
+        """Send the heartbeat and statistics at the next `service` (e.g. on arming: the flight's
+        .tlog then starts with a HEARTBEAT showing the armed state)."""
+        self._next_report = -math.inf
+
     def service(self, wall: float, t_boot: float, stats: TickStats, armed: bool,
                 custom_mode: int = 0, system_status: int | None = None) -> None:
         """Send the 1 Hz heartbeat and tick statistics when due (wall clock)."""

@@ -147,8 +147,12 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
     ap2 = None
     try:
         # let it fly for a while (several log flushes), then SIGKILL it in flight
-        wait_for(lambda: len(flight_csvs(str(logs))) == 1 and os.path.getsize(flight_csvs(str(logs))[0]) > 2_000_000,
-                 60, "the first flight's CSV to grow")
+        def flying_and_flushed() -> bool:
+            csvs = flight_csvs(str(logs))
+            return (len(csvs) == 1 and os.path.getsize(csvs[0]) > 2_000_000
+                    and os.path.getsize(csvs[0][:-4] + ".tlog") > 0)
+
+        wait_for(flying_and_flushed, 60, "the first flight's CSV and tlog to be flushed")
         ap1.p.kill()
         ap1.p.wait()
         sim.wait_text("holding", 10)
