@@ -24,6 +24,8 @@ from autopilot.flightlog import FlightLog
 from autopilot.flightscript import FlightScript, ScriptError, load_script
 from autopilot.gcs_link import GcsLink
 from autopilot.loop import AutopilotCore, quiet_gc
+from autopilot.mavlink.links import LinkError
+from autopilot.mavlink.wiring import GcsServices
 from autopilot.simlink import SimLinkClient
 from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints
 
@@ -86,12 +88,14 @@ class AutopilotApp:
     """The process: simulator link + loop core + logs + GCS links."""
 
     def __init__(self, parts: AutopilotParts, link: SimLinkClient, flightlog: FlightLog,
-                 gcs: GcsLink | None, duration: float | None = None) -> None:
+                 gcs: GcsLink | GcsServices | None, duration: float | None = None,
+                 speed: float = 0.0) -> None:
         self.parts = parts
         self.link = link
         self.flightlog = flightlog
         self.gcs = gcs
         self.duration = duration
+        self.speed = speed
         self.stopping = False
 
     def stop(self, *_: Any) -> None:
@@ -114,8 +118,11 @@ class AutopilotApp:
         log.info("autopilot sysid %d: simulator link to udp %s:%d", link.encoder._ctl._sysid,
                  *link.sim_addr)
         t_now = t_first = w_first = 0.0
+        # a paced simulator releases exchanges every period/speed: expect the next one then
+        pace = core.period_usec * 1e-6 / self.speed if self.speed > 0 else 0.0
+        expect_at = None
         while not self.stopping:
-            m = receive(0.5)
+            m = receive(0.5, expect_at)
             if m is None:
                 if connected and not silent_warned:
                     log.warning("simulator silent for 0.5 s at t=%.3f s; waiting for it", t_now)
@@ -126,6 +133,10 @@ class AutopilotApp:
                 flog.flush()
                 continue
             w0 = perf()
+            if pace:
+                # perf_counter and monotonic are the same clock on Linux; due, not arrival, so
+                # a late exchange does not push the next expectation back
+                expect_at = (expect_at + pace) if expect_at is not None and w0 - expect_at < pace else w0 + pace
             if not connected:
                 log.info("simulator connected at t=%.3f s", m.time_usec * 1e-6)
                 connected = True
@@ -181,10 +192,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
     p.add_argument("--no-logs", action="store_true", help="write no flight logs")
     p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
+    p.add_argument("--mavlink", action="append", default=[], metavar="udp:HOST:PORT",
+                   help="extra MAVLink output (repeatable; udpin:HOST:PORT listens instead)")
+    p.add_argument("--state-dir", default="./coax-state",
+                   help="where parameters and the mission persist (default ./coax-state)")
     p.add_argument("--duration", type=float, default=None, help="exit at this simulated time [s]")
     p.add_argument("--spin", type=float, default=None,
                    help="busy-poll the simulator link this long [s] before sleeping "
-                        "(default 0.0003 at --speed 0, else 0)")
+                        "(default 0.0003; paced runs spin around the expected arrival only)")
     p.add_argument("--log-level", default="INFO")
     return p
 
@@ -205,16 +220,18 @@ def main(argv: list[str] | None = None) -> int:
                                 args.script, args.speed, home)
         flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs)
         if not args.no_gcs:
-            gcs = GcsLink(ep, tap=flog.tap)  # binds 18570+N and 14580+N
+            # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
+            gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,
+                              tap=flog.tap)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,
-                             spin_s=args.spin if args.spin is not None else (0.0003 if args.speed == 0 else 0.0))
-    except (ValueError, ScriptError, PortError, OSError) as e:
+                             spin_s=args.spin if args.spin is not None else 0.0003)
+    except (ValueError, ScriptError, PortError, OSError, LinkError) as e:
         if gcs is not None:
             gcs.close()
         print(f"coax-autopilot: error: {e}", file=sys.stderr)
         return 2
-    app = AutopilotApp(parts, link, flog, gcs, args.duration)
+    app = AutopilotApp(parts, link, flog, gcs, args.duration, args.speed)
     signal.signal(signal.SIGTERM, app.stop)
     signal.signal(signal.SIGINT, app.stop)
     if gcs is not None:

@@ -8,6 +8,7 @@ answers every exchange (HIL_SENSOR [+ ODOMETRY]) with HIL_ACTUATOR_CONTROLS for 
 from __future__ import annotations
 
 import logging
+import os
 import select
 import socket
 import time
@@ -23,6 +24,7 @@ from vehicle_sim.link_protocol import (
 log = logging.getLogger(__name__)
 
 _DONTWAIT = socket.MSG_DONTWAIT
+sched_yield = getattr(os, "sched_yield", lambda: None)
 
 
 class SimLinkClient:
@@ -53,19 +55,30 @@ class SimLinkClient:
             pass
         self._last_announce = time.monotonic()
 
-    def receive(self, timeout: float) -> LinkMeasurement | None:
-        """The next exchange's measurement, or None after `timeout` s (announcing meanwhile)."""
+    def receive(self, timeout: float, expect_at: float | None = None) -> LinkMeasurement | None:
+        """The next exchange's measurement, or None after `timeout` s (announcing meanwhile).
+
+        `expect_at` (time.monotonic) is when a paced simulator will release it: sleep until
+        `spin_s` before, then busy-poll, so the tick starts without a scheduler wake-up delay.
+        """
         sock = self.sock
         recv = self._recv
         now = time.monotonic
-        deadline = now() + timeout
-        spin_until = now() + self.spin_s
+        t = now()
+        deadline = t + timeout
+        spin = self.spin_s
+        if expect_at is not None and spin > 0.0 and expect_at - spin > t:
+            select.select([sock], [], [], min(expect_at - spin - t, timeout))  # early if data
+            spin_until = now() + 2.0 * spin
+        else:
+            spin_until = t + spin
         while True:
             try:
                 data = recv(65535, _DONTWAIT)
             except BlockingIOError:
                 data = None
                 if now() < spin_until:
+                    sched_yield()  # let a runnable peer (the simulator) have this core
                     continue
             except ConnectionRefusedError:  # ICMP: the simulator's port is closed right now
                 data = None

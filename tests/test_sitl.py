@@ -238,7 +238,8 @@ def test_taken_port_gives_one_clear_line(tmp_path):
             sim_blocker.close()
         ap = Proc(["-m", "autopilot.app", "--instance", str(n)], str(tmp_path / "a.log"))
         assert ap.wait(20) == 2
-        assert f"UDP port {ep.gcs_local} is already in use" in ap.text()
+        line = ap.text().strip().splitlines()[-1]
+        assert str(ep.gcs_local) in line and "in use" in line
     finally:
         blocker.close()
 

@@ -23,6 +23,7 @@ import contextlib
 import gc
 import logging
 import math
+import os
 import select as _select
 import signal
 import socket
@@ -72,8 +73,6 @@ def load_scenario(path: str | None = None, seed: int | None = None) -> SimConfig
         return load_config({} if seed is None else {"seed": seed})
     if seed is None:
         return load_config_file(path)
-    import os
-
     data = dict(load_yaml(path))
     data["seed"] = seed
     return load_config(data, path, os.path.dirname(os.path.abspath(path)))
@@ -172,6 +171,7 @@ class SimServer:
 
         resend_s = self.resend_s
         select = _select.select
+        sched_yield = getattr(os, "sched_yield", lambda: None)
 
         def recv_spin() -> tuple[bytes, Any]:
             """Next datagram: busy-poll for spin_s, then sleep in select() up to resend_s."""
@@ -182,6 +182,7 @@ class SimServer:
                 except BlockingIOError:
                     if mono() >= until:
                         break
+                    sched_yield()  # let a runnable peer (the autopilot) have this core
             if not select([sock], [], [], resend_s)[0]:
                 raise TimeoutError
             return recvfrom(65535, dontwait)
@@ -242,9 +243,14 @@ class SimServer:
             pending = core.measurement()
             if speed > 0.0:
                 due = anchor_wall + (core.t - anchor_t) / speed
-                now = time.monotonic()
+                now = mono()
                 if due > now:
-                    time.sleep(due - now)
+                    # sleep to just before the release time, then poll the clock: sleep() alone
+                    # overshoots by 50–100 µs (more under load)
+                    if due - now > spin_s + 0.0001:
+                        time.sleep(due - now - spin_s)
+                    while mono() < due:
+                        sched_yield()
                 elif now - due > 0.002:
                     self.overruns += 1
             sendto(pending, addr)
@@ -300,6 +306,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hold-after", type=float, default=1.0,
                    help="seconds of autopilot silence before the simulator says it holds")
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
+    p.add_argument("--spin", type=float, default=0.0003,
+                   help="busy-poll for the controls this long [s] before sleeping (default 0.0003)")
     p.add_argument("--log-level", default="INFO")
     return p
 
@@ -314,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
         sim = Simulator(load_scenario(args.scenario, args.seed))
         core = SimLinkCore(sim, args.rate, ep.sysid, home[2])
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
-                           args.speed, args.hold_after)
+                           args.speed, args.hold_after, spin_s=args.spin)
     except (ConfigError, ValueError, PortError, OSError) as e:
         msg = str(e)
         print(msg if msg.startswith("coax-sim") else f"coax-sim: error: {msg}", file=sys.stderr)
