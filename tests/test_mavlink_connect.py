@@ -133,7 +133,7 @@ def test_telemetry_content_in_ned(vehicle):
     act = c.recv("ACTUATOR_OUTPUT_STATUS", 3)
     srv = c.recv("SERVO_OUTPUT_RAW", 3)
     dv = c.collect("DEBUG_VECT", 0.5)
-    nv = c.collect("NAMED_VALUE_FLOAT", 1.0)
+    nv = c.collect("NAMED_VALUE_FLOAT", 1.5)
     # at rest on the ground at home: global position = home, local ≈ 0, level
     origin = GeoOrigin(*v.home)
     lat, lon, alt = origin.to_global(lp.x, -lp.y, -lp.z)
@@ -150,6 +150,6 @@ def test_telemetry_content_in_ned(vehicle):
     assert act.active == 4 and act.actuator[0] == 0.0  # disarmed: rotors stopped
     assert srv.servo1_raw == 1000
     assert {m.name for m in dv} == {"FTDO_TH1", "FTDO_TH2", "ERR_POS", "ERR_VEL", "ERR_ATT", "ERR_RATE"}
-    assert {"CTL_SAT", "CTL_TZ", "TICK_LATE", "TICK_CPU", "TICK_MISS"} <= {m.name for m in nv}
+    assert {"CTL_SAT", "CTL_TZ", "TICK_DT", "TICK_CPU", "TICK_LATMX", "TICK_MISS", "TICK_N"} <= {m.name for m in nv}
     assert c.recv("CURRENT_MODE", 3).custom_mode == 50593792
     assert c.recv("MISSION_CURRENT", 3).total == 0

@@ -25,7 +25,7 @@ def test_taken_port_is_a_clear_error():
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     try:
-        with pytest.raises(LinkError, match=f"cannot bind UDP.*{port}.*in use"):
+        with pytest.raises(LinkError, match=f"^GCS link: UDP port {port} is already in use$"):
             Link(Endpoint("GCS link", ("127.0.0.1", port), None), 1, 1)
     finally:
         s.close()

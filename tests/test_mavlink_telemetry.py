@@ -85,7 +85,8 @@ def test_default_rates(bench):
         if name == "HOME_POSITION":
             continue  # no home in this snapshot
         if name == "NAMED_VALUE_FLOAT":
-            per = 3  # no controller internals in this snapshot: the three tick values
+            assert c[name] == 0  # no controller, no loop statistics in this snapshot
+            continue
         if name == "DEBUG_VECT":
             assert c[name] == 0  # no controller internals: nothing to show
             continue

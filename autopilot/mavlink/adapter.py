@@ -91,6 +91,7 @@ class CoreSnapshotSource:
         s.tick_compute = stats.compute if stats.compute == stats.compute else 0.0
         s.tick_late = stats.lateness if stats.lateness == stats.lateness else 0.0
         s.tick_missed = stats.missed
+        s.tick_stats = stats
         if sp is not self._last_sp:  # a new tick: hand its events over once
             s.events = tuple(sp.status.events)
             s.reached = tuple(sp.status.reached)

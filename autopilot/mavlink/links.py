@@ -134,10 +134,10 @@ class Link:
                 self.sock.bind(("0.0.0.0", 0))
         except OSError as e:
             self.sock.close()
-            what = "in use" if e.errno == errno.EADDRINUSE else e.strerror
-            raise LinkError(
-                f"MAVLink link {endpoint.name!r}: cannot bind UDP {endpoint.local}: {what}"
-            ) from e
+            host, port = endpoint.local if endpoint.local is not None else ("0.0.0.0", 0)
+            if e.errno == errno.EADDRINUSE:
+                raise LinkError(f"{endpoint.name}: UDP port {port} is already in use") from None
+            raise LinkError(f"{endpoint.name}: cannot bind UDP {host}:{port}: {e.strerror}") from None
         self.sock.setblocking(False)
         if endpoint.remote is not None:
             self.peers[endpoint.remote] = Peer(endpoint.remote, permanent=True)

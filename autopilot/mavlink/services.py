@@ -60,7 +60,7 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 5.0,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
     M.MAVLINK_MSG_ID_DEBUG_VECT: 10.0,  # the controller's vectors (6 messages per period)
-    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 2.0,  # saturation, thrust, tick statistics
+    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 1.0,  # saturation, thrust, tick statistics
 }
 
 

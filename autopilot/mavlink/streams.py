@@ -15,8 +15,11 @@ Every frame change goes through ``vehicle_sim.frames`` and every global position
   ``FTDO_TH1`` ϑ1 [m/s²], ``FTDO_TH2`` ϑ2 [rad/s²], ``ERR_POS`` δ1 = ξ − ξd [m],
   ``ERR_VEL`` δ2 = υ − ρ1 [m/s], ``ERR_ATT`` δ3 = η − ηd [rad], ``ERR_RATE`` δ4 = w − ρ3 [rad/s];
   NAMED_VALUE_FLOAT ``CTL_SAT`` saturation bits (1 thrust up, 2 thrust down, 4 roll, 8 pitch,
-  16 yaw, 32 held last command), ``CTL_TZ`` Tz [N], ``TICK_LATE`` / ``TICK_CPU`` [ms],
-  ``TICK_MISS`` missed ticks.
+  16 yaw, 32 held last command), ``CTL_TZ`` Tz [N], and the loop's tick statistics over the
+  last report window (ms unless stated; as ``autopilot.gcs_link`` defined them): ``TICK_DT``
+  mean period, ``TICK_DTMX`` max period, ``TICK_CPU`` mean compute, ``TICK_CPUMX`` max compute,
+  ``TICK_LATMX`` max lateness (NaN when unpaced), ``TICK_MISS`` missed ticks and ``TICK_N``
+  ticks since start (counts).
 """
 
 from __future__ import annotations
@@ -369,9 +372,22 @@ class Builders:
             )
             out.append(M.MAVLink_named_value_float_message(ms, b"CTL_SAT", float(bits)))
             out.append(M.MAVLink_named_value_float_message(ms, b"CTL_TZ", c.thrust))
-        out.append(M.MAVLink_named_value_float_message(ms, b"TICK_LATE", snap.tick_late * 1e3))
-        out.append(M.MAVLink_named_value_float_message(ms, b"TICK_CPU", snap.tick_compute * 1e3))
-        out.append(M.MAVLink_named_value_float_message(ms, b"TICK_MISS", float(snap.tick_missed)))
+        st = snap.tick_stats
+        if st is None:
+            return out
+        w = st.window
+        n = max(w.n, 1)
+        for name, value in (
+            (b"TICK_DT", w.period_sum / (w.n - 1) * 1e3 if w.n > 1 else math.nan),
+            (b"TICK_DTMX", w.period_max * 1e3),
+            (b"TICK_CPU", w.compute_sum / n * 1e3),
+            (b"TICK_CPUMX", w.compute_max * 1e3),
+            (b"TICK_LATMX", w.late_max * 1e3 if st.speed > 0.0 else math.nan),
+            (b"TICK_MISS", float(st.missed)),
+            (b"TICK_N", float(st.ticks)),
+        ):
+            out.append(M.MAVLink_named_value_float_message(ms, name, value))
+        w.reset()  # the next report covers the next window
         return out
 
     def mission_current(self, snap: VehicleSnapshot):

@@ -8,6 +8,7 @@ convert it to NED/FRD at the wire. Fields the autopilot does not know yet stay a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from autopilot.control.types import ActuatorCommand, ControllerInternals
 
@@ -55,6 +56,7 @@ class VehicleSnapshot:
     tick_compute: float = 0.0  # [s]
     tick_late: float = 0.0  # [s]
     tick_missed: int = 0
+    tick_stats: Any = None  # autopilot.loop.TickStats, for the windowed TICK_* values
     # New since the previous snapshot (the provider hands each one over once):
     events: tuple = ()  # commander Events (.text, .severity) → STATUSTEXT
     reached: tuple[int, ...] = ()  # mission seqs reached → MISSION_ITEM_REACHED

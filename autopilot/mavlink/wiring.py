@@ -1,0 +1,92 @@
+"""Wiring the services into ``coax-autopilot``: a drop-in for the minimal ``GcsLink``.
+
+``GcsServices`` has the ``poll()`` / ``service(...)`` / ``close()`` calls the app already makes
+on ``autopilot.gcs_link.GcsLink``, so the app swaps one constructor. It opens the GCS and API
+links of the SITL instance (PX4's ports: send to 14550+N from 18570+N, to 14540+N from
+14580+N) plus any ``--mavlink`` endpoints, and keeps the parameter and mission files in the
+state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from vehicle_sim.link_protocol import LOCALHOST
+
+from .adapter import CoreSnapshotSource
+from .links import Endpoint, Link, LinkError, parse_endpoint
+from .services import MavlinkServices
+
+log = logging.getLogger(__name__)
+
+
+def airframe_figures(airframe: Any) -> tuple[tuple[float, float], float]:
+    """(γ1, γ2) for the battery model and the largest thrust (κα + κβ) Ω_max² [N] for VFR_HUD."""
+    t_max = (airframe.kappa_alpha + airframe.kappa_beta) * airframe.omega_max**2
+    return (airframe.gamma1, airframe.gamma2), t_max
+
+
+class GcsServices:
+    """The full MAVLink services behind the GcsLink interface the app loop uses."""
+
+    def __init__(
+        self,
+        ep: Any,
+        parts: Any,
+        home: tuple[float, float, float],
+        *,
+        state_dir: str | Path = "./coax-state",
+        extra: Sequence[str] = (),
+        tap: Callable[[bytes], None] | None = None,
+        bind_host: str = "0.0.0.0",
+    ) -> None:
+        endpoints = [
+            Endpoint("autopilot GCS link", (bind_host, ep.gcs_local), (LOCALHOST, ep.gcs_remote)),
+            Endpoint("autopilot API link", (bind_host, ep.api_local), (LOCALHOST, ep.api_remote)),
+        ] + [parse_endpoint(s) for s in extra]
+        links: list[Link] = []
+        try:
+            for e in endpoints:
+                links.append(Link(e, ep.sysid, 1, tap=tap))
+        except LinkError:
+            for ln in links:
+                ln.close()
+            raise
+        state = Path(state_dir)
+        gammas, t_max = airframe_figures(parts.airframe)
+        src = CoreSnapshotSource(parts.core, parts.commander, parts.controller, home)
+        self.services = MavlinkServices(
+            parts.registry,
+            parts.commander,
+            src,
+            links,
+            sysid=ep.sysid,
+            param_file=state / f"params-{ep.sysid}.yaml",
+            mission_file=state / f"missions-{ep.sysid}.json",
+            rotor_gammas=gammas,
+            thrust_max=t_max,
+            tap=tap,
+        )
+        for ln in links:
+            remote = ln.endpoint.remote
+            log.info("MAVLink %s: udp :%d%s", ln.name, ln.local_port,
+                     f" -> {remote[0]}:{remote[1]}" if remote else " (answers whoever speaks)")
+
+    def poll(self, max_msgs: int = 0) -> list:
+        """Kept for the GcsLink interface: receiving happens in ``service`` (bounded)."""
+        return []
+
+    def report_now(self) -> None:
+        """Kept for the GcsLink interface: a HEARTBEAT already goes out at once on an arming or
+        mode change (IdentityService.poll), so each flight's .tlog starts with one."""
+
+    def service(self, wall: float, t_boot: float = 0.0, stats: Any = None, armed: bool = False,
+                custom_mode: int = 0, system_status: int | None = None) -> None:
+        """One bounded pass of every service; call once per control tick (and while idle)."""
+        self.services.poll(wall)
+
+    def close(self) -> None:
+        self.services.close()
