@@ -8,7 +8,6 @@ answers every exchange (HIL_SENSOR [+ ODOMETRY]) with HIL_ACTUATOR_CONTROLS for 
 from __future__ import annotations
 
 import logging
-import os
 import select
 import socket
 import time
@@ -24,7 +23,6 @@ from vehicle_sim.link_protocol import (
 log = logging.getLogger(__name__)
 
 _DONTWAIT = socket.MSG_DONTWAIT
-sched_yield = getattr(os, "sched_yield", lambda: None)
 
 
 class SimLinkClient:
@@ -78,7 +76,6 @@ class SimLinkClient:
             except BlockingIOError:
                 data = None
                 if now() < spin_until:
-                    sched_yield()  # let a runnable peer (the simulator) have this core
                     continue
             except ConnectionRefusedError:  # ICMP: the simulator's port is closed right now
                 data = None

@@ -171,7 +171,6 @@ class SimServer:
 
         resend_s = self.resend_s
         select = _select.select
-        sched_yield = getattr(os, "sched_yield", lambda: None)
 
         def recv_spin() -> tuple[bytes, Any]:
             """Next datagram: busy-poll for spin_s, then sleep in select() up to resend_s."""
@@ -182,7 +181,6 @@ class SimServer:
                 except BlockingIOError:
                     if mono() >= until:
                         break
-                    sched_yield()  # let a runnable peer (the autopilot) have this core
             if not select([sock], [], [], resend_s)[0]:
                 raise TimeoutError
             return recvfrom(65535, dontwait)
@@ -250,7 +248,7 @@ class SimServer:
                     if due - now > spin_s + 0.0001:
                         time.sleep(due - now - spin_s)
                     while mono() < due:
-                        sched_yield()
+                        pass
                 elif now - due > 0.002:
                     self.overruns += 1
             sendto(pending, addr)
