@@ -150,11 +150,19 @@ def cmd_start(args: argparse.Namespace) -> int:
         ep = endpoints(args.instance)
         if not (args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {args.speed}")
-        from vehicle_sim.server import parse_home
+        from autopilot.flightscript import ScriptError, load_script
+        from vehicle_sim.schema import ConfigError
+        from vehicle_sim.server import load_scenario, parse_home
 
         parse_home(args.home)
         if args.scenario and not os.path.isfile(args.scenario):
             raise ValueError(f"--scenario {args.scenario}: no such file")
+        try:  # validate here, so a bad file is one line from the launcher, not a dying child
+            load_scenario(args.scenario, args.seed)
+            if args.script:
+                load_script(args.script)
+        except (ConfigError, ScriptError) as e:
+            raise ValueError(str(e)) from None
     except ValueError as e:
         print(f"coax-sitl: error: {e}", file=sys.stderr)
         return 2
@@ -183,7 +191,10 @@ SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="coax-sitl", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(
+        prog="coax-sitl", description=__doc__.split("\n")[0],
+        epilog="Plain `coax-sitl [options]` is `coax-sitl start [options]` "
+               "(see `coax-sitl start --help`).")
     sub = p.add_subparsers(dest="command", metavar="{" + ",".join(SUBCOMMANDS) + "}")
     for name, (help_, add, _run) in SUBCOMMANDS.items():
         add(sub.add_parser(name, help=help_))

@@ -255,3 +255,17 @@ def test_a_dying_child_ends_the_launcher_non_zero(tmp_path):
         assert "coax-sim" in pr.text() and "died (killed by signal 9)" in pr.text()
     finally:
         pr.kill()
+
+
+def test_bad_options_give_one_line_and_start_nothing(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("inertia_scale: -1\n")
+    for args, needle in ((["--scenario", str(bad)], "inertia_scale: must be in (0, 100]"),
+                         (["--script", "t=0 jump"], "unknown command 'jump'"),
+                         (["--home", "91,0,0"], "lat must be in [-90, 90]"),
+                         (["--speed", "-2"], "--speed must be ≥ 0")):
+        pr = Proc(["-m", "gcs_tools.sitl", *args], str(tmp_path / "bad.log"), cwd=str(tmp_path))
+        assert pr.wait(20) == 2
+        out = pr.text().strip().splitlines()
+        pr.kill()
+        assert len(out) == 1 and needle in out[0], out
