@@ -80,16 +80,23 @@ def run_inprocess(
     log_dir: str | None = None,
     keep_rows: bool = True,
     on_row: Callable[[tuple], None] | None = None,
+    parts: AutopilotParts | None = None,
+    sim: Simulator | None = None,
 ) -> InprocessResult:
     """Fly `duration` simulated seconds (or until the script's ``quit``) in this process.
 
     The arguments mirror `coax-sim` (scenario, seed, exchange rate, home) and `coax-autopilot`
     (script, controller, gains, vehicle, rate). `on_row` is called with each tick's row.
+    `parts` replaces the autopilot built from those arguments (scenario runs bring their own
+    commander, see `gcs_tools.scenario_pilot`), `sim` the simulator built from `scenario` (so
+    that `on_row` can read the plant's truth, e.g. `sim.disturbance`, at each tick).
     """
     ep = endpoints(instance)
-    sim = Simulator(_sim_config(scenario, seed))
+    if sim is None:
+        sim = Simulator(_sim_config(scenario, seed))
     sim_core = SimLinkCore(sim, exchange_hz, ep.sysid, home[2])
-    parts = build_autopilot(vehicle, controller, gains, rate_hz, script, speed=0.0, home=home)
+    if parts is None:
+        parts = build_autopilot(vehicle, controller, gains, rate_hz, script, speed=0.0, home=home)
     ap = parts.core
     dec = MeasurementDecoder()
     enc = ActuatorEncoder(ep.sysid)

@@ -1,0 +1,300 @@
+"""`coax-sitl run FILE [--processes] [--json] [--out DIR]`: fly one scenario headless and score it.
+
+Both transports are the real autopilot path (`gcs_tools.scenario_pilot`):
+- one process (default): `gcs_tools.inprocess.run_inprocess`, the same encoded simulator-link
+  messages through memory; the plant's truth (true state, injected F̄ext, Γ̄ext) is read from the
+  simulator at each tick;
+- `--processes`: `coax-sim` and the scenario pilot as two processes over UDP lockstep; the truth
+  is recovered afterwards by replaying the plant on the logged actuator channels (through the
+  same float32 link encoding), which reproduces the served flight bit for bit.
+
+The table (autopilot log columns + `metrics.TRUTH_COLUMNS`) is scored by `metrics.compute_metrics`
+in both cases, so the two transports give the same metrics (wall time aside).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import logging
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from autopilot.loop import ROW_COLUMNS
+from gcs_tools.metrics import TRUTH_COLUMNS, compute_metrics, json_safe
+from gcs_tools.scenario import Scenario, find_scenario, load_scenario_file
+from vehicle_sim.link_protocol import ActuatorDecoder, ActuatorEncoder
+from vehicle_sim.schema import ConfigError
+from vehicle_sim.simulator import Simulator
+
+log = logging.getLogger(__name__)
+
+COLUMNS: tuple[str, ...] = (*ROW_COLUMNS, *TRUTH_COLUMNS)
+#: controllers whose ϑ1/ϑ2 are disturbance estimates (none: ϑ = 0; pid: integrators, not ϑ)
+ESTIMATING = ("ftdo", "eso", "adaptive")
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    controller: str
+    metrics: dict[str, Any]
+    columns: tuple[str, ...] = COLUMNS
+    rows: list[tuple] = field(default_factory=list)
+    csv_path: str | None = None
+    figures: list[str] = field(default_factory=list)
+
+    def table(self, names: tuple[str, ...] | None = None, every: int = 1) -> dict[str, list]:
+        """Column name → values (optionally a subset and every n-th row)."""
+        idx = {c: i for i, c in enumerate(self.columns)}
+        want = names or self.columns
+        rows = self.rows[::every]
+        return {c: [r[idx[c]] for r in rows] for c in want}
+
+
+def _truth(sim: Simulator) -> tuple:
+    d = sim.disturbance
+    return (*sim.pos, *sim.vel, *sim.euler, *d.fbar, *d.gbar)
+
+
+def _trim(rows: list[tuple], duration: float) -> list[tuple]:
+    """Ticks at t < duration (the UDP app also answers the exchange at t = duration)."""
+    end = duration - 1e-9
+    return [r for r in rows if r[0] < end]
+
+
+def stop_reason(rows: list[tuple], scn: Scenario) -> str:
+    """Why the run ended before `duration` (the pilot's measured divergence), '' if it did not."""
+    period = 1.0 / scn.controller.rate_hz
+    if not rows:
+        return "no control ticks"
+    last = rows[-1]
+    if last[0] >= scn.duration - 1.5 * period:
+        return ""
+    return f"diverged at t={last[0]:.3f} s (pilot stopped the flight)"
+
+
+def _score(scn: Scenario, rows: list[tuple], wall: float) -> dict[str, Any]:
+    cols = dict(zip(COLUMNS, zip(*rows, strict=True), strict=True)) if rows else {c: () for c in COLUMNS}
+    m = compute_metrics(cols, scn.metrics, has_estimates=scn.controller.name in ESTIMATING,
+                        stopped=stop_reason(rows, scn), wall_time=wall)
+    m["scenario"] = scn.name
+    m["controller"] = scn.controller.name
+    m["duration_s"] = scn.duration
+    return m
+
+
+# ------------------------------------------------------------------------------------------------
+def run_one_process(scn: Scenario) -> tuple[list[tuple], float]:
+    """Rows (log columns + truth) of one in-process flight, and its wall time."""
+    from gcs_tools.inprocess import run_inprocess
+    from gcs_tools.scenario_pilot import build_scenario_autopilot
+
+    sim = Simulator(scn.sim_config)
+    parts, _mon = build_scenario_autopilot(scn)
+    rows: list[tuple] = []
+    append = rows.append
+
+    def on_row(row: tuple) -> None:
+        append(row + _truth(sim))
+
+    res = run_inprocess(scn.duration, sim=sim, parts=parts, exchange_hz=scn.exchange_hz,
+                        keep_rows=False, on_row=on_row)
+    return _trim(rows, scn.duration), res.wall_time
+
+
+def replay_truth(scn: Scenario, rows: list[tuple]) -> list[tuple]:
+    """The plant's truth at each logged tick, by replaying the simulator on the logged channels.
+
+    The channels go through the same HIL_ACTUATOR_CONTROLS encoding (float32) the served
+    simulator decoded, and the noise/gust streams restart from the seed, so the replay is the
+    served flight. A tick time that does not match the replayed clock is an error, not a guess.
+    """
+    sim = Simulator(scn.sim_config)
+    enc, dec = ActuatorEncoder(), ActuatorDecoder()
+    steps = int(round(scn.sim_config.physics_rate_hz / scn.exchange_hz))
+    iu = ROW_COLUMNS.index("u0")
+    ia = ROW_COLUMNS.index("armed")
+    out = []
+    for r in rows:
+        if abs(sim.t - r[0]) > 1e-7:
+            raise RuntimeError(f"replay out of step: log tick at t={r[0]!r}, plant at {sim.t!r}")
+        out.append(tuple(r[: len(ROW_COLUMNS)]) + _truth(sim))
+        frame, _ = dec.decode(enc.encode(int(round(r[0] * 1e6)), *r[iu:iu + 4], bool(r[ia])))
+        u0, u1, u2, u3 = frame.u  # type: ignore[union-attr]
+        for _ in range(steps):
+            sim.step_normalized(u0, u1, u2, u3, frame.armed)  # type: ignore[union-attr]
+    return out
+
+
+def _read_log(path: str) -> list[tuple]:
+    rows = []
+    imode = ROW_COLUMNS.index("mode")
+    with open(path, encoding="utf-8", newline="") as fh:
+        rd = csv.reader(fh)
+        header = next(rd)
+        if tuple(header) != ROW_COLUMNS:
+            raise RuntimeError(f"{path}: unexpected log header")
+        for r in rd:
+            rows.append(tuple(v if i == imode else float(v) for i, v in enumerate(r)))
+    return rows
+
+
+def _free_instance(start: int = 60) -> int:
+    from gcs_tools.sitl import check_ports
+    from vehicle_sim.link_protocol import endpoints
+
+    for n in range(start, start + 30):
+        if check_ports(endpoints(n)) is None:
+            return n
+    raise RuntimeError(f"no free SITL instance in {start}..{start + 29}")
+
+
+def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> tuple[list[tuple], float]:
+    """coax-sim + the scenario pilot over UDP lockstep (unpaced); rows with replayed truth."""
+    os.makedirs(work_dir, exist_ok=True)
+    plant_path = os.path.join(work_dir, "plant.yaml")
+    with open(plant_path, "w", encoding="utf-8") as fh:
+        yaml.safe_dump(scn.plant, fh, sort_keys=False)
+    scn_path = scn.file
+    if not os.path.isfile(scn_path):
+        scn_path = os.path.join(work_dir, "scenario.yaml")
+        with open(scn_path, "w", encoding="utf-8") as fh:
+            yaml.safe_dump(scn.data, fh, sort_keys=False)
+    log_dir = os.path.join(work_dir, "autopilot_logs")
+    inst = _free_instance()
+    py = sys.executable
+    w0 = time.perf_counter()
+    sim = subprocess.Popen([py, "-m", "vehicle_sim.server", "--instance", str(inst), "--speed", "0",
+                            "--scenario", plant_path, "--rate", repr(scn.exchange_hz),
+                            "--duration", repr(scn.duration), "--log-level", "WARNING"])
+    try:
+        pilot = subprocess.run([py, "-m", "gcs_tools.scenario_pilot", "--scenario", scn_path,
+                                "--instance", str(inst), "--log-dir", log_dir], timeout=timeout,
+                               check=False)
+        wall = time.perf_counter() - w0
+    finally:
+        if sim.poll() is None:
+            sim.terminate()
+        try:
+            sim.wait(5.0)
+        except subprocess.TimeoutExpired:
+            sim.kill()
+            sim.wait()
+    if pilot.returncode != 0:
+        raise RuntimeError(f"the scenario pilot exited with code {pilot.returncode}")
+    logs = sorted(f for f in os.listdir(log_dir) if f.endswith(".csv"))
+    if len(logs) != 1:
+        raise RuntimeError(f"expected one flight log in {log_dir}, found {logs}")
+    rows = _trim(_read_log(os.path.join(log_dir, logs[0])), scn.duration)
+    return replay_truth(scn, rows), wall
+
+
+# ------------------------------------------------------------------------------------------------
+def write_table(path: str, rows: list[tuple], columns: tuple[str, ...] = COLUMNS) -> str:
+    """CSV in the flight-log format (header, floats in repr form) with the truth columns appended."""
+    imode = columns.index("mode") if "mode" in columns else -1
+    fmt = ",".join("%s" if i == imode else "%r" for i in range(len(columns))) + "\n"
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(",".join(columns) + "\n")
+        fh.writelines(fmt % r for r in rows)
+    return path
+
+
+def run_scenario(scn: Scenario, processes: bool = False, out_dir: str | None = None,
+                 plots: bool = True, keep_rows: bool = True) -> RunResult:
+    """Fly and score a scenario; with `out_dir`, write the table CSV, metrics.json and figures."""
+    if processes:
+        tmp = out_dir or tempfile.mkdtemp(prefix="coax-run-")
+        try:
+            rows, wall = run_two_processes(scn, os.path.join(tmp, "processes"))
+        finally:
+            if out_dir is None:
+                shutil.rmtree(tmp, ignore_errors=True)
+    else:
+        rows, wall = run_one_process(scn)
+    res = RunResult(scn.name, scn.controller.name, _score(scn, rows, wall),
+                    rows=rows if keep_rows or out_dir else [])
+    if out_dir is not None:
+        os.makedirs(out_dir, exist_ok=True)
+        base = f"{scn.name}_{scn.controller.name}"
+        res.csv_path = write_table(os.path.join(out_dir, base + ".csv"), rows)
+        with open(os.path.join(out_dir, base + ".metrics.json"), "w", encoding="utf-8") as fh:
+            json.dump(json_safe(res.metrics), fh, indent=2)
+        if plots:
+            from gcs_tools.plots import plot_table
+
+            res.figures = plot_table(res.table(), out_dir, base, title=f"{scn.name} · {scn.controller.name}")
+    if not keep_rows:
+        res.rows = []
+    return res
+
+
+# ------------------------------------------------------------------------------------------------
+def format_metrics(m: dict[str, Any]) -> str:
+    """A few human-readable lines."""
+    def f(v: Any, unit: str = "", nd: int = 4) -> str:
+        return "n/a" if v is None else f"{v:.{nd}g}{unit}"
+
+    rms = m["rms_error_m"]
+    est = m.get("disturbance_estimate_rms")
+    lines = [
+        f"{m['scenario']} · {m['controller']}: {'DIVERGED (' + m['stop_reason'] + ')' if m['diverged'] else 'ok'}",
+        f"  RMS error [x y z] over {m['window_s'][0]:g}–{m['window_s'][1]:g} s: "
+        + " ".join(f(v, " m") for v in rms),
+        f"  max error {f(m['max_error_m'], ' m')}, settling {f(m['settling_time_s'], ' s')}, "
+        f"max tilt {f(m['max_tilt_rad'], ' rad')}, saturated {100 * m['saturation_fraction']:.1f} % of ticks",
+    ]
+    if est:
+        lines.append("  ϑ1 − F̄ext RMS " + " ".join(f(v) for v in est["force_mps2"]) + " m/s², "
+                     "ϑ2 − Γ̄ext RMS " + " ".join(f(v) for v in est["moment_radps2"]) + " rad/s²")
+    lines.append(f"  {m['sim_time_s']:.1f} simulated s in {m['wall_time_s']:.2f} wall s "
+                 f"({m['realtime_factor']:.1f}× real time)")
+    return "\n".join(lines)
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="scenario YAML, or the name of a shipped one (e.g. paper_b)")
+    p.add_argument("--processes", action="store_true",
+                   help="run coax-sim and the autopilot as two processes over UDP lockstep")
+    p.add_argument("--json", action="store_true", help="print one JSON object with the metrics")
+    p.add_argument("--out", default=None, help="write the per-tick CSV, metrics.json and figures here")
+    p.add_argument("--controller", default=None, help="fly this controller instead of the file's")
+    p.add_argument("--no-plots", action="store_true", help="with --out: no figures")
+
+
+def cmd_run(args: argparse.Namespace, echo: Callable[[str], None] = print) -> int:
+    try:
+        scn = load_scenario_file(find_scenario(args.file))
+        if args.controller:
+            scn = scn.with_controller(args.controller)
+    except ConfigError as e:
+        print(f"coax-sitl run: error: {e}", file=sys.stderr)
+        return 2
+    try:
+        res = run_scenario(scn, processes=args.processes, out_dir=args.out,
+                           plots=not args.no_plots, keep_rows=False)
+    except (RuntimeError, OSError) as e:
+        print(f"coax-sitl run: error: {e}", file=sys.stderr)
+        return 1
+    if args.json:
+        echo(json.dumps(json_safe(res.metrics)))
+    else:
+        echo(format_metrics(res.metrics))
+        if res.csv_path:
+            echo(f"  wrote {res.csv_path} and {len(res.figures)} figures")
+    return 0
+
+
+__all__ = ["COLUMNS", "RunResult", "add_run_arguments", "cmd_run", "replay_truth", "run_scenario",
+           "write_table"]

@@ -1,0 +1,144 @@
+"""The scenario's pilot: the hook that lets a scenario fly the real autopilot loop.
+
+Why: the paper's experiments start in the air, armed, at ξ(0) = [0, 0, 0.5], and track an
+analytic reference (set-point, helix, ...) from t = 0 with a chosen controller and gains. The
+commander plans take-offs from the ground and filters streamed setpoints, so a scenario replaces
+it with `ScenarioCommander`, which has the commander's per-tick interface (`update(t, meas,
+link_ok, thrust) -> Setpoint`) and nothing else. Everything below it is the real autopilot path:
+`AutopilotCore` (fixed-rate loop, ZOH, normalization), the simulator-link encoders and, with
+`--processes`, `AutopilotApp` over UDP lockstep.
+
+`ScenarioMonitor` sits in the loop's script slot (`run_due`, `quit_requested`) and ends the flight
+when the *measured* error or tilt says it diverged, so both transports stop at the same tick.
+
+    python -m gcs_tools.scenario_pilot --scenario FILE --instance N --log-dir DIR
+is the autopilot process of `coax-sitl run FILE --processes`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import signal
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+from autopilot.app import AutopilotApp, AutopilotParts
+from autopilot.commander.types import Setpoint
+from autopilot.control import AirframeModel, make_controller
+from autopilot.control.types import Reference
+from autopilot.flightlog import FlightLog
+from autopilot.loop import AutopilotCore, quiet_gc
+from autopilot.simlink import SimLinkClient
+from gcs_tools.scenario import Scenario, load_scenario_file
+from vehicle_sim.link_protocol import endpoints
+from vehicle_sim.schema import ConfigError
+
+log = logging.getLogger("coax-scenario-pilot")
+
+
+@dataclass(frozen=True)
+class ScenarioStatus:
+    """What the loop reads of the commander's status (the log's `mode` column)."""
+
+    mode: str = "SCENARIO"
+
+
+class ScenarioCommander:
+    """Armed, motors on, full spool from the first tick; the reference is the scenario's.
+
+    The controller is reset on the first tick only (observers start at ϑ(0) = 0 with
+    δ̂2(0) = δ2(0), δ̂4(0) = δ4(0), spec §2.3), never again: the vehicle never sits on the ground.
+    """
+
+    def __init__(self, reference: Any) -> None:
+        self.reference = reference
+        self._first = True
+        self._status = ScenarioStatus()
+        self.last_reference = Reference()
+        self.last_meas: Any = None
+
+    def update(self, t: float, meas: Any, link_ok: bool, thrust: float) -> Setpoint:
+        ref = self.reference.sample(t)
+        self.last_reference = ref
+        self.last_meas = meas
+        first = self._first
+        self._first = False
+        return Setpoint(reference=ref, armed=True, motors_on=True, spool=1.0,
+                        reset_controller=first, status=self._status)  # type: ignore[arg-type]
+
+
+@dataclass
+class ScenarioMonitor:
+    """Ends the flight (``quit``) on divergence judged from the measurement, as a pilot would."""
+
+    commander: ScenarioCommander
+    divergence_m: float
+    tilt_limit: float
+    quit_requested: bool = False
+    reason: str = ""
+    t_stop: float | None = None
+
+    def run_due(self, t_rel: float, commander: Any) -> None:
+        core_meas = self.commander.last_meas
+        if core_meas is None:
+            return
+        ref = self.commander.last_reference
+        p, e = core_meas.pos, core_meas.euler
+        ex, ey, ez = p[0] - ref.pos[0], p[1] - ref.pos[1], p[2] - ref.pos[2]
+        err = math.sqrt(ex * ex + ey * ey + ez * ez)
+        tilt = math.acos(max(-1.0, min(1.0, math.cos(e[0]) * math.cos(e[1]))))
+        if not math.isfinite(err) or err > self.divergence_m:
+            self._stop(t_rel, f"position error {err:.3g} m > {self.divergence_m:g} m")
+        elif tilt > self.tilt_limit:
+            self._stop(t_rel, f"tilt {tilt:.3g} rad > {self.tilt_limit:g} rad")
+
+    def _stop(self, t: float, why: str) -> None:
+        self.quit_requested = True
+        self.reason = why
+        self.t_stop = t
+        log.warning("scenario: diverged at t=%.3f s: %s", t, why)
+
+
+def build_scenario_autopilot(scn: Scenario) -> tuple[AutopilotParts, ScenarioMonitor]:
+    """The autopilot core for a scenario: nominal airframe, its controller, the scenario pilot."""
+    airframe = AirframeModel.from_dict(scn.vehicle, scn.file)
+    ctl = make_controller(scn.controller.name, airframe, scn.controller.gains)
+    cmdr = ScenarioCommander(scn.reference)
+    mon = ScenarioMonitor(cmdr, scn.metrics.divergence_m, scn.metrics.tilt_limit)
+    core = AutopilotCore(cmdr, ctl, airframe, rate_hz=scn.controller.rate_hz, script=mon, speed=0.0)
+    return AutopilotParts(core, cmdr, ctl, None, airframe), mon
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The autopilot process of `coax-sitl run --processes` (no ground-station links)."""
+    p = argparse.ArgumentParser(prog="coax-scenario-pilot", description=__doc__.split("\n")[0])
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--instance", type=int, default=0)
+    p.add_argument("--log-dir", required=True)
+    p.add_argument("--log-level", default="WARNING")
+    a = p.parse_args(argv)
+    logging.basicConfig(level=a.log_level.upper(), stream=sys.stderr,
+                        format="%(asctime)s coax-scenario-pilot %(levelname)s %(message)s")
+    try:
+        scn = load_scenario_file(a.scenario)
+    except ConfigError as e:
+        print(f"coax-scenario-pilot: error: {e}", file=sys.stderr)
+        return 2
+    ep = endpoints(a.instance)
+    parts, _mon = build_scenario_autopilot(scn)
+    flog = FlightLog(a.log_dir, ep.sysid)
+    link = SimLinkClient(ep.sim_port, ep.sysid, spin_s=0.0003)
+    app = AutopilotApp(parts, link, flog, None, scn.duration)
+    signal.signal(signal.SIGTERM, app.stop)
+    try:
+        with quiet_gc():
+            return app.run()
+    finally:
+        link.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
