@@ -727,3 +727,69 @@ def _f32(x: float) -> float:
 
 def iter_names(values: Iterable[str]) -> str:
     return ", ".join(values)
+
+
+class SimComponent:
+    """The simulator as a MAVLink component (system N + 1, component 191) on its link port
+    (UDP 4560 + N): disturbance injection with COMMAND_LONG MAV_CMD_USER_1, see
+    `vehicle_sim.injection`. Sends no HEARTBEAT (the simulator follows whichever autopilot sent
+    the last one)."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 4560, sysid: int = 1) -> None:
+        import socket
+
+        self.addr = (host, port)
+        self.sysid = sysid
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("0.0.0.0", 0))
+        self.sock.settimeout(0.05)
+        self.mav = M.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
+        self.parser = M.MAVLink(None)
+        self.parser.robust_parsing = True
+
+    def close(self) -> None:
+        self.sock.close()
+
+    def disturb(self, kind: int, p2: float = 0.0, p3: float = 0.0, p4: float = 0.0,
+                p5: float = math.nan, p6: float = math.nan, p7: float = math.nan,
+                retries: int = 3, ack_timeout: float = 1.0) -> str:
+        """Send one "inject disturbance" command; return the simulator's STATUSTEXT (what it did).
+
+        Raises CommandError if refused or unanswered."""
+        msg = M.MAVLink_command_long_message(self.sysid, SIM_COMPID, M.MAV_CMD_USER_1, 0,
+                                             float(kind), p2, p3, p4, p5, p6, p7)
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) & 0xFF
+        for _ in range(retries):
+            try:
+                self.sock.sendto(buf, self.addr)
+            except OSError as e:
+                raise CommandError(f"cannot reach the simulator at udp {self.addr[0]}:"
+                                   f"{self.addr[1]}: {e.strerror}") from None
+            end = time.monotonic() + ack_timeout
+            result, text, done = None, "", False
+            while time.monotonic() < end:
+                try:
+                    data, _ = self.sock.recvfrom(65535)
+                except (TimeoutError, BlockingIOError):
+                    continue
+                except ConnectionRefusedError:
+                    continue
+                for m in self.parser.parse_buffer(data) or []:
+                    if m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_USER_1:
+                        result = m.result
+                        end = min(end, time.monotonic() + 0.2)  # its STATUSTEXT follows
+                    elif m.get_type() == "STATUSTEXT":
+                        chunk = _text(m.text)
+                        text = (text + chunk) if m.id else chunk
+                        done = len(chunk) < 50 or not m.id
+                if result is not None and text and done:
+                    break
+            if result is not None:
+                if result != M.MAV_RESULT_ACCEPTED:
+                    rname = enum_name("MAV_RESULT", result, "MAV_RESULT_")
+                    raise CommandError(f"simulator refused the disturbance ({rname})"
+                                       + (f": {text}" if text else ""), result)
+                return text
+        raise CommandError(f"no answer from the simulator at udp {self.addr[0]}:{self.addr[1]} "
+                           f"after {retries} tries; is coax-sitl running (--instance)?")

@@ -506,6 +506,6 @@ class ActuatorDecoder:
                 fr.u = (f[2 + CH_OMEGA1], f[2 + CH_OMEGA2], f[2 + CH_DELTA_CX], f[2 + CH_DELTA_CY])
                 fr.armed = bool(f[18] & MODE_ARMED)
                 ctl = fr
-            elif msgid == _ID_HEARTBEAT:
+            elif msgid == _ID_HEARTBEAT and _c == AUTOPILOT_COMPID:  # not a ground tool's
                 hb = True
         return ctl, hb

@@ -32,6 +32,7 @@ import time
 from collections.abc import Iterator
 from typing import Any
 
+from vehicle_sim.injection import DisturbanceInjector
 from vehicle_sim.link_protocol import (
     LOCALHOST,
     ActuatorDecoder,
@@ -90,6 +91,7 @@ class SimLinkCore:
                 f"exchange rate {exchange_hz:g} Hz must divide the physics rate {phys:g} Hz")
         self.sim = sim
         self.steps = int(round(ratio))  # physics steps per exchange
+        self.sysid = sysid
         self.encoder = MeasurementEncoder(sysid, home_alt)
         self.decoder = ActuatorDecoder()
         self.time_usec = int(round(sim.t * 1e6))
@@ -136,6 +138,7 @@ class SimServer:
         if not (math.isfinite(speed) and speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {speed!r}")
         self.core = core
+        self.injector = DisturbanceInjector(core.sim, core.sysid)  # vehicle_sim.injection
         self.speed = speed
         self.hold_after = hold_after
         self.resend_s = resend_s
@@ -214,6 +217,9 @@ class SimServer:
                 continue
             if addr != self.peer:
                 if frame is None and not hb:
+                    # not the autopilot: maybe a ground tool talking to the simulator component
+                    for reply in self.injector.handle(data):
+                        sendto(reply, addr)
                     continue
                 if self.peer is None:
                     log.info("autopilot connected from %s:%d at t=%.3f s", *addr, core.t)

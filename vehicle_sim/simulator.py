@@ -188,6 +188,14 @@ class Simulator:
             self._sample_imu()
         return sen.latest
 
+    def set_disturbances(self, dist: Disturbances) -> None:
+        """Replace the schedule mid-run (runtime injection, `vehicle_sim.injection`); takes effect
+        from the next step."""
+        self.dist = dist
+        self._has_dist = bool(dist.elements)
+        self._c_drag = self.cfg.drag_coeff if dist.has_air else 0.0
+        self._eval_disturbance(self.t)
+
     def _eval_disturbance(self, t: float) -> None:
         """Fill the held F_ext (world), Γext (body) and air velocity for the coming step."""
         acc = self._acc

@@ -1,0 +1,182 @@
+"""Trajectories for ``coax-gcs traj``: circle, figure8, helix, line and a CSV table, as NED
+setpoints with position, velocity and acceleration feed-forward.
+
+The curves themselves are the scenario references of `gcs_tools.references` (C² paths along a
+smooth-step phase, natural cubic splines for tables), built in the internal NWU frame and
+started at the vehicle's position; this module only chooses their parameters from the CLI's
+options and converts each sample to what SET_POSITION_TARGET_LOCAL_NED carries (NED position,
+velocity, acceleration, yaw clockwise from north) through `vehicle_sim.frames`.
+
+CSV files (``traj csv FILE``): a header row naming the columns ``t, x, y, z`` and optionally
+``yaw``; t [s] from 0, strictly increasing; x north [m], y east [m], z altitude above home [m]
+(up, as people write it); yaw [deg] clockwise from north. With ``relative`` the path is shifted so
+that its first point is where the vehicle is.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+from autopilot.control.types import Reference
+from autopilot.guidance import Limits
+from gcs_tools.references import Curve, Phase, Table, Waypoints, Yaw
+from vehicle_sim.frames import vec_flip
+
+Vec3 = tuple[float, float, float]
+KINDS = ("circle", "figure8", "helix", "line", "csv")
+
+
+class TrajectoryError(ValueError):
+    """Bad trajectory options or file; str() names the option or file:line."""
+
+
+class _Sampled(Protocol):
+    def sample(self, t: float) -> Reference: ...
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """One NED setpoint: position [m], velocity [m/s], acceleration [m/s²], yaw [rad] (NED)."""
+
+    pos: Vec3
+    vel: Vec3
+    acc: Vec3
+    yaw: float
+
+
+@dataclass
+class NedTrajectory:
+    """A NWU reference sampled as NED setpoints; `duration` is the streaming time [s]."""
+
+    ref: _Sampled
+    duration: float
+    name: str
+
+    def sample(self, t: float) -> Setpoint:
+        r = self.ref.sample(min(max(t, 0.0), self.duration))
+        # NWU → NED: (x, y, z) → (x, −y, −z); ψ about z up → ψ_ned = −ψ
+        return Setpoint(vec_flip(r.pos), vec_flip(r.vel), vec_flip(r.acc), -r.yaw)
+
+
+def _positive(name: str, v: float) -> float:
+    if not (math.isfinite(v) and v > 0):
+        raise TrajectoryError(f"--{name} must be a positive number, got {v!r}")
+    return v
+
+
+def _ramp(period: float, duration: float) -> float:
+    """Phase ramp-in time: half a period (so the centripetal demand grows smoothly), ≤ 1/3 of
+    the run."""
+    return min(max(1.0, 0.5 * period), duration / 3.0)
+
+
+def curve(kind: str, start_ned: Vec3, yaw_ned: float, radius: float, period: float,
+          duration: float, climb: float = 0.0) -> NedTrajectory:
+    """circle / figure8 / helix starting at the vehicle's position (NED), keeping its heading."""
+    _positive("radius", radius)
+    _positive("period", period)
+    _positive("duration", duration)
+    if not math.isfinite(climb) or abs(climb) > 5.0:
+        raise TrajectoryError(f"--climb must be in [-5, 5] m/s, got {climb!r}")
+    start = vec_flip(start_ned)
+    omega = 2.0 * math.pi / period  # one turn (one figure-eight) per period of s
+    k = {"circle": "circle", "helix": "helix", "figure8": "lemniscate"}.get(kind)
+    if k is None:
+        raise TrajectoryError(f"unknown curve {kind!r}")
+    ref = Curve(k, start, radius, omega, climb=climb, phase=Phase(0.0, _ramp(period, duration)),
+                yaw=Yaw(-yaw_ned))
+    return NedTrajectory(ref, duration, kind)
+
+
+def line(start_ned: Vec3, end_ned: Vec3, yaw_ned: float, speed: float,
+         duration: float | None = None) -> NedTrajectory:
+    """Rest-to-rest straight line (guidance's smooth trapezoid) from the vehicle to a point."""
+    _positive("speed", speed)
+    lim = Limits().with_speed(speed, speed, speed)
+    wp = Waypoints.plan([vec_flip(start_ned), vec_flip(end_ned)], 0.0, lim, Yaw(-yaw_ned))
+    t_end = wp.traj.t_end
+    return NedTrajectory(wp, duration if duration is not None else t_end, "line")
+
+
+def from_csv(path: str, start_ned: Vec3 | None = None) -> NedTrajectory:
+    """A CSV table (see module doc); `start_ned` given = shift the path to start there."""
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as e:
+        raise TrajectoryError(f"{path}: cannot read: {e.strerror}") from None
+    rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise TrajectoryError(f"{path}: empty file")
+    head = [h.strip().lower() for h in rows[0]]
+    for need in ("t", "x", "y", "z"):
+        if need not in head:
+            raise TrajectoryError(f"{path}: line 1: header must name columns t, x, y, z[, yaw]; "
+                                  f"missing {need!r}")
+    idx = {k: head.index(k) for k in ("t", "x", "y", "z", "yaw") if k in head}
+    cols: dict[str, list[float]] = {k: [] for k in idx}
+    for n, r in enumerate(rows[1:], start=2):
+        try:
+            vals = {k: float(r[i]) for k, i in idx.items()}
+        except (ValueError, IndexError):
+            raise TrajectoryError(f"{path}: line {n}: expected numbers in columns "
+                                  f"{', '.join(idx)}") from None
+        if not all(math.isfinite(v) for v in vals.values()):
+            raise TrajectoryError(f"{path}: line {n}: non-finite value")
+        if cols["t"] and vals["t"] <= cols["t"][-1]:
+            raise TrajectoryError(f"{path}: line {n}: t = {vals['t']:g} is not after "
+                                  f"{cols['t'][-1]:g} (t must increase)")
+        for k, v in vals.items():
+            cols[k].append(v)
+    if len(cols["t"]) < 2:
+        raise TrajectoryError(f"{path}: needs at least 2 rows of data")
+    # to NWU (x north, y west, z up): y_nwu = −east; yaw_nwu = −yaw_ned
+    x, y, z = cols["x"], [-v for v in cols["y"]], cols["z"]
+    if start_ned is not None:
+        s = vec_flip(start_ned)
+        dx, dy, dz = s[0] - x[0], s[1] - y[0], s[2] - z[0]
+        x, y, z = [v + dx for v in x], [v + dy for v in y], [v + dz for v in z]
+    columns = [x, y, z]
+    if "yaw" in cols:
+        columns.append(_unwrap([-math.radians(v) for v in cols["yaw"]]))
+    t0 = cols["t"][0]
+    ts = [t - t0 for t in cols["t"]]
+    return NedTrajectory(Table.fit(ts, columns), ts[-1], "csv")
+
+
+def _unwrap(a: list[float]) -> list[float]:
+    out = [a[0]]
+    for v in a[1:]:
+        d = (v - out[-1] + math.pi) % (2.0 * math.pi) - math.pi
+        out.append(out[-1] + d)
+    return out
+
+
+@dataclass
+class TrackingStats:
+    """Tracking error of the vehicle against the streamed trajectory, per axis and 3-D."""
+
+    n: int = 0
+    sq: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    max3: float = 0.0
+
+    def add(self, pos: Vec3, ref: Vec3) -> float:
+        e = (pos[0] - ref[0], pos[1] - ref[1], pos[2] - ref[2])
+        self.n += 1
+        self.sq = (self.sq[0] + e[0] ** 2, self.sq[1] + e[1] ** 2, self.sq[2] + e[2] ** 2)
+        d = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
+        self.max3 = max(self.max3, d)
+        return d
+
+    @property
+    def rms_axes(self) -> Vec3:
+        n = max(self.n, 1)
+        return (math.sqrt(self.sq[0] / n), math.sqrt(self.sq[1] / n), math.sqrt(self.sq[2] / n))
+
+    @property
+    def rms3(self) -> float:
+        n = max(self.n, 1)
+        return math.sqrt(sum(self.sq) / n)
