@@ -225,7 +225,8 @@ def main(argv: list[str] | None = None) -> int:
                               tap=flog.tap)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,
-                             spin_s=args.spin if args.spin is not None else 0.0003)
+                             spin_s=args.spin if args.spin is not None else 0.0003,
+                             spin_yield=args.speed == 0)
     except (ValueError, ScriptError, PortError, OSError, LinkError) as e:
         if gcs is not None:
             gcs.close()

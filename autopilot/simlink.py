@@ -8,6 +8,7 @@ answers every exchange (HIL_SENSOR [+ ODOMETRY]) with HIL_ACTUATOR_CONTROLS for 
 from __future__ import annotations
 
 import logging
+import os
 import select
 import socket
 import time
@@ -23,13 +24,14 @@ from vehicle_sim.link_protocol import (
 log = logging.getLogger(__name__)
 
 _DONTWAIT = socket.MSG_DONTWAIT
+sched_yield = getattr(os, "sched_yield", lambda: None)
 
 
 class SimLinkClient:
     """UDP socket to the simulator, decoding measurements and encoding actuator controls."""
 
     def __init__(self, sim_port: int, sysid: int = 1, sim_host: str = LOCALHOST,
-                 announce_s: float = 0.25, spin_s: float = 0.0) -> None:
+                 announce_s: float = 0.25, spin_s: float = 0.0, spin_yield: bool = True) -> None:
         self.sim_addr = (sim_host, sim_port)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((LOCALHOST if sim_host == LOCALHOST else "0.0.0.0", 0))
@@ -41,6 +43,9 @@ class SimLinkClient:
         # Busy-poll this long before sleeping in select(): in an unpaced lockstep run the reply
         # comes within ~100 µs, and a sleeping process pays a scheduler wake-up per exchange.
         self.spin_s = spin_s
+        # Unpaced runs yield the core while spinning (a peer, or another process, may need it:
+        # throughput); paced runs do not (sched_yield can lose the core for a whole slice: jitter).
+        self.spin_yield = spin_yield
         self._last_announce = -1e18
         self.bad_datagrams = 0
         self._recv = self.sock.recv
@@ -65,6 +70,7 @@ class SimLinkClient:
         t = now()
         deadline = t + timeout
         spin = self.spin_s
+        yield_ = self.spin_yield
         if expect_at is not None and spin > 0.0 and expect_at - spin > t:
             select.select([sock], [], [], min(expect_at - spin - t, timeout))  # early if data
             spin_until = now() + 2.0 * spin
@@ -76,6 +82,8 @@ class SimLinkClient:
             except BlockingIOError:
                 data = None
                 if now() < spin_until:
+                    if yield_:
+                        sched_yield()
                     continue
             except ConnectionRefusedError:  # ICMP: the simulator's port is closed right now
                 data = None

@@ -175,6 +175,10 @@ class SimServer:
         resend_s = self.resend_s
         select = _select.select
 
+        # unpaced: yield the core while spinning (throughput under load); paced: do not
+        # (sched_yield can lose the core for a whole scheduler slice: jitter)
+        sched_yield = getattr(os, "sched_yield", None) if self.speed == 0.0 else None
+
         def recv_spin() -> tuple[bytes, Any]:
             """Next datagram: busy-poll for spin_s, then sleep in select() up to resend_s."""
             until = mono() + spin_s
@@ -184,6 +188,8 @@ class SimServer:
                 except BlockingIOError:
                     if mono() >= until:
                         break
+                    if sched_yield is not None:
+                        sched_yield()
             if not select([sock], [], [], resend_s)[0]:
                 raise TimeoutError
             return recvfrom(65535, dontwait)
