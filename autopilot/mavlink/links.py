@@ -14,7 +14,7 @@ import logging
 import math
 import socket
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import development as mavlink
 
@@ -254,14 +254,3 @@ class Link:
                 if buf2 is None:
                     buf2 = self._pack(msg, False)
                 self._sendto(buf2, p.addr)
-
-
-@dataclass(slots=True)
-class Requester:
-    """Who sent a request: the link and peer to answer, and its MAVLink ids."""
-
-    link: Link
-    peer: Peer
-    sysid: int
-    compid: int
-    extra: dict = field(default_factory=dict)

@@ -180,9 +180,13 @@ class TelemetryService:
         built: dict[int, list] = {}
         for link in links:
             table = self._table(link)
-            for msgid, s in table.items():
+            for i, (msgid, s) in enumerate(table.items()):
                 if s.interval <= 0.0:
                     continue
+                if s.due == -math.inf:
+                    # first time: spread the streams over their period (golden-ratio phases),
+                    # so they do not all fall on the same tick every second
+                    s.due = now + s.interval * ((i * 0.6180339887) % 1.0) if msgid != M.MAVLINK_MSG_ID_HEARTBEAT else now
                 if now >= s.due:
                     msgs = built.get(msgid)
                     if msgs is None:

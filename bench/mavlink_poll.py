@@ -1,0 +1,123 @@
+"""Cost of the MAVLink services per control tick (issue 6): what `MavlinkServices.poll` adds to
+each 2 ms tick of the 500 Hz loop.
+
+Setup: the real autopilot parts (commander, ftdo controller, registry) and the snapshot adapter,
+the GCS and API links on 127.0.0.1 with a ground station listening on each, default stream
+rates. The vehicle state is a snapshot of a hovering vehicle (updated each tick), and polls are
+clocked on a simulated wall clock at 500 Hz, so every stream fires at its real rate.
+
+Cases (µs per poll: mean, median, p99, max; medians over the runs; and the mean's share of
+the 2 ms tick):
+  idle      no ground-station traffic (the normal case: telemetry only);
+  params    a PARAM_REQUEST_LIST being streamed, bounded per poll;
+  flood     2000 PINGs waiting in the socket (a flood): the poll is bounded by max_rx.
+
+    python bench/mavlink_poll.py [--seconds 10] [--runs 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import statistics
+import time
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from autopilot.app import DEFAULT_HOME, build_autopilot
+from autopilot.control.types import ActuatorCommand
+from autopilot.mavlink import Endpoint, MavlinkServices, VehicleSnapshot
+from autopilot.mavlink.wiring import airframe_figures
+
+TICK_S = 0.002
+
+
+class Ground:
+    """A listening ground station that drains what it is sent (so buffers never fill)."""
+
+    def __init__(self) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.setblocking(False)
+        self.addr = self.sock.getsockname()
+        self.mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        self.received = 0
+
+    def drain(self) -> None:
+        while True:
+            try:
+                self.sock.recv(65535)
+            except BlockingIOError:
+                return
+            self.received += 1
+
+    def send(self, msg, port: int, n: int = 1) -> None:
+        buf = msg.pack(self.mav)
+        for _ in range(n):
+            try:
+                self.sock.sendto(buf, ("127.0.0.1", port))
+            except BlockingIOError:
+                break
+
+
+def build():
+    parts = build_autopilot(home=DEFAULT_HOME)
+    g1, g2 = Ground(), Ground()
+    snap = VehicleSnapshot(valid=True, armed=True, origin=DEFAULT_HOME,
+                           internals=parts.controller.internals,
+                           actuators=ActuatorCommand(230.0, 232.0, 0.01, -0.01))
+    gammas, tmax = airframe_figures(parts.airframe)
+    clock = [0.0]
+    svc = MavlinkServices(parts.registry, parts.commander, lambda: snap,
+                          [Endpoint("GCS", ("127.0.0.1", 0), g1.addr), Endpoint("API", ("127.0.0.1", 0), g2.addr)],
+                          rotor_gammas=gammas, thrust_max=tmax, clock=lambda: clock[0])
+    return svc, snap, clock, (g1, g2)
+
+
+def run_case(case: str, seconds: float) -> float:
+    svc, snap, clock, (g1, g2) = build()
+    port = svc.links[0].local_port
+    n = int(seconds / TICK_S)
+    times = []
+    perf = time.perf_counter
+    for k in range(n):
+        if case == "params" and k % 250 == 0:
+            g1.send(mavlink.MAVLink_param_request_list_message(1, 1), port)
+        if case == "flood" and k % 100 == 0:
+            g1.send(mavlink.MAVLink_ping_message(1, 1, 0, 0), port, 200)
+        clock[0] += TICK_S
+        snap.t = clock[0]
+        snap.pos = (0.001 * k % 1.0, 0.0, 2.0)
+        t0 = perf()
+        svc.poll()
+        times.append(perf() - t0)
+        if k % 10 == 0:
+            g1.drain()
+            g2.drain()
+    svc.close()
+    times.sort()
+    return (statistics.mean(times) * 1e6, times[len(times) // 2] * 1e6,
+            times[int(0.99 * len(times))] * 1e6, times[-1] * 1e6)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
+    ap.add_argument("--runs", type=int, default=5)
+    a = ap.parse_args()
+    print(f"MavlinkServices.poll at 500 Hz, {a.seconds:g} s × {a.runs} runs (µs per poll)")
+    print(f"{'case':8s} {'mean':>8s} {'median':>8s} {'p99':>8s} {'max':>8s} {'mean/tick':>10s}")
+    base = None
+    for case in ("idle", "params", "flood"):
+        runs = [run_case(case, a.seconds) for _ in range(a.runs)]
+        mean = statistics.median(r[0] for r in runs)
+        med = statistics.median(r[1] for r in runs)
+        p99 = statistics.median(r[2] for r in runs)
+        mx = statistics.median(r[3] for r in runs)
+        base = base or mean
+        print(f"{case:8s} {mean:8.1f} {med:8.1f} {p99:8.1f} {mx:8.1f} {mean / (TICK_S * 1e6):9.1%}"
+              + ("" if case == "idle" else f"   ({mean / base:.2f}× idle)"))
+
+
+if __name__ == "__main__":
+    main()
