@@ -17,7 +17,8 @@ degrees or metres as floats; the conversion is here, at the wire.
 
 A plan is accepted only if the commander accepts it (its validation gives the MAV_MISSION_RESULT
 and the reason, sent as STATUSTEXT); fence and rally lists are checked for their item types and
-kept for ground stations (not enforced in flight). Every accepted list is saved atomically and
+handed to the commander when it takes them (``set_fence`` / ``set_rally``: its verdict decides),
+otherwise only kept and served back. Every accepted list is saved atomically and
 loaded at the next start.
 """
 
@@ -240,14 +241,15 @@ class MissionService:
     def restore(self) -> None:
         """Load the saved lists; hand the plan to the commander (refused → dropped, said why)."""
         lists = self.store.load()
-        plan = lists[PLAN]
-        if plan:
-            code, reason = self.commander.set_mission(list(plan))
+        for mt, items in lists.items():
+            if not items:
+                continue
+            code, reason = self._hand_over(mt, items)
             if code != M.MAV_MISSION_ACCEPTED:
-                self.text.warning(f"Saved mission not restored: {reason}")
-                lists[PLAN] = []
+                self.text.warning(f"Saved {TYPE_NAMES[mt]} not restored: {reason}")
+                lists[mt] = []
             else:
-                log.info("restored a %d-item mission from %s", len(plan), self.store.path)
+                log.info("restored %d %s items from %s", len(items), TYPE_NAMES[mt], self.store.path)
 
     # ------------------------------------------------------------------ helpers
     def _ack(self, link: Link, peer: Peer, code: int, mission_type: int) -> None:
@@ -321,14 +323,23 @@ class MissionService:
             self.upload = None
             self._finish(link, peer, up.mission_type, up.items)
 
-    def _finish(self, link: Link, peer: Peer, mt: int, items: list[MissionItem]) -> None:
+    def _hand_over(self, mt: int, items: list[MissionItem]) -> tuple[int, str]:
+        """Give a list to the commander: plans always; fences and rally points when the
+        commander takes them (``set_fence`` / ``set_rally``), else they are only kept here."""
         if mt == PLAN:
-            code, reason = self.commander.set_mission(list(items))
-            if code != M.MAV_MISSION_ACCEPTED:
-                self.refused += 1
-                self.text.warning(f"Mission refused: {reason}")
-                self._ack(link, peer, code, mt)
-                return
+            return self.commander.set_mission(list(items))
+        setter = getattr(self.commander, "set_fence" if mt == FENCE else "set_rally", None)
+        if setter is None:
+            return M.MAV_MISSION_ACCEPTED, ""
+        return setter(list(items))
+
+    def _finish(self, link: Link, peer: Peer, mt: int, items: list[MissionItem]) -> None:
+        code, reason = self._hand_over(mt, items)
+        if code != M.MAV_MISSION_ACCEPTED:
+            self.refused += 1
+            self.text.warning(f"{TYPE_NAMES[mt].capitalize()} refused: {reason}")
+            self._ack(link, peer, code, mt)
+            return
         self.store.set(mt, items)
         self.uploads_done += 1
         if mt != PLAN:  # the commander announces plans itself
@@ -379,12 +390,11 @@ class MissionService:
             self._ack(link, peer, M.MAV_MISSION_UNSUPPORTED, m.mission_type)
             return
         for t in types:
-            if t == PLAN:
-                code, reason = self.commander.set_mission([])
-                if code != M.MAV_MISSION_ACCEPTED:
-                    self.text.warning(f"Mission clear refused: {reason}")
-                    self._ack(link, peer, code, m.mission_type)
-                    return
+            code, reason = self._hand_over(t, [])
+            if code != M.MAV_MISSION_ACCEPTED:
+                self.text.warning(f"{TYPE_NAMES[t].capitalize()} clear refused: {reason}")
+                self._ack(link, peer, code, m.mission_type)
+                return
             self.store.lists[t] = []
         self.store.save()
         self.text.info("Mission cleared" if len(types) == 1 else "All missions cleared")
