@@ -92,6 +92,8 @@ class CoreSnapshotSource:
         s.tick_late = stats.lateness if stats.lateness == stats.lateness else 0.0
         s.tick_missed = stats.missed
         s.tick_stats = stats
+        bat = getattr(m, "battery_remaining", None)
+        s.battery_remaining = float(bat) if bat is not None else math.nan
         if sp is not self._last_sp:  # a new tick: hand its events over once
             s.events = tuple(sp.status.events)
             s.reached = tuple(sp.status.reached)

@@ -134,6 +134,11 @@ class Builders:
             self._global_t = snap.t
         return self._global
 
+    def remaining(self, snap: VehicleSnapshot) -> float:
+        """State of charge 0..1: the simulator's battery when it sends one, else our model."""
+        r = snap.battery_remaining
+        return r if r == r else self.battery.state.remaining
+
     def home_alt(self, snap: VehicleSnapshot) -> float:
         return snap.home.alt if snap.home is not None else snap.origin[2]
 
@@ -179,7 +184,7 @@ class Builders:
             load,
             min(65535, int(b.voltage * 1000.0)),
             _i16(b.current * 100.0),
-            int(round(b.remaining * 100.0)),
+            int(round(self.remaining(snap) * 100.0)),
             min(10000, self.comm_drop),
             min(65535, self.comm_errors),
             0,
@@ -204,9 +209,9 @@ class Builders:
             _i16(b.current * 100.0),
             int(b.consumed_mah),
             int(b.consumed_wh * 36.0),  # hJ
-            int(round(b.remaining * 100.0)),
+            int(round(self.remaining(snap) * 100.0)),
             0,
-            M.MAV_BATTERY_CHARGE_STATE_OK if b.remaining > 0.15 else M.MAV_BATTERY_CHARGE_STATE_LOW,
+            M.MAV_BATTERY_CHARGE_STATE_OK if self.remaining(snap) > 0.15 else M.MAV_BATTERY_CHARGE_STATE_LOW,
             [0, 0, 0, 0],
             0,
             0,

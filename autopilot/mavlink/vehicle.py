@@ -56,6 +56,7 @@ class VehicleSnapshot:
     tick_compute: float = 0.0  # [s]
     tick_late: float = 0.0  # [s]
     tick_missed: int = 0
+    battery_remaining: float = float("nan")  # 0..1 from the simulator link, if it models one
     tick_stats: Any = None  # autopilot.loop.TickStats, for the windowed TICK_* values
     # New since the previous snapshot (the provider hands each one over once):
     events: tuple = ()  # commander Events (.text, .severity) → STATUSTEXT
