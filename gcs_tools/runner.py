@@ -166,11 +166,11 @@ def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> t
     plant_path = os.path.join(work_dir, "plant.yaml")
     with open(plant_path, "w", encoding="utf-8") as fh:
         yaml.safe_dump(scn.plant, fh, sort_keys=False)
-    scn_path = scn.file
-    if not os.path.isfile(scn_path):
-        scn_path = os.path.join(work_dir, "scenario.yaml")
-        with open(scn_path, "w", encoding="utf-8") as fh:
-            yaml.safe_dump(scn.data, fh, sort_keys=False)
+    # the scenario as flown (it may be a variation of its file), relative paths against its dir
+    scn_path = os.path.join(work_dir, "scenario.yaml")
+    with open(scn_path, "w", encoding="utf-8") as fh:
+        yaml.safe_dump(scn.data, fh, sort_keys=False)
+    base_dir = scn.base_dir or os.getcwd()
     log_dir = os.path.join(work_dir, "autopilot_logs")
     inst = _free_instance()
     py = sys.executable
@@ -180,7 +180,8 @@ def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> t
                             "--duration", repr(scn.duration), "--log-level", "WARNING"])
     try:
         pilot = subprocess.run([py, "-m", "gcs_tools.scenario_pilot", "--scenario", scn_path,
-                                "--instance", str(inst), "--log-dir", log_dir], timeout=timeout,
+                                "--base-dir", base_dir, "--instance", str(inst), "--log-dir", log_dir],
+                               timeout=timeout,
                                check=False)
         wall = time.perf_counter() - w0
     finally:

@@ -32,9 +32,9 @@ from autopilot.control.types import Reference
 from autopilot.flightlog import FlightLog
 from autopilot.loop import AutopilotCore, quiet_gc
 from autopilot.simlink import SimLinkClient
-from gcs_tools.scenario import Scenario, load_scenario_file
+from gcs_tools.scenario import Scenario, load_scenario, load_scenario_file
 from vehicle_sim.link_protocol import endpoints
-from vehicle_sim.schema import ConfigError
+from vehicle_sim.schema import ConfigError, load_yaml
 
 log = logging.getLogger("coax-scenario-pilot")
 
@@ -116,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     """The autopilot process of `coax-sitl run --processes` (no ground-station links)."""
     p = argparse.ArgumentParser(prog="coax-scenario-pilot", description=__doc__.split("\n")[0])
     p.add_argument("--scenario", required=True)
+    p.add_argument("--base-dir", default=None,
+                   help="resolve the scenario's relative paths here (default: its directory)")
     p.add_argument("--instance", type=int, default=0)
     p.add_argument("--log-dir", required=True)
     p.add_argument("--log-level", default="WARNING")
@@ -123,7 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=a.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s coax-scenario-pilot %(levelname)s %(message)s")
     try:
-        scn = load_scenario_file(a.scenario)
+        if a.base_dir is None:
+            scn = load_scenario_file(a.scenario)
+        else:
+            scn = load_scenario(dict(load_yaml(a.scenario)), a.scenario, a.base_dir)
     except ConfigError as e:
         print(f"coax-scenario-pilot: error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,26 @@
+# The paper's case d (Fig. 10b): 'aggressive flight', every commanded coordinate changing all the time.
+# The path is not given (#14); our reading (spec §5.3): the helix xd = cos ωt − 1, yd = sin ωt,
+# zd = 0.5 + 0.05 t at ω = 1 rad/s (1 m/s², ≈ 6° tilt), ψd = 0.3 + 0.5 sin 0.5t, started at full speed.
+# Readings (spec §6): ΔJ = 0.5 J → plant J_true = 1.5 J, controller J (#10); profiles normalized,
+# F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step onsets x 10 s, y 30 s, z 40 s, moments
+# 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
+name: paper_d
+description: "case d: FTDO on an aggressive helix (ω = 1 rad/s) with yaw oscillation, case b disturbances"
+duration: 60.0
+seed: 1
+mismatch: {inertia_scale: 1.5}
+initial:
+  pos: [0.0, 0.0, 0.5]
+  euler: [0.0, 0.0, 0.3]
+disturbances:
+  - {type: paper_force, reading: normalized, onsets: [10.0, 30.0, 40.0], amplitude: [1.0, 1.0, 1.0], omega: 0.1, start: absolute}
+  - {type: paper_moment, reading: normalized, onsets: [10.0, 10.0, 10.0], amplitude: [0.3, 0.3, 0.5], omega: 0.1, start: absolute}
+controller: {name: ftdo, rate_hz: 500}
+reference:
+  type: helix
+  radius: 1.0
+  omega: 1.0
+  climb: 0.05
+  ramp_s: 0.0
+  yaw: {psi0: 0.3, amplitude: 0.5, omega: 0.5}
+metrics: {window: [15.0, 60.0], settle_band: 0.05}
