@@ -24,6 +24,9 @@ import sys
 import time
 from collections.abc import Callable
 
+from gcs_tools.reproduce import add_reproduce_arguments, cmd_reproduce
+from gcs_tools.runner import add_run_arguments, cmd_run
+from gcs_tools.sweep import add_sweep_arguments, cmd_sweep
 from vehicle_sim.link_protocol import Endpoints, bind_error, endpoints
 
 DEFAULT_HOME = "47.397742,8.545594,488"
@@ -187,6 +190,11 @@ def cmd_start(args: argparse.Namespace) -> int:
 SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
                              Callable[[argparse.Namespace], int]]] = {
     "start": ("start the simulator and the autopilot (the default)", add_start_arguments, cmd_start),
+    "run": ("fly a scenario headless and print its metrics", add_run_arguments, cmd_run),
+    "reproduce": ("the paper's cases and the controller comparison: report.md + figures",
+                  add_reproduce_arguments, cmd_reproduce),
+    "sweep": ("a scenario over N seeded variations: success rate, error percentiles",
+              add_sweep_arguments, cmd_sweep),
 }
 
 
