@@ -27,7 +27,7 @@ from autopilot.loop import AutopilotCore, quiet_gc
 from autopilot.mavlink.links import LinkError
 from autopilot.mavlink.wiring import GcsServices
 from autopilot.simlink import SimLinkClient
-from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints
+from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints, set_realtime_priority
 
 log = logging.getLogger("coax-autopilot")
 
@@ -197,6 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--state-dir", default="./coax-state",
                    help="where parameters and the mission persist (default ./coax-state)")
     p.add_argument("--duration", type=float, default=None, help="exit at this simulated time [s]")
+    p.add_argument("--rt-priority", type=int, default=0,
+                   help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
     p.add_argument("--spin", type=float, default=None,
                    help="busy-poll the simulator link this long [s] before sleeping "
                         "(default 0.0003; paced runs spin around the expected arrival only)")
@@ -235,6 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     app = AutopilotApp(parts, link, flog, gcs, args.duration, args.speed)
     signal.signal(signal.SIGTERM, app.stop)
     signal.signal(signal.SIGINT, app.stop)
+    set_realtime_priority(args.rt_priority, "coax-autopilot")
     if gcs is not None:
         log.info("GCS link udp :%d -> %s:%d, API link udp :%d -> %s:%d", ep.gcs_local, LOCALHOST,
                  ep.gcs_remote, ep.api_local, LOCALHOST, ep.api_remote)

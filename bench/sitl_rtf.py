@@ -63,15 +63,18 @@ def one_process(scenario: str, duration: float) -> float:
     return res.real_time_factor
 
 
-def two_process(scenario: str, duration: float, speed: float, log_dir: str) -> tuple[float, str]:
+def two_process(scenario: str, duration: float, speed: float, log_dir: str,
+                rt_priority: int = 0) -> tuple[float, str]:
     """Run both processes; return (the autopilot's simulated s per wall s, its log text)."""
     n = _free_instance()
+    prio = ["--rt-priority", str(rt_priority)]
     sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.server", "--instance", str(n),
-                            "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING"])
+                            "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING",
+                            *prio])
     try:
         ap = subprocess.run(
             [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
-             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir],
+             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *prio],
             capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120)
     finally:
         sim.terminate()
@@ -110,6 +113,8 @@ def main() -> int:
     ap.add_argument("--rt-duration", type=float, default=60.0, help="simulated s of run (c)")
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--skip-rt", action="store_true", help="skip (c)")
+    ap.add_argument("--rt-priority", type=int, default=10,
+                    help="also run (c) with this SCHED_FIFO priority (0 = only normal priority)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         scen = os.path.join(tmp, "scenario.yaml")
@@ -125,13 +130,16 @@ def main() -> int:
         print(f"(b) two processes, UDP lock: {b:6.2f} simulated s per wall s (median of {args.runs}; target ≥ 12)")
         print(f"    ratio (a)/(b): {a / b:.2f}")
         if not args.skip_rt:
-            d = os.path.join(tmp, "c")
-            two_process(scen, args.rt_duration, 1.0, d)
-            late, missed, n = lateness(d)
-            ms = [x * 1e3 for x in late]
-            print(f"(c) real time, {args.rt_duration:g} s, {n} ticks: lateness p50 {pct(ms, 50):.3f} ms, "
-                  f"p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; missed ticks {missed} "
-                  "(target p99 ≤ 1 ms, none missed)")
+            for prio in (0, args.rt_priority) if args.rt_priority else (0,):
+                d = os.path.join(tmp, f"c{prio}")
+                log = two_process(scen, args.rt_duration, 1.0, d, prio)[1]
+                late, missed, n = lateness(d)
+                ms = [x * 1e3 for x in late]
+                how = "normal priority" if prio == 0 else (
+                    f"SCHED_FIFO {prio}" if "SCHED_FIFO" in log else f"SCHED_FIFO {prio} REFUSED")
+                print(f"(c) real time, {args.rt_duration:g} s, {n} ticks, {how}: lateness "
+                      f"p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; "
+                      f"missed ticks {missed} (target p99 ≤ 1 ms, none missed)")
     return 0
 
 

@@ -71,6 +71,8 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default="ftdo")
     p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
+    p.add_argument("--rt-priority", type=int, default=0,
+                   help="SCHED_FIFO priority for both children in paced runs (root/CAP_SYS_NICE)")
     p.add_argument("--log-level", default="INFO", help="children's log level")
 
 
@@ -91,7 +93,7 @@ class Launcher:
     def start(self) -> None:
         a = self.args
         common = ["--instance", str(self.ep.instance), "--speed", repr(a.speed), "--home", a.home,
-                  "--log-level", a.log_level]
+                  "--log-level", a.log_level, "--rt-priority", str(a.rt_priority)]
         sim = list(common)
         if a.scenario:
             sim += ["--scenario", a.scenario]

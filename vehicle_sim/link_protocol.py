@@ -122,7 +122,7 @@ __all__ = [
     "API_LOCAL_PORT", "API_REMOTE_PORT", "CH_DELTA_CX", "CH_DELTA_CY", "CH_OMEGA1", "CH_OMEGA2",
     "Endpoints", "FLAG_LOCKSTEP", "FrameCodec", "GCS_LOCAL_PORT", "GCS_REMOTE_PORT",
     "LinkMeasurement", "MODE_ARMED", "SIM_PORT", "ActuatorDecoder", "ActuatorEncoder",
-    "ActuatorFrame", "LinkError", "MeasurementDecoder", "MeasurementEncoder", "PortError", "bind_error", "denormalize_command",
+    "ActuatorFrame", "LinkError", "MeasurementDecoder", "MeasurementEncoder", "PortError", "bind_error", "set_realtime_priority", "denormalize_command",
     "endpoints", "euler_to_quat", "iter_frames", "normalize_command", "quat_to_euler",
 ]
 
@@ -138,6 +138,29 @@ def bind_error(what: str, host: str, port: int, err: OSError) -> PortError:
     if err.errno == errno.EADDRINUSE:
         return PortError(f"{what}: UDP port {port} is already in use")
     return PortError(f"{what}: cannot bind UDP {host}:{port}: {err.strerror}")
+
+
+def set_realtime_priority(priority: int, who: str) -> bool:
+    """Best effort: SCHED_FIFO at `priority` (1..99) for this process, for paced (real-time) runs.
+
+    Why: on a loaded machine a normal-priority process waits for a core behind other work, and
+    that wait is the tick lateness. Needs root or CAP_SYS_NICE; otherwise it logs and returns
+    False. The loops sleep between exchanges and spin only briefly, and Linux's RT throttling
+    keeps 5 % of each core for everything else.
+    """
+    import logging
+    import os
+
+    if priority <= 0:
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(min(priority, 99)))
+    except (PermissionError, AttributeError, OSError) as e:
+        logging.getLogger(who).warning("real-time priority %d not available (%s); running at "
+                                       "normal priority", priority, e)
+        return False
+    logging.getLogger(who).info("running with SCHED_FIFO priority %d", priority)
+    return True
 
 
 class LinkError(ValueError):

@@ -42,6 +42,7 @@ from vehicle_sim.link_protocol import (
     PortError,
     bind_error,
     endpoints,
+    set_realtime_priority,
 )
 from vehicle_sim.scenario import SimConfig, load_config, load_config_file
 from vehicle_sim.schema import ConfigError, load_yaml
@@ -316,6 +317,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hold-after", type=float, default=1.0,
                    help="seconds of autopilot silence before the simulator says it holds")
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
+    p.add_argument("--rt-priority", type=int, default=0,
+                   help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
     p.add_argument("--spin", type=float, default=0.0003,
                    help="busy-poll for the controls this long [s] before sleeping (default 0.0003)")
     p.add_argument("--log-level", default="INFO")
@@ -339,6 +342,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     signal.signal(signal.SIGTERM, server.stop)
     signal.signal(signal.SIGINT, server.stop)
+    set_realtime_priority(args.rt_priority, "coax-sim")
     try:
         with quiet_gc():
             server.serve(args.duration)
