@@ -224,18 +224,24 @@ class AutopilotCore:
         cmdr = self.commander
         link_ok = m.have_state and (t - m.t) <= self.stale_after
         ctl = self.controller
-        sp = cmdr.update(t, m, link_ok, ctl.internals.thrust_achieved)
+        it = ctl.internals
+        sp = cmdr.update(t, m, link_ok, it.thrust_achieved, it.saturation.any())
         if sp.reset_controller:
             ctl.reset(t, m)
         if sp.motors_on:
-            cmd = ctl.update(t, m, sp.reference)
-            w1, w2 = cmd.omega1, cmd.omega2
+            ol = sp.open_loop
+            if ol is None:
+                cmd = ctl.update(t, m, sp.reference)
+                w1, w2, dcx, dcy = cmd.omega1, cmd.omega2, cmd.delta_cx, cmd.delta_cy
+            else:  # blind descent (measurement lost): Tz and Γa = J α, mixed without the controller
+                jx, jy, jz = ctl.airframe.J
+                w1, w2, dcx, dcy = ctl.mixer.mix_raw(ol[0], jx * ol[1], jy * ol[2], jz * ol[3])[:4]
             s = sp.spool
             if s < 1.0:  # spool-up / idle: Ω_i = Ω_min + spool·(Ω_i,cmd − Ω_min)
                 lo = self.limits.omega_min
                 w1 = lo + s * (w1 - lo)
                 w2 = lo + s * (w2 - lo)
-            c = (w1, w2, cmd.delta_cx, cmd.delta_cy)
+            c = (w1, w2, dcx, dcy)
             self._u = normalize_command(self.limits, *c)
             self._cmd = c
         else:

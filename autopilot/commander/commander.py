@@ -41,6 +41,9 @@ from autopilot.guidance import (
 from autopilot.params import ParamRegistry
 
 from . import parameters as P
+from .blind import BlindConfig, BlindDescent
+from .failsafe import ACTION_NAMES, BLIND_RANK, SPECS, Action, Due, FailsafeMonitor
+from .geofence import FenceCheck, FenceLimits, Geofence, parse_fence
 from .land_detector import LandDetector, LandDetectorConfig
 from .mission import (
     FrameContext,
@@ -57,6 +60,8 @@ log = logging.getLogger(__name__)
 Vec3 = tuple[float, float, float]
 M = mavlink
 SEV_INFO, SEV_WARN, SEV_CRIT = M.MAV_SEVERITY_INFO, M.MAV_SEVERITY_WARNING, M.MAV_SEVERITY_CRITICAL
+SEV_EMERG = M.MAV_SEVERITY_EMERGENCY
+FENCE_PERIOD = 0.05  # [s] of simulated time between geofence checks of the vehicle position
 
 
 class Ground(Enum):
@@ -138,6 +143,33 @@ class Commander:
         self._events: list[Event] = []
         self._reached: list[int] = []
         self._detector = LandDetector()
+        # failsafes (autopilot.commander.failsafe: the table), geofence, blind descent
+        self._fs = FailsafeMonitor(params)
+        self._fs_rank = 0.0  # priority of the failsafe action in effect (0: none)
+        self._fs_mode: FlightMode | None = None  # the mode that action put us in
+        self._fence = Geofence()
+        self._fence_t = -math.inf  # last geofence check (checked at FENCE_PERIOD)
+        self._fence_breach: str | None = None
+        self._gcs_seen = False
+        self._gcs_t = -math.inf
+        self._battery = math.nan  # remaining fraction from the simulator link (NaN: unknown)
+        self._saturated = False
+        self._sat_time = 0.0  # leaky saturated time [s]
+        self._meas_bad_since: float | None = None
+        self._meas_good_since: float | None = None
+        self._frz_key: tuple | None = None
+        self._frz_t = math.nan  # sample time of the last state sample
+        self._frz_since = 0.0
+        self._frz_gyro: tuple | None = None
+        self._frz_imu_moved = False
+        self._blind: BlindDescent | None = None
+        self._blind_ctl = BlindDescent(hover_thrust)
+        self._open_loop: tuple[float, float, float, float] | None = None
+        self._reset_once = False
+        self._last_good: Measurement | None = None
+        self._fs_last_t = 0.0
+        self._ofb_fs_mode: FlightMode | None = None
+        self._ofb_escalated = False
         self._refresh_cfg()
         params.on_change(None, lambda *_: self._refresh_cfg())
 
@@ -227,6 +259,11 @@ class Commander:
             mission_paused=self._mission_paused,
             events=tuple(self._events) if events is None else events,
             reached=tuple(self._reached) if reached is None else reached,
+            failsafes=self._fs.active(),
+            unhealthy_bits=self._fs.unhealthy_bits(),
+            system_status=self._fs.system_status(),
+            blind_descent=self._blind is not None,
+            battery_remaining=self._battery,
         )
 
     # ============================================================================================
@@ -276,6 +313,7 @@ class Commander:
                 out.append("not landed: vehicle moving or above the ground")
         if self._home is None and self.origin is None:
             out.append("no home: no geodetic origin to place home")
+        out.extend(self._failsafe_refusals())
         return out
 
     def arm(self, force: bool = False) -> CommandResult:
@@ -324,6 +362,10 @@ class Commander:
         return CommandResult.ok()
 
     def _disarm(self, text: str) -> None:
+        self._blind = None
+        self._open_loop = None
+        self._fs_rank = 0.0
+        self._fs_mode = None
         self._armed = False
         self._ground = Ground.IDLE
         self._spool = 0.0
@@ -407,6 +449,9 @@ class Commander:
     # ============================================================================================
     def set_mode(self, mode: FlightMode) -> CommandResult:
         """Switch mode as DO_SET_MODE would (each mode's own entry checks apply)."""
+        refused = self._blind_refusal(f"mode {mode.value}")
+        if refused is not None:
+            return refused
         if mode == FlightMode.HOLD:
             return self.hold()
         if mode == FlightMode.POSITION:
@@ -427,6 +472,9 @@ class Commander:
 
     def hold(self) -> CommandResult:
         """Stop smoothly and hold position (pauses a mission)."""
+        refused = self._blind_refusal("Hold")
+        if refused is not None:
+            return refused
         if self._mode == FlightMode.MISSION and self.airborne:
             self._mission_paused = True
         self._start_hold(FlightMode.HOLD)
@@ -447,6 +495,12 @@ class Commander:
         top = self.params.get_float("MIS_ALT_MAX")
         if not (math.isfinite(alt) and 0.3 <= alt <= top):
             return CommandResult.denied(f"take-off altitude {alt} m not in [0.3, {top:g}] m above home")
+        ceiling = self.params.get_float("GF_MAX_VER_DIST")
+        if ceiling > 0.0 and alt > ceiling:
+            return CommandResult.denied(f"take-off altitude {alt:g} m above the geofence GF_MAX_VER_DIST {ceiling:g} m")
+        refused = self._blind_refusal("take-off")
+        if refused is not None:
+            return refused
         self._mission_paused = False
         self._set_mode(FlightMode.TAKEOFF)
         z = self._liftoff_z_for(alt)
@@ -461,6 +515,9 @@ class Commander:
 
     def land(self) -> CommandResult:
         """Descend and land where we are; disarms COM_DISARM_LAND after touchdown."""
+        refused = self._blind_refusal("Land")
+        if refused is not None:
+            return refused
         self._mission_paused = False
         self._set_mode(FlightMode.LAND)
         if self.airborne:
@@ -474,6 +531,9 @@ class Commander:
         """Climb to RTL_RETURN_ALT above home (if lower), fly home, land."""
         if self._home is None:
             return CommandResult.denied("Return denied: no home")
+        refused = self._blind_refusal("Return")
+        if refused is not None:
+            return refused
         self._mission_paused = False
         self._set_mode(FlightMode.RETURN)
         if self.airborne:
@@ -530,6 +590,12 @@ class Commander:
         rel = target[2] - home[2]
         if not (0.0 <= rel <= g("MIS_ALT_MAX")):
             return CommandResult.denied(f"go-to denied: {rel:.1f} m above home not in [0, MIS_ALT_MAX {g('MIS_ALT_MAX'):g}]")
+        why = self.target_violation(*target)
+        if why is not None:
+            return CommandResult.denied(f"go-to denied: target outside the geofence: {why}")
+        refused = self._blind_refusal("go-to")
+        if refused is not None:
+            return refused
         self._mission_paused = False
         self._set_mode(FlightMode.POSITION)
         self._fly_to(target, yaw, Phase.GOTO)
@@ -585,6 +651,8 @@ class Commander:
         """
         items = list(items)
         chk = validate_mission(items, self._frame_ctx(), P.mission_limits(self.params))
+        if chk.ok:
+            chk = self._mission_fence_check(items)  # type: ignore[assignment]
         if not chk.ok:
             self._event(f"Mission rejected: {chk.reason}", SEV_WARN)
             return chk.result, chk.reason
@@ -605,6 +673,9 @@ class Commander:
         """Fly the mission from its current item (from the start if it had finished)."""
         if not self._plan.items:
             return CommandResult.denied("Mission denied: no mission")
+        refused = self._blind_refusal("Mission")
+        if refused is not None:
+            return refused
         if self._plan.finished:
             self._plan.reset(0)
         resuming = self._mission_paused
@@ -749,6 +820,10 @@ class Commander:
             target = OffboardTarget(pos, vel, acc, yaw, yaw_rate)
         except ValueError as e:
             return CommandResult.denied(f"offboard setpoint refused: {e}")
+        if pos is not None:
+            why = self.target_violation(*pos)
+            if why is not None:
+                return CommandResult.denied(f"offboard setpoint refused: outside the geofence: {why}")
         self._ofb_target = target
         self._ofb_t = t
         if self._mode == FlightMode.OFFBOARD:
@@ -769,16 +844,7 @@ class Commander:
         return CommandResult.ok()
 
     def _offboard_tick(self) -> None:
-        if self._t - self._ofb_t > self.params.get_float("COM_OF_LOSS_T"):
-            act = int(self.params.get("COM_OBL_ACT"))
-            name = {P.OBL_HOLD: "Hold", P.OBL_LAND: "Land", P.OBL_RETURN: "Return"}[act]
-            self._event(f"Offboard setpoints lost: {name}", SEV_WARN)
-            if act == P.OBL_LAND:
-                self.land()
-            elif act == P.OBL_RETURN and self._home is not None:
-                self.return_to_launch()
-            else:
-                self._start_hold(FlightMode.HOLD)
+        """The stale-stream fallback is the failsafe table's offboard-loss row (_failsafe_tick)."""
 
     # ============================================================================================
     # flight tasks
@@ -810,6 +876,10 @@ class Commander:
             self._start_descent()
             return
         z_ret = max(self._ref.pos[2], self._home[2] + self.params.get_float("RTL_RETURN_ALT"))
+        ceiling = self.params.get_float("GF_MAX_VER_DIST")
+        if ceiling > 0.0:  # never climb through the geofence ceiling (a margin below it)
+            z_cap = self._home[2] + ceiling - min(1.0, 0.2 * ceiling)
+            z_ret = max(self._ref.pos[2], min(z_ret, z_cap))
         self._fly_to((self._ref.pos[0], self._ref.pos[1], z_ret), None, Phase.RTL_CLIMB)
         self._event("Returning home")
 
@@ -830,6 +900,284 @@ class Commander:
         return self._phase == Phase.LANDING
 
     # ============================================================================================
+    # failsafes (the table and the episodes: autopilot.commander.failsafe), geofence
+    # ============================================================================================
+    def gcs_heartbeat(self, t: float | None = None) -> None:
+        """A ground station's HEARTBEAT arrived (the MAVLink layer calls this for MAV_TYPE_GCS
+        senders). `t` is on the commander's clock (simulator time); None = the last tick's time.
+        The GCS-loss row counts from the first one (no GCS ever seen: no GCS failsafe)."""
+        self._gcs_seen = True
+        self._gcs_t = self._t if t is None else float(t)
+
+    @property
+    def gcs_seen(self) -> bool:
+        return self._gcs_seen
+
+    @property
+    def fence(self) -> Geofence:
+        return self._fence
+
+    @property
+    def blind_descent(self) -> bool:
+        return self._blind is not None
+
+    def set_fence(self, items: list[MissionItem]) -> tuple[int, str]:
+        """Validate and accept fence items (mission_type FENCE), replacing the old fence, or
+        refuse them whole: returns (MAV_MISSION_RESULT, reason). An empty list clears it."""
+        fence, chk = parse_fence(list(items), self.origin)
+        if fence is None:
+            self._event(f"Geofence rejected: {chk.reason}", SEV_WARN)
+            return chk.result, chk.reason
+        self._fence = fence
+        self._fence_t = -math.inf
+        if fence.items:
+            self._event(f"Geofence accepted: {len(fence.polygons)} polygons, {len(fence.circles)} circles")
+        else:
+            self._event("Geofence cleared")
+        return M.MAV_MISSION_ACCEPTED, ""
+
+    def fence_limits(self) -> FenceLimits:
+        g = self.params.get_float
+        return FenceLimits(g("GF_MAX_HOR_DIST"), g("GF_MAX_VER_DIST"))
+
+    def _fence_home(self) -> Vec3 | None:
+        if self._home is not None:
+            return self._home
+        if self._meas is not None and _finite3(self._meas.pos):
+            return self._meas.pos  # home will be set here at arming
+        return None
+
+    def target_violation(self, x: float, y: float, z: float) -> str | None:
+        """Why a target (local NWU; NaN = that part unknown, not checked) is outside the
+        geofence or its limits around home, or None if it is allowed."""
+        home = self._fence_home()
+        lim = self.fence_limits()
+        if math.isfinite(z) and home is not None and lim.max_ver > 0.0 and z - home[2] > lim.max_ver:
+            return f"{z - home[2]:.1f} m above home > GF_MAX_VER_DIST {lim.max_ver:g} m"
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return None
+        return self._fence.violation((x, y, home[2] if home is not None else 0.0), home,
+                                     FenceLimits(lim.max_hor, 0.0))
+
+    def _mission_fence_check(self, items: list[MissionItem]) -> FenceCheck:
+        ctx = self._frame_ctx()
+        for it in items:
+            if not it.is_nav or it.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+                continue
+            tgt = item_target(it, ctx)
+            why = self.target_violation(*tgt)
+            if why is not None:
+                code = M.MAV_MISSION_INVALID_PARAM7 if "GF_MAX_VER_DIST" in why else M.MAV_MISSION_DENIED
+                return FenceCheck(code, f"item {it.seq} ({command_name(it.command)}) outside the geofence: {why}", it.seq)
+        return FenceCheck(M.MAV_MISSION_ACCEPTED)
+
+    def _failsafe_refusals(self) -> list[str]:
+        """Arming is refused while a failsafe condition holds."""
+        out: list[str] = []
+        g = self.params.get_float
+        b = self._battery
+        if math.isfinite(b) and b < g("BAT_LOW_THR"):
+            out.append(f"battery low: {100 * b:.0f} % < BAT_LOW_THR {100 * g('BAT_LOW_THR'):g} %")
+        if self._gcs_seen and self._t - self._gcs_t > g("COM_DL_LOSS_T"):
+            out.append(f"GCS link lost: no GCS heartbeat for {self._t - self._gcs_t:.1f} s")
+        m = self._meas
+        if m is not None and _finite3(m.pos):
+            why = self._fence.violation(m.pos, self._fence_home(), self.fence_limits())
+            if why is not None:
+                out.append(f"outside the geofence: {why}")
+        if self._fs.state["meas_loss"].active and not any(r.startswith("measurement") for r in out):
+            out.append("measurement lost")
+        return out
+
+    def _meas_problem(self, t: float, m: Measurement) -> str | None:
+        """Why the state measurement cannot be flown on (None: it is fine)."""
+        if not (_finite3(m.pos) and _finite3(m.vel) and _finite3(m.euler) and _finite3(m.rates)):
+            return "not finite"
+        if not self._link_ok:
+            return "simulator link not healthy"
+        g = self.params.get_float
+        age = t - m.t
+        if age > g("COM_MEAS_TMO"):
+            return f"stale: {age:.2f} s old > COM_MEAS_TMO {g('COM_MEAS_TMO'):g} s"
+        gyro = getattr(m, "gyro", None)
+        if m.t != self._frz_t:  # a new state sample
+            self._frz_t = m.t
+            key = (m.pos, m.vel, m.euler, m.rates)
+            if key != self._frz_key:
+                self._frz_key = key
+                self._frz_since = t
+                self._frz_gyro = gyro
+                self._frz_imu_moved = False
+        if gyro is not None and gyro != self._frz_gyro:
+            self._frz_imu_moved = True
+        if self._frz_imu_moved and self.airborne and t - self._frz_since >= g("COM_MEAS_FRZ_T"):
+            return f"frozen for {t - self._frz_since:.2f} s while the IMU moves"
+        return None
+
+    def _failsafe_tick(self, t: float, m: Measurement) -> None:
+        """Evaluate every row of the table (see failsafe.FAILSAFES) and apply what is due."""
+        g = self.params.get_float
+        fs = self._fs
+        flying = self.airborne
+        dt = t - self._fs_last_t if t > self._fs_last_t else 0.0
+        self._fs_last_t = t
+        # --- measurement loss: blind descent in the air, disarm on the ground
+        bad = self._meas_problem(t, m)
+        if bad is None:
+            if self._meas_good_since is None:
+                self._meas_good_since = t
+            self._last_good = m
+        else:
+            self._meas_good_since = None
+        recovering = (self._blind is not None and bad is None
+                      and t - self._meas_good_since < g("COM_MEAS_REC_T"))  # type: ignore[operator]
+        cond = self._armed and (bad is not None or recovering)
+        due = fs.condition("meas_loss", t, cond, bad or "")
+        if due is not None:
+            self._apply_failsafe(due)
+        if self._blind is not None and not cond:
+            self._end_blind()
+        # --- GCS link loss
+        since = t - self._gcs_t
+        holds = self._gcs_seen and flying and since > g("COM_DL_LOSS_T")
+        fs_due = fs.condition("gcs_loss", t, holds, f"no GCS heartbeat for {since:.1f} s" if holds else "")
+        if fs_due is not None:
+            self._apply_failsafe(fs_due)
+        # --- offboard loss: first action, then Return after COM_OBL_RTL_T
+        st = fs.state["offboard_loss"]
+        stale = t - self._ofb_t > g("COM_OF_LOSS_T")
+        in_fallback = st.acted and self._mode == self._ofb_fs_mode
+        holds = flying and stale and (self._mode == FlightMode.OFFBOARD or in_fallback)
+        due = fs.condition("offboard_loss", t, holds,
+                           f"no setpoint for {min(t - self._ofb_t, 1e9):.1f} s" if holds else "")
+        if due is not None:
+            act = int(self.params.get("COM_OBL_ACT"))
+            due = Due(due.key, {P.OBL_HOLD: Action.HOLD, P.OBL_LAND: Action.LAND,
+                                P.OBL_RETURN: Action.RETURN}[act], due.detail)
+            self._apply_failsafe(due, legacy="Offboard setpoints lost")
+            self._ofb_fs_mode = self._mode
+            self._ofb_escalated = False
+        elif (st.active and not self._ofb_escalated and st.action == Action.HOLD
+              and self._mode == FlightMode.HOLD and fs.escalate_due("offboard_loss", t, g("COM_OBL_RTL_T"))):
+            self._ofb_escalated = True
+            self._apply_failsafe(Due("offboard_loss", Action.RETURN, "still lost"),
+                                 legacy="Offboard setpoints still lost", force=True)
+            self._ofb_fs_mode = self._mode
+        # --- geofence (checked every FENCE_PERIOD of simulated time)
+        if flying and m is not None and _finite3(m.pos):
+            if t - self._fence_t >= FENCE_PERIOD or t < self._fence_t:
+                self._fence_t = t
+                self._fence_breach = self._fence.violation(m.pos, self._home, self.fence_limits())
+        else:
+            self._fence_breach = None
+        due = fs.condition("geofence", t, self._fence_breach is not None, self._fence_breach or "")
+        if due is not None:
+            if due.action == Action.RETURN and "GF_MAX_VER_DIST" in due.detail:
+                due = Due(due.key, Action.LAND, due.detail)  # above the altitude limit: land here
+            self._apply_failsafe(due)
+        # --- battery
+        b = self._battery
+        for key, thr in (("battery_low", "BAT_LOW_THR"), ("battery_crit", "BAT_CRIT_THR")):
+            row = fs.state[key]
+            low = math.isfinite(b) and b < g(thr)
+            holds = low or (row.active and self._armed)  # latched while armed
+            due = fs.condition(key, t, holds, f"{100 * b:.0f} % remaining" if holds and low else "")
+            if due is not None:
+                self._apply_failsafe(due)
+        # --- loss of control authority: leaky saturated time
+        if flying:
+            self._sat_time += dt if self._saturated else -dt
+            self._sat_time = min(max(self._sat_time, 0.0), 2.0 * g("COM_SAT_T"))
+        else:
+            self._sat_time = 0.0
+        row = fs.state["authority"]
+        holds = self._sat_time > g("COM_SAT_T") or (row.active and self._sat_time > 0.0)
+        due = fs.condition("authority", t, holds, f"mixer saturated {self._sat_time:.1f} s" if holds else "")
+        if due is not None:
+            self._apply_failsafe(due)
+
+    def _apply_failsafe(self, due: Due, legacy: str | None = None, force: bool = False) -> None:
+        """Apply a due action once, unless a stronger failsafe action is already in effect."""
+        spec = SPECS[due.key]
+        act = Action(due.action)
+        blind = due.key == "meas_loss" and act == Action.LAND
+        rank = BLIND_RANK if blind else float(act)
+        self._fs.mark_acted(due.key, self._t, act)
+        if act <= Action.WARN or not self._armed:
+            return
+        title = legacy or spec.title[0].upper() + spec.title[1:]
+        name = "blind descent" if blind else ACTION_NAMES[act]
+        in_effect = self._fs_rank if (self._mode == self._fs_mode or self._blind is not None) else 0.0
+        if rank <= in_effect and not force:
+            self._event(f"{title}: {name} not applied, a failsafe {ACTION_NAMES.get(int(in_effect), 'action')} "
+                        "is in effect", SEV_WARN)
+            return
+        self._event(f"{title}: {name}", spec.severity)
+        if act == Action.TERMINATE:
+            self._disarm(f"Flight termination: {spec.title}")
+            return
+        if not self.airborne:
+            if due.key == "meas_loss":
+                self._disarm("Disarmed: measurement lost on the ground")
+            return
+        if blind:
+            self._start_blind()
+        elif act == Action.LAND:
+            self.land()
+        elif act == Action.RETURN:
+            if self._home is not None:
+                self.return_to_launch()
+            else:
+                self.land()
+        elif act == Action.HOLD:
+            self._start_hold(FlightMode.HOLD)
+        self._fs_rank = rank
+        self._fs_mode = self._mode
+
+    def _start_blind(self) -> None:
+        g = self.params.get_float
+        last = self._last_good
+        euler = last.euler if last is not None else (0.0, 0.0, 0.0)
+        vz = last.vel[2] if last is not None else 0.0
+        cfg = BlindConfig(g("FS_BLIND_THR"), g("FS_BLIND_VZ"), g("LND_VZ_MAX"), g("LND_TRIG_T"))
+        self._blind_ctl.start(self._t, euler, vz, cfg)
+        self._blind = self._blind_ctl
+        self._set_mode(FlightMode.LAND)
+        self._phase = Phase.LANDING
+        self._traj = None
+        self._target = None
+        self._climbing = False
+        self._event(f"Blind descent at {100 * cfg.thr_min:.0f} % hover thrust, {cfg.vz:g} m/s", SEV_EMERG)
+
+    def _blind_tick(self, t: float, m: Measurement) -> None:
+        b = self._blind
+        assert b is not None
+        self._spool = 1.0
+        self._open_loop = b.step(t, getattr(m, "gyro", None), getattr(m, "accel", None),
+                                 float(getattr(m, "pressure_alt", math.nan)))
+        if b.landed:
+            self._blind = None
+            self._open_loop = None
+            self._event("Blind descent: on the ground", SEV_CRIT)
+            self._disarm("Disarmed: landed blind")
+
+    def _end_blind(self) -> None:
+        """The measurement is good again for COM_MEAS_REC_T: land normally from here."""
+        self._blind = None
+        self._open_loop = None
+        self._ref = self._ref_at_measurement(keep_motion=True)
+        self._reset_once = True
+        self._event("Measurement back: blind descent ends, landing", SEV_WARN)
+        self.land()
+        self._fs_rank = float(Action.LAND)
+        self._fs_mode = self._mode
+
+    def _blind_refusal(self, what: str) -> CommandResult | None:
+        if self._blind is None:
+            return None
+        return CommandResult.rejected(f"{what} rejected: blind descent (measurement lost)")
+
+    # ============================================================================================
     # the tick
     # ============================================================================================
     def _ref_at_measurement(self, keep_motion: bool = False) -> Reference:
@@ -839,11 +1187,16 @@ class Commander:
         vel = m.vel if keep_motion and _finite3(m.vel) else (0.0, 0.0, 0.0)
         return Reference(tuple(m.pos), tuple(vel), (0.0, 0.0, 0.0), wrap_pi(m.euler[2]), 0.0, 0.0)
 
-    def update(self, t: float, measurement: Measurement, link_ok: bool, thrust: float) -> Setpoint:
+    def update(self, t: float, measurement: Measurement, link_ok: bool, thrust: float,
+               saturated: bool = False) -> Setpoint:
         """One commander tick: returns the setpoint for the controller at time t.
 
         `measurement` is the latest state (internal frame); `link_ok` says whether the simulator
-        link is healthy; `thrust` is the controller's Tz [N] of the previous tick (land detector).
+        link is healthy; `thrust` is the controller's Tz [N] of the previous tick (land detector);
+        `saturated` whether the mixer saturated on the previous tick (control-authority row).
+        Read from the measurement when present (the simulator link's LinkMeasurement has them):
+        `battery_remaining` (0..1), `gyro`, `accel`, `pressure_alt` (blind descent, frozen
+        measurement detection).
         """
         if self._ticked and t < self._t:
             log.warning("commander: time went backwards (%.6f < %.6f)", t, self._t)
@@ -852,23 +1205,37 @@ class Commander:
         self._meas = measurement
         self._link_ok = bool(link_ok)
         self._thrust = float(thrust) if math.isfinite(thrust) else self._thrust
+        self._saturated = bool(saturated)
+        bat = getattr(measurement, "battery_remaining", math.nan)
+        self._battery = float(bat) if bat is not None else math.nan
+        self._failsafe_tick(t, measurement)
+        self._open_loop = None
         if not self._armed:
             self._ref = self._ref_at_measurement()
             self._spool = 0.0
+        elif self._blind is not None:
+            self._blind_tick(t, measurement)
         else:
             self._armed_tick(t)
+        for text, sev in self._fs.drain():
+            self._events.append(Event(t, text, sev))
         events, self._events = self._events, []
         reached, self._reached = self._reached, []
         st = self.status(tuple(events), tuple(reached))
         on_ground = self._ground != Ground.AIRBORNE or not self._armed
+        meas_ok = _finite3(measurement.pos) and _finite3(measurement.vel) and _finite3(measurement.euler) \
+            and _finite3(measurement.rates)
+        reset = (on_ground or self._reset_once) and meas_ok and self._blind is None
+        self._reset_once = False
         return Setpoint(
             reference=self._ref,
             armed=self._armed,
             motors_on=self._armed,
             spool=self._spool,
-            reset_controller=on_ground,
+            reset_controller=reset,
             status=st,
             events=events,
+            open_loop=self._open_loop,
         )
 
     def _armed_tick(self, t: float) -> None:

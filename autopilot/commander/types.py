@@ -62,6 +62,13 @@ class CommanderStatus:
     mission_paused: bool = False  # paused by Hold/pause(); `resume` continues the current item
     events: tuple[Event, ...] = ()  # new since the previous tick
     reached: tuple[int, ...] = ()  # MISSION_ITEM_REACHED seqs new since the previous tick
+    # failsafes (autopilot.commander.failsafe): active rows, SYS_STATUS health bits they clear,
+    # HEARTBEAT system_status they demand (None: no failsafe, the MAVLink layer decides)
+    failsafes: tuple[str, ...] = ()
+    unhealthy_bits: int = 0
+    system_status: int | None = None
+    blind_descent: bool = False
+    battery_remaining: float = float("nan")  # from the simulator link, 0..1 (NaN: unknown)
 
 
 @dataclass
@@ -75,7 +82,10 @@ class Setpoint:
       ground waiting.
     - `reset_controller`: True while on the ground (idle, spool-up, after touchdown): the loop
       calls `controller.reset(t, meas)` so the observers and integrators do not wind up against
-      the ground.
+      the ground. Never set with a non-finite measurement (reset would refuse it).
+    - `open_loop`: None normally. During a blind descent (measurement lost) it is
+      (Tz [N], αφ, αθ, αψ [rad/s²]): the loop bypasses the controller and mixes Tz with
+      Γa = J α (nominal J), because the controller cannot run without a measurement.
     """
 
     reference: Reference
@@ -85,3 +95,4 @@ class Setpoint:
     reset_controller: bool
     status: CommanderStatus
     events: list[Event] = field(default_factory=list)
+    open_loop: tuple[float, float, float, float] | None = None

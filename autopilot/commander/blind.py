@@ -1,0 +1,120 @@
+"""Blind controlled descent: what the vehicle does when its state measurement is lost in the air.
+
+Why not the paper's controller: backstepping needs ξ, υ, η, w; without them its output is
+meaningless. What is still there on the simulator link is the IMU (gyro, accelerometer) and the
+barometric altitude of HIL_SENSOR, so the descent uses only those:
+
+- attitude: Euler angles η̂ integrated from the gyro from the last good measurement
+  (η̂̇ = Ψ⁻¹(η̂) Ω_gyro, spec §1.2), held level by an angular-acceleration demand
+  α = −kp η̂ − kd Ω (roll, pitch; yaw rate damped only); the loop turns α into torque with the
+  nominal J (Γa ≈ J α near level flight);
+- vertical: the barometric climb rate v̂z (filtered difference, τ = 0.1 s) held at −FS_BLIND_VZ
+  by Tz = m g (1 + kv (v_d − v̂z)/g) / (cφ cθ), clamped to [FS_BLIND_THR, 1.1] × hover thrust,
+  so the descent never pushes harder than "reduced hover thrust" downwards;
+- without a barometer: the reduced thrust FS_BLIND_THR × hover, held.
+
+Landed: barometric |v̂z| < LND_VZ_MAX with the thrust at its lower clamp for LND_TRIG_T (in the
+air that thrust accelerates the vehicle down, so v̂z would grow within a fraction of a second);
+without a barometer, the accelerometer reading the resting specific force |f| ≈ g (in the air at
+reduced thrust it reads FS_BLIND_THR·g) with a still gyro. Then the commander disarms.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+Vec3 = tuple[float, float, float]
+
+KP = 16.0  # attitude loop: ωn = 4 rad/s ...
+KD = 6.4  # ... ζ = 0.8  (α = −KP η̂ − KD Ω)
+KD_YAW = 2.0  # yaw-rate damping [1/s]
+KV = 2.0  # vertical-speed loop gain [1/s]
+TAU_VZ = 0.1  # baro climb-rate filter [s]
+THR_MAX = 1.1  # upper thrust clamp, fraction of hover
+REST_TOL = 0.03  # |f|/g − 1 tolerance for "resting" (no barometer)
+GYRO_STILL = 0.05  # [rad/s]
+
+
+@dataclass(frozen=True)
+class BlindConfig:
+    thr_min: float = 0.9  # FS_BLIND_THR
+    vz: float = 0.5  # FS_BLIND_VZ [m/s]
+    vz_landed: float = 0.25  # LND_VZ_MAX
+    trigger_time: float = 0.5  # LND_TRIG_T
+
+
+class BlindDescent:
+    """State of one blind descent; `step` returns (Tz [N], αφ, αθ, αψ [rad/s²])."""
+
+    def __init__(self, hover_thrust: float, g: float = 9.81) -> None:
+        self.hover = hover_thrust
+        self.g = g
+        self.cfg = BlindConfig()
+        self.euler: Vec3 = (0.0, 0.0, 0.0)
+        self._t: float | None = None
+        self._alt: float | None = None
+        self.vz = 0.0
+        self.thrust = hover_thrust
+        self._rest_since: float | None = None
+        self.landed = False
+        self.uses_baro = False
+
+    def start(self, t: float, euler: Vec3, vz: float, cfg: BlindConfig) -> None:
+        """Begin from the last good attitude and climb rate."""
+        self.cfg = cfg
+        self.euler = (euler[0], euler[1], 0.0) if all(map(math.isfinite, euler)) else (0.0, 0.0, 0.0)
+        self.vz = vz if math.isfinite(vz) else 0.0
+        self._t = t
+        self._alt = None
+        self._rest_since = None
+        self.landed = False
+        self.thrust = self.hover
+
+    def step(self, t: float, gyro: Vec3 | None, accel: Vec3 | None,
+             baro_alt: float) -> tuple[float, float, float, float]:
+        dt = 0.0 if self._t is None else max(0.0, t - self._t)
+        self._t = t
+        c = self.cfg
+        if gyro is None or not (math.isfinite(gyro[0]) and math.isfinite(gyro[1]) and math.isfinite(gyro[2])):
+            gyro = (0.0, 0.0, 0.0)
+        p, q, r = gyro
+        phi, theta, _ = self.euler
+        # η̂̇ = Ψ⁻¹(η̂) Ω_b (roll and pitch rows)
+        sf, cf = math.sin(phi), math.cos(phi)
+        ct = math.cos(theta)
+        tt = math.tan(theta) if abs(ct) > 1e-6 else 0.0
+        phi += dt * (p + sf * tt * q + cf * tt * r)
+        theta += dt * (cf * q - sf * r)
+        self.euler = (phi, theta, 0.0)
+        a_phi = -KP * phi - KD * p
+        a_theta = -KP * theta - KD * q
+        a_psi = -KD_YAW * r
+        tilt = max(0.5, math.cos(phi) * math.cos(theta))
+        lo = c.thr_min * self.hover
+        if math.isfinite(baro_alt):
+            self.uses_baro = True
+            if self._alt is not None and dt > 0.0:
+                raw = (baro_alt - self._alt) / dt
+                self.vz += (raw - self.vz) * min(1.0, dt / TAU_VZ)
+            self._alt = baro_alt
+            a = KV * (-c.vz - self.vz)  # m/s² demanded
+            tz = self.hover * (1.0 + a / self.g) / tilt
+            tz = lo if tz < lo else min(tz, THR_MAX * self.hover)
+            resting = abs(self.vz) < c.vz_landed and tz <= lo * (1.0 + 1e-9)
+        else:
+            tz = lo
+            resting = False
+            if accel is not None and all(map(math.isfinite, accel)):
+                f = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
+                resting = (abs(f / self.g - 1.0) < REST_TOL
+                           and abs(p) < GYRO_STILL and abs(q) < GYRO_STILL and abs(r) < GYRO_STILL)
+        self.thrust = tz
+        if resting:
+            if self._rest_since is None:
+                self._rest_since = t
+            if t - self._rest_since >= c.trigger_time:
+                self.landed = True
+        else:
+            self._rest_since = None
+        return (tz, a_phi, a_theta, a_psi)
