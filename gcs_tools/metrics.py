@@ -75,7 +75,8 @@ def compute_metrics(cols: Mapping[str, Sequence[float]], spec: MetricsSpec, *,
     finite = bool(np.all(np.isfinite(e)))
     diverged = bool(stopped) or not finite
     ew = e[w]
-    full_window = bool(t.size and t[-1] >= t1 - 1e-6) and not diverged
+    period = float(t[1] - t[0]) if t.size > 1 else 0.0
+    full_window = bool(t.size and t[-1] + period >= t1 - 1e-9) and not diverged
     if "true_roll" in cols:
         phi, th = _col(cols, "true_roll"), _col(cols, "true_pitch")
     else:

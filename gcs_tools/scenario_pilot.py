@@ -60,7 +60,8 @@ class ScenarioCommander:
         self.last_reference = Reference()
         self.last_meas: Any = None
 
-    def update(self, t: float, meas: Any, link_ok: bool, thrust: float) -> Setpoint:
+    def update(self, t: float, meas: Any, link_ok: bool = True, *_: Any) -> Setpoint:
+        """One tick (the commander's signature; thrust and saturation feedback are not needed)."""
         ref = self.reference.sample(t)
         self.last_reference = ref
         self.last_meas = meas
