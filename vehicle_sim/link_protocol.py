@@ -12,6 +12,11 @@ Message mapping (one UDP datagram per direction per exchange):
   quaternion (body FRD → NED), linear velocity and body rates in ``MAV_FRAME_BODY_FRD`` (the
   MAVLink definition: velocity in the child frame), so nothing is quantised to 1 cm as the
   integer fields of HIL_STATE_QUATERNION would be.
+- simulator → autopilot, every `BATTERY_PERIOD_S` of simulated time (and with every forced state):
+  ``BATTERY_STATUS`` from the simulated battery (`vehicle_sim.battery`): pack voltage in
+  voltages[0] (mV; others UINT16_MAX), current (cA), consumed mAh and hJ, remaining % (floored,
+  so a threshold is crossed when the charge really is below it). It is what the autopilot's
+  battery failsafe and its BATTERY_STATUS / SYS_STATUS telemetry read.
 - autopilot → simulator: ``HIL_ACTUATOR_CONTROLS`` answering the exchange: ``time_usec`` echoes
   the HIL_SENSOR time it answers; ``controls`` per the channel map below, normalized by
   `vehicle_sim.actuators.normalize_command` (Ω/Ω_max ∈ [0, 1], δ/δ_max ∈ [−1, 1]); ``mode`` has
@@ -373,6 +378,10 @@ class LinkMeasurement:
     gyro: Vec3 = (0.0, 0.0, 0.0)  # IMU angular rate [rad/s], FLU
     pressure_alt: float = 0.0  # [m] AMSL
     have_state: bool = False  # an ODOMETRY has been received at least once
+    battery_voltage: float = math.nan  # [V] pack, under load (BATTERY_STATUS)
+    battery_current: float = math.nan  # [A]
+    battery_consumed_mah: float = math.nan
+    battery_remaining: float = math.nan  # 0..1 (1 % steps); NaN until a BATTERY_STATUS arrived
 
 
 _NAN21 = (math.nan,) + (0.0,) * 20  # covariance "unknown" (first element NaN, MAVLink spec)
@@ -384,6 +393,8 @@ _ODOM_TAIL = (
     mavlink.MAV_ESTIMATOR_TYPE_MOCAP, 100,
 )
 _P0_HPA = 1013.25
+BATTERY_PERIOD_S = 0.1  # simulated seconds between BATTERY_STATUS frames on the link
+_U16_NONE = (0xFFFF,) * 9
 _MAG_NED = (0.21, 0.015, 0.43)  # Earth field near Zurich [gauss], NED (for the mag channels)
 
 
@@ -397,10 +408,28 @@ class MeasurementEncoder:
         self.home_alt = home_alt
         self._last_state_usec = -1
         self._last_odom = b""
+        self._bat = FrameCodec(mavlink.MAVLink_battery_status_message, sysid, SIM_COMPID)
+        self._next_bat_usec = 0
+
+    def battery_frame(self, bat: object) -> bytes:
+        """BATTERY_STATUS of a `vehicle_sim.battery.Battery` (wire order: current_consumed,
+        energy_consumed, temperature, voltages[10], current_battery, id, function, type,
+        remaining, time_remaining, charge_state, voltages_ext[4], mode, fault_bitmask)."""
+        v_mv = min(65534, max(0, int(bat.voltage * 1000.0)))  # type: ignore[attr-defined]
+        cur = max(-32768, min(32767, int(round(bat.current * 100.0))))  # type: ignore[attr-defined]
+        pct = int(math.floor(100.0 * bat.charge))  # type: ignore[attr-defined]
+        state = (mavlink.MAV_BATTERY_CHARGE_STATE_EMPTY if pct <= 0 else
+                 mavlink.MAV_BATTERY_CHARGE_STATE_OK)
+        return self._bat.pack(
+            int(bat.consumed_mah), int(bat.consumed_wh * 36.0), 32767,  # type: ignore[attr-defined]
+            v_mv, *_U16_NONE, cur, 0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO,
+            pct, 0, state, 0, 0, 0, 0, 0, 0,
+        )
 
     def encode(self, time_usec: int, meas: object, accel: Vec3, gyro: Vec3, true_alt: float,
-               force_state: bool = False) -> bytes:
-        """One datagram: HIL_SENSOR (+ ODOMETRY when the state sample is new or forced).
+               force_state: bool = False, battery: object = None) -> bytes:
+        """One datagram: HIL_SENSOR (+ ODOMETRY when the state sample is new or forced,
+        + BATTERY_STATUS of `battery` every BATTERY_PERIOD_S or when forced).
 
         `meas` has t, pos, vel, euler, rates in NWU/FLU (the simulator's measurement);
         `accel`/`gyro` are the IMU sample in FLU; `true_alt` is the height above home [m].
@@ -416,6 +445,10 @@ class MeasurementEncoder:
         out = self._sensor.pack(
             time_usec, ax, ay, az, gx, gy, gz, mx, my, mz, p_hpa, 0.0, p_alt, 15.0, IMU_FIELDS, 0,
         )
+        if battery is not None and (force_state or time_usec >= self._next_bat_usec
+                                    or time_usec < self._next_bat_usec - 2_000_000 * BATTERY_PERIOD_S):
+            out += self.battery_frame(battery)
+            self._next_bat_usec = time_usec + int(BATTERY_PERIOD_S * 1e6)
         t_usec = int(round(meas.t * 1e6))  # type: ignore[attr-defined]
         if force_state or t_usec != self._last_state_usec:
             x, y, z = vec_flip(meas.pos)  # type: ignore[attr-defined]
@@ -433,6 +466,7 @@ _ID_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR
 _ID_ODOM = mavlink.MAVLINK_MSG_ID_ODOMETRY
 _ID_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
 _ID_HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
+_ID_BATTERY = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS
 
 
 class MeasurementDecoder:
@@ -442,6 +476,7 @@ class MeasurementDecoder:
         self._sensor = FrameCodec(mavlink.MAVLink_hil_sensor_message, 0, 0)
         self._odom = FrameCodec(mavlink.MAVLink_odometry_message, 0, 0)
         self._odom.set_constant_tail(_ODOM_HEAD, _ODOM_TAIL)
+        self._bat = FrameCodec(mavlink.MAVLink_battery_status_message, 0, 0)
         self.m = LinkMeasurement()
 
     def decode(self, data: bytes) -> LinkMeasurement | None:
@@ -467,6 +502,12 @@ class MeasurementDecoder:
                 m.euler = (phi, -theta, -psi)  # frames.euler_flip (ψ stays in (−π, π])
                 m.rates = (f[11], -f[12], -f[13])
                 m.have_state = True
+            elif msgid == _ID_BATTERY:
+                f = self._bat.unpack(payload)
+                m.battery_consumed_mah = float(f[0])
+                m.battery_voltage = f[3] * 1e-3 if f[3] != 0xFFFF else math.nan
+                m.battery_current = f[13] * 0.01 if f[13] != -1 else math.nan
+                m.battery_remaining = f[17] * 0.01 if f[17] >= 0 else math.nan
         return m if got_clock else None
 
 

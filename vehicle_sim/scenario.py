@@ -13,6 +13,8 @@ Keys (all optional):
 | `drag_coeff` | 0.025 | c in F_drag = −c·|υ − w|(υ − w) [N·s²/m²], used only with wind/gust elements |
 | `ground` | true | ground contact at z = 0 |
 | `sensors` | ideal | `state`: {`rate_hz`, `delay`, `noise`: `none`, `paper_c` or {`pos`, `vel`, `euler`, `rates`}}; `imu`: {`rate_hz`, `accel_noise`, `gyro_noise`, `accel_bias`, `gyro_bias`, `accel_bias_sigma`, `gyro_bias_sigma`} |
+| `battery` | 2200 mAh 3S, full | `capacity_mah`, `initial_charge`, `cells`, `v_full`, `v_empty`, `r_int`, `efficiency`, `p_avionics` (see `vehicle_sim.battery`) |
+| `failures` | [] | scheduled failure injection, see `vehicle_sim.failures` |
 | `name`, `description` | — | free text |
 
 drag_coeff default: c = ½ ρ C_d A with ρ = 1.225 kg/m³ and C_d·A ≈ 0.04 m² (a 0.35 m-span coaxial
@@ -26,7 +28,9 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
+from vehicle_sim.battery import BatteryConfig, parse_battery
 from vehicle_sim.disturbances import parse_disturbances
+from vehicle_sim.failures import parse_failures
 from vehicle_sim.schema import ConfigError, Node, load_yaml
 from vehicle_sim.sensors import PAPER_C, ImuConfig, StateSensorConfig
 from vehicle_sim.vehicle import VehicleConfig, load_vehicle, vehicle_from_dict
@@ -37,7 +41,7 @@ DEFAULT_DRAG = 0.025
 
 TOP_KEYS = {
     "vehicle", "inertia_scale", "physics_rate_hz", "seed", "initial", "disturbances",
-    "drag_coeff", "ground", "sensors", "name", "description",
+    "drag_coeff", "ground", "sensors", "name", "description", "battery", "failures",
 }
 
 
@@ -65,6 +69,8 @@ class SimConfig:
     state_sensor: StateSensorConfig
     imu: ImuConfig
     file: str
+    battery: BatteryConfig = BatteryConfig()
+    # the `failures` list is re-parsed from disturbances_node (the root) at every reset
 
     @property
     def dt(self) -> float:
@@ -164,6 +170,8 @@ def load_config(data: Any = None, file: str = "<scenario>", base_dir: str | None
     # Validate the schedule now (errors at load time); the Simulator re-parses it at every reset
     # so that gust streams restart from the seed.
     parse_disturbances(root, vc.body.mass, seed, 1.0 / phys)
+    parse_failures(root, seed)
+    battery = parse_battery(root.get_section("battery"))
     return SimConfig(
         vehicle=vc,
         plant=vc.with_inertia_scale(scale),  # type: ignore[arg-type]
@@ -177,6 +185,7 @@ def load_config(data: Any = None, file: str = "<scenario>", base_dir: str | None
         state_sensor=state,
         imu=imu,
         file=file,
+        battery=battery,
     )
 
 

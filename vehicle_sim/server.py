@@ -108,7 +108,7 @@ class SimLinkCore:
         sim = self.sim
         imu = sim.imu
         return self.encoder.encode(self.time_usec, sim.measurement, imu.accel, imu.gyro,
-                                   sim.s[2], force_state)
+                                   sim.s[2], force_state, sim.battery)
 
     def apply(self, frame: ActuatorFrame) -> bool:
         """Step to the next exchange if `frame` answers the pending time; False if stale."""

@@ -21,7 +21,9 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from vehicle_sim.actuators import Actuators, denormalize_command
+from vehicle_sim.battery import Battery
 from vehicle_sim.disturbances import Disturbances, parse_disturbances
+from vehicle_sim.failures import FailureSet, parse_failure, parse_failures
 from vehicle_sim.rigid_body import (
     QW,
     QX,
@@ -42,6 +44,7 @@ from vehicle_sim.rigid_body import R as IR
 from vehicle_sim.rng import NormalStream
 from vehicle_sim.rotor import hover_speeds, rotor_wrench
 from vehicle_sim.scenario import SimConfig, load_config, load_config_file
+from vehicle_sim.schema import Node
 from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
 
 Vec3 = tuple[float, float, float]
@@ -139,6 +142,31 @@ class Simulator:
             self._eval_disturbance(0.0)
         self.sensor.prime(0.0, self.pos, self.vel, self.euler, self.rates)
         self._sample_imu()
+        self.battery = Battery(cfg.battery, pv.rotor.gamma1, pv.rotor.gamma2)
+        fl = parse_failures(cfg.disturbances_node, seed)
+        self.failures = FailureSet(fl, seed)
+        self._fail_on = bool(fl)
+        self._meas_out = self.sensor.latest
+        if self._fail_on:
+            self.failures.update(0.0, self.act)
+            self._meas_out = self.failures.measurement(self.sensor.latest)
+
+    # ------------------------------------------------------------------ failure injection
+    def inject_failure(self, spec: dict) -> str:
+        """Start a failure now (a `failures` list entry; `t_start` defaults to now); logged.
+        Returns its name (for `clear_failure`). Raises ConfigError on a bad entry."""
+        fs = self.failures
+        f = parse_failure(Node.root(spec, "<runtime failure>"), fs.next_index(), self.cfg.seed, self.t)
+        fs.add(f, self.t, self.act)
+        self._fail_on = True
+        self._meas_out = fs.measurement(self.sensor.latest)
+        return f.name
+
+    def clear_failure(self, which: str | None = None) -> list[str]:
+        """End failures now: all (None), or by name or type; returns the names cleared."""
+        names = self.failures.clear(which, self.t)
+        self._meas_out = self.failures.measurement(self.sensor.latest)
+        return names
 
     # ------------------------------------------------------------------ stepping
     def step(self, cmd: CommandLike, armed: bool = True) -> StateMeasurement:
@@ -159,13 +187,20 @@ class Simulator:
         s = self.s
         h = self.dt
         rp = self.rotor
+        fl = self.failures
+        if self._fail_on:
+            fl.update(self.t, act)
+            if fl.servo_on:
+                fl.apply_servo(act, h)
+        g1, g2 = fl.gain1, fl.gain2  # √efficiency per rotor (1.0: no failure; x·1.0 == x)
         if self._has_dist:
             self.dist.advance()
             self._eval_disturbance(self.t + 0.5 * h)
         f_ext, t_ext = self._fext, self._text
         wr0 = self._wr_end  # the actuator state at the step start is the last step's end state
-        wrh = rotor_wrench(rp, act.h_w1, act.h_w2, act.h_dx, act.h_dy)
-        wr1 = self._wr_end = rotor_wrench(rp, act.w1, act.w2, act.dx, act.dy)
+        wrh = rotor_wrench(rp, act.h_w1 * g1, act.h_w2 * g2, act.h_dx, act.h_dy)
+        wr1 = self._wr_end = rotor_wrench(rp, act.w1 * g1, act.w2 * g2, act.dx, act.dy)
+        self.battery.step(h, act.h_w1, act.h_w2)  # P = γ1Ω1³ + γ2Ω2³ over the step (mid-step Ω)
         if self.landed:
             qw, qx, qy, qz = s[QW], s[QX], s[QY], s[QZ]
             fz_world = (2.0 * (qx * qz - qw * qy) * wrh[0] + 2.0 * (qy * qz + qw * qx) * wrh[1]
@@ -186,6 +221,9 @@ class Simulator:
             sen.release(k)
         if k % self._imu.every == 0:
             self._sample_imu()
+        if self._fail_on:
+            self._meas_out = fl.measurement(sen.latest)
+            return self._meas_out
         return sen.latest
 
     def set_disturbances(self, dist: Disturbances) -> None:
@@ -274,7 +312,8 @@ class Simulator:
 
     @property
     def measurement(self) -> StateMeasurement:
-        return self.sensor.latest
+        """The state measurement as delivered (after any injected measurement failure)."""
+        return self._meas_out if self._fail_on else self.sensor.latest
 
     @property
     def imu(self) -> ImuSample:
