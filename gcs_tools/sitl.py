@@ -132,6 +132,9 @@ class Launcher:
                 rc = p.poll()
                 if rc is None:
                     continue
+                time.sleep(0.05)  # a terminal's Ctrl-C reaches the children too: let our handler run
+                if self.stop_requested:
+                    break
                 if rc == 0 and name == "coax-autopilot":
                     print("coax-sitl: the autopilot finished; stopping the simulator", flush=True)
                     self.stop_all()
@@ -197,6 +200,9 @@ SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
                   add_reproduce_arguments, cmd_reproduce),
     "sweep": ("a scenario over N seeded variations: success rate, error percentiles",
               add_sweep_arguments, cmd_sweep),
+    "demo": ("fly the built-in mission with the paper's disturbances: table + figures",
+             lambda p: __import__("gcs_tools.demo").demo.add_demo_arguments(p),
+             lambda a: __import__("gcs_tools.demo").demo.run_demo(a)),  # lazy: demo imports us
 }
 
 
