@@ -27,7 +27,7 @@ from pymavlink.dialects.v20 import development as mavlink
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.control.types import ActuatorCommand
 from autopilot.mavlink import Endpoint, MavlinkServices, VehicleSnapshot
-from autopilot.mavlink.wiring import airframe_figures
+from autopilot.mavlink.wiring import thrust_max
 
 TICK_S = 0.002
 
@@ -65,12 +65,13 @@ def build():
     g1, g2 = Ground(), Ground()
     snap = VehicleSnapshot(valid=True, armed=True, origin=DEFAULT_HOME,
                            internals=parts.controller.internals,
-                           actuators=ActuatorCommand(230.0, 232.0, 0.01, -0.01))
-    gammas, tmax = airframe_figures(parts.airframe)
+                           actuators=ActuatorCommand(230.0, 232.0, 0.01, -0.01),
+                           battery_voltage=11.8, battery_current=6.0, battery_consumed_mah=120.0,
+                           battery_remaining=0.9)
     clock = [0.0]
     svc = MavlinkServices(parts.registry, parts.commander, lambda: snap,
                           [Endpoint("GCS", ("127.0.0.1", 0), g1.addr), Endpoint("API", ("127.0.0.1", 0), g2.addr)],
-                          rotor_gammas=gammas, thrust_max=tmax, clock=lambda: clock[0])
+                          thrust_max=thrust_max(parts.airframe), clock=lambda: clock[0])
     return svc, snap, clock, (g1, g2)
 
 

@@ -19,6 +19,7 @@ from pymavlink.dialects.v20 import development as mavlink
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.mavlink import Endpoint, MavlinkServices
 from autopilot.mavlink.adapter import CoreSnapshotSource
+from autopilot.mavlink.wiring import thrust_max
 from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
 from vehicle_sim.server import SimLinkCore, load_scenario
 from vehicle_sim.simulator import Simulator
@@ -168,7 +169,7 @@ class Vehicle:
             sysid=sysid,
             param_file=param_file if param_file is not None else tmp / "params.yaml",
             mission_file=mission_file if mission_file is not None else tmp / "missions.json",
-            thrust_max=2.0 * self.parts.airframe.mass * self.parts.airframe.g,
+            thrust_max=thrust_max(self.parts.airframe),
         )
         self.pace = pace  # simulated seconds per wall second (0 = as fast as possible)
         self.lock = threading.Lock()  # held while the loop runs one exchange

@@ -117,7 +117,10 @@ def test_mavsdk_connect_sequence(vehicle):
     assert ss.onboard_control_sensors_present & need == need
     assert ss.onboard_control_sensors_health & need == need
     assert ss.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK  # ready to arm
-    assert ss.voltage_battery > 10000 and ss.battery_remaining == 100
+    # the simulator's battery, as the sim link carries it
+    meas = v.parts.core._meas
+    assert ss.voltage_battery == pytest.approx(meas.battery_voltage * 1000, abs=50)
+    assert ss.battery_remaining == int(meas.battery_remaining * 100 + 1e-6) > 50
 
 
 def test_telemetry_content_in_ned(vehicle):
@@ -146,7 +149,7 @@ def test_telemetry_content_in_ned(vehicle):
     assert math.isnan(odo.pose_covariance[0])
     assert gps.fix_type >= M.GPS_FIX_TYPE_3D_FIX and gps.satellites_visible > 0
     assert abs(hud.alt - alt) < 0.05 and hud.throttle == 0
-    assert bat.battery_remaining == 100 and bat.voltages[0] > 3000
+    assert bat.battery_remaining > 50 and bat.voltages[0] > 9000 and bat.voltages[1] == 65535
     assert act.active == 4 and act.actuator[0] == 0.0  # disarmed: rotors stopped
     assert srv.servo1_raw == 1000
     assert {m.name for m in dv} == {"FTDO_TH1", "FTDO_TH2", "ERR_POS", "ERR_VEL", "ERR_ATT", "ERR_RATE"}

@@ -23,7 +23,8 @@ class Bench:
 
     def __init__(self, tmp: Path) -> None:
         self.a, self.b = GcsClient(), GcsClient()
-        self.snap = VehicleSnapshot(valid=True)
+        self.snap = VehicleSnapshot(valid=True, battery_voltage=11.9, battery_current=0.2,
+                                    battery_consumed_mah=12.0, battery_remaining=0.97)
         self.now = 0.0
         self.svc = MavlinkServices(
             ParamRegistry(),
@@ -155,16 +156,25 @@ def test_statustext_chunks(bench):
     assert bench.a.recv_text(timeout=1) == short
 
 
-def test_battery_drains_with_rotor_power(bench):
-    """Hover-like rotor speeds draw current from the simulated battery (P = γ1Ω1³ + γ2Ω2³)."""
-    bench.snap.actuators.omega1 = bench.snap.actuators.omega2 = 230.0
-    bench.run(2.0)
-    b = bench.svc.battery.state
-    assert 3.0 < b.current < 15.0 and b.consumed_mah > 0.0 and b.remaining < 1.0
-    v_loaded = b.voltage
-    bench.snap.actuators.omega1 = bench.snap.actuators.omega2 = 0.0
-    bench.run(0.1)
-    assert bench.svc.battery.state.voltage > v_loaded  # the sag under load recovers
+def test_battery_from_the_simulator_and_unknown_without(bench):
+    """BATTERY_STATUS / SYS_STATUS carry the simulator's battery; none sent → MAVLink's unknowns."""
+    a = bench.a
+    bench.run(1.2)
+    time.sleep(0.05)
+    a.drain()
+    bat = next(m for m in reversed(a.received) if m.get_type() == "BATTERY_STATUS")
+    assert (bat.voltages[0], bat.current_battery, bat.current_consumed, bat.battery_remaining) == (11900, 20, 12, 97)
+    nan = float("nan")
+    bench.snap.battery_voltage = bench.snap.battery_current = nan
+    bench.snap.battery_consumed_mah = bench.snap.battery_remaining = nan
+    start = len(a.received)
+    bench.run(2.2)
+    time.sleep(0.05)
+    a.drain()
+    new = a.received[start:]
+    assert not [m for m in new if m.get_type() == "BATTERY_STATUS"]
+    ss = next(m for m in reversed(new) if m.get_type() == "SYS_STATUS")
+    assert (ss.voltage_battery, ss.current_battery, ss.battery_remaining) == (65535, -1, -1)
 
 
 def test_mavproxy_mode_map_file_matches_the_mode_table():

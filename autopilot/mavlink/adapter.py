@@ -92,8 +92,10 @@ class CoreSnapshotSource:
         s.tick_late = stats.lateness if stats.lateness == stats.lateness else 0.0
         s.tick_missed = stats.missed
         s.tick_stats = stats
-        bat = getattr(m, "battery_remaining", None)
-        s.battery_remaining = float(bat) if bat is not None else math.nan
+        s.battery_voltage = getattr(m, "battery_voltage", math.nan)
+        s.battery_current = getattr(m, "battery_current", math.nan)
+        s.battery_consumed_mah = getattr(m, "battery_consumed_mah", math.nan)
+        s.battery_remaining = getattr(m, "battery_remaining", math.nan)
         if sp is not self._last_sp:  # a new tick: hand its events over once
             s.events = tuple(sp.status.events)
             s.reached = tuple(sp.status.reached)

@@ -25,7 +25,6 @@ from pymavlink.dialects.v20 import development as mavlink
 from autopilot.params import ParamRegistry
 
 from .actions import ActionService
-from .battery import SimulatedBattery
 from .commands import CommandService
 from .identity import IdentityService
 from .links import Endpoint, Link, Peer
@@ -87,7 +86,6 @@ class MavlinkServices:
         compid: int = M.MAV_COMP_ID_AUTOPILOT1,
         param_file: Path | None = None,
         mission_file: Path | None = None,
-        rotor_gammas: tuple[float, float] = (1.4765e-6, 1.3266e-6),
         thrust_max: float = 8.0,
         max_rx: int = 16,
         clock: Callable[[], float] = time.monotonic,
@@ -105,8 +103,7 @@ class MavlinkServices:
         self.out = Outbox(self.links)
         self.text = StatusTextService(self.out)
         self.modes = ModeTable()
-        self.battery = SimulatedBattery(registry, *rotor_gammas)
-        self.builders = Builders(self.battery, self.modes, thrust_max)
+        self.builders = Builders(self.modes, thrust_max)
         self.commands = CommandService(self.out, self.text, sysid, compid)
         self.telemetry = TelemetryService(self.out, self.commands)
         self.identity = IdentityService(
@@ -136,8 +133,10 @@ class MavlinkServices:
                 if name in self.handlers:
                     raise RuntimeError(f"two services handle {name}")
                 self.handlers[name] = h
+        self.handlers["HEARTBEAT"] = self._on_heartbeat
         # Messages we hear and need not answer (other vehicles' and ground stations' traffic).
-        self._ignored = {"HEARTBEAT", "STATUSTEXT", "SYSTEM_TIME", "RADIO_STATUS"}
+        self._ignored = {"STATUSTEXT", "SYSTEM_TIME", "RADIO_STATUS"}
+        self._gcs_heartbeat = getattr(commander, "gcs_heartbeat", None)
         self.telemetry.snapshot = vehicle()
         if restore_mission:
             self.missions.restore()
@@ -174,7 +173,6 @@ class MavlinkServices:
             now = self.clock()
         snap = self.vehicle()
         self.telemetry.snapshot = snap
-        self.battery.update(snap.t, snap.actuators.omega1, snap.actuators.omega2)
         self.offboard.now = now
         self.missions.now = now
         for link in self.links:
@@ -220,6 +218,11 @@ class MavlinkServices:
             self.stats.handler_errors += 1
             log.exception("handling %s from %s failed", name, peer.addr)
         self.telemetry.flush_requested()
+
+    def _on_heartbeat(self, link: Link, peer: Peer, msg) -> None:
+        """A ground station's HEARTBEAT keeps the commander's GCS-link-loss failsafe quiet."""
+        if msg.type == M.MAV_TYPE_GCS and self._gcs_heartbeat is not None:
+            self._gcs_heartbeat(self.telemetry.snapshot.t)
 
     def _update_comm_counters(self) -> None:
         bad = sum(ln.stats.rx_bad + ln.stats.rx_truncated for ln in self.links)

@@ -31,7 +31,6 @@ from pymavlink.dialects.v20 import development as mavlink
 from autopilot.geo import GeoOrigin
 from vehicle_sim.frames import euler_flip, vec_flip
 
-from .battery import SimulatedBattery
 from .modes import ModeTable
 from .vehicle import VehicleSnapshot
 
@@ -106,8 +105,7 @@ def _us(t: float) -> int:
 class Builders:
     """Message builders that share the geodetic origin, the battery and the mode table."""
 
-    def __init__(self, battery: SimulatedBattery, modes: ModeTable, thrust_max: float) -> None:
-        self.battery = battery
+    def __init__(self, modes: ModeTable, thrust_max: float) -> None:
         self.modes = modes
         self.thrust_max = thrust_max  # [N], for VFR_HUD throttle
         self._origin: GeoOrigin | None = None
@@ -134,10 +132,15 @@ class Builders:
             self._global_t = snap.t
         return self._global
 
-    def remaining(self, snap: VehicleSnapshot) -> float:
-        """State of charge 0..1: the simulator's battery when it sends one, else our model."""
-        r = snap.battery_remaining
-        return r if r == r else self.battery.state.remaining
+    @staticmethod
+    def battery(snap: VehicleSnapshot) -> tuple[int, int, int]:
+        """(voltage mV, current cA, remaining %) with MAVLink's "unknown" values for NaN."""
+        v, i, r = snap.battery_voltage, snap.battery_current, snap.battery_remaining
+        return (
+            min(65534, int(v * 1000.0)) if v == v else 65535,
+            _i16(i * 100.0) if i == i else -1,
+            max(0, min(100, int(r * 100.0 + 1e-6))) if r == r else -1,
+        )
 
     def home_alt(self, snap: VehicleSnapshot) -> float:
         return snap.home.alt if snap.home is not None else snap.origin[2]
@@ -173,7 +176,7 @@ class Builders:
         health = (SENSORS | CONTROL) if snap.valid else 0
         if snap.prearm_ok:
             health |= PREARM
-        b = self.battery.state
+        mv, ca, pct = self.battery(snap)
         load = 0
         if snap.tick_period > 0.0:
             load = min(1000, int(1000.0 * snap.tick_compute / snap.tick_period))
@@ -182,9 +185,9 @@ class Builders:
             enabled,
             health,
             load,
-            min(65535, int(b.voltage * 1000.0)),
-            _i16(b.current * 100.0),
-            int(round(self.remaining(snap) * 100.0)),
+            mv,
+            ca,
+            pct,
             min(10000, self.comm_drop),
             min(65535, self.comm_errors),
             0,
@@ -197,21 +200,22 @@ class Builders:
         return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, snap.landed_state)
 
     def battery_status(self, snap: VehicleSnapshot):
-        b = self.battery.state
-        cell_mv = min(65534, int(b.voltage / max(1, b.cells) * 1000.0))
-        volts = [cell_mv] * min(b.cells, 10) + [65535] * (10 - min(b.cells, 10))
+        mv, ca, pct = self.battery(snap)
+        if pct < 0:
+            return None  # the simulator has not sent a battery yet
+        mah = snap.battery_consumed_mah
         return M.MAVLink_battery_status_message(
             0,
             M.MAV_BATTERY_FUNCTION_ALL,
             M.MAV_BATTERY_TYPE_LIPO,
             32767,  # temperature unknown
-            volts,
-            _i16(b.current * 100.0),
-            int(b.consumed_mah),
-            int(b.consumed_wh * 36.0),  # hJ
-            int(round(self.remaining(snap) * 100.0)),
+            [mv] + [65535] * 9,  # pack voltage in voltages[0], as the simulator sends it
+            ca,
+            int(mah) if mah == mah else -1,
+            -1,  # energy consumed: unknown
+            pct,
             0,
-            M.MAV_BATTERY_CHARGE_STATE_OK if self.remaining(snap) > 0.15 else M.MAV_BATTERY_CHARGE_STATE_LOW,
+            M.MAV_BATTERY_CHARGE_STATE_OK if pct > 15 else M.MAV_BATTERY_CHARGE_STATE_LOW,
             [0, 0, 0, 0],
             0,
             0,

@@ -56,7 +56,11 @@ class VehicleSnapshot:
     tick_compute: float = 0.0  # [s]
     tick_late: float = 0.0  # [s]
     tick_missed: int = 0
-    battery_remaining: float = float("nan")  # 0..1 from the simulator link, if it models one
+    # The simulator's battery (vehicle_sim.battery, sent on the sim link); NaN = unknown.
+    battery_voltage: float = float("nan")  # [V] pack, under load
+    battery_current: float = float("nan")  # [A]
+    battery_consumed_mah: float = float("nan")
+    battery_remaining: float = float("nan")  # 0..1
     tick_stats: Any = None  # autopilot.loop.TickStats, for the windowed TICK_* values
     # New since the previous snapshot (the provider hands each one over once):
     events: tuple = ()  # commander Events (.text, .severity) → STATUSTEXT

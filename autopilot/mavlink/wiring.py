@@ -23,10 +23,9 @@ from .services import MavlinkServices
 log = logging.getLogger(__name__)
 
 
-def airframe_figures(airframe: Any) -> tuple[tuple[float, float], float]:
-    """(γ1, γ2) for the battery model and the largest thrust (κα + κβ) Ω_max² [N] for VFR_HUD."""
-    t_max = (airframe.kappa_alpha + airframe.kappa_beta) * airframe.omega_max**2
-    return (airframe.gamma1, airframe.gamma2), t_max
+def thrust_max(airframe: Any) -> float:
+    """The largest thrust (κα + κβ) Ω_max² [N], the 100 % of VFR_HUD's throttle."""
+    return (airframe.kappa_alpha + airframe.kappa_beta) * airframe.omega_max**2
 
 
 class GcsServices:
@@ -56,7 +55,6 @@ class GcsServices:
                 ln.close()
             raise
         state = Path(state_dir)
-        gammas, t_max = airframe_figures(parts.airframe)
         src = CoreSnapshotSource(parts.core, parts.commander, parts.controller, home)
         self.services = MavlinkServices(
             parts.registry,
@@ -66,8 +64,7 @@ class GcsServices:
             sysid=ep.sysid,
             param_file=state / f"params-{ep.sysid}.yaml",
             mission_file=state / f"missions-{ep.sysid}.json",
-            rotor_gammas=gammas,
-            thrust_max=t_max,
+            thrust_max=thrust_max(parts.airframe),
             tap=tap,
         )
         for ln in links:
