@@ -192,6 +192,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
     p.add_argument("--no-logs", action="store_true", help="write no flight logs")
     p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
+    p.add_argument("--minimal-gcs", action="store_true",
+                   help="only HEARTBEAT and tick statistics on the GCS/API links "
+                        "(autopilot.gcs_link), not the full MAVLink services")
     p.add_argument("--mavlink", action="append", default=[], metavar="udp:HOST:PORT",
                    help="extra MAVLink output (repeatable; udpin:HOST:PORT listens instead)")
     p.add_argument("--state-dir", default="./coax-state",
@@ -221,7 +224,9 @@ def main(argv: list[str] | None = None) -> int:
         parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
                                 args.script, args.speed, home)
         flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs)
-        if not args.no_gcs:
+        if args.minimal_gcs:
+            gcs = GcsLink(ep, tap=flog.tap)  # heartbeat + tick statistics only
+        elif not args.no_gcs:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
             gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,
                               tap=flog.tap)
