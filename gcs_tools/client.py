@@ -258,6 +258,9 @@ class VehicleClient:
         self._text_parts: dict[int, list[str]] = {}
         self._last_seq: dict[int, int] = {}
         self._next_hb = 0.0
+        # Our HEARTBEAT period [wall s]. 0.2 s, not QGC's 1 s: the vehicle's GCS-loss failsafe
+        # (COM_DL_LOSS_T = 10 s) counts simulated time, and the SITL may run 10× real time or more.
+        self.heartbeat_s = 0.2
         self._waiting: deque = deque(maxlen=2000)  # messages not yet consumed by a wait
 
     # ------------------------------------------------------------------ plumbing
@@ -283,7 +286,7 @@ class VehicleClient:
     def _heartbeat_due(self) -> None:
         now = time.monotonic()
         if now >= self._next_hb:
-            self._next_hb = now + 1.0
+            self._next_hb = now + self.heartbeat_s
             self.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0,
                                                   M.MAV_STATE_ACTIVE, 3))
 
@@ -607,7 +610,7 @@ class VehicleClient:
         """MISSION_COUNT → answer each MISSION_REQUEST(_INT) → MISSION_ACK (must be ACCEPTED)."""
         since = time.monotonic()
         tgt = self.target
-        count = M.MAVLink_mission_count_message(tgt[0], tgt[1], len(items), mission_type, 0)
+        count = M.MAVLink_mission_count_message(tgt[0], tgt[1], len(items), mission_type)
         self.send(count)
         tries = 0
         asked = False
@@ -658,7 +661,7 @@ class VehicleClient:
                                f"MISSION_ITEM_INT {seq}")
             items.append(WireItem.from_msg(it))
         self.send(M.MAVLink_mission_ack_message(tgt[0], tgt[1], M.MAV_MISSION_ACCEPTED,
-                                                mission_type, 0))
+                                                mission_type))
         return items
 
     def mission_clear(self, mission_type: int = 0) -> None:

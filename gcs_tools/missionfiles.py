@@ -42,6 +42,10 @@ from gcs_tools.client import GLOBAL_FRAMES, WireItem
 
 PLAN, FENCE, RALLY = M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY
 NAN = math.nan
+# files carry the float-era frame numbers (QGC and Mission Planner write 3, not 6)
+_FILE_FRAME = {M.MAV_FRAME_GLOBAL_INT: M.MAV_FRAME_GLOBAL,
+               M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+               M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: M.MAV_FRAME_GLOBAL_TERRAIN_ALT}
 FORMATS = (".plan", ".waypoints", ".yaml", ".yml")
 
 
@@ -205,7 +209,8 @@ def write_plan(mf: MissionFile) -> str:
     items = []
     for i, w in enumerate(mf.items):
         p1 = w.param1 + 1 if w.command == M.MAV_CMD_DO_JUMP else w.param1
-        items.append({"type": "SimpleItem", "command": w.command, "frame": w.frame,
+        items.append({"type": "SimpleItem", "command": w.command,
+                      "frame": _FILE_FRAME.get(w.frame, w.frame),
                       "params": [nn(v) for v in (p1, w.param2, w.param3, w.param4, w.x, w.y, w.z)],
                       "autoContinue": bool(w.autocontinue), "doJumpId": i + 1})
     polygons: list[dict] = []
@@ -288,7 +293,7 @@ def write_wpl(mf: MissionFile) -> str:
                           fmt(h[2]), "1"]))
     for i, w in enumerate(mf.items, start=1):
         p1 = w.param1 + 1 if w.command == M.MAV_CMD_DO_JUMP else w.param1
-        out.append("\t".join([str(i), "0", str(w.frame), str(w.command),
+        out.append("\t".join([str(i), "0", str(_FILE_FRAME.get(w.frame, w.frame)), str(w.command),
                               *(fmt(v) for v in (p1, w.param2, w.param3, w.param4, w.x, w.y, w.z)),
                               str(w.autocontinue)]))
     return "\n".join(out) + "\n"
@@ -473,3 +478,19 @@ def save(mf: MissionFile, path: str) -> None:
 
 def is_global(w: WireItem) -> bool:
     return w.frame in GLOBAL_FRAMES
+
+
+def to_global(mf: MissionFile, home: tuple[float, float, float]) -> MissionFile:
+    """The same mission with every local (LOCAL_NED) item placed around `home` (lat, lon, alt
+    AMSL) in GLOBAL_RELATIVE_ALT_INT: what QGroundControl and Mission Planner can display."""
+    from autopilot.geo import GeoOrigin
+
+    org = GeoOrigin(*home)
+    out = MissionFile(fence=list(mf.fence), rally=list(mf.rally), home=home, path=mf.path)
+    for w in mf.items:
+        if w.frame == M.MAV_FRAME_LOCAL_NED:
+            lat, lon, _ = org.ned_to_global(w.x, w.y, 0.0)
+            w = WireItem(M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, w.command, w.param1, w.param2,
+                         w.param3, w.param4, lat, lon, -w.z, w.autocontinue, 0, w.mission_type)
+        out.items.append(w)
+    return out
