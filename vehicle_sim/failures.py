@@ -182,7 +182,7 @@ class FailureSet:
                 meas = True
         self.gain1, self.gain2, self.servo_on = g1, g2, servo
         if meas and not self.meas_on:
-            self._held = self._last_out
+            self._held = self._last_out  # None: the first sample seen after the onset
         self.meas_on = meas
         self._last_in = None  # recompute the measurement output
 
@@ -245,7 +245,9 @@ class FailureSet:
         self._last_in = m
         act = self.active
         types = {f.type for f in act}
-        held = self._held or m
+        if self._held is None:
+            self._held = m  # the sample at the onset
+        held = self._held
         if "meas_dropout" in types:
             out = held
         elif "meas_frozen" in types:

@@ -418,7 +418,7 @@ class MeasurementEncoder:
         v_mv = min(65534, max(0, int(bat.voltage * 1000.0)))  # type: ignore[attr-defined]
         cur = max(-32768, min(32767, int(round(bat.current * 100.0))))  # type: ignore[attr-defined]
         pct = int(math.floor(100.0 * bat.charge))  # type: ignore[attr-defined]
-        state = (mavlink.MAV_BATTERY_CHARGE_STATE_EMPTY if pct <= 0 else
+        state = (mavlink.MAV_BATTERY_CHARGE_STATE_EMERGENCY if pct <= 0 else
                  mavlink.MAV_BATTERY_CHARGE_STATE_OK)
         return self._bat.pack(
             int(bat.consumed_mah), int(bat.consumed_wh * 36.0), 32767,  # type: ignore[attr-defined]
