@@ -42,7 +42,7 @@ class Client:
 def sim(tmp_path):
     n = pick_instance(80)
     pr = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n), "--hold-after", "0.2"],
-              str(tmp_path / "sim.log"))
+              str(tmp_path / "sim.log"), cwd=str(tmp_path))
     pr.wait_text("waiting for the autopilot", 20)
     c = Client(endpoints(n).sim_port)
     yield pr, c

@@ -141,9 +141,9 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
     n = pick_instance(68)
     logs = tmp_path / "logs"
     sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n),
-                "--hold-after", "0.3"], str(tmp_path / "sim.log"))
+                "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
     ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs)]
-    ap1 = Proc([*ap_args, "--script", "t=0.1 arm; t=0.5 takeoff 2"], str(tmp_path / "ap1.log"))
+    ap1 = Proc([*ap_args, "--script", "t=0.1 arm; t=0.5 takeoff 2"], str(tmp_path / "ap1.log"), cwd=str(tmp_path))
     ap2 = None
     try:
         # let it fly for a while (several log flushes), then SIGKILL it in flight
@@ -168,7 +168,7 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
         assert "autopilot connected" in sim.text() and sim.p.poll() is None
 
         ap2 = Proc([*ap_args, "--script", "t=2 arm; t=2.5 takeoff 1; t=8 land; t=14 quit"],
-                   str(tmp_path / "ap2.log"))
+                   str(tmp_path / "ap2.log"), cwd=str(tmp_path))
         assert ap2.wait(90) == 0, ap2.text()[-3000:]
         assert "autopilot now at" in sim.text()
         csvs = flight_csvs(str(logs))
@@ -231,12 +231,12 @@ def test_taken_port_gives_one_clear_line(tmp_path):
         sim_blocker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sim_blocker.bind(("127.0.0.1", ep.sim_port))
         try:
-            sim = Proc(["-m", "vehicle_sim.server", "--instance", str(n)], str(tmp_path / "s.log"))
+            sim = Proc(["-m", "vehicle_sim.server", "--instance", str(n)], str(tmp_path / "s.log"), cwd=str(tmp_path))
             assert sim.wait(20) == 2
             assert f"UDP port {ep.sim_port} is already in use" in sim.text()
         finally:
             sim_blocker.close()
-        ap = Proc(["-m", "autopilot.app", "--instance", str(n)], str(tmp_path / "a.log"))
+        ap = Proc(["-m", "autopilot.app", "--instance", str(n)], str(tmp_path / "a.log"), cwd=str(tmp_path))
         assert ap.wait(20) == 2
         line = ap.text().strip().splitlines()[-1]
         assert str(ep.gcs_local) in line and "in use" in line
@@ -277,10 +277,10 @@ def test_minimal_gcs_link_sends_heartbeat_and_tick_statistics(tmp_path):
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", ep.gcs_remote))
     gcs.settimeout(0.2)
-    sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n)], str(tmp_path / "s.log"))
+    sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n)], str(tmp_path / "s.log"), cwd=str(tmp_path))
     ap = Proc(["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--minimal-gcs",
                "--log-dir", str(tmp_path / "logs"), "--script", "t=0 arm; t=0.2 takeoff 1; t=20 quit"],
-              str(tmp_path / "a.log"))
+              str(tmp_path / "a.log"), cwd=str(tmp_path))
     parser = mavlink.MAVLink(None)
     heard: list = []
     try:
