@@ -770,7 +770,7 @@ class SimComponent:
                 raise CommandError(f"cannot reach the simulator at udp {self.addr[0]}:"
                                    f"{self.addr[1]}: {e.strerror}") from None
             end = time.monotonic() + ack_timeout
-            result, text, done = None, "", False
+            result, text = None, ""
             while time.monotonic() < end:
                 try:
                     data, _ = self.sock.recvfrom(65535)
@@ -785,9 +785,7 @@ class SimComponent:
                     elif m.get_type() == "STATUSTEXT":
                         chunk = _text(m.text)
                         text = (text + chunk) if m.id else chunk
-                        done = len(chunk) < 50 or not m.id
-                if result is not None and text and done:
-                    break
+                        # (chunks of one text share an id; all arrive within the 0.2 s)
             if result is not None:
                 if result != M.MAV_RESULT_ACCEPTED:
                     rname = enum_name("MAV_RESULT", result, "MAV_RESULT_")

@@ -53,6 +53,9 @@ LIMIT = 1e3  # |vector component| bound, as in the scenario schedule
 PAPER_FORCE_STAGGER = (0.0, 20.0, 30.0)  # spec §5.1 onsets 10/30/40 s, relative to the first
 
 
+_ASCII = (("σ", "sigma"), ("≤", "<="), ("ω", "omega"), ("·", "*"), ("−", "-"))
+
+
 class InjectError(ValueError):
     pass
 
@@ -77,6 +80,8 @@ class DisturbanceInjector:
     # ------------------------------------------------------------------ the schedule
     def element(self, kind: int, p: tuple[float, ...]) -> Element:
         """One schedule element from the command's param2..param7 (see module doc)."""
+        if not 0 < kind < len(KIND_NAMES):
+            raise InjectError(f"kind {kind} is not one of 0..8 ({', '.join(KIND_NAMES)})")
         vec = (p[0], p[1], p[2])
         if kind in (FORCE_STEP, TORQUE_STEP, FORCE_SINE, TORQUE_SINE, WIND, GUST, PAPER_FORCE,
                     PAPER_MOMENT):
@@ -165,6 +170,9 @@ class DisturbanceInjector:
                     result = M.MAV_RESULT_ACCEPTED
                 except InjectError as e:
                     result, text = M.MAV_RESULT_DENIED, f"disturb refused: {e}"
+                except Exception as e:  # never let a ground tool stop the simulation
+                    log.exception("disturbance command failed")
+                    result, text = M.MAV_RESULT_FAILED, f"disturb failed: {e}"
             src = (m.get_srcSystem(), m.get_srcComponent())
             out.append(self._pack(M.MAVLink_command_ack_message(m.command, result, 0, 0, *src)))
             if text:
@@ -174,13 +182,15 @@ class DisturbanceInjector:
 
     def _text(self, severity: int, text: str) -> list[bytes]:
         """STATUSTEXT in 50-byte chunks sharing one id (MAVLink 2 chunking) when longer."""
-        raw = text.encode("utf-8")[:50 * 8]
-        if len(raw) <= 50:
-            return [self._pack(M.MAVLink_statustext_message(severity, raw))]
+        for a, b in _ASCII:  # STATUSTEXT is char[50]: pymavlink decodes it as ASCII
+            text = text.replace(a, b)
+        raw = text.encode("ascii", "replace")[:400]
+        chunks = [raw[i:i + 50] for i in range(0, len(raw), 50)] or [b""]
+        if len(chunks) == 1:
+            return [self._pack(M.MAVLink_statustext_message(severity, chunks[0]))]
         self._text_id = getattr(self, "_text_id", 0) % 65535 + 1
-        return [self._pack(M.MAVLink_statustext_message(severity, raw[i:i + 50], self._text_id,
-                                                         k))
-                for k, i in enumerate(range(0, len(raw), 50))]
+        return [self._pack(M.MAVLink_statustext_message(severity, c, self._text_id, k))
+                for k, c in enumerate(chunks)]
 
     def _pack(self, msg) -> bytes:
         buf = msg.pack(self._mav)
