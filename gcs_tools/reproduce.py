@@ -30,9 +30,10 @@ from gcs_tools.metrics import json_safe
 
 CONTROLLERS = ("ftdo", "eso", "adaptive", "pid", "none")
 #: (scenario, paper case label) flown by every controller
-MATRIX = (("paper_b", "a/b/e"), ("paper_c", "c"), ("paper_d", "d"), ("paper_physical", "stress"))
-#: (scenario, controller) flown once more: Fig. 10c and the other shipped scenarios
-EXTRA = (("paper_d_noise", "ftdo"), ("wind_gust", "ftdo"), ("helix_limits", "ftdo"))
+MATRIX = (("paper_b", "a/b/e"), ("paper_c", "c"), ("paper_d", "d"), ("paper_physical", "stress"),
+          ("wind_gust", "wind"), ("helix_limits", "helix"))
+#: (scenario, controller) flown once more: Fig. 10c
+EXTRA = (("paper_d_noise", "ftdo"),)
 QUICK = (("paper_b", "ftdo"), ("paper_b", "none"))
 #: (scenario, controller) whose tables the figures need
 FIGURE_RUNS = {("paper_b", "none"), ("paper_b", "ftdo"), ("paper_b", "adaptive"), ("paper_c", "ftdo"),
