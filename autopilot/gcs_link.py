@@ -137,7 +137,7 @@ class GcsLink:
         n = max(w.n, 1)
         late = w.late_max * 1e3 if stats.speed > 0.0 else math.nan
         for name, value in (
-            ("TICK_DT", w.period_sum / max(w.n - 1, 1) * 1e3 if w.n > 1 else math.nan),
+            ("TICK_DT", w.period_sum / w.n_periods * 1e3 if w.n_periods else math.nan),
             ("TICK_DTMX", w.period_max * 1e3),
             ("TICK_CPU", w.compute_sum / n * 1e3),
             ("TICK_CPUMX", w.compute_max * 1e3),

@@ -63,7 +63,8 @@ def quiet_gc(gen0: int = 100_000) -> Iterator[None]:
 class TickWindow:
     """Aggregates over a reporting window (reset after each GCS report)."""
 
-    n: int = 0
+    n: int = 0  # ticks finished in the window
+    n_periods: int = 0  # periods measured in the window
     period_sum: float = 0.0
     period_max: float = 0.0
     compute_sum: float = 0.0
@@ -71,7 +72,7 @@ class TickWindow:
     late_max: float = 0.0
 
     def reset(self) -> None:
-        self.n = 0
+        self.n = self.n_periods = 0
         self.period_sum = self.period_max = 0.0
         self.compute_sum = self.compute_max = 0.0
         self.late_max = 0.0
@@ -101,6 +102,7 @@ class TickStats:
         if self._last_start == self._last_start:  # not NaN
             p = wall - self._last_start
             self.period = p
+            w.n_periods += 1
             w.period_sum += p
             if p > w.period_max:
                 w.period_max = p
