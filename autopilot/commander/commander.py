@@ -62,6 +62,8 @@ M = mavlink
 SEV_INFO, SEV_WARN, SEV_CRIT = M.MAV_SEVERITY_INFO, M.MAV_SEVERITY_WARNING, M.MAV_SEVERITY_CRITICAL
 SEV_EMERG = M.MAV_SEVERITY_EMERGENCY
 FENCE_PERIOD = 0.05  # [s] of simulated time between geofence checks of the vehicle position
+_FS_TICK_PARAMS = ("COM_DL_LOSS_T", "COM_MEAS_TMO", "COM_MEAS_FRZ_T", "COM_MEAS_REC_T", "COM_OF_LOSS_T",
+                   "COM_OBL_RTL_T", "COM_SAT_T", "BAT_LOW_THR", "BAT_CRIT_THR")
 
 
 class Ground(Enum):
@@ -183,6 +185,8 @@ class Commander:
         )
         self._ofb.limits = P.offboard_limits(self.params)
         self._ofb.omega = g("OFB_FILT_W")
+        # the failsafe rows read these every tick: a plain dict, refreshed on any change
+        self._fsp = {n: g(n) for n in _FS_TICK_PARAMS}
 
     def set_origin(self, origin: GeoOrigin | None) -> None:
         """The geodetic point of the local frame's (0, 0, 0), for every global ↔ local step."""
@@ -995,7 +999,7 @@ class Commander:
             return "not finite"
         if not self._link_ok:
             return "simulator link not healthy"
-        g = self.params.get_float
+        g = self._fsp.__getitem__
         age = t - m.t
         if age > g("COM_MEAS_TMO"):
             return f"stale: {age:.2f} s old > COM_MEAS_TMO {g('COM_MEAS_TMO'):g} s"
@@ -1016,7 +1020,7 @@ class Commander:
 
     def _failsafe_tick(self, t: float, m: Measurement) -> None:
         """Evaluate every row of the table (see failsafe.FAILSAFES) and apply what is due."""
-        g = self.params.get_float
+        g = self._fsp.__getitem__
         fs = self._fs
         flying = self.airborne
         dt = t - self._fs_last_t if t > self._fs_last_t else 0.0
