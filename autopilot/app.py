@@ -40,9 +40,14 @@ class AutopilotParts:
 
     core: AutopilotCore
     commander: Any
-    controller: Any
     registry: Any
     airframe: Any
+    controller_params: Any = None  # autopilot.control_params.ControllerParams (CTL_* live)
+
+    @property
+    def controller(self) -> Any:
+        """The controller flying now (CTL_TYPE may swap it in flight)."""
+        return self.core.controller
 
 
 def _vehicle_dict(path: str | None) -> tuple[dict, str]:
@@ -59,6 +64,18 @@ def _vehicle_dict(path: str | None) -> tuple[dict, str]:
             return yaml.safe_load(fh), path
     except OSError as e:
         raise ValueError(f"--vehicle {path}: cannot read: {e.strerror}") from None
+
+
+def bind_controller_params(core: AutopilotCore, registry: Any, airframe: Any) -> Any:
+    """CTL_* parameters that follow and steer `core.controller` (gains and CTL_TYPE, live)."""
+    from autopilot.control_params import ControllerParams
+
+    def context() -> tuple[float, Any, Any] | None:
+        sp = core._setpoint
+        return None if core._meas is None or sp is None else (core._t, core._meas, sp.reference)
+
+    return ControllerParams(registry, airframe, lambda: core.controller,
+                            lambda c: setattr(core, "controller", c), context)
 
 
 def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
@@ -81,7 +98,7 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
         script = load_script(script)
     fs = FlightScript(list(script)) if script else None
     core = AutopilotCore(commander, ctl, airframe, rate_hz=rate_hz, script=fs, speed=speed)
-    return AutopilotParts(core, commander, ctl, registry, airframe)
+    return AutopilotParts(core, commander, registry, airframe, bind_controller_params(core, registry, airframe))
 
 
 class AutopilotApp:

@@ -110,7 +110,7 @@ def build_scenario_autopilot(scn: Scenario) -> tuple[AutopilotParts, ScenarioMon
     cmdr = ScenarioCommander(scn.reference)
     mon = ScenarioMonitor(cmdr, scn.metrics.divergence_m, scn.metrics.tilt_limit)
     core = AutopilotCore(cmdr, ctl, airframe, rate_hz=scn.controller.rate_hz, script=mon, speed=0.0)
-    return AutopilotParts(core, cmdr, ctl, None, airframe), mon
+    return AutopilotParts(core, cmdr, None, airframe), mon
 
 
 def main(argv: list[str] | None = None) -> int:

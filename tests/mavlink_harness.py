@@ -158,7 +158,7 @@ class Vehicle:
         self.dec = MeasurementDecoder()
         self.enc = ActuatorEncoder(sysid)
         core = self.parts.core
-        src = CoreSnapshotSource(core, self.parts.commander, self.parts.controller, self.home)
+        src = CoreSnapshotSource(core, self.parts.commander, self.home)
         links = [Endpoint(f"gcs{i}", ("127.0.0.1", 0), r) for i, r in enumerate(remotes)]
         links += list(extra or [])
         self.services = MavlinkServices(

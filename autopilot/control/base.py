@@ -95,6 +95,26 @@ class Controller(ABC):
             self._bump_on = True
         log.info("%s: gains changed: %s", self.name, sorted(changes))
 
+    def handover(self, previous: Controller, t: float, measurement: Any,
+                 reference: Reference) -> None:
+        """Take over from `previous` (a controller switch in flight) without a jump.
+
+        Reset from the measurement, then start with the offset `previous`'s last wrench minus
+        this controller's first wrench, decaying over `bumpless_tau` like a gain change.
+        """
+        self.reset(t, measurement)
+        m = measurement
+        self._last_in = (m.pos, m.vel, m.euler, m.rates, reference)
+        new_u = self._dry_run()
+        it = previous.internals
+        old_u = (it.thrust, *it.torque)
+        if new_u is not None and it.thrust > 0.0 and math.isfinite(sum(old_u)):
+            self._bump = (old_u[0] - new_u[0], old_u[1] - new_u[1], old_u[2] - new_u[2],
+                          old_u[3] - new_u[3])
+            self._bump_on = True
+        self._last_cmd = previous._last_cmd
+        log.info("%s: took over from %s at t=%.3f s", self.name, previous.name, t)
+
     def _dry_run(self) -> tuple[float, float, float, float] | None:
         if self._last_in is None:
             return None

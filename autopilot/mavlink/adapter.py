@@ -25,11 +25,10 @@ PREARM_PERIOD_S = 0.5  # arming checks are re-evaluated at most this often (simu
 class CoreSnapshotSource:
     """Callable returning the current VehicleSnapshot (one object, updated in place)."""
 
-    def __init__(self, core, commander, controller, origin: tuple[float, float, float],
+    def __init__(self, core, commander, origin: tuple[float, float, float],
                  stale_after: float = 0.1) -> None:
         self.core = core
         self.commander = commander
-        self.controller = controller
         self.stale_after = stale_after
         self.snap = VehicleSnapshot(origin=tuple(origin))
         self._last_sp = None
@@ -85,7 +84,7 @@ class CoreSnapshotSource:
         c = core._cmd
         s.actuators = ActuatorCommand(*c)
         s.actuators_norm = core._u
-        s.internals = self.controller.internals
+        s.internals = self.core.controller.internals
         stats = core.stats
         s.tick_period = stats.period if stats.period == stats.period else 0.0
         s.tick_compute = stats.compute if stats.compute == stats.compute else 0.0

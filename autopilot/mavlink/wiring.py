@@ -55,7 +55,7 @@ class GcsServices:
                 ln.close()
             raise
         state = Path(state_dir)
-        src = CoreSnapshotSource(parts.core, parts.commander, parts.controller, home)
+        src = CoreSnapshotSource(parts.core, parts.commander, home)
         self.services = MavlinkServices(
             parts.registry,
             parts.commander,
