@@ -53,6 +53,9 @@ class CoreSnapshotSource:
         s.custom_mode = cm
         s.intended_custom_mode = cm
         s.landed_state = st.landed_state.value
+        s.failsafe = bool(st.failsafes)
+        s.system_status = st.system_status
+        s.unhealthy_bits = st.unhealthy_bits
         if st.home is not None and st.home_global is not None:
             h = s.home
             if h is None or h.local != st.home or self._provisional:
@@ -77,7 +80,7 @@ class CoreSnapshotSource:
             s.mission_state = M.MISSION_STATE_COMPLETE
         elif st.mode is FlightMode.MISSION and st.armed:
             s.mission_state = M.MISSION_STATE_ACTIVE
-        elif getattr(self.commander, "_mission_paused", False):
+        elif st.mission_paused:
             s.mission_state = M.MISSION_STATE_PAUSED
         else:
             s.mission_state = M.MISSION_STATE_NOT_STARTED

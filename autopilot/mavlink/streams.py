@@ -28,6 +28,7 @@ import math
 
 from pymavlink.dialects.v20 import development as mavlink
 
+from autopilot.commander.failsafe import MONITORED_BITS
 from autopilot.geo import GeoOrigin
 from vehicle_sim.frames import euler_flip, vec_flip
 
@@ -152,6 +153,8 @@ class Builders:
             base |= M.MAV_MODE_FLAG_SAFETY_ARMED
         if not snap.valid:
             status = M.MAV_STATE_BOOT
+        elif snap.system_status is not None:
+            status = snap.system_status
         elif snap.failsafe:
             status = M.MAV_STATE_CRITICAL
         elif snap.armed:
@@ -171,9 +174,10 @@ class Builders:
 
     # ---- status -----------------------------------------------------------------------------
     def sys_status(self, snap: VehicleSnapshot):
-        present = SENSORS | CONTROL | PREARM
-        enabled = SENSORS | PREARM | (CONTROL if snap.armed else 0)
-        health = (SENSORS | CONTROL) if snap.valid else 0
+        present = SENSORS | CONTROL | PREARM | MONITORED_BITS
+        enabled = SENSORS | PREARM | MONITORED_BITS | (CONTROL if snap.armed else 0)
+        # the failsafes clear the bits of what they found wrong (autopilot.commander.failsafe)
+        health = ((SENSORS | CONTROL | MONITORED_BITS) & ~snap.unhealthy_bits) if snap.valid else 0
         if snap.prearm_ok:
             health |= PREARM
         mv, ca, pct = self.battery(snap)

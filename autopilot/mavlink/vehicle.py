@@ -44,7 +44,9 @@ class VehicleSnapshot:
     intended_custom_mode: int = 0  # the mode last asked for (CURRENT_MODE.intended_custom_mode)
     landed_state: int = 0  # MAV_LANDED_STATE
     prearm_ok: bool = False  # arming would be accepted (SYS_STATUS PREARM_CHECK health bit)
-    failsafe: bool = False
+    failsafe: bool = False  # a failsafe row is active (autopilot.commander.failsafe)
+    system_status: int | None = None  # MAV_STATE the failsafes demand (None: derive it)
+    unhealthy_bits: int = 0  # SYS_STATUS health bits the active failsafes clear
     actuators: ActuatorCommand = field(default_factory=ActuatorCommand)  # physical Ω1, Ω2, δcx, δcy
     actuators_norm: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # as on the sim link
     internals: ControllerInternals | None = None
