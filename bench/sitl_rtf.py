@@ -102,6 +102,49 @@ def lateness(log_dir: str) -> tuple[list[float], int, int]:
     return late, missed, n
 
 
+def codec_us(n: int = 20000) -> tuple[float, float]:
+    """µs per exchange for the link's encoding (sim: HIL_SENSOR + ODOMETRY out, controls in;
+    autopilot: the reverse): this codec vs pymavlink's objects (reused) and parser."""
+    import math
+    import timeit
+    from types import SimpleNamespace
+
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from vehicle_sim import link_protocol as lp
+
+    meas = SimpleNamespace(t=0.002, pos=(1.0, 2.0, 3.0), vel=(0.1, 0.2, 0.3),
+                           euler=(0.1, 0.2, 0.3), rates=(0.01, 0.02, 0.03))
+    enc, dec = lp.MeasurementEncoder(), lp.MeasurementDecoder()
+    aenc, adec = lp.ActuatorEncoder(), lp.ActuatorDecoder()
+    k = [0]
+
+    def ours() -> None:
+        k[0] += 1
+        meas.t = k[0] * 0.002
+        m = dec.decode(enc.encode(k[0] * 2000, meas, (0.0, 0.0, 9.8), (0.0, 0.0, 0.0), 3.0))
+        adec.decode(aenc.encode(m.time_usec, 0.6, 0.7, 0.1, -0.1, True))
+
+    mav = mavlink.MAVLink(None, 1, 191)
+    rx = mavlink.MAVLink(None)
+    nan21 = [math.nan] + [0.0] * 20
+    sensor = mavlink.MAVLink_hil_sensor_message(0, 0, 0, 9.8, 0, 0, 0, 0.2, 0, 0.4, 950.0, 0, 491.0, 15.0, 0x1FFF, 0)
+    odom = mavlink.MAVLink_odometry_message(0, 1, 12, 1, 2, 3, [1, 0, 0, 0], 0.1, 0.2, 0.3, 0.01, 0.02, 0.03,
+                                            nan21, nan21, 0, 6, 100)
+    ctl = mavlink.MAVLink_hil_actuator_controls_message(0, [0.6, 0.7, 0.1, -0.1] + [0.0] * 12, 128, 1)
+
+    def pym() -> None:
+        k[0] += 1
+        sensor.time_usec = odom.time_usec = k[0] * 2000
+        rx.parse_buffer(sensor.pack(mav) + odom.pack(mav))
+        ctl.time_usec = k[0] * 2000
+        rx.parse_buffer(ctl.pack(mav))
+
+    a = min(timeit.repeat(ours, number=n, repeat=5)) / n * 1e6
+    b = min(timeit.repeat(pym, number=n, repeat=5)) / n * 1e6
+    return a, b
+
+
 def pct(xs: list[float], p: float) -> float:
     s = sorted(xs)
     return s[min(len(s) - 1, int(round(p / 100.0 * (len(s) - 1))))]
@@ -129,6 +172,9 @@ def main() -> int:
         print(f"(a) one process:             {a:6.2f} simulated s per wall s (median of {args.runs}; target ≥ 25)")
         print(f"(b) two processes, UDP lock: {b:6.2f} simulated s per wall s (median of {args.runs}; target ≥ 12)")
         print(f"    ratio (a)/(b): {a / b:.2f}")
+        ours, pym = codec_us()
+        print(f"    link encoding per exchange (4 frames out and in): {ours:.1f} µs with this codec, "
+              f"{pym:.1f} µs with pymavlink objects + parser (ratio {pym / ours:.2f})")
         if not args.skip_rt:
             for prio in (0, args.rt_priority) if args.rt_priority else (0,):
                 d = os.path.join(tmp, f"c{prio}")

@@ -550,6 +550,12 @@ class ActuatorEncoder:
         )
 
 
+# the used fields of HIL_ACTUATOR_CONTROLS (wire order time_usec, flags, controls[16], mode)
+_CTL_USED = struct.Struct("<QQ4f48xB")
+if _CTL_USED.size != mavlink.MAVLink_hil_actuator_controls_message.unpacker.size:  # pragma: no cover
+    raise ImportError("HIL_ACTUATOR_CONTROLS layout changed in this pymavlink")
+
+
 class ActuatorDecoder:
     """Simulator side: finds HIL_ACTUATOR_CONTROLS (and notes HEARTBEATs) in a datagram."""
 
@@ -563,12 +569,15 @@ class ActuatorDecoder:
         hb = False
         for msgid, _s, _c, payload in iter_frames(data):
             if msgid == _ID_CONTROLS:
-                f = self._ctl.unpack(payload)
+                if len(payload) < _CTL_USED.size:  # MAVLink 2 truncated trailing zeros
+                    payload = payload + bytes(_CTL_USED.size - len(payload))
+                # time_usec, flags, controls[0..3], (controls[4..15] skipped), mode
+                f = _CTL_USED.unpack_from(payload)
                 fr = self.frame
                 fr.time_usec = f[0]
                 fr.lockstep = bool(f[1] & FLAG_LOCKSTEP)
                 fr.u = (f[2 + CH_OMEGA1], f[2 + CH_OMEGA2], f[2 + CH_DELTA_CX], f[2 + CH_DELTA_CY])
-                fr.armed = bool(f[18] & MODE_ARMED)
+                fr.armed = bool(f[6] & MODE_ARMED)
                 ctl = fr
             elif msgid == _ID_HEARTBEAT and _c == AUTOPILOT_COMPID:  # not a ground tool's
                 hb = True
