@@ -341,14 +341,18 @@ class ParamRegistry:
             self.set(key, val)
         return problems
 
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Write all values atomically (temp file in the same directory, fsync, rename).
+    def save(self, path: str | os.PathLike[str], only_changed: bool = False) -> None:
+        """Write the values atomically (temp file in the same directory, fsync, rename).
 
         A crash at any moment leaves either the old file or the new one, never a torn file.
-        JSON for a .json suffix, YAML otherwise.
+        JSON for a .json suffix, YAML otherwise. `only_changed` writes just the values that
+        differ from their defaults (as PX4 does), so defaults given at start-up (e.g. the
+        autopilot's `--controller`) still apply to every parameter nobody set.
         """
         path = Path(path)
         vals = self.values()
+        if only_changed:
+            vals = {k: v for k, v in vals.items() if v != self._defs[k].default}
         if path.suffix.lower() == ".json":
             text = json.dumps(vals, indent=1) + "\n"
         else:

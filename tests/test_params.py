@@ -121,6 +121,17 @@ def test_save_load_roundtrip(tmp_path, suffix):
     assert [p for p in os.listdir(tmp_path) if p.endswith(".tmp")] == []
 
 
+def test_save_only_changed_keeps_other_defaults_open(tmp_path):
+    r = make()
+    r.set("MPC_XY_VEL_MAX", 2.5)
+    path = tmp_path / "params.yaml"
+    r.save(path, only_changed=True)
+    r2 = make()
+    r2.set("CTL_TYPE", 1)  # e.g. a start-up option, not something a ground station set
+    assert r2.load(path) == []
+    assert r2.get("MPC_XY_VEL_MAX") == 2.5 and r2.get("CTL_TYPE") == 1
+
+
 def test_load_strict_names_file_and_key(tmp_path):
     path = tmp_path / "p.json"
     path.write_text(json.dumps({"MPC_XY_VEL_MAX": 99.0, "MIS_ITEMS": 5, "GONE": 1}))

@@ -65,7 +65,7 @@ class ParamSaver:
         if self.path is None:
             raise ParamError("no parameter file configured")
         with self._lock:
-            self.registry.save(self.path)
+            self.registry.save(self.path, only_changed=True)
             self.saves += 1
 
     def _run(self) -> None:
