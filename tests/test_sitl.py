@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import socket
 import time
@@ -183,15 +184,23 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
         stop_all(*(p for p in (ap1, ap2, sim) if p is not None))
 
 
+_PIDS = re.compile(r"pids coax-sim=(\d+) coax-autopilot=(\d+)\n")
+
+
+def _child_pids(pr: Proc) -> list[int]:
+    """The children's pids from the launcher's `pids` line (once the whole line is there)."""
+    wait_for(lambda: _PIDS.search(pr.text()) is not None, 20, "the launcher's pids line")
+    return [int(x) for x in _PIDS.search(pr.text()).groups()]
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_clean_shutdown_leaves_no_orphans(tmp_path, sig):
     n = pick_instance(72)
     pr = _sitl(tmp_path, n, "--script", "t=0.1 arm; t=0.5 takeoff 2")
     try:
-        out = pr.wait_text("pids ", 20)
-        pids = [int(w.split("=")[1]) for w in out.split("pids ")[1].split("\n")[0].split()]
+        pids = _child_pids(pr)
         assert len(pids) == 2 and all(pid_alive(p) for p in pids)
-        pr.wait_text("simulator connected", 20)
+        wait_for(lambda: len(flight_csvs(str(tmp_path / "logs_sitl"))) == 1, 30, "the flight to start")
         pr.signal(sig)
         assert pr.wait(10) == 0
         wait_for(lambda: not any(pid_alive(p) for p in pids), 5, "both children to exit")
@@ -207,8 +216,7 @@ def test_launcher_sigkill_takes_the_children_down(tmp_path):
     n = pick_instance(72)
     pr = _sitl(tmp_path, n)
     try:
-        out = pr.wait_text("pids ", 20)
-        pids = [int(w.split("=")[1]) for w in out.split("pids ")[1].split("\n")[0].split()]
+        pids = _child_pids(pr)
         pr.p.kill()
         pr.p.wait()
         wait_for(lambda: not any(pid_alive(p) for p in pids), 10, "children to follow the launcher")
@@ -248,8 +256,7 @@ def test_a_dying_child_ends_the_launcher_non_zero(tmp_path):
     n = pick_instance(76)
     pr = _sitl(tmp_path, n)
     try:
-        out = pr.wait_text("pids ", 20)
-        sim_pid = int(out.split("coax-sim=")[1].split()[0])
+        sim_pid = _child_pids(pr)[0]
         os.kill(sim_pid, signal.SIGKILL)
         assert pr.wait(10) == 1
         assert "coax-sim" in pr.text() and "died (killed by signal 9)" in pr.text()
