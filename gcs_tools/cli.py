@@ -44,6 +44,7 @@ from gcs_tools.client import M as MAV
 from gcs_tools.trajectories import KINDS, TrackingStats, TrajectoryError
 
 PROG = "coax-gcs"
+AIRBORNE_M = 0.3  # [m] above home: the flight summary's statistics start above this
 GCS_PORT, SIM_PORT = 14550, 4560
 
 
@@ -223,8 +224,11 @@ def fly_mission(c: VehicleClient, mf: missionfiles.MissionFile, *,
         if lst:
             c.mission_upload(lst, kind)
     summ = FlightSummary(items_total=len(items))
+    # statistics over the airborne part: in the air and above AIRBORNE_M (take-off and
+    # touchdown contact transients are not tracking)
     c.listeners.append(lambda m: summ.on_message(m)
-                       if c.tm.armed and c.tm.landed_state != MAV.MAV_LANDED_STATE_ON_GROUND else None)
+                       if c.tm.armed and c.tm.landed_state == MAV.MAV_LANDED_STATE_IN_AIR
+                       and c.tm.alt_rel > AIRBORNE_M else None)
     first_nav = next((w for w in items if w.command < 80 or w.command in (84, 85)), None)
     c.arm()
     if first_nav is None or first_nav.command != MAV.MAV_CMD_NAV_TAKEOFF:
@@ -242,6 +246,7 @@ def fly_mission(c: VehicleClient, mf: missionfiles.MissionFile, *,
     reached: set[int] = set()
     c.listeners.append(lambda m: reached.add(m.seq) if m.get_type() == "MISSION_ITEM_REACHED" else None)
     landed_seen = False
+    max_seq = 0
     try:
         while True:
             if time.monotonic() > end:
@@ -249,13 +254,14 @@ def fly_mission(c: VehicleClient, mf: missionfiles.MissionFile, *,
                                f"(at item {c.tm.mission_seq}/{len(items)}, mode {c.tm.mode})")
             c.pump(0.1)
             tm = c.tm
+            max_seq = max(max_seq, tm.mission_seq, max(reached, default=-1) + 1)
             if tm.mission_seq != seen:
                 seen = tm.mission_seq
                 if on_item is not None:
                     on_item(seen)
             if bar is not None:
                 err = tm.vectors.get("ERR_POS", (0.0, 0.0, 0.0))
-                bar.show(len(reached), f"item {tm.mission_seq} {tm.mode} t={tm.time_boot_s:.1f} s "
+                bar.show(len(reached | set(range(max_seq))), f"item {tm.mission_seq} {tm.mode} t={tm.time_boot_s:.1f} s "
                          f"err={math.sqrt(sum(e * e for e in err)) * 100:.1f} cm")
             done = tm.mission_state == MAV.MISSION_STATE_COMPLETE or len(reached) >= len(items)
             if not tm.armed and tm.landed_state == MAV.MAV_LANDED_STATE_ON_GROUND:
@@ -271,7 +277,12 @@ def fly_mission(c: VehicleClient, mf: missionfiles.MissionFile, *,
             bar.close()
     if not landed_seen:
         c.wait_landed(120.0)
-    summ.items_reached = len(reached)
+    # done: reported reached, or passed (a later item became current; the vehicle reports no
+    # "reached" for a take-off item), or a final land item that ended in touchdown
+    completed = reached | set(range(min(max_seq, len(items))))
+    if items[-1].command == MAV.MAV_CMD_NAV_LAND and max_seq == len(items) - 1:
+        completed.add(len(items) - 1)
+    summ.items_reached = len(completed)
     return summ
 
 
@@ -506,14 +517,22 @@ def cmd_traj(a) -> int:
             raise CliError(str(e)) from None
         stats = TrackingStats()
         clock = _VehicleClock(c)
-        # Stream the first setpoint before switching (as PX4 requires), then play the path on
-        # the vehicle's clock: t = 0 when Offboard starts.
-        sp0 = traj.sample(0.0)
-        t_sw = time.monotonic() + 0.5
-        while time.monotonic() < t_sw:
-            c.send_setpoint(sp0.pos, sp0.vel, sp0.acc, sp0.yaw)
-            c.pump(1.0 / a.rate)
+        # The setpoint stream is a ticker of the client, so it keeps flowing while a command
+        # waits for its ack. Its wall rate follows the SITL's speed: the vehicle's offboard
+        # timeout (COM_OF_LOSS_T) counts simulated time.
+        cur = {"sp": traj.sample(0.0), "next": 0.0}
+
+        def stream() -> None:
+            now = time.monotonic()
+            if now >= cur["next"]:
+                cur["next"] = now + 1.0 / (a.rate * max(1.0, min(clock.speed, 30.0)))
+                sp = cur["sp"]
+                c.send_setpoint(sp.pos, sp.vel, sp.acc, sp.yaw)
+
+        c.tickers.append(stream)
+        c.pump(0.5)  # stream before switching, as PX4 requires
         c.set_mode("Offboard")
+        c.wait_until(lambda tm: tm.mode == "Offboard", 3.0, "the heartbeat to show Offboard")
         t0 = clock.now()
         last_print = -1.0
 
@@ -528,9 +547,8 @@ def cmd_traj(a) -> int:
             t = clock.now() - t0
             if t > traj.duration:
                 break
-            sp = traj.sample(t)
-            c.send_setpoint(sp.pos, sp.vel, sp.acc, sp.yaw)
-            c.pump(1.0 / (a.rate * max(1.0, min(clock.speed, 10.0))))
+            cur["sp"] = sp = traj.sample(t)
+            c.pump(0.01)
             if c.tm.mode != "Offboard":
                 raise CliError(f"the vehicle left Offboard (now {c.tm.mode}) at t={t:.1f} s")
             if not a.json and t - last_print >= 1.0 and stats.n:
@@ -540,6 +558,7 @@ def cmd_traj(a) -> int:
                       f"{r[0] * 100:.1f}/{r[1] * 100:.1f}/{r[2] * 100:.1f} cm  3-D "
                       f"{stats.rms3 * 100:.1f} cm", flush=True)
         c.hold()
+        c.tickers.remove(stream)
         r = stats.rms_axes
         res = {"trajectory": traj.name, "duration_s": traj.duration, "samples": stats.n,
                "rms_m": list(r), "rms3_m": stats.rms3, "max_m": stats.max3}

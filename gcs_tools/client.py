@@ -45,6 +45,10 @@ DEFAULT_CONNECT = "udpin:0.0.0.0:14550"
 GCS_SYSID, GCS_COMPID = 255, 190  # what QGroundControl uses
 SIM_COMPID = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191: the simulator component (see gcs_tools.disturb)
 MISSION_TIMEOUT_S = 1.5
+#: what a complete snapshot has heard at least once (the slowest stream is 1 Hz)
+SNAPSHOT_TYPES = frozenset({"HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT",
+                            "EXTENDED_SYS_STATE", "SYS_STATUS", "MISSION_CURRENT", "DEBUG_VECT",
+                            "NAMED_VALUE_FLOAT"})
 MISSION_RETRIES = 5
 Vec3 = tuple[float, float, float]
 
@@ -124,6 +128,7 @@ class Telemetry:
     drop_rate_pct: float = 0.0  # SYS_STATUS drop_rate_comm (vehicle side)
     rx_messages: int = 0
     rx_lost: int = 0  # sequence gaps seen on our side
+    seen: set[str] = field(default_factory=set)  # message types received from the vehicle
 
     @property
     def ref_pos_ned(self) -> Vec3 | None:
@@ -255,12 +260,16 @@ class VehicleClient:
         self.tm = Telemetry()
         self.texts: deque[tuple[float, int, str]] = deque(maxlen=200)  # (wall, severity, text)
         self.listeners: list[Callable[[object], None]] = []
+        # called at every pump iteration (≥ every 50 ms, also while a command waits for its
+        # ack): what must keep flowing, e.g. an offboard setpoint stream
+        self.tickers: list[Callable[[], None]] = []
         self._text_parts: dict[int, list[str]] = {}
         self._last_seq: dict[int, int] = {}
         self._next_hb = 0.0
         # Our HEARTBEAT period [wall s]. 0.2 s, not QGC's 1 s: the vehicle's GCS-loss failsafe
         # (COM_DL_LOSS_T = 10 s) counts simulated time, and the SITL may run 10× real time or more.
         self.heartbeat_s = 0.2
+        self.ticker_s = 0.005  # longest blocking read while tickers are registered
         self._waiting: deque = deque(maxlen=2000)  # messages not yet consumed by a wait
 
     # ------------------------------------------------------------------ plumbing
@@ -298,7 +307,11 @@ class VehicleClient:
         end = time.monotonic() + timeout
         while True:
             self._heartbeat_due()
+            for fn in self.tickers:
+                fn()
             left = end - time.monotonic()
+            if self.tickers:
+                left = min(left, self.ticker_s)
             try:
                 m = self.conn.recv_match(blocking=left > 0, timeout=max(left, 0.0))
             except OSError:  # ICMP port unreachable surfaces as ECONNREFUSED on udpout
@@ -331,6 +344,7 @@ class VehicleClient:
             fn(m)
         if src_c != self.compid:
             return
+        tm.seen.add(t)
         if t == "HEARTBEAT":
             tm.heartbeat_t = time.monotonic()
             tm.custom_mode = m.custom_mode
@@ -706,10 +720,12 @@ class VehicleClient:
     def snapshot(self, wait_s: float = 1.5) -> Telemetry:
         """Pump for up to `wait_s` until position, attitude and the landed state have arrived."""
         end = time.monotonic() + wait_s
+        if self.tm.home is None:  # HOME_POSITION streams slowly: ask for it (as MAVSDK does)
+            self.send(M.MAVLink_command_long_message(
+                *self.target, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION,
+                0, 0, 0, 0, 0, 0))
         while time.monotonic() < end:
-            tm = self.tm
-            if (not math.isnan(tm.time_boot_s) and not math.isnan(tm.attitude[0])
-                    and tm.landed_state and "FTDO_TH1" in tm.vectors):
+            if SNAPSHOT_TYPES <= self.tm.seen and self.tm.home is not None:
                 break
             self.pump(0.05)
         return self.tm
