@@ -11,17 +11,21 @@ name is never overwritten).
 - ``.csv``: a header row (`autopilot.loop.ROW_COLUMNS`) then one row per control tick, floats in
   shortest round-trip form (`repr`), internal frame (NWU world, FLU body).
 
-Why buffered in memory and written with one `os.write` per file at least every `flush_s`
-(default 0.5 s): a killed autopilot loses at most that much, and a record is never split between
-two writes, so the file always ends on a record boundary (readable after SIGKILL). Buffers in
-the kernel survive the process; fsync is done only on close (power loss is not the threat here).
+Why buffered in memory and handed, at least every `flush_s` (default 0.5 s), in whole records to
+a writer thread: a killed autopilot loses at most that much (plus what the thread had not yet
+written), a record is never split between two writes, so the file always ends on a record
+boundary (readable after SIGKILL), and a slow disk (writeback throttling, fsync) never stalls a
+control tick (measured: 40–100 ms stalls in real time when the loop wrote itself). Buffers in
+the kernel survive the process; fsync is done only at the end of a flight.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import queue
 import struct
+import threading
 import time
 from collections.abc import Sequence
 
@@ -36,32 +40,77 @@ def _row_format(columns: Sequence[str]) -> str:
     return ",".join("%s" if c == "mode" else "%r" for c in columns) + "\n"
 
 
-class _RecordFile:
-    """An append-only file written in whole records (see module docstring)."""
+class _Writer:
+    """The one thread that does the file I/O, so a slow disk never stalls a control tick.
 
-    def __init__(self, path: str, header: bytes = b"") -> None:
+    The loop hands over whole-record chunks; the thread writes each with `os.write` (the GIL is
+    released during the syscall) and does the fsync + close at the end of a flight.
+    """
+
+    def __init__(self) -> None:
+        self._q: queue.SimpleQueue = queue.SimpleQueue()
+        self._t = threading.Thread(target=self._run, name="flightlog-writer", daemon=True)
+        self._t.start()
+        self.errors = 0
+
+    def write(self, fd: int, data: bytes) -> None:
+        self._q.put((fd, data))
+
+    def close_fd(self, fd: int) -> None:
+        self._q.put((fd, None))
+
+    def drain(self) -> None:
+        """Block until everything handed over so far is written."""
+        done = threading.Event()
+        self._q.put((-1, done))
+        done.wait()
+
+    def stop(self) -> None:
+        self._q.put(None)
+        self._t.join()
+
+    def _run(self) -> None:
+        while True:
+            item = self._q.get()
+            if item is None:
+                return
+            fd, data = item
+            try:
+                if fd < 0:
+                    data.set()
+                elif data is None:
+                    try:
+                        os.fsync(fd)
+                    finally:
+                        os.close(fd)
+                else:
+                    view = memoryview(data)
+                    while view:  # a regular file takes it in one write; loop for completeness
+                        view = view[os.write(fd, view):]
+            except OSError as e:  # disk full, ...: count and say so, keep flying
+                self.errors += 1
+                log.error("flight log write failed: %s", e)
+
+
+class _RecordFile:
+    """An append-only file filled in whole records (see module docstring)."""
+
+    def __init__(self, path: str, writer: _Writer, header: bytes = b"") -> None:
         self.path = path
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         self.buf = bytearray(header)
         self.bytes_written = 0
+        self._w = writer
 
     def flush(self) -> None:
         if self.buf:
-            with memoryview(self.buf) as whole:
-                view = whole
-                while view:  # a regular file takes it in one write; loop for completeness
-                    n = os.write(self.fd, view)
-                    view = view[n:]
-                    self.bytes_written += n
-                view.release()
+            self._w.write(self.fd, bytes(self.buf))
+            self.bytes_written += len(self.buf)
             self.buf.clear()
 
     def close(self) -> None:
         self.flush()
-        try:
-            os.fsync(self.fd)
-        finally:
-            os.close(self.fd)
+        self._w.close_fd(self.fd)
 
 
 class FlightLog:
@@ -78,6 +127,7 @@ class FlightLog:
         self._csv: _RecordFile | None = None
         self._tlog: _RecordFile | None = None
         self._last_flush = 0.0
+        self._writer: _Writer | None = None
         self.flights = 0
         self.paths: list[tuple[str, str]] = []  # (csv, tlog) of every flight
 
@@ -96,8 +146,10 @@ class FlightLog:
             k += 1
             name = f"{base}-{k}"
         header = (",".join(self.columns) + "\n").encode()
-        self._csv = _RecordFile(name + ".csv", header)
-        self._tlog = _RecordFile(name + ".tlog")
+        if self._writer is None:
+            self._writer = _Writer()
+        self._csv = _RecordFile(name + ".csv", self._writer, header)
+        self._tlog = _RecordFile(name + ".tlog", self._writer)
         self.paths.append((self._csv.path, self._tlog.path))
         log.info("flight %d: logging to %s.{csv,tlog}", self.flights, name)
 
@@ -137,7 +189,15 @@ class FlightLog:
             if f is not None:
                 f.flush()
 
+    def drain(self) -> None:
+        """Wait until everything flushed so far is on disk (for readers in the same process)."""
+        if self._writer is not None:
+            self._writer.drain()
+
     def close(self) -> None:
-        """End of the process: close an open flight (its last rows are kept)."""
+        """End of the process: close an open flight (its last rows are kept), finish writing."""
         if self._csv is not None:
             self._close()
+        if self._writer is not None:
+            self._writer.stop()
+            self._writer = None

@@ -65,14 +65,17 @@ def test_flight_log_opens_at_arming_and_closes_at_disarming(tmp_path):
     fl.tap(hb)
     fl.on_tick((0.2, "TAKEOFF", 1), armed=True, wall=0.2)
     (csv_path, tlog_path) = fl.paths[0]
+    fl.drain()
     assert os.path.getsize(csv_path) == 0  # buffered: nothing written before flush_s
     fl.on_tick((0.3, "TAKEOFF", 1), armed=True, wall=0.6)  # ≥ flush_s later: flushed
+    fl.drain()
     h, rows = read_csv(csv_path)
     assert h == ["t", "mode", "armed"] and len(rows) == 3
     m = mavutil.mavlink_connection(tlog_path).recv_match()
     assert m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 3
     fl.on_tick((0.4, "LAND", 0), armed=False, wall=0.7)  # disarm: last row, then closed
     assert not fl.active
+    fl.drain()
     _, rows = read_csv(csv_path)
     assert rows[-1] == ["0.4", "LAND", "0"]
     fl.on_tick((0.5, "HOLD", 1), armed=True, wall=1.0)
