@@ -7,7 +7,9 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
 (b) two processes over UDP lockstep (coax-sim --speed 0 + coax-autopilot): the same, as the
     autopilot reports it (first exchange → last), logs and GCS links on as in normal use;
 (c) real time (--speed 1): control-tick lateness p50/p99/max and missed ticks, from the
-    flight CSV's per-tick columns.
+    flight CSV's per-tick columns: at normal priority, with SCHED_FIFO (--rt-priority, needs
+    root/CAP_SYS_NICE), and with SCHED_FIFO but without the MAVLink services (--no-gcs), which
+    shows what the ground-station work after each tick costs the next one.
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
@@ -64,7 +66,7 @@ def one_process(scenario: str, duration: float) -> float:
 
 
 def two_process(scenario: str, duration: float, speed: float, log_dir: str,
-                rt_priority: int = 0) -> tuple[float, str]:
+                rt_priority: int = 0, extra: tuple[str, ...] = ()) -> tuple[float, str]:
     """Run both processes; return (the autopilot's simulated s per wall s, its log text)."""
     n = _free_instance()
     prio = ["--rt-priority", str(rt_priority)]
@@ -74,7 +76,7 @@ def two_process(scenario: str, duration: float, speed: float, log_dir: str,
     try:
         ap = subprocess.run(
             [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
-             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *prio],
+             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *prio, *extra],
             capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120)
     finally:
         sim.terminate()
@@ -176,13 +178,17 @@ def main() -> int:
         print(f"    link encoding per exchange (4 frames out and in): {ours:.1f} µs with this codec, "
               f"{pym:.1f} µs with pymavlink objects + parser (ratio {pym / ours:.2f})")
         if not args.skip_rt:
-            for prio in (0, args.rt_priority) if args.rt_priority else (0,):
-                d = os.path.join(tmp, f"c{prio}")
-                log = two_process(scen, args.rt_duration, 1.0, d, prio)[1]
+            cases = [(0, ())]
+            if args.rt_priority:
+                cases += [(args.rt_priority, ()), (args.rt_priority, ("--no-gcs",))]
+            for prio, extra in cases:
+                d = os.path.join(tmp, f"c{prio}{len(extra)}")
+                log = two_process(scen, args.rt_duration, 1.0, d, prio, extra)[1]
                 late, missed, n = lateness(d)
                 ms = [x * 1e3 for x in late]
                 how = "normal priority" if prio == 0 else (
                     f"SCHED_FIFO {prio}" if "SCHED_FIFO" in log else f"SCHED_FIFO {prio} REFUSED")
+                how += ", no GCS services" if extra else ", GCS services on"
                 print(f"(c) real time, {args.rt_duration:g} s, {n} ticks, {how}: lateness "
                       f"p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; "
                       f"missed ticks {missed} (target p99 ≤ 1 ms, none missed)")
