@@ -327,6 +327,23 @@ class VehicleClient:
             if time.monotonic() >= end and not out:
                 return out
 
+    def drain(self, max_s: float = 2.0) -> int:
+        """Process everything already waiting in the socket (a backlog after a pause), so the
+        telemetry is current; returns how many messages that was."""
+        n = 0
+        end = time.monotonic() + max_s
+        while time.monotonic() < end:
+            try:
+                m = self.conn.recv_match(blocking=False)
+            except OSError:
+                break
+            if m is None:
+                break
+            if m.get_type() != "BAD_DATA" and m.get_srcSystem() == self.sysid:
+                self._ingest(m)
+                n += 1
+        return n
+
     def _ingest(self, m) -> None:
         tm = self.tm
         t = m.get_type()
