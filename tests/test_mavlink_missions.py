@@ -151,10 +151,11 @@ def test_fence_rally_clear_and_refusals(vehicle):
 
 
 def test_upload_retries_then_cancels(vehicle, monkeypatch):
-    """An unanswered request is repeated (switching to the legacy request from the 2nd retry),
-    and after RETRIES the upload is cancelled; the old plan is kept."""
+    """An unanswered request is repeated (alternating with the legacy request after
+    LEGACY_AFTER tries), and after RETRIES the upload is cancelled; the old plan is kept."""
     v, c = vehicle
     monkeypatch.setattr(missions_mod, "TIMEOUT_S", 0.15)
+    monkeypatch.setattr(missions_mod, "RETRIES", 5)
     c.send(M.MAVLink_mission_count_message(1, 1, 3, 0))
     reqs = c.collect(("MISSION_REQUEST_INT", "MISSION_REQUEST"), 2.0)
     ack = next((m for m in c.received if m.get_type() == "MISSION_ACK"), None)

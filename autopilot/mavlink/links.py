@@ -79,6 +79,7 @@ class Peer:
     heard_v2: bool = False
     last_heard: float = -math.inf
     parser: mavlink.MAVLink | None = None
+    speaks_int: bool = False  # sent MISSION_ITEM_INT / MISSION_REQUEST_INT (never ask it legacy)
 
     @property
     def mavlink1(self) -> bool:

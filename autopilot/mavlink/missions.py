@@ -2,10 +2,17 @@
 
 Upload (ground → vehicle): MISSION_COUNT → the vehicle asks for each item with
 MISSION_REQUEST_INT (or legacy MISSION_REQUEST) → MISSION_ITEM_INT / MISSION_ITEM → MISSION_ACK
-with the result. The vehicle drives an upload, so the timeout and retries are ours: an
-unanswered request is repeated after 1.5 s, at most 5 times (the protocol's defaults); a peer
-that never answers the INT request is asked with the legacy MISSION_REQUEST from the third try.
-Then the upload is cancelled (MISSION_ACK OPERATION_CANCELLED) and the old list is kept.
+with the result. The vehicle drives an upload, so the timeout and retries are ours, with PX4's
+values (mavlink_mission.h): an unanswered request is repeated every 250 ms (the protocol's item
+timeout), at most RETRIES = 19 times, i.e. the upload is cancelled (MISSION_ACK
+OPERATION_CANCELLED, old list kept) after 5 s without an answer (PX4's protocol timeout). Why
+not 1.5 s × 5: at 20 % loss each way a round trip fails 36 % of the time, and six tries per item
+would lose one 30-item upload in fifteen. A peer not yet heard speaking the INT protocol that
+leaves four INT requests unanswered is asked alternately with the legacy MISSION_REQUEST (MAVSDK
+refuses legacy requests, so an INT speaker is never asked that way).
+
+Lost final ACK: the ground station then resends its last item; if that item closes an upload
+finished in the last ACK_REPEAT_S, the same MISSION_ACK is sent again (as PX4 does).
 
 Download: MISSION_REQUEST_LIST → MISSION_COUNT; the ground station asks item by item and the
 answer has the type it asked for (MISSION_ITEM_INT for MISSION_REQUEST_INT, MISSION_ITEM for
@@ -43,8 +50,12 @@ from .storage import BackgroundWriter
 log = logging.getLogger(__name__)
 M = mavlink
 
-TIMEOUT_S = 1.5
-RETRIES = 5
+TIMEOUT_S = 0.25  # request retransmission period [s]
+RETRIES = 19  # retransmissions before the upload is cancelled (0.25 s × 20 = 5 s)
+LEGACY_AFTER = 4  # unanswered INT requests before a peer not known to speak INT is asked legacy
+#: a finished upload's ACK is re-sent for a duplicate last item this long [s] (a ground station
+#: resends its last item at most 5 times, 1.5 s apart)
+ACK_REPEAT_S = 10.0
 MAX_ITEMS = 500
 PLAN, FENCE, RALLY = M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY
 TYPE_NAMES = {PLAN: "mission", FENCE: "fence", RALLY: "rally"}
@@ -224,6 +235,9 @@ class MissionService:
         self.uploads_cancelled = 0
         self.refused = 0
         self._mission_seq = -1
+        # recently finished uploads: (peer address, mission_type) → (count, result, wall time)
+        self._finished: dict[tuple, tuple[int, int, float]] = {}
+        self.acks_resent = 0
         self.handlers = {
             "MISSION_COUNT": self._on_count,
             "MISSION_ITEM_INT": self._on_item,
@@ -284,6 +298,9 @@ class MissionService:
             self.text.warning(f"Mission upload refused: {m.count} items, at most {MAX_ITEMS}")
             self._ack(link, peer, M.MAV_MISSION_NO_SPACE, mt)
             return
+        if up is not None and up.mission_type == mt and up.count == m.count and not up.items:
+            self._request(up)  # a repeated (or duplicated) MISSION_COUNT: ask again, same upload
+            return
         if m.count == 0:
             self.upload = None
             self._finish(link, peer, mt, [])
@@ -292,9 +309,16 @@ class MissionService:
         self._request(self.upload)
 
     def _on_item(self, link: Link, peer: Peer, m) -> None:
+        if m.get_type() == "MISSION_ITEM_INT":
+            peer.speaks_int = True
         up = self.upload
         if up is None or up.peer is not peer or m.mission_type != up.mission_type:
-            return  # a stray or duplicate item: nothing is in progress for it
+            # a stray or duplicate item; the last one of a finished upload means our ACK was lost
+            done = self._finished.get((peer.addr, m.mission_type))
+            if done is not None and m.seq == done[0] - 1 and self.now - done[2] < ACK_REPEAT_S:
+                self.acks_resent += 1
+                self._ack(link, peer, done[1], m.mission_type)
+            return
         if m.seq != up.next_seq:
             if m.seq > up.next_seq:
                 self._request(up)  # ask again for the one we need
@@ -313,8 +337,7 @@ class MissionService:
             )
             self._ack(link, peer, bad, up.mission_type)
             return
-        if m.get_type() == "MISSION_ITEM":
-            up.legacy = True  # this peer speaks the float protocol: keep asking in it
+        up.legacy = m.get_type() == "MISSION_ITEM"  # keep asking in the protocol it answers in
         up.items.append(item_from_wire(m, up.mission_type))
         up.retries = 0
         if up.next_seq < up.count:
@@ -335,6 +358,8 @@ class MissionService:
 
     def _finish(self, link: Link, peer: Peer, mt: int, items: list[MissionItem]) -> None:
         code, reason = self._hand_over(mt, items)
+        if items:
+            self._remember(peer, mt, len(items), code)
         if code != M.MAV_MISSION_ACCEPTED:
             self.refused += 1
             self.text.warning(f"{TYPE_NAMES[mt].capitalize()} refused: {reason}")
@@ -347,6 +372,15 @@ class MissionService:
             self.text.info(f"{what} accepted: {len(items)} items" if items else f"{what} cleared")
         self._ack(link, peer, M.MAV_MISSION_ACCEPTED, mt)
 
+    def _remember(self, peer: Peer, mt: int, count: int, code: int) -> None:
+        """Keep a finished upload's result a while (bounded: stale entries dropped first)."""
+        now = self.now
+        for k in [k for k, v in self._finished.items() if now - v[2] >= ACK_REPEAT_S]:
+            del self._finished[k]
+        if len(self._finished) >= 16:
+            self._finished.pop(next(iter(self._finished)))
+        self._finished[(peer.addr, mt)] = (count, code, now)
+
     # ------------------------------------------------------------------ download
     def _on_request_list(self, link: Link, peer: Peer, m) -> None:
         mt = m.mission_type
@@ -357,6 +391,8 @@ class MissionService:
         self.out.reply(link, peer, M.MAVLink_mission_count_message(peer.sysid, peer.compid, n, mt))
 
     def _on_request(self, link: Link, peer: Peer, m) -> None:
+        if m.get_type() == "MISSION_REQUEST_INT":
+            peer.speaks_int = True
         mt = m.mission_type
         items = self.store.lists.get(mt)
         if items is None:
@@ -433,8 +469,8 @@ class MissionService:
                 self._ack(up.link, up.peer, M.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
             else:
                 up.retries += 1
-                if up.retries >= 2:
-                    up.legacy = not up.legacy  # try the other request type
+                if up.retries >= LEGACY_AFTER and not up.items and not up.peer.speaks_int:
+                    up.legacy = not up.legacy  # no item yet: try the other request type
                 self._request(up)
         if mission_seq != self._mission_seq:
             self._mission_seq = mission_seq
