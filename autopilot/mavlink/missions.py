@@ -31,7 +31,6 @@ loaded at the next start.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 from dataclasses import asdict, dataclass, field
@@ -45,7 +44,14 @@ from .commands import GLOBAL_FRAMES, CommandArgs, CommandService
 from .links import Link, Peer
 from .outbox import Outbox
 from .statustext import StatusTextService
-from .storage import BackgroundWriter
+from .storage import (
+    BackgroundWriter,
+    CorruptFile,
+    load_sealed,
+    quarantine,
+    remove_stale_temps,
+    seal,
+)
 
 log = logging.getLogger(__name__)
 M = mavlink
@@ -188,16 +194,37 @@ class MissionStore:
         self.path = path
         self.writer = writer
         self.lists: dict[int, list[MissionItem]] = {PLAN: [], FENCE: [], RALLY: []}
+        self.problem: str | None = None
 
     def load(self) -> dict[int, list[MissionItem]]:
-        if self.path is None or not self.path.exists():
+        """All three lists from the file, or none of them: a damaged file is moved aside
+        (``problem`` says so once) and the vehicle starts with no plan, fence or rally."""
+        self.problem: str | None = None
+        if self.path is None:
+            return self.lists
+        remove_stale_temps(self.path)
+        if not self.path.exists():
             return self.lists
         try:
-            data = json.loads(self.path.read_text(encoding="utf-8"))
+            data = load_sealed(self.path, legacy_ok=True)
+            if not isinstance(data, dict):
+                raise CorruptFile(f"{self.path}: expected a mapping")
+            staged: dict[int, list[MissionItem]] = {}
             for key, t in (("mission", PLAN), ("fence", FENCE), ("rally", RALLY)):
-                self.lists[t] = [MissionItem(**d) for d in data.get(key, [])]
-        except (OSError, ValueError, TypeError) as e:
-            log.error("%s: cannot load saved missions (%s); starting with none", self.path, e)
+                raw = data.get(key, [])
+                if not isinstance(raw, list) or len(raw) > MAX_ITEMS:
+                    raise CorruptFile(f"{self.path}: {key!r} must be a list of ≤ {MAX_ITEMS} items")
+                items = [MissionItem(**d) for d in raw]
+                if [i.seq for i in items] != list(range(len(items))):
+                    raise CorruptFile(f"{self.path}: {key!r} items are not numbered 0..{len(items) - 1}")
+                staged[t] = items
+        except (CorruptFile, ValueError, TypeError) as e:
+            aside = quarantine(self.path)
+            self.problem = (f"saved missions unreadable ({e}); file moved to {aside.name}; "
+                            "starting with no mission, fence or rally")
+            log.error("%s", self.problem)
+            return self.lists
+        self.lists.update(staged)
         return self.lists
 
     def set(self, mission_type: int, items: list[MissionItem]) -> None:
@@ -211,7 +238,7 @@ class MissionStore:
             name: [asdict(i) for i in self.lists[t]]
             for t, name in ((PLAN, "mission"), (FENCE, "fence"), (RALLY, "rally"))
         }
-        self.writer.write(self.path, json.dumps(data, indent=1, allow_nan=True) + "\n")
+        self.writer.write(self.path, seal(data))
 
 
 class MissionService:
@@ -255,6 +282,8 @@ class MissionService:
     def restore(self) -> None:
         """Load the saved lists; hand the plan to the commander (refused → dropped, said why)."""
         lists = self.store.load()
+        if self.store.problem:
+            self.text.error(self.store.problem)
         for mt, items in lists.items():
             if not items:
                 continue

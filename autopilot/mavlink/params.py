@@ -14,12 +14,14 @@ an fsync never stalls a control tick.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 import threading
 from collections import deque
 from pathlib import Path
 
+import yaml
 from pymavlink.dialects.v20 import development as mavlink
 
 from autopilot.params import ParamError, ParamRegistry
@@ -27,6 +29,7 @@ from autopilot.params import ParamError, ParamRegistry
 from .links import Link, Peer
 from .outbox import Outbox
 from .statustext import StatusTextService
+from .storage import CorruptFile, quarantine, remove_stale_temps, write_atomic
 
 log = logging.getLogger(__name__)
 
@@ -61,11 +64,14 @@ class ParamSaver:
             self._pending.set()
 
     def save_now(self) -> None:
-        """Save synchronously (PREFLIGHT_STORAGE, shutdown)."""
+        """Save synchronously (PREFLIGHT_STORAGE, shutdown): the values that differ from their
+        defaults (as PX4), as sealed YAML written atomically (storage.write_atomic)."""
         if self.path is None:
             raise ParamError("no parameter file configured")
         with self._lock:
-            self.registry.save(self.path, only_changed=True)
+            reg = self.registry
+            changed = {k: v for k, v in reg.values().items() if v != reg.spec(k).default}
+            write_atomic(self.path, seal_yaml(changed))
             self.saves += 1
 
     def _run(self) -> None:
@@ -124,11 +130,36 @@ class ParamService:
         # A change from anywhere (file load, another GCS, a callback) is announced to everyone.
         registry.on_change(None, self._changed)
         self._quiet = False
+        self.problem: str | None = None
+        if param_file is not None:
+            remove_stale_temps(param_file)
         if param_file is not None and param_file.exists():
-            # Values saved by an earlier run; a bad entry is skipped with a warning, not fatal.
-            for problem in registry.load(param_file, strict=False):
-                text.warning(problem)
-            log.info("parameters loaded from %s", param_file)
+            self._restore(param_file)
+
+    def _restore(self, path: Path) -> None:
+        """Values saved by an earlier run. A damaged file (unparsable, bad seal, truncated) is
+        moved aside with one message and every parameter keeps its default: never half a set.
+        A single bad entry in a sound file (e.g. a range changed since) is skipped with a warning."""
+        try:
+            values = load_sealed_yaml(path)
+        except CorruptFile as e:
+            aside = quarantine(path)
+            self.problem = f"{e}; moved to {aside.name}; parameters at their defaults"
+            log.error("%s", self.problem)
+            self.text.error(self.problem)
+            return
+        staged: dict = {}
+        for name, raw in values.items():
+            if name not in self.registry:
+                self.text.warning(f"{path}: key {name!r}: unknown parameter (skipped)")
+                continue
+            try:
+                staged[name] = self.registry.spec(name).coerce(raw)
+            except ParamError as e:
+                self.text.warning(f"{path}: key {name!r}: {e} (skipped)")
+        for name, val in staged.items():
+            self.registry.set(name, val)
+        log.info("parameters loaded from %s", path)
 
     # ------------------------------------------------------------------ encoding
     def value_msg(self, index: int):
@@ -240,6 +271,45 @@ class ParamService:
 
     def close(self) -> None:
         self.saver.close()
+
+
+HEADER = "# coaxpilot parameters (sealed: the last line is the SHA-256 of the lines above)\n"
+TRAILER = "# sha256 "
+
+
+def seal_yaml(values: dict) -> str:
+    """Parameter file text: header, YAML mapping, then ``# sha256 <hex>`` over the rest."""
+    body = HEADER + yaml.safe_dump(values, sort_keys=False)
+    return body + TRAILER + hashlib.sha256(body.encode("utf-8")).hexdigest() + "\n"
+
+
+def load_sealed_yaml(path: Path) -> dict:
+    """The mapping of a parameter file, or CorruptFile. A file with our header must end in a
+    matching seal (so a truncated one is caught); a file without it (hand-written, or from an
+    older version) must parse as a mapping."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise CorruptFile(f"{path}: cannot read ({getattr(e, 'strerror', None) or e})") from None
+    if text.startswith(HEADER):
+        body, _, last = text.rstrip("\n").rpartition("\n")
+        body += "\n"
+        if not last.startswith(TRAILER):
+            raise CorruptFile(f"{path}: parameter file truncated (no seal line)")
+        if last[len(TRAILER):].strip() != hashlib.sha256(body.encode("utf-8")).hexdigest():
+            raise CorruptFile(f"{path}: parameter file damaged (checksum mismatch)")
+        text = body
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise CorruptFile(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+    if data is None:
+        data = {}
+    if isinstance(data, dict) and isinstance(data.get("params"), dict):
+        data = data["params"]
+    if not isinstance(data, dict):
+        raise CorruptFile(f"{path}: expected a mapping of parameter names to values")
+    return data
 
 
 def _snap_to_range(value: float, lo: float | None, hi: float | None) -> float:

@@ -1,25 +1,116 @@
-"""Atomic file writes off the control thread (missions; parameters use the registry's own save).
+"""Crash-safe state files: atomic writes (off the control thread), seals, and quarantine.
 
 Why a worker: an fsync can take tens of milliseconds, longer than a control tick. The newest
 content for a path wins; a crash at any moment leaves the old file or the new one, never a torn
 one (temp file in the same directory, fsync, rename, fsync of the directory).
+
+Why a seal: the rename makes a torn write impossible, but a file can still be damaged outside
+our control (a copied-in file, a disk error). Every JSON state file is written as
+``{"coaxpilot_state": 1, "sha256": ..., "data": ...}`` with the SHA-256 of the canonical JSON of
+``data``; a file that does not parse or whose digest differs is ``CorruptFile``. On start a
+corrupt file is moved aside (``quarantine``: ``NAME.corrupt-YYYYmmdd-HHMMSS``), said once, and
+the defaults are used: never half a mission. Temp files left by a killed writer are removed
+(``remove_stale_temps``).
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import os
 import tempfile
 import threading
+import time
 from pathlib import Path
+from typing import Any
 
 log = logging.getLogger(__name__)
 
+SEAL_KEY = "coaxpilot_state"
 
-def write_atomic(path: Path, text: str) -> None:
+
+class CorruptFile(ValueError):
+    """A state file that cannot be trusted (unparsable, bad seal, wrong shape)."""
+
+
+def _canonical(data: Any) -> str:
+    return json.dumps(data, sort_keys=True, allow_nan=True, separators=(",", ":"))
+
+
+def seal(data: Any) -> str:
+    """The sealed JSON text of ``data`` (see module doc)."""
+    digest = hashlib.sha256(_canonical(data).encode("utf-8")).hexdigest()
+    return json.dumps({SEAL_KEY: 1, "sha256": digest, "data": data}, indent=1,
+                      allow_nan=True) + "\n"
+
+
+def unseal(text: str, source: str = "state file", legacy_ok: bool = False) -> Any:
+    """``data`` of a sealed text; CorruptFile naming ``source`` otherwise. ``legacy_ok``: a
+    well-formed JSON file without a seal (written before seals existed) is returned as is."""
+    try:
+        doc = json.loads(text)
+    except ValueError as e:
+        raise CorruptFile(f"{source}: not valid JSON ({e})") from None
+    if not (isinstance(doc, dict) and SEAL_KEY in doc):
+        if legacy_ok:
+            return doc
+        raise CorruptFile(f"{source}: no {SEAL_KEY!r} seal")
+    data = doc.get("data")
+    digest = hashlib.sha256(_canonical(data).encode("utf-8")).hexdigest()
+    if doc.get("sha256") != digest:
+        raise CorruptFile(f"{source}: checksum mismatch (damaged file)")
+    return data
+
+
+def load_sealed(path: Path, legacy_ok: bool = False) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise CorruptFile(f"{path}: cannot read ({getattr(e, 'strerror', None) or e})") from None
+    return unseal(text, str(path), legacy_ok)
+
+
+def quarantine(path: Path) -> Path:
+    """Move a bad file aside (kept for inspection); return where it went."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    dest = path.with_name(f"{path.name}.corrupt-{stamp}")
+    n = 1
+    while dest.exists():
+        dest = path.with_name(f"{path.name}.corrupt-{stamp}-{n}")
+        n += 1
+    try:
+        os.replace(path, dest)
+    except OSError as e:
+        log.error("cannot move %s aside: %s", path, e)
+        return path
+    return dest
+
+
+def remove_stale_temps(path: Path) -> int:
+    """Delete temp files a killed writer left next to ``path``; return how many."""
+    n = 0
+    try:
+        for p in path.parent.glob(f".{path.name}.*.tmp"):
+            try:
+                p.unlink()
+                n += 1
+            except OSError:
+                pass
+    except OSError:
+        pass
+    return n
+
+
+def write_atomic(path: Path, text: str | Any, mode: int | None = None) -> None:
+    """Write ``text`` (a str, or any JSON data, which is sealed) to ``path`` atomically."""
+    if not isinstance(text, str):
+        text = seal(text)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        if mode is not None:
+            os.fchmod(fd, mode)
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
             f.flush()
