@@ -330,15 +330,21 @@ class VehicleClient:
     def drain(self, max_s: float = 2.0) -> int:
         """Process everything already waiting in the socket (a backlog after a pause), so the
         telemetry is current; returns how many messages that was."""
+        import select
+
         n = 0
         end = time.monotonic() + max_s
+        sock = getattr(self.conn, "port", None)
         while time.monotonic() < end:
             try:
                 m = self.conn.recv_match(blocking=False)
             except OSError:
                 break
             if m is None:
-                break
+                # a datagram without a whole message for us: stop only when the socket is empty
+                if sock is None or not select.select([sock], [], [], 0)[0]:
+                    break
+                continue
             if m.get_type() != "BAD_DATA" and m.get_srcSystem() == self.sysid:
                 self._ingest(m)
                 n += 1

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -112,10 +113,10 @@ def test_param_set_save_load_round_trip(sitl, tmp_path):
         assert "MPC_XY_VEL_MAX" in open(f).read()
         new = before / 2
         assert f"MPC_XY_VEL_MAX = {new:.9g}" in g.run("param", "set", "MPC_XY_VEL_MAX", repr(new)).stdout
-        assert g.json("param", "get", "MPC_XY_VEL_MAX")["MPC_XY_VEL_MAX"] == pytest.approx(new)
+        assert g.obs.param_get("MPC_XY_VEL_MAX") == pytest.approx(new)  # (the observer asks)
         out = g.run("param", "load", f).stdout
         assert "(1 changed)" in out
-        assert g.json("param", "get", "MPC_XY_VEL_MAX")["MPC_XY_VEL_MAX"] == pytest.approx(before)
+        assert g.obs.param_get("MPC_XY_VEL_MAX") == pytest.approx(before)
     everything = g.json("param", "list")
     assert len(everything) > 10 and everything["MPC_XY_VEL_MAX"] == pytest.approx(before)
     (tmp_path / "typo.params").write_text("MPC_XY_VEL_MAXX 2.0\n")
@@ -159,9 +160,10 @@ def test_takeoff_goto_traj_disturb_land(sitl):
     # disturb: a 0.2 N north force step; the vehicle leans against it, ϑ1 estimates F/m
     f = 0.2
     att_before = s["attitude_rad"]
-    g.run("disturb", "force", "--north", repr(f))
-    g.obs.drain()
-    t_on = g.obs.tm.time_boot_s  # (at or after the injection)
+    said = g.run("disturb", "force", "--north", repr(f)).stdout
+    m = re.search(r"force step from t=([\d.]+) s", said)  # the simulator's time of injection
+    assert m, said
+    t_on = float(m.group(1))
 
     def settled(s):
         th = s["ftdo_theta1_mps2"]
@@ -185,6 +187,11 @@ def test_takeoff_goto_traj_disturb_land(sitl):
     g.run("disturb", "off")
     _wait_state(g, lambda s: abs(s["ftdo_theta1_mps2"][0]) < 0.05 * f / MASS
                 and abs(s["attitude_rad"][1]) < 0.01, 60, "ϑ1 back to 0")
+    # global goto: back above home, with a heading
+    g.run("goto", "--lat", repr(home[0]), "--lon", repr(home[1]), "--alt", "2", "--yaw", "90")
+    s = _wait_state(g, lambda s: math.dist(s["position_ned_m"], [0.0, 0.0, -2.0]) < 0.1
+                    and math.hypot(*s["velocity_ned_mps"]) < 0.1, 60, "the global goto")
+    assert s["attitude_rad"][2] == pytest.approx(math.pi / 2, abs=0.05)
     g.run("land", "--wait")
     s = g.json("status")
     assert s["armed"] is False and s["landed_state"] == "ON_GROUND"
@@ -213,7 +220,11 @@ def test_fly_mission_file(sitl, tmp_path, ext):
     assert [w.command for w in back.items] == [w.command for w in mf.load(path).items]
     s = g.json("status")
     assert s["armed"] is False and s["landed_state"] == "ON_GROUND"
-    assert s["mission"]["total"] == 4
+    st = g.json("mission", "status")
+    assert st["total"] == 4 and st["state"] == "COMPLETE"
+    if ext == ".waypoints":
+        g.run("mission", "clear")
+        assert g.json("mission", "status")["total"] == 0
 
 
 def test_log_list_and_plot(sitl, tmp_path):
