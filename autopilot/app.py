@@ -25,6 +25,7 @@ from autopilot.flightscript import FlightScript, ScriptError, load_script
 from autopilot.gcs_link import GcsLink
 from autopilot.loop import AutopilotCore, quiet_gc
 from autopilot.mavlink.links import LinkError
+from autopilot.mavlink.signing import load_key_file
 from autopilot.mavlink.wiring import GcsServices
 from autopilot.simlink import SimLinkClient
 from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints, set_realtime_priority
@@ -216,6 +217,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="extra MAVLink output (repeatable; udpin:HOST:PORT listens instead)")
     p.add_argument("--state-dir", default="./coax-state",
                    help="where parameters and the mission persist (default ./coax-state)")
+    p.add_argument("--signing-key", default=None, metavar="FILE",
+                   help="MAVLink 2 signing key file (64 hex digits, or a passphrase hashed with "
+                        "SHA-256 as MAVProxy does); stored in --state-dir, so it stays on after "
+                        "a restart without this option")
     p.add_argument("--duration", type=float, default=None, help="exit at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
@@ -245,8 +250,9 @@ def main(argv: list[str] | None = None) -> int:
             gcs = GcsLink(ep, tap=flog.tap)  # heartbeat + tick statistics only
         elif not args.no_gcs:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
+            key = load_key_file(args.signing_key) if args.signing_key else None
             gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,
-                              tap=flog.tap)
+                              tap=flog.tap, signing_key=key)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,
                              spin_s=args.spin if args.spin is not None else 0.0003,

@@ -149,7 +149,7 @@ class Vehicle:
     def __init__(self, tmp: Path, remotes: list[tuple[str, int] | None], *, pace: float = 0.0,
                  scenario: dict | None = None, param_file: Path | None = None,
                  mission_file: Path | None = None, extra: list[Endpoint] | None = None,
-                 sysid: int = 1) -> None:
+                 sysid: int = 1, **services_kw) -> None:
         self.home = DEFAULT_HOME
         self.parts = build_autopilot(home=self.home)
         self.sim = Simulator(load_scenario(None, None) if scenario is None else
@@ -170,6 +170,7 @@ class Vehicle:
             param_file=param_file if param_file is not None else tmp / "params.yaml",
             mission_file=mission_file if mission_file is not None else tmp / "missions.json",
             thrust_max=thrust_max(self.parts.airframe),
+            **services_kw,  # e.g. signing_file, signing_key
         )
         self.pace = pace  # simulated seconds per wall second (0 = as fast as possible)
         self.lock = threading.Lock()  # held while the loop runs one exchange

@@ -24,6 +24,17 @@ Addr = tuple[str, int]
 
 #: A learned peer that has been silent this long [s] stops receiving telemetry.
 PEER_TIMEOUT_S = 10.0
+#: Peers (ground-station addresses) per link at most, so unknown senders cannot exhaust memory
+#: or multiply the telemetry we send. When full, a new address replaces the longest-silent peer
+#: that has not authenticated (signing on) or that has been silent PEER_EVICT_S (signing off);
+#: otherwise its datagrams are dropped and counted.
+MAX_PEERS = 8
+PEER_EVICT_S = 2.0
+#: Per-peer receive rate limit (token bucket over datagrams): sustained rate [1/s] and burst.
+#: A ground station sends tens per second (MAVSDK offboard 20 Hz + heartbeat + commands); the
+#: excess of a flood is dropped before parsing, so it costs a recvfrom, not a decode.
+PEER_RATE_HZ = 200.0
+PEER_BURST = 200.0
 #: Largest UDP datagram read at once (MAVLink 2 frames are ≤ 280 bytes; several may share one).
 MAX_DATAGRAM = 65535
 
@@ -80,6 +91,9 @@ class Peer:
     last_heard: float = -math.inf
     parser: mavlink.MAVLink | None = None
     speaks_int: bool = False  # sent MISSION_ITEM_INT / MISSION_REQUEST_INT (never ask it legacy)
+    authenticated: bool = False  # sent a validly signed message (signing on)
+    tokens: float = PEER_BURST  # rate-limit bucket
+    tokens_t: float = -math.inf
 
     @property
     def mavlink1(self) -> bool:
@@ -100,6 +114,9 @@ class LinkStats:
     tx_bytes: int = 0
     tx_errors: int = 0
     tx_skipped_v1: int = 0  # MAVLink-2-only message not sent to a MAVLink 1 peer
+    rx_rate_limited: int = 0  # datagrams over a peer's rate, dropped unparsed
+    rx_peer_refused: int = 0  # datagrams from a new address while the peer table was full
+    peers_evicted: int = 0
 
 
 def _reset_parser(p: mavlink.MAVLink) -> None:
@@ -124,6 +141,9 @@ class Link:
         self.stats = LinkStats()
         self.peers: dict[Addr, Peer] = {}
         self.tap = tap  # called with every packet sent or received (for the .tlog)
+        self.signing = None  # signing.SigningState shared by all links (set by the services)
+        self.link_id = 0  # our signing link id on this link
+        self.max_peers = MAX_PEERS
         self._enc = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self._sysid = sysid
         self._compid = compid
@@ -157,7 +177,12 @@ class Link:
         Bounded so a flood cannot hold up the control tick; the rest waits in the socket buffer.
         """
         out: list[tuple[Peer, object]] = []
-        for _ in range(max_datagrams):
+        signing = self.signing if self.signing is not None and self.signing.enabled else None
+        parsed = 0
+        # Reads are bounded too: dropped (rate-limited) datagrams cost a read, not a parse.
+        for _ in range(4 * max_datagrams):
+            if parsed >= max_datagrams:
+                break
             try:
                 data, addr = self.sock.recvfrom(MAX_DATAGRAM)
             except (BlockingIOError, InterruptedError):
@@ -170,9 +195,21 @@ class Link:
             addr = (addr[0], addr[1])
             peer = self.peers.get(addr)
             if peer is None:
-                peer = Peer(addr)
-                self.peers[addr] = peer
-                log.info("link %s: new peer %s:%d", self.name, addr[0], addr[1])
+                peer = self._new_peer(addr, now, signing is not None)
+                if peer is None:
+                    self.stats.rx_peer_refused += 1
+                    continue
+            # token bucket: PEER_RATE_HZ sustained, PEER_BURST at once
+            tok = peer.tokens + (now - peer.tokens_t) * PEER_RATE_HZ
+            peer.tokens_t = now
+            if tok > PEER_BURST:
+                tok = PEER_BURST
+            if tok < 1.0:
+                peer.tokens = tok
+                self.stats.rx_rate_limited += 1
+                continue
+            peer.tokens = tok - 1.0
+            parsed += 1
             if peer.parser is None:
                 peer.parser = mavlink.MAVLink(None)
                 peer.parser.robust_parsing = True
@@ -193,14 +230,37 @@ class Link:
                 hdr = m.get_header()
                 peer.sysid = hdr.srcSystem
                 peer.compid = hdr.srcComponent
-                if m.get_msgbuf()[0] == mavlink.PROTOCOL_MARKER_V2:
+                buf = m.get_msgbuf()
+                if buf[0] == mavlink.PROTOCOL_MARKER_V2:
                     peer.heard_v2 = True
                 else:
                     peer.heard_v1 = True
+                if signing is not None:
+                    auth = signing.verify(buf)
+                    m._coax_auth = auth
+                    if auth == 1:  # Auth.SIGNED
+                        peer.authenticated = True
                 if self.tap is not None:
                     self.tap(bytes(m.get_msgbuf()))
                 out.append((peer, m))
         return out
+
+    def _new_peer(self, addr: Addr, now: float, signing_on: bool) -> Peer | None:
+        """A peer for a new address, or None when the table is full of peers we keep."""
+        if len(self.peers) >= self.max_peers:
+            cands = [p for p in self.peers.values() if not p.permanent and (
+                not p.authenticated if signing_on else now - p.last_heard > PEER_EVICT_S)]
+            if not cands:
+                return None
+            victim = min(cands, key=lambda p: p.last_heard)
+            del self.peers[victim.addr]
+            self.stats.peers_evicted += 1
+            log.info("link %s: peer table full; %s:%d replaced by %s:%d", self.name,
+                     victim.addr[0], victim.addr[1], addr[0], addr[1])
+        peer = Peer(addr, tokens_t=now)
+        self.peers[addr] = peer
+        log.info("link %s: new peer %s:%d", self.name, addr[0], addr[1])
+        return peer
 
     def expire_peers(self, now: float) -> None:
         """Forget learned peers that have been silent for PEER_TIMEOUT_S."""

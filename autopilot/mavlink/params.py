@@ -34,6 +34,8 @@ from .storage import CorruptFile, quarantine, remove_stale_temps, write_atomic
 log = logging.getLogger(__name__)
 
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
+#: single-value answers queued at most (reads, echoes, change broadcasts)
+MAX_PENDING = 512
 
 
 def _param_id(raw) -> str:
@@ -120,7 +122,8 @@ class ParamService:
         self.per_poll = per_poll
         # pending list streams: (link, peer, next index)
         self._streams: deque[list] = deque()
-        self._pending_one: deque[tuple[Link, Peer | None, int]] = deque()
+        # bounded: a flood of reads cannot grow memory (the oldest requests are dropped)
+        self._pending_one: deque[tuple[Link, Peer | None, int]] = deque(maxlen=MAX_PENDING)
         self.refused = 0
         self.handlers = {
             "PARAM_REQUEST_LIST": self._on_list,
@@ -219,6 +222,12 @@ class ParamService:
             self.saver.request()  # the change itself is broadcast to everyone by _changed
         else:
             self._pending_one.append((link, peer, idx))
+
+    def echo(self, link: Link, peer: Peer, raw_id) -> None:
+        """Send a parameter's current value to one peer (the protocol's "no" to a PARAM_SET)."""
+        name = _param_id(raw_id)
+        if name in self.registry:
+            self._pending_one.append((link, peer, self.registry.index_of(name)))
 
     def _changed(self, name: str, old, new) -> None:
         if not self._quiet:

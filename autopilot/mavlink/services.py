@@ -33,6 +33,7 @@ from .modes import ModeTable
 from .offboard import OffboardService
 from .outbox import Outbox
 from .params import ParamService
+from .signing import Auth, SigningError, SigningState, allowed_unsigned
 from .statustext import StatusTextService
 from .storage import BackgroundWriter
 from .streams import Builders
@@ -91,6 +92,8 @@ class MavlinkServices:
         clock: Callable[[], float] = time.monotonic,
         tap: Callable[[bytes], None] | None = None,
         restore_mission: bool = True,
+        signing_file: Path | None = None,
+        signing_key: bytes | None = None,
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -102,6 +105,16 @@ class MavlinkServices:
         self.stats = ServiceStats()
         self.out = Outbox(self.links)
         self.text = StatusTextService(self.out)
+        # MAVLink 2 signing: one key for every link (signing.py); the file is read before
+        # anything is received so a stored key protects the vehicle from the first packet.
+        self.signing = SigningState(signing_file, signing_key)
+        if self.signing.problem:
+            self.text.error(self.signing.problem)
+        for i, ln in enumerate(self.links):
+            ln.signing = self.signing
+            ln.link_id = i
+            self.signing.apply_to(ln._enc, i)
+        self._refusal_said = -1e9
         self.modes = ModeTable()
         self.builders = Builders(self.modes, thrust_max)
         self.commands = CommandService(self.out, self.text, sysid, compid)
@@ -134,6 +147,7 @@ class MavlinkServices:
                     raise RuntimeError(f"two services handle {name}")
                 self.handlers[name] = h
         self.handlers["HEARTBEAT"] = self._on_heartbeat
+        self.handlers["SETUP_SIGNING"] = self._on_setup_signing
         # Messages we hear and need not answer (other vehicles' and ground stations' traffic).
         self._ignored = {"STATUSTEXT", "SYSTEM_TIME", "RADIO_STATUS"}
         self._gcs_heartbeat = getattr(commander, "gcs_heartbeat", None)
@@ -173,6 +187,10 @@ class MavlinkServices:
             now = self.clock()
         snap = self.vehicle()
         self.telemetry.snapshot = snap
+        if self.signing.enabled:
+            self.signing.tick(time.time())
+            for ln in self.links:
+                self.signing.apply_to(ln._enc, ln.link_id)
         self.offboard.now = now
         self.missions.now = now
         for link in self.links:
@@ -206,6 +224,11 @@ class MavlinkServices:
             self.stats.rx_other_target += 1
             return
         name = msg.get_type()
+        if self.signing.enabled:
+            auth = getattr(msg, "_coax_auth", Auth.UNSIGNED)
+            if auth != Auth.SIGNED and (auth != Auth.UNSIGNED or not allowed_unsigned(msg)):
+                self._refuse_unsigned(link, peer, msg, auth)
+                return
         h = self.handlers.get(name)
         if h is None:
             if name not in self._ignored:
@@ -220,9 +243,54 @@ class MavlinkServices:
         self.telemetry.flush_requested()
 
     def _on_heartbeat(self, link: Link, peer: Peer, msg) -> None:
-        """A ground station's HEARTBEAT keeps the commander's GCS-link-loss failsafe quiet."""
+        """A ground station's HEARTBEAT keeps the commander's GCS-link-loss failsafe quiet
+        (with signing on, only a signed one: an unsigned sender must not hold off Return)."""
+        if self.signing.enabled and getattr(msg, "_coax_auth", Auth.UNSIGNED) != Auth.SIGNED:
+            return
         if msg.type == M.MAV_TYPE_GCS and self._gcs_heartbeat is not None:
             self._gcs_heartbeat(self.telemetry.snapshot.t)
+
+    # ------------------------------------------------------------------ signing
+    def _on_setup_signing(self, link: Link, peer: Peer, msg) -> None:
+        """SETUP_SIGNING (256): install, replace or (all-zero key) remove the key. Reaching
+        here means it was signed with the current key, or signing was off (see _dispatch)."""
+        if msg.target_system != self.sysid:
+            self.stats.rx_other_target += 1
+            return
+        key = bytes(msg.secret_key)
+        try:
+            self.signing.set_key(key, msg.initial_timestamp)
+        except (SigningError, OSError) as e:
+            self.text.error(f"Signing key not stored: {e}")
+            return
+        for ln in self.links:
+            self.signing.apply_to(ln._enc, ln.link_id)
+        if self.signing.enabled:
+            self.text.info(f"MAVLink signing on (key from {peer.sysid}/{peer.compid})")
+        else:
+            self.text.warning(f"MAVLink signing off (by {peer.sysid}/{peer.compid})")
+
+    def _refuse_unsigned(self, link: Link, peer: Peer, msg, auth: Auth) -> None:
+        """A state-changing message without a valid signature: counted, answered with the
+        protocol's "no" where it has one, said (at most every 2 s)."""
+        self.signing.stats.refused += 1
+        name = msg.get_type()
+        why = {Auth.UNSIGNED: "unsigned", Auth.BAD_SIGNATURE: "bad signature",
+               Auth.REPLAY: "replayed (old timestamp)"}[auth]
+        if auth == Auth.UNSIGNED:  # a replay or forgery gets no answer
+            if name in ("COMMAND_LONG", "COMMAND_INT"):
+                self.out.reply(link, peer, M.MAVLink_command_ack_message(
+                    msg.command, M.MAV_RESULT_DENIED, 0, 0, peer.sysid, peer.compid))
+            elif name in ("MISSION_COUNT", "MISSION_CLEAR_ALL"):
+                self.out.reply(link, peer, M.MAVLink_mission_ack_message(
+                    peer.sysid, peer.compid, M.MAV_MISSION_DENIED, msg.mission_type))
+            elif name == "PARAM_SET":
+                self.params.echo(link, peer, msg.param_id)
+        now = time.monotonic()
+        if now - self._refusal_said > 2.0:
+            self._refusal_said = now
+            self.text.warning(f"Refused {name} from {peer.sysid}/{peer.compid}: {why}; "
+                              "signing is on")
 
     def _update_comm_counters(self) -> None:
         bad = sum(ln.stats.rx_bad + ln.stats.rx_truncated for ln in self.links)
@@ -237,6 +305,11 @@ class MavlinkServices:
     def close(self) -> None:
         """Flush pending parameter and mission saves, close the sockets."""
         self.params.close()
+        if self.signing.enabled:
+            try:
+                self.signing.save()  # the timestamp high-water mark, against replays after restart
+            except OSError as e:
+                log.warning("storing the signing timestamp failed: %s", e)
         if self._writer is not None:
             self._writer.close()
         for link in self.links:

@@ -4,7 +4,7 @@
 on ``autopilot.gcs_link.GcsLink``, so the app swaps one constructor. It opens the GCS and API
 links of the SITL instance (PX4's ports: send to 14550+N from 18570+N, to 14540+N from
 14580+N) plus any ``--mavlink`` endpoints, and keeps the parameter and mission files in the
-state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``).
+state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``, ``signing-<sysid>.json``).
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ class GcsServices:
         extra: Sequence[str] = (),
         tap: Callable[[bytes], None] | None = None,
         bind_host: str = "0.0.0.0",
+        signing_key: bytes | None = None,
     ) -> None:
         endpoints = [
             Endpoint("autopilot GCS link", (bind_host, ep.gcs_local), (LOCALHOST, ep.gcs_remote)),
@@ -64,6 +65,8 @@ class GcsServices:
             sysid=ep.sysid,
             param_file=state / f"params-{ep.sysid}.yaml",
             mission_file=state / f"missions-{ep.sysid}.json",
+            signing_file=state / f"signing-{ep.sysid}.json",
+            signing_key=signing_key,
             thrust_max=thrust_max(parts.airframe),
             tap=tap,
         )

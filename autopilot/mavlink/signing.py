@@ -1,0 +1,263 @@
+"""MAVLink 2 message signing: who may change the vehicle's state.
+
+What signing gives: a message that changes state (a command, a parameter set, a mission write,
+an offboard setpoint, a mode change, a new key) is obeyed only when it carries a valid
+signature (SHA-256 over the secret key and the frame, truncated to 48 bits) with a timestamp
+newer than the last one seen on its stream (link id, sysid, compid), or, for a stream not seen
+before, at most one minute behind our clock (so a captured packet cannot be replayed later).
+What it does not give: secrecy (telemetry and parameters still travel in clear and unsigned
+peers may read them), protection against someone who holds the key, or against jamming and
+floods (those are bounded elsewhere: links.py, services.py).
+
+Key sources, in this order: ``--signing-key FILE`` on the command line (64 hex digits, or any
+other text taken as a passphrase and hashed with SHA-256 as MAVProxy does); otherwise the key
+stored by an earlier run; SETUP_SIGNING (msg 256) on any link sets, replaces (all-zero key:
+removes) it. While signing is off SETUP_SIGNING is accepted from anyone (there is nothing to
+protect yet); once on, only a correctly signed SETUP_SIGNING changes the key. The key and the
+timestamp high-water mark are stored atomically (``storage.write_atomic``) in the state
+directory, mode 0600.
+
+Our verification is done here rather than by pymavlink's parser on purpose: pymavlink records a
+stream's timestamp before checking the signature, so one forged frame with a far-future
+timestamp would lock the real ground station out.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import logging
+import os
+import time
+from dataclasses import dataclass
+from enum import IntEnum
+from pathlib import Path
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from .storage import CorruptFile, load_sealed, quarantine, write_atomic
+
+log = logging.getLogger(__name__)
+M = mavlink
+
+#: 1 January 2015 00:00 UTC: the signing timestamp's epoch (units of 10 µs).
+EPOCH_S = 1420070400
+#: a new stream may start at most this far behind our timestamp (one minute, in 10 µs units)
+NEW_STREAM_WINDOW = 60 * 100_000
+#: streams (link_id, sysid, compid) remembered; only key holders can create one
+MAX_STREAMS = 64
+#: the timestamp is stored at most this often while signing is on [s]
+PERSIST_EVERY_S = 30.0
+
+#: Messages accepted unsigned while signing is on: they change nothing (the README lists them).
+UNSIGNED_OK = frozenset({
+    "HEARTBEAT",  # peer discovery only: an unsigned one does not feed the GCS-loss failsafe
+    "PING",
+    "TIMESYNC",
+    "SYSTEM_TIME",
+    "RADIO_STATUS",
+    "STATUSTEXT",
+    "PARAM_REQUEST_LIST",
+    "PARAM_REQUEST_READ",
+    "MISSION_REQUEST_LIST",
+    "MISSION_REQUEST_INT",
+    "MISSION_REQUEST",
+    "AUTOPILOT_VERSION_REQUEST",
+})
+#: Commands accepted unsigned: they only ask for a message to be sent to the asker.
+UNSIGNED_COMMANDS = frozenset({
+    M.MAV_CMD_REQUEST_MESSAGE,
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+    M.MAV_CMD_GET_MESSAGE_INTERVAL,
+})
+
+
+class SigningError(ValueError):
+    """A bad key file (names the file and what is wrong)."""
+
+
+class Auth(IntEnum):
+    """What a received frame's signature says."""
+
+    UNSIGNED = 0
+    SIGNED = 1  # valid signature, fresh timestamp
+    BAD_SIGNATURE = 2  # signed with another key (or corrupted)
+    REPLAY = 3  # valid signature, timestamp not newer than the stream's last
+
+
+def now_timestamp(wall: float | None = None) -> int:
+    """The signing clock: 10 µs units since 2015-01-01 UTC."""
+    return int(((time.time() if wall is None else wall) - EPOCH_S) * 100_000)
+
+
+def parse_key(text: str, source: str) -> bytes:
+    """64 hex digits → those 32 bytes; other non-empty text → SHA-256 of it (MAVProxy's way)."""
+    t = text.strip()
+    if not t:
+        raise SigningError(f"{source}: empty signing key")
+    if len(t) == 64:
+        try:
+            return bytes.fromhex(t)
+        except ValueError:
+            pass
+    return hashlib.sha256(t.encode("utf-8")).digest()
+
+
+def load_key_file(path: str | os.PathLike[str]) -> bytes:
+    """Read ``--signing-key FILE`` (see parse_key); SigningError naming the file on failure."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise SigningError(f"--signing-key {p}: cannot read: {getattr(e, 'strerror', None) or e}") from None
+    return parse_key(text, f"--signing-key {p}")
+
+
+def sign_client(mav: mavlink.MAVLink, key: bytes, link_id: int = 0) -> None:
+    """Make a pymavlink encoder (a ground station's) sign everything it packs with ``key``."""
+    mav.signing.secret_key = key
+    mav.signing.sign_outgoing = True
+    mav.signing.link_id = link_id
+    mav.signing.timestamp = max(mav.signing.timestamp, now_timestamp())
+
+
+@dataclass(slots=True)
+class SigningStats:
+    signed_ok: int = 0
+    unsigned: int = 0  # unsigned frames seen while signing is on (accepted or not)
+    bad_signature: int = 0
+    replayed: int = 0
+    refused: int = 0  # state-changing messages refused for want of a valid signature
+    keys_set: int = 0
+
+
+class SigningState:
+    """The vehicle's key, the replay table and the key file (see module doc)."""
+
+    def __init__(self, path: Path | None = None, key: bytes | None = None,
+                 clock=time.time) -> None:
+        self.path = path
+        self.clock = clock
+        self.key: bytes | None = None
+        self.timestamp = now_timestamp(clock())
+        self.streams: dict[tuple[int, int, int], int] = {}
+        self.stats = SigningStats()
+        self._saved_at = clock()
+        self.problem: str | None = None  # the one message about a bad stored key file
+        if path is not None and path.exists():
+            self._load(path)
+        if key is not None:
+            self.set_key(key, 0, source="command line")
+
+    @property
+    def enabled(self) -> bool:
+        return self.key is not None
+
+    # ------------------------------------------------------------------ key
+    def set_key(self, key: bytes, initial_timestamp: int = 0, source: str = "SETUP_SIGNING") -> None:
+        """Install ``key`` (32 bytes; all zero = signing off) and store it."""
+        key = bytes(key)
+        if len(key) != 32:
+            raise SigningError(f"{source}: a signing key has 32 bytes, got {len(key)}")
+        self.streams.clear()
+        if not any(key):
+            self.key = None
+            log.warning("MAVLink signing disabled (%s)", source)
+        else:
+            self.key = key
+            log.info("MAVLink signing enabled (%s)", source)
+        self.timestamp = max(self.timestamp, int(initial_timestamp), now_timestamp(self.clock()))
+        self.stats.keys_set += 1
+        self.save()
+
+    def _load(self, path: Path) -> None:
+        try:
+            data = load_sealed(path)
+            if not isinstance(data, dict):
+                raise CorruptFile("expected a mapping")
+            key = bytes.fromhex(str(data["key"]))
+            ts = int(data["timestamp"])
+            if len(key) != 32 or ts < 0:
+                raise CorruptFile("key must be 32 bytes, timestamp ≥ 0")
+        except (CorruptFile, KeyError, ValueError, TypeError) as e:
+            aside = quarantine(path)
+            self.problem = (f"{path}: signing key file unreadable ({e}); moved to {aside.name}; "
+                            "signing is OFF until a key is set")
+            log.error("%s", self.problem)
+            return
+        self.key = key if any(key) else None
+        self.timestamp = max(self.timestamp, ts)
+        log.info("MAVLink signing key loaded from %s (signing %s)", path,
+                 "on" if self.key else "off")
+
+    def save(self) -> None:
+        """Store key and timestamp atomically (synchronous: rare, and it must not be lost)."""
+        self._saved_at = self.clock()
+        if self.path is None:
+            return
+        data = {"key": (self.key or bytes(32)).hex(), "timestamp": self.timestamp}
+        write_atomic(self.path, data, mode=0o600)
+
+    def tick(self, wall: float) -> None:
+        """Advance our timestamp with the wall clock; store it now and then."""
+        ts = now_timestamp(wall)
+        if ts > self.timestamp:
+            self.timestamp = ts
+        if self.key is not None and wall - self._saved_at > PERSIST_EVERY_S:
+            try:
+                self.save()
+            except OSError as e:
+                log.warning("storing the signing timestamp failed: %s", e)
+                self._saved_at = wall
+
+    # ------------------------------------------------------------------ verification
+    def verify(self, frame: bytes | bytearray) -> Auth:
+        """Check one received frame (a whole MAVLink packet as parsed)."""
+        if self.key is None:
+            return Auth.UNSIGNED
+        if len(frame) < 12 + 13 or frame[0] != M.PROTOCOL_MARKER_V2 or not frame[2] & M.MAVLINK_IFLAG_SIGNED:
+            self.stats.unsigned += 1
+            return Auth.UNSIGNED
+        digest = hashlib.sha256(self.key + bytes(frame[:-6])).digest()[:6]
+        if not hmac.compare_digest(digest, bytes(frame[-6:])):
+            self.stats.bad_signature += 1
+            return Auth.BAD_SIGNATURE
+        link_id = frame[-13]
+        ts = int.from_bytes(frame[-12:-6], "little")
+        stream = (link_id, frame[5], frame[6])
+        last = self.streams.get(stream)
+        if last is not None:
+            if ts <= last:
+                self.stats.replayed += 1
+                return Auth.REPLAY
+        elif ts + NEW_STREAM_WINDOW < self.timestamp:
+            self.stats.replayed += 1
+            return Auth.REPLAY
+        if last is None and len(self.streams) >= MAX_STREAMS:
+            oldest = min(self.streams, key=self.streams.__getitem__)
+            del self.streams[oldest]
+        self.streams[stream] = ts
+        if ts > self.timestamp:
+            self.timestamp = ts
+        self.stats.signed_ok += 1
+        return Auth.SIGNED
+
+    # ------------------------------------------------------------------ outgoing
+    def apply_to(self, enc: mavlink.MAVLink, link_id: int) -> None:
+        """Make a link's encoder sign (or stop signing) with our key and timestamp."""
+        s = enc.signing
+        s.secret_key = self.key
+        s.sign_outgoing = self.key is not None
+        s.link_id = link_id & 0xFF
+        if self.timestamp > s.timestamp:
+            s.timestamp = self.timestamp
+
+
+def allowed_unsigned(msg) -> bool:
+    """True for the messages a peer without the key may still send (UNSIGNED_OK)."""
+    name = msg.get_type()
+    if name in UNSIGNED_OK:
+        return True
+    if name in ("COMMAND_LONG", "COMMAND_INT"):
+        return msg.command in UNSIGNED_COMMANDS
+    return False
