@@ -300,8 +300,10 @@ def load_sealed_yaml(path: Path) -> dict:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
         raise CorruptFile(f"{path}: cannot read ({getattr(e, 'strerror', None) or e})") from None
-    if text.startswith(HEADER):
-        body, _, last = text.rstrip("\n").rpartition("\n")
+    if not text.strip():
+        raise CorruptFile(f"{path}: empty parameter file")
+    body, _, last = text.rstrip("\n").rpartition("\n")
+    if text.startswith(HEADER[:30]) or last.startswith(TRAILER):
         body += "\n"
         if not last.startswith(TRAILER):
             raise CorruptFile(f"{path}: parameter file truncated (no seal line)")
