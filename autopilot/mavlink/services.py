@@ -15,6 +15,7 @@ A handler that raises is logged and counted, never propagated into the control l
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -62,6 +63,10 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_DEBUG_VECT: 10.0,  # the controller's vectors (6 messages per period)
     M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 1.0,  # saturation, thrust, tick statistics
 }
+
+
+#: a GCS whose last HEARTBEAT is at most this old (wall clock) counts as heard [s]
+GCS_FRESH_WALL_S = 1.5
 
 
 @dataclass(slots=True)
@@ -151,6 +156,7 @@ class MavlinkServices:
         # Messages we hear and need not answer (other vehicles' and ground stations' traffic).
         self._ignored = {"STATUSTEXT", "SYSTEM_TIME", "RADIO_STATUS"}
         self._gcs_heartbeat = getattr(commander, "gcs_heartbeat", None)
+        self._gcs_heard_wall = -math.inf  # wall time of the last GCS HEARTBEAT
         self.telemetry.snapshot = vehicle()
         if restore_mission:
             self.missions.restore()
@@ -196,6 +202,11 @@ class MavlinkServices:
         for link in self.links:
             for peer, msg in link.receive(now, self.max_rx):
                 self._dispatch(link, peer, msg)
+        if now - self._gcs_heard_wall <= GCS_FRESH_WALL_S and self._gcs_heartbeat is not None:
+            # Ground stations beat at 1 Hz of *wall* time; the commander's loss timer runs on
+            # simulated time. While the last beat is fresh on the wall clock the GCS counts as
+            # heard at every tick, so a SITL at N× real time does not mistake 1 Hz for silence.
+            self._gcs_heartbeat(snap.t)
         for ev in snap.events:
             self.text.say(ev.severity, ev.text)
         for seq in snap.reached:
@@ -248,6 +259,7 @@ class MavlinkServices:
         if self.signing.enabled and getattr(msg, "_coax_auth", Auth.UNSIGNED) != Auth.SIGNED:
             return
         if msg.type == M.MAV_TYPE_GCS and self._gcs_heartbeat is not None:
+            self._gcs_heard_wall = self.clock()
             self._gcs_heartbeat(self.telemetry.snapshot.t)
 
     # ------------------------------------------------------------------ signing
