@@ -172,6 +172,10 @@ class ActionService:
         kind, speed = a.opt(1), a.opt(2)
         if speed is None:
             return M.MAV_RESULT_ACCEPTED  # unset = "no change"
+        if kind is not None and not (math.isfinite(kind) and kind == int(kind) and 0 <= kind <= 3):
+            return M.MAV_RESULT_DENIED, f"DO_CHANGE_SPEED speed type {kind} (param1): allowed 0..3"
+        if not math.isfinite(speed):
+            return M.MAV_RESULT_DENIED, f"DO_CHANGE_SPEED speed {speed} (param2) is not finite"
         return _res(self.c.set_speed(speed, int(kind) if kind is not None else 1))
 
     def set_home(self, link: Link, peer: Peer, a: CommandArgs):

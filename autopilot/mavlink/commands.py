@@ -125,6 +125,12 @@ class CommandService:
         """Run the handler and send the COMMAND_ACK to the asker; return the MAV_RESULT."""
         h = self._handlers.get(args.command)
         reason = ""
+        bad = next((i + 1 for i, v in enumerate(args.p) if math.isinf(v)), None)
+        if h is not None and bad is not None:
+            # ±inf is never a meaningful command parameter (NaN is "unset"): refuse it here,
+            # once, rather than in every handler that converts a parameter to an integer
+            h = lambda link, peer, a: (  # noqa: E731
+                mavlink.MAV_RESULT_DENIED, f"param{bad} is infinite")
         if h is None:
             result = mavlink.MAV_RESULT_UNSUPPORTED
             self.unsupported += 1

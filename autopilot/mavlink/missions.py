@@ -477,7 +477,7 @@ class MissionService:
 
     def _cmd_set_current(self, link: Link, peer: Peer, a: CommandArgs):
         seq = a.opt(1)
-        if seq is None or seq < 0 or seq != int(seq):
+        if seq is None or not math.isfinite(seq) or seq < 0 or seq != int(seq):
             return M.MAV_RESULT_DENIED, "DO_SET_MISSION_CURRENT needs a sequence number"
         r = self._set_current(int(seq))
         self._mission_seq = -1
