@@ -10,8 +10,8 @@ line ``coax-gcs: error: ...`` on failure (2 for a usage error); read commands ta
 
 Commands: status, watch, arm, disarm, takeoff, land, rtl, hold, mode, goto, mission
 {upload,download,clear,start,status}, fly, traj {circle,figure8,helix,line,csv}, param
-{list,get,set,save,load}, disturb {force,torque,force-sine,torque-sine,wind,gust,paper,off},
-log {list,plot}. ``coax-gcs COMMAND --help`` explains each.
+{list,get,set,save,load}, disturb {force,torque,force-sine,torque-sine,wind,gust,paper,off,
+failure,failure-off}, log {list,plot}. ``coax-gcs COMMAND --help`` explains each.
 
 User-facing units: metres, m/s, degrees (yaw clockwise from north, lat/lon); altitudes are
 metres above home.
@@ -289,7 +289,17 @@ def fly_mission(c: VehicleClient, mf: missionfiles.MissionFile, *,
 # ============================================================================================
 # commands
 def _client(a: argparse.Namespace) -> VehicleClient:
+    key = None
+    if getattr(a, "signing_key", None):
+        from autopilot.mavlink.signing import SigningError, load_key_file, sign_client
+
+        try:
+            key = load_key_file(a.signing_key)
+        except SigningError as e:
+            raise GcsError(str(e)) from None
     c = VehicleClient(a.connect, a.sysid, timeout=a.timeout)
+    if key is not None:
+        sign_client(c.mav, key)  # MAVLink 2 signing of everything we send
     c.connect()
     return c
 
@@ -715,10 +725,87 @@ PAPER_F = (1.0, -1.0, -1.0)  # spec §5.1 F̄ext amplitudes, NWU (1, 1, 1) in NE
 PAPER_G = (0.3, -0.3, -0.5)  # Γ̄ext amplitudes (0.3, 0.3, 0.5), FRD signs
 
 
+#: `disturb failure TYPE` → the command's param1 (vehicle_sim.failure_command)
+FAILURE_TYPES = {"rotor": 1, "servo-stuck": 2, "servo-slow": 3, "dropout": 4, "frozen": 5,
+                 "bias": 6, "noise": 7}
+FAILURE_CHANNELS = (("pos", 1, 1.0), ("vel", 2, 1.0), ("euler", 3, math.pi / 180.0),
+                    ("rates", 4, math.pi / 180.0))  # --flag, param2, CLI unit → SI (deg → rad)
+
+
+def failure_sends(a) -> list[tuple]:
+    """`disturb failure TYPE` / `failure-off [WHICH]` → "inject failure" param1..param7 tuples
+    (one per measurement channel for bias and noise). Raises CliError on bad input."""
+    nan = math.nan
+    delay = a.delay if a.delay is not None else nan
+    dur = a.duration if a.duration is not None else nan
+    if a.kind == "failure-off":
+        return [(0, *_failure_selector(a.which), nan, nan, nan, nan, nan)]
+    if a.which not in FAILURE_TYPES:
+        got = f" {a.which!r}" if a.which else ""
+        raise CliError(f"disturb failure needs a TYPE{got}: one of {', '.join(FAILURE_TYPES)}")
+    k = FAILURE_TYPES[a.which]
+    if a.which == "rotor":
+        if a.efficiency is None:
+            raise CliError("disturb failure rotor needs --efficiency E (0..1: thrust and drag × E)")
+        rotor = {"1": 1, "2": 2, "both": 0}[a.rotor]
+        return [(k, rotor, a.efficiency, nan, nan, delay, dur)]
+    axis = {"cx": 1, "cy": 2, "both": 0}[a.axis]
+    if a.which == "servo-stuck":
+        ang = math.radians(a.angle) if a.angle is not None else nan
+        return [(k, axis, ang, nan, nan, delay, dur)]
+    if a.which == "servo-slow":
+        if a.rate_max is None and a.tau is None:
+            raise CliError("disturb failure servo-slow needs --rate-max DEG/S and/or --tau S")
+        rate = math.radians(a.rate_max) if a.rate_max is not None else nan
+        return [(k, axis, rate, a.tau if a.tau is not None else nan, nan, delay, dur)]
+    if a.which in ("dropout", "frozen"):
+        return [(k, nan, nan, nan, nan, delay, dur)]
+    sends = []
+    for flag, ch, unit in FAILURE_CHANNELS:
+        v = getattr(a, flag)
+        if v is not None:
+            sends.append((k, ch, *(unit * x for x in v), delay, dur))
+    if not sends:
+        raise CliError(f"disturb failure {a.which} needs --pos, --vel, --euler and/or --rates")
+    return sends
+
+
+def _failure_selector(which: str | None) -> tuple[float, float]:
+    """failure-off WHICH → (param2 number, param3 type): ``#N``/``N``/``TYPE#N`` one failure,
+    a TYPE (CLI or simulator name) all of that type, nothing or ``all`` every failure."""
+    from vehicle_sim.failure_command import TYPE_OF_KIND
+
+    nan = math.nan
+    if which is None or which == "all":
+        return nan, nan
+    head, _, num = which.rpartition("#")
+    if num.isdigit() and (not head or head in TYPE_OF_KIND):
+        return float(num), nan
+    if which.isdigit():
+        return float(which), nan
+    if which in FAILURE_TYPES:
+        return nan, float(FAILURE_TYPES[which])
+    if which in TYPE_OF_KIND[1:]:
+        return nan, float(TYPE_OF_KIND.index(which))
+    raise CliError(f"disturb failure-off {which!r}: expected #N (the number the simulator "
+                   f"gave), a TYPE ({', '.join(FAILURE_TYPES)}) or nothing for all")
+
+
 def cmd_disturb(a) -> int:
     from vehicle_sim import injection as inj
 
     nan = math.nan
+    if a.kind in ("failure", "failure-off"):
+        sends = failure_sends(a)
+        sim = _sim(a)
+        try:
+            for s in sends:
+                print(sim.failure(*s) or "accepted")
+        finally:
+            sim.close()
+        return 0
+    if a.which is not None:
+        raise CliError(f"disturb {a.kind} takes no TYPE argument (got {a.which!r})")
     dur = a.duration if a.duration is not None else nan
     delay = a.delay if a.delay is not None else nan
     sends: list[tuple] = []
@@ -826,6 +913,9 @@ def _common(p: argparse.ArgumentParser, suppress: bool) -> None:
                    help="SITL instance N: port 14550+N, system N+1, simulator 4560+N")
     p.add_argument("--sim", default=d if suppress else None,
                    help="simulator HOST:PORT for disturb (default 127.0.0.1:4560 + instance)")
+    p.add_argument("--signing-key", default=d if suppress else None, metavar="FILE",
+                   help="sign every message with this MAVLink 2 key file (64 hex digits or a "
+                        "passphrase, as coax-autopilot --signing-key)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -897,9 +987,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("value", nargs="?", default=None)
     sp.add_argument("--format", choices=("qgc", "mavproxy"), default="qgc",
                     help="param save file format (load detects it)")
-    sp = add("disturb", cmd_disturb, "inject a disturbance into the running simulation")
+    sp = add("disturb", cmd_disturb, "inject a disturbance or a failure into the running "
+             "simulation (failure TYPE; failure-off [#N|TYPE])")
     sp.add_argument("kind", choices=("force", "torque", "force-sine", "torque-sine", "wind", "gust",
-                                     "paper", "off"))
+                                     "paper", "off", "failure", "failure-off"))
+    sp.add_argument("which", nargs="?", default=None, metavar="TYPE",
+                    help=f"failure: {', '.join(FAILURE_TYPES)}; failure-off: #N, a TYPE, or "
+                    "nothing for all")
     for k, h in (("north", "force [N] world NED (force, force-sine amplitude)"), ("east", None),
                  ("down", None), ("roll", "torque [N·m] body FRD (torque, torque-sine)"),
                  ("pitch", None), ("yaw", None)):
@@ -919,6 +1013,21 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration", type=float, default=None, help="[s] (default: until off)")
     sp.add_argument("--delay", type=float, default=None, help="[s] simulated delay before it starts")
     sp.add_argument("--all", action="store_true", help="off: also the scenario's own schedule")
+    sp.add_argument("--rotor", choices=("1", "2", "both"), default="both",
+                    help="failure rotor: 1 upper, 2 lower, both (default)")
+    sp.add_argument("--efficiency", type=float, default=None,
+                    help="failure rotor: thrust and drag torque × E, 0..1")
+    sp.add_argument("--axis", choices=("cx", "cy", "both"), default="both",
+                    help="failure servo-stuck/servo-slow: swashplate axis (default both)")
+    sp.add_argument("--angle", type=float, default=None,
+                    help="failure servo-stuck: stuck at this δ [deg] (default: where it is)")
+    sp.add_argument("--rate-max", type=float, default=None,
+                    help="failure servo-slow: rate limit [deg/s]")
+    sp.add_argument("--tau", type=float, default=None, help="failure servo-slow: lag [s]")
+    for k, h in (("pos", "N E D [m]"), ("vel", "N E D [m/s]"), ("euler", "ROLL PITCH YAW [deg]"),
+                 ("rates", "P Q R [deg/s] (FRD)")):
+        sp.add_argument(f"--{k}", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
+                        help=f"failure bias/noise: {k} channel, {h}; bias: the offset, noise: σ")
     sp = add("log", cmd_log, "log list [--dir DIR] | log plot FILE [--out DIR]", True)
     sp.add_argument("action", choices=("list", "plot"))
     sp.add_argument("file", nargs="?", default=None)

@@ -114,11 +114,14 @@ def load_key_file(path: str | os.PathLike[str]) -> bytes:
 
 
 def sign_client(mav: mavlink.MAVLink, key: bytes, link_id: int = 0) -> None:
-    """Make a pymavlink encoder (a ground station's) sign everything it packs with ``key``."""
+    """Make a ground station's pymavlink object sign everything it packs with ``key``. It
+    still accepts unsigned messages (a vehicle with signing off, a simulator component):
+    pymavlink would otherwise drop them once it holds a key."""
     mav.signing.secret_key = key
     mav.signing.sign_outgoing = True
     mav.signing.link_id = link_id
     mav.signing.timestamp = max(mav.signing.timestamp, now_timestamp())
+    mav.signing.allow_unsigned_callback = lambda _mav, _msgid: True
 
 
 @dataclass(slots=True)
