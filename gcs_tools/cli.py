@@ -739,7 +739,7 @@ def failure_sends(a) -> list[tuple]:
     delay = a.delay if a.delay is not None else nan
     dur = a.duration if a.duration is not None else nan
     if a.kind == "failure-off":
-        return [(0, *_failure_selector(a.which), nan, nan, nan, nan, nan)]
+        return [(0, *_failure_selector(a.which), nan, nan, nan, nan)]
     if a.which not in FAILURE_TYPES:
         got = f" {a.which!r}" if a.which else ""
         raise CliError(f"disturb failure needs a TYPE{got}: one of {', '.join(FAILURE_TYPES)}")

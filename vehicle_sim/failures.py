@@ -60,6 +60,7 @@ class Failure:
     stream: NormalStream | None = None
     active: bool = False
     stuck_at: dict[str, float] = field(default_factory=dict)
+    index: int = -1  # the failure's number in its run (scenario entries first, then injected)
 
     def describe(self) -> str:
         if self.type == "rotor_efficiency":
@@ -88,7 +89,7 @@ def parse_failure(n: Node, index: int, seed: int, t_now: float = 0.0) -> Failure
         if t1 <= t0:
             raise n.error("t_end", f"must be after t_start = {t0:g} s, got {t1:g}")
     name = n.get_str("name", f"{typ}#{index}")
-    f = Failure(typ, name, t0, t1)
+    f = Failure(typ, name, t0, t1, index=index)
     if typ == "rotor_efficiency":
         n.reject_unknown(common | {"rotor", "efficiency"})
         raw = n.raw("rotor", "both")

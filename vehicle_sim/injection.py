@@ -5,8 +5,9 @@ Path: ``coax-sim`` listens on its simulator-link port (UDP 4560 + N). Besides th
 lockstep traffic it accepts, from any other address, ``COMMAND_LONG`` addressed to its own
 component — system N + 1, component 191 (``MAV_COMP_ID_ONBOARD_COMPUTER``, the simulator's id on
 that link) or broadcast 0 — and answers each with a ``COMMAND_ACK`` from (N + 1, 191) to the
-sender (plus a ``STATUSTEXT`` saying what changed or why it was refused). Any other command gets
-``MAV_RESULT_UNSUPPORTED``. ``coax-gcs disturb`` is the client; any MAVLink tool can send it.
+sender (plus a ``STATUSTEXT`` saying what changed or why it was refused). Two commands:
+``MAV_CMD_USER_1`` "inject disturbance" (below) and ``MAV_CMD_USER_2`` "inject failure"
+(`vehicle_sim.failure_command`); any other command gets ``MAV_RESULT_UNSUPPORTED``. ``coax-gcs disturb`` is the client; any MAVLink tool can send it.
 
 ``MAV_CMD_USER_1`` (31010), "inject disturbance" (vectors in MAVLink frames: NED world for
 forces and wind, FRD body for torques; converted to the simulator's NWU/FLU here):
@@ -38,6 +39,7 @@ import math
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicle_sim.disturbances import INF, Disturbances, Element, Gust, PaperProfile, Window
+from vehicle_sim.failure_command import TYPE_OF_KIND, FailureCommand, FailureRefused
 from vehicle_sim.frames import vec_flip
 from vehicle_sim.rng import NormalStream
 
@@ -45,6 +47,7 @@ log = logging.getLogger(__name__)
 M = mavlink
 
 CMD_DISTURB = M.MAV_CMD_USER_1  # 31010
+CMD_FAILURE = M.MAV_CMD_USER_2  # 31011, vehicle_sim.failure_command
 SIM_COMPID = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
 OFF, FORCE_STEP, TORQUE_STEP, FORCE_SINE, TORQUE_SINE, WIND, GUST, PAPER_FORCE, PAPER_MOMENT = range(9)
 KIND_NAMES = ("off", "force step", "torque step", "force sine", "torque sine", "wind", "gust",
@@ -53,7 +56,8 @@ LIMIT = 1e3  # |vector component| bound, as in the scenario schedule
 PAPER_FORCE_STAGGER = (0.0, 20.0, 30.0)  # spec §5.1 onsets 10/30/40 s, relative to the first
 
 
-_ASCII = (("σ", "sigma"), ("≤", "<="), ("ω", "omega"), ("·", "*"), ("−", "-"))
+_ASCII = (("σ", "sigma"), ("≤", "<="), ("ω", "omega"), ("·", "*"), ("−", "-"), ("τ", "tau"),
+          ("δ", "delta"), ("π", "pi"))
 
 
 class InjectError(ValueError):
@@ -73,6 +77,7 @@ class DisturbanceInjector:
         self.base: list[Element] = list(sim.dist.elements)
         self.injected: list[Element] = []
         self.count = 0
+        self.failures = FailureCommand(sim)  # MAV_CMD_USER_2
         self._mav = M.MAVLink(None, srcSystem=sysid, srcComponent=SIM_COMPID)
         self._parser = M.MAVLink(None)
         self._parser.robust_parsing = True
@@ -159,26 +164,31 @@ class DisturbanceInjector:
             if m.target_system not in (0, self.sysid) or m.target_component not in (0, SIM_COMPID):
                 continue
             p = (m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
-            text = ""
-            if m.command != CMD_DISTURB:
-                result = M.MAV_RESULT_UNSUPPORTED
-            elif not math.isfinite(m.param1) or m.param1 != int(m.param1):
-                result, text = M.MAV_RESULT_DENIED, f"disturb: kind {m.param1} is not 0..8"
-            else:
-                try:
-                    text = self.apply(int(m.param1), p)
-                    result = M.MAV_RESULT_ACCEPTED
-                except InjectError as e:
-                    result, text = M.MAV_RESULT_DENIED, f"disturb refused: {e}"
-                except Exception as e:  # never let a ground tool stop the simulation
-                    log.exception("disturbance command failed")
-                    result, text = M.MAV_RESULT_FAILED, f"disturb failed: {e}"
+            result, text = self._run(m.command, m.param1, p)
             src = (m.get_srcSystem(), m.get_srcComponent())
             out.append(self._pack(M.MAVLink_command_ack_message(m.command, result, 0, 0, *src)))
             if text:
                 sev = M.MAV_SEVERITY_INFO if result == M.MAV_RESULT_ACCEPTED else M.MAV_SEVERITY_WARNING
                 out.extend(self._text(sev, text))
         return out
+
+    def _run(self, command: int, p1: float, p: tuple[float, ...]) -> tuple[int, str]:
+        """One command → (MAV_RESULT, STATUSTEXT text); only our two commands are supported."""
+        if command == CMD_DISTURB:
+            what, n, apply = "disturb", len(KIND_NAMES) - 1, self.apply
+        elif command == CMD_FAILURE:
+            what, n, apply = "failure", len(TYPE_OF_KIND) - 1, self.failures.apply
+        else:
+            return M.MAV_RESULT_UNSUPPORTED, ""
+        if not math.isfinite(p1) or p1 != int(p1):
+            return M.MAV_RESULT_DENIED, f"{what}: kind {p1} is not 0..{n}"
+        try:
+            return M.MAV_RESULT_ACCEPTED, apply(int(p1), p)
+        except (InjectError, FailureRefused) as e:
+            return M.MAV_RESULT_DENIED, f"{what} refused: {e}"
+        except Exception as e:  # never let a ground tool stop the simulation
+            log.exception("%s command failed", what)
+            return M.MAV_RESULT_FAILED, f"{what} failed: {e}"
 
     def _text(self, severity: int, text: str) -> list[bytes]:
         """STATUSTEXT in 50-byte chunks sharing one id (MAVLink 2 chunking) when longer."""
