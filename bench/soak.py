@@ -38,7 +38,8 @@ from autopilot.mavlink import Endpoint, MavlinkServices
 from autopilot.mavlink.adapter import CoreSnapshotSource
 from autopilot.mavlink.wiring import thrust_max
 from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
-from vehicle_sim.server import SimLinkCore, load_scenario
+from vehicle_sim.scenario import load_config
+from vehicle_sim.server import SimLinkCore
 from vehicle_sim.simulator import Simulator
 
 M = mavlink
@@ -186,7 +187,9 @@ class Ground:
 def run(sim_s: float, window_s: float, state_dir: Path) -> list[Window]:
     parts = build_autopilot(home=DEFAULT_HOME)
     parts.registry.set("COM_DISARM_PRFLT", -1.0)
-    sim = Simulator(load_scenario(None, None))
+    # a 100 Ah battery (the schema's largest): a battery swap between flights, in effect, so the
+    # battery failsafe does not end the soak after 25 min (2.2 Ah default)
+    sim = Simulator(load_config({"battery": {"capacity_mah": 100000.0}}))
     sim_core = SimLinkCore(sim, 500.0, 1, DEFAULT_HOME[2])
     dec, enc = MeasurementDecoder(), ActuatorEncoder(1)
     src = CoreSnapshotSource(parts.core, parts.commander, DEFAULT_HOME)
