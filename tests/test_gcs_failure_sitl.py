@@ -1,0 +1,138 @@
+"""Failure injection closed loop: `coax-gcs disturb failure ...` as a process against `coax-sitl`
+(two processes, real UDP, 4× real time). A rotor efficiency loss shows in the flight (the
+autopilot spins that rotor up by 1/√e) and its clearing undoes it; a measurement dropout
+triggers the autopilot's measurement-loss failsafe (blind descent, announced to the ground
+station) and clearing it ends the blind descent in a normal landing. Both show, at the time
+the simulator gave, in the simulator's log and in the autopilot's flight CSV."""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+
+import pytest
+from sitl_support import Proc, column, flight_csvs, pick_instance, read_csv, wait_for
+from test_gcs_sitl import Gcs
+
+from gcs_tools.client import VehicleClient
+from vehicle_sim.link_protocol import endpoints
+
+SPEED = 4
+E = 0.8  # rotor 1 efficiency
+
+
+@pytest.fixture(scope="module")
+def sitl(tmp_path_factory):
+    d = tmp_path_factory.mktemp("failure_sitl")
+    n = pick_instance(45)
+    p = Proc(["-m", "gcs_tools.sitl", "--instance", str(n), "--speed", str(SPEED),
+              "--log-level", "WARNING", "--log-dir", str(d / "logs")], str(d / "sitl.log"),
+             cwd=str(d))
+    g = Gcs(n, str(d))
+    g.obs = VehicleClient(f"udpout:127.0.0.1:{endpoints(n).gcs_local}", endpoints(n).sysid)
+    try:
+        g.obs.connect(60.0)
+        g.obs.snapshot(5.0)
+        yield g, d, p
+    finally:
+        g.obs.close()
+        p.signal(15)
+        try:
+            p.wait(10)
+        finally:
+            p.kill()
+
+
+def _injected(out: str) -> tuple[int, float]:
+    """The failure number and simulated start time from the simulator's reply."""
+    m = re.search(r"failure #(\d+) .* from t=([\d.]+) s", out)
+    assert m, out
+    return int(m.group(1)), float(m.group(2))
+
+
+def _cleared(out: str) -> float:
+    m = re.search(r"failures cleared at t=([\d.]+) s", out)
+    assert m, out
+    return float(m.group(1))
+
+
+def _wait(g: Gcs, cond, timeout: float, what: str) -> None:
+    g.obs.drain()
+    g.obs.wait_until(cond, timeout, what)
+
+
+def _omegas_after(g: Gcs, sim_s: float) -> tuple[float, float]:
+    """Mean Ω1, Ω2 [rad/s] (ACTUATOR_OUTPUT_STATUS) over 1 s after `sim_s` more simulated s."""
+    tm = g.obs.tm
+    _wait(g, lambda tm: True, 5, "telemetry")
+    t0 = tm.time_boot_s
+    g.obs.wait_until(lambda tm: tm.time_boot_s > t0 + sim_s, 60, "settling")
+    w1, w2 = [], []
+    t1 = tm.time_boot_s
+    while tm.time_boot_s < t1 + 1.0:
+        g.obs.pump(0.05)
+        w1.append(tm.actuators[0])
+        w2.append(tm.actuators[1])
+    return sum(w1) / len(w1), sum(w2) / len(w2)
+
+
+def test_rotor_loss_and_dropout_act_and_clear(sitl):
+    g, d, p = sitl
+    g.run("param", "set", "FS_BLIND_VZ", "0.1")  # a slow blind descent: time to clear it
+    g.run("arm")
+    g.run("takeoff", "3", "--wait")
+    w1, w2 = _omegas_after(g, 3.0)
+
+    # rotor 1 at 80 %: its wrench is e κ Ω1² (eqs. 2–3), so the autopilot's integral action
+    # (ϑ) settles where Ω1 = Ω1,0 / √e and Ω2 is unchanged
+    out = g.run("disturb", "failure", "rotor", "--rotor", "1", "--efficiency", repr(E)).stdout
+    n_rotor, t_rotor = _injected(out)
+    w1f, w2f = _omegas_after(g, 10.0)
+    assert w1f / w1 == pytest.approx(1 / math.sqrt(E), rel=0.01)
+    assert w2f / w2 == pytest.approx(1.0, abs=0.01)
+    assert math.dist(g.obs.tm.pos_ned, (0.0, 0.0, -3.0)) < 0.1  # and it still holds
+    t_rotor_off = _cleared(g.run("disturb", "failure-off", f"#{n_rotor}").stdout)
+    w1c, w2c = _omegas_after(g, 10.0)
+    assert w1c / w1 == pytest.approx(1.0, abs=0.01) and w2c / w2 == pytest.approx(1.0, abs=0.01)
+
+    # measurement dropout: the autopilot's measurement-loss failsafe takes over
+    since = time.monotonic()
+    out = g.run("disturb", "failure", "dropout").stdout
+    n_drop, t_drop = _injected(out)
+    _wait(g, lambda tm: any(t.startswith("Blind descent at") for t in g.obs.recent_text(since, 7)),
+          30, "the blind descent")
+    assert any(t.startswith("Failsafe: measurement lost") for t in g.obs.recent_text(since, 7))
+    t_off = _cleared(g.run("disturb", "failure-off", "dropout").stdout)
+    _wait(g, lambda tm: any("Measurement back" in t for t in g.obs.recent_text(since, 7)), 30,
+          "the measurement back")
+    _wait(g, lambda tm: not tm.armed and tm.landed_state == 1, 120, "landed and disarmed")
+    assert "Landed" in g.obs.recent_text(since, 7)
+
+    # the simulator's log: each failure at the simulated time its reply gave
+    log = p.text()
+    assert f"failure injected at t={t_rotor:.3f} s: rotor_efficiency#{n_rotor}" in log
+    assert f"failure cleared at t={t_rotor_off:.3f} s: rotor_efficiency#{n_rotor}" in log
+    assert f"failure injected at t={t_drop:.3f} s: meas_dropout#{n_drop}" in log
+    assert f"failure cleared at t={t_off:.3f} s: meas_dropout#{n_drop}" in log
+
+    # the flight CSV: the dropout is a measurement time stamp standing still at the injection
+    logs = str(d / "logs")
+
+    def whole() -> bool:  # the flight ended at disarming; its last records are on disk
+        csvs = flight_csvs(logs)
+        return len(csvs) == 1 and float(read_csv(csvs[0])[1][-1][0]) > t_off + 1.0
+
+    wait_for(whole, 10, "the flight CSV")
+    h, rows = read_csv(flight_csvs(logs)[0])
+    t, tm_ = column(h, rows, "t"), column(h, rows, "t_meas")
+    w1_cmd = column(h, rows, "omega1_cmd")
+    during = [m for a, m in zip(t, tm_, strict=True) if t_drop + 0.05 < a < t_off - 0.05]
+    assert during and max(during) <= t_drop + 0.005
+    after = [a - m for a, m in zip(t, tm_, strict=True) if t_off + 0.2 < a]
+    assert after and max(after) < 0.02
+    before = [a - m for a, m in zip(t, tm_, strict=True) if a < t_drop - 0.01]
+    assert max(before) < 0.02
+    # the rotor loss: Ω1 commanded up by 1/√e while it acted
+    on = [w for a, w in zip(t, w1_cmd, strict=True) if t_rotor + 8.0 < a < t_rotor_off]
+    assert sum(on) / len(on) / w1 == pytest.approx(1 / math.sqrt(E), rel=0.01)
