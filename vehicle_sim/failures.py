@@ -1,5 +1,6 @@
 """Failure injection: scheduled (scenario key ``failures``, a list) or at runtime
-(`Simulator.inject_failure` / `Simulator.clear_failure`, the `coax-gcs disturb` path).
+(`Simulator.inject_failure` / `Simulator.clear_failure`; over MAVLink the simulator component's
+"inject failure" command, `vehicle_sim.failure_command`, which `coax-gcs disturb failure` sends).
 
 Why in the simulator: the autopilot's failsafes must be tested against the plant misbehaving,
 not against a mocked autopilot input. Every start and end is logged (logger ``vehicle_sim``,
