@@ -41,3 +41,24 @@ def test_low_battery_on_the_ground_is_critical_and_clears_the_battery_bit(tmp_pa
         assert ack.result == M.MAV_RESULT_DENIED  # arming refused while the condition holds
     finally:
         v.stop()
+
+
+def test_measurement_loss_in_flight_is_an_emergency_not_boot(tmp_path):
+    v, (c,) = connect(tmp_path)
+    try:
+        c.heartbeat()
+        v.wait_sim(1.0)
+        with v.lock:
+            assert v.parts.commander.arm().accepted
+            assert v.parts.commander.takeoff(2.0).accepted
+        v.wait_sim(8.0)
+        with v.lock:
+            v.sim.inject_failure({"type": "meas_dropout"})
+        hb = c.recv("HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1
+                    and m.system_status == M.MAV_STATE_EMERGENCY, timeout=10.0)
+        assert hb is not None  # a stale measurement must not read as MAV_STATE_BOOT
+        ss = c.recv("SYS_STATUS", cond=lambda m: not m.onboard_control_sensors_health & BIT_MEAS,
+                    timeout=10.0)
+        assert ss is not None
+    finally:
+        v.stop()

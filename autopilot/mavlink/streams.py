@@ -151,10 +151,10 @@ class Builders:
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | self.modes.base_mode_flags(snap.custom_mode)
         if snap.armed:
             base |= M.MAV_MODE_FLAG_SAFETY_ARMED
-        if not snap.valid:
+        if snap.system_status is not None:  # a failsafe's demand first: a stale measurement
+            status = snap.system_status  # (measurement loss) also makes the snapshot invalid
+        elif not snap.valid:
             status = M.MAV_STATE_BOOT
-        elif snap.system_status is not None:
-            status = snap.system_status
         elif snap.failsafe:
             status = M.MAV_STATE_CRITICAL
         elif snap.armed:
