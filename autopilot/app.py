@@ -23,12 +23,13 @@ from typing import Any
 from autopilot.flightlog import FlightLog
 from autopilot.flightscript import FlightScript, ScriptError, load_script
 from autopilot.gcs_link import GcsLink
-from autopilot.loop import AutopilotCore, quiet_gc
+from autopilot.loop import AutopilotCore
 from autopilot.mavlink.links import LinkError
 from autopilot.mavlink.signing import load_key_file
 from autopilot.mavlink.wiring import GcsServices
 from autopilot.simlink import SimLinkClient
 from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints, set_realtime_priority
+from vehicle_sim.realtime import quiet_gc
 
 log = logging.getLogger("coax-autopilot")
 

@@ -33,11 +33,11 @@ from pymavlink.dialects.v20 import development as mavlink
 
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.geo import GeoOrigin
-from autopilot.loop import quiet_gc
 from autopilot.mavlink import Endpoint, MavlinkServices
 from autopilot.mavlink.adapter import CoreSnapshotSource
 from autopilot.mavlink.wiring import thrust_max
 from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
+from vehicle_sim.realtime import quiet_gc
 from vehicle_sim.scenario import load_config
 from vehicle_sim.server import SimLinkCore
 from vehicle_sim.simulator import Simulator

@@ -22,8 +22,9 @@ from typing import Any
 
 from autopilot.app import DEFAULT_HOME, AutopilotParts, build_autopilot
 from autopilot.flightlog import FlightLog
-from autopilot.loop import ROW_COLUMNS, quiet_gc
+from autopilot.loop import ROW_COLUMNS
 from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder, endpoints
+from vehicle_sim.realtime import quiet_gc
 from vehicle_sim.scenario import SimConfig, load_config
 from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore, load_scenario
 from vehicle_sim.simulator import Simulator

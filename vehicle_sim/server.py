@@ -19,8 +19,6 @@ it on a UDP socket.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import gc
 import logging
 import math
 import os
@@ -29,7 +27,6 @@ import signal
 import socket
 import sys
 import time
-from collections.abc import Iterator
 from typing import Any
 
 from vehicle_sim.injection import DisturbanceInjector
@@ -44,6 +41,7 @@ from vehicle_sim.link_protocol import (
     endpoints,
     set_realtime_priority,
 )
+from vehicle_sim.realtime import quiet_gc
 from vehicle_sim.scenario import SimConfig, load_config, load_config_file
 from vehicle_sim.schema import ConfigError, load_yaml
 from vehicle_sim.simulator import Simulator
@@ -51,19 +49,6 @@ from vehicle_sim.simulator import Simulator
 log = logging.getLogger("coax-sim")
 
 
-@contextlib.contextmanager
-def quiet_gc(gen0: int = 100_000) -> Iterator[None]:
-    """Fewer cyclic-GC passes in the serving loop, which allocates short-lived tuples but no
-    cycles (the same measure as `autopilot.loop.quiet_gc`; this package never imports autopilot)."""
-    old = gc.get_threshold()
-    gc.collect()
-    gc.freeze()
-    gc.set_threshold(gen0, old[1], old[2])
-    try:
-        yield
-    finally:
-        gc.set_threshold(*old)
-        gc.unfreeze()
 
 DEFAULT_EXCHANGE_HZ = 500.0
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
