@@ -10,7 +10,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from vehicle_sim import euler_model as em
-from vehicle_sim.rigid_body import RigidBody, euler_from_quat, quat_from_euler, rotate_to_world
+from vehicle_sim.frames import euler_to_quat, quat_to_euler
+from vehicle_sim.rigid_body import RigidBody, rotate_to_world
 from vehicle_sim.rotor import hover_speeds, rotor_wrench
 from vehicle_sim.simulator import Simulator
 from vehicle_sim.vehicle import load_vehicle
@@ -64,7 +65,7 @@ def test_quaternion_plant_derivative_matches_euler_oracle() -> None:
         f_ext = tuple(rng.uniform(-1, 1) for _ in range(3))
         g_ext = tuple(rng.uniform(-0.01, 0.01) for _ in range(3))
         om = em.psi_mat(eta) @ w
-        s = [0.0, 0.0, 1.0, 0.1, -0.2, 0.3, *quat_from_euler(*eta), *om]
+        s = [0.0, 0.0, 1.0, 0.1, -0.2, 0.3, *euler_to_quat(*eta), *om]
         d = rb.derivative(s, wr, f_ext, g_ext, ZERO, 0.0)
         rhs = em.euler_rhs(VC.body.mass, VC.body.g, J, lambda t, wr=wr: np.array(wr),
                            lambda t, f=f_ext: np.array(f), lambda t, g=g_ext: np.array(g))
@@ -216,7 +217,7 @@ def test_euler_and_quaternion_integration_agree() -> None:
     w1, w2 = hover_speeds(VC)
     wr = rotor_wrench(VC.rotor, w1 * 1.01, w2 * 1.005, 0.002, -0.001)
     eta0, w0 = np.array([0.1, -0.2, 0.3]), np.array([0.3, -0.2, 0.8])
-    s = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *quat_from_euler(*eta0), *(em.psi_mat(eta0) @ w0)]
+    s = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *euler_to_quat(*eta0), *(em.psi_mat(eta0) @ w0)]
     rhs = em.euler_rhs(VC.body.mass, VC.body.g, J, lambda t: np.array(wr))
     y = np.concatenate([np.zeros(6), eta0, w0])
     h = 1e-3
@@ -230,7 +231,7 @@ def test_euler_and_quaternion_integration_agree() -> None:
     # Both are 4th order with different truncation errors: they agree far below 1e-6, and the
     # same holds against a DOP853 solution of the Euler form.
     truth = solve_ivp(rhs, (0.0, 1.0), np.concatenate([np.zeros(6), eta0, w0]), method="DOP853", rtol=1e-11, atol=1e-12).y[:, -1]
-    eta_q = np.array(euler_from_quat(*s[6:10]))
+    eta_q = np.array(quat_to_euler(*s[6:10]))
     assert np.max(np.abs(y[6:8])) < 1.0  # stayed clear of θ = ±π/2
     assert np.max(np.abs(np.array(s[:3]) - y[:3])) < 1e-6
     assert np.max(np.abs(eta_q - y[6:9])) < 1e-6

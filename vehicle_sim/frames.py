@@ -33,6 +33,30 @@ def quat_flip(q: Quat) -> Quat:
     return (q[0], q[1], -q[2], -q[3])
 
 
+def euler_to_quat(phi: float, theta: float, psi: float) -> Quat:
+    """q (w, x, y, z) of R = R_ψ R_θ R_φ (ZYX, spec §1.1), body → world, in either frame pair."""
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+def quat_to_euler(w: float, x: float, y: float, z: float) -> Vec3:
+    """η = (φ, θ, ψ), ZYX, of a unit quaternion (θ clipped to ±π/2 at gimbal lock)."""
+    s = 2.0 * (w * y - z * x)
+    s = 1.0 if s > 1.0 else -1.0 if s < -1.0 else s
+    return (
+        math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
+        math.asin(s),
+        math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
+    )
+
+
 def wrap_pi(a: float) -> float:
     """Angle wrapped to [−π, π)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicle_sim.actuators import denormalize_command, normalize_command
-from vehicle_sim.frames import vec_flip
+from vehicle_sim.frames import euler_to_quat, quat_to_euler, vec_flip
 
 try:  # pymavlink uses fastcrc when present; same CRC-16/MCRF4XX either way
     from fastcrc.crc16 import mcrf4xx as _mcrf4xx
@@ -174,33 +174,6 @@ class LinkError(ValueError):
 
 # ---------------------------------------------------------------------------------------------
 # Attitude helpers (ZYX Euler, body → world), plain floats for the hot path.
-
-def euler_to_quat(phi: float, theta: float, psi: float) -> Quat:
-    """q (w, x, y, z) of R = R_ψ R_θ R_φ (spec §1.1)."""
-    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def quat_to_euler(w: float, x: float, y: float, z: float) -> Vec3:
-    """ZYX Euler (φ, θ, ψ) of a unit quaternion (normalised here: float32 on the wire)."""
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if n > 0.0:
-        w, x, y, z = w / n, x / n, y / n, z / n
-    s = 2.0 * (w * y - z * x)
-    s = 1.0 if s > 1.0 else -1.0 if s < -1.0 else s
-    return (
-        math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
-        math.asin(s),
-        math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
-    )
-
 
 def _rot_world_to_body(q: Quat, v: Vec3) -> Vec3:
     """R(q)ᵀ v: a world vector in body axes."""
@@ -493,7 +466,9 @@ class MeasurementDecoder:
                 got_clock = True
             elif msgid == _ID_ODOM:
                 f = self._odom.unpack_head(payload)
-                q = (f[4], f[5], f[6], f[7])  # body FRD → NED
+                qw, qx, qy, qz = f[4], f[5], f[6], f[7]  # body FRD → NED, float32 on the wire:
+                n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz) or 1.0  # renormalise
+                q = (qw / n, qx / n, qy / n, qz / n)
                 m.t = f[0] * 1e-6
                 m.pos = (f[1], -f[2], -f[3])
                 vn = _rot_body_to_world(q, (f[8], f[9], f[10]))  # body FRD velocity → NED

@@ -25,30 +25,6 @@ Wrench = tuple[float, float, float, float, float, float]
 X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, P, Q, R = range(13)
 
 
-def quat_from_euler(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """q for R = R_ψ R_θ R_φ (ZYX, spec §1.1)."""
-    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def euler_from_quat(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
-    """η = (φ, θ, ψ), ZYX, from a unit quaternion (θ clipped to ±π/2 at gimbal lock)."""
-    sinp = 2.0 * (qw * qy - qz * qx)
-    sinp = 1.0 if sinp > 1.0 else -1.0 if sinp < -1.0 else sinp
-    return (
-        math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy)),
-        math.asin(sinp),
-        math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)),
-    )
-
-
 def rotate_to_world(qw: float, qx: float, qy: float, qz: float, bx: float, by: float, bz: float) -> tuple[float, float, float]:
     """R(q) b for a unit quaternion."""
     return (

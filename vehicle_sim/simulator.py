@@ -24,6 +24,7 @@ from vehicle_sim.actuators import Actuators, denormalize_command
 from vehicle_sim.battery import Battery
 from vehicle_sim.disturbances import Disturbances, parse_disturbances
 from vehicle_sim.failures import FailureSet, parse_failure, parse_failures
+from vehicle_sim.frames import euler_to_quat, quat_to_euler
 from vehicle_sim.rigid_body import (
     QW,
     QX,
@@ -34,8 +35,6 @@ from vehicle_sim.rigid_body import (
     VZ,
     RigidBody,
     Z,
-    euler_from_quat,
-    quat_from_euler,
     rotate_to_body,
 )
 from vehicle_sim.rigid_body import P as IP
@@ -114,7 +113,7 @@ class Simulator:
         ini = cfg.initial
         self.ground = cfg.ground
         self.landed = cfg.ground and ini.pos[2] <= 0.0
-        q = quat_from_euler(*ini.euler)
+        q = euler_to_quat(*ini.euler)
         self.s = [*ini.pos, *ini.vel, *q, *ini.rates]
         rs = ini.rotor_speeds
         if rs is None:
@@ -246,11 +245,11 @@ class Simulator:
 
     def _touchdown(self) -> None:
         s = self.s
-        _, _, psi = euler_from_quat(s[QW], s[QX], s[QY], s[QZ])
+        _, _, psi = quat_to_euler(s[QW], s[QX], s[QY], s[QZ])
         s[Z] = 0.0
         s[VX] = s[VY] = s[VZ] = 0.0
         s[IP] = s[IQ] = s[IR] = 0.0
-        s[QW], s[QX], s[QY], s[QZ] = quat_from_euler(0.0, 0.0, psi)
+        s[QW], s[QX], s[QY], s[QZ] = euler_to_quat(0.0, 0.0, psi)
         self.landed = True
 
     def _sample_imu(self) -> None:
@@ -295,7 +294,7 @@ class Simulator:
     @property
     def euler(self) -> Vec3:
         s = self.s
-        return euler_from_quat(s[6], s[7], s[8], s[9])
+        return quat_to_euler(s[6], s[7], s[8], s[9])
 
     @property
     def rates(self) -> Vec3:

@@ -30,7 +30,7 @@ from pymavlink.dialects.v20 import development as mavlink
 
 from autopilot.commander.failsafe import MONITORED_BITS
 from autopilot.geo import GeoOrigin
-from vehicle_sim.frames import euler_flip, vec_flip
+from vehicle_sim.frames import euler_flip, euler_to_quat, vec_flip
 
 from .modes import ModeTable
 from .vehicle import VehicleSnapshot
@@ -57,19 +57,6 @@ CONTROL = (
 PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
 
 NAN21 = [math.nan] + [0.0] * 20
-
-
-def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """ZYX Euler → quaternion (w, x, y, z), body → world (same convention in both frames)."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
 
 
 def world_to_body(euler: tuple[float, float, float], v: tuple[float, float, float]):
