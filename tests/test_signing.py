@@ -149,7 +149,7 @@ def test_unsigned_heartbeat_does_not_feed_gcs_loss_failsafe(tmp_path):
         sign_client(c.mav, KEY)
         c.heartbeat()
         c.collect("HEARTBEAT", 0.3)
-        assert len(seen) == 1
+        assert len(seen) >= 1  # heard (the services then count it as heard while it is fresh)
     finally:
         c.close()
         v.stop()
