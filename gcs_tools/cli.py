@@ -29,7 +29,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from gcs_tools import missionfiles
+from gcs_tools import lossy_relay, missionfiles
 from gcs_tools.client import (
     MODE_NAMES,
     CommandError,
@@ -918,6 +918,10 @@ def _common(p: argparse.ArgumentParser, suppress: bool) -> None:
                         "passphrase, as coax-autopilot --signing-key)")
 
 
+def cmd_relay(a) -> int:
+    return lossy_relay.run(a)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -1028,6 +1032,9 @@ def build_parser() -> argparse.ArgumentParser:
                  ("rates", "P Q R [deg/s] (FRD)")):
         sp.add_argument(f"--{k}", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
                         help=f"failure bias/noise: {k} channel, {h}; bias: the offset, noise: σ")
+    sp = add("relay", cmd_relay, "a seeded lossy UDP relay between a ground station and the "
+             "vehicle (drops, duplicates, reorders, delays; see gcs_tools.lossy_relay)")
+    lossy_relay.add_arguments(sp)
     sp = add("log", cmd_log, "log list [--dir DIR] | log plot FILE [--out DIR]", True)
     sp.add_argument("action", choices=("list", "plot"))
     sp.add_argument("file", nargs="?", default=None)
