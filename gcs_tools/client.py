@@ -50,6 +50,7 @@ SNAPSHOT_TYPES = frozenset({"HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOB
                             "EXTENDED_SYS_STATE", "SYS_STATUS", "MISSION_CURRENT", "DEBUG_VECT",
                             "NAMED_VALUE_FLOAT"})
 MISSION_RETRIES = 5
+ITEM_TIMEOUT_S, ITEM_RETRIES = 0.25, 20  # download item requests (lossy links)
 Vec3 = tuple[float, float, float]
 
 
@@ -650,7 +651,7 @@ class VehicleClient:
         count = M.MAVLink_mission_count_message(tgt[0], tgt[1], len(items), mission_type)
         self.send(count)
         tries = 0
-        asked = False
+        last = count  # what we sent last: resent on a timeout (a lost request or a lost ACK)
         end = time.monotonic() + MISSION_TIMEOUT_S
         while True:
             if time.monotonic() > end:
@@ -658,8 +659,7 @@ class VehicleClient:
                 if tries >= MISSION_RETRIES:
                     raise MissionError(f"mission upload: the vehicle stopped answering after "
                                        f"{MISSION_RETRIES} tries")
-                if not asked:
-                    self.send(count)
+                self.send(last)
                 end = time.monotonic() + MISSION_TIMEOUT_S
             for m in self.pump(0.05):
                 t = m.get_type()
@@ -667,13 +667,13 @@ class VehicleClient:
                     continue
                 if t in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and \
                         getattr(m, "mission_type", 0) == mission_type:
-                    asked = True
                     if not 0 <= m.seq < len(items):
                         raise MissionError(f"mission upload: vehicle asked for item {m.seq} of "
                                            f"{len(items)}")
                     it = items[m.seq]
-                    self.send(it.to_msg(m.seq, tgt) if t == "MISSION_REQUEST_INT"
-                              else it.to_float_msg(m.seq, tgt))
+                    last = (it.to_msg(m.seq, tgt) if t == "MISSION_REQUEST_INT"
+                            else it.to_float_msg(m.seq, tgt))
+                    self.send(last)
                     end = time.monotonic() + MISSION_TIMEOUT_S
                     tries = 0
                 elif t == "MISSION_ACK" and getattr(m, "mission_type", 0) == mission_type:
@@ -693,9 +693,10 @@ class VehicleClient:
         items: list[WireItem] = []
         for seq in range(n):
             req = M.MAVLink_mission_request_int_message(tgt[0], tgt[1], seq, mission_type)
+            # items: the protocol's item timeout (250 ms), 20 tries, as the vehicle asks for them
             it = self._request(req, lambda m, s=seq: self._from_vehicle(m, "MISSION_ITEM_INT")
                                and m.seq == s and getattr(m, "mission_type", 0) == mission_type,
-                               f"MISSION_ITEM_INT {seq}")
+                               f"MISSION_ITEM_INT {seq}", ITEM_TIMEOUT_S, ITEM_RETRIES)
             items.append(WireItem.from_msg(it))
         self.send(M.MAVLink_mission_ack_message(tgt[0], tgt[1], M.MAV_MISSION_ACCEPTED,
                                                 mission_type))
@@ -709,15 +710,15 @@ class VehicleClient:
             raise MissionError("mission clear refused ("
                                + enum_name("MAV_MISSION_RESULT", m.type, "MAV_MISSION_") + ")")
 
-    def _request(self, msg, pred: Callable[[object], bool], what: str):
-        for _ in range(MISSION_RETRIES):
+    def _request(self, msg, pred: Callable[[object], bool], what: str,
+                 timeout: float = MISSION_TIMEOUT_S, retries: int = MISSION_RETRIES):
+        for _ in range(retries):
             self.send(msg)
             try:
-                return self.wait(pred, MISSION_TIMEOUT_S, what)
+                return self.wait(pred, timeout, what)
             except GcsError:
                 continue
-        raise MissionError(f"no {what} after {MISSION_RETRIES} tries of "
-                           f"{MISSION_TIMEOUT_S:g} s")
+        raise MissionError(f"no {what} after {retries} tries of {timeout:g} s")
 
     # ------------------------------------------------------------------ offboard
     def send_setpoint(self, pos: Vec3 | None, vel: Vec3 | None = None, acc: Vec3 | None = None,

@@ -380,3 +380,25 @@ def test_coax_gcs_relay_subcommand_runs_and_reports(tmp_path):
         if p.poll() is None:
             p.kill()
         echo.close()
+
+
+def test_coax_gcs_client_through_20pct_loss(tmp_path):
+    """gcs_tools.client (what coax-gcs uses) through the relay: parameter list, a 30-item
+    upload (its last item resent when the ACK is lost) and an identical download."""
+    from gcs_tools.client import VehicleClient, WireItem
+
+    v = Vehicle(tmp_path, [], extra=[Endpoint("lossy", ("127.0.0.1", 0), None)]).start()
+    relay = LossyRelay(("127.0.0.1", v.ports[0]), LOSSY, seed=21).start()
+    try:
+        with VehicleClient(f"udpout:127.0.0.1:{relay.address[1]}", 1, timeout=30) as c:
+            c.connect(10)
+            assert len(c.param_list()) == len(v.parts.registry)
+            wire = [WireItem.from_msg(m) for m in plan30(GeoOrigin(*v.home))]
+            c.mission_upload(wire)
+            back = c.mission_download()
+            assert [(w.command, w.x, w.y, _f32(w.z)) for w in wire] == \
+                [(b.command, b.x, b.y, b.z) for b in back]
+        assert relay.stats["down"].dropped > 0 and relay.stats["up"].dropped > 0
+    finally:
+        relay.close()
+        v.stop()
