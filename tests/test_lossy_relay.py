@@ -402,3 +402,36 @@ def test_coax_gcs_client_through_20pct_loss(tmp_path):
     finally:
         relay.close()
         v.stop()
+
+
+def test_vehicle_retransmits_requests_every_250ms_then_cancels_after_5s(tmp_path):
+    """The unpatched protocol timing: a request every TIMEOUT_S (250 ms), 1 + RETRIES (20)
+    requests, then OPERATION_CANCELLED, 5 s after the last answer."""
+    from autopilot.mavlink import missions as missions_mod
+
+    c = GcsClient()
+    v = Vehicle(tmp_path, [c.addr]).start()
+    c.vehicle = ("127.0.0.1", v.ports[0])
+    try:
+        assert c.recv("HEARTBEAT", 3) is not None
+        c.send(M.MAVLink_mission_item_int_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
+        c.send(M.MAVLink_mission_count_message(1, 1, 3, 0))
+        t0 = time.monotonic()
+        times = []
+        ack = None
+        while time.monotonic() - t0 < 8 and ack is None:
+            for m in c.drain():
+                if m.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+                    times.append(time.monotonic())
+                    assert m.get_type() == "MISSION_REQUEST_INT", "an INT speaker asked legacy"
+                elif m.get_type() == "MISSION_ACK":
+                    ack = m
+            time.sleep(0.005)
+        assert ack is not None and ack.type == M.MAV_MISSION_OPERATION_CANCELLED
+        assert len(times) == 1 + missions_mod.RETRIES == 20
+        gaps = sorted(b - a for a, b in zip(times, times[1:], strict=False))
+        assert 0.2 < gaps[len(gaps) // 2] < 0.4, gaps
+        assert v.services.missions.store.lists[0] == []
+    finally:
+        c.close()
+        v.stop()
