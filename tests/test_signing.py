@@ -116,6 +116,7 @@ def test_key_survives_restart_and_only_signed_setup_changes_it(tmp_path):
         c.close()
         v.stop()
     stored = json.loads((tmp_path / "signing.json").read_text())
+    assert stored["data"]["streams"] == []  # nobody signed anything yet
     assert stored["data"]["key"] == KEY.hex() and stored["data"]["timestamp"] > 0
 
     v, c = start(tmp_path)
@@ -195,3 +196,27 @@ def test_autopilot_cli_rejects_unreadable_key_file(tmp_path, capsys):
                  str(tmp_path / "nope.key"), "--instance", "37"]) == 2
     err = capsys.readouterr().err
     assert "--signing-key" in err and "nope.key" in err and "cannot read" in err
+
+
+def test_packet_heard_before_a_restart_cannot_be_replayed_after_it(tmp_path):
+    v, c = start(tmp_path, signing_key=KEY)
+    try:
+        with v.lock:
+            v.parts.registry.set("COM_DISARM_PRFLT", -1.0)
+        sign_client(c.mav, KEY)
+        c.heartbeat()
+        pkt = c.pack(M.MAVLink_command_long_message(1, 1, ARM, 0, 1, 0, 0, 0, 0, 0, 0))
+        c.send_raw(pkt)
+        assert c.recv("COMMAND_ACK", 3, cond=lambda m: m.command == ARM).result == M.MAV_RESULT_ACCEPTED
+    finally:
+        c.close()
+        v.stop()  # a clean stop stores the replay table
+    v, c = start(tmp_path)
+    try:
+        assert v.services.signing.enabled and v.services.signing.streams
+        c.send_raw(pkt)
+        assert c.recv("COMMAND_ACK", 1.0, cond=lambda m: m.command == ARM) is None
+        assert v.services.signing.stats.replayed == 1 and not v.parts.core.armed
+    finally:
+        c.close()
+        v.stop()

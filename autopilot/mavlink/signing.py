@@ -15,7 +15,10 @@ stored by an earlier run; SETUP_SIGNING (msg 256) on any link sets, replaces (al
 removes) it. While signing is off SETUP_SIGNING is accepted from anyone (there is nothing to
 protect yet); once on, only a correctly signed SETUP_SIGNING changes the key. The key and the
 timestamp high-water mark are stored atomically (``storage.write_atomic``) in the state
-directory, mode 0600.
+directory, mode 0600, with the replay table (last timestamp per stream), so a packet heard
+before a restart cannot be replayed after it; both are stored when the key changes, every
+PERSIST_EVERY_S while signing is on, and at shutdown (after a SIGKILL, packets of the last
+PERSIST_EVERY_S could be replayed once).
 
 Our verification is done here rather than by pymavlink's parser on purpose: pymavlink records a
 stream's timestamp before checking the signature, so one forged frame with a far-future
@@ -182,6 +185,8 @@ class SigningState:
             ts = int(data["timestamp"])
             if len(key) != 32 or ts < 0:
                 raise CorruptFile("key must be 32 bytes, timestamp ≥ 0")
+            streams = {(int(a), int(b), int(c)): int(t)
+                       for a, b, c, t in data.get("streams", [])[:MAX_STREAMS]}
         except (CorruptFile, KeyError, ValueError, TypeError) as e:
             aside = quarantine(path)
             self.problem = (f"{path}: signing key file unreadable ({e}); moved to {aside.name}; "
@@ -190,6 +195,7 @@ class SigningState:
             return
         self.key = key if any(key) else None
         self.timestamp = max(self.timestamp, ts)
+        self.streams = streams  # so a packet heard before the restart cannot be replayed after
         log.info("MAVLink signing key loaded from %s (signing %s)", path,
                  "on" if self.key else "off")
 
@@ -198,7 +204,8 @@ class SigningState:
         self._saved_at = self.clock()
         if self.path is None:
             return
-        data = {"key": (self.key or bytes(32)).hex(), "timestamp": self.timestamp}
+        data = {"key": (self.key or bytes(32)).hex(), "timestamp": self.timestamp,
+                "streams": [[*k, t] for k, t in self.streams.items()]}
         write_atomic(self.path, data, mode=0o600)
 
     def tick(self, wall: float) -> None:
