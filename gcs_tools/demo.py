@@ -53,17 +53,6 @@ def add_demo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log-level", default="WARNING", help="the children's log level")
 
 
-class _DemoLauncher(Launcher):
-    """coax-sitl's launcher, with the autopilot's state kept in the demo's directory."""
-
-    state_dir = ""
-
-    def _spawn(self, name: str, module: str, extra: list[str]) -> None:
-        if name == "coax-autopilot":
-            extra = [*extra, "--state-dir", self.state_dir]
-        super()._spawn(name, module, extra)
-
-
 def run_demo(a: argparse.Namespace) -> int:
     mission_path = a.mission or demo_mission_path()
     try:
@@ -86,9 +75,8 @@ def run_demo(a: argparse.Namespace) -> int:
     add_start_arguments(sp)  # coax-sitl's own defaults for everything the demo does not set
     sitl_args = sp.parse_args(["--speed", repr(a.speed), "--instance", str(a.instance),
                                "--controller", a.controller, "--log-dir", log_dir,
-                               "--log-level", a.log_level])
-    la = _DemoLauncher(sitl_args, ep)
-    la.state_dir = state_dir
+                               "--log-level", a.log_level, "--state-dir", state_dir])
+    la = Launcher(sitl_args, ep)
     t_wall = time.monotonic()
     print(f"coax-sitl demo: starting simulator and autopilot (instance {a.instance}, "
           f"speed {'max' if a.speed == 0 else a.speed})", flush=True)

@@ -74,6 +74,13 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority for both children in paced runs (root/CAP_SYS_NICE)")
     p.add_argument("--log-level", default="INFO", help="children's log level")
+    p.add_argument("--state-dir", default=None,
+                   help="where the autopilot keeps parameters, missions, the signing key "
+                        "(default ./coax-state)")
+    p.add_argument("--mavlink", action="append", default=[], metavar="udp:HOST:PORT",
+                   help="extra MAVLink output of the autopilot (repeatable)")
+    p.add_argument("--signing-key", default=None, metavar="FILE",
+                   help="MAVLink 2 signing key file for the autopilot")
 
 
 class Launcher:
@@ -105,6 +112,12 @@ class Launcher:
         ap = [*common, "--log-dir", a.log_dir, "--controller", a.controller]
         if a.script:
             ap += ["--script", a.script]
+        if a.state_dir:
+            ap += ["--state-dir", a.state_dir]
+        for out in a.mavlink:
+            ap += ["--mavlink", out]
+        if a.signing_key:
+            ap += ["--signing-key", a.signing_key]
         if a.duration is not None:
             ap += ["--duration", repr(a.duration)]
         self._spawn("coax-autopilot", "autopilot.app", ap)

@@ -114,3 +114,28 @@ def test_in_process_rows_match_the_columns_and_motors_stay_off_while_disarmed():
             assert r[i_u:i_u + 4] == (0.0, 0.0, 0.0, 0.0)
     assert res.rows[-1][i_armed] == 1
     assert res.sim_time == pytest.approx(1.0)
+
+
+def test_coax_sitl_passes_state_dir_mavlink_and_signing_key_to_the_autopilot():
+    import argparse
+
+    from gcs_tools.sitl import Launcher, add_start_arguments
+    from vehicle_sim.link_protocol import endpoints
+
+    p = argparse.ArgumentParser()
+    add_start_arguments(p)
+    a = p.parse_args(["--state-dir", "/tmp/st", "--mavlink", "udp:127.0.0.1:15000",
+                      "--mavlink", "udpin:0.0.0.0:15001", "--signing-key", "/tmp/key"])
+    spawned = {}
+
+    class Capture(Launcher):
+        def _spawn(self, name, module, extra):
+            spawned[name] = extra
+
+    Capture(a, endpoints(0)).start()
+    ap = spawned["coax-autopilot"]
+    assert ap[ap.index("--state-dir") + 1] == "/tmp/st"
+    assert [ap[i + 1] for i, x in enumerate(ap) if x == "--mavlink"] == [
+        "udp:127.0.0.1:15000", "udpin:0.0.0.0:15001"]
+    assert ap[ap.index("--signing-key") + 1] == "/tmp/key"
+    assert "--signing-key" not in spawned["coax-sim"]
