@@ -231,3 +231,32 @@ def test_mission_flown_to_the_end(vehicle):
     assert {1, 2, 3, 4} <= current
     lp = c.recv("LOCAL_POSITION_NED", 3)
     assert math.hypot(lp.x, lp.y) < 0.3 and abs(lp.z) < 0.2
+
+
+def test_fence_uploaded_over_the_protocol_refuses_a_goto_outside(vehicle):
+    """Issue 9: a fence uploaded through the mission protocol; a go-to outside it is refused
+    when it is given (COMMAND_ACK DENIED), one inside is accepted."""
+    v, c = vehicle
+    origin = GeoOrigin(*v.home)
+    fence = [
+        _wp(origin, i, n, e, 0.0, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, p1=4,
+            frame=M.MAV_FRAME_GLOBAL_INT, mt=1)
+        for i, (n, e) in enumerate(((-20, -20), (20, -20), (20, 20), (-20, 20)))
+    ]
+    assert upload(c, fence, mt=1).type == M.MAV_MISSION_ACCEPTED
+    c.heartbeat()
+    assert c.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
+    assert c.command_long(M.MAV_CMD_NAV_TAKEOFF, *([math.nan] * 6), 2.0).result == (
+        M.MAV_RESULT_ACCEPTED)
+    v.wait_sim(v.t + 8.0)
+
+    def goto(north: float, east: float):
+        lat, lon, _ = origin.ned_to_global(north, east, -2.0)
+        c.heartbeat()
+        return c.command_int(M.MAV_CMD_DO_REPOSITION, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                             -1.0, 0.0, 0.0, math.nan, int(round(lat * 1e7)),
+                             int(round(lon * 1e7)), 2.0)
+
+    assert goto(50.0, 0.0).result == M.MAV_RESULT_DENIED
+    assert c.recv_text(lambda t: "fence" in t.lower(), 3) is not None
+    assert goto(5.0, 5.0).result == M.MAV_RESULT_ACCEPTED
