@@ -62,19 +62,12 @@ def _wait(g: Gcs, cond, timeout: float, what: str) -> None:
     g.obs.wait_until(cond, timeout, what)
 
 
-def _omegas_after(g: Gcs, sim_s: float) -> tuple[float, float]:
-    """Mean Ω1, Ω2 [rad/s] (ACTUATOR_OUTPUT_STATUS) over 1 s after `sim_s` more simulated s."""
+def _settle(g: Gcs, sim_s: float) -> None:
+    """Let `sim_s` simulated seconds pass (on the vehicle's clock, from its telemetry)."""
     tm = g.obs.tm
     _wait(g, lambda tm: True, 5, "telemetry")
     t0 = tm.time_boot_s
     g.obs.wait_until(lambda tm: tm.time_boot_s > t0 + sim_s, 60, "settling")
-    w1, w2 = [], []
-    t1 = tm.time_boot_s
-    while tm.time_boot_s < t1 + 1.0:
-        g.obs.pump(0.05)
-        w1.append(tm.actuators[0])
-        w2.append(tm.actuators[1])
-    return sum(w1) / len(w1), sum(w2) / len(w2)
 
 
 def test_rotor_loss_and_dropout_act_and_clear(sitl):
@@ -82,19 +75,17 @@ def test_rotor_loss_and_dropout_act_and_clear(sitl):
     g.run("param", "set", "FS_BLIND_VZ", "0.1")  # a slow blind descent: time to clear it
     g.run("arm")
     g.run("takeoff", "3", "--wait")
-    w1, w2 = _omegas_after(g, 3.0)
+    _settle(g, 5.0)
 
     # rotor 1 at 80 %: its wrench is e κ Ω1² (eqs. 2–3), so the autopilot's integral action
-    # (ϑ) settles where Ω1 = Ω1,0 / √e and Ω2 is unchanged
+    # (ϑ) settles where Ω1 = Ω1,0 / √e and Ω2 is unchanged (checked on the flight CSV below:
+    # per-tick commands, not 5 Hz wall-clock telemetry samples)
     out = g.run("disturb", "failure", "rotor", "--rotor", "1", "--efficiency", repr(E)).stdout
     n_rotor, t_rotor = _injected(out)
-    w1f, w2f = _omegas_after(g, 10.0)
-    assert w1f / w1 == pytest.approx(1 / math.sqrt(E), rel=0.01)
-    assert w2f / w2 == pytest.approx(1.0, abs=0.01)
+    _settle(g, 10.0)
     assert math.dist(g.obs.tm.pos_ned, (0.0, 0.0, -3.0)) < 0.1  # and it still holds
     t_rotor_off = _cleared(g.run("disturb", "failure-off", f"#{n_rotor}").stdout)
-    w1c, w2c = _omegas_after(g, 10.0)
-    assert w1c / w1 == pytest.approx(1.0, abs=0.01) and w2c / w2 == pytest.approx(1.0, abs=0.01)
+    _settle(g, 10.0)
 
     # measurement dropout: the autopilot's measurement-loss failsafe takes over
     since = time.monotonic()
@@ -126,13 +117,21 @@ def test_rotor_loss_and_dropout_act_and_clear(sitl):
     wait_for(whole, 10, "the flight CSV")
     h, rows = read_csv(flight_csvs(logs)[0])
     t, tm_ = column(h, rows, "t"), column(h, rows, "t_meas")
-    w1_cmd = column(h, rows, "omega1_cmd")
+    w1_cmd, w2_cmd = column(h, rows, "omega1_cmd"), column(h, rows, "omega2_cmd")
+
+    def mean(col, t0, t1):
+        v = [w for a, w in zip(t, col, strict=True) if t0 < a < t1]
+        assert v, (t0, t1)
+        return sum(v) / len(v)
+
+    w1, w2 = mean(w1_cmd, t_rotor - 2.0, t_rotor), mean(w2_cmd, t_rotor - 2.0, t_rotor)
+    assert mean(w1_cmd, t_rotor + 8.0, t_rotor_off) / w1 == pytest.approx(1 / math.sqrt(E), rel=0.01)
+    assert mean(w2_cmd, t_rotor + 8.0, t_rotor_off) / w2 == pytest.approx(1.0, abs=0.01)
+    assert mean(w1_cmd, t_rotor_off + 8.0, t_drop) / w1 == pytest.approx(1.0, abs=0.01)
+    assert mean(w2_cmd, t_rotor_off + 8.0, t_drop) / w2 == pytest.approx(1.0, abs=0.01)
     during = [m for a, m in zip(t, tm_, strict=True) if t_drop + 0.05 < a < t_off - 0.05]
     assert during and max(during) <= t_drop + 0.005
     after = [a - m for a, m in zip(t, tm_, strict=True) if t_off + 0.2 < a]
     assert after and max(after) < 0.02
     before = [a - m for a, m in zip(t, tm_, strict=True) if a < t_drop - 0.01]
     assert max(before) < 0.02
-    # the rotor loss: Ω1 commanded up by 1/√e while it acted
-    on = [w for a, w in zip(t, w1_cmd, strict=True) if t_rotor + 8.0 < a < t_rotor_off]
-    assert sum(on) / len(on) / w1 == pytest.approx(1 / math.sqrt(E), rel=0.01)
