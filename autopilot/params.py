@@ -17,7 +17,6 @@ import logging
 import math
 import os
 import re
-import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from enum import Enum
@@ -25,6 +24,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from autopilot.atomicfile import write_text_atomic
 
 log = logging.getLogger(__name__)
 
@@ -341,6 +342,10 @@ class ParamRegistry:
             self.set(key, val)
         return problems
 
+    def changed_values(self) -> dict[str, Value]:
+        """The values that differ from their defaults (what a parameter file needs to keep)."""
+        return {k: v for k, v in self._values.items() if v != self._defs[k].default}
+
     def save(self, path: str | os.PathLike[str], only_changed: bool = False) -> None:
         """Write the values atomically (temp file in the same directory, fsync, rename).
 
@@ -350,37 +355,13 @@ class ParamRegistry:
         autopilot's `--controller`) still apply to every parameter nobody set.
         """
         path = Path(path)
-        vals = self.values()
-        if only_changed:
-            vals = {k: v for k, v in vals.items() if v != self._defs[k].default}
+        vals = self.changed_values() if only_changed else self.values()
         if path.suffix.lower() == ".json":
             text = json.dumps(vals, indent=1) + "\n"
         else:
             text = "# coaxpilot parameters\n" + yaml.safe_dump(vals, sort_keys=False)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
-        try:  # make the rename itself durable
-            dfd = os.open(path.parent, os.O_RDONLY)
-            try:
-                os.fsync(dfd)
-            finally:
-                os.close(dfd)
-        except OSError:
-            pass
+        write_text_atomic(path, text)
 
-    # ---- documentation ----------------------------------------------------------------------
     def to_markdown(self, prefix: str | None = None) -> str:
         """The registry as a Markdown table (for the README); `prefix` filters by group."""
         rows = [

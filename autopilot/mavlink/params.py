@@ -71,9 +71,7 @@ class ParamSaver:
         if self.path is None:
             raise ParamError("no parameter file configured")
         with self._lock:
-            reg = self.registry
-            changed = {k: v for k, v in reg.values().items() if v != reg.spec(k).default}
-            write_atomic(self.path, seal_yaml(changed))
+            write_atomic(self.path, seal_yaml(self.registry.changed_values()))
             self.saves += 1
 
     def _run(self) -> None:

@@ -19,11 +19,12 @@ import hashlib
 import json
 import logging
 import os
-import tempfile
 import threading
 import time
 from pathlib import Path
 from typing import Any
+
+from autopilot.atomicfile import write_text_atomic
 
 log = logging.getLogger(__name__)
 
@@ -104,32 +105,7 @@ def remove_stale_temps(path: Path) -> int:
 
 def write_atomic(path: Path, text: str | Any, mode: int | None = None) -> None:
     """Write ``text`` (a str, or any JSON data, which is sealed) to ``path`` atomically."""
-    if not isinstance(text, str):
-        text = seal(text)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        if mode is not None:
-            os.fchmod(fd, mode)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    try:
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    except OSError:
-        pass
+    write_text_atomic(path, text if isinstance(text, str) else seal(text), mode)
 
 
 class BackgroundWriter:
