@@ -61,7 +61,7 @@ def test_flip_is_an_involution():
         assert frames.vec_flip(frames.vec_flip(v)) == v
         eta = (rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-3, 3))
         back = frames.euler_flip(frames.euler_flip(eta))
-        assert all(math.isclose(a, b, abs_tol=1e-12) for a, b in zip(back, eta))
+        assert all(math.isclose(a, b, abs_tol=1e-12) for a, b in zip(back, eta, strict=True))
 
 
 def test_euler_and_quaternion_flips_describe_the_same_rotation():
