@@ -27,7 +27,6 @@ from .profiles import (
     Vec3,
     VelocityRamp,
     YawBrake,
-    YawChain,
     YawConst,
     YawMove,
 )
@@ -202,7 +201,7 @@ def plan_yaw(t: float, ref: Reference, target: float | None, lim: Limits) -> Sca
         first = [brake]
     tail = YawConst(psi0, t1, t1) if target is None else _yaw_to(t1, psi0, target, lim)
     pieces = first + [tail]
-    return pieces[0] if len(pieces) == 1 else YawChain(pieces)
+    return pieces[0] if len(pieces) == 1 else Chain(pieces)
 
 
 def plan_goto(

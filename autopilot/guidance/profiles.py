@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 Vec3 = tuple[float, float, float]
 State3 = tuple[Vec3, Vec3, Vec3]  # (p, v, a)
@@ -234,9 +234,10 @@ class VelocityRamp:
 @dataclass
 class Chain:
     """Pieces played one after another; piece k takes over at its own t0 (C² by construction:
-    each piece starts in the state the previous one ends in)."""
+    each piece starts in the state the previous one ends in). Position pieces (PosTraj) or yaw
+    pieces (ScalarTraj) alike: `eval` returns whatever the pieces return."""
 
-    pieces: list[PosTraj]
+    pieces: list[Any]
 
     @property
     def t0(self) -> float:
@@ -301,23 +302,3 @@ class YawBrake:
         return self.q.eval(t - self.t0)
 
 
-@dataclass
-class YawChain:
-    pieces: list[ScalarTraj]
-
-    @property
-    def t0(self) -> float:
-        return self.pieces[0].t0
-
-    @property
-    def t_end(self) -> float:
-        return self.pieces[-1].t_end
-
-    def eval(self, t: float) -> State1:
-        cur = self.pieces[0]
-        for p in self.pieces[1:]:
-            if t >= p.t0:
-                cur = p
-            else:
-                break
-        return cur.eval(t)
