@@ -29,7 +29,7 @@ from autopilot.mavlink.signing import load_key_file
 from autopilot.mavlink.wiring import GcsServices
 from autopilot.simlink import SimLinkClient
 from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints, set_realtime_priority
-from vehicle_sim.realtime import quiet_gc
+from vehicle_sim.realtime import pin_to_cpu, quiet_gc
 
 log = logging.getLogger("coax-autopilot")
 
@@ -225,11 +225,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None, help="exit at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
+    p.add_argument("--cpu", type=int, default=None,
+                   help="run on this CPU only, busy-waiting with sched_yield instead of sleeping "
+                        "(give coax-sim the same --cpu: lowest jitter in real time)")
     p.add_argument("--spin", type=float, default=None,
                    help="busy-poll the simulator link this long [s] before sleeping "
                         "(default 0.0003; paced runs spin around the expected arrival only)")
     p.add_argument("--log-level", default="INFO")
     return p
+
+
+def _spin_s(spin: float | None, shared_core: bool) -> float:
+    """How long the simulator link busy-polls before sleeping: 0.3 ms by default; sharing a
+    core with the simulator (`--cpu`), up to 0.5 s (the receive timeout), handing the core over
+    with sched_yield meanwhile (`vehicle_sim.realtime.pin_to_cpu` says why)."""
+    if spin is not None:
+        return spin
+    return 0.5 if shared_core else 0.0003
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -240,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
 
     gcs = None
     try:
+        pin_to_cpu(args.cpu, "coax-autopilot")
         ep = endpoints(args.instance)
         home = parse_home(args.home)
         if not (math.isfinite(args.speed) and args.speed >= 0):
@@ -256,8 +269,8 @@ def main(argv: list[str] | None = None) -> int:
                               tap=flog.tap, signing_key=key)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,
-                             spin_s=args.spin if args.spin is not None else 0.0003,
-                             spin_yield=args.speed == 0)
+                             spin_s=_spin_s(args.spin, args.cpu is not None),
+                             spin_yield=args.speed == 0 or args.cpu is not None)
     except (ValueError, ScriptError, PortError, OSError, LinkError) as e:
         if gcs is not None:
             gcs.close()

@@ -73,6 +73,9 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority for both children in paced runs (root/CAP_SYS_NICE)")
+    p.add_argument("--cpu", type=int, default=None,
+                   help="run both children on this CPU, handing it to each other instead of "
+                        "sleeping (lowest real-time jitter; keeps that core busy)")
     p.add_argument("--log-level", default="INFO", help="children's log level")
     p.add_argument("--state-dir", default=None,
                    help="where the autopilot keeps parameters, missions, the signing key "
@@ -101,6 +104,8 @@ class Launcher:
         a = self.args
         common = ["--instance", str(self.ep.instance), "--speed", repr(a.speed), "--home", a.home,
                   "--log-level", a.log_level, "--rt-priority", str(a.rt_priority)]
+        if a.cpu is not None:
+            common += ["--cpu", str(a.cpu)]
         sim = list(common)
         if a.scenario:
             sim += ["--scenario", a.scenario]
@@ -172,10 +177,13 @@ def cmd_start(args: argparse.Namespace) -> int:
         if not (args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {args.speed}")
         from autopilot.flightscript import ScriptError, load_script
+        from vehicle_sim.realtime import check_cpu
         from vehicle_sim.schema import ConfigError
         from vehicle_sim.server import load_scenario, parse_home
 
         parse_home(args.home)
+        if args.cpu is not None:
+            check_cpu(args.cpu)
         if args.scenario and not os.path.isfile(args.scenario):
             raise ValueError(f"--scenario {args.scenario}: no such file")
         try:  # validate here, so a bad file is one line from the launcher, not a dying child

@@ -270,7 +270,8 @@ def test_bad_options_give_one_line_and_start_nothing(tmp_path):
     for args, needle in ((["--scenario", str(bad)], "inertia_scale: must be in (0, 100]"),
                          (["--script", "t=0 jump"], "unknown command 'jump'"),
                          (["--home", "91,0,0"], "lat must be in [-90, 90]"),
-                         (["--speed", "-2"], "--speed must be ≥ 0")):
+                         (["--speed", "-2"], "--speed must be ≥ 0"),
+                         (["--cpu", "4096"], "--cpu 4096: not one of")):
         pr = Proc(["-m", "gcs_tools.sitl", *args], str(tmp_path / "bad.log"), cwd=str(tmp_path))
         assert pr.wait(20) == 2
         out = pr.text().strip().splitlines()
@@ -305,3 +306,27 @@ def test_minimal_gcs_link_sends_heartbeat_and_tick_statistics(tmp_path):
     assert any(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED for m in hb)  # sent at arming
     ticks = [m.value for m in heard if m.get_type() == "NAMED_VALUE_FLOAT" and m.name == "TICK_N"]
     assert ticks and ticks[-1] > 0
+
+
+def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
+    """`--cpu N`: both children run on CPU N only (threads too) and fly a paced flight."""
+    cpu = min(os.sched_getaffinity(0))
+    n = pick_instance(88)
+    pr = Proc(["-m", "gcs_tools.sitl", "--speed", "1", "--cpu", str(cpu), "--instance", str(n),
+               "--log-dir", str(tmp_path / "logs"), "--script", "t=0 arm; t=0.3 takeoff 1; t=4 quit"],
+              str(tmp_path / "sitl.log"), cwd=str(tmp_path))
+    try:
+        pids = _child_pids(pr)
+        wait_for(lambda: pr.text().count("pinned to CPU") == 2, 20, "both children pinned")
+        for pid in pids:
+            for tid in os.listdir(f"/proc/{pid}/task"):
+                assert os.sched_getaffinity(int(tid)) == {cpu}
+        assert pr.wait(60) == 0, pr.text()[-2000:]
+    finally:
+        pr.kill()
+    (csv_path,) = flight_csvs(str(tmp_path / "logs"))
+    h, rows = read_csv(csv_path)
+    z = column(h, rows, "pos_z")
+    assert max(z) > 0.9 and abs(z[-1] - 1.0) < 0.05  # took off to 1 m and holds it
+    late = [v for v in column(h, rows, "tick_lateness") if v == v]
+    assert len(late) > 1000  # paced ticks were timed (lateness is NaN only when unpaced)

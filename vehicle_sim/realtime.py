@@ -26,3 +26,34 @@ def quiet_gc(gen0: int = 100_000) -> Iterator[None]:
     finally:
         gc.set_threshold(*old)
         gc.unfreeze()
+
+
+def pin_to_cpu(cpu: int | None, who: str) -> None:
+    """Run this process (all its threads, present and future) on CPU `cpu` only (None: no-op).
+
+    Why: on a virtual machine a vCPU that goes idle is descheduled by the host and wakes up late
+    (0.3 ms sleeps overshoot by 2–9 ms a few times a second, measured here), and two busy
+    vCPUs lose time to the host too. Lockstep is strictly sequential, so `coax-sitl --cpu N`
+    puts the simulator and the autopilot on one core that they hand to each other
+    (busy-waiting with `sched_yield`, never sleeping): that core never idles and the other
+    stays free for the log writer, the ground stations and the rest of the machine.
+    Raises ValueError (one line) if the CPU is not available to this process.
+    """
+    import logging
+    import os
+
+    if cpu is None:
+        return
+    check_cpu(cpu)
+    for tid in os.listdir("/proc/self/task"):  # threads started before us (none, usually)
+        os.sched_setaffinity(int(tid), {cpu})
+    logging.getLogger(who).info("pinned to CPU %d (shared-core real time: busy-wait, no sleep)", cpu)
+
+
+def check_cpu(cpu: int) -> None:
+    """ValueError (one line) unless this process may run on CPU `cpu`."""
+    import os
+
+    allowed = sorted(os.sched_getaffinity(0))
+    if cpu not in allowed:
+        raise ValueError(f"--cpu {cpu}: not one of this machine's usable CPUs {allowed}")

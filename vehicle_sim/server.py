@@ -41,7 +41,7 @@ from vehicle_sim.link_protocol import (
     endpoints,
     set_realtime_priority,
 )
-from vehicle_sim.realtime import quiet_gc
+from vehicle_sim.realtime import pin_to_cpu, quiet_gc
 from vehicle_sim.scenario import SimConfig, load_config, load_config_file
 from vehicle_sim.schema import ConfigError, load_yaml
 from vehicle_sim.simulator import Simulator
@@ -120,7 +120,8 @@ class SimServer:
     """`SimLinkCore` on a UDP socket; see the module docstring for the protocol."""
 
     def __init__(self, core: SimLinkCore, port: int, host: str = LOCALHOST, speed: float = 1.0,
-                 hold_after: float = 1.0, resend_s: float = 0.1, spin_s: float = 0.0003) -> None:
+                 hold_after: float = 1.0, resend_s: float = 0.1, spin_s: float = 0.0003,
+                 shared_core: bool = False) -> None:
         if not (math.isfinite(speed) and speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {speed!r}")
         self.core = core
@@ -140,6 +141,11 @@ class SimServer:
         # Busy-poll this long for the controls before blocking: the autopilot answers within
         # ~100 µs, and a blocked process pays a scheduler wake-up per exchange.
         self.spin_s = spin_s
+        # Sharing one core with the autopilot (`--cpu`, vehicle_sim.realtime.pin_to_cpu): never
+        # sleep, hand the core over with sched_yield while waiting (also for the paced release).
+        self.shared_core = shared_core
+        if shared_core:
+            self.spin_s = max(spin_s, resend_s)
         self.peer: tuple[str, int] | None = None
         self.holding = False
         self.stopping = False
@@ -163,7 +169,8 @@ class SimServer:
 
         # unpaced: yield the core while spinning (throughput under load); paced: do not
         # (sched_yield can lose the core for a whole scheduler slice: jitter)
-        sched_yield = getattr(os, "sched_yield", None) if self.speed == 0.0 else None
+        sched_yield = getattr(os, "sched_yield", None) if self.speed == 0.0 or self.shared_core else None
+        shared = self.shared_core
 
         def recv_spin() -> tuple[bytes, Any]:
             """Next datagram: busy-poll for spin_s, then sleep in select() up to resend_s."""
@@ -240,7 +247,10 @@ class SimServer:
             if speed > 0.0:
                 due = anchor_wall + (core.t - anchor_t) / speed
                 now = mono()
-                if due > now:
+                if due > now and shared:
+                    while mono() < due:  # the autopilot may use the core meanwhile
+                        sched_yield()  # type: ignore[misc]
+                elif due > now:
                     # sleep to just before the release time, then poll the clock: sleep() alone
                     # overshoots by 50–100 µs (more under load)
                     if due - now > spin_s + 0.0001:
@@ -304,6 +314,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
+    p.add_argument("--cpu", type=int, default=None,
+                   help="run on this CPU only, busy-waiting with sched_yield instead of sleeping "
+                        "(give the autopilot the same --cpu: lowest jitter in real time)")
     p.add_argument("--spin", type=float, default=0.0003,
                    help="busy-poll for the controls this long [s] before sleeping (default 0.0003)")
     p.add_argument("--log-level", default="INFO")
@@ -315,12 +328,14 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s coax-sim %(levelname)s %(message)s")
     try:
+        pin_to_cpu(args.cpu, "coax-sim")
         ep = endpoints(args.instance)
         home = parse_home(args.home)
         sim = Simulator(load_scenario(args.scenario, args.seed))
         core = SimLinkCore(sim, args.rate, ep.sysid, home[2])
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
-                           args.speed, args.hold_after, spin_s=args.spin)
+                           args.speed, args.hold_after, spin_s=args.spin,
+                           shared_core=args.cpu is not None)
     except (ConfigError, ValueError, PortError, OSError) as e:
         msg = str(e)
         print(msg if msg.startswith("coax-sim") else f"coax-sim: error: {msg}", file=sys.stderr)
