@@ -62,8 +62,10 @@ M = mavlink
 SEV_INFO, SEV_WARN, SEV_CRIT = M.MAV_SEVERITY_INFO, M.MAV_SEVERITY_WARNING, M.MAV_SEVERITY_CRITICAL
 SEV_EMERG = M.MAV_SEVERITY_EMERGENCY
 FENCE_PERIOD = 0.05  # [s] of simulated time between geofence checks of the vehicle position
+# parameters read every tick (failsafe rows, ground phases): a plain dict refreshed on any change
 _FS_TICK_PARAMS = ("COM_DL_LOSS_T", "COM_MEAS_TMO", "COM_MEAS_FRZ_T", "COM_MEAS_REC_T", "COM_OF_LOSS_T",
-                   "COM_OBL_RTL_T", "COM_SAT_T", "BAT_LOW_THR", "BAT_CRIT_THR")
+                   "COM_OBL_RTL_T", "COM_SAT_T", "BAT_LOW_THR", "BAT_CRIT_THR", "COM_SPOOLUP_T",
+                   "COM_DISARM_LAND", "COM_DISARM_PRFLT")
 
 
 class Ground(Enum):
@@ -90,6 +92,19 @@ class Phase(Enum):
 def _finite3(v: tuple[float, ...]) -> bool:
     fin = math.isfinite
     return fin(v[0]) and fin(v[1]) and fin(v[2])
+
+
+def _meas_finite(m: Measurement) -> bool:
+    """pos, vel, euler and rates all finite: one sum per tick instead of four `_finite3`.
+
+    A finite sum means every term is finite (an inf or NaN term never sums back to a finite
+    value); a non-finite sum (NaN/inf, or a finite overflow) falls back to the exact check.
+    """
+    p, v, e, r = m.pos, m.vel, m.euler, m.rates
+    s = (p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + e[0] + e[1] + e[2] + r[0] + r[1] + r[2])
+    if s - s == 0.0:
+        return True
+    return _finite3(p) and _finite3(v) and _finite3(e) and _finite3(r)
 
 
 class Commander:
@@ -172,6 +187,11 @@ class Commander:
         self._fs_last_t = 0.0
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
+        # per-tick caches (bit-identical to recomputing; see update)
+        self._tick_fin: bool | None = None  # this tick's measurement all finite (None: no tick)
+        self._st: CommanderStatus | None = None  # last tick's status, reused while unchanged
+        self._st_key: tuple = ()
+        self.reuse_status = True  # False: build a fresh CommanderStatus every tick (reference)
         self._refresh_cfg()
         params.on_change(None, lambda *_: self._refresh_cfg())
 
@@ -249,7 +269,8 @@ class Commander:
 
     def status(self, events: tuple[Event, ...] | None = None,
                reached: tuple[int, ...] | None = None) -> CommanderStatus:
-        """Snapshot; `events`/`reached` default to those pending since the last tick."""
+        """Snapshot, freshly built; `events`/`reached` default to those pending since the last
+        tick."""
         return CommanderStatus(
             mode=self._mode,
             armed=self._armed,
@@ -269,6 +290,36 @@ class Commander:
             blind_descent=self._blind is not None,
             battery_remaining=self._battery,
         )
+
+    def _tick_status(self, events: tuple[Event, ...], reached: tuple[int, ...]) -> CommanderStatus:
+        """The tick's status: the previous (immutable) object again when nothing in it changed.
+
+        Why: building the 17-field frozen dataclass was a quarter of the commander's tick, and
+        its inputs change only on events. Every input of `status()` is compared: objects by
+        identity (a replaced home tuple, origin or plan rebuilds, so -0.0 vs 0.0 or an
+        equal-but-new value can never leave a stale field), counters and the battery fraction
+        by value (the battery by identity when it is 0 or NaN). A tick with events or
+        reached items always builds a fresh one.
+        """
+        plan = self._plan
+        fs_v = self._fs.version
+        b = self._battery
+        k = self._st_key
+        st = self._st
+        if (st is not None and not events and not reached
+                and k[0] is self._mode and k[1] is self._armed and k[2] is self._ground
+                and k[3] is self._climbing and k[4] is self._phase and k[5] is self._home
+                and k[6] is self.origin and k[7] is plan and k[8] == len(plan.items)
+                and k[9] == plan.current and k[10] is plan.finished
+                and k[11] is self._mission_paused and k[12] == fs_v and k[13] is self._blind
+                and (k[14] is b or (k[14] == b and b != 0.0)) and self.reuse_status):
+            return st
+        st = self.status(events, reached)
+        self._st = None if events or reached else st
+        self._st_key = (self._mode, self._armed, self._ground, self._climbing, self._phase,
+                        self._home, self.origin, plan, len(plan.items), plan.current,
+                        plan.finished, self._mission_paused, fs_v, self._blind, b)
+        return st
 
     # ============================================================================================
     # events
@@ -995,34 +1046,44 @@ class Commander:
 
     def _meas_problem(self, t: float, m: Measurement) -> str | None:
         """Why the state measurement cannot be flown on (None: it is fine)."""
-        if not (_finite3(m.pos) and _finite3(m.vel) and _finite3(m.euler) and _finite3(m.rates)):
+        fin = self._tick_fin
+        if fin is None:  # called outside a tick
+            fin = _meas_finite(m)
+        if not fin:
             return "not finite"
         if not self._link_ok:
             return "simulator link not healthy"
-        g = self._fsp.__getitem__
+        p = self._fsp
         age = t - m.t
-        if age > g("COM_MEAS_TMO"):
-            return f"stale: {age:.2f} s old > COM_MEAS_TMO {g('COM_MEAS_TMO'):g} s"
+        if age > p["COM_MEAS_TMO"]:
+            return f"stale: {age:.2f} s old > COM_MEAS_TMO {p['COM_MEAS_TMO']:g} s"
         gyro = getattr(m, "gyro", None)
         if m.t != self._frz_t:  # a new state sample
             self._frz_t = m.t
-            key = (m.pos, m.vel, m.euler, m.rates)
-            if key != self._frz_key:
-                self._frz_key = key
+            k = self._frz_key  # (pos, vel, euler, rates) of the last changed sample
+            if k is None or m.pos != k[0] or m.vel != k[1] or m.euler != k[2] or m.rates != k[3]:
+                self._frz_key = (m.pos, m.vel, m.euler, m.rates)
                 self._frz_since = t
                 self._frz_gyro = gyro
                 self._frz_imu_moved = False
         if gyro is not None and gyro != self._frz_gyro:
             self._frz_imu_moved = True
-        if self._frz_imu_moved and self.airborne and t - self._frz_since >= g("COM_MEAS_FRZ_T"):
+        if (self._frz_imu_moved and self._armed and self._ground == Ground.AIRBORNE
+                and t - self._frz_since >= p["COM_MEAS_FRZ_T"]):
             return f"frozen for {t - self._frz_since:.2f} s while the IMU moves"
         return None
 
     def _failsafe_tick(self, t: float, m: Measurement) -> None:
-        """Evaluate every row of the table (see failsafe.FAILSAFES) and apply what is due."""
-        g = self._fsp.__getitem__
+        """Evaluate every row of the table (see failsafe.FAILSAFES) and apply what is due.
+
+        A row whose condition does not hold and that is not active is skipped without calling
+        `FailsafeMonitor.condition` (which would do nothing), and its detail text is built only
+        while the condition holds.
+        """
+        p = self._fsp
         fs = self._fs
-        flying = self.airborne
+        rows = fs.state
+        flying = self._armed and self._ground == Ground.AIRBORNE
         dt = t - self._fs_last_t if t > self._fs_last_t else 0.0
         self._fs_last_t = t
         # --- measurement loss: blind descent in the air, disarm on the ground
@@ -1034,26 +1095,30 @@ class Commander:
         else:
             self._meas_good_since = None
         recovering = (self._blind is not None and bad is None
-                      and t - self._meas_good_since < g("COM_MEAS_REC_T"))  # type: ignore[operator]
+                      and t - self._meas_good_since < p["COM_MEAS_REC_T"])  # type: ignore[operator]
         cond = self._armed and (bad is not None or recovering)
-        due = fs.condition("meas_loss", t, cond, bad or "")
-        if due is not None:
-            self._apply_failsafe(due)
+        if cond or rows["meas_loss"].active:
+            due = fs.condition("meas_loss", t, cond, bad or "")
+            if due is not None:
+                self._apply_failsafe(due)
         if self._blind is not None and not cond:
             self._end_blind()
         # --- GCS link loss
         since = t - self._gcs_t
-        holds = self._gcs_seen and flying and since > g("COM_DL_LOSS_T")
-        fs_due = fs.condition("gcs_loss", t, holds, f"no GCS heartbeat for {since:.1f} s" if holds else "")
-        if fs_due is not None:
-            self._apply_failsafe(fs_due)
+        holds = self._gcs_seen and flying and since > p["COM_DL_LOSS_T"]
+        if holds or rows["gcs_loss"].active:
+            fs_due = fs.condition("gcs_loss", t, holds, f"no GCS heartbeat for {since:.1f} s" if holds else "")
+            if fs_due is not None:
+                self._apply_failsafe(fs_due)
         # --- offboard loss: first action, then Return after COM_OBL_RTL_T
-        st = fs.state["offboard_loss"]
-        stale = t - self._ofb_t > g("COM_OF_LOSS_T")
+        st = rows["offboard_loss"]
+        stale = t - self._ofb_t > p["COM_OF_LOSS_T"]
         in_fallback = st.acted and self._mode == self._ofb_fs_mode
         holds = flying and stale and (self._mode == FlightMode.OFFBOARD or in_fallback)
-        due = fs.condition("offboard_loss", t, holds,
-                           f"no setpoint for {min(t - self._ofb_t, 1e9):.1f} s" if holds else "")
+        due = None
+        if holds or st.active:
+            due = fs.condition("offboard_loss", t, holds,
+                               f"no setpoint for {min(t - self._ofb_t, 1e9):.1f} s" if holds else "")
         if due is not None:
             act = int(self.params.get("COM_OBL_ACT"))
             due = Due(due.key, {P.OBL_HOLD: Action.HOLD, P.OBL_LAND: Action.LAND,
@@ -1062,43 +1127,48 @@ class Commander:
             self._ofb_fs_mode = self._mode
             self._ofb_escalated = False
         elif (st.active and not self._ofb_escalated and st.action == Action.HOLD
-              and self._mode == FlightMode.HOLD and fs.escalate_due("offboard_loss", t, g("COM_OBL_RTL_T"))):
+              and self._mode == FlightMode.HOLD and fs.escalate_due("offboard_loss", t, p["COM_OBL_RTL_T"])):
             self._ofb_escalated = True
             self._apply_failsafe(Due("offboard_loss", Action.RETURN, "still lost"),
                                  legacy="Offboard setpoints still lost", force=True)
             self._ofb_fs_mode = self._mode
         # --- geofence (checked every FENCE_PERIOD of simulated time)
-        if flying and m is not None and _finite3(m.pos):
+        if flying and m is not None and (self._tick_fin or _finite3(m.pos)):
             if t - self._fence_t >= FENCE_PERIOD or t < self._fence_t:
                 self._fence_t = t
                 self._fence_breach = self._fence.violation(m.pos, self._home, self.fence_limits())
         else:
             self._fence_breach = None
-        due = fs.condition("geofence", t, self._fence_breach is not None, self._fence_breach or "")
-        if due is not None:
-            if due.action == Action.RETURN and "GF_MAX_VER_DIST" in due.detail:
-                due = Due(due.key, Action.LAND, due.detail)  # above the altitude limit: land here
-            self._apply_failsafe(due)
+        breach = self._fence_breach
+        if breach is not None or rows["geofence"].active:
+            due = fs.condition("geofence", t, breach is not None, breach or "")
+            if due is not None:
+                if due.action == Action.RETURN and "GF_MAX_VER_DIST" in due.detail:
+                    due = Due(due.key, Action.LAND, due.detail)  # above the altitude limit: land here
+                self._apply_failsafe(due)
         # --- battery
         b = self._battery
         for key, thr in (("battery_low", "BAT_LOW_THR"), ("battery_crit", "BAT_CRIT_THR")):
-            row = fs.state[key]
-            low = math.isfinite(b) and b < g(thr)
+            row = rows[key]
+            low = math.isfinite(b) and b < p[thr]
             holds = low or (row.active and self._armed)  # latched while armed
-            due = fs.condition(key, t, holds, f"{100 * b:.0f} % remaining" if holds and low else "")
-            if due is not None:
-                self._apply_failsafe(due)
+            if holds or row.active:
+                due = fs.condition(key, t, holds, f"{100 * b:.0f} % remaining" if holds and low else "")
+                if due is not None:
+                    self._apply_failsafe(due)
         # --- loss of control authority: leaky saturated time
+        sat_t = p["COM_SAT_T"]
         if flying:
             self._sat_time += dt if self._saturated else -dt
-            self._sat_time = min(max(self._sat_time, 0.0), 2.0 * g("COM_SAT_T"))
+            self._sat_time = min(max(self._sat_time, 0.0), 2.0 * sat_t)
         else:
             self._sat_time = 0.0
-        row = fs.state["authority"]
-        holds = self._sat_time > g("COM_SAT_T") or (row.active and self._sat_time > 0.0)
-        due = fs.condition("authority", t, holds, f"mixer saturated {self._sat_time:.1f} s" if holds else "")
-        if due is not None:
-            self._apply_failsafe(due)
+        row = rows["authority"]
+        holds = self._sat_time > sat_t or (row.active and self._sat_time > 0.0)
+        if holds or row.active:
+            due = fs.condition("authority", t, holds, f"mixer saturated {self._sat_time:.1f} s" if holds else "")
+            if due is not None:
+                self._apply_failsafe(due)
 
     def _apply_failsafe(self, due: Due, legacy: str | None = None, force: bool = False) -> None:
         """Apply a due action once, unless a stronger failsafe action is already in effect."""
@@ -1186,9 +1256,10 @@ class Commander:
     # ============================================================================================
     def _ref_at_measurement(self, keep_motion: bool = False) -> Reference:
         m = self._meas
-        if m is None or not (_finite3(m.pos) and _finite3(m.euler)):
+        fin = self._tick_fin  # True: inside a tick whose measurement is all finite
+        if m is None or not (fin or (_finite3(m.pos) and _finite3(m.euler))):
             return self._ref
-        vel = m.vel if keep_motion and _finite3(m.vel) else (0.0, 0.0, 0.0)
+        vel = m.vel if keep_motion and (fin or _finite3(m.vel)) else (0.0, 0.0, 0.0)
         return Reference(tuple(m.pos), tuple(vel), (0.0, 0.0, 0.0), wrap_pi(m.euler[2]), 0.0, 0.0)
 
     def update(self, t: float, measurement: Measurement, link_ok: bool, thrust: float,
@@ -1212,23 +1283,41 @@ class Commander:
         self._saturated = bool(saturated)
         bat = getattr(measurement, "battery_remaining", math.nan)
         self._battery = float(bat) if bat is not None else math.nan
-        self._failsafe_tick(t, measurement)
-        self._open_loop = None
-        if not self._armed:
-            self._ref = self._ref_at_measurement()
-            self._spool = 0.0
-        elif self._blind is not None:
-            self._blind_tick(t, measurement)
+        # one finite check of the measurement for everything in this tick (the object may be
+        # updated in place between ticks, so the flag lives only while update runs)
+        meas_ok = _meas_finite(measurement)
+        self._tick_fin = meas_ok
+        try:
+            self._failsafe_tick(t, measurement)
+            self._open_loop = None
+            if not self._armed:
+                self._ref = self._ref_at_measurement()
+                self._spool = 0.0
+            elif self._blind is not None:
+                self._blind_tick(t, measurement)
+            else:
+                self._armed_tick(t)
+        finally:
+            self._tick_fin = None
+        fs = self._fs
+        if fs.pending:
+            for text, sev in fs.drain():
+                self._events.append(Event(t, text, sev))
+        events = self._events
+        if events:
+            self._events = []
+            ev = tuple(events)
         else:
-            self._armed_tick(t)
-        for text, sev in self._fs.drain():
-            self._events.append(Event(t, text, sev))
-        events, self._events = self._events, []
-        reached, self._reached = self._reached, []
-        st = self.status(tuple(events), tuple(reached))
+            events = []  # the setpoint's own list, as before
+            ev = ()
+        reached = self._reached
+        if reached:
+            self._reached = []
+            rc = tuple(reached)
+        else:
+            rc = ()
+        st = self._tick_status(ev, rc)
         on_ground = self._ground != Ground.AIRBORNE or not self._armed
-        meas_ok = _finite3(measurement.pos) and _finite3(measurement.vel) and _finite3(measurement.euler) \
-            and _finite3(measurement.rates)
         reset = (on_ground or self._reset_once) and meas_ok and self._blind is None
         self._reset_once = False
         return Setpoint(
@@ -1243,12 +1332,12 @@ class Commander:
         )
 
     def _armed_tick(self, t: float) -> None:
-        g = self.params.get_float
-        T_spool = g("COM_SPOOLUP_T")
+        p = self._fsp
+        T_spool = p["COM_SPOOLUP_T"]
         if self._ground == Ground.IDLE:
             self._ref = self._ref_at_measurement()
             self._spool = 0.0
-            limit = g("COM_DISARM_LAND") if self._flown else g("COM_DISARM_PRFLT")
+            limit = p["COM_DISARM_LAND"] if self._flown else p["COM_DISARM_PRFLT"]
             if limit >= 0.0 and t - self._ground_since >= limit:
                 self._disarm("Disarmed: " + ("landed" if self._flown else "no take-off") + f" for {limit:g} s")
             return
@@ -1344,7 +1433,7 @@ class Commander:
 
     def _touchdown_check(self, t: float) -> None:
         m = self._meas
-        if m is None or not (_finite3(m.pos) and _finite3(m.vel)):
+        if m is None or not (self._tick_fin or (_finite3(m.pos) and _finite3(m.vel))):
             return
         if self._climbing:
             self._detector.reset()

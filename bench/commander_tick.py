@@ -1,0 +1,136 @@
+"""Cost of the autopilot's decision and control work per tick: `Commander.update` and
+`controller.update` (ftdo), measured inside the one-process SITL loop.
+
+Flight: the issue-4 benchmark's (bench/sitl_rtf.py): 1 kHz physics, 500 Hz control, the paper's
+normalized force and moment disturbances with ΔJ = 0.5 J, script "t=0 arm; t=0.2 takeoff 1.5"
+(spool-up, climb, hover). Each call is timed with perf_counter_ns; a run reports the median and
+the mean µs per call over all ticks. Prints the median over runs.
+
+`--ref COMMIT` also times the tree of that git commit (exported with `git archive` into a
+temporary directory and run in a child process, alternating runs with the working tree), and
+prints the ratio of the two measured in the same invocation.
+
+    python bench/commander_tick.py                        # this tree, 5 runs × 10 s
+    python bench/commander_tick.py --ref HEAD~3 --runs 5  # and the ratio to an older commit
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SCENARIO = """\
+name: bench-hover-paper-disturbances
+inertia_scale: 1.5
+disturbances:
+  - {type: paper_force, reading: normalized}
+  - {type: paper_moment, reading: normalized}
+"""
+SCRIPT = "t=0 arm; t=0.2 takeoff 1.5"
+
+
+def one_run(seconds: float) -> dict[str, float]:
+    """Fly once; return median/mean µs per call of the commander and controller updates."""
+    from autopilot.app import DEFAULT_HOME, build_autopilot
+    from gcs_tools.inprocess import run_inprocess
+
+    with tempfile.TemporaryDirectory() as d:
+        scen = os.path.join(d, "scenario.yaml")
+        Path(scen).write_text(SCENARIO, encoding="utf-8")
+        parts = build_autopilot(None, "ftdo", None, 500.0, SCRIPT, speed=0.0, home=DEFAULT_HOME)
+        clock = time.perf_counter_ns
+        per: dict[str, list[int]] = {"commander": [], "controller": []}
+
+        def timed(obj: object, name: str, key: str) -> None:
+            f = getattr(obj, name)
+            out = per[key]
+            app = out.append
+
+            def w(*a: object) -> object:
+                t0 = clock()
+                r = f(*a)
+                app(clock() - t0)
+                return r
+
+            setattr(obj, name, w)
+
+        timed(parts.commander, "update", "commander")
+        timed(parts.core.controller, "update", "controller")
+        run_inprocess(seconds, scenario=scen, parts=parts, keep_rows=False)
+    res: dict[str, float] = {}
+    for k, v in per.items():
+        res[k + "_median"] = statistics.median(v) / 1000.0
+        res[k + "_mean"] = sum(v) / len(v) / 1000.0
+        res[k + "_n"] = float(len(v))
+    return res
+
+
+def child_run(tree: Path, seconds: float) -> dict[str, float]:
+    """One run of `one_run` in a child process importing the packages from `tree`."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", str(tree),
+                          "--seconds", repr(seconds)], cwd=tree, env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def export_tree(commit: str, dest: Path) -> None:
+    """`git archive COMMIT | tar -x -C dest` (the working tree and index are not touched)."""
+    arch = subprocess.run(["git", "-C", str(ROOT), "archive", commit], check=True,
+                          capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=arch, check=True)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
+    ap.add_argument("--ref", metavar="COMMIT", help="also time this commit's tree (ratio)")
+    ap.add_argument("--child", metavar="TREE", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.child:
+        import autopilot.commander.commander as cm
+
+        if not Path(cm.__file__).resolve().is_relative_to(Path(a.child).resolve()):
+            raise SystemExit(f"child imported {cm.__file__}, not from {a.child}")
+        print(json.dumps(one_run(a.seconds)))
+        return 0
+    sys.path.insert(0, str(ROOT))
+    keys = ("commander_median", "commander_mean", "controller_median", "controller_mean")
+    cur: list[dict[str, float]] = []
+    ref: list[dict[str, float]] = []
+    with tempfile.TemporaryDirectory() as d:
+        if a.ref:
+            export_tree(a.ref, Path(d))
+        for _ in range(a.runs):  # alternated, so machine noise hits both alike
+            cur.append(child_run(ROOT, a.seconds))
+            if a.ref:
+                ref.append(child_run(Path(d), a.seconds))
+    n = int(cur[0]["commander_n"])
+    print(f"per-tick cost in the one-process SITL loop, {n} ticks × {a.runs} runs "
+          f"(ftdo, hover with the paper's disturbances; median over runs)")
+    head = f"{'':22s} {'this tree µs':>13s}"
+    if a.ref:
+        head += f" {a.ref + ' µs':>14s} {'ratio':>7s}"
+    print(head)
+    for k in keys:
+        c = statistics.median(r[k] for r in cur)
+        line = f"{k.replace('_', ' '):22s} {c:13.2f}"
+        if a.ref:
+            rv = statistics.median(r[k] for r in ref)
+            line += f" {rv:14.2f} {c / rv:7.2f}"
+        print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
