@@ -27,12 +27,16 @@ from .attitude_map import thrust_and_attitude
 from .base import COMMON_GAINS, Controller
 from .command_filter import CommandFilter2
 from .gains import GainField, GainValue
-from .kinematics import minv_coriolis
+from .kinematics import minv_coriolis_trig
 from .mixer import SAT_PITCH, SAT_ROLL, SAT_THRUST_LOWER, SAT_THRUST_UPPER, SAT_YAW
 from .observers import NullObserver
 from .types import Reference, Vec3
 
 _TWO_PI = 2.0 * math.pi
+_SAT_THRUST = SAT_THRUST_UPPER | SAT_THRUST_LOWER
+_SAT_TILT_YAW = SAT_ROLL | SAT_PITCH | SAT_YAW
+_FREEZE_ALL = (True, True, True)  # observer integral frozen on every axis
+_FREEZE_NONE = (False, False, False)
 
 BACKSTEPPING_GAINS: tuple[GainField, ...] = COMMON_GAINS + (
     GainField("K1", 3, 0.0, 1e3, "position error gain K1", lo_open=True),
@@ -75,7 +79,6 @@ class BacksteppingController(Controller):
         if old is None:
             self.obs_t, self.obs_r = self._make_observers(new)
             self.filter = CommandFilter2(float(new["filter_wn"]), float(new["filter_zeta"]))
-            self._s_limited = False
         else:
             self._update_observer_gains(new)
             self.filter.wn = float(new["filter_wn"])
@@ -145,7 +148,7 @@ class BacksteppingController(Controller):
         d4z = w2 - (dpsid - K3[2] * d3z)
         # Ψ2 = M^{-1} C w + ρ̇3,  ρ̇3 = η̈d − K3 (w − η̇d)  [FIX]
         w = (w0, w1, w2)
-        mcw = minv_coriolis(eta, w, self._J)
+        mcw = minv_coriolis_trig(sphi, cphi, sth, cth, w0, w1, w2, self._J)  # M^{-1} C w
         p2x = mcw[0] + ddphid - K3[0] * (w0 - dphid)
         p2y = mcw[1] + ddthd - K3[1] * (w1 - dthd)
         p2z = mcw[2] + ref.yaw_acc - K3[2] * (w2 - dpsid)
@@ -159,24 +162,16 @@ class BacksteppingController(Controller):
         tphi = jx * (gx - sth * gz)
         ttheta = jy * (cphi * gy + sphi * cth * gz)
         tpsi = jz * (-sphi * gy + cphi * cth * gz)
-        # scratch for _commit
-        self._s_th = (th1, th2)
-        self._s_d1 = (d1x, d1y, d1z)
-        self._s_d2 = (d2x, d2y, d2z)
-        self._s_d3 = (d3x, d3y, d3z)
-        self._s_d4 = (d4x, d4y, d4z)
-        self._s_w = w
-        self._s_mcw = mcw
-        self._s_trig = (sphi, cphi, sth, cth, math.sin(psi), math.cos(psi))
-        self._s_acc = (ddphid, ddthd)
-        self._s_etad = (phid, thd, psid)
-        self._s_mu = (mux, muy, muz, phid_raw, thd_raw)
-        self._s_limited = limited
+        # scratch for _commit, one tuple (one store here, one unpack there)
+        self._s = (th1, th2, (d1x, d1y, d1z), (d2x, d2y, d2z), (d3x, d3y, d3z), (d4x, d4y, d4z),
+                   mcw, sphi, cphi, sth, cth, math.sin(psi), math.cos(psi), ddphid, ddthd,
+                   (phid, thd, psid), (mux, muy, muz), (phid_raw, thd_raw, psid), limited)
         return tz, tphi, ttheta, tpsi
 
     def _commit(self, dt: float, tz_a: float, tx_a: float, ty_a: float, tp_a: float,
                 mask: int) -> None:
-        sphi, cphi, sth, cth, sps, cps = self._s_trig
+        (th1, th2, d1, d2, d3, d4, mcw, sphi, cphi, sth, cth, sps, cps, ddphid, ddthd, eta_d,
+         mu, eta_d_raw, limited) = self._s
         m = self._m
         # translational model with the achieved thrust: f = (Tz/m) R_η e3 − g e3
         k = tz_a / m
@@ -188,21 +183,21 @@ class BacksteppingController(Controller):
         uy = ty_a / jy
         uz = tp_a / jz
         a = sphi * uy + cphi * uz
-        mcw = self._s_mcw
         fr = (ux + sth / cth * a - mcw[0], cphi * uy - sphi * uz - mcw[1], a / cth - mcw[2])
-        ft_freeze = bool(mask & (SAT_THRUST_UPPER | SAT_THRUST_LOWER)) or self._s_limited
-        self.obs_t.integrate(dt, ft, self._s_d2, (ft_freeze, ft_freeze, ft_freeze))
-        self.obs_r.integrate(dt, fr, self._s_d4, (bool(mask & SAT_ROLL), bool(mask & SAT_PITCH),
-                                                  bool(mask & SAT_YAW)))
-        acc = self._s_acc
-        self.filter.advance(dt, acc[0], acc[1])
+        # conditional integration: freeze the saturated axes (thrust limit or tilt guard → all
+        # translational axes; roll/pitch/yaw flag → that rotational axis)
+        ft_freeze = (mask & _SAT_THRUST) or limited
+        self.obs_t.integrate(dt, ft, d2, _FREEZE_ALL if ft_freeze else _FREEZE_NONE)
+        self.obs_r.integrate(dt, fr, d4, _FREEZE_NONE if not mask & _SAT_TILT_YAW else (
+            bool(mask & SAT_ROLL), bool(mask & SAT_PITCH), bool(mask & SAT_YAW)))
+        self.filter.advance(dt, ddphid, ddthd)
         it = self.internals
-        it.delta1 = self._s_d1
-        it.delta2 = self._s_d2
-        it.delta3 = self._s_d3
-        it.delta4 = self._s_d4
-        it.theta1, it.theta2 = self._s_th
-        it.eta_d = self._s_etad
-        mu = self._s_mu
-        it.mu = (mu[0], mu[1], mu[2])
-        it.eta_d_raw = (mu[3], mu[4], self._s_etad[2])
+        it.delta1 = d1
+        it.delta2 = d2
+        it.delta3 = d3
+        it.delta4 = d4
+        it.theta1 = th1
+        it.theta2 = th2
+        it.eta_d = eta_d
+        it.mu = mu
+        it.eta_d_raw = eta_d_raw

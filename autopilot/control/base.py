@@ -60,6 +60,9 @@ class Controller(ABC):
         self._last_in: tuple[Vec3, Vec3, Vec3, Vec3, Reference] | None = None
         self._holding = False
         self._reset_done = False
+        # `internals.saturation` was last filled from this mask (skip rewriting equal flags)
+        self._flags_mask = -1
+        self._flags_obj: object = None
         self._apply_common(self._gains)
         self._apply_gains(self._gains, None)
         self._last_cmd = self.mixer.hover()
@@ -183,7 +186,11 @@ class Controller(ABC):
         it.torque = (u1, u2, u3)
         it.thrust_achieved = tz_a
         it.torque_achieved = (tx_a, ty_a, tp_a)
-        flags_from_mask(mask, it.saturation)
+        sat = it.saturation
+        if mask != self._flags_mask or sat is not self._flags_obj:  # flags as of this mask
+            flags_from_mask(mask, sat)
+            self._flags_mask = mask
+            self._flags_obj = sat
         it.held_last_command = False
         if self._holding:
             self._holding = False

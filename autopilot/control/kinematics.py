@@ -44,11 +44,13 @@ def thrust_axis(eta: Vec3) -> Vec3:
 
 def minv_coriolis(eta: Vec3, w: Vec3, J: Vec3) -> Vec3:
     """M^{-1} C(η,w) w = Ψ^{-1}(Ψ̇ w + J^{-1}(Ω_b × J Ω_b)), with the corrected C of spec §1.3."""
-    sphi = math.sin(eta[0])
-    cphi = math.cos(eta[0])
-    sth = math.sin(eta[1])
-    cth = math.cos(eta[1])
-    dphi, dth, dpsi = w
+    return minv_coriolis_trig(math.sin(eta[0]), math.cos(eta[0]), math.sin(eta[1]),
+                              math.cos(eta[1]), w[0], w[1], w[2], J)
+
+
+def minv_coriolis_trig(sphi: float, cphi: float, sth: float, cth: float, dphi: float,
+                       dth: float, dpsi: float, J: Vec3) -> Vec3:
+    """`minv_coriolis` from sin/cos of φ, θ already at hand (the control tick has them)."""
     # Ω_b = Ψ w
     p = dphi - sth * dpsi
     q = cphi * dth + sphi * cth * dpsi

@@ -97,10 +97,14 @@ class FTDO:
         e1 = x[1] - xh[1]
         e2 = x[2] - xh[2]
         self._e = (e0, e1, e2)
+        # sig^{σ1}(x̃) componentwise, `sig` inlined (hot path): |x̃|^σ1 sign(x̃), sig(0) = 0
+        g0 = e0**s1 if e0 > 0.0 else (-((-e0) ** s1) if e0 < 0.0 else 0.0)
+        g1 = e1**s1 if e1 > 0.0 else (-((-e1) ** s1) if e1 < 0.0 else 0.0)
+        g2 = e2**s1 if e2 > 0.0 else (-((-e2) ** s1) if e2 < 0.0 else 0.0)
         # ϑ = λa sig^{σ1}(x̃) + λb I
-        th = (la[0] * sig(e0, s1) + lb[0] * I[0],
-              la[1] * sig(e1, s1) + lb[1] * I[1],
-              la[2] * sig(e2, s1) + lb[2] * I[2])
+        th = (la[0] * g0 + lb[0] * I[0],
+              la[1] * g1 + lb[1] * I[1],
+              la[2] * g2 + lb[2] * I[2])
         self.theta = th
         return th
 
@@ -111,11 +115,15 @@ class FTDO:
                    xh[1] + dt * (f[1] + th[1]),
                    xh[2] + dt * (f[2] + th[2]))
         s2 = self.sigma2
-        e = self._e
+        e0, e1, e2 = self._e
         I = self.I
-        self.I = (I[0] if freeze[0] else I[0] + dt * sig(e[0], s2),  # İ = sig^{σ2}(x̃)
-                  I[1] if freeze[1] else I[1] + dt * sig(e[1], s2),
-                  I[2] if freeze[2] else I[2] + dt * sig(e[2], s2))
+        # İ = sig^{σ2}(x̃), `sig` inlined as in `estimate`
+        self.I = (I[0] if freeze[0] else I[0] + dt * (
+                      e0**s2 if e0 > 0.0 else (-((-e0) ** s2) if e0 < 0.0 else 0.0)),
+                  I[1] if freeze[1] else I[1] + dt * (
+                      e1**s2 if e1 > 0.0 else (-((-e1) ** s2) if e1 < 0.0 else 0.0)),
+                  I[2] if freeze[2] else I[2] + dt * (
+                      e2**s2 if e2 > 0.0 else (-((-e2) ** s2) if e2 < 0.0 else 0.0)))
 
 
 class LinearESO:
