@@ -172,6 +172,11 @@ class AutopilotCore:
         self._meas: Any = None
         self._t = 0.0
         self.last_reply_usec = -1  # exchange time of the last reply (to answer a resend in kind)
+        # commander events / mission items reached since the last `take_events` (kept only once
+        # a consumer has asked: the ground-station services poll less often than they tick)
+        self._collect = False
+        self._events: list = []
+        self._reached: list = []
 
     # -- critical path ------------------------------------------------------------------------
     def on_measurement(self, m: Any, wall: float) -> tuple[float, float, float, float, bool]:
@@ -207,6 +212,12 @@ class AutopilotCore:
         ctl = self.controller
         it = ctl.internals
         sp = cmdr.update(t, m, link_ok, it.thrust_achieved, it.saturation.any())
+        if self._collect:
+            st = sp.status
+            if st.events:
+                self._events.extend(st.events)
+            if st.reached:
+                self._reached.extend(st.reached)
         if sp.reset_controller:
             ctl.reset(t, m)
         if sp.motors_on:
@@ -267,6 +278,15 @@ class AutopilotCore:
             int(self._armed), int(bool(sp.motors_on)), getattr(mode, "name", str(mode)),
             st.period, st.compute, st.lateness, st.missed,
         )
+
+    def take_events(self) -> tuple[tuple, tuple]:
+        """(commander events, mission items reached) of every tick since the previous call, each
+        handed over once; collecting starts with the first call."""
+        self._collect = True
+        ev, rc = tuple(self._events), tuple(self._reached)
+        self._events.clear()
+        self._reached.clear()
+        return ev, rc
 
     @property
     def armed(self) -> bool:

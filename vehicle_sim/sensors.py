@@ -106,6 +106,11 @@ class StateSensor:
             rates = (rates[0] + sg[0] * n0, rates[1] + sg[1] * n1, rates[2] + sg[2] * n2)
         return StateMeasurement(t, pos, vel, euler, rates)
 
+    @property
+    def noisy(self) -> bool:
+        """True if a sample draws noise (so every sample must be made, for the streams)."""
+        return any(self._on)
+
     def prime(self, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> None:
         """Initial sample at reset: available at once (the state is taken as constant before t0)."""
         self._q.clear()
@@ -159,6 +164,11 @@ class Imu:
         self.ab = tuple(b + sa * d for b, d in zip(cfg.accel_bias, da, strict=True))
         self.gb = tuple(b + sg * d for b, d in zip(cfg.gyro_bias, dg, strict=True))
         self.latest = ImuSample()
+
+    @property
+    def noisy(self) -> bool:
+        """True if a sample draws noise (so every sample must be made, for the streams)."""
+        return self.cfg.accel_noise != 0.0 or self.cfg.gyro_noise != 0.0
 
     def sample(self, t: float, f_body: Vec3, rates: Vec3) -> None:
         c, ab, gb = self.cfg, self.ab, self.gb

@@ -82,7 +82,6 @@ class SimLinkCore:
         self.decoder = ActuatorDecoder()
         self.time_usec = int(round(sim.t * 1e6))
         self.exchanges = 0
-        self._step = sim.step_normalized
 
     @property
     def t(self) -> float:
@@ -100,10 +99,7 @@ class SimLinkCore:
         if frame.time_usec != self.time_usec:
             return False
         u0, u1, u2, u3 = frame.u
-        armed = frame.armed
-        step = self._step
-        for _ in range(self.steps):
-            step(u0, u1, u2, u3, armed)
+        self.sim.step_held(u0, u1, u2, u3, frame.armed, self.steps)  # commands held (ZOH)
         self.time_usec = int(round(self.sim.t * 1e6))
         self.exchanges += 1
         return True

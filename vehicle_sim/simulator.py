@@ -146,6 +146,11 @@ class Simulator:
         self.failures = FailureSet(fl, seed)
         self._fail_on = bool(fl)
         self._meas_out = self.sensor.latest
+        # a sample made every step, noise-free and undelayed, is superseded by the next step's
+        # (failures may keep per-step state: never skip with failures configured)
+        ss, im = self.sensor, self._imu
+        self._skippable = (not self._fail_on and ss.every == 1 and ss.delay_steps == 0
+                           and not ss.noisy and im.every == 1 and not im.noisy)
         if self._fail_on:
             self.failures.update(0.0, self.act)
             self._meas_out = self.failures.measurement(self.sensor.latest)
@@ -158,6 +163,7 @@ class Simulator:
         f = parse_failure(Node.root(spec, "<runtime failure>"), fs.next_index(), self.cfg.seed, self.t)
         fs.add(f, self.t, self.act)
         self._fail_on = True
+        self._skippable = False
         self._meas_out = fs.measurement(self.sensor.latest)
         return f.name
 
@@ -177,11 +183,32 @@ class Simulator:
         w1, w2, dx, dy = denormalize_command(self.limits, u0, u1, u2, u3)
         return self.step_physical(w1, w2, dx, dy, armed)
 
+    def step_held(self, u0: float, u1: float, u2: float, u3: float, armed: bool, n: int) -> StateMeasurement:
+        """`n` steps under one normalized command held throughout (one exchange of the link).
+
+        The same flight as n `step_normalized` calls, cheaper: the command is checked and
+        limited once, and a noise-free, undelayed sample that the next step replaces before
+        anyone can read it is not made (`_advance(visible=False)`).
+        """
+        self._command(*denormalize_command(self.limits, u0, u1, u2, u3), armed)
+        adv = self._advance
+        for _ in range(n - 1):
+            adv(False)
+        return adv(True)
+
     def step_physical(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool = True) -> StateMeasurement:
+        self._command(omega1, omega2, delta_cx, delta_cy, armed)
+        return self._advance(True)
+
+    def _command(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool) -> None:
         if not (math.isfinite(omega1) and math.isfinite(omega2) and math.isfinite(delta_cx) and math.isfinite(delta_cy)):
             raise ValueError(f"non-finite actuator command {(omega1, omega2, delta_cx, delta_cy)!r}")
+        self.act.command(omega1, omega2, delta_cx, delta_cy, armed)
+
+    def _advance(self, visible: bool) -> StateMeasurement:
+        """One physics step under the held command. `visible` False: the caller steps again
+        before reading anything, so samples the next step supersedes are skipped."""
         act = self.act
-        act.command(omega1, omega2, delta_cx, delta_cy, armed)
         act.advance()
         s = self.s
         h = self.dt
@@ -214,12 +241,13 @@ class Simulator:
         k = self.k
         t = self.t = k * h
         sen = self.sensor
-        if k % sen.every == 0:
-            sen.push_state(k, t, s)
-        if sen.delay_steps:
-            sen.release(k)
-        if k % self._imu.every == 0:
-            self._sample_imu()
+        if visible or not self._skippable:
+            if k % sen.every == 0:
+                sen.push_state(k, t, s)
+            if sen.delay_steps:
+                sen.release(k)
+            if k % self._imu.every == 0:
+                self._sample_imu()
         if self._fail_on:
             self._meas_out = fl.measurement(sen.latest)
             return self._meas_out

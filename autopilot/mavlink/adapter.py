@@ -2,8 +2,9 @@
 
 Why a separate adapter: the services only know ``VehicleSnapshot``; this is the one place that
 knows where the loop keeps the last measurement, setpoint, actuator command and tick statistics.
-It must be called at least once per control tick (``MavlinkServices.poll`` does), so that every
-commander event and mission-item-reached is handed over exactly once.
+It may be called less often than the loop ticks (``GcsServices`` polls at most every
+``POLL_PERIOD_S``): every commander event and mission-item-reached since the previous call is
+handed over exactly once (`AutopilotCore.take_events`).
 """
 
 from __future__ import annotations
@@ -31,7 +32,6 @@ class CoreSnapshotSource:
         self.commander = commander
         self.stale_after = stale_after
         self.snap = VehicleSnapshot(origin=tuple(origin))
-        self._last_sp = None
         self._prearm_t = -math.inf
         self._provisional = False
         self._origin = GeoOrigin(*origin)
@@ -41,8 +41,8 @@ class CoreSnapshotSource:
         core = self.core
         m = core._meas
         sp = core._setpoint
+        s.events, s.reached = core.take_events()
         if m is None or sp is None:
-            s.events, s.reached = (), ()
             return s
         s.t = core._t
         s.pos, s.vel, s.euler, s.rates = m.pos, m.vel, m.euler, m.rates
@@ -98,12 +98,6 @@ class CoreSnapshotSource:
         s.battery_current = getattr(m, "battery_current", math.nan)
         s.battery_consumed_mah = getattr(m, "battery_consumed_mah", math.nan)
         s.battery_remaining = getattr(m, "battery_remaining", math.nan)
-        if sp is not self._last_sp:  # a new tick: hand its events over once
-            s.events = tuple(sp.status.events)
-            s.reached = tuple(sp.status.reached)
-            self._last_sp = sp
-        else:
-            s.events, s.reached = (), ()
         if s.t - self._prearm_t >= PREARM_PERIOD_S or s.t < self._prearm_t:
             self._prearm_t = s.t
             s.prearm_ok = not st.armed and not self.commander.arming_refusals()

@@ -10,6 +10,7 @@ state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``, ``signing-<
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,13 @@ log = logging.getLogger(__name__)
 def thrust_max(airframe: Any) -> float:
     """The largest thrust (κα + κβ) Ω_max² [N], the 100 % of VFR_HUD's throttle."""
     return (airframe.kappa_alpha + airframe.kappa_beta) * airframe.omega_max**2
+
+
+#: the services run at most this often (wall clock) [s]. Why not every 500 Hz tick: a pass
+#: costs about as much as a control tick, and a ground station cannot tell 5 ms of latency
+#: (streams run up to 200 Hz); between passes the loop only ticks (events are kept, see
+#: `AutopilotCore.take_events`).
+POLL_PERIOD_S = 0.005
 
 
 class GcsServices:
@@ -57,6 +65,7 @@ class GcsServices:
             raise
         state = Path(state_dir)
         src = CoreSnapshotSource(parts.core, parts.commander, home)
+        self._last_poll = -math.inf
         self.services = MavlinkServices(
             parts.registry,
             parts.commander,
@@ -85,7 +94,11 @@ class GcsServices:
 
     def service(self, wall: float, t_boot: float = 0.0, stats: Any = None, armed: bool = False,
                 custom_mode: int = 0, system_status: int | None = None) -> None:
-        """One bounded pass of every service; call once per control tick (and while idle)."""
+        """One bounded pass of every service, at most every POLL_PERIOD_S of wall time; call
+        once per control tick (and while idle)."""
+        if wall - self._last_poll < POLL_PERIOD_S and wall >= self._last_poll:
+            return
+        self._last_poll = wall
         self.services.poll(wall)
 
     def close(self) -> None:
