@@ -139,3 +139,26 @@ def test_coax_sitl_passes_state_dir_mavlink_and_signing_key_to_the_autopilot():
         "udp:127.0.0.1:15000", "udpin:0.0.0.0:15001"]
     assert ap[ap.index("--signing-key") + 1] == "/tmp/key"
     assert "--signing-key" not in spawned["coax-sim"]
+
+
+def test_take_events_hands_over_every_ticks_events_once():
+    """The GCS services poll every few ticks: what they take must be every tick's events."""
+    parts = build_autopilot(script="t=0 arm; t=0.2 takeoff 1; t=6 land")
+    core = parts.core
+    core.take_events()  # a consumer exists from here on
+    per_tick: list = []
+    taken: list = []
+    k = [0]
+
+    def on_row(_row: tuple) -> None:
+        st = core._setpoint.status
+        per_tick.extend(st.events)
+        k[0] += 1
+        if k[0] % 7 == 0:
+            taken.extend(core.take_events()[0])
+
+    run_inprocess(14.0, parts=parts, keep_rows=False, on_row=on_row)
+    taken.extend(core.take_events()[0])
+    texts = [e.text for e in per_tick]
+    assert "Take-off complete" in texts and "Landed" in texts
+    assert [e.text for e in taken] == texts and core.take_events() == ((), ())
