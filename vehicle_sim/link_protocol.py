@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicle_sim.actuators import denormalize_command, normalize_command
-from vehicle_sim.frames import euler_to_quat, quat_to_euler, vec_flip
+from vehicle_sim.frames import euler_to_quat, quat_to_euler
 
 try:  # pymavlink uses fastcrc when present; same CRC-16/MCRF4XX either way
     from fastcrc.crc16 import mcrf4xx as _mcrf4xx
@@ -225,7 +225,7 @@ class FrameCodec:
 
     __slots__ = (
         "msgid", "crc_extra", "payload", "length", "_extra", "_sysid", "_compid", "seq",
-        "_head", "_tail", "_tail_extra",
+        "_head", "_tail", "_tail_extra", "_headers",
     )
 
     def __init__(self, msg_cls: type, sysid: int, compid: int) -> None:
@@ -240,6 +240,12 @@ class FrameCodec:
         self._head: struct.Struct | None = None
         self._tail = b""
         self._tail_extra = self._extra
+        # the 9 header bytes after the start byte for each sequence number (only seq varies)
+        self._headers = [
+            _HDR.pack(_MAGIC_V2, self.length, 0, 0, seq, sysid, compid, self.msgid & 0xFFFF,
+                      self.msgid >> 16)[1:]
+            for seq in range(256)
+        ]
 
     def set_constant_tail(self, head_format: str, tail: tuple) -> None:
         """Fix the wire-order fields after the first ones (e.g. ODOMETRY's 42 covariances), so
@@ -257,21 +263,19 @@ class FrameCodec:
         self._tail_extra = self._tail + self._extra
 
     def _header(self) -> bytes:
-        h = _HDR.pack(
-            _MAGIC_V2, self.length, 0, 0, self.seq, self._sysid, self._compid,
-            self.msgid & 0xFFFF, self.msgid >> 16,
-        )
-        self.seq = (self.seq + 1) & 0xFF
-        return h
+        """The header after the start byte, with the next sequence number."""
+        seq = self.seq
+        self.seq = (seq + 1) & 0xFF
+        return self._headers[seq]
 
     def pack(self, *fields: float | int) -> bytes:
         """One complete frame (header, payload, CRC) from the fields in wire order."""
-        body = self._header()[1:] + self.payload.pack(*fields)
+        body = self._header() + self.payload.pack(*fields)
         return b"\xfd" + body + _CRC.pack(crc16(body + self._extra))
 
     def pack_head(self, *fields: float | int) -> bytes:
         """As `pack`, with only the leading fields; the rest is the constant tail."""
-        body = self._header()[1:] + self._head.pack(*fields)  # type: ignore[union-attr]
+        body = self._header() + self._head.pack(*fields)  # type: ignore[union-attr]
         return b"\xfd" + body + self._tail + _CRC.pack(crc16(body + self._tail_extra))
 
     def unpack_head(self, payload: bytes) -> tuple:
@@ -407,8 +411,8 @@ class MeasurementEncoder:
         `meas` has t, pos, vel, euler, rates in NWU/FLU (the simulator's measurement);
         `accel`/`gyro` are the IMU sample in FLU; `true_alt` is the height above home [m].
         """
-        ax, ay, az = vec_flip(accel)  # FLU → FRD
-        gx, gy, gz = vec_flip(gyro)
+        ax, ay, az = accel[0], -accel[1], -accel[2]  # FLU → FRD (frames.vec_flip)
+        gx, gy, gz = gyro[0], -gyro[1], -gyro[2]
         p_alt = self.home_alt + true_alt
         # ISA barometric pressure at that altitude [hPa]
         p_hpa = _P0_HPA * (1.0 - 2.25577e-5 * p_alt) ** 5.25588 if p_alt < 44000.0 else 0.0
@@ -424,11 +428,12 @@ class MeasurementEncoder:
             self._next_bat_usec = time_usec + int(BATTERY_PERIOD_S * 1e6)
         t_usec = int(round(meas.t * 1e6))  # type: ignore[attr-defined]
         if force_state or t_usec != self._last_state_usec:
-            x, y, z = vec_flip(meas.pos)  # type: ignore[attr-defined]
-            vx, vy, vz = _rot_world_to_body(q, vec_flip(meas.vel))  # type: ignore[attr-defined]
-            p, qr, r = vec_flip(meas.rates)  # type: ignore[attr-defined]
+            pos, vel, rates = meas.pos, meas.vel, meas.rates  # type: ignore[attr-defined]
+            # NWU/FLU → NED/FRD (frames.vec_flip); velocity rotated into the body frame
+            vx, vy, vz = _rot_world_to_body(q, (vel[0], -vel[1], -vel[2]))
             self._last_odom = self._odom.pack_head(
-                t_usec, x, y, z, q[0], q[1], q[2], q[3], vx, vy, vz, p, qr, r,
+                t_usec, pos[0], -pos[1], -pos[2], q[0], q[1], q[2], q[3], vx, vy, vz,
+                rates[0], -rates[1], -rates[2],
             )
             self._last_state_usec = t_usec
             return out + self._last_odom
