@@ -7,9 +7,12 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
 (b) two processes over UDP lockstep (coax-sim --speed 0 + coax-autopilot): the same, as the
     autopilot reports it (first exchange → last), logs and GCS links on as in normal use;
 (c) real time (--speed 1): control-tick lateness p50/p99/max and missed ticks, from the
-    flight CSV's per-tick columns: at normal priority, with SCHED_FIFO (--rt-priority, needs
-    root/CAP_SYS_NICE), and with SCHED_FIFO but without the MAVLink services (--no-gcs), which
-    shows what the ground-station work after each tick costs the next one.
+    flight CSV's per-tick columns: as started by default (each process sleeps between
+    exchanges), with both on one core handing it to each other (`--cpu N`, busy-waiting), and
+    with SCHED_FIFO (--rt-priority, needs root/CAP_SYS_NICE). Then the machine's own floor, in
+    the same run: a bare loop with nothing to do but meet a 2 ms deadline for as long, once
+    sleeping to it and once busy-waiting (alone, and two such loops at once): the deadlines it
+    misses are the ones no program here can meet.
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
@@ -66,17 +69,17 @@ def one_process(scenario: str, duration: float) -> float:
 
 
 def two_process(scenario: str, duration: float, speed: float, log_dir: str,
-                rt_priority: int = 0, extra: tuple[str, ...] = ()) -> tuple[float, str]:
-    """Run both processes; return (the autopilot's simulated s per wall s, its log text)."""
+                both: tuple[str, ...] = ()) -> tuple[float, str]:
+    """Run both processes (`both`: options given to each); return (the autopilot's simulated
+    s per wall s, its log text)."""
     n = _free_instance()
-    prio = ["--rt-priority", str(rt_priority)]
     sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.server", "--instance", str(n),
                             "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING",
-                            *prio])
+                            *both])
     try:
         ap = subprocess.run(
             [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
-             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *prio, *extra],
+             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *both],
             capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120)
     finally:
         sim.terminate()
@@ -147,6 +150,27 @@ def codec_us(n: int = 20000) -> tuple[float, float]:
     return a, b
 
 
+def deadline_floor(duration: float, busy: bool, pairs: int = 1) -> list[int]:
+    """Deadlines (every 2 ms for `duration` s) missed by more than 2 ms by a loop with no work,
+    sleeping to each (as a process does by default) or busy-waiting; `pairs` loops at once."""
+    code = (
+        "import sys, time\n"
+        "busy, n = sys.argv[1] == '1', int(float(sys.argv[2]) * 500)\n"
+        "perf, missed = time.perf_counter, 0\n"
+        "t0 = perf()\n"
+        "for k in range(1, n + 1):\n"
+        "    due = t0 + k * 0.002\n"
+        "    while perf() < due:\n"
+        "        if not busy and due - perf() > 0.0004:\n"
+        "            time.sleep(due - perf() - 0.0003)\n"
+        "    missed += perf() - due > 0.002\n"
+        "print(missed)\n"
+    )
+    procs = [subprocess.Popen([sys.executable, "-c", code, "1" if busy else "0", repr(duration)],
+                              stdout=subprocess.PIPE, text=True) for _ in range(pairs)]
+    return [int(p.communicate()[0]) for p in procs]
+
+
 def pct(xs: list[float], p: float) -> float:
     s = sorted(xs)
     return s[min(len(s) - 1, int(round(p / 100.0 * (len(s) - 1))))]
@@ -159,7 +183,9 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--skip-rt", action="store_true", help="skip (c)")
     ap.add_argument("--rt-priority", type=int, default=10,
-                    help="also run (c) with this SCHED_FIFO priority (0 = only normal priority)")
+                    help="also run (c) with this SCHED_FIFO priority (0 = skip that case)")
+    ap.add_argument("--cpu", type=int, default=None,
+                    help="the core for the shared-core case of (c) (default: the last usable)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         scen = os.path.join(tmp, "scenario.yaml")
@@ -178,20 +204,26 @@ def main() -> int:
         print(f"    link encoding per exchange (4 frames out and in): {ours:.1f} µs with this codec, "
               f"{pym:.1f} µs with pymavlink objects + parser (ratio {pym / ours:.2f})")
         if not args.skip_rt:
-            cases = [(0, ())]
+            cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
+            cases = [("default (each process sleeps between exchanges)", ()),
+                     (f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)))]
             if args.rt_priority:
-                cases += [(args.rt_priority, ()), (args.rt_priority, ("--no-gcs",))]
-            for prio, extra in cases:
-                d = os.path.join(tmp, f"c{prio}{len(extra)}")
-                log = two_process(scen, args.rt_duration, 1.0, d, prio, extra)[1]
+                cases.append((f"--rt-priority {args.rt_priority} (SCHED_FIFO)",
+                              ("--rt-priority", str(args.rt_priority))))
+            for k, (how, both) in enumerate(cases):
+                d = os.path.join(tmp, f"c{k}")
+                log = two_process(scen, args.rt_duration, 1.0, d, both)[1]
+                if "--rt-priority" in both and "SCHED_FIFO" not in log:
+                    how += " REFUSED"
                 late, missed, n = lateness(d)
                 ms = [x * 1e3 for x in late]
-                how = "normal priority" if prio == 0 else (
-                    f"SCHED_FIFO {prio}" if "SCHED_FIFO" in log else f"SCHED_FIFO {prio} REFUSED")
-                how += ", no GCS services" if extra else ", GCS services on"
                 print(f"(c) real time, {args.rt_duration:g} s, {n} ticks, {how}: lateness "
                       f"p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; "
-                      f"missed ticks {missed} (target p99 ≤ 1 ms, none missed)")
+                      f"missed ticks {missed} (target p99 ≤ 1 ms, none missed)", flush=True)
+            d = args.rt_duration
+            print(f"    machine floor, {d:g} s of 2 ms deadlines missed by > 2 ms by a loop with no "
+                  f"work: sleeping {deadline_floor(d, False)[0]}, busy-waiting "
+                  f"{deadline_floor(d, True)[0]}, two busy loops at once {deadline_floor(d, True, 2)}")
     return 0
 
 
