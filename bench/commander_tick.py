@@ -117,18 +117,19 @@ def main() -> int:
                 ref.append(child_run(Path(d), a.seconds))
     n = int(cur[0]["commander_n"])
     print(f"per-tick cost in the one-process SITL loop, {n} ticks × {a.runs} runs "
-          f"(ftdo, hover with the paper's disturbances; median over runs)")
-    head = f"{'':22s} {'this tree µs':>13s}"
-    if a.ref:
-        head += f" {a.ref + ' µs':>14s} {'ratio':>7s}"
-    print(head)
-    for k in keys:
-        c = statistics.median(r[k] for r in cur)
-        line = f"{k.replace('_', ' '):22s} {c:13.2f}"
+          f"(ftdo, hover with the paper's disturbances)")
+    for agg_name, agg in (("median over runs", statistics.median), ("best run", min)):
+        head = f"{agg_name:22s} {'this tree µs':>13s}"
         if a.ref:
-            rv = statistics.median(r[k] for r in ref)
-            line += f" {rv:14.2f} {c / rv:7.2f}"
-        print(line)
+            head += f" {a.ref + ' µs':>14s} {'ratio':>7s}"
+        print(head)
+        for k in keys:
+            c = agg(r[k] for r in cur)
+            line = f"  {k.replace('_', ' '):20s} {c:13.2f}"
+            if a.ref:
+                rv = agg(r[k] for r in ref)
+                line += f" {rv:14.2f} {c / rv:7.2f}"
+            print(line)
     return 0
 
 

@@ -71,7 +71,7 @@ class CommanderStatus:
     battery_remaining: float = float("nan")  # from the simulator link, 0..1 (NaN: unknown)
 
 
-@dataclass
+@dataclass(slots=True)  # built every tick: no per-instance __dict__
 class Setpoint:
     """The per-tick output of the commander for the control loop.
 

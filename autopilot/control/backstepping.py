@@ -32,7 +32,10 @@ from .mixer import SAT_PITCH, SAT_ROLL, SAT_THRUST_LOWER, SAT_THRUST_UPPER, SAT_
 from .observers import NullObserver
 from .types import Reference, Vec3
 
+_PI = math.pi
 _TWO_PI = 2.0 * math.pi
+_sin = math.sin
+_cos = math.cos
 _SAT_THRUST = SAT_THRUST_UPPER | SAT_THRUST_LOWER
 _SAT_TILT_YAW = SAT_ROLL | SAT_PITCH | SAT_YAW
 _FREEZE_ALL = (True, True, True)  # observer integral frozen on every axis
@@ -93,30 +96,32 @@ class BacksteppingController(Controller):
 
     def _control(self, dt: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3,
                  ref: Reference) -> tuple[float, float, float, float]:
-        K1 = self._K1
-        K2 = self._K2
-        K3 = self._K3
-        K4 = self._K4
-        rp = ref.pos
-        rv = ref.vel
-        ra = ref.acc
+        # gains and reference components unpacked once (same operations, fewer lookups)
+        k1x, k1y, k1z = self._K1
+        k2x, k2y, k2z = self._K2
+        k3x, k3y, k3z = self._K3
+        k4x, k4y, k4z = self._K4
+        rpx, rpy, rpz = ref.pos
+        rvx, rvy, rvz = ref.vel
+        rax, ray, raz = ref.acc
         vx, vy, vz = vel
         # Step 1: δ1 = ξ − ξd,  ρ1 = ξ̇d − K1 δ1
-        d1x = pos[0] - rp[0]
-        d1y = pos[1] - rp[1]
-        d1z = pos[2] - rp[2]
+        px, py, pz = pos
+        d1x = px - rpx
+        d1y = py - rpy
+        d1z = pz - rpz
         # Step 2: δ2 = υ − ρ1,  Ψ1 = ξ̈d + K1 (ξ̇d − υ)  [FIX]
-        d2x = vx - (rv[0] - K1[0] * d1x)
-        d2y = vy - (rv[1] - K1[1] * d1y)
-        d2z = vz - (rv[2] - K1[2] * d1z)
-        p1x = ra[0] + K1[0] * (rv[0] - vx)
-        p1y = ra[1] + K1[1] * (rv[1] - vy)
-        p1z = ra[2] + K1[2] * (rv[2] - vz)
+        d2x = vx - (rvx - k1x * d1x)
+        d2y = vy - (rvy - k1y * d1y)
+        d2z = vz - (rvz - k1z * d1z)
+        p1x = rax + k1x * (rvx - vx)
+        p1y = ray + k1y * (rvy - vy)
+        p1z = raz + k1z * (rvz - vz)
         th1 = self.obs_t.estimate(vel)  # ϑ1
         # μξ = Ψ1 − ϑ1 − δ1 − K2 δ2  (30)–(31)
-        mux = p1x - th1[0] - d1x - K2[0] * d2x
-        muy = p1y - th1[1] - d1y - K2[1] * d2y
-        muz = p1z - th1[2] - d1z - K2[2] * d2z
+        mux = p1x - th1[0] - d1x - k2x * d2x
+        muy = p1y - th1[1] - d1y - k2y * d2y
+        muz = p1z - th1[2] - d1z - k2z * d2z
         psid = ref.yaw
         tz, phid_raw, thd_raw, limited = thrust_and_attitude(
             mux, muy, muz, psid, self._m, self._g, self._tilt_max, self._min_vert)
@@ -128,10 +133,10 @@ class BacksteppingController(Controller):
         phid, thd, dphid, dthd, ddphid, ddthd = filt.evaluate(phid_raw, thd_raw)
         # w = Ψ^{-1}(η) Ω_b
         phi, th, psi = eta
-        sphi = math.sin(phi)
-        cphi = math.cos(phi)
-        sth = math.sin(th)
-        cth = math.cos(th)
+        sphi = _sin(phi)
+        cphi = _cos(phi)
+        sth = _sin(th)
+        cth = _cos(th)
         tth = sth / cth
         p, q, r = rates
         a = sphi * q + cphi * r
@@ -141,22 +146,22 @@ class BacksteppingController(Controller):
         # δ3 = η − ηd,  ρ3 = η̇d − K3 δ3,  δ4 = w − ρ3
         d3x = phi - phid
         d3y = th - thd
-        d3z = (psi - psid + math.pi) % _TWO_PI - math.pi  # yaw error wrapped to [−π, π)
+        d3z = (psi - psid + _PI) % _TWO_PI - _PI  # yaw error wrapped to [−π, π)
         dpsid = ref.yaw_rate
-        d4x = w0 - (dphid - K3[0] * d3x)
-        d4y = w1 - (dthd - K3[1] * d3y)
-        d4z = w2 - (dpsid - K3[2] * d3z)
+        d4x = w0 - (dphid - k3x * d3x)
+        d4y = w1 - (dthd - k3y * d3y)
+        d4z = w2 - (dpsid - k3z * d3z)
         # Ψ2 = M^{-1} C w + ρ̇3,  ρ̇3 = η̈d − K3 (w − η̇d)  [FIX]
         w = (w0, w1, w2)
         mcw = minv_coriolis_trig(sphi, cphi, sth, cth, w0, w1, w2, self._J)  # M^{-1} C w
-        p2x = mcw[0] + ddphid - K3[0] * (w0 - dphid)
-        p2y = mcw[1] + ddthd - K3[1] * (w1 - dthd)
-        p2z = mcw[2] + ref.yaw_acc - K3[2] * (w2 - dpsid)
+        p2x = mcw[0] + ddphid - k3x * (w0 - dphid)
+        p2y = mcw[1] + ddthd - k3y * (w1 - dthd)
+        p2z = mcw[2] + ref.yaw_acc - k3z * (w2 - dpsid)
         th2 = self.obs_r.estimate(w)  # ϑ2
         # Γ̄a = Ψ2 − δ3 − ϑ2 − K4 δ4  (53)
-        gx = p2x - d3x - th2[0] - K4[0] * d4x
-        gy = p2y - d3y - th2[1] - K4[1] * d4y
-        gz = p2z - d3z - th2[2] - K4[2] * d4z
+        gx = p2x - d3x - th2[0] - k4x * d4x
+        gy = p2y - d3y - th2[1] - k4y * d4y
+        gz = p2z - d3z - th2[2] - k4z * d4z
         # Γa = M Γ̄a = J Ψ(η) Γ̄a
         jx, jy, jz = self._J
         tphi = jx * (gx - sth * gz)
@@ -164,7 +169,7 @@ class BacksteppingController(Controller):
         tpsi = jz * (-sphi * gy + cphi * cth * gz)
         # scratch for _commit, one tuple (one store here, one unpack there)
         self._s = (th1, th2, (d1x, d1y, d1z), (d2x, d2y, d2z), (d3x, d3y, d3z), (d4x, d4y, d4z),
-                   mcw, sphi, cphi, sth, cth, math.sin(psi), math.cos(psi), ddphid, ddthd,
+                   mcw, sphi, cphi, sth, cth, _sin(psi), _cos(psi), ddphid, ddthd,
                    (phid, thd, psid), (mux, muy, muz), (phid_raw, thd_raw, psid), limited)
         return tz, tphi, ttheta, tpsi
 
