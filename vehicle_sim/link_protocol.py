@@ -305,7 +305,6 @@ def iter_frames(data: bytes) -> list[tuple[int, int, int, bytes]]:
     out: list[tuple[int, int, int, bytes]] = []
     n = len(data)
     i = 0
-    mv = memoryview(data)
     unpack_hdr = _HDR_REST.unpack_from
     extras = _EXTRA_BYTE
     while i < n:
@@ -321,7 +320,7 @@ def iter_frames(data: bytes) -> list[tuple[int, int, int, bytes]]:
             msgid = lo | (hi << 16)
             extra = extras.get(msgid)
             if extra is not None:
-                if crc16(mv[i + 1:end].tobytes() + extra) != (data[end] | (data[end + 1] << 8)):
+                if crc16(data[i + 1:end] + extra) != (data[end] | (data[end + 1] << 8)):
                     raise LinkError(f"bad CRC on message id {msgid}")
                 out.append((msgid, sysid, compid, data[i + 10:end]))
             i = end + 2 + sig
