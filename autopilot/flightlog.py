@@ -8,10 +8,9 @@ name is never overwritten).
 - ``.tlog``: the format pymavlink's `mavutil.mavlink_connection` and MAVExplorer read: for every
   packet, an 8-byte big-endian timestamp (µs since the Unix epoch, wall clock) followed by the raw
   MAVLink packet, for traffic in both directions.
-- ``.csv``: a header row (`autopilot.loop.ROW_COLUMNS`) then one row per control tick, numbers
-  with 12 significant digits (`%.12g`: 1e-12 relative, far below any sensor noise or the link's
-  float32; a third of the cost of the shortest round-trip `repr`, which took ≈ 33 µs of a
-  500 Hz tick), internal frame (NWU world, FLU body).
+- ``.csv``: a header row (`autopilot.loop.ROW_COLUMNS`) then one row per control tick, floats in
+  shortest round-trip form (`repr`: exact, so a flight can be replayed and compared bit for bit;
+  ≈ 33 µs per row, after the controls went out), internal frame (NWU world, FLU body).
 
 Why buffered in memory and handed, at least every `flush_s` (default 0.5 s), in whole records to
 a writer thread: a killed autopilot loses at most that much (plus what the thread had not yet
@@ -39,7 +38,7 @@ _TLOG_TS = struct.Struct(">Q")
 
 
 def _row_format(columns: Sequence[str]) -> str:
-    return ",".join("%s" if c == "mode" else "%.12g" for c in columns) + "\n"
+    return ",".join("%s" if c == "mode" else "%r" for c in columns) + "\n"
 
 
 class _Writer:
