@@ -221,3 +221,29 @@ def test_offboard_target_validation():
         OffboardTarget()
     with pytest.raises(ValueError, match="finite"):
         OffboardTarget(pos=(0.0, math.nan, 1.0))
+
+
+def test_settled_reference_is_shared_and_equals_the_evaluated_one():
+    """After both parts settle, `sample` hands out one Reference: the same values `_eval` gives
+    at every later tick (bit for bit), for every planner and start state; a landing descent
+    (constant velocity forever) never settles."""
+    starts = [
+        Reference((0.0, 0.0, 1.0)),
+        Reference((0.3, -0.2, 1.5), (0.4, -0.3, 0.2), (0.1, 0.05, -0.2), 0.5, 0.3, 0.1),
+        Reference((-1.0, 2.0, 0.5), (0.0, 0.0, -0.5), (0.0, 0.0, 0.0), -3.0, -0.6, 0.0),
+    ]
+    k_t0 = 7  # a start time that is no multiple of the tick
+    for i, ref in enumerate(starts):
+        t0 = k_t0 * 0.37 + i
+        trajs = [plan_goto(t0, ref, (2.0, -1.0, 2.5), 1.2, LIM), plan_goto(t0, ref, (0.3, 0.1, 1.0), None, LIM),
+                 plan_hold(t0, ref, LIM), plan_hold(t0, ref, LIM, yaw=-2.5)]
+        for tr in trajs:
+            assert math.isfinite(tr._settle_t) and tr._settle_t >= tr.t_end
+            ts = [tr.t_end - 0.01 + k * 0.002 for k in range(600)]
+            got = [tr.sample(t) for t in ts]
+            want = [tr._eval(t) for t in ts]
+            assert got == want
+            late = [r for t, r in zip(ts, got, strict=True) if t >= tr._settle_t]
+            assert len(late) > 500 and all(r is late[0] for r in late)
+    descent = plan_descent(1.0, starts[1], LIM, 0.3)
+    assert descent._settle_t == math.inf and descent.sample(99.0) is not descent.sample(99.0)

@@ -10,7 +10,7 @@ MPC_Z_*); along a slanted line the tighter one governs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from autopilot.control.types import Reference
 
@@ -68,12 +68,27 @@ class Limits:
         )
 
 
+SETTLE_MARGIN_S = 1e-6
+
+
 @dataclass
 class Trajectory:
-    """A position trajectory and a yaw trajectory sampled together into a `Reference`."""
+    """A position trajectory and a yaw trajectory sampled together into a `Reference`.
+
+    Once both have settled (their last pieces are constant from then on, `settles`), the
+    Reference is computed once and handed out again: a hovering vehicle samples the same state
+    500 times a second. Nothing mutates a Reference, so sharing one is safe.
+    """
 
     pos: PosTraj
     yaw: ScalarTraj
+    _settle_t: float = field(default=math.inf, init=False, repr=False, compare=False)
+    _settled: Reference | None = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if getattr(self.pos, "settles", False) and getattr(self.yaw, "settles", False):
+            # + 1 µs: past t_end = t0 + T a piece may still be a rounding error short of T
+            self._settle_t = max(_last_t0(self.pos), _last_t0(self.yaw), self.t_end) + SETTLE_MARGIN_S
 
     @property
     def t_end(self) -> float:
@@ -83,10 +98,24 @@ class Trajectory:
         return t >= self.t_end
 
     def sample(self, t: float) -> Reference:
+        if t >= self._settle_t:
+            ref = self._settled
+            if ref is None:
+                ref = self._settled = self._eval(t)
+            return ref
+        return self._eval(t)
+
+    def _eval(self, t: float) -> Reference:
         p, v, a = self.pos.eval(t)
         psi, r, al = self.yaw.eval(t)
         # ψd is wrapped to [−π, π) like the measured ψ; the controller wraps ψ − ψd.
         return Reference(p, v, a, wrap_pi(psi), r, al)
+
+
+def _last_t0(traj: PosTraj | ScalarTraj) -> float:
+    """When the piece that plays last starts (a Chain's last piece, or the trajectory itself)."""
+    pieces = getattr(traj, "pieces", None)
+    return pieces[-1].t0 if pieces else traj.t0  # type: ignore[attr-defined]
 
 
 def _norm2(x: float, y: float) -> float:

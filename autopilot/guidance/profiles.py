@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 Vec3 = tuple[float, float, float]
 State3 = tuple[Vec3, Vec3, Vec3]  # (p, v, a)
@@ -150,6 +150,8 @@ def smoothstep_speed(v0: float, v1: float, ta: float, tau: float) -> State1:
 class HoldPos:
     """Stay at p: the reference of a vehicle holding position."""
 
+    settles: ClassVar[bool] = True  # constant from max(t0, t_end) on (Trajectory.sample)
+
     p: Vec3
     t0: float = 0.0
     t_end: float = 0.0
@@ -161,6 +163,8 @@ class HoldPos:
 @dataclass
 class LineMove:
     """Rest-to-rest straight line p0 → p1 along a SmoothTrapezoid profile."""
+
+    settles: ClassVar[bool] = True  # constant from max(t0, t_end) on (Trajectory.sample)
 
     t0: float
     p0: Vec3
@@ -188,6 +192,8 @@ class LineMove:
 class Brake3:
     """Smooth stop from any (p, v, a): one Quartic1 per axis, all with the same duration."""
 
+    settles: ClassVar[bool] = True  # constant from max(t0, t_end) on (Trajectory.sample)
+
     t0: float
     axes: tuple[Quartic1, Quartic1, Quartic1]
 
@@ -209,6 +215,8 @@ class Brake3:
 class VelocityRamp:
     """From p0 at constant velocity v0, change smoothly to v1 over t_ramp and keep v1 forever
     (a landing descent: the reference keeps going down until the land detector triggers)."""
+
+    settles: ClassVar[bool] = False  # v1 is kept forever: the position keeps moving
 
     t0: float
     p0: Vec3
@@ -240,6 +248,10 @@ class Chain:
     pieces: list[Any]
 
     @property
+    def settles(self) -> bool:
+        return bool(self.pieces[-1].settles)
+
+    @property
     def t0(self) -> float:
         return self.pieces[0].t0
 
@@ -262,6 +274,8 @@ class Chain:
 # ------------------------------------------------------------------------------------------------
 @dataclass
 class YawConst:
+    settles: ClassVar[bool] = True  # constant from max(t0, t_end) on (Trajectory.sample)
+
     psi: float
     t0: float = 0.0
     t_end: float = 0.0
@@ -273,6 +287,8 @@ class YawConst:
 @dataclass
 class YawMove:
     """Rest-to-rest yaw change by `delta` (already the shortest way) along a SmoothTrapezoid."""
+
+    settles: ClassVar[bool] = True  # constant from max(t0, t_end) on (Trajectory.sample)
 
     t0: float
     psi0: float
@@ -291,6 +307,7 @@ class YawMove:
 
 @dataclass
 class YawBrake:
+    settles: ClassVar[bool] = True  # constant from max(t0, t_end) on (Trajectory.sample)
     t0: float
     q: Quartic1
 
