@@ -254,3 +254,20 @@ def test_quaternion_plant_flies_through_pitch_90_degrees() -> None:
     assert abs(0.5 * (jx * p * p + jy * q * q + jz * r * r) - e0) / e0 < 1e-9
     assert max_pitch > 1.55  # it went through the gimbal-lock attitude
     sim.disturbance  # noqa: B018  (must not raise at any attitude)
+
+
+@pytest.mark.parametrize("scenario", [
+    {"initial": {"pos": [0.0, 0.0, 1.0]}},  # ideal sensors: the first step's samples are skipped
+    {"initial": {"pos": [0.0, 0.0, 1.0]}, "seed": 4, "sensors": {"state": {"noise": "paper_c"}},
+     "disturbances": [{"type": "paper_force"}, {"type": "paper_moment"}]},
+])
+def test_step_held_is_n_step_normalized(scenario):
+    """One exchange's `step_held(…, n)` = n `step_normalized` calls: state, samples, battery."""
+    a, b = Simulator(scenario), Simulator(scenario)
+    cmds = [(0.62 + 0.01 * (k % 7), 0.64, 0.3 * math.sin(k / 9), -0.2, k > 3) for k in range(400)]
+    for u in cmds:
+        ma = a.step_held(*u, 2)
+        b.step_normalized(*u)
+        mb = b.step_normalized(*u)
+        assert ma == mb and a.imu == b.imu and a.s == b.s
+    assert a.battery.charge == b.battery.charge and a.t == b.t
