@@ -152,16 +152,19 @@ def codec_us(n: int = 20000) -> tuple[float, float]:
 
 def deadline_floor(duration: float, busy: bool, pairs: int = 1) -> list[int]:
     """Deadlines (every 2 ms for `duration` s) missed by more than 2 ms by a loop with no work,
-    sleeping to each (as a process does by default) or busy-waiting; `pairs` loops at once."""
+    sleeping to each (as a process does by default) or busy-waiting with sched_yield (as
+    `--cpu` does); `pairs` loops at once."""
     code = (
-        "import sys, time\n"
+        "import os, sys, time\n"
         "busy, n = sys.argv[1] == '1', int(float(sys.argv[2]) * 500)\n"
         "perf, missed = time.perf_counter, 0\n"
         "t0 = perf()\n"
         "for k in range(1, n + 1):\n"
         "    due = t0 + k * 0.002\n"
         "    while perf() < due:\n"
-        "        if not busy and due - perf() > 0.0004:\n"
+        "        if busy:\n"
+        "            os.sched_yield()\n"
+        "        elif due - perf() > 0.0004:\n"
         "            time.sleep(due - perf() - 0.0003)\n"
         "    missed += perf() - due > 0.002\n"
         "print(missed)\n"
@@ -197,8 +200,10 @@ def main() -> int:
             b_runs.append(two_process(scen, args.duration, 0.0, os.path.join(tmp, f"b{k}"))[0])
             print(f"run {k + 1}: (a) {a_runs[-1]:.2f}×  (b) {b_runs[-1]:.2f}×", flush=True)
         a, b = statistics.median(a_runs), statistics.median(b_runs)
-        print(f"(a) one process:             {a:6.2f} simulated s per wall s (median of {args.runs}; target ≥ 25)")
-        print(f"(b) two processes, UDP lock: {b:6.2f} simulated s per wall s (median of {args.runs}; target ≥ 12)")
+        print(f"(a) one process:             {a:6.2f} simulated s per wall s (median of {args.runs}, "
+              f"runs {min(a_runs):.2f}–{max(a_runs):.2f}; target ≥ 25)")
+        print(f"(b) two processes, UDP lock: {b:6.2f} simulated s per wall s (median of {args.runs}, "
+              f"runs {min(b_runs):.2f}–{max(b_runs):.2f}; target ≥ 12)")
         print(f"    ratio (a)/(b): {a / b:.2f}")
         ours, pym = codec_us()
         print(f"    link encoding per exchange (4 frames out and in): {ours:.1f} µs with this codec, "
