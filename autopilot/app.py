@@ -73,8 +73,8 @@ def bind_controller_params(core: AutopilotCore, registry: Any, airframe: Any) ->
     from autopilot.control_params import ControllerParams
 
     def context() -> tuple[float, Any, Any] | None:
-        sp = core._setpoint
-        return None if core._meas is None or sp is None else (core._t, core._meas, sp.reference)
+        sp = core.setpoint
+        return None if core.measurement is None or sp is None else (core.t, core.measurement, sp.reference)
 
     return ControllerParams(registry, airframe, lambda: core.controller,
                             lambda c: setattr(core, "controller", c), context)

@@ -288,6 +288,32 @@ class AutopilotCore:
         self._reached.clear()
         return ev, rc
 
+    # -- the last tick, read only (ground-station snapshot, controller switch, tests) -----------
+    @property
+    def t(self) -> float:
+        """Simulated time of the last tick [s]."""
+        return self._t
+
+    @property
+    def measurement(self) -> Any:
+        """The measurement the last tick flew on (None before the first tick)."""
+        return self._meas
+
+    @property
+    def setpoint(self) -> Any:
+        """The commander's setpoint of the last tick (None before the first tick)."""
+        return self._setpoint
+
+    @property
+    def command(self) -> tuple[float, float, float, float]:
+        """The last tick's physical command (Ω1, Ω2 [rad/s], δcx, δcy [rad]); zeros when off."""
+        return self._cmd
+
+    @property
+    def channels(self) -> tuple[float, float, float, float]:
+        """The last tick's normalized simulator-link channels (u0…u3)."""
+        return self._u
+
     @property
     def armed(self) -> bool:
         return self._armed

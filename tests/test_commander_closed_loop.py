@@ -45,7 +45,7 @@ class Flight:
             u0, u1, u2, u3, armed = self.ap.on_measurement(m, 0.0)
             ctl = self.enc.encode(m.time_usec, u0, u1, u2, u3, armed)
             if self.ap.after_tick(0.0) is not None:
-                sp = self.ap._setpoint
+                sp = self.ap.setpoint
                 self.t = m.time_usec * 1e-6
                 st = sp.status
                 self.rows.append((self.t, self.sim.pos, sp.reference.pos, sp.reference.vel,

@@ -77,7 +77,7 @@ def test_without_the_handover_the_switch_would_jump():
     from autopilot.control import make_controller
 
     new = make_controller("pid", parts.airframe)
-    new.reset(core._t, core._meas)
-    new.update(core._t, core._meas, core._setpoint.reference)
+    new.reset(core.t, core.measurement)
+    new.update(core.t, core.measurement, core.setpoint.reference)
     torque_jump = max(abs(a - b) for a, b in zip(new.internals.torque, old.internals.torque, strict=True))
     assert torque_jump > 2e-3 and abs(new.internals.thrust - old.internals.thrust) > 0.005

@@ -118,7 +118,7 @@ def test_mavsdk_connect_sequence(vehicle):
     assert ss.onboard_control_sensors_health & need == need
     assert ss.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK  # ready to arm
     # the simulator's battery, as the sim link carries it
-    meas = v.parts.core._meas
+    meas = v.parts.core.measurement
     assert ss.voltage_battery == pytest.approx(meas.battery_voltage * 1000, abs=50)
     assert ss.battery_remaining == int(meas.battery_remaining * 100 + 1e-6) > 50
 

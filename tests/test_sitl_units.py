@@ -151,7 +151,7 @@ def test_take_events_hands_over_every_ticks_events_once():
     k = [0]
 
     def on_row(_row: tuple) -> None:
-        st = core._setpoint.status
+        st = core.setpoint.status
         per_tick.extend(st.events)
         k[0] += 1
         if k[0] % 7 == 0:

@@ -40,7 +40,7 @@ def test_reused_status_is_the_fresh_status_every_tick_through_failsafe_episodes(
     def each(fl: Flight) -> None:
         if hb["on"]:
             c.gcs_heartbeat()
-        sp = fl.ap._setpoint
+        sp = fl.ap.setpoint
         st = sp.status
         fresh = c.status(st.events, st.reached)
         assert repr(st) == repr(fresh), f"t={fl.t}: reused status differs from a fresh one"

@@ -39,14 +39,14 @@ class CoreSnapshotSource:
     def __call__(self) -> VehicleSnapshot:
         s = self.snap
         core = self.core
-        m = core._meas
-        sp = core._setpoint
+        m = core.measurement
+        sp = core.setpoint
         s.events, s.reached = core.take_events()
         if m is None or sp is None:
             return s
-        s.t = core._t
+        s.t = core.t
         s.pos, s.vel, s.euler, s.rates = m.pos, m.vel, m.euler, m.rates
-        s.valid = bool(getattr(m, "have_state", True)) and (core._t - m.t) <= self.stale_after
+        s.valid = bool(getattr(m, "have_state", True)) and (core.t - m.t) <= self.stale_after
         st = sp.status
         s.armed = st.armed
         cm = custom_mode(st.mode)
@@ -84,9 +84,9 @@ class CoreSnapshotSource:
             s.mission_state = M.MISSION_STATE_PAUSED
         else:
             s.mission_state = M.MISSION_STATE_NOT_STARTED
-        c = core._cmd
+        c = core.command
         s.actuators = ActuatorCommand(*c)
-        s.actuators_norm = core._u
+        s.actuators_norm = core.channels
         s.internals = self.core.controller.internals
         stats = core.stats
         s.tick_period = stats.period if stats.period == stats.period else 0.0
