@@ -204,12 +204,6 @@ class WireItem:
             self.param1, self.param2, self.param3, self.param4,
             int(round(self.x * k)), int(round(self.y * k)), self.z, self.mission_type)
 
-    def to_float_msg(self, seq: int, target: tuple[int, int]):
-        return M.MAVLink_mission_item_message(
-            target[0], target[1], seq, self.frame, self.command, self.current, self.autocontinue,
-            self.param1, self.param2, self.param3, self.param4, self.x, self.y, self.z,
-            self.mission_type)
-
     @classmethod
     def from_msg(cls, m) -> WireItem:
         g = m.frame in GLOBAL_FRAMES
@@ -670,9 +664,10 @@ class VehicleClient:
                     if not 0 <= m.seq < len(items):
                         raise MissionError(f"mission upload: vehicle asked for item {m.seq} of "
                                            f"{len(items)}")
-                    it = items[m.seq]
-                    last = (it.to_msg(m.seq, tgt) if t == "MISSION_REQUEST_INT"
-                            else it.to_float_msg(m.seq, tgt))
+                    # always MISSION_ITEM_INT, also to a legacy MISSION_REQUEST (a vehicle may
+                    # try one after lost INT requests): what the deprecation of the float items
+                    # asks of a ground station (mavlink/mavlink#1389), and no float32 rounding
+                    last = items[m.seq].to_msg(m.seq, tgt)
                     self.send(last)
                     end = time.monotonic() + MISSION_TIMEOUT_S
                     tries = 0
