@@ -13,7 +13,7 @@ ticks_missed, see autopilot.loop): control-tick lateness median / p99 / max and 
 per flight, medians per condition and the ratio loaded / unloaded measured in the same run; plus how many parameter
 lists and mission downloads the loaders completed.
 
-    python bench/gcs_load.py [--instance 40] [--speed 1] [--rounds 3]
+    python bench/gcs_load.py [--instance 40] [--speed 1] [--rounds 3] [--cpu N]
 """
 
 from __future__ import annotations
@@ -104,13 +104,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--instance", type=int, default=40)
     ap.add_argument("--speed", type=float, default=1.0)
     ap.add_argument("--rounds", type=int, default=3, help="(unloaded, loaded) flight pairs")
+    ap.add_argument("--cpu", type=int, default=None,
+                    help="run the SITL with --cpu N (both processes on one shared core)")
     a = ap.parse_args(argv)
     ep = endpoints(a.instance)
     with tempfile.TemporaryDirectory() as d:
         logs = os.path.join(d, "logs")
         sitl = subprocess.Popen([sys.executable, "-m", "gcs_tools.sitl", "--speed", str(a.speed),
                                  "--instance", str(a.instance), "--log-dir", logs,
-                                 "--log-level", "WARNING"], cwd=d,
+                                 "--log-level", "WARNING",
+                                 *(["--cpu", str(a.cpu)] if a.cpu is not None else [])], cwd=d,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         loaders: list[Loader] = []
         try:
