@@ -163,8 +163,9 @@ class SimServer:
         resend_s = self.resend_s
         select = _select.select
 
-        # unpaced: yield the core while spinning (throughput under load); paced: do not
-        # (sched_yield can lose the core for a whole scheduler slice: jitter)
+        # unpaced: yield the core while spinning (throughput under load); paced on a core of
+        # its own: do not (sched_yield can lose the core for a whole scheduler slice: jitter);
+        # sharing the core with the autopilot: yield, the autopilot is who needs it
         sched_yield = getattr(os, "sched_yield", None) if self.speed == 0.0 or self.shared_core else None
         shared = self.shared_core
 
