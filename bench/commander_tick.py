@@ -28,14 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-SCENARIO = """\
-name: bench-hover-paper-disturbances
-inertia_scale: 1.5
-disturbances:
-  - {type: paper_force, reading: normalized}
-  - {type: paper_moment, reading: normalized}
-"""
-SCRIPT = "t=0 arm; t=0.2 takeoff 1.5"
+from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (the issue-4 benchmark's flight; bench/ is sys.path[0])
 
 
 def one_run(seconds: float) -> dict[str, float]:
