@@ -171,6 +171,16 @@ def param(
     return p
 
 
+def param_mapping(data: Any) -> dict | None:
+    """The name → value mapping of a parsed parameter file: the mapping itself, or under a
+    ``params:`` key (our saved files); an empty file is an empty mapping; None if neither."""
+    if data is None:
+        return {}
+    if isinstance(data, dict) and isinstance(data.get("params"), dict):
+        data = data["params"]
+    return data if isinstance(data, dict) else None
+
+
 class ParamRegistry:
     """Typed parameters with range checks, stable index order, change callbacks and persistence."""
 
@@ -318,11 +328,8 @@ class ParamRegistry:
             data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
         except (json.JSONDecodeError, yaml.YAMLError) as e:
             raise ParamError(f"{path}: not valid {path.suffix or 'YAML'}: {e}") from e
+        data = param_mapping(data)
         if data is None:
-            data = {}
-        if isinstance(data, dict) and isinstance(data.get("params"), dict):
-            data = data["params"]
-        if not isinstance(data, dict):
             raise ParamError(f"{path}: expected a mapping of parameter names to values")
         staged: dict[str, Value] = {}
         problems: list[str] = []

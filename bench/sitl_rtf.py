@@ -27,13 +27,13 @@ import csv
 import glob
 import os
 import re
-import socket
 import statistics
 import subprocess
 import sys
 import tempfile
 
 from gcs_tools.inprocess import run_inprocess
+from gcs_tools.sitl import check_ports
 from vehicle_sim.link_protocol import endpoints
 
 SCENARIO = """\
@@ -48,17 +48,7 @@ SCRIPT = "t=0 arm; t=0.2 takeoff 1.5"
 
 def _free_instance(start: int = 90) -> int:
     for n in range(start, start + 9):
-        ep = endpoints(n)
-        ok = True
-        for port in (ep.sim_port, ep.gcs_local, ep.api_local):
-            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            try:
-                s.bind(("0.0.0.0", port))
-            except OSError:
-                ok = False
-            finally:
-                s.close()
-        if ok:
+        if check_ports(endpoints(n)) is None:
             return n
     raise RuntimeError("no free instance for the benchmark")
 

@@ -12,36 +12,15 @@ import re
 import time
 
 import pytest
-from sitl_support import Proc, column, flight_csvs, pick_instance, read_csv, wait_for
-from test_gcs_sitl import Gcs
+from sitl_support import column, flight_csvs, pick_instance, read_csv, wait_for
+from test_gcs_sitl import Gcs, sitl_with_observer
 
-from gcs_tools.client import VehicleClient
-from vehicle_sim.link_protocol import endpoints
-
-SPEED = 4
 E = 0.8  # rotor 1 efficiency
 
 
 @pytest.fixture(scope="module")
 def sitl(tmp_path_factory):
-    d = tmp_path_factory.mktemp("failure_sitl")
-    n = pick_instance(45)
-    p = Proc(["-m", "gcs_tools.sitl", "--instance", str(n), "--speed", str(SPEED),
-              "--log-level", "WARNING", "--log-dir", str(d / "logs")], str(d / "sitl.log"),
-             cwd=str(d))
-    g = Gcs(n, str(d))
-    g.obs = VehicleClient(f"udpout:127.0.0.1:{endpoints(n).gcs_local}", endpoints(n).sysid)
-    try:
-        g.obs.connect(60.0)
-        g.obs.snapshot(5.0)
-        yield g, d, p
-    finally:
-        g.obs.close()
-        p.signal(15)
-        try:
-            p.wait(10)
-        finally:
-            p.kill()
+    yield from sitl_with_observer(tmp_path_factory.mktemp("failure_sitl"), pick_instance(45))
 
 
 def _injected(out: str) -> tuple[int, float]:

@@ -49,10 +49,9 @@ class Gcs:
         return lines[0]
 
 
-@pytest.fixture(scope="module")
-def sitl(tmp_path_factory):
-    d = tmp_path_factory.mktemp("gcs_sitl")
-    n = pick_instance(60)
+def sitl_with_observer(d, n: int):
+    """`coax-sitl` at SPEED on instance n in directory d, with a connected observer: yields
+    (Gcs, d, the launcher); stops the launcher afterwards (the body of the module fixtures)."""
     p = Proc(["-m", "gcs_tools.sitl", "--instance", str(n), "--speed", str(SPEED),
               "--log-level", "WARNING", "--log-dir", str(d / "logs")], str(d / "sitl.log"),
              cwd=str(d))
@@ -71,6 +70,11 @@ def sitl(tmp_path_factory):
             p.wait(10)
         finally:
             p.kill()
+
+
+@pytest.fixture(scope="module")
+def sitl(tmp_path_factory):
+    yield from sitl_with_observer(tmp_path_factory.mktemp("gcs_sitl"), pick_instance(60))
 
 
 def test_no_vehicle_is_one_line(tmp_path):

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import logging
+import os
 from collections.abc import Iterator
 
 
@@ -39,9 +41,6 @@ def pin_to_cpu(cpu: int | None, who: str) -> None:
     stays free for the log writer, the ground stations and the rest of the machine.
     Raises ValueError (one line) if the CPU is not available to this process.
     """
-    import logging
-    import os
-
     if cpu is None:
         return
     check_cpu(cpu)
@@ -52,8 +51,6 @@ def pin_to_cpu(cpu: int | None, who: str) -> None:
 
 def check_cpu(cpu: int) -> None:
     """ValueError (one line) unless this process may run on CPU `cpu`."""
-    import os
-
     allowed = sorted(os.sched_getaffinity(0))
     if cpu not in allowed:
         raise ValueError(f"--cpu {cpu}: not one of this machine's usable CPUs {allowed}")

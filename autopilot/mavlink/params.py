@@ -24,7 +24,7 @@ from pathlib import Path
 import yaml
 from pymavlink.dialects.v20 import development as mavlink
 
-from autopilot.params import ParamError, ParamRegistry
+from autopilot.params import ParamError, ParamRegistry, param_mapping
 
 from .links import Link, Peer
 from .outbox import Outbox
@@ -312,13 +312,10 @@ def load_sealed_yaml(path: Path) -> dict:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise CorruptFile(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
-    if data is None:
-        data = {}
-    if isinstance(data, dict) and isinstance(data.get("params"), dict):
-        data = data["params"]
-    if not isinstance(data, dict):
+    mapping = param_mapping(data)
+    if mapping is None:
         raise CorruptFile(f"{path}: expected a mapping of parameter names to values")
-    return data
+    return mapping
 
 
 def _snap_to_range(value: float, lo: float | None, hi: float | None) -> float:

@@ -188,7 +188,8 @@ class MavlinkServices:
 
     # ------------------------------------------------------------------ the per-tick call
     def poll(self, now: float | None = None) -> None:
-        """Receive (bounded), dispatch, and send what is due. Call once per control tick."""
+        """Receive (bounded), dispatch, and send what is due. Call often (the SITL: at most every
+        `wiring.POLL_PERIOD_S`); events of the ticks in between come from the snapshot source."""
         if now is None:
             now = self.clock()
         snap = self.vehicle()
