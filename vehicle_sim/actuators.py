@@ -122,11 +122,22 @@ class Actuators:
         self.w1 = c1 + (self.w1 - c1) * self._em_1
         self.w2 = c2 + (self.w2 - c2) * self._em_1
         tau, r, dt = lim.servo_tau, lim.servo_rate_max, self.dt
+        band = r * tau
         dx0, dy0 = self.dx, self.dy
-        self.h_dx = _servo_at(dx0, self.c_dx, 0.5 * dt, self._es_h, tau, r)
-        self.h_dy = _servo_at(dy0, self.c_dy, 0.5 * dt, self._es_h, tau, r)
-        self.dx = _servo_at(dx0, self.c_dx, dt, self._es_1, tau, r)
-        self.dy = _servo_at(dy0, self.c_dy, dt, self._es_1, tau, r)
+        cx, cy = self.c_dx, self.c_dy
+        ex, ey = cx - dx0, cy - dy0
+        if -band <= ex <= band and -band <= ey <= band:
+            # both servos in the lag band (the usual case): δ(s) = δc − (δc − δ0) e^{−s/τ},
+            # `_servo_at` inlined
+            self.h_dx = cx - ex * self._es_h
+            self.h_dy = cy - ey * self._es_h
+            self.dx = cx - ex * self._es_1
+            self.dy = cy - ey * self._es_1
+            return
+        self.h_dx = _servo_at(dx0, cx, 0.5 * dt, self._es_h, tau, r)
+        self.h_dy = _servo_at(dy0, cy, 0.5 * dt, self._es_h, tau, r)
+        self.dx = _servo_at(dx0, cx, dt, self._es_1, tau, r)
+        self.dy = _servo_at(dy0, cy, dt, self._es_1, tau, r)
 
     @property
     def outputs(self) -> Command4:

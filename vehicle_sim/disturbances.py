@@ -78,13 +78,27 @@ class PaperProfile(Element):
     name: str = ""
 
     def add(self, t: float, acc: list[float]) -> None:
+        t0, t1, t2 = self.onsets
+        if t < t0 and t < t1 and t < t2:  # before every onset: nothing (and no sin)
+            return
         o, w, k = self.offset, self.omega, self.scale
-        s_abs = None if self.continuous else math.sin(w * t)
-        for i in range(3):
-            ti = self.onsets[i]
-            if t >= ti:  # H(t − t_i), H(0) = 1
-                sn = math.sin(w * (t - ti)) if s_abs is None else s_abs
-                acc[o + i] += k * self.amplitude[i] * sn
+        a0, a1, a2 = self.amplitude
+        # per axis: acc += k a_i sin(ω t_arg)·H(t − t_i), H(0) = 1 (unrolled: 1 kHz hot path)
+        if self.continuous:
+            if t >= t0:
+                acc[o] += k * a0 * math.sin(w * (t - t0))
+            if t >= t1:
+                acc[o + 1] += k * a1 * math.sin(w * (t - t1))
+            if t >= t2:
+                acc[o + 2] += k * a2 * math.sin(w * (t - t2))
+            return
+        sn = math.sin(w * t)
+        if t >= t0:
+            acc[o] += k * a0 * sn
+        if t >= t1:
+            acc[o + 1] += k * a1 * sn
+        if t >= t2:
+            acc[o + 2] += k * a2 * sn
 
 
 @dataclass
