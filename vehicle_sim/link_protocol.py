@@ -446,11 +446,17 @@ _ID_HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 _ID_BATTERY = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS
 
 
+# the used fields of HIL_SENSOR (wire order time_usec, acc[3], gyro[3], mag[3], abs_pressure,
+# diff_pressure, pressure_alt, temperature, fields_updated, id)
+_SENSOR_USED = struct.Struct("<Q6f20xf9x")
+if _SENSOR_USED.size != mavlink.MAVLink_hil_sensor_message.unpacker.size:  # pragma: no cover
+    raise ImportError("HIL_SENSOR layout changed in this pymavlink")
+
+
 class MeasurementDecoder:
     """Autopilot side: decodes exchanges into one reused LinkMeasurement (the state persists)."""
 
     def __init__(self) -> None:
-        self._sensor = FrameCodec(mavlink.MAVLink_hil_sensor_message, 0, 0)
         self._odom = FrameCodec(mavlink.MAVLink_odometry_message, 0, 0)
         self._odom.set_constant_tail(_ODOM_HEAD, _ODOM_TAIL)
         self._bat = FrameCodec(mavlink.MAVLink_battery_status_message, 0, 0)
@@ -462,11 +468,13 @@ class MeasurementDecoder:
         got_clock = False
         for msgid, _s, _c, payload in iter_frames(data):
             if msgid == _ID_SENSOR:
-                f = self._sensor.unpack(payload)
+                if len(payload) < _SENSOR_USED.size:  # MAVLink 2 truncated trailing zeros
+                    payload = payload + bytes(_SENSOR_USED.size - len(payload))
+                f = _SENSOR_USED.unpack_from(payload)  # time_usec, acc, gyro, pressure_alt
                 m.time_usec = f[0]
                 m.accel = (f[1], -f[2], -f[3])  # FRD → FLU
                 m.gyro = (f[4], -f[5], -f[6])
-                m.pressure_alt = f[12]
+                m.pressure_alt = f[7]
                 got_clock = True
             elif msgid == _ID_ODOM:
                 f = self._odom.unpack_head(payload)
