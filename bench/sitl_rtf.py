@@ -16,6 +16,7 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
+    python bench/sitl_rtf.py --skip-rt --python /other/venv/bin/python   # (a) under two interpreters
 
 Prints medians of the runs and the ratio (a)/(b) measured in the same run.
 """
@@ -56,6 +57,23 @@ def _free_instance(start: int = 90) -> int:
 def one_process(scenario: str, duration: float) -> float:
     res = run_inprocess(duration, SCRIPT, scenario, keep_rows=False)
     return res.real_time_factor
+
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def one_process_under(python: str, scenario: str, duration: float) -> float:
+    """(a) in a child process run by another interpreter (its environment must have this
+    project's requirements; this tree's code is put first on its path)."""
+    code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
+            "from gcs_tools.inprocess import run_inprocess\n"
+            f"r = run_inprocess(float(sys.argv[3]), {SCRIPT!r}, sys.argv[2], keep_rows=False)\n"
+            "print(r.real_time_factor)\n")
+    out = subprocess.run([python, "-c", code, ROOT, scenario, repr(duration)],
+                         capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"{python}: (a) failed:\n{out.stderr[-2000:]}")
+    return float(out.stdout.split()[-1])
 
 
 def two_process(scenario: str, duration: float, speed: float, log_dir: str,
@@ -177,6 +195,8 @@ def main() -> int:
     ap.add_argument("--skip-rt", action="store_true", help="skip (c)")
     ap.add_argument("--rt-priority", type=int, default=10,
                     help="also run (c) with this SCHED_FIFO priority (0 = skip that case)")
+    ap.add_argument("--python", action="append", default=[], metavar="PATH",
+                    help="also run (a) under this interpreter, interleaved (repeatable)")
     ap.add_argument("--cpu", type=int, default=None,
                     help="the core for the shared-core case of (c) (default: the last usable)")
     args = ap.parse_args()
@@ -185,16 +205,24 @@ def main() -> int:
         with open(scen, "w") as fh:
             fh.write(SCENARIO)
         a_runs, b_runs = [], []
+        other: dict[str, list[float]] = {py: [] for py in args.python}
         for k in range(args.runs):  # interleaved, so both see the same machine load
             a_runs.append(one_process(scen, args.duration))
             b_runs.append(two_process(scen, args.duration, 0.0, os.path.join(tmp, f"b{k}"))[0])
-            print(f"run {k + 1}: (a) {a_runs[-1]:.2f}×  (b) {b_runs[-1]:.2f}×", flush=True)
+            for py, runs in other.items():
+                runs.append(one_process_under(py, scen, args.duration))
+            extra = "".join(f"  (a) {py}: {runs[-1]:.2f}×" for py, runs in other.items())
+            print(f"run {k + 1}: (a) {a_runs[-1]:.2f}×  (b) {b_runs[-1]:.2f}×{extra}", flush=True)
         a, b = statistics.median(a_runs), statistics.median(b_runs)
         print(f"(a) one process:             {a:6.2f} simulated s per wall s (median of {args.runs}, "
               f"runs {min(a_runs):.2f}–{max(a_runs):.2f}; target ≥ 25)")
         print(f"(b) two processes, UDP lock: {b:6.2f} simulated s per wall s (median of {args.runs}, "
               f"runs {min(b_runs):.2f}–{max(b_runs):.2f}; target ≥ 12)")
         print(f"    ratio (a)/(b): {a / b:.2f}")
+        for py, runs in other.items():
+            o = statistics.median(runs)
+            print(f"(a) under {py}: {o:6.2f} (runs {min(runs):.2f}–{max(runs):.2f}); "
+                  f"ratio to {sys.executable}: {o / a:.2f}")
         ours, pym = codec_us()
         print(f"    link encoding per exchange (4 frames out and in): {ours:.1f} µs with this codec, "
               f"{pym:.1f} µs with pymavlink objects + parser (ratio {pym / ours:.2f})")
