@@ -17,6 +17,7 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
     python bench/sitl_rtf.py --skip-rt --python /other/venv/bin/python   # (a) under two interpreters
+    python bench/sitl_rtf.py --runs 1 --rt-priority 0 --two-vehicles     # and two vehicles at once
 
 Prints medians of the runs and the ratio (a)/(b) measured in the same run.
 """
@@ -77,10 +78,10 @@ def one_process_under(python: str, scenario: str, duration: float) -> float:
 
 
 def two_process(scenario: str, duration: float, speed: float, log_dir: str,
-                both: tuple[str, ...] = ()) -> tuple[float, str]:
+                both: tuple[str, ...] = (), instance: int | None = None) -> tuple[float, str]:
     """Run both processes (`both`: options given to each); return (the autopilot's simulated
     s per wall s, its log text)."""
-    n = _free_instance()
+    n = _free_instance() if instance is None else instance
     sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.server", "--instance", str(n),
                             "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING",
                             *both])
@@ -113,6 +114,41 @@ def lateness(log_dir: str) -> tuple[list[float], int, int]:
                 late.append(v)
             missed = int(float(row[im]))
     return late, missed, n
+
+
+def lateness_text(log_dir: str) -> str:
+    """p50/p99/max lateness and missed ticks of the newest flight in `log_dir`, one line."""
+    late, missed, n = lateness(log_dir)
+    ms = [x * 1e3 for x in late]
+    return (f"{n} ticks, lateness p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, "
+            f"max {max(ms):.3f} ms; missed ticks {missed}")
+
+
+def two_vehicles(scenario: str, duration: float, log_dir: str,
+                 options: tuple[tuple[str, ...], tuple[str, ...]]) -> list[str]:
+    """Two SITL instances flying at once in real time (`options` for each vehicle's two
+    processes); the lateness line of each."""
+    import threading
+
+    first = _free_instance()
+    pair = (first, _free_instance(first + 1))
+    dirs = [os.path.join(log_dir, f"v{i}") for i in range(2)]
+    errors: list[BaseException] = []
+
+    def fly(i: int) -> None:
+        try:
+            two_process(scenario, duration, 1.0, dirs[i], options[i], instance=pair[i])
+        except BaseException as e:  # noqa: BLE001 - reported after both are done
+            errors.append(e)
+
+    threads = [threading.Thread(target=fly, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    if errors:
+        raise errors[0]
+    return [lateness_text(d) for d in dirs]
 
 
 def codec_us(n: int = 20000) -> tuple[float, float]:
@@ -197,6 +233,9 @@ def main() -> int:
                     help="also run (c) with this SCHED_FIFO priority (0 = skip that case)")
     ap.add_argument("--python", action="append", default=[], metavar="PATH",
                     help="also run (a) under this interpreter, interleaved (repeatable)")
+    ap.add_argument("--two-vehicles", action="store_true",
+                    help="(c) also with two SITL instances flying at once (default, both on one "
+                         "core, one per core)")
     ap.add_argument("--cpu", type=int, default=None,
                     help="the core for the shared-core case of (c) (default: the last usable)")
     args = ap.parse_args()
@@ -238,11 +277,19 @@ def main() -> int:
                 log = two_process(scen, args.rt_duration, 1.0, d, both)[1]
                 if "--rt-priority" in both and "SCHED_FIFO" not in log:
                     how += " REFUSED"
-                late, missed, n = lateness(d)
-                ms = [x * 1e3 for x in late]
-                print(f"(c) real time, {args.rt_duration:g} s, {n} ticks, {how}: lateness "
-                      f"p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; "
-                      f"missed ticks {missed} (target p99 ≤ 1 ms, none missed)", flush=True)
+                print(f"(c) real time, {args.rt_duration:g} s, {how}: {lateness_text(d)} "
+                      f"(target p99 ≤ 1 ms, none missed)", flush=True)
+            if args.two_vehicles:
+                cpus = sorted(os.sched_getaffinity(0))
+                layouts = [("default", ((), ())),
+                           (f"both on --cpu {cpu}", (("--cpu", str(cpu)),) * 2)]
+                if len(cpus) > 1:
+                    layouts.append((f"--cpu {cpus[-2]} and --cpu {cpus[-1]}",
+                                    (("--cpu", str(cpus[-2])), ("--cpu", str(cpus[-1])))))
+                for k, (how, opts) in enumerate(layouts):
+                    lines = two_vehicles(scen, args.rt_duration, os.path.join(tmp, f"v{k}"), opts)
+                    for i, line in enumerate(lines):
+                        print(f"(c) two vehicles at once, {how}, vehicle {i + 1}: {line}", flush=True)
             d = args.rt_duration
             print(f"    machine floor, {d:g} s of 2 ms deadlines missed by > 2 ms by a loop with no "
                   f"work: sleeping {deadline_floor(d, False)[0]}, busy-waiting "
