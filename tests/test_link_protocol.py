@@ -120,6 +120,24 @@ def test_actuator_controls_both_ways_with_pymavlink():
     assert fr is None and hb
 
 
+def test_pymavlink_hil_sensor_decodes_with_ours_truncated_or_not():
+    """The decoder reads only HIL_SENSOR's time, accel, gyro and pressure altitude; a sender's
+    truncated payload (pymavlink drops trailing zeros) gives the same values."""
+    mav = mavlink.MAVLink(None, 1, lp.SIM_COMPID)
+    full = mavlink.MAVLink_hil_sensor_message(
+        123456, 0.5, -1.0, -9.75, 0.01, -0.02, 0.03, 0.2, 0.01, 0.4, 950.0, 0.0, 491.25, 15.0, 0x1FFF, 3)
+    cut = mavlink.MAVLink_hil_sensor_message(
+        123456, 0.5, -1.0, -9.75, 0.01, -0.02, 0.03, 0.2, 0.01, 0.4, 950.0, 0.0, 491.25, 0.0, 0, 0)
+    a, b = full.pack(mav), cut.pack(mav)
+    assert len(b) < len(a)  # MAVLink 2 truncated temperature, fields_updated and id
+    for data in (a, b):
+        m = lp.MeasurementDecoder().decode(data)
+        assert m is not None and m.time_usec == 123456
+        assert m.accel == pytest.approx((0.5, 1.0, 9.75))  # FRD → FLU
+        assert m.gyro == pytest.approx((0.01, 0.02, -0.03))
+        assert m.pressure_alt == 491.25
+
+
 def test_corrupted_and_truncated_datagrams_raise():
     data = bytearray(lp.ActuatorEncoder().encode(1, 0.5, 0.5, 0.0, 0.0, True))
     data[20] ^= 0xFF
