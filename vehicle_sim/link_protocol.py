@@ -224,7 +224,7 @@ class FrameCodec:
     """
 
     __slots__ = (
-        "msgid", "crc_extra", "payload", "length", "_extra", "_sysid", "_compid", "seq",
+        "msgid", "crc_extra", "payload", "length", "_extra", "_sysid", "seq",
         "_head", "_tail", "_tail_extra", "_headers",
     )
 
@@ -235,7 +235,6 @@ class FrameCodec:
         self.length: int = msg_cls.unpacker.size
         self._extra = bytes((self.crc_extra,))
         self._sysid = sysid
-        self._compid = compid
         self.seq = 0
         self._head: struct.Struct | None = None
         self._tail = b""

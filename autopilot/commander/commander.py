@@ -1068,8 +1068,7 @@ class Commander:
                 self._frz_imu_moved = False
         if gyro is not None and gyro != self._frz_gyro:
             self._frz_imu_moved = True
-        if (self._frz_imu_moved and self._armed and self._ground == Ground.AIRBORNE
-                and t - self._frz_since >= p["COM_MEAS_FRZ_T"]):
+        if self._frz_imu_moved and self.airborne and t - self._frz_since >= p["COM_MEAS_FRZ_T"]:
             return f"frozen for {t - self._frz_since:.2f} s while the IMU moves"
         return None
 
@@ -1083,7 +1082,7 @@ class Commander:
         p = self._fsp
         fs = self._fs
         rows = fs.state
-        flying = self._armed and self._ground == Ground.AIRBORNE
+        flying = self.airborne
         dt = t - self._fs_last_t if t > self._fs_last_t else 0.0
         self._fs_last_t = t
         # --- measurement loss: blind descent in the air, disarm on the ground
@@ -1299,24 +1298,11 @@ class Commander:
                 self._armed_tick(t)
         finally:
             self._tick_fin = None
-        fs = self._fs
-        if fs.pending:
-            for text, sev in fs.drain():
-                self._events.append(Event(t, text, sev))
-        events = self._events
-        if events:
-            self._events = []
-            ev = tuple(events)
-        else:
-            events = []  # the setpoint's own list, as before
-            ev = ()
-        reached = self._reached
-        if reached:
-            self._reached = []
-            rc = tuple(reached)
-        else:
-            rc = ()
-        st = self._tick_status(ev, rc)
+        for text, sev in self._fs.drain():
+            self._events.append(Event(t, text, sev))
+        events, self._events = self._events, []
+        reached, self._reached = self._reached, []
+        st = self._tick_status(tuple(events), tuple(reached))
         on_ground = self._ground != Ground.AIRBORNE or not self._armed
         reset = (on_ground or self._reset_once) and meas_ok and self._blind is None
         self._reset_once = False

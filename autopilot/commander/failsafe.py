@@ -275,11 +275,6 @@ class FailsafeMonitor:
         log.log(logging.WARNING if severity <= M.MAV_SEVERITY_WARNING else logging.INFO, "failsafe: %s", text)
         self._announce.append((text, severity))
 
-    @property
-    def pending(self) -> bool:
-        """Announcements wait to be drained."""
-        return bool(self._announce)
-
     def drain(self) -> list[tuple[str, int]]:
         out, self._announce = self._announce, []
         return out
