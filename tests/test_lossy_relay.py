@@ -273,6 +273,11 @@ def test_params_and_30_item_mission_through_20pct_loss_then_flown(tmp_path):
     try:
         with v.lock:
             v.parts.registry.set("COM_DISARM_PRFLT", -1.0)
+            # the vehicle flies as fast as it can (≈ 20× real time): a 1.5 s hiccup of this
+            # process on a loaded machine (GCS_FRESH_WALL_S) is ≈ 30 simulated seconds without a
+            # GCS, which at the default 10 s would start Return mid-mission (seen once in CI).
+            # This test is about the protocols through loss, not the GCS-loss failsafe.
+            v.parts.registry.set("COM_DL_LOSS_T", 300.0)
         assert g.recv("HEARTBEAT", 5) is not None
         t0 = time.monotonic()
         params = g.param_list()
