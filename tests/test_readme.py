@@ -1,32 +1,28 @@
-"""The README stays true: its parameter table is the registry's, its commands exist."""
+"""The README stays a true front door: its two commands are the ones CI runs, every console
+script is named, and it points into docs/ (whose tables tests/test_docs.py checks)."""
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
 
-from autopilot.app import build_autopilot
-
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text(encoding="utf-8")
-REGEN = ("python -c 'from autopilot.app import build_autopilot; "
-         "print(build_autopilot().registry.to_markdown(), end=\"\")'")
+CLI_DOC = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
 
 
-def test_parameter_table_is_the_registry():
-    m = re.search(r"<!-- params:begin -->\n(.*?)<!-- params:end -->", README, re.S)
-    assert m, "README has no <!-- params:begin --> ... <!-- params:end --> block"
-    expected = build_autopilot().registry.to_markdown()
-    assert m.group(1) == expected, f"README parameter table is stale; regenerate with: {REGEN}"
+def _console_scripts() -> list[str]:
+    toml = (ROOT / "pyproject.toml").read_text()
+    section = toml.split("[project.scripts]", 1)[1].split("\n[", 1)[0]  # tomllib needs 3.11
+    return re.findall(r"^([\w-]+)\s*=", section, re.M)
 
 
 def test_every_console_script_is_documented():
-    toml = (ROOT / "pyproject.toml").read_text()
-    section = toml.split("[project.scripts]", 1)[1].split("\n[", 1)[0]  # tomllib needs 3.11
-    scripts = re.findall(r"^([\w-]+)\s*=", section, re.M)
+    scripts = _console_scripts()
     assert "coax-sitl" in scripts
     for name in scripts:
         assert f"`{name}" in README, f"console script {name} missing from the README"
+        assert f"`{name}" in CLI_DOC, f"console script {name} missing from docs/cli.md"
 
 
 def test_the_two_commands_are_the_ones_ci_runs():
@@ -34,3 +30,10 @@ def test_the_two_commands_are_the_ones_ci_runs():
     assert "pip install . && coax-sitl demo" in README
     assert "pip install '.[test]' && python -m pytest -q" in README
     assert "pip install -q '.[test]' && python -m pytest -q" in ci
+
+
+def test_readme_is_a_front_door():
+    assert len(README.splitlines()) <= 250, "the README is the front door; move detail to docs/"
+    for page in ("architecture", "model", "controller", "frames", "mavlink", "safety", "scenarios",
+                 "parameters", "cli", "benchmarks"):
+        assert f"(docs/{page}.md" in README, f"README does not link docs/{page}.md"
