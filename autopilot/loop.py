@@ -29,6 +29,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from autopilot.control.airframe import AirframeModel
+from autopilot.control.chain import control_tick
+from autopilot.control.mixer import Mixer
+from autopilot.control.types import ActuatorCommand, Wrench
+from autopilot.stages import CommanderStage, ControllerStage, MixerStage
 from vehicle_sim.link_protocol import normalize_command
 
 log = logging.getLogger(__name__)
@@ -141,23 +146,31 @@ WALL_COLUMNS = ("tick_period", "tick_compute", "tick_lateness", "ticks_missed")
 _OFF = (0.0, 0.0, 0.0, 0.0)
 
 
+def _command_tuple(c: ActuatorCommand) -> tuple[float, float, float, float]:
+    return (c.omega1, c.omega2, c.delta_cx, c.delta_cy)
+
+
 class AutopilotCore:
     """Commander → guidance → controller → mixer at a fixed rate on the simulator's clock.
 
-    `commander` has the internal command interface and `update(t, meas, link_ok, thrust) ->
-    Setpoint`; `controller` has `reset(t, meas)`, `update(t, meas, ref) -> ActuatorCommand`
-    (physical) and `internals`; `limits` has omega_min, omega_max, delta_max (spool-up and the
-    link normalization). Setpoint fields used: reference, armed, motors_on, spool,
-    reset_controller, status.mode.
+    Each stage is called once per tick through its typed interface (`autopilot.stages`): the
+    commander (which runs guidance) gives the `Setpoint`, the controller the `Wrench` it wants,
+    the mixer what the actuators can achieve of it, and the controller is told that (its
+    observers integrate the achieved wrench). The airframe gives the actuator limits (spool-up
+    and the simulator-link normalization) and J for the blind descent's Γa = J α.
     """
 
-    def __init__(self, commander: Any, controller: Any, limits: Any, rate_hz: float = 500.0,
-                 script: Any = None, speed: float = 0.0, stale_after: float = 0.1) -> None:
+    def __init__(self, commander: CommanderStage, controller: ControllerStage,
+                 airframe: AirframeModel, rate_hz: float = 500.0, script: Any = None,
+                 speed: float = 0.0, stale_after: float = 0.1,
+                 mixer: MixerStage | None = None) -> None:
         if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 10000.0):
             raise ValueError(f"--rate must be in [1, 10000] Hz, got {rate_hz!r}")
         self.commander = commander
         self.controller = controller
-        self.limits = limits
+        self.airframe = airframe
+        self.mixer: MixerStage = mixer if mixer is not None else Mixer(airframe)
+        self.mixer.configure(controller.mixer_settings)
         self.period_usec = int(round(1e6 / rate_hz))
         self.stats = TickStats(self.period_usec * 1e-6, speed=speed)
         self.script = script
@@ -169,6 +182,8 @@ class AutopilotCore:
         self._ticked = False
         self._setpoint: Any = None
         self._cmd = _OFF
+        # the command held while the controller cannot run on its input (hover until a good tick)
+        self._held = _command_tuple(self.mixer.hover())
         self._meas: Any = None
         self._t = 0.0
         self.last_reply_usec = -1  # exchange time of the last reply (to answer a resend in kind)
@@ -218,23 +233,32 @@ class AutopilotCore:
                 self._events.extend(st.events)
             if st.reached:
                 self._reached.extend(st.reached)
+        mixer = self.mixer
+        if ctl.mixer_settings is not mixer.settings:  # a gain change or a controller switch
+            mixer.configure(ctl.mixer_settings)
         if sp.reset_controller:
             ctl.reset(t, m)
+            self._held = _command_tuple(mixer.hover())
         if sp.motors_on:
             ol = sp.open_loop
             if ol is None:
-                cmd = ctl.update(t, m, sp.reference)
-                w1, w2, dcx, dcy = cmd.omega1, cmd.omega2, cmd.delta_cx, cmd.delta_cy
+                mix = control_tick(ctl, mixer, t, m, sp.reference)
+                if mix is None:  # the controller cannot run on this input: hold
+                    w1, w2, dcx, dcy = self._held
+                else:
+                    w1, w2, dcx, dcy = mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy
+                    self._held = (w1, w2, dcx, dcy)
             else:  # blind descent (measurement lost): Tz and Γa = J α, mixed without the controller
-                jx, jy, jz = ctl.airframe.J
-                w1, w2, dcx, dcy = ctl.mixer.mix_raw(ol[0], jx * ol[1], jy * ol[2], jz * ol[3])[:4]
+                jx, jy, jz = self.airframe.J
+                mix = mixer.allocate(Wrench(ol[0], jx * ol[1], jy * ol[2], jz * ol[3]))
+                w1, w2, dcx, dcy = mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy
             s = sp.spool
             if s < 1.0:  # spool-up / idle: Ω_i = Ω_min + spool·(Ω_i,cmd − Ω_min)
-                lo = self.limits.omega_min
+                lo = self.airframe.omega_min
                 w1 = lo + s * (w1 - lo)
                 w2 = lo + s * (w2 - lo)
             c = (w1, w2, dcx, dcy)
-            self._u = normalize_command(self.limits, *c)
+            self._u = normalize_command(self.airframe, *c)
             self._cmd = c
         else:
             self._u = _OFF

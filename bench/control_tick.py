@@ -17,7 +17,7 @@ from importlib import resources
 
 import yaml
 
-from autopilot.control import CONTROLLER_NAMES, AirframeModel, make_controller
+from autopilot.control import CONTROLLER_NAMES, AirframeModel, Mixer, control_tick, make_controller
 from autopilot.control.types import Measurement, Reference
 from vehicle_sim.simulator import Simulator
 
@@ -35,10 +35,11 @@ def record(seconds: float) -> tuple[AirframeModel, list[Measurement], Reference]
     ref = Reference(pos=(1.0, 1.0, 1.0))
     m = sim.measurement
     ctl.reset(m.t, m)
+    mixer = Mixer(af)
     trace = []
     for _ in range(int(seconds * 500)):
         trace.append(Measurement(m.t, m.pos, m.vel, m.euler, m.rates))
-        cmd = ctl.update(m.t, m, ref)
+        cmd = control_tick(ctl, mixer, m.t, m, ref).command  # type: ignore[union-attr]
         sim.step(cmd)
         m = sim.step(cmd)
     return af, trace, ref
@@ -48,13 +49,13 @@ def time_controller(name: str, af: AirframeModel, trace: list[Measurement],
                     ref: Reference) -> tuple[float, float]:
     ctl = make_controller(name, af)
     ctl.reset(trace[0].t, trace[0])
+    mixer = Mixer(af)
     per = []
     clock = time.perf_counter_ns
-    upd = ctl.update
     t0 = clock()
     for m in trace:
         a = clock()
-        upd(m.t, m, ref)
+        control_tick(ctl, mixer, m.t, m, ref)  # controller → mixer → controller
         per.append(clock() - a)
     total = clock() - t0
     return statistics.median(per) / 1000.0, total / len(trace) / 1000.0

@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from autopilot.control import AirframeModel, make_controller
+from autopilot.control import AirframeModel, Mixer, control_tick, make_controller
 from autopilot.control.types import Reference
 from vehicle_sim.simulator import Simulator
 
@@ -94,11 +94,15 @@ def fly(controller: str, case: str, t_final: float = 60.0, gains: dict | None = 
     ctl.reset(meas.t, meas)
     res = FlightResult(controller)
     af = ctl.airframe
+    mixer = Mixer(af, ctl.mixer_settings.exact, ctl.mixer_settings.combined_tilt)
+    cmd = mixer.hover()
     lo, hi, dmax = af.omega_min - 1e-9, af.omega_max + 1e-9, af.delta_max + 1e-12
     n_ticks = int(round(t_final * 1000.0)) // control_every
     k = 0
     for k in range(n_ticks):
-        cmd = ctl.update(meas.t, meas, ref)
+        mix = control_tick(ctl, mixer, meas.t, meas, ref)
+        if mix is not None:  # else hold the last command, as the loop does
+            cmd = mix.command
         it = ctl.internals
         if not (lo <= cmd.omega1 <= hi and lo <= cmd.omega2 <= hi and abs(cmd.delta_cx) <= dmax
                 and abs(cmd.delta_cy) <= dmax):

@@ -15,7 +15,14 @@ import numpy as np
 import pytest
 import yaml
 
-from autopilot.control import CONTROLLER_NAMES, AirframeModel, ConfigError, Mixer, make_controller
+from autopilot.control import (
+    CONTROLLER_NAMES,
+    AirframeModel,
+    ConfigError,
+    Mixer,
+    control_tick,
+    make_controller,
+)
 from autopilot.control.attitude_map import thrust_and_attitude
 from autopilot.control.ftdo import FTDO_GAINS
 from autopilot.control.gains import load_gains
@@ -125,6 +132,13 @@ def test_ftdo_freeze_stops_integral():
     assert obs.I[0] == 0.0 and obs.I[2] == 0.0 and obs.I[1] > 0.0
 
 
+def tick(c, t, m, r):
+    """One control tick through the mixer, as the loop runs it: the actuator command (or None)."""
+    mix = control_tick(c, Mixer(c.airframe, c.mixer_settings.exact,
+                                c.mixer_settings.combined_tilt), t, m, r)
+    return None if mix is None else mix.command
+
+
 # --------------------------------------------------------------------------- mixer
 def test_hover_command_every_controller(airframe):
     """Spec §10.2: at hover Ω1 ≈ 225.8, Ω2 ≈ 238.3 rad/s, δ = 0, Γa = 0, Tz = m g."""
@@ -134,7 +148,7 @@ def test_hover_command_every_controller(airframe):
         c = make_controller(name, airframe)
         c.reset(0.0, m)
         for k in range(5):
-            cmd = c.update(0.002 * k, m, r)
+            cmd = tick(c, 0.002 * k, m, r)
         assert cmd.omega1 == pytest.approx(225.8, abs=0.05), name
         assert cmd.omega2 == pytest.approx(238.3, abs=0.05), name
         assert cmd.delta_cx == pytest.approx(0.0, abs=1e-12)
@@ -293,7 +307,7 @@ def test_error_dynamics_match_section_2_10(airframe):
     n = int(3.0 / h)
     for k in range(n):
         t = k * h
-        c.update(t, meas(t, s), ref)
+        tick(c, t, meas(t, s), ref)
         it = c.internals
         d = (it.delta1, it.delta2, it.delta3, it.delta4)
         rhs = None
@@ -330,7 +344,7 @@ def test_nonfinite_input_holds_last_command(airframe, caplog):
     r = Reference(pos=(1.0, 1.0, 1.0))
     c.reset(0.0, m)
     for k in range(10):
-        good = c.update(0.002 * k, m, r)
+        good = tick(c, 0.002 * k, m, r)
     state = (c.obs_t.xh, c.obs_t.I, c.obs_r.xh, c.obs_r.I)
     bad_m = Measurement(0.02, (math.nan, 0.0, 0.5), (0.0, 0.0, 0.0), (0.0, 0.0, 0.3), (0.0, 0.0, 0.0))
     bad_r = Reference(pos=(1.0, math.inf, 1.0))
@@ -338,13 +352,12 @@ def test_nonfinite_input_holds_last_command(airframe, caplog):
         c1 = c.update(0.020, bad_m, r)
         c2 = c.update(0.022, m, bad_r)
         c3 = c.update(0.024, bad_m, r)
-    for cmd in (c1, c2, c3):
-        assert (cmd.omega1, cmd.omega2, cmd.delta_cx, cmd.delta_cy) == (
-            good.omega1, good.omega2, good.delta_cx, good.delta_cy)
+    assert (c1, c2, c3) == (None, None, None)  # no wrench: the loop holds its last command
+    assert good is not None
     assert c.internals.held_last_command
     assert sum("holding the last safe command" in rec.message for rec in caplog.records) == 1
     assert (c.obs_t.xh, c.obs_t.I, c.obs_r.xh, c.obs_r.I) == state  # no state polluted
-    ok = c.update(0.026, m, r)
+    ok = tick(c, 0.026, m, r)
     assert not c.internals.held_last_command
     assert all(math.isfinite(v) for v in (ok.omega1, ok.omega2, ok.delta_cx, ok.delta_cy))
 
@@ -358,11 +371,11 @@ def test_set_gains_is_bumpless(airframe):
         c = make_controller("ftdo", airframe)
         c.reset(0.0, m)
         for k in range(200):
-            c.update(0.002 * k, m, r)
+            tick(c, 0.002 * k, m, r)
         before = (c.internals.thrust, *c.internals.torque)
         th_before = c.obs_t.theta
         c.set_gains(change, bumpless=bumpless)
-        c.update(0.4, m, r)
+        tick(c, 0.4, m, r)
         after = (c.internals.thrust, *c.internals.torque)
         jumps[bumpless] = max(abs(a - b) / (1.0 if i == 0 else 0.01)
                               for i, (a, b) in enumerate(zip(before, after, strict=True)))
@@ -382,7 +395,7 @@ def test_frozen_integral_of_saturated_axis(airframe):
     for k in range(1, 100):
         # the vehicle keeps rolling away (as under a moment beyond authority)
         mk = Measurement(0.002 * k, m.pos, m.vel, (0.05 + 0.04 * k, 0.0, 0.0), (20.0, 0.0, 0.0))
-        c.update(0.002 * k, mk, r)
+        tick(c, 0.002 * k, mk, r)
         assert c.internals.saturation.roll
         assert c.obs_r.I[0] == 0.0
     assert abs(c.obs_r.I[2]) > 0.0
@@ -438,9 +451,9 @@ def test_deepcopy_and_reset_restart_identically(airframe):
     m = Measurement(0.0, (0.0, 0.0, 0.5), (0.0, 0.0, 0.0), (0.0, 0.0, 0.3), (0.0, 0.0, 0.0))
     r = Reference(pos=(1.0, 1.0, 1.0))
     c.reset(0.0, m)
-    first = [c.update(0.002 * k, m, r) for k in range(20)]
+    first = [tick(c, 0.002 * k, m, r) for k in range(20)]
     c2 = copy.deepcopy(c)
     c.reset(0.0, m)
-    again = [c.update(0.002 * k, m, r) for k in range(20)]
+    again = [tick(c, 0.002 * k, m, r) for k in range(20)]
     assert first == again
-    assert c2.update(0.04, m, r) == c.update(0.04, m, r)
+    assert tick(c2, 0.04, m, r) == tick(c, 0.04, m, r)

@@ -18,7 +18,7 @@ from test_commander_closed_loop import Flight
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander import FlightMode
 from autopilot.commander.commander import _finite3, _meas_finite
-from autopilot.control import AirframeModel, make_controller
+from autopilot.control import AirframeModel, Mixer, control_tick, make_controller
 from autopilot.control.observers import FTDO, sig
 from autopilot.control.types import Measurement, Reference
 from autopilot.loop import ROW_COLUMNS, WALL_COLUMNS
@@ -126,6 +126,7 @@ def test_ftdo_with_sig_inlined_equals_the_equations_with_sig():
 
 def test_saturation_flags_follow_the_mask_every_tick():
     ctl = make_controller("ftdo", _airframe())
+    mixer = Mixer(ctl.airframe)
     m = Measurement(0.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     ctl.reset(0.0, m)
     rng = random.Random(5)
@@ -136,9 +137,9 @@ def test_saturation_flags_follow_the_mask_every_tick():
         far = k % 50 < 10  # jumps of the reference saturate the mixer for a while
         ref = Reference(pos=(rng.uniform(-30, 30), rng.uniform(-30, 30), rng.uniform(-30, 30))
                         if far else (0.0, 0.0, 1.0), yaw=rng.uniform(-3, 3) if far else 0.0)
-        ctl.update(k * 0.002, m, ref)
+        control_tick(ctl, mixer, k * 0.002, m, ref)
         it = ctl.internals
-        want = ctl.mixer.mix(it.thrust, it.torque).saturation  # flags_from_mask of this tick
+        want = mixer.mix(it.thrust, it.torque).saturation  # flags_from_mask of this tick
         assert it.saturation == want, k
         seen.add(want.any())
     assert seen == {True, False}

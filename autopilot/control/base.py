@@ -1,14 +1,17 @@
-"""What every controller shares: timing, non-finite guard, mixing, bumpless gain changes.
+"""What every controller shares: timing, non-finite guard, bumpless gain changes.
 
-A controller is a pure object: `reset(t, measurement)`, `update(t, measurement, reference)`
-→ `ActuatorCommand` in physical units, `internals` refreshed every tick, `set_gains(dict)`.
-No clocks: dt is the difference of successive `t` (the first tick after reset uses the
-configured `dt_nominal`); dt is clipped to [0, dt_max] so a stall cannot kick the integrators.
+A controller is one stage of the loop (docs/architecture.md, "The loop"): `reset(t,
+measurement)`; `update(t, measurement, reference)` → the `Wrench` (Tz, Γa) it wants, or None to
+hold; then `commit(mix)` with what the mixer stage achieved of it, which advances the states (the
+observers integrate the achieved wrench, and the saturated axes are frozen). `internals` is
+refreshed every tick, `set_gains(dict)` changes gains in flight. No clocks: dt is the difference
+of successive `t` (the first tick after reset uses the configured `dt_nominal`); dt is clipped to
+[0, dt_max] so a stall cannot kick the integrators.
 
 Non-finite input (NaN/inf in the measurement, the reference or t) or a non-finite computed
-command never reaches the actuators: the controller HOLDS its last safe command (the hover command
-before any good tick), leaves its states untouched, sets `internals.held_last_command = True`,
-and logs one warning per episode (and one info line when inputs are finite again).
+wrench never reaches the actuators: `update` returns None (the loop holds its last safe command),
+the states stay untouched, `internals.held_last_command` is set, and one warning is logged per
+episode (and one info line when inputs are finite again).
 
 Bumpless gains: `set_gains` evaluates the control law at the last inputs with the old and the new
 gains and adds the difference to (Tz, Γa) as an offset that decays with time constant
@@ -26,8 +29,8 @@ from typing import Any, ClassVar
 
 from .airframe import AirframeModel
 from .gains import GainField, GainValue, load_gains, parse_gains
-from .mixer import Mixer, flags_from_mask
-from .types import ActuatorCommand, ControllerInternals, Reference, Vec3
+from .mixer import MixerSettings, MixResult, flags_from_mask
+from .types import ControllerInternals, Reference, Vec3, Wrench
 
 log = logging.getLogger(__name__)
 
@@ -63,9 +66,9 @@ class Controller(ABC):
         # `internals.saturation` was last filled from this mask (skip rewriting equal flags)
         self._flags_mask = -1
         self._flags_obj: object = None
+        self._dt = 0.0  # dt of the tick `update` computed, for `commit`
         self._apply_common(self._gains)
         self._apply_gains(self._gains, None)
-        self._last_cmd = self.mixer.hover()
 
     # ----------------------------------------------------------------------------- gains
     @property
@@ -79,8 +82,8 @@ class Controller(ABC):
         self._tilt_max = float(g["tilt_max"])  # type: ignore[arg-type]
         self._min_vert = float(g["min_vert_acc"])  # type: ignore[arg-type]
         self._bump_tau = float(g["bumpless_tau"])  # type: ignore[arg-type]
-        self.mixer = Mixer(self.airframe, exact=bool(g["exact_mixer"]),
-                           combined_tilt=bool(g["combined_tilt"]))
+        # the mixer stage's settings live in the controller's gains (CTL_EXACT_MIX, CTL_COMB_TILT)
+        self.mixer_settings = MixerSettings(bool(g["exact_mixer"]), bool(g["combined_tilt"]))
 
     def set_gains(self, changes: Mapping[str, Any], bumpless: bool = True) -> None:
         """Validate and apply a subset of gains; `bumpless` hides the jump (see module doc)."""
@@ -115,7 +118,6 @@ class Controller(ABC):
             self._bump = (old_u[0] - new_u[0], old_u[1] - new_u[1], old_u[2] - new_u[2],
                           old_u[3] - new_u[3])
             self._bump_on = True
-        self._last_cmd = previous._last_cmd
         log.info("%s: took over from %s at t=%.3f s", self.name, previous.name, t)
 
     def _dry_run(self) -> tuple[float, float, float, float] | None:
@@ -137,13 +139,12 @@ class Controller(ABC):
         self._bump_on = False
         self._holding = False
         self._last_in = None
-        self._last_cmd = self.mixer.hover()
         self.internals = ControllerInternals()
         self._reset(t, m.pos, m.vel, m.euler, m.rates)
         self._reset_done = True
 
-    def update(self, t: float, measurement: Any, reference: Reference) -> ActuatorCommand:
-        """One control tick; returns the actuator command for time t."""
+    def update(self, t: float, measurement: Any, reference: Reference) -> Wrench | None:
+        """One control tick: the wrench wanted at time t, or None to hold (non-finite input)."""
         m = measurement
         r = reference
         pos, vel, eta, rates = m.pos, m.vel, m.euler, m.rates
@@ -179,36 +180,38 @@ class Controller(ABC):
                 self._bump_on = False
         if not math.isfinite(u0 + u1 + u2 + u3):
             return self._hold(t, "non-finite computed command")
-        o1, o2, dx, dy, tz_a, tx_a, ty_a, tp_a, mask = self.mixer.mix_raw(u0, u1, u2, u3)
-        self._commit(dt, tz_a, tx_a, ty_a, tp_a, mask)
+        self._dt = dt
         it = self.internals
         it.thrust = u0
         it.torque = (u1, u2, u3)
-        it.thrust_achieved = tz_a
-        it.torque_achieved = (tx_a, ty_a, tp_a)
-        sat = it.saturation
-        if mask != self._flags_mask or sat is not self._flags_obj:  # flags as of this mask
-            flags_from_mask(mask, sat)
-            self._flags_mask = mask
-            self._flags_obj = sat
         it.held_last_command = False
         if self._holding:
             self._holding = False
             log.info("%s: finite input again at t=%.6f; control resumed", self.name, t)
         self._last_in = (pos, vel, eta, rates, r)
-        cmd = ActuatorCommand(o1, o2, dx, dy)
-        self._last_cmd = cmd
-        return cmd
+        return Wrench(u0, u1, u2, u3)
 
-    def _hold(self, t: float, why: str) -> ActuatorCommand:
+    def commit(self, mix: MixResult) -> None:
+        """Advance the states over the tick `update` computed, with what the mixer achieved."""
+        mask = mix.mask
+        self._commit(self._dt, mix.thrust, mix.tau_phi, mix.tau_theta, mix.tau_psi, mask)
+        it = self.internals
+        it.thrust_achieved = mix.thrust
+        it.torque_achieved = (mix.tau_phi, mix.tau_theta, mix.tau_psi)
+        sat = it.saturation
+        if mask != self._flags_mask or sat is not self._flags_obj:  # flags as of this mask
+            flags_from_mask(mask, sat)
+            self._flags_mask = mask
+            self._flags_obj = sat
+
+    def _hold(self, t: float, why: str) -> None:
         if not self._holding:
             log.warning("%s: %s at t=%r; holding the last safe command", self.name, why, t)
             self._holding = True
         if math.isfinite(t):
             self._t_last = t if self._t_last is not None else None
         self.internals.held_last_command = True
-        c = self._last_cmd
-        return ActuatorCommand(c.omega1, c.omega2, c.delta_cx, c.delta_cy)
+        return None
 
     # ----------------------------------------------------------------------------- hooks
     @abstractmethod

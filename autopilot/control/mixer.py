@@ -1,6 +1,6 @@
 """Mixer: (Tz, Γa) → (Ω1, Ω2, δcx, δcy), with saturation and the ACHIEVED thrust and torque.
 
-Inverse of eqs. (2)–(3), Remark 1 with the corrected Ω1² sign (spec §1.7):
+Inverse of eqs. (2)–(3), Remark 1 with the corrected Ω1² sign (docs/controller.md, "Mixer"):
 
     D   = κα γ2 + κβ γ1
     Ω1² = (γ2 Tz + κβ τψ)/D          [FIX: the text prints γ2 Tz − κβ τψ]
@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass
 
 from .airframe import AirframeModel
-from .types import ActuatorCommand, SaturationFlags, Vec3
+from .types import ActuatorCommand, SaturationFlags, Vec3, Wrench
 
 # Bits of the saturation mask returned by `Mixer.mix_raw`.
 SAT_THRUST_UPPER = 1
@@ -46,22 +46,63 @@ def flags_from_mask(mask: int, out: SaturationFlags | None = None) -> Saturation
     return f
 
 
+@dataclass(frozen=True, slots=True)
+class MixerSettings:
+    """How the mixer inverts eqs. (2)–(3) (the controller gains `exact_mixer`, `combined_tilt`)."""
+
+    exact: bool = False
+    combined_tilt: bool = False
+
+
 @dataclass(slots=True)
-class MixOutput:
-    command: ActuatorCommand
-    thrust_achieved: float
-    torque_achieved: Vec3
-    saturation: SaturationFlags
+class MixResult:
+    """The mixer stage's output: the actuator set-points, the wrench they achieve, the limits hit.
+
+    Flat fields (one object per tick on the hot path); `command`, `achieved` and `saturation`
+    give the typed views.
+    """
+
+    omega1: float  # Ω1 [rad/s]
+    omega2: float  # Ω2 [rad/s]
+    delta_cx: float  # δcx [rad]
+    delta_cy: float  # δcy [rad]
+    thrust: float  # Tz achieved [N]
+    tau_phi: float  # Γa achieved [N·m]
+    tau_theta: float
+    tau_psi: float
+    mask: int  # SAT_* bits
+
+    @property
+    def command(self) -> ActuatorCommand:
+        return ActuatorCommand(self.omega1, self.omega2, self.delta_cx, self.delta_cy)
+
+    @property
+    def achieved(self) -> Wrench:
+        return Wrench(self.thrust, self.tau_phi, self.tau_theta, self.tau_psi)
+
+    @property
+    def thrust_achieved(self) -> float:
+        return self.thrust
+
+    @property
+    def torque_achieved(self) -> Vec3:
+        return (self.tau_phi, self.tau_theta, self.tau_psi)
+
+    @property
+    def saturation(self) -> SaturationFlags:
+        return flags_from_mask(self.mask)
 
 
 class Mixer:
-    """Inverse input map with limits; `mix_raw` is the allocation-light hot-path form."""
+    """Inverse input map with limits: the loop's mixer stage (`allocate`); `mix_raw` is the
+    arithmetic, allocation-free."""
 
     def __init__(self, airframe: AirframeModel, exact: bool = False,
                  combined_tilt: bool = False, iterations: int = 20) -> None:
         self.airframe = airframe
         self.exact = exact
         self.combined_tilt = combined_tilt
+        self.settings = MixerSettings(exact, combined_tilt)
         self.iterations = max(1, int(iterations))
         a = airframe
         self._ka = a.kappa_alpha
@@ -96,7 +137,7 @@ class Mixer:
         elif tpsi < ymin:
             tpsi = ymin
             mask |= SAT_YAW
-        w1 = (g2 * tz + kb * tpsi) / D  # Ω1² (corrected sign, spec §1.7)
+        w1 = (g2 * tz + kb * tpsi) / D  # Ω1² (corrected sign, docs/controller.md "Mixer")
         w2 = (g1 * tz - ka * tpsi) / D  # Ω2²
         # rounding only: the clipping above already keeps both inside
         w1 = lo if w1 < lo else (hi if w1 > hi else w1)
@@ -169,10 +210,19 @@ class Mixer:
         tpsi_a = self._g1 * w1 - self._g2 * w2
         return (math.sqrt(w1), math.sqrt(w2), dcx, dcy, tz_a, tphi_a, ttheta_a, tpsi_a, mask)
 
-    def mix(self, thrust: float, torque: Vec3) -> MixOutput:
-        """Convenience form returning typed objects (not for the hot path)."""
-        o1, o2, dx, dy, tz, ta, tb, tc, mask = self.mix_raw(thrust, torque[0], torque[1], torque[2])
-        return MixOutput(ActuatorCommand(o1, o2, dx, dy), tz, (ta, tb, tc), flags_from_mask(mask))
+    def configure(self, settings: MixerSettings) -> None:
+        """Take new settings (a gain change of `exact_mixer` / `combined_tilt` in flight)."""
+        self.settings = settings
+        self.exact = settings.exact
+        self.combined_tilt = settings.combined_tilt
+
+    def allocate(self, w: Wrench) -> MixResult:
+        """The mixer stage: the wrench asked for → what the actuators can achieve of it."""
+        return MixResult(*self.mix_raw(w.thrust, w.tau_phi, w.tau_theta, w.tau_psi))
+
+    def mix(self, thrust: float, torque: Vec3) -> MixResult:
+        """`allocate` with the wrench as (Tz, Γa)."""
+        return MixResult(*self.mix_raw(thrust, torque[0], torque[1], torque[2]))
 
     def forward(self, cmd: ActuatorCommand) -> tuple[float, Vec3]:
         """(Tz, Γa) of an actuator command through the exact eqs. (2)–(3)."""

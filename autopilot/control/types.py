@@ -1,8 +1,8 @@
 """Data that crosses the control core's boundary: measurement, reference, actuator command.
 
 Frame: world NWU (z up, the paper's inertial frame I), body FLU. Plain float tuples, not numpy,
-because the control tick is a hot path (design.md: small numpy arrays cost more than the maths).
-The simulator's measurement type carries the same field names, so either can be passed in.
+because the control tick is a hot path (small numpy arrays cost more than the maths they do).
+`autopilot.sensors.SensorInput` carries the same state field names, so either can be passed in.
 """
 
 from __future__ import annotations
@@ -34,6 +34,16 @@ class Reference:
     yaw: float = 0.0
     yaw_rate: float = 0.0
     yaw_acc: float = 0.0
+
+
+@dataclass(slots=True)
+class Wrench:
+    """Collective thrust and body torque: what a controller asks for, or what a mixer achieves."""
+
+    thrust: float = 0.0  # Tz [N], along the body z axis
+    tau_phi: float = 0.0  # τφ [N·m], body x (roll)
+    tau_theta: float = 0.0  # τθ [N·m], body y (pitch)
+    tau_psi: float = 0.0  # τψ [N·m], body z (yaw)
 
 
 @dataclass(slots=True)

@@ -1,0 +1,24 @@
+"""One tick of the control stages: controller → mixer → controller (the achieved wrench).
+
+Why a function of its own: the loop, the closed-loop tests and the benchmarks all run this
+sequence, and it must be the same sequence everywhere (the observers integrate what the mixer
+achieved, not what the controller wished).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .mixer import Mixer, MixResult
+from .types import Reference
+
+
+def control_tick(controller: Any, mixer: Mixer, t: float, measurement: Any,
+                 reference: Reference) -> MixResult | None:
+    """The mixer's result for this tick, or None when the controller holds (non-finite input)."""
+    wrench = controller.update(t, measurement, reference)  # the wrench wanted
+    if wrench is None:
+        return None
+    mix = mixer.allocate(wrench)  # what the actuators can achieve of it
+    controller.commit(mix)  # the observers integrate the achieved wrench
+    return mix

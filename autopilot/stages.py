@@ -1,0 +1,60 @@
+"""The typed interfaces between the stages of the control loop (docs/architecture.md, "The loop").
+
+Why Protocols: the loop (`autopilot.loop.AutopilotCore`) calls each stage once per tick and
+knows nothing else of it, so a stage can be replaced (another controller, a test double, an
+estimator in front of the commander) without the loop or the other stages reading its fields.
+
+    measurement ─► commander (modes, guidance) ─► Setpoint
+    Setpoint.reference ─► controller.update ─► Wrench wanted
+    Wrench ─► mixer.allocate ─► MixResult (actuator set-points, achieved wrench, limit flags)
+    MixResult ─► controller.commit (the observers integrate what was achieved)
+    MixResult ─► spool-up, normalization ─► actuator channels
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+from autopilot.commander.types import Setpoint
+from autopilot.control.mixer import MixerSettings, MixResult
+from autopilot.control.types import ActuatorCommand, ControllerInternals, Reference, Wrench
+
+
+class CommanderStage(Protocol):
+    """Modes, commands, failsafes and guidance: the setpoint of each tick."""
+
+    def update(self, t: float, measurement: Any, link_ok: bool, thrust_achieved: float,
+               saturated: bool) -> Setpoint:
+        """The setpoint for time t, from the measurement, the simulator link's health and the
+        controller's last achieved thrust and saturation (spool-up and land detection)."""
+        ...
+
+
+class ControllerStage(Protocol):
+    """A flight controller: the wrench that tracks the reference."""
+
+    name: str
+    internals: ControllerInternals
+    mixer_settings: MixerSettings  # how the mixer stage should invert (from the gains)
+
+    def reset(self, t: float, measurement: Any) -> None: ...
+
+    def update(self, t: float, measurement: Any, reference: Reference) -> Wrench | None:
+        """The wrench wanted at time t, or None to hold the last command (non-finite input)."""
+        ...
+
+    def commit(self, mix: MixResult) -> None:
+        """Advance the controller's states with what the mixer achieved of its wrench."""
+        ...
+
+
+class MixerStage(Protocol):
+    """The control allocation: a wrench → actuator set-points within the actuator limits."""
+
+    settings: MixerSettings
+
+    def configure(self, settings: MixerSettings) -> None: ...
+
+    def allocate(self, w: Wrench) -> MixResult: ...
+
+    def hover(self) -> ActuatorCommand: ...
