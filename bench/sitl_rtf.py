@@ -18,6 +18,11 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
     python bench/sitl_rtf.py --skip-rt --python /other/venv/bin/python   # (a) under two interpreters
     python bench/sitl_rtf.py --runs 1 --rt-priority 0 --two-vehicles     # and two vehicles at once
+    python bench/sitl_rtf.py --skip-rt --tree /tmp/before   # (a), (b) also from another source tree
+
+`--tree DIR` runs (a) and (b) also from the source tree DIR (e.g. `git worktree add /tmp/before
+HEAD~5`), interleaved with this tree's runs, and prints this tree's ratio to it: how a change
+moved the throughput, measured in one run on the same machine load.
 
 Prints medians of the runs and the ratio (a)/(b) measured in the same run.
 """
@@ -63,33 +68,38 @@ def one_process(scenario: str, duration: float) -> float:
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def one_process_under(python: str, scenario: str, duration: float) -> float:
-    """(a) in a child process run by another interpreter (its environment must have this
-    project's requirements; this tree's code is put first on its path)."""
+def one_process_under(python: str, scenario: str, duration: float, tree: str = ROOT) -> float:
+    """(a) in a child process run by `python` (its environment must have this project's
+    requirements) with the source `tree` first on its path (the in-process runner is looked up
+    where either layout of the packages has it)."""
     code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
-            "from gcs_tools.inprocess import run_inprocess\n"
+            "try:\n    from sitl_tools.inprocess import run_inprocess\n"
+            "except ImportError:\n    from gcs_tools.inprocess import run_inprocess\n"
             f"r = run_inprocess(float(sys.argv[3]), {SCRIPT!r}, sys.argv[2], keep_rows=False)\n"
             "print(r.real_time_factor)\n")
-    out = subprocess.run([python, "-c", code, ROOT, scenario, repr(duration)],
-                         capture_output=True, text=True)
+    out = subprocess.run([python, "-c", code, tree, scenario, repr(duration)],
+                         capture_output=True, text=True, cwd=tree)
     if out.returncode != 0:
         raise RuntimeError(f"{python}: (a) failed:\n{out.stderr[-2000:]}")
     return float(out.stdout.split()[-1])
 
 
 def two_process(scenario: str, duration: float, speed: float, log_dir: str,
-                both: tuple[str, ...] = (), instance: int | None = None) -> tuple[float, str]:
-    """Run both processes (`both`: options given to each); return (the autopilot's simulated
-    s per wall s, its log text)."""
+                both: tuple[str, ...] = (), instance: int | None = None,
+                tree: str | None = None) -> tuple[float, str]:
+    """Run both processes (`both`: options given to each), from the source `tree` (default:
+    the installed one); return (the autopilot's simulated s per wall s, its log text)."""
     n = _free_instance() if instance is None else instance
+    env = None if tree is None else dict(os.environ, PYTHONPATH=tree)
     sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.server", "--instance", str(n),
                             "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING",
-                            *both])
+                            *both], env=env, cwd=tree)
     try:
         ap = subprocess.run(
             [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
              "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *both],
-            capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120)
+            capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120,
+            env=env, cwd=tree)
     finally:
         sim.terminate()
         sim.wait(10)
@@ -233,6 +243,8 @@ def main() -> int:
                     help="also run (c) with this SCHED_FIFO priority (0 = skip that case)")
     ap.add_argument("--python", action="append", default=[], metavar="PATH",
                     help="also run (a) under this interpreter, interleaved (repeatable)")
+    ap.add_argument("--tree", action="append", default=[], metavar="DIR",
+                    help="also run (a) and (b) from this source tree, interleaved (repeatable)")
     ap.add_argument("--two-vehicles", action="store_true",
                     help="(c) also with two SITL instances flying at once (default, both on one "
                          "core, one per core)")
@@ -245,12 +257,21 @@ def main() -> int:
             fh.write(SCENARIO)
         a_runs, b_runs = [], []
         other: dict[str, list[float]] = {py: [] for py in args.python}
+        trees: dict[str, tuple[list[float], list[float]]] = {t: ([], []) for t in args.tree}
         for k in range(args.runs):  # interleaved, so both see the same machine load
-            a_runs.append(one_process(scen, args.duration))
-            b_runs.append(two_process(scen, args.duration, 0.0, os.path.join(tmp, f"b{k}"))[0])
+            a_runs.append(one_process_under(sys.executable, scen, args.duration) if trees
+                          else one_process(scen, args.duration))  # a child, as the trees' runs
+            b_runs.append(two_process(scen, args.duration, 0.0, os.path.join(tmp, f"b{k}"),
+                                      tree=ROOT if trees else None)[0])
             for py, runs in other.items():
                 runs.append(one_process_under(py, scen, args.duration))
+            for tree, (ta, tb) in trees.items():
+                ta.append(one_process_under(sys.executable, scen, args.duration, tree))
+                tb.append(two_process(scen, args.duration, 0.0, os.path.join(tmp, f"t{k}"),
+                                      tree=tree)[0])
             extra = "".join(f"  (a) {py}: {runs[-1]:.2f}×" for py, runs in other.items())
+            extra += "".join(f"  {t}: (a) {ta[-1]:.2f}× (b) {tb[-1]:.2f}×"
+                             for t, (ta, tb) in trees.items())
             print(f"run {k + 1}: (a) {a_runs[-1]:.2f}×  (b) {b_runs[-1]:.2f}×{extra}", flush=True)
         a, b = statistics.median(a_runs), statistics.median(b_runs)
         print(f"(a) one process:             {a:6.2f} simulated s per wall s (median of {args.runs}, "
@@ -262,6 +283,10 @@ def main() -> int:
             o = statistics.median(runs)
             print(f"(a) under {py}: {o:6.2f} (runs {min(runs):.2f}–{max(runs):.2f}); "
                   f"ratio to {sys.executable}: {o / a:.2f}")
+        for tree, (ta, tb) in trees.items():
+            ma, mb = statistics.median(ta), statistics.median(tb)
+            print(f"tree {tree}: (a) {ma:6.2f}, (b) {mb:6.2f}; this tree's ratio to it: "
+                  f"(a) {a / ma:.3f}, (b) {b / mb:.3f}")
         ours, pym = codec_us()
         print(f"    link encoding per exchange (4 frames out and in): {ours:.1f} µs with this codec, "
               f"{pym:.1f} µs with pymavlink objects + parser (ratio {pym / ours:.2f})")
