@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from .airframe import AirframeModel
 from .types import ActuatorCommand, SaturationFlags, Vec3, Wrench
 
-# Bits of the saturation mask returned by `Mixer.mix_raw`.
+# Bits of the saturation mask of a `MixResult`.
 SAT_THRUST_UPPER = 1
 SAT_THRUST_LOWER = 2
 SAT_ROLL = 4
@@ -94,8 +94,7 @@ class MixResult:
 
 
 class Mixer:
-    """Inverse input map with limits: the loop's mixer stage (`allocate`); `mix_raw` is the
-    arithmetic, allocation-free."""
+    """Inverse input map with limits: the loop's mixer stage (`allocate`)."""
 
     def __init__(self, airframe: AirframeModel, exact: bool = False,
                  combined_tilt: bool = False, iterations: int = 20) -> None:
@@ -144,9 +143,15 @@ class Mixer:
         w2 = lo if w2 < lo else (hi if w2 > hi else w2)
         return w1, w2, mask
 
-    def mix_raw(self, tz: float, tphi: float, ttheta: float,
-                tpsi: float) -> tuple[float, float, float, float, float, float, float, float, int]:
-        """(Ω1, Ω2, δcx, δcy, Tz_ach, τφ_ach, τθ_ach, τψ_ach, mask)."""
+    def mix(self, tz: float, torque: Vec3) -> MixResult:
+        """`allocate` with the wrench as (Tz, Γa)."""
+        return self._mix(tz, torque[0], torque[1], torque[2])
+
+    def allocate(self, w: Wrench) -> MixResult:
+        """The mixer stage: the wrench asked for → what the actuators can achieve of it."""
+        return self._mix(w.thrust, w.tau_phi, w.tau_theta, w.tau_psi)
+
+    def _mix(self, tz: float, tphi: float, ttheta: float, tpsi: float) -> MixResult:
         kb0 = self._kb
         dkb = self._d * kb0
         dmax = self._dmax
@@ -208,7 +213,7 @@ class Mixer:
         tphi_a = -dkb * sx * w2
         ttheta_a = dkb * math.sin(dcy) * cx * w2
         tpsi_a = self._g1 * w1 - self._g2 * w2
-        return (math.sqrt(w1), math.sqrt(w2), dcx, dcy, tz_a, tphi_a, ttheta_a, tpsi_a, mask)
+        return MixResult(math.sqrt(w1), math.sqrt(w2), dcx, dcy, tz_a, tphi_a, ttheta_a, tpsi_a, mask)
 
     def configure(self, settings: MixerSettings) -> None:
         """Take new settings (a gain change of `exact_mixer` / `combined_tilt` in flight)."""
@@ -216,13 +221,6 @@ class Mixer:
         self.exact = settings.exact
         self.combined_tilt = settings.combined_tilt
 
-    def allocate(self, w: Wrench) -> MixResult:
-        """The mixer stage: the wrench asked for → what the actuators can achieve of it."""
-        return MixResult(*self.mix_raw(w.thrust, w.tau_phi, w.tau_theta, w.tau_psi))
-
-    def mix(self, thrust: float, torque: Vec3) -> MixResult:
-        """`allocate` with the wrench as (Tz, Γa)."""
-        return MixResult(*self.mix_raw(thrust, torque[0], torque[1], torque[2]))
 
     def forward(self, cmd: ActuatorCommand) -> tuple[float, Vec3]:
         """(Tz, Γa) of an actuator command through the exact eqs. (2)–(3)."""
