@@ -148,7 +148,7 @@ class AutopilotCore:
     Setpoint`; `controller` has `reset(t, meas)`, `update(t, meas, ref) -> ActuatorCommand`
     (physical) and `internals`; `limits` has omega_min, omega_max, delta_max (spool-up and the
     link normalization). Setpoint fields used: reference, armed, motors_on, spool,
-    reset_controller, status.mode.
+    reset_controller, mode, events, reached.
     """
 
     def __init__(self, commander: Any, controller: Any, limits: Any, rate_hz: float = 500.0,
@@ -213,11 +213,10 @@ class AutopilotCore:
         it = ctl.internals
         sp = cmdr.update(t, m, link_ok, it.thrust_achieved, it.saturation.any())
         if self._collect:
-            st = sp.status
-            if st.events:
-                self._events.extend(st.events)
-            if st.reached:
-                self._reached.extend(st.reached)
+            if sp.events:
+                self._events.extend(sp.events)
+            if sp.reached:
+                self._reached.extend(sp.reached)
         if sp.reset_controller:
             ctl.reset(t, m)
         if sp.motors_on:
@@ -266,7 +265,7 @@ class AutopilotCore:
         it = self.controller.internals
         sat = it.saturation
         st = self.stats
-        mode = getattr(getattr(sp, "status", None), "mode", "")
+        mode = sp.mode
         return (
             self._t, m.t, *m.pos, *m.vel, *m.euler, *m.rates,
             *ref.pos, *ref.vel, *ref.acc, ref.yaw, ref.yaw_rate,

@@ -64,7 +64,7 @@ class IdealPlant:
             sp = self.c.update(self.t, m, True, self.thrust)
             self.sp = sp
             self.events += [e.text for e in sp.events]
-            self.reached += list(sp.status.reached)
+            self.reached += sp.reached
             r = sp.reference
             if sp.motors_on and not sp.reset_controller:
                 if r.pos[2] <= 0.0:
@@ -136,7 +136,7 @@ def test_each_arming_refusal(setup, needle):
     r = c.arm()
     assert not r.accepted and r.mav_result == M.MAV_RESULT_DENIED
     assert needle in r.reason and not c.armed
-    assert any(needle in e.text for e in c.status().events)  # told to the ground station
+    assert any(needle in e.text for e in c.pending_events)  # told to the ground station
     assert c.arm(force=True).accepted and c.armed
 
 
@@ -165,20 +165,20 @@ def test_disarm_in_air_refused_unless_forced():
 def test_spoolup_reset_and_landed_states():
     c = make()
     p = IdealPlant(c)
-    assert p.sp.reset_controller and not p.sp.motors_on and p.sp.status.landed_state is LandedState.ON_GROUND
+    assert p.sp.reset_controller and not p.sp.motors_on and p.c.status().landed_state is LandedState.ON_GROUND
     c.arm()
     p.run(0.1)
     assert p.sp.motors_on and p.sp.spool == 0.0 and p.sp.reset_controller
     c.takeoff(2.0)
     p.run(0.5)
     sp = p.sp
-    assert sp.status.spooling_up and 0.3 < sp.spool < 0.7 and sp.reset_controller
-    assert sp.status.landed_state is LandedState.TAKEOFF and sp.reference.pos[2] == 0.0
+    assert c.status().spooling_up and 0.3 < sp.spool < 0.7 and sp.reset_controller
+    assert c.status().landed_state is LandedState.TAKEOFF and sp.reference.pos[2] == 0.0
     p.run(0.6)  # COM_SPOOLUP_T = 1 s elapsed
-    assert p.sp.spool == 1.0 and not p.sp.reset_controller and not p.sp.status.spooling_up
-    assert p.sp.reference.pos[2] > 0.0 and p.sp.status.landed_state is LandedState.TAKEOFF
+    assert p.sp.spool == 1.0 and not p.sp.reset_controller and not p.c.status().spooling_up
+    assert p.sp.reference.pos[2] > 0.0 and p.c.status().landed_state is LandedState.TAKEOFF
     p.run_until(lambda: c.mode is FlightMode.HOLD, 10.0)
-    assert p.sp.status.landed_state is LandedState.IN_AIR
+    assert p.c.status().landed_state is LandedState.IN_AIR
     assert p.pos[2] == pytest.approx(2.0)
     assert "Lift-off" in p.events and "Take-off complete" in p.events
 
@@ -201,12 +201,12 @@ def test_land_then_auto_disarm_after_delay():
     c.takeoff(3.0)
     p.run_until(lambda: c.mode is FlightMode.HOLD, 12.0)
     c.land()
-    assert p.sp.status.landed_state in (LandedState.IN_AIR, LandedState.LANDING)
+    assert p.c.status().landed_state in (LandedState.IN_AIR, LandedState.LANDING)
     p.run(0.1)
-    assert p.sp.status.landed_state is LandedState.LANDING
+    assert p.c.status().landed_state is LandedState.LANDING
     p.run_until(lambda: "Landed" in p.events, 20.0)
     t_land = p.t
-    assert p.sp.reset_controller and p.sp.status.landed_state is LandedState.ON_GROUND
+    assert p.sp.reset_controller and p.c.status().landed_state is LandedState.ON_GROUND
     p.run_until(lambda: not c.armed, 5.0)
     assert p.t - t_land == pytest.approx(c.params.get("COM_DISARM_LAND"), abs=0.05)
 

@@ -47,11 +47,10 @@ class Flight:
             if self.ap.after_tick(0.0) is not None:
                 sp = self.ap.setpoint
                 self.t = m.time_usec * 1e-6
-                st = sp.status
                 self.rows.append((self.t, self.sim.pos, sp.reference.pos, sp.reference.vel,
-                                  sp.reference.acc, st.mode, st.landed_state, sp.armed))
+                                  sp.reference.acc, sp.mode, self.cmdr.landed_state, sp.armed))
                 self.events += [e.text for e in sp.events]
-                self.reached += list(st.reached)
+                self.reached += sp.reached
                 if each is not None:
                     each(self)
             self.data = self.core.exchange(ctl)

@@ -151,8 +151,7 @@ def test_take_events_hands_over_every_ticks_events_once():
     k = [0]
 
     def on_row(_row: tuple) -> None:
-        st = core.setpoint.status
-        per_tick.extend(st.events)
+        per_tick.extend(core.setpoint.events)
         k[0] += 1
         if k[0] % 7 == 0:
             taken.extend(core.take_events()[0])

@@ -1,8 +1,8 @@
 """The per-tick shortcuts of the commander and the controller change nothing a flight shows.
 
-The commander reuses the previous CommanderStatus while none of its inputs changed, checks the
-measurement's finiteness once per tick and skips inactive failsafe rows; the controller inlines
-sig^σ in the FTDO and rewrites the saturation flags only when the mixer's mask changes. Each is
+The commander's status is pulled by the services when they ask (and must say what they report);
+the commander checks the measurement's finiteness once per tick and skips inactive failsafe
+rows; the controller inlines sig^σ in the FTDO and rewrites the saturation flags only when the mixer's mask changes. Each is
 checked here against the plain computation it replaces, bit for bit (repr of the floats).
 """
 
@@ -18,10 +18,12 @@ from test_commander_closed_loop import Flight
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander import FlightMode
 from autopilot.commander.commander import _finite3, _meas_finite
+from autopilot.commander.modes import custom_mode
 from autopilot.control import AirframeModel, make_controller
 from autopilot.control.observers import FTDO, sig
 from autopilot.control.types import Measurement, Reference
 from autopilot.loop import ROW_COLUMNS, WALL_COLUMNS
+from autopilot.mavlink.adapter import CoreSnapshotSource
 from gcs_tools.inprocess import run_inprocess
 
 
@@ -30,23 +32,32 @@ def _airframe() -> AirframeModel:
     return AirframeModel.from_dict(yaml.safe_load(text))
 
 
-def test_reused_status_is_the_fresh_status_every_tick_through_failsafe_episodes():
+def test_status_pulled_at_any_tick_is_what_the_services_report_through_failsafe_episodes():
+    """The status is built when asked: at every tick the services' snapshot says what
+    `Commander.status()` says, and every tick's events reach the services exactly once."""
     f = Flight()
     c = f.cmdr
     c.params.set("COM_DL_LOSS_T", 2.0)
-    stats = {"ticks": 0, "reused": 0, "prev": None, "distinct": set()}
+    src = CoreSnapshotSource(f.ap, c, DEFAULT_HOME)
+    stats = {"ticks": 0, "distinct": set(), "events": [], "served": []}
     hb = {"on": True}
 
     def each(fl: Flight) -> None:
         if hb["on"]:
             c.gcs_heartbeat()
         sp = fl.ap.setpoint
-        st = sp.status
-        fresh = c.status(st.events, st.reached)
-        assert repr(st) == repr(fresh), f"t={fl.t}: reused status differs from a fresh one"
+        stats["events"] += sp.events
+        snap = src()
+        stats["served"] += snap.events
+        st = c.status()
+        assert st.mode is sp.mode and st.armed is sp.armed
+        got = (snap.armed, snap.custom_mode, snap.landed_state, snap.failsafe, snap.system_status,
+               snap.unhealthy_bits, snap.mission_total, snap.mission_seq)
+        want = (st.armed, custom_mode(st.mode), st.landed_state.value, bool(st.failsafes),
+                st.system_status, st.unhealthy_bits, st.mission_count, st.mission_current)
+        assert got == want, f"t={fl.t}: {got} != {want}"
+        assert repr(st) == repr(c.status()), "asking twice changes nothing"
         stats["ticks"] += 1
-        stats["reused"] += st is stats["prev"]
-        stats["prev"] = st
         stats["distinct"].add((st.mode, st.landed_state, st.failsafes, st.blind_descent))
 
     f.run(0.2, each)
@@ -54,7 +65,7 @@ def test_reused_status_is_the_fresh_status_every_tick_through_failsafe_episodes(
     while c.mode is not FlightMode.HOLD:
         f.run(0.1, each)
     f.run(1.0, each)
-    c.set_home_local(c.home)  # an equal home, a new tuple: must rebuild, not keep the old one
+    c.set_home_local(c.home)  # an equal home, a new tuple
     c.params.set("COM_DL_LOSS_T", 1.0)  # a per-tick parameter changed in flight
     f.sim.inject_failure({"type": "meas_dropout", "duration": 0.6})  # blind descent, recovered
     f.run(3.0, each)
@@ -65,15 +76,15 @@ def test_reused_status_is_the_fresh_status_every_tick_through_failsafe_episodes(
     assert not c.armed
     assert "Measurement back: blind descent ends, landing" in f.events
     assert any(e.startswith("Failsafe: GCS link lost") for e in f.events)
-    # the shortcut was taken on most ticks, and statuses did change along the way
-    assert stats["reused"] > 0.9 * stats["ticks"]
     assert len(stats["distinct"]) >= 6
+    # the first snapshot starts the hand-over; from then on every tick's event is served once
+    ev, served = stats["events"], stats["served"]
+    assert len(served) > 10 and served == ev[len(ev) - len(served):]
 
 
-def _rows(reuse: bool) -> list[tuple]:
+def _rows() -> list[tuple]:
     parts = build_autopilot(None, "ftdo", None, 500.0, "t=0 arm; t=0.2 takeoff 1.5; t=5 land",
                             speed=0.0, home=DEFAULT_HOME)
-    parts.commander.reuse_status = reuse
     res = run_inprocess(8.0, scenario={"disturbances": [{"type": "paper_force"},
                                                         {"type": "paper_moment"}]},
                         parts=parts)
@@ -81,12 +92,12 @@ def _rows(reuse: bool) -> list[tuple]:
     return [tuple(r[i] for i in keep) for r in res.rows]
 
 
-def test_flight_rows_identical_with_status_reuse_off():
-    a, b = _rows(True), _rows(False)
+def test_flight_rows_repeat_bit_for_bit_and_log_the_modes():
+    a, b = _rows(), _rows()
     assert len(a) == len(b) > 3000
     assert repr(a) == repr(b)
     i = [n for n in ROW_COLUMNS if n not in WALL_COLUMNS].index("mode")
-    assert {r[i] for r in a} >= {"HOLD", "TAKEOFF", "LAND"}  # modes read from the statuses
+    assert {r[i] for r in a} >= {"HOLD", "TAKEOFF", "LAND"}  # modes read from the setpoints
 
 
 def test_one_finite_check_equals_four():

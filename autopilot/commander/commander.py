@@ -187,11 +187,7 @@ class Commander:
         self._fs_last_t = 0.0
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
-        # per-tick caches (bit-identical to recomputing; see update)
         self._tick_fin: bool | None = None  # this tick's measurement all finite (None: no tick)
-        self._st: CommanderStatus | None = None  # last tick's status, reused while unchanged
-        self._st_key: tuple = ()
-        self.reuse_status = True  # False: build a fresh CommanderStatus every tick (reference)
         self._refresh_cfg()
         params.on_change(None, lambda *_: self._refresh_cfg())
 
@@ -267,10 +263,8 @@ class Commander:
             self._home_global = self.origin.to_global(*self._home)
         return self._home_global
 
-    def status(self, events: tuple[Event, ...] | None = None,
-               reached: tuple[int, ...] | None = None) -> CommanderStatus:
-        """Snapshot, freshly built; `events`/`reached` default to those pending since the last
-        tick."""
+    def status(self) -> CommanderStatus:
+        """A snapshot of the commander now, built when asked (the MAVLink services poll it)."""
         return CommanderStatus(
             mode=self._mode,
             armed=self._armed,
@@ -282,8 +276,6 @@ class Commander:
             mission_finished=self._plan.finished,
             spooling_up=self._ground == Ground.SPOOLUP,
             mission_paused=self._mission_paused,
-            events=tuple(self._events) if events is None else events,
-            reached=tuple(self._reached) if reached is None else reached,
             failsafes=self._fs.active(),
             unhealthy_bits=self._fs.unhealthy_bits(),
             system_status=self._fs.system_status(),
@@ -291,35 +283,10 @@ class Commander:
             battery_remaining=self._battery,
         )
 
-    def _tick_status(self, events: tuple[Event, ...], reached: tuple[int, ...]) -> CommanderStatus:
-        """The tick's status: the previous (immutable) object again when nothing in it changed.
-
-        Why: building the 17-field frozen dataclass was a quarter of the commander's tick, and
-        its inputs change only on events. Every input of `status()` is compared: objects by
-        identity (a replaced home tuple, origin or plan rebuilds, so -0.0 vs 0.0 or an
-        equal-but-new value can never leave a stale field), counters and the battery fraction
-        by value (the battery by identity when it is 0 or NaN). A tick with events or
-        reached items always builds a fresh one.
-        """
-        plan = self._plan
-        fs_v = self._fs.version
-        b = self._battery
-        k = self._st_key
-        st = self._st
-        if (st is not None and not events and not reached
-                and k[0] is self._mode and k[1] is self._armed and k[2] is self._ground
-                and k[3] is self._climbing and k[4] is self._phase and k[5] is self._home
-                and k[6] is self.origin and k[7] is plan and k[8] == len(plan.items)
-                and k[9] == plan.current and k[10] is plan.finished
-                and k[11] is self._mission_paused and k[12] == fs_v and k[13] is self._blind
-                and (k[14] is b or (k[14] == b and b != 0.0)) and self.reuse_status):
-            return st
-        st = self.status(events, reached)
-        self._st = None if events or reached else st
-        self._st_key = (self._mode, self._armed, self._ground, self._climbing, self._phase,
-                        self._home, self.origin, plan, len(plan.items), plan.current,
-                        plan.finished, self._mission_paused, fs_v, self._blind, b)
-        return st
+    @property
+    def pending_events(self) -> tuple[Event, ...]:
+        """Events since the last tick (commands between ticks), handed over by the next tick."""
+        return tuple(self._events)
 
     # ============================================================================================
     # events
@@ -1302,7 +1269,6 @@ class Commander:
             self._events.append(Event(t, text, sev))
         events, self._events = self._events, []
         reached, self._reached = self._reached, []
-        st = self._tick_status(tuple(events), tuple(reached))
         on_ground = self._ground != Ground.AIRBORNE or not self._armed
         reset = (on_ground or self._reset_once) and meas_ok and self._blind is None
         self._reset_once = False
@@ -1312,8 +1278,9 @@ class Commander:
             motors_on=self._armed,
             spool=self._spool,
             reset_controller=reset,
-            status=st,
+            mode=self._mode,
             events=events,
+            reached=reached,
             open_loop=self._open_loop,
         )
 

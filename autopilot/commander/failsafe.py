@@ -199,9 +199,6 @@ class FailsafeMonitor:
         self.params = params
         self.state: dict[str, FailsafeState] = {s.key: FailsafeState() for s in FAILSAFES}
         self._announce: list[tuple[str, int]] = []  # (text, severity) since the last drain
-        # +1 whenever a row's `active` changes (rows change it only here: condition, reset), so
-        # the commander can tell that active()/unhealthy_bits()/system_status() are unchanged
-        self.version = 0
 
     # ---- conditions in, actions out ---------------------------------------------------------
     def condition(self, key: str, t: float, holds: bool, detail: str = "") -> Due | None:
@@ -211,14 +208,12 @@ class FailsafeMonitor:
             if st.active:
                 st.active = False
                 st.acted = False
-                self.version += 1
                 self._say(f"{SPECS[key].title[0].upper()}{SPECS[key].title[1:]}: cleared",
                           M.MAV_SEVERITY_INFO)
             return None
         spec = SPECS[key]
         if not st.active:
             st.active = True
-            self.version += 1
             st.since = t
             st.acted = False
             st.detail = detail
@@ -246,8 +241,6 @@ class FailsafeMonitor:
         """Forget episodes (all rows, or one) without announcing (e.g. at disarm)."""
         for k, st in self.state.items():
             if key is None or k == key:
-                if st.active:
-                    self.version += 1
                 st.active = st.acted = False
 
     # ---- what the ground station sees -------------------------------------------------------

@@ -1,8 +1,9 @@
-"""What the commander returns: command results, events, the per-tick setpoint and status."""
+"""What the commander returns: command results, events, the per-tick setpoint, the status."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -50,6 +51,9 @@ class Event:
 
 @dataclass(frozen=True)
 class CommanderStatus:
+    """What the ground station is told about the commander, built when it asks
+    (`Commander.status()`); events and reached items are handed over per tick in the Setpoint."""
+
     mode: FlightMode
     armed: bool
     landed_state: LandedState
@@ -60,8 +64,6 @@ class CommanderStatus:
     mission_finished: bool
     spooling_up: bool
     mission_paused: bool = False  # paused by Hold/pause(); `resume` continues the current item
-    events: tuple[Event, ...] = ()  # new since the previous tick
-    reached: tuple[int, ...] = ()  # MISSION_ITEM_REACHED seqs new since the previous tick
     # failsafes (autopilot.commander.failsafe): active rows, SYS_STATUS health bits they clear,
     # HEARTBEAT system_status they demand (None: no failsafe, the MAVLink layer decides)
     failsafes: tuple[str, ...] = ()
@@ -83,6 +85,10 @@ class Setpoint:
     - `reset_controller`: True while on the ground (idle, spool-up, after touchdown): the loop
       calls `controller.reset(t, meas)` so the observers and integrators do not wind up against
       the ground. Never set with a non-finite measurement (reset would refuse it).
+    - `mode`: the flight mode at the end of the tick (the flight log's mode column).
+    - `events` / `reached`: the events and the MISSION_ITEM_REACHED seqs of this tick (and of
+      the commands since the previous one), each handed over once; the loop queues them for the
+      ground-station services (`AutopilotCore.take_events`).
     - `open_loop`: None normally. During a blind descent (measurement lost) it is
       (Tz [N], αφ, αθ, αψ [rad/s²]): the loop bypasses the controller and mixes Tz with
       Γa = J α (nominal J), because the controller cannot run without a measurement.
@@ -93,6 +99,14 @@ class Setpoint:
     motors_on: bool
     spool: float
     reset_controller: bool
-    status: CommanderStatus
+    mode: FlightMode | str = ""
     events: list[Event] = field(default_factory=list)
+    reached: list[int] = field(default_factory=list)
     open_loop: tuple[float, float, float, float] | None = None
+    #: accepted for per-tick pilots without a commander that still pass `status=` with a
+    #: `.mode` (gcs_tools.scenario_pilot's ScenarioCommander); only its mode is kept
+    status: InitVar[Any] = None
+
+    def __post_init__(self, status: Any) -> None:
+        if status is not None:
+            self.mode = status.mode

@@ -47,7 +47,7 @@ class CoreSnapshotSource:
         s.t = core.t
         s.pos, s.vel, s.euler, s.rates = m.pos, m.vel, m.euler, m.rates
         s.valid = bool(getattr(m, "have_state", True)) and (core.t - m.t) <= self.stale_after
-        st = sp.status
+        st = self.commander.status()
         s.armed = st.armed
         cm = custom_mode(st.mode)
         s.custom_mode = cm
