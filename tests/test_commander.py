@@ -23,9 +23,9 @@ from autopilot.commander import (
     mode_from_px4,
     mode_from_standard,
 )
-from autopilot.control.types import Measurement
 from autopilot.geo import GeoOrigin, deg_e7
 from autopilot.params import ParamRegistry
+from autopilot.sensors import SensorInput
 
 M = mavlink
 HOVER = 0.41 * 9.81
@@ -38,7 +38,8 @@ def make(origin=ORIGIN) -> Commander:
 
 
 def meas(t, pos=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)):
-    return Measurement(t, pos, vel, euler, (0.0, 0.0, 0.0))
+    """A state sample without a barometer (pressure_alt NaN: the blind descent holds thrust)."""
+    return SensorInput(t=t, pos=pos, vel=vel, euler=euler, pressure_alt=math.nan, have_state=True)
 
 
 class IdealPlant:

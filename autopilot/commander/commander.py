@@ -26,7 +26,7 @@ from enum import Enum
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.control.types import Measurement, Reference
+from autopilot.control.types import Reference
 from autopilot.geo import GeoOrigin
 from autopilot.guidance import (
     Limits,
@@ -39,6 +39,7 @@ from autopilot.guidance import (
     wrap_pi,
 )
 from autopilot.params import ParamRegistry
+from autopilot.sensors import SensorInput
 
 from . import parameters as P
 from .blind import BlindConfig, BlindDescent
@@ -94,7 +95,7 @@ def _finite3(v: tuple[float, ...]) -> bool:
     return fin(v[0]) and fin(v[1]) and fin(v[2])
 
 
-def _meas_finite(m: Measurement) -> bool:
+def _meas_finite(m: SensorInput) -> bool:
     """pos, vel, euler and rates all finite: one sum per tick instead of four `_finite3`.
 
     A finite sum means every term is finite (an inf or NaN term never sums back to a finite
@@ -124,7 +125,7 @@ class Commander:
         self.origin = origin
         self._t = 0.0
         self._ticked = False
-        self._meas: Measurement | None = None
+        self._meas: SensorInput | None = None
         self._link_ok = False
         self._thrust = 0.0
         self._armed = False
@@ -183,7 +184,7 @@ class Commander:
         self._blind_ctl = BlindDescent(hover_thrust)
         self._open_loop: tuple[float, float, float, float] | None = None
         self._reset_once = False
-        self._last_good: Measurement | None = None
+        self._last_good: SensorInput | None = None
         self._fs_last_t = 0.0
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
@@ -1011,7 +1012,7 @@ class Commander:
             out.append("measurement lost")
         return out
 
-    def _meas_problem(self, t: float, m: Measurement) -> str | None:
+    def _meas_problem(self, t: float, m: SensorInput) -> str | None:
         """Why the state measurement cannot be flown on (None: it is fine)."""
         fin = self._tick_fin
         if fin is None:  # called outside a tick
@@ -1024,7 +1025,7 @@ class Commander:
         age = t - m.t
         if age > p["COM_MEAS_TMO"]:
             return f"stale: {age:.2f} s old > COM_MEAS_TMO {p['COM_MEAS_TMO']:g} s"
-        gyro = getattr(m, "gyro", None)
+        gyro = m.gyro
         if m.t != self._frz_t:  # a new state sample
             self._frz_t = m.t
             k = self._frz_key  # (pos, vel, euler, rates) of the last changed sample
@@ -1039,7 +1040,7 @@ class Commander:
             return f"frozen for {t - self._frz_since:.2f} s while the IMU moves"
         return None
 
-    def _failsafe_tick(self, t: float, m: Measurement) -> None:
+    def _failsafe_tick(self, t: float, m: SensorInput) -> None:
         """Evaluate every row of the table (see failsafe.FAILSAFES) and apply what is due.
 
         A row whose condition does not hold and that is not active is skipped without calling
@@ -1189,12 +1190,11 @@ class Commander:
         self._climbing = False
         self._event(f"Blind descent at {100 * cfg.thr_min:.0f} % hover thrust, {cfg.vz:g} m/s", SEV_EMERG)
 
-    def _blind_tick(self, t: float, m: Measurement) -> None:
+    def _blind_tick(self, t: float, m: SensorInput) -> None:
         b = self._blind
         assert b is not None
         self._spool = 1.0
-        self._open_loop = b.step(t, getattr(m, "gyro", None), getattr(m, "accel", None),
-                                 float(getattr(m, "pressure_alt", math.nan)))
+        self._open_loop = b.step(t, m.gyro, m.accel, m.pressure_alt)
         if b.landed:
             self._blind = None
             self._open_loop = None
@@ -1228,16 +1228,15 @@ class Commander:
         vel = m.vel if keep_motion and (fin or _finite3(m.vel)) else (0.0, 0.0, 0.0)
         return Reference(tuple(m.pos), tuple(vel), (0.0, 0.0, 0.0), wrap_pi(m.euler[2]), 0.0, 0.0)
 
-    def update(self, t: float, measurement: Measurement, link_ok: bool, thrust: float,
+    def update(self, t: float, measurement: SensorInput, link_ok: bool, thrust: float,
                saturated: bool = False) -> Setpoint:
         """One commander tick: returns the setpoint for the controller at time t.
 
-        `measurement` is the latest state (internal frame); `link_ok` says whether the simulator
-        link is healthy; `thrust` is the controller's Tz [N] of the previous tick (land detector);
-        `saturated` whether the mixer saturated on the previous tick (control-authority row).
-        Read from the measurement when present (the simulator link's LinkMeasurement has them):
-        `battery_remaining` (0..1), `gyro`, `accel`, `pressure_alt` (blind descent, frozen
-        measurement detection).
+        `measurement` is the latest sensor input (internal frame: the state sample, plus the
+        battery fraction for its rows and the IMU and barometer for the blind descent and the
+        frozen-measurement row); `link_ok` says whether the simulator link is healthy; `thrust`
+        is the controller's Tz [N] of the previous tick (land detector); `saturated` whether the
+        mixer saturated on the previous tick (control-authority row).
         """
         if self._ticked and t < self._t:
             log.warning("commander: time went backwards (%.6f < %.6f)", t, self._t)
@@ -1247,8 +1246,7 @@ class Commander:
         self._link_ok = bool(link_ok)
         self._thrust = float(thrust) if math.isfinite(thrust) else self._thrust
         self._saturated = bool(saturated)
-        bat = getattr(measurement, "battery_remaining", math.nan)
-        self._battery = float(bat) if bat is not None else math.nan
+        self._battery = measurement.battery_remaining
         # one finite check of the measurement for everything in this tick (the object may be
         # updated in place between ticks, so the flag lives only while update runs)
         meas_ok = _meas_finite(measurement)
