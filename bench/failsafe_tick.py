@@ -38,7 +38,7 @@ def main() -> int:
     c.takeoff(2.0)
     f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
     m = f.dec.m
-    t = c._t
+    t = c.t
     fs, upd = [], []
     for _ in range(a.runs):
         t0 = time.perf_counter()

@@ -396,4 +396,4 @@ def test_params_defined_and_documented():
         assert f"`{name}`" in md
     c = Commander(reg, HOVER, ORIGIN)
     reg.set("LND_TRIG_T", 1.5)
-    assert c._detector.cfg.trigger_time == 1.5  # live
+    assert c.land_detector_config.trigger_time == 1.5  # live

@@ -13,7 +13,7 @@ from tests.mavlink_harness import connect
 def _gap(v) -> float:
     """Simulated seconds since the commander last counted the GCS as heard."""
     with v.lock:
-        return v.sim.t - v.parts.commander._gcs_t
+        return v.sim.t - v.parts.commander.gcs_heard_at
 
 
 def test_one_hertz_wall_heartbeats_keep_a_fast_sitl_quiet(tmp_path):

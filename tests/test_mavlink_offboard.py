@@ -33,7 +33,7 @@ def _local(frame, mask, pos=(0, 0, 0), vel=(0, 0, 0), acc=(0, 0, 0), yaw=0.0, ra
 def _target(v):
     """The commander's last offboard target (internal NWU)."""
     with v.lock:
-        return v.parts.commander._ofb_target
+        return v.parts.commander.offboard_target
 
 
 def _sent(v, c, msg):

@@ -17,8 +17,9 @@ from test_commander_closed_loop import Flight
 
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander import FlightMode
-from autopilot.commander.commander import _finite3, _meas_finite
 from autopilot.commander.modes import custom_mode
+from autopilot.commander.state import finite3 as _finite3
+from autopilot.commander.state import meas_finite as _meas_finite
 from autopilot.control import AirframeModel, make_controller
 from autopilot.control.observers import FTDO, sig
 from autopilot.control.types import Measurement, Reference

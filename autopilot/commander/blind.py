@@ -5,7 +5,7 @@ meaningless. What is still there on the simulator link is the IMU (gyro, acceler
 barometric altitude of HIL_SENSOR, so the descent uses only those:
 
 - attitude: Euler angles η̂ integrated from the gyro from the last good measurement
-  (η̂̇ = Ψ⁻¹(η̂) Ω_gyro, spec §1.2), held level by an angular-acceleration demand
+  (η̂̇ = Ψ⁻¹(η̂) Ω_gyro, docs/model.md), held level by an angular-acceleration demand
   α = −kp η̂ − kd Ω (roll, pitch; yaw rate damped only); the loop turns α into torque with the
   nominal J (Γa ≈ J α near level flight);
 - vertical: the barometric climb rate v̂z (filtered difference, τ = 0.1 s) held at −FS_BLIND_VZ

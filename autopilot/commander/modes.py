@@ -3,7 +3,7 @@
 MAVSDK decodes `custom_mode` in PX4's layout for any non-ArduPilot autopilot, and QGC/MAVProxy
 learn names from AVAILABLE_MODES, so the one table below is what the MAVLink layer encodes
 (HEARTBEAT custom_mode = main << 16 | sub << 24) and decodes (DO_SET_MODE param2/param3,
-DO_SET_STANDARD_MODE). See ../shared/docs/mavlink-notes.md.
+DO_SET_STANDARD_MODE). See docs/mavlink.md.
 """
 
 from __future__ import annotations

@@ -88,7 +88,7 @@ class IdentityService:
         return [msgs[i - 1]] if 1 <= i <= len(msgs) else None
 
     def _cmd_capabilities(self, link: Link, peer: Peer, a: CommandArgs):
-        self.tm._after_ack.append((link, peer, [self.autopilot_version()]))
+        self.tm.send_after_ack(link, peer, [self.autopilot_version()])
         return M.MAV_RESULT_ACCEPTED
 
     def _on_version_request(self, link: Link, peer: Peer, m) -> None:

@@ -2,7 +2,7 @@
 
 Why everything is REAL32: QGroundControl and MAVSDK decode integer parameters bytewise while
 MAVProxy casts them; declaring every value MAV_PARAM_TYPE_REAL32 (an int param 3 is sent as 3.0)
-is read the same way by all three (mavlink-notes.md). Indices are the registry's definition
+is read the same way by all three (docs/mavlink.md). Indices are the registry's definition
 order, so a ground station can re-request a missing one by index.
 
 A list request is streamed a few values per poll (bounded work per control tick). A set outside

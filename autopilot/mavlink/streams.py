@@ -60,7 +60,7 @@ NAN21 = [math.nan] + [0.0] * 20
 
 
 def world_to_body(euler: tuple[float, float, float], v: tuple[float, float, float]):
-    """v_b = R(η)ᵀ v_w with R = R_ψ R_θ R_φ (spec §1.1); frame-agnostic."""
+    """v_b = R(η)ᵀ v_w with R = R_ψ R_θ R_φ (docs/frames.md); frame-agnostic."""
     phi, th, psi = euler
     cf, sf, ct, st, cs, ss = (
         math.cos(phi),

@@ -130,8 +130,12 @@ class TelemetryService:
         if not msgs:
             return M.MAV_RESULT_TEMPORARILY_REJECTED, f"message {int(msgid)} not available yet"
         # The COMMAND_ACK is sent by the dispatcher right after; the message follows it.
-        self._after_ack.append((link, peer, msgs))
+        self.send_after_ack(link, peer, msgs)
         return M.MAV_RESULT_ACCEPTED
+
+    def send_after_ack(self, link: Link, peer: Peer, msgs: list) -> None:
+        """Queue `msgs` for `peer`, sent once the COMMAND_ACK being answered went out."""
+        self._after_ack.append((link, peer, msgs))
 
     def flush_requested(self) -> None:
         """Send messages asked for by REQUEST_MESSAGE (after their COMMAND_ACK went out)."""
