@@ -1,5 +1,6 @@
-"""Commander: flight modes, arming, take-off/landing, Return, missions, offboard (one state
-machine in `commander.py`), with PX4-compatible mode identities in `modes.py`.
+"""Commander: flight modes, arming, take-off/landing, Return, missions, offboard (`commander.py`
+over its parts: `ground`, `tasks`, `mission_runner`, `arming`, `failsafe_checks`, sharing
+`state`), with PX4-compatible mode identities in `modes.py`.
 
 The internal command interface the MAVLink services call is the public methods of `Commander`.
 """
