@@ -228,11 +228,10 @@ class AutopilotCore:
         it = ctl.internals
         sp = cmdr.update(t, m, link_ok, it.thrust_achieved, it.saturation.any())
         if self._collect:
-            st = sp.status
-            if st.events:
-                self._events.extend(st.events)
-            if st.reached:
-                self._reached.extend(st.reached)
+            if sp.events:
+                self._events.extend(sp.events)
+            if sp.reached:
+                self._reached.extend(sp.reached)
         mixer = self.mixer
         if ctl.mixer_settings is not mixer.settings:  # a gain change or a controller switch
             mixer.configure(ctl.mixer_settings)
@@ -290,7 +289,7 @@ class AutopilotCore:
         it = self.controller.internals
         sat = it.saturation
         st = self.stats
-        mode = getattr(getattr(sp, "status", None), "mode", "")
+        mode = sp.mode
         return (
             self._t, m.t, *m.pos, *m.vel, *m.euler, *m.rates,
             *ref.pos, *ref.vel, *ref.acc, ref.yaw, ref.yaw_rate,
