@@ -1,9 +1,9 @@
 """`coax-autopilot`: the onboard software as a process, clocked by the simulator in SITL.
 
-Each exchange from the simulator (`autopilot.simlink`) runs the fixed-rate loop
+Each exchange from the simulator (`autopilot.sim_client`) runs the fixed-rate loop
 (`autopilot.loop.AutopilotCore`: commander → guidance → controller → mixer), answers with the
 actuator controls at once, then does the bounded non-critical work: the tick's log row
-(`autopilot.flightlog`), the ground-station links (`autopilot.gcs_link`), the flight script.
+(`autopilot.flightlog`), the ground-station links (`autopilot.mavlink`), the flight script.
 
 Until the MAVLink services fly it, a flight script (`--script`, see `autopilot.flightscript`)
 drives the commander's internal command interface.
@@ -22,18 +22,16 @@ from typing import Any
 
 from autopilot.flightlog import FlightLog
 from autopilot.flightscript import FlightScript, ScriptError, load_script
-from autopilot.gcs_link import GcsLink
 from autopilot.loop import AutopilotCore
 from autopilot.mavlink.links import LinkError
 from autopilot.mavlink.signing import load_key_file
 from autopilot.mavlink.wiring import GcsServices
-from autopilot.simlink import SimLinkClient
-from vehicle_sim.link_protocol import LOCALHOST, PortError, endpoints, set_realtime_priority
-from vehicle_sim.realtime import pin_to_cpu, quiet_gc
+from autopilot.sim_client import SimLinkClient
+from simlink.home import DEFAULT_HOME, format_home, parse_home
+from simlink.ports import LOCALHOST, PortError, endpoints
+from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
 
 log = logging.getLogger("coax-autopilot")
-
-DEFAULT_HOME = (47.397742, 8.545594, 488.0)
 
 
 @dataclass(slots=True)
@@ -107,7 +105,7 @@ class AutopilotApp:
     """The process: simulator link + loop core + logs + GCS links."""
 
     def __init__(self, parts: AutopilotParts, link: SimLinkClient, flightlog: FlightLog,
-                 gcs: GcsLink | GcsServices | None, duration: float | None = None,
+                 gcs: GcsServices | None, duration: float | None = None,
                  speed: float = 0.0) -> None:
         self.parts = parts
         self.link = link
@@ -134,7 +132,7 @@ class AutopilotApp:
         silent_warned = False
         was_armed = False
         link.announce()
-        log.info("autopilot sysid %d: simulator link to udp %s:%d", link.encoder._ctl._sysid,
+        log.info("autopilot sysid %d: simulator link to udp %s:%d", link.encoder.sysid,
                  *link.sim_addr)
         t_now = t_first = w_first = 0.0
         # a paced simulator releases exchanges every period/speed: expect the next one then
@@ -206,14 +204,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--script", default=None,
                    help='flight script, e.g. "t=0 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; '
                         't=15 land" or a YAML file (see autopilot.flightscript)')
-    p.add_argument("--home", default=",".join(f"{v:g}" for v in DEFAULT_HOME),
+    p.add_argument("--home", default=format_home(DEFAULT_HOME),
                    help="LAT,LON,ALT of home / the local origin")
     p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
     p.add_argument("--no-logs", action="store_true", help="write no flight logs")
     p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
-    p.add_argument("--minimal-gcs", action="store_true",
-                   help="only HEARTBEAT and tick statistics on the GCS/API links "
-                        "(autopilot.gcs_link), not the full MAVLink services")
     p.add_argument("--mavlink", action="append", default=[], metavar="udp:HOST:PORT",
                    help="extra MAVLink output (repeatable; udpin:HOST:PORT listens instead)")
     p.add_argument("--state-dir", default="./coax-state",
@@ -238,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _spin_s(spin: float | None, shared_core: bool) -> float:
     """How long the simulator link busy-polls before sleeping: 0.3 ms by default; sharing a
     core with the simulator (`--cpu`), up to 0.5 s (the receive timeout), handing the core over
-    with sched_yield meanwhile (`vehicle_sim.realtime.pin_to_cpu` says why)."""
+    with sched_yield meanwhile (`simlink.realtime.pin_to_cpu` says why)."""
     if spin is not None:
         return spin
     return 0.5 if shared_core else 0.0003
@@ -248,8 +243,6 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s coax-autopilot %(levelname)s %(message)s")
-    from vehicle_sim.server import parse_home
-
     gcs = None
     try:
         pin_to_cpu(args.cpu, "coax-autopilot")
@@ -260,9 +253,7 @@ def main(argv: list[str] | None = None) -> int:
         parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
                                 args.script, args.speed, home)
         flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs)
-        if args.minimal_gcs:
-            gcs = GcsLink(ep, tap=flog.tap)  # heartbeat + tick statistics only
-        elif not args.no_gcs:
+        if not args.no_gcs:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
             key = load_key_file(args.signing_key) if args.signing_key else None
             gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,

@@ -124,7 +124,7 @@ class GeoOrigin:
 
 
 def nwu_to_ned(p: Vec3) -> Vec3:
-    """Local NWU ↔ NED (the same flip both ways; see vehicle_sim.frames)."""
+    """Local NWU ↔ NED (the same flip both ways; see simlink.frames)."""
     return (p[0], -p[1], -p[2])
 
 

@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from vehicle_sim.link_protocol import normalize_command
+from simlink.channels import normalize_command
 
 log = logging.getLogger(__name__)
 

@@ -32,7 +32,7 @@ import time
 
 from autopilot.geo import GeoOrigin
 from gcs_tools.client import GcsError, VehicleClient, WireItem
-from vehicle_sim.link_protocol import endpoints
+from simlink.ports import endpoints
 
 HOME = (47.397742, 8.545594, 488.0)
 REL = 6  # MAV_FRAME_GLOBAL_RELATIVE_ALT_INT

@@ -34,7 +34,7 @@ from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (the issue-4 benchmark's fl
 
 # which part of the exchange a file belongs to (first matching prefix)
 PARTS = (
-    ("vehicle_sim/link_protocol.py", "link codec"),
+    ("simlink/", "link codec"),
     ("vehicle_sim/server.py", "link codec"),
     ("vehicle_sim/", "physics"),
     ("autopilot/control/", "controller"),

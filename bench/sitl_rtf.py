@@ -36,7 +36,7 @@ import tempfile
 
 from gcs_tools.inprocess import run_inprocess
 from gcs_tools.sitl import check_ports
-from vehicle_sim.link_protocol import endpoints
+from simlink.ports import endpoints
 
 SCENARIO = """\
 name: bench-hover-paper-disturbances
@@ -160,12 +160,12 @@ def codec_us(n: int = 20000) -> tuple[float, float]:
 
     from pymavlink.dialects.v20 import common as mavlink
 
-    from vehicle_sim import link_protocol as lp
+    from simlink import actuation, measurement
 
     meas = SimpleNamespace(t=0.002, pos=(1.0, 2.0, 3.0), vel=(0.1, 0.2, 0.3),
                            euler=(0.1, 0.2, 0.3), rates=(0.01, 0.02, 0.03))
-    enc, dec = lp.MeasurementEncoder(), lp.MeasurementDecoder()
-    aenc, adec = lp.ActuatorEncoder(), lp.ActuatorDecoder()
+    enc, dec = measurement.MeasurementEncoder(), measurement.MeasurementDecoder()
+    aenc, adec = actuation.ActuatorEncoder(), actuation.ActuatorDecoder()
     k = [0]
 
     def ours() -> None:

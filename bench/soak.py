@@ -36,8 +36,10 @@ from autopilot.geo import GeoOrigin
 from autopilot.mavlink import Endpoint, MavlinkServices
 from autopilot.mavlink.adapter import CoreSnapshotSource
 from autopilot.mavlink.wiring import thrust_max
-from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
-from vehicle_sim.realtime import quiet_gc
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
+from simlink.realtime import quiet_gc
 from vehicle_sim.scenario import load_config
 from vehicle_sim.server import SimLinkCore
 from vehicle_sim.simulator import Simulator
@@ -191,7 +193,7 @@ def run(sim_s: float, window_s: float, state_dir: Path) -> list[Window]:
     # battery failsafe does not end the soak after 25 min (2.2 Ah default)
     sim = Simulator(load_config({"battery": {"capacity_mah": 100000.0}}))
     sim_core = SimLinkCore(sim, 500.0, 1, DEFAULT_HOME[2])
-    dec, enc = MeasurementDecoder(), ActuatorEncoder(1)
+    dec, enc = MeasurementDecoder(SensorInput), ActuatorEncoder(1)
     src = CoreSnapshotSource(parts.core, parts.commander, DEFAULT_HOME)
     services = MavlinkServices(
         parts.registry, parts.commander, src, [Endpoint("gcs", ("127.0.0.1", 0), None)],

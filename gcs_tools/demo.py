@@ -28,8 +28,8 @@ from gcs_tools import missionfiles
 from gcs_tools.cli import CliError, fly_mission
 from gcs_tools.client import CommandError, GcsError, SimComponent, VehicleClient
 from gcs_tools.sitl import Launcher, add_start_arguments, check_ports
+from simlink.ports import endpoints
 from vehicle_sim import injection as inj
-from vehicle_sim.link_protocol import endpoints
 
 PAPER_F = (1.0, -1.0, -1.0)  # spec §5.1 F̄ext amplitudes (paper frame z up) in NED signs
 PAPER_G = (0.3, -0.3, -0.5)  # Γ̄ext amplitudes in FRD signs

@@ -23,8 +23,11 @@ from typing import Any
 from autopilot.app import DEFAULT_HOME, AutopilotParts, build_autopilot
 from autopilot.flightlog import FlightLog
 from autopilot.loop import ROW_COLUMNS
-from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder, endpoints
-from vehicle_sim.realtime import quiet_gc
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
+from simlink.ports import endpoints
+from simlink.realtime import quiet_gc
 from vehicle_sim.scenario import SimConfig, load_config
 from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore, load_scenario
 from vehicle_sim.simulator import Simulator
@@ -99,7 +102,7 @@ def run_inprocess(
     if parts is None:
         parts = build_autopilot(vehicle, controller, gains, rate_hz, script, speed=0.0, home=home)
     ap = parts.core
-    dec = MeasurementDecoder()
+    dec = MeasurementDecoder(SensorInput)
     enc = ActuatorEncoder(ep.sysid)
     flog = FlightLog(log_dir, ep.sysid) if log_dir is not None else None
     res = InprocessResult(ROW_COLUMNS, sim=sim, autopilot=parts)

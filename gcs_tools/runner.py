@@ -33,7 +33,7 @@ import yaml
 from autopilot.loop import ROW_COLUMNS
 from gcs_tools.metrics import TRUTH_COLUMNS, compute_metrics, json_safe
 from gcs_tools.scenario import Scenario, find_scenario, load_scenario_file
-from vehicle_sim.link_protocol import ActuatorDecoder, ActuatorEncoder
+from simlink.actuation import ActuatorDecoder, ActuatorEncoder
 from vehicle_sim.schema import ConfigError
 from vehicle_sim.simulator import Simulator
 
@@ -152,7 +152,7 @@ def _read_log(path: str) -> list[tuple]:
 
 def _free_instance(start: int = 60) -> int:
     from gcs_tools.sitl import check_ports
-    from vehicle_sim.link_protocol import endpoints
+    from simlink.ports import endpoints
 
     for n in range(start, start + 30):
         if check_ports(endpoints(n)) is None:

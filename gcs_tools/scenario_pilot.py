@@ -31,10 +31,10 @@ from autopilot.control import AirframeModel, make_controller
 from autopilot.control.types import Reference
 from autopilot.flightlog import FlightLog
 from autopilot.loop import AutopilotCore
-from autopilot.simlink import SimLinkClient
+from autopilot.sim_client import SimLinkClient
 from gcs_tools.scenario import Scenario, load_scenario, load_scenario_file
-from vehicle_sim.link_protocol import endpoints
-from vehicle_sim.realtime import quiet_gc
+from simlink.ports import endpoints
+from simlink.realtime import quiet_gc
 from vehicle_sim.schema import ConfigError, load_yaml
 
 log = logging.getLogger("coax-scenario-pilot")

@@ -27,9 +27,10 @@ from collections.abc import Callable
 from gcs_tools.reproduce import add_reproduce_arguments, cmd_reproduce
 from gcs_tools.runner import add_run_arguments, cmd_run
 from gcs_tools.sweep import add_sweep_arguments, cmd_sweep
-from vehicle_sim.link_protocol import Endpoints, bind_error, endpoints
+from simlink.home import format_home
+from simlink.ports import Endpoints, bind_error, endpoints
 
-DEFAULT_HOME = "47.397742,8.545594,488"
+DEFAULT_HOME = format_home()  # "47.397742,8.545594,488"
 GRACE_S = 3.0
 
 _PR_SET_PDEATHSIG = 1
@@ -177,9 +178,10 @@ def cmd_start(args: argparse.Namespace) -> int:
         if not (args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {args.speed}")
         from autopilot.flightscript import ScriptError, load_script
-        from vehicle_sim.realtime import check_cpu
+        from simlink.home import parse_home
+        from simlink.realtime import check_cpu
         from vehicle_sim.schema import ConfigError
-        from vehicle_sim.server import load_scenario, parse_home
+        from vehicle_sim.server import load_scenario
 
         parse_home(args.home)
         if args.cpu is not None:

@@ -23,7 +23,7 @@ from typing import Protocol
 from autopilot.control.types import Reference
 from autopilot.guidance import Limits
 from gcs_tools.references import Curve, Phase, Table, Waypoints, Yaw
-from vehicle_sim.frames import vec_flip
+from simlink.frames import vec_flip
 
 Vec3 = tuple[float, float, float]
 KINDS = ("circle", "figure8", "helix", "line", "csv")

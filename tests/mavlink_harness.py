@@ -20,7 +20,9 @@ from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.mavlink import Endpoint, MavlinkServices
 from autopilot.mavlink.adapter import CoreSnapshotSource
 from autopilot.mavlink.wiring import thrust_max
-from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
 from vehicle_sim.server import SimLinkCore, load_scenario
 from vehicle_sim.simulator import Simulator
 
@@ -155,7 +157,7 @@ class Vehicle:
         self.sim = Simulator(load_scenario(None, None) if scenario is None else
                              __import__("vehicle_sim.scenario", fromlist=["load_config"]).load_config(scenario))
         self.sim_core = SimLinkCore(self.sim, 500.0, sysid, self.home[2])
-        self.dec = MeasurementDecoder()
+        self.dec = MeasurementDecoder(SensorInput)
         self.enc = ActuatorEncoder(sysid)
         core = self.parts.core
         src = CoreSnapshotSource(core, self.parts.commander, self.home)

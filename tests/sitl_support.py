@@ -12,7 +12,7 @@ import sys
 import time
 from collections.abc import Callable
 
-from vehicle_sim.link_protocol import endpoints
+from simlink.ports import endpoints
 
 PY = sys.executable
 WALL = ("tick_period", "tick_compute", "tick_lateness", "ticks_missed")

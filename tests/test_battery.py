@@ -8,8 +8,8 @@ import math
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from simlink.measurement import BATTERY_PERIOD_S, MeasurementDecoder
 from vehicle_sim.battery import Battery, BatteryConfig
-from vehicle_sim.link_protocol import BATTERY_PERIOD_S, MeasurementDecoder
 from vehicle_sim.rotor import hover_speeds
 from vehicle_sim.scenario import ConfigError, load_config
 from vehicle_sim.server import SimLinkCore

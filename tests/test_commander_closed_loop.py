@@ -12,7 +12,9 @@ from pymavlink.dialects.v20 import common as mavlink
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander import FlightMode, LandedState, MissionItem
 from autopilot.geo import GeoOrigin, deg_e7
-from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
 from vehicle_sim.scenario import load_config
 from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore, load_scenario
 from vehicle_sim.simulator import Simulator
@@ -30,7 +32,7 @@ class Flight:
         self.parts = build_autopilot(None, "ftdo", None, 500.0, None, speed=0.0, home=DEFAULT_HOME)
         self.cmdr = self.parts.commander
         self.ap = self.parts.core
-        self.dec = MeasurementDecoder()
+        self.dec = MeasurementDecoder(SensorInput)
         self.enc = ActuatorEncoder(1)
         self.data = self.core.measurement(force_state=True)
         self.t = 0.0

@@ -249,7 +249,7 @@ def test_damaged_signing_file_alone(tmp_path):
 # ---------------------------------------------------------------------- the restart flies
 def test_sitl_restart_on_killed_state_flies_the_saved_mission(tmp_path):
     from gcs_tools.client import VehicleClient
-    from vehicle_sim.link_protocol import endpoints
+    from simlink.ports import endpoints
 
     n = pick_instance(70)
     ep = endpoints(n)

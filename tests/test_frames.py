@@ -3,7 +3,7 @@
 import math
 import random
 
-from vehicle_sim import frames
+from simlink import frames
 
 
 def _rot_zyx(phi: float, theta: float, psi: float) -> list[list[float]]:

@@ -12,9 +12,11 @@ import time
 import pytest
 from pymavlink.dialects.v20 import common as M
 
+from autopilot.sensors import SensorInput
 from gcs_tools.client import CommandError, SimComponent
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
 from vehicle_sim import injection as inj
-from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
 from vehicle_sim.scenario import load_config
 from vehicle_sim.server import SimLinkCore, SimServer
 from vehicle_sim.simulator import Simulator
@@ -128,7 +130,7 @@ def test_a_ground_tool_heartbeat_does_not_take_over_the_sim_link(server):
     ap.settimeout(2.0)
     try:
         enc = ActuatorEncoder(3)
-        dec = MeasurementDecoder()
+        dec = MeasurementDecoder(SensorInput)
         ap.sendto(enc.heartbeat(), ("127.0.0.1", port))
         t0 = dec.decode(ap.recvfrom(65535)[0]).time_usec  # (the decoder reuses its object)
         peer = srv.peer

@@ -16,7 +16,7 @@ from sitl_support import PY, Proc, pick_instance
 from gcs_tools import missionfiles as mf
 from gcs_tools.client import VehicleClient
 from gcs_tools.sitl import DEFAULT_HOME
-from vehicle_sim.link_protocol import endpoints
+from simlink.ports import endpoints
 from vehicle_sim.scenario import load_config
 
 HOME = tuple(float(v) for v in DEFAULT_HOME.split(","))

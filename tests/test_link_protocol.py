@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicle_sim import link_protocol as lp
+from simlink import actuation, channels, codec, frames, measurement, ports
 from vehicle_sim.vehicle import load_vehicle
 
 
@@ -25,7 +25,7 @@ def _meas(t=0.25, pos=(1.0, -2.0, 3.0), vel=(0.3, -0.2, 0.5), euler=(0.1, -0.2, 
 
 
 def test_measurement_frames_parse_with_pymavlink_in_ned_frd():
-    enc = lp.MeasurementEncoder(sysid=7, home_alt=488.0)
+    enc = measurement.MeasurementEncoder(sysid=7, home_alt=488.0)
     m = _meas()
     data = enc.encode(250000, m, (0.1, 0.2, 9.81), (0.01, -0.02, 0.3), 3.0)
     msgs = _parser().parse_buffer(data)
@@ -41,20 +41,20 @@ def test_measurement_frames_parse_with_pymavlink_in_ned_frd():
     # a climb (z up = 3 m) is negative z (down) on MAVLink
     assert odom.z == pytest.approx(-3.0) and odom.y == pytest.approx(2.0)
     # attitude: NED quaternion of (φ, −θ, −ψ)
-    q = lp.euler_to_quat(0.1, 0.2, -2.5)
+    q = frames.euler_to_quat(0.1, 0.2, -2.5)
     assert odom.q == pytest.approx(list(q), abs=1e-7)
     # velocity in body FRD: |v| preserved, and rotating back gives the NED velocity
     v_ned = (0.3, 0.2, -0.5)
     vb = (odom.vx, odom.vy, odom.vz)
     assert math.dist(vb, (0, 0, 0)) == pytest.approx(math.dist(v_ned, (0, 0, 0)), rel=1e-6)
-    back = lp._rot_body_to_world(q, vb)
+    back = measurement._rot_body_to_world(q, vb)
     assert back == pytest.approx(v_ned, abs=1e-6)
     assert (odom.rollspeed, odom.pitchspeed, odom.yawspeed) == pytest.approx((0.01, 0.02, -0.3), abs=1e-7)
     assert math.isnan(odom.pose_covariance[0]) and odom.quality == 100
 
 
 def test_nose_right_yaw_is_positive_on_the_wire():
-    enc = lp.MeasurementEncoder()
+    enc = measurement.MeasurementEncoder()
     # internal NWU yaw of −0.5 rad = nose turned right (clockwise seen from above)
     data = enc.encode(0, _meas(euler=(0.0, 0.0, -0.5), rates=(0.0, 0.0, -0.2)), (0, 0, 9.8), (0, 0, 0), 0.0)
     odom = _parser().parse_buffer(data)[1]
@@ -66,7 +66,7 @@ def test_nose_right_yaw_is_positive_on_the_wire():
 
 def test_measurement_round_trip_through_the_decoder():
     rng = random.Random(3)
-    enc, dec = lp.MeasurementEncoder(), lp.MeasurementDecoder()
+    enc, dec = measurement.MeasurementEncoder(), measurement.MeasurementDecoder()
     for k in range(200):
         m = _meas(t=k * 0.002,
                   pos=tuple(rng.uniform(-50, 50) for _ in range(3)),
@@ -85,7 +85,7 @@ def test_measurement_round_trip_through_the_decoder():
 
 
 def test_odometry_only_when_the_state_sample_changes():
-    enc, dec = lp.MeasurementEncoder(), lp.MeasurementDecoder()
+    enc, dec = measurement.MeasurementEncoder(), measurement.MeasurementDecoder()
     m = _meas(t=0.01)
     first = enc.encode(10000, m, (0, 0, 9.8), (0, 0, 0), 0.0)
     again = enc.encode(12000, m, (0, 0, 9.8), (0, 0, 0), 0.0)  # same sample (lower sensor rate)
@@ -99,13 +99,13 @@ def test_odometry_only_when_the_state_sample_changes():
 
 
 def test_actuator_controls_both_ways_with_pymavlink():
-    enc, dec = lp.ActuatorEncoder(sysid=2), lp.ActuatorDecoder()
+    enc, dec = actuation.ActuatorEncoder(sysid=2), actuation.ActuatorDecoder()
     data = enc.encode(4000, 0.66, 0.70, -0.25, 0.5, armed=True)
     msg = _parser().parse_buffer(data)[0]
     assert msg.get_type() == "HIL_ACTUATOR_CONTROLS"
     assert msg.time_usec == 4000 and msg.flags & mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
     assert msg.mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-    assert msg.controls[lp.CH_OMEGA1] == pytest.approx(0.66) and msg.controls[lp.CH_DELTA_CX] == pytest.approx(-0.25)
+    assert msg.controls[channels.CH_OMEGA1] == pytest.approx(0.66) and msg.controls[channels.CH_DELTA_CX] == pytest.approx(-0.25)
     assert all(c == 0.0 for c in msg.controls[4:])
     fr, hb = dec.decode(data)
     assert not hb and fr.time_usec == 4000 and fr.armed and fr.lockstep
@@ -123,7 +123,7 @@ def test_actuator_controls_both_ways_with_pymavlink():
 def test_pymavlink_hil_sensor_decodes_with_ours_truncated_or_not():
     """The decoder reads only HIL_SENSOR's time, accel, gyro and pressure altitude; a sender's
     truncated payload (pymavlink drops trailing zeros) gives the same values."""
-    mav = mavlink.MAVLink(None, 1, lp.SIM_COMPID)
+    mav = mavlink.MAVLink(None, 1, channels.SIM_COMPID)
     full = mavlink.MAVLink_hil_sensor_message(
         123456, 0.5, -1.0, -9.75, 0.01, -0.02, 0.03, 0.2, 0.01, 0.4, 950.0, 0.0, 491.25, 15.0, 0x1FFF, 3)
     cut = mavlink.MAVLink_hil_sensor_message(
@@ -131,7 +131,7 @@ def test_pymavlink_hil_sensor_decodes_with_ours_truncated_or_not():
     a, b = full.pack(mav), cut.pack(mav)
     assert len(b) < len(a)  # MAVLink 2 truncated temperature, fields_updated and id
     for data in (a, b):
-        m = lp.MeasurementDecoder().decode(data)
+        m = measurement.MeasurementDecoder().decode(data)
         assert m is not None and m.time_usec == 123456
         assert m.accel == pytest.approx((0.5, 1.0, 9.75))  # FRD → FLU
         assert m.gyro == pytest.approx((0.01, 0.02, -0.03))
@@ -139,37 +139,78 @@ def test_pymavlink_hil_sensor_decodes_with_ours_truncated_or_not():
 
 
 def test_corrupted_and_truncated_datagrams_raise():
-    data = bytearray(lp.ActuatorEncoder().encode(1, 0.5, 0.5, 0.0, 0.0, True))
+    data = bytearray(actuation.ActuatorEncoder().encode(1, 0.5, 0.5, 0.0, 0.0, True))
     data[20] ^= 0xFF
-    with pytest.raises(lp.LinkError, match="CRC"):
-        lp.ActuatorDecoder().decode(bytes(data))
-    with pytest.raises(lp.LinkError, match="truncated"):
-        lp.ActuatorDecoder().decode(bytes(data[:30]))
-    with pytest.raises(lp.LinkError, match="start byte"):
-        lp.ActuatorDecoder().decode(b"\x00\x01\x02")
+    with pytest.raises(codec.LinkError, match="CRC"):
+        actuation.ActuatorDecoder().decode(bytes(data))
+    with pytest.raises(codec.LinkError, match="truncated"):
+        actuation.ActuatorDecoder().decode(bytes(data[:30]))
+    with pytest.raises(codec.LinkError, match="start byte"):
+        actuation.ActuatorDecoder().decode(b"\x00\x01\x02")
 
 
 def test_channel_normalization_uses_the_vehicle_limits():
     lim = load_vehicle().actuators
-    u = lp.normalize_command(lim, 238.3, 225.8, 0.1, -0.3)
+    u = channels.normalize_command(lim, 238.3, 225.8, 0.1, -0.3)
     assert u[0] == pytest.approx(238.3 / lim.omega_max) and u[3] == -1.0  # clamped at δ_max
-    back = lp.denormalize_command(lim, *u)
+    back = channels.denormalize_command(lim, *u)
     assert back[:3] == pytest.approx((238.3, 225.8, 0.1)) and back[3] == -lim.delta_max
 
 
 def test_endpoints_offset_by_instance():
-    e0, e3 = lp.endpoints(0), lp.endpoints(3)
+    e0, e3 = ports.endpoints(0), ports.endpoints(3)
     assert (e0.sim_port, e0.gcs_local, e0.gcs_remote, e0.api_local, e0.api_remote, e0.sysid) == (
         4560, 18570, 14550, 14580, 14540, 1)
     assert (e3.sim_port, e3.gcs_local, e3.gcs_remote, e3.api_local, e3.api_remote, e3.sysid) == (
         4563, 18573, 14553, 14583, 14543, 4)
     for bad in (-1, 100, 1.5, True):
         with pytest.raises(ValueError, match="instance"):
-            lp.endpoints(bad)
+            ports.endpoints(bad)
 
 
 def test_quaternion_euler_round_trip():
     rng = random.Random(1)
     for _ in range(500):
         e = (rng.uniform(-3, 3), rng.uniform(-1.5, 1.5), rng.uniform(-3.1, 3.1))
-        assert lp.quat_to_euler(*lp.euler_to_quat(*e)) == pytest.approx(e, abs=1e-9)
+        assert frames.quat_to_euler(*frames.euler_to_quat(*e)) == pytest.approx(e, abs=1e-9)
+
+
+class _Recorder:
+    """Records every attribute the decoder writes (and gives back what it wrote)."""
+
+    def __init__(self) -> None:
+        object.__setattr__(self, "written", set())
+
+    def __setattr__(self, name, value):
+        self.written.add(name)
+        object.__setattr__(self, name, value)
+
+
+def test_sensor_input_has_every_field_the_decoder_writes_with_the_links_defaults():
+    """The autopilot hands the decoder its own `SensorInput`: it must take every field the
+    decoder writes, with the same defaults as the link's `LinkMeasurement`."""
+    import dataclasses
+
+    from autopilot.sensors import SensorInput
+
+    bat = SimpleNamespace(voltage=11.1, current=3.2, charge=0.8, consumed_mah=120.0, consumed_wh=1.3)
+    enc = measurement.MeasurementEncoder()
+    dec = measurement.MeasurementDecoder(_Recorder)
+    assert dec.decode(enc.encode(2000, _meas(), (0.0, 0.0, 9.8), (0.0, 0.0, 0.0), 1.0,
+                                 force_state=True, battery=bat)) is not None
+    written = dec.m.written
+    assert "battery_remaining" in written and "have_state" in written  # every message decoded
+
+    def defaults(cls):
+        return {f.name: f.default for f in dataclasses.fields(cls)}
+
+    link, ours = defaults(measurement.LinkMeasurement), defaults(SensorInput)
+    assert written <= set(link), written - set(link)
+    assert written <= set(ours), f"SensorInput lacks {sorted(written - set(ours))}"
+    for name in written:
+        a, b = link[name], ours[name]
+        assert a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b)), name
+    # and the autopilot's type works as the decoder's target
+    m = measurement.MeasurementDecoder(SensorInput).decode(
+        enc.encode(4000, _meas(), (0.0, 0.0, 9.8), (0.0, 0.0, 0.0), 1.0, force_state=True))
+    assert isinstance(m, SensorInput) and m.have_state and m.time_usec == 4000

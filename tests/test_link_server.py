@@ -7,8 +7,8 @@ import socket
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from simlink.ports import endpoints
 from tests.sitl_support import Proc, pick_instance, stop_all
-from vehicle_sim.link_protocol import endpoints
 
 
 class Client:

@@ -19,8 +19,8 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.geo import GeoOrigin
+from simlink.ports import endpoints
 from tests.sitl_support import Proc, pick_instance, wait_for
-from vehicle_sim.link_protocol import endpoints
 
 M = mavutil.mavlink
 HOME = (47.397742, 8.545594, 488.0)

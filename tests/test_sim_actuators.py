@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from vehicle_sim.actuators import Actuators, denormalize_command, normalize_command
+from simlink.channels import denormalize_command, normalize_command
+from vehicle_sim.actuators import Actuators
 from vehicle_sim.rotor import hover_speeds
 from vehicle_sim.simulator import Simulator
 from vehicle_sim.vehicle import load_vehicle

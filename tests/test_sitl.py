@@ -16,6 +16,7 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
+from simlink.ports import endpoints
 from tests.sitl_support import (
     Proc,
     column,
@@ -27,7 +28,6 @@ from tests.sitl_support import (
     wait_for,
     without_wall,
 )
-from vehicle_sim.link_protocol import endpoints
 
 FLIGHT = "t=0.1 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; t=14 land; t=25 quit"
 
@@ -277,35 +277,6 @@ def test_bad_options_give_one_line_and_start_nothing(tmp_path):
         out = pr.text().strip().splitlines()
         pr.kill()
         assert len(out) == 1 and needle in out[0], out
-
-
-def test_minimal_gcs_link_sends_heartbeat_and_tick_statistics(tmp_path):
-    n = pick_instance(84)
-    ep = endpoints(n)
-    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    gcs.bind(("127.0.0.1", ep.gcs_remote))
-    gcs.settimeout(0.2)
-    sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n)], str(tmp_path / "s.log"), cwd=str(tmp_path))
-    ap = Proc(["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--minimal-gcs",
-               "--log-dir", str(tmp_path / "logs"), "--script", "t=0 arm; t=0.2 takeoff 1; t=20 quit"],
-              str(tmp_path / "a.log"), cwd=str(tmp_path))
-    parser = mavlink.MAVLink(None)
-    heard: list = []
-    try:
-        while ap.p.poll() is None:
-            try:
-                heard.extend(parser.parse_buffer(gcs.recv(65535)) or [])
-            except TimeoutError:
-                pass
-        assert ap.wait(5) == 0, ap.text()[-2000:]
-    finally:
-        stop_all(ap, sim)
-        gcs.close()
-    hb = [m for m in heard if m.get_type() == "HEARTBEAT"]
-    assert hb and hb[0].type == mavlink.MAV_TYPE_COAXIAL and hb[0].autopilot == mavlink.MAV_AUTOPILOT_GENERIC
-    assert any(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED for m in hb)  # sent at arming
-    ticks = [m.value for m in heard if m.get_type() == "NAMED_VALUE_FLOAT" and m.name == "TICK_N"]
-    assert ticks and ticks[-1] > 0
 
 
 def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):

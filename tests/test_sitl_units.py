@@ -14,8 +14,9 @@ from autopilot.flightlog import FlightLog
 from autopilot.flightscript import ScriptError, load_script, parse_script
 from autopilot.loop import ROW_COLUMNS, TickStats
 from gcs_tools.inprocess import run_inprocess
+from simlink.actuation import ActuatorDecoder, ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
 from tests.sitl_support import read_csv
-from vehicle_sim.link_protocol import ActuatorDecoder, ActuatorEncoder, MeasurementDecoder
 from vehicle_sim.server import SimLinkCore, load_scenario
 from vehicle_sim.simulator import Simulator
 
@@ -120,7 +121,7 @@ def test_coax_sitl_passes_state_dir_mavlink_and_signing_key_to_the_autopilot():
     import argparse
 
     from gcs_tools.sitl import Launcher, add_start_arguments
-    from vehicle_sim.link_protocol import endpoints
+    from simlink.ports import endpoints
 
     p = argparse.ArgumentParser()
     add_start_arguments(p)

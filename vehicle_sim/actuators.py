@@ -1,5 +1,4 @@
-"""Rotor-speed and swashplate-servo dynamics with limits (spec §9, our assumptions), and the ONE
-place where actuator commands are normalized for the simulator link.
+"""Rotor-speed and swashplate-servo dynamics with limits (spec §9, our assumptions).
 
 Models (commands are held constant over a physics step, i.e. zero-order hold):
 - rotor speed: Ω̇ = (Ωc − Ω)/τm, with Ωc clamped to [Ω_min, Ω_max] while armed and Ωc = 0 when
@@ -11,8 +10,8 @@ Both are solved EXACTLY over a step (exponential, or a linear rate-limited segme
 the exponential), and sampled at the RK4 stage times 0, h/2, h, so the rigid-body integrator sees
 the true continuous actuator outputs instead of a per-step hold.
 
-Normalized form (what the simulator link carries): Ω_norm = Ω/Ω_max ∈ [0, 1],
-δ_norm = δ/δ_max ∈ [−1, 1]; see `normalize_command` / `denormalize_command`.
+The link carries the commands normalized (`simlink.channels.normalize_command` /
+`denormalize_command`); this module works in physical units.
 """
 
 from __future__ import annotations
@@ -26,30 +25,6 @@ Command4 = tuple[float, float, float, float]
 
 def _clamp(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
-
-
-def normalize_command(lim: ActuatorLimits, omega1: float, omega2: float, delta_cx: float, delta_cy: float) -> Command4:
-    """Physical (Ω1, Ω2 [rad/s], δcx, δcy [rad]) → (u0, u1, u2, u3) = (Ω1/Ωmax, Ω2/Ωmax, δcx/δmax, δcy/δmax), clamped."""
-    wm = lim.omega_max
-    dm = lim.delta_max
-    return (
-        _clamp(omega1 / wm, 0.0, 1.0),
-        _clamp(omega2 / wm, 0.0, 1.0),
-        _clamp(delta_cx / dm, -1.0, 1.0),
-        _clamp(delta_cy / dm, -1.0, 1.0),
-    )
-
-
-def denormalize_command(lim: ActuatorLimits, u0: float, u1: float, u2: float, u3: float) -> Command4:
-    """(u0, u1 ∈ [0, 1], u2, u3 ∈ [−1, 1]) → physical (Ω1, Ω2, δcx, δcy); out-of-range is clamped."""
-    wm = lim.omega_max
-    dm = lim.delta_max
-    return (
-        _clamp(u0, 0.0, 1.0) * wm,
-        _clamp(u1, 0.0, 1.0) * wm,
-        _clamp(u2, -1.0, 1.0) * dm,
-        _clamp(u3, -1.0, 1.0) * dm,
-    )
 
 
 def _servo_at(d0: float, dc: float, s: float, e_s: float, tau: float, rmax: float) -> float:

@@ -36,7 +36,7 @@ from __future__ import annotations
 import logging
 import math
 
-from vehicle_sim.frames import vec_flip
+from simlink.frames import vec_flip
 from vehicle_sim.schema import ConfigError
 
 log = logging.getLogger(__name__)

@@ -38,9 +38,9 @@ import math
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from simlink.frames import vec_flip
 from vehicle_sim.disturbances import INF, Disturbances, Element, Gust, PaperProfile, Window
 from vehicle_sim.failure_command import TYPE_OF_KIND, FailureCommand, FailureRefused
-from vehicle_sim.frames import vec_flip
 from vehicle_sim.rng import NormalStream
 
 log = logging.getLogger(__name__)

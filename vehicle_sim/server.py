@@ -1,4 +1,4 @@
-"""`coax-sim`: the simulator served over the simulator link (UDP, `vehicle_sim.link_protocol`).
+"""`coax-sim`: the simulator served over the simulator link (UDP, `simlink`).
 
 Lockstep: the simulator publishes the measurement for time t and never steps past t until it
 has HIL_ACTUATOR_CONTROLS for t; then it runs the physics steps up to the next exchange
@@ -29,19 +29,13 @@ import sys
 import time
 from typing import Any
 
+from simlink.actuation import ActuatorDecoder, ActuatorFrame
+from simlink.codec import LinkError
+from simlink.home import DEFAULT_HOME, format_home, parse_home
+from simlink.measurement import MeasurementEncoder
+from simlink.ports import LOCALHOST, PortError, bind_error, endpoints
+from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
 from vehicle_sim.injection import DisturbanceInjector
-from vehicle_sim.link_protocol import (
-    LOCALHOST,
-    ActuatorDecoder,
-    ActuatorFrame,
-    LinkError,
-    MeasurementEncoder,
-    PortError,
-    bind_error,
-    endpoints,
-    set_realtime_priority,
-)
-from vehicle_sim.realtime import pin_to_cpu, quiet_gc
 from vehicle_sim.scenario import SimConfig, load_config, load_config_file
 from vehicle_sim.schema import ConfigError, load_yaml
 from vehicle_sim.simulator import Simulator
@@ -51,7 +45,6 @@ log = logging.getLogger("coax-sim")
 
 
 DEFAULT_EXCHANGE_HZ = 500.0
-DEFAULT_HOME = (47.397742, 8.545594, 488.0)
 
 
 def load_scenario(path: str | None = None, seed: int | None = None) -> SimConfig:
@@ -137,7 +130,7 @@ class SimServer:
         # Busy-poll this long for the controls before blocking: the autopilot answers within
         # ~100 µs, and a blocked process pays a scheduler wake-up per exchange.
         self.spin_s = spin_s
-        # Sharing one core with the autopilot (`--cpu`, vehicle_sim.realtime.pin_to_cpu): never
+        # Sharing one core with the autopilot (`--cpu`, simlink.realtime.pin_to_cpu): never
         # sleep, hand the core over with sched_yield while waiting (also for the paced release).
         self.shared_core = shared_core
         if shared_core:
@@ -281,19 +274,6 @@ class SimServer:
         self.sock.close()
 
 
-def parse_home(text: str) -> tuple[float, float, float]:
-    """``LAT,LON,ALT`` in degrees and metres AMSL, range-checked."""
-    parts = text.split(",")
-    try:
-        lat, lon, alt = (float(p) for p in parts)
-    except ValueError:
-        raise ValueError(f"--home {text!r}: expected LAT,LON,ALT (degrees, degrees, metres)") from None
-    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and -500.0 <= alt <= 10000.0):
-        raise ValueError(f"--home {text!r}: lat must be in [-90, 90], lon in [-180, 180], "
-                         "alt in [-500, 10000] m")
-    return lat, lon, alt
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coax-sim", description=__doc__.split("\n")[0])
     p.add_argument("--instance", type=int, default=0, help="SITL instance N: port 4560+N, sysid N+1")
@@ -303,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="1 = real time, N = N× real time, 0 = as fast as possible (default 1)")
     p.add_argument("--scenario", default=None, help="scenario YAML (vehicle_sim.scenario keys)")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    p.add_argument("--home", default=",".join(f"{v:g}" for v in DEFAULT_HOME), help="LAT,LON,ALT of the origin")
+    p.add_argument("--home", default=format_home(DEFAULT_HOME), help="LAT,LON,ALT of the origin")
     p.add_argument("--rate", type=float, default=DEFAULT_EXCHANGE_HZ,
                    help="exchanges per simulated second (must divide the physics rate; default 500)")
     p.add_argument("--hold-after", type=float, default=1.0,

@@ -20,11 +20,12 @@ import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from vehicle_sim.actuators import Actuators, denormalize_command
+from simlink.channels import denormalize_command
+from simlink.frames import euler_to_quat, quat_to_euler
+from vehicle_sim.actuators import Actuators
 from vehicle_sim.battery import Battery
 from vehicle_sim.disturbances import Disturbances, parse_disturbances
 from vehicle_sim.failures import FailureSet, parse_failure, parse_failures
-from vehicle_sim.frames import euler_to_quat, quat_to_euler
 from vehicle_sim.rigid_body import (
     QW,
     QX,

@@ -2,7 +2,7 @@
 
 Why type_mask matters: MAVSDK and other offboard clients name only the quantities they set
 (position, velocity, acceleration, yaw, yaw rate); the rest is "ignore". Each given group is
-converted NED → NWU (``vehicle_sim.frames``; global positions through ``autopilot.geo``) and
+converted NED → NWU (``simlink.frames``; global positions through ``autopilot.geo``) and
 handed to the commander's offboard stream, whose filter turns any subset into a C² reference.
 The setpoint stream is forwarded in every mode (clients stream before switching to Offboard, as
 PX4 requires); the commander decides when it is used.
@@ -20,7 +20,7 @@ import math
 
 from pymavlink.dialects.v20 import development as mavlink
 
-from vehicle_sim.frames import vec_flip, wrap_pi
+from simlink.frames import vec_flip, wrap_pi
 
 from .links import Link, Peer
 from .statustext import StatusTextService

@@ -1,6 +1,6 @@
 """Builders: one VehicleSnapshot (NWU/FLU inside) → the telemetry messages (NED/FRD on the wire).
 
-Every frame change goes through ``vehicle_sim.frames`` and every global position through
+Every frame change goes through ``simlink.frames`` and every global position through
 ``autopilot.geo``: these builders only pick fields and scale units. What each message carries:
 
 - ATTITUDE / ATTITUDE_QUATERNION: η and Ω_b flipped to NED/FRD.
@@ -16,7 +16,7 @@ Every frame change goes through ``vehicle_sim.frames`` and every global position
   ``ERR_VEL`` δ2 = υ − ρ1 [m/s], ``ERR_ATT`` δ3 = η − ηd [rad], ``ERR_RATE`` δ4 = w − ρ3 [rad/s];
   NAMED_VALUE_FLOAT ``CTL_SAT`` saturation bits (1 thrust up, 2 thrust down, 4 roll, 8 pitch,
   16 yaw, 32 held last command), ``CTL_TZ`` Tz [N], and the loop's tick statistics over the
-  last report window (ms unless stated; as ``autopilot.gcs_link`` defined them): ``TICK_DT``
+  last report window (ms unless stated): ``TICK_DT``
   mean period, ``TICK_DTMX`` max period, ``TICK_CPU`` mean compute, ``TICK_CPUMX`` max compute,
   ``TICK_LATMX`` max lateness (NaN when unpaced), ``TICK_MISS`` missed ticks and ``TICK_N``
   ticks since start (counts).
@@ -30,7 +30,7 @@ from pymavlink.dialects.v20 import development as mavlink
 
 from autopilot.commander.failsafe import MONITORED_BITS
 from autopilot.geo import GeoOrigin
-from vehicle_sim.frames import euler_flip, euler_to_quat, vec_flip
+from simlink.frames import euler_flip, euler_to_quat, vec_flip
 
 from .modes import ModeTable
 from .vehicle import VehicleSnapshot

@@ -1,7 +1,7 @@
-"""Wiring the services into ``coax-autopilot``: a drop-in for the minimal ``GcsLink``.
+"""Wiring the services into ``coax-autopilot``.
 
-``GcsServices`` has the ``poll()`` / ``service(...)`` / ``close()`` calls the app already makes
-on ``autopilot.gcs_link.GcsLink``, so the app swaps one constructor. It opens the GCS and API
+``GcsServices`` has the ``poll()`` / ``report_now()`` / ``service(...)`` / ``close()`` calls the
+app's loop makes. It opens the GCS and API
 links of the SITL instance (PX4's ports: send to 14550+N from 18570+N, to 14540+N from
 14580+N) plus any ``--mavlink`` endpoints, and keeps the parameter and mission files in the
 state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``, ``signing-<sysid>.json``).
@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from vehicle_sim.link_protocol import LOCALHOST
+from simlink.ports import LOCALHOST
 
 from .adapter import CoreSnapshotSource
 from .links import Endpoint, Link, LinkError, parse_endpoint
@@ -37,7 +37,7 @@ POLL_PERIOD_S = 0.005
 
 
 class GcsServices:
-    """The full MAVLink services behind the GcsLink interface the app loop uses."""
+    """The full MAVLink services behind the interface the app loop uses."""
 
     def __init__(
         self,
@@ -85,11 +85,11 @@ class GcsServices:
                      f" -> {remote[0]}:{remote[1]}" if remote else " (answers whoever speaks)")
 
     def poll(self, max_msgs: int = 0) -> list:
-        """Kept for the GcsLink interface: receiving happens in ``service`` (bounded)."""
+        """Kept for the app loop's interface: receiving happens in ``service`` (bounded)."""
         return []
 
     def report_now(self) -> None:
-        """Kept for the GcsLink interface: a HEARTBEAT already goes out at once on an arming or
+        """Kept for the app loop's interface: a HEARTBEAT already goes out at once on an arming or
         mode change (IdentityService.poll), so each flight's .tlog starts with one."""
 
     def service(self, wall: float, t_boot: float = 0.0, stats: Any = None, armed: bool = False,

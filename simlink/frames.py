@@ -34,7 +34,7 @@ def quat_flip(q: Quat) -> Quat:
 
 
 def euler_to_quat(phi: float, theta: float, psi: float) -> Quat:
-    """q (w, x, y, z) of R = R_ψ R_θ R_φ (ZYX, spec §1.1), body → world, in either frame pair."""
+    """q (w, x, y, z) of R = R_ψ R_θ R_φ (ZYX, docs/frames.md), body → world, in either frame pair."""
     cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
     cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
     cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)

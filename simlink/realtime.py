@@ -1,5 +1,6 @@
 """Process tuning shared by the serving loops of both sides (`coax-sim`, `coax-autopilot`, the
-one-process runner). Here because `vehicle_sim` is the package both sides may import."""
+one-process runner): fewer GC passes, CPU pinning, SCHED_FIFO. Here because `simlink` is the
+package both sides import."""
 
 from __future__ import annotations
 
@@ -54,3 +55,23 @@ def check_cpu(cpu: int) -> None:
     allowed = sorted(os.sched_getaffinity(0))
     if cpu not in allowed:
         raise ValueError(f"--cpu {cpu}: not one of this machine's usable CPUs {allowed}")
+
+
+def set_realtime_priority(priority: int, who: str) -> bool:
+    """Best effort: SCHED_FIFO at `priority` (1..99) for this process, for paced (real-time) runs.
+
+    Why: on a loaded machine a normal-priority process waits for a core behind other work, and
+    that wait is the tick lateness. Needs root or CAP_SYS_NICE; otherwise it logs and returns
+    False. The loops sleep between exchanges and spin only briefly, and Linux's RT throttling
+    keeps 5 % of each core for everything else.
+    """
+    if priority <= 0:
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(min(priority, 99)))
+    except (PermissionError, AttributeError, OSError) as e:
+        logging.getLogger(who).warning("real-time priority %d not available (%s); running at "
+                                       "normal priority", priority, e)
+        return False
+    logging.getLogger(who).info("running with SCHED_FIFO priority %d", priority)
+    return True

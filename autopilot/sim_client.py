@@ -1,4 +1,4 @@
-"""The autopilot's end of the simulator link over UDP (protocol: `vehicle_sim.link_protocol`).
+"""The autopilot's end of the simulator link over UDP (protocol: the `simlink` package).
 
 The autopilot announces itself with a HEARTBEAT to the simulator's port (every `announce_s`
 while nothing arrives, so a simulator started later, or one that lost us, finds us), then
@@ -13,13 +13,11 @@ import select
 import socket
 import time
 
-from vehicle_sim.link_protocol import (
-    LOCALHOST,
-    ActuatorEncoder,
-    LinkError,
-    LinkMeasurement,
-    MeasurementDecoder,
-)
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.codec import LinkError
+from simlink.measurement import MeasurementDecoder
+from simlink.ports import LOCALHOST
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +35,7 @@ class SimLinkClient:
         self.sock.bind((LOCALHOST if sim_host == LOCALHOST else "0.0.0.0", 0))
         self.sock.connect(self.sim_addr)  # only the simulator's datagrams reach us
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-        self.decoder = MeasurementDecoder()
+        self.decoder = MeasurementDecoder(SensorInput)
         self.encoder = ActuatorEncoder(sysid)
         self.announce_s = announce_s
         # Busy-poll this long before sleeping in select(): in an unpaced lockstep run the reply
@@ -58,7 +56,7 @@ class SimLinkClient:
             pass
         self._last_announce = time.monotonic()
 
-    def receive(self, timeout: float, expect_at: float | None = None) -> LinkMeasurement | None:
+    def receive(self, timeout: float, expect_at: float | None = None) -> SensorInput | None:
         """The next exchange's measurement, or None after `timeout` s (announcing meanwhile).
 
         `expect_at` (time.monotonic) is when a paced simulator will release it: sleep until
