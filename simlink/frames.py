@@ -57,6 +57,82 @@ def quat_to_euler(w: float, x: float, y: float, z: float) -> Vec3:
     )
 
 
+# ---------------------------------------------------------------------------------------------
+# Rotations by R(q) (body → world) and R(q)ᵀ, plain floats for the hot paths.
+#
+# Three forms, kept apart on purpose: they are the same rotation but not the same floating-point
+# operations, and recorded flights depend on each call site's exact operations (a one-ulp change
+# in a decoded velocity changes every later tick). `rotate_to_world` / `rotate_to_body` are the
+# rotation matrix of q (the plant's form); `quat_rotate` / `quat_rotate_inverse` are
+# v + w t + q⃗ × t with t = 2 q⃗ × v (the link codec's form); `euler_world_to_body` builds R(η)
+# from the Euler angles (telemetry, which has η, not q).
+
+def rotate_to_world(qw: float, qx: float, qy: float, qz: float, bx: float, by: float, bz: float) -> Vec3:
+    """R(q) b for a unit quaternion (matrix form)."""
+    return (
+        (1.0 - 2.0 * (qy * qy + qz * qz)) * bx + 2.0 * (qx * qy - qw * qz) * by + 2.0 * (qx * qz + qw * qy) * bz,
+        2.0 * (qx * qy + qw * qz) * bx + (1.0 - 2.0 * (qx * qx + qz * qz)) * by + 2.0 * (qy * qz - qw * qx) * bz,
+        2.0 * (qx * qz - qw * qy) * bx + 2.0 * (qy * qz + qw * qx) * by + (1.0 - 2.0 * (qx * qx + qy * qy)) * bz,
+    )
+
+
+def rotate_to_body(qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float) -> Vec3:
+    """R(q)ᵀ w for a unit quaternion (matrix form)."""
+    return (
+        (1.0 - 2.0 * (qy * qy + qz * qz)) * wx + 2.0 * (qx * qy + qw * qz) * wy + 2.0 * (qx * qz - qw * qy) * wz,
+        2.0 * (qx * qy - qw * qz) * wx + (1.0 - 2.0 * (qx * qx + qz * qz)) * wy + 2.0 * (qy * qz + qw * qx) * wz,
+        2.0 * (qx * qz + qw * qy) * wx + 2.0 * (qy * qz - qw * qx) * wy + (1.0 - 2.0 * (qx * qx + qy * qy)) * wz,
+    )
+
+
+def quat_rotate(q: Quat, v: Vec3) -> Vec3:
+    """R(q) v: a body vector in world axes (cross-product form)."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
+    )
+
+
+def quat_rotate_inverse(q: Quat, v: Vec3) -> Vec3:
+    """R(q)ᵀ v: a world vector in body axes (cross-product form)."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    # t = 2 (q_vec × v); v' = v + w t + q_vec × t, with q conjugated (w, −x, −y, −z)
+    tx = 2.0 * (-y * vz + z * vy)
+    ty = 2.0 * (-z * vx + x * vz)
+    tz = 2.0 * (-x * vy + y * vx)
+    return (
+        vx + w * tx + (-y * tz + z * ty),
+        vy + w * ty + (-z * tx + x * tz),
+        vz + w * tz + (-x * ty + y * tx),
+    )
+
+
+def euler_world_to_body(euler: Vec3, v: Vec3) -> Vec3:
+    """v_b = R(η)ᵀ v_w with R = R_ψ R_θ R_φ (ZYX, docs/frames.md); in either frame pair."""
+    phi, th, psi = euler
+    cf, sf, ct, st, cs, ss = (
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(th),
+        math.sin(th),
+        math.cos(psi),
+        math.sin(psi),
+    )
+    x, y, z = v
+    return (
+        ct * cs * x + ct * ss * y - st * z,
+        (sf * st * cs - cf * ss) * x + (sf * st * ss + cf * cs) * y + sf * ct * z,
+        (cf * st * cs + sf * ss) * x + (cf * st * ss - sf * cs) * y + cf * ct * z,
+    )
+
+
 def wrap_pi(a: float) -> float:
     """Angle wrapped to [−π, π)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi

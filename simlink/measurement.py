@@ -31,45 +31,12 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from simlink.channels import SIM_COMPID
 from simlink.codec import FrameCodec, iter_frames
-from simlink.frames import euler_to_quat, quat_to_euler
+from simlink.frames import euler_to_quat, quat_rotate, quat_rotate_inverse, quat_to_euler
 
 Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
 
 # HIL_SENSOR.fields_updated: accel, gyro, mag, abs pressure, pressure altitude, temperature
 IMU_FIELDS = 0x7 | 0x38 | 0x1C0 | 0x200 | 0x800 | 0x1000
-
-
-# ---------------------------------------------------------------------------------------------
-# Attitude helpers (ZYX Euler, body → world), plain floats for the hot path.
-
-def _rot_world_to_body(q: Quat, v: Vec3) -> Vec3:
-    """R(q)ᵀ v: a world vector in body axes."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    # t = 2 (q_vec × v); v' = v + w t + q_vec × t, with q conjugated (w, −x, −y, −z)
-    tx = 2.0 * (-y * vz + z * vy)
-    ty = 2.0 * (-z * vx + x * vz)
-    tz = 2.0 * (-x * vy + y * vx)
-    return (
-        vx + w * tx + (-y * tz + z * ty),
-        vy + w * ty + (-z * tx + x * tz),
-        vz + w * tz + (-x * ty + y * tx),
-    )
-
-
-def _rot_body_to_world(q: Quat, v: Vec3) -> Vec3:
-    """R(q) v: a body vector in world axes."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    tx = 2.0 * (y * vz - z * vy)
-    ty = 2.0 * (z * vx - x * vz)
-    tz = 2.0 * (x * vy - y * vx)
-    return (
-        vx + w * tx + (y * tz - z * ty),
-        vy + w * ty + (z * tx - x * tz),
-        vz + w * tz + (x * ty - y * tx),
-    )
 
 
 @dataclass(slots=True)
@@ -154,7 +121,7 @@ class MeasurementEncoder:
         p_hpa = _P0_HPA * (1.0 - 2.25577e-5 * p_alt) ** 5.25588 if p_alt < 44000.0 else 0.0
         phi, theta, psi = meas.euler  # type: ignore[attr-defined]
         q = euler_to_quat(phi, -theta, -psi)  # frames.euler_flip, without the wrap (q is periodic)
-        mx, my, mz = _rot_world_to_body(q, _MAG_NED)
+        mx, my, mz = quat_rotate_inverse(q, _MAG_NED)
         out = self._sensor.pack(
             time_usec, ax, ay, az, gx, gy, gz, mx, my, mz, p_hpa, 0.0, p_alt, 15.0, IMU_FIELDS, 0,
         )
@@ -166,7 +133,7 @@ class MeasurementEncoder:
         if force_state or t_usec != self._last_state_usec:
             pos, vel, rates = meas.pos, meas.vel, meas.rates  # type: ignore[attr-defined]
             # NWU/FLU → NED/FRD (frames.vec_flip); velocity rotated into the body frame
-            vx, vy, vz = _rot_world_to_body(q, (vel[0], -vel[1], -vel[2]))
+            vx, vy, vz = quat_rotate_inverse(q, (vel[0], -vel[1], -vel[2]))
             self._last_odom = self._odom.pack_head(
                 t_usec, pos[0], -pos[1], -pos[2], q[0], q[1], q[2], q[3], vx, vy, vz,
                 rates[0], -rates[1], -rates[2],
@@ -222,7 +189,7 @@ class MeasurementDecoder:
                 q = (qw / n, qx / n, qy / n, qz / n)
                 m.t = f[0] * 1e-6
                 m.pos = (f[1], -f[2], -f[3])
-                vn = _rot_body_to_world(q, (f[8], f[9], f[10]))  # body FRD velocity → NED
+                vn = quat_rotate(q, (f[8], f[9], f[10]))  # body FRD velocity → NED
                 m.vel = (vn[0], -vn[1], -vn[2])
                 phi, theta, psi = quat_to_euler(*q)
                 m.euler = (phi, -theta, -psi)  # frames.euler_flip (ψ stays in (−π, π])

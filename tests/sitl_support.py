@@ -12,10 +12,11 @@ import sys
 import time
 from collections.abc import Callable
 
+from autopilot.loop import WALL_COLUMNS
 from simlink.ports import endpoints
 
 PY = sys.executable
-WALL = ("tick_period", "tick_compute", "tick_lateness", "ticks_missed")
+WALL = WALL_COLUMNS  # wall-clock columns: differ between runs of one flight
 
 
 def ports_free(instance: int) -> bool:

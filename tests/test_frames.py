@@ -3,6 +3,8 @@
 import math
 import random
 
+import pytest
+
 from simlink import frames
 
 
@@ -85,3 +87,24 @@ def test_wrap_pi_range():
         w = frames.wrap_pi(a)
         assert -math.pi <= w < math.pi
         assert math.isclose(math.sin(w), math.sin(a), abs_tol=1e-12)
+
+
+def test_the_rotation_forms_agree_and_the_plants_inline_form_is_the_matrix_one():
+    """Matrix, cross-product and Euler forms are one rotation (to rounding); RigidBody._f's
+    inlined R(q) T is bit for bit `rotate_to_world`."""
+    from vehicle_sim.rigid_body import RigidBody
+
+    rnd = random.Random(3)
+    body = RigidBody(1.0, 0.0, (1.0, 1.0, 1.0))
+    for _ in range(200):
+        eta = (rnd.uniform(-1.5, 1.5), rnd.uniform(-1.5, 1.5), rnd.uniform(-3.1, 3.1))
+        q = frames.euler_to_quat(*eta)
+        v = (rnd.uniform(-5, 5), rnd.uniform(-5, 5), rnd.uniform(-5, 5))
+        w = frames.rotate_to_world(*q, *v)
+        assert frames.quat_rotate(q, v) == pytest.approx(w, abs=1e-12)
+        assert frames.rotate_to_body(*q, *w) == pytest.approx(v, abs=1e-12)
+        assert frames.quat_rotate_inverse(q, w) == pytest.approx(v, abs=1e-12)
+        assert frames.euler_world_to_body(eta, w) == pytest.approx(v, abs=1e-12)
+        d = body.derivative([0.0] * 3 + [0.0] * 3 + list(q) + [0.0] * 3, (*v, 0.0, 0.0, 0.0),
+                            (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+        assert d[3:6] == w  # m = 1, g = 0: υ̇ = R(q) T exactly

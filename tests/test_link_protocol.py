@@ -47,7 +47,7 @@ def test_measurement_frames_parse_with_pymavlink_in_ned_frd():
     v_ned = (0.3, 0.2, -0.5)
     vb = (odom.vx, odom.vy, odom.vz)
     assert math.dist(vb, (0, 0, 0)) == pytest.approx(math.dist(v_ned, (0, 0, 0)), rel=1e-6)
-    back = measurement._rot_body_to_world(q, vb)
+    back = frames.quat_rotate(q, vb)
     assert back == pytest.approx(v_ned, abs=1e-6)
     assert (odom.rollspeed, odom.pitchspeed, odom.yawspeed) == pytest.approx((0.01, 0.02, -0.3), abs=1e-7)
     assert math.isnan(odom.pose_covariance[0]) and odom.quality == 100

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from simlink.frames import euler_to_quat, quat_to_euler
+from simlink.frames import euler_to_quat, quat_to_euler, rotate_to_world
 from vehicle_sim import euler_model as em
-from vehicle_sim.rigid_body import RigidBody, rotate_to_world
+from vehicle_sim.rigid_body import RigidBody
 from vehicle_sim.rotor import hover_speeds, rotor_wrench
 from vehicle_sim.simulator import Simulator
 from vehicle_sim.vehicle import load_vehicle

@@ -25,24 +25,6 @@ Wrench = tuple[float, float, float, float, float, float]
 X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, P, Q, R = range(13)
 
 
-def rotate_to_world(qw: float, qx: float, qy: float, qz: float, bx: float, by: float, bz: float) -> tuple[float, float, float]:
-    """R(q) b for a unit quaternion."""
-    return (
-        (1.0 - 2.0 * (qy * qy + qz * qz)) * bx + 2.0 * (qx * qy - qw * qz) * by + 2.0 * (qx * qz + qw * qy) * bz,
-        2.0 * (qx * qy + qw * qz) * bx + (1.0 - 2.0 * (qx * qx + qz * qz)) * by + 2.0 * (qy * qz - qw * qx) * bz,
-        2.0 * (qx * qz - qw * qy) * bx + 2.0 * (qy * qz + qw * qx) * by + (1.0 - 2.0 * (qx * qx + qy * qy)) * bz,
-    )
-
-
-def rotate_to_body(qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float) -> tuple[float, float, float]:
-    """R(q)ᵀ w for a unit quaternion."""
-    return (
-        (1.0 - 2.0 * (qy * qy + qz * qz)) * wx + 2.0 * (qx * qy + qw * qz) * wy + 2.0 * (qx * qz - qw * qy) * wz,
-        2.0 * (qx * qy - qw * qz) * wx + (1.0 - 2.0 * (qx * qx + qz * qz)) * wy + 2.0 * (qy * qz + qw * qx) * wz,
-        2.0 * (qx * qz + qw * qy) * wx + 2.0 * (qy * qz - qw * qx) * wy + (1.0 - 2.0 * (qx * qx + qy * qy)) * wz,
-    )
-
-
 class RigidBody:
     """Parameters and the RK4 step. The state is a plain list of 13 floats owned by the caller."""
 
@@ -71,7 +53,9 @@ class RigidBody:
         """(υ̇, q̇, Ω̇_b) as a 10-tuple; the position derivative is υ itself."""
         fx, fy, fz, lx, ly, lz = wr
         m = self.m
-        # R(q) T, world
+        # R(q) T, world: `simlink.frames.rotate_to_world` inlined, same operations. Kept inline
+        # for speed: the call costs +5.6 % per step hovering (+2.8 % case c, +1.9 % full),
+        # bench/sim_step.py cases A/B in one run, medians of 31 runs.
         qyy, qzz, qxx = qy * qy, qz * qz, qx * qx
         qxy, qxz, qyz = qx * qy, qx * qz, qy * qz
         qwx, qwy, qwz = qw * qx, qw * qy, qw * qz

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from simlink.channels import denormalize_command
-from simlink.frames import euler_to_quat, quat_to_euler
+from simlink.frames import euler_to_quat, quat_to_euler, rotate_to_body
 from vehicle_sim.actuators import Actuators
 from vehicle_sim.battery import Battery
 from vehicle_sim.disturbances import Disturbances, parse_disturbances
@@ -36,7 +36,6 @@ from vehicle_sim.rigid_body import (
     VZ,
     RigidBody,
     Z,
-    rotate_to_body,
 )
 from vehicle_sim.rigid_body import P as IP
 from vehicle_sim.rigid_body import Q as IQ

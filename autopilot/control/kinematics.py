@@ -64,8 +64,3 @@ def minv_coriolis_trig(sphi: float, cphi: float, sth: float, cth: float, dphi: f
     tth = sth / cth
     a = sphi * v1 + cphi * v2
     return (v0 + tth * a, cphi * v1 - sphi * v2, a / cth)
-
-
-def wrap_pi(a: float) -> float:
-    """Angle wrapped to [−π, π) (yaw error)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi

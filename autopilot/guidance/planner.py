@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 from autopilot.control.types import Reference
+from simlink.frames import wrap_pi
 
 from .profiles import (
     ZERO3,
@@ -32,11 +33,6 @@ from .profiles import (
 )
 
 REST_EPS = 1e-6
-
-
-def wrap_pi(a: float) -> float:
-    """Angle wrapped to [−π, π)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)

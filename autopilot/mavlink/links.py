@@ -164,6 +164,11 @@ class Link:
             self.peers[endpoint.remote] = Peer(endpoint.remote, permanent=True)
 
     @property
+    def encoder(self) -> mavlink.MAVLink:
+        """This link's MAVLink encoder (its sequence numbers and signing state), read-only."""
+        return self._enc
+
+    @property
     def local_port(self) -> int:
         return self.sock.getsockname()[1]
 

@@ -118,7 +118,7 @@ class MavlinkServices:
         for i, ln in enumerate(self.links):
             ln.signing = self.signing
             ln.link_id = i
-            self.signing.apply_to(ln._enc, i)
+            self.signing.apply_to(ln.encoder, i)
         self._refusal_said = -1e9
         self.modes = ModeTable()
         self.builders = Builders(self.modes, thrust_max)
@@ -197,7 +197,7 @@ class MavlinkServices:
         if self.signing.enabled:
             self.signing.tick(time.time())
             for ln in self.links:
-                self.signing.apply_to(ln._enc, ln.link_id)
+                self.signing.apply_to(ln.encoder, ln.link_id)
         self.offboard.now = now
         self.missions.now = now
         for link in self.links:
@@ -277,7 +277,7 @@ class MavlinkServices:
             self.text.error(f"Signing key not stored: {e}")
             return
         for ln in self.links:
-            self.signing.apply_to(ln._enc, ln.link_id)
+            self.signing.apply_to(ln.encoder, ln.link_id)
         if self.signing.enabled:
             self.text.info(f"MAVLink signing on (key from {peer.sysid}/{peer.compid})")
         else:

@@ -30,7 +30,7 @@ from pymavlink.dialects.v20 import development as mavlink
 
 from autopilot.commander.failsafe import MONITORED_BITS
 from autopilot.geo import GeoOrigin
-from simlink.frames import euler_flip, euler_to_quat, vec_flip
+from simlink.frames import euler_flip, euler_to_quat, euler_world_to_body, vec_flip
 
 from .modes import ModeTable
 from .vehicle import VehicleSnapshot
@@ -57,25 +57,6 @@ CONTROL = (
 PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
 
 NAN21 = [math.nan] + [0.0] * 20
-
-
-def world_to_body(euler: tuple[float, float, float], v: tuple[float, float, float]):
-    """v_b = R(η)ᵀ v_w with R = R_ψ R_θ R_φ (spec §1.1); frame-agnostic."""
-    phi, th, psi = euler
-    cf, sf, ct, st, cs, ss = (
-        math.cos(phi),
-        math.sin(phi),
-        math.cos(th),
-        math.sin(th),
-        math.cos(psi),
-        math.sin(psi),
-    )
-    x, y, z = v
-    return (
-        ct * cs * x + ct * ss * y - st * z,
-        (sf * st * cs - cf * ss) * x + (sf * st * ss + cf * cs) * y + sf * ct * z,
-        (cf * st * cs + sf * ss) * x + (cf * st * ss - sf * cs) * y + cf * ct * z,
-    )
 
 
 def _i16(x: float) -> int:
@@ -296,7 +277,7 @@ class Builders:
         x, y, z = vec_flip(snap.pos)
         e_ned = euler_flip(snap.euler)
         q = euler_to_quat(*e_ned)
-        vb = world_to_body(e_ned, vec_flip(snap.vel))  # child frame BODY_FRD
+        vb = euler_world_to_body(e_ned, vec_flip(snap.vel))  # child frame BODY_FRD
         wx, wy, wz = vec_flip(snap.rates)
         return M.MAVLink_odometry_message(
             _us(snap.t),
