@@ -5,7 +5,7 @@ runs every control tick due by t (ticks at k·Δt, Δt = 1/rate; at 500 Hz with 
 exactly one) through commander → guidance → controller → mixer, and returns the normalized
 actuator channels for t. Motors are off (all channels 0, not armed) while disarmed.
 
-The core is transport-free: `autopilot.app` feeds it from UDP, `gcs_tools.inprocess` from memory,
+The core is transport-free: `autopilot.app` feeds it from UDP, `sitl_tools.inprocess` from memory,
 with the same encoded messages, so both give the same flight. The split of a tick into
 `on_measurement` (critical path: measurement in → controls out) and `after_tick` (statistics,
 log row, script bookkeeping) lets the caller send the controls first, so logging runs while the
@@ -117,7 +117,7 @@ class TickStats:
         self._offset = math.inf
 
 
-# Column names of a per-tick row (CSV header and `gcs_tools.inprocess` results), internal frame
+# Column names of a per-tick row (CSV header and `sitl_tools.inprocess` results), internal frame
 # (NWU world, FLU body, ZYX Euler angles). δ1…δ4 = the backstepping errors, ϑ1/ϑ2 = the FTDO
 # estimates, u0…u3 = the normalized channels sent to the simulator.
 def _v(name: str) -> list[str]:

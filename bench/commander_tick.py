@@ -34,7 +34,7 @@ from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (the issue-4 benchmark's fl
 def one_run(seconds: float) -> dict[str, float]:
     """Fly once; return median/mean µs per call of the commander and controller updates."""
     from autopilot.app import DEFAULT_HOME, build_autopilot
-    from gcs_tools.inprocess import run_inprocess
+    from sitl_tools.inprocess import run_inprocess
 
     with tempfile.TemporaryDirectory() as d:
         scen = os.path.join(d, "scenario.yaml")

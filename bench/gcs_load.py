@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     ep = endpoints(a.instance)
     with tempfile.TemporaryDirectory() as d:
         logs = os.path.join(d, "logs")
-        sitl = subprocess.Popen([sys.executable, "-m", "gcs_tools.sitl", "--speed", str(a.speed),
+        sitl = subprocess.Popen([sys.executable, "-m", "sitl_tools.sitl", "--speed", str(a.speed),
                                  "--instance", str(a.instance), "--log-dir", logs,
                                  "--log-level", "WARNING",
                                  *(["--cpu", str(a.cpu)] if a.cpu is not None else [])], cwd=d,

@@ -54,7 +54,7 @@ def part_of(path: str) -> str:
 
 def count(start: float, seconds: float) -> tuple[int, collections.Counter[CodeType]]:
     """(exchanges counted, bytecodes executed per code object over them)."""
-    from gcs_tools.inprocess import run_inprocess
+    from sitl_tools.inprocess import run_inprocess
     from vehicle_sim import server
 
     counts: collections.Counter[CodeType] = collections.Counter()

@@ -3,7 +3,7 @@
 Setup: 1 kHz physics, 500 Hz control and exchanges, ftdo controller, the paper's normalized
 force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m and hovering.
 
-(a) one process (`gcs_tools.inprocess`): simulated seconds per wall second;
+(a) one process (`sitl_tools.inprocess`): simulated seconds per wall second;
 (b) two processes over UDP lockstep (coax-sim --speed 0 + coax-autopilot): the same, as the
     autopilot reports it (first exchange → last), logs and GCS links on as in normal use;
 (c) real time (--speed 1): control-tick lateness p50/p99/max and missed ticks, from the
@@ -34,9 +34,9 @@ import subprocess
 import sys
 import tempfile
 
-from gcs_tools.inprocess import run_inprocess
-from gcs_tools.sitl import check_ports
 from simlink.ports import endpoints
+from sitl_tools.inprocess import run_inprocess
+from sitl_tools.launcher import check_ports
 
 SCENARIO = """\
 name: bench-hover-paper-disturbances
@@ -67,7 +67,7 @@ def one_process_under(python: str, scenario: str, duration: float) -> float:
     """(a) in a child process run by another interpreter (its environment must have this
     project's requirements; this tree's code is put first on its path)."""
     code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
-            "from gcs_tools.inprocess import run_inprocess\n"
+            "from sitl_tools.inprocess import run_inprocess\n"
             f"r = run_inprocess(float(sys.argv[3]), {SCRIPT!r}, sys.argv[2], keep_rows=False)\n"
             "print(r.real_time_factor)\n")
     out = subprocess.run([python, "-c", code, ROOT, scenario, repr(duration)],

@@ -4,7 +4,7 @@ Why one module: `coax-gcs log plot FILE` (any autopilot flight log), `coax-sitl 
 `coax-sitl reproduce` (the paper's Figs. 3–11) draw the same quantities the paper shows:
 position against the reference per axis, the desired roll/pitch φd, θd from eq. (34), the
 actuators Ω1, Ω2, δcx, δcy, and the FTDO estimates ϑ1, ϑ2 against the disturbance the simulator
-injected (when the table carries the truth columns of `gcs_tools.metrics.TRUTH_COLUMNS`).
+injected (when the table carries the truth columns of `sitl_tools.metrics.TRUTH_COLUMNS`).
 
 matplotlib runs on the Agg backend (files only, no display needed).
 """

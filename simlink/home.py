@@ -12,7 +12,9 @@ DEFAULT_HOME: Home = (47.397742, 8.545594, 488.0)  # lat [deg], lon [deg], alt [
 
 
 def format_home(home: Home = DEFAULT_HOME) -> str:
-    """``LAT,LON,ALT`` as the ``--home`` options show it (shortest float form)."""
+    """``LAT,LON,ALT`` as the ``--home`` defaults of `coax-sim` and `coax-autopilot` write it:
+    ``{:g}``, six significant digits (so the standalone processes' default home is
+    47.3977, 8.54559, 488, not `DEFAULT_HOME` exactly; `coax-sitl` passes the full value)."""
     return ",".join(f"{v:g}" for v in home)
 
 

@@ -2,7 +2,7 @@
 
 ``Vehicle`` runs the simulator core, the autopilot core (real commander, controller, parameter
 registry) and ``MavlinkServices`` in a background thread, exchanging the simulator link's encoded
-datagrams through memory (as ``gcs_tools.inprocess``), as fast as it can, with an optional pace.
+datagrams through memory (as ``sitl_tools.inprocess``), as fast as it can, with an optional pace.
 The ground-station side is ``GcsClient``: a bound UDP socket on 127.0.0.1 speaking pymavlink
 MAVLink 2 (or 1), used the way QGroundControl, MAVSDK and MAVProxy use the link.
 """

@@ -24,7 +24,7 @@ ORIGIN = GeoOrigin(*DEFAULT_HOME)
 
 
 class Flight:
-    """Lockstep loop like gcs_tools.inprocess, with a hook to drive the commander per tick."""
+    """Lockstep loop like sitl_tools.inprocess, with a hook to drive the commander per tick."""
 
     def __init__(self, scenario: dict | None = None) -> None:
         self.sim = Simulator(load_config(scenario) if scenario else load_scenario(None, None))

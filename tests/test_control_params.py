@@ -6,7 +6,7 @@ from autopilot.app import build_autopilot
 from autopilot.control import CONTROLLER_NAMES
 from autopilot.loop import ROW_COLUMNS
 from autopilot.params import ParamError
-from gcs_tools.inprocess import run_inprocess
+from sitl_tools.inprocess import run_inprocess
 
 SCRIPT = "t=0 arm; t=0.1 takeoff 2"
 # a steady lateral push from 4 s: the FTDO carries it as ϑ1, a fresh PID has no integral yet,

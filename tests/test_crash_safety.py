@@ -266,7 +266,7 @@ def test_sitl_restart_on_killed_state_flies_the_saved_mission(tmp_path):
     p.join(10)
     gp, gm = _generation_of_params(pf), _generation_of_mission(mf)
     assert gp is not None and gm is not None
-    sitl = Proc(["-m", "gcs_tools.sitl", "--speed", "4", "--instance", str(n),
+    sitl = Proc(["-m", "sitl_tools.sitl", "--speed", "4", "--instance", str(n),
                  "--log-dir", str(tmp_path / "logs")], str(tmp_path / "sitl.log"), cwd=str(tmp_path))
     try:
         sitl.wait_text("GCS link", 30)

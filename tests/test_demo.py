@@ -14,7 +14,7 @@ from sitl_support import PY, pick_instance
 def test_demo_flies_and_reports(tmp_path):
     n = pick_instance(80)
     out = tmp_path / "demo"
-    cp = subprocess.run([PY, "-m", "gcs_tools.sitl", "demo", "--instance", str(n), "--out", str(out)],
+    cp = subprocess.run([PY, "-m", "sitl_tools.sitl", "demo", "--instance", str(n), "--out", str(out)],
                         capture_output=True, text=True, timeout=400, cwd=str(tmp_path))
     assert cp.returncode == 0, cp.stdout[-3000:] + cp.stderr[-3000:]
     text = cp.stdout

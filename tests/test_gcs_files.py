@@ -11,8 +11,8 @@ from pymavlink.dialects.v20 import common as M
 from gcs_tools import missionfiles as mf
 from gcs_tools import trajectories as tr
 from gcs_tools.cli import CliError, _param_file_read, _param_file_write
-from gcs_tools.demo import demo_mission_path
-from gcs_tools.sitl import DEFAULT_HOME
+from sitl_tools.demo import demo_mission_path
+from sitl_tools.launcher import DEFAULT_HOME
 
 HOME = tuple(float(v) for v in DEFAULT_HOME.split(","))
 

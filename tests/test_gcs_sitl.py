@@ -15,8 +15,8 @@ from sitl_support import PY, Proc, pick_instance
 
 from gcs_tools import missionfiles as mf
 from gcs_tools.client import VehicleClient
-from gcs_tools.sitl import DEFAULT_HOME
 from simlink.ports import endpoints
+from sitl_tools.launcher import DEFAULT_HOME
 from vehicle_sim.scenario import load_config
 
 HOME = tuple(float(v) for v in DEFAULT_HOME.split(","))
@@ -52,7 +52,7 @@ class Gcs:
 def sitl_with_observer(d, n: int):
     """`coax-sitl` at SPEED on instance n in directory d, with a connected observer: yields
     (Gcs, d, the launcher); stops the launcher afterwards (the body of the module fixtures)."""
-    p = Proc(["-m", "gcs_tools.sitl", "--instance", str(n), "--speed", str(SPEED),
+    p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), "--speed", str(SPEED),
               "--log-level", "WARNING", "--log-dir", str(d / "logs")], str(d / "sitl.log"),
              cwd=str(d))
     g = Gcs(n, str(d))

@@ -29,7 +29,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def start_sitl(tmp: Path, n: int, speed: float = 2.0, name: str = "sitl") -> Proc:
     """coax-sitl with its state (parameters, mission) and logs in `tmp`."""
-    p = Proc(["-m", "gcs_tools.sitl", "--speed", str(speed), "--instance", str(n),
+    p = Proc(["-m", "sitl_tools.sitl", "--speed", str(speed), "--instance", str(n),
               "--log-dir", str(tmp / "logs")], str(tmp / f"{name}.log"), cwd=str(tmp))
     p.wait_text("GCS link", 30)
     return p

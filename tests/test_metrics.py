@@ -1,4 +1,4 @@
-"""Metrics (gcs_tools.metrics) on synthetic tables whose answers are known in closed form."""
+"""Metrics (sitl_tools.metrics) on synthetic tables whose answers are known in closed form."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from gcs_tools.metrics import compute_metrics, settling_time
-from gcs_tools.scenario import MetricsSpec
+from sitl_tools.metrics import compute_metrics, settling_time
+from sitl_tools.scenario import MetricsSpec
 
 N = 1001  # t = 0, 0.01, …, 10 s
 

@@ -9,7 +9,7 @@ import sys
 
 def test_reproduce_quick_writes_report_and_figures(tmp_path):
     out = tmp_path / "rep"
-    p = subprocess.run([sys.executable, "-m", "gcs_tools.sitl", "reproduce", "--quick", "--out", str(out)],
+    p = subprocess.run([sys.executable, "-m", "sitl_tools.sitl", "reproduce", "--quick", "--out", str(out)],
                        capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 0, p.stderr
     assert "2/2" in p.stderr  # the progress bar reached the end

@@ -10,14 +10,14 @@ import sys
 import yaml
 
 from autopilot.loop import WALL_COLUMNS
-from gcs_tools.runner import COLUMNS, run_scenario
-from gcs_tools.scenario import find_scenario, load_scenario_file
+from sitl_tools.runner import COLUMNS, run_scenario
+from sitl_tools.scenario import find_scenario, load_scenario_file
 
 WALL_KEYS = ("wall_time_s", "realtime_factor")
 
 
 def _run_json(*args: str) -> dict:
-    p = subprocess.run([sys.executable, "-m", "gcs_tools.sitl", "run", *args, "--json"],
+    p = subprocess.run([sys.executable, "-m", "sitl_tools.sitl", "run", *args, "--json"],
                        capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 0, p.stderr
     return json.loads(p.stdout.strip().splitlines()[-1])
@@ -43,7 +43,7 @@ def test_case_b_ftdo_within_2cm_and_case_a_at_least_5x_worse():
 def test_bad_scenario_is_one_line_and_exit_code_2(tmp_path):
     p = tmp_path / "bad.yaml"
     p.write_text("reference: {type: setpoint, pos: [1, 1]}\n", encoding="utf-8")
-    r = subprocess.run([sys.executable, "-m", "gcs_tools.sitl", "run", str(p)],
+    r = subprocess.run([sys.executable, "-m", "sitl_tools.sitl", "run", str(p)],
                        capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "reference.pos" in r.stderr and str(p) in r.stderr

@@ -1,4 +1,4 @@
-"""Scenario schema (gcs_tools.scenario): errors name the file and key; references are C²."""
+"""Scenario schema (sitl_tools.scenario): errors name the file and key; references are C²."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from autopilot.guidance import Limits
 from gcs_tools.references import Curve, Phase, SetPoint, Waypoints, Yaw
-from gcs_tools.scenario import find_scenario, load_scenario, load_scenario_file, shipped_scenarios
+from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file, shipped_scenarios
 from vehicle_sim.schema import ConfigError
 
 BASE = {

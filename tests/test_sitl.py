@@ -43,7 +43,7 @@ disturbances:
 
 
 def _sitl(tmp_path, instance, *extra, name="sitl"):
-    return Proc(["-m", "gcs_tools.sitl", "--speed", "0", "--instance", str(instance),
+    return Proc(["-m", "sitl_tools.sitl", "--speed", "0", "--instance", str(instance),
                  "--log-dir", str(tmp_path / f"logs_{name}"), *extra],
                 str(tmp_path / f"{name}.log"), cwd=str(tmp_path))
 
@@ -107,7 +107,7 @@ def _tlog_types(path: str) -> list[str]:
 
 
 def test_lockstep_same_seed_same_log_and_one_process_equivalence(tmp_path):
-    from gcs_tools.inprocess import run_inprocess
+    from sitl_tools.inprocess import run_inprocess
 
     scen = tmp_path / "noisy.yaml"
     scen.write_text(NOISY_SCENARIO)
@@ -272,7 +272,7 @@ def test_bad_options_give_one_line_and_start_nothing(tmp_path):
                          (["--home", "91,0,0"], "lat must be in [-90, 90]"),
                          (["--speed", "-2"], "--speed must be ≥ 0"),
                          (["--cpu", "4096"], "--cpu 4096: not one of")):
-        pr = Proc(["-m", "gcs_tools.sitl", *args], str(tmp_path / "bad.log"), cwd=str(tmp_path))
+        pr = Proc(["-m", "sitl_tools.sitl", *args], str(tmp_path / "bad.log"), cwd=str(tmp_path))
         assert pr.wait(20) == 2
         out = pr.text().strip().splitlines()
         pr.kill()
@@ -283,7 +283,7 @@ def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
     """`--cpu N`: both children run on CPU N only (threads too) and fly a paced flight."""
     cpu = min(os.sched_getaffinity(0))
     n = pick_instance(88)
-    pr = Proc(["-m", "gcs_tools.sitl", "--speed", "1", "--cpu", str(cpu), "--instance", str(n),
+    pr = Proc(["-m", "sitl_tools.sitl", "--speed", "1", "--cpu", str(cpu), "--instance", str(n),
                "--log-dir", str(tmp_path / "logs"), "--script", "t=0 arm; t=0.3 takeoff 1; t=4 quit"],
               str(tmp_path / "sitl.log"), cwd=str(tmp_path))
     try:

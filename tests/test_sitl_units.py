@@ -13,9 +13,9 @@ from autopilot.app import build_autopilot
 from autopilot.flightlog import FlightLog
 from autopilot.flightscript import ScriptError, load_script, parse_script
 from autopilot.loop import ROW_COLUMNS, TickStats
-from gcs_tools.inprocess import run_inprocess
 from simlink.actuation import ActuatorDecoder, ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
+from sitl_tools.inprocess import run_inprocess
 from tests.sitl_support import read_csv
 from vehicle_sim.server import SimLinkCore, load_scenario
 from vehicle_sim.simulator import Simulator
@@ -120,8 +120,8 @@ def test_in_process_rows_match_the_columns_and_motors_stay_off_while_disarmed():
 def test_coax_sitl_passes_state_dir_mavlink_and_signing_key_to_the_autopilot():
     import argparse
 
-    from gcs_tools.sitl import Launcher, add_start_arguments
     from simlink.ports import endpoints
+    from sitl_tools.launcher import Launcher, add_start_arguments
 
     p = argparse.ArgumentParser()
     add_start_arguments(p)

@@ -10,8 +10,8 @@ import sys
 import pytest
 import yaml
 
-from gcs_tools.scenario import find_scenario, load_scenario, load_scenario_file
-from gcs_tools.sweep import SweepSpec, summarise, sweep, variation
+from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
+from sitl_tools.sweep import SweepSpec, summarise, sweep, variation
 from vehicle_sim.schema import ConfigError, Node
 
 DETERMINISTIC = ("seed", "mass_scale", "inertia_scale", "success", "rms_norm_m", "rms_error_m",
@@ -58,7 +58,7 @@ def test_sweep_section_is_validated():
 
 def test_local_sweep_cli_summarises_4_runs(short_file, tmp_path):
     out = tmp_path / "sweep.json"
-    p = subprocess.run([sys.executable, "-m", "gcs_tools.sitl", "sweep", short_file, "--runs", "4",
+    p = subprocess.run([sys.executable, "-m", "sitl_tools.sitl", "sweep", short_file, "--runs", "4",
                         "--workers", "2", "--out", str(out)],
                        capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 0, p.stderr

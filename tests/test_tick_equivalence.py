@@ -22,7 +22,7 @@ from autopilot.control import AirframeModel, make_controller
 from autopilot.control.observers import FTDO, sig
 from autopilot.control.types import Measurement, Reference
 from autopilot.loop import ROW_COLUMNS, WALL_COLUMNS
-from gcs_tools.inprocess import run_inprocess
+from sitl_tools.inprocess import run_inprocess
 
 
 def _airframe() -> AirframeModel:

@@ -12,7 +12,7 @@ has HIL_ACTUATOR_CONTROLS for t; then it runs the physics steps up to the next e
 - If the autopilot goes silent, the simulator re-sends the pending measurement, holds time,
   logs once that it is holding and waits; when controls for the pending time arrive it resumes.
 
-`SimLinkCore` is the transport-free part (also used by `gcs_tools.inprocess`); `SimServer` puts
+`SimLinkCore` is the transport-free part (also used by `sitl_tools.inprocess`); `SimServer` puts
 it on a UDP socket.
 """
 

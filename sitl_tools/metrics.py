@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from gcs_tools.scenario import MetricsSpec
+from sitl_tools.scenario import MetricsSpec
 
 AX = ("x", "y", "z")
 TRUTH_COLUMNS: tuple[str, ...] = (

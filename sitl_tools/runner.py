@@ -1,7 +1,7 @@
 """`coax-sitl run FILE [--processes] [--json] [--out DIR]`: fly one scenario headless and score it.
 
-Both transports are the real autopilot path (`gcs_tools.scenario_pilot`):
-- one process (default): `gcs_tools.inprocess.run_inprocess`, the same encoded simulator-link
+Both transports are the real autopilot path (`sitl_tools.scenario_pilot`):
+- one process (default): `sitl_tools.inprocess.run_inprocess`, the same encoded simulator-link
   messages through memory; the plant's truth (true state, injected F̄ext, Γ̄ext) is read from the
   simulator at each tick;
 - `--processes`: `coax-sim` and the scenario pilot as two processes over UDP lockstep; the truth
@@ -31,9 +31,9 @@ from typing import Any
 import yaml
 
 from autopilot.loop import ROW_COLUMNS
-from gcs_tools.metrics import TRUTH_COLUMNS, compute_metrics, json_safe
-from gcs_tools.scenario import Scenario, find_scenario, load_scenario_file
 from simlink.actuation import ActuatorDecoder, ActuatorEncoder
+from sitl_tools.metrics import TRUTH_COLUMNS, compute_metrics, json_safe
+from sitl_tools.scenario import Scenario, find_scenario, load_scenario_file
 from vehicle_sim.schema import ConfigError
 from vehicle_sim.simulator import Simulator
 
@@ -97,8 +97,8 @@ def _score(scn: Scenario, rows: list[tuple], wall: float) -> dict[str, Any]:
 # ------------------------------------------------------------------------------------------------
 def run_one_process(scn: Scenario) -> tuple[list[tuple], float]:
     """Rows (log columns + truth) of one in-process flight, and its wall time."""
-    from gcs_tools.inprocess import run_inprocess
-    from gcs_tools.scenario_pilot import build_scenario_autopilot
+    from sitl_tools.inprocess import run_inprocess
+    from sitl_tools.scenario_pilot import build_scenario_autopilot
 
     sim = Simulator(scn.sim_config)
     parts, _mon = build_scenario_autopilot(scn)
@@ -151,8 +151,8 @@ def _read_log(path: str) -> list[tuple]:
 
 
 def _free_instance(start: int = 60) -> int:
-    from gcs_tools.sitl import check_ports
     from simlink.ports import endpoints
+    from sitl_tools.launcher import check_ports
 
     for n in range(start, start + 30):
         if check_ports(endpoints(n)) is None:
@@ -179,7 +179,7 @@ def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> t
                             "--scenario", plant_path, "--rate", repr(scn.exchange_hz),
                             "--duration", repr(scn.duration), "--log-level", "WARNING"])
     try:
-        pilot = subprocess.run([py, "-m", "gcs_tools.scenario_pilot", "--scenario", scn_path,
+        pilot = subprocess.run([py, "-m", "sitl_tools.scenario_pilot", "--scenario", scn_path,
                                 "--base-dir", base_dir, "--instance", str(inst), "--log-dir", log_dir],
                                timeout=timeout,
                                check=False)

@@ -21,7 +21,7 @@ Top-level keys (all optional except where noted):
 | `controller` | ftdo | a name (ftdo, none, eso, adaptive, pid) or {`name`, `gains` (mapping or YAML path), `rate_hz` (default 500; must divide physics_rate_hz)} |
 | `reference` | hold ξ(0) | {`type`: setpoint, waypoints, circle, helix, lemniscate, csv, ...}; see `_reference` |
 | `metrics` | | {`window`: [t0, t1] (default [duration/4, duration]), `settle_band` 0.05 m, `divergence_m` 20, `tilt_limit` 1.4 rad} |
-| `sweep` | | variation ranges for `coax-sitl sweep` (see `gcs_tools.sweep.SweepSpec`) |
+| `sweep` | | variation ranges for `coax-sitl sweep` (see `sitl_tools.sweep.SweepSpec`) |
 
 The run is armed and flying from t = 0 (the paper's cases start in the air at ξ(0) = [0, 0, 0.5]),
 with the reference sampled at absolute simulated time, like the disturbance schedule.
@@ -323,8 +323,8 @@ def load_scenario_file(path: str) -> Scenario:
 
 # ------------------------------------------------------------------------------------------------
 def scenario_dir() -> str:
-    """Directory of the shipped scenarios (`gcs_tools/data/scenarios`)."""
-    return str(resources.files("gcs_tools").joinpath("data", "scenarios"))
+    """Directory of the shipped scenarios (`sitl_tools/data/scenarios`)."""
+    return str(resources.files("sitl_tools").joinpath("data", "scenarios"))
 
 
 def shipped_scenarios() -> list[str]:

@@ -3,8 +3,8 @@ controller comparison, as a results table (DIR/report.md, DIR/results.json) and 
 mirror the paper's Figs. 3–11.
 
 Why a fixed job list: the report is a benchmark that must mean the same thing on every machine:
-each shipped scenario (`gcs_tools/data/scenarios`) flown by each controller, through the real
-one-process autopilot path (`gcs_tools.runner`), in a process pool (2 workers by default: the
+each shipped scenario (`sitl_tools/data/scenarios`) flown by each controller, through the real
+one-process autopilot path (`sitl_tools.runner`), in a process pool (2 workers by default: the
 machine this was measured on has 2 cores).
 
 Figures (paper → file): Fig. 3 case a position → fig03_case_a_position.png; Figs. 4–6 case b
@@ -26,7 +26,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
-from gcs_tools.metrics import json_safe
+from sitl_tools.metrics import json_safe
 
 CONTROLLERS = ("ftdo", "eso", "adaptive", "pid", "none")
 #: (scenario, paper case label) flown by every controller
@@ -61,8 +61,8 @@ def jobs(quick: bool = False) -> list[Job]:
 
 def run_job(job: Job) -> tuple[Job, dict[str, Any], dict[str, list] | None]:
     """One flight in a worker process: its metrics and, for figure runs, a thinned table."""
-    from gcs_tools.runner import run_scenario
-    from gcs_tools.scenario import find_scenario, load_scenario_file
+    from sitl_tools.runner import run_scenario
+    from sitl_tools.scenario import find_scenario, load_scenario_file
 
     scn = load_scenario_file(find_scenario(job.scenario))
     if scn.controller.name != job.controller:

@@ -11,7 +11,7 @@ link_ok, thrust) -> Setpoint`) and nothing else. Everything below it is the real
 `ScenarioMonitor` sits in the loop's script slot (`run_due`, `quit_requested`) and ends the flight
 when the *measured* error or tilt says it diverged, so both transports stop at the same tick.
 
-    python -m gcs_tools.scenario_pilot --scenario FILE --instance N --log-dir DIR
+    python -m sitl_tools.scenario_pilot --scenario FILE --instance N --log-dir DIR
 is the autopilot process of `coax-sitl run FILE --processes`.
 """
 
@@ -32,9 +32,9 @@ from autopilot.control.types import Reference
 from autopilot.flightlog import FlightLog
 from autopilot.loop import AutopilotCore
 from autopilot.sim_client import SimLinkClient
-from gcs_tools.scenario import Scenario, load_scenario, load_scenario_file
 from simlink.ports import endpoints
 from simlink.realtime import quiet_gc
+from sitl_tools.scenario import Scenario, load_scenario, load_scenario_file
 from vehicle_sim.schema import ConfigError, load_yaml
 
 log = logging.getLogger("coax-scenario-pilot")

@@ -2,7 +2,7 @@
 
 Starts ``coax-sim`` and ``coax-autopilot`` (as ``coax-sitl`` does, as fast as the machine allows
 by default), then flies the built-in mission (`gcs_tools/data/demo_mission.yaml`: take-off, a
-3 m square, land) through the same client code as ``coax-gcs fly`` (`gcs_tools.cli.fly_mission`).
+3 m square, land) through the same client code as ``coax-gcs fly`` (`gcs_tools.flights.fly_mission`).
 When the first corner begins it switches the paper's disturbance profiles on in the simulator
 (the ``coax-gcs disturb paper`` path: COMMAND_LONG to the simulator component, see
 `vehicle_sim.injection`), shows progress, prints the summary table and writes the paper-style
@@ -25,14 +25,18 @@ import time
 from importlib import resources
 
 from gcs_tools import missionfiles
-from gcs_tools.cli import CliError, fly_mission
 from gcs_tools.client import CommandError, GcsError, SimComponent, VehicleClient
-from gcs_tools.sitl import Launcher, add_start_arguments, check_ports
+from gcs_tools.flights import FlightError, fly_mission
 from simlink.ports import endpoints
+from sitl_tools.launcher import Launcher, add_start_arguments, check_ports
 from vehicle_sim import injection as inj
 
 PAPER_F = (1.0, -1.0, -1.0)  # spec §5.1 F̄ext amplitudes (paper frame z up) in NED signs
 PAPER_G = (0.3, -0.3, -0.5)  # Γ̄ext amplitudes in FRD signs
+
+
+class DemoError(RuntimeError):
+    """A demo failure to report as one line."""
 
 
 def demo_mission_path() -> str:
@@ -58,9 +62,9 @@ def run_demo(a: argparse.Namespace) -> int:
     try:
         ep = endpoints(a.instance)
         if not a.speed >= 0:
-            raise CliError(f"--speed must be ≥ 0, got {a.speed}")
+            raise DemoError(f"--speed must be ≥ 0, got {a.speed}")
         mf = missionfiles.load(mission_path)
-    except (ValueError, CliError) as e:
+    except (ValueError, DemoError) as e:
         print(f"coax-sitl demo: error: {e}", file=sys.stderr)
         return 2
     busy = check_ports(ep)
@@ -107,13 +111,13 @@ def run_demo(a: argparse.Namespace) -> int:
         summ = fly_mission(client, mf, on_item=on_item, flight_timeout=a.timeout)
         why = dead()
         if why:
-            raise CliError(why)
+            raise DemoError(why)
         print(summ.table(), flush=True)
         if not a.no_plots:
             time.sleep(0.6)  # the flight log is flushed every 0.5 s
             logs = sorted(glob.glob(os.path.join(log_dir, "*.csv")), key=os.path.getmtime)
             if not logs:
-                raise CliError(f"no flight log in {log_dir}")
+                raise DemoError(f"no flight log in {log_dir}")
             from gcs_tools.plots import plot_flight_log
 
             for path in plot_flight_log(logs[-1], plot_dir):
@@ -121,7 +125,7 @@ def run_demo(a: argparse.Namespace) -> int:
             print(f"coax-sitl demo: flight log {logs[-1]}")
         print(f"coax-sitl demo: done in {time.monotonic() - t_wall:.1f} s wall", flush=True)
         return 0
-    except (GcsError, CommandError, CliError) as e:
+    except (GcsError, CommandError, FlightError, DemoError) as e:
         why = None
         for name, p in la.children:
             if p.poll() is not None:

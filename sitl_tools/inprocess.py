@@ -92,7 +92,7 @@ def run_inprocess(
     The arguments mirror `coax-sim` (scenario, seed, exchange rate, home) and `coax-autopilot`
     (script, controller, gains, vehicle, rate). `on_row` is called with each tick's row.
     `parts` replaces the autopilot built from those arguments (scenario runs bring their own
-    commander, see `gcs_tools.scenario_pilot`), `sim` the simulator built from `scenario` (so
+    commander, see `sitl_tools.scenario_pilot`), `sim` the simulator built from `scenario` (so
     that `on_row` can read the plant's truth, e.g. `sim.disturbance`, at each tick).
     """
     ep = endpoints(instance)

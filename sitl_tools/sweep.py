@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from gcs_tools.metrics import json_safe
-from gcs_tools.scenario import Scenario, find_scenario, load_scenario, load_scenario_file
+from sitl_tools.metrics import json_safe
+from sitl_tools.scenario import Scenario, find_scenario, load_scenario, load_scenario_file
 from vehicle_sim.disturbances import PaperProfile, parse_disturbances
 from vehicle_sim.schema import ConfigError, Node
 
@@ -111,7 +111,7 @@ def variation(scn: Scenario, spec: SweepSpec, seed: int) -> tuple[dict[str, Any]
 
 def run_variation(scn: Scenario, spec: SweepSpec, seed: int) -> dict[str, Any]:
     """Fly variation `seed` (one process); a pure function of its arguments, so any engine may run it."""
-    from gcs_tools.runner import run_scenario
+    from sitl_tools.runner import run_scenario
 
     d, params = variation(scn, spec, seed)
     v = load_scenario(d, scn.file, scn.base_dir)

@@ -1,0 +1,50 @@
+"""What every `coax-gcs` command shares: the one-line error, output helpers, the connection."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from gcs_tools.client import GcsError, VehicleClient
+
+PROG = "coax-gcs"
+
+
+class CliError(RuntimeError):
+    """A failure to report as one line."""
+
+
+def _fmt3(v, unit: str = "", nd: int = 2) -> str:
+    if v is None:
+        return "—"
+    return "(" + ", ".join("nan" if math.isnan(x) else f"{x:+.{nd}f}" for x in v) + f"){unit}"
+
+
+def _print_json(obj) -> None:
+    def clean(o):
+        if isinstance(o, float) and not math.isfinite(o):
+            return None
+        if isinstance(o, dict):
+            return {k: clean(v) for k, v in o.items()}
+        if isinstance(o, (list, tuple)):
+            return [clean(v) for v in o]
+        return o
+
+    print(json.dumps(clean(obj), indent=2))
+
+
+def _client(a: argparse.Namespace) -> VehicleClient:
+    key = None
+    if getattr(a, "signing_key", None):
+        from autopilot.mavlink.signing import SigningError, load_key_file, sign_client
+
+        try:
+            key = load_key_file(a.signing_key)
+        except SigningError as e:
+            raise GcsError(str(e)) from None
+    c = VehicleClient(a.connect, a.sysid, timeout=a.timeout)
+    if key is not None:
+        sign_client(c.mav, key)  # MAVLink 2 signing of everything we send
+    c.connect()
+    return c
