@@ -40,8 +40,8 @@ from autopilot.sensors import SensorInput
 from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
 from simlink.realtime import quiet_gc
-from vehicle_sim.scenario import load_config
 from vehicle_sim.server import SimLinkCore
+from vehicle_sim.sim_config import load_config
 from vehicle_sim.simulator import Simulator
 
 M = mavlink

@@ -28,8 +28,8 @@ from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
 from simlink.ports import endpoints
 from simlink.realtime import quiet_gc
-from vehicle_sim.scenario import SimConfig, load_config
-from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore, load_scenario
+from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore
+from vehicle_sim.sim_config import SimConfig, load_config, load_sim_config
 from vehicle_sim.simulator import Simulator
 
 log = logging.getLogger(__name__)
@@ -65,7 +65,7 @@ def _sim_config(scenario: str | dict | SimConfig | None, seed: int | None) -> Si
         if seed is not None:
             d["seed"] = seed
         return load_config(d)
-    return load_scenario(scenario, seed)
+    return load_sim_config(scenario, seed)
 
 
 def run_inprocess(

@@ -172,7 +172,7 @@ def cmd_start(args: argparse.Namespace) -> int:
         from simlink.home import parse_home
         from simlink.realtime import check_cpu
         from vehicle_sim.schema import ConfigError
-        from vehicle_sim.server import load_scenario
+        from vehicle_sim.sim_config import load_sim_config
 
         parse_home(args.home)
         if args.cpu is not None:
@@ -180,7 +180,7 @@ def cmd_start(args: argparse.Namespace) -> int:
         if args.scenario and not os.path.isfile(args.scenario):
             raise ValueError(f"--scenario {args.scenario}: no such file")
         try:  # validate here, so a bad file is one line from the launcher, not a dying child
-            load_scenario(args.scenario, args.seed)
+            load_sim_config(args.scenario, args.seed)
             if args.script:
                 load_script(args.script)
         except (ConfigError, ScriptError) as e:

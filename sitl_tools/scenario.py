@@ -3,7 +3,7 @@ mismatch, the plant side (initial state, disturbances, sensors, rates) and the a
 (controller + gains, control rate, reference), the duration, seed and metrics window.
 
 Why one file with two halves: a scenario is an experiment, and it must give the same flight in
-one process and over UDP, so the plant half is handed unchanged to `vehicle_sim.scenario`
+one process and over UDP, so the plant half is handed unchanged to `vehicle_sim.sim_config`
 (validated there; nothing is defined twice) and the autopilot half is validated here, both with
 `vehicle_sim.schema` errors naming the file, the key and the allowed range.
 
@@ -17,7 +17,7 @@ Top-level keys (all optional except where noted):
 | `vehicle` | packaged glmav.yaml | nominal vehicle (path relative to this file, or a mapping): what the autopilot believes |
 | `mismatch` | none | plant ≠ model: `inertia_scale` (J_true = s·J, scalar or 3-vector; the paper's ΔJ = 0.5 J is 1.5), `mass_scale` (m_true = s·m) |
 | `actuators` | the vehicle's | overrides of the vehicle's `actuators` keys (omega_min/max, delta_max, lags), for plant and model alike |
-| `physics_rate_hz`, `initial`, `disturbances`, `sensors`, `drag_coeff`, `ground` | | plant side: `vehicle_sim.scenario` keys, passed through |
+| `physics_rate_hz`, `initial`, `disturbances`, `sensors`, `drag_coeff`, `ground` | | plant side: `vehicle_sim.sim_config` keys, passed through |
 | `controller` | ftdo | a name (ftdo, none, eso, adaptive, pid) or {`name`, `gains` (mapping or YAML path), `rate_hz` (default 500; must divide physics_rate_hz)} |
 | `reference` | hold ξ(0) | {`type`: setpoint, waypoints, circle, helix, lemniscate, csv, ...}; see `_reference` |
 | `metrics` | | {`window`: [t0, t1] (default [duration/4, duration]), `settle_band` 0.05 m, `divergence_m` 20, `tilt_limit` 1.4 rad} |
@@ -41,8 +41,8 @@ import yaml
 
 from autopilot.guidance import Limits
 from gcs_tools.references import Curve, Phase, SetPoint, Table, Waypoints, Yaw
-from vehicle_sim.scenario import SimConfig, load_config
 from vehicle_sim.schema import ConfigError, Node, load_yaml
+from vehicle_sim.sim_config import SimConfig, load_config
 from vehicle_sim.vehicle import vehicle_from_dict
 
 Vec3 = tuple[float, float, float]

@@ -23,7 +23,8 @@ from autopilot.mavlink.wiring import thrust_max
 from autopilot.sensors import SensorInput
 from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
-from vehicle_sim.server import SimLinkCore, load_scenario
+from vehicle_sim.server import SimLinkCore
+from vehicle_sim.sim_config import load_config, load_sim_config
 from vehicle_sim.simulator import Simulator
 
 M = mavlink
@@ -154,8 +155,8 @@ class Vehicle:
                  sysid: int = 1, **services_kw) -> None:
         self.home = DEFAULT_HOME
         self.parts = build_autopilot(home=self.home)
-        self.sim = Simulator(load_scenario(None, None) if scenario is None else
-                             __import__("vehicle_sim.scenario", fromlist=["load_config"]).load_config(scenario))
+        self.sim = Simulator(load_sim_config(None, None) if scenario is None else
+                             load_config(scenario))
         self.sim_core = SimLinkCore(self.sim, 500.0, sysid, self.home[2])
         self.dec = MeasurementDecoder(SensorInput)
         self.enc = ActuatorEncoder(sysid)

@@ -11,8 +11,8 @@ from pymavlink.dialects.v20 import common as mavlink
 from simlink.measurement import BATTERY_PERIOD_S, MeasurementDecoder
 from vehicle_sim.battery import Battery, BatteryConfig
 from vehicle_sim.rotor import hover_speeds
-from vehicle_sim.scenario import ConfigError, load_config
 from vehicle_sim.server import SimLinkCore
+from vehicle_sim.sim_config import ConfigError, load_config
 from vehicle_sim.simulator import Simulator
 
 

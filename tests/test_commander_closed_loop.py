@@ -15,8 +15,8 @@ from autopilot.geo import GeoOrigin, deg_e7
 from autopilot.sensors import SensorInput
 from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
-from vehicle_sim.scenario import load_config
-from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore, load_scenario
+from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore
+from vehicle_sim.sim_config import load_config, load_sim_config
 from vehicle_sim.simulator import Simulator
 
 M = mavlink
@@ -27,7 +27,7 @@ class Flight:
     """Lockstep loop like sitl_tools.inprocess, with a hook to drive the commander per tick."""
 
     def __init__(self, scenario: dict | None = None) -> None:
-        self.sim = Simulator(load_config(scenario) if scenario else load_scenario(None, None))
+        self.sim = Simulator(load_config(scenario) if scenario else load_sim_config(None, None))
         self.core = SimLinkCore(self.sim, DEFAULT_EXCHANGE_HZ, 1, DEFAULT_HOME[2])
         self.parts = build_autopilot(None, "ftdo", None, 500.0, None, speed=0.0, home=DEFAULT_HOME)
         self.cmdr = self.parts.commander

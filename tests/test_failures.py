@@ -10,7 +10,7 @@ import statistics
 import pytest
 
 from vehicle_sim.rotor import hover_speeds
-from vehicle_sim.scenario import ConfigError, load_config
+from vehicle_sim.sim_config import ConfigError, load_config
 from vehicle_sim.simulator import Simulator
 
 AIR = {"initial": {"pos": [0.0, 0.0, 5.0]}}

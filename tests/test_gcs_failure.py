@@ -18,8 +18,8 @@ from gcs_tools import cli
 from gcs_tools.client import CommandError, SimComponent
 from vehicle_sim import failure_command as fc
 from vehicle_sim import injection as inj
-from vehicle_sim.scenario import load_config
 from vehicle_sim.server import SimLinkCore, SimServer
+from vehicle_sim.sim_config import load_config
 from vehicle_sim.simulator import Simulator
 
 NAN = math.nan

@@ -17,8 +17,8 @@ from gcs_tools.client import CommandError, SimComponent
 from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
 from vehicle_sim import injection as inj
-from vehicle_sim.scenario import load_config
 from vehicle_sim.server import SimLinkCore, SimServer
+from vehicle_sim.sim_config import load_config
 from vehicle_sim.simulator import Simulator
 
 

@@ -17,7 +17,7 @@ from gcs_tools import missionfiles as mf
 from gcs_tools.client import VehicleClient
 from simlink.ports import endpoints
 from sitl_tools.launcher import DEFAULT_HOME
-from vehicle_sim.scenario import load_config
+from vehicle_sim.sim_config import load_config
 
 HOME = tuple(float(v) for v in DEFAULT_HOME.split(","))
 MASS = load_config({}).vehicle.body.mass

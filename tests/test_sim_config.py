@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from vehicle_sim.scenario import load_config, load_config_file
 from vehicle_sim.schema import ConfigError
+from vehicle_sim.sim_config import load_config, load_config_file
 from vehicle_sim.simulator import Simulator
 from vehicle_sim.vehicle import load_vehicle
 
@@ -120,7 +120,7 @@ def test_scenario_file_with_relative_vehicle_and_inline_vehicle_errors(tmp_path:
 
 
 def test_packaged_scenarios_load_and_say_what_they_claim() -> None:
-    from vehicle_sim.scenario import PACKAGED_SCENARIOS, packaged_scenario
+    from vehicle_sim.sim_config import PACKAGED_SCENARIOS, packaged_scenario
 
     for name in PACKAGED_SCENARIOS:
         cfg = load_config_file(packaged_scenario(name))

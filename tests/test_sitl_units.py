@@ -17,7 +17,8 @@ from simlink.actuation import ActuatorDecoder, ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
 from sitl_tools.inprocess import run_inprocess
 from tests.sitl_support import read_csv
-from vehicle_sim.server import SimLinkCore, load_scenario
+from vehicle_sim.server import SimLinkCore
+from vehicle_sim.sim_config import load_sim_config
 from vehicle_sim.simulator import Simulator
 
 
@@ -87,7 +88,7 @@ def test_flight_log_opens_at_arming_and_closes_at_disarming(tmp_path):
 def test_core_answers_a_resent_exchange_without_ticking_again():
     parts = build_autopilot(script="t=0 arm; t=0.01 takeoff 1")
     core = parts.core
-    sim_core = SimLinkCore(Simulator(load_scenario()))
+    sim_core = SimLinkCore(Simulator(load_sim_config()))
     dec, enc = MeasurementDecoder(), ActuatorEncoder()
     answers = []
     data = sim_core.measurement(force_state=True)

@@ -9,5 +9,5 @@ This package never imports `autopilot`; what it shares with it (the simulator li
 Modules: `schema` (config validation), `vehicle` (Table 1 + actuator limits), `rotor` (eqs. 2–3,
 hover trim), `rigid_body` (eq. 4 with a quaternion, RK4), `euler_model` (the paper's Euler form,
 test oracle), `actuators` (lags, limits), `disturbances` (schedule), `sensors`,
-`rng` (seeded streams), `scenario` (simulator config), `simulator` (`Simulator`), `demo`.
+`rng` (seeded streams), `sim_config` (the simulator config of a scenario file), `simulator` (`Simulator`), `demo`.
 """

@@ -15,13 +15,13 @@ import sys
 import time
 
 from vehicle_sim.rotor import hover_speeds
-from vehicle_sim.scenario import (
+from vehicle_sim.schema import ConfigError
+from vehicle_sim.sim_config import (
     PACKAGED_SCENARIOS,
     load_config,
     load_config_file,
     packaged_scenario,
 )
-from vehicle_sim.schema import ConfigError
 from vehicle_sim.simulator import Simulator
 
 DEFAULT_SCENARIO = {"initial": {"pos": [0.0, 0.0, 0.5], "euler": [0.0, 0.0, 0.3]}}

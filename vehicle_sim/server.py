@@ -36,8 +36,8 @@ from simlink.measurement import MeasurementEncoder
 from simlink.ports import LOCALHOST, PortError, bind_error, endpoints
 from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
 from vehicle_sim.injection import DisturbanceInjector
-from vehicle_sim.scenario import SimConfig, load_config, load_config_file
-from vehicle_sim.schema import ConfigError, load_yaml
+from vehicle_sim.schema import ConfigError
+from vehicle_sim.sim_config import load_sim_config
 from vehicle_sim.simulator import Simulator
 
 log = logging.getLogger("coax-sim")
@@ -45,17 +45,6 @@ log = logging.getLogger("coax-sim")
 
 
 DEFAULT_EXCHANGE_HZ = 500.0
-
-
-def load_scenario(path: str | None = None, seed: int | None = None) -> SimConfig:
-    """A scenario file (or the defaults), with an optional seed override; raises ConfigError."""
-    if path is None:
-        return load_config({} if seed is None else {"seed": seed})
-    if seed is None:
-        return load_config_file(path)
-    data = dict(load_yaml(path))
-    data["seed"] = seed
-    return load_config(data, path, os.path.dirname(os.path.abspath(path)))
 
 
 class SimLinkCore:
@@ -281,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default=LOCALHOST, help="address to bind (default 127.0.0.1)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="1 = real time, N = N× real time, 0 = as fast as possible (default 1)")
-    p.add_argument("--scenario", default=None, help="scenario YAML (vehicle_sim.scenario keys)")
+    p.add_argument("--scenario", default=None, help="scenario YAML (vehicle_sim.sim_config keys)")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     p.add_argument("--home", default=format_home(DEFAULT_HOME), help="LAT,LON,ALT of the origin")
     p.add_argument("--rate", type=float, default=DEFAULT_EXCHANGE_HZ,
@@ -308,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
         pin_to_cpu(args.cpu, "coax-sim")
         ep = endpoints(args.instance)
         home = parse_home(args.home)
-        sim = Simulator(load_scenario(args.scenario, args.seed))
+        sim = Simulator(load_sim_config(args.scenario, args.seed))
         core = SimLinkCore(sim, args.rate, ep.sysid, home[2])
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
                            args.speed, args.hold_after, spin_s=args.spin,

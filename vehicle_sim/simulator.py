@@ -42,9 +42,9 @@ from vehicle_sim.rigid_body import Q as IQ
 from vehicle_sim.rigid_body import R as IR
 from vehicle_sim.rng import NormalStream
 from vehicle_sim.rotor import hover_speeds, rotor_wrench
-from vehicle_sim.scenario import SimConfig, load_config, load_config_file
 from vehicle_sim.schema import Node
 from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
+from vehicle_sim.sim_config import SimConfig, load_config, load_config_file
 
 Vec3 = tuple[float, float, float]
 ZERO3: Vec3 = (0.0, 0.0, 0.0)

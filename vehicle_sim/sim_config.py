@@ -210,3 +210,14 @@ __all__ = [
     "ConfigError", "InitialState", "PACKAGED_SCENARIOS", "SimConfig", "load_config", "load_config_file",
     "packaged_scenario",
 ]
+
+
+def load_sim_config(path: str | None = None, seed: int | None = None) -> SimConfig:
+    """The simulator config of a scenario file (or the defaults), with an optional seed override; raises ConfigError."""
+    if path is None:
+        return load_config({} if seed is None else {"seed": seed})
+    if seed is None:
+        return load_config_file(path)
+    data = dict(load_yaml(path))
+    data["seed"] = seed
+    return load_config(data, path, os.path.dirname(os.path.abspath(path)))
