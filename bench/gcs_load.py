@@ -32,7 +32,7 @@ import time
 
 from autopilot.geo import GeoOrigin
 from gcs_tools.client import GcsError, VehicleClient, WireItem
-from vehicle_sim.link_protocol import endpoints
+from simlink.ports import endpoints
 
 HOME = (47.397742, 8.545594, 488.0)
 REL = 6  # MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     ep = endpoints(a.instance)
     with tempfile.TemporaryDirectory() as d:
         logs = os.path.join(d, "logs")
-        sitl = subprocess.Popen([sys.executable, "-m", "gcs_tools.sitl", "--speed", str(a.speed),
+        sitl = subprocess.Popen([sys.executable, "-m", "sitl_tools.sitl", "--speed", str(a.speed),
                                  "--instance", str(a.instance), "--log-dir", logs,
                                  "--log-level", "WARNING",
                                  *(["--cpu", str(a.cpu)] if a.cpu is not None else [])], cwd=d,

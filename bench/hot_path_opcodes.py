@@ -34,7 +34,7 @@ from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (the issue-4 benchmark's fl
 
 # which part of the exchange a file belongs to (first matching prefix)
 PARTS = (
-    ("vehicle_sim/link_protocol.py", "link codec"),
+    ("simlink/", "link codec"),
     ("vehicle_sim/server.py", "link codec"),
     ("vehicle_sim/", "physics"),
     ("autopilot/control/", "controller"),
@@ -54,7 +54,7 @@ def part_of(path: str) -> str:
 
 def count(start: float, seconds: float) -> tuple[int, collections.Counter[CodeType]]:
     """(exchanges counted, bytecodes executed per code object over them)."""
-    from gcs_tools.inprocess import run_inprocess
+    from sitl_tools.inprocess import run_inprocess
     from vehicle_sim import server
 
     counts: collections.Counter[CodeType] = collections.Counter()

@@ -30,13 +30,8 @@ sys.path.insert(0, str(ROOT))
 
 from autopilot.control import registry  # noqa: E402
 from autopilot.control.ftdo import FtdoController  # noqa: E402
-
-try:  # the SITL tools are moving from gcs_tools to sitl_tools
-    from sitl_tools.runner import run_scenario  # type: ignore[import-not-found]  # noqa: E402
-    from sitl_tools.scenario import find_scenario, load_scenario_file  # type: ignore[import-not-found]  # noqa: E402
-except ImportError:
-    from gcs_tools.runner import run_scenario  # noqa: E402
-    from gcs_tools.scenario import find_scenario, load_scenario_file  # noqa: E402
+from sitl_tools.runner import run_scenario  # noqa: E402
+from sitl_tools.scenario import find_scenario, load_scenario_file  # noqa: E402
 
 Vec3 = tuple[float, float, float]
 ZERO3: Vec3 = (0.0, 0.0, 0.0)

@@ -3,7 +3,7 @@
 Setup: 1 kHz physics, 500 Hz control and exchanges, ftdo controller, the paper's normalized
 force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m and hovering.
 
-(a) one process (`gcs_tools.inprocess`): simulated seconds per wall second;
+(a) one process (`sitl_tools.inprocess`): simulated seconds per wall second;
 (b) two processes over UDP lockstep (coax-sim --speed 0 + coax-autopilot): the same, as the
     autopilot reports it (first exchange → last), logs and GCS links on as in normal use;
 (c) real time (--speed 1): control-tick lateness p50/p99/max and missed ticks, from the
@@ -39,9 +39,9 @@ import subprocess
 import sys
 import tempfile
 
-from gcs_tools.inprocess import run_inprocess
-from gcs_tools.sitl import check_ports
-from vehicle_sim.link_protocol import endpoints
+from simlink.ports import endpoints
+from sitl_tools.inprocess import run_inprocess
+from sitl_tools.launcher import check_ports
 
 SCENARIO = """\
 name: bench-hover-paper-disturbances
@@ -170,12 +170,12 @@ def codec_us(n: int = 20000) -> tuple[float, float]:
 
     from pymavlink.dialects.v20 import common as mavlink
 
-    from vehicle_sim import link_protocol as lp
+    from simlink import actuation, measurement
 
     meas = SimpleNamespace(t=0.002, pos=(1.0, 2.0, 3.0), vel=(0.1, 0.2, 0.3),
                            euler=(0.1, 0.2, 0.3), rates=(0.01, 0.02, 0.03))
-    enc, dec = lp.MeasurementEncoder(), lp.MeasurementDecoder()
-    aenc, adec = lp.ActuatorEncoder(), lp.ActuatorDecoder()
+    enc, dec = measurement.MeasurementEncoder(), measurement.MeasurementDecoder()
+    aenc, adec = actuation.ActuatorEncoder(), actuation.ActuatorDecoder()
     k = [0]
 
     def ours() -> None:

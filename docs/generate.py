@@ -41,11 +41,8 @@ def _load() -> SimpleNamespace:
     from autopilot.commander.failsafe import ACTION_NAMES, FAILSAFES
     from autopilot.mavlink import DEFAULT_RATES_HZ, MavlinkServices
     from autopilot.mavlink.adapter import CoreSnapshotSource
-    from vehicle_sim.scenario import TOP_KEYS as PLANT_TOP_KEYS
-    try:  # the SITL tools are moving from gcs_tools to sitl_tools
-        scenario = importlib.import_module("sitl_tools.scenario")
-    except ImportError:
-        scenario = importlib.import_module("gcs_tools.scenario")
+    from sitl_tools import scenario
+    from vehicle_sim.sim_config import TOP_KEYS as PLANT_TOP_KEYS
     return SimpleNamespace(
         build_autopilot=build_autopilot, DEFAULT_HOME=DEFAULT_HOME,
         FAILSAFES=FAILSAFES, ACTION_NAMES=ACTION_NAMES,

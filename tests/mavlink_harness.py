@@ -2,7 +2,7 @@
 
 ``Vehicle`` runs the simulator core, the autopilot core (real commander, controller, parameter
 registry) and ``MavlinkServices`` in a background thread, exchanging the simulator link's encoded
-datagrams through memory (as ``gcs_tools.inprocess``), as fast as it can, with an optional pace.
+datagrams through memory (as ``sitl_tools.inprocess``), as fast as it can, with an optional pace.
 The ground-station side is ``GcsClient``: a bound UDP socket on 127.0.0.1 speaking pymavlink
 MAVLink 2 (or 1), used the way QGroundControl, MAVSDK and MAVProxy use the link.
 """
@@ -20,8 +20,11 @@ from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.mavlink import Endpoint, MavlinkServices
 from autopilot.mavlink.adapter import CoreSnapshotSource
 from autopilot.mavlink.wiring import thrust_max
-from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
-from vehicle_sim.server import SimLinkCore, load_scenario
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
+from vehicle_sim.server import SimLinkCore
+from vehicle_sim.sim_config import load_config, load_sim_config
 from vehicle_sim.simulator import Simulator
 
 M = mavlink
@@ -152,10 +155,10 @@ class Vehicle:
                  sysid: int = 1, **services_kw) -> None:
         self.home = DEFAULT_HOME
         self.parts = build_autopilot(home=self.home)
-        self.sim = Simulator(load_scenario(None, None) if scenario is None else
-                             __import__("vehicle_sim.scenario", fromlist=["load_config"]).load_config(scenario))
+        self.sim = Simulator(load_sim_config(None, None) if scenario is None else
+                             load_config(scenario))
         self.sim_core = SimLinkCore(self.sim, 500.0, sysid, self.home[2])
-        self.dec = MeasurementDecoder()
+        self.dec = MeasurementDecoder(SensorInput)
         self.enc = ActuatorEncoder(sysid)
         core = self.parts.core
         src = CoreSnapshotSource(core, self.parts.commander, self.home)

@@ -12,9 +12,11 @@ from pymavlink.dialects.v20 import common as mavlink
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander import FlightMode, LandedState, MissionItem
 from autopilot.geo import GeoOrigin, deg_e7
-from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder
-from vehicle_sim.scenario import load_config
-from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore, load_scenario
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
+from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore
+from vehicle_sim.sim_config import load_config, load_sim_config
 from vehicle_sim.simulator import Simulator
 
 M = mavlink
@@ -22,15 +24,15 @@ ORIGIN = GeoOrigin(*DEFAULT_HOME)
 
 
 class Flight:
-    """Lockstep loop like gcs_tools.inprocess, with a hook to drive the commander per tick."""
+    """Lockstep loop like sitl_tools.inprocess, with a hook to drive the commander per tick."""
 
     def __init__(self, scenario: dict | None = None) -> None:
-        self.sim = Simulator(load_config(scenario) if scenario else load_scenario(None, None))
+        self.sim = Simulator(load_config(scenario) if scenario else load_sim_config(None, None))
         self.core = SimLinkCore(self.sim, DEFAULT_EXCHANGE_HZ, 1, DEFAULT_HOME[2])
         self.parts = build_autopilot(None, "ftdo", None, 500.0, None, speed=0.0, home=DEFAULT_HOME)
         self.cmdr = self.parts.commander
         self.ap = self.parts.core
-        self.dec = MeasurementDecoder()
+        self.dec = MeasurementDecoder(SensorInput)
         self.enc = ActuatorEncoder(1)
         self.data = self.core.measurement(force_state=True)
         self.t = 0.0

@@ -13,10 +13,12 @@ from autopilot.app import build_autopilot
 from autopilot.flightlog import FlightLog
 from autopilot.flightscript import ScriptError, load_script, parse_script
 from autopilot.loop import ROW_COLUMNS, TickStats
-from gcs_tools.inprocess import run_inprocess
+from simlink.actuation import ActuatorDecoder, ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
+from sitl_tools.inprocess import run_inprocess
 from tests.sitl_support import read_csv
-from vehicle_sim.link_protocol import ActuatorDecoder, ActuatorEncoder, MeasurementDecoder
-from vehicle_sim.server import SimLinkCore, load_scenario
+from vehicle_sim.server import SimLinkCore
+from vehicle_sim.sim_config import load_sim_config
 from vehicle_sim.simulator import Simulator
 
 
@@ -86,7 +88,7 @@ def test_flight_log_opens_at_arming_and_closes_at_disarming(tmp_path):
 def test_core_answers_a_resent_exchange_without_ticking_again():
     parts = build_autopilot(script="t=0 arm; t=0.01 takeoff 1")
     core = parts.core
-    sim_core = SimLinkCore(Simulator(load_scenario()))
+    sim_core = SimLinkCore(Simulator(load_sim_config()))
     dec, enc = MeasurementDecoder(), ActuatorEncoder()
     answers = []
     data = sim_core.measurement(force_state=True)
@@ -119,8 +121,8 @@ def test_in_process_rows_match_the_columns_and_motors_stay_off_while_disarmed():
 def test_coax_sitl_passes_state_dir_mavlink_and_signing_key_to_the_autopilot():
     import argparse
 
-    from gcs_tools.sitl import Launcher, add_start_arguments
-    from vehicle_sim.link_protocol import endpoints
+    from simlink.ports import endpoints
+    from sitl_tools.launcher import Launcher, add_start_arguments
 
     p = argparse.ArgumentParser()
     add_start_arguments(p)

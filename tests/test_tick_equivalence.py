@@ -25,7 +25,7 @@ from autopilot.control.observers import FTDO, sig
 from autopilot.control.types import Measurement, Reference
 from autopilot.loop import ROW_COLUMNS, WALL_COLUMNS
 from autopilot.mavlink.adapter import CoreSnapshotSource
-from gcs_tools.inprocess import run_inprocess
+from sitl_tools.inprocess import run_inprocess
 
 
 def _airframe() -> AirframeModel:

@@ -1,4 +1,4 @@
-"""`coax-sim`: the simulator served over the simulator link (UDP, `vehicle_sim.link_protocol`).
+"""`coax-sim`: the simulator served over the simulator link (UDP, `simlink`).
 
 Lockstep: the simulator publishes the measurement for time t and never steps past t until it
 has HIL_ACTUATOR_CONTROLS for t; then it runs the physics steps up to the next exchange
@@ -12,7 +12,7 @@ has HIL_ACTUATOR_CONTROLS for t; then it runs the physics steps up to the next e
 - If the autopilot goes silent, the simulator re-sends the pending measurement, holds time,
   logs once that it is holding and waits; when controls for the pending time arrive it resumes.
 
-`SimLinkCore` is the transport-free part (also used by `gcs_tools.inprocess`); `SimServer` puts
+`SimLinkCore` is the transport-free part (also used by `sitl_tools.inprocess`); `SimServer` puts
 it on a UDP socket.
 """
 
@@ -29,21 +29,15 @@ import sys
 import time
 from typing import Any
 
+from simlink.actuation import ActuatorDecoder, ActuatorFrame
+from simlink.codec import LinkError
+from simlink.home import DEFAULT_HOME, format_home, parse_home
+from simlink.measurement import MeasurementEncoder
+from simlink.ports import LOCALHOST, PortError, bind_error, endpoints
+from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
 from vehicle_sim.injection import DisturbanceInjector
-from vehicle_sim.link_protocol import (
-    LOCALHOST,
-    ActuatorDecoder,
-    ActuatorFrame,
-    LinkError,
-    MeasurementEncoder,
-    PortError,
-    bind_error,
-    endpoints,
-    set_realtime_priority,
-)
-from vehicle_sim.realtime import pin_to_cpu, quiet_gc
-from vehicle_sim.scenario import SimConfig, load_config, load_config_file
-from vehicle_sim.schema import ConfigError, load_yaml
+from vehicle_sim.schema import ConfigError
+from vehicle_sim.sim_config import load_sim_config
 from vehicle_sim.simulator import Simulator
 
 log = logging.getLogger("coax-sim")
@@ -51,18 +45,6 @@ log = logging.getLogger("coax-sim")
 
 
 DEFAULT_EXCHANGE_HZ = 500.0
-DEFAULT_HOME = (47.397742, 8.545594, 488.0)
-
-
-def load_scenario(path: str | None = None, seed: int | None = None) -> SimConfig:
-    """A scenario file (or the defaults), with an optional seed override; raises ConfigError."""
-    if path is None:
-        return load_config({} if seed is None else {"seed": seed})
-    if seed is None:
-        return load_config_file(path)
-    data = dict(load_yaml(path))
-    data["seed"] = seed
-    return load_config(data, path, os.path.dirname(os.path.abspath(path)))
 
 
 class SimLinkCore:
@@ -137,7 +119,7 @@ class SimServer:
         # Busy-poll this long for the controls before blocking: the autopilot answers within
         # ~100 µs, and a blocked process pays a scheduler wake-up per exchange.
         self.spin_s = spin_s
-        # Sharing one core with the autopilot (`--cpu`, vehicle_sim.realtime.pin_to_cpu): never
+        # Sharing one core with the autopilot (`--cpu`, simlink.realtime.pin_to_cpu): never
         # sleep, hand the core over with sched_yield while waiting (also for the paced release).
         self.shared_core = shared_core
         if shared_core:
@@ -281,19 +263,6 @@ class SimServer:
         self.sock.close()
 
 
-def parse_home(text: str) -> tuple[float, float, float]:
-    """``LAT,LON,ALT`` in degrees and metres AMSL, range-checked."""
-    parts = text.split(",")
-    try:
-        lat, lon, alt = (float(p) for p in parts)
-    except ValueError:
-        raise ValueError(f"--home {text!r}: expected LAT,LON,ALT (degrees, degrees, metres)") from None
-    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and -500.0 <= alt <= 10000.0):
-        raise ValueError(f"--home {text!r}: lat must be in [-90, 90], lon in [-180, 180], "
-                         "alt in [-500, 10000] m")
-    return lat, lon, alt
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coax-sim", description=__doc__.split("\n")[0])
     p.add_argument("--instance", type=int, default=0, help="SITL instance N: port 4560+N, sysid N+1")
@@ -301,9 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default=LOCALHOST, help="address to bind (default 127.0.0.1)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="1 = real time, N = N× real time, 0 = as fast as possible (default 1)")
-    p.add_argument("--scenario", default=None, help="scenario YAML (vehicle_sim.scenario keys)")
+    p.add_argument("--scenario", default=None, help="scenario YAML (vehicle_sim.sim_config keys)")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    p.add_argument("--home", default=",".join(f"{v:g}" for v in DEFAULT_HOME), help="LAT,LON,ALT of the origin")
+    p.add_argument("--home", default=format_home(DEFAULT_HOME), help="LAT,LON,ALT of the origin")
     p.add_argument("--rate", type=float, default=DEFAULT_EXCHANGE_HZ,
                    help="exchanges per simulated second (must divide the physics rate; default 500)")
     p.add_argument("--hold-after", type=float, default=1.0,
@@ -328,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
         pin_to_cpu(args.cpu, "coax-sim")
         ep = endpoints(args.instance)
         home = parse_home(args.home)
-        sim = Simulator(load_scenario(args.scenario, args.seed))
+        sim = Simulator(load_sim_config(args.scenario, args.seed))
         core = SimLinkCore(sim, args.rate, ep.sysid, home[2])
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
                            args.speed, args.hold_after, spin_s=args.spin,

@@ -20,11 +20,12 @@ import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from vehicle_sim.actuators import Actuators, denormalize_command
+from simlink.channels import denormalize_command
+from simlink.frames import euler_to_quat, quat_to_euler, rotate_to_body
+from vehicle_sim.actuators import Actuators
 from vehicle_sim.battery import Battery
 from vehicle_sim.disturbances import Disturbances, parse_disturbances
 from vehicle_sim.failures import FailureSet, parse_failure, parse_failures
-from vehicle_sim.frames import euler_to_quat, quat_to_euler
 from vehicle_sim.rigid_body import (
     QW,
     QX,
@@ -35,16 +36,15 @@ from vehicle_sim.rigid_body import (
     VZ,
     RigidBody,
     Z,
-    rotate_to_body,
 )
 from vehicle_sim.rigid_body import P as IP
 from vehicle_sim.rigid_body import Q as IQ
 from vehicle_sim.rigid_body import R as IR
 from vehicle_sim.rng import NormalStream
 from vehicle_sim.rotor import hover_speeds, rotor_wrench
-from vehicle_sim.scenario import SimConfig, load_config, load_config_file
 from vehicle_sim.schema import Node
 from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
+from vehicle_sim.sim_config import SimConfig, load_config, load_config_file
 
 Vec3 = tuple[float, float, float]
 ZERO3: Vec3 = (0.0, 0.0, 0.0)

@@ -23,10 +23,13 @@ from typing import Any
 from autopilot.app import DEFAULT_HOME, AutopilotParts, build_autopilot
 from autopilot.flightlog import FlightLog
 from autopilot.loop import ROW_COLUMNS
-from vehicle_sim.link_protocol import ActuatorEncoder, MeasurementDecoder, endpoints
-from vehicle_sim.realtime import quiet_gc
-from vehicle_sim.scenario import SimConfig, load_config
-from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore, load_scenario
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
+from simlink.ports import endpoints
+from simlink.realtime import quiet_gc
+from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore
+from vehicle_sim.sim_config import SimConfig, load_config, load_sim_config
 from vehicle_sim.simulator import Simulator
 
 log = logging.getLogger(__name__)
@@ -62,7 +65,7 @@ def _sim_config(scenario: str | dict | SimConfig | None, seed: int | None) -> Si
         if seed is not None:
             d["seed"] = seed
         return load_config(d)
-    return load_scenario(scenario, seed)
+    return load_sim_config(scenario, seed)
 
 
 def run_inprocess(
@@ -89,7 +92,7 @@ def run_inprocess(
     The arguments mirror `coax-sim` (scenario, seed, exchange rate, home) and `coax-autopilot`
     (script, controller, gains, vehicle, rate). `on_row` is called with each tick's row.
     `parts` replaces the autopilot built from those arguments (scenario runs bring their own
-    commander, see `gcs_tools.scenario_pilot`), `sim` the simulator built from `scenario` (so
+    commander, see `sitl_tools.scenario_pilot`), `sim` the simulator built from `scenario` (so
     that `on_row` can read the plant's truth, e.g. `sim.disturbance`, at each tick).
     """
     ep = endpoints(instance)
@@ -99,7 +102,7 @@ def run_inprocess(
     if parts is None:
         parts = build_autopilot(vehicle, controller, gains, rate_hz, script, speed=0.0, home=home)
     ap = parts.core
-    dec = MeasurementDecoder()
+    dec = MeasurementDecoder(SensorInput)
     enc = ActuatorEncoder(ep.sysid)
     flog = FlightLog(log_dir, ep.sysid) if log_dir is not None else None
     res = InprocessResult(ROW_COLUMNS, sim=sim, autopilot=parts)
