@@ -4,20 +4,27 @@ a C² reference (ξd, ξ̇d, ξ̈d, ψd, ψ̇d, ψ̈d) out.
 Why a filter: external setpoints arrive at ~20 Hz as steps and may name only some quantities
 (MAVLink SET_POSITION_TARGET_* type_mask). The controller needs a continuous ξ̈d, so each axis
 runs a jerk-driven chain p̈' = j whose state (p, v, a) is the reference; a is the integral of a
-bounded jerk, hence continuous (C² position). The jerk comes from a saturated cascade
+bounded jerk, hence continuous (C² position). The jerk comes from a cascade in which only the
+*corrections* are held to the planner's limits (MPC_XY_VEL_MAX, MPC_ACC_HOR, ...):
 
-    v* = sat(v_ff + kp (p_sp − p), v_max)      (position given)
-    a* = sat(a_ff + kv (v* − v),  a_max)       (velocity given or from the line above)
-    j  = sat(ka (a* − a),          j_max)
+    e  = p_sp − p
+    v* = v_ff + ê · min(kp |e|, √(2 a_b |e|), v_max)      (position given; a_b = ½ a_max)
+    a* = a_ff + sat(kv (v* − v), a_max)
+    j  = sat(ka (a* − a), j_max)
 
-with kp = ω/3, kv = ω, ka = 3ω: without saturation the characteristic polynomial is (s + ω)³
-(critically damped, no overshoot), so a step in p_sp settles without ringing, and with
-feed-forward of v and a a smooth stream (e.g. a circle) is followed with error O((ω_sp/ω)³).
+with kp = ω/3, kv = ω, ka = 3ω: in the linear region the characteristic polynomial is (s + ω)³
+(critically damped), and the √ law brakes a large step in time, so a step of any size settles
+without overshoot. The stream's own feed-forward (v_ff, a_ff) passes unlimited, as in PX4's
+offboard: a smooth stream (e.g. a circle) is followed with error O((ω_sp/ω)³) whatever its
+acceleration; what the airframe cannot fly is slowed along the path upstream
+(`autopilot.guidance.stream_timing`), not cut here. A velocity-only stream names the speed
+itself, so its speed is held to v_max.
 A setpoint that carries a velocity (and acceleration) describes a moving point, so between
 stream messages it is extrapolated, p_sp(τ) = p + v τ + ½ a τ², instead of being held (a held
-20 Hz circle setpoint would lag by half a message period). Yaw uses the same chain on the
-wrapped yaw error. Integration is exact for a constant jerk over
-each sub-step (≤ 2 ms), plain floats only.
+20 Hz circle setpoint would lag by half a message period); after `max_extrapolation` without a
+new message the point is held where it got to, without feed-forward (a gap is smoothed, not
+flown on forever). Yaw uses the same chain on the wrapped yaw error. Integration is exact for
+a constant jerk over each sub-step (≤ 2 ms), plain floats only.
 """
 
 from __future__ import annotations
@@ -31,6 +38,9 @@ from .planner import Limits, wrap_pi
 
 Vec3 = tuple[float, float, float]
 SUBSTEP = 0.002  # [s]
+#: Share of the planner acceleration a position correction brakes with (√(2 a e) law), so
+#: the jerk-limited chain still stops it without overshoot.
+BRAKE_SHARE = 0.5
 
 
 @dataclass
@@ -126,34 +136,62 @@ class OffboardFilter:
         kp, kv, ka = w / 3.0, w, 3.0 * w
         lim = self.limits
         tg = self.target
-        vstar = [0.0, 0.0, 0.0]
-        # v* per axis, then limit the horizontal norm / vertical separately
+        # a moving point not renewed for max_extrapolation: hold where it got to, no feed-forward
+        stale = tg.pos is not None and tg.vel is not None and tau >= self.max_extrapolation
+        vff = [0.0, 0.0, 0.0]
+        aff = [0.0, 0.0, 0.0]
+        perr = [0.0, 0.0, 0.0]  # p_sp(τ) − p
         for i in range(3):
-            aff = tg.acc[i] if tg.acc is not None else 0.0
-            vff = tg.vel[i] + aff * tau if tg.vel is not None else 0.0
+            a_i = tg.acc[i] if tg.acc is not None else 0.0
+            if tg.vel is not None:
+                vff[i] = tg.vel[i] + a_i * tau
+            if tg.acc is not None:
+                aff[i] = a_i
             if tg.pos is not None:
                 psp = tg.pos[i]
                 if tg.vel is not None:  # the setpoint moves: p + v τ + ½ a τ²
-                    psp += tau * (tg.vel[i] + 0.5 * aff * tau)
-                vstar[i] = vff + kp * (psp - self.p[i])
-            elif tg.vel is not None:
-                vstar[i] = vff
-            else:
-                vstar[i] = self.v[i]  # acceleration-only: velocity follows the integral
-        if tg.pos is not None or tg.vel is not None:
+                    psp += tau * (tg.vel[i] + 0.5 * a_i * tau)
+                perr[i] = psp - self.p[i]
+        if stale:
+            vff = [0.0, 0.0, 0.0]
+            aff = [0.0, 0.0, 0.0]
+        # Only the corrections (a step, a gap, a start away from the stream) are held to the
+        # planner's limits; the stream's own feed-forward passes untouched (as PX4's offboard
+        # does): a smooth stream is the reference, its feasibility is the sender's business
+        # (and the time scaling's upstream, autopilot.guidance.stream_timing).
+        vstar = [0.0, 0.0, 0.0]
+        if tg.pos is not None:
+            ucorr = [0.0, 0.0, 0.0]
+            ab_xy, ab_z = BRAKE_SHARE * lim.a_xy, BRAKE_SHARE * lim.a_z
+            exy = math.hypot(perr[0], perr[1])
+            if exy > 0.0:
+                u = min(kp * exy, math.sqrt(2.0 * ab_xy * exy), lim.v_xy) / exy
+                ucorr[0], ucorr[1] = u * perr[0], u * perr[1]
+            ez = abs(perr[2])
+            if ez > 0.0:
+                vz_lim = lim.v_up if perr[2] > 0.0 else lim.v_down
+                ucorr[2] = math.copysign(min(kp * ez, math.sqrt(2.0 * ab_z * ez), vz_lim), perr[2])
+            for i in range(3):
+                vstar[i] = vff[i] + ucorr[i]
+        elif tg.vel is not None:
+            vstar = vff
+        else:
+            vstar = list(self.v)  # acceleration-only: velocity follows the integral
+        if tg.pos is None and tg.vel is not None:
+            # a velocity-only stream names the speed itself: the planner's speed limits apply
             _limit_xy(vstar, lim.v_xy)
             vstar[2] = min(max(vstar[2], -lim.v_down), lim.v_up)
-        astar = [0.0, 0.0, 0.0]
+        acorr = [0.0, 0.0, 0.0]
+        if tg.pos is not None or tg.vel is not None:
+            for i in range(3):
+                acorr[i] = kv * (vstar[i] - self.v[i])
+        elif tg.acc is not None:
+            acorr = list(aff)  # acceleration only: a bare command, limited like a correction
+            aff = [0.0, 0.0, 0.0]
+        _limit_xy(acorr, lim.a_xy)
+        acorr[2] = _sat(acorr[2], lim.a_z)
         for i in range(3):
-            aff = tg.acc[i] if tg.acc is not None else 0.0
-            if tg.pos is not None or tg.vel is not None:
-                astar[i] = aff + kv * (vstar[i] - self.v[i])
-            else:
-                astar[i] = aff
-        _limit_xy(astar, lim.a_xy)
-        astar[2] = _sat(astar[2], lim.a_z)
-        for i in range(3):
-            j = _sat(ka * (astar[i] - self.a[i]), lim.j_max)
+            j = _sat(ka * (aff[i] + acorr[i] - self.a[i]), lim.j_max)
             self._integrate(i, j, h)
         # yaw: same chain on the wrapped yaw error
         if tg.yaw is not None:
