@@ -49,11 +49,14 @@ class Setpoint:
 
 @dataclass
 class NedTrajectory:
-    """A NWU reference sampled as NED setpoints; `duration` is the streaming time [s]."""
+    """A NWU reference sampled as NED setpoints; `duration` is the streaming time [s], the path
+    starts and ends at rest, and `lead_in` [s] is its ramp from rest (tracking is measured after
+    it)."""
 
     ref: _Sampled
     duration: float
     name: str
+    lead_in: float = 0.0
 
     def sample(self, t: float) -> Setpoint:
         r = self.ref.sample(min(max(t, 0.0), self.duration))
@@ -67,9 +70,30 @@ def _positive(name: str, v: float) -> float:
     return v
 
 
+@dataclass(frozen=True)
+class RampedPhase:
+    """s(t) with ṡ rising 0 → 1 over `ramp` (gcs_tools.references.Phase) and falling back
+    1 → 0 over the last `ramp` before `end`, both smooth steps: the curve starts *and* ends at
+    rest on the path, so the hand-over to Hold (or a slowed stream, which runs late) never leaves
+    it. After the fall w = (t − t1)/T: ṡ = 1 − (3w² − 2w³), s̈ = −6w(1 − w)/T."""
+
+    ramp: float
+    end: float
+
+    def eval(self, t: float) -> tuple[float, float, float]:
+        T = self.ramp
+        t1 = self.end - T
+        if t <= t1:
+            return Phase(0.0, T).eval(t)
+        s1 = t1 - 0.5 * T  # s at the start of the fall (after the rise, s = t − T/2)
+        w = min(t - t1, T) / T
+        return (s1 + T * (w - w ** 3 + 0.5 * w ** 4), 1.0 - w * w * (3.0 - 2.0 * w),
+                -6.0 * w * (1.0 - w) / T if t < self.end else 0.0)
+
+
 def _ramp(period: float, duration: float) -> float:
-    """Phase ramp-in time: half a period (so the centripetal demand grows smoothly), ≤ 1/3 of
-    the run."""
+    """Phase ramp time (in, and out again at the end): half a period (so the centripetal demand
+    grows smoothly), ≤ 1/3 of the run."""
     return min(max(1.0, 0.5 * period), duration / 3.0)
 
 
@@ -86,9 +110,10 @@ def curve(kind: str, start_ned: Vec3, yaw_ned: float, radius: float, period: flo
     k = {"circle": "circle", "helix": "helix", "figure8": "lemniscate"}.get(kind)
     if k is None:
         raise TrajectoryError(f"unknown curve {kind!r}")
-    ref = Curve(k, start, radius, omega, climb=climb, phase=Phase(0.0, _ramp(period, duration)),
+    ramp = _ramp(period, duration)
+    ref = Curve(k, start, radius, omega, climb=climb, phase=RampedPhase(ramp, duration),
                 yaw=Yaw(-yaw_ned))
-    return NedTrajectory(ref, duration, kind)
+    return NedTrajectory(ref, duration, kind, lead_in=ramp)
 
 
 def line(start_ned: Vec3, end_ned: Vec3, yaw_ned: float, speed: float,

@@ -41,6 +41,10 @@ SUBSTEP = 0.002  # [s]
 #: Share of the planner acceleration a position correction brakes with (√(2 a e) law), so
 #: the jerk-limited chain still stops it without overshoot.
 BRAKE_SHARE = 0.5
+#: The stream's jerk is estimated from the accelerations of two messages at most JFF_MAX_GAP [s]
+#: apart and passed as feed-forward up to JFF_MAX [m/s³] (more is a jump for the filter to smooth).
+JFF_MAX_GAP = 0.25
+JFF_MAX = 30.0
 
 
 @dataclass
@@ -92,6 +96,7 @@ class OffboardFilter:
         self._t_sp = 0.0  # when the current setpoint was given
         self.max_extrapolation = 1.0  # [s] (the commander's stream timeout is shorter)
         self._hold_yaw = 0.0
+        self._jff: Vec3 = (0.0, 0.0, 0.0)  # the stream's jerk, from its last two accelerations
 
     def reset(self, t: float, ref: Reference) -> None:
         """Start from the reference being flown now, so entering Offboard is seamless."""
@@ -106,8 +111,19 @@ class OffboardFilter:
         """Replace the setpoint. Masked-out fields are ignored (MAVLink type_mask semantics):
         without a position the axes follow velocity/acceleration; without yaw or yaw rate the
         heading at this moment is held."""
+        t_sp = self.t if t is None else t
+        prev, prev_t = self.target, self._t_sp
+        self._jff = (0.0, 0.0, 0.0)
+        if (target.acc is not None and target.vel is not None and prev.acc is not None
+                and prev.vel is not None and 0.0 < t_sp - prev_t <= JFF_MAX_GAP):
+            dt = t_sp - prev_t
+            j = [(target.acc[i] - prev.acc[i]) / dt for i in range(3)]
+            n = math.sqrt(j[0] ** 2 + j[1] ** 2 + j[2] ** 2)
+            if n > JFF_MAX:  # a jump, not a smooth stream: mostly the filter's to smooth
+                j = [c * JFF_MAX / n for c in j]
+            self._jff = (j[0], j[1], j[2])
         self.target = target
-        self._t_sp = self.t if t is None else t
+        self._t_sp = t_sp
         if target.yaw is None and target.yaw_rate is None:
             self._hold_yaw = self.psi
 
@@ -140,17 +156,19 @@ class OffboardFilter:
         stale = tg.pos is not None and tg.vel is not None and tau >= self.max_extrapolation
         vff = [0.0, 0.0, 0.0]
         aff = [0.0, 0.0, 0.0]
+        jff = self._jff if not stale else (0.0, 0.0, 0.0)
         perr = [0.0, 0.0, 0.0]  # p_sp(τ) − p
         for i in range(3):
             a_i = tg.acc[i] if tg.acc is not None else 0.0
+            j_i = jff[i]
             if tg.vel is not None:
-                vff[i] = tg.vel[i] + a_i * tau
+                vff[i] = tg.vel[i] + tau * (a_i + 0.5 * j_i * tau)
             if tg.acc is not None:
-                aff[i] = a_i
+                aff[i] = a_i + j_i * tau
             if tg.pos is not None:
                 psp = tg.pos[i]
-                if tg.vel is not None:  # the setpoint moves: p + v τ + ½ a τ²
-                    psp += tau * (tg.vel[i] + 0.5 * a_i * tau)
+                if tg.vel is not None:  # the setpoint moves: p + v τ + ½ a τ² + ⅙ j τ³
+                    psp += tau * (tg.vel[i] + tau * (0.5 * a_i + j_i * tau / 6.0))
                 perr[i] = psp - self.p[i]
         if stale:
             vff = [0.0, 0.0, 0.0]
@@ -191,7 +209,8 @@ class OffboardFilter:
         _limit_xy(acorr, lim.a_xy)
         acorr[2] = _sat(acorr[2], lim.a_z)
         for i in range(3):
-            j = _sat(ka * (aff[i] + acorr[i] - self.a[i]), lim.j_max)
+            # the stream's own jerk passes; the chain's correction of it is held to j_max
+            j = jff[i] + _sat(ka * (aff[i] + acorr[i] - self.a[i]) - jff[i], lim.j_max)
             self._integrate(i, j, h)
         # yaw: same chain on the wrapped yaw error
         if tg.yaw is not None:
