@@ -12,6 +12,13 @@ and BODY_FRD (vectors rotated by the current yaw; positions relative to the vehi
 offset/FRD frames). Global: GLOBAL_INT (AMSL), GLOBAL_RELATIVE_ALT_INT (above home). Anything
 else, a force setpoint, or a field that is ±inf (or NaN in only part of a vector) is refused and
 counted, with a STATUSTEXT at most every 5 s.
+
+A stream of moving points (position + velocity, optionally acceleration) the airframe cannot fly
+as sent is slowed along its path (`autopilot.guidance.stream_timing`): its clock runs slower
+until its speed and acceleration fit the vehicle's envelope, OFB_ACC_FRAC of what the tilt guard
+(CTL_TILT_MAX) and the thrust margin allow, and its speed within MPC_XY_VEL_MAX /
+MPC_Z_VEL_MAX_*. The ground station hears a STATUSTEXT saying so, and by how much, at most every
+5 s while it lasts, and once when the stream is on time again. A feasible stream passes as sent.
 """
 
 from __future__ import annotations
@@ -20,6 +27,13 @@ import math
 
 from pymavlink.dialects.v20 import development as mavlink
 
+from autopilot.guidance.stream_timing import (
+    StreamEnvelope,
+    StreamRetimer,
+    StreamSample,
+    airframe_accelerations,
+)
+from autopilot.params import Param, param
 from vehicle_sim.frames import vec_flip, wrap_pi
 
 from .links import Link, Peer
@@ -58,6 +72,22 @@ LOCAL_FRAMES = {
     M.MAV_FRAME_BODY_FRD: (True, True),
 }
 GLOBAL_FRAMES = {M.MAV_FRAME_GLOBAL_INT: False, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: True}
+
+
+#: Defined by the offboard service (a vehicle that speaks MAVLink takes streams).
+OFFBOARD_STREAM_PARAMS: tuple[Param, ...] = (
+    param("OFB_ACC_FRAC", float, 0.5, 0.1, 1.0, "",
+          "Share of the tilt/thrust acceleration envelope a stream may use; beyond, it is slowed"),
+)
+LIMIT_SAY_PERIOD_S = 5.0  # [s] at most one "stream slowed" STATUSTEXT this often
+
+
+def stream_envelope(params, thrust_to_weight: float) -> StreamEnvelope:
+    """The envelope a stream's feed-forward must fit (see module doc); `params` the registry."""
+    g = params.get_float
+    tilt = g("CTL_TILT_MAX") if "CTL_TILT_MAX" in params else 0.0
+    a_xy, a_z = airframe_accelerations(tilt, thrust_to_weight, g("OFB_ACC_FRAC"))
+    return StreamEnvelope(g("MPC_XY_VEL_MAX"), g("MPC_Z_VEL_MAX_UP"), g("MPC_Z_VEL_MAX_DN"), a_xy, a_z)
 
 
 class _Refused(ValueError):
@@ -101,10 +131,19 @@ class OffboardService:
         self.refused = 0
         self._last_warn = -math.inf
         self.now = 0.0
+        commander.params.define_all(OFFBOARD_STREAM_PARAMS)
+        self._tw = builders.thrust_max / commander.hover_thrust  # T_max / W
+        self.retimer = StreamRetimer(stream_envelope(commander.params, self._tw))
+        commander.params.on_change(None, self._on_param)
+        self._limit_said = -math.inf
+        self._was_limited = False
         self.handlers = {
             "SET_POSITION_TARGET_LOCAL_NED": self._on_local,
             "SET_POSITION_TARGET_GLOBAL_INT": self._on_global,
         }
+
+    def _on_param(self, *_args) -> None:
+        self.retimer.envelope = stream_envelope(self.commander.params, self._tw)
 
     def _refuse(self, why: str) -> None:
         self.refused += 1
@@ -174,15 +213,37 @@ class OffboardService:
         if pos_nwu is None and vel_ned is None and acc_ned is None and yaw_ned is None and rate_ned is None:
             self._refuse("nothing set (every field ignored)")
             return
-        r = self.commander.offboard_setpoint(
-            self.tm.snapshot.t,
-            pos=pos_nwu,
-            vel=vec_flip(vel_ned) if vel_ned is not None else None,
-            acc=vec_flip(acc_ned) if acc_ned is not None else None,
-            yaw=wrap_pi(-yaw_ned) if yaw_ned is not None else None,  # ψ_nwu = −ψ_ned
-            yaw_rate=-rate_ned if rate_ned is not None else None,
-        )
+        t = self.tm.snapshot.t
+        vel = vec_flip(vel_ned) if vel_ned is not None else None
+        acc = vec_flip(acc_ned) if acc_ned is not None else None
+        yaw = wrap_pi(-yaw_ned) if yaw_ned is not None else None  # ψ_nwu = −ψ_ned
+        rate = -rate_ned if rate_ned is not None else None
+        if pos_nwu is not None and vel is not None and all(math.isfinite(c) for c in pos_nwu):
+            # a moving point: slowed along its path if the airframe cannot fly it as sent
+            out = self.retimer.push(StreamSample(t, pos_nwu, vel, acc or (0.0, 0.0, 0.0), yaw, rate))
+            if out.pos is not pos_nwu:
+                pos_nwu, vel, yaw, rate = out.pos, out.vel, out.yaw, out.yaw_rate
+                acc = out.acc
+            self._report_limit()
+        else:
+            self.retimer.reset()
+        r = self.commander.offboard_setpoint(t, pos=pos_nwu, vel=vel, acc=acc, yaw=yaw, yaw_rate=rate)
         if r is not None and not getattr(r, "accepted", True):
             self._refuse(r.reason)
             return
         self.accepted += 1
+
+    def _report_limit(self) -> None:
+        """STATUSTEXT: the stream is slowed, and by how much (rate-limited), or on time again."""
+        rt = self.retimer
+        if rt.limited:
+            if self.now - self._limit_said >= LIMIT_SAY_PERIOD_S:
+                self._limit_said = self.now
+                why = f" ({rt.binding})" if rt.binding else ""
+                self.text.warning(f"Offboard stream slowed to {100.0 * rt.take_slowest():.0f}% "
+                                  f"of its speed{why}, {rt.lag:.1f} s behind")
+            self._was_limited = True
+        elif self._was_limited:
+            self._was_limited = False
+            self._limit_said = -math.inf
+            self.text.info("Offboard stream on time again")
