@@ -525,7 +525,13 @@ def cmd_traj(a) -> int:
                                 a.climb if a.kind == "helix" else 0.0)
         except TrajectoryError as e:
             raise CliError(str(e)) from None
-        stats = TrackingStats()
+        from gcs_tools import traj_limits as tl
+
+        too_much = tl.refusal(traj.name, tl.excesses(tl.PathDemand.of(traj), tl.read_envelope(c)))
+        if too_much is not None and not a.force:
+            raise CliError(too_much)
+        tracking = tr.PathTracking(traj, along_path=too_much is not None)
+        stats = tracking.stats
         clock = _VehicleClock(c)
         # The setpoint stream is a ticker of the client, so it keeps flowing while a command
         # waits for its ack. Its wall rate follows the SITL's speed: the vehicle's offboard
@@ -548,15 +554,15 @@ def cmd_traj(a) -> int:
 
         def track(m) -> None:
             if m.get_type() == "LOCAL_POSITION_NED" and m.get_srcComponent() == c.compid:
-                tt = m.time_boot_ms * 1e-3 - t0
-                if 0.0 <= tt <= traj.duration:
-                    stats.add((m.x, m.y, m.z), traj.sample(tt).pos)
+                tracking.add(m.time_boot_ms * 1e-3 - t0, (m.x, m.y, m.z))
 
         c.listeners.append(track)
+        end = traj.sample(traj.duration)
         while True:
             t = clock.now() - t0
-            if t > traj.duration:
-                break
+            if t > traj.duration and (too_much is None or t > 3.0 * traj.duration + 10.0 or (
+                    math.dist(c.tm.pos_ned, end.pos) < 0.1 and math.hypot(*c.tm.vel_ned) < 0.1)):
+                break  # a slowed stream (--force) runs late: its end is held until reached
             cur["sp"] = sp = traj.sample(t)
             c.pump(0.01)
             if c.tm.mode != "Offboard":
@@ -571,7 +577,9 @@ def cmd_traj(a) -> int:
         c.tickers.remove(stream)
         r = stats.rms_axes
         res = {"trajectory": traj.name, "duration_s": traj.duration, "samples": stats.n,
-               "rms_m": list(r), "rms3_m": stats.rms3, "max_m": stats.max3}
+               "rms_m": list(r), "rms3_m": stats.rms3, "max_m": stats.max3,
+               "lead_in_s": traj.lead_in, "slowed": too_much is not None,
+               "flown_s": clock.now() - t0}
         if a.json:
             _print_json(res)
         else:
@@ -984,6 +992,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--speed", type=float, default=1.0, help="line speed [m/s]")
     sp.add_argument("--relative", action="store_true", help="csv: start the path where the vehicle is")
     sp.add_argument("--rate", type=float, default=30.0, help="setpoints per second (≥ 20)")
+    sp.add_argument("--force", action="store_true", help="fly a path past the vehicle's limits "
+                    "anyway: the vehicle slows it along the path (error = distance to the path)")
     sp = add("param", cmd_param, "param list [PATTERN] | get NAME | set NAME VALUE | save FILE | "
              "load FILE", True)
     sp.add_argument("action", choices=("list", "get", "set", "save", "load"))

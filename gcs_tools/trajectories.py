@@ -205,3 +205,29 @@ class TrackingStats:
     def rms3(self) -> float:
         n = max(self.n, 1)
         return math.sqrt(sum(self.sq) / n)
+
+
+class PathTracking:
+    """The tracking figures of a `traj` flight, measured after the path's lead-in.
+
+    On time (`along_path` False) the error is against the stream at the same time; a stream the
+    vehicle slows (``--force``) runs late by design, so then the error is the distance to the
+    nearest point of the path (how far off the path the vehicle is, not how late)."""
+
+    def __init__(self, traj: NedTrajectory, along_path: bool = False, step: float = 0.01) -> None:
+        self.traj = traj
+        self.along_path = along_path
+        self.stats = TrackingStats()
+        self._pts: list[Vec3] = []
+        if along_path:
+            n = max(1, int(math.ceil(traj.duration / step)))
+            self._pts = [traj.sample(min(k * step, traj.duration)).pos for k in range(n + 1)]
+
+    def add(self, t: float, pos: Vec3) -> None:
+        """A vehicle position (NED) at stream time t [s]."""
+        if t < self.traj.lead_in:
+            return
+        if self.along_path:
+            self.stats.add(pos, min(self._pts, key=lambda q: math.dist(q, pos)))
+        elif t <= self.traj.duration:
+            self.stats.add(pos, self.traj.sample(t).pos)
