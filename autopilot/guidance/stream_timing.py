@@ -55,16 +55,16 @@ class StreamEnvelope:
         s, why = math.inf, ""
         vxy = math.hypot(vel[0], vel[1])
         if vxy > 0.0 and self.v_xy / vxy < s:
-            s, why = self.v_xy / vxy, f"speed {vxy:.2f} m/s > {self.v_xy:.2f} m/s"
+            s, why = self.v_xy / vxy, f"speed {vxy:.2f} > {self.v_xy:.2f} m/s"
         vz_lim = self.v_up if vel[2] > 0.0 else self.v_down
         if vel[2] != 0.0 and vz_lim / abs(vel[2]) < s:
-            s, why = vz_lim / abs(vel[2]), f"vertical speed {abs(vel[2]):.2f} m/s > {vz_lim:.2f} m/s"
+            s, why = vz_lim / abs(vel[2]), f"vertical speed {abs(vel[2]):.2f} > {vz_lim:.2f} m/s"
         axy = math.hypot(acc[0], acc[1])
         if axy > 0.0 and math.sqrt(self.a_xy / axy) < s:
-            s, why = math.sqrt(self.a_xy / axy), f"acceleration {axy:.2f} m/s² > {self.a_xy:.2f} m/s²"
+            s, why = math.sqrt(self.a_xy / axy), f"acceleration {axy:.2f} > {self.a_xy:.2f} m/s2"
         if acc[2] != 0.0 and math.sqrt(self.a_z / abs(acc[2])) < s:
             s, why = (math.sqrt(self.a_z / abs(acc[2])),
-                      f"vertical acceleration {abs(acc[2]):.2f} m/s² > {self.a_z:.2f} m/s²")
+                      f"vertical acceleration {abs(acc[2]):.2f} > {self.a_z:.2f} m/s2")
         return s, why
 
 
@@ -122,6 +122,7 @@ class StreamRetimer:
         self.s = 1.0  # dτ/dt
         self.s_dot = 0.0
         self.binding = ""  # what limits the stream now ("" = nothing)
+        self.fit_rate = 1.0  # the rate s is heading for (≤ 1 while the envelope binds)
         self.slowest = 1.0  # smallest s since `take_slowest`
 
     @property
@@ -197,6 +198,7 @@ class StreamRetimer:
             s_cap = 1.0 + min(CATCH_UP_MAX, CATCH_UP_GAIN * lag) if lag > ON_TIME_S else 1.0
             target = min(s_fit, s_cap)
             self.binding = why if s_fit < 1.0 else ""
+            self.fit_rate = min(1.0, s_fit)
             # s follows its target as a second-order system (ṡ and s̈ bounded), so the tangential
             # term ṡ v of ξ̈d is continuous: √ law on the error, then a rate loop
             e = target - self.s

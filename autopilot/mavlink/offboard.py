@@ -240,7 +240,8 @@ class OffboardService:
             if self.now - self._limit_said >= LIMIT_SAY_PERIOD_S:
                 self._limit_said = self.now
                 why = f" ({rt.binding})" if rt.binding else ""
-                self.text.warning(f"Offboard stream slowed to {100.0 * rt.take_slowest():.0f}% "
+                rate = min(rt.take_slowest(), rt.fit_rate)
+                self.text.warning(f"Offboard stream slowed to {100.0 * rate:.0f}% "
                                   f"of its speed{why}, {rt.lag:.1f} s behind")
             self._was_limited = True
         elif self._was_limited:
