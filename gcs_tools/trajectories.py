@@ -49,11 +49,14 @@ class Setpoint:
 
 @dataclass
 class NedTrajectory:
-    """A NWU reference sampled as NED setpoints; `duration` is the streaming time [s]."""
+    """A NWU reference sampled as NED setpoints; `duration` is the streaming time [s], the path
+    starts and ends at rest, and `lead_in` [s] is its ramp from rest (tracking is measured after
+    it)."""
 
     ref: _Sampled
     duration: float
     name: str
+    lead_in: float = 0.0
 
     def sample(self, t: float) -> Setpoint:
         r = self.ref.sample(min(max(t, 0.0), self.duration))
@@ -67,9 +70,30 @@ def _positive(name: str, v: float) -> float:
     return v
 
 
+@dataclass(frozen=True)
+class RampedPhase:
+    """s(t) with ṡ rising 0 → 1 over `ramp` (gcs_tools.references.Phase) and falling back
+    1 → 0 over the last `ramp` before `end`, both smooth steps: the curve starts *and* ends at
+    rest on the path, so the hand-over to Hold (or a slowed stream, which runs late) never leaves
+    it. After the fall w = (t − t1)/T: ṡ = 1 − (3w² − 2w³), s̈ = −6w(1 − w)/T."""
+
+    ramp: float
+    end: float
+
+    def eval(self, t: float) -> tuple[float, float, float]:
+        T = self.ramp
+        t1 = self.end - T
+        if t <= t1:
+            return Phase(0.0, T).eval(t)
+        s1 = t1 - 0.5 * T  # s at the start of the fall (after the rise, s = t − T/2)
+        w = min(t - t1, T) / T
+        return (s1 + T * (w - w ** 3 + 0.5 * w ** 4), 1.0 - w * w * (3.0 - 2.0 * w),
+                -6.0 * w * (1.0 - w) / T if t < self.end else 0.0)
+
+
 def _ramp(period: float, duration: float) -> float:
-    """Phase ramp-in time: half a period (so the centripetal demand grows smoothly), ≤ 1/3 of
-    the run."""
+    """Phase ramp time (in, and out again at the end): half a period (so the centripetal demand
+    grows smoothly), ≤ 1/3 of the run."""
     return min(max(1.0, 0.5 * period), duration / 3.0)
 
 
@@ -86,9 +110,10 @@ def curve(kind: str, start_ned: Vec3, yaw_ned: float, radius: float, period: flo
     k = {"circle": "circle", "helix": "helix", "figure8": "lemniscate"}.get(kind)
     if k is None:
         raise TrajectoryError(f"unknown curve {kind!r}")
-    ref = Curve(k, start, radius, omega, climb=climb, phase=Phase(0.0, _ramp(period, duration)),
+    ramp = _ramp(period, duration)
+    ref = Curve(k, start, radius, omega, climb=climb, phase=RampedPhase(ramp, duration),
                 yaw=Yaw(-yaw_ned))
-    return NedTrajectory(ref, duration, kind)
+    return NedTrajectory(ref, duration, kind, lead_in=ramp)
 
 
 def line(start_ned: Vec3, end_ned: Vec3, yaw_ned: float, speed: float,
@@ -180,3 +205,29 @@ class TrackingStats:
     def rms3(self) -> float:
         n = max(self.n, 1)
         return math.sqrt(sum(self.sq) / n)
+
+
+class PathTracking:
+    """The tracking figures of a `traj` flight, measured after the path's lead-in.
+
+    On time (`along_path` False) the error is against the stream at the same time; a stream the
+    vehicle slows (``--force``) runs late by design, so then the error is the distance to the
+    nearest point of the path (how far off the path the vehicle is, not how late)."""
+
+    def __init__(self, traj: NedTrajectory, along_path: bool = False, step: float = 0.01) -> None:
+        self.traj = traj
+        self.along_path = along_path
+        self.stats = TrackingStats()
+        self._pts: list[Vec3] = []
+        if along_path:
+            n = max(1, int(math.ceil(traj.duration / step)))
+            self._pts = [traj.sample(min(k * step, traj.duration)).pos for k in range(n + 1)]
+
+    def add(self, t: float, pos: Vec3) -> None:
+        """A vehicle position (NED) at stream time t [s]."""
+        if t < self.traj.lead_in:
+            return
+        if self.along_path:
+            self.stats.add(pos, min(self._pts, key=lambda q: math.dist(q, pos)))
+        elif t <= self.traj.duration:
+            self.stats.add(pos, self.traj.sample(t).pos)

@@ -140,6 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--speed", type=float, default=1.0, help="line speed [m/s]")
     sp.add_argument("--relative", action="store_true", help="csv: start the path where the vehicle is")
     sp.add_argument("--rate", type=float, default=30.0, help="setpoints per second (≥ 20)")
+    sp.add_argument("--force", action="store_true", help="fly a path past the vehicle's limits "
+                    "anyway: the vehicle slows it along the path (error = distance to the path)")
     sp = add("param", cmd_param, "param list [PATTERN] | get NAME | set NAME VALUE | save FILE | "
              "load FILE", True)
     sp.add_argument("action", choices=("list", "get", "set", "save", "load"))
