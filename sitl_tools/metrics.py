@@ -9,13 +9,16 @@ Definitions (e = ξ − ξd with ξ the TRUE position when the table has it, els
 - `max_error_m`: max ‖e‖ over the window; `max_error_axes_m`: max |eᵢ| per axis there;
 - `settling_time_s`: the first time after which ‖e‖ stays inside `settle_band` until the end of
   the run (null if it never does, or the run diverged);
+- `peak_after_onset`: for each disturbance switch-on time t_k of the scenario, the largest ‖e‖
+  from t_k to the next onset (or the end of the run) and when it happened: the transient an
+  onset causes, which a window starting later leaves out;
 - `max_tilt_rad`: max over the run of the true tilt acos(cos φ cos θ);
 - `saturation_fraction`: share of the run's control ticks with any mixer limit flag;
 - `diverged`: the run stopped early (the monitor's reason) or has non-finite values;
 - `disturbance_estimate_rms`: RMS of ϑ1 − F̄ext [m/s²] and ϑ2 − Γ̄ext [rad/s²] over the window,
   per axis, against the disturbance the simulator injected (null where the controller has no
   estimate or the table has no truth). ϑ1, ϑ2 estimate the *lumped* disturbance, so a model
-  mismatch (ΔJ, Σ Γa/m) shows up here as well (spec §2.8);
+  mismatch (ΔJ, Σ Γa/m) shows up here as well (docs/controller.md, "The two FTDOs");
 - `wall_time_s`, `realtime_factor`: simulated seconds per wall second.
 """
 
@@ -63,6 +66,22 @@ def settling_time(t: np.ndarray, err_norm: np.ndarray, band: float) -> float | N
     return float(t[last + 1])
 
 
+def peaks_after_onsets(t: np.ndarray, err_norm: np.ndarray,
+                       onsets: Sequence[float]) -> list[dict[str, float | None]]:
+    """[{onset_s, max_error_m, at_s}] for each onset: max ‖e‖ on [t_k, t_k+1) (None past the run)."""
+    out: list[dict[str, float | None]] = []
+    ends = [*onsets[1:], math.inf] if onsets else []
+    for t0, t1 in zip(onsets, ends, strict=True):
+        idx = np.nonzero((t >= t0 - 1e-9) & (t < t1 - 1e-9))[0]
+        seg = err_norm[idx]
+        if seg.size == 0 or not np.all(np.isfinite(seg)):
+            out.append({"onset_s": t0, "max_error_m": None, "at_s": None})
+            continue
+        k = int(np.argmax(seg))
+        out.append({"onset_s": t0, "max_error_m": float(seg[k]), "at_s": float(t[idx[k]])})
+    return out
+
+
 def compute_metrics(cols: Mapping[str, Sequence[float]], spec: MetricsSpec, *,
                     has_estimates: bool = True, stopped: str = "", wall_time: float = math.nan,
                     sim_time: float | None = None) -> dict[str, Any]:
@@ -97,6 +116,7 @@ def compute_metrics(cols: Mapping[str, Sequence[float]], spec: MetricsSpec, *,
         "max_error_m": float(np.max(en[w])) if w.any() else math.nan,
         "max_error_axes_m": [float(np.max(np.abs(ew[:, i]))) for i in range(3)] if ew.size else [math.nan] * 3,
         "settling_time_s": None if diverged else settling_time(t, en, spec.settle_band),
+        "peak_after_onset": peaks_after_onsets(t, en, spec.onsets),
         "max_tilt_rad": float(np.max(tilt)) if tilt.size else math.nan,
         "saturation_fraction": float(np.mean(sat)) if sat.size else 0.0,
         "diverged": diverged,
@@ -122,4 +142,5 @@ def json_safe(x: Any) -> Any:
     return x
 
 
-__all__ = ["TRUTH_COLUMNS", "compute_metrics", "json_safe", "position_error", "settling_time"]
+__all__ = ["TRUTH_COLUMNS", "compute_metrics", "json_safe", "peaks_after_onsets", "position_error",
+           "settling_time"]

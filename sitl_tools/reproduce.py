@@ -143,11 +143,11 @@ def results_table(results: list[tuple[Job, dict[str, Any], Any]]) -> str:
 
 
 READINGS = """\
-Readings of the paper's ambiguities (spec §6) used by every scenario here:
+Readings of the paper's ambiguities ([docs/controller.md](../controller.md#readings-of-the-ambiguities)) used by every scenario here:
 
 | # | item | reading used |
 |---|---|---|
-| 1–5, 7 | C(η,η̇), Ψ1 sign, Ψ2 with ρ̇3, Ω1² sign, θd denominator, K2/K4 | the corrected forms of spec §6 (the printed ones diverge) |
+| 1–5, 7 | C(η,η̇), Ψ1 sign, Ψ2 with ρ̇3, Ω1² sign, θd denominator, K2/K4 | the corrected forms ([docs/controller.md](../controller.md#corrections-of-the-printed-paper); the printed ones diverge) |
 | 6 | Σ sign | the paper's Σ = (1/d) sk(e3) (`sigma_sign: 1` in glmav.yaml) |
 | 8 | disturbance units | **normalized**: F̄ext = sin(0.1t) m/s² per axis (F_ext = m F̄ext ≤ 0.41 N), Γ̄ext = [0.3, 0.3, 0.5] sin(0.1t) rad/s²; the physical reading (N, N·m) only in `paper_physical` |
 | 9 | onsets | "respectively": x at 10 s, y at 30 s, z at 40 s, moments at 10 s; literal Sine × Step in absolute time (jumps at the onsets) |
@@ -156,9 +156,29 @@ Readings of the paper's ambiguities (spec §6) used by every scenario here:
 | 12 | η̇d, η̈d | second-order command filter ωn = 10 rad/s, ζ = 1 |
 | 14 | references | cases a–c: set-point ξd = [1, 1, 1], ψd = 0; case d: helix xd = cos t − 1, yd = sin t, zd = 0.5 + 0.05t (ω = 1 rad/s), ψd = 0.3 + 0.5 sin 0.5t |
 | — | horizon | 60 s; metrics window 15–60 s (5–60 s for wind_gust) |
-| — | actuators | spec §9 (our assumption): Ω ∈ [50, 340] rad/s, lag 0.05 s; \\|δ\\| ≤ 0.26 rad, lag 0.03 s, 5 rad/s |
+| — | actuators | [our assumption](../model.md#actuators-ours): Ω ∈ [50, 340] rad/s, lag 0.05 s; \\|δ\\| ≤ 0.26 rad, lag 0.03 s, 5 rad/s |
 | — | case e | the adaptive backstepping of ref. [24] is our implementation (`adaptive`), not the authors' code |
 """
+
+
+def onset_table(results: list[tuple[Job, dict[str, Any], Any]]) -> str:
+    """The peak ‖e‖ after each disturbance onset (one row per scenario × controller)."""
+    rows = [(j, m) for j, m, _ in results if m.get("peak_after_onset")]
+    if not rows:
+        return ""
+    onsets = sorted({p["onset_s"] for _, m in rows for p in m["peak_after_onset"]})
+    head = "| scenario | controller | " + " | ".join(
+        f"peak after {t:g} s [cm] (at [s])" for t in onsets) + " |"
+    lines = [head, "|" + "---|" * (2 + len(onsets))]
+    for j, m in rows:
+        by = {p["onset_s"]: p for p in m["peak_after_onset"]}
+        cells = []
+        for t in onsets:
+            p = by.get(t)
+            cells.append("–" if p is None or p["max_error_m"] is None
+                         else f"{_cm(p['max_error_m'])} ({p['at_s']:.1f})")
+        lines.append(f"| {j.scenario} | {j.controller} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def _figures(results: list[tuple[Job, dict[str, Any], Any]], out_dir: str) -> list[str]:
@@ -269,11 +289,17 @@ def write_report(results: list[tuple[Job, dict[str, Any], Any]], out_dir: str, w
         "",
         "Notes: `paper_b` flown by `none` is the paper's case a and by `adaptive` its case e. "
         "ϑ2 estimates the *lumped* rotational disturbance, which includes the ΔJ = 0.5 J mismatch "
-        "(≈ Γ̄ext − ⅓ Γ̄a, spec §2.8), so its error against the injected Γ̄ext alone stays large by "
+        "(≈ Γ̄ext − ⅓ Γ̄a, [docs/controller.md](../controller.md#the-two-ftdos)), so its error against the injected Γ̄ext alone stays large by "
         "construction. `none` and `pid` have no disturbance estimate (–). `paper_physical` reads the "
         "moments in N·m, 6–8× beyond the swashplate's authority: it saturates and diverges with "
-        "every controller, as expected (spec §7). A diverged flight is stopped by the pilot when "
+        "every controller, as expected ([docs/model.md](../model.md#disturbances)). A diverged flight is stopped by the pilot when "
         "the measured error exceeds 20 m or the tilt 1.4 rad; its window metrics are then '–'.",
+        "",
+        "Peak error after each disturbance onset: the largest ‖e‖ from an onset to the next one "
+        "(or the end), and when it happened. The metrics window above starts after the first "
+        "onset (10 s) and so leaves out the transient the onsets cause; this table shows it.",
+        "",
+        onset_table(results),
         "",
         READINGS,
         "## Figures",

@@ -69,6 +69,9 @@ class MetricsSpec:
     settle_band: float = 0.05  # ‖ξ − ξd‖ band for the settling time [m]
     divergence_m: float = 20.0  # ‖ξ − ξd‖ beyond this ends the run as diverged [m]
     tilt_limit: float = 1.4  # tilt beyond this ends the run as diverged [rad]
+    # disturbance switch-on times [s]: the scorer reports the peak error after each one (a
+    # window that starts after an onset would leave out the transient it causes)
+    onsets: tuple[float, ...] = ()
 
 
 @dataclass
@@ -269,7 +272,7 @@ def _reference(root: Node, base_dir: str | None, start: Vec3) -> tuple[Any, str]
     ), kind
 
 
-def _metrics(root: Node, duration: float) -> MetricsSpec:
+def _metrics(root: Node, duration: float, onsets: tuple[float, ...]) -> MetricsSpec:
     n = root.get_section("metrics")
     n.reject_unknown({"window", "settle_band", "divergence_m", "tilt_limit"})
     w = n.get_vec("window", 2, (0.25 * duration, duration), lo=0.0, hi=duration)
@@ -280,6 +283,7 @@ def _metrics(root: Node, duration: float) -> MetricsSpec:
         n.get_float("settle_band", 0.05, lo=0.0, hi=100.0, lo_open=True),
         n.get_float("divergence_m", 20.0, lo=0.0, hi=1e4, lo_open=True),
         n.get_float("tilt_limit", 1.4, lo=0.1, hi=math.pi),
+        tuple(t for t in onsets if t < duration),
     )
 
 
@@ -296,7 +300,7 @@ def load_scenario(data: Any, file: str = "<scenario>", base_dir: str | None = No
     sim_cfg = load_config(plant, file, base_dir)  # plant keys validated by vehicle_sim
     ctl = _controller(root, base_dir, sim_cfg.physics_rate_hz)
     ref, kind = _reference(root, base_dir, sim_cfg.initial.pos)
-    met = _metrics(root, duration)
+    met = _metrics(root, duration, sim_cfg.disturbance_onsets)
     sweep = root.get_section("sweep")
     scn = Scenario(name, desc, file, base_dir, copy.deepcopy(dict(root.data)), duration, seed,
                    veh, plant, sim_cfg, ctl, ref, kind, met, sweep)

@@ -64,6 +64,11 @@ class Element:
     def advance(self) -> None:
         """Per-step state update (only stochastic elements have state)."""
 
+    def switch_on_times(self) -> tuple[float, ...]:
+        """The times at which this element switches on [s] (the scorer reports the peak error
+        after each one)."""
+        return ()
+
 
 @dataclass
 class PaperProfile(Element):
@@ -76,6 +81,9 @@ class PaperProfile(Element):
     omega: float
     continuous: bool
     name: str = ""
+
+    def switch_on_times(self) -> tuple[float, ...]:
+        return tuple(self.onsets)
 
     def add(self, t: float, acc: list[float]) -> None:
         t0, t1, t2 = self.onsets
@@ -115,6 +123,9 @@ class Window(Element):
     phase: float = 0.0
     bias: Vec3 = (0.0, 0.0, 0.0)  # sine offset
     name: str = ""
+
+    def switch_on_times(self) -> tuple[float, ...]:
+        return (self.t_start,)
 
     def add(self, t: float, acc: list[float]) -> None:
         if t < self.t_start or t >= self.t_end:
@@ -157,6 +168,9 @@ class Gust(Element):
         n = self.rng.three()
         self.u = [self.sigma[i] * n[i] for i in range(3)]  # start in the stationary distribution
 
+    def switch_on_times(self) -> tuple[float, ...]:
+        return (self.t_start,)
+
     @property
     def time_constant(self) -> float:
         return self.length_scale / self.airspeed
@@ -188,6 +202,10 @@ class Disturbances:
     def advance(self) -> None:
         for e in self.stateful:
             e.advance()
+
+    def switch_on_times(self) -> tuple[float, ...]:
+        """Every element's switch-on time after the start, sorted, each once [s]."""
+        return tuple(sorted({t for e in self.elements for t in e.switch_on_times() if t > 0.0}))
 
     def evaluate(self, t: float, acc: list[float]) -> None:
         acc[:] = _ZERO12

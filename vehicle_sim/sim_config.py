@@ -70,6 +70,7 @@ class SimConfig:
     imu: ImuConfig
     file: str
     battery: BatteryConfig = BatteryConfig()
+    disturbance_onsets: tuple[float, ...] = ()  # every disturbance's switch-on time > 0 [s]
     # the `failures` list is re-parsed from disturbances_node (the root) at every reset
 
     @property
@@ -169,7 +170,7 @@ def load_config(data: Any = None, file: str = "<scenario>", base_dir: str | None
     imu = _imu(sens.get_section("imu"), phys)
     # Validate the schedule now (errors at load time); the Simulator re-parses it at every reset
     # so that gust streams restart from the seed.
-    parse_disturbances(root, vc.body.mass, seed, 1.0 / phys)
+    onsets = parse_disturbances(root, vc.body.mass, seed, 1.0 / phys).switch_on_times()
     parse_failures(root, seed)
     battery = parse_battery(root.get_section("battery"))
     return SimConfig(
@@ -180,6 +181,7 @@ def load_config(data: Any = None, file: str = "<scenario>", base_dir: str | None
         seed=seed,
         initial=initial,
         disturbances_node=root,
+        disturbance_onsets=onsets,
         drag_coeff=drag,
         ground=ground,
         state_sensor=state,
