@@ -22,6 +22,8 @@ COMMANDER_PARAMS: tuple[Param, ...] = (
     param("MPC_ACC_HOR", float, 0.8, 0.1, 10.0, "m/s²", "Horizontal acceleration of the references"),
     param("MPC_ACC_VERT", float, 0.8, 0.1, 10.0, "m/s²", "Vertical acceleration of the references"),
     param("MPC_JERK_MAX", float, 3.0, 0.2, 100.0, "m/s³", "Jerk of the references"),
+    param("OFB_ACC_FRAC", float, 0.5, 0.1, 1.0, "",
+          "Share of the tilt/thrust acceleration envelope an offboard stream may use; beyond, it is slowed along its path"),
     param("MPC_YAWRAUTO_MAX", float, 0.8, 0.05, 6.0, "rad/s", "Yaw rate of the references"),
     param("MPC_YAW_ACC", float, 1.5, 0.05, 20.0, "rad/s²", "Yaw acceleration of the references"),
     param("MPC_TKO_SPEED", float, 0.6, 0.1, 5.0, "m/s", "Take-off climb speed"),

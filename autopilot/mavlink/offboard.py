@@ -33,7 +33,6 @@ from autopilot.guidance.stream_timing import (
     StreamSample,
     airframe_accelerations,
 )
-from autopilot.params import Param, param
 from simlink.frames import vec_flip, wrap_pi
 
 from .links import Link, Peer
@@ -74,11 +73,6 @@ LOCAL_FRAMES = {
 GLOBAL_FRAMES = {M.MAV_FRAME_GLOBAL_INT: False, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: True}
 
 
-#: Defined by the offboard service (a vehicle that speaks MAVLink takes streams).
-OFFBOARD_STREAM_PARAMS: tuple[Param, ...] = (
-    param("OFB_ACC_FRAC", float, 0.5, 0.1, 1.0, "",
-          "Share of the tilt/thrust acceleration envelope a stream may use; beyond, it is slowed"),
-)
 LIMIT_SAY_PERIOD_S = 5.0  # [s] at most one "stream slowed" STATUSTEXT this often
 
 
@@ -131,7 +125,6 @@ class OffboardService:
         self.refused = 0
         self._last_warn = -math.inf
         self.now = 0.0
-        commander.params.define_all(OFFBOARD_STREAM_PARAMS)
         self._tw = builders.thrust_max / commander.hover_thrust  # T_max / W
         self.retimer = StreamRetimer(stream_envelope(commander.params, self._tw))
         commander.params.on_change(None, self._on_param)
