@@ -1,4 +1,4 @@
-"""The one typed parameter registry of coaxpilot (design.md "Parameters").
+"""The one typed parameter registry of coaxpilot (docs/parameters.md).
 
 Every tunable of the autopilot (commander, guidance, controller gains, ...) is a `Param` defined
 here at start-up with a name of at most 16 characters (the MAVLink PARAM_VALUE `param_id` limit),

@@ -73,7 +73,8 @@ class Yaw:
 # ------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SetPoint:
-    """Constant ξd (the paper's cases a–c reading, spec §5.3), optionally reached from `start`
+    """Constant ξd (the paper's cases a–c reading,
+    docs/controller.md#readings-of-the-ambiguities #14), optionally reached from `start`
     along a minimum-jerk (quintic) blend of `blend_s` seconds: C² with zero ξ̇d, ξ̈d at both ends."""
 
     pos: Vec3
@@ -106,7 +107,7 @@ class Curve:
     """Closed-form periodic path along the phase s(t):
 
     - ``circle``: p(s) = c + r (cos(ωs + φ0) − cos φ0, sin(ωs + φ0) − sin φ0, 0)
-    - ``helix``: the circle plus a climb vz·s (the spec §5.3 case-d helix is c = 0, r = 1,
+    - ``helix``: the circle plus a climb vz·s (the case-d helix of reading #14 is c = 0, r = 1,
       φ0 = 0, ω = 0.5…1, vz = 0.05: xd = cos ωt − 1, yd = sin ωt, zd = 0.5 + 0.05 t)
     - ``lemniscate`` (of Gerono): p(s) = c + (r sin ωs, (r/2) sin 2ωs, 0)
 

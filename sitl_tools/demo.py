@@ -31,7 +31,7 @@ from simlink.ports import endpoints
 from sitl_tools.launcher import Launcher, add_start_arguments, check_ports
 from vehicle_sim import injection as inj
 
-PAPER_F = (1.0, -1.0, -1.0)  # spec §5.1 F̄ext amplitudes (paper frame z up) in NED signs
+PAPER_F = (1.0, -1.0, -1.0)  # F̄ext amplitudes (docs/model.md#disturbances; z up) in NED signs
 PAPER_G = (0.3, -0.3, -0.5)  # Γ̄ext amplitudes in FRD signs
 
 

@@ -51,7 +51,8 @@ class ScenarioCommander:
     """Armed, motors on, full spool from the first tick; the reference is the scenario's.
 
     The controller is reset on the first tick only (observers start at ϑ(0) = 0 with
-    δ̂2(0) = δ2(0), δ̂4(0) = δ4(0), spec §2.3), never again: the vehicle never sits on the ground.
+    δ̂2(0) = δ2(0), δ̂4(0) = δ4(0), docs/controller.md#the-two-ftdos), never again: the vehicle
+    never sits on the ground.
     """
 
     def __init__(self, reference: Any) -> None:

@@ -1,4 +1,5 @@
-"""Rotor-speed and swashplate-servo dynamics with limits (spec §9, our assumptions).
+"""Rotor-speed and swashplate-servo dynamics with limits (our assumptions,
+docs/model.md#actuators-ours).
 
 Models (commands are held constant over a physics step, i.e. zero-order hold):
 - rotor speed: Ω̇ = (Ωc − Ω)/τm, with Ωc clamped to [Ω_min, Ω_max] while armed and Ωc = 0 when

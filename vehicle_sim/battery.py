@@ -4,7 +4,8 @@ and a current drawn by the rotors' aerodynamic power, integrated every physics s
 Model (our assumption, not the paper's):
 
 - shaft power from the rotor drag torques of eq. (3): τ_i = γ_i Ω_i², so P_i = τ_i Ω_i = γ_i Ω_i³
-  (the Ω³ law; coefficients γ1, γ2 of Table 1; 35 W at hover, spec §7);
+  (the Ω³ law; coefficients γ1, γ2 of Table 1; 35 W at hover,
+  docs/model.md#parameters-table-1-of-the-paper);
 - electric power P_el = (γ1 |Ω1|³ + γ2 |Ω2|³) / η + P_avionics, with η = `efficiency`
   (motors and ESCs, shaft / electric) and P_avionics the constant electronics load;
 - open-circuit voltage OCV(s) = cells · (v_empty + (v_full − v_empty) · s), linear in the state of

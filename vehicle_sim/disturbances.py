@@ -11,8 +11,9 @@ midpoint (time-only signals) and held over the step:
 
 Element types (keys; vectors are world for forces/wind, body for torques):
 
-- ``paper_force``: the paper's F̄ext = [sin(0.1t)]·H(t − t_i) (spec §5.1). Keys `reading`
-  (``normalized``: F_ext = m F̄ext, F̄ in m/s²; ``physical``: the vector is F_ext in N),
+- ``paper_force``: the paper's F̄ext = [sin(0.1t)]·H(t − t_i) (docs/model.md#disturbances).
+  Keys `reading` (``normalized``: F_ext = m F̄ext, F̄ in m/s²; ``physical``: the vector is
+  F_ext in N),
   `onsets` [10, 30, 40] s (x, y, z), `amplitude` [1, 1, 1], `omega` 0.1 rad/s, `start`
   (``absolute``: sin(ω t)·H(t − t_i), the literal Sine × Step with jumps at the onsets;
   ``continuous``: sin(ω (t − t_i))·H(t − t_i)).

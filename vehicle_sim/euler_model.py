@@ -3,7 +3,8 @@
     m υ̇ = R_η T − m g e3 + F_ext           (R_η T = Tz R_η e3 + R_η Σ Γa)
     M(η) ẇ = Γa − C(η, w) w + Γext,          M = J Ψ(η),  w = η̇
 
-with the corrected Coriolis-like term of spec §1.3 (the printed sign reverses the gyroscopic term):
+with the corrected Coriolis-like term (docs/controller.md#corrections-of-the-printed-paper,
+item 1; the printed sign reverses the gyroscopic term):
 
     C(η, w) = J Ψ̇(η, w) + sk(Ψ(η) w) J Ψ(η)
 
@@ -18,7 +19,7 @@ import numpy as np
 
 
 def rot(eta: np.ndarray) -> np.ndarray:
-    """R(η) = R_ψ R_θ R_φ, body → inertial (spec §1.1)."""
+    """R(η) = R_ψ R_θ R_φ, body → inertial (docs/model.md#kinematic-matrices)."""
     phi, th, psi = eta
     cf, sf = np.cos(phi), np.sin(phi)
     ct, st = np.cos(th), np.sin(th)
@@ -33,7 +34,7 @@ def rot(eta: np.ndarray) -> np.ndarray:
 
 
 def psi_mat(eta: np.ndarray) -> np.ndarray:
-    """Ψ(η): Ω_b = Ψ(η) η̇ (spec §1.2)."""
+    """Ψ(η): Ω_b = Ψ(η) η̇ (docs/model.md#kinematic-matrices)."""
     phi, th, _ = eta
     cf, sf = np.cos(phi), np.sin(phi)
     ct, st = np.cos(th), np.sin(th)
@@ -41,7 +42,7 @@ def psi_mat(eta: np.ndarray) -> np.ndarray:
 
 
 def psi_dot(eta: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Ψ̇(η, η̇) (spec §1.2)."""
+    """Ψ̇(η, η̇) (docs/model.md#kinematic-matrices)."""
     phi, th, _ = eta
     dphi, dth, _ = w
     cf, sf = np.cos(phi), np.sin(phi)
@@ -66,13 +67,13 @@ def m_mat(J: np.ndarray, eta: np.ndarray) -> np.ndarray:
 
 
 def c_mat(J: np.ndarray, eta: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """C(η, w) = J Ψ̇ + sk(Ψ w) J Ψ  [FIX of spec §1.3]."""
+    """C(η, w) = J Ψ̇ + sk(Ψ w) J Ψ, corrected (docs/controller.md, correction 1)."""
     ps = psi_mat(eta)
     return J @ psi_dot(eta, w) + sk(ps @ w) @ J @ ps
 
 
 def sigma_mat(d: float, sigma_sign: int = 1) -> np.ndarray:
-    """Σ = sigma_sign · (1/d) sk(e3) (spec §1.5)."""
+    """Σ = sigma_sign · (1/d) sk(e3) (docs/model.md#rotor-force-and-torque-eqs-23)."""
     return sigma_sign * sk(np.array([0.0, 0.0, 1.0])) / d
 
 

@@ -27,8 +27,9 @@ param7   start delay [s] after the simulated time the command arrives (NaN = 0)
 
 The paper's profiles are injected in the normalized reading with a continuous start
 (d_i = a_i sin(ω(t − t_i))·H(t − t_i), no jump at the onset); the force profile keeps the paper's
-stagger of its onsets (x at the start, y 20 s and z 30 s later, as 10/30/40 s in spec §5.1) and the
-moment profile starts on all axes at once. Injected elements add to the scenario's schedule.
+stagger of its onsets (x at the start, y 20 s and z 30 s later, as 10/30/40 s in
+docs/model.md#disturbances) and the moment profile starts on all axes at once. Injected elements
+add to the scenario's schedule.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ OFF, FORCE_STEP, TORQUE_STEP, FORCE_SINE, TORQUE_SINE, WIND, GUST, PAPER_FORCE, 
 KIND_NAMES = ("off", "force step", "torque step", "force sine", "torque sine", "wind", "gust",
               "paper force", "paper moment")
 LIMIT = 1e3  # |vector component| bound, as in the scenario schedule
-PAPER_FORCE_STAGGER = (0.0, 20.0, 30.0)  # spec §5.1 onsets 10/30/40 s, relative to the first
+PAPER_FORCE_STAGGER = (0.0, 20.0, 30.0)  # onsets 10/30/40 s relative to the first (docs/model.md)
 
 
 _ASCII = (("σ", "sigma"), ("≤", "<="), ("ω", "omega"), ("·", "*"), ("−", "-"), ("τ", "tau"),

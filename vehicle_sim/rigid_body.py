@@ -1,7 +1,7 @@
 """Rigid body of eq. (4), integrated with a unit quaternion (no Euler singularity), RK4, floats.
 
 State (world NWU, body FLU): ξ = (x, y, z), υ = ξ̇ (world), q = (qw, qx, qy, qz) body→world,
-Ω_b = (p, q, r) body rates. Equations (the plant form of spec §1.6):
+Ω_b = (p, q, r) body rates. Equations (docs/model.md#rigid-body-eq-4-integrated-as-a-quaternion):
 
     ξ̇ = υ
     m υ̇ = R(q) T + F_ext − m g e3 + F_drag          (R(q)T contains Tz R e3 + R ΣΓa, eq. 4)
@@ -12,7 +12,8 @@ The rotor wrench (T, Γa) comes from the actuator outputs at the RK4 stage times
 F_ext (world) and Γext (body) are held over the step; the state-dependent terms, the quadratic
 air drag F_drag = −c |υ − w| (υ − w) and a normalized torque J Ψ(η) Γ̄ext, are re-evaluated at
 each stage.
-Pure Python floats: this runs at 1 kHz (design.md: small numpy arrays cost more than the maths).
+Pure Python floats: this runs at 1 kHz, where small numpy arrays cost more than the maths
+(docs/benchmarks.md).
 """
 
 from __future__ import annotations

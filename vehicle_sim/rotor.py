@@ -2,11 +2,11 @@
 
 Rotor 1 = upper (no swashplate), rotor 2 = lower (swashplate δcx, δcy), d = CoG→lower hub.
 
-Σ sign (spec §1.5): the paper's T = (0, 0, Tz) + Σ Γa with Σ = (1/d) sk(e3) gives the lateral
-force (Tx, Ty) = (−τθ/d, τφ/d), exactly eqs. (2)–(3) for any angle. In a z-up frame that is the
-lever arm of a hub BELOW the CoG; a hub above the CoG gives Σ = −(1/d) sk(e3). `sigma_sign`
-(vehicle file, `rotor.sigma_sign`) multiplies the lateral force only: +1 = the paper (default),
-−1 = hub-above physics. The torques are the same for both signs.
+Σ sign (docs/model.md#rotor-force-and-torque-eqs-23): the paper's T = (0, 0, Tz) + Σ Γa with
+Σ = (1/d) sk(e3) gives the lateral force (Tx, Ty) = (−τθ/d, τφ/d), exactly eqs. (2)–(3) for any
+angle. In a z-up frame that is the lever arm of a hub BELOW the CoG; a hub above the CoG gives
+Σ = −(1/d) sk(e3). `sigma_sign` (vehicle file, `rotor.sigma_sign`) multiplies the lateral force
+only: +1 = the paper (default), −1 = hub-above physics. The torques are the same for both signs.
 """
 
 from __future__ import annotations

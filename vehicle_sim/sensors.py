@@ -4,10 +4,11 @@ State sensor (what the paper's controller uses): ξ, υ (world), η (ZYX Euler),
 sampled every `rate_hz` (a divisor of the physics rate), corrupted by per-channel white Gaussian
 noise, and delivered `delay` seconds later (a whole number of physics steps). The measurement's
 `t` is the time the true state was SAMPLED, so with a delay `sim.t − meas.t = delay`.
-The paper's case c (spec §5.1, our reading): σ = 0.1 on position and velocity, σ = 0.01 on attitude
-and rates, a new sample every step (preset ``paper_c``). We add the rate noise to the BODY rates
-Ω_b (the measurement carries body rates); the paper says "attitude velocity", Euler rates
-η̇ = Ψ⁻¹Ω_b, which coincide with Ω_b at hover to first order.
+The paper's case c (docs/model.md#sensors; reading #11 of docs/controller.md): σ = 0.1 on
+position and velocity, σ = 0.01 on attitude and rates, a new sample every step (preset
+``paper_c``). We add the rate noise to the BODY rates Ω_b (the measurement carries body rates);
+the paper says "attitude velocity", Euler rates η̇ = Ψ⁻¹Ω_b, which coincide with Ω_b at
+hover to first order.
 
 IMU: specific force f_b = R(q)ᵀ (υ̇ + g e3) (reads +g along body z when resting level) and gyro
 Ω_b, each + constant bias + white noise; biases are the configured value plus an optional

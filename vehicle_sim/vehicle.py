@@ -1,4 +1,6 @@
-"""Vehicle description (Table 1 body and rotor, spec §9 actuator limits) loaded from YAML.
+"""Vehicle description (Table 1 body and rotor, our actuator limits) loaded from YAML.
+
+docs/model.md#parameters-table-1-of-the-paper, docs/model.md#actuators-ours.
 
 The same schema (`body`, `rotor`, `actuators`) is read by the plant and by the autopilot's
 nominal model, so it lives in one file (`vehicle_sim/data/glmav.yaml`). The inertia mismatch of
@@ -33,7 +35,7 @@ class RotorParams:
     kappa_beta: float  # κβ, lower-rotor thrust coefficient [N·s²/rad²]
     gamma1: float  # γ1, upper-rotor drag torque [N·m·s²/rad²]
     gamma2: float  # γ2, lower-rotor drag torque [N·m·s²/rad²]
-    sigma_sign: int  # Σ = sigma_sign·(1/d)·sk(e3); +1 the paper's sign (spec §1.5)
+    sigma_sign: int  # Σ = sigma_sign·(1/d)·sk(e3); +1 the paper's sign (docs/model.md, rotor)
 
 
 @dataclass(frozen=True, slots=True)

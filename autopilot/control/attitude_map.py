@@ -1,4 +1,5 @@
-"""Eq. (34): from the virtual acceleration μξ to thrust Tz and desired roll/pitch (spec §2.4).
+"""Eq. (34): from the virtual acceleration μξ to thrust Tz and desired roll/pitch
+(docs/controller.md#one-control-tick, step 3).
 
 μξ = (Tz/m) R(ηd) e3 − g e3, so Tz = m‖μξ + g e3‖,
 φd = asin((μx sψd − μy cψd)/‖μξ + g e3‖) and θd = atan2(μx cψd + μy sψd, μz + g)
@@ -15,9 +16,10 @@ def thrust_and_attitude(mux: float, muy: float, muz: float, psi_d: float, mass: 
                         min_vert_acc: float = 0.5) -> tuple[float, float, float, bool]:
     """Return (Tz, φd, θd, limited).
 
-    Guards [ASSUMPTION, spec §2.4]: μz + g is kept ≥ `min_vert_acc` > 0 (the thrust cannot point
-    down); the asin argument is clipped to [−1, 1]; with `tilt_max` > 0, |φd|, |θd| ≤ tilt_max and
-    Tz is then chosen to keep the vertical acceleration, Tz cφd cθd = m(μz + g) (altitude first).
+    Guards [ASSUMPTION, docs/controller.md#one-control-tick step 3]: μz + g is kept
+    ≥ `min_vert_acc` > 0 (the thrust cannot point down); the asin argument is clipped to
+    [−1, 1]; with `tilt_max` > 0, |φd|, |θd| ≤ tilt_max and Tz is then chosen to keep the
+    vertical acceleration, Tz cφd cθd = m(μz + g) (altitude first).
     `limited` is True when a guard changed the result.
     """
     limited = False

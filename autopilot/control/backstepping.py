@@ -1,6 +1,8 @@
-"""Hierarchical backstepping of the paper (spec §2) with a pluggable disturbance observer.
+"""Hierarchical backstepping of the paper with a pluggable disturbance observer.
 
-Per tick (spec §2.11), internal frame NWU/FLU:
+See docs/controller.md#one-control-tick.
+
+Per tick, internal frame NWU/FLU:
   1. δ1 = ξ − ξd, ρ1 = ξ̇d − K1 δ1, δ2 = υ − ρ1, Ψ1 = ρ̇1 = ξ̈d + K1(ξ̇d − υ)   [FIX sign of Ψ1]
   2. ϑ1 from the translational observer; μξ = Ψ1 − ϑ1 − δ1 − K2 δ2;
      Tz, φd, θd from eq. (34) (atan2 form, guards)

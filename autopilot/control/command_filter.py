@@ -1,4 +1,6 @@
-"""Second-order command filter for (φd, θd) → ηd, η̇d, η̈d (spec §2.5, option a).
+"""Second-order command filter for (φd, θd) → ηd, η̇d, η̈d.
+
+docs/controller.md#one-control-tick, step 4.
 
 The paper never defines η̇d, η̈d; eq. (34) gives only ηd. Per channel:
     ẋ1 = x2,   ẋ2 = −2ζωn x2 − ωn² (x1 − raw)

@@ -1,4 +1,4 @@
-"""Euler-angle kinematics of spec §1.1–1.3 on plain floats (hot path: no numpy).
+"""Euler-angle kinematics of docs/model.md#kinematic-matrices on plain floats (hot path: no numpy).
 
 η = (φ, θ, ψ) ZYX, w = η̇ (Euler rates), Ω_b = Ψ(η) w (body rates, FLU). All singular at
 θ = ±π/2 (det Ψ = cθ), which the tilt limit keeps far away.
@@ -12,7 +12,7 @@ Vec3 = tuple[float, float, float]
 
 
 def euler_rates(eta: Vec3, omega_b: Vec3) -> Vec3:
-    """w = Ψ^{-1}(η) Ω_b (spec §1.2)."""
+    """w = Ψ^{-1}(η) Ω_b (docs/model.md#kinematic-matrices)."""
     sphi = math.sin(eta[0])
     cphi = math.cos(eta[0])
     cth = math.cos(eta[1])
@@ -23,7 +23,7 @@ def euler_rates(eta: Vec3, omega_b: Vec3) -> Vec3:
 
 
 def body_rates(eta: Vec3, w: Vec3) -> Vec3:
-    """Ω_b = Ψ(η) w (spec §1.2)."""
+    """Ω_b = Ψ(η) w (docs/model.md#kinematic-matrices)."""
     sphi = math.sin(eta[0])
     cphi = math.cos(eta[0])
     sth = math.sin(eta[1])
@@ -32,7 +32,7 @@ def body_rates(eta: Vec3, w: Vec3) -> Vec3:
 
 
 def thrust_axis(eta: Vec3) -> Vec3:
-    """R(η) e3, the body z axis in the world frame (spec §1.1)."""
+    """R(η) e3, the body z axis in the world frame (docs/model.md#kinematic-matrices)."""
     sphi = math.sin(eta[0])
     cphi = math.cos(eta[0])
     sth = math.sin(eta[1])
@@ -43,7 +43,8 @@ def thrust_axis(eta: Vec3) -> Vec3:
 
 
 def minv_coriolis(eta: Vec3, w: Vec3, J: Vec3) -> Vec3:
-    """M^{-1} C(η,w) w = Ψ^{-1}(Ψ̇ w + J^{-1}(Ω_b × J Ω_b)), with the corrected C of spec §1.3."""
+    """M^{-1} C(η,w) w = Ψ^{-1}(Ψ̇ w + J^{-1}(Ω_b × J Ω_b)), with the corrected C
+    (docs/controller.md#corrections-of-the-printed-paper, item 1)."""
     return minv_coriolis_trig(math.sin(eta[0]), math.cos(eta[0]), math.sin(eta[1]),
                               math.cos(eta[1]), w[0], w[1], w[2], J)
 

@@ -3,8 +3,9 @@
 Every observer here estimates the lumped disturbance ϑ of a channel whose known part f is
 supplied each tick (computed with the ACHIEVED actuator values). The translational channel has
 x = υ, f = (Tz/m) R_η e3 − g e3; the rotational channel has x = w = η̇, f = M^{-1}(Γa − C w).
-This "velocity form" equals the paper's error form (δ̂2 = υ̂ − ρ1, δ̂4 = ŵ − ρ3, spec §2.3, §2.8)
-when ρ1, ρ3 are differentiable, and it stays calm when a set-point jumps.
+This "velocity form" equals the paper's error form (δ̂2 = υ̂ − ρ1, δ̂4 = ŵ − ρ3; see
+docs/controller.md#the-two-ftdos) when ρ1, ρ3 are differentiable, and it stays calm when a
+set-point jumps.
 
 Protocol (duck-typed, one tick): `estimate(x)` → ϑ (uses the state only), then
 `integrate(dt, f, err, freeze)` advances the state by explicit Euler with the tick dt; `err` is
@@ -23,7 +24,7 @@ ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
 def sig(x: float, s: float) -> float:
-    """sig^s(x) = |x|^s sign(x); sig^0 = sign with sign(0) = 0 (spec §0)."""
+    """sig^s(x) = |x|^s sign(x); sig^0 = sign with sign(0) = 0 (docs/controller.md)."""
     if x > 0.0:
         return x**s
     if x < 0.0:

@@ -1,5 +1,5 @@
 # Baseline: cascaded PID (position P → velocity PID → attitude P → rate PID), PX4 structure.
-# ASSUMPTION: gains tuned for the 0.41 kg coaxial with the spec §9 actuators.
+# ASSUMPTION: gains tuned for the 0.41 kg coaxial with our actuators (docs/model.md#actuators-ours).
 pos_p: [1.0, 1.0, 1.0]       # [1/s]
 vel_max: 2.0                 # [m/s]
 vel_p: [2.0, 2.0, 3.0]       # [1/s]

@@ -17,7 +17,7 @@ def _sim(a) -> SimComponent:
         raise CliError(f"--sim {a.sim!r}: expected HOST:PORT") from None
 
 
-PAPER_F = (1.0, -1.0, -1.0)  # spec §5.1 F̄ext amplitudes, NWU (1, 1, 1) in NED signs
+PAPER_F = (1.0, -1.0, -1.0)  # F̄ext amplitudes (docs/model.md), NWU (1, 1, 1) in NED signs
 PAPER_G = (0.3, -0.3, -0.5)  # Γ̄ext amplitudes (0.3, 0.3, 0.5), FRD signs
 
 

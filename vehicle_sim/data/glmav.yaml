@@ -11,8 +11,8 @@ rotor:
   kappa_beta: 3.7760e-5   # κβ, lower-rotor thrust coefficient [N·s²/rad²]
   gamma1: 1.4765e-6       # γ1, upper-rotor drag-torque coefficient [N·m·s²/rad²]
   gamma2: 1.3266e-6       # γ2, lower-rotor drag-torque coefficient [N·m·s²/rad²]
-  sigma_sign: 1           # Σ = sigma_sign·(1/d)·sk(e3); +1 = the paper's sign (spec §1.5)
-# Actuator model and limits: OUR ASSUMPTIONS (spec §9), not the paper's.
+  sigma_sign: 1           # Σ = sigma_sign·(1/d)·sk(e3); +1 = the paper's sign (docs/model.md)
+# Actuator model and limits: OUR ASSUMPTIONS (docs/model.md#actuators-ours), not the paper's.
 actuators:
   omega_min: 50.0         # [rad/s] (keeps the δ mapping finite)
   omega_max: 340.0        # [rad/s] (thrust/weight ≈ 2.0 yaw-balanced)

@@ -1,4 +1,5 @@
-# The paper's cases a and b, plant side (spec §5.1): the observer on/off is the autopilot's choice.
+# The paper's cases a and b, plant side (docs/model.md#disturbances): the observer on/off is the
+# autopilot's choice.
 # ξ(0) = (0, 0, 0.5) m, ψ(0) = 0.3 rad, ΔJ = 0.5 J (plant J_true = 1.5 J), normalized reading of
 # the force and moment profiles, literal Sine × Step onsets (x 10 s, y 30 s, z 40 s; moments 10 s).
 name: paper_ab

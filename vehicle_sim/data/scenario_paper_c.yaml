@@ -1,4 +1,4 @@
-# The paper's case c, plant side: cases a/b plus white Gaussian sensor noise (spec §5.1 reading):
+# The paper's case c, plant side: cases a/b plus white Gaussian sensor noise (docs/model.md#sensors):
 # σ = 0.1 on position and velocity, σ = 0.01 on attitude and body rates, a new sample every step.
 name: paper_c
 inertia_scale: 1.5

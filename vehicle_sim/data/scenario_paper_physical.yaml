@@ -1,5 +1,5 @@
-# Stress case: the profiles read literally in N and N·m (spec §5.1 "physical"). The moments are
-# 6–8× beyond what the swashplate can produce (spec §7): expected to be infeasible.
+# Stress case: the profiles read literally in N and N·m ("physical"). The moments are 6–8× beyond
+# what the swashplate can produce (docs/model.md#disturbances): expected to be infeasible.
 name: paper_physical
 inertia_scale: 1.5
 initial:

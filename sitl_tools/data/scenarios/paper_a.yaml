@@ -1,8 +1,9 @@
 # The paper's case a (Fig. 3): the plant of case b flown WITHOUT the observers (ϑ1 = ϑ2 = 0).
-# Readings (spec §6): ΔJ = 0.5 J → plant J_true = 1.5 J, controller J (#10); profiles normalized,
-# F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step onsets x 10 s, y 30 s, z 40 s, moments
-# 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
-# Set-point ξd = [1, 1, 1], ψd = 0 (#14, spec §5.3).
+# Readings (docs/controller.md#readings-of-the-ambiguities): ΔJ = 0.5 J → plant J_true = 1.5 J,
+# controller J (#10); profiles normalized, F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step
+# onsets x 10 s, y 30 s, z 40 s, moments 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3
+# in the air; T = 60 s.
+# Set-point ξd = [1, 1, 1], ψd = 0 (#14).
 name: paper_a
 description: "case a: no observer (backstepping, ϑ = 0), ΔJ = 0.5 J, normalized force + moment profiles"
 duration: 60.0

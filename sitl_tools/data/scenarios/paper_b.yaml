@@ -1,8 +1,10 @@
 # The paper's case b (Figs. 4–6): backstepping + both FTDOs under inertia uncertainty and the
-# force and moment disturbance profiles. Readings (spec §6): ΔJ = 0.5 J → plant J_true = 1.5 J,
+# force and moment disturbance profiles.
+# Readings (docs/controller.md#readings-of-the-ambiguities): ΔJ = 0.5 J → plant J_true = 1.5 J,
 # controller J (#10); profiles normalized, F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step
-# onsets x 10 s, y 30 s, z 40 s, moments 10 s, absolute time (#9); set-point ξd = [1, 1, 1],
-# ψd = 0 (#14, spec §5.3); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
+# onsets x 10 s, y 30 s, z 40 s, moments 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3
+# in the air; T = 60 s.
+# Set-point ξd = [1, 1, 1], ψd = 0 (#14).
 name: paper_b
 description: "case b: FTDO, ΔJ = 0.5 J, normalized force + moment profiles, set-point [1, 1, 1]"
 duration: 60.0

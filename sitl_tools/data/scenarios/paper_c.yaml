@@ -1,9 +1,10 @@
 # The paper's case c (Figs. 7–9): case b plus white Gaussian sensor noise (#11): variance 0.01
 # (σ 0.1) on position AND velocity, 1e-4 (σ 0.01) on attitude AND body rates, a new sample every
 # 1 kHz physics step (held between samples).
-# Readings (spec §6): ΔJ = 0.5 J → plant J_true = 1.5 J, controller J (#10); profiles normalized,
-# F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step onsets x 10 s, y 30 s, z 40 s, moments
-# 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
+# Readings (docs/controller.md#readings-of-the-ambiguities): ΔJ = 0.5 J → plant J_true = 1.5 J,
+# controller J (#10); profiles normalized, F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step
+# onsets x 10 s, y 30 s, z 40 s, moments 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3
+# in the air; T = 60 s.
 name: paper_c
 description: "case c: FTDO, case b plus sensor noise (σ 0.1 pos/vel, 0.01 att/rates, per 1 kHz sample)"
 duration: 60.0

@@ -1,9 +1,11 @@
-# The paper's case d (Fig. 10b): 'aggressive flight', every commanded coordinate changing all the time.
-# The path is not given (#14); our reading (spec §5.3): the helix xd = cos ωt − 1, yd = sin ωt,
-# zd = 0.5 + 0.05 t at ω = 1 rad/s (1 m/s², ≈ 6° tilt), ψd = 0.3 + 0.5 sin 0.5t, started at full speed.
-# Readings (spec §6): ΔJ = 0.5 J → plant J_true = 1.5 J, controller J (#10); profiles normalized,
-# F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step onsets x 10 s, y 30 s, z 40 s, moments
-# 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
+# The paper's case d (Fig. 10b): 'aggressive flight', every commanded coordinate changing all
+# the time. The path is not given; our reading (#14): the helix xd = cos ωt − 1, yd = sin ωt,
+# zd = 0.5 + 0.05 t at ω = 1 rad/s (1 m/s², ≈ 6° tilt), ψd = 0.3 + 0.5 sin 0.5t, started at full
+# speed.
+# Readings (docs/controller.md#readings-of-the-ambiguities): ΔJ = 0.5 J → plant J_true = 1.5 J,
+# controller J (#10); profiles normalized, F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step
+# onsets x 10 s, y 30 s, z 40 s, moments 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3
+# in the air; T = 60 s.
 name: paper_d
 description: "case d: FTDO on an aggressive helix (ω = 1 rad/s) with yaw oscillation, case b disturbances"
 duration: 60.0

@@ -1,7 +1,8 @@
 # The paper's case d with noise (Fig. 10c): paper_d plus the case c sensor noise.
-# Readings (spec §6): ΔJ = 0.5 J → plant J_true = 1.5 J, controller J (#10); profiles normalized,
-# F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step onsets x 10 s, y 30 s, z 40 s, moments
-# 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
+# Readings (docs/controller.md#readings-of-the-ambiguities): ΔJ = 0.5 J → plant J_true = 1.5 J,
+# controller J (#10); profiles normalized, F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step
+# onsets x 10 s, y 30 s, z 40 s, moments 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3
+# in the air; T = 60 s.
 name: paper_d_noise
 description: "case d with noise: FTDO, aggressive helix, case c sensor noise"
 duration: 60.0

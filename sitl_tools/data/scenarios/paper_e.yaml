@@ -1,8 +1,9 @@
 # The paper's case e (Fig. 11): the plant of case b flown by the adaptive backstepping of ref. [24]
 # (Drouot et al. 2014, our implementation `adaptive`); compare with paper_b (FTDO).
-# Readings (spec §6): ΔJ = 0.5 J → plant J_true = 1.5 J, controller J (#10); profiles normalized,
-# F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step onsets x 10 s, y 30 s, z 40 s, moments
-# 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
+# Readings (docs/controller.md#readings-of-the-ambiguities): ΔJ = 0.5 J → plant J_true = 1.5 J,
+# controller J (#10); profiles normalized, F̄ext in m/s², Γ̄ext in rad/s² (#8); literal Sine × Step
+# onsets x 10 s, y 30 s, z 40 s, moments 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3
+# in the air; T = 60 s.
 name: paper_e
 description: "case e: adaptive backstepping (ref. [24]) on the case b plant"
 duration: 60.0

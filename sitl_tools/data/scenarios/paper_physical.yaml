@@ -1,8 +1,10 @@
-# Stress case: the profiles read literally in N and N·m (spec §5.1 'physical', #8). The 0.3/0.3/0.5 N·m
-# moments are 6–8× what the swashplate can ever produce at hover (spec §7): EXPECTED TO SATURATE
-# AND DIVERGE shortly after the 10 s onset, with any controller. Kept to show the infeasibility.
-# Readings (spec §6): ΔJ = 0.5 J → plant J_true = 1.5 J, controller J (#10); literal Sine × Step onsets x 10 s, y 30 s, z 40 s, moments
-# 10 s, absolute time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
+# Stress case: the profiles read literally in N and N·m ('physical', #8). The 0.3/0.3/0.5 N·m
+# moments are 6–8× what the swashplate can ever produce at hover (docs/model.md#disturbances):
+# EXPECTED TO SATURATE AND DIVERGE shortly after the 10 s onset, with any controller. Kept to show
+# the infeasibility.
+# Readings (docs/controller.md#readings-of-the-ambiguities): ΔJ = 0.5 J → plant J_true = 1.5 J,
+# controller J (#10); literal Sine × Step onsets x 10 s, y 30 s, z 40 s, moments 10 s, absolute
+# time (#9); ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air; T = 60 s.
 name: paper_physical
 description: "stress: physical reading (F in N, Γ in N·m), expected to saturate and diverge"
 duration: 60.0
