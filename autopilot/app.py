@@ -5,8 +5,8 @@ Each exchange from the simulator (`autopilot.sim_client`) runs the fixed-rate lo
 actuator controls at once, then does the bounded non-critical work: the tick's log row
 (`autopilot.flightlog`), the ground-station links (`autopilot.mavlink`), the flight script.
 
-Until the MAVLink services fly it, a flight script (`--script`, see `autopilot.flightscript`)
-drives the commander's internal command interface.
+A flight script (`--script`, see `autopilot.flightscript`) drives the commander's internal command
+interface without a ground station (scripted SITL runs and tests).
 """
 
 from __future__ import annotations
@@ -50,14 +50,22 @@ class AutopilotParts:
         return self.core.controller
 
 
+#: the autopilot's own model of its vehicle (autopilot/data/), used when no --vehicle is given.
+#: Why its own copy: the flight software never reads the simulator's files (a real autopilot has
+#: its airframe as its own parameters); tests/test_airframe_data.py keeps it equal to the
+#: simulator's nominal vehicle.
+DEFAULT_AIRFRAME = "airframe.yaml"
+
+
 def _vehicle_dict(path: str | None) -> tuple[dict, str]:
-    """The vehicle YAML (packaged glmav.yaml by default) as a dict, for AirframeModel.from_dict."""
+    """The vehicle YAML (the packaged autopilot/data/airframe.yaml by default) as a dict, for
+    AirframeModel.from_dict."""
     import yaml
 
     if path is None:
         from importlib import resources
 
-        ref = resources.files("vehicle_sim").joinpath("data", "glmav.yaml")
+        ref = resources.files("autopilot").joinpath("data", DEFAULT_AIRFRAME)
         return yaml.safe_load(ref.read_text(encoding="utf-8")), str(ref)
     try:
         with open(path, encoding="utf-8") as fh:
@@ -130,7 +138,6 @@ class AutopilotApp:
         after_tick = core.after_tick
         connected = False
         silent_warned = False
-        was_armed = False
         link.announce()
         log.info("autopilot sysid %d: simulator link to udp %s:%d", link.encoder.sysid,
                  *link.sim_addr)
@@ -145,8 +152,7 @@ class AutopilotApp:
                     log.warning("simulator silent for 0.5 s at t=%.3f s; waiting for it", t_now)
                     silent_warned = True
                 if gcs is not None:
-                    gcs.poll()
-                    gcs.service(perf(), t_now, core.stats, core.armed)
+                    gcs.service(perf())
                 flog.flush()
                 continue
             w0 = perf()
@@ -168,11 +174,7 @@ class AutopilotApp:
                 flog.on_tick(row, armed, w0)
             t_now = m.time_usec * 1e-6
             if gcs is not None:
-                if armed != was_armed:
-                    gcs.report_now()
-                    was_armed = armed
-                gcs.poll()
-                gcs.service(w0, t_now - (core.t0_usec or 0) * 1e-6, core.stats, armed)
+                gcs.service(w0)
             if core.quit_requested:
                 log.info("script: quit at t=%.3f s", t_now)
                 break
@@ -198,7 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz] (default 500)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="the simulator's speed factor, for tick lateness (0 = unpaced)")
-    p.add_argument("--vehicle", default=None, help="vehicle YAML (default: packaged glmav.yaml)")
+    p.add_argument("--vehicle", default=None, help="vehicle YAML (default: the packaged autopilot/data/airframe.yaml)")
     p.add_argument("--controller", default="ftdo", help="controller name (default ftdo)")
     p.add_argument("--gains", default=None, help="gains YAML for the controller")
     p.add_argument("--script", default=None,

@@ -24,7 +24,6 @@ A = 6378137.0
 F = 1.0 / 298.257223563
 E2 = F * (2.0 - F)  # first eccentricity squared
 B = A * (1.0 - F)
-EP2 = (A * A - B * B) / (B * B)  # second eccentricity squared
 
 DEG_E7 = 1e7
 
@@ -126,6 +125,3 @@ class GeoOrigin:
 def nwu_to_ned(p: Vec3) -> Vec3:
     """Local NWU ↔ NED (the same flip both ways; see simlink.frames)."""
     return (p[0], -p[1], -p[2])
-
-
-ned_to_nwu = nwu_to_ned

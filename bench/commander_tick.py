@@ -1,7 +1,7 @@
 """Cost of the autopilot's decision and control work per tick: `Commander.update` and
 `controller.update` (ftdo), measured inside the one-process SITL loop.
 
-Flight: the issue-4 benchmark's (bench/sitl_rtf.py): 1 kHz physics, 500 Hz control, the paper's
+Flight: that of bench/sitl_rtf.py: 1 kHz physics, 500 Hz control, the paper's
 normalized force and moment disturbances with ΔJ = 0.5 J, script "t=0 arm; t=0.2 takeoff 1.5"
 (spool-up, climb, hover). Each call is timed with perf_counter_ns; a run reports the median and
 the mean µs per call over all ticks. Prints the median over runs.
@@ -28,7 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (the issue-4 benchmark's flight; bench/ is sys.path[0])
+from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (bench/sitl_rtf.py's flight; bench/ is sys.path[0])
 
 
 def one_run(seconds: float) -> dict[str, float]:

@@ -1,4 +1,4 @@
-"""Benchmark: µs per control tick for every controller (issue 3; target ftdo ≤ 30 µs).
+"""Benchmark: µs per control tick for every controller (target ftdo ≤ 30 µs, docs/benchmarks.md).
 
 Replays 10 s of measurements recorded from a case-b closed-loop flight (500 Hz, so the observers
 see real, non-zero errors) through each controller, open loop. Prints, per controller, the

@@ -6,7 +6,7 @@ Why: this machine's speed changes by 1.3× from one day to the next and by ±30 
 exchange are the same on every run of the same tree, so two trees can be compared exactly, and
 the table says which functions the simulated seconds per wall second are spent in.
 
-Flight: the issue-4 benchmark's (bench/sitl_rtf.py: 1 kHz physics, 500 Hz control, the paper's
+Flight: that of bench/sitl_rtf.py (1 kHz physics, 500 Hz control, the paper's
 normalized force and moment disturbances, take-off to 1.5 m and hover). Counted over the
 exchanges whose simulated time is in [--start, --start + --seconds), by default 11–12 s, after
 every disturbance onset but the 30 s and 40 s force axes (sys.settrace with opcode events;
@@ -30,7 +30,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(1, str(ROOT))  # this tree's packages, even where another tree is installed
 
-from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (the issue-4 benchmark's flight; bench/ is sys.path[0])
+from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (bench/sitl_rtf.py's flight; bench/ is sys.path[0])
 
 # which part of the exchange a file belongs to (first matching prefix)
 PARTS = (

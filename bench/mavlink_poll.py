@@ -1,4 +1,4 @@
-"""Cost of the MAVLink services per control tick (issue 6): what `MavlinkServices.poll` adds to
+"""Cost of the MAVLink services per control tick: what `MavlinkServices.poll` adds to
 each 2 ms tick of the 500 Hz loop.
 
 Setup: the real autopilot parts (commander, ftdo controller, registry) and the snapshot adapter,

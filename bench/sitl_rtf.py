@@ -1,4 +1,4 @@
-"""SITL throughput and real-time jitter (issue 4 benchmark).
+"""SITL throughput and real-time jitter (the figures of docs/benchmarks.md).
 
 Setup: 1 kHz physics, 500 Hz control and exchanges, ftdo controller, the paper's normalized
 force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m and hovering.

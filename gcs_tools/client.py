@@ -27,7 +27,7 @@ import math
 import os
 import time
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -43,7 +43,7 @@ M = mavlink
 
 DEFAULT_CONNECT = "udpin:0.0.0.0:14550"
 GCS_SYSID, GCS_COMPID = 255, 190  # what QGroundControl uses
-SIM_COMPID = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191: the simulator component (see gcs_tools.disturb)
+SIM_COMPID = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191: the simulator component (see gcs_tools.cli.disturb)
 MISSION_TIMEOUT_S = 1.5
 #: what a complete snapshot has heard at least once (the slowest stream is 1 Hz)
 SNAPSHOT_TYPES = frozenset({"HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT",
@@ -569,9 +569,6 @@ class VehicleClient:
     def mission_start(self) -> None:
         self.command(M.MAV_CMD_MISSION_START, 0, 0)
 
-    def set_message_interval(self, msg_id: int, hz: float) -> None:
-        self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz if hz > 0 else -1)
-
     # ------------------------------------------------------------------ parameters
     def param_list(self, timeout: float | None = None) -> dict[str, float]:
         """Every parameter (name → value); missing indices re-requested by index."""
@@ -749,9 +746,6 @@ class VehicleClient:
             self.pump(0.05)
         return self.tm
 
-    def wait_mode(self, mode: FlightMode, timeout: float) -> None:
-        self.wait_until(lambda tm: tm.mode == mode.value, timeout, f"mode {mode.value}")
-
     def wait_landed(self, timeout: float) -> None:
         self.wait_until(lambda tm: tm.landed_state == M.MAV_LANDED_STATE_ON_GROUND
                         and not tm.armed, timeout, "landed and disarmed")
@@ -761,10 +755,6 @@ def _f32(x: float) -> float:
     import struct
 
     return struct.unpack("<f", struct.pack("<f", x))[0]
-
-
-def iter_names(values: Iterable[str]) -> str:
-    return ", ".join(values)
 
 
 class SimComponent:

@@ -138,8 +138,6 @@ def wrap_pi(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-# Aliases that say which way a call goes; the maths is the same flip.
+# Aliases that say which way a call goes (the reverse is the same flip: `vec_flip`).
 nwu_to_ned = vec_flip
-ned_to_nwu = vec_flip
 flu_to_frd = vec_flip
-frd_to_flu = vec_flip

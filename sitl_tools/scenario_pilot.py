@@ -40,11 +40,8 @@ from vehicle_sim.schema import ConfigError, load_yaml
 log = logging.getLogger("coax-scenario-pilot")
 
 
-@dataclass(frozen=True)
-class ScenarioStatus:
-    """What the loop reads of the commander's status (the log's `mode` column)."""
-
-    mode: str = "SCENARIO"
+#: the flight log's `mode` column while a scenario flies
+SCENARIO_MODE = "SCENARIO"
 
 
 class ScenarioCommander:
@@ -58,7 +55,6 @@ class ScenarioCommander:
     def __init__(self, reference: Any) -> None:
         self.reference = reference
         self._first = True
-        self._status = ScenarioStatus()
         self.last_reference = Reference()
         self.last_meas: Any = None
 
@@ -70,7 +66,7 @@ class ScenarioCommander:
         first = self._first
         self._first = False
         return Setpoint(reference=ref, armed=True, motors_on=True, spool=1.0,
-                        reset_controller=first, status=self._status)  # type: ignore[arg-type]
+                        reset_controller=first, mode=SCENARIO_MODE)
 
 
 @dataclass

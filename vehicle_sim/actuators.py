@@ -114,7 +114,3 @@ class Actuators:
         self.h_dy = _servo_at(dy0, cy, 0.5 * dt, self._es_h, tau, r)
         self.dx = _servo_at(dx0, cx, dt, self._es_1, tau, r)
         self.dy = _servo_at(dy0, cy, dt, self._es_1, tau, r)
-
-    @property
-    def outputs(self) -> Command4:
-        return (self.w1, self.w2, self.dx, self.dy)

@@ -158,10 +158,6 @@ class Gust(Element):
         n = self.rng.three()
         self.u = [self.sigma[i] * n[i] for i in range(3)]  # start in the stationary distribution
 
-    @property
-    def time_constant(self) -> float:
-        return self.length_scale / self.airspeed
-
     def advance(self) -> None:
         a, b, u, s = self.a, self.b, self.u, self.sigma
         n0, n1, n2 = self.rng.three()

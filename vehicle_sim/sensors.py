@@ -118,7 +118,8 @@ class StateSensor:
         self.latest = self._make(t, pos, vel, euler, rates)
 
     def push_state(self, k: int, t: float, s: list[float]) -> None:
-        """`push` from the simulator's 13-float state list (Euler angles from the quaternion)."""
+        """Sample at step k (time t) from the simulator's 13-float state list (Euler angles from
+        the quaternion); it becomes `latest` at step k + delay_steps."""
         qw, qx, qy, qz = s[6], s[7], s[8], s[9]
         sinp = 2.0 * (qw * qy - qz * qx)
         sinp = 1.0 if sinp > 1.0 else -1.0 if sinp < -1.0 else sinp
@@ -128,14 +129,6 @@ class StateSensor:
             math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)),
         )
         m = self._make(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), euler, (s[10], s[11], s[12]))
-        if self.delay_steps == 0:
-            self.latest = m
-        else:
-            self._q.append((k + self.delay_steps, m))
-
-    def push(self, k: int, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> None:
-        """Sample at step k (time t); it becomes `latest` at step k + delay_steps."""
-        m = self._make(t, pos, vel, euler, rates)
         if self.delay_steps == 0:
             self.latest = m
         else:

@@ -49,10 +49,6 @@ class FailsafeChecks(CommanderState):
         self._gcs_t = self._t if t is None else float(t)
 
     @property
-    def gcs_seen(self) -> bool:
-        return self._gcs_seen
-
-    @property
     def fence(self) -> Geofence:
         return self._fence
 

@@ -100,10 +100,6 @@ class Geofence:
     circles: list[Circle] = field(default_factory=list)
     return_point: Vec3 | None = None
 
-    @property
-    def has_zones(self) -> bool:
-        return bool(self.polygons or self.circles)
-
     def zone_violation(self, x: float, y: float) -> str | None:
         """Why (x, y) is outside the zones, or None if it is allowed."""
         groups: dict[int, bool] = {}

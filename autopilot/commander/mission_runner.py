@@ -77,9 +77,6 @@ class MissionRunner(CommanderState):
             self._start_hold(FlightMode.HOLD)
         return M.MAV_MISSION_ACCEPTED, ""
 
-    def clear_mission(self) -> None:
-        self.set_mission([])
-
     def start_mission(self) -> CommandResult:
         """Fly the mission from its current item (from the start if it had finished)."""
         if not self._plan.items:

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import InitVar, dataclass, field
-from typing import Any
+from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -103,10 +102,3 @@ class Setpoint:
     events: list[Event] = field(default_factory=list)
     reached: list[int] = field(default_factory=list)
     open_loop: tuple[float, float, float, float] | None = None
-    #: accepted for per-tick pilots without a commander that still pass `status=` with a
-    #: `.mode` (gcs_tools.scenario_pilot's ScenarioCommander); only its mode is kept
-    status: InitVar[Any] = None
-
-    def __post_init__(self, status: Any) -> None:
-        if status is not None:
-            self.mode = status.mode

@@ -1,9 +1,10 @@
 """The controller's *nominal* vehicle model (Table 1 + our actuator limits,
 docs/model.md#actuators-ours).
 
-It parses the same schema as `vehicle_sim/data/glmav.yaml` (body / rotor / actuators) but is a
-separate type so the control core never imports the simulator: the application layer reads the
-file and passes the dict. The plant may differ from this model (ΔJ = 0.5 J, reading #10 of
+It parses the same schema as the simulator's `vehicle_sim/data/glmav.yaml` (body / rotor /
+actuators) but is a separate type so the control core never imports the simulator: the
+application layer reads the autopilot's own `autopilot/data/airframe.yaml` (or `--vehicle`) and
+passes the dict. The plant may differ from this model (ΔJ = 0.5 J, reading #10 of
 docs/controller.md#readings-of-the-ambiguities); the observers absorb the mismatch.
 """
 

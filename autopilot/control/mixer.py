@@ -77,10 +77,6 @@ class MixResult:
         return ActuatorCommand(self.omega1, self.omega2, self.delta_cx, self.delta_cy)
 
     @property
-    def achieved(self) -> Wrench:
-        return Wrench(self.thrust, self.tau_phi, self.tau_theta, self.tau_psi)
-
-    @property
     def thrust_achieved(self) -> float:
         return self.thrust
 

@@ -128,9 +128,6 @@ class Quartic1:
         a = 2 * c2 + tau * (6 * c3 + tau * 12 * c4)
         return (x, v, a)
 
-    def jerk0(self) -> float:
-        return 6.0 * self.c[3]
-
 
 def smoothstep_speed(v0: float, v1: float, ta: float, tau: float) -> State1:
     """Displacement, speed, acceleration of a smooth-step speed change v0 → v1 over ta seconds."""

@@ -166,5 +166,3 @@ def _cmd_name(cmd: int) -> str:
     return e.name.removeprefix("MAV_CMD_") if e is not None else f"command {cmd}"
 
 
-def all_finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)

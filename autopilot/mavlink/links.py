@@ -172,11 +172,6 @@ class Link:
     def local_port(self) -> int:
         return self.sock.getsockname()[1]
 
-    @property
-    def encoder(self) -> mavlink.MAVLink:
-        """The link's MAVLink encoder (the signing state configures its `signing`)."""
-        return self._enc
-
     def close(self) -> None:
         self.sock.close()
 

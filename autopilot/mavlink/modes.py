@@ -56,9 +56,6 @@ class ModeTable:
     def custom_mode(self, mode: FlightMode) -> int:
         return custom_mode(mode)
 
-    def mode_of(self, value: int) -> FlightMode | None:
-        return mode_from_custom(value)
-
     def standard_of(self, value: int) -> int:
         e = self._by_custom.get(value)
         return e.standard if e is not None else M.MAV_STANDARD_MODE_NON_STANDARD

@@ -22,9 +22,5 @@ class Outbox:
         for link in self.links:
             link.send(msg)
 
-    def send_on(self, link: Link, msg) -> None:
-        """Send to every peer of one link (per-link telemetry streams)."""
-        link.send(msg)
-
     def reply(self, link: Link, peer: Peer, msg) -> None:
         link.send(msg, peer)

@@ -1,8 +1,7 @@
 """Wiring the services into ``coax-autopilot``.
 
-``GcsServices`` has the ``poll()`` / ``report_now()`` / ``service(...)`` / ``close()`` calls the
-app's loop makes. It opens the GCS and API
-links of the SITL instance (PX4's ports: send to 14550+N from 18570+N, to 14540+N from
+``GcsServices`` has the ``service(wall)`` / ``close()`` calls the app's loop makes. It opens the
+GCS and API links of the SITL instance (PX4's ports: send to 14550+N from 18570+N, to 14540+N from
 14580+N) plus any ``--mavlink`` endpoints, and keeps the parameter and mission files in the
 state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``, ``signing-<sysid>.json``).
 """
@@ -84,18 +83,11 @@ class GcsServices:
             log.info("MAVLink %s: udp :%d%s", ln.name, ln.local_port,
                      f" -> {remote[0]}:{remote[1]}" if remote else " (answers whoever speaks)")
 
-    def poll(self, max_msgs: int = 0) -> list:
-        """Kept for the app loop's interface: receiving happens in ``service`` (bounded)."""
-        return []
-
-    def report_now(self) -> None:
-        """Kept for the app loop's interface: a HEARTBEAT already goes out at once on an arming or
-        mode change (IdentityService.poll), so each flight's .tlog starts with one."""
-
-    def service(self, wall: float, t_boot: float = 0.0, stats: Any = None, armed: bool = False,
-                custom_mode: int = 0, system_status: int | None = None) -> None:
-        """One bounded pass of every service, at most every POLL_PERIOD_S of wall time; call
-        once per control tick (and while idle)."""
+    def service(self, wall: float) -> None:
+        """One bounded pass of every service (receive, answer, stream), at most every
+        POLL_PERIOD_S of wall time; call once per control tick (and while idle). The services pull
+        the vehicle's state when they need it; an arming or mode change sends a HEARTBEAT at once
+        (IdentityService.poll), so each flight's .tlog starts with one."""
         if wall - self._last_poll < POLL_PERIOD_S and wall >= self._last_poll:
             return
         self._last_poll = wall
