@@ -17,8 +17,7 @@ import math
 import signal
 import sys
 import time
-from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from autopilot.flightlog import FlightLog
 from autopilot.flightscript import FlightScript, ScriptError, load_script
@@ -26,28 +25,20 @@ from autopilot.loop import AutopilotCore
 from autopilot.mavlink.links import LinkError
 from autopilot.mavlink.signing import load_key_file
 from autopilot.mavlink.wiring import GcsServices
+from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
 from simlink.home import DEFAULT_HOME, format_home, parse_home
 from simlink.ports import LOCALHOST, PortError, endpoints
 from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
 
+if TYPE_CHECKING:
+    from autopilot.control import AirframeModel, Controller
+    from autopilot.control.types import Reference
+    from autopilot.control_params import ControllerParams
+    from autopilot.params import ParamRegistry
+    from autopilot.sensors import SensorInput
+
 log = logging.getLogger("coax-autopilot")
-
-
-@dataclass(slots=True)
-class AutopilotParts:
-    """Everything the loop needs, built the same way for a process and for one-process runs."""
-
-    core: AutopilotCore
-    commander: Any
-    registry: Any
-    airframe: Any
-    controller_params: Any = None  # autopilot.control_params.ControllerParams (CTL_* live)
-
-    @property
-    def controller(self) -> Any:
-        """The controller flying now (CTL_TYPE may swap it in flight)."""
-        return self.core.controller
 
 
 #: the autopilot's own model of its vehicle (autopilot/data/), used when no --vehicle is given.
@@ -74,15 +65,18 @@ def _vehicle_dict(path: str | None) -> tuple[dict, str]:
         raise ValueError(f"--vehicle {path}: cannot read: {e.strerror}") from None
 
 
-def bind_controller_params(core: AutopilotCore, registry: Any, airframe: Any) -> Any:
-    """CTL_* parameters that follow and steer `core.controller` (gains and CTL_TYPE, live)."""
+def bind_controller_params(core: AutopilotCore, registry: ParamRegistry,
+                           airframe: AirframeModel) -> ControllerParams:
+    """CTL_* parameters that follow and steer `core.controller` (gains and CTL_TYPE, live).
+    The core must fly a `Controller` (what `build_autopilot` gives it): the parameters read and
+    set its gains."""
     from autopilot.control_params import ControllerParams
 
-    def context() -> tuple[float, Any, Any] | None:
+    def context() -> tuple[float, SensorInput, Reference] | None:
         sp = core.setpoint
         return None if core.measurement is None or sp is None else (core.t, core.measurement, sp.reference)
 
-    return ControllerParams(registry, airframe, lambda: core.controller,
+    return ControllerParams(registry, airframe, lambda: cast("Controller", core.controller),
                             lambda c: setattr(core, "controller", c), context)
 
 

@@ -14,11 +14,19 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from autopilot.control import CONTROLLER_NAMES, make_controller
+from autopilot.control import CONTROLLER_NAMES, AirframeModel, Controller, make_controller
+from autopilot.control.gains import GainField
 from autopilot.control.registry import _CLASSES
 from autopilot.params import ParamRegistry
+
+if TYPE_CHECKING:
+    from autopilot.control.types import Reference
+    from autopilot.sensors import SensorInput
+
+#: (t, measurement, reference) of the last tick, or None before the first one
+Context = tuple[float, "SensorInput", "Reference"]
 
 log = logging.getLogger(__name__)
 
@@ -49,9 +57,9 @@ def param_names(field: str, size: int) -> list[str]:
     return [stem + a for a in AXES] if size == 3 else [stem]
 
 
-def _fields(airframe: Any) -> dict[str, tuple[Any, Any]]:
+def _fields(airframe: AirframeModel) -> dict[str, tuple[GainField, Any]]:
     """Every tunable gain field of every controller → (GainField, packaged default)."""
-    out: dict[str, tuple[Any, Any]] = {}
+    out: dict[str, tuple[GainField, Any]] = {}
     for name in CONTROLLER_NAMES:
         defaults = make_controller(name, airframe).gains
         for f in _CLASSES[name].schema:
@@ -60,8 +68,8 @@ def _fields(airframe: Any) -> dict[str, tuple[Any, Any]]:
     return out
 
 
-def define_controller_params(registry: ParamRegistry, airframe: Any, default_type: str,
-                             gains: dict[str, Any]) -> dict[str, Any]:
+def define_controller_params(registry: ParamRegistry, airframe: AirframeModel, default_type: str,
+                             gains: dict[str, Any]) -> dict[str, tuple[GainField, Any]]:
     """Define CTL_TYPE and every gain parameter; `gains` are the active controller's values."""
     registry.define(TYPE_PARAM, "enum", CONTROLLER_NAMES.index(default_type),
                     description="Controller: " + ", ".join(
@@ -85,9 +93,10 @@ def define_controller_params(registry: ParamRegistry, airframe: Any, default_typ
 class ControllerParams:
     """Keeps the loop's controller in step with the CTL_* parameters."""
 
-    def __init__(self, registry: ParamRegistry, airframe: Any,
-                 get_controller: Callable[[], Any], set_controller: Callable[[Any], None],
-                 get_context: Callable[[], tuple[float, Any, Any] | None]) -> None:
+    def __init__(self, registry: ParamRegistry, airframe: AirframeModel,
+                 get_controller: Callable[[], Controller],
+                 set_controller: Callable[[Controller], None],
+                 get_context: Callable[[], Context | None]) -> None:
         self.registry = registry
         self.airframe = airframe
         self._get = get_controller

@@ -27,20 +27,19 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
+from autopilot.commander.types import Event, Setpoint
 from autopilot.control.airframe import AirframeModel
 from autopilot.control.chain import control_tick
 from autopilot.control.mixer import Mixer
 from autopilot.control.types import ActuatorCommand, Wrench
-from autopilot.stages import CommanderStage, ControllerStage, MixerStage
+from autopilot.sensors import SensorInput
+from autopilot.stages import CommanderStage, ControllerStage, MixerStage, ScriptStage
 from simlink.channels import normalize_command
 
 log = logging.getLogger(__name__)
 
 NAN = math.nan
-
-
 
 
 @dataclass(slots=True)
@@ -161,7 +160,8 @@ class AutopilotCore:
     """
 
     def __init__(self, commander: CommanderStage, controller: ControllerStage,
-                 airframe: AirframeModel, rate_hz: float = 500.0, script: Any = None,
+                 airframe: AirframeModel, rate_hz: float = 500.0,
+                 script: ScriptStage | None = None,
                  speed: float = 0.0, stale_after: float = 0.1,
                  mixer: MixerStage | None = None) -> None:
         if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 10000.0):
@@ -180,21 +180,21 @@ class AutopilotCore:
         self._u = _OFF
         self._armed = False
         self._ticked = False
-        self._setpoint: Any = None
+        self._setpoint: Setpoint | None = None
         self._cmd = _OFF
         # the command held while the controller cannot run on its input (hover until a good tick)
         self._held = _command_tuple(self.mixer.hover())
-        self._meas: Any = None
+        self._meas: SensorInput | None = None
         self._t = 0.0
         self.last_reply_usec = -1  # exchange time of the last reply (to answer a resend in kind)
         # commander events / mission items reached since the last `take_events` (kept only once
         # a consumer has asked: the ground-station services poll less often than they tick)
         self._collect = False
-        self._events: list = []
-        self._reached: list = []
+        self._events: list[Event] = []
+        self._reached: list[int] = []
 
     # -- critical path ------------------------------------------------------------------------
-    def on_measurement(self, m: Any, wall: float) -> tuple[float, float, float, float, bool]:
+    def on_measurement(self, m: SensorInput, wall: float) -> tuple[float, float, float, float, bool]:
         """Run the ticks due by exchange time m.time_usec; return (u0, u1, u2, u3, armed)."""
         tu = m.time_usec
         if tu == self.last_reply_usec:  # the simulator re-sent an exchange: same answer
@@ -221,7 +221,7 @@ class AutopilotCore:
         self._ticked = True
         return (*self._u, self._armed)
 
-    def _tick(self, t: float, m: Any) -> None:
+    def _tick(self, t: float, m: SensorInput) -> None:
         cmdr = self.commander
         link_ok = m.have_state and (t - m.t) <= self.stale_after
         ctl = self.controller
@@ -285,6 +285,7 @@ class AutopilotCore:
         """The last tick as a row of ROW_COLUMNS (internal frame)."""
         m = self._meas
         sp = self._setpoint
+        assert m is not None and sp is not None, "row() before the first tick"
         ref = sp.reference
         it = self.controller.internals
         sat = it.saturation
@@ -302,7 +303,7 @@ class AutopilotCore:
             st.period, st.compute, st.lateness, st.missed,
         )
 
-    def take_events(self) -> tuple[tuple, tuple]:
+    def take_events(self) -> tuple[tuple[Event, ...], tuple[int, ...]]:
         """(commander events, mission items reached) of every tick since the previous call, each
         handed over once; collecting starts with the first call."""
         self._collect = True
@@ -318,12 +319,12 @@ class AutopilotCore:
         return self._t
 
     @property
-    def measurement(self) -> Any:
+    def measurement(self) -> SensorInput | None:
         """The measurement the last tick flew on (None before the first tick)."""
         return self._meas
 
     @property
-    def setpoint(self) -> Any:
+    def setpoint(self) -> Setpoint | None:
         """The commander's setpoint of the last tick (None before the first tick)."""
         return self._setpoint
 

@@ -9,6 +9,9 @@ estimator in front of the commander) without the loop or the other stages readin
     Wrench ─► mixer.allocate ─► MixResult (actuator set-points, achieved wrench, limit flags)
     MixResult ─► controller.commit (the observers integrate what was achieved)
     MixResult ─► spool-up, normalization ─► actuator channels
+
+After the tick, a flight script (`ScriptStage`) may act on the commander as a ground-station
+command arriving between ticks would.
 """
 
 from __future__ import annotations
@@ -18,12 +21,13 @@ from typing import Any, Protocol
 from autopilot.commander.types import Setpoint
 from autopilot.control.mixer import MixerSettings, MixResult
 from autopilot.control.types import ActuatorCommand, ControllerInternals, Reference, Wrench
+from autopilot.sensors import SensorInput
 
 
 class CommanderStage(Protocol):
     """Modes, commands, failsafes and guidance: the setpoint of each tick."""
 
-    def update(self, t: float, measurement: Any, link_ok: bool, thrust_achieved: float,
+    def update(self, t: float, measurement: SensorInput, link_ok: bool, thrust_achieved: float,
                saturated: bool) -> Setpoint:
         """The setpoint for time t, from the measurement, the simulator link's health and the
         controller's last achieved thrust and saturation (spool-up and land detection)."""
@@ -33,13 +37,17 @@ class CommanderStage(Protocol):
 class ControllerStage(Protocol):
     """A flight controller: the wrench that tracks the reference."""
 
-    name: str
+    @property
+    def name(self) -> str:
+        """The controller's name (`CTL_TYPE`'s choices; the flight log)."""
+        ...
+
     internals: ControllerInternals
     mixer_settings: MixerSettings  # how the mixer stage should invert (from the gains)
 
-    def reset(self, t: float, measurement: Any) -> None: ...
+    def reset(self, t: float, measurement: SensorInput) -> None: ...
 
-    def update(self, t: float, measurement: Any, reference: Reference) -> Wrench | None:
+    def update(self, t: float, measurement: SensorInput, reference: Reference) -> Wrench | None:
         """The wrench wanted at time t, or None to hold the last command (non-finite input)."""
         ...
 
@@ -58,3 +66,14 @@ class MixerStage(Protocol):
     def allocate(self, w: Wrench) -> MixResult: ...
 
     def hover(self) -> ActuatorCommand: ...
+
+
+class ScriptStage(Protocol):
+    """What runs after each tick against the commander: a flight script (`--script`) or a
+    scenario's monitor. It may end the flight by setting `quit_requested`."""
+
+    quit_requested: bool
+
+    def run_due(self, t_rel: float, commander: Any) -> None:
+        """Run what is due at `t_rel` seconds after the first exchange."""
+        ...

@@ -20,9 +20,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from autopilot.app import DEFAULT_HOME, AutopilotParts, build_autopilot
+from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.flightlog import FlightLog
 from autopilot.loop import ROW_COLUMNS
+from autopilot.parts import AutopilotParts
 from autopilot.sensors import SensorInput
 from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder

@@ -25,12 +25,13 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
-from autopilot.app import AutopilotApp, AutopilotParts
+from autopilot.app import AutopilotApp
 from autopilot.commander.types import Setpoint
 from autopilot.control import AirframeModel, make_controller
 from autopilot.control.types import Reference
 from autopilot.flightlog import FlightLog
 from autopilot.loop import AutopilotCore
+from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
 from simlink.ports import endpoints
 from simlink.realtime import quiet_gc

@@ -7,14 +7,18 @@ achieved, not what the controller wished).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
-from .mixer import Mixer, MixResult
+from .mixer import MixResult
 from .types import Reference
 
+if TYPE_CHECKING:  # the stage interfaces; the control core does not import them at run time
+    from autopilot.sensors import SensorInput
+    from autopilot.stages import ControllerStage, MixerStage
 
-def control_tick(controller: Any, mixer: Mixer, t: float, measurement: Any,
-                 reference: Reference) -> MixResult | None:
+
+def control_tick(controller: ControllerStage, mixer: MixerStage, t: float,
+                 measurement: SensorInput, reference: Reference) -> MixResult | None:
     """The mixer's result for this tick, or None when the controller holds (non-finite input)."""
     wrench = controller.update(t, measurement, reference)  # the wrench wanted
     if wrench is None:

@@ -10,6 +10,8 @@ handed over exactly once (`AutopilotCore.take_events`).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import development as mavlink
 
@@ -19,6 +21,10 @@ from autopilot.geo import GeoOrigin
 
 from .vehicle import HomePosition, VehicleSnapshot
 
+if TYPE_CHECKING:
+    from autopilot.commander.commander import Commander
+    from autopilot.loop import AutopilotCore
+
 M = mavlink
 PREARM_PERIOD_S = 0.5  # arming checks are re-evaluated at most this often (simulated time)
 
@@ -26,12 +32,12 @@ PREARM_PERIOD_S = 0.5  # arming checks are re-evaluated at most this often (simu
 class CoreSnapshotSource:
     """Callable returning the current VehicleSnapshot (one object, updated in place)."""
 
-    def __init__(self, core, commander, origin: tuple[float, float, float],
-                 stale_after: float = 0.1) -> None:
+    def __init__(self, core: AutopilotCore, commander: Commander,
+                 origin: tuple[float, float, float], stale_after: float = 0.1) -> None:
         self.core = core
         self.commander = commander
         self.stale_after = stale_after
-        self.snap = VehicleSnapshot(origin=tuple(origin))
+        self.snap = VehicleSnapshot(origin=(origin[0], origin[1], origin[2]))
         self._prearm_t = -math.inf
         self._provisional = False
         self._origin = GeoOrigin(*origin)
@@ -68,7 +74,8 @@ class CoreSnapshotSource:
             h = s.home
             if h is None or not self._provisional or _dist(h.local, m.pos) > 0.1:
                 self._provisional = True
-                s.home = HomePosition(*self._origin.to_global(*m.pos), local=tuple(m.pos))
+                x, y, z = m.pos
+                s.home = HomePosition(*self._origin.to_global(x, y, z), local=(x, y, z))
         else:
             s.home = None
         n = st.mission_count
@@ -104,5 +111,5 @@ class CoreSnapshotSource:
         return s
 
 
-def _dist(a, b) -> float:
+def _dist(a: Sequence[float], b: Sequence[float]) -> float:
     return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)

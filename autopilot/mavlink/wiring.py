@@ -12,18 +12,24 @@ import logging
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
+from autopilot.commander.commander import Commander
 from simlink.ports import LOCALHOST
 
 from .adapter import CoreSnapshotSource
 from .links import Endpoint, Link, LinkError, parse_endpoint
 from .services import MavlinkServices
 
+if TYPE_CHECKING:
+    from autopilot.control import AirframeModel
+    from autopilot.parts import AutopilotParts
+    from simlink.ports import Endpoints
+
 log = logging.getLogger(__name__)
 
 
-def thrust_max(airframe: Any) -> float:
+def thrust_max(airframe: AirframeModel) -> float:
     """The largest thrust (κα + κβ) Ω_max² [N], the 100 % of VFR_HUD's throttle."""
     return (airframe.kappa_alpha + airframe.kappa_beta) * airframe.omega_max**2
 
@@ -40,8 +46,8 @@ class GcsServices:
 
     def __init__(
         self,
-        ep: Any,
-        parts: Any,
+        ep: Endpoints,
+        parts: AutopilotParts,
         home: tuple[float, float, float],
         *,
         state_dir: str | Path = "./coax-state",
@@ -50,6 +56,9 @@ class GcsServices:
         bind_host: str = "0.0.0.0",
         signing_key: bytes | None = None,
     ) -> None:
+        commander, registry = parts.commander, parts.registry
+        if not isinstance(commander, Commander) or registry is None:
+            raise TypeError("the MAVLink services serve a Commander and its parameter registry")
         endpoints = [
             Endpoint("autopilot GCS link", (bind_host, ep.gcs_local), (LOCALHOST, ep.gcs_remote)),
             Endpoint("autopilot API link", (bind_host, ep.api_local), (LOCALHOST, ep.api_remote)),
@@ -63,11 +72,11 @@ class GcsServices:
                 ln.close()
             raise
         state = Path(state_dir)
-        src = CoreSnapshotSource(parts.core, parts.commander, home)
+        src = CoreSnapshotSource(parts.core, commander, home)
         self._last_poll = -math.inf
         self.services = MavlinkServices(
-            parts.registry,
-            parts.commander,
+            registry,
+            commander,
             src,
             links,
             sysid=ep.sysid,
