@@ -194,7 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz] (default 500)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="the simulator's speed factor, for tick lateness (0 = unpaced)")
-    p.add_argument("--vehicle", default=None, help="vehicle YAML (default: the packaged autopilot/data/airframe.yaml)")
+    p.add_argument("--vehicle", default=None,
+                   help="vehicle YAML (default: the packaged autopilot/data/airframe.yaml)")
     p.add_argument("--controller", default="ftdo", help="controller name (default ftdo)")
     p.add_argument("--gains", default=None, help="gains YAML for the controller")
     p.add_argument("--script", default=None,

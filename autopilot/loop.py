@@ -194,7 +194,8 @@ class AutopilotCore:
         self._reached: list[int] = []
 
     # -- critical path ------------------------------------------------------------------------
-    def on_measurement(self, m: SensorInput, wall: float) -> tuple[float, float, float, float, bool]:
+    def on_measurement(self, m: SensorInput,
+                       wall: float) -> tuple[float, float, float, float, bool]:
         """Run the ticks due by exchange time m.time_usec; return (u0, u1, u2, u3, armed)."""
         tu = m.time_usec
         if tu == self.last_reply_usec:  # the simulator re-sent an exchange: same answer

@@ -43,7 +43,7 @@ M = mavlink
 
 DEFAULT_CONNECT = "udpin:0.0.0.0:14550"
 GCS_SYSID, GCS_COMPID = 255, 190  # what QGroundControl uses
-SIM_COMPID = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191: the simulator component (see gcs_tools.cli.disturb)
+SIM_COMPID = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191: the simulator (see gcs_tools.cli.disturb)
 MISSION_TIMEOUT_S = 1.5
 #: what a complete snapshot has heard at least once (the slowest stream is 1 Hz)
 SNAPSHOT_TYPES = frozenset({"HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT",

@@ -13,7 +13,8 @@ from autopilot.control import AirframeModel
 
 
 def _load(package: str, name: str) -> dict:
-    return yaml.safe_load(resources.files(package).joinpath("data", name).read_text(encoding="utf-8"))
+    text = resources.files(package).joinpath("data", name).read_text(encoding="utf-8")
+    return yaml.safe_load(text)
 
 
 def test_the_autopilot_airframe_equals_the_simulator_nominal_vehicle():
@@ -28,4 +29,5 @@ def test_the_autopilot_airframe_equals_the_simulator_nominal_vehicle():
 
 
 def test_build_autopilot_flies_the_autopilot_airframe_by_default():
-    assert build_autopilot().airframe == AirframeModel.from_dict(_load("autopilot", DEFAULT_AIRFRAME))
+    ours = AirframeModel.from_dict(_load("autopilot", DEFAULT_AIRFRAME))
+    assert build_autopilot().airframe == ours
