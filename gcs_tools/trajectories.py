@@ -5,7 +5,7 @@ The curves themselves are the scenario references of `gcs_tools.references` (C²
 smooth-step phase, natural cubic splines for tables), built in the internal NWU frame and
 started at the vehicle's position; this module only chooses their parameters from the CLI's
 options and converts each sample to what SET_POSITION_TARGET_LOCAL_NED carries (NED position,
-velocity, acceleration, yaw clockwise from north) through `vehicle_sim.frames`.
+velocity, acceleration, yaw clockwise from north) through `simlink.frames`.
 
 CSV files (``traj csv FILE``): a header row naming the columns ``t, x, y, z`` and optionally
 ``yaw``; t [s] from 0, strictly increasing; x north [m], y east [m], z altitude above home [m]

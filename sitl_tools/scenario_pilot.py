@@ -25,12 +25,13 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
-from autopilot.app import AutopilotApp, AutopilotParts
+from autopilot.app import AutopilotApp
 from autopilot.commander.types import Setpoint
 from autopilot.control import AirframeModel, make_controller
 from autopilot.control.types import Reference
 from autopilot.flightlog import FlightLog
 from autopilot.loop import AutopilotCore
+from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
 from simlink.ports import endpoints
 from simlink.realtime import quiet_gc
@@ -40,24 +41,21 @@ from vehicle_sim.schema import ConfigError, load_yaml
 log = logging.getLogger("coax-scenario-pilot")
 
 
-@dataclass(frozen=True)
-class ScenarioStatus:
-    """What the loop reads of the commander's status (the log's `mode` column)."""
-
-    mode: str = "SCENARIO"
+#: the flight log's `mode` column while a scenario flies
+SCENARIO_MODE = "SCENARIO"
 
 
 class ScenarioCommander:
     """Armed, motors on, full spool from the first tick; the reference is the scenario's.
 
     The controller is reset on the first tick only (observers start at ϑ(0) = 0 with
-    δ̂2(0) = δ2(0), δ̂4(0) = δ4(0), spec §2.3), never again: the vehicle never sits on the ground.
+    δ̂2(0) = δ2(0), δ̂4(0) = δ4(0), docs/controller.md#the-two-ftdos), never again: the vehicle
+    never sits on the ground.
     """
 
     def __init__(self, reference: Any) -> None:
         self.reference = reference
         self._first = True
-        self._status = ScenarioStatus()
         self.last_reference = Reference()
         self.last_meas: Any = None
 
@@ -69,7 +67,7 @@ class ScenarioCommander:
         first = self._first
         self._first = False
         return Setpoint(reference=ref, armed=True, motors_on=True, spool=1.0,
-                        reset_controller=first, status=self._status)  # type: ignore[arg-type]
+                        reset_controller=first, mode=SCENARIO_MODE)
 
 
 @dataclass

@@ -1,8 +1,7 @@
 """Wiring the services into ``coax-autopilot``.
 
-``GcsServices`` has the ``poll()`` / ``report_now()`` / ``service(...)`` / ``close()`` calls the
-app's loop makes. It opens the GCS and API
-links of the SITL instance (PX4's ports: send to 14550+N from 18570+N, to 14540+N from
+``GcsServices`` has the ``service(wall)`` / ``close()`` calls the app's loop makes. It opens the
+GCS and API links of the SITL instance (PX4's ports: send to 14550+N from 18570+N, to 14540+N from
 14580+N) plus any ``--mavlink`` endpoints, and keeps the parameter and mission files in the
 state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``, ``signing-<sysid>.json``).
 """
@@ -13,18 +12,24 @@ import logging
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
+from autopilot.commander.commander import Commander
 from simlink.ports import LOCALHOST
 
 from .adapter import CoreSnapshotSource
 from .links import Endpoint, Link, LinkError, parse_endpoint
 from .services import MavlinkServices
 
+if TYPE_CHECKING:
+    from autopilot.control import AirframeModel
+    from autopilot.parts import AutopilotParts
+    from simlink.ports import Endpoints
+
 log = logging.getLogger(__name__)
 
 
-def thrust_max(airframe: Any) -> float:
+def thrust_max(airframe: AirframeModel) -> float:
     """The largest thrust (κα + κβ) Ω_max² [N], the 100 % of VFR_HUD's throttle."""
     return (airframe.kappa_alpha + airframe.kappa_beta) * airframe.omega_max**2
 
@@ -41,8 +46,8 @@ class GcsServices:
 
     def __init__(
         self,
-        ep: Any,
-        parts: Any,
+        ep: Endpoints,
+        parts: AutopilotParts,
         home: tuple[float, float, float],
         *,
         state_dir: str | Path = "./coax-state",
@@ -51,6 +56,9 @@ class GcsServices:
         bind_host: str = "0.0.0.0",
         signing_key: bytes | None = None,
     ) -> None:
+        commander, registry = parts.commander, parts.registry
+        if not isinstance(commander, Commander) or registry is None:
+            raise TypeError("the MAVLink services serve a Commander and its parameter registry")
         endpoints = [
             Endpoint("autopilot GCS link", (bind_host, ep.gcs_local), (LOCALHOST, ep.gcs_remote)),
             Endpoint("autopilot API link", (bind_host, ep.api_local), (LOCALHOST, ep.api_remote)),
@@ -64,11 +72,11 @@ class GcsServices:
                 ln.close()
             raise
         state = Path(state_dir)
-        src = CoreSnapshotSource(parts.core, parts.commander, home)
+        src = CoreSnapshotSource(parts.core, commander, home)
         self._last_poll = -math.inf
         self.services = MavlinkServices(
-            parts.registry,
-            parts.commander,
+            registry,
+            commander,
             src,
             links,
             sysid=ep.sysid,
@@ -84,18 +92,11 @@ class GcsServices:
             log.info("MAVLink %s: udp :%d%s", ln.name, ln.local_port,
                      f" -> {remote[0]}:{remote[1]}" if remote else " (answers whoever speaks)")
 
-    def poll(self, max_msgs: int = 0) -> list:
-        """Kept for the app loop's interface: receiving happens in ``service`` (bounded)."""
-        return []
-
-    def report_now(self) -> None:
-        """Kept for the app loop's interface: a HEARTBEAT already goes out at once on an arming or
-        mode change (IdentityService.poll), so each flight's .tlog starts with one."""
-
-    def service(self, wall: float, t_boot: float = 0.0, stats: Any = None, armed: bool = False,
-                custom_mode: int = 0, system_status: int | None = None) -> None:
-        """One bounded pass of every service, at most every POLL_PERIOD_S of wall time; call
-        once per control tick (and while idle)."""
+    def service(self, wall: float) -> None:
+        """One bounded pass of every service (receive, answer, stream), at most every
+        POLL_PERIOD_S of wall time; call once per control tick (and while idle). The services pull
+        the vehicle's state when they need it; an arming or mode change sends a HEARTBEAT at once
+        (IdentityService.poll), so each flight's .tlog starts with one."""
         if wall - self._last_poll < POLL_PERIOD_S and wall >= self._last_poll:
             return
         self._last_poll = wall
