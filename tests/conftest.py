@@ -1,0 +1,27 @@
+"""The test tiers, by directory (see docs/architecture.md#tests):
+
+- ``unit/``: pure functions and objects, flights of a few simulated seconds at most;
+- ``closed_loop/``: in-process flights (controller, commander, failsafe on the simulator);
+- ``mavlink/``: the MAVLink services in-process through ``support.mavlink_harness``, real UDP;
+- ``sitl/``: tests that start processes (coax-sim, coax-autopilot, coax-sitl, coax-gcs, MAVSDK,
+  MAVProxy, forked writers) or fly in real time.
+
+Every test under ``sitl/`` gets the ``sitl`` marker here, so ``python -m pytest -m "not sitl"``
+is the fast tier and ``python -m pytest -m sitl`` the process tier. Shared helpers live in the
+package ``support`` (tests/ is on the path through pyproject's ``pythonpath``); no test module
+imports another.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+SITL_DIR = Path(__file__).resolve().parent / "sitl"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if SITL_DIR in Path(str(item.path)).resolve().parents:
+            item.add_marker(pytest.mark.sitl)

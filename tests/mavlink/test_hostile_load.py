@@ -1,0 +1,155 @@
+"""Hostile load over real UDP: floods, many unknown peers, oversized missions, request storms.
+
+What must hold: GCS work per control tick stays bounded (datagrams parsed per poll ≤ max_rx per
+link), a flooding peer is rate-limited without starving a well-behaved one, the peer table and
+every queue stay bounded (unknown peers cannot exhaust memory), and with signing on a key holder
+always gets a place in a full peer table.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import socket
+import time
+
+from support.mavlink_harness import GcsClient, M, Vehicle, connect
+
+from autopilot.mavlink import links as links_mod
+from autopilot.mavlink import missions as missions_mod
+from autopilot.mavlink.params import MAX_PENDING
+from autopilot.mavlink.signing import sign_client
+
+
+def _burst(sock: socket.socket, addr, pkt: bytes, n: int) -> None:
+    for _ in range(n):
+        try:
+            sock.sendto(pkt, addr)
+        except BlockingIOError:
+            pass
+
+
+def test_flood_is_rate_limited_and_bounded_per_tick(tmp_path):
+    v, (good,) = connect(tmp_path)
+    link = v.services.links[0]
+    per_poll: list[int] = []
+    orig = link.receive
+
+    def counting(now, max_datagrams):
+        out = orig(now, max_datagrams)
+        per_poll.append(len(out))
+        return out
+
+    link.receive = counting
+    flood = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    flood.setblocking(False)
+    try:
+        assert good.recv("HEARTBEAT", 3) is not None
+        pkt = GcsClient(sysid=66).pack(M.MAVLink_ping_message(1, 0, 0, 0))
+        ex0 = v.exchanges
+        t_end = time.monotonic() + 3.0
+        answered = 0
+        while time.monotonic() < t_end:
+            _burst(flood, good.vehicle, pkt, 400)  # ~ tens of thousands of datagrams per second
+            good.send(M.MAVLink_ping_message(int(time.monotonic() * 1e6), 7, 0, 0))
+            if good.recv("PING", 0.05, cond=lambda m: m.seq == 7) is not None:
+                answered += 1
+        st = link.stats
+        assert st.rx_rate_limited > 1000, st
+        assert max(per_poll) <= v.services.max_rx
+        assert answered >= 10, "the well-behaved ground station was starved by the flood"
+        assert v.exchanges - ex0 > 1000, "control ticks stalled under the flood"
+        print(f"flood: {st.rx_datagrams} datagrams, {st.rx_rate_limited} rate-limited, "
+              f"{answered} pings of the good GCS answered, {v.exchanges - ex0} ticks in 3 s")
+    finally:
+        flood.close()
+        good.close()
+        v.stop()
+
+
+def test_unknown_peers_cannot_grow_the_peer_table(tmp_path):
+    v, (good,) = connect(tmp_path)
+    link = v.services.links[0]
+    socks = []
+    try:
+        good.heartbeat()
+        assert good.recv("HEARTBEAT", 3) is not None
+        hb = GcsClient(sysid=99).pack(
+            M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, 0, 0, 0, 0, 3))
+        for _ in range(120):
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.bind(("127.0.0.1", 0))
+            s.sendto(hb, good.vehicle)
+            socks.append(s)
+            if len(socks) % 10 == 0:
+                good.heartbeat()  # the real GCS keeps talking
+                good.collect("HEARTBEAT", 0.05)
+        good.collect("HEARTBEAT", 0.5)
+        assert len(link.peers) <= links_mod.MAX_PEERS
+        assert link.stats.rx_peer_refused + link.stats.peers_evicted > 50
+        assert good.addr in link.peers or ("127.0.0.1", good.addr[1]) in link.peers
+        good.send(M.MAVLink_ping_message(1, 5, 0, 0))
+        assert good.recv("PING", 2, cond=lambda m: m.seq == 5) is not None
+    finally:
+        for s in socks:
+            s.close()
+        good.close()
+        v.stop()
+
+
+def test_signed_gcs_gets_a_place_in_a_table_full_of_strangers(tmp_path):
+    key = hashlib.sha256(b"hostile").digest()
+    strangers = [GcsClient(sysid=100 + i) for i in range(links_mod.MAX_PEERS + 4)]
+    v = Vehicle(tmp_path, [None], signing_key=key).start()
+    port = v.ports[0]
+    friend = GcsClient()
+    friend.vehicle = ("127.0.0.1", port)
+    try:
+        for s in strangers:
+            s.vehicle = ("127.0.0.1", port)
+            s.heartbeat()
+        time.sleep(0.3)
+        for s in strangers:  # keep them all fresh
+            s.heartbeat()
+        time.sleep(0.1)
+        link = v.services.links[0]
+        assert len(link.peers) == links_mod.MAX_PEERS
+        sign_client(friend.mav, key)
+        friend.heartbeat()
+        ack = friend.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+                                  timeout=2)
+        assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+        peer = link.peers[("127.0.0.1", friend.addr[1])]
+        assert peer.authenticated
+    finally:
+        for s in strangers:
+            s.close()
+        friend.close()
+        v.stop()
+
+
+def test_oversized_mission_and_request_storms_stay_bounded(tmp_path):
+    v, (c,) = connect(tmp_path)
+    try:
+        assert c.recv("HEARTBEAT", 3) is not None
+        c.send(M.MAVLink_mission_count_message(1, 1, missions_mod.MAX_ITEMS + 1, 0))
+        assert c.recv("MISSION_ACK", 2).type == M.MAV_MISSION_NO_SPACE
+        c.send(M.MAVLink_mission_count_message(1, 1, 65535, 1))
+        assert c.recv("MISSION_ACK", 2).type == M.MAV_MISSION_NO_SPACE
+        # a storm of parameter reads: the answer queue stays bounded, answers keep coming
+        pkt = c.pack(M.MAVLink_param_request_read_message(1, 1, b"", 0))
+        with v.lock:  # all of it lands between two ticks
+            for _ in range(3000):
+                c.send_raw(pkt)
+        c.collect("PARAM_VALUE", 1.0)
+        assert len(v.services.params._pending_one) <= MAX_PENDING
+        # and a normal request is still served afterwards
+        c.send(M.MAVLink_param_request_read_message(1, 1, b"MIS_TAKEOFF_ALT", -1))
+        assert c.recv("PARAM_VALUE", 3, cond=lambda m: m.param_id == "MIS_TAKEOFF_ALT") is not None
+        # repeated list requests from one peer restart its stream: never more than one per peer
+        for _ in range(50):
+            c.send(M.MAVLink_param_request_list_message(1, 1))
+        c.collect("PARAM_VALUE", 0.3)
+        assert len(v.services.params._streams) <= 1
+    finally:
+        c.close()
+        v.stop()

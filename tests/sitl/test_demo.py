@@ -1,0 +1,32 @@
+"""`coax-sitl demo` end to end: it starts both processes, flies the built-in mission through the
+coax-gcs client with the paper's disturbances switched on mid-flight, prints its summary table
+and writes the figures; exit 0."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+
+from support.sitl_support import PY, pick_instance
+
+
+def test_demo_flies_and_reports(tmp_path):
+    n = pick_instance(80)
+    out = tmp_path / "demo"
+    cp = subprocess.run([PY, "-m", "sitl_tools.sitl", "demo", "--instance", str(n), "--out", str(out)],
+                        capture_output=True, text=True, timeout=400, cwd=str(tmp_path))
+    assert cp.returncode == 0, cp.stdout[-3000:] + cp.stderr[-3000:]
+    text = cp.stdout
+    assert "disturbance on at item 2: inject[0] paper force" in text
+    assert "inject[1] paper moment" in text
+    m = re.search(r"mission items reached\s*\|\s*(\d+) / (\d+)", text)
+    assert m and m.group(1) == m.group(2) == "7"
+    rms = re.search(r"tracking error RMS 3-D\s*\|\s*([\d.]+) cm", text)
+    assert rms and 0.0 < float(rms.group(1)) < 10.0
+    peak = re.search(r"peak \|ϑ1\| N/E/D \(FTDO\)\s*\|\s*([\d.]+) / ([\d.]+) / ([\d.]+)", text)
+    # the paper's F̄ext reaches about its 1 m/s² amplitude on x within the flight: ϑ1 follows it
+    assert peak and 0.3 < float(peak.group(1)) < 1.3
+    figs = [ln.split("figure ", 1)[1] for ln in text.splitlines() if "demo: figure " in ln]
+    assert figs and all(os.path.getsize(f) > 1000 and f.endswith(".png") for f in figs)
+    assert os.path.isdir(out / "logs") and any(f.endswith(".csv") for f in os.listdir(out / "logs"))

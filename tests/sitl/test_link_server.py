@@ -1,0 +1,93 @@
+"""coax-sim's lockstep over real UDP, driven by a bare pymavlink client (no autopilot code)."""
+
+from __future__ import annotations
+
+import socket
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+from support.sitl_support import Proc, pick_instance, stop_all
+
+from simlink.ports import endpoints
+
+
+class Client:
+    def __init__(self, port: int) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(5.0)
+        self.addr = ("127.0.0.1", port)
+        self.enc = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.parser = mavlink.MAVLink(None)
+
+    def send(self, msg) -> None:
+        self.sock.sendto(msg.pack(self.enc), self.addr)
+
+    def heartbeat(self) -> None:
+        self.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_COAXIAL, 0, 0, 0, 0, 3))
+
+    def controls(self, t_usec: int, u=(0.0, 0.0, 0.0, 0.0), armed=False) -> None:
+        self.send(mavlink.MAVLink_hil_actuator_controls_message(
+            t_usec, [*u] + [0.0] * 12, mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0, 1))
+
+    def exchange(self) -> dict:
+        data = self.sock.recv(65535)
+        return {m.get_type(): m for m in self.parser.parse_buffer(data)}
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+@pytest.fixture
+def sim(tmp_path):
+    n = pick_instance(80)
+    pr = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n), "--hold-after", "0.2"],
+              str(tmp_path / "sim.log"), cwd=str(tmp_path))
+    pr.wait_text("waiting for the autopilot", 20)
+    c = Client(endpoints(n).sim_port)
+    yield pr, c
+    c.close()
+    stop_all(pr)
+
+
+def test_time_advances_only_with_controls_for_the_pending_time(sim):
+    pr, c = sim
+    c.heartbeat()
+    first = c.exchange()
+    assert first["HIL_SENSOR"].time_usec == 0
+    assert first["ODOMETRY"].z == 0.0  # resting on the ground before anyone flies
+    # nobody answers: the simulator re-sends the same pending time, then says it holds
+    again = c.exchange()
+    assert again["HIL_SENSOR"].time_usec == 0
+    pr.wait_text("holding at t=0.000 s", 5)
+    c.controls(123456)  # not the pending time: ignored
+    assert c.exchange()["HIL_SENSOR"].time_usec == 0
+    c.controls(0)
+    nxt = c.exchange()
+    while nxt["HIL_SENSOR"].time_usec == 0:  # a re-send may have been in flight
+        nxt = c.exchange()
+    assert nxt["HIL_SENSOR"].time_usec == 2000  # two 1 kHz physics steps per exchange
+    assert nxt["ODOMETRY"].time_usec == 2000
+    pr.wait_text("resuming at t=0.000 s", 5)
+
+
+def test_lockstep_flight_of_many_exchanges_and_a_new_client_takes_over(sim):
+    pr, c = sim
+    c.heartbeat()
+    t = c.exchange()["HIL_SENSOR"].time_usec
+    for _ in range(500):  # 1 s of simulated time, full thrust: it must climb
+        c.controls(t, (0.9, 0.9, 0.0, 0.0), armed=True)
+        m = c.exchange()
+        assert m["HIL_SENSOR"].time_usec == t + 2000
+        t = m["HIL_SENSOR"].time_usec
+    assert m["ODOMETRY"].z < -0.1  # NED: climbing is negative z
+    c2 = Client(c.addr[1])  # a restarted autopilot, from another port
+    try:
+        c2.heartbeat()
+        m2 = c2.exchange()
+        assert m2["HIL_SENSOR"].time_usec == t  # continues the held time
+        c2.controls(t)
+        assert c2.exchange()["HIL_SENSOR"].time_usec == t + 2000
+        pr.wait_text("autopilot now at", 5)
+    finally:
+        c2.close()

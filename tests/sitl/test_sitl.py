@@ -1,0 +1,303 @@
+"""Two-process SITL over real UDP on 127.0.0.1: coax-sim + coax-autopilot as subprocesses.
+
+Every test picks its own `--instance` (ports + N) and cleans up its processes. Speed 0.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import socket
+import time
+
+import pytest
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
+from support.sitl_support import (
+    Proc,
+    column,
+    flight_csvs,
+    pick_instance,
+    pid_alive,
+    read_csv,
+    stop_all,
+    wait_for,
+    without_wall,
+)
+
+from simlink.ports import endpoints
+
+FLIGHT = "t=0.1 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; t=14 land; t=25 quit"
+
+NOISY_SCENARIO = """\
+seed: 11
+inertia_scale: 1.5
+sensors:
+  state:
+    noise: {pos: 0.005, vel: 0.005, euler: 0.001, rates: 0.001}
+disturbances:
+  - {type: paper_force, reading: normalized, onsets: [3, 5, 7]}
+"""
+
+
+def _sitl(tmp_path, instance, *extra, name="sitl"):
+    return Proc(["-m", "sitl_tools.sitl", "--speed", "0", "--instance", str(instance),
+                 "--log-dir", str(tmp_path / f"logs_{name}"), *extra],
+                str(tmp_path / f"{name}.log"), cwd=str(tmp_path))
+
+
+def test_arm_takeoff_hover_land_through_the_command_interface(tmp_path):
+    n = pick_instance(60)
+    ep = endpoints(n)
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # a ground station on 14550 + N
+    gcs.bind(("127.0.0.1", ep.gcs_remote))
+    gcs.settimeout(0.2)
+    pr = _sitl(tmp_path, n, "--script", FLIGHT)
+    heard: list = []
+    parser = mavlink.MAVLink(None)
+    try:
+        deadline = time.monotonic() + 90
+        while pr.p.poll() is None and time.monotonic() < deadline:
+            try:
+                data, addr = gcs.recvfrom(65535)
+            except TimeoutError:
+                continue
+            heard.extend(parser.parse_buffer(data) or [])
+            assert addr[1] == ep.gcs_local  # sent from the bound local port 18570 + N
+        rc = pr.wait(5)
+    finally:
+        pr.kill()
+        gcs.close()
+    out = pr.text()
+    assert rc == 0, out[-3000:]
+    assert f"udp 127.0.0.1:{ep.gcs_remote}" in out and f"udp 127.0.0.1:{ep.api_remote}" in out
+    hb = [m for m in heard if m.get_type() == "HEARTBEAT"]
+    assert hb and hb[0].type == mavlink.MAV_TYPE_COAXIAL and hb[0].get_srcSystem() == n + 1
+    names = {m.name for m in heard if m.get_type() == "NAMED_VALUE_FLOAT"}
+    assert {"TICK_DT", "TICK_CPU", "TICK_LATMX", "TICK_MISS", "TICK_N"} <= names
+
+    csvs = flight_csvs(str(tmp_path / "logs_sitl"))
+    assert len(csvs) == 1, "one flight: arm → auto-disarm after landing"
+    h, rows = read_csv(csvs[0])
+    t, z, x, y = (column(h, rows, c) for c in ("t", "pos_z", "pos_x", "pos_y"))
+    assert all(b - a == pytest.approx(0.002, abs=1e-9) for a, b in zip(t, t[1:], strict=False))  # 500 Hz ticks
+    hover = [zi for ti, zi in zip(t, z, strict=True) if 6.0 <= ti <= 8.0]
+    assert max(abs(zi - 2.0) for zi in hover) < 0.05
+    at_goal = [(xi, yi) for ti, xi, yi in zip(t, x, y, strict=True) if 12.5 <= ti <= 14.0]
+    assert max(math.hypot(xi - 1.0, yi + 1.0) for xi, yi in at_goal) < 0.1  # east 1 m = y −1 (NWU)
+    assert max(z) < 2.2 and z[-1] < 0.02
+    armed = column(h, rows, "armed")
+    assert armed[0] == 1 and armed[-1] == 0  # the row of the disarm closes the flight
+    assert max(column(h, rows, "sat_roll")) == 0
+    tlog = csvs[0][:-4] + ".tlog"
+    types = _tlog_types(tlog)
+    assert "HEARTBEAT" in types
+
+
+def _tlog_types(path: str) -> list[str]:
+    m = mavutil.mavlink_connection(path)
+    out = []
+    while True:
+        msg = m.recv_match()
+        if msg is None:
+            return out
+        out.append(msg.get_type())
+
+
+def test_lockstep_same_seed_same_log_and_one_process_equivalence(tmp_path):
+    from sitl_tools.inprocess import run_inprocess
+
+    scen = tmp_path / "noisy.yaml"
+    scen.write_text(NOISY_SCENARIO)
+    script = "t=0.1 arm; t=0.5 takeoff 1.5; t=6 goto 0.5 -0.5 1.5; t=30 quit"
+    logs = []
+    for k in range(2):
+        n = pick_instance(64)
+        pr = _sitl(tmp_path, n, "--scenario", str(scen), "--script", script, name=f"run{k}")
+        try:
+            assert pr.wait(120) == 0, pr.text()[-3000:]
+        finally:
+            pr.kill()
+        (csv_path,) = flight_csvs(str(tmp_path / f"logs_run{k}"))
+        logs.append(read_csv(csv_path))
+    (h0, r0), (h1, r1) = logs
+    assert len(r0) > 14000 and without_wall(h0, r0) == without_wall(h1, r1)
+
+    # one process, same scenario and script: same encoded messages through memory
+    res = run_inprocess(31.0, script, str(scen))
+    assert res.columns == tuple(h0)
+    ix = [res.columns.index(c) for c in ("pos_x", "pos_y", "pos_z")]
+    udp = {round(float(r[0]), 6): r for r in r0}
+    common = [row for row in res.rows if round(row[0], 6) in udp]
+    assert len(common) >= 14000  # 30 s of flight at 500 Hz (flight logs start at arming)
+    dmax = max(abs(row[i] - float(udp[round(row[0], 6)][i])) for row in common for i in ix)
+    assert dmax <= 1e-6
+    z = [row[ix[2]] for row in common]
+    assert max(z) > 1.3  # it did fly, with noise and the paper's force disturbance
+
+
+def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(tmp_path):
+    n = pick_instance(68)
+    logs = tmp_path / "logs"
+    sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n),
+                "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
+    ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs)]
+    ap1 = Proc([*ap_args, "--script", "t=0.1 arm; t=0.5 takeoff 2"], str(tmp_path / "ap1.log"), cwd=str(tmp_path))
+    ap2 = None
+    try:
+        # let it fly for a while (several log flushes), then SIGKILL it in flight
+        def flying_and_flushed() -> bool:
+            csvs = flight_csvs(str(logs))
+            return (len(csvs) == 1 and os.path.getsize(csvs[0]) > 2_000_000
+                    and os.path.getsize(csvs[0][:-4] + ".tlog") > 0)
+
+        wait_for(flying_and_flushed, 60, "the first flight's CSV and tlog to be flushed")
+        ap1.p.kill()
+        ap1.p.wait()
+        sim.wait_text("holding", 10)
+        (csv1,) = flight_csvs(str(logs))
+        h, rows1 = read_csv(csv1)  # complete rows only: written in whole records
+        assert all(len(r) == len(h) for r in rows1)
+        t1 = column(h, rows1, "t")
+        assert max(column(h, rows1, "pos_z")) > 1.0
+        types = _tlog_types(csv1[:-4] + ".tlog")  # readable after SIGKILL
+        assert types.count("HEARTBEAT") >= 1
+        # the simulator holds: time does not advance while nobody answers
+        time.sleep(0.5)
+        assert "autopilot connected" in sim.text() and sim.p.poll() is None
+
+        ap2 = Proc([*ap_args, "--script", "t=2 arm; t=2.5 takeoff 1; t=8 land; t=14 quit"],
+                   str(tmp_path / "ap2.log"), cwd=str(tmp_path))
+        assert ap2.wait(90) == 0, ap2.text()[-3000:]
+        assert "autopilot now at" in sim.text()
+        csvs = flight_csvs(str(logs))
+        assert len(csvs) == 2
+        h2, rows2 = read_csv(csvs[1])
+        t2 = column(h2, rows2, "t")
+        # the new autopilot continues the held simulated time, not a fresh one
+        assert t2[0] > t1[-1]
+        z2 = column(h2, rows2, "pos_z")
+        assert max(z2) > 0.8 and z2[-1] < 0.05
+    finally:
+        stop_all(*(p for p in (ap1, ap2, sim) if p is not None))
+
+
+_PIDS = re.compile(r"pids coax-sim=(\d+) coax-autopilot=(\d+)\n")
+
+
+def _child_pids(pr: Proc) -> list[int]:
+    """The children's pids from the launcher's `pids` line (once the whole line is there)."""
+    wait_for(lambda: _PIDS.search(pr.text()) is not None, 20, "the launcher's pids line")
+    return [int(x) for x in _PIDS.search(pr.text()).groups()]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_clean_shutdown_leaves_no_orphans(tmp_path, sig):
+    n = pick_instance(72)
+    pr = _sitl(tmp_path, n, "--script", "t=0.1 arm; t=0.5 takeoff 2")
+    try:
+        pids = _child_pids(pr)
+        assert len(pids) == 2 and all(pid_alive(p) for p in pids)
+        wait_for(lambda: len(flight_csvs(str(tmp_path / "logs_sitl"))) == 1, 30, "the flight to start")
+        pr.signal(sig)
+        assert pr.wait(10) == 0
+        wait_for(lambda: not any(pid_alive(p) for p in pids), 5, "both children to exit")
+    finally:
+        pr.kill()
+    # the launcher's stop closed the flight's logs cleanly
+    (csv_path,) = flight_csvs(str(tmp_path / "logs_sitl"))
+    h, rows = read_csv(csv_path)
+    assert rows and all(len(r) == len(h) for r in rows)
+
+
+def test_launcher_sigkill_takes_the_children_down(tmp_path):
+    n = pick_instance(72)
+    pr = _sitl(tmp_path, n)
+    try:
+        pids = _child_pids(pr)
+        pr.p.kill()
+        pr.p.wait()
+        wait_for(lambda: not any(pid_alive(p) for p in pids), 10, "children to follow the launcher")
+    finally:
+        pr.kill()
+
+
+def test_taken_port_gives_one_clear_line(tmp_path):
+    n = pick_instance(76)
+    ep = endpoints(n)
+    blocker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    blocker.bind(("127.0.0.1", ep.gcs_local))
+    try:
+        pr = _sitl(tmp_path, n)
+        rc = pr.wait(20)
+        out = pr.text().strip().splitlines()
+        assert rc != 0
+        assert len(out) == 1 and f"UDP port {ep.gcs_local} is already in use" in out[0]
+        # the processes alone say the same
+        sim_blocker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sim_blocker.bind(("127.0.0.1", ep.sim_port))
+        try:
+            sim = Proc(["-m", "vehicle_sim.server", "--instance", str(n)], str(tmp_path / "s.log"), cwd=str(tmp_path))
+            assert sim.wait(20) == 2
+            assert f"UDP port {ep.sim_port} is already in use" in sim.text()
+        finally:
+            sim_blocker.close()
+        ap = Proc(["-m", "autopilot.app", "--instance", str(n)], str(tmp_path / "a.log"), cwd=str(tmp_path))
+        assert ap.wait(20) == 2
+        line = ap.text().strip().splitlines()[-1]
+        assert str(ep.gcs_local) in line and "in use" in line
+    finally:
+        blocker.close()
+
+
+def test_a_dying_child_ends_the_launcher_non_zero(tmp_path):
+    n = pick_instance(76)
+    pr = _sitl(tmp_path, n)
+    try:
+        sim_pid = _child_pids(pr)[0]
+        os.kill(sim_pid, signal.SIGKILL)
+        assert pr.wait(10) == 1
+        assert "coax-sim" in pr.text() and "died (killed by signal 9)" in pr.text()
+    finally:
+        pr.kill()
+
+
+def test_bad_options_give_one_line_and_start_nothing(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("inertia_scale: -1\n")
+    for args, needle in ((["--scenario", str(bad)], "inertia_scale: must be in (0, 100]"),
+                         (["--script", "t=0 jump"], "unknown command 'jump'"),
+                         (["--home", "91,0,0"], "lat must be in [-90, 90]"),
+                         (["--speed", "-2"], "--speed must be ≥ 0"),
+                         (["--cpu", "4096"], "--cpu 4096: not one of")):
+        pr = Proc(["-m", "sitl_tools.sitl", *args], str(tmp_path / "bad.log"), cwd=str(tmp_path))
+        assert pr.wait(20) == 2
+        out = pr.text().strip().splitlines()
+        pr.kill()
+        assert len(out) == 1 and needle in out[0], out
+
+
+def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
+    """`--cpu N`: both children run on CPU N only (threads too) and fly a paced flight."""
+    cpu = min(os.sched_getaffinity(0))
+    n = pick_instance(88)
+    pr = Proc(["-m", "sitl_tools.sitl", "--speed", "1", "--cpu", str(cpu), "--instance", str(n),
+               "--log-dir", str(tmp_path / "logs"), "--script", "t=0 arm; t=0.3 takeoff 1; t=4 quit"],
+              str(tmp_path / "sitl.log"), cwd=str(tmp_path))
+    try:
+        pids = _child_pids(pr)
+        wait_for(lambda: pr.text().count("pinned to CPU") == 2, 20, "both children pinned")
+        for pid in pids:
+            for tid in os.listdir(f"/proc/{pid}/task"):
+                assert os.sched_getaffinity(int(tid)) == {cpu}
+        assert pr.wait(60) == 0, pr.text()[-2000:]
+    finally:
+        pr.kill()
+    (csv_path,) = flight_csvs(str(tmp_path / "logs"))
+    h, rows = read_csv(csv_path)
+    z = column(h, rows, "pos_z")
+    assert max(z) > 0.9 and abs(z[-1] - 1.0) < 0.05  # took off to 1 m and holds it
+    late = [v for v in column(h, rows, "tick_lateness") if v == v]
+    assert len(late) > 1000  # paced ticks were timed (lateness is NaN only when unpaced)

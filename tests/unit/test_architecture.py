@@ -1,0 +1,117 @@
+"""Dependencies point one way and packages stay small: checked on every module's imports (AST,
+including imports inside functions).
+
+    autopilot ─┐            ┌─ vehicle_sim
+               └→ simlink ←─┘        (the link contract; imports neither)
+    gcs_tools (ground station) ← sitl_tools (SITL tooling)
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGES = ("autopilot", "vehicle_sim", "simlink", "gcs_tools", "sitl_tools")
+MAX_LINES = 600
+SIZE_CHECKED = ("autopilot", "vehicle_sim", "simlink")
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(f): f for pkg in PACKAGES for f in sorted((ROOT / pkg).rglob("*.py"))}
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: Path) -> set[str]:
+    """Every module `name` imports (absolute names; relative imports resolved)."""
+    is_pkg = path.name == "__init__.py"
+    here = name.split(".") if is_pkg else name.split(".")[:-1]
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = here[: len(here) - node.level + 1] if node.level else []
+            mod = ".".join([*base, *(node.module.split(".") if node.module else [])])
+            out.add(mod)
+            for a in node.names:  # `from pkg import module`
+                if f"{mod}.{a.name}" in MODULES:
+                    out.add(f"{mod}.{a.name}")
+    return out
+
+
+IMPORTS = {name: _imports(name, path) for name, path in MODULES.items()}
+
+
+def _top(mod: str) -> str:
+    return mod.split(".")[0]
+
+
+def _offenders(package: str, forbidden: tuple[str, ...]) -> list[str]:
+    return sorted(f"{m} imports {i}" for m, imps in IMPORTS.items() if _top(m) == package
+                  for i in imps if _top(i) in forbidden)
+
+
+def test_autopilot_never_imports_vehicle_sim():
+    assert _offenders("autopilot", ("vehicle_sim",)) == []
+
+
+def test_vehicle_sim_never_imports_autopilot():
+    assert _offenders("vehicle_sim", ("autopilot",)) == []
+
+
+def test_simlink_imports_none_of_the_sides_nor_the_tools():
+    assert _offenders("simlink", ("autopilot", "vehicle_sim", "gcs_tools", "sitl_tools")) == []
+
+
+def test_the_ground_station_never_imports_the_sitl_tooling():
+    assert _offenders("gcs_tools", ("sitl_tools",)) == []
+
+
+def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle as [a, b, ..., a], or None (iterative DFS)."""
+    state: dict[str, int] = {}  # 1 on the stack, 2 done
+    for start in sorted(graph):
+        if state.get(start):
+            continue
+        stack = [(start, iter(sorted(graph[start])))]
+        path = [start]
+        state[start] = 1
+        while stack:
+            node, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                stack.pop()
+                path.pop()
+                state[node] = 2
+            elif state.get(nxt) == 1:
+                return path[path.index(nxt):] + [nxt]
+            elif not state.get(nxt):
+                state[nxt] = 1
+                path.append(nxt)
+                stack.append((nxt, iter(sorted(graph[nxt]))))
+    return None
+
+
+def test_no_import_cycle_between_modules():
+    """A module importing its own package's __init__ is not a cycle (Python runs __init__
+    first); every other edge between our modules counts."""
+    graph = {m: {i for i in imps if i in MODULES and i != m and not m.startswith(i + ".")}
+             for m, imps in IMPORTS.items()}
+    cycle = _find_cycle(graph)
+    assert cycle is None, "import cycle: " + " → ".join(cycle or [])
+
+
+def test_no_module_above_600_lines_in_the_onboard_and_simulator_packages():
+    big = sorted(f"{m}: {n} lines" for m, p in MODULES.items() if _top(m) in SIZE_CHECKED
+                 and (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES)
+    assert big == []
