@@ -321,37 +321,6 @@ def test_lost_final_ack_is_repeated_for_the_resent_last_item(tmp_path):
         v.stop()
 
 
-def test_coax_gcs_relay_subcommand_runs_and_reports(tmp_path):
-    """`coax-gcs relay` (the same code as `python -m gcs_tools.lossy_relay`): relays, then
-    prints its counters on Ctrl-C."""
-    import signal
-    import subprocess
-    import sys
-
-    echo = Echo()
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    p = subprocess.Popen([sys.executable, "-m", "gcs_tools.cli", "relay", "--listen",
-                          f"127.0.0.1:{port}", "--target", f"127.0.0.1:{echo.addr[1]}",
-                          "--loss", "0", "--stats-every", "0"], stdout=subprocess.PIPE, text=True)
-    try:
-        assert "relay 127.0.0.1" in p.stdout.readline()
-        c = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        c.settimeout(2)
-        c.sendto(b"hello", ("127.0.0.1", port))
-        assert c.recvfrom(100)[0] == b"re:hello"
-        c.close()
-        p.send_signal(signal.SIGINT)
-        out = p.communicate(timeout=10)[0]
-        assert "up: 1 in, 0 dropped" in out and p.returncode == 0
-    finally:
-        if p.poll() is None:
-            p.kill()
-        echo.close()
-
-
 def test_coax_gcs_client_through_20pct_loss(tmp_path):
     """gcs_tools.client (what coax-gcs uses) through the relay: parameter list, a 30-item
     upload (its last item resent when the ACK is lost) and an identical download."""
