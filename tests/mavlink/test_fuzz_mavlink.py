@@ -19,6 +19,8 @@ import time
 from support.mavlink_harness import GcsClient, M, Vehicle
 
 SEED = 2026
+FUZZ_SIM_S = 20.0  # the fuzz lasts this long in simulated time (the hover under attack)
+FUZZ_WALL_CAP_S = 300.0  # generous: a loaded machine slows the vehicle, this only ends a hang
 EXCLUDED_COMMANDS = {M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_DO_PAUSE_CONTINUE}
 FLOATS = (math.nan, math.inf, -math.inf, 3.4e38, -3.4e38, 1e-45, -0.0)
 INT_RANGES = {"b": (-128, 127), "B": (0, 255), "h": (-32768, 32767), "H": (0, 65535),
@@ -80,13 +82,15 @@ def test_fuzz_both_ports_while_hovering(tmp_path, caplog):
         with v.lock:
             v.parts.registry.set("COM_DISARM_PRFLT", -1.0)
         ctl.heartbeat()
-        assert ctl.recv("HEARTBEAT", 5) is not None
-        t_end = time.monotonic() + 10
+        assert ctl.recv("HEARTBEAT", 30) is not None
+        t_end = time.monotonic() + 60
         while time.monotonic() < t_end:
             ctl.heartbeat()
             ack = ctl.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout=0.5)
             if ack is not None and ack.result == M.MAV_RESULT_ACCEPTED:
                 break
+        else:
+            raise AssertionError("not armed in 60 s")
         assert ctl.command_long(M.MAV_CMD_NAV_TAKEOFF, *([math.nan] * 6), 2.0).result == M.MAV_RESULT_ACCEPTED
         # wait for a settled hover (heartbeats keep the GCS-loss failsafe quiet)
         t_end = time.monotonic() + 60
@@ -117,9 +121,15 @@ def test_fuzz_both_ports_while_hovering(tmp_path, caplog):
                 valid_frames.append(m)
         worst = 0.0
         sent = {"random": 0, "truncated": 0, "bitflip": 0, "extreme": 0}
-        t_end = time.monotonic() + 12
+        wall_cap = time.monotonic() + FUZZ_WALL_CAP_S
         k = 0
-        while time.monotonic() < t_end:
+        # until the vehicle has flown FUZZ_SIM_S under fuzz: on a loaded machine the loop runs
+        # slower, the fuzz lasts longer in wall time, and the hover is judged on as much flight
+        while v.sim.t - t_fuzz0 < FUZZ_SIM_S:
+            assert time.monotonic() < wall_cap, (
+                f"the vehicle flew only {v.sim.t - t_fuzz0:.1f} of {FUZZ_SIM_S:g} simulated "
+                f"seconds in {FUZZ_WALL_CAP_S:g} s of fuzz (loop starved or stuck?)")
+            assert v._thread.is_alive(), v.error
             c = (gcs, api)[k % 2]
             kind = rng.choice(tuple(sent))
             frame = c.pack(rng.choice(valid_frames))
@@ -151,7 +161,6 @@ def test_fuzz_both_ports_while_hovering(tmp_path, caplog):
         assert v.services.stats.handler_errors == errors0, "a handler raised on fuzzed input"
         raised = [r for r in caplog.records if r.exc_info]
         assert not raised, raised[0].getMessage()  # e.g. a command handler's "internal error"
-        assert v.sim.t - t_fuzz0 > 20, "the loop hardly ran during the fuzz"
         worst = max(worst, math.dist(v.sim.pos, hover))
         assert worst < 0.3, f"hover drifted {worst:.3f} m under fuzz"
         assert v.parts.core.armed

@@ -143,7 +143,7 @@ class LossyGcs:
 
     def command(self, cmd, *p, tries: int = 6):
         for _ in range(tries):
-            ack = self.c.command_long(cmd, *p, timeout=0.5)
+            ack = self.c.command_long(cmd, *p, timeout=0.5, retries=0)  # counted here
             if ack is not None:
                 return ack
             self.retx += 1

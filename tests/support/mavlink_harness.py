@@ -28,6 +28,9 @@ from vehicle_sim.sim_config import load_config, load_sim_config
 from vehicle_sim.simulator import Simulator
 
 M = mavlink
+#: retransmissions of a command that got no COMMAND_ACK (QGroundControl's count); the vehicle
+#: answers a repeated command as the first (arm when armed: accepted; the same go-to again)
+COMMAND_RETRIES = 3
 
 
 class GcsClient:
@@ -132,15 +135,30 @@ class GcsClient:
             )
         return out
 
-    def command_long(self, cmd: int, *params: float, timeout: float = 5.0, target=(1, 1)):
+    def command_long(self, cmd: int, *params: float, timeout: float = 5.0, target=(1, 1),
+                     retries: int = COMMAND_RETRIES):
+        """Send COMMAND_LONG and return its COMMAND_ACK (None if none came). As QGroundControl
+        does, a command without an ACK within ``timeout`` is sent again, up to ``retries``
+        times, with the confirmation field counting the retransmissions (an ACK lost to a full
+        socket buffer on a loaded machine is not a failure of the vehicle)."""
         p = list(params) + [0.0] * (7 - len(params))
-        self.send(M.MAVLink_command_long_message(target[0], target[1], cmd, 0, *p))
-        return self.recv("COMMAND_ACK", timeout, cond=lambda m: m.command == cmd)
+        for confirmation in range(retries + 1):
+            self.send(M.MAVLink_command_long_message(target[0], target[1], cmd, confirmation, *p))
+            ack = self.recv("COMMAND_ACK", timeout, cond=lambda m: m.command == cmd)
+            if ack is not None:
+                return ack
+        return None
 
     def command_int(self, cmd: int, frame: int, p1=0.0, p2=0.0, p3=0.0, p4=0.0, x=0, y=0, z=0.0,
-                    timeout: float = 5.0):
-        self.send(M.MAVLink_command_int_message(1, 1, frame, cmd, 0, 0, p1, p2, p3, p4, x, y, z))
-        return self.recv("COMMAND_ACK", timeout, cond=lambda m: m.command == cmd)
+                    timeout: float = 5.0, retries: int = COMMAND_RETRIES):
+        """Send COMMAND_INT and return its COMMAND_ACK, retransmitted as ``command_long`` (the
+        message has no confirmation field: the same frame again)."""
+        for _ in range(retries + 1):
+            self.send(M.MAVLink_command_int_message(1, 1, frame, cmd, 0, 0, p1, p2, p3, p4, x, y, z))
+            ack = self.recv("COMMAND_ACK", timeout, cond=lambda m: m.command == cmd)
+            if ack is not None:
+                return ack
+        return None
 
     def heartbeat(self) -> None:
         self.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
