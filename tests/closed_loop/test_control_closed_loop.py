@@ -1,6 +1,6 @@
 """Closed-loop tests (issue 3): the paper's cases with the simulator core in one process.
 
-1 kHz physics, 500 Hz control with ZOH, spec §9 actuators, J_true = 1.5 J, ξ(0) = [0, 0, 0.5],
+1 kHz physics, 500 Hz control with ZOH, our actuators (docs/model.md#actuators-ours), J_true = 1.5 J, ξ(0) = [0, 0, 0.5],
 ψ(0) = 0.3, set-point [1, 1, 1]; normalized disturbances unless `physical`. Each flight runs once
 per module (fixture); `-s` prints the RMS table.
 """

@@ -1,8 +1,9 @@
 """Closed-loop harness for the control tests: simulator core + a controller in one process.
 
-1 kHz physics (the simulator's RK4 step), control at 500 Hz with zero-order hold, spec §9 actuator
-limits and lags (from the packaged glmav.yaml), plant inertia 1.5 J (ΔJ = 0.5 J), the paper's
-initial state ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air, set-point [1, 1, 1], ψd = 0.
+1 kHz physics (the simulator's RK4 step), control at 500 Hz with zero-order hold, actuator
+limits and lags from the packaged glmav.yaml (docs/model.md#actuators-ours), plant inertia 1.5 J
+(ΔJ = 0.5 J), the paper's initial state ξ(0) = [0, 0, 0.5], ψ(0) = 0.3 in the air, set-point
+[1, 1, 1], ψd = 0.
 It lives with the tests because it imports vehicle_sim (the control core must not).
 """
 

@@ -28,7 +28,7 @@ from autopilot.params import ParamRegistry
 
 # ----------------------------------------------------------------------------------- modes
 def test_px4_mode_identities():
-    # the custom_mode values MAVSDK uses (../shared/docs/mavlink-notes.md)
+    # the custom_mode values MAVSDK uses (docs/mavlink.md#identity-and-modes)
     expected = {
         FlightMode.POSITION: 196608, FlightMode.OFFBOARD: 393216, FlightMode.TAKEOFF: 33816576,
         FlightMode.HOLD: 50593792, FlightMode.MISSION: 67371008, FlightMode.RETURN: 84148224,

@@ -1,4 +1,4 @@
-"""Unit tests of the control core that need no simulator (spec §10.1–10.4, issue 3)."""
+"""Unit tests of the control core that need no simulator (docs/controller.md, issue 3)."""
 
 from __future__ import annotations
 
@@ -65,7 +65,8 @@ def run_scalar_ftdo(sigma1: float, dt: float, t_end: float, d_of_t, lam_a: float
 
 
 def super_twisting_time_bound(lam0: float, lam1: float, z2_0: float) -> float:
-    """T ≤ 2√V(0)/γ for σ1 = ½ (Moreno–Osorio; spec §2.3's P1, Q1 with σ1 = ½, z1(0) = 0)."""
+    """T ≤ 2√V(0)/γ for σ1 = ½ (Moreno–Osorio; P1, Q1 of docs/controller.md#the-two-ftdos with
+    σ1 = ½, z1(0) = 0)."""
     s1 = 0.5
     P = (1.0 / (2.0 * s1)) * np.array([[2.0 * lam1 + s1 * lam0**2, -s1 * lam0], [-s1 * lam0, 2.0 * s1]])
     Q = lam0 * np.array([[lam1 + s1 * lam0**2, -s1 * lam0], [-s1 * lam0, s1]])
@@ -289,7 +290,7 @@ def _rk4(s, h, tz, gam, m, g, J):
 
 def test_error_dynamics_match_section_2_10(airframe):
     """Exact model (J_true = J), no disturbance, observers off (`none`), Tz and Γa applied as
-    commanded: the finite differences of δ1…δ4 follow spec §2.10 with δε from the states."""
+    commanded: the finite differences of δ1…δ4 follow the error dynamics of docs/controller.md#one-control-tick with δε from the states."""
     m, g, J = airframe.mass, airframe.g, airframe.J
     h = 2e-4
     c = make_controller("none", airframe, {"dt_nominal": h})
@@ -318,7 +319,7 @@ def test_error_dynamics_match_section_2_10(airframe):
                     fd = (d[j][i] - pd[j][i]) / h
                     worst[j] = max(worst[j], abs(fd - prhs[j][i]))
                     scale[j] = max(scale[j], abs(prhs[j][i]))
-        # predicted derivatives at this tick (spec §2.10). Sign: from δ̇2 = (Tz/m)R_η e3 − g e3 − Ψ1
+        # predicted derivatives at this tick (docs/controller.md#one-control-tick, "Error dynamics"). Sign: from δ̇2 = (Tz/m)R_η e3 − g e3 − Ψ1
         # and μξ = Ψ1 − δ1 − K2δ2, δ̇2 = −δ1 − K2δ2 + δε with δε = (Tz/m) R_η e3 − g e3 − μξ
         # = (Tz/m)(R_η − R_ηd) e3 (the spec prints the opposite sign; its register #15)
         b = thrust_axis(tuple(s[6:9]))

@@ -90,7 +90,7 @@ def test_paper_force_normalized_absolute_onsets() -> None:
         f = _at(d, t)[0:3]
         expect = [M * math.sin(0.1 * t) if t >= ti else 0.0 for ti in (10.0, 30.0, 40.0)]
         assert f == pytest.approx(expect, abs=1e-15)
-    # the literal Sine × Step jumps at the onsets (spec §5.1: 0.841, 0.141, −0.757 normalized)
+    # the literal Sine × Step jumps at the onsets (docs/model.md#disturbances: 0.841, 0.141, −0.757 normalized)
     assert [_at(d, t)[i] / M for i, t in enumerate((10.0, 30.0, 40.0))] == pytest.approx(
         [math.sin(1.0), math.sin(3.0), math.sin(4.0)])
 

@@ -1,4 +1,4 @@
-"""Vehicle model: spec §10.1 identities, hover trim, conservation, accuracy vs solve_ivp."""
+"""Vehicle model: the identities of docs/model.md, hover trim, conservation, accuracy vs solve_ivp."""
 
 from __future__ import annotations
 
@@ -77,7 +77,8 @@ def test_quaternion_plant_derivative_matches_euler_oracle() -> None:
 
 
 def test_sigma_gamma_equals_lateral_rotor_force() -> None:
-    """ΣΓa = (Tx, Ty, 0) exactly for any angle (spec §1.5), both Σ signs."""
+    """ΣΓa = (Tx, Ty, 0) exactly for any angle, both Σ signs
+    (docs/model.md#rotor-force-and-torque-eqs-23)."""
     rng = random.Random(3)
     for sign in (1, -1):
         rp = VC.rotor.__class__(**{**{f: getattr(VC.rotor, f) for f in VC.rotor.__slots__}, "sigma_sign": sign})
@@ -91,7 +92,7 @@ def test_sigma_gamma_equals_lateral_rotor_force() -> None:
 
 def test_hover_trim_values_and_yaw_balance() -> None:
     w1, w2 = hover_speeds(VC)
-    assert w1 == pytest.approx(225.8, abs=0.05)  # spec §7
+    assert w1 == pytest.approx(225.8, abs=0.05)  # docs/model.md#parameters-table-1-of-the-paper
     assert w2 == pytest.approx(238.3, abs=0.05)
     tx, ty, tz, tp, tt, tpsi = rotor_wrench(VC.rotor, w1, w2, 0.0, 0.0)
     assert tz == pytest.approx(VC.body.mass * VC.body.g, rel=1e-14)
