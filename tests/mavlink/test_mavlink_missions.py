@@ -257,6 +257,7 @@ def test_fence_uploaded_over_the_protocol_refuses_a_goto_outside(vehicle):
                              -1.0, 0.0, 0.0, math.nan, int(round(lat * 1e7)),
                              int(round(lon * 1e7)), 2.0)
 
+    mark = c.mark()
     assert goto(50.0, 0.0).result == M.MAV_RESULT_DENIED
-    assert c.recv_text(lambda t: "fence" in t.lower(), 3) is not None
+    assert c.recv_text(lambda t: "fence" in t.lower(), 10, since=mark) is not None
     assert goto(5.0, 5.0).result == M.MAV_RESULT_ACCEPTED

@@ -31,6 +31,7 @@ M = mavlink
 #: retransmissions of a command that got no COMMAND_ACK (QGroundControl's count); the vehicle
 #: answers a repeated command as the first (arm when armed: accepted; the same go-to again)
 COMMAND_RETRIES = 3
+RCVBUF = 4 * 1024 * 1024  # bytes asked for (the kernel caps it at net.core.rmem_max)
 
 
 class GcsClient:
@@ -38,6 +39,9 @@ class GcsClient:
 
     def __init__(self, sysid: int = 255, compid: int = 190, mavlink1: bool = False) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        # a vehicle running faster than real time streams telemetry faster than real time: a
+        # test thread starved by a loaded machine must not lose an ACK to a full default buffer
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF)
         self.sock.bind(("127.0.0.1", 0))
         self.sock.settimeout(0.05)
         self.addr = self.sock.getsockname()
@@ -104,12 +108,21 @@ class GcsClient:
             self.sock.settimeout(0.05)
         return out
 
-    def recv_text(self, cond=None, timeout: float = 5.0) -> str | None:
-        """The next STATUSTEXT line (chunks reassembled by id) satisfying ``cond``."""
+    def mark(self) -> int:
+        """A place in ``received``: pass it as ``since`` to look at what came after it."""
+        return len(self.received)
+
+    def recv_text(self, cond=None, timeout: float = 5.0, since: int | None = None) -> str | None:
+        """The next STATUSTEXT line (chunks reassembled by id) satisfying ``cond``. With
+        ``since`` (a ``mark()``), lines already received after that mark count too: a reason
+        the vehicle sends beside a COMMAND_ACK may arrive before the ACK that ``recv`` waited
+        for (and skipped past)."""
         parts: dict[int, list[str]] = {}
         end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            for m in self._read():
+        backlog = list(self.received[since:]) if since is not None else []
+        while backlog or time.monotonic() < end:
+            batch, backlog = (backlog, []) if backlog else (self._read(), [])
+            for m in batch:
                 if m.get_type() != "STATUSTEXT":
                     continue
                 if m.id == 0:
