@@ -7,7 +7,13 @@
   MAVProxy, forked writers) or fly in real time.
 
 Every test under ``sitl/`` gets the ``sitl`` marker here, so ``python -m pytest -m "not sitl"``
-is the fast tier and ``python -m pytest -m sitl`` the process tier. Shared helpers live in the
+is the fast tier and ``python -m pytest -m sitl`` the process tier.
+
+A second marker, ``slow``, set by decorator (``@pytest.mark.slow``), tags the in-process flights
+of tens of simulated seconds (the paper's 60 s cases, the long commander and failsafe flights,
+the fuzz, the flight through 20 % loss): they keep the ``not sitl`` tier far above a minute, so
+``python -m pytest -m "not sitl and not slow"`` is the quick check while working; ``not sitl``
+still excludes only the sitl tier. Shared helpers live in the
 package ``support`` (tests/ is on the path through pyproject's ``pythonpath``); no test module
 imports another.
 """

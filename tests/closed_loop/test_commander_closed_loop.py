@@ -31,6 +31,7 @@ def test_takeoff_to_2m_overshoot_below_10cm():
     assert f.rows[lift][0] >= 1.0 + 0.2
 
 
+@pytest.mark.slow
 def test_goto_10m_within_limits_and_close_to_reference():
     f = Flight()
     f.take_off(2.0)
@@ -48,6 +49,7 @@ def test_goto_10m_within_limits_and_close_to_reference():
     assert math.dist(f.rows[-1][1], (10.0, 0.0, 2.0)) < 0.05
 
 
+@pytest.mark.slow
 def test_square_mission_with_jump_lands_and_disarms():
     f = Flight()
     items = [
@@ -72,6 +74,7 @@ def test_square_mission_with_jump_lands_and_disarms():
     assert at_wp1 and max(at_wp1) - min(at_wp1) > 1.0
 
 
+@pytest.mark.slow
 def test_return_from_20m_away():
     f = Flight()
     f.take_off(2.0)
@@ -89,6 +92,7 @@ def test_return_from_20m_away():
     assert f.sim.landed and math.hypot(*f.sim.pos[:2]) < 0.3
 
 
+@pytest.mark.slow
 def test_offboard_circle_then_stale_to_hold():
     f = Flight()
     f.take_off(2.0)

@@ -14,6 +14,8 @@ from support.closed_loop import FlightResult, fly
 
 from autopilot.control import CONTROLLER_NAMES
 
+pytestmark = pytest.mark.slow  # a 60 s flight per case and controller, in the module fixture
+
 FLIGHTS = [("ftdo", "b"), ("none", "b"), ("ftdo", "c"), ("ftdo", "physical")] + [
     (n, "b") for n in CONTROLLER_NAMES if n not in ("ftdo", "none")]
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+import pytest
 from pymavlink.dialects.v20 import common as mavlink
 from support.flight import Flight
 
@@ -38,6 +39,7 @@ def _until(f: Flight, cond, timeout: float, each=None) -> None:
         f.run(0.1, each)
 
 
+@pytest.mark.slow
 def test_gcs_heartbeats_stop_in_flight_return_land_disarm_at_home():
     f = Flight()
     c = f.cmdr
@@ -62,6 +64,7 @@ def test_gcs_heartbeats_stop_in_flight_return_land_disarm_at_home():
     assert f.events.index("Returning home") < f.events.index("Landed")
 
 
+@pytest.mark.slow
 def test_battery_depleted_returns_then_lands():
     # 125 mAh at 25 %: ≈ 1 %/s at hover (P_el ≈ 51 W, 4.5 A), so low (15 %) comes on the way
     # out and critical (7 %) during the Return
@@ -142,6 +145,7 @@ def test_measurement_back_ends_blind_descent_in_a_normal_landing():
     assert f.sim.landed and "Landed" in f.events
 
 
+@pytest.mark.slow
 def test_offboard_loss_hold_then_return():
     f = Flight()
     c = f.cmdr

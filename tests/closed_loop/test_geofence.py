@@ -131,6 +131,7 @@ def test_vertical_breach_lands_instead_of_returning():
     assert "Geofence breach: Land" in p.events
 
 
+@pytest.mark.slow
 def test_wind_push_across_the_fence_returns_home():
     # hover 0.25 m inside a 6 m inclusion circle around home, then a 7 m/s wind from the south
     f = Flight({"disturbances": [{"type": "wind", "velocity": [7.0, 0.0, 0.0], "t_start": 14.0}]})

@@ -16,6 +16,7 @@ import math
 import random
 import time
 
+import pytest
 from support.mavlink_harness import GcsClient, M, Vehicle
 
 SEED = 2026
@@ -70,6 +71,7 @@ def _classes(names):
     return out
 
 
+@pytest.mark.slow
 def test_fuzz_both_ports_while_hovering(tmp_path, caplog):
     caplog.set_level(logging.ERROR)
     rng = random.Random(SEED)

@@ -225,6 +225,7 @@ def _same(a, b) -> bool:
         or (math.isnan(a.param4) and math.isnan(b.param4)))
 
 
+@pytest.mark.slow
 def test_params_and_30_item_mission_through_20pct_loss_then_flown(tmp_path):
     c = GcsClient()
     v = Vehicle(tmp_path, [], extra=[Endpoint("lossy", ("127.0.0.1", 0), None)])
@@ -321,6 +322,7 @@ def test_lost_final_ack_is_repeated_for_the_resent_last_item(tmp_path):
         v.stop()
 
 
+@pytest.mark.slow
 def test_coax_gcs_client_through_20pct_loss(tmp_path):
     """gcs_tools.client (what coax-gcs uses) through the relay: parameter list, a 30-item
     upload (its last item resent when the ACK is lost) and an identical download."""

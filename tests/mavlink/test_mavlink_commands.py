@@ -95,6 +95,7 @@ def _wait(c, pred, what, timeout=30.0, types="GLOBAL_POSITION_INT"):
     return m
 
 
+@pytest.mark.slow
 def test_flight_through_mavlink(vehicle):
     """Arm, take off (QGC-style AMSL p7), reposition 6 m north (COMMAND_INT), Return, land."""
     v, c = vehicle

@@ -202,6 +202,7 @@ def test_accepted_mission_survives_restart(tmp_path):
         v2.stop()
 
 
+@pytest.mark.slow
 def test_mission_flown_to_the_end(vehicle):
     """MAVSDK's MissionRaw flow: upload, arm, DO_SET_MODE(4,4), progress, land, disarmed."""
     v, c = vehicle
