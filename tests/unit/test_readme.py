@@ -1,5 +1,5 @@
 """The README stays a true front door: its two commands are the ones CI runs, every console
-script is named, and it points into docs/ (whose tables tests/test_docs.py checks)."""
+script is named, and it points into docs/ (whose tables tests/unit/test_docs.py checks)."""
 
 from __future__ import annotations
 
