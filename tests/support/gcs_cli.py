@@ -4,6 +4,7 @@ body (a SITL on a free instance with a connected observer), shared by the SITL t
 from __future__ import annotations
 
 import json
+import socket
 import subprocess
 
 from gcs_tools.client import VehicleClient
@@ -15,6 +16,7 @@ from vehicle_sim.sim_config import load_config
 HOME = tuple(float(v) for v in DEFAULT_HOME.split(","))
 MASS = load_config({}).vehicle.body.mass
 SPEED = 4  # × real time: fast, and predictable on a loaded machine
+RCVBUF = 4 * 1024 * 1024  # the observer's receive buffer, bytes (capped at net.core.rmem_max)
 
 
 class Gcs:
@@ -52,6 +54,11 @@ def sitl_with_observer(d, n: int):
     # an observer beside the CLI, for waiting on the flight without a process per poll: it
     # speaks to the vehicle's GCS link port (the vehicle answers whoever speaks)
     g.obs = VehicleClient(f"udpout:127.0.0.1:{endpoints(n).gcs_local}", endpoints(n).sysid)
+    # the observer is not read while a CLI process runs: a buffer large enough for that pause
+    # keeps a STATUSTEXT the test waits for from being dropped on a loaded machine
+    sock = getattr(g.obs.conn, "port", None)
+    if sock is not None:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF)
     try:
         g.obs.connect(60.0)
         g.obs.snapshot(5.0)
