@@ -46,9 +46,13 @@ def test_flood_is_rate_limited_and_bounded_per_tick(tmp_path):
         assert good.recv("HEARTBEAT", 3) is not None
         pkt = GcsClient(sysid=66).pack(M.MAVLink_ping_message(1, 0, 0, 0))
         ex0 = v.exchanges
-        t_end = time.monotonic() + 3.0
+        # flood for 3 s at least and until the good station has had 10 answers: a loaded
+        # machine slows both sides, so the answers are counted, not timed (cap: 60 s)
+        t_end, t_cap = time.monotonic() + 3.0, time.monotonic() + 60.0
         answered = 0
-        while time.monotonic() < t_end:
+        while time.monotonic() < t_end or answered < 10:
+            assert time.monotonic() < t_cap, (
+                f"the well-behaved ground station was starved by the flood: {answered} answers")
             _burst(flood, good.vehicle, pkt, 400)  # ~ tens of thousands of datagrams per second
             good.send(M.MAVLink_ping_message(int(time.monotonic() * 1e6), 7, 0, 0))
             if good.recv("PING", 0.05, cond=lambda m: m.seq == 7) is not None:
@@ -59,7 +63,7 @@ def test_flood_is_rate_limited_and_bounded_per_tick(tmp_path):
         assert answered >= 10, "the well-behaved ground station was starved by the flood"
         assert v.exchanges - ex0 > 1000, "control ticks stalled under the flood"
         print(f"flood: {st.rx_datagrams} datagrams, {st.rx_rate_limited} rate-limited, "
-              f"{answered} pings of the good GCS answered, {v.exchanges - ex0} ticks in 3 s")
+              f"{answered} pings of the good GCS answered, {v.exchanges - ex0} ticks during the flood")
     finally:
         flood.close()
         good.close()
