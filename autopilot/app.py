@@ -43,7 +43,7 @@ log = logging.getLogger("coax-autopilot")
 
 #: the autopilot's own model of its vehicle (autopilot/data/), used when no --vehicle is given.
 #: Why its own copy: the flight software never reads the simulator's files (a real autopilot has
-#: its airframe as its own parameters); tests/test_airframe_data.py keeps it equal to the
+#: its airframe as its own parameters); tests/unit/test_airframe_data.py keeps it equal to the
 #: simulator's nominal vehicle.
 DEFAULT_AIRFRAME = "airframe.yaml"
 

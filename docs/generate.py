@@ -9,7 +9,7 @@ marker comments::
     ...
     <!-- END GENERATED: NAME -->
 
-``tests/test_docs.py`` checks that every such block equals what this script gives today.
+``tests/unit/test_docs.py`` checks that every such block equals what this script gives today.
 ``python docs/generate.py --check`` does the same without writing (exit 1 if stale).
 
 All imports of project code are in ``_load()`` below: modules are being moved (gcs_tools →

@@ -45,7 +45,7 @@ class LinkMeasurement:
 
     The link's own record of the fields the decoder writes (the simulator side and tests use it;
     the autopilot hands the decoder its `SensorInput`, which must have the same fields and
-    defaults: tests/test_link_protocol.py checks it).
+    defaults: tests/unit/test_link_protocol.py checks it).
     """
 
     time_usec: int = 0  # the exchange's lockstep time (HIL_SENSOR.time_usec)

@@ -3,7 +3,7 @@
 # files). The coaxial-rotor UAV of the paper, Table 1 (docs/model.md#parameters-table-1-of-the-paper),
 # with our actuator limits (docs/model.md#actuators-ours). Units SI. Rotor 1 = upper, rotor 2 =
 # lower (swashplate). Same schema as the simulator's vehicle file (`--vehicle` takes either); the
-# values equal those of vehicle_sim/data/glmav.yaml (tests/test_airframe_data.py checks it), and
+# values equal those of vehicle_sim/data/glmav.yaml (tests/unit/test_airframe_data.py checks it), and
 # the simulator's plant-only keys (sigma_sign, lags, rate limits) are not here.
 name: glmav
 body:
