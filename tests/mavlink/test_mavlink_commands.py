@@ -6,22 +6,13 @@ from __future__ import annotations
 import math
 
 import pytest
-from support.mavlink_harness import M, connect
+from support.mavlink_harness import M
 
 from autopilot.geo import GeoOrigin
 from autopilot.mavlink.commands import CommandArgs
 
 NAN = math.nan
 ARMED = M.MAV_MODE_FLAG_SAFETY_ARMED
-
-
-@pytest.fixture
-def vehicle(tmp_path):
-    v, (c,) = connect(tmp_path)
-    c.recv("HEARTBEAT", 3)
-    yield v, c
-    c.close()
-    v.stop()
 
 
 def _args(p7, frame=None):

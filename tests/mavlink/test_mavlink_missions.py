@@ -16,15 +16,6 @@ NAN = math.nan
 REL = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 
 
-@pytest.fixture
-def vehicle(tmp_path):
-    v, (c,) = connect(tmp_path)
-    c.recv("HEARTBEAT", 3)
-    yield v, c
-    c.close()
-    v.stop()
-
-
 def _wp(origin, seq, north, east, alt, cmd=M.MAV_CMD_NAV_WAYPOINT, p1=0.0, frame=REL, mt=0):
     lat, lon, _ = origin.to_global(north, -east, 0.0)
     return M.MAVLink_mission_item_int_message(

@@ -7,7 +7,7 @@ import math
 import time
 
 import pytest
-from support.mavlink_harness import M, connect
+from support.mavlink_harness import M
 
 from autopilot.geo import GeoOrigin
 from autopilot.mavlink.offboard import ACC_IGNORE, POS_IGNORE, RATE_IGNORE, VEL_IGNORE, YAW_IGNORE
@@ -15,15 +15,6 @@ from autopilot.mavlink.offboard import ACC_IGNORE, POS_IGNORE, RATE_IGNORE, VEL_
 NAN = math.nan
 OFFBOARD = 6 << 16
 POS_ONLY = VEL_IGNORE | ACC_IGNORE | RATE_IGNORE  # position + yaw (MAVSDK set_position_ned)
-
-
-@pytest.fixture
-def vehicle(tmp_path):
-    v, (c,) = connect(tmp_path)
-    c.recv("HEARTBEAT", 3)
-    yield v, c
-    c.close()
-    v.stop()
 
 
 def _local(frame, mask, pos=(0, 0, 0), vel=(0, 0, 0), acc=(0, 0, 0), yaw=0.0, rate=0.0):

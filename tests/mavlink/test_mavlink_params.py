@@ -14,15 +14,6 @@ def _is(name):
     return lambda m: m.param_id == name
 
 
-@pytest.fixture
-def vehicle(tmp_path):
-    v, (c,) = connect(tmp_path)
-    c.recv("HEARTBEAT", 3)
-    yield v, c
-    c.close()
-    v.stop()
-
-
 def test_read_by_name_and_index(vehicle):
     v, c = vehicle
     reg = v.parts.registry
