@@ -125,9 +125,12 @@ class OffboardService:
         self.refused = 0
         self._last_warn = -math.inf
         self.now = 0.0
-        self._tw = builders.thrust_max / commander.hover_thrust  # T_max / W
-        self.retimer = StreamRetimer(stream_envelope(commander.params, self._tw))
-        commander.params.on_change(None, self._on_param)
+        # Services without a commander (telemetry alone) take no streams: no envelope to keep.
+        self._tw = builders.thrust_max / commander.hover_thrust if commander is not None else 1.0
+        self.retimer = StreamRetimer(stream_envelope(commander.params, self._tw)
+                                     if commander is not None else StreamEnvelope(*(math.inf,) * 5))
+        if commander is not None:
+            commander.params.on_change(None, self._on_param)
         self._limit_said = -math.inf
         self._was_limited = False
         self.handlers = {
