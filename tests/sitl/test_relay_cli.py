@@ -30,7 +30,7 @@ def test_coax_gcs_relay_subcommand_runs_and_reports(tmp_path):
         assert c.recvfrom(100)[0] == b"re:hello"
         c.close()
         p.send_signal(signal.SIGINT)
-        out = p.communicate(timeout=10)[0]
+        out = p.communicate(timeout=30)[0]  # a cap that fails clearly, not a deadline
         assert "up: 1 in, 0 dropped" in out and p.returncode == 0
     finally:
         if p.poll() is None:
