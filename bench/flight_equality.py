@@ -46,24 +46,22 @@ FAILURE_SCENARIO = {
 
 # -- the emitter: runs inside the tree under test (imports probed: the layout may differ) --------
 
+def _tools_package() -> str:
+    """Where this tree keeps its SITL tools: `sitl_tools`, or `gcs_tools` before the split.
+
+    Decided by the tree's own files, not by trying imports: an installed (editable) copy of
+    another tree would answer an import this tree cannot."""
+    return "sitl_tools" if os.path.isdir(os.path.join(os.getcwd(), "sitl_tools")) else "gcs_tools"
+
+
 def _import_runner():
-    for mod in ("sitl_tools.runner", "gcs_tools.runner"):
-        try:
-            m = __import__(mod, fromlist=["run_scenario"])
-            s = __import__(mod.replace("runner", "scenario"), fromlist=["find_scenario"])
-            return m, s
-        except ImportError:
-            continue
-    raise ImportError("no scenario runner found")
+    pkg = _tools_package()
+    return (__import__(f"{pkg}.runner", fromlist=["run_scenario"]),
+            __import__(f"{pkg}.scenario", fromlist=["find_scenario"]))
 
 
 def _import_inprocess():
-    for mod in ("sitl_tools.inprocess", "gcs_tools.inprocess"):
-        try:
-            return __import__(mod, fromlist=["run_inprocess"])
-        except ImportError:
-            continue
-    raise ImportError("no in-process runner found")
+    return __import__(f"{_tools_package()}.inprocess", fromlist=["run_inprocess"])
 
 
 def _rows_without_wall(columns, rows):

@@ -73,8 +73,11 @@ def one_process_under(python: str, scenario: str, duration: float, tree: str = R
     requirements) with the source `tree` first on its path (the in-process runner is looked up
     where either layout of the packages has it)."""
     code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
-            "try:\n    from sitl_tools.inprocess import run_inprocess\n"
-            "except ImportError:\n    from gcs_tools.inprocess import run_inprocess\n"
+            "import os\n"
+            "if os.path.isdir(os.path.join(sys.argv[1], 'sitl_tools')):\n"
+            "    from sitl_tools.inprocess import run_inprocess\n"
+            "else:  # the layout before sitl_tools/ was split from gcs_tools/\n"
+            "    from gcs_tools.inprocess import run_inprocess\n"
             f"r = run_inprocess(float(sys.argv[3]), {SCRIPT!r}, sys.argv[2], keep_rows=False)\n"
             "print(r.real_time_factor)\n")
     out = subprocess.run([python, "-c", code, tree, scenario, repr(duration)],
