@@ -11,6 +11,14 @@ import sys
 from support.udp_echo import Echo
 
 
+def _ctrl_c_as_in_a_terminal() -> None:
+    """In the child before exec: SIGINT at its default and unblocked, as a terminal gives it (a
+    child inherits an ignored or blocked signal from the test process: seen in the full suite,
+    where the relay never saw its Ctrl-C, while it passes alone)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_coax_gcs_relay_subcommand_runs_and_reports(tmp_path):
     """`coax-gcs relay` (the same code as `python -m gcs_tools.lossy_relay`): relays, then
     prints its counters on Ctrl-C."""
@@ -21,7 +29,8 @@ def test_coax_gcs_relay_subcommand_runs_and_reports(tmp_path):
     s.close()
     p = subprocess.Popen([sys.executable, "-m", "gcs_tools.cli", "relay", "--listen",
                           f"127.0.0.1:{port}", "--target", f"127.0.0.1:{echo.addr[1]}",
-                          "--loss", "0", "--stats-every", "0"], stdout=subprocess.PIPE, text=True)
+                          "--loss", "0", "--stats-every", "0"], stdout=subprocess.PIPE, text=True,
+                         preexec_fn=_ctrl_c_as_in_a_terminal)
     try:
         assert "relay 127.0.0.1" in p.stdout.readline()
         c = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

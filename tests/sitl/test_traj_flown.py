@@ -51,9 +51,10 @@ def test_traj_csv_table_tracks(flying, tmp_path):
     g, _d, _p = flying
     path = tmp_path / "path.csv"
     rows = ["t,x,y,z"]
-    for k in range(21):  # a smooth S in the horizontal plane, 1 m up and back, 20 s
-        t = k * 1.0
-        u = t / 20.0
+    for k in range(21):  # a smooth S in the horizontal plane, 1 m up and back, 20 s,
+        t = k * 1.0  # from rest to rest (a table that starts moving starts with an error: the
+        s = t / 20.0  # vehicle hovers when the stream begins; 0.32 m once in CI)
+        u = s * s * (3.0 - 2.0 * s)  # smoothstep
         rows.append(f"{t},{4.0 * u},{1.5 * math.sin(2 * math.pi * u)},{3.0 + math.sin(math.pi * u)}")
     path.write_text("\n".join(rows) + "\n")
     r = _traj(g, "csv", str(path), "--relative")
