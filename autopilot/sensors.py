@@ -16,7 +16,7 @@ Vec3 = tuple[float, float, float]
 
 @dataclass(slots=True)
 class SensorInput:
-    """One exchange's measurements: the state sample, the IMU sample, the barometer, the battery.
+    """One exchange's measurements: the state sample, the IMU, magnetometer, barometer, GPS, battery.
 
     The state sample (t, pos, vel, euler, rates) has the field names of
     `autopilot.control.types.Measurement`, so it is handed to a controller as is.
@@ -36,3 +36,20 @@ class SensorInput:
     battery_current: float = math.nan  # [A]
     battery_consumed_mah: float = math.nan
     battery_remaining: float = math.nan  # 0..1; NaN until the battery has reported
+    # magnetometer, barometer, GPS receiver (the estimator's inputs; the *_fresh flags are per
+    # exchange: True only in the exchange that brought a new sample)
+    mag: Vec3 = (math.nan, math.nan, math.nan)  # magnetic field, body FLU [gauss]
+    mag_fresh: bool = False  # a new magnetometer sample in this exchange
+    baro_pressure: float = math.nan  # static pressure [Pa]
+    baro_temp: float = math.nan  # [°C]
+    baro_fresh: bool = False  # a new barometer sample in this exchange (pressure_alt too)
+    gps_fresh: bool = False  # a new GPS fix in this exchange
+    gps_time_usec: int = 0  # the fix's output time [µs] (its position is the receiver latency old)
+    gps_lat_e7: int = 0  # [degE7]
+    gps_lon_e7: int = 0
+    gps_alt_mm: int = 0  # [mm] AMSL
+    gps_vel_nwu: Vec3 = (math.nan, math.nan, math.nan)  # [m/s] NWU
+    gps_eph: float = math.nan  # horizontal accuracy [m]
+    gps_epv: float = math.nan  # vertical accuracy [m]
+    gps_fix: int = 0  # GPS_FIX_TYPE
+    gps_sats: int = 0  # satellites visible

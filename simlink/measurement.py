@@ -9,6 +9,13 @@ One UDP datagram per exchange:
   quaternion (body FRD → NED), linear velocity and body rates in ``MAV_FRAME_BODY_FRD`` (the
   MAVLink definition: velocity in the child frame), so nothing is quantised to 1 cm as the
   integer fields of HIL_STATE_QUATERNION would be.
+- ``HIL_SENSOR`` carries the IMU every exchange and the latest magnetometer and barometer
+  samples (held between samples); ``fields_updated`` sets the mag / baro bits only in the exchange
+  where that sample is new (MAVLink's HIL_SENSOR_UPDATED_FLAGS). Without a sensor readout
+  (`encode(aux=None)`) the mag is a constant Earth field rotated by the measured attitude and the
+  barometer the ISA pressure of the true altitude, every bit set (the link before the sensor models).
+- ``HIL_GPS`` when the simulated receiver output a fix since the last exchange: ``time_usec`` is
+  the exchange time at which the receiver OUTPUTS it (its position is the receiver's latency old).
 - every `BATTERY_PERIOD_S` of simulated time (and with every forced state): ``BATTERY_STATUS``
   from the simulated battery: pack voltage in voltages[0] (mV; others UINT16_MAX), current (cA),
   consumed mAh and hJ, remaining % (floored, so a threshold is crossed when the charge really is
@@ -25,7 +32,7 @@ import math
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -35,8 +42,12 @@ from simlink.frames import euler_to_quat, quat_rotate, quat_rotate_inverse, quat
 
 Vec3 = tuple[float, float, float]
 
-# HIL_SENSOR.fields_updated: accel, gyro, mag, abs pressure, pressure altitude, temperature
-IMU_FIELDS = 0x7 | 0x38 | 0x1C0 | 0x200 | 0x800 | 0x1000
+# HIL_SENSOR.fields_updated (HIL_SENSOR_UPDATED_FLAGS): accel, gyro, mag, abs pressure,
+# pressure altitude, temperature
+ACCEL_GYRO_BITS = 0x7 | 0x38
+MAG_BITS = 0x1C0
+BARO_BITS = 0x200 | 0x800 | 0x1000  # abs pressure, pressure altitude, temperature
+IMU_FIELDS = ACCEL_GYRO_BITS | MAG_BITS | BARO_BITS
 
 
 @dataclass(slots=True)
@@ -62,6 +73,52 @@ class LinkMeasurement:
     battery_current: float = math.nan  # [A]
     battery_consumed_mah: float = math.nan
     battery_remaining: float = math.nan  # 0..1 (1 % steps); NaN until a BATTERY_STATUS arrived
+    mag: Vec3 = (math.nan, math.nan, math.nan)  # magnetic field, body FLU [gauss]
+    mag_fresh: bool = False  # a new magnetometer sample in this exchange
+    baro_pressure: float = math.nan  # static pressure [Pa]
+    baro_temp: float = math.nan  # [°C]
+    baro_fresh: bool = False  # a new barometer sample in this exchange (pressure_alt too)
+    gps_fresh: bool = False  # a HIL_GPS in this exchange
+    gps_time_usec: int = 0  # HIL_GPS.time_usec (output time, not time of validity)
+    gps_lat_e7: int = 0
+    gps_lon_e7: int = 0
+    gps_alt_mm: int = 0  # AMSL
+    gps_vel_nwu: Vec3 = (math.nan, math.nan, math.nan)  # [m/s] NWU (from vn, ve, vd)
+    gps_eph: float = math.nan  # [m]
+    gps_epv: float = math.nan  # [m]
+    gps_fix: int = 0  # GPS_FIX_TYPE
+    gps_sats: int = 0
+
+
+@dataclass(slots=True)
+class GpsFix:
+    """One receiver output as HIL_GPS carries it (the simulator's GPS model fills it)."""
+
+    lat_e7: int = 0  # [degE7]
+    lon_e7: int = 0
+    alt_mm: int = 0  # [mm] AMSL
+    vel_nwu: Vec3 = (0.0, 0.0, 0.0)  # [m/s] NWU world
+    eph: float = math.nan  # horizontal position accuracy [m] (on the wire cm, as PX4 reads it)
+    epv: float = math.nan  # [m]
+    fix: int = 0  # GPS_FIX_TYPE (0 no GPS, 1 no fix, 3 3D, 5 RTK float, 6 RTK fixed)
+    sats: int = 0
+
+
+class AuxReadout(Protocol):
+    """The simulator's mag / baro / GPS outputs the encoder reads (`vehicle_sim` sensor suite).
+
+    The ``*_seq`` counters grow by one per new sample: the encoder marks a sample fresh in the
+    first exchange (distinct ``time_usec``) that sees its counter change.
+    """
+
+    mag: Vec3  # body FLU [gauss]
+    mag_seq: int
+    baro_pressure: float  # [Pa]
+    baro_temp: float  # [°C]
+    baro_alt: float  # pressure altitude [m] AMSL
+    baro_seq: int
+    gps: GpsFix | None  # the last output fix (None: never)
+    gps_seq: int
 
 
 _NAN21 = (math.nan,) + (0.0,) * 20  # covariance "unknown" (first element NaN, MAVLink spec)
@@ -78,6 +135,16 @@ _U16_NONE = (0xFFFF,) * 9
 _MAG_NED = (0.21, 0.015, 0.43)  # Earth field near Zurich [gauss], NED (for the mag channels)
 
 
+def _cm_u16(x: float) -> int:
+    """[m] → uint16 cm, UINT16_MAX when unknown (NaN), saturated below it."""
+    return 0xFFFF if not math.isfinite(x) else max(0, min(0xFFFE, int(round(x * 100.0))))
+
+
+def _cm_i16(x: float) -> int:
+    """[m/s] → int16 cm/s, saturated."""
+    return max(-32767, min(32767, int(round(x * 100.0)))) if math.isfinite(x) else 0
+
+
 class MeasurementEncoder:
     """Simulator side: encodes the IMU sample and the state sample of an exchange."""
 
@@ -90,6 +157,12 @@ class MeasurementEncoder:
         self._last_odom = b""
         self._bat = FrameCodec(mavlink.MAVLink_battery_status_message, sysid, SIM_COMPID)
         self._next_bat_usec = 0
+        self._gps = FrameCodec(mavlink.MAVLink_hil_gps_message, sysid, SIM_COMPID)
+        # freshness of the aux samples: counters seen at the last earlier exchange time, so a
+        # datagram resent for the same time_usec marks (and carries) the same samples
+        self._aux_time = -1
+        self._aux_prev = (0, 0, 0)
+        self._aux_cur = (0, 0, 0)
 
     def battery_frame(self, bat: object) -> bytes:
         """BATTERY_STATUS of a battery model (the simulator's `Battery`) (wire order: current_consumed,
@@ -106,25 +179,60 @@ class MeasurementEncoder:
             pct, 0, state, 0, 0, 0, 0, 0, 0,
         )
 
+    def gps_frame(self, time_usec: int, fix: GpsFix) -> bytes:
+        """HIL_GPS of one receiver output (wire order: time_usec, lat, lon, alt, eph, epv, vel,
+        vn, ve, vd, cog, fix_type, satellites_visible, id, yaw)."""
+        vn, vw, vu = fix.vel_nwu
+        ve, vd = -vw, -vu  # NWU → NED (frames.vec_flip)
+        ground = math.hypot(vn, ve)
+        cog = int(round(math.degrees(math.atan2(ve, vn)) * 100.0)) % 36000 if ground > 0.0 else 0xFFFF
+        return self._gps.pack(
+            time_usec, fix.lat_e7, fix.lon_e7, fix.alt_mm, _cm_u16(fix.eph), _cm_u16(fix.epv),
+            _cm_u16(ground), _cm_i16(vn), _cm_i16(ve), _cm_i16(vd), cog, fix.fix, fix.sats, 0, 0,
+        )
+
+    def _aux_fresh(self, time_usec: int, aux: AuxReadout) -> tuple[bool, bool, bool]:
+        """(mag, baro, gps) new in the exchange at `time_usec` (stable under a resend)."""
+        if time_usec != self._aux_time:
+            self._aux_prev = self._aux_cur
+            self._aux_time = time_usec
+        cur = self._aux_cur = (aux.mag_seq, aux.baro_seq, aux.gps_seq)
+        prev = self._aux_prev
+        return cur[0] != prev[0], cur[1] != prev[1], cur[2] != prev[2]
+
     def encode(self, time_usec: int, meas: object, accel: Vec3, gyro: Vec3, true_alt: float,
-               force_state: bool = False, battery: object = None) -> bytes:
-        """One datagram: HIL_SENSOR (+ ODOMETRY when the state sample is new or forced,
-        + BATTERY_STATUS of `battery` every BATTERY_PERIOD_S or when forced).
+               force_state: bool = False, battery: object = None,
+               aux: AuxReadout | None = None) -> bytes:
+        """One datagram: HIL_SENSOR (+ HIL_GPS when `aux` has a new fix, + ODOMETRY when the
+        state sample is new or forced, + BATTERY_STATUS of `battery` every BATTERY_PERIOD_S or
+        when forced).
 
         `meas` has t, pos, vel, euler, rates in NWU/FLU (the simulator's measurement);
-        `accel`/`gyro` are the IMU sample in FLU; `true_alt` is the height above home [m].
+        `accel`/`gyro` are the IMU sample in FLU; `true_alt` is the height above home [m], used
+        only without `aux` (the simulated mag / baro / GPS; see the module docstring).
         """
         ax, ay, az = accel[0], -accel[1], -accel[2]  # FLU → FRD (frames.vec_flip)
         gx, gy, gz = gyro[0], -gyro[1], -gyro[2]
-        p_alt = self.home_alt + true_alt
-        # ISA barometric pressure at that altitude [hPa]
-        p_hpa = _P0_HPA * (1.0 - 2.25577e-5 * p_alt) ** 5.25588 if p_alt < 44000.0 else 0.0
         phi, theta, psi = meas.euler  # type: ignore[attr-defined]
         q = euler_to_quat(phi, -theta, -psi)  # frames.euler_flip, without the wrap (q is periodic)
-        mx, my, mz = quat_rotate_inverse(q, _MAG_NED)
+        gps_out = b""
+        if aux is None:
+            p_alt = self.home_alt + true_alt
+            # ISA barometric pressure at that altitude [hPa]
+            p_hpa = _P0_HPA * (1.0 - 2.25577e-5 * p_alt) ** 5.25588 if p_alt < 44000.0 else 0.0
+            mx, my, mz = quat_rotate_inverse(q, _MAG_NED)
+            temp, bits = 15.0, IMU_FIELDS
+        else:
+            mag_new, baro_new, gps_new = self._aux_fresh(time_usec, aux)
+            p_alt, p_hpa, temp = aux.baro_alt, aux.baro_pressure * 0.01, aux.baro_temp
+            mag = aux.mag
+            mx, my, mz = mag[0], -mag[1], -mag[2]  # FLU → FRD
+            bits = ACCEL_GYRO_BITS | (MAG_BITS if mag_new else 0) | (BARO_BITS if baro_new else 0)
+            if gps_new and aux.gps is not None:
+                gps_out = self.gps_frame(time_usec, aux.gps)
         out = self._sensor.pack(
-            time_usec, ax, ay, az, gx, gy, gz, mx, my, mz, p_hpa, 0.0, p_alt, 15.0, IMU_FIELDS, 0,
-        )
+            time_usec, ax, ay, az, gx, gy, gz, mx, my, mz, p_hpa, 0.0, p_alt, temp, bits, 0,
+        ) + gps_out
         if battery is not None and (force_state or time_usec >= self._next_bat_usec
                                     or time_usec < self._next_bat_usec - 2_000_000 * BATTERY_PERIOD_S):
             out += self.battery_frame(battery)
@@ -148,9 +256,12 @@ _ID_ODOM = mavlink.MAVLINK_MSG_ID_ODOMETRY
 _ID_BATTERY = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS
 
 
+_ID_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS
+
+
 # the used fields of HIL_SENSOR (wire order time_usec, acc[3], gyro[3], mag[3], abs_pressure,
 # diff_pressure, pressure_alt, temperature, fields_updated, id)
-_SENSOR_USED = struct.Struct("<Q6f20xf9x")
+_SENSOR_USED = struct.Struct("<Q9ff4xffIx")
 if _SENSOR_USED.size != mavlink.MAVLink_hil_sensor_message.unpacker.size:  # pragma: no cover
     raise ImportError("HIL_SENSOR layout changed in this pymavlink")
 
@@ -166,6 +277,7 @@ class MeasurementDecoder:
         self._odom = FrameCodec(mavlink.MAVLink_odometry_message, 0, 0)
         self._odom.set_constant_tail(_ODOM_HEAD, _ODOM_TAIL)
         self._bat = FrameCodec(mavlink.MAVLink_battery_status_message, 0, 0)
+        self._gps = FrameCodec(mavlink.MAVLink_hil_gps_message, 0, 0)
         self.m = factory()
 
     def decode(self, data: bytes) -> Any | None:
@@ -176,12 +288,31 @@ class MeasurementDecoder:
             if msgid == _ID_SENSOR:
                 if len(payload) < _SENSOR_USED.size:  # MAVLink 2 truncated trailing zeros
                     payload = payload + bytes(_SENSOR_USED.size - len(payload))
-                f = _SENSOR_USED.unpack_from(payload)  # time_usec, acc, gyro, pressure_alt
+                # time_usec, acc, gyro, mag, abs_pressure, pressure_alt, temperature, fields_updated
+                f = _SENSOR_USED.unpack_from(payload)
                 m.time_usec = f[0]
                 m.accel = (f[1], -f[2], -f[3])  # FRD → FLU
                 m.gyro = (f[4], -f[5], -f[6])
-                m.pressure_alt = f[7]
+                m.pressure_alt = f[11]
+                m.mag = (f[7], -f[8], -f[9])
+                m.baro_pressure = f[10] * 100.0  # hPa → Pa
+                m.baro_temp = f[12]
+                bits = f[13]
+                m.mag_fresh = bits & MAG_BITS != 0
+                m.baro_fresh = bits & 0x200 != 0  # abs pressure
+                m.gps_fresh = False  # until a HIL_GPS of this exchange
                 got_clock = True
+            elif msgid == _ID_GPS:
+                # time_usec, lat, lon, alt, eph, epv, vel, vn, ve, vd, cog, fix_type, sats, id, yaw
+                f = self._gps.unpack(payload)
+                m.gps_fresh = True
+                m.gps_time_usec = f[0]
+                m.gps_lat_e7, m.gps_lon_e7, m.gps_alt_mm = f[1], f[2], f[3]
+                m.gps_eph = f[4] * 0.01 if f[4] != 0xFFFF else math.nan
+                m.gps_epv = f[5] * 0.01 if f[5] != 0xFFFF else math.nan
+                m.gps_vel_nwu = (f[7] * 0.01, -f[8] * 0.01, -f[9] * 0.01)  # NED → NWU
+                m.gps_fix = f[11]
+                m.gps_sats = f[12]
             elif msgid == _ID_ODOM:
                 f = self._odom.unpack_head(payload)
                 qw, qx, qy, qz = f[4], f[5], f[6], f[7]  # body FRD → NED, float32 on the wire:

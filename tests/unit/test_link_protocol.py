@@ -197,9 +197,9 @@ def test_sensor_input_has_every_field_the_decoder_writes_with_the_links_defaults
     enc = measurement.MeasurementEncoder()
     dec = measurement.MeasurementDecoder(_Recorder)
     assert dec.decode(enc.encode(2000, _meas(), (0.0, 0.0, 9.8), (0.0, 0.0, 0.0), 1.0,
-                                 force_state=True, battery=bat)) is not None
+                                 force_state=True, battery=bat, aux=_aux())) is not None
     written = dec.m.written
-    assert "battery_remaining" in written and "have_state" in written  # every message decoded
+    assert {"battery_remaining", "have_state", "gps_sats", "mag_fresh"} <= written  # every message
 
     def defaults(cls):
         return {f.name: f.default for f in dataclasses.fields(cls)}
@@ -207,10 +207,81 @@ def test_sensor_input_has_every_field_the_decoder_writes_with_the_links_defaults
     link, ours = defaults(measurement.LinkMeasurement), defaults(SensorInput)
     assert written <= set(link), written - set(link)
     assert written <= set(ours), f"SensorInput lacks {sorted(written - set(ours))}"
-    for name in written:
-        a, b = link[name], ours[name]
-        assert a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b)), name
+    def same(a, b):
+        if isinstance(a, tuple) and isinstance(b, tuple):
+            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+        return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+    assert set(link) == set(ours), set(link) ^ set(ours)  # the contract's fields, both sides
+    for name in link:
+        assert same(link[name], ours[name]), name
     # and the autopilot's type works as the decoder's target
     m = measurement.MeasurementDecoder(SensorInput).decode(
         enc.encode(4000, _meas(), (0.0, 0.0, 9.8), (0.0, 0.0, 0.0), 1.0, force_state=True))
     assert isinstance(m, SensorInput) and m.have_state and m.time_usec == 4000
+
+
+def _aux(seq=(1, 1, 1), mag=(0.2, -0.01, -0.43), gps=None):
+    """A sensor readout as the simulator's sensor suite exposes it."""
+    fix = gps or measurement.GpsFix(lat_e7=473977420, lon_e7=85455940, alt_mm=491_250,
+                                    vel_nwu=(1.25, -0.5, 0.3), eph=0.02, epv=0.035, fix=6, sats=17)
+    return SimpleNamespace(mag=mag, mag_seq=seq[0], baro_pressure=95_512.5, baro_temp=12.5,
+                           baro_alt=491.2, baro_seq=seq[1], gps=fix, gps_seq=seq[2])
+
+
+def test_sensor_suite_frames_parse_with_pymavlink_and_round_trip():
+    """HIL_SENSOR's mag / baro with fields_updated and HIL_GPS, read by pymavlink's own parser
+    (NED/FRD, MAVLink units) and by our decoder (NWU/FLU, SI), with the freshness per exchange."""
+    enc, dec = measurement.MeasurementEncoder(sysid=3), measurement.MeasurementDecoder()
+    data = enc.encode(300_000, _meas(), (0.1, 0.2, 9.81), (0.01, 0.02, 0.03), 0.0, aux=_aux())
+    msgs = _parser().parse_buffer(data)
+    assert [x.get_type() for x in msgs] == ["HIL_SENSOR", "HIL_GPS", "ODOMETRY"]
+    sensor, gps = msgs[0], msgs[1]
+    assert (sensor.xmag, sensor.ymag, sensor.zmag) == pytest.approx((0.2, 0.01, 0.43), abs=1e-7)
+    assert sensor.abs_pressure == pytest.approx(955.125) and sensor.temperature == 12.5
+    assert sensor.pressure_alt == pytest.approx(491.2)
+    assert sensor.fields_updated == 0x1FFF & ~0x400  # all but diff pressure
+    assert gps.time_usec == 300_000 and gps.get_srcSystem() == 3
+    assert (gps.lat, gps.lon, gps.alt) == (473977420, 85455940, 491_250)
+    assert (gps.eph, gps.epv, gps.fix_type, gps.satellites_visible) == (2, 4, 6, 17)  # cm (rounded)
+    assert (gps.vn, gps.ve, gps.vd) == (125, 50, -30)  # NWU (1.25, −0.5, 0.3) m/s → NED cm/s
+    assert gps.vel == round(100 * math.hypot(1.25, 0.5))
+    assert gps.cog == round(100 * math.degrees(math.atan2(0.5, 1.25)))
+    m = dec.decode(data)
+    assert m.mag == pytest.approx((0.2, -0.01, -0.43), abs=1e-7) and m.mag_fresh
+    assert m.baro_pressure == pytest.approx(95_512.5, rel=1e-7) and m.baro_temp == 12.5 and m.baro_fresh
+    assert m.pressure_alt == pytest.approx(491.2)
+    assert m.gps_fresh and m.gps_time_usec == 300_000
+    assert (m.gps_lat_e7, m.gps_lon_e7, m.gps_alt_mm, m.gps_fix, m.gps_sats) == (473977420, 85455940, 491_250, 6, 17)
+    assert m.gps_vel_nwu == pytest.approx((1.25, -0.5, 0.3)) and m.gps_eph == 0.02 and m.gps_epv == 0.04
+    # resending the same exchange (lost datagram) carries the same samples, flagged the same
+    again = enc.encode(300_000, _meas(), (0.1, 0.2, 9.81), (0.01, 0.02, 0.03), 0.0, force_state=True, aux=_aux())
+    assert [x.get_type() for x in _parser().parse_buffer(again)] == ["HIL_SENSOR", "HIL_GPS", "ODOMETRY"]
+    # next exchange, nothing new: values held, every flag down, no HIL_GPS
+    quiet = enc.encode(302_000, _meas(), (0.1, 0.2, 9.81), (0.01, 0.02, 0.03), 0.0, aux=_aux())
+    msgs = _parser().parse_buffer(quiet)
+    assert [x.get_type() for x in msgs] == ["HIL_SENSOR"] and msgs[0].fields_updated == 0x3F
+    m = dec.decode(quiet)
+    assert not (m.mag_fresh or m.baro_fresh or m.gps_fresh) and m.gps_sats == 17 and m.mag[0] == pytest.approx(0.2)
+    # a new baro sample only
+    m = dec.decode(enc.encode(304_000, _meas(), (0, 0, 9.8), (0, 0, 0), 0.0, aux=_aux(seq=(1, 2, 1))))
+    assert m.baro_fresh and not m.mag_fresh and not m.gps_fresh
+
+
+def test_hil_gps_from_pymavlink_decodes_with_ours_and_unknowns_are_nan():
+    """A HIL_GPS packed by pymavlink (MAVLink 2 truncates the zero yaw extension), with
+    eph/epv unknown (UINT16_MAX) and a southern, western fix."""
+    mav = mavlink.MAVLink(None, 1, channels.SIM_COMPID)
+    dec = measurement.MeasurementDecoder()
+    sensor = mavlink.MAVLink_hil_sensor_message(
+        5000, 0.0, 0.0, -9.8, 0.0, 0.0, 0.0, 0.1, 0.2, 0.3, 1000.0, 0.0, 100.0, 20.0, 0x3F, 0).pack(mav)
+    gps = mavlink.MAVLink_hil_gps_message(
+        5000, 3, -338688000, -1512093000, 58_000, 0xFFFF, 0xFFFF, 300, -300, 20, 10, 0xFFFF, 9, 0, 0).pack(mav)
+    m = dec.decode(sensor + gps)
+    assert m.gps_fresh and m.gps_fix == 3 and m.gps_sats == 9
+    assert (m.gps_lat_e7, m.gps_lon_e7, m.gps_alt_mm) == (-338688000, -1512093000, 58_000)
+    assert math.isnan(m.gps_eph) and math.isnan(m.gps_epv)
+    assert m.gps_vel_nwu == pytest.approx((-3.0, -0.2, -0.1))
+    assert not m.mag_fresh and not m.baro_fresh  # fields_updated: accel and gyro only
+    assert m.mag == pytest.approx((0.1, -0.2, -0.3)) and m.baro_pressure == pytest.approx(1e5)
+    assert not dec.decode(sensor).gps_fresh  # the next exchange without HIL_GPS
