@@ -99,7 +99,7 @@ def run_inprocess(
     ep = endpoints(instance)
     if sim is None:
         sim = Simulator(_sim_config(scenario, seed))
-    sim_core = SimLinkCore(sim, exchange_hz, ep.sysid, home[2])
+    sim_core = SimLinkCore(sim, exchange_hz, ep.sysid, home[2], home)
     if parts is None:
         parts = build_autopilot(vehicle, controller, gains, rate_hz, script, speed=0.0, home=home)
     ap = parts.core

@@ -18,9 +18,13 @@ or `duration` [s]):
 | ``meas_frozen`` | — | the state measurement keeps its values, its time stamp advances |
 | ``meas_bias`` | `pos`, `vel`, `euler`, `rates` (3-vectors, default 0) | added to the state measurement |
 | ``meas_noise`` | `pos`, `vel`, `euler`, `rates` (σ, scalar or 3-vector); `stream` | extra white noise (seeded) |
+| ``gps_loss`` | `silent` (default false) | the receiver has no fix: HIL_GPS with fix type NO_FIX (`silent`: no HIL_GPS at all) |
+| ``gps_degrade`` | `noise_scale` (default 10), `offset` [m] NWU (default 0), `sats`, `fix_type` (2–6) | errors and eph/epv × scale, a position jump, fewer satellites, a lower fix |
 
 The measurement failures act on the full-state measurement (what ODOMETRY carries), not on the
-IMU or the barometer, which is what the autopilot's blind descent relies on.
+IMU or the barometer, which is what the autopilot's blind descent relies on. The GPS failures
+act on the simulated receiver only (`vehicle_sim.gps`): fixes sampled while one is active are
+lost or degraded, so the link shows it one receiver latency later, as a real outage would.
 """
 
 from __future__ import annotations
@@ -41,7 +45,8 @@ Vec3 = tuple[float, float, float]
 ZERO3: Vec3 = (0.0, 0.0, 0.0)
 INF = math.inf
 TYPES = ("rotor_efficiency", "servo_stuck", "servo_slow", "meas_dropout", "meas_frozen", "meas_bias",
-         "meas_noise")
+         "meas_noise", "gps_loss", "gps_degrade")
+GPS_TYPES = ("gps_loss", "gps_degrade")
 MEAS_CHANNELS = ("pos", "vel", "euler", "rates")
 
 
@@ -62,6 +67,7 @@ class Failure:
     active: bool = False
     stuck_at: dict[str, float] = field(default_factory=dict)
     index: int = -1  # the failure's number in its run (scenario entries first, then injected)
+    gps: dict[str, Any] = field(default_factory=dict)  # gps_loss / gps_degrade settings
 
     def describe(self) -> str:
         if self.type == "rotor_efficiency":
@@ -71,6 +77,8 @@ class Failure:
             return f"servo {'+'.join(self.axes)} stuck" + (f" at {at}" if at else "")
         if self.type == "servo_slow":
             return f"servo {'+'.join(self.axes)} slow (rate ≤ {self.rate_max:g} rad/s, τ = {self.tau:g} s)"
+        if self.gps:
+            return self.type + " " + ", ".join(f"{k} {v}" for k, v in self.gps.items() if k != "type")
         if self.vectors:
             return self.type + " " + ", ".join(f"{k} {tuple(round(x, 4) for x in v)}" for k, v in self.vectors.items())
         return self.type
@@ -122,6 +130,17 @@ def parse_failure(n: Node, index: int, seed: int, t_now: float = 0.0) -> Failure
             raise n.error(None, f"{typ} needs at least one of {', '.join(MEAS_CHANNELS)}")
         if typ == "meas_noise":
             f.stream = NormalStream(seed, n.get_str("stream", f"failures[{index}]"))
+    elif typ == "gps_loss":
+        n.reject_unknown(common | {"silent"})
+        f.gps = {"type": typ, "silent": n.get_bool("silent", False)}
+    elif typ == "gps_degrade":
+        n.reject_unknown(common | {"noise_scale", "offset", "sats", "fix_type"})
+        f.gps = {"type": typ, "noise_scale": n.get_float("noise_scale", 10.0, lo=0.0, hi=1000.0),
+                 "offset": n.get_vec("offset", 3, (0.0, 0.0, 0.0), lo=-1e4, hi=1e4)}
+        if "sats" in n:
+            f.gps["sats"] = n.get_int("sats", lo=0, hi=60)
+        if "fix_type" in n:
+            f.gps["fix_type"] = n.get_choice_int("fix_type", None, (2, 3, 4, 5, 6))
     else:
         n.reject_unknown(common)
     return f
@@ -146,6 +165,8 @@ class FailureSet:
         self._last_in: StateMeasurement | None = None
         self._last_out: StateMeasurement | None = None
         self._count = len(self.failures)
+        self.gps_active: list[dict[str, Any]] = []  # settings of the active GPS failures
+        self.gps_changed = False  # gps_active changed since the simulator last read it
 
     # ---- schedule --------------------------------------------------------------------------
     def update(self, t: float, act: Actuators) -> None:
@@ -180,8 +201,12 @@ class FailureSet:
                     g2 *= s
             elif f.type.startswith("servo"):
                 servo = True
-            else:
+            elif f.type not in GPS_TYPES:
                 meas = True
+        gps = [f.gps for f in self.failures if f.active and f.type in GPS_TYPES]
+        if gps != self.gps_active:
+            self.gps_active = gps
+            self.gps_changed = True
         self.gain1, self.gain2, self.servo_on = g1, g2, servo
         if meas and not self.meas_on:
             self._held = self._last_out  # None: the first sample seen after the onset

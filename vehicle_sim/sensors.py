@@ -12,7 +12,11 @@ hover to first order.
 
 IMU: specific force f_b = R(q)ᵀ (υ̇ + g e3) (reads +g along body z when resting level) and gyro
 Ω_b, each + constant bias + white noise; biases are the configured value plus an optional
-seeded turn-on offset (std `*_bias_sigma`). No delay.
+seeded turn-on offset (std `*_bias_sigma`). No delay. The realistic IMU (docs/model.md#sensors)
+adds a bias random walk b_{k+1} = b_k + σ_rw √Δt w_k (own stream), a vibration at the upper
+rotor's once-per-revolution frequency with amplitude ∝ (Ω1/Ω_max)² (seeded phases per axis),
+and clipping at the sensor's full-scale range; with those off the sample is the plain one above,
+operation for operation.
 """
 
 from __future__ import annotations
@@ -71,6 +75,18 @@ class ImuConfig:
     gyro_bias: Vec3 = ZERO3
     accel_bias_sigma: float = 0.0  # seeded turn-on bias std
     gyro_bias_sigma: float = 0.0
+    accel_bias_walk: float = 0.0  # bias random walk σ_rw [m/s²/√s] (0: constant bias)
+    gyro_bias_walk: float = 0.0  # [rad/s/√s]
+    accel_vibration: float = 0.0  # vibration amplitude at Ω_max [m/s²] (0: none)
+    gyro_vibration: float = 0.0  # [rad/s]
+    accel_range: float = math.inf  # full scale [m/s²]: the sample clips at ±range
+    gyro_range: float = math.inf  # [rad/s]
+
+    @property
+    def extended(self) -> bool:
+        """Bias walk, vibration or clipping configured (the realistic sample path)."""
+        return (self.accel_bias_walk != 0.0 or self.gyro_bias_walk != 0.0 or self.accel_vibration != 0.0
+                or self.gyro_vibration != 0.0 or math.isfinite(self.accel_range) or math.isfinite(self.gyro_range))
 
 
 class StateSensor:
@@ -143,13 +159,21 @@ class StateSensor:
 class Imu:
     """IMU sample from the true specific force and body rate."""
 
-    __slots__ = ("cfg", "every", "ab", "gb", "_ra", "_rg", "latest")
+    __slots__ = ("cfg", "every", "ab", "gb", "_ra", "_rg", "latest", "_rw", "_dt", "_phase",
+                 "_vib_phase0", "clipped")
 
-    def __init__(self, cfg: ImuConfig, every: int, rngs: dict[str, NormalStream]) -> None:
+    def __init__(self, cfg: ImuConfig, every: int, rngs: dict[str, NormalStream], dt: float = 0.0) -> None:
         self.cfg = cfg
         self.every = every
         self._ra = rngs["accel"]
         self._rg = rngs["gyro"]
+        self._rw = rngs.get("bias_walk")  # the extended sample's streams (None: not extended)
+        self._dt = dt * every  # time between samples [s]
+        self._phase = 0.0  # upper-rotor angle [rad] (vibration)
+        vib = rngs.get("vibration")
+        # uniform phases per axis: the angle of a standard normal pair is uniform on (−π, π]
+        self._vib_phase0 = tuple(math.atan2(vib.one(), vib.one()) for _ in range(6)) if vib else (0.0,) * 6
+        self.clipped = 0  # samples with a clipped axis (a test and a log read it)
         rb = rngs["bias"]
         sa, sg = cfg.accel_bias_sigma, cfg.gyro_bias_sigma
         # Turn-on biases are drawn even when σ = 0 so that changing σ never shifts other streams.
@@ -163,6 +187,34 @@ class Imu:
     def noisy(self) -> bool:
         """True if a sample draws noise (so every sample must be made, for the streams)."""
         return self.cfg.accel_noise != 0.0 or self.cfg.gyro_noise != 0.0
+
+    def sample_extended(self, t: float, f_body: Vec3, rates: Vec3, omega1: float, omega_max: float) -> None:
+        """The realistic sample: the plain one, then bias walk, vibration and clipping."""
+        c = self.cfg
+        rw = self._rw
+        if rw is not None and (c.accel_bias_walk != 0.0 or c.gyro_bias_walk != 0.0):
+            sq = math.sqrt(self._dt)
+            sa, sg = c.accel_bias_walk * sq, c.gyro_bias_walk * sq
+            a0, a1, a2 = rw.three()
+            g0, g1, g2 = rw.three()
+            ab, gb = self.ab, self.gb
+            self.ab = (ab[0] + sa * a0, ab[1] + sa * a1, ab[2] + sa * a2)
+            self.gb = (gb[0] + sg * g0, gb[1] + sg * g1, gb[2] + sg * g2)
+        self.sample(t, f_body, rates)
+        s = self.latest
+        acc, gyr = s.accel, s.gyro
+        if c.accel_vibration != 0.0 or c.gyro_vibration != 0.0:
+            self._phase = (self._phase + omega1 * self._dt) % TWO_PI  # once per revolution
+            load = (omega1 / omega_max) ** 2 if omega_max > 0.0 else 0.0
+            va, vg, ph, p0 = c.accel_vibration * load, c.gyro_vibration * load, self._phase, self._vib_phase0
+            acc = tuple(a + va * math.sin(ph + p) for a, p in zip(acc, p0[:3], strict=True))  # type: ignore[assignment]
+            gyr = tuple(g + vg * math.sin(ph + p) for g, p in zip(gyr, p0[3:], strict=True))  # type: ignore[assignment]
+        ra, rg = c.accel_range, c.gyro_range
+        ca = tuple(ra if a > ra else -ra if a < -ra else a for a in acc)
+        cg = tuple(rg if g > rg else -rg if g < -rg else g for g in gyr)
+        if ca != tuple(acc) or cg != tuple(gyr):
+            self.clipped += 1
+        self.latest = ImuSample(t, ca, cg)  # type: ignore[arg-type]
 
     def sample(self, t: float, f_body: Vec3, rates: Vec3) -> None:
         c, ab, gb = self.cfg, self.ab, self.gb

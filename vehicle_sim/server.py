@@ -51,7 +51,7 @@ class SimLinkCore:
     """Simulator + lockstep bookkeeping + encoding: bytes in (controls), bytes out (measurement)."""
 
     def __init__(self, sim: Simulator, exchange_hz: float = DEFAULT_EXCHANGE_HZ, sysid: int = 1,
-                 home_alt: float = DEFAULT_HOME[2]) -> None:
+                 home_alt: float = DEFAULT_HOME[2], home: tuple[float, float, float] | None = None) -> None:
         phys = sim.cfg.physics_rate_hz
         ratio = phys / exchange_hz
         if exchange_hz <= 0 or ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
@@ -60,7 +60,11 @@ class SimLinkCore:
         self.sim = sim
         self.steps = int(round(ratio))  # physics steps per exchange
         self.sysid = sysid
-        self.encoder = MeasurementEncoder(sysid, home_alt)
+        # the simulated world's place on Earth (GPS, barometer): `home`, or the default
+        # latitude and longitude at `home_alt`
+        home = home if home is not None else (DEFAULT_HOME[0], DEFAULT_HOME[1], home_alt)
+        sim.set_home(home)
+        self.encoder = MeasurementEncoder(sysid, home[2])
         self.decoder = ActuatorDecoder()
         self.time_usec = int(round(sim.t * 1e6))
         self.exchanges = 0
@@ -74,7 +78,7 @@ class SimLinkCore:
         sim = self.sim
         imu = sim.imu
         return self.encoder.encode(self.time_usec, sim.measurement, imu.accel, imu.gyro,
-                                   sim.s[2], force_state, sim.battery)
+                                   sim.s[2], force_state, sim.battery, sim.sensor_readout())
 
     def apply(self, frame: ActuatorFrame) -> bool:
         """Step to the next exchange if `frame` answers the pending time; False if stale."""
@@ -298,7 +302,7 @@ def main(argv: list[str] | None = None) -> int:
         ep = endpoints(args.instance)
         home = parse_home(args.home)
         sim = Simulator(load_sim_config(args.scenario, args.seed))
-        core = SimLinkCore(sim, args.rate, ep.sysid, home[2])
+        core = SimLinkCore(sim, args.rate, ep.sysid, home[2], home)
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
                            args.speed, args.hold_after, spin_s=args.spin,
                            shared_core=args.cpu is not None)

@@ -12,7 +12,7 @@ Keys (all optional):
 | `disturbances` | [] | schedule list, see `vehicle_sim.disturbances` |
 | `drag_coeff` | 0.025 | c in F_drag = −c·|υ − w|(υ − w) [N·s²/m²], used only with wind/gust elements |
 | `ground` | true | ground contact at z = 0 |
-| `sensors` | ideal | `state`: {`rate_hz`, `delay`, `noise`: `none`, `paper_c` or {`pos`, `vel`, `euler`, `rates`}}; `imu`: {`rate_hz`, `accel_noise`, `gyro_noise`, `accel_bias`, `gyro_bias`, `accel_bias_sigma`, `gyro_bias_sigma`} |
+| `sensors` | ideal | `state`: {`rate_hz`, `delay`, `noise`: `none`, `paper_c` or {`pos`, `vel`, `euler`, `rates`}}; `imu`: {`rate_hz`, `accel_noise`, `gyro_noise`, `accel_bias`, `gyro_bias`, `accel_bias_sigma`, `gyro_bias_sigma`, and `accel_noise_density`, `gyro_noise_density`, `*_bias_walk`, `*_vibration`, `*_range`}; `suite` (`ideal` / `realistic`), `mag`, `baro`, `gps` (`off`, `rtk`, `standard`, `ideal` or a mapping): see `vehicle_sim.sensor_config` |
 | `battery` | 2200 mAh 3S, full | `capacity_mah`, `initial_charge`, `cells`, `v_full`, `v_empty`, `r_int`, `efficiency`, `p_avionics` (see `vehicle_sim.battery`) |
 | `failures` | [] | scheduled failure injection, see `vehicle_sim.failures` |
 | `name`, `description` | — | free text |
@@ -32,6 +32,7 @@ from vehicle_sim.battery import BatteryConfig, parse_battery
 from vehicle_sim.disturbances import parse_disturbances
 from vehicle_sim.failures import parse_failures
 from vehicle_sim.schema import ConfigError, Node, load_yaml
+from vehicle_sim.sensor_config import SuiteConfig, suite_config
 from vehicle_sim.sensors import PAPER_C, ImuConfig, StateSensorConfig
 from vehicle_sim.vehicle import VehicleConfig, load_vehicle, vehicle_from_dict
 
@@ -69,6 +70,7 @@ class SimConfig:
     state_sensor: StateSensorConfig
     imu: ImuConfig
     file: str
+    sensor_suite: SuiteConfig = SuiteConfig()  # magnetometer, barometer, GPS (vehicle_sim.sensor_config)
     battery: BatteryConfig = BatteryConfig()
     disturbance_onsets: tuple[float, ...] = ()  # every disturbance's switch-on time > 0 [s]
     # the `failures` list is re-parsed from disturbances_node (the root) at every reset
@@ -106,18 +108,17 @@ def _state_sensor(n: Node, phys: float) -> StateSensorConfig:
     return StateSensorConfig(rate, delay, vec["pos"], vec["vel"], vec["euler"], vec["rates"])  # type: ignore[arg-type]
 
 
-def _imu(n: Node, phys: float) -> ImuConfig:
-    n.reject_unknown({"rate_hz", "accel_noise", "gyro_noise", "accel_bias", "gyro_bias", "accel_bias_sigma", "gyro_bias_sigma"})
-    rate = _divisor(n, "rate_hz", n.get_float("rate_hz", None, lo=0.0, hi=phys, lo_open=True), phys)
-    return ImuConfig(
-        rate_hz=rate,
-        accel_noise=n.get_float("accel_noise", 0.0, lo=0.0, hi=100.0),
-        gyro_noise=n.get_float("gyro_noise", 0.0, lo=0.0, hi=10.0),
-        accel_bias=n.get_vec("accel_bias", 3, ZERO3, lo=-100.0, hi=100.0),  # type: ignore[arg-type]
-        gyro_bias=n.get_vec("gyro_bias", 3, ZERO3, lo=-10.0, hi=10.0),  # type: ignore[arg-type]
-        accel_bias_sigma=n.get_float("accel_bias_sigma", 0.0, lo=0.0, hi=100.0),
-        gyro_bias_sigma=n.get_float("gyro_bias_sigma", 0.0, lo=0.0, hi=10.0),
-    )
+def _check_suite_rates(n: Node, suite: SuiteConfig, imu: ImuConfig, phys: float) -> None:
+    """Every sensor's rate divides the physics rate, the GPS latency is whole physics steps."""
+    _divisor(n.get_section("imu"), "rate_hz", imu.rate_hz, phys)
+    for key, cfg in (("mag", suite.mag), ("baro", suite.baro), ("gps", suite.gps)):
+        if getattr(cfg, "enabled", True) and cfg.rate_hz is not None:
+            sub = n.get_section(key) if isinstance(n.raw(key), dict) else n
+            _divisor(sub, "rate_hz" if sub is not n else key, cfg.rate_hz, phys)
+    lat = suite.gps.latency * phys
+    if suite.gps.enabled and abs(lat - round(lat)) > 1e-6:
+        raise n.error("gps", f"latency must be a whole number of physics steps (multiple of {1.0 / phys:g} s), "
+                             f"got {suite.gps.latency:g}")
 
 
 def _initial(n: Node, vc: VehicleConfig, ground: bool) -> InitialState:
@@ -165,9 +166,10 @@ def load_config(data: Any = None, file: str = "<scenario>", base_dir: str | None
     drag = root.get_float("drag_coeff", DEFAULT_DRAG, lo=0.0, hi=100.0)
     initial = _initial(root.get_section("initial"), vc, ground)
     sens = root.get_section("sensors")
-    sens.reject_unknown({"state", "imu"})
+    sens.reject_unknown({"state", "imu", "suite", "mag", "baro", "gps"})
     state = _state_sensor(sens.get_section("state"), phys)
-    imu = _imu(sens.get_section("imu"), phys)
+    suite, imu = suite_config(sens, vc.sensors, phys)
+    _check_suite_rates(sens, suite, imu, phys)
     # Validate the schedule now (errors at load time); the Simulator re-parses it at every reset
     # so that gust streams restart from the seed.
     onsets = parse_disturbances(root, vc.body.mass, seed, 1.0 / phys).switch_on_times()
@@ -188,6 +190,7 @@ def load_config(data: Any = None, file: str = "<scenario>", base_dir: str | None
         imu=imu,
         file=file,
         battery=battery,
+        sensor_suite=suite,
     )
 
 

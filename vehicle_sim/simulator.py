@@ -22,10 +22,12 @@ from typing import Any, Protocol
 
 from simlink.channels import denormalize_command
 from simlink.frames import euler_to_quat, quat_to_euler, rotate_to_body
+from simlink.home import DEFAULT_HOME, Home
 from vehicle_sim.actuators import Actuators
 from vehicle_sim.battery import Battery
 from vehicle_sim.disturbances import Disturbances, parse_disturbances
 from vehicle_sim.failures import FailureSet, parse_failure, parse_failures
+from vehicle_sim.gps import degrade
 from vehicle_sim.rigid_body import (
     QW,
     QX,
@@ -43,6 +45,7 @@ from vehicle_sim.rigid_body import R as IR
 from vehicle_sim.rng import NormalStream
 from vehicle_sim.rotor import hover_speeds, rotor_wrench
 from vehicle_sim.schema import Node
+from vehicle_sim.sensor_suite import SensorSuite
 from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
 from vehicle_sim.sim_config import SimConfig, load_config, load_config_file
 
@@ -133,10 +136,15 @@ class Simulator:
             {k: NormalStream(seed, f"sensors.state.{k}") for k in ("pos", "vel", "euler", "rates")},
         )
         ic = cfg.imu
+        self._imu_ext = ic.extended
+        imu_streams = ("accel", "gyro", "bias") + (("bias_walk", "vibration") if ic.extended else ())
         self._imu = Imu(
             ic, 1 if ic.rate_hz is None else round(cfg.physics_rate_hz / ic.rate_hz),
-            {k: NormalStream(seed, f"sensors.imu.{k}") for k in ("accel", "gyro", "bias")},
+            {k: NormalStream(seed, f"sensors.imu.{k}") for k in imu_streams}, self.dt,
         )
+        self._kappa = (pv.rotor.kappa_alpha, pv.rotor.kappa_beta, pv.body.mass * pv.body.g)
+        self.home: Home = getattr(self, "home", DEFAULT_HOME)  # kept across resets (`set_home`)
+        self._build_suite()
         if self._has_dist:
             self._eval_disturbance(0.0)
         self.sensor.prime(0.0, self.pos, self.vel, self.euler, self.rates)
@@ -154,6 +162,38 @@ class Simulator:
         if self._fail_on:
             self.failures.update(0.0, self.act)
             self._meas_out = self.failures.measurement(self.sensor.latest)
+            self._sync_gps_failures()
+
+    def _build_suite(self) -> None:
+        """The magnetometer, barometer and GPS at `home` (fresh streams), sampled at this step."""
+        self.aux = SensorSuite(self.cfg.sensor_suite, self.home, self.cfg.seed, self.cfg.physics_rate_hz)
+        self.aux.step(self.k, self.s, self._thrust_frac())
+
+    def set_home(self, home: Home) -> None:
+        """Where the simulated world is on Earth (lat°, lon°, alt m AMSL): the GPS position and
+        the barometer's altitude are relative to it. Call before stepping (the sensor streams
+        restart); kept across `reset`."""
+        self.home = (float(home[0]), float(home[1]), float(home[2]))
+        self._build_suite()
+        if self._fail_on:
+            self._sync_gps_failures()
+
+    def _thrust_frac(self) -> float:
+        """Rotor thrust over weight, (κα Ω1² + κβ Ω2²)/(m g) (the barometer's ground effect)."""
+        ka, kb, w = self._kappa
+        a = self.act
+        return (ka * a.w1 * a.w1 + kb * a.w2 * a.w2) / w
+
+    def _sync_gps_failures(self) -> None:
+        fl = self.failures
+        if fl.gps_changed:
+            self.aux.set_gps_degradation(degrade(fl.gps_active))
+            fl.gps_changed = False
+
+    def sensor_readout(self) -> SensorSuite:
+        """The magnetometer / barometer / GPS outputs for the exchange at the current time
+        (`simlink.measurement.AuxReadout`)."""
+        return self.aux.readout(self.t, self.s[2], self._thrust_frac())
 
     # ------------------------------------------------------------------ failure injection
     def inject_failure(self, spec: dict) -> str:
@@ -165,12 +205,14 @@ class Simulator:
         self._fail_on = True
         self._skippable = False
         self._meas_out = fs.measurement(self.sensor.latest)
+        self._sync_gps_failures()
         return f.name
 
     def clear_failure(self, which: str | None = None) -> list[str]:
         """End failures now: all (None), or by name or type; returns the names cleared."""
         names = self.failures.clear(which, self.t)
         self._meas_out = self.failures.measurement(self.sensor.latest)
+        self._sync_gps_failures()
         return names
 
     # ------------------------------------------------------------------ stepping
@@ -218,6 +260,8 @@ class Simulator:
             fl.update(self.t, act)
             if fl.servo_on:
                 fl.apply_servo(act, h)
+            if fl.gps_changed:
+                self._sync_gps_failures()
         g1, g2 = fl.gain1, fl.gain2  # √efficiency per rotor (1.0: no failure; x·1.0 == x)
         if self._has_dist:
             self.dist.advance()
@@ -248,6 +292,9 @@ class Simulator:
                 sen.release(k)
             if k % self._imu.every == 0:
                 self._sample_imu()
+        aux = self.aux
+        if k >= aux.next_k:  # a magnetometer / barometer / GPS sample or a GPS output is due
+            aux.step(k, s, self._thrust_frac())
         if self._fail_on:
             self._meas_out = fl.measurement(sen.latest)
             return self._meas_out
@@ -300,7 +347,10 @@ class Simulator:
                 tx, ty, tz = tx + bx, ty + by, tz + bz
             m = self.mass
             f_b = (tx / m, ty / m, tz / m)
-        self._imu.sample(self.t, f_b, (s[IP], s[IQ], s[IR]))
+        if self._imu_ext:
+            self._imu.sample_extended(self.t, f_b, (s[IP], s[IQ], s[IR]), self.act.w1, self.limits.omega_max)
+        else:
+            self._imu.sample(self.t, f_b, (s[IP], s[IQ], s[IR]))
 
     # ------------------------------------------------------------------ true state (read only)
     @property

@@ -2,7 +2,8 @@
 
 docs/model.md#parameters-table-1-of-the-paper, docs/model.md#actuators-ours.
 
-The same schema (`body`, `rotor`, `actuators`) is read by the plant and by the autopilot's
+The same schema (`body`, `rotor`, `actuators`; `sensors`: the simulated sensors' figures,
+`vehicle_sim.sensor_config`) is read by the plant and by the autopilot's
 nominal model, so it lives in one file (`vehicle_sim/data/glmav.yaml`). The inertia mismatch of
 the paper (ΔJ = 0.5 J, plant J_true = J + ΔJ = 1.5 J) is applied to the PLANT only, through
 `VehicleConfig.with_inertia_scale`; the autopilot keeps the nominal file values.
@@ -15,6 +16,7 @@ from dataclasses import dataclass, replace
 from importlib import resources
 
 from vehicle_sim.schema import ConfigError, Node, load_yaml
+from vehicle_sim.sensor_config import NO_VEHICLE_SENSORS, VehicleSensors, vehicle_sensors
 
 Vec3 = tuple[float, float, float]
 
@@ -55,6 +57,7 @@ class VehicleConfig:
     rotor: RotorParams
     actuators: ActuatorLimits
     source: str = "<dict>"
+    sensors: VehicleSensors = NO_VEHICLE_SENSORS  # the sensor figures (docs/model.md#sensors)
 
     def with_inertia_scale(self, scale: float | Vec3) -> VehicleConfig:
         """Plant with J_true = diag(s)·J (ΔJ = 0.5 J ⇒ scale 1.5). Only the plant uses this."""
@@ -69,7 +72,7 @@ class VehicleConfig:
 def vehicle_from_dict(data: object, file: str = "<dict>") -> VehicleConfig:
     """Validate a vehicle mapping (glmav.yaml schema); errors name file, key and range."""
     root = Node.root(data, file)
-    root.reject_unknown({"name", "body", "rotor", "actuators"})
+    root.reject_unknown({"name", "body", "rotor", "actuators", "sensors"})
     name = root.get_str("name", "vehicle")
 
     b = root.get_section("body", default_empty=False)
@@ -104,7 +107,8 @@ def vehicle_from_dict(data: object, file: str = "<dict>") -> VehicleConfig:
         servo_tau=a.get_float("servo_tau", lo=0.0, hi=10.0, lo_open=True),
         servo_rate_max=a.get_float("servo_rate_max", lo=0.0, hi=1.0e4, lo_open=True),
     )
-    return VehicleConfig(name=name, body=body, rotor=rotor, actuators=act, source=file)
+    sensors = vehicle_sensors(root.get_section("sensors"))
+    return VehicleConfig(name=name, body=body, rotor=rotor, actuators=act, source=file, sensors=sensors)
 
 
 def load_vehicle(path: str | None = None) -> VehicleConfig:

@@ -20,3 +20,55 @@ actuators:
   delta_max: 0.26         # swashplate tilt limit per axis [rad] (15°)
   servo_tau: 0.03         # swashplate servo first-order lag [s]
   servo_rate_max: 5.0     # swashplate rate limit [rad/s]
+# Simulated sensors: the figures of the `realistic` suite (a scenario's `sensors.suite`;
+# vehicle_sim.sensor_config). Sources in docs/model.md#sensors; each can be turned off there.
+sensors:
+  imu:                         # ICM-42688-P class MEMS IMU, sampled at the physics rate
+    accel_noise_density: 6.9e-4  # [m/s²/√Hz] (70 µg/√Hz, datasheet)
+    gyro_noise_density: 4.9e-5   # [rad/s/√Hz] (0.0028 °/s/√Hz, datasheet)
+    accel_bias_sigma: 0.196      # turn-on bias σ [m/s²] (±20 mg zero-g offset)
+    gyro_bias_sigma: 0.0087      # [rad/s] (±0.5 °/s zero-rate offset)
+    accel_bias_walk: 6.0e-3      # bias random walk [m/s²/√s] (RotorS ADIS16448 default)
+    gyro_bias_walk: 3.9e-5       # [rad/s/√s] (RotorS ADIS16448 default)
+    accel_vibration: 0.0         # 1/rev vibration amplitude at Ω_max [m/s²] (off; e.g. 2.0)
+    gyro_vibration: 0.0          # [rad/s] (off; e.g. 0.05)
+    accel_range: 156.9           # full scale ±16 g [m/s²]
+    gyro_range: 34.9             # full scale ±2000 °/s [rad/s]
+  mag:                         # LIS3MDL class magnetometer
+    rate_hz: 100
+    declination_deg: 3.0       # Earth field at the default home (Zurich), rounded WMM values
+    inclination_deg: 63.5
+    intensity: 0.48            # [gauss]
+    noise: 0.003               # σ per axis [gauss] (≈ 3.2 mgauss RMS, datasheet, ±4 gauss range)
+    hard_iron: [0.0, 0.0, 0.0] # residual offset after calibration [gauss, body FLU] (off)
+  baro:                        # MS5611 class barometer
+    rate_hz: 50
+    noise: 1.2                 # σ [Pa] (0.012 mbar RMS at OSR 4096, datasheet; ≈ 10 cm)
+    drift: 0.2                 # random walk of the offset [Pa/√s] (ours: ≈ 0.4 m over 10 min)
+    ground_effect_height: 0.0  # [m] (off; e.g. 0.5: downwash below half a metre)
+    ground_effect_dp: 0.0      # [Pa] at z = 0, hover thrust (off; e.g. 4 ≈ 0.33 m low)
+  gps:
+    profile: standard          # the realistic suite's default receiver
+    rate_hz: 10
+    latency: 0.11              # [s] (PX4's EKF2_GPS_DELAY default: 110 ms)
+    profiles:
+      rtk:                     # RTK fixed (u-blox F9P class): σ ≈ 1 cm horizontal, 2 cm vertical
+        white_h: 0.005
+        white_v: 0.01
+        gm_h: 0.008
+        gm_v: 0.015
+        gm_tau: 60.0
+        vel_h: 0.02
+        vel_v: 0.03
+        fix_type: 6
+        sats: 24
+      standard:                # single-frequency GNSS (u-blox M8/M9 class): σ ≈ 0.7 m horizontal
+        white_h: 0.3
+        white_v: 0.5
+        gm_h: 0.6
+        gm_v: 1.0
+        gm_tau: 120.0
+        vel_h: 0.1
+        vel_v: 0.15
+        fix_type: 3
+        sats: 14

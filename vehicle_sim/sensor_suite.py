@@ -1,0 +1,116 @@
+"""The simulated magnetometer, barometer and GPS receiver of one run, and the readout the link
+encoder sends (`simlink.measurement.AuxReadout`: latest samples + per-sensor counters).
+
+Sampling: each sensor at its own rate on physics steps (k multiple of `every`), from the TRUE
+state of that step; the GPS output `delay_steps` later. An ideal barometer (rate None) is sampled
+at every readout instead, so its pressure altitude is the true altitude of the exchange, as the
+link carried it before the sensor models. Streams: ``sensors.mag``, ``sensors.baro.noise``,
+``sensors.baro.drift``, ``sensors.gps.{white,markov,vel}`` (vehicle_sim.rng), each its own.
+"""
+
+from __future__ import annotations
+
+import math
+
+from simlink.measurement import GpsFix
+from vehicle_sim.gps import GpsDegradation, GpsReceiver
+from vehicle_sim.mag_baro import Barometer, Magnetometer
+from vehicle_sim.rng import NormalStream
+from vehicle_sim.sensor_config import SuiteConfig
+
+Vec3 = tuple[float, float, float]
+NEVER = 1 << 62
+
+
+class SensorSuite:
+    """Owns the aux sensors; `step(k, ...)` on every physics step, `readout(...)` per exchange."""
+
+    __slots__ = ("cfg", "mag_dev", "baro_dev", "gps_dev", "_every", "next_k", "_nan3", "_read_t")
+
+    def __init__(self, cfg: SuiteConfig, home: Vec3, seed: int, phys: float) -> None:
+        self.cfg = cfg
+        dt = 1.0 / phys
+        mc, bc, gc = cfg.mag, cfg.baro, cfg.gps
+        self.mag_dev = Magnetometer(mc, NormalStream(seed, "sensors.mag")) if mc.enabled else None
+        self.baro_dev = None
+        if bc.enabled:
+            every_b = 1 if bc.rate_hz is None else round(phys / bc.rate_hz)
+            self.baro_dev = Barometer(bc, home[2], NormalStream(seed, "sensors.baro.noise"),
+                                      NormalStream(seed, "sensors.baro.drift"), every_b * dt)
+        self.gps_dev = None
+        if gc.enabled:
+            self.gps_dev = GpsReceiver(gc, round(phys / gc.rate_hz), round(gc.latency * phys), home,
+                                       {k: NormalStream(seed, f"sensors.gps.{k}") for k in ("white", "markov", "vel")})
+        self._every = (
+            round(phys / mc.rate_hz) if self.mag_dev else 0,
+            round(phys / bc.rate_hz) if self.baro_dev and bc.rate_hz is not None else 0,
+            self.gps_dev.every if self.gps_dev else 0,
+        )
+        self._nan3: Vec3 = (math.nan, math.nan, math.nan)
+        self._read_t = -1.0
+        self.next_k = 0  # the first sample is at step 0 (`step` at reset)
+
+    def step(self, k: int, s: list[float], thrust_frac: float) -> None:
+        """Sample what is due at step k from the state list s (pos, vel, q, rates)."""
+        em, eb, eg = self._every
+        if em and k % em == 0:
+            self.mag_dev.sample((s[6], s[7], s[8], s[9]))  # type: ignore[union-attr]
+        if eb and k % eb == 0:
+            self.baro_dev.sample(s[2], thrust_frac)  # type: ignore[union-attr]
+        g = self.gps_dev
+        if g is not None:
+            if k % eg == 0:
+                g.push(k, (s[0], s[1], s[2]), (s[3], s[4], s[5]))
+            g.release(k)
+        nxt = NEVER
+        for e in self._every:
+            if e:
+                nxt = min(nxt, (k // e + 1) * e)
+        if g is not None and g._q:
+            nxt = min(nxt, g._q[0][0])
+        self.next_k = nxt
+
+    def readout(self, t: float, z: float, thrust_frac: float) -> SensorSuite:
+        """The suite as the encoder reads it at exchange time t (samples an ideal barometer)."""
+        b = self.baro_dev
+        if b is not None and self._every[1] == 0 and t != self._read_t:
+            b.sample(z, thrust_frac)
+        self._read_t = t
+        return self
+
+    def set_gps_degradation(self, d: GpsDegradation) -> None:
+        if self.gps_dev is not None:
+            self.gps_dev.degradation = d
+
+    # ---- simlink.measurement.AuxReadout -------------------------------------------------------
+    @property
+    def mag(self) -> Vec3:
+        return self.mag_dev.mag if self.mag_dev else self._nan3
+
+    @property
+    def mag_seq(self) -> int:
+        return self.mag_dev.seq if self.mag_dev else 0
+
+    @property
+    def baro_pressure(self) -> float:
+        return self.baro_dev.pressure if self.baro_dev else math.nan
+
+    @property
+    def baro_temp(self) -> float:
+        return self.baro_dev.temp if self.baro_dev else math.nan
+
+    @property
+    def baro_alt(self) -> float:
+        return self.baro_dev.alt if self.baro_dev else math.nan
+
+    @property
+    def baro_seq(self) -> int:
+        return self.baro_dev.seq if self.baro_dev else 0
+
+    @property
+    def gps(self) -> GpsFix | None:
+        return self.gps_dev.gps if self.gps_dev else None
+
+    @property
+    def gps_seq(self) -> int:
+        return self.gps_dev.seq if self.gps_dev else 0
