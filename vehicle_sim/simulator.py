@@ -158,7 +158,8 @@ class Simulator:
         # (failures may keep per-step state: never skip with failures configured)
         ss, im = self.sensor, self._imu
         self._skippable = (not self._fail_on and ss.every == 1 and ss.delay_steps == 0
-                           and not ss.noisy and im.every == 1 and not im.noisy)
+                           and not ss.noisy and im.every == 1 and not im.noisy
+                           and not im.cfg.extended)  # a bias walk must step at every sample
         if self._fail_on:
             self.failures.update(0.0, self.act)
             self._meas_out = self.failures.measurement(self.sensor.latest)
