@@ -9,15 +9,19 @@ NED/FRD Euler angles) and converted to the simulator's NWU/FLU here.
 
 =======  ==================================================================================
 param1   type: 0 clear, 1 rotor efficiency, 2 servo stuck, 3 servo slow, 4 measurement
-         dropout, 5 frozen measurement, 6 measurement bias, 7 measurement noise burst
+         dropout, 5 frozen measurement, 6 measurement bias, 7 measurement noise burst,
+         8 GPS loss, 9 GPS degradation
 param2   clear: the failure number N (``#N`` in the replies; NaN = any); rotor efficiency:
          rotor 1 (upper), 2 (lower), 0/NaN both; servo: axis 1 = δcx, 2 = δcy, 0/NaN both;
-         bias / noise: channel 1 pos [m], 2 vel [m/s], 3 euler [rad], 4 rates [rad/s]
+         bias / noise: channel 1 pos [m], 2 vel [m/s], 3 euler [rad], 4 rates [rad/s];
+         GPS loss: 1 = silent (no HIL_GPS), 0/NaN = NO_FIX messages; GPS degradation:
+         noise scale (NaN = 10)
 param3   clear: the type 1..7 to clear (NaN = any; with param2 NaN too: every failure, the
          scenario's included); rotor efficiency: e in [0, 1] (thrust and drag torque × e);
          servo stuck: the angle [rad] in [−π/2, π/2] (NaN = where the servo is);
          servo slow: rate limit [rad/s] in (0, 1000] (NaN = the servo's own);
-         bias / noise: x component (bias in [−1e3, 1e3]; σ in [0, 100])
+         bias / noise: x component (bias in [−1e3, 1e3]; σ in [0, 100]);
+         GPS degradation: position jump north [m] (param4 east, param5 down; NaN = 0)
 param4   servo slow: lag τ [s] in [0, 100] (NaN = the servo's own); bias / noise: y
 param5   bias / noise: z
 param6   start delay [s] after the simulated time the command arrives (NaN = 0)
@@ -41,10 +45,11 @@ from vehicle_sim.schema import ConfigError
 
 log = logging.getLogger(__name__)
 
-CLEAR, ROTOR_EFFICIENCY, SERVO_STUCK, SERVO_SLOW, MEAS_DROPOUT, MEAS_FROZEN, MEAS_BIAS, MEAS_NOISE = range(8)
+(CLEAR, ROTOR_EFFICIENCY, SERVO_STUCK, SERVO_SLOW, MEAS_DROPOUT, MEAS_FROZEN, MEAS_BIAS, MEAS_NOISE,
+ GPS_LOSS, GPS_DEGRADE) = range(10)
 #: param1 → `vehicle_sim.failures` type (index 0 is the clear command)
 TYPE_OF_KIND = ("clear", "rotor_efficiency", "servo_stuck", "servo_slow", "meas_dropout",
-                "meas_frozen", "meas_bias", "meas_noise")
+                "meas_frozen", "meas_bias", "meas_noise", "gps_loss", "gps_degrade")
 CHANNELS = ("pos", "vel", "euler", "rates")  # param2 = 1..4 for bias / noise
 AXES = ("both", "cx", "cy")  # param2 = 0 (or NaN), 1, 2 for the servo failures
 BIAS_LIMIT = 1e3
@@ -85,7 +90,7 @@ class FailureCommand:
     def spec(self, kind: int, p: tuple[float, ...]) -> dict:
         """The `failures` list entry for type `kind` from param2..param7 (raises FailureRefused)."""
         if not 0 < kind < len(TYPE_OF_KIND):
-            raise FailureRefused(f"type {kind} is not one of 0..7 ({', '.join(TYPE_OF_KIND)})")
+            raise FailureRefused(f"type {kind} is not one of 0..{len(TYPE_OF_KIND) - 1} ({', '.join(TYPE_OF_KIND)})")
         typ = TYPE_OF_KIND[kind]
         delay = 0.0 if math.isnan(p[4]) else _in(p[4], "param6 delay [s]", 0.0, 1e6)
         dur = 0.0 if math.isnan(p[5]) else _in(p[5], "param7 duration [s]", 0.0, 1e6)
@@ -126,6 +131,15 @@ class FailureCommand:
                     _in(v, f"param{3 + i} noise sigma", 0.0, NOISE_LIMIT)
                 spec[CHANNELS[c - 1]] = list(vec)  # σ per axis: sign-free
                 spec["stream"] = f"inject failure {self.sim.failures.next_index()}"
+        elif kind == GPS_LOSS:
+            spec["silent"] = _int_choice(p[0], "param2 silent (1: no HIL_GPS, 0: NO_FIX)", (0, 1), nan_ok=True) == 1
+        elif kind == GPS_DEGRADE:
+            if _given(p[0]):
+                spec["noise_scale"] = _in(p[0], "param2 noise scale", 0.0, 1000.0)
+            off = tuple(0.0 if math.isnan(v) else v for v in p[1:4])
+            for i, v in enumerate(off):
+                _in(v, f"param{3 + i} offset [m]", -1e4, 1e4)
+            spec["offset"] = list(vec_flip(off))  # type: ignore[arg-type]  # NED → NWU
         return spec
 
     def apply(self, kind: int, p: tuple[float, ...]) -> str:

@@ -186,6 +186,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--rate-max", type=float, default=None,
                     help="failure servo-slow: rate limit [deg/s]")
     sp.add_argument("--tau", type=float, default=None, help="failure servo-slow: lag [s]")
+    sp.add_argument("--silent", action="store_true",
+                    help="failure gps-loss: no GPS message at all (default: NO_FIX messages)")
+    sp.add_argument("--noise-scale", type=float, default=None,
+                    help="failure gps-degrade: GPS errors and eph/epv × S (default 10); --pos N E D "
+                    "[m] adds a position jump")
     for k, h in (("pos", "N E D [m]"), ("vel", "N E D [m/s]"), ("euler", "ROLL PITCH YAW [deg]"),
                  ("rates", "P Q R [deg/s] (FRD)")):
         sp.add_argument(f"--{k}", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),

@@ -142,10 +142,12 @@ def test_clear_by_number_by_type_and_all(server):
     ((fc.MEAS_NOISE, 2, 0.1, -0.1), "param4 noise sigma -0.1 must be in [0, 100]"),
     ((fc.MEAS_DROPOUT, NAN, NAN, NAN, NAN, -1.0), "param6 delay [s] -1 must be in [0, 1e+06]"),
     ((fc.MEAS_FROZEN, NAN, NAN, NAN, NAN, NAN, math.inf), "param7 duration"),
-    ((9,), "type 9 is not one of 0..7"),
-    ((1.5,), "kind 1.5 is not 0..7"),
+    ((10,), "type 10 is not one of 0..9"),
+    ((1.5,), "kind 1.5 is not 0..9"),
+    ((fc.GPS_LOSS, 2), "param2 silent (1: no HIL_GPS, 0: NO_FIX) 2 is not one of 0, 1"),
+    ((fc.GPS_DEGRADE, -1.0), "param2 noise scale -1 must be in [0, 1000]"),
     ((fc.CLEAR, 2.5), "param2 failure number 2.5 must be an integer >= 0"),
-    ((fc.CLEAR, NAN, 8), "param3 type 8 is not one of 1, 2, 3, 4, 5, 6, 7"),
+    ((fc.CLEAR, NAN, 10), "param3 type 10 is not one of 1, 2, 3, 4, 5, 6, 7, 8, 9"),
 ])
 def test_refusals_say_why(server, args, needle):
     sim, sc, _ = server
@@ -209,3 +211,20 @@ def test_cli_errors_are_one_line(server, capsys, args, needle):
     assert cli.main(_gcs(port, *args)) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("coax-gcs: error: ") and needle in err[0], err
+
+
+def test_cli_gps_loss_and_degradation_reach_the_receiver(server, capsys):
+    """`disturb failure gps-loss` / `gps-degrade`: the simulated receiver loses its fix or
+    degrades (offset NED → NWU), through the real "inject failure" command."""
+    sim, _sc, port = server
+    assert cli.main(_gcs(port, "failure", "gps-loss", "--silent", "--duration", "10")) == 0
+    assert "gps_loss" in capsys.readouterr().out
+    d = sim.aux.gps_dev.degradation
+    assert d.lost and d.silent
+    assert cli.main(_gcs(port, "failure-off", "gps-loss")) == 0
+    capsys.readouterr()
+    assert not sim.aux.gps_dev.degradation.lost
+    assert cli.main(_gcs(port, "failure", "gps-degrade", "--noise-scale", "4", "--pos", "1", "2", "3")) == 0
+    capsys.readouterr()
+    d = sim.aux.gps_dev.degradation
+    assert d.noise_scale == 4.0 and d.offset == pytest.approx((1.0, -2.0, -3.0)) and not d.lost
