@@ -17,7 +17,7 @@ Top-level keys (all optional except where noted):
 | `vehicle` | packaged glmav.yaml | nominal vehicle (path relative to this file, or a mapping): what the autopilot believes |
 | `mismatch` | none | plant ≠ model: `inertia_scale` (J_true = s·J, scalar or 3-vector; the paper's ΔJ = 0.5 J is 1.5), `mass_scale` (m_true = s·m) |
 | `actuators` | the vehicle's | overrides of the vehicle's `actuators` keys (omega_min/max, delta_max, lags), for plant and model alike |
-| `physics_rate_hz`, `initial`, `disturbances`, `sensors`, `drag_coeff`, `ground` | | plant side: `vehicle_sim.sim_config` keys, passed through |
+| `physics_rate_hz`, `initial`, `disturbances`, `sensors`, `drag_coeff`, `ground` | | plant side: `vehicle_sim.sim_config` keys, passed through (`sensors.suite` `ideal`/`realistic`, `sensors.mag`/`baro`/`gps` select or turn off the simulated sensors: docs/model.md#sensors) |
 | `controller` | ftdo | a name (ftdo, none, eso, adaptive, pid) or {`name`, `gains` (mapping or YAML path), `rate_hz` (default 500; must divide physics_rate_hz)} |
 | `reference` | hold ξ(0) | {`type`: setpoint, waypoints, circle, helix, lemniscate, csv, ...}; see `_reference` |
 | `metrics` | | {`window`: [t0, t1] (default [duration/4, duration]), `settle_band` 0.05 m, `divergence_m` 20, `tilt_limit` 1.4 rad} |
