@@ -9,6 +9,7 @@ pymavlink parser reads (tested both ways), with the packers cached and the heade
 from __future__ import annotations
 
 import struct
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -16,12 +17,14 @@ try:  # pymavlink uses fastcrc when present; same CRC-16/MCRF4XX either way
     from fastcrc.crc16 import mcrf4xx as _mcrf4xx
 
     def crc16(data: bytes) -> int:
-        return _mcrf4xx(data)
+        crc: int = _mcrf4xx(data)
+        return crc
 except ImportError:  # pragma: no cover - depends on the environment
     from pymavlink.generator.mavcrc import x25crc as _x25crc
 
     def crc16(data: bytes) -> int:
-        return _x25crc(data).crc
+        crc: int = _x25crc(data).crc
+        return crc
 
 
 
@@ -51,7 +54,7 @@ class FrameCodec:
         "_head", "_tail", "_tail_extra", "_headers",
     )
 
-    def __init__(self, msg_cls: type, sysid: int, compid: int) -> None:
+    def __init__(self, msg_cls: type[Any], sysid: int, compid: int) -> None:
         self.msgid: int = msg_cls.id
         self.crc_extra: int = msg_cls.crc_extra
         self.payload: struct.Struct = msg_cls.unpacker
@@ -74,7 +77,7 @@ class FrameCodec:
         """The MAVLink system id this codec sends as."""
         return self._sysid
 
-    def set_constant_tail(self, head_format: str, tail: tuple) -> None:
+    def set_constant_tail(self, head_format: str, tail: tuple[float | int, ...]) -> None:
         """Fix the wire-order fields after the first ones (e.g. ODOMETRY's 42 covariances), so
         `pack_head` packs only the leading fields given by `head_format` (cached bytes for the rest).
         """
@@ -105,14 +108,14 @@ class FrameCodec:
         body = self._header() + self._head.pack(*fields)  # type: ignore[union-attr]
         return b"\xfd" + body + self._tail + _CRC.pack(crc16(body + self._tail_extra))
 
-    def unpack_head(self, payload: bytes) -> tuple:
+    def unpack_head(self, payload: bytes) -> tuple[Any, ...]:
         """The leading fields only (see `set_constant_tail`)."""
         head = self._head
         if len(payload) < head.size:  # type: ignore[union-attr]
             payload = payload + bytes(head.size - len(payload))  # type: ignore[union-attr]
         return head.unpack_from(payload)  # type: ignore[union-attr]
 
-    def unpack(self, payload: bytes) -> tuple:
+    def unpack(self, payload: bytes) -> tuple[Any, ...]:
         """Fields in wire order from a (possibly truncated) payload."""
         if len(payload) < self.length:
             payload = payload + bytes(self.length - len(payload))

@@ -63,13 +63,15 @@ def sk(b: np.ndarray) -> np.ndarray:
 
 def m_mat(J: np.ndarray, eta: np.ndarray) -> np.ndarray:
     """M(η) = J Ψ(η)."""
-    return J @ psi_mat(eta)
+    out: np.ndarray = J @ psi_mat(eta)
+    return out
 
 
 def c_mat(J: np.ndarray, eta: np.ndarray, w: np.ndarray) -> np.ndarray:
     """C(η, w) = J Ψ̇ + sk(Ψ w) J Ψ, corrected (docs/controller.md, correction 1)."""
     ps = psi_mat(eta)
-    return J @ psi_dot(eta, w) + sk(ps @ w) @ J @ ps
+    out: np.ndarray = J @ psi_dot(eta, w) + sk(ps @ w) @ J @ ps
+    return out
 
 
 def sigma_mat(d: float, sigma_sign: int = 1) -> np.ndarray:

@@ -21,6 +21,9 @@ from __future__ import annotations
 import math
 
 Wrench = tuple[float, float, float, float, float, float]
+Vec3 = tuple[float, float, float]
+#: (υ̇, q̇, Ω̇_b): the ten derivatives `RigidBody._f` returns (types let a compiler unbox them)
+Deriv = tuple[float, float, float, float, float, float, float, float, float, float]
 
 # Indices into the 13-float state list.
 X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, P, Q, R = range(13)
@@ -50,7 +53,11 @@ class RigidBody:
         d = self._f(s[VX], s[VY], s[VZ], s[QW], s[QX], s[QY], s[QZ], s[P], s[Q], s[R], wr, f_ext, t_ext, air, c_drag, g_norm)
         return (s[VX], s[VY], s[VZ], *d)
 
-    def _f(self, vx, vy, vz, qw, qx, qy, qz, p, q, r, wr, f_ext, t_ext, air, c_drag, g_norm):  # noqa: ANN001
+    def _f(
+        self, vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
+        p: float, q: float, r: float, wr: Wrench, f_ext: Vec3, t_ext: Vec3, air: Vec3,
+        c_drag: float, g_norm: Vec3 | None,
+    ) -> Deriv:
         """(υ̇, q̇, Ω̇_b) as a 10-tuple; the position derivative is υ itself."""
         fx, fy, fz, lx, ly, lz = wr
         m = self.m

@@ -24,8 +24,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import ClassVar
 
-from .backstepping import BACKSTEPPING_GAINS, BacksteppingController, _v3
-from .gains import GainField, GainValue
+from .backstepping import BACKSTEPPING_GAINS, BacksteppingController
+from .gains import GainField, GainValue, scalar, vec3
 from .observers import AdaptiveEstimator
 
 ADAPTIVE_GAINS: tuple[GainField, ...] = BACKSTEPPING_GAINS + (
@@ -43,15 +43,13 @@ class AdaptiveController(BacksteppingController):
 
     def _make_observers(
             self, g: Mapping[str, GainValue]) -> tuple[AdaptiveEstimator, AdaptiveEstimator]:
-        leak = float(g["adapt_leak"])  # type: ignore[arg-type]
-        return (AdaptiveEstimator(_v3(g, "adapt_g_trans"), leak,
-                                  float(g["adapt_max_trans"])),  # type: ignore[arg-type]
-                AdaptiveEstimator(_v3(g, "adapt_g_rot"), leak,
-                                  float(g["adapt_max_rot"])))  # type: ignore[arg-type]
+        leak = scalar(g, "adapt_leak")
+        return (AdaptiveEstimator(vec3(g, "adapt_g_trans"), leak, scalar(g, "adapt_max_trans")),
+                AdaptiveEstimator(vec3(g, "adapt_g_rot"), leak, scalar(g, "adapt_max_rot")))
 
     def _update_observer_gains(self, g: Mapping[str, GainValue]) -> None:
-        leak = float(g["adapt_leak"])  # type: ignore[arg-type]
-        self.obs_t.set_gains(_v3(g, "adapt_g_trans"), leak,
-                             float(g["adapt_max_trans"]))  # type: ignore[arg-type]
-        self.obs_r.set_gains(_v3(g, "adapt_g_rot"), leak,
-                             float(g["adapt_max_rot"]))  # type: ignore[arg-type]
+        obs_t, obs_r = self.obs_t, self.obs_r
+        assert isinstance(obs_t, AdaptiveEstimator) and isinstance(obs_r, AdaptiveEstimator)  # from _make_observers
+        leak = scalar(g, "adapt_leak")
+        obs_t.set_gains(vec3(g, "adapt_g_trans"), leak, scalar(g, "adapt_max_trans"))
+        obs_r.set_gains(vec3(g, "adapt_g_rot"), leak, scalar(g, "adapt_max_rot"))

@@ -28,10 +28,10 @@ from typing import ClassVar
 from .attitude_map import thrust_and_attitude
 from .base import COMMON_GAINS, Controller
 from .command_filter import CommandFilter2
-from .gains import GainField, GainValue
+from .gains import GainField, GainValue, scalar, vec3
 from .kinematics import minv_coriolis_trig
 from .mixer import SAT_PITCH, SAT_ROLL, SAT_THRUST_LOWER, SAT_THRUST_UPPER, SAT_YAW
-from .observers import NullObserver
+from .observers import DisturbanceObserver, NullObserver
 from .types import Reference, Vec3
 
 _PI = math.pi
@@ -53,19 +53,14 @@ BACKSTEPPING_GAINS: tuple[GainField, ...] = COMMON_GAINS + (
 )
 
 
-def _v3(g: Mapping[str, GainValue], key: str) -> Vec3:
-    v = g[key]
-    assert isinstance(v, tuple)
-    return v
-
-
 class BacksteppingController(Controller):
     """Backstepping without disturbance estimation (ϑ1 = ϑ2 = 0): the paper's case a."""
 
     name: ClassVar[str] = "none"
     schema: ClassVar[tuple[GainField, ...]] = BACKSTEPPING_GAINS
 
-    def _make_observers(self, g: Mapping[str, GainValue]) -> tuple[object, object]:
+    def _make_observers(
+            self, g: Mapping[str, GainValue]) -> tuple[DisturbanceObserver, DisturbanceObserver]:
         return NullObserver(), NullObserver()
 
     def _update_observer_gains(self, g: Mapping[str, GainValue]) -> None:
@@ -77,17 +72,17 @@ class BacksteppingController(Controller):
         self._m = a.mass
         self._g = a.g
         self._J = a.J
-        self._K1 = _v3(new, "K1")
-        self._K2 = _v3(new, "K2")
-        self._K3 = _v3(new, "K3")
-        self._K4 = _v3(new, "K4")
+        self._K1 = vec3(new, "K1")
+        self._K2 = vec3(new, "K2")
+        self._K3 = vec3(new, "K3")
+        self._K4 = vec3(new, "K4")
         if old is None:
             self.obs_t, self.obs_r = self._make_observers(new)
-            self.filter = CommandFilter2(float(new["filter_wn"]), float(new["filter_zeta"]))
+            self.filter = CommandFilter2(scalar(new, "filter_wn"), scalar(new, "filter_zeta"))
         else:
             self._update_observer_gains(new)
-            self.filter.wn = float(new["filter_wn"])
-            self.filter.zeta = float(new["filter_zeta"])
+            self.filter.wn = scalar(new, "filter_wn")
+            self.filter.zeta = scalar(new, "filter_zeta")
 
     def _reset(self, t: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3) -> None:
         from .kinematics import euler_rates

@@ -25,10 +25,11 @@ import logging
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, ClassVar
 
 from .airframe import AirframeModel
-from .gains import GainField, GainValue, load_gains, parse_gains
+from .gains import GainField, GainValue, load_gains, parse_gains, scalar
 from .mixer import MixerSettings, MixResult, flags_from_mask
 from .types import ControllerInternals, Reference, Vec3, Wrench
 
@@ -53,7 +54,7 @@ class Controller(ABC):
     schema: ClassVar[tuple[GainField, ...]] = COMMON_GAINS
 
     def __init__(self, airframe: AirframeModel,
-                 gains: str | Mapping[str, Any] | None = None) -> None:
+                 gains: str | Path | Mapping[str, Any] | None = None) -> None:
         self.airframe = airframe
         self._gains: dict[str, GainValue] = load_gains(self.name, self.schema, gains)
         self.internals = ControllerInternals()
@@ -77,11 +78,11 @@ class Controller(ABC):
         return dict(self._gains)
 
     def _apply_common(self, g: Mapping[str, GainValue]) -> None:
-        self._dt_nominal = float(g["dt_nominal"])  # type: ignore[arg-type]
-        self._dt_max = float(g["dt_max"])  # type: ignore[arg-type]
-        self._tilt_max = float(g["tilt_max"])  # type: ignore[arg-type]
-        self._min_vert = float(g["min_vert_acc"])  # type: ignore[arg-type]
-        self._bump_tau = float(g["bumpless_tau"])  # type: ignore[arg-type]
+        self._dt_nominal = scalar(g, "dt_nominal")
+        self._dt_max = scalar(g, "dt_max")
+        self._tilt_max = scalar(g, "tilt_max")
+        self._min_vert = scalar(g, "min_vert_acc")
+        self._bump_tau = scalar(g, "bumpless_tau")
         # the mixer stage's settings live in the controller's gains (CTL_EXACT_MIX, CTL_COMB_TILT)
         self.mixer_settings = MixerSettings(bool(g["exact_mixer"]), bool(g["combined_tilt"]))
 
@@ -153,7 +154,8 @@ class Controller(ABC):
                + eta[2] + rates[0] + rates[1] + rates[2] + rp[0] + rp[1] + rp[2] + rv[0]
                + rv[1] + rv[2] + ra[0] + ra[1] + ra[2] + r.yaw + r.yaw_rate + r.yaw_acc)
         if chk - chk != 0.0:  # NaN or ±inf somewhere (inf − inf = NaN)
-            return self._hold(t, "non-finite measurement or reference")
+            self._hold(t, "non-finite measurement or reference")
+            return None
         if not self._reset_done:
             self.reset(t, m)
         t_last = self._t_last
@@ -179,7 +181,8 @@ class Controller(ABC):
                     self._bump[3]) < 1e-12:
                 self._bump_on = False
         if not math.isfinite(u0 + u1 + u2 + u3):
-            return self._hold(t, "non-finite computed command")
+            self._hold(t, "non-finite computed command")
+            return None
         self._dt = dt
         it = self.internals
         it.thrust = u0

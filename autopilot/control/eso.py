@@ -9,8 +9,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import ClassVar
 
-from .backstepping import BACKSTEPPING_GAINS, BacksteppingController, _v3
-from .gains import GainField, GainValue
+from .backstepping import BACKSTEPPING_GAINS, BacksteppingController
+from .gains import GainField, GainValue, vec3
 from .observers import LinearESO
 
 ESO_GAINS: tuple[GainField, ...] = BACKSTEPPING_GAINS + (
@@ -25,8 +25,10 @@ class EsoController(BacksteppingController):
     schema: ClassVar[tuple[GainField, ...]] = ESO_GAINS
 
     def _make_observers(self, g: Mapping[str, GainValue]) -> tuple[LinearESO, LinearESO]:
-        return LinearESO(_v3(g, "eso_w_trans")), LinearESO(_v3(g, "eso_w_rot"))
+        return LinearESO(vec3(g, "eso_w_trans")), LinearESO(vec3(g, "eso_w_rot"))
 
     def _update_observer_gains(self, g: Mapping[str, GainValue]) -> None:
-        self.obs_t.set_gains(_v3(g, "eso_w_trans"))
-        self.obs_r.set_gains(_v3(g, "eso_w_rot"))
+        obs_t, obs_r = self.obs_t, self.obs_r
+        assert isinstance(obs_t, LinearESO) and isinstance(obs_r, LinearESO)  # from _make_observers
+        obs_t.set_gains(vec3(g, "eso_w_trans"))
+        obs_r.set_gains(vec3(g, "eso_w_rot"))

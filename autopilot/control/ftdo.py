@@ -9,8 +9,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import ClassVar
 
-from .backstepping import BACKSTEPPING_GAINS, BacksteppingController, _v3
-from .gains import GainField, GainValue
+from .backstepping import BACKSTEPPING_GAINS, BacksteppingController
+from .gains import GainField, GainValue, scalar, vec3
 from .observers import FTDO
 
 FTDO_GAINS: tuple[GainField, ...] = BACKSTEPPING_GAINS + (
@@ -29,11 +29,13 @@ class FtdoController(BacksteppingController):
     schema: ClassVar[tuple[GainField, ...]] = FTDO_GAINS
 
     def _make_observers(self, g: Mapping[str, GainValue]) -> tuple[FTDO, FTDO]:
-        s1 = float(g["sigma1"])  # type: ignore[arg-type]
-        return (FTDO(_v3(g, "lambda0"), _v3(g, "lambda1"), s1),
-                FTDO(_v3(g, "lambda2"), _v3(g, "lambda3"), s1))
+        s1 = scalar(g, "sigma1")
+        return (FTDO(vec3(g, "lambda0"), vec3(g, "lambda1"), s1),
+                FTDO(vec3(g, "lambda2"), vec3(g, "lambda3"), s1))
 
     def _update_observer_gains(self, g: Mapping[str, GainValue]) -> None:
-        s1 = float(g["sigma1"])  # type: ignore[arg-type]
-        self.obs_t.set_gains(_v3(g, "lambda0"), _v3(g, "lambda1"), s1)
-        self.obs_r.set_gains(_v3(g, "lambda2"), _v3(g, "lambda3"), s1)
+        obs_t, obs_r = self.obs_t, self.obs_r
+        assert isinstance(obs_t, FTDO) and isinstance(obs_r, FTDO)  # from _make_observers
+        s1 = scalar(g, "sigma1")
+        obs_t.set_gains(vec3(g, "lambda0"), vec3(g, "lambda1"), s1)
+        obs_r.set_gains(vec3(g, "lambda2"), vec3(g, "lambda3"), s1)

@@ -23,6 +23,20 @@ DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 GainValue = float | bool | tuple[float, float, float]
 
 
+def vec3(g: Mapping[str, GainValue], key: str) -> tuple[float, float, float]:
+    """A validated diagonal gain [x, y, z] of a gain set (typed, so a compiler can unbox it)."""
+    v = g[key]
+    assert isinstance(v, tuple)
+    return v
+
+
+def scalar(g: Mapping[str, GainValue], key: str) -> float:
+    """A validated scalar gain of a gain set, as a float."""
+    v = g[key]
+    assert not isinstance(v, tuple)
+    return float(v)
+
+
 @dataclass(frozen=True, slots=True)
 class GainField:
     """One gain: `size` 3 = a diagonal 3×3 gain given as [x, y, z]; 1 = scalar; 0 = boolean."""

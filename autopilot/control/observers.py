@@ -16,6 +16,7 @@ axis i (conditional-integration anti-windup while that axis is saturated).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Protocol
 
 Vec3 = tuple[float, float, float]
 Freeze = tuple[bool, bool, bool]
@@ -25,11 +26,27 @@ ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 def sig(x: float, s: float) -> float:
     """sig^s(x) = |x|^s sign(x); sig^0 = sign with sign(0) = 0 (docs/controller.md)."""
+    y: float  # float ** float is typed Any (it may be complex); here the base is > 0
     if x > 0.0:
-        return x**s
+        y = x**s
+        return y
     if x < 0.0:
-        return -((-x) ** s)
+        y = (-x) ** s
+        return -y
     return 0.0
+
+
+class DisturbanceObserver(Protocol):
+    """What the backstepping controllers call on their two observers (the module's protocol)."""
+
+    def reset(self, x: Vec3) -> None: ...
+
+    def estimate(self, x: Vec3) -> Vec3: ...
+
+    def integrate(self, dt: float, f: Vec3, err: Vec3, freeze: Freeze = NO_FREEZE) -> None: ...
+
+    @property
+    def theta(self) -> Vec3: ...
 
 
 class NullObserver:
@@ -76,7 +93,8 @@ class FTDO:
         """Change gains keeping ϑ continuous: λb I is preserved by rescaling I."""
         old = getattr(self, "_lb", None)
         if old is not None:
-            self.I = tuple(i * o / n for i, o, n in zip(self.I, old, lam_b, strict=True))  # type: ignore[assignment]
+            i0, i1, i2 = (i * o / n for i, o, n in zip(self.I, old, lam_b, strict=True))
+            self.I = (i0, i1, i2)
         self._la = (float(lam_a[0]), float(lam_a[1]), float(lam_a[2]))
         self._lb = (float(lam_b[0]), float(lam_b[1]), float(lam_b[2]))
         self.sigma1 = float(sigma1)
