@@ -76,6 +76,9 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                    help="extra MAVLink output of the autopilot (repeatable)")
     p.add_argument("--signing-key", default=None, metavar="FILE",
                    help="MAVLink 2 signing key file for the autopilot")
+    p.add_argument("--signing-trusted", action="append", default=[], metavar="LINK",
+                   help="a link of the autopilot on which an unsigned SETUP_SIGNING may set the "
+                        "first key (gcs, api or a --mavlink endpoint; repeatable)")
 
 
 class Launcher:
@@ -115,6 +118,8 @@ class Launcher:
             ap += ["--mavlink", out]
         if a.signing_key:
             ap += ["--signing-key", a.signing_key]
+        for link in a.signing_trusted:
+            ap += ["--signing-trusted", link]
         if a.duration is not None:
             ap += ["--duration", repr(a.duration)]
         self._spawn("coax-autopilot", "autopilot.app", ap)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,7 +34,7 @@ from .modes import ModeTable
 from .offboard import OffboardService
 from .outbox import Outbox
 from .params import ParamService
-from .signing import Auth, SigningError, SigningState, allowed_unsigned
+from .signing import Auth, SigningError, SigningState, allowed_unsigned, setup_refusal_text
 from .statustext import StatusTextService
 from .storage import BackgroundWriter
 from .streams import Builders
@@ -99,6 +99,7 @@ class MavlinkServices:
         restore_mission: bool = True,
         signing_file: Path | None = None,
         signing_key: bytes | None = None,
+        signing_trusted: Collection[str] = (),
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -120,6 +121,11 @@ class MavlinkServices:
             ln.link_id = i
             self.signing.apply_to(ln.encoder, i)
         self._refusal_said = -1e9
+        # names of the links on which an unsigned SETUP_SIGNING is taken (signing.py)
+        self.signing_trusted = frozenset(signing_trusted)
+        unknown = self.signing_trusted - {ln.name for ln in self.links}
+        if unknown:
+            raise ValueError(f"signing_trusted names no link: {', '.join(sorted(unknown))}")
         self.modes = ModeTable()
         self.builders = Builders(self.modes, thrust_max)
         self.commands = CommandService(self.out, self.text, sysid, compid)
@@ -266,9 +272,14 @@ class MavlinkServices:
     # ------------------------------------------------------------------ signing
     def _on_setup_signing(self, link: Link, peer: Peer, msg) -> None:
         """SETUP_SIGNING (256): install, replace or (all-zero key) remove the key. Reaching
-        here means it was signed with the current key, or signing was off (see _dispatch)."""
+        here means it was signed with the current key, or signing was off (see _dispatch); with
+        signing off, only a link marked trusted may set the first key."""
         if msg.target_system != self.sysid:
             self.stats.rx_other_target += 1
+            return
+        if not self.signing.enabled and link.name not in self.signing_trusted:
+            self.signing.stats.setup_refused += 1
+            self._say_refusal(setup_refusal_text(link.name, peer.sysid, peer.compid))
             return
         key = bytes(msg.secret_key)
         try:
@@ -299,11 +310,14 @@ class MavlinkServices:
                     peer.sysid, peer.compid, M.MAV_MISSION_DENIED, msg.mission_type))
             elif name == "PARAM_SET":
                 self.params.echo(link, peer, msg.param_id)
+        self._say_refusal(f"Refused {name} from {peer.sysid}/{peer.compid}: {why}; signing is on")
+
+    def _say_refusal(self, text: str) -> None:
+        """A refusal's STATUSTEXT, at most every 2 s (a flood of refusals is only counted)."""
         now = time.monotonic()
         if now - self._refusal_said > 2.0:
             self._refusal_said = now
-            self.text.warning(f"Refused {name} from {peer.sysid}/{peer.compid}: {why}; "
-                              "signing is on")
+            self.text.warning(text)
 
     def _update_comm_counters(self) -> None:
         bad = sum(ln.stats.rx_bad + ln.stats.rx_truncated for ln in self.links)

@@ -11,9 +11,12 @@ floods (those are bounded elsewhere: links.py, services.py).
 
 Key sources, in this order: ``--signing-key FILE`` on the command line (64 hex digits, or any
 other text taken as a passphrase and hashed with SHA-256 as MAVProxy does); otherwise the key
-stored by an earlier run; SETUP_SIGNING (msg 256) on any link sets, replaces (all-zero key:
-removes) it. While signing is off SETUP_SIGNING is accepted from anyone (there is nothing to
-protect yet); once on, only a correctly signed SETUP_SIGNING changes the key. The key and the
+stored by an earlier run; SETUP_SIGNING (msg 256) sets, replaces (all-zero key: removes) it.
+While signing is off, an (unsigned) SETUP_SIGNING is taken only on a link the operator named
+trusted on the command line (``--signing-trusted gcs|api|ENDPOINT``: the MAVLink guide's "keys are
+set over a secure link"); from any other link it is refused, counted (``setup_refused``) and said
+in a STATUSTEXT, and nothing is stored, so a stranger on the network cannot lock the ground
+stations out. Once on, only a correctly signed SETUP_SIGNING changes the key, on any link. The key and the
 timestamp high-water mark are stored atomically (``storage.write_atomic``) in the state
 directory, mode 0600, with the replay table (last timestamp per stream), so a packet heard
 before a restart cannot be replayed after it; both are stored when the key changes, every
@@ -135,6 +138,14 @@ class SigningStats:
     replayed: int = 0
     refused: int = 0  # state-changing messages refused for want of a valid signature
     keys_set: int = 0
+    setup_refused: int = 0  # unsigned SETUP_SIGNING from a link not marked trusted
+
+
+def setup_refusal_text(link_name: str, sysid: int, compid: int) -> str:
+    """The STATUSTEXT for a SETUP_SIGNING refused for want of a trusted link (≤ 50 chars is
+    not required: the services split long texts into chunks)."""
+    return (f"SETUP_SIGNING from {sysid}/{compid} on {link_name} refused: untrusted link "
+            "(key: --signing-key or --signing-trusted)")
 
 
 class SigningState:

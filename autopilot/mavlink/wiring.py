@@ -41,6 +41,23 @@ def thrust_max(airframe: AirframeModel) -> float:
 POLL_PERIOD_S = 0.005
 
 
+#: ``--signing-trusted`` short names of the SITL's two links
+TRUSTED_ALIASES = {"gcs": "autopilot GCS link", "api": "autopilot API link"}
+
+
+def trusted_link_names(specs: Sequence[str], link_names: Sequence[str]) -> list[str]:
+    """``--signing-trusted`` values (gcs, api, or a ``--mavlink`` endpoint as written) → link
+    names; LinkError naming the value that matches no link."""
+    out = []
+    for spec in specs:
+        name = TRUSTED_ALIASES.get(spec, spec)
+        if name not in link_names:
+            raise LinkError(f"--signing-trusted {spec!r}: not a link (gcs, api or a --mavlink "
+                            "endpoint as given)")
+        out.append(name)
+    return out
+
+
 class GcsServices:
     """The full MAVLink services behind the interface the app loop uses."""
 
@@ -55,6 +72,7 @@ class GcsServices:
         tap: Callable[[bytes], None] | None = None,
         bind_host: str = "0.0.0.0",
         signing_key: bytes | None = None,
+        signing_trusted: Sequence[str] = (),
     ) -> None:
         commander, registry = parts.commander, parts.registry
         if not isinstance(commander, Commander) or registry is None:
@@ -63,6 +81,7 @@ class GcsServices:
             Endpoint("autopilot GCS link", (bind_host, ep.gcs_local), (LOCALHOST, ep.gcs_remote)),
             Endpoint("autopilot API link", (bind_host, ep.api_local), (LOCALHOST, ep.api_remote)),
         ] + [parse_endpoint(s) for s in extra]
+        trusted = trusted_link_names(signing_trusted, [e.name for e in endpoints])
         links: list[Link] = []
         try:
             for e in endpoints:
@@ -84,6 +103,7 @@ class GcsServices:
             mission_file=state / f"missions-{ep.sysid}.json",
             signing_file=state / f"signing-{ep.sysid}.json",
             signing_key=signing_key,
+            signing_trusted=trusted,
             thrust_max=thrust_max(parts.airframe),
             tap=tap,
         )

@@ -26,7 +26,9 @@ ARM = M.MAV_CMD_COMPONENT_ARM_DISARM
 
 def start(tmp_path, **kw):
     c = GcsClient()
-    v = Vehicle(tmp_path, [c.addr], signing_file=tmp_path / "signing.json", **kw).start()
+    # the test link is the operator's trusted link: its unsigned SETUP_SIGNING sets the first key
+    v = Vehicle(tmp_path, [c.addr], signing_file=tmp_path / "signing.json",
+                signing_trusted=("gcs0",), **kw).start()
     c.vehicle = ("127.0.0.1", v.ports[0])
     assert c.recv("HEARTBEAT", 5) is not None
     return v, c

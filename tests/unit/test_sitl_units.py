@@ -127,7 +127,8 @@ def test_coax_sitl_passes_state_dir_mavlink_and_signing_key_to_the_autopilot():
     p = argparse.ArgumentParser()
     add_start_arguments(p)
     a = p.parse_args(["--state-dir", "/tmp/st", "--mavlink", "udp:127.0.0.1:15000",
-                      "--mavlink", "udpin:0.0.0.0:15001", "--signing-key", "/tmp/key"])
+                      "--mavlink", "udpin:0.0.0.0:15001", "--signing-key", "/tmp/key",
+                      "--signing-trusted", "gcs", "--signing-trusted", "udpin:0.0.0.0:15001"])
     spawned = {}
 
     class Capture(Launcher):
@@ -141,6 +142,8 @@ def test_coax_sitl_passes_state_dir_mavlink_and_signing_key_to_the_autopilot():
         "udp:127.0.0.1:15000", "udpin:0.0.0.0:15001"]
     assert ap[ap.index("--signing-key") + 1] == "/tmp/key"
     assert "--signing-key" not in spawned["coax-sim"]
+    assert [ap[i + 1] for i, x in enumerate(ap) if x == "--signing-trusted"] == [
+        "gcs", "udpin:0.0.0.0:15001"]
 
 
 def test_take_events_hands_over_every_ticks_events_once():
