@@ -30,6 +30,7 @@ CAPABILITIES = (
     | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | M.MAV_PROTOCOL_CAPABILITY_FTP  # read-only MAVLink FTP v1 (ftp.py)
 )
 
 #: flight_sw_version 0.1.0, type "official release" in the low byte (PX4's layout)

@@ -27,6 +27,8 @@ from autopilot.params import ParamRegistry
 
 from .actions import ActionService
 from .commands import CommandService
+from .ftp import FtpService
+from .ftp_files import ServedRoot
 from .identity import IdentityService
 from .links import Endpoint, Link, Peer
 from .missions import MissionService, MissionStore
@@ -100,6 +102,7 @@ class MavlinkServices:
         signing_file: Path | None = None,
         signing_key: bytes | None = None,
         signing_trusted: Collection[str] = (),
+        ftp_roots: Sequence[ServedRoot] = (),
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -142,6 +145,7 @@ class MavlinkServices:
             commander, self.commands, self.telemetry, self.builders, self.modes, self.params, self.text
         )
         self.offboard = OffboardService(commander, self.text, self.telemetry, self.builders)
+        self.ftp = FtpService(self.out, ftp_roots)  # read-only: metadata, logs (ftp.py)
         self._add_streams()
         self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
         for svc in (
@@ -152,6 +156,7 @@ class MavlinkServices:
             self.missions,
             self.actions,
             self.offboard,
+            self.ftp,
         ):
             for name, h in svc.handlers.items():
                 if name in self.handlers:
@@ -206,6 +211,7 @@ class MavlinkServices:
                 self.signing.apply_to(ln.encoder, ln.link_id)
         self.offboard.now = now
         self.missions.now = now
+        self.ftp.now = now
         for link in self.links:
             for peer, msg in link.receive(now, self.max_rx):
                 self._dispatch(link, peer, msg)
@@ -225,6 +231,7 @@ class MavlinkServices:
         )
         self.telemetry.poll(now, self.links)
         self.params.poll()
+        self.ftp.poll(now)
         self.text.poll()
         if int(now) != int(getattr(self, "_last_expire", -1.0)):
             self._last_expire = now
@@ -332,6 +339,7 @@ class MavlinkServices:
     def close(self) -> None:
         """Flush pending parameter and mission saves, close the sockets."""
         self.params.close()
+        self.ftp.close()
         if self.signing.enabled:
             try:
                 self.signing.save()  # the timestamp high-water mark, against replays after restart

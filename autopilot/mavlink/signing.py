@@ -69,6 +69,7 @@ UNSIGNED_OK = frozenset({
     "MISSION_REQUEST_INT",
     "MISSION_REQUEST",
     "AUTOPILOT_VERSION_REQUEST",
+    "FILE_TRANSFER_PROTOCOL",  # the FTP server is read-only (ftp.py): metadata and logs
 })
 #: Commands accepted unsigned: they only ask for a message to be sent to the asker.
 UNSIGNED_COMMANDS = frozenset({

@@ -45,7 +45,7 @@ def test_qgc_connect_sequence_gets_every_answer(vehicle):
         M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT,
     ):
         assert ver.capabilities & bit
-    assert not ver.capabilities & M.MAV_PROTOCOL_CAPABILITY_FTP  # honest: no FTP
+    assert ver.capabilities & M.MAV_PROTOCOL_CAPABILITY_FTP  # read-only FTP (ftp.py)
     assert ver.capabilities == CAPABILITIES
 
     # 2. AVAILABLE_MODES, all (param2 = 0) and one by index
