@@ -70,6 +70,7 @@ class Param:
     unit: str = ""
     description: str = ""
     choices: Mapping[int, str] = field(default_factory=dict)  # ENUM only: value → label
+    reboot_required: bool = False  # a change applies only after a restart (component metadata)
 
     def range_text(self) -> str:
         """Human-readable allowed values, used in every refusal message."""
@@ -147,6 +148,7 @@ def param(
     unit: str = "",
     description: str = "",
     choices: Mapping[int, str] | None = None,
+    reboot_required: bool = False,
 ) -> Param:
     """Build and check a Param definition (a table of these can be passed to `define_all`)."""
     if not isinstance(name, str) or not (1 <= len(name) <= NAME_MAX) or not _NAME_RE.match(name):
@@ -165,7 +167,7 @@ def param(
         raise ParamError(f"{name}: choices are only for enum parameters")
     if min is not None and max is not None and min > max:
         raise ParamError(f"{name}: min {min} > max {max}")
-    p = Param(name, ptype, default, min, max, unit, description, ch)
+    p = Param(name, ptype, default, min, max, unit, description, ch, reboot_required)
     # The default must itself be valid: a definition bug, caught at start-up.
     object.__setattr__(p, "default", p.coerce(default))
     return p

@@ -31,6 +31,7 @@ from .ftp import FtpService
 from .ftp_files import ServedRoot
 from .identity import IdentityService
 from .links import Endpoint, Link, Peer
+from .metadata import MetadataService
 from .missions import MissionService, MissionStore
 from .modes import ModeTable
 from .offboard import OffboardService
@@ -103,6 +104,7 @@ class MavlinkServices:
         signing_key: bytes | None = None,
         signing_trusted: Collection[str] = (),
         ftp_roots: Sequence[ServedRoot] = (),
+        metadata_dir: Path | None = None,
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -145,7 +147,9 @@ class MavlinkServices:
             commander, self.commands, self.telemetry, self.builders, self.modes, self.params, self.text
         )
         self.offboard = OffboardService(commander, self.text, self.telemetry, self.builders)
-        self.ftp = FtpService(self.out, ftp_roots)  # read-only: metadata, logs (ftp.py)
+        # component metadata (parameter docs for the GCS), served over read-only FTP (ftp.py)
+        self.metadata = MetadataService(registry, self.telemetry, compid, metadata_dir)
+        self.ftp = FtpService(self.out, [self.metadata.root, *ftp_roots])
         self._add_streams()
         self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
         for svc in (
@@ -340,6 +344,7 @@ class MavlinkServices:
         """Flush pending parameter and mission saves, close the sockets."""
         self.params.close()
         self.ftp.close()
+        self.metadata.close()
         if self.signing.enabled:
             try:
                 self.signing.save()  # the timestamp high-water mark, against replays after restart

@@ -3,7 +3,8 @@
 ``GcsServices`` has the ``service(wall)`` / ``close()`` calls the app's loop makes. It opens the
 GCS and API links of the SITL instance (PX4's ports: send to 14550+N from 18570+N, to 14540+N from
 14580+N) plus any ``--mavlink`` endpoints, and keeps the parameter and mission files in the
-state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``, ``signing-<sysid>.json``).
+state directory (``params-<sysid>.yaml``, ``missions-<sysid>.json``, ``signing-<sysid>.json``;
+the generated component metadata in ``metadata-<sysid>/``, served over FTP).
 """
 
 from __future__ import annotations
@@ -102,6 +103,7 @@ class GcsServices:
             param_file=state / f"params-{ep.sysid}.yaml",
             mission_file=state / f"missions-{ep.sysid}.json",
             signing_file=state / f"signing-{ep.sysid}.json",
+            metadata_dir=state / f"metadata-{ep.sysid}",
             signing_key=signing_key,
             signing_trusted=trusted,
             thrust_max=thrust_max(parts.airframe),

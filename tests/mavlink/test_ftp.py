@@ -39,7 +39,7 @@ def served(tmp_path):
 
 
 def start(tmp_path, served_root):
-    v, (c,) = connect(tmp_path, ftp_roots=[ServedRoot("metadata", served_root)])
+    v, (c,) = connect(tmp_path, ftp_roots=[ServedRoot("files", served_root)])
     assert c.recv("HEARTBEAT", 5) is not None
     return v, c
 
@@ -49,16 +49,16 @@ def test_list_and_read_byte_for_byte(tmp_path, served):
     v, c = start(tmp_path, root)
     try:
         f = FtpClient(c)
-        assert f.list("/") == ["Dmetadata"]
-        listing = f.list("/metadata")
+        assert f.list("/") == ["Dfiles", "Dmetadata"]  # the test root, the component metadata
+        listing = f.list("/files")
         want = ["Fbig.bin\t20000", f"Fexact.bin\t{DATA_MAX * 3}", "Fsmall.txt\t11", "Dsub"]
         assert listing == want  # no hidden file, no links
-        assert f.list("/metadata/sub") == ["Finner.json\t8"]
+        assert f.list("/files/sub") == ["Finner.json\t8"]
         for name, data in files.items():
             if name.startswith("."):
                 continue
-            assert f.read(f"/metadata/{name}") == data
-            assert f.read(f"metadata/{name}", burst=False) == data  # leading / optional
+            assert f.read(f"/files/{name}") == data
+            assert f.read(f"files/{name}", burst=False) == data  # leading / optional
         assert v.services.ftp.stats.burst_packets > 20_000 // DATA_MAX
         assert not v.services.ftp._sessions  # every session terminated
     finally:
@@ -76,7 +76,7 @@ def test_long_listing_comes_in_pages(tmp_path):
     try:
         f = FtpClient(c)
         seq0 = f.seq
-        listing = f.list("/metadata")
+        listing = f.list("/files")
         assert listing == [f"F{n}\t3" for n in names]
         assert (f.seq - seq0) // 2 >= 40 * len(listing[0]) // DATA_MAX  # several pages
     finally:
@@ -90,7 +90,7 @@ def test_sequence_numbers_and_error_codes(tmp_path, served):
     try:
         f = FtpClient(c, session=3)
         f.seq = 1000
-        r = f.request(Op.OPEN_FILE_RO, 0, b"/metadata/big.bin\0")
+        r = f.request(Op.OPEN_FILE_RO, 0, b"/files/big.bin\0")
         assert r.opcode == Op.ACK and r.session == 3 and r.req_opcode == Op.OPEN_FILE_RO
         # burst packets: seq counts on from the request's, offsets tile the file, the last says so
         raw = f.send(Op.BURST_READ_FILE, 0, size=DATA_MAX)
@@ -110,12 +110,12 @@ def test_sequence_numbers_and_error_codes(tmp_path, served):
 
         assert nak(Op.READ_FILE, len(files["big.bin"]), size=10).code == Err.EOF
         assert nak(Op.BURST_READ_FILE, 10**6, size=DATA_MAX).code == Err.EOF
-        assert nak(Op.OPEN_FILE_RO, 0, b"/metadata/nope.json\0").code == Err.FILE_NOT_FOUND
-        e = nak(Op.OPEN_FILE_RO, 0, b"/metadata/sub\0")
+        assert nak(Op.OPEN_FILE_RO, 0, b"/files/nope.json\0").code == Err.FILE_NOT_FOUND
+        e = nak(Op.OPEN_FILE_RO, 0, b"/files/sub\0")
         assert (e.code, e.errno) == (Err.FAIL_ERRNO, errno.EISDIR)
-        assert nak(Op.LIST_DIRECTORY, 0, b"/metadata/small.txt\0").code == Err.FILE_NOT_FOUND
+        assert nak(Op.LIST_DIRECTORY, 0, b"/files/small.txt\0").code == Err.FILE_NOT_FOUND
         for write_op in (6, 7, 8, 9, 10, 11, 12, 13, 14):  # create, write, remove, ..., crc
-            assert nak(write_op, 0, b"/metadata/small.txt\0").code == Err.UNKNOWN_COMMAND
+            assert nak(write_op, 0, b"/files/small.txt\0").code == Err.UNKNOWN_COMMAND
         assert (root / "small.txt").read_bytes() == files["small.txt"]
         f.terminate()
         assert nak(Op.READ_FILE, 0, size=10).code == Err.INVALID_SESSION
@@ -131,7 +131,7 @@ def test_a_repeated_request_gets_the_same_answer(tmp_path, served):
     try:
         f = FtpClient(c, session=5)
         answers = []
-        raw = f.send(Op.OPEN_FILE_RO, 0, b"/metadata/small.txt\0")
+        raw = f.send(Op.OPEN_FILE_RO, 0, b"/files/small.txt\0")
         answers.append(f.wait(f.seq, Op.OPEN_FILE_RO, 2))
         f.send_raw(raw)  # the client's retransmission: the ACK was "lost"
         answers.append(f.wait(f.seq, Op.OPEN_FILE_RO, 2))
@@ -150,9 +150,9 @@ def test_a_repeated_request_gets_the_same_answer(tmp_path, served):
 
 
 @pytest.mark.parametrize("path", [
-    "/metadata/../secret.txt", "../secret.txt", "/metadata/sub/../../secret.txt",
-    "/etc/passwd", "ABSOLUTE", "/metadata/link.txt", "/metadata/linkdir/secret.txt",
-    "/metadata/.hidden", "/metadata\\..\\secret.txt",
+    "/files/../secret.txt", "../secret.txt", "/files/sub/../../secret.txt",
+    "/etc/passwd", "ABSOLUTE", "/files/link.txt", "/files/linkdir/secret.txt",
+    "/files/.hidden", "/files\\..\\secret.txt",
 ])
 def test_paths_outside_the_roots_are_refused(tmp_path, served, path):
     root, _, secret = served
@@ -181,10 +181,10 @@ def test_sessions_are_bounded(tmp_path, served):
         for i, f in enumerate(clients):
             f.seq = 100 * i
             if i < ftp_mod.MAX_SESSIONS:
-                assert f.open("/metadata/small.txt") == len(b"hello coax\n")
+                assert f.open("/files/small.txt") == len(b"hello coax\n")
             else:
                 with pytest.raises(FtpError) as e:
-                    f.open("/metadata/small.txt")
+                    f.open("/files/small.txt")
                 assert e.value.code == Err.NO_SESSIONS_AVAILABLE
         clients[0].request(Op.RESET_SESSIONS)  # this peer's sessions, all of them
         assert not v.services.ftp._sessions
@@ -197,10 +197,10 @@ def test_ftp_is_answered_unsigned_with_signing_on(tmp_path, served):
     """Read-only: like a parameter read, FTP changes nothing, so it needs no key."""
     import hashlib
     root, files, _ = served
-    v, (c,) = connect(tmp_path, ftp_roots=[ServedRoot("metadata", root)],
+    v, (c,) = connect(tmp_path, ftp_roots=[ServedRoot("files", root)],
                       signing_key=hashlib.sha256(b"k").digest())
     try:
-        assert FtpClient(c).read("/metadata/small.txt") == files["small.txt"]
+        assert FtpClient(c).read("/files/small.txt") == files["small.txt"]
     finally:
         c.close()
         v.stop()
@@ -240,8 +240,8 @@ def test_a_flood_of_ftp_requests_leaves_the_control_tick_unaffected(tmp_path, se
 
     root, _, _ = served
     ticks = 600
-    quiet = Vehicle(tmp_path / "a", [None], ftp_roots=[ServedRoot("metadata", root)])
-    loud = Vehicle(tmp_path / "b", [None], ftp_roots=[ServedRoot("metadata", root)])
+    quiet = Vehicle(tmp_path / "a", [None], ftp_roots=[ServedRoot("files", root)])
+    loud = Vehicle(tmp_path / "b", [None], ftp_roots=[ServedRoot("files", root)])
     flooder = GcsClient(sysid=66)
     flooder.vehicle = ("127.0.0.1", loud.ports[0])
     clients = [FtpClient(flooder, session=s) for s in range(ftp_mod.MAX_SESSIONS)]
@@ -264,10 +264,10 @@ def test_a_flood_of_ftp_requests_leaves_the_control_tick_unaffected(tmp_path, se
     def flood(i: int) -> None:
         for f in clients:  # every session bursting the big file, plus listings, every tick
             if i == 0:
-                f.send(Op.OPEN_FILE_RO, 0, b"/metadata/big.bin\0")
+                f.send(Op.OPEN_FILE_RO, 0, b"/files/big.bin\0")
             else:
                 f.send(Op.BURST_READ_FILE, (i * 977) % 20_000, size=DATA_MAX)
-            f.send(Op.LIST_DIRECTORY, 0, b"/metadata\0")
+            f.send(Op.LIST_DIRECTORY, 0, b"/files\0")
             f.seq += 1
         time.sleep(0.0002)  # let the datagrams reach the socket before the poll reads it
         flooder.drain()
