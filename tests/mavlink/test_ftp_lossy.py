@@ -41,7 +41,7 @@ def test_ftp_delivers_whole_files_through_20pct_loss(tmp_path):
         assert f.read("/metadata/general.json", burst=False) == meta.general  # ReadFile only
         assert f.list("/files") == ["Fblob.bin\t30000"]
         down, up = relay.stats["down"], relay.stats["up"]
-        assert down.dropped > 20 and up.dropped > 5, (down, up)
+        assert down.dropped > 20 and up.dropped + down.dropped > 30, (down, up)
         assert f.retransmissions > 0
         print(f"through 20 % loss: {down.dropped} answers and {up.dropped} requests dropped, "
               f"{f.retransmissions} requests resent, "

@@ -62,8 +62,13 @@ def test_qgc_connect_sequence_gets_every_answer(vehicle):
     one = c.recv("AVAILABLE_MODES", 2)
     assert one.mode_index == 3
 
-    # 3. component information: not implemented → UNSUPPORTED at once (never silence)
+    # 3. component information (the older request): the general metadata file's URI and CRC
     ack = c.command_long(M.MAV_CMD_REQUEST_MESSAGE, 395)  # COMPONENT_INFORMATION
+    assert ack.result == M.MAV_RESULT_ACCEPTED
+    info = c.recv("COMPONENT_INFORMATION", 2)
+    assert info is not None and info.general_metadata_uri.startswith("mftp://")
+    # a message the vehicle does not have: UNSUPPORTED at once (never silence)
+    ack = c.command_long(M.MAV_CMD_REQUEST_MESSAGE, 396)  # COMPONENT_INFORMATION_BASIC
     assert ack.result == M.MAV_RESULT_UNSUPPORTED
 
     # 4. all parameters, consistent count and 0-based indices, all REAL32

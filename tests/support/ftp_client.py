@@ -3,7 +3,9 @@
 It does what QGroundControl's FTPManager does: one request at a time, the reply matched by
 ``seq`` (request + 1) and ``req_opcode``, a request without a reply sent again byte for byte
 (the same ``seq``), a file read by BurstReadFile from the first byte still missing (and, with
-``burst=False``, by ReadFile), TerminateSession at the end.
+``burst=False``, by ReadFile), TerminateSession at the end. Burst packets are taken by their
+``seq`` (QGC's check), so a late packet of an earlier transfer under the same session number
+cannot be mistaken for this one's.
 """
 
 from __future__ import annotations
@@ -111,13 +113,17 @@ class FtpClient:
 
     def _burst(self, offset: int, have: dict[int, bytes]) -> int:
         """One BurstReadFile from ``offset``: packets until burst_complete or silence."""
+        req_seq = self.seq
         self.send(Op.BURST_READ_FILE, offset, size=DATA_MAX)
         self.seq = (self.seq + 1) & 0xFFFF
         got = 0
 
         def mine(m) -> bool:
+            # this burst's packets only (seq counts on from the request's): a late packet of an
+            # earlier burst, of another file opened under the same session number, is not
             p = Packet.unpack(bytes(m.payload))
-            return p.req_opcode == Op.BURST_READ_FILE and p.session == self.session
+            return p.req_opcode == Op.BURST_READ_FILE and p.session == self.session \
+                and 0 < (p.seq - req_seq) & 0xFFFF <= 64
 
         while True:
             m = self.gcs.recv("FILE_TRANSFER_PROTOCOL", self.timeout, cond=mine)
