@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,14 +27,17 @@ from autopilot.params import ParamRegistry
 
 from .actions import ActionService
 from .commands import CommandService
+from .ftp import FtpService
+from .ftp_files import ServedRoot
 from .identity import IdentityService
 from .links import Endpoint, Link, Peer
+from .metadata import MetadataService
 from .missions import MissionService, MissionStore
 from .modes import ModeTable
 from .offboard import OffboardService
 from .outbox import Outbox
 from .params import ParamService
-from .signing import Auth, SigningError, SigningState, allowed_unsigned
+from .signing import Auth, SigningError, SigningState, allowed_unsigned, setup_refusal_text
 from .statustext import StatusTextService
 from .storage import BackgroundWriter
 from .streams import Builders
@@ -99,6 +102,9 @@ class MavlinkServices:
         restore_mission: bool = True,
         signing_file: Path | None = None,
         signing_key: bytes | None = None,
+        signing_trusted: Collection[str] = (),
+        ftp_roots: Sequence[ServedRoot] = (),
+        metadata_dir: Path | None = None,
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -120,6 +126,11 @@ class MavlinkServices:
             ln.link_id = i
             self.signing.apply_to(ln.encoder, i)
         self._refusal_said = -1e9
+        # names of the links on which an unsigned SETUP_SIGNING is taken (signing.py)
+        self.signing_trusted = frozenset(signing_trusted)
+        unknown = self.signing_trusted - {ln.name for ln in self.links}
+        if unknown:
+            raise ValueError(f"signing_trusted names no link: {', '.join(sorted(unknown))}")
         self.modes = ModeTable()
         self.builders = Builders(self.modes, thrust_max)
         self.commands = CommandService(self.out, self.text, sysid, compid)
@@ -136,6 +147,9 @@ class MavlinkServices:
             commander, self.commands, self.telemetry, self.builders, self.modes, self.params, self.text
         )
         self.offboard = OffboardService(commander, self.text, self.telemetry, self.builders)
+        # component metadata (parameter docs for the GCS), served over read-only FTP (ftp.py)
+        self.metadata = MetadataService(registry, self.telemetry, compid, metadata_dir)
+        self.ftp = FtpService(self.out, [self.metadata.root, *ftp_roots])
         self._add_streams()
         self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
         for svc in (
@@ -146,6 +160,7 @@ class MavlinkServices:
             self.missions,
             self.actions,
             self.offboard,
+            self.ftp,
         ):
             for name, h in svc.handlers.items():
                 if name in self.handlers:
@@ -200,6 +215,7 @@ class MavlinkServices:
                 self.signing.apply_to(ln.encoder, ln.link_id)
         self.offboard.now = now
         self.missions.now = now
+        self.ftp.now = now
         for link in self.links:
             for peer, msg in link.receive(now, self.max_rx):
                 self._dispatch(link, peer, msg)
@@ -219,6 +235,7 @@ class MavlinkServices:
         )
         self.telemetry.poll(now, self.links)
         self.params.poll()
+        self.ftp.poll(now)
         self.text.poll()
         if int(now) != int(getattr(self, "_last_expire", -1.0)):
             self._last_expire = now
@@ -266,9 +283,14 @@ class MavlinkServices:
     # ------------------------------------------------------------------ signing
     def _on_setup_signing(self, link: Link, peer: Peer, msg) -> None:
         """SETUP_SIGNING (256): install, replace or (all-zero key) remove the key. Reaching
-        here means it was signed with the current key, or signing was off (see _dispatch)."""
+        here means it was signed with the current key, or signing was off (see _dispatch); with
+        signing off, only a link marked trusted may set the first key."""
         if msg.target_system != self.sysid:
             self.stats.rx_other_target += 1
+            return
+        if not self.signing.enabled and link.name not in self.signing_trusted:
+            self.signing.stats.setup_refused += 1
+            self._say_refusal(setup_refusal_text(link.name, peer.sysid, peer.compid))
             return
         key = bytes(msg.secret_key)
         try:
@@ -299,11 +321,14 @@ class MavlinkServices:
                     peer.sysid, peer.compid, M.MAV_MISSION_DENIED, msg.mission_type))
             elif name == "PARAM_SET":
                 self.params.echo(link, peer, msg.param_id)
+        self._say_refusal(f"Refused {name} from {peer.sysid}/{peer.compid}: {why}; signing is on")
+
+    def _say_refusal(self, text: str) -> None:
+        """A refusal's STATUSTEXT, at most every 2 s (a flood of refusals is only counted)."""
         now = time.monotonic()
         if now - self._refusal_said > 2.0:
             self._refusal_said = now
-            self.text.warning(f"Refused {name} from {peer.sysid}/{peer.compid}: {why}; "
-                              "signing is on")
+            self.text.warning(text)
 
     def _update_comm_counters(self) -> None:
         bad = sum(ln.stats.rx_bad + ln.stats.rx_truncated for ln in self.links)
@@ -318,6 +343,8 @@ class MavlinkServices:
     def close(self) -> None:
         """Flush pending parameter and mission saves, close the sockets."""
         self.params.close()
+        self.ftp.close()
+        self.metadata.close()
         if self.signing.enabled:
             try:
                 self.signing.save()  # the timestamp high-water mark, against replays after restart
