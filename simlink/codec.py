@@ -11,20 +11,13 @@ from __future__ import annotations
 import struct
 from typing import Any
 
+from fastcrc.crc16 import mcrf4xx as _mcrf4xx  # pymavlink's own CRC-16/MCRF4XX dependency
 from pymavlink.dialects.v20 import common as mavlink
 
-try:  # pymavlink uses fastcrc when present; same CRC-16/MCRF4XX either way
-    from fastcrc.crc16 import mcrf4xx as _mcrf4xx
 
-    def crc16(data: bytes) -> int:
-        crc: int = _mcrf4xx(data)
-        return crc
-except ImportError:  # pragma: no cover - depends on the environment
-    from pymavlink.generator.mavcrc import x25crc as _x25crc
-
-    def crc16(data: bytes) -> int:
-        crc: int = _x25crc(data).crc
-        return crc
+def crc16(data: bytes) -> int:
+    crc: int = _mcrf4xx(data)
+    return crc
 
 
 

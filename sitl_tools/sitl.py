@@ -46,6 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="coax-sitl", description=__doc__.split("\n")[0],
         epilog="Plain `coax-sitl [options]` is `coax-sitl start [options]` "
                "(see `coax-sitl start --help`).")
+    p.add_argument("--version", action="store_true",
+                   help="print the version and which build runs (compiled or pure Python), then exit")
     sub = p.add_subparsers(dest="command", metavar="{" + ",".join(SUBCOMMANDS) + "}")
     for name, (help_, add, _run) in SUBCOMMANDS.items():
         add(sub.add_parser(name, help=help_))
@@ -54,6 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv == ["--version"]:
+        from sitl_tools.build import build_info
+
+        print(build_info().describe())
+        return 0
     if not argv or argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
         argv = ["start", *argv]  # plain `coax-sitl [options]` starts the SITL
     args = build_parser().parse_args(argv)

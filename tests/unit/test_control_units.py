@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import ast
-import copy
 import logging
 import math
 import random
@@ -447,14 +446,19 @@ def test_update_does_not_use_numpy():
         assert "import numpy" not in f.read_text(), f
 
 
-def test_deepcopy_and_reset_restart_identically(airframe):
+def test_reset_restarts_identically_and_a_twin_runs_identically(airframe):
+    """reset() restores the whole initial state, and the same ticks give the same commands on a
+    second controller (no hidden global state). A twin rather than `copy.deepcopy`: the compiled
+    build's classes do not copy (docs/benchmarks.md, "Compiled build")."""
     c = make_controller("ftdo", airframe)
     m = Measurement(0.0, (0.0, 0.0, 0.5), (0.0, 0.0, 0.0), (0.0, 0.0, 0.3), (0.0, 0.0, 0.0))
     r = Reference(pos=(1.0, 1.0, 1.0))
     c.reset(0.0, m)
     first = [tick(c, 0.002 * k, m, r) for k in range(20)]
-    c2 = copy.deepcopy(c)
+    twin = make_controller("ftdo", airframe)
+    twin.reset(0.0, m)
+    assert [tick(twin, 0.002 * k, m, r) for k in range(20)] == first
     c.reset(0.0, m)
     again = [tick(c, 0.002 * k, m, r) for k in range(20)]
     assert first == again
-    assert tick(c2, 0.04, m, r) == tick(c, 0.04, m, r)
+    assert tick(twin, 0.04, m, r) == tick(c, 0.04, m, r)

@@ -1,0 +1,69 @@
+"""The compiled build flies the same flights as the pure-Python source it is compiled from.
+
+Two short flights (the paper's case c, and a gust in wind, which exercise every compiled
+module: physics, actuators, disturbances, the FTDO controller, the mixer, the link codec) run
+once on the installed build and once on the source tree imported as plain Python
+(PYTHONPATH=<repo>, which shadows the installed modules). The rows must be identical: mypyc
+compiles float arithmetic to the same IEEE double operations in the same order (no fused
+multiply-add on the default x86-64 target), so no tolerance is needed; if a compiler ever
+reorders, this test names the first differing column.
+
+With an editable (pure) install both runs are pure and the test checks only determinism;
+CI installs the compiled build and sets COAXPILOT_EXPECT_COMPILED=1, so there it must be.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+FLY = r"""
+import dataclasses, json, sys
+import vehicle_sim.rigid_body
+from sitl_tools.build import build_info
+from sitl_tools.runner import run_scenario
+from sitl_tools.scenario import find_scenario, load_scenario_file
+WALL = {"tick_period", "tick_compute", "tick_lateness", "ticks_missed", "wall_time"}
+out = {"build": build_info().kind, "rigid_body": vehicle_sim.rigid_body.__file__, "flights": {}}
+for name in ("paper_c", "wind_gust"):
+    s = dataclasses.replace(load_scenario_file(find_scenario(name)), duration=4.0)
+    res = run_scenario(s)
+    keep = [i for i, c in enumerate(res.columns) if c not in WALL]
+    out["flights"][name] = {"columns": [res.columns[i] for i in keep],
+                            "rows": [[repr(r[i]) for i in keep] for r in res.rows]}
+json.dump(out, sys.stdout)
+"""
+
+
+def _fly(tmp_path: Path, source: bool) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    if source:
+        env["PYTHONPATH"] = str(ROOT)
+    cp = subprocess.run([sys.executable, "-c", FLY], cwd=tmp_path, env=env, capture_output=True,
+                        text=True, timeout=280)
+    assert cp.returncode == 0, cp.stderr[-3000:]
+    return json.loads(cp.stdout)
+
+
+@pytest.mark.slow
+def test_installed_build_flies_as_the_source(tmp_path):
+    installed, source = _fly(tmp_path, source=False), _fly(tmp_path, source=True)
+    assert source["build"] == "pure" and source["rigid_body"].endswith(".py"), source["rigid_body"]
+    if os.environ.get("COAXPILOT_EXPECT_COMPILED") == "1":
+        assert installed["build"] == "compiled", installed["rigid_body"]
+    for name, a in installed["flights"].items():
+        b = source["flights"][name]
+        assert a["columns"] == b["columns"]
+        assert len(a["rows"]) == len(b["rows"]) > 1000, name
+        for k, (ra, rb) in enumerate(zip(a["rows"], b["rows"], strict=True)):
+            if ra != rb:
+                col = next(c for c, x, y in zip(a["columns"], ra, rb, strict=True) if x != y)
+                pytest.fail(f"{name}: row {k} differs first in {col} "
+                            f"({installed['build']} vs pure source)")
