@@ -27,6 +27,7 @@ from autopilot.mavlink.signing import load_key_file
 from autopilot.mavlink.wiring import GcsServices
 from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
+from autopilot.ulog.topics import flight_topics
 from simlink.home import DEFAULT_HOME, format_home, parse_home
 from simlink.ports import LOCALHOST, PortError, endpoints
 from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
@@ -205,6 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="LAT,LON,ALT of home / the local origin")
     p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
     p.add_argument("--no-logs", action="store_true", help="write no flight logs")
+    p.add_argument("--no-csv", action="store_true",
+                   help="write the flight's .ulg and .tlog only, not the per-tick CSV "
+                        "(≈ 37 MB per simulated minute; docs/logs.md)")
     p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
     p.add_argument("--mavlink", action="append", default=[], metavar="udp:HOST:PORT",
                    help="extra MAVLink output (repeatable; udpin:HOST:PORT listens instead)")
@@ -249,12 +253,14 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--speed must be ≥ 0, got {args.speed}")
         parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
                                 args.script, args.speed, home)
-        flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs)
+        flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs,
+                         csv=not args.no_csv, ulog=flight_topics(parts))
         if not args.no_gcs:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
             key = load_key_file(args.signing_key) if args.signing_key else None
             gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,
                               tap=flog.tap, signing_key=key)
+            gcs.services.text.listeners.append(flog.statustext)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,
                              spin_s=_spin_s(args.spin, args.cpu is not None),

@@ -1,9 +1,14 @@
-"""Per-flight logs: a MAVLink telemetry log (.tlog) of the ground-station traffic and a CSV with one
-row per control tick.
+"""Per-flight logs: a ULog (.ulg) of PX4-named topics, a MAVLink telemetry log (.tlog) of the
+ground-station traffic and a CSV with one row per control tick.
 
 A flight starts at arming and ends at disarming. Files go to the logs directory as
-``<UTC date_time>_sys<ID>_<N>.tlog`` and ``.csv`` (N counts flights of this process; an existing
-name is never overwritten).
+``<UTC date_time>_sys<ID>_<N>.ulg``, ``.tlog`` and ``.csv`` (N counts flights of this process; an
+existing name is never overwritten).
+
+- ``.ulg``: the record for the field's tools (PX4 Flight Review, PlotJuggler, pyulog, QGC's log
+  download): the topics of `autopilot.ulog.topics`, written when the flight log is given a
+  `FlightTopics` (docs/logs.md). The ULog writer appends only whole records, and a sync record at
+  every flush, so what reached the disk is readable.
 
 - ``.tlog``: the format pymavlink's `mavutil.mavlink_connection` and MAVExplorer read: for every
   packet, an 8-byte big-endian timestamp (µs since the Unix epoch, wall clock) followed by the raw
@@ -31,6 +36,7 @@ import time
 from collections.abc import Sequence
 
 from autopilot.loop import ROW_COLUMNS
+from autopilot.ulog.topics import FlightTopics
 
 log = logging.getLogger(__name__)
 
@@ -118,59 +124,80 @@ class FlightLog:
     """Opens a log pair at arming, closes it at disarming; flushes at least every `flush_s`."""
 
     def __init__(self, log_dir: str, sysid: int, columns: Sequence[str] = ROW_COLUMNS,
-                 flush_s: float = 0.5, enabled: bool = True) -> None:
+                 flush_s: float = 0.5, enabled: bool = True, csv: bool = True,
+                 ulog: FlightTopics | None = None) -> None:
         self.log_dir = log_dir
         self.sysid = sysid
         self.columns = tuple(columns)
         self.flush_s = flush_s
         self.enabled = enabled
         self._fmt = _row_format(self.columns)
+        self.csv = csv
+        self.ulog = ulog
         self._csv: _RecordFile | None = None
         self._tlog: _RecordFile | None = None
+        self._ulg: _RecordFile | None = None
+        self._active = False
         self._last_flush = 0.0
         self._writer: _Writer | None = None
         self.flights = 0
-        self.paths: list[tuple[str, str]] = []  # (csv, tlog) of every flight
+        self.paths: list[tuple[str, str]] = []  # (csv, tlog) of every flight ("" = not written)
+        self.ulog_paths: list[str] = []  # the .ulg of every flight
+        if ulog is not None and ulog.ctx.registry is not None:
+            ulog.ctx.registry.on_change(None, self.parameter_changed)
 
     @property
     def active(self) -> bool:
-        return self._csv is not None
+        return self._active
 
-    def _open(self) -> None:
+    def _open(self, t0: float) -> None:
         os.makedirs(self.log_dir, exist_ok=True)
         self.flights += 1
         stamp = time.strftime("%Y-%m-%d_%H-%M-%S", time.gmtime())
         base = os.path.join(self.log_dir, f"{stamp}_sys{self.sysid}_{self.flights}")
         k = 0
         name = base
-        while os.path.exists(name + ".csv") or os.path.exists(name + ".tlog"):
+        while any(os.path.exists(name + ext) for ext in (".csv", ".tlog", ".ulg")):
             k += 1
             name = f"{base}-{k}"
         header = (",".join(self.columns) + "\n").encode()
         if self._writer is None:
             self._writer = _Writer()
-        self._csv = _RecordFile(name + ".csv", self._writer, header)
+        if self.csv:
+            self._csv = _RecordFile(name + ".csv", self._writer, header)
         self._tlog = _RecordFile(name + ".tlog", self._writer)
-        self.paths.append((self._csv.path, self._tlog.path))
-        log.info("flight %d: logging to %s.{csv,tlog}", self.flights, name)
+        if self.ulog is not None:
+            self._ulg = _RecordFile(name + ".ulg", self._writer)
+            self.ulog.begin(self._ulg.buf, t0)
+            self.ulog_paths.append(self._ulg.path)
+        self._active = True
+        self.paths.append((self._csv.path if self._csv else "", self._tlog.path))
+        log.info("flight %d: logging to %s.{%s}", self.flights, name,
+                 ",".join(e for e, f in (("ulg", self._ulg), ("csv", self._csv), ("tlog", 1)) if f))
 
     def _close(self) -> None:
-        for f in (self._csv, self._tlog):
+        if self._ulg is not None and self.ulog is not None:
+            self.ulog.end()
+        for f in (self._csv, self._tlog, self._ulg):
             if f is not None:
                 f.close()
         log.info("flight %d: logs closed", self.flights)
-        self._csv = self._tlog = None
+        self._csv = self._tlog = self._ulg = None
+        self._active = False
 
     def on_tick(self, row: tuple, armed: bool, wall: float) -> None:
         """Record a tick; arming opens a flight, disarming writes the row and closes it."""
         if not self.enabled:
             return
-        if self._csv is None:
+        if not self._active:
             if not armed:
                 return
-            self._open()
+            self._open(row[0])
             self._last_flush = wall
-        self._csv.buf += (self._fmt % row).encode()  # type: ignore[union-attr]
+        if self._csv is not None:
+            self._csv.buf += (self._fmt % row).encode()
+        if self._ulg is not None:
+            self.ulog.on_tick(row)  # type: ignore[union-attr]
         if not armed:
             self._close()
             return
@@ -185,8 +212,20 @@ class FlightLog:
             f.buf += _TLOG_TS.pack(int(time.time() * 1e6))
             f.buf += packet
 
+    def statustext(self, severity: int, text: str) -> None:
+        """Every STATUSTEXT the vehicle says, as a logged string of the flight's ULog."""
+        if self._ulg is not None and self.ulog is not None:
+            self.ulog.statustext(severity, text)
+
+    def parameter_changed(self, name: str, old: object, new: object) -> None:
+        """A registry change callback: the new value as a ULog parameter record in flight."""
+        if self._ulg is not None and self.ulog is not None:
+            self.ulog.parameter_changed(name, new)  # type: ignore[arg-type]
+
     def flush(self) -> None:
-        for f in (self._csv, self._tlog):
+        if self._ulg is not None and self.ulog is not None and self.ulog.w is not None:
+            self.ulog.w.sync()
+        for f in (self._csv, self._tlog, self._ulg):
             if f is not None:
                 f.flush()
 
@@ -197,7 +236,7 @@ class FlightLog:
 
     def close(self) -> None:
         """End of the process: close an open flight (its last rows are kept), finish writing."""
-        if self._csv is not None:
+        if self._active:
             self._close()
         if self._writer is not None:
             self._writer.stop()

@@ -33,6 +33,7 @@ from autopilot.flightlog import FlightLog
 from autopilot.loop import AutopilotCore
 from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
+from autopilot.ulog.topics import flight_topics
 from simlink.ports import endpoints
 from simlink.realtime import quiet_gc
 from sitl_tools.scenario import Scenario, load_scenario, load_scenario_file
@@ -134,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     ep = endpoints(a.instance)
     parts, _mon = build_scenario_autopilot(scn)
-    flog = FlightLog(a.log_dir, ep.sysid)
+    flog = FlightLog(a.log_dir, ep.sysid, ulog=flight_topics(parts))
     link = SimLinkClient(ep.sim_port, ep.sysid, spin_s=0.0003)
     app = AutopilotApp(parts, link, flog, None, scn.duration)
     signal.signal(signal.SIGTERM, app.stop)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from collections import deque
+from collections.abc import Callable
 
 from pymavlink.dialects.v20 import development as mavlink
 
@@ -31,6 +32,8 @@ class StatusTextService:
         self._next_id = 1
         self.sent = 0
         self.dropped = 0
+        #: called with (severity, text) of every line said (the flight's ULog logs them)
+        self.listeners: list[Callable[[int, str], None]] = []
 
     def say(self, severity: int, text: str) -> None:
         """Queue one line (severity a MAV_SEVERITY value)."""
@@ -38,6 +41,8 @@ class StatusTextService:
             self.dropped += 1
         self._q.append((int(severity), str(text)))
         log.info("STATUSTEXT[%d] %s", severity, text)
+        for fn in self.listeners:
+            fn(int(severity), str(text))
 
     def info(self, text: str) -> None:
         self.say(mavlink.MAV_SEVERITY_INFO, text)

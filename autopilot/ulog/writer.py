@@ -14,8 +14,9 @@ caller has written out is a readable ULog (docs/logs.md, crash safety).
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 HEADER_MAGIC = b"ULog\x01\x12\x35"
 FILE_VERSION = 1
@@ -45,7 +46,8 @@ class Topic:
     """One subscription: a format (name + fields) and its data record layout.
 
     `fields` excludes the leading ``uint64_t timestamp`` every ULog data format starts with.
-    `pack(timestamp_us, *values)` gives one complete 'D' record (array fields flattened).
+    Once subscribed, `pack(timestamp_us, *values)` gives one complete 'D' record (array fields
+    flattened): a C-level partial of the record's struct, the cheapest call per tick.
     """
 
     name: str
@@ -54,6 +56,7 @@ class Topic:
     msg_id: int = -1
     record: struct.Struct = field(init=False)
     n_values: int = field(init=False)
+    pack: Callable[..., bytes] = field(init=False)
 
     def __post_init__(self) -> None:
         codes = "".join(c * n for c, n in (_field_code(t) for t, _ in self.fields))
@@ -132,6 +135,7 @@ class ULogWriter:
             self.define(topic)
         self._in_data = True
         topic.msg_id = len(self._topics)
+        topic.pack = partial(topic.record.pack, topic.record.size - 3, 0x44, topic.msg_id)
         self._topics.append(topic)
         name = topic.name.encode("ascii")
         self.buf += _rec(b"A", struct.pack("<BH", topic.multi_id, topic.msg_id) + name)
@@ -139,7 +143,7 @@ class ULogWriter:
 
     def data(self, topic: Topic, timestamp_us: int, *values) -> None:
         """One data record ('D'): the values in the topic's field order, arrays flattened."""
-        self.buf += topic.record.pack(topic.record.size - 3, 0x44, topic.msg_id, timestamp_us, *values)
+        self.buf += topic.pack(timestamp_us, *values)
 
     def log(self, level: int, timestamp_us: int, text: str) -> None:
         """A logged string ('L'); level 0..7 as MAVLink/syslog severities, stored as ASCII '0'..'7'

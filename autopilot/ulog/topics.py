@@ -1,0 +1,335 @@
+"""The flight's ULog topics: PX4's names and fields where PX4 has the quantity, our own where not.
+
+Filled once per control tick from the tick's log row (`autopilot.loop.ROW_COLUMNS`, internal
+frame) and the loop's last measurement and setpoint. PX4 topics are in PX4's frames (world NED,
+body FRD, `simlink.frames`: y and z flip, a quaternion (w, x, −y, −z)); our own topics
+(`tracking_errors`, `ftdo_estimates`, `mixer_status`, `tick_timing`) keep the internal frame
+(NWU world, FLU body) in which the paper and the CSV define them. Rates: the control topics every
+tick, the position-level topics at `POSITION_HZ`, the rest slower (docs/logs.md has the table).
+
+Which state is which: `vehicle_local_position` / `vehicle_attitude` / `vehicle_angular_velocity`
+are what the controller flew on (the row); the `*_groundtruth` topics are the simulator's state
+sample (`SensorInput`: ODOMETRY, the truth for the logs). They are equal while the loop flies on
+that sample; an estimator makes the first its estimate (see `_estimator_topics`).
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import metadata
+from typing import Any
+
+from autopilot.loop import ROW_COLUMNS
+from autopilot.ulog.writer import Topic, ULogWriter
+from simlink.frames import euler_to_quat
+
+POSITION_HZ = 100.0  # local position, setpoints, groundtruth, sensor_combined
+SLOW_HZ = 10.0  # battery, global position
+GPS_HZ = 5.0
+STATUS_HZ = 2.0  # vehicle_status, vehicle_land_detected (and on every change)
+NAN = math.nan
+
+F, F3, F4, U64, U8, B = "float", "float[3]", "float[4]", "uint64_t", "uint8_t", "bool"
+
+_LPOS = [(U64, "timestamp_sample"), (B, "xy_valid"), (B, "z_valid"), (B, "v_xy_valid"),
+         (B, "v_z_valid"), (F, "x"), (F, "y"), (F, "z"), (F, "vx"), (F, "vy"), (F, "vz"),
+         (F, "heading"), (B, "xy_global"), (B, "z_global"), (U64, "ref_timestamp"),
+         ("double", "ref_lat"), ("double", "ref_lon"), (F, "ref_alt")]
+_ATT = [(U64, "timestamp_sample"), (F4, "q")]
+_RATES = [(U64, "timestamp_sample"), (F3, "xyz")]
+
+#: name → fields (after the leading uint64_t timestamp): the topics table of docs/logs.md
+TOPICS: dict[str, list[tuple[str, str]]] = {
+    # -- every control tick
+    "vehicle_attitude": _ATT,
+    "vehicle_angular_velocity": _RATES,
+    "vehicle_attitude_setpoint": [(F, "yaw_sp_move_rate"), (F4, "q_d"), (F3, "thrust_body")],
+    "vehicle_rates_setpoint": [(F, "roll"), (F, "pitch"), (F, "yaw"), (F3, "thrust_body")],
+    "mixer_status": [("float[2]", "omega_cmd"), ("float[2]", "delta_c_cmd"), (F, "thrust"),
+                     (F3, "torque"), (F, "thrust_achieved"), (F3, "torque_achieved"),
+                     (B, "sat_thrust_upper"), (B, "sat_thrust_lower"), (B, "sat_roll"),
+                     (B, "sat_pitch"), (B, "sat_yaw"), (B, "held_last_command")],
+    # -- POSITION_HZ
+    "actuator_outputs": [("uint32_t", "noutputs"), ("float[16]", "output")],
+    "tracking_errors": [(F3, "delta1"), (F3, "delta2"), (F3, "delta3"), (F3, "delta4")],
+    "ftdo_estimates": [(F3, "theta1"), (F3, "theta2")],
+    "tick_timing": [(F, "period_us"), (F, "compute_us"), (F, "lateness_us"),
+                    ("uint32_t", "ticks_missed")],
+    "vehicle_local_position": _LPOS,
+    "vehicle_local_position_setpoint": [(F, "x"), (F, "y"), (F, "z"), (F, "yaw"),
+                                        (F, "yawspeed"), (F, "vx"), (F, "vy"), (F, "vz"),
+                                        (F3, "acceleration"), (F3, "thrust")],
+    "trajectory_setpoint": [(F3, "position"), (F3, "velocity"), (F3, "acceleration"),
+                            (F3, "jerk"), (F, "yaw"), (F, "yawspeed")],
+    "vehicle_local_position_groundtruth": _LPOS,
+    "vehicle_attitude_groundtruth": _ATT,
+    "vehicle_angular_velocity_groundtruth": _RATES,
+    "sensor_combined": [(F3, "gyro_rad"), ("uint32_t", "gyro_integral_dt"),
+                        ("int32_t", "accelerometer_timestamp_relative"),
+                        (F3, "accelerometer_m_s2"), ("uint32_t", "accelerometer_integral_dt")],
+    # -- slower
+    "battery_status": [(B, "connected"), (F, "voltage_v"), (F, "voltage_filtered_v"),
+                       (F, "current_a"), (F, "current_filtered_a"), (F, "discharged_mah"),
+                       (F, "remaining")],
+    "vehicle_global_position": [(U64, "timestamp_sample"), ("double", "lat"), ("double", "lon"),
+                                (F, "alt"), (F, "eph"), (F, "epv")],
+    "vehicle_gps_position": [("int32_t", "lat"), ("int32_t", "lon"), ("int32_t", "alt"),
+                             (F, "eph"), (F, "epv"), (F, "vel_m_s"), (F, "vel_n_m_s"),
+                             (F, "vel_e_m_s"), (F, "vel_d_m_s"), (F, "cog_rad"),
+                             ("int32_t", "noise_per_ms"), ("int32_t", "jamming_indicator"),
+                             (B, "vel_ned_valid"), (U8, "fix_type"), (U8, "satellites_used")],
+    "vehicle_status": [(U64, "armed_time"), (U8, "arming_state"), (U8, "nav_state"),
+                       (U8, "vehicle_type"), (B, "is_vtol"), (B, "in_transition_mode"),
+                       (B, "failsafe"), (B, "rc_signal_lost")],
+    "vehicle_land_detected": [(B, "landed"), (B, "maybe_landed"), (B, "ground_contact"),
+                              (B, "freefall")],
+}
+
+#: our FlightMode names → PX4 vehicle_status.nav_state (what Flight Review colours modes by)
+NAV_STATE = {"POSITION": 2, "MISSION": 3, "HOLD": 4, "RETURN": 5, "OFFBOARD": 14,
+             "TAKEOFF": 17, "LAND": 18}
+ARMING_STATE_STANDBY, ARMING_STATE_ARMED = 1, 2
+VEHICLE_TYPE_ROTARY_WING = 1
+
+_I = {c: i for i, c in enumerate(ROW_COLUMNS)}
+
+
+def _sl(first: str, n: int = 3) -> slice:
+    return slice(_I[first], _I[first] + n)
+
+
+_POS, _VEL, _EUL, _RATE = _sl("pos_x"), _sl("vel_x"), _sl("roll"), _sl("rate_x")
+_RPOS, _RVEL, _RACC = _sl("ref_pos_x"), _sl("ref_vel_x"), _sl("ref_acc_x")
+_D1, _D2, _D3, _D4 = _sl("delta1_x"), _sl("delta2_x"), _sl("delta3_x"), _sl("delta4_x")
+_TH1, _TH2, _ETAD = _sl("theta1_x"), _sl("theta2_x"), _sl("roll_d")
+_TQ, _TQA, _CMD, _U = _sl("torque_x"), _sl("torque_ach_x"), _sl("omega1_cmd", 4), _sl("u0", 4)
+_SAT = _sl("sat_thr_hi", 6)
+_T, _TM, _REFYAW, _REFYR = _I["t"], _I["t_meas"], _I["ref_yaw"], _I["ref_yaw_rate"]
+_THR, _THRA, _ARMED, _MON, _MODE = (_I["thrust"], _I["thrust_ach"], _I["armed"], _I["motors_on"],
+                                    _I["mode"])
+_TICK = _sl("tick_period", 4)
+_ZERO12 = (0.0,) * 12
+_NAN3 = (NAN, NAN, NAN)
+
+
+def _q_ned(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """Body FRD → NED quaternion of internal-frame ZYX angles (docs/frames.md)."""
+    w, x, y, z = euler_to_quat(phi, theta, psi)
+    return (w, x, -y, -z)
+
+
+def _body_rates_of_euler_rates(eta, de) -> tuple[float, float, float]:
+    """Ω = W(η) η̇ (ZYX): the body rates of Euler-angle rates."""
+    sp, cp = math.sin(eta[0]), math.cos(eta[0])
+    st, ct = math.sin(eta[1]), math.cos(eta[1])
+    return (de[0] - st * de[2], cp * de[1] + sp * ct * de[2], -sp * de[1] + cp * ct * de[2])
+
+
+def _us(t: float) -> int:
+    return int(round(t * 1e6))
+
+
+@dataclass
+class UlogContext:
+    """What the topics read besides the row: the loop core (last measurement and setpoint),
+    the commander's geodetic origin, the thrust that is 100 %, identity for the info records."""
+
+    core: Any  # AutopilotCore (duck-typed: .measurement, .setpoint, .period_usec)
+    origin: Callable[[], Any]  # → GeoOrigin | None
+    thrust_max: float
+    airframe: str = ""
+    registry: Any = None  # ParamRegistry: all parameters at start, changes in flight
+
+
+class FlightTopics:
+    """Writes one flight's topics into a `ULogWriter` (begin → on_tick … → end)."""
+
+    def __init__(self, ctx: UlogContext) -> None:
+        self.ctx = ctx
+        rate = 1e6 / ctx.core.period_usec
+        self._every = {hz: max(1, int(round(rate / hz))) for hz in (POSITION_HZ, SLOW_HZ, GPS_HZ, STATUS_HZ)}
+        self.w: ULogWriter | None = None
+        self.t: dict[str, Topic] = {}
+        self._n = 0
+        self._ts = 0
+        self._status_key: tuple | None = None
+        self._armed_time = 0
+
+    # -- start / end ---------------------------------------------------------------------------
+    def begin(self, buf: bytearray, t0: float) -> None:
+        w = self.w = ULogWriter(buf)
+        self._n = 0
+        self._ts = _us(t0)
+        self._status_key = None
+        self._armed_time = self._ts
+        w.start(self._ts)
+        self.t = {name: Topic(name, fields) for name, fields in TOPICS.items()}
+        for tp in self.t.values():
+            w.define(tp)
+        try:
+            ver = metadata.version("coaxpilot")
+        except metadata.PackageNotFoundError:
+            ver = "unknown"
+        w.info("sys_name", "coaxpilot")
+        w.info("ver_sw", ver)
+        w.info("ver_hw", "COAXPILOT_SITL")
+        w.info("sys_os_name", platform.system())
+        w.info("sys_toolchain", f"CPython {platform.python_version()}")
+        w.info("sys_airframe", self.ctx.airframe or "coaxial")
+        w.info("sys_mav_type", 3)  # MAV_TYPE_COAXIAL
+        w.info("time_ref_utc", 0)
+        reg = self.ctx.registry
+        if reg is not None:
+            for name, value in reg.values().items():
+                w.parameter(name, value)
+        for tp in self.t.values():
+            w.subscribe(tp)
+        t = self.t  # the control-rate records, bound once (docs/logs.md: cost per tick)
+        self._att = t["vehicle_attitude"].pack
+        self._rates = t["vehicle_angular_velocity"].pack
+        self._att_sp = t["vehicle_attitude_setpoint"].pack
+        self._rates_sp = t["vehicle_rates_setpoint"].pack
+        self._mixer = t["mixer_status"].pack
+
+    def end(self) -> None:
+        if self.w is not None:
+            self.w.sync()
+        self.w = None
+
+    # -- in flight -----------------------------------------------------------------------------
+    def statustext(self, severity: int, text: str) -> None:
+        if self.w is not None:
+            self.w.log(severity, self._ts, text)
+
+    def parameter_changed(self, name: str, value: int | float) -> None:
+        if self.w is not None:
+            self.w.parameter(name, value)
+
+    def on_tick(self, r: tuple) -> None:
+        """Every control tick: the control topics; every k-th tick the slower ones."""
+        w = self.w
+        if w is None:
+            return
+        buf = w.buf
+        ts = self._ts = _us(r[_T])
+        tm = _us(r[_TM])
+        eul = r[_EUL]
+        p, q, rr = r[_RATE]
+        buf += self._att(ts, tm, *_q_ned(*eul))
+        buf += self._rates(ts, tm, p, -q, -rr)
+        thr = -r[_THRA] / self.ctx.thrust_max
+        buf += self._att_sp(ts, -r[_REFYR], *_q_ned(*r[_ETAD]), 0.0, 0.0, thr)
+        # the backstepping's virtual rate ρ3 = w − δ4 (Euler-angle rates) in body axes:
+        # Ω_d = Ω − W(η) δ4 (docs/logs.md)
+        wx, wy, wz = _body_rates_of_euler_rates(eul, r[_D4])
+        buf += self._rates_sp(ts, p - wx, wy - q, wz - rr, 0.0, 0.0, thr)
+        buf += self._mixer(ts, *r[_CMD], r[_THR], *r[_TQ], r[_THRA], *r[_TQA], *r[_SAT])
+        n = self._n
+        self._n = n + 1
+        ev = self._every
+        if n % ev[POSITION_HZ] == 0:
+            self._position(r, ts, tm)
+        if n % ev[SLOW_HZ] == 0:
+            self._slow(r, ts, n % ev[GPS_HZ] == 0)
+        self._status(r, ts, n % ev[STATUS_HZ] == 0)
+        self._estimator_topics(ts)
+
+    def _local_position(self, topic: Topic, ts: int, tsample: int, pos, vel, yaw: float,
+                        valid: bool) -> None:
+        o = self.ctx.origin()
+        lat, lon, alt = (o.lat, o.lon, o.alt) if o is not None else (NAN, NAN, NAN)
+        v = 1 if valid else 0
+        self.w.data(topic, ts, tsample, v, v, v, v, pos[0], -pos[1], -pos[2],  # type: ignore[union-attr]
+                    vel[0], -vel[1], -vel[2], -yaw, int(o is not None), int(o is not None),
+                    self._armed_time, lat, lon, alt)
+
+    def _position(self, r: tuple, ts: int, tm: int) -> None:
+        t = self.t
+        data = self.w.data  # type: ignore[union-attr]
+        eul = r[_EUL]
+        self._local_position(t["vehicle_local_position"], ts, tm, r[_POS], r[_VEL], eul[2], True)
+        p, v, a = r[_RPOS], r[_RVEL], r[_RACC]
+        yaw, yr = -r[_REFYAW], -r[_REFYR]
+        data(t["vehicle_local_position_setpoint"], ts, p[0], -p[1], -p[2], yaw, yr,
+             v[0], -v[1], -v[2], a[0], -a[1], -a[2], NAN, NAN, NAN)
+        data(t["trajectory_setpoint"], ts, p[0], -p[1], -p[2], v[0], -v[1], -v[2],
+             a[0], -a[1], -a[2], *_NAN3, yaw, yr)
+        data(t["actuator_outputs"], ts, 4, *r[_U], *_ZERO12)
+        data(t["tracking_errors"], ts, *r[_D1], *r[_D2], *r[_D3], *r[_D4])
+        data(t["ftdo_estimates"], ts, *r[_TH1], *r[_TH2])
+        per, comp, late, missed = r[_TICK]
+        data(t["tick_timing"], ts, per * 1e6, comp * 1e6, late * 1e6, missed)
+        m = self.ctx.core.measurement
+        if m is not None:
+            mt = _us(m.t)
+            self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, m.pos, m.vel,
+                                 m.euler[2], m.have_state)
+            data(t["vehicle_attitude_groundtruth"], ts, mt, *_q_ned(*m.euler))
+            g = m.rates
+            data(t["vehicle_angular_velocity_groundtruth"], ts, mt, g[0], -g[1], -g[2])
+            gy, ac = m.gyro, m.accel
+            dt = self.ctx.core.period_usec * self._every[POSITION_HZ]
+            data(t["sensor_combined"], ts, gy[0], -gy[1], -gy[2], dt, 0, ac[0], -ac[1], -ac[2], dt)
+
+    def _slow(self, r: tuple, ts: int, gps: bool) -> None:
+        t = self.t
+        data = self.w.data  # type: ignore[union-attr]
+        m = self.ctx.core.measurement
+        if m is not None and m.battery_voltage == m.battery_voltage:
+            data(t["battery_status"], ts, 1, m.battery_voltage, m.battery_voltage,
+                 m.battery_current, m.battery_current, m.battery_consumed_mah, m.battery_remaining)
+        o = self.ctx.origin()
+        if o is None:
+            return
+        pos, vel = r[_POS], r[_VEL]
+        lat, lon, alt = o.to_global(*pos)
+        data(t["vehicle_global_position"], ts, _us(r[_TM]), lat, lon, alt, 0.8, 1.2)
+        if gps:  # from the state sample until the simulator has a receiver (docs/logs.md)
+            vn, ve, vd = vel[0], -vel[1], -vel[2]
+            gs = math.hypot(vn, ve)
+            data(t["vehicle_gps_position"], ts, int(round(lat * 1e7)), int(round(lon * 1e7)),
+                 int(round(alt * 1000.0)), 0.8, 1.2, gs, vn, ve, vd, math.atan2(ve, vn),
+                 0, 0, 1, 3, 12)
+
+    def _status(self, r: tuple, ts: int, due: bool) -> None:
+        armed = r[_ARMED]
+        mode = r[_MODE]
+        sp = self.ctx.core.setpoint
+        landed = 1 if (sp is None or sp.reset_controller or not r[_MON]) else 0
+        key = (armed, mode, landed)
+        if key == self._status_key and not due:
+            return
+        if armed and (self._status_key is None or not self._status_key[0]):
+            self._armed_time = ts
+        self._status_key = key
+        data = self.w.data  # type: ignore[union-attr]
+        data(self.t["vehicle_status"], ts, self._armed_time,
+             ARMING_STATE_ARMED if armed else ARMING_STATE_STANDBY, NAV_STATE.get(mode, 4),
+             VEHICLE_TYPE_ROTARY_WING, 0, 0, 0, 0)
+        data(self.t["vehicle_land_detected"], ts, landed, landed, landed, 0)
+
+    def _estimator_topics(self, ts: int) -> None:
+        """The estimator's topics (estimator_status, estimator_states, ...) go here, with their
+        formats added to TOPICS, once the loop has an estimator stage (docs/logs.md)."""
+
+
+def _self_check() -> None:  # every topic's record packs (fields ↔ struct codes)
+    for name, fields in TOPICS.items():
+        Topic(name, fields)
+
+
+_self_check()
+__all__ = ["FlightTopics", "TOPICS", "UlogContext"]
+
+
+def flight_topics(parts: Any) -> FlightTopics:
+    """The topics of an `AutopilotParts` (core, commander's origin, registry, airframe)."""
+    af = parts.airframe
+    thrust_max = (af.kappa_alpha + af.kappa_beta) * af.omega_max ** 2  # 100 % thrust [N]
+    src = getattr(af, "source", "") or ""
+    return FlightTopics(UlogContext(
+        core=parts.core, origin=lambda: getattr(parts.commander, "origin", None),
+        thrust_max=thrust_max, airframe=str(src).rsplit("/", 1)[-1], registry=parts.registry))

@@ -1,0 +1,140 @@
+"""One in-process flight's ULog read by pyulog: the topics, no dropouts, the PX4 frames (NED/FRD)
+against the same flight's CSV rows, parameters at start and changed in flight, and the fields PX4
+Flight Review's plotting code reads (its `configured_plots.py`: the position, attitude, rate,
+actuator, battery, GPS and status plots)."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+pyulog = pytest.importorskip("pyulog")
+
+from autopilot.app import build_autopilot  # noqa: E402
+from autopilot.ulog.topics import TOPICS  # noqa: E402
+from sitl_tools.inprocess import run_inprocess  # noqa: E402
+
+SCRIPT = "t=0 arm; t=0.2 takeoff 2; t=4 goto 2 1 2; t=9 land"
+
+#: topic → fields Flight Review's plots read (configured_plots.py, plotting helpers)
+FLIGHT_REVIEW_FIELDS = {
+    "vehicle_local_position": ["x", "y", "z", "vx", "vy", "vz"],  # position, velocity plots
+    "vehicle_local_position_setpoint": ["x", "y", "z", "vx", "vy", "vz"],
+    "vehicle_local_position_groundtruth": ["x", "y", "z", "vx", "vy", "vz"],
+    "vehicle_attitude": ["q[0]", "q[1]", "q[2]", "q[3]"],  # roll/pitch/yaw computed from q
+    "vehicle_attitude_setpoint": ["q_d[0]", "q_d[1]", "q_d[2]", "q_d[3]", "yaw_sp_move_rate"],
+    "vehicle_attitude_groundtruth": ["q[0]", "q[1]", "q[2]", "q[3]"],
+    "vehicle_angular_velocity": ["xyz[0]", "xyz[1]", "xyz[2]"],  # rate plots, FFT, PSD
+    "vehicle_angular_velocity_groundtruth": ["xyz[0]", "xyz[1]", "xyz[2]"],
+    "vehicle_rates_setpoint": ["roll", "pitch", "yaw"],
+    "actuator_outputs": ["noutputs", "output[0]", "output[1]", "output[2]", "output[3]"],
+    "sensor_combined": ["accelerometer_m_s2[0]", "accelerometer_m_s2[1]",
+                        "accelerometer_m_s2[2]", "gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"],
+    "battery_status": ["voltage_v", "voltage_filtered_v", "current_a", "discharged_mah",
+                       "remaining"],
+    "vehicle_gps_position": ["lat", "lon", "alt", "eph", "epv", "satellites_used", "fix_type",
+                             "noise_per_ms", "jamming_indicator", "vel_m_s"],
+    "vehicle_global_position": ["lat", "lon", "alt"],
+    "vehicle_status": ["nav_state", "arming_state", "is_vtol", "vehicle_type",
+                       "in_transition_mode", "rc_signal_lost"],
+}
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ulog_flight")
+    parts = build_autopilot(script=SCRIPT, speed=0.0)
+    n = [0]
+
+    def on_row(row):
+        n[0] += 1
+        if n[0] == 3000:  # a parameter change in flight (6 s)
+            parts.registry.set("MPC_XY_CRUISE", 1.25)
+
+    res = run_inprocess(12.0, parts=parts, log_dir=str(d), keep_rows=False, on_row=on_row)
+    csv_path, _ = res.log_paths[0]
+    ulg = csv_path[:-4] + ".ulg"
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    head, body = rows[0], rows[1:]
+    cols = {c: np.array([float(r[i]) if c != "mode" else 0.0 for r in body])
+            for i, c in enumerate(head) if c != "mode"}
+    return pyulog.ULog(ulg), cols
+
+
+def test_every_topic_is_there_without_dropouts(flight):
+    u, cols = flight
+    names = {d.name for d in u.data_list}
+    assert names == set(TOPICS)
+    assert u.dropouts == []
+    assert u.msg_info_dict["sys_name"] == "coaxpilot"
+    assert {"ver_sw", "ver_hw", "sys_airframe"} <= set(u.msg_info_dict)
+    att = u.get_dataset("vehicle_attitude").data["timestamp"]
+    assert len(att) == len(cols["t"])  # a control topic: every tick of the flight
+    assert np.all(np.diff(att) == 2000)
+
+
+def test_parameters_at_start_and_the_change_in_flight(flight):
+    u, _ = flight
+    reg = build_autopilot().registry
+    assert set(reg.names()) <= set(u.initial_parameters)
+    assert u.initial_parameters["MPC_XY_CRUISE"] == pytest.approx(reg.get("MPC_XY_CRUISE"))
+    ch = [(name, v) for _, name, v in u.changed_parameters]
+    assert ch == [("MPC_XY_CRUISE", pytest.approx(1.25))]
+
+
+def _at(cols, ts):
+    """CSV row index of each ULog timestamp [µs]."""
+    t_us = np.round(cols["t"] * 1e6).astype(np.int64)
+    idx = np.searchsorted(t_us, ts)
+    assert np.array_equal(t_us[idx], ts)
+    return idx
+
+
+@pytest.mark.parametrize("topic", ["vehicle_local_position", "vehicle_local_position_groundtruth"])
+def test_local_position_is_the_csv_flipped_to_ned(flight, topic):
+    u, cols = flight
+    d = u.get_dataset(topic).data
+    i = _at(cols, d["timestamp"])
+    assert len(i) > 900  # 100 Hz over the flight
+    for ned, nwu, sign in (("x", "pos_x", 1), ("y", "pos_y", -1), ("z", "pos_z", -1),
+                           ("vx", "vel_x", 1), ("vy", "vel_y", -1), ("vz", "vel_z", -1)):
+        np.testing.assert_allclose(d[ned], sign * cols[nwu][i], atol=1e-5, rtol=1e-6)
+    assert d["z"].min() < -1.8  # climbed to 2 m: up is −z in NED
+    assert d["x"].max() > 1.8 and d["y"].max() > 0.8  # `goto 2 1 2`: 2 m north, 1 m east
+    np.testing.assert_allclose(d["heading"], -cols["yaw"][i], atol=1e-6)
+
+
+def test_attitude_quaternion_is_frd_to_ned(flight):
+    u, cols = flight
+    d = u.get_dataset("vehicle_attitude").data
+    i = _at(cols, d["timestamp"])
+    w, x, y, z = (d[f"q[{k}]"] for k in range(4))
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    np.testing.assert_allclose(roll, cols["roll"][i], atol=1e-5)
+    np.testing.assert_allclose(pitch, -cols["pitch"][i], atol=1e-5)
+    dy = np.angle(np.exp(1j * (yaw + cols["yaw"][i])))
+    assert np.max(np.abs(dy)) < 1e-5
+    r = u.get_dataset("vehicle_angular_velocity").data
+    np.testing.assert_allclose(r["xyz[1]"], -cols["rate_y"][i], atol=1e-5)
+
+
+def test_the_fields_flight_review_plots(flight):
+    u, _ = flight
+    for topic, fields in FLIGHT_REVIEW_FIELDS.items():
+        d = u.get_dataset(topic).data
+        missing = [f for f in fields if f not in d]
+        assert not missing, f"{topic} lacks {missing}"
+        assert all(np.all(np.isfinite(d[f])) for f in fields), topic
+    out = u.get_dataset("actuator_outputs").data
+    assert out["noutputs"][0] == 4 and np.ptp(out["output[0]"]) > 0  # not constant: plotted
+    st = u.get_dataset("vehicle_status").data
+    assert {2} <= set(st["arming_state"]) and 17 in set(st["nav_state"])  # armed, takeoff
+    gps = u.get_dataset("vehicle_gps_position").data
+    assert abs(gps["lat"][0] * 1e-7 - 47.397742) < 1e-4
+    assert not math.isnan(float(u.get_dataset("battery_status").data["voltage_v"][0]))
