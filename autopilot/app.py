@@ -259,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
             key = load_key_file(args.signing_key) if args.signing_key else None
             gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,
-                              tap=flog.tap, signing_key=key)
+                              tap=flog.tap, signing_key=key, log_dir=args.log_dir)
             gcs.services.text.listeners.append(flog.statustext)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,

@@ -29,6 +29,7 @@ from .actions import ActionService
 from .commands import CommandService
 from .identity import IdentityService
 from .links import Endpoint, Link, Peer
+from .logs import LogService
 from .missions import MissionService, MissionStore
 from .modes import ModeTable
 from .offboard import OffboardService
@@ -99,6 +100,7 @@ class MavlinkServices:
         restore_mission: bool = True,
         signing_file: Path | None = None,
         signing_key: bytes | None = None,
+        log_dir: Path | str | None = None,
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -136,6 +138,8 @@ class MavlinkServices:
             commander, self.commands, self.telemetry, self.builders, self.modes, self.params, self.text
         )
         self.offboard = OffboardService(commander, self.text, self.telemetry, self.builders)
+        # log download of the flights' .ulg (logs.py)
+        self.logs = LogService(log_dir, self.out, self.text, lambda: self.telemetry.snapshot.armed)
         self._add_streams()
         self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
         for svc in (
@@ -146,6 +150,7 @@ class MavlinkServices:
             self.missions,
             self.actions,
             self.offboard,
+            self.logs,
         ):
             for name, h in svc.handlers.items():
                 if name in self.handlers:
@@ -219,6 +224,7 @@ class MavlinkServices:
         )
         self.telemetry.poll(now, self.links)
         self.params.poll()
+        self.logs.poll()
         self.text.poll()
         if int(now) != int(getattr(self, "_last_expire", -1.0)):
             self._last_expire = now
@@ -325,5 +331,6 @@ class MavlinkServices:
                 log.warning("storing the signing timestamp failed: %s", e)
         if self._writer is not None:
             self._writer.close()
+        self.logs.close()
         for link in self.links:
             link.close()

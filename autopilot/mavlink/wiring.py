@@ -55,6 +55,7 @@ class GcsServices:
         tap: Callable[[bytes], None] | None = None,
         bind_host: str = "0.0.0.0",
         signing_key: bytes | None = None,
+        log_dir: str | Path | None = None,
     ) -> None:
         commander, registry = parts.commander, parts.registry
         if not isinstance(commander, Commander) or registry is None:
@@ -86,6 +87,7 @@ class GcsServices:
             signing_key=signing_key,
             thrust_max=thrust_max(parts.airframe),
             tap=tap,
+            log_dir=log_dir,
         )
         for ln in links:
             remote = ln.endpoint.remote

@@ -1,0 +1,217 @@
+"""Log download (the MAVLink log protocol, as QGroundControl's log page and MAVProxy's ``log``
+module use it): the flights' ``.ulg`` files in the log directory, served over the link the request
+came on.
+
+- LOG_REQUEST_LIST(start, end) → one LOG_ENTRY per log in [start, end] (ids 1…N, oldest first,
+  ``end = 0xFFFF`` = the last), or one entry with ``num_logs = 0`` when there is none.
+- LOG_REQUEST_DATA(id, ofs, count) → LOG_DATA chunks of ≤ 90 bytes from ofs; a chunk with
+  ``count = 0`` says "end of file" when the range reaches it (or starts beyond it). Requests for the
+  same log queue up (MAVProxy re-asks up to 20 missing ranges at once; a lossy link loses some of
+  every kind), a request for another log replaces them.
+- LOG_REQUEST_END stops sending; LOG_ERASE deletes every flight's files, refused while armed
+  (the flight being written is one of them) with a STATUSTEXT.
+
+Bounded per poll (the services' budget rule, `autopilot.mavlink.services`): at most `per_poll`
+LOG_ENTRY / LOG_DATA messages and one read of the file per poll. docs/logs.md.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from pymavlink.dialects.v20 import development as mavlink
+
+from .links import Link, Peer
+from .outbox import Outbox
+from .statustext import StatusTextService
+
+log = logging.getLogger(__name__)
+M = mavlink
+
+CHUNK = 90  # LOG_DATA.data is uint8_t[90]
+MAX_QUEUED = 64  # pending data ranges per download
+LOG_SUFFIX = ".ulg"
+SIBLINGS = (".ulg", ".tlog", ".csv")  # a flight's files, erased together
+
+
+@dataclass(slots=True)
+class LogFile:
+    id: int
+    path: Path
+    size: int
+    time_utc: int
+
+
+@dataclass(slots=True)
+class _Range:
+    link: Link
+    peer: Peer
+    log_id: int
+    ofs: int
+    end: int  # exclusive (ofs + count)
+
+
+class LogService:
+    """LOG_* handlers and the bounded sender (see module docstring)."""
+
+    def __init__(self, log_dir: str | Path | None, outbox: Outbox, text: StatusTextService,
+                 armed: Callable[[], bool], per_poll: int = 12) -> None:
+        self.dir = Path(log_dir) if log_dir is not None else None
+        self._out = outbox
+        self._text = text
+        self._armed = armed
+        self.per_poll = per_poll
+        self._logs: list[LogFile] = []
+        self._entries: deque[tuple[Link, Peer, LogFile | None]] = deque()
+        self._ranges: deque[_Range] = deque()
+        self._fd: tuple[int, int] | None = None  # (log id, open fd)
+        self.sent_data = 0
+        self.handlers = {
+            "LOG_REQUEST_LIST": self._on_list,
+            "LOG_REQUEST_DATA": self._on_data,
+            "LOG_REQUEST_END": self._on_end,
+            "LOG_ERASE": self._on_erase,
+        }
+
+    # -- the files ------------------------------------------------------------------------------
+    def scan(self) -> list[LogFile]:
+        """The stored logs, oldest first (modification time, then name), ids from 1."""
+        if self.dir is None or not self.dir.is_dir():
+            self._logs = []
+            return []
+        found = []
+        for e in os.scandir(self.dir):
+            if e.name.endswith(LOG_SUFFIX) and e.is_file():
+                st = e.stat()
+                found.append((st.st_mtime, e.name, st.st_size))
+        found.sort()
+        self._logs = [LogFile(i + 1, self.dir / name, size, int(mt))
+                      for i, (mt, name, size) in enumerate(found)]
+        return self._logs
+
+    def _log(self, log_id: int) -> LogFile | None:
+        for lf in self._logs:
+            if lf.id == log_id:
+                return lf
+        return None
+
+    # -- handlers -------------------------------------------------------------------------------
+    def _on_list(self, link: Link, peer: Peer, msg) -> None:
+        logs = self.scan()
+        self._entries.clear()
+        if not logs:
+            self._entries.append((link, peer, None))
+            return
+        last = len(logs) if msg.end == 0xFFFF else min(msg.end, len(logs))
+        for lf in logs[max(1, msg.start) - 1:last]:
+            self._entries.append((link, peer, lf))
+
+    def _on_data(self, link: Link, peer: Peer, msg) -> None:
+        if self._log(msg.id) is None:
+            self.scan()  # a client that listed before this process started
+        lf = self._log(msg.id)
+        if lf is None:
+            self._text.warning(f"Log {msg.id} does not exist")
+            return
+        if self._ranges and self._ranges[0].log_id != msg.id:
+            self._ranges.clear()
+        if len(self._ranges) >= MAX_QUEUED:
+            self._ranges.popleft()
+        end = msg.ofs + msg.count if msg.count else msg.ofs
+        self._ranges.append(_Range(link, peer, msg.id, msg.ofs, min(end, 1 << 40)))
+
+    def _on_end(self, link: Link, peer: Peer, msg) -> None:
+        self._ranges.clear()
+        self._close()
+
+    def _on_erase(self, link: Link, peer: Peer, msg) -> None:
+        if self._armed():
+            self._text.warning("Log erase refused: armed (the flight's log is being written)")
+            return
+        self._ranges.clear()
+        self._close()
+        n = 0
+        for lf in self.scan():
+            for ext in SIBLINGS:
+                p = lf.path.with_suffix(ext)
+                try:
+                    p.unlink()
+                    n += ext == LOG_SUFFIX
+                except FileNotFoundError:
+                    pass
+                except OSError as e:
+                    self._text.error(f"Log erase: {p.name}: {e.strerror}")
+        self.scan()
+        self._text.info(f"Erased {n} logs")
+
+    # -- the bounded sender -------------------------------------------------------------------
+    def poll(self) -> None:
+        budget = self.per_poll
+        n = len(self._logs)
+        while self._entries and budget > 0:
+            link, peer, lf = self._entries.popleft()
+            if lf is None:
+                m = M.MAVLink_log_entry_message(0, 0, 0, 0, 0)
+            else:
+                m = M.MAVLink_log_entry_message(lf.id, n, n, lf.time_utc, lf.size)
+            self._out.reply(link, peer, m)
+            budget -= 1
+        while self._ranges and budget > 0:
+            budget = self._send_data(self._ranges[0], budget)
+
+    def _send_data(self, r: _Range, budget: int) -> int:
+        """Send up to `budget` chunks of the range (one read); return the budget left."""
+        fd = self._open(r.log_id)
+        if fd is None:
+            self._ranges.popleft()
+            return budget
+        size = os.fstat(fd).st_size
+        stop = min(r.end, size)
+        want = min(stop - r.ofs, budget * CHUNK) if r.ofs < stop else 0
+        data = os.pread(fd, want, r.ofs) if want > 0 else b""
+        for i in range(0, len(data), CHUNK):
+            part = data[i:i + CHUNK]
+            self._reply(r, r.ofs + i, part)
+            budget -= 1
+        r.ofs += len(data)
+        if r.ofs >= stop:
+            if r.ofs >= size and len(data) % CHUNK == 0:  # no short chunk said "end"
+                if budget == 0:
+                    return 0  # the end-of-file chunk at the next poll
+                self._reply(r, r.ofs, b"")  # end of file: a chunk of 0 bytes
+                budget -= 1
+            self._ranges.popleft()
+        return budget
+
+    def _reply(self, r: _Range, ofs: int, part: bytes) -> None:
+        buf = part + bytes(CHUNK - len(part))
+        self._out.reply(r.link, r.peer, M.MAVLink_log_data_message(r.log_id, ofs, len(part), buf))
+        self.sent_data += 1
+
+    def _open(self, log_id: int) -> int | None:
+        if self._fd is not None and self._fd[0] == log_id:
+            return self._fd[1]
+        self._close()
+        lf = self._log(log_id)
+        if lf is None:
+            return None
+        try:
+            fd = os.open(lf.path, os.O_RDONLY)
+        except OSError as e:
+            self._text.error(f"Log {log_id}: {e.strerror}")
+            return None
+        self._fd = (log_id, fd)
+        return fd
+
+    def _close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd[1])
+            self._fd = None
+
+    def close(self) -> None:
+        self._close()

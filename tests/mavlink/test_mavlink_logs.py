@@ -1,0 +1,165 @@
+"""Log download over MAVLink against the in-process vehicle (real UDP, pymavlink framing): the
+list, byte-for-byte downloads (a size on a chunk boundary ends with an empty LOG_DATA), queued
+re-asked ranges through a 20 % lossy relay, erase (refused while armed), an unknown id, and the
+per-poll budget."""
+
+from __future__ import annotations
+
+import os
+import random
+import time
+
+import pytest
+from support.mavlink_harness import GcsClient, M, Vehicle, connect
+
+from autopilot.mavlink.logs import CHUNK, LogService
+from autopilot.mavlink.outbox import Outbox
+from autopilot.mavlink.statustext import StatusTextService
+from gcs_tools.logdownload import LogDownloader
+from gcs_tools.lossy_relay import Impairment, LossyRelay
+
+SIZES = {"a": 9 * CHUNK, "b": 1234, "c": 61_111}  # a: exactly 9 chunks
+
+
+def _logs(d):
+    d.mkdir()
+    rnd = random.Random(7)
+    files = {}
+    for i, (name, size) in enumerate(SIZES.items()):
+        p = d / f"2026-12-17_07-0{i}-00_sys1_1{name}.ulg"
+        p.write_bytes(bytes(rnd.getrandbits(8) for _ in range(size)))
+        os.utime(p, (1_800_000_000 + 60 * i, 1_800_000_000 + 60 * i))
+        (d / (p.stem + ".csv")).write_text("t\n")
+        files[name] = p
+    return files
+
+
+def _dl(c: GcsClient) -> LogDownloader:
+    def recv(timeout: float) -> list:
+        end = time.monotonic() + timeout
+        out = c._read()
+        while not out and time.monotonic() < end:
+            out = c._read()
+        return out
+    return LogDownloader(c.send, recv)
+
+
+@pytest.fixture
+def logged(tmp_path):
+    files = _logs(tmp_path / "logs")
+    v, (c,) = connect(tmp_path, log_dir=tmp_path / "logs")
+    c.recv("HEARTBEAT", 3)
+    yield v, c, files
+    c.close()
+    v.stop()
+
+
+def test_list_and_byte_for_byte_downloads(logged):
+    v, c, files = logged
+    dl = _dl(c)
+    entries = dl.list()
+    assert [e.id for e in entries] == [1, 2, 3]
+    assert [e.size for e in entries] == list(SIZES.values())  # oldest first; .csv not listed
+    assert entries[2].time_utc == 1_800_000_120
+    for e, p in zip(entries, files.values(), strict=True):
+        data, st = dl.download(e, timeout=30)
+        assert data == p.read_bytes()
+
+
+def test_a_size_on_a_chunk_boundary_ends_with_an_empty_chunk(logged):
+    v, c, files = logged
+    c.send(M.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
+    c.recv("LOG_ENTRY", 3)
+    c.send(M.MAVLink_log_request_data_message(1, 1, 1, 0, 0xFFFFFFFF))
+    got = [c.recv("LOG_DATA", 3) for _ in range(10)]
+    assert [m.count for m in got] == [CHUNK] * 9 + [0]
+    assert got[-1].ofs == 9 * CHUNK
+    # a request that starts at the end answers "end" at once
+    c.send(M.MAVLink_log_request_data_message(1, 1, 2, 5000, 90))
+    m = c.recv("LOG_DATA", 3)
+    assert (m.id, m.ofs, m.count) == (2, 5000, 0)
+
+
+def test_queued_ranges_are_all_served(logged):
+    """MAVProxy asks for up to 20 missing ranges at once: each one is answered."""
+    v, c, files = logged
+    c.send(M.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
+    c.recv("LOG_ENTRY", 3)
+    for k in (3, 40, 100, 500):
+        c.send(M.MAVLink_log_request_data_message(1, 1, 3, k * CHUNK, 2 * CHUNK))
+    got = {c.recv("LOG_DATA", 3).ofs // CHUNK for _ in range(8)}
+    assert got == {3, 4, 40, 41, 100, 101, 500, 501}
+    raw = files["c"].read_bytes()
+    c.send(M.MAVLink_log_request_data_message(1, 1, 3, 679 * CHUNK, CHUNK))
+    m = c.recv("LOG_DATA", 3, cond=lambda m: m.ofs == 679 * CHUNK)
+    assert bytes(m.data[:m.count]) == raw[679 * CHUNK:]  # the short last chunk
+
+
+def test_download_through_a_20_percent_lossy_relay(tmp_path):
+    files = _logs(tmp_path / "logs")
+    v = Vehicle(tmp_path, [None], log_dir=tmp_path / "logs").start()
+    c = GcsClient()
+    try:
+        with LossyRelay(("127.0.0.1", v.ports[0]), Impairment(loss=0.2), seed=5) as relay:
+            c.vehicle = relay.address
+            c.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, 8, 0, 0, 0, 3))
+            dl = _dl(c)
+            entries = dl.list(timeout=10)
+            assert len(entries) == 3
+            data, st = dl.download(entries[2], timeout=60)
+            assert data == files["c"].read_bytes()
+            assert st.requests > 1  # chunks were lost and asked for again
+            assert relay.stats["down"].dropped > 0
+    finally:
+        c.close()
+        v.stop()
+
+
+def test_erase_refused_while_armed_then_erases_every_flight(logged):
+    v, c, files = logged
+    armed = [True]
+    v.services.logs._armed = lambda: armed[0]
+    since = c.mark()
+    c.send(M.MAVLink_log_erase_message(1, 1))
+    assert "refused" in c.recv_text(lambda t: "erase" in t.lower(), since=since)
+    assert all(p.exists() for p in files.values())
+    armed[0] = False
+    since = c.mark()
+    c.send(M.MAVLink_log_erase_message(1, 1))
+    assert c.recv_text(lambda t: "Erased" in t, since=since) == "Erased 3 logs"
+    assert not any(p.exists() or p.with_suffix(".csv").exists() for p in files.values())
+    assert _dl(c).list() == []
+
+
+def test_an_unknown_log_says_so(logged):
+    v, c, files = logged
+    since = c.mark()
+    c.send(M.MAVLink_log_request_data_message(1, 1, 9, 0, 90))
+    assert c.recv_text(lambda t: "Log 9" in t, since=since) == "Log 9 does not exist"
+
+
+class _CountingOutbox(Outbox):
+    def __init__(self) -> None:
+        super().__init__([])
+        self.sent: list = []
+
+    def reply(self, link, peer, msg) -> None:
+        self.sent.append(msg)
+
+
+def test_at_most_per_poll_messages_per_poll(tmp_path):
+    files = _logs(tmp_path / "logs")
+    out = _CountingOutbox()
+    svc = LogService(tmp_path / "logs", out, StatusTextService(out), lambda: False, per_poll=5)
+    svc.handlers["LOG_REQUEST_LIST"](None, None, M.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
+    svc.handlers["LOG_REQUEST_DATA"](None, None, M.MAVLink_log_request_data_message(1, 1, 3, 0, 0xFFFFFFFF))
+    counts = []
+    for _ in range(200):
+        n0 = len(out.sent)
+        svc.poll()
+        counts.append(len(out.sent) - n0)
+        if not svc._ranges:
+            break
+    assert max(counts) == 5
+    data = b"".join(bytes(m.data[:m.count]) for m in out.sent if m.get_type() == "LOG_DATA")
+    assert data == files["c"].read_bytes()
