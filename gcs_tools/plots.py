@@ -148,8 +148,13 @@ def plot_table(tab: Table, out_dir: str, prefix: str = "flight", title: str = ""
 
 
 def plot_flight_log(csv_path: str, out_dir: str) -> list[str]:
-    """Figures of a CSV flight log (`coax-gcs log plot FILE`); returns the PNG paths."""
-    tab = read_table(csv_path)
+    """Figures of a CSV or ULog flight log (`coax-gcs log plot FILE`); returns the PNG paths."""
+    if csv_path.endswith(".ulg"):
+        from gcs_tools.ulog_table import read_ulog_table
+
+        tab = read_ulog_table(csv_path)
+    else:
+        tab = read_table(csv_path)
     missing = [c for c in ("ref_pos_x", "pos_x", "roll_d", "omega1_cmd") if c not in tab]
     if missing:
         raise ValueError(f"{csv_path}: missing flight-log columns {', '.join(missing)}")

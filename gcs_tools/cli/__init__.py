@@ -193,11 +193,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp = add("relay", cmd_relay, "a seeded lossy UDP relay between a ground station and the "
              "vehicle (drops, duplicates, reorders, delays; see gcs_tools.lossy_relay)")
     lossy_relay.add_arguments(sp)
-    sp = add("log", cmd_log, "log list [--dir DIR] | log plot FILE [--out DIR]", True)
-    sp.add_argument("action", choices=("list", "plot"))
-    sp.add_argument("file", nargs="?", default=None)
+    sp = add("log", cmd_log, "log list [--dir DIR] | log plot FILE [--out DIR] | "
+             "log csv FILE.ulg [--out DIR] | log download [N|--latest] [--out FILE]", True)
+    sp.add_argument("action", choices=("list", "plot", "csv", "download"))
+    sp.add_argument("file", nargs="?", default=None,
+                    help="plot: a flight's .csv or .ulg; csv: a .ulg; download: the log number N")
     sp.add_argument("--dir", default="./logs", help="flight logs directory (default ./logs)")
-    sp.add_argument("--out", default=None, help="figures directory (default FILE_plots/)")
+    sp.add_argument("--out", default=None, help="plot: figures directory (default FILE_plots/); "
+                    "csv: directory (default FILE_csv/); download: file (default log_N.ulg)")
+    sp.add_argument("--latest", action="store_true", help="download: the vehicle's newest log")
     return p
 
 

@@ -1,4 +1,4 @@
-"""`log list` and `log plot`: the autopilot's flight logs."""
+"""`log list`, `log plot`, `log csv` and `log download`: the autopilot's flight logs (docs/logs.md)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,13 @@ from gcs_tools.cli.common import CliError, _print_json
 
 
 def cmd_log(a) -> int:
+    if a.action == "download":
+        return _download(a)
+    if a.action == "csv":
+        return _to_csv(a)
     if a.action == "list":
-        files = sorted(glob.glob(os.path.join(a.dir, "*.csv")) + glob.glob(os.path.join(a.dir, "*.tlog")),
-                       key=os.path.getmtime)
+        files = sorted(glob.glob(os.path.join(a.dir, "*.csv")) + glob.glob(os.path.join(a.dir, "*.tlog"))
+                       + glob.glob(os.path.join(a.dir, "*.ulg")), key=os.path.getmtime)
         rows = []
         for f in files:
             d = {"file": f, "bytes": os.path.getsize(f),
@@ -30,7 +34,7 @@ def cmd_log(a) -> int:
                 print(f"{d['modified']}  {d['bytes']:>10d} B  {dur}  {d['file']}")
         return 0
     if not a.file:
-        raise CliError("log plot needs a FILE (a flight's .csv)")
+        raise CliError("log plot needs a FILE (a flight's .csv or .ulg)")
     if not os.path.isfile(a.file):
         raise CliError(f"{a.file}: no such file")
     from gcs_tools.plots import plot_flight_log
@@ -62,3 +66,59 @@ def _csv_duration(path: str) -> float | None:
         return float(tail[-1].split(b",")[0]) - float(first_line.split(b",")[0])
     except (OSError, ValueError, IndexError):
         return None
+
+
+def _to_csv(a) -> int:
+    """One CSV per topic of a .ulg (pyulog's ulog2csv: a timestamp column, then the fields)."""
+    if not a.file or not a.file.endswith(".ulg"):
+        raise CliError("log csv needs a FILE.ulg")
+    if not os.path.isfile(a.file):
+        raise CliError(f"{a.file}: no such file")
+    from pyulog.ulog2csv import convert_ulog2csv
+
+    out = a.out or os.path.splitext(a.file)[0] + "_csv"
+    os.makedirs(out, exist_ok=True)
+    try:
+        convert_ulog2csv(a.file, None, out, ",", None, None)
+    except Exception as e:  # pyulog raises plain exceptions on a damaged file
+        raise CliError(f"{a.file}: cannot read as ULog: {e}") from None
+    for f in sorted(glob.glob(os.path.join(out, "*.csv"))):
+        print(f)
+    return 0
+
+
+def _download(a) -> int:
+    """Pull a log off the vehicle (`gcs_tools.logdownload`) and write it to --out."""
+    from gcs_tools.cli.common import _client
+    from gcs_tools.logdownload import LogDownloader, LogDownloadError
+
+    if a.latest == (a.file is not None):
+        raise CliError("log download needs a log number N or --latest (not both)")
+    if a.file is not None and not (a.file.isdigit() and int(a.file) >= 1):
+        raise CliError(f"log download: N must be a log number ≥ 1, got {a.file!r}")
+    with _client(a) as c:
+        dl = LogDownloader(c.send, lambda t: c.pump(t), target=c.target)
+        try:
+            entries = dl.list(timeout=min(a.timeout, 10.0))
+            if not entries:
+                raise CliError("the vehicle has no logs")
+            if a.latest:
+                entry = max(entries, key=lambda e: (e.time_utc, e.id))
+            else:
+                ids = {e.id: e for e in entries}
+                if int(a.file) not in ids:
+                    raise CliError(f"no log {a.file} on the vehicle (it has 1..{len(entries)})")
+                entry = ids[int(a.file)]
+            data, st = dl.download(entry, timeout=max(a.timeout, 30.0 + entry.size / 20_000))
+        except LogDownloadError as e:
+            raise CliError(str(e)) from None
+    out = a.out or f"log_{entry.id}.ulg"
+    with open(out, "wb") as fh:
+        fh.write(data)
+    res = {"id": entry.id, "file": out, "bytes": st.size, "seconds": round(st.seconds, 2),
+           "requests": st.requests}
+    if a.json:
+        _print_json(res)
+    else:
+        print(f"log {entry.id}: {st.size} B in {st.seconds:.1f} s ({st.requests} requests) -> {out}")
+    return 0

@@ -62,11 +62,11 @@ def flight(tmp_path_factory):
     head, body = rows[0], rows[1:]
     cols = {c: np.array([float(r[i]) if c != "mode" else 0.0 for r in body])
             for i, c in enumerate(head) if c != "mode"}
-    return pyulog.ULog(ulg), cols
+    return pyulog.ULog(ulg), cols, ulg
 
 
 def test_every_topic_is_there_without_dropouts(flight):
-    u, cols = flight
+    u, cols, _ = flight
     names = {d.name for d in u.data_list}
     assert names == set(TOPICS)
     assert u.dropouts == []
@@ -78,7 +78,7 @@ def test_every_topic_is_there_without_dropouts(flight):
 
 
 def test_parameters_at_start_and_the_change_in_flight(flight):
-    u, _ = flight
+    u, _, _ = flight
     reg = build_autopilot().registry
     assert set(reg.names()) <= set(u.initial_parameters)
     assert u.initial_parameters["MPC_XY_CRUISE"] == pytest.approx(reg.get("MPC_XY_CRUISE"))
@@ -96,7 +96,7 @@ def _at(cols, ts):
 
 @pytest.mark.parametrize("topic", ["vehicle_local_position", "vehicle_local_position_groundtruth"])
 def test_local_position_is_the_csv_flipped_to_ned(flight, topic):
-    u, cols = flight
+    u, cols, _ = flight
     d = u.get_dataset(topic).data
     i = _at(cols, d["timestamp"])
     assert len(i) > 900  # 100 Hz over the flight
@@ -109,7 +109,7 @@ def test_local_position_is_the_csv_flipped_to_ned(flight, topic):
 
 
 def test_attitude_quaternion_is_frd_to_ned(flight):
-    u, cols = flight
+    u, cols, _ = flight
     d = u.get_dataset("vehicle_attitude").data
     i = _at(cols, d["timestamp"])
     w, x, y, z = (d[f"q[{k}]"] for k in range(4))
@@ -125,7 +125,7 @@ def test_attitude_quaternion_is_frd_to_ned(flight):
 
 
 def test_the_fields_flight_review_plots(flight):
-    u, _ = flight
+    u, _, _ = flight
     for topic, fields in FLIGHT_REVIEW_FIELDS.items():
         d = u.get_dataset(topic).data
         missing = [f for f in fields if f not in d]
@@ -138,3 +138,21 @@ def test_the_fields_flight_review_plots(flight):
     gps = u.get_dataset("vehicle_gps_position").data
     assert abs(gps["lat"][0] * 1e-7 - 47.397742) < 1e-4
     assert not math.isnan(float(u.get_dataset("battery_status").data["voltage_v"][0]))
+
+
+def test_log_plot_and_log_csv_read_the_ulg(flight, tmp_path):
+    """`coax-gcs log plot FILE.ulg` maps the topics back to the CSV's frame; `log csv` writes
+    one CSV per topic."""
+    from gcs_tools.cli import main
+    from gcs_tools.ulog_table import read_ulog_table
+
+    u, cols, ulg = flight
+    tab = read_ulog_table(ulg)
+    i = _at(cols, np.round(np.array(tab["t"]) * 1e6).astype(np.int64))
+    for c in ("pos_y", "pos_z", "ref_pos_y", "pitch", "yaw", "pitch_d", "omega1_cmd", "theta1_z"):
+        np.testing.assert_allclose(tab[c], cols[c][i], atol=1e-4, err_msg=c)
+    assert main(["log", "plot", ulg, "--out", str(tmp_path / "plots")]) == 0
+    assert len(list((tmp_path / "plots").glob("*.png"))) >= 3
+    assert main(["log", "csv", ulg, "--out", str(tmp_path / "csv")]) == 0
+    names = {p.name.split("_sys1_1_", 1)[1] for p in (tmp_path / "csv").glob("*.csv")}
+    assert {"vehicle_local_position_0.csv", "tracking_errors_0.csv"} <= names
