@@ -3,7 +3,7 @@ LOG_REQUEST_DATA / LOG_DATA / LOG_REQUEST_END), over any link, lossy ones includ
 
 Why the re-asking: on a lossy link LOG_DATA chunks go missing. The downloader keeps a map of the
 90-byte chunks it has; when nothing arrives for `idle_s` it asks again for the missing ranges (at
-most `max_ranges` per round, as MAVProxy's log module does), until every chunk of the listed size
+most `max_ranges` per round: the vehicle queues up to 64), until every chunk of the listed size
 is there. The vehicle side is `autopilot.mavlink.logs`; docs/logs.md.
 """
 
@@ -42,7 +42,7 @@ class LogDownloader:
     arrived within `timeout` s (a possibly empty list)."""
 
     def __init__(self, send: Callable[[object], None], recv: Callable[[float], list],
-                 target: tuple[int, int] = (1, 1), idle_s: float = 0.4, max_ranges: int = 20) -> None:
+                 target: tuple[int, int] = (1, 1), idle_s: float = 0.4, max_ranges: int = 60) -> None:
         self.send = send
         self.recv = recv
         self.target = target
