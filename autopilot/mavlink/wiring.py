@@ -74,6 +74,7 @@ class GcsServices:
         bind_host: str = "0.0.0.0",
         signing_key: bytes | None = None,
         signing_trusted: Sequence[str] = (),
+        log_dir: str | Path | None = None,
     ) -> None:
         commander, registry = parts.commander, parts.registry
         if not isinstance(commander, Commander) or registry is None:
@@ -108,6 +109,7 @@ class GcsServices:
             signing_trusted=trusted,
             thrust_max=thrust_max(parts.airframe),
             tap=tap,
+            log_dir=log_dir,
         )
         for ln in links:
             remote = ln.endpoint.remote
