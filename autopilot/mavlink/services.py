@@ -31,6 +31,7 @@ from .ftp import FtpService
 from .ftp_files import ServedRoot
 from .identity import IdentityService
 from .links import Endpoint, Link, Peer
+from .logs import LogService
 from .metadata import MetadataService
 from .missions import MissionService, MissionStore
 from .modes import ModeTable
@@ -105,6 +106,7 @@ class MavlinkServices:
         signing_trusted: Collection[str] = (),
         ftp_roots: Sequence[ServedRoot] = (),
         metadata_dir: Path | None = None,
+        log_dir: Path | str | None = None,
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -150,6 +152,8 @@ class MavlinkServices:
         # component metadata (parameter docs for the GCS), served over read-only FTP (ftp.py)
         self.metadata = MetadataService(registry, self.telemetry, compid, metadata_dir)
         self.ftp = FtpService(self.out, [self.metadata.root, *ftp_roots])
+        # log download of the flights' .ulg (logs.py)
+        self.logs = LogService(log_dir, self.out, self.text, lambda: self.telemetry.snapshot.armed)
         self._add_streams()
         self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
         for svc in (
@@ -161,6 +165,7 @@ class MavlinkServices:
             self.actions,
             self.offboard,
             self.ftp,
+            self.logs,
         ):
             for name, h in svc.handlers.items():
                 if name in self.handlers:
@@ -236,6 +241,7 @@ class MavlinkServices:
         self.telemetry.poll(now, self.links)
         self.params.poll()
         self.ftp.poll(now)
+        self.logs.poll()
         self.text.poll()
         if int(now) != int(getattr(self, "_last_expire", -1.0)):
             self._last_expire = now
@@ -352,5 +358,6 @@ class MavlinkServices:
                 log.warning("storing the signing timestamp failed: %s", e)
         if self._writer is not None:
             self._writer.close()
+        self.logs.close()
         for link in self.links:
             link.close()
