@@ -28,8 +28,8 @@ def test_every_console_script_is_documented():
 def test_the_two_commands_are_the_ones_ci_runs():
     ci = (ROOT / ".ci" / "run").read_text()
     assert "pip install . && coax-sitl demo" in README
-    assert "pip install '.[test]' && python -m pytest -q" in README
-    assert "pip install -q '.[test]' && python -m pytest -q" in ci
+    assert "pip install '.[test]' && pytest -q" in README
+    assert "pip install -q '.[test]' && pytest -q" in ci
 
 
 def test_readme_is_a_front_door():
