@@ -33,8 +33,15 @@ from autopilot.control.airframe import AirframeModel
 from autopilot.control.chain import control_tick
 from autopilot.control.mixer import Mixer
 from autopilot.control.types import ActuatorCommand, Wrench
+from autopilot.estimation.truth import TruthEstimator
 from autopilot.sensors import SensorInput
-from autopilot.stages import CommanderStage, ControllerStage, MixerStage, ScriptStage
+from autopilot.stages import (
+    CommanderStage,
+    ControllerStage,
+    EstimatorStage,
+    MixerStage,
+    ScriptStage,
+)
 from simlink.channels import normalize_command
 
 log = logging.getLogger(__name__)
@@ -163,7 +170,8 @@ class AutopilotCore:
                  airframe: AirframeModel, rate_hz: float = 500.0,
                  script: ScriptStage | None = None,
                  speed: float = 0.0, stale_after: float = 0.1,
-                 mixer: MixerStage | None = None) -> None:
+                 mixer: MixerStage | None = None,
+                 estimator: EstimatorStage | None = None) -> None:
         if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 10000.0):
             raise ValueError(f"--rate must be in [1, 10000] Hz, got {rate_hz!r}")
         self.commander = commander
@@ -171,6 +179,7 @@ class AutopilotCore:
         self.airframe = airframe
         self.mixer: MixerStage = mixer if mixer is not None else Mixer(airframe)
         self.mixer.configure(controller.mixer_settings)
+        self.estimator: EstimatorStage = estimator if estimator is not None else TruthEstimator()
         self.period_usec = int(round(1e6 / rate_hz))
         self.stats = TickStats(self.period_usec * 1e-6, speed=speed)
         self.script = script
@@ -202,6 +211,7 @@ class AutopilotCore:
             self._ticked = False
             return (*self._u, self._armed)
         self.last_reply_usec = tu
+        m = self.estimator.update(m)  # truth: m itself; ekf: the estimate in m's state sample
         if self._next_tick is None or tu < self._next_tick - self.period_usec:
             # first exchange, or the simulator's clock went back (it was restarted)
             if self._next_tick is not None:

@@ -4,6 +4,7 @@ Why Protocols: the loop (`autopilot.loop.AutopilotCore`) calls each stage once p
 knows nothing else of it, so a stage can be replaced (another controller, a test double, an
 estimator in front of the commander) without the loop or the other stages reading its fields.
 
+    sensors ─► estimator ─► measurement (the state sample flown on: truth or the EKF's estimate)
     measurement ─► commander (modes, guidance) ─► Setpoint
     Setpoint.reference ─► controller.update ─► Wrench wanted
     Wrench ─► mixer.allocate ─► MixResult (actuator set-points, achieved wrench, limit flags)
@@ -22,6 +23,23 @@ from autopilot.commander.types import Setpoint
 from autopilot.control.mixer import MixerSettings, MixResult
 from autopilot.control.types import ActuatorCommand, ControllerInternals, Reference, Wrench
 from autopilot.sensors import SensorInput
+
+
+class EstimatorStage(Protocol):
+    """State estimation (docs/estimation.md): fills the state sample (t, pos, vel, euler, rates,
+    have_state) of each exchange's `SensorInput` from what the estimator is allowed to read."""
+
+    @property
+    def name(self) -> str:
+        """`EST_TYPE`'s choice (truth | ekf)."""
+        ...
+
+    status: Any  # `autopilot.estimation.EstimatorStatus`: health, test ratios, resets
+
+    def update(self, m: SensorInput) -> SensorInput:
+        """The measurement with its state sample estimated, for every new exchange (called
+        before the tick, so no sensor sample is skipped when exchanges outpace the ticks)."""
+        ...
 
 
 class CommanderStage(Protocol):

@@ -1,0 +1,338 @@
+"""The `ekf` estimator stage: IMU, GPS, barometer and magnetometer → the state the loop flies on
+(docs/estimation.md).
+
+Per control tick (one `SensorInput`):
+1. the IMU sample drives the output predictor (current time) and is accumulated into a
+   downsampled delta-angle / delta-velocity sample every EKF2_PREDICT_US;
+2. new GPS / baro / mag samples are buffered by their time of validity (GPS: output time −
+   EKF2_GPS_DELAY, baro and mag: now − their delays);
+3. the filter (`ErrorStateEkf`) runs at the fusion horizon, now − the largest delay: each
+   buffered IMU sample older than the horizon is predicted, then the observations valid by then
+   are fused, gated, and the output predictor is pulled towards the filter;
+4. the estimate is written into the state-sample fields (t, pos, vel, euler, rates, have_state)
+   of the same `SensorInput`, which is returned.
+
+Nothing of the simulator's state sample (ODOMETRY: pos, vel, euler, rates, t, have_state) is
+read here, and the estimate overwrites it before any other stage runs: the loop flies only on
+what a real vehicle's sensors give (why in place: no copy of ~30 fields per tick).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, ProcessNoise
+from autopilot.estimation.output_predictor import OutputPredictor
+from autopilot.estimation.params import EkfSettings
+from autopilot.estimation.quat import euler_of, heading_from_mag, qexp, quat_of_euler, wrap_pi
+from autopilot.geo import GeoOrigin
+from autopilot.sensors import SensorInput
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(slots=True)
+class EstimatorStatus:
+    """What the ground stations, the arming checks and the failsafes read of the estimator."""
+
+    initialised: bool = False
+    aligned: bool = False  # attitude aligned at rest (or in flight) for EKF2_ALIGN_T
+    gps_ok: bool = False  # the receiver's last fix passes the EKF2_REQ_* checks
+    gps_fusing: bool = False  # GPS position fused within the last second
+    dead_reckoning: bool = False  # no position aiding for > 1 s after it had been aided
+    aiding_lost_s: float = 0.0  # time since the last GPS position fusion [s]
+    diverged: bool = False
+    mag_ok: bool = False
+    baro_ok: bool = False
+    # innovation test ratios (ESTIMATOR_STATUS): ≤ 1 passes its gate
+    vel_ratio: float = 0.0
+    pos_horiz_ratio: float = 0.0
+    pos_vert_ratio: float = 0.0
+    mag_ratio: float = 0.0
+    hgt_ratio: float = 0.0
+    pos_horiz_accuracy: float = math.nan  # 1σ [m]
+    pos_vert_accuracy: float = math.nan
+    # resets (guidance and the commander shift their references by the deltas)
+    pos_reset_count: int = 0
+    pos_reset_delta: Vec3 = (0.0, 0.0, 0.0)
+    yaw_reset_count: int = 0
+    yaw_reset_delta: float = 0.0
+    gps_rejects: int = 0  # GPS position fusions refused by the gate
+    # last innovations (logs, tests)
+    gps_pos_innov: Vec3 = (0.0, 0.0, 0.0)
+    heading_innov: float = 0.0
+    reasons: list[str] = field(default_factory=list)
+
+    def not_ready_reason(self) -> str:
+        """Why the estimate is not good enough to arm on ('' if it is)."""
+        if not self.initialised:
+            return "estimator not initialised (no IMU)"
+        if self.diverged:
+            return "estimator diverged"
+        if not self.aligned:
+            return "estimator aligning (keep the vehicle still)"
+        if not self.gps_ok:
+            return "GPS not usable (fix, satellites or accuracy)"
+        if not self.gps_fusing:
+            return "estimator not fusing GPS yet"
+        return ""
+
+
+class EkfEstimator:
+    """The estimator stage of `AutopilotCore` (`EstimatorStage`)."""
+
+    name = "ekf"
+
+    def __init__(self, settings: EkfSettings, origin: GeoOrigin) -> None:
+        s = self.settings = settings
+        self.origin = origin
+        self.kf = ErrorStateEkf(ProcessNoise(s.gyr_noise, s.acc_noise, s.gyr_b_noise,
+                                             s.acc_b_noise, s.baro_b_noise))
+        self.out = OutputPredictor(s.tau_vel, s.tau_pos)
+        self.status = EstimatorStatus()
+        self._decl = math.radians(s.mag_decl_deg)
+        self._horizon = max(s.gps_delay_s, s.baro_delay_s, s.mag_delay_s)
+        self._t_prev: float | None = None
+        self._acc: list[float] = [0.0] * 7  # Δθ(3), Δv(3), Δt of the sample being downsampled
+        self._imu: deque[tuple[float, Vec3, Vec3, float]] = deque()
+        # one buffer per sensor: each is in time-of-validity order, the sensors' delays differ
+        self._obs: dict[str, deque[tuple[float, tuple]]] = {k: deque() for k in ("gps", "baro", "mag")}
+        self._last_gps_fuse = -math.inf
+        self._aided_once = False
+        self._gps_reject_since: float | None = None
+        self._mag_reject_since: float | None = None
+        self._still_since: float | None = None
+        self._gyro: Vec3 = (0.0, 0.0, 0.0)
+
+    # -- the stage ----------------------------------------------------------------------------
+    def update(self, m: SensorInput) -> SensorInput:
+        t = m.time_usec * 1e-6
+        ax, ay, az = m.accel
+        if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az)):
+            m.have_state = False
+            return m
+        st = self.status
+        if not st.initialised:
+            self._initialise(t, m)
+            self._t_prev = t
+            return self._output(t, m)
+        dt = t - (self._t_prev if self._t_prev is not None else t)
+        self._t_prev = t
+        if dt < 0.0:  # the simulator was restarted: start again from its first sample
+            self.__init__(self.settings, self.origin)  # type: ignore[misc]
+            return self.update(m)
+        if dt == 0.0 or dt > 0.1:  # a resent or a resumed exchange: no integration
+            return self._output(t, m)
+        gx, gy, gz = m.gyro
+        dang = (gx * dt, gy * dt, gz * dt)
+        dvel = (ax * dt, ay * dt, az * dt)
+        kf = self.kf
+        self.out.step(t, dang, dvel, dt, kf.bg, kf.ba)
+        a = self._acc
+        a[0] += dang[0]; a[1] += dang[1]; a[2] += dang[2]  # noqa: E702
+        a[3] += dvel[0]; a[4] += dvel[1]; a[5] += dvel[2]  # noqa: E702
+        a[6] += dt
+        if a[6] >= self.settings.predict_s - 1e-7:
+            self._imu.append((t, (a[0], a[1], a[2]), (a[3], a[4], a[5]), a[6]))
+            self._acc = [0.0] * 7
+        self._buffer_observations(t, m)
+        self._alignment(t, m)
+        self._run_horizon(t)
+        return self._output(t, m)
+
+    # -- parts --------------------------------------------------------------------------------
+    def _initialise(self, t: float, m: SensorInput) -> None:
+        """Tilt from the accelerometer (specific force ≈ −g in the body), heading from the
+        magnetometer, position from the GPS (else home horizontally, baro height)."""
+        ax, ay, az = m.accel
+        phi = math.atan2(ay, az)
+        theta = math.atan2(-ax, math.hypot(ay, az))
+        psi = 0.0
+        mx = m.mag[0]
+        if math.isfinite(mx):
+            psi = heading_from_mag(m.mag, phi, theta, self._decl)
+        q = quat_of_euler(phi, theta, psi)
+        h_baro = m.pressure_alt - self.origin.alt if math.isfinite(m.pressure_alt) else 0.0
+        pos, sig_xy = (0.0, 0.0, h_baro), 1.0
+        if m.gps_fresh and m.gps_fix >= 3:
+            pos, sig_xy = self._gps_local(m), max(m.gps_eph, self.settings.gps_p_noise)
+        bb = h_baro - pos[2]
+        self.kf.initialise(t, q, pos, (0.0, 0.0, 0.0), bb, sig_att=0.05,
+                           sig_pos=(sig_xy, sig_xy, 0.5), sig_vel=0.5, sig_bg=0.01, sig_ba=0.2,
+                           sig_bb=0.5)
+        self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
+        self.status.initialised = True
+
+    def _gps_local(self, m: SensorInput) -> Vec3:
+        return self.origin.to_local(m.gps_lat_e7 * 1e-7, m.gps_lon_e7 * 1e-7, m.gps_alt_mm * 1e-3)
+
+    def _buffer_observations(self, t: float, m: SensorInput) -> None:
+        s = self.settings
+        st = self.status
+        obs = self._obs
+        if m.gps_fresh:
+            ok = (m.gps_fix >= 3 and m.gps_sats >= s.req_nsats and m.gps_eph <= s.req_eph
+                  and m.gps_epv <= s.req_epv)
+            st.gps_ok = ok
+            if ok:
+                obs["gps"].append((m.gps_time_usec * 1e-6 - s.gps_delay_s,
+                                   (self._gps_local(m), m.gps_vel_nwu, m.gps_eph, m.gps_epv)))
+        if m.baro_fresh and math.isfinite(m.pressure_alt):
+            obs["baro"].append((t - s.baro_delay_s, (m.pressure_alt - self.origin.alt,)))
+            st.baro_ok = True
+        if m.mag_fresh and math.isfinite(m.mag[0]):
+            obs["mag"].append((t - s.mag_delay_s, (m.mag,)))
+            st.mag_ok = True
+        for b in obs.values():
+            if len(b) > 200:  # the horizon stopped (never in flight): bound the buffer
+                b.popleft()
+
+    def _alignment(self, t: float, m: SensorInput) -> None:
+        """Aligned once the attitude has been estimated for EKF2_ALIGN_T: at rest (gyro quiet,
+        specific force ≈ g) or in flight with the heading fused."""
+        st = self.status
+        if st.aligned:
+            return
+        gx, gy, gz = m.gyro
+        ax, ay, az = m.accel
+        still = (gx * gx + gy * gy + gz * gz < 0.05 ** 2
+                 and abs(math.sqrt(ax * ax + ay * ay + az * az) - 9.80665) < 0.5)
+        if not still:
+            self._still_since = None
+            return
+        if self._still_since is None:
+            self._still_since = t
+        if t - self._still_since >= self.settings.align_t and self.kf.P[TH + 2, TH + 2] < 0.1 ** 2:
+            st.aligned = True
+
+    def _run_horizon(self, t: float) -> None:
+        kf = self.kf
+        imu = self._imu
+        gps, baro, mag = self._obs["gps"], self._obs["baro"], self._obs["mag"]
+        horizon = t - self._horizon
+        stepped = False
+        while imu and imu[0][0] <= horizon + 1e-7:
+            te, dang, dvel, dt = imu.popleft()
+            kf.predict(dang, dvel, dt)
+            kf.t = te
+            lim = te + 1e-7
+            while gps and gps[0][0] <= lim:
+                self._fuse_gps(te, *gps.popleft()[1])
+                kf.inject()
+            while baro and baro[0][0] <= lim:
+                self._fuse_baro(*baro.popleft()[1])
+                kf.inject()
+            while mag and mag[0][0] <= lim:
+                self._fuse_mag(te, *mag.popleft()[1])
+                kf.inject()
+            self.out.correct(te, kf.q, kf.v, kf.p, dt)
+            stepped = True
+        if stepped:
+            self._health(t)
+
+    def _fuse_gps(self, t: float, pos: Vec3, vel: Vec3, eph: float, epv: float) -> None:
+        kf, s, st = self.kf, self.settings, self.status
+        r_h = max(eph, s.gps_p_noise) ** 2
+        r_v = max(epv, s.gps_p_noise) ** 2
+        p = kf.p
+        innov = (pos[0] - p[0], pos[1] - p[1], pos[2] - p[2])
+        st.gps_pos_innov = innov
+        since = t - self._last_gps_fuse
+        if self._aided_once and since > s.noaid_tout:
+            # back after a long outage: reset to the receiver rather than pull the estimate
+            # across the drift (guidance shifts its references by the reported step)
+            self._reset_position(pos, (vel[0], vel[1], vel[2]), eph, epv)
+            self._last_gps_fuse = t
+            return
+        rx = kf.gate_ratio(((PO, 1.0),), innov[0], r_h, s.gps_p_gate)
+        ry = kf.gate_ratio(((PO + 1, 1.0),), innov[1], r_h, s.gps_p_gate)
+        st.pos_horiz_ratio = max(rx, ry)
+        if st.pos_horiz_ratio <= 1.0:
+            kf.fuse(((PO, 1.0),), innov[0], r_h, s.gps_p_gate, force=True)
+            kf.fuse(((PO + 1, 1.0),), innov[1], r_h, s.gps_p_gate, force=True)
+            self._last_gps_fuse = t
+            self._aided_once = True
+            self._gps_reject_since = None
+        else:
+            st.gps_rejects += 1
+            if self._gps_reject_since is None:
+                self._gps_reject_since = t
+            elif t - self._gps_reject_since > s.rst_tout:  # a GPS jump that persists
+                self._reset_position(pos, vel, eph, epv)
+                self._gps_reject_since = None
+                self._last_gps_fuse = t
+                return
+        f = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
+        st.pos_vert_ratio = f.ratio
+        if math.isfinite(vel[0]):
+            r = s.gps_v_noise ** 2
+            v = kf.v
+            ratios = [kf.fuse(((VE + i, 1.0),), vel[i] - v[i], r, s.gps_v_gate).ratio for i in range(3)]
+            st.vel_ratio = max(ratios)
+
+    def _reset_position(self, pos: Vec3, vel: Vec3, eph: float, epv: float) -> None:
+        kf, s, st = self.kf, self.settings, self.status
+        kf.inject()
+        d = kf.reset_position((pos[0], pos[1]), pos[2], max(eph, s.gps_p_noise), max(epv, s.gps_p_noise))
+        dv = (0.0, 0.0, 0.0)
+        if math.isfinite(vel[0]):
+            v0 = kf.v
+            kf.reset_velocity(vel, s.gps_v_noise)
+            dv = (vel[0] - v0[0], vel[1] - v0[1], vel[2] - v0[2])
+        self.out.shift(None, dv, d)
+        st.pos_reset_count += 1
+        st.pos_reset_delta = d
+
+    def _fuse_baro(self, h: float) -> None:
+        kf, s, st = self.kf, self.settings, self.status
+        f = kf.fuse(((PO + 2, 1.0), (BB, 1.0)), h - (kf.p[2] + kf.bb), s.baro_noise ** 2, s.baro_gate)
+        st.hgt_ratio = f.ratio
+
+    def _fuse_mag(self, t: float, mag: Vec3) -> None:
+        kf, s, st = self.kf, self.settings, self.status
+        phi, theta, psi = euler_of(kf.q)
+        psi_m = heading_from_mag(mag, phi, theta, self._decl)
+        innov = wrap_pi(psi_m - psi)
+        st.heading_innov = innov
+        tt = math.tan(theta)
+        h = ((TH, math.cos(psi) * tt), (TH + 1, math.sin(psi) * tt), (TH + 2, 1.0))
+        f = kf.fuse(h, innov, s.head_noise ** 2, s.hdg_gate)
+        st.mag_ratio = f.ratio
+        if f.fused:
+            self._mag_reject_since = None
+        elif self._mag_reject_since is None:
+            self._mag_reject_since = t
+        elif t - self._mag_reject_since > s.rst_tout:  # heading inconsistent: reset the yaw
+            kf.inject()
+            kf.reset_yaw(innov, s.head_noise)
+            self.out.shift(qexp((0.0, 0.0, innov)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+            st.yaw_reset_count += 1
+            st.yaw_reset_delta = innov
+            self._mag_reject_since = None
+
+    def _health(self, t: float) -> None:
+        kf, st = self.kf, self.status
+        P = kf.P
+        st.aiding_lost_s = max(0.0, kf.t - self._last_gps_fuse) if self._aided_once else math.inf
+        st.gps_fusing = st.aiding_lost_s < 1.0
+        st.dead_reckoning = self._aided_once and not st.gps_fusing
+        vh = P[PO, PO] + P[PO + 1, PO + 1]
+        st.pos_horiz_accuracy = math.sqrt(max(vh, 0.0))
+        st.pos_vert_accuracy = math.sqrt(max(P[PO + 2, PO + 2], 0.0))
+        if not kf.healthy() or vh > self.settings.div_var:
+            st.diverged = True
+
+    def _output(self, t: float, m: SensorInput) -> SensorInput:
+        o = m
+        out, kf = self.out, self.kf
+        o.t = t
+        o.pos = out.p
+        o.vel = out.v
+        o.euler = euler_of(out.q)
+        bg = kf.bg
+        g = m.gyro
+        o.rates = (g[0] - bg[0], g[1] - bg[1], g[2] - bg[2])
+        o.have_state = self.status.initialised and not self.status.diverged
+        return o

@@ -1,0 +1,107 @@
+"""Parameters of the state estimator: EST_TYPE and PX4's EKF2_* names (docs/estimation.md).
+
+Units follow the registry's SI rule (rad, m, s) except where PX4's name carries its own unit
+(EKF2_*_DELAY in ms, EKF2_MAG_DECL in degrees, as PX4 has them). EST_TYPE is read when the
+autopilot starts (as PX4's estimator selection, it takes effect at the next start).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from autopilot.params import Param, ParamRegistry, param
+
+EST_TRUTH, EST_EKF = 0, 1
+EST_NAMES = {EST_TRUTH: "truth", EST_EKF: "ekf"}
+
+#: the simulator's default GPS latency [ms]; EKF2_GPS_DELAY defaults to it (a test keeps them equal)
+DEFAULT_GPS_DELAY_MS = 110.0
+
+ESTIMATOR_PARAMS: tuple[Param, ...] = (
+    param("EST_TYPE", "enum", EST_TRUTH, unit="", description=(
+        "State estimator the controller flies on: truth (the simulator's full state, the paper's "
+        "assumption) or ekf (IMU + GPS + baro + mag); read at start-up"), choices=EST_NAMES),
+    param("EKF2_PREDICT_US", int, 10000, 2000, 20000, "µs", "EKF prediction period (IMU downsampled to it)"),
+    param("EKF2_GPS_DELAY", float, DEFAULT_GPS_DELAY_MS, 0.0, 300.0, "ms", "GPS measurement delay relative to the IMU"),
+    param("EKF2_BARO_DELAY", float, 0.0, 0.0, 300.0, "ms", "Barometer delay relative to the IMU"),
+    param("EKF2_MAG_DELAY", float, 0.0, 0.0, 300.0, "ms", "Magnetometer delay relative to the IMU"),
+    param("EKF2_GYR_NOISE", float, 0.015, 0.0001, 0.1, "rad/s", "Rate gyro noise for the covariance prediction"),
+    param("EKF2_ACC_NOISE", float, 0.35, 0.01, 1.0, "m/s²", "Accelerometer noise for the covariance prediction"),
+    param("EKF2_GYR_B_NOISE", float, 0.001, 0.0, 0.01, "rad/s²", "Gyro bias random walk"),
+    param("EKF2_ACC_B_NOISE", float, 0.003, 0.0, 0.01, "m/s³", "Accelerometer bias random walk"),
+    param("EKF2_BARO_BNOISE", float, 0.005, 0.0, 1.0, "m/s", "Barometer offset random walk (baro drift)"),
+    param("EKF2_GPS_P_NOISE", float, 0.01, 0.005, 10.0, "m", "GPS position noise floor (the receiver's eph/epv if larger)"),
+    param("EKF2_GPS_V_NOISE", float, 0.05, 0.01, 5.0, "m/s", "GPS velocity noise"),
+    param("EKF2_BARO_NOISE", float, 0.3, 0.01, 15.0, "m", "Barometric height noise"),
+    param("EKF2_HEAD_NOISE", float, 0.05, 0.01, 1.0, "rad", "Magnetic heading noise"),
+    param("EKF2_MAG_DECL", float, 4.085, -180.0, 180.0, "deg", "Magnetic declination (east positive) at home"),
+    param("EKF2_GPS_P_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS position innovations"),
+    param("EKF2_GPS_V_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS velocity innovations"),
+    param("EKF2_BARO_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the baro height innovations"),
+    param("EKF2_HDG_GATE", float, 3.0, 1.0, 20.0, "SD", "Gate of the heading innovations"),
+    param("EKF2_REQ_EPH", float, 3.0, 0.01, 100.0, "m", "GPS usable: horizontal accuracy below this"),
+    param("EKF2_REQ_EPV", float, 5.0, 0.01, 100.0, "m", "GPS usable: vertical accuracy below this"),
+    param("EKF2_REQ_NSATS", int, 6, 4, 50, "", "GPS usable: at least this many satellites"),
+    param("EKF2_NOAID_TOUT", float, 5.0, 0.5, 60.0, "s", "Position reset to GPS when it returns after this long without aiding"),
+    param("EKF2_RST_TOUT", float, 2.0, 0.2, 60.0, "s", "Position / yaw reset after innovations rejected this long (GPS jump, mag)"),
+    param("EKF2_TAU_VEL", float, 0.25, 0.05, 5.0, "s", "Output predictor time constant, attitude and velocity"),
+    param("EKF2_TAU_POS", float, 0.25, 0.05, 5.0, "s", "Output predictor time constant, position"),
+    param("EKF2_ALIGN_T", float, 1.0, 0.1, 30.0, "s", "Alignment: time at rest before the attitude counts as aligned"),
+    param("EKF2_DIV_VAR", float, 100.0, 1.0, 1e6, "m²", "Divergence: horizontal position variance above this"),
+)
+
+
+def define_estimator_params(reg: ParamRegistry) -> None:
+    reg.define_all(ESTIMATOR_PARAMS)
+
+
+@dataclass(frozen=True)
+class EkfSettings:
+    """The EKF2_* values a filter is built with (a snapshot of the registry)."""
+
+    predict_s: float = 0.01
+    gps_delay_s: float = DEFAULT_GPS_DELAY_MS * 1e-3
+    baro_delay_s: float = 0.0
+    mag_delay_s: float = 0.0
+    gyr_noise: float = 0.015
+    acc_noise: float = 0.35
+    gyr_b_noise: float = 0.001
+    acc_b_noise: float = 0.003
+    baro_b_noise: float = 0.005
+    gps_p_noise: float = 0.01
+    gps_v_noise: float = 0.05
+    baro_noise: float = 0.3
+    head_noise: float = 0.05
+    mag_decl_deg: float = 4.085
+    gps_p_gate: float = 5.0
+    gps_v_gate: float = 5.0
+    baro_gate: float = 5.0
+    hdg_gate: float = 3.0
+    req_eph: float = 3.0
+    req_epv: float = 5.0
+    req_nsats: int = 6
+    noaid_tout: float = 5.0
+    rst_tout: float = 2.0
+    tau_vel: float = 0.25
+    tau_pos: float = 0.25
+    align_t: float = 1.0
+    div_var: float = 100.0
+
+    @classmethod
+    def from_registry(cls, reg: ParamRegistry) -> EkfSettings:
+        g = reg.get_float
+        return cls(
+            predict_s=int(reg.get("EKF2_PREDICT_US")) * 1e-6,
+            gps_delay_s=g("EKF2_GPS_DELAY") * 1e-3, baro_delay_s=g("EKF2_BARO_DELAY") * 1e-3,
+            mag_delay_s=g("EKF2_MAG_DELAY") * 1e-3, gyr_noise=g("EKF2_GYR_NOISE"),
+            acc_noise=g("EKF2_ACC_NOISE"), gyr_b_noise=g("EKF2_GYR_B_NOISE"),
+            acc_b_noise=g("EKF2_ACC_B_NOISE"), baro_b_noise=g("EKF2_BARO_BNOISE"),
+            gps_p_noise=g("EKF2_GPS_P_NOISE"), gps_v_noise=g("EKF2_GPS_V_NOISE"),
+            baro_noise=g("EKF2_BARO_NOISE"), head_noise=g("EKF2_HEAD_NOISE"),
+            mag_decl_deg=g("EKF2_MAG_DECL"), gps_p_gate=g("EKF2_GPS_P_GATE"),
+            gps_v_gate=g("EKF2_GPS_V_GATE"), baro_gate=g("EKF2_BARO_GATE"),
+            hdg_gate=g("EKF2_HDG_GATE"), req_eph=g("EKF2_REQ_EPH"), req_epv=g("EKF2_REQ_EPV"),
+            req_nsats=int(reg.get("EKF2_REQ_NSATS")), noaid_tout=g("EKF2_NOAID_TOUT"),
+            rst_tout=g("EKF2_RST_TOUT"), tau_vel=g("EKF2_TAU_VEL"), tau_pos=g("EKF2_TAU_POS"),
+            align_t=g("EKF2_ALIGN_T"), div_var=g("EKF2_DIV_VAR"),
+        )

@@ -1,0 +1,176 @@
+"""The estimator stage on synthetic sensor samples of a known trajectory (no simulator):
+accuracy, the delay handling, gating and resets, truth pass-through (docs/estimation.md)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from autopilot.estimation import EkfEstimator, TruthEstimator, make_estimator
+from autopilot.estimation.params import DEFAULT_GPS_DELAY_MS, EkfSettings, define_estimator_params
+from autopilot.estimation.quat import euler_of, heading_from_mag, qrot_inv, quat_of_euler
+from autopilot.geo import GeoOrigin
+from autopilot.params import ParamRegistry
+from autopilot.sensors import SensorInput
+from simlink.frames import euler_to_quat, quat_to_euler
+from tests.support.synthetic_sensors import SyntheticSensors, hover_trajectory
+
+ORIGIN = GeoOrigin(47.397742, 8.545594, 488.0)
+
+
+def _fly(syn: SyntheticSensors, duration: float, settings: EkfSettings | None = None,
+         t_from: float = 5.0) -> tuple[EkfEstimator, np.ndarray]:
+    """Run the filter; rows of (t, pos err[3], vel err[3], att err[3]) after t_from."""
+    est = EkfEstimator(settings or EkfSettings(gps_delay_s=syn.gps_delay), ORIGIN)
+    rows = []
+    for m in syn.samples(duration):
+        out = est.update(m)
+        t = m.time_usec * 1e-6
+        if t >= t_from:
+            p, v, e = syn.truth(t)
+            rows.append((t, *(out.pos[i] - p[i] for i in range(3)),
+                         *(out.vel[i] - v[i] for i in range(3)),
+                         *(math.remainder(out.euler[i] - e[i], 2 * math.pi) for i in range(3))))
+    return est, np.array(rows)
+
+
+def _rms(a: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(a * a, axis=0))
+
+
+def test_euler_convention_matches_the_link():
+    """The estimator's ZYX quaternion is the link's (frames.euler_to_quat) in NWU/FLU."""
+    for eul in ((0.1, -0.2, 0.3), (-0.5, 0.4, 2.9), (0.0, 0.0, -3.0)):
+        q = quat_of_euler(*eul)
+        assert euler_of(q) == pytest.approx(eul, abs=1e-12)
+        assert quat_to_euler(*euler_to_quat(*eul)) == pytest.approx(euler_of(q), abs=1e-12)
+
+
+def test_heading_from_a_tilted_magnetometer():
+    decl = math.radians(4.0)
+    bh, bv = 0.2, 0.43
+    mag_w = (bh * math.cos(decl), -bh * math.sin(decl), -bv)  # NWU
+    for eul in ((0.0, 0.0, 0.0), (0.3, -0.2, 1.0), (-0.2, 0.25, -2.5)):
+        mb = qrot_inv(quat_of_euler(*eul), mag_w)
+        assert heading_from_mag(mb, eul[0], eul[1], decl) == pytest.approx(eul[2], abs=1e-9)
+
+
+def test_rtk_circle_accuracy():
+    """A 1.5 m circle at 0.6 m/s, RTK-grade GPS 110 ms late, MEMS-grade IMU with biases: the
+    estimate at the current time is within the issue's paper_b_ekf figures."""
+    syn = SyntheticSensors(ORIGIN)
+    est, e = _fly(syn, 25.0)
+    pos, att = _rms(e[:, 1:4]), _rms(e[:, 7:10])
+    assert np.hypot(pos[0], pos[1]) < 0.02 and pos[2] < 0.03, pos
+    assert np.degrees(np.max(att)) < 0.5, np.degrees(att)
+    assert est.kf.bg[:2] == pytest.approx(syn.gyro_bias[:2], abs=5e-4)
+    assert est.kf.bg[2] == pytest.approx(syn.gyro_bias[2], abs=1e-3)  # seen through the mag only
+    assert est.kf.bb == pytest.approx(syn.baro_offset, abs=0.05)
+    st = est.status
+    assert st.gps_fusing and not st.dead_reckoning and not st.diverged
+    assert st.pos_reset_count == 0 and st.yaw_reset_count == 0
+
+
+def test_delay_compensation_matters():
+    """Telling the filter the GPS is not late (EKF2_GPS_DELAY = 0) lags the estimate by the
+    receiver latency: the along-track error is several times the compensated one."""
+    syn = SyntheticSensors(ORIGIN, gps_sigma=0.0, gps_vel_sigma=0.0)
+    _, good = _fly(syn, 15.0)
+    _, bad = _fly(syn, 15.0, EkfSettings(gps_delay_s=0.0))
+    g, b = np.hypot(*_rms(good[:, 1:3])), np.hypot(*_rms(bad[:, 1:3]))
+    assert b > 4.0 * g and b > 0.03, (g, b)
+
+
+def test_alignment_at_rest_then_ready():
+    syn = SyntheticSensors(ORIGIN, trajectory=hover_trajectory)
+    est = EkfEstimator(EkfSettings(align_t=1.0), ORIGIN)
+    reasons = []
+    for m in syn.samples(3.0):
+        est.update(m)
+        reasons.append((m.time_usec * 1e-6, est.status.not_ready_reason()))
+    assert reasons[0][1].startswith("estimator aligning")
+    ready = [t for t, r in reasons if r == ""]
+    assert ready and 1.0 <= ready[0] < 1.5
+    assert est.status.aligned
+
+
+def test_gps_outage_dead_reckons_then_resets_without_jumping_the_output():
+    """10 s without GPS: the estimate drifts on IMU + baro only (dead reckoning), the output
+    stays continuous, and on the GPS's return the position is reset once with the step
+    reported (guidance shifts its references by it)."""
+    syn = SyntheticSensors(ORIGIN, gps_off=(20.0, 30.0))
+    est = EkfEstimator(EkfSettings(gps_delay_s=syn.gps_delay), ORIGIN)
+    dr, prev, jumps = [], None, []
+    for m in syn.samples(36.0):
+        out = est.update(m)
+        t = m.time_usec * 1e-6
+        if t > 2.0 and est.status.pos_reset_count == 0:
+            jumps.append(math.dist(out.pos, prev))
+        prev = out.pos
+        if 22.0 < t < 30.0:
+            dr.append(est.status.dead_reckoning)
+            p, _v, _e = syn.truth(t)
+            assert math.dist(out.pos, p) < 3.0
+    assert all(dr)
+    assert max(jumps) < 0.01  # 0.6 m/s × 2 ms plus corrections: no step in the output
+    st = est.status
+    assert st.pos_reset_count == 1 and not st.dead_reckoning and st.gps_fusing
+    assert math.dist(est.kf.p, syn.truth(est.kf.t)[0]) < 0.05
+
+
+def test_gps_jump_is_gated_then_reset():
+    """A 5 m jump of every fix: rejected by the gate (test ratio > 1), then, persisting beyond
+    EKF2_RST_TOUT, accepted as a reset with its step reported."""
+    syn = SyntheticSensors(ORIGIN, gps_jump=(10.0, (5.0, 0.0, 0.0)))
+    est, _ = _fly(syn, 16.0)
+    st = est.status
+    assert st.gps_rejects >= 5
+    assert st.pos_reset_count == 1
+    assert st.pos_reset_delta[0] == pytest.approx(5.0, abs=0.2)
+
+
+def test_mag_heading_reset():
+    """A heading 90° off at start-up (the filter starts with a wrong declination, corrected
+    live) is first rejected by the gate, then reset and reported."""
+    syn = SyntheticSensors(ORIGIN, trajectory=hover_trajectory)
+    est = EkfEstimator(EkfSettings(), ORIGIN)
+    samples = syn.samples(8.0)
+    for _ in range(500):
+        est.update(next(samples))
+    est._decl += math.pi / 2  # noqa: SLF001 (the magnetometer now disagrees by 90°)
+    for m in samples:
+        est.update(m)
+    assert est.status.yaw_reset_count == 1
+    assert est.status.yaw_reset_delta == pytest.approx(-math.pi / 2, abs=0.05)
+
+
+def test_estimate_ignores_the_simulator_state_sample():
+    """The EKF reads nothing of the ODOMETRY fields: corrupting them changes nothing."""
+    a = SyntheticSensors(ORIGIN)
+    ea = EkfEstimator(EkfSettings(), ORIGIN)
+    eb = EkfEstimator(EkfSettings(), ORIGIN)
+    for m in a.samples(3.0):
+        m2 = replace(m, pos=(9.0, 9.0, 9.0), vel=(1.0, 2.0, 3.0), euler=(1.0, 1.0, 1.0),
+                     rates=(5.0, 5.0, 5.0), t=123.0, have_state=True)
+        oa, ob = ea.update(m), eb.update(m2)
+        assert (oa.pos, oa.vel, oa.euler, oa.rates, oa.t) == (ob.pos, ob.vel, ob.euler, ob.rates, ob.t)
+
+
+def test_truth_passes_the_same_object():
+    m = SensorInput(pos=(1.0, 2.0, 3.0), have_state=True)
+    assert TruthEstimator().update(m) is m
+
+
+def test_made_from_the_registry():
+    reg = ParamRegistry()
+    define_estimator_params(reg)
+    reg.set("EKF2_GPS_DELAY", 150.0)
+    est = make_estimator("ekf", reg, ORIGIN)
+    assert isinstance(est, EkfEstimator) and est.settings.gps_delay_s == pytest.approx(0.15)
+    assert isinstance(make_estimator("truth", reg, ORIGIN), TruthEstimator)
+    with pytest.raises(ValueError, match="estimator 'kalman'"):
+        make_estimator("kalman", reg, ORIGIN)
+    assert reg.get("EKF2_GPS_DELAY") != DEFAULT_GPS_DELAY_MS
