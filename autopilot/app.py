@@ -83,10 +83,19 @@ def bind_controller_params(core: AutopilotCore, registry: ParamRegistry,
 def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
                     gains: str | dict | None = None, rate_hz: float = 500.0,
                     script: str | list | None = None, speed: float = 0.0,
-                    home: tuple[float, float, float] = DEFAULT_HOME) -> AutopilotParts:
-    """Airframe model, controller, parameter registry, commander and the loop core."""
+                    home: tuple[float, float, float] = DEFAULT_HOME,
+                    estimator: str | None = None) -> AutopilotParts:
+    """Airframe model, controller, parameter registry, commander, estimator and the loop core.
+
+    `estimator` (truth | ekf) sets EST_TYPE; None keeps the parameter's value (default truth)."""
     from autopilot.commander.commander import Commander
     from autopilot.control import AirframeModel, make_controller
+    from autopilot.estimation import (
+        EST_NAMES,
+        define_estimator_params,
+        estimator_index,
+        make_estimator,
+    )
     from autopilot.geo import GeoOrigin
     from autopilot.params import ParamRegistry
 
@@ -100,7 +109,13 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
         script = load_script(script)
     fs = FlightScript(list(script)) if script else None
     core = AutopilotCore(commander, ctl, airframe, rate_hz=rate_hz, script=fs, speed=speed)
-    return AutopilotParts(core, commander, registry, airframe, bind_controller_params(core, registry, airframe))
+    cparams = bind_controller_params(core, registry, airframe)
+    # defined last: the parameters defined before keep their MAVLink indices
+    define_estimator_params(registry)
+    if estimator is not None:
+        registry.set("EST_TYPE", estimator_index(estimator))
+    core.estimator = make_estimator(EST_NAMES[int(registry.get("EST_TYPE"))], registry, GeoOrigin(*home))
+    return AutopilotParts(core, commander, registry, airframe, cparams)
 
 
 class AutopilotApp:
@@ -198,6 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="vehicle YAML (default: the packaged autopilot/data/airframe.yaml)")
     p.add_argument("--controller", default="ftdo", help="controller name (default ftdo)")
     p.add_argument("--gains", default=None, help="gains YAML for the controller")
+    p.add_argument("--estimator", default=None, choices=("truth", "ekf"),
+                   help="state estimator (sets EST_TYPE; default truth: the simulator's full state)")
     p.add_argument("--script", default=None,
                    help='flight script, e.g. "t=0 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; '
                         't=15 land" or a YAML file (see autopilot.flightscript)')
@@ -248,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (math.isfinite(args.speed) and args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0, got {args.speed}")
         parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
-                                args.script, args.speed, home)
+                                args.script, args.speed, home, args.estimator)
         flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs)
         if not args.no_gcs:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)

@@ -18,6 +18,7 @@ Top-level keys (all optional except where noted):
 | `mismatch` | none | plant ≠ model: `inertia_scale` (J_true = s·J, scalar or 3-vector; the paper's ΔJ = 0.5 J is 1.5), `mass_scale` (m_true = s·m) |
 | `actuators` | the vehicle's | overrides of the vehicle's `actuators` keys (omega_min/max, delta_max, lags), for plant and model alike |
 | `physics_rate_hz`, `initial`, `disturbances`, `sensors`, `drag_coeff`, `ground` | | plant side: `vehicle_sim.sim_config` keys, passed through |
+| `estimator` | truth | the state the controller flies on: `truth` (the paper's full state) or `ekf`, or {`type`, `params`: EKF2_* overrides} (docs/estimation.md) |
 | `controller` | ftdo | a name (ftdo, none, eso, adaptive, pid) or {`name`, `gains` (mapping or YAML path), `rate_hz` (default 500; must divide physics_rate_hz)} |
 | `reference` | hold ξ(0) | {`type`: setpoint, waypoints, circle, helix, lemniscate, csv, ...}; see `_reference` |
 | `metrics` | | {`window`: [t0, t1] (default [duration/4, duration]), `settle_band` 0.05 m, `divergence_m` 20, `tilt_limit` 1.4 rad} |
@@ -50,7 +51,7 @@ Vec3 = tuple[float, float, float]
 PLANT_KEYS = ("physics_rate_hz", "initial", "disturbances", "sensors", "drag_coeff", "ground")
 TOP_KEYS = {
     "name", "description", "duration", "seed", "vehicle", "mismatch", "actuators", *PLANT_KEYS,
-    "controller", "reference", "metrics", "sweep",
+    "controller", "reference", "metrics", "sweep", "estimator",
 }
 CONTROLLERS = ("ftdo", "none", "eso", "adaptive", "pid")
 REFERENCE_TYPES = ("setpoint", "waypoints", "circle", "helix", "lemniscate", "csv")
@@ -61,6 +62,12 @@ class ControllerSpec:
     name: str = "ftdo"
     gains: dict[str, Any] | str | None = None  # mapping or absolute YAML path
     rate_hz: float = 500.0
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    type: str = "truth"  # autopilot.estimation.ESTIMATORS
+    params: dict[str, float] = field(default_factory=dict)  # EKF2_* overrides
 
 
 @dataclass(frozen=True)
@@ -94,6 +101,7 @@ class Scenario:
     metrics: MetricsSpec
     sweep: Node
     extra: dict[str, Any] = field(default_factory=dict)
+    estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
 
     @property
     def exchange_hz(self) -> float:
@@ -272,6 +280,33 @@ def _reference(root: Node, base_dir: str | None, start: Vec3) -> tuple[Any, str]
     ), kind
 
 
+def _estimator(root: Node) -> EstimatorSpec:
+    """`estimator: ekf` or {type, params}; the params are checked against the registry's
+    EKF2_* definitions (name and range), so a bad value fails at load time naming the key."""
+    from autopilot.estimation import ESTIMATORS, define_estimator_params
+    from autopilot.params import ParamError, ParamRegistry
+
+    if not isinstance(root.raw("estimator", "truth"), dict):
+        return EstimatorSpec(root.get_str("estimator", "truth", choices=ESTIMATORS))
+    n = root.get_section("estimator")
+    n.reject_unknown({"type", "params"})
+    kind = n.get_str("type", "truth", choices=ESTIMATORS)
+    raw = n.raw("params", {}) or {}
+    if not isinstance(raw, dict):
+        raise n.error("params", f"must be a mapping of EKF2_* names to values, got {type(raw).__name__}")
+    reg = ParamRegistry()
+    define_estimator_params(reg)
+    params: dict[str, float] = {}
+    for k, v in raw.items():
+        if not (isinstance(k, str) and k.startswith("EKF2_") and k in reg):
+            raise n.error("params", f"unknown estimator parameter {k!r}")
+        try:
+            params[k] = reg.set(k, v)
+        except ParamError as e:
+            raise n.error("params", str(e)) from None
+    return EstimatorSpec(kind, params)
+
+
 def _metrics(root: Node, duration: float, onsets: tuple[float, ...]) -> MetricsSpec:
     n = root.get_section("metrics")
     n.reject_unknown({"window", "settle_band", "divergence_m", "tilt_limit"})
@@ -302,8 +337,9 @@ def load_scenario(data: Any, file: str = "<scenario>", base_dir: str | None = No
     ref, kind = _reference(root, base_dir, sim_cfg.initial.pos)
     met = _metrics(root, duration, sim_cfg.disturbance_onsets)
     sweep = root.get_section("sweep")
+    est = _estimator(root)
     scn = Scenario(name, desc, file, base_dir, copy.deepcopy(dict(root.data)), duration, seed,
-                   veh, plant, sim_cfg, ctl, ref, kind, met, sweep)
+                   veh, plant, sim_cfg, ctl, ref, kind, met, sweep, estimator=est)
     _check_controller(scn)
     return scn
 

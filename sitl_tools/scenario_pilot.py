@@ -108,8 +108,24 @@ def build_scenario_autopilot(scn: Scenario) -> tuple[AutopilotParts, ScenarioMon
     ctl = make_controller(scn.controller.name, airframe, scn.controller.gains)
     cmdr = ScenarioCommander(scn.reference)
     mon = ScenarioMonitor(cmdr, scn.metrics.divergence_m, scn.metrics.tilt_limit)
-    core = AutopilotCore(cmdr, ctl, airframe, rate_hz=scn.controller.rate_hz, script=mon, speed=0.0)
+    core = AutopilotCore(cmdr, ctl, airframe, rate_hz=scn.controller.rate_hz, script=mon, speed=0.0,
+                         estimator=scenario_estimator(scn))
     return AutopilotParts(core, cmdr, None, airframe), mon
+
+
+def scenario_estimator(scn: Scenario) -> Any:
+    """The scenario's estimator (`estimator:` key), its EKF2_* overrides applied; the local
+    origin is the home both sides are given (simlink.home.DEFAULT_HOME in scenario runs)."""
+    from autopilot.estimation import define_estimator_params, make_estimator
+    from autopilot.geo import GeoOrigin
+    from autopilot.params import ParamRegistry
+    from simlink.home import DEFAULT_HOME
+
+    reg = ParamRegistry()
+    define_estimator_params(reg)
+    for k, v in scn.estimator.params.items():
+        reg.set(k, v)
+    return make_estimator(scn.estimator.type, reg, GeoOrigin(*DEFAULT_HOME))
 
 
 def main(argv: list[str] | None = None) -> int:

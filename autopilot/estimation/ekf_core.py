@@ -127,9 +127,9 @@ class ErrorStateEkf:
             q = np.zeros(N)
             q[TH:TH + 3] = (n.gyro * dt) ** 2
             q[VE:VE + 3] = (n.accel * dt) ** 2
-            q[BG:BG + 3] = (n.gyro_bias * dt) ** 2
-            q[BA:BA + 3] = (n.accel_bias * dt) ** 2
-            q[BB] = (n.baro_bias * dt) ** 2
+            q[BG:BG + 3] = n.gyro_bias ** 2 * dt
+            q[BA:BA + 3] = n.accel_bias ** 2 * dt
+            q[BB] = n.baro_bias ** 2 * dt
             self._q_dt, self._q = dt, q
         return self._q
 

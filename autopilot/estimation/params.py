@@ -16,6 +16,8 @@ EST_NAMES = {EST_TRUTH: "truth", EST_EKF: "ekf"}
 
 #: the simulator's default GPS latency [ms]; EKF2_GPS_DELAY defaults to it (a test keeps them equal)
 DEFAULT_GPS_DELAY_MS = 110.0
+#: the simulator's Earth field declination at the default home [deg] (a test keeps them equal)
+DEFAULT_MAG_DECL_DEG = 3.0
 
 ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EST_TYPE", "enum", EST_TRUTH, unit="", description=(
@@ -27,14 +29,14 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EKF2_MAG_DELAY", float, 0.0, 0.0, 300.0, "ms", "Magnetometer delay relative to the IMU"),
     param("EKF2_GYR_NOISE", float, 0.015, 0.0001, 0.1, "rad/s", "Rate gyro noise for the covariance prediction"),
     param("EKF2_ACC_NOISE", float, 0.35, 0.01, 1.0, "m/s²", "Accelerometer noise for the covariance prediction"),
-    param("EKF2_GYR_B_NOISE", float, 0.001, 0.0, 0.01, "rad/s²", "Gyro bias random walk"),
-    param("EKF2_ACC_B_NOISE", float, 0.003, 0.0, 0.01, "m/s³", "Accelerometer bias random walk"),
-    param("EKF2_BARO_BNOISE", float, 0.005, 0.0, 1.0, "m/s", "Barometer offset random walk (baro drift)"),
+    param("EKF2_GYR_B_NOISE", float, 1e-4, 0.0, 0.01, "rad/s/√s", "Gyro bias random walk (density)"),
+    param("EKF2_ACC_B_NOISE", float, 6e-3, 0.0, 0.1, "m/s²/√s", "Accelerometer bias random walk (density)"),
+    param("EKF2_BARO_BNOISE", float, 0.02, 0.0, 1.0, "m/√s", "Barometer offset random walk (baro drift, density)"),
     param("EKF2_GPS_P_NOISE", float, 0.01, 0.005, 10.0, "m", "GPS position noise floor (the receiver's eph/epv if larger)"),
     param("EKF2_GPS_V_NOISE", float, 0.05, 0.01, 5.0, "m/s", "GPS velocity noise"),
     param("EKF2_BARO_NOISE", float, 0.3, 0.01, 15.0, "m", "Barometric height noise"),
     param("EKF2_HEAD_NOISE", float, 0.05, 0.01, 1.0, "rad", "Magnetic heading noise"),
-    param("EKF2_MAG_DECL", float, 4.085, -180.0, 180.0, "deg", "Magnetic declination (east positive) at home"),
+    param("EKF2_MAG_DECL", float, DEFAULT_MAG_DECL_DEG, -180.0, 180.0, "deg", "Magnetic declination (east positive) at home"),
     param("EKF2_GPS_P_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS position innovations"),
     param("EKF2_GPS_V_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS velocity innovations"),
     param("EKF2_BARO_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the baro height innovations"),
@@ -65,14 +67,14 @@ class EkfSettings:
     mag_delay_s: float = 0.0
     gyr_noise: float = 0.015
     acc_noise: float = 0.35
-    gyr_b_noise: float = 0.001
-    acc_b_noise: float = 0.003
-    baro_b_noise: float = 0.005
+    gyr_b_noise: float = 1e-4
+    acc_b_noise: float = 6e-3
+    baro_b_noise: float = 0.02
     gps_p_noise: float = 0.01
     gps_v_noise: float = 0.05
     baro_noise: float = 0.3
     head_noise: float = 0.05
-    mag_decl_deg: float = 4.085
+    mag_decl_deg: float = DEFAULT_MAG_DECL_DEG
     gps_p_gate: float = 5.0
     gps_v_gate: float = 5.0
     baro_gate: float = 5.0

@@ -50,7 +50,7 @@ class SyntheticSensors:
     gyro_bias: Vec3 = (0.003, -0.002, 0.001)
     accel_bias: Vec3 = (0.05, -0.03, 0.02)
     mag_sigma: float = 0.003
-    declination_deg: float = 4.085
+    declination_deg: float = 3.0
     seed: int = 1
     gps_off: tuple[float, float] | None = None  # outage [t0, t1] (fix times of validity)
     gps_jump: tuple[float, Vec3] | None = None  # from time t, the fixes offset by a vector
