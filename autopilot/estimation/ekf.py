@@ -26,11 +26,12 @@ from dataclasses import dataclass, field
 from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, ProcessNoise
 from autopilot.estimation.output_predictor import OutputPredictor
 from autopilot.estimation.params import EkfSettings
-from autopilot.estimation.quat import euler_of, heading_from_mag, qexp, quat_of_euler, wrap_pi
+from autopilot.estimation.quat import euler_of, heading_from_mag, qexp, qrot, quat_of_euler, wrap_pi
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
 
 Vec3 = tuple[float, float, float]
+_FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
 
 
 @dataclass(slots=True)
@@ -104,7 +105,8 @@ class EkfEstimator:
         self._gps_reject_since: float | None = None
         self._mag_reject_since: float | None = None
         self._still_since: float | None = None
-        self._gyro: Vec3 = (0.0, 0.0, 0.0)
+        self._field: Vec3 | None = None  # averaged world-frame magnetic field [gauss]
+        self._field_t = 0.0
 
     # -- the stage ----------------------------------------------------------------------------
     def update(self, m: SensorInput) -> SensorInput:
@@ -291,13 +293,30 @@ class EkfEstimator:
         st.hgt_ratio = f.ratio
 
     def _fuse_mag(self, t: float, mag: Vec3) -> None:
+        """Heading from the magnetometer (docs/estimation.md, "Heading"): the sample is rotated
+        into the world by the estimated attitude, m_w = R(q̂) m_b; its horizontal angle α should
+        be −D (declination D east). With q = exp(δθ) q̂, m_w = B − δθ × B, so the residual
+        r = α + D = (B_x B_z δθ_x + B_y B_z δθ_y)/B_h² − δθ_z: a tilt error moves the measured
+        heading through the large vertical field, and H says so (a yaw-only H would let the
+        heading fusion pull roll and pitch off). B in H is an average of m_w, not the sample:
+        an H made of the noisy sample correlates with the innovation's noise and walks the
+        unobservable tilt / accelerometer-bias direction off in hover."""
         kf, s, st = self.kf, self.settings, self.status
-        phi, theta, psi = euler_of(kf.q)
-        psi_m = heading_from_mag(mag, phi, theta, self._decl)
-        innov = wrap_pi(psi_m - psi)
+        mx, my, mz = qrot(kf.q, mag)
+        if not mx * mx + my * my > 1e-6:
+            return
+        b = self._field
+        if b is None:
+            b = (mx, my, mz)
+        else:
+            a = min(1.0, (t - self._field_t) / _FIELD_TAU)
+            b = (b[0] + a * (mx - b[0]), b[1] + a * (my - b[1]), b[2] + a * (mz - b[2]))
+        self._field, self._field_t = b, t
+        bx, by, bz = b
+        h2 = bx * bx + by * by
+        innov = wrap_pi(math.atan2(my, mx) + self._decl)
         st.heading_innov = innov
-        tt = math.tan(theta)
-        h = ((TH, math.cos(psi) * tt), (TH + 1, math.sin(psi) * tt), (TH + 2, 1.0))
+        h = ((TH, bx * bz / h2), (TH + 1, by * bz / h2), (TH + 2, -1.0))
         f = kf.fuse(h, innov, s.head_noise ** 2, s.hdg_gate)
         st.mag_ratio = f.ratio
         if f.fused:
@@ -306,10 +325,10 @@ class EkfEstimator:
             self._mag_reject_since = t
         elif t - self._mag_reject_since > s.rst_tout:  # heading inconsistent: reset the yaw
             kf.inject()
-            kf.reset_yaw(innov, s.head_noise)
-            self.out.shift(qexp((0.0, 0.0, innov)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+            kf.reset_yaw(-innov, s.head_noise)
+            self.out.shift(qexp((0.0, 0.0, -innov)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
             st.yaw_reset_count += 1
-            st.yaw_reset_delta = innov
+            st.yaw_reset_delta = -innov
             self._mag_reject_since = None
 
     def _health(self, t: float) -> None:
