@@ -19,6 +19,12 @@ Definitions (e = ξ − ξd with ξ the TRUE position when the table has it, els
   per axis, against the disturbance the simulator injected (null where the controller has no
   estimate or the table has no truth). ϑ1, ϑ2 estimate the *lumped* disturbance, so a model
   mismatch (ΔJ, Σ Γa/m) shows up here as well (docs/controller.md, "The two FTDOs");
+- `horizontal_error_p95_m`: the 95th percentile over the window of the horizontal ‖e‖ (hover
+  scenarios on a noisy GPS: `hover_gps`);
+- `estimate_error_rms`: RMS over the window of what the controller flew on minus the truth:
+  {position_m [x, y, z], velocity_mps [x, y, z], attitude_rad [φ, θ, ψ] (wrapped)}; null without
+  truth columns. With the `ekf` estimator it is the estimate's error (docs/estimation.md), with
+  `truth` the sensor noise of the state sample (0 when off);
 - `wall_time_s`, `realtime_factor`: simulated seconds per wall second.
 """
 
@@ -111,6 +117,16 @@ def compute_metrics(cols: Mapping[str, Sequence[float]], spec: MetricsSpec, *,
             "moment_radps2": [_rms(_col(cols, f"theta2_{a}")[w] - _col(cols, f"gbar_{a}")[w]) for a in AX],
         }
     sim_t = float(t[-1]) if sim_time is None and t.size else (sim_time or 0.0)
+    est_err: dict[str, list[float]] | None = None
+    if "true_pos_x" in cols and w.any():
+        def err(a: str, b: str, wrap: bool = False) -> float:
+            d = _col(cols, a)[w] - _col(cols, b)[w]
+            return _rms(np.remainder(d + math.pi, 2.0 * math.pi) - math.pi if wrap else d)
+        est_err = {
+            "position_m": [err(f"pos_{a}", f"true_pos_{a}") for a in AX],
+            "velocity_mps": [err(f"vel_{a}", f"true_vel_{a}") for a in AX],
+            "attitude_rad": [err(n, f"true_{n}", wrap=True) for n in ("roll", "pitch", "yaw")],
+        }
     return {
         "rms_error_m": [_rms(ew[:, i]) for i in range(3)] if ew.size else [math.nan] * 3,
         "max_error_m": float(np.max(en[w])) if w.any() else math.nan,
@@ -123,6 +139,8 @@ def compute_metrics(cols: Mapping[str, Sequence[float]], spec: MetricsSpec, *,
         "stop_reason": stopped,
         "full_window": full_window,
         "disturbance_estimate_rms": est,
+        "estimate_error_rms": est_err,
+        "horizontal_error_p95_m": float(np.percentile(np.hypot(ew[:, 0], ew[:, 1]), 95.0)) if ew.size else math.nan,
         "window_s": [t0, t1],
         "sim_time_s": sim_t,
         "ticks": int(t.size),

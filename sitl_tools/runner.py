@@ -90,6 +90,7 @@ def _score(scn: Scenario, rows: list[tuple], wall: float) -> dict[str, Any]:
                         stopped=stop_reason(rows, scn), wall_time=wall)
     m["scenario"] = scn.name
     m["controller"] = scn.controller.name
+    m["estimator"] = scn.estimator.type
     m["duration_s"] = scn.duration
     return m
 
@@ -259,6 +260,11 @@ def format_metrics(m: dict[str, Any]) -> str:
     if est:
         lines.append("  ϑ1 − F̄ext RMS " + " ".join(f(v) for v in est["force_mps2"]) + " m/s², "
                      "ϑ2 − Γ̄ext RMS " + " ".join(f(v) for v in est["moment_radps2"]) + " rad/s²")
+    ee = m.get("estimate_error_rms")
+    if ee and m.get("estimator", "truth") != "truth":
+        lines.append(f"  {m['estimator']} estimate error RMS: position " + " ".join(f(v) for v in ee["position_m"])
+                     + " m, velocity " + " ".join(f(v) for v in ee["velocity_mps"])
+                     + " m/s, attitude " + " ".join(f(v) for v in ee["attitude_rad"]) + " rad")
     lines.append(f"  {m['sim_time_s']:.1f} simulated s in {m['wall_time_s']:.2f} wall s "
                  f"({m['realtime_factor']:.1f}× real time)")
     return "\n".join(lines)

@@ -17,7 +17,7 @@ Top-level keys (all optional except where noted):
 | `vehicle` | packaged glmav.yaml | nominal vehicle (path relative to this file, or a mapping): what the autopilot believes |
 | `mismatch` | none | plant ≠ model: `inertia_scale` (J_true = s·J, scalar or 3-vector; the paper's ΔJ = 0.5 J is 1.5), `mass_scale` (m_true = s·m) |
 | `actuators` | the vehicle's | overrides of the vehicle's `actuators` keys (omega_min/max, delta_max, lags), for plant and model alike |
-| `physics_rate_hz`, `initial`, `disturbances`, `sensors`, `drag_coeff`, `ground` | | plant side: `vehicle_sim.sim_config` keys, passed through (`sensors.suite` `ideal`/`realistic`, `sensors.mag`/`baro`/`gps` select or turn off the simulated sensors: docs/model.md#sensors) |
+| `physics_rate_hz`, `initial`, `disturbances`, `sensors`, `drag_coeff`, `ground`, `failures` | | plant side: `vehicle_sim.sim_config` keys, passed through (`sensors.suite` `ideal`/`realistic`, `sensors.mag`/`baro`/`gps` select or turn off the simulated sensors: docs/model.md#sensors) |
 | `estimator` | truth | the state the controller flies on: `truth` (the paper's full state) or `ekf`, or {`type`, `params`: EKF2_* overrides} (docs/estimation.md) |
 | `controller` | ftdo | a name (ftdo, none, eso, adaptive, pid) or {`name`, `gains` (mapping or YAML path), `rate_hz` (default 500; must divide physics_rate_hz)} |
 | `reference` | hold ξ(0) | {`type`: setpoint, waypoints, circle, helix, lemniscate, csv, ...}; see `_reference` |
@@ -48,7 +48,7 @@ from vehicle_sim.vehicle import vehicle_from_dict
 
 Vec3 = tuple[float, float, float]
 
-PLANT_KEYS = ("physics_rate_hz", "initial", "disturbances", "sensors", "drag_coeff", "ground")
+PLANT_KEYS = ("physics_rate_hz", "initial", "disturbances", "sensors", "drag_coeff", "ground", "failures")
 TOP_KEYS = {
     "name", "description", "duration", "seed", "vehicle", "mismatch", "actuators", *PLANT_KEYS,
     "controller", "reference", "metrics", "sweep", "estimator",

@@ -162,7 +162,8 @@ class EkfEstimator:
             pos, sig_xy = self._gps_local(m), max(m.gps_eph, self.settings.gps_p_noise)
         bb = h_baro - pos[2]
         self.kf.initialise(t, q, pos, (0.0, 0.0, 0.0), bb, sig_att=0.05,
-                           sig_pos=(sig_xy, sig_xy, 0.5), sig_vel=0.5, sig_bg=0.01, sig_ba=0.2,
+                           sig_pos=(sig_xy, sig_xy, 0.5), sig_vel=0.5, sig_bg=self.settings.gbias_init,
+                           sig_ba=self.settings.abias_init,
                            sig_bb=0.5)
         self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
         self.status.initialised = True

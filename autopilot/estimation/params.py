@@ -32,6 +32,8 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EKF2_GYR_B_NOISE", float, 1e-4, 0.0, 0.01, "rad/s/√s", "Gyro bias random walk (density)"),
     param("EKF2_ACC_B_NOISE", float, 6e-3, 0.0, 0.1, "m/s²/√s", "Accelerometer bias random walk (density)"),
     param("EKF2_BARO_BNOISE", float, 0.02, 0.0, 1.0, "m/√s", "Barometer offset random walk (baro drift, density)"),
+    param("EKF2_GBIAS_INIT", float, 0.01, 0.0, 0.2, "rad/s", "1σ of the gyro bias at start-up"),
+    param("EKF2_ABIAS_INIT", float, 0.2, 0.0, 0.5, "m/s²", "1σ of the accelerometer bias at start-up (calibrated IMU: smaller)"),
     param("EKF2_GPS_P_NOISE", float, 0.01, 0.005, 10.0, "m", "GPS position noise floor (the receiver's eph/epv if larger)"),
     param("EKF2_GPS_V_NOISE", float, 0.05, 0.01, 5.0, "m/s", "GPS velocity noise"),
     param("EKF2_BARO_NOISE", float, 0.3, 0.01, 15.0, "m", "Barometric height noise"),
@@ -70,6 +72,8 @@ class EkfSettings:
     gyr_b_noise: float = 1e-4
     acc_b_noise: float = 6e-3
     baro_b_noise: float = 0.02
+    gbias_init: float = 0.01
+    abias_init: float = 0.2
     gps_p_noise: float = 0.01
     gps_v_noise: float = 0.05
     baro_noise: float = 0.3
@@ -98,6 +102,7 @@ class EkfSettings:
             mag_delay_s=g("EKF2_MAG_DELAY") * 1e-3, gyr_noise=g("EKF2_GYR_NOISE"),
             acc_noise=g("EKF2_ACC_NOISE"), gyr_b_noise=g("EKF2_GYR_B_NOISE"),
             acc_b_noise=g("EKF2_ACC_B_NOISE"), baro_b_noise=g("EKF2_BARO_BNOISE"),
+            gbias_init=g("EKF2_GBIAS_INIT"), abias_init=g("EKF2_ABIAS_INIT"),
             gps_p_noise=g("EKF2_GPS_P_NOISE"), gps_v_noise=g("EKF2_GPS_V_NOISE"),
             baro_noise=g("EKF2_BARO_NOISE"), head_noise=g("EKF2_HEAD_NOISE"),
             mag_decl_deg=g("EKF2_MAG_DECL"), gps_p_gate=g("EKF2_GPS_P_GATE"),
