@@ -115,6 +115,8 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
     if estimator is not None:
         registry.set("EST_TYPE", estimator_index(estimator))
     core.estimator = make_estimator(EST_NAMES[int(registry.get("EST_TYPE"))], registry, GeoOrigin(*home))
+    if core.estimator.name != "truth":  # truth: the full state is always "aligned" (as before)
+        commander.attach_estimator(core.estimator.status)
     return AutopilotParts(core, commander, registry, airframe, cparams)
 
 

@@ -165,6 +165,8 @@ SCENARIO_KEY_TEXT = {
                    "{`name`, `gains` (mapping or YAML path), `rate_hz` (default 500, divides the physics rate)}"),
     "reference": ("hold ξ(0)", "one of `setpoint`, `waypoints`, `circle`, `helix`, `lemniscate`, `csv` "
                   "([below](#references))"),
+    "estimator": ("truth", "the state the controller flies on: `truth` (the simulator's full state) or "
+                  "`ekf`, or {`type`, `params`: EKF2_* overrides} ([estimation.md](estimation.md))"),
     "metrics": ("", "`window` [t0, t1] (default [T/4, T]), `settle_band` 0.05 m, `divergence_m` 20, "
                 "`tilt_limit` 1.4 rad"),
     "sweep": ("", "variation sizes for `coax-sitl sweep`: `mass_error` 0.1, `inertia_error` 0.3, "

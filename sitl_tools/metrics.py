@@ -118,7 +118,9 @@ def compute_metrics(cols: Mapping[str, Sequence[float]], spec: MetricsSpec, *,
         }
     sim_t = float(t[-1]) if sim_time is None and t.size else (sim_time or 0.0)
     est_err: dict[str, list[float]] | None = None
-    if "true_pos_x" in cols and w.any():
+    need = [f"{p}{n}" for n in (*(f"pos_{a}" for a in AX), *(f"vel_{a}" for a in AX), "roll", "pitch", "yaw")
+            for p in ("", "true_")]
+    if all(c in cols for c in need) and w.any():
         def err(a: str, b: str, wrap: bool = False) -> float:
             d = _col(cols, a)[w] - _col(cols, b)[w]
             return _rms(np.remainder(d + math.pi, 2.0 * math.pi) - math.pi if wrap else d)

@@ -46,6 +46,11 @@ class Arming(CommanderState):
             high = self._home is not None and self._height() >= c.alt_max
             if moving or high:
                 out.append("not landed: vehicle moving or above the ground")
+        es = self._est_status
+        if es is not None:
+            why = es.not_ready_reason()
+            if why:
+                out.append(why)
         if self._home is None and self.origin is None:
             out.append("no home: no geodetic origin to place home")
         out.extend(self._failsafe_refusals())

@@ -57,11 +57,13 @@ BIT_FENCE = M.MAV_SYS_STATUS_GEOFENCE
 BIT_BATTERY = M.MAV_SYS_STATUS_SENSOR_BATTERY
 BIT_MEAS = (M.MAV_SYS_STATUS_SENSOR_VISION_POSITION | M.MAV_SYS_STATUS_SENSOR_GPS
             | M.MAV_SYS_STATUS_AHRS)
+BIT_GPS = M.MAV_SYS_STATUS_SENSOR_GPS
+BIT_AHRS = M.MAV_SYS_STATUS_AHRS
 BIT_AUTHORITY = (M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
                  | M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
                  | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
 #: every bit the failsafes report on (the MAVLink layer marks them present and enabled)
-MONITORED_BITS = BIT_OFFBOARD | BIT_FENCE | BIT_BATTERY | BIT_MEAS | BIT_AUTHORITY
+MONITORED_BITS = BIT_OFFBOARD | BIT_FENCE | BIT_BATTERY | BIT_MEAS | BIT_AUTHORITY | BIT_GPS | BIT_AHRS
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,23 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
         ("COM_SAT_T",), "COM_SAT_ACT", "warn",
         "the leaky saturation time decays back to zero",
         BIT_AUTHORITY, M.MAV_SEVERITY_CRITICAL, emergency=True,
+    ),
+    # the estimator rows (docs/estimation.md): they hold only with the `ekf` estimator
+    FailsafeSpec(
+        "gps_loss", "position aiding lost",
+        "the EKF dead-reckons (no GPS position fused for 1 s) while flying: warned at once, the "
+        "action after COM_GPS_LOSS_T of dead reckoning",
+        ("COM_GPS_LOSS_T",), "COM_GPS_LOSS_ACT", "warn (the mission flies on), then Land",
+        "GPS fused again (the estimate is reset to it and guidance shifts by the step)",
+        BIT_GPS, M.MAV_SEVERITY_CRITICAL, delay_param="COM_GPS_LOSS_T",
+    ),
+    FailsafeSpec(
+        "est_fault", "estimator diverged",
+        "the EKF's state or covariance is non-finite, or its horizontal position variance is above "
+        "EKF2_DIV_VAR, while armed",
+        ("EKF2_DIV_VAR",), "COM_EST_ACT", "Land (the blind descent if the estimate is unusable)",
+        "latched until the estimator is healthy again (it is not reset in flight)",
+        BIT_AHRS, M.MAV_SEVERITY_EMERGENCY, emergency=True,
     ),
 )
 SPECS: dict[str, FailsafeSpec] = {s.key: s for s in FAILSAFES}

@@ -111,6 +111,29 @@ class FailsafeChecks(CommanderState):
         self._row_geofence(t, m, flying)
         self._row_battery(t)
         self._row_authority(t, dt, flying)
+        if self._est_status is not None:
+            self._row_estimator(t, flying)
+
+    def attach_estimator(self, status: object) -> None:
+        """The estimator's `EstimatorStatus` (autopilot.estimation): arming reads whether it is
+        ready, the gps_loss / est_fault rows whether it dead-reckons or diverged."""
+        self._est_status = status
+
+    def _row_estimator(self, t: float, flying: bool) -> None:
+        """Rows `gps_loss` (dead reckoning while flying → warn, then COM_GPS_LOSS_ACT after
+        COM_GPS_LOSS_T) and `est_fault` (diverged while armed → COM_EST_ACT)."""
+        es = self._est_status
+        fs = self._fs
+        dr = flying and es.dead_reckoning
+        if dr or fs.state["gps_loss"].active:
+            due = fs.condition("gps_loss", t, dr, f"dead reckoning for {es.aiding_lost_s:.1f} s" if dr else "")
+            if due is not None:
+                self._apply_failsafe(due)
+        bad = self._armed and es.diverged
+        if bad or fs.state["est_fault"].active:
+            due = fs.condition("est_fault", t, bad, "covariance or state out of bounds" if bad else "")
+            if due is not None:
+                self._apply_failsafe(due)
 
     def _row_meas_loss(self, t: float, m: SensorInput) -> None:
         """Row `meas_loss`: stale, non-finite or frozen measurement → blind descent in the air,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 from enum import Enum
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -161,6 +162,7 @@ class CommanderState:
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
         self._tick_fin: bool | None = None  # this tick's measurement all finite (None: no tick)
+        self._est_status: Any = None  # the estimator's status (attach_estimator); None: none attached
         self._refresh_cfg()
         params.on_change(None, lambda *_: self._refresh_cfg())
 

@@ -20,10 +20,13 @@ __all__ = ["ORIGIN", "Flight", "rel_item"]
 class Flight:
     """Lockstep loop like sitl_tools.inprocess, with a hook to drive the commander per tick."""
 
-    def __init__(self, scenario: dict | None = None) -> None:
+    def __init__(self, scenario: dict | None = None, estimator: str | None = None,
+                 corrupt_state: bool = False) -> None:
         self.sim = Simulator(load_config(scenario) if scenario else load_sim_config(None, None))
         self.core = SimLinkCore(self.sim, DEFAULT_EXCHANGE_HZ, 1, DEFAULT_HOME[2])
-        self.parts = build_autopilot(None, "ftdo", None, 500.0, None, speed=0.0, home=DEFAULT_HOME)
+        self.parts = build_autopilot(None, "ftdo", None, 500.0, None, speed=0.0, home=DEFAULT_HOME,
+                                     estimator=estimator)
+        self.corrupt_state = corrupt_state  # overwrite the decoded ODOMETRY fields every exchange
         self.cmdr = self.parts.commander
         self.ap = self.parts.core
         self.dec = MeasurementDecoder(SensorInput)
@@ -38,6 +41,9 @@ class Flight:
         t_end = self.t + seconds
         while self.t < t_end - 1e-9:
             m = self.dec.decode(self.data)
+            if self.corrupt_state:
+                k = m.time_usec * 1e-6
+                m.pos, m.vel, m.euler, m.rates = (k, -k, 9.0), (3.0, 2.0, 1.0), (0.5, -0.5, k), (1.0, 1.0, 1.0)
             u0, u1, u2, u3, armed = self.ap.on_measurement(m, 0.0)
             ctl = self.enc.encode(m.time_usec, u0, u1, u2, u3, armed)
             if self.ap.after_tick(0.0) is not None:

@@ -184,3 +184,18 @@ def test_made_from_the_registry():
     with pytest.raises(ValueError, match="estimator 'kalman'"):
         make_estimator("kalman", reg, ORIGIN)
     assert reg.get("EKF2_GPS_DELAY") != DEFAULT_GPS_DELAY_MS
+
+
+def test_defaults_match_the_simulated_sensors():
+    """EKF2_GPS_DELAY = the receiver's default latency, EKF2_MAG_DECL = the simulated field's
+    declination (the autopilot knows them only through its parameters)."""
+    from importlib import resources
+
+    import yaml
+
+    from autopilot.estimation.params import DEFAULT_MAG_DECL_DEG
+
+    veh = yaml.safe_load(resources.files("vehicle_sim").joinpath("data", "glmav.yaml").read_text())
+    s = veh["sensors"]
+    assert DEFAULT_GPS_DELAY_MS == pytest.approx(1e3 * s["gps"]["latency"])
+    assert DEFAULT_MAG_DECL_DEG == pytest.approx(s["mag"]["declination_deg"])

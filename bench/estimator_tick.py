@@ -1,0 +1,100 @@
+"""The estimator's cost per control tick, and the one-process real-time factor of paper_b_ekf
+beside paper_b in the same run (docs/estimation.md, "Cost"; docs/benchmarks.md).
+
+    python bench/estimator_tick.py                 # 20 simulated s of each, 2 runs
+    python bench/estimator_tick.py --duration 60 --runs 3
+
+Per-tick cost: `EkfEstimator.update` timed with perf_counter on every exchange of the
+paper_b_ekf flight (500 Hz; one EKF prediction every EKF2_PREDICT_US = 10 ms, GPS 10 Hz, mag
+100 Hz, baro 50 Hz): median and p99 [µs], and the same for the whole control tick
+(`AutopilotCore.on_measurement`) to put it in proportion. Real-time factor: simulated seconds
+per wall second of `coax-sitl run` in one process, the two scenarios interleaved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from sitl_tools.inprocess import run_inprocess  # noqa: E402
+from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file  # noqa: E402
+from sitl_tools.scenario_pilot import build_scenario_autopilot  # noqa: E402
+from vehicle_sim.simulator import Simulator  # noqa: E402
+
+
+def _scenario(name: str, duration: float):
+    scn = load_scenario_file(find_scenario(name))
+    d = copy.deepcopy(scn.data)
+    d["duration"] = duration
+    d["metrics"] = {"window": [0.25 * duration, duration]}
+    return load_scenario(d, scn.file, scn.base_dir)
+
+
+def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[float], list[float]]:
+    """(real-time factor, estimator µs per exchange, control tick µs per exchange)."""
+    scn = _scenario(name, duration)
+    sim = Simulator(scn.sim_config)
+    parts, _ = build_scenario_autopilot(scn)
+    core = parts.core
+    est_us: list[float] = []
+    tick_us: list[float] = []
+    if time_ticks:
+        perf = time.perf_counter
+        est = core.estimator
+        upd, onm = est.update, core.on_measurement
+
+        def timed_update(m):
+            t0 = perf()
+            out = upd(m)
+            est_us.append((perf() - t0) * 1e6)
+            return out
+
+        def timed_tick(m, wall):
+            t0 = perf()
+            out = onm(m, wall)
+            tick_us.append((perf() - t0) * 1e6)
+            return out
+
+        est.update = timed_update  # type: ignore[method-assign]
+        core.on_measurement = timed_tick  # type: ignore[method-assign]
+    res = run_inprocess(scn.duration, sim=sim, parts=parts, exchange_hz=scn.exchange_hz, keep_rows=False)
+    return res.real_time_factor(), est_us, tick_us
+
+
+def _q(xs: list[float], p: float) -> float:
+    s = sorted(xs)
+    return s[min(len(s) - 1, int(p * len(s)))]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per flight")
+    ap.add_argument("--runs", type=int, default=2)
+    a = ap.parse_args(argv)
+    rtf: dict[str, list[float]] = {"paper_b": [], "paper_b_ekf": []}
+    for _ in range(a.runs):
+        for name in rtf:
+            rtf[name].append(_fly(name, a.duration, time_ticks=False)[0])
+    _, est_us, tick_us = _fly("paper_b_ekf", a.duration, time_ticks=True)
+    print(f"estimator (ekf) per exchange: median {statistics.median(est_us):.0f} µs, "
+          f"p99 {_q(est_us, 0.99):.0f} µs, max {max(est_us):.0f} µs ({len(est_us)} exchanges)")
+    print(f"whole control tick on the ekf: median {statistics.median(tick_us):.0f} µs, "
+          f"p99 {_q(tick_us, 0.99):.0f} µs")
+    for name, v in rtf.items():
+        print(f"{name}: one-process real-time factor median {statistics.median(v):.2f}× "
+              f"(runs: {', '.join(f'{x:.2f}' for x in v)})")
+    b, e = statistics.median(rtf["paper_b"]), statistics.median(rtf["paper_b_ekf"])
+    print(f"paper_b_ekf / paper_b: {e / b:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

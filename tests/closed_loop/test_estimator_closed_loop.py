@@ -1,0 +1,63 @@
+"""The `ekf` estimator in the closed loop (real simulator-link datagrams, the simulated sensor
+suite): alignment before arming, flight on the estimate only, the GPS-loss failsafe
+(docs/estimation.md, docs/safety.md)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from support.flight import Flight
+
+from autopilot.commander import FlightMode
+
+SENSORS = {"sensors": {"suite": "realistic", "gps": "rtk"}}
+
+
+def test_arming_refused_until_aligned_then_flies_on_the_estimate():
+    f = Flight(SENSORS, estimator="ekf")
+    c = f.cmdr
+    f.run(0.3)
+    r = c.arm()
+    assert not r.accepted and "estimator aligning" in r.reason
+    f.run(1.5)
+    assert c.arm().accepted, f.events[-3:]
+    assert c.takeoff(1.5).accepted
+    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
+    f.run(3.0)
+    x, y, z = f.sim.pos
+    assert math.hypot(x, y) < 0.1 and abs(z - 1.5) < 0.1
+    m = f.ap.measurement
+    assert math.dist(m.pos, f.sim.pos) < 0.05  # what the loop flew on is the estimate
+
+
+def test_nothing_of_the_truth_leaks_into_the_ekf_loop():
+    """ODOMETRY (the simulator's full state) corrupted in every exchange: the same flight,
+    tick for tick, as with it intact (external vision is not fused)."""
+    runs = []
+    for corrupt in (False, True):
+        f = Flight(SENSORS, estimator="ekf", corrupt_state=corrupt)
+        f.run(1.8)
+        assert f.cmdr.arm().accepted and f.cmdr.takeoff(1.0).accepted
+        f.run(4.0)
+        runs.append([(r[0], r[1], r[2]) for r in f.rows])
+    assert runs[0] == runs[1]
+
+
+@pytest.mark.slow
+def test_gps_lost_in_flight_dead_reckons_then_lands():
+    f = Flight(SENSORS, estimator="ekf")
+    c = f.cmdr
+    c.params.set("COM_GPS_LOSS_T", 4.0)
+    f.run(1.8)
+    assert c.arm().accepted and c.takeoff(1.5).accepted
+    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
+    f.sim.inject_failure({"type": "gps_loss"})
+    t_loss = f.t
+    f.until(lambda: any(e.startswith("Failsafe: position aiding lost") for e in f.events), 3.0)
+    assert c.mode is FlightMode.HOLD  # warned only: dead reckoning holds position
+    f.until(lambda: c.mode is FlightMode.LAND, 8.0)
+    assert f.t - t_loss >= 4.0  # not before COM_GPS_LOSS_T of dead reckoning
+    assert "Position aiding lost: Land" in f.events
+    f.until(lambda: not c.armed, 30.0)
+    assert f.sim.landed and math.hypot(*f.sim.pos[:2]) < 1.0  # drifted little on IMU + baro
