@@ -159,12 +159,14 @@ class EkfEstimator:
         h_baro = m.pressure_alt - self.origin.alt if math.isfinite(m.pressure_alt) else 0.0
         pos, sig_xy = (0.0, 0.0, h_baro), 1.0
         if m.gps_fresh and m.gps_fix >= 3:
-            pos, sig_xy = self._gps_local(m), max(m.gps_eph, self.settings.gps_p_noise)
+            g = self._gps_local(m)
+            pos, sig_xy = (g[0], g[1], g[2] if self.settings.hgt_ref_gps else h_baro), \
+                max(m.gps_eph, self.settings.gps_p_noise)
         bb = h_baro - pos[2]
         self.kf.initialise(t, q, pos, (0.0, 0.0, 0.0), bb, sig_att=0.05,
                            sig_pos=(sig_xy, sig_xy, 0.5), sig_vel=0.5, sig_bg=self.settings.gbias_init,
                            sig_ba=self.settings.abias_init,
-                           sig_bb=0.5)
+                           sig_bb=0.5 if self.settings.hgt_ref_gps else 0.01)
         self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
         self.status.initialised = True
 
@@ -267,8 +269,10 @@ class EkfEstimator:
                 self._gps_reject_since = None
                 self._last_gps_fuse = t
                 return
-        f = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
-        st.pos_vert_ratio = f.ratio
+        if s.hgt_ref_gps:
+            st.pos_vert_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
+        else:  # the barometer is the height reference: the GPS height is only monitored
+            st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
         if math.isfinite(vel[0]):
             r = s.gps_v_noise ** 2
             v = kf.v
@@ -278,7 +282,8 @@ class EkfEstimator:
     def _reset_position(self, pos: Vec3, vel: Vec3, eph: float, epv: float) -> None:
         kf, s, st = self.kf, self.settings, self.status
         kf.inject()
-        d = kf.reset_position((pos[0], pos[1]), pos[2], max(eph, s.gps_p_noise), max(epv, s.gps_p_noise))
+        d = kf.reset_position((pos[0], pos[1]), pos[2] if s.hgt_ref_gps else None,
+                              max(eph, s.gps_p_noise), max(epv, s.gps_p_noise))
         dv = (0.0, 0.0, 0.0)
         if math.isfinite(vel[0]):
             v0 = kf.v

@@ -23,6 +23,9 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EST_TYPE", "enum", EST_TRUTH, unit="", description=(
         "State estimator the controller flies on: truth (the simulator's full state, the paper's "
         "assumption) or ekf (IMU + GPS + baro + mag); read at start-up"), choices=EST_NAMES),
+    param("EKF2_HGT_REF", "enum", 0, description=(
+        "Height reference: Baro (GPS height not fused; the baro offset fixed at start-up) or GPS "
+        "(GPS height fused, the baro offset estimated: RTK receivers)"), choices={0: "Baro", 1: "GPS"}),
     param("EKF2_PREDICT_US", int, 10000, 2000, 20000, "µs", "EKF prediction period (IMU downsampled to it)"),
     param("EKF2_GPS_DELAY", float, DEFAULT_GPS_DELAY_MS, 0.0, 300.0, "ms", "GPS measurement delay relative to the IMU"),
     param("EKF2_BARO_DELAY", float, 0.0, 0.0, 300.0, "ms", "Barometer delay relative to the IMU"),
@@ -70,6 +73,7 @@ class EkfSettings:
     """The EKF2_* values a filter is built with (a snapshot of the registry)."""
 
     predict_s: float = 0.01
+    hgt_ref_gps: bool = False
     gps_delay_s: float = DEFAULT_GPS_DELAY_MS * 1e-3
     baro_delay_s: float = 0.0
     mag_delay_s: float = 0.0
@@ -103,7 +107,7 @@ class EkfSettings:
     def from_registry(cls, reg: ParamRegistry) -> EkfSettings:
         g = reg.get_float
         return cls(
-            predict_s=int(reg.get("EKF2_PREDICT_US")) * 1e-6,
+            predict_s=int(reg.get("EKF2_PREDICT_US")) * 1e-6, hgt_ref_gps=int(reg.get("EKF2_HGT_REF")) == 1,
             gps_delay_s=g("EKF2_GPS_DELAY") * 1e-3, baro_delay_s=g("EKF2_BARO_DELAY") * 1e-3,
             mag_delay_s=g("EKF2_MAG_DELAY") * 1e-3, gyr_noise=g("EKF2_GYR_NOISE"),
             acc_noise=g("EKF2_ACC_NOISE"), gyr_b_noise=g("EKF2_GYR_B_NOISE"),

@@ -24,7 +24,7 @@ ORIGIN = GeoOrigin(47.397742, 8.545594, 488.0)
 def _fly(syn: SyntheticSensors, duration: float, settings: EkfSettings | None = None,
          t_from: float = 5.0) -> tuple[EkfEstimator, np.ndarray]:
     """Run the filter; rows of (t, pos err[3], vel err[3], att err[3]) after t_from."""
-    est = EkfEstimator(settings or EkfSettings(gps_delay_s=syn.gps_delay), ORIGIN)
+    est = EkfEstimator(settings or EkfSettings(hgt_ref_gps=True, gps_delay_s=syn.gps_delay), ORIGIN)
     rows = []
     for m in syn.samples(duration):
         out = est.update(m)
@@ -89,14 +89,14 @@ def test_delay_compensation_matters():
     receiver latency: the along-track error is several times the compensated one."""
     syn = SyntheticSensors(ORIGIN, gps_sigma=0.0, gps_vel_sigma=0.0)
     _, good = _fly(syn, 15.0)
-    _, bad = _fly(syn, 15.0, EkfSettings(gps_delay_s=0.0))
+    _, bad = _fly(syn, 15.0, EkfSettings(hgt_ref_gps=True, gps_delay_s=0.0))
     g, b = np.hypot(*_rms(good[:, 1:3])), np.hypot(*_rms(bad[:, 1:3]))
     assert b > 4.0 * g and b > 0.03, (g, b)
 
 
 def test_alignment_at_rest_then_ready():
     syn = SyntheticSensors(ORIGIN, trajectory=hover_trajectory)
-    est = EkfEstimator(EkfSettings(align_t=1.0), ORIGIN)
+    est = EkfEstimator(EkfSettings(hgt_ref_gps=True, align_t=1.0), ORIGIN)
     reasons = []
     for m in syn.samples(3.0):
         est.update(m)
@@ -112,7 +112,7 @@ def test_gps_outage_dead_reckons_then_resets_without_jumping_the_output():
     stays continuous, and on the GPS's return the position is reset once with the step
     reported (guidance shifts its references by it)."""
     syn = SyntheticSensors(ORIGIN, gps_off=(20.0, 30.0))
-    est = EkfEstimator(EkfSettings(gps_delay_s=syn.gps_delay), ORIGIN)
+    est = EkfEstimator(EkfSettings(hgt_ref_gps=True, gps_delay_s=syn.gps_delay), ORIGIN)
     dr, prev, jumps = [], None, []
     for m in syn.samples(36.0):
         out = est.update(m)
@@ -146,7 +146,7 @@ def test_mag_heading_reset():
     """A heading 90° off at start-up (the filter starts with a wrong declination, corrected
     live) is first rejected by the gate, then reset and reported."""
     syn = SyntheticSensors(ORIGIN, trajectory=hover_trajectory)
-    est = EkfEstimator(EkfSettings(), ORIGIN)
+    est = EkfEstimator(EkfSettings(hgt_ref_gps=True), ORIGIN)
     samples = syn.samples(8.0)
     for _ in range(500):
         est.update(next(samples))
@@ -160,8 +160,8 @@ def test_mag_heading_reset():
 def test_estimate_ignores_the_simulator_state_sample():
     """The EKF reads nothing of the ODOMETRY fields: corrupting them changes nothing."""
     a = SyntheticSensors(ORIGIN)
-    ea = EkfEstimator(EkfSettings(), ORIGIN)
-    eb = EkfEstimator(EkfSettings(), ORIGIN)
+    ea = EkfEstimator(EkfSettings(hgt_ref_gps=True), ORIGIN)
+    eb = EkfEstimator(EkfSettings(hgt_ref_gps=True), ORIGIN)
     for m in a.samples(3.0):
         m2 = replace(m, pos=(9.0, 9.0, 9.0), vel=(1.0, 2.0, 3.0), euler=(1.0, 1.0, 1.0),
                      rates=(5.0, 5.0, 5.0), t=123.0, have_state=True)

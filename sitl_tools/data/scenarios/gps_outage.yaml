@@ -11,7 +11,7 @@ initial:
 sensors: {suite: realistic, gps: rtk}
 failures:
   - {type: gps_loss, t_start: 20.0, duration: 10.0}
-estimator: ekf
+estimator: {type: ekf, params: {EKF2_HGT_REF: 1}}  # the GPS is the height reference
 controller: {name: ftdo, rate_hz: 500}
 reference:
   type: waypoints

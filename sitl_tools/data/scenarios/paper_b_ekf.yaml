@@ -23,7 +23,7 @@ disturbances:
   - {type: paper_moment, reading: normalized, onsets: [10.0, 10.0, 10.0], amplitude: [0.3, 0.3, 0.5], omega: 0.1, start: absolute}
 estimator:
   type: ekf
-  params: {EKF2_ABIAS_INIT: 0.02}  # the filter knows the accelerometer is calibrated
+  params: {EKF2_ABIAS_INIT: 0.02, EKF2_HGT_REF: 1}  # calibrated accelerometer; RTK height
 controller: {name: ftdo, rate_hz: 500}
 reference: {type: setpoint, pos: [1.0, 1.0, 1.0], yaw: 0.0}
 metrics: {window: [15.0, 60.0], settle_band: 0.05}

@@ -18,7 +18,7 @@ sensors:
 disturbances:
   - {type: paper_force, reading: normalized, onsets: [10.0, 30.0, 40.0], amplitude: [1.0, 1.0, 1.0], omega: 0.1, start: absolute}
   - {type: paper_moment, reading: normalized, onsets: [10.0, 10.0, 10.0], amplitude: [0.3, 0.3, 0.5], omega: 0.1, start: absolute}
-estimator: ekf
+estimator: {type: ekf, params: {EKF2_HGT_REF: 1}}  # the GPS is the height reference
 controller: {name: ftdo, rate_hz: 500}
 reference: {type: setpoint, pos: [1.0, 1.0, 1.0], yaw: 0.0}
 metrics: {window: [15.0, 60.0], settle_band: 0.05}
