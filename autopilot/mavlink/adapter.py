@@ -53,6 +53,9 @@ class CoreSnapshotSource:
         s.t = core.t
         s.pos, s.vel, s.euler, s.rates = m.pos, m.vel, m.euler, m.rates
         s.valid = bool(getattr(m, "have_state", True)) and (core.t - m.t) <= self.stale_after
+        est = getattr(core, "estimator", None)
+        if est is not None and est.name != "truth":
+            s.gps, s.estimator = m, est.status
         st = self.commander.status()
         s.armed = st.armed
         cm = custom_mode(st.mode)

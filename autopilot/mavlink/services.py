@@ -50,6 +50,7 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
     M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
     M.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
+    M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 1.0,  # sent only with the `ekf` estimator
     M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
     M.MAVLINK_MSG_ID_ATTITUDE: 20.0,
     M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0,
@@ -170,6 +171,7 @@ class MavlinkServices:
             M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: b.extended_sys_state,
             M.MAVLINK_MSG_ID_BATTERY_STATUS: b.battery_status,
             M.MAVLINK_MSG_ID_GPS_RAW_INT: b.gps_raw_int,
+            M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: b.estimator_status,
             M.MAVLINK_MSG_ID_HOME_POSITION: b.home_position,
             M.MAVLINK_MSG_ID_ATTITUDE: b.attitude,
             M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: b.attitude_quaternion,

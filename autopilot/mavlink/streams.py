@@ -6,8 +6,10 @@ Every frame change goes through ``simlink.frames`` and every global position thr
 - ATTITUDE / ATTITUDE_QUATERNION: η and Ω_b flipped to NED/FRD.
 - LOCAL_POSITION_NED / ODOMETRY: ξ, υ in NED about the geodetic origin; ODOMETRY velocity is in
   the child frame BODY_FRD, as the message defines; covariances unknown (NaN first element).
-- GLOBAL_POSITION_INT / GPS_RAW_INT: the same state through the WGS84 tangent plane; the GPS is
-  the simulator's state (3D fix, 12 satellites, HDOP 0.8), not a noisy receiver model.
+- GLOBAL_POSITION_INT / GPS_RAW_INT: the same state through the WGS84 tangent plane; with the
+  `truth` estimator the GPS is the simulator's state (3D fix, 12 satellites, HDOP 0.8); with
+  `ekf` GPS_RAW_INT is the simulated receiver's last fix (its noise, eph/epv, fix, satellites).
+- ESTIMATOR_STATUS (`ekf` only): flags, innovation test ratios, accuracies (docs/estimation.md).
 - SERVO_OUTPUT_RAW: the four actuator channels of the simulator link as 1000..2000 µs
   (Ω normalised 0..1, δ normalised −1..1); ACTUATOR_OUTPUT_STATUS: the physical values
   [Ω1 rad/s, Ω2 rad/s, δcx rad, δcy rad].
@@ -228,6 +230,9 @@ class Builders:
         )
 
     def gps_raw_int(self, snap: VehicleSnapshot):
+        g = snap.gps
+        if g is not None:
+            return self._gps_raw_receiver(snap.t, g)
         lat, lon, alt = self.global_pos(snap)
         vn, ve = snap.vel[0], -snap.vel[1]
         gs = math.hypot(vn, ve)
@@ -244,6 +249,47 @@ class Builders:
             min(65534, int(gs * 100.0)),
             cog,
             12,
+        )
+
+    @staticmethod
+    def _gps_raw_receiver(t: float, g) -> object:
+        """GPS_RAW_INT of the receiver's last fix (a SensorInput's gps_* fields)."""
+        vn, vw, _vu = g.gps_vel_nwu
+        ve = -vw
+        ok = math.isfinite(vn) and math.isfinite(ve)
+        gs = math.hypot(vn, ve) if ok else 0.0
+        cog = int(round(math.degrees(math.atan2(ve, vn)) * 100.0)) % 36000 if ok and gs > 0.1 else 65535
+
+        def cm(x: float) -> int:
+            return min(65534, int(round(x * 100.0))) if math.isfinite(x) else 65535
+
+        return M.MAVLink_gps_raw_int_message(
+            g.gps_time_usec, g.gps_fix, g.gps_lat_e7, g.gps_lon_e7, g.gps_alt_mm,
+            cm(g.gps_eph), cm(g.gps_epv), cm(gs) if ok else 65535, cog, g.gps_sats,
+        )
+
+    def estimator_status(self, snap: VehicleSnapshot):
+        es = snap.estimator
+        if es is None:
+            return None
+        flags = 0
+        if es.initialised and not es.diverged:
+            flags |= M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_VERT | M.ESTIMATOR_POS_VERT_ABS
+            if es.gps_fusing:
+                flags |= (M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_POS_HORIZ_REL
+                          | M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_PRED_POS_HORIZ_REL
+                          | M.ESTIMATOR_PRED_POS_HORIZ_ABS)
+            elif es.dead_reckoning:
+                flags |= M.ESTIMATOR_CONST_POS_MODE
+        if es.gps_rejects and es.pos_horiz_ratio > 1.0:
+            flags |= M.ESTIMATOR_GPS_GLITCH
+
+        def f(x: float) -> float:
+            return float(x) if math.isfinite(x) else 0.0
+
+        return M.MAVLink_estimator_status_message(
+            _us(snap.t), flags, f(es.vel_ratio), f(es.pos_horiz_ratio), f(es.pos_vert_ratio),
+            f(es.mag_ratio), 0.0, 0.0, f(es.pos_horiz_accuracy), f(es.pos_vert_accuracy),
         )
 
     def vfr_hud(self, snap: VehicleSnapshot):

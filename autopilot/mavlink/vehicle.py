@@ -64,6 +64,10 @@ class VehicleSnapshot:
     battery_consumed_mah: float = float("nan")
     battery_remaining: float = float("nan")  # 0..1
     tick_stats: Any = None  # autopilot.loop.TickStats, for the windowed TICK_* values
+    # With the `ekf` estimator (docs/estimation.md): the receiver's last fix (the SensorInput's
+    # gps_* fields: GPS_RAW_INT) and the estimator's status (ESTIMATOR_STATUS); None with truth
+    gps: Any = None
+    estimator: Any = None
     # New since the previous snapshot (the provider hands each one over once):
     events: tuple = ()  # commander Events (.text, .severity) → STATUSTEXT
     reached: tuple[int, ...] = ()  # mission seqs reached → MISSION_ITEM_REACHED

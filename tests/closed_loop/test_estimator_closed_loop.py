@@ -61,3 +61,36 @@ def test_gps_lost_in_flight_dead_reckons_then_lands():
     assert "Position aiding lost: Land" in f.events
     f.until(lambda: not c.armed, 30.0)
     assert f.sim.landed and math.hypot(*f.sim.pos[:2]) < 1.0  # drifted little on IMU + baro
+
+
+def test_ground_station_sees_the_receiver_and_the_estimator():
+    """With `ekf`, GPS_RAW_INT is the simulated receiver (the `standard` profile's spread while
+    landed, its eph and satellites) and ESTIMATOR_STATUS says when the position is usable."""
+    import statistics
+
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from autopilot.app import DEFAULT_HOME
+    from autopilot.mavlink.adapter import CoreSnapshotSource
+    from autopilot.mavlink.modes import ModeTable
+    from autopilot.mavlink.streams import Builders
+
+    f = Flight({"sensors": {"suite": "realistic", "gps": "standard"}}, estimator="ekf")
+    src = CoreSnapshotSource(f.ap, f.cmdr, DEFAULT_HOME)
+    b = Builders(ModeTable(), 10.0)
+    f.run(0.05)
+    first = b.estimator_status(src())
+    assert not first.flags & mavlink.ESTIMATOR_POS_HORIZ_ABS
+    lats, seen = [], set()
+    for _ in range(60):
+        f.run(0.1)
+        g = b.gps_raw_int(src())
+        if g.time_usec not in seen:
+            seen.add(g.time_usec)
+            lats.append(g.lat * 1e-7 * 111_195.0)  # [m] north
+            assert g.fix_type == 3 and g.satellites_visible == 14 and 30 < g.eph < 150
+    spread = statistics.pstdev(lats)
+    assert 0.1 < spread < 1.0, spread  # white σ 0.3 m + a slow Gauss-Markov part: not a truth copy
+    st = b.estimator_status(src())
+    assert st.flags & mavlink.ESTIMATOR_POS_HORIZ_ABS and st.flags & mavlink.ESTIMATOR_ATTITUDE
+    assert 0.0 <= st.pos_horiz_ratio < 1.0

@@ -83,8 +83,8 @@ def test_default_rates(bench):
     for msgid, hz in DEFAULT_RATES_HZ.items():
         name = M.mavlink_map[msgid].msgname
         per = 6 if name == "DEBUG_VECT" else (5 if name == "NAMED_VALUE_FLOAT" else 1)
-        if name == "HOME_POSITION":
-            continue  # no home in this snapshot
+        if name in ("HOME_POSITION", "ESTIMATOR_STATUS"):
+            continue  # no home, no estimator status (truth) in this snapshot
         if name == "NAMED_VALUE_FLOAT":
             assert c[name] == 0  # no controller, no loop statistics in this snapshot
             continue
