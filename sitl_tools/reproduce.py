@@ -31,7 +31,7 @@ from sitl_tools.metrics import json_safe
 CONTROLLERS = ("ftdo", "eso", "adaptive", "pid", "none")
 #: (scenario, paper case label) flown by every controller
 MATRIX = (("paper_b", "a/b/e"), ("paper_c", "c"), ("paper_d", "d"), ("paper_physical", "stress"),
-          ("wind_gust", "wind"), ("helix_limits", "helix"))
+          ("wind_gust", "wind"), ("helix_limits", "helix"), ("paper_b_ekf", "b on the EKF"))
 #: (scenario, controller) flown once more: Fig. 10c
 EXTRA = (("paper_d_noise", "ftdo"),)
 QUICK = (("paper_b", "ftdo"), ("paper_b", "none"))
@@ -159,6 +159,24 @@ Readings of the paper's ambiguities ([docs/controller.md](../controller.md#readi
 | — | actuators | [our assumption](../model.md#actuators-ours): Ω ∈ [50, 340] rad/s, lag 0.05 s; \\|δ\\| ≤ 0.26 rad, lag 0.03 s, 5 rad/s |
 | — | case e | the adaptive backstepping of ref. [24] is our implementation (`adaptive`), not the authors' code |
 """
+
+
+def estimator_table(results: list[tuple[Job, dict[str, Any], Any]]) -> str:
+    """Each controller on `paper_b_ekf` beside its `paper_b` (truth) result (docs/estimation.md)."""
+    by = {(j.scenario, j.controller): m for j, m, _ in results}
+    lines = ["| controller | paper_b (truth) RMS x / y / z [cm] | paper_b_ekf RMS x / y / z [cm] "
+             "| estimate error RMS position [cm] | attitude [°] |", "|" + "---|" * 5]
+    for c in CONTROLLERS:
+        t, e = by.get(("paper_b", c)), by.get(("paper_b_ekf", c))
+        if t is None or e is None:
+            continue
+        ee = e.get("estimate_error_rms") or {}
+        att = ee.get("attitude_rad")
+        lines.append(f"| {c} | {' / '.join(_cm(v) for v in t['rms_error_m'])} | "
+                     f"{' / '.join(_cm(v) for v in e['rms_error_m'])} | "
+                     f"{' / '.join(_cm(v) for v in ee.get('position_m') or [])} | "
+                     f"{' / '.join(_num(math.degrees(v), '{:.2f}') for v in att) if att else '–'} |")
+    return "\n".join(lines) if len(lines) > 2 else ""
 
 
 def onset_table(results: list[tuple[Job, dict[str, Any], Any]]) -> str:
@@ -300,6 +318,14 @@ def write_report(results: list[tuple[Job, dict[str, Any], Any]], out_dir: str, w
         "onset (10 s) and so leaves out the transient the onsets cause; this table shows it.",
         "",
         onset_table(results),
+        "",
+        "## Estimator",
+        "",
+        "Each controller on `paper_b_ekf` (case b flown on the onboard EKF: realistic IMU, "
+        "magnetometer, barometer, RTK GPS; [docs/estimation.md](../estimation.md)) beside its "
+        "`paper_b` result on the full state; errors of the TRUE position over 15–60 s.",
+        "",
+        estimator_table(results),
         "",
         READINGS,
         "## Figures",
