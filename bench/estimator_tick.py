@@ -66,7 +66,7 @@ def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[floa
         est.update = timed_update  # type: ignore[method-assign]
         core.on_measurement = timed_tick  # type: ignore[method-assign]
     res = run_inprocess(scn.duration, sim=sim, parts=parts, exchange_hz=scn.exchange_hz, keep_rows=False)
-    return res.real_time_factor(), est_us, tick_us
+    return res.real_time_factor, est_us, tick_us
 
 
 def _q(xs: list[float], p: float) -> float:
