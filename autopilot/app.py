@@ -96,6 +96,7 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
         estimator_index,
         make_estimator,
     )
+    from autopilot.estimation.reset_blend import ResetBlender
     from autopilot.geo import GeoOrigin
     from autopilot.params import ParamRegistry
 
@@ -117,6 +118,7 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
     core.estimator = make_estimator(EST_NAMES[int(registry.get("EST_TYPE"))], registry, GeoOrigin(*home))
     if core.estimator.name != "truth":  # truth: the full state is always "aligned" (as before)
         commander.attach_estimator(core.estimator.status)
+        core.reset_blender = ResetBlender(core.estimator.status, registry.get_float("COM_RST_BLEND_T"))
     return AutopilotParts(core, commander, registry, airframe, cparams)
 
 

@@ -33,6 +33,7 @@ from autopilot.control.airframe import AirframeModel
 from autopilot.control.chain import control_tick
 from autopilot.control.mixer import Mixer
 from autopilot.control.types import ActuatorCommand, Wrench
+from autopilot.estimation.reset_blend import ResetBlender
 from autopilot.estimation.truth import TruthEstimator
 from autopilot.sensors import SensorInput
 from autopilot.stages import (
@@ -180,6 +181,7 @@ class AutopilotCore:
         self.mixer: MixerStage = mixer if mixer is not None else Mixer(airframe)
         self.mixer.configure(controller.mixer_settings)
         self.estimator: EstimatorStage = estimator if estimator is not None else TruthEstimator()
+        self.reset_blender: ResetBlender | None = None  # set with an estimator that resets
         self.period_usec = int(round(1e6 / rate_hz))
         self.stats = TickStats(self.period_usec * 1e-6, speed=speed)
         self.script = script
@@ -238,6 +240,8 @@ class AutopilotCore:
         ctl = self.controller
         it = ctl.internals
         sp = cmdr.update(t, m, link_ok, it.thrust_achieved, it.saturation.any())
+        if self.reset_blender is not None:  # an estimator reset shifts the reference (ekf only)
+            sp.reference = self.reset_blender.apply(t, sp.reference)
         if self._collect:
             if sp.events:
                 self._events.extend(sp.events)

@@ -108,8 +108,12 @@ def build_scenario_autopilot(scn: Scenario) -> tuple[AutopilotParts, ScenarioMon
     ctl = make_controller(scn.controller.name, airframe, scn.controller.gains)
     cmdr = ScenarioCommander(scn.reference)
     mon = ScenarioMonitor(cmdr, scn.metrics.divergence_m, scn.metrics.tilt_limit)
+    est = scenario_estimator(scn)
     core = AutopilotCore(cmdr, ctl, airframe, rate_hz=scn.controller.rate_hz, script=mon, speed=0.0,
-                         estimator=scenario_estimator(scn))
+                         estimator=est)
+    if est.name != "truth":
+        from autopilot.estimation.reset_blend import ResetBlender
+        core.reset_blender = ResetBlender(est.status, float(scn.estimator.params.get("COM_RST_BLEND_T", 3.0)))
     return AutopilotParts(core, cmdr, None, airframe), mon
 
 

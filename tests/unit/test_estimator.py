@@ -199,3 +199,24 @@ def test_defaults_match_the_simulated_sensors():
     s = veh["sensors"]
     assert DEFAULT_GPS_DELAY_MS == pytest.approx(1e3 * s["gps"]["latency"])
     assert DEFAULT_MAG_DECL_DEG == pytest.approx(s["mag"]["declination_deg"])
+
+
+def test_reset_shifts_the_reference_then_blends_it_back():
+    """A reset of Δ: at once the reference moves by Δ (the tracking error does not step), then
+    back to the true path over COM_RST_BLEND_T with zero velocity and acceleration at both ends."""
+    from autopilot.control.types import Reference
+    from autopilot.estimation import EstimatorStatus
+    from autopilot.estimation.reset_blend import ResetBlender
+
+    st = EstimatorStatus()
+    rb = ResetBlender(st, blend_s=2.0)
+    ref = Reference((1.0, 2.0, 3.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.5)
+    assert rb.apply(0.0, ref) is ref
+    st.pos_reset_count, st.pos_reset_delta = 1, (1.5, -0.5, 0.0)
+    st.yaw_reset_count, st.yaw_reset_delta = 1, 0.2
+    out = [rb.apply(10.0 + k * 0.002, ref) for k in range(1100)]
+    assert out[0].pos == pytest.approx((2.5, 1.5, 3.0)) and out[0].yaw == pytest.approx(0.7)
+    assert out[0].vel == pytest.approx((0.0, 0.0, 0.0)) and out[0].acc == pytest.approx((0.0, 0.0, 0.0))
+    steps = [math.dist(a.pos, b.pos) for a, b in zip(out, out[1:], strict=False)]
+    assert max(steps) < 1.6 * 1.875 / 2.0 * 0.002 * 1.01  # peak rate of the smoothstep, no jump
+    assert out[-1] is ref  # blended out after 2 s
