@@ -141,9 +141,9 @@ class ErrorStateEkf:
         Rejected when its test ratio exceeds 1, unless `force`."""
         P = self.P
         dx = self._dx
-        innov -= sum(c * dx[i] for i, c in h)
+        innov = float(innov - sum(c * dx[i] for i, c in h))
         ph = sum(c * P[:, i] for i, c in h)
-        s = sum(c * ph[i] for i, c in h) + r
+        s = float(sum(c * ph[i] for i, c in h) + r)
         out = Fusion(innov, s, innov * innov / (gate * gate * s) if s > 0 else math.inf)
         if not (s > 0.0) or (out.ratio > 1.0 and not force):
             return out
@@ -157,22 +157,22 @@ class ErrorStateEkf:
                    gate: float) -> float:
         """The test ratio of an observation without fusing it (to gate a group together)."""
         P = self.P
-        innov -= sum(c * self._dx[i] for i, c in h)
-        s = sum(c * sum(c2 * P[j, i] for j, c2 in h) for i, c in h) + r
+        innov = float(innov - sum(c * self._dx[i] for i, c in h))
+        s = float(sum(c * sum(c2 * P[j, i] for j, c2 in h) for i, c in h) + r)
         return innov * innov / (gate * gate * s) if s > 0 else math.inf
 
     def inject(self) -> None:
         """Move the accumulated error into the nominal state (after one sensor's fusions)."""
-        dx = self._dx
-        if not dx.any():
+        if not self._dx.any():
             return
+        dx = self._dx.tolist()  # plain floats: the estimate goes into logs and messages
         self.q = qnorm(qmul(qexp((dx[0], dx[1], dx[2])), self.q))
         self.v = (self.v[0] + dx[3], self.v[1] + dx[4], self.v[2] + dx[5])
         self.p = (self.p[0] + dx[6], self.p[1] + dx[7], self.p[2] + dx[8])
         self.bg = (self.bg[0] + dx[9], self.bg[1] + dx[10], self.bg[2] + dx[11])
         self.ba = (self.ba[0] + dx[12], self.ba[1] + dx[13], self.ba[2] + dx[14])
         self.bb += dx[15]
-        dx[:] = 0.0
+        self._dx[:] = 0.0
         self.P = 0.5 * (self.P + self.P.T)
 
     # -- resets -------------------------------------------------------------------------------

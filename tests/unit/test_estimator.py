@@ -167,6 +167,8 @@ def test_estimate_ignores_the_simulator_state_sample():
                      rates=(5.0, 5.0, 5.0), t=123.0, have_state=True)
         oa, ob = ea.update(m), eb.update(m2)
         assert (oa.pos, oa.vel, oa.euler, oa.rates, oa.t) == (ob.pos, ob.vel, ob.euler, ob.rates, ob.t)
+    # plain floats, not numpy scalars: the flight log writes repr() (coax-sitl run --processes)
+    assert all(type(x) is float for x in (*oa.pos, *oa.vel, *oa.euler, *oa.rates))
 
 
 def test_truth_passes_the_same_object():
