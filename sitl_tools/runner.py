@@ -32,6 +32,7 @@ import yaml
 
 from autopilot.loop import ROW_COLUMNS
 from simlink.actuation import ActuatorDecoder, ActuatorEncoder
+from simlink.home import DEFAULT_HOME
 from sitl_tools.metrics import TRUTH_COLUMNS, compute_metrics, json_safe
 from sitl_tools.scenario import Scenario, find_scenario, load_scenario_file
 from vehicle_sim.schema import ConfigError
@@ -90,6 +91,7 @@ def _score(scn: Scenario, rows: list[tuple], wall: float) -> dict[str, Any]:
                         stopped=stop_reason(rows, scn), wall_time=wall)
     m["scenario"] = scn.name
     m["controller"] = scn.controller.name
+    m["estimator"] = scn.estimator.type
     m["duration_s"] = scn.duration
     return m
 
@@ -177,7 +179,10 @@ def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> t
     w0 = time.perf_counter()
     sim = subprocess.Popen([py, "-m", "vehicle_sim.server", "--instance", str(inst), "--speed", "0",
                             "--scenario", plant_path, "--rate", repr(scn.exchange_hz),
-                            "--duration", repr(scn.duration), "--log-level", "WARNING"])
+                            "--duration", repr(scn.duration), "--log-level", "WARNING",
+                            # the full-precision home the scenario pilot's estimator uses (the
+                            # server's default is rounded to 6 digits: 4.7 m north of it)
+                            "--home", ",".join(repr(v) for v in DEFAULT_HOME)])
     try:
         pilot = subprocess.run([py, "-m", "sitl_tools.scenario_pilot", "--scenario", scn_path,
                                 "--base-dir", base_dir, "--instance", str(inst), "--log-dir", log_dir],
@@ -259,6 +264,11 @@ def format_metrics(m: dict[str, Any]) -> str:
     if est:
         lines.append("  ϑ1 − F̄ext RMS " + " ".join(f(v) for v in est["force_mps2"]) + " m/s², "
                      "ϑ2 − Γ̄ext RMS " + " ".join(f(v) for v in est["moment_radps2"]) + " rad/s²")
+    ee = m.get("estimate_error_rms")
+    if ee and m.get("estimator", "truth") != "truth":
+        lines.append(f"  {m['estimator']} estimate error RMS: position " + " ".join(f(v) for v in ee["position_m"])
+                     + " m, velocity " + " ".join(f(v) for v in ee["velocity_mps"])
+                     + " m/s, attitude " + " ".join(f(v) for v in ee["attitude_rad"]) + " rad")
     lines.append(f"  {m['sim_time_s']:.1f} simulated s in {m['wall_time_s']:.2f} wall s "
                  f"({m['realtime_factor']:.1f}× real time)")
     return "\n".join(lines)
