@@ -48,6 +48,20 @@ from simlink.channels import normalize_command
 log = logging.getLogger(__name__)
 
 NAN = math.nan
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class TruthSample:
+    """The simulator's state sample of an exchange as it arrived, before an estimator replaced
+    it: what the flight log records as groundtruth (PX4 SITL's *_groundtruth topics)."""
+
+    t: float
+    pos: Vec3
+    vel: Vec3
+    euler: Vec3
+    rates: Vec3
+    have_state: bool
 
 
 @dataclass(slots=True)
@@ -180,7 +194,8 @@ class AutopilotCore:
         self.airframe = airframe
         self.mixer: MixerStage = mixer if mixer is not None else Mixer(airframe)
         self.mixer.configure(controller.mixer_settings)
-        self.estimator: EstimatorStage = estimator if estimator is not None else TruthEstimator()
+        self.truth_sample: TruthSample | None = None
+        self.estimator = estimator if estimator is not None else TruthEstimator()
         self.reset_blender: ResetBlender | None = None  # set with an estimator that resets
         self.period_usec = int(round(1e6 / rate_hz))
         self.stats = TickStats(self.period_usec * 1e-6, speed=speed)
@@ -213,7 +228,9 @@ class AutopilotCore:
             self._ticked = False
             return (*self._u, self._armed)
         self.last_reply_usec = tu
-        m = self.estimator.update(m)  # truth: m itself; ekf: the estimate in m's state sample
+        if self._keep_truth:
+            self.truth_sample = TruthSample(m.t, m.pos, m.vel, m.euler, m.rates, m.have_state)
+        m = self._estimator.update(m)  # truth: m itself; ekf: the estimate in m's state sample
         if self._next_tick is None or tu < self._next_tick - self.period_usec:
             # first exchange, or the simulator's clock went back (it was restarted)
             if self._next_tick is not None:
@@ -326,6 +343,19 @@ class AutopilotCore:
         self._events.clear()
         self._reached.clear()
         return ev, rc
+
+    @property
+    def estimator(self) -> EstimatorStage:
+        """The estimation stage (docs/estimation.md)."""
+        return self._estimator
+
+    @estimator.setter
+    def estimator(self, est: EstimatorStage) -> None:
+        self._estimator = est
+        # the simulator's state sample (ODOMETRY) of each exchange is kept, for the flight log's
+        # groundtruth topics only, when an estimator overwrites it (docs/logs.md); never flown on
+        self._keep_truth = est.name != "truth"
+        self.truth_sample = None
 
     # -- the last tick, read only (ground-station snapshot, controller switch, tests) -----------
     @property

@@ -86,6 +86,15 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                        (B, "failsafe"), (B, "rc_signal_lost")],
     "vehicle_land_detected": [(B, "landed"), (B, "maybe_landed"), (B, "ground_contact"),
                               (B, "freefall")],
+    # -- SLOW_HZ, the EKF only (EST_TYPE = ekf; the `truth` pass-through has nothing to log)
+    "estimator_status": [(U64, "timestamp_sample"), (F, "vel_test_ratio"), (F, "pos_test_ratio"),
+                         (F, "hgt_test_ratio"), (F, "mag_test_ratio"),
+                         (F, "pos_horiz_accuracy"), (F, "pos_vert_accuracy"),
+                         (U8, "reset_count_pos_ne"), (U8, "reset_count_quat")],
+    "estimator_status_flags": [(B, "cs_tilt_align"), (B, "cs_yaw_align"), (B, "cs_gps"),
+                               (B, "cs_baro_hgt"), (B, "cs_mag_hdg"),
+                               (B, "cs_inertial_dead_reckoning"), (B, "fs_bad_pos"),
+                               ("uint32_t", "reject_hor_pos")],
 }
 
 #: our FlightMode names → PX4 vehicle_status.nav_state (what Flight Review colours modes by)
@@ -235,7 +244,7 @@ class FlightTopics:
         if n % ev[SLOW_HZ] == 0:
             self._slow(r, ts, n % ev[GPS_HZ] == 0)
         self._status(r, ts, n % ev[STATUS_HZ] == 0)
-        self._estimator_topics(ts)
+        self._estimator_topics(ts, n % ev[SLOW_HZ] == 0)
 
     def _local_position(self, topic: Topic, ts: int, tsample: int, pos, vel, yaw: float,
                         valid: bool) -> None:
@@ -264,12 +273,15 @@ class FlightTopics:
         data(t["tick_timing"], ts, per * 1e6, comp * 1e6, late * 1e6, missed)
         m = self.ctx.core.measurement
         if m is not None:
-            mt = _us(m.t)
-            self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, m.pos, m.vel,
-                                 m.euler[2], m.have_state)
-            data(t["vehicle_attitude_groundtruth"], ts, mt, *_q_ned(*m.euler))
-            g = m.rates
-            data(t["vehicle_angular_velocity_groundtruth"], ts, mt, g[0], -g[1], -g[2])
+            # the simulator's state sample: the measurement itself on `truth`, the sample the
+            # loop kept before the EKF replaced it with its estimate
+            g = getattr(self.ctx.core, "truth_sample", None) or m
+            mt = _us(g.t)
+            self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, g.pos, g.vel,
+                                 g.euler[2], g.have_state)
+            data(t["vehicle_attitude_groundtruth"], ts, mt, *_q_ned(*g.euler))
+            w = g.rates
+            data(t["vehicle_angular_velocity_groundtruth"], ts, mt, w[0], -w[1], -w[2])
             gy, ac = m.gyro, m.accel
             dt = self.ctx.core.period_usec * self._every[POSITION_HZ]
             data(t["sensor_combined"], ts, gy[0], -gy[1], -gy[2], dt, 0, ac[0], -ac[1], -ac[2], dt)
@@ -311,9 +323,21 @@ class FlightTopics:
              VEHICLE_TYPE_ROTARY_WING, 0, 0, 0, 0)
         data(self.t["vehicle_land_detected"], ts, landed, landed, landed, 0)
 
-    def _estimator_topics(self, ts: int) -> None:
-        """The estimator's topics (estimator_status, estimator_states, ...) go here, with their
-        formats added to TOPICS, once the loop has an estimator stage (docs/logs.md)."""
+    def _estimator_topics(self, ts: int, due: bool) -> None:
+        """estimator_status (test ratios, accuracies, reset counters) and its flags, at
+        SLOW_HZ, while the loop flies on the EKF; the estimate itself is vehicle_local_position
+        and vehicle_attitude (the row), the truth the *_groundtruth topics."""
+        est = getattr(self.ctx.core, "estimator", None)
+        if not due or est is None or est.name == "truth":
+            return
+        s = est.status
+        data = self.w.data  # type: ignore[union-attr]
+        data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ratio,
+             s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
+             s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF)
+        data(self.t["estimator_status_flags"], ts, s.aligned, s.aligned and s.mag_ok,
+             s.gps_fusing, s.baro_ok, s.mag_ok, s.dead_reckoning, s.diverged,
+             s.gps_rejects & 0xFFFFFFFF)
 
 
 def _self_check() -> None:  # every topic's record packs (fields ↔ struct codes)

@@ -65,10 +65,13 @@ def flight(tmp_path_factory):
     return pyulog.ULog(ulg), cols, ulg
 
 
+EKF_ONLY = {"estimator_status", "estimator_status_flags"}
+
+
 def test_every_topic_is_there_without_dropouts(flight):
     u, cols, _ = flight
     names = {d.name for d in u.data_list}
-    assert names == set(TOPICS)
+    assert names == set(TOPICS) - EKF_ONLY  # this flight flies on the truth
     assert u.dropouts == []
     assert u.msg_info_dict["sys_name"] == "coaxpilot"
     assert {"ver_sw", "ver_hw", "sys_airframe"} <= set(u.msg_info_dict)
@@ -156,3 +159,23 @@ def test_log_plot_and_log_csv_read_the_ulg(flight, tmp_path):
     assert main(["log", "csv", ulg, "--out", str(tmp_path / "csv")]) == 0
     names = {p.name.split("_sys1_1_", 1)[1] for p in (tmp_path / "csv").glob("*.csv")}
     assert {"vehicle_local_position_0.csv", "tracking_errors_0.csv"} <= names
+
+
+def test_on_the_ekf_the_estimate_and_its_status_are_logged(tmp_path):
+    """EST_TYPE = ekf on the realistic sensors: estimator_status and its flags at 10 Hz, and
+    vehicle_local_position is the estimate (close to, but not, the groundtruth)."""
+    parts = build_autopilot(script="t=2 arm; t=2.2 takeoff 1.5", speed=0.0, estimator="ekf")
+    res = run_inprocess(8.0, parts=parts, scenario={"sensors": {"suite": "realistic", "gps": "rtk"}},
+                        log_dir=str(tmp_path), keep_rows=False)
+    u = pyulog.ULog(res.log_paths[0][0][:-4] + ".ulg")
+    st = u.get_dataset("estimator_status").data
+    fl = u.get_dataset("estimator_status_flags").data
+    assert 55 <= len(st["timestamp"]) <= 65  # 10 Hz from arming (t = 2 s) to 8 s
+    assert np.all(np.isfinite(st["pos_test_ratio"])) and np.all(st["pos_test_ratio"] < 1.0)
+    assert fl["cs_tilt_align"][-1] == 1 and fl["cs_gps"][-1] == 1
+    assert fl["cs_inertial_dead_reckoning"][-1] == 0
+    est = u.get_dataset("vehicle_local_position").data
+    tru = u.get_dataset("vehicle_local_position_groundtruth").data
+    dz = est["z"][-50:] - tru["z"][-50:]
+    assert np.all(np.abs(dz) < 0.05) and np.any(dz != 0.0)
+    assert tru["z"][-1] < -1.3  # NED: 1.5 m up, flown on the estimate
