@@ -214,6 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="MAVLink 2 signing key file (64 hex digits, or a passphrase hashed with "
                         "SHA-256 as MAVProxy does); stored in --state-dir, so it stays on after "
                         "a restart without this option")
+    p.add_argument("--identity", choices=("px4", "generic"), default=None,
+                   help="HEARTBEAT autopilot type: px4 (QGC's PX4 plugin: guided actions) or generic; "
+                        "sets the parameter MAV_IDENTITY (default: its stored value, px4)")
     p.add_argument("--duration", type=float, default=None, help="exit at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
@@ -254,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
             key = load_key_file(args.signing_key) if args.signing_key else None
             gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,
-                              tap=flog.tap, signing_key=key)
+                              tap=flog.tap, signing_key=key, identity=args.identity)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,
                              spin_s=_spin_s(args.spin, args.cpu is not None),

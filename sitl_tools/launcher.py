@@ -76,6 +76,8 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                    help="extra MAVLink output of the autopilot (repeatable)")
     p.add_argument("--signing-key", default=None, metavar="FILE",
                    help="MAVLink 2 signing key file for the autopilot")
+    p.add_argument("--identity", choices=("px4", "generic"), default=None,
+                   help="the autopilot's HEARTBEAT identity (MAV_IDENTITY; default: stored, px4)")
 
 
 class Launcher:
@@ -115,6 +117,8 @@ class Launcher:
             ap += ["--mavlink", out]
         if a.signing_key:
             ap += ["--signing-key", a.signing_key]
+        if a.identity:
+            ap += ["--identity", a.identity]
         if a.duration is not None:
             ap += ["--duration", repr(a.duration)]
         self._spawn("coax-autopilot", "autopilot.app", ap)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from autopilot.guidance.planner import Limits
 from autopilot.params import Param, ParamRegistry, param
 
+from .gcs_params import GCS_PARAMS
 from .mission import MissionLimits
 
 OBL_HOLD, OBL_LAND, OBL_RETURN = 0, 1, 2
@@ -61,6 +62,7 @@ COMMANDER_PARAMS: tuple[Param, ...] = (
 def define_commander_params(reg: ParamRegistry) -> None:
     """Add every commander/guidance parameter to `reg` (idempotent)."""
     reg.define_all(COMMANDER_PARAMS)
+    reg.define_all(GCS_PARAMS)  # identity and what QGC reads (gcs_params.py)
 
 
 def limits_from(reg: ParamRegistry, v_xy: float | None = None, v_up: float | None = None,

@@ -1,14 +1,25 @@
 """Identity: HEARTBEAT, AUTOPILOT_VERSION, AVAILABLE_MODES / CURRENT_MODE, PING and TIMESYNC.
 
-Why these answers: QGroundControl creates a vehicle from a HEARTBEAT of component 1, then asks
-for AUTOPILOT_VERSION (REQUEST_MESSAGE 148) and decides from its capability bits whether to use
-MISSION_INT, fences and rally points; MAVSDK reads the same bits before a mission upload. The
-bits below are the honest set: only what the services implement.
+Why these answers: QGroundControl creates a vehicle from a HEARTBEAT of component 1, picks its
+firmware plugin from HEARTBEAT.autopilot, then asks for AUTOPILOT_VERSION (REQUEST_MESSAGE 148)
+and decides from its capability bits whether to use MISSION_INT, fences and rally points; MAVSDK
+reads the same bits before a mission upload. The bits below are the honest set: only what the
+services implement.
+
+The identity (parameter MAV_IDENTITY, `--identity`): `px4` says MAV_AUTOPILOT_PX4, so QGC loads
+its PX4 plugin (guided actions, orbit, PX4 mode names) and pymavlink/MAVProxy use their PX4 mode
+map. That plugin warns on every connect about a PX4 older than 1.4.1, so with this identity
+flight_sw_version carries the PX4 release whose MAVLink dialect is spoken (PX4_DIALECT) and
+middleware_sw_version our own version. `generic` is MAV_AUTOPILOT_GENERIC with our version only
+(docs/mavlink.md#identity).
 """
 
 from __future__ import annotations
 
 from pymavlink.dialects.v20 import development as mavlink
+
+from autopilot.commander.gcs_params import IDENTITY_PX4
+from autopilot.params import ParamRegistry
 
 from .commands import CommandArgs, CommandService
 from .links import Link, Peer
@@ -34,6 +45,11 @@ CAPABILITIES = (
 
 #: flight_sw_version 0.1.0, type "official release" in the low byte (PX4's layout)
 SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
+#: with the PX4 identity: the PX4 release whose dialect (modes, guided commands) is spoken, 1.15.0
+PX4_DIALECT = (1 << 24) | (15 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
+CUSTOM_VERSION = list(b"coaxplt")[:8] + [0]  # flight_custom_version: 8 bytes QGC shows as text
+
+AUTOPILOT_TYPES = {0: M.MAV_AUTOPILOT_GENERIC, IDENTITY_PX4: M.MAV_AUTOPILOT_PX4}
 
 
 class IdentityService:
@@ -45,12 +61,18 @@ class IdentityService:
         builders: Builders,
         modes: ModeTable,
         sysid: int,
+        registry: ParamRegistry | None = None,
     ) -> None:
         self.out = outbox
         self.tm = telemetry
         self.modes = modes
         self.sysid = sysid
+        self.builders = builders
         self._last_mode: tuple[int, bool] | None = None
+        self._registry = registry
+        if registry is not None and "MAV_IDENTITY" in registry:
+            registry.on_change("MAV_IDENTITY", lambda *_: self._apply_identity())
+        self._apply_identity()
         b = builders
         telemetry.add(M.MAVLINK_MSG_ID_HEARTBEAT, lambda s, a: b.heartbeat(s), 1.0)
         telemetry.add(M.MAVLINK_MSG_ID_CURRENT_MODE, lambda s, a: b.current_mode(s), 0.5)
@@ -63,15 +85,24 @@ class IdentityService:
             "AUTOPILOT_VERSION_REQUEST": self._on_version_request,
         }
 
+    @property
+    def px4(self) -> bool:
+        return self.builders.autopilot_type == M.MAV_AUTOPILOT_PX4
+
+    def _apply_identity(self) -> None:
+        reg = self._registry
+        ident = int(reg.get("MAV_IDENTITY")) if reg is not None and "MAV_IDENTITY" in reg else 0
+        self.builders.autopilot_type = AUTOPILOT_TYPES.get(ident, M.MAV_AUTOPILOT_GENERIC)
+
     def autopilot_version(self):
         uid = (0x434F4158 << 8) | (self.sysid & 0xFF)  # "COAX" + sysid: stable per instance
         return M.MAVLink_autopilot_version_message(
             CAPABILITIES,
-            SW_VERSION,
+            PX4_DIALECT if self.px4 else SW_VERSION,
+            SW_VERSION if self.px4 else 0,
             0,
             0,
-            0,
-            [0] * 8,
+            CUSTOM_VERSION if self.px4 else [0] * 8,
             [0] * 8,
             [0] * 8,
             0,

@@ -125,7 +125,7 @@ class MavlinkServices:
         self.commands = CommandService(self.out, self.text, sysid, compid)
         self.telemetry = TelemetryService(self.out, self.commands)
         self.identity = IdentityService(
-            self.out, self.telemetry, self.commands, self.builders, self.modes, sysid
+            self.out, self.telemetry, self.commands, self.builders, self.modes, sysid, registry
         )
         self.params = ParamService(registry, self.out, self.text, param_file)
         self._writer = BackgroundWriter() if mission_file is not None else None

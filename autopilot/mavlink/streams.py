@@ -76,6 +76,7 @@ class Builders:
 
     def __init__(self, modes: ModeTable, thrust_max: float) -> None:
         self.modes = modes
+        self.autopilot_type = M.MAV_AUTOPILOT_GENERIC  # HEARTBEAT.autopilot (identity.py sets it)
         self.thrust_max = thrust_max  # [N], for VFR_HUD throttle
         self._origin: GeoOrigin | None = None
         self._origin_key: tuple | None = None
@@ -130,7 +131,7 @@ class Builders:
         else:
             status = M.MAV_STATE_STANDBY
         return M.MAVLink_heartbeat_message(
-            M.MAV_TYPE_COAXIAL, M.MAV_AUTOPILOT_GENERIC, base, snap.custom_mode, status, 3
+            M.MAV_TYPE_COAXIAL, self.autopilot_type, base, snap.custom_mode, status, 3
         )
 
     def current_mode(self, snap: VehicleSnapshot):

@@ -55,6 +55,7 @@ class GcsServices:
         tap: Callable[[bytes], None] | None = None,
         bind_host: str = "0.0.0.0",
         signing_key: bytes | None = None,
+        identity: str | None = None,
     ) -> None:
         commander, registry = parts.commander, parts.registry
         if not isinstance(commander, Commander) or registry is None:
@@ -87,6 +88,8 @@ class GcsServices:
             thrust_max=thrust_max(parts.airframe),
             tap=tap,
         )
+        if identity is not None:  # `--identity`: as a PARAM_SET of MAV_IDENTITY (stored)
+            registry.set("MAV_IDENTITY", identity)
         for ln in links:
             remote = ln.endpoint.remote
             log.info("MAVLink %s: udp :%d%s", ln.name, ln.local_port,
