@@ -122,6 +122,10 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
             return self.start_mission()
         if mode == FlightMode.OFFBOARD:
             return self._start_offboard()
+        if mode == FlightMode.ORBIT:
+            if self._mode == FlightMode.ORBIT:
+                return CommandResult.ok()
+            return CommandResult.denied("Orbit is entered with DO_ORBIT (a centre and a radius)")
         return CommandResult(False, f"mode {mode} unknown", M.MAV_RESULT_UNSUPPORTED)
 
     def hold(self) -> CommandResult:
@@ -362,6 +366,9 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
             self._mission_tick()
         elif mode == FlightMode.RETURN:
             self._rtl_tick()
+        elif mode == FlightMode.ORBIT and self._traj is not None and self._traj.done(t):
+            self._event("Orbit complete")  # a finite orbit (DO_ORBIT param4 > 0) swept
+            self._start_hold(FlightMode.HOLD)
         # Offboard: the filter steps in _armed_tick; a stale stream is the offboard-loss row
         if self._mode == FlightMode.MISSION and self._phase in (
             Phase.RTL_CLIMB, Phase.RTL_CRUISE, Phase.RTL_DELAY

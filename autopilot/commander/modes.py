@@ -22,6 +22,7 @@ class FlightMode(Enum):
     RETURN = "Return"
     MISSION = "Mission"
     OFFBOARD = "Offboard"
+    ORBIT = "Orbit"
 
 
 class LandedState(Enum):
@@ -43,6 +44,7 @@ PX4_SUB_AUTO_LOITER = 3
 PX4_SUB_AUTO_MISSION = 4
 PX4_SUB_AUTO_RTL = 5
 PX4_SUB_AUTO_LAND = 6
+PX4_SUB_POSCTL_ORBIT = 1  # POSCTL sub mode: QGC names it "Orbit"
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,7 @@ MODE_IDS: dict[FlightMode, ModeId] = {
     FlightMode.RETURN: ModeId(PX4_MAIN_AUTO, PX4_SUB_AUTO_RTL, mavlink.MAV_STANDARD_MODE_SAFE_RECOVERY),
     FlightMode.MISSION: ModeId(PX4_MAIN_AUTO, PX4_SUB_AUTO_MISSION, mavlink.MAV_STANDARD_MODE_MISSION),
     FlightMode.OFFBOARD: ModeId(PX4_MAIN_OFFBOARD, 0, 0),
+    FlightMode.ORBIT: ModeId(PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT, 0),
 }
 
 
@@ -75,12 +78,15 @@ def custom_mode(mode: FlightMode) -> int:
 def mode_from_px4(main: int, sub: int = 0) -> FlightMode | None:
     """DO_SET_MODE (param2 main, param3 sub) → FlightMode, or None if not one of ours.
 
-    A non-AUTO main mode ignores `sub` (PX4 does the same); AUTO with sub 0 is not a mode.
+    AUTO and POSCTL read `sub` (PX4 does the same; POSCTL with a sub mode other than Orbit is
+    Position); any other main mode ignores it; AUTO with sub 0 is not a mode.
     """
     main, sub = int(main), int(sub)
     for mode, mid in MODE_IDS.items():
-        if mid.main == main and (main != PX4_MAIN_AUTO or mid.sub == sub):
+        if mid.main == main and (main not in (PX4_MAIN_AUTO, PX4_MAIN_POSCTL) or mid.sub == sub):
             return mode
+    if main == PX4_MAIN_POSCTL:
+        return FlightMode.POSITION
     return None
 
 

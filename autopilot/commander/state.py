@@ -60,6 +60,7 @@ class Phase(Enum):
     RTL_CRUISE = 6
     RTL_DELAY = 7
     CLIMB = 8  # climbing to a take-off altitude
+    ORBIT = 9  # flying to, then round, the orbit circle (tasks.py)
 
 
 def finite3(v: tuple[float, ...]) -> bool:
@@ -118,6 +119,7 @@ class CommanderState:
         self._liftoff_z = 0.0
         self._pending_alt: float | None = None  # take-off altitude asked for while disarmed
         self._yaw_target: float | None = None
+        self._orbit = None  # the orbit flown (tasks.OrbitState) while in Orbit mode
         self._climbing = False  # lift-off climb in progress (landed state TAKEOFF)
         self._flown = False  # took off since arming (for the auto-disarm timers)
         self._ground_since = 0.0

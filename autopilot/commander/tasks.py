@@ -9,11 +9,21 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 
 from autopilot.guidance import (
     plan_descent,
     plan_goto,
     plan_hold,
+)
+from autopilot.guidance.orbit import (
+    YAW_TO_CENTRE,
+    YAW_UNCHANGED,
+    OrbitPos,
+    OrbitYaw,
+    orbit_speed_limit,
+    plan_orbit,
+    replan_speed,
 )
 
 from .modes import FlightMode
@@ -21,6 +31,22 @@ from .state import SEV_WARN, CommanderState, Phase, Vec3
 from .types import CommandResult
 
 log = logging.getLogger(__name__)
+
+
+ORBIT_RADIUS_MIN = 1.0  # [m] smaller radii are raised to this (PX4's minimum)
+
+
+@dataclass
+class OrbitState:
+    """The orbit being flown: what ORBIT_EXECUTION_STATUS reports and a new DO_ORBIT inherits."""
+
+    radius: float  # [m] signed as MAVLink's: > 0 clockwise seen from above
+    speed: float  # [m/s] tangential
+    behaviour: int  # ORBIT_YAW_BEHAVIOUR
+    angle: float  # [rad] to sweep, 0 = forever
+    centre: Vec3  # local NWU (z: the circle's height)
+    circle: OrbitPos
+    yaw: OrbitYaw
 
 
 class FlightTasks(CommanderState):
@@ -94,8 +120,12 @@ class FlightTasks(CommanderState):
         top = {0: g("MPC_XY_VEL_MAX"), 1: g("MPC_XY_VEL_MAX"), 2: g("MPC_Z_VEL_MAX_UP"),
                3: g("MPC_Z_VEL_MAX_DN")}[st]
         default = speed == -2.0
-        if not default and not (math.isfinite(speed) and 0.05 <= speed <= top):
-            return CommandResult.denied(f"speed {speed} m/s not in [0.05, {top:g}]")
+        if not default and not (math.isfinite(speed) and speed >= 0.05):
+            return CommandResult.denied(f"speed {speed} m/s below 0.05 m/s")
+        if not default and speed > top:
+            # PX4 clamps a cruise speed above the maximum (it does not refuse it): so do we
+            self._event(f"Speed {speed:g} m/s above the maximum: {top:g} m/s", SEV_WARN)
+            speed = top
         val = None if default else float(speed)
         if st in (0, 1):
             self._speed_xy = val
@@ -104,7 +134,99 @@ class FlightTasks(CommanderState):
         else:
             self._speed_dn = val
         self._event(f"Speed {'default' if default else f'{speed:g} m/s'} ({['air', 'ground', 'climb', 'descent'][st]})")
+        if st in (0, 1) and self._mode == FlightMode.ORBIT:
+            self._orbit_speed(self._limits().v_xy)
         # re-plan a go-to in progress so the new speed applies now
         if self.airborne and self._phase in (Phase.GOTO, Phase.RTL_CRUISE) and self._target is not None:
             self._traj = plan_goto(self._t, self._ref, self._target, self._yaw_target, self._limits())
         return CommandResult.ok()
+
+    # ------------------------------------------------------------------ orbit
+    def orbit_status(self) -> OrbitState | None:
+        """The orbit flown now (None outside Orbit mode)."""
+        return self._orbit if self._mode == FlightMode.ORBIT else None
+
+    def orbit(self, centre: Vec3 | None, radius: float | None, speed: float | None,
+              behaviour: int | None, angle: float | None) -> CommandResult:
+        """Fly round `centre` (local NWU; None keeps the current orbit's centre, or orbits
+        round where the vehicle is). None for any other argument: the current orbit's value, or
+        the default (radius: none; speed: the horizontal speed setting; yaw: towards the centre;
+        angle: forever). docs/mavlink.md#orbit."""
+        if not self.airborne:
+            return CommandResult.rejected("Orbit rejected: not flying (take off first)")
+        cur = self._orbit if self._mode == FlightMode.ORBIT else None
+        if radius is None or radius == 0.0:
+            if cur is None:
+                return CommandResult.denied("Orbit denied: no radius given and not orbiting")
+            radius = cur.radius
+        if centre is None:
+            centre = cur.centre if cur is not None else self._ref.pos
+        elif math.isnan(centre[2]):  # NaN height: the current orbit's, or the height flown now
+            centre = (centre[0], centre[1], cur.centre[2] if cur is not None else self._ref.pos[2])
+        if behaviour is None or behaviour == YAW_UNCHANGED:
+            behaviour = cur.behaviour if cur is not None else YAW_TO_CENTRE
+        if angle is None:
+            angle = cur.angle if cur is not None else 0.0
+        if speed is None:
+            speed = cur.speed if cur is not None else min(self._limits().v_xy, 1e9)
+        if not (math.isfinite(speed) and speed > 0.0):
+            return CommandResult.denied(f"Orbit denied: speed {speed} m/s must be > 0")
+        if abs(radius) < ORBIT_RADIUS_MIN:
+            radius = math.copysign(ORBIT_RADIUS_MIN, radius)
+            self._event(f"Orbit: radius raised to {ORBIT_RADIUS_MIN:g} m", SEV_WARN)
+        lim = self._limits()
+        top = min(self.params.get_float("MPC_XY_VEL_MAX"), orbit_speed_limit(radius, lim.a_xy))
+        if speed > top:
+            self._event(f"Orbit: speed {speed:g} m/s limited to {top:.2f} m/s (radius {abs(radius):g} m)",
+                        SEV_WARN)
+            speed = top
+        why = self._orbit_violation(centre, abs(radius))
+        if why is not None:
+            return CommandResult.denied(f"Orbit denied: {why}")
+        refused = self._blind_refusal("Orbit")
+        if refused is not None:
+            return refused
+        self._mission_paused = False
+        self._set_mode(FlightMode.ORBIT)
+        traj, circle, yaw = plan_orbit(self._t, self._ref, (centre[0], centre[1]), centre[2],
+                                       radius, speed, int(behaviour), abs(angle), lim)
+        self._traj = traj
+        self._target = None
+        self._phase = Phase.ORBIT
+        self._orbit = OrbitState(radius, speed, int(behaviour), abs(angle), centre, circle, yaw)
+        self._event(f"Orbit: radius {abs(radius):g} m {'clockwise' if radius > 0 else 'counter-clockwise'}"
+                    f" at {speed:.2f} m/s")
+        return CommandResult.ok()
+
+    def _orbit_violation(self, centre: Vec3, r: float) -> str | None:
+        """Why the circle cannot be flown (MIS_DIST_MAX, MIS_ALT_MAX, geofence), or None."""
+        g = self.params.get_float
+        home = self._home or (0.0, 0.0, 0.0)
+        rel = centre[2] - home[2]
+        if not (0.0 <= rel <= g("MIS_ALT_MAX")):
+            return f"{rel:.1f} m above home not in [0, MIS_ALT_MAX {g('MIS_ALT_MAX'):g}]"
+        for k in range(8):
+            a = k * math.pi / 4
+            p = (centre[0] + r * math.cos(a), centre[1] + r * math.sin(a), centre[2])
+            d = math.hypot(p[0] - home[0], p[1] - home[1])
+            if d > g("MIS_DIST_MAX"):
+                return f"circle reaches {d:.0f} m from home > MIS_DIST_MAX {g('MIS_DIST_MAX'):g} m"
+            why = self.target_violation(*p)
+            if why is not None:
+                return f"circle outside the geofence: {why}"
+        return None
+
+    def _orbit_speed(self, speed: float) -> None:
+        """A new horizontal speed while orbiting: change the tangential speed on the circle."""
+        o = self._orbit
+        if o is None or self._mode != FlightMode.ORBIT or self._traj is None:
+            return
+        top = min(self.params.get_float("MPC_XY_VEL_MAX"), orbit_speed_limit(o.radius, self._limits().a_xy))
+        o.speed = min(speed, top)
+        if self._t < o.circle.t0:  # still flying to the circle: the circle starts at the new speed
+            traj, o.circle, o.yaw = plan_orbit(self._t, self._ref, (o.centre[0], o.centre[1]), o.centre[2],
+                                               o.radius, o.speed, o.behaviour, o.angle, self._limits())
+        else:
+            traj, o.circle, o.yaw = replan_speed(self._t, o.circle, o.yaw, o.speed, self._limits())
+            o.angle = 0.0
+        self._traj = traj

@@ -33,6 +33,8 @@ from .telemetry import TelemetryService
 M = mavlink
 FORCE_MAGIC = 21196  # COMPONENT_ARM_DISARM param2 that forces arming / disarming
 TKO_AMSL_MIN = 100.0  # [m] see module doc
+ORBIT_STATUS_HZ = 2.0  # ORBIT_EXECUTION_STATUS while orbiting (QGC draws the circle from it)
+INT32_MAX = 2**31 - 1  # COMMAND_INT x/y "unset"
 
 
 def _res(r) -> tuple[int, str]:
@@ -70,6 +72,9 @@ class ActionService:
         reg(M.MAV_CMD_MISSION_START, self.mission_start)
         reg(M.MAV_CMD_DO_PAUSE_CONTINUE, self.pause_continue)
         reg(M.MAV_CMD_PREFLIGHT_STORAGE, self.storage)
+        reg(M.MAV_CMD_DO_ORBIT, self.orbit)
+        telemetry.add(M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS, lambda s, a: self.orbit_status(s),
+                      ORBIT_STATUS_HZ)
         self.handlers = {"SET_MODE": self._on_set_mode_msg}
 
     # ------------------------------------------------------------------ arming
@@ -142,13 +147,18 @@ class ActionService:
 
     # ------------------------------------------------------------------ go to
     def reposition(self, link: Link, peer: Peer, a: CommandArgs):
-        """DO_REPOSITION: lat/lon (unset = stay), altitude (NaN = keep), yaw param4 [rad, NED]."""
+        """DO_REPOSITION: lat/lon (unset = stay), altitude (NaN = keep), yaw param4 [rad, NED].
+
+        Everything unset (QGC's Pause: param1 −1, param2 CHANGE_MODE, NaN yaw, lat, lon, alt)
+        is Hold where the vehicle is, as PX4 does: a mission is paused, not left."""
         if a.frame is not None and a.frame not in GLOBAL_FRAMES:
             return M.MAV_RESULT_DENIED, f"frame {a.frame} not supported"
         speed = a.opt(1)
         yaw = a.opt(4)
-        ll = a.lat_lon()
+        ll = _center(a)
         alt = a.opt(7)
+        if ll is None and alt is None and yaw is None:
+            return _res(self.c.hold())
         for v, name in ((speed, "speed"), (yaw, "yaw"), (alt, "altitude")):
             if v is not None and not math.isfinite(v):
                 return M.MAV_RESULT_DENIED, f"{name} {v} is not finite"
@@ -190,6 +200,49 @@ class ActionService:
             alt += self.b.home_alt(self.tm.snapshot)
         return _res(self.c.set_home(ll[0], ll[1], alt))
 
+    # ------------------------------------------------------------------ orbit
+    def orbit(self, link: Link, peer: Peer, a: CommandArgs):
+        """DO_ORBIT: param1 radius [m] (> 0 clockwise), param2 tangential speed [m/s], param3
+        ORBIT_YAW_BEHAVIOUR, param4 angle to sweep [rad] (0 forever), centre lat/lon/alt (AMSL;
+        unset: the current orbit's centre or here). NaN: the current orbit's value or the
+        default (docs/mavlink.md#orbit)."""
+        if a.frame is not None and a.frame not in GLOBAL_FRAMES:
+            return M.MAV_RESULT_DENIED, f"frame {a.frame} not supported for an orbit"
+        radius, speed, yb, angle = a.opt(1), a.opt(2), a.opt(3), a.opt(4)
+        if yb is not None and not (yb == int(yb) and 0 <= yb <= M.ORBIT_YAW_BEHAVIOUR_UNCHANGED):
+            return M.MAV_RESULT_DENIED, f"yaw behaviour {yb:g} (param3): allowed 0..5"
+        if speed is not None and speed < 0.0:
+            return M.MAV_RESULT_DENIED, f"speed {speed:g} m/s (param2) must be ≥ 0 (direction: the radius' sign)"
+        if speed == 0.0:
+            speed = None  # 0: "default", as PX4 reads it
+        centre = None
+        ll = _center(a)
+        alt = a.opt(7)
+        origin = self.c.origin
+        if ll is not None:
+            if origin is None:
+                return M.MAV_RESULT_DENIED, "orbit centre given but no geodetic origin"
+            if not (-90.0 <= ll[0] <= 90.0 and -180.0 <= ll[1] <= 180.0):
+                return M.MAV_RESULT_DENIED, f"orbit centre {ll[0]}, {ll[1]} out of range"
+            if alt is not None and a.frame in RELATIVE_ALT_FRAMES:
+                alt += self.b.home_alt(self.tm.snapshot)
+            x, y, z = origin.to_local(ll[0], ll[1], alt if alt is not None else origin.alt)
+            centre = (x, y, z if alt is not None else math.nan)
+        elif alt is not None:
+            return M.MAV_RESULT_DENIED, "orbit altitude without a centre: give lat/lon too"
+        return _res(self.c.orbit(centre, radius, speed, None if yb is None else int(yb), angle))
+
+    def orbit_status(self, snap):
+        """ORBIT_EXECUTION_STATUS while orbiting (None otherwise: nothing is sent)."""
+        o = self.c.orbit_status()
+        origin = self.c.origin
+        if o is None or origin is None:
+            return None
+        lat, lon, alt = origin.to_global(*o.centre)
+        return M.MAVLink_orbit_execution_status_message(
+            int(snap.t * 1e6), o.radius, M.MAV_FRAME_GLOBAL, int(round(lat * 1e7)),
+            int(round(lon * 1e7)), alt)
+
     # ------------------------------------------------------------------ mission
     def mission_start(self, link: Link, peer: Peer, a: CommandArgs):
         first = a.opt(1)
@@ -216,3 +269,10 @@ class ActionService:
         if res == M.MAV_RESULT_ACCEPTED:
             self.text.info(reason)
         return res, reason
+
+
+def _center(a: CommandArgs) -> tuple[float, float] | None:
+    """lat/lon of a command, None when unset (NaN, or 0/0 or INT32_MAX in COMMAND_INT)."""
+    if a.is_int and (a.p[4] == INT32_MAX or a.p[5] == INT32_MAX):
+        return None
+    return a.lat_lon()

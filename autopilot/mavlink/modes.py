@@ -46,8 +46,9 @@ class ModeTable:
                 mid.custom_mode,
                 mid.standard,
                 mode.value,
-                # Takeoff is entered through NAV_TAKEOFF, not picked from a menu.
-                M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE if mode is FlightMode.TAKEOFF else 0,
+                # Takeoff and Orbit are entered through NAV_TAKEOFF / DO_ORBIT, not from a menu.
+                M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
+                if mode in (FlightMode.TAKEOFF, FlightMode.ORBIT) else 0,
             )
             for mode, mid in MODE_IDS.items()
         ]

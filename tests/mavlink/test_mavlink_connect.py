@@ -8,7 +8,7 @@ import pytest
 from support.mavlink_harness import M, connect
 
 from autopilot.geo import GeoOrigin
-from autopilot.mavlink.identity import CAPABILITIES
+from autopilot.mavlink.identity import CAPABILITIES, PX4_DIALECT, SW_VERSION
 
 
 @pytest.fixture
@@ -24,7 +24,8 @@ def test_qgc_connect_sequence_gets_every_answer(vehicle):
     hb = c.recv("HEARTBEAT", 3)
     assert hb is not None
     assert hb.get_srcSystem() == 1 and hb.get_srcComponent() == M.MAV_COMP_ID_AUTOPILOT1
-    assert hb.type == M.MAV_TYPE_COAXIAL and hb.autopilot == M.MAV_AUTOPILOT_GENERIC
+    # the default identity is PX4's (docs/mavlink.md#identity): QGC loads its PX4 plugin
+    assert hb.type == M.MAV_TYPE_COAXIAL and hb.autopilot == M.MAV_AUTOPILOT_PX4
     assert hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
     assert hb.custom_mode == (4 << 16) | (3 << 24)  # Hold (AUTO.LOITER) in PX4's layout
@@ -47,15 +48,22 @@ def test_qgc_connect_sequence_gets_every_answer(vehicle):
         assert ver.capabilities & bit
     assert not ver.capabilities & M.MAV_PROTOCOL_CAPABILITY_FTP  # honest: no FTP
     assert ver.capabilities == CAPABILITIES
+    # QGC's PX4 plugin warns on every connect below PX4 1.4.1 (major.minor.patch in bytes 3..1)
+    sw = ver.flight_sw_version
+    assert (sw >> 24 & 0xFF, sw >> 16 & 0xFF, sw >> 8 & 0xFF) >= (1, 4, 1) and sw == PX4_DIALECT
+    assert ver.middleware_sw_version == SW_VERSION  # our own version
 
     # 2. AVAILABLE_MODES, all (param2 = 0) and one by index
     ack = c.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AVAILABLE_MODES, 0)
     assert ack.result == M.MAV_RESULT_ACCEPTED
     modes = c.collect("AVAILABLE_MODES", 0.5)
-    assert len(modes) == modes[0].number_modes == 7
-    assert [m.mode_index for m in modes] == list(range(1, 8))
+    assert len(modes) == modes[0].number_modes == 8
+    assert [m.mode_index for m in modes] == list(range(1, 9))
     names = {m.mode_name for m in modes}
-    assert {"Position", "Hold", "Takeoff", "Land", "Return", "Mission", "Offboard"} == names
+    assert {"Position", "Hold", "Takeoff", "Land", "Return", "Mission", "Offboard", "Orbit"} == names
+    orbit = next(m for m in modes if m.mode_name == "Orbit")  # PX4's POSCTL sub mode 1
+    assert orbit.custom_mode == (3 << 16) | (1 << 24)
+    assert orbit.properties & M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
     mission = next(m for m in modes if m.mode_name == "Mission")
     assert mission.custom_mode == 67371008 and mission.standard_mode == M.MAV_STANDARD_MODE_MISSION
     ack = c.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AVAILABLE_MODES, 3)
@@ -156,3 +164,35 @@ def test_telemetry_content_in_ned(vehicle):
     assert {"CTL_SAT", "CTL_TZ", "TICK_DT", "TICK_CPU", "TICK_LATMX", "TICK_MISS", "TICK_N"} <= {m.name for m in nv}
     assert c.recv("CURRENT_MODE", 3).custom_mode == 50593792
     assert c.recv("MISSION_CURRENT", 3).total == 0
+
+
+def test_generic_identity_by_parameter(vehicle):
+    """MAV_IDENTITY = generic: HEARTBEAT and AUTOPILOT_VERSION as before the PX4 identity."""
+    v, c = vehicle
+    c.send(M.MAVLink_param_set_message(1, 1, b"MAV_IDENTITY", 0.0, M.MAV_PARAM_TYPE_REAL32))
+    assert c.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "MAV_IDENTITY").param_value == 0.0
+    assert c.recv("HEARTBEAT", 3, cond=lambda m: m.autopilot == M.MAV_AUTOPILOT_GENERIC) is not None
+    c.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    ver = c.recv("AUTOPILOT_VERSION", 2)
+    assert ver.flight_sw_version == SW_VERSION and ver.middleware_sw_version == 0
+
+
+#: what QGC's PX4 plugin reads by name on connect and in its setup, safety and battery pages
+QGC_PX4_PARAMS = ("SYS_AUTOSTART", "CAL_ACC0_ID", "CAL_GYRO0_ID", "CAL_MAG0_ID", "COM_RC_IN_MODE",
+                  "MIS_TAKEOFF_ALT", "MPC_XY_VEL_MAX", "RTL_RETURN_ALT", "RTL_DESCEND_ALT",
+                  "RTL_LAND_DELAY", "COM_RC_LOSS_T", "COM_LOW_BAT_ACT", "NAV_RCL_ACT", "NAV_DLL_ACT",
+                  "BAT_LOW_THR", "BAT_CRIT_THR", "BAT_EMERGEN_THR")
+
+
+def test_qgc_px4_plugin_parameters_answered(vehicle):
+    v, c = vehicle
+    for name in QGC_PX4_PARAMS:
+        c.send(M.MAVLink_param_request_read_message(1, 1, name.encode(), -1))
+        m = c.recv("PARAM_VALUE", 2, cond=lambda m, name=name: m.param_id == name)
+        assert m is not None, f"{name} not answered"
+    # the setup checks count as done (non-zero ids, no RC)
+    assert v.parts.registry.get_float("SYS_AUTOSTART") != 0 and v.parts.registry.get_float("COM_RC_IN_MODE") == 1
+    # a fixed one refuses another value (old value echoed, STATUSTEXT says why)
+    c.send(M.MAVLink_param_set_message(1, 1, b"NAV_RCL_ACT", 2.0, M.MAV_PARAM_TYPE_REAL32))
+    assert c.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "NAV_RCL_ACT").param_value == 0.0
+    assert c.recv("STATUSTEXT", 2, cond=lambda m: "NAV_RCL_ACT" in m.text) is not None
