@@ -65,6 +65,8 @@ class FailsafeChecks(CommanderState):
             return chk.result, chk.reason
         self._fence = fence
         self._fence_t = -math.inf
+        if chk.reason:  # accepted with a note (geofence.parse_fence: a zero-radius circle)
+            self._event(f"Geofence: {chk.reason}", SEV_WARN)
         if fence.items:
             self._event(f"Geofence accepted: {len(fence.polygons)} polygons, {len(fence.circles)} circles")
         else:

@@ -159,6 +159,7 @@ def parse_fence(items: list[MissionItem], origin: GeoOrigin | None) -> tuple[Geo
     """Validate fence items and build the Geofence (None with the reason when refused)."""
     items = list(items)
     fence = Geofence(items=items)
+    ignored: list[int] = []
     i = 0
     n = len(items)
     while i < n:
@@ -209,6 +210,12 @@ def parse_fence(items: list[MissionItem], origin: GeoOrigin | None) -> tuple[Geo
             continue
         if it.command in (CIRCLE_INCL, CIRCLE_EXCL):
             r = it.param1
+            if r == 0.0:
+                # PX4 stores a zero-radius circle and it encloses nothing: accepted, not used
+                # (MAVSDK's geofence example sends one); said in the upload's event
+                ignored.append(it.seq)
+                i += 1
+                continue
             if not (math.isfinite(r) and 0.0 < r <= 1e6):
                 return None, _bad(M.MAV_MISSION_INVALID_PARAM1, it, f"radius {r} m not in (0, 1e6]")
             fence.circles.append(Circle(it.command == CIRCLE_INCL, group, _xy(it, origin), float(r), i))
@@ -218,7 +225,8 @@ def parse_fence(items: list[MissionItem], origin: GeoOrigin | None) -> tuple[Geo
             x, y = _xy(it, origin)
             fence.return_point = (x, y, float(it.z) if math.isfinite(it.z) else math.nan)
         i += 1
-    return fence, FenceCheck(M.MAV_MISSION_ACCEPTED)
+    note = f"zero-radius circle items {', '.join(map(str, ignored))} ignored" if ignored else ""
+    return fence, FenceCheck(M.MAV_MISSION_ACCEPTED, note)
 
 
 def _area2(pts: list[Vec2]) -> float:

@@ -215,9 +215,10 @@ def _check_params(it: MissionItem, items: list[MissionItem], lim: MissionLimits)
     if it.command == M.MAV_CMD_DO_CHANGE_SPEED:
         if not (math.isfinite(p1) and int(p1) in (0, 1, 2, 3) and p1 == int(p1)):
             return _bad(M.MAV_MISSION_INVALID_PARAM1, it, f"speed type {p1} not 0..3")
-        top = {0: lim.speed_max, 1: lim.speed_max, 2: lim.climb_max, 3: lim.descent_max}[int(p1)]
-        if not (math.isfinite(p2) and (p2 in (-1.0, -2.0) or 0.05 <= p2 <= top)):
-            return _bad(M.MAV_MISSION_INVALID_PARAM2, it, f"speed {p2} m/s not in [0.05, {top:g}] (or -1, -2)")
+        # above the maximum is accepted (PX4 does: it flies at most the maximum, and so does
+        # Commander.set_speed, with a warning when the item is reached)
+        if not (math.isfinite(p2) and (p2 in (-1.0, -2.0) or p2 >= 0.05)):
+            return _bad(M.MAV_MISSION_INVALID_PARAM2, it, f"speed {p2} m/s below 0.05 (or -1, -2)")
     return None
 
 

@@ -67,6 +67,17 @@ def test_zones_inclusion_exclusion_and_groups():
     assert "GF_MAX_VER_DIST" in fence.violation(nwu(0, 0, 4.5), (0, 0, 0), lim)
 
 
+def test_zero_radius_circle_accepted_and_not_used_as_px4_does():
+    """MAVSDK's geofence example sends a circle of radius 0 at lat/lon 0, 0 (docs/mavlink.md)."""
+    c = make()
+    zero = MissionItem(4, G, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, param1=0.0, x=0, y=0,
+                       mission_type=M.MAV_MISSION_TYPE_FENCE)
+    res, _ = c.set_fence(poly(0, SQUARE) + [zero])
+    assert res == M.MAV_MISSION_ACCEPTED and len(c.fence.circles) == 0 and len(c.fence.items) == 5
+    assert any("zero-radius circle items 4 ignored" in e.text for e in c.pending_events)
+    assert c.fence.violation(nwu(0, 0), (0, 0, 0), FenceLimits()) is None  # the polygon still rules
+
+
 @pytest.mark.parametrize("items, code", [
     (poly(0, SQUARE[:2]), M.MAV_MISSION_INVALID_PARAM1),  # 2 vertices
     (poly(0, SQUARE)[:3], M.MAV_MISSION_INVALID_PARAM1),  # count 4, 3 items

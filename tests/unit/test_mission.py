@@ -59,7 +59,7 @@ def test_good_mission_accepted():
         (lambda m: setattr(m[1], "z", -3.0), M.MAV_MISSION_INVALID_PARAM7, "below home"),
         (lambda m: m.__setitem__(2, wp(2, 5000, 0)), M.MAV_MISSION_DENIED, "MIS_DIST_MAX"),
         (lambda m: setattr(m[1], "z", 500.0), M.MAV_MISSION_INVALID_PARAM7, "MIS_ALT_MAX"),
-        (lambda m: m.__setitem__(3, MissionItem(3, 2, M.MAV_CMD_DO_CHANGE_SPEED, param1=1, param2=99)), M.MAV_MISSION_INVALID_PARAM2, "speed"),
+        (lambda m: m.__setitem__(3, MissionItem(3, 2, M.MAV_CMD_DO_CHANGE_SPEED, param1=1, param2=0.0)), M.MAV_MISSION_INVALID_PARAM2, "speed"),
     ],
 )
 def test_rejections(mutate, code, needle):
@@ -93,6 +93,13 @@ def test_item_target_frames():
     # relative altitude is above home, not above the origin
     ctx2 = FrameContext(ORIGIN, (0.0, 0.0, 1.0), 489.0)
     assert item_target(wp(0, 3.0, 0.0, 2.0), ctx2)[2] == pytest.approx(3.0, abs=0.01)
+
+
+def test_speed_above_the_maximum_accepted_as_px4_does():
+    """MAVSDK's mission example asks 10 m/s: accepted, flown at MPC_XY_VEL_MAX (docs/mavlink.md)."""
+    m = square()
+    m[3] = MissionItem(3, 2, M.MAV_CMD_DO_CHANGE_SPEED, param1=1, param2=99.0)
+    assert validate_mission(m, CTX, LIM).result == M.MAV_MISSION_ACCEPTED
 
 
 def test_sequencing_do_jump_repeat_and_speed():
