@@ -27,10 +27,11 @@ HOME = (47.397742, 8.545594, 488.0)
 REPO = Path(__file__).resolve().parents[2]
 
 
-def start_sitl(tmp: Path, n: int, speed: float = 2.0, name: str = "sitl") -> Proc:
+def start_sitl(tmp: Path, n: int, speed: float = 2.0, name: str = "sitl", identity: str | None = None) -> Proc:
     """coax-sitl with its state (parameters, mission) and logs in `tmp`."""
+    extra = ["--identity", identity] if identity else []
     p = Proc(["-m", "sitl_tools.sitl", "--speed", str(speed), "--instance", str(n),
-              "--log-dir", str(tmp / "logs")], str(tmp / f"{name}.log"), cwd=str(tmp))
+              "--log-dir", str(tmp / "logs"), *extra], str(tmp / f"{name}.log"), cwd=str(tmp))
     p.wait_text("GCS link", 30)
     return p
 
@@ -46,7 +47,9 @@ def stop(p: Proc) -> None:
 
 
 # ------------------------------------------------------------------------------------ MAVSDK
-def test_mavsdk_flies_everything(tmp_path):
+@pytest.mark.parametrize("identity", ["px4", "generic"])
+def test_mavsdk_flies_everything(tmp_path, identity):
+    """MAVSDK takes PX4 paths for MAV_AUTOPILOT_PX4 and "pure MAVLink" ones for generic: both fly."""
     mavsdk = pytest.importorskip("mavsdk")
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
@@ -55,7 +58,7 @@ def test_mavsdk_flies_everything(tmp_path):
 
     n = pick_instance(20)
     ep = endpoints(n)
-    sitl = start_sitl(tmp_path, n)
+    sitl = start_sitl(tmp_path, n, identity=identity)
     sdk = None
     try:
         sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
@@ -165,7 +168,7 @@ def test_mavproxy_params_wp_load_and_back_and_mode_names(tmp_path):
     shutil.copy(REPO / "gcs_tools" / "data" / "mavproxy_modes.json", home / ".pymavlink" / "custom_mode_map.json")
     (tmp_path / "wp.txt").write_text(WPL)
     back = tmp_path / "back.txt"
-    sitl = start_sitl(tmp_path, n, speed=1.0)
+    sitl = start_sitl(tmp_path, n, speed=1.0, identity="generic")  # the mode-map file is for generic
     try:
         mp = subprocess.Popen(
             [sys.executable, exe, f"--master=udpin:0.0.0.0:{ep.gcs_remote}", "--cmd=param fetch",
@@ -199,6 +202,49 @@ def test_mavproxy_params_wp_load_and_back_and_mode_names(tmp_path):
         stop(sitl)
 
 
+def test_mavproxy_px4_mode_names_without_a_map_file(tmp_path):
+    """PX4 identity: MAVProxy and pymavlink name the modes with their PX4 map, no file in HOME."""
+    exe = shutil.which("mavproxy.py") or str(Path(sys.executable).with_name("mavproxy.py"))
+    if not os.path.exists(exe):
+        pytest.skip("MAVProxy not installed")
+    n = pick_instance(85)
+    ep = endpoints(n)
+    home = tmp_path / "home"
+    home.mkdir()
+    sitl = start_sitl(tmp_path, n, speed=1.0, identity="px4")
+    try:
+        mp = subprocess.Popen(
+            [sys.executable, exe, f"--master=udpin:0.0.0.0:{ep.gcs_remote}",
+             f"--state-basedir={tmp_path / 'mp'}", "--default-modules=mode,cmdlong"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            env={**os.environ, "HOME": str(home)}, cwd=str(tmp_path))
+        # `mode POSCTL` goes through pymavlink's set_mode with px4_map's tuple, which this
+        # pymavlink cannot pack (struct.error, a client bug); `long DO_SET_MODE` is the same
+        # command by hand: base mode 1, main mode 3 (POSCTL), then 4/3 (AUTO.LOITER: Hold)
+        script = [(12, "mode"), (2, "mode POSCTL"), (3, "long DO_SET_MODE 1 3 0"), (4, ""),
+                  (1, "long DO_SET_MODE 1 4 3"), (4, "")]
+        try:
+            for delay, cmd in script:
+                time.sleep(delay)
+                mp.stdin.write(cmd + "\n")
+                mp.stdin.flush()
+            out, _ = mp.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            mp.kill()
+            out, _ = mp.communicate()
+        assert "LOITER>" in out, out[-3000:]  # Hold in pymavlink's PX4 names, from the HEARTBEAT
+        assert "POSCTL, LOITER, MISSION, RTL, LAND" in out  # `mode` lists pymavlink's px4_map
+        assert "POSCTL>" in out and "DO_SET_MODE: ACCEPTED" in out
+        c = _connect(ep)  # pymavlink itself: set_mode by PX4 name, as a script would
+        c.set_mode("LOITER")
+        hb = c.recv_match(type="HEARTBEAT", blocking=True, timeout=5,
+                          condition="HEARTBEAT.custom_mode==50593792")
+        assert hb is not None and c.flightmode == "LOITER"
+        c.close()
+    finally:
+        stop(sitl)
+
+
 # ------------------------------------------------------------- QGC-like script, persistence
 def _connect(ep) -> mavutil.mavfile:
     c = mavutil.mavlink_connection(f"udpin:127.0.0.1:{ep.gcs_remote}", source_system=255, source_component=190)
@@ -219,7 +265,7 @@ def test_qgc_script_refusals_and_persistence_across_restart(tmp_path):
     try:
         c = _connect(ep)
         hb = c.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
-        assert hb.type == M.MAV_TYPE_COAXIAL and hb.autopilot == M.MAV_AUTOPILOT_GENERIC
+        assert hb.type == M.MAV_TYPE_COAXIAL and hb.autopilot == M.MAV_AUTOPILOT_PX4  # the default
         assert _ack(c, M.MAV_CMD_REQUEST_MESSAGE, 148).result == M.MAV_RESULT_ACCEPTED
         assert c.recv_match(type="AUTOPILOT_VERSION", blocking=True, timeout=5).capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
         assert _ack(c, M.MAV_CMD_REQUEST_MESSAGE, 435, 0).result == M.MAV_RESULT_ACCEPTED
