@@ -143,8 +143,8 @@ class FlightTasks(CommanderState):
 
     # ------------------------------------------------------------------ orbit
     def orbit_status(self) -> OrbitState | None:
-        """The orbit flown now (None outside Orbit mode)."""
-        return self._orbit if self._mode == FlightMode.ORBIT else None
+        """The orbit flown now (None outside Orbit mode, or when not flying)."""
+        return self._orbit if self._mode == FlightMode.ORBIT and self.airborne else None
 
     def orbit(self, centre: Vec3 | None, radius: float | None, speed: float | None,
               behaviour: int | None, angle: float | None) -> CommandResult:
