@@ -226,6 +226,7 @@ def _change_alt_orbit_pause(q: Qgc, origin: GeoOrigin, home_amsl: float) -> None
     assert abs(st.x * 1e-7 - clat) < 2e-7 and abs(st.y * 1e-7 - clon) < 2e-7
     errs = [math.hypot(x - cx, y - cy) - 6.0 for x, y in samples]
     rms = math.sqrt(sum(e * e for e in errs) / len(errs))
+    print(f"orbit: {len(samples)} samples, radius error {rms:.3f} m RMS")
     assert rms <= 0.3, f"orbit radius error {rms:.3f} m RMS"
     speed = math.hypot(q.gp().vx, q.gp().vy) * 1e-2
     assert speed == pytest.approx(2.0, abs=0.25)
