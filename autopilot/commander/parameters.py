@@ -16,10 +16,10 @@ OBL_HOLD, OBL_LAND, OBL_RETURN = 0, 1, 2
 
 COMMANDER_PARAMS: tuple[Param, ...] = (
     # guidance limits
-    param("MPC_XY_CRUISE", float, 1.0, 0.1, 10.0, "m/s", "Horizontal speed for go-to, missions, Return"),
-    param("MPC_XY_VEL_MAX", float, 3.0, 0.1, 15.0, "m/s", "Largest horizontal speed (offboard, DO_CHANGE_SPEED)"),
-    param("MPC_Z_VEL_MAX_UP", float, 1.0, 0.1, 5.0, "m/s", "Largest climb speed"),
-    param("MPC_Z_VEL_MAX_DN", float, 0.7, 0.1, 5.0, "m/s", "Largest descent speed"),
+    param("MPC_XY_CRUISE", float, 5.0, 0.1, 10.0, "m/s", "Horizontal speed for go-to, missions, Return"),
+    param("MPC_XY_VEL_MAX", float, 12.0, 0.1, 15.0, "m/s", "Largest horizontal speed (offboard, DO_CHANGE_SPEED)"),
+    param("MPC_Z_VEL_MAX_UP", float, 3.0, 0.1, 5.0, "m/s", "Largest climb speed"),
+    param("MPC_Z_VEL_MAX_DN", float, 1.5, 0.1, 5.0, "m/s", "Largest descent speed"),
     param("MPC_ACC_HOR", float, 0.8, 0.1, 10.0, "m/s²", "Horizontal acceleration of the references"),
     param("MPC_ACC_VERT", float, 0.8, 0.1, 10.0, "m/s²", "Vertical acceleration of the references"),
     param("MPC_JERK_MAX", float, 3.0, 0.2, 100.0, "m/s³", "Jerk of the references"),
@@ -27,7 +27,7 @@ COMMANDER_PARAMS: tuple[Param, ...] = (
           "Share of the tilt/thrust acceleration envelope an offboard stream may use; beyond, it is slowed along its path"),
     param("MPC_YAWRAUTO_MAX", float, 0.8, 0.05, 6.0, "rad/s", "Yaw rate of the references"),
     param("MPC_YAW_ACC", float, 1.5, 0.05, 20.0, "rad/s²", "Yaw acceleration of the references"),
-    param("MPC_TKO_SPEED", float, 0.6, 0.1, 5.0, "m/s", "Take-off climb speed"),
+    param("MPC_TKO_SPEED", float, 1.5, 0.1, 5.0, "m/s", "Take-off climb speed"),
     param("MPC_LAND_SPEED", float, 0.4, 0.05, 2.0, "m/s", "Final landing descent speed"),
     param("MPC_LAND_ALT1", float, 1.5, 0.0, 50.0, "m", "Height above home where the slow landing descent starts"),
     # missions
