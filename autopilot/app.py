@@ -243,6 +243,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a link on which an unsigned SETUP_SIGNING may set the first key: gcs, "
                         "api or a --mavlink endpoint (repeatable; default none: keys come only "
                         "from --signing-key or a signed SETUP_SIGNING)")
+    p.add_argument("--identity", choices=("px4", "generic"), default=None,
+                   help="HEARTBEAT autopilot type: px4 (QGC's PX4 plugin: guided actions) or generic; "
+                        "sets the parameter MAV_IDENTITY (default: its stored value, px4)")
     p.add_argument("--duration", type=float, default=None, help="exit at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
@@ -285,7 +288,8 @@ def main(argv: list[str] | None = None) -> int:
             key = load_key_file(args.signing_key) if args.signing_key else None
             gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,
                               tap=flog.tap, signing_key=key,
-                              signing_trusted=args.signing_trusted, log_dir=args.log_dir)
+                              signing_trusted=args.signing_trusted, log_dir=args.log_dir,
+                              identity=args.identity)
             gcs.services.text.listeners.append(flog.statustext)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,

@@ -81,6 +81,8 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--signing-trusted", action="append", default=[], metavar="LINK",
                    help="a link of the autopilot on which an unsigned SETUP_SIGNING may set the "
                         "first key (gcs, api or a --mavlink endpoint; repeatable)")
+    p.add_argument("--identity", choices=("px4", "generic"), default=None,
+                   help="the autopilot's HEARTBEAT identity (MAV_IDENTITY; default: stored, px4)")
 
 
 class Launcher:
@@ -124,6 +126,8 @@ class Launcher:
             ap += ["--signing-key", a.signing_key]
         for link in a.signing_trusted:
             ap += ["--signing-trusted", link]
+        if a.identity:
+            ap += ["--identity", a.identity]
         if a.duration is not None:
             ap += ["--duration", repr(a.duration)]
         self._spawn("coax-autopilot", "autopilot.app", ap)

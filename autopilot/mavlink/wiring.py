@@ -75,6 +75,7 @@ class GcsServices:
         signing_key: bytes | None = None,
         signing_trusted: Sequence[str] = (),
         log_dir: str | Path | None = None,
+        identity: str | None = None,
     ) -> None:
         commander, registry = parts.commander, parts.registry
         if not isinstance(commander, Commander) or registry is None:
@@ -111,6 +112,8 @@ class GcsServices:
             tap=tap,
             log_dir=log_dir,
         )
+        if identity is not None:  # `--identity`: as a PARAM_SET of MAV_IDENTITY (stored)
+            registry.set("MAV_IDENTITY", identity)
         for ln in links:
             remote = ln.endpoint.remote
             log.info("MAVLink %s: udp :%d%s", ln.name, ln.local_port,
