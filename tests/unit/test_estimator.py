@@ -16,7 +16,7 @@ from autopilot.geo import GeoOrigin
 from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 from simlink.frames import euler_to_quat, quat_to_euler
-from tests.support.synthetic_sensors import SyntheticSensors, hover_trajectory
+from support.synthetic_sensors import SyntheticSensors, hover_trajectory
 
 ORIGIN = GeoOrigin(47.397742, 8.545594, 488.0)
 
