@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Any
 
-from autopilot.loop import ROW_COLUMNS
+from autopilot.loop import ROW_COLUMNS, AutopilotCore
 from autopilot.ulog.writer import Topic, ULogWriter
 from simlink.frames import euler_to_quat
 
@@ -146,7 +146,7 @@ class UlogContext:
     """What the topics read besides the row: the loop core (last measurement and setpoint),
     the commander's geodetic origin, the thrust that is 100 %, identity for the info records."""
 
-    core: Any  # AutopilotCore (duck-typed: .measurement, .setpoint, .period_usec)
+    core: AutopilotCore  # its last measurement, setpoint, period, estimator, truth sample
     origin: Callable[[], Any]  # → GeoOrigin | None
     thrust_max: float
     airframe: str = ""
@@ -275,7 +275,7 @@ class FlightTopics:
         if m is not None:
             # the simulator's state sample: the measurement itself on `truth`, the sample the
             # loop kept before the EKF replaced it with its estimate
-            g = getattr(self.ctx.core, "truth_sample", None) or m
+            g = self.ctx.core.truth_sample or m
             mt = _us(g.t)
             self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, g.pos, g.vel,
                                  g.euler[2], g.have_state)
@@ -327,8 +327,8 @@ class FlightTopics:
         """estimator_status (test ratios, accuracies, reset counters) and its flags, at
         SLOW_HZ, while the loop flies on the EKF; the estimate itself is vehicle_local_position
         and vehicle_attitude (the row), the truth the *_groundtruth topics."""
-        est = getattr(self.ctx.core, "estimator", None)
-        if not due or est is None or est.name == "truth":
+        est = self.ctx.core.estimator
+        if not due or est.name == "truth":
             return
         s = est.status
         data = self.w.data  # type: ignore[union-attr]
