@@ -6,13 +6,13 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
 (a) one process (`sitl_tools.inprocess`): simulated seconds per wall second;
 (b) two processes over UDP lockstep (coax-sim --speed 0 + coax-autopilot): the same, as the
     autopilot reports it (first exchange → last), logs and GCS links on as in normal use;
-(c) real time (--speed 1): control-tick lateness p50/p99/max and missed ticks, from the
-    flight CSV's per-tick columns: as started by default (each process sleeps between
+(c) real time (--speed 1): control-tick lateness p50/p99/max and missed ticks per minute, from
+    the flight ULog's tick_timing topic: as started by default (each process sleeps between
     exchanges), with both on one core handing it to each other (`--cpu N`, busy-waiting), and
-    with SCHED_FIFO (--rt-priority, needs root/CAP_SYS_NICE). Then the machine's own floor, in
-    the same run: a bare loop with nothing to do but meet a 2 ms deadline for as long, once
-    sleeping to it and once busy-waiting (alone, and two such loops at once): the deadlines it
-    misses are the ones no program here can meet.
+    with SCHED_FIFO (--rt-priority, needs root/CAP_SYS_NICE). Against the machine's own floor,
+    measured first in the same run: a bare loop with nothing to do but meet a 2 ms deadline
+    for as long, once sleeping to it and once busy-waiting (alone, and two such loops at once):
+    the deadlines it misses are the ones no program here can meet.
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
@@ -30,7 +30,6 @@ Prints medians of the runs and the ratio (a)/(b) measured in the same run.
 from __future__ import annotations
 
 import argparse
-import csv
 import glob
 import os
 import re
@@ -113,28 +112,33 @@ def two_process(scenario: str, duration: float, speed: float, log_dir: str,
 
 
 def lateness(log_dir: str) -> tuple[list[float], int, int]:
-    """(per-tick lateness [s], missed ticks, ticks) from the newest flight CSV."""
-    path = max(glob.glob(os.path.join(log_dir, "*.csv")), key=os.path.getmtime)
-    with open(path, newline="") as fh:
-        r = csv.reader(fh)
-        h = next(r)
-        il, im = h.index("tick_lateness"), h.index("ticks_missed")
-        late, missed, n = [], 0, 0
-        for row in r:
-            n += 1
-            v = float(row[il])
-            if v == v:
-                late.append(v)
-            missed = int(float(row[im]))
-    return late, missed, n
+    """(lateness samples [s], missed ticks, samples) from the newest flight's ULog: tick_timing
+    is logged at 100 Hz (every 5th tick; docs/logs.md), so the percentiles are of a sample and
+    the missed ticks (a counter) are exact."""
+    from pyulog import ULog
+
+    path = max(glob.glob(os.path.join(log_dir, "*.ulg")), key=os.path.getmtime)
+    d = ULog(path, ["tick_timing"]).get_dataset("tick_timing").data
+    late = [float(v) * 1e-6 for v in d["lateness_us"] if v == v]
+    return late, int(d["ticks_missed"][-1]), len(d["timestamp"])
 
 
-def lateness_text(log_dir: str) -> str:
-    """p50/p99/max lateness and missed ticks of the newest flight in `log_dir`, one line."""
+def per_minute(missed: int, seconds: float) -> float:
+    return missed * 60.0 / seconds
+
+
+def lateness_text(log_dir: str, seconds: float, floor: int | None = None) -> str:
+    """p50/p99/max lateness and missed ticks (per minute, and against the machine floor
+    `floor` of the same run and length, when given) of the newest flight in `log_dir`."""
     late, missed, n = lateness(log_dir)
     ms = [x * 1e3 for x in late]
-    return (f"{n} ticks, lateness p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, "
-            f"max {max(ms):.3f} ms; missed ticks {missed}")
+    against = ""
+    if floor is not None:
+        against = (f" vs the machine floor {per_minute(floor, seconds):.1f}/min"
+                   + (f" (ratio {missed / floor:.2f})" if floor else ""))
+    return (f"lateness ({n} samples) p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, "
+            f"max {max(ms):.3f} ms; missed ticks {missed} = {per_minute(missed, seconds):.1f}/min"
+            f"{against}")
 
 
 def two_vehicles(scenario: str, duration: float, log_dir: str,
@@ -161,7 +165,7 @@ def two_vehicles(scenario: str, duration: float, log_dir: str,
         t.join()
     if errors:
         raise errors[0]
-    return [lateness_text(d) for d in dirs]
+    return [lateness_text(d, duration) for d in dirs]
 
 
 def codec_us(n: int = 20000) -> tuple[float, float]:
@@ -294,19 +298,29 @@ def main() -> int:
         print(f"    link encoding per exchange (4 frames out and in): {ours:.1f} µs with this codec, "
               f"{pym:.1f} µs with pymavlink objects + parser (ratio {pym / ours:.2f})")
         if not args.skip_rt:
+            d = args.rt_duration
+            # the machine's floor first, in this run: what a loop with no work misses sleeping
+            # to its deadlines (as each process does by default) and busy-waiting (as --cpu)
+            floor_sleep, floor_busy = deadline_floor(d, False)[0], deadline_floor(d, True)[0]
+            print(f"    machine floor, {d:g} s of 2 ms deadlines missed by > 2 ms by a loop with no "
+                  f"work: sleeping {floor_sleep} ({per_minute(floor_sleep, d):.1f}/min), "
+                  f"busy-waiting {floor_busy} ({per_minute(floor_busy, d):.1f}/min), two busy "
+                  f"loops at once {deadline_floor(d, True, 2)}", flush=True)
             cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
-            cases = [("default (each process sleeps between exchanges)", ()),
-                     (f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)))]
+            cases = [("default (each process sleeps between exchanges)", (), floor_sleep),
+                     (f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)),
+                      floor_busy)]
             if args.rt_priority:
                 cases.append((f"--rt-priority {args.rt_priority} (SCHED_FIFO)",
-                              ("--rt-priority", str(args.rt_priority))))
-            for k, (how, both) in enumerate(cases):
-                d = os.path.join(tmp, f"c{k}")
-                log = two_process(scen, args.rt_duration, 1.0, d, both)[1]
+                              ("--rt-priority", str(args.rt_priority)), floor_sleep))
+            for k, (how, both, floor) in enumerate(cases):
+                c = os.path.join(tmp, f"c{k}")
+                log = two_process(scen, d, 1.0, c, both)[1]
                 if "--rt-priority" in both and "SCHED_FIFO" not in log:
                     how += " REFUSED"
-                print(f"(c) real time, {args.rt_duration:g} s, {how}: {lateness_text(d)} "
-                      f"(target p99 ≤ 1 ms, none missed)", flush=True)
+                print(f"(c) real time, {d:g} s, {how}: {lateness_text(c, d, floor)} "
+                      f"(targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× the floor "
+                      f"with --cpu)", flush=True)
             if args.two_vehicles:
                 cpus = sorted(os.sched_getaffinity(0))
                 layouts = [("default", ((), ())),
@@ -315,13 +329,9 @@ def main() -> int:
                     layouts.append((f"--cpu {cpus[-2]} and --cpu {cpus[-1]}",
                                     (("--cpu", str(cpus[-2])), ("--cpu", str(cpus[-1])))))
                 for k, (how, opts) in enumerate(layouts):
-                    lines = two_vehicles(scen, args.rt_duration, os.path.join(tmp, f"v{k}"), opts)
+                    lines = two_vehicles(scen, d, os.path.join(tmp, f"v{k}"), opts)
                     for i, line in enumerate(lines):
                         print(f"(c) two vehicles at once, {how}, vehicle {i + 1}: {line}", flush=True)
-            d = args.rt_duration
-            print(f"    machine floor, {d:g} s of 2 ms deadlines missed by > 2 ms by a loop with no "
-                  f"work: sleeping {deadline_floor(d, False)[0]}, busy-waiting "
-                  f"{deadline_floor(d, True)[0]}, two busy loops at once {deadline_floor(d, True, 2)}")
     return 0
 
 
