@@ -233,7 +233,10 @@ class ActionService:
         return _res(self.c.orbit(centre, radius, speed, None if yb is None else int(yb), angle))
 
     def orbit_status(self, snap):
-        """ORBIT_EXECUTION_STATUS while orbiting (None otherwise: nothing is sent)."""
+        """ORBIT_EXECUTION_STATUS while orbiting (None otherwise, and without a commander:
+        nothing is sent)."""
+        if self.c is None:
+            return None
         o = self.c.orbit_status()
         origin = self.c.origin
         if o is None or origin is None:
