@@ -227,9 +227,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="LAT,LON,ALT of home / the local origin")
     p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
     p.add_argument("--no-logs", action="store_true", help="write no flight logs")
-    p.add_argument("--no-csv", action="store_true",
-                   help="write the flight's .ulg and .tlog only, not the per-tick CSV "
-                        "(≈ 37 MB per simulated minute; docs/logs.md)")
+    p.add_argument("--csv", action="store_true",
+                   help="also write the per-tick CSV of each flight (≈ 3× the .ulg's size; "
+                        "the default record is the .ulg, docs/logs.md)")
     p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
     p.add_argument("--mavlink", action="append", default=[], metavar="udp:HOST:PORT",
                    help="extra MAVLink output (repeatable; udpin:HOST:PORT listens instead)")
@@ -282,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
                                 args.script, args.speed, home, args.estimator)
         flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs,
-                         csv=not args.no_csv, ulog=flight_topics(parts))
+                         csv=args.csv, ulog=flight_topics(parts))
         if not args.no_gcs:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
             key = load_key_file(args.signing_key) if args.signing_key else None

@@ -1,9 +1,11 @@
 """Per-flight logs: a ULog (.ulg) of PX4-named topics, a MAVLink telemetry log (.tlog) of the
-ground-station traffic and a CSV with one row per control tick.
+ground-station traffic and, on request, a CSV with one row per control tick.
 
 A flight starts at arming and ends at disarming. Files go to the logs directory as
 ``<UTC date_time>_sys<ID>_<N>.ulg``, ``.tlog`` and ``.csv`` (N counts flights of this process; an
-existing name is never overwritten).
+existing name is never overwritten). The ULog is the default record; the CSV (≈ 3× larger,
+docs/logs.md) is written only with ``csv=True``: `coax-autopilot --csv`, and always by the
+scenario tools (`sitl_tools.inprocess`, `sitl_tools.scenario_pilot`), whose metrics read it.
 
 - ``.ulg``: the record for the field's tools (PX4 Flight Review, PlotJuggler, pyulog, QGC's log
   download): the topics of `autopilot.ulog.topics`, written when the flight log is given a
@@ -124,7 +126,7 @@ class FlightLog:
     """Opens a log pair at arming, closes it at disarming; flushes at least every `flush_s`."""
 
     def __init__(self, log_dir: str, sysid: int, columns: Sequence[str] = ROW_COLUMNS,
-                 flush_s: float = 0.5, enabled: bool = True, csv: bool = True,
+                 flush_s: float = 0.5, enabled: bool = True, csv: bool = False,
                  ulog: FlightTopics | None = None) -> None:
         self.log_dir = log_dir
         self.sysid = sysid

@@ -8,7 +8,7 @@ with load: take-off to 2 m, three local go-tos, land. During a loaded flight fou
 stations on the GCS link loop over the full parameter list and the 30-item mission download, as
 fast as the protocols let them.
 
-Measured from the autopilot's own flight logs (one CSV per flight, columns tick_lateness and
+Measured from the autopilot's own flight logs (one CSV per flight, `coax-sitl --csv`; columns tick_lateness and
 ticks_missed, see autopilot.loop): control-tick lateness median / p99 / max and missed ticks,
 per flight, medians per condition and the ratio loaded / unloaded measured in the same run; plus how many parameter
 lists and mission downloads the loaders completed.
@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         logs = os.path.join(d, "logs")
         sitl = subprocess.Popen([sys.executable, "-m", "sitl_tools.sitl", "--speed", str(a.speed),
                                  "--instance", str(a.instance), "--log-dir", logs,
-                                 "--log-level", "WARNING",
+                                 "--log-level", "WARNING", "--csv",
                                  *(["--cpu", str(a.cpu)] if a.cpu is not None else [])], cwd=d,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         loaders: list[Loader] = []

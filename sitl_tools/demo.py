@@ -10,8 +10,8 @@ figures of the flight log (`gcs_tools.plots.plot_flight_log`).
 
 It talks to the vehicle on its GCS link port (udpout 127.0.0.1:18570 + N; the vehicle answers
 whoever speaks), so a QGroundControl listening on 14550 can watch the same flight.
-Everything it writes goes under ``--out`` (default ``./coax-demo``): ``logs/`` (flight .csv and
-.tlog), ``state/`` (the autopilot's parameter and mission files, fresh for each run), ``plots/``.
+Everything it writes goes under ``--out`` (default ``./coax-demo``): ``logs/`` (the flight's .ulg
+and .tlog), ``state/`` (the autopilot's parameter and mission files, fresh for each run), ``plots/``.
 """
 
 from __future__ import annotations
@@ -115,7 +115,7 @@ def run_demo(a: argparse.Namespace) -> int:
         print(summ.table(), flush=True)
         if not a.no_plots:
             time.sleep(0.6)  # the flight log is flushed every 0.5 s
-            logs = sorted(glob.glob(os.path.join(log_dir, "*.csv")), key=os.path.getmtime)
+            logs = sorted(glob.glob(os.path.join(log_dir, "*.ulg")), key=os.path.getmtime)
             if not logs:
                 raise DemoError(f"no flight log in {log_dir}")
             from gcs_tools.plots import plot_flight_log

@@ -106,7 +106,7 @@ def run_inprocess(
     ap = parts.core
     dec = MeasurementDecoder(SensorInput)
     enc = ActuatorEncoder(ep.sysid)
-    flog = FlightLog(log_dir, ep.sysid, ulog=flight_topics(parts)) if log_dir is not None else None
+    flog = FlightLog(log_dir, ep.sysid, csv=True, ulog=flight_topics(parts)) if log_dir is not None else None
     res = InprocessResult(ROW_COLUMNS, sim=sim, autopilot=parts)
     perf = time.perf_counter
     t_end_usec = int(round(duration * 1e6))

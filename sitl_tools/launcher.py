@@ -62,8 +62,9 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                    "(see coax-autopilot --help)")
     p.add_argument("--controller", default="ftdo")
     p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
-    p.add_argument("--no-csv", action="store_true",
-                   help="the autopilot writes each flight's .ulg and .tlog only, no per-tick CSV")
+    p.add_argument("--csv", action="store_true",
+                   help="the autopilot also writes each flight's per-tick CSV (default: the .ulg "
+                        "and .tlog only)")
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority for both children in paced runs (root/CAP_SYS_NICE)")
@@ -116,8 +117,8 @@ class Launcher:
         ap = [*common, "--log-dir", a.log_dir, "--controller", a.controller]
         if a.script:
             ap += ["--script", a.script]
-        if getattr(a, "no_csv", False):
-            ap += ["--no-csv"]
+        if getattr(a, "csv", False):
+            ap += ["--csv"]
         if a.state_dir:
             ap += ["--state-dir", a.state_dir]
         for out in a.mavlink:

@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     ep = endpoints(a.instance)
     parts, _mon = build_scenario_autopilot(scn)
-    flog = FlightLog(a.log_dir, ep.sysid, ulog=flight_topics(parts))
+    flog = FlightLog(a.log_dir, ep.sysid, csv=True, ulog=flight_topics(parts))
     link = SimLinkClient(ep.sim_port, ep.sysid, spin_s=0.0003)
     app = AutopilotApp(parts, link, flog, None, scn.duration)
     signal.signal(signal.SIGTERM, app.stop)

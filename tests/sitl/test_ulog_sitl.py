@@ -134,14 +134,14 @@ def test_mavproxy_and_coax_gcs_download_flights(tmp_path):
     home = tmp_path / "home"
     home.mkdir()
     script = "t=0 arm; t=0.2 takeoff 0.5; t=3 land; t=12 arm; t=12.3 disarm"
-    sitl = Proc(["-m", "sitl_tools.sitl", "--speed", "2", "--instance", str(n), "--no-csv",
+    sitl = Proc(["-m", "sitl_tools.sitl", "--speed", "2", "--instance", str(n),
                  "--log-dir", str(logs), "--script", script],
                 str(tmp_path / "sitl.log"), cwd=str(tmp_path))
     try:
         wait_for(lambda: sitl.text().count("logs closed") == 2, 90, "two flights")
         hop, ground = _ulgs(logs)
         _settled(ground)
-        assert not glob.glob(str(logs / "*.csv"))  # --no-csv
+        assert not glob.glob(str(logs / "*.csv"))  # the default record is the .ulg: no CSV without --csv
         want1, want2 = Path(hop).read_bytes(), Path(ground).read_bytes()
         assert len(want1) > 300_000 and pyulog.ULog(hop).get_dataset(
             "vehicle_local_position").data["z"].min() < -0.4  # it flew (NED: up is −z)

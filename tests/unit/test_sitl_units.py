@@ -58,7 +58,8 @@ def test_tick_stats_lateness_and_missed_ticks():
 
 
 def test_flight_log_opens_at_arming_and_closes_at_disarming(tmp_path):
-    fl = FlightLog(str(tmp_path), sysid=3, columns=("t", "mode", "armed"), flush_s=0.5)
+    fl = FlightLog(str(tmp_path), sysid=3, columns=("t", "mode", "armed"), flush_s=0.5,
+                   csv=True)
     hb = mavlink.MAVLink_heartbeat_message(2, 0, 0, 0, 0, 3).pack(mavlink.MAVLink(None, 3, 1))
     fl.on_tick((0.0, "HOLD", 0), armed=False, wall=0.0)
     fl.tap(hb)  # not in flight: not logged
