@@ -23,6 +23,8 @@ def cmd_log(a) -> int:
                  "modified": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(os.path.getmtime(f)))}
             if f.endswith(".csv"):
                 d["duration_s"] = _csv_duration(f)
+            elif f.endswith(".ulg"):
+                d["duration_s"] = _ulg_duration(f)
             rows.append(d)
         if a.json:
             _print_json(rows)
@@ -66,6 +68,21 @@ def _csv_duration(path: str) -> float | None:
         return float(tail[-1].split(b",")[0]) - float(first_line.split(b",")[0])
     except (OSError, ValueError, IndexError):
         return None
+
+
+def _ulg_duration(path: str) -> float | None:
+    """Seconds from the ULog's start to its last vehicle_status (2 Hz and on every change, so
+    the disarm): pyulog reads the whole file but keeps only that topic."""
+    from pyulog import ULog
+
+    try:
+        u = ULog(path, ["vehicle_status"])
+        ts = u.get_dataset("vehicle_status").data["timestamp"]
+    except Exception:  # noqa: BLE001 - pyulog raises plain exceptions on a damaged file
+        return None
+    if len(ts) == 0:
+        return None
+    return float(ts[-1] - u.start_timestamp) * 1e-6
 
 
 def _to_csv(a) -> int:

@@ -29,4 +29,5 @@ def test_demo_flies_and_reports(tmp_path):
     assert peak and 0.3 < float(peak.group(1)) < 1.3
     figs = [ln.split("figure ", 1)[1] for ln in text.splitlines() if "demo: figure " in ln]
     assert figs and all(os.path.getsize(f) > 1000 and f.endswith(".png") for f in figs)
-    assert os.path.isdir(out / "logs") and any(f.endswith(".csv") for f in os.listdir(out / "logs"))
+    assert os.path.isdir(out / "logs") and any(f.endswith(".ulg") for f in os.listdir(out / "logs"))
+    assert f"demo: flight log {out / 'logs'}" in text and ".ulg" in text.split("flight log ")[-1]

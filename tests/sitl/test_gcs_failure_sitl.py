@@ -3,17 +3,24 @@
 autopilot spins that rotor up by 1/√e) and its clearing undoes it; a measurement dropout
 triggers the autopilot's measurement-loss failsafe (blind descent, announced to the ground
 station) and clearing it ends the blind descent in a normal landing. Both show, at the time
-the simulator gave, in the simulator's log and in the autopilot's flight CSV."""
+the simulator gave, in the simulator's log and in the autopilot's flight record (its .ulg, read
+with pyulog)."""
 
 from __future__ import annotations
 
+import glob
 import math
+import os
 import re
 import time
 
+import numpy as np
 import pytest
+from pyulog import ULog
 from support.gcs_cli import Gcs, sitl_with_observer
-from support.sitl_support import column, flight_csvs, pick_instance, read_csv, wait_for
+from support.sitl_support import pick_instance, wait_for
+
+from autopilot.ulog.topics import ARMING_STATE_STANDBY
 
 E = 0.8  # rotor 1 efficiency
 
@@ -57,8 +64,8 @@ def test_rotor_loss_and_dropout_act_and_clear(sitl):
     _settle(g, 5.0)
 
     # rotor 1 at 80 %: its wrench is e κ Ω1² (eqs. 2–3), so the autopilot's integral action
-    # (ϑ) settles where Ω1 = Ω1,0 / √e and Ω2 is unchanged (checked on the flight CSV below:
-    # per-tick commands, not 5 Hz wall-clock telemetry samples)
+    # (ϑ) settles where Ω1 = Ω1,0 / √e and Ω2 is unchanged (checked on the flight's ULog
+    # below: per-tick commands, not 5 Hz wall-clock telemetry samples)
     out = g.run("disturb", "failure", "rotor", "--rotor", "1", "--efficiency", repr(E)).stdout
     n_rotor, t_rotor = _injected(out)
     _settle(g, 10.0)
@@ -86,17 +93,29 @@ def test_rotor_loss_and_dropout_act_and_clear(sitl):
     assert f"failure injected at t={t_drop:.3f} s: meas_dropout#{n_drop}" in log
     assert f"failure cleared at t={t_off:.3f} s: meas_dropout#{n_drop}" in log
 
-    # the flight CSV: the dropout is a measurement time stamp standing still at the injection
+    # the flight's ULog (the default record): the per-tick commands (mixer_status, every tick)
+    # and the dropout as a measurement time stamp standing still at the injection
+    # (vehicle_local_position.timestamp_sample, 100 Hz)
     logs = str(d / "logs")
+    assert not glob.glob(os.path.join(logs, "*.csv"))  # no per-tick CSV without --csv
+
+    def ulgs() -> list[str]:
+        return glob.glob(os.path.join(logs, "*.ulg"))
 
     def whole() -> bool:  # the flight ended at disarming; its last records are on disk
-        csvs = flight_csvs(logs)
-        return len(csvs) == 1 and float(read_csv(csvs[0])[1][-1][0]) > t_off + 1.0
+        if len(ulgs()) != 1:
+            return False
+        st = ULog(ulgs()[0], ["vehicle_status"]).get_dataset("vehicle_status").data
+        return st["arming_state"][-1] == ARMING_STATE_STANDBY  # the disarm's record
 
-    wait_for(whole, 10, "the flight CSV")
-    h, rows = read_csv(flight_csvs(logs)[0])
-    t, tm_ = column(h, rows, "t"), column(h, rows, "t_meas")
-    w1_cmd, w2_cmd = column(h, rows, "omega1_cmd"), column(h, rows, "omega2_cmd")
+    wait_for(whole, 10, "the flight's .ulg")
+    u = ULog(ulgs()[0], ["mixer_status", "vehicle_local_position"])
+    mx = u.get_dataset("mixer_status").data
+    lp = u.get_dataset("vehicle_local_position").data
+    assert mx["timestamp"][-1] * 1e-6 > t_off + 1.0
+    t = mx["timestamp"] * 1e-6
+    w1_cmd, w2_cmd = mx["omega_cmd[0]"].astype(np.float64), mx["omega_cmd[1]"].astype(np.float64)
+    t_lp, tm_ = lp["timestamp"] * 1e-6, lp["timestamp_sample"] * 1e-6
 
     def mean(col, t0, t1):
         v = [w for a, w in zip(t, col, strict=True) if t0 < a < t1]
@@ -108,9 +127,9 @@ def test_rotor_loss_and_dropout_act_and_clear(sitl):
     assert mean(w2_cmd, t_rotor + 8.0, t_rotor_off) / w2 == pytest.approx(1.0, abs=0.01)
     assert mean(w1_cmd, t_rotor_off + 8.0, t_drop) / w1 == pytest.approx(1.0, abs=0.01)
     assert mean(w2_cmd, t_rotor_off + 8.0, t_drop) / w2 == pytest.approx(1.0, abs=0.01)
-    during = [m for a, m in zip(t, tm_, strict=True) if t_drop + 0.05 < a < t_off - 0.05]
+    during = [m for a, m in zip(t_lp, tm_, strict=True) if t_drop + 0.05 < a < t_off - 0.05]
     assert during and max(during) <= t_drop + 0.005
-    after = [a - m for a, m in zip(t, tm_, strict=True) if t_off + 0.2 < a]
+    after = [a - m for a, m in zip(t_lp, tm_, strict=True) if t_off + 0.2 < a]
     assert after and max(after) < 0.02
-    before = [a - m for a, m in zip(t, tm_, strict=True) if a < t_drop - 0.01]
+    before = [a - m for a, m in zip(t_lp, tm_, strict=True) if a < t_drop - 0.01]
     assert max(before) < 0.02

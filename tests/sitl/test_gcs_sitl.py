@@ -178,10 +178,12 @@ def test_fly_mission_file(sitl, tmp_path, ext):
 def test_log_list_and_plot(sitl, tmp_path):
     g, d, _p = sitl
     logs = g.json("log", "list", "--dir", str(d / "logs"))
-    csvs = [e for e in logs if e["file"].endswith(".csv")]
-    assert len(csvs) >= 3  # three flights so far
-    assert all(e["duration_s"] and e["duration_s"] > 0 for e in csvs)
-    out = g.run("log", "plot", csvs[-1]["file"], "--out", str(tmp_path / "fig")).stdout.split()
+    ulgs = [e for e in logs if e["file"].endswith(".ulg")]
+    assert len(ulgs) >= 3  # three flights so far, each with its .ulg and .tlog, no CSV by default
+    assert len([e for e in logs if e["file"].endswith(".tlog")]) == len(ulgs)
+    assert not [e for e in logs if e["file"].endswith(".csv")]
+    assert all(e["duration_s"] and e["duration_s"] > 0 for e in ulgs)
+    out = g.run("log", "plot", ulgs[-1]["file"], "--out", str(tmp_path / "fig")).stdout.split()
     assert out and all(p.endswith(".png") and os.path.getsize(p) > 1000 for p in out)
     for p in out:
         with open(p, "rb") as fh:

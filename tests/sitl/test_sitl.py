@@ -1,10 +1,13 @@
 """Two-process SITL over real UDP on 127.0.0.1: coax-sim + coax-autopilot as subprocesses.
 
-Every test picks its own `--instance` (ports + N) and cleans up its processes. Speed 0.
+Every test picks its own `--instance` (ports + N) and cleans up its processes. Speed 0. The
+tests that check every control tick (or compare two flights bit for bit) ask for the per-tick
+CSV (`--csv`); the others read the default record, the .ulg, with pyulog.
 """
 
 from __future__ import annotations
 
+import glob
 import math
 import os
 import re
@@ -15,6 +18,7 @@ import time
 import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
+from pyulog import ULog
 from support.sitl_support import (
     Proc,
     column,
@@ -42,6 +46,10 @@ disturbances:
 """
 
 
+def _ulgs(log_dir) -> list[str]:  # oldest first
+    return sorted(glob.glob(os.path.join(str(log_dir), "*.ulg")), key=os.path.getmtime)
+
+
 def _sitl(tmp_path, instance, *extra, name="sitl"):
     return Proc(["-m", "sitl_tools.sitl", "--speed", "0", "--instance", str(instance),
                  "--log-dir", str(tmp_path / f"logs_{name}"), *extra],
@@ -54,7 +62,7 @@ def test_arm_takeoff_hover_land_through_the_command_interface(tmp_path):
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # a ground station on 14550 + N
     gcs.bind(("127.0.0.1", ep.gcs_remote))
     gcs.settimeout(0.2)
-    pr = _sitl(tmp_path, n, "--script", FLIGHT)
+    pr = _sitl(tmp_path, n, "--csv", "--script", FLIGHT)
     heard: list = []
     parser = mavlink.MAVLink(None)
     try:
@@ -115,7 +123,8 @@ def test_lockstep_same_seed_same_log_and_one_process_equivalence(tmp_path):
     logs = []
     for k in range(2):
         n = pick_instance(64)
-        pr = _sitl(tmp_path, n, "--scenario", str(scen), "--script", script, name=f"run{k}")
+        pr = _sitl(tmp_path, n, "--csv", "--scenario", str(scen), "--script", script,
+                   name=f"run{k}")
         try:
             assert pr.wait(120) == 0, pr.text()[-3000:]
         finally:
@@ -143,7 +152,8 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
     logs = tmp_path / "logs"
     sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n),
                 "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
-    ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs)]
+    ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs),
+               "--csv"]
     ap1 = Proc([*ap_args, "--script", "t=0.1 arm; t=0.5 takeoff 2"], str(tmp_path / "ap1.log"), cwd=str(tmp_path))
     ap2 = None
     try:
@@ -200,16 +210,19 @@ def test_clean_shutdown_leaves_no_orphans(tmp_path, sig):
     try:
         pids = _child_pids(pr)
         assert len(pids) == 2 and all(pid_alive(p) for p in pids)
-        wait_for(lambda: len(flight_csvs(str(tmp_path / "logs_sitl"))) == 1, 30, "the flight to start")
+        wait_for(lambda: len(_ulgs(tmp_path / "logs_sitl")) == 1, 30, "the flight to start")
         pr.signal(sig)
         assert pr.wait(10) == 0
         wait_for(lambda: not any(pid_alive(p) for p in pids), 5, "both children to exit")
     finally:
         pr.kill()
-    # the launcher's stop closed the flight's logs cleanly
-    (csv_path,) = flight_csvs(str(tmp_path / "logs_sitl"))
-    h, rows = read_csv(csv_path)
-    assert rows and all(len(r) == len(h) for r in rows)
+    # the launcher's stop closed the flight's logs cleanly: the default record only, whole
+    assert not flight_csvs(str(tmp_path / "logs_sitl"))  # no CSV without --csv
+    (ulg,) = _ulgs(tmp_path / "logs_sitl")
+    u = ULog(ulg)
+    assert not u.file_corruption and u.dropouts == []
+    att = u.get_dataset("vehicle_attitude").data["timestamp"]
+    assert len(att) > 1 and u.last_timestamp >= att[-1]
 
 
 def test_launcher_sigkill_takes_the_children_down(tmp_path):
@@ -295,9 +308,9 @@ def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
         assert pr.wait(60) == 0, pr.text()[-2000:]
     finally:
         pr.kill()
-    (csv_path,) = flight_csvs(str(tmp_path / "logs"))
-    h, rows = read_csv(csv_path)
-    z = column(h, rows, "pos_z")
+    (ulg,) = _ulgs(tmp_path / "logs")  # the default record (no --csv)
+    u = ULog(ulg)
+    z = -u.get_dataset("vehicle_local_position").data["z"]  # NED: up is −z
     assert max(z) > 0.9 and abs(z[-1] - 1.0) < 0.05  # took off to 1 m and holds it
-    late = [v for v in column(h, rows, "tick_lateness") if v == v]
-    assert len(late) > 1000  # paced ticks were timed (lateness is NaN only when unpaced)
+    late = [v for v in u.get_dataset("tick_timing").data["lateness_us"] if v == v]
+    assert len(late) > 200  # paced ticks were timed (lateness is NaN only when unpaced; 100 Hz)
