@@ -230,6 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", action="store_true",
                    help="also write the per-tick CSV of each flight (≈ 3× the .ulg's size; "
                         "the default record is the .ulg, docs/logs.md)")
+    p.add_argument("--csv-gz", action="store_true",
+                   help="write the per-tick CSV gzip-compressed, as .csv.gz (≈ 2.4× smaller)")
     p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
     p.add_argument("--mavlink", action="append", default=[], metavar="udp:HOST:PORT",
                    help="extra MAVLink output (repeatable; udpin:HOST:PORT listens instead)")
@@ -282,7 +284,8 @@ def main(argv: list[str] | None = None) -> int:
         parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
                                 args.script, args.speed, home, args.estimator)
         flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs,
-                         csv=args.csv, ulog=flight_topics(parts))
+                         csv=args.csv, csv_gzip=args.csv_gz,
+                         ulog=flight_topics(parts))
         if not args.no_gcs:
             # the MAVLink services (autopilot.mavlink) on 18570+N / 14580+N (+ --mavlink outputs)
             key = load_key_file(args.signing_key) if args.signing_key else None

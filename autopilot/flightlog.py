@@ -5,7 +5,8 @@ A flight starts at arming and ends at disarming. Files go to the logs directory 
 ``<UTC date_time>_sys<ID>_<N>.ulg``, ``.tlog`` and ``.csv`` (N counts flights of this process; an
 existing name is never overwritten). The ULog is the default record; the CSV (≈ 3× larger,
 docs/logs.md) is written only with ``csv=True``: `coax-autopilot --csv`, and always by the
-scenario tools (`sitl_tools.inprocess`, `sitl_tools.scenario_pilot`), whose metrics read it.
+scenario tools (`sitl_tools.inprocess`, `sitl_tools.scenario_pilot`), whose metrics read it;
+``csv_gzip=True`` (`--csv-gz`) writes it gzip-compressed instead, as ``.csv.gz``.
 
 - ``.ulg``: the record for the field's tools (PX4 Flight Review, PlotJuggler, pyulog, QGC's log
   download): the topics of `autopilot.ulog.topics`, written when the flight log is given a
@@ -18,6 +19,10 @@ scenario tools (`sitl_tools.inprocess`, `sitl_tools.scenario_pilot`), whose metr
 - ``.csv``: a header row (`autopilot.loop.ROW_COLUMNS`) then one row per control tick, floats in
   shortest round-trip form (`repr`: exact, so a flight can be replayed and compared bit for bit;
   ≈ 33 µs per row, after the controls went out), internal frame (NWU world, FLU body).
+  ``.csv.gz``: the same text as one gzip stream, compressed in the writer thread (level 1:
+  ≈ 2.4× smaller, ≈ 0.4 s of CPU per simulated minute, never in a control tick); every flush is
+  a zlib sync flush, so what reached the disk decompresses up to the last flush even without
+  the gzip trailer a killed autopilot never wrote (`gcs_tools.plots.open_flight_csv` reads it).
 
 Why buffered in memory and handed, at least every `flush_s` (default 0.5 s), in whole records to
 a writer thread: a killed autopilot loses at most that much (plus what the thread had not yet
@@ -35,6 +40,7 @@ import queue
 import struct
 import threading
 import time
+import zlib
 from collections.abc import Sequence
 
 from autopilot.loop import ROW_COLUMNS
@@ -43,6 +49,7 @@ from autopilot.ulog.topics import FlightTopics
 log = logging.getLogger(__name__)
 
 _TLOG_TS = struct.Struct(">Q")
+GZIP_LEVEL = 1  # zlib level of a .csv.gz: ≈ 2.4× smaller than the text at ≈ 7 MB/s per core
 
 
 def _row_format(columns: Sequence[str]) -> str:
@@ -62,16 +69,18 @@ class _Writer:
         self._t.start()
         self.errors = 0
 
-    def write(self, fd: int, data: bytes) -> None:
-        self._q.put((fd, data))
+    def write(self, fd: int, data: bytes, z: zlib._Compress | None = None) -> None:
+        """Append `data` to `fd`; with a compressor `z`, its output up to a sync flush."""
+        self._q.put((fd, data, z))
 
-    def close_fd(self, fd: int) -> None:
-        self._q.put((fd, None))
+    def close_fd(self, fd: int, z: zlib._Compress | None = None) -> None:
+        """Finish `z`'s stream (the gzip trailer), fsync and close `fd`."""
+        self._q.put((fd, None, z))
 
     def drain(self) -> None:
         """Block until everything handed over so far is written."""
         done = threading.Event()
-        self._q.put((-1, done))
+        self._q.put((-1, done, None))
         done.wait()
 
     def stop(self) -> None:
@@ -83,43 +92,54 @@ class _Writer:
             item = self._q.get()
             if item is None:
                 return
-            fd, data = item
+            fd, data, z = item
             try:
                 if fd < 0:
                     data.set()
                 elif data is None:
                     try:
+                        if z is not None:
+                            self._write_all(fd, z.flush(zlib.Z_FINISH))
                         os.fsync(fd)
                     finally:
                         os.close(fd)
                 else:
-                    view = memoryview(data)
-                    while view:  # a regular file takes it in one write; loop for completeness
-                        view = view[os.write(fd, view):]
+                    if z is not None:  # zlib releases the GIL while it compresses
+                        data = z.compress(data) + z.flush(zlib.Z_SYNC_FLUSH)
+                    self._write_all(fd, data)
             except OSError as e:  # disk full, ...: count and say so, keep flying
                 self.errors += 1
                 log.error("flight log write failed: %s", e)
+
+    @staticmethod
+    def _write_all(fd: int, data: bytes) -> None:
+        view = memoryview(data)
+        while view:  # a regular file takes it in one write; loop for completeness
+            view = view[os.write(fd, view):]
 
 
 class _RecordFile:
     """An append-only file filled in whole records (see module docstring)."""
 
-    def __init__(self, path: str, writer: _Writer, header: bytes = b"") -> None:
+    def __init__(self, path: str, writer: _Writer, header: bytes = b"",
+                 gzip: bool = False) -> None:
         self.path = path
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         self.buf = bytearray(header)
-        self.bytes_written = 0
+        self.bytes_written = 0  # before compression
         self._w = writer
+        # wbits 31: a gzip stream (header, deflate, CRC-32 + size trailer), as gzip(1) reads it
+        self._z = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, 31) if gzip else None
 
     def flush(self) -> None:
         if self.buf:
-            self._w.write(self.fd, bytes(self.buf))
+            self._w.write(self.fd, bytes(self.buf), self._z)
             self.bytes_written += len(self.buf)
             self.buf.clear()
 
     def close(self) -> None:
         self.flush()
-        self._w.close_fd(self.fd)
+        self._w.close_fd(self.fd, self._z)
 
 
 class FlightLog:
@@ -127,14 +147,15 @@ class FlightLog:
 
     def __init__(self, log_dir: str, sysid: int, columns: Sequence[str] = ROW_COLUMNS,
                  flush_s: float = 0.5, enabled: bool = True, csv: bool = False,
-                 ulog: FlightTopics | None = None) -> None:
+                 ulog: FlightTopics | None = None, csv_gzip: bool = False) -> None:
         self.log_dir = log_dir
         self.sysid = sysid
         self.columns = tuple(columns)
         self.flush_s = flush_s
         self.enabled = enabled
         self._fmt = _row_format(self.columns)
-        self.csv = csv
+        self.csv = csv or csv_gzip
+        self.csv_gzip = csv_gzip
         self.ulog = ulog
         self._csv: _RecordFile | None = None
         self._tlog: _RecordFile | None = None
@@ -159,14 +180,15 @@ class FlightLog:
         base = os.path.join(self.log_dir, f"{stamp}_sys{self.sysid}_{self.flights}")
         k = 0
         name = base
-        while any(os.path.exists(name + ext) for ext in (".csv", ".tlog", ".ulg")):
+        while any(os.path.exists(name + ext) for ext in (".csv", ".csv.gz", ".tlog", ".ulg")):
             k += 1
             name = f"{base}-{k}"
         header = (",".join(self.columns) + "\n").encode()
         if self._writer is None:
             self._writer = _Writer()
         if self.csv:
-            self._csv = _RecordFile(name + ".csv", self._writer, header)
+            self._csv = _RecordFile(name + (".csv.gz" if self.csv_gzip else ".csv"), self._writer,
+                                    header, gzip=self.csv_gzip)
         self._tlog = _RecordFile(name + ".tlog", self._writer)
         if self.ulog is not None:
             self._ulg = _RecordFile(name + ".ulg", self._writer)
@@ -175,7 +197,8 @@ class FlightLog:
         self._active = True
         self.paths.append((self._csv.path if self._csv else "", self._tlog.path))
         log.info("flight %d: logging to %s.{%s}", self.flights, name,
-                 ",".join(e for e, f in (("ulg", self._ulg), ("csv", self._csv), ("tlog", 1)) if f))
+                 ",".join(e for e, f in (("ulg", self._ulg), ("csv.gz" if self.csv_gzip else "csv",
+                                                              self._csv), ("tlog", 1)) if f))
 
     def _close(self) -> None:
         if self._ulg is not None and self.ulog is not None:

@@ -19,6 +19,8 @@ from typing import Any
 
 import matplotlib
 
+from gcs_tools.flight_csv import open_flight_csv, stem
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
@@ -30,8 +32,8 @@ MAX_POINTS = 6000
 
 
 def read_table(csv_path: str) -> dict[str, list]:
-    """A flight-log CSV (header row, numbers; the `mode` column stays text) as columns."""
-    with open(csv_path, encoding="utf-8", newline="") as fh:
+    """A flight-log CSV or .csv.gz (header row, numbers; the `mode` column stays text) as columns."""
+    with open_flight_csv(csv_path) as fh:
         rd = csv.reader(fh)
         try:
             header = next(rd)
@@ -160,7 +162,7 @@ def plot_flight_log(csv_path: str, out_dir: str) -> list[str]:
         raise ValueError(f"{csv_path}: missing flight-log columns {', '.join(missing)}")
     if not tab["t"]:
         raise ValueError(f"{csv_path}: no rows")
-    prefix = os.path.splitext(os.path.basename(csv_path))[0]
+    prefix = stem(os.path.basename(csv_path))
     return plot_table(tab, out_dir, prefix, title=prefix)
 
 

@@ -65,6 +65,8 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--csv", action="store_true",
                    help="the autopilot also writes each flight's per-tick CSV (default: the .ulg "
                         "and .tlog only)")
+    p.add_argument("--csv-gz", action="store_true",
+                   help="the same, gzip-compressed (.csv.gz; ≈ 2.4× smaller)")
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority for both children in paced runs (root/CAP_SYS_NICE)")
@@ -119,6 +121,8 @@ class Launcher:
             ap += ["--script", a.script]
         if getattr(a, "csv", False):
             ap += ["--csv"]
+        if getattr(a, "csv_gz", False):
+            ap += ["--csv-gz"]
         if a.state_dir:
             ap += ["--state-dir", a.state_dir]
         for out in a.mavlink:

@@ -36,7 +36,7 @@ M = mavlink
 CHUNK = 90  # LOG_DATA.data is uint8_t[90]
 MAX_QUEUED = 64  # pending data ranges per download
 LOG_SUFFIX = ".ulg"
-SIBLINGS = (".ulg", ".tlog", ".csv")  # a flight's files, erased together
+SIBLINGS = (".ulg", ".tlog", ".csv", ".csv.gz")  # a flight's files, erased together
 
 
 @dataclass(slots=True)

@@ -202,7 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
              "log csv FILE.ulg [--out DIR] | log download [N|--latest] [--out FILE]", True)
     sp.add_argument("action", choices=("list", "plot", "csv", "download"))
     sp.add_argument("file", nargs="?", default=None,
-                    help="plot: a flight's .csv or .ulg; csv: a .ulg; download: the log number N")
+                    help="plot: a flight's .ulg, .csv or .csv.gz; csv: a .ulg; "
+                         "download: the log number N")
     sp.add_argument("--dir", default="./logs", help="flight logs directory (default ./logs)")
     sp.add_argument("--out", default=None, help="plot: figures directory (default FILE_plots/); "
                     "csv: directory (default FILE_csv/); download: file (default log_N.ulg)")

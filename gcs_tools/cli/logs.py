@@ -7,6 +7,7 @@ import os
 import time
 
 from gcs_tools.cli.common import CliError, _print_json
+from gcs_tools.flight_csv import open_flight_csv, stem
 
 
 def cmd_log(a) -> int:
@@ -15,14 +16,16 @@ def cmd_log(a) -> int:
     if a.action == "csv":
         return _to_csv(a)
     if a.action == "list":
-        files = sorted(glob.glob(os.path.join(a.dir, "*.csv")) + glob.glob(os.path.join(a.dir, "*.tlog"))
-                       + glob.glob(os.path.join(a.dir, "*.ulg")), key=os.path.getmtime)
+        files = sorted((f for ext in ("*.csv", "*.csv.gz", "*.tlog", "*.ulg")
+                        for f in glob.glob(os.path.join(a.dir, ext))), key=os.path.getmtime)
         rows = []
         for f in files:
             d = {"file": f, "bytes": os.path.getsize(f),
                  "modified": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(os.path.getmtime(f)))}
             if f.endswith(".csv"):
                 d["duration_s"] = _csv_duration(f)
+            elif f.endswith(".csv.gz"):
+                d["duration_s"] = _csv_gz_duration(f)
             elif f.endswith(".ulg"):
                 d["duration_s"] = _ulg_duration(f)
             rows.append(d)
@@ -36,12 +39,12 @@ def cmd_log(a) -> int:
                 print(f"{d['modified']}  {d['bytes']:>10d} B  {dur}  {d['file']}")
         return 0
     if not a.file:
-        raise CliError("log plot needs a FILE (a flight's .csv or .ulg)")
+        raise CliError("log plot needs a FILE (a flight's .ulg, .csv or .csv.gz)")
     if not os.path.isfile(a.file):
         raise CliError(f"{a.file}: no such file")
     from gcs_tools.plots import plot_flight_log
 
-    out = a.out or os.path.splitext(a.file)[0] + "_plots"
+    out = a.out or stem(a.file) + "_plots"
     try:
         paths = plot_flight_log(a.file, out)
     except (ValueError, KeyError) as e:
@@ -83,6 +86,19 @@ def _ulg_duration(path: str) -> float | None:
     if len(ts) == 0:
         return None
     return float(ts[-1] - u.start_timestamp) * 1e-6
+
+
+def _csv_gz_duration(path: str) -> float | None:
+    """First to last row of a .csv.gz: decompressed whole (no random access into a gzip)."""
+    try:
+        with open_flight_csv(path) as fh:
+            lines = fh.read().splitlines()
+        rows = [ln for ln in lines[1:] if ln.count(",") == lines[0].count(",")]
+        if not rows or lines[0].split(",")[0].strip() != "t":
+            return None
+        return float(rows[-1].split(",")[0]) - float(rows[0].split(",")[0])
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def _to_csv(a) -> int:

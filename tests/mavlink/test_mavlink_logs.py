@@ -29,7 +29,7 @@ def _logs(d):
         p = d / f"2026-12-17_07-0{i}-00_sys1_1{name}.ulg"
         p.write_bytes(bytes(rnd.getrandbits(8) for _ in range(size)))
         os.utime(p, (1_800_000_000 + 60 * i, 1_800_000_000 + 60 * i))
-        (d / (p.stem + ".csv")).write_text("t\n")
+        (d / (p.stem + (".csv.gz" if i % 2 else ".csv"))).write_text("t\n")  # --csv / --csv-gz
         files[name] = p
     return files
 
@@ -127,7 +127,8 @@ def test_erase_refused_while_armed_then_erases_every_flight(logged):
     since = c.mark()
     c.send(M.MAVLink_log_erase_message(1, 1))
     assert c.recv_text(lambda t: "Erased" in t, since=since) == "Erased 3 logs"
-    assert not any(p.exists() or p.with_suffix(".csv").exists() for p in files.values())
+    assert not any(p.exists() or p.with_suffix(".csv").exists() or p.with_suffix(".csv.gz").exists()
+                   for p in files.values())
     assert _dl(c).list() == []
 
 

@@ -8,11 +8,13 @@ CSV (`--csv`); the others read the default record, the .ulg, with pyulog.
 from __future__ import annotations
 
 import glob
+import json
 import math
 import os
 import re
 import signal
 import socket
+import subprocess
 import time
 
 import pytest
@@ -20,6 +22,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 from pyulog import ULog
 from support.sitl_support import (
+    PY,
     Proc,
     column,
     flight_csvs,
@@ -192,6 +195,51 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
         assert max(z2) > 0.8 and z2[-1] < 0.05
     finally:
         stop_all(*(p for p in (ap1, ap2, sim) if p is not None))
+
+
+def test_compressed_csv_survives_sigkill_and_coax_gcs_reads_it(tmp_path):
+    """`--csv-gz`: the per-tick CSV as a .csv.gz beside the .ulg; after a SIGKILL in flight (no
+    gzip trailer) every flushed row reads back whole, and `coax-gcs log list` / `log plot` take
+    the file as they take a .csv."""
+    n = pick_instance(68)
+    logs = tmp_path / "logs"
+    sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n),
+                "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
+    ap = Proc(["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs),
+               "--csv-gz", "--script", "t=0.1 arm; t=0.5 takeoff 2"],
+              str(tmp_path / "ap.log"), cwd=str(tmp_path))
+
+    def gzs() -> list[str]:
+        return glob.glob(str(logs / "*.csv.gz"))
+
+    try:
+        wait_for(lambda: len(gzs()) == 1 and os.path.getsize(gzs()[0]) > 800_000, 60,
+                 "the .csv.gz to be flushed (≈ 4 s of flight)")
+        ap.p.kill()
+        ap.p.wait()
+        sim.wait_text("holding", 10)
+    finally:
+        stop_all(ap, sim)
+    (gz,) = gzs()
+    assert not flight_csvs(str(logs)) and len(_ulgs(logs)) == 1  # the .ulg beside it, no .csv
+    h, rows = read_csv(gz)
+    assert all(len(r) == len(h) for r in rows)  # whole rows: every flush is a sync flush
+    t = column(h, rows, "t")
+    assert len(t) > 1500 and all(b - a == pytest.approx(0.002, abs=1e-9)
+                                 for a, b in zip(t, t[1:], strict=False))  # every tick
+    assert max(column(h, rows, "pos_z")) > 1.0
+    gcs = [PY, "-m", "gcs_tools.cli"]
+    cp = subprocess.run([*gcs, "log", "list", "--dir", str(logs), "--json"], capture_output=True,
+                        text=True, timeout=60, cwd=str(tmp_path))
+    assert cp.returncode == 0, cp.stderr
+    (entry,) = [e for e in json.loads(cp.stdout) if e["file"] == gz]
+    assert entry["duration_s"] == pytest.approx(t[-1] - t[0], abs=1e-6)
+    cp = subprocess.run([*gcs, "log", "plot", gz, "--out", str(tmp_path / "fig")],
+                        capture_output=True, text=True, timeout=120, cwd=str(tmp_path))
+    assert cp.returncode == 0, cp.stderr
+    figs = cp.stdout.split()
+    assert figs and all(f.endswith(".png") and os.path.getsize(f) > 1000 for f in figs)
+    assert all(".csv" not in os.path.basename(f) for f in figs)  # named after the flight
 
 
 _PIDS = re.compile(r"pids coax-sim=(\d+) coax-autopilot=(\d+)\n")

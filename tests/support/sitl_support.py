@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 
 from autopilot.loop import WALL_COLUMNS
+from gcs_tools.flight_csv import open_flight_csv
 from simlink.ports import endpoints
 
 PY = sys.executable
@@ -96,7 +97,8 @@ def pid_alive(pid: int) -> bool:
 
 
 def read_csv(path: str) -> tuple[list[str], list[list[str]]]:
-    with open(path, newline="") as fh:
+    """A flight CSV's header and rows; a `.csv.gz` (`--csv-gz`) decompressed."""
+    with open_flight_csv(path) as fh:
         rows = list(csv.reader(fh))
     return rows[0], rows[1:]
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gzip
 import math
 import os
 
@@ -84,6 +85,37 @@ def test_flight_log_opens_at_arming_and_closes_at_disarming(tmp_path):
     fl.on_tick((0.5, "HOLD", 1), armed=True, wall=1.0)
     assert len(fl.paths) == 2 and fl.paths[1][0] != csv_path
     fl.close()
+
+
+def test_compressed_csv_is_the_same_text_readable_before_and_after_closing(tmp_path):
+    """`csv_gzip` (`--csv-gz`): one gzip stream, sync-flushed at every flush, so it decompresses
+    up to the last flush without the trailer (a killed autopilot's file) and, once closed, is
+    byte for byte the plain CSV of the same ticks, as gzip(1) and `gzip.open` read it."""
+    ticks = [((0.1 + 0.1 * k, "TAKEOFF", 1), True, 0.3 * k) for k in range(20)]
+    ticks.append(((2.1, "LAND", 0), False, 6.0))
+    logs = {}
+    for gz in (False, True):
+        d = tmp_path / ("gz" if gz else "plain")
+        fl = FlightLog(str(d), sysid=3, columns=("t", "mode", "armed"), csv=not gz, csv_gzip=gz)
+        for row, armed, wall in ticks[:10]:
+            fl.on_tick(row, armed=armed, wall=wall)
+        fl.drain()
+        (path, _tlog) = fl.paths[0]
+        assert path.endswith(".csv.gz" if gz else ".csv")
+        assert sorted(os.listdir(d)) == sorted(os.path.basename(p) for p in fl.paths[0])  # + .tlog
+        h, rows = read_csv(path)  # in flight: no gzip trailer yet, every flushed row readable
+        assert h == ["t", "mode", "armed"] and 7 <= len(rows) <= 10
+        assert all(len(r) == 3 for r in rows) and rows[0] == ["0.1", "TAKEOFF", "1"]
+        for row, armed, wall in ticks[10:]:
+            fl.on_tick(row, armed=armed, wall=wall)
+        fl.close()
+        logs[gz] = path
+    with gzip.open(logs[True], "rb") as fh:
+        text = fh.read()  # the trailer is there: the standard reader takes it whole
+    with open(logs[False], "rb") as fh:
+        assert text == fh.read()
+    assert os.path.getsize(logs[True]) < len(text)
+    assert read_csv(logs[True]) == read_csv(logs[False])
 
 
 def test_core_answers_a_resent_exchange_without_ticking_again():
