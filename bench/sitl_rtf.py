@@ -7,7 +7,7 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
 (b) two processes over UDP lockstep (coax-sim --speed 0 + coax-autopilot): the same, as the
     autopilot reports it (first exchange → last), logs and GCS links on as in normal use;
 (c) real time (--speed 1): control-tick lateness p50/p99/max and missed ticks, from the
-    flight CSV's per-tick columns (`coax-autopilot --csv`): as started by default (each process sleeps between
+    flight CSV's per-tick columns: as started by default (each process sleeps between
     exchanges), with both on one core handing it to each other (`--cpu N`, busy-waiting), and
     with SCHED_FIFO (--rt-priority, needs root/CAP_SYS_NICE). Then the machine's own floor, in
     the same run: a bare loop with nothing to do but meet a 2 ms deadline for as long, once
@@ -89,10 +89,9 @@ def one_process_under(python: str, scenario: str, duration: float, tree: str = R
 
 def two_process(scenario: str, duration: float, speed: float, log_dir: str,
                 both: tuple[str, ...] = (), instance: int | None = None,
-                tree: str | None = None, ap_only: tuple[str, ...] = ()) -> tuple[float, str]:
-    """Run both processes (`both`: options given to each, `ap_only`: to the autopilot), from the
-    source `tree` (default: the installed one); return (the autopilot's simulated s per wall
-    s, its log text)."""
+                tree: str | None = None) -> tuple[float, str]:
+    """Run both processes (`both`: options given to each), from the source `tree` (default:
+    the installed one); return (the autopilot's simulated s per wall s, its log text)."""
     n = _free_instance() if instance is None else instance
     env = None if tree is None else dict(os.environ, PYTHONPATH=tree)
     sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.server", "--instance", str(n),
@@ -101,7 +100,7 @@ def two_process(scenario: str, duration: float, speed: float, log_dir: str,
     try:
         ap = subprocess.run(
             [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
-             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *both, *ap_only],
+             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *both],
             capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120,
             env=env, cwd=tree)
     finally:
@@ -151,8 +150,7 @@ def two_vehicles(scenario: str, duration: float, log_dir: str,
 
     def fly(i: int) -> None:
         try:
-            two_process(scenario, duration, 1.0, dirs[i], options[i], instance=pair[i],
-                        ap_only=("--csv",))
+            two_process(scenario, duration, 1.0, dirs[i], options[i], instance=pair[i])
         except BaseException as e:  # noqa: BLE001 - reported after both are done
             errors.append(e)
 
@@ -304,7 +302,7 @@ def main() -> int:
                               ("--rt-priority", str(args.rt_priority))))
             for k, (how, both) in enumerate(cases):
                 d = os.path.join(tmp, f"c{k}")
-                log = two_process(scen, args.rt_duration, 1.0, d, both, ap_only=("--csv",))[1]
+                log = two_process(scen, args.rt_duration, 1.0, d, both)[1]
                 if "--rt-priority" in both and "SCHED_FIFO" not in log:
                     how += " REFUSED"
                 print(f"(c) real time, {args.rt_duration:g} s, {how}: {lateness_text(d)} "
