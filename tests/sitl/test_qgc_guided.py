@@ -31,8 +31,9 @@ class Qgc:
     def __init__(self, port: int) -> None:
         self.c = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
                                             source_component=190)
-        assert self.c.wait_heartbeat(timeout=20) is not None
-        self.last: dict[str, object] = {}
+        hb = self.c.wait_heartbeat(timeout=20)
+        assert hb is not None
+        self.last: dict[str, object] = {"HEARTBEAT": hb}
         self.texts: list[str] = []
         self._hb = 0.0
 
