@@ -93,10 +93,11 @@ def _fetch(mp: _Mavproxy, which: str, out: Path, timeout: float) -> str:
     """`log list`, then `log download WHICH OUT`. Each is typed again (as a user would) while
     its first answer has not come: MAVProxy re-asks missing data, not a lost request itself."""
     mp.wait_for("Detected vehicle", 30)
-    for _ in range(8):
+    for _ in range(8):  # both entries in: "latest" is the highest id MAVProxy has heard of
         mp.cmd("log list")
         try:
-            mp.wait_for("numLogs 2", 4)
+            wait_for(lambda: all(re.search(rf"Log {i}\s+numLogs 2", mp.text()) for i in (1, 2)), 4,
+                     "both LOG_ENTRYs")
             break
         except AssertionError:
             continue
