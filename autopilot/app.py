@@ -85,10 +85,13 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
                     gains: str | dict | None = None, rate_hz: float = 500.0,
                     script: str | list | None = None, speed: float = 0.0,
                     home: tuple[float, float, float] = DEFAULT_HOME,
-                    estimator: str | None = None) -> AutopilotParts:
+                    estimator: str | None = "truth") -> AutopilotParts:
     """Airframe model, controller, parameter registry, commander, estimator and the loop core.
 
-    `estimator` (truth | ekf) sets EST_TYPE; None keeps the parameter's value (default truth)."""
+    `estimator` (truth | ekf) sets EST_TYPE; None keeps the parameter's value (default ekf, what
+    `coax-autopilot` flies). This function's own default is truth: the in-process harnesses,
+    benches and one-process flights that call it fly the paper's full state unless they ask for
+    the EKF (docs/estimation.md, "Defaults")."""
     from autopilot.commander.commander import Commander
     from autopilot.control import AirframeModel, make_controller
     from autopilot.estimation import (
@@ -218,8 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="vehicle YAML (default: the packaged autopilot/data/airframe.yaml)")
     p.add_argument("--controller", default="ftdo", help="controller name (default ftdo)")
     p.add_argument("--gains", default=None, help="gains YAML for the controller")
-    p.add_argument("--estimator", default=None, choices=("truth", "ekf"),
-                   help="state estimator (sets EST_TYPE; default truth: the simulator's full state)")
+    p.add_argument("--estimator", default="ekf", choices=("ekf", "truth"),
+                   help="state estimator (sets EST_TYPE): ekf (default: the onboard EKF on the IMU, "
+                        "GPS, baro, mag) or truth (the simulator's full state)")
     p.add_argument("--script", default=None,
                    help='flight script, e.g. "t=0 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; '
                         't=15 land" or a YAML file (see autopilot.flightscript)')

@@ -213,6 +213,9 @@ class AutopilotCore:
         self._meas: SensorInput | None = None
         self._t = 0.0
         self.last_reply_usec = -1  # exchange time of the last reply (to answer a resend in kind)
+        # magnetometer and barometer samples received so far (HIGHRES_IMU's fields_updated)
+        self.mag_samples = 0
+        self.baro_samples = 0
         # commander events / mission items reached since the last `take_events` (kept only once
         # a consumer has asked: the ground-station services poll less often than they tick)
         self._collect = False
@@ -228,6 +231,10 @@ class AutopilotCore:
             self._ticked = False
             return (*self._u, self._armed)
         self.last_reply_usec = tu
+        if m.mag_fresh:
+            self.mag_samples += 1
+        if m.baro_fresh:
+            self.baro_samples += 1
         if self._keep_truth:
             self.truth_sample = TruthSample(m.t, m.pos, m.vel, m.euler, m.rates, m.have_state)
         m = self._estimator.update(m)  # truth: m itself; ekf: the estimate in m's state sample

@@ -127,6 +127,8 @@ class Telemetry:
     reached: list[int] = field(default_factory=list)
     battery_pct: int = -1
     drop_rate_pct: float = 0.0  # SYS_STATUS drop_rate_comm (vehicle side)
+    # SYS_STATUS MAV_SYS_STATUS_PREARM_CHECK: None until a SYS_STATUS that reports the bit
+    prearm_ok: bool | None = None
     rx_messages: int = 0
     rx_lost: int = 0  # sequence gaps seen on our side
     seen: set[str] = field(default_factory=set)  # message types received from the vehicle
@@ -399,6 +401,8 @@ class VehicleClient:
         elif t == "SYS_STATUS":
             tm.battery_pct = m.battery_remaining
             tm.drop_rate_pct = m.drop_rate_comm / 100.0
+            if m.onboard_control_sensors_present & M.MAV_SYS_STATUS_PREARM_CHECK:
+                tm.prearm_ok = bool(m.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK)
         elif t == "STATUSTEXT":
             self._on_statustext(m)
 
@@ -431,6 +435,26 @@ class VehicleClient:
             if time.monotonic() > end:
                 raise GcsError(f"timed out after {timeout:g} s waiting for {what}")
             self.pump(0.05)
+
+    def wait_ready_to_arm(self, timeout: float, on_wait: Callable[[], None] | None = None) -> bool:
+        """Wait (up to `timeout` s) until the vehicle's SYS_STATUS says its pre-arm checks pass
+        (MAV_SYS_STATUS_PREARM_CHECK healthy), as QGroundControl's "Ready To Fly" and MAVSDK's
+        `health().is_armable`; on the EKF that is once the estimator is aligned and fuses GPS.
+        True at once when armed or when the vehicle does not report the bit (then the arming
+        command itself says yes or no); `on_wait` is called once if it has to wait. False on
+        timeout (the caller sends its command anyway: the refusal names the reason)."""
+        if self.tm.prearm_ok is None and not self.tm.armed:
+            self.pump(1.2)  # SYS_STATUS is a 1 Hz stream
+        end = time.monotonic() + timeout
+        told = False
+        while not self.tm.armed and self.tm.prearm_ok is False:
+            if time.monotonic() > end:
+                return False
+            if not told and on_wait is not None:
+                on_wait()
+                told = True
+            self.pump(0.1)
+        return True
 
     def _from_vehicle(self, m, type_: str | tuple[str, ...]) -> bool:
         types = (type_,) if isinstance(type_, str) else type_

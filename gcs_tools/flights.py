@@ -119,6 +119,10 @@ class Progress:
             self.stream.flush()
 
 
+#: how long a flight waits for the vehicle's pre-arm checks before arming anyway [s]
+READY_TIMEOUT_S = 30.0
+
+
 def fly_mission(c: VehicleClient, mf: missionfiles.MissionFile, *,
                 on_item: Callable[[int], None] | None = None, takeoff_alt: float | None = None,
                 flight_timeout: float = 600.0, progress: bool = True) -> FlightSummary:
@@ -140,6 +144,7 @@ def fly_mission(c: VehicleClient, mf: missionfiles.MissionFile, *,
     # MAVLink's own MAV_CMD numbering (uint16 ids; not a vehicle limit): the NAV_ commands that
     # move the vehicle are the ids below 80 and 84/85 (VTOL take-off/land); DO_/CONDITION_ ≥ 112.
     first_nav = next((w for w in items if w.command < 80 or w.command in (84, 85)), None)
+    c.wait_ready_to_arm(READY_TIMEOUT_S)  # the estimator aligns after a start
     c.arm()
     if first_nav is None or first_nav.command != MAV.MAV_CMD_NAV_TAKEOFF:
         alt = takeoff_alt

@@ -20,6 +20,7 @@ import time
 
 from simlink.home import DEFAULT_HOME as HOME
 from simlink.ports import Endpoints, bind_error, endpoints
+from vehicle_sim.sensor_config import DEFAULT_SENSOR_PROFILE, SENSOR_PROFILES, resolve_sensors
 
 DEFAULT_HOME = ",".join(f"{v:.10g}" for v in HOME)  # "47.397742,8.545594,488"
 GRACE_S = 3.0
@@ -55,6 +56,13 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                    help="1 = real time (default), N = N× real time, 0 = as fast as possible")
     p.add_argument("--scenario", default=None, help="scenario YAML for the simulator's reset")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--estimator", choices=("ekf", "truth"), default="ekf",
+                   help="the state the autopilot flies on: ekf (default: the onboard EKF on the "
+                        "simulated IMU, GPS, baro, mag) or truth (the simulator's full state)")
+    p.add_argument("--sensors", choices=tuple(SENSOR_PROFILES), default=None,
+                   help="simulated sensors: rtk or standard (the realistic suite with that GPS "
+                        "receiver) or ideal (noise-free); default: the scenario's, "
+                        f"{DEFAULT_SENSOR_PROFILE} without --scenario")
     p.add_argument("--home", default=DEFAULT_HOME, help=f"LAT,LON,ALT (default {DEFAULT_HOME})")
     p.add_argument("--instance", type=int, default=0,
                    help="instance N: every port + N, MAVLink sysid N + 1 (default 0)")
@@ -110,10 +118,13 @@ class Launcher:
             sim += ["--scenario", a.scenario]
         if a.seed is not None:
             sim += ["--seed", str(a.seed)]
+        if getattr(a, "sensors", None):
+            sim += ["--sensors", a.sensors]
         if a.duration is not None:
             sim += ["--duration", repr(a.duration)]
         self._spawn("coax-sim", "vehicle_sim.server", sim)
-        ap = [*common, "--log-dir", a.log_dir, "--controller", a.controller]
+        ap = [*common, "--log-dir", a.log_dir, "--controller", a.controller,
+              "--estimator", getattr(a, "estimator", "ekf")]
         if a.script:
             ap += ["--script", a.script]
         if getattr(a, "no_csv", False):
@@ -193,7 +204,7 @@ def cmd_start(args: argparse.Namespace) -> int:
         if args.scenario and not os.path.isfile(args.scenario):
             raise ValueError(f"--scenario {args.scenario}: no such file")
         try:  # validate here, so a bad file is one line from the launcher, not a dying child
-            load_sim_config(args.scenario, args.seed)
+            load_sim_config(args.scenario, args.seed, resolve_sensors(args.scenario, args.sensors))
             if args.script:
                 load_script(args.script)
         except (ConfigError, ScriptError) as e:
@@ -211,6 +222,8 @@ def cmd_start(args: argparse.Namespace) -> int:
     la.start()
     for line in ep.ground_station_lines():
         print(f"coax-sitl: {line}", flush=True)
+    sensors = resolve_sensors(args.scenario, args.sensors) or "the scenario's"
+    print(f"coax-sitl: estimator {args.estimator}, sensors {sensors}", flush=True)
     print("coax-sitl: pids " + " ".join(f"{n}={p.pid}" for n, p in la.children), flush=True)
     try:
         return la.supervise()

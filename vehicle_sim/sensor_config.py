@@ -151,6 +151,26 @@ def _gps_profile(n: Node, base: GpsConfig, extra: tuple[str, ...] = ()) -> GpsCo
 
 IDEAL_GPS = GpsConfig(profile="ideal", fix_type=6, sats=20)
 
+#: `coax-sim --sensors NAME` (and `coax-sitl --sensors`): the sensors of the interactive SITL as
+#: the scenario `sensors` keys each name sets. ``rtk`` and ``standard`` are the realistic suite
+#: with that receiver; ``ideal`` is the noise-free link of the scenarios that name no suite.
+SENSOR_PROFILES: dict[str, dict[str, str]] = {
+    "ideal": {"suite": "ideal", "gps": "ideal"},
+    "rtk": {"suite": "realistic", "gps": "rtk"},
+    "standard": {"suite": "realistic", "gps": "standard"},
+}
+#: what `coax-sim` simulates when neither --sensors nor --scenario is given (docs/estimation.md
+#: says why: every sensor modelled, a receiver good enough to hold a point within centimetres)
+DEFAULT_SENSOR_PROFILE = "rtk"
+
+
+def resolve_sensors(scenario: str | None, sensors: str | None) -> str | None:
+    """The sensor profile to apply: the one asked for; without one, the scenario's own sensors
+    (None) or, with no scenario either, `DEFAULT_SENSOR_PROFILE` (the interactive SITL's)."""
+    if sensors is not None or scenario is not None:
+        return sensors
+    return DEFAULT_SENSOR_PROFILE
+
 
 def vehicle_sensors(n: Node) -> VehicleSensors:
     """The vehicle YAML's `sensors` section (absent: every figure zero, GPS profile `ideal`)."""

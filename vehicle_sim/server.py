@@ -37,6 +37,7 @@ from simlink.ports import LOCALHOST, PortError, bind_error, endpoints
 from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
 from vehicle_sim.injection import DisturbanceInjector
 from vehicle_sim.schema import ConfigError
+from vehicle_sim.sensor_config import DEFAULT_SENSOR_PROFILE, SENSOR_PROFILES, resolve_sensors
 from vehicle_sim.sim_config import load_sim_config
 from vehicle_sim.simulator import Simulator
 
@@ -276,6 +277,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="1 = real time, N = N× real time, 0 = as fast as possible (default 1)")
     p.add_argument("--scenario", default=None, help="scenario YAML (vehicle_sim.sim_config keys)")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--sensors", default=None, choices=tuple(SENSOR_PROFILES),
+                   help="simulated sensors: rtk or standard (the realistic suite with that GPS "
+                        "receiver) or ideal (noise-free); default: the scenario's, "
+                        f"{DEFAULT_SENSOR_PROFILE} without --scenario")
     p.add_argument("--home", default=format_home(DEFAULT_HOME), help="LAT,LON,ALT of the origin")
     p.add_argument("--rate", type=float, default=DEFAULT_EXCHANGE_HZ,
                    help="exchanges per simulated second (must divide the physics rate; default 500)")
@@ -301,7 +306,10 @@ def main(argv: list[str] | None = None) -> int:
         pin_to_cpu(args.cpu, "coax-sim")
         ep = endpoints(args.instance)
         home = parse_home(args.home)
-        sim = Simulator(load_sim_config(args.scenario, args.seed))
+        sensors = resolve_sensors(args.scenario, args.sensors)
+        sim = Simulator(load_sim_config(args.scenario, args.seed, sensors))
+        log.info("simulated sensors: %s", sensors or f"the scenario's ({sim.cfg.sensor_suite.suite} "
+                 f"suite, GPS {sim.cfg.sensor_suite.gps.profile})")
         core = SimLinkCore(sim, args.rate, ep.sysid, home[2], home)
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
                            args.speed, args.hold_after, spin_s=args.spin,

@@ -32,7 +32,7 @@ from vehicle_sim.battery import BatteryConfig, parse_battery
 from vehicle_sim.disturbances import parse_disturbances
 from vehicle_sim.failures import parse_failures
 from vehicle_sim.schema import ConfigError, Node, load_yaml
-from vehicle_sim.sensor_config import SuiteConfig, suite_config
+from vehicle_sim.sensor_config import SENSOR_PROFILES, SuiteConfig, suite_config
 from vehicle_sim.sensors import PAPER_C, ImuConfig, StateSensorConfig
 from vehicle_sim.vehicle import VehicleConfig, load_vehicle, vehicle_from_dict
 
@@ -217,12 +217,26 @@ __all__ = [
 ]
 
 
-def load_sim_config(path: str | None = None, seed: int | None = None) -> SimConfig:
-    """The simulator config of a scenario file (or the defaults), with an optional seed override; raises ConfigError."""
+def load_sim_config(path: str | None = None, seed: int | None = None,
+                    sensors: str | None = None) -> SimConfig:
+    """The simulator config of a scenario file (or the defaults), with an optional seed override
+    and an optional sensor profile (`SENSOR_PROFILES`: it replaces the scenario's
+    `sensors.suite` and `sensors.gps`, its other sensor keys stay); raises ConfigError."""
+    if sensors is None:
+        if path is None:
+            return load_config({} if seed is None else {"seed": seed})
+        if seed is None:
+            return load_config_file(path)
+    data: dict[str, Any] = {} if path is None else dict(load_yaml(path))
+    if seed is not None:
+        data["seed"] = seed
+    if sensors is not None:
+        if sensors not in SENSOR_PROFILES:
+            raise ConfigError("--sensors", sensors, f"unknown sensor profile; one of {', '.join(SENSOR_PROFILES)}")
+        section = data.get("sensors")
+        # a section that is not a mapping is left for load_config to name
+        if section is None or isinstance(section, dict):
+            data["sensors"] = {**(section or {}), **SENSOR_PROFILES[sensors]}
     if path is None:
-        return load_config({} if seed is None else {"seed": seed})
-    if seed is None:
-        return load_config_file(path)
-    data = dict(load_yaml(path))
-    data["seed"] = seed
+        return load_config(data)
     return load_config(data, path, os.path.dirname(os.path.abspath(path)))

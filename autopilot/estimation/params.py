@@ -20,9 +20,10 @@ DEFAULT_GPS_DELAY_MS = 110.0
 DEFAULT_MAG_DECL_DEG = 3.0
 
 ESTIMATOR_PARAMS: tuple[Param, ...] = (
-    param("EST_TYPE", "enum", EST_TRUTH, unit="", description=(
-        "State estimator the controller flies on: truth (the simulator's full state, the paper's "
-        "assumption) or ekf (IMU + GPS + baro + mag); read at start-up"), choices=EST_NAMES),
+    param("EST_TYPE", "enum", EST_EKF, unit="", description=(
+        "State estimator the controller flies on: ekf (IMU + GPS + baro + mag, the default) or "
+        "truth (the simulator's full state, the paper's assumption); read at start-up"),
+        choices=EST_NAMES),
     param("EKF2_HGT_REF", "enum", 0, description=(
         "Height reference: Baro (GPS height not fused; the baro offset fixed at start-up) or GPS "
         "(GPS height fused, the baro offset estimated: RTK receivers)"), choices={0: "Baro", 1: "GPS"}),

@@ -23,10 +23,29 @@ from .vehicle import HomePosition, VehicleSnapshot
 
 if TYPE_CHECKING:
     from autopilot.commander.commander import Commander
+    from autopilot.estimation.ekf import EstimatorStatus
     from autopilot.loop import AutopilotCore
 
 M = mavlink
 PREARM_PERIOD_S = 0.5  # arming checks are re-evaluated at most this often (simulated time)
+
+
+def estimator_unhealthy_bits(es: EstimatorStatus) -> int:
+    """SYS_STATUS health bits the EKF's status clears (docs/estimation.md, "Health"): AHRS until
+    the attitude is aligned; GPS until the estimator fuses a usable fix (MAVSDK reads this bit as
+    its global and local position health); the magnetometer and the barometer until their first
+    sample; all of them when the estimate diverged."""
+    ok = es.initialised and not es.diverged
+    bits = 0
+    if not (ok and es.aligned):
+        bits |= M.MAV_SYS_STATUS_AHRS
+    if not (ok and es.aligned and es.gps_ok and es.gps_fusing):
+        bits |= M.MAV_SYS_STATUS_SENSOR_GPS
+    if not (ok and es.mag_ok):
+        bits |= M.MAV_SYS_STATUS_SENSOR_3D_MAG
+    if not (ok and es.baro_ok):
+        bits |= M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    return bits
 
 
 class CoreSnapshotSource:
@@ -53,9 +72,15 @@ class CoreSnapshotSource:
         s.t = core.t
         s.pos, s.vel, s.euler, s.rates = m.pos, m.vel, m.euler, m.rates
         s.valid = bool(getattr(m, "have_state", True)) and (core.t - m.t) <= self.stale_after
+        s.imu = m
+        s.mag_samples, s.baro_samples = core.mag_samples, core.baro_samples
         est = getattr(core, "estimator", None)
+        est_bits = 0
+        position_ready = True  # truth: the full state is always "aligned"
         if est is not None and est.name != "truth":
             s.gps, s.estimator = m, est.status
+            est_bits = estimator_unhealthy_bits(est.status)
+            position_ready = not est_bits & M.MAV_SYS_STATUS_SENSOR_GPS
         st = self.commander.status()
         s.armed = st.armed
         cm = custom_mode(st.mode)
@@ -64,16 +89,17 @@ class CoreSnapshotSource:
         s.landed_state = st.landed_state.value
         s.failsafe = bool(st.failsafes)
         s.system_status = st.system_status
-        s.unhealthy_bits = st.unhealthy_bits
+        s.unhealthy_bits = st.unhealthy_bits | est_bits
         if st.home is not None and st.home_global is not None:
             h = s.home
             if h is None or h.local != st.home or self._provisional:
                 s.home = HomePosition(*st.home_global, local=st.home)
                 self._provisional = False
-        elif s.valid and not st.armed:
+        elif s.valid and not st.armed and position_ready:
             # No home yet (the commander sets it at arming): publish the current position as
-            # the provisional home, as PX4 does from the first fix, so ground stations that
-            # wait for HOME_POSITION before arming (MAVSDK's health checks) can proceed.
+            # the provisional home, as PX4 does once its global position is valid (on the EKF:
+            # aligned and fusing GPS), so ground stations that wait for HOME_POSITION before
+            # arming (MAVSDK's health checks) can proceed.
             h = s.home
             if h is None or not self._provisional or _dist(h.local, m.pos) > 0.1:
                 self._provisional = True

@@ -67,6 +67,16 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
     M.MAVLINK_MSG_ID_DEBUG_VECT: 10.0,  # the controller's vectors (6 messages per period)
     M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 1.0,  # saturation, thrust, tick statistics
+    M.MAVLINK_MSG_ID_HIGHRES_IMU: 0.0,  # requestable everywhere; streamed on the API link only
+}
+
+#: the API link's name (`autopilot.mavlink.wiring`): PX4 streams its "onboard" table there
+API_LINK_NAME = "autopilot API link"
+#: per-link defaults that differ from DEFAULT_RATES_HZ [Hz]: HIGHRES_IMU at 50 Hz on the API link,
+#: as PX4's onboard mode (the one its SITL gives UDP 14540); PX4's normal mode (the GCS link) does
+#: not stream it
+LINK_RATES_HZ: dict[str, dict[int, float]] = {
+    API_LINK_NAME: {M.MAVLINK_MSG_ID_HIGHRES_IMU: 50.0},
 }
 
 
@@ -204,9 +214,11 @@ class MavlinkServices:
             M.MAVLINK_MSG_ID_MISSION_CURRENT: b.mission_current,
             M.MAVLINK_MSG_ID_DEBUG_VECT: b.controller_vectors,
             M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: b.controller_values,
+            M.MAVLINK_MSG_ID_HIGHRES_IMU: b.highres_imu,
         }
         for msgid, fn in table.items():
-            add(msgid, (lambda f: lambda s, a: f(s))(fn), r[msgid])
+            per_link = {name: rates[msgid] for name, rates in LINK_RATES_HZ.items() if msgid in rates}
+            add(msgid, (lambda f: lambda s, a: f(s))(fn), r[msgid], per_link or None)
 
     # ------------------------------------------------------------------ the per-tick call
     def poll(self, now: float | None = None) -> None:

@@ -10,6 +10,9 @@ Every frame change goes through ``simlink.frames`` and every global position thr
   `truth` estimator the GPS is the simulator's state (3D fix, 12 satellites, HDOP 0.8); with
   `ekf` GPS_RAW_INT is the simulated receiver's last fix (its noise, eph/epv, fix, satellites).
 - ESTIMATOR_STATUS (`ekf` only): flags, innovation test ratios, accuracies (docs/estimation.md).
+- HIGHRES_IMU: the IMU, magnetometer and barometer samples the autopilot received (what its
+  sensors give it, noise and bias included, not the estimate), FRD; fields_updated says which
+  are new (streamed at 50 Hz on the API link, as PX4's onboard mode; requestable on any link).
 - SERVO_OUTPUT_RAW: the four actuator channels of the simulator link as 1000..2000 µs
   (Ω normalised 0..1, δ normalised −1..1); ACTUATOR_OUTPUT_STATUS: the physical values
   [Ω1 rad/s, Ω2 rad/s, δcx rad, δcy rad].
@@ -58,6 +61,13 @@ CONTROL = (
 )
 PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
 
+# HIGHRES_IMU fields_updated groups
+IMU_UPDATED = (M.HIGHRES_IMU_UPDATED_XACC | M.HIGHRES_IMU_UPDATED_YACC | M.HIGHRES_IMU_UPDATED_ZACC
+               | M.HIGHRES_IMU_UPDATED_XGYRO | M.HIGHRES_IMU_UPDATED_YGYRO | M.HIGHRES_IMU_UPDATED_ZGYRO)
+MAG_UPDATED = M.HIGHRES_IMU_UPDATED_XMAG | M.HIGHRES_IMU_UPDATED_YMAG | M.HIGHRES_IMU_UPDATED_ZMAG
+BARO_UPDATED = (M.HIGHRES_IMU_UPDATED_ABS_PRESSURE | M.HIGHRES_IMU_UPDATED_PRESSURE_ALT
+                | M.HIGHRES_IMU_UPDATED_TEMPERATURE)
+
 NAN21 = [math.nan] + [0.0] * 20
 
 
@@ -86,6 +96,8 @@ class Builders:
         self._global: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.comm_drop = 0  # 0.01 % units, set by the services from the link counters
         self.comm_errors = 0
+        self._hr_mag_samples = 0  # sample counts at the previous HIGHRES_IMU
+        self._hr_baro_samples = 0
 
     # ---- shared conversions -----------------------------------------------------------------
     def origin(self, snap: VehicleSnapshot) -> GeoOrigin:
@@ -267,6 +279,34 @@ class Builders:
         return M.MAVLink_gps_raw_int_message(
             g.gps_time_usec, g.gps_fix, g.gps_lat_e7, g.gps_lon_e7, g.gps_alt_mm,
             cm(g.gps_eph), cm(g.gps_epv), cm(gs) if ok else 65535, cog, g.gps_sats,
+        )
+
+    def highres_imu(self, snap: VehicleSnapshot):
+        """HIGHRES_IMU of the samples the autopilot received (FRD): the IMU of the last exchange
+        (its noise and bias included; flagged updated in every message, the IMU comes with every
+        exchange), the magnetometer and barometer flagged only when a new sample arrived since
+        the previous HIGHRES_IMU (on any link; the values are the last sample's either way)."""
+        m = snap.imu
+        if m is None:
+            return None
+        ax, ay, az = vec_flip(m.accel)
+        gx, gy, gz = vec_flip(m.gyro)
+        updated = IMU_UPDATED
+        mx, my, mz = (0.0, 0.0, 0.0)
+        if all(math.isfinite(v) for v in m.mag):
+            mx, my, mz = vec_flip(m.mag)
+            if snap.mag_samples != self._hr_mag_samples:
+                updated |= MAG_UPDATED
+        press = alt = temp = 0.0
+        if math.isfinite(m.baro_pressure):
+            press, alt = m.baro_pressure * 0.01, m.pressure_alt
+            temp = m.baro_temp if math.isfinite(m.baro_temp) else 0.0
+            if snap.baro_samples != self._hr_baro_samples:
+                updated |= BARO_UPDATED if math.isfinite(m.baro_temp) else BARO_UPDATED & ~M.HIGHRES_IMU_UPDATED_TEMPERATURE
+        self._hr_mag_samples, self._hr_baro_samples = snap.mag_samples, snap.baro_samples
+        return M.MAVLink_highres_imu_message(
+            max(0, int(m.time_usec)), ax, ay, az, gx, gy, gz, mx, my, mz, press, 0.0, alt, temp,
+            updated, 0,
         )
 
     def estimator_status(self, snap: VehicleSnapshot):

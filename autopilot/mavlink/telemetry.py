@@ -66,6 +66,8 @@ class TelemetryService:
         self.out = outbox
         self._builders: dict[int, Builder] = {}
         self._default: dict[int, float] = {}  # msgid → default interval [s]
+        self._link_default: dict[str, dict[int, float]] = {}  # link name → msgid → interval [s]
+        self._link_names: dict[int, str] = {}  # id(link) → its name
         self._streams: dict[int, dict[int, _Stream]] = {}  # id(link) → msgid → stream
         self._earliest = -math.inf
         self.snapshot = VehicleSnapshot()
@@ -76,19 +78,32 @@ class TelemetryService:
         self.handlers = {"REQUEST_DATA_STREAM": self._on_request_data_stream}
 
     # ------------------------------------------------------------------ registry
-    def add(self, msgid: int, builder: Builder, default_hz: float = 0.0) -> None:
-        """Make ``msgid`` requestable, and streamed at ``default_hz`` on every link (0 = off)."""
+    def add(self, msgid: int, builder: Builder, default_hz: float = 0.0,
+            link_hz: dict[str, float] | None = None) -> None:
+        """Make ``msgid`` requestable, and streamed at ``default_hz`` on every link (0 = off);
+        ``link_hz`` gives other defaults by link name (PX4's per-mode tables: HIGHRES_IMU on
+        the API link only)."""
         self._builders[msgid] = builder
         self._default[msgid] = 1.0 / default_hz if default_hz > 0.0 else 0.0
-        for table in self._streams.values():
-            table[msgid] = _Stream(self._default[msgid])
+        for name, hz in (link_hz or {}).items():
+            self._link_default.setdefault(name, {})[msgid] = 1.0 / hz if hz > 0.0 else 0.0
+        for lid, table in self._streams.items():
+            table[msgid] = _Stream(self._default_for(self._link_names[lid], msgid))
         self._earliest = -math.inf
+
+    def _default_for(self, link_name: str, msgid: int) -> float:
+        own = self._link_default.get(link_name)
+        if own is not None and msgid in own:
+            return own[msgid]
+        return self._default[msgid]
 
     def _table(self, link: Link) -> dict[int, _Stream]:
         t = self._streams.get(id(link))
         if t is None:
-            t = {mid: _Stream(iv) for mid, iv in self._default.items()}
+            name = getattr(link, "name", "")
+            t = {mid: _Stream(self._default_for(name, mid)) for mid in self._default}
             self._streams[id(link)] = t
+            self._link_names[id(link)] = name
         return t
 
     def interval(self, link: Link, msgid: int) -> float:
@@ -105,7 +120,7 @@ class TelemetryService:
         if interval_us == -1:
             s.interval = 0.0
         elif interval_us == 0:
-            s.interval = self._default[msgid]
+            s.interval = self._default_for(getattr(link, "name", ""), msgid)
         else:
             s.interval = max(interval_us * 1e-6, 0.002)  # at most 500 Hz (the control rate)
         s.due = -math.inf

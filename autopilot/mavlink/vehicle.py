@@ -68,6 +68,11 @@ class VehicleSnapshot:
     # gps_* fields: GPS_RAW_INT) and the estimator's status (ESTIMATOR_STATUS); None with truth
     gps: Any = None
     estimator: Any = None
+    # The IMU, magnetometer and barometer as the autopilot receives them (the SensorInput: raw
+    # samples, bias included; HIGHRES_IMU) and how many mag / baro samples have arrived
+    imu: Any = None
+    mag_samples: int = 0
+    baro_samples: int = 0
     # New since the previous snapshot (the provider hands each one over once):
     events: tuple = ()  # commander Events (.text, .severity) → STATUSTEXT
     reached: tuple[int, ...] = ()  # mission seqs reached → MISSION_ITEM_REACHED

@@ -20,7 +20,7 @@ from simlink.ports import LOCALHOST
 
 from .adapter import CoreSnapshotSource
 from .links import Endpoint, Link, LinkError, parse_endpoint
-from .services import MavlinkServices
+from .services import API_LINK_NAME, MavlinkServices
 
 if TYPE_CHECKING:
     from autopilot.control import AirframeModel
@@ -82,7 +82,7 @@ class GcsServices:
             raise TypeError("the MAVLink services serve a Commander and its parameter registry")
         endpoints = [
             Endpoint("autopilot GCS link", (bind_host, ep.gcs_local), (LOCALHOST, ep.gcs_remote)),
-            Endpoint("autopilot API link", (bind_host, ep.api_local), (LOCALHOST, ep.api_remote)),
+            Endpoint(API_LINK_NAME, (bind_host, ep.api_local), (LOCALHOST, ep.api_remote)),
         ] + [parse_endpoint(s) for s in extra]
         trusted = trusted_link_names(signing_trusted, [e.name for e in endpoints])
         links: list[Link] = []

@@ -3,15 +3,29 @@
 from __future__ import annotations
 
 import math
+import sys
 
 from gcs_tools.cli.common import CliError, _client, _fmt3
 from gcs_tools.cli.limits import check_altitude
 from gcs_tools.client import M as MAV
 from gcs_tools.client import mode_id
 
+#: how long arm / takeoff wait for the vehicle's pre-arm checks before sending anyway [s]
+READY_TIMEOUT_S = 30.0
+
+
+def wait_ready(c) -> None:
+    """Before an arming command: wait for SYS_STATUS's pre-arm bit (the estimator aligning after
+    a start), saying so once on stderr."""
+    c.wait_ready_to_arm(READY_TIMEOUT_S, lambda: print(
+        "waiting for the vehicle to be ready to arm (pre-arm checks: the estimator aligns after a "
+        "start)", file=sys.stderr, flush=True))
+
 
 def cmd_arm(a) -> int:
     with _client(a) as c:
+        if not a.force:
+            wait_ready(c)
         c.arm(a.force)
         c.wait_until(lambda tm: tm.armed, 5.0, "the heartbeat to show armed")
         print("armed")
@@ -34,6 +48,7 @@ def cmd_takeoff(a) -> int:
             check_altitude(c, a.alt, "take-off altitude")  # the vehicle's limit
         if not c.tm.armed:
             c.pump(0.3)
+            wait_ready(c)
         c.takeoff(a.alt)
         print(f"taking off to {a.alt:g} m" if a.alt else "taking off (default altitude)")
         if a.wait:

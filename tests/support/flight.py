@@ -20,7 +20,7 @@ __all__ = ["ORIGIN", "Flight", "rel_item"]
 class Flight:
     """Lockstep loop like sitl_tools.inprocess, with a hook to drive the commander per tick."""
 
-    def __init__(self, scenario: dict | None = None, estimator: str | None = None,
+    def __init__(self, scenario: dict | None = None, estimator: str = "truth",
                  corrupt_state: bool = False) -> None:
         self.sim = Simulator(load_config(scenario) if scenario else load_sim_config(None, None))
         self.core = SimLinkCore(self.sim, DEFAULT_EXCHANGE_HZ, 1, DEFAULT_HOME[2])

@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from support.synthetic_sensors import SyntheticSensors, hover_trajectory
 
 from autopilot.estimation import EkfEstimator, TruthEstimator, make_estimator
 from autopilot.estimation.params import DEFAULT_GPS_DELAY_MS, EkfSettings, define_estimator_params
@@ -16,7 +17,6 @@ from autopilot.geo import GeoOrigin
 from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 from simlink.frames import euler_to_quat, quat_to_euler
-from support.synthetic_sensors import SyntheticSensors, hover_trajectory
 
 ORIGIN = GeoOrigin(47.397742, 8.545594, 488.0)
 
