@@ -183,9 +183,9 @@ class Vehicle:
     def __init__(self, tmp: Path, remotes: list[tuple[str, int] | None], *, pace: float = 0.0,
                  scenario: dict | None = None, param_file: Path | None = None,
                  mission_file: Path | None = None, extra: list[Endpoint] | None = None,
-                 sysid: int = 1, **services_kw) -> None:
+                 sysid: int = 1, estimator: str = "truth", **services_kw) -> None:
         self.home = DEFAULT_HOME
-        self.parts = build_autopilot(home=self.home)
+        self.parts = build_autopilot(home=self.home, estimator=estimator)
         self.sim = Simulator(load_sim_config(None, None) if scenario is None else
                              load_config(scenario))
         self.sim_core = SimLinkCore(self.sim, 500.0, sysid, self.home[2])
