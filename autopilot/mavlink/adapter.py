@@ -79,8 +79,11 @@ class CoreSnapshotSource:
         position_ready = True  # truth: the full state is always "aligned"
         if est is not None and est.name != "truth":
             s.gps, s.estimator = m, est.status
-            est_bits = estimator_unhealthy_bits(est.status)
+            es = est.status
+            est_bits = estimator_unhealthy_bits(es)
             position_ready = not est_bits & M.MAV_SYS_STATUS_SENSOR_GPS
+            s.position_valid = (es.initialised and es.aligned and not es.diverged
+                                and (es.gps_fusing or es.dead_reckoning))
         st = self.commander.status()
         s.armed = st.armed
         cm = custom_mode(st.mode)

@@ -60,6 +60,7 @@ CONTROL = (
     | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 )
 PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
+VISION = M.MAV_SYS_STATUS_SENSOR_VISION_POSITION  # the simulator's state sample (truth only)
 
 # HIGHRES_IMU fields_updated groups
 IMU_UPDATED = (M.HIGHRES_IMU_UPDATED_XACC | M.HIGHRES_IMU_UPDATED_YACC | M.HIGHRES_IMU_UPDATED_ZACC
@@ -163,6 +164,13 @@ class Builders:
         health = ((SENSORS | CONTROL | MONITORED_BITS) & ~snap.unhealthy_bits) if snap.valid else 0
         if snap.prearm_ok:
             health |= PREARM
+        if snap.estimator is not None:
+            # on the EKF the simulator's state sample is not a position source (the estimate is
+            # made of the IMU, GPS, baro, mag alone): no "vision position" to report, so that
+            # MAVSDK's local position health follows the GPS bit, i.e. the estimator
+            present &= ~VISION
+            enabled &= ~VISION
+            health &= ~VISION
         mv, ca, pct = self.battery(snap)
         load = 0
         if snap.tick_period > 0.0:
@@ -222,11 +230,15 @@ class Builders:
         )
 
     def local_position_ned(self, snap: VehicleSnapshot):
+        if not snap.position_valid:
+            return None  # no valid estimate yet (PX4 sends none either)
         x, y, z = vec_flip(snap.pos)
         vx, vy, vz = vec_flip(snap.vel)
         return M.MAVLink_local_position_ned_message(_ms(snap.t), x, y, z, vx, vy, vz)
 
     def global_position_int(self, snap: VehicleSnapshot):
+        if not snap.position_valid:
+            return None  # no valid estimate yet (PX4 sends none either)
         lat, lon, alt = self.global_pos(snap)
         vx, vy, vz = vec_flip(snap.vel)
         hdg = int(round(math.degrees(euler_flip(snap.euler)[2]) * 100.0)) % 36000
@@ -361,6 +373,8 @@ class Builders:
         )
 
     def odometry(self, snap: VehicleSnapshot):
+        if not snap.position_valid:
+            return None  # no valid estimate yet (PX4 sends none either)
         x, y, z = vec_flip(snap.pos)
         e_ned = euler_flip(snap.euler)
         q = euler_to_quat(*e_ned)

@@ -71,6 +71,9 @@ class VehicleSnapshot:
     # The IMU, magnetometer and barometer as the autopilot receives them (the SensorInput: raw
     # samples, bias included; HIGHRES_IMU) and how many mag / baro samples have arrived
     imu: Any = None
+    # the position estimate is valid (truth: always; the EKF: aligned and fusing GPS, or dead
+    # reckoning after it had): LOCAL_POSITION_NED, GLOBAL_POSITION_INT, ODOMETRY only then, as PX4
+    position_valid: bool = True
     mag_samples: int = 0
     baro_samples: int = 0
     # New since the previous snapshot (the provider hands each one over once):

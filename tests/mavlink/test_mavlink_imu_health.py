@@ -102,9 +102,10 @@ PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
 
 
 def test_sys_status_health_waits_for_the_ekf_then_home_and_arming(tmp_path):
-    """Before alignment: AHRS, GPS and pre-arm not healthy, no HOME_POSITION (what MAVSDK's
-    health reads: is_global/local_position_ok from the GPS bit, is_armable from pre-arm); after:
-    all healthy, home published, arming accepted."""
+    """Before alignment: AHRS, GPS and pre-arm not healthy, no HOME_POSITION and no
+    LOCAL_POSITION_NED (what MAVSDK's health reads: is_global/local_position_ok from the GPS bit
+    and from LOCAL_POSITION_NED arriving, is_armable from pre-arm); after: all healthy, home and
+    position published, arming accepted."""
     v, gcs, api = _vehicle(tmp_path, {"sensors": {"suite": "realistic", "gps": "rtk"}}, pace=0.25)
     try:
         gcs.heartbeat()
@@ -112,12 +113,15 @@ def test_sys_status_health_waits_for_the_ekf_then_home_and_arming(tmp_path):
         assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
         rows: list[tuple[float, int]] = []
         homes: list[float] = []
+        local: list[float] = []  # MAVSDK counts any LOCAL_POSITION_NED as a valid local position
         for _ in range(120):  # up to 12 s of wall time = 3 s simulated
-            for m in gcs.collect(("SYS_STATUS", "HOME_POSITION"), 0.1):
+            for m in gcs.collect(("SYS_STATUS", "HOME_POSITION", "LOCAL_POSITION_NED"), 0.1):
                 if m.get_type() == "SYS_STATUS":
                     rows.append((v.t, m.onboard_control_sensors_health))
-                else:
+                elif m.get_type() == "HOME_POSITION":
                     homes.append(v.t)
+                else:
+                    local.append(v.t)
             if rows and rows[-1][1] & PREARM and homes:
                 break
         ack = gcs.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, 0)
@@ -139,3 +143,4 @@ def test_sys_status_health_waits_for_the_ekf_then_home_and_arming(tmp_path):
     assert 1.0 <= t_ok <= 3.0, t_ok
     assert all(h & (GPS | AHRS | MAG | BARO) == GPS | AHRS | MAG | BARO for t, h in rows if t > t_ok + 0.1)
     assert homes and min(homes) >= 1.0  # HOME_POSITION only once the position is valid
+    assert local and min(local) >= 1.0  # and the position streams too, as PX4

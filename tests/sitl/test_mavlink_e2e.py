@@ -138,6 +138,58 @@ def test_mavsdk_flies_everything(tmp_path, identity):
         stop(sitl)
 
 
+SLOW = 0.1  # a tenth of real time: the EKF's ≈ 1.2 s of simulated alignment lasts ≈ 12 s of wall
+
+
+def test_mavsdk_health_ok_only_after_the_ekf_aligned(tmp_path):
+    """coax-sitl on its defaults (the EKF on the rtk sensors): MAVSDK's health says position
+    not ok and not armable (and arming is refused) until the estimator is aligned and fuses
+    GPS, then ok, home known, armable, and arming is accepted. MAVSDK's rules (its telemetry
+    plugin): global and local position from SYS_STATUS's GPS bit, armable from its pre-arm
+    bit, home from HOME_POSITION. At --speed 0.1, so MAVSDK is connected before alignment ends."""
+    mavsdk = pytest.importorskip("mavsdk")
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.telemetry import Telemetry
+
+    n = pick_instance(24)
+    ep = endpoints(n)
+    sitl = start_sitl(tmp_path, n, speed=SLOW)
+    sdk = None
+    try:
+        sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
+        sdk.add_any_connection(f"udpin://0.0.0.0:{ep.api_remote}")
+        s = sdk.first_autopilot(15.0)
+        assert s is not None and s.get_system_id() == ep.sysid
+        tel, act = Telemetry(s), Action(s)
+        # a SYS_STATUS has been read once the gyro is reported calibrated
+        wait_for(lambda: tel.health().is_gyrometer_calibration_ok, 15, "a SYS_STATUS")
+        h = tel.health()
+        assert not h.is_global_position_ok and not h.is_local_position_ok and not h.is_armable, h
+        assert not h.is_home_position_ok, h
+        refused = False
+        try:
+            act.arm()
+        except Exception:  # MAVSDK raises its ActionError for a denied command
+            refused = True
+        assert refused and not tel.armed()
+
+        t0 = time.monotonic()
+        wait_for(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok
+                 and tel.health().is_armable, 40, "health ok after alignment")
+        h = tel.health()
+        assert h.is_local_position_ok and h.is_accelerometer_calibration_ok
+        assert h.is_magnetometer_calibration_ok
+        assert time.monotonic() - t0 < 40
+        act.arm()
+        wait_for(tel.armed, 10, "armed")
+        act.disarm()
+        wait_for(lambda: not tel.armed(), 10, "disarmed")
+    finally:
+        if sdk is not None:
+            sdk.destroy()
+        stop(sitl)
+
+
 def _ned(tel) -> tuple[float, float, float]:
     pv = tel.position_velocity_ned().position
     return (pv.north_m, pv.east_m, pv.down_m)
