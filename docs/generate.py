@@ -41,12 +41,14 @@ def _load() -> SimpleNamespace:
     from autopilot.commander.failsafe import ACTION_NAMES, FAILSAFES
     from autopilot.mavlink import DEFAULT_RATES_HZ, MavlinkServices
     from autopilot.mavlink.adapter import CoreSnapshotSource
+    from autopilot.mavlink.services import API_LINK_NAME, LINK_RATES_HZ
     from sitl_tools import scenario
     from vehicle_sim.sim_config import TOP_KEYS as PLANT_TOP_KEYS
     return SimpleNamespace(
         build_autopilot=build_autopilot, DEFAULT_HOME=DEFAULT_HOME,
         FAILSAFES=FAILSAFES, ACTION_NAMES=ACTION_NAMES,
         DEFAULT_RATES_HZ=DEFAULT_RATES_HZ, MavlinkServices=MavlinkServices,
+        LINK_RATES_HZ=LINK_RATES_HZ, API_LINK_NAME=API_LINK_NAME,
         CoreSnapshotSource=CoreSnapshotSource,
         PLANT_TOP_KEYS=PLANT_TOP_KEYS, SCENARIO_TOP_KEYS=scenario.TOP_KEYS)
 
@@ -135,9 +137,10 @@ def message_handlers(ns: SimpleNamespace) -> str:
 
 def stream_table(ns: SimpleNamespace) -> str:
     mav = _mav()
-    lines = ["| message | id | default rate [Hz] |", "|---|---|---|"]
+    api = ns.LINK_RATES_HZ.get(ns.API_LINK_NAME, {})
+    lines = ["| message | id | default rate [Hz] | on the API link [Hz] |", "|---|---|---|---|"]
     for msgid, hz in ns.DEFAULT_RATES_HZ.items():
-        lines.append(f"| `{mav.mavlink_map[msgid].msgname}` | {msgid} | {hz:g} |")
+        lines.append(f"| `{mav.mavlink_map[msgid].msgname}` | {msgid} | {hz:g} | {api.get(msgid, hz):g} |")
     return "\n".join(lines) + "\n"
 
 

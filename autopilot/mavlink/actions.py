@@ -234,6 +234,8 @@ class ActionService:
 
     def orbit_status(self, snap):
         """ORBIT_EXECUTION_STATUS while orbiting (None otherwise: nothing is sent)."""
+        if self.c is None:  # services without a commander (the telemetry bench)
+            return None
         o = self.c.orbit_status()
         origin = self.c.origin
         if o is None or origin is None:
