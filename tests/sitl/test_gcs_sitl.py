@@ -21,6 +21,16 @@ def sitl(tmp_path_factory):
     yield from sitl_with_observer(tmp_path_factory.mktemp("gcs_sitl"), pick_instance(60))
 
 
+@pytest.fixture(scope="module")
+def sitl_truth(tmp_path_factory):
+    """The same SITL flying the simulator's full state (`--estimator truth --sensors ideal`):
+    for the test that measures the disturbance observer and the lean angle against the injected
+    force, which the EKF's tilt error (the uncalibrated accelerometer's, up to ≈ 1°,
+    docs/estimation.md#observability) would blur."""
+    yield from sitl_with_observer(tmp_path_factory.mktemp("gcs_sitl_truth"), pick_instance(66),
+                                  ("--estimator", "truth", "--sensors", "ideal"))
+
+
 def test_no_vehicle_is_one_line(tmp_path):
     g = Gcs(pick_instance(75), str(tmp_path))
     g.fails("status", "--timeout", "1", needle="no vehicle (system")
@@ -45,7 +55,11 @@ def test_status_json(sitl):
     s = g.json("status")
     assert s["mode"] in ("Hold", "Position") and s["armed"] is False
     assert s["landed_state"] == "ON_GROUND"
-    assert s["home"] == pytest.approx(list(HOME), abs=1e-6)
+    # the home is where the vehicle stands by its EKF (coax-sitl's default): horizontally within
+    # the RTK receiver's centimetres, the height within the barometer's decimetre (was 1e-6 on
+    # the full state)
+    assert s["home"][:2] == pytest.approx(list(HOME[:2]), abs=1e-6)
+    assert s["home"][2] == pytest.approx(HOME[2], abs=0.15)
     for k in ("ftdo_theta1_mps2", "ftdo_theta2_radps2", "tracking_error_ned_m", "tick_cpu_ms"):
         assert s[k] is not None, k
     w = g.run("watch", "--count", "3", "--rate", "5").stdout
@@ -85,8 +99,8 @@ def _wait_state(g: Gcs, cond, timeout: float, what: str) -> dict:
     return box["s"]
 
 
-def test_takeoff_goto_traj_disturb_land(sitl):
-    g, _d, _p = sitl
+def test_takeoff_goto_traj_disturb_land(sitl_truth):
+    g, _d, _p = sitl_truth
     g.run("arm")
     g.run("takeoff", "2", "--wait")
     s = g.json("status")
@@ -179,7 +193,7 @@ def test_log_list_and_plot(sitl, tmp_path):
     g, d, _p = sitl
     logs = g.json("log", "list", "--dir", str(d / "logs"))
     csvs = [e for e in logs if e["file"].endswith(".csv")]
-    assert len(csvs) >= 3  # three flights so far
+    assert len(csvs) >= 2  # the two mission flights so far (the disturbance flight has its own SITL)
     assert all(e["duration_s"] and e["duration_s"] > 0 for e in csvs)
     out = g.run("log", "plot", csvs[-1]["file"], "--out", str(tmp_path / "fig")).stdout.split()
     assert out and all(p.endswith(".png") and os.path.getsize(p) > 1000 for p in out)

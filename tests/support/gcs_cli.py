@@ -44,11 +44,13 @@ class Gcs:
         return lines[0]
 
 
-def sitl_with_observer(d, n: int):
-    """`coax-sitl` at SPEED on instance n in directory d, with a connected observer: yields
+def sitl_with_observer(d, n: int, extra: tuple[str, ...] = ()):
+    """`coax-sitl` at SPEED on instance n in directory d (its defaults: the EKF on the rtk
+    sensors, unless `extra` options say otherwise), with a connected observer that has waited
+    for the vehicle to be ready to arm (the estimator aligned) as a ground station does: yields
     (Gcs, d, the launcher); stops the launcher afterwards (the body of the module fixtures)."""
     p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), "--speed", str(SPEED),
-              "--log-level", "WARNING", "--log-dir", str(d / "logs")], str(d / "sitl.log"),
+              "--log-level", "WARNING", "--log-dir", str(d / "logs"), *extra], str(d / "sitl.log"),
              cwd=str(d))
     g = Gcs(n, str(d))
     # an observer beside the CLI, for waiting on the flight without a process per poll: it
@@ -61,6 +63,7 @@ def sitl_with_observer(d, n: int):
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF)
     try:
         g.obs.connect(60.0)
+        g.obs.wait_ready_to_arm(60.0)
         g.obs.snapshot(5.0)
         yield g, d, p
     finally:
