@@ -20,7 +20,13 @@ E = 0.8  # rotor 1 efficiency
 
 @pytest.fixture(scope="module")
 def sitl(tmp_path_factory):
-    yield from sitl_with_observer(tmp_path_factory.mktemp("failure_sitl"), pick_instance(45))
+    # The simulator's full state (`--estimator truth --sensors ideal`), not coax-sitl's EKF
+    # default: the dropout injected here is of the simulator's state sample, which the EKF never
+    # reads (its measurement-loss failsafe is the truth link's); and on the EKF the rotor-loss
+    # transient (mixer saturated ≈ 1 s) currently makes the estimator reject GPS and dead-reckon
+    # away (found by this test; docs/estimation.md lists it as open).
+    yield from sitl_with_observer(tmp_path_factory.mktemp("failure_sitl"), pick_instance(45),
+                                  ("--estimator", "truth", "--sensors", "ideal"))
 
 
 def _injected(out: str) -> tuple[int, float]:

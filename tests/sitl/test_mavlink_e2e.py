@@ -242,7 +242,7 @@ def test_mavproxy_params_wp_load_and_back_and_mode_names(tmp_path):
         assert m, out[-3000:]
         count = int(m[0].split()[1])
         assert count >= 30
-        assert "Got MISSION_ACK: TYPE_MISSION: ACCEPTED" in out
+        assert "Got MISSION_ACK: TYPE_MISSION: ACCEPTED" in out, out[-4000:]
         assert "HOLD>" in out  # the mode map names the heartbeat's custom_mode
         assert "Mode POSITION" in out and "DO_SET_MODE: ACCEPTED" in out
         assert "MIS_TAKEOFF_ALT" in out
