@@ -48,6 +48,11 @@ POSITIONLESS = frozenset(
 )
 MAX_ITEMS = 500
 
+#: a waypoint this far below home still counts as at home's height [m]: on the EKF the home is
+#: the estimate where the vehicle stood (the barometer's decimetres), so a plan's home row at the
+#: nominal altitude (QGC WPL item 0) may be a few centimetres "below" it
+HOME_ALT_TOL_M = 0.5
+
 
 def command_name(cmd: int) -> str:
     e = mavlink.enums["MAV_CMD"].get(cmd)
@@ -255,7 +260,7 @@ def _check_position(it: MissionItem, ctx: FrameContext, lim: MissionLimits) -> M
             return _bad(M.MAV_MISSION_DENIED, it, f"{d:.0f} m from home, more than MIS_DIST_MAX {lim.dist_max:g} m")
     if math.isfinite(tgt[2]) and it.command != M.MAV_CMD_NAV_LAND:
         rel = tgt[2] - ctx.home[2]
-        if rel < 0.0:
+        if rel < -HOME_ALT_TOL_M:
             return _bad(M.MAV_MISSION_INVALID_PARAM7, it, f"altitude {rel:.2f} m below home (ground)")
         if rel > lim.alt_max:
             return _bad(M.MAV_MISSION_INVALID_PARAM7, it, f"altitude {rel:.1f} m above home exceeds MIS_ALT_MAX {lim.alt_max:g} m")

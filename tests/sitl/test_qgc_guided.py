@@ -124,7 +124,10 @@ def test_qgc_guided_actions_fly(tmp_path, identity):
     pause, change speed, Return, Land, disarmed (generic: without the PX4-only actions)."""
     p, q, _ = _start(tmp_path, identity)
     try:
-        q.pump(5, lambda: "GLOBAL_POSITION_INT" in q.last and "HOME_POSITION" in q.last, "position")
+        # on the EKF (coax-sitl's default) the position and home come once it is aligned, which
+        # at full speed can be before the second HEARTBEAT: wait for all three
+        q.pump(5, lambda: "GLOBAL_POSITION_INT" in q.last and "HOME_POSITION" in q.last
+               and "HEARTBEAT" in q.last, "position")
         want = M.MAV_AUTOPILOT_PX4 if identity == "px4" else M.MAV_AUTOPILOT_GENERIC
         assert q.last["HEARTBEAT"].autopilot == want
         home = q.last["HOME_POSITION"]

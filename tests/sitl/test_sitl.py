@@ -29,7 +29,10 @@ from support.sitl_support import (
 
 from simlink.ports import endpoints
 
-FLIGHT = "t=0.1 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; t=14 land; t=25 quit"
+# arms at 2.1 s: coax-sitl flies its EKF by default, which refuses arming until it is aligned
+# (≈ 1.5 s simulated); a flight script waits for that as a ground station does (was t=0.1)
+ARM_T = 2.0
+FLIGHT = "t=2.1 arm; t=2.5 takeoff 2; t=10 goto 1 1 2; t=16 land; t=27 quit"
 
 NOISY_SCENARIO = """\
 seed: 11
@@ -83,9 +86,10 @@ def test_arm_takeoff_hover_land_through_the_command_interface(tmp_path):
     h, rows = read_csv(csvs[0])
     t, z, x, y = (column(h, rows, c) for c in ("t", "pos_z", "pos_x", "pos_y"))
     assert all(b - a == pytest.approx(0.002, abs=1e-9) for a, b in zip(t, t[1:], strict=False))  # 500 Hz ticks
-    hover = [zi for ti, zi in zip(t, z, strict=True) if 6.0 <= ti <= 8.0]
+    hover = [zi for ti, zi in zip(t, z, strict=True) if 6.0 + ARM_T <= ti <= 8.0 + ARM_T]
     assert max(abs(zi - 2.0) for zi in hover) < 0.05
-    at_goal = [(xi, yi) for ti, xi, yi in zip(t, x, y, strict=True) if 12.5 <= ti <= 14.0]
+    at_goal = [(xi, yi) for ti, xi, yi in zip(t, x, y, strict=True)
+               if 12.5 + ARM_T <= ti <= 14.0 + ARM_T]
     assert max(math.hypot(xi - 1.0, yi + 1.0) for xi, yi in at_goal) < 0.1  # east 1 m = y −1 (NWU)
     assert max(z) < 2.2 and z[-1] < 0.02
     armed = column(h, rows, "armed")
@@ -115,7 +119,9 @@ def test_lockstep_same_seed_same_log_and_one_process_equivalence(tmp_path):
     logs = []
     for k in range(2):
         n = pick_instance(64)
-        pr = _sitl(tmp_path, n, "--scenario", str(scen), "--script", script, name=f"run{k}")
+        # the full state: the one-process reference below (run_inprocess) flies it
+        pr = _sitl(tmp_path, n, "--scenario", str(scen), "--script", script, "--estimator", "truth",
+                   name=f"run{k}")
         try:
             assert pr.wait(120) == 0, pr.text()[-3000:]
         finally:
@@ -143,7 +149,10 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
     logs = tmp_path / "logs"
     sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n),
                 "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
-    ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs)]
+    # the full state: the second autopilot takes over a vehicle in the air, where an EKF would
+    # have to align in flight first (not what this test is about)
+    ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs),
+               "--estimator", "truth"]
     ap1 = Proc([*ap_args, "--script", "t=0.1 arm; t=0.5 takeoff 2"], str(tmp_path / "ap1.log"), cwd=str(tmp_path))
     ap2 = None
     try:
@@ -196,7 +205,7 @@ def _child_pids(pr: Proc) -> list[int]:
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_clean_shutdown_leaves_no_orphans(tmp_path, sig):
     n = pick_instance(72)
-    pr = _sitl(tmp_path, n, "--script", "t=0.1 arm; t=0.5 takeoff 2")
+    pr = _sitl(tmp_path, n, "--script", "t=2.1 arm; t=2.5 takeoff 2")  # after the EKF aligned
     try:
         pids = _child_pids(pr)
         assert len(pids) == 2 and all(pid_alive(p) for p in pids)
@@ -284,7 +293,7 @@ def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
     cpu = min(os.sched_getaffinity(0))
     n = pick_instance(88)
     pr = Proc(["-m", "sitl_tools.sitl", "--speed", "1", "--cpu", str(cpu), "--instance", str(n),
-               "--log-dir", str(tmp_path / "logs"), "--script", "t=0 arm; t=0.3 takeoff 1; t=4 quit"],
+               "--log-dir", str(tmp_path / "logs"), "--script", "t=2 arm; t=2.3 takeoff 1; t=6 quit"],  # arm once the EKF aligned
               str(tmp_path / "sitl.log"), cwd=str(tmp_path))
     try:
         pids = _child_pids(pr)

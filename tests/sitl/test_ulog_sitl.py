@@ -34,7 +34,7 @@ def test_sigkill_in_flight_leaves_a_readable_ulog(tmp_path):
     sim = Proc(["-m", "vehicle_sim.server", "--speed", "1", "--instance", str(n),
                 "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
     ap = Proc(["-m", "autopilot.app", "--speed", "1", "--instance", str(n), "--no-gcs",
-               "--log-dir", str(logs), "--script", "t=0.1 arm; t=0.5 takeoff 2"],
+               "--log-dir", str(logs), "--script", "t=2.1 arm; t=2.5 takeoff 2"],  # once the EKF aligned
               str(tmp_path / "ap.log"), cwd=str(tmp_path))
     try:
         wait_for(lambda: len(_ulgs(logs)) == 1 and os.path.getsize(_ulgs(logs)[0]) > 700_000, 90,
@@ -133,7 +133,8 @@ def test_mavproxy_and_coax_gcs_download_flights(tmp_path):
     logs = tmp_path / "logs"
     home = tmp_path / "home"
     home.mkdir()
-    script = "t=0 arm; t=0.2 takeoff 0.5; t=3 land; t=12 arm; t=12.3 disarm"
+    # the first arming once the EKF (coax-sitl's default) is aligned, ≈ 1.5 s (was t=0)
+    script = "t=2 arm; t=2.2 takeoff 0.5; t=5 land; t=14 arm; t=14.3 disarm"
     sitl = Proc(["-m", "sitl_tools.sitl", "--speed", "2", "--instance", str(n), "--no-csv",
                  "--log-dir", str(logs), "--script", script],
                 str(tmp_path / "sitl.log"), cwd=str(tmp_path))
