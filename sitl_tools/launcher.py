@@ -93,6 +93,16 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                    help="the autopilot's HEARTBEAT identity (MAV_IDENTITY; default: stored, px4)")
 
 
+def start_sensors(a: argparse.Namespace) -> str | None:
+    """The `--sensors` to hand coax-sim: the one given; with `--estimator truth` and neither
+    `--sensors` nor `--scenario`, ``ideal`` (the full state needs no sensors, and it is the SITL
+    as it was before the EKF default); else None (coax-sim's own default or the scenario's)."""
+    sensors = getattr(a, "sensors", None)
+    if sensors is None and getattr(a, "estimator", "ekf") == "truth" and not a.scenario:
+        return "ideal"
+    return sensors
+
+
 class Launcher:
     """Two child processes and the rules for stopping them."""
 
@@ -118,8 +128,9 @@ class Launcher:
             sim += ["--scenario", a.scenario]
         if a.seed is not None:
             sim += ["--seed", str(a.seed)]
-        if getattr(a, "sensors", None):
-            sim += ["--sensors", a.sensors]
+        sensors = start_sensors(a)
+        if sensors:
+            sim += ["--sensors", sensors]
         if a.duration is not None:
             sim += ["--duration", repr(a.duration)]
         self._spawn("coax-sim", "vehicle_sim.server", sim)
@@ -204,7 +215,7 @@ def cmd_start(args: argparse.Namespace) -> int:
         if args.scenario and not os.path.isfile(args.scenario):
             raise ValueError(f"--scenario {args.scenario}: no such file")
         try:  # validate here, so a bad file is one line from the launcher, not a dying child
-            load_sim_config(args.scenario, args.seed, resolve_sensors(args.scenario, args.sensors))
+            load_sim_config(args.scenario, args.seed, resolve_sensors(args.scenario, start_sensors(args)))
             if args.script:
                 load_script(args.script)
         except (ConfigError, ScriptError) as e:
@@ -222,7 +233,7 @@ def cmd_start(args: argparse.Namespace) -> int:
     la.start()
     for line in ep.ground_station_lines():
         print(f"coax-sitl: {line}", flush=True)
-    sensors = resolve_sensors(args.scenario, args.sensors) or "the scenario's"
+    sensors = resolve_sensors(args.scenario, start_sensors(args)) or "the scenario's"
     print(f"coax-sitl: estimator {args.estimator}, sensors {sensors}", flush=True)
     print("coax-sitl: pids " + " ".join(f"{n}={p.pid}" for n, p in la.children), flush=True)
     try:

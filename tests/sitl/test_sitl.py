@@ -148,9 +148,12 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
     n = pick_instance(68)
     logs = tmp_path / "logs"
     sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n),
-                "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
-    # the full state: the second autopilot takes over a vehicle in the air, where an EKF would
-    # have to align in flight first (not what this test is about)
+                "--hold-after", "0.3", "--sensors", "ideal"], str(tmp_path / "sim.log"),
+               cwd=str(tmp_path))
+    # the full state on the ideal sensors (the SITL as before the EKF default): the second
+    # autopilot takes over a vehicle in the air, where an EKF would have to align in flight
+    # first (not what this test is about); the full state on the realistic IMU would trip the
+    # frozen-measurement check on the ground (the state stands still while the noisy IMU moves)
     ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs),
                "--estimator", "truth"]
     ap1 = Proc([*ap_args, "--script", "t=0.1 arm; t=0.5 takeoff 2"], str(tmp_path / "ap1.log"), cwd=str(tmp_path))
