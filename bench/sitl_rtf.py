@@ -98,8 +98,10 @@ def two_process(scenario: str, duration: float, speed: float, log_dir: str,
                             *both], env=env, cwd=tree)
     try:
         ap = subprocess.run(
+            # the full state (the paper's assumption), as every figure of this bench since the
+            # start: coax-autopilot's default is now the EKF (bench/estimator_tick.py costs it)
             [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
-             "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *both],
+             "--estimator", "truth", "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *both],
             capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120,
             env=env, cwd=tree)
     finally:
