@@ -28,7 +28,6 @@ from simlink.frames import euler_to_quat
 
 POSITION_HZ = 100.0  # local position, setpoints, groundtruth, sensor_combined
 SLOW_HZ = 10.0  # battery, global position
-GPS_HZ = 5.0
 STATUS_HZ = 2.0  # vehicle_status, vehicle_land_detected (and on every change)
 NAN = math.nan
 
@@ -159,7 +158,7 @@ class FlightTopics:
     def __init__(self, ctx: UlogContext) -> None:
         self.ctx = ctx
         rate = 1e6 / ctx.core.period_usec
-        self._every = {hz: max(1, int(round(rate / hz))) for hz in (POSITION_HZ, SLOW_HZ, GPS_HZ, STATUS_HZ)}
+        self._every = {hz: max(1, int(round(rate / hz))) for hz in (POSITION_HZ, SLOW_HZ, STATUS_HZ)}
         self.w: ULogWriter | None = None
         self.t: dict[str, Topic] = {}
         self._n = 0
@@ -242,7 +241,8 @@ class FlightTopics:
         if n % ev[POSITION_HZ] == 0:
             self._position(r, ts, tm)
         if n % ev[SLOW_HZ] == 0:
-            self._slow(r, ts, n % ev[GPS_HZ] == 0)
+            self._slow(r, ts)
+        self._gps(ts)
         self._status(r, ts, n % ev[STATUS_HZ] == 0)
         self._estimator_topics(ts, n % ev[SLOW_HZ] == 0)
 
@@ -286,7 +286,7 @@ class FlightTopics:
             dt = self.ctx.core.period_usec * self._every[POSITION_HZ]
             data(t["sensor_combined"], ts, gy[0], -gy[1], -gy[2], dt, 0, ac[0], -ac[1], -ac[2], dt)
 
-    def _slow(self, r: tuple, ts: int, gps: bool) -> None:
+    def _slow(self, r: tuple, ts: int) -> None:
         t = self.t
         data = self.w.data  # type: ignore[union-attr]
         m = self.ctx.core.measurement
@@ -296,15 +296,22 @@ class FlightTopics:
         o = self.ctx.origin()
         if o is None:
             return
-        pos, vel = r[_POS], r[_VEL]
-        lat, lon, alt = o.to_global(*pos)
+        lat, lon, alt = o.to_global(*r[_POS])
         data(t["vehicle_global_position"], ts, _us(r[_TM]), lat, lon, alt, 0.8, 1.2)
-        if gps:  # from the state sample until the simulator has a receiver (docs/logs.md)
-            vn, ve, vd = vel[0], -vel[1], -vel[2]
-            gs = math.hypot(vn, ve)
-            data(t["vehicle_gps_position"], ts, int(round(lat * 1e7)), int(round(lon * 1e7)),
-                 int(round(alt * 1000.0)), 0.8, 1.2, gs, vn, ve, vd, math.atan2(ve, vn),
-                 0, 0, 1, 3, 12)
+
+    def _gps(self, ts: int) -> None:
+        """vehicle_gps_position: each fix of the simulated receiver as it arrives (its rate, its
+        noise and latency, what the EKF fuses); nothing when the simulator has no receiver."""
+        m = self.ctx.core.measurement
+        if m is None or not m.gps_fresh:
+            return
+        vn, ve, vd = m.gps_vel_nwu[0], -m.gps_vel_nwu[1], -m.gps_vel_nwu[2]  # NWU → NED
+        valid = vn == vn
+        gs = math.hypot(vn, ve) if valid else NAN
+        self.w.data(  # type: ignore[union-attr]
+            self.t["vehicle_gps_position"], ts, m.gps_lat_e7,
+            m.gps_lon_e7, m.gps_alt_mm, m.gps_eph, m.gps_epv, gs, vn, ve, vd,
+            math.atan2(ve, vn) if valid else NAN, 0, 0, valid, m.gps_fix, m.gps_sats)
 
     def _status(self, r: tuple, ts: int, due: bool) -> None:
         armed = r[_ARMED]

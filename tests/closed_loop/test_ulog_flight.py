@@ -179,3 +179,9 @@ def test_on_the_ekf_the_estimate_and_its_status_are_logged(tmp_path):
     dz = est["z"][-50:] - tru["z"][-50:]
     assert np.all(np.abs(dz) < 0.05) and np.any(dz != 0.0)
     assert tru["z"][-1] < -1.3  # NED: 1.5 m up, flown on the estimate
+    # the receiver's fixes as they arrive (10 Hz, the rtk profile's noise), not the state
+    gps = u.get_dataset("vehicle_gps_position").data
+    assert 55 <= len(gps["timestamp"]) <= 65 and set(gps["fix_type"]) == {6}  # RTK fixed
+    assert np.all(gps["eph"] > 0) and np.all(gps["eph"] < 0.1)
+    lat = gps["lat"] * 1e-7
+    assert 0 < np.std(lat[-20:]) * 111_000 < 0.1  # metres: noisy, at the centimetre level
