@@ -216,7 +216,7 @@ def test_compressed_csv_survives_sigkill_and_coax_gcs_reads_it(tmp_path):
     sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n),
                 "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
     ap = Proc(["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs),
-               "--csv-gz", "--script", "t=0.1 arm; t=0.5 takeoff 2"],
+               "--csv-gz", "--script", "t=2 arm; t=2.4 takeoff 2"],  # armed once the EKF is aligned
               str(tmp_path / "ap.log"), cwd=str(tmp_path))
 
     def gzs() -> list[str]:
