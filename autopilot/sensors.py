@@ -32,6 +32,7 @@ class SensorInput:
     gyro: Vec3 = (0.0, 0.0, 0.0)  # IMU angular rate [rad/s], FLU
     pressure_alt: float = 0.0  # barometric altitude [m] AMSL
     have_state: bool = False  # a state sample has been received at least once
+    state_fresh: bool = False  # a new state sample (ODOMETRY) in this exchange: external vision
     battery_voltage: float = math.nan  # [V] pack, under load
     battery_current: float = math.nan  # [A]
     battery_consumed_mah: float = math.nan

@@ -69,6 +69,7 @@ class LinkMeasurement:
     gyro: Vec3 = (0.0, 0.0, 0.0)  # IMU angular rate [rad/s], FLU
     pressure_alt: float = 0.0  # [m] AMSL
     have_state: bool = False  # an ODOMETRY has been received at least once
+    state_fresh: bool = False  # an ODOMETRY (a new state sample) in this exchange
     battery_voltage: float = math.nan  # [V] pack, under load (BATTERY_STATUS)
     battery_current: float = math.nan  # [A]
     battery_consumed_mah: float = math.nan
@@ -301,6 +302,7 @@ class MeasurementDecoder:
                 m.mag_fresh = bits & MAG_BITS != 0
                 m.baro_fresh = bits & 0x200 != 0  # abs pressure
                 m.gps_fresh = False  # until a HIL_GPS of this exchange
+                m.state_fresh = False  # until an ODOMETRY of this exchange
                 got_clock = True
             elif msgid == _ID_GPS:
                 # time_usec, lat, lon, alt, eph, epv, vel, vn, ve, vd, cog, fix_type, sats, id, yaw
@@ -326,6 +328,7 @@ class MeasurementDecoder:
                 m.euler = (phi, -theta, -psi)  # frames.euler_flip (ψ stays in (−π, π])
                 m.rates = (f[11], -f[12], -f[13])
                 m.have_state = True
+                m.state_fresh = True
             elif msgid == _ID_BATTERY:
                 f = self._bat.unpack(payload)
                 m.battery_consumed_mah = float(f[0])

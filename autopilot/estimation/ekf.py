@@ -13,8 +13,10 @@ Per control tick (one `SensorInput`):
    of the same `SensorInput`, which is returned.
 
 Nothing of the simulator's state sample (ODOMETRY: pos, vel, euler, rates, t, have_state) is
-read here, and the estimate overwrites it before any other stage runs: the loop flies only on
-what a real vehicle's sensors give (why in place: no copy of ~30 fields per tick).
+read here unless external vision is enabled (EKF2_EV_CTRL ≠ 0: the sample is then fused as a
+motion-capture measurement, valid at its own time t), and the estimate overwrites it before any
+other stage runs: with EV off the loop flies only on what a real vehicle's sensors give (why in
+place: no copy of ~30 fields per tick).
 """
 
 from __future__ import annotations
@@ -25,8 +27,16 @@ from dataclasses import dataclass, field
 
 from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, ProcessNoise
 from autopilot.estimation.output_predictor import OutputPredictor
-from autopilot.estimation.params import EkfSettings
-from autopilot.estimation.quat import euler_of, heading_from_mag, qexp, qrot, quat_of_euler, wrap_pi
+from autopilot.estimation.params import EV_HPOS, EV_VEL, EV_VPOS, EV_YAW, EkfSettings
+from autopilot.estimation.quat import (
+    euler_of,
+    heading_from_mag,
+    qexp,
+    qrot,
+    quat_of_euler,
+    rotmat,
+    wrap_pi,
+)
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
 
@@ -61,6 +71,15 @@ class EstimatorStatus:
     yaw_reset_count: int = 0
     yaw_reset_delta: float = 0.0
     gps_rejects: int = 0  # GPS position fusions refused by the gate
+    # external vision (EKF2_EV_CTRL): enabled at all, and which parts fused within the last second
+    ev_enabled: bool = False
+    ev_pos_fusing: bool = False  # horizontal position
+    ev_hgt_fusing: bool = False
+    ev_vel_fusing: bool = False
+    ev_yaw_fusing: bool = False
+    ev_pos_ratio: float = 0.0  # EV innovation test ratios (horizontal position, yaw)
+    ev_yaw_ratio: float = 0.0
+    ev_rejects: int = 0
     # last innovations (logs, tests)
     gps_pos_innov: Vec3 = (0.0, 0.0, 0.0)
     heading_innov: float = 0.0
@@ -74,7 +93,11 @@ class EstimatorStatus:
             return "estimator diverged"
         if not self.aligned:
             return "estimator aligning (keep the vehicle still)"
+        if self.ev_pos_fusing:  # external vision aids the position: no GPS needed
+            return ""
         if not self.gps_ok:
+            if self.ev_enabled:
+                return "no position aiding (GPS not usable, external vision not fused)"
             return "GPS not usable (fix, satellites or accuracy)"
         if not self.gps_fusing:
             return "estimator not fusing GPS yet"
@@ -94,13 +117,20 @@ class EkfEstimator:
         self.out = OutputPredictor(s.tau_vel, s.tau_pos)
         self.status = EstimatorStatus()
         self._decl = math.radians(s.mag_decl_deg)
-        self._horizon = max(s.gps_delay_s, s.baro_delay_s, s.mag_delay_s)
+        # the fusion horizon: the largest delay (EKF2_EV_DELAY only with external vision on)
+        self._horizon = max(s.gps_delay_s, s.baro_delay_s, s.mag_delay_s,
+                            s.ev_delay_s if s.ev_ctrl else 0.0)
+        self._ev = s.ev_ctrl
+        self.status.ev_enabled = bool(s.ev_ctrl)
         self._t_prev: float | None = None
         self._acc: list[float] = [0.0] * 7  # Δθ(3), Δv(3), Δt of the sample being downsampled
         self._imu: deque[tuple[float, Vec3, Vec3, float]] = deque()
         # one buffer per sensor: each is in time-of-validity order, the sensors' delays differ
-        self._obs: dict[str, deque[tuple[float, tuple]]] = {k: deque() for k in ("gps", "baro", "mag")}
+        self._obs: dict[str, deque[tuple[float, tuple]]] = {k: deque() for k in ("gps", "baro", "mag", "ev")}
         self._last_gps_fuse = -math.inf
+        self._last_ev_fuse = {k: -math.inf for k in ("pos", "hgt", "vel", "yaw")}
+        self._ev_reject_since: float | None = None
+        self._ev_yaw_reject_since: float | None = None
         self._aided_once = False
         self._gps_reject_since: float | None = None
         self._mag_reject_since: float | None = None
@@ -153,7 +183,10 @@ class EkfEstimator:
         theta = math.atan2(-ax, math.hypot(ay, az))
         psi = 0.0
         mx = m.mag[0]
-        if math.isfinite(mx):
+        ev = self._ev and m.state_fresh and m.have_state
+        if ev and self._ev & EV_YAW:  # heading from external vision (mocap yaw)
+            psi = m.euler[2]
+        elif math.isfinite(mx):
             psi = heading_from_mag(m.mag, phi, theta, self._decl)
         q = quat_of_euler(phi, theta, psi)
         h_baro = m.pressure_alt - self.origin.alt if math.isfinite(m.pressure_alt) else 0.0
@@ -162,6 +195,12 @@ class EkfEstimator:
             g = self._gps_local(m)
             pos, sig_xy = (g[0], g[1], g[2] if self.settings.hgt_ref_gps else h_baro), \
                 max(m.gps_eph, self.settings.gps_p_noise)
+        if ev and self._ev & (EV_HPOS | EV_VPOS):  # position from external vision
+            e = m.pos
+            if self._ev & EV_HPOS:
+                pos, sig_xy = (e[0], e[1], pos[2]), self.settings.evp_noise
+            if self._ev & EV_VPOS:
+                pos = (pos[0], pos[1], e[2])
         bb = h_baro - pos[2]
         self.kf.initialise(t, q, pos, (0.0, 0.0, 0.0), bb, sig_att=0.05,
                            sig_pos=(sig_xy, sig_xy, 0.5), sig_vel=0.5, sig_bg=self.settings.gbias_init,
@@ -190,6 +229,10 @@ class EkfEstimator:
         if m.mag_fresh and math.isfinite(m.mag[0]):
             obs["mag"].append((t - s.mag_delay_s, (m.mag,)))
             st.mag_ok = True
+        if self._ev and m.state_fresh and m.have_state:
+            # the state sample is valid at its own time t (ODOMETRY.time_usec, the time the
+            # vehicle was seen); it arrives EKF2_EV_DELAY later, which the horizon allows for
+            obs["ev"].append((m.t, (m.pos, m.vel, m.euler[2])))
         for b in obs.values():
             if len(b) > 200:  # the horizon stopped (never in flight): bound the buffer
                 b.popleft()
@@ -215,7 +258,7 @@ class EkfEstimator:
     def _run_horizon(self, t: float) -> None:
         kf = self.kf
         imu = self._imu
-        gps, baro, mag = self._obs["gps"], self._obs["baro"], self._obs["mag"]
+        gps, baro, mag, ev = self._obs["gps"], self._obs["baro"], self._obs["mag"], self._obs["ev"]
         horizon = t - self._horizon
         stepped = False
         while imu and imu[0][0] <= horizon + 1e-7:
@@ -232,6 +275,9 @@ class EkfEstimator:
             while mag and mag[0][0] <= lim:
                 self._fuse_mag(te, *mag.popleft()[1])
                 kf.inject()
+            while ev and ev[0][0] <= lim:  # (a sample older than the horizon: fused late, here)
+                self._fuse_ev(te, *ev.popleft()[1])
+                kf.inject()
             self.out.correct(te, kf.q, kf.v, kf.p, dt)
             stepped = True
         if stepped:
@@ -244,7 +290,7 @@ class EkfEstimator:
         p = kf.p
         innov = (pos[0] - p[0], pos[1] - p[1], pos[2] - p[2])
         st.gps_pos_innov = innov
-        since = t - self._last_gps_fuse
+        since = t - max(self._last_gps_fuse, self._last_ev_fuse["pos"])  # any position aiding
         if self._aided_once and since > s.noaid_tout:
             # back after a long outage: reset to the receiver rather than pull the estimate
             # across the drift (guidance shifts its references by the reported step)
@@ -308,6 +354,8 @@ class EkfEstimator:
         an H made of the noisy sample correlates with the innovation's noise and walks the
         unobservable tilt / accelerometer-bias direction off in hover."""
         kf, s, st = self.kf, self.settings, self.status
+        if t - self._last_ev_fuse["yaw"] < 1.0:  # external vision gives the yaw: mag not fused
+            return
         mx, my, mz = qrot(kf.q, mag)
         if not mx * mx + my * my > 1e-6:
             return
@@ -337,12 +385,108 @@ class EkfEstimator:
             st.yaw_reset_delta = -innov
             self._mag_reject_since = None
 
+    def _fuse_ev(self, t: float, pos: Vec3, vel: Vec3, yaw: float) -> None:
+        """External vision (motion capture): position, velocity and yaw in the local frame
+        (the vision frame is the EKF's NWU world, its origin at home), gated by EKF2_EV_GATE,
+        with resets as for GPS (back after EKF2_NOAID_TOUT, rejected for EKF2_RST_TOUT)."""
+        kf, s, st = self.kf, self.settings, self.status
+        ctl = self._ev
+        last = self._last_ev_fuse
+        if ctl & (EV_HPOS | EV_VPOS) and math.isfinite(pos[0] + pos[1] + pos[2]):
+            r = s.evp_noise ** 2
+            p = kf.p
+            since = t - max(self._last_gps_fuse, last["pos"])
+            if ctl & EV_HPOS and self._aided_once and since > s.noaid_tout:
+                self._reset_to_ev(t, pos, vel)
+            else:
+                if ctl & EV_HPOS:
+                    innov = (pos[0] - p[0], pos[1] - p[1])
+                    rx = kf.gate_ratio(((PO, 1.0),), innov[0], r, s.ev_gate)
+                    ry = kf.gate_ratio(((PO + 1, 1.0),), innov[1], r, s.ev_gate)
+                    st.ev_pos_ratio = max(rx, ry)
+                    if st.ev_pos_ratio <= 1.0:  # x and y gated together, as the GPS
+                        kf.fuse(((PO, 1.0),), innov[0], r, s.ev_gate, force=True)
+                        kf.fuse(((PO + 1, 1.0),), innov[1], r, s.ev_gate, force=True)
+                        last["pos"] = t
+                        self._aided_once = True
+                        self._ev_reject_since = None
+                    else:
+                        st.ev_rejects += 1
+                        if self._ev_reject_since is None:
+                            self._ev_reject_since = t
+                        elif t - self._ev_reject_since > s.rst_tout:  # a jump that persists
+                            self._reset_to_ev(t, pos, vel)
+                            return
+                if ctl & EV_VPOS:
+                    if kf.fuse(((PO + 2, 1.0),), pos[2] - p[2], r, s.ev_gate).fused:
+                        last["hgt"] = t
+        if ctl & EV_VEL and math.isfinite(vel[0] + vel[1] + vel[2]):
+            r = s.evv_noise ** 2
+            v = kf.v
+            fused = [kf.fuse(((VE + i, 1.0),), vel[i] - v[i], r, s.ev_gate).fused for i in range(3)]
+            if all(fused):
+                last["vel"] = t
+        if ctl & EV_YAW and math.isfinite(yaw):
+            self._fuse_ev_yaw(t, yaw)
+
+    def _fuse_ev_yaw(self, t: float, yaw: float) -> None:
+        """ψ_ev against the ZYX yaw of the estimate, ψ = atan2(R₁₀, R₀₀). With q = exp(δθ) q̂
+        (δR = [δθ]× R): δψ = δθ_z − R₂₀ (R₀₀ δθ_x + R₁₀ δθ_y) / (R₀₀² + R₁₀²)."""
+        kf, s, st = self.kf, self.settings, self.status
+        R = rotmat(kf.q)
+        r00, r10, r20 = R[0][0], R[1][0], R[2][0]
+        h2 = r00 * r00 + r10 * r10
+        if not h2 > 1e-6:  # pitched ±90°: the yaw is undefined
+            return
+        innov = wrap_pi(yaw - math.atan2(r10, r00))
+        h = ((TH, -r20 * r00 / h2), (TH + 1, -r20 * r10 / h2), (TH + 2, 1.0))
+        f = kf.fuse(h, innov, s.eva_noise ** 2, s.ev_gate)
+        st.ev_yaw_ratio = f.ratio
+        st.heading_innov = innov
+        if f.fused:
+            self._last_ev_fuse["yaw"] = t
+            self._ev_yaw_reject_since = None
+        elif self._ev_yaw_reject_since is None:
+            self._ev_yaw_reject_since = t
+        elif t - self._ev_yaw_reject_since > s.rst_tout:  # yaw inconsistent: reset it to EV
+            kf.inject()
+            kf.reset_yaw(innov, s.eva_noise)
+            self.out.shift(qexp((0.0, 0.0, innov)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+            st.yaw_reset_count += 1
+            st.yaw_reset_delta = innov
+            self._ev_yaw_reject_since = None
+            self._last_ev_fuse["yaw"] = t
+
+    def _reset_to_ev(self, t: float, pos: Vec3, vel: Vec3) -> None:
+        """Position (and velocity with EV velocity on) reset to the vision sample."""
+        kf, s, st = self.kf, self.settings, self.status
+        kf.inject()
+        d = kf.reset_position((pos[0], pos[1]), pos[2] if self._ev & EV_VPOS else None,
+                              s.evp_noise, s.evp_noise)
+        dv = (0.0, 0.0, 0.0)
+        if self._ev & EV_VEL and math.isfinite(vel[0] + vel[1] + vel[2]):
+            v0 = kf.v
+            kf.reset_velocity(vel, s.evv_noise)
+            dv = (vel[0] - v0[0], vel[1] - v0[1], vel[2] - v0[2])
+        self.out.shift(None, dv, d)
+        st.pos_reset_count += 1
+        st.pos_reset_delta = d
+        self._ev_reject_since = None
+        self._last_ev_fuse["pos"] = t
+
     def _health(self, t: float) -> None:
         kf, st = self.kf, self.status
         P = kf.P
-        st.aiding_lost_s = max(0.0, kf.t - self._last_gps_fuse) if self._aided_once else math.inf
-        st.gps_fusing = st.aiding_lost_s < 1.0
-        st.dead_reckoning = self._aided_once and not st.gps_fusing
+        last_aid = max(self._last_gps_fuse, self._last_ev_fuse["pos"])
+        st.aiding_lost_s = max(0.0, kf.t - last_aid) if self._aided_once else math.inf
+        st.gps_fusing = kf.t - self._last_gps_fuse < 1.0
+        if self._ev:
+            ev = self._last_ev_fuse
+            st.ev_pos_fusing = kf.t - ev["pos"] < 1.0
+            st.ev_hgt_fusing = kf.t - ev["hgt"] < 1.0
+            st.ev_vel_fusing = kf.t - ev["vel"] < 1.0
+            st.ev_yaw_fusing = kf.t - ev["yaw"] < 1.0
+        st.dead_reckoning = self._aided_once and not (st.gps_fusing or st.ev_pos_fusing)
         vh = P[PO, PO] + P[PO + 1, PO + 1]
         st.pos_horiz_accuracy = math.sqrt(max(vh, 0.0))
         st.pos_vert_accuracy = math.sqrt(max(P[PO + 2, PO + 2], 0.0))

@@ -64,7 +64,21 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           choices={1: "Warn", 2: "Hold", 4: "Land"}),
     param("COM_EST_ACT", "enum", 4, description="Action when the estimator diverged",
           choices={1: "Warn", 4: "Land", 5: "Terminate"}),
+    # external vision (motion capture): the simulator's state sample (ODOMETRY), off by default;
+    # defined last so that every parameter above keeps its MAVLink index
+    param("EKF2_EV_CTRL", int, 0, 0, 15, "", (
+        "External vision aiding, bitmask: 1 horizontal position, 2 vertical position, "
+        "4 velocity, 8 yaw (0: external vision not fused)")),
+    param("EKF2_EV_DELAY", float, 0.0, 0.0, 300.0, "ms",
+          "External vision delay: how old its samples are when they arrive (sets the fusion horizon)"),
+    param("EKF2_EVP_NOISE", float, 0.1, 0.001, 10.0, "m", "External vision position noise"),
+    param("EKF2_EVV_NOISE", float, 0.1, 0.001, 10.0, "m/s", "External vision velocity noise"),
+    param("EKF2_EVA_NOISE", float, 0.05, 0.0001, 1.0, "rad", "External vision yaw (angle) noise"),
+    param("EKF2_EV_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the external vision innovations"),
 )
+
+#: EKF2_EV_CTRL bits (PX4's order)
+EV_HPOS, EV_VPOS, EV_VEL, EV_YAW = 1, 2, 4, 8
 
 
 def define_estimator_params(reg: ParamRegistry) -> None:
@@ -105,6 +119,12 @@ class EkfSettings:
     tau_pos: float = 0.25
     align_t: float = 1.0
     div_var: float = 100.0
+    ev_ctrl: int = 0  # EKF2_EV_CTRL bitmask (EV_HPOS | EV_VPOS | EV_VEL | EV_YAW)
+    ev_delay_s: float = 0.0
+    evp_noise: float = 0.1
+    evv_noise: float = 0.1
+    eva_noise: float = 0.05
+    ev_gate: float = 5.0
 
     @classmethod
     def from_registry(cls, reg: ParamRegistry) -> EkfSettings:
@@ -124,4 +144,7 @@ class EkfSettings:
             req_nsats=int(reg.get("EKF2_REQ_NSATS")), noaid_tout=g("EKF2_NOAID_TOUT"),
             rst_tout=g("EKF2_RST_TOUT"), tau_vel=g("EKF2_TAU_VEL"), tau_pos=g("EKF2_TAU_POS"),
             align_t=g("EKF2_ALIGN_T"), div_var=g("EKF2_DIV_VAR"),
+            ev_ctrl=int(reg.get("EKF2_EV_CTRL")), ev_delay_s=g("EKF2_EV_DELAY") * 1e-3,
+            evp_noise=g("EKF2_EVP_NOISE"), evv_noise=g("EKF2_EVV_NOISE"),
+            eva_noise=g("EKF2_EVA_NOISE"), ev_gate=g("EKF2_EV_GATE"),
         )

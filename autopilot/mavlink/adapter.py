@@ -81,9 +81,10 @@ class CoreSnapshotSource:
             s.gps, s.estimator = m, est.status
             es = est.status
             est_bits = estimator_unhealthy_bits(es)
-            position_ready = not est_bits & M.MAV_SYS_STATUS_SENSOR_GPS
+            ev_ready = es.initialised and es.aligned and not es.diverged and es.ev_pos_fusing
+            position_ready = not est_bits & M.MAV_SYS_STATUS_SENSOR_GPS or ev_ready
             s.position_valid = (es.initialised and es.aligned and not es.diverged
-                                and (es.gps_fusing or es.dead_reckoning))
+                                and (es.gps_fusing or es.ev_pos_fusing or es.dead_reckoning))
         st = self.commander.status()
         s.armed = st.armed
         cm = custom_mode(st.mode)

@@ -164,13 +164,16 @@ class Builders:
         health = ((SENSORS | CONTROL | MONITORED_BITS) & ~snap.unhealthy_bits) if snap.valid else 0
         if snap.prearm_ok:
             health |= PREARM
-        if snap.estimator is not None:
-            # on the EKF the simulator's state sample is not a position source (the estimate is
-            # made of the IMU, GPS, baro, mag alone): no "vision position" to report, so that
-            # MAVSDK's local position health follows the GPS bit, i.e. the estimator
+        es = snap.estimator
+        if es is not None and not es.ev_enabled:
+            # on the EKF without external vision the simulator's state sample is not a position
+            # source (the estimate is made of the IMU, GPS, baro, mag alone): no "vision
+            # position" to report, so that MAVSDK's local position health follows the GPS bit
             present &= ~VISION
             enabled &= ~VISION
             health &= ~VISION
+        elif es is not None and not (es.ev_pos_fusing and not es.diverged):
+            health &= ~VISION  # EKF2_EV_CTRL on: healthy while vision is fused
         mv, ca, pct = self.battery(snap)
         load = 0
         if snap.tick_period > 0.0:
@@ -332,6 +335,9 @@ class Builders:
                 flags |= (M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_POS_HORIZ_REL
                           | M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_PRED_POS_HORIZ_REL
                           | M.ESTIMATOR_PRED_POS_HORIZ_ABS)
+            elif es.ev_pos_fusing:  # external vision: a relative (local) position only
+                flags |= (M.ESTIMATOR_POS_HORIZ_REL | M.ESTIMATOR_PRED_POS_HORIZ_REL
+                          | (M.ESTIMATOR_VELOCITY_HORIZ if es.ev_vel_fusing else 0))
             elif es.dead_reckoning:
                 flags |= M.ESTIMATOR_CONST_POS_MODE
         if es.gps_rejects and es.pos_horiz_ratio > 1.0:

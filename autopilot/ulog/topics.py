@@ -93,7 +93,8 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
     "estimator_status_flags": [(B, "cs_tilt_align"), (B, "cs_yaw_align"), (B, "cs_gps"),
                                (B, "cs_baro_hgt"), (B, "cs_mag_hdg"),
                                (B, "cs_inertial_dead_reckoning"), (B, "fs_bad_pos"),
-                               ("uint32_t", "reject_hor_pos")],
+                               ("uint32_t", "reject_hor_pos"), (B, "cs_ev_pos"), (B, "cs_ev_hgt"),
+                               (B, "cs_ev_vel"), (B, "cs_ev_yaw")],
 }
 
 #: our FlightMode names → PX4 vehicle_status.nav_state (what Flight Review colours modes by)
@@ -342,9 +343,11 @@ class FlightTopics:
         data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ratio,
              s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
              s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF)
-        data(self.t["estimator_status_flags"], ts, s.aligned, s.aligned and s.mag_ok,
-             s.gps_fusing, s.baro_ok, s.mag_ok, s.dead_reckoning, s.diverged,
-             s.gps_rejects & 0xFFFFFFFF)
+        data(self.t["estimator_status_flags"], ts, s.aligned,
+             s.aligned and (s.mag_ok or s.ev_yaw_fusing), s.gps_fusing, s.baro_ok,
+             s.mag_ok and not s.ev_yaw_fusing, s.dead_reckoning, s.diverged,
+             s.gps_rejects & 0xFFFFFFFF, s.ev_pos_fusing, s.ev_hgt_fusing, s.ev_vel_fusing,
+             s.ev_yaw_fusing)
 
 
 def _self_check() -> None:  # every topic's record packs (fields ↔ struct codes)
