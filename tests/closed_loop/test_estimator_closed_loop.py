@@ -94,3 +94,55 @@ def test_ground_station_sees_the_receiver_and_the_estimator():
     st = b.estimator_status(src())
     assert st.flags & mavlink.ESTIMATOR_POS_HORIZ_ABS and st.flags & mavlink.ESTIMATOR_ATTITUDE
     assert 0.0 <= st.pos_horiz_ratio < 1.0
+
+
+# external vision (motion capture): the simulator's state sample at 100 Hz, 20 ms old, mm / 0.1°
+MOCAP = {"sensors": {"suite": "realistic", "gps": "off",
+                     "state": {"rate_hz": 100.0, "delay": 0.02,
+                               "noise": {"pos": 0.001, "vel": 0.01, "euler": 0.00175, "rates": 0.0}}}}
+EV_ONLY = {"EKF2_EV_CTRL": 11, "EKF2_EV_DELAY": 20.0, "EKF2_EVP_NOISE": 0.001,
+           "EKF2_EVA_NOISE": 0.00175, "EKF2_GPS_DELAY": 0.0}
+
+
+def test_external_vision_alone_arms_holds_and_tracks():
+    """No GPS: the EKF on IMU + external vision (position, yaw) arms once aligned, takes off and
+    holds within millimetres of the truth; the status says vision, not GPS, aids it."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from autopilot.app import DEFAULT_HOME
+    from autopilot.mavlink.adapter import CoreSnapshotSource
+    from autopilot.mavlink.modes import ModeTable
+    from autopilot.mavlink.streams import Builders
+
+    f = Flight(MOCAP, estimator="ekf", params=EV_ONLY)
+    c = f.cmdr
+    f.run(1.8)
+    es = f.ap.estimator.status
+    assert es.ev_pos_fusing and es.ev_hgt_fusing and es.ev_yaw_fusing and not es.ev_vel_fusing
+    assert not es.gps_ok and not es.gps_fusing and not es.dead_reckoning
+    assert c.arm().accepted, f.events[-3:]
+    assert c.takeoff(1.0).accepted
+    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
+    errs = []
+    f.run(3.0, each=lambda fl: errs.append(math.dist(fl.ap.measurement.pos, fl.sim.pos)))
+    x, y, z = f.sim.pos
+    assert math.hypot(x, y) < 0.03 and abs(z - 1.0) < 0.03, f.sim.pos
+    assert max(errs) < 0.01, max(errs)  # the estimate the loop flew on vs the truth
+    assert es.pos_reset_count == 0 and es.yaw_reset_count == 0 and not es.diverged
+    src = CoreSnapshotSource(f.ap, f.cmdr, DEFAULT_HOME)
+    st = Builders(ModeTable(), 10.0).estimator_status(src())
+    assert st.flags & mavlink.ESTIMATOR_POS_HORIZ_REL and not st.flags & mavlink.ESTIMATOR_POS_HORIZ_ABS
+    assert src().position_valid
+
+
+def test_external_vision_off_ignores_a_fresh_state_sample():
+    """EKF2_EV_CTRL = 0 (the default) with the mocap-like state sample on the link: corrupting it
+    changes nothing (the leak test above, with fresh samples at 100 Hz)."""
+    runs = []
+    for corrupt in (False, True):
+        f = Flight({"sensors": {**MOCAP["sensors"], "gps": "rtk"}}, estimator="ekf", corrupt_state=corrupt)
+        f.run(1.8)
+        assert f.cmdr.arm().accepted and f.cmdr.takeoff(1.0).accepted
+        f.run(2.0)
+        runs.append([(r[0], r[1], r[2]) for r in f.rows])
+    assert runs[0] == runs[1]

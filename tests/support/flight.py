@@ -21,12 +21,14 @@ class Flight:
     """Lockstep loop like sitl_tools.inprocess, with a hook to drive the commander per tick."""
 
     def __init__(self, scenario: dict | None = None, estimator: str = "truth",
-                 corrupt_state: bool = False) -> None:
+                 corrupt_state: bool = False, params: dict | None = None) -> None:
         self.sim = Simulator(load_config(scenario) if scenario else load_sim_config(None, None))
         self.core = SimLinkCore(self.sim, DEFAULT_EXCHANGE_HZ, 1, DEFAULT_HOME[2])
         self.parts = build_autopilot(None, "ftdo", None, 500.0, None, speed=0.0, home=DEFAULT_HOME,
                                      estimator=estimator)
         self.corrupt_state = corrupt_state  # overwrite the decoded ODOMETRY fields every exchange
+        if params:  # EKF2_* values the estimator is built with (rebuilt as build_autopilot does)
+            self._rebuild_estimator(params)
         self.cmdr = self.parts.commander
         self.ap = self.parts.core
         self.dec = MeasurementDecoder(SensorInput)
@@ -36,6 +38,21 @@ class Flight:
         self.rows: list[tuple] = []  # (t, pos, ref.pos, ref.vel, ref.acc, mode, landed, armed)
         self.events: list[str] = []
         self.reached: list[int] = []
+
+    def _rebuild_estimator(self, params: dict) -> None:
+        from autopilot.estimation import make_estimator
+        from autopilot.estimation.params import EST_NAMES
+        from autopilot.estimation.reset_blend import ResetBlender
+        from autopilot.geo import GeoOrigin
+
+        reg = self.parts.registry
+        for k, v in params.items():
+            reg.set(k, v)
+        core = self.parts.core
+        core.estimator = make_estimator(EST_NAMES[int(reg.get("EST_TYPE"))], reg, GeoOrigin(*DEFAULT_HOME))
+        if core.estimator.name != "truth":
+            self.parts.commander.attach_estimator(core.estimator.status)
+            core.reset_blender = ResetBlender(core.estimator.status, reg.get_float("COM_RST_BLEND_T"))
 
     def run(self, seconds: float, each=None) -> None:
         t_end = self.t + seconds

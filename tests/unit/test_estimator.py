@@ -222,3 +222,145 @@ def test_reset_shifts_the_reference_then_blends_it_back():
     steps = [math.dist(a.pos, b.pos) for a, b in zip(out, out[1:], strict=False)]
     assert max(steps) < 1.6 * 1.875 / 2.0 * 0.002 * 1.01  # peak rate of the smoothstep, no jump
     assert out[-1] is ref  # blended out after 2 s
+
+
+# -- external vision (EKF2_EV_CTRL) ------------------------------------------------------------
+from autopilot.estimation.params import EV_HPOS, EV_VEL, EV_VPOS, EV_YAW  # noqa: E402
+
+EV_POS_YAW = EV_HPOS | EV_VPOS | EV_YAW
+
+
+def _with_vision(syn: SyntheticSensors, duration: float, delay: float, rate_hz: float = 100.0,
+                 sigma: float = 0.0, seed: int = 2):
+    """The synthetic sensors plus a motion-capture sample every 1/rate_hz, `delay` old when it
+    arrives (m.t its own time, as the simulator's ODOMETRY), position noise σ `sigma`."""
+    import random
+
+    g = random.Random(seed).gauss
+    period = int(round(syn.rate_hz / rate_hz))
+    for k, m in enumerate(syn.samples(duration)):
+        tv = m.time_usec * 1e-6 - delay
+        if k % period == 0 and tv >= 0.0:
+            p, v, e = syn.truth(tv)
+            m.t, m.pos, m.vel, m.euler = tv, tuple(x + g(0, sigma) for x in p), v, e
+            m.have_state = m.state_fresh = True
+        yield m
+
+
+def _fly_ev(settings: EkfSettings, delay: float, duration: float = 15.0, t_from: float = 5.0,
+            **syn_kw) -> tuple[EkfEstimator, np.ndarray]:
+    syn = SyntheticSensors(ORIGIN, **syn_kw)
+    est = EkfEstimator(settings, ORIGIN)
+    rows = []
+    for m in _with_vision(syn, duration, delay):
+        out = est.update(m)
+        t = m.time_usec * 1e-6
+        if t >= t_from:
+            p, v, e = syn.truth(t)
+            rows.append((t, *(out.pos[i] - p[i] for i in range(3)),
+                         *(out.vel[i] - v[i] for i in range(3)),
+                         *(math.remainder(out.euler[i] - e[i], 2 * math.pi) for i in range(3))))
+    return est, np.array(rows)
+
+
+NO_GPS = {"gps_off": (-1.0, 1e9)}
+EV_ONLY = EkfSettings(ev_ctrl=EV_POS_YAW, ev_delay_s=0.05, gps_delay_s=0.0, evp_noise=0.001,
+                      eva_noise=0.002)
+
+
+def test_external_vision_alone_circle_accuracy():
+    """No GPS, mocap position and yaw 50 ms late: the estimate now is within millimetres, its
+    yaw within 0.05° on the 0.6 m/s circle; vision (not GPS) is what aids it."""
+    est, e = _fly_ev(EV_ONLY, 0.05, **NO_GPS)
+    pos, att = _rms(e[:, 1:4]), _rms(e[:, 7:10])
+    assert np.max(pos) < 0.005, pos
+    assert np.degrees(att[2]) < 0.05, np.degrees(att)  # yaw: the vision's
+    assert np.degrees(np.max(att[:2])) < 0.5, np.degrees(att)  # tilt: as on RTK (accel bias)
+    st = est.status
+    assert st.ev_pos_fusing and st.ev_hgt_fusing and st.ev_yaw_fusing and not st.ev_vel_fusing
+    assert not st.gps_fusing and not st.dead_reckoning and not st.diverged
+    assert st.pos_reset_count == 0 and st.yaw_reset_count == 0 and st.ev_rejects == 0
+
+
+def test_external_vision_delay_in_the_horizon_matters():
+    """The samples are 50 ms old when they arrive: with EKF2_EV_DELAY = 50 ms they are fused at
+    their own time; with 0 the horizon is now and they are fused late (at arrival), which lags
+    the estimate along the track by several times the compensated error."""
+    _, good = _fly_ev(EV_ONLY, 0.05, **NO_GPS)
+    _, bad = _fly_ev(replace(EV_ONLY, ev_delay_s=0.0), 0.05, **NO_GPS)
+    g, b = np.hypot(*_rms(good[:, 1:3])), np.hypot(*_rms(bad[:, 1:3]))
+    assert b > 4.0 * g and b > 0.005, (g, b)
+
+
+def test_external_vision_with_gps_and_velocity():
+    """EV (position, velocity, yaw) and RTK GPS together: both fused, no reset, the estimate
+    at least as good as on the GPS alone."""
+    s = EkfSettings(hgt_ref_gps=True, ev_ctrl=EV_POS_YAW | EV_VEL, ev_delay_s=0.02,
+                    evp_noise=0.005, evv_noise=0.02, eva_noise=0.005)
+    est, e = _fly_ev(s, 0.02, duration=20.0, t_from=10.0)
+    _, e_gps = _fly(SyntheticSensors(ORIGIN), 20.0, t_from=10.0)
+    st = est.status
+    assert st.gps_fusing and st.ev_pos_fusing and st.ev_vel_fusing and st.ev_yaw_fusing
+    assert st.pos_reset_count == 0 and st.yaw_reset_count == 0
+    assert np.hypot(*_rms(e[:, 1:3])) < np.hypot(*_rms(e_gps[:, 1:3]))
+
+
+def test_external_vision_jump_is_gated_then_reset():
+    """The vision frame jumps 0.5 m (a mocap re-origin): rejected by EKF2_EV_GATE, then the
+    position is reset to it after EKF2_RST_TOUT and the step reported."""
+    syn = SyntheticSensors(ORIGIN, **NO_GPS)
+    est = EkfEstimator(replace(EV_ONLY, rst_tout=1.0), ORIGIN)
+    for m in _with_vision(syn, 12.0, 0.05):
+        if m.state_fresh and m.t >= 8.0:
+            m.pos = (m.pos[0] + 0.5, m.pos[1], m.pos[2])
+        est.update(m)
+    st = est.status
+    assert st.ev_rejects > 0 and st.pos_reset_count == 1
+    assert st.pos_reset_delta[0] == pytest.approx(0.5, abs=0.02)
+    assert est.out.p[0] - syn.truth(12.0)[0][0] == pytest.approx(0.5, abs=0.01)
+
+
+def test_external_vision_on_reads_the_state_sample():
+    """The counterpart of the leak test: with EKF2_EV_CTRL on, a corrupted state sample does
+    change the estimate (so the leak test above can tell)."""
+    outs = []
+    for off in (0.0, 0.3):
+        est = EkfEstimator(EV_ONLY, ORIGIN)
+        for m in _with_vision(SyntheticSensors(ORIGIN, **NO_GPS), 3.0, 0.05):
+            if m.state_fresh:
+                m.pos = (m.pos[0] + off, m.pos[1], m.pos[2])
+            est.update(m)
+        outs.append(est.out.p)
+    assert abs(outs[1][0] - outs[0][0] - 0.3) < 0.01
+
+
+def test_external_vision_off_ignores_fresh_state_samples():
+    """EKF2_EV_CTRL = 0: fresh state samples (state_fresh) are not read."""
+    ea = EkfEstimator(EkfSettings(hgt_ref_gps=True), ORIGIN)
+    eb = EkfEstimator(EkfSettings(hgt_ref_gps=True), ORIGIN)
+    syn = SyntheticSensors(ORIGIN)
+    for m, m2 in zip(syn.samples(3.0), _with_vision(SyntheticSensors(ORIGIN), 3.0, 0.02), strict=True):
+        m2.pos = (9.0, 9.0, 9.0)
+        oa, ob = ea.update(m), eb.update(m2)
+        assert (oa.pos, oa.vel, oa.euler) == (ob.pos, ob.vel, ob.euler)
+
+
+def test_external_vision_parameters():
+    """PX4's names, off by default, ranges enforced, the registry's values reach the filter."""
+    from autopilot.params import ParamError
+
+    reg = ParamRegistry()
+    define_estimator_params(reg)
+    assert reg.get("EKF2_EV_CTRL") == 0 and EkfSettings.from_registry(reg).ev_ctrl == 0
+    for name, bad in (("EKF2_EV_CTRL", 16), ("EKF2_EV_CTRL", -1), ("EKF2_EV_DELAY", 301.0),
+                      ("EKF2_EV_DELAY", -1.0), ("EKF2_EVP_NOISE", 0.0), ("EKF2_EVV_NOISE", 11.0),
+                      ("EKF2_EVA_NOISE", 0.0), ("EKF2_EV_GATE", 0.5)):
+        with pytest.raises(ParamError):
+            reg.set(name, bad)
+    for name, v in (("EKF2_EV_CTRL", 15), ("EKF2_EV_DELAY", 20.0), ("EKF2_EVP_NOISE", 0.001),
+                    ("EKF2_EVV_NOISE", 0.05), ("EKF2_EVA_NOISE", 0.002), ("EKF2_EV_GATE", 3.0)):
+        reg.set(name, v)
+    s = EkfSettings.from_registry(reg)
+    assert (s.ev_ctrl, s.ev_delay_s, s.evp_noise, s.evv_noise, s.eva_noise, s.ev_gate) == \
+        (15, pytest.approx(0.02), 0.001, 0.05, 0.002, 3.0)
+    assert EV_HPOS | EV_VPOS | EV_VEL | EV_YAW == 15
