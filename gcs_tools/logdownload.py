@@ -49,13 +49,18 @@ class LogDownloader:
         self.idle_s = idle_s
         self.max_ranges = max_ranges
 
-    def list(self, timeout: float = 5.0, retries: int = 3) -> list[LogEntry]:
-        """Every log on the vehicle, oldest first ([] if none)."""
+    def list(self, timeout: float = 5.0, retries: int = 8) -> list[LogEntry]:
+        """Every log on the vehicle, oldest first ([] if none). Entries lost on the way are
+        asked for again (the ids still missing, as a LOG_REQUEST_LIST range) until the count
+        the vehicle gives is in or the retries are spent: a partial list would make "the
+        latest" an older flight."""
+        got: dict[int, LogEntry] = {}
+        total = None
+        first, last = 0, 0xFFFF
+        deadline = time.monotonic() + timeout
         for _ in range(retries):
-            self.send(M.MAVLink_log_request_list_message(*self.target, 0, 0xFFFF))
-            got: dict[int, LogEntry] = {}
-            total = None
-            end = time.monotonic() + timeout / retries
+            self.send(M.MAVLink_log_request_list_message(*self.target, first, last))
+            end = min(deadline, time.monotonic() + timeout / retries)
             while time.monotonic() < end:
                 for m in self.recv(0.05):
                     if m.get_type() != "LOG_ENTRY":
@@ -64,11 +69,16 @@ class LogDownloader:
                         return []
                     total = m.num_logs
                     got[m.id] = LogEntry(m.id, m.size, m.time_utc)
-                    end = max(end, time.monotonic() + 0.3)  # the rest follow within a few polls
+                    # the rest follow within a few polls: 0.3 s of silence and the ones still
+                    # missing were lost
+                    end = min(deadline, time.monotonic() + 0.3)
                 if total is not None and len(got) >= total:
                     return sorted(got.values(), key=lambda e: e.id)
-            if got:
-                return sorted(got.values(), key=lambda e: e.id)
+            if total is not None:  # ask again for the ids not heard (ids are 1..num_logs)
+                missing = [i for i in range(1, total + 1) if i not in got]
+                first, last = (missing[0], missing[-1]) if missing else (0, 0xFFFF)
+        if got:
+            return sorted(got.values(), key=lambda e: e.id)
         raise LogDownloadError("no LOG_ENTRY from the vehicle (does it serve logs?)")
 
     def download(self, entry: LogEntry, timeout: float = 120.0,

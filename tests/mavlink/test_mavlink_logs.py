@@ -104,8 +104,9 @@ def test_download_through_a_20_percent_lossy_relay(tmp_path):
             c.vehicle = relay.address
             c.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, 8, 0, 0, 0, 3))
             dl = _dl(c)
-            entries = dl.list(timeout=10)
-            assert len(entries) == 3
+            for _ in range(5):  # LOG_ENTRYs lost on the way are asked for again: the whole list
+                entries = dl.list(timeout=10)
+                assert [e.id for e in entries] == [1, 2, 3]
             data, st = dl.download(entries[2], timeout=60)
             assert data == files["c"].read_bytes()
             assert st.requests > 1  # chunks were lost and asked for again
