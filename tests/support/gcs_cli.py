@@ -44,12 +44,12 @@ class Gcs:
         return lines[0]
 
 
-def sitl_with_observer(d, n: int, extra: tuple[str, ...] = ()):
-    """`coax-sitl` at SPEED on instance n in directory d (its defaults: the EKF on the rtk
+def sitl_with_observer(d, n: int, extra: tuple[str, ...] = (), speed: float = SPEED):
+    """`coax-sitl` at `speed` (default SPEED) on instance n in directory d (its defaults: the EKF on the rtk
     sensors, unless `extra` options say otherwise), with a connected observer that has waited
     for the vehicle to be ready to arm (the estimator aligned) as a ground station does: yields
     (Gcs, d, the launcher); stops the launcher afterwards (the body of the module fixtures)."""
-    p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), "--speed", str(SPEED),
+    p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), "--speed", str(speed),
               "--log-level", "WARNING", "--log-dir", str(d / "logs"), *extra], str(d / "sitl.log"),
              cwd=str(d))
     g = Gcs(n, str(d))
