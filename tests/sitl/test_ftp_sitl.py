@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from support.sitl_support import Proc, pick_instance
+from support.sitl_support import Proc, pick_instance, stop_all
 
 from simlink.ports import endpoints
 
@@ -24,16 +24,6 @@ def start_sitl(tmp: Path, n: int) -> Proc:
               "--log-dir", str(tmp / "logs")], str(tmp / "sitl.log"), cwd=str(tmp))
     p.wait_text("GCS link", 30)
     return p
-
-
-def stop(p: Proc) -> None:
-    if p.p.poll() is None:
-        p.signal(15)
-        try:
-            p.p.wait(20)
-        except subprocess.TimeoutExpired:
-            pass
-    p.kill()
 
 
 def test_mavproxy_ftp_list_and_get_the_metadata(tmp_path):
@@ -97,4 +87,4 @@ def test_mavproxy_ftp_list_and_get_the_metadata(tmp_path):
     finally:
         if mp is not None and mp.poll() is None:
             mp.kill()
-        stop(sitl)
+        stop_all(sitl)
