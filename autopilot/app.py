@@ -139,6 +139,9 @@ class AutopilotApp:
         self.duration = duration
         self.speed = speed
         self.stopping = False
+        #: (simulated s, wall s) from the first exchange to the last, once run() has returned:
+        #: the flight's own real-time factor, without process start-up or log post-processing
+        self.flight_time: tuple[float, float] | None = None
 
     def stop(self, *_: Any) -> None:
         self.stopping = True
@@ -201,6 +204,7 @@ class AutopilotApp:
         flog.close()
         if connected and t_now > t_first:
             wall = perf() - w_first
+            self.flight_time = (t_now - t_first, wall)
             st = core.stats
             log.info("ran %.3f simulated s in %.3f wall s (%.2f× real time); %d ticks, %d missed, "
                      "compute max %.3f ms", t_now - t_first, wall, (t_now - t_first) / wall,

@@ -25,7 +25,9 @@ Definitions (e = ξ − ξd with ξ the TRUE position when the table has it, els
   {position_m [x, y, z], velocity_mps [x, y, z], attitude_rad [φ, θ, ψ] (wrapped)}; null without
   truth columns. With the `ekf` estimator it is the estimate's error (docs/estimation.md), with
   `truth` the sensor noise of the state sample (0 when off);
-- `wall_time_s`, `realtime_factor`: simulated seconds per wall second.
+- `wall_time_s`, `realtime_factor`: the flight's wall seconds, from the first exchange to the
+  last (with `--processes`, as the pilot process measures it: the start-up of the two processes
+  is not flight time), and simulated seconds per wall second.
 """
 
 from __future__ import annotations

@@ -199,11 +199,26 @@ def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> t
             sim.wait()
     if pilot.returncode != 0:
         raise RuntimeError(f"the scenario pilot exited with code {pilot.returncode}")
+    wall = _flight_wall_time(log_dir, wall)
     logs = sorted(f for f in os.listdir(log_dir) if f.endswith(".csv"))
     if len(logs) != 1:
         raise RuntimeError(f"expected one flight log in {log_dir}, found {logs}")
     rows = _trim(_read_log(os.path.join(log_dir, logs[0])), scn.duration)
     return replay_truth(scn, rows), wall
+
+
+def _flight_wall_time(log_dir: str, fallback: float) -> float:
+    """The pilot process's own wall time of the flight (first exchange to last), as the one-process
+    run measures its loop: without the two interpreters' start-up (about a second, most of the
+    gap between `--processes` and bench/sitl_rtf.py's (b) on a 60 s flight)."""
+    from sitl_tools.scenario_pilot import FLIGHT_TIME_FILE
+
+    try:
+        with open(os.path.join(log_dir, FLIGHT_TIME_FILE), encoding="utf-8") as fh:
+            return float(json.load(fh)["wall_s"])
+    except (OSError, ValueError, KeyError):
+        log.warning("no flight time from the pilot process: wall time includes its start-up")
+        return fallback
 
 
 # ------------------------------------------------------------------------------------------------

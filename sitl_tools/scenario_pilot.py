@@ -18,8 +18,10 @@ is the autopilot process of `coax-sitl run FILE --processes`.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import math
+import os
 import signal
 import sys
 from dataclasses import dataclass
@@ -44,6 +46,9 @@ log = logging.getLogger("coax-scenario-pilot")
 
 #: the flight log's `mode` column while a scenario flies
 SCENARIO_MODE = "SCENARIO"
+#: written by the pilot process into its log directory: the flight's simulated and wall seconds
+#: from the first exchange to the last (the real-time factor without the processes' start-up)
+FLIGHT_TIME_FILE = "flight_time.json"
 
 
 class ScenarioCommander:
@@ -161,9 +166,13 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, app.stop)
     try:
         with quiet_gc():
-            return app.run()
+            rc = app.run()
     finally:
         link.close()
+    if app.flight_time is not None:  # what `coax-sitl run --processes` reports as its wall time
+        with open(os.path.join(a.log_dir, FLIGHT_TIME_FILE), "w", encoding="utf-8") as fh:
+            json.dump({"sim_s": app.flight_time[0], "wall_s": app.flight_time[1]}, fh)
+    return rc
 
 
 if __name__ == "__main__":

@@ -65,3 +65,19 @@ def test_processes_give_the_same_flight_and_metrics_as_one_process(tmp_path):
     m2 = {k: v for k, v in two.metrics.items() if k not in WALL_KEYS}
     assert m1 == m2
     assert two.csv_path is not None and two.csv_path.endswith("paper_c_ftdo.csv")
+
+
+def test_processes_wall_time_is_the_pilots_flight_time(tmp_path):
+    """`--processes` reports the flight (first exchange to last) as the pilot process timed it,
+    not the two interpreters' start-up: the figure comparable with the one-process run's."""
+    from sitl_tools.runner import run_two_processes
+    from sitl_tools.scenario_pilot import FLIGHT_TIME_FILE
+
+    d = dict(load_scenario_file(find_scenario("paper_b")).data)
+    d.update(duration=3.0, metrics={"window": [1.0, 3.0]})
+    path = tmp_path / "short_b.yaml"
+    path.write_text(yaml.safe_dump(d), encoding="utf-8")
+    _rows, wall = run_two_processes(load_scenario_file(str(path)), str(tmp_path / "work"))
+    timed = json.loads((tmp_path / "work" / "autopilot_logs" / FLIGHT_TIME_FILE).read_text())
+    assert wall == timed["wall_s"] > 0
+    assert abs(timed["sim_s"] - 3.0) < 0.01  # first exchange at t = 0 to the last at t = 3 s
