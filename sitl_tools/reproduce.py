@@ -31,7 +31,12 @@ from sitl_tools.metrics import json_safe
 CONTROLLERS = ("ftdo", "eso", "adaptive", "pid", "none")
 #: (scenario, paper case label) flown by every controller
 MATRIX = (("paper_b", "a/b/e"), ("paper_c", "c"), ("paper_d", "d"), ("paper_physical", "stress"),
-          ("wind_gust", "wind"), ("helix_limits", "helix"), ("paper_b_ekf", "b on the EKF"))
+          ("wind_gust", "wind"), ("helix_limits", "helix"), ("paper_b_ekf", "b on the EKF"),
+          ("paper_b_ev", "b on the EKF + vision"))
+#: the estimator section's rows: case b on the full state, on the EKF with RTK GPS, on the EKF
+#: with external vision (motion capture) instead of GPS
+ESTIMATOR_RUNS = (("paper_b", "full state (truth)"), ("paper_b_ekf", "EKF, RTK GPS"),
+                  ("paper_b_ev", "EKF, external vision"))
 #: (scenario, controller) flown once more: Fig. 10c
 EXTRA = (("paper_d_noise", "ftdo"),)
 QUICK = (("paper_b", "ftdo"), ("paper_b", "none"))
@@ -162,20 +167,22 @@ Readings of the paper's ambiguities ([docs/controller.md](../controller.md#readi
 
 
 def estimator_table(results: list[tuple[Job, dict[str, Any], Any]]) -> str:
-    """Each controller on `paper_b_ekf` beside its `paper_b` (truth) result (docs/estimation.md)."""
+    """Each controller on case b flown on the full state, on the EKF with GPS and on the EKF with
+    external vision (`ESTIMATOR_RUNS`, docs/estimation.md): tracking and estimate errors."""
     by = {(j.scenario, j.controller): m for j, m, _ in results}
-    lines = ["| controller | paper_b (truth) RMS x / y / z [cm] | paper_b_ekf RMS x / y / z [cm] "
-             "| estimate error RMS position [cm] | attitude [°] |", "|" + "---|" * 5]
+    lines = ["| controller | state from | scenario | RMS x / y / z [cm] "
+             "| estimate error RMS position [cm] | attitude [°] |", "|" + "---|" * 6]
     for c in CONTROLLERS:
-        t, e = by.get(("paper_b", c)), by.get(("paper_b_ekf", c))
-        if t is None or e is None:
-            continue
-        ee = e.get("estimate_error_rms") or {}
-        att = ee.get("attitude_rad")
-        lines.append(f"| {c} | {' / '.join(_cm(v) for v in t['rms_error_m'])} | "
-                     f"{' / '.join(_cm(v) for v in e['rms_error_m'])} | "
-                     f"{' / '.join(_cm(v) for v in ee.get('position_m') or [])} | "
-                     f"{' / '.join(_num(math.degrees(v), '{:.2f}') for v in att) if att else '–'} |")
+        for scenario, source in ESTIMATOR_RUNS:
+            m = by.get((scenario, c))
+            if m is None:
+                continue
+            ee = m.get("estimate_error_rms") or {}
+            att = ee.get("attitude_rad")
+            lines.append(f"| {c} | {source} | `{scenario}` | "
+                         f"{' / '.join(_cm(v) for v in m['rms_error_m'])} | "
+                         f"{' / '.join(_cm(v) for v in ee.get('position_m') or []) or '–'} | "
+                         f"{' / '.join(_num(math.degrees(v), '{:.2f}') for v in att) if att else '–'} |")
     return "\n".join(lines) if len(lines) > 2 else ""
 
 
@@ -321,9 +328,11 @@ def write_report(results: list[tuple[Job, dict[str, Any], Any]], out_dir: str, w
         "",
         "## Estimator",
         "",
-        "Each controller on `paper_b_ekf` (case b flown on the onboard EKF: realistic IMU, "
-        "magnetometer, barometer, RTK GPS; [docs/estimation.md](../estimation.md)) beside its "
-        "`paper_b` result on the full state; errors of the TRUE position over 15–60 s.",
+        "Each controller on case b flown on the full state (`paper_b`, the paper's assumption), "
+        "on the onboard EKF with realistic IMU, magnetometer, barometer and RTK GPS "
+        "(`paper_b_ekf`), and on the EKF with external vision (motion capture) instead of GPS "
+        "(`paper_b_ev`); [docs/estimation.md](../estimation.md). Errors of the TRUE position "
+        "over 15–60 s; on the full state the estimate error is the state sample's noise (none).",
         "",
         estimator_table(results),
         "",
