@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 import yaml
 
 from autopilot.loop import WALL_COLUMNS
@@ -49,11 +50,13 @@ def test_bad_scenario_is_one_line_and_exit_code_2(tmp_path):
     assert r.stderr.count("\n") == 1 and "reference.pos" in r.stderr and str(p) in r.stderr
 
 
-def test_processes_give_the_same_flight_and_metrics_as_one_process(tmp_path):
-    src = load_scenario_file(find_scenario("paper_c"))  # noise: the streams must agree as well
+@pytest.mark.parametrize("name", ["paper_c",  # noise: the streams must agree as well
+                                  "paper_b_ev"])  # the EKF fusing the state sample as vision
+def test_processes_give_the_same_flight_and_metrics_as_one_process(tmp_path, name):
+    src = load_scenario_file(find_scenario(name))
     d = dict(src.data)
     d.update(duration=12.0, metrics={"window": [5.0, 12.0]})
-    path = tmp_path / "short_c.yaml"
+    path = tmp_path / f"short_{name}.yaml"
     path.write_text(yaml.safe_dump(d), encoding="utf-8")
     scn = load_scenario_file(str(path))
     one = run_scenario(scn)
@@ -64,7 +67,7 @@ def test_processes_give_the_same_flight_and_metrics_as_one_process(tmp_path):
     m1 = {k: v for k, v in one.metrics.items() if k not in WALL_KEYS}
     m2 = {k: v for k, v in two.metrics.items() if k not in WALL_KEYS}
     assert m1 == m2
-    assert two.csv_path is not None and two.csv_path.endswith("paper_c_ftdo.csv")
+    assert two.csv_path is not None and two.csv_path.endswith(f"{name}_ftdo.csv")
 
 
 def test_processes_wall_time_is_the_pilots_flight_time(tmp_path):
