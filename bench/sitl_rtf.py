@@ -19,6 +19,7 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     python bench/sitl_rtf.py --skip-rt --python /other/venv/bin/python   # (a) under two interpreters
     python bench/sitl_rtf.py --runs 1 --rt-priority 0 --two-vehicles     # and two vehicles at once
     python bench/sitl_rtf.py --skip-rt --tree /tmp/before   # (a), (b) also from another source tree
+    python bench/sitl_rtf.py --duration 5 --runs 1 --estimator ekf   # (c) on the EKF (coax-sitl's default)
 
 `--tree DIR` runs (a) and (b) also from the source tree DIR (e.g. `git worktree add /tmp/before
 HEAD~5`), interleaved with this tree's runs, and prints this tree's ratio to it: how a change
@@ -86,22 +87,30 @@ def one_process_under(python: str, scenario: str, duration: float, tree: str = R
     return float(out.stdout.split()[-1])
 
 
+#: what the autopilot flies on: the full state (the paper's assumption, every figure of this
+#: bench since the start) or, with --estimator ekf, coax-sitl's default: the EKF on the `rtk`
+#: sensors (bench/estimator_tick.py costs the estimator alone)
+ESTIMATORS = {"truth": ((), ("--estimator", "truth", "--script", SCRIPT)),
+              # arming waits for the filter's alignment (≈ 1.5 s simulated: bench/arming_time.py)
+              "ekf": (("--sensors", "rtk"), ("--estimator", "ekf", "--script",
+                                             "t=2.5 arm; t=2.7 takeoff 1.5"))}
+
+
 def two_process(scenario: str, duration: float, speed: float, log_dir: str,
                 both: tuple[str, ...] = (), instance: int | None = None,
-                tree: str | None = None) -> tuple[float, str]:
+                tree: str | None = None, estimator: str = "truth") -> tuple[float, str]:
     """Run both processes (`both`: options given to each), from the source `tree` (default:
     the installed one); return (the autopilot's simulated s per wall s, its log text)."""
     n = _free_instance() if instance is None else instance
     env = None if tree is None else dict(os.environ, PYTHONPATH=tree)
+    sim_opts, ap_opts = ESTIMATORS[estimator]
     sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.server", "--instance", str(n),
                             "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING",
-                            *both], env=env, cwd=tree)
+                            *sim_opts, *both], env=env, cwd=tree)
     try:
         ap = subprocess.run(
-            # the full state (the paper's assumption), as every figure of this bench since the
-            # start: coax-autopilot's default is now the EKF (bench/estimator_tick.py costs it)
             [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
-             "--estimator", "truth", "--script", SCRIPT, "--duration", repr(duration), "--log-dir", log_dir, *both],
+             *ap_opts, "--duration", repr(duration), "--log-dir", log_dir, *both],
             capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120,
             env=env, cwd=tree)
     finally:
@@ -257,6 +266,9 @@ def main() -> int:
     ap.add_argument("--two-vehicles", action="store_true",
                     help="(c) also with two SITL instances flying at once (default, both on one "
                          "core, one per core)")
+    ap.add_argument("--estimator", choices=tuple(ESTIMATORS), default="truth",
+                    help="(c) flies on the full state (default, as (a) and (b)) or on the EKF "
+                         "with the rtk sensors (coax-sitl's default)")
     ap.add_argument("--cpu", type=int, default=None,
                     help="the core for the shared-core case of (c) (default: the last usable)")
     args = ap.parse_args()
@@ -317,10 +329,10 @@ def main() -> int:
                               ("--rt-priority", str(args.rt_priority)), floor_sleep))
             for k, (how, both, floor) in enumerate(cases):
                 c = os.path.join(tmp, f"c{k}")
-                log = two_process(scen, d, 1.0, c, both)[1]
+                log = two_process(scen, d, 1.0, c, both, estimator=args.estimator)[1]
                 if "--rt-priority" in both and "SCHED_FIFO" not in log:
                     how += " REFUSED"
-                print(f"(c) real time, {d:g} s, {how}: {lateness_text(c, d, floor)} "
+                print(f"(c) real time, {d:g} s, on {args.estimator}, {how}: {lateness_text(c, d, floor)} "
                       f"(targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× the floor "
                       f"with --cpu)", flush=True)
             if args.two_vehicles:
