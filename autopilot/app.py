@@ -122,7 +122,10 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
     core.estimator = make_estimator(EST_NAMES[int(registry.get("EST_TYPE"))], registry, GeoOrigin(*home))
     if core.estimator.name != "truth":  # truth: the full state is always "aligned" (as before)
         commander.attach_estimator(core.estimator.status)
-        core.reset_blender = ResetBlender(core.estimator.status, registry.get_float("COM_RST_BLEND_T"))
+        blender = core.reset_blender = ResetBlender(core.estimator.status,
+                                                    registry.get_float("COM_RST_BLEND_T"))
+        # followed live: a stored value (loaded by the MAVLink services after this) applies too
+        registry.on_change("COM_RST_BLEND_T", lambda _n, _o, new: setattr(blender, "blend_s", float(new)))
     return AutopilotParts(core, commander, registry, airframe, cparams)
 
 

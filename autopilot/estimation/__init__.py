@@ -34,9 +34,12 @@ def estimator_index(kind: str) -> int:
 
 
 def make_estimator(kind: str, registry: ParamRegistry, origin: GeoOrigin) -> TruthEstimator | EkfEstimator:
-    """The estimator named `kind` (truth | ekf), built from the registry's EKF2_* values."""
+    """The estimator named `kind` (truth | ekf), built from the registry's EKF2_* values. The
+    EKF reads them again when it starts (its first IMU sample): the values a parameter store
+    loaded meanwhile are the ones it flies with (docs/estimation.md, "Parameters at start")."""
     if kind == EST_NAMES[EST_TRUTH]:
         return TruthEstimator()
     if kind == EST_NAMES[EST_EKF]:
-        return EkfEstimator(EkfSettings.from_registry(registry), origin)
+        return EkfEstimator(EkfSettings.from_registry(registry), origin,
+                            lambda: EkfSettings.from_registry(registry))
     raise ValueError(f"estimator {kind!r}: expected one of {', '.join(ESTIMATORS)}")

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, ProcessNoise
@@ -109,13 +110,25 @@ class EkfEstimator:
 
     name = "ekf"
 
-    def __init__(self, settings: EkfSettings, origin: GeoOrigin) -> None:
-        s = self.settings = settings
+    def __init__(self, settings: EkfSettings, origin: GeoOrigin,
+                 settings_source: Callable[[], EkfSettings] | None = None) -> None:
         self.origin = origin
+        # where the EKF2_* values are read when the filter starts (its first IMU sample, and
+        # again after a simulator restart): the registry, so that the values a parameter store
+        # loads after this object is built are the ones it flies with, as PX4 applies stored
+        # parameters at boot. None: `settings` as given.
+        self._settings_source = settings_source
+        self.status = EstimatorStatus()
+        self._start(settings)
+
+    def _start(self, settings: EkfSettings) -> None:
+        """(Re)build the filter from `settings`. The status object is kept, its fields reset:
+        the commander and the reset blender hold it."""
+        s = self.settings = settings
         self.kf = ErrorStateEkf(ProcessNoise(s.gyr_noise, s.acc_noise, s.gyr_b_noise,
                                              s.acc_b_noise, s.baro_b_noise))
         self.out = OutputPredictor(s.tau_vel, s.tau_pos)
-        self.status = EstimatorStatus()
+        self.status.__init__()  # type: ignore[misc]  # every field to its default, in place
         self._decl = math.radians(s.mag_decl_deg)
         # the fusion horizon: the largest delay (EKF2_EV_DELAY only with external vision on)
         self._horizon = max(s.gps_delay_s, s.baro_delay_s, s.mag_delay_s,
@@ -147,13 +160,15 @@ class EkfEstimator:
             return m
         st = self.status
         if not st.initialised:
+            if self._settings_source is not None:  # the EKF2_* values now, at the filter's start
+                self._start(self._settings_source())
             self._initialise(t, m)
             self._t_prev = t
             return self._output(t, m)
         dt = t - (self._t_prev if self._t_prev is not None else t)
         self._t_prev = t
         if dt < 0.0:  # the simulator was restarted: start again from its first sample
-            self.__init__(self.settings, self.origin)  # type: ignore[misc]
+            self._start(self.settings)  # (re-read from the source in update: not initialised)
             return self.update(m)
         if dt == 0.0 or dt > 0.1:  # a resent or a resumed exchange: no integration
             return self._output(t, m)
