@@ -146,3 +146,62 @@ def test_external_vision_off_ignores_a_fresh_state_sample():
         f.run(2.0)
         runs.append([(r[0], r[1], r[2]) for r in f.rows])
     assert runs[0] == runs[1]
+
+
+# rotor loss in flight (docs/estimation.md, "Rotor loss"): the yaw torque of a rotor at 90 % spins
+# the vehicle up (≈ 10 rad/s) while the mixer saturates; the tilt then oscillates and grows until
+# it flips. The estimate follows all of it; what it adds is the hover's tilt error (the
+# accelerometer offset, see Observability), an attitude offset the spinning vehicle's controller
+# does not survive: the full state with the same offset falls too, without it holds.
+ROTOR = {"type": "rotor_efficiency", "rotor": 1}
+
+
+def _rotor_loss_flight(scenario: dict | None, estimator: str, efficiency: float, seconds: float):
+    """Hover at 3 m, rotor 1 at `efficiency`; per tick (true position, estimate position, true
+    ZYX Euler angles, estimated) for `seconds` after the injection."""
+    from simlink.frames import quat_to_euler
+
+    f = Flight(scenario, estimator=estimator)
+    c = f.cmdr
+    f.run(1.8)
+    assert c.arm().accepted and c.takeoff(3.0).accepted
+    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
+    f.run(5.0)
+    f.sim.inject_failure({**ROTOR, "efficiency": efficiency})
+    rows = []
+    f.run(seconds, each=lambda fl: rows.append((tuple(fl.sim.s[0:3]), fl.ap.measurement.pos,
+                                                quat_to_euler(*fl.sim.s[6:10]), fl.ap.measurement.euler)))
+    return rows
+
+
+def _angle(a: float, b: float) -> float:
+    return abs((a - b + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+@pytest.mark.slow
+def test_rotor_loss_the_estimate_follows_the_transient():
+    """Rotor 1 at 90 % on the EKF (rtk): the vehicle flips within 2.5 s (the control loop, not the
+    estimator: the test below), and all the while the estimate stays within 5 cm and 3° of the
+    truth (measured on 12-17: 2.9 cm; roll 0.9°, pitch 0.7°, yaw 1.8°; the true tilt reached
+    165°): no rejected GPS, no runaway before the vehicle hits the ground."""
+    rows = _rotor_loss_flight(SENSORS, "ekf", 0.9, 2.5)
+    tilt = max(max(abs(e[0]), abs(e[1])) for _p, _q, e, _f in rows)
+    assert tilt > math.radians(30.0), math.degrees(tilt)  # the transient this test is about
+    pos_err = max(math.dist(p, q) for p, q, _e, _f in rows)
+    att_err = max(max(_angle(a, b) for a, b in zip(e, f, strict=True)) for _p, _q, e, f in rows)
+    assert pos_err < 0.05, pos_err
+    assert att_err < math.radians(3.0), math.degrees(att_err)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "control, not estimation: with the yaw spinning (mixer saturated) an attitude offset of 0.7° "
+    "between the state flown on and the truth tumbles the vehicle (docs/estimation.md, Rotor loss)"))
+def test_rotor_loss_on_the_full_state_with_the_ekfs_tilt_offset_holds():
+    """The full state (1 mm / 0.5 mrad of noise) with a constant roll offset of 0.012 rad, the
+    EKF's hover tilt error here; rotor 1 at 95 %: holds within 0.3 m (without the offset: 1 cm).
+    Fails today (13.4 m on 12-17); strict, so it says so when the controller copes."""
+    noisy = {"sensors": {"state": {"noise": {"pos": 0.001, "vel": 0.001, "euler": 0.0005, "rates": 0.001}}},
+             "failures": [{"type": "meas_bias", "euler": [0.012, 0.0, 0.0]}]}
+    rows = _rotor_loss_flight(noisy, "truth", 0.95, 6.0)
+    assert max(math.dist(p, (0.0, 0.0, 3.0)) for p, _q, _e, _f in rows) < 0.3
