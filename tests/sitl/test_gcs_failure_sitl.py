@@ -29,9 +29,12 @@ E = 0.8  # rotor 1 efficiency
 def sitl(tmp_path_factory):
     # The simulator's full state (`--estimator truth --sensors ideal`), not coax-sitl's EKF
     # default: the dropout injected here is of the simulator's state sample, which the EKF never
-    # reads (its measurement-loss failsafe is the truth link's); and on the EKF the rotor-loss
-    # transient (mixer saturated ≈ 1 s) currently makes the estimator reject GPS and dead-reckon
-    # away (found by this test; docs/estimation.md lists it as open).
+    # reads (its measurement-loss failsafe is the truth link's); and on the EKF the vehicle does
+    # not survive the rotor loss. Not the estimator's fault (measured in process on 12-17,
+    # docs/estimation.md "Rotor loss"): the yaw spins up to ≈ 25 rad/s while the mixer
+    # saturates, and any attitude offset between the state flown on and the truth (the EKF's
+    # hover tilt error, 0.7° here) makes the spinning vehicle's tilt oscillate until it flips;
+    # the estimate follows it within 3 cm. This noise-free full state has no offset, so it holds.
     yield from sitl_with_observer(tmp_path_factory.mktemp("failure_sitl"), pick_instance(45),
                                   ("--estimator", "truth", "--sensors", "ideal"))
 

@@ -27,9 +27,10 @@ SPEED = 2
 @pytest.fixture(scope="module")
 def flying(tmp_path_factory):
     # The full state on ideal sensors: these tests measure the offboard path (what `traj` streams
-    # against what the vehicle flies) with the figures of the README's table; the EKF default
-    # adds its own error on top (the line's RMS 0.106 m against 0.044 in a CI dry run on 12-17:
-    # open, docs/estimation.md).
+    # against what the vehicle flies) with the figures of the README's table. The EKF default
+    # tracks the line as well (12-17, `traj line --north 6 --speed 1.5` at 2×: 0.058, 0.058,
+    # 0.066 m RMS on the EKF against 0.052, 0.066, 0.057 on this full state; in process, without
+    # the wall-clock stream, 0.053 against 0.054 m; docs/estimation.md "Offboard streams").
     for g, d, p in sitl_with_observer(tmp_path_factory.mktemp("traj_flown"), pick_instance(75),
                                       ("--estimator", "truth"), speed=SPEED):
         g.run("arm")
