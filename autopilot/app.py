@@ -228,9 +228,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="vehicle YAML (default: the packaged autopilot/data/airframe.yaml)")
     p.add_argument("--controller", default="ftdo", help="controller name (default ftdo)")
     p.add_argument("--gains", default=None, help="gains YAML for the controller")
-    p.add_argument("--estimator", default="ekf", choices=("ekf", "truth"),
-                   help="state estimator (sets EST_TYPE): ekf (default: the onboard EKF on the IMU, "
-                        "GPS, baro, mag) or truth (the simulator's full state)")
+    p.add_argument("--estimator", default=None, choices=("ekf", "truth"),
+                   help="state estimator for this run: ekf (the onboard EKF on the IMU, GPS, baro, "
+                        "mag) or truth (the simulator's full state); default: EST_TYPE as stored "
+                        "in --state-dir, else ekf")
     p.add_argument("--script", default=None,
                    help='flight script, e.g. "t=0 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; '
                         't=15 land" or a YAML file (see autopilot.flightscript)')
@@ -281,6 +282,22 @@ def _spin_s(spin: float | None, shared_core: bool) -> float:
     return 0.5 if shared_core else 0.0003
 
 
+def start_estimator(args: argparse.Namespace, sysid: int) -> str:
+    """`--estimator`, else the EST_TYPE stored by an earlier run (PX4 applies its estimator
+    selection at the next boot; without ground-station links no store is loaded), else ekf."""
+    if args.estimator is not None:
+        return cast(str, args.estimator)
+    if args.no_gcs:
+        return "ekf"
+    from autopilot.estimation import EST_NAMES
+    from autopilot.mavlink.params import stored_value
+    from autopilot.mavlink.wiring import param_file_path
+
+    raw = stored_value(param_file_path(args.state_dir, sysid), "EST_TYPE")
+    names = {**{str(k): v for k, v in EST_NAMES.items()}, **{v: v for v in EST_NAMES.values()}}
+    return names.get(str(raw), "ekf")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
@@ -293,7 +310,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (math.isfinite(args.speed) and args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0, got {args.speed}")
         parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
-                                args.script, args.speed, home, args.estimator)
+                                args.script, args.speed, home, start_estimator(args, ep.sysid))
         flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs,
                          csv=args.csv, csv_gzip=args.csv_gz,
                          ulog=flight_topics(parts))

@@ -20,6 +20,7 @@ import math
 import threading
 from collections import deque
 from pathlib import Path
+from typing import Any
 
 import yaml
 from pymavlink.dialects.v20 import development as mavlink
@@ -288,6 +289,18 @@ def seal_yaml(values: dict) -> str:
     """Parameter file text: header, YAML mapping, then ``# sha256 <hex>`` over the rest."""
     body = HEADER + yaml.safe_dump(values, sort_keys=False)
     return body + TRAILER + hashlib.sha256(body.encode("utf-8")).hexdigest() + "\n"
+
+
+def stored_value(path: Path, name: str) -> Any:
+    """The value parameter `name` has in the parameter file `path`, before any service loads it
+    (None if the file or the entry is absent, or the file is damaged: the parameter service
+    reports that when it loads the file). For what is read at start-up, e.g. EST_TYPE."""
+    if not path.exists():
+        return None
+    try:
+        return load_sealed_yaml(path).get(name)
+    except CorruptFile:
+        return None
 
 
 def load_sealed_yaml(path: Path) -> dict:

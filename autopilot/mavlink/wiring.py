@@ -59,6 +59,11 @@ def trusted_link_names(specs: Sequence[str], link_names: Sequence[str]) -> list[
     return out
 
 
+def param_file_path(state_dir: str | Path, sysid: int) -> Path:
+    """Where the parameters of vehicle `sysid` are stored between runs."""
+    return Path(state_dir) / f"params-{sysid}.yaml"
+
+
 class GcsServices:
     """The full MAVLink services behind the interface the app loop uses."""
 
@@ -102,7 +107,7 @@ class GcsServices:
             src,
             links,
             sysid=ep.sysid,
-            param_file=state / f"params-{ep.sysid}.yaml",
+            param_file=param_file_path(state, ep.sysid),
             mission_file=state / f"missions-{ep.sysid}.json",
             signing_file=state / f"signing-{ep.sysid}.json",
             metadata_dir=state / f"metadata-{ep.sysid}",

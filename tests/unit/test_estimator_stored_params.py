@@ -68,3 +68,31 @@ def test_settings_are_read_at_the_filter_start_not_after():
     ekf.update(SensorInput(time_usec=2_000, accel=(0.0, 0.0, 9.80665)))  # time went back
     assert ekf.settings.gps_delay_s == pytest.approx(0.120)
     assert ekf.status is status and status.initialised  # the commander's object, reset in place
+
+
+def test_stored_est_type_chooses_the_estimator_at_the_next_start(tmp_path):
+    """EST_TYPE set over MAVLink and saved applies when coax-autopilot next starts without
+    --estimator (as PX4's estimator selection at the next boot); --estimator overrides it for
+    one run; without ground-station links (no store) or with a damaged file: ekf."""
+    from autopilot.app import build_parser, start_estimator
+    from autopilot.mavlink.wiring import param_file_path
+
+    store = param_file_path(tmp_path, 1)
+    v, (c,) = connect(tmp_path, estimator="ekf", param_file=store)
+    try:
+        c.recv("HEARTBEAT", 3)
+        _set(c, "EST_TYPE", 0.0)  # truth
+        assert c.command_long(M.MAV_CMD_PREFLIGHT_STORAGE, 1).result == M.MAV_RESULT_ACCEPTED
+    finally:
+        c.close()
+        v.stop()
+
+    def chosen(*argv: str) -> str:
+        return start_estimator(build_parser().parse_args(["--state-dir", str(tmp_path), *argv]), 1)
+
+    assert chosen() == "truth"
+    assert chosen("--estimator", "ekf") == "ekf"
+    assert chosen("--no-gcs") == "ekf"
+    assert start_estimator(build_parser().parse_args(["--state-dir", str(tmp_path / "none")]), 1) == "ekf"
+    store.write_text(store.read_text(encoding="utf-8")[:-20], encoding="utf-8")  # damaged
+    assert chosen() == "ekf"
