@@ -28,7 +28,16 @@ from dataclasses import dataclass, field
 
 from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, ProcessNoise
 from autopilot.estimation.output_predictor import OutputPredictor
-from autopilot.estimation.params import EV_HPOS, EV_VEL, EV_VPOS, EV_YAW, EkfSettings
+from autopilot.estimation.params import (
+    EV_HPOS,
+    EV_VEL,
+    EV_VPOS,
+    EV_YAW,
+    GPS_HGT,
+    GPS_HPOS,
+    GPS_VEL,
+    EkfSettings,
+)
 from autopilot.estimation.quat import (
     euler_of,
     heading_from_mag,
@@ -130,8 +139,9 @@ class EkfEstimator:
         self.out = OutputPredictor(s.tau_vel, s.tau_pos)
         self.status.__init__()  # type: ignore[misc]  # every field to its default, in place
         self._decl = math.radians(s.mag_decl_deg)
-        # the fusion horizon: the largest delay (EKF2_EV_DELAY only with external vision on)
-        self._horizon = max(s.gps_delay_s, s.baro_delay_s, s.mag_delay_s,
+        # the fusion horizon: the largest delay of a sensor fused (EKF2_GPS_DELAY only with GPS
+        # aiding on, EKF2_EV_DELAY only with external vision on)
+        self._horizon = max(s.gps_delay_s if s.gps_ctrl else 0.0, s.baro_delay_s, s.mag_delay_s,
                             s.ev_delay_s if s.ev_ctrl else 0.0)
         self._ev = s.ev_ctrl
         self.status.ev_enabled = bool(s.ev_ctrl)
@@ -206,9 +216,10 @@ class EkfEstimator:
         q = quat_of_euler(phi, theta, psi)
         h_baro = m.pressure_alt - self.origin.alt if math.isfinite(m.pressure_alt) else 0.0
         pos, sig_xy = (0.0, 0.0, h_baro), 1.0
-        if m.gps_fresh and m.gps_fix >= 3:
+        gps = self.settings.gps_ctrl
+        if m.gps_fresh and m.gps_fix >= 3 and gps & GPS_HPOS:
             g = self._gps_local(m)
-            pos, sig_xy = (g[0], g[1], g[2] if self.settings.hgt_ref_gps else h_baro), \
+            pos, sig_xy = (g[0], g[1], g[2] if self.settings.hgt_ref_gps and gps & GPS_HGT else h_baro), \
                 max(m.gps_eph, self.settings.gps_p_noise)
         if ev and self._ev & (EV_HPOS | EV_VPOS):  # position from external vision
             e = m.pos
@@ -235,7 +246,7 @@ class EkfEstimator:
             ok = (m.gps_fix >= 3 and m.gps_sats >= s.req_nsats and m.gps_eph <= s.req_eph
                   and m.gps_epv <= s.req_epv)
             st.gps_ok = ok
-            if ok:
+            if ok and s.gps_ctrl:
                 obs["gps"].append((m.gps_time_usec * 1e-6 - s.gps_delay_s,
                                    (self._gps_local(m), m.gps_vel_nwu, m.gps_eph, m.gps_epv)))
         if m.baro_fresh and math.isfinite(m.pressure_alt):
@@ -305,13 +316,33 @@ class EkfEstimator:
         p = kf.p
         innov = (pos[0] - p[0], pos[1] - p[1], pos[2] - p[2])
         st.gps_pos_innov = innov
+        if not s.gps_ctrl & GPS_VEL:
+            vel = (math.nan, math.nan, math.nan)  # neither fused nor reset from
+        if s.gps_ctrl & GPS_HPOS:
+            if self._fuse_gps_horizontal(t, pos, vel, eph, epv, innov, r_h):
+                return  # the position was reset to the fix
+        if s.hgt_ref_gps and s.gps_ctrl & GPS_HGT:
+            st.pos_vert_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
+        else:  # the barometer is the height reference: the GPS height is only monitored
+            st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
+        if math.isfinite(vel[0]):
+            r = s.gps_v_noise ** 2
+            v = kf.v
+            ratios = [kf.fuse(((VE + i, 1.0),), vel[i] - v[i], r, s.gps_v_gate).ratio for i in range(3)]
+            st.vel_ratio = max(ratios)
+
+    def _fuse_gps_horizontal(self, t: float, pos: Vec3, vel: Vec3, eph: float, epv: float,
+                             innov: Vec3, r_h: float) -> bool:
+        """The fix's horizontal position: fused, gated, or a reset (True: reset, nothing more
+        to fuse from this fix)."""
+        kf, s, st = self.kf, self.settings, self.status
         since = t - max(self._last_gps_fuse, self._last_ev_fuse["pos"])  # any position aiding
         if self._aided_once and since > s.noaid_tout:
             # back after a long outage: reset to the receiver rather than pull the estimate
             # across the drift (guidance shifts its references by the reported step)
             self._reset_position(pos, (vel[0], vel[1], vel[2]), eph, epv)
             self._last_gps_fuse = t
-            return
+            return True
         rx = kf.gate_ratio(((PO, 1.0),), innov[0], r_h, s.gps_p_gate)
         ry = kf.gate_ratio(((PO + 1, 1.0),), innov[1], r_h, s.gps_p_gate)
         st.pos_horiz_ratio = max(rx, ry)
@@ -329,21 +360,13 @@ class EkfEstimator:
                 self._reset_position(pos, vel, eph, epv)
                 self._gps_reject_since = None
                 self._last_gps_fuse = t
-                return
-        if s.hgt_ref_gps:
-            st.pos_vert_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
-        else:  # the barometer is the height reference: the GPS height is only monitored
-            st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
-        if math.isfinite(vel[0]):
-            r = s.gps_v_noise ** 2
-            v = kf.v
-            ratios = [kf.fuse(((VE + i, 1.0),), vel[i] - v[i], r, s.gps_v_gate).ratio for i in range(3)]
-            st.vel_ratio = max(ratios)
+                return True
+        return False
 
     def _reset_position(self, pos: Vec3, vel: Vec3, eph: float, epv: float) -> None:
         kf, s, st = self.kf, self.settings, self.status
         kf.inject()
-        d = kf.reset_position((pos[0], pos[1]), pos[2] if s.hgt_ref_gps else None,
+        d = kf.reset_position((pos[0], pos[1]), pos[2] if s.hgt_ref_gps and s.gps_ctrl & GPS_HGT else None,
                               max(eph, s.gps_p_noise), max(epv, s.gps_p_noise))
         dv = (0.0, 0.0, 0.0)
         if math.isfinite(vel[0]):

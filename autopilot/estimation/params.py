@@ -28,6 +28,10 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
         "Height reference: Baro (GPS height not fused; the baro offset fixed at start-up) or GPS "
         "(GPS height fused, the baro offset estimated: RTK receivers)"), choices={0: "Baro", 1: "GPS"}),
     param("EKF2_PREDICT_US", int, 10000, 2000, 20000, "µs", "EKF prediction period (IMU downsampled to it)"),
+    param("EKF2_GPS_CTRL", int, 7, 0, 7, "", (
+        "GPS aiding, bitmask: 1 horizontal position, 2 height (fused with EKF2_HGT_REF = GPS), "
+        "4 velocity (0: GPS not fused, its delay not in the fusion horizon; PX4's bit 8, dual-"
+        "antenna heading, is not simulated)")),
     param("EKF2_GPS_DELAY", float, DEFAULT_GPS_DELAY_MS, 0.0, 300.0, "ms", "GPS measurement delay relative to the IMU"),
     param("EKF2_BARO_DELAY", float, 0.0, 0.0, 300.0, "ms", "Barometer delay relative to the IMU"),
     param("EKF2_MAG_DELAY", float, 0.0, 0.0, 300.0, "ms", "Magnetometer delay relative to the IMU"),
@@ -79,6 +83,8 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
 
 #: EKF2_EV_CTRL bits (PX4's order)
 EV_HPOS, EV_VPOS, EV_VEL, EV_YAW = 1, 2, 4, 8
+#: EKF2_GPS_CTRL bits (PX4's order)
+GPS_HPOS, GPS_HGT, GPS_VEL = 1, 2, 4
 
 
 def define_estimator_params(reg: ParamRegistry) -> None:
@@ -91,6 +97,7 @@ class EkfSettings:
 
     predict_s: float = 0.01
     hgt_ref_gps: bool = False
+    gps_ctrl: int = 7  # EKF2_GPS_CTRL bitmask (GPS_HPOS | GPS_HGT | GPS_VEL)
     gps_delay_s: float = DEFAULT_GPS_DELAY_MS * 1e-3
     baro_delay_s: float = 0.0
     mag_delay_s: float = 0.0
@@ -131,6 +138,7 @@ class EkfSettings:
         g = reg.get_float
         return cls(
             predict_s=int(reg.get("EKF2_PREDICT_US")) * 1e-6, hgt_ref_gps=int(reg.get("EKF2_HGT_REF")) == 1,
+            gps_ctrl=int(reg.get("EKF2_GPS_CTRL")),
             gps_delay_s=g("EKF2_GPS_DELAY") * 1e-3, baro_delay_s=g("EKF2_BARO_DELAY") * 1e-3,
             mag_delay_s=g("EKF2_MAG_DELAY") * 1e-3, gyr_noise=g("EKF2_GYR_NOISE"),
             acc_noise=g("EKF2_ACC_NOISE"), gyr_b_noise=g("EKF2_GYR_B_NOISE"),

@@ -364,3 +364,40 @@ def test_external_vision_parameters():
     assert (s.ev_ctrl, s.ev_delay_s, s.evp_noise, s.evv_noise, s.eva_noise, s.ev_gate) == \
         (15, pytest.approx(0.02), 0.001, 0.05, 0.002, 3.0)
     assert EV_HPOS | EV_VPOS | EV_VEL | EV_YAW == 15
+
+
+# -- EKF2_GPS_CTRL ---------------------------------------------------------------------------
+from autopilot.estimation.params import GPS_HGT, GPS_HPOS  # noqa: E402
+
+
+def test_gps_ctrl_zero_ignores_the_receiver_and_its_delay():
+    """EKF2_GPS_CTRL = 0 (indoors, vision only, as PX4 is set up): a receiver with a fix is not
+    fused, its delay is not in the fusion horizon, and vision alone aids the estimate (within
+    millimetres, as with no receiver); with the receiver's bits on, the GPS's 110 ms would set the
+    horizon."""
+    s = replace(EV_ONLY, gps_delay_s=DEFAULT_GPS_DELAY_MS * 1e-3, gps_ctrl=0)
+    est, e = _fly_ev(s, 0.05)  # the synthetic receiver is on
+    assert est._horizon == pytest.approx(0.05)  # EKF2_EV_DELAY's, not EKF2_GPS_DELAY's 110 ms
+    st = est.status
+    assert st.gps_ok and not st.gps_fusing and st.ev_pos_fusing and st.gps_rejects == 0
+    assert np.max(_rms(e[:, 1:4])) < 0.005
+    assert EkfEstimator(replace(s, gps_ctrl=7), ORIGIN)._horizon == pytest.approx(0.110)
+
+
+def test_gps_ctrl_without_velocity_still_holds_the_position():
+    """Bits 1 + 2 (position and height, no GPS velocity): the circle stays within RTK figures,
+    and no velocity innovation is fused (its test ratio stays 0)."""
+    syn = SyntheticSensors(ORIGIN)
+    s = EkfSettings(hgt_ref_gps=True, gps_delay_s=syn.gps_delay, gps_ctrl=GPS_HPOS | GPS_HGT)
+    est, e = _fly(syn, 30.0, s, t_from=10.0)
+    pos = _rms(e[:, 1:4])
+    assert np.hypot(pos[0], pos[1]) < 0.03 and pos[2] < 0.04, pos
+    assert est.status.gps_fusing and est.status.vel_ratio == 0.0
+
+
+def test_gps_ctrl_default_is_pxs_and_is_read_from_the_registry():
+    reg = ParamRegistry()
+    define_estimator_params(reg)
+    assert EkfSettings.from_registry(reg).gps_ctrl == 7 == EkfSettings().gps_ctrl
+    reg.set("EKF2_GPS_CTRL", 0)
+    assert EkfSettings.from_registry(reg).gps_ctrl == 0
