@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import ClassVar
+from typing import ClassVar, Final
 
 from .attitude_map import thrust_and_attitude
 from .base import COMMON_GAINS, Controller
@@ -34,14 +34,13 @@ from .mixer import SAT_PITCH, SAT_ROLL, SAT_THRUST_LOWER, SAT_THRUST_UPPER, SAT_
 from .observers import DisturbanceObserver, NullObserver
 from .types import Reference, Vec3
 
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
-_sin = math.sin
-_cos = math.cos
-_SAT_THRUST = SAT_THRUST_UPPER | SAT_THRUST_LOWER
-_SAT_TILT_YAW = SAT_ROLL | SAT_PITCH | SAT_YAW
-_FREEZE_ALL = (True, True, True)  # observer integral frozen on every axis
-_FREEZE_NONE = (False, False, False)
+# Final: compiled, these are constants in the code instead of module-dictionary lookups
+_PI: Final = math.pi
+_TWO_PI: Final = 2.0 * math.pi
+_SAT_THRUST: Final = SAT_THRUST_UPPER | SAT_THRUST_LOWER
+_SAT_TILT_YAW: Final = SAT_ROLL | SAT_PITCH | SAT_YAW
+_FREEZE_ALL: Final = (True, True, True)  # observer integral frozen on every axis
+_FREEZE_NONE: Final = (False, False, False)
 
 BACKSTEPPING_GAINS: tuple[GainField, ...] = COMMON_GAINS + (
     GainField("K1", 3, 0.0, 1e3, "position error gain K1", lo_open=True),
@@ -130,10 +129,11 @@ class BacksteppingController(Controller):
         phid, thd, dphid, dthd, ddphid, ddthd = filt.evaluate(phid_raw, thd_raw)
         # w = Ψ^{-1}(η) Ω_b
         phi, th, psi = eta
-        sphi = _sin(phi)
-        cphi = _cos(phi)
-        sth = _sin(th)
-        cth = _cos(th)
+        # math.sin by its name (compiled: the C call; an alias would be a Python call)
+        sphi = math.sin(phi)
+        cphi = math.cos(phi)
+        sth = math.sin(th)
+        cth = math.cos(th)
         tth = sth / cth
         p, q, r = rates
         a = sphi * q + cphi * r
@@ -166,7 +166,7 @@ class BacksteppingController(Controller):
         tpsi = jz * (-sphi * gy + cphi * cth * gz)
         # scratch for _commit, one tuple (one store here, one unpack there)
         self._s = (th1, th2, (d1x, d1y, d1z), (d2x, d2y, d2z), (d3x, d3y, d3z), (d4x, d4y, d4z),
-                   mcw, sphi, cphi, sth, cth, _sin(psi), _cos(psi), ddphid, ddthd,
+                   mcw, sphi, cphi, sth, cth, math.sin(psi), math.cos(psi), ddphid, ddthd,
                    (phid, thd, psid), (mux, muy, muz), (phid_raw, thd_raw, psid), limited)
         return tz, tphi, ttheta, tpsi
 
@@ -188,10 +188,10 @@ class BacksteppingController(Controller):
         fr = (ux + sth / cth * a - mcw[0], cphi * uy - sphi * uz - mcw[1], a / cth - mcw[2])
         # conditional integration: freeze the saturated axes (thrust limit or tilt guard → all
         # translational axes; roll/pitch/yaw flag → that rotational axis)
-        ft_freeze = (mask & _SAT_THRUST) or limited
+        ft_freeze = (mask & _SAT_THRUST) != 0 or limited
         self.obs_t.integrate(dt, ft, d2, _FREEZE_ALL if ft_freeze else _FREEZE_NONE)
         self.obs_r.integrate(dt, fr, d4, _FREEZE_NONE if not mask & _SAT_TILT_YAW else (
-            bool(mask & SAT_ROLL), bool(mask & SAT_PITCH), bool(mask & SAT_YAW)))
+            (mask & SAT_ROLL) != 0, (mask & SAT_PITCH) != 0, (mask & SAT_YAW) != 0))
         self.filter.advance(dt, ddphid, ddthd)
         it = self.internals
         it.delta1 = d1

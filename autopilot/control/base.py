@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 from .airframe import AirframeModel
 from .gains import GainField, GainValue, load_gains, parse_gains, scalar
 from .mixer import MixerSettings, MixResult, flags_from_mask
-from .types import ControllerInternals, Reference, Vec3, Wrench
+from .types import ControllerInternals, Measurement, Reference, Vec3, Wrench
 
 log = logging.getLogger(__name__)
 
@@ -148,7 +148,16 @@ class Controller(ABC):
         """One control tick: the wrench wanted at time t, or None to hold (non-finite input)."""
         m = measurement
         r = reference
-        pos, vel, eta, rates = m.pos, m.vel, m.euler, m.rates
+        # typed once here (Any otherwise: every sum below would be a boxed Python operation);
+        # a `Measurement` is read natively, any other object with its fields by name
+        pos: Vec3
+        vel: Vec3
+        eta: Vec3
+        rates: Vec3
+        if isinstance(m, Measurement):
+            pos, vel, eta, rates = m.pos, m.vel, m.euler, m.rates
+        else:
+            pos, vel, eta, rates = m.pos, m.vel, m.euler, m.rates
         rp, rv, ra = r.pos, r.vel, r.acc
         chk = (t + pos[0] + pos[1] + pos[2] + vel[0] + vel[1] + vel[2] + eta[0] + eta[1]
                + eta[2] + rates[0] + rates[1] + rates[2] + rp[0] + rp[1] + rp[2] + rv[0]
@@ -180,7 +189,8 @@ class Controller(ABC):
             if abs(self._bump[0]) + abs(self._bump[1]) + abs(self._bump[2]) + abs(
                     self._bump[3]) < 1e-12:
                 self._bump_on = False
-        if not math.isfinite(u0 + u1 + u2 + u3):
+        chk = u0 + u1 + u2 + u3
+        if chk - chk != 0.0:  # not finite (math.isfinite would be a Python call when compiled)
             self._hold(t, "non-finite computed command")
             return None
         self._dt = dt

@@ -23,16 +23,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 from .airframe import AirframeModel
 from .types import ActuatorCommand, SaturationFlags, Vec3, Wrench
 
-# Bits of the saturation mask of a `MixResult`.
-SAT_THRUST_UPPER = 1
-SAT_THRUST_LOWER = 2
-SAT_ROLL = 4
-SAT_PITCH = 8
-SAT_YAW = 16
+# Bits of the saturation mask of a `MixResult` (Final: compiled, constants in the code).
+SAT_THRUST_UPPER: Final = 1
+SAT_THRUST_LOWER: Final = 2
+SAT_ROLL: Final = 4
+SAT_PITCH: Final = 8
+SAT_YAW: Final = 16
 
 
 def flags_from_mask(mask: int, out: SaturationFlags | None = None) -> SaturationFlags:
