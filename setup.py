@@ -36,6 +36,11 @@ COMPILED = [
     "autopilot/control/chain.py",
     "simlink/codec.py",
     "simlink/frames.py",
+    "simlink/measurement.py",
+    "simlink/actuation.py",
+    "autopilot/stages.py",
+    "autopilot/loop.py",
+    "autopilot/sim_client.py",
 ]
 
 

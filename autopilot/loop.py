@@ -27,6 +27,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Any, Final
 
 from autopilot.commander.types import Event, Setpoint
 from autopilot.control.airframe import AirframeModel
@@ -47,8 +48,9 @@ from simlink.channels import normalize_command
 
 log = logging.getLogger(__name__)
 
-NAN = math.nan
+NAN: Final = math.nan
 Vec3 = tuple[float, float, float]
+Row = tuple[Any, ...]  # one tick's values, in ROW_COLUMNS order
 
 
 @dataclass(frozen=True, slots=True)
@@ -164,7 +166,7 @@ ROW_COLUMNS: tuple[str, ...] = tuple(
 #: columns that depend on the wall clock (excluded when comparing runs for determinism)
 WALL_COLUMNS = ("tick_period", "tick_compute", "tick_lateness", "ticks_missed")
 
-_OFF = (0.0, 0.0, 0.0, 0.0)
+_OFF: Final = (0.0, 0.0, 0.0, 0.0)
 
 
 def _command_tuple(c: ActuatorCommand) -> tuple[float, float, float, float]:
@@ -199,15 +201,17 @@ class AutopilotCore:
         self.reset_blender: ResetBlender | None = None  # set with an estimator that resets
         self.period_usec = int(round(1e6 / rate_hz))
         self.stats = TickStats(self.period_usec * 1e-6, speed=speed)
+        self._estimator: EstimatorStage  # both set by the `estimator` setter just below
+        self._keep_truth: bool
         self.script = script
         self.stale_after = stale_after
         self.t0_usec: int | None = None  # first exchange time (script times are relative to it)
         self._next_tick: int | None = None
-        self._u = _OFF
+        self._u: tuple[float, float, float, float] = _OFF
         self._armed = False
         self._ticked = False
         self._setpoint: Setpoint | None = None
-        self._cmd = _OFF
+        self._cmd: tuple[float, float, float, float] = _OFF
         # the command held while the controller cannot run on its input (hover until a good tick)
         self._held = _command_tuple(self.mixer.hover())
         self._meas: SensorInput | None = None
@@ -306,12 +310,13 @@ class AutopilotCore:
         if self.script is not None:
             # after the commander's update, as a ground-station command arriving between ticks:
             # it takes effect from the next tick (so ``t=0 arm`` sees a measurement first)
-            self.script.run_due(t - self.t0_usec * 1e-6, cmdr)  # type: ignore[operator]
+            t0 = self.t0_usec if self.t0_usec is not None else 0  # set by the first exchange
+            self.script.run_due(t - t0 * 1e-6, cmdr)
         self._meas = m
         self._t = t
 
     # -- after the reply ----------------------------------------------------------------------
-    def after_tick(self, wall_done: float, want_row: bool = True) -> tuple | None:
+    def after_tick(self, wall_done: float, want_row: bool = True) -> Row | None:
         """Finish the tick's statistics; return its log row (ROW_COLUMNS), or None if no tick
         ran (or `want_row` is False: nobody logs it)."""
         if not self._ticked:
@@ -320,7 +325,7 @@ class AutopilotCore:
         self.stats.finish(wall_done)
         return self.row() if want_row else None
 
-    def row(self) -> tuple:
+    def row(self) -> Row:
         """The last tick as a row of ROW_COLUMNS (internal frame)."""
         m = self._meas
         sp = self._setpoint

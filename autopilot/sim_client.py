@@ -74,6 +74,7 @@ class SimLinkClient:
             spin_until = now() + 2.0 * spin
         else:
             spin_until = t + spin
+        data: bytes | None
         while True:
             try:
                 data = recv(65535, _DONTWAIT)
@@ -87,7 +88,7 @@ class SimLinkClient:
                 data = None
             if data is not None:
                 try:
-                    m = self.decoder.decode(data)
+                    m: SensorInput | None = self.decoder.decode(data)
                 except LinkError as e:
                     self.bad_datagrams += 1
                     log.warning("simulator link: dropped a bad datagram (%s)", e)

@@ -317,7 +317,11 @@ class MeasurementDecoder:
                 m.gps_sats = f[12]
             elif msgid == _ID_ODOM:
                 f = self._odom.unpack_head(payload)
-                qw, qx, qy, qz = f[4], f[5], f[6], f[7]  # body FRD → NED, float32 on the wire:
+                # typed floats (compiled: the arithmetic below unboxed)
+                qw: float = f[4]  # body FRD → NED, float32 on the wire:
+                qx: float = f[5]
+                qy: float = f[6]
+                qz: float = f[7]
                 n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz) or 1.0  # renormalise
                 q = (qw / n, qx / n, qy / n, qz / n)
                 m.t = f[0] * 1e-6
