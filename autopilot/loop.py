@@ -166,7 +166,7 @@ ROW_COLUMNS: tuple[str, ...] = tuple(
 #: columns that depend on the wall clock (excluded when comparing runs for determinism)
 WALL_COLUMNS = ("tick_period", "tick_compute", "tick_lateness", "ticks_missed")
 
-_OFF: Final = (0.0, 0.0, 0.0, 0.0)
+_OFF = (0.0, 0.0, 0.0, 0.0)
 
 
 def _command_tuple(c: ActuatorCommand) -> tuple[float, float, float, float]:

@@ -34,13 +34,12 @@ from .mixer import SAT_PITCH, SAT_ROLL, SAT_THRUST_LOWER, SAT_THRUST_UPPER, SAT_
 from .observers import DisturbanceObserver, NullObserver
 from .types import Reference, Vec3
 
-# Final: compiled, these are constants in the code instead of module-dictionary lookups
+# Final: compiled, these are constants in the code instead of module-dictionary lookups (not
+# for tuples: this mypyc leaves a Final tuple unset at run time; tuple literals are used instead)
 _PI: Final = math.pi
 _TWO_PI: Final = 2.0 * math.pi
 _SAT_THRUST: Final = SAT_THRUST_UPPER | SAT_THRUST_LOWER
 _SAT_TILT_YAW: Final = SAT_ROLL | SAT_PITCH | SAT_YAW
-_FREEZE_ALL: Final = (True, True, True)  # observer integral frozen on every axis
-_FREEZE_NONE: Final = (False, False, False)
 
 BACKSTEPPING_GAINS: tuple[GainField, ...] = COMMON_GAINS + (
     GainField("K1", 3, 0.0, 1e3, "position error gain K1", lo_open=True),
@@ -189,8 +188,9 @@ class BacksteppingController(Controller):
         # conditional integration: freeze the saturated axes (thrust limit or tilt guard → all
         # translational axes; roll/pitch/yaw flag → that rotational axis)
         ft_freeze = (mask & _SAT_THRUST) != 0 or limited
-        self.obs_t.integrate(dt, ft, d2, _FREEZE_ALL if ft_freeze else _FREEZE_NONE)
-        self.obs_r.integrate(dt, fr, d4, _FREEZE_NONE if not mask & _SAT_TILT_YAW else (
+        # (freeze all axes or none; tuple literals: a module-level tuple is a lookup per use)
+        self.obs_t.integrate(dt, ft, d2, (True, True, True) if ft_freeze else (False, False, False))
+        self.obs_r.integrate(dt, fr, d4, (False, False, False) if not mask & _SAT_TILT_YAW else (
             (mask & SAT_ROLL) != 0, (mask & SAT_PITCH) != 0, (mask & SAT_YAW) != 0))
         self.filter.advance(dt, ddphid, ddthd)
         it = self.internals

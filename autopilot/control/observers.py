@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import ClassVar, Final
+from typing import ClassVar
 
 Vec3 = tuple[float, float, float]
 Freeze = tuple[bool, bool, bool]
-NO_FREEZE: Final[Freeze] = (False, False, False)
-ZERO3: Final[Vec3] = (0.0, 0.0, 0.0)
+NO_FREEZE: Freeze = (False, False, False)
+ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
 def sig(x: float, s: float) -> float:
@@ -65,7 +65,7 @@ class NullObserver(DisturbanceObserver):
     name: ClassVar[str] = "none"
 
     def estimate(self, x: Vec3) -> Vec3:
-        return ZERO3
+        return (0.0, 0.0, 0.0)  # a literal: compiled, no module lookup per tick
 
 
 class FTDO(DisturbanceObserver):
