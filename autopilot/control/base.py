@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 from .airframe import AirframeModel
 from .gains import GainField, GainValue, load_gains, parse_gains, scalar
 from .mixer import MixerSettings, MixResult, flags_from_mask
-from .types import ControllerInternals, Measurement, Reference, Vec3, Wrench
+from .types import ZERO3, ControllerInternals, Measurement, Reference, Vec3, Wrench
 
 log = logging.getLogger(__name__)
 
@@ -58,10 +58,16 @@ class Controller(ABC):
         self.airframe = airframe
         self._gains: dict[str, GainValue] = load_gains(self.name, self.schema, gains)
         self.internals = ControllerInternals()
-        self._t_last: float | None = None
+        # time of the last tick and whether there was one (a float and a flag rather than
+        # `float | None`: compiled, an optional float is a boxed object, one allocation a tick)
+        self._t_last = 0.0
+        self._ticked = False
         self._bump = (0.0, 0.0, 0.0, 0.0)
         self._bump_on = False
-        self._last_in: tuple[Vec3, Vec3, Vec3, Vec3, Reference] | None = None
+        # the last tick's inputs (for `_dry_run`; not optional for the same reason)
+        self._last_in: tuple[Vec3, Vec3, Vec3, Vec3, Reference] = (
+            ZERO3, ZERO3, ZERO3, ZERO3, Reference())
+        self._have_last_in = False
         self._holding = False
         self._reset_done = False
         # `internals.saturation` was last filled from this mask (skip rewriting equal flags)
@@ -112,6 +118,7 @@ class Controller(ABC):
         self.reset(t, measurement)
         m = measurement
         self._last_in = (m.pos, m.vel, m.euler, m.rates, reference)
+        self._have_last_in = True
         new_u = self._dry_run()
         it = previous.internals
         old_u = (it.thrust, *it.torque)
@@ -122,7 +129,7 @@ class Controller(ABC):
         log.info("%s: took over from %s at t=%.3f s", self.name, previous.name, t)
 
     def _dry_run(self) -> tuple[float, float, float, float] | None:
-        if self._last_in is None:
+        if not self._have_last_in:
             return None
         pos, vel, eta, rates, ref = self._last_in
         u = self._control(0.0, pos, vel, eta, rates, ref)
@@ -135,11 +142,11 @@ class Controller(ABC):
         chk = t + sum(m.pos) + sum(m.vel) + sum(m.euler) + sum(m.rates)
         if not math.isfinite(chk):
             raise ValueError("reset() needs a finite measurement and t")
-        self._t_last = None
+        self._ticked = False
         self._bump = (0.0, 0.0, 0.0, 0.0)
         self._bump_on = False
         self._holding = False
-        self._last_in = None
+        self._have_last_in = False
         self.internals = ControllerInternals()
         self._reset(t, m.pos, m.vel, m.euler, m.rates)
         self._reset_done = True
@@ -167,16 +174,16 @@ class Controller(ABC):
             return None
         if not self._reset_done:
             self.reset(t, m)
-        t_last = self._t_last
-        if t_last is None:
+        if not self._ticked:
             dt = self._dt_nominal
         else:
-            dt = t - t_last
+            dt = t - self._t_last
             if dt < 0.0:
                 dt = 0.0
             elif dt > self._dt_max:
                 dt = self._dt_max
         self._t_last = t
+        self._ticked = True
         u0, u1, u2, u3 = self._control(dt, pos, vel, eta, rates, r)
         if self._bump_on:
             b = self._bump
@@ -202,6 +209,7 @@ class Controller(ABC):
             self._holding = False
             log.info("%s: finite input again at t=%.6f; control resumed", self.name, t)
         self._last_in = (pos, vel, eta, rates, r)
+        self._have_last_in = True
         return Wrench(u0, u1, u2, u3)
 
     def commit(self, mix: MixResult) -> None:
@@ -222,7 +230,8 @@ class Controller(ABC):
             log.warning("%s: %s at t=%r; holding the last safe command", self.name, why, t)
             self._holding = True
         if math.isfinite(t):
-            self._t_last = t if self._t_last is not None else None
+            if self._ticked:
+                self._t_last = t
         self.internals.held_last_command = True
         return None
 

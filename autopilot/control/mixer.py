@@ -55,23 +55,43 @@ class MixerSettings:
     combined_tilt: bool = False
 
 
-@dataclass(slots=True)
+_MIX_FIELDS = ("omega1", "omega2", "delta_cx", "delta_cy", "thrust", "tau_phi", "tau_theta",
+               "tau_psi", "mask")
+
+
 class MixResult:
     """The mixer stage's output: the actuator set-points, the wrench they achieve, the limits hit.
 
     Flat fields (one object per tick on the hot path); `command`, `achieved` and `saturation`
-    give the typed views.
+    give the typed views. A plain class, not a dataclass, for the reason `types.Wrench` gives
+    (a compiled `__init__`); `__eq__` and `__repr__` as a dataclass's.
     """
 
-    omega1: float  # Ω1 [rad/s]
-    omega2: float  # Ω2 [rad/s]
-    delta_cx: float  # δcx [rad]
-    delta_cy: float  # δcy [rad]
-    thrust: float  # Tz achieved [N]
-    tau_phi: float  # Γa achieved [N·m]
-    tau_theta: float
-    tau_psi: float
-    mask: int  # SAT_* bits
+    __slots__ = _MIX_FIELDS
+
+    def __init__(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float,
+                 thrust: float, tau_phi: float, tau_theta: float, tau_psi: float,
+                 mask: int) -> None:
+        self.omega1 = omega1  # Ω1 [rad/s]
+        self.omega2 = omega2  # Ω2 [rad/s]
+        self.delta_cx = delta_cx  # δcx [rad]
+        self.delta_cy = delta_cy  # δcy [rad]
+        self.thrust = thrust  # Tz achieved [N]
+        self.tau_phi = tau_phi  # Γa achieved [N·m]
+        self.tau_theta = tau_theta
+        self.tau_psi = tau_psi
+        self.mask = mask  # SAT_* bits
+
+    def _key(self) -> tuple[float, float, float, float, float, float, float, float, int]:
+        return (self.omega1, self.omega2, self.delta_cx, self.delta_cy, self.thrust,
+                self.tau_phi, self.tau_theta, self.tau_psi, self.mask)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, MixResult) and self._key() == other._key()
+
+    def __repr__(self) -> str:
+        return "MixResult(" + ", ".join(
+            f"{n}={v!r}" for n, v in zip(_MIX_FIELDS, self._key(), strict=True)) + ")"
 
     @property
     def command(self) -> ActuatorCommand:

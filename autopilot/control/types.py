@@ -36,14 +36,32 @@ class Reference:
     yaw_acc: float = 0.0
 
 
-@dataclass(slots=True)
 class Wrench:
-    """Collective thrust and body torque: what a controller asks for, or what a mixer achieves."""
+    """Collective thrust and body torque: what a controller asks for, or what a mixer achieves.
 
-    thrust: float = 0.0  # Tz [N], along the body z axis
-    tau_phi: float = 0.0  # τφ [N·m], body x (roll)
-    tau_theta: float = 0.0  # τθ [N·m], body y (pitch)
-    tau_psi: float = 0.0  # τψ [N·m], body z (yaw)
+    A plain class, not a dataclass, because one is built every tick: compiled, a dataclass's
+    `__init__` is the one `dataclasses` generates at run time (interpreted, its arguments
+    boxed); this `__init__` is compiled. `__eq__` and `__repr__` as a dataclass's.
+    """
+
+    __slots__ = ("thrust", "tau_phi", "tau_theta", "tau_psi")
+
+    def __init__(self, thrust: float = 0.0, tau_phi: float = 0.0, tau_theta: float = 0.0,
+                 tau_psi: float = 0.0) -> None:
+        self.thrust = thrust  # Tz [N], along the body z axis
+        self.tau_phi = tau_phi  # τφ [N·m], body x (roll)
+        self.tau_theta = tau_theta  # τθ [N·m], body y (pitch)
+        self.tau_psi = tau_psi  # τψ [N·m], body z (yaw)
+
+    def _key(self) -> tuple[float, float, float, float]:
+        return (self.thrust, self.tau_phi, self.tau_theta, self.tau_psi)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Wrench) and self._key() == other._key()
+
+    def __repr__(self) -> str:
+        return (f"Wrench(thrust={self.thrust!r}, tau_phi={self.tau_phi!r}, "
+                f"tau_theta={self.tau_theta!r}, tau_psi={self.tau_psi!r})")
 
 
 @dataclass(slots=True)
