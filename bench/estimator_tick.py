@@ -7,7 +7,7 @@ beside paper_b in the same run (docs/estimation.md, "Cost"; docs/benchmarks.md).
 Per-tick cost: `EkfEstimator.update` timed with perf_counter on every exchange of the
 paper_b_ekf flight (500 Hz; one EKF prediction every EKF2_PREDICT_US = 10 ms, GPS 10 Hz, mag
 100 Hz, baro 50 Hz): median and p99 [µs], and the same for the whole control tick
-(`AutopilotCore.on_measurement`) to put it in proportion. Real-time factor: simulated seconds
+(as the loop times it: the rows' tick_compute) to put it in proportion. Real-time factor: simulated seconds
 per wall second of `coax-sitl run` in one process, the two scenarios interleaved.
 """
 
@@ -18,16 +18,12 @@ import copy
 import statistics
 import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from sitl_tools.inprocess import run_inprocess  # noqa: E402
-from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file  # noqa: E402
-from sitl_tools.scenario_pilot import build_scenario_autopilot  # noqa: E402
-from vehicle_sim.simulator import Simulator  # noqa: E402
+from autopilot.loop import ROW_COLUMNS
+from sitl_tools.inprocess import run_inprocess
+from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
+from sitl_tools.scenario_pilot import build_scenario_autopilot
+from vehicle_sim.simulator import Simulator
 
 
 def _scenario(name: str, duration: float):
@@ -46,10 +42,11 @@ def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[floa
     core = parts.core
     est_us: list[float] = []
     tick_us: list[float] = []
+    on_row = None
     if time_ticks:
         perf = time.perf_counter
         est = core.estimator
-        upd, onm = est.update, core.on_measurement
+        upd = est.update
 
         def timed_update(m):
             t0 = perf()
@@ -57,15 +54,15 @@ def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[floa
             est_us.append((perf() - t0) * 1e6)
             return out
 
-        def timed_tick(m, wall):
-            t0 = perf()
-            out = onm(m, wall)
-            tick_us.append((perf() - t0) * 1e6)
-            return out
+        est.update = timed_update  # type: ignore[method-assign]  # the EKF is not compiled
+        # the whole tick as the loop itself times it (datagram in → controls out: the row's
+        # tick_compute); the compiled AutopilotCore's methods cannot be wrapped
+        k = ROW_COLUMNS.index("tick_compute")
 
-        est.update = timed_update  # type: ignore[method-assign]
-        core.on_measurement = timed_tick  # type: ignore[method-assign]
-    res = run_inprocess(scn.duration, sim=sim, parts=parts, exchange_hz=scn.exchange_hz, keep_rows=False)
+        def on_row(row: tuple) -> None:
+            tick_us.append(row[k] * 1e6)
+    res = run_inprocess(scn.duration, sim=sim, parts=parts, exchange_hz=scn.exchange_hz,
+                        keep_rows=False, on_row=on_row)
     return res.real_time_factor, est_us, tick_us
 
 
