@@ -31,6 +31,8 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.params import Param, ParamRegistry, param
 
+from .failure_detector import AttitudeDetector
+
 log = logging.getLogger(__name__)
 M = mavlink
 
@@ -59,11 +61,13 @@ BIT_MEAS = (M.MAV_SYS_STATUS_SENSOR_VISION_POSITION | M.MAV_SYS_STATUS_SENSOR_GP
             | M.MAV_SYS_STATUS_AHRS)
 BIT_GPS = M.MAV_SYS_STATUS_SENSOR_GPS
 BIT_AHRS = M.MAV_SYS_STATUS_AHRS
+BIT_ATTITUDE = M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
 BIT_AUTHORITY = (M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
                  | M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
                  | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
 #: every bit the failsafes report on (the MAVLink layer marks them present and enabled)
-MONITORED_BITS = BIT_OFFBOARD | BIT_FENCE | BIT_BATTERY | BIT_MEAS | BIT_AUTHORITY | BIT_GPS | BIT_AHRS
+MONITORED_BITS = (BIT_OFFBOARD | BIT_FENCE | BIT_BATTERY | BIT_MEAS | BIT_AUTHORITY | BIT_ATTITUDE | BIT_GPS
+                  | BIT_AHRS)
 
 
 @dataclass(frozen=True)
@@ -135,6 +139,17 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
         ("COM_SAT_T",), "COM_SAT_ACT", "warn",
         "the leaky saturation time decays back to zero",
         BIT_AUTHORITY, M.MAV_SEVERITY_CRITICAL, emergency=True,
+    ),
+    FailsafeSpec(
+        "attitude", "attitude failure",
+        "PX4's failure detector: roll above FD_FAIL_R or pitch above FD_FAIL_P for longer than "
+        "FD_FAIL_R_TTRI / FD_FAIL_P_TTRI, while flying",
+        ("FD_FAIL_R", "FD_FAIL_P", "FD_FAIL_R_TTRI", "FD_FAIL_P_TTRI", "COM_LKDOWN_TKO"), "CBRK_FLIGHTTERM",
+        "Terminate (motors off, disarm); CBRK_FLIGHTTERM = 121212: warn, but disarm within COM_LKDOWN_TKO "
+        "of lift-off",
+        "roll and pitch back within the limits; a termination is not undone (HEARTBEAT "
+        "MAV_STATE_FLIGHT_TERMINATION until the next arming)",
+        BIT_ATTITUDE, M.MAV_SEVERITY_CRITICAL, emergency=True,
     ),
     # the estimator rows (docs/estimation.md): they hold only with the `ekf` estimator
     FailsafeSpec(
@@ -217,6 +232,8 @@ class FailsafeMonitor:
         define_failsafe_params(params)
         self.params = params
         self.state: dict[str, FailsafeState] = {s.key: FailsafeState() for s in FAILSAFES}
+        self.attitude = AttitudeDetector(params)  # the `attitude` row's detector (failure_detector.py)
+        self.terminated = False  # a Terminate action was applied; cleared at the next arming
         self._announce: list[tuple[str, int]] = []  # (text, severity) since the last drain
 
     # ---- conditions in, actions out ---------------------------------------------------------
@@ -274,7 +291,10 @@ class FailsafeMonitor:
         return bits
 
     def system_status(self) -> int | None:
-        """MAV_STATE_EMERGENCY / CRITICAL while a row is active, else None (caller decides)."""
+        """MAV_STATE_FLIGHT_TERMINATION after a Terminate (as PX4), MAV_STATE_EMERGENCY /
+        CRITICAL while a row is active, else None (caller decides)."""
+        if self.terminated:
+            return M.MAV_STATE_FLIGHT_TERMINATION
         status = None
         for k, st in self.state.items():
             if st.active:

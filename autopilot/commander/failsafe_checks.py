@@ -113,6 +113,7 @@ class FailsafeChecks(CommanderState):
         self._row_geofence(t, m, flying)
         self._row_battery(t)
         self._row_authority(t, dt, flying)
+        self._row_attitude(t, m, flying)
         if self._est_status is not None:
             self._row_estimator(t, flying)
 
@@ -274,6 +275,22 @@ class FailsafeChecks(CommanderState):
             if due is not None:
                 self._apply_failsafe(due)
 
+    def _row_attitude(self, t: float, m: SensorInput, flying: bool) -> None:
+        """Row `attitude` (failure_detector.py, PX4's failure detector): |φ| or |θ| beyond
+        FD_FAIL_R / FD_FAIL_P for FD_FAIL_*_TTRI while flying → Terminate; with CBRK_FLIGHTTERM =
+        121212 only a warning, except within COM_LKDOWN_TKO of lift-off (PX4's lockdown)."""
+        fs = self._fs
+        fd = fs.attitude
+        if fs.terminated and self._armed:  # armed again after a termination
+            fs.terminated = False
+        e = m.euler
+        failed = fd.update(t, e[0], e[1], flying)
+        if failed or fs.state["attitude"].active:
+            due = fs.condition("attitude", t, failed, fd.detail(t) if failed else "")
+            if due is not None:
+                act = Action.TERMINATE if fd.term_enabled or fd.in_lockdown_window(t) else Action.WARN
+                self._apply_failsafe(Due(due.key, act, due.detail), legacy=f"Critical failure detected ({due.detail})")
+
     def _apply_failsafe(self, due: Due, legacy: str | None = None, force: bool = False) -> None:
         """Apply a due action once, unless a stronger failsafe action is already in effect."""
         spec = SPECS[due.key]
@@ -293,6 +310,7 @@ class FailsafeChecks(CommanderState):
         self._event(f"{title}: {name}", spec.severity)
         if act == Action.TERMINATE:
             self._disarm(f"Flight termination: {spec.title}")
+            self._fs.terminated = True  # HEARTBEAT MAV_STATE_FLIGHT_TERMINATION until armed again
             return
         if not self.airborne:
             if due.key == "meas_loss":
