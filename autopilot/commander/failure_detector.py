@@ -12,7 +12,8 @@ PX4's semantics (src/modules/commander/failure_detector, failsafe/failsafe.cpp, 
 sets the flag only after the condition held for FD_FAIL_R_TTRI / FD_FAIL_P_TTRI and clears it
 at once. Within COM_LKDOWN_TKO of take-off the flag disarms ("lockdown") whatever the circuit
 breaker; later it terminates unless CBRK_FLIGHTTERM = 121212 (then it only warns). Where we
-differ (CBRK_FLIGHTTERM 0 by default, the window counted from lift-off): docs/safety.md.
+differ (CBRK_FLIGHTTERM 0 by default, the window counted from lift-off, an excursion that moves
+from roll to pitch counted as one): docs/safety.md.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ FD_PARAMS: tuple[Param, ...] = (
 
 class AttitudeDetector:
     """The roll and pitch flags with PX4's hysteresis (set after the trigger time, cleared at
-    once), and the lift-off time for the lockdown window. Limits cached in rad, refreshed when a
+    once), the same across the two axes, and the lift-off time for the lockdown window. Limits cached in rad, refreshed when a
     parameter changes (the commander calls `update` every tick)."""
 
     def __init__(self, params: ParamRegistry) -> None:
@@ -48,12 +49,15 @@ class AttitudeDetector:
         self.max_pitch = 0.0
         self.ttri_roll = 0.0  # [s]
         self.ttri_pitch = 0.0
+        self.ttri_any = 0.0  # the longer of the two
         self.lockdown_t = 0.0  # COM_LKDOWN_TKO [s]
         self.term_enabled = True  # CBRK_FLIGHTTERM != 121212
         self.roll_since = math.nan  # onset of |φ| > FD_FAIL_R (NaN: not beyond)
         self.pitch_since = math.nan
-        self.roll = False  # the flags
+        self.any_since = math.nan  # onset of either axis beyond its limit
+        self.roll = False  # the flags: PX4's per axis, and ours across the axes
         self.pitch = False
+        self.either = False
         self.active = False  # was checked on the last tick (flying)
         self.liftoff_t = 0.0  # when the checks became active (lift-off)
         self.phi = 0.0  # the angles of the last tick [rad]
@@ -67,6 +71,7 @@ class AttitudeDetector:
         self.max_pitch = math.radians(abs(g("FD_FAIL_P")))
         self.ttri_roll = g("FD_FAIL_R_TTRI")
         self.ttri_pitch = g("FD_FAIL_P_TTRI")
+        self.ttri_any = max(self.ttri_roll, self.ttri_pitch)
         self.lockdown_t = g("COM_LKDOWN_TKO")
         self.term_enabled = int(self.params.get("CBRK_FLIGHTTERM")) != FLIGHTTERM_DISABLED
 
@@ -76,8 +81,8 @@ class AttitudeDetector:
         if not active:
             if self.active:
                 self.active = False
-                self.roll = self.pitch = False
-                self.roll_since = self.pitch_since = math.nan
+                self.roll = self.pitch = self.either = False
+                self.roll_since = self.pitch_since = self.any_since = math.nan
             return False
         if not self.active:
             self.active = True
@@ -99,7 +104,18 @@ class AttitudeDetector:
         else:
             self.pitch_since = math.nan
             self.pitch = False
-        return self.roll or self.pitch
+        # across the axes (ours, not PX4's): a vehicle tumbling while it spins in yaw trades roll
+        # for pitch every quarter turn (Euler φ, θ are taken in the heading frame), so neither
+        # axis alone stays beyond for its trigger time although the tilt does; counted as one
+        # excursion, with the longer of the two trigger times (never earlier than PX4's flags)
+        if self.roll_since == self.roll_since or self.pitch_since == self.pitch_since:
+            if self.any_since != self.any_since:
+                self.any_since = t
+            self.either = t - self.any_since >= self.ttri_any
+        else:
+            self.any_since = math.nan
+            self.either = False
+        return self.roll or self.pitch or self.either
 
     def in_lockdown_window(self, t: float) -> bool:
         """Within COM_LKDOWN_TKO of lift-off (PX4's "right after take-off")."""
@@ -114,4 +130,7 @@ class AttitudeDetector:
         if self.pitch:
             out.append(f"pitch {math.degrees(self.theta):.0f}° > FD_FAIL_P {math.degrees(self.max_pitch):.0f}° "
                        f"for {t - self.pitch_since:.2f} s")
+        if not out and self.either:
+            out.append(f"roll {math.degrees(self.phi):.0f}°, pitch {math.degrees(self.theta):.0f}°: beyond "
+                       f"FD_FAIL_R / FD_FAIL_P for {t - self.any_since:.2f} s")
         return ", ".join(out)

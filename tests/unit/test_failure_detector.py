@@ -71,6 +71,29 @@ def test_each_axis_its_own_limit_and_time_and_zero_disables():
     assert first is None
 
 
+def test_an_excursion_moving_from_roll_to_pitch_counts_as_one():
+    # spinning in yaw, a tumbling vehicle trades roll for pitch every quarter turn: neither axis
+    # stays beyond for 0.3 s, the two together do (ours; PX4's flags are per axis)
+    d = AttitudeDetector(ParamRegistry())
+    t, first = 0.0, None
+    for k in range(6):
+        phi, theta = (R(70.0), R(20.0)) if k % 2 == 0 else (R(30.0), R(-70.0))
+        t, f = _feed(d, t, 0.08, phi, theta)
+        first = first or f
+    assert first is not None and 0.3 <= first <= 0.3 + DT + 1e-9
+    assert d.either and not d.roll and not d.pitch
+    assert "beyond FD_FAIL_R / FD_FAIL_P for 0.30 s" in d.detail(first)
+    # the longer of the two trigger times
+    reg = ParamRegistry()
+    d = AttitudeDetector(reg)
+    reg.set("FD_FAIL_P_TTRI", 0.5)
+    t, first = 0.0, None
+    for k in range(10):
+        t, f = _feed(d, t, 0.08, *((R(70.0), 0.0) if k % 2 == 0 else (0.0, R(70.0))))
+        first = first or f
+    assert first is not None and 0.5 <= first <= 0.5 + DT + 1e-9
+
+
 def test_not_checked_while_not_flying():
     d = AttitudeDetector(ParamRegistry())
     t, first = _feed(d, 0.0, 1.0, R(90.0), active=False)
