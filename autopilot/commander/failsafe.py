@@ -143,7 +143,8 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
     FailsafeSpec(
         "attitude", "attitude failure",
         "PX4's failure detector: roll above FD_FAIL_R or pitch above FD_FAIL_P for longer than "
-        "FD_FAIL_R_TTRI / FD_FAIL_P_TTRI, while flying",
+        "FD_FAIL_R_TTRI / FD_FAIL_P_TTRI (an excursion moving from one axis to the other counts as "
+        "one), while flying",
         ("FD_FAIL_R", "FD_FAIL_P", "FD_FAIL_R_TTRI", "FD_FAIL_P_TTRI", "COM_LKDOWN_TKO"), "CBRK_FLIGHTTERM",
         "Terminate (motors off, disarm); CBRK_FLIGHTTERM = 121212: warn, but disarm within COM_LKDOWN_TKO "
         "of lift-off",
