@@ -17,7 +17,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
-from test_commander_closed_loop import Flight  # noqa: E402
+from support.flight import Flight  # noqa: E402
 
 from autopilot.commander import FlightMode, MissionItem  # noqa: E402
 
