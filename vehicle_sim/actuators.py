@@ -46,6 +46,7 @@ class Actuators:
 
     __slots__ = (
         "lim", "dt", "_em_h", "_em_1", "_es_h", "_es_1",
+        "_wmin", "_wmax", "_dmax", "_stau", "_srate",  # the limits as plain floats (read per step)
         "w1", "w2", "dx", "dy",  # actual outputs at the current time
         "c_w1", "c_w2", "c_dx", "c_dy",  # commands after limits (held over the step)
         "armed",
@@ -56,6 +57,11 @@ class Actuators:
     def __init__(self, lim: ActuatorLimits, dt: float, initial: Command4 = (0.0, 0.0, 0.0, 0.0)) -> None:
         self.lim = lim
         self.dt = dt
+        self._wmin: float = lim.omega_min
+        self._wmax: float = lim.omega_max
+        self._dmax: float = lim.delta_max
+        self._stau: float = lim.servo_tau
+        self._srate: float = lim.servo_rate_max
         self._em_h = math.exp(-0.5 * dt / lim.motor_tau)
         self._em_1 = math.exp(-dt / lim.motor_tau)
         self._es_h = math.exp(-0.5 * dt / lim.servo_tau)
@@ -76,12 +82,12 @@ class Actuators:
 
     def command(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool) -> None:
         """Set the held command (physical units); applies the limits and the disarmed rule."""
-        lim = self.lim
         self.armed = armed
         if armed:
-            self.c_w1 = _clamp(omega1, lim.omega_min, lim.omega_max)
-            self.c_w2 = _clamp(omega2, lim.omega_min, lim.omega_max)
-            dm = lim.delta_max
+            lo, hi = self._wmin, self._wmax
+            self.c_w1 = _clamp(omega1, lo, hi)
+            self.c_w2 = _clamp(omega2, lo, hi)
+            dm = self._dmax
             self.c_dx = _clamp(delta_cx, -dm, dm)
             self.c_dy = _clamp(delta_cy, -dm, dm)
         else:
@@ -89,7 +95,6 @@ class Actuators:
 
     def advance(self) -> None:
         """Move the outputs one step; keeps start (p_*), mid (h_*) and end (current) values."""
-        lim = self.lim
         self.p_w1, self.p_w2, self.p_dx, self.p_dy = self.w1, self.w2, self.dx, self.dy
         c1, c2 = self.c_w1, self.c_w2
         # Ω(s) = Ωc + (Ω0 − Ωc) e^{−s/τm}
@@ -97,7 +102,7 @@ class Actuators:
         self.h_w2 = c2 + (self.w2 - c2) * self._em_h
         self.w1 = c1 + (self.w1 - c1) * self._em_1
         self.w2 = c2 + (self.w2 - c2) * self._em_1
-        tau, r, dt = lim.servo_tau, lim.servo_rate_max, self.dt
+        tau, r, dt = self._stau, self._srate, self.dt
         band = r * tau
         dx0, dy0 = self.dx, self.dy
         cx, cy = self.c_dx, self.c_dy

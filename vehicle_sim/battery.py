@@ -68,17 +68,19 @@ class Battery:
     """State of charge, voltage and current; `step` once per physics step (plain floats)."""
 
     __slots__ = ("cfg", "gamma1", "gamma2", "charge", "voltage", "current", "power", "consumed_mah",
-                 "consumed_wh", "_cap_as", "_ocv0", "_docv", "_inv_eff")
+                 "consumed_wh", "_cap_as", "_ocv0", "_docv", "_inv_eff", "_p_av", "_r_int")
 
     def __init__(self, cfg: BatteryConfig, gamma1: float, gamma2: float) -> None:
         self.cfg = cfg
         self.gamma1 = gamma1  # γ1 [N·m·s²/rad²]
         self.gamma2 = gamma2  # γ2
-        self._cap_as = cfg.capacity_mah * 3.6  # [A·s]
-        self._ocv0 = cfg.cells * cfg.v_empty
-        self._docv = cfg.cells * (cfg.v_full - cfg.v_empty)
+        self._cap_as: float = cfg.capacity_mah * 3.6  # [A·s]
+        self._ocv0: float = cfg.cells * cfg.v_empty
+        self._docv: float = cfg.cells * (cfg.v_full - cfg.v_empty)
         self._inv_eff = 1.0 / cfg.efficiency
-        self.charge = cfg.initial_charge  # s ∈ [0, 1]
+        self._p_av: float = cfg.p_avionics  # the config's floats, read every step
+        self._r_int: float = cfg.r_int
+        self.charge: float = cfg.initial_charge  # s ∈ [0, 1]
         self.consumed_mah = 0.0
         self.consumed_wh = 0.0
         self.power = 0.0
@@ -97,9 +99,9 @@ class Battery:
     def load(self, w1: float, w2: float) -> tuple[float, float, float]:
         """(P_el [W], V [V], I [A]) drawn at rotor speeds Ω1, Ω2 now (no state change)."""
         a1, a2 = abs(w1), abs(w2)
-        p = (self.gamma1 * a1 * a1 * a1 + self.gamma2 * a2 * a2 * a2) * self._inv_eff + self.cfg.p_avionics
+        p = (self.gamma1 * a1 * a1 * a1 + self.gamma2 * a2 * a2 * a2) * self._inv_eff + self._p_av
         ocv = self._ocv0 + self._docv * self.charge
-        disc = ocv * ocv - 4.0 * p * self.cfg.r_int
+        disc = ocv * ocv - 4.0 * p * self._r_int
         v = 0.5 * (ocv + math.sqrt(disc)) if disc > 0.0 else 0.5 * ocv  # V² − OCV V + P R = 0
         return p, v, (p / v if v > 0.0 else 0.0)
 

@@ -187,6 +187,21 @@ class Gust(Element):
             acc[11] += u[2]
 
 
+class Until(Element):
+    """An element switched off at `t_end` (runtime injection of the paper profiles, which have no
+    end time). Here, not in `injection`: a compiled class takes no interpreted subclass."""
+
+    def __init__(self, inner: Element, t_end: float) -> None:
+        self.inner = inner
+        self.t_end = t_end
+        self.name = inner.name
+        self.offset: int = getattr(inner, "offset", -1)
+
+    def add(self, t: float, acc: list[float]) -> None:
+        if t < self.t_end:
+            self.inner.add(t, acc)
+
+
 class Disturbances:
     """The parsed schedule; `evaluate(t, acc)` fills the 12-float accumulator."""
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, replace
+from typing import Any
 
 from simlink.measurement import GpsFix
 from vehicle_sim.geodesy import LocalToGlobal
@@ -119,6 +120,11 @@ class GpsReceiver:
                      sats=c.sats if d.sats is None else d.sats)
         self._q.append((k + self.delay_steps, fix))
 
+    def next_output(self) -> int:
+        """The step at which the next queued fix is output (`NEVER`-like 1 << 62 if none)."""
+        q = self._q
+        return q[0][0] if q else 1 << 62
+
     def release(self, k: int) -> None:
         """Output the fixes due by step k."""
         q = self._q
@@ -129,7 +135,7 @@ class GpsReceiver:
                 self.seq += 1
 
 
-def degrade(active: list[dict]) -> GpsDegradation:
+def degrade(active: list[dict[str, Any]]) -> GpsDegradation:
     """Combine active GPS failures (dicts of `vehicle_sim.failures` GPS fields) into one."""
     if not active:
         return NOMINAL

@@ -40,7 +40,7 @@ import math
 from pymavlink.dialects.v20 import common as mavlink
 
 from simlink.frames import vec_flip
-from vehicle_sim.disturbances import INF, Disturbances, Element, Gust, PaperProfile, Window
+from vehicle_sim.disturbances import INF, Disturbances, Element, Gust, PaperProfile, Until, Window
 from vehicle_sim.failure_command import TYPE_OF_KIND, FailureCommand, FailureRefused
 from vehicle_sim.rng import NormalStream
 
@@ -130,7 +130,7 @@ class DisturbanceInjector:
             else:  # Γ̄ext, applied by the plant as M_true(η) Γ̄ext
                 el = PaperProfile(6, 1.0, (t0, t0, t0), v, w, True, name)
             if t1 < INF:
-                return _Until(el, t1)
+                return Until(el, t1)
             return el
         raise InjectError(f"kind {kind} is not one of 0..8 ({', '.join(KIND_NAMES)})")
 
@@ -207,19 +207,6 @@ class DisturbanceInjector:
         buf = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) & 0xFF
         return buf
-
-
-class _Until(Element):
-    """An element switched off at `t_end` (for the paper profiles, which have no end time)."""
-
-    def __init__(self, inner: Element, t_end: float) -> None:
-        self.inner, self.t_end = inner, t_end
-        self.name = inner.name
-        self.offset = getattr(inner, "offset", -1)
-
-    def add(self, t: float, acc: list[float]) -> None:
-        if t < self.t_end:
-            self.inner.add(t, acc)
 
 
 def _start(el: Element) -> float:

@@ -31,43 +31,48 @@ class SensorSuite:
         self.cfg = cfg
         dt = 1.0 / phys
         mc, bc, gc = cfg.mag, cfg.baro, cfg.gps
-        self.mag_dev = Magnetometer(mc, NormalStream(seed, "sensors.mag")) if mc.enabled else None
-        self.baro_dev = None
+        self.mag_dev: Magnetometer | None = Magnetometer(mc, NormalStream(seed, "sensors.mag")) if mc.enabled else None
+        self.baro_dev: Barometer | None = None
         if bc.enabled:
             every_b = 1 if bc.rate_hz is None else round(phys / bc.rate_hz)
             self.baro_dev = Barometer(bc, home[2], NormalStream(seed, "sensors.baro.noise"),
                                       NormalStream(seed, "sensors.baro.drift"), every_b * dt)
-        self.gps_dev = None
+        self.gps_dev: GpsReceiver | None = None
         if gc.enabled:
             self.gps_dev = GpsReceiver(gc, round(phys / gc.rate_hz), round(gc.latency * phys), home,
                                        {k: NormalStream(seed, f"sensors.gps.{k}") for k in ("white", "markov", "vel")})
-        self._every = (
+        self._every: tuple[int, int, int] = (
             round(phys / mc.rate_hz) if self.mag_dev else 0,
             round(phys / bc.rate_hz) if self.baro_dev and bc.rate_hz is not None else 0,
             self.gps_dev.every if self.gps_dev else 0,
         )
         self._nan3: Vec3 = (math.nan, math.nan, math.nan)
         self._read_t = -1.0
-        self.next_k = 0  # the first sample is at step 0 (`step` at reset)
+        self.next_k: int = 0  # the first sample is at step 0 (`step` at reset)
 
     def step(self, k: int, s: list[float], thrust_frac: float) -> None:
         """Sample what is due at step k from the state list s (pos, vel, q, rates)."""
         em, eb, eg = self._every
-        if em and k % em == 0:
-            self.mag_dev.sample((s[6], s[7], s[8], s[9]))  # type: ignore[union-attr]
-        if eb and k % eb == 0:
-            self.baro_dev.sample(s[2], thrust_frac)  # type: ignore[union-attr]
+        m = self.mag_dev
+        if m is not None and em and k % em == 0:
+            m.sample((s[6], s[7], s[8], s[9]))
+        b = self.baro_dev
+        if b is not None and eb and k % eb == 0:
+            b.sample(s[2], thrust_frac)
         g = self.gps_dev
         if g is not None:
             if k % eg == 0:
                 g.push(k, (s[0], s[1], s[2]), (s[3], s[4], s[5]))
             g.release(k)
         nxt = NEVER
-        for e in self._every:
-            if e:
-                nxt = min(nxt, (k // e + 1) * e)
-        if g is not None and g._q:
-            nxt = min(nxt, g._q[0][0])
+        if em:
+            nxt = min(nxt, (k // em + 1) * em)
+        if eb:
+            nxt = min(nxt, (k // eb + 1) * eb)
+        if eg:
+            nxt = min(nxt, (k // eg + 1) * eg)
+        if g is not None:
+            nxt = min(nxt, g.next_output())
         self.next_k = nxt
 
     def readout(self, t: float, z: float, thrust_frac: float) -> SensorSuite:
@@ -85,32 +90,32 @@ class SensorSuite:
     # ---- simlink.measurement.AuxReadout -------------------------------------------------------
     @property
     def mag(self) -> Vec3:
-        return self.mag_dev.mag if self.mag_dev else self._nan3
+        return self.mag_dev.mag if self.mag_dev is not None else self._nan3
 
     @property
     def mag_seq(self) -> int:
-        return self.mag_dev.seq if self.mag_dev else 0
+        return self.mag_dev.seq if self.mag_dev is not None else 0
 
     @property
     def baro_pressure(self) -> float:
-        return self.baro_dev.pressure if self.baro_dev else math.nan
+        return self.baro_dev.pressure if self.baro_dev is not None else math.nan
 
     @property
     def baro_temp(self) -> float:
-        return self.baro_dev.temp if self.baro_dev else math.nan
+        return self.baro_dev.temp if self.baro_dev is not None else math.nan
 
     @property
     def baro_alt(self) -> float:
-        return self.baro_dev.alt if self.baro_dev else math.nan
+        return self.baro_dev.alt if self.baro_dev is not None else math.nan
 
     @property
     def baro_seq(self) -> int:
-        return self.baro_dev.seq if self.baro_dev else 0
+        return self.baro_dev.seq if self.baro_dev is not None else 0
 
     @property
     def gps(self) -> GpsFix | None:
-        return self.gps_dev.gps if self.gps_dev else None
+        return self.gps_dev.gps if self.gps_dev is not None else None
 
     @property
     def gps_seq(self) -> int:
-        return self.gps_dev.seq if self.gps_dev else 0
+        return self.gps_dev.seq if self.gps_dev is not None else 0

@@ -89,6 +89,25 @@ class ImuConfig:
                 or self.gyro_vibration != 0.0 or math.isfinite(self.accel_range) or math.isfinite(self.gyro_range))
 
 
+def _any_nonzero(v: Vec3) -> bool:
+    return v[0] != 0.0 or v[1] != 0.0 or v[2] != 0.0
+
+
+def _add_scaled(b: Vec3, s: float, d: Vec3) -> Vec3:
+    """b + s·d per axis (the turn-on bias: configured value plus σ times a draw)."""
+    return (b[0] + s * d[0], b[1] + s * d[1], b[2] + s * d[2])
+
+
+def _outside(v: Vec3, r: float) -> bool:
+    return v[0] > r or v[0] < -r or v[1] > r or v[1] < -r or v[2] > r or v[2] < -r
+
+
+def _clip3(v: Vec3, r: float) -> Vec3:
+    return (r if v[0] > r else -r if v[0] < -r else v[0],
+            r if v[1] > r else -r if v[1] < -r else v[1],
+            r if v[2] > r else -r if v[2] < -r else v[2])
+
+
 class StateSensor:
     """Sample / noise / delay pipeline for the full-state measurement."""
 
@@ -100,7 +119,8 @@ class StateSensor:
         self.delay_steps = delay_steps
         self._q: deque[tuple[int, StateMeasurement]] = deque()
         self._rng = (rngs["pos"], rngs["vel"], rngs["euler"], rngs["rates"])
-        self._on = tuple(any(s != 0.0 for s in sig) for sig in (cfg.noise_pos, cfg.noise_vel, cfg.noise_euler, cfg.noise_rates))
+        self._on = (_any_nonzero(cfg.noise_pos), _any_nonzero(cfg.noise_vel),
+                    _any_nonzero(cfg.noise_euler), _any_nonzero(cfg.noise_rates))
         self.latest = StateMeasurement()
 
     def _make(self, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> StateMeasurement:
@@ -126,7 +146,8 @@ class StateSensor:
     @property
     def noisy(self) -> bool:
         """True if a sample draws noise (so every sample must be made, for the streams)."""
-        return any(self._on)
+        on = self._on
+        return on[0] or on[1] or on[2] or on[3]
 
     def prime(self, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3) -> None:
         """Initial sample at reset: available at once (the state is taken as constant before t0)."""
@@ -160,27 +181,29 @@ class Imu:
     """IMU sample from the true specific force and body rate."""
 
     __slots__ = ("cfg", "every", "ab", "gb", "_ra", "_rg", "latest", "_rw", "_dt", "_phase",
-                 "_vib_phase0", "clipped")
+                 "_vib_phase0", "_vib_phase1", "clipped")
 
     def __init__(self, cfg: ImuConfig, every: int, rngs: dict[str, NormalStream], dt: float = 0.0) -> None:
         self.cfg = cfg
         self.every = every
         self._ra = rngs["accel"]
         self._rg = rngs["gyro"]
-        self._rw = rngs.get("bias_walk")  # the extended sample's streams (None: not extended)
+        self._rw: NormalStream | None = rngs.get("bias_walk")  # the extended sample's streams (None: not extended)
         self._dt = dt * every  # time between samples [s]
         self._phase = 0.0  # upper-rotor angle [rad] (vibration)
         vib = rngs.get("vibration")
         # uniform phases per axis: the angle of a standard normal pair is uniform on (−π, π]
-        self._vib_phase0 = tuple(math.atan2(vib.one(), vib.one()) for _ in range(6)) if vib else (0.0,) * 6
+        ph = [math.atan2(vib.one(), vib.one()) for _ in range(6)] if vib is not None else [0.0] * 6
+        self._vib_phase0: Vec3 = (ph[0], ph[1], ph[2])  # accel axes
+        self._vib_phase1: Vec3 = (ph[3], ph[4], ph[5])  # gyro axes
         self.clipped = 0  # samples with a clipped axis (a test and a log read it)
         rb = rngs["bias"]
         sa, sg = cfg.accel_bias_sigma, cfg.gyro_bias_sigma
         # Turn-on biases are drawn even when σ = 0 so that changing σ never shifts other streams.
         da = rb.three()
         dg = rb.three()
-        self.ab = tuple(b + sa * d for b, d in zip(cfg.accel_bias, da, strict=True))
-        self.gb = tuple(b + sg * d for b, d in zip(cfg.gyro_bias, dg, strict=True))
+        self.ab: Vec3 = _add_scaled(cfg.accel_bias, sa, da)
+        self.gb: Vec3 = _add_scaled(cfg.gyro_bias, sg, dg)
         self.latest = ImuSample()
 
     @property
@@ -207,14 +230,17 @@ class Imu:
             self._phase = (self._phase + omega1 * self._dt) % TWO_PI  # once per revolution
             load = (omega1 / omega_max) ** 2 if omega_max > 0.0 else 0.0
             va, vg, ph, p0 = c.accel_vibration * load, c.gyro_vibration * load, self._phase, self._vib_phase0
-            acc = tuple(a + va * math.sin(ph + p) for a, p in zip(acc, p0[:3], strict=True))  # type: ignore[assignment]
-            gyr = tuple(g + vg * math.sin(ph + p) for g, p in zip(gyr, p0[3:], strict=True))  # type: ignore[assignment]
+            p1 = self._vib_phase1
+            acc = (acc[0] + va * math.sin(ph + p0[0]), acc[1] + va * math.sin(ph + p0[1]),
+                   acc[2] + va * math.sin(ph + p0[2]))
+            gyr = (gyr[0] + vg * math.sin(ph + p1[0]), gyr[1] + vg * math.sin(ph + p1[1]),
+                   gyr[2] + vg * math.sin(ph + p1[2]))
         ra, rg = c.accel_range, c.gyro_range
-        ca = tuple(ra if a > ra else -ra if a < -ra else a for a in acc)
-        cg = tuple(rg if g > rg else -rg if g < -rg else g for g in gyr)
-        if ca != tuple(acc) or cg != tuple(gyr):
+        if _outside(acc, ra) or _outside(gyr, rg):  # an axis is clipped (NaN never is)
             self.clipped += 1
-        self.latest = ImuSample(t, ca, cg)  # type: ignore[arg-type]
+        ca = _clip3(acc, ra)
+        cg = _clip3(gyr, rg)
+        self.latest = ImuSample(t, ca, cg)
 
     def sample(self, t: float, f_body: Vec3, rates: Vec3) -> None:
         c, ab, gb = self.cfg, self.ab, self.gb

@@ -43,11 +43,12 @@ from vehicle_sim.rigid_body import P as IP
 from vehicle_sim.rigid_body import Q as IQ
 from vehicle_sim.rigid_body import R as IR
 from vehicle_sim.rng import NormalStream
-from vehicle_sim.rotor import hover_speeds, rotor_wrench
+from vehicle_sim.rotor import Rotor, Wrench, hover_speeds
 from vehicle_sim.schema import Node
 from vehicle_sim.sensor_suite import SensorSuite
 from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
 from vehicle_sim.sim_config import SimConfig, load_config, load_config_file
+from vehicle_sim.vehicle import ActuatorLimits, RotorParams
 
 Vec3 = tuple[float, float, float]
 ZERO3: Vec3 = (0.0, 0.0, 0.0)
@@ -77,6 +78,7 @@ class Simulator:
     """Fixed-step simulator of the coaxial vehicle; see the module docstring."""
 
     def __init__(self, config: Any = None, file: str = "<scenario>") -> None:
+        self.home: Home = DEFAULT_HOME  # kept across resets (`set_home`)
         self.reset(config, file)
 
     @classmethod
@@ -96,38 +98,43 @@ class Simulator:
             cfg = load_config_file(config)
         else:
             cfg = load_config(config, file)
-        self.cfg = cfg
+        self.cfg: SimConfig = cfg
         pv = cfg.plant
-        self.dt = cfg.dt
-        self.mass = pv.body.mass
-        self.g = pv.body.g
-        self.J = pv.body.inertia
-        self.rotor = pv.rotor
-        self.limits = pv.actuators
+        self.dt: float = cfg.dt
+        self.mass: float = pv.body.mass
+        self.g: float = pv.body.g
+        self.J: Vec3 = pv.body.inertia
+        self.rotor: RotorParams = pv.rotor
+        self._rotor = Rotor(pv.rotor)  # the same parameters as plain floats (eqs. 2–3 per step)
+        self.limits: ActuatorLimits = pv.actuators
         self.body = RigidBody(pv.body.mass, pv.body.g, pv.body.inertia)
         self.dist: Disturbances = parse_disturbances(cfg.disturbances_node, self.mass, cfg.seed, self.dt)
-        self._has_dist = bool(self.dist.elements)
-        self._c_drag = cfg.drag_coeff if self.dist.has_air else 0.0
-        self._acc = [0.0] * 12
+        self._has_dist: bool = len(self.dist.elements) > 0
+        self._c_drag: float = cfg.drag_coeff if self.dist.has_air else 0.0
+        self._acc: list[float] = [0.0] * 12
         self._fext: Vec3 = ZERO3
         self._text: Vec3 = ZERO3
         self._gnorm: Vec3 | None = None
         self._air: Vec3 = ZERO3
         ini = cfg.initial
-        self.ground = cfg.ground
-        self.landed = cfg.ground and ini.pos[2] <= 0.0
-        q = euler_to_quat(*ini.euler)
-        self.s = [*ini.pos, *ini.vel, *q, *ini.rates]
-        rs = ini.rotor_speeds
-        if rs is None:
-            rs = (0.0, 0.0) if self.landed else "hover"
-        if rs == "hover":
+        self.ground: bool = cfg.ground
+        self.landed: bool = cfg.ground and ini.pos[2] <= 0.0
+        q = euler_to_quat(ini.euler[0], ini.euler[1], ini.euler[2])
+        p, v, w = ini.pos, ini.vel, ini.rates
+        self.s: list[float] = [p[0], p[1], p[2], v[0], v[1], v[2], q[0], q[1], q[2], q[3], w[0], w[1], w[2]]
+        rs0 = ini.rotor_speeds
+        rs: tuple[float, float]
+        if rs0 is None:  # at rest on the ground, hovering in the air
+            rs = (0.0, 0.0) if self.landed else hover_speeds(pv)
+        elif isinstance(rs0, str):  # "hover"
             rs = hover_speeds(pv)
+        else:
+            rs = (rs0[0], rs0[1])
         self.act = Actuators(self.limits, self.dt, (rs[0], rs[1], ini.swashplate[0], ini.swashplate[1]))
         a = self.act
-        self._wr_end = rotor_wrench(self.rotor, a.w1, a.w2, a.dx, a.dy)
-        self.k = 0
-        self.t = 0.0
+        self._wr_end: Wrench = self._rotor.wrench(a.w1, a.w2, a.dx, a.dy)
+        self.k: int = 0
+        self.t: float = 0.0
         seed = cfg.seed
         ss = cfg.state_sensor
         every = 1 if ss.rate_hz is None else round(cfg.physics_rate_hz / ss.rate_hz)
@@ -136,14 +143,13 @@ class Simulator:
             {k: NormalStream(seed, f"sensors.state.{k}") for k in ("pos", "vel", "euler", "rates")},
         )
         ic = cfg.imu
-        self._imu_ext = ic.extended
+        self._imu_ext: bool = ic.extended
         imu_streams = ("accel", "gyro", "bias") + (("bias_walk", "vibration") if ic.extended else ())
         self._imu = Imu(
             ic, 1 if ic.rate_hz is None else round(cfg.physics_rate_hz / ic.rate_hz),
             {k: NormalStream(seed, f"sensors.imu.{k}") for k in imu_streams}, self.dt,
         )
-        self._kappa = (pv.rotor.kappa_alpha, pv.rotor.kappa_beta, pv.body.mass * pv.body.g)
-        self.home: Home = getattr(self, "home", DEFAULT_HOME)  # kept across resets (`set_home`)
+        self._kappa: Vec3 = (pv.rotor.kappa_alpha, pv.rotor.kappa_beta, pv.body.mass * pv.body.g)
         self._build_suite()
         if self._has_dist:
             self._eval_disturbance(0.0)
@@ -152,14 +158,14 @@ class Simulator:
         self.battery = Battery(cfg.battery, pv.rotor.gamma1, pv.rotor.gamma2)
         fl = parse_failures(cfg.disturbances_node, seed)
         self.failures = FailureSet(fl, seed)
-        self._fail_on = bool(fl)
-        self._meas_out = self.sensor.latest
+        self._fail_on: bool = len(fl) > 0
+        self._meas_out: StateMeasurement = self.sensor.latest
         # a sample made every step, noise-free and undelayed, is superseded by the next step's
         # (failures may keep per-step state: never skip with failures configured)
-        ss, im = self.sensor, self._imu
-        self._skippable = (not self._fail_on and ss.every == 1 and ss.delay_steps == 0
-                           and not ss.noisy and im.every == 1 and not im.noisy
-                           and not im.cfg.extended)  # a bias walk must step at every sample
+        sen, im = self.sensor, self._imu
+        self._skippable: bool = (not self._fail_on and sen.every == 1 and sen.delay_steps == 0
+                                 and not sen.noisy and im.every == 1 and not im.noisy
+                                 and not im.cfg.extended)  # a bias walk must step at every sample
         if self._fail_on:
             self.failures.update(0.0, self.act)
             self._meas_out = self.failures.measurement(self.sensor.latest)
@@ -197,7 +203,7 @@ class Simulator:
         return self.aux.readout(self.t, self.s[2], self._thrust_frac())
 
     # ------------------------------------------------------------------ failure injection
-    def inject_failure(self, spec: dict) -> str:
+    def inject_failure(self, spec: dict[str, Any]) -> str:
         """Start a failure now (a `failures` list entry; `t_start` defaults to now); logged.
         Returns its name (for `clear_failure`). Raises ConfigError on a bad entry."""
         fs = self.failures
@@ -244,7 +250,9 @@ class Simulator:
         return self._advance(True)
 
     def _command(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool) -> None:
-        if not (math.isfinite(omega1) and math.isfinite(omega2) and math.isfinite(delta_cx) and math.isfinite(delta_cy)):
+        # x − x is 0.0 for every finite x and NaN for ±inf and NaN: one test for the four
+        # (math.isfinite is a Python-level call from compiled code)
+        if (omega1 - omega1) + (omega2 - omega2) + (delta_cx - delta_cx) + (delta_cy - delta_cy) != 0.0:
             raise ValueError(f"non-finite actuator command {(omega1, omega2, delta_cx, delta_cy)!r}")
         self.act.command(omega1, omega2, delta_cx, delta_cy, armed)
 
@@ -255,22 +263,23 @@ class Simulator:
         act.advance()
         s = self.s
         h = self.dt
-        rp = self.rotor
+        rp = self._rotor
         fl = self.failures
+        g1 = g2 = 1.0  # √efficiency per rotor (1.0: no failure; x·1.0 == x)
         if self._fail_on:
             fl.update(self.t, act)
             if fl.servo_on:
                 fl.apply_servo(act, h)
             if fl.gps_changed:
                 self._sync_gps_failures()
-        g1, g2 = fl.gain1, fl.gain2  # √efficiency per rotor (1.0: no failure; x·1.0 == x)
+            g1, g2 = fl.gain1, fl.gain2
         if self._has_dist:
             self.dist.advance()
             self._eval_disturbance(self.t + 0.5 * h)
         f_ext, t_ext = self._fext, self._text
         wr0 = self._wr_end  # the actuator state at the step start is the last step's end state
-        wrh = rotor_wrench(rp, act.h_w1 * g1, act.h_w2 * g2, act.h_dx, act.h_dy)
-        wr1 = self._wr_end = rotor_wrench(rp, act.w1 * g1, act.w2 * g2, act.dx, act.dy)
+        wrh = rp.wrench(act.h_w1 * g1, act.h_w2 * g2, act.h_dx, act.h_dy)
+        wr1 = self._wr_end = rp.wrench(act.w1 * g1, act.w2 * g2, act.dx, act.dy)
         self.battery.step(h, act.h_w1, act.h_w2)  # P = γ1Ω1³ + γ2Ω2³ over the step (mid-step Ω)
         if self.landed:
             qw, qx, qy, qz = s[QW], s[QX], s[QY], s[QZ]
@@ -305,7 +314,7 @@ class Simulator:
         """Replace the schedule mid-run (runtime injection, `vehicle_sim.injection`); takes effect
         from the next step."""
         self.dist = dist
-        self._has_dist = bool(dist.elements)
+        self._has_dist = len(dist.elements) > 0
         self._c_drag = self.cfg.drag_coeff if dist.has_air else 0.0
         self._eval_disturbance(self.t)
 
