@@ -39,13 +39,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Final
 
 from vehicle_sim.rng import NormalStream
 from vehicle_sim.schema import Node
 
 Vec3 = tuple[float, float, float]
-INF = math.inf
-_ZERO12 = (0.0,) * 12
+INF: Final = math.inf
 
 TYPES = (
     "paper_force", "paper_moment",
@@ -220,7 +220,8 @@ class Disturbances:
         return tuple(sorted({t for e in self.elements for t in e.switch_on_times() if t > 0.0}))
 
     def evaluate(self, t: float, acc: list[float]) -> None:
-        acc[:] = _ZERO12
+        for i in range(12):
+            acc[i] = 0.0
         for e in self.elements:
             e.add(t, acc)
 

@@ -11,12 +11,13 @@ The simulator's world is the flat plane itself: the vehicle at z = 0 and 1 km fr
 from __future__ import annotations
 
 import math
+from typing import Final
 
 Vec3 = tuple[float, float, float]
 
-_A = 6378137.0  # WGS84 semi-major axis [m]
-_F = 1.0 / 298.257223563
-_E2 = _F * (2.0 - _F)  # first eccentricity squared
+_A: Final = 6378137.0  # WGS84 semi-major axis [m]
+_F: Final = 1.0 / 298.257223563
+_E2: Final = _F * (2.0 - _F)  # first eccentricity squared
 
 
 class LocalToGlobal:

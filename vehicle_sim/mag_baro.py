@@ -16,16 +16,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 from simlink.frames import rotate_to_body
 from vehicle_sim.rng import NormalStream
 
 Vec3 = tuple[float, float, float]
-ZERO3: Vec3 = (0.0, 0.0, 0.0)
-P0_PA = 101325.0  # ISA sea-level pressure [Pa]
-T0_C = 15.0  # ISA sea-level temperature [°C]
-LAPSE = 0.0065  # ISA temperature lapse [K/m]
-_K, _N = 2.25577e-5, 5.25588  # ISA troposphere constants (h in m)
+ZERO3: Final[Vec3] = (0.0, 0.0, 0.0)
+P0_PA: Final = 101325.0  # ISA sea-level pressure [Pa]
+T0_C: Final = 15.0  # ISA sea-level temperature [°C]
+LAPSE: Final = 0.0065  # ISA temperature lapse [K/m]
+_K: Final = 2.25577e-5  # ISA troposphere constants (h in m)
+_N: Final = 5.25588
 
 
 def isa_pressure(h: float) -> float:

@@ -19,14 +19,27 @@ Pure Python floats: this runs at 1 kHz, where small numpy arrays cost more than 
 from __future__ import annotations
 
 import math
+from typing import Final
 
 Wrench = tuple[float, float, float, float, float, float]
 Vec3 = tuple[float, float, float]
 #: (υ̇, q̇, Ω̇_b): the ten derivatives `RigidBody._f` returns (types let a compiler unbox them)
 Deriv = tuple[float, float, float, float, float, float, float, float, float, float]
 
-# Indices into the 13-float state list.
-X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, P, Q, R = range(13)
+# Indices into the 13-float state list (Final: a compiler inlines them).
+X: Final = 0
+Y: Final = 1
+Z: Final = 2
+VX: Final = 3
+VY: Final = 4
+VZ: Final = 5
+QW: Final = 6
+QX: Final = 7
+QY: Final = 8
+QZ: Final = 9
+P: Final = 10
+Q: Final = 11
+R: Final = 12
 
 
 class RigidBody:
@@ -121,22 +134,21 @@ class RigidBody:
         g_norm: a normalized torque Γ̄ext (rad/s², η-coordinates) applied as J Ψ(η) Γ̄ext at each
         stage (the paper's normalized moment reading), or None.
         """
-        f = self._f
         x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = s
         h2 = 0.5 * h
-        a1, b1, c1, w1, i1, j1, k1, p1, q1, r1 = f(vx, vy, vz, qw, qx, qy, qz, p, q, r, wr0, f_ext, t_ext, air, c_drag, g_norm)
+        a1, b1, c1, w1, i1, j1, k1, p1, q1, r1 = self._f(vx, vy, vz, qw, qx, qy, qz, p, q, r, wr0, f_ext, t_ext, air, c_drag, g_norm)
         vx2, vy2, vz2 = vx + h2 * a1, vy + h2 * b1, vz + h2 * c1
-        a2, b2, c2, w2, i2, j2, k2, p2, q2, r2 = f(
+        a2, b2, c2, w2, i2, j2, k2, p2, q2, r2 = self._f(
             vx2, vy2, vz2, qw + h2 * w1, qx + h2 * i1, qy + h2 * j1, qz + h2 * k1,
             p + h2 * p1, q + h2 * q1, r + h2 * r1, wrh, f_ext, t_ext, air, c_drag, g_norm,
         )
         vx3, vy3, vz3 = vx + h2 * a2, vy + h2 * b2, vz + h2 * c2
-        a3, b3, c3, w3, i3, j3, k3, p3, q3, r3 = f(
+        a3, b3, c3, w3, i3, j3, k3, p3, q3, r3 = self._f(
             vx3, vy3, vz3, qw + h2 * w2, qx + h2 * i2, qy + h2 * j2, qz + h2 * k2,
             p + h2 * p2, q + h2 * q2, r + h2 * r2, wrh, f_ext, t_ext, air, c_drag, g_norm,
         )
         vx4, vy4, vz4 = vx + h * a3, vy + h * b3, vz + h * c3
-        a4, b4, c4, w4, i4, j4, k4, p4, q4, r4 = f(
+        a4, b4, c4, w4, i4, j4, k4, p4, q4, r4 = self._f(
             vx4, vy4, vz4, qw + h * w3, qx + h * i3, qy + h * j3, qz + h * k3,
             p + h * p3, q + h * q3, r + h * r3, wr1, f_ext, t_ext, air, c_drag, g_norm,
         )

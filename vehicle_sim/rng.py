@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import hashlib
 import random
+from typing import Final
 
 import numpy as np
 
-BLOCK = 4096
+BLOCK: Final = 4096
 
 
 def seed_for(seed: int, name: str) -> int:

@@ -11,6 +11,7 @@ link carried it before the sensor models. Streams: ``sensors.mag``, ``sensors.ba
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from simlink.measurement import GpsFix
 from vehicle_sim.gps import GpsDegradation, GpsReceiver
@@ -19,7 +20,7 @@ from vehicle_sim.rng import NormalStream
 from vehicle_sim.sensor_config import SuiteConfig
 
 Vec3 = tuple[float, float, float]
-NEVER = 1 << 62
+NEVER: Final = 1 << 62
 
 
 class SensorSuite:

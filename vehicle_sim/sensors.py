@@ -24,30 +24,60 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Final
 
 from vehicle_sim.rng import NormalStream
 
 Vec3 = tuple[float, float, float]
-ZERO3: Vec3 = (0.0, 0.0, 0.0)
-TWO_PI = 2.0 * math.pi
+ZERO3: Final[Vec3] = (0.0, 0.0, 0.0)
+TWO_PI: Final = 2.0 * math.pi
 
 
-@dataclass(slots=True)
 class StateMeasurement:
-    """Same field names as `autopilot.control.types.Measurement` (duck-type compatible)."""
+    """Same field names as `autopilot.control.types.Measurement` (duck-type compatible).
 
-    t: float = 0.0  # sample time [s]
-    pos: Vec3 = ZERO3  # ξ [m], world NWU
-    vel: Vec3 = ZERO3  # υ [m/s], world
-    euler: Vec3 = ZERO3  # η = (φ, θ, ψ) [rad], ZYX, ψ wrapped to [−π, π)
-    rates: Vec3 = ZERO3  # Ω_b [rad/s], body FLU
+    A plain class, not a dataclass: one is made every physics step, and a compiled dataclass is
+    only partly native (its generated `__init__` is a Python call).
+    """
+
+    __slots__ = ("t", "pos", "vel", "euler", "rates")
+
+    def __init__(self, t: float = 0.0, pos: Vec3 = ZERO3, vel: Vec3 = ZERO3, euler: Vec3 = ZERO3,
+                 rates: Vec3 = ZERO3) -> None:
+        self.t = t  # sample time [s]
+        self.pos = pos  # ξ [m], world NWU
+        self.vel = vel  # υ [m/s], world
+        self.euler = euler  # η = (φ, θ, ψ) [rad], ZYX, ψ wrapped to [−π, π)
+        self.rates = rates  # Ω_b [rad/s], body FLU
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, StateMeasurement):
+            return NotImplemented
+        return (self.t == other.t and self.pos == other.pos and self.vel == other.vel
+                and self.euler == other.euler and self.rates == other.rates)
+
+    def __repr__(self) -> str:
+        return (f"StateMeasurement(t={self.t!r}, pos={self.pos!r}, vel={self.vel!r}, "
+                f"euler={self.euler!r}, rates={self.rates!r})")
 
 
-@dataclass(slots=True)
 class ImuSample:
-    t: float = 0.0
-    accel: Vec3 = ZERO3  # specific force, body FLU [m/s²]
-    gyro: Vec3 = ZERO3  # body rate [rad/s]
+    """One IMU output (a plain class for the same reason as `StateMeasurement`)."""
+
+    __slots__ = ("t", "accel", "gyro")
+
+    def __init__(self, t: float = 0.0, accel: Vec3 = ZERO3, gyro: Vec3 = ZERO3) -> None:
+        self.t = t
+        self.accel = accel  # specific force, body FLU [m/s²]
+        self.gyro = gyro  # body rate [rad/s]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ImuSample):
+            return NotImplemented
+        return self.t == other.t and self.accel == other.accel and self.gyro == other.gyro
+
+    def __repr__(self) -> str:
+        return f"ImuSample(t={self.t!r}, accel={self.accel!r}, gyro={self.gyro!r})"
 
 
 @dataclass(frozen=True, slots=True)

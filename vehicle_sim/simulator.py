@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Final, Protocol
 
 from simlink.channels import denormalize_command
 from simlink.frames import euler_to_quat, quat_to_euler, rotate_to_body
@@ -51,7 +51,7 @@ from vehicle_sim.sim_config import SimConfig, load_config, load_config_file
 from vehicle_sim.vehicle import ActuatorLimits, RotorParams
 
 Vec3 = tuple[float, float, float]
-ZERO3: Vec3 = (0.0, 0.0, 0.0)
+ZERO3: Final[Vec3] = (0.0, 0.0, 0.0)
 
 
 class CommandLike(Protocol):
@@ -239,11 +239,11 @@ class Simulator:
         limited once, and a noise-free, undelayed sample that the next step replaces before
         anyone can read it is not made (`_advance(visible=False)`).
         """
-        self._command(*denormalize_command(self.limits, u0, u1, u2, u3), armed)
-        adv = self._advance
+        w1, w2, dx, dy = denormalize_command(self.limits, u0, u1, u2, u3)
+        self._command(w1, w2, dx, dy, armed)
         for _ in range(n - 1):
-            adv(False)
-        return adv(True)
+            self._advance(False)
+        return self._advance(True)
 
     def step_physical(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool = True) -> StateMeasurement:
         self._command(omega1, omega2, delta_cx, delta_cy, armed)
