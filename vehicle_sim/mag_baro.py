@@ -22,7 +22,7 @@ from simlink.frames import rotate_to_body
 from vehicle_sim.rng import NormalStream
 
 Vec3 = tuple[float, float, float]
-ZERO3: Final[Vec3] = (0.0, 0.0, 0.0)
+ZERO3: Vec3 = (0.0, 0.0, 0.0)  # not Final: a Final tuple read as a default argument was unset (mypyc)
 P0_PA: Final = 101325.0  # ISA sea-level pressure [Pa]
 T0_C: Final = 15.0  # ISA sea-level temperature [°C]
 LAPSE: Final = 0.0065  # ISA temperature lapse [K/m]

@@ -29,7 +29,7 @@ from typing import Final
 from vehicle_sim.rng import NormalStream
 
 Vec3 = tuple[float, float, float]
-ZERO3: Final[Vec3] = (0.0, 0.0, 0.0)
+ZERO3: Vec3 = (0.0, 0.0, 0.0)  # not Final: a Final tuple read as a default argument was unset (mypyc)
 TWO_PI: Final = 2.0 * math.pi
 
 
@@ -42,8 +42,8 @@ class StateMeasurement:
 
     __slots__ = ("t", "pos", "vel", "euler", "rates")
 
-    def __init__(self, t: float = 0.0, pos: Vec3 = ZERO3, vel: Vec3 = ZERO3, euler: Vec3 = ZERO3,
-                 rates: Vec3 = ZERO3) -> None:
+    def __init__(self, t: float = 0.0, pos: Vec3 = (0.0, 0.0, 0.0), vel: Vec3 = (0.0, 0.0, 0.0),
+                 euler: Vec3 = (0.0, 0.0, 0.0), rates: Vec3 = (0.0, 0.0, 0.0)) -> None:
         self.t = t  # sample time [s]
         self.pos = pos  # ξ [m], world NWU
         self.vel = vel  # υ [m/s], world
@@ -66,7 +66,7 @@ class ImuSample:
 
     __slots__ = ("t", "accel", "gyro")
 
-    def __init__(self, t: float = 0.0, accel: Vec3 = ZERO3, gyro: Vec3 = ZERO3) -> None:
+    def __init__(self, t: float = 0.0, accel: Vec3 = (0.0, 0.0, 0.0), gyro: Vec3 = (0.0, 0.0, 0.0)) -> None:
         self.t = t
         self.accel = accel  # specific force, body FLU [m/s²]
         self.gyro = gyro  # body rate [rad/s]

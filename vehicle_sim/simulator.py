@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Final, Protocol
+from typing import Any, Protocol
 
 from simlink.channels import denormalize_command
 from simlink.frames import euler_to_quat, quat_to_euler, rotate_to_body
@@ -51,7 +51,7 @@ from vehicle_sim.sim_config import SimConfig, load_config, load_config_file
 from vehicle_sim.vehicle import ActuatorLimits, RotorParams
 
 Vec3 = tuple[float, float, float]
-ZERO3: Final[Vec3] = (0.0, 0.0, 0.0)
+ZERO3: Vec3 = (0.0, 0.0, 0.0)  # not Final: a Final tuple read as a default argument was unset (mypyc)
 
 
 class CommandLike(Protocol):
