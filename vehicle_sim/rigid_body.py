@@ -25,6 +25,8 @@ Wrench = tuple[float, float, float, float, float, float]
 Vec3 = tuple[float, float, float]
 #: (υ̇, q̇, Ω̇_b): the ten derivatives `RigidBody._f` returns (types let a compiler unbox them)
 Deriv = tuple[float, float, float, float, float, float, float, float, float, float]
+#: (ξ, υ, q, Ω_b): the 13 state floats as one value (a compiler keeps it unboxed, a list boxes each)
+State = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]
 
 # Indices into the 13-float state list (Final: a compiler inlines them).
 X: Final = 0
@@ -129,12 +131,32 @@ class RigidBody:
         c_drag: float,
         g_norm: tuple[float, float, float] | None = None,
     ) -> None:
-        """Advance s in place by h with classical RK4; renormalize q afterwards.
+        """Advance the state list s in place by h (`rk4` on its 13 floats)."""
+        x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = self.rk4(
+            (s[X], s[Y], s[Z], s[VX], s[VY], s[VZ], s[QW], s[QX], s[QY], s[QZ], s[P], s[Q], s[R]),
+            h, wr0, wrh, wr1, f_ext, t_ext, air, c_drag, g_norm)
+        s[X], s[Y], s[Z], s[VX], s[VY], s[VZ] = x, y, z, vx, vy, vz
+        s[QW], s[QX], s[QY], s[QZ], s[P], s[Q], s[R] = qw, qx, qy, qz, p, q, r
+
+    def rk4(
+        self,
+        st: State,
+        h: float,
+        wr0: Wrench,
+        wrh: Wrench,
+        wr1: Wrench,
+        f_ext: Vec3,
+        t_ext: Vec3,
+        air: Vec3,
+        c_drag: float,
+        g_norm: Vec3 | None,
+    ) -> State:
+        """The state after h with classical RK4; q renormalized afterwards.
 
         g_norm: a normalized torque Γ̄ext (rad/s², η-coordinates) applied as J Ψ(η) Γ̄ext at each
         stage (the paper's normalized moment reading), or None.
         """
-        x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = s
+        x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = st
         h2 = 0.5 * h
         a1, b1, c1, w1, i1, j1, k1, p1, q1, r1 = self._f(vx, vy, vz, qw, qx, qy, qz, p, q, r, wr0, f_ext, t_ext, air, c_drag, g_norm)
         vx2, vy2, vz2 = vx + h2 * a1, vy + h2 * b1, vz + h2 * c1
@@ -153,18 +175,20 @@ class RigidBody:
             p + h * p3, q + h * q3, r + h * r3, wr1, f_ext, t_ext, air, c_drag, g_norm,
         )
         h6 = h / 6.0
-        s[X] = x + h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
-        s[Y] = y + h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
-        s[Z] = z + h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
-        s[VX] = vx + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-        s[VY] = vy + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-        s[VZ] = vz + h6 * (c1 + 2.0 * (c2 + c3) + c4)
         nw = qw + h6 * (w1 + 2.0 * (w2 + w3) + w4)
         nx = qx + h6 * (i1 + 2.0 * (i2 + i3) + i4)
         ny = qy + h6 * (j1 + 2.0 * (j2 + j3) + j4)
         nz = qz + h6 * (k1 + 2.0 * (k2 + k3) + k4)
         inv = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-        s[QW], s[QX], s[QY], s[QZ] = nw * inv, nx * inv, ny * inv, nz * inv
-        s[P] = p + h6 * (p1 + 2.0 * (p2 + p3) + p4)
-        s[Q] = q + h6 * (q1 + 2.0 * (q2 + q3) + q4)
-        s[R] = r + h6 * (r1 + 2.0 * (r2 + r3) + r4)
+        return (
+            x + h6 * (vx + 2.0 * (vx2 + vx3) + vx4),
+            y + h6 * (vy + 2.0 * (vy2 + vy3) + vy4),
+            z + h6 * (vz + 2.0 * (vz2 + vz3) + vz4),
+            vx + h6 * (a1 + 2.0 * (a2 + a3) + a4),
+            vy + h6 * (b1 + 2.0 * (b2 + b3) + b4),
+            vz + h6 * (c1 + 2.0 * (c2 + c3) + c4),
+            nw * inv, nx * inv, ny * inv, nz * inv,
+            p + h6 * (p1 + 2.0 * (p2 + p3) + p4),
+            q + h6 * (q1 + 2.0 * (q2 + q3) + q4),
+            r + h6 * (r1 + 2.0 * (r2 + r3) + r4),
+        )

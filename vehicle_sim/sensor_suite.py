@@ -16,6 +16,7 @@ from typing import Final
 from simlink.measurement import GpsFix
 from vehicle_sim.gps import GpsDegradation, GpsReceiver
 from vehicle_sim.mag_baro import Barometer, Magnetometer
+from vehicle_sim.rigid_body import State
 from vehicle_sim.rng import NormalStream
 from vehicle_sim.sensor_config import SuiteConfig
 
@@ -51,8 +52,8 @@ class SensorSuite:
         self._read_t = -1.0
         self.next_k: int = 0  # the first sample is at step 0 (`step` at reset)
 
-    def step(self, k: int, s: list[float], thrust_frac: float) -> None:
-        """Sample what is due at step k from the state list s (pos, vel, q, rates)."""
+    def step(self, k: int, s: State, thrust_frac: float) -> None:
+        """Sample what is due at step k from the 13-float state s (pos, vel, q, rates)."""
         em, eb, eg = self._every
         m = self.mag_dev
         if m is not None and em and k % em == 0:

@@ -26,6 +26,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Final
 
+from vehicle_sim.rigid_body import State
 from vehicle_sim.rng import NormalStream
 
 Vec3 = tuple[float, float, float]
@@ -184,9 +185,9 @@ class StateSensor:
         self._q.clear()
         self.latest = self._make(t, pos, vel, euler, rates)
 
-    def push_state(self, k: int, t: float, s: list[float]) -> None:
-        """Sample at step k (time t) from the simulator's 13-float state list (Euler angles from
-        the quaternion); it becomes `latest` at step k + delay_steps."""
+    def push_state(self, k: int, t: float, s: State) -> None:
+        """Sample at step k (time t) from the simulator's 13-float state (Euler angles from the
+        quaternion); it becomes `latest` at step k + delay_steps."""
         qw, qx, qy, qz = s[6], s[7], s[8], s[9]
         sinp = 2.0 * (qw * qy - qz * qx)
         sinp = 1.0 if sinp > 1.0 else -1.0 if sinp < -1.0 else sinp

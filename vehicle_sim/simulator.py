@@ -37,6 +37,9 @@ from vehicle_sim.rigid_body import (
     VY,
     VZ,
     RigidBody,
+    State,
+    X,
+    Y,
     Z,
 )
 from vehicle_sim.rigid_body import P as IP
@@ -121,7 +124,8 @@ class Simulator:
         self.landed: bool = cfg.ground and ini.pos[2] <= 0.0
         q = euler_to_quat(ini.euler[0], ini.euler[1], ini.euler[2])
         p, v, w = ini.pos, ini.vel, ini.rates
-        self.s: list[float] = [p[0], p[1], p[2], v[0], v[1], v[2], q[0], q[1], q[2], q[3], w[0], w[1], w[2]]
+        # the true state (ξ, υ, q, Ω_b): one unboxed value in the compiled build (`s`: as a list)
+        self._x: State = (p[0], p[1], p[2], v[0], v[1], v[2], q[0], q[1], q[2], q[3], w[0], w[1], w[2])
         rs0 = ini.rotor_speeds
         rs: tuple[float, float]
         if rs0 is None:  # at rest on the ground, hovering in the air
@@ -174,7 +178,7 @@ class Simulator:
     def _build_suite(self) -> None:
         """The magnetometer, barometer and GPS at `home` (fresh streams), sampled at this step."""
         self.aux = SensorSuite(self.cfg.sensor_suite, self.home, self.cfg.seed, self.cfg.physics_rate_hz)
-        self.aux.step(self.k, self.s, self._thrust_frac())
+        self.aux.step(self.k, self._x, self._thrust_frac())
 
     def set_home(self, home: Home) -> None:
         """Where the simulated world is on Earth (lat°, lon°, alt m AMSL): the GPS position and
@@ -200,7 +204,7 @@ class Simulator:
     def sensor_readout(self) -> SensorSuite:
         """The magnetometer / barometer / GPS outputs for the exchange at the current time
         (`simlink.measurement.AuxReadout`)."""
-        return self.aux.readout(self.t, self.s[2], self._thrust_frac())
+        return self.aux.readout(self.t, self._x[Z], self._thrust_frac())
 
     # ------------------------------------------------------------------ failure injection
     def inject_failure(self, spec: dict[str, Any]) -> str:
@@ -261,7 +265,7 @@ class Simulator:
         before reading anything, so samples the next step supersedes are skipped."""
         act = self.act
         act.advance()
-        s = self.s
+        s = self._x
         h = self.dt
         rp = self._rotor
         fl = self.failures
@@ -288,9 +292,10 @@ class Simulator:
             if fz_world > self.mass * self.g:  # lift-off: thrust (+ F_ext,z) exceeds weight
                 self.landed = False
         if not self.landed:
-            self.body.rk4_step(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag, self._gnorm)
+            s = self._x = self.body.rk4(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag, self._gnorm)
             if self.ground and s[Z] < 0.0:
                 self._touchdown()
+                s = self._x
         self.k += 1
         k = self.k
         t = self.t = k * h
@@ -329,16 +334,15 @@ class Simulator:
         self._air = (acc[9], acc[10], acc[11])
 
     def _touchdown(self) -> None:
-        s = self.s
+        s = self._x
         _, _, psi = quat_to_euler(s[QW], s[QX], s[QY], s[QZ])
-        s[Z] = 0.0
-        s[VX] = s[VY] = s[VZ] = 0.0
-        s[IP] = s[IQ] = s[IR] = 0.0
-        s[QW], s[QX], s[QY], s[QZ] = euler_to_quat(0.0, 0.0, psi)
+        qw, qx, qy, qz = euler_to_quat(0.0, 0.0, psi)
+        # z = 0, velocities and rates zeroed, levelled keeping the yaw
+        self._x = (s[X], s[Y], 0.0, 0.0, 0.0, 0.0, qw, qx, qy, qz, 0.0, 0.0, 0.0)
         self.landed = True
 
     def _sample_imu(self) -> None:
-        s = self.s
+        s = self._x
         if self.landed:
             # υ̇ = 0: f_b = Rᵀ g e3
             f_b = rotate_to_body(s[QW], s[QX], s[QY], s[QZ], 0.0, 0.0, self.g)
@@ -364,29 +368,34 @@ class Simulator:
 
     # ------------------------------------------------------------------ true state (read only)
     @property
+    def s(self) -> list[float]:
+        """The true state (ξ, υ, q (w, x, y, z), Ω_b) as a new list of 13 floats (a copy)."""
+        return list(self._x)
+
+    @property
     def pos(self) -> Vec3:
-        s = self.s
+        s = self._x
         return (s[0], s[1], s[2])
 
     @property
     def vel(self) -> Vec3:
-        s = self.s
+        s = self._x
         return (s[3], s[4], s[5])
 
     @property
     def quaternion(self) -> tuple[float, float, float, float]:
         """(w, x, y, z), body FLU → world NWU."""
-        s = self.s
+        s = self._x
         return (s[6], s[7], s[8], s[9])
 
     @property
     def euler(self) -> Vec3:
-        s = self.s
+        s = self._x
         return quat_to_euler(s[6], s[7], s[8], s[9])
 
     @property
     def rates(self) -> Vec3:
-        s = self.s
+        s = self._x
         return (s[10], s[11], s[12])
 
     @property
@@ -412,7 +421,7 @@ class Simulator:
         acc = [0.0] * 12
         if self._has_dist:
             self.dist.evaluate(self.t, acc)
-        s = self.s
+        s = self._x
         air = (acc[9], acc[10], acc[11])
         drag = ZERO3
         if self._c_drag != 0.0 and not self.landed:
