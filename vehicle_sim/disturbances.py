@@ -55,7 +55,11 @@ TYPES = (
 
 
 class Element:
-    """One schedule entry: `add(t, acc)` adds its contribution at time t; `advance()` steps state."""
+    """One schedule entry: `add(t, acc)` adds its contribution at time t; `advance()` steps state.
+
+    The additions are written `acc[i] = acc[i] + (x)`, not `acc[i] += x`: compiled, `+=` on a list
+    item is a generic (boxed) addition, the spelled-out form a float one (the same double).
+    """
 
     name: str = ""
 
@@ -95,19 +99,19 @@ class PaperProfile(Element):
         # per axis: acc += k a_i sin(ω t_arg)·H(t − t_i), H(0) = 1 (unrolled: 1 kHz hot path)
         if self.continuous:
             if t >= t0:
-                acc[o] += k * a0 * math.sin(w * (t - t0))
+                acc[o] = acc[o] + (k * a0 * math.sin(w * (t - t0)))
             if t >= t1:
-                acc[o + 1] += k * a1 * math.sin(w * (t - t1))
+                acc[o + 1] = acc[o + 1] + (k * a1 * math.sin(w * (t - t1)))
             if t >= t2:
-                acc[o + 2] += k * a2 * math.sin(w * (t - t2))
+                acc[o + 2] = acc[o + 2] + (k * a2 * math.sin(w * (t - t2)))
             return
         sn = math.sin(w * t)
         if t >= t0:
-            acc[o] += k * a0 * sn
+            acc[o] = acc[o] + (k * a0 * sn)
         if t >= t1:
-            acc[o + 1] += k * a1 * sn
+            acc[o + 1] = acc[o + 1] + (k * a1 * sn)
         if t >= t2:
-            acc[o + 2] += k * a2 * sn
+            acc[o + 2] = acc[o + 2] + (k * a2 * sn)
 
 
 @dataclass
@@ -133,20 +137,20 @@ class Window(Element):
             return
         o, v = self.offset, self.value
         if self.shape == "step":
-            acc[o] += v[0]
-            acc[o + 1] += v[1]
-            acc[o + 2] += v[2]
+            acc[o] = acc[o] + v[0]
+            acc[o + 1] = acc[o + 1] + v[1]
+            acc[o + 2] = acc[o + 2] + v[2]
         elif self.shape == "ramp":
             f = 1.0 if self.duration <= 0.0 else min(1.0, (t - self.t_start) / self.duration)
-            acc[o] += f * v[0]
-            acc[o + 1] += f * v[1]
-            acc[o + 2] += f * v[2]
+            acc[o] = acc[o] + (f * v[0])
+            acc[o + 1] = acc[o + 1] + (f * v[1])
+            acc[o + 2] = acc[o + 2] + (f * v[2])
         else:
             s = math.sin(2.0 * math.pi * self.freq_hz * (t - self.t_start) + self.phase)
             b = self.bias
-            acc[o] += b[0] + v[0] * s
-            acc[o + 1] += b[1] + v[1] * s
-            acc[o + 2] += b[2] + v[2] * s
+            acc[o] = acc[o] + (b[0] + v[0] * s)
+            acc[o + 1] = acc[o + 1] + (b[1] + v[1] * s)
+            acc[o + 2] = acc[o + 2] + (b[2] + v[2] * s)
 
 
 @dataclass
@@ -182,9 +186,9 @@ class Gust(Element):
     def add(self, t: float, acc: list[float]) -> None:
         if self.t_start <= t < self.t_end:
             u = self.u
-            acc[9] += u[0]
-            acc[10] += u[1]
-            acc[11] += u[2]
+            acc[9] = acc[9] + u[0]
+            acc[10] = acc[10] + u[1]
+            acc[11] = acc[11] + u[2]
 
 
 class Until(Element):
