@@ -28,7 +28,7 @@ Deriv = tuple[float, float, float, float, float, float, float, float, float, flo
 #: (ξ, υ, q, Ω_b): the 13 state floats as one value (a compiler keeps it unboxed, a list boxes each)
 State = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]
 
-# Indices into the 13-float state list (Final: a compiler inlines them).
+# Indices into the 13-float state (Final: a compiler inlines them).
 X: Final = 0
 Y: Final = 1
 Z: Final = 2
@@ -45,7 +45,7 @@ R: Final = 12
 
 
 class RigidBody:
-    """Parameters and the RK4 step. The state is a plain list of 13 floats owned by the caller."""
+    """Parameters and the RK4 step of the 13-float state: a tuple (`rk4`) or the caller's list (`rk4_step`)."""
 
     __slots__ = ("m", "g", "jx", "jy", "jz")
 
