@@ -19,18 +19,33 @@ Pure Python floats: this runs at 1 kHz, where small numpy arrays cost more than 
 from __future__ import annotations
 
 import math
+from typing import Final
 
 Wrench = tuple[float, float, float, float, float, float]
 Vec3 = tuple[float, float, float]
 #: (υ̇, q̇, Ω̇_b): the ten derivatives `RigidBody._f` returns (types let a compiler unbox them)
 Deriv = tuple[float, float, float, float, float, float, float, float, float, float]
+#: (ξ, υ, q, Ω_b): the 13 state floats as one value (a compiler keeps it unboxed, a list boxes each)
+State = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]
 
-# Indices into the 13-float state list.
-X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, P, Q, R = range(13)
+# Indices into the 13-float state (Final: a compiler inlines them).
+X: Final = 0
+Y: Final = 1
+Z: Final = 2
+VX: Final = 3
+VY: Final = 4
+VZ: Final = 5
+QW: Final = 6
+QX: Final = 7
+QY: Final = 8
+QZ: Final = 9
+P: Final = 10
+Q: Final = 11
+R: Final = 12
 
 
 class RigidBody:
-    """Parameters and the RK4 step. The state is a plain list of 13 floats owned by the caller."""
+    """Parameters and the RK4 step of the 13-float state: a tuple (`rk4`) or the caller's list (`rk4_step`)."""
 
     __slots__ = ("m", "g", "jx", "jy", "jz")
 
@@ -116,43 +131,64 @@ class RigidBody:
         c_drag: float,
         g_norm: tuple[float, float, float] | None = None,
     ) -> None:
-        """Advance s in place by h with classical RK4; renormalize q afterwards.
+        """Advance the state list s in place by h (`rk4` on its 13 floats)."""
+        x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = self.rk4(
+            (s[X], s[Y], s[Z], s[VX], s[VY], s[VZ], s[QW], s[QX], s[QY], s[QZ], s[P], s[Q], s[R]),
+            h, wr0, wrh, wr1, f_ext, t_ext, air, c_drag, g_norm)
+        s[X], s[Y], s[Z], s[VX], s[VY], s[VZ] = x, y, z, vx, vy, vz
+        s[QW], s[QX], s[QY], s[QZ], s[P], s[Q], s[R] = qw, qx, qy, qz, p, q, r
+
+    def rk4(
+        self,
+        st: State,
+        h: float,
+        wr0: Wrench,
+        wrh: Wrench,
+        wr1: Wrench,
+        f_ext: Vec3,
+        t_ext: Vec3,
+        air: Vec3,
+        c_drag: float,
+        g_norm: Vec3 | None,
+    ) -> State:
+        """The state after h with classical RK4; q renormalized afterwards.
 
         g_norm: a normalized torque Γ̄ext (rad/s², η-coordinates) applied as J Ψ(η) Γ̄ext at each
         stage (the paper's normalized moment reading), or None.
         """
-        f = self._f
-        x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = s
+        x, y, z, vx, vy, vz, qw, qx, qy, qz, p, q, r = st
         h2 = 0.5 * h
-        a1, b1, c1, w1, i1, j1, k1, p1, q1, r1 = f(vx, vy, vz, qw, qx, qy, qz, p, q, r, wr0, f_ext, t_ext, air, c_drag, g_norm)
+        a1, b1, c1, w1, i1, j1, k1, p1, q1, r1 = self._f(vx, vy, vz, qw, qx, qy, qz, p, q, r, wr0, f_ext, t_ext, air, c_drag, g_norm)
         vx2, vy2, vz2 = vx + h2 * a1, vy + h2 * b1, vz + h2 * c1
-        a2, b2, c2, w2, i2, j2, k2, p2, q2, r2 = f(
+        a2, b2, c2, w2, i2, j2, k2, p2, q2, r2 = self._f(
             vx2, vy2, vz2, qw + h2 * w1, qx + h2 * i1, qy + h2 * j1, qz + h2 * k1,
             p + h2 * p1, q + h2 * q1, r + h2 * r1, wrh, f_ext, t_ext, air, c_drag, g_norm,
         )
         vx3, vy3, vz3 = vx + h2 * a2, vy + h2 * b2, vz + h2 * c2
-        a3, b3, c3, w3, i3, j3, k3, p3, q3, r3 = f(
+        a3, b3, c3, w3, i3, j3, k3, p3, q3, r3 = self._f(
             vx3, vy3, vz3, qw + h2 * w2, qx + h2 * i2, qy + h2 * j2, qz + h2 * k2,
             p + h2 * p2, q + h2 * q2, r + h2 * r2, wrh, f_ext, t_ext, air, c_drag, g_norm,
         )
         vx4, vy4, vz4 = vx + h * a3, vy + h * b3, vz + h * c3
-        a4, b4, c4, w4, i4, j4, k4, p4, q4, r4 = f(
+        a4, b4, c4, w4, i4, j4, k4, p4, q4, r4 = self._f(
             vx4, vy4, vz4, qw + h * w3, qx + h * i3, qy + h * j3, qz + h * k3,
             p + h * p3, q + h * q3, r + h * r3, wr1, f_ext, t_ext, air, c_drag, g_norm,
         )
         h6 = h / 6.0
-        s[X] = x + h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
-        s[Y] = y + h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
-        s[Z] = z + h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
-        s[VX] = vx + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-        s[VY] = vy + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-        s[VZ] = vz + h6 * (c1 + 2.0 * (c2 + c3) + c4)
         nw = qw + h6 * (w1 + 2.0 * (w2 + w3) + w4)
         nx = qx + h6 * (i1 + 2.0 * (i2 + i3) + i4)
         ny = qy + h6 * (j1 + 2.0 * (j2 + j3) + j4)
         nz = qz + h6 * (k1 + 2.0 * (k2 + k3) + k4)
         inv = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-        s[QW], s[QX], s[QY], s[QZ] = nw * inv, nx * inv, ny * inv, nz * inv
-        s[P] = p + h6 * (p1 + 2.0 * (p2 + p3) + p4)
-        s[Q] = q + h6 * (q1 + 2.0 * (q2 + q3) + q4)
-        s[R] = r + h6 * (r1 + 2.0 * (r2 + r3) + r4)
+        return (
+            x + h6 * (vx + 2.0 * (vx2 + vx3) + vx4),
+            y + h6 * (vy + 2.0 * (vy2 + vy3) + vy4),
+            z + h6 * (vz + 2.0 * (vz2 + vz3) + vz4),
+            vx + h6 * (a1 + 2.0 * (a2 + a3) + a4),
+            vy + h6 * (b1 + 2.0 * (b2 + b3) + b4),
+            vz + h6 * (c1 + 2.0 * (c2 + c3) + c4),
+            nw * inv, nx * inv, ny * inv, nz * inv,
+            p + h6 * (p1 + 2.0 * (p2 + p3) + p4),
+            q + h6 * (q1 + 2.0 * (q2 + q3) + q4),
+            r + h6 * (r1 + 2.0 * (r2 + r3) + r4),
+        )

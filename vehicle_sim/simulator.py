@@ -37,20 +37,24 @@ from vehicle_sim.rigid_body import (
     VY,
     VZ,
     RigidBody,
+    State,
+    X,
+    Y,
     Z,
 )
 from vehicle_sim.rigid_body import P as IP
 from vehicle_sim.rigid_body import Q as IQ
 from vehicle_sim.rigid_body import R as IR
 from vehicle_sim.rng import NormalStream
-from vehicle_sim.rotor import hover_speeds, rotor_wrench
+from vehicle_sim.rotor import Rotor, Wrench, hover_speeds
 from vehicle_sim.schema import Node
 from vehicle_sim.sensor_suite import SensorSuite
 from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
 from vehicle_sim.sim_config import SimConfig, load_config, load_config_file
+from vehicle_sim.vehicle import ActuatorLimits, RotorParams
 
 Vec3 = tuple[float, float, float]
-ZERO3: Vec3 = (0.0, 0.0, 0.0)
+ZERO3: Vec3 = (0.0, 0.0, 0.0)  # not Final: a Final tuple read as a default argument was unset (mypyc)
 
 
 class CommandLike(Protocol):
@@ -77,6 +81,7 @@ class Simulator:
     """Fixed-step simulator of the coaxial vehicle; see the module docstring."""
 
     def __init__(self, config: Any = None, file: str = "<scenario>") -> None:
+        self.home: Home = DEFAULT_HOME  # kept across resets (`set_home`)
         self.reset(config, file)
 
     @classmethod
@@ -96,38 +101,44 @@ class Simulator:
             cfg = load_config_file(config)
         else:
             cfg = load_config(config, file)
-        self.cfg = cfg
+        self.cfg: SimConfig = cfg
         pv = cfg.plant
-        self.dt = cfg.dt
-        self.mass = pv.body.mass
-        self.g = pv.body.g
-        self.J = pv.body.inertia
-        self.rotor = pv.rotor
-        self.limits = pv.actuators
+        self.dt: float = cfg.dt
+        self.mass: float = pv.body.mass
+        self.g: float = pv.body.g
+        self.J: Vec3 = pv.body.inertia
+        self.rotor: RotorParams = pv.rotor
+        self._rotor = Rotor(pv.rotor)  # the same parameters as plain floats (eqs. 2–3 per step)
+        self.limits: ActuatorLimits = pv.actuators
         self.body = RigidBody(pv.body.mass, pv.body.g, pv.body.inertia)
         self.dist: Disturbances = parse_disturbances(cfg.disturbances_node, self.mass, cfg.seed, self.dt)
-        self._has_dist = bool(self.dist.elements)
-        self._c_drag = cfg.drag_coeff if self.dist.has_air else 0.0
-        self._acc = [0.0] * 12
+        self._has_dist: bool = len(self.dist.elements) > 0
+        self._c_drag: float = cfg.drag_coeff if self.dist.has_air else 0.0
+        self._acc: list[float] = [0.0] * 12
         self._fext: Vec3 = ZERO3
         self._text: Vec3 = ZERO3
         self._gnorm: Vec3 | None = None
         self._air: Vec3 = ZERO3
         ini = cfg.initial
-        self.ground = cfg.ground
-        self.landed = cfg.ground and ini.pos[2] <= 0.0
-        q = euler_to_quat(*ini.euler)
-        self.s = [*ini.pos, *ini.vel, *q, *ini.rates]
-        rs = ini.rotor_speeds
-        if rs is None:
-            rs = (0.0, 0.0) if self.landed else "hover"
-        if rs == "hover":
+        self.ground: bool = cfg.ground
+        self.landed: bool = cfg.ground and ini.pos[2] <= 0.0
+        q = euler_to_quat(ini.euler[0], ini.euler[1], ini.euler[2])
+        p, v, w = ini.pos, ini.vel, ini.rates
+        # the true state (ξ, υ, q, Ω_b): one unboxed value in the compiled build (`s`: as a list)
+        self._x: State = (p[0], p[1], p[2], v[0], v[1], v[2], q[0], q[1], q[2], q[3], w[0], w[1], w[2])
+        rs0 = ini.rotor_speeds
+        rs: tuple[float, float]
+        if rs0 is None:  # at rest on the ground, hovering in the air
+            rs = (0.0, 0.0) if self.landed else hover_speeds(pv)
+        elif isinstance(rs0, str):  # "hover"
             rs = hover_speeds(pv)
+        else:
+            rs = (rs0[0], rs0[1])
         self.act = Actuators(self.limits, self.dt, (rs[0], rs[1], ini.swashplate[0], ini.swashplate[1]))
         a = self.act
-        self._wr_end = rotor_wrench(self.rotor, a.w1, a.w2, a.dx, a.dy)
-        self.k = 0
-        self.t = 0.0
+        self._wr_end: Wrench = self._rotor.wrench(a.w1, a.w2, a.dx, a.dy)
+        self.k: int = 0
+        self.t: float = 0.0
         seed = cfg.seed
         ss = cfg.state_sensor
         every = 1 if ss.rate_hz is None else round(cfg.physics_rate_hz / ss.rate_hz)
@@ -136,14 +147,13 @@ class Simulator:
             {k: NormalStream(seed, f"sensors.state.{k}") for k in ("pos", "vel", "euler", "rates")},
         )
         ic = cfg.imu
-        self._imu_ext = ic.extended
+        self._imu_ext: bool = ic.extended
         imu_streams = ("accel", "gyro", "bias") + (("bias_walk", "vibration") if ic.extended else ())
         self._imu = Imu(
             ic, 1 if ic.rate_hz is None else round(cfg.physics_rate_hz / ic.rate_hz),
             {k: NormalStream(seed, f"sensors.imu.{k}") for k in imu_streams}, self.dt,
         )
-        self._kappa = (pv.rotor.kappa_alpha, pv.rotor.kappa_beta, pv.body.mass * pv.body.g)
-        self.home: Home = getattr(self, "home", DEFAULT_HOME)  # kept across resets (`set_home`)
+        self._kappa: Vec3 = (pv.rotor.kappa_alpha, pv.rotor.kappa_beta, pv.body.mass * pv.body.g)
         self._build_suite()
         if self._has_dist:
             self._eval_disturbance(0.0)
@@ -152,14 +162,14 @@ class Simulator:
         self.battery = Battery(cfg.battery, pv.rotor.gamma1, pv.rotor.gamma2)
         fl = parse_failures(cfg.disturbances_node, seed)
         self.failures = FailureSet(fl, seed)
-        self._fail_on = bool(fl)
-        self._meas_out = self.sensor.latest
+        self._fail_on: bool = len(fl) > 0
+        self._meas_out: StateMeasurement = self.sensor.latest
         # a sample made every step, noise-free and undelayed, is superseded by the next step's
         # (failures may keep per-step state: never skip with failures configured)
-        ss, im = self.sensor, self._imu
-        self._skippable = (not self._fail_on and ss.every == 1 and ss.delay_steps == 0
-                           and not ss.noisy and im.every == 1 and not im.noisy
-                           and not im.cfg.extended)  # a bias walk must step at every sample
+        sen, im = self.sensor, self._imu
+        self._skippable: bool = (not self._fail_on and sen.every == 1 and sen.delay_steps == 0
+                                 and not sen.noisy and im.every == 1 and not im.noisy
+                                 and not im.cfg.extended)  # a bias walk must step at every sample
         if self._fail_on:
             self.failures.update(0.0, self.act)
             self._meas_out = self.failures.measurement(self.sensor.latest)
@@ -168,7 +178,7 @@ class Simulator:
     def _build_suite(self) -> None:
         """The magnetometer, barometer and GPS at `home` (fresh streams), sampled at this step."""
         self.aux = SensorSuite(self.cfg.sensor_suite, self.home, self.cfg.seed, self.cfg.physics_rate_hz)
-        self.aux.step(self.k, self.s, self._thrust_frac())
+        self.aux.step(self.k, self._x, self._thrust_frac())
 
     def set_home(self, home: Home) -> None:
         """Where the simulated world is on Earth (lat°, lon°, alt m AMSL): the GPS position and
@@ -194,10 +204,10 @@ class Simulator:
     def sensor_readout(self) -> SensorSuite:
         """The magnetometer / barometer / GPS outputs for the exchange at the current time
         (`simlink.measurement.AuxReadout`)."""
-        return self.aux.readout(self.t, self.s[2], self._thrust_frac())
+        return self.aux.readout(self.t, self._x[Z], self._thrust_frac())
 
     # ------------------------------------------------------------------ failure injection
-    def inject_failure(self, spec: dict) -> str:
+    def inject_failure(self, spec: dict[str, Any]) -> str:
         """Start a failure now (a `failures` list entry; `t_start` defaults to now); logged.
         Returns its name (for `clear_failure`). Raises ConfigError on a bad entry."""
         fs = self.failures
@@ -233,18 +243,20 @@ class Simulator:
         limited once, and a noise-free, undelayed sample that the next step replaces before
         anyone can read it is not made (`_advance(visible=False)`).
         """
-        self._command(*denormalize_command(self.limits, u0, u1, u2, u3), armed)
-        adv = self._advance
+        w1, w2, dx, dy = denormalize_command(self.limits, u0, u1, u2, u3)
+        self._command(w1, w2, dx, dy, armed)
         for _ in range(n - 1):
-            adv(False)
-        return adv(True)
+            self._advance(False)
+        return self._advance(True)
 
     def step_physical(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool = True) -> StateMeasurement:
         self._command(omega1, omega2, delta_cx, delta_cy, armed)
         return self._advance(True)
 
     def _command(self, omega1: float, omega2: float, delta_cx: float, delta_cy: float, armed: bool) -> None:
-        if not (math.isfinite(omega1) and math.isfinite(omega2) and math.isfinite(delta_cx) and math.isfinite(delta_cy)):
+        # x − x is 0.0 for every finite x and NaN for ±inf and NaN: one test for the four
+        # (math.isfinite is a Python-level call from compiled code)
+        if (omega1 - omega1) + (omega2 - omega2) + (delta_cx - delta_cx) + (delta_cy - delta_cy) != 0.0:
             raise ValueError(f"non-finite actuator command {(omega1, omega2, delta_cx, delta_cy)!r}")
         self.act.command(omega1, omega2, delta_cx, delta_cy, armed)
 
@@ -253,24 +265,25 @@ class Simulator:
         before reading anything, so samples the next step supersedes are skipped."""
         act = self.act
         act.advance()
-        s = self.s
+        s = self._x
         h = self.dt
-        rp = self.rotor
+        rp = self._rotor
         fl = self.failures
+        g1 = g2 = 1.0  # √efficiency per rotor (1.0: no failure; x·1.0 == x)
         if self._fail_on:
             fl.update(self.t, act)
             if fl.servo_on:
                 fl.apply_servo(act, h)
             if fl.gps_changed:
                 self._sync_gps_failures()
-        g1, g2 = fl.gain1, fl.gain2  # √efficiency per rotor (1.0: no failure; x·1.0 == x)
+            g1, g2 = fl.gain1, fl.gain2
         if self._has_dist:
             self.dist.advance()
             self._eval_disturbance(self.t + 0.5 * h)
         f_ext, t_ext = self._fext, self._text
         wr0 = self._wr_end  # the actuator state at the step start is the last step's end state
-        wrh = rotor_wrench(rp, act.h_w1 * g1, act.h_w2 * g2, act.h_dx, act.h_dy)
-        wr1 = self._wr_end = rotor_wrench(rp, act.w1 * g1, act.w2 * g2, act.dx, act.dy)
+        wrh = rp.wrench(act.h_w1 * g1, act.h_w2 * g2, act.h_dx, act.h_dy)
+        wr1 = self._wr_end = rp.wrench(act.w1 * g1, act.w2 * g2, act.dx, act.dy)
         self.battery.step(h, act.h_w1, act.h_w2)  # P = γ1Ω1³ + γ2Ω2³ over the step (mid-step Ω)
         if self.landed:
             qw, qx, qy, qz = s[QW], s[QX], s[QY], s[QZ]
@@ -279,9 +292,10 @@ class Simulator:
             if fz_world > self.mass * self.g:  # lift-off: thrust (+ F_ext,z) exceeds weight
                 self.landed = False
         if not self.landed:
-            self.body.rk4_step(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag, self._gnorm)
+            s = self._x = self.body.rk4(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag, self._gnorm)
             if self.ground and s[Z] < 0.0:
                 self._touchdown()
+                s = self._x
         self.k += 1
         k = self.k
         t = self.t = k * h
@@ -305,7 +319,7 @@ class Simulator:
         """Replace the schedule mid-run (runtime injection, `vehicle_sim.injection`); takes effect
         from the next step."""
         self.dist = dist
-        self._has_dist = bool(dist.elements)
+        self._has_dist = len(dist.elements) > 0
         self._c_drag = self.cfg.drag_coeff if dist.has_air else 0.0
         self._eval_disturbance(self.t)
 
@@ -320,16 +334,15 @@ class Simulator:
         self._air = (acc[9], acc[10], acc[11])
 
     def _touchdown(self) -> None:
-        s = self.s
+        s = self._x
         _, _, psi = quat_to_euler(s[QW], s[QX], s[QY], s[QZ])
-        s[Z] = 0.0
-        s[VX] = s[VY] = s[VZ] = 0.0
-        s[IP] = s[IQ] = s[IR] = 0.0
-        s[QW], s[QX], s[QY], s[QZ] = euler_to_quat(0.0, 0.0, psi)
+        qw, qx, qy, qz = euler_to_quat(0.0, 0.0, psi)
+        # z = 0, velocities and rates zeroed, levelled keeping the yaw
+        self._x = (s[X], s[Y], 0.0, 0.0, 0.0, 0.0, qw, qx, qy, qz, 0.0, 0.0, 0.0)
         self.landed = True
 
     def _sample_imu(self) -> None:
-        s = self.s
+        s = self._x
         if self.landed:
             # υ̇ = 0: f_b = Rᵀ g e3
             f_b = rotate_to_body(s[QW], s[QX], s[QY], s[QZ], 0.0, 0.0, self.g)
@@ -355,29 +368,34 @@ class Simulator:
 
     # ------------------------------------------------------------------ true state (read only)
     @property
+    def s(self) -> list[float]:
+        """The true state (ξ, υ, q (w, x, y, z), Ω_b) as a new list of 13 floats (a copy)."""
+        return list(self._x)
+
+    @property
     def pos(self) -> Vec3:
-        s = self.s
+        s = self._x
         return (s[0], s[1], s[2])
 
     @property
     def vel(self) -> Vec3:
-        s = self.s
+        s = self._x
         return (s[3], s[4], s[5])
 
     @property
     def quaternion(self) -> tuple[float, float, float, float]:
         """(w, x, y, z), body FLU → world NWU."""
-        s = self.s
+        s = self._x
         return (s[6], s[7], s[8], s[9])
 
     @property
     def euler(self) -> Vec3:
-        s = self.s
+        s = self._x
         return quat_to_euler(s[6], s[7], s[8], s[9])
 
     @property
     def rates(self) -> Vec3:
-        s = self.s
+        s = self._x
         return (s[10], s[11], s[12])
 
     @property
@@ -403,7 +421,7 @@ class Simulator:
         acc = [0.0] * 12
         if self._has_dist:
             self.dist.evaluate(self.t, acc)
-        s = self.s
+        s = self._x
         air = (acc[9], acc[10], acc[11])
         drag = ZERO3
         if self._c_drag != 0.0 and not self.landed:
