@@ -310,8 +310,11 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
         self._saturated = bool(saturated)
         self._battery = measurement.battery_remaining
         # one finite check of the measurement for everything in this tick (the object may be
-        # updated in place between ticks, so the flag lives only while update runs)
-        meas_ok = meas_finite(measurement)
+        # updated in place between ticks, so the flag lives only while update runs): the sum of
+        # state.meas_finite, inlined (a call less per tick), the exact check only if it is not
+        p, v, e, r = measurement.pos, measurement.vel, measurement.euler, measurement.rates
+        s = p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + e[0] + e[1] + e[2] + r[0] + r[1] + r[2]
+        meas_ok = s - s == 0.0 or meas_finite(measurement)
         self._tick_fin = meas_ok
         try:
             self._failsafe_tick(t, measurement)
@@ -325,52 +328,48 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
                 self._armed_tick(t)
         finally:
             self._tick_fin = None
-        for text, sev in self._fs.drain():
-            self._events.append(Event(t, text, sev))
+        fs = self._fs
+        if fs._announce:  # the monitor's queue; announcements are rare: no drain() call (and
+            for text, sev in fs.drain():  # no new list) on a quiet tick
+                self._events.append(Event(t, text, sev))
         events, self._events = self._events, []
         reached, self._reached = self._reached, []
-        on_ground = self._ground != Ground.AIRBORNE or not self._armed
-        reset = (on_ground or self._reset_once) and meas_ok and self._blind is None
+        armed = self._armed
+        reset = ((self._ground is not Ground.AIRBORNE or not armed or self._reset_once)
+                 and meas_ok and self._blind is None)
         self._reset_once = False
-        return Setpoint(
-            reference=self._ref,
-            armed=self._armed,
-            motors_on=self._armed,
-            spool=self._spool,
-            reset_controller=reset,
-            mode=self._mode,
-            events=events,
-            reached=reached,
-            open_loop=self._open_loop,
-        )
+        # positional: (reference, armed, motors_on, spool, reset_controller, mode, events,
+        # reached, open_loop)
+        return Setpoint(self._ref, armed, armed, self._spool, reset, self._mode, events, reached,
+                        self._open_loop)
 
     def _fly_tick(self, t: float) -> None:
         # lift-off climb: landed state TAKEOFF until it is done
-        if self._climbing and self._phase == Phase.CLIMB and self._traj is not None and self._traj.done(t):
+        if self._climbing and self._phase is Phase.CLIMB and self._traj is not None and self._traj.done(t):
             self._climbing = False
-            if self._mode == FlightMode.TAKEOFF:
+            if self._mode is FlightMode.TAKEOFF:
                 self._event("Take-off complete")
                 self._start_hold(FlightMode.HOLD)
                 return
-            if self._mode == FlightMode.MISSION:
+            if self._mode is FlightMode.MISSION:
                 self._mission_liftoff_done()
                 return
-        elif self._climbing and self._phase != Phase.CLIMB:
+        elif self._climbing and self._phase is not Phase.CLIMB:
             self._climbing = False
         mode = self._mode
-        if mode == FlightMode.TAKEOFF and self._phase == Phase.CLIMB and self._traj is not None \
+        if mode is FlightMode.TAKEOFF and self._phase is Phase.CLIMB and self._traj is not None \
                 and self._traj.done(t):
             self._event("Take-off complete")
             self._start_hold(FlightMode.HOLD)
-        elif mode == FlightMode.MISSION and not self._mission_paused:
+        elif mode is FlightMode.MISSION and not self._mission_paused:
             self._mission_tick()
-        elif mode == FlightMode.RETURN:
+        elif mode is FlightMode.RETURN:
             self._rtl_tick()
-        elif mode == FlightMode.ORBIT and self._traj is not None and self._traj.done(t):
+        elif mode is FlightMode.ORBIT and self._traj is not None and self._traj.done(t):
             self._event("Orbit complete")  # a finite orbit (DO_ORBIT param4 > 0) swept
             self._start_hold(FlightMode.HOLD)
         # Offboard: the filter steps in _armed_tick; a stale stream is the offboard-loss row
-        if self._mode == FlightMode.MISSION and self._phase in (
+        if self._mode is FlightMode.MISSION and self._phase in (
             Phase.RTL_CLIMB, Phase.RTL_CRUISE, Phase.RTL_DELAY
         ):
             self._rtl_tick()

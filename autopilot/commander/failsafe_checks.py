@@ -27,6 +27,7 @@ from .state import (
     SEV_EMERG,
     SEV_WARN,
     CommanderState,
+    Ground,
     M,
     Phase,
     Vec3,
@@ -104,15 +105,29 @@ class FailsafeChecks(CommanderState):
         not hold and that is not active is skipped without calling `FailsafeMonitor.condition`
         (which would do nothing), and its detail text is built only while the condition holds.
         """
-        flying = self.airborne
+        flying = self._armed and self._ground is Ground.AIRBORNE  # self.airborne, inlined
         dt = t - self._fs_last_t if t > self._fs_last_t else 0.0
         self._fs_last_t = t
         self._row_meas_loss(t, m)
-        self._row_gcs_loss(t, flying)
-        self._row_offboard_loss(t, flying)
+        # A row whose condition cannot hold now and that is not active (nor acted) does nothing:
+        # its call is skipped (a hover runs every row each tick). Each guard is the row's own
+        # condition, weakened, so the flight is the same bit for bit.
+        st = self._fs.state
+        if self._gcs_seen or st["gcs_loss"].active:
+            self._row_gcs_loss(t, flying)
+        ofb = st["offboard_loss"]
+        if ofb.active or ofb.acted or self._mode is FlightMode.OFFBOARD:
+            self._row_offboard_loss(t, flying)
         self._row_geofence(t, m, flying)
-        self._row_battery(t)
-        self._row_authority(t, dt, flying)
+        b = self._battery
+        p = self._fsp
+        if b < p["BAT_LOW_THR"] or b < p["BAT_CRIT_THR"] or st["battery_low"].active \
+                or st["battery_crit"].active:  # NaN (no battery yet) compares False
+            self._row_battery(t)
+        if flying and (self._saturated or self._sat_time != 0.0) or st["authority"].active:
+            self._row_authority(t, dt, flying)
+        elif not flying:
+            self._sat_time = 0.0  # what the row does on the ground
         if self._est_status is not None:
             self._row_estimator(t, flying)
 

@@ -67,38 +67,39 @@ class GroundPhases(CommanderState):
         self._event("Spooling up")
 
     def _armed_tick(self, t: float) -> None:
-        p = self._fsp
-        T_spool = p["COM_SPOOLUP_T"]
-        if self._ground == Ground.IDLE:
-            self._ref = self._ref_at_measurement()
-            self._spool = 0.0
-            limit = p["COM_DISARM_LAND"] if self._flown else p["COM_DISARM_PRFLT"]
-            if limit >= 0.0 and t - self._ground_since >= limit:
-                self._disarm("Disarmed: " + ("landed" if self._flown else "no take-off") + f" for {limit:g} s")
-            return
-        if self._ground == Ground.SPOOLUP:
-            self._ref = self._ref_at_measurement()
-            self._spool = min(1.0, (t - self._spool_t0) / T_spool)
-            if self._spool >= 1.0:
-                self._ground = Ground.AIRBORNE
-                self._flown = True
-                self._event("Lift-off")
-                self._after_spoolup()
-                if self._ground != Ground.AIRBORNE:
-                    return
-            else:
+        if self._ground is not Ground.AIRBORNE:  # idle, spool-up, spool-down (an airborne tick skips these)
+            p = self._fsp
+            T_spool = p["COM_SPOOLUP_T"]
+            if self._ground == Ground.IDLE:
+                self._ref = self._ref_at_measurement()
+                self._spool = 0.0
+                limit = p["COM_DISARM_LAND"] if self._flown else p["COM_DISARM_PRFLT"]
+                if limit >= 0.0 and t - self._ground_since >= limit:
+                    self._disarm("Disarmed: " + ("landed" if self._flown else "no take-off") + f" for {limit:g} s")
                 return
-        if self._ground == Ground.SPOOLDOWN:
-            self._ref = self._ref_at_measurement()
-            self._spool = max(0.0, 1.0 - (t - self._spool_t0) / T_spool)
-            if self._spool <= 0.0:
-                self._ground = Ground.IDLE
-                self._ground_since = self._spool_t0
-            return
+            if self._ground == Ground.SPOOLUP:
+                self._ref = self._ref_at_measurement()
+                self._spool = min(1.0, (t - self._spool_t0) / T_spool)
+                if self._spool >= 1.0:
+                    self._ground = Ground.AIRBORNE
+                    self._flown = True
+                    self._event("Lift-off")
+                    self._after_spoolup()
+                    if self._ground != Ground.AIRBORNE:
+                        return
+                else:
+                    return
+            if self._ground == Ground.SPOOLDOWN:
+                self._ref = self._ref_at_measurement()
+                self._spool = max(0.0, 1.0 - (t - self._spool_t0) / T_spool)
+                if self._spool <= 0.0:
+                    self._ground = Ground.IDLE
+                    self._ground_since = self._spool_t0
+                return
         # ---- airborne ----
         self._spool = 1.0
         self._fly_tick(t)
-        if self._mode == FlightMode.OFFBOARD:
+        if self._mode is FlightMode.OFFBOARD:
             self._ref = self._ofb.step(t)
         elif self._traj is not None:
             self._ref = self._traj.sample(t)
@@ -132,7 +133,9 @@ class GroundPhases(CommanderState):
         if self._climbing:
             self._detector.reset()
             return
-        landed = self._detector.update(t, self._height(), m.vel, self._thrust, self.hover_thrust)
+        home = self._home  # the height above home of self._height(), inlined (every tick)
+        alt_rel = m.pos[2] - (home[2] if home is not None else 0.0)
+        landed = self._detector.update(t, alt_rel, m.vel, self._thrust, self.hover_thrust)
         if not landed:
             return
         self._event("Landed")

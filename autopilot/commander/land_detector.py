@@ -43,7 +43,11 @@ class LandDetector:
     def update(self, t: float, alt_rel: float, vel: tuple[float, float, float], thrust: float,
                hover_thrust: float) -> bool:
         """True once the landed conditions have held for the trigger time."""
-        if not self.conditions(alt_rel, vel, thrust, hover_thrust):
+        c = self.cfg  # the test of `conditions`, inlined: this runs every airborne tick
+        if not (abs(vel[2]) < c.vz_max
+                and (vel[0] * vel[0] + vel[1] * vel[1]) < c.vxy_max * c.vxy_max
+                and thrust < c.thrust_frac * hover_thrust
+                and alt_rel < c.alt_max):
             self._since = None
             return False
         if self._since is None:
