@@ -118,7 +118,10 @@ class FailsafeChecks(CommanderState):
         ofb = st["offboard_loss"]
         if ofb.active or ofb.acted or self._mode is FlightMode.OFFBOARD:
             self._row_offboard_loss(t, flying)
-        self._row_geofence(t, m, flying)
+        fence_t = self._fence_t
+        if not (flying and self._tick_fin and self._fence_breach is None and fence_t <= t
+                and t - fence_t < FENCE_PERIOD and not st["geofence"].active):
+            self._row_geofence(t, m, flying)  # (skipped: flying between two checks, no breach)
         b = self._battery
         p = self._fsp
         if b < p["BAT_LOW_THR"] or b < p["BAT_CRIT_THR"] or st["battery_low"].active \
