@@ -6,6 +6,9 @@ normalized force and moment disturbances with ΔJ = 0.5 J, script "t=0 arm; t=0.
 (spool-up, climb, hover). Each call is timed with perf_counter_ns; a run reports the median and
 the mean µs per call over all ticks. Prints the median over runs.
 
+`--mission` flies instead bench/flight_equality.py's mission flight (a MAVLink-style mission:
+take-off, three waypoints, land; the paper's force disturbance), 20 s by default.
+
 `--ref COMMIT` also times the tree of that git commit (exported with `git archive` into a
 temporary directory and run in a child process, alternating runs with the working tree), and
 prints the ratio of the two measured in the same invocation.
@@ -31,15 +34,30 @@ ROOT = Path(__file__).resolve().parents[1]
 from sitl_rtf import SCENARIO, SCRIPT  # noqa: E402  (bench/sitl_rtf.py's flight; bench/ is sys.path[0])
 
 
-def one_run(seconds: float) -> dict[str, float]:
+def one_run(seconds: float, mission: bool = False) -> dict[str, float]:
     """Fly once; return median/mean µs per call of the commander and controller updates."""
     from autopilot.app import DEFAULT_HOME, build_autopilot
     from sitl_tools.inprocess import run_inprocess
 
     with tempfile.TemporaryDirectory() as d:
-        scen = os.path.join(d, "scenario.yaml")
+        scen: str | dict = os.path.join(d, "scenario.yaml")
         Path(scen).write_text(SCENARIO, encoding="utf-8")
-        parts = build_autopilot(None, "ftdo", None, 500.0, SCRIPT, speed=0.0, home=DEFAULT_HOME)
+        kw: dict = {}
+        if mission:  # flight_equality's mission flight: started and armed after the first tick
+            from flight_equality import _mission_parts
+
+            parts, c = _mission_parts()
+            scen = {"disturbances": [{"type": "paper_force"}]}
+            started: list[bool] = []
+
+            def on_row(row: tuple) -> None:
+                if not started:
+                    started.append(True)
+                    assert c.start_mission().accepted and c.arm().accepted
+
+            kw["on_row"] = on_row
+        else:
+            parts = build_autopilot(None, "ftdo", None, 500.0, SCRIPT, speed=0.0, home=DEFAULT_HOME)
         clock = time.perf_counter_ns
         per: dict[str, list[int]] = {"commander": [], "controller": []}
 
@@ -58,7 +76,7 @@ def one_run(seconds: float) -> dict[str, float]:
 
         timed(parts.commander, "update", "commander")
         timed(parts.core.controller, "update", "controller")
-        run_inprocess(seconds, scenario=scen, parts=parts, keep_rows=False)
+        run_inprocess(seconds, scenario=scen, parts=parts, keep_rows=False, **kw)
     res: dict[str, float] = {}
     for k, v in per.items():
         res[k + "_median"] = statistics.median(v) / 1000.0
@@ -67,12 +85,12 @@ def one_run(seconds: float) -> dict[str, float]:
     return res
 
 
-def child_run(tree: Path, seconds: float) -> dict[str, float]:
+def child_run(tree: Path, seconds: float, mission: bool = False) -> dict[str, float]:
     """One run of `one_run` in a child process importing the packages from `tree`."""
     env = dict(os.environ, PYTHONPATH=str(tree))
     out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", str(tree),
-                          "--seconds", repr(seconds)], cwd=tree, env=env, check=True,
-                         capture_output=True, text=True).stdout
+                          "--seconds", repr(seconds)] + (["--mission"] if mission else []),
+                         cwd=tree, env=env, check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -86,16 +104,19 @@ def export_tree(commit: str, dest: Path) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
+    ap.add_argument("--seconds", type=float, help="simulated seconds per run (10; --mission: 20)")
+    ap.add_argument("--mission", action="store_true", help="fly the mission flight, not the hover")
     ap.add_argument("--ref", metavar="COMMIT", help="also time this commit's tree (ratio)")
     ap.add_argument("--child", metavar="TREE", help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.seconds is None:
+        a.seconds = 20.0 if a.mission else 10.0
     if a.child:
         import autopilot.commander.commander as cm
 
         if not Path(cm.__file__).resolve().is_relative_to(Path(a.child).resolve()):
             raise SystemExit(f"child imported {cm.__file__}, not from {a.child}")
-        print(json.dumps(one_run(a.seconds)))
+        print(json.dumps(one_run(a.seconds, a.mission)))
         return 0
     sys.path.insert(0, str(ROOT))
     keys = ("commander_median", "commander_mean", "controller_median", "controller_mean")
@@ -105,12 +126,13 @@ def main() -> int:
         if a.ref:
             export_tree(a.ref, Path(d))
         for _ in range(a.runs):  # alternated, so machine noise hits both alike
-            cur.append(child_run(ROOT, a.seconds))
+            cur.append(child_run(ROOT, a.seconds, a.mission))
             if a.ref:
-                ref.append(child_run(Path(d), a.seconds))
+                ref.append(child_run(Path(d), a.seconds, a.mission))
     n = int(cur[0]["commander_n"])
     print(f"per-tick cost in the one-process SITL loop, {n} ticks × {a.runs} runs "
-          f"(ftdo, hover with the paper's disturbances)")
+          + ("(ftdo, flight_equality's mission flight)" if a.mission
+             else "(ftdo, hover with the paper's disturbances)"))
     for agg_name, agg in (("median over runs", statistics.median), ("best run", min)):
         head = f"{agg_name:22s} {'this tree µs':>13s}"
         if a.ref:
