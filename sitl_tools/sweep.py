@@ -122,11 +122,20 @@ def run_variation(scn: Scenario, spec: SweepSpec, seed: int) -> dict[str, Any]:
     return {**params, "success": ok, "rms_norm_m": norm, **json_safe(m)}
 
 
+def run_variation_of(source: tuple[dict[str, Any], str, str | None], spec: SweepSpec,
+                     seed: int) -> dict[str, Any]:
+    """`run_variation` of the scenario loaded from `source` (its raw mapping, file, base
+    directory): what is sent to another process. A loaded `Scenario` holds the simulator's
+    configuration objects, which the compiled build cannot unpickle (mypyc's frozen classes)."""
+    return run_variation(load_scenario(*source), spec, seed)
+
+
 def _run_local(scn: Scenario, spec: SweepSpec, seeds: list[int], workers: int) -> list[dict]:
     if workers <= 1:
         return [run_variation(scn, spec, s) for s in seeds]
+    src = [(scn.data, scn.file, scn.base_dir)] * len(seeds)
     with ProcessPoolExecutor(max_workers=workers) as ex:
-        return list(ex.map(run_variation, [scn] * len(seeds), [spec] * len(seeds), seeds))
+        return list(ex.map(run_variation_of, src, [spec] * len(seeds), seeds))
 
 
 def _run_dask(scn: Scenario, spec: SweepSpec, seeds: list[int], address: str) -> list[dict]:
@@ -135,7 +144,8 @@ def _run_dask(scn: Scenario, spec: SweepSpec, seeds: list[int], address: str) ->
     except ImportError:
         raise RuntimeError("the dask engine needs dask[distributed]: pip install 'coaxpilot[dask]'") from None
     with Client(address, timeout="10s") as client:
-        futs = client.map(run_variation, [scn] * len(seeds), [spec] * len(seeds), seeds, pure=False)
+        src = [(scn.data, scn.file, scn.base_dir)] * len(seeds)
+        futs = client.map(run_variation_of, src, [spec] * len(seeds), seeds, pure=False)
         return client.gather(futs)
 
 
