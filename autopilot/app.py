@@ -289,13 +289,18 @@ def start_estimator(args: argparse.Namespace, sysid: int) -> str:
         return cast(str, args.estimator)
     if args.no_gcs:
         return "ekf"
-    from autopilot.estimation import EST_NAMES
+    from autopilot.estimation import EST_NAMES, define_estimator_params
     from autopilot.mavlink.params import stored_value
     from autopilot.mavlink.wiring import param_file_path
+    from autopilot.params import ParamError, ParamRegistry
 
     raw = stored_value(param_file_path(args.state_dir, sysid), "EST_TYPE")
-    names = {**{str(k): v for k, v in EST_NAMES.items()}, **{v: v for v in EST_NAMES.values()}}
-    return names.get(str(raw), "ekf")
+    reg = ParamRegistry()
+    define_estimator_params(reg)
+    try:  # the parameter's own reading of a stored value (its index or its name)
+        return EST_NAMES[int(reg.spec("EST_TYPE").coerce(raw))]
+    except ParamError:  # none stored, or not a value EST_TYPE takes
+        return "ekf"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -27,17 +27,24 @@ BENCHES = (("physics step", "sim_step.py", ["--runs", "3", "--steps", "2000"], S
            ("control tick", "control_tick.py", ["--runs", "3", "--seconds", "2"], CTL))
 
 
-def _run(script: str, args: list[str], pattern: re.Pattern[str], source: bool) -> dict[str, float]:
+def build_env(source: bool) -> dict[str, str]:
+    """The environment of a child run: the installed build, or (`source`) the tree as pure
+    Python shadowing it. Run it from a scratch directory, not the tree."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     if source:
         env["PYTHONPATH"] = str(ROOT)
+    return env
+
+
+def _run(script: str, args: list[str], pattern: re.Pattern[str], source: bool) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as cwd:  # not the tree: the installed build is imported
         out = subprocess.run([sys.executable, str(ROOT / "bench" / script), *args], cwd=cwd,
-                             env=env, capture_output=True, text=True, check=True).stdout
+                             env=build_env(source), capture_output=True, text=True,
+                             check=True).stdout
     return {m.group(1): float(m.group(2)) for line in out.splitlines() if (m := pattern.match(line))}
 
 
-def _build() -> str:
+def installed_build() -> str:
     with tempfile.TemporaryDirectory() as cwd:
         return subprocess.run([sys.executable, "-m", "sitl_tools.sitl", "--version"], cwd=cwd,
                               capture_output=True, text=True).stdout.strip()
@@ -47,7 +54,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
     a = ap.parse_args()
-    print(f"installed: {_build()}")
+    print(f"installed: {installed_build()}")
     for title, script, args, pattern in BENCHES:
         runs: dict[bool, list[dict[str, float]]] = {False: [], True: []}
         for _ in range(a.rounds):

@@ -14,33 +14,23 @@ issue's target for the compiled build: ≤ 0.5). Alternating makes a loaded mach
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from build_compare import build_env, installed_build  # bench/ is the script's directory
 
 
 def _timed(args: list[str], source: bool) -> float:
     """Wall seconds of `python -m sitl_tools.sitl ARGS` from a scratch directory."""
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    if source:
-        env["PYTHONPATH"] = str(ROOT)
     with tempfile.TemporaryDirectory() as cwd:  # not the tree: the installed build is imported
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "sitl_tools.sitl", *args], cwd=cwd, env=env,
-                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run([sys.executable, "-m", "sitl_tools.sitl", *args], cwd=cwd,
+                       env=build_env(source), check=True, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
         return time.perf_counter() - t0
-
-
-def _build() -> str:
-    with tempfile.TemporaryDirectory() as cwd:
-        return subprocess.run([sys.executable, "-m", "sitl_tools.sitl", "--version"], cwd=cwd,
-                              capture_output=True, text=True).stdout.strip()
 
 
 def main() -> int:
@@ -57,7 +47,7 @@ def main() -> int:
         f"sweep paper_b --runs {a.runs} --workers {a.workers}":
             ["sweep", "paper_b", "--runs", str(a.runs), *w, "--out", "sweep.json"],
     }
-    print(f"installed: {_build()}")
+    print(f"installed: {installed_build()}")
     print(f"{'case':44s} installed s   pure s   installed/pure (median of {a.rounds})")
     for title, args in cases.items():
         runs: dict[bool, list[float]] = {False: [], True: []}

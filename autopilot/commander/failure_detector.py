@@ -37,6 +37,16 @@ FD_PARAMS: tuple[Param, ...] = (
 )
 
 
+def _held(beyond: bool, since: float, t: float, ttri: float) -> tuple[float, bool]:
+    """PX4's hysteresis of one condition: (onset time, flag). The flag is set once the condition
+    has held for `ttri` and cleared at once; the onset is NaN while it does not hold."""
+    if not beyond:
+        return math.nan, False
+    if since != since:
+        since = t
+    return since, t - since >= ttri
+
+
 class AttitudeDetector:
     """The roll and pitch flags with PX4's hysteresis (set after the trigger time, cleared at
     once), the same across the two axes, and the lift-off time for the lockdown window. Limits cached in rad, refreshed when a
@@ -90,31 +100,16 @@ class AttitudeDetector:
         self.phi = phi
         self.theta = theta
         # NaN angles compare False: not beyond (a non-finite measurement is the meas_loss row's)
-        if self.max_roll > 0.0 and abs(phi) > self.max_roll:
-            if self.roll_since != self.roll_since:
-                self.roll_since = t
-            self.roll = t - self.roll_since >= self.ttri_roll
-        else:
-            self.roll_since = math.nan
-            self.roll = False
-        if self.max_pitch > 0.0 and abs(theta) > self.max_pitch:
-            if self.pitch_since != self.pitch_since:
-                self.pitch_since = t
-            self.pitch = t - self.pitch_since >= self.ttri_pitch
-        else:
-            self.pitch_since = math.nan
-            self.pitch = False
+        self.roll_since, self.roll = _held(self.max_roll > 0.0 and abs(phi) > self.max_roll,
+                                           self.roll_since, t, self.ttri_roll)
+        self.pitch_since, self.pitch = _held(self.max_pitch > 0.0 and abs(theta) > self.max_pitch,
+                                             self.pitch_since, t, self.ttri_pitch)
         # across the axes (ours, not PX4's): a vehicle tumbling while it spins in yaw trades roll
         # for pitch every quarter turn (Euler φ, θ are taken in the heading frame), so neither
         # axis alone stays beyond for its trigger time although the tilt does; counted as one
         # excursion, with the longer of the two trigger times (never earlier than PX4's flags)
-        if self.roll_since == self.roll_since or self.pitch_since == self.pitch_since:
-            if self.any_since != self.any_since:
-                self.any_since = t
-            self.either = t - self.any_since >= self.ttri_any
-        else:
-            self.any_since = math.nan
-            self.either = False
+        beyond_any = self.roll_since == self.roll_since or self.pitch_since == self.pitch_since
+        self.any_since, self.either = _held(beyond_any, self.any_since, t, self.ttri_any)
         return self.roll or self.pitch or self.either
 
     def in_lockdown_window(self, t: float) -> bool:

@@ -11,8 +11,6 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 from support.flight import Flight
 
-from autopilot.commander import FlightMode
-
 M = mavlink
 SENSORS = {"sensors": {"suite": "realistic", "gps": "rtk"}}
 
@@ -25,9 +23,7 @@ def test_failsafe_rotor_loss_flip_on_the_ekf_terminates_where_it_flipped():
     (FD_FAIL_R = FD_FAIL_P = 0) it is still armed after 10 s, 243.6 m away and 48.9 m up."""
     f = Flight(SENSORS, estimator="ekf")
     c = f.cmdr
-    f.run(1.8)
-    assert c.arm().accepted and c.takeoff(3.0).accepted
-    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
+    f.take_off(3.0, wait=1.8)
     f.run(5.0)
     x0, y0 = f.sim.s[0], f.sim.s[1]
     f.sim.inject_failure({"type": "rotor_efficiency", "rotor": 1, "efficiency": 0.8})

@@ -162,10 +162,7 @@ def _rotor_loss_flight(scenario: dict | None, estimator: str, efficiency: float,
     from simlink.frames import quat_to_euler
 
     f = Flight(scenario, estimator=estimator)
-    c = f.cmdr
-    f.run(1.8)
-    assert c.arm().accepted and c.takeoff(3.0).accepted
-    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
+    f.take_off(3.0, wait=1.8)
     f.run(5.0)
     f.sim.inject_failure({**ROTOR, "efficiency": efficiency})
     rows = []

@@ -81,8 +81,9 @@ class Flight:
             assert self.t - t0 < timeout, f"timeout; last events {self.events[-6:]}"
             self.run(0.1)
 
-    def take_off(self, alt: float = 2.0) -> None:
-        self.run(0.2)
+    def take_off(self, alt: float = 2.0, wait: float = 0.2) -> None:
+        """Arm after `wait` seconds (the EKF aligns in ≈ 1.5 s), take off, reach Hold."""
+        self.run(wait)
         assert self.cmdr.arm().accepted
         assert self.cmdr.takeoff(alt).accepted
         self.until(lambda: self.cmdr.mode is FlightMode.HOLD, 20.0)

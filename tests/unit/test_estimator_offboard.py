@@ -25,9 +25,7 @@ def _fly_line(scenario: dict | None, estimator: str) -> dict[str, float]:
     each 3-D and along the track (x)."""
     f = Flight(scenario, estimator=estimator)
     c = f.cmdr
-    f.run(1.8)
-    assert c.arm().accepted and c.takeoff(3.0).accepted
-    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
+    f.take_off(3.0, wait=1.8)
     f.run(3.0)
     m = f.ap.measurement
     start = _nwu(m.pos)  # NED, as the tool reads it from LOCAL_POSITION_NED
