@@ -33,7 +33,6 @@ from autopilot.estimation.params import (
     EV_VEL,
     EV_VPOS,
     EV_YAW,
-    GPS_HGT,
     GPS_HPOS,
     GPS_VEL,
     EkfSettings,
@@ -219,7 +218,7 @@ class EkfEstimator:
         gps = self.settings.gps_ctrl
         if m.gps_fresh and m.gps_fix >= 3 and gps & GPS_HPOS:
             g = self._gps_local(m)
-            pos, sig_xy = (g[0], g[1], g[2] if self.settings.hgt_ref_gps and gps & GPS_HGT else h_baro), \
+            pos, sig_xy = (g[0], g[1], g[2] if self.settings.gps_height else h_baro), \
                 max(m.gps_eph, self.settings.gps_p_noise)
         if ev and self._ev & (EV_HPOS | EV_VPOS):  # position from external vision
             e = m.pos
@@ -321,7 +320,7 @@ class EkfEstimator:
         if s.gps_ctrl & GPS_HPOS:
             if self._fuse_gps_horizontal(t, pos, vel, eph, epv, innov, r_h):
                 return  # the position was reset to the fix
-        if s.hgt_ref_gps and s.gps_ctrl & GPS_HGT:
+        if s.gps_height:
             st.pos_vert_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
         else:  # the barometer is the height reference: the GPS height is only monitored
             st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
@@ -366,7 +365,7 @@ class EkfEstimator:
     def _reset_position(self, pos: Vec3, vel: Vec3, eph: float, epv: float) -> None:
         kf, s, st = self.kf, self.settings, self.status
         kf.inject()
-        d = kf.reset_position((pos[0], pos[1]), pos[2] if s.hgt_ref_gps and s.gps_ctrl & GPS_HGT else None,
+        d = kf.reset_position((pos[0], pos[1]), pos[2] if s.gps_height else None,
                               max(eph, s.gps_p_noise), max(epv, s.gps_p_noise))
         dv = (0.0, 0.0, 0.0)
         if math.isfinite(vel[0]):

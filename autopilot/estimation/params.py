@@ -133,6 +133,11 @@ class EkfSettings:
     eva_noise: float = 0.05
     ev_gate: float = 5.0
 
+    @property
+    def gps_height(self) -> bool:
+        """The GPS height is fused (EKF2_HGT_REF = GPS and EKF2_GPS_CTRL bit 2), not only monitored."""
+        return self.hgt_ref_gps and bool(self.gps_ctrl & GPS_HGT)
+
     @classmethod
     def from_registry(cls, reg: ParamRegistry) -> EkfSettings:
         g = reg.get_float
