@@ -17,6 +17,7 @@ import math
 import signal
 import sys
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, cast
 
 from autopilot.flightlog import FlightLog
@@ -134,13 +135,16 @@ class AutopilotApp:
 
     def __init__(self, parts: AutopilotParts, link: SimLinkClient, flightlog: FlightLog,
                  gcs: GcsServices | None, duration: float | None = None,
-                 speed: float = 0.0) -> None:
+                 speed: float = 0.0, on_row: Callable[[tuple], None] | None = None) -> None:
         self.parts = parts
         self.link = link
         self.flightlog = flightlog
         self.gcs = gcs
         self.duration = duration
         self.speed = speed
+        #: called with every tick's row as well as the flight log (as `run_inprocess`'s on_row):
+        #: the scenario runner's pilot keeps its rows so, instead of formatting a CSV line per tick
+        self.on_row = on_row
         self.stopping = False
         #: (simulated s, wall s) from the first exchange to the last, once run() has returned:
         #: the flight's own real-time factor, without process start-up or log post-processing
@@ -159,6 +163,7 @@ class AutopilotApp:
         send = link.send_controls
         on_measurement = core.on_measurement
         after_tick = core.after_tick
+        on_row = self.on_row
         connected = False
         silent_warned = False
         link.announce()
@@ -195,6 +200,8 @@ class AutopilotApp:
             row = after_tick(perf())
             if row is not None:
                 flog.on_tick(row, armed, w0)
+                if on_row is not None:
+                    on_row(row)
             t_now = m.time_usec * 1e-6
             if gcs is not None:
                 gcs.service(w0)

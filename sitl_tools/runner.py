@@ -15,10 +15,10 @@ in both cases, so the two transports give the same metrics (wall time aside).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import logging
 import os
+import pickle
 import shutil
 import subprocess
 import sys
@@ -139,16 +139,19 @@ def replay_truth(scn: Scenario, rows: list[tuple]) -> list[tuple]:
     return out
 
 
-def _read_log(path: str) -> list[tuple]:
-    rows = []
-    imode = ROW_COLUMNS.index("mode")
-    with open(path, encoding="utf-8", newline="") as fh:
-        rd = csv.reader(fh)
-        header = next(rd)
-        if tuple(header) != ROW_COLUMNS:
-            raise RuntimeError(f"{path}: unexpected log header")
-        for r in rd:
-            rows.append(tuple(v if i == imode else float(v) for i, v in enumerate(r)))
+def _read_rows(log_dir: str) -> list[tuple]:
+    """The pilot process's rows (`scenario_pilot.ROWS_FILE`: written by this package's own pilot
+    into a work directory of this run, so unpickling it trusts nothing from outside)."""
+    from sitl_tools.scenario_pilot import ROWS_FILE
+
+    path = os.path.join(log_dir, ROWS_FILE)
+    try:
+        with open(path, "rb") as fh:
+            rows = pickle.load(fh)
+    except OSError as e:
+        raise RuntimeError(f"the scenario pilot wrote no rows ({path}: {e.strerror})") from e
+    if not isinstance(rows, list) or any(len(r) != len(ROW_COLUMNS) for r in rows):
+        raise RuntimeError(f"{path}: not the pilot's rows of {len(ROW_COLUMNS)} columns")
     return rows
 
 
@@ -200,10 +203,7 @@ def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> t
     if pilot.returncode != 0:
         raise RuntimeError(f"the scenario pilot exited with code {pilot.returncode}")
     wall = _flight_wall_time(log_dir, wall)
-    logs = sorted(f for f in os.listdir(log_dir) if f.endswith(".csv"))
-    if len(logs) != 1:
-        raise RuntimeError(f"expected one flight log in {log_dir}, found {logs}")
-    rows = _trim(_read_log(os.path.join(log_dir, logs[0])), scn.duration)
+    rows = _trim(_read_rows(log_dir), scn.duration)
     return replay_truth(scn, rows), wall
 
 

@@ -22,6 +22,7 @@ import json
 import logging
 import math
 import os
+import pickle
 import signal
 import sys
 from dataclasses import dataclass
@@ -49,6 +50,10 @@ SCENARIO_MODE = "SCENARIO"
 #: written by the pilot process into its log directory: the flight's simulated and wall seconds
 #: from the first exchange to the last (the real-time factor without the processes' start-up)
 FLIGHT_TIME_FILE = "flight_time.json"
+#: written by the pilot process into its log directory at the end: every tick's row as the loop
+#: made it (a pickled list of tuples), which the runner reads back. A CSV line formatted per tick
+#: cost the pilot about as much as the tick itself (docs/benchmarks.md, "The scenario path")
+ROWS_FILE = "rows.pickle"
 
 
 class ScenarioCommander:
@@ -160,9 +165,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     ep = endpoints(a.instance)
     parts, _mon = build_scenario_autopilot(scn)
-    flog = FlightLog(a.log_dir, ep.sysid, csv=True, ulog=flight_topics(parts))
+    flog = FlightLog(a.log_dir, ep.sysid, ulog=flight_topics(parts))
     link = SimLinkClient(ep.sim_port, ep.sysid, spin_s=0.0003)
-    app = AutopilotApp(parts, link, flog, None, scn.duration)
+    rows: list[tuple] = []
+    app = AutopilotApp(parts, link, flog, None, scn.duration, on_row=rows.append)
     signal.signal(signal.SIGTERM, app.stop)
     try:
         with quiet_gc():
@@ -172,6 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     if app.flight_time is not None:  # what `coax-sitl run --processes` reports as its wall time
         with open(os.path.join(a.log_dir, FLIGHT_TIME_FILE), "w", encoding="utf-8") as fh:
             json.dump({"sim_s": app.flight_time[0], "wall_s": app.flight_time[1]}, fh)
+    with open(os.path.join(a.log_dir, ROWS_FILE), "wb") as fh:
+        pickle.dump(rows, fh, protocol=pickle.HIGHEST_PROTOCOL)
     return rc
 
 

@@ -17,7 +17,6 @@ it is placed at z = 0, its velocities zeroed and its attitude levelled keeping t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Protocol
 
 from simlink.channels import denormalize_command
@@ -64,17 +63,30 @@ class CommandLike(Protocol):
     delta_cy: float
 
 
-@dataclass(frozen=True, slots=True)
 class TrueDisturbance:
-    """The disturbance acting now, physical and in the observers' normalized coordinates."""
+    """The disturbance acting now, physical and in the observers' normalized coordinates.
 
-    t: float
-    force: Vec3  # F_ext, world [N] (scheduled forces + air drag)
-    torque: Vec3  # Γext, body [N·m]
-    fbar: Vec3  # F̄ext = F_ext/m, world [m/s²]  (what ϑ1 estimates)
-    gbar: Vec3  # Γ̄ext = M_true⁻¹ Γext [rad/s²], η-coordinates (what ϑ2 estimates, up to ΔJ)
-    drag: Vec3  # the air-drag part of `force` [N]
-    air: Vec3  # air velocity, world [m/s]
+    A value: read it, do not write it. A plain class rather than a frozen dataclass because the
+    scenario runner builds one per control tick for its truth columns, and a frozen dataclass's
+    generated `__init__` (seven `object.__setattr__` calls, interpreted) cost ≈ 7 µs of the 9 µs
+    `Simulator.disturbance` took on the compiled build (docs/benchmarks.md, "The scenario path").
+    """
+
+    __slots__ = ("t", "force", "torque", "fbar", "gbar", "drag", "air")
+
+    def __init__(self, t: float, force: Vec3, torque: Vec3, fbar: Vec3, gbar: Vec3, drag: Vec3,
+                 air: Vec3) -> None:
+        self.t = t
+        self.force = force  # F_ext, world [N] (scheduled forces + air drag)
+        self.torque = torque  # Γext, body [N·m]
+        self.fbar = fbar  # F̄ext = F_ext/m, world [m/s²]  (what ϑ1 estimates)
+        self.gbar = gbar  # Γ̄ext = M_true⁻¹ Γext [rad/s²], η-coordinates (what ϑ2 estimates, up to ΔJ)
+        self.drag = drag  # the air-drag part of `force` [N]
+        self.air = air  # air velocity, world [m/s]
+
+    def __repr__(self) -> str:
+        return (f"TrueDisturbance(t={self.t!r}, force={self.force!r}, torque={self.torque!r}, "
+                f"fbar={self.fbar!r}, gbar={self.gbar!r}, drag={self.drag!r}, air={self.air!r})")
 
 
 class Simulator:
