@@ -100,12 +100,26 @@ class Progress:
         self.stream.flush()
 
 
+#: a flight on the EKF costs about this many times one on the full state (bench/estimator_tick.py)
+EKF_COST = 3.0
+
+
+def expected_cost(job: Job) -> float:
+    """Simulated seconds, weighted by what flying them costs: the pool starts the dearest flights
+    first, so the last one to finish is a cheap one and no worker idles long at the end."""
+    from sitl_tools.scenario import find_scenario, load_scenario_file
+
+    scn = load_scenario_file(find_scenario(job.scenario))
+    return scn.duration * (EKF_COST if scn.estimator.type != "truth" else 1.0)
+
+
 def run_all(job_list: list[Job], workers: int = 2, progress: Progress | None = None
             ) -> list[tuple[Job, dict[str, Any], dict[str, list] | None]]:
-    """Run the jobs in a process pool; results in job order."""
+    """Run the jobs in a process pool, dearest first; results in job order."""
     out: dict[int, tuple] = {}
+    order = sorted(range(len(job_list)), key=lambda i: -expected_cost(job_list[i]))
     with ProcessPoolExecutor(max_workers=workers) as ex:
-        futs = {ex.submit(run_job, j): i for i, j in enumerate(job_list)}
+        futs = {ex.submit(run_job, job_list[i]): i for i in order}
         for f in as_completed(futs):
             j, m, tab = f.result()
             out[futs[f]] = (j, m, tab)
