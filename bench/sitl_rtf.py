@@ -12,7 +12,9 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     with SCHED_FIFO (--rt-priority, needs root/CAP_SYS_NICE). Against the machine's own floor,
     measured first in the same run: a bare loop with nothing to do but meet a 2 ms deadline
     for as long, once sleeping to it and once busy-waiting (alone, and two such loops at once):
-    the deadlines it misses are the ones no program here can meet.
+    the deadlines it misses are the ones no program here can meet. And the default mode's own
+    floor: two processes with no work exchanging a datagram at each 2 ms deadline, both sleeping
+    (`exchange_floor`), whose lateness p99 is the least the default mode's can be.
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
@@ -38,6 +40,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 
 from simlink.ports import endpoints
 from sitl_tools.inprocess import run_inprocess
@@ -246,6 +249,67 @@ def deadline_floor(duration: float, busy: bool, pairs: int = 1) -> list[int]:
     return [int(p.communicate()[0]) for p in procs]
 
 
+#: the peer of `exchange_floor`: sleeps in recv(), stamps each datagram's lateness on arrival
+#: against the deadline the sender put in it (perf_counter is CLOCK_MONOTONIC: one clock for both
+#: processes), answers it, and prints the latenesses [s] when the sender says stop
+_FLOOR_PEER = (
+    "import socket, struct, sys, time\n"
+    "s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(('127.0.0.1', 0))\n"
+    "print(s.getsockname()[1], flush=True)\n"
+    "perf, late = time.perf_counter, []\n"
+    "while True:\n"
+    "    data, addr = s.recvfrom(64)\n"
+    "    now = perf()\n"
+    "    due, = struct.unpack('<d', data)\n"
+    "    if due < 0.0:\n"
+    "        break\n"
+    "    late.append(now - due)\n"
+    "    s.sendto(data, addr)\n"
+    "print(' '.join(repr(x) for x in late))\n"
+)
+
+
+def exchange_floor(duration: float) -> list[float]:
+    """The default mode's floor: two processes with no work exchanging one datagram per 2 ms
+    deadline over loopback, each sleeping as coax-sim and coax-autopilot do by default (the sender
+    to the deadline, the peer in recv); the peer's lateness [s] at each arrival. An exchange of
+    the real SITL has these two wake-ups and its work besides, so its p99 cannot beat this one's."""
+    import socket
+    import struct
+
+    peer = subprocess.Popen([sys.executable, "-c", _FLOOR_PEER], stdout=subprocess.PIPE, text=True)
+    try:
+        port = int(peer.stdout.readline())  # type: ignore[union-attr]
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.settimeout(1.0)
+        perf = time.perf_counter
+        t0 = perf()
+        for k in range(1, int(duration * 500) + 1):
+            due = t0 + k * 0.002
+            while due - perf() > 0.0004:
+                time.sleep(due - perf() - 0.0003)
+            while perf() < due:
+                pass
+            sock.sendto(struct.pack("<d", due), ("127.0.0.1", port))
+            try:
+                sock.recv(64)
+            except TimeoutError:
+                pass
+        sock.sendto(struct.pack("<d", -1.0), ("127.0.0.1", port))
+        out = peer.communicate(timeout=30)[0].split("\n")[-2]
+        return [float(x) for x in out.split()]
+    finally:
+        if peer.poll() is None:
+            peer.kill()
+
+
+def floor_text(late: list[float], seconds: float) -> str:
+    ms = [x * 1e3 for x in late]
+    missed = sum(1 for x in late if x > 0.002)
+    return (f"p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms, "
+            f"{missed} late by > 2 ms ({per_minute(missed, seconds):.1f}/min)")
+
+
 def pct(xs: list[float], p: float) -> float:
     s = sorted(xs)
     return s[min(len(s) - 1, int(round(p / 100.0 * (len(s) - 1))))]
@@ -320,6 +384,9 @@ def main() -> int:
                   f"work: sleeping {floor_sleep} ({per_minute(floor_sleep, d):.1f}/min), "
                   f"busy-waiting {floor_busy} ({per_minute(floor_busy, d):.1f}/min), two busy "
                   f"loops at once {deadline_floor(d, True, 2)}", flush=True)
+            print(f"    exchange floor (default mode), {d:g} s: two processes with no work, one "
+                  f"datagram per 2 ms deadline, both sleeping: "
+                  f"{floor_text(exchange_floor(d), d)}", flush=True)
             cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
             cases = [("default (each process sleeps between exchanges)", (), floor_sleep),
                      (f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)),
