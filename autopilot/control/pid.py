@@ -52,7 +52,38 @@ def _clamp(x: float, b: float) -> float:
     return b if x > b else (-b if x < -b else x)
 
 
+def _filtered_rate(d: float, kf: float, x: float, x_prev: float, dt: float, have_prev: bool) -> float:
+    """One first-order-filtered difference: d + kf ((x − x_prev)/dt − d) (held without a previous
+    sample)."""
+    return d + kf * ((x - x_prev) / dt - d) if have_prev else d
+
+
+def _velocity_axis(ref_p: float, ref_v: float, ref_a: float, p: float, v: float, kp: float,
+                   kv: float, kd: float, vmax: float, iv: float, d: float, e_prev: float, kf: float,
+                   dt: float, have_prev: bool) -> tuple[float, float, float]:
+    """(e_v, ė_v filtered, a_sp) of one axis of the position → velocity loops."""
+    vsp = ref_v + _clamp(kp * (ref_p - p), vmax)  # v_sp
+    e = vsp - v
+    de = _filtered_rate(d, kf, e, e_prev, dt, have_prev)
+    return e, de, ref_a + kv * e + iv + kd * de  # a_sp
+
+
+def _rate_axis(osp: float, rate: float, kr: float, ki_term: float, krd: float, d: float,
+               rate_prev: float, kf: float, dt: float, have_prev: bool) -> tuple[float, float, float]:
+    """(e_Ω, Ω̇ filtered, α) of one axis of the rate loop (D on the measurement)."""
+    er = osp - rate
+    dom = _filtered_rate(d, kf, rate, rate_prev, dt, have_prev)
+    return er, dom, kr * er + ki_term - krd * dom
+
+
+_ZERO3: Vec3 = (0.0, 0.0, 0.0)
+
+
 class PidController(Controller):
+    """Why the per-axis functions and the scalar state: compiled, a tuple indexed by a loop
+    variable is boxed at every access and lists of floats box every element, which made this tick
+    1.9× faster than pure Python against the paper's controller's 10× (docs/benchmarks.md)."""
+
     name: ClassVar[str] = "pid"
     schema: ClassVar[tuple[GainField, ...]] = PID_GAINS
 
@@ -72,41 +103,47 @@ class PidController(Controller):
         self._vel_i = _v3(new, "vel_i")
         self._rate_i = _v3(new, "rate_i")
         if old is None:
-            self._iv = [0.0, 0.0, 0.0]
-            self._ir = [0.0, 0.0, 0.0]
-            self._ev_prev: list[float] | None = None
-            self._om_prev: Vec3 | None = None
-            self._dv = [0.0, 0.0, 0.0]
-            self._dom = [0.0, 0.0, 0.0]
+            self._reset_states()
+
+    def _reset_states(self) -> None:
+        self._iv: Vec3 = _ZERO3  # Ki,vel ∫e_v
+        self._ir: Vec3 = _ZERO3  # Ki,rate ∫e_Ω
+        self._have_prev = False  # a previous tick's e_v and Ω_b (for the D terms)
+        self._ev_prev: Vec3 = _ZERO3
+        self._om_prev: Vec3 = _ZERO3
+        self._dv: Vec3 = _ZERO3  # ė_v, filtered
+        self._dom: Vec3 = _ZERO3  # Ω̇_b, filtered
+        # this tick's values, kept from _control for _commit
+        self._ev: Vec3 = _ZERO3
+        self._er: Vec3 = _ZERO3
+        self._dv_new: Vec3 = _ZERO3
+        self._dom_new: Vec3 = _ZERO3
+        self._limited = False
+        self._etad: Vec3 = _ZERO3
+        self._rates: Vec3 = _ZERO3
+        self._mu: Vec3 = _ZERO3
+        self._d1: Vec3 = _ZERO3
 
     def _reset(self, t: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3) -> None:
-        self._iv = [0.0, 0.0, 0.0]
-        self._ir = [0.0, 0.0, 0.0]
-        self._ev_prev = None
-        self._om_prev = None
-        self._dv = [0.0, 0.0, 0.0]
-        self._dom = [0.0, 0.0, 0.0]
+        self._reset_states()
 
     def _control(self, dt: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3,
                  ref: Reference) -> tuple[float, float, float, float]:
         a = self.airframe
         kp, kv, kd = self._pos_p, self._vel_p, self._vel_d
         vmax = self._vel_max
-        ev = [0.0, 0.0, 0.0]
-        acc = [0.0, 0.0, 0.0]
-        dv = [0.0, 0.0, 0.0]
         # low-pass factor of the D filters
         kf = dt / (self._tau_d + dt) if dt > 0.0 else 0.0
-        for i in range(3):
-            vsp = ref.vel[i] + _clamp(kp[i] * (ref.pos[i] - pos[i]), vmax)  # v_sp
-            e = vsp - vel[i]
-            ev[i] = e
-            if self._ev_prev is not None and dt > 0.0:
-                dv[i] = self._dv[i] + kf * ((e - self._ev_prev[i]) / dt - self._dv[i])
-            else:
-                dv[i] = self._dv[i]
-            acc[i] = ref.acc[i] + kv[i] * e + self._iv[i] + kd[i] * dv[i]  # a_sp
-        tz, phid, thd, limited = thrust_and_attitude(acc[0], acc[1], acc[2], ref.yaw, a.mass, a.g,
+        have = self._have_prev and dt > 0.0
+        rp, rv, ra = ref.pos, ref.vel, ref.acc
+        iv, dv, evp = self._iv, self._dv, self._ev_prev
+        ex, dx, ax = _velocity_axis(rp[0], rv[0], ra[0], pos[0], vel[0], kp[0], kv[0], kd[0], vmax,
+                                    iv[0], dv[0], evp[0], kf, dt, have)
+        ey, dy, ay = _velocity_axis(rp[1], rv[1], ra[1], pos[1], vel[1], kp[1], kv[1], kd[1], vmax,
+                                    iv[1], dv[1], evp[1], kf, dt, have)
+        ez, dz, az = _velocity_axis(rp[2], rv[2], ra[2], pos[2], vel[2], kp[2], kv[2], kd[2], vmax,
+                                    iv[2], dv[2], evp[2], kf, dt, have)
+        tz, phid, thd, limited = thrust_and_attitude(ax, ay, az, ref.yaw, a.mass, a.g,
                                                      self._tilt_max, self._min_vert)
         phi, th, psi = eta
         ka = self._att_p
@@ -117,49 +154,54 @@ class PidController(Controller):
         sphi, cphi = math.sin(phi), math.cos(phi)
         sth, cth = math.sin(th), math.cos(th)
         # Ω_sp = Ψ(η) w_sp
-        osp = (wsp0 - sth * wsp2, cphi * wsp1 + sphi * cth * wsp2, -sphi * wsp1 + cphi * cth * wsp2)
+        osp0 = wsp0 - sth * wsp2
+        osp1 = cphi * wsp1 + sphi * cth * wsp2
+        osp2 = -sphi * wsp1 + cphi * cth * wsp2
         kr, krd = self._rate_p, self._rate_d
-        er = [0.0, 0.0, 0.0]
-        dom = [0.0, 0.0, 0.0]
-        alpha = [0.0, 0.0, 0.0]
-        for i in range(3):
-            er[i] = osp[i] - rates[i]
-            if self._om_prev is not None and dt > 0.0:
-                dom[i] = self._dom[i] + kf * ((rates[i] - self._om_prev[i]) / dt - self._dom[i])
-            else:
-                dom[i] = self._dom[i]
-            alpha[i] = kr[i] * er[i] + self._ir[i] - krd[i] * dom[i]
-        jx, jy, jz = a.J
+        ir, dom, omp = self._ir, self._dom, self._om_prev
         p, q, r = rates
+        erx, dpx, al0 = _rate_axis(osp0, p, kr[0], ir[0], krd[0], dom[0], omp[0], kf, dt, have)
+        ery, dpy, al1 = _rate_axis(osp1, q, kr[1], ir[1], krd[1], dom[1], omp[1], kf, dt, have)
+        erz, dpz, al2 = _rate_axis(osp2, r, kr[2], ir[2], krd[2], dom[2], omp[2], kf, dt, have)
+        jx, jy, jz = a.J
         # Γa = J α + Ω × JΩ
-        tphi = jx * alpha[0] + (jz - jy) * q * r
-        ttheta = jy * alpha[1] + (jx - jz) * r * p
-        tpsi = jz * alpha[2] + (jy - jx) * p * q
-        self._s = (ev, dv, er, dom, limited, (phid, thd, ref.yaw), rates, (acc[0], acc[1], acc[2]),
-                   (pos[0] - ref.pos[0], pos[1] - ref.pos[1], pos[2] - ref.pos[2]))
+        tphi = jx * al0 + (jz - jy) * q * r
+        ttheta = jy * al1 + (jx - jz) * r * p
+        tpsi = jz * al2 + (jy - jx) * p * q
+        self._ev, self._dv_new = (ex, ey, ez), (dx, dy, dz)
+        self._er, self._dom_new = (erx, ery, erz), (dpx, dpy, dpz)
+        self._limited = limited
+        self._etad = (phid, thd, ref.yaw)
+        self._rates = rates
+        self._mu = (ax, ay, az)
+        self._d1 = (pos[0] - rp[0], pos[1] - rp[1], pos[2] - rp[2])
         return tz, tphi, ttheta, tpsi
 
     def _commit(self, dt: float, tz_a: float, tx_a: float, ty_a: float, tp_a: float,
                 mask: int) -> None:
-        ev, dv, er, dom, limited, etad, rates, mu, d1 = self._s
-        freeze_v = bool(mask & (SAT_THRUST_UPPER | SAT_THRUST_LOWER)) or limited
-        fr = (bool(mask & SAT_ROLL), bool(mask & SAT_PITCH), bool(mask & SAT_YAW))
-        for i in range(3):
-            if not freeze_v:
-                self._iv[i] = _clamp(self._iv[i] + dt * self._vel_i[i] * ev[i], self._vel_imax)
-            if not fr[i]:
-                self._ir[i] = _clamp(self._ir[i] + dt * self._rate_i[i] * er[i], self._rate_imax)
+        ev, er = self._ev, self._er
+        freeze_v = bool(mask & (SAT_THRUST_UPPER | SAT_THRUST_LOWER)) or self._limited
+        iv, ki, vmax = self._iv, self._vel_i, self._vel_imax
+        if not freeze_v:
+            iv = (_clamp(iv[0] + dt * ki[0] * ev[0], vmax), _clamp(iv[1] + dt * ki[1] * ev[1], vmax),
+                  _clamp(iv[2] + dt * ki[2] * ev[2], vmax))
+        ir, kr, rmax = self._ir, self._rate_i, self._rate_imax
+        ir = (ir[0] if mask & SAT_ROLL else _clamp(ir[0] + dt * kr[0] * er[0], rmax),
+              ir[1] if mask & SAT_PITCH else _clamp(ir[1] + dt * kr[1] * er[1], rmax),
+              ir[2] if mask & SAT_YAW else _clamp(ir[2] + dt * kr[2] * er[2], rmax))
+        self._iv, self._ir = iv, ir
+        self._have_prev = True
         self._ev_prev = ev
-        self._om_prev = rates
-        self._dv = dv
-        self._dom = dom
+        self._om_prev = self._rates
+        self._dv = self._dv_new
+        self._dom = self._dom_new
         it = self.internals
-        it.delta1 = d1
+        it.delta1 = self._d1
         it.delta2 = (-ev[0], -ev[1], -ev[2])
         it.delta3 = (0.0, 0.0, 0.0)
         it.delta4 = (-er[0], -er[1], -er[2])
-        it.theta1 = (self._iv[0], self._iv[1], self._iv[2])  # the velocity-loop integral term
-        it.theta2 = (self._ir[0], self._ir[1], self._ir[2])  # the rate-loop integral term
-        it.eta_d = etad
-        it.eta_d_raw = etad
-        it.mu = mu
+        it.theta1 = iv  # the velocity-loop integral term
+        it.theta2 = ir  # the rate-loop integral term
+        it.eta_d = self._etad
+        it.eta_d_raw = self._etad
+        it.mu = self._mu
