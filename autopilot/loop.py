@@ -327,29 +327,21 @@ class AutopilotCore:
         return self.row() if want_row else None
 
     def row(self) -> Row:
-        """The last tick as a row of ROW_COLUMNS (internal frame).
-
-        The row only copies values, so its sources are read as `Any`: compiled, a typed
-        `tuple[float, float, float]` is unboxed into three C doubles and boxed again to be
-        unpacked, which made this 8.1 µs against 3.9 µs pure (docs/benchmarks.md, "The scenario
-        path"); read as objects, the tuples are copied as they are.
-        """
-        assert self._meas is not None and self._setpoint is not None, "row() before the first tick"
-        m: Any = self._meas
-        sp: Any = self._setpoint
-        ref: Any = sp.reference
-        it: Any = self.controller.internals
-        sat: Any = it.saturation
-        st: Any = self.stats
-        mode: Any = sp.mode
-        cmd: Any = self._cmd
-        u: Any = self._u
+        """The last tick as a row of ROW_COLUMNS (internal frame)."""
+        m = self._meas
+        sp = self._setpoint
+        assert m is not None and sp is not None, "row() before the first tick"
+        ref = sp.reference
+        it = self.controller.internals
+        sat = it.saturation
+        st = self.stats
+        mode = sp.mode
         return (
             self._t, m.t, *m.pos, *m.vel, *m.euler, *m.rates,
             *ref.pos, *ref.vel, *ref.acc, ref.yaw, ref.yaw_rate,
             *it.delta1, *it.delta2, *it.delta3, *it.delta4, *it.theta1, *it.theta2, *it.eta_d,
             it.thrust, *it.torque, it.thrust_achieved, *it.torque_achieved,
-            *cmd, *u,
+            *self._cmd, *self._u,
             int(sat.thrust_upper), int(sat.thrust_lower), int(sat.roll), int(sat.pitch),
             int(sat.yaw), int(it.held_last_command),
             int(self._armed), int(bool(sp.motors_on)), mode.name if isinstance(mode, Enum) else str(mode),
