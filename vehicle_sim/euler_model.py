@@ -76,7 +76,8 @@ def c_mat(J: np.ndarray, eta: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 def sigma_mat(d: float, sigma_sign: int = 1) -> np.ndarray:
     """Σ = sigma_sign · (1/d) sk(e3) (docs/model.md#rotor-force-and-torque-eqs-23)."""
-    return sigma_sign * sk(np.array([0.0, 0.0, 1.0])) / d
+    out: np.ndarray = sigma_sign * sk(np.array([0.0, 0.0, 1.0])) / d
+    return out
 
 
 def euler_rhs(
