@@ -10,14 +10,15 @@ import logging
 import math
 
 from .modes import FlightMode
-from .state import SEV_CRIT, SEV_WARN, CommanderState, Ground, Phase, Vec3, finite3
+from .state import SEV_CRIT, SEV_WARN, Ground, Phase, Vec3, finite3
+from .tasks import FlightTasks
 from .types import CommandResult
 
 log = logging.getLogger(__name__)
 
 
-class Arming(CommanderState):
-    """Arming, disarming and home (mixin of the Commander)."""
+class Arming(FlightTasks):
+    """Arming, disarming and home (a part of the commander's chain: state.py)."""
 
     @property
     def home(self) -> Vec3 | None:

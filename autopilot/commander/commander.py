@@ -5,13 +5,14 @@ Pure logic: no sockets, no clocks. Time enters through `update(t, ...)`; a comma
 between ticks takes effect from the last tick's time, planned from the reference flown at that
 moment, so no command ever makes the reference jump.
 
-The parts (one job each, all sharing the state declared in `state.py`):
+The parts (one job each, all sharing the state declared in `state.py`; one chain of
+subclasses, in this order, the last of them `Commander`: why, in `state.py`):
 
-- `ground.py`: spool-up, lift-off, touchdown, spool-down, auto-disarm;
-- `tasks.py`: the trajectories flown (go-to, hold, descent, Return);
-- `mission_runner.py`: flying the mission items;
-- `arming.py`: pre-arm checks, arming, home;
 - `failsafe_checks.py`: the failsafe table's conditions and actions (the table: `failsafe.py`);
+- `tasks.py`: the trajectories flown (go-to, hold, descent, Return);
+- `arming.py`: pre-arm checks, arming, home;
+- `ground.py`: spool-up, lift-off, touchdown, spool-down, auto-disarm;
+- `mission_runner.py`: flying the mission items;
 - here: the modes, the command methods the MAVLink services call, and the tick.
 
 Frames: everything is internal NWU (x north, y west, z up), yaw ψ counter-clockwise from north
@@ -28,20 +29,16 @@ from autopilot.geo import GeoOrigin
 from autopilot.guidance import OffboardTarget
 from autopilot.sensors import SensorInput
 
-from .arming import Arming
-from .failsafe_checks import FailsafeChecks
-from .ground import GroundPhases
 from .land_detector import LandDetectorConfig
 from .mission_runner import MissionRunner
 from .modes import FlightMode
 from .state import Ground, M, Phase, Vec3, finite3, meas_finite
-from .tasks import FlightTasks
 from .types import CommanderStatus, CommandResult, Event, Setpoint
 
 log = logging.getLogger(__name__)
 
 
-class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks):
+class Commander(MissionRunner):
     """See the module docstring. Public API: the command methods, `status` and `update`."""
 
     def set_origin(self, origin: GeoOrigin | None) -> None:
@@ -218,7 +215,8 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
             lat, lon = cg[0], cg[1]
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
             return CommandResult.denied(f"go-to denied: lat/lon {lat}, {lon} out of range")
-        home_amsl = self.home_global()[2] if self._home is not None else self.origin.alt
+        hg = self.home_global()
+        home_amsl = hg[2] if hg is not None else self.origin.alt
         if math.isnan(alt):
             z = cur[2]
             loc = self.origin.to_local(lat, lon, self.origin.to_global(*cur)[2])

@@ -295,13 +295,13 @@ class FailsafeMonitor:
         """MAV_STATE_FLIGHT_TERMINATION after a Terminate (as PX4), MAV_STATE_EMERGENCY /
         CRITICAL while a row is active, else None (caller decides)."""
         if self.terminated:
-            return M.MAV_STATE_FLIGHT_TERMINATION
+            return int(M.MAV_STATE_FLIGHT_TERMINATION)
         status = None
         for k, st in self.state.items():
             if st.active:
                 if SPECS[k].emergency:
-                    return M.MAV_STATE_EMERGENCY
-                status = M.MAV_STATE_CRITICAL
+                    return int(M.MAV_STATE_EMERGENCY)
+                status = int(M.MAV_STATE_CRITICAL)
         return status
 
     def _say(self, text: str, severity: int) -> None:

@@ -40,7 +40,7 @@ log = logging.getLogger(__name__)
 
 
 class FailsafeChecks(CommanderState):
-    """The failsafe rows, geofence and blind descent (mixin of the Commander)."""
+    """The failsafe rows, geofence and blind descent (the chain's first part: state.py)."""
 
     def gcs_heartbeat(self, t: float | None = None) -> None:
         """A ground station's HEARTBEAT arrived (the MAVLink layer calls this for MAV_TYPE_GCS

@@ -14,14 +14,15 @@ from __future__ import annotations
 import logging
 import math
 
+from .arming import Arming
 from .modes import FlightMode, LandedState
-from .state import CommanderState, Ground, M, Phase, finite3
+from .state import Ground, M, Phase, finite3
 
 log = logging.getLogger(__name__)
 
 
-class GroundPhases(CommanderState):
-    """The ground phases (mixin of the Commander)."""
+class GroundPhases(Arming):
+    """The ground phases (a part of the commander's chain: state.py)."""
 
     @property
     def landed_state(self) -> LandedState:

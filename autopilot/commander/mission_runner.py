@@ -15,6 +15,7 @@ from autopilot.guidance import (
 
 from . import parameters as P
 from .geofence import FenceCheck
+from .ground import GroundPhases
 from .mission import (
     FrameContext,
     MissionItem,
@@ -24,14 +25,14 @@ from .mission import (
     validate_mission,
 )
 from .modes import FlightMode
-from .state import SEV_WARN, CommanderState, Ground, M, Phase, finite3
+from .state import SEV_WARN, Ground, M, Phase, finite3
 from .types import CommandResult
 
 log = logging.getLogger(__name__)
 
 
-class MissionRunner(CommanderState):
-    """The mission runner (mixin of the Commander)."""
+class MissionRunner(GroundPhases):
+    """The mission runner (a part of the commander's chain: state.py)."""
 
     @property
     def mission(self) -> list[MissionItem]:

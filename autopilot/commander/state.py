@@ -2,6 +2,14 @@
 arming, failsafe checks, mode orchestration): every field declared and initialised here, once,
 with the few helpers every part uses (events, mode changes, the reference at the measurement).
 
+The parts are one chain of single inheritance, each part a subclass of the one before:
+CommanderState → FailsafeChecks → FlightTasks → Arming → GroundPhases → MissionRunner →
+Commander. Why a chain and not mixins: mypyc compiles single inheritance (multiple only through
+traits, whose attribute access and calls go through a lookup), and the parts have no state of
+their own, so the chain is the same object with the same methods. A part calls the parts after
+it through the few methods declared at the end of `CommanderState` (each overridden by its
+part; a native virtual call in the compiled build).
+
 Frames: everything is internal NWU (x north, y west, z up), yaw ψ counter-clockwise from north
 seen from above; the MAVLink layer converts NED and compass headings at its boundary.
 """
@@ -26,9 +34,9 @@ from .blind import BlindDescent
 from .failsafe import FailsafeMonitor
 from .geofence import Geofence
 from .land_detector import LandDetector, LandDetectorConfig
-from .mission import MissionPlan
+from .mission import MissionItem, MissionPlan
 from .modes import FlightMode
-from .types import Event
+from .types import CommandResult, Event, OrbitState
 
 log = logging.getLogger("autopilot.commander.commander")
 Vec3 = tuple[float, float, float]
@@ -110,7 +118,7 @@ class CommanderState:
         self._home: Vec3 | None = None
         self._home_by_command = False
         self._home_global: Vec3 | None = None
-        self._home_global_key: tuple | None = None
+        self._home_global_key: tuple[Vec3, GeoOrigin] | None = None
         self._ref = Reference()
         self._traj: Trajectory | None = None
         self._phase = Phase.NONE
@@ -120,7 +128,7 @@ class CommanderState:
         self._liftoff_z = 0.0
         self._pending_alt: float | None = None  # take-off altitude asked for while disarmed
         self._yaw_target: float | None = None
-        self._orbit = None  # the orbit flown (tasks.OrbitState) while in Orbit mode
+        self._orbit: OrbitState | None = None  # the orbit flown while in Orbit mode (tasks.py)
         self._climbing = False  # lift-off climb in progress (landed state TAKEOFF)
         self._flown = False  # took off since arming (for the auto-disarm timers)
         self._ground_since = 0.0
@@ -150,10 +158,10 @@ class CommanderState:
         self._sat_time = 0.0  # leaky saturated time [s]
         self._meas_bad_since: float | None = None
         self._meas_good_since: float | None = None
-        self._frz_key: tuple | None = None
+        self._frz_key: tuple[Vec3, Vec3, Vec3, Vec3] | None = None
         self._frz_t = math.nan  # sample time of the last state sample
         self._frz_since = 0.0
-        self._frz_gyro: tuple | None = None
+        self._frz_gyro: Vec3 | None = None
         self._frz_imu_moved = False
         self._blind: BlindDescent | None = None
         self._blind_ctl = BlindDescent(hover_thrust)
@@ -221,5 +229,48 @@ class CommanderState:
         fin = self._tick_fin  # True: inside a tick whose measurement is all finite
         if m is None or not (fin or (finite3(m.pos) and finite3(m.euler))):
             return self._ref
-        vel = m.vel if keep_motion and (fin or finite3(m.vel)) else (0.0, 0.0, 0.0)
-        return Reference(tuple(m.pos), tuple(vel), (0.0, 0.0, 0.0), wrap_pi(m.euler[2]), 0.0, 0.0)
+        p = m.pos
+        v = m.vel if keep_motion and (fin or finite3(m.vel)) else (0.0, 0.0, 0.0)
+        return Reference((p[0], p[1], p[2]), (v[0], v[1], v[2]), (0.0, 0.0, 0.0), wrap_pi(m.euler[2]),
+                         0.0, 0.0)
+
+    # ---- implemented by a later part of the chain (see the module docstring) ----------------
+    def _start_hold(self, mode: FlightMode) -> None:
+        """tasks.FlightTasks."""
+        raise NotImplementedError
+
+    def _disarm(self, text: str) -> None:
+        """arming.Arming."""
+        raise NotImplementedError
+
+    def _on_ground_armed(self) -> None:
+        """ground.GroundPhases."""
+        raise NotImplementedError
+
+    def _peek_mission_nav(self) -> int | None:
+        """mission_runner.MissionRunner."""
+        raise NotImplementedError
+
+    def _mission_z(self, it: MissionItem) -> float:
+        """mission_runner.MissionRunner."""
+        raise NotImplementedError
+
+    def _reached_item(self, seq: int) -> None:
+        """mission_runner.MissionRunner."""
+        raise NotImplementedError
+
+    def _fly_tick(self, t: float) -> None:
+        """commander.Commander."""
+        raise NotImplementedError
+
+    def hold(self) -> CommandResult:
+        """commander.Commander."""
+        raise NotImplementedError
+
+    def land(self) -> CommandResult:
+        """commander.Commander."""
+        raise NotImplementedError
+
+    def return_to_launch(self) -> CommandResult:
+        """commander.Commander."""
+        raise NotImplementedError

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
 
 from autopilot.guidance import (
     plan_descent,
@@ -19,16 +18,15 @@ from autopilot.guidance import (
 from autopilot.guidance.orbit import (
     YAW_TO_CENTRE,
     YAW_UNCHANGED,
-    OrbitPos,
-    OrbitYaw,
     orbit_speed_limit,
     plan_orbit,
     replan_speed,
 )
 
+from .failsafe_checks import FailsafeChecks
 from .modes import FlightMode
-from .state import SEV_WARN, CommanderState, Phase, Vec3
-from .types import CommandResult
+from .state import SEV_WARN, Phase, Vec3
+from .types import CommandResult, OrbitState
 
 log = logging.getLogger(__name__)
 
@@ -36,21 +34,8 @@ log = logging.getLogger(__name__)
 ORBIT_RADIUS_MIN = 1.0  # [m] smaller radii are raised to this (PX4's minimum)
 
 
-@dataclass
-class OrbitState:
-    """The orbit being flown: what ORBIT_EXECUTION_STATUS reports and a new DO_ORBIT inherits."""
-
-    radius: float  # [m] signed as MAVLink's: > 0 clockwise seen from above
-    speed: float  # [m/s] tangential
-    behaviour: int  # ORBIT_YAW_BEHAVIOUR
-    angle: float  # [rad] to sweep, 0 = forever
-    centre: Vec3  # local NWU (z: the circle's height)
-    circle: OrbitPos
-    yaw: OrbitYaw
-
-
-class FlightTasks(CommanderState):
-    """The flight tasks (mixin of the Commander)."""
+class FlightTasks(FailsafeChecks):
+    """The flight tasks (the chain's second part after the state: state.py)."""
 
     def _start_hold(self, mode: FlightMode) -> None:
         self._set_mode(mode)

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.control.types import Reference
+from autopilot.guidance.orbit import OrbitPos, OrbitYaw
 
 from .modes import FlightMode, LandedState
 
@@ -48,6 +49,19 @@ class Event:
     severity: int = mavlink.MAV_SEVERITY_INFO
 
 
+@dataclass
+class OrbitState:
+    """The orbit being flown: what ORBIT_EXECUTION_STATUS reports and a new DO_ORBIT inherits."""
+
+    radius: float  # [m] signed as MAVLink's: > 0 clockwise seen from above
+    speed: float  # [m/s] tangential
+    behaviour: int  # ORBIT_YAW_BEHAVIOUR
+    angle: float  # [rad] to sweep, 0 = forever
+    centre: Vec3  # local NWU (z: the circle's height)
+    circle: OrbitPos
+    yaw: OrbitYaw
+
+
 @dataclass(frozen=True)
 class CommanderStatus:
     """What the ground station is told about the commander, built when it asks
@@ -72,7 +86,6 @@ class CommanderStatus:
     battery_remaining: float = float("nan")  # from the simulator link, 0..1 (NaN: unknown)
 
 
-@dataclass(slots=True)  # built every tick: no per-instance __dict__
 class Setpoint:
     """The per-tick output of the commander for the control loop.
 
@@ -93,12 +106,27 @@ class Setpoint:
       Γa = J α (nominal J), because the controller cannot run without a measurement.
     """
 
-    reference: Reference
-    armed: bool
-    motors_on: bool
-    spool: float
-    reset_controller: bool
-    mode: FlightMode | str = ""
-    events: list[Event] = field(default_factory=list)
-    reached: list[int] = field(default_factory=list)
-    open_loop: tuple[float, float, float, float] | None = None
+
+    # built every tick: a plain class with its own __init__, not a dataclass (the compiled
+    # build would call the __init__ that `dataclasses` generates, interpreted: docs/benchmarks.md)
+    __slots__ = ("reference", "armed", "motors_on", "spool", "reset_controller", "mode", "events",
+                 "reached", "open_loop")
+
+    def __init__(self, reference: Reference, armed: bool, motors_on: bool, spool: float,
+                 reset_controller: bool, mode: FlightMode | str = "",
+                 events: list[Event] | None = None, reached: list[int] | None = None,
+                 open_loop: tuple[float, float, float, float] | None = None) -> None:
+        self.reference = reference
+        self.armed = armed
+        self.motors_on = motors_on
+        self.spool = spool
+        self.reset_controller = reset_controller
+        self.mode = mode
+        self.events: list[Event] = [] if events is None else events
+        self.reached: list[int] = [] if reached is None else reached
+        self.open_loop = open_loop
+
+    def __repr__(self) -> str:
+        return (f"Setpoint(reference={self.reference!r}, armed={self.armed}, motors_on={self.motors_on}, "
+                f"spool={self.spool}, reset_controller={self.reset_controller}, mode={self.mode!r}, "
+                f"events={self.events!r}, reached={self.reached!r}, open_loop={self.open_loop!r})")
