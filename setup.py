@@ -49,6 +49,17 @@ COMPILED = [
     "autopilot/stages.py",
     "autopilot/loop.py",
     "autopilot/sim_client.py",
+    "autopilot/commander/state.py",
+    "autopilot/commander/failsafe_checks.py",
+    "autopilot/commander/tasks.py",
+    "autopilot/commander/arming.py",
+    "autopilot/commander/ground.py",
+    "autopilot/commander/mission_runner.py",
+    "autopilot/commander/commander.py",
+    "autopilot/commander/failsafe.py",
+    "autopilot/commander/failure_detector.py",
+    "autopilot/commander/land_detector.py",
+    "autopilot/commander/types.py",
 ]
 
 

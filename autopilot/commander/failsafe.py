@@ -213,7 +213,7 @@ class FailsafeState:
     since: float = 0.0  # condition onset
     acted: bool = False  # action applied in this episode
     acted_at: float = 0.0
-    action: int = 0  # the Action applied (or the rank for blind descent)
+    action: float = 0.0  # the Action applied (or BLIND_RANK for the blind descent)
     detail: str = ""
 
 
@@ -267,7 +267,7 @@ class FailsafeMonitor:
         st = self.state[key]
         st.acted = True
         st.acted_at = t
-        st.action = action  # type: ignore[assignment]
+        st.action = action
 
     def escalate_due(self, key: str, t: float, after: float) -> bool:
         """True once `after` seconds passed since the row acted (second-stage timeouts)."""

@@ -63,11 +63,13 @@ class MissionRunner(GroundPhases):
         """
         items = list(items)
         chk = validate_mission(items, self._frame_ctx(), P.mission_limits(self.params))
-        if chk.ok:
-            chk = self._mission_fence_check(items)  # type: ignore[assignment]
-        if not chk.ok:
-            self._event(f"Mission rejected: {chk.reason}", SEV_WARN)
-            return chk.result, chk.reason
+        ok, result, reason = chk.ok, chk.result, chk.reason
+        if ok:  # a FenceCheck, not a MissionCheck: its own variable (a compiled local is typed)
+            fence = self._mission_fence_check(items)
+            ok, result, reason = fence.ok, fence.result, fence.reason
+        if not ok:
+            self._event(f"Mission rejected: {reason}", SEV_WARN)
+            return result, reason
         start = next((i for i, it in enumerate(items) if it.current), 0)
         flying_it = self._mode == FlightMode.MISSION and self.airborne
         self._plan = MissionPlan(items)
@@ -153,7 +155,8 @@ class MissionRunner(GroundPhases):
             return
         tgt = item_target(it, self._frame_ctx())
         cur = self._ref.pos
-        target = tuple(cur[i] if math.isnan(tgt[i]) else tgt[i] for i in range(3))
+        target = (cur[0] if math.isnan(tgt[0]) else tgt[0], cur[1] if math.isnan(tgt[1]) else tgt[1],
+                  cur[2] if math.isnan(tgt[2]) else tgt[2])
         yaw = None if math.isnan(it.param4) else wrap_pi(-math.radians(it.param4))  # compass → NWU
         if it.command == M.MAV_CMD_NAV_TAKEOFF:
             z = target[2] if math.isfinite(tgt[2]) else self._liftoff_z_for(None)
@@ -161,7 +164,7 @@ class MissionRunner(GroundPhases):
             self._acc_rad = math.inf
         elif it.command in (M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_TIME,
                             M.MAV_CMD_NAV_LOITER_UNLIM):
-            self._fly_to(target, yaw, Phase.GOTO)  # type: ignore[arg-type]
+            self._fly_to(target, yaw, Phase.GOTO)
             r = it.param2 if it.command == M.MAV_CMD_NAV_WAYPOINT and it.param2 > 0 else 0.0
             self._acc_rad = r if r > 0 else self.params.get_float("MIS_ACC_RAD")
         elif it.command == M.MAV_CMD_NAV_LAND:
