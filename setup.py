@@ -60,6 +60,7 @@ COMPILED = [
     "autopilot/commander/failure_detector.py",
     "autopilot/commander/land_detector.py",
     "autopilot/commander/types.py",
+    "autopilot/commander/modes.py",
 ]
 
 

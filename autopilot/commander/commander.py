@@ -304,7 +304,9 @@ class Commander(MissionRunner):
         self._ticked = True
         self._meas = measurement
         self._link_ok = bool(link_ok)
-        self._thrust = float(thrust) if math.isfinite(thrust) else self._thrust
+        # finite, tested as x - x == 0.0 (NaN and ±inf give NaN): math.isfinite is a Python-level
+        # call in the compiled build
+        self._thrust = float(thrust) if thrust - thrust == 0.0 else self._thrust
         self._saturated = bool(saturated)
         self._battery = measurement.battery_remaining
         # one finite check of the measurement for everything in this tick (the object may be

@@ -1,8 +1,10 @@
 """The compiled build flies the same flights as the pure-Python source it is compiled from.
 
-Two short flights (the paper's case c, and a gust in wind, which exercise every compiled
-module: physics, actuators, disturbances, the FTDO controller, the mixer, the link codec) run
-once on the installed build and once on the source tree imported as plain Python
+Three short flights (the paper's case c, and a gust in wind, which exercise every compiled
+module: physics, actuators, disturbances, the FTDO controller, the mixer, the link codec, the
+commander's tick; and a measurement dropout, for the commander's failsafe path: the
+measurement-loss row, the blind descent, its end and the landing after it) run once on the
+installed build and once on the source tree imported as plain Python
 (PYTHONPATH=<repo>, which shadows the installed modules). The rows must be identical: mypyc
 compiles float arithmetic to the same IEEE double operations in the same order (no fused
 multiply-add on the default x86-64 target), so no tolerance is needed; if a compiler ever
@@ -38,6 +40,12 @@ for name in ("paper_c", "wind_gust"):
     keep = [i for i, c in enumerate(res.columns) if c not in WALL]
     out["flights"][name] = {"columns": [res.columns[i] for i in keep],
                             "rows": [[repr(r[i]) for i in keep] for r in res.rows]}
+from sitl_tools.inprocess import run_inprocess
+res = run_inprocess(12.0, "t=0 arm; t=0.2 takeoff 2", scenario={"failures": [
+    {"type": "meas_dropout", "t_start": 8.0, "duration": 0.6}]})
+keep = [i for i, c in enumerate(res.columns) if c not in WALL]
+out["flights"]["meas_dropout"] = {"columns": [res.columns[i] for i in keep],
+                                  "rows": [[repr(r[i]) for i in keep] for r in res.rows]}
 json.dump(out, sys.stdout)
 """
 
@@ -67,3 +75,6 @@ def test_installed_build_flies_as_the_source(tmp_path):
                 col = next(c for c, x, y in zip(a["columns"], ra, rb, strict=True) if x != y)
                 pytest.fail(f"{name}: row {k} differs first in {col} "
                             f"({installed['build']} vs pure source)")
+    drop = source["flights"]["meas_dropout"]  # the failsafe path ran: the blind descent is Land
+    mode = drop["columns"].index("mode")
+    assert any(r[mode] == repr("LAND") for r in drop["rows"]), "no blind descent in the dropout flight"
