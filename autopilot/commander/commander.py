@@ -316,18 +316,22 @@ class Commander(MissionRunner):
         s = p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + e[0] + e[1] + e[2] + r[0] + r[1] + r[2]
         meas_ok = s - s == 0.0 or meas_finite(measurement)
         self._tick_fin = meas_ok
+        # the blind descent's open-loop demand of this tick, in a local: mypy narrows a field
+        # to None once it is assigned None and keeps that across the calls that set it, and the
+        # compiled build trusts the narrowed type (it raised TypeError on the first blind tick)
+        open_loop: tuple[float, float, float, float] | None = None
         try:
             self._failsafe_tick(t, measurement)
-            self._open_loop = None
             if not self._armed:
                 self._ref = self._ref_at_measurement()
                 self._spool = 0.0
             elif self._blind is not None:
-                self._blind_tick(t, measurement)
+                open_loop = self._blind_tick(t, measurement)
             else:
                 self._armed_tick(t)
         finally:
             self._tick_fin = None
+        self._open_loop = open_loop
         fs = self._fs
         if fs._announce:  # the monitor's queue; announcements are rare: no drain() call (and
             for text, sev in fs.drain():  # no new list) on a quiet tick
@@ -341,7 +345,7 @@ class Commander(MissionRunner):
         # positional: (reference, armed, motors_on, spool, reset_controller, mode, events,
         # reached, open_loop)
         return Setpoint(self._ref, armed, armed, self._spool, reset, self._mode, events, reached,
-                        self._open_loop)
+                        open_loop)
 
     def _fly_tick(self, t: float) -> None:
         # lift-off climb: landed state TAKEOFF until it is done

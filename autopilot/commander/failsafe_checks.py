@@ -363,16 +363,19 @@ class FailsafeChecks(CommanderState):
         self._climbing = False
         self._event(f"Blind descent at {100 * cfg.thr_min:.0f} % hover thrust, {cfg.vz:g} m/s", SEV_EMERG)
 
-    def _blind_tick(self, t: float, m: SensorInput) -> None:
+    def _blind_tick(self, t: float, m: SensorInput) -> tuple[float, float, float, float] | None:
+        """One tick of the blind descent: its open-loop demand (None once it has landed)."""
         b = self._blind
         assert b is not None
         self._spool = 1.0
-        self._open_loop = b.step(t, m.gyro, m.accel, m.pressure_alt)
+        ol: tuple[float, float, float, float] | None = b.step(t, m.gyro, m.accel, m.pressure_alt)
         if b.landed:
             self._blind = None
-            self._open_loop = None
+            ol = None
             self._event("Blind descent: on the ground", SEV_CRIT)
             self._disarm("Disarmed: landed blind")
+        self._open_loop = ol
+        return ol
 
     def _end_blind(self) -> None:
         """The measurement is good again for COM_MEAS_REC_T: land normally from here."""
