@@ -19,11 +19,15 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     python bench/sitl_rtf.py --skip-rt --python /other/venv/bin/python   # (a) under two interpreters
     python bench/sitl_rtf.py --runs 1 --rt-priority 0 --two-vehicles     # and two vehicles at once
     python bench/sitl_rtf.py --skip-rt --tree /tmp/before   # (a), (b) also from another source tree
+    python bench/sitl_rtf.py --skip-rt --installed /tmp/old-venv/bin/python   # (a) also on that venv's build
     python bench/sitl_rtf.py --duration 5 --runs 1 --estimator ekf   # (c) on the EKF (coax-sitl's default)
 
 `--tree DIR` runs (a) and (b) also from the source tree DIR (e.g. `git worktree add /tmp/before
 HEAD~5`), interleaved with this tree's runs, and prints this tree's ratio to it: how a change
-moved the throughput, measured in one run on the same machine load.
+moved the throughput, measured in one run on the same machine load. Both sides import source,
+so both are pure: to compare two compiled builds, `--installed PYTHON` runs (a) also under that
+interpreter's installed build (e.g. a venv with an older commit `pip install`ed), interleaved;
+run this script from outside the tree, so that its own side is the installed build too.
 
 Prints medians of the runs and the ratio (a)/(b) measured in the same run.
 """
@@ -82,6 +86,22 @@ def one_process_under(python: str, scenario: str, duration: float, tree: str = R
             "print(r.real_time_factor)\n")
     out = subprocess.run([python, "-c", code, tree, scenario, repr(duration)],
                          capture_output=True, text=True, cwd=tree)
+    if out.returncode != 0:
+        raise RuntimeError(f"{python}: (a) failed:\n{out.stderr[-2000:]}")
+    return float(out.stdout.split()[-1])
+
+
+def one_process_installed(python: str, scenario: str, duration: float) -> float:
+    """(a) in a child process run by `python` from a scratch directory, nothing put on its path:
+    that environment's installed build (another venv's compiled build, e.g. an older commit's)."""
+    code = ("import sys\n"
+            "from sitl_tools.inprocess import run_inprocess\n"
+            f"r = run_inprocess(float(sys.argv[2]), {SCRIPT!r}, sys.argv[1], keep_rows=False)\n"
+            "print(r.real_time_factor)\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    with tempfile.TemporaryDirectory() as cwd:
+        out = subprocess.run([python, "-c", code, scenario, repr(duration)], capture_output=True,
+                             text=True, cwd=cwd, env=env)
     if out.returncode != 0:
         raise RuntimeError(f"{python}: (a) failed:\n{out.stderr[-2000:]}")
     return float(out.stdout.split()[-1])
@@ -261,6 +281,9 @@ def main() -> int:
                     help="also run (c) with this SCHED_FIFO priority (0 = skip that case)")
     ap.add_argument("--python", action="append", default=[], metavar="PATH",
                     help="also run (a) under this interpreter, interleaved (repeatable)")
+    ap.add_argument("--installed", action="append", default=[], metavar="PYTHON",
+                    help="also run (a) under this interpreter's installed build (from a scratch "
+                         "directory, nothing on its path), interleaved (repeatable)")
     ap.add_argument("--tree", action="append", default=[], metavar="DIR",
                     help="also run (a) and (b) from this source tree, interleaved (repeatable)")
     ap.add_argument("--two-vehicles", action="store_true",
@@ -278,6 +301,7 @@ def main() -> int:
             fh.write(SCENARIO)
         a_runs, b_runs = [], []
         other: dict[str, list[float]] = {py: [] for py in args.python}
+        installed: dict[str, list[float]] = {py: [] for py in args.installed}
         trees: dict[str, tuple[list[float], list[float]]] = {t: ([], []) for t in args.tree}
         for k in range(args.runs):  # interleaved, so both see the same machine load
             a_runs.append(one_process_under(sys.executable, scen, args.duration) if trees
@@ -286,11 +310,14 @@ def main() -> int:
                                       tree=ROOT if trees else None)[0])
             for py, runs in other.items():
                 runs.append(one_process_under(py, scen, args.duration))
+            for py, runs in installed.items():
+                runs.append(one_process_installed(py, scen, args.duration))
             for tree, (ta, tb) in trees.items():
                 ta.append(one_process_under(sys.executable, scen, args.duration, tree))
                 tb.append(two_process(scen, args.duration, 0.0, os.path.join(tmp, f"t{k}"),
                                       tree=tree)[0])
             extra = "".join(f"  (a) {py}: {runs[-1]:.2f}×" for py, runs in other.items())
+            extra += "".join(f"  (a) installed {py}: {runs[-1]:.2f}×" for py, runs in installed.items())
             extra += "".join(f"  {t}: (a) {ta[-1]:.2f}× (b) {tb[-1]:.2f}×"
                              for t, (ta, tb) in trees.items())
             print(f"run {k + 1}: (a) {a_runs[-1]:.2f}×  (b) {b_runs[-1]:.2f}×{extra}", flush=True)
@@ -304,6 +331,11 @@ def main() -> int:
             o = statistics.median(runs)
             print(f"(a) under {py}: {o:6.2f} (runs {min(runs):.2f}–{max(runs):.2f}); "
                   f"ratio to {sys.executable}: {o / a:.2f}")
+        for py, runs in installed.items():
+            o = statistics.median(runs)
+            print(f"(a) installed under {py}: {o:6.2f} (runs {min(runs):.2f}–{max(runs):.2f}); "
+                  f"this build's ratio to it: {a / o:.2f} (per run: "
+                  + ", ".join(f"{x / y:.2f}" for x, y in zip(a_runs, runs, strict=True)) + ")")
         for tree, (ta, tb) in trees.items():
             ma, mb = statistics.median(ta), statistics.median(tb)
             print(f"tree {tree}: (a) {ma:6.2f}, (b) {mb:6.2f}; this tree's ratio to it: "
