@@ -5,13 +5,14 @@ Pure logic: no sockets, no clocks. Time enters through `update(t, ...)`; a comma
 between ticks takes effect from the last tick's time, planned from the reference flown at that
 moment, so no command ever makes the reference jump.
 
-The parts (one job each, all sharing the state declared in `state.py`):
+The parts (one job each, all sharing the state declared in `state.py`; one chain of
+subclasses, in this order, the last of them `Commander`: why, in `state.py`):
 
-- `ground.py`: spool-up, lift-off, touchdown, spool-down, auto-disarm;
-- `tasks.py`: the trajectories flown (go-to, hold, descent, Return);
-- `mission_runner.py`: flying the mission items;
-- `arming.py`: pre-arm checks, arming, home;
 - `failsafe_checks.py`: the failsafe table's conditions and actions (the table: `failsafe.py`);
+- `tasks.py`: the trajectories flown (go-to, hold, descent, Return);
+- `arming.py`: pre-arm checks, arming, home;
+- `ground.py`: spool-up, lift-off, touchdown, spool-down, auto-disarm;
+- `mission_runner.py`: flying the mission items;
 - here: the modes, the command methods the MAVLink services call, and the tick.
 
 Frames: everything is internal NWU (x north, y west, z up), yaw ψ counter-clockwise from north
@@ -28,20 +29,16 @@ from autopilot.geo import GeoOrigin
 from autopilot.guidance import OffboardTarget
 from autopilot.sensors import SensorInput
 
-from .arming import Arming
-from .failsafe_checks import FailsafeChecks
-from .ground import GroundPhases
 from .land_detector import LandDetectorConfig
 from .mission_runner import MissionRunner
 from .modes import FlightMode
 from .state import Ground, M, Phase, Vec3, finite3, meas_finite
-from .tasks import FlightTasks
 from .types import CommanderStatus, CommandResult, Event, Setpoint
 
 log = logging.getLogger(__name__)
 
 
-class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks):
+class Commander(MissionRunner):
     """See the module docstring. Public API: the command methods, `status` and `update`."""
 
     def set_origin(self, origin: GeoOrigin | None) -> None:
@@ -218,7 +215,8 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
             lat, lon = cg[0], cg[1]
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
             return CommandResult.denied(f"go-to denied: lat/lon {lat}, {lon} out of range")
-        home_amsl = self.home_global()[2] if self._home is not None else self.origin.alt
+        hg = self.home_global()
+        home_amsl = hg[2] if hg is not None else self.origin.alt
         if math.isnan(alt):
             z = cur[2]
             loc = self.origin.to_local(lat, lon, self.origin.to_global(*cur)[2])
@@ -306,7 +304,9 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
         self._ticked = True
         self._meas = measurement
         self._link_ok = bool(link_ok)
-        self._thrust = float(thrust) if math.isfinite(thrust) else self._thrust
+        # finite, tested as x - x == 0.0 (NaN and ±inf give NaN): math.isfinite is a Python-level
+        # call in the compiled build
+        self._thrust = float(thrust) if thrust - thrust == 0.0 else self._thrust
         self._saturated = bool(saturated)
         self._battery = measurement.battery_remaining
         # one finite check of the measurement for everything in this tick (the object may be
@@ -316,18 +316,22 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
         s = p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + e[0] + e[1] + e[2] + r[0] + r[1] + r[2]
         meas_ok = s - s == 0.0 or meas_finite(measurement)
         self._tick_fin = meas_ok
+        # the blind descent's open-loop demand of this tick, in a local: mypy narrows a field
+        # to None once it is assigned None and keeps that across the calls that set it, and the
+        # compiled build trusts the narrowed type (it raised TypeError on the first blind tick)
+        open_loop: tuple[float, float, float, float] | None = None
         try:
             self._failsafe_tick(t, measurement)
-            self._open_loop = None
             if not self._armed:
                 self._ref = self._ref_at_measurement()
                 self._spool = 0.0
             elif self._blind is not None:
-                self._blind_tick(t, measurement)
+                open_loop = self._blind_tick(t, measurement)
             else:
                 self._armed_tick(t)
         finally:
             self._tick_fin = None
+        self._open_loop = open_loop
         fs = self._fs
         if fs._announce:  # the monitor's queue; announcements are rare: no drain() call (and
             for text, sev in fs.drain():  # no new list) on a quiet tick
@@ -341,7 +345,7 @@ class Commander(FailsafeChecks, MissionRunner, Arming, GroundPhases, FlightTasks
         # positional: (reference, armed, motors_on, spool, reset_controller, mode, events,
         # reached, open_loop)
         return Setpoint(self._ref, armed, armed, self._spool, reset, self._mode, events, reached,
-                        self._open_loop)
+                        open_loop)
 
     def _fly_tick(self, t: float) -> None:
         # lift-off climb: landed state TAKEOFF until it is done

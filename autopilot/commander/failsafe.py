@@ -213,7 +213,7 @@ class FailsafeState:
     since: float = 0.0  # condition onset
     acted: bool = False  # action applied in this episode
     acted_at: float = 0.0
-    action: int = 0  # the Action applied (or the rank for blind descent)
+    action: float = 0.0  # the Action applied (or BLIND_RANK for the blind descent)
     detail: str = ""
 
 
@@ -267,7 +267,7 @@ class FailsafeMonitor:
         st = self.state[key]
         st.acted = True
         st.acted_at = t
-        st.action = action  # type: ignore[assignment]
+        st.action = action
 
     def escalate_due(self, key: str, t: float, after: float) -> bool:
         """True once `after` seconds passed since the row acted (second-stage timeouts)."""
@@ -295,13 +295,13 @@ class FailsafeMonitor:
         """MAV_STATE_FLIGHT_TERMINATION after a Terminate (as PX4), MAV_STATE_EMERGENCY /
         CRITICAL while a row is active, else None (caller decides)."""
         if self.terminated:
-            return M.MAV_STATE_FLIGHT_TERMINATION
+            return int(M.MAV_STATE_FLIGHT_TERMINATION)
         status = None
         for k, st in self.state.items():
             if st.active:
                 if SPECS[k].emergency:
-                    return M.MAV_STATE_EMERGENCY
-                status = M.MAV_STATE_CRITICAL
+                    return int(M.MAV_STATE_EMERGENCY)
+                status = int(M.MAV_STATE_CRITICAL)
         return status
 
     def _say(self, text: str, severity: int) -> None:
