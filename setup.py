@@ -49,6 +49,12 @@ COMPILED = [
     "autopilot/stages.py",
     "autopilot/loop.py",
     "autopilot/sim_client.py",
+    "autopilot/estimation/quat.py",
+    "autopilot/estimation/ekf_core.py",
+    "autopilot/estimation/output_predictor.py",
+    "autopilot/estimation/ekf.py",
+    "autopilot/estimation/reset_blend.py",
+    "autopilot/estimation/truth.py",
 ]
 
 

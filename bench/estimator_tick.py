@@ -18,6 +18,7 @@ import copy
 import statistics
 import sys
 import time
+from typing import Any
 
 from autopilot.loop import ROW_COLUMNS
 from sitl_tools.inprocess import run_inprocess
@@ -34,6 +35,21 @@ def _scenario(name: str, duration: float):
     return load_scenario(d, scn.file, scn.base_dir)
 
 
+class TimedEstimator:
+    """An estimator stage that times the one it wraps (`EstimatorStage`: name, status, update),
+    µs per call appended to `out`. Works on both builds: nothing of the wrapped object changes."""
+
+    def __init__(self, inner: Any, out: list[float]) -> None:
+        self.inner, self.out = inner, out
+        self.name, self.status = inner.name, inner.status
+
+    def update(self, m: Any) -> Any:
+        t0 = time.perf_counter()
+        r = self.inner.update(m)
+        self.out.append((time.perf_counter() - t0) * 1e6)
+        return r
+
+
 def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[float], list[float]]:
     """(real-time factor, estimator µs per exchange, control tick µs per exchange)."""
     scn = _scenario(name, duration)
@@ -44,17 +60,9 @@ def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[floa
     tick_us: list[float] = []
     on_row = None
     if time_ticks:
-        perf = time.perf_counter
-        est = core.estimator
-        upd = est.update
-
-        def timed_update(m):
-            t0 = perf()
-            out = upd(m)
-            est_us.append((perf() - t0) * 1e6)
-            return out
-
-        est.update = timed_update  # type: ignore[method-assign]  # the EKF is not compiled
+        # the loop's estimator stage replaced by a timing wrapper around it (a method assigned
+        # over the compiled EkfEstimator's would raise AttributeError: the caller is wrapped)
+        core.estimator = TimedEstimator(core.estimator, est_us)
         # the whole tick as the loop itself times it (datagram in → controls out: the row's
         # tick_compute); the compiled AutopilotCore's methods cannot be wrapped
         k = ROW_COLUMNS.index("tick_compute")

@@ -5,14 +5,16 @@ flight. This script flies the same set of flights in this tree and in a git work
 (each in its own interpreter, with that tree first on the import path), and compares every
 per-tick row except the wall-clock columns, by the repr of each value.
 
-The flights: the paper's cases (`paper_a` … `paper_e`, `paper_d_noise`) and `wind_gust` (a
-waypoint mission in wind) through the scenario runner; a failure flight (measurement dropout →
+The flights: the paper's cases (`paper_a` … `paper_e`, `paper_d_noise`), `wind_gust` (a
+waypoint mission in wind) and case b on the EKF (`paper_b_ekf` with GPS, `paper_b_ev` with
+external vision: the estimator's every path) through the scenario runner; a failure flight (measurement dropout →
 blind descent, a weakened rotor, a slow servo, with the paper's disturbances); and a mission
 flight (a MAVLink-style mission uploaded to the commander: take-off, waypoints, land).
 
     python bench/flight_equality.py --ref HEAD~3         # compare with that commit
     python bench/flight_equality.py --emit DIR          # only write this tree's rows to DIR
     python bench/flight_equality.py --against DIR       # compare this tree with rows in DIR
+    python bench/flight_equality.py --ref HEAD~1 --only paper_b_ekf,paper_b_ev   # those flights
 
 `--quick` flies only the first 15 s of each scenario (after the paper's 10 s onset).
 
@@ -32,7 +34,8 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-SCENARIOS = ("paper_a", "paper_b", "paper_c", "paper_d", "paper_d_noise", "paper_e", "wind_gust")
+SCENARIOS = ("paper_a", "paper_b", "paper_c", "paper_d", "paper_d_noise", "paper_e", "wind_gust",
+             "paper_b_ekf", "paper_b_ev")
 FAILURE_SCRIPT = "t=0 arm; t=0.2 takeoff 2; t=6 goto 2 1 2; t=22 land"
 FAILURE_SCENARIO = {
     "disturbances": [{"type": "paper_force"}, {"type": "paper_moment"}],
@@ -92,12 +95,14 @@ def _mission_parts():
     return parts, c
 
 
-def emit(out_dir: str, quick: bool = False) -> None:
+def emit(out_dir: str, quick: bool = False, only: set[str] | None = None) -> None:
     import dataclasses
 
     runner, scen = _import_runner()
     os.makedirs(out_dir, exist_ok=True)
     for name in SCENARIOS:
+        if only is not None and name not in only:
+            continue
         s = scen.load_scenario_file(scen.find_scenario(name))
         if quick:
             s = dataclasses.replace(s, duration=15.0)
@@ -105,9 +110,14 @@ def emit(out_dir: str, quick: bool = False) -> None:
         rows, cols = _rows_without_wall(res.columns, res.rows)
         _write(out_dir, name, cols, rows)
     inproc = _import_inprocess()
+    if only is not None and "failure_flight" not in only and "mission_flight" not in only:
+        return
     res = inproc.run_inprocess(20.0 if quick else 30.0, FAILURE_SCRIPT, scenario=FAILURE_SCENARIO)
     rows, cols = _rows_without_wall(res.columns, res.rows)
-    _write(out_dir, "failure_flight", cols, rows)
+    if only is None or "failure_flight" in only:
+        _write(out_dir, "failure_flight", cols, rows)
+    if only is not None and "mission_flight" not in only:
+        return
 
     parts, c = _mission_parts()
     started = {"done": False}
@@ -131,10 +141,11 @@ def _write(out_dir: str, name: str, cols: list[str], rows: list[list[str]]) -> N
 
 # -- the comparison ------------------------------------------------------------------------------
 
-def _emit_in(tree: str, out_dir: str, quick: bool) -> None:
+def _emit_in(tree: str, out_dir: str, quick: bool, only: str | None) -> None:
     env = dict(os.environ, PYTHONPATH=tree, PYTHONHASHSEED="0")
     cmd = [sys.executable, os.path.join(HERE, "flight_equality.py"), "--emit", out_dir]
-    subprocess.run(cmd + (["--quick"] if quick else []), cwd=tree, env=env, check=True)
+    cmd += (["--quick"] if quick else []) + (["--only", only] if only else [])
+    subprocess.run(cmd, cwd=tree, env=env, check=True)
 
 
 def compare(dir_a: str, dir_b: str) -> bool:
@@ -177,13 +188,16 @@ def main() -> int:
     g.add_argument("--against", metavar="DIR", help="compare this tree with rows emitted to DIR")
     p.add_argument("--quick", action="store_true", help="15 s of each scenario, 20 s flights")
     p.add_argument("--keep", action="store_true", help="keep the work directory")
+    p.add_argument("--only", help="comma-separated flights (scenario names, failure_flight, "
+                   "mission_flight): only these")
     a = p.parse_args()
+    only = set(a.only.split(",")) if a.only else None
     if a.emit:
-        emit(a.emit, a.quick)
+        emit(a.emit, a.quick, only)
         return 0
     work = tempfile.mkdtemp(prefix="flight-eq-")
     if a.against:
-        _emit_in(ROOT, os.path.join(work, "this"), a.quick)
+        _emit_in(ROOT, os.path.join(work, "this"), a.quick, a.only)
         ok = compare(os.path.join(work, "this"), a.against)
         shutil.rmtree(work, ignore_errors=True)
         print("ALL IDENTICAL" if ok else "DIFFERENCES FOUND")
@@ -192,8 +206,8 @@ def main() -> int:
     subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", ref_tree, a.ref],
                    check=True, capture_output=True)
     try:
-        _emit_in(ROOT, os.path.join(work, "this"), a.quick)
-        _emit_in(ref_tree, os.path.join(work, "ref_rows"), a.quick)
+        _emit_in(ROOT, os.path.join(work, "this"), a.quick, a.only)
+        _emit_in(ref_tree, os.path.join(work, "ref_rows"), a.quick, a.only)
         ok = compare(os.path.join(work, "this"), os.path.join(work, "ref_rows"))
     finally:
         subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", ref_tree],

@@ -144,20 +144,33 @@ class EkfEstimator:
                             s.ev_delay_s if s.ev_ctrl else 0.0)
         self._ev = s.ev_ctrl
         self.status.ev_enabled = bool(s.ev_ctrl)
-        self._t_prev: float | None = None
-        self._acc: list[float] = [0.0] * 7  # Δθ(3), Δv(3), Δt of the sample being downsampled
+        self._predict_s = s.predict_s - 1e-7  # a downsampled sample is complete at this Δt
+        # (plain floats and flags, not `float | None`, for what is written per tick: typed
+        # floats stay unboxed in the compiled build)
+        self._t_prev = 0.0  # time of the last sample (set with the first one, `_initialise`)
+        # Δθ, Δv and Δt of the IMU sample being downsampled
+        self._acc_dang: Vec3 = (0.0, 0.0, 0.0)
+        self._acc_dvel: Vec3 = (0.0, 0.0, 0.0)
+        self._acc_dt = 0.0
         self._imu: deque[tuple[float, Vec3, Vec3, float]] = deque()
-        # one buffer per sensor: each is in time-of-validity order, the sensors' delays differ
-        self._obs: dict[str, deque[tuple[float, tuple]]] = {k: deque() for k in ("gps", "baro", "mag", "ev")}
+        # one buffer per sensor (time of validity first): each is in time-of-validity order,
+        # the sensors' delays differ
+        self._gps_obs: deque[tuple[float, Vec3, Vec3, float, float]] = deque()  # pos, vel, eph, epv
+        self._baro_obs: deque[tuple[float, float]] = deque()  # height above the origin
+        self._mag_obs: deque[tuple[float, Vec3]] = deque()  # body field
+        self._ev_obs: deque[tuple[float, Vec3, Vec3, float]] = deque()  # pos, vel, yaw
         self._last_gps_fuse = -math.inf
-        self._last_ev_fuse = {k: -math.inf for k in ("pos", "hgt", "vel", "yaw")}
+        # the last external vision fusions: horizontal position, height, velocity, yaw
+        self._last_ev_pos = self._last_ev_hgt = self._last_ev_vel = self._last_ev_yaw = -math.inf
         self._ev_reject_since: float | None = None
         self._ev_yaw_reject_since: float | None = None
         self._aided_once = False
         self._gps_reject_since: float | None = None
         self._mag_reject_since: float | None = None
-        self._still_since: float | None = None
-        self._field: Vec3 | None = None  # averaged world-frame magnetic field [gauss]
+        self._still = False  # at rest since `_still_since`
+        self._still_since = 0.0
+        self._have_field = False
+        self._field: Vec3 = (0.0, 0.0, 0.0)  # averaged world-frame magnetic field [gauss]
         self._field_t = 0.0
 
     # -- the stage ----------------------------------------------------------------------------
@@ -174,7 +187,7 @@ class EkfEstimator:
             self._initialise(t, m)
             self._t_prev = t
             return self._output(t, m)
-        dt = t - (self._t_prev if self._t_prev is not None else t)
+        dt = t - self._t_prev
         self._t_prev = t
         if dt < 0.0:  # the simulator was restarted: start again from its first sample
             self._start(self.settings)  # (re-read from the source in update: not initialised)
@@ -186,13 +199,16 @@ class EkfEstimator:
         dvel = (ax * dt, ay * dt, az * dt)
         kf = self.kf
         self.out.step(t, dang, dvel, dt, kf.bg, kf.ba)
-        a = self._acc
-        a[0] += dang[0]; a[1] += dang[1]; a[2] += dang[2]  # noqa: E702
-        a[3] += dvel[0]; a[4] += dvel[1]; a[5] += dvel[2]  # noqa: E702
-        a[6] += dt
-        if a[6] >= self.settings.predict_s - 1e-7:
-            self._imu.append((t, (a[0], a[1], a[2]), (a[3], a[4], a[5]), a[6]))
-            self._acc = [0.0] * 7
+        sa, sv = self._acc_dang, self._acc_dvel
+        # (0.0 + the first sample: the sums start from zero, as they always did)
+        sa = (sa[0] + dang[0], sa[1] + dang[1], sa[2] + dang[2])
+        sv = (sv[0] + dvel[0], sv[1] + dvel[1], sv[2] + dvel[2])
+        sdt = self._acc_dt + dt
+        if sdt >= self._predict_s:
+            self._imu.append((t, sa, sv, sdt))
+            sa = sv = (0.0, 0.0, 0.0)
+            sdt = 0.0
+        self._acc_dang, self._acc_dvel, self._acc_dt = sa, sv, sdt
         self._buffer_observations(t, m)
         self._alignment(t, m)
         self._run_horizon(t)
@@ -240,27 +256,32 @@ class EkfEstimator:
     def _buffer_observations(self, t: float, m: SensorInput) -> None:
         s = self.settings
         st = self.status
-        obs = self._obs
         if m.gps_fresh:
             ok = (m.gps_fix >= 3 and m.gps_sats >= s.req_nsats and m.gps_eph <= s.req_eph
                   and m.gps_epv <= s.req_epv)
             st.gps_ok = ok
             if ok and s.gps_ctrl:
-                obs["gps"].append((m.gps_time_usec * 1e-6 - s.gps_delay_s,
-                                   (self._gps_local(m), m.gps_vel_nwu, m.gps_eph, m.gps_epv)))
+                self._gps_obs.append((m.gps_time_usec * 1e-6 - s.gps_delay_s, self._gps_local(m),
+                                      m.gps_vel_nwu, m.gps_eph, m.gps_epv))
         if m.baro_fresh and math.isfinite(m.pressure_alt):
-            obs["baro"].append((t - s.baro_delay_s, (m.pressure_alt - self.origin.alt,)))
+            self._baro_obs.append((t - s.baro_delay_s, m.pressure_alt - self.origin.alt))
             st.baro_ok = True
         if m.mag_fresh and math.isfinite(m.mag[0]):
-            obs["mag"].append((t - s.mag_delay_s, (m.mag,)))
+            self._mag_obs.append((t - s.mag_delay_s, m.mag))
             st.mag_ok = True
         if self._ev and m.state_fresh and m.have_state:
             # the state sample is valid at its own time t (ODOMETRY.time_usec, the time the
             # vehicle was seen); it arrives EKF2_EV_DELAY later, which the horizon allows for
-            obs["ev"].append((m.t, (m.pos, m.vel, m.euler[2])))
-        for b in obs.values():
-            if len(b) > 200:  # the horizon stopped (never in flight): bound the buffer
-                b.popleft()
+            self._ev_obs.append((m.t, m.pos, m.vel, m.euler[2]))
+        # the horizon stopped (never in flight): bound the buffers
+        if len(self._gps_obs) > 200:
+            self._gps_obs.popleft()
+        if len(self._baro_obs) > 200:
+            self._baro_obs.popleft()
+        if len(self._mag_obs) > 200:
+            self._mag_obs.popleft()
+        if len(self._ev_obs) > 200:
+            self._ev_obs.popleft()
 
     def _alignment(self, t: float, m: SensorInput) -> None:
         """Aligned once the attitude has been estimated for EKF2_ALIGN_T: at rest (gyro quiet,
@@ -273,17 +294,17 @@ class EkfEstimator:
         still = (gx * gx + gy * gy + gz * gz < 0.05 ** 2
                  and abs(math.sqrt(ax * ax + ay * ay + az * az) - 9.80665) < 0.5)
         if not still:
-            self._still_since = None
+            self._still = False
             return
-        if self._still_since is None:
-            self._still_since = t
+        if not self._still:
+            self._still, self._still_since = True, t
         if t - self._still_since >= self.settings.align_t and self.kf.P[TH + 2, TH + 2] < 0.1 ** 2:
             st.aligned = True
 
     def _run_horizon(self, t: float) -> None:
         kf = self.kf
         imu = self._imu
-        gps, baro, mag, ev = self._obs["gps"], self._obs["baro"], self._obs["mag"], self._obs["ev"]
+        gps, baro, mag, ev = self._gps_obs, self._baro_obs, self._mag_obs, self._ev_obs
         horizon = t - self._horizon
         stepped = False
         while imu and imu[0][0] <= horizon + 1e-7:
@@ -292,16 +313,18 @@ class EkfEstimator:
             kf.t = te
             lim = te + 1e-7
             while gps and gps[0][0] <= lim:
-                self._fuse_gps(te, *gps.popleft()[1])
+                _, g_pos, g_vel, eph, epv = gps.popleft()
+                self._fuse_gps(te, g_pos, g_vel, eph, epv)
                 kf.inject()
             while baro and baro[0][0] <= lim:
-                self._fuse_baro(*baro.popleft()[1])
+                self._fuse_baro(baro.popleft()[1])
                 kf.inject()
             while mag and mag[0][0] <= lim:
-                self._fuse_mag(te, *mag.popleft()[1])
+                self._fuse_mag(te, mag.popleft()[1])
                 kf.inject()
             while ev and ev[0][0] <= lim:  # (a sample older than the horizon: fused late, here)
-                self._fuse_ev(te, *ev.popleft()[1])
+                _, e_pos, e_vel, e_yaw = ev.popleft()
+                self._fuse_ev(te, e_pos, e_vel, e_yaw)
                 kf.inject()
             self.out.correct(te, kf.q, kf.v, kf.p, dt)
             stepped = True
@@ -335,7 +358,7 @@ class EkfEstimator:
         """The fix's horizontal position: fused, gated, or a reset (True: reset, nothing more
         to fuse from this fix)."""
         kf, s, st = self.kf, self.settings, self.status
-        since = t - max(self._last_gps_fuse, self._last_ev_fuse["pos"])  # any position aiding
+        since = t - max(self._last_gps_fuse, self._last_ev_pos)  # any position aiding
         if self._aided_once and since > s.noaid_tout:
             # back after a long outage: reset to the receiver rather than pull the estimate
             # across the drift (guidance shifts its references by the reported step)
@@ -391,15 +414,16 @@ class EkfEstimator:
         an H made of the noisy sample correlates with the innovation's noise and walks the
         unobservable tilt / accelerometer-bias direction off in hover."""
         kf, s, st = self.kf, self.settings, self.status
-        if t - self._last_ev_fuse["yaw"] < 1.0:  # external vision gives the yaw: mag not fused
+        if t - self._last_ev_yaw < 1.0:  # external vision gives the yaw: mag not fused
             return
         mx, my, mz = qrot(kf.q, mag)
         if not mx * mx + my * my > 1e-6:
             return
-        b = self._field
-        if b is None:
+        if not self._have_field:
             b = (mx, my, mz)
+            self._have_field = True
         else:
+            b = self._field
             a = min(1.0, (t - self._field_t) / _FIELD_TAU)
             b = (b[0] + a * (mx - b[0]), b[1] + a * (my - b[1]), b[2] + a * (mz - b[2]))
         self._field, self._field_t = b, t
@@ -428,11 +452,10 @@ class EkfEstimator:
         with resets as for GPS (back after EKF2_NOAID_TOUT, rejected for EKF2_RST_TOUT)."""
         kf, s, st = self.kf, self.settings, self.status
         ctl = self._ev
-        last = self._last_ev_fuse
         if ctl & (EV_HPOS | EV_VPOS) and math.isfinite(pos[0] + pos[1] + pos[2]):
             r = s.evp_noise ** 2
             p = kf.p
-            since = t - max(self._last_gps_fuse, last["pos"])
+            since = t - max(self._last_gps_fuse, self._last_ev_pos)
             if ctl & EV_HPOS and self._aided_once and since > s.noaid_tout:
                 self._reset_to_ev(t, pos, vel)
             else:
@@ -444,7 +467,7 @@ class EkfEstimator:
                     if st.ev_pos_ratio <= 1.0:  # x and y gated together, as the GPS
                         kf.fuse(((PO, 1.0),), innov[0], r, s.ev_gate, force=True)
                         kf.fuse(((PO + 1, 1.0),), innov[1], r, s.ev_gate, force=True)
-                        last["pos"] = t
+                        self._last_ev_pos = t
                         self._aided_once = True
                         self._ev_reject_since = None
                     else:
@@ -456,13 +479,13 @@ class EkfEstimator:
                             return
                 if ctl & EV_VPOS:
                     if kf.fuse(((PO + 2, 1.0),), pos[2] - p[2], r, s.ev_gate).fused:
-                        last["hgt"] = t
+                        self._last_ev_hgt = t
         if ctl & EV_VEL and math.isfinite(vel[0] + vel[1] + vel[2]):
             r = s.evv_noise ** 2
             v = kf.v
             fused = [kf.fuse(((VE + i, 1.0),), vel[i] - v[i], r, s.ev_gate).fused for i in range(3)]
             if all(fused):
-                last["vel"] = t
+                self._last_ev_vel = t
         if ctl & EV_YAW and math.isfinite(yaw):
             self._fuse_ev_yaw(t, yaw)
 
@@ -481,7 +504,7 @@ class EkfEstimator:
         st.ev_yaw_ratio = f.ratio
         st.heading_innov = innov
         if f.fused:
-            self._last_ev_fuse["yaw"] = t
+            self._last_ev_yaw = t
             self._ev_yaw_reject_since = None
         elif self._ev_yaw_reject_since is None:
             self._ev_yaw_reject_since = t
@@ -492,7 +515,7 @@ class EkfEstimator:
             st.yaw_reset_count += 1
             st.yaw_reset_delta = innov
             self._ev_yaw_reject_since = None
-            self._last_ev_fuse["yaw"] = t
+            self._last_ev_yaw = t
 
     def _reset_to_ev(self, t: float, pos: Vec3, vel: Vec3) -> None:
         """Position (and velocity with EV velocity on) reset to the vision sample."""
@@ -509,25 +532,24 @@ class EkfEstimator:
         st.pos_reset_count += 1
         st.pos_reset_delta = d
         self._ev_reject_since = None
-        self._last_ev_fuse["pos"] = t
+        self._last_ev_pos = t
 
     def _health(self, t: float) -> None:
         kf, st = self.kf, self.status
-        P = kf.P
-        last_aid = max(self._last_gps_fuse, self._last_ev_fuse["pos"])
+        d = kf.diagonal()
+        last_aid = max(self._last_gps_fuse, self._last_ev_pos)
         st.aiding_lost_s = max(0.0, kf.t - last_aid) if self._aided_once else math.inf
         st.gps_fusing = kf.t - self._last_gps_fuse < 1.0
         if self._ev:
-            ev = self._last_ev_fuse
-            st.ev_pos_fusing = kf.t - ev["pos"] < 1.0
-            st.ev_hgt_fusing = kf.t - ev["hgt"] < 1.0
-            st.ev_vel_fusing = kf.t - ev["vel"] < 1.0
-            st.ev_yaw_fusing = kf.t - ev["yaw"] < 1.0
+            st.ev_pos_fusing = kf.t - self._last_ev_pos < 1.0
+            st.ev_hgt_fusing = kf.t - self._last_ev_hgt < 1.0
+            st.ev_vel_fusing = kf.t - self._last_ev_vel < 1.0
+            st.ev_yaw_fusing = kf.t - self._last_ev_yaw < 1.0
         st.dead_reckoning = self._aided_once and not (st.gps_fusing or st.ev_pos_fusing)
-        vh = P[PO, PO] + P[PO + 1, PO + 1]
+        vh = d[PO] + d[PO + 1]
         st.pos_horiz_accuracy = math.sqrt(max(vh, 0.0))
-        st.pos_vert_accuracy = math.sqrt(max(P[PO + 2, PO + 2], 0.0))
-        if not kf.healthy() or vh > self.settings.div_var:
+        st.pos_vert_accuracy = math.sqrt(max(d[PO + 2], 0.0))
+        if not kf.healthy(d) or vh > self.settings.div_var:
             st.diverged = True
 
     def _output(self, t: float, m: SensorInput) -> SensorInput:

@@ -20,14 +20,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
+import numpy.typing as npt
 
 from autopilot.estimation.quat import Quat, Vec3, qexp, qmul, qnorm, qrot, rotmat
 
-N = 16
-TH, VE, PO, BG, BA, BB = 0, 3, 6, 9, 12, 15  # first index of each error block
-G = 9.80665  # [m/s²], gravity acts along −z (NWU)
+N: Final = 16
+# first index of each error block
+TH: Final = 0
+VE: Final = 3
+PO: Final = 6
+BG: Final = 9
+BA: Final = 12
+BB: Final = 15
+G: Final = 9.80665  # [m/s²], gravity acts along −z (NWU)
+Mat = npt.NDArray[np.float64]
 
 
 @dataclass(slots=True)
@@ -41,23 +50,39 @@ class ProcessNoise:
     baro_bias: float = 0.005  # EKF2_BARO_BNOISE [m/s]
 
 
-@dataclass(slots=True)
 class Fusion:
-    """The outcome of one scalar (or grouped) fusion: innovation, its variance, test ratio."""
+    """The outcome of one scalar (or grouped) fusion: innovation, its variance, test ratio.
 
-    innov: float = 0.0
-    var: float = 0.0
-    ratio: float = 0.0
-    fused: bool = False
+    A plain class, not a dataclass: one is built per fusion, and the compiled build calls a
+    dataclass's generated `__init__` as interpreted Python (docs/benchmarks.md)."""
+
+    def __init__(self, innov: float = 0.0, var: float = 0.0, ratio: float = 0.0,
+                 fused: bool = False) -> None:
+        self.innov = innov
+        self.var = var
+        self.ratio = ratio
+        self.fused = fused
 
 
-def _skew(a: Vec3) -> np.ndarray:
-    x, y, z = a
-    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
+def _flat_index(r0: int, c0: int) -> list[int]:
+    """Flat indices into a 16×16 row-major matrix of the 3×3 block at (r0, c0)."""
+    return [(r0 + i) * N + c0 + j for i in range(3) for j in range(3)]
+
+
+#: where `predict` writes the coupling blocks of F (−R Δt, −[R Δv]×, −R Δt, then Δt on δp/δv),
+#: in the order of the values it writes
+_F_INDEX = (_flat_index(TH, BG) + _flat_index(VE, TH) + _flat_index(VE, BA)
+            + [(PO + i) * N + VE + i for i in range(3)])
 
 
 class ErrorStateEkf:
-    """The delayed-horizon filter: nominal state + covariance, predict and scalar fusions."""
+    """The delayed-horizon filter: nominal state + covariance, predict and scalar fusions.
+
+    P is a numpy 16×16 (its F P Fᵀ is two BLAS products); the error δx accumulated between
+    injections, the innovations and the gains are plain floats. The numpy calls per prediction
+    and fusion are few (each costs about a microsecond whatever its size): F is written by one
+    scatter, the products and the symmetrisation go into arrays kept for it, and Q is added by
+    one masked add (docs/estimation.md, "Cost")."""
 
     def __init__(self, noise: ProcessNoise | None = None) -> None:
         self.noise = noise or ProcessNoise()
@@ -67,12 +92,19 @@ class ErrorStateEkf:
         self.bg: Vec3 = (0.0, 0.0, 0.0)
         self.ba: Vec3 = (0.0, 0.0, 0.0)
         self.bb = 0.0
-        self.P = np.zeros((N, N))
+        self.P: Mat = np.zeros((N, N))
         self.t = 0.0  # time of the state (the fusion horizon) [s]
-        self._dx = np.zeros(N)  # error accumulated by the fusions of one sensor, not yet injected
-        self._F = np.eye(N)
+        self._dx: list[float] = [0.0] * N  # error accumulated by one sensor's fusions, not yet injected
+        self._F: Mat = np.eye(N)
+        self._F_flat: Mat = self._F.reshape(-1)  # a view: writing it writes F
+        self._F_T: Mat = self._F.T  # a view, follows F
+        self._F_index = np.array(_F_INDEX)
+        self._FP: Mat = np.zeros((N, N))  # F P
+        self._FPF: Mat = np.zeros((N, N))  # F P Fᵀ (+ Q on the diagonal)
+        self._FPF_T: Mat = self._FPF.T
+        self._diag_mask = np.eye(N, dtype=bool)
         self._q_dt = math.nan
-        self._q = np.zeros(N)
+        self._Q: Mat = np.zeros((N, N))
 
     # -- set-up -------------------------------------------------------------------------------
     def initialise(self, t: float, q: Quat, p: Vec3, v: Vec3, bb: float, sig_att: float,
@@ -88,7 +120,7 @@ class ErrorStateEkf:
         d[BA:BA + 3] = sig_ba ** 2
         d[BB] = sig_bb ** 2
         self.P = np.diag(d)
-        self._dx[:] = 0.0
+        self._dx = [0.0] * N
 
     # -- prediction ---------------------------------------------------------------------------
     def predict(self, dang: Vec3, dvel: Vec3, dt: float) -> None:
@@ -108,20 +140,28 @@ class ErrorStateEkf:
         self.v = v1
         self.q = q1
         self.t += dt
-        # covariance: P ← F P Fᵀ + Q (F = I + the coupling blocks, written in place)
-        R = np.array(rotmat(qm))
-        Rdt = R * dt
-        F = self._F
-        F[TH:TH + 3, BG:BG + 3] = -Rdt
-        F[VE:VE + 3, TH:TH + 3] = -_skew(dvw)
-        F[VE:VE + 3, BA:BA + 3] = -Rdt
-        F[PO, VE] = F[PO + 1, VE + 1] = F[PO + 2, VE + 2] = dt
-        P = F @ self.P @ F.T
-        P.flat[::N + 1] += self._qdiag(dt)
-        self.P = 0.5 * (P + P.T)
+        # covariance: P ← F P Fᵀ + Q, F = I + the coupling blocks (−R Δt twice, −[R Δv]×)
+        r0, r1, r2 = rotmat(qm)
+        a0, a1, a2 = -(r0[0] * dt), -(r0[1] * dt), -(r0[2] * dt)
+        b0, b1, b2 = -(r1[0] * dt), -(r1[1] * dt), -(r1[2] * dt)
+        c0, c1, c2 = -(r2[0] * dt), -(r2[1] * dt), -(r2[2] * dt)
+        x, y, z = dvw
+        self._F_flat[self._F_index] = [
+            a0, a1, a2, b0, b1, b2, c0, c1, c2,
+            -0.0, z, -y, -z, -0.0, x, y, -x, -0.0,  # −[R Δv]× (its zeros negated too)
+            a0, a1, a2, b0, b1, b2, c0, c1, c2,
+            dt, dt, dt]
+        FPF = self._FPF
+        np.matmul(self._F, self.P, out=self._FP)
+        np.matmul(self._FP, self._F_T, out=FPF)
+        np.add(FPF, self._qmat(dt), out=FPF, where=self._diag_mask)
+        P = np.add(FPF, self._FPF_T)
+        P *= 0.5
+        self.P = P
 
-    def _qdiag(self, dt: float) -> np.ndarray:
-        """The diagonal of Q for a prediction over dt (cached: dt is the constant EKF period)."""
+    def _qmat(self, dt: float) -> Mat:
+        """Q for a prediction over dt, as a diagonal matrix (cached: dt is the constant EKF
+        period)."""
         if dt != self._q_dt:
             n = self.noise
             q = np.zeros(N)
@@ -130,8 +170,8 @@ class ErrorStateEkf:
             q[BG:BG + 3] = n.gyro_bias ** 2 * dt
             q[BA:BA + 3] = n.accel_bias ** 2 * dt
             q[BB] = n.baro_bias ** 2 * dt
-            self._q_dt, self._q = dt, q
-        return self._q
+            self._q_dt, self._Q = dt, np.diag(q)
+        return self._Q
 
     # -- fusion -------------------------------------------------------------------------------
     def fuse(self, h: tuple[tuple[int, float], ...], innov: float, r: float, gate: float,
@@ -141,15 +181,29 @@ class ErrorStateEkf:
         Rejected when its test ratio exceeds 1, unless `force`."""
         P = self.P
         dx = self._dx
-        innov = float(innov - sum(c * dx[i] for i, c in h))
-        ph = sum(c * P[:, i] for i, c in h)
-        s = float(sum(c * ph[i] for i, c in h) + r)
+        hdx = 0.0
+        for i, c in h:
+            hdx = hdx + c * dx[i]
+        innov = innov - hdx
+        ph = [0.0] * N  # P Hᵀ
+        for i, c in h:
+            col: list[float] = P[:, i].tolist()
+            for j in range(N):
+                ph[j] = ph[j] + c * col[j]
+        s = 0.0
+        for i, c in h:
+            s = s + c * ph[i]
+        s = s + r
         out = Fusion(innov, s, innov * innov / (gate * gate * s) if s > 0 else math.inf)
         if not (s > 0.0) or (out.ratio > 1.0 and not force):
             return out
-        k = ph / s
-        dx += k * innov
-        self.P = P - np.outer(k, ph)
+        k = [0.0] * N
+        for j in range(N):
+            kj = ph[j] / s
+            k[j] = kj
+            dx[j] = dx[j] + kj * innov
+        kph = np.multiply.outer(k, ph)
+        self.P = np.subtract(P, kph, out=kph)
         out.fused = True
         return out
 
@@ -157,23 +211,42 @@ class ErrorStateEkf:
                    gate: float) -> float:
         """The test ratio of an observation without fusing it (to gate a group together)."""
         P = self.P
-        innov = float(innov - sum(c * self._dx[i] for i, c in h))
-        s = float(sum(c * sum(c2 * P[j, i] for j, c2 in h) for i, c in h) + r)
+        dx = self._dx
+        hdx = 0.0
+        for i, c in h:
+            hdx = hdx + c * dx[i]
+        innov = innov - hdx
+        s = 0.0
+        for i, c in h:
+            hp = 0.0
+            for j, c2 in h:
+                pji: float = P[j, i]
+                hp = hp + c2 * pji
+            s = s + c * hp
+        s = s + r
         return innov * innov / (gate * gate * s) if s > 0 else math.inf
 
     def inject(self) -> None:
         """Move the accumulated error into the nominal state (after one sensor's fusions)."""
-        if not self._dx.any():
+        dx = self._dx
+        zero = True
+        for e in dx:
+            if e != 0.0:  # (NaN too, as numpy's any())
+                zero = False
+                break
+        if zero:
             return
-        dx = self._dx.tolist()  # plain floats: the estimate goes into logs and messages
         self.q = qnorm(qmul(qexp((dx[0], dx[1], dx[2])), self.q))
         self.v = (self.v[0] + dx[3], self.v[1] + dx[4], self.v[2] + dx[5])
         self.p = (self.p[0] + dx[6], self.p[1] + dx[7], self.p[2] + dx[8])
         self.bg = (self.bg[0] + dx[9], self.bg[1] + dx[10], self.bg[2] + dx[11])
         self.ba = (self.ba[0] + dx[12], self.ba[1] + dx[13], self.ba[2] + dx[14])
         self.bb += dx[15]
-        self._dx[:] = 0.0
-        self.P = 0.5 * (self.P + self.P.T)
+        self._dx = [0.0] * N
+        P = self.P
+        S = np.add(P, P.T)
+        S *= 0.5
+        self.P = S
 
     # -- resets -------------------------------------------------------------------------------
     def reset_position(self, xy: tuple[float, float] | None, z: float | None,
@@ -209,10 +282,18 @@ class ErrorStateEkf:
         self.P[i, i] = sig * sig
 
     # -- health -------------------------------------------------------------------------------
-    def variances(self) -> np.ndarray:
+    def variances(self) -> Mat:
         return np.diag(self.P)
 
-    def healthy(self) -> bool:
-        """Finite state and a covariance that has not blown up (divergence check)."""
-        d = np.diag(self.P)
-        return bool(np.all(np.isfinite(d)) and np.all(d >= -1e-9) and math.isfinite(self.p[0] + self.v[0] + self.q[0]))
+    def diagonal(self) -> list[float]:
+        """The variances of the error state, as floats."""
+        d: list[float] = self.P.diagonal().tolist()
+        return d
+
+    def healthy(self, diag: list[float] | None = None) -> bool:
+        """Finite state and a covariance that has not blown up (divergence check); `diag`:
+        P's diagonal if the caller has it already."""
+        for x in diag if diag is not None else self.diagonal():
+            if not (math.isfinite(x) and x >= -1e-9):
+                return False
+        return math.isfinite(self.p[0] + self.v[0] + self.q[0])

@@ -11,12 +11,13 @@ ends: the vehicle returns to the true path without a step in velocity or acceler
 from __future__ import annotations
 
 from autopilot.control.types import Reference
+from autopilot.estimation.ekf import EstimatorStatus
 
 Vec3 = tuple[float, float, float]
 
 
 class ResetBlender:
-    def __init__(self, status: object, blend_s: float = 3.0) -> None:
+    def __init__(self, status: EstimatorStatus, blend_s: float = 3.0) -> None:
         self.status = status
         self.blend_s = blend_s
         self._pos_n = 0

@@ -1,8 +1,9 @@
 """The compiled build flies the same flights as the pure-Python source it is compiled from.
 
-Two short flights (the paper's case c, and a gust in wind, which exercise every compiled
-module: physics, actuators, disturbances, the FTDO controller, the mixer, the link codec) run
-once on the installed build and once on the source tree imported as plain Python
+Short flights (the paper's case c, and a gust in wind, which exercise the physics, actuators,
+disturbances, the FTDO controller, the mixer and the link codec; case b on the EKF with GPS and
+with external vision, which exercise the estimator: prediction, GPS / baro / mag / vision
+fusions, the output predictor) run once on the installed build and once on the source tree imported as plain Python
 (PYTHONPATH=<repo>, which shadows the installed modules). The rows must be identical: mypyc
 compiles float arithmetic to the same IEEE double operations in the same order (no fused
 multiply-add on the default x86-64 target), so no tolerance is needed; if a compiler ever
@@ -32,8 +33,8 @@ from sitl_tools.runner import run_scenario
 from sitl_tools.scenario import find_scenario, load_scenario_file
 WALL = {"tick_period", "tick_compute", "tick_lateness", "ticks_missed", "wall_time"}
 out = {"build": build_info().kind, "rigid_body": vehicle_sim.rigid_body.__file__, "flights": {}}
-for name in ("paper_c", "wind_gust"):
-    s = dataclasses.replace(load_scenario_file(find_scenario(name)), duration=4.0)
+for name, duration in (("paper_c", 4.0), ("wind_gust", 4.0), ("paper_b_ekf", 3.0), ("paper_b_ev", 3.0)):
+    s = dataclasses.replace(load_scenario_file(find_scenario(name)), duration=duration)
     res = run_scenario(s)
     keep = [i for i, c in enumerate(res.columns) if c not in WALL]
     out["flights"][name] = {"columns": [res.columns[i] for i in keep],
