@@ -53,17 +53,21 @@ Vec3 = tuple[float, float, float]
 Row = tuple[Any, ...]  # one tick's values, in ROW_COLUMNS order
 
 
-@dataclass(frozen=True, slots=True)
 class TruthSample:
     """The simulator's state sample of an exchange as it arrived, before an estimator replaced
-    it: what the flight log records as groundtruth (PX4 SITL's *_groundtruth topics)."""
+    it: what the flight log records as groundtruth (PX4 SITL's *_groundtruth topics).
 
-    t: float
-    pos: Vec3
-    vel: Vec3
-    euler: Vec3
-    rates: Vec3
-    have_state: bool
+    A plain class, not a frozen dataclass: one is built per exchange on the EKF, and the
+    compiled build runs a dataclass's generated `__init__` as Python (docs/benchmarks.md)."""
+
+    def __init__(self, t: float, pos: Vec3, vel: Vec3, euler: Vec3, rates: Vec3,
+                 have_state: bool) -> None:
+        self.t = t
+        self.pos = pos
+        self.vel = vel
+        self.euler = euler
+        self.rates = rates
+        self.have_state = have_state
 
 
 @dataclass(slots=True)

@@ -6,15 +6,20 @@ beside paper_b in the same run (docs/estimation.md, "Cost"; docs/benchmarks.md).
 
 Per-tick cost: `EkfEstimator.update` timed with perf_counter on every exchange of the
 paper_b_ekf flight (500 Hz; one EKF prediction every EKF2_PREDICT_US = 10 ms, GPS 10 Hz, mag
-100 Hz, baro 50 Hz): median and p99 [µs], and the same for the whole control tick
-(as the loop times it: the rows' tick_compute) to put it in proportion. Real-time factor: simulated seconds
-per wall second of `coax-sitl run` in one process, the two scenarios interleaved.
+100 Hz, baro 50 Hz): mean (what the flight pays: the predictions and fusions are in it),
+median (a tick without a prediction) and p99 [µs], and the same for the whole control tick
+(as the loop times it: the rows' tick_compute) to put it in proportion. Replayed: the same
+flight's inputs (every exchange's `SensorInput` as it reached the estimator) run again through a
+fresh estimator in a tight loop, CPU time (`thread_time`) per update, best of 5: the estimator's
+own cost, which a loaded machine's preemption does not reach. Real-time factor: simulated
+seconds per wall second of `coax-sitl run` in one process, the two scenarios interleaved.
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import math
 import statistics
 import sys
 import time
@@ -23,7 +28,7 @@ from typing import Any
 from autopilot.loop import ROW_COLUMNS
 from sitl_tools.inprocess import run_inprocess
 from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
-from sitl_tools.scenario_pilot import build_scenario_autopilot
+from sitl_tools.scenario_pilot import build_scenario_autopilot, scenario_estimator
 from vehicle_sim.simulator import Simulator
 
 
@@ -39,19 +44,23 @@ class TimedEstimator:
     """An estimator stage that times the one it wraps (`EstimatorStage`: name, status, update),
     µs per call appended to `out`. Works on both builds: nothing of the wrapped object changes."""
 
-    def __init__(self, inner: Any, out: list[float]) -> None:
-        self.inner, self.out = inner, out
+    def __init__(self, inner: Any, out: list[float], inputs: list[Any] | None = None) -> None:
+        self.inner, self.out, self.inputs = inner, out, inputs
         self.name, self.status = inner.name, inner.status
 
     def update(self, m: Any) -> Any:
+        if self.inputs is not None:  # a copy: the estimator writes its estimate into m
+            self.inputs.append(copy.copy(m))
         t0 = time.perf_counter()
         r = self.inner.update(m)
         self.out.append((time.perf_counter() - t0) * 1e6)
         return r
 
 
-def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[float], list[float]]:
-    """(real-time factor, estimator µs per exchange, control tick µs per exchange)."""
+def _fly(name: str, duration: float, time_ticks: bool,
+         inputs: list[Any] | None = None) -> tuple[float, list[float], list[float]]:
+    """(real-time factor, estimator µs per exchange, control tick µs per exchange); the
+    estimator's inputs appended to `inputs` when given (with `time_ticks`)."""
     scn = _scenario(name, duration)
     sim = Simulator(scn.sim_config)
     parts, _ = build_scenario_autopilot(scn)
@@ -62,7 +71,7 @@ def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[floa
     if time_ticks:
         # the loop's estimator stage replaced by a timing wrapper around it (a method assigned
         # over the compiled EkfEstimator's would raise AttributeError: the caller is wrapped)
-        core.estimator = TimedEstimator(core.estimator, est_us)
+        core.estimator = TimedEstimator(core.estimator, est_us, inputs)
         # the whole tick as the loop itself times it (datagram in → controls out: the row's
         # tick_compute); the compiled AutopilotCore's methods cannot be wrapped
         k = ROW_COLUMNS.index("tick_compute")
@@ -72,6 +81,20 @@ def _fly(name: str, duration: float, time_ticks: bool) -> tuple[float, list[floa
     res = run_inprocess(scn.duration, sim=sim, parts=parts, exchange_hz=scn.exchange_hz,
                         keep_rows=False, on_row=on_row)
     return res.real_time_factor, est_us, tick_us
+
+
+def _replay(name: str, duration: float, inputs: list[Any], rounds: int = 5) -> float:
+    """CPU µs per `update` of a fresh estimator fed `inputs` again, best of `rounds`."""
+    scn = _scenario(name, duration)
+    best = math.inf
+    for _ in range(rounds):
+        est = scenario_estimator(scn)
+        ms = [copy.copy(m) for m in inputs]
+        t0 = time.thread_time()
+        for m in ms:
+            est.update(m)
+        best = min(best, (time.thread_time() - t0) / len(ms) * 1e6)
+    return best
 
 
 def _q(xs: list[float], p: float) -> float:
@@ -88,9 +111,12 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(a.runs):
         for name in rtf:
             rtf[name].append(_fly(name, a.duration, time_ticks=False)[0])
-    _, est_us, tick_us = _fly("paper_b_ekf", a.duration, time_ticks=True)
-    print(f"estimator (ekf) per exchange: median {statistics.median(est_us):.0f} µs, "
-          f"p99 {_q(est_us, 0.99):.0f} µs, max {max(est_us):.0f} µs ({len(est_us)} exchanges)")
+    inputs: list[Any] = []
+    _, est_us, tick_us = _fly("paper_b_ekf", a.duration, time_ticks=True, inputs=inputs)
+    print(f"estimator (ekf) per exchange: mean {statistics.fmean(est_us):.1f} µs, "
+          f"median {statistics.median(est_us):.0f} µs, p99 {_q(est_us, 0.99):.0f} µs, max {max(est_us):.0f} µs ({len(est_us)} exchanges)")
+    print(f"estimator (ekf) replayed: {_replay('paper_b_ekf', a.duration, inputs):.1f} µs CPU "
+          f"per update (best of 5, {len(inputs)} updates)")
     print(f"whole control tick on the ekf: median {statistics.median(tick_us):.0f} µs, "
           f"p99 {_q(tick_us, 0.99):.0f} µs")
     for name, v in rtf.items():

@@ -20,10 +20,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
-import numpy.typing as npt
 
 from autopilot.estimation.quat import Quat, Vec3, qexp, qmul, qnorm, qrot, rotmat
 
@@ -36,7 +35,8 @@ BG: Final = 9
 BA: Final = 12
 BB: Final = 15
 G: Final = 9.80665  # [m/s²], gravity acts along −z (NWU)
-Mat = npt.NDArray[np.float64]
+#: a numpy float64 array (Any: mypyc's build environment has no numpy to type it with)
+Mat = Any
 
 
 @dataclass(slots=True)
@@ -81,8 +81,8 @@ class ErrorStateEkf:
     P is a numpy 16×16 (its F P Fᵀ is two BLAS products); the error δx accumulated between
     injections, the innovations and the gains are plain floats. The numpy calls per prediction
     and fusion are few (each costs about a microsecond whatever its size): F is written by one
-    scatter, the products and the symmetrisation go into arrays kept for it, and Q is added by
-    one masked add (docs/estimation.md, "Cost")."""
+    scatter, the products go into arrays kept for them, and Q is added through a view of the
+    diagonal (docs/estimation.md, "Cost")."""
 
     def __init__(self, noise: ProcessNoise | None = None) -> None:
         self.noise = noise or ProcessNoise()
@@ -102,9 +102,9 @@ class ErrorStateEkf:
         self._FP: Mat = np.zeros((N, N))  # F P
         self._FPF: Mat = np.zeros((N, N))  # F P Fᵀ (+ Q on the diagonal)
         self._FPF_T: Mat = self._FPF.T
-        self._diag_mask = np.eye(N, dtype=bool)
+        self._FPF_diag: Mat = self._FPF.reshape(-1)[::N + 1]  # a view of its diagonal
         self._q_dt = math.nan
-        self._Q: Mat = np.zeros((N, N))
+        self._q: Mat = np.zeros(N)
 
     # -- set-up -------------------------------------------------------------------------------
     def initialise(self, t: float, q: Quat, p: Vec3, v: Vec3, bb: float, sig_att: float,
@@ -154,24 +154,22 @@ class ErrorStateEkf:
         FPF = self._FPF
         np.matmul(self._F, self.P, out=self._FP)
         np.matmul(self._FP, self._F_T, out=FPF)
-        np.add(FPF, self._qmat(dt), out=FPF, where=self._diag_mask)
+        diag = self._FPF_diag
+        np.add(diag, self._qdiag(dt), out=diag)
         P = np.add(FPF, self._FPF_T)
         P *= 0.5
         self.P = P
 
-    def _qmat(self, dt: float) -> Mat:
-        """Q for a prediction over dt, as a diagonal matrix (cached: dt is the constant EKF
-        period)."""
+    def _qdiag(self, dt: float) -> Mat:
+        """The diagonal of Q for a prediction over dt (kept for the next one: dt is the EKF
+        period, give or take the last bit of the summed IMU intervals)."""
         if dt != self._q_dt:
             n = self.noise
-            q = np.zeros(N)
-            q[TH:TH + 3] = (n.gyro * dt) ** 2
-            q[VE:VE + 3] = (n.accel * dt) ** 2
-            q[BG:BG + 3] = n.gyro_bias ** 2 * dt
-            q[BA:BA + 3] = n.accel_bias ** 2 * dt
-            q[BB] = n.baro_bias ** 2 * dt
-            self._q_dt, self._Q = dt, np.diag(q)
-        return self._Q
+            a, v = (n.gyro * dt) ** 2, (n.accel * dt) ** 2
+            g, b, z = n.gyro_bias ** 2 * dt, n.accel_bias ** 2 * dt, n.baro_bias ** 2 * dt
+            self._q_dt = dt
+            self._q = np.array((a, a, a, v, v, v, 0.0, 0.0, 0.0, g, g, g, b, b, b, z))
+        return self._q
 
     # -- fusion -------------------------------------------------------------------------------
     def fuse(self, h: tuple[tuple[int, float], ...], innov: float, r: float, gate: float,
