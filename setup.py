@@ -61,6 +61,12 @@ COMPILED = [
     "autopilot/commander/land_detector.py",
     "autopilot/commander/types.py",
     "autopilot/commander/modes.py",
+    "autopilot/estimation/quat.py",
+    "autopilot/estimation/ekf_core.py",
+    "autopilot/estimation/output_predictor.py",
+    "autopilot/estimation/ekf.py",
+    "autopilot/estimation/reset_blend.py",
+    "autopilot/estimation/truth.py",
 ]
 
 
