@@ -1,0 +1,159 @@
+"""Benchmark: the simulator-link codec, call by call, on the installed build and the pure source.
+
+Times each half of an exchange's encoding (µs per call, median of `--repeat` timings of
+`--number` calls): the simulator's `MeasurementEncoder.encode` (with the sensor suite and the
+battery, as `SimLinkCore.measurement` calls it: HIL_SENSOR + ODOMETRY every exchange, a
+BATTERY_STATUS every 50th), the autopilot's `MeasurementDecoder.decode` into its `SensorInput`
+(datagrams recorded from a real lockstep flight: GPS fixes, mag / baro updates, battery),
+`iter_frames` on those datagrams, and both ends of HIL_ACTUATOR_CONTROLS.
+
+`--compare` runs this script as a child on the installed build and on the source tree as pure
+Python (PYTHONPATH=<repo>), alternately, `--rounds` times, plus once per round under each
+`--python` interpreter (another venv's installed build, e.g. a reference commit's), and prints
+each case's median with the ratios to the installed build measured in the same run.
+
+Run: `python bench/link_codec.py [--compare [--rounds 5] [--python OTHER_VENV/bin/python]]`
+from a directory outside the tree (so that the installed build is the one imported).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import timeit
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _cases(exchanges: int = 2000) -> dict[str, Callable[[], object]]:
+    from autopilot.sensors import SensorInput
+    from simlink.actuation import ActuatorDecoder, ActuatorEncoder
+    from simlink.codec import iter_frames
+    from simlink.measurement import MeasurementDecoder, MeasurementEncoder
+    from vehicle_sim.rotor import hover_speeds
+    from vehicle_sim.server import SimLinkCore
+    from vehicle_sim.sim_config import load_sim_config
+    from vehicle_sim.simulator import Simulator
+
+    # a recorded flight: `exchanges` (4 simulated s) hovering on the default scenario's sensors
+    sim = Simulator(load_sim_config(None))
+    core = SimLinkCore(sim)
+    w1, w2 = hover_speeds(sim.cfg.plant)
+    grams = [core.measurement(force_state=True)]
+    for _ in range(exchanges):
+        core.sim.step_held(w1, w2, 0.0, 0.0, True, core.steps)
+        core.time_usec = int(round(sim.t * 1e6))
+        grams.append(core.measurement())
+
+    # the encoder's inputs: the simulator's own objects, the clock and the state sample advancing
+    enc = MeasurementEncoder(1, 488.0)
+    meas, imu, battery, aux = sim.measurement, sim.imu, sim.battery, sim.sensor_readout()
+    clock = [0]
+
+    def encode() -> object:
+        k = clock[0] = clock[0] + 2000
+        meas.t = k * 1e-6
+        return enc.encode(k, meas, imu.accel, imu.gyro, 3.0, False, battery, aux)
+
+    dec = MeasurementDecoder(SensorInput)
+    n = len(grams)
+    at = [0]
+
+    def decode() -> object:
+        i = at[0] = (at[0] + 1) % n
+        return dec.decode(grams[i])
+
+    def frames() -> object:
+        i = at[0] = (at[0] + 1) % n
+        return iter_frames(grams[i])
+
+    aenc, adec = ActuatorEncoder(1), ActuatorDecoder()
+    ctl = aenc.encode(2000, 0.6, 0.7, 0.1, -0.1, True)
+
+    def act_encode() -> object:
+        k = clock[0] = clock[0] + 2000
+        return aenc.encode(k, 0.6, 0.7, 0.1, -0.1, True)
+
+    return {
+        "MeasurementEncoder.encode": encode,
+        "MeasurementDecoder.decode (SensorInput)": decode,
+        "iter_frames (measurement datagram)": frames,
+        "ActuatorEncoder.encode": act_encode,
+        "ActuatorDecoder.decode": lambda: adec.decode(ctl),
+    }
+
+
+def measure(number: int, repeat: int) -> dict[str, float]:
+    """µs per call of each case (median of `repeat` timings)."""
+    out = {}
+    for name, f in _cases().items():
+        ts = timeit.repeat(f, number=number, repeat=repeat)
+        out[name] = statistics.median(ts) / number * 1e6
+    out["exchange total (the four encode/decode calls)"] = sum(
+        v for k, v in out.items() if not k.startswith("iter_frames"))
+    return out
+
+
+def _child(python: str, source: bool, number: int, repeat: int) -> dict[str, float]:
+    sys.path.insert(0, str(ROOT / "bench"))
+    from build_compare import build_env
+
+    with tempfile.TemporaryDirectory() as cwd:  # not the tree: the installed build is imported
+        out = subprocess.run(
+            [python, str(ROOT / "bench" / "link_codec.py"), "--json", "--number", str(number),
+             "--repeat", str(repeat)],
+            cwd=cwd, env=build_env(source), capture_output=True, text=True, check=True).stdout
+    return json.loads(out)
+
+
+def compare(rounds: int, others: list[str], number: int, repeat: int) -> None:
+    runs: dict[str, list[dict[str, float]]] = {"installed": [], "pure": []}
+    for py in others:
+        runs[py] = []
+    for _ in range(rounds):
+        runs["installed"].append(_child(sys.executable, False, number, repeat))
+        runs["pure"].append(_child(sys.executable, True, number, repeat))
+        for py in others:
+            runs[py].append(_child(py, False, number, repeat))
+    cols = list(runs)
+    print(f"median of {rounds} alternating rounds, µs per call; columns: "
+          + ", ".join(f"[{i}] {c}" for i, c in enumerate(cols)))
+    head = "".join(f"{f'[{i}]':>9s}" for i in range(len(cols)))
+    ratios = "".join(f"{f'[{i}]/[0]':>9s}" for i in range(1, len(cols)))
+    print(f"  {'case':46s}{head}{ratios}")
+    for case in runs["installed"][0]:
+        med = [statistics.median(r[case] for r in runs[c]) for c in cols]
+        print(f"  {case:46s}" + "".join(f"{v:9.2f}" for v in med)
+              + "".join(f"{v / med[0]:8.2f}×" for v in med[1:]))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--number", type=int, default=20000, help="calls per timing")
+    ap.add_argument("--repeat", type=int, default=7, help="timings per case (median)")
+    ap.add_argument("--compare", action="store_true", help="installed vs pure, alternating")
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--python", action="append", default=[],
+                    help="another interpreter (venv) to time in each round of --compare")
+    ap.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.compare:
+        compare(a.rounds, a.python, a.number, a.repeat)
+        return 0
+    res = measure(a.number, a.repeat)
+    if a.json:
+        print(json.dumps(res))
+        return 0
+    for name, us in res.items():
+        print(f"  {name:46s} {us:8.2f} µs")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
