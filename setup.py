@@ -29,6 +29,7 @@ COMPILED = [
     "vehicle_sim/sensor_suite.py",
     "vehicle_sim/battery.py",
     "vehicle_sim/simulator.py",
+    "vehicle_sim/link_core.py",
     "autopilot/control/attitude_map.py",
     "autopilot/control/kinematics.py",
     "autopilot/control/command_filter.py",

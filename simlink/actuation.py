@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
+from typing import Final
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -20,10 +21,14 @@ from simlink.channels import (
     FLAG_LOCKSTEP,
     MODE_ARMED,
 )
-from simlink.codec import FrameCodec, iter_frames
+from simlink.codec import PAYLOAD, FrameCodec, frame_starts, msgid_at, unpack_payload
 
-_ID_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
-_ID_HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
+_ID_CONTROLS: Final[int] = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
+_ID_HEARTBEAT: Final[int] = mavlink.MAVLINK_MSG_ID_HEARTBEAT
+# the channel map's values as this module's own constants (compiled: no look-up at run time)
+_ARMED: Final[int] = MODE_ARMED
+_LOCKSTEP: Final[int] = FLAG_LOCKSTEP
+_AP_COMPID: Final[int] = AUTOPILOT_COMPID
 
 
 @dataclass(slots=True)
@@ -36,7 +41,11 @@ class ActuatorFrame:
     lockstep: bool = False
 
 
-_ZERO12 = (0.0,) * 12
+# the used fields of HIL_ACTUATOR_CONTROLS (wire order time_usec, flags, controls[16], mode)
+_CTL_USED: Final = struct.Struct("<QQ4f48xB")
+_CTL_SIZE: Final = _CTL_USED.size
+if _CTL_SIZE != mavlink.MAVLink_hil_actuator_controls_message.unpacker.size:  # pragma: no cover
+    raise ImportError("HIL_ACTUATOR_CONTROLS layout changed in this pymavlink")
 
 
 class ActuatorEncoder:
@@ -44,6 +53,8 @@ class ActuatorEncoder:
 
     def __init__(self, sysid: int = 1) -> None:
         self._ctl = FrameCodec(mavlink.MAVLink_hil_actuator_controls_message, sysid, AUTOPILOT_COMPID)
+        # packed as the used fields: the pad bytes of the 12 unused channels are their zeros
+        self._ctl.packer = _CTL_USED
         self._hb = FrameCodec(mavlink.MAVLink_heartbeat_message, sysid, AUTOPILOT_COMPID)
 
     @property
@@ -53,10 +64,10 @@ class ActuatorEncoder:
 
     def encode(self, time_usec: int, u0: float, u1: float, u2: float, u3: float,
                armed: bool, lockstep: bool = True) -> bytes:
-        return self._ctl.pack(
-            time_usec, FLAG_LOCKSTEP if lockstep else 0, u0, u1, u2, u3, *_ZERO12,
-            MODE_ARMED if armed else 0,
-        )
+        c = self._ctl
+        c.packer.pack_into(c.buf, PAYLOAD, time_usec, _LOCKSTEP if lockstep else 0,
+                           u0, u1, u2, u3, _ARMED if armed else 0)
+        return c.frame()
 
     def heartbeat(self, armed: bool = False) -> bytes:
         """Announces the autopilot to the simulator (wire order: custom_mode, type, ...)."""
@@ -67,35 +78,29 @@ class ActuatorEncoder:
         )
 
 
-# the used fields of HIL_ACTUATOR_CONTROLS (wire order time_usec, flags, controls[16], mode)
-_CTL_USED = struct.Struct("<QQ4f48xB")
-if _CTL_USED.size != mavlink.MAVLink_hil_actuator_controls_message.unpacker.size:  # pragma: no cover
-    raise ImportError("HIL_ACTUATOR_CONTROLS layout changed in this pymavlink")
-
-
 class ActuatorDecoder:
     """Simulator side: finds HIL_ACTUATOR_CONTROLS (and notes HEARTBEATs) in a datagram."""
 
     def __init__(self) -> None:
-        self._ctl = FrameCodec(mavlink.MAVLink_hil_actuator_controls_message, 0, 0)
         self.frame = ActuatorFrame()
 
     def decode(self, data: bytes) -> tuple[ActuatorFrame | None, bool]:
         """(controls or None, whether a HEARTBEAT was in the datagram)."""
         ctl = None
         hb = False
-        for msgid, _s, _c, payload in iter_frames(data):
+        for i in frame_starts(data):
+            msgid = msgid_at(data, i)
             if msgid == _ID_CONTROLS:
-                if len(payload) < _CTL_USED.size:  # MAVLink 2 truncated trailing zeros
-                    payload = payload + bytes(_CTL_USED.size - len(payload))
                 # time_usec, flags, controls[0..3], (controls[4..15] skipped), mode
-                f = _CTL_USED.unpack_from(payload)
+                f = unpack_payload(_CTL_USED, _CTL_SIZE, data, i)
                 fr = self.frame
+                flags: int = f[1]
+                mode: int = f[6]
                 fr.time_usec = f[0]
-                fr.lockstep = bool(f[1] & FLAG_LOCKSTEP)
+                fr.lockstep = flags & _LOCKSTEP != 0
                 fr.u = (f[2 + CH_OMEGA1], f[2 + CH_OMEGA2], f[2 + CH_DELTA_CX], f[2 + CH_DELTA_CY])
-                fr.armed = bool(f[6] & MODE_ARMED)
+                fr.armed = mode & _ARMED != 0
                 ctl = fr
-            elif msgid == _ID_HEARTBEAT and _c == AUTOPILOT_COMPID:  # not a ground tool's
+            elif msgid == _ID_HEARTBEAT and data[i + 6] == _AP_COMPID:  # not a ground tool's
                 hb = True
         return ctl, hb

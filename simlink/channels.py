@@ -8,17 +8,17 @@ use the same map, hence here.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Final, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink
 
 Command4 = tuple[float, float, float, float]
 
 # Channel map of HIL_ACTUATOR_CONTROLS.controls (normalized)
-CH_OMEGA1 = 0  # Ω1, upper rotor, Ω/Ω_max ∈ [0, 1]
-CH_OMEGA2 = 1  # Ω2, lower rotor, Ω/Ω_max ∈ [0, 1]
-CH_DELTA_CX = 2  # δcx, swashplate, δ/δ_max ∈ [−1, 1]
-CH_DELTA_CY = 3  # δcy, swashplate, δ/δ_max ∈ [−1, 1]
+CH_OMEGA1: Final = 0  # Ω1, upper rotor, Ω/Ω_max ∈ [0, 1]
+CH_OMEGA2: Final = 1  # Ω2, lower rotor, Ω/Ω_max ∈ [0, 1]
+CH_DELTA_CX: Final = 2  # δcx, swashplate, δ/δ_max ∈ [−1, 1]
+CH_DELTA_CY: Final = 3  # δcy, swashplate, δ/δ_max ∈ [−1, 1]
 MODE_ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED  # 128, in HIL_ACTUATOR_CONTROLS.mode
 FLAG_LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP  # 1, in HIL_ACTUATOR_CONTROLS.flags
 

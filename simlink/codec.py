@@ -3,67 +3,87 @@
 Why hand-rolled: pymavlink's objects cost 6–13 µs per pack/parse (docs/benchmarks.md), a large
 share of a 2 ms exchange at 12× real time. The codec here uses pymavlink's message definitions
 (struct layout, CRC extra, ids) and pymavlink's CRC, so frames are real MAVLink 2 that any
-pymavlink parser reads (tested both ways), with the packers cached and the header prebuilt.
+pymavlink parser reads (tested both ways, and the bytes pinned: tests/unit/test_link_wire.py).
+
+Why it is shaped as it is (the compiled build, docs/benchmarks.md "What keeps compiled code
+native"): each frame is packed in place into a buffer that already holds its header (and any
+constant fields), its CRC is one call over the packed fields only (the header's CRC per
+sequence number and the constant bytes after the fields are precomputed), and frames are read
+where they lie in the datagram (`frame_starts`, `unpack_payload`), without slicing out payloads.
 """
 
 from __future__ import annotations
 
 import struct
-from typing import Any
+from typing import Any, Final
 
 from fastcrc.crc16 import mcrf4xx as _mcrf4xx  # pymavlink's own CRC-16/MCRF4XX dependency
 from pymavlink.dialects.v20 import common as mavlink
 
 
-def crc16(data: bytes) -> int:
-    crc: int = _mcrf4xx(data)
-    return crc
-
+def crc16(data: bytes | bytearray | memoryview, crc: int = 0xFFFF) -> int:
+    """MAVLink's CRC-16/MCRF4XX (X.25) of `data`, continued from the register value `crc`."""
+    out: int = _mcrf4xx(data, crc)
+    return out
 
 
 class LinkError(ValueError):
     """A datagram that is not valid simulator-link MAVLink (bad CRC, truncated, wrong message)."""
 
 
+PAYLOAD: Final = 10  # offset of the payload in a MAVLink 2 frame (start byte, 9 header bytes)
+_HDR: Final = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sysid, compid, msgid lo16, hi8
+_SEQ: Final = 4  # offset of the sequence number
+_MAGIC_V2: Final = 0xFD
+_MAGIC_V1: Final = 0xFE
+_IFLAG_SIGNED: Final = 0x01
+_SIGNATURE_LEN: Final = 13
 
-_HDR = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sysid, compid, msgid lo16, hi8
-_CRC = struct.Struct("<H")
-_MAGIC_V2 = 0xFD
-_MAGIC_V1 = 0xFE
-_IFLAG_SIGNED = 0x01
-_SIGNATURE_LEN = 13
+
+def _fold_tables(after: bytes) -> tuple[list[int], list[int]]:
+    """(lo, hi) with crc16(after, c) == lo[c & 0xFF] ^ hi[c >> 8] for every register value c.
+
+    The CRC register after a fixed byte string is affine in the register before it (over GF(2)),
+    so two 256-entry tables stand for the CRC of the constant bytes that follow the packed fields
+    (CRC_EXTRA, and ODOMETRY's constant tail): exact, whatever their length."""
+    k = crc16(after, 0)
+    return [crc16(after, b) for b in range(256)], [crc16(after, b << 8) ^ k for b in range(256)]
 
 
 class FrameCodec:
-    """Packs and unpacks one message type as MAVLink 2 frames, with pymavlink's layout and CRC.
+    """Packs one message type as MAVLink 2 frames, with pymavlink's layout and CRC.
 
     Field order is pymavlink's wire order (``ordered_fieldnames``, arrays flattened). Frames are
-    sent untruncated (allowed by MAVLink 2); received payloads that a sender truncated are
-    zero-padded before unpacking, as the protocol requires.
+    sent untruncated (allowed by MAVLink 2). A hot caller packs the fields itself, in place
+    (``c.packer.pack_into(c.buf, PAYLOAD, *fields)``, arguments passed directly), then takes
+    ``c.frame()``; `pack` does both for the others.
     """
 
     __slots__ = (
-        "msgid", "crc_extra", "payload", "length", "_extra", "_sysid", "seq",
-        "_head", "_tail", "_tail_extra", "_headers",
+        "msgid", "crc_extra", "payload", "length", "seq", "packer", "buf", "_sysid", "_end",
+        "_view", "_whole", "_hcrc", "_lo", "_hi",
     )
 
     def __init__(self, msg_cls: type[Any], sysid: int, compid: int) -> None:
         self.msgid: int = msg_cls.id
         self.crc_extra: int = msg_cls.crc_extra
         self.payload: struct.Struct = msg_cls.unpacker
-        self.length: int = msg_cls.unpacker.size
-        self._extra = bytes((self.crc_extra,))
+        self.length: int = self.payload.size
         self._sysid = sysid
         self.seq = 0
-        self._head: struct.Struct | None = None
-        self._tail = b""
-        self._tail_extra = self._extra
-        # the 9 header bytes after the start byte for each sequence number (only seq varies)
-        self._headers = [
-            _HDR.pack(_MAGIC_V2, self.length, 0, 0, seq, sysid, compid, self.msgid & 0xFFFF,
-                      self.msgid >> 16)[1:]
-            for seq in range(256)
-        ]
+        msgid = self.msgid
+        header = _HDR.pack(_MAGIC_V2, self.length, 0, 0, 0, sysid, compid, msgid & 0xFFFF, msgid >> 16)
+        # the frame being built: header, payload, CRC (sequence byte, fields and CRC rewritten)
+        self.buf = bytearray(header + bytes(self.length + 2))
+        self._end = PAYLOAD + self.length
+        # the CRC register after the 9 header bytes, for each sequence number (only seq varies)
+        self._hcrc = [crc16(header[1:_SEQ] + bytes((seq,)) + header[_SEQ + 1:]) for seq in range(256)]
+        #: what `pack` packs: the whole payload, its leading fields (`set_constant_tail`), or a
+        #: caller's Struct of the same size with pad bytes for fields that are always zero
+        self.packer: struct.Struct = self.payload
+        self._view = memoryview(self.buf)[PAYLOAD:self._end]  # the CRC's packed part
+        self._whole = memoryview(self.buf)  # (`tobytes` copies faster than bytes() does)
+        self._lo, self._hi = _fold_tables(bytes((self.crc_extra,)))
 
     @property
     def sysid(self) -> int:
@@ -72,7 +92,7 @@ class FrameCodec:
 
     def set_constant_tail(self, head_format: str, tail: tuple[float | int, ...]) -> None:
         """Fix the wire-order fields after the first ones (e.g. ODOMETRY's 42 covariances), so
-        `pack_head` packs only the leading fields given by `head_format` (cached bytes for the rest).
+        that `packer` is `head_format` (the leading fields) and the rest stays in the buffer.
         """
         head = struct.Struct(head_format)
         n = len(head.unpack(bytes(head.size)))
@@ -81,72 +101,68 @@ class FrameCodec:
         if self.payload.unpack(full)[:n] != probe or head.unpack(full[: head.size]) != probe:
             raise ValueError(f"head format {head_format!r} does not match the message layout")
         full = self.payload.pack(*((0,) * n), *tail)
-        self._head = head
-        self._tail = full[head.size:]
-        self._tail_extra = self._tail + self._extra
+        self._view.release()
+        self.buf[PAYLOAD:self._end] = full
+        self.packer = head
+        self._view = memoryview(self.buf)[PAYLOAD:PAYLOAD + head.size]
+        self._lo, self._hi = _fold_tables(full[head.size:] + bytes((self.crc_extra,)))
 
-    def _header(self) -> bytes:
-        """The header after the start byte, with the next sequence number."""
+    def frame(self) -> bytes:
+        """The complete frame of the fields packed into `buf`: next sequence number, CRC."""
+        buf = self.buf
         seq = self.seq
         self.seq = (seq + 1) & 0xFF
-        return self._headers[seq]
+        buf[_SEQ] = seq
+        c = crc16(self._view, self._hcrc[seq])
+        c = self._lo[c & 0xFF] ^ self._hi[c >> 8]  # + the constant bytes after, and CRC_EXTRA
+        end = self._end
+        buf[end] = c & 0xFF
+        buf[end + 1] = c >> 8
+        return self._whole.tobytes()
 
     def pack(self, *fields: float | int) -> bytes:
-        """One complete frame (header, payload, CRC) from the fields in wire order."""
-        body = self._header() + self.payload.pack(*fields)
-        return b"\xfd" + body + _CRC.pack(crc16(body + self._extra))
-
-    def pack_head(self, *fields: float | int) -> bytes:
-        """As `pack`, with only the leading fields; the rest is the constant tail."""
-        body = self._header() + self._head.pack(*fields)  # type: ignore[union-attr]
-        return b"\xfd" + body + self._tail + _CRC.pack(crc16(body + self._tail_extra))
-
-    def unpack_head(self, payload: bytes) -> tuple[Any, ...]:
-        """The leading fields only (see `set_constant_tail`)."""
-        head = self._head
-        if len(payload) < head.size:  # type: ignore[union-attr]
-            payload = payload + bytes(head.size - len(payload))  # type: ignore[union-attr]
-        return head.unpack_from(payload)  # type: ignore[union-attr]
-
-    def unpack(self, payload: bytes) -> tuple[Any, ...]:
-        """Fields in wire order from a (possibly truncated) payload."""
-        if len(payload) < self.length:
-            payload = payload + bytes(self.length - len(payload))
-        return self.payload.unpack_from(payload)
+        """One complete frame from the fields of `packer` in wire order."""
+        self.packer.pack_into(self.buf, PAYLOAD, *fields)
+        return self.frame()
 
 
-_EXTRA_BYTE: dict[int, bytes] = {mid: bytes((cls.crc_extra,)) for mid, cls in mavlink.mavlink_map.items()}
-_HDR_REST = struct.Struct("<BBBBBBHB")  # the header after the start byte
+_CRC_EXTRA: Final[dict[int, int]] = {mid: cls.crc_extra for mid, cls in mavlink.mavlink_map.items()}
+_LOW_IDS: Final = 512  # the ids below it looked up in a list (−1: unknown), the rest in the dict
+_CRC_EXTRA_LOW: Final[list[int]] = [_CRC_EXTRA.get(mid, -1) for mid in range(_LOW_IDS)]
 
 
-def iter_frames(data: bytes) -> list[tuple[int, int, int, bytes]]:
-    """Split a datagram into MAVLink frames, checking each CRC: [(msgid, sysid, compid, payload)].
+def frame_starts(data: bytes) -> list[int]:
+    """Where each MAVLink frame of a datagram starts, every CRC checked first: the frame at
+    ``i`` has message id ``msgid_at(data, i)`` and its payload at data[i + PAYLOAD:], of
+    data[i + 1] bytes (`unpack_payload`).
 
     Unknown message ids and MAVLink 1 frames are skipped (counted by the caller as unparsed);
-    a bad CRC or a truncated frame raises LinkError, because on this link it means corruption.
+    a bad CRC or a truncated frame raises LinkError, because on this link it means corruption
+    (before any frame is decoded: a datagram is taken whole or not at all).
     """
-    out: list[tuple[int, int, int, bytes]] = []
+    out: list[int] = []
     n = len(data)
     i = 0
-    unpack_hdr = _HDR_REST.unpack_from
-    extras = _EXTRA_BYTE
     while i < n:
         magic = data[i]
         if magic == _MAGIC_V2:
             if i + 10 > n:
                 raise LinkError("truncated MAVLink 2 header")
-            plen, iflags, _cf, _seq, sysid, compid, lo, hi = unpack_hdr(data, i + 1)
-            end = i + 10 + plen
-            sig = _SIGNATURE_LEN if iflags & _IFLAG_SIGNED else 0
-            if end + 2 + sig > n:
+            end = i + PAYLOAD + data[i + 1]
+            after = end + 2 + (_SIGNATURE_LEN if data[i + 2] & _IFLAG_SIGNED else 0)
+            if after > n:
                 raise LinkError("truncated MAVLink 2 frame")
-            msgid = lo | (hi << 16)
-            extra = extras.get(msgid)
-            if extra is not None:
-                if crc16(data[i + 1:end] + extra) != (data[end] | (data[end + 1] << 8)):
+            msgid = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
+            extra = _CRC_EXTRA_LOW[msgid] if msgid < _LOW_IDS else _CRC_EXTRA.get(msgid, -1)
+            if extra >= 0:
+                c = crc16(data[i + 1:end])
+                t = extra ^ (c & 0xFF)  # one more byte, CRC_EXTRA (MAVLink's crc_accumulate)
+                t = (t ^ (t << 4)) & 0xFF
+                c = ((c >> 8) ^ (t << 8) ^ (t << 3) ^ (t >> 4)) & 0xFFFF
+                if c != data[end] | (data[end + 1] << 8):
                     raise LinkError(f"bad CRC on message id {msgid}")
-                out.append((msgid, sysid, compid, data[i + 10:end]))
-            i = end + 2 + sig
+                out.append(i)
+            i = after
         elif magic == _MAGIC_V1:
             if i + 1 >= n:
                 raise LinkError("truncated MAVLink 1 frame")
@@ -154,3 +170,24 @@ def iter_frames(data: bytes) -> list[tuple[int, int, int, bytes]]:
         else:
             raise LinkError(f"bad MAVLink start byte 0x{magic:02x} at offset {i}")
     return out
+
+
+def msgid_at(data: bytes, i: int) -> int:
+    """The message id of the MAVLink 2 frame at data[i]."""
+    return data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
+
+
+def unpack_payload(s: struct.Struct, size: int, data: bytes, i: int) -> tuple[Any, ...]:
+    """The fields of `s` (`size` bytes) from the payload of the frame at data[i], read in place;
+    a payload that its sender truncated (MAVLink 2 drops trailing zeros) is zero-padded first."""
+    plen = data[i + 1]
+    if plen >= size:
+        return s.unpack_from(data, i + PAYLOAD)
+    return s.unpack(data[i + PAYLOAD:i + PAYLOAD + plen] + bytes(size - plen))
+
+
+def iter_frames(data: bytes) -> list[tuple[int, int, int, bytes]]:
+    """Split a datagram into MAVLink frames, checking each CRC: [(msgid, sysid, compid, payload)]
+    (skipped frames and errors as `frame_starts`)."""
+    return [(msgid_at(data, i), data[i + 5], data[i + 6], data[i + PAYLOAD:i + PAYLOAD + data[i + 1]])
+            for i in frame_starts(data)]

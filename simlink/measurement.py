@@ -32,22 +32,22 @@ import math
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Final, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from simlink.channels import SIM_COMPID
-from simlink.codec import FrameCodec, iter_frames
+from simlink.codec import PAYLOAD, FrameCodec, frame_starts, msgid_at, unpack_payload
 from simlink.frames import euler_to_quat, quat_rotate, quat_rotate_inverse, quat_to_euler
 
 Vec3 = tuple[float, float, float]
 
 # HIL_SENSOR.fields_updated (HIL_SENSOR_UPDATED_FLAGS): accel, gyro, mag, abs pressure,
 # pressure altitude, temperature
-ACCEL_GYRO_BITS = 0x7 | 0x38
-MAG_BITS = 0x1C0
-BARO_BITS = 0x200 | 0x800 | 0x1000  # abs pressure, pressure altitude, temperature
-IMU_FIELDS = ACCEL_GYRO_BITS | MAG_BITS | BARO_BITS
+ACCEL_GYRO_BITS: Final = 0x7 | 0x38
+MAG_BITS: Final = 0x1C0
+BARO_BITS: Final = 0x200 | 0x800 | 0x1000  # abs pressure, pressure altitude, temperature
+IMU_FIELDS: Final = ACCEL_GYRO_BITS | MAG_BITS | BARO_BITS
 
 
 @dataclass(slots=True)
@@ -105,6 +105,25 @@ class GpsFix:
     sats: int = 0
 
 
+class StateSample(Protocol):
+    """The state sample the encoder reads (the simulator's `StateMeasurement`), NWU/FLU."""
+
+    @property
+    def t(self) -> float: ...  # [s]
+
+    @property
+    def pos(self) -> Vec3: ...
+
+    @property
+    def vel(self) -> Vec3: ...  # world
+
+    @property
+    def euler(self) -> Vec3: ...  # (φ, θ, ψ), ZYX
+
+    @property
+    def rates(self) -> Vec3: ...  # Ω_b, body
+
+
 class AuxReadout(Protocol):
     """The simulator's mag / baro / GPS outputs the encoder reads (`vehicle_sim` sensor suite).
 
@@ -112,14 +131,29 @@ class AuxReadout(Protocol):
     first exchange (distinct ``time_usec``) that sees its counter change.
     """
 
-    mag: Vec3  # body FLU [gauss]
-    mag_seq: int
-    baro_pressure: float  # [Pa]
-    baro_temp: float  # [°C]
-    baro_alt: float  # pressure altitude [m] AMSL
-    baro_seq: int
-    gps: GpsFix | None  # the last output fix (None: never)
-    gps_seq: int
+    @property
+    def mag(self) -> Vec3: ...  # body FLU [gauss]
+
+    @property
+    def mag_seq(self) -> int: ...
+
+    @property
+    def baro_pressure(self) -> float: ...  # [Pa]
+
+    @property
+    def baro_temp(self) -> float: ...  # [°C]
+
+    @property
+    def baro_alt(self) -> float: ...  # pressure altitude [m] AMSL
+
+    @property
+    def baro_seq(self) -> int: ...
+
+    @property
+    def gps(self) -> GpsFix | None: ...  # the last output fix (None: never)
+
+    @property
+    def gps_seq(self) -> int: ...
 
 
 _NAN21 = (math.nan,) + (0.0,) * 20  # covariance "unknown" (first element NaN, MAVLink spec)
@@ -130,8 +164,9 @@ _ODOM_TAIL = (
     *_NAN21, *_NAN21, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, 0,
     mavlink.MAV_ESTIMATOR_TYPE_MOCAP, 100,
 )
-_P0_HPA = 1013.25
-BATTERY_PERIOD_S = 0.1  # simulated seconds between BATTERY_STATUS frames on the link
+_P0_HPA: Final = 1013.25
+BATTERY_PERIOD_S: Final = 0.1  # simulated seconds between BATTERY_STATUS frames on the link
+_BATTERY_PERIOD_USEC: Final = 100_000  # the same in µs (int(BATTERY_PERIOD_S * 1e6))
 _U16_NONE = (0xFFFF,) * 9
 _MAG_NED = (0.21, 0.015, 0.43)  # Earth field near Zurich [gauss], NED (for the mag channels)
 
@@ -201,7 +236,7 @@ class MeasurementEncoder:
         prev = self._aux_prev
         return cur[0] != prev[0], cur[1] != prev[1], cur[2] != prev[2]
 
-    def encode(self, time_usec: int, meas: object, accel: Vec3, gyro: Vec3, true_alt: float,
+    def encode(self, time_usec: int, meas: StateSample, accel: Vec3, gyro: Vec3, true_alt: float,
                force_state: bool = False, battery: object = None,
                aux: AuxReadout | None = None) -> bytes:
         """One datagram: HIL_SENSOR (+ HIL_GPS when `aux` has a new fix, + ODOMETRY when the
@@ -214,9 +249,12 @@ class MeasurementEncoder:
         """
         ax, ay, az = accel[0], -accel[1], -accel[2]  # FLU → FRD (frames.vec_flip)
         gx, gy, gz = gyro[0], -gyro[1], -gyro[2]
-        phi, theta, psi = meas.euler  # type: ignore[attr-defined]
+        phi, theta, psi = meas.euler
         q = euler_to_quat(phi, -theta, -psi)  # frames.euler_flip, without the wrap (q is periodic)
         gps_out = b""
+        p_alt: float
+        p_hpa: float
+        temp: float
         if aux is None:
             p_alt = self.home_alt + true_alt
             # ISA barometric pressure at that altitude [hPa]
@@ -229,42 +267,51 @@ class MeasurementEncoder:
             mag = aux.mag
             mx, my, mz = mag[0], -mag[1], -mag[2]  # FLU → FRD
             bits = ACCEL_GYRO_BITS | (MAG_BITS if mag_new else 0) | (BARO_BITS if baro_new else 0)
-            if gps_new and aux.gps is not None:
-                gps_out = self.gps_frame(time_usec, aux.gps)
-        out = self._sensor.pack(
-            time_usec, ax, ay, az, gx, gy, gz, mx, my, mz, p_hpa, 0.0, p_alt, temp, bits, 0,
-        ) + gps_out
+            if gps_new:
+                fix = aux.gps
+                if fix is not None:
+                    gps_out = self.gps_frame(time_usec, fix)
+        c = self._sensor
+        c.packer.pack_into(c.buf, PAYLOAD, time_usec, ax, ay, az, gx, gy, gz, mx, my, mz, p_hpa,
+                           0.0, p_alt, temp, bits, 0)
+        out = c.frame() + gps_out
         if battery is not None and (force_state or time_usec >= self._next_bat_usec
-                                    or time_usec < self._next_bat_usec - 2_000_000 * BATTERY_PERIOD_S):
+                                    or time_usec < self._next_bat_usec - 2 * _BATTERY_PERIOD_USEC):
             out += self.battery_frame(battery)
-            self._next_bat_usec = time_usec + int(BATTERY_PERIOD_S * 1e6)
-        t_usec = int(round(meas.t * 1e6))  # type: ignore[attr-defined]
+            self._next_bat_usec = time_usec + _BATTERY_PERIOD_USEC
+        t_usec = int(round(meas.t * 1e6))
         if force_state or t_usec != self._last_state_usec:
-            pos, vel, rates = meas.pos, meas.vel, meas.rates  # type: ignore[attr-defined]
+            pos, vel, rates = meas.pos, meas.vel, meas.rates
             # NWU/FLU → NED/FRD (frames.vec_flip); velocity rotated into the body frame
             vx, vy, vz = quat_rotate_inverse(q, (vel[0], -vel[1], -vel[2]))
-            self._last_odom = self._odom.pack_head(
-                t_usec, pos[0], -pos[1], -pos[2], q[0], q[1], q[2], q[3], vx, vy, vz,
-                rates[0], -rates[1], -rates[2],
-            )
+            qw, qx, qy, qz = q
+            c = self._odom  # the leading fields; the rest is the constant tail
+            c.packer.pack_into(c.buf, PAYLOAD, t_usec, pos[0], -pos[1], -pos[2], qw, qx, qy, qz,
+                               vx, vy, vz, rates[0], -rates[1], -rates[2])
+            self._last_odom = c.frame()
             self._last_state_usec = t_usec
             return out + self._last_odom
         return out
 
 
-_ID_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR
-_ID_ODOM = mavlink.MAVLINK_MSG_ID_ODOMETRY
-_ID_BATTERY = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS
-
-
-_ID_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS
+_ID_SENSOR: Final[int] = mavlink.MAVLINK_MSG_ID_HIL_SENSOR
+_ID_ODOM: Final[int] = mavlink.MAVLINK_MSG_ID_ODOMETRY
+_ID_BATTERY: Final[int] = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS
+_ID_GPS: Final[int] = mavlink.MAVLINK_MSG_ID_HIL_GPS
 
 
 # the used fields of HIL_SENSOR (wire order time_usec, acc[3], gyro[3], mag[3], abs_pressure,
 # diff_pressure, pressure_alt, temperature, fields_updated, id)
-_SENSOR_USED = struct.Struct("<Q9ff4xffIx")
-if _SENSOR_USED.size != mavlink.MAVLink_hil_sensor_message.unpacker.size:  # pragma: no cover
+_SENSOR_USED: Final = struct.Struct("<Q9ff4xffIx")
+_SENSOR_SIZE: Final = _SENSOR_USED.size
+if _SENSOR_SIZE != mavlink.MAVLink_hil_sensor_message.unpacker.size:  # pragma: no cover
     raise ImportError("HIL_SENSOR layout changed in this pymavlink")
+_ODOM_USED: Final = struct.Struct(_ODOM_HEAD)  # the leading fields (FrameCodec.set_constant_tail checks)
+_ODOM_SIZE: Final = _ODOM_USED.size
+_GPS_FIELDS: Final[struct.Struct] = mavlink.MAVLink_hil_gps_message.unpacker
+_GPS_SIZE: Final = _GPS_FIELDS.size
+_BAT_FIELDS: Final[struct.Struct] = mavlink.MAVLink_battery_status_message.unpacker
+_BAT_SIZE: Final = _BAT_FIELDS.size
 
 
 class MeasurementDecoder:
@@ -275,22 +322,19 @@ class MeasurementDecoder:
     """
 
     def __init__(self, factory: Callable[[], Any] = LinkMeasurement) -> None:
-        self._odom = FrameCodec(mavlink.MAVLink_odometry_message, 0, 0)
-        self._odom.set_constant_tail(_ODOM_HEAD, _ODOM_TAIL)
-        self._bat = FrameCodec(mavlink.MAVLink_battery_status_message, 0, 0)
-        self._gps = FrameCodec(mavlink.MAVLink_hil_gps_message, 0, 0)
+        # the ODOMETRY fields it reads are those the encoder packs (raises if the layout moved)
+        FrameCodec(mavlink.MAVLink_odometry_message, 0, 0).set_constant_tail(_ODOM_HEAD, _ODOM_TAIL)
         self.m = factory()
 
     def decode(self, data: bytes) -> Any | None:
         """Update and return the measurement; None when the datagram holds no HIL_SENSOR."""
         m = self.m
         got_clock = False
-        for msgid, _s, _c, payload in iter_frames(data):
+        for i in frame_starts(data):
+            msgid = msgid_at(data, i)
             if msgid == _ID_SENSOR:
-                if len(payload) < _SENSOR_USED.size:  # MAVLink 2 truncated trailing zeros
-                    payload = payload + bytes(_SENSOR_USED.size - len(payload))
                 # time_usec, acc, gyro, mag, abs_pressure, pressure_alt, temperature, fields_updated
-                f = _SENSOR_USED.unpack_from(payload)
+                f = unpack_payload(_SENSOR_USED, _SENSOR_SIZE, data, i)
                 m.time_usec = f[0]
                 m.accel = (f[1], -f[2], -f[3])  # FRD → FLU
                 m.gyro = (f[4], -f[5], -f[6])
@@ -298,15 +342,33 @@ class MeasurementDecoder:
                 m.mag = (f[7], -f[8], -f[9])
                 m.baro_pressure = f[10] * 100.0  # hPa → Pa
                 m.baro_temp = f[12]
-                bits = f[13]
+                bits: int = f[13]
                 m.mag_fresh = bits & MAG_BITS != 0
                 m.baro_fresh = bits & 0x200 != 0  # abs pressure
                 m.gps_fresh = False  # until a HIL_GPS of this exchange
                 m.state_fresh = False  # until an ODOMETRY of this exchange
                 got_clock = True
+            elif msgid == _ID_ODOM:
+                f = unpack_payload(_ODOM_USED, _ODOM_SIZE, data, i)
+                # typed floats (compiled: the arithmetic below unboxed)
+                qw: float = f[4]  # body FRD → NED, float32 on the wire:
+                qx: float = f[5]
+                qy: float = f[6]
+                qz: float = f[7]
+                n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz) or 1.0  # renormalise
+                qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
+                m.t = f[0] * 1e-6
+                m.pos = (f[1], -f[2], -f[3])
+                vx, vy, vz = quat_rotate((qw, qx, qy, qz), (f[8], f[9], f[10]))  # body FRD → NED
+                m.vel = (vx, -vy, -vz)
+                phi, theta, psi = quat_to_euler(qw, qx, qy, qz)
+                m.euler = (phi, -theta, -psi)  # frames.euler_flip (ψ stays in (−π, π])
+                m.rates = (f[11], -f[12], -f[13])
+                m.have_state = True
+                m.state_fresh = True
             elif msgid == _ID_GPS:
                 # time_usec, lat, lon, alt, eph, epv, vel, vn, ve, vd, cog, fix_type, sats, id, yaw
-                f = self._gps.unpack(payload)
+                f = unpack_payload(_GPS_FIELDS, _GPS_SIZE, data, i)
                 m.gps_fresh = True
                 m.gps_time_usec = f[0]
                 m.gps_lat_e7, m.gps_lon_e7, m.gps_alt_mm = f[1], f[2], f[3]
@@ -315,26 +377,8 @@ class MeasurementDecoder:
                 m.gps_vel_nwu = (f[7] * 0.01, -f[8] * 0.01, -f[9] * 0.01)  # NED → NWU
                 m.gps_fix = f[11]
                 m.gps_sats = f[12]
-            elif msgid == _ID_ODOM:
-                f = self._odom.unpack_head(payload)
-                # typed floats (compiled: the arithmetic below unboxed)
-                qw: float = f[4]  # body FRD → NED, float32 on the wire:
-                qx: float = f[5]
-                qy: float = f[6]
-                qz: float = f[7]
-                n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz) or 1.0  # renormalise
-                q = (qw / n, qx / n, qy / n, qz / n)
-                m.t = f[0] * 1e-6
-                m.pos = (f[1], -f[2], -f[3])
-                vn = quat_rotate(q, (f[8], f[9], f[10]))  # body FRD velocity → NED
-                m.vel = (vn[0], -vn[1], -vn[2])
-                phi, theta, psi = quat_to_euler(*q)
-                m.euler = (phi, -theta, -psi)  # frames.euler_flip (ψ stays in (−π, π])
-                m.rates = (f[11], -f[12], -f[13])
-                m.have_state = True
-                m.state_fresh = True
             elif msgid == _ID_BATTERY:
-                f = self._bat.unpack(payload)
+                f = unpack_payload(_BAT_FIELDS, _BAT_SIZE, data, i)
                 m.battery_consumed_mah = float(f[0])
                 m.battery_voltage = f[3] * 1e-3 if f[3] != 0xFFFF else math.nan
                 m.battery_current = f[13] * 0.01 if f[13] != -1 else math.nan

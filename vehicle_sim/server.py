@@ -12,8 +12,8 @@ has HIL_ACTUATOR_CONTROLS for t; then it runs the physics steps up to the next e
 - If the autopilot goes silent, the simulator re-sends the pending measurement, holds time,
   logs once that it is holding and waits; when controls for the pending time arrive it resumes.
 
-`SimLinkCore` is the transport-free part (also used by `sitl_tools.inprocess`); `SimServer` puts
-it on a UDP socket.
+`SimLinkCore` (`vehicle_sim.link_core`, compiled in the compiled build) is the transport-free
+part (also used by `sitl_tools.inprocess`); `SimServer` puts it on a UDP socket.
 """
 
 from __future__ import annotations
@@ -29,13 +29,12 @@ import sys
 import time
 from typing import Any
 
-from simlink.actuation import ActuatorDecoder, ActuatorFrame
 from simlink.codec import LinkError
 from simlink.home import DEFAULT_HOME, format_home, parse_home
-from simlink.measurement import MeasurementEncoder
 from simlink.ports import LOCALHOST, PortError, bind_error, endpoints
 from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
 from vehicle_sim.injection import DisturbanceInjector
+from vehicle_sim.link_core import DEFAULT_EXCHANGE_HZ, SimLinkCore
 from vehicle_sim.schema import ConfigError
 from vehicle_sim.sensor_config import DEFAULT_SENSOR_PROFILE, SENSOR_PROFILES, resolve_sensors
 from vehicle_sim.sim_config import load_sim_config
@@ -43,60 +42,7 @@ from vehicle_sim.simulator import Simulator
 
 log = logging.getLogger("coax-sim")
 
-
-
-DEFAULT_EXCHANGE_HZ = 500.0
-
-
-class SimLinkCore:
-    """Simulator + lockstep bookkeeping + encoding: bytes in (controls), bytes out (measurement)."""
-
-    def __init__(self, sim: Simulator, exchange_hz: float = DEFAULT_EXCHANGE_HZ, sysid: int = 1,
-                 home_alt: float = DEFAULT_HOME[2], home: tuple[float, float, float] | None = None) -> None:
-        phys = sim.cfg.physics_rate_hz
-        ratio = phys / exchange_hz
-        if exchange_hz <= 0 or ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ValueError(
-                f"exchange rate {exchange_hz:g} Hz must divide the physics rate {phys:g} Hz")
-        self.sim = sim
-        self.steps = int(round(ratio))  # physics steps per exchange
-        self.sysid = sysid
-        # the simulated world's place on Earth (GPS, barometer): `home`, or the default
-        # latitude and longitude at `home_alt`
-        home = home if home is not None else (DEFAULT_HOME[0], DEFAULT_HOME[1], home_alt)
-        sim.set_home(home)
-        self.encoder = MeasurementEncoder(sysid, home[2])
-        self.decoder = ActuatorDecoder()
-        self.time_usec = int(round(sim.t * 1e6))
-        self.exchanges = 0
-
-    @property
-    def t(self) -> float:
-        return self.sim.t
-
-    def measurement(self, force_state: bool = False) -> bytes:
-        """The datagram for the pending time (HIL_SENSOR + ODOMETRY when new or forced)."""
-        sim = self.sim
-        imu = sim.imu
-        return self.encoder.encode(self.time_usec, sim.measurement, imu.accel, imu.gyro,
-                                   sim.s[2], force_state, sim.battery, sim.sensor_readout())
-
-    def apply(self, frame: ActuatorFrame) -> bool:
-        """Step to the next exchange if `frame` answers the pending time; False if stale."""
-        if frame.time_usec != self.time_usec:
-            return False
-        u0, u1, u2, u3 = frame.u
-        self.sim.step_held(u0, u1, u2, u3, frame.armed, self.steps)  # commands held (ZOH)
-        self.time_usec = int(round(self.sim.t * 1e6))
-        self.exchanges += 1
-        return True
-
-    def exchange(self, data: bytes) -> bytes | None:
-        """In-memory transport: controls datagram in → next measurement datagram (None if stale)."""
-        frame, _hb = self.decoder.decode(data)
-        if frame is None or not self.apply(frame):
-            return None
-        return self.measurement()
+__all__ = ["DEFAULT_EXCHANGE_HZ", "SimLinkCore", "SimServer", "build_parser", "main"]
 
 
 class SimServer:
