@@ -5,7 +5,7 @@ Times each half of an exchange's encoding (µs per call, median of `--repeat` ti
 battery, as `SimLinkCore.measurement` calls it: HIL_SENSOR + ODOMETRY every exchange, a
 BATTERY_STATUS every 50th), the autopilot's `MeasurementDecoder.decode` into its `SensorInput`
 (datagrams recorded from a real lockstep flight: GPS fixes, mag / baro updates, battery),
-`iter_frames` on those datagrams, and both ends of HIL_ACTUATOR_CONTROLS.
+`split_frames` (the decoders' frame walk, CRCs checked) on those datagrams, and both ends of HIL_ACTUATOR_CONTROLS.
 
 `--compare` runs this script as a child on the installed build and on the source tree as pure
 Python (PYTHONPATH=<repo>), alternately, `--rounds` times, plus once per round under each
@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def _cases(exchanges: int = 2000) -> dict[str, Callable[[], object]]:
     from autopilot.sensors import SensorInput
     from simlink.actuation import ActuatorDecoder, ActuatorEncoder
-    from simlink.codec import iter_frames
+    from simlink.codec import split_frames
     from simlink.measurement import MeasurementDecoder, MeasurementEncoder
     from vehicle_sim.rotor import hover_speeds
     from vehicle_sim.server import SimLinkCore
@@ -71,7 +71,7 @@ def _cases(exchanges: int = 2000) -> dict[str, Callable[[], object]]:
 
     def frames() -> object:
         i = at[0] = (at[0] + 1) % n
-        return iter_frames(grams[i])
+        return split_frames(grams[i])
 
     aenc, adec = ActuatorEncoder(1), ActuatorDecoder()
     ctl = aenc.encode(2000, 0.6, 0.7, 0.1, -0.1, True)
@@ -83,7 +83,7 @@ def _cases(exchanges: int = 2000) -> dict[str, Callable[[], object]]:
     return {
         "MeasurementEncoder.encode": encode,
         "MeasurementDecoder.decode (SensorInput)": decode,
-        "iter_frames (measurement datagram)": frames,
+        "split_frames (measurement datagram)": frames,
         "ActuatorEncoder.encode": act_encode,
         "ActuatorDecoder.decode": lambda: adec.decode(ctl),
     }
@@ -96,7 +96,7 @@ def measure(number: int, repeat: int) -> dict[str, float]:
         ts = timeit.repeat(f, number=number, repeat=repeat)
         out[name] = statistics.median(ts) / number * 1e6
     out["exchange total (the four encode/decode calls)"] = sum(
-        v for k, v in out.items() if not k.startswith("iter_frames"))
+        v for k, v in out.items() if not k.startswith("split_frames"))
     return out
 
 

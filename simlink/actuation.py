@@ -21,7 +21,7 @@ from simlink.channels import (
     FLAG_LOCKSTEP,
     MODE_ARMED,
 )
-from simlink.codec import PAYLOAD, FrameCodec, frame_starts, msgid_at, unpack_payload
+from simlink.codec import PAYLOAD, FrameCodec, split_frames
 
 _ID_CONTROLS: Final[int] = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
 _ID_HEARTBEAT: Final[int] = mavlink.MAVLINK_MSG_ID_HEARTBEAT
@@ -43,8 +43,7 @@ class ActuatorFrame:
 
 # the used fields of HIL_ACTUATOR_CONTROLS (wire order time_usec, flags, controls[16], mode)
 _CTL_USED: Final = struct.Struct("<QQ4f48xB")
-_CTL_SIZE: Final = _CTL_USED.size
-if _CTL_SIZE != mavlink.MAVLink_hil_actuator_controls_message.unpacker.size:  # pragma: no cover
+if _CTL_USED.size != mavlink.MAVLink_hil_actuator_controls_message.unpacker.size:  # pragma: no cover
     raise ImportError("HIL_ACTUATOR_CONTROLS layout changed in this pymavlink")
 
 
@@ -88,11 +87,10 @@ class ActuatorDecoder:
         """(controls or None, whether a HEARTBEAT was in the datagram)."""
         ctl = None
         hb = False
-        for i in frame_starts(data):
-            msgid = msgid_at(data, i)
+        for msgid, i, buf, off in split_frames(data):
             if msgid == _ID_CONTROLS:
                 # time_usec, flags, controls[0..3], (controls[4..15] skipped), mode
-                f = unpack_payload(_CTL_USED, _CTL_SIZE, data, i)
+                f = _CTL_USED.unpack_from(buf, off)
                 fr = self.frame
                 flags: int = f[1]
                 mode: int = f[6]

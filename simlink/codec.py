@@ -9,7 +9,7 @@ Why it is shaped as it is (the compiled build, docs/benchmarks.md "What keeps co
 native"): each frame is packed in place into a buffer that already holds its header (and any
 constant fields), its CRC is one call over the packed fields only (the header's CRC per
 sequence number and the constant bytes after the fields are precomputed), and frames are read
-where they lie in the datagram (`frame_starts`, `unpack_payload`), without slicing out payloads.
+where they lie in the datagram (`split_frames`), without slicing out payloads.
 """
 
 from __future__ import annotations
@@ -126,21 +126,25 @@ class FrameCodec:
         return self.frame()
 
 
-_CRC_EXTRA: Final[dict[int, int]] = {mid: cls.crc_extra for mid, cls in mavlink.mavlink_map.items()}
-_LOW_IDS: Final = 512  # the ids below it looked up in a list (−1: unknown), the rest in the dict
-_CRC_EXTRA_LOW: Final[list[int]] = [_CRC_EXTRA.get(mid, -1) for mid in range(_LOW_IDS)]
+# per message id: CRC_EXTRA as the byte the CRC ends with, and the full payload length
+_EXTRA: Final[dict[int, bytes]] = {mid: bytes((c.crc_extra,)) for mid, c in mavlink.mavlink_map.items()}
+_LENGTH: Final[dict[int, int]] = {mid: cls.unpacker.size for mid, cls in mavlink.mavlink_map.items()}
+_LOW_IDS: Final = 512  # the ids below it looked up in lists (b"": an id unknown here)
+_EXTRA_LOW: Final[list[bytes]] = [_EXTRA.get(mid, b"") for mid in range(_LOW_IDS)]
+_LENGTH_LOW: Final[list[int]] = [_LENGTH.get(mid, 0) for mid in range(_LOW_IDS)]
 
 
-def frame_starts(data: bytes) -> list[int]:
-    """Where each MAVLink frame of a datagram starts, every CRC checked first: the frame at
-    ``i`` has message id ``msgid_at(data, i)`` and its payload at data[i + PAYLOAD:], of
-    data[i + 1] bytes (`unpack_payload`).
+def split_frames(data: bytes) -> list[tuple[int, int, bytes, int]]:
+    """The MAVLink frames of a datagram, every CRC checked first: [(msgid, start, buffer,
+    offset)]. A frame's fields are read in place with ``unpack_from(buffer, offset)``: `buffer`
+    is the datagram itself, or a copy of a payload that its sender truncated (MAVLink 2 drops
+    trailing zeros) zero-padded to the message's full length. Its header is at data[start:].
 
     Unknown message ids and MAVLink 1 frames are skipped (counted by the caller as unparsed);
     a bad CRC or a truncated frame raises LinkError, because on this link it means corruption
     (before any frame is decoded: a datagram is taken whole or not at all).
     """
-    out: list[int] = []
+    out: list[tuple[int, int, bytes, int]] = []
     n = len(data)
     i = 0
     while i < n:
@@ -148,20 +152,28 @@ def frame_starts(data: bytes) -> list[int]:
         if magic == _MAGIC_V2:
             if i + 10 > n:
                 raise LinkError("truncated MAVLink 2 header")
-            end = i + PAYLOAD + data[i + 1]
+            plen = data[i + 1]
+            end = i + PAYLOAD + plen
             after = end + 2 + (_SIGNATURE_LEN if data[i + 2] & _IFLAG_SIGNED else 0)
             if after > n:
                 raise LinkError("truncated MAVLink 2 frame")
             msgid = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
-            extra = _CRC_EXTRA_LOW[msgid] if msgid < _LOW_IDS else _CRC_EXTRA.get(msgid, -1)
-            if extra >= 0:
-                c = crc16(data[i + 1:end])
-                t = extra ^ (c & 0xFF)  # one more byte, CRC_EXTRA (MAVLink's crc_accumulate)
-                t = (t ^ (t << 4)) & 0xFF
-                c = ((c >> 8) ^ (t << 8) ^ (t << 3) ^ (t >> 4)) & 0xFFFF
+            if msgid < _LOW_IDS:
+                extra = _EXTRA_LOW[msgid]
+                full = _LENGTH_LOW[msgid]
+            else:
+                extra = _EXTRA.get(msgid, b"")
+                full = _LENGTH.get(msgid, 0)
+            if extra:
+                # (appending the byte costs less than folding it in by arithmetic on the pure
+                # build, where every int above 256 is an allocation)
+                c: int = _mcrf4xx(data[i + 1:end] + extra)
                 if c != data[end] | (data[end + 1] << 8):
                     raise LinkError(f"bad CRC on message id {msgid}")
-                out.append(i)
+                if plen >= full:
+                    out.append((msgid, i, data, i + PAYLOAD))
+                else:
+                    out.append((msgid, i, data[i + PAYLOAD:end] + bytes(full - plen), 0))
             i = after
         elif magic == _MAGIC_V1:
             if i + 1 >= n:
@@ -172,22 +184,8 @@ def frame_starts(data: bytes) -> list[int]:
     return out
 
 
-def msgid_at(data: bytes, i: int) -> int:
-    """The message id of the MAVLink 2 frame at data[i]."""
-    return data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
-
-
-def unpack_payload(s: struct.Struct, size: int, data: bytes, i: int) -> tuple[Any, ...]:
-    """The fields of `s` (`size` bytes) from the payload of the frame at data[i], read in place;
-    a payload that its sender truncated (MAVLink 2 drops trailing zeros) is zero-padded first."""
-    plen = data[i + 1]
-    if plen >= size:
-        return s.unpack_from(data, i + PAYLOAD)
-    return s.unpack(data[i + PAYLOAD:i + PAYLOAD + plen] + bytes(size - plen))
-
-
 def iter_frames(data: bytes) -> list[tuple[int, int, int, bytes]]:
     """Split a datagram into MAVLink frames, checking each CRC: [(msgid, sysid, compid, payload)]
-    (skipped frames and errors as `frame_starts`)."""
-    return [(msgid_at(data, i), data[i + 5], data[i + 6], data[i + PAYLOAD:i + PAYLOAD + data[i + 1]])
-            for i in frame_starts(data)]
+    (the payload as sent; skipped frames and errors as `split_frames`)."""
+    return [(msgid, data[i + 5], data[i + 6], data[i + PAYLOAD:i + PAYLOAD + data[i + 1]])
+            for msgid, i, _buf, _off in split_frames(data)]

@@ -37,7 +37,7 @@ from typing import Any, Final, Protocol
 from pymavlink.dialects.v20 import common as mavlink
 
 from simlink.channels import SIM_COMPID
-from simlink.codec import PAYLOAD, FrameCodec, frame_starts, msgid_at, unpack_payload
+from simlink.codec import PAYLOAD, FrameCodec, split_frames
 from simlink.frames import euler_to_quat, quat_rotate, quat_rotate_inverse, quat_to_euler
 
 Vec3 = tuple[float, float, float]
@@ -303,15 +303,11 @@ _ID_GPS: Final[int] = mavlink.MAVLINK_MSG_ID_HIL_GPS
 # the used fields of HIL_SENSOR (wire order time_usec, acc[3], gyro[3], mag[3], abs_pressure,
 # diff_pressure, pressure_alt, temperature, fields_updated, id)
 _SENSOR_USED: Final = struct.Struct("<Q9ff4xffIx")
-_SENSOR_SIZE: Final = _SENSOR_USED.size
-if _SENSOR_SIZE != mavlink.MAVLink_hil_sensor_message.unpacker.size:  # pragma: no cover
+if _SENSOR_USED.size != mavlink.MAVLink_hil_sensor_message.unpacker.size:  # pragma: no cover
     raise ImportError("HIL_SENSOR layout changed in this pymavlink")
 _ODOM_USED: Final = struct.Struct(_ODOM_HEAD)  # the leading fields (FrameCodec.set_constant_tail checks)
-_ODOM_SIZE: Final = _ODOM_USED.size
 _GPS_FIELDS: Final[struct.Struct] = mavlink.MAVLink_hil_gps_message.unpacker
-_GPS_SIZE: Final = _GPS_FIELDS.size
 _BAT_FIELDS: Final[struct.Struct] = mavlink.MAVLink_battery_status_message.unpacker
-_BAT_SIZE: Final = _BAT_FIELDS.size
 
 
 class MeasurementDecoder:
@@ -330,11 +326,10 @@ class MeasurementDecoder:
         """Update and return the measurement; None when the datagram holds no HIL_SENSOR."""
         m = self.m
         got_clock = False
-        for i in frame_starts(data):
-            msgid = msgid_at(data, i)
+        for msgid, _i, buf, off in split_frames(data):
             if msgid == _ID_SENSOR:
                 # time_usec, acc, gyro, mag, abs_pressure, pressure_alt, temperature, fields_updated
-                f = unpack_payload(_SENSOR_USED, _SENSOR_SIZE, data, i)
+                f = _SENSOR_USED.unpack_from(buf, off)
                 m.time_usec = f[0]
                 m.accel = (f[1], -f[2], -f[3])  # FRD → FLU
                 m.gyro = (f[4], -f[5], -f[6])
@@ -349,7 +344,7 @@ class MeasurementDecoder:
                 m.state_fresh = False  # until an ODOMETRY of this exchange
                 got_clock = True
             elif msgid == _ID_ODOM:
-                f = unpack_payload(_ODOM_USED, _ODOM_SIZE, data, i)
+                f = _ODOM_USED.unpack_from(buf, off)
                 # typed floats (compiled: the arithmetic below unboxed)
                 qw: float = f[4]  # body FRD → NED, float32 on the wire:
                 qx: float = f[5]
@@ -368,7 +363,7 @@ class MeasurementDecoder:
                 m.state_fresh = True
             elif msgid == _ID_GPS:
                 # time_usec, lat, lon, alt, eph, epv, vel, vn, ve, vd, cog, fix_type, sats, id, yaw
-                f = unpack_payload(_GPS_FIELDS, _GPS_SIZE, data, i)
+                f = _GPS_FIELDS.unpack_from(buf, off)
                 m.gps_fresh = True
                 m.gps_time_usec = f[0]
                 m.gps_lat_e7, m.gps_lon_e7, m.gps_alt_mm = f[1], f[2], f[3]
@@ -378,7 +373,7 @@ class MeasurementDecoder:
                 m.gps_fix = f[11]
                 m.gps_sats = f[12]
             elif msgid == _ID_BATTERY:
-                f = unpack_payload(_BAT_FIELDS, _BAT_SIZE, data, i)
+                f = _BAT_FIELDS.unpack_from(buf, off)
                 m.battery_consumed_mah = float(f[0])
                 m.battery_voltage = f[3] * 1e-3 if f[3] != 0xFFFF else math.nan
                 m.battery_current = f[13] * 0.01 if f[13] != -1 else math.nan
