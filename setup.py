@@ -47,6 +47,7 @@ COMPILED = [
     "simlink/frames.py",
     "simlink/measurement.py",
     "simlink/actuation.py",
+    "simlink/channels.py",
     "autopilot/stages.py",
     "autopilot/loop.py",
     "autopilot/sim_client.py",

@@ -45,9 +45,16 @@ def _fold_tables(after: bytes) -> tuple[list[int], list[int]]:
 
     The CRC register after a fixed byte string is affine in the register before it (over GF(2)),
     so two 256-entry tables stand for the CRC of the constant bytes that follow the packed fields
-    (CRC_EXTRA, and ODOMETRY's constant tail): exact, whatever their length."""
+    (CRC_EXTRA, and ODOMETRY's constant tail): exact, whatever their length. Built from the 16
+    single-bit registers (linearity), not 512 CRCs."""
     k = crc16(after, 0)
-    return [crc16(after, b) for b in range(256)], [crc16(after, b << 8) ^ k for b in range(256)]
+    bit = [crc16(after, 1 << j) ^ k for j in range(16)]  # the linear part, bit by bit
+    lo, hi = [k] * 256, [0] * 256
+    for b in range(1, 256):
+        j = (b & -b).bit_length() - 1  # lowest set bit
+        lo[b] = lo[b & (b - 1)] ^ bit[j]
+        hi[b] = hi[b & (b - 1)] ^ bit[j + 8]
+    return lo, hi
 
 
 class FrameCodec:

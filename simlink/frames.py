@@ -13,8 +13,14 @@ rotation about z-up inside and a positive one about z-down in NED.
 from __future__ import annotations
 
 import math
+from typing import Final
 
 Vec3 = tuple[float, float, float]
+
+# math.atan2 and math.asin have no native form in the compiled build: each call is a Python
+# call, and by the module's name also a look-up of the function; these names skip the look-up
+_atan2: Final = math.atan2
+_asin: Final = math.asin
 Quat = tuple[float, float, float, float]
 
 
@@ -51,9 +57,9 @@ def quat_to_euler(w: float, x: float, y: float, z: float) -> Vec3:
     s = 2.0 * (w * y - z * x)
     s = 1.0 if s > 1.0 else -1.0 if s < -1.0 else s
     return (
-        math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
-        math.asin(s),
-        math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
+        _atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
+        _asin(s),
+        _atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
     )
 
 
