@@ -5,21 +5,28 @@ Times each half of an exchange's encoding (µs per call, median of `--repeat` ti
 battery, as `SimLinkCore.measurement` calls it: HIL_SENSOR + ODOMETRY every exchange, a
 BATTERY_STATUS every 50th), the autopilot's `MeasurementDecoder.decode` into its `SensorInput`
 (datagrams recorded from a real lockstep flight: GPS fixes, mag / baro updates, battery),
-`split_frames` (the decoders' frame walk, CRCs checked) on those datagrams, and both ends of HIL_ACTUATOR_CONTROLS.
+`split_frames` (the decoders' frame walk, CRCs checked; `iter_frames` on a build without it)
+on those datagrams, and both ends of HIL_ACTUATOR_CONTROLS.
 
 `--compare` runs this script as a child on the installed build and on the source tree as pure
 Python (PYTHONPATH=<repo>), alternately, `--rounds` times, plus once per round under each
 `--python` interpreter (another venv's installed build, e.g. a reference commit's), and prints
 each case's median with the ratios to the installed build measured in the same run.
 
-Run: `python bench/link_codec.py [--compare [--rounds 5] [--python OTHER_VENV/bin/python]]`
-from a directory outside the tree (so that the installed build is the one imported).
+`--instructions` counts instead of timing: each case runs under valgrind's callgrind (a dump at
+each case's end) and prints CPU instructions per call, which do not depend on the machine's load
+(the same figure on every run); with `--compare`, for each build and interpreter as above.
+
+Run: `python bench/link_codec.py [--compare [--rounds 5] [--python OTHER_VENV/bin/python]]
+[--instructions]` from a directory outside the tree (so that the installed build is imported).
 """
 
 from __future__ import annotations
 
 import argparse
+import glob
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -34,7 +41,10 @@ ROOT = Path(__file__).resolve().parents[1]
 def _cases(exchanges: int = 2000) -> dict[str, Callable[[], object]]:
     from autopilot.sensors import SensorInput
     from simlink.actuation import ActuatorDecoder, ActuatorEncoder
-    from simlink.codec import split_frames
+    try:
+        from simlink.codec import split_frames as walk
+    except ImportError:  # a build from before split_frames (e.g. a reference commit's)
+        from simlink.codec import iter_frames as walk  # type: ignore[assignment]
     from simlink.measurement import MeasurementDecoder, MeasurementEncoder
     from vehicle_sim.rotor import hover_speeds
     from vehicle_sim.server import SimLinkCore
@@ -71,7 +81,7 @@ def _cases(exchanges: int = 2000) -> dict[str, Callable[[], object]]:
 
     def frames() -> object:
         i = at[0] = (at[0] + 1) % n
-        return split_frames(grams[i])
+        return walk(grams[i])
 
     aenc, adec = ActuatorEncoder(1), ActuatorDecoder()
     ctl = aenc.encode(2000, 0.6, 0.7, 0.1, -0.1, True)
@@ -83,7 +93,7 @@ def _cases(exchanges: int = 2000) -> dict[str, Callable[[], object]]:
     return {
         "MeasurementEncoder.encode": encode,
         "MeasurementDecoder.decode (SensorInput)": decode,
-        "split_frames (measurement datagram)": frames,
+        "frame walk (split_frames; before: iter_frames)": frames,
         "ActuatorEncoder.encode": act_encode,
         "ActuatorDecoder.decode": lambda: adec.decode(ctl),
     }
@@ -96,8 +106,51 @@ def measure(number: int, repeat: int) -> dict[str, float]:
         ts = timeit.repeat(f, number=number, repeat=repeat)
         out[name] = statistics.median(ts) / number * 1e6
     out["exchange total (the four encode/decode calls)"] = sum(
-        v for k, v in out.items() if not k.startswith("split_frames"))
+        v for k, v in out.items() if not k.startswith("frame walk"))
     return out
+
+
+def _count(n: int) -> None:
+    """Under callgrind (`--dump-before=os_getppid`): each case `n` times, then an empty loop of
+    the same length, each ended by a dump."""
+    cases = _cases(500)
+    for f in cases.values():
+        for _ in range(50):
+            f()  # warm
+    os.getppid()
+    for f in cases.values():
+        for _ in range(n):
+            f()
+        os.getppid()
+        for _ in range(n):
+            pass
+        os.getppid()
+    print(json.dumps(list(cases)))
+
+
+def instructions(python: str, source: bool, n: int = 200) -> dict[str, float]:
+    """Instructions per call of each case (callgrind; the empty loop's subtracted)."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    from build_compare import build_env
+
+    with tempfile.TemporaryDirectory() as cwd:
+        out = subprocess.run(
+            ["valgrind", "--tool=callgrind", "--dump-before=os_getppid",
+             f"--callgrind-out-file={cwd}/cg.out", python, str(ROOT / "bench" / "link_codec.py"),
+             "--count", str(n)],
+            cwd=cwd, env={**build_env(source), "PYTHONHASHSEED": "0"}, capture_output=True,
+            text=True, check=True).stdout
+        totals = []
+        for f in sorted(glob.glob(f"{cwd}/cg.out.*"), key=lambda f: int(f.rsplit(".", 1)[1])):
+            with open(f) as fh:
+                totals.append(next(int(line.split()[1]) for line in fh
+                                   if line.startswith(("summary:", "totals:"))))
+    names = json.loads(out.splitlines()[-1])
+    seg = totals[1:]  # [0]: the start and the warm-up
+    res = {name: (seg[2 * k] - seg[2 * k + 1]) / n for k, name in enumerate(names)}
+    res["exchange total (the four encode/decode calls)"] = sum(
+        v for k, v in res.items() if not k.startswith("frame walk"))
+    return res
 
 
 def _child(python: str, source: bool, number: int, repeat: int) -> dict[str, float]:
@@ -112,24 +165,29 @@ def _child(python: str, source: bool, number: int, repeat: int) -> dict[str, flo
     return json.loads(out)
 
 
-def compare(rounds: int, others: list[str], number: int, repeat: int) -> None:
+def compare(rounds: int, others: list[str], number: int, repeat: int, count: bool) -> None:
     runs: dict[str, list[dict[str, float]]] = {"installed": [], "pure": []}
     for py in others:
         runs[py] = []
-    for _ in range(rounds):
-        runs["installed"].append(_child(sys.executable, False, number, repeat))
-        runs["pure"].append(_child(sys.executable, True, number, repeat))
+
+    def one(py: str, source: bool) -> dict[str, float]:
+        return instructions(py, source) if count else _child(py, source, number, repeat)
+
+    for _ in range(1 if count else rounds):  # instruction counts are the same every time
+        runs["installed"].append(one(sys.executable, False))
+        runs["pure"].append(one(sys.executable, True))
         for py in others:
-            runs[py].append(_child(py, False, number, repeat))
+            runs[py].append(one(py, False))
     cols = list(runs)
-    print(f"median of {rounds} alternating rounds, µs per call; columns: "
-          + ", ".join(f"[{i}] {c}" for i, c in enumerate(cols)))
+    unit = "CPU instructions per call (callgrind)" if count else (
+        f"median of {rounds} alternating rounds, µs per call")
+    print(f"{unit}; columns: " + ", ".join(f"[{i}] {c}" for i, c in enumerate(cols)))
     head = "".join(f"{f'[{i}]':>9s}" for i in range(len(cols)))
     ratios = "".join(f"{f'[{i}]/[0]':>9s}" for i in range(1, len(cols)))
     print(f"  {'case':46s}{head}{ratios}")
     for case in runs["installed"][0]:
         med = [statistics.median(r[case] for r in runs[c]) for c in cols]
-        print(f"  {case:46s}" + "".join(f"{v:9.2f}" for v in med)
+        print(f"  {case:46s}" + "".join(f"{v:9.0f}" if count else f"{v:9.2f}" for v in med)
               + "".join(f"{v / med[0]:8.2f}×" for v in med[1:]))
 
 
@@ -141,10 +199,20 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--python", action="append", default=[],
                     help="another interpreter (venv) to time in each round of --compare")
+    ap.add_argument("--instructions", action="store_true",
+                    help="count CPU instructions per call under valgrind instead of timing")
     ap.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--count", type=int, default=0, help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.count:
+        _count(a.count)
+        return 0
     if a.compare:
-        compare(a.rounds, a.python, a.number, a.repeat)
+        compare(a.rounds, a.python, a.number, a.repeat, a.instructions)
+        return 0
+    if a.instructions:
+        for name, ir in instructions(sys.executable, False).items():
+            print(f"  {name:46s} {ir:8.0f} instructions")
         return 0
     res = measure(a.number, a.repeat)
     if a.json:
