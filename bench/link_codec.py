@@ -10,7 +10,8 @@ on those datagrams, and both ends of HIL_ACTUATOR_CONTROLS.
 
 `--compare` runs this script as a child on the installed build and on the source tree as pure
 Python (PYTHONPATH=<repo>), alternately, `--rounds` times, plus once per round under each
-`--python` interpreter (another venv's installed build, e.g. a reference commit's), and prints
+`--python` interpreter (another venv's installed build, e.g. a reference commit's) and each
+`--tree` (another checkout, as pure Python), and prints
 each case's median with the ratios to the installed build measured in the same run.
 
 `--instructions` counts instead of timing: each case runs under valgrind's callgrind (a dump at
@@ -128,17 +129,26 @@ def _count(n: int) -> None:
     print(json.dumps(list(cases)))
 
 
-def instructions(python: str, source: bool, n: int = 200) -> dict[str, float]:
-    """Instructions per call of each case (callgrind; the empty loop's subtracted)."""
+def _env(source: bool | str) -> dict[str, str]:
+    """The installed build (False), this tree as pure Python (True), or another tree (a path)."""
     sys.path.insert(0, str(ROOT / "bench"))
     from build_compare import build_env
+
+    env = build_env(bool(source))
+    if isinstance(source, str):
+        env["PYTHONPATH"] = source
+    return env
+
+
+def instructions(python: str, source: bool | str, n: int = 200) -> dict[str, float]:
+    """Instructions per call of each case (callgrind; the empty loop's subtracted)."""
 
     with tempfile.TemporaryDirectory() as cwd:
         out = subprocess.run(
             ["valgrind", "--tool=callgrind", "--dump-before=os_getppid",
              f"--callgrind-out-file={cwd}/cg.out", python, str(ROOT / "bench" / "link_codec.py"),
              "--count", str(n)],
-            cwd=cwd, env={**build_env(source), "PYTHONHASHSEED": "0"}, capture_output=True,
+            cwd=cwd, env={**_env(source), "PYTHONHASHSEED": "0"}, capture_output=True,
             text=True, check=True).stdout
         totals = []
         for f in sorted(glob.glob(f"{cwd}/cg.out.*"), key=lambda f: int(f.rsplit(".", 1)[1])):
@@ -153,24 +163,24 @@ def instructions(python: str, source: bool, n: int = 200) -> dict[str, float]:
     return res
 
 
-def _child(python: str, source: bool, number: int, repeat: int) -> dict[str, float]:
-    sys.path.insert(0, str(ROOT / "bench"))
-    from build_compare import build_env
-
+def _child(python: str, source: bool | str, number: int, repeat: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as cwd:  # not the tree: the installed build is imported
         out = subprocess.run(
             [python, str(ROOT / "bench" / "link_codec.py"), "--json", "--number", str(number),
              "--repeat", str(repeat)],
-            cwd=cwd, env=build_env(source), capture_output=True, text=True, check=True).stdout
+            cwd=cwd, env=_env(source), capture_output=True, text=True, check=True).stdout
     return json.loads(out)
 
 
-def compare(rounds: int, others: list[str], number: int, repeat: int, count: bool) -> None:
+def compare(rounds: int, others: list[str], trees: list[str], number: int, repeat: int,
+            count: bool) -> None:
     runs: dict[str, list[dict[str, float]]] = {"installed": [], "pure": []}
     for py in others:
         runs[py] = []
+    for tree in trees:
+        runs[f"pure {tree}"] = []
 
-    def one(py: str, source: bool) -> dict[str, float]:
+    def one(py: str, source: bool | str) -> dict[str, float]:
         return instructions(py, source) if count else _child(py, source, number, repeat)
 
     for _ in range(1 if count else rounds):  # instruction counts are the same every time
@@ -178,6 +188,8 @@ def compare(rounds: int, others: list[str], number: int, repeat: int, count: boo
         runs["pure"].append(one(sys.executable, True))
         for py in others:
             runs[py].append(one(py, False))
+        for tree in trees:
+            runs[f"pure {tree}"].append(one(sys.executable, tree))
     cols = list(runs)
     unit = "CPU instructions per call (callgrind)" if count else (
         f"median of {rounds} alternating rounds, µs per call")
@@ -199,6 +211,8 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--python", action="append", default=[],
                     help="another interpreter (venv) to time in each round of --compare")
+    ap.add_argument("--tree", action="append", default=[],
+                    help="another source tree to run as pure Python in each round of --compare")
     ap.add_argument("--instructions", action="store_true",
                     help="count CPU instructions per call under valgrind instead of timing")
     ap.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
@@ -208,7 +222,7 @@ def main() -> int:
         _count(a.count)
         return 0
     if a.compare:
-        compare(a.rounds, a.python, a.number, a.repeat, a.instructions)
+        compare(a.rounds, a.python, a.tree, a.number, a.repeat, a.instructions)
         return 0
     if a.instructions:
         for name, ir in instructions(sys.executable, False).items():
