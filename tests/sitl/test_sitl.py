@@ -16,6 +16,7 @@ import signal
 import socket
 import subprocess
 import time
+import zlib
 
 import pytest
 from pymavlink import mavutil
@@ -222,9 +223,23 @@ def test_compressed_csv_survives_sigkill_and_coax_gcs_reads_it(tmp_path):
     def gzs() -> list[str]:
         return glob.glob(str(logs / "*.csv.gz"))
 
+    seen = {"size": 0, "top": -math.inf}
+
+    def climbed() -> bool:
+        """The flushed rows reach 1.2 m (read again each time 200 kB more are flushed: how many
+        rows a size holds, and how far they reach, depend on the rows' content and the pace)."""
+        if len(gzs()) != 1 or os.path.getsize(gzs()[0]) < seen["size"] + 200_000:
+            return False
+        seen["size"] = os.path.getsize(gzs()[0])
+        try:
+            h, rows = read_csv(gzs()[0])
+            seen["top"] = max(float(r[h.index("pos_z")]) for r in rows if len(r) == len(h))
+        except (OSError, EOFError, ValueError, zlib.error):  # a block being written: next time
+            pass
+        return seen["top"] > 1.2
+
     try:
-        wait_for(lambda: len(gzs()) == 1 and os.path.getsize(gzs()[0]) > 800_000, 60,
-                 "the .csv.gz to be flushed (≈ 4 s of flight)")
+        wait_for(climbed, 60, "the .csv.gz to hold the climb past 1.2 m")
         ap.p.kill()
         ap.p.wait()
         sim.wait_text("holding", 10)
