@@ -331,7 +331,12 @@ class AutopilotCore:
         return self.row() if want_row else None
 
     def row(self) -> Row:
-        """The last tick as a row of ROW_COLUMNS (internal frame)."""
+        """The last tick as a row of ROW_COLUMNS (internal frame).
+
+        Written out element by element, not with `*` unpacking: compiled, each vector is a C
+        struct and each `*v` would box it into a tuple and extend a list; indexed, every value
+        is boxed once, straight into the row (docs/benchmarks.md, "The scenario path").
+        """
         m = self._meas
         sp = self._setpoint
         assert m is not None and sp is not None, "row() before the first tick"
@@ -340,12 +345,19 @@ class AutopilotCore:
         sat = it.saturation
         st = self.stats
         mode = sp.mode
+        pos, vel, eul, rate = m.pos, m.vel, m.euler, m.rates
+        rp, rv, ra = ref.pos, ref.vel, ref.acc
+        d1, d2, d3, d4 = it.delta1, it.delta2, it.delta3, it.delta4
+        th1, th2, ed = it.theta1, it.theta2, it.eta_d
+        tq, tqa, cmd, u = it.torque, it.torque_achieved, self._cmd, self._u
         return (
-            self._t, m.t, *m.pos, *m.vel, *m.euler, *m.rates,
-            *ref.pos, *ref.vel, *ref.acc, ref.yaw, ref.yaw_rate,
-            *it.delta1, *it.delta2, *it.delta3, *it.delta4, *it.theta1, *it.theta2, *it.eta_d,
-            it.thrust, *it.torque, it.thrust_achieved, *it.torque_achieved,
-            *self._cmd, *self._u,
+            self._t, m.t, pos[0], pos[1], pos[2], vel[0], vel[1], vel[2],
+            eul[0], eul[1], eul[2], rate[0], rate[1], rate[2],
+            rp[0], rp[1], rp[2], rv[0], rv[1], rv[2], ra[0], ra[1], ra[2], ref.yaw, ref.yaw_rate,
+            d1[0], d1[1], d1[2], d2[0], d2[1], d2[2], d3[0], d3[1], d3[2], d4[0], d4[1], d4[2],
+            th1[0], th1[1], th1[2], th2[0], th2[1], th2[2], ed[0], ed[1], ed[2],
+            it.thrust, tq[0], tq[1], tq[2], it.thrust_achieved, tqa[0], tqa[1], tqa[2],
+            cmd[0], cmd[1], cmd[2], cmd[3], u[0], u[1], u[2], u[3],
             int(sat.thrust_upper), int(sat.thrust_lower), int(sat.roll), int(sat.pitch),
             int(sat.yaw), int(it.held_last_command),
             int(self._armed), int(bool(sp.motors_on)), mode.name if isinstance(mode, Enum) else str(mode),

@@ -63,11 +63,6 @@ class RunResult:
         return {c: [r[idx[c]] for r in rows] for c in want}
 
 
-def _truth(sim: Simulator) -> tuple:
-    d = sim.disturbance
-    return (*sim.pos, *sim.vel, *sim.euler, *d.fbar, *d.gbar)
-
-
 def _trim(rows: list[tuple], duration: float) -> list[tuple]:
     """Ticks at t < duration (the UDP app also answers the exchange at t = duration)."""
     end = duration - 1e-9
@@ -106,9 +101,10 @@ def run_one_process(scn: Scenario) -> tuple[list[tuple], float]:
     parts, _mon = build_scenario_autopilot(scn)
     rows: list[tuple] = []
     append = rows.append
+    truth = sim.truth_row  # TRUTH_COLUMNS
 
     def on_row(row: tuple) -> None:
-        append(row + _truth(sim))
+        append(row + truth())
 
     res = run_inprocess(scn.duration, sim=sim, parts=parts, exchange_hz=scn.exchange_hz,
                         keep_rows=False, on_row=on_row)
@@ -131,7 +127,7 @@ def replay_truth(scn: Scenario, rows: list[tuple]) -> list[tuple]:
     for r in rows:
         if abs(sim.t - r[0]) > 1e-7:
             raise RuntimeError(f"replay out of step: log tick at t={r[0]!r}, plant at {sim.t!r}")
-        out.append(tuple(r[: len(ROW_COLUMNS)]) + _truth(sim))
+        out.append(tuple(r[: len(ROW_COLUMNS)]) + sim.truth_row())
         frame, _ = dec.decode(enc.encode(int(round(r[0] * 1e6)), *r[iu:iu + 4], bool(r[ia])))
         u0, u1, u2, u3 = frame.u  # type: ignore[union-attr]
         for _ in range(steps):

@@ -464,3 +464,13 @@ class Simulator:
             acc[5] + jz * (-sf * gy + cf * ct * gz),
         )
         return TrueDisturbance(self.t, f, torque, (f[0] / m, f[1] / m, f[2] / m), gbar, drag, air)
+
+    def truth_row(self) -> tuple[float, ...]:
+        """ξ, υ, η (ZYX) and F̄ext, Γ̄ext now: the 15 truth values a scenario logs beside each
+        tick's row, in one compiled call (each value boxed once, straight into the tuple)."""
+        s = self._x
+        d = self.disturbance
+        e = quat_to_euler(s[6], s[7], s[8], s[9])
+        fb, gb = d.fbar, d.gbar
+        return (s[0], s[1], s[2], s[3], s[4], s[5], e[0], e[1], e[2],
+                fb[0], fb[1], fb[2], gb[0], gb[1], gb[2])

@@ -24,16 +24,32 @@ class Measurement:
     rates: Vec3 = ZERO3  # Ω_b = Ψ(η) η̇, body angular rate [rad/s], FLU
 
 
-@dataclass(slots=True)
 class Reference:
-    """A C² trajectory sample: ξd, ξ̇d, ξ̈d and ψd, ψ̇d, ψ̈d (Ψ1 needs ξ̈d)."""
+    """A C² trajectory sample: ξd, ξ̇d, ξ̈d and ψd, ψ̇d, ψ̈d (Ψ1 needs ξ̈d).
 
-    pos: Vec3 = ZERO3
-    vel: Vec3 = ZERO3
-    acc: Vec3 = ZERO3
-    yaw: float = 0.0
-    yaw_rate: float = 0.0
-    yaw_acc: float = 0.0
+    A plain class for the reason `Wrench` is one: a reference is sampled every tick.
+    """
+
+    __slots__ = ("pos", "vel", "acc", "yaw", "yaw_rate", "yaw_acc")
+
+    def __init__(self, pos: Vec3 = ZERO3, vel: Vec3 = ZERO3, acc: Vec3 = ZERO3,
+                 yaw: float = 0.0, yaw_rate: float = 0.0, yaw_acc: float = 0.0) -> None:
+        self.pos = pos  # ξd [m], world
+        self.vel = vel  # ξ̇d [m/s]
+        self.acc = acc  # ξ̈d [m/s²]
+        self.yaw = yaw  # ψd [rad]
+        self.yaw_rate = yaw_rate  # ψ̇d [rad/s]
+        self.yaw_acc = yaw_acc  # ψ̈d [rad/s²]
+
+    def _key(self) -> tuple[Vec3, Vec3, Vec3, float, float, float]:
+        return (self.pos, self.vel, self.acc, self.yaw, self.yaw_rate, self.yaw_acc)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Reference) and self._key() == other._key()
+
+    def __repr__(self) -> str:
+        return (f"Reference(pos={self.pos!r}, vel={self.vel!r}, acc={self.acc!r}, "
+                f"yaw={self.yaw!r}, yaw_rate={self.yaw_rate!r}, yaw_acc={self.yaw_acc!r})")
 
 
 class Wrench:
