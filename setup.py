@@ -69,6 +69,10 @@ COMPILED = [
     "autopilot/estimation/ekf.py",
     "autopilot/estimation/reset_blend.py",
     "autopilot/estimation/truth.py",
+    "autopilot/ulog/writer.py",
+    "autopilot/ulog/topics.py",
+    "gcs_tools/references.py",
+    "sitl_tools/scenario_commander.py",
 ]
 
 

@@ -86,7 +86,7 @@ class SetPoint:
         psi = self.yaw.eval(t, 1.0, 0.0)
         T = self.blend_s
         if self.start is None or T <= 0.0 or t >= T:
-            return Reference(self.pos, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), *psi)
+            return Reference(self.pos, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), psi[0], psi[1], psi[2])
         u = max(t, 0.0) / T
         # minimum-jerk blend: b = 10u³ − 15u⁴ + 6u⁵
         b = u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u)
@@ -98,7 +98,7 @@ class SetPoint:
             (p0[0] + b * d[0], p0[1] + b * d[1], p0[2] + b * d[2]),
             (bd * d[0], bd * d[1], bd * d[2]),
             (bdd * d[0], bdd * d[1], bdd * d[2]),
-            *psi,
+            psi[0], psi[1], psi[2],
         )
 
 
@@ -141,11 +141,12 @@ class Curve:
             d2 = (-r * w * w * ca, -r * w * w * sa, 0.0)
         # chain rule: ξ̇d = p'(s) ṡ, ξ̈d = p''(s) ṡ² + p'(s) s̈
         sd2 = sd * sd
+        psi = self.yaw.eval(s, sd, sdd)
         return Reference(
             (c[0] + p[0], c[1] + p[1], c[2] + p[2]),
             (d1[0] * sd, d1[1] * sd, d1[2] * sd),
             (d2[0] * sd2 + d1[0] * sdd, d2[1] * sd2 + d1[1] * sdd, d2[2] * sd2 + d1[2] * sdd),
-            *self.yaw.eval(s, sd, sdd),
+            psi[0], psi[1], psi[2],
         )
 
 
@@ -172,7 +173,8 @@ class Waypoints:
 
     def sample(self, t: float) -> Reference:
         p, v, a = self.traj.eval(t)
-        return Reference(p, v, a, *self.yaw.eval(t, 1.0, 0.0))
+        psi = self.yaw.eval(t, 1.0, 0.0)
+        return Reference(p, v, a, psi[0], psi[1], psi[2])
 
 
 @dataclass
@@ -211,7 +213,8 @@ class Table:
             cols = [self._eval(k, i, h) for k in range(len(self.coef))]
         x, y, z = cols[0], cols[1], cols[2]
         psi = cols[3] if len(cols) > 3 else (0.0, 0.0, 0.0)
-        return Reference((x[0], y[0], z[0]), (x[1], y[1], z[1]), (x[2], y[2], z[2]), *psi)
+        return Reference((x[0], y[0], z[0]), (x[1], y[1], z[1]), (x[2], y[2], z[2]),
+                         psi[0], psi[1], psi[2])
 
 
 __all__ = ["Curve", "Phase", "SetPoint", "Table", "Waypoints", "Yaw"]

@@ -3,10 +3,11 @@
 Why: the paper's experiments start in the air, armed, at ξ(0) = [0, 0, 0.5], and track an
 analytic reference (set-point, helix, ...) from t = 0 with a chosen controller and gains. The
 commander plans take-offs from the ground and filters streamed setpoints, so a scenario replaces
-it with `ScenarioCommander`, which has the commander's per-tick interface (`update(t, meas,
-link_ok, thrust) -> Setpoint`) and nothing else. Everything below it is the real autopilot path:
-`AutopilotCore` (fixed-rate loop, ZOH, normalization), the simulator-link encoders and, with
-`--processes`, `AutopilotApp` over UDP lockstep.
+it with `ScenarioCommander` (`sitl_tools.scenario_commander`), which has the commander's
+per-tick interface (`update(t, meas, link_ok, thrust) -> Setpoint`) and nothing else.
+Everything below it is the real autopilot path: `AutopilotCore` (fixed-rate loop, ZOH,
+normalization), the simulator-link encoders and, with `--processes`, `AutopilotApp` over UDP
+lockstep.
 
 `ScenarioMonitor` sits in the loop's script slot (`run_due`, `quit_requested`) and ends the flight
 when the *measured* error or tilt says it diverged, so both transports stop at the same tick.
@@ -20,18 +21,14 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import os
 import pickle
 import signal
 import sys
-from dataclasses import dataclass
 from typing import Any
 
 from autopilot.app import AutopilotApp
-from autopilot.commander.types import Setpoint
 from autopilot.control import AirframeModel, make_controller
-from autopilot.control.types import Reference
 from autopilot.flightlog import FlightLog
 from autopilot.loop import AutopilotCore
 from autopilot.parts import AutopilotParts
@@ -40,13 +37,12 @@ from autopilot.ulog.topics import flight_topics
 from simlink.ports import endpoints
 from simlink.realtime import quiet_gc
 from sitl_tools.scenario import Scenario, load_scenario, load_scenario_file
+from sitl_tools.scenario_commander import ScenarioCommander, ScenarioMonitor
 from vehicle_sim.schema import ConfigError, load_yaml
 
 log = logging.getLogger("coax-scenario-pilot")
 
 
-#: the flight log's `mode` column while a scenario flies
-SCENARIO_MODE = "SCENARIO"
 #: written by the pilot process into its log directory: the flight's simulated and wall seconds
 #: from the first exchange to the last (the real-time factor without the processes' start-up)
 FLIGHT_TIME_FILE = "flight_time.json"
@@ -54,63 +50,6 @@ FLIGHT_TIME_FILE = "flight_time.json"
 #: made it (a pickled list of tuples), which the runner reads back. A CSV line formatted per tick
 #: cost the pilot about as much as the tick itself (docs/benchmarks.md, "The scenario path")
 ROWS_FILE = "rows.pickle"
-
-
-class ScenarioCommander:
-    """Armed, motors on, full spool from the first tick; the reference is the scenario's.
-
-    The controller is reset on the first tick only (observers start at ϑ(0) = 0 with
-    δ̂2(0) = δ2(0), δ̂4(0) = δ4(0), docs/controller.md#the-two-ftdos), never again: the vehicle
-    never sits on the ground.
-    """
-
-    def __init__(self, reference: Any) -> None:
-        self.reference = reference
-        self._first = True
-        self.last_reference = Reference()
-        self.last_meas: Any = None
-
-    def update(self, t: float, meas: Any, link_ok: bool = True, *_: Any) -> Setpoint:
-        """One tick (the commander's signature; thrust and saturation feedback are not needed)."""
-        ref = self.reference.sample(t)
-        self.last_reference = ref
-        self.last_meas = meas
-        first = self._first
-        self._first = False
-        return Setpoint(reference=ref, armed=True, motors_on=True, spool=1.0,
-                        reset_controller=first, mode=SCENARIO_MODE)
-
-
-@dataclass
-class ScenarioMonitor:
-    """Ends the flight (``quit``) on divergence judged from the measurement, as a pilot would."""
-
-    commander: ScenarioCommander
-    divergence_m: float
-    tilt_limit: float
-    quit_requested: bool = False
-    reason: str = ""
-    t_stop: float | None = None
-
-    def run_due(self, t_rel: float, commander: Any) -> None:
-        core_meas = self.commander.last_meas
-        if core_meas is None:
-            return
-        ref = self.commander.last_reference
-        p, e = core_meas.pos, core_meas.euler
-        ex, ey, ez = p[0] - ref.pos[0], p[1] - ref.pos[1], p[2] - ref.pos[2]
-        err = math.sqrt(ex * ex + ey * ey + ez * ez)
-        tilt = math.acos(max(-1.0, min(1.0, math.cos(e[0]) * math.cos(e[1]))))
-        if not math.isfinite(err) or err > self.divergence_m:
-            self._stop(t_rel, f"position error {err:.3g} m > {self.divergence_m:g} m")
-        elif tilt > self.tilt_limit:
-            self._stop(t_rel, f"tilt {tilt:.3g} rad > {self.tilt_limit:g} rad")
-
-    def _stop(self, t: float, why: str) -> None:
-        self.quit_requested = True
-        self.reason = why
-        self.t_stop = t
-        log.warning("scenario: diverged at t=%.3f s: %s", t, why)
 
 
 def build_scenario_autopilot(scn: Scenario) -> tuple[AutopilotParts, ScenarioMonitor]:

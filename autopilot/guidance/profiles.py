@@ -20,15 +20,21 @@ ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
 class PosTraj(Protocol):
-    t0: float
-    t_end: float  # after t_end the trajectory is at rest (or at constant velocity)
+    @property
+    def t0(self) -> float: ...
+
+    @property
+    def t_end(self) -> float: ...  # after t_end the trajectory is at rest (or at constant velocity)
 
     def eval(self, t: float) -> State3: ...
 
 
 class ScalarTraj(Protocol):
-    t0: float
-    t_end: float
+    @property
+    def t0(self) -> float: ...
+
+    @property
+    def t_end(self) -> float: ...
 
     def eval(self, t: float) -> State1: ...
 

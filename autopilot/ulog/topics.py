@@ -20,10 +20,10 @@ import platform
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata
-from typing import Any
+from typing import Any, Final
 
-from autopilot.loop import ROW_COLUMNS, AutopilotCore
-from autopilot.ulog.writer import Topic, ULogWriter
+from autopilot.loop import ROW_COLUMNS, AutopilotCore, Row
+from autopilot.ulog.writer import Topic, ULogWriter, unsubscribed_pack
 from simlink.frames import euler_to_quat
 
 POSITION_HZ = 100.0  # local position, setpoints, groundtruth, sensor_combined
@@ -104,37 +104,45 @@ ARMING_STATE_STANDBY, ARMING_STATE_ARMED = 1, 2
 VEHICLE_TYPE_ROTARY_WING = 1
 
 _I = {c: i for i, c in enumerate(ROW_COLUMNS)}
-
-
-def _sl(first: str, n: int = 3) -> slice:
-    return slice(_I[first], _I[first] + n)
-
-
-_POS, _VEL, _EUL, _RATE = _sl("pos_x"), _sl("vel_x"), _sl("roll"), _sl("rate_x")
-_RPOS, _RVEL, _RACC = _sl("ref_pos_x"), _sl("ref_vel_x"), _sl("ref_acc_x")
-_D1, _D2, _D3, _D4 = _sl("delta1_x"), _sl("delta2_x"), _sl("delta3_x"), _sl("delta4_x")
-_TH1, _TH2, _ETAD = _sl("theta1_x"), _sl("theta2_x"), _sl("roll_d")
-_TQ, _TQA, _CMD, _U = _sl("torque_x"), _sl("torque_ach_x"), _sl("omega1_cmd", 4), _sl("u0", 4)
-_SAT = _sl("sat_thr_hi", 6)
-_T, _TM, _REFYAW, _REFYR = _I["t"], _I["t_meas"], _I["ref_yaw"], _I["ref_yaw_rate"]
-_THR, _THRA, _ARMED, _MON, _MODE = (_I["thrust"], _I["thrust_ach"], _I["armed"], _I["motors_on"],
-                                    _I["mode"])
-_TICK = _sl("tick_period", 4)
-_ZERO12 = (0.0,) * 12
-_NAN3 = (NAN, NAN, NAN)
+# where each quantity starts in the row (a vector's components follow): integer indices, so that
+# compiled, every read is one tuple item (docs/benchmarks.md, "The flight log")
+_POS: Final = _I["pos_x"]
+_VEL: Final = _I["vel_x"]
+_EUL: Final = _I["roll"]
+_RATE: Final = _I["rate_x"]
+_RPOS: Final = _I["ref_pos_x"]
+_RVEL: Final = _I["ref_vel_x"]
+_RACC: Final = _I["ref_acc_x"]
+_D1: Final = _I["delta1_x"]
+_TH1: Final = _I["theta1_x"]
+_ETAD: Final = _I["roll_d"]
+_TQ: Final = _I["torque_x"]
+_TQA: Final = _I["torque_ach_x"]
+_CMD: Final = _I["omega1_cmd"]
+_U: Final = _I["u0"]
+_SAT: Final = _I["sat_thr_hi"]
+_T: Final = _I["t"]
+_TM: Final = _I["t_meas"]
+_REFYAW: Final = _I["ref_yaw"]
+_REFYR: Final = _I["ref_yaw_rate"]
+_THR: Final = _I["thrust"]
+_THRA: Final = _I["thrust_ach"]
+_ARMED: Final = _I["armed"]
+_MON: Final = _I["motors_on"]
+_MODE: Final = _I["mode"]
+_TICK: Final = _I["tick_period"]
+_ZERO12: Final = (0.0,) * 12
+_NAN3: Final = (NAN, NAN, NAN)
+# the row's blocks that are logged as they are (δ1..δ4 and ϑ1, ϑ2 follow each other in the row)
+if ROW_COLUMNS[_D1:_D1 + 12] != tuple(f"delta{k}_{a}" for k in (1, 2, 3, 4) for a in "xyz") or \
+        ROW_COLUMNS[_TH1:_TH1 + 6] != tuple(f"theta{k}_{a}" for k in (1, 2) for a in "xyz"):
+    raise ImportError("ROW_COLUMNS no longer has δ1..δ4 and ϑ1, ϑ2 in a row")  # pragma: no cover
 
 
 def _q_ned(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
     """Body FRD → NED quaternion of internal-frame ZYX angles (docs/frames.md)."""
     w, x, y, z = euler_to_quat(phi, theta, psi)
     return (w, x, -y, -z)
-
-
-def _body_rates_of_euler_rates(eta, de) -> tuple[float, float, float]:
-    """Ω = W(η) η̇ (ZYX): the body rates of Euler-angle rates."""
-    sp, cp = math.sin(eta[0]), math.cos(eta[0])
-    st, ct = math.sin(eta[1]), math.cos(eta[1])
-    return (de[0] - st * de[2], cp * de[1] + sp * ct * de[2], -sp * de[1] + cp * ct * de[2])
 
 
 def _us(t: float) -> int:
@@ -159,13 +167,21 @@ class FlightTopics:
     def __init__(self, ctx: UlogContext) -> None:
         self.ctx = ctx
         rate = 1e6 / ctx.core.period_usec
-        self._every = {hz: max(1, int(round(rate / hz))) for hz in (POSITION_HZ, SLOW_HZ, STATUS_HZ)}
+        self._every_position = max(1, int(round(rate / POSITION_HZ)))  # ticks between records
+        self._every_slow = max(1, int(round(rate / SLOW_HZ)))
+        self._every_status = max(1, int(round(rate / STATUS_HZ)))
         self.w: ULogWriter | None = None
         self.t: dict[str, Topic] = {}
         self._n = 0
         self._ts = 0
-        self._status_key: tuple | None = None
+        self._status_key: tuple[Any, Any, int] | None = None
         self._armed_time = 0
+        # the control-rate records' packers, bound at `begin` (docs/logs.md: cost per tick)
+        self._att: Callable[..., bytes] = unsubscribed_pack
+        self._rates: Callable[..., bytes] = unsubscribed_pack
+        self._att_sp: Callable[..., bytes] = unsubscribed_pack
+        self._rates_sp: Callable[..., bytes] = unsubscribed_pack
+        self._mixer: Callable[..., bytes] = unsubscribed_pack
 
     # -- start / end ---------------------------------------------------------------------------
     def begin(self, buf: bytearray, t0: float) -> None:
@@ -209,6 +225,12 @@ class FlightTopics:
         self.w = None
 
     # -- in flight -----------------------------------------------------------------------------
+    def _writer(self) -> ULogWriter:
+        w = self.w
+        if w is None:
+            raise RuntimeError("ULog topics written outside a flight (begin … end)")
+        return w
+
     def statustext(self, severity: int, text: str) -> None:
         if self.w is not None:
             self.w.log(severity, self._ts, text)
@@ -217,79 +239,105 @@ class FlightTopics:
         if self.w is not None:
             self.w.parameter(name, value)
 
-    def on_tick(self, r: tuple) -> None:
+    def on_tick(self, r: Row) -> None:
         """Every control tick: the control topics; every k-th tick the slower ones."""
         w = self.w
         if w is None:
             return
         buf = w.buf
-        ts = self._ts = _us(r[_T])
+        ts = _us(r[_T])
+        self._ts = ts
         tm = _us(r[_TM])
-        eul = r[_EUL]
-        p, q, rr = r[_RATE]
-        buf += self._att(ts, tm, *_q_ned(*eul))
+        phi: float = r[_EUL]
+        theta: float = r[_EUL + 1]
+        psi: float = r[_EUL + 2]
+        p: float = r[_RATE]
+        q: float = r[_RATE + 1]
+        rr: float = r[_RATE + 2]
+        qw, qx, qy, qz = euler_to_quat(phi, theta, psi)
+        buf += self._att(ts, tm, qw, qx, -qy, -qz)
         buf += self._rates(ts, tm, p, -q, -rr)
         thr = -r[_THRA] / self.ctx.thrust_max
-        buf += self._att_sp(ts, -r[_REFYR], *_q_ned(*r[_ETAD]), 0.0, 0.0, thr)
+        qw, qx, qy, qz = euler_to_quat(r[_ETAD], r[_ETAD + 1], r[_ETAD + 2])
+        buf += self._att_sp(ts, -r[_REFYR], qw, qx, -qy, -qz, 0.0, 0.0, thr)
         # the backstepping's virtual rate ρ3 = w − δ4 (Euler-angle rates) in body axes:
-        # Ω_d = Ω − W(η) δ4 (docs/logs.md)
-        wx, wy, wz = _body_rates_of_euler_rates(eul, r[_D4])
+        # Ω_d = Ω − W(η) δ4, with Ω = W(η) η̇ (ZYX) (docs/logs.md)
+        d4x: float = r[_D1 + 9]
+        d4y: float = r[_D1 + 10]
+        d4z: float = r[_D1 + 11]
+        sp, cp = math.sin(phi), math.cos(phi)
+        st, ct = math.sin(theta), math.cos(theta)
+        wx = d4x - st * d4z
+        wy = cp * d4y + sp * ct * d4z
+        wz = -sp * d4y + cp * ct * d4z
         buf += self._rates_sp(ts, p - wx, wy - q, wz - rr, 0.0, 0.0, thr)
-        buf += self._mixer(ts, *r[_CMD], r[_THR], *r[_TQ], r[_THRA], *r[_TQA], *r[_SAT])
+        c, a, b = _CMD, _TQ, _TQA
+        buf += self._mixer(ts, r[c], r[c + 1], r[c + 2], r[c + 3], r[_THR], r[a], r[a + 1],
+                           r[a + 2], r[_THRA], r[b], r[b + 1], r[b + 2], r[_SAT], r[_SAT + 1],
+                           r[_SAT + 2], r[_SAT + 3], r[_SAT + 4], r[_SAT + 5])
         n = self._n
         self._n = n + 1
-        ev = self._every
-        if n % ev[POSITION_HZ] == 0:
+        if n % self._every_position == 0:
             self._position(r, ts, tm)
-        if n % ev[SLOW_HZ] == 0:
+        slow = n % self._every_slow == 0
+        if slow:
             self._slow(r, ts)
         self._gps(ts)
-        self._status(r, ts, n % ev[STATUS_HZ] == 0)
-        self._estimator_topics(ts, n % ev[SLOW_HZ] == 0)
+        self._status(r, ts, n % self._every_status == 0)
+        if slow:
+            self._estimator_topics(ts)
 
-    def _local_position(self, topic: Topic, ts: int, tsample: int, pos, vel, yaw: float,
+    def _local_position(self, topic: Topic, ts: int, tsample: int, x: float, y: float,
+                        z: float, vx: float, vy: float, vz: float, yaw: float,
                         valid: bool) -> None:
         o = self.ctx.origin()
         lat, lon, alt = (o.lat, o.lon, o.alt) if o is not None else (NAN, NAN, NAN)
         v = 1 if valid else 0
-        self.w.data(topic, ts, tsample, v, v, v, v, pos[0], -pos[1], -pos[2],  # type: ignore[union-attr]
-                    vel[0], -vel[1], -vel[2], -yaw, int(o is not None), int(o is not None),
-                    self._armed_time, lat, lon, alt)
+        g = 1 if o is not None else 0
+        self._writer().data(topic, ts, tsample, v, v, v, v, x, -y, -z, vx, -vy, -vz, -yaw, g, g,
+                            self._armed_time, lat, lon, alt)
 
-    def _position(self, r: tuple, ts: int, tm: int) -> None:
+    def _position(self, r: Row, ts: int, tm: int) -> None:
         t = self.t
-        data = self.w.data  # type: ignore[union-attr]
-        eul = r[_EUL]
-        self._local_position(t["vehicle_local_position"], ts, tm, r[_POS], r[_VEL], eul[2], True)
-        p, v, a = r[_RPOS], r[_RVEL], r[_RACC]
+        data = self._writer().data
+        ps, vs = _POS, _VEL
+        self._local_position(t["vehicle_local_position"], ts, tm, r[ps], r[ps + 1], r[ps + 2],
+                             r[vs], r[vs + 1], r[vs + 2], r[_EUL + 2], True)
+        p, v, a = _RPOS, _RVEL, _RACC
+        px, py, pz = r[p], -r[p + 1], -r[p + 2]  # NWU → NED
+        vx, vy, vz = r[v], -r[v + 1], -r[v + 2]
+        ax, ay, az = r[a], -r[a + 1], -r[a + 2]
         yaw, yr = -r[_REFYAW], -r[_REFYR]
-        data(t["vehicle_local_position_setpoint"], ts, p[0], -p[1], -p[2], yaw, yr,
-             v[0], -v[1], -v[2], a[0], -a[1], -a[2], NAN, NAN, NAN)
-        data(t["trajectory_setpoint"], ts, p[0], -p[1], -p[2], v[0], -v[1], -v[2],
-             a[0], -a[1], -a[2], *_NAN3, yaw, yr)
-        data(t["actuator_outputs"], ts, 4, *r[_U], *_ZERO12)
-        data(t["tracking_errors"], ts, *r[_D1], *r[_D2], *r[_D3], *r[_D4])
-        data(t["ftdo_estimates"], ts, *r[_TH1], *r[_TH2])
-        per, comp, late, missed = r[_TICK]
-        data(t["tick_timing"], ts, per * 1e6, comp * 1e6, late * 1e6, missed)
-        m = self.ctx.core.measurement
+        data(t["vehicle_local_position_setpoint"], ts, px, py, pz, yaw, yr, vx, vy, vz,
+             ax, ay, az, NAN, NAN, NAN)
+        data(t["trajectory_setpoint"], ts, px, py, pz, vx, vy, vz, ax, ay, az, NAN, NAN, NAN,
+             yaw, yr)
+        u = _U
+        data(t["actuator_outputs"], ts, 4, r[u], r[u + 1], r[u + 2], r[u + 3], *_ZERO12)
+        data(t["tracking_errors"], ts, *r[_D1:_D1 + 12])  # δ1..δ4
+        data(t["ftdo_estimates"], ts, *r[_TH1:_TH1 + 6])  # ϑ1, ϑ2
+        k = _TICK
+        data(t["tick_timing"], ts, r[k] * 1e6, r[k + 1] * 1e6, r[k + 2] * 1e6, r[k + 3])
+        core = self.ctx.core
+        m = core.measurement
         if m is not None:
             # the simulator's state sample: the measurement itself on `truth`, the sample the
             # loop kept before the EKF replaced it with its estimate
-            g = self.ctx.core.truth_sample or m
+            g = core.truth_sample or m
             mt = _us(g.t)
-            self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, g.pos, g.vel,
-                                 g.euler[2], g.have_state)
-            data(t["vehicle_attitude_groundtruth"], ts, mt, *_q_ned(*g.euler))
-            w = g.rates
-            data(t["vehicle_angular_velocity_groundtruth"], ts, mt, w[0], -w[1], -w[2])
+            gp, gv, ge, gw = g.pos, g.vel, g.euler, g.rates
+            self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, gp[0], gp[1],
+                                 gp[2], gv[0], gv[1], gv[2], ge[2], g.have_state)
+            qw, qx, qy, qz = euler_to_quat(ge[0], ge[1], ge[2])
+            data(t["vehicle_attitude_groundtruth"], ts, mt, qw, qx, -qy, -qz)
+            data(t["vehicle_angular_velocity_groundtruth"], ts, mt, gw[0], -gw[1], -gw[2])
             gy, ac = m.gyro, m.accel
-            dt = self.ctx.core.period_usec * self._every[POSITION_HZ]
+            dt = core.period_usec * self._every_position
             data(t["sensor_combined"], ts, gy[0], -gy[1], -gy[2], dt, 0, ac[0], -ac[1], -ac[2], dt)
 
-    def _slow(self, r: tuple, ts: int) -> None:
+    def _slow(self, r: Row, ts: int) -> None:
         t = self.t
-        data = self.w.data  # type: ignore[union-attr]
+        data = self._writer().data
         m = self.ctx.core.measurement
         if m is not None and m.battery_voltage == m.battery_voltage:
             data(t["battery_status"], ts, 1, m.battery_voltage, m.battery_voltage,
@@ -297,7 +345,7 @@ class FlightTopics:
         o = self.ctx.origin()
         if o is None:
             return
-        lat, lon, alt = o.to_global(*r[_POS])
+        lat, lon, alt = o.to_global(r[_POS], r[_POS + 1], r[_POS + 2])
         data(t["vehicle_global_position"], ts, _us(r[_TM]), lat, lon, alt, 0.8, 1.2)
 
     def _gps(self, ts: int) -> None:
@@ -309,12 +357,12 @@ class FlightTopics:
         vn, ve, vd = m.gps_vel_nwu[0], -m.gps_vel_nwu[1], -m.gps_vel_nwu[2]  # NWU → NED
         valid = vn == vn
         gs = math.hypot(vn, ve) if valid else NAN
-        self.w.data(  # type: ignore[union-attr]
+        self._writer().data(
             self.t["vehicle_gps_position"], ts, m.gps_lat_e7,
             m.gps_lon_e7, m.gps_alt_mm, m.gps_eph, m.gps_epv, gs, vn, ve, vd,
             math.atan2(ve, vn) if valid else NAN, 0, 0, valid, m.gps_fix, m.gps_sats)
 
-    def _status(self, r: tuple, ts: int, due: bool) -> None:
+    def _status(self, r: Row, ts: int, due: bool) -> None:
         armed = r[_ARMED]
         mode = r[_MODE]
         sp = self.ctx.core.setpoint
@@ -325,21 +373,21 @@ class FlightTopics:
         if armed and (self._status_key is None or not self._status_key[0]):
             self._armed_time = ts
         self._status_key = key
-        data = self.w.data  # type: ignore[union-attr]
+        data = self._writer().data
         data(self.t["vehicle_status"], ts, self._armed_time,
              ARMING_STATE_ARMED if armed else ARMING_STATE_STANDBY, NAV_STATE.get(mode, 4),
              VEHICLE_TYPE_ROTARY_WING, 0, 0, 0, 0)
         data(self.t["vehicle_land_detected"], ts, landed, landed, landed, 0)
 
-    def _estimator_topics(self, ts: int, due: bool) -> None:
+    def _estimator_topics(self, ts: int) -> None:
         """estimator_status (test ratios, accuracies, reset counters) and its flags, at
         SLOW_HZ, while the loop flies on the EKF; the estimate itself is vehicle_local_position
         and vehicle_attitude (the row), the truth the *_groundtruth topics."""
         est = self.ctx.core.estimator
-        if not due or est.name == "truth":
+        if est.name == "truth":
             return
         s = est.status
-        data = self.w.data  # type: ignore[union-attr]
+        data = self._writer().data
         data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ratio,
              s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
              s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF)

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from functools import partial
+from typing import Any
 
 HEADER_MAGIC = b"ULog\x01\x12\x35"
 FILE_VERSION = 1
@@ -41,7 +41,10 @@ def _field_code(ftype: str) -> tuple[str, int]:
     return TYPE_CODES[ftype], 1
 
 
-@dataclass(slots=True)
+def unsubscribed_pack(*values: Any) -> bytes:
+    raise RuntimeError("ULog topic packed before it was subscribed")
+
+
 class Topic:
     """One subscription: a format (name + fields) and its data record layout.
 
@@ -50,18 +53,19 @@ class Topic:
     flattened): a C-level partial of the record's struct, the cheapest call per tick.
     """
 
-    name: str
-    fields: Sequence[tuple[str, str]]  # (ULog type, field name)
-    multi_id: int = 0
-    msg_id: int = -1
-    record: struct.Struct = field(init=False)
-    n_values: int = field(init=False)
-    pack: Callable[..., bytes] = field(init=False)
-
-    def __post_init__(self) -> None:
-        codes = "".join(c * n for c, n in (_field_code(t) for t, _ in self.fields))
+    def __init__(self, name: str, fields: Sequence[tuple[str, str]], multi_id: int = 0,
+                 msg_id: int = -1) -> None:
+        self.name = name
+        self.fields = fields  # (ULog type, field name)
+        self.multi_id = multi_id
+        self.msg_id = msg_id
+        codes = "".join(c * n for c, n in (_field_code(t) for t, _ in fields))
         self.n_values = len(codes)
         self.record = struct.Struct("<HBHQ" + codes)
+        self.pack: Callable[..., bytes] = unsubscribed_pack
+
+    def __repr__(self) -> str:
+        return f"Topic({self.name!r}, multi_id={self.multi_id}, msg_id={self.msg_id})"
 
     @property
     def format_text(self) -> str:
@@ -141,7 +145,7 @@ class ULogWriter:
         self.buf += _rec(b"A", struct.pack("<BH", topic.multi_id, topic.msg_id) + name)
         return topic
 
-    def data(self, topic: Topic, timestamp_us: int, *values) -> None:
+    def data(self, topic: Topic, timestamp_us: int, *values: Any) -> None:
         """One data record ('D'): the values in the topic's field order, arrays flattened."""
         self.buf += topic.pack(timestamp_us, *values)
 
