@@ -13,10 +13,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import autopilot
+import gcs_tools
 import simlink
+import sitl_tools
 import vehicle_sim
 
-PACKAGES = (autopilot, vehicle_sim, simlink)
+PACKAGES = (autopilot, vehicle_sim, simlink, gcs_tools, sitl_tools)
 
 
 @dataclass(frozen=True)

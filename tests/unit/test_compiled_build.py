@@ -4,8 +4,9 @@ Short flights run once on the installed build and once on the source tree import
 Python: the paper's case c and a gust in wind (physics, actuators, disturbances, the FTDO
 controller, the mixer, the link codec, the commander's tick); a measurement dropout (the
 commander's failsafe path: the measurement-loss row, the blind descent, its end and the landing
-after it); case b on the EKF with GPS and with external vision (the estimator: prediction, GPS /
-baro / mag / vision fusions, the output predictor)
+after it, and that flight's ULog, every topic's fields compared); case b on the EKF with GPS and
+with external vision (the estimator: prediction, GPS / baro / mag / vision fusions, the output
+predictor)
 (PYTHONPATH=<repo>, which shadows the installed modules). The rows must be identical: mypyc
 compiles float arithmetic to the same IEEE double operations in the same order (no fused
 multiply-add on the default x86-64 target), so no tolerance is needed; if a compiler ever
@@ -41,12 +42,20 @@ for name, duration in (("paper_c", 4.0), ("wind_gust", 4.0), ("paper_b_ekf", 3.0
     keep = [i for i, c in enumerate(res.columns) if c not in WALL]
     out["flights"][name] = {"columns": [res.columns[i] for i in keep],
                             "rows": [[repr(r[i]) for i in keep] for r in res.rows]}
+import glob, hashlib, tempfile
+from pyulog import ULog
 from sitl_tools.inprocess import run_inprocess
-res = run_inprocess(12.0, "t=0 arm; t=0.2 takeoff 2", scenario={"failures": [
-    {"type": "meas_dropout", "t_start": 8.0, "duration": 0.6}]})
+with tempfile.TemporaryDirectory() as logs:
+    res = run_inprocess(12.0, "t=0 arm; t=0.2 takeoff 2", log_dir=logs, scenario={"failures": [
+        {"type": "meas_dropout", "t_start": 8.0, "duration": 0.6}]})
+    ulg = ULog(glob.glob(logs + "/**/*.ulg", recursive=True)[0])
 keep = [i for i, c in enumerate(res.columns) if c not in WALL]
 out["flights"]["meas_dropout"] = {"columns": [res.columns[i] for i in keep],
                                   "rows": [[repr(r[i]) for i in keep] for r in res.rows]}
+# the flight's ULog topics (the compiled writer and topics), each field by its hash; tick_timing
+# keeps only its timestamps (its values are wall-clock durations)
+out["ulog"] = {f"{d.name}.{k}": hashlib.sha256(v.tobytes()).hexdigest() for d in ulg.data_list
+               for k, v in d.data.items() if d.name != "tick_timing" or k == "timestamp"}
 json.dump(out, sys.stdout)
 """
 
@@ -76,6 +85,9 @@ def test_installed_build_flies_as_the_source(tmp_path):
                 col = next(c for c, x, y in zip(a["columns"], ra, rb, strict=True) if x != y)
                 pytest.fail(f"{name}: row {k} differs first in {col} "
                             f"({installed['build']} vs pure source)")
+    assert len(installed["ulog"]) > 100, sorted(installed["ulog"])
+    differ = [k for k in source["ulog"] if installed["ulog"].get(k) != source["ulog"][k]]
+    assert not differ and installed["ulog"].keys() == source["ulog"].keys(), differ[:10]
     drop = source["flights"]["meas_dropout"]  # the failsafe path ran: the blind descent is Land
     mode = drop["columns"].index("mode")
     assert any(r[mode] == repr("LAND") for r in drop["rows"]), "no blind descent in the dropout flight"
