@@ -245,13 +245,16 @@ def codec_us(n: int = 20000) -> tuple[float, float]:
     return a, b
 
 
-def deadline_floor(duration: float, busy: bool, pairs: int = 1) -> list[int]:
+def deadline_floor(duration: float, busy: bool, pairs: int = 1, cpu: int | None = None) -> list[int]:
     """Deadlines (every 2 ms for `duration` s) missed by more than 2 ms by a loop with no work,
     sleeping to each (as a process does by default) or busy-waiting with sched_yield (as
-    `--cpu` does); `pairs` loops at once."""
+    `--cpu` does); `pairs` loops at once; on core `cpu` only when given (the core a `--cpu`
+    run uses: the host's stalls differ from one virtual core to the other)."""
     code = (
         "import os, sys, time\n"
         "busy, n = sys.argv[1] == '1', int(float(sys.argv[2]) * 500)\n"
+        "if len(sys.argv) > 3:\n"
+        "    os.sched_setaffinity(0, {int(sys.argv[3])})\n"
         "perf, missed = time.perf_counter, 0\n"
         "t0 = perf()\n"
         "for k in range(1, n + 1):\n"
@@ -264,7 +267,8 @@ def deadline_floor(duration: float, busy: bool, pairs: int = 1) -> list[int]:
         "    missed += perf() - due > 0.002\n"
         "print(missed)\n"
     )
-    procs = [subprocess.Popen([sys.executable, "-c", code, "1" if busy else "0", repr(duration)],
+    pin = [] if cpu is None else [str(cpu)]
+    procs = [subprocess.Popen([sys.executable, "-c", code, "1" if busy else "0", repr(duration), *pin],
                               stdout=subprocess.PIPE, text=True) for _ in range(pairs)]
     return [int(p.communicate()[0]) for p in procs]
 
@@ -409,31 +413,44 @@ def main() -> int:
               f"{pym:.1f} µs with pymavlink objects + parser (ratio {pym / ours:.2f})")
         if not args.skip_rt:
             d = args.rt_duration
+            cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
             # the machine's floor first, in this run: what a loop with no work misses sleeping
-            # to its deadlines (as each process does by default) and busy-waiting (as --cpu)
-            floor_sleep, floor_busy = deadline_floor(d, False)[0], deadline_floor(d, True)[0]
+            # to its deadlines (as each process does by default) and busy-waiting on the core
+            # the --cpu run uses (as --cpu does); that one again after the runs (below)
+            floor_sleep, floor_busy = deadline_floor(d, False)[0], deadline_floor(d, True, cpu=cpu)[0]
             print(f"    machine floor, {d:g} s of 2 ms deadlines missed by > 2 ms by a loop with no "
                   f"work: sleeping {floor_sleep} ({per_minute(floor_sleep, d):.1f}/min), "
-                  f"busy-waiting {floor_busy} ({per_minute(floor_busy, d):.1f}/min), two busy "
-                  f"loops at once {deadline_floor(d, True, 2)}", flush=True)
+                  f"busy-waiting on cpu {cpu} {floor_busy} ({per_minute(floor_busy, d):.1f}/min), "
+                  f"two busy loops at once {deadline_floor(d, True, 2)}", flush=True)
             print(f"    exchange floor (default mode), {d:g} s: two processes with no work, one "
                   f"datagram per 2 ms deadline, both sleeping: "
                   f"{floor_text(exchange_floor(d), d)}", flush=True)
-            cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
             cases = [("default (each process sleeps between exchanges)", (), floor_sleep),
                      (f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)),
                       floor_busy)]
             if args.rt_priority:
                 cases.append((f"--rt-priority {args.rt_priority} (SCHED_FIFO)",
                               ("--rt-priority", str(args.rt_priority)), floor_sleep))
+            cpu_missed = 0
             for k, (how, both, floor) in enumerate(cases):
                 c = os.path.join(tmp, f"c{k}")
                 log = two_process(scen, d, 1.0, c, both, estimator=args.estimator)[1]
                 if "--rt-priority" in both and "SCHED_FIFO" not in log:
                     how += " REFUSED"
+                if "--cpu" in both:
+                    cpu_missed = lateness(c)[1]
                 print(f"(c) real time, {d:g} s, on {args.estimator}, {how}: {lateness_text(c, d, floor)} "
                       f"(targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× the floor "
                       f"with --cpu)", flush=True)
+            # the --cpu run against the busy-wait floor on its core before and after it: stalls
+            # of the host come in bursts, so one 30 s floor alone is a sample of a few events
+            after = deadline_floor(d, True, cpu=cpu)[0]
+            both_floors = floor_busy + after
+            print(f"    busy-wait floor on cpu {cpu} after the runs: {after}; --cpu {cpu} missed "
+                  f"{per_minute(cpu_missed, d):.1f}/min against the floor's "
+                  f"{per_minute(both_floors, 2 * d):.1f}/min before and after"
+                  + (f" (ratio {cpu_missed / (both_floors / 2):.2f})" if both_floors else ""),
+                  flush=True)
             if args.two_vehicles:
                 cpus = sorted(os.sched_getaffinity(0))
                 layouts = [("default", ((), ())),

@@ -171,7 +171,14 @@ class FlightTopics:
         self._every_slow = max(1, int(round(rate / SLOW_HZ)))
         self._every_status = max(1, int(round(rate / STATUS_HZ)))
         self.w: ULogWriter | None = None
-        self.t: dict[str, Topic] = {}
+        # built once (their record structs), subscribed anew by each flight's writer
+        self.t: dict[str, Topic] = {name: Topic(name, fields) for name, fields in TOPICS.items()}
+        # read once here, not at arming: reading the package metadata takes milliseconds (its
+        # first call imports the email parser), which would make the arming tick miss ticks
+        try:
+            self._version = metadata.version("coaxpilot")
+        except metadata.PackageNotFoundError:
+            self._version = "unknown"
         self._n = 0
         self._ts = 0
         self._status_key: tuple[Any, Any, int] | None = None
@@ -191,15 +198,10 @@ class FlightTopics:
         self._status_key = None
         self._armed_time = self._ts
         w.start(self._ts)
-        self.t = {name: Topic(name, fields) for name, fields in TOPICS.items()}
         for tp in self.t.values():
             w.define(tp)
-        try:
-            ver = metadata.version("coaxpilot")
-        except metadata.PackageNotFoundError:
-            ver = "unknown"
         w.info("sys_name", "coaxpilot")
-        w.info("ver_sw", ver)
+        w.info("ver_sw", self._version)
         w.info("ver_hw", "COAXPILOT_SITL")
         w.info("sys_os_name", platform.system())
         w.info("sys_toolchain", f"CPython {platform.python_version()}")
