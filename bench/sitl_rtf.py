@@ -11,8 +11,9 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     exchanges), with both on one core handing it to each other (`--cpu N`, busy-waiting), and
     with SCHED_FIFO (--rt-priority, needs root/CAP_SYS_NICE). Against the machine's own floor,
     measured first in the same run: a bare loop with nothing to do but meet a 2 ms deadline
-    for as long, once sleeping to it and once busy-waiting (alone, and two such loops at once):
-    the deadlines it misses are the ones no program here can meet. And the default mode's own
+    for as long, once sleeping to it and once busy-waiting (alone on the core `--cpu` uses,
+    before and again after the runs, since the host's stalls come in bursts; and two such loops
+    at once): the deadlines it misses are the ones no program here can meet. And the default mode's own
     floor: two processes with no work exchanging a datagram at each 2 ms deadline, both sleeping
     (`exchange_floor`), whose lateness p99 is the least the default mode's can be.
 
