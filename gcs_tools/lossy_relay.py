@@ -306,10 +306,10 @@ def run(a: argparse.Namespace) -> int:
         print(f"lossy_relay: error: {e}", file=sys.stderr)
         return 2
     h, p = r.address
-    print(f"relay {h}:{p} <-> {r.target[0]}:{r.target[1]} (seed {a.seed}); Ctrl-C stops",
-          flush=True)
-    r.start()
-    try:
+    try:  # announced inside the try: a Ctrl-C right after the line still prints the counters
+        r.start()
+        print(f"relay {h}:{p} <-> {r.target[0]}:{r.target[1]} (seed {a.seed}); Ctrl-C stops",
+              flush=True)
         while r._thread is not None and r._thread.is_alive():
             time.sleep(a.stats_every if a.stats_every > 0 else 0.5)
             if a.stats_every > 0:

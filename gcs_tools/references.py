@@ -17,6 +17,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 from autopilot.control.types import Reference
 from autopilot.guidance import Limits, plan_line
@@ -48,6 +49,13 @@ class Phase:
             return (tau - 0.5 * T, 1.0, 0.0)  # s(T) = T/2
         u = tau / T
         return (T * (u ** 3 - 0.5 * u ** 4), u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / T)
+
+
+class PhaseLaw(Protocol):
+    """What a curve is played along: s(t) → (s, ṡ, s̈). `Phase`, or e.g. the ramp in and out
+    of `gcs_tools.trajectories` (compiled, an attribute typed by a class takes no other class)."""
+
+    def eval(self, t: float) -> State1: ...
 
 
 @dataclass(frozen=True)
@@ -120,7 +128,7 @@ class Curve:
     omega: float
     climb: float = 0.0
     phase0: float = 0.0
-    phase: Phase = Phase()
+    phase: PhaseLaw = Phase()
     yaw: Yaw = Yaw()
 
     def sample(self, t: float) -> Reference:
@@ -217,4 +225,4 @@ class Table:
                          psi[0], psi[1], psi[2])
 
 
-__all__ = ["Curve", "Phase", "SetPoint", "Table", "Waypoints", "Yaw"]
+__all__ = ["Curve", "Phase", "PhaseLaw", "SetPoint", "Table", "Waypoints", "Yaw"]
