@@ -105,7 +105,9 @@ VEHICLE_TYPE_ROTARY_WING = 1
 
 _I = {c: i for i, c in enumerate(ROW_COLUMNS)}
 # where each quantity starts in the row (a vector's components follow): integer indices, so that
-# compiled, every read is one tuple item (docs/benchmarks.md, "The flight log")
+# compiled (docs/benchmarks.md, "Compiled build"), every read is one tuple item, not a slice.
+# Attitudes go out as PX4's body FRD → NED quaternion of the internal-frame ZYX angles:
+# (w, x, −y, −z) of euler_to_quat (docs/frames.md)
 _POS: Final = _I["pos_x"]
 _VEL: Final = _I["vel_x"]
 _EUL: Final = _I["roll"]
@@ -132,17 +134,10 @@ _MON: Final = _I["motors_on"]
 _MODE: Final = _I["mode"]
 _TICK: Final = _I["tick_period"]
 _ZERO12: Final = (0.0,) * 12
-_NAN3: Final = (NAN, NAN, NAN)
 # the row's blocks that are logged as they are (δ1..δ4 and ϑ1, ϑ2 follow each other in the row)
 if ROW_COLUMNS[_D1:_D1 + 12] != tuple(f"delta{k}_{a}" for k in (1, 2, 3, 4) for a in "xyz") or \
         ROW_COLUMNS[_TH1:_TH1 + 6] != tuple(f"theta{k}_{a}" for k in (1, 2) for a in "xyz"):
     raise ImportError("ROW_COLUMNS no longer has δ1..δ4 and ϑ1, ϑ2 in a row")  # pragma: no cover
-
-
-def _q_ned(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """Body FRD → NED quaternion of internal-frame ZYX angles (docs/frames.md)."""
-    w, x, y, z = euler_to_quat(phi, theta, psi)
-    return (w, x, -y, -z)
 
 
 def _us(t: float) -> int:
