@@ -182,8 +182,13 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
         ap1.p.wait()
         sim.wait_text("holding", 10)
         (csv1,) = flight_csvs(str(logs))
-        h, rows1 = read_csv(csv1)  # complete rows only: written in whole records
-        assert all(len(r) == len(h) for r in rows1)
+        h, rows1 = read_csv(csv1)
+        # written in whole rows; only the last can be cut, by a kill that lands in the middle of
+        # the writer thread's write (the kernel ends a write at a page when the process is
+        # killed): the readers drop it (gcs_tools/flight_csv.py, docs/logs.md#crash-safety)
+        if len(rows1[-1]) != len(h):
+            rows1 = rows1[:-1]
+        assert rows1 and all(len(r) == len(h) for r in rows1)
         t1 = column(h, rows1, "t")
         assert max(column(h, rows1, "pos_z")) > 1.0
         types = _tlog_types(csv1[:-4] + ".tlog")  # readable after SIGKILL
