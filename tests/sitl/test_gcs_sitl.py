@@ -101,6 +101,9 @@ def _wait_state(g: Gcs, cond, timeout: float, what: str) -> dict:
 
 def test_takeoff_goto_traj_disturb_land(sitl_truth):
     g, _d, _p = sitl_truth
+    # arm and takeoff are two CLI processes: at SPEED × real time the preflight auto-disarm
+    # (10 s simulated) leaves them 2.5 s of wall time, which a loaded CI machine has missed
+    g.run("param", "set", "COM_DISARM_PRFLT", "60")
     g.run("arm")
     g.run("takeoff", "2", "--wait")
     s = g.json("status")
