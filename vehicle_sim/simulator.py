@@ -470,7 +470,7 @@ class Simulator:
         tick's row, in one compiled call (each value boxed once, straight into the tuple)."""
         s = self._x
         d = self.disturbance
-        e = quat_to_euler(s[6], s[7], s[8], s[9])
+        e = self.euler
         fb, gb = d.fbar, d.gbar
         return (s[0], s[1], s[2], s[3], s[4], s[5], e[0], e[1], e[2],
                 fb[0], fb[1], fb[2], gb[0], gb[1], gb[2])
