@@ -10,12 +10,13 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     the flight ULog's tick_timing topic: as started by default (each process sleeps between
     exchanges), with both on one core handing it to each other (`--cpu N`, busy-waiting), and
     with SCHED_FIFO (--rt-priority, needs root/CAP_SYS_NICE). Against the machine's own floor,
-    measured first in the same run: a bare loop with nothing to do but meet a 2 ms deadline
-    for as long, once sleeping to it and once busy-waiting (alone on the core `--cpu` uses,
-    before and again after the runs, since the host's stalls come in bursts; and two such loops
-    at once): the deadlines it misses are the ones no program here can meet. And the default mode's own
-    floor: two processes with no work exchanging a datagram at each 2 ms deadline, both sleeping
-    (`exchange_floor`), whose lateness p99 is the least the default mode's can be.
+    measured in the same run: a bare loop with nothing to do but meet a 2 ms deadline for as
+    long, once sleeping to it and once busy-waiting (alone on the core `--cpu` uses; and two such
+    loops at once): the deadlines it misses are the ones no program here can meet. And the
+    default mode's own floor: two processes with no work exchanging a datagram at each 2 ms
+    deadline, both sleeping (`exchange_floor`), whose lateness p99 is the least the default
+    mode's can be. The host's stalls come in bursts, so the cases and the floors alternate in
+    `--rt-rounds` rounds, and the missed-tick ratio comes with its 95 % interval.
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
@@ -24,6 +25,7 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     python bench/sitl_rtf.py --skip-rt --tree /tmp/before   # (a), (b) also from another source tree
     python bench/sitl_rtf.py --skip-rt --installed /tmp/old-venv/bin/python   # (a) also on that venv's build
     python bench/sitl_rtf.py --duration 5 --runs 1 --estimator ekf   # (c) on the EKF (coax-sitl's default)
+    python bench/sitl_rtf.py --skip-ab --rt-duration 120 --rt-rounds 6 --rt-python /tmp/old/bin/python
 
 `--tree DIR` runs (a) and (b) also from the source tree DIR (e.g. `git worktree add /tmp/before
 HEAD~5`), interleaved with this tree's runs, and prints this tree's ratio to it: how a change
@@ -39,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import glob
+import math
 import os
 import re
 import statistics
@@ -122,18 +125,26 @@ ESTIMATORS = {"truth": ((), ("--estimator", "truth", "--script", SCRIPT)),
 
 def two_process(scenario: str, duration: float, speed: float, log_dir: str,
                 both: tuple[str, ...] = (), instance: int | None = None,
-                tree: str | None = None, estimator: str = "truth") -> tuple[float, str]:
+                tree: str | None = None, estimator: str = "truth",
+                python: str | None = None) -> tuple[float, str]:
     """Run both processes (`both`: options given to each), from the source `tree` (default:
-    the installed one); return (the autopilot's simulated s per wall s, its log text)."""
+    the installed one), or under the installed build of interpreter `python` (run from the
+    log directory, nothing on its path); return (the autopilot's simulated s per wall s, its
+    log text)."""
     n = _free_instance() if instance is None else instance
     env = None if tree is None else dict(os.environ, PYTHONPATH=tree)
+    if python is not None:
+        os.makedirs(log_dir, exist_ok=True)
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        tree = log_dir
+    exe = python or sys.executable
     sim_opts, ap_opts = ESTIMATORS[estimator]
-    sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.server", "--instance", str(n),
+    sim = subprocess.Popen([exe, "-m", "vehicle_sim.server", "--instance", str(n),
                             "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING",
                             *sim_opts, *both], env=env, cwd=tree)
     try:
         ap = subprocess.run(
-            [sys.executable, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
+            [exe, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
              *ap_opts, "--duration", repr(duration), "--log-dir", log_dir, *both],
             capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120,
             env=env, cwd=tree)
@@ -162,18 +173,12 @@ def per_minute(missed: int, seconds: float) -> float:
     return missed * 60.0 / seconds
 
 
-def lateness_text(log_dir: str, seconds: float, floor: int | None = None) -> str:
-    """p50/p99/max lateness and missed ticks (per minute, and against the machine floor
-    `floor` of the same run and length, when given) of the newest flight in `log_dir`."""
+def lateness_text(log_dir: str, seconds: float) -> str:
+    """p50/p99/max lateness and missed ticks per minute of the newest flight in `log_dir`."""
     late, missed, n = lateness(log_dir)
     ms = [x * 1e3 for x in late]
-    against = ""
-    if floor is not None:
-        against = (f" vs the machine floor {per_minute(floor, seconds):.1f}/min"
-                   + (f" (ratio {missed / floor:.2f})" if floor else ""))
     return (f"lateness ({n} samples) p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, "
-            f"max {max(ms):.3f} ms; missed ticks {missed} = {per_minute(missed, seconds):.1f}/min"
-            f"{against}")
+            f"max {max(ms):.3f} ms; missed ticks {missed} = {per_minute(missed, seconds):.1f}/min")
 
 
 def two_vehicles(scenario: str, duration: float, log_dir: str,
@@ -340,12 +345,101 @@ def pct(xs: list[float], p: float) -> float:
     return s[min(len(s) - 1, int(round(p / 100.0 * (len(s) - 1))))]
 
 
+def rate_ratio(m: int, f: int) -> tuple[float, float, float]:
+    """Ratio of two Poisson counts m and f taken over equal times, with its 95 % interval
+    (exact: given m + f, m is binomial with p = r / (1 + r); Clopper–Pearson on p)."""
+    from scipy.stats import beta
+
+    if m + f == 0:
+        return math.nan, 0.0, math.inf
+    lo = beta.ppf(0.025, m, f + 1) if m else 0.0
+    hi = beta.ppf(0.975, m + 1, f) if f else 1.0
+    return (m / f if f else math.inf), lo / (1.0 - lo), (hi / (1.0 - hi) if hi < 1.0 else math.inf)
+
+
+def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
+    """(c): the cases and the machine floors, alternated in `--rt-rounds` rounds of
+    rt-duration/rounds s each, so that every case and its floor see the same spells of the host
+    (its stalls come in bursts and its speed changes within minutes); totals over the rounds."""
+    k_rounds = args.rt_rounds
+    d = args.rt_duration / k_rounds
+    cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
+    cases: list[tuple[str, tuple[str, ...], str | None]] = [
+        ("default (each process sleeps between exchanges)", (), None),
+        (f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)), None)]
+    if args.rt_priority:
+        cases.append((f"--rt-priority {args.rt_priority} (SCHED_FIFO)",
+                      ("--rt-priority", str(args.rt_priority)), None))
+    cases += [(f"default, {py}'s installed build", (), py) for py in args.rt_python]
+    late: list[list[float]] = [[] for _ in cases]
+    missed = [0] * len(cases)
+    refused = [False] * len(cases)
+    floor_sleep = floor_busy = floor_two = 0
+    exchange: list[float] = []
+    for r in range(k_rounds):
+        # the machine's floor: what a loop with no work misses sleeping to its deadlines (as each
+        # process does by default), busy-waiting on the core the --cpu case uses (as --cpu
+        # does), and two busy loops at once; the default mode's exchange floor
+        fs, fb = deadline_floor(d, False)[0], deadline_floor(d, True, cpu=cpu)[0]
+        ft = sum(deadline_floor(d, True, 2))
+        ex = exchange_floor(d)
+        floor_sleep, floor_busy, floor_two = floor_sleep + fs, floor_busy + fb, floor_two + ft
+        exchange += ex
+        line = [f"floors: sleeping {fs}, busy on cpu {cpu} {fb}, two busy {ft}, exchange "
+                f"{sum(1 for x in ex if x > 0.002)} missed"]
+        order = list(range(len(cases))) if r % 2 == 0 else list(range(len(cases)))[::-1]
+        for i in order:
+            c = os.path.join(tmp, f"c{r}_{i}")
+            how, both, python = cases[i]
+            log = two_process(scen, d, 1.0, c, both, estimator=args.estimator, python=python)[1]
+            refused[i] |= "--rt-priority" in both and "SCHED_FIFO" not in log
+            x, m, _ = lateness(c)
+            late[i] += x
+            missed[i] += m
+            line.append(f"{python or (both[0] if both else 'default')} p99 "
+                        f"{pct(x, 99) * 1e3:.3f} ms, {m} missed")
+        print(f"(c) round {r + 1}/{k_rounds}, {d:g} s each: " + "; ".join(line), flush=True)
+    t = args.rt_duration
+    print(f"    machine floor, {t:g} s of 2 ms deadlines missed by > 2 ms by a loop with no work: "
+          f"sleeping {floor_sleep} ({per_minute(floor_sleep, t):.1f}/min), busy-waiting on cpu "
+          f"{cpu} {floor_busy} ({per_minute(floor_busy, t):.1f}/min), two busy loops at once "
+          f"{floor_two} (both loops)")
+    print(f"    exchange floor (default mode), {t:g} s: two processes with no work, one datagram "
+          f"per 2 ms deadline, both sleeping: {floor_text(exchange, t)}")
+    for i, (how, both, _) in enumerate(cases):
+        ms = [x * 1e3 for x in late[i]]
+        floor = floor_busy if "--cpu" in both else floor_sleep
+        ratio, lo, hi = rate_ratio(missed[i], floor)
+        print(f"(c) real time, {t:g} s in {k_rounds} rounds, on {args.estimator}, {how}"
+              f"{' REFUSED' if refused[i] else ''}: lateness ({len(ms)} samples) p50 "
+              f"{pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; missed "
+              f"{missed[i]} = {per_minute(missed[i], t):.1f}/min against the floor's "
+              f"{per_minute(floor, t):.1f}/min (ratio {ratio:.2f}, 95 % interval "
+              f"{lo:.2f}–{hi:.2f}) (targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× the "
+              f"floor with --cpu)", flush=True)
+    if args.two_vehicles:
+        cpus = sorted(os.sched_getaffinity(0))
+        layouts = [("default", ((), ())),
+                   (f"both on --cpu {cpu}", (("--cpu", str(cpu)),) * 2)]
+        if len(cpus) > 1:
+            layouts.append((f"--cpu {cpus[-2]} and --cpu {cpus[-1]}",
+                            (("--cpu", str(cpus[-2])), ("--cpu", str(cpus[-1])))))
+        for k, (how, opts) in enumerate(layouts):
+            lines = two_vehicles(scen, t, os.path.join(tmp, f"v{k}"), opts)
+            for i, line in enumerate(lines):
+                print(f"(c) two vehicles at once, {how}, vehicle {i + 1}: {line}", flush=True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=60.0, help="simulated s per (a)/(b) run")
-    ap.add_argument("--rt-duration", type=float, default=60.0, help="simulated s of run (c)")
+    ap.add_argument("--rt-duration", type=float, default=60.0,
+                    help="simulated s of each case of (c), and of each floor")
+    ap.add_argument("--rt-rounds", type=int, default=3,
+                    help="(c) alternates its cases and floors in this many rounds")
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--skip-rt", action="store_true", help="skip (c)")
+    ap.add_argument("--skip-ab", action="store_true", help="run (c) only")
     ap.add_argument("--rt-priority", type=int, default=10,
                     help="also run (c) with this SCHED_FIFO priority (0 = skip that case)")
     ap.add_argument("--python", action="append", default=[], metavar="PATH",
@@ -361,6 +455,9 @@ def main() -> int:
     ap.add_argument("--estimator", choices=tuple(ESTIMATORS), default="truth",
                     help="(c) flies on the full state (default, as (a) and (b)) or on the EKF "
                          "with the rtk sensors (coax-sitl's default)")
+    ap.add_argument("--rt-python", action="append", default=[], metavar="PYTHON",
+                    help="(c) also flies its default case under this interpreter's installed "
+                         "build, in the same rounds (repeatable)")
     ap.add_argument("--cpu", type=int, default=None,
                     help="the core for the shared-core case of (c) (default: the last usable)")
     args = ap.parse_args()
@@ -368,6 +465,9 @@ def main() -> int:
         scen = os.path.join(tmp, "scenario.yaml")
         with open(scen, "w") as fh:
             fh.write(SCENARIO)
+        if args.skip_ab:
+            real_time(args, scen, tmp)
+            return 0
         a_runs, b_runs = [], []
         other: dict[str, list[float]] = {py: [] for py in args.python}
         installed: dict[str, list[float]] = {py: [] for py in args.installed}
@@ -413,56 +513,7 @@ def main() -> int:
         print(f"    link encoding per exchange (4 frames out and in): {ours:.1f} µs with this codec, "
               f"{pym:.1f} µs with pymavlink objects + parser (ratio {pym / ours:.2f})")
         if not args.skip_rt:
-            d = args.rt_duration
-            cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
-            # the machine's floor first, in this run: what a loop with no work misses sleeping
-            # to its deadlines (as each process does by default) and busy-waiting on the core
-            # the --cpu run uses (as --cpu does); that one again after the runs (below)
-            floor_sleep, floor_busy = deadline_floor(d, False)[0], deadline_floor(d, True, cpu=cpu)[0]
-            print(f"    machine floor, {d:g} s of 2 ms deadlines missed by > 2 ms by a loop with no "
-                  f"work: sleeping {floor_sleep} ({per_minute(floor_sleep, d):.1f}/min), "
-                  f"busy-waiting on cpu {cpu} {floor_busy} ({per_minute(floor_busy, d):.1f}/min), "
-                  f"two busy loops at once {deadline_floor(d, True, 2)}", flush=True)
-            print(f"    exchange floor (default mode), {d:g} s: two processes with no work, one "
-                  f"datagram per 2 ms deadline, both sleeping: "
-                  f"{floor_text(exchange_floor(d), d)}", flush=True)
-            cases = [("default (each process sleeps between exchanges)", (), floor_sleep),
-                     (f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)),
-                      floor_busy)]
-            if args.rt_priority:
-                cases.append((f"--rt-priority {args.rt_priority} (SCHED_FIFO)",
-                              ("--rt-priority", str(args.rt_priority)), floor_sleep))
-            cpu_missed = 0
-            for k, (how, both, floor) in enumerate(cases):
-                c = os.path.join(tmp, f"c{k}")
-                log = two_process(scen, d, 1.0, c, both, estimator=args.estimator)[1]
-                if "--rt-priority" in both and "SCHED_FIFO" not in log:
-                    how += " REFUSED"
-                if "--cpu" in both:
-                    cpu_missed = lateness(c)[1]
-                print(f"(c) real time, {d:g} s, on {args.estimator}, {how}: {lateness_text(c, d, floor)} "
-                      f"(targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× the floor "
-                      f"with --cpu)", flush=True)
-            # the --cpu run against the busy-wait floor on its core before and after it: stalls
-            # of the host come in bursts, so one 30 s floor alone is a sample of a few events
-            after = deadline_floor(d, True, cpu=cpu)[0]
-            both_floors = floor_busy + after
-            print(f"    busy-wait floor on cpu {cpu} after the runs: {after}; --cpu {cpu} missed "
-                  f"{per_minute(cpu_missed, d):.1f}/min against the floor's "
-                  f"{per_minute(both_floors, 2 * d):.1f}/min before and after"
-                  + (f" (ratio {cpu_missed / (both_floors / 2):.2f})" if both_floors else ""),
-                  flush=True)
-            if args.two_vehicles:
-                cpus = sorted(os.sched_getaffinity(0))
-                layouts = [("default", ((), ())),
-                           (f"both on --cpu {cpu}", (("--cpu", str(cpu)),) * 2)]
-                if len(cpus) > 1:
-                    layouts.append((f"--cpu {cpus[-2]} and --cpu {cpus[-1]}",
-                                    (("--cpu", str(cpus[-2])), ("--cpu", str(cpus[-1])))))
-                for k, (how, opts) in enumerate(layouts):
-                    lines = two_vehicles(scen, d, os.path.join(tmp, f"v{k}"), opts)
-                    for i, line in enumerate(lines):
-                        print(f"(c) two vehicles at once, {how}, vehicle {i + 1}: {line}", flush=True)
+            real_time(args, scen, tmp)
     return 0
 
 

@@ -101,10 +101,16 @@ class SimServer:
         # sharing the core with the autopilot: yield, the autopilot is who needs it
         sched_yield = getattr(os, "sched_yield", None) if self.speed == 0.0 or self.shared_core else None
         shared = self.shared_core
+        # paced on cores of its own choosing (no --cpu), wait for the controls asleep, without
+        # spinning: the kernel often puts the autopilot that computes them on this very vCPU,
+        # where a spin held off the wake-up it waited for (many ticks 0.3 ms late, the spin's
+        # length; docs/benchmarks.md). The wait is not critical: the next release is most of
+        # a period away.
+        reply_spin = spin_s if self.speed == 0.0 or shared else 0.0
 
         def recv_spin() -> tuple[bytes, Any]:
-            """Next datagram: busy-poll for spin_s, then sleep in select() up to resend_s."""
-            until = mono() + spin_s
+            """Next datagram: busy-poll for reply_spin, then sleep in select() up to resend_s."""
+            until = mono() + reply_spin
             while True:
                 try:
                     return recvfrom(65535, dontwait)
@@ -239,7 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run on this CPU only, busy-waiting with sched_yield instead of sleeping "
                         "(give the autopilot the same --cpu: lowest jitter in real time)")
     p.add_argument("--spin", type=float, default=0.0003,
-                   help="busy-poll for the controls this long [s] before sleeping (default 0.0003)")
+                   help="busy-poll for the controls this long [s] before sleeping, in unpaced "
+                        "and --cpu runs; paced, wake this long before each release (default 0.0003)")
     p.add_argument("--log-level", default="INFO")
     return p
 
