@@ -15,8 +15,8 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     loops at once): the deadlines it misses are the ones no program here can meet. And the
     default mode's own floor: two processes with no work exchanging a datagram at each 2 ms
     deadline, both sleeping (`exchange_floor`), whose lateness p99 is the least the default
-    mode's can be. The host's stalls come in bursts, so the cases and the floors alternate in
-    `--rt-rounds` rounds, and the missed-tick ratio comes with its 95 % interval.
+    mode's can be. The host's stalls come in bursts, so each case flies right after its floor,
+    in `--rt-rounds` rounds, and its missed-tick ratio comes with a 95 % interval.
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
@@ -358,8 +358,9 @@ def rate_ratio(m: int, f: int) -> tuple[float, float, float]:
 
 
 def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
-    """(c): the cases and the machine floors, alternated in `--rt-rounds` rounds of
-    rt-duration/rounds s each, so that every case and its floor see the same spells of the host
+    """(c): each case flown right after its machine floor (busy-waiting on the core for `--cpu`,
+    sleeping otherwise) is measured, in `--rt-rounds` rounds of rt-duration/rounds s each, the
+    order of the cases alternated, so that a case and its floor see the same spell of the host
     (its stalls come in bursts and its speed changes within minutes); totals over the rounds."""
     k_rounds = args.rt_rounds
     d = args.rt_duration / k_rounds
@@ -373,50 +374,47 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
     cases += [(f"default, {py}'s installed build", (), py) for py in args.rt_python]
     late: list[list[float]] = [[] for _ in cases]
     missed = [0] * len(cases)
+    floor = [0] * len(cases)  # the floor measured right before each flight, summed
     refused = [False] * len(cases)
-    floor_sleep = floor_busy = floor_two = 0
     exchange: list[float] = []
     for r in range(k_rounds):
-        # the machine's floor: what a loop with no work misses sleeping to its deadlines (as each
-        # process does by default), busy-waiting on the core the --cpu case uses (as --cpu
-        # does), and two busy loops at once; the default mode's exchange floor
-        fs, fb = deadline_floor(d, False)[0], deadline_floor(d, True, cpu=cpu)[0]
-        ft = sum(deadline_floor(d, True, 2))
-        ex = exchange_floor(d)
-        floor_sleep, floor_busy, floor_two = floor_sleep + fs, floor_busy + fb, floor_two + ft
-        exchange += ex
-        line = [f"floors: sleeping {fs}, busy on cpu {cpu} {fb}, two busy {ft}, exchange "
-                f"{sum(1 for x in ex if x > 0.002)} missed"]
+        line = []
         order = list(range(len(cases))) if r % 2 == 0 else list(range(len(cases)))[::-1]
         for i in order:
-            c = os.path.join(tmp, f"c{r}_{i}")
             how, both, python = cases[i]
+            if i == 0:  # the default mode's own floor: two processes exchanging, no work
+                ex = exchange_floor(d)
+                exchange += ex
+                line.append(f"exchange floor {sum(1 for x in ex if x > 0.002)}")
+            # what a loop with no work misses of 2 ms deadlines: busy-waiting on the core, as
+            # --cpu does, or sleeping to each, as each process does otherwise
+            f = deadline_floor(d, True, cpu=cpu)[0] if "--cpu" in both else deadline_floor(d, False)[0]
+            c = os.path.join(tmp, f"c{r}_{i}")
             log = two_process(scen, d, 1.0, c, both, estimator=args.estimator, python=python)[1]
             refused[i] |= "--rt-priority" in both and "SCHED_FIFO" not in log
             x, m, _ = lateness(c)
             late[i] += x
             missed[i] += m
+            floor[i] += f
             line.append(f"{python or (both[0] if both else 'default')} p99 "
-                        f"{pct(x, 99) * 1e3:.3f} ms, {m} missed")
+                        f"{pct(x, 99) * 1e3:.3f} ms, {m} missed (floor {f})")
         print(f"(c) round {r + 1}/{k_rounds}, {d:g} s each: " + "; ".join(line), flush=True)
     t = args.rt_duration
-    print(f"    machine floor, {t:g} s of 2 ms deadlines missed by > 2 ms by a loop with no work: "
-          f"sleeping {floor_sleep} ({per_minute(floor_sleep, t):.1f}/min), busy-waiting on cpu "
-          f"{cpu} {floor_busy} ({per_minute(floor_busy, t):.1f}/min), two busy loops at once "
-          f"{floor_two} (both loops)")
     print(f"    exchange floor (default mode), {t:g} s: two processes with no work, one datagram "
           f"per 2 ms deadline, both sleeping: {floor_text(exchange, t)}")
     for i, (how, both, _) in enumerate(cases):
         ms = [x * 1e3 for x in late[i]]
-        floor = floor_busy if "--cpu" in both else floor_sleep
-        ratio, lo, hi = rate_ratio(missed[i], floor)
+        ratio, lo, hi = rate_ratio(missed[i], floor[i])
         print(f"(c) real time, {t:g} s in {k_rounds} rounds, on {args.estimator}, {how}"
               f"{' REFUSED' if refused[i] else ''}: lateness ({len(ms)} samples) p50 "
               f"{pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; missed "
-              f"{missed[i]} = {per_minute(missed[i], t):.1f}/min against the floor's "
-              f"{per_minute(floor, t):.1f}/min (ratio {ratio:.2f}, 95 % interval "
+              f"{missed[i]} = {per_minute(missed[i], t):.1f}/min against the "
+              f"{'busy-waiting' if '--cpu' in both else 'sleeping'} floor's {floor[i]} = "
+              f"{per_minute(floor[i], t):.1f}/min (ratio {ratio:.2f}, 95 % interval "
               f"{lo:.2f}–{hi:.2f}) (targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× the "
               f"floor with --cpu)", flush=True)
+    two = deadline_floor(d, True, 2)
+    print(f"    two busy-waiting loops at once (one per vCPU), {d:g} s: {two} missed")
     if args.two_vehicles:
         cpus = sorted(os.sched_getaffinity(0))
         layouts = [("default", ((), ())),
