@@ -157,16 +157,29 @@ def two_process(scenario: str, duration: float, speed: float, log_dir: str,
     return float(m.group(1)), ap.stderr
 
 
+#: misses closer together than this [s] are one stall (the ULog samples the counter at 100 Hz)
+STALL_GAP_S = 0.02
+
+
 def lateness(log_dir: str) -> tuple[list[float], int, int]:
-    """(lateness samples [s], missed ticks, samples) from the newest flight's ULog: tick_timing
+    """(lateness samples [s], missed ticks, stalls) from the newest flight's ULog: tick_timing
     is logged at 100 Hz (every 5th tick; docs/logs.md), so the percentiles are of a sample and
-    the missed ticks (a counter) are exact."""
+    the missed ticks (a counter) are exact. A stall is a run of missed ticks (`STALL_GAP_S`):
+    one host stall of 40 ms misses 20 ticks, so the counts come in clusters."""
     from pyulog import ULog
 
     path = max(glob.glob(os.path.join(log_dir, "*.ulg")), key=os.path.getmtime)
     d = ULog(path, ["tick_timing"]).get_dataset("tick_timing").data
     late = [float(v) * 1e-6 for v in d["lateness_us"] if v == v]
-    return late, int(d["ticks_missed"][-1]), len(d["timestamp"])
+    m, ts = d["ticks_missed"], d["timestamp"]
+    stalls, last = 0, -math.inf
+    for k in range(1, len(m)):
+        if m[k] > m[k - 1]:
+            t = float(ts[k]) * 1e-6
+            if t - last > STALL_GAP_S:
+                stalls += 1
+            last = t
+    return late, int(m[-1]), stalls
 
 
 def per_minute(missed: int, seconds: float) -> float:
@@ -175,9 +188,9 @@ def per_minute(missed: int, seconds: float) -> float:
 
 def lateness_text(log_dir: str, seconds: float) -> str:
     """p50/p99/max lateness and missed ticks per minute of the newest flight in `log_dir`."""
-    late, missed, n = lateness(log_dir)
+    late, missed, _ = lateness(log_dir)
     ms = [x * 1e3 for x in late]
-    return (f"lateness ({n} samples) p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, "
+    return (f"lateness ({len(ms)} samples) p50 {pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, "
             f"max {max(ms):.3f} ms; missed ticks {missed} = {per_minute(missed, seconds):.1f}/min")
 
 
@@ -251,17 +264,19 @@ def codec_us(n: int = 20000) -> tuple[float, float]:
     return a, b
 
 
-def deadline_floor(duration: float, busy: bool, pairs: int = 1, cpu: int | None = None) -> list[int]:
-    """Deadlines (every 2 ms for `duration` s) missed by more than 2 ms by a loop with no work,
-    sleeping to each (as a process does by default) or busy-waiting with sched_yield (as
-    `--cpu` does); `pairs` loops at once; on core `cpu` only when given (the core a `--cpu`
-    run uses: the host's stalls differ from one virtual core to the other)."""
+def deadline_floor(duration: float, busy: bool, pairs: int = 1,
+                   cpu: int | None = None) -> list[tuple[int, int]]:
+    """(deadlines missed, stalls) for each of `pairs` loops with no work at once, with a 2 ms
+    deadline for `duration` s, missed if more than 2 ms late, sleeping to each (as a process
+    does by default) or busy-waiting with sched_yield (as `--cpu` does); on core `cpu` only
+    when given (the core a `--cpu` run uses: the host's stalls differ from one virtual core to
+    the other). Stalls as `lateness` counts them."""
     code = (
         "import os, sys, time\n"
         "busy, n = sys.argv[1] == '1', int(float(sys.argv[2]) * 500)\n"
         "if len(sys.argv) > 3:\n"
         "    os.sched_setaffinity(0, {int(sys.argv[3])})\n"
-        "perf, missed = time.perf_counter, 0\n"
+        f"perf, missed, stalls, last, gap = time.perf_counter, 0, 0, -1e9, {STALL_GAP_S!r}\n"
         "t0 = perf()\n"
         "for k in range(1, n + 1):\n"
         "    due = t0 + k * 0.002\n"
@@ -270,13 +285,16 @@ def deadline_floor(duration: float, busy: bool, pairs: int = 1, cpu: int | None 
         "            os.sched_yield()\n"
         "        elif due - perf() > 0.0004:\n"
         "            time.sleep(due - perf() - 0.0003)\n"
-        "    missed += perf() - due > 0.002\n"
-        "print(missed)\n"
+        "    if perf() - due > 0.002:\n"
+        "        missed += 1\n"
+        "        stalls += due - last > gap\n"
+        "        last = due\n"
+        "print(missed, stalls)\n"
     )
     pin = [] if cpu is None else [str(cpu)]
     procs = [subprocess.Popen([sys.executable, "-c", code, "1" if busy else "0", repr(duration), *pin],
                               stdout=subprocess.PIPE, text=True) for _ in range(pairs)]
-    return [int(p.communicate()[0]) for p in procs]
+    return [(int(a), int(b)) for a, b in (p.communicate()[0].split() for p in procs)]
 
 
 #: the peer of `exchange_floor`: sleeps in recv(), stamps each datagram's lateness on arrival
@@ -375,6 +393,7 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
     late: list[list[float]] = [[] for _ in cases]
     missed = [0] * len(cases)
     floor = [0] * len(cases)  # the floor measured right before each flight, summed
+    stalls, floor_stalls = [0] * len(cases), [0] * len(cases)
     refused = [False] * len(cases)
     exchange: list[float] = []
     for r in range(k_rounds):
@@ -388,16 +407,20 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
                 line.append(f"exchange floor {sum(1 for x in ex if x > 0.002)}")
             # what a loop with no work misses of 2 ms deadlines: busy-waiting on the core, as
             # --cpu does, or sleeping to each, as each process does otherwise
-            f = deadline_floor(d, True, cpu=cpu)[0] if "--cpu" in both else deadline_floor(d, False)[0]
+            f, fst = (deadline_floor(d, True, cpu=cpu) if "--cpu" in both
+                      else deadline_floor(d, False))[0]
             c = os.path.join(tmp, f"c{r}_{i}")
             log = two_process(scen, d, 1.0, c, both, estimator=args.estimator, python=python)[1]
             refused[i] |= "--rt-priority" in both and "SCHED_FIFO" not in log
-            x, m, _ = lateness(c)
+            x, m, st = lateness(c)
             late[i] += x
             missed[i] += m
             floor[i] += f
+            stalls[i] += st
+            floor_stalls[i] += fst
             line.append(f"{python or (both[0] if both else 'default')} p99 "
-                        f"{pct(x, 99) * 1e3:.3f} ms, {m} missed (floor {f})")
+                        f"{pct(x, 99) * 1e3:.3f} ms, max {max(x) * 1e3:.1f} ms, {m} missed in "
+                        f"{st} stalls (floor {f} in {fst})")
         print(f"(c) round {r + 1}/{k_rounds}, {d:g} s each: " + "; ".join(line), flush=True)
     t = args.rt_duration
     print(f"    exchange floor (default mode), {t:g} s: two processes with no work, one datagram "
@@ -405,16 +428,18 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
     for i, (how, both, _) in enumerate(cases):
         ms = [x * 1e3 for x in late[i]]
         ratio, lo, hi = rate_ratio(missed[i], floor[i])
+        s_ratio, s_lo, s_hi = rate_ratio(stalls[i], floor_stalls[i])
         print(f"(c) real time, {t:g} s in {k_rounds} rounds, on {args.estimator}, {how}"
               f"{' REFUSED' if refused[i] else ''}: lateness ({len(ms)} samples) p50 "
               f"{pct(ms, 50):.3f} ms, p99 {pct(ms, 99):.3f} ms, max {max(ms):.3f} ms; missed "
               f"{missed[i]} = {per_minute(missed[i], t):.1f}/min against the "
               f"{'busy-waiting' if '--cpu' in both else 'sleeping'} floor's {floor[i]} = "
-              f"{per_minute(floor[i], t):.1f}/min (ratio {ratio:.2f}, 95 % interval "
-              f"{lo:.2f}–{hi:.2f}) (targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× the "
-              f"floor with --cpu)", flush=True)
+              f"{per_minute(floor[i], t):.1f}/min (ratio {ratio:.2f}); in stalls "
+              f"{stalls[i]} against {floor_stalls[i]} (ratio {s_ratio:.2f}, 95 % interval "
+              f"{s_lo:.2f}–{s_hi:.2f}) (targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× "
+              f"the floor with --cpu)", flush=True)
     two = deadline_floor(d, True, 2)
-    print(f"    two busy-waiting loops at once (one per vCPU), {d:g} s: {two} missed")
+    print(f"    two busy-waiting loops at once (one per vCPU), {d:g} s: (missed, stalls) {two}")
     if args.two_vehicles:
         cpus = sorted(os.sched_getaffinity(0))
         layouts = [("default", ((), ())),
