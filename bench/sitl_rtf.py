@@ -26,6 +26,7 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     python bench/sitl_rtf.py --skip-rt --installed /tmp/old-venv/bin/python   # (a) also on that venv's build
     python bench/sitl_rtf.py --duration 5 --runs 1 --estimator ekf   # (c) on the EKF (coax-sitl's default)
     python bench/sitl_rtf.py --skip-ab --rt-duration 120 --rt-rounds 6 --rt-python /tmp/old/bin/python
+    python bench/sitl_rtf.py --skip-ab --rt-case cpu --rt-duration 1200 --rt-rounds 60   # --cpu only, long
 
 `--tree DIR` runs (a) and (b) also from the source tree DIR (e.g. `git worktree add /tmp/before
 HEAD~5`), interleaved with this tree's runs, and prints this tree's ratio to it: how a change
@@ -383,10 +384,13 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
     k_rounds = args.rt_rounds
     d = args.rt_duration / k_rounds
     cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
-    cases: list[tuple[str, tuple[str, ...], str | None]] = [
-        ("default (each process sleeps between exchanges)", (), None),
-        (f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)), None)]
-    if args.rt_priority:
+    want = set(args.rt_case or ("default", "cpu", "rt"))
+    cases: list[tuple[str, tuple[str, ...], str | None]] = []
+    if "default" in want:
+        cases.append(("default (each process sleeps between exchanges)", (), None))
+    if "cpu" in want:
+        cases.append((f"--cpu {cpu} (one shared core, busy-waiting)", ("--cpu", str(cpu)), None))
+    if args.rt_priority and "rt" in want:
         cases.append((f"--rt-priority {args.rt_priority} (SCHED_FIFO)",
                       ("--rt-priority", str(args.rt_priority)), None))
     cases += [(f"default, {py}'s installed build", (), py) for py in args.rt_python]
@@ -401,7 +405,7 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
         order = list(range(len(cases))) if r % 2 == 0 else list(range(len(cases)))[::-1]
         for i in order:
             how, both, python = cases[i]
-            if i == 0:  # the default mode's own floor: two processes exchanging, no work
+            if not both and python is None:  # the default mode's own floor: no work, exchanging
                 ex = exchange_floor(d)
                 exchange += ex
                 line.append(f"exchange floor {sum(1 for x in ex if x > 0.002)}")
@@ -423,8 +427,9 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
                         f"{st} stalls (floor {f} in {fst})")
         print(f"(c) round {r + 1}/{k_rounds}, {d:g} s each: " + "; ".join(line), flush=True)
     t = args.rt_duration
-    print(f"    exchange floor (default mode), {t:g} s: two processes with no work, one datagram "
-          f"per 2 ms deadline, both sleeping: {floor_text(exchange, t)}")
+    if exchange:
+        print(f"    exchange floor (default mode), {t:g} s: two processes with no work, one "
+              f"datagram per 2 ms deadline, both sleeping: {floor_text(exchange, t)}")
     for i, (how, both, _) in enumerate(cases):
         ms = [x * 1e3 for x in late[i]]
         ratio, lo, hi = rate_ratio(missed[i], floor[i])
@@ -478,6 +483,8 @@ def main() -> int:
     ap.add_argument("--estimator", choices=tuple(ESTIMATORS), default="truth",
                     help="(c) flies on the full state (default, as (a) and (b)) or on the EKF "
                          "with the rtk sensors (coax-sitl's default)")
+    ap.add_argument("--rt-case", action="append", choices=("default", "cpu", "rt"),
+                    help="(c) flies only these cases (repeatable; default: all three)")
     ap.add_argument("--rt-python", action="append", default=[], metavar="PYTHON",
                     help="(c) also flies its default case under this interpreter's installed "
                          "build, in the same rounds (repeatable)")
