@@ -39,7 +39,8 @@ def pin_to_cpu(cpu: int | None, who: str) -> None:
     vCPUs lose time to the host too. Lockstep is strictly sequential, so `coax-sitl --cpu N`
     puts the simulator and the autopilot on one core that they hand to each other
     (busy-waiting with `sched_yield`, never sleeping): that core never idles and the other
-    stays free for the log writer, the ground stations and the rest of the machine.
+    stays free for the ground stations and the rest of the machine. The processes' own threads
+    (the flight log's writer among them) run on that core too.
     Raises ValueError (one line) if the CPU is not available to this process.
     """
     if cpu is None:
