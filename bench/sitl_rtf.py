@@ -16,7 +16,8 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     default mode's own floor: two processes with no work exchanging a datagram at each 2 ms
     deadline, both sleeping (`exchange_floor`), whose lateness p99 is the least the default
     mode's can be. The host's stalls come in bursts, so each case flies right after its floor,
-    in `--rt-rounds` rounds, and its missed-tick ratio comes with a 95 % interval.
+    in `--rt-rounds` rounds; the missed ticks are also counted as stalls (runs of misses), whose
+    ratio to the floor's comes with a 95 % interval.
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
@@ -99,6 +100,11 @@ def one_process_under(python: str, scenario: str, duration: float, tree: str = R
     return float(out.stdout.split()[-1])
 
 
+def _installed_only_env() -> dict[str, str]:
+    """This environment without PYTHONPATH: a child then imports its interpreter's installed build."""
+    return {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+
+
 def one_process_installed(python: str, scenario: str, duration: float) -> float:
     """(a) in a child process run by `python` from a scratch directory, nothing put on its path:
     that environment's installed build (another venv's compiled build, e.g. an older commit's)."""
@@ -106,7 +112,7 @@ def one_process_installed(python: str, scenario: str, duration: float) -> float:
             "from sitl_tools.inprocess import run_inprocess\n"
             f"r = run_inprocess(float(sys.argv[2]), {SCRIPT!r}, sys.argv[1], keep_rows=False)\n"
             "print(r.real_time_factor)\n")
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env = _installed_only_env()
     with tempfile.TemporaryDirectory() as cwd:
         out = subprocess.run([python, "-c", code, scenario, repr(duration)], capture_output=True,
                              text=True, cwd=cwd, env=env)
@@ -134,21 +140,21 @@ def two_process(scenario: str, duration: float, speed: float, log_dir: str,
     log text)."""
     n = _free_instance() if instance is None else instance
     env = None if tree is None else dict(os.environ, PYTHONPATH=tree)
+    cwd = tree
     if python is not None:
         os.makedirs(log_dir, exist_ok=True)
-        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-        tree = log_dir
+        env, cwd = _installed_only_env(), log_dir
     exe = python or sys.executable
     sim_opts, ap_opts = ESTIMATORS[estimator]
     sim = subprocess.Popen([exe, "-m", "vehicle_sim.server", "--instance", str(n),
                             "--speed", repr(speed), "--scenario", scenario, "--log-level", "WARNING",
-                            *sim_opts, *both], env=env, cwd=tree)
+                            *sim_opts, *both], env=env, cwd=cwd)
     try:
         ap = subprocess.run(
             [exe, "-m", "autopilot.app", "--instance", str(n), "--speed", repr(speed),
              *ap_opts, "--duration", repr(duration), "--log-dir", log_dir, *both],
             capture_output=True, text=True, timeout=duration / max(speed, 0.05) + 120,
-            env=env, cwd=tree)
+            env=env, cwd=cwd)
     finally:
         sim.terminate()
         sim.wait(10)
@@ -162,25 +168,25 @@ def two_process(scenario: str, duration: float, speed: float, log_dir: str,
 STALL_GAP_S = 0.02
 
 
+def stalls_of(miss_times: list[float]) -> int:
+    """Runs of misses (times [s], ascending) with gaps of at most `STALL_GAP_S`: one host stall
+    of 40 ms misses 20 ticks, so the missed-tick counts come in clusters."""
+    return sum(1 for k, t in enumerate(miss_times) if k == 0 or t - miss_times[k - 1] > STALL_GAP_S)
+
+
 def lateness(log_dir: str) -> tuple[list[float], int, int]:
     """(lateness samples [s], missed ticks, stalls) from the newest flight's ULog: tick_timing
     is logged at 100 Hz (every 5th tick; docs/logs.md), so the percentiles are of a sample and
-    the missed ticks (a counter) are exact. A stall is a run of missed ticks (`STALL_GAP_S`):
-    one host stall of 40 ms misses 20 ticks, so the counts come in clusters."""
+    the missed ticks (a counter) are exact; the stalls (`stalls_of`) are of the samples at which
+    the counter grew."""
     from pyulog import ULog
 
     path = max(glob.glob(os.path.join(log_dir, "*.ulg")), key=os.path.getmtime)
     d = ULog(path, ["tick_timing"]).get_dataset("tick_timing").data
     late = [float(v) * 1e-6 for v in d["lateness_us"] if v == v]
     m, ts = d["ticks_missed"], d["timestamp"]
-    stalls, last = 0, -math.inf
-    for k in range(1, len(m)):
-        if m[k] > m[k - 1]:
-            t = float(ts[k]) * 1e-6
-            if t - last > STALL_GAP_S:
-                stalls += 1
-            last = t
-    return late, int(m[-1]), stalls
+    grew = [float(ts[k]) * 1e-6 for k in range(1, len(m)) if m[k] > m[k - 1]]
+    return late, int(m[-1]), stalls_of(grew)
 
 
 def per_minute(missed: int, seconds: float) -> float:
@@ -271,13 +277,13 @@ def deadline_floor(duration: float, busy: bool, pairs: int = 1,
     deadline for `duration` s, missed if more than 2 ms late, sleeping to each (as a process
     does by default) or busy-waiting with sched_yield (as `--cpu` does); on core `cpu` only
     when given (the core a `--cpu` run uses: the host's stalls differ from one virtual core to
-    the other). Stalls as `lateness` counts them."""
+    the other). Stalls by `stalls_of`, of the missed deadlines' times."""
     code = (
         "import os, sys, time\n"
         "busy, n = sys.argv[1] == '1', int(float(sys.argv[2]) * 500)\n"
         "if len(sys.argv) > 3:\n"
         "    os.sched_setaffinity(0, {int(sys.argv[3])})\n"
-        f"perf, missed, stalls, last, gap = time.perf_counter, 0, 0, -1e9, {STALL_GAP_S!r}\n"
+        "perf, missed = time.perf_counter, []\n"
         "t0 = perf()\n"
         "for k in range(1, n + 1):\n"
         "    due = t0 + k * 0.002\n"
@@ -287,15 +293,14 @@ def deadline_floor(duration: float, busy: bool, pairs: int = 1,
         "        elif due - perf() > 0.0004:\n"
         "            time.sleep(due - perf() - 0.0003)\n"
         "    if perf() - due > 0.002:\n"
-        "        missed += 1\n"
-        "        stalls += due - last > gap\n"
-        "        last = due\n"
-        "print(missed, stalls)\n"
+        "        missed.append(due - t0)\n"
+        "print(' '.join(repr(x) for x in missed))\n"
     )
     pin = [] if cpu is None else [str(cpu)]
     procs = [subprocess.Popen([sys.executable, "-c", code, "1" if busy else "0", repr(duration), *pin],
                               stdout=subprocess.PIPE, text=True) for _ in range(pairs)]
-    return [(int(a), int(b)) for a, b in (p.communicate()[0].split() for p in procs)]
+    times = [[float(x) for x in p.communicate()[0].split()] for p in procs]
+    return [(len(ts), stalls_of(ts)) for ts in times]
 
 
 #: the peer of `exchange_floor`: sleeps in recv(), stamps each datagram's lateness on arrival
@@ -378,9 +383,9 @@ def rate_ratio(m: int, f: int) -> tuple[float, float, float]:
 
 def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
     """(c): each case flown right after its machine floor (busy-waiting on the core for `--cpu`,
-    sleeping otherwise) is measured, in `--rt-rounds` rounds of rt-duration/rounds s each, the
-    order of the cases alternated, so that a case and its floor see the same spell of the host
-    (its stalls come in bursts and its speed changes within minutes); totals over the rounds."""
+    sleeping otherwise), in `--rt-rounds` rounds of rt-duration/rounds s each, the order of the
+    cases alternated, so that a case and its floor see the same spell of the host (its stalls
+    come in bursts and its speed changes within minutes); totals over the rounds."""
     k_rounds = args.rt_rounds
     d = args.rt_duration / k_rounds
     cpu = args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))
@@ -404,7 +409,7 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
         line = []
         order = list(range(len(cases))) if r % 2 == 0 else list(range(len(cases)))[::-1]
         for i in order:
-            how, both, python = cases[i]
+            _, both, python = cases[i]
             if not both and python is None:  # the default mode's own floor: no work, exchanging
                 ex = exchange_floor(d)
                 exchange += ex
@@ -432,7 +437,7 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
               f"datagram per 2 ms deadline, both sleeping: {floor_text(exchange, t)}")
     for i, (how, both, _) in enumerate(cases):
         ms = [x * 1e3 for x in late[i]]
-        ratio, lo, hi = rate_ratio(missed[i], floor[i])
+        ratio = rate_ratio(missed[i], floor[i])[0]  # no interval: the ticks come in clusters
         s_ratio, s_lo, s_hi = rate_ratio(stalls[i], floor_stalls[i])
         print(f"(c) real time, {t:g} s in {k_rounds} rounds, on {args.estimator}, {how}"
               f"{' REFUSED' if refused[i] else ''}: lateness ({len(ms)} samples) p50 "
