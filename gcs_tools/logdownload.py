@@ -49,18 +49,20 @@ class LogDownloader:
         self.idle_s = idle_s
         self.max_ranges = max_ranges
 
-    def list(self, timeout: float = 5.0, retries: int = 8) -> list[LogEntry]:
+    def list(self, timeout: float = 5.0, round_s: float = 1.0) -> list[LogEntry]:
         """Every log on the vehicle, oldest first ([] if none). Entries lost on the way are
         asked for again (the ids still missing, as a LOG_REQUEST_LIST range) until the count
-        the vehicle gives is in or the retries are spent: a partial list would make "the
-        latest" an older flight."""
+        the vehicle gives is in; a list still partial after `timeout` is an error, since it
+        would make "the latest" an older flight. A round ends 0.3 s after the last entry, or
+        after `round_s` of silence. At 20 % loss each way about half the rounds miss an entry,
+        so the rounds are bounded by the time, not by a count."""
         got: dict[int, LogEntry] = {}
         total = None
         first, last = 0, 0xFFFF
         deadline = time.monotonic() + timeout
-        for _ in range(retries):
+        while time.monotonic() < deadline:
             self.send(M.MAVLink_log_request_list_message(*self.target, first, last))
-            end = min(deadline, time.monotonic() + timeout / retries)
+            end = min(deadline, time.monotonic() + round_s)
             while time.monotonic() < end:
                 for m in self.recv(0.05):
                     if m.get_type() != "LOG_ENTRY":
@@ -77,9 +79,10 @@ class LogDownloader:
             if total is not None:  # ask again for the ids not heard (ids are 1..num_logs)
                 missing = [i for i in range(1, total + 1) if i not in got]
                 first, last = (missing[0], missing[-1]) if missing else (0, 0xFFFF)
-        if got:
-            return sorted(got.values(), key=lambda e: e.id)
-        raise LogDownloadError("no LOG_ENTRY from the vehicle (does it serve logs?)")
+        if total is None:
+            raise LogDownloadError("no LOG_ENTRY from the vehicle (does it serve logs?)")
+        raise LogDownloadError(f"log list incomplete: {len(got)} of {total} entries after "
+                               f"{timeout:.0f} s")
 
     def download(self, entry: LogEntry, timeout: float = 120.0,
                  progress: Callable[[int, int], None] | None = None) -> tuple[bytes, DownloadStats]:

@@ -15,7 +15,7 @@ from support.mavlink_harness import GcsClient, M, Vehicle, connect
 from autopilot.mavlink.logs import CHUNK, LogService
 from autopilot.mavlink.outbox import Outbox
 from autopilot.mavlink.statustext import StatusTextService
-from gcs_tools.logdownload import LogDownloader
+from gcs_tools.logdownload import LogDownloader, LogDownloadError
 from gcs_tools.lossy_relay import Impairment, LossyRelay
 
 SIZES = {"a": 9 * CHUNK, "b": 1234, "c": 61_111}  # a: exactly 9 chunks
@@ -165,3 +165,20 @@ def test_at_most_per_poll_messages_per_poll(tmp_path):
     assert max(counts) == 5
     data = b"".join(bytes(m.data[:m.count]) for m in out.sent if m.get_type() == "LOG_DATA")
     assert data == files["c"].read_bytes()
+
+
+def test_a_list_still_partial_at_the_timeout_is_an_error_not_a_shorter_list():
+    """An entry that never arrives must not make "the latest" an older flight."""
+    asked = []
+
+    def recv(timeout: float) -> list:
+        time.sleep(timeout)
+        if not asked:
+            return []
+        first, last = asked.pop()
+        ids = range(1, 4) if last == 0xFFFF else range(first, last + 1)
+        return [M.MAVLink_log_entry_message(i, 3, 3, 1_800_000_000, 100) for i in ids if i != 3]
+
+    dl = LogDownloader(lambda m: asked.append((m.start, m.end)), recv)
+    with pytest.raises(LogDownloadError, match="2 of 3 entries"):
+        dl.list(timeout=1.5, round_s=0.2)
