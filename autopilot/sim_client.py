@@ -97,10 +97,12 @@ class SimLinkClient:
                     return m
                 continue
             t = now()
-            if t >= deadline:
-                return None
+            # before the deadline's return: a `--cpu` client spins through its whole timeout,
+            # and one whose first announce found no simulator yet must still be found by it
             if t - self._last_announce >= self.announce_s:
                 self.announce()
+            if t >= deadline:
+                return None
             wait = min(deadline, self._last_announce + self.announce_s) - t
             select.select([sock], [], [], max(wait, 0.0))
 

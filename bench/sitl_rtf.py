@@ -17,7 +17,9 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     deadline, both sleeping (`exchange_floor`), whose lateness p99 is the least the default
     mode's can be. The host's stalls come in bursts, so each case flies right after its floor,
     in `--rt-rounds` rounds; the missed ticks are also counted as stalls (runs of misses), whose
-    ratio to the floor's comes with a 95 % interval.
+    ratio to the floor's comes with a 95 % interval. `--rt-inject MS` also makes stalls of a known
+    length on the `--cpu` core (a SCHED_FIFO busy loop) in a floor and a `--cpu` flight: the
+    ticks a stall costs the SITL against what it costs the loop with no work.
 
     python bench/sitl_rtf.py                      # (a), (b): 3 × 60 s each; (c): 60 s
     python bench/sitl_rtf.py --duration 20 --rt-duration 10 --runs 3
@@ -28,6 +30,7 @@ force and moment disturbances with ΔJ = 0.5 J, the vehicle taking off to 1.5 m 
     python bench/sitl_rtf.py --duration 5 --runs 1 --estimator ekf   # (c) on the EKF (coax-sitl's default)
     python bench/sitl_rtf.py --skip-ab --rt-duration 120 --rt-rounds 6 --rt-python /tmp/old/bin/python
     python bench/sitl_rtf.py --skip-ab --rt-case cpu --rt-duration 1200 --rt-rounds 60   # --cpu only, long
+    python bench/sitl_rtf.py --skip-ab --rt-case cpu --rt-duration 40 --rt-rounds 2 --rt-inject 10
 
 `--tree DIR` runs (a) and (b) also from the source tree DIR (e.g. `git worktree add /tmp/before
 HEAD~5`), interleaved with this tree's runs, and prints this tree's ratio to it: how a change
@@ -369,6 +372,50 @@ def pct(xs: list[float], p: float) -> float:
     return s[min(len(s) - 1, int(round(p / 100.0 * (len(s) - 1))))]
 
 
+#: a SCHED_FIFO busy loop on one core, `stall` s long, once a second from `lead` s on until
+#: `until` s: from the guest it looks like a host stall of known length; prints how many it made
+_INJECTOR = (
+    "import os, sys, time\n"
+    "cpu, stall, lead, until = int(sys.argv[1]), *map(float, sys.argv[2:5])\n"
+    "os.sched_setaffinity(0, {cpu})\n"
+    "try:\n"
+    "    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))\n"
+    "except PermissionError:\n"
+    "    print(-1); sys.exit(0)\n"
+    "t0 = time.monotonic(); n = 0\n"
+    "time.sleep(lead)\n"
+    "while time.monotonic() - t0 < until:\n"
+    "    t = time.monotonic()\n"
+    "    while time.monotonic() - t < stall:\n"
+    "        pass\n"
+    "    n += 1\n"
+    "    time.sleep(1.0)\n"
+    "print(n)\n"
+)
+
+
+def injected_stalls(scen: str, duration: float, stall_s: float, cpu: int, log_dir: str,
+                    estimator: str) -> tuple[int, int, int, int] | None:
+    """(floor's missed, stalls injected in it, --cpu flight's missed, stalls injected in it):
+    the same stall of `stall_s` made on `cpu` once a second during a busy-wait floor and during
+    a --cpu flight of `duration` s. What the SITL adds to a stall, apart from how many stalls
+    the host makes and how long (those are not ours, and too heavy-tailed to compare in
+    minutes). None without SCHED_FIFO (root or CAP_SYS_NICE)."""
+    def inject(lead: float, until: float) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, "-c", _INJECTOR, str(cpu), repr(stall_s),
+                                 repr(lead), repr(until)], stdout=subprocess.PIPE, text=True)
+
+    inj = inject(1.0, duration - 1.0)
+    f = deadline_floor(duration, True, cpu=cpu)[0][0]
+    nf = int(inj.communicate()[0])
+    if nf < 0:
+        return None
+    inj = inject(3.0, duration)  # the flight's processes start in about 2 s
+    two_process(scen, duration, 1.0, log_dir, ("--cpu", str(cpu)), estimator=estimator)
+    nm = int(inj.communicate()[0])
+    return f, nf, lateness(log_dir)[1], nm
+
+
 def rate_ratio(m: int, f: int) -> tuple[float, float, float]:
     """Ratio of two Poisson counts m and f taken over equal times, with its 95 % interval
     (exact: given m + f, m is binomial with p = r / (1 + r); Clopper–Pearson on p)."""
@@ -448,6 +495,18 @@ def real_time(args: argparse.Namespace, scen: str, tmp: str) -> None:
               f"{stalls[i]} against {floor_stalls[i]} (ratio {s_ratio:.2f}, 95 % interval "
               f"{s_lo:.2f}–{s_hi:.2f}) (targets: p99 ≤ 1 ms, ≤ 0.5 ms with --cpu; missed ≤ 1.5× "
               f"the floor with --cpu)", flush=True)
+    if args.rt_inject and "cpu" in want:
+        got = injected_stalls(scen, d, args.rt_inject * 1e-3, cpu, os.path.join(tmp, "inject"),
+                              args.estimator)
+        if got is None:
+            print("    injected stalls: skipped (SCHED_FIFO refused: needs root or CAP_SYS_NICE)")
+        else:
+            f, nf, m, nm = got
+            print(f"(c) injected stalls of {args.rt_inject:g} ms on cpu {cpu}, one a second, {d:g} s "
+                  f"each: the busy-wait floor missed {f} in {nf} ({f / nf:.2f} per stall; "
+                  f"⌈(S − 2 ms) / 2 ms⌉ = {math.ceil((args.rt_inject - 2.0) / 2.0 - 1e-9)}), the "
+                  f"--cpu flight {m} in {nm} ({m / nm:.2f} per stall): ratio "
+                  f"{(m / nm) / (f / nf):.2f}", flush=True)
     two = deadline_floor(d, True, 2)
     print(f"    two busy-waiting loops at once (one per vCPU), {d:g} s: (missed, stalls) {two}")
     if args.two_vehicles:
@@ -493,6 +552,10 @@ def main() -> int:
     ap.add_argument("--rt-python", action="append", default=[], metavar="PYTHON",
                     help="(c) also flies its default case under this interpreter's installed "
                          "build, in the same rounds (repeatable)")
+    ap.add_argument("--rt-inject", type=float, default=0.0, metavar="MS",
+                    help="(c) also makes stalls of MS ms on the --cpu core (a SCHED_FIFO busy "
+                         "loop, once a second) in a floor and a --cpu flight: what a stall costs "
+                         "each (needs root or CAP_SYS_NICE; default 0 = off)")
     ap.add_argument("--cpu", type=int, default=None,
                     help="the core for the shared-core case of (c) (default: the last usable)")
     args = ap.parse_args()

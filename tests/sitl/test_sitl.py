@@ -392,3 +392,23 @@ def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
     assert max(z) > 0.9 and abs(z[-1] - 1.0) < 0.05  # took off to 1 m and holds it
     late = [v for v in u.get_dataset("tick_timing").data["lateness_us"] if v == v]
     assert len(late) > 200  # paced ticks were timed (lateness is NaN only when unpaced; 100 Hz)
+
+
+def test_shared_core_autopilot_started_before_the_simulator_finds_it(tmp_path):
+    """`--cpu`: the autopilot busy-polls through its whole receive timeout; its first announce
+    found no simulator, so it must announce again then, or the two wait for each other forever."""
+    cpu = min(os.sched_getaffinity(0))
+    n = pick_instance(92)
+    ap = Proc(["-m", "autopilot.app", "--speed", "1", "--cpu", str(cpu), "--instance", str(n),
+               "--estimator", "truth", "--log-dir", str(tmp_path / "logs"), "--duration", "2"],
+              str(tmp_path / "ap.log"), cwd=str(tmp_path))
+    sim = None
+    try:
+        ap.wait_text("simulator link to udp", 20)
+        time.sleep(1.0)  # its announce was refused: nobody listened yet
+        sim = Proc(["-m", "vehicle_sim.server", "--speed", "1", "--cpu", str(cpu), "--instance",
+                    str(n)], str(tmp_path / "sim.log"), cwd=str(tmp_path))
+        assert ap.wait(30) == 0, ap.text()[-2000:]
+        assert "simulator connected" in ap.text()
+    finally:
+        stop_all(*(p for p in (ap, sim) if p is not None))
