@@ -207,6 +207,20 @@ class _Grabbed(Exception):
     pass
 
 
+def attack_table(ns: SimpleNamespace) -> str:  # noqa: ARG001 - reads the tests' record only
+    """docs/data/attacks.json (written by the attack tests: tests/support/attack_record.py)."""
+    import json
+    data = json.loads((DOCS / "data" / "attacks.json").read_text(encoding="utf-8"))
+    if not data:
+        return "(no attack results recorded yet)\n"
+    rows = ["| id | attack | result | figures |", "|---|---|---|---|"]
+    for key in sorted(data):
+        e = data[key]
+        figs = ", ".join(f"{k} {v}" for k, v in e["figures"].items())
+        rows.append(f"| {_cell(key)} | {_cell(e['attack'])} | {_cell(e['result'])} | {_cell(figs)} |")
+    return "\n".join(rows) + "\n"
+
+
 def console_scripts() -> dict[str, str]:
     """``name → module:function`` from pyproject.toml's [project.scripts] (tomllib needs 3.11)."""
     toml = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
@@ -303,6 +317,7 @@ GENERATORS: dict[str, Callable[[SimpleNamespace], str]] = {
     "scenario-keys": scenario_keys,
     "plant-keys": plant_keys,
     "cli": cli_reference,
+    "attacks": attack_table,
 }
 
 
