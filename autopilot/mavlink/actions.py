@@ -29,6 +29,7 @@ from .params import ParamService
 from .statustext import StatusTextService
 from .streams import Builders
 from .telemetry import TelemetryService
+from .validate import ALT_AMSL, ANGLE, RADIUS, SPEED, YAW, Reach, first, lat_lon, optional
 
 M = mavlink
 FORCE_MAGIC = 21196  # COMPONENT_ARM_DISARM param2 that forces arming / disarming
@@ -159,9 +160,13 @@ class ActionService:
         alt = a.opt(7)
         if ll is None and alt is None and yaw is None:
             return _res(self.c.hold())
-        for v, name in ((speed, "speed"), (yaw, "yaw"), (alt, "altitude")):
-            if v is not None and not math.isfinite(v):
-                return M.MAV_RESULT_DENIED, f"{name} {v} is not finite"
+        amsl = alt + self.b.home_alt(self.tm.snapshot) if alt is not None and a.frame in RELATIVE_ALT_FRAMES else alt
+        why = first(optional(SPEED, speed if speed is None or speed >= 0.0 else math.nan, "speed (param1)"),
+                    optional(YAW, yaw, "yaw (param4)"),
+                    lat_lon(ll[0], ll[1], "target") if ll is not None else None,
+                    optional(ALT_AMSL, amsl, "altitude (param7, AMSL)"))
+        if why is not None:
+            return M.MAV_RESULT_DENIED, why
         lat, lon = ll if ll is not None else (math.nan, math.nan)
         if speed is not None and speed > 0.0:
             r = self.c.set_speed(speed, 1)
@@ -184,20 +189,35 @@ class ActionService:
             return M.MAV_RESULT_ACCEPTED  # unset = "no change"
         if kind is not None and not (math.isfinite(kind) and kind == int(kind) and 0 <= kind <= 3):
             return M.MAV_RESULT_DENIED, f"DO_CHANGE_SPEED speed type {kind} (param1): allowed 0..3"
-        if not math.isfinite(speed):
-            return M.MAV_RESULT_DENIED, f"DO_CHANGE_SPEED speed {speed} (param2) is not finite"
+        if speed not in (-1.0, -2.0):  # −1 keep, −2 default
+            why = SPEED.check(speed, "speed (param2)")
+            if why is not None:
+                return M.MAV_RESULT_DENIED, why
         return _res(self.c.set_speed(speed, int(kind) if kind is not None else 1))
 
     def set_home(self, link: Link, peer: Peer, a: CommandArgs):
-        use_current = a.opt(1) == 1.0
-        if use_current:
-            return _res(self.c.set_home())
+        """DO_SET_HOME: param1 1 = here, else lat/lon/alt (AMSL; above home in a relative
+        frame). A home the vehicle could not return to is refused (validate.py: latitude,
+        altitude AMSL, and within MIS_DIST_MAX / MIS_ALT_MAX of the vehicle)."""
+        p1 = a.opt(1)
+        if p1 not in (None, 0.0, 1.0):
+            return M.MAV_RESULT_DENIED, f"param1 {p1:g}: 1 (here) or 0 (the given position)"
+        snap = self.tm.snapshot
+        if p1 == 1.0:
+            why = ALT_AMSL.check(self.b.global_pos(snap)[2], "current altitude") if snap.valid else None
+            return (M.MAV_RESULT_DENIED, why) if why else _res(self.c.set_home())
         ll = a.lat_lon()
         alt = a.opt(7)
         if ll is None or alt is None or not math.isfinite(alt):
             return M.MAV_RESULT_DENIED, "DO_SET_HOME needs param1=1 or a latitude, longitude and altitude"
         if a.frame in RELATIVE_ALT_FRAMES:
-            alt += self.b.home_alt(self.tm.snapshot)
+            alt += self.b.home_alt(snap)
+        why = first(lat_lon(ll[0], ll[1], "home"), ALT_AMSL.check(alt, "home altitude (param7)"))
+        if why is None and snap.valid:
+            local = self.b.origin(snap).to_local(ll[0], ll[1], alt)
+            why = Reach.of(self.c.params).check("home", local, snap.pos, "the vehicle")
+        if why is not None:
+            return M.MAV_RESULT_DENIED, why
         return _res(self.c.set_home(ll[0], ll[1], alt))
 
     # ------------------------------------------------------------------ orbit
@@ -213,6 +233,10 @@ class ActionService:
             return M.MAV_RESULT_DENIED, f"yaw behaviour {yb:g} (param3): allowed 0..5"
         if speed is not None and speed < 0.0:
             return M.MAV_RESULT_DENIED, f"speed {speed:g} m/s (param2) must be ≥ 0 (direction: the radius' sign)"
+        why = first(optional(RADIUS, radius, "radius (param1)"), optional(SPEED, speed, "speed (param2)"),
+                    optional(ANGLE, angle, "angle (param4)"))
+        if why is not None:
+            return M.MAV_RESULT_DENIED, why
         if speed == 0.0:
             speed = None  # 0: "default", as PX4 reads it
         centre = None
@@ -222,10 +246,11 @@ class ActionService:
         if ll is not None:
             if origin is None:
                 return M.MAV_RESULT_DENIED, "orbit centre given but no geodetic origin"
-            if not (-90.0 <= ll[0] <= 90.0 and -180.0 <= ll[1] <= 180.0):
-                return M.MAV_RESULT_DENIED, f"orbit centre {ll[0]}, {ll[1]} out of range"
             if alt is not None and a.frame in RELATIVE_ALT_FRAMES:
                 alt += self.b.home_alt(self.tm.snapshot)
+            why = first(lat_lon(ll[0], ll[1], "orbit centre"), optional(ALT_AMSL, alt, "orbit altitude (param7, AMSL)"))
+            if why is not None:
+                return M.MAV_RESULT_DENIED, why
             x, y, z = origin.to_local(ll[0], ll[1], alt if alt is not None else origin.alt)
             centre = (x, y, z if alt is not None else math.nan)
         elif alt is not None:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import development as mavlink
 
+from .guard import ErrorCounter
 from .links import Link, Peer
 from .outbox import Outbox
 from .statustext import StatusTextService
@@ -94,6 +95,7 @@ class CommandService:
         self.failed = 0
         self.refused = 0
         self.accepted = 0
+        self.errors = ErrorCounter("command")  # handlers that raised, by command name
         self.handlers = {"COMMAND_LONG": self._on_long, "COMMAND_INT": self._on_int}
 
     def register(self, command: int, handler: Handler) -> None:
@@ -140,7 +142,7 @@ class CommandService:
             try:
                 r = h(link, peer, args)
             except Exception:
-                log.exception("command %s failed", _cmd_name(args.command))
+                self.errors.record(_cmd_name(args.command))  # logged once per command (guard.py)
                 r = (mavlink.MAV_RESULT_FAILED, "internal error")
             result, reason = (r, "") if isinstance(r, int) else r
             if result == mavlink.MAV_RESULT_ACCEPTED:

@@ -41,6 +41,7 @@ from pymavlink.dialects.v20 import development as mavlink
 from autopilot.commander.mission import MissionItem
 
 from .commands import GLOBAL_FRAMES, CommandArgs, CommandService
+from .fit import Fitter
 from .links import Link, Peer
 from .outbox import Outbox
 from .statustext import StatusTextService
@@ -52,6 +53,7 @@ from .storage import (
     remove_stale_temps,
     seal,
 )
+from .validate import ITEM_Z, LAT, LOCAL_XY, LON, PARAM_XY, optional
 
 log = logging.getLogger(__name__)
 M = mavlink
@@ -170,6 +172,39 @@ def check_finite(m) -> int | None:
     return None
 
 
+def check_values(m) -> tuple[int, str] | None:
+    """(MAV_MISSION_RESULT, reason) for a field the item cannot carry on either wire form
+    (MISSION_ITEM_INT and MISSION_ITEM) or that no vehicle could fly (validate.py), else None.
+
+    Why here: an item is stored and served back as it came, so a legacy MISSION_ITEM x = 1e30
+    in an item without a position was saved and then could not be packed as MISSION_ITEM_INT,
+    and the plan could not be downloaded any more. The commander judges plans further (its
+    MIS_DIST_MAX, MIS_ALT_MAX); fences and rally points get at least these checks."""
+    code = check_finite(m)
+    if code is not None:
+        return code, "an infinite field"
+    is_int = m.get_type() == "MISSION_ITEM_INT"
+    x, y = float(m.x), float(m.y)
+    if m.frame in GLOBAL_FRAMES:
+        if is_int:
+            x, y = x * 1e-7, y * 1e-7
+        why_x, why_y = optional(LAT, x, "x (latitude)"), optional(LON, y, "y (longitude)")
+    elif m.frame in LOCAL_SCALED_FRAMES:
+        if is_int:
+            x, y = x * 1e-4, y * 1e-4
+        why_x, why_y = optional(LOCAL_XY, x, "x"), optional(LOCAL_XY, y, "y")
+    else:
+        why_x, why_y = optional(PARAM_XY, x, "x (param5)"), optional(PARAM_XY, y, "y (param6)")
+    if why_x is not None:
+        return M.MAV_MISSION_INVALID_PARAM5_X, why_x
+    if why_y is not None:
+        return M.MAV_MISSION_INVALID_PARAM6_Y, why_y
+    why_z = optional(ITEM_Z, m.z, "z (param7)")
+    if why_z is not None:
+        return M.MAV_MISSION_INVALID_PARAM7, why_z
+    return None
+
+
 # ---------------------------------------------------------------------- state
 @dataclass(slots=True)
 class _Upload:
@@ -265,6 +300,7 @@ class MissionService:
         # recently finished uploads: (peer address, mission_type) → (count, result, wall time)
         self._finished: dict[tuple, tuple[int, int, float]] = {}
         self.acks_resent = 0
+        self.fit = Fitter()  # served items are clamped to their wire ranges (fit.py)
         self.handlers = {
             "MISSION_COUNT": self._on_count,
             "MISSION_ITEM_INT": self._on_item,
@@ -352,17 +388,18 @@ class MissionService:
             if m.seq > up.next_seq:
                 self._request(up)  # ask again for the one we need
             return
-        bad = check_finite(m)
-        if bad is None and up.mission_type == FENCE and m.command not in FENCE_COMMANDS:
-            bad = M.MAV_MISSION_UNSUPPORTED
-        if bad is None and up.mission_type == RALLY and m.command not in RALLY_COMMANDS:
-            bad = M.MAV_MISSION_UNSUPPORTED
-        if bad is not None:
+        checked = check_values(m)
+        if checked is None and up.mission_type == FENCE and m.command not in FENCE_COMMANDS:
+            checked = M.MAV_MISSION_UNSUPPORTED, f"command {m.command} is not a fence item"
+        if checked is None and up.mission_type == RALLY and m.command not in RALLY_COMMANDS:
+            checked = M.MAV_MISSION_UNSUPPORTED, f"command {m.command} is not a rally point"
+        if checked is not None:
+            bad, why = checked
             self.refused += 1
             self.upload = None
             self.text.warning(
-                f"{TYPE_NAMES[up.mission_type].capitalize()} item {m.seq} refused: "
-                f"{M.enums['MAV_MISSION_RESULT'][bad].name}"
+                f"{TYPE_NAMES[up.mission_type].capitalize()} item {m.seq} refused: {why} "
+                f"({M.enums['MAV_MISSION_RESULT'][bad].name})"
             )
             self._ack(link, peer, bad, up.mission_type)
             return
@@ -432,13 +469,11 @@ class MissionService:
             self._ack(link, peer, M.MAV_MISSION_INVALID_SEQUENCE, mt)
             return
         cur = mt == PLAN and m.seq == self._mission_seq
-        self.out.reply(
-            link,
-            peer,
-            item_to_wire(
-                items[m.seq], m.get_type() == "MISSION_REQUEST_INT", (peer.sysid, peer.compid), cur
-            ),
+        msg = item_to_wire(
+            items[m.seq], m.get_type() == "MISSION_REQUEST_INT", (peer.sysid, peer.compid), cur
         )
+        self.fit.fit(msg)  # an item stored before its values were checked still goes out
+        self.out.reply(link, peer, msg)
 
     def _on_ack(self, link: Link, peer: Peer, m) -> None:
         # End of a download (or a ground station aborting our upload).

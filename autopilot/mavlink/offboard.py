@@ -39,6 +39,7 @@ from .links import Link, Peer
 from .statustext import StatusTextService
 from .streams import Builders
 from .telemetry import TelemetryService
+from .validate import ACC, ALT_AMSL, VEL, YAW, YAW_RATE, Reach, first, lat_lon, optional, vector
 
 M = mavlink
 Vec3 = tuple[float, float, float]
@@ -157,6 +158,10 @@ class OffboardService:
         acc = _group(mask, ACC_IGNORE, (m.afx, m.afy, m.afz), "acceleration")
         yaw = _scalar(mask, YAW_IGNORE, m.yaw, "yaw")
         rate = _scalar(mask, RATE_IGNORE, m.yaw_rate, "yaw rate")
+        why = first(vector(VEL, vel, "velocity"), vector(ACC, acc, "acceleration"),
+                    optional(YAW, yaw), optional(YAW_RATE, rate))
+        if why is not None:
+            raise _Refused(why)
         return vel, acc, yaw, rate
 
     def _on_local(self, link: Link, peer: Peer, m) -> None:
@@ -194,10 +199,11 @@ class OffboardService:
                 if not math.isfinite(m.alt):
                     raise _Refused(f"position: non-finite altitude {m.alt}")
                 lat, lon = m.lat_int * 1e-7, m.lon_int * 1e-7
-                if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
-                    raise _Refused(f"position: latitude/longitude {lat}, {lon} out of range")
                 snap = self.tm.snapshot
                 alt = m.alt + self.builders.home_alt(snap) if GLOBAL_FRAMES[m.coordinate_frame] else m.alt
+                why = first(lat_lon(lat, lon, "position"), ALT_AMSL.check(alt, "position altitude AMSL"))
+                if why is not None:
+                    raise _Refused(why)
                 pos_nwu = self.builders.origin(snap).to_local(lat, lon, alt)
             vel, acc, yaw, rate = self._common(m)
         except _Refused as e:
@@ -209,7 +215,16 @@ class OffboardService:
         if pos_nwu is None and vel_ned is None and acc_ned is None and yaw_ned is None and rate_ned is None:
             self._refuse("nothing set (every field ignored)")
             return
-        t = self.tm.snapshot.t
+        snap = self.tm.snapshot
+        if pos_nwu is not None and self.commander is not None:
+            # within the vehicle's reach of home (validate.py): MIS_DIST_MAX, MIS_ALT_MAX
+            ref, ref_name = (snap.home.local, "home") if snap.home is not None else (snap.pos, "the vehicle")
+            probe = tuple(c if math.isfinite(c) else r for c, r in zip(pos_nwu, ref, strict=True))
+            why = Reach.of(self.commander.params).check("position", probe, ref, ref_name)
+            if why is not None:
+                self._refuse(why)
+                return
+        t = snap.t
         vel = vec_flip(vel_ned) if vel_ned is not None else None
         acc = vec_flip(acc_ned) if acc_ned is not None else None
         yaw = wrap_pi(-yaw_ned) if yaw_ned is not None else None  # ψ_nwu = −ψ_ned

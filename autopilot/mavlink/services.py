@@ -9,7 +9,10 @@ in the socket buffer instead of delaying control.
 Input filtering (counted in ``stats``): messages addressed to another system or component are
 ignored; our own echo (same sysid/compid) is ignored; a message without a handler is counted as
 unhandled; malformed, truncated and unknown packets are counted per link (``Link.stats``).
-A handler that raises is logged and counted, never propagated into the control loop.
+A handler, a stream builder or a service's poll that raises is counted by name and logged once
+(guard.py), never propagated into the control loop: ``errors()`` gives the counts, and
+NAMED_VALUE_FLOAT ``MAV_ERR`` / ``MAV_SAT`` carry the totals of those and of the fields the
+encoders had to saturate (fit.py).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from .actions import ActionService
 from .commands import CommandService
 from .ftp import FtpService
 from .ftp_files import ServedRoot
+from .guard import ErrorCounter
 from .identity import IdentityService
 from .links import Endpoint, Link, Peer
 from .logs import LogService
@@ -90,7 +94,7 @@ class ServiceStats:
     rx_other_target: int = 0
     rx_own_echo: int = 0
     rx_unhandled: int = 0
-    handler_errors: int = 0
+    handler_errors: int = 0  # handlers that raised (by message: MavlinkServices.handler_failures)
 
 
 class MavlinkServices:
@@ -127,6 +131,8 @@ class MavlinkServices:
             ln if isinstance(ln, Link) else Link(ln, sysid, compid, tap=tap) for ln in links
         ]
         self.stats = ServiceStats()
+        self.handler_failures = ErrorCounter("handler")  # by message name
+        self.poll_failures = ErrorCounter("service poll")  # by service
         self.out = Outbox(self.links)
         self.text = StatusTextService(self.out)
         # MAVLink 2 signing: one key for every link (signing.py); the file is read before
@@ -156,6 +162,7 @@ class MavlinkServices:
         self.missions = MissionService(
             commander, self.out, self.text, self.commands, MissionStore(mission_file, self._writer)
         )
+        self.missions.fit = self.telemetry.fit  # one count of saturated fields (fit.py)
         self.actions = ActionService(
             commander, self.commands, self.telemetry, self.builders, self.modes, self.params, self.text
         )
@@ -243,20 +250,23 @@ class MavlinkServices:
             # simulated time. While the last beat is fresh on the wall clock the GCS counts as
             # heard at every tick, so a SITL at N× real time does not mistake 1 Hz for silence.
             self._gcs_heartbeat(snap.t)
-        for ev in snap.events:
-            self.text.say(ev.severity, ev.text)
-        for seq in snap.reached:
-            self.missions.item_reached(seq)
+        try:
+            for ev in snap.events:
+                self.text.say(ev.severity, ev.text)
+            for seq in snap.reached:
+                self.missions.item_reached(seq)
+        except Exception:
+            self.poll_failures.record("events")
         self._update_comm_counters()
-        self.identity.poll()
-        self.missions.poll(
-            now, snap.mission_seq, lambda: self.builders.mission_current(snap)
-        )
-        self.telemetry.poll(now, self.links)
-        self.params.poll()
-        self.ftp.poll(now)
-        self.logs.poll()
-        self.text.poll()
+        guarded = self._guarded
+        guarded("identity", self.identity.poll)
+        guarded("missions", lambda: self.missions.poll(
+            now, snap.mission_seq, lambda: self.builders.mission_current(snap)))
+        guarded("telemetry", lambda: self.telemetry.poll(now, self.links))
+        guarded("params", self.params.poll)
+        guarded("ftp", lambda: self.ftp.poll(now))
+        guarded("logs", self.logs.poll)
+        guarded("statustext", self.text.poll)
         if int(now) != int(getattr(self, "_last_expire", -1.0)):
             self._last_expire = now
             for link in self.links:
@@ -288,8 +298,32 @@ class MavlinkServices:
             h(link, peer, msg)
         except Exception:
             self.stats.handler_errors += 1
-            log.exception("handling %s from %s failed", name, peer.addr)
-        self.telemetry.flush_requested()
+            self.handler_failures.record(name)
+        self._guarded("requested messages", self.telemetry.flush_requested)
+
+    def _guarded(self, name: str, fn: Callable[[], object]) -> None:
+        """One service's part of the pass: an exception is counted and logged once (guard.py),
+        and the pass goes on with the next service."""
+        try:
+            fn()
+        except Exception:
+            self.poll_failures.record(name)
+
+    def errors(self) -> dict[str, int]:
+        """Every exception caught in the services, by where (``handler MSG``, ``stream MSG``,
+        ``command CMD``, ``service poll NAME``) → count."""
+        out: dict[str, int] = {}
+        for ec in (self.handler_failures, self.telemetry.errors, self.commands.errors,
+                   self.poll_failures):
+            for k, n in ec.counts.items():
+                out[f"{ec.what} {k}"] = n
+        return out
+
+    def _update_error_counters(self) -> None:
+        b = self.builders
+        b.service_errors = (self.handler_failures.total + self.telemetry.errors.total
+                            + self.commands.errors.total + self.poll_failures.total)
+        b.saturated_fields = self.telemetry.fit.stats.fields  # missions share this Fitter
 
     def _on_heartbeat(self, link: Link, peer: Peer, msg) -> None:
         """A ground station's HEARTBEAT keeps the commander's GCS-link-loss failsafe quiet
@@ -351,6 +385,7 @@ class MavlinkServices:
             self.text.warning(text)
 
     def _update_comm_counters(self) -> None:
+        self._update_error_counters()
         bad = sum(ln.stats.rx_bad + ln.stats.rx_truncated for ln in self.links)
         total = sum(ln.stats.rx_datagrams for ln in self.links)
         self.builders.comm_errors = bad

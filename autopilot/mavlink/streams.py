@@ -24,7 +24,8 @@ Every frame change goes through ``simlink.frames`` and every global position thr
   last report window (ms unless stated): ``TICK_DT``
   mean period, ``TICK_DTMX`` max period, ``TICK_CPU`` mean compute, ``TICK_CPUMX`` max compute,
   ``TICK_LATMX`` max lateness (NaN when unpaced), ``TICK_MISS`` missed ticks and ``TICK_N``
-  ticks since start (counts).
+  ticks since start (counts); ``MAV_ERR`` exceptions the MAVLink services caught (guard.py)
+  and ``MAV_SAT`` telemetry fields saturated to their wire range (fit.py), both since start.
 """
 
 from __future__ import annotations
@@ -97,6 +98,8 @@ class Builders:
         self._global: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.comm_drop = 0  # 0.01 % units, set by the services from the link counters
         self.comm_errors = 0
+        self.service_errors = 0  # exceptions caught in the services (guard.py), set by them
+        self.saturated_fields = 0  # fields the encoders clamped (fit.py), set by the services
         self._hr_mag_samples = 0  # sample counts at the previous HIGHRES_IMU
         self._hr_baro_samples = 0
 
@@ -460,6 +463,8 @@ class Builders:
             )
             out.append(M.MAVLink_named_value_float_message(ms, b"CTL_SAT", float(bits)))
             out.append(M.MAVLink_named_value_float_message(ms, b"CTL_TZ", c.thrust))
+        out.append(M.MAVLink_named_value_float_message(ms, b"MAV_ERR", float(self.service_errors)))
+        out.append(M.MAVLink_named_value_float_message(ms, b"MAV_SAT", float(self.saturated_fields)))
         st = snap.tick_stats
         if st is None:
             return out

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import development as mavlink
 
 from .commands import CommandArgs, CommandService
+from .fit import Fitter
+from .guard import ErrorCounter
 from .links import Link, Peer
 from .outbox import Outbox
 from .vehicle import VehicleSnapshot
@@ -72,6 +74,8 @@ class TelemetryService:
         self._earliest = -math.inf
         self.snapshot = VehicleSnapshot()
         self._after_ack: list[tuple[Link, Peer, list]] = []
+        self.fit = Fitter()  # every built message is clamped to its wire ranges (fit.py)
+        self.errors = ErrorCounter("stream")  # builders that raised, by message name
         commands.register(M.MAV_CMD_SET_MESSAGE_INTERVAL, self._cmd_set_interval)
         commands.register(M.MAV_CMD_GET_MESSAGE_INTERVAL, self._cmd_get_interval)
         commands.register(M.MAV_CMD_REQUEST_MESSAGE, self._cmd_request_message)
@@ -129,13 +133,23 @@ class TelemetryService:
 
     # ------------------------------------------------------------------ requests
     def build(self, msgid: int, arg: float | None = None) -> list:
+        """The message(s) of `msgid` now; a builder that raises is counted (guard.py) and
+        gives nothing this time, and every message is fitted to its wire ranges (fit.py)."""
         b = self._builders.get(msgid)
         if b is None:
             return []
-        r = b(self.snapshot, arg)
+        try:
+            r = b(self.snapshot, arg)
+        except Exception:
+            self.errors.record(_msg_name(msgid))
+            return []
         if r is None:
             return []
-        return r if isinstance(r, list) else [r]
+        msgs = r if isinstance(r, list) else [r]
+        fit = self.fit.fit
+        for m in msgs:
+            fit(m)
+        return msgs
 
     def _cmd_request_message(self, link: Link, peer: Peer, a: CommandArgs):
         msgid = a.opt(1)
@@ -212,9 +226,17 @@ class TelemetryService:
                         msgs = self.build(msgid)
                         built[msgid] = msgs
                     for m in msgs:
-                        link.send(m)
+                        try:
+                            link.send(m)
+                        except Exception:  # a field fit.py does not know how to clamp
+                            self.errors.record(_msg_name(msgid) + " (send)")
                     # keep the phase, but never try to catch up a backlog
                     s.due = s.due + s.interval if now - s.due < s.interval else now + s.interval
                 if s.due < earliest:
                     earliest = s.due
         self._earliest = earliest
+
+
+def _msg_name(msgid: int) -> str:
+    cls = M.mavlink_map.get(msgid)
+    return cls.msgname if cls is not None else f"message {msgid}"
