@@ -9,6 +9,7 @@ MAVLink 2 (or 1), used the way QGroundControl, MAVSDK and MAVProxy use the link.
 
 from __future__ import annotations
 
+import math
 import socket
 import threading
 import time
@@ -276,3 +277,28 @@ def connect(tmp: Path, n_clients: int = 1, mavlink1: bool = False, **kw):
         c.vehicle = ("127.0.0.1", port)
     v.start()
     return v, clients
+
+
+def hover(v: Vehicle, ctl: GcsClient, alt: float = 2.0, timeout: float = 60.0) -> tuple[float, float, float]:
+    """Arm, take off to `alt` and wait for a settled hover (the client's heartbeats keep the
+    GCS-loss failsafe quiet); return the hover position (the simulator's, NWU)."""
+    with v.lock:
+        v.parts.registry.set("COM_DISARM_PRFLT", -1.0)
+    ctl.heartbeat()
+    assert ctl.recv("HEARTBEAT", 30) is not None
+    t_end = time.monotonic() + timeout
+    while True:
+        assert time.monotonic() < t_end, "not armed"
+        ctl.heartbeat()
+        ack = ctl.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout=0.5)
+        if ack is not None and ack.result == M.MAV_RESULT_ACCEPTED:
+            break
+    ack = ctl.command_long(M.MAV_CMD_NAV_TAKEOFF, *([math.nan] * 6), alt)
+    assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+    t_end = time.monotonic() + timeout
+    t_min = v.sim.t + 6.0
+    while not (v.sim.t > t_min and abs(v.sim.pos[2] - alt) < 0.05 and math.hypot(*v.sim.vel) < 0.05):
+        assert time.monotonic() < t_end, f"no hover: pos {v.sim.pos}"
+        ctl.heartbeat()
+        ctl.collect("HEARTBEAT", 0.1)
+    return v.sim.pos
