@@ -42,6 +42,7 @@ def _load() -> SimpleNamespace:
     from autopilot.mavlink import DEFAULT_RATES_HZ, MavlinkServices
     from autopilot.mavlink.adapter import CoreSnapshotSource
     from autopilot.mavlink.services import API_LINK_NAME, LINK_RATES_HZ
+    from autopilot.mavlink.validate import limits_table
     from sitl_tools import scenario
     from vehicle_sim.sim_config import TOP_KEYS as PLANT_TOP_KEYS
     return SimpleNamespace(
@@ -49,7 +50,7 @@ def _load() -> SimpleNamespace:
         FAILSAFES=FAILSAFES, ACTION_NAMES=ACTION_NAMES,
         DEFAULT_RATES_HZ=DEFAULT_RATES_HZ, MavlinkServices=MavlinkServices,
         LINK_RATES_HZ=LINK_RATES_HZ, API_LINK_NAME=API_LINK_NAME,
-        CoreSnapshotSource=CoreSnapshotSource,
+        CoreSnapshotSource=CoreSnapshotSource, limits_table=limits_table,
         PLANT_TOP_KEYS=PLANT_TOP_KEYS, SCENARIO_TOP_KEYS=scenario.TOP_KEYS)
 
 
@@ -318,6 +319,7 @@ GENERATORS: dict[str, Callable[[SimpleNamespace], str]] = {
     "plant-keys": plant_keys,
     "cli": cli_reference,
     "attacks": attack_table,
+    "input-limits": lambda ns: ns.limits_table(),
 }
 
 

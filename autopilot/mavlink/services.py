@@ -243,8 +243,11 @@ class MavlinkServices:
         self.missions.now = now
         self.ftp.now = now
         for link in self.links:
-            for peer, msg in link.receive(now, self.max_rx):
-                self._dispatch(link, peer, msg)
+            try:
+                for peer, msg in link.receive(now, self.max_rx):
+                    self._dispatch(link, peer, msg)
+            except Exception:  # the handlers are guarded in _dispatch: this is the rest of it
+                self.poll_failures.record(f"receive on {link.name}")
         if now - self._gcs_heard_wall <= GCS_FRESH_WALL_S and self._gcs_heartbeat is not None:
             # Ground stations beat at 1 Hz of *wall* time; the commander's loss timer runs on
             # simulated time. While the last beat is fresh on the wall clock the GCS counts as

@@ -29,7 +29,7 @@ INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 
 @dataclass(frozen=True, slots=True)
 class Limit:
-    """A closed range for one kind of field."""
+    """A closed range for one kind of field (`unit` in ASCII: it goes into STATUSTEXT)."""
 
     name: str
     lo: float
@@ -41,20 +41,26 @@ class Limit:
         """None if `v` is finite and within [lo, hi], else the reason naming `what` (the field)."""
         if math.isfinite(v) and self.lo <= v <= self.hi:
             return None
-        return f"{what or self.name} {v:g}{self.unit_sep} not in [{self.lo:g}, {self.hi:g}]{self.unit_sep}"
+        return (f"{what or self.name} {v:g}{self.unit_sep} not in "
+                f"[{_num(self.lo)}, {_num(self.hi)}]{self.unit_sep}")
 
     @property
     def unit_sep(self) -> str:
         return f" {self.unit}" if self.unit else ""
 
 
-LAT = Limit("latitude", -90.0, 90.0, "°", "WGS84")
-LON = Limit("longitude", -180.0, 180.0, "°", "WGS84")
+def _num(v: float) -> str:
+    """A limit as text: exact for the int32 bounds, short for the rest."""
+    return f"{v:.10g}"
+
+
+LAT = Limit("latitude", -90.0, 90.0, "deg", "WGS84")
+LON = Limit("longitude", -180.0, 180.0, "deg", "WGS84")
 #: Dead Sea shore to far above any terrain; int32 mm fields hold ±2147 km
 ALT_AMSL = Limit("altitude AMSL", -1000.0, 20000.0, "m", "below the lowest ground, above any flight")
 SPEED = Limit("speed", 0.0, 100.0, "m/s", "hard ceiling; below it the MPC_*_VEL_MAX clamp applies")
 VEL = Limit("velocity", -100.0, 100.0, "m/s", "each component; the stream retimer fits the rest")
-ACC = Limit("acceleration", -100.0, 100.0, "m/s²", "each component, ≈ 10 g")
+ACC = Limit("acceleration", -100.0, 100.0, "m/s^2", "each component, about 10 g")
 YAW = Limit("yaw", -2.0 * math.pi, 2.0 * math.pi, "rad", "one turn either way (−π..π or 0..2π)")
 YAW_RATE = Limit("yaw rate", -20.0, 20.0, "rad/s", "far above the attitude loop's reach")
 RADIUS = Limit("orbit radius", -100000.0, 100000.0, "m", "MIS_DIST_MAX's own maximum")
@@ -129,5 +135,5 @@ def limits_table() -> str:
     """The fixed limits as a markdown table (docs/generate.py: docs/mavlink.md)."""
     rows = ["| field | min | max | unit | why |", "|---|---|---|---|---|"]
     for lim in LIMITS:
-        rows.append(f"| {lim.name} | {lim.lo:g} | {lim.hi:g} | {lim.unit} | {lim.why} |")
+        rows.append(f"| {lim.name} | {_num(lim.lo)} | {_num(lim.hi)} | {lim.unit} | {lim.why} |")
     return "\n".join(rows) + "\n"

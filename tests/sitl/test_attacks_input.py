@@ -164,6 +164,11 @@ def test_attack_home_lat90_alt1e6_during_return(sitl):
                     check=False)
     assert res == M.MAV_RESULT_DENIED
     why = _text(c, since, "DO_SET_HOME")
+    since = time.monotonic()  # the same latitude at a sane altitude: beyond the vehicle's reach
+    res = c.command(M.MAV_CMD_DO_SET_HOME, 0, math.nan, math.nan, math.nan, 90.0, home0[1],
+                    home0[2], check=False)
+    assert res == M.MAV_RESULT_DENIED
+    why2 = _text(c, since, "MIS_DIST_MAX")
     c.wait_until(lambda tm: not tm.armed, 30, "landed and disarmed at home")
     assert sitl.alive()
     assert c.tm.system_status != M.MAV_STATE_EMERGENCY
@@ -173,8 +178,9 @@ def test_attack_home_lat90_alt1e6_during_return(sitl):
     hn, he, _ = c.tm.home_local_ned
     miss = math.hypot(n - hn, e - he)
     assert miss < HOVER_TOL_M, miss
-    record("input_home_lat90_return", "DO_SET_HOME lat 90, alt 1e6 m during Return",
-           f"DENIED, STATUSTEXT '{why}'; landed at home and disarmed, not EMERGENCY",
+    record("input_home_lat90_return", "DO_SET_HOME lat 90, alt 1e6 m during Return (and lat 90 "
+           "at home's altitude)", f"both DENIED, STATUSTEXT '{why}' and '{why2}'; landed at "
+           "home and disarmed, not EMERGENCY",
            landing_err_m=miss)
 
 
