@@ -463,8 +463,6 @@ class Builders:
             )
             out.append(M.MAVLink_named_value_float_message(ms, b"CTL_SAT", float(bits)))
             out.append(M.MAVLink_named_value_float_message(ms, b"CTL_TZ", c.thrust))
-        out.append(M.MAVLink_named_value_float_message(ms, b"MAV_ERR", float(self.service_errors)))
-        out.append(M.MAVLink_named_value_float_message(ms, b"MAV_SAT", float(self.saturated_fields)))
         st = snap.tick_stats
         if st is None:
             return out
@@ -478,6 +476,8 @@ class Builders:
             (b"TICK_LATMX", w.late_max * 1e3 if st.speed > 0.0 else math.nan),
             (b"TICK_MISS", float(st.missed)),
             (b"TICK_N", float(st.ticks)),
+            (b"MAV_ERR", float(self.service_errors)),
+            (b"MAV_SAT", float(self.saturated_fields)),
         ):
             out.append(M.MAVLink_named_value_float_message(ms, name, value))
         w.reset()  # the next report covers the next window

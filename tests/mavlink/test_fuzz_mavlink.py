@@ -107,6 +107,7 @@ def _restart_loads_state(tmp_path) -> dict[str, str | None]:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(FUZZ_WALL_CAP_S + 120.0)  # the long run outlasts pytest-timeout's default
 @pytest.mark.parametrize("signed", [False, True], ids=["unsigned", "signed"])
 def test_fuzz_both_ports_while_hovering(tmp_path, caplog, signed):
     caplog.set_level(logging.ERROR)
