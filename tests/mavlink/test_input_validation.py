@@ -66,6 +66,30 @@ def test_commands_beyond_the_limits_are_denied(vehicle):
     assert v.services.errors() == {}
 
 
+def test_offboard_setpoints_beyond_the_limits_are_refused(vehicle):
+    v, c = vehicle
+    ofb = v.services.offboard
+    pos_only = 0b1101_1111_1000  # position given, the rest ignored (bit 9, force, clear)
+    vel_only = 0b1101_1100_0111
+    cases = ((pos_only, (5000.0, 0.0, -2.0), (0.0, 0.0, 0.0), "MIS_DIST_MAX"),
+             (pos_only, (0.0, 0.0, -1000.0), (0.0, 0.0, 0.0), "MIS_ALT_MAX"),
+             (vel_only, (0.0, 0.0, 0.0), (1e30, 0.0, 0.0), "velocity x"))
+    for mask, pos, vel, needle in cases:
+        r0 = ofb.refused
+        ofb._last_warn = -math.inf  # each refusal said (the 5 s rate limit is tested elsewhere)
+        mark = c.mark()
+        c.send(M.MAVLink_set_position_target_local_ned_message(
+            0, 1, 1, M.MAV_FRAME_LOCAL_NED, mask, *pos, *vel, 0.0, 0.0, 0.0, 0.0, 0.0))
+        assert c.recv_text(lambda t, n=needle: n in t, 3, since=mark) is not None, needle
+        assert ofb.refused == r0 + 1
+    c.send(M.MAVLink_set_position_target_global_int_message(
+        0, 1, 1, M.MAV_FRAME_GLOBAL_INT, pos_only, int(47.3977e7), int(8.5456e7), 1e9,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    ofb._last_warn = -math.inf
+    assert c.recv_text(lambda t: "altitude AMSL" in t, 3) is not None
+    assert ofb.accepted == 0 and v.services.errors() == {}
+
+
 def _legacy_item(seq, frame, cmd, x, y, z, mt):
     return M.MAVLink_mission_item_message(1, 1, seq, frame, cmd, 0, 1, 0, 0, 0, 0, x, y, z, mt)
 
