@@ -161,7 +161,8 @@ class ActionService:
         if ll is None and alt is None and yaw is None:
             return _res(self.c.hold())
         amsl = alt + self.b.home_alt(self.tm.snapshot) if alt is not None and a.frame in RELATIVE_ALT_FRAMES else alt
-        why = first(optional(SPEED, speed if speed is None or speed >= 0.0 else math.nan, "speed (param1)"),
+        # speed: negative (−1) is "default"; yaw and altitude NaN are "keep"
+        why = first(optional(SPEED, speed if speed is not None and speed >= 0.0 else None, "speed (param1)"),
                     optional(YAW, yaw, "yaw (param4)"),
                     lat_lon(ll[0], ll[1], "target") if ll is not None else None,
                     optional(ALT_AMSL, amsl, "altitude (param7, AMSL)"))

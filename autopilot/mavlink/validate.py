@@ -1,4 +1,4 @@
-"""The limits every incoming value is checked against, in one place (docs/mavlink.md, "Input limits").
+"""The limits every incoming value is checked against, in one place (docs/mavlink.md, "Bad input").
 
 Why one table: a value the vehicle cannot represent or fly must be refused where it enters,
 with a reason that names the field and the limit, not discovered later by an encoder that
@@ -9,9 +9,10 @@ autopilot) or by a ground station that cannot download what was stored. Two kind
   and hard ceilings far above anything this airframe flies (a speed of 100 m/s). Below the
   ceiling, the parameter maxima apply as the commander has them (a cruise speed above
   MPC_XY_VEL_MAX is clamped, as PX4 does);
-- the vehicle's reach (`Reach`), from its parameters: a new home, an offboard position or a rally
-  point within MIS_DIST_MAX horizontally and MIS_ALT_MAX vertically of where the vehicle is
-  (home) now, so a Return is never sent 10,000 km away.
+- the vehicle's reach (`Reach`), from its parameters: a new home within MIS_DIST_MAX
+  horizontally and MIS_ALT_MAX vertically of where the vehicle is now, an offboard position of
+  home, so a Return is never sent 10,000 km away. (Rally points get the fixed limits only: they
+  are kept and served, not flown to.)
 
 Every check returns None (fine) or the reason as text; the handlers turn it into
 MAV_RESULT_DENIED / a MISSION_ACK error plus a STATUSTEXT. NaN is "unset" in MAVLink and is not
