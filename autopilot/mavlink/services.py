@@ -95,6 +95,8 @@ class ServiceStats:
     rx_own_echo: int = 0
     rx_unhandled: int = 0
     handler_errors: int = 0  # handlers that raised (by message: MavlinkServices.handler_failures)
+    errors_caught: int = 0  # every exception the guards caught (by where: MavlinkServices.errors())
+    fields_saturated: int = 0  # fields fit.py clamped before packing (by message: Fitter.stats)
 
 
 class MavlinkServices:
@@ -323,10 +325,11 @@ class MavlinkServices:
         return out
 
     def _update_error_counters(self) -> None:
-        b = self.builders
-        b.service_errors = (self.handler_failures.total + self.telemetry.errors.total
+        st, b = self.stats, self.builders
+        st.errors_caught = (self.handler_failures.total + self.telemetry.errors.total
                             + self.commands.errors.total + self.poll_failures.total)
-        b.saturated_fields = self.telemetry.fit.stats.fields  # missions share this Fitter
+        st.fields_saturated = self.telemetry.fit.stats.fields  # missions share this Fitter
+        b.service_errors, b.saturated_fields = st.errors_caught, st.fields_saturated
 
     def _on_heartbeat(self, link: Link, peer: Peer, msg) -> None:
         """A ground station's HEARTBEAT keeps the commander's GCS-link-loss failsafe quiet

@@ -214,6 +214,7 @@ def test_every_handler_builder_and_poll_that_raises_is_counted_and_the_vehicle_f
         nv = ctl.recv("NAMED_VALUE_FLOAT", 5, cond=lambda m: m.name == "MAV_ERR" and m.value > 0)
         assert nv is not None
         assert nv.value >= len(names) * 2
+        assert svc.stats.errors_caught == sum(svc.errors().values()) >= nv.value
         assert math.dist(v.sim.pos, home) < 0.5 and v.parts.core.armed
         errors = svc.errors()
         assert all(k.split(" ", 1)[0] in ("handler", "stream", "command", "service") for k in errors)
