@@ -205,6 +205,16 @@ def check_values(m) -> tuple[int, str] | None:
     return None
 
 
+def check_stored(it: MissionItem) -> str | None:
+    """Why an item loaded from the file could not be served (``check_values`` on its
+    MISSION_ITEM_INT form: an item saved before the values were checked), or None."""
+    try:
+        got = check_values(item_to_wire(it, True, (0, 0), False))
+    except (TypeError, ValueError, OverflowError) as e:
+        return f"unreadable ({e})"
+    return got[1] if got is not None else None
+
+
 # ---------------------------------------------------------------------- state
 @dataclass(slots=True)
 class _Upload:
@@ -316,12 +326,18 @@ class MissionService:
 
     # ------------------------------------------------------------------ start-up
     def restore(self) -> None:
-        """Load the saved lists; hand the plan to the commander (refused → dropped, said why)."""
+        """Load the saved lists; hand the plan to the commander (refused → dropped, said why).
+        A list with an item whose values no wire form can carry is dropped too (check_stored)."""
         lists = self.store.load()
         if self.store.problem:
             self.text.error(self.store.problem)
         for mt, items in lists.items():
             if not items:
+                continue
+            bad = next(((it.seq, why) for it in items if (why := check_stored(it)) is not None), None)
+            if bad is not None:
+                self.text.warning(f"Saved {TYPE_NAMES[mt]} not restored: item {bad[0]}: {bad[1]}")
+                lists[mt] = []
                 continue
             code, reason = self._hand_over(mt, items)
             if code != M.MAV_MISSION_ACCEPTED:

@@ -144,6 +144,32 @@ def test_an_item_stored_before_validation_is_still_served(vehicle):
     assert v.services.telemetry.fit.stats.by_message["MISSION_ITEM_INT"] >= 1
 
 
+def test_a_saved_list_with_an_unservable_item_is_not_restored(tmp_path):
+    """A missions file written before the checks, with a rally point at x = 1e30: the list is
+    dropped at start with a STATUSTEXT (the rest loads), not served clamped."""
+    from autopilot.commander.mission import MissionItem
+    from autopilot.mavlink.missions import MissionStore
+    from autopilot.mavlink.storage import BackgroundWriter
+
+    mf = tmp_path / "missions.json"
+    w = BackgroundWriter()
+    store = MissionStore(mf, w)
+    good = MissionItem(seq=0, frame=M.MAV_FRAME_GLOBAL_INT, command=M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+                       param1=50.0, x=473977420, y=85455940, z=0.0, mission_type=FENCE)
+    bad = MissionItem(seq=0, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT, command=M.MAV_CMD_NAV_RALLY_POINT,
+                      x=1e30, y=85455940, z=5.0, mission_type=RALLY)
+    store.set(FENCE, [good])
+    store.set(RALLY, [bad])
+    w.close()
+    v = Vehicle(tmp_path, [None], mission_file=mf)
+    try:
+        lists = v.services.missions.store.lists
+        assert lists[RALLY] == [] and len(lists[FENCE]) == 1
+        assert v.services.missions.store.problem is None
+    finally:
+        v.stop()
+
+
 def _one_of_each(name: str):
     """A valid frame of message `name` aimed at the vehicle (zeros; targets 1/1)."""
     cls = next(c for c in M.mavlink_map.values() if c.msgname == name)
