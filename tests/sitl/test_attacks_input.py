@@ -187,6 +187,12 @@ def test_attack_home_lat90_alt1e6_during_return(sitl):
 def test_attack_restart_on_the_same_state_downloads_every_list(sitl):
     """After the attacks: coax-sitl again on the same state directory loads the saved lists and
     serves them (a stored 1e30 item used to make the download fail here)."""
+    c = sitl.c
+    for mt in (RALLY, FENCE, PLAN):  # the attacks first, as above, so the test stands alone
+        ack = _legacy_upload(c, mt, M.MAV_FRAME_MISSION, M.MAV_CMD_NAV_RALLY_POINT, 1e30)
+        assert ack.type in (M.MAV_MISSION_INVALID_PARAM5_X, M.MAV_MISSION_UNSUPPORTED), ack
+    ack = _legacy_upload(c, RALLY, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_CMD_NAV_RALLY_POINT, 47.3977)
+    assert ack.type == M.MAV_MISSION_ACCEPTED
     sitl.close()
     s = Sitl(sitl.d, pick_instance(85), sitl.state)
     try:
