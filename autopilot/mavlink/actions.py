@@ -199,7 +199,7 @@ class ActionService:
     def set_home(self, link: Link, peer: Peer, a: CommandArgs):
         """DO_SET_HOME: param1 1 = here, else lat/lon/alt (AMSL; above home in a relative
         frame). A home the vehicle could not return to is refused (validate.py: latitude,
-        altitude AMSL, and within MIS_DIST_MAX / MIS_ALT_MAX of the vehicle)."""
+        altitude AMSL, within MIS_DIST_MAX / MIS_ALT_MAX of the vehicle, inside the geofence)."""
         p1 = a.opt(1)
         if p1 not in (None, 0.0, 1.0):
             return M.MAV_RESULT_DENIED, f"param1 {p1:g}: 1 (here) or 0 (the given position)"
@@ -217,6 +217,10 @@ class ActionService:
         if why is None and snap.valid:
             local = self.b.origin(snap).to_local(ll[0], ll[1], alt)
             why = Reach.of(self.c.params).check("home", local, snap.pos, "the vehicle")
+            fence = getattr(self.c, "target_violation", None)
+            if why is None and fence is not None:  # a Return must not fly out of the fence
+                out = fence(*local)
+                why = f"home outside the geofence: {out}" if out is not None else None
         if why is not None:
             return M.MAV_RESULT_DENIED, why
         return _res(self.c.set_home(ll[0], ll[1], alt))

@@ -45,6 +45,12 @@ def test_set_home_out_of_reach_is_denied_and_telemetry_lives(vehicle):
     _denied(c, M.MAV_CMD_DO_SET_HOME, 7, needle="param1")
     ack = c.command_int(M.MAV_CMD_DO_SET_HOME, M.MAV_FRAME_GLOBAL_INT, 0, x=int(91e7), y=gp.lon, z=490.0)
     assert ack.result == M.MAV_RESULT_DENIED
+    # inside MIS_DIST_MAX but outside an inclusion circle of 50 m round the vehicle
+    fence = M.MAVLink_mission_item_int_message(1, 1, 0, M.MAV_FRAME_GLOBAL_INT,
+                                               M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 1, 50.0, 0, 0, 0,
+                                               gp.lat, gp.lon, 0.0, FENCE)
+    assert _upload_one(c, fence, FENCE).type == M.MAV_MISSION_ACCEPTED
+    _denied(c, M.MAV_CMD_DO_SET_HOME, 0, NAN, NAN, NAN, lat + 0.002, lon, 489.0, needle="geofence")
     # a home the vehicle can reach is still taken
     ack = c.command_long(M.MAV_CMD_DO_SET_HOME, 0, NAN, NAN, NAN, lat, lon, 489.0)
     assert ack.result == M.MAV_RESULT_ACCEPTED
