@@ -25,11 +25,16 @@ Addr = tuple[str, int]
 #: A learned peer that has been silent this long [s] stops receiving telemetry.
 PEER_TIMEOUT_S = 10.0
 #: Peers (ground-station addresses) per link at most, so unknown senders cannot exhaust memory
-#: or multiply the telemetry we send. When full, a new address replaces the longest-silent peer
-#: that has not authenticated (signing on) or that has been silent PEER_EVICT_S (signing off);
-#: otherwise its datagrams are dropped and counted.
+#: or multiply the telemetry we send. When full, a new address replaces the least recently heard
+#: peer we may drop: with signing on one that has not authenticated, with signing off any
+#: learned one. An address itself replaced in the last REJOIN_HOLD_S may only take the place of a
+#: peer silent for PEER_EVICT_S: so strangers beating at a few Hz cannot lock a new ground
+#: station out (it replaces one of them, and the one replaced cannot push it out again), and
+#: cannot push one another round in turn. Otherwise a datagram is dropped and counted.
 MAX_PEERS = 8
 PEER_EVICT_S = 2.0
+REJOIN_HOLD_S = 10.0
+MAX_EVICTED_KEPT = 64  # addresses remembered as replaced (oldest forgotten first)
 #: Per-peer receive rate limit (token bucket over datagrams): sustained rate [1/s] and burst.
 #: A ground station sends tens per second (MAVSDK offboard 20 Hz + heartbeat + commands); the
 #: excess of a flood is dropped before parsing, so it costs a recvfrom, not a decode.
@@ -37,6 +42,21 @@ PEER_RATE_HZ = 200.0
 PEER_BURST = 200.0
 #: Largest UDP datagram read at once (MAVLink 2 frames are ≤ 280 bytes; several may share one).
 MAX_DATAGRAM = 65535
+#: Largest datagram parsed [bytes]; a larger one is dropped unparsed and counted (rx_oversize).
+#: Why drop rather than parse it over several polls: ground stations send one frame per datagram
+#: (QGC, MAVSDK, MAVProxy), and 2048 bytes hold 7 full MAVLink 2 frames; a 65 KB datagram is
+#: only ever an attack, and parsing it in slices would let a 2.6 MB/s sender keep the link's
+#: parse budget busy for ever while the real ground station's datagrams pile up behind it.
+RX_DATAGRAM_CAP = 2048
+#: Parse budget per link per poll (docs/safety.md, "Hostile load"): at most this many frames
+#: (good, bad or unknown) and about this many bytes (a frame started is finished, so a poll parses
+#: at most RX_BYTE_BUDGET + 279 bytes). Frames of a datagram beyond the budget wait in the
+#: peer's parser for the next poll (carried, not lost); datagrams wait in the socket buffer.
+#: Why these numbers: parsing costs ≈ 10–20 µs a frame and ≈ 0.1–0.4 µs a byte in pymavlink, so
+#: 32 frames / 4096 bytes are ≲ 1 ms of a 5 ms service period, and still 6 400 frames/s per link,
+#: a hundred times what a ground station sends.
+RX_FRAME_BUDGET = 32
+RX_BYTE_BUDGET = 4096
 
 
 class LinkError(RuntimeError):
@@ -115,6 +135,12 @@ class LinkStats:
     tx_errors: int = 0
     tx_skipped_v1: int = 0  # MAVLink-2-only message not sent to a MAVLink 1 peer
     rx_rate_limited: int = 0  # datagrams over a peer's rate, dropped unparsed
+    rx_oversize: int = 0  # datagrams over RX_DATAGRAM_CAP, dropped unparsed
+    rx_frames: int = 0  # frames parsed (good, bad and unknown)
+    rx_bytes: int = 0  # bytes parsed
+    rx_carried: int = 0  # polls that left part of a datagram for the next poll (budget out)
+    rx_poll_frames_max: int = 0  # the most frames one poll parsed (≤ RX_FRAME_BUDGET)
+    rx_poll_bytes_max: int = 0  # the most bytes one poll parsed (≤ RX_BYTE_BUDGET + 279)
     rx_peer_refused: int = 0  # datagrams from a new address while the peer table was full
     peers_evicted: int = 0
 
@@ -144,6 +170,8 @@ class Link:
         self.signing = None  # signing.SigningState shared by all links (set by the services)
         self.link_id = 0  # our signing link id on this link
         self.max_peers = MAX_PEERS
+        self._carry: list[Peer] = []  # peers whose parser holds the rest of a datagram
+        self._evicted: dict[Addr, float] = {}  # address → when it was replaced (insertion order)
         self._enc = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self._sysid = sysid
         self._compid = compid
@@ -177,16 +205,28 @@ class Link:
 
     # ------------------------------------------------------------------ receive
     def receive(self, now: float, max_datagrams: int) -> list[tuple[Peer, object]]:
-        """Read at most ``max_datagrams`` datagrams; return decoded (peer, message) pairs.
+        """Read at most ``max_datagrams`` datagrams and parse at most RX_FRAME_BUDGET frames /
+        RX_BYTE_BUDGET bytes; return the decoded (peer, message) pairs.
 
-        Bounded so a flood cannot hold up the control tick; the rest waits in the socket buffer.
+        Bounded so a flood cannot hold up the control tick: the cost of a poll is bounded by
+        what it parses, whatever the datagrams hold. The rest of a datagram waits in its peer's
+        parser (parsed first at the next poll), further datagrams wait in the socket buffer.
         """
         out: list[tuple[Peer, object]] = []
         signing = self.signing if self.signing is not None and self.signing.enabled else None
+        budget = [RX_FRAME_BUDGET, RX_BYTE_BUDGET]
+        st = self.stats
+        f0, b0 = st.rx_frames, st.rx_bytes
+        carry, self._carry = self._carry, []
+        for peer in carry:  # datagrams begun at an earlier poll first, in arrival order
+            if budget[0] <= 0 or budget[1] <= 0:
+                self._carry.append(peer)
+                continue
+            self._parse(peer, b"", now, signing, budget, out)
         parsed = 0
         # Reads are bounded too: dropped (rate-limited) datagrams cost a read, not a parse.
         for _ in range(4 * max_datagrams):
-            if parsed >= max_datagrams:
+            if parsed >= max_datagrams or budget[0] <= 0 or budget[1] <= 0 or self._carry:
                 break
             try:
                 data, addr = self.sock.recvfrom(MAX_DATAGRAM)
@@ -196,13 +236,13 @@ class Link:
                 if e.errno in (errno.ECONNREFUSED, errno.ECONNRESET):
                     continue
                 raise
-            self.stats.rx_datagrams += 1
+            st.rx_datagrams += 1
             addr = (addr[0], addr[1])
             peer = self.peers.get(addr)
             if peer is None:
                 peer = self._new_peer(addr, now, signing is not None)
                 if peer is None:
-                    self.stats.rx_peer_refused += 1
+                    st.rx_peer_refused += 1
                     continue
             # token bucket: PEER_RATE_HZ sustained, PEER_BURST at once
             tok = peer.tokens + (now - peer.tokens_t) * PEER_RATE_HZ
@@ -211,54 +251,93 @@ class Link:
                 tok = PEER_BURST
             if tok < 1.0:
                 peer.tokens = tok
-                self.stats.rx_rate_limited += 1
+                st.rx_rate_limited += 1
                 continue
             peer.tokens = tok - 1.0
+            if len(data) > RX_DATAGRAM_CAP:
+                st.rx_oversize += 1
+                continue
             parsed += 1
-            if peer.parser is None:
-                peer.parser = mavlink.MAVLink(None)
-                peer.parser.robust_parsing = True
-            msgs = peer.parser.parse_buffer(data) or []
-            if peer.parser.buf_len() > 0:
-                self.stats.rx_truncated += 1
-                _reset_parser(peer.parser)
-            for m in msgs:
-                mtype = m.get_type()
-                if mtype == "BAD_DATA":
-                    self.stats.rx_bad += 1
-                    continue
-                if mtype.startswith("UNKNOWN_"):
-                    self.stats.rx_unknown += 1
-                    continue
-                self.stats.rx_messages += 1
-                peer.last_heard = now
-                hdr = m.get_header()
-                peer.sysid = hdr.srcSystem
-                peer.compid = hdr.srcComponent
-                buf = m.get_msgbuf()
-                if buf[0] == mavlink.PROTOCOL_MARKER_V2:
-                    peer.heard_v2 = True
-                else:
-                    peer.heard_v1 = True
-                if signing is not None:
-                    auth = signing.verify(buf)
-                    m._coax_auth = auth
-                    if auth == 1:  # Auth.SIGNED
-                        peer.authenticated = True
-                if self.tap is not None:
-                    self.tap(bytes(m.get_msgbuf()))
-                out.append((peer, m))
+            self._parse(peer, data, now, signing, budget, out)
+        st.rx_poll_frames_max = max(st.rx_poll_frames_max, st.rx_frames - f0)
+        st.rx_poll_bytes_max = max(st.rx_poll_bytes_max, st.rx_bytes - b0)
         return out
 
+    def _parse(self, peer: Peer, data: bytes, now: float, signing, budget: list[int],
+               out: list[tuple[Peer, object]]) -> None:
+        """Parse frames of ``data`` (after what the peer's parser still holds) while the
+        budget [frames, bytes] lasts; a datagram not finished is carried to the next poll."""
+        p = peer.parser
+        if p is None:
+            p = peer.parser = mavlink.MAVLink(None)
+            p.robust_parsing = True
+        st = self.stats
+        feed = data
+        while True:
+            if budget[0] <= 0 or budget[1] <= 0:
+                if p.buf_len() > 0:
+                    st.rx_carried += 1
+                    self._carry.append(peer)
+                return
+            before = p.buf_len() + len(feed)
+            m = p.parse_char(feed)
+            feed = b""
+            used = before - p.buf_len()
+            st.rx_bytes += used
+            budget[1] -= used
+            if m is None:
+                if p.buf_len() > 0:  # a datagram ending in the middle of a frame
+                    st.rx_truncated += 1
+                    _reset_parser(p)
+                return
+            st.rx_frames += 1
+            budget[0] -= 1
+            self._accept(peer, m, now, signing, out)
+
+    def _accept(self, peer: Peer, m, now: float, signing, out: list[tuple[Peer, object]]) -> None:
+        """One parsed frame: counted, the peer's identity and version learned, signature checked."""
+        mtype = m.get_type()
+        if mtype == "BAD_DATA":
+            self.stats.rx_bad += 1
+            return
+        if mtype.startswith("UNKNOWN_"):
+            self.stats.rx_unknown += 1
+            return
+        self.stats.rx_messages += 1
+        peer.last_heard = now
+        hdr = m.get_header()
+        peer.sysid = hdr.srcSystem
+        peer.compid = hdr.srcComponent
+        buf = m.get_msgbuf()
+        if buf[0] == mavlink.PROTOCOL_MARKER_V2:
+            peer.heard_v2 = True
+        else:
+            peer.heard_v1 = True
+        if signing is not None:
+            auth = signing.verify(buf)
+            m._coax_auth = auth
+            if auth == 1:  # Auth.SIGNED
+                peer.authenticated = True
+        if self.tap is not None:
+            self.tap(bytes(m.get_msgbuf()))
+        out.append((peer, m))
+
     def _new_peer(self, addr: Addr, now: float, signing_on: bool) -> Peer | None:
-        """A peer for a new address, or None when the table is full of peers we keep."""
+        """A peer for a new address, or None when the table is full of peers we keep
+        (the eviction rule: MAX_PEERS)."""
         if len(self.peers) >= self.max_peers:
-            cands = [p for p in self.peers.values() if not p.permanent and (
-                not p.authenticated if signing_on else now - p.last_heard > PEER_EVICT_S)]
+            held = now - self._evicted.get(addr, -math.inf) < REJOIN_HOLD_S
+            cands = [p for p in self.peers.values() if not p.permanent
+                     and not (signing_on and p.authenticated)
+                     and (not held or now - p.last_heard > PEER_EVICT_S)]
             if not cands:
                 return None
             victim = min(cands, key=lambda p: p.last_heard)
             del self.peers[victim.addr]
+            self._evicted.pop(victim.addr, None)
+            self._evicted[victim.addr] = now
+            while len(self._evicted) > MAX_EVICTED_KEPT:
+                del self._evicted[next(iter(self._evicted))]
             self.stats.peers_evicted += 1
             log.info("link %s: peer table full; %s:%d replaced by %s:%d", self.name,
                      victim.addr[0], victim.addr[1], addr[0], addr[1])
