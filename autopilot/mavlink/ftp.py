@@ -17,8 +17,10 @@ again from where it is (and fills gaps with ReadFile).
 
 Bounded work (the budget rule of services.py): a request costs a few system calls and at
 most one reply; burst packets are sent from ``poll`` at most BURST_PER_POLL per call over all
-sessions; sessions (MAX_SESSIONS) and the retransmission cache (MAX_CACHED) are bounded and
-idle sessions expire (SESSION_IDLE_S).
+sessions; at most REQUESTS_PER_POLL requests are executed per poll (the excess is dropped and
+counted: the client retransmits); sessions (MAX_SESSIONS, MAX_SESSIONS_PER_PEER per peer) and
+the retransmission cache (MAX_CACHED) are bounded and idle sessions expire (SESSION_IDLE_S).
+A served path that is not a regular file (FIFO, device, socket) is refused without being opened.
 """
 
 from __future__ import annotations
@@ -46,6 +48,12 @@ HEADER = struct.Struct("<HBBBBBxI")
 PAYLOAD_LEN = 251
 DATA_MAX = PAYLOAD_LEN - HEADER.size  # 239
 MAX_SESSIONS = 8
+#: sessions one peer (link and address) may hold, so one peer cannot take all MAX_SESSIONS
+MAX_SESSIONS_PER_PEER = 2
+#: requests executed per poll over all peers; the excess is dropped unanswered and counted
+#: (the client retransmits: FTP's own loss handling), so an open/burst flood costs a bounded
+#: slice of a tick (an open is a walk of several system calls)
+REQUESTS_PER_POLL = 4
 MAX_CACHED = 16
 SESSION_IDLE_S = 10.0  # wall-clock seconds without a request before a session is closed
 BURST_PACKETS = 32
@@ -111,6 +119,7 @@ class FtpStats:
     refused_paths: int = 0  # `..`, absolute, hidden, linked
     burst_packets: int = 0
     sessions_expired: int = 0
+    dropped: int = 0  # requests over REQUESTS_PER_POLL, dropped unanswered
 
 
 SessionKey = tuple[int, tuple[str, int], int]  # (link id, peer address, session number)
@@ -141,6 +150,7 @@ class FtpService:
         self.now = 0.0
         self._sessions: dict[SessionKey, _Session] = {}
         self._cache: OrderedDict[SessionKey, tuple[bytes, bytes]] = OrderedDict()
+        self._budget = REQUESTS_PER_POLL  # requests left until the next poll
         self.handlers = {"FILE_TRANSFER_PROTOCOL": self._on_ftp}
 
     def add_root(self, root: ServedRoot) -> None:
@@ -153,6 +163,10 @@ class FtpService:
         raw = bytes(msg.payload)
         if len(raw) < HEADER.size:
             return
+        if self._budget <= 0:
+            self.stats.dropped += 1
+            return
+        self._budget -= 1
         self.stats.requests += 1
         req = Packet.unpack(raw)
         key: SessionKey = (id(link), peer.addr, req.session)
@@ -233,7 +247,8 @@ class FtpService:
         self._close(key)  # the same session number again: the client starts over
         if len(self._sessions) >= MAX_SESSIONS:
             self.expire(self.now)
-        if len(self._sessions) >= MAX_SESSIONS:
+        own = sum(1 for k in self._sessions if k[:2] == key[:2])
+        if len(self._sessions) >= MAX_SESSIONS or own >= MAX_SESSIONS_PER_PEER:
             os.close(fd)
             return _nak(Err.NO_SESSIONS_AVAILABLE)
         self._sessions[key] = _Session(key, fd, size, self._path(req), link, peer, self.now)
@@ -262,6 +277,7 @@ class FtpService:
     def poll(self, now: float) -> None:
         """Send due burst packets (at most BURST_PER_POLL) and expire idle sessions."""
         self.now = now
+        self._budget = REQUESTS_PER_POLL
         budget = BURST_PER_POLL
         for s in list(self._sessions.values()):
             while budget > 0 and s.burst_offset >= 0:

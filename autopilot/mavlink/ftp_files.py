@@ -23,6 +23,9 @@ from pathlib import Path
 #: by lstat (racy, but the server is read-only).
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _DIRECTORY = getattr(os, "O_DIRECTORY", 0)
+#: a FIFO, device or socket swapped in after the lstat must not block the open (a FIFO without
+#: a writer blocks an O_RDONLY open for ever: the control thread with it)
+_NONBLOCK = getattr(os, "O_NONBLOCK", 0)
 
 
 class PathRefused(Exception):
@@ -121,15 +124,14 @@ class ServedFiles:
             raise OSError(errno.EISDIR, "a served root is a directory")
         dfd = self._walk_dir(raw, root, parts[1:-1])
         try:
-            _refuse_link(raw, dfd, parts[-1])
-            fd = os.open(parts[-1], os.O_RDONLY | _NOFOLLOW, dir_fd=dfd)
+            _refuse_not_regular(_refuse_link(raw, dfd, parts[-1]).st_mode)
+            fd = os.open(parts[-1], os.O_RDONLY | _NOFOLLOW | _NONBLOCK, dir_fd=dfd)
         finally:
             os.close(dfd)
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
             os.close(fd)
-            raise OSError(errno.EISDIR if stat.S_ISDIR(st.st_mode) else errno.EACCES,
-                          "not a regular file")
+            _refuse_not_regular(st.st_mode)
         return fd, st.st_size
 
     def list_dir(self, raw: str) -> list[Entry]:
@@ -159,10 +161,22 @@ class ServedFiles:
             os.close(fd)
 
 
-def _refuse_link(raw: str, dir_fd: int, name: str) -> None:
+def _refuse_link(raw: str, dir_fd: int, name: str) -> os.stat_result:
+    """The lstat of ``name`` in ``dir_fd``; PathRefused for a symbolic link."""
     try:
         st = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
     except FileNotFoundError:
         raise OSError(errno.ENOENT, "no such file or directory") from None
     if stat.S_ISLNK(st.st_mode):
         raise PathRefused(raw, "symbolic link")
+    return st
+
+
+def _refuse_not_regular(mode: int) -> None:
+    """OSError unless a regular file: EISDIR for a directory, EACCES for a FIFO, device or
+    socket (never opened: reading one could block or have side effects)."""
+    if stat.S_ISREG(mode):
+        return
+    if stat.S_ISDIR(mode):
+        raise OSError(errno.EISDIR, "a directory")
+    raise OSError(errno.EACCES, "not a regular file (FIFO, device or socket)")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -35,6 +36,9 @@ M = mavlink
 
 CHUNK = 90  # LOG_DATA.data is uint8_t[90]
 MAX_QUEUED = 64  # pending data ranges per download
+#: an unknown log id rescans the directory at most this often [s]: a flood of bad ids costs a
+#: lookup each, not a directory scan each (docs/safety.md, "Hostile load")
+RESCAN_EVERY_S = 1.0
 LOG_SUFFIX = ".ulg"
 SIBLINGS = (".ulg", ".tlog", ".csv", ".csv.gz")  # a flight's files, erased together
 
@@ -71,6 +75,9 @@ class LogService:
         self._ranges: deque[_Range] = deque()
         self._fd: tuple[int, int] | None = None  # (log id, open fd)
         self.sent_data = 0
+        self.bad_ids = 0  # LOG_REQUEST_DATA for a log that does not exist
+        self.clock: Callable[[], float] = time.monotonic
+        self._scanned = -1e18  # clock of the last rescan for an unknown id
         self.handlers = {
             "LOG_REQUEST_LIST": self._on_list,
             "LOG_REQUEST_DATA": self._on_data,
@@ -112,11 +119,13 @@ class LogService:
             self._entries.append((link, peer, lf))
 
     def _on_data(self, link: Link, peer: Peer, msg) -> None:
-        if self._log(msg.id) is None:
+        if self._log(msg.id) is None and self.clock() - self._scanned >= RESCAN_EVERY_S:
+            self._scanned = self.clock()
             self.scan()  # a client that listed before this process started
         lf = self._log(msg.id)
         if lf is None:
-            self._text.warning(f"Log {msg.id} does not exist")
+            self.bad_ids += 1
+            self._text.refusal("log data", f"Log {msg.id} does not exist")
             return
         if self._ranges and self._ranges[0].log_id != msg.id:
             self._ranges.clear()

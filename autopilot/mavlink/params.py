@@ -186,12 +186,13 @@ class ParamService:
             name = _param_id(msg.param_id)
             if name not in self.registry:
                 self.refused += 1
-                self.text.warning(f"Param read: unknown parameter {name!r}")
+                self.text.refusal("param read", f"Param read: unknown parameter {name!r}")
                 return
             idx = self.registry.index_of(name)
         elif idx >= len(self.registry):
             self.refused += 1
-            self.text.warning(f"Param read: index {idx} out of range 0..{len(self.registry) - 1}")
+            self.text.refusal("param read",
+                              f"Param read: index {idx} out of range 0..{len(self.registry) - 1}")
             return
         self._pending_one.append((link, peer, idx))
 

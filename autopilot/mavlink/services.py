@@ -244,7 +244,7 @@ class MavlinkServices:
             # heard at every tick, so a SITL at N× real time does not mistake 1 Hz for silence.
             self._gcs_heartbeat(snap.t)
         for ev in snap.events:
-            self.text.say(ev.severity, ev.text)
+            self.text.event(ev.severity, ev.text)
         for seq in snap.reached:
             self.missions.item_reached(seq)
         self._update_comm_counters()

@@ -10,7 +10,7 @@ import random
 
 import pytest
 from support.ftp_client import FtpClient, FtpError
-from support.mavlink_harness import M, connect
+from support.mavlink_harness import GcsClient, M, connect
 
 from autopilot.mavlink import ftp as ftp_mod
 from autopilot.mavlink.ftp import DATA_MAX, Err, Op, Packet
@@ -173,22 +173,43 @@ def test_paths_outside_the_roots_are_refused(tmp_path, served, path):
         v.stop()
 
 
-def test_sessions_are_bounded(tmp_path, served):
+def test_sessions_are_bounded_in_all_and_per_peer(tmp_path, served):
+    """One peer holds at most MAX_SESSIONS_PER_PEER sessions (so one unsigned peer cannot take
+    them all), all peers together MAX_SESSIONS."""
     root, _, _ = served
-    v, c = start(tmp_path, root)
+    v, (c,) = connect(tmp_path, n_clients=1, ftp_roots=[ServedRoot("files", root)])
+    n_peers = ftp_mod.MAX_SESSIONS // ftp_mod.MAX_SESSIONS_PER_PEER
+    others = [GcsClient(sysid=200 + i) for i in range(n_peers)]
     try:
-        clients = [FtpClient(c, session=s) for s in range(ftp_mod.MAX_SESSIONS + 1)]
-        for i, f in enumerate(clients):
+        assert c.recv("HEARTBEAT", 5) is not None
+        for o in others:
+            o.vehicle = c.vehicle
+        mine = [FtpClient(c, session=s) for s in range(ftp_mod.MAX_SESSIONS_PER_PEER + 1)]
+        for i, f in enumerate(mine):
             f.seq = 100 * i
-            if i < ftp_mod.MAX_SESSIONS:
+            if i < ftp_mod.MAX_SESSIONS_PER_PEER:
                 assert f.open("/files/small.txt") == len(b"hello coax\n")
-            else:
+            else:  # this peer's third: refused, though the table has room
                 with pytest.raises(FtpError) as e:
                     f.open("/files/small.txt")
                 assert e.value.code == Err.NO_SESSIONS_AVAILABLE
-        clients[0].request(Op.RESET_SESSIONS)  # this peer's sessions, all of them
-        assert not v.services.ftp._sessions
+        assert len(v.services.ftp._sessions) == ftp_mod.MAX_SESSIONS_PER_PEER
+        for j, o in enumerate(others):  # the other peers fill the table ...
+            for s in range(ftp_mod.MAX_SESSIONS_PER_PEER):
+                f = FtpClient(o, session=s)
+                f.seq = 1000 + 100 * s
+                if j < n_peers - 1:
+                    assert f.open("/files/small.txt") == len(b"hello coax\n")
+                else:  # ... and the last one finds it full
+                    with pytest.raises(FtpError) as e:
+                        f.open("/files/small.txt")
+                    assert e.value.code == Err.NO_SESSIONS_AVAILABLE
+        assert len(v.services.ftp._sessions) == ftp_mod.MAX_SESSIONS
+        mine[0].request(Op.RESET_SESSIONS)  # this peer's sessions, all of them, not the others'
+        assert len(v.services.ftp._sessions) == ftp_mod.MAX_SESSIONS - ftp_mod.MAX_SESSIONS_PER_PEER
     finally:
+        for o in others:
+            o.close()
         c.close()
         v.stop()
 
@@ -286,3 +307,60 @@ def test_a_flood_of_ftp_requests_leaves_the_control_tick_unaffected(tmp_path, se
         flooder.close()
         quiet.services.close()
         loud.services.close()
+
+
+def test_fifo_and_socket_are_refused_without_blocking(tmp_path, served):
+    """A FIFO without a writer blocks an O_RDONLY open for ever (the control thread with it),
+    a socket or device is not a file: refused with a NAK, never opened, never listed."""
+    import socket as socket_mod
+    root, _, _ = served
+    os.mkfifo(root / "pipe")
+    unix = socket_mod.socket(socket_mod.AF_UNIX, socket_mod.SOCK_STREAM)
+    unix.bind(str(root / "sock"))
+    v, c = start(tmp_path, root)
+    try:
+        f = FtpClient(c, retries=3)
+        for name in ("pipe", "sock"):
+            with pytest.raises(FtpError) as e:
+                f.open(f"/files/{name}")
+            assert (e.value.code, e.value.errno) == (Err.FAIL_ERRNO, errno.EACCES), name
+        assert not v.services.ftp._sessions
+        assert not any(e.startswith(("Fpipe", "Fsock")) for e in f.list("/files"))
+        c.send(M.MAVLink_ping_message(1, 9, 0, 0))  # the vehicle kept running
+        assert c.recv("PING", 3, cond=lambda m: m.seq == 9) is not None
+    finally:
+        unix.close()
+        c.close()
+        v.stop()
+
+
+def test_request_flood_is_bounded_per_poll(tmp_path, served):
+    """An open flood (each open a walk of system calls) is executed at most REQUESTS_PER_POLL
+    per poll; the excess is dropped and counted, and a client still gets its file."""
+    root, files, _ = served
+    v, c = start(tmp_path, root)
+    ftp = v.services.ftp
+    per_poll: list[int] = []
+    orig = ftp.poll
+
+    def counting(now):
+        per_poll.append(ftp.stats.requests)
+        orig(now)
+
+    ftp.poll = counting
+    try:
+        flood = FtpClient(c, session=3)
+        with v.lock:  # all of it lands between two ticks
+            for i in range(300):
+                flood.seq = 2 * i
+                flood.send(Op.OPEN_FILE_RO, 0, b"/files/sub/inner.json\0")
+        c.collect("FILE_TRANSFER_PROTOCOL", 1.0)
+        steps = [b - a for a, b in zip(per_poll, per_poll[1:], strict=False)]
+        assert max(steps) <= ftp_mod.REQUESTS_PER_POLL, max(steps)
+        assert ftp.stats.dropped > 0
+        assert FtpClient(c).read("/files/small.txt") == files["small.txt"]
+        print(f"FTP open flood: {ftp.stats.requests} executed, {ftp.stats.dropped} dropped, "
+              f"at most {max(steps)} per poll")
+    finally:
+        c.close()
+        v.stop()

@@ -160,7 +160,7 @@ def _services(tmp_path, **kw):
     v = Vehicle(tmp_path, [("127.0.0.1", 9)], param_file=tmp_path / "params.yaml",
                 mission_file=tmp_path / "missions.json", signing_file=tmp_path / "signing.json",
                 **kw)
-    texts = list(v.services.text._q)
+    texts = v.services.text.pending()
     return v, [t for _, t in texts]
 
 
