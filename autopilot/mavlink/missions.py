@@ -7,7 +7,14 @@ values (mavlink_mission.h): an unanswered request is repeated every 250 ms (the 
 timeout), at most RETRIES = 19 times, i.e. the upload is cancelled (MISSION_ACK
 OPERATION_CANCELLED, old list kept) after 5 s without an answer (PX4's protocol timeout). Why
 not 1.5 s × 5: at 20 % loss each way a round trip fails 36 % of the time, and six tries per item
-would lose one 30-item upload in fifteen. A peer not yet heard speaking the INT protocol that
+would lose one 30-item upload in fifteen.
+
+The upload lock (one upload at a time, another ground station's MISSION_COUNT DENIED) is held
+only while the upload progresses: its 5 s run from its last item (or its start), and a
+MISSION_COUNT from the holder, repeated or with another count, does not restart them; an upload
+with no item for STALL_S = 1.5 s (the protocol's default timeout) is taken over by another
+ground station's MISSION_COUNT (the holder gets OPERATION_CANCELLED). So a ground station that
+only repeats MISSION_COUNT cannot keep everyone else out. A peer not yet heard speaking the INT protocol that
 leaves four INT requests unanswered is asked alternately with the legacy MISSION_REQUEST (MAVSDK
 refuses legacy requests, so an INT speaker is never asked that way).
 
@@ -62,6 +69,9 @@ LEGACY_AFTER = 4  # unanswered INT requests before a peer not known to speak INT
 #: a finished upload's ACK is re-sent for a duplicate last item this long [s] (a ground station
 #: resends its last item at most 5 times, 1.5 s apart)
 ACK_REPEAT_S = 10.0
+#: an upload with no item for TIMEOUT_S × (RETRIES + 1) = 5 s is given up; with none for STALL_S
+#: [s] (the mission protocol's default timeout) another peer's MISSION_COUNT may take it over
+STALL_S = 1.5
 MAX_ITEMS = 500
 PLAN, FENCE, RALLY = M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY
 TYPE_NAMES = {PLAN: "mission", FENCE: "fence", RALLY: "rally"}
@@ -181,6 +191,7 @@ class _Upload:
     last_tx: float = 0.0
     retries: int = 0
     legacy: bool = False
+    progress_t: float = 0.0  # when it started or last received an item (the lock's clock)
 
     @property
     def next_seq(self) -> int:
@@ -318,10 +329,15 @@ class MissionService:
             return
         up = self.upload
         if up is not None and up.peer is not peer:
-            self.refused += 1
-            self.text.warning("Mission upload refused: another upload is in progress")
-            self._ack(link, peer, M.MAV_MISSION_DENIED, mt)
-            return
+            if self.now - up.progress_t <= STALL_S:
+                self.refused += 1
+                self.text.refusal("mission busy",
+                                  "Mission upload refused: another upload is in progress")
+                self._ack(link, peer, M.MAV_MISSION_DENIED, mt)
+                return
+            self._cancel(up, "taken over by another ground station (no item for "
+                         f"{self.now - up.progress_t:.1f} s)")
+            up = None
         if m.count > MAX_ITEMS:
             self.refused += 1
             self.text.warning(f"Mission upload refused: {m.count} items, at most {MAX_ITEMS}")
@@ -334,7 +350,9 @@ class MissionService:
             self.upload = None
             self._finish(link, peer, mt, [])
             return
-        self.upload = _Upload(link, peer, mt, m.count)
+        # the holder starting over keeps the lock's clock: MISSION_COUNTs alone never extend it
+        started = up.progress_t if up is not None else self.now
+        self.upload = _Upload(link, peer, mt, m.count, progress_t=started)
         self._request(self.upload)
 
     def _on_item(self, link: Link, peer: Peer, m) -> None:
@@ -369,6 +387,7 @@ class MissionService:
         up.legacy = m.get_type() == "MISSION_ITEM"  # keep asking in the protocol it answers in
         up.items.append(item_from_wire(m, up.mission_type))
         up.retries = 0
+        up.progress_t = self.now
         if up.next_seq < up.count:
             self._request(up)
         else:
@@ -488,14 +507,8 @@ class MissionService:
         self.now = now
         up = self.upload
         if up is not None and now - up.last_tx > TIMEOUT_S:
-            if up.retries >= RETRIES:
-                self.upload = None
-                self.uploads_cancelled += 1
-                self.text.warning(
-                    f"{TYPE_NAMES[up.mission_type].capitalize()} upload timed out at item "
-                    f"{up.next_seq} of {up.count}"
-                )
-                self._ack(up.link, up.peer, M.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
+            if up.retries >= RETRIES or now - up.progress_t > TIMEOUT_S * (RETRIES + 1):
+                self._cancel(up, f"timed out at item {up.next_seq} of {up.count}")
             else:
                 up.retries += 1
                 if up.retries >= LEGACY_AFTER and not up.items and not up.peer.speaks_int:
@@ -504,6 +517,13 @@ class MissionService:
         if mission_seq != self._mission_seq:
             self._mission_seq = mission_seq
             self.out.broadcast(build_current())
+
+    def _cancel(self, up: _Upload, why: str) -> None:
+        """Give an upload up: the holder gets OPERATION_CANCELLED, the old list is kept."""
+        self.upload = None
+        self.uploads_cancelled += 1
+        self.text.warning(f"{TYPE_NAMES[up.mission_type].capitalize()} upload {why}")
+        self._ack(up.link, up.peer, M.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
 
     def item_reached(self, seq: int) -> None:
         self.out.broadcast(M.MAVLink_mission_item_reached_message(seq))

@@ -157,3 +157,49 @@ def test_oversized_mission_and_request_storms_stay_bounded(tmp_path):
     finally:
         c.close()
         v.stop()
+
+
+def test_repeated_mission_count_cannot_hold_the_upload_lock(tmp_path):
+    """A ground station that only repeats MISSION_COUNT (a new count each time, never an item)
+    holds the lock for at most 5 s from its start, and another ground station's upload takes
+    over once it has had no item for STALL_S (the holder is told OPERATION_CANCELLED)."""
+    v, (hog, good) = connect(tmp_path, n_clients=2)
+    ms = v.services.missions
+    try:
+        assert hog.recv("HEARTBEAT", 3) is not None and good.recv("HEARTBEAT", 3) is not None
+        t0 = time.monotonic()
+        n = 3
+        hog.send(M.MAVLink_mission_count_message(1, 1, n, 0))
+        assert hog.recv("MISSION_REQUEST_INT", 2) is not None
+        # at once: the other station is refused (the upload is young)
+        good.send(M.MAVLink_mission_count_message(1, 1, 1, 0))
+        assert good.recv("MISSION_ACK", 2).type == M.MAV_MISSION_DENIED
+        # the hog repeats its count every 0.5 s, never an item: after 5 s it is cancelled
+        cancelled_at = None
+        while time.monotonic() - t0 < 8.0 and cancelled_at is None:
+            n += 1
+            hog.send(M.MAVLink_mission_count_message(1, 1, n, 0))
+            ack = hog.recv("MISSION_ACK", 0.5)
+            if ack is not None:
+                assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
+                cancelled_at = time.monotonic() - t0
+        assert cancelled_at is not None and cancelled_at < 5.0 + 1.5, cancelled_at
+        # the hog starts again at once; STALL_S later another station takes the lock over
+        hog.send(M.MAVLink_mission_count_message(1, 1, 2, 0))
+        assert hog.recv("MISSION_REQUEST_INT", 2) is not None
+        time.sleep(missions_mod.STALL_S + 0.3)
+        origin_item = M.MAVLink_mission_item_int_message(
+            1, 1, 0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_TAKEOFF, 0, 1,
+            0.0, 0.0, 0.0, float("nan"), round(v.home[0] * 1e7), round(v.home[1] * 1e7), 2.0, 0)
+        good.send(M.MAVLink_mission_count_message(1, 1, 1, 0))
+        req = good.recv(("MISSION_REQUEST_INT", "MISSION_ACK"), 2)
+        assert req is not None and req.get_type() == "MISSION_REQUEST_INT", req
+        assert hog.recv("MISSION_ACK", 2).type == M.MAV_MISSION_OPERATION_CANCELLED
+        good.send(origin_item)
+        assert good.recv("MISSION_ACK", 2).type == M.MAV_MISSION_ACCEPTED
+        print(f"mission lock: hog cancelled after {cancelled_at:.2f} s; taken over after "
+              f"{missions_mod.STALL_S} s without an item; {ms.uploads_cancelled} cancelled")
+    finally:
+        hog.close()
+        good.close()
+        v.stop()
