@@ -134,6 +134,8 @@ class LinkStats:
     tx_bytes: int = 0
     tx_errors: int = 0
     tx_skipped_v1: int = 0  # MAVLink-2-only message not sent to a MAVLink 1 peer
+    tx_deferred: int = 0  # due stream messages put off to a later poll (the output budget)
+    tx_poll_streamed_max: int = 0  # the most stream messages one poll built for this link
     rx_rate_limited: int = 0  # datagrams over a peer's rate, dropped unparsed
     rx_oversize: int = 0  # datagrams over RX_DATAGRAM_CAP, dropped unparsed
     rx_frames: int = 0  # frames parsed (good, bad and unknown)

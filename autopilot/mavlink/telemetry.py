@@ -5,7 +5,11 @@ Why per link: PX4 keeps one rate table per link, so MAVProxy asking for 4 Hz of 
 the GCS link (its REQUEST_DATA_STREAM habit) does not change what MAVSDK gets on the API link.
 Rates are in wall-clock seconds (the ``now`` passed to poll), so a ground station sees 1 Hz
 heartbeats whatever the simulation speed; message timestamps are the autopilot's clock.
-Each stream sends at most one message per poll, so the work per control tick is bounded.
+Each stream sends at most one message per poll, and all streams of a link together at most
+TX_BUDGET messages per poll (HEARTBEAT outside it, first): SET_MESSAGE_INTERVAL can raise one
+stream to 500 Hz, but not a link's work per tick. Due streams beyond the budget are deferred,
+the most overdue sent first at the next poll, so every stream keeps going at a shared, lower
+rate (counted in ``Link.stats.tx_deferred``; docs/safety.md, "Hostile load").
 """
 
 from __future__ import annotations
@@ -24,6 +28,11 @@ from .vehicle import VehicleSnapshot
 
 log = logging.getLogger(__name__)
 M = mavlink
+
+#: stream messages sent per link per poll at most; a stream is sent whole or put off (DEBUG_VECT
+#: is 6 messages, NAMED_VALUE_FLOAT 9), so a poll never exceeds it unless one stream alone does.
+#: The defaults need ≈ 1 a poll on average (≈ 170 messages/s at 200 polls/s).
+TX_BUDGET = 10
 
 #: builder(snapshot, request_param2 or None) → message, list of messages, or None (not available)
 Builder = Callable[[VehicleSnapshot, float | None], object]
@@ -72,6 +81,8 @@ class TelemetryService:
         self._earliest = -math.inf
         self.snapshot = VehicleSnapshot()
         self._after_ack: list[tuple[Link, Peer, list]] = []
+        self.deferred = 0  # due stream messages put off by the output budget (all links)
+        self._sizes: dict[int, int] = {}  # msgid → messages its builder made last time
         commands.register(M.MAV_CMD_SET_MESSAGE_INTERVAL, self._cmd_set_interval)
         commands.register(M.MAV_CMD_GET_MESSAGE_INTERVAL, self._cmd_get_interval)
         commands.register(M.MAV_CMD_REQUEST_MESSAGE, self._cmd_request_message)
@@ -197,24 +208,46 @@ class TelemetryService:
             return
         earliest = math.inf
         built: dict[int, list] = {}
+        hb = M.MAVLINK_MSG_ID_HEARTBEAT
         for link in links:
-            table = self._table(link)
-            for i, (msgid, s) in enumerate(table.items()):
+            due: list[tuple[bool, float, int, int, _Stream]] = []
+            for i, (msgid, s) in enumerate(self._table(link).items()):
                 if s.interval <= 0.0:
                     continue
                 if s.due == -math.inf:
                     # first time: spread the streams over their period (golden-ratio phases),
                     # so they do not all fall on the same tick every second
-                    s.due = now + s.interval * ((i * 0.6180339887) % 1.0) if msgid != M.MAVLINK_MSG_ID_HEARTBEAT else now
+                    s.due = now + s.interval * ((i * 0.6180339887) % 1.0) if msgid != hb else now
                 if now >= s.due:
-                    msgs = built.get(msgid)
-                    if msgs is None:
-                        msgs = self.build(msgid)
-                        built[msgid] = msgs
-                    for m in msgs:
-                        link.send(m)
-                    # keep the phase, but never try to catch up a backlog
-                    s.due = s.due + s.interval if now - s.due < s.interval else now + s.interval
+                    due.append((msgid != hb, s.due, i, msgid, s))  # HEARTBEAT, then most overdue
+                elif s.due < earliest:
+                    earliest = s.due
+            due.sort()
+            budget = TX_BUDGET
+            for _, _, _, msgid, s in due:
+                capped = msgid != hb
+                # a stream goes whole or waits (judged by its last size, before building: some
+                # builders reset what they report); alone in a poll it goes whatever its size
+                size = self._sizes.get(msgid, TX_BUDGET)  # not built yet: first in a poll
+                if capped and (budget <= 0 or (size > budget and budget < TX_BUDGET)):
+                    link.stats.tx_deferred += 1
+                    self.deferred += 1
+                    earliest = now  # still due: first at the next poll (the most overdue)
+                    continue
+                msgs = built.get(msgid)
+                if msgs is None:
+                    msgs = self.build(msgid)
+                    built[msgid] = msgs
+                    self._sizes[msgid] = len(msgs)
+                for m in msgs:
+                    link.send(m)
+                if capped:
+                    budget -= len(msgs)
+                # keep the phase, but never try to catch up a backlog
+                s.due = s.due + s.interval if now - s.due < s.interval else now + s.interval
                 if s.due < earliest:
                     earliest = s.due
+            sent = TX_BUDGET - budget
+            if sent > link.stats.tx_poll_streamed_max:
+                link.stats.tx_poll_streamed_max = sent
         self._earliest = earliest

@@ -16,6 +16,7 @@ from support.mavlink_harness import GcsClient, M, Vehicle, connect
 
 from autopilot.mavlink import links as links_mod
 from autopilot.mavlink import missions as missions_mod
+from autopilot.mavlink import telemetry as telemetry_mod
 from autopilot.mavlink.params import MAX_PENDING
 from autopilot.mavlink.signing import sign_client
 
@@ -202,4 +203,151 @@ def test_repeated_mission_count_cannot_hold_the_upload_lock(tmp_path):
     finally:
         hog.close()
         good.close()
+        v.stop()
+
+
+def _prr(c: GcsClient, name: bytes):
+    return c.pack(M.MAVLink_param_request_read_message(1, 1, name, -1))
+
+
+def test_parse_work_per_poll_is_bounded_in_frames_and_bytes(tmp_path):
+    """Datagrams packed with frames are parsed at most RX_FRAME_BUDGET frames / RX_BYTE_BUDGET
+    bytes per poll, the rest carried to the next poll and none lost; a datagram over
+    RX_DATAGRAM_CAP is dropped unparsed and counted."""
+    v, (c,) = connect(tmp_path)
+    link = v.services.links[0]
+    st = link.stats
+    try:
+        assert c.recv("HEARTBEAT", 3) is not None
+        frame = _prr(c, b"NO_SUCH_PARAM")
+        per = links_mod.RX_DATAGRAM_CAP // len(frame)
+        packed = frame * per
+        assert len(packed) <= links_mod.RX_DATAGRAM_CAP and per > 2 * links_mod.RX_FRAME_BUDGET
+        f0, car0 = st.rx_frames, st.rx_carried
+        with v.lock:  # all of it lands between two ticks
+            for _ in range(20):
+                c.send_raw(packed)
+        c.send(M.MAVLink_ping_message(1, 3, 0, 0))
+        assert c.recv("PING", 5, cond=lambda m: m.seq == 3) is not None
+        assert st.rx_frames - f0 == 20 * per + 1, "frames were lost, not carried"
+        assert st.rx_carried - car0 >= 20
+        assert st.rx_poll_frames_max <= links_mod.RX_FRAME_BUDGET
+        assert st.rx_poll_bytes_max <= links_mod.RX_BYTE_BUDGET + 280
+        # 65 KB datagrams (2 100 frames each): dropped before any parsing
+        big = (frame * (65000 // len(frame)))
+        f1, o1 = st.rx_frames, st.rx_oversize
+        for k in range(5):  # one at a time: five would overflow the socket's buffer
+            c.send_raw(big)
+            c.send(M.MAVLink_ping_message(1, 10 + k, 0, 0))
+            assert c.recv("PING", 5, cond=lambda m, k=k: m.seq == 10 + k) is not None
+        assert st.rx_oversize - o1 == 5
+        assert st.rx_frames - f1 == 5  # only the pings were parsed
+        print(f"packed: {20 * per} frames in 20 datagrams, carried {st.rx_carried - car0} times; "
+              f"at most {st.rx_poll_frames_max} frames / {st.rx_poll_bytes_max} bytes a poll; "
+              f"{st.rx_oversize} oversize datagrams dropped")
+    finally:
+        c.close()
+        v.stop()
+
+
+def test_output_budget_per_link_under_set_message_interval_overload(tmp_path):
+    """Every stream at 2 000 µs: a link still sends at most TX_BUDGET stream messages a poll,
+    HEARTBEAT keeps its 1 Hz, every stream keeps going (the most overdue first)."""
+    v, (c,) = connect(tmp_path)
+    link = v.services.links[0]
+    tm = v.services.telemetry
+    try:
+        assert c.recv("HEARTBEAT", 3) is not None
+        ids = [mid for mid in tm._default if mid != M.MAVLINK_MSG_ID_HEARTBEAT
+               and tm.build(mid)]
+        for mid in ids:
+            ack = c.command_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, mid, 2000, timeout=3)
+            assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+        d0 = link.stats.tx_deferred
+        c.drain()
+        got = c.collect(tuple({M.mavlink_map[mid].msgname for mid in ids} | {"HEARTBEAT"}), 3.0)
+        names = [m.get_type() for m in got]
+        hb = names.count("HEARTBEAT")
+        assert link.stats.tx_poll_streamed_max <= telemetry_mod.TX_BUDGET
+        assert link.stats.tx_deferred - d0 > 100
+        assert hb >= 2, "HEARTBEAT starved by the streams"
+        missing = {M.mavlink_map[mid].msgname for mid in ids} - set(names)
+        assert not missing, f"streams starved: {missing}"
+        print(f"{len(ids)} streams at 500 Hz: {len(got)} messages in 3 s, {hb} heartbeats, "
+              f"{link.stats.tx_deferred - d0} deferred, at most "
+              f"{link.stats.tx_poll_streamed_max} a poll")
+    finally:
+        c.close()
+        v.stop()
+
+
+def test_unknown_parameter_flood_cannot_hide_the_vehicles_events(tmp_path):
+    """A flood of PARAM_REQUEST_READ for unknown names: its answers are said at most once a
+    second (the rest counted), and the vehicle's own events (arming) still reach the GCS."""
+    v, (c,) = connect(tmp_path)
+    text = v.services.text
+    try:
+        c.heartbeat()
+        assert c.recv("HEARTBEAT", 3) is not None
+        since = c.mark()
+        n = 0
+        t_end = time.monotonic() + 2.0
+        armed = None
+        while time.monotonic() < t_end:
+            pkt = b"".join(_prr(c, f"NOPE_{n + i}".encode()) for i in range(60))
+            n += 60
+            c.send_raw(pkt)
+            if armed is None and time.monotonic() > t_end - 1.5:
+                c.heartbeat()
+                armed = c.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout=2)
+            time.sleep(0.02)
+        assert armed is not None and armed.result == M.MAV_RESULT_ACCEPTED
+        assert c.recv_text(lambda t: t == "Armed", since=since, timeout=3) == "Armed"
+        c.collect("STATUSTEXT", 0.5)
+        unknown = [m for m in c.received[since:] if m.get_type() == "STATUSTEXT"
+                   and "unknown parameter" in m.text]
+        assert len(unknown) <= 4, len(unknown)
+        assert text.refusals_quiet > 100
+        print(f"{n} unknown-name reads: {len(unknown)} STATUSTEXT, {text.refusals_quiet} kept "
+              f"quiet, {text.dropped} dropped; 'Armed' reached the GCS")
+    finally:
+        c.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196, timeout=2)
+        c.close()
+        v.stop()
+
+
+def test_strangers_beating_at_3_hz_cannot_lock_a_new_gcs_out(tmp_path):
+    """Signing off, the table full of strangers heard 3 times a second: a new ground station
+    still gets in (the least recently heard stranger is replaced) and stays in at 1 Hz (the
+    replaced one cannot push back in)."""
+    v, (c,) = connect(tmp_path)
+    link = v.services.links[0]
+    strangers = [GcsClient(sysid=100 + i) for i in range(links_mod.MAX_PEERS)]
+    newcomer = GcsClient(sysid=42)
+    try:
+        assert c.recv("HEARTBEAT", 3) is not None
+        for s in strangers + [newcomer]:
+            s.vehicle = c.vehicle
+        t_end = time.monotonic() + 4.0
+        k = 0
+        answered = 0
+        while time.monotonic() < t_end:
+            for s in strangers:
+                s.heartbeat()
+            if k % 3 == 0:  # the newcomer: 1 Hz heartbeats and a ping
+                newcomer.heartbeat()
+                newcomer.send(M.MAVLink_ping_message(1, k, 0, 0))
+                if newcomer.recv("PING", 0.3, cond=lambda m, k=k: m.seq == k) is not None:
+                    answered += 1
+            k += 1
+            time.sleep(0.33)
+        assert len(link.peers) <= links_mod.MAX_PEERS
+        assert ("127.0.0.1", newcomer.addr[1]) in link.peers
+        assert answered >= 3, f"the new ground station was answered {answered} times of 4"
+        print(f"new GCS answered {answered} times; {link.stats.peers_evicted} evicted, "
+              f"{link.stats.rx_peer_refused} datagrams of strangers refused")
+    finally:
+        for s in strangers + [newcomer]:
+            s.close()
+        c.close()
         v.stop()
