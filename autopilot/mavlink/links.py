@@ -35,9 +35,13 @@ MAX_PEERS = 8
 PEER_EVICT_S = 2.0
 REJOIN_HOLD_S = 10.0
 MAX_EVICTED_KEPT = 64  # addresses remembered as replaced (oldest forgotten first)
-#: Per-peer receive rate limit (token bucket over datagrams): sustained rate [1/s] and burst.
-#: A ground station sends tens per second (MAVSDK offboard 20 Hz + heartbeat + commands); the
-#: excess of a flood is dropped before parsing, so it costs a recvfrom, not a decode.
+#: Per-peer receive rate limit (token bucket over frames): sustained rate [1/s] and burst.
+#: A ground station sends tens of frames per second (MAVSDK offboard 20 Hz + heartbeat +
+#: commands); every frame parsed costs a token and a datagram is read only while the peer has
+#: one, so the excess of a flood is dropped before parsing (a recvfrom, not a decode), and
+#: frames packed many to a datagram count as what they are: 200 datagrams/s of 66 frames each
+#: would otherwise be 13 200 frames/s, twice the link's parse budget, and the real ground
+#: station's datagrams would wait behind them in the socket.
 PEER_RATE_HZ = 200.0
 PEER_BURST = 200.0
 #: Largest UDP datagram read at once (MAVLink 2 frames are ≤ 280 bytes; several may share one).
@@ -255,10 +259,11 @@ class Link:
                 peer.tokens = tok
                 st.rx_rate_limited += 1
                 continue
-            peer.tokens = tok - 1.0
             if len(data) > RX_DATAGRAM_CAP:
+                peer.tokens = tok - 1.0
                 st.rx_oversize += 1
                 continue
+            peer.tokens = tok  # each frame parsed takes one (_parse)
             parsed += 1
             self._parse(peer, data, now, signing, budget, out)
         st.rx_poll_frames_max = max(st.rx_poll_frames_max, st.rx_frames - f0)
@@ -294,6 +299,7 @@ class Link:
                 return
             st.rx_frames += 1
             budget[0] -= 1
+            peer.tokens -= 1.0  # may go below 0 within a datagram: its next one waits longer
             self._accept(peer, m, now, signing, out)
 
     def _accept(self, peer: Peer, m, now: float, signing, out: list[tuple[Peer, object]]) -> None:

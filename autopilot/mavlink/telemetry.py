@@ -6,8 +6,9 @@ the GCS link (its REQUEST_DATA_STREAM habit) does not change what MAVSDK gets on
 Rates are in wall-clock seconds (the ``now`` passed to poll), so a ground station sees 1 Hz
 heartbeats whatever the simulation speed; message timestamps are the autopilot's clock.
 Each stream sends at most one message per poll, and all streams of a link together at most
-TX_BUDGET messages per poll (HEARTBEAT outside it, first): SET_MESSAGE_INTERVAL can raise one
-stream to 500 Hz, but not a link's work per tick. Due streams beyond the budget are deferred,
+TX_BUDGET messages per poll, HEARTBEAT first: SET_MESSAGE_INTERVAL can raise one
+stream to 500 Hz, but not a link's work per tick (HEARTBEAT counts too: it is first in every
+poll, never starved, but cannot be raised past the budget). Due streams beyond it are deferred,
 the most overdue sent first at the next poll, so every stream keeps going at a shared, lower
 rate (counted in ``Link.stats.tx_deferred``; docs/safety.md, "Hostile load").
 """
@@ -225,11 +226,10 @@ class TelemetryService:
             due.sort()
             budget = TX_BUDGET
             for _, _, _, msgid, s in due:
-                capped = msgid != hb
                 # a stream goes whole or waits (judged by its last size, before building: some
                 # builders reset what they report); alone in a poll it goes whatever its size
                 size = self._sizes.get(msgid, TX_BUDGET)  # not built yet: first in a poll
-                if capped and (budget <= 0 or (size > budget and budget < TX_BUDGET)):
+                if budget <= 0 or (size > budget and budget < TX_BUDGET):
                     link.stats.tx_deferred += 1
                     self.deferred += 1
                     earliest = now  # still due: first at the next poll (the most overdue)
@@ -241,8 +241,7 @@ class TelemetryService:
                     self._sizes[msgid] = len(msgs)
                 for m in msgs:
                     link.send(m)
-                if capped:
-                    budget -= len(msgs)
+                budget -= len(msgs)
                 # keep the phase, but never try to catch up a backlog
                 s.due = s.due + s.interval if now - s.due < s.interval else now + s.interval
                 if s.due < earliest:

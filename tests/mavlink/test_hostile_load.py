@@ -212,29 +212,36 @@ def _prr(c: GcsClient, name: bytes):
 
 def test_parse_work_per_poll_is_bounded_in_frames_and_bytes(tmp_path):
     """Datagrams packed with frames are parsed at most RX_FRAME_BUDGET frames / RX_BYTE_BUDGET
-    bytes per poll, the rest carried to the next poll and none lost; a datagram over
-    RX_DATAGRAM_CAP is dropped unparsed and counted."""
+    bytes per poll, the rest of a datagram carried to the next poll (none of it lost); a peer's
+    frames are rate-limited as frames (PEER_BURST, then PEER_RATE_HZ), not as datagrams; a
+    datagram over RX_DATAGRAM_CAP is dropped unparsed and counted; the good GCS is served."""
     v, (c,) = connect(tmp_path)
     link = v.services.links[0]
     st = link.stats
+    flood = GcsClient(sysid=66)
+    flood.vehicle = c.vehicle
     try:
         assert c.recv("HEARTBEAT", 3) is not None
-        frame = _prr(c, b"NO_SUCH_PARAM")
+        frame = _prr(flood, b"NO_SUCH_PARAM")
         per = links_mod.RX_DATAGRAM_CAP // len(frame)
         packed = frame * per
         assert len(packed) <= links_mod.RX_DATAGRAM_CAP and per > 2 * links_mod.RX_FRAME_BUDGET
-        f0, car0 = st.rx_frames, st.rx_carried
+        f0, car0, rl0 = st.rx_frames, st.rx_carried, st.rx_rate_limited
         with v.lock:  # all of it lands between two ticks
             for _ in range(20):
-                c.send_raw(packed)
+                flood.send_raw(packed)
         c.send(M.MAVLink_ping_message(1, 3, 0, 0))
         assert c.recv("PING", 5, cond=lambda m: m.seq == 3) is not None
-        assert st.rx_frames - f0 == 20 * per + 1, "frames were lost, not carried"
-        assert st.rx_carried - car0 >= 20
+        limited = st.rx_rate_limited - rl0
+        admitted = 20 - limited
+        # the burst admits datagrams while the peer has a token: ⌈PEER_BURST / per⌉ of them
+        assert admitted == -(-int(links_mod.PEER_BURST) // per), (admitted, limited)
+        assert st.rx_frames - f0 == admitted * per + 1, "frames of an admitted datagram lost"
+        assert st.rx_carried - car0 >= admitted
         assert st.rx_poll_frames_max <= links_mod.RX_FRAME_BUDGET
         assert st.rx_poll_bytes_max <= links_mod.RX_BYTE_BUDGET + 280
         # 65 KB datagrams (2 100 frames each): dropped before any parsing
-        big = (frame * (65000 // len(frame)))
+        big = frame * (65000 // len(frame))
         f1, o1 = st.rx_frames, st.rx_oversize
         for k in range(5):  # one at a time: five would overflow the socket's buffer
             c.send_raw(big)
@@ -242,10 +249,12 @@ def test_parse_work_per_poll_is_bounded_in_frames_and_bytes(tmp_path):
             assert c.recv("PING", 5, cond=lambda m, k=k: m.seq == 10 + k) is not None
         assert st.rx_oversize - o1 == 5
         assert st.rx_frames - f1 == 5  # only the pings were parsed
-        print(f"packed: {20 * per} frames in 20 datagrams, carried {st.rx_carried - car0} times; "
-              f"at most {st.rx_poll_frames_max} frames / {st.rx_poll_bytes_max} bytes a poll; "
+        print(f"packed: {admitted} of 20 datagrams of {per} frames admitted, {limited} "
+              f"rate-limited, carried {st.rx_carried - car0} times; at most "
+              f"{st.rx_poll_frames_max} frames / {st.rx_poll_bytes_max} bytes a poll; "
               f"{st.rx_oversize} oversize datagrams dropped")
     finally:
+        flood.close()
         c.close()
         v.stop()
 
