@@ -76,6 +76,7 @@ class LogService:
         self._fd: tuple[int, int] | None = None  # (log id, open fd)
         self.sent_data = 0
         self.bad_ids = 0  # LOG_REQUEST_DATA for a log that does not exist
+        self.scans = 0  # directory scans (a list request, an unknown id at most once a second)
         self.clock: Callable[[], float] = time.monotonic
         self._scanned = -1e18  # clock of the last rescan for an unknown id
         self.handlers = {
@@ -88,6 +89,7 @@ class LogService:
     # -- the files ------------------------------------------------------------------------------
     def scan(self) -> list[LogFile]:
         """The stored logs, oldest first (modification time, then name), ids from 1."""
+        self.scans += 1
         if self.dir is None or not self.dir.is_dir():
             self._logs = []
             return []

@@ -140,6 +140,30 @@ def test_an_unknown_log_says_so(logged):
     assert c.recv_text(lambda t: "Log 9" in t, since=since) == "Log 9 does not exist"
 
 
+def test_a_bad_id_flood_costs_a_lookup_not_a_scan_each(logged):
+    """LOG_REQUEST_DATA for ids that do not exist, many a poll: the directory is rescanned at
+    most once a second and the refusal said at most once a second (the rest counted)."""
+    v, c, files = logged
+    logs, text = v.services.logs, v.services.text
+    scans0, quiet0 = logs.scans, text.refusals_quiet
+    since = c.mark()
+    n = 150
+    t0 = time.monotonic()
+    for i in range(n):
+        c.send(M.MAVLink_log_request_data_message(1, 1, 100 + i, 0, 90))
+    c.collect("STATUSTEXT", 1.0)
+    wall = time.monotonic() - t0
+    said = [m for m in c.received[since:] if m.get_type() == "STATUSTEXT" and "does not exist" in m.text]
+    assert logs.bad_ids >= n - 1
+    assert logs.scans - scans0 <= 1 + wall, (logs.scans - scans0, wall)
+    assert 1 <= len(said) <= 1 + wall, [m.text for m in said]
+    assert text.refusals_quiet - quiet0 >= n - len(said) - 1
+    # and a real download still works after the flood
+    dl = _dl(c)
+    entry = dl.list()[0]
+    assert dl.download(entry, timeout=30)[0] == files["a"].read_bytes()
+
+
 class _CountingOutbox(Outbox):
     def __init__(self) -> None:
         super().__init__([])

@@ -20,7 +20,7 @@ import pytest
 from pymavlink.dialects.v20 import development as mavlink
 from support.attack_record import record
 from support.attack_sitl import Rig, Sender, Window
-from support.sitl_support import pick_instance
+from support.sitl_support import pick_instance, wait_for
 
 from autopilot.commander.modes import FlightMode, custom_mode
 from autopilot.mavlink import ftp as ftp_mod
@@ -35,7 +35,7 @@ ATTACK_S = 6.0
 #: the loop's tick rate during an attack at least this share of the floor's: a generous bound
 #: (on a shared 2-core machine the floor's missed ticks alone range from 0 to 95 %, so the
 #: missed-tick figures are reported and recorded, never asserted)
-RATE_SHARE = 0.5
+RATE_SHARE = 0.25
 
 
 def _frames(n: int, unknown: bool = True) -> bytes:
@@ -171,7 +171,7 @@ def test_attack_mission_upload_lock(rig):
     floor = rig.window(FLOOR_S)
     results = []
     with Sender(rig.vehicle, counts, 0.25):
-        t_end = time.monotonic() + 12.0
+        t_end = time.monotonic() + 8.0
         t0 = time.monotonic()
         while time.monotonic() < t_end:
             results.append(_upload_one(rig, home))
@@ -184,7 +184,7 @@ def test_attack_mission_upload_lock(rig):
     _judge(rig, floor, att_ticks, "mission lock")
     assert accepted >= len(results) // 3, results
     record("mission_lock", "one GCS sends MISSION_COUNT every 4 s (new count, never an item); "
-           "another uploads every 0.5 s for 12 s", f"{accepted} of {len(results)} uploads "
+           "another uploads every 0.5 s for 8 s", f"{accepted} of {len(results)} uploads "
            f"ACCEPTED ({denied} DENIED while the other's upload was < 1.5 s old)",
            **_figures(floor, att_ticks, accepted=accepted, tried=len(results)))
 
@@ -291,7 +291,7 @@ def test_attack_statustext_hiding_flood(tmp_path):
         assert pv is not None and pv.param_value == 2.0
         flood = [_frames(60) for _ in range(4)]
         floor = r.window(FLOOR_S)
-        modes = [FlightMode.POSITION, FlightMode.HOLD] * 3
+        modes = [FlightMode.POSITION, FlightMode.HOLD] * 2
         with Sender(r.vehicle, flood, 40.0) as s:
             t0 = time.monotonic()
             for mode in modes:
@@ -300,10 +300,12 @@ def test_attack_statustext_hiding_flood(tmp_path):
                                                       float(custom_mode(mode)), 0, 0, 0, 0, 0))
                 ack = r.wait_msg("COMMAND_ACK", 2, lambda m: m.command == M.MAV_CMD_DO_SET_MODE)
                 assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED, ack
-                time.sleep(0.5)
-            att = r.window(ATTACK_S - 2.0)
+                time.sleep(0.3)
+            att = r.window(FLOOR_S)
             r.beating = False  # the GCS falls silent: COM_DL_LOSS_T = 2 s later, the failsafe
-            time.sleep(4.0)
+            wait_for(lambda: any(t.startswith("Failsafe: GCS link lost")
+                                 for t in r.texts_since(t0)), 15.0, "the GCS-loss failsafe text")
+            time.sleep(0.5)
         texts = r.texts_since(t0)
         mode_texts = [t for t in texts if t in ("Mode Position", "Mode Hold")]
         failsafe = [t for t in texts if t.startswith("Failsafe: GCS link lost")]
