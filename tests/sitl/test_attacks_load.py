@@ -12,6 +12,7 @@ attack ends in the GCS-loss failsafe and flies its own.
 from __future__ import annotations
 
 import hashlib
+import os
 import socket
 import struct
 import time
@@ -67,7 +68,8 @@ def _judge(rig: Rig, floor: Window, att: Window, what: str) -> None:
 
 def _figures(floor: Window, att: Window, **kw) -> dict:
     return dict(hover_err_m=att.hover_err_m, missed_pct=att.missed_pct,
-                floor_missed_pct=floor.missed_pct, ticks=att.ticks, floor_ticks=floor.ticks, **kw)
+                floor_missed_pct=floor.missed_pct, ticks=att.ticks, floor_ticks=floor.ticks,
+                load1=round(os.getloadavg()[0], 2), **kw)
 
 
 def test_attack_oversize_datagram_flood(rig):
