@@ -14,9 +14,11 @@ only while the upload progresses: its 5 s run from its last item (or its start),
 MISSION_COUNT from the holder, repeated or with another count, does not restart them; an upload
 with no item for STALL_S = 1.5 s (the protocol's default timeout) is taken over by another
 ground station's MISSION_COUNT (the holder gets OPERATION_CANCELLED). So a ground station that
-only repeats MISSION_COUNT cannot keep everyone else out. A peer not yet heard speaking the INT protocol that
-leaves four INT requests unanswered is asked alternately with the legacy MISSION_REQUEST (MAVSDK
-refuses legacy requests, so an INT speaker is never asked that way).
+only repeats MISSION_COUNT cannot keep everyone else out.
+
+A peer not yet heard speaking the INT protocol that leaves four INT requests unanswered is asked
+alternately with the legacy MISSION_REQUEST (MAVSDK refuses legacy requests, so an INT speaker
+is never asked that way).
 
 Lost final ACK: the ground station then resends its last item; if that item closes an upload
 finished in the last ACK_REPEAT_S, the same MISSION_ACK is sent again (as PX4 does).
@@ -506,8 +508,11 @@ class MissionService:
     def poll(self, now: float, mission_seq: int, build_current) -> None:
         self.now = now
         up = self.upload
-        if up is not None and now - up.last_tx > TIMEOUT_S:
-            if up.retries >= RETRIES or now - up.progress_t > TIMEOUT_S * (RETRIES + 1):
+        if up is not None and now - up.progress_t > TIMEOUT_S * (RETRIES + 1):
+            # however often its holder repeats MISSION_COUNT (each one re-asks at once)
+            self._cancel(up, f"timed out at item {up.next_seq} of {up.count}")
+        elif up is not None and now - up.last_tx > TIMEOUT_S:
+            if up.retries >= RETRIES:
                 self._cancel(up, f"timed out at item {up.next_seq} of {up.count}")
             else:
                 up.retries += 1

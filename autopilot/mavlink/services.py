@@ -1,10 +1,12 @@
 """``MavlinkServices``: the one object the autopilot loop holds for everything ground-station.
 
 Per control tick the loop calls ``poll(now)`` once. It reads at most ``max_rx`` datagrams per
-link, dispatches each message to the service that handles it, then lets every service send
-what is due (telemetry, parameter streams, mission retries, STATUSTEXT), each with a bounded
-budget. So a flood of ground-station traffic costs a bounded amount of time per tick and waits
-in the socket buffer instead of delaying control.
+link and parses at most a frame and byte budget of them (``links.RX_FRAME_BUDGET``,
+``RX_BYTE_BUDGET``), dispatches each message to the service that handles it, then lets every
+service send what is due (telemetry within ``telemetry.TX_BUDGET`` per link, parameter
+streams, mission retries, STATUSTEXT), each with a bounded budget. So a flood of
+ground-station traffic costs a bounded amount of time per tick and waits in the socket buffer
+(or is dropped and counted) instead of delaying control (docs/safety.md, "Hostile load").
 
 Input filtering (counted in ``stats``): messages addressed to another system or component are
 ignored; our own echo (same sysid/compid) is ignored; a message without a handler is counted as

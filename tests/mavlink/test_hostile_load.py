@@ -175,12 +175,13 @@ def test_repeated_mission_count_cannot_hold_the_upload_lock(tmp_path):
         # at once: the other station is refused (the upload is young)
         good.send(M.MAVLink_mission_count_message(1, 1, 1, 0))
         assert good.recv("MISSION_ACK", 2).type == M.MAV_MISSION_DENIED
-        # the hog repeats its count every 0.5 s, never an item: after 5 s it is cancelled
+        # the hog repeats its count every 0.2 s (each re-asks at once), never an item: after 5 s
+        # it is cancelled all the same
         cancelled_at = None
         while time.monotonic() - t0 < 8.0 and cancelled_at is None:
             n += 1
             hog.send(M.MAVLink_mission_count_message(1, 1, n, 0))
-            ack = hog.recv("MISSION_ACK", 0.5)
+            ack = hog.recv("MISSION_ACK", 0.2)
             if ack is not None:
                 assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
                 cancelled_at = time.monotonic() - t0
