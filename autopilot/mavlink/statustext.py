@@ -14,8 +14,8 @@ itself says. Lines go to one of three bounded queues, sent highest first:
 - WARN: ERROR and WARNING (mostly refusals of requests).
 - LOW: NOTICE, INFO, DEBUG.
 
-A line already waiting in its queue is not queued again (``coalesced``); a full queue drops its
-own oldest line (``dropped``), never one of a higher queue.
+A line repeating the last one waiting in its queue is not queued again (``coalesced``); a full
+queue drops its own oldest line (``dropped``), never one of a higher queue.
 """
 
 from __future__ import annotations
@@ -36,7 +36,6 @@ MAX_QUEUE = 64  # lines per queue (URGENT); WARN and LOW hold MAX_QUEUE // 2
 #: an answer to a bad request (``refusal``) is said at most once per this many seconds per kind
 REFUSAL_EVERY_S = 1.0
 URGENT, WARN, LOW = 0, 1, 2
-TIER_NAMES = ("urgent", "warn", "low")
 
 
 def tier_of(severity: int, event: bool) -> int:
@@ -75,7 +74,8 @@ class StatusTextService:
         sev, line = int(severity), str(text)
         tier = tier_of(sev, event)
         q = self._queues[tier]
-        if (sev, line) in q:  # the same line still waiting: once is enough
+        if q and q[-1] == (sev, line):  # the same line just queued, not sent yet: once is enough
+            # (only the last: "Mode Hold", "Mode Position", "Mode Hold" must stay three lines)
             self.coalesced += 1
             return
         if len(q) >= self._limits[tier]:
