@@ -11,8 +11,14 @@ the 2 ms tick):
   idle      no ground-station traffic (the normal case: telemetry only);
   params    a PARAM_REQUEST_LIST being streamed, bounded per poll;
   flood     2000 PINGs waiting in the socket (a flood): the poll is bounded by max_rx.
+  big       a 65 KB datagram of 2 096 PARAM_REQUEST_READ frames 40 times a second: dropped
+            unparsed (over links.RX_DATAGRAM_CAP);
+  packed    a 2 KB datagram of 70 such frames 250 times a second from one peer: parsed at most
+            RX_FRAME_BUDGET frames a poll, the peer's frames rate-limited;
+  intervals SET_MESSAGE_INTERVAL 2 000 µs for every stream on both links: at most TX_BUDGET
+            stream messages per link per poll.
 
-    python bench/mavlink_poll.py [--seconds 10] [--runs 5]
+    python bench/mavlink_poll.py [--seconds 10] [--runs 5] [--cases idle,big,...] [--clock cpu]
 """
 
 from __future__ import annotations
@@ -75,17 +81,33 @@ def build():
     return svc, snap, clock, (g1, g2)
 
 
-def run_case(case: str, seconds: float) -> float:
+def _reads(n: int, g: Ground) -> bytes:
+    return b"".join(mavlink.MAVLink_param_request_read_message(1, 1, f"NOPE_{i}".encode(), -1)
+                    .pack(g.mav) for i in range(n))
+
+
+def run_case(case: str, seconds: float, perf=time.perf_counter) -> float:
     svc, snap, clock, (g1, g2) = build()
     port = svc.links[0].local_port
+    big, packed = _reads(2096, g1), _reads(70, g1)
+    if case == "intervals":
+        for ln, g in zip(svc.links, (g1, g2), strict=True):
+            for mid in list(svc.telemetry._default):
+                g.send(mavlink.MAVLink_command_long_message(
+                    1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, mid, 2000, 0, 0, 0, 0, 0),
+                    ln.local_port)
+        svc.poll()
     n = int(seconds / TICK_S)
     times = []
-    perf = time.perf_counter
     for k in range(n):
         if case == "params" and k % 250 == 0:
             g1.send(mavlink.MAVLink_param_request_list_message(1, 1), port)
         if case == "flood" and k % 100 == 0:
             g1.send(mavlink.MAVLink_ping_message(1, 1, 0, 0), port, 200)
+        if case == "big" and k % 12 == 0:
+            g1.sock.sendto(big, ("127.0.0.1", port))
+        if case == "packed" and k % 2 == 0:
+            g1.sock.sendto(packed, ("127.0.0.1", port))
         clock[0] += TICK_S
         snap.t = clock[0]
         snap.pos = (0.001 * k % 1.0, 0.0, 2.0)
@@ -105,12 +127,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--cases", default="idle,params,flood,big,packed,intervals",
+                    help="comma-separated (idle first: the others are given as × idle)")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="time a poll by the wall clock (default) or by this thread's CPU time "
+                         "(on a shared, loaded machine: the time other processes run is not "
+                         "counted)")
     a = ap.parse_args()
-    print(f"MavlinkServices.poll at 500 Hz, {a.seconds:g} s × {a.runs} runs (µs per poll)")
+    perf = time.perf_counter if a.clock == "wall" else time.thread_time
+    print(f"MavlinkServices.poll at 500 Hz, {a.seconds:g} s × {a.runs} runs "
+          f"(µs per poll, {a.clock} clock)")
     print(f"{'case':8s} {'mean':>8s} {'median':>8s} {'p99':>8s} {'max':>8s} {'mean/tick':>10s}")
     base = None
-    for case in ("idle", "params", "flood"):
-        runs = [run_case(case, a.seconds) for _ in range(a.runs)]
+    for case in a.cases.split(","):
+        runs = [run_case(case, a.seconds, perf) for _ in range(a.runs)]
         mean = statistics.median(r[0] for r in runs)
         med = statistics.median(r[1] for r in runs)
         p99 = statistics.median(r[2] for r in runs)
