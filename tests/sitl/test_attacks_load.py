@@ -88,7 +88,8 @@ def test_attack_oversize_datagram_flood(rig):
 
 
 def test_attack_packed_frames(rig):
-    """Datagrams at the cap (66 frames each) at the per-peer limit: 32 frames a poll, carried."""
+    """Datagrams at the cap (66 frames each), 200 a second: the peer's frames are rate-limited
+    as frames, ≤ 32 are parsed a poll, and the ground station is still served."""
     packed = _frames(links_mod.RX_DATAGRAM_CAP // 31)
     assert len(packed) <= links_mod.RX_DATAGRAM_CAP
     floor = rig.window(FLOOR_S)
@@ -100,7 +101,8 @@ def test_attack_packed_frames(rig):
     n = len(packed) // 31
     record("packed_frames", f"{n} PARAM_REQUEST_READ frames a datagram (2 046 bytes), "
            f"{s.achieved_hz:.0f}/s ({n * s.achieved_hz:.0f} frames/s)",
-           "≤ 32 frames parsed a poll, the rest carried or left in the socket; GCS served",
+           "the peer's frames rate-limited to 200/s (the rest dropped unparsed), ≤ 32 frames "
+           "parsed a poll (the rest of a datagram carried); GCS served",
            **_figures(floor, att, rate_hz=round(s.achieved_hz, 1)))
 
 
