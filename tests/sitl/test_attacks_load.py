@@ -68,7 +68,8 @@ def _judge(rig: Rig, floor: Window, att: Window, what: str) -> None:
 
 def _figures(floor: Window, att: Window, **kw) -> dict:
     return dict(hover_err_m=att.hover_err_m, missed_pct=att.missed_pct,
-                floor_missed_pct=floor.missed_pct, ticks=att.ticks, floor_ticks=floor.ticks,
+                floor_missed_pct=floor.missed_pct, tick_hz=round(att.ticks / att.seconds, 1),
+                floor_tick_hz=round(floor.ticks / floor.seconds, 1),
                 load1=round(os.getloadavg()[0], 2), **kw)
 
 

@@ -32,6 +32,20 @@ ANSWERS = frozenset({"PING", "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_
                      "FILE_TRANSFER_PROTOCOL", "PARAM_VALUE"})
 
 
+_WANTED_IDS = frozenset(getattr(mavlink, f"MAVLINK_MSG_ID_{n}") for n in (
+    "LOCAL_POSITION_NED", "NAMED_VALUE_FLOAT", "STATUSTEXT", "HEARTBEAT", *ANSWERS))
+
+
+def _wanted(data: bytes) -> bool:
+    """A datagram of one MAVLink 2 frame the rig reads (the vehicle sends one per datagram);
+    anything else (MAVLink 1, several frames) is parsed to be safe."""
+    if len(data) < 10 or data[0] != mavlink.PROTOCOL_MARKER_V2:
+        return True
+    if len(data) > 12 + data[1] + (13 if data[2] & 1 else 0):
+        return True  # more than one frame
+    return (data[7] | data[8] << 8 | data[9] << 16) in _WANTED_IDS
+
+
 @dataclass(slots=True)
 class Window:
     """What one stretch of the hover cost: ticks missed of ticks run, the worst hover error."""
@@ -112,6 +126,8 @@ class Rig:
                 continue
             except OSError:
                 return
+            if not _wanted(data):
+                continue  # a stream raised to 500 Hz must not cost this process a parse each
             for m in self.mav.parse_buffer(data) or []:
                 if m.get_srcSystem() != sysid:
                     continue
