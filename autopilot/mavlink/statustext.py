@@ -64,6 +64,7 @@ class StatusTextService:
         self.dropped_by_tier = [0, 0, 0]
         self.refusals_quiet = 0  # refusals only counted (another of their kind said < 1 s ago)
         self._refusal_t: dict[str, tuple[float, int]] = {}  # kind → (said at, quiet since)
+        self._refusal_sev: dict[str, int] = {}  # kind → severity of its last refusal
         self.clock: Callable[[], float] = time.monotonic
         #: called with (severity, text) of every line said (the flight's ULog logs them)
         self.listeners: list[Callable[[int, str], None]] = []
@@ -90,16 +91,20 @@ class StatusTextService:
     def refusal(self, kind: str, text: str, severity: int = mavlink.MAV_SEVERITY_WARNING) -> None:
         """The answer to a bad request, said at most every REFUSAL_EVERY_S per ``kind`` (e.g.
         "param read"): a flood of bad requests costs a counter, not a line each; the next line
-        said says how many were kept quiet."""
+        of the kind says how many were kept quiet (or, if none comes, ``poll`` does once the
+        second is over: "param read: 12 more refused")."""
         now = self.clock()
         last, quiet = self._refusal_t.get(kind, (-1e18, 0))
         if now - last < REFUSAL_EVERY_S:
             self.refusals_quiet += 1
             self._refusal_t[kind] = (last, quiet + 1)
+            self._refusal_sev[kind] = severity
             return
         if len(self._refusal_t) > 64:  # kinds are a handful of literals; a bound anyway
             self._refusal_t.clear()
+            self._refusal_sev.clear()
         self._refusal_t[kind] = (now, 0)
+        self._refusal_sev.pop(kind, None)
         self.say(severity, f"{text} (+{quiet} more)" if quiet else text)
 
     def event(self, severity: int, text: str) -> None:
@@ -119,7 +124,20 @@ class StatusTextService:
         """The lines waiting, in the order they will be sent."""
         return [line for q in self._queues for line in q]
 
+    def _flush_refusals(self) -> None:
+        """Say how many refusals of a kind were kept quiet once its second is over, so a flood
+        that stops is still reported whole (not only at its kind's next refusal)."""
+        now = self.clock()
+        for kind, sev in list(self._refusal_sev.items()):
+            last, quiet = self._refusal_t.get(kind, (now, 0))
+            if now - last >= REFUSAL_EVERY_S:
+                del self._refusal_sev[kind]
+                self._refusal_t[kind] = (now, 0)
+                self.say(sev, f"{kind}: {quiet} more refused")
+
     def poll(self) -> None:
+        if self._refusal_sev:
+            self._flush_refusals()
         for _ in range(self._per_poll):
             q = next((q for q in self._queues if q), None)
             if q is None:

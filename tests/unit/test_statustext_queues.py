@@ -75,3 +75,13 @@ def test_a_refusal_kind_is_said_at_most_once_a_second():
     assert len(params) == 2 and len(logs) == 2, texts
     assert params[1].endswith("(+499 more)"), params
     assert svc.refusals_quiet == 2 * (1000 - 2)
+    # the flood stops: once its second is over, the quiet rest is said, once
+    svc.poll()  # 0.998 s after the last one said: not yet
+    assert not [t for t in _drain(svc, out)[len(texts):] if "more refused" in t]
+    now[0] += 0.1
+    svc.poll()
+    tail = [t for t in _drain(svc, out)[len(texts):] if "more refused" in t]
+    assert sorted(tail) == ["log data: 499 more refused", "param read: 499 more refused"], tail
+    now[0] += 5.0
+    svc.poll()
+    assert len([t for t in _drain(svc, out) if "more refused" in t]) == 2
