@@ -7,8 +7,10 @@ has HIL_ACTUATOR_CONTROLS for t; then it runs the physics steps up to the next e
 - Speed: 1 = real time (each exchange is released at its wall-clock time), N = N× real time,
   0 = as fast as the autopilot answers.
 - Before an autopilot speaks, time does not advance: the vehicle rests where the scenario puts
-  it (on the ground by default). The simulator answers whoever spoke last on its port, so a
-  restarted autopilot (new port) takes over.
+  it (on the ground by default). The simulator serves the first autopilot that speaks and
+  ignores every other source until that one is gone (silent for `--peer-timeout`, default 2 s;
+  `vehicle_sim.peer_gate`); then the next one takes over, so a restarted autopilot (new port)
+  continues the flight.
 - If the autopilot goes silent, the simulator re-sends the pending measurement, holds time,
   logs once that it is holding and waits; when controls for the pending time arrive it resumes.
 
@@ -35,6 +37,7 @@ from simlink.ports import LOCALHOST, PortError, bind_error, endpoints
 from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
 from vehicle_sim.injection import DisturbanceInjector
 from vehicle_sim.link_core import DEFAULT_EXCHANGE_HZ, SimLinkCore
+from vehicle_sim.peer_gate import PeerGate, Verdict
 from vehicle_sim.schema import ConfigError
 from vehicle_sim.sensor_config import DEFAULT_SENSOR_PROFILE, SENSOR_PROFILES, resolve_sensors
 from vehicle_sim.sim_config import load_sim_config
@@ -50,9 +53,11 @@ class SimServer:
 
     def __init__(self, core: SimLinkCore, port: int, host: str = LOCALHOST, speed: float = 1.0,
                  hold_after: float = 1.0, resend_s: float = 0.1, spin_s: float = 0.0003,
-                 shared_core: bool = False) -> None:
+                 shared_core: bool = False, peer_timeout: float = 2.0) -> None:
         if not (math.isfinite(speed) and speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {speed!r}")
+        # who is served; strangers are ignored (vehicle_sim.peer_gate); checks peer_timeout
+        self.gate = PeerGate(peer_timeout)
         self.core = core
         self.injector = DisturbanceInjector(core.sim, core.sysid)  # vehicle_sim.injection
         self.speed = speed
@@ -156,6 +161,9 @@ class SimServer:
                     for reply in self.injector.handle(data):
                         sendto(reply, addr)
                     continue
+                if self.gate.admit(addr, mono()) is Verdict.STRANGER:
+                    self._stranger(addr)
+                    continue
                 if self.peer is None:
                     log.info("autopilot connected from %s:%d at t=%.3f s", *addr, core.t)
                 else:
@@ -171,6 +179,7 @@ class SimServer:
                     continue
             else:
                 last_heard = time.monotonic()
+                self.gate.heard(addr, last_heard)
                 if frame is None or not core.apply(frame):
                     if hb and frame is None:  # re-announce of a waiting autopilot
                         sendto(core.measurement(force_state=True), addr)
@@ -202,8 +211,25 @@ class SimServer:
                 next_status = now + 10.0
                 status_t = core.t
 
+    def _stranger(self, addr: tuple[str, int]) -> None:
+        """A source other than the served autopilot spoke the autopilot's side: ignored, said
+        once per address and then as a count at most every 10 s (vehicle_sim.peer_gate)."""
+        gate = self.gate
+        if gate.name_stranger(addr):
+            log.warning("ignoring %s:%d: serving the autopilot at %s:%d (another source is "
+                        "served only after %.1f s of its silence)", *addr, *self.peer or ("?", 0),
+                        gate.gone_after_s)
+        self._stranger_summary()
+
+    def _stranger_summary(self) -> None:
+        n = self.gate.summary_due(time.monotonic())
+        if n:
+            log.warning("ignored %d datagrams from other sources (%d in total)", n,
+                        self.gate.ignored)
+
     def _on_silence(self, last_heard: float, pending: bytes) -> None:
         """No datagram for `resend_s`: re-send the pending exchange; say once that we hold."""
+        self._stranger_summary()
         if self.peer is None:
             return
         silent = time.monotonic() - last_heard
@@ -238,6 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exchanges per simulated second (must divide the physics rate; default 500)")
     p.add_argument("--hold-after", type=float, default=1.0,
                    help="seconds of autopilot silence before the simulator says it holds")
+    p.add_argument("--peer-timeout", type=float, default=2.0,
+                   help="seconds of silence after which the served autopilot is gone and another "
+                        "source may take over (default 2; docs/architecture.md)")
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
@@ -266,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
         core = SimLinkCore(sim, args.rate, ep.sysid, home[2], home)
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
                            args.speed, args.hold_after, spin_s=args.spin,
-                           shared_core=args.cpu is not None)
+                           shared_core=args.cpu is not None, peer_timeout=args.peer_timeout)
     except (ConfigError, ValueError, PortError, OSError) as e:
         msg = str(e)
         print(msg if msg.startswith("coax-sim") else f"coax-sim: error: {msg}", file=sys.stderr)

@@ -41,7 +41,8 @@ class Client:
 @pytest.fixture
 def sim(tmp_path):
     n = pick_instance(80)
-    pr = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n), "--hold-after", "0.2"],
+    pr = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n), "--hold-after", "0.2",
+               "--peer-timeout", "0.5"],
               str(tmp_path / "sim.log"), cwd=str(tmp_path))
     pr.wait_text("waiting for the autopilot", 20)
     c = Client(endpoints(n).sim_port)
@@ -81,13 +82,38 @@ def test_lockstep_flight_of_many_exchanges_and_a_new_client_takes_over(sim):
         assert m["HIL_SENSOR"].time_usec == t + 2000
         t = m["HIL_SENSOR"].time_usec
     assert m["ODOMETRY"].z < -0.1  # NED: climbing is negative z
-    c2 = Client(c.addr[1])  # a restarted autopilot, from another port
+    c2 = Client(c.addr[1])  # another source while the first is alive: ignored
     try:
         c2.heartbeat()
-        m2 = c2.exchange()
+        c2.controls(t, (0.0, 0.0, 0.0, 0.0))
+        for _ in range(50):  # the first keeps the vehicle: its controls, its measurements
+            c.controls(t, (0.9, 0.9, 0.0, 0.0), armed=True)
+            m = c.exchange()
+            assert m["HIL_SENSOR"].time_usec == t + 2000
+            t = m["HIL_SENSOR"].time_usec
+        c2.sock.setblocking(False)
+        with pytest.raises(BlockingIOError):
+            c2.sock.recv(65535)  # nothing was sent to the stranger
+        c2.sock.setblocking(True)
+        pr.wait_text("ignoring 127.0.0.1:", 5)
+        # the first goes silent (a killed autopilot): after --peer-timeout a restarted one, from
+        # another port, takes over and continues the held time
+        c2.sock.settimeout(0.2)
+        for _ in range(50):
+            c2.heartbeat()
+            try:
+                m2 = c2.exchange()
+                break
+            except TimeoutError:
+                continue
         assert m2["HIL_SENSOR"].time_usec == t  # continues the held time
+        c2.sock.settimeout(5.0)
         c2.controls(t)
-        assert c2.exchange()["HIL_SENSOR"].time_usec == t + 2000
+        nxt = c2.exchange()
+        while nxt["HIL_SENSOR"].time_usec == t:  # a re-send may have been in flight
+            nxt = c2.exchange()
+        assert nxt["HIL_SENSOR"].time_usec == t + 2000
         pr.wait_text("autopilot now at", 5)
+        assert pr.text().count("ignoring 127.0.0.1:") == 1  # one line per stranger
     finally:
         c2.close()
