@@ -134,6 +134,9 @@ class MavlinkServices:
         self.signing = SigningState(signing_file, signing_key)
         if self.signing.problem:
             self.text.error(self.signing.problem)
+        for said in (self.signing.repaired, self.signing.unsaved):
+            if said:
+                self.text.warning(said)
         for i, ln in enumerate(self.links):
             ln.signing = self.signing
             ln.link_id = i
@@ -331,7 +334,8 @@ class MavlinkServices:
         self.signing.stats.refused += 1
         name = msg.get_type()
         why = {Auth.UNSIGNED: "unsigned", Auth.BAD_SIGNATURE: "bad signature",
-               Auth.REPLAY: "replayed (old timestamp)"}[auth]
+               Auth.REPLAY: "replayed (old timestamp)",
+               Auth.FUTURE: "timestamp over 60 s ahead of the vehicle clock"}[auth]
         if auth == Auth.UNSIGNED:  # a replay or forgery gets no answer
             if name in ("COMMAND_LONG", "COMMAND_INT"):
                 self.out.reply(link, peer, M.MAVLink_command_ack_message(

@@ -5,6 +5,13 @@ an offboard setpoint, a mode change, a new key) is obeyed only when it carries a
 signature (SHA-256 over the secret key and the frame, truncated to 48 bits) with a timestamp
 newer than the last one seen on its stream (link id, sysid, compid), or, for a stream not seen
 before, at most one minute behind our clock (so a captured packet cannot be replayed later).
+A timestamp more than FUTURE_WINDOW (one minute) *ahead* of the vehicle's own clock is refused
+(``Auth.FUTURE``) and never stored: the MAVLink guide has a receiver take the largest timestamp
+it accepts as its own, so one frame a day ahead, even from a key holder, would otherwise become
+every stream's floor and lock out every honest ground station for a day, across restarts.
+A stored timestamp (or stream) found that far ahead at start (an earlier bad run) is repaired to
+the clock, said once. The vehicle's clock is the host's wall clock (SITL; a real vehicle would
+take GPS time, docs/safety.md#message-signing).
 What it does not give: secrecy (telemetry and parameters still travel in clear and unsigned
 peers may read them), protection against someone who holds the key, or against jamming and
 floods (those are bounded elsewhere: links.py, services.py).
@@ -50,6 +57,8 @@ M = mavlink
 EPOCH_S = 1420070400
 #: a new stream may start at most this far behind our timestamp (one minute, in 10 µs units)
 NEW_STREAM_WINDOW = 60 * 100_000
+#: a signed timestamp may be at most this far ahead of our clock (one minute, in 10 µs units)
+FUTURE_WINDOW = 60 * 100_000
 #: streams (link_id, sysid, compid) remembered; only key holders can create one
 MAX_STREAMS = 64
 #: the timestamp is stored at most this often while signing is on [s]
@@ -90,6 +99,7 @@ class Auth(IntEnum):
     SIGNED = 1  # valid signature, fresh timestamp
     BAD_SIGNATURE = 2  # signed with another key (or corrupted)
     REPLAY = 3  # valid signature, timestamp not newer than the stream's last
+    FUTURE = 4  # valid signature, timestamp more than FUTURE_WINDOW ahead of our clock
 
 
 def now_timestamp(wall: float | None = None) -> int:
@@ -137,6 +147,7 @@ class SigningStats:
     unsigned: int = 0  # unsigned frames seen while signing is on (accepted or not)
     bad_signature: int = 0
     replayed: int = 0
+    future: int = 0  # valid signature, timestamp too far ahead of our clock (not stored)
     refused: int = 0  # state-changing messages refused for want of a valid signature
     keys_set: int = 0
     setup_refused: int = 0  # unsigned SETUP_SIGNING from a link not marked trusted
@@ -162,10 +173,19 @@ class SigningState:
         self.stats = SigningStats()
         self._saved_at = clock()
         self.problem: str | None = None  # the one message about a bad stored key file
+        self.repaired: str | None = None  # the one message about a stored timestamp far ahead
         if path is not None and path.exists():
             self._load(path)
+        self.unsaved: str | None = None  # the one message about a key we could not store
         if key is not None:
-            self.set_key(key, 0, source="command line")
+            try:
+                self.set_key(key, 0, source="command line")
+            except OSError as e:  # start-up must not need to write (docs/safety.md)
+                self.key = key if any(key) else None
+                self.streams = {}
+                self.unsaved = (f"signing key from the command line not stored ({e.strerror or e}); "
+                                "in use until shutdown")
+                log.warning("%s", self.unsaved)
 
     @property
     def enabled(self) -> bool:
@@ -173,20 +193,26 @@ class SigningState:
 
     # ------------------------------------------------------------------ key
     def set_key(self, key: bytes, initial_timestamp: int = 0, source: str = "SETUP_SIGNING") -> None:
-        """Install ``key`` (32 bytes; all zero = signing off) and store it."""
+        """Install ``key`` (32 bytes; all zero = signing off) and store it. Stored first: a
+        key that cannot be stored (OSError, e.g. a full disk) is not taken, the old one stays.
+        ``initial_timestamp`` counts only up to FUTURE_WINDOW ahead of our clock."""
         key = bytes(key)
         if len(key) != 32:
             raise SigningError(f"{source}: a signing key has 32 bytes, got {len(key)}")
-        self.streams.clear()
-        if not any(key):
-            self.key = None
+        now = now_timestamp(self.clock())
+        new_key = key if any(key) else None
+        if source == "command line" and new_key is not None and new_key == self.key:
+            log.info("MAVLink signing enabled (%s, the stored key)", source)
+            return  # nothing to store: the stored key and replay table stay as they are
+        ts = max(self.timestamp, min(int(initial_timestamp), now + FUTURE_WINDOW), now)
+        self._write(new_key, ts, {})  # raises OSError: nothing changed
+        self.key, self.timestamp, self.streams = new_key, ts, {}
+        self._saved_at = self.clock()
+        if new_key is None:
             log.warning("MAVLink signing disabled (%s)", source)
         else:
-            self.key = key
             log.info("MAVLink signing enabled (%s)", source)
-        self.timestamp = max(self.timestamp, int(initial_timestamp), now_timestamp(self.clock()))
         self.stats.keys_set += 1
-        self.save()
 
     def _load(self, path: Path) -> None:
         try:
@@ -206,6 +232,15 @@ class SigningState:
             log.error("%s", self.problem)
             return
         self.key = key if any(key) else None
+        limit = now_timestamp(self.clock()) + FUTURE_WINDOW
+        ahead = [t for t in (ts, *streams.values()) if t > limit]
+        if ahead:  # from an earlier run that stored a far-future timestamp: back to the clock
+            now = limit - FUTURE_WINDOW
+            ts = min(ts, now)
+            streams = {k: min(t, now) for k, t in streams.items()}
+            self.repaired = (f"{path}: stored signing timestamp {(max(ahead) - now) / 100_000:.0f} s "
+                             "ahead of the clock; repaired to the clock")
+            log.warning("%s", self.repaired)
         self.timestamp = max(self.timestamp, ts)
         self.streams = streams  # so a packet heard before the restart cannot be replayed after
         log.info("MAVLink signing key loaded from %s (signing %s)", path,
@@ -214,10 +249,14 @@ class SigningState:
     def save(self) -> None:
         """Store key and timestamp atomically (synchronous: rare, and it must not be lost)."""
         self._saved_at = self.clock()
+        self._write(self.key, self.timestamp, self.streams)
+
+    def _write(self, key: bytes | None, timestamp: int,
+               streams: dict[tuple[int, int, int], int]) -> None:
         if self.path is None:
             return
-        data = {"key": (self.key or bytes(32)).hex(), "timestamp": self.timestamp,
-                "streams": [[*k, t] for k, t in self.streams.items()]}
+        data = {"key": (key or bytes(32)).hex(), "timestamp": timestamp,
+                "streams": [[*k, t] for k, t in streams.items()]}
         write_atomic(self.path, data, mode=0o600)
 
     def tick(self, wall: float) -> None:
@@ -246,13 +285,17 @@ class SigningState:
             return Auth.BAD_SIGNATURE
         link_id = frame[-13]
         ts = int.from_bytes(frame[-12:-6], "little")
+        now = now_timestamp(self.clock())
+        if ts > now + FUTURE_WINDOW:  # never a stream's floor, nor ours (module doc)
+            self.stats.future += 1
+            return Auth.FUTURE
         stream = (link_id, frame[5], frame[6])
         last = self.streams.get(stream)
         if last is not None:
             if ts <= last:
                 self.stats.replayed += 1
                 return Auth.REPLAY
-        elif ts + NEW_STREAM_WINDOW < self.timestamp:
+        elif ts + NEW_STREAM_WINDOW < min(self.timestamp, now):
             self.stats.replayed += 1
             return Auth.REPLAY
         if last is None and len(self.streams) >= MAX_STREAMS:

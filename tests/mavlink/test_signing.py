@@ -222,3 +222,64 @@ def test_packet_heard_before_a_restart_cannot_be_replayed_after_it(tmp_path):
     finally:
         c.close()
         v.stop()
+
+
+DAY = 86400 * 100_000  # one day in signing-timestamp units (10 µs)
+
+
+def _signed(key: bytes, ts: int, sysid: int = 255, compid: int = 190, link_id: int = 0) -> bytes:
+    mav = M.MAVLink(None, sysid, compid)
+    sign_client(mav, key, link_id)
+    mav.signing.timestamp = ts
+    return M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(mav)
+
+
+def test_a_key_holder_a_day_ahead_is_refused_and_moves_no_floor(tmp_path):
+    st = SigningState(tmp_path / "s.json", KEY)
+    floor = st.timestamp
+    # the same stream an honest ground station uses (255/190 link 0), a day ahead
+    assert st.verify(_signed(KEY, now_timestamp() + DAY)) == Auth.FUTURE
+    assert st.stats.future == 1 and not st.streams and st.timestamp < floor + 60 * 100_000
+    # honest streams, new and old, are still accepted
+    assert st.verify(_signed(KEY, now_timestamp())) == Auth.SIGNED
+    assert st.verify(_signed(KEY, now_timestamp())) == Auth.SIGNED
+    assert st.verify(_signed(KEY, now_timestamp(), compid=191)) == Auth.SIGNED
+    # 50 s ahead is within the window (clocks differ a little): accepted
+    assert st.verify(_signed(KEY, now_timestamp() + 50 * 100_000, compid=192)) == Auth.SIGNED
+    # a SETUP_SIGNING's initial timestamp a day ahead counts only up to the window
+    st.set_key(KEY, now_timestamp() + DAY)
+    assert st.timestamp <= now_timestamp() + 60 * 100_000
+
+
+def test_a_stored_timestamp_a_day_ahead_is_repaired_at_start(tmp_path):
+    from autopilot.mavlink.storage import load_sealed, write_atomic
+
+    path = tmp_path / "s.json"
+    ahead = now_timestamp() + DAY
+    write_atomic(path, {"key": KEY.hex(), "timestamp": ahead, "streams": [[0, 255, 190, ahead]]})
+    st = SigningState(path)
+    assert st.enabled and st.repaired and "ahead of the clock; repaired" in st.repaired
+    assert st.timestamp <= now_timestamp() + 1 and st.streams[(0, 255, 190)] <= now_timestamp()
+    assert st.verify(_signed(KEY, now_timestamp())) == Auth.SIGNED  # the honest stream goes on
+    st.save()
+    assert load_sealed(path)["timestamp"] < ahead  # and the repair is what is stored
+
+
+def test_a_key_that_cannot_be_stored_is_not_taken(tmp_path, monkeypatch):
+    import errno
+
+    from autopilot.mavlink import signing
+
+    st = SigningState(tmp_path / "s.json", KEY)
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(signing, "write_atomic", full)
+    other = hashlib.sha256(b"other").digest()
+    with pytest.raises(OSError):
+        st.set_key(other)
+    assert st.key == KEY  # the old key stays, in memory and on disk
+    # a --signing-key that cannot be stored at start: used from memory, said once
+    st2 = SigningState(tmp_path / "t.json", other)
+    assert st2.key == other and st2.unsaved and "not stored" in st2.unsaved
