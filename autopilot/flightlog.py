@@ -164,6 +164,7 @@ class FlightLog:
         self._last_flush = 0.0
         self._writer: _Writer | None = None
         self.flights = 0
+        self.errors_opening = 0  # flights whose log files could not be created
         self.paths: list[tuple[str, str]] = []  # (csv, tlog) of every flight ("" = not written)
         self.ulog_paths: list[str] = []  # the .ulg of every flight
         if ulog is not None and ulog.ctx.registry is not None:
@@ -200,6 +201,21 @@ class FlightLog:
                  ",".join(e for e, f in (("ulg", self._ulg), ("csv.gz" if self.csv_gzip else "csv",
                                                               self._csv), ("tlog", 1)) if f))
 
+    def _unopened(self, e: OSError) -> None:
+        """A flight whose logs could not be created: say so once, close what was opened, and
+        record nothing until disarming (docs/logs.md): a log must never keep a vehicle down."""
+        self.errors_opening += 1
+        log.error("flight %d: flight logs not written (%s: %s)", self.flights,
+                  getattr(e, "filename", None) or self.log_dir, e.strerror or e)
+        for f in (self._csv, self._tlog, self._ulg):
+            if f is not None:
+                try:
+                    f.close()
+                except OSError:
+                    pass
+        self._csv = self._tlog = self._ulg = None
+        self._active = True  # the flight goes on; disarming ends it as usual
+
     def _close(self) -> None:
         if self._ulg is not None and self.ulog is not None:
             self.ulog.end()
@@ -217,7 +233,10 @@ class FlightLog:
         if not self._active:
             if not armed:
                 return
-            self._open(row[0])
+            try:
+                self._open(row[0])
+            except OSError as e:  # an unwritable or full log directory: fly without logs
+                self._unopened(e)
             self._last_flush = wall
         if self._csv is not None:
             self._csv.buf += (self._fmt % row).encode()

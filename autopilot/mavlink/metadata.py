@@ -8,7 +8,11 @@ read → its ``metadataTypes`` name the *parameter* metadata file (URI and CRC) 
 JSON with every parameter's name, type, default, range, units, descriptions, group.
 
 Both files are generated at start-up from the parameter registry, the same source as
-docs/parameters.md, so they cannot drift from what the vehicle accepts. They follow the
+docs/parameters.md, so they cannot drift from what the vehicle accepts. They are written only
+when their content changed (a start needs no write: a full disk or a read-only state directory
+must not keep a vehicle on the ground); if they cannot be written there they are served from a
+private directory in memory (``/dev/shm``, else the system's temporary directory), with one
+warning, and only if that fails too the vehicle answers without metadata (docs/safety.md). They follow the
 MAVLink component-metadata schemas (``general.schema.json``, ``parameter.schema.json``)
 except where QGroundControl is stricter: the parameter file's ``version`` is 1 (QGC refuses
 any other; the schema's newest revision asks for ≥ 2). The parameter file is served
@@ -20,6 +24,7 @@ is ``Float``; integers, enums and booleans get ``decimalPlaces`` 0 and ``values`
 from __future__ import annotations
 
 import json
+import logging
 import lzma
 import math
 import os
@@ -38,6 +43,8 @@ from .component_messages import (
 from .ftp_files import ServedRoot
 from .telemetry import TelemetryService
 
+log = logging.getLogger(__name__)
+
 ROOT_NAME = "metadata"
 GENERAL_FILE = "general.json"
 PARAMETER_FILE = "parameters.json.xz"
@@ -52,12 +59,32 @@ GROUPS = {
 }
 
 
-def _write(path: Path, data: bytes) -> None:
-    """Replace ``path`` by a rename (a reader sees the old file or the new one). No fsync: the
-    files are generated again at every start."""
+def _write(path: Path, data: bytes) -> bool:
+    """Replace ``path`` by a rename (a reader sees the old file or the new one), unless it
+    already holds ``data``; True if written. No fsync: the files are checked at every start."""
+    try:
+        if path.read_bytes() == data:
+            return False
+    except OSError:
+        pass
     tmp = path.with_name(f".{path.name}.tmp")  # hidden: never served (ftp_files.py)
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+    return True
+
+
+def _memory_dir() -> tempfile.TemporaryDirectory:
+    """A private directory for files that could not be stored: in memory where there is one."""
+    shm = "/dev/shm"
+    where = shm if os.path.isdir(shm) and os.access(shm, os.W_OK) else None
+    return tempfile.TemporaryDirectory(prefix="coax-metadata-", dir=where)
 
 
 def crc32_mavlink(data: bytes, crc: int = 0) -> int:
@@ -133,27 +160,54 @@ class MetadataService:
 
     def __init__(self, registry: ParamRegistry, telemetry: TelemetryService, compid: int,
                  directory: Path | None = None, firmware: str = "0.1.0") -> None:
-        self._tmp = tempfile.TemporaryDirectory(prefix="coax-metadata-") if directory is None \
-            else None
-        self.directory = Path(self._tmp.name) if self._tmp is not None else Path(directory)
-        self.directory.mkdir(parents=True, exist_ok=True)
         self.parameters = parameter_json(registry)
         self.parameters_xz = lzma.compress(self.parameters, format=lzma.FORMAT_XZ,
                                            check=lzma.CHECK_CRC32)
         self.parameters_crc = crc32_mavlink(self.parameters)
         self.general = general_json(compid, self.parameters_crc, firmware)
         self.general_crc = crc32_mavlink(self.general)
-        _write(self.directory / PARAMETER_FILE, self.parameters_xz)
-        _write(self.directory / GENERAL_FILE, self.general)
+        self._tmp: tempfile.TemporaryDirectory | None = None
+        self.written = 0  # files written at this start (0 when they were already there)
+        self.problem: str | None = None  # the one warning when the state directory failed
+        self.available = True  # False: no files anywhere, COMPONENT_METADATA not announced
+        self.directory = self._place(directory)
         self.uri = mftp_uri(compid, GENERAL_FILE)
         self.root = ServedRoot(ROOT_NAME, self.directory)
         self._tm = telemetry
+        self.handlers: dict = {}
+        if not self.available:
+            return
         telemetry.add(MAVLINK_MSG_ID_COMPONENT_METADATA, lambda s, a: ComponentMetadataMessage(
             self._ms(s), self.general_crc, self.uri))
         telemetry.add(MAVLINK_MSG_ID_COMPONENT_INFORMATION,
                       lambda s, a: ComponentInformationMessage(
                           self._ms(s), self.general_crc, self.uri, 0, ""))
-        self.handlers: dict = {}
+
+    def _store(self, directory: Path) -> None:
+        directory.mkdir(parents=True, exist_ok=True)
+        self.written += _write(directory / PARAMETER_FILE, self.parameters_xz)
+        self.written += _write(directory / GENERAL_FILE, self.general)
+
+    def _place(self, directory: Path | None) -> Path:
+        """Where the files are served from: ``directory`` if they are (or can be put) there,
+        else a private directory (see module doc)."""
+        if directory is not None:
+            try:
+                self._store(Path(directory))
+                return Path(directory)
+            except OSError as e:
+                self.problem = (f"component metadata not written to {directory} "
+                                f"({e.strerror or e}); served from memory")
+                log.warning("%s", self.problem)
+        try:
+            self._tmp = _memory_dir()
+            self._store(Path(self._tmp.name))
+        except OSError as e:
+            self.available = False
+            self.problem = f"component metadata not served: {e.strerror or e}"
+            log.warning("%s", self.problem)
+            return Path(self._tmp.name) if self._tmp is not None else Path(directory or ".")
+        return Path(self._tmp.name)
 
     @staticmethod
     def _ms(snap) -> int:

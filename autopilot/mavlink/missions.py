@@ -27,14 +27,22 @@ and the reason, sent as STATUSTEXT); fence and rally lists are checked for their
 handed to the commander when it takes them (``set_fence`` / ``set_rally``: its verdict decides),
 otherwise only kept and served back. Every accepted list is saved atomically and
 loaded at the next start.
+
+Saved before it is taken: a finished upload (or a clear) is first written to the mission file
+(on the writer thread: no fsync in a control tick), then handed to the commander, and only then
+answered. A write that fails (a full disk) is answered MISSION_ACK MAV_MISSION_ERROR with a
+STATUSTEXT, and nothing changes: the commander keeps its plan, fence and rally points, the file
+its old lists (docs/safety.md#crash-safety). A list the commander refuses after the write is
+answered with its verdict and the file is written again with the lists in force. One save runs
+at a time; an upload finished meanwhile waits for it (at most MAX_WAITING, else DENIED).
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from collections import deque
+from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import development as mavlink
 
@@ -42,16 +50,9 @@ from autopilot.commander.mission import MissionItem
 
 from .commands import GLOBAL_FRAMES, CommandArgs, CommandService
 from .links import Link, Peer
+from .mission_store import FENCE, MAX_ITEMS, PLAN, RALLY, MissionStore, PendingSave
 from .outbox import Outbox
 from .statustext import StatusTextService
-from .storage import (
-    BackgroundWriter,
-    CorruptFile,
-    load_sealed,
-    quarantine,
-    remove_stale_temps,
-    seal,
-)
 
 log = logging.getLogger(__name__)
 M = mavlink
@@ -62,8 +63,8 @@ LEGACY_AFTER = 4  # unanswered INT requests before a peer not known to speak INT
 #: a finished upload's ACK is re-sent for a duplicate last item this long [s] (a ground station
 #: resends its last item at most 5 times, 1.5 s apart)
 ACK_REPEAT_S = 10.0
-MAX_ITEMS = 500
-PLAN, FENCE, RALLY = M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY
+#: finished uploads or clears waiting for the save in progress
+MAX_WAITING = 4
 TYPE_NAMES = {PLAN: "mission", FENCE: "fence", RALLY: "rally"}
 FENCE_COMMANDS = frozenset(
     {
@@ -187,60 +188,6 @@ class _Upload:
         return len(self.items)
 
 
-class MissionStore:
-    """The accepted plan, fence and rally lists, persisted as one JSON file."""
-
-    def __init__(self, path: Path | None, writer: BackgroundWriter | None) -> None:
-        self.path = path
-        self.writer = writer
-        self.lists: dict[int, list[MissionItem]] = {PLAN: [], FENCE: [], RALLY: []}
-        self.problem: str | None = None
-
-    def load(self) -> dict[int, list[MissionItem]]:
-        """All three lists from the file, or none of them: a damaged file is moved aside
-        (``problem`` says so once) and the vehicle starts with no plan, fence or rally."""
-        self.problem: str | None = None
-        if self.path is None:
-            return self.lists
-        remove_stale_temps(self.path)
-        if not self.path.exists():
-            return self.lists
-        try:
-            data = load_sealed(self.path, legacy_ok=True)
-            if not isinstance(data, dict):
-                raise CorruptFile(f"{self.path}: expected a mapping")
-            staged: dict[int, list[MissionItem]] = {}
-            for key, t in (("mission", PLAN), ("fence", FENCE), ("rally", RALLY)):
-                raw = data.get(key, [])
-                if not isinstance(raw, list) or len(raw) > MAX_ITEMS:
-                    raise CorruptFile(f"{self.path}: {key!r} must be a list of ≤ {MAX_ITEMS} items")
-                items = [MissionItem(**d) for d in raw]
-                if [i.seq for i in items] != list(range(len(items))):
-                    raise CorruptFile(f"{self.path}: {key!r} items are not numbered 0..{len(items) - 1}")
-                staged[t] = items
-        except (CorruptFile, ValueError, TypeError) as e:
-            aside = quarantine(self.path)
-            self.problem = (f"saved missions unreadable ({e}); file moved to {aside.name}; "
-                            "starting with no mission, fence or rally")
-            log.error("%s", self.problem)
-            return self.lists
-        self.lists.update(staged)
-        return self.lists
-
-    def set(self, mission_type: int, items: list[MissionItem]) -> None:
-        self.lists[mission_type] = list(items)
-        self.save()
-
-    def save(self) -> None:
-        if self.path is None or self.writer is None:
-            return
-        data = {
-            name: [asdict(i) for i in self.lists[t]]
-            for t, name in ((PLAN, "mission"), (FENCE, "fence"), (RALLY, "rally"))
-        }
-        self.writer.write(self.path, seal(data))
-
-
 class MissionService:
     """Serves the mission protocol for the commander."""
 
@@ -265,6 +212,9 @@ class MissionService:
         # recently finished uploads: (peer address, mission_type) → (count, result, wall time)
         self._finished: dict[tuple, tuple[int, int, float]] = {}
         self.acks_resent = 0
+        self.save_failures = 0
+        self._saving: PendingSave | None = None
+        self._waiting: deque[PendingSave] = deque()
         self.handlers = {
             "MISSION_COUNT": self._on_count,
             "MISSION_ITEM_INT": self._on_item,
@@ -386,15 +336,55 @@ class MissionService:
         return setter(list(items))
 
     def _finish(self, link: Link, peer: Peer, mt: int, items: list[MissionItem]) -> None:
+        if self.store.persistent:  # saved first, taken after (module doc)
+            self._save_then(PendingSave(link, peer, mt, [mt], list(items)))
+            return
+        self._take(link, peer, mt, items)
+
+    def _save_then(self, s: PendingSave) -> None:
+        """Start writing the lists `s` would leave in force, or queue `s` behind the save in
+        progress (one at a time: each write holds every list)."""
+        if self._saving is not None:
+            if len(self._waiting) >= MAX_WAITING:
+                self.refused += 1
+                self.text.warning("Mission refused: too many saves waiting")
+                self._ack(s.link, s.peer, M.MAV_MISSION_DENIED, s.mission_type)
+                return
+            self._waiting.append(s)
+            return
+        lists = dict(self.store.lists)
+        for t in s.types:
+            lists[t] = list(s.items) if s.items is not None else []
+        self._saving = s
+        self.store.save(lists, s.finished)
+
+    def _saved(self, s: PendingSave) -> None:
+        """A save is done: failed → MISSION_ACK ERROR, nothing changed; stored → take it."""
+        if s.error is not None:
+            self.refused += 1
+            self.save_failures += 1
+            what = "Mission clear" if s.items is None else TYPE_NAMES[s.mission_type].capitalize()
+            self.text.error(f"{what} not saved ({s.error}); nothing changed")
+            if s.items:
+                self._remember(s.peer, s.mission_type, len(s.items), M.MAV_MISSION_ERROR)
+            self._ack(s.link, s.peer, M.MAV_MISSION_ERROR, s.mission_type)
+            return
+        if s.items is None:
+            self._clear(s.link, s.peer, s.mission_type, s.types)
+        else:
+            self._take(s.link, s.peer, s.mission_type, s.items)
+
+    def _take(self, link: Link, peer: Peer, mt: int, items: list[MissionItem]) -> None:
         code, reason = self._hand_over(mt, items)
         if items:
             self._remember(peer, mt, len(items), code)
         if code != M.MAV_MISSION_ACCEPTED:
             self.refused += 1
             self.text.warning(f"{TYPE_NAMES[mt].capitalize()} refused: {reason}")
+            self.store.save()  # the file may hold the refused list: back to the lists in force
             self._ack(link, peer, code, mt)
             return
-        self.store.set(mt, items)
+        self.store.lists[mt] = list(items)
         self.uploads_done += 1
         if mt != PLAN:  # the commander announces plans itself
             what = TYPE_NAMES[mt].capitalize()
@@ -454,16 +444,22 @@ class MissionService:
         if any(t not in TYPE_NAMES for t in types):
             self._ack(link, peer, M.MAV_MISSION_UNSUPPORTED, m.mission_type)
             return
+        if self.store.persistent:  # saved first, taken after (module doc)
+            self._save_then(PendingSave(link, peer, m.mission_type, types, None))
+            return
+        self._clear(link, peer, m.mission_type, types)
+
+    def _clear(self, link: Link, peer: Peer, mission_type: int, types: list[int]) -> None:
         for t in types:
             code, reason = self._hand_over(t, [])
             if code != M.MAV_MISSION_ACCEPTED:
                 self.text.warning(f"{TYPE_NAMES[t].capitalize()} clear refused: {reason}")
-                self._ack(link, peer, code, m.mission_type)
+                self.store.save()  # the file may hold the cleared lists: back to those in force
+                self._ack(link, peer, code, mission_type)
                 return
             self.store.lists[t] = []
-        self.store.save()
         self.text.info("Mission cleared" if len(types) == 1 else "All missions cleared")
-        self._ack(link, peer, M.MAV_MISSION_ACCEPTED, m.mission_type)
+        self._ack(link, peer, M.MAV_MISSION_ACCEPTED, mission_type)
 
     def _set_current(self, seq: int):
         return self.commander.set_current_item(seq)
@@ -486,6 +482,12 @@ class MissionService:
     # ------------------------------------------------------------------ poll
     def poll(self, now: float, mission_seq: int, build_current) -> None:
         self.now = now
+        s = self._saving
+        if s is not None and s.done:
+            self._saving = None
+            self._saved(s)
+            while self._waiting and self._saving is None:
+                self._save_then(self._waiting.popleft())
         up = self.upload
         if up is not None and now - up.last_tx > TIMEOUT_S:
             if up.retries >= RETRIES:

@@ -10,6 +10,12 @@ the allowed range is refused: the old value is echoed back in PARAM_VALUE (which
 protocol says "no") and a STATUSTEXT names the range. Accepted sets are saved to the parameter
 file (the registry's atomic save) so they survive a restart; the save runs on a worker thread so
 an fsync never stalls a control tick.
+
+A set is answered when its save is done, not before: the new value takes effect at once, but its
+PARAM_VALUE goes out only when the file holds it. A save that fails (a full disk: OSError) is
+answered as a refusal: the value goes back to the last saved one, PARAM_VALUE carries that old
+value and a STATUSTEXT says why (docs/safety.md#crash-safety), so no ground station is told a
+value is kept that the next start would not have.
 """
 
 from __future__ import annotations
@@ -57,14 +63,30 @@ class ParamSaver:
         self._stop = False
         self.saves = 0
         self.errors = 0
+        # generations: request() numbers each request; a finished save covers every request
+        # made before it started (the values are read then): done = (generation, error or None)
+        # (a lock of their own: request() must never wait for a save's fsync)
+        self._gen_lock = threading.Lock()
+        self._requested = 0
+        self._done: tuple[int, str | None] = (0, None)
         self._thread: threading.Thread | None = None
         if path is not None:
             self._thread = threading.Thread(target=self._run, name="param-saver", daemon=True)
             self._thread.start()
 
-    def request(self) -> None:
+    def request(self) -> int:
+        """Ask for a save; the generation that answers it (see `outcome`)."""
+        with self._gen_lock:
+            self._requested += 1
+            gen = self._requested
         if self.path is not None:
             self._pending.set()
+        return gen
+
+    def outcome(self) -> tuple[int, str | None]:
+        """(the last generation a finished save covered, its error text or None if stored)."""
+        with self._gen_lock:
+            return self._done
 
     def save_now(self) -> None:
         """Save synchronously (PREFLIGHT_STORAGE, shutdown): the values that differ from their
@@ -72,8 +94,17 @@ class ParamSaver:
         if self.path is None:
             raise ParamError("no parameter file configured")
         with self._lock:
-            write_atomic(self.path, seal_yaml(self.registry.changed_values()))
+            with self._gen_lock:
+                gen = self._requested  # before the values are read: covers requests ≤ gen
+            try:
+                write_atomic(self.path, seal_yaml(self.registry.changed_values()))
+            except Exception as e:
+                with self._gen_lock:
+                    self._done = (gen, f"{getattr(e, 'strerror', None) or e}")
+                raise
             self.saves += 1
+            with self._gen_lock:
+                self._done = (gen, None)
 
     def _run(self) -> None:
         while True:
@@ -132,6 +163,11 @@ class ParamService:
         # A change from anywhere (file load, another GCS, a callback) is announced to everyone.
         registry.on_change(None, self._changed)
         self._quiet = False
+        # sets whose save is not yet done: name → (last saved value, asker link, peer, generation)
+        self._unsaved: dict[str, tuple[Any, Link, Peer, int]] = {}
+        self._holding: str | None = None  # the name being set: its broadcast waits for the save
+        self._seen_done = 0
+        self.save_failures = 0
         self.problem: str | None = None
         if param_file is not None:
             remove_stale_temps(param_file)
@@ -210,7 +246,11 @@ class ParamService:
             p = self.registry.spec(name)
             old = self.registry.get(name)
             # Values travel as float32: accept the float32 neighbour of a range bound.
-            new = self.registry.set(name, _snap_to_range(value, p.min, p.max))
+            self._holding = name if self.saver.path is not None else None
+            try:
+                new = self.registry.set(name, _snap_to_range(value, p.min, p.max))
+            finally:
+                self._holding = None
         except ParamError as e:
             self.refused += 1
             self.text.warning(f"Param set refused: {e}")
@@ -218,8 +258,11 @@ class ParamService:
             self._pending_one.append((link, peer, idx))
             return
         if new != old:
-            self.saver.request()  # the change itself is broadcast to everyone by _changed
-        else:
+            gen = self.saver.request()  # the change is broadcast by _changed, or after the save
+            if self.saver.path is not None:
+                prev = self._unsaved.get(name)
+                self._unsaved[name] = (prev[0] if prev else old, link, peer, gen)
+        elif name not in self._unsaved:  # (a repeat while the save runs is answered by it)
             self._pending_one.append((link, peer, idx))
 
     def echo(self, link: Link, peer: Peer, raw_id) -> None:
@@ -229,11 +272,38 @@ class ParamService:
             self._pending_one.append((link, peer, self.registry.index_of(name)))
 
     def _changed(self, name: str, old, new) -> None:
+        if name == self._holding:
+            return  # a PARAM_SET's own change: announced when its save is done (_saves_done)
         if not self._quiet:
             self._pending_one.append((None, None, self.registry.index_of(name)))  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------ poll
+    def _saves_done(self) -> None:
+        """Answer the sets a finished save covered: stored → broadcast the new value; failed →
+        back to the last saved value (broadcast, so the asker gets the old value) + STATUSTEXT."""
+        gen, err = self.saver.outcome()
+        if gen <= self._seen_done:
+            return
+        self._seen_done = gen
+        done = [(n, u) for n, u in self._unsaved.items() if u[3] <= gen]
+        for name, _ in done:
+            del self._unsaved[name]
+        if err is None:
+            for name, _ in done:
+                self._pending_one.append((None, None, self.registry.index_of(name)))  # type: ignore[arg-type]
+            return
+        self.save_failures += 1
+        for name, (saved, _link, _peer, _gen) in done:
+            try:
+                self.registry.set(name, saved)  # broadcast by _changed: the protocol's "no"
+            except ParamError:
+                log.exception("restoring %s failed", name)
+        names = ", ".join(n for n, _ in done)
+        what = f"Param set refused: {names} not saved" if names else "Parameters not saved"
+        self.text.error(f"{what}: {err}" + ("; old value kept" if names else ""))
+
     def poll(self) -> None:
+        self._saves_done()
         budget = self.per_poll
         sent_to: set = set()
         while self._pending_one and budget > 0:

@@ -165,6 +165,8 @@ class MavlinkServices:
         self.offboard = OffboardService(commander, self.text, self.telemetry, self.builders)
         # component metadata (parameter docs for the GCS), served over read-only FTP (ftp.py)
         self.metadata = MetadataService(registry, self.telemetry, compid, metadata_dir)
+        if self.metadata.problem:  # the state directory is not writable: said once, flying on
+            self.text.warning(self.metadata.problem)
         self.ftp = FtpService(self.out, [self.metadata.root, *ftp_roots])
         # log download of the flights' .ulg (logs.py)
         self.logs = LogService(log_dir, self.out, self.text, lambda: self.telemetry.snapshot.armed)

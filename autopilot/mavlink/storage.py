@@ -21,6 +21,7 @@ import logging
 import os
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -108,11 +109,19 @@ def write_atomic(path: Path, text: str | Any, mode: int | None = None) -> None:
     write_text_atomic(path, text if isinstance(text, str) else seal(text), mode)
 
 
+#: called from the writer thread when a write is done: None (stored) or the error's text
+WriteDone = Callable[[str | None], None]
+
+
 class BackgroundWriter:
-    """Queue (path, text); a daemon thread writes the latest text per path atomically."""
+    """Queue (path, text); a daemon thread writes the latest text per path atomically.
+
+    ``on_done`` hears whether the file now holds that text or a newer one queued after it (a
+    superseded text's callbacks get the result of the write that replaced it), so a caller can
+    answer a save as failed (docs/safety.md#crash-safety)."""
 
     def __init__(self) -> None:
-        self._pending: dict[Path, str] = {}
+        self._pending: dict[Path, tuple[str, list[WriteDone]]] = {}
         self._cv = threading.Condition()
         self._stop = False
         self._busy = False
@@ -120,9 +129,13 @@ class BackgroundWriter:
         self._thread = threading.Thread(target=self._run, name="mavlink-storage", daemon=True)
         self._thread.start()
 
-    def write(self, path: Path, text: str) -> None:
+    def write(self, path: Path, text: str, on_done: WriteDone | None = None) -> None:
         with self._cv:
-            self._pending[path] = text
+            old = self._pending.get(path)
+            waiting = old[1] if old is not None else []
+            if on_done is not None:
+                waiting.append(on_done)
+            self._pending[path] = (text, waiting)
             self._cv.notify()
 
     def flush(self, timeout: float = 5.0) -> None:
@@ -143,13 +156,20 @@ class BackgroundWriter:
                 self._cv.wait_for(lambda: self._pending or self._stop)
                 if self._stop and not self._pending:
                     return
-                path, text = self._pending.popitem()
+                path, (text, waiting) = self._pending.popitem()
                 self._busy = True
+            err: str | None = None
             try:
                 write_atomic(path, text)
-            except Exception:
+            except Exception as e:
                 self.errors += 1
+                err = f"{getattr(e, 'strerror', None) or e}"
                 log.exception("writing %s failed", path)
+            for done in waiting:
+                try:
+                    done(err)
+                except Exception:
+                    log.exception("a write's callback failed")
             with self._cv:
                 self._busy = False
                 self._cv.notify_all()

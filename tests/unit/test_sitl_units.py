@@ -58,6 +58,25 @@ def test_tick_stats_lateness_and_missed_ticks():
     assert math.isnan(unpaced.lateness) and unpaced.missed == 0
 
 
+def test_flight_log_that_cannot_be_created_does_not_stop_the_flight(tmp_path, caplog):
+    """An unwritable log directory (here a path under a regular file: ENOTDIR, for root too):
+    arming logs one error and the flight goes on unrecorded; the next flight tries again."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    fl = FlightLog(str(blocker / "logs"), sysid=3, columns=("t", "mode", "armed"), csv=True)
+    for k in range(5):
+        fl.on_tick((0.1 * k, "HOLD", 1), armed=True, wall=0.3 * k)
+        fl.tap(b"\xfd")
+    assert fl.active and fl.errors_opening == 1 and fl.paths == []
+    assert sum("flight logs not written" in r.message for r in caplog.records) == 1
+    fl.on_tick((0.6, "HOLD", 0), armed=False, wall=2.0)  # disarmed: the flight ends
+    assert not fl.active
+    fl.log_dir = str(tmp_path / "logs")  # room again: the next flight is recorded
+    fl.on_tick((1.0, "HOLD", 1), armed=True, wall=3.0)
+    assert fl.active and fl.paths and os.path.exists(fl.paths[0][1])
+    fl.close()
+
+
 def test_flight_log_opens_at_arming_and_closes_at_disarming(tmp_path):
     fl = FlightLog(str(tmp_path), sysid=3, columns=("t", "mode", "armed"), flush_s=0.5,
                    csv=True)
