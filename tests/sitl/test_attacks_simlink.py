@@ -2,7 +2,7 @@
 (real processes, real UDP). Each records its row for docs/safety.md (tests/support/attack_record.py).
 
 - a stranger on the simulator's port (HEARTBEAT as component 1, HIL_ACTUATOR_CONTROLS motors off
-  at 500/s, for times guessed from the telemetry) while the vehicle hovers: ignored, the hover
+  every 2 ms, for times guessed from the telemetry) while the vehicle hovers: ignored, the hover
   holds within 0.5 m (it used to take the vehicle over: tumbled within 1.5 s);
 - a key holder whose signing timestamp is a day ahead, on the honest ground station's own
   stream: refused, and the honest ground station is still obeyed, also after a restart, and
@@ -52,9 +52,9 @@ class Gcs:
     def __init__(self, port: int, key: bytes | None = None) -> None:
         self.c = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
                                             source_component=190)
-        if key is not None:
-            sign_client(self.c.mav, key)
         assert self.c.wait_heartbeat(timeout=20) is not None
+        if key is not None:  # after the first heartbeat: mavutil then switches to MAVLink 2
+            sign_client(self.c.mav, key)
         self.last: dict = {}
         self.texts: list[str] = []
         self.ned: list[tuple[float, float, float, float]] = []  # (wall, n, e, d)
@@ -128,12 +128,14 @@ class Stranger:
         self.sock.setblocking(False)
         self.to = ("127.0.0.1", sim_port)
         self.mav = mav2.MAVLink(None, srcSystem=sysid, srcComponent=1)  # MAVLink 2, as the link
+        self.parser = mav2.MAVLink(None)
         self.sent = 0
         self.heard = 0  # datagrams the simulator sent it (HIL_SENSOR would be the prize)
 
     def attack(self, seconds: float, t_guess_usec) -> None:
-        """HEARTBEAT every 0.1 s and HIL_ACTUATOR_CONTROLS with motors off at ≈ 500/s, for the
-        simulated times around the latest one the ground station saw (it gets no HIL_SENSOR)."""
+        """HEARTBEAT every 0.1 s and HIL_ACTUATOR_CONTROLS with motors off every 2 ms, for the
+        simulated times around the latest one the ground station saw; and, as the red team's
+        attacker did, each HIL_SENSOR the simulator sends it answered at once, motors off."""
         end = time.monotonic() + seconds
         k = 0
         while time.monotonic() < end:
@@ -145,8 +147,12 @@ class Stranger:
             k += 1
             try:
                 while True:
-                    self.sock.recv(65535)
+                    data = self.sock.recv(65535)
                     self.heard += 1
+                    for m in self.parser.parse_buffer(data) or []:
+                        if m.get_type() == "HIL_SENSOR":
+                            self._send(mav2.MAVLink_hil_actuator_controls_message(
+                                m.time_usec, [0.0] * 16, M.MAV_MODE_FLAG_SAFETY_ARMED, 1))
             except BlockingIOError:
                 pass
             time.sleep(0.002)
@@ -191,7 +197,7 @@ def test_attack_stranger_on_the_simulator_port_is_ignored_while_hovering(tmp_pat
         assert sim_log.count("ignoring 127.0.0.1:") == 1 and "autopilot now at" not in sim_log
         record("simlink-stranger",
                attack="a local process on the simulator's port: HEARTBEAT as component 1 and "
-                      "HIL_ACTUATOR_CONTROLS motors off (≈ 500/s, guessed times) for 4 s",
+                      "HIL_ACTUATOR_CONTROLS motors off every 2 ms (guessed times; each HIL_SENSOR it gets answered) for 4 s",
                result="ignored (one log line); the simulator never answered it; the hover held",
                hover_err_m=err, floor_hover_err_m=floor, stranger_datagrams=stranger.sent,
                replies_to_stranger=stranger.heard)
@@ -206,7 +212,7 @@ def _honest_accepted(port: int) -> bool:
     """A fresh signed ground station (as after its own restart): is a signed command obeyed?"""
     g = Gcs(port, KEY)
     try:
-        return g.command(M.MAV_CMD_DO_SET_HOME, 1) == M.MAV_RESULT_ACCEPTED
+        return g.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 200000) == M.MAV_RESULT_ACCEPTED
     finally:
         g.close()
 
@@ -221,12 +227,12 @@ def test_attack_signing_timestamp_a_day_ahead(tmp_path):
     evil = None
     try:
         honest = Gcs(ep.gcs_remote, KEY)
-        assert honest.command(M.MAV_CMD_DO_SET_HOME, 1) == M.MAV_RESULT_ACCEPTED
+        assert honest.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 200000) == M.MAV_RESULT_ACCEPTED
         honest.close()
         # a key holder a day ahead, on the honest stream's own (sysid, compid, link id)
         evil = Gcs(ep.gcs_remote, KEY)
         evil.c.mav.signing.timestamp = now_timestamp() + DAY
-        evil_result = evil.command(M.MAV_CMD_DO_SET_HOME, 1, timeout=2)
+        evil_result = evil.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 200000, timeout=2)
         evil.close()
         evil = None
         assert evil_result is None  # refused without an answer, like a replay
