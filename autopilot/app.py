@@ -228,6 +228,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="SITL instance N: every port + N, MAVLink sysid N + 1")
     p.add_argument("--sim-host", default=LOCALHOST)
     p.add_argument("--sim-port", type=int, default=None, help="default 4560 + instance")
+    p.add_argument("--sim-local-port", type=int, default=0,
+                   help="UDP port of the autopilot's end of the simulator link (default 0: any; "
+                        "coax-sitl passes the one it gives coax-sim --autopilot-port)")
     p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz] (default 500)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="the simulator's speed factor, for tick lateness (0 = unpaced)")
@@ -337,7 +340,8 @@ def main(argv: list[str] | None = None) -> int:
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,
                              spin_s=_spin_s(args.spin, args.cpu is not None),
-                             spin_yield=args.speed == 0 or args.cpu is not None)
+                             spin_yield=args.speed == 0 or args.cpu is not None,
+                             local_port=args.sim_local_port)
     except (ValueError, ScriptError, PortError, OSError, LinkError) as e:
         if gcs is not None:
             gcs.close()

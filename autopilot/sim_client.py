@@ -17,7 +17,7 @@ from autopilot.sensors import SensorInput
 from simlink.actuation import ActuatorEncoder
 from simlink.codec import LinkError
 from simlink.measurement import MeasurementDecoder
-from simlink.ports import LOCALHOST
+from simlink.ports import LOCALHOST, bind_error
 
 log = logging.getLogger(__name__)
 
@@ -29,10 +29,16 @@ class SimLinkClient:
     """UDP socket to the simulator, decoding measurements and encoding actuator controls."""
 
     def __init__(self, sim_port: int, sysid: int = 1, sim_host: str = LOCALHOST,
-                 announce_s: float = 0.25, spin_s: float = 0.0, spin_yield: bool = True) -> None:
+                 announce_s: float = 0.25, spin_s: float = 0.0, spin_yield: bool = True,
+                 local_port: int = 0) -> None:
         self.sim_addr = (sim_host, sim_port)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind((LOCALHOST if sim_host == LOCALHOST else "0.0.0.0", 0))
+        host = LOCALHOST if sim_host == LOCALHOST else "0.0.0.0"
+        try:  # local_port: the port a simulator told `--autopilot-port` serves (0 = any)
+            self.sock.bind((host, local_port))
+        except OSError as e:
+            self.sock.close()
+            raise bind_error("simulator link (--sim-local-port)", host, local_port, e) from None
         self.sock.connect(self.sim_addr)  # only the simulator's datagrams reach us
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self.decoder = MeasurementDecoder(SensorInput)

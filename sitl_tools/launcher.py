@@ -19,7 +19,7 @@ import sys
 import time
 
 from simlink.home import DEFAULT_HOME as HOME
-from simlink.ports import Endpoints, bind_error, endpoints
+from simlink.ports import LOCALHOST, Endpoints, bind_error, endpoints
 from vehicle_sim.sensor_config import DEFAULT_SENSOR_PROFILE, SENSOR_PROFILES, resolve_sensors
 
 DEFAULT_HOME = ",".join(f"{v:.10g}" for v in HOME)  # "47.397742,8.545594,488"
@@ -49,6 +49,17 @@ def check_ports(ep: Endpoints, host: str = "0.0.0.0") -> str | None:
         finally:
             s.close()
     return None
+
+
+def free_udp_port(host: str = LOCALHOST) -> int:
+    """A UDP port free right now on `host` (the kernel's pick), for the autopilot's end of the
+    simulator link; taken again between this and the autopilot's bind is a clear bind error."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+    finally:
+        s.close()
 
 
 def add_start_arguments(p: argparse.ArgumentParser) -> None:
@@ -136,9 +147,13 @@ class Launcher:
             sim += ["--sensors", sensors]
         if a.duration is not None:
             sim += ["--duration", repr(a.duration)]
+        # the simulator serves this autopilot port only (docs/architecture.md: one autopilot
+        # per simulator, no start-up race for a local stranger)
+        port = free_udp_port()
+        sim += ["--autopilot-port", str(port)]
         self._spawn("coax-sim", "vehicle_sim.server", sim)
         ap = [*common, "--log-dir", a.log_dir, "--controller", a.controller,
-              "--estimator", getattr(a, "estimator", "ekf")]
+              "--estimator", getattr(a, "estimator", "ekf"), "--sim-local-port", str(port)]
         if a.script:
             ap += ["--script", a.script]
         if getattr(a, "csv", False):

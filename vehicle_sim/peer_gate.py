@@ -5,7 +5,9 @@ answered each HIL_SENSOR took the vehicle over (it tumbled within 1.5 s). Now th
 autopilot that speaks (a HEARTBEAT or HIL_ACTUATOR_CONTROLS) is *the* peer; every other source
 is a stranger and is ignored until the peer is **gone**: nothing heard from it for
 `gone_after_s` (default 2 s, `coax-sim --peer-timeout`). Then the next source that speaks takes
-over, which is how a restarted autopilot (a new UDP port) continues the held flight.
+over, which is how a restarted autopilot (a new UDP port) continues the held flight. A gate
+with `only` set (`coax-sim --autopilot-port`, which `coax-sitl` passes) serves that address
+and no other, ever: no start-up race, no take-over after a silence.
 
 Strangers are reported one line each (first datagram of a new address, at most `MAX_NAMED`
 addresses), plus at most one summary line per `summary_s` of how many datagrams were ignored:
@@ -37,6 +39,7 @@ class PeerGate:
 
     gone_after_s: float = 2.0
     summary_s: float = 10.0
+    only: Addr | None = None  # the one autopilot address served (None: the first that speaks)
     peer: Addr | None = None
     last_heard: float = -math.inf
     ignored: int = 0  # datagrams from strangers, in total
@@ -57,7 +60,7 @@ class PeerGate:
         if addr == self.peer:
             self.last_heard = now
             return Verdict.PEER
-        if self.gone(now):
+        if (self.only is None or addr == self.only) and self.gone(now):
             first = self.peer is None
             self.peer = addr
             self.last_heard = now

@@ -53,11 +53,13 @@ class SimServer:
 
     def __init__(self, core: SimLinkCore, port: int, host: str = LOCALHOST, speed: float = 1.0,
                  hold_after: float = 1.0, resend_s: float = 0.1, spin_s: float = 0.0003,
-                 shared_core: bool = False, peer_timeout: float = 2.0) -> None:
+                 shared_core: bool = False, peer_timeout: float = 2.0,
+                 autopilot_port: int | None = None) -> None:
         if not (math.isfinite(speed) and speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {speed!r}")
         # who is served; strangers are ignored (vehicle_sim.peer_gate); checks peer_timeout
-        self.gate = PeerGate(peer_timeout)
+        self.gate = PeerGate(peer_timeout, only=None if autopilot_port is None
+                             else (LOCALHOST, autopilot_port))
         self.core = core
         self.injector = DisturbanceInjector(core.sim, core.sysid)  # vehicle_sim.injection
         self.speed = speed
@@ -267,6 +269,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--peer-timeout", type=float, default=2.0,
                    help="seconds of silence after which the served autopilot is gone and another "
                         "source may take over (default 2; docs/architecture.md)")
+    p.add_argument("--autopilot-port", type=int, default=None,
+                   help="serve only the autopilot at 127.0.0.1 on this UDP port, no other source "
+                        "ever (coax-sitl passes it; coax-autopilot --sim-local-port); default: "
+                        "the first that speaks")
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 for paced runs (needs root/CAP_SYS_NICE; 0 = off)")
@@ -295,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
         core = SimLinkCore(sim, args.rate, ep.sysid, home[2], home)
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
                            args.speed, args.hold_after, spin_s=args.spin,
-                           shared_core=args.cpu is not None, peer_timeout=args.peer_timeout)
+                           shared_core=args.cpu is not None, peer_timeout=args.peer_timeout,
+                           autopilot_port=args.autopilot_port)
     except (ConfigError, ValueError, PortError, OSError) as e:
         msg = str(e)
         print(msg if msg.startswith("coax-sim") else f"coax-sim: error: {msg}", file=sys.stderr)

@@ -1,6 +1,8 @@
 """Attacks on the simulator link, the signing clock and the state storage, against `coax-sitl`
 (real processes, real UDP). Each records its row for docs/safety.md (tests/support/attack_record.py).
 
+- a stranger on the simulator's port before coax-sitl starts: never served (it names its
+  autopilot's port to the simulator);
 - a stranger on the simulator's port (HEARTBEAT as component 1, HIL_ACTUATOR_CONTROLS motors off
   every 2 ms, for times guessed from the telemetry) while the vehicle hovers: ignored, the hover
   holds within 0.5 m (it used to take the vehicle over: tumbled within 1.5 s);
@@ -207,6 +209,61 @@ def test_attack_stranger_on_the_simulator_port_is_ignored_while_hovering(tmp_pat
                 x.close()
         stop_all(sitl)
 
+
+
+def test_attack_stranger_speaking_before_the_autopilot_starts(tmp_path):
+    """The start-up race: a stranger announcing itself on the simulator's port before coax-sitl
+    is started. coax-sitl names its autopilot to the simulator (--autopilot-port), so the
+    stranger is never served and the vehicle takes off as usual."""
+    n = pick_instance(94)
+    ep = endpoints(n)
+    stranger = Stranger(ep.sim_port, ep.sysid)
+    stop = threading.Event()
+
+    def announce() -> None:
+        while not stop.is_set():
+            try:
+                stranger._send(mav2.MAVLink_heartbeat_message(M.MAV_TYPE_COAXIAL, 0, 0, 0, 0, 3))
+            except ConnectionRefusedError:  # the simulator is not listening yet
+                pass
+            try:
+                while True:
+                    stranger.sock.recv(65535)
+                    stranger.heard += 1
+            except (BlockingIOError, ConnectionRefusedError):
+                pass
+            time.sleep(0.01)
+
+    th = threading.Thread(target=announce, daemon=True)
+    th.start()
+    sitl = gcs = None
+    try:
+        time.sleep(0.3)
+        sitl = start_sitl(tmp_path, n)
+        gcs = Gcs(ep.gcs_remote)
+        gcs.take_off()
+        since = time.monotonic()
+        gcs.pump(2)
+        err = gcs.hover_error(since)
+        stop.set()
+        th.join(5)
+        log = (tmp_path / "sitl.log").read_text(errors="replace")
+        assert stranger.heard == 0 and err <= 0.5
+        assert log.count("ignoring 127.0.0.1:") == 1 and "autopilot now at" not in log
+        record("simlink-stranger-first",
+               attack="a local process announcing itself on the simulator's port (HEARTBEAT as "
+                      "component 1 every 10 ms) before coax-sitl starts",
+               result="never served (coax-sitl names its autopilot's port to the simulator); "
+                      "the vehicle took off and hovered as usual",
+               hover_err_m=err, stranger_datagrams=stranger.sent,
+               replies_to_stranger=stranger.heard)
+    finally:
+        stop.set()
+        if gcs is not None:
+            gcs.close()
+        stranger.close()
+        if sitl is not None:
+            stop_all(sitl)
 
 def _honest_accepted(port: int) -> bool:
     """A fresh signed ground station (as after its own restart): is a signed command obeyed?"""

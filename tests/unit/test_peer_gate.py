@@ -57,3 +57,12 @@ def test_strangers_are_named_once_and_summed_up_at_most_every_summary_period():
 def test_a_bad_timeout_is_refused(bad):
     with pytest.raises(ValueError, match="peer-timeout"):
         PeerGate(gone_after_s=bad)
+
+
+def test_a_named_autopilot_is_the_only_one_ever_served():
+    g = PeerGate(gone_after_s=1.0, only=AP)
+    assert g.admit(EVIL, 0.0) is Verdict.STRANGER  # no start-up race
+    assert g.peer is None
+    assert g.admit(AP, 0.5) is Verdict.FIRST
+    assert g.admit(EVIL, 100.0) is Verdict.STRANGER  # not after a silence either
+    assert g.admit(AP, 200.0) is Verdict.PEER  # the same autopilot, restarted on its port

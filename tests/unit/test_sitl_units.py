@@ -196,6 +196,10 @@ def test_coax_sitl_passes_state_dir_mavlink_and_signing_key_to_the_autopilot():
     assert "--signing-key" not in spawned["coax-sim"]
     assert [ap[i + 1] for i, x in enumerate(ap) if x == "--signing-trusted"] == [
         "gcs", "udpin:0.0.0.0:15001"]
+    # the simulator serves the autopilot's port only (docs/architecture.md)
+    sim = spawned["coax-sim"]
+    port = sim[sim.index("--autopilot-port") + 1]
+    assert ap[ap.index("--sim-local-port") + 1] == port and 0 < int(port) < 65536
 
 
 def test_take_events_hands_over_every_ticks_events_once():
