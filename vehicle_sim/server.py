@@ -217,11 +217,15 @@ class SimServer:
         """A source other than the served autopilot spoke the autopilot's side: ignored, said
         once per address and then as a count at most every 10 s (vehicle_sim.peer_gate)."""
         gate = self.gate
-        if gate.name_stranger(addr):
+        if not gate.name_stranger(addr):
+            self._stranger_summary()
+        elif gate.only is not None:
+            log.warning("ignoring %s:%d: serving only the autopilot at %s:%d (--autopilot-port)",
+                        *addr, *gate.only)
+        else:
             log.warning("ignoring %s:%d: serving the autopilot at %s:%d (another source is "
                         "served only after %.1f s of its silence)", *addr, *self.peer or ("?", 0),
                         gate.gone_after_s)
-        self._stranger_summary()
 
     def _stranger_summary(self) -> None:
         n = self.gate.summary_due(time.monotonic())

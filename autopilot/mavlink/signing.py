@@ -11,7 +11,7 @@ it accepts as its own, so one frame a day ahead, even from a key holder, would o
 every stream's floor and lock out every honest ground station for a day, across restarts.
 A stored timestamp (or stream) found that far ahead at start (an earlier bad run) is repaired to
 the clock, said once. The vehicle's clock is the host's wall clock (SITL; a real vehicle would
-take GPS time, docs/safety.md#message-signing).
+take GPS time, docs/safety.md#mavlink-2-signing-and-the-security-model).
 What it does not give: secrecy (telemetry and parameters still travel in clear and unsigned
 peers may read them), protection against someone who holds the key, or against jamming and
 floods (those are bounded elsewhere: links.py, services.py).
