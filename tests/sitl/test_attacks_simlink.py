@@ -7,8 +7,8 @@
   every 2 ms, for times guessed from the telemetry) while the vehicle hovers: ignored, the hover
   holds within 0.5 m (it used to take the vehicle over: tumbled within 1.5 s);
 - a key holder whose signing timestamp is a day ahead, on the honest ground station's own
-  stream: refused, and the honest ground station is still obeyed, also after a restart, and
-  after a start on a key file an earlier run left a day ahead;
+  stream: refused, and the honest ground station is still obeyed, also after a restart; and a
+  start on a key file an earlier run left a day ahead: repaired, the honest one obeyed;
 - a state directory that cannot be written (under a regular file: ENOTDIR, for root too): the
   vehicle starts, flies, and answers PARAM_SET and a mission upload as failed.
 """
@@ -29,7 +29,7 @@ from support.attack_record import record
 from support.sitl_support import Proc, pick_instance, stop_all
 
 from autopilot.mavlink.signing import now_timestamp, sign_client
-from autopilot.mavlink.storage import load_sealed, write_atomic
+from autopilot.mavlink.storage import write_atomic
 from simlink.ports import endpoints
 
 pytestmark = pytest.mark.sitl
@@ -281,47 +281,61 @@ def test_attack_signing_timestamp_a_day_ahead(tmp_path):
     keyfile.write_text(KEY.hex() + "\n")
     state = tmp_path / "state"
     sitl = start_sitl(tmp_path, n, "--signing-key", str(keyfile), state=state)
-    evil = None
+    honest = evil = None
     try:
+        # (one ground station at a time: they share the GCS link's port)
         honest = Gcs(ep.gcs_remote, KEY)
         assert honest.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 200000) == M.MAV_RESULT_ACCEPTED
         honest.close()
+        honest = None
         # a key holder a day ahead, on the honest stream's own (sysid, compid, link id)
         evil = Gcs(ep.gcs_remote, KEY)
         evil.c.mav.signing.timestamp = now_timestamp() + DAY
-        evil_result = evil.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 200000, timeout=2)
+        evil_result = evil.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 200000, timeout=1.5)
         evil.close()
         evil = None
         assert evil_result is None  # refused without an answer, like a replay
-        assert _honest_accepted(ep.gcs_remote)
+        after = _honest_accepted(ep.gcs_remote)  # the honest ground station is still obeyed
+        assert after
         stop_all(sitl)
         # across a restart the honest stream is still obeyed
         sitl = start_sitl(tmp_path, n, "--signing-key", str(keyfile), state=state, name="sitl2")
         after_restart = _honest_accepted(ep.gcs_remote)
-        stop_all(sitl)
-        # an earlier (unfixed) run left the key file a day ahead: repaired at start
-        (path,) = state.glob("signing-*.json")
-        data = load_sealed(path)
-        ahead = now_timestamp() + DAY
-        data["timestamp"] = ahead
-        data["streams"] = [[0, 255, 190, ahead]]
-        write_atomic(path, data, mode=0o600)
-        sitl = start_sitl(tmp_path, n, state=state, name="sitl3")
-        repaired = _honest_accepted(ep.gcs_remote)
-        log3 = (tmp_path / "sitl3.log").read_text(errors="replace")
-        assert after_restart and repaired
-        assert "ahead of the clock; repaired" in log3
+        assert after_restart
         record("signing-day-ahead",
                attack="a key holder signs a command with a timestamp one day ahead, on the "
-                      "honest ground station's own stream; then restarts, and a start on a key "
-                      "file an earlier run left a day ahead",
+                      "honest ground station's own stream; then the vehicle restarts",
                result="refused without an answer, stored nowhere; the honest ground station "
-                      "obeyed before and after the restart; the stale file repaired at start",
-               honest_accepted_after=True, honest_accepted_after_restart=after_restart,
-               honest_accepted_after_repair=repaired)
+                      "obeyed after it, and after the restart",
+               honest_accepted_after=after, honest_accepted_after_restart=after_restart)
     finally:
-        if evil is not None:
-            evil.close()
+        for g in (honest, evil):
+            if g is not None:
+                g.close()
+        stop_all(sitl)
+
+
+def test_attack_signing_key_file_left_a_day_ahead_is_repaired(tmp_path):
+    """An earlier (unfixed) run stored a timestamp and the honest stream's floor a day ahead:
+    the start repairs them, and the honest ground station is obeyed."""
+    n = pick_instance(90)
+    ep = endpoints(n)
+    state = tmp_path / "state"
+    ahead = now_timestamp() + DAY
+    write_atomic(state / f"signing-{ep.sysid}.json",
+                 {"key": KEY.hex(), "timestamp": ahead, "streams": [[0, 255, 190, ahead]]},
+                 mode=0o600)
+    sitl = start_sitl(tmp_path, n, state=state)
+    try:
+        repaired = _honest_accepted(ep.gcs_remote)
+        text = (tmp_path / "sitl.log").read_text(errors="replace")
+        assert repaired and "ahead of the clock; repaired" in text
+        record("signing-file-day-ahead",
+               attack="start on a signing key file whose timestamp and honest stream were stored "
+                      "a day ahead by an earlier run",
+               result="repaired to the clock at start (one warning); the honest ground station "
+                      "obeyed", honest_accepted=repaired)
+    finally:
         stop_all(sitl)
 
 
