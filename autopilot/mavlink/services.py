@@ -144,6 +144,9 @@ class MavlinkServices:
         self.signing = SigningState(signing_file, signing_key)
         if self.signing.problem:
             self.text.error(self.signing.problem)
+        for said in (self.signing.repaired, self.signing.unsaved):
+            if said:
+                self.text.warning(said)
         for i, ln in enumerate(self.links):
             ln.signing = self.signing
             ln.link_id = i
@@ -173,6 +176,8 @@ class MavlinkServices:
         self.offboard = OffboardService(commander, self.text, self.telemetry, self.builders)
         # component metadata (parameter docs for the GCS), served over read-only FTP (ftp.py)
         self.metadata = MetadataService(registry, self.telemetry, compid, metadata_dir)
+        if self.metadata.problem:  # the state directory is not writable: said once, flying on
+            self.text.warning(self.metadata.problem)
         self.ftp = FtpService(self.out, [self.metadata.root, *ftp_roots])
         # log download of the flights' .ulg (logs.py)
         self.logs = LogService(log_dir, self.out, self.text, lambda: self.telemetry.snapshot.armed)
@@ -373,7 +378,8 @@ class MavlinkServices:
         self.signing.stats.refused += 1
         name = msg.get_type()
         why = {Auth.UNSIGNED: "unsigned", Auth.BAD_SIGNATURE: "bad signature",
-               Auth.REPLAY: "replayed (old timestamp)"}[auth]
+               Auth.REPLAY: "replayed (old timestamp)",
+               Auth.FUTURE: "timestamp over 60 s ahead of the vehicle clock"}[auth]
         if auth == Auth.UNSIGNED:  # a replay or forgery gets no answer
             if name in ("COMMAND_LONG", "COMMAND_INT"):
                 self.out.reply(link, peer, M.MAVLink_command_ack_message(
