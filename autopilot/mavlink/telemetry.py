@@ -6,7 +6,7 @@ the GCS link (its REQUEST_DATA_STREAM habit) does not change what MAVSDK gets on
 Rates are in wall-clock seconds (the ``now`` passed to poll), so a ground station sees 1 Hz
 heartbeats whatever the simulation speed; message timestamps are the autopilot's clock.
 Each stream sends at most one message per poll, and all streams of a link together at most
-TX_BUDGET messages per poll, HEARTBEAT first: SET_MESSAGE_INTERVAL can raise one
+TX_BUDGET messages per poll and TX_RATE_HZ a second, HEARTBEAT first: SET_MESSAGE_INTERVAL can raise one
 stream to 500 Hz, but not a link's work per tick (HEARTBEAT counts too: it is first in every
 poll, never starved, but cannot be raised past the budget). Due streams beyond it are deferred,
 the most overdue sent first at the next poll, so every stream keeps going at a shared, lower
@@ -37,6 +37,10 @@ M = mavlink
 #: the budget is kept at least the largest stream (tests/mavlink/test_hostile_load.py checks it).
 #: The defaults need ≈ 1 a poll on average (≈ 170 messages/s at 200 polls/s).
 TX_BUDGET = 12
+#: ... and at most this many a second per link (a token bucket holding TX_BUDGET): 200 polls a
+#: second of TX_BUDGET would still be 2 400 messages/s a link under SET_MESSAGE_INTERVAL overload,
+#: a quarter of the control thread; the defaults need ≈ 170/s, one stream at 500 Hz fits beside
+TX_RATE_HZ = 800.0
 
 #: builder(snapshot, request_param2 or None) → message, list of messages, or None (not available)
 Builder = Callable[[VehicleSnapshot, float | None], object]
@@ -89,6 +93,7 @@ class TelemetryService:
         self.errors = ErrorCounter("stream")  # builders that raised, by message name
         self.deferred = 0  # due stream messages put off by the output budget (all links)
         self._sizes: dict[int, int] = {}  # msgid → messages its builder made last time
+        self._tokens: dict[int, tuple[float, float]] = {}  # id(link) → (tokens, when), TX_RATE_HZ
         commands.register(M.MAV_CMD_SET_MESSAGE_INTERVAL, self._cmd_set_interval)
         commands.register(M.MAV_CMD_GET_MESSAGE_INTERVAL, self._cmd_get_interval)
         commands.register(M.MAV_CMD_REQUEST_MESSAGE, self._cmd_request_message)
@@ -239,12 +244,18 @@ class TelemetryService:
                 elif s.due < earliest:
                     earliest = s.due
             due.sort()
-            budget = TX_BUDGET
+            tok, t_tok = self._tokens.get(id(link), (float(TX_BUDGET), now))
+            tok = min(float(TX_BUDGET), tok + (now - t_tok) * TX_RATE_HZ)
+            budget = start = int(tok)
+            full = budget >= TX_BUDGET
+            waiting = False
             for _, _, _, msgid, s in due:
                 # a stream goes whole or waits (judged by its last size, before building: some
-                # builders reset what they report); alone in a poll it goes whatever its size
+                # builders reset what they report); alone in a full poll it goes whatever its
+                # size; once one waits, the less overdue behind it wait too (no overtaking)
                 size = self._sizes.get(msgid, TX_BUDGET)  # not built yet: first in a poll
-                if budget <= 0 or (size > budget and budget < TX_BUDGET):
+                if waiting or budget <= 0 or (size > budget and not (full and budget == start)):
+                    waiting = True
                     link.stats.tx_deferred += 1
                     self.deferred += 1
                     earliest = now  # still due: first at the next poll (the most overdue)
@@ -264,7 +275,8 @@ class TelemetryService:
                 s.due = s.due + s.interval if now - s.due < s.interval else now + s.interval
                 if s.due < earliest:
                     earliest = s.due
-            sent = TX_BUDGET - budget
+            sent = start - budget
+            self._tokens[id(link)] = (tok - sent, now)
             if sent > link.stats.tx_poll_streamed_max:
                 link.stats.tx_poll_streamed_max = sent
         self._earliest = earliest

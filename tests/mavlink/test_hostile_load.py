@@ -275,16 +275,20 @@ def test_output_budget_per_link_under_set_message_interval_overload(tmp_path):
             assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
         d0 = link.stats.tx_deferred
         c.drain()
+        n0, t0 = link.stats.tx_messages, time.monotonic()
         got = c.collect(tuple({M.mavlink_map[mid].msgname for mid in ids} | {"HEARTBEAT"}), 3.0)
+        rate = (link.stats.tx_messages - n0) / (time.monotonic() - t0)
         names = [m.get_type() for m in got]
         hb = names.count("HEARTBEAT")
         assert link.stats.tx_poll_streamed_max <= telemetry_mod.TX_BUDGET
+        # the per-second bound (TX_RATE_HZ) on top of the per-poll one; a few answers besides
+        assert rate <= 1.1 * telemetry_mod.TX_RATE_HZ + 20, f"{rate:.0f} messages/s on one link"
         assert link.stats.tx_deferred - d0 > 100
         assert hb >= 2, "HEARTBEAT starved by the streams"
         missing = {M.mavlink_map[mid].msgname for mid in ids} - set(names)
         assert not missing, f"streams starved: {missing}"
         print(f"{len(ids)} streams at 500 Hz: {len(got)} messages in 3 s, {hb} heartbeats, "
-              f"{link.stats.tx_deferred - d0} deferred, at most "
+              f"{link.stats.tx_deferred - d0} deferred, {rate:.0f} messages/s, at most "
               f"{link.stats.tx_poll_streamed_max} a poll")
     finally:
         c.close()

@@ -11,7 +11,9 @@ attack ends in the GCS-loss failsafe and flies its own.
 
 from __future__ import annotations
 
+import errno
 import hashlib
+import math
 import os
 import socket
 import struct
@@ -27,7 +29,7 @@ from autopilot.commander.modes import FlightMode, custom_mode
 from autopilot.mavlink import ftp as ftp_mod
 from autopilot.mavlink import links as links_mod
 from autopilot.mavlink.ftp import Op, Packet
-from autopilot.mavlink.telemetry import TX_BUDGET
+from autopilot.mavlink.telemetry import TX_BUDGET, TX_RATE_HZ
 
 pytestmark = pytest.mark.sitl
 
@@ -109,7 +111,8 @@ def test_attack_packed_frames(rig):
 
 
 def test_attack_set_message_interval_overload(rig):
-    """Every stream at 2 000 µs on both links: ≤ TX_BUDGET stream messages per link per poll."""
+    """Every stream at 2 000 µs on both links: ≤ TX_BUDGET stream messages per link per poll,
+    TX_RATE_HZ a second."""
     ids = [M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
            M.MAVLINK_MSG_ID_BATTERY_STATUS, M.MAVLINK_MSG_ID_GPS_RAW_INT,
            M.MAVLINK_MSG_ID_ESTIMATOR_STATUS, M.MAVLINK_MSG_ID_HOME_POSITION,
@@ -145,8 +148,9 @@ def test_attack_set_message_interval_overload(rig):
     _judge(rig, floor, att, "SET_MESSAGE_INTERVAL overload")
     assert served
     record("message_interval_overload", f"SET_MESSAGE_INTERVAL 2 000 µs for {len(ids)} streams "
-           "on both links", f"≤ {TX_BUDGET} stream messages per link per poll, the most overdue "
-           "first; HEARTBEAT first inside it, STATUSTEXT outside it; GCS served", **_figures(floor, att))
+           "on both links", f"≤ {TX_BUDGET} stream messages per link per poll and "
+           f"{TX_RATE_HZ:.0f} a second, the most overdue first; HEARTBEAT first inside it, "
+           "STATUSTEXT outside it; GCS served", **_figures(floor, att))
 
 
 def _upload_one(rig: Rig, home: tuple[float, float], timeout: float = 2.0) -> int:
@@ -229,6 +233,59 @@ def test_attack_ftp_sessions_and_open_flood(rig):
            "the peer holds ≤ 2 sessions (NO_SESSIONS_AVAILABLE beyond), ≤ 4 requests executed a "
            "poll (the rest dropped, counted); the GCS opened and read a file",
            **_figures(floor, att, rate_hz=round(s.achieved_hz, 1)))
+
+
+def test_attack_ftp_fifo_in_the_served_directory(rig):
+    """A FIFO in the directory FTP serves (any local process can make one): an open of it used
+    to block the control thread 3 s; now refused with a NAK without being opened, flooded too."""
+    fifo = rig.directory / "coax-state" / f"metadata-{rig.ep.sysid}" / "pipe"
+    assert fifo.parent.is_dir(), fifo.parent
+    os.mkfifo(fifo)
+    path = b"/metadata/pipe\0"
+    enc = M.MAVLink(None, srcSystem=72, srcComponent=190)
+    opens = [M.MAVLink_file_transfer_protocol_message(
+        0, rig.ep.sysid, 1, list(Packet(2 * i, 0, Op.OPEN_FILE_RO, data=path).pack())).pack(enc)
+        for i in range(64)]
+    try:
+        floor = rig.window(FLOOR_S)
+        with Sender(rig.vehicle, opens, links_mod.PEER_RATE_HZ) as s:
+            att = rig.window(ATTACK_S)
+            nak = _ftp(rig, 600, 0, Op.OPEN_FILE_RO, path)
+            served = rig.ping(7)
+    finally:
+        fifo.unlink()
+    _judge(rig, floor, att, "FTP FIFO open flood")
+    assert served
+    assert nak is not None and nak.opcode == Op.NAK, nak
+    assert tuple(nak.data[:2]) == (ftp_mod.Err.FAIL_ERRNO, errno.EACCES), nak.data
+    record("ftp_fifo", f"a FIFO in the served metadata directory, OpenFileRO of it from one peer "
+           f"{s.achieved_hz:.0f}/s", "each NAK FAIL_ERRNO EACCES without opening it (lstat "
+           "first); the GCS's own open of it NAKed the same; GCS served",
+           **_figures(floor, att, rate_hz=round(s.achieved_hz, 1)))
+
+
+def test_attack_log_request_bad_id_flood(rig):
+    """LOG_REQUEST_DATA for logs that do not exist, 10 a datagram at the per-peer limit: a
+    rescan and a line at most once a second, and the ground station still served."""
+    sysid = rig.ep.sysid
+    enc = M.MAVLink(None, srcSystem=71, srcComponent=190)
+    packed = [b"".join(M.MAVLink_log_request_data_message(sysid, 1, 1000 + 10 * k + i, 0, 90)
+                       .pack(enc) for i in range(10)) for k in range(20)]
+    floor = rig.window(FLOOR_S)
+    t0 = time.monotonic()
+    with Sender(rig.vehicle, packed, links_mod.PEER_RATE_HZ) as s:
+        att = rig.window(ATTACK_S)
+        served = rig.ping(8)
+    t1 = time.monotonic()
+    time.sleep(0.5)  # the last line on its way
+    said = [text for t, _, text in rig.texts if t0 <= t <= t1 + 0.5 and "does not exist" in text]
+    _judge(rig, floor, att, "log request flood")
+    assert served
+    assert 1 <= len(said) <= math.ceil(t1 - t0) + 1, said
+    record("log_bad_id_flood", f"LOG_REQUEST_DATA for ids that do not exist, 10 a datagram, "
+           f"{s.achieved_hz:.0f} datagrams/s from one peer", f"{len(said)} 'Log … does not exist' "
+           f"lines in {t1 - t0:.0f} s (≤ 1/s, one rescan a second at most); GCS served",
+           **_figures(floor, att, rate_hz=round(s.achieved_hz, 1), texts=len(said)))
 
 
 def test_attack_peer_table_strangers(rig):

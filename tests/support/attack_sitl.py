@@ -17,6 +17,7 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -75,6 +76,7 @@ class Rig:
     texts: list[tuple[float, int, str]] = field(default_factory=list)  # (wall, severity, text)
     custom_mode: int = -1
     inbox: deque = field(default_factory=lambda: deque(maxlen=2000))
+    directory: Path | None = None  # the run's directory (coax-state/, logs/ below it)
     _cv: threading.Condition = field(default_factory=threading.Condition)
     _stop: threading.Event = field(default_factory=threading.Event)
     _thread: threading.Thread | None = None
@@ -103,7 +105,7 @@ class Rig:
         if key is not None:
             from autopilot.mavlink.signing import sign_client
             sign_client(mav, key)
-        rig = cls(instance, proc, sock, mav)
+        rig = cls(instance, proc, sock, mav, directory=Path(tmp_path))
         rig._thread = threading.Thread(target=rig._run, name="attack-gcs", daemon=True)
         rig._thread.start()
         return rig
