@@ -273,6 +273,9 @@ class AutopilotCore:
         ctl = self.controller
         it = ctl.internals
         sp = cmdr.update(t, m, link_ok, it.thrust_achieved, it.saturation.any())
+        # the landed state goes back to the estimator (its ground constraints from the next
+        # exchange on), through its stage interface: it never reads the commander
+        self._estimator.set_land_state(sp.landed, sp.armed)
         if self.reset_blender is not None:  # an estimator reset shifts the reference (ekf only)
             sp.reference = self.reset_blender.apply(t, sp.reference)
         if self._collect:

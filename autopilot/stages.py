@@ -41,6 +41,11 @@ class EstimatorStage(Protocol):
         before the tick, so no sensor sample is skipped when exchanges outpace the ticks)."""
         ...
 
+    def set_land_state(self, landed: bool, armed: bool) -> None:
+        """The commander's landed state and arming after each tick (`Setpoint.landed`,
+        `.armed`): the EKF's ground constraints and realignment (docs/estimation.md)."""
+        ...
+
 
 class CommanderStage(Protocol):
     """Modes, commands, failsafes and guidance: the setpoint of each tick."""

@@ -41,7 +41,7 @@ def _scenario(name: str, duration: float):
 
 
 class TimedEstimator:
-    """An estimator stage that times the one it wraps (`EstimatorStage`: name, status, update),
+    """An estimator stage that times the one it wraps (`EstimatorStage`: name, status, update, set_land_state),
     µs per call appended to `out`. Works on both builds: nothing of the wrapped object changes."""
 
     def __init__(self, inner: Any, out: list[float], inputs: list[Any] | None = None) -> None:
@@ -55,6 +55,9 @@ class TimedEstimator:
         r = self.inner.update(m)
         self.out.append((time.perf_counter() - t0) * 1e6)
         return r
+
+    def set_land_state(self, landed: bool, armed: bool) -> None:
+        self.inner.set_land_state(landed, armed)
 
 
 def _fly(name: str, duration: float, time_ticks: bool,

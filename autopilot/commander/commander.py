@@ -343,9 +343,10 @@ class Commander(MissionRunner):
                  and meas_ok and self._blind is None)
         self._reset_once = False
         # positional: (reference, armed, motors_on, spool, reset_controller, mode, events,
-        # reached, open_loop)
+        # reached, open_loop, landed)
+        landed = not armed or self._ground is Ground.IDLE or self._ground is Ground.SPOOLDOWN
         return Setpoint(self._ref, armed, armed, self._spool, reset, self._mode, events, reached,
-                        open_loop)
+                        open_loop, landed)
 
     def _fly_tick(self, t: float) -> None:
         # lift-off climb: landed state TAKEOFF until it is done

@@ -104,18 +104,22 @@ class Setpoint:
     - `open_loop`: None normally. During a blind descent (measurement lost) it is
       (Tz [N], αφ, αθ, αψ [rad/s²]): the loop bypasses the controller and mixes Tz with
       Γa = J α (nominal J), because the controller cannot run without a measurement.
+    - `landed`: the land detector's verdict, the vehicle rests on the ground (disarmed, idle or
+      spooling down after a touchdown); the loop hands it to the estimator (its ground
+      constraints, docs/estimation.md "On the ground").
     """
 
 
     # built every tick: a plain class with its own __init__, not a dataclass (the compiled
     # build would call the __init__ that `dataclasses` generates, interpreted: docs/benchmarks.md)
     __slots__ = ("reference", "armed", "motors_on", "spool", "reset_controller", "mode", "events",
-                 "reached", "open_loop")
+                 "reached", "open_loop", "landed")
 
     def __init__(self, reference: Reference, armed: bool, motors_on: bool, spool: float,
                  reset_controller: bool, mode: FlightMode | str = "",
                  events: list[Event] | None = None, reached: list[int] | None = None,
-                 open_loop: tuple[float, float, float, float] | None = None) -> None:
+                 open_loop: tuple[float, float, float, float] | None = None,
+                 landed: bool = False) -> None:
         self.reference = reference
         self.armed = armed
         self.motors_on = motors_on
@@ -125,6 +129,7 @@ class Setpoint:
         self.events: list[Event] = [] if events is None else events
         self.reached: list[int] = [] if reached is None else reached
         self.open_loop = open_loop
+        self.landed = landed
 
     def __repr__(self) -> str:
         return (f"Setpoint(reference={self.reference!r}, armed={self.armed}, motors_on={self.motors_on}, "

@@ -24,9 +24,9 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
-from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, ProcessNoise
+from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, G, ProcessNoise
+from autopilot.estimation.ground import GroundConstraints
 from autopilot.estimation.output_predictor import OutputPredictor
 from autopilot.estimation.params import (
     EV_HPOS,
@@ -42,75 +42,22 @@ from autopilot.estimation.quat import (
     heading_from_mag,
     qexp,
     qrot,
+    qrot_inv,
     quat_of_euler,
     rotmat,
     wrap_pi,
 )
+from autopilot.estimation.status import EstimatorStatus
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
 
+__all__ = ["EkfEstimator", "EstimatorStatus"]
+
 Vec3 = tuple[float, float, float]
 _FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
-
-
-@dataclass(slots=True)
-class EstimatorStatus:
-    """What the ground stations, the arming checks and the failsafes read of the estimator."""
-
-    initialised: bool = False
-    aligned: bool = False  # attitude aligned at rest (or in flight) for EKF2_ALIGN_T
-    gps_ok: bool = False  # the receiver's last fix passes the EKF2_REQ_* checks
-    gps_fusing: bool = False  # GPS position fused within the last second
-    dead_reckoning: bool = False  # no position aiding for > 1 s after it had been aided
-    aiding_lost_s: float = 0.0  # time since the last GPS position fusion [s]
-    diverged: bool = False
-    mag_ok: bool = False
-    baro_ok: bool = False
-    # innovation test ratios (ESTIMATOR_STATUS): ≤ 1 passes its gate
-    vel_ratio: float = 0.0
-    pos_horiz_ratio: float = 0.0
-    pos_vert_ratio: float = 0.0
-    mag_ratio: float = 0.0
-    hgt_ratio: float = 0.0
-    pos_horiz_accuracy: float = math.nan  # 1σ [m]
-    pos_vert_accuracy: float = math.nan
-    # resets (guidance and the commander shift their references by the deltas)
-    pos_reset_count: int = 0
-    pos_reset_delta: Vec3 = (0.0, 0.0, 0.0)
-    yaw_reset_count: int = 0
-    yaw_reset_delta: float = 0.0
-    gps_rejects: int = 0  # GPS position fusions refused by the gate
-    # external vision (EKF2_EV_CTRL): enabled at all, and which parts fused within the last second
-    ev_enabled: bool = False
-    ev_pos_fusing: bool = False  # horizontal position
-    ev_hgt_fusing: bool = False
-    ev_vel_fusing: bool = False
-    ev_yaw_fusing: bool = False
-    ev_pos_ratio: float = 0.0  # EV innovation test ratios (horizontal position, yaw)
-    ev_yaw_ratio: float = 0.0
-    ev_rejects: int = 0
-    # last innovations (logs, tests)
-    gps_pos_innov: Vec3 = (0.0, 0.0, 0.0)
-    heading_innov: float = 0.0
-    reasons: list[str] = field(default_factory=list)
-
-    def not_ready_reason(self) -> str:
-        """Why the estimate is not good enough to arm on ('' if it is)."""
-        if not self.initialised:
-            return "estimator not initialised (no IMU)"
-        if self.diverged:
-            return "estimator diverged"
-        if not self.aligned:
-            return "estimator aligning (keep the vehicle still)"
-        if self.ev_pos_fusing:  # external vision aids the position: no GPS needed
-            return ""
-        if not self.gps_ok:
-            if self.ev_enabled:
-                return "no position aiding (GPS not usable, external vision not fused)"
-            return "GPS not usable (fix, satellites or accuracy)"
-        if not self.gps_fusing:
-            return "estimator not fusing GPS yet"
-        return ""
+TILT_TOL = 0.1  # [rad] estimated tilt against the accelerometer's at rest: beyond, inconsistent
+REALIGN_T = 1.0  # [s] inconsistent this long at rest while disarmed: realign
+IMU_HOLD_MAX = 50  # non-finite IMU samples in a row bridged by the last good one (0.1 s at 500 Hz)
 
 
 class EkfEstimator:
@@ -170,17 +117,34 @@ class EkfEstimator:
         self._still = False  # at rest since `_still_since`
         self._still_since = 0.0
         self._have_field = False
+        self.ground = GroundConstraints()
+        self._armed = False
+        self._imu_bad = 0  # consecutive non-finite IMU samples
+        self._imu_last: tuple[Vec3, Vec3] = ((0.0, 0.0, G), (0.0, 0.0, 0.0))  # last good (f, ω)
+        self._inconsistent_since = math.nan
+        self._gps_fix_pos: Vec3 = (math.nan, math.nan, math.nan)  # the last usable fix, local
         self._field: Vec3 = (0.0, 0.0, 0.0)  # averaged world-frame magnetic field [gauss]
         self._field_t = 0.0
 
     # -- the stage ----------------------------------------------------------------------------
     def update(self, m: SensorInput) -> SensorInput:
         t = m.time_usec * 1e-6
-        ax, ay, az = m.accel
-        if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az)):
-            m.have_state = False
-            return m
         st = self.status
+        ax, ay, az = m.accel
+        gx, gy, gz = m.gyro
+        if not (ax - ax == 0.0 and ay - ay == 0.0 and az - az == 0.0 and gx - gx == 0.0
+                and gy - gy == 0.0 and gz - gz == 0.0):  # a non-finite IMU sample
+            st.imu_rejects += 1
+            self._imu_bad += 1
+            if not st.initialised or self._imu_bad > IMU_HOLD_MAX:  # no sample to hold, or
+                m.have_state = False  # the IMU is lost: no estimate (the measurement-loss row)
+                return m
+            # one bad sample (a driver glitch): the last good one stands in, so the prediction
+            # and the output predictor go on; one NaN would make P NaN and latch `diverged`
+            m.accel, m.gyro = self._imu_last
+        else:
+            self._imu_bad = 0
+            self._imu_last = (m.accel, m.gyro)
         if not st.initialised:
             if self._settings_source is not None:  # the EKF2_* values now, at the filter's start
                 self._start(self._settings_source())
@@ -194,6 +158,7 @@ class EkfEstimator:
             return self.update(m)
         if dt == 0.0 or dt > 0.1:  # a resent or a resumed exchange: no integration
             return self._output(t, m)
+        ax, ay, az = m.accel
         gx, gy, gz = m.gyro
         dang = (gx * dt, gy * dt, gz * dt)
         dvel = (ax * dt, ay * dt, az * dt)
@@ -210,9 +175,18 @@ class EkfEstimator:
             sdt = 0.0
         self._acc_dang, self._acc_dvel, self._acc_dt = sa, sv, sdt
         self._buffer_observations(t, m)
+        self.ground.imu_sample(t, m.gyro, m.accel)
         self._alignment(t, m)
         self._run_horizon(t)
+        self._ground_checks(t, m)
         return self._output(t, m)
+
+    def set_land_state(self, landed: bool, armed: bool) -> None:
+        """The commander's landed state and arming of the last tick (the loop hands them over,
+        `EstimatorStage`): the ground constraints and the realignment run only while landed."""
+        self.ground.landed = landed
+        self._armed = armed
+        self.status.landed = landed
 
     # -- parts --------------------------------------------------------------------------------
     def _initialise(self, t: float, m: SensorInput) -> None:
@@ -250,6 +224,81 @@ class EkfEstimator:
         self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
         self.status.initialised = True
 
+    def _ground_checks(self, t: float, m: SensorInput) -> None:
+        """At rest on the ground: the estimate against the sensors (docs/estimation.md, "On the
+        ground"). Tilt against the averaged accelerometer, horizontal position against the GPS
+        gate, height against the barometer gate; inconsistent for REALIGN_T while disarmed (a
+        tumble, a termination) → realign as at start-up. Arming reads `inconsistency`."""
+        st = self.status
+        st.at_rest = self.ground.at_rest
+        if not self.ground.at_rest:
+            self._inconsistent_since = math.nan
+            st.inconsistency = ""
+            return
+        f = self.ground.f_avg
+        kf = self.kf
+        ba = kf.ba
+        fx, fy, fz = f[0] - ba[0], f[1] - ba[1], f[2] - ba[2]
+        n = math.sqrt(fx * fx + fy * fy + fz * fz)
+        ux, uy, uz = qrot_inv(kf.q, (0.0, 0.0, 1.0))  # the estimate's "up" in the body
+        tilt_err = math.acos(max(-1.0, min(1.0, (ux * fx + uy * fy + uz * fz) / n))) if n > 0.0 else 0.0
+        st.tilt_error = tilt_err
+        why = ""
+        if tilt_err > TILT_TOL:
+            why = f"tilt {math.degrees(tilt_err):.0f}° off the accelerometer"
+        elif st.gps_ok and self.settings.gps_ctrl & GPS_HPOS and st.pos_horiz_ratio > 1.0:
+            e = st.gps_pos_innov
+            why = f"position {math.hypot(e[0], e[1]):.1f} m off the GPS"
+        elif st.baro_ok and st.hgt_ratio > 1.0:
+            why = "height off the barometer"
+        st.inconsistency = why
+        if not why or self._armed:
+            self._inconsistent_since = math.nan
+            return
+        if self._inconsistent_since != self._inconsistent_since:
+            self._inconsistent_since = t
+        elif t - self._inconsistent_since >= REALIGN_T:
+            self._realign(t, m, why)
+
+    def _realign(self, t: float, m: SensorInput, why: str) -> None:
+        """Start the filter again where it stands (as `_initialise`): tilt from the averaged
+        accelerometer, heading from the magnetometer, position from the last fix, height from the
+        barometer; aligned again after EKF2_ALIGN_T at rest. Not a flight reset (no reference
+        shift): the vehicle is disarmed on the ground."""
+        kf, st, s = self.kf, self.status, self.settings
+        f = self.ground.f_avg
+        phi = math.atan2(f[1], f[2])
+        theta = math.atan2(-f[0], math.hypot(f[1], f[2]))
+        psi = euler_of(kf.q)[2]
+        if math.isfinite(m.mag[0]):
+            psi = heading_from_mag(m.mag, phi, theta, self._decl)
+        q = quat_of_euler(phi, theta, psi)
+        p = kf.p
+        pos = p
+        if self._gps_fix_pos[0] == self._gps_fix_pos[0] and s.gps_ctrl & GPS_HPOS:
+            g = self._gps_fix_pos
+            pos = (g[0], g[1], g[2] if s.gps_height else p[2])
+        if not s.gps_height and math.isfinite(m.pressure_alt):
+            pos = (pos[0], pos[1], m.pressure_alt - self.origin.alt - kf.bb)
+        bb = kf.bb
+        kf.initialise(kf.t, q, pos, (0.0, 0.0, 0.0), bb, sig_att=0.05,
+                      sig_pos=(0.5, 0.5, 0.5), sig_vel=0.1, sig_bg=s.gbias_init,
+                      sig_ba=s.abias_init, sig_bb=0.5 if s.hgt_ref_gps else 0.01)
+        self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
+        self._imu.clear()  # the samples between the horizon and now are not re-predicted
+        self._acc_dang = self._acc_dvel = (0.0, 0.0, 0.0)
+        self._acc_dt = 0.0
+        kf.t = t
+        self._gps_obs.clear()
+        self._baro_obs.clear()
+        self._mag_obs.clear()
+        self.ground.hold = (math.nan, math.nan, math.nan)
+        st.aligned = False
+        self._still = False
+        st.realign_count += 1
+        st.realign_reason = why
+        self._inconsistent_since = math.nan
+
     def _gps_local(self, m: SensorInput) -> Vec3:
         return self.origin.to_local(m.gps_lat_e7 * 1e-7, m.gps_lon_e7 * 1e-7, m.gps_alt_mm * 1e-3)
 
@@ -260,6 +309,8 @@ class EkfEstimator:
             ok = (m.gps_fix >= 3 and m.gps_sats >= s.req_nsats and m.gps_eph <= s.req_eph
                   and m.gps_epv <= s.req_epv)
             st.gps_ok = ok
+            if ok:
+                self._gps_fix_pos = self._gps_local(m)
             if ok and s.gps_ctrl:
                 self._gps_obs.append((m.gps_time_usec * 1e-6 - s.gps_delay_s, self._gps_local(m),
                                       m.gps_vel_nwu, m.gps_eph, m.gps_epv))
@@ -326,6 +377,7 @@ class EkfEstimator:
                 _, e_pos, e_vel, e_yaw = ev.popleft()
                 self._fuse_ev(te, e_pos, e_vel, e_yaw)
                 kf.inject()
+            self.ground.fuse(kf, te)
             self.out.correct(te, kf.q, kf.v, kf.p, dt)
             stepped = True
         if stepped:

@@ -21,3 +21,6 @@ class TruthEstimator:
 
     def update(self, m: SensorInput) -> SensorInput:
         return m
+
+    def set_land_state(self, landed: bool, armed: bool) -> None:
+        """The full state needs no ground constraints."""
