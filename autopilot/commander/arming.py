@@ -60,6 +60,8 @@ class Arming(FlightTasks):
     def _failsafe_refusals(self) -> list[str]:
         """Arming is refused while a failsafe condition holds."""
         out: list[str] = []
+        if self._terminated_by:
+            out.append(self._termination_refusal())
         g = self.params.get_float
         b = self._battery
         if math.isfinite(b) and b < g("BAT_LOW_THR"):
@@ -75,10 +77,17 @@ class Arming(FlightTasks):
             out.append("measurement lost")
         return out
 
+    def _termination_refusal(self) -> str:
+        return f"flight terminated ({self._terminated_by}): restart the autopilot to arm again"
+
     def arm(self, force: bool = False) -> CommandResult:
         """Arm the motors (idle). Refused with the reasons unless `force`."""
         if self._armed:
             return CommandResult.ok("already armed")
+        if self._terminated_by:  # latched: not even a forced arming (PX4 needs a reboot too)
+            text = "Arming denied: " + self._termination_refusal()
+            self._event(text, SEV_CRIT)
+            return CommandResult.denied(text)
         reasons = self.arming_refusals()
         if reasons and not force:
             text = "Arming denied: " + "; ".join(reasons)

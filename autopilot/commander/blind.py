@@ -8,9 +8,19 @@ barometric altitude of HIL_SENSOR, so the descent uses only those:
   (η̂̇ = Ψ⁻¹(η̂) Ω_gyro, docs/model.md), held level by an angular-acceleration demand
   α = −kp η̂ − kd Ω (roll, pitch; yaw rate damped only); the loop turns α into torque with the
   nominal J (Γa ≈ J α near level flight);
-- vertical: the barometric climb rate v̂z (filtered difference, τ = 0.1 s) held at −FS_BLIND_VZ
-  by Tz = m g (1 + kv (v_d − v̂z)/g) / (cφ cθ), clamped to [FS_BLIND_THR, 1.1] × hover thrust,
-  so the descent never pushes harder than "reduced hover thrust" downwards;
+- vertical: the climb rate v̂z of a third-order complementary filter (height ĥ, v̂z, accelerometer
+  offset b̂): between barometer samples v̂z integrates the accelerometer's vertical specific
+  force (rotated by η̂) minus g, ĥ integrates v̂z; at each fresh barometer sample the
+  innovation e = h_baro − ĥ corrects them over the real time since the previous sample Δt_s:
+  ĥ += 3ω e Δt_s, v̂z += 3ω² e Δt_s, b̂ −= ω³ e Δt_s (poles at −ω, ω = BARO_W). Why not the
+  difference of the barometer at the tick rate: the barometer samples at 50 Hz and is held in
+  between, so a 500 Hz difference is a spike of Δh / 2 ms at each sample and zero otherwise,
+  and its ≈ 10 cm noise differentiated over 20 ms is metres per second: on the ground it read
+  up to 3.3 m/s and the descent lifted off again and again. The offset state takes out an
+  uncalibrated accelerometer (a constant offset costs no climb-rate error in steady state).
+  v̂z is held at −FS_BLIND_VZ by Tz = m g (1 + kv (v_d − v̂z)/g) / (cφ cθ), clamped to
+  [FS_BLIND_THR, 1.1] × hover thrust, so the descent never pushes harder than "reduced hover
+  thrust" downwards;
 - without a barometer: the reduced thrust FS_BLIND_THR × hover, held.
 
 Landed: barometric |v̂z| < LND_VZ_MAX with the thrust at its lower clamp for LND_TRIG_T (in the
@@ -30,7 +40,7 @@ KP = 16.0  # attitude loop: ωn = 4 rad/s ...
 KD = 6.4  # ... ζ = 0.8  (α = −KP η̂ − KD Ω)
 KD_YAW = 2.0  # yaw-rate damping [1/s]
 KV = 2.0  # vertical-speed loop gain [1/s]
-TAU_VZ = 0.1  # baro climb-rate filter [s]
+BARO_W = 1.5  # [rad/s] the climb-rate filter's poles (−ω, triple): its bandwidth
 THR_MAX = 1.1  # upper thrust clamp, fraction of hover
 REST_TOL = 0.03  # |f|/g − 1 tolerance for "resting" (no barometer)
 GYRO_STILL = 0.05  # [rad/s]
@@ -53,7 +63,9 @@ class BlindDescent:
         self.cfg = BlindConfig()
         self.euler: Vec3 = (0.0, 0.0, 0.0)
         self._t: float | None = None
-        self._alt: float | None = None
+        self._alt: float | None = None  # the filter's height ĥ (None: no barometer sample yet)
+        self._baro_t = 0.0  # time of the last barometer sample
+        self._acc_off = 0.0  # b̂: the accelerometer's vertical offset [m/s²]
         self.vz = 0.0
         self.thrust = hover_thrust
         self._rest_since: float | None = None
@@ -67,12 +79,13 @@ class BlindDescent:
         self.vz = vz if math.isfinite(vz) else 0.0
         self._t = t
         self._alt = None
+        self._acc_off = 0.0
         self._rest_since = None
         self.landed = False
         self.thrust = self.hover
 
     def step(self, t: float, gyro: Vec3 | None, accel: Vec3 | None,
-             baro_alt: float) -> tuple[float, float, float, float]:
+             baro_alt: float, baro_fresh: bool = True) -> tuple[float, float, float, float]:
         dt = 0.0 if self._t is None else max(0.0, t - self._t)
         self._t = t
         c = self.cfg
@@ -94,10 +107,7 @@ class BlindDescent:
         lo = c.thr_min * self.hover
         if math.isfinite(baro_alt):
             self.uses_baro = True
-            if self._alt is not None and dt > 0.0:
-                raw = (baro_alt - self._alt) / dt
-                self.vz += (raw - self.vz) * min(1.0, dt / TAU_VZ)
-            self._alt = baro_alt
+            self._climb_rate(t, dt, phi, theta, accel, baro_alt, baro_fresh)
             a = KV * (-c.vz - self.vz)  # m/s² demanded
             tz = self.hover * (1.0 + a / self.g) / tilt
             tz = lo if tz < lo else min(tz, THR_MAX * self.hover)
@@ -118,3 +128,32 @@ class BlindDescent:
         else:
             self._rest_since = None
         return (tz, a_phi, a_theta, a_psi)
+
+    def _climb_rate(self, t: float, dt: float, phi: float, theta: float, accel: Vec3 | None,
+                    baro_alt: float, fresh: bool) -> None:
+        """The complementary filter of the module docstring: predict ĥ, v̂z with the
+        accelerometer, correct at a fresh barometer sample over its real interval."""
+        if self._alt is None:  # the first barometer sample: the filter starts there
+            self._alt = baro_alt
+            self._baro_t = t
+            return
+        if dt > 0.0:
+            az = 0.0  # vertical acceleration (0 without an accelerometer: baro only)
+            if accel is not None and accel[0] - accel[0] == 0.0 and accel[1] - accel[1] == 0.0 \
+                    and accel[2] - accel[2] == 0.0:
+                ct = math.cos(theta)
+                fz = (-math.sin(theta) * accel[0] + math.sin(phi) * ct * accel[1]
+                      + math.cos(phi) * ct * accel[2])  # world z of the specific force (NWU)
+                az = fz - self.g - self._acc_off
+            self._alt += dt * (self.vz + 0.5 * az * dt)
+            self.vz += dt * az
+        if fresh:
+            ds = t - self._baro_t
+            self._baro_t = t
+            if 0.0 < ds < 1.0:  # (a gap longer than a second: restart from the sample)
+                e, w = baro_alt - self._alt, BARO_W
+                self._alt += 3.0 * w * e * ds
+                self.vz += 3.0 * w * w * e * ds
+                self._acc_off -= w * w * w * e * ds
+            else:
+                self._alt = baro_alt

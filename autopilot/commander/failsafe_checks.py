@@ -328,7 +328,8 @@ class FailsafeChecks(CommanderState):
         self._event(f"{title}: {name}", spec.severity)
         if act == Action.TERMINATE:
             self._disarm(f"Flight termination: {spec.title}")
-            self._fs.terminated = True  # HEARTBEAT MAV_STATE_FLIGHT_TERMINATION until armed again
+            self._fs.terminated = True  # HEARTBEAT MAV_STATE_FLIGHT_TERMINATION until a restart
+            self._terminated_by = f"{spec.title}: {due.detail}" if due.detail else spec.title
             return
         if not self.airborne:
             if due.key == "meas_loss":
@@ -368,7 +369,8 @@ class FailsafeChecks(CommanderState):
         b = self._blind
         assert b is not None
         self._spool = 1.0
-        ol: tuple[float, float, float, float] | None = b.step(t, m.gyro, m.accel, m.pressure_alt)
+        ol: tuple[float, float, float, float] | None = b.step(t, m.gyro, m.accel, m.pressure_alt,
+                                                              m.baro_fresh)
         if b.landed:
             self._blind = None
             ol = None

@@ -146,14 +146,18 @@ def test_flipped_in_flight_terminates_within_the_trigger_time():
     assert "roll 75°" in crit.text
     assert "Flight termination: attitude failure" in texts
     assert c.status().system_status == M.MAV_STATE_FLIGHT_TERMINATION
-    # on the ground, flipped: arming is refused (COM_ARM_TILT); once level and armed again the
-    # termination state is left
+    # on the ground, level: a termination is latched as on PX4, arming (even forced) is refused
+    # until the autopilot restarts, and the state stays MAV_STATE_FLIGHT_TERMINATION
     p.pos = (p.pos[0], p.pos[1], 0.0)  # it fell (the ideal plant does not)
     p.run(0.1)
     assert c.status().system_status == M.MAV_STATE_FLIGHT_TERMINATION
-    assert c.arm().accepted
+    for force in (False, True):
+        r = c.arm(force=force)
+        assert not r.accepted and r.mav_result == M.MAV_RESULT_DENIED
+        assert "flight terminated (attitude failure" in r.reason and "restart the autopilot" in r.reason
+    assert any("restart the autopilot" in why for why in c.arming_refusals())
     p.run(0.1)
-    assert c.status().system_status is None
+    assert not c.armed and c.status().system_status == M.MAV_STATE_FLIGHT_TERMINATION
 
 
 def test_brief_spike_in_flight_keeps_flying():
