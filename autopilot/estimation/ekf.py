@@ -123,6 +123,8 @@ class EkfEstimator:
         self._imu_last: tuple[Vec3, Vec3] = ((0.0, 0.0, G), (0.0, 0.0, 0.0))  # last good (f, ω)
         self._inconsistent_since = math.nan
         self._gps_fix_pos: Vec3 = (math.nan, math.nan, math.nan)  # the last usable fix, local
+        self._baro_rest = math.nan  # barometric height above the origin averaged at rest [m]
+        self._bb_consistent = math.nan  # the baro offset when the estimate began to disagree
         self._field: Vec3 = (0.0, 0.0, 0.0)  # averaged world-frame magnetic field [gauss]
         self._field_t = 0.0
 
@@ -257,6 +259,7 @@ class EkfEstimator:
             return
         if self._inconsistent_since != self._inconsistent_since:
             self._inconsistent_since = t
+            self._bb_consistent = kf.bb
         elif t - self._inconsistent_since >= REALIGN_T:
             self._realign(t, m, why)
 
@@ -278,9 +281,11 @@ class EkfEstimator:
         if self._gps_fix_pos[0] == self._gps_fix_pos[0] and s.gps_ctrl & GPS_HPOS:
             g = self._gps_fix_pos
             pos = (g[0], g[1], g[2] if s.gps_height else p[2])
-        if not s.gps_height and math.isfinite(m.pressure_alt):
-            pos = (pos[0], pos[1], m.pressure_alt - self.origin.alt - kf.bb)
-        bb = kf.bb
+        # the barometer's offset as it was when the disagreement began (a wrong tilt pulls the
+        # offset along with the height while it lasts), and the height back to the barometer
+        bb = self._bb_consistent if self._bb_consistent == self._bb_consistent else kf.bb
+        if not s.gps_height and self._baro_rest == self._baro_rest:
+            pos = (pos[0], pos[1], self._baro_rest - bb)
         kf.initialise(kf.t, q, pos, (0.0, 0.0, 0.0), bb, sig_att=0.05,
                       sig_pos=(0.5, 0.5, 0.5), sig_vel=0.1, sig_bg=s.gbias_init,
                       sig_ba=s.abias_init, sig_bb=0.5 if s.hgt_ref_gps else 0.01)
@@ -315,8 +320,12 @@ class EkfEstimator:
                 self._gps_obs.append((m.gps_time_usec * 1e-6 - s.gps_delay_s, self._gps_local(m),
                                       m.gps_vel_nwu, m.gps_eph, m.gps_epv))
         if m.baro_fresh and math.isfinite(m.pressure_alt):
-            self._baro_obs.append((t - s.baro_delay_s, m.pressure_alt - self.origin.alt))
+            h = m.pressure_alt - self.origin.alt
+            self._baro_obs.append((t - s.baro_delay_s, h))
             st.baro_ok = True
+            # averaged while at rest (the realignment's height; τ ≈ 0.4 s at 50 Hz)
+            a = self._baro_rest
+            self._baro_rest = a + 0.05 * (h - a) if self.ground.at_rest and a == a else h
         if m.mag_fresh and math.isfinite(m.mag[0]):
             self._mag_obs.append((t - s.mag_delay_s, m.mag))
             st.mag_ok = True
