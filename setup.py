@@ -67,6 +67,8 @@ COMPILED = [
     "autopilot/estimation/ekf_core.py",
     "autopilot/estimation/output_predictor.py",
     "autopilot/estimation/ekf.py",
+    "autopilot/estimation/ground.py",
+    "autopilot/estimation/status.py",
     "autopilot/estimation/reset_blend.py",
     "autopilot/estimation/truth.py",
     "autopilot/ulog/writer.py",

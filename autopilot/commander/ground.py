@@ -136,7 +136,8 @@ class GroundPhases(Arming):
             return
         home = self._home  # the height above home of self._height(), inlined (every tick)
         alt_rel = m.pos[2] - (home[2] if home is not None else 0.0)
-        landed = self._detector.update(t, alt_rel, m.vel, self._thrust, self.hover_thrust, m.rates)
+        landed = self._detector.update(t, alt_rel, m.vel, self._thrust, self.hover_thrust, m.rates,
+                                       self._ref.vel[2])
         if not landed:
             return
         self._event("Landed")

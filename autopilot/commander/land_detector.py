@@ -5,10 +5,13 @@ stages, each a condition that must hold without a break (a hysteresis that sets 
 time and clears at once), so an impact's spike in the estimated velocity only restarts the
 count, and a slow hover or a single quiet sample is not a landing:
 
-- ground contact: no vertical motion (|v_z| < LND_VZ_MAX), no horizontal motion (|v_xy| <
-  LND_VXY_MAX), low thrust (Tz < LND_THR_FRAC × hover: the descending reference keeps pushing
-  the thrust down once the ground carries the weight) and near the ground (below LND_ALT_MAX
-  above home);
+- ground contact: no horizontal motion (|v_xy| < LND_VXY_MAX), near the ground (below
+  LND_ALT_MAX above home), and either low thrust (Tz < LND_THR_FRAC × hover: the descending
+  reference keeps pushing the thrust down once the ground carries the weight) with no vertical
+  motion (|v_z| < LND_VZ_MAX), or PX4's "hit ground": the reference descends (faster than
+  1.1 × LND_VZ_MAX) and the vehicle does not (|v_z| below half of 0.9 × that descent speed, at
+  most LND_VZ_MAX), which holds at touchdown before the thrust has come down (a slow descent
+  lands on nearly hover thrust);
 - maybe landed: ground contact for LND_TRIG_T / 3, and no rotation (|Ω| < 0.35 rad/s, PX4's
   LNDMC_ROT_MAX of 20°/s);
 - landed: maybe landed for the rest of LND_TRIG_T (2/3 of it).
@@ -60,13 +63,18 @@ class LandDetector:
         )
 
     def update(self, t: float, alt_rel: float, vel: Vec3, thrust: float,
-               hover_thrust: float, rates: Vec3 = (0.0, 0.0, 0.0)) -> bool:
-        """True once landed (the three stages held for LND_TRIG_T in all)."""
-        c = self.cfg  # the test of `conditions`, inlined: this runs every airborne tick
-        if not (abs(vel[2]) < c.vz_max
-                and (vel[0] * vel[0] + vel[1] * vel[1]) < c.vxy_max * c.vxy_max
-                and thrust < c.thrust_frac * hover_thrust
-                and alt_rel < c.alt_max):
+               hover_thrust: float, rates: Vec3 = (0.0, 0.0, 0.0), ref_vz: float = 0.0) -> bool:
+        """True once landed (the three stages held for LND_TRIG_T in all); `ref_vz` is the
+        reference's vertical velocity [m/s, up] (the "hit ground" contact)."""
+        c = self.cfg  # runs every airborne tick: plain comparisons
+        vz = abs(vel[2])
+        contact = (vel[0] * vel[0] + vel[1] * vel[1]) < c.vxy_max * c.vxy_max and alt_rel < c.alt_max
+        if contact:
+            if thrust < c.thrust_frac * hover_thrust:
+                contact = vz < c.vz_max
+            else:  # hit ground: pushed down, not moving down (PX4's threshold, half the descent)
+                contact = ref_vz < -1.1 * c.vz_max and vz < min(c.vz_max, 0.45 * -ref_vz)
+        if not contact:
             if self.ground_contact or self._contact_since == self._contact_since:
                 self.reset()
             return False

@@ -9,7 +9,9 @@ Per control tick (one `SensorInput`):
 3. the filter (`ErrorStateEkf`) runs at the fusion horizon, now − the largest delay: each
    buffered IMU sample older than the horizon is predicted, then the observations valid by then
    are fused, gated, and the output predictor is pulled towards the filter;
-4. the estimate is written into the state-sample fields (t, pos, vel, euler, rates, have_state)
+4. on the ground (the landed state handed over, `set_land_state`) the no-motion constraints and
+   the consistency checks that realign a tumbled estimate (`ground.py`);
+5. the estimate is written into the state-sample fields (t, pos, vel, euler, rates, have_state)
    of the same `SensorInput`, which is returned.
 
 Nothing of the simulator's state sample (ODOMETRY: pos, vel, euler, rates, t, have_state) is
@@ -26,7 +28,7 @@ from collections import deque
 from collections.abc import Callable
 
 from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, G, ProcessNoise
-from autopilot.estimation.ground import GroundConstraints
+from autopilot.estimation.ground import GroundConstraints, attitude_at_rest, tilt_error
 from autopilot.estimation.output_predictor import OutputPredictor
 from autopilot.estimation.params import (
     EV_HPOS,
@@ -42,7 +44,6 @@ from autopilot.estimation.quat import (
     heading_from_mag,
     qexp,
     qrot,
-    qrot_inv,
     quat_of_euler,
     rotmat,
     wrap_pi,
@@ -50,8 +51,6 @@ from autopilot.estimation.quat import (
 from autopilot.estimation.status import EstimatorStatus
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
-
-__all__ = ["EkfEstimator", "EstimatorStatus"]
 
 Vec3 = tuple[float, float, float]
 _FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
@@ -144,6 +143,7 @@ class EkfEstimator:
             # one bad sample (a driver glitch): the last good one stands in, so the prediction
             # and the output predictor go on; one NaN would make P NaN and latch `diverged`
             m.accel, m.gyro = self._imu_last
+            (ax, ay, az), (gx, gy, gz) = self._imu_last
         else:
             self._imu_bad = 0
             self._imu_last = (m.accel, m.gyro)
@@ -160,8 +160,6 @@ class EkfEstimator:
             return self.update(m)
         if dt == 0.0 or dt > 0.1:  # a resent or a resumed exchange: no integration
             return self._output(t, m)
-        ax, ay, az = m.accel
-        gx, gy, gz = m.gyro
         dang = (gx * dt, gy * dt, gz * dt)
         dvel = (ax * dt, ay * dt, az * dt)
         kf = self.kf
@@ -227,24 +225,17 @@ class EkfEstimator:
         self.status.initialised = True
 
     def _ground_checks(self, t: float, m: SensorInput) -> None:
-        """At rest on the ground: the estimate against the sensors (docs/estimation.md, "On the
-        ground"). Tilt against the averaged accelerometer, horizontal position against the GPS
-        gate, height against the barometer gate; inconsistent for REALIGN_T while disarmed (a
-        tumble, a termination) → realign as at start-up. Arming reads `inconsistency`."""
+        """At rest: tilt against the averaged accelerometer, position against the GPS gate, height
+        against the baro gate (docs/estimation.md, "On the ground"); inconsistent for REALIGN_T
+        while disarmed (a tumble, a termination) → realign. Arming reads `inconsistency`."""
         st = self.status
         st.at_rest = self.ground.at_rest
         if not self.ground.at_rest:
             self._inconsistent_since = math.nan
             st.inconsistency = ""
             return
-        f = self.ground.f_avg
         kf = self.kf
-        ba = kf.ba
-        fx, fy, fz = f[0] - ba[0], f[1] - ba[1], f[2] - ba[2]
-        n = math.sqrt(fx * fx + fy * fy + fz * fz)
-        ux, uy, uz = qrot_inv(kf.q, (0.0, 0.0, 1.0))  # the estimate's "up" in the body
-        tilt_err = math.acos(max(-1.0, min(1.0, (ux * fx + uy * fy + uz * fz) / n))) if n > 0.0 else 0.0
-        st.tilt_error = tilt_err
+        tilt_err = st.tilt_error = tilt_error(kf.q, self.ground.f_avg, kf.ba)
         why = ""
         if tilt_err > TILT_TOL:
             why = f"tilt {math.degrees(tilt_err):.0f}° off the accelerometer"
@@ -264,20 +255,11 @@ class EkfEstimator:
             self._realign(t, m, why)
 
     def _realign(self, t: float, m: SensorInput, why: str) -> None:
-        """Start the filter again where it stands (as `_initialise`): tilt from the averaged
-        accelerometer, heading from the magnetometer, position from the last fix, height from the
-        barometer; aligned again after EKF2_ALIGN_T at rest. Not a flight reset (no reference
-        shift): the vehicle is disarmed on the ground."""
+        """Start again where it stands (as `_initialise`, aligned after EKF2_ALIGN_T at rest);
+        not a flight reset (no reference shift): the vehicle is disarmed on the ground."""
         kf, st, s = self.kf, self.status, self.settings
-        f = self.ground.f_avg
-        phi = math.atan2(f[1], f[2])
-        theta = math.atan2(-f[0], math.hypot(f[1], f[2]))
-        psi = euler_of(kf.q)[2]
-        if math.isfinite(m.mag[0]):
-            psi = heading_from_mag(m.mag, phi, theta, self._decl)
-        q = quat_of_euler(phi, theta, psi)
-        p = kf.p
-        pos = p
+        q = attitude_at_rest(self.ground.f_avg, m.mag, self._decl, euler_of(kf.q)[2])
+        pos = p = kf.p
         if self._gps_fix_pos[0] == self._gps_fix_pos[0] and s.gps_ctrl & GPS_HPOS:
             g = self._gps_fix_pos
             pos = (g[0], g[1], g[2] if s.gps_height else p[2])
@@ -290,16 +272,11 @@ class EkfEstimator:
                       sig_pos=(0.5, 0.5, 0.5), sig_vel=0.1, sig_bg=s.gbias_init,
                       sig_ba=s.abias_init, sig_bb=0.5 if s.hgt_ref_gps else 0.01)
         self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
-        self._imu.clear()  # the samples between the horizon and now are not re-predicted
-        self._acc_dang = self._acc_dvel = (0.0, 0.0, 0.0)
-        self._acc_dt = 0.0
-        kf.t = t
-        self._gps_obs.clear()
-        self._baro_obs.clear()
-        self._mag_obs.clear()
+        for b in (self._imu, self._gps_obs, self._baro_obs, self._mag_obs):
+            b.clear()  # (the samples between the horizon and now are not re-predicted)
+        self._acc_dang, self._acc_dvel, self._acc_dt = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0
         self.ground.hold = (math.nan, math.nan, math.nan)
-        st.aligned = False
-        self._still = False
+        st.aligned = self._still = False
         st.realign_count += 1
         st.realign_reason = why
         self._inconsistent_since = math.nan
@@ -334,14 +311,9 @@ class EkfEstimator:
             # vehicle was seen); it arrives EKF2_EV_DELAY later, which the horizon allows for
             self._ev_obs.append((m.t, m.pos, m.vel, m.euler[2]))
         # the horizon stopped (never in flight): bound the buffers
-        if len(self._gps_obs) > 200:
-            self._gps_obs.popleft()
-        if len(self._baro_obs) > 200:
-            self._baro_obs.popleft()
-        if len(self._mag_obs) > 200:
-            self._mag_obs.popleft()
-        if len(self._ev_obs) > 200:
-            self._ev_obs.popleft()
+        for b in (self._gps_obs, self._baro_obs, self._mag_obs, self._ev_obs):
+            if len(b) > 200:
+                b.popleft()
 
     def _alignment(self, t: float, m: SensorInput) -> None:
         """Aligned once the attitude has been estimated for EKF2_ALIGN_T: at rest (gyro quiet,

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 from autopilot.estimation.ekf_core import PO, VE, ErrorStateEkf, G
+from autopilot.estimation.quat import Quat, heading_from_mag, qrot_inv, quat_of_euler
 
 Vec3 = tuple[float, float, float]
 
@@ -90,3 +91,24 @@ class GroundConstraints:
             kf.fuse(((PO, 1.0),), h[0] - p[0], rh, _NO_GATE, force=True)
             kf.fuse(((PO + 1, 1.0),), h[1] - p[1], rh, _NO_GATE, force=True)
             kf.inject()
+
+
+def tilt_error(q: Quat, f: Vec3, ba: Vec3) -> float:
+    """The angle [rad] between the estimate's "up" in the body, R(q)ᵀ e₃, and the averaged
+    specific force f minus the accelerometer offset b_a (at rest f = R(q)ᵀ g e₃ + b_a)."""
+    fx, fy, fz = f[0] - ba[0], f[1] - ba[1], f[2] - ba[2]
+    n = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if not n > 0.0:
+        return 0.0
+    ux, uy, uz = qrot_inv(q, (0.0, 0.0, 1.0))
+    return math.acos(max(-1.0, min(1.0, (ux * fx + uy * fy + uz * fz) / n)))
+
+
+def attitude_at_rest(f: Vec3, mag: Vec3, decl: float, psi: float) -> Quat:
+    """The start-up alignment's attitude: tilt from the averaged specific force f (≈ −g in the
+    body), heading from the magnetometer (else the yaw `psi` kept)."""
+    phi = math.atan2(f[1], f[2])
+    theta = math.atan2(-f[0], math.hypot(f[1], f[2]))
+    if math.isfinite(mag[0]):
+        psi = heading_from_mag(mag, phi, theta, decl)
+    return quat_of_euler(phi, theta, psi)

@@ -11,7 +11,7 @@ ends: the vehicle returns to the true path without a step in velocity or acceler
 from __future__ import annotations
 
 from autopilot.control.types import Reference
-from autopilot.estimation.ekf import EstimatorStatus
+from autopilot.estimation.status import EstimatorStatus
 
 Vec3 = tuple[float, float, float]
 

@@ -7,7 +7,7 @@ parameter, not by code paths; returning the very same object keeps truth flights
 
 from __future__ import annotations
 
-from autopilot.estimation.ekf import EstimatorStatus
+from autopilot.estimation.status import EstimatorStatus
 from autopilot.sensors import SensorInput
 
 

@@ -23,7 +23,7 @@ from .vehicle import HomePosition, VehicleSnapshot
 
 if TYPE_CHECKING:
     from autopilot.commander.commander import Commander
-    from autopilot.estimation.ekf import EstimatorStatus
+    from autopilot.estimation.status import EstimatorStatus
     from autopilot.loop import AutopilotCore
 
 M = mavlink

@@ -1,0 +1,222 @@
+"""A landing campaign on the EKF, in one process (docs/estimation.md, "On the ground").
+
+Each landing: a fresh simulator and autopilot (default sensors `rtk`, EKF), arm and take off to
+2 m, then an offboard stream (the ground station's setpoints, as `coax-gcs traj` sends them)
+that descends at the landing's descent speed v_d into the ground while it moves at v_h and
+turns at r; at touchdown (the simulator's contact) the stream stops moving and turning, as a
+pilot who has put the vehicle down does, and keeps pushing down. The grid: v_d ∈ {0.3, 0.6,
+0.9, 1.2, 1.5} m/s × v_h ∈ {0, 0.25, 0.5, 0.75, 1.0} m/s × r ∈ {0, 1} rad/s = 50 landings.
+
+Per landing, checked against the brief of issue 28:
+- no estimator fault: never diverged, no failsafe STATUSTEXT ("Failsafe: ...") at all;
+- landed ("Landed", the land detector) within 1.5 s of the touchdown;
+- disarmed COM_DISARM_LAND after landed ("Disarmed: landed for ...");
+- the estimate within 0.10 m of the truth horizontally and vertically from lift-off to 5 s
+  after the disarm (max of |Δxy| and |Δz| at every tick).
+
+Prints one row per landing and the slowest (latest landed detection) case; exit status 1 if
+any landing fails a check.
+
+    python bench/landing_campaign.py               # the 50 landings
+    python bench/landing_campaign.py --quick       # 6 corners of the grid
+    python bench/landing_campaign.py --sensors standard
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+from autopilot.app import DEFAULT_HOME, build_autopilot
+from autopilot.commander import FlightMode
+from autopilot.sensors import SensorInput
+from simlink.actuation import ActuatorEncoder
+from simlink.measurement import MeasurementDecoder
+from vehicle_sim.sensor_config import SENSOR_PROFILES
+from vehicle_sim.server import DEFAULT_EXCHANGE_HZ, SimLinkCore
+from vehicle_sim.sim_config import load_config
+from vehicle_sim.simulator import Simulator
+
+VD = (0.3, 0.6, 0.9, 1.2, 1.5)
+VH = (0.0, 0.25, 0.5, 0.75, 1.0)
+YAW_RATE = (0.0, 1.0)
+ALT = 2.0  # [m] take-off height
+LANDED_WITHIN = 1.5  # [s] after touchdown
+ERR_MAX = 0.10  # [m]
+AFTER_DISARM = 5.0  # [s] the error window goes on this long after the disarm
+STREAM_HZ = 50.0
+
+
+@dataclass
+class Landing:
+    vd: float
+    vh: float
+    r: float
+    touchdown: float = math.nan  # [s] simulated
+    landed: float = math.nan
+    disarmed: float = math.nan
+    err_h: float = 0.0  # [m] max from lift-off to AFTER_DISARM after the disarm
+    err_v: float = 0.0
+    fault: str = ""  # a failsafe text or "diverged" ('' : none)
+    disarm_expected: float = math.nan  # COM_DISARM_LAND [s]
+
+    @property
+    def landed_after(self) -> float:
+        return self.landed - self.touchdown
+
+    def failures(self) -> list[str]:
+        out = []
+        if self.fault:
+            out.append(self.fault)
+        if not self.landed_after <= LANDED_WITHIN:
+            out.append(f"landed {self.landed_after:.2f} s after touchdown")
+        if not abs(self.disarmed - self.landed - self.disarm_expected) < 0.05:
+            out.append(f"disarmed {self.disarmed - self.landed:.2f} s after landed")
+        if not (self.err_h <= ERR_MAX and self.err_v <= ERR_MAX):
+            out.append(f"estimate error {self.err_h:.3f} / {self.err_v:.3f} m")
+        return out
+
+
+class _Flight:
+    """The two cores exchanging the simulator-link datagrams through memory (as
+    sitl_tools.inprocess), stepped tick by tick so the stream and the checks run between."""
+
+    def __init__(self, sensors: str, seed: int) -> None:
+        self.sim = Simulator(load_config({"sensors": dict(SENSOR_PROFILES[sensors]), "seed": seed}))
+        self.core = SimLinkCore(self.sim, DEFAULT_EXCHANGE_HZ, 1, DEFAULT_HOME[2])
+        self.parts = build_autopilot(None, "ftdo", None, 500.0, None, speed=0.0, home=DEFAULT_HOME,
+                                     estimator="ekf")
+        self.cmdr, self.ap = self.parts.commander, self.parts.core
+        self.dec = MeasurementDecoder(SensorInput)
+        self.enc = ActuatorEncoder(1)
+        self.data = self.core.measurement(force_state=True)
+        self.t = 0.0
+        self.events: list[tuple[float, str]] = []
+        self._sp = None
+
+    def tick(self) -> None:
+        m = self.dec.decode(self.data)
+        u0, u1, u2, u3, armed = self.ap.on_measurement(m, 0.0)
+        ctl = self.enc.encode(m.time_usec, u0, u1, u2, u3, armed)
+        self.ap.after_tick(0.0, False)
+        sp = self.ap.setpoint
+        self.t = m.time_usec * 1e-6
+        if sp is not None and sp is not self._sp:  # a tick ran: its events, once
+            self._sp = sp
+            self.events += [(self.t, e.text) for e in sp.events]
+        self.data = self.core.exchange(ctl)
+
+    def until(self, cond, timeout: float) -> None:
+        t0 = self.t
+        while not cond():
+            if self.t - t0 > timeout:
+                raise RuntimeError(f"timeout at {self.t:.1f} s; events {self.events[-5:]}")
+            self.tick()
+
+
+def fly(vd: float, vh: float, r: float, sensors: str = "rtk", seed: int = 1) -> Landing:
+    f = _Flight(sensors, seed)
+    c = f.cmdr
+    out = Landing(vd, vh, r, disarm_expected=c.params.get_float("COM_DISARM_LAND"))
+    est = f.ap.estimator
+    # arm once ready (the EKF aligns in ≈ 1.5 s), take off, hold
+    f.until(lambda: f.t > 0.5 and not c.arming_refusals(), 10.0)
+    assert c.arm().accepted and c.takeoff(ALT).accepted
+    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
+    for _ in range(500):
+        f.tick()
+    n_ev = 0
+
+    def check() -> None:
+        nonlocal n_ev
+        m, ts = f.ap.measurement, f.ap.truth_sample
+        if m is not None and ts is not None:
+            out.err_h = max(out.err_h, math.hypot(m.pos[0] - ts.pos[0], m.pos[1] - ts.pos[1]))
+            out.err_v = max(out.err_v, abs(m.pos[2] - ts.pos[2]))
+        if est.status.diverged and not out.fault:
+            out.fault = "diverged"
+        for _t, text in f.events[n_ev:]:
+            if text.startswith("Failsafe") and not out.fault:
+                out.fault = text
+        n_ev = len(f.events)
+
+    # the stream: from the held point, down at vd (to 1 m below the ground: it keeps pushing),
+    # along north at vh, yaw at r; frozen horizontally and in yaw at the touchdown
+    m = f.ap.measurement
+    x0, y0, z0, psi0 = m.pos[0], m.pos[1], m.pos[2], m.euler[2]
+    t0 = f.t
+    frozen: tuple[float, float, float] | None = None
+    period, next_sp = 1.0 / STREAM_HZ, f.t
+
+    def stream() -> None:
+        nonlocal next_sp, frozen
+        if f.t < next_sp:
+            return
+        next_sp += period
+        s = f.t - t0
+        z = max(z0 - vd * s, -1.0)
+        if frozen is None and f.sim.landed:
+            frozen = (x0 + vh * s, y0, psi0 + r * s)
+        if frozen is None:
+            c.offboard_setpoint(f.t, pos=(x0 + vh * s, y0, z), vel=(vh, 0.0, -vd if z > -1.0 else 0.0),
+                                yaw=psi0 + r * s, yaw_rate=r)
+        else:
+            c.offboard_setpoint(f.t, pos=(frozen[0], frozen[1], z), vel=(0.0, 0.0, 0.0), yaw=frozen[2],
+                                yaw_rate=0.0)
+
+    stream()
+    assert c.set_mode(FlightMode.OFFBOARD).accepted
+    t_end = math.inf
+    while f.t < t_end:
+        if f.t - t0 > 60.0:
+            raise RuntimeError(f"landing {vd}, {vh}, {r}: not disarmed; events {f.events[-5:]}")
+        if c.armed:
+            stream()
+        f.tick()
+        check()
+        if math.isnan(out.touchdown) and f.sim.landed:
+            out.touchdown = f.t
+        if math.isnan(out.landed) and any(text == "Landed" for _t, text in f.events[-3:]):
+            out.landed = f.t
+        if math.isnan(out.disarmed) and not c.armed:
+            out.disarmed = f.t
+            t_end = f.t + AFTER_DISARM
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sensors", default="rtk", choices=("rtk", "standard"))
+    ap.add_argument("--quick", action="store_true", help="6 corners of the grid only")
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args(argv)
+    grid = list(itertools.product(VD, VH, YAW_RATE))
+    if a.quick:
+        grid = [(0.3, 0.0, 0.0), (1.5, 0.0, 0.0), (0.3, 1.0, 1.0), (1.5, 1.0, 1.0), (0.9, 0.5, 0.0),
+                (1.5, 1.0, 0.0)]
+    w0 = time.perf_counter()
+    rows = []
+    print(f"{'v_d':>5} {'v_h':>5} {'r':>4} | {'landed after':>12} {'disarm after':>12} "
+          f"{'err xy':>7} {'err z':>7} | result")
+    for i, (vd, vh, r) in enumerate(grid):
+        ld = fly(vd, vh, r, a.sensors, a.seed + i)
+        rows.append(ld)
+        bad = ld.failures()
+        print(f"{vd:5.2f} {vh:5.2f} {r:4.1f} | {ld.landed_after:10.2f} s {ld.disarmed - ld.landed:10.2f} s "
+              f"{ld.err_h:7.3f} {ld.err_v:7.3f} | {'ok' if not bad else '; '.join(bad)}", flush=True)
+    slow = max(rows, key=lambda x: x.landed_after if math.isfinite(x.landed_after) else math.inf)
+    n_bad = sum(1 for x in rows if x.failures())
+    print(f"\n{len(rows)} landings ({a.sensors}), {n_bad} failing a check, "
+          f"{time.perf_counter() - w0:.0f} s wall")
+    print(f"slowest: v_d {slow.vd} m/s, v_h {slow.vh} m/s, r {slow.r} rad/s: landed "
+          f"{slow.landed_after:.2f} s after touchdown; worst estimate error "
+          f"{max(x.err_h for x in rows):.3f} m horizontal, {max(x.err_v for x in rows):.3f} m vertical")
+    return 1 if n_bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
