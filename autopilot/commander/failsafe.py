@@ -149,7 +149,7 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
         "Terminate (motors off, disarm); CBRK_FLIGHTTERM = 121212: warn, but disarm within COM_LKDOWN_TKO "
         "of lift-off",
         "roll and pitch back within the limits; a termination is not undone (HEARTBEAT "
-        "MAV_STATE_FLIGHT_TERMINATION until the next arming)",
+        "MAV_STATE_FLIGHT_TERMINATION, arming refused until the autopilot restarts)",
         BIT_ATTITUDE, M.MAV_SEVERITY_CRITICAL, emergency=True,
     ),
     # the estimator rows (docs/estimation.md): they hold only with the `ekf` estimator
@@ -234,7 +234,7 @@ class FailsafeMonitor:
         self.params = params
         self.state: dict[str, FailsafeState] = {s.key: FailsafeState() for s in FAILSAFES}
         self.attitude = AttitudeDetector(params)  # the `attitude` row's detector (failure_detector.py)
-        self.terminated = False  # a Terminate action was applied; cleared at the next arming
+        self.terminated = False  # a Terminate action was applied (latched: arming is refused after it)
         self._announce: list[tuple[str, int]] = []  # (text, severity) since the last drain
 
     # ---- conditions in, actions out ---------------------------------------------------------
