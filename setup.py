@@ -18,6 +18,7 @@ from setuptools import setup
 #: The modules compiled (each must be in pyproject's [tool.mypy] files: tests/unit/test_typing.py).
 COMPILED = [
     "vehicle_sim/rigid_body.py",
+    "vehicle_sim/ground_contact.py",
     "vehicle_sim/rotor.py",
     "vehicle_sim/actuators.py",
     "vehicle_sim/disturbances.py",

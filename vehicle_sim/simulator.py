@@ -8,14 +8,19 @@ Typical use::
     meas = sim.step_normalized(u0, u1, u2, u3)   # the simulator link's form
     sim.t, sim.pos, sim.euler, sim.landed, sim.imu, sim.disturbance
 
-Ground contact (our simple model, not the paper's): a perfectly inelastic, full-friction contact
-at z = 0. While `landed` the vehicle is held (no sinking, no sliding, no rotation) until the
-world-vertical rotor force plus external force exceeds the weight; on touchdown (z < 0 in flight)
-it is placed at z = 0, its velocities zeroed and its attitude levelled keeping the yaw.
+Ground contact (ours, `vehicle_sim.ground_contact`; docs/model.md#ground-contact-ours): the
+gear's contact points push with spring–dampers and hold with Coulomb friction; the contact wrench
+enters eq. (4) as an external force and torque. Far from the ground the step is the plain RK4
+(bit for bit the flight without a ground). The world origin's height is the CoM's when the
+vehicle rests level on flat ground (z = 0 on the ground, as before); the ground plane lies
+h_f − δ below it (feet depth minus the rest compression). `landed`: in contact and at rest.
+An impact faster than `gear.crash_speed` or a tilt beyond `gear.crash_tilt` while touching is
+a crash: `crash` (why), `crash_t` (when), logged once.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import Any, Protocol
 
@@ -27,6 +32,7 @@ from vehicle_sim.battery import Battery
 from vehicle_sim.disturbances import Disturbances, parse_disturbances
 from vehicle_sim.failures import FailureSet, parse_failure, parse_failures
 from vehicle_sim.gps import degrade
+from vehicle_sim.ground_contact import GroundContact, GroundPlane, applied_force
 from vehicle_sim.rigid_body import (
     QW,
     QX,
@@ -51,6 +57,8 @@ from vehicle_sim.sensor_suite import SensorSuite
 from vehicle_sim.sensors import Imu, ImuSample, StateMeasurement, StateSensor
 from vehicle_sim.sim_config import SimConfig, load_config, load_config_file
 from vehicle_sim.vehicle import ActuatorLimits, RotorParams
+
+log = logging.getLogger(__name__)
 
 Vec3 = tuple[float, float, float]
 ZERO3: Vec3 = (0.0, 0.0, 0.0)  # not Final: a Final tuple read as a default argument was unset (mypyc)
@@ -134,6 +142,17 @@ class Simulator:
         ini = cfg.initial
         self.ground: bool = cfg.ground
         self.landed: bool = cfg.ground and ini.pos[2] <= 0.0
+        gear = pv.gear
+        # the ground plane: the feet's depth minus the rest compression below the origin
+        self.ground_plane = GroundPlane(gear.rest_deflection(pv.body.mass, pv.body.g) - gear.foot_depth)
+        self._gc: GroundContact | None = None
+        if cfg.ground:
+            self._gc = GroundContact(
+                self.body, list(gear.feet) + list(gear.hull), len(gear.feet), self.ground_plane,
+                gear.stiffness, gear.damping, gear.tangential_stiffness, gear.tangential_damping,
+                gear.mu_static, gear.mu_kinetic, gear.slip_speed, gear.max_step, gear.crash_speed,
+                gear.crash_tilt, cfg.dt)
+        self._fc: Vec3 = ZERO3  # the contact force now, world (what the IMU feels beside T, F_ext)
         q = euler_to_quat(ini.euler[0], ini.euler[1], ini.euler[2])
         p, v, w = ini.pos, ini.vel, ini.rates
         # the true state (ξ, υ, q, Ω_b): one unboxed value in the compiled build (`s`: as a list)
@@ -149,6 +168,11 @@ class Simulator:
         self.act = Actuators(self.limits, self.dt, (rs[0], rs[1], ini.swashplate[0], ini.swashplate[1]))
         a = self.act
         self._wr_end: Wrench = self._rotor.wrench(a.w1, a.w2, a.dx, a.dy)
+        if self._gc is not None and self.landed:  # resting level on the ground: asleep
+            wr = self._wr_end
+            self._gc.sleep_with(self._x, applied_force(self._x, wr, ZERO3, ZERO3, 0.0),
+                                (wr[3], wr[4], wr[5]))
+            self._fc = self._gc.force
         self.k: int = 0
         self.t: float = 0.0
         seed = cfg.seed
@@ -297,17 +321,11 @@ class Simulator:
         wrh = rp.wrench(act.h_w1 * g1, act.h_w2 * g2, act.h_dx, act.h_dy)
         wr1 = self._wr_end = rp.wrench(act.w1 * g1, act.w2 * g2, act.dx, act.dy)
         self.battery.step(h, act.h_w1, act.h_w2)  # P = γ1Ω1³ + γ2Ω2³ over the step (mid-step Ω)
-        if self.landed:
-            qw, qx, qy, qz = s[QW], s[QX], s[QY], s[QZ]
-            fz_world = (2.0 * (qx * qz - qw * qy) * wrh[0] + 2.0 * (qy * qz + qw * qx) * wrh[1]
-                        + (1.0 - 2.0 * (qx * qx + qy * qy)) * wrh[2] + f_ext[2])
-            if fz_world > self.mass * self.g:  # lift-off: thrust (+ F_ext,z) exceeds weight
-                self.landed = False
-        if not self.landed:
+        gc = self._gc
+        if gc is None:
             s = self._x = self.body.rk4(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag, self._gnorm)
-            if self.ground and s[Z] < 0.0:
-                self._touchdown()
-                s = self._x
+        else:
+            s = self._x = self._contact_step(gc, s, h, wr0, wrh, wr1, f_ext, t_ext)
         self.k += 1
         k = self.k
         t = self.t = k * h
@@ -345,34 +363,71 @@ class Simulator:
         self._gnorm = (acc[6], acc[7], acc[8]) if self.dist.has_norm_torque else None
         self._air = (acc[9], acc[10], acc[11])
 
-    def _touchdown(self) -> None:
-        s = self._x
-        _, _, psi = quat_to_euler(s[QW], s[QX], s[QY], s[QZ])
-        qw, qx, qy, qz = euler_to_quat(0.0, 0.0, psi)
-        # z = 0, velocities and rates zeroed, levelled keeping the yaw
-        self._x = (s[X], s[Y], 0.0, 0.0, 0.0, 0.0, qw, qx, qy, qz, 0.0, 0.0, 0.0)
-        self.landed = True
+    def _contact_step(self, gc: GroundContact, s: State, h: float, wr0: Wrench, wrh: Wrench,
+                      wr1: Wrench, f_ext: Vec3, t_ext: Vec3) -> State:
+        """The step with the ground: asleep (held while the applied wrench stays), clear of it
+        (the plain RK4), or the contact-aware RK4; then `landed` and a crash's log line."""
+        air, c = self._air, self._c_drag
+        if gc.asleep:
+            fa = applied_force(s, wr1, f_ext, air, c)
+            if not gc.wakes(fa, (wr1[3] + t_ext[0], wr1[4] + t_ext[1], wr1[5] + t_ext[2])):
+                gc.hold(fa)
+                self._fc = gc.force
+                return s
+        if gc.clear(s, h):
+            gc.leave()
+            self._fc = ZERO3
+            self.landed = False
+            return self.body.rk4(s, h, wr0, wrh, wr1, f_ext, t_ext, air, c, self._gnorm)
+        s = gc.step(s, h, wr0, wrh, wr1, f_ext, t_ext, air, c, self._gnorm, self.t + h)
+        self._fc = gc.force
+        self.landed = gc.at_rest(s)
+        if gc.new_crash:
+            log.warning("CRASH at t=%.3f s: %s (x=%.2f y=%.2f z=%.2f m, tilt %.0f°)", gc.crash_t,
+                        gc.crash, s[X], s[Y], s[Z],
+                        math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (s[QX] * s[QX] + s[QY] * s[QY]))))))
+        return s
+
+    @property
+    def crash(self) -> str:
+        """Why the vehicle crashed ("" when it has not): an impact or a tip-over (latched)."""
+        return "" if self._gc is None else self._gc.crash
+
+    @property
+    def crash_t(self) -> float | None:
+        """When it crashed [s] (None when it has not)."""
+        gc = self._gc
+        return None if gc is None or gc.crash == "" else gc.crash_t
+
+    @property
+    def contact_force(self) -> Vec3:
+        """The ground's force on the vehicle now, world [N] (zero in the air)."""
+        return self._fc
+
+    @property
+    def asleep(self) -> bool:
+        """At rest on the ground with the state held (`vehicle_sim.ground_contact`)."""
+        return self._gc is not None and self._gc.asleep
 
     def _sample_imu(self) -> None:
         s = self._x
-        if self.landed:
-            # υ̇ = 0: f_b = Rᵀ g e3
-            f_b = rotate_to_body(s[QW], s[QX], s[QY], s[QZ], 0.0, 0.0, self.g)
-        else:
-            # f_b = Rᵀ(υ̇ + g e3) = (T + Rᵀ(F_ext + F_drag))/m, T the body rotor force (eq. 4)
-            tx, ty, tz = self._wr_end[0], self._wr_end[1], self._wr_end[2]
-            fx, fy, fz = self._fext
-            c = self._c_drag
-            if c != 0.0:
-                air = self._air
-                rx, ry, rz = s[VX] - air[0], s[VY] - air[1], s[VZ] - air[2]
-                kd = -c * math.sqrt(rx * rx + ry * ry + rz * rz)
-                fx, fy, fz = fx + kd * rx, fy + kd * ry, fz + kd * rz
-            if fx != 0.0 or fy != 0.0 or fz != 0.0:
-                bx, by, bz = rotate_to_body(s[QW], s[QX], s[QY], s[QZ], fx, fy, fz)
-                tx, ty, tz = tx + bx, ty + by, tz + bz
-            m = self.mass
-            f_b = (tx / m, ty / m, tz / m)
+        # f_b = Rᵀ(υ̇ + g e3) = (T + Rᵀ(F_ext + F_drag + F_contact))/m, T the body rotor force (eq. 4)
+        tx, ty, tz = self._wr_end[0], self._wr_end[1], self._wr_end[2]
+        fx, fy, fz = self._fext
+        c = self._c_drag
+        if c != 0.0:
+            air = self._air
+            rx, ry, rz = s[VX] - air[0], s[VY] - air[1], s[VZ] - air[2]
+            kd = -c * math.sqrt(rx * rx + ry * ry + rz * rz)
+            fx, fy, fz = fx + kd * rx, fy + kd * ry, fz + kd * rz
+        fc = self._fc
+        if fc[0] != 0.0 or fc[1] != 0.0 or fc[2] != 0.0:
+            fx, fy, fz = fx + fc[0], fy + fc[1], fz + fc[2]
+        if fx != 0.0 or fy != 0.0 or fz != 0.0:
+            bx, by, bz = rotate_to_body(s[QW], s[QX], s[QY], s[QZ], fx, fy, fz)
+            tx, ty, tz = tx + bx, ty + by, tz + bz
+        m = self.mass
+        f_b = (tx / m, ty / m, tz / m)
         if self._imu_ext:
             self._imu.sample_extended(self.t, f_b, (s[IP], s[IQ], s[IR]), self.act.w1, self.limits.omega_max)
         else:

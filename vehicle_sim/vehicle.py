@@ -2,7 +2,8 @@
 
 docs/model.md#parameters-table-1-of-the-paper, docs/model.md#actuators-ours.
 
-The same schema (`body`, `rotor`, `actuators`; `sensors`: the simulated sensors' figures,
+The same schema (`body`, `rotor`, `actuators`; `gear`: the landing gear and crash thresholds,
+`vehicle_sim.gear`; `sensors`: the simulated sensors' figures,
 `vehicle_sim.sensor_config`) is read by the plant and by the autopilot's
 nominal model, so it lives in one file (`vehicle_sim/data/glmav.yaml`). The inertia mismatch of
 the paper (ΔJ = 0.5 J, plant J_true = J + ΔJ = 1.5 J) is applied to the PLANT only, through
@@ -15,6 +16,7 @@ import math
 from dataclasses import dataclass, replace
 from importlib import resources
 
+from vehicle_sim.gear import DEFAULT_GEAR, GearParams, gear_from_node
 from vehicle_sim.schema import ConfigError, Node, load_yaml
 from vehicle_sim.sensor_config import NO_VEHICLE_SENSORS, VehicleSensors, vehicle_sensors
 
@@ -58,6 +60,7 @@ class VehicleConfig:
     actuators: ActuatorLimits
     source: str = "<dict>"
     sensors: VehicleSensors = NO_VEHICLE_SENSORS  # the sensor figures (docs/model.md#sensors)
+    gear: GearParams = DEFAULT_GEAR  # contact points and crash thresholds (docs/model.md#ground-contact-ours)
 
     def with_inertia_scale(self, scale: float | Vec3) -> VehicleConfig:
         """Plant with J_true = diag(s)·J (ΔJ = 0.5 J ⇒ scale 1.5). Only the plant uses this."""
@@ -72,7 +75,7 @@ class VehicleConfig:
 def vehicle_from_dict(data: object, file: str = "<dict>") -> VehicleConfig:
     """Validate a vehicle mapping (glmav.yaml schema); errors name file, key and range."""
     root = Node.root(data, file)
-    root.reject_unknown({"name", "body", "rotor", "actuators", "sensors"})
+    root.reject_unknown({"name", "body", "rotor", "actuators", "sensors", "gear"})
     name = root.get_str("name", "vehicle")
 
     b = root.get_section("body", default_empty=False)
@@ -108,7 +111,9 @@ def vehicle_from_dict(data: object, file: str = "<dict>") -> VehicleConfig:
         servo_rate_max=a.get_float("servo_rate_max", lo=0.0, hi=1.0e4, lo_open=True),
     )
     sensors = vehicle_sensors(root.get_section("sensors"))
-    return VehicleConfig(name=name, body=body, rotor=rotor, actuators=act, source=file, sensors=sensors)
+    gear = gear_from_node(root.get_section("gear"))
+    return VehicleConfig(name=name, body=body, rotor=rotor, actuators=act, source=file, sensors=sensors,
+                         gear=gear)
 
 
 def load_vehicle(path: str | None = None) -> VehicleConfig:

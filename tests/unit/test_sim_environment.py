@@ -28,17 +28,27 @@ def test_starts_landed_and_stays_without_sinking() -> None:
     assert sim.landed and sim.pos == (0.0, 0.0, 0.0) and sim.rotor_speeds == (0.0, 0.0)
     for _ in range(500):
         sim.step_physical(0.0, 0.0, 0.0, 0.0, armed=False)
-    for _ in range(500):  # armed idle and 99 % of hover thrust: still below the weight
+    assert sim.pos == (0.0, 0.0, 0.0)  # resting asleep from the start: not a bit moved
+    for _ in range(500):  # armed idle and 99.5 % of hover thrust: still below the weight
         sim.step_physical(W1 * 0.995, W2 * 0.995, 0.0, 0.0, True)
-    assert sim.landed and sim.pos == (0.0, 0.0, 0.0) and sim.vel == (0.0, 0.0, 0.0)
+    # the legs' springs relax as the thrust takes the weight: up by at most the rest compression
+    delta = VC.gear.rest_deflection(M, G)
+    assert sim.landed and 0.0 <= sim.pos[2] <= delta and sim.vel == (0.0, 0.0, 0.0)
     assert sim.imu.accel == pytest.approx((0.0, 0.0, G))  # resting: specific force +g up
 
 
 def test_no_sliding_under_lateral_force_on_ground() -> None:
+    # 1.1 N sideways < μs m g = 2.4 N, rotors idle: the stiction springs hold it within
+    # F/(4 k_t) = 0.3 mm (at 90 % of hover thrust the legs carry 0.4 N and it slides:
+    # tests/unit/test_ground_contact.py)
     sim = Simulator({"disturbances": [{"type": "force_step", "value": [1.0, -0.5, 0.0]}]})
     for _ in range(1000):
-        sim.step_physical(W1 * 0.9, W2 * 0.9, 0.1, 0.1, True)
-    assert sim.landed and sim.pos == (0.0, 0.0, 0.0)
+        sim.step_physical(60.0, 60.0, 0.1, 0.1, True)
+    x0 = sim.pos
+    assert sim.landed and math.hypot(x0[0], x0[1]) < 1.5e-3
+    for _ in range(1000):
+        sim.step_physical(60.0, 60.0, 0.1, 0.1, True)
+    assert math.dist(sim.pos, x0) < 1e-6
 
 
 def test_lifts_off_when_thrust_exceeds_weight() -> None:
@@ -52,24 +62,26 @@ def test_lifts_off_when_thrust_exceeds_weight() -> None:
             # at lift-off the thrust (mid-step actuator value) just exceeds m g
             tz = VC.rotor.kappa_alpha * w1 * w1 + VC.rotor.kappa_beta * w2 * w2
             assert tz > M * G
-            assert tz < M * G * 1.01
+            assert tz < M * G * 1.03
     assert k_lift is not None and not sim.landed
     assert sim.pos[2] > 0.1 and sim.vel[2] > 0.0
 
 
-def test_touchdown_places_vehicle_on_ground_level() -> None:
-    sim = Simulator({"initial": {"pos": [1.0, 2.0, 0.3], "euler": [0.05, -0.04, 0.7], "vel": [0.5, 0, 0]}})
+def test_touchdown_keeps_attitude_and_comes_to_rest() -> None:
+    """A touchdown is physics now: no levelling, it settles on its legs where it came down."""
+    sim = Simulator({"initial": {"pos": [1.0, 2.0, 0.2], "euler": [0.05, -0.04, 0.7], "vel": [0.5, 0, 0]}})
     assert not sim.landed
-    for _ in range(1500):
+    for _ in range(3000):
         sim.step_physical(0.0, 0.0, 0.0, 0.0, armed=False)
-    assert sim.landed
-    assert sim.pos[2] == 0.0 and sim.vel == (0.0, 0.0, 0.0) and sim.rates == (0.0, 0.0, 0.0)
+    assert sim.landed and sim.crash == ""
     phi, th, psi = sim.euler
-    assert abs(phi) < 1e-12 and abs(th) < 1e-12 and abs(psi - 0.7) < 0.05
-    x = sim.pos[0]
+    # resting on four legs: level to the legs' compression differences (<< 1 mrad), yaw kept roughly
+    assert abs(phi) < 2e-3 and abs(th) < 2e-3 and abs(psi - 0.7) < 0.2
+    assert abs(sim.pos[2]) < 2e-3 and sim.pos[0] > 1.0  # slid forward a little
+    x = sim.pos
     for _ in range(500):
         sim.step_physical(0.0, 0.0, 0.0, 0.0, armed=False)
-    assert sim.pos[2] == 0.0 and sim.pos[0] == x
+    assert sim.pos == x
 
 
 # ---------------------------------------------------------------- scheduled disturbances

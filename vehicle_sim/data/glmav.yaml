@@ -72,3 +72,26 @@ sensors:
         vel_v: 0.15
         fix_type: 3
         sats: 14
+# Landing gear and crash thresholds: OUR ASSUMPTIONS (docs/model.md#ground-contact-ours).
+gear:
+  feet:                   # four legs, body FLU [m] from the CoM: footprint half-width 0.1 m, 8 cm below
+    - [0.1, 0.1, -0.08]
+    - [0.1, -0.1, -0.08]
+    - [-0.1, 0.1, -0.08]
+    - [-0.1, -0.1, -0.08]
+  hull:                   # airframe points that touch only when tipped: rotor tips, the top
+    - [0.175, 0.0, 0.05]
+    - [-0.175, 0.0, 0.05]
+    - [0.0, 0.175, 0.05]
+    - [0.0, -0.175, 0.05]
+    - [0.0, 0.0, 0.15]
+  stiffness: 1000.0       # k per point [N/m] (rests 1.0 mm compressed; 15.7 Hz on four legs)
+  damping: 6.0            # c per point [N·s/m] (ζ = c/√(k m) = 0.30 on four legs)
+  tangential_stiffness: 1000.0  # stiction anchor spring per point [N/m]
+  tangential_damping: 6.0       # [N·s/m]
+  mu_static: 0.6          # μs (rubber feet on concrete or dry grass)
+  mu_kinetic: 0.4         # μk
+  slip_speed: 0.01        # a sliding foot slower than this sticks again [m/s]
+  max_step: 0.001         # the contact integrator's longest sub-step [s]
+  crash_speed: 3.0        # vertical impact speed reported as a crash [m/s] (a drop from 0.46 m)
+  crash_tilt: 0.9         # tilt in contact reported as a tip-over crash [rad] (51.6°: atan(0.1/0.08))
