@@ -16,5 +16,6 @@ Modules, one job each:
 - `codec`: a fast MAVLink 2 frame codec (pymavlink's layouts and CRC, cached packers);
 - `measurement`: simulator → autopilot (HIL_SENSOR, ODOMETRY, BATTERY_STATUS);
 - `actuation`: autopilot → simulator (HIL_ACTUATOR_CONTROLS, HEARTBEAT);
+- `events`: simulator events told on the link (a crash, as a STATUSTEXT);
 - `realtime`: process tuning for the serving loops of both sides (GC, CPU pinning, SCHED_FIFO).
 """

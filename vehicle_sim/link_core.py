@@ -8,6 +8,7 @@ build compiles it (setup.py) without the server's command line, sockets and logg
 from __future__ import annotations
 
 from simlink.actuation import ActuatorDecoder, ActuatorFrame
+from simlink.events import crash_statustext
 from simlink.home import DEFAULT_HOME
 from simlink.measurement import MeasurementEncoder
 from vehicle_sim.simulator import Simulator
@@ -36,6 +37,7 @@ class SimLinkCore:
         self.decoder = ActuatorDecoder()
         self.time_usec = int(round(sim.t * 1e6))
         self.exchanges = 0
+        self.crash_told = False  # the crash STATUSTEXT went out (once, simlink.events)
 
     @property
     def t(self) -> float:
@@ -45,8 +47,14 @@ class SimLinkCore:
         """The datagram for the pending time (HIL_SENSOR + ODOMETRY when new or forced)."""
         sim = self.sim
         imu = sim.imu
-        return self.encoder.encode(self.time_usec, sim.measurement, imu.accel, imu.gyro,
+        data = self.encoder.encode(self.time_usec, sim.measurement, imu.accel, imu.gyro,
                                    sim.pos[2], force_state, sim.battery, sim.sensor_readout())
+        if not self.crash_told:
+            ct = sim.crash_t
+            if ct is not None:  # a crash: told once, after the exchange's own messages
+                self.crash_told = True
+                data += crash_statustext(self.sysid, ct, sim.crash)
+        return data
 
     def apply(self, frame: ActuatorFrame) -> bool:
         """Step to the next exchange if `frame` answers the pending time; False if stale."""

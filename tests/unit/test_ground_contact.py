@@ -288,3 +288,31 @@ def test_gear_validation_names_the_key() -> None:
     with pytest.raises(ConfigError, match="mu_kinetic"):
         Simulator({"vehicle": _vehicle(mu_static=0.3, mu_kinetic=0.5)})
     assert DEFAULT_GEAR == GEAR
+
+
+def test_crash_is_told_once_on_the_simulator_link() -> None:
+    """Through the link core (the bytes coax-sim sends): a STATUSTEXT from the simulator
+    component, parsed by pymavlink, exactly once, with the crash's time and reason."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from simlink.actuation import ActuatorEncoder
+    from simlink.channels import SIM_COMPID
+    from simlink.events import parse_crash
+    from vehicle_sim.link_core import SimLinkCore
+
+    core = SimLinkCore(Simulator({"initial": _air(2.0)}), exchange_hz=250.0, sysid=3)
+    enc = ActuatorEncoder(3)
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+    texts = []
+    data = core.measurement(force_state=True)
+    for _ in range(300):  # 1.2 s
+        for msg in parser.parse_buffer(data) or []:
+            if msg.get_type() == "STATUSTEXT":
+                assert msg.get_srcComponent() == SIM_COMPID and msg.severity == mavlink.MAV_SEVERITY_CRITICAL
+                texts.append(msg.text)
+        data = core.exchange(enc.encode(core.time_usec, 0.0, 0.0, 0.0, 0.0, False))
+        assert data is not None
+    assert len(texts) == 1
+    got = parse_crash(texts[0])
+    assert got is not None and got[1].startswith("impact at 6.") and got[0] == pytest.approx(core.sim.crash_t, abs=1e-3)
