@@ -80,6 +80,13 @@ def stop_reason(rows: list[tuple], scn: Scenario) -> str:
     return f"diverged at t={last[0]:.3f} s (pilot stopped the flight)"
 
 
+def crash_fields(sim: Simulator) -> dict[str, Any]:
+    """`crashed`, `crash_time_s`, `crash_reason`: what the simulator judged at the ground
+    (an impact or a tip-over, docs/model.md#ground-contact-ours); the autopilot never knows."""
+    t = sim.crash_t
+    return {"crashed": t is not None, "crash_time_s": t, "crash_reason": sim.crash or None}
+
+
 def _score(scn: Scenario, rows: list[tuple], wall: float) -> dict[str, Any]:
     cols = dict(zip(COLUMNS, zip(*rows, strict=True), strict=True)) if rows else {c: () for c in COLUMNS}
     m = compute_metrics(cols, scn.metrics, has_estimates=scn.controller.name in ESTIMATING,
@@ -92,8 +99,9 @@ def _score(scn: Scenario, rows: list[tuple], wall: float) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------------------------
-def run_one_process(scn: Scenario) -> tuple[list[tuple], float]:
-    """Rows (log columns + truth) of one in-process flight, and its wall time."""
+def run_one_process(scn: Scenario, info: dict[str, Any] | None = None) -> tuple[list[tuple], float]:
+    """Rows (log columns + truth) of one in-process flight, and its wall time; `info` gets the
+    plant's `crash_fields`."""
     from sitl_tools.inprocess import run_inprocess
     from sitl_tools.scenario_pilot import build_scenario_autopilot
 
@@ -108,15 +116,18 @@ def run_one_process(scn: Scenario) -> tuple[list[tuple], float]:
 
     res = run_inprocess(scn.duration, sim=sim, parts=parts, exchange_hz=scn.exchange_hz,
                         keep_rows=False, on_row=on_row)
+    if info is not None:
+        info.update(crash_fields(sim))
     return _trim(rows, scn.duration), res.wall_time
 
 
-def replay_truth(scn: Scenario, rows: list[tuple]) -> list[tuple]:
+def replay_truth(scn: Scenario, rows: list[tuple], info: dict[str, Any] | None = None) -> list[tuple]:
     """The plant's truth at each logged tick, by replaying the simulator on the logged channels.
 
     The channels go through the same HIL_ACTUATOR_CONTROLS encoding (float32) the served
     simulator decoded, and the noise/gust streams restart from the seed, so the replay is the
     served flight. A tick time that does not match the replayed clock is an error, not a guess.
+    `info` gets the replayed plant's `crash_fields` (the served plant's, by the same argument).
     """
     sim = Simulator(scn.sim_config)
     enc, dec = ActuatorEncoder(), ActuatorDecoder()
@@ -132,6 +143,8 @@ def replay_truth(scn: Scenario, rows: list[tuple]) -> list[tuple]:
         u0, u1, u2, u3 = frame.u  # type: ignore[union-attr]
         for _ in range(steps):
             sim.step_normalized(u0, u1, u2, u3, frame.armed)  # type: ignore[union-attr]
+    if info is not None:
+        info.update(crash_fields(sim))
     return out
 
 
@@ -161,8 +174,10 @@ def _free_instance(start: int = 60) -> int:
     raise RuntimeError(f"no free SITL instance in {start}..{start + 29}")
 
 
-def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> tuple[list[tuple], float]:
-    """coax-sim + the scenario pilot over UDP lockstep (unpaced); rows with replayed truth."""
+def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0,
+                      info: dict[str, Any] | None = None) -> tuple[list[tuple], float]:
+    """coax-sim + the scenario pilot over UDP lockstep (unpaced); rows with replayed truth
+    (`info`: the replayed plant's `crash_fields`)."""
     os.makedirs(work_dir, exist_ok=True)
     plant_path = os.path.join(work_dir, "plant.yaml")
     with open(plant_path, "w", encoding="utf-8") as fh:
@@ -200,7 +215,7 @@ def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0) -> t
         raise RuntimeError(f"the scenario pilot exited with code {pilot.returncode}")
     wall = _flight_wall_time(log_dir, wall)
     rows = _trim(_read_rows(log_dir), scn.duration)
-    return replay_truth(scn, rows), wall
+    return replay_truth(scn, rows, info), wall
 
 
 def _flight_wall_time(log_dir: str, fallback: float) -> float:
@@ -231,17 +246,19 @@ def write_table(path: str, rows: list[tuple], columns: tuple[str, ...] = COLUMNS
 def run_scenario(scn: Scenario, processes: bool = False, out_dir: str | None = None,
                  plots: bool = True, keep_rows: bool = True) -> RunResult:
     """Fly and score a scenario; with `out_dir`, write the table CSV, metrics.json and figures."""
+    info: dict[str, Any] = {}
     if processes:
         tmp = out_dir or tempfile.mkdtemp(prefix="coax-run-")
         try:
-            rows, wall = run_two_processes(scn, os.path.join(tmp, "processes"))
+            rows, wall = run_two_processes(scn, os.path.join(tmp, "processes"), info=info)
         finally:
             if out_dir is None:
                 shutil.rmtree(tmp, ignore_errors=True)
     else:
-        rows, wall = run_one_process(scn)
-    res = RunResult(scn.name, scn.controller.name, _score(scn, rows, wall),
-                    rows=rows if keep_rows or out_dir else [])
+        rows, wall = run_one_process(scn, info)
+    metrics = _score(scn, rows, wall)
+    metrics.update(info)
+    res = RunResult(scn.name, scn.controller.name, metrics, rows=rows if keep_rows or out_dir else [])
     if out_dir is not None:
         os.makedirs(out_dir, exist_ok=True)
         base = f"{scn.name}_{scn.controller.name}"
@@ -266,7 +283,8 @@ def format_metrics(m: dict[str, Any]) -> str:
     rms = m["rms_error_m"]
     est = m.get("disturbance_estimate_rms")
     lines = [
-        f"{m['scenario']} · {m['controller']}: {'DIVERGED (' + m['stop_reason'] + ')' if m['diverged'] else 'ok'}",
+        f"{m['scenario']} · {m['controller']}: {'DIVERGED (' + m['stop_reason'] + ')' if m['diverged'] else 'ok'}"
+        + (f", CRASHED at t={m['crash_time_s']:.3f} s ({m['crash_reason']})" if m.get("crashed") else ""),
         f"  RMS error [x y z] over {m['window_s'][0]:g}–{m['window_s'][1]:g} s: "
         + " ".join(f(v, " m") for v in rms),
         f"  max error {f(m['max_error_m'], ' m')}, settling {f(m['settling_time_s'], ' s')}, "
