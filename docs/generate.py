@@ -153,7 +153,7 @@ SCENARIO_KEY_TEXT = {
     "duration": ("60", "simulated seconds, (0, 3600]"),
     "seed": ("0", "base seed of every noise and gust stream (same seed → same flight, bit for bit)"),
     "vehicle": ("packaged `glmav.yaml`", "the vehicle description, path or inline mapping with `body`, "
-                "`rotor`, `actuators` (in a flight scenario: what the autopilot believes; the plant is "
+                "`rotor`, `actuators`, `gear` (in a flight scenario: what the autopilot believes; the plant is "
                 "this plus `mismatch`)"),
     "mismatch": ("none", "`inertia_scale` (plant J = s·J; the paper's ΔJ = 0.5 J is 1.5), `mass_scale`"),
     "actuators": ("the vehicle's", "overrides of the vehicle's `actuators` keys, for plant and model alike"),
@@ -163,7 +163,8 @@ SCENARIO_KEY_TEXT = {
     "disturbances": ("[]", "schedule of disturbance elements ([model.md](model.md#disturbances))"),
     "sensors": ("ideal", "`state` and `imu` sensor models ([model.md](model.md#sensors))"),
     "drag_coeff": ("0.025", "c of the quadratic drag [N·s²/m²]; acts only with wind or gusts"),
-    "ground": ("true", "ground contact at z = 0"),
+    "ground": ("true", "ground contact: the vehicle's `gear` (spring–damper feet, friction, crash thresholds) "
+               "on flat ground, the CoM at z = 0 when resting ([model.md](model.md#ground-contact-ours))"),
     "controller": ("ftdo", "a name (`ftdo`, `none`, `eso`, `adaptive`, `pid`) or "
                    "{`name`, `gains` (mapping or YAML path), `rate_hz` (default 500, divides the physics rate)}"),
     "reference": ("hold ξ(0)", "one of `setpoint`, `waypoints`, `circle`, `helix`, `lemniscate`, `csv` "

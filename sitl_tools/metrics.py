@@ -25,6 +25,8 @@ Definitions (e = ξ − ξd with ξ the TRUE position when the table has it, els
   {position_m [x, y, z], velocity_mps [x, y, z], attitude_rad [φ, θ, ψ] (wrapped)}; null without
   truth columns. With the `ekf` estimator it is the estimate's error (docs/estimation.md), with
   `truth` the sensor noise of the state sample (0 when off);
+- `crashed`, `crash_time_s`, `crash_reason` (added by `sitl_tools.runner` from the plant, not
+  from the table): an impact or a tip-over at the ground (docs/model.md#ground-contact-ours);
 - `wall_time_s`, `realtime_factor`: the flight's wall seconds, from the first exchange to the
   last (with `--processes`, as the pilot process measures it: the start-up of the two processes
   is not flight time), and simulated seconds per wall second.

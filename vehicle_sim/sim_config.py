@@ -11,7 +11,7 @@ Keys (all optional):
 | `initial` | on the ground | `pos`, `vel`, `euler` (φ, θ, ψ rad), `rates` (body, rad/s), `rotor_speeds` ([Ω1, Ω2] or `hover`; default `hover` in the air, 0 on the ground), `swashplate` ([δcx, δcy]) |
 | `disturbances` | [] | schedule list, see `vehicle_sim.disturbances` |
 | `drag_coeff` | 0.025 | c in F_drag = −c·|υ − w|(υ − w) [N·s²/m²], used only with wind/gust elements |
-| `ground` | true | ground contact at z = 0 |
+| `ground` | true | ground contact (the vehicle's `gear`: spring–damper feet with friction; the ground's surface lies under z = 0, where the CoM rests), docs/model.md#ground-contact-ours |
 | `sensors` | ideal | `state`: {`rate_hz`, `delay`, `noise`: `none`, `paper_c` or {`pos`, `vel`, `euler`, `rates`}}; `imu`: {`rate_hz`, `accel_noise`, `gyro_noise`, `accel_bias`, `gyro_bias`, `accel_bias_sigma`, `gyro_bias_sigma`, and `accel_noise_density`, `gyro_noise_density`, `*_bias_walk`, `*_vibration`, `*_range`}; `suite` (`ideal` / `realistic`), `mag`, `baro`, `gps` (`off`, `rtk`, `standard`, `ideal` or a mapping): see `vehicle_sim.sensor_config` |
 | `battery` | 2200 mAh 3S, full | `capacity_mah`, `initial_charge`, `cells`, `v_full`, `v_empty`, `r_int`, `efficiency`, `p_avionics` (see `vehicle_sim.battery`) |
 | `failures` | [] | scheduled failure injection, see `vehicle_sim.failures` |
