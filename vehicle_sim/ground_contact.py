@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from typing import Final
 
-from vehicle_sim.rigid_body import VX, VY, VZ, RigidBody, State, X, Y, Z
+from vehicle_sim.rigid_body import VX, VY, VZ, RigidBody, State, Z
 from vehicle_sim.rigid_body import P as IP
 from vehicle_sim.rigid_body import Q as IQ
 from vehicle_sim.rigid_body import R as IR
@@ -47,7 +47,8 @@ REST_RATE: Final = 0.1  # [rad/s]
 
 class GroundPlane:
     """Flat, level ground at height z0 (world NWU, z up). `height` is the one place a terrain
-    (a slope, a height field) would go; the contact takes the normal as world up."""
+    (a slope, a height field) would go, with `top` its highest point (the clearance bound); the
+    contact takes the normal as world up."""
 
     __slots__ = ("z0",)
 
@@ -55,6 +56,10 @@ class GroundPlane:
         self.z0 = z0
 
     def height(self, x: float, y: float) -> float:
+        return self.z0
+
+    @property
+    def top(self) -> float:
         return self.z0
 
 
@@ -73,6 +78,7 @@ class GroundContact:
         self.by: list[float] = [p[1] for p in points]
         self.bz: list[float] = [p[2] for p in points]
         self.reach: float = max(math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]) for p in points)
+        self.z_clear: float = ground.top + self.reach + 0.02  # see `clear`
         self.k = stiffness
         self.c = damping
         self.kt = k_t
@@ -99,6 +105,12 @@ class GroundContact:
         self.torque: Vec3 = (0.0, 0.0, 0.0)  # about the CoM, body [N·m]
         self.sleep_f: Vec3 = (0.0, 0.0, 0.0)  # applied force (world) / torque (body) when it slept
         self.sleep_l: Vec3 = (0.0, 0.0, 0.0)
+        # the inputs (rotor wrench, F_ext, Γext) of the last step held asleep: the same again is
+        # the same step (the simulator's fast path); NaN: never equal
+        nan = math.nan
+        self.rest_wr: Wrench = (nan, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self.rest_f: Vec3 = (nan, 0.0, 0.0)
+        self.rest_t: Vec3 = (nan, 0.0, 0.0)
         self.crash = ""  # why it crashed ("" none), latched
         self.crash_t = 0.0
         self.impact_speed = 0.0  # the fastest touchdown seen [m/s] (downwards positive)
@@ -106,9 +118,9 @@ class GroundContact:
 
     # ------------------------------------------------------------------ queries
     def clear(self, s: State, h: float) -> bool:
-        """True when no point can touch the ground within this step (the plain airborne step)."""
-        zg = self.ground.height(s[X], s[Y])
-        return s[Z] - zg > self.reach + 0.02 + 2.0 * h * abs(s[VZ])
+        """True when no point can touch the ground within this step (the plain airborne step):
+        the CoM higher than the ground's top + the gear's reach + 2 cm + 2h|υz|."""
+        return s[Z] - self.z_clear > 2.0 * h * abs(s[VZ])
 
     def at_rest(self, s: State) -> bool:
         """In contact and still: the simulator's `landed`."""
@@ -151,6 +163,7 @@ class GroundContact:
                 or abs(la[1] - l0[1]) > WAKE_TORQUE or abs(la[2] - l0[2]) > WAKE_TORQUE):
             self.asleep = False
             self.quiet = 0
+            self.rest_wr = (math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)
             return True
         return False
 

@@ -153,6 +153,8 @@ class Simulator:
                 gear.mu_static, gear.mu_kinetic, gear.slip_speed, gear.max_step, gear.crash_speed,
                 gear.crash_tilt, cfg.dt)
         self._fc: Vec3 = ZERO3  # the contact force now, world (what the IMU feels beside T, F_ext)
+        # below this CoM height (+ 2h|υz|) a contact point may reach the ground (GroundContact.clear)
+        self._z_clear: float = math.inf if self._gc is None else self._gc.z_clear
         q = euler_to_quat(ini.euler[0], ini.euler[1], ini.euler[2])
         p, v, w = ini.pos, ini.vel, ini.rates
         # the true state (ξ, υ, q, Ω_b): one unboxed value in the compiled build (`s`: as a list)
@@ -322,7 +324,11 @@ class Simulator:
         wr1 = self._wr_end = rp.wrench(act.w1 * g1, act.w2 * g2, act.dx, act.dy)
         self.battery.step(h, act.h_w1, act.h_w2)  # P = γ1Ω1³ + γ2Ω2³ over the step (mid-step Ω)
         gc = self._gc
-        if gc is None:
+        vz = s[VZ]
+        if gc is not None and gc.asleep and wr1 == gc.rest_wr and f_ext == gc.rest_f and t_ext == gc.rest_t:
+            pass  # asleep and every input as in the last step: the same state, the same reaction
+        # clear of the ground (no point can reach it this step): the plain RK4, no contact code
+        elif gc is None or (not gc.active and s[Z] - self._z_clear > 2.0 * h * (vz if vz > 0.0 else -vz)):
             s = self._x = self.body.rk4(s, h, wr0, wrh, wr1, f_ext, t_ext, self._air, self._c_drag, self._gnorm)
         else:
             s = self._x = self._contact_step(gc, s, h, wr0, wrh, wr1, f_ext, t_ext)
@@ -372,6 +378,9 @@ class Simulator:
             fa = applied_force(s, wr1, f_ext, air, c)
             if not gc.wakes(fa, (wr1[3] + t_ext[0], wr1[4] + t_ext[1], wr1[5] + t_ext[2])):
                 gc.hold(fa)
+                gc.rest_wr, gc.rest_f, gc.rest_t = wr1, f_ext, t_ext
+                if c != 0.0:  # the drag depends on the air, which the fast test does not compare
+                    gc.rest_f = (math.nan, 0.0, 0.0)
                 self._fc = gc.force
                 return s
         if gc.clear(s, h):
