@@ -114,7 +114,7 @@ def _blind_case(kind: str, refused_on_ground: bool) -> None:
     assert any(e.startswith("Failsafe: measurement lost") for e in f.events)
     assert any(e.startswith("Blind descent at") for e in f.events)
     assert "Disarmed: landed blind" in f.events
-    assert f.sim.landed and f.sim.pos[2] == 0.0
+    assert f.sim.landed and abs(f.sim.pos[2]) < 2e-3  # on its legs (z = 0 ± their compression)
     # controlled: level, and never faster than a little above FS_BLIND_VZ
     assert tilt < 0.1 and vz_min > -1.5 * c.params.get_float("FS_BLIND_VZ")
     # a stale measurement also refuses arming; a frozen one on the ground is indistinguishable

@@ -158,6 +158,19 @@ def test_wind_push_across_the_fence_returns_home():
     assert any(e.startswith("Failsafe: geofence breach (outside the inclusion fence)") for e in f.events)
     assert math.hypot(*f.sim.pos[:2]) > 6.0
     assert c.status().unhealthy_bits & M.MAV_SYS_STATUS_GEOFENCE
-    f.until(lambda: not c.armed, 60.0)
-    assert math.hypot(*f.sim.pos[:2]) < 0.5 and f.sim.landed
+    touchdown: list[tuple[float, float]] = []
+
+    def first_contact(fl: Flight) -> None:
+        gc = fl.sim._gc
+        if not touchdown and gc is not None and gc.touching:
+            touchdown.append(fl.sim.pos[:2])
+
+    t0 = f.t
+    while c.armed:
+        assert f.t - t0 < 60.0
+        f.run(0.1, first_contact)
+    # it came home: it touched down there. Then the 7 m/s wind, 1.2 N of drag, carries it on
+    # its legs (docs/model.md#ground-contact-ours: friction μ N, and the legs carry little
+    # while the rotors still give hover thrust, until the land detector says landed)
+    assert touchdown and math.hypot(*touchdown[0]) < 0.5 and f.sim.landed
     assert "Geofence breach: cleared" in f.events
