@@ -23,10 +23,14 @@ barometric altitude of HIL_SENSOR, so the descent uses only those:
   thrust" downwards;
 - without a barometer: the reduced thrust FS_BLIND_THR × hover, held.
 
-Landed: barometric |v̂z| < LND_VZ_MAX with the thrust at its lower clamp for LND_TRIG_T (in the
-air that thrust accelerates the vehicle down, so v̂z would grow within a fraction of a second);
-without a barometer, the accelerometer reading the resting specific force |f| ≈ g (in the air at
-reduced thrust it reads FS_BLIND_THR·g) with a still gyro. Then the commander disarms.
+Landed: for LND_TRIG_T, |v̂z| < LND_VZ_MAX and the accelerometer reading the resting specific
+force, |f| ≈ g averaged over 0.1 s (not the gyro: the rotors' vibration at 90 % hover thrust
+reads 0.4 rad/s on the realistic IMU of a vehicle sitting still): in the air the thrust is all the specific
+force there is, FS_BLIND_THR·g at the lower clamp, and near g only while the vehicle is
+braking a descent of ≈ FS_BLIND_VZ, never with |v̂z| small (the thrust demand at the clamp was the
+test before; on a vehicle resting on its gear it stayed a hair above the clamp with the noise of
+v̂z, and the descent never ended). Without an accelerometer, |v̂z| small with the demand at the
+clamp; without a barometer, the accelerometer test with a still gyro. Then the commander disarms.
 """
 
 from __future__ import annotations
@@ -42,7 +46,8 @@ KD_YAW = 2.0  # yaw-rate damping [1/s]
 KV = 2.0  # vertical-speed loop gain [1/s]
 BARO_W = 1.5  # [rad/s] the climb-rate filter's poles (−ω, triple): its bandwidth
 THR_MAX = 1.1  # upper thrust clamp, fraction of hover
-REST_TOL = 0.03  # |f|/g − 1 tolerance for "resting" (no barometer)
+REST_TOL = 0.03  # |f|/g − 1 tolerance for "resting" (the ground carries the weight)
+TAU_F = 0.1  # [s] averaging of |f| for that test (the IMU's noise and the rotors' vibration)
 GYRO_STILL = 0.05  # [rad/s]
 
 
@@ -66,6 +71,7 @@ class BlindDescent:
         self._alt: float | None = None  # the filter's height ĥ (None: no barometer sample yet)
         self._baro_t = 0.0  # time of the last barometer sample
         self._acc_off = 0.0  # b̂: the accelerometer's vertical offset [m/s²]
+        self._f_avg = math.nan  # |f| averaged [m/s²] (NaN: no accelerometer sample yet)
         self.vz = 0.0
         self.thrust = hover_thrust
         self._rest_since: float | None = None
@@ -80,6 +86,7 @@ class BlindDescent:
         self._t = t
         self._alt = None
         self._acc_off = 0.0
+        self._f_avg = math.nan
         self._rest_since = None
         self.landed = False
         self.thrust = self.hover
@@ -105,20 +112,29 @@ class BlindDescent:
         a_psi = -KD_YAW * r
         tilt = max(0.5, math.cos(phi) * math.cos(theta))
         lo = c.thr_min * self.hover
+        # the specific force |f| averaged (τ = TAU_F): g when the ground carries the vehicle,
+        # FS_BLIND_THR·g .. 1.1 g in the air (the thrust over the mass), NaN without an accelerometer
+        if accel is not None and accel[0] - accel[0] == 0.0 and accel[1] - accel[1] == 0.0 \
+                and accel[2] - accel[2] == 0.0:
+            f = math.sqrt(accel[0] * accel[0] + accel[1] * accel[1] + accel[2] * accel[2])
+            fa = self._f_avg
+            self._f_avg = f if fa != fa else fa + min(1.0, dt / TAU_F) * (f - fa)
+        carried = abs(self._f_avg / self.g - 1.0) < REST_TOL
         if math.isfinite(baro_alt):
             self.uses_baro = True
             self._climb_rate(t, dt, phi, theta, accel, baro_alt, baro_fresh)
             a = KV * (-c.vz - self.vz)  # m/s² demanded
-            tz = self.hover * (1.0 + a / self.g) / tilt
+            demand = self.hover * (1.0 + a / self.g)  # the thrust wanted, level
+            tz = demand / tilt
             tz = lo if tz < lo else min(tz, THR_MAX * self.hover)
-            resting = abs(self.vz) < c.vz_landed and tz <= lo * (1.0 + 1e-9)
-        else:
+            if self._f_avg == self._f_avg:  # not descending, and the ground carries it
+                resting = abs(self.vz) < c.vz_landed and carried
+            else:  # no accelerometer: not descending although the demand is at the clamp
+                resting = abs(self.vz) < c.vz_landed and demand <= lo * (1.0 + 1e-9)
+        else:  # (no climb rate: a still gyro too, the vehicle is not tumbling down)
             tz = lo
-            resting = False
-            if accel is not None and all(map(math.isfinite, accel)):
-                f = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
-                resting = (abs(f / self.g - 1.0) < REST_TOL
-                           and abs(p) < GYRO_STILL and abs(q) < GYRO_STILL and abs(r) < GYRO_STILL)
+            resting = (carried and abs(p) < GYRO_STILL and abs(q) < GYRO_STILL
+                       and abs(r) < GYRO_STILL)
         self.thrust = tz
         if resting:
             if self._rest_since is None:

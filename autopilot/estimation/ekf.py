@@ -28,7 +28,12 @@ from collections import deque
 from collections.abc import Callable
 
 from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, G, ProcessNoise
-from autopilot.estimation.ground import GroundConstraints, attitude_at_rest, tilt_error
+from autopilot.estimation.ground import (
+    GroundConstraints,
+    attitude_at_rest,
+    disagreement,
+    tilt_error,
+)
 from autopilot.estimation.output_predictor import OutputPredictor
 from autopilot.estimation.params import (
     EV_HPOS,
@@ -54,7 +59,6 @@ from autopilot.sensors import SensorInput
 
 Vec3 = tuple[float, float, float]
 _FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
-TILT_TOL = 0.1  # [rad] estimated tilt against the accelerometer's at rest: beyond, inconsistent
 REALIGN_T = 1.0  # [s] inconsistent this long at rest while disarmed: realign
 IMU_HOLD_MAX = 50  # non-finite IMU samples in a row bridged by the last good one (0.1 s at 500 Hz)
 
@@ -175,7 +179,7 @@ class EkfEstimator:
             sdt = 0.0
         self._acc_dang, self._acc_dvel, self._acc_dt = sa, sv, sdt
         self._buffer_observations(t, m)
-        self.ground.imu_sample(t, m.gyro, m.accel)
+        self.ground.imu_sample(t, m.gyro, m.accel, self.out.v)
         self._alignment(t, m)
         self._run_horizon(t)
         self._ground_checks(t, m)
@@ -230,21 +234,15 @@ class EkfEstimator:
         while disarmed (a tumble, a termination) → realign. Arming reads `inconsistency`."""
         st = self.status
         st.at_rest = self.ground.at_rest
-        if not self.ground.at_rest:
+        if not self.ground.still:
             self._inconsistent_since = math.nan
             st.inconsistency = ""
             return
         kf = self.kf
-        tilt_err = st.tilt_error = tilt_error(kf.q, self.ground.f_avg, kf.ba)
-        why = ""
-        if tilt_err > TILT_TOL:
-            why = f"tilt {math.degrees(tilt_err):.0f}° off the accelerometer"
-        elif st.gps_ok and self.settings.gps_ctrl & GPS_HPOS and st.pos_horiz_ratio > 1.0:
-            e = st.gps_pos_innov
-            why = f"position {math.hypot(e[0], e[1]):.1f} m off the GPS"
-        elif st.baro_ok and st.hgt_ratio > 1.0:
-            why = "height off the barometer"
-        st.inconsistency = why
+        st.tilt_error = tilt_error(kf.q, self.ground.f_avg, kf.ba)
+        gps_off = st.gps_ok and bool(self.settings.gps_ctrl & GPS_HPOS) and st.pos_horiz_ratio > 1.0
+        why = st.inconsistency = disagreement(st.tilt_error, kf.v, gps_off, st.gps_pos_innov,
+                                              st.baro_ok and st.hgt_ratio > 1.0)
         if not why or self._armed:
             self._inconsistent_since = math.nan
             return

@@ -18,6 +18,12 @@ STANDARD = {"sensors": dict(SENSOR_PROFILES["standard"])}
 NAN = math.nan
 
 
+def in_contact(f: Flight) -> bool:
+    """The gear touches the ground (the simulator's contact force; `landed` is contact at rest)."""
+    fz = f.sim.contact_force[2]
+    return fz > 0.0
+
+
 def _landed_flight() -> Flight:
     """Take off to 2 m on the EKF (rtk), land, stay until disarmed (COM_DISARM_LAND)."""
     f = Flight(RTK, estimator="ekf")
@@ -123,29 +129,29 @@ def test_blind_descent_on_standard_sensors_disarms_within_3_s_of_touchdown():
     between: on the ground it read up to 3.3 m/s, and the vehicle stayed armed for a minute and
     more, lifting off again and again (549 touchdown / lift-off toggles in 83 s measured here
     before). A diverged estimate at 3 m (its state made NaN) starts the blind descent on the
-    standard sensors' IMU and barometer; it disarms within 3 s of the first touchdown, with at
-    most 2 changes of the simulator's landed flag after it (one bounce: measured 1.8 s, 2)."""
+    standard sensors' IMU and barometer; it disarms within 3 s of the first contact of the gear,
+    with at most 2 changes of the simulator's landed flag (at rest on the ground) after it
+    (measured on three seeds: 1.1–1.4 s, none: disarmed before the gear has settled)."""
     f = Flight(STANDARD, estimator="ekf")
     c = f.cmdr
     f.take_off(3.0, wait=2.0)
     f.run(1.0)
     f.ap.estimator.kf.p = (NAN, NAN, NAN)  # the filter diverged: no estimate to fly on
-    rec = {"touchdown": None, "toggles": 0, "landed": f.sim.landed, "blind": False}
+    rec = {"touchdown": None, "toggles": 0, "landed": f.sim.landed, "blind": False, "contacts": 0}
 
     def each(fl: Flight) -> None:
         rec["blind"] = rec["blind"] or c.blind_descent
-        if fl.sim.landed != rec["landed"]:
-            rec["landed"] = fl.sim.landed
-            if rec["touchdown"] is None:
-                rec["touchdown"] = fl.t
-            else:  # a lift-off or a touchdown after the first touchdown
-                rec["toggles"] += 1
+        if rec["touchdown"] is None and in_contact(fl):
+            rec["touchdown"] = fl.t
+        if rec["touchdown"] is not None and fl.sim.landed != rec["landed"]:
+            rec["landed"] = fl.sim.landed  # at rest on the ground, or lifted off (woken)
+            rec["toggles"] += 1
 
     t0 = f.t
     while c.armed:
         assert f.t - t0 < 30.0, f.events[-6:]
         f.run(0.1, each)
     assert rec["blind"] and "Disarmed: landed blind" in f.events
-    assert rec["touchdown"] is not None and f.sim.landed
+    assert rec["touchdown"] is not None and in_contact(f) and f.sim.pos[2] < 0.05
     assert f.t - rec["touchdown"] <= 3.0, f.t - rec["touchdown"]
-    assert rec["toggles"] <= 2, rec["toggles"]
+    assert rec["toggles"] <= 2, rec["toggles"]  # at rest once, or woken once and at rest again
