@@ -3,7 +3,7 @@
 Each landing: a fresh simulator and autopilot (default sensors `rtk`, EKF), arm and take off to
 2 m, then an offboard stream (the ground station's setpoints, as `coax-gcs traj` sends them)
 that descends at the landing's descent speed v_d into the ground while it moves at v_h and
-turns at r; at touchdown (the simulator's contact) the stream stops moving and turning, as a
+turns at r; at touchdown (the gear's first contact) the stream stops moving and turning, as a
 pilot who has put the vehicle down does, and keeps pushing down. The grid: v_d ∈ {0.3, 0.6,
 0.9, 1.2, 1.5} m/s × v_h ∈ {0, 0.25, 0.5, 0.75, 1.0} m/s × r ∈ {0, 1} rad/s = 50 landings.
 
@@ -30,6 +30,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass
+from typing import Any
 
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander import FlightMode
@@ -118,7 +119,24 @@ class _Flight:
             self.tick()
 
 
-def fly(vd: float, vh: float, r: float, sensors: str = "rtk", seed: int = 1) -> Landing:
+def in_contact(sim: Simulator) -> bool:
+    """The gear touches the ground: the contact force (the simulator's `landed` is contact at
+    rest, later)."""
+    return sim.contact_force[2] > 0.0
+
+
+def _trace(f: _Flight, est: Any) -> None:
+    m, ts, d = f.ap.measurement, f.ap.truth_sample, f.cmdr._detector  # noqa: SLF001
+    sp = f.ap.setpoint
+    print(f"{f.t:7.3f} z {m.pos[2]:+.3f}/{ts.pos[2]:+.3f} vz {m.vel[2]:+.3f}/{ts.vel[2]:+.3f} "
+          f"vxy {math.hypot(m.vel[0], m.vel[1]):.2f}/{math.hypot(ts.vel[0], ts.vel[1]):.2f} "
+          f"Fc {f.sim.contact_force[2]:5.1f} thr {f.ap.controller.internals.thrust / f.cmdr.hover_thrust:.2f} "
+          f"ref_vz {sp.reference.vel[2]:+.2f} stage {int(d.ground_contact)}{int(d.maybe_landed)}"
+          f"{int(d.landed)} rest {int(est.status.at_rest)} {f.cmdr.landed_state.name}")
+
+
+def fly(vd: float, vh: float, r: float, sensors: str = "rtk", seed: int = 1,
+        trace: bool = False) -> Landing:
     f = _Flight(sensors, seed)
     c = f.cmdr
     out = Landing(vd, vh, r, disarm_expected=c.params.get_float("COM_DISARM_LAND"))
@@ -159,14 +177,14 @@ def fly(vd: float, vh: float, r: float, sensors: str = "rtk", seed: int = 1) -> 
         next_sp += period
         s = f.t - t0
         z = max(z0 - vd * s, -1.0)
-        if frozen is None and f.sim.landed:
+        if frozen is None and in_contact(f.sim):
             frozen = (x0 + vh * s, y0, psi0 + r * s)
         if frozen is None:
             c.offboard_setpoint(f.t, pos=(x0 + vh * s, y0, z), vel=(vh, 0.0, -vd if z > -1.0 else 0.0),
                                 yaw=psi0 + r * s, yaw_rate=r)
         else:
-            c.offboard_setpoint(f.t, pos=(frozen[0], frozen[1], z), vel=(0.0, 0.0, 0.0), yaw=frozen[2],
-                                yaw_rate=0.0)
+            c.offboard_setpoint(f.t, pos=(frozen[0], frozen[1], z), vel=(0.0, 0.0, -vd if z > -1.0 else 0.0),
+                                yaw=frozen[2], yaw_rate=0.0)
 
     stream()
     assert c.set_mode(FlightMode.OFFBOARD).accepted
@@ -178,7 +196,9 @@ def fly(vd: float, vh: float, r: float, sensors: str = "rtk", seed: int = 1) -> 
             stream()
         f.tick()
         check()
-        if math.isnan(out.touchdown) and f.sim.landed:
+        if trace and f.t - t0 > 0.0 and round(f.t * 500) % 10 == 0:
+            _trace(f, est)
+        if math.isnan(out.touchdown) and in_contact(f.sim):
             out.touchdown = f.t
         if math.isnan(out.landed) and any(text == "Landed" for _t, text in f.events[-3:]):
             out.landed = f.t
@@ -193,7 +213,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sensors", default="rtk", choices=("rtk", "standard"))
     ap.add_argument("--quick", action="store_true", help="6 corners of the grid only")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--trace", nargs=3, type=float, metavar=("VD", "VH", "R"),
+                    help="fly one landing and print the estimate, the truth and the detector every 20 ms")
     a = ap.parse_args(argv)
+    if a.trace:
+        ld = fly(*a.trace, sensors=a.sensors, seed=a.seed, trace=True)
+        print(ld, ld.failures())
+        return 0
     grid = list(itertools.product(VD, VH, YAW_RATE))
     if a.quick:
         grid = [(0.3, 0.0, 0.0), (1.5, 0.0, 0.0), (0.3, 1.0, 1.0), (1.5, 1.0, 1.0), (0.9, 0.5, 0.0),
