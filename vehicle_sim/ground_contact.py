@@ -161,11 +161,15 @@ class GroundContact:
         if (abs(fa[0] - f0[0]) > WAKE_FORCE or abs(fa[1] - f0[1]) > WAKE_FORCE
                 or abs(fa[2] - f0[2]) > WAKE_FORCE or abs(la[0] - l0[0]) > WAKE_TORQUE
                 or abs(la[1] - l0[1]) > WAKE_TORQUE or abs(la[2] - l0[2]) > WAKE_TORQUE):
-            self.asleep = False
-            self.quiet = 0
-            self.rest_wr = (math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)
+            self.wake()
             return True
         return False
+
+    def wake(self) -> None:
+        """Integrate again from the held state."""
+        self.asleep = False
+        self.quiet = 0
+        self.rest_wr = (math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------ stepping
     def reset_points(self, s: State) -> None:
@@ -197,9 +201,10 @@ class GroundContact:
         self.active = True
 
     def step(self, s: State, h: float, wr0: Wrench, wrh: Wrench, wr1: Wrench, f_ext: Vec3,
-             t_ext: Vec3, air: Vec3, c_drag: float, g_norm: Vec3 | None, t: float) -> State:
+             t_ext: Vec3, air: Vec3, c_drag: float, g_norm: Vec3 | None, g_on: bool, t: float) -> State:
         """The state after h with the contact wrench in every RK4 stage (`nsub` sub-steps; the
-        rotor wrench between the three samples is the quadratic through them)."""
+        rotor wrench between the three samples is the quadratic through them). g_on: the
+        normalized torque g_norm is not zero now (then it does not sleep)."""
         if not self.active:
             self.reset_points(s)
         vz0 = s[VZ]
@@ -227,17 +232,20 @@ class GroundContact:
                 self._crashed(f"impact at {-vz0:.2f} m/s", t)
             elif self.touching > 0 and 1.0 - 2.0 * (s[7] * s[7] + s[8] * s[8]) < self.cos_tilt:
                 self._crashed("tip-over", t)
-        return self._maybe_sleep(s, wr1, f_ext, t_ext, air, c_drag, g_norm)
+        if g_on:
+            self.quiet = 0
+            return s
+        return self._maybe_sleep(s, wr1, f_ext, t_ext, air, c_drag)
 
     def _crashed(self, why: str, t: float) -> None:
         self.crash = why
         self.crash_t = t
         self.new_crash = True
 
-    def _maybe_sleep(self, s: State, wr: Wrench, f_ext: Vec3, t_ext: Vec3, air: Vec3, c_drag: float,
-                     g_norm: Vec3 | None) -> State:
+    def _maybe_sleep(self, s: State, wr: Wrench, f_ext: Vec3, t_ext: Vec3, air: Vec3,
+                     c_drag: float) -> State:
         """Count quiet steps (in contact, sticking, slow, unaccelerated); after SLEEP_TIME, sleep."""
-        if self.touching < 3 or g_norm is not None:
+        if self.touching < 3:
             self.quiet = 0
             return s
         for i in range(self.n):

@@ -138,6 +138,7 @@ class Simulator:
         self._fext: Vec3 = ZERO3
         self._text: Vec3 = ZERO3
         self._gnorm: Vec3 | None = None
+        self._gn_on: bool = False
         self._air: Vec3 = ZERO3
         ini = cfg.initial
         self.ground: bool = cfg.ground
@@ -325,7 +326,8 @@ class Simulator:
         self.battery.step(h, act.h_w1, act.h_w2)  # P = γ1Ω1³ + γ2Ω2³ over the step (mid-step Ω)
         gc = self._gc
         vz = s[VZ]
-        if gc is not None and gc.asleep and wr1 == gc.rest_wr and f_ext == gc.rest_f and t_ext == gc.rest_t:
+        if (gc is not None and gc.asleep and wr1 == gc.rest_wr and f_ext == gc.rest_f and t_ext == gc.rest_t
+                and not self._gn_on):
             pass  # asleep and every input as in the last step: the same state, the same reaction
         # clear of the ground (no point can reach it this step): the plain RK4, no contact code
         elif gc is None or (not gc.active and s[Z] - self._z_clear > 2.0 * h * (vz if vz > 0.0 else -vz)):
@@ -367,6 +369,8 @@ class Simulator:
         self._text = (acc[3], acc[4], acc[5])
         # Γ̄ext of the normalized reading: the integrator applies Γext = M_true(η) Γ̄ext per stage
         self._gnorm = (acc[6], acc[7], acc[8]) if self.dist.has_norm_torque else None
+        # a normalized torque acting now (not only scheduled): a resting vehicle cannot sleep
+        self._gn_on = self._gnorm is not None and (acc[6] != 0.0 or acc[7] != 0.0 or acc[8] != 0.0)
         self._air = (acc[9], acc[10], acc[11])
 
     def _contact_step(self, gc: GroundContact, s: State, h: float, wr0: Wrench, wrh: Wrench,
@@ -374,6 +378,8 @@ class Simulator:
         """The step with the ground: asleep (held while the applied wrench stays), clear of it
         (the plain RK4), or the contact-aware RK4; then `landed` and a crash's log line."""
         air, c = self._air, self._c_drag
+        if gc.asleep and self._gn_on:  # a normalized torque acts: not at rest
+            gc.wake()
         if gc.asleep:
             fa = applied_force(s, wr1, f_ext, air, c)
             if not gc.wakes(fa, (wr1[3] + t_ext[0], wr1[4] + t_ext[1], wr1[5] + t_ext[2])):
@@ -388,7 +394,7 @@ class Simulator:
             self._fc = ZERO3
             self.landed = False
             return self.body.rk4(s, h, wr0, wrh, wr1, f_ext, t_ext, air, c, self._gnorm)
-        s = gc.step(s, h, wr0, wrh, wr1, f_ext, t_ext, air, c, self._gnorm, self.t + h)
+        s = gc.step(s, h, wr0, wrh, wr1, f_ext, t_ext, air, c, self._gnorm, self._gn_on, self.t + h)
         self._fc = gc.force
         self.landed = gc.at_rest(s)
         if gc.new_crash:

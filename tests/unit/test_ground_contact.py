@@ -316,3 +316,24 @@ def test_crash_is_told_once_on_the_simulator_link() -> None:
     assert len(texts) == 1
     got = parse_crash(texts[0])
     assert got is not None and got[1].startswith("impact at 6.") and got[0] == pytest.approx(core.sim.crash_t, abs=1e-3)
+
+
+def test_a_normalized_torque_wakes_a_resting_vehicle() -> None:
+    """The paper's moment profile (normalized reading) switching on while it rests: the
+    simulator wakes (it is a torque the sleep's wrench test does not see) and integrates."""
+    sim = Simulator({"disturbances": [{"type": "paper_moment", "onsets": [0.5, 0.5, 0.5], "amplitude": [3.0, 3.0, 3.0]}]})
+    _off(sim, 400)
+    assert sim.asleep
+    _off(sim, 300)
+    assert not sim.asleep and sim.rates != (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("rate", [200.0, 100.0])
+def test_slower_physics_rates_sub_step_the_contact(rate: float) -> None:
+    """At 200 or 100 Hz the contact integrates in 1 ms sub-steps: a touchdown settles to the same
+    rest (not an explicit-RK4 blow-up at h λ = −8 or −16 for the yaw anchor mode)."""
+    sim = Simulator({"physics_rate_hz": rate, "initial": _air(0.05, vel=[0.0, 0.0, -0.5])})
+    assert sim._gc is not None and sim._gc.nsub == round(1000.0 / rate)
+    for _ in range(int(2.0 * rate)):
+        sim.step_physical(0.0, 0.0, 0.0, 0.0, armed=False)
+    assert sim.asleep and abs(sim.pos[2]) < 1e-4 and sim.crash == ""
