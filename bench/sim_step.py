@@ -11,7 +11,8 @@ clearance test only), at rest on the ground (asleep) disarmed and armed at idle,
 `--ref TREE` (a checkout of another commit, e.g. `git archive main | tar -x -C /tmp/main`): each
 case runs in two worker processes, one with this tree and one with TREE first on the import path,
 alternated run by run so that the shared machine's load hits both alike; prints both medians and
-the ratio this/ref.
+the ratio this/ref. The workers time with the process's CPU clock (`time.process_time`): on an
+oversubscribed machine a wall clock also counts the time the worker waited for a core.
 """
 
 from __future__ import annotations
@@ -65,6 +66,9 @@ COMMAND = {"at rest on the ground, disarmed": "off", "at rest on the ground, arm
            "sliding on the ground (2 N push)": "off"}
 
 
+CLOCK = time.perf_counter  # the workers of --ref: time.process_time
+
+
 def run_coax(cfg: dict, steps: int, command: str = "hover") -> float:
     """µs per step of one run (after 2 s of settling for the ground cases: the rotor speed's
     lag converges to the last bit in ≈ 1.7 s at idle, from then on a resting vehicle's inputs
@@ -81,10 +85,10 @@ def run_coax(cfg: dict, steps: int, command: str = "hover") -> float:
     if command != "hover":
         for _ in range(2000):
             step(w1, w2, 0.0, 0.0, armed)
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     for _ in range(steps):
         step(w1, w2, 0.0, 0.0, armed)
-    return (time.perf_counter() - t0) / steps * 1e6
+    return (CLOCK() - t0) / steps * 1e6
 
 
 def rotorpy_runner() -> Callable[[int], float] | None:
@@ -110,7 +114,9 @@ def rotorpy_runner() -> Callable[[int], float] | None:
 
 
 def _worker() -> None:
-    """`--worker`: one case name per input line, its µs/step per output line."""
+    """`--worker`: one case name per input line, its µs/step (CPU time) per output line."""
+    global CLOCK
+    CLOCK = time.process_time
     for line in sys.stdin:
         name, steps = json.loads(line)
         print(run_coax(CASES[name], steps, COMMAND.get(name, "hover")), flush=True)
@@ -136,7 +142,7 @@ def compare(ref: str, steps: int, runs: int) -> None:
     for p in procs.values():
         p.stdin.close()  # type: ignore[union-attr]
         p.wait()
-    print(f"this tree against {ref} (median of {runs} alternated runs x {steps} steps, µs/step)")
+    print(f"this tree against {ref} (median of {runs} alternated runs x {steps} steps, CPU µs/step)")
     for name in CASES:
         a, b = statistics.median(times["this"][name]), statistics.median(times["ref"][name])
         print(f"  {name:38s} {a:8.2f}  ref {b:8.2f}   ratio {a / b:5.2f}")
