@@ -1,6 +1,7 @@
 """`coax-sitl demo` end to end: it starts both processes, flies the built-in mission through the
 coax-gcs client with the paper's disturbances switched on mid-flight, prints its summary table
-and writes the figures; exit 0."""
+and writes the figures; exit 0. Its flight log: the estimate within 0.10 m of the truth from
+lift-off to the disarm, no "aiding lost" (issue 28: the touchdown used to break it)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import re
 import subprocess
 
 from support.sitl_support import PY, pick_instance
+from support.ulog_truth import ERR_MAX, estimate_errors, the_ulog, tlog_texts
 
 
 def test_demo_flies_and_reports(tmp_path):
@@ -31,3 +33,9 @@ def test_demo_flies_and_reports(tmp_path):
     assert figs and all(os.path.getsize(f) > 1000 and f.endswith(".png") for f in figs)
     assert os.path.isdir(out / "logs") and any(f.endswith(".ulg") for f in os.listdir(out / "logs"))
     assert f"demo: flight log {out / 'logs'}" in text and ".ulg" in text.split("flight log ")[-1]
+    ulg = the_ulog(str(out / "logs"))
+    eh, ez, _rest = estimate_errors(ulg)
+    texts = tlog_texts(ulg)
+    print(f"demo estimate error lift-off to disarm: {eh:.3f} m horizontal, {ez:.3f} m vertical")
+    assert texts and not any("aiding lost" in t for t in texts), texts
+    assert eh <= ERR_MAX and ez <= ERR_MAX, (eh, ez)

@@ -10,41 +10,24 @@ touchdown the estimate ran 2.2 m east and 0.3 m below the ground in 2.5 s."""
 
 from __future__ import annotations
 
-import glob
 import math
 import os
 import time
 
-import numpy as np
 import pytest
 from support.gcs_cli import sitl_with_observer
 from support.sitl_support import pick_instance
+from support.ulog_truth import ERR_MAX, estimate_errors, the_ulog
 
 pyulog = pytest.importorskip("pyulog")
 pytestmark = pytest.mark.sitl
 
-ERR_MAX = 0.10  # [m]
 SPEED = 0  # as fast as the two processes go (the commands wait on the vehicle, not the clock)
 
 
 @pytest.fixture()
 def sitl(tmp_path):
     yield from sitl_with_observer(tmp_path, pick_instance(61), speed=SPEED)
-
-
-def errors(ulg: str) -> tuple[float, float, float, float]:
-    """(max horizontal, max vertical error [m] from lift-off to the end of the log, and the
-    truth's resting north, east, down at the end) of one ULog."""
-    u = pyulog.ULog(ulg)
-    est = u.get_dataset("vehicle_local_position").data
-    tru = u.get_dataset("vehicle_local_position_groundtruth").data
-    i = np.searchsorted(tru["timestamp"], est["timestamp"]).clip(0, len(tru["timestamp"]) - 1)
-    up = tru["z"][i] < -0.05  # NED: above the ground
-    t_lift = est["timestamp"][np.argmax(up)]
-    sel = est["timestamp"] >= t_lift
-    dh = np.hypot(est["x"][sel] - tru["x"][i][sel], est["y"][sel] - tru["y"][i][sel])
-    dz = np.abs(est["z"][sel] - tru["z"][i][sel])
-    return float(dh.max()), float(dz.max()), (float(tru["x"][-1]), float(tru["y"][-1]), float(tru["z"][-1]))
 
 
 def test_landing_estimate_stays_on_the_truth(sitl):
@@ -64,8 +47,7 @@ def test_landing_estimate_stays_on_the_truth(sitl):
             if m.get_type() == "LOCAL_POSITION_NED":
                 seen.append((m.time_boot_ms * 1e-3, (m.x, m.y, m.z)))
     assert seen and seen[-1][0] - seen[0][0] >= 5.0, len(seen)
-    (ulg,) = glob.glob(os.path.join(str(d), "logs", "*.ulg"))
-    eh, ez, rest = errors(ulg)
+    eh, ez, rest = estimate_errors(the_ulog(os.path.join(str(d), "logs")))
     after_h = max(math.hypot(p[0] - rest[0], p[1] - rest[1]) for _t, p in seen)
     after_z = max(abs(p[2] - rest[2]) for _t, p in seen)
     texts = obs.recent_text(0.0)

@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 from support.sitl_support import Proc, pick_instance, wait_for
+from support.ulog_truth import ERR_MAX, estimate_errors, the_ulog, tlog_texts
 
 from autopilot.geo import GeoOrigin
 from simlink.ports import endpoints
@@ -132,6 +133,14 @@ def test_mavsdk_flies_everything(tmp_path, identity):
         p = tel.position()
         assert abs(p.relative_altitude_m) < 0.1
         assert math.hypot(*origin.to_local(p.latitude_deg, p.longitude_deg, HOME[2])[:2]) < 0.3
+        # the estimate through the flight and the landing (issue 28), from its ULog and .tlog
+        time.sleep(1.0)  # the flight log is flushed every 0.5 s
+        ulg = the_ulog(str(tmp_path / "logs"))
+        eh, ez, _rest = estimate_errors(ulg)
+        texts = tlog_texts(ulg)
+        print(f"MAVSDK flight estimate error lift-off to disarm: {eh:.3f} m / {ez:.3f} m")
+        assert texts and not any("aiding lost" in t for t in texts), texts
+        assert eh <= ERR_MAX and ez <= ERR_MAX, (eh, ez)
     finally:
         if sdk is not None:
             sdk.destroy()

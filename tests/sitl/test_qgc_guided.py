@@ -15,6 +15,7 @@ import time
 import pytest
 from pymavlink import mavutil
 from support.sitl_support import Proc, pick_instance
+from support.ulog_truth import ERR_MAX, estimate_errors, the_ulog, tlog_texts
 
 from autopilot.geo import GeoOrigin
 from simlink.ports import endpoints
@@ -171,6 +172,7 @@ def test_qgc_guided_actions_fly(tmp_path, identity):
         q.phase(150, lambda: not q.armed(), "landed and disarmed")
         assert q.rel() < 0.3
         q.pump(3, lambda: q.last["EXTENDED_SYS_STATE"].landed_state == M.MAV_LANDED_STATE_ON_GROUND, "on ground")
+        _estimate_through_the_landing(q, tmp_path)
     finally:
         q.c.close()
         if p.p.poll() is None:
@@ -180,6 +182,28 @@ def test_qgc_guided_actions_fly(tmp_path, identity):
             except Exception:
                 pass
         p.kill()
+
+
+def _estimate_through_the_landing(q: Qgc, tmp) -> None:
+    """Issue 28: the estimate within 0.10 m of the truth from lift-off to the disarm (the ULog's
+    estimate against its groundtruth) and for 5 s of simulated time after it (LOCAL_POSITION_NED
+    against the truth at rest, where the log ends); no "aiding lost" in the whole flight."""
+    seen: list[tuple[float, tuple[float, float, float]]] = []
+
+    def got() -> bool:
+        m = q.last.pop("LOCAL_POSITION_NED", None)
+        if m is not None:
+            seen.append((m.time_boot_ms * 1e-3, (m.x, m.y, m.z)))
+        return len(seen) > 1 and seen[-1][0] - seen[0][0] >= 5.0
+    q.pump(60, got, "5 s of LOCAL_POSITION_NED after the disarm")
+    ulg = the_ulog(str(tmp / "logs"))
+    eh, ez, rest = estimate_errors(ulg)
+    after_h = max(math.hypot(p[0] - rest[0], p[1] - rest[1]) for _t, p in seen)
+    after_z = max(abs(p[2] - rest[2]) for _t, p in seen)
+    print(f"estimate error: flight {eh:.3f} m / {ez:.3f} m, 5 s after the disarm {after_h:.3f} m / {after_z:.3f} m")
+    assert not any("aiding lost" in t for t in q.texts + tlog_texts(ulg)), q.texts
+    assert eh <= ERR_MAX and ez <= ERR_MAX, (eh, ez)
+    assert after_h <= ERR_MAX and after_z <= ERR_MAX, (after_h, after_z)
 
 
 def _at(q: Qgc, origin: GeoOrigin, n: float, e: float, tol: float) -> bool:
