@@ -12,9 +12,10 @@ import numpy as np
 ERR_MAX = 0.10  # [m] horizontally and vertically, lift-off to 5 s after the disarm
 
 
-def estimate_errors(ulg: str) -> tuple[float, float, tuple[float, float, float]]:
+def estimate_errors(ulg: str, below: float | None = None) -> tuple[float, float, tuple[float, float, float]]:
     """(max horizontal, max vertical error [m] from lift-off to the end of the log, and the
-    truth's resting north, east, down at the end) of one ULog."""
+    truth's resting north, east, down at the end) of one ULog. `below` [m]: from the last time
+    the truth was that high instead (the final descent and the landing only)."""
     import pyulog
 
     u = pyulog.ULog(ulg)
@@ -25,6 +26,11 @@ def estimate_errors(ulg: str) -> tuple[float, float, tuple[float, float, float]]
     if not up.any():
         raise AssertionError(f"{ulg}: the truth never leaves the ground")
     t_lift = est["timestamp"][np.argmax(up)]
+    if below is not None:
+        high = np.flatnonzero(tru["z"][i] < -below)
+        if not len(high):
+            raise AssertionError(f"{ulg}: the truth never reaches {below} m")
+        t_lift = est["timestamp"][high[-1]]
     sel = est["timestamp"] >= t_lift
     dh = np.hypot(est["x"][sel] - tru["x"][i][sel], est["y"][sel] - tru["y"][i][sel])
     dz = np.abs(est["z"][sel] - tru["z"][i][sel])
