@@ -11,8 +11,10 @@ Per landing, checked against the brief of issue 28:
 - no estimator fault: never diverged, no failsafe STATUSTEXT ("Failsafe: ...") at all;
 - landed ("Landed", the land detector) within 1.5 s of the touchdown;
 - disarmed COM_DISARM_LAND after landed ("Disarmed: landed for ...");
-- the estimate within 0.10 m of the truth horizontally and vertically from lift-off to 5 s
-  after the disarm (max of |Δxy| and |Δz| at every tick).
+- the estimate within 0.10 m of the truth horizontally and vertically from the arming (before
+  the lift-off) to 5 s after the disarm (max of |Δxy| and |Δz| at every tick); beside it, what
+  the touchdown adds (td: the largest change of the error from its value at the touchdown),
+  which takes the flight's own error out (the barometer's drift, the receiver's).
 
 Prints one row per landing and the slowest (latest landed detection) case; exit status 1 if
 any landing fails a check.
@@ -62,6 +64,11 @@ class Landing:
     disarmed: float = math.nan
     err_h: float = 0.0  # [m] max from lift-off to AFTER_DISARM after the disarm
     err_v: float = 0.0
+    # what the touchdown adds: the largest change of the estimate's error from its value at the
+    # touchdown, touchdown to AFTER_DISARM after the disarm (the flight's own error, e.g. the
+    # barometer's drift, taken out) [m]
+    td_h: float = 0.0
+    td_v: float = 0.0
     fault: str = ""  # a failsafe text or "diverged" ('' : none)
     disarm_expected: float = math.nan  # COM_DISARM_LAND [s]
 
@@ -141,26 +148,35 @@ def fly(vd: float, vh: float, r: float, sensors: str = "rtk", seed: int = 1,
     c = f.cmdr
     out = Landing(vd, vh, r, disarm_expected=c.params.get_float("COM_DISARM_LAND"))
     est = f.ap.estimator
-    # arm once ready (the EKF aligns in ≈ 1.5 s), take off, hold
-    f.until(lambda: f.t > 0.5 and not c.arming_refusals(), 10.0)
-    assert c.arm().accepted and c.takeoff(ALT).accepted
-    f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
-    for _ in range(500):
-        f.tick()
     n_ev = 0
+    e_td: list[float] = []  # the error (x, y, z) at the touchdown
 
     def check() -> None:
         nonlocal n_ev
         m, ts = f.ap.measurement, f.ap.truth_sample
         if m is not None and ts is not None:
-            out.err_h = max(out.err_h, math.hypot(m.pos[0] - ts.pos[0], m.pos[1] - ts.pos[1]))
-            out.err_v = max(out.err_v, abs(m.pos[2] - ts.pos[2]))
+            e = (m.pos[0] - ts.pos[0], m.pos[1] - ts.pos[1], m.pos[2] - ts.pos[2])
+            out.err_h = max(out.err_h, math.hypot(e[0], e[1]))
+            out.err_v = max(out.err_v, abs(e[2]))
+            if not math.isnan(out.touchdown):
+                if not e_td:
+                    e_td.extend(e)
+                out.td_h = max(out.td_h, math.hypot(e[0] - e_td[0], e[1] - e_td[1]))
+                out.td_v = max(out.td_v, abs(e[2] - e_td[2]))
         if est.status.diverged and not out.fault:
             out.fault = "diverged"
         for _t, text in f.events[n_ev:]:
             if text.startswith("Failsafe") and not out.fault:
                 out.fault = text
         n_ev = len(f.events)
+
+    # arm once ready (the EKF aligns in ≈ 1.5 s), take off, hold
+    f.until(lambda: f.t > 0.5 and not c.arming_refusals(), 10.0)
+    assert c.arm().accepted and c.takeoff(ALT).accepted
+    f.until(lambda: (check(), c.mode is FlightMode.HOLD)[1], 20.0)  # checked from the arming
+    for _ in range(500):
+        f.tick()
+        check()
 
     # the stream: from the held point, down at vd (to 1 m below the ground: it keeps pushing),
     # along north at vh, yaw at r; frozen horizontally and in yaw at the touchdown
@@ -227,20 +243,22 @@ def main(argv: list[str] | None = None) -> int:
     w0 = time.perf_counter()
     rows = []
     print(f"{'v_d':>5} {'v_h':>5} {'r':>4} | {'landed after':>12} {'disarm after':>12} "
-          f"{'err xy':>7} {'err z':>7} | result")
+          f"{'err xy':>7} {'err z':>7} {'td xy':>6} {'td z':>6} | result")
     for i, (vd, vh, r) in enumerate(grid):
         ld = fly(vd, vh, r, a.sensors, a.seed + i)
         rows.append(ld)
         bad = ld.failures()
         print(f"{vd:5.2f} {vh:5.2f} {r:4.1f} | {ld.landed_after:10.2f} s {ld.disarmed - ld.landed:10.2f} s "
-              f"{ld.err_h:7.3f} {ld.err_v:7.3f} | {'ok' if not bad else '; '.join(bad)}", flush=True)
+              f"{ld.err_h:7.3f} {ld.err_v:7.3f} {ld.td_h:6.3f} {ld.td_v:6.3f} | "
+              f"{'ok' if not bad else '; '.join(bad)}", flush=True)
     slow = max(rows, key=lambda x: x.landed_after if math.isfinite(x.landed_after) else math.inf)
     n_bad = sum(1 for x in rows if x.failures())
     print(f"\n{len(rows)} landings ({a.sensors}), {n_bad} failing a check, "
           f"{time.perf_counter() - w0:.0f} s wall")
     print(f"slowest: v_d {slow.vd} m/s, v_h {slow.vh} m/s, r {slow.r} rad/s: landed "
           f"{slow.landed_after:.2f} s after touchdown; worst estimate error "
-          f"{max(x.err_h for x in rows):.3f} m horizontal, {max(x.err_v for x in rows):.3f} m vertical")
+          f"{max(x.err_h for x in rows):.3f} m horizontal, {max(x.err_v for x in rows):.3f} m vertical; "
+          f"added by the touchdown at most {max(x.td_h for x in rows):.3f} m / {max(x.td_v for x in rows):.3f} m")
     return 1 if n_bad else 0
 
 
