@@ -9,7 +9,9 @@ Per control tick (one `SensorInput`):
 3. the filter (`ErrorStateEkf`) runs at the fusion horizon, now − the largest delay: each
    buffered IMU sample older than the horizon is predicted, then the observations valid by then
    are fused, gated, and the output predictor is pulled towards the filter;
-4. the estimate is written into the state-sample fields (t, pos, vel, euler, rates, have_state)
+4. on the ground (the landed state handed over, `set_land_state`) the no-motion constraints and
+   the consistency checks that realign a tumbled estimate (`ground.py`);
+5. the estimate is written into the state-sample fields (t, pos, vel, euler, rates, have_state)
    of the same `SensorInput`, which is returned.
 
 Nothing of the simulator's state sample (ODOMETRY: pos, vel, euler, rates, t, have_state) is
@@ -24,9 +26,14 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
-from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, ProcessNoise
+from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, G, ProcessNoise
+from autopilot.estimation.ground import (
+    GroundConstraints,
+    attitude_at_rest,
+    disagreement,
+    tilt_error,
+)
 from autopilot.estimation.output_predictor import OutputPredictor
 from autopilot.estimation.params import (
     EV_HPOS,
@@ -46,71 +53,14 @@ from autopilot.estimation.quat import (
     rotmat,
     wrap_pi,
 )
+from autopilot.estimation.status import EstimatorStatus
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
 
 Vec3 = tuple[float, float, float]
 _FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
-
-
-@dataclass(slots=True)
-class EstimatorStatus:
-    """What the ground stations, the arming checks and the failsafes read of the estimator."""
-
-    initialised: bool = False
-    aligned: bool = False  # attitude aligned at rest (or in flight) for EKF2_ALIGN_T
-    gps_ok: bool = False  # the receiver's last fix passes the EKF2_REQ_* checks
-    gps_fusing: bool = False  # GPS position fused within the last second
-    dead_reckoning: bool = False  # no position aiding for > 1 s after it had been aided
-    aiding_lost_s: float = 0.0  # time since the last GPS position fusion [s]
-    diverged: bool = False
-    mag_ok: bool = False
-    baro_ok: bool = False
-    # innovation test ratios (ESTIMATOR_STATUS): ≤ 1 passes its gate
-    vel_ratio: float = 0.0
-    pos_horiz_ratio: float = 0.0
-    pos_vert_ratio: float = 0.0
-    mag_ratio: float = 0.0
-    hgt_ratio: float = 0.0
-    pos_horiz_accuracy: float = math.nan  # 1σ [m]
-    pos_vert_accuracy: float = math.nan
-    # resets (guidance and the commander shift their references by the deltas)
-    pos_reset_count: int = 0
-    pos_reset_delta: Vec3 = (0.0, 0.0, 0.0)
-    yaw_reset_count: int = 0
-    yaw_reset_delta: float = 0.0
-    gps_rejects: int = 0  # GPS position fusions refused by the gate
-    # external vision (EKF2_EV_CTRL): enabled at all, and which parts fused within the last second
-    ev_enabled: bool = False
-    ev_pos_fusing: bool = False  # horizontal position
-    ev_hgt_fusing: bool = False
-    ev_vel_fusing: bool = False
-    ev_yaw_fusing: bool = False
-    ev_pos_ratio: float = 0.0  # EV innovation test ratios (horizontal position, yaw)
-    ev_yaw_ratio: float = 0.0
-    ev_rejects: int = 0
-    # last innovations (logs, tests)
-    gps_pos_innov: Vec3 = (0.0, 0.0, 0.0)
-    heading_innov: float = 0.0
-    reasons: list[str] = field(default_factory=list)
-
-    def not_ready_reason(self) -> str:
-        """Why the estimate is not good enough to arm on ('' if it is)."""
-        if not self.initialised:
-            return "estimator not initialised (no IMU)"
-        if self.diverged:
-            return "estimator diverged"
-        if not self.aligned:
-            return "estimator aligning (keep the vehicle still)"
-        if self.ev_pos_fusing:  # external vision aids the position: no GPS needed
-            return ""
-        if not self.gps_ok:
-            if self.ev_enabled:
-                return "no position aiding (GPS not usable, external vision not fused)"
-            return "GPS not usable (fix, satellites or accuracy)"
-        if not self.gps_fusing:
-            return "estimator not fusing GPS yet"
-        return ""
+REALIGN_T = 1.0  # [s] inconsistent this long at rest while disarmed: realign
+IMU_HOLD_MAX = 50  # non-finite IMU samples in a row bridged by the last good one (0.1 s at 500 Hz)
 
 
 class EkfEstimator:
@@ -170,17 +120,37 @@ class EkfEstimator:
         self._still = False  # at rest since `_still_since`
         self._still_since = 0.0
         self._have_field = False
+        self.ground = GroundConstraints()
+        self._armed = False
+        self._imu_bad = 0  # consecutive non-finite IMU samples
+        self._imu_last: tuple[Vec3, Vec3] = ((0.0, 0.0, G), (0.0, 0.0, 0.0))  # last good (f, ω)
+        self._inconsistent_since = math.nan
+        self._gps_fix_pos: Vec3 = (math.nan, math.nan, math.nan)  # the last usable fix, local
+        self._baro_rest = math.nan  # barometric height above the origin averaged at rest [m]
+        self._bb_consistent = math.nan  # the baro offset when the estimate began to disagree
         self._field: Vec3 = (0.0, 0.0, 0.0)  # averaged world-frame magnetic field [gauss]
         self._field_t = 0.0
 
     # -- the stage ----------------------------------------------------------------------------
     def update(self, m: SensorInput) -> SensorInput:
         t = m.time_usec * 1e-6
-        ax, ay, az = m.accel
-        if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az)):
-            m.have_state = False
-            return m
         st = self.status
+        ax, ay, az = m.accel
+        gx, gy, gz = m.gyro
+        if not (ax - ax == 0.0 and ay - ay == 0.0 and az - az == 0.0 and gx - gx == 0.0
+                and gy - gy == 0.0 and gz - gz == 0.0):  # a non-finite IMU sample
+            st.imu_rejects += 1
+            self._imu_bad += 1
+            if not st.initialised or self._imu_bad > IMU_HOLD_MAX:  # no sample to hold, or
+                m.have_state = False  # the IMU is lost: no estimate (the measurement-loss row)
+                return m
+            # one bad sample (a driver glitch): the last good one stands in, so the prediction
+            # and the output predictor go on; one NaN would make P NaN and latch `diverged`
+            m.accel, m.gyro = self._imu_last
+            (ax, ay, az), (gx, gy, gz) = self._imu_last
+        else:
+            self._imu_bad = 0
+            self._imu_last = (m.accel, m.gyro)
         if not st.initialised:
             if self._settings_source is not None:  # the EKF2_* values now, at the filter's start
                 self._start(self._settings_source())
@@ -194,7 +164,6 @@ class EkfEstimator:
             return self.update(m)
         if dt == 0.0 or dt > 0.1:  # a resent or a resumed exchange: no integration
             return self._output(t, m)
-        gx, gy, gz = m.gyro
         dang = (gx * dt, gy * dt, gz * dt)
         dvel = (ax * dt, ay * dt, az * dt)
         kf = self.kf
@@ -210,9 +179,18 @@ class EkfEstimator:
             sdt = 0.0
         self._acc_dang, self._acc_dvel, self._acc_dt = sa, sv, sdt
         self._buffer_observations(t, m)
+        self.ground.imu_sample(t, m.gyro, m.accel, self.out.v)
         self._alignment(t, m)
         self._run_horizon(t)
+        self._ground_checks(t, m)
         return self._output(t, m)
+
+    def set_land_state(self, landed: bool, armed: bool) -> None:
+        """The commander's landed state and arming of the last tick (the loop hands them over,
+        `EstimatorStage`): the ground constraints and the realignment run only while landed."""
+        self.ground.landed = landed
+        self._armed = armed
+        self.status.landed = landed
 
     # -- parts --------------------------------------------------------------------------------
     def _initialise(self, t: float, m: SensorInput) -> None:
@@ -250,6 +228,57 @@ class EkfEstimator:
         self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
         self.status.initialised = True
 
+    def _ground_checks(self, t: float, m: SensorInput) -> None:
+        """At rest: tilt against the averaged accelerometer, position against the GPS gate, height
+        against the baro gate (docs/estimation.md, "On the ground"); inconsistent for REALIGN_T
+        while disarmed (a tumble, a termination) → realign. Arming reads `inconsistency`."""
+        st = self.status
+        st.at_rest = self.ground.at_rest
+        if not self.ground.still:
+            self._inconsistent_since = math.nan
+            st.inconsistency = ""
+            return
+        kf = self.kf
+        st.tilt_error = tilt_error(kf.q, self.ground.f_avg, kf.ba)
+        gps_off = st.gps_ok and bool(self.settings.gps_ctrl & GPS_HPOS) and st.pos_horiz_ratio > 1.0
+        why = st.inconsistency = disagreement(st.tilt_error, kf.v, gps_off, st.gps_pos_innov,
+                                              st.baro_ok and st.hgt_ratio > 1.0)
+        if not why or self._armed:
+            self._inconsistent_since = math.nan
+            return
+        if self._inconsistent_since != self._inconsistent_since:
+            self._inconsistent_since = t
+            self._bb_consistent = kf.bb
+        elif t - self._inconsistent_since >= REALIGN_T:
+            self._realign(t, m, why)
+
+    def _realign(self, t: float, m: SensorInput, why: str) -> None:
+        """Start again where it stands (as `_initialise`, aligned after EKF2_ALIGN_T at rest);
+        not a flight reset (no reference shift): the vehicle is disarmed on the ground."""
+        kf, st, s = self.kf, self.status, self.settings
+        q = attitude_at_rest(self.ground.f_avg, m.mag, self._decl, euler_of(kf.q)[2])
+        pos = p = kf.p
+        if self._gps_fix_pos[0] == self._gps_fix_pos[0] and s.gps_ctrl & GPS_HPOS:
+            g = self._gps_fix_pos
+            pos = (g[0], g[1], g[2] if s.gps_height else p[2])
+        # the barometer's offset as it was when the disagreement began (a wrong tilt pulls the
+        # offset along with the height while it lasts), and the height back to the barometer
+        bb = self._bb_consistent if self._bb_consistent == self._bb_consistent else kf.bb
+        if not s.gps_height and self._baro_rest == self._baro_rest:
+            pos = (pos[0], pos[1], self._baro_rest - bb)
+        kf.initialise(kf.t, q, pos, (0.0, 0.0, 0.0), bb, sig_att=0.05,
+                      sig_pos=(0.5, 0.5, 0.5), sig_vel=0.1, sig_bg=s.gbias_init,
+                      sig_ba=s.abias_init, sig_bb=0.5 if s.hgt_ref_gps else 0.01)
+        self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
+        for b in (self._imu, self._gps_obs, self._baro_obs, self._mag_obs):
+            b.clear()  # (the samples between the horizon and now are not re-predicted)
+        self._acc_dang, self._acc_dvel, self._acc_dt = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0
+        self.ground.hold = (math.nan, math.nan, math.nan)
+        st.aligned = self._still = False
+        st.realign_count += 1
+        st.realign_reason = why
+        self._inconsistent_since = math.nan
+
     def _gps_local(self, m: SensorInput) -> Vec3:
         return self.origin.to_local(m.gps_lat_e7 * 1e-7, m.gps_lon_e7 * 1e-7, m.gps_alt_mm * 1e-3)
 
@@ -260,12 +289,18 @@ class EkfEstimator:
             ok = (m.gps_fix >= 3 and m.gps_sats >= s.req_nsats and m.gps_eph <= s.req_eph
                   and m.gps_epv <= s.req_epv)
             st.gps_ok = ok
+            if ok:
+                self._gps_fix_pos = self._gps_local(m)
             if ok and s.gps_ctrl:
                 self._gps_obs.append((m.gps_time_usec * 1e-6 - s.gps_delay_s, self._gps_local(m),
                                       m.gps_vel_nwu, m.gps_eph, m.gps_epv))
         if m.baro_fresh and math.isfinite(m.pressure_alt):
-            self._baro_obs.append((t - s.baro_delay_s, m.pressure_alt - self.origin.alt))
+            h = m.pressure_alt - self.origin.alt
+            self._baro_obs.append((t - s.baro_delay_s, h))
             st.baro_ok = True
+            # averaged while at rest (the realignment's height; τ ≈ 0.4 s at 50 Hz)
+            a = self._baro_rest
+            self._baro_rest = a + 0.05 * (h - a) if self.ground.at_rest and a == a else h
         if m.mag_fresh and math.isfinite(m.mag[0]):
             self._mag_obs.append((t - s.mag_delay_s, m.mag))
             st.mag_ok = True
@@ -274,14 +309,9 @@ class EkfEstimator:
             # vehicle was seen); it arrives EKF2_EV_DELAY later, which the horizon allows for
             self._ev_obs.append((m.t, m.pos, m.vel, m.euler[2]))
         # the horizon stopped (never in flight): bound the buffers
-        if len(self._gps_obs) > 200:
-            self._gps_obs.popleft()
-        if len(self._baro_obs) > 200:
-            self._baro_obs.popleft()
-        if len(self._mag_obs) > 200:
-            self._mag_obs.popleft()
-        if len(self._ev_obs) > 200:
-            self._ev_obs.popleft()
+        for b in (self._gps_obs, self._baro_obs, self._mag_obs, self._ev_obs):
+            if len(b) > 200:
+                b.popleft()
 
     def _alignment(self, t: float, m: SensorInput) -> None:
         """Aligned once the attitude has been estimated for EKF2_ALIGN_T: at rest (gyro quiet,
@@ -326,6 +356,7 @@ class EkfEstimator:
                 _, e_pos, e_vel, e_yaw = ev.popleft()
                 self._fuse_ev(te, e_pos, e_vel, e_yaw)
                 kf.inject()
+            self.ground.fuse(kf, te)
             self.out.correct(te, kf.q, kf.v, kf.p, dt)
             stepped = True
         if stepped:

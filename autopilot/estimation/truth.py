@@ -7,7 +7,7 @@ parameter, not by code paths; returning the very same object keeps truth flights
 
 from __future__ import annotations
 
-from autopilot.estimation.ekf import EstimatorStatus
+from autopilot.estimation.status import EstimatorStatus
 from autopilot.sensors import SensorInput
 
 
@@ -21,3 +21,6 @@ class TruthEstimator:
 
     def update(self, m: SensorInput) -> SensorInput:
         return m
+
+    def set_land_state(self, landed: bool, armed: bool) -> None:
+        """The full state needs no ground constraints."""
