@@ -225,7 +225,11 @@ class AutopilotApp:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coax-autopilot", description=__doc__.split("\n")[0])
     p.add_argument("--instance", type=int, default=0,
-                   help="SITL instance N: every port + N, MAVLink sysid N + 1")
+                   help="SITL instance N (PX4's port map, docs/mavlink.md#ports): binds 18570+N "
+                        "and 14580+N, simulator 4560+N, MAVLink sysid N + 1")
+    p.add_argument("--gcs-port", type=int, default=None, metavar="PORT",
+                   help="where the GCS link sends (default 14550, every instance; as PX4's "
+                        "mavlink start -o)")
     p.add_argument("--sim-host", default=LOCALHOST)
     p.add_argument("--sim-port", type=int, default=None, help="default 4560 + instance")
     p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz] (default 500)")
@@ -317,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     gcs = None
     try:
         pin_to_cpu(args.cpu, "coax-autopilot")
-        ep = endpoints(args.instance)
+        ep = endpoints(args.instance, args.gcs_port)
         home = parse_home(args.home)
         if not (math.isfinite(args.speed) and args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0, got {args.speed}")

@@ -20,6 +20,7 @@ import time
 
 from simlink.home import DEFAULT_HOME as HOME
 from simlink.ports import Endpoints, bind_error, endpoints
+from sitl_tools.fleet import FleetVehicle, fleet
 from vehicle_sim.sensor_config import DEFAULT_SENSOR_PROFILE, SENSOR_PROFILES, resolve_sensors
 
 DEFAULT_HOME = ",".join(f"{v:.10g}" for v in HOME)  # "47.397742,8.545594,488"
@@ -65,7 +66,17 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                         f"{DEFAULT_SENSOR_PROFILE} without --scenario")
     p.add_argument("--home", default=DEFAULT_HOME, help=f"LAT,LON,ALT (default {DEFAULT_HOME})")
     p.add_argument("--instance", type=int, default=0,
-                   help="instance N: every port + N, MAVLink sysid N + 1 (default 0)")
+                   help="instance N (PX4's port map, docs/mavlink.md#ports): the vehicle binds "
+                        "18570+N, 14580+N, simulator 4560+N; MAVLink sysid N + 1 (default 0)")
+    p.add_argument("--gcs-port", type=int, default=None, metavar="PORT",
+                   help="where the GCS link sends (default 14550 for every instance, as PX4; "
+                        "PX4's mavlink start -o)")
+    p.add_argument("--count", type=int, default=1, metavar="N",
+                   help="N vehicles: instances --instance .. --instance + N − 1, each its own "
+                        "simulator and autopilot (default 1)")
+    p.add_argument("--spacing", type=float, default=2.0, metavar="M",
+                   help="with --count: vehicle k starts (its home) k·M metres east of --home "
+                        "(default 2)")
     p.add_argument("--script", default=None, help="flight script for the autopilot "
                    "(see coax-autopilot --help)")
     p.add_argument("--controller", default="ftdo")
@@ -107,11 +118,14 @@ def start_sensors(a: argparse.Namespace) -> str | None:
 
 
 class Launcher:
-    """Two child processes and the rules for stopping them."""
+    """The child processes (a simulator and an autopilot per vehicle) and the rules for
+    stopping them."""
 
-    def __init__(self, args: argparse.Namespace, ep: Endpoints) -> None:
+    def __init__(self, args: argparse.Namespace, ep: Endpoints,
+                 vehicles: list[FleetVehicle] | None = None) -> None:
         self.args = args
         self.ep = ep
+        self.vehicles = vehicles or [FleetVehicle(ep, args.home)]
         self.children: list[tuple[str, subprocess.Popen]] = []
         self.stop_requested = False
 
@@ -121,8 +135,13 @@ class Launcher:
         self.children.append((name, proc))
 
     def start(self) -> None:
+        for v in self.vehicles:
+            self._start_vehicle(v)
+
+    def _start_vehicle(self, v: FleetVehicle) -> None:
         a = self.args
-        common = ["--instance", str(self.ep.instance), "--speed", repr(a.speed), "--home", a.home,
+        tag = "" if len(self.vehicles) == 1 else f"[{v.ep.sysid}]"  # which vehicle, in messages
+        common = ["--instance", str(v.ep.instance), "--speed", repr(a.speed), "--home", v.home,
                   "--log-level", a.log_level, "--rt-priority", str(a.rt_priority)]
         if a.cpu is not None:
             common += ["--cpu", str(a.cpu)]
@@ -136,9 +155,11 @@ class Launcher:
             sim += ["--sensors", sensors]
         if a.duration is not None:
             sim += ["--duration", repr(a.duration)]
-        self._spawn("coax-sim", "vehicle_sim.server", sim)
+        self._spawn("coax-sim" + tag, "vehicle_sim.server", sim)
         ap = [*common, "--log-dir", a.log_dir, "--controller", a.controller,
               "--estimator", getattr(a, "estimator", "ekf")]
+        if getattr(a, "gcs_port", None) is not None:
+            ap += ["--gcs-port", str(a.gcs_port)]
         if a.script:
             ap += ["--script", a.script]
         if getattr(a, "csv", False):
@@ -157,18 +178,22 @@ class Launcher:
             ap += ["--identity", a.identity]
         if a.duration is not None:
             ap += ["--duration", repr(a.duration)]
-        self._spawn("coax-autopilot", "autopilot.app", ap)
+        self._spawn("coax-autopilot" + tag, "autopilot.app", ap)
 
     def request_stop(self, *_: object) -> None:
         self.stop_requested = True
 
     def stop_all(self) -> None:
         """SIGTERM every live child, wait up to GRACE_S, then SIGKILL."""
-        for _, p in self.children:
+        self._stop([p for _, p in self.children])
+
+    @staticmethod
+    def _stop(procs: list[subprocess.Popen]) -> None:
+        for p in procs:
             if p.poll() is None:
                 p.terminate()
         deadline = time.monotonic() + GRACE_S
-        for _, p in self.children:
+        for p in procs:
             try:
                 p.wait(max(deadline - time.monotonic(), 0.01))
             except subprocess.TimeoutExpired:
@@ -176,19 +201,27 @@ class Launcher:
                 p.wait()
 
     def supervise(self) -> int:
-        """Wait for a stop request or a child's exit; return the launcher's exit code."""
+        """Wait for a stop request or a child's exit; return the launcher's exit code. An
+        autopilot that finishes (its script's ``quit``) stops its own simulator; the launcher
+        ends 0 when every vehicle has finished. A child that dies stops them all (exit 1)."""
+        finished: set[int] = set()  # vehicle indices whose autopilot ended with 0
         while not self.stop_requested:
-            for name, p in self.children:
+            for i, (name, p) in enumerate(self.children):
                 rc = p.poll()
-                if rc is None:
+                if rc is None or i // 2 in finished:
                     continue
                 time.sleep(0.05)  # a terminal's Ctrl-C reaches the children too: let our handler run
                 if self.stop_requested:
                     break
-                if rc == 0 and name == "coax-autopilot":
-                    print("coax-sitl: the autopilot finished; stopping the simulator", flush=True)
-                    self.stop_all()
-                    return 0
+                if rc == 0 and name.startswith("coax-autopilot"):
+                    print(f"coax-sitl: the autopilot{name[len('coax-autopilot'):]} finished; "
+                          "stopping its simulator", flush=True)
+                    self._stop([self.children[i - 1][1]])
+                    finished.add(i // 2)
+                    if len(finished) == len(self.vehicles):
+                        self.stop_all()
+                        return 0
+                    continue
                 if rc == 0 and self.args.duration is not None:
                     self.stop_all()
                     return 0
@@ -205,7 +238,7 @@ class Launcher:
 
 def cmd_start(args: argparse.Namespace) -> int:
     try:
-        ep = endpoints(args.instance)
+        ep = endpoints(args.instance, getattr(args, "gcs_port", None))
         if not (args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {args.speed}")
         from autopilot.flightscript import ScriptError, load_script
@@ -214,9 +247,13 @@ def cmd_start(args: argparse.Namespace) -> int:
         from vehicle_sim.schema import ConfigError
         from vehicle_sim.sim_config import load_sim_config
 
-        parse_home(args.home)
+        vehicles = fleet(args.instance, getattr(args, "count", 1), getattr(args, "spacing", 0.0),
+                         parse_home(args.home), getattr(args, "gcs_port", None))
         if args.cpu is not None:
             check_cpu(args.cpu)
+            if len(vehicles) > 1:
+                raise ValueError("--cpu runs one vehicle's two processes on one core; "
+                                 "give it with --count 1 only")
         if args.scenario and not os.path.isfile(args.scenario):
             raise ValueError(f"--scenario {args.scenario}: no such file")
         try:  # validate here, so a bad file is one line from the launcher, not a dying child
@@ -228,16 +265,21 @@ def cmd_start(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"coax-sitl: error: {e}", file=sys.stderr)
         return 2
-    busy = check_ports(ep)
-    if busy:
-        print(busy, file=sys.stderr)
-        return 2
-    la = Launcher(args, ep)
+    for v in vehicles:
+        busy = check_ports(v.ep)
+        if busy:
+            print(busy, file=sys.stderr)
+            return 2
+    la = Launcher(args, ep, vehicles)
     signal.signal(signal.SIGTERM, la.request_stop)
     signal.signal(signal.SIGINT, la.request_stop)
     la.start()
-    for line in ep.ground_station_lines():
-        print(f"coax-sitl: {line}", flush=True)
+    for v in vehicles:
+        if len(vehicles) > 1:
+            print(f"coax-sitl: vehicle {v.ep.sysid} (instance {v.ep.instance}), home {v.home}",
+                  flush=True)
+        for line in v.ep.ground_station_lines():
+            print(f"coax-sitl: {line}", flush=True)
     sensors = resolve_sensors(args.scenario, start_sensors(args)) or "the scenario's"
     print(f"coax-sitl: estimator {args.estimator}, sensors {sensors}", flush=True)
     print("coax-sitl: pids " + " ".join(f"{n}={p.pid}" for n, p in la.children), flush=True)

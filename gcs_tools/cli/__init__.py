@@ -1,17 +1,19 @@
-"""`coax-gcs`: a scriptable ground station for the coaxial SITL (or any MAVLink vehicle that
-speaks PX4's mode numbers), over pymavlink.
+"""`coax-gcs`: a scriptable ground station (pymavlink) for the SITL and PX4-mode vehicles.
 
     coax-gcs [--connect URL] [--sysid N] [--timeout S] [--instance N] COMMAND ...
 
-Defaults: ``--connect udpin:0.0.0.0:14550`` (where the vehicle sends, as QGroundControl
-listens), system 1; ``--instance N`` shifts the defaults to SITL instance N (port 14550 + N,
-system N + 1, simulator 127.0.0.1:4560 + N). Every command exits 0 on success and 1 with one
+Defaults: ``--instance 0``; instance N is reached on its API link (PX4's port map,
+docs/mavlink.md#ports): ``--connect udpout:127.0.0.1:14580+N`` (the vehicle's own port: it answers
+whoever speaks, so QGroundControl may hold 14550 and MAVSDK 14540+N meanwhile), system N + 1,
+simulator 127.0.0.1:4560+N. ``--connect udpin:0.0.0.0:14550 --sysid K`` listens where every
+vehicle's GCS link sends and picks vehicle K. Every command exits 0 on success and 1 with one
 line ``coax-gcs: error: ...`` on failure (2 for a usage error); read commands take ``--json``.
 
 Commands: status, watch, arm, disarm, takeoff, land, rtl, hold, mode, goto, mission
 {upload,download,clear,start,status}, fly, traj {circle,figure8,helix,line,csv}, param
 {list,get,set,save,load}, disturb {force,torque,force-sine,torque-sine,wind,gust,paper,off,
-failure,failure-off}, log {list,plot}. ``coax-gcs COMMAND --help`` explains each.
+failure,failure-off}, relay, log {list,plot,csv,download}. ``coax-gcs COMMAND --help`` explains
+each.
 
 User-facing units: metres, m/s, degrees (yaw clockwise from north, lat/lon); altitudes are
 metres above home.
@@ -44,8 +46,7 @@ from gcs_tools.cli.vehicle import (
 from gcs_tools.client import MODE_NAMES, CommandError, GcsError
 from gcs_tools.flights import AIRBORNE_M, FlightError, FlightSummary, Progress, fly_mission
 from gcs_tools.trajectories import KINDS, TrajectoryError
-
-GCS_PORT, SIM_PORT = 14550, 4560
+from simlink.ports import LOCALHOST, endpoints
 
 __all__ = [
     "AIRBORNE_M", "FAILURE_TYPES", "PROG", "SAT_BITS", "CliError", "FlightSummary", "Progress",
@@ -60,13 +61,15 @@ __all__ = [
 def _common(p: argparse.ArgumentParser, suppress: bool) -> None:
     d = argparse.SUPPRESS if suppress else None
     p.add_argument("--connect", default=d if suppress else None,
-                   help="MAVLink connection (default udpin:0.0.0.0:14550 + instance)")
+                   help="MAVLink connection (default udpout:127.0.0.1:14580+instance, the "
+                        "vehicle's API link)")
     p.add_argument("--sysid", type=int, default=d if suppress else None,
                    help="vehicle system id (default 1 + instance)")
     p.add_argument("--timeout", type=float, default=d if suppress else 10.0,
                    help="seconds to wait for the vehicle (default 10)")
     p.add_argument("--instance", type=int, default=d if suppress else 0,
-                   help="SITL instance N: port 14550+N, system N+1, simulator 4560+N")
+                   help="SITL instance N: its API link udpout:127.0.0.1:14580+N, system N+1, "
+                        "simulator 4560+N")
     p.add_argument("--sim", default=d if suppress else None,
                    help="simulator HOST:PORT for disturb (default 127.0.0.1:4560 + instance)")
     p.add_argument("--signing-key", default=d if suppress else None, metavar="FILE",
@@ -81,7 +84,7 @@ def cmd_relay(a) -> int:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog="\n".join(__doc__.split("\n")[5:]))
+                                epilog="\n".join(__doc__.split("\n")[4:]))
     _common(p, False)
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
@@ -212,15 +215,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _resolve(a: argparse.Namespace) -> None:
-    n = a.instance
-    if not 0 <= n <= 99:
-        raise CliError(f"--instance must be in [0, 99], got {n}")
-    if a.connect is None:
-        a.connect = f"udpin:0.0.0.0:{GCS_PORT + n}"
+    try:
+        ep = endpoints(a.instance)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    if a.connect is None:  # the API link's bound port: no port of ours to bind, none to share
+        a.connect = f"udpout:{LOCALHOST}:{ep.api_local}"
     if a.sysid is None:
-        a.sysid = 1 + n
+        a.sysid = ep.sysid
     if a.sim is None:
-        a.sim = f"127.0.0.1:{SIM_PORT + n}"
+        a.sim = f"{LOCALHOST}:{ep.sim_port}"
     if not 1 <= a.sysid <= 255:
         raise CliError(f"--sysid must be in [1, 255], got {a.sysid}")
     if not (a.timeout > 0):

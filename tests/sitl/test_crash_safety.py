@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 from support.mavlink_harness import M, Vehicle
-from support.sitl_support import Proc, pick_instance, stop_all
+from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints, stop_all
 
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander.mission import MissionItem
@@ -249,10 +249,9 @@ def test_damaged_signing_file_alone(tmp_path):
 # ---------------------------------------------------------------------- the restart flies
 def test_sitl_restart_on_killed_state_flies_the_saved_mission(tmp_path):
     from gcs_tools.client import VehicleClient
-    from simlink.ports import endpoints
 
     n = pick_instance(70)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     state = tmp_path / "coax-state"
     state.mkdir()
     pf, mf = state / f"params-{ep.sysid}.yaml", state / f"missions-{ep.sysid}.json"
@@ -266,7 +265,7 @@ def test_sitl_restart_on_killed_state_flies_the_saved_mission(tmp_path):
     p.join(10)
     gp, gm = _generation_of_params(pf), _generation_of_mission(mf)
     assert gp is not None and gm is not None
-    sitl = Proc(["-m", "sitl_tools.sitl", "--speed", "4", "--instance", str(n),
+    sitl = Proc(["-m", "sitl_tools.sitl", "--speed", "4", "--instance", str(n), *gcs_port_args(n),
                  "--log-dir", str(tmp_path / "logs")], str(tmp_path / "sitl.log"), cwd=str(tmp_path))
     try:
         sitl.wait_text("GCS link", 30)

@@ -13,14 +13,12 @@ import time
 from pathlib import Path
 
 import pytest
-from support.sitl_support import Proc, pick_instance, stop_all
-
-from simlink.ports import endpoints
+from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints, stop_all
 
 
 def start_sitl(tmp: Path, n: int) -> Proc:
     """coax-sitl at real time, its state (./coax-state: the metadata files) and logs in `tmp`."""
-    p = Proc(["-m", "sitl_tools.sitl", "--speed", "1.0", "--instance", str(n),
+    p = Proc(["-m", "sitl_tools.sitl", "--speed", "1.0", "--instance", str(n), *gcs_port_args(n),
               "--log-dir", str(tmp / "logs")], str(tmp / "sitl.log"), cwd=str(tmp))
     p.wait_text("GCS link", 30)
     return p
@@ -31,7 +29,7 @@ def test_mavproxy_ftp_list_and_get_the_metadata(tmp_path):
     if not os.path.exists(exe):
         pytest.skip("MAVProxy not installed")
     n = pick_instance(66)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     held = tmp_path / "coax-state" / f"metadata-{ep.sysid}"
     got = {name: tmp_path / f"got-{name}" for name in ("general.json", "parameters.json.xz")}
     sitl = start_sitl(tmp_path, n)

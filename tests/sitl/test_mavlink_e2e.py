@@ -17,10 +17,9 @@ from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
-from support.sitl_support import Proc, pick_instance, wait_for
+from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints, wait_for
 
 from autopilot.geo import GeoOrigin
-from simlink.ports import endpoints
 
 M = mavutil.mavlink
 HOME = (47.397742, 8.545594, 488.0)
@@ -30,7 +29,7 @@ REPO = Path(__file__).resolve().parents[2]
 def start_sitl(tmp: Path, n: int, speed: float = 2.0, name: str = "sitl", identity: str | None = None) -> Proc:
     """coax-sitl with its state (parameters, mission) and logs in `tmp`."""
     extra = ["--identity", identity] if identity else []
-    p = Proc(["-m", "sitl_tools.sitl", "--speed", str(speed), "--instance", str(n),
+    p = Proc(["-m", "sitl_tools.sitl", "--speed", str(speed), "--instance", str(n), *gcs_port_args(n),
               "--log-dir", str(tmp / "logs"), *extra], str(tmp / f"{name}.log"), cwd=str(tmp))
     p.wait_text("GCS link", 30)
     return p
@@ -57,7 +56,7 @@ def test_mavsdk_flies_everything(tmp_path, identity):
     from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
     n = pick_instance(20)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     sitl = start_sitl(tmp_path, n, identity=identity)
     sdk = None
     try:
@@ -152,7 +151,7 @@ def test_mavsdk_health_ok_only_after_the_ekf_aligned(tmp_path):
     from mavsdk.plugins.telemetry import Telemetry
 
     n = pick_instance(24)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     sitl = start_sitl(tmp_path, n, speed=SLOW)
     sdk = None
     try:
@@ -214,7 +213,7 @@ def test_mavproxy_params_wp_load_and_back_and_mode_names(tmp_path):
     if not os.path.exists(exe):
         pytest.skip("MAVProxy not installed")
     n = pick_instance(40)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     home = tmp_path / "home"
     (home / ".pymavlink").mkdir(parents=True)
     shutil.copy(REPO / "gcs_tools" / "data" / "mavproxy_modes.json", home / ".pymavlink" / "custom_mode_map.json")
@@ -260,7 +259,7 @@ def test_mavproxy_px4_mode_names_without_a_map_file(tmp_path):
     if not os.path.exists(exe):
         pytest.skip("MAVProxy not installed")
     n = pick_instance(85)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     home = tmp_path / "home"
     home.mkdir()
     sitl = start_sitl(tmp_path, n, speed=1.0, identity="px4")
@@ -312,7 +311,7 @@ def _ack(c, cmd, *p):
 
 def test_qgc_script_refusals_and_persistence_across_restart(tmp_path):
     n = pick_instance(55)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     sitl = start_sitl(tmp_path, n, speed=1.0)
     try:
         c = _connect(ep)

@@ -14,10 +14,9 @@ import time
 
 import pytest
 from pymavlink import mavutil
-from support.sitl_support import Proc, pick_instance
+from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints
 
 from autopilot.geo import GeoOrigin
-from simlink.ports import endpoints
 
 M = mavutil.mavlink
 NAN = float("nan")
@@ -112,8 +111,8 @@ class Qgc:
 
 def _start(tmp, identity: str) -> tuple[Proc, Qgc, object]:
     n = pick_instance(70)
-    ep = endpoints(n)
-    p = Proc(["-m", "sitl_tools.sitl", "--speed", str(SPEED), "--instance", str(n), "--identity", identity,
+    ep = sitl_endpoints(n)
+    p = Proc(["-m", "sitl_tools.sitl", "--speed", str(SPEED), "--instance", str(n), *gcs_port_args(n), "--identity", identity,
               "--log-dir", str(tmp / "logs")], str(tmp / "sitl.log"), cwd=str(tmp))
     p.wait_text("GCS link", 30)
     return p, Qgc(ep.gcs_remote), ep

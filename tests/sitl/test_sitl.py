@@ -27,15 +27,15 @@ from support.sitl_support import (
     Proc,
     column,
     flight_csvs,
+    gcs_port_args,
     pick_instance,
     pid_alive,
     read_csv,
+    sitl_endpoints,
     stop_all,
     wait_for,
     without_wall,
 )
-
-from simlink.ports import endpoints
 
 # arms at 2.1 s: coax-sitl flies its EKF by default, which refuses arming until it is aligned
 # (≈ 1.5 s simulated); a flight script waits for that as a ground station does (was t=0.1)
@@ -58,14 +58,14 @@ def _ulgs(log_dir) -> list[str]:  # oldest first
 
 
 def _sitl(tmp_path, instance, *extra, name="sitl"):
-    return Proc(["-m", "sitl_tools.sitl", "--speed", "0", "--instance", str(instance),
+    return Proc(["-m", "sitl_tools.sitl", "--speed", "0", "--instance", str(instance), *gcs_port_args(instance),
                  "--log-dir", str(tmp_path / f"logs_{name}"), *extra],
                 str(tmp_path / f"{name}.log"), cwd=str(tmp_path))
 
 
 def test_arm_takeoff_hover_land_through_the_command_interface(tmp_path):
     n = pick_instance(60)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # a ground station on 14550 + N
     gcs.bind(("127.0.0.1", ep.gcs_remote))
     gcs.settimeout(0.2)
@@ -166,7 +166,7 @@ def test_kill_restart_autopilot_while_simulator_holds_and_logs_survive_sigkill(t
     # autopilot takes over a vehicle in the air, where an EKF would have to align in flight
     # first (not what this test is about); the full state on the realistic IMU would trip the
     # frozen-measurement check on the ground (the state stands still while the noisy IMU moves)
-    ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs),
+    ap_args = ["-m", "autopilot.app", "--speed", "0", "--instance", str(n), *gcs_port_args(n), "--log-dir", str(logs),
                "--estimator", "truth", "--csv"]
     ap1 = Proc([*ap_args, "--script", "t=0.1 arm; t=0.5 takeoff 2"], str(tmp_path / "ap1.log"), cwd=str(tmp_path))
     ap2 = None
@@ -221,7 +221,7 @@ def test_compressed_csv_survives_sigkill_and_coax_gcs_reads_it(tmp_path):
     logs = tmp_path / "logs"
     sim = Proc(["-m", "vehicle_sim.server", "--speed", "0", "--instance", str(n),
                 "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
-    ap = Proc(["-m", "autopilot.app", "--speed", "0", "--instance", str(n), "--log-dir", str(logs),
+    ap = Proc(["-m", "autopilot.app", "--speed", "0", "--instance", str(n), *gcs_port_args(n), "--log-dir", str(logs),
                "--csv-gz", "--script", "t=2 arm; t=2.4 takeoff 2"],  # armed once the EKF is aligned
               str(tmp_path / "ap.log"), cwd=str(tmp_path))
 
@@ -317,7 +317,7 @@ def test_launcher_sigkill_takes_the_children_down(tmp_path):
 
 def test_taken_port_gives_one_clear_line(tmp_path):
     n = pick_instance(76)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     blocker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     blocker.bind(("127.0.0.1", ep.gcs_local))
     try:
@@ -374,7 +374,7 @@ def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
     """`--cpu N`: both children run on CPU N only (threads too) and fly a paced flight."""
     cpu = min(os.sched_getaffinity(0))
     n = pick_instance(88)
-    pr = Proc(["-m", "sitl_tools.sitl", "--speed", "1", "--cpu", str(cpu), "--instance", str(n),
+    pr = Proc(["-m", "sitl_tools.sitl", "--speed", "1", "--cpu", str(cpu), "--instance", str(n), *gcs_port_args(n),
                "--log-dir", str(tmp_path / "logs"), "--script", "t=2 arm; t=2.3 takeoff 1; t=6 quit"],  # arm once the EKF aligned
               str(tmp_path / "sitl.log"), cwd=str(tmp_path))
     try:
@@ -399,7 +399,7 @@ def test_shared_core_autopilot_started_before_the_simulator_finds_it(tmp_path):
     found no simulator, so it must announce again then, or the two wait for each other forever."""
     cpu = min(os.sched_getaffinity(0))
     n = pick_instance(92)
-    ap = Proc(["-m", "autopilot.app", "--speed", "1", "--cpu", str(cpu), "--instance", str(n),
+    ap = Proc(["-m", "autopilot.app", "--speed", "1", "--cpu", str(cpu), "--instance", str(n), *gcs_port_args(n),
                "--estimator", "truth", "--log-dir", str(tmp_path / "logs"), "--duration", "2"],
               str(tmp_path / "ap.log"), cwd=str(tmp_path))
     sim = None

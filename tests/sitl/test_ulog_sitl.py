@@ -16,10 +16,16 @@ import time
 from pathlib import Path
 
 import pytest
-from support.sitl_support import Proc, pick_instance, stop_all, wait_for
+from support.sitl_support import (
+    Proc,
+    gcs_port_args,
+    pick_instance,
+    sitl_endpoints,
+    stop_all,
+    wait_for,
+)
 
 from gcs_tools.lossy_relay import Impairment, LossyRelay
-from simlink.ports import endpoints
 
 pyulog = pytest.importorskip("pyulog")
 
@@ -33,7 +39,7 @@ def test_sigkill_in_flight_leaves_a_readable_ulog(tmp_path):
     logs = tmp_path / "logs"
     sim = Proc(["-m", "vehicle_sim.server", "--speed", "1", "--instance", str(n),
                 "--hold-after", "0.3"], str(tmp_path / "sim.log"), cwd=str(tmp_path))
-    ap = Proc(["-m", "autopilot.app", "--speed", "1", "--instance", str(n), "--no-gcs",
+    ap = Proc(["-m", "autopilot.app", "--speed", "1", "--instance", str(n), *gcs_port_args(n), "--no-gcs",
                "--log-dir", str(logs), "--script", "t=2.1 arm; t=2.5 takeoff 2"],  # once the EKF aligned
               str(tmp_path / "ap.log"), cwd=str(tmp_path))
     try:
@@ -130,13 +136,13 @@ def test_mavproxy_and_coax_gcs_download_flights(tmp_path):
     through the lossy relay (it re-asks at most 20 ranges per 0.7 s of silence: ~100 s for a
     0.7 MB log at 20 % loss; our own client through the relay: tests/mavlink/test_mavlink_logs.py)."""
     n = pick_instance(56)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     logs = tmp_path / "logs"
     home = tmp_path / "home"
     home.mkdir()
     # the first arming once the EKF (coax-sitl's default) is aligned, ≈ 1.5 s (was t=0)
     script = "t=2 arm; t=2.2 takeoff 0.5; t=5 land; t=14 arm; t=14.3 disarm"
-    sitl = Proc(["-m", "sitl_tools.sitl", "--speed", "2", "--instance", str(n),
+    sitl = Proc(["-m", "sitl_tools.sitl", "--speed", "2", "--instance", str(n), *gcs_port_args(n),
                  "--log-dir", str(logs), "--script", script],
                 str(tmp_path / "sitl.log"), cwd=str(tmp_path))
     try:

@@ -8,9 +8,8 @@ import socket
 import subprocess
 
 from gcs_tools.client import VehicleClient
-from simlink.ports import endpoints
 from sitl_tools.launcher import DEFAULT_HOME
-from support.sitl_support import PY, Proc
+from support.sitl_support import PY, Proc, gcs_port_args, sitl_endpoints
 from vehicle_sim.sim_config import load_config
 
 HOME = tuple(float(v) for v in DEFAULT_HOME.split(","))
@@ -49,13 +48,13 @@ def sitl_with_observer(d, n: int, extra: tuple[str, ...] = (), speed: float = SP
     sensors, unless `extra` options say otherwise), with a connected observer that has waited
     for the vehicle to be ready to arm (the estimator aligned) as a ground station does: yields
     (Gcs, d, the launcher); stops the launcher afterwards (the body of the module fixtures)."""
-    p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), "--speed", str(speed),
+    p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), *gcs_port_args(n), "--speed", str(speed),
               "--log-level", "WARNING", "--log-dir", str(d / "logs"), *extra], str(d / "sitl.log"),
              cwd=str(d))
     g = Gcs(n, str(d))
     # an observer beside the CLI, for waiting on the flight without a process per poll: it
     # speaks to the vehicle's GCS link port (the vehicle answers whoever speaks)
-    g.obs = VehicleClient(f"udpout:127.0.0.1:{endpoints(n).gcs_local}", endpoints(n).sysid)
+    g.obs = VehicleClient(f"udpout:127.0.0.1:{sitl_endpoints(n).gcs_local}", sitl_endpoints(n).sysid)
     # the observer is not read while a CLI process runs: a buffer large enough for that pause
     # keeps a STATUSTEXT the test waits for from being dropped on a loaded machine
     sock = getattr(g.obs.conn, "port", None)

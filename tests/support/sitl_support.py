@@ -1,4 +1,8 @@
-"""Helpers for the SITL tests: real subprocesses on 127.0.0.1, ports chosen by `--instance`."""
+"""Helpers for the SITL tests: real subprocesses on 127.0.0.1, ports chosen by `--instance`.
+
+Every instance's GCS link sends to 14550 (PX4's map, docs/mavlink.md#ports): tests running side
+by side would hear each other there, so a test's SITL sends its GCS link to a port of its own,
+``TEST_GCS_PORT + N`` (`gcs_port_args`, `sitl_endpoints`)."""
 
 from __future__ import annotations
 
@@ -14,14 +18,28 @@ from collections.abc import Callable
 
 from autopilot.loop import WALL_COLUMNS
 from gcs_tools.flight_csv import open_flight_csv
-from simlink.ports import endpoints
+from simlink.ports import Endpoints, endpoints
 
 PY = sys.executable
 WALL = WALL_COLUMNS  # wall-clock columns: differ between runs of one flight
 
 
+#: a test SITL's GCS link sends to TEST_GCS_PORT + N (outside PX4's map)
+TEST_GCS_PORT = 24550
+
+
+def sitl_endpoints(instance: int) -> Endpoints:
+    """Instance N's ports as a test starts it (`gcs_port_args`)."""
+    return endpoints(instance, gcs_port=TEST_GCS_PORT + instance)
+
+
+def gcs_port_args(instance: int) -> list[str]:
+    """The option that sends a test SITL's GCS link to its own port (coax-sitl, coax-autopilot)."""
+    return ["--gcs-port", str(TEST_GCS_PORT + instance)]
+
+
 def ports_free(instance: int) -> bool:
-    ep = endpoints(instance)
+    ep = sitl_endpoints(instance)
     for port in (ep.sim_port, ep.gcs_local, ep.api_local, ep.gcs_remote, ep.api_remote):
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:

@@ -162,8 +162,8 @@ def test_endpoints_offset_by_instance():
     assert (e0.sim_port, e0.gcs_local, e0.gcs_remote, e0.api_local, e0.api_remote, e0.sysid) == (
         4560, 18570, 14550, 14580, 14540, 1)
     assert (e3.sim_port, e3.gcs_local, e3.gcs_remote, e3.api_local, e3.api_remote, e3.sysid) == (
-        4563, 18573, 14553, 14583, 14543, 4)
-    for bad in (-1, 100, 1.5, True):
+        4563, 18573, 14550, 14583, 14543, 4)  # PX4: every GCS link sends to 14550
+    for bad in (-1, 250, 1.5, True):
         with pytest.raises(ValueError, match="instance"):
             ports.endpoints(bad)
 
