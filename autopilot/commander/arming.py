@@ -64,7 +64,8 @@ class Arming(FlightTasks):
         b = self._battery
         if math.isfinite(b) and b < g("BAT_LOW_THR"):
             out.append(f"battery low: {100 * b:.0f} % < BAT_LOW_THR {100 * g('BAT_LOW_THR'):g} %")
-        if self._gcs_seen and self._t - self._gcs_t > g("COM_DL_LOSS_T"):
+        if (self._gcs_seen and self._t - self._gcs_t > g("COM_DL_LOSS_T")
+                and int(self.params.get("NAV_DLL_ACT")) != 0):  # 0: the GCS-loss check is off
             out.append(f"GCS link lost: no GCS heartbeat for {self._t - self._gcs_t:.1f} s")
         m = self._meas
         if m is not None and finite3(m.pos):

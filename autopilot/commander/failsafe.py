@@ -93,8 +93,8 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
     FailsafeSpec(
         "gcs_loss", "GCS link lost",
         "no GCS HEARTBEAT for COM_DL_LOSS_T while armed and in the air, after a GCS was seen",
-        ("COM_DL_LOSS_T",), "NAV_DLL_ACT", "Return",
-        "a GCS HEARTBEAT arrives; the Return continues until the pilot commands another mode",
+        ("COM_DL_LOSS_T",), "NAV_DLL_ACT", "none: disabled, as PX4 (NAV_DLL_ACT = 0; set 3 for Return)",
+        "a GCS HEARTBEAT arrives; the action continues until the pilot commands another mode",
         BIT_GCS, M.MAV_SEVERITY_CRITICAL,
     ),
     FailsafeSpec(
@@ -173,7 +173,10 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
 SPECS: dict[str, FailsafeSpec] = {s.key: s for s in FAILSAFES}
 
 FAILSAFE_PARAMS: tuple[Param, ...] = (
-    param("NAV_DLL_ACT", "enum", int(Action.RETURN), description="Action on GCS link loss",
+    # 0 (disabled) as PX4: a ground station that is not always connected (one-shot coax-gcs
+    # commands, a script) would otherwise see the vehicle return between its commands
+    param("NAV_DLL_ACT", "enum", int(Action.NONE),
+          description="Action on GCS link loss (0: disabled, the row does not trigger)",
           choices=_ACT_CHOICES),
     param("COM_DL_LOSS_T", float, 10.0, 1.0, 300.0, "s", "GCS link lost after this long without a GCS HEARTBEAT"),
     param("COM_OBL_RTL_T", float, 5.0, -1.0, 600.0, "s",

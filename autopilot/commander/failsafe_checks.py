@@ -207,10 +207,12 @@ class FailsafeChecks(CommanderState):
         return None
 
     def _row_gcs_loss(self, t: float, flying: bool) -> None:
-        """Row `gcs_loss`: no GCS HEARTBEAT for COM_DL_LOSS_T in the air, once a GCS was seen."""
+        """Row `gcs_loss`: no GCS HEARTBEAT for COM_DL_LOSS_T in the air, once a GCS was seen;
+        disabled (never holds) with NAV_DLL_ACT = 0, PX4's default."""
         fs = self._fs
         since = t - self._gcs_t
-        holds = self._gcs_seen and flying and since > self._fsp["COM_DL_LOSS_T"]
+        holds = (self._gcs_seen and flying and since > self._fsp["COM_DL_LOSS_T"]
+                 and self._fsp["NAV_DLL_ACT"] != float(Action.NONE))
         if holds or fs.state["gcs_loss"].active:
             due = fs.condition("gcs_loss", t, holds, f"no GCS heartbeat for {since:.1f} s" if holds else "")
             if due is not None:

@@ -47,7 +47,7 @@ FENCE_PERIOD = 0.05  # [s] of simulated time between geofence checks of the vehi
 # parameters read every tick (failsafe rows, ground phases): a plain dict refreshed on any change
 _FS_TICK_PARAMS = ("COM_DL_LOSS_T", "COM_MEAS_TMO", "COM_MEAS_FRZ_T", "COM_MEAS_REC_T", "COM_OF_LOSS_T",
                    "COM_OBL_RTL_T", "COM_SAT_T", "BAT_LOW_THR", "BAT_CRIT_THR", "COM_SPOOLUP_T",
-                   "COM_DISARM_LAND", "COM_DISARM_PRFLT")
+                   "COM_DISARM_LAND", "COM_DISARM_PRFLT", "NAV_DLL_ACT")
 
 
 class Ground(Enum):

@@ -44,6 +44,7 @@ def test_gcs_heartbeats_stop_in_flight_return_land_disarm_at_home():
     f = Flight()
     c = f.cmdr
     c.params.set("COM_DL_LOSS_T", 3.0)
+    c.params.set("NAV_DLL_ACT", 3)  # Return (the default, as PX4, is 0: disabled)
     hb = {"on": True}
 
     def each(fl):
@@ -189,3 +190,24 @@ def test_rotor_efficiency_loss_reported_as_loss_of_control_authority():
     assert f.sim.pos[2] > 0.5  # reported in the air
     assert any(e.startswith("Failsafe: loss of control authority") for e in f.events)
     assert st.system_status == M.MAV_STATE_EMERGENCY and st.unhealthy_bits & BIT_AUTHORITY
+
+
+def test_gcs_loss_is_disabled_by_default_as_px4():
+    """NAV_DLL_ACT = 0 by default: heartbeats that stop in flight (one-shot `coax-gcs` commands)
+    neither announce a failsafe nor return, nor refuse the next arming."""
+    f = Flight()
+    c = f.cmdr
+    assert c.params.get("NAV_DLL_ACT") == 0
+    c.params.set("COM_DL_LOSS_T", 1.0)
+    hb = {"on": True}
+
+    def each(fl):
+        _heartbeats(fl, hb)
+
+    _fly_out(f, 2.0, each)
+    mode = c.mode
+    hb["on"] = False
+    f.run(4.0, each)
+    assert c.mode is mode and c.mode is not FlightMode.RETURN and c.armed
+    assert not any("GCS link lost" in e for e in f.events)
+    assert not any("GCS" in r for r in c.arming_refusals())

@@ -39,6 +39,7 @@ def test_status_pulled_at_any_tick_is_what_the_services_report_through_failsafe_
     f = Flight()
     c = f.cmdr
     c.params.set("COM_DL_LOSS_T", 2.0)
+    c.params.set("NAV_DLL_ACT", 3)  # Return (the default, as PX4, is 0: disabled)
     src = CoreSnapshotSource(f.ap, c, DEFAULT_HOME)
     stats = {"ticks": 0, "distinct": set(), "events": [], "served": []}
     hb = {"on": True}
