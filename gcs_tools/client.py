@@ -625,6 +625,7 @@ class VehicleClient:
 
     def param_get(self, name: str, timeout: float = 3.0) -> float:
         nid = name.upper()
+        self.drain()  # a PARAM_VALUE still in the socket from before is not the answer
         for _ in range(3):
             self.send(M.MAVLink_param_request_read_message(*self.target, nid.encode(), -1))
             try:
