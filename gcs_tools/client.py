@@ -42,6 +42,9 @@ log = logging.getLogger(__name__)
 M = mavlink
 
 DEFAULT_CONNECT = "udpin:0.0.0.0:14550"
+#: command tries and the wait for each one's COMMAND_ACK [s] (`VehicleClient.command` says why)
+COMMAND_TRIES = 10
+COMMAND_ACK_TIMEOUT_S = 0.7
 GCS_SYSID, GCS_COMPID = 255, 190  # what QGroundControl uses
 SIM_COMPID = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191: the simulator (see gcs_tools.cli.disturb)
 MISSION_TIMEOUT_S = 1.5
@@ -494,23 +497,35 @@ class VehicleClient:
     # ------------------------------------------------------------------ commands
     def command(self, cmd: int, *params: float, use_int: bool = False, frame: int = 0,
                 x: int = 0, y: int = 0, target: tuple[int, int] | None = None,
-                retries: int = 3, ack_timeout: float = 1.0, check: bool = True) -> int:
+                retries: int = COMMAND_TRIES, ack_timeout: float = COMMAND_ACK_TIMEOUT_S,
+                check: bool = True, done: Callable[[Telemetry], bool] | None = None) -> int:
         """Send a command, wait for its COMMAND_ACK (retrying), return the MAV_RESULT.
 
-        With `check`, anything but ACCEPTED raises CommandError with the result and the reason."""
+        Retries (COMMAND_TRIES × COMMAND_ACK_TIMEOUT_S): at 20 % loss each way a try fails 36 %
+        of the time, so 3 tries lost 1 command in 21; 10 lose about 4 in 100 000. An ACK counts
+        only if it answers this command from our target (sysid filtered in `pump`, component
+        and command id here). `done`: the command's effect as telemetry shows it (armed, the
+        mode); checked before every resend, so a command whose ACK was lost but which acted is
+        not sent again (a second take-off or arm never reaches the vehicle once it shows the
+        first). With `check`, anything but ACCEPTED raises CommandError with the result and
+        the reason."""
         ts, tc = target if target is not None else self.target
         p = [float(v) for v in params] + [0.0] * (7 - len(params))
         since = time.monotonic()
         name = cmd_name(cmd)
+        result = None
         for attempt in range(retries):
+            if attempt and done is not None and done(self.tm):
+                log.info("%s: no ACK, but the vehicle shows it done; not sent again", name)
+                result = M.MAV_RESULT_ACCEPTED
+                break
             if use_int:
                 msg = M.MAVLink_command_int_message(ts, tc, frame, cmd, 0, 0, p[0], p[1], p[2],
                                                     p[3], x, y, p[6])
             else:
-                msg = M.MAVLink_command_long_message(ts, tc, cmd, attempt, *p)
+                msg = M.MAVLink_command_long_message(ts, tc, cmd, min(attempt, 255), *p)
             self.send(msg)
             end = time.monotonic() + ack_timeout
-            result = None
             while time.monotonic() < end:
                 for m in self.pump(min(0.05, max(end - time.monotonic(), 0.0))):
                     if (m.get_type() == "COMMAND_ACK" and m.command == cmd
@@ -524,8 +539,11 @@ class VehicleClient:
                     break
             if result is not None:
                 break
-        else:
-            raise CommandError(f"{name}: no COMMAND_ACK after {retries} tries", None)
+        if result is None:
+            if done is not None and done(self.tm):
+                result = M.MAV_RESULT_ACCEPTED
+            else:
+                raise CommandError(f"{name}: no COMMAND_ACK after {retries} tries", None)
         if check and result != M.MAV_RESULT_ACCEPTED:
             reason = self._reason(since, name.split("_")[-1])
             rname = enum_name("MAV_RESULT", result, "MAV_RESULT_")
@@ -534,31 +552,42 @@ class VehicleClient:
         return result
 
     def arm(self, force: bool = False) -> None:
-        self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196 if force else 0)
+        self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196 if force else 0,
+                     done=lambda tm: tm.armed)
 
     def disarm(self, force: bool = False) -> None:
-        self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196 if force else 0)
+        self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196 if force else 0,
+                     done=lambda tm: not tm.armed)
 
     def takeoff(self, alt_rel: float | None = None) -> None:
-        """NAV_TAKEOFF as COMMAND_INT in GLOBAL_RELATIVE_ALT_INT: altitude above home, unambiguous."""
+        """NAV_TAKEOFF as COMMAND_INT in GLOBAL_RELATIVE_ALT_INT: altitude above home, unambiguous.
+        Not resent once the vehicle shows Takeoff mode (when it did not already before)."""
         nan = math.nan
+        before = self.tm.mode
         self.command(M.MAV_CMD_NAV_TAKEOFF, nan, nan, nan, nan, nan, nan,
                      nan if alt_rel is None else alt_rel, use_int=True,
-                     frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+                     frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                     done=lambda tm: before != "Takeoff" and tm.mode == "Takeoff")
 
     def land(self) -> None:
         nan = math.nan
-        self.command(M.MAV_CMD_NAV_LAND, nan, nan, nan, nan, nan, nan, nan)
+        before = self.tm.mode
+        self.command(M.MAV_CMD_NAV_LAND, nan, nan, nan, nan, nan, nan, nan,
+                     done=lambda tm: before != "Land" and tm.mode == "Land")
 
     def rtl(self) -> None:
-        self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+        before = self.tm.mode
+        self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+                     done=lambda tm: before != "Return" and tm.mode == "Return")
 
     def set_mode(self, mode: FlightMode | str) -> None:
         """DO_SET_MODE with PX4's main/sub mode numbers (as MAVSDK)."""
         if isinstance(mode, str):
             mode = mode_id(mode)
         mid = MODE_IDS[mode]
-        self.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mid.main, mid.sub)
+        want = mode.value
+        self.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mid.main, mid.sub,
+                     done=lambda tm: tm.mode == want)
 
     def hold(self) -> None:
         self.set_mode(FlightMode.HOLD)
@@ -591,7 +620,9 @@ class VehicleClient:
         self.goto_global(lat, lon, alt_rel, yaw_ned)
 
     def mission_start(self) -> None:
-        self.command(M.MAV_CMD_MISSION_START, 0, 0)
+        before = self.tm.mode
+        self.command(M.MAV_CMD_MISSION_START, 0, 0,
+                     done=lambda tm: before != "Mission" and tm.mode == "Mission")
 
     # ------------------------------------------------------------------ parameters
     def param_list(self, timeout: float | None = None) -> dict[str, float]:

@@ -267,8 +267,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The relay's options (shared by ``python -m gcs_tools.lossy_relay`` and ``coax-gcs relay``)."""
     p.add_argument("--listen", default="127.0.0.1:14551",
                    help="where ground stations send (default 127.0.0.1:14551)")
-    p.add_argument("--target", default="127.0.0.1:18570",
-                   help="the vehicle's MAVLink port (default 127.0.0.1:18570, the GCS link)")
+    p.add_argument("--target", default=None,
+                   help="the vehicle's MAVLink port (default 127.0.0.1:18570 + instance, the GCS "
+                        "link of SITL instance N; coax-gcs relay --instance N)")
     p.add_argument("--loss", type=float, default=0.2, help="drop probability, both ways (0..1)")
     p.add_argument("--dup", type=float, default=0.0, help="duplicate probability (0..1)")
     p.add_argument("--reorder", type=float, default=0.0, help="reorder probability (0..1)")
@@ -286,7 +287,15 @@ def relay_from_args(a: argparse.Namespace) -> LossyRelay:
         return Impairment(loss=a.loss if loss is None else loss, dup=a.dup, reorder=a.reorder,
                           delay_s=a.delay_ms * 1e-3, jitter_s=a.jitter_ms * 1e-3)
 
-    return LossyRelay(_addr(a.target, "--target"), imp(a.up_loss), imp(a.down_loss),
+    target = a.target
+    if target is None:  # the GCS link's bound port of --instance N (coax-gcs relay has it)
+        from simlink.ports import LOCALHOST, endpoints
+
+        try:
+            target = f"{LOCALHOST}:{endpoints(getattr(a, 'instance', 0)).gcs_local}"
+        except ValueError as e:
+            raise RelayError(str(e)) from None
+    return LossyRelay(_addr(target, "--target"), imp(a.up_loss), imp(a.down_loss),
                       listen=_addr(a.listen, "--listen"), seed=a.seed)
 
 

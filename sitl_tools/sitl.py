@@ -18,6 +18,7 @@ import argparse
 import sys
 from collections.abc import Callable
 
+from gcs_tools.cli.common import OneLineParser
 from sitl_tools.demo import add_demo_arguments, run_demo
 from sitl_tools.launcher import DEFAULT_HOME, add_start_arguments, cmd_start
 from sitl_tools.reproduce import add_reproduce_arguments, cmd_reproduce
@@ -42,13 +43,14 @@ SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="coax-sitl", description=__doc__.split("\n")[0],
         epilog="Plain `coax-sitl [options]` is `coax-sitl start [options]` "
                "(see `coax-sitl start --help`).")
     p.add_argument("--version", action="store_true",
                    help="print the version and which build runs (compiled or pure Python), then exit")
-    sub = p.add_subparsers(dest="command", metavar="{" + ",".join(SUBCOMMANDS) + "}")
+    sub = p.add_subparsers(dest="command", metavar="{" + ",".join(SUBCOMMANDS) + "}",
+                           parser_class=OneLineParser)
     for name, (help_, add, _run) in SUBCOMMANDS.items():
         add(sub.add_parser(name, help=help_))
     return p

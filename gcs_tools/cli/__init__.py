@@ -26,7 +26,7 @@ import os
 import sys
 
 from gcs_tools import lossy_relay, missionfiles
-from gcs_tools.cli.common import PROG, CliError, _client, _fmt3, _print_json
+from gcs_tools.cli.common import PROG, CliError, OneLineParser, _client, _fmt3, _print_json
 from gcs_tools.cli.disturb import FAILURE_TYPES, _failure_selector, _sim, cmd_disturb, failure_sends
 from gcs_tools.cli.logs import _csv_duration, cmd_log
 from gcs_tools.cli.mission import cmd_fly, cmd_mission
@@ -82,11 +82,12 @@ def cmd_relay(a) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0],
+    p = OneLineParser(prog=PROG, description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n".join(__doc__.split("\n")[4:]))
     _common(p, False)
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True,
+                           parser_class=OneLineParser)
 
     def add(name: str, fn, help_: str, json_: bool = False) -> argparse.ArgumentParser:
         sp = sub.add_parser(name, help=help_, description=help_)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from typing import NoReturn
 
 from gcs_tools.client import GcsError, VehicleClient
 
@@ -13,6 +14,14 @@ PROG = "coax-gcs"
 
 class CliError(RuntimeError):
     """A failure to report as one line."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argparse parser whose usage errors are one line, as every other error of the CLI
+    (argparse prints the whole usage first: 6 to 15 lines); exit code 2 as argparse's."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _fmt3(v, unit: str = "", nd: int = 2) -> str:

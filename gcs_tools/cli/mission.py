@@ -43,6 +43,10 @@ def cmd_mission(a) -> int:
             c.mission_clear()
             print("mission cleared")
         elif a.action == "start":
+            c.pump(0.3)
+            if not c.tm.armed:  # PX4 would switch to Mission mode on the ground: nothing flies
+                raise CliError("mission start: the vehicle is disarmed, nothing would fly; arm "
+                               "first (coax-gcs arm), or coax-gcs fly FILE (arms, takes off, flies)")
             c.mission_start()
             print("mission started")
         elif a.action == "status":
