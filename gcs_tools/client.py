@@ -505,17 +505,23 @@ class VehicleClient:
         of the time, so 3 tries lost 1 command in 21; 10 lose about 4 in 100 000. An ACK counts
         only if it answers this command from our target (sysid filtered in `pump`, component
         and command id here). `done`: the command's effect as telemetry shows it (armed, the
-        mode); checked before every resend, so a command whose ACK was lost but which acted is
-        not sent again (a second take-off or arm never reaches the vehicle once it shows the
-        first). With `check`, anything but ACCEPTED raises CommandError with the result and
+        mode); checked before every resend, on a HEARTBEAT received after the first send only
+        (the one before may predate the previous command's effect: an arm's ACK, then a
+        disarm whose ACK is lost, would find the old "disarmed"), so a command whose ACK was
+        lost but which acted is not sent again (a second take-off or arm never reaches the
+        vehicle once it shows the first). With `check`, anything but ACCEPTED raises CommandError with the result and
         the reason."""
         ts, tc = target if target is not None else self.target
         p = [float(v) for v in params] + [0.0] * (7 - len(params))
         since = time.monotonic()
         name = cmd_name(cmd)
         result = None
+
+        def shows_done() -> bool:
+            return done is not None and self.tm.heartbeat_t > since and done(self.tm)
+
         for attempt in range(retries):
-            if attempt and done is not None and done(self.tm):
+            if attempt and shows_done():
                 log.info("%s: no ACK, but the vehicle shows it done; not sent again", name)
                 result = M.MAV_RESULT_ACCEPTED
                 break
@@ -540,7 +546,7 @@ class VehicleClient:
             if result is not None:
                 break
         if result is None:
-            if done is not None and done(self.tm):
+            if shows_done():
                 result = M.MAV_RESULT_ACCEPTED
             else:
                 raise CommandError(f"{name}: no COMMAND_ACK after {retries} tries", None)
