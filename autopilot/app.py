@@ -336,7 +336,9 @@ def main(argv: list[str] | None = None) -> int:
             gcs = GcsServices(ep, parts, home, state_dir=args.state_dir, extra=args.mavlink,
                               tap=flog.tap, signing_key=key,
                               signing_trusted=args.signing_trusted, log_dir=args.log_dir,
-                              identity=args.identity)
+                              identity=args.identity,
+                              sim_addr=(args.sim_host, args.sim_port if args.sim_port is not None
+                                        else ep.sim_port))
             gcs.services.text.listeners.append(flog.statustext)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,

@@ -40,13 +40,24 @@ from __future__ import annotations
 import logging
 import math
 
+# the type numbers are the link's contract (simlink.failure_link): the autopilot sends them too
+from simlink.failure_link import (
+    CLEAR,
+    GPS_DEGRADE,
+    GPS_LOSS,
+    MEAS_BIAS,
+    MEAS_DROPOUT,  # noqa: F401  (re-exported: the tests name them here)
+    MEAS_FROZEN,  # noqa: F401
+    MEAS_NOISE,
+    ROTOR_EFFICIENCY,
+    SERVO_SLOW,
+    SERVO_STUCK,
+)
 from simlink.frames import vec_flip
 from vehicle_sim.schema import ConfigError
 
 log = logging.getLogger(__name__)
 
-(CLEAR, ROTOR_EFFICIENCY, SERVO_STUCK, SERVO_SLOW, MEAS_DROPOUT, MEAS_FROZEN, MEAS_BIAS, MEAS_NOISE,
- GPS_LOSS, GPS_DEGRADE) = range(10)
 #: param1 → `vehicle_sim.failures` type (index 0 is the clear command)
 TYPE_OF_KIND = ("clear", "rotor_efficiency", "servo_stuck", "servo_slow", "meas_dropout",
                 "meas_frozen", "meas_bias", "meas_noise", "gps_loss", "gps_degrade")

@@ -46,6 +46,10 @@ COMMANDER_PARAMS: tuple[Param, ...] = (
     param("COM_ARM_TILT", float, 0.35, 0.02, 1.5, "rad", "Arming refused if roll or pitch is larger"),
     param("COM_MEAS_TMO", float, 0.1, 0.005, 10.0, "s", "Arming refused if the measurement is older"),
     param("COM_OF_LOSS_T", float, 0.5, 0.05, 60.0, "s", "Offboard setpoint stream timeout"),
+    param("SYS_FAILURE_EN", "enum", 0, unit="",
+          description="Failure injection over MAVLink (MAV_CMD_INJECT_FAILURE, into the simulator): "
+                      "0 disabled, refused with DENIED (PX4's default), 1 enabled",
+          choices={0: "Disabled", 1: "Enabled"}),
     param("COM_OBL_ACT", "enum", OBL_HOLD, unit="", description="Action on offboard loss",
           choices={OBL_HOLD: "Hold", OBL_LAND: "Land", OBL_RETURN: "Return"}),
     # land detector

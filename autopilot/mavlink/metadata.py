@@ -14,7 +14,7 @@ except where QGroundControl is stricter: the parameter file's ``version`` is 1 (
 any other; the schema's newest revision asks for ≥ 2). The parameter file is served
 xz-compressed (the schema allows ``.xz``); its ``fileCrc`` is that of the JSON text before
 compression, as PX4 computes it. Every value travels as REAL32 (params.py), so every ``type``
-is ``Float``; integers, enums and booleans get ``decimalPlaces`` 0 and ``values``.
+is ``Float`` but those of ``params.INT32_WIRE`` (``Int32``); integers, enums and booleans get ``decimalPlaces`` 0 and ``values``.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from .component_messages import (
     ComponentMetadataMessage,
 )
 from .ftp_files import ServedRoot
+from .params import INT32_WIRE
 from .telemetry import TelemetryService
 
 ROOT_NAME = "metadata"
@@ -83,7 +84,7 @@ def parameter_entry(p: Param) -> dict:
     """One parameter as the component-metadata schema describes it."""
     group = GROUPS.get(p.name.split("_", 1)[0], p.name.split("_", 1)[0])
     unit = f" {p.unit}" if p.unit else ""
-    e: dict = {"name": p.name, "type": "Float", "shortDesc": p.description,
+    e: dict = {"name": p.name, "type": "Int32" if p.name in INT32_WIRE else "Float", "shortDesc": p.description,
                "longDesc": f"{p.description}. Allowed: {p.range_text()}{unit}; default "
                            f"{float(p.default):g}{unit}. (docs/parameters.md)",
                "default": float(p.default), "group": group,

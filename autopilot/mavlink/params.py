@@ -2,7 +2,11 @@
 
 Why everything is REAL32: QGroundControl and MAVSDK decode integer parameters bytewise while
 MAVProxy casts them; declaring every value MAV_PARAM_TYPE_REAL32 (an int param 3 is sent as 3.0)
-is read the same way by all three (docs/mavlink.md). Indices are the registry's definition
+is read the same way by all three (docs/mavlink.md). The exception, `INT32_WIRE`, is what a ground
+station's own code sets as an integer: MAVSDK's ``set_param_int`` refuses a REAL32 answer
+(WRONG_TYPE), and MAVSDK-Python's failure-injection example sets SYS_FAILURE_EN so, as PX4's
+INT32; those are sent INT32, bytewise (the PARAM_ENCODE_BYTEWISE capability). A PARAM_SET of
+any integer type is decoded bytewise. Indices are the registry's definition
 order, so a ground station can re-request a missing one by index.
 
 A list request is streamed a few values per poll (bounded work per control tick). A set outside
@@ -17,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
+import struct
 import threading
 from collections import deque
 from pathlib import Path
@@ -35,6 +40,26 @@ from .storage import CorruptFile, quarantine, remove_stale_temps, write_atomic
 log = logging.getLogger(__name__)
 
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
+INT32 = mavlink.MAV_PARAM_TYPE_INT32
+#: parameters sent as INT32 (module doc): PX4's integer parameters MAVSDK sets with set_param_int
+INT32_WIRE = frozenset({"SYS_FAILURE_EN"})
+#: integer MAV_PARAM_TYPE → struct format of its bytes in param_value (bytewise encoding)
+_BYTEWISE = {mavlink.MAV_PARAM_TYPE_UINT8: "<B3x", mavlink.MAV_PARAM_TYPE_INT8: "<b3x",
+             mavlink.MAV_PARAM_TYPE_UINT16: "<H2x", mavlink.MAV_PARAM_TYPE_INT16: "<h2x",
+             mavlink.MAV_PARAM_TYPE_UINT32: "<I", INT32: "<i"}
+
+
+def decode_bytewise(value: float, param_type: int) -> float:
+    """param_value as sent by a bytewise ground station: an integer type's bytes in the float."""
+    fmt = _BYTEWISE.get(param_type)
+    if fmt is None:
+        return value
+    return float(struct.unpack(fmt, struct.pack("<f", value))[0])
+
+
+def encode_int32(value: float) -> float:
+    """An integer value as INT32 bytewise (the float whose bytes are the int32's)."""
+    return struct.unpack("<f", struct.pack("<i", int(value)))[0]
 #: single-value answers queued at most (reads, echoes, change broadcasts)
 MAX_PENDING = 512
 
@@ -166,10 +191,12 @@ class ParamService:
     # ------------------------------------------------------------------ encoding
     def value_msg(self, index: int):
         p = self.registry.by_index(index)
+        v = self.registry.get_float(p.name)
+        int_wire = p.name in INT32_WIRE
         return mavlink.MAVLink_param_value_message(
             p.name.encode("ascii"),
-            self.registry.get_float(p.name),
-            REAL32,
+            encode_int32(v) if int_wire else v,
+            INT32 if int_wire else REAL32,
             len(self.registry),
             index,
         )
@@ -202,7 +229,7 @@ class ParamService:
             self.text.warning(f"Param set refused: unknown parameter {name!r}")
             return
         idx = self.registry.index_of(name)
-        value = msg.param_value
+        value = decode_bytewise(msg.param_value, msg.param_type)
         try:
             if not math.isfinite(value):
                 rng = self.registry.spec(name).range_text()
@@ -219,6 +246,10 @@ class ParamService:
             return
         if new != old:
             self.saver.request()  # the change itself is broadcast to everyone by _changed
+            if name in INT32_WIRE:
+                # a second copy to the asker: MAVSDK takes the first as its set's answer and
+                # tells its subscribers (the failure plugin's SYS_FAILURE_EN) only of another
+                self._pending_one.append((link, peer, idx))
         else:
             self._pending_one.append((link, peer, idx))
 

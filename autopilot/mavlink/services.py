@@ -27,6 +27,7 @@ from autopilot.params import ParamRegistry
 
 from .actions import ActionService
 from .commands import CommandService
+from .failure_inject import FailureInjectService
 from .ftp import FtpService
 from .ftp_files import ServedRoot
 from .identity import IdentityService
@@ -118,6 +119,7 @@ class MavlinkServices:
         ftp_roots: Sequence[ServedRoot] = (),
         metadata_dir: Path | None = None,
         log_dir: Path | str | None = None,
+        sim_addr: tuple[str, int] | None = None,
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -165,6 +167,8 @@ class MavlinkServices:
         self.ftp = FtpService(self.out, [self.metadata.root, *ftp_roots])
         # log download of the flights' .ulg (logs.py)
         self.logs = LogService(log_dir, self.out, self.text, lambda: self.telemetry.snapshot.armed)
+        # MAV_CMD_INJECT_FAILURE, relayed to the simulator at `sim_addr` (failure_inject.py)
+        self.failures = FailureInjectService(self.commands, registry, self.text, sim_addr, sysid, clock)
         self._add_streams()
         self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
         for svc in (
@@ -256,6 +260,7 @@ class MavlinkServices:
         self.params.poll()
         self.ftp.poll(now)
         self.logs.poll()
+        self.failures.poll()
         self.text.poll()
         if int(now) != int(getattr(self, "_last_expire", -1.0)):
             self._last_expire = now
@@ -373,5 +378,6 @@ class MavlinkServices:
         if self._writer is not None:
             self._writer.close()
         self.logs.close()
+        self.failures.close()
         for link in self.links:
             link.close()

@@ -81,6 +81,7 @@ class GcsServices:
         signing_trusted: Sequence[str] = (),
         log_dir: str | Path | None = None,
         identity: str | None = None,
+        sim_addr: tuple[str, int] | None = None,
     ) -> None:
         commander, registry = parts.commander, parts.registry
         if not isinstance(commander, Commander) or registry is None:
@@ -116,6 +117,7 @@ class GcsServices:
             thrust_max=thrust_max(parts.airframe),
             tap=tap,
             log_dir=log_dir,
+            sim_addr=sim_addr if sim_addr is not None else (LOCALHOST, ep.sim_port),
         )
         if identity is not None:  # `--identity`: as a PARAM_SET of MAV_IDENTITY (stored)
             registry.set("MAV_IDENTITY", identity)

@@ -19,6 +19,7 @@ from autopilot.mavlink.component_messages import (
     MAVLINK_MSG_ID_COMPONENT_METADATA,
 )
 from autopilot.mavlink.metadata import crc32_mavlink
+from autopilot.mavlink.params import INT32_WIRE
 from autopilot.params import ParamType
 
 # The schemas' rules (mavlink/component_metadata/general.schema.json, parameter.schema.json):
@@ -108,7 +109,8 @@ def test_qgc_reads_the_parameter_metadata(vehicle, tmp_path):
     assert list(entries) == registry.names()  # every parameter, in index order, once
     for p in registry:
         e = entries[p.name]
-        assert e["type"] == "Float"  # every value travels as REAL32
+        # the type it travels as: REAL32, but PX4's INT32 ones MAVSDK sets as integers
+        assert e["type"] == ("Int32" if p.name in INT32_WIRE else "Float")
         assert e["default"] == pytest.approx(float(p.default))
         assert e["shortDesc"] == p.description and p.description in e["longDesc"]
         assert e.get("units", "") == p.unit

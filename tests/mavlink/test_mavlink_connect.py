@@ -9,6 +9,7 @@ from support.mavlink_harness import M, connect
 
 from autopilot.geo import GeoOrigin
 from autopilot.mavlink.identity import CAPABILITIES, PX4_DIALECT, SW_VERSION
+from autopilot.mavlink.params import INT32_WIRE
 
 
 @pytest.fixture
@@ -79,7 +80,8 @@ def test_qgc_connect_sequence_gets_every_answer(vehicle):
     ack = c.command_long(M.MAV_CMD_REQUEST_MESSAGE, 396)  # COMPONENT_INFORMATION_BASIC
     assert ack.result == M.MAV_RESULT_UNSUPPORTED
 
-    # 4. all parameters, consistent count and 0-based indices, all REAL32
+    # 4. all parameters, consistent count and 0-based indices, REAL32 but PX4's INT32 ones
+    #    MAVSDK sets as integers (params.INT32_WIRE)
     c.send(M.MAVLink_param_request_list_message(1, 1))
     first = c.recv("PARAM_VALUE", 3)
     n = first.param_count
@@ -89,7 +91,10 @@ def test_qgc_connect_sequence_gets_every_answer(vehicle):
         assert m is not None, f"only {len(got)} of {n} parameters arrived"
         got[m.param_index] = m
     assert sorted(got) == list(range(n))
-    assert all(m.param_type == M.MAV_PARAM_TYPE_REAL32 and m.param_count == n for m in got.values())
+    assert all(m.param_type == (M.MAV_PARAM_TYPE_INT32 if m.param_id in INT32_WIRE
+                                else M.MAV_PARAM_TYPE_REAL32) and m.param_count == n
+               for m in got.values())
+    assert INT32_WIRE <= {m.param_id for m in got.values()}
     assert len({m.param_id for m in got.values()}) == n
     assert n == len(v.parts.registry)
 

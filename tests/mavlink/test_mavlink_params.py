@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import pytest
 from support.mavlink_harness import M, connect
+
+from autopilot.mavlink.params import INT32_WIRE
 
 REAL32 = M.MAV_PARAM_TYPE_REAL32
 
@@ -24,13 +27,37 @@ def test_read_by_name_and_index(vehicle):
     c.send(M.MAVLink_param_request_read_message(1, 1, b"", m.param_index))
     assert c.recv("PARAM_VALUE", 2, _is("MIS_TAKEOFF_ALT")).param_index == m.param_index
     # an int parameter is sent as its value in REAL32
-    name = next(p.name for p in reg if p.type.value in ("int", "bool", "enum"))
+    name = next(p.name for p in reg if p.type.value in ("int", "bool", "enum")
+                and p.name not in INT32_WIRE)
     c.send(M.MAVLink_param_request_read_message(1, 1, name.encode(), -1))
     iv = c.recv("PARAM_VALUE", 2, _is(name))
     assert iv.param_type == REAL32 and iv.param_value == float(reg.get(name))
     # unknown name: no PARAM_VALUE, a STATUSTEXT
     c.send(M.MAVLink_param_request_read_message(1, 1, b"NO_SUCH_PARAM", -1))
     assert c.recv_text(lambda t: "NO_SUCH_PARAM" in t, 2) is not None
+
+
+def _bytewise(v: int) -> float:
+    return struct.unpack("<f", struct.pack("<i", v))[0]
+
+
+def test_int32_set_as_mavsdk_sets_it(vehicle):
+    """MAVSDK's set_param_int: PARAM_SET INT32 with the int's bytes in the float. Decoded
+    bytewise for any parameter; SYS_FAILURE_EN (PX4's INT32) answered INT32, twice to the
+    asker (MAVSDK's subscribers hear only the second); an out-of-range int refused."""
+    v, c = vehicle
+    reg = v.parts.registry
+    c.send(M.MAVLink_param_set_message(1, 1, b"SYS_FAILURE_EN", _bytewise(1), M.MAV_PARAM_TYPE_INT32))
+    got = c.collect("PARAM_VALUE", 1.0, _is("SYS_FAILURE_EN"))
+    assert reg.get("SYS_FAILURE_EN") == 1 and len(got) == 2
+    assert all(m.param_type == M.MAV_PARAM_TYPE_INT32 and m.param_value == _bytewise(1) for m in got)
+    c.send(M.MAVLink_param_set_message(1, 1, b"SYS_FAILURE_EN", _bytewise(7), M.MAV_PARAM_TYPE_INT32))
+    assert c.recv("PARAM_VALUE", 2, _is("SYS_FAILURE_EN")).param_value == _bytewise(1)
+    assert reg.get("SYS_FAILURE_EN") == 1
+    # an integer PARAM_SET of a REAL32 parameter: its value, not the float of its bytes
+    c.send(M.MAVLink_param_set_message(1, 1, b"MIS_TAKEOFF_ALT", _bytewise(3), M.MAV_PARAM_TYPE_INT32))
+    assert c.recv("PARAM_VALUE", 2, _is("MIS_TAKEOFF_ALT")).param_value == 3.0
+    assert reg.get("MIS_TAKEOFF_ALT") == 3.0
 
 
 def test_set_in_range_and_refused_out_of_range(vehicle):

@@ -1,0 +1,15 @@
+"""The simulator component's "inject failure" command, as both ends of the link know it: the
+command number, the component and the failure types (param1). The simulator implements it
+(`vehicle_sim.failure_command`, where the parameters are described); `coax-gcs disturb failure`
+and the autopilot's MAV_CMD_INJECT_FAILURE (`autopilot.mavlink.failure_inject`) send it: one
+mechanism for both.
+"""
+
+from __future__ import annotations
+
+SIM_COMPID = 191  # MAV_COMP_ID_ONBOARD_COMPUTER: the simulator's component on its port
+FAILURE_COMMAND = 31011  # MAV_CMD_USER_2
+
+# param1 of the command: 0 clears (param3: the type to clear), 1..9 inject
+(CLEAR, ROTOR_EFFICIENCY, SERVO_STUCK, SERVO_SLOW, MEAS_DROPOUT, MEAS_FROZEN, MEAS_BIAS, MEAS_NOISE,
+ GPS_LOSS, GPS_DEGRADE) = range(10)

@@ -1,0 +1,164 @@
+"""MAV_CMD_INJECT_FAILURE the PX4 way against `coax-sitl` (two processes, real UDP): refused
+with DENIED while SYS_FAILURE_EN = 0, SYS_FAILURE_EN set as MAVSDK sets it (PARAM_SET INT32,
+bytewise), each supported unit × type carried out by the simulator and FAILURE_TYPE_OK
+restoring it, bad input refused with PX4's codes and nothing injected, GPS off in flight
+answered by the failsafe. Then the same flow with MAVSDK itself (the failure_injection example's
+calls), skipped when it is not installed."""
+
+from __future__ import annotations
+
+import struct
+import time
+
+import pytest
+from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints, wait_for
+
+from gcs_tools.client import VehicleClient
+
+from pymavlink.dialects.v20 import development as M  # isort: skip
+
+NAN = float("nan")
+GPS, BARO, MOTOR, SERVO = (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_UNIT_SENSOR_BARO,
+                           M.FAILURE_UNIT_SYSTEM_MOTOR, M.FAILURE_UNIT_SYSTEM_SERVO)
+OK, OFF, STUCK, WRONG = (M.FAILURE_TYPE_OK, M.FAILURE_TYPE_OFF, M.FAILURE_TYPE_STUCK,
+                         M.FAILURE_TYPE_WRONG)
+
+
+@pytest.fixture(scope="module")
+def sitl(tmp_path_factory):
+    d = tmp_path_factory.mktemp("failure_inject")
+    n = pick_instance(90)
+    p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), *gcs_port_args(n), "--speed", "2",
+              "--log-level", "WARNING", "--log-dir", str(d / "logs")], str(d / "sitl.log"), cwd=str(d))
+    ep = sitl_endpoints(n)
+    c = VehicleClient(f"udpout:127.0.0.1:{ep.api_local}", ep.sysid, timeout=10)
+    try:
+        c.connect(60.0)
+        yield c, p, ep
+    finally:
+        c.close()
+        p.signal(15)
+        try:
+            p.wait(15)
+        finally:
+            p.kill()
+
+
+def inject(c: VehicleClient, unit: float, typ: float, instance: float = 0.0):
+    """What MAVSDK's failure.inject sends: COMMAND_LONG to the autopilot, param1..3; the
+    MAV_RESULT and every STATUSTEXT of the next second (the simulator's answer follows)."""
+    since = time.monotonic()
+    r = c.command(M.MAV_CMD_INJECT_FAILURE, unit, typ, instance, check=False)
+    c.pump(1.0)
+    return r, " | ".join(c.recent_text(since, M.MAV_SEVERITY_DEBUG))
+
+
+def set_int_as_mavsdk(c: VehicleClient, name: str, value: int) -> tuple[int, int]:
+    """PARAM_SET as MAVSDK's set_param_int: MAV_PARAM_TYPE_INT32, the int's bytes in the float;
+    returns the answering PARAM_VALUE's (type, value decoded bytewise)."""
+    f = struct.unpack("<f", struct.pack("<i", value))[0]
+    c.send(M.MAVLink_param_set_message(c.target[0], c.target[1], name.encode(), f,
+                                       M.MAV_PARAM_TYPE_INT32))
+    end = time.monotonic() + 3
+    while time.monotonic() < end:
+        for m in c.pump(0.05):
+            if m.get_type() == "PARAM_VALUE" and m.param_id == name:
+                return m.param_type, struct.unpack("<i", struct.pack("<f", m.param_value))[0]
+    raise AssertionError(f"no PARAM_VALUE {name}")
+
+
+def test_inject_failure_px4_semantics(sitl):
+    c, p, ep = sitl
+    c.wait_ready_to_arm(60.0)
+    # disabled (the default): DENIED, said, and nothing reaches the simulator
+    r, text = inject(c, GPS, OFF)
+    assert r == M.MAV_RESULT_DENIED and "SYS_FAILURE_EN = 0" in text
+    assert "failure injected at" not in p.text()
+
+    assert set_int_as_mavsdk(c, "SYS_FAILURE_EN", 1) == (M.MAV_PARAM_TYPE_INT32, 1)
+
+    # bad input: PX4's codes, a STATUSTEXT, nothing injected
+    for args, code, needle in (
+        ((BARO, OFF), M.MAV_RESULT_UNSUPPORTED, "sensor_baro off is not simulated"),
+        ((GPS, M.FAILURE_TYPE_GARBAGE), M.MAV_RESULT_UNSUPPORTED, "sensor_gps garbage is not"),
+        ((77, OFF), M.MAV_RESULT_UNSUPPORTED, "77 off is not simulated"),
+        ((MOTOR, OFF, 3), M.MAV_RESULT_DENIED, "motor instance 3"),
+        ((SERVO, STUCK, 7), M.MAV_RESULT_DENIED, "servo instance 7"),
+        ((GPS + 0.5, OFF), M.MAV_RESULT_DENIED, "param1 failure unit 4.5 must be an integer"),
+        ((GPS, -1), M.MAV_RESULT_DENIED, "param2 failure type -1"),
+        ((GPS, NAN), M.MAV_RESULT_DENIED, "param2 failure type nan"),
+    ):
+        r, text = inject(c, *args)
+        assert r == code and needle in text, (args, r, text)
+    assert "failure injected at" not in p.text()
+
+    # every supported unit × type, on the ground: the simulator's account, then OK restores
+    for unit, typ, inst, sim_says in (
+        (GPS, WRONG, 0, "gps_degrade"),
+        (MOTOR, OFF, 1, "rotor_efficiency"),
+        (MOTOR, OFF, 0, "rotor_efficiency"),
+        (SERVO, STUCK, 2, "servo_stuck"),
+        (SERVO, STUCK, 0, "servo_stuck"),
+    ):
+        r, text = inject(c, unit, typ, inst)
+        assert r == M.MAV_RESULT_ACCEPTED and "failure injected" in text, (unit, typ, text)
+        assert "simulator: failure #" in text and sim_says in text, text
+        r, text = inject(c, unit, OK)
+        assert r == M.MAV_RESULT_ACCEPTED and "restored" in text, text
+        assert "simulator: failures cleared" in text and sim_says in text, text
+        assert "refused" not in text, text  # the OK's clear of a type with nothing: not said
+    log = p.text()
+    assert log.count("failure injected at") == 5 and log.count("failure cleared at") == 5
+
+    # GPS off in flight (MAVSDK's example flies up first): the estimator's and failsafe's word
+    c.arm()
+    c.takeoff(3.0)
+    c.wait_until(lambda tm: tm.mode == "Hold" and tm.alt_rel > 2.8, 60, "the take-off")
+    r, text = inject(c, GPS, OFF)
+    assert r == M.MAV_RESULT_ACCEPTED and "gps_loss" in text, text
+    since = time.monotonic() - 1.5
+    c.wait_until(lambda tm: any("position aiding lost" in t for t in c.recent_text(since)), 20,
+                 "the GPS-loss failsafe")
+    r, text = inject(c, GPS, OK)
+    assert r == M.MAV_RESULT_ACCEPTED and "gps_loss" in text, text
+    c.land()
+    c.wait_until(lambda tm: not tm.armed, 90, "landed and disarmed")
+
+
+def test_mavsdk_failure_injection_flow(sitl):
+    """MAVSDK's own calls (set_param_int, failure.inject): accepted, the GPS off and back."""
+    mavsdk = pytest.importorskip("mavsdk")
+    from mavsdk.plugins.failure import Failure, FailureError, FailureType, FailureUnit
+    from mavsdk.plugins.param import Param
+
+    c, p, ep = sitl
+    sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
+    try:
+        sdk.add_any_connection(f"udpin://0.0.0.0:{ep.api_remote}")
+        s = sdk.first_autopilot(15.0)
+        assert s is not None and s.get_system_id() == ep.sysid
+        prm, fail = Param(s), Failure(s)
+        prm.set_param_int("SYS_FAILURE_EN", 0)
+        with pytest.raises(FailureError, match="DENIED|DISABLED"):  # MAVSDK: either
+            fail.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+        prm.set_param_int("SYS_FAILURE_EN", 1)  # the example's first step (timed out before)
+        assert prm.get_param_int("SYS_FAILURE_EN") == 1
+        before = p.text().count("failure injected at")
+        cleared = p.text().count("failure cleared at")
+        end = time.monotonic() + 10
+        while True:  # MAVSDK's failure plugin learns SYS_FAILURE_EN = 1 from its param cache,
+            try:     # a moment later (the example flies first): DISABLED until then, sent never
+                fail.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+                break
+            except FailureError as e:
+                if "DISABLED" not in str(e) or time.monotonic() > end:
+                    raise
+                time.sleep(0.2)
+        with pytest.raises(FailureError, match="UNSUPPORTED"):
+            fail.inject(FailureUnit.SENSOR_BARO, FailureType.OFF, 0)
+        fail.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
+        wait_for(lambda: p.text().count("failure cleared at") > cleared, 10, "the GPS back")
+        assert p.text().count("failure injected at") == before + 1
+        prm.set_param_int("SYS_FAILURE_EN", 0)
+    finally:
+        del sdk
