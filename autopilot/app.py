@@ -225,7 +225,7 @@ class AutopilotApp:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coax-autopilot", description=__doc__.split("\n")[0])
     p.add_argument("--instance", type=int, default=0,
-                   help="SITL instance N (PX4's port map, docs/mavlink.md#ports): binds 18570+N "
+                   help="SITL instance N (PX4's port map, docs/mavlink.md#links-and-ports): binds 18570+N "
                         "and 14580+N, simulator 4560+N, MAVLink sysid N + 1")
     p.add_argument("--gcs-port", type=int, default=None, metavar="PORT",
                    help="where the GCS link sends (default 14550, every instance; as PX4's "

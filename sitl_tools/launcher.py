@@ -66,7 +66,7 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                         f"{DEFAULT_SENSOR_PROFILE} without --scenario")
     p.add_argument("--home", default=DEFAULT_HOME, help=f"LAT,LON,ALT (default {DEFAULT_HOME})")
     p.add_argument("--instance", type=int, default=0,
-                   help="instance N (PX4's port map, docs/mavlink.md#ports): the vehicle binds "
+                   help="instance N (PX4's port map, docs/mavlink.md#links-and-ports): the vehicle binds "
                         "18570+N, 14580+N, simulator 4560+N; MAVLink sysid N + 1 (default 0)")
     p.add_argument("--gcs-port", type=int, default=None, metavar="PORT",
                    help="where the GCS link sends (default 14550 for every instance, as PX4; "

@@ -3,7 +3,7 @@
     coax-gcs [--connect URL] [--sysid N] [--timeout S] [--instance N] COMMAND ...
 
 Defaults: ``--instance 0``; instance N is reached on its API link (PX4's port map,
-docs/mavlink.md#ports): ``--connect udpout:127.0.0.1:14580+N`` (the vehicle's own port: it answers
+docs/mavlink.md#links-and-ports): ``--connect udpout:127.0.0.1:14580+N`` (the vehicle's own port: it answers
 whoever speaks, so QGroundControl may hold 14550 and MAVSDK 14540+N meanwhile), system N + 1,
 simulator 127.0.0.1:4560+N. ``--connect udpin:0.0.0.0:14550 --sysid K`` listens where every
 vehicle's GCS link sends and picks vehicle K. Every command exits 0 on success and 1 with one

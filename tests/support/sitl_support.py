@@ -1,6 +1,6 @@
 """Helpers for the SITL tests: real subprocesses on 127.0.0.1, ports chosen by `--instance`.
 
-Every instance's GCS link sends to 14550 (PX4's map, docs/mavlink.md#ports): tests running side
+Every instance's GCS link sends to 14550 (PX4's map, docs/mavlink.md#links-and-ports): tests running side
 by side would hear each other there, so a test's SITL sends its GCS link to a port of its own,
 ``TEST_GCS_PORT + N`` (`gcs_port_args`, `sitl_endpoints`)."""
 
