@@ -236,6 +236,27 @@ class Launcher:
         return 0
 
 
+def shipped_plant(name: str, log_dir: str) -> str:
+    """`--scenario NAME` of a shipped scenario (as `coax-sitl run` takes): its plant half
+    (initial state, disturbances, sensors, failures; coax-sitl flies what it is commanded, not
+    the scenario's reference) written to ``LOG_DIR/NAME.plant.yaml`` for coax-sim; ValueError
+    with one line for a name that is neither a file nor shipped."""
+    import yaml
+
+    from sitl_tools.scenario import find_scenario, load_scenario_file
+    from vehicle_sim.schema import ConfigError
+
+    try:
+        scn = load_scenario_file(find_scenario(name))
+    except ConfigError as e:
+        raise ValueError(f"--scenario {e}") from None
+    os.makedirs(log_dir, exist_ok=True)
+    path = os.path.abspath(os.path.join(log_dir, f"{scn.name}.plant.yaml"))
+    with open(path, "w", encoding="utf-8") as fh:
+        yaml.safe_dump(scn.plant, fh, sort_keys=False)
+    return path
+
+
 def cmd_start(args: argparse.Namespace) -> int:
     try:
         ep = endpoints(args.instance, getattr(args, "gcs_port", None))
@@ -254,8 +275,13 @@ def cmd_start(args: argparse.Namespace) -> int:
             if len(vehicles) > 1:
                 raise ValueError("--cpu runs one vehicle's two processes on one core; "
                                  "give it with --count 1 only")
+        from autopilot.control import CONTROLLER_NAMES
+
+        if args.controller not in CONTROLLER_NAMES:
+            raise ValueError(f"--controller: unknown controller {args.controller!r}; one of "
+                             f"{', '.join(CONTROLLER_NAMES)}")
         if args.scenario and not os.path.isfile(args.scenario):
-            raise ValueError(f"--scenario {args.scenario}: no such file")
+            args.scenario = shipped_plant(args.scenario, args.log_dir)
         try:  # validate here, so a bad file is one line from the launcher, not a dying child
             load_sim_config(args.scenario, args.seed, resolve_sensors(args.scenario, start_sensors(args)))
             if args.script:

@@ -109,7 +109,13 @@ class Scenario:
         return self.controller.rate_hz
 
     def with_controller(self, name: str, gains: dict | str | None = None) -> Scenario:
-        """The same experiment flown by another controller (its packaged gains unless given)."""
+        """The same experiment flown by another controller (its packaged gains unless given);
+        an unknown name is the option's error (``--controller``), not the file's."""
+        from autopilot.control import CONTROLLER_NAMES
+
+        if name not in CONTROLLER_NAMES:
+            raise ConfigError("--controller", "", f"unknown controller {name!r}; one of "
+                              f"{', '.join(CONTROLLER_NAMES)}")
         d = copy.deepcopy(self.data)
         c = d.get("controller")
         rate = c.get("rate_hz") if isinstance(c, dict) else None

@@ -362,12 +362,29 @@ def test_bad_options_give_one_line_and_start_nothing(tmp_path):
                          (["--script", "t=0 jump"], "unknown command 'jump'"),
                          (["--home", "91,0,0"], "lat must be in [-90, 90]"),
                          (["--speed", "-2"], "--speed must be ≥ 0"),
-                         (["--cpu", "4096"], "--cpu 4096: not one of")):
+                         (["--cpu", "4096"], "--cpu 4096: not one of"),
+                         (["--controller", "ftd0"], "--controller: unknown controller 'ftd0'"),
+                         (["--scenario", "nope"], "nope: no such file, and not a shipped scenario")):
         pr = Proc(["-m", "sitl_tools.sitl", *args], str(tmp_path / "bad.log"), cwd=str(tmp_path))
         assert pr.wait(20) == 2
         out = pr.text().strip().splitlines()
         pr.kill()
         assert len(out) == 1 and needle in out[0], out
+
+
+def test_scenario_by_name_flies_its_plant_half(tmp_path):
+    """`--scenario wind_gust` (a name, as `coax-sitl run` takes): the shipped scenario's plant
+    half is what coax-sim gets (before: "no such file")."""
+    n = pick_instance(96)
+    pr = Proc(["-m", "sitl_tools.sitl", "--speed", "0", "--duration", "1", "--instance", str(n),
+               *gcs_port_args(n), "--scenario", "wind_gust", "--log-dir", str(tmp_path / "logs")],
+              str(tmp_path / "sitl.log"), cwd=str(tmp_path))
+    try:
+        assert pr.wait(60) == 0, pr.text()[-2000:]
+    finally:
+        pr.kill()
+    plant = (tmp_path / "logs" / "wind_gust.plant.yaml").read_text()
+    assert "disturbances" in plant and "vehicle" in plant
 
 
 def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
