@@ -97,3 +97,12 @@ def test_relative_links_resolve(page: Path):
         assert dest.exists(), f"{page.name}: link {target!r}: no file {dest}"
         if frag and dest.suffix == ".md":
             assert frag in _anchors(dest), f"{page.name}: link {target!r}: no heading #{frag}"
+
+
+def test_scenarios_md_lists_every_shipped_scenario_where_it_is():
+    from sitl_tools.scenario import shipped_scenarios
+
+    text = (DOCS / "scenarios.md").read_text(encoding="utf-8")
+    rows = set(re.findall(r"^\| `([a-z0-9_]+)` \|", text, re.M))
+    assert set(shipped_scenarios()) <= rows, set(shipped_scenarios()) - rows
+    assert "sitl_tools/data/scenarios" in text and "gcs_tools/data/scenarios" not in text
