@@ -170,7 +170,8 @@ class Telemetry:
             "ftdo_theta2_radps2": list(self.vectors["FTDO_TH2"]) if "FTDO_TH2" in self.vectors else None,
             "saturation_bits": int(self.values["CTL_SAT"]) if "CTL_SAT" in self.values else None,
             "tick_cpu_ms": self.values.get("TICK_CPU"),
-            "tick_late_ms": self.values.get("TICK_LATE"),
+            # the largest lateness of the last report window (TICK_LATMX; NaN → None unpaced)
+            "tick_late_max_ms": self.values.get("TICK_LATMX"),
             "ticks_missed": self.values.get("TICK_MISS"),
             "actuators": list(self.actuators),
             "mission": {"seq": self.mission_seq, "total": self.mission_total,

@@ -41,11 +41,16 @@ def status_lines(tm: Telemetry) -> list[str]:
         f"mission       item {tm.mission_seq}/{tm.mission_total} {d['mission']['state']}",
         f"link          {('%.1f %%' % (100 * ql)) if ql == ql else '—'} received, vehicle-side "
         f"drop {tm.drop_rate_pct:.1f} %, battery {tm.battery_pct} %",
-        f"control tick  cpu {tm.values.get('TICK_CPU', math.nan):.3f} ms  late "
-        f"{tm.values.get('TICK_LATE', math.nan):.3f} ms  missed "
+        f"control tick  cpu {tm.values.get('TICK_CPU', math.nan):.3f} ms  late max "
+        f"{_late(tm.values.get('TICK_LATMX', math.nan))}  missed "
         f"{int(tm.values.get('TICK_MISS', 0))}",
     ]
     return lines
+
+
+def _late(ms: float) -> str:
+    """The vehicle's TICK_LATMX [ms]: NaN when it runs unpaced (no deadline, docs/mavlink.md)."""
+    return f"{ms:.3f} ms" if math.isfinite(ms) else "— (unpaced)"
 
 
 def cmd_status(a) -> int:

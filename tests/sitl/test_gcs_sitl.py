@@ -60,10 +60,12 @@ def test_status_json(sitl):
     # the full state)
     assert s["home"][:2] == pytest.approx(list(HOME[:2]), abs=1e-6)
     assert s["home"][2] == pytest.approx(HOME[2], abs=0.15)
-    for k in ("ftdo_theta1_mps2", "ftdo_theta2_radps2", "tracking_error_ned_m", "tick_cpu_ms"):
+    for k in ("ftdo_theta1_mps2", "ftdo_theta2_radps2", "tracking_error_ned_m", "tick_cpu_ms",
+              "tick_late_max_ms"):  # a paced SITL: its lateness is a number (was always nan)
         assert s[k] is not None, k
     w = g.run("watch", "--count", "3", "--rate", "5").stdout
     assert w.count("FTDO ϑ1") == 3
+    assert re.search(r"late max \d+\.\d{3} ms", w), w
 
 
 def test_param_set_save_load_round_trip(sitl, tmp_path):
