@@ -32,6 +32,7 @@ from autopilot.params import ParamRegistry
 
 from .actions import ActionService
 from .commands import CommandService
+from .failure_inject import FailureInjectService
 from .ftp import FtpService
 from .ftp_files import ServedRoot
 from .guard import ErrorCounter
@@ -126,6 +127,7 @@ class MavlinkServices:
         ftp_roots: Sequence[ServedRoot] = (),
         metadata_dir: Path | None = None,
         log_dir: Path | str | None = None,
+        sim_addr: tuple[str, int] | None = None,
     ) -> None:
         self.sysid, self.compid = sysid, compid
         self.vehicle = vehicle
@@ -181,6 +183,8 @@ class MavlinkServices:
         self.ftp = FtpService(self.out, [self.metadata.root, *ftp_roots])
         # log download of the flights' .ulg (logs.py)
         self.logs = LogService(log_dir, self.out, self.text, lambda: self.telemetry.snapshot.armed)
+        # MAV_CMD_INJECT_FAILURE, relayed to the simulator at `sim_addr` (failure_inject.py)
+        self.failures = FailureInjectService(self.commands, registry, self.text, sim_addr, sysid, clock)
         self._add_streams()
         self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
         for svc in (
@@ -278,6 +282,7 @@ class MavlinkServices:
         guarded("params", self.params.poll)
         guarded("ftp", lambda: self.ftp.poll(now))
         guarded("logs", self.logs.poll)
+        guarded("failures", self.failures.poll)
         guarded("statustext", self.text.poll)
         if int(now) != int(getattr(self, "_last_expire", -1.0)):
             self._last_expire = now
@@ -422,5 +427,6 @@ class MavlinkServices:
         if self._writer is not None:
             self._writer.close()
         self.logs.close()
+        self.failures.close()
         for link in self.links:
             link.close()
