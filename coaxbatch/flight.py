@@ -1,0 +1,128 @@
+"""Flying N worlds in process: the batched loop and, for comparison, the scalar one it replaces.
+
+Both loops are the in-process flight of one controller with an ideal state sensor: physics at
+the scenario's rate (1 kHz), the control tick every `every` physics steps (2: 500 Hz) on the true
+state, the mixer's command held between ticks. `fly_scalar` uses `Simulator` + `make_controller`
++ `Mixer` + `control_tick` exactly as the autopilot's control stages run them; `fly_batch` the
+batched forms. tests/unit/test_batch_equality.py and bench/batch_rtf.py use both.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from importlib import resources
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from autopilot.control import AirframeModel, Mixer, control_tick, make_controller
+from autopilot.control.base import Controller
+from autopilot.control.types import Reference
+from vehicle_sim.simulator import Simulator
+
+from .control import BatchController, BatchReference
+from .plant import BatchPlant
+
+F64 = NDArray[np.float64]
+RefFn = Callable[[float], Reference]
+
+#: the paper's profiles (onsets early, so a short flight sees them), wind and a Dryden gust
+DISTURBED: list[dict[str, Any]] = [
+    {"type": "paper_force", "onsets": [1.0, 2.0, 3.0]},
+    {"type": "paper_moment", "onsets": [1.5, 1.5, 1.5]},
+    {"type": "wind", "velocity": [1.5, -0.5, 0.0]},
+    {"type": "gust", "sigma": [1.0, 1.0, 0.4]},
+]
+
+
+def vehicle_dict() -> dict[str, Any]:
+    """The packaged vehicle (Table 1) as a dict, to vary per world."""
+    text = resources.files("vehicle_sim").joinpath("data/glmav.yaml").read_text(encoding="utf-8")
+    data: dict[str, Any] = yaml.safe_load(text)
+    return data
+
+
+def world_configs(n: int, disturbances: bool = True, z0: float = 20.0) -> list[dict[str, Any]]:
+    """N airborne scenarios that differ as a sweep's variations do: mass, inertia scale, rotor
+    coefficients, disturbance amplitudes and onsets, gust σ, seed (world k has seed k)."""
+    base = vehicle_dict()
+    out = []
+    for k in range(n):
+        f = (k % 7) / 7.0  # a spread in [0, 1)
+        v = copy.deepcopy(base)
+        v["body"]["mass"] = base["body"]["mass"] * (0.9 + 0.2 * f)
+        v["rotor"]["kappa_beta"] = base["rotor"]["kappa_beta"] * (0.95 + 0.1 * ((k * 3) % 5) / 5.0)
+        v["rotor"]["gamma1"] = base["rotor"]["gamma1"] * (0.97 + 0.06 * f)
+        cfg: dict[str, Any] = {
+            "vehicle": v, "seed": k, "ground": False,
+            "inertia_scale": [1.5 - 0.3 * f, 1.5, 1.2 + 0.4 * f],
+            "initial": {"pos": [0.0, 0.0, z0], "euler": [0.0, 0.0, 0.1 * f]},
+        }
+        if disturbances:
+            d = copy.deepcopy(DISTURBED)
+            d[0]["amplitude"] = [1.0 - 0.3 * f, 0.8 + 0.2 * f, 0.5]
+            d[0]["onsets"] = [1.0 + f, 2.0, 3.0 - f]
+            d[1]["amplitude"] = [0.3, 0.3 * (1.0 - f), 0.5]
+            d[3]["sigma"] = [1.0 + f, 1.0, 0.4]
+            cfg["disturbances"] = d
+        out.append(cfg)
+    return out
+
+
+def airframe_of(cfg: dict[str, Any]) -> AirframeModel:
+    """The controller's nominal model of a world: its vehicle file (nominal inertia: the plant's
+    ΔJ is the scenario's `inertia_scale`, which the controller does not know)."""
+    return AirframeModel.from_dict(cfg.get("vehicle") or vehicle_dict())
+
+
+def controllers(name: str, cfgs: list[dict[str, Any]]) -> list[Controller]:
+    return [make_controller(name, airframe_of(c)) for c in cfgs]
+
+
+def circle(z0: float = 20.0, radius: float = 1.0, w: float = 0.5) -> RefFn:
+    """A C² reference: a horizontal circle at z0 with a slow yaw swing (ξd, ξ̇d, ξ̈d, ψd, ψ̇d, ψ̈d)."""
+    def ref(t: float) -> Reference:
+        c, s = math.cos(w * t), math.sin(w * t)
+        return Reference((radius * (c - 1.0), radius * s, z0), (-radius * w * s, radius * w * c, 0.0),
+                         (-radius * w * w * c, -radius * w * w * s, 0.0),
+                         0.2 * math.sin(0.3 * t), 0.06 * math.cos(0.3 * t), -0.018 * math.sin(0.3 * t))
+    return ref
+
+
+def fly_scalar(cfg: Any, ctl: Controller, steps: int, ref: RefFn, every: int = 2) -> F64:
+    """(steps, 13) true states of the scalar loop after each physics step."""
+    sim = Simulator(cfg)
+    st = ctl.mixer_settings
+    mixer = Mixer(ctl.airframe, st.exact, st.combined_tilt)
+    cmd = (sim.act.w1, sim.act.w2, sim.act.dx, sim.act.dy)
+    out = np.empty((steps, 13))
+    for i in range(steps):
+        if i % every == 0:
+            t = sim.t
+            mix = control_tick(ctl, mixer, t, sim.measurement, ref(t))
+            if mix is not None:
+                cmd = (mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy)
+        sim.step_physical(cmd[0], cmd[1], cmd[2], cmd[3], True)
+        out[i] = sim.s
+    return out
+
+
+def fly_batch(plant: BatchPlant, ctl: BatchController | None, steps: int, ref: RefFn | None,
+              every: int = 2, record: bool = True) -> F64 | None:
+    """(steps, 13, N) states of the batched loop (or None with `record` off); `ctl` None: the
+    plant alone under its held command (the "rotor actions" case)."""
+    out = np.empty((steps, 13, plant.n)) if record else None
+    for i in range(steps):
+        if ctl is not None and ref is not None and i % every == 0:
+            x = plant.x
+            t = plant.t
+            mix = ctl.tick(t, x[0:3], x[3:6], plant.euler(), x[10:13], BatchReference.of(ref(t)))
+            plant.command(mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy)
+        plant.step()
+        if out is not None:
+            out[i] = plant.x
+    return out
