@@ -115,13 +115,27 @@ def fly_batch(plant: BatchPlant, ctl: BatchController | None, steps: int, ref: R
               every: int = 2, record: bool = True) -> F64 | None:
     """(steps, 13, N) states of the batched loop (or None with `record` off); `ctl` None: the
     plant alone under its held command (the "rotor actions" case)."""
+    parts = [] if ctl is None else [(ctl, slice(0, plant.n))]
+    return fly_batches(plant, parts, steps, ref, every, record)
+
+
+def fly_batches(plant: BatchPlant, parts: list[tuple[BatchController, slice]], steps: int,
+                ref: RefFn | None, every: int = 2, record: bool = True) -> F64 | None:
+    """`fly_batch` with several controllers, each flying its slice of the plant's worlds (one
+    plant for a comparison of controllers: the physics is stepped once for all)."""
     out = np.empty((steps, 13, plant.n)) if record else None
+    cmd = [plant.cw1.copy(), plant.cw2.copy(), plant.cdx.copy(), plant.cdy.copy()]
     for i in range(steps):
-        if ctl is not None and ref is not None and i % every == 0:
+        if parts and ref is not None and i % every == 0:
             x = plant.x
             t = plant.t
-            mix = ctl.tick(t, x[0:3], x[3:6], plant.euler(), x[10:13], BatchReference.of(ref(t)))
-            plant.command(mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy)
+            eta = plant.euler()
+            r = BatchReference.of(ref(t))
+            for ctl, sl in parts:
+                mix = ctl.tick(t, x[0:3, sl], x[3:6, sl], eta[:, sl], x[10:13, sl], r)
+                cmd[0][sl], cmd[1][sl], cmd[2][sl], cmd[3][sl] = (
+                    mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy)
+            plant.command(cmd[0], cmd[1], cmd[2], cmd[3])
         plant.step()
         if out is not None:
             out[i] = plant.x

@@ -1,0 +1,143 @@
+"""The batched core (coaxbatch) equals the scalar core it batches (docs/batch.md#equality).
+
+World k of a batch flies beside the scalar `Simulator` + controller + `Mixer` + `control_tick`
+fed the same reference and seed: every physics step's 13 state floats agree to 1e-9 relative
+(in fact bit for bit on the builds measured) over 20 s, for every controller, with the paper's
+profiles, wind and a Dryden gust on, the worlds differing in mass, inertia, rotor coefficients,
+disturbance amplitudes, onsets, gust σ and seed. The five controllers' worlds share one plant
+(15 worlds), so the physics is stepped once.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from autopilot.control import CONTROLLER_NAMES, make_controller
+from coaxbatch import BatchController, BatchPlant
+from coaxbatch.flight import airframe_of, circle, controllers, fly_batch, fly_batches, fly_scalar, world_configs
+from vehicle_sim.simulator import Simulator
+
+RTOL = 1e-9
+SECONDS = 20.0
+WORLDS = 3  # per controller
+STEPS = int(SECONDS * 1000)
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    """max |a − b| / |b| (0 where both are equal, including 0 = 0)."""
+    d = np.abs(a - b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(d == 0.0, 0.0, d / np.abs(b))
+    return float(r.max())
+
+
+@pytest.fixture(scope="module")
+def batch_flight() -> tuple[list[dict], np.ndarray, BatchPlant]:
+    cfgs = world_configs(WORLDS)
+    all_cfgs = [c for _ in CONTROLLER_NAMES for c in cfgs]
+    plant = BatchPlant(all_cfgs)
+    parts = [(BatchController(controllers(name, cfgs)), slice(i * WORLDS, (i + 1) * WORLDS))
+             for i, name in enumerate(CONTROLLER_NAMES)]
+    xs = fly_batches(plant, parts, STEPS, circle())
+    assert xs is not None
+    return cfgs, xs, plant
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_world_k_of_the_batch_flies_as_the_scalar_core_for_20_s(batch_flight, name):
+    cfgs, xs, plant = batch_flight
+    i = CONTROLLER_NAMES.index(name)
+    assert not plant.terminated.any()
+    finals = []
+    for k, cfg in enumerate(cfgs):
+        want = fly_scalar(cfg, make_controller(name, airframe_of(cfg)), STEPS, circle())
+        got = xs[:, :, i * WORLDS + k]
+        assert _rel(got, want) <= RTOL, f"{name} world {k}"
+        finals.append(want[-1])
+    # the worlds really differ (parameters and seeds reach the flight) and really fly the circle
+    assert np.abs(finals[0] - finals[1]).max() > 1e-4 and np.abs(finals[1] - finals[2]).max() > 1e-4
+    assert abs(xs[STEPS // 2, 1, i * WORLDS]) > 0.3  # y on the circle (radius 1 m)
+
+
+def test_plant_alone_under_commands_that_rate_limit_the_servos_and_drain_the_battery():
+    """Rotor actions only: large swashplate steps (the servo's rate limit), the motors' lag,
+    gusts and wind; the state and the battery's charge and voltage equal the scalar's."""
+    cfgs = world_configs(4)
+    for c in cfgs:
+        c["battery"] = {"capacity_mah": 10.0, "initial_charge": 0.2}  # empties: the depleted branch
+    plant = BatchPlant(cfgs)
+    sims = [Simulator(c) for c in cfgs]
+    rng = np.random.default_rng(1)
+    got, want = [], []
+    for i in range(2000):
+        if i % 250 == 0:
+            w = rng.uniform(300.0, 520.0, (2, 4))
+            d = rng.uniform(-0.3, 0.3, (2, 4))  # beyond δ_max: clamped; big steps: rate-limited
+        plant.step(w[0], w[1], d[0], d[1])
+        got.append(np.concatenate([plant.x, [plant.charge, plant.voltage, plant.adx, plant.ady]]))
+        for s in sims:
+            s.step_physical(*(float(v) for v in (*w[:, len(want) % 4], *d[:, len(want) % 4])))
+            want.append([*s.s, s.battery.charge, s.battery.voltage, s.act.dx, s.act.dy])
+    assert _rel(np.array(got).transpose(0, 2, 1).reshape(-1, 17), np.array(want)) <= RTOL
+    assert (plant.charge == 0.0).any(), "a battery ran empty"
+
+
+def test_a_world_below_the_ground_is_terminated_and_frozen_the_others_fly_on():
+    cfgs = world_configs(2, disturbances=False, z0=0.3)
+    for c in cfgs:
+        c["ground"] = True
+    plant = BatchPlant(cfgs)
+    w1, w2 = plant.aw1.copy(), plant.aw2.copy()
+    w1[0] *= 0.5  # world 0 falls
+    for _ in range(800):
+        plant.step(w1, w2, 0.0, 0.0)
+    assert plant.terminated.tolist() == [True, False]
+    z0 = plant.x[2, 0]
+    plant.step()
+    assert plant.x[2, 0] == z0 >= 0.0  # the last state above the ground
+    assert abs(plant.x[2, 1] - 0.3) < 0.01  # world 1 hovers on
+
+
+def test_non_finite_input_holds_that_world_only():
+    cfgs = world_configs(2, disturbances=False)
+    plant = BatchPlant(cfgs)
+    ctl = BatchController(controllers("ftdo", cfgs))
+    fly_batch(plant, ctl, 20, circle())
+    x = plant.x
+    pos = x[0:3].copy()
+    pos[0, 1] = np.nan
+    from coaxbatch.control import BatchReference
+    from autopilot.control.types import Reference
+    before = [a.copy() for a in ctl.law.states()[0]]
+    last = ctl.last
+    mix = ctl.tick(plant.t, pos, x[3:6], plant.euler(), x[10:13], BatchReference.of(Reference((0.0, 0.0, 20.0))))
+    assert ctl.held.tolist() == [False, True]
+    assert mix.omega1[1] == last.omega1[1] and mix.delta_cx[1] == last.delta_cx[1]
+    assert np.array_equal(ctl.law.obs_t.xh[:, 1], before[0][:, 1])
+    assert np.isfinite(mix.omega1).all()
+
+
+def test_unbatchable_configurations_are_refused_with_the_reason():
+    cfgs = world_configs(2)
+    other = copy.deepcopy(cfgs)
+    other[1]["disturbances"] = other[1]["disturbances"][:2]
+    with pytest.raises(ValueError, match="world 1: disturbance schedule"):
+        BatchPlant(other)
+    landed = copy.deepcopy(cfgs)
+    landed[0].update(ground=True, initial={"pos": [0.0, 0.0, 0.0]})
+    with pytest.raises(ValueError, match="world 0: starts on the ground"):
+        BatchPlant(landed)
+    rate = copy.deepcopy(cfgs)
+    rate[1]["physics_rate_hz"] = 500.0
+    with pytest.raises(ValueError, match="same physics step"):
+        BatchPlant(rate)
+    with pytest.raises(ValueError, match="controllers differ"):
+        BatchController([make_controller("ftdo", airframe_of(cfgs[0])), make_controller("pid", airframe_of(cfgs[1]))])
+    with pytest.raises(ValueError, match="exact_mixer"):
+        BatchController([make_controller("ftdo", airframe_of(cfgs[0]), {"exact_mixer": True})])
+    plant = BatchPlant(cfgs)
+    with pytest.raises(ValueError, match="non-finite actuator command in worlds \\[1\\]"):
+        plant.step([400.0, np.inf], 400.0, 0.0, 0.0)
