@@ -13,7 +13,13 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from autopilot.control.observers import FTDO, AdaptiveEstimator, DisturbanceObserver, LinearESO, NullObserver
+from autopilot.control.observers import (
+    FTDO,
+    AdaptiveEstimator,
+    DisturbanceObserver,
+    LinearESO,
+    NullObserver,
+)
 
 F64 = NDArray[np.float64]
 B = NDArray[np.bool_]

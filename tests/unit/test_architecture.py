@@ -4,6 +4,7 @@ including imports inside functions).
     autopilot ─┐            ┌─ vehicle_sim
                └→ simlink ←─┘        (the link contract; imports neither)
     gcs_tools (ground station) ← sitl_tools (SITL tooling)
+    coaxbatch (N worlds as arrays) → autopilot.control, vehicle_sim (imported by neither)
 """
 
 from __future__ import annotations
@@ -12,9 +13,9 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("autopilot", "vehicle_sim", "simlink", "gcs_tools", "sitl_tools")
+PACKAGES = ("autopilot", "vehicle_sim", "simlink", "gcs_tools", "sitl_tools", "coaxbatch")
 MAX_LINES = 600
-SIZE_CHECKED = ("autopilot", "vehicle_sim", "simlink")
+SIZE_CHECKED = ("autopilot", "vehicle_sim", "simlink", "coaxbatch")
 
 
 def _module_name(path: Path) -> str:
@@ -71,6 +72,16 @@ def test_vehicle_sim_never_imports_autopilot():
 
 def test_simlink_imports_none_of_the_sides_nor_the_tools():
     assert _offenders("simlink", ("autopilot", "vehicle_sim", "gcs_tools", "sitl_tools")) == []
+
+
+def test_the_batched_core_imports_only_the_control_core_of_the_autopilot_and_none_imports_it():
+    """coaxbatch batches the plant and the controllers, so it may read both sides; the
+    onboard and simulator packages (and the link contract) never depend on it."""
+    for pkg in ("autopilot", "vehicle_sim", "simlink"):
+        assert _offenders(pkg, ("coaxbatch",)) == []
+    wide = sorted(f"{m} imports {i}" for m, imps in IMPORTS.items() if _top(m) == "coaxbatch"
+                  for i in imps if _top(i) == "autopilot" and not i.startswith("autopilot.control"))
+    assert wide == []
 
 
 def test_the_ground_station_never_imports_the_sitl_tooling():

@@ -16,8 +16,17 @@ import numpy as np
 import pytest
 
 from autopilot.control import CONTROLLER_NAMES, make_controller
-from coaxbatch import BatchController, BatchPlant
-from coaxbatch.flight import airframe_of, circle, controllers, fly_batch, fly_batches, fly_scalar, world_configs
+from autopilot.control.types import Reference
+from coaxbatch import BatchController, BatchPlant, BatchReference
+from coaxbatch.flight import (
+    airframe_of,
+    circle,
+    controllers,
+    fly_batch,
+    fly_batches,
+    fly_scalar,
+    world_configs,
+)
 from vehicle_sim.simulator import Simulator
 
 RTOL = 1e-9
@@ -109,8 +118,6 @@ def test_non_finite_input_holds_that_world_only():
     x = plant.x
     pos = x[0:3].copy()
     pos[0, 1] = np.nan
-    from coaxbatch.control import BatchReference
-    from autopilot.control.types import Reference
     before = [a.copy() for a in ctl.law.states()[0]]
     last = ctl.last
     mix = ctl.tick(plant.t, pos, x[3:6], plant.euler(), x[10:13], BatchReference.of(Reference((0.0, 0.0, 20.0))))
