@@ -32,16 +32,16 @@ from collections.abc import Callable
 import numpy as np
 
 from autopilot.control import Mixer
-from coaxbatch import BatchController, BatchPlant
+from coaxbatch import BatchController, BatchPlant, kernel
 from coaxbatch.flight import circle, controllers, fly_batch, fly_scalar, world_configs
 from vehicle_sim.simulator import Simulator
 
 CRAZYFLOW_RK4_ONE_CORE = 1.30e6  # world-steps/s quoted in issue 33 (JAX quadrotor, RK4, one core)
 
 
-def batch_runner(cfgs: list[dict], case: str) -> Callable[[int], float]:
+def batch_runner(cfgs: list[dict], case: str, backend: str) -> Callable[[int], float]:
     """A function timing `steps` more physics steps of the whole batch (built once, not timed)."""
-    plant = BatchPlant(cfgs)
+    plant = BatchPlant(cfgs, backend=backend)
     if case == "ftdo":
         ctl = BatchController(controllers("ftdo", cfgs))
         ref = circle()
@@ -127,6 +127,8 @@ def main() -> None:
     ap.add_argument("--scalar-worlds", type=int, default=8, help="M worlds timed for the scalar estimate")
     ap.add_argument("--cpu", type=int, default=0, help="CPU to pin to (-1: no pinning)")
     ap.add_argument("--cases", default="ftdo,rotor")
+    ap.add_argument("--backends", default="numpy,numba" if kernel.AVAILABLE else "numpy",
+                    help="the plant step's forms to time (numba: the compiled loop, if installed)")
     a = ap.parse_args()
     if a.cpu >= 0:
         os.sched_setaffinity(0, {a.cpu})
@@ -136,19 +138,26 @@ def main() -> None:
     print(f"batch of {n} worlds, {a.steps} physics steps (1 kHz) per run, {a.repeats} repeats, "
           f"scalar estimate from {len(sub)} worlds; CPU {a.cpu}; numpy {np.__version__}")
     floors = []
+    backends = a.backends.split(",")
     for case in a.cases.split(","):
-        bt, st = [], []
-        run = batch_runner(cfgs, case)
-        run(2)  # the first tick's lazily made arrays
-        for _ in range(a.repeats):
+        runs = {b: batch_runner(cfgs, case, b) for b in backends}
+        times: dict[str, list[float]] = {b: [] for b in [*backends, "scalar"]}
+        for r in runs.values():
+            r(2)  # the first tick's lazily made arrays (and numba's compilation)
+        for _ in range(a.repeats):  # interleaved: the machine's load falls on every form
             floors.append(numpy_floor(n))
-            bt.append(run(a.steps))
-            st.append(scalar_run(sub, case, a.steps))
-        b_rate = n * a.steps / statistics.median(bt)
-        s_rate = len(sub) * a.steps / statistics.median(st)
-        print(f"{case:6s} batched {b_rate / 1e6:8.3f} M world-steps/s ({statistics.median(bt) / a.steps * 1e6:8.0f} µs "
-              f"per step of {n})   scalar {s_rate / 1e6:8.4f} M/s ({1e6 / s_rate:6.1f} µs per world-step)   "
-              f"ratio {b_rate / s_rate:6.1f}×   vs Crazyflow 1.30 M/s: {b_rate / CRAZYFLOW_RK4_ONE_CORE:5.2f}×")
+            for b, r in runs.items():
+                times[b].append(r(a.steps))
+            times["scalar"].append(scalar_run(sub, case, a.steps))
+        s_rate = len(sub) * a.steps / statistics.median(times["scalar"])
+        print(f"{case:6s} scalar core, {len(sub)} worlds one after the other: {s_rate / 1e6:8.4f} M world-steps/s "
+              f"({1e6 / s_rate:6.1f} µs per world-step)")
+        for b in backends:
+            med = statistics.median(times[b])
+            b_rate = n * a.steps / med
+            print(f"{case:6s} batched, plant {b:5s}: {b_rate / 1e6:8.3f} M world-steps/s ({med / a.steps * 1e6:8.0f} µs "
+                  f"per step of {n}; runs {', '.join(f'{n * a.steps / t / 1e6:.3f}' for t in times[b])})   "
+                  f"ratio to scalar {b_rate / s_rate:6.1f}×   to Crazyflow's 1.30 M/s {b_rate / CRAZYFLOW_RK4_ONE_CORE:5.2f}×")
     print(f"numpy floor: one multiply of two arrays of {n}: median {statistics.median(floors):.2f} µs")
     mb, ms = memory_per_world(cfgs)
     print(f"memory per world: batched {mb / 1024:.1f} KiB, scalar {ms / 1024:.1f} KiB (Python heap, tracemalloc)")

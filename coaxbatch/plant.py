@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from vehicle_sim.disturbances import parse_disturbances
 from vehicle_sim.simulator import Simulator
 
+from . import kernel
 from .disturbances import BatchDisturbances
 
 F64 = NDArray[np.float64]
@@ -46,7 +47,12 @@ class BatchPlant:
     actuator state and parameters become column k of the arrays.
     """
 
-    def __init__(self, configs: Sequence[Any]) -> None:
+    def __init__(self, configs: Sequence[Any], backend: str = "numpy") -> None:
+        if backend not in ("numpy", "numba"):
+            raise ValueError(f"backend must be 'numpy' or 'numba', got {backend!r}")
+        if backend == "numba" and not kernel.AVAILABLE:
+            raise ValueError("backend 'numba' needs numba (pip install 'coaxpilot[batch]')")
+        self.backend = backend
         sims = [c if isinstance(c, Simulator) else Simulator(c) for c in configs]
         if not sims:
             raise ValueError("a batch needs at least one world")
@@ -128,6 +134,10 @@ class BatchPlant:
         self.power = np.zeros(n)
         self.current = np.zeros(n)
         self.voltage = _col([b.voltage for b in bats])
+        # the compiled step's constant rows (`kernel._step`'s par)
+        self._par = np.array([self.m, self.g, self.jx, self.jy, self.jz, self.ka, self.kb, self.d,
+                              self.gam1, self.gam2, self.sg, self.srate, self.c_drag, self.cap_as,
+                              self.ocv0, self.docv, self.inv_eff])
 
     # ---------------------------------------------------------------- views
     @property
@@ -211,6 +221,9 @@ class BatchPlant:
         """One physics step of every world; with no command the held one is kept."""
         if w1 is not None:
             self.command(w1, w2, dcx, dcy, armed)
+        if self.backend == "numba":
+            self._step_compiled()
+            return
         self._advance_actuators()
         h = self.h
         if self._has_dist:
@@ -227,6 +240,34 @@ class BatchPlant:
         if self.terminated.any():
             new = np.where(self.terminated, old, new)
         self.x = new
+        self.k += 1
+        self.t = self.k * h
+
+    def _step_compiled(self) -> None:
+        """`step` (after the command) by `kernel.step_worlds`: the state rows packed, one
+        compiled loop over the worlds, unpacked as views."""
+        h = self.h
+        if self._has_dist:
+            self.dist.advance()
+            self._eval_disturbance(self.t + 0.5 * h)
+        act = np.array([self.aw1, self.aw2, self.adx, self.ady, self.cw1, self.cw2, self.cdx, self.cdy,
+                        self.hw1, self.hw2, self.hdx, self.hdy, self.em_h, self.em_1, self.es_h, self.es_1,
+                        self.stau])
+        bat = np.array([self.p_av, self.r_int, self.charge, self.consumed_mah, self.consumed_wh,
+                        self.power, self.voltage, self.current])
+        wr = np.array(self.wr_end)
+        x = self.x.copy()  # a new array per step, as the numpy form makes
+        gn = self.gnorm if self.gnorm is not None else self.text
+        kernel.step_worlds(x, act, self._par, bat, np.ascontiguousarray(self.fext),
+                           np.ascontiguousarray(self.text), np.ascontiguousarray(self.air),
+                           np.ascontiguousarray(gn), self.dist.has_air, self.gnorm is not None,
+                           self.ground, self.terminated, h, wr)
+        self.x = x
+        self.aw1, self.aw2, self.adx, self.ady = act[0], act[1], act[2], act[3]
+        self.hw1, self.hw2, self.hdx, self.hdy = act[8], act[9], act[10], act[11]
+        self.charge, self.consumed_mah, self.consumed_wh = bat[2], bat[3], bat[4]
+        self.power, self.voltage, self.current = bat[5], bat[6], bat[7]
+        self.wr_end = (wr[0], wr[1], wr[2], wr[3], wr[4], wr[5])
         self.k += 1
         self.t = self.k * h
 

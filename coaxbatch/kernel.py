@@ -1,0 +1,204 @@
+"""The plant step of `BatchPlant` as one compiled loop over the worlds (numba), optional.
+
+Why: numpy pays its per-call cost for each of the ≈ 700 array operations of a physics step, so
+a batch of 1 024 is bound by that cost, not by the arithmetic (docs/batch.md#figures). This
+loop runs the scalar core's expressions (`Actuators.advance`, `Rotor.wrench`,
+`Battery.step`, `RigidBody.rk4`) per world, compiled by numba without fast-math (no
+reassociation, no fused multiply-add: IEEE operations in the written order), so it is the same
+arithmetic as the scalar and the numpy forms; tests/unit/test_batch_equality.py checks it
+against the scalar core as it does the numpy form. The disturbance accumulator is still
+evaluated by `BatchDisturbances` (numpy) and handed in.
+
+`AVAILABLE` is False when numba is not installed (`pip install 'coaxpilot[batch]'`); the numpy
+form is then the only one.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - the optional extra
+    numba = None
+
+AVAILABLE = numba is not None
+
+
+def _servo(d0: float, dc: float, s: float, e_s: float, tau: float, rmax: float) -> float:
+    """`actuators._servo_at`."""
+    e0 = dc - d0
+    band = rmax * tau
+    if -band <= e0 <= band:
+        return dc - e0 * e_s
+    sgn = 1.0 if e0 > 0.0 else -1.0
+    t_sw = (abs(e0) - band) / rmax
+    if s <= t_sw:
+        return d0 + sgn * rmax * s
+    return dc - sgn * band * math.exp(-(s - t_sw) / tau)
+
+
+def _deriv(out: Any, vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
+           p: float, q: float, r: float, fx: float, fy: float, fz: float, lx: float, ly: float,
+           lz: float, m: float, g: float, jx: float, jy: float, jz: float, fe0: float, fe1: float,
+           fe2: float, te0: float, te1: float, te2: float, a0: float, a1: float, a2: float,
+           c_drag: float, has_air: bool, has_gn: bool, g1: float, g2: float, g3: float) -> None:
+    """`RigidBody._f` into out[0:10]."""
+    qyy, qzz, qxx = qy * qy, qz * qz, qx * qx
+    qxy, qxz, qyz = qx * qy, qx * qz, qy * qz
+    qwx, qwy, qwz = qw * qx, qw * qy, qw * qz
+    ax = (1.0 - 2.0 * (qyy + qzz)) * fx + 2.0 * (qxy - qwz) * fy + 2.0 * (qxz + qwy) * fz + fe0
+    ay = 2.0 * (qxy + qwz) * fx + (1.0 - 2.0 * (qxx + qzz)) * fy + 2.0 * (qyz - qwx) * fz + fe1
+    az = 2.0 * (qxz - qwy) * fx + 2.0 * (qyz + qwx) * fy + (1.0 - 2.0 * (qxx + qyy)) * fz + fe2
+    if has_air and c_drag != 0.0:
+        rx, ry, rz = vx - a0, vy - a1, vz - a2
+        k = -c_drag * math.sqrt(rx * rx + ry * ry + rz * rz)
+        ax += k * rx
+        ay += k * ry
+        az += k * rz
+    if has_gn:
+        r20 = 2.0 * (qxz - qwy)
+        r21 = 2.0 * (qyz + qwx)
+        r22 = 1.0 - 2.0 * (qxx + qyy)
+        ct = math.sqrt(r21 * r21 + r22 * r22)
+        lx = lx + jx * (g1 + r20 * g3)
+        ly = ly + jy * ((r22 * g2) / ct + r21 * g3)
+        lz = lz + jz * ((-r21 * g2) / ct + r22 * g3)
+    hx, hy, hz = jx * p, jy * q, jz * r
+    out[0] = ax / m
+    out[1] = ay / m
+    out[2] = az / m - g
+    out[3] = 0.5 * (-qx * p - qy * q - qz * r)
+    out[4] = 0.5 * (qw * p + qy * r - qz * q)
+    out[5] = 0.5 * (qw * q + qz * p - qx * r)
+    out[6] = 0.5 * (qw * r + qx * q - qy * p)
+    out[7] = (lx + te0 - (q * hz - r * hy)) / jx
+    out[8] = (ly + te1 - (r * hx - p * hz)) / jy
+    out[9] = (lz + te2 - (p * hy - q * hx)) / jz
+
+
+def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, gn: Any,
+          has_air: bool, has_gn: bool, ground: Any, term: Any, h: float, wr_end: Any) -> None:
+    """One physics step of every world, in place.
+
+    act (17, N): rows 0–3 Ω1, Ω2, δcx, δcy now; 4–7 the held commands; 8–11 the mid-step
+    values; 12–15 e^{−h/2τm}, e^{−h/τm}, e^{−h/2τs}, e^{−h/τs}; 16 the servo τ.
+    par (17, N): m, g, Jx, Jy, Jz, κα, κβ, d, γ1, γ2, Σ sign, servo rate, c_drag, and the
+    battery's capacity [A·s], OCV(0), dOCV, 1/η. bat (8, N): P_av, R_int, charge, consumed mAh,
+    Wh, P, V, I. wr_end (6, N): the wrench at the step end, kept for the next step's start.
+    """
+    n = x.shape[1]
+    k1 = np.empty(10)
+    k2 = np.empty(10)
+    k3 = np.empty(10)
+    k4 = np.empty(10)
+    for i in range(n):
+        if term[i]:
+            continue
+        # actuators (`Actuators.advance`)
+        c1, c2 = act[4, i], act[5, i]
+        emh, em1, esh, es1, tau = act[12, i], act[13, i], act[14, i], act[15, i], act[16, i]
+        hw1 = c1 + (act[0, i] - c1) * emh
+        hw2 = c2 + (act[1, i] - c2) * emh
+        w1 = c1 + (act[0, i] - c1) * em1
+        w2 = c2 + (act[1, i] - c2) * em1
+        rmax = par[11, i]
+        dx0, dy0, cx, cy = act[2, i], act[3, i], act[6, i], act[7, i]
+        hdx = _servo(dx0, cx, 0.5 * h, esh, tau, rmax)
+        hdy = _servo(dy0, cy, 0.5 * h, esh, tau, rmax)
+        dx = _servo(dx0, cx, h, es1, tau, rmax)
+        dy = _servo(dy0, cy, h, es1, tau, rmax)
+        act[0, i], act[1, i], act[2, i], act[3, i] = w1, w2, dx, dy
+        act[8, i], act[9, i], act[10, i], act[11, i] = hw1, hw2, hdx, hdy
+        # rotor wrench at mid-step and end (`Rotor.wrench`)
+        ka, kb, d, ga1, ga2, sg = par[5, i], par[6, i], par[7, i], par[8, i], par[9, i], par[10, i]
+        w2s = hw2 * hw2
+        sx, cxx, sy, cyy = math.sin(hdx), math.cos(hdx), math.sin(hdy), math.cos(hdy)
+        ly_ = kb * sy * cxx * w2s
+        lx_ = kb * sx * w2s
+        h0, h1, h2_, h3, h4, h5 = (-sg * ly_, -sg * lx_, ka * hw1 * hw1 + kb * cxx * cyy * w2s,
+                                   -d * lx_, d * ly_, ga1 * hw1 * hw1 - ga2 * w2s)
+        w2s = w2 * w2
+        sx, cxx, sy, cyy = math.sin(dx), math.cos(dx), math.sin(dy), math.cos(dy)
+        ly_ = kb * sy * cxx * w2s
+        lx_ = kb * sx * w2s
+        e0, e1, e2, e3, e4, e5 = (-sg * ly_, -sg * lx_, ka * w1 * w1 + kb * cxx * cyy * w2s,
+                                  -d * lx_, d * ly_, ga1 * w1 * w1 - ga2 * w2s)
+        s0, s1, s2, s3, s4, s5 = wr_end[0, i], wr_end[1, i], wr_end[2, i], wr_end[3, i], wr_end[4, i], wr_end[5, i]
+        wr_end[0, i], wr_end[1, i], wr_end[2, i], wr_end[3, i], wr_end[4, i], wr_end[5, i] = e0, e1, e2, e3, e4, e5
+        # battery (`Battery.step` with the mid-step Ω)
+        a1, a2 = abs(hw1), abs(hw2)
+        pw = (ga1 * a1 * a1 * a1 + ga2 * a2 * a2 * a2) * par[16, i] + bat[0, i]
+        ocv = par[14, i] + par[15, i] * bat[2, i]
+        disc = ocv * ocv - 4.0 * pw * bat[1, i]
+        v = 0.5 * (ocv + math.sqrt(disc)) if disc > 0.0 else 0.5 * ocv
+        cur = pw / v if v > 0.0 else 0.0
+        bat[5, i], bat[6, i], bat[7, i] = pw, v, cur
+        if bat[2, i] > 0.0:
+            bat[3, i] += cur * h / 3.6
+            bat[4, i] += pw * h / 3600.0
+            c = bat[2, i] - cur * h / par[13, i]
+            bat[2, i] = c if c > 0.0 else 0.0
+        # rigid body (`RigidBody.rk4`)
+        m, g, jx, jy, jz, cd = par[0, i], par[1, i], par[2, i], par[3, i], par[4, i], par[12, i]
+        fe0, fe1, fe2 = fext[0, i], fext[1, i], fext[2, i]
+        te0, te1, te2 = text[0, i], text[1, i], text[2, i]
+        ar0, ar1, ar2 = air[0, i], air[1, i], air[2, i]
+        gg1, gg2, gg3 = gn[0, i], gn[1, i], gn[2, i]
+        px, py, pz, vx, vy, vz = x[0, i], x[1, i], x[2, i], x[3, i], x[4, i], x[5, i]
+        qw, qx, qy, qz, p, q, r = x[6, i], x[7, i], x[8, i], x[9, i], x[10, i], x[11, i], x[12, i]
+        hh = 0.5 * h
+        _deriv(k1, vx, vy, vz, qw, qx, qy, qz, p, q, r, s0, s1, s2, s3, s4, s5, m, g, jx, jy, jz,
+               fe0, fe1, fe2, te0, te1, te2, ar0, ar1, ar2, cd, has_air, has_gn, gg1, gg2, gg3)
+        vx2, vy2, vz2 = vx + hh * k1[0], vy + hh * k1[1], vz + hh * k1[2]
+        _deriv(k2, vx2, vy2, vz2, qw + hh * k1[3], qx + hh * k1[4], qy + hh * k1[5], qz + hh * k1[6],
+               p + hh * k1[7], q + hh * k1[8], r + hh * k1[9], h0, h1, h2_, h3, h4, h5, m, g, jx, jy,
+               jz, fe0, fe1, fe2, te0, te1, te2, ar0, ar1, ar2, cd, has_air, has_gn, gg1, gg2, gg3)
+        vx3, vy3, vz3 = vx + hh * k2[0], vy + hh * k2[1], vz + hh * k2[2]
+        _deriv(k3, vx3, vy3, vz3, qw + hh * k2[3], qx + hh * k2[4], qy + hh * k2[5], qz + hh * k2[6],
+               p + hh * k2[7], q + hh * k2[8], r + hh * k2[9], h0, h1, h2_, h3, h4, h5, m, g, jx, jy,
+               jz, fe0, fe1, fe2, te0, te1, te2, ar0, ar1, ar2, cd, has_air, has_gn, gg1, gg2, gg3)
+        vx4, vy4, vz4 = vx + h * k3[0], vy + h * k3[1], vz + h * k3[2]
+        _deriv(k4, vx4, vy4, vz4, qw + h * k3[3], qx + h * k3[4], qy + h * k3[5], qz + h * k3[6],
+               p + h * k3[7], q + h * k3[8], r + h * k3[9], e0, e1, e2, e3, e4, e5, m, g, jx, jy,
+               jz, fe0, fe1, fe2, te0, te1, te2, ar0, ar1, ar2, cd, has_air, has_gn, gg1, gg2, gg3)
+        h6 = h / 6.0
+        nw = qw + h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+        nx = qx + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+        ny = qy + h6 * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
+        nz = qz + h6 * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6])
+        inv = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+        new = (
+            px + h6 * (vx + 2.0 * (vx2 + vx3) + vx4),
+            py + h6 * (vy + 2.0 * (vy2 + vy3) + vy4),
+            pz + h6 * (vz + 2.0 * (vz2 + vz3) + vz4),
+            vx + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
+            vy + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
+            vz + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
+            nw * inv, nx * inv, ny * inv, nz * inv,
+            p + h6 * (k1[7] + 2.0 * (k2[7] + k3[7]) + k4[7]),
+            q + h6 * (k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8]),
+            r + h6 * (k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9]),
+        )
+        ok = True
+        for j in range(13):
+            if not math.isfinite(new[j]):
+                ok = False
+        if ground[i] and new[2] < 0.0:
+            ok = False
+        if not ok:
+            term[i] = True
+            continue
+        for j in range(13):
+            x[j, i] = new[j]
+
+
+if AVAILABLE:
+    _servo = numba.njit(cache=True)(_servo)
+    _deriv = numba.njit(cache=True)(_deriv)
+    step_worlds = numba.njit(cache=True)(_step)
+else:  # pragma: no cover
+    step_worlds = None
