@@ -17,7 +17,7 @@ import pytest
 
 from autopilot.control import CONTROLLER_NAMES, make_controller
 from autopilot.control.types import Reference
-from coaxbatch import BatchController, BatchPlant, BatchReference
+from coaxbatch import BatchController, BatchPlant, BatchReference, kernel
 from coaxbatch.flight import (
     airframe_of,
     circle,
@@ -43,41 +43,50 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(r.max())
 
 
+BACKENDS = ("numpy", "numba") if kernel.AVAILABLE else ("numpy",)
+
+
 @pytest.fixture(scope="module")
-def batch_flight() -> tuple[list[dict], np.ndarray, BatchPlant]:
+def scalar_flights() -> dict[str, list[np.ndarray]]:
+    """Each controller's worlds flown by the scalar core, one after the other."""
     cfgs = world_configs(WORLDS)
-    all_cfgs = [c for _ in CONTROLLER_NAMES for c in cfgs]
-    plant = BatchPlant(all_cfgs)
+    return {name: [fly_scalar(c, make_controller(name, airframe_of(c)), STEPS, circle()) for c in cfgs]
+            for name in CONTROLLER_NAMES}
+
+
+@pytest.fixture(scope="module", params=BACKENDS)
+def batch_flight(request) -> tuple[np.ndarray, BatchPlant]:
+    """All controllers' worlds in one plant (the physics stepped once), each controller on its slice."""
+    cfgs = world_configs(WORLDS)
+    plant = BatchPlant([c for _ in CONTROLLER_NAMES for c in cfgs], backend=request.param)
     parts = [(BatchController(controllers(name, cfgs)), slice(i * WORLDS, (i + 1) * WORLDS))
              for i, name in enumerate(CONTROLLER_NAMES)]
     xs = fly_batches(plant, parts, STEPS, circle())
     assert xs is not None
-    return cfgs, xs, plant
+    return xs, plant
 
 
 @pytest.mark.parametrize("name", CONTROLLER_NAMES)
-def test_world_k_of_the_batch_flies_as_the_scalar_core_for_20_s(batch_flight, name):
-    cfgs, xs, plant = batch_flight
+def test_world_k_of_the_batch_flies_as_the_scalar_core_for_20_s(batch_flight, scalar_flights, name):
+    xs, plant = batch_flight
     i = CONTROLLER_NAMES.index(name)
     assert not plant.terminated.any()
-    finals = []
-    for k, cfg in enumerate(cfgs):
-        want = fly_scalar(cfg, make_controller(name, airframe_of(cfg)), STEPS, circle())
-        got = xs[:, :, i * WORLDS + k]
-        assert _rel(got, want) <= RTOL, f"{name} world {k}"
-        finals.append(want[-1])
+    want = scalar_flights[name]
+    for k in range(WORLDS):
+        assert _rel(xs[:, :, i * WORLDS + k], want[k]) <= RTOL, f"{name} world {k} ({plant.backend})"
     # the worlds really differ (parameters and seeds reach the flight) and really fly the circle
-    assert np.abs(finals[0] - finals[1]).max() > 1e-4 and np.abs(finals[1] - finals[2]).max() > 1e-4
+    assert np.abs(want[0][-1] - want[1][-1]).max() > 1e-4 and np.abs(want[1][-1] - want[2][-1]).max() > 1e-4
     assert abs(xs[STEPS // 2, 1, i * WORLDS]) > 0.3  # y on the circle (radius 1 m)
 
 
-def test_plant_alone_under_commands_that_rate_limit_the_servos_and_drain_the_battery():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_plant_alone_under_commands_that_rate_limit_the_servos_and_drain_the_battery(backend):
     """Rotor actions only: large swashplate steps (the servo's rate limit), the motors' lag,
     gusts and wind; the state and the battery's charge and voltage equal the scalar's."""
     cfgs = world_configs(4)
     for c in cfgs:
         c["battery"] = {"capacity_mah": 10.0, "initial_charge": 0.2}  # empties: the depleted branch
-    plant = BatchPlant(cfgs)
+    plant = BatchPlant(cfgs, backend=backend)
     sims = [Simulator(c) for c in cfgs]
     rng = np.random.default_rng(1)
     got, want = [], []
@@ -94,11 +103,12 @@ def test_plant_alone_under_commands_that_rate_limit_the_servos_and_drain_the_bat
     assert (plant.charge == 0.0).any(), "a battery ran empty"
 
 
-def test_a_world_below_the_ground_is_terminated_and_frozen_the_others_fly_on():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_world_below_the_ground_is_terminated_and_frozen_the_others_fly_on(backend):
     cfgs = world_configs(2, disturbances=False, z0=0.3)
     for c in cfgs:
         c["ground"] = True
-    plant = BatchPlant(cfgs)
+    plant = BatchPlant(cfgs, backend=backend)
     w1, w2 = plant.aw1.copy(), plant.aw2.copy()
     w1[0] *= 0.5  # world 0 falls
     for _ in range(800):
@@ -145,6 +155,8 @@ def test_unbatchable_configurations_are_refused_with_the_reason():
         BatchController([make_controller("ftdo", airframe_of(cfgs[0])), make_controller("pid", airframe_of(cfgs[1]))])
     with pytest.raises(ValueError, match="exact_mixer"):
         BatchController([make_controller("ftdo", airframe_of(cfgs[0]), {"exact_mixer": True})])
+    with pytest.raises(ValueError, match="backend must be"):
+        BatchPlant(cfgs, backend="jax")
     plant = BatchPlant(cfgs)
     with pytest.raises(ValueError, match="non-finite actuator command in worlds \\[1\\]"):
         plant.step([400.0, np.inf], 400.0, 0.0, 0.0)
