@@ -43,7 +43,7 @@ def batch_runner(cfgs: list[dict], case: str, backend: str) -> Callable[[int], f
     """A function timing `steps` more physics steps of the whole batch (built once, not timed)."""
     plant = BatchPlant(cfgs, backend=backend)
     if case == "ftdo":
-        ctl = BatchController(controllers("ftdo", cfgs))
+        ctl = BatchController(controllers("ftdo", cfgs), backend=backend)  # numba: the compiled tick too
         ref = circle()
 
         def run(steps: int) -> float:

@@ -23,6 +23,7 @@ from autopilot.control.base import Controller
 from autopilot.control.pid import PidController
 from autopilot.control.types import Reference
 
+from . import ftdo_kernel
 from .backstepping import BatchBackstepping
 from .mixer import BatchMix, BatchMixer
 from .pid import BatchPid
@@ -57,7 +58,7 @@ class BatchController:
     command is returned again and `held[k]` is set (the scalar's `update` → None).
     """
 
-    def __init__(self, controllers: Sequence[Controller]) -> None:
+    def __init__(self, controllers: Sequence[Controller], backend: str = "numpy") -> None:
         ctls = list(controllers)
         if not ctls:
             raise ValueError("a batch needs at least one controller")
@@ -79,6 +80,13 @@ class BatchController:
         else:
             raise ValueError(f"controller {self.name!r} is not batched")
         self.mixer = BatchMixer([c.airframe for c in ctls], [bool(g["combined_tilt"]) for g in gs])
+        if backend not in ("numpy", "numba"):
+            raise ValueError(f"backend must be 'numpy' or 'numba', got {backend!r}")
+        if backend == "numba" and not (ftdo_kernel.AVAILABLE and self.name == "ftdo"):
+            raise ValueError("backend 'numba' is the ftdo controller's, with numba installed (docs/batch.md)")
+        self.backend = backend
+        if backend == "numba":
+            self._kg, self._ks, self._ko = _ftdo_arrays(ctls, self.mixer)
         self._ticked = False
         self._t_last = 0.0
         self.held = np.zeros(n, dtype=bool)
@@ -112,6 +120,60 @@ class BatchController:
                     _fields(prev), _fields(mix), strict=True)))
         self.last = mix
         return mix
+
+
+    def tick_state(self, t: float, x: F64, ref: Reference) -> BatchMix:
+        """`tick` from the plant's (13, N) state and one reference common to every world; with
+        backend 'numba' one compiled loop (`ftdo_kernel.ftdo_tick`) does the whole tick."""
+        if self.backend != "numba":
+            eta = _euler(x)
+            return self.tick(t, x[0:3], x[3:6], eta, x[10:13], BatchReference.of(ref))
+        if not self._ticked:
+            dt = self.dt_nominal
+        else:
+            dt = np.minimum(max(t - self._t_last, 0.0), self.dt_max)
+        init = not self._ticked
+        self._t_last = t
+        self._ticked = True
+        r = np.array([*ref.pos, *ref.vel, *ref.acc, ref.yaw, ref.yaw_rate, ref.yaw_acc])
+        ftdo_kernel.ftdo_tick(x, r, self._kg, self._ks, self._ko, self.held, np.ascontiguousarray(dt), init)
+        o = self._ko
+        mix = BatchMix(o[0].copy(), o[1].copy(), o[2].copy(), o[3].copy(), o[4].copy(), o[5].copy(),
+                       o[6].copy(), o[7].copy(), o[14].astype(np.int64))
+        self.theta1, self.theta2 = o[8:11].copy(), o[11:14].copy()
+        self.last = mix
+        return mix
+
+
+def _euler(x: F64) -> F64:
+    """(3, N) η of the (13, N) state (`BatchPlant.euler`)."""
+    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    sinp = np.clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0)
+    return np.array([np.arctan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy)), np.arcsin(sinp),
+                     np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))])
+
+
+def _ftdo_arrays(ctls: list[Controller], mx: BatchMixer) -> tuple[F64, F64, F64]:
+    """The gains (NG, N), states (NS, N) and outputs (NO, N) of `ftdo_kernel`."""
+    rows: list[Any] = []
+    gs = [c.gains for c in ctls]
+    for k in ("K1", "K2", "K3", "K4"):
+        rows += list(np.array([g[k] for g in gs], dtype=np.float64).T)
+    obs = [(c.obs_t, c.obs_r) for c in ctls if isinstance(c, BacksteppingController)]
+    for which, attr in ((0, "_la"), (0, "_lb"), (1, "_la"), (1, "_lb")):
+        rows += list(np.array([getattr(o[which], attr) for o in obs], dtype=np.float64).T)
+    rows += [np.array([o[0].sigma1 for o in obs]), np.array([o[0].sigma2 for o in obs])]  # type: ignore[attr-defined]
+    law = [c for c in ctls if isinstance(c, BacksteppingController)]
+    rows += [np.array([c.filter.wn for c in law]), np.array([c.filter.zeta for c in law])]
+    rows += [np.array([float(g["tilt_max"]) for g in gs]), np.array([float(g["min_vert_acc"]) for g in gs])]
+    af = [c.airframe for c in ctls]
+    rows += [np.array([a.mass for a in af]), np.array([a.g for a in af]), np.array([a.J[0] for a in af]),
+             np.array([a.J[1] for a in af]), np.array([a.J[2] for a in af])]
+    rows += [mx.ka, mx.kb, mx.g1, mx.g2, mx.d, mx.w2min, mx.w2max, mx.dmax, mx.combined.astype(np.float64)]
+    kg = np.ascontiguousarray(np.array(rows, dtype=np.float64))
+    assert kg.shape[0] == ftdo_kernel.NG
+    n = len(ctls)
+    return kg, np.zeros((ftdo_kernel.NS, n)), np.zeros((ftdo_kernel.NO, n))
 
 
 def _fields(m: BatchMix) -> tuple[Any, ...]:

@@ -130,9 +130,13 @@ def fly_batches(plant: BatchPlant, parts: list[tuple[BatchController, slice]], s
             x = plant.x
             t = plant.t
             eta = plant.euler()
-            r = BatchReference.of(ref(t))
+            rs = ref(t)
+            r = BatchReference.of(rs)
             for ctl, sl in parts:
-                mix = ctl.tick(t, x[0:3, sl], x[3:6, sl], eta[:, sl], x[10:13, sl], r)
+                if ctl.backend == "numba":
+                    mix = ctl.tick_state(t, x[:, sl], rs)
+                else:
+                    mix = ctl.tick(t, x[0:3, sl], x[3:6, sl], eta[:, sl], x[10:13, sl], r)
                 cmd[0][sl], cmd[1][sl], cmd[2][sl], cmd[3][sl] = (
                     mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy)
             plant.command(cmd[0], cmd[1], cmd[2], cmd[3])

@@ -59,7 +59,9 @@ def batch_flight(request) -> tuple[np.ndarray, BatchPlant]:
     """All controllers' worlds in one plant (the physics stepped once), each controller on its slice."""
     cfgs = world_configs(WORLDS)
     plant = BatchPlant([c for _ in CONTROLLER_NAMES for c in cfgs], backend=request.param)
-    parts = [(BatchController(controllers(name, cfgs)), slice(i * WORLDS, (i + 1) * WORLDS))
+    # numba: the compiled plant, and the compiled tick for ftdo (the others have none)
+    parts = [(BatchController(controllers(name, cfgs), backend="numba" if request.param == "numba"
+                              and name == "ftdo" else "numpy"), slice(i * WORLDS, (i + 1) * WORLDS))
              for i, name in enumerate(CONTROLLER_NAMES)]
     xs = fly_batches(plant, parts, STEPS, circle())
     assert xs is not None
@@ -157,6 +159,8 @@ def test_unbatchable_configurations_are_refused_with_the_reason():
         BatchController([make_controller("ftdo", airframe_of(cfgs[0]), {"exact_mixer": True})])
     with pytest.raises(ValueError, match="backend must be"):
         BatchPlant(cfgs, backend="jax")
+    with pytest.raises(ValueError, match="backend 'numba' is the ftdo controller's"):
+        BatchController(controllers("pid", cfgs), backend="numba")
     plant = BatchPlant(cfgs)
     with pytest.raises(ValueError, match="non-finite actuator command in worlds \\[1\\]"):
         plant.step([400.0, np.inf], 400.0, 0.0, 0.0)
