@@ -121,7 +121,6 @@ class BatchController:
         self.last = mix
         return mix
 
-
     def tick_state(self, t: float, x: F64, ref: Reference) -> BatchMix:
         """`tick` from the plant's (13, N) state and one reference common to every world; with
         backend 'numba' one compiled loop (`ftdo_kernel.ftdo_tick`) does the whole tick."""
