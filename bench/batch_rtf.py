@@ -12,7 +12,9 @@ gust on and the worlds' parameters spread as a sweep's (`coaxbatch.flight.world_
 The scalar figure is estimated from a subset: M worlds stepped one after the other (the same
 configurations, the same steps) and scaled per world-step. Repeats interleave the batched and
 the scalar runs so that the load of a shared machine falls on both; medians are printed, with
-the ratio of the medians. Memory per world: Python-heap bytes the batch holds after it is built
+the ratio of the medians, twice: by wall clock and by the process's CPU time (`process_time`),
+which a machine shared with other jobs inflates far less than the wall clock (on a saturated
+machine the wall clock counts the time other jobs held the core). Memory per world: Python-heap bytes the batch holds after it is built
 (tracemalloc), divided by N, and the same for one scalar world (Simulator + controller + mixer).
 
 Run: `python bench/batch_rtf.py [--worlds N] [--steps S] [--repeats R] [--scalar-worlds M]
@@ -39,51 +41,54 @@ from vehicle_sim.simulator import Simulator
 CRAZYFLOW_RK4_ONE_CORE = 1.30e6  # world-steps/s quoted in issue 33 (JAX quadrotor, RK4, one core)
 
 
-def batch_runner(cfgs: list[dict], case: str, backend: str) -> Callable[[int], float]:
+def batch_runner(cfgs: list[dict], case: str, backend: str) -> Callable[[int], tuple[float, float]]:
     """A function timing `steps` more physics steps of the whole batch (built once, not timed)."""
     plant = BatchPlant(cfgs, backend=backend)
     if case == "ftdo":
         ctl = BatchController(controllers("ftdo", cfgs), backend=backend)  # numba: the compiled tick too
         ref = circle()
 
-        def run(steps: int) -> float:
-            t0 = time.perf_counter()
+        def run(steps: int) -> tuple[float, float]:
+            t0, c0 = time.perf_counter(), time.process_time()
             fly_batch(plant, ctl, steps, ref, record=False)
-            return time.perf_counter() - t0
+            return time.perf_counter() - t0, time.process_time() - c0
         return run
     w1, w2 = plant.aw1.copy(), plant.aw2.copy()
     rng = np.random.default_rng(0)
 
-    def run_rotor(steps: int) -> float:
+    def run_rotor(steps: int) -> tuple[float, float]:
         acts = 1.0 + 0.01 * rng.standard_normal((steps, 4, plant.n))  # a new action each step
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for i in range(steps):
             a = acts[i]
             plant.step(w1 * a[0], w2 * a[1], 0.01 * a[2] - 0.01, 0.01 * a[3] - 0.01)
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, time.process_time() - c0
     return run_rotor
 
 
-def scalar_run(cfgs: list[dict], case: str, steps: int) -> float:
-    """Wall seconds of the same steps for each world one after the other (construction not timed)."""
-    total = 0.0
+def scalar_run(cfgs: list[dict], case: str, steps: int) -> tuple[float, float]:
+    """(wall, CPU) seconds of the same steps for each world one after the other (construction
+    not timed)."""
+    total = cpu = 0.0
     for cfg in cfgs:
         if case == "ftdo":
             ctl = controllers("ftdo", [cfg])[0]
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fly_scalar(cfg, ctl, steps, circle())
             total += time.perf_counter() - t0
+            cpu += time.process_time() - c0
             continue
         sim = Simulator(cfg)
         w1, w2 = sim.act.w1, sim.act.w2
         rng = np.random.default_rng(0)
         acts = (1.0 + 0.01 * rng.standard_normal((steps, 4))).tolist()
         step = sim.step_physical
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for a in acts:
             step(w1 * a[0], w2 * a[1], 0.01 * a[2] - 0.01, 0.01 * a[3] - 0.01, True)
         total += time.perf_counter() - t0
-    return total
+        cpu += time.process_time() - c0
+    return total, cpu
 
 
 def memory_per_world(cfgs: list[dict]) -> tuple[float, float]:
@@ -141,7 +146,7 @@ def main() -> None:
     backends = a.backends.split(",")
     for case in a.cases.split(","):
         runs = {b: batch_runner(cfgs, case, b) for b in backends}
-        times: dict[str, list[float]] = {b: [] for b in [*backends, "scalar"]}
+        times: dict[str, list[tuple[float, float]]] = {b: [] for b in [*backends, "scalar"]}
         for r in runs.values():
             r(2)  # the first tick's lazily made arrays (and numba's compilation)
         for _ in range(a.repeats):  # interleaved: the machine's load falls on every form
@@ -149,15 +154,18 @@ def main() -> None:
             for b, r in runs.items():
                 times[b].append(r(a.steps))
             times["scalar"].append(scalar_run(sub, case, a.steps))
-        s_rate = len(sub) * a.steps / statistics.median(times["scalar"])
-        print(f"{case:6s} scalar core, {len(sub)} worlds one after the other: {s_rate / 1e6:8.4f} M world-steps/s "
-              f"({1e6 / s_rate:6.1f} µs per world-step)")
-        for b in backends:
-            med = statistics.median(times[b])
-            b_rate = n * a.steps / med
-            print(f"{case:6s} batched, plant {b:5s}: {b_rate / 1e6:8.3f} M world-steps/s ({med / a.steps * 1e6:8.0f} µs "
-                  f"per step of {n}; runs {', '.join(f'{n * a.steps / t / 1e6:.3f}' for t in times[b])})   "
-                  f"ratio to scalar {b_rate / s_rate:6.1f}×   to Crazyflow's 1.30 M/s {b_rate / CRAZYFLOW_RK4_ONE_CORE:5.2f}×")
+        for kind, col in (("wall", 0), ("CPU", 1)):
+            med_s = statistics.median(x[col] for x in times["scalar"])
+            s_rate = len(sub) * a.steps / med_s
+            print(f"{case:6s} [{kind:4s}] scalar core, {len(sub)} worlds one after the other: {s_rate / 1e6:8.4f} M "
+                  f"world-steps/s ({1e6 / s_rate:6.1f} µs per world-step)")
+            for b in backends:
+                med = statistics.median(x[col] for x in times[b])
+                b_rate = n * a.steps / med
+                runs_s = ", ".join(f"{n * a.steps / x[col] / 1e6:.3f}" for x in times[b])
+                print(f"{case:6s} [{kind:4s}] batched, {b:5s}: {b_rate / 1e6:8.3f} M world-steps/s ({med / a.steps * 1e6:8.0f} µs "
+                      f"per step of {n}; runs {runs_s})   ratio to scalar {b_rate / s_rate:6.1f}×   "
+                      f"to Crazyflow's 1.30 M/s {b_rate / CRAZYFLOW_RK4_ONE_CORE:5.2f}×")
     print(f"numpy floor: one multiply of two arrays of {n}: median {statistics.median(floors):.2f} µs")
     mb, ms = memory_per_world(cfgs)
     print(f"memory per world: batched {mb / 1024:.1f} KiB, scalar {ms / 1024:.1f} KiB (Python heap, tracemalloc)")

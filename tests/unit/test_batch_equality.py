@@ -5,12 +5,14 @@ fed the same reference and seed: every physics step's 13 state floats agree to 1
 (in fact bit for bit on the builds measured) over 20 s, for every controller, with the paper's
 profiles, wind and a Dryden gust on, the worlds differing in mass, inertia, rotor coefficients,
 disturbance amplitudes, onsets, gust σ and seed. The five controllers' worlds share one plant
-(15 worlds), so the physics is stepped once.
+(15 worlds), so the physics is stepped once; with numba installed, the compiled plant and the
+compiled ftdo tick fly the ftdo worlds against the same scalar flights.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 
 import numpy as np
 import pytest
@@ -46,39 +48,49 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 BACKENDS = ("numpy", "numba") if kernel.AVAILABLE else ("numpy",)
 
 
+@functools.cache
+def _scalar(name: str) -> list[np.ndarray]:
+    """The controller's worlds flown by the scalar core, one after the other (once per run)."""
+    return [fly_scalar(c, make_controller(name, airframe_of(c)), STEPS, circle()) for c in world_configs(WORLDS)]
+
+
 @pytest.fixture(scope="module")
-def scalar_flights() -> dict[str, list[np.ndarray]]:
-    """Each controller's worlds flown by the scalar core, one after the other."""
-    cfgs = world_configs(WORLDS)
-    return {name: [fly_scalar(c, make_controller(name, airframe_of(c)), STEPS, circle()) for c in cfgs]
-            for name in CONTROLLER_NAMES}
-
-
-@pytest.fixture(scope="module", params=BACKENDS)
-def batch_flight(request) -> tuple[np.ndarray, BatchPlant]:
+def batch_flight() -> tuple[np.ndarray, BatchPlant]:
     """All controllers' worlds in one plant (the physics stepped once), each controller on its slice."""
     cfgs = world_configs(WORLDS)
-    plant = BatchPlant([c for _ in CONTROLLER_NAMES for c in cfgs], backend=request.param)
-    # numba: the compiled plant, and the compiled tick for ftdo (the others have none)
-    parts = [(BatchController(controllers(name, cfgs), backend="numba" if request.param == "numba"
-                              and name == "ftdo" else "numpy"), slice(i * WORLDS, (i + 1) * WORLDS))
+    plant = BatchPlant([c for _ in CONTROLLER_NAMES for c in cfgs])
+    parts = [(BatchController(controllers(name, cfgs)), slice(i * WORLDS, (i + 1) * WORLDS))
              for i, name in enumerate(CONTROLLER_NAMES)]
     xs = fly_batches(plant, parts, STEPS, circle())
     assert xs is not None
     return xs, plant
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
-def test_world_k_of_the_batch_flies_as_the_scalar_core_for_20_s(batch_flight, scalar_flights, name):
-    xs, plant = batch_flight
-    i = CONTROLLER_NAMES.index(name)
+def _check_flights(xs: np.ndarray, plant: BatchPlant, want: list[np.ndarray], first: int, what: str) -> None:
     assert not plant.terminated.any()
-    want = scalar_flights[name]
     for k in range(WORLDS):
-        assert _rel(xs[:, :, i * WORLDS + k], want[k]) <= RTOL, f"{name} world {k} ({plant.backend})"
+        assert _rel(xs[:, :, first + k], want[k]) <= RTOL, f"{what} world {k}"
     # the worlds really differ (parameters and seeds reach the flight) and really fly the circle
     assert np.abs(want[0][-1] - want[1][-1]).max() > 1e-4 and np.abs(want[1][-1] - want[2][-1]).max() > 1e-4
-    assert abs(xs[STEPS // 2, 1, i * WORLDS]) > 0.3  # y on the circle (radius 1 m)
+    assert abs(xs[STEPS // 2, 1, first]) > 0.3  # y on the circle (radius 1 m)
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_world_k_of_the_batch_flies_as_the_scalar_core_for_20_s(batch_flight, name):
+    xs, plant = batch_flight
+    i = CONTROLLER_NAMES.index(name)
+    _check_flights(xs, plant, _scalar(name), i * WORLDS, name)
+
+
+@pytest.mark.skipif(not kernel.AVAILABLE, reason="numba not installed (the optional extra 'batch')")
+def test_the_compiled_plant_and_ftdo_tick_fly_as_the_scalar_core_for_20_s():
+    """backend 'numba': the compiled plant step and the compiled ftdo tick (the only compiled
+    controller; the compiled plant under other commands: the plant-alone test below)."""
+    cfgs = world_configs(WORLDS)
+    plant = BatchPlant(cfgs, backend="numba")
+    xs = fly_batch(plant, BatchController(controllers("ftdo", cfgs), backend="numba"), STEPS, circle())
+    assert xs is not None
+    _check_flights(xs, plant, _scalar("ftdo"), 0, "ftdo (numba)")
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
