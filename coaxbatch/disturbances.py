@@ -13,7 +13,7 @@ element is active and `acc` unchanged where not, so world k's floats are the sca
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -146,7 +146,7 @@ BatchElement = BatchPaper | BatchWindow | BatchGust
 def _stream_name(node: Node, index: int) -> str:
     """The gust's stream name as `parse_element` reads it (default ``disturbances[i]``)."""
     raw = node.get_list("disturbances")[index]
-    name = raw.get("stream") if isinstance(raw, dict) else None
+    name = raw.get("stream") if isinstance(raw, Mapping) else None
     return str(name) if name is not None else f"disturbances[{index}]"
 
 

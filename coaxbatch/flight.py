@@ -129,7 +129,7 @@ def fly_batches(plant: BatchPlant, parts: list[tuple[BatchController, slice]], s
         if parts and ref is not None and i % every == 0:
             x = plant.x
             t = plant.t
-            eta = plant.euler()
+            eta = plant.euler() if any(c.backend != "numba" for c, _ in parts) else x[6:9]  # (unused)
             rs = ref(t)
             r = BatchReference.of(rs)
             for ctl, sl in parts:

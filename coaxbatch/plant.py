@@ -53,7 +53,7 @@ class BatchPlant:
         if backend == "numba" and not kernel.AVAILABLE:
             raise ValueError("backend 'numba' needs numba (pip install 'coaxpilot[batch]')")
         self.backend = backend
-        sims = [c if isinstance(c, Simulator) else Simulator(c) for c in configs]
+        sims = [Simulator(c) for c in configs]
         if not sims:
             raise ValueError("a batch needs at least one world")
         dts = {s.dt for s in sims}
