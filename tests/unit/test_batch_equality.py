@@ -2,95 +2,59 @@
 
 World k of a batch flies beside the scalar `Simulator` + controller + `Mixer` + `control_tick`
 fed the same reference and seed: every physics step's 13 state floats agree to 1e-9 relative
-(in fact bit for bit on the builds measured) over 20 s, for every controller, with the paper's
-profiles, wind and a Dryden gust on, the worlds differing in mass, inertia, rotor coefficients,
-disturbance amplitudes, onsets, gust σ and seed. The five controllers' worlds share one plant
-(15 worlds), so the physics is stepped once; with numba installed, the compiled plant and the
-compiled ftdo tick fly the ftdo worlds against the same scalar flights.
+(in fact bit for bit on the builds measured), for every controller, with the paper's profiles,
+wind and a Dryden gust on, the worlds differing in mass, inertia, rotor coefficients,
+disturbance amplitudes, onsets, gust σ and seed. Here (fast tier) for 2 s, which sees the
+force profile's and the moment profile's onsets and the gust; the same check for 20 s is
+tests/closed_loop/test_batch_equality_20s.py (marked slow). The five controllers' worlds share
+one plant (15 worlds), so the physics is stepped once; with numba installed, the compiled plant
+and the compiled ftdo tick fly the ftdo worlds against the same scalar flights.
 """
 
 from __future__ import annotations
 
 import copy
-import functools
 
 import numpy as np
 import pytest
+from support.batch_equality import (
+    RTOL,
+    WORLDS,
+    batch_all,
+    batch_numba_ftdo,
+    check_flights,
+    rel,
+    scalar,
+)
 
 from autopilot.control import CONTROLLER_NAMES, make_controller
 from autopilot.control.types import Reference
 from coaxbatch import BatchController, BatchPlant, BatchReference, kernel
-from coaxbatch.flight import (
-    airframe_of,
-    circle,
-    controllers,
-    fly_batch,
-    fly_batches,
-    fly_scalar,
-    world_configs,
-)
+from coaxbatch.flight import airframe_of, circle, controllers, fly_batch, world_configs
 from vehicle_sim.simulator import Simulator
 
-RTOL = 1e-9
-SECONDS = 20.0
-WORLDS = 3  # per controller
-STEPS = int(SECONDS * 1000)
-
-
-def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    """max |a − b| / |b| (0 where both are equal, including 0 = 0)."""
-    d = np.abs(a - b)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.where(d == 0.0, 0.0, d / np.abs(b))
-    return float(r.max())
-
+STEPS = 2000  # 2 s at 1 kHz: past the force profile's x onsets (1.0–1.9 s) and the moment onset (1.5 s)
 
 BACKENDS = ("numpy", "numba") if kernel.AVAILABLE else ("numpy",)
 
 
-@functools.cache
-def _scalar(name: str) -> list[np.ndarray]:
-    """The controller's worlds flown by the scalar core, one after the other (once per run)."""
-    return [fly_scalar(c, make_controller(name, airframe_of(c)), STEPS, circle()) for c in world_configs(WORLDS)]
-
-
 @pytest.fixture(scope="module")
-def batch_flight() -> tuple[np.ndarray, BatchPlant]:
-    """All controllers' worlds in one plant (the physics stepped once), each controller on its slice."""
-    cfgs = world_configs(WORLDS)
-    plant = BatchPlant([c for _ in CONTROLLER_NAMES for c in cfgs])
-    parts = [(BatchController(controllers(name, cfgs)), slice(i * WORLDS, (i + 1) * WORLDS))
-             for i, name in enumerate(CONTROLLER_NAMES)]
-    xs = fly_batches(plant, parts, STEPS, circle())
-    assert xs is not None
-    return xs, plant
-
-
-def _check_flights(xs: np.ndarray, plant: BatchPlant, want: list[np.ndarray], first: int, what: str) -> None:
-    assert not plant.terminated.any()
-    for k in range(WORLDS):
-        assert _rel(xs[:, :, first + k], want[k]) <= RTOL, f"{what} world {k}"
-    # the worlds really differ (parameters and seeds reach the flight) and really fly the circle
-    assert np.abs(want[0][-1] - want[1][-1]).max() > 1e-4 and np.abs(want[1][-1] - want[2][-1]).max() > 1e-4
-    assert abs(xs[STEPS // 2, 1, first]) > 0.3  # y on the circle (radius 1 m)
+def batch_flight():
+    return batch_all(STEPS)
 
 
 @pytest.mark.parametrize("name", CONTROLLER_NAMES)
-def test_world_k_of_the_batch_flies_as_the_scalar_core_for_20_s(batch_flight, name):
+def test_world_k_of_the_batch_flies_as_the_scalar_core_for_2_s(batch_flight, name):
     xs, plant = batch_flight
-    i = CONTROLLER_NAMES.index(name)
-    _check_flights(xs, plant, _scalar(name), i * WORLDS, name)
+    check_flights(xs, plant, scalar(name, STEPS), CONTROLLER_NAMES.index(name) * WORLDS, name, 0.3)
 
 
 @pytest.mark.skipif(not kernel.AVAILABLE, reason="numba not installed (the optional extra 'batch')")
-def test_the_compiled_plant_and_ftdo_tick_fly_as_the_scalar_core_for_20_s():
+def test_the_compiled_plant_and_ftdo_tick_fly_as_the_scalar_core_for_2_s():
     """backend 'numba': the compiled plant step and the compiled ftdo tick (the only compiled
     controller; the compiled plant under other commands: the plant-alone test below)."""
-    cfgs = world_configs(WORLDS)
-    plant = BatchPlant(cfgs, backend="numba")
-    xs = fly_batch(plant, BatchController(controllers("ftdo", cfgs), backend="numba"), STEPS, circle())
-    assert xs is not None
-    _check_flights(xs, plant, _scalar("ftdo"), 0, "ftdo (numba)")
+    xs, plant = batch_numba_ftdo(STEPS)
+    check_flights(xs, plant, scalar("ftdo", STEPS), 0, "ftdo (numba)", 0.3)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -99,12 +63,12 @@ def test_plant_alone_under_commands_that_rate_limit_the_servos_and_drain_the_bat
     gusts and wind; the state and the battery's charge and voltage equal the scalar's."""
     cfgs = world_configs(4)
     for c in cfgs:
-        c["battery"] = {"capacity_mah": 10.0, "initial_charge": 0.2}  # empties: the depleted branch
+        c["battery"] = {"capacity_mah": 10.0, "initial_charge": 0.1}  # empties: the depleted branch
     plant = BatchPlant(cfgs, backend=backend)
     sims = [Simulator(c) for c in cfgs]
     rng = np.random.default_rng(1)
     got, want = [], []
-    for i in range(2000):
+    for i in range(1000):
         if i % 250 == 0:
             w = rng.uniform(300.0, 520.0, (2, 4))
             d = rng.uniform(-0.3, 0.3, (2, 4))  # beyond δ_max: clamped; big steps: rate-limited
@@ -113,7 +77,7 @@ def test_plant_alone_under_commands_that_rate_limit_the_servos_and_drain_the_bat
         for s in sims:
             s.step_physical(*(float(v) for v in (*w[:, len(want) % 4], *d[:, len(want) % 4])))
             want.append([*s.s, s.battery.charge, s.battery.voltage, s.act.dx, s.act.dy])
-    assert _rel(np.array(got).transpose(0, 2, 1).reshape(-1, 17), np.array(want)) <= RTOL
+    assert rel(np.array(got).transpose(0, 2, 1).reshape(-1, 17), np.array(want)) <= RTOL
     assert (plant.charge == 0.0).any(), "a battery ran empty"
 
 
@@ -181,10 +145,9 @@ def test_unbatchable_configurations_are_refused_with_the_reason():
 def test_every_disturbance_element_evaluates_as_the_scalar_schedule():
     """Steps, ramps, sines, both paper readings and starts, wind and a gust with a named stream:
     the (12, N) accumulator equals each world's scalar `Disturbances.evaluate` at every step."""
+    from coaxbatch.disturbances import BatchDisturbances
     from vehicle_sim.disturbances import parse_disturbances
     from vehicle_sim.schema import Node
-
-    from coaxbatch.disturbances import BatchDisturbances
 
     def sched(k: int) -> list[dict]:
         f = 0.1 * k

@@ -1,0 +1,69 @@
+"""World k of a batch beside the scalar core: the flights and the bound shared by the equality
+tests (tests/unit/test_batch_equality.py: a short flight per controller in the fast tier;
+tests/closed_loop/test_batch_equality_20s.py: the issue's 20 s per controller)."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from autopilot.control import CONTROLLER_NAMES, make_controller
+from coaxbatch import BatchController, BatchPlant
+from coaxbatch.flight import (
+    airframe_of,
+    circle,
+    controllers,
+    fly_batch,
+    fly_batches,
+    fly_scalar,
+    world_configs,
+)
+
+RTOL = 1e-9
+WORLDS = 3  # per controller
+
+
+def rel(a: np.ndarray, b: np.ndarray) -> float:
+    """max |a − b| / |b| (0 where both are equal, including 0 = 0)."""
+    d = np.abs(a - b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(d == 0.0, 0.0, d / np.abs(b))
+    return float(r.max())
+
+
+@functools.cache
+def scalar(name: str, steps: int) -> list[np.ndarray]:
+    """The controller's worlds flown by the scalar core, one after the other (once per run)."""
+    return [fly_scalar(c, make_controller(name, airframe_of(c)), steps, circle()) for c in world_configs(WORLDS)]
+
+
+def batch_all(steps: int) -> tuple[np.ndarray, BatchPlant]:
+    """All controllers' worlds in one plant (the physics stepped once), each controller on its slice."""
+    cfgs = world_configs(WORLDS)
+    plant = BatchPlant([c for _ in CONTROLLER_NAMES for c in cfgs])
+    parts = [(BatchController(controllers(name, cfgs)), slice(i * WORLDS, (i + 1) * WORLDS))
+             for i, name in enumerate(CONTROLLER_NAMES)]
+    xs = fly_batches(plant, parts, steps, circle())
+    assert xs is not None
+    return xs, plant
+
+
+def batch_numba_ftdo(steps: int) -> tuple[np.ndarray, BatchPlant]:
+    """backend 'numba': the compiled plant step and the compiled ftdo tick."""
+    cfgs = world_configs(WORLDS)
+    plant = BatchPlant(cfgs, backend="numba")
+    xs = fly_batch(plant, BatchController(controllers("ftdo", cfgs), backend="numba"), steps, circle())
+    assert xs is not None
+    return xs, plant
+
+
+def check_flights(xs: np.ndarray, plant: BatchPlant, want: list[np.ndarray], first: int, what: str,
+                  min_y: float) -> None:
+    """Every step of worlds first … first + WORLDS − 1 within RTOL of the scalar flights; the
+    worlds really differ, and at the end |y| exceeds `min_y` (they fly the circle)."""
+    assert not plant.terminated.any()
+    for k in range(WORLDS):
+        assert rel(xs[:, :, first + k], want[k]) <= RTOL, f"{what} world {k}"
+    assert np.abs(want[0][-1] - want[1][-1]).max() > 1e-4 and np.abs(want[1][-1] - want[2][-1]).max() > 1e-4
+    assert abs(xs[-1, 1, first]) > min_y
