@@ -81,7 +81,7 @@ def _deriv(out: Any, vx: float, vy: float, vz: float, qw: float, qx: float, qy: 
 
 
 def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, gn: Any,
-          has_air: bool, has_gn: bool, ground: Any, term: Any, h: float, wr_end: Any) -> None:
+          has_air: bool, has_gn: bool, zc: Any, term: Any, h: float, wr_end: Any) -> None:
     """One physics step of every world, in place.
 
     act (17, N): rows 0–3 Ω1, Ω2, δcx, δcy now; 4–7 the held commands; 8–11 the mid-step
@@ -89,6 +89,7 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
     par (17, N): m, g, Jx, Jy, Jz, κα, κβ, d, γ1, γ2, Σ sign, servo rate, c_drag, and the
     battery's capacity [A·s], OCV(0), dOCV, 1/η. bat (8, N): P_av, R_int, charge, consumed mAh,
     Wh, P, V, I. wr_end (6, N): the wrench at the step end, kept for the next step's start.
+    zc (N): the height below which a contact point may reach the ground (−∞: no ground).
     """
     n = x.shape[1]
     k1 = np.empty(10)
@@ -187,7 +188,8 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
         for j in range(13):
             if not math.isfinite(new[j]):
                 ok = False
-        if ground[i] and new[2] < 0.0:
+        vz0 = x[5, i]
+        if not x[2, i] - zc[i] > 2.0 * h * (vz0 if vz0 > 0.0 else -vz0):  # the contact zone (plant.py)
             ok = False
         if not ok:
             term[i] = True

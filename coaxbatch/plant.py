@@ -12,8 +12,9 @@ arrays for floats, in the same operation order (IEEE float64 operations give the
 elementwise; numpy's sin/cos/exp/asin/atan2/pow equal `math`'s on the build this was measured
 on, docs/batch.md#equality), and branches become `np.where` on both sides' values.
 
-Not batched: ground contact (a world below z = 0 with `ground` on, or with a non-finite state,
-is flagged in `terminated` and frozen from then on), sensors (the measurement is the true state,
+Not batched: ground contact (`vehicle_sim.ground_contact`; a world with `ground` on that comes
+near enough for a contact point to reach the ground, where the scalar starts its contact
+physics, or with a non-finite state, is flagged in `terminated` and frozen), sensors (the measurement is the true state,
 as the scalar's ideal, undelayed state sensor delivers it), failures, runtime injection.
 """
 
@@ -106,6 +107,10 @@ class BatchPlant:
         # state (13, N)
         self.x: F64 = np.array([s.s for s in sims], dtype=np.float64).T.copy()
         self.ground = np.array([s.ground for s in sims], dtype=bool)
+        # the scalar's contact test (`Simulator.step_physical`): below z_clear + 2h|υz| a contact
+        # point may reach the ground and the contact physics starts; the batch has none, so such a
+        # world is terminated there, on the last state the scalar also reaches (−∞: no ground)
+        self.zc = np.array([s._z_clear if s.ground else -math.inf for s in sims])  # noqa: SLF001
         self.terminated = np.zeros(n, dtype=bool)
         # disturbances, parsed again per world with fresh streams (as `Simulator.reset` does)
         scheds = [parse_disturbances(s.cfg.disturbances_node, s.mass, s.cfg.seed, s.dt) for s in sims]
@@ -235,7 +240,8 @@ class BatchPlant:
         self._battery(h, self.hw1, self.hw2)
         old = self.x
         new = rk4(self, old, h, wr0, wrh, wr1)
-        bad = ~np.isfinite(new).all(axis=0) | (self.ground & (new[2] < 0.0))
+        contact = ~(old[2] - self.zc > 2.0 * h * np.abs(old[5]))
+        bad = ~np.isfinite(new).all(axis=0) | contact
         self.terminated |= bad
         if self.terminated.any():
             new = np.where(self.terminated, old, new)
@@ -261,7 +267,7 @@ class BatchPlant:
         kernel.step_worlds(x, act, self._par, bat, np.ascontiguousarray(self.fext),
                            np.ascontiguousarray(self.text), np.ascontiguousarray(self.air),
                            np.ascontiguousarray(gn), self.dist.has_air, self.gnorm is not None,
-                           self.ground, self.terminated, h, wr)
+                           self.zc, self.terminated, h, wr)
         self.x = x
         self.aw1, self.aw2, self.adx, self.ady = act[0], act[1], act[2], act[3]
         self.hw1, self.hw2, self.hdx, self.hdy = act[8], act[9], act[10], act[11]

@@ -82,19 +82,33 @@ def test_plant_alone_under_commands_that_rate_limit_the_servos_and_drain_the_bat
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_a_world_below_the_ground_is_terminated_and_frozen_the_others_fly_on(backend):
+def test_a_world_reaching_the_ground_is_terminated_where_the_scalars_contact_starts(backend):
+    """No ground contact in the batch (docs/batch.md): a falling world flies as the scalar
+    `Simulator` with its ground on up to the step where the scalar's contact physics would start
+    (a contact point within reach of the ground), is terminated there and frozen on that state;
+    the other world hovers on."""
     cfgs = world_configs(2, disturbances=False, z0=0.3)
     for c in cfgs:
         c["ground"] = True
     plant = BatchPlant(cfgs, backend=backend)
+    sim = Simulator(cfgs[0])
     w1, w2 = plant.aw1.copy(), plant.aw2.copy()
     w1[0] *= 0.5  # world 0 falls
+    last = None
     for _ in range(800):
         plant.step(w1, w2, 0.0, 0.0)
-    assert plant.terminated.tolist() == [True, False]
-    z0 = plant.x[2, 0]
-    plant.step()
-    assert plant.x[2, 0] == z0 >= 0.0  # the last state above the ground
+        if plant.terminated[0]:
+            break
+        sim.step_physical(float(w1[0]), float(w2[0]), 0.0, 0.0)
+        assert rel(plant.x[:, 0], np.array(sim.s)) <= RTOL
+        last = plant.x[:, 0].copy()
+    assert plant.terminated.tolist() == [True, False] and last is not None
+    assert np.array_equal(plant.x[:, 0], last)  # frozen on the last state the scalar also reached
+    # falling, in the air, within the scalar's contact reach (`Simulator._z_clear` + 2h|υz|)
+    assert last[2] > 0.0 and last[5] < -0.5 and not last[2] - plant.zc[0] > 2.0 * plant.h * abs(last[5])
+    for _ in range(100):
+        plant.step()
+    assert np.array_equal(plant.x[:, 0], last)
     assert abs(plant.x[2, 1] - 0.3) < 0.01  # world 1 hovers on
 
 
