@@ -5,7 +5,7 @@ battery) for N airborne worlds; `BatchController` the backstepping controllers (
 adaptive) and the PID baseline with the mixer. Both are built from the scalar objects'
 configurations (`Simulator`, `make_controller`), and tests/unit/test_batch_equality.py flies world
 k beside the scalar core to keep the two forms equal. Importing the package registers the
-Gymnasium environment `coaxpilot/Hover-v0` (`coaxbatch.gym_env`) when gymnasium is installed.
+Gymnasium environments `coaxpilot/Hover-v0`, `Waypoints-v0`, `Track-v0` (`coaxbatch.gym_env`) when gymnasium is installed.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from .plant import BatchPlant
 
 __all__ = ["BatchController", "BatchPlant", "BatchReference"]
 
-try:  # the Gymnasium environment `coaxpilot/Hover-v0` (optional extra `gym`)
+try:  # the Gymnasium environments (optional extra `gym`)
     import gymnasium as _gym  # noqa: F401
 except ImportError:  # pragma: no cover
     pass

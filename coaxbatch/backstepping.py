@@ -80,6 +80,9 @@ class BatchBackstepping:
         self.fa0, self.fa1, self.fv0, self.fv1 = z.copy(), z.copy(), z.copy(), z.copy()  # filter x1, x2
         self._need_filter_init = True
         self._s: tuple[Any, ...] = ()
+        #: (T, φd, θd) arrays of N replacing eq. (34)'s output: the inner (attitude) loop flies a
+        #: commanded thrust and attitude (the Gymnasium envs' ``attitude`` actions); None: eq. (34)
+        self.attitude: tuple[F64, F64, F64] | None = None
 
     def reset(self, pos: F64, vel: F64, eta: F64, rates: F64) -> None:
         self.obs_t.reset(vel)  # υ̂(0) = υ(0)
@@ -117,6 +120,8 @@ class BatchBackstepping:
         psid = ref.yaw
         tz, phid_raw, thd_raw, limited = thrust_and_attitude(
             mux, muy, muz, psid, self.m, self.g, self.tilt_max, self.min_vert)
+        if self.attitude is not None:
+            tz, phid_raw, thd_raw = self.attitude
         # Step 3: the command filter (x1 = ηd, x2 = η̇d, ẋ2 = η̈d)
         if self._need_filter_init:
             self.fa0, self.fa1 = phid_raw, thd_raw

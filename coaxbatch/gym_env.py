@@ -1,18 +1,22 @@
-"""`coaxpilot/Hover-v0`: a Gymnasium environment of one vehicle on the scalar core (docs/batch.md#gymnasium).
+"""Gymnasium environments of one coaxial vehicle on the scalar core (docs/gym.md).
 
-The task: hold a hover point (0, 0, 5 m) from a perturbed start, under the scenario's
-disturbances (default: the paper's force and moment profiles, a wind and a Dryden gust). One
-env step is 10 ms (10 physics steps at 1 kHz). Actions, by `action_mode`:
+`coaxpilot/Hover-v0` (reach and hold a random target), `coaxpilot/Waypoints-v0` (a random
+sequence of waypoints) and `coaxpilot/Track-v0` (the paper's case-d helix under the paper's
+profiles, the FTDO's own tracking error of the same world in `info`). PyFlyt's conventions:
+terminated on a crash (any ground contact), on leaving the flight dome or beyond an
+unrecoverable tilt; truncated on the time limit. The plant is `vehicle_sim.Simulator` (ground
+contact on); the agent acts every `1000 / agent_hz` physics steps (default 100 Hz).
 
-- ``rotor``: Box(−1, 1, (4,)): Ω1, Ω2 as (a + 1)/2 of Ω_max, δcx, δcy as a·δ_max — the
-  simulator link's normalized command (`Simulator.step_normalized`), held for the env step;
-- ``position``: Box(−1, 1, (3,)): a position set-point of 2·a m from the hover point, flown by the
-  paper's controller (`ftdo` + mixer through `control_tick`, 500 Hz, true state).
+Actions (`action=`), Box(−1, 1):
 
-Observation (float64, 12, clipped to `OBS_BOUND`): ξ − ξ_hover, υ, η (φ, θ, ψ), Ω_b. Reward:
-−(‖ξ − ξ_hover‖ + 0.1‖υ‖ + 0.1‖Ω_b‖). Terminated when the vehicle is 5 m from the hover point,
-below 0.2 m or tilted beyond 1.2 rad; truncated after `max_steps` (default 1 000 = 10 s).
-`reset(seed=s)` seeds both the start perturbation and the scenario's random streams.
+- ``rotor`` (4): Ω1, Ω2 as (a + 1)/2 of Ω_max, δcx, δcy as a·δ_max — the simulator link's
+  normalized command, held for the agent step;
+- ``attitude`` (4): thrust T = m g (1 + a0), φd, θd = a·ATT_MAX, ψd = π a3, flown by the
+  backstepping inner loop of the FTDO controller (`coaxbatch.backstepping`, eq. (34) replaced by
+  the command; both FTDOs, command filter, mixer at 500 Hz);
+- ``position`` (3): a set-point offset of POS_SCALE·a m from the task's target or reference,
+  flown by the whole FTDO controller (`make_controller("ftdo")` + mixer at 500 Hz): residual
+  learning on the paper's controller.
 """
 
 from __future__ import annotations
@@ -29,94 +33,285 @@ from autopilot.control import Mixer, control_tick, make_controller
 from autopilot.control.types import Reference
 from vehicle_sim.simulator import Simulator
 
+from .control import BatchController
 from .flight import DISTURBED, airframe_of
 
-HOVER = (0.0, 0.0, 5.0)
-PHYSICS_PER_STEP = 10  # 10 ms per env step at 1 kHz
-CONTROL_EVERY = 2  # the controller at 500 Hz in the position mode
+PHYSICS_HZ = 1000
+CONTROL_EVERY = 2  # the controllers at 500 Hz
 POS_SCALE = 2.0  # m of set-point offset per unit of the position action
-#: the observation's bounds (values clipped to them): 10 m, 50 m/s, π rad, 50 rad/s
-OBS_BOUND = np.array([10.0] * 3 + [50.0] * 3 + [math.pi] * 3 + [50.0] * 3)
+ATT_MAX = 0.6  # rad of φd, θd per unit of the attitude action
+TILT_MAX = 1.2  # rad: beyond it the tilt counts as unrecoverable (terminated)
+ACTIONS = ("rotor", "attitude", "position")
+#: the base observation's bounds (clipped to them): ξ − target 20 m, υ 50 m/s, η π rad, Ω_b 50 rad/s
+BASE_BOUND = [20.0] * 3 + [50.0] * 3 + [math.pi] * 3 + [50.0] * 3
+#: the paper's case d (sitl_tools/data/scenarios/paper_d.yaml): the profiles, absolute onsets
+PAPER_D: list[dict[str, Any]] = [
+    {"type": "paper_force", "reading": "normalized", "onsets": [10.0, 30.0, 40.0],
+     "amplitude": [1.0, 1.0, 1.0], "omega": 0.1, "start": "absolute"},
+    {"type": "paper_moment", "reading": "normalized", "onsets": [10.0, 10.0, 10.0],
+     "amplitude": [0.3, 0.3, 0.5], "omega": 0.1, "start": "absolute"},
+]
 
 
-class HoverEnv(gym.Env[np.ndarray, np.ndarray]):
-    """See the module docstring."""
+def helix(t: float) -> Reference:
+    """Case d's helix (reading #14): ξd = (cos t − 1, sin t, 0.5 + 0.05 t), ψd = 0.3 + 0.5 sin 0.5t."""
+    c, s = math.cos(t), math.sin(t)
+    return Reference((c - 1.0, s, 0.5 + 0.05 * t), (-s, c, 0.05), (-c, -s, 0.0),
+                     0.3 + 0.5 * math.sin(0.5 * t), 0.25 * math.cos(0.5 * t), -0.125 * math.sin(0.5 * t))
+
+
+class CoaxEnv(gym.Env[np.ndarray, np.ndarray]):
+    """One task of the module docstring; subclasses set `task`, the dome and the defaults."""
 
     metadata: dict[str, Any] = {"render_modes": []}
+    task = "hover"
+    dome_center = (0.0, 0.0, 5.0)
+    dome_radius = 8.0  # m: leaving it terminates
+    default_steps = 1000  # 10 s at 100 Hz
+    extra_obs = 0
 
-    def __init__(self, action_mode: str = "rotor", scenario: dict[str, Any] | None = None,
-                 max_steps: int = 1000) -> None:
-        if action_mode not in ("rotor", "position"):
-            raise ValueError(f"action_mode must be 'rotor' or 'position', got {action_mode!r}")
-        self.action_mode = action_mode
-        base: dict[str, Any] = {"disturbances": copy.deepcopy(DISTURBED)} if scenario is None else copy.deepcopy(scenario)
-        base["ground"] = False
+    def __init__(self, action: str = "rotor", scenario: dict[str, Any] | None = None,
+                 max_steps: int | None = None, agent_hz: float = 100.0) -> None:
+        if action not in ACTIONS:
+            raise ValueError(f"action must be one of {ACTIONS}, got {action!r}")
+        per = PHYSICS_HZ / agent_hz if agent_hz > 0 else 0.0
+        if per < 1.0 or per != int(per):
+            raise ValueError(f"agent_hz must divide the {PHYSICS_HZ} Hz physics, got {agent_hz!r}")
+        self.action = action
+        self.physics_per_step = int(per)
+        self.agent_dt = self.physics_per_step / PHYSICS_HZ
+        base = copy.deepcopy(scenario) if scenario is not None else {"disturbances": self._disturbances()}
+        base["ground"] = True
         self._base = base
-        self.max_steps = max_steps
-        if action_mode == "rotor":
-            self.action_space = spaces.Box(-1.0, 1.0, (4,), dtype=np.float64)
-        else:
-            self.action_space = spaces.Box(-1.0, 1.0, (3,), dtype=np.float64)
-        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, dtype=np.float64)
+        self.max_steps = self.default_steps if max_steps is None else int(max_steps)
+        self.action_space = spaces.Box(-1.0, 1.0, (3 if action == "position" else 4,), dtype=np.float64)
+        bound = np.array(BASE_BOUND + [20.0] * self.extra_obs)
+        self.observation_space = spaces.Box(-bound, bound, dtype=np.float64)
+        self._bound = bound
         self.sim: Simulator | None = None
         self._steps = 0
 
-    def _obs(self) -> np.ndarray:
-        assert self.sim is not None
-        s = self.sim.s
-        e = self.sim.euler
-        o = np.array([s[0] - HOVER[0], s[1] - HOVER[1], s[2] - HOVER[2], s[3], s[4], s[5],
-                      e[0], e[1], e[2], s[10], s[11], s[12]], dtype=np.float64)
-        return np.clip(o, -OBS_BOUND, OBS_BOUND)
+    # the task: subclasses override these
+    def _disturbances(self) -> list[dict[str, Any]]:
+        return copy.deepcopy(DISTURBED)
 
+    def _start(self, rng: np.random.Generator) -> tuple[list[float], list[float]]:
+        c = self.dome_center
+        d = rng.uniform(-0.5, 0.5, 3)
+        return [c[0] + d[0], c[1] + d[1], c[2] + d[2]], [float(x) for x in rng.uniform(-0.1, 0.1, 3)]
+
+    def _new_task(self, rng: np.random.Generator) -> None:
+        c = self.dome_center
+        d = rng.uniform(-2.0, 2.0, 3)
+        self.target = np.array([c[0] + d[0], c[1] + d[1], c[2] + d[2]])
+
+    def _reference(self, t: float) -> Reference:
+        """What the position action offsets and the observation is relative to."""
+        p = self.target
+        return Reference((float(p[0]), float(p[1]), float(p[2])))
+
+    def _extra(self) -> list[float]:
+        return []
+
+    def _reward(self, err: float, obs: np.ndarray) -> float:
+        return -(err + 0.1 * float(np.linalg.norm(obs[3:6])) + 0.1 * float(np.linalg.norm(obs[9:12])))
+
+    def _after_step(self, info: dict[str, Any]) -> bool:
+        """Task bookkeeping after an agent step; True: the task is complete (terminated)."""
+        return False
+
+    # Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         rng = self.np_random
         cfg = copy.deepcopy(self._base)
         cfg["seed"] = int(rng.integers(0, 2**31 - 1))
-        d = rng.uniform(-0.5, 0.5, 3)
-        cfg["initial"] = {"pos": [HOVER[0] + d[0], HOVER[1] + d[1], HOVER[2] + d[2]],
-                          "euler": [float(x) for x in rng.uniform(-0.1, 0.1, 3)]}
-        self.sim = Simulator(cfg)
-        if self.action_mode == "position":
+        pos, euler = self._start(rng)
+        cfg["initial"] = {"pos": pos, "euler": euler}
+        self._cfg = cfg
+        self._new_task(rng)
+        self.sim = sim = Simulator(cfg)
+        a = sim.act
+        self._cmd = (a.w1, a.w2, a.dx, a.dy)
+        if self.action == "position":
             self._ctl = make_controller("ftdo", airframe_of(cfg))
             st = self._ctl.mixer_settings
             self._mixer = Mixer(self._ctl.airframe, st.exact, st.combined_tilt)
-            a = self.sim.act
-            self._cmd = (a.w1, a.w2, a.dx, a.dy)
+        elif self.action == "attitude":
+            self._bctl = BatchController([make_controller("ftdo", airframe_of(cfg))])
+            self._mg = self._bctl.law.m[0] * self._bctl.law.g[0]  # type: ignore[union-attr]
         self._steps = 0
-        return self._obs(), {}
+        return self._obs(), {"t": 0.0, "target": self._reference(0.0).pos}
+
+    def _obs(self) -> np.ndarray:
+        assert self.sim is not None
+        s, e = self.sim.s, self.sim.euler
+        r = self._reference(self.sim.t).pos
+        o = np.array([s[0] - r[0], s[1] - r[1], s[2] - r[2], s[3], s[4], s[5], e[0], e[1], e[2],
+                      s[10], s[11], s[12], *self._extra()], dtype=np.float64)
+        return np.clip(np.nan_to_num(o, nan=0.0), -self._bound, self._bound)
+
+    def _fly(self, a: np.ndarray) -> None:
+        sim = self.sim
+        assert sim is not None
+        n = self.physics_per_step
+        if self.action == "rotor":
+            sim.step_held(0.5 * (a[0] + 1.0), 0.5 * (a[1] + 1.0), float(a[2]), float(a[3]), True, n)
+            return
+        for _ in range(n):
+            if (sim.k % CONTROL_EVERY) == 0:
+                t = sim.t
+                r = self._reference(t)
+                if self.action == "position":
+                    p = r.pos
+                    ref = Reference((p[0] + POS_SCALE * float(a[0]), p[1] + POS_SCALE * float(a[1]),
+                                     p[2] + POS_SCALE * float(a[2])), r.vel, r.acc, r.yaw, r.yaw_rate, r.yaw_acc)
+                    mix = control_tick(self._ctl, self._mixer, t, sim.measurement, ref)
+                    if mix is not None:
+                        self._cmd = (mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy)
+                else:
+                    law = self._bctl.law
+                    law.attitude = (np.array([self._mg * (1.0 + float(a[0]))]),  # type: ignore[union-attr]
+                                    np.array([ATT_MAX * float(a[1])]), np.array([ATT_MAX * float(a[2])]))
+                    s = sim.s
+                    ref = Reference((s[0], s[1], s[2]), yaw=math.pi * float(a[3]))
+                    m = self._bctl.tick_state(t, np.array(s, dtype=np.float64).reshape(13, 1), ref)
+                    self._cmd = (float(m.omega1[0]), float(m.omega2[0]), float(m.delta_cx[0]), float(m.delta_cy[0]))
+            c = self._cmd
+            sim.step_physical(c[0], c[1], c[2], c[3], True)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         sim = self.sim
         if sim is None:
             raise RuntimeError("call reset() before step()")
-        a = np.clip(np.asarray(action, dtype=np.float64), self.action_space.low, self.action_space.high)
-        if not np.isfinite(a).all():
-            raise ValueError(f"non-finite action {action!r}")
-        if self.action_mode == "rotor":
-            sim.step_held(0.5 * (a[0] + 1.0), 0.5 * (a[1] + 1.0), float(a[2]), float(a[3]), True, PHYSICS_PER_STEP)
-        else:
-            ref = Reference((HOVER[0] + POS_SCALE * float(a[0]), HOVER[1] + POS_SCALE * float(a[1]),
-                             HOVER[2] + POS_SCALE * float(a[2])))
-            for i in range(PHYSICS_PER_STEP):
-                if i % CONTROL_EVERY == 0:
-                    mix = control_tick(self._ctl, self._mixer, sim.t, sim.measurement, ref)
-                    if mix is not None:
-                        self._cmd = (mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy)
-                c = self._cmd
-                sim.step_physical(c[0], c[1], c[2], c[3], True)
+        raw = np.asarray(action, dtype=np.float64)
+        if raw.shape != self.action_space.shape or not np.isfinite(raw).all():
+            raise ValueError(f"action must be {self.action_space.shape} finite values, got {action!r}")
+        self._fly(np.clip(raw, -1.0, 1.0))
         self._steps += 1
         obs = self._obs()
-        dist = math.sqrt(float(obs[0] ** 2 + obs[1] ** 2 + obs[2] ** 2))
-        reward = -(dist + 0.1 * float(np.linalg.norm(obs[3:6])) + 0.1 * float(np.linalg.norm(obs[9:12])))
-        tilt = max(abs(float(obs[6])), abs(float(obs[7])))
-        terminated = bool(dist > 5.0 or sim.s[2] < 0.2 or tilt > 1.2 or not np.isfinite(obs).all())
+        s = sim.s
+        r = self._reference(sim.t).pos
+        err = math.sqrt((s[0] - r[0]) ** 2 + (s[1] - r[1]) ** 2 + (s[2] - r[2]) ** 2)
+        c = self.dome_center
+        out = math.sqrt((s[0] - c[0]) ** 2 + (s[1] - c[1]) ** 2 + (s[2] - c[2]) ** 2) > self.dome_radius
+        tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (s[7] * s[7] + s[8] * s[8]))))
+        touched = sim.crash != "" or sim.contact_force != (0.0, 0.0, 0.0)
+        info: dict[str, Any] = {"t": sim.t, "target": r, "error": err, "crash": sim.crash,
+                                "out_of_dome": out, "tilt": tilt}
+        done = self._after_step(info)
+        finite = all(math.isfinite(v) for v in s)
+        terminated = bool(touched or out or tilt > TILT_MAX or not finite or done)
         truncated = self._steps >= self.max_steps
-        return obs, reward, terminated, truncated, {"t": sim.t}
+        reward = self._reward(err, obs) + float(info.get("bonus", 0.0))
+        return obs, reward, terminated, truncated, info
+
+
+class HoverEnv(CoaxEnv):
+    """`coaxpilot/Hover-v0`: reach and hold a target within 2 m per axis of (0, 0, 5 m)."""
+
+
+class WaypointsEnv(CoaxEnv):
+    """`coaxpilot/Waypoints-v0`: N_WP random waypoints in turn; within REACH of the current one
+    it is reached (+BONUS) and the next becomes the target; all reached: terminated."""
+
+    N_WP = 4
+    REACH = 0.3  # m
+    BONUS = 10.0
+    default_steps = 3000  # 30 s
+    extra_obs = 4  # the waypoint after the current one, relative to the vehicle (3); waypoints left (1)
+
+    def _new_task(self, rng: np.random.Generator) -> None:
+        c = np.array(self.dome_center)
+        self.waypoints = c + rng.uniform(-3.0, 3.0, (self.N_WP, 3)) * np.array([1.0, 1.0, 0.6])
+        self.index = 0
+        self.target = self.waypoints[0]
+
+    def _extra(self) -> list[float]:
+        assert self.sim is not None
+        s = self.sim.s
+        nxt = self.waypoints[min(self.index + 1, self.N_WP - 1)]
+        return [float(nxt[0] - s[0]), float(nxt[1] - s[1]), float(nxt[2] - s[2]), float(self.N_WP - self.index)]
+
+    def _after_step(self, info: dict[str, Any]) -> bool:
+        info["waypoint"] = self.index
+        if info["error"] > self.REACH:
+            return False
+        info["bonus"] = self.BONUS
+        self.index += 1
+        if self.index >= self.N_WP:
+            return True
+        self.target = self.waypoints[self.index]
+        return False
+
+
+class TrackEnv(CoaxEnv):
+    """`coaxpilot/Track-v0`: the paper's case d (helix, profiles with onsets at 10/30/40 s,
+    plant inertia 1.5 J, start at (0, 0, 0.5 m), ψ 0.3) for 60 s. `info["ftdo_error"]`: ‖ξ − ξd‖
+    of the same world (same seed, start, disturbances) flown by the FTDO controller alone in
+    lockstep: the baseline. Observation: ξ − ξd, υ, η, Ω_b, then ξ̇d (3) and ψd (1)."""
+
+    dome_center = (-1.0, 0.0, 2.0)
+    dome_radius = 6.0
+    default_steps = 6000  # 60 s
+    extra_obs = 4
+
+    def __init__(self, action: str = "rotor", scenario: dict[str, Any] | None = None,
+                 max_steps: int | None = None, agent_hz: float = 100.0) -> None:
+        super().__init__(action, scenario, max_steps, agent_hz)
+        self._base.setdefault("inertia_scale", 1.5)
+
+    def _disturbances(self) -> list[dict[str, Any]]:
+        return copy.deepcopy(PAPER_D)
+
+    def _start(self, rng: np.random.Generator) -> tuple[list[float], list[float]]:
+        return [0.0, 0.0, 0.5], [0.0, 0.0, 0.3]
+
+    def _new_task(self, rng: np.random.Generator) -> None:
+        self.target = np.zeros(3)
+
+    def _reference(self, t: float) -> Reference:
+        return helix(t)
+
+    def _extra(self) -> list[float]:
+        assert self.sim is not None
+        r = helix(self.sim.t)
+        return [r.vel[0], r.vel[1], r.vel[2], r.yaw]
+
+    def _reward(self, err: float, obs: np.ndarray) -> float:
+        return -err
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = super().reset(seed=seed, options=options)
+        self._base_sim = Simulator(self._cfg)  # the FTDO's flight of the same world
+        self._base_ctl = make_controller("ftdo", airframe_of(self._cfg))
+        st = self._base_ctl.mixer_settings
+        self._base_mix = Mixer(self._base_ctl.airframe, st.exact, st.combined_tilt)
+        a = self._base_sim.act
+        self._base_cmd = (a.w1, a.w2, a.dx, a.dy)
+        info["ftdo_error"] = 0.0
+        return obs, info
+
+    def _after_step(self, info: dict[str, Any]) -> bool:
+        sim = self._base_sim
+        for _ in range(self.physics_per_step):
+            if sim.k % CONTROL_EVERY == 0:
+                mix = control_tick(self._base_ctl, self._base_mix, sim.t, sim.measurement, helix(sim.t))
+                if mix is not None:
+                    self._base_cmd = (mix.omega1, mix.omega2, mix.delta_cx, mix.delta_cy)
+            c = self._base_cmd
+            sim.step_physical(c[0], c[1], c[2], c[3], True)
+        s, r = sim.s, helix(sim.t).pos
+        info["ftdo_error"] = math.sqrt((s[0] - r[0]) ** 2 + (s[1] - r[1]) ** 2 + (s[2] - r[2]) ** 2)
+        info["tracking_error"] = info["error"]
+        return False
+
+
+ENVS = {"coaxpilot/Hover-v0": "HoverEnv", "coaxpilot/Waypoints-v0": "WaypointsEnv", "coaxpilot/Track-v0": "TrackEnv"}
 
 
 def register() -> None:
-    """Register `coaxpilot/Hover-v0` (done on import of `coaxbatch` when gymnasium is there)."""
-    if "coaxpilot/Hover-v0" not in gym.registry:
-        gym.register(id="coaxpilot/Hover-v0", entry_point="coaxbatch.gym_env:HoverEnv", max_episode_steps=None)
+    """Register the three environments (done on import of `coaxbatch` when gymnasium is there)."""
+    for name, cls in ENVS.items():
+        if name not in gym.registry:
+            gym.register(id=name, entry_point=f"coaxbatch.gym_env:{cls}")
