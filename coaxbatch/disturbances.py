@@ -52,8 +52,8 @@ class BatchPaper:
         self.omega = _col([e.omega for e in els])
         self.first = float(self.onsets.min())
 
-    def add(self, t: float, acc: F64) -> None:
-        if t < self.first:  # before every onset of every world: nothing (and no sin)
+    def add(self, t: float | F64, acc: F64) -> None:
+        if np.all(t < self.first):  # before every onset of every world: nothing (and no sin)
             return
         o, w, k = self.offset, self.omega, self.scale
         sn = None if self.continuous else np.sin(w * t)
@@ -81,7 +81,7 @@ class BatchWindow:
         self.freq = _col([e.freq_hz for e in els])
         self.phase = _col([e.phase for e in els])
 
-    def add(self, t: float, acc: F64) -> None:
+    def add(self, t: float | F64, acc: F64) -> None:
         on = (t >= self.t0) & (t < self.t1)
         o, v = self.offset, self.value
         if self.shape == "step":
@@ -134,7 +134,7 @@ class BatchGust:
         for ax in range(3):
             u[ax] = a * u[ax] + s[ax] * b * n[ax, :, i]
 
-    def add(self, t: float, acc: F64) -> None:
+    def add(self, t: float | F64, acc: F64) -> None:
         on = (self.t0 <= t) & (t < self.t1)
         for ax in range(3):
             acc[9 + ax] = np.where(on, acc[9 + ax] + self.u[ax], acc[9 + ax])
@@ -183,7 +183,8 @@ class BatchDisturbances:
         for g in self.gusts:
             g.advance()
 
-    def evaluate(self, t: float) -> F64:
+    def evaluate(self, t: float | F64) -> F64:
+        """At time t: one float for every world, or an array of N (each world's own time)."""
         acc = self.acc = np.zeros((12, self.n))
         for e in self.elements:
             e.add(t, acc)

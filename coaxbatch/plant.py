@@ -69,6 +69,8 @@ class BatchPlant:
         self.h: float = sims[0].dt
         self.k = 0
         self.t = 0.0
+        #: per-world first step of the world's episode (`coaxbatch.splice`); None: all at step 0
+        self.k0: NDArray[np.int64] | None = None
         self.seeds = [s.cfg.seed for s in sims]
         # body
         self.m = _col([s.mass for s in sims])
@@ -216,7 +218,7 @@ class BatchPlant:
                 -self.d * lat_x, self.d * lat_y, self.gam1 * w1 * w1 - self.gam2 * w2s)
 
     # ---------------------------------------------------------------- disturbances
-    def _eval_disturbance(self, t: float) -> None:
+    def _eval_disturbance(self, t: Any) -> None:
         acc = self.dist.evaluate(t)
         self.fext, self.text, self.air = acc[0:3], acc[3:6], acc[9:12]
         self.gnorm = acc[6:9] if self.dist.has_norm_torque else None
@@ -233,7 +235,8 @@ class BatchPlant:
         h = self.h
         if self._has_dist:
             self.dist.advance()
-            self._eval_disturbance(self.t + 0.5 * h)
+            # at the midpoint of the step, in each world's own time (the same floats as k·h + h/2)
+            self._eval_disturbance(self.t + 0.5 * h if self.k0 is None else (self.k - self.k0) * h + 0.5 * h)
         wr0 = self.wr_end
         wrh = self.wrench(self.hw1, self.hw2, self.hdx, self.hdy)
         wr1 = self.wr_end = self.wrench(self.aw1, self.aw2, self.adx, self.ady)
@@ -252,6 +255,8 @@ class BatchPlant:
     def _step_compiled(self) -> None:
         """`step` (after the command) by `kernel.step_worlds`: the state rows packed, one
         compiled loop over the worlds, unpacked as views."""
+        if self.k0 is not None:
+            raise ValueError("a spliced batch (per-world times) steps in the numpy form only")
         h = self.h
         if self._has_dist:
             self.dist.advance()

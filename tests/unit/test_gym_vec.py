@@ -1,0 +1,91 @@
+"""The native vector form of Hover-v0 (coaxbatch.gym_vec, docs/gym.md#vector) and the splice it
+autoresets with (coaxbatch.splice): world k with seed s is the scalar HoverEnv with seed s, step
+for step, until the batch terminates it; the next step is its next episode's first observation
+(reward 0), and from then on world k is the scalar env's second episode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import coaxbatch  # noqa: E402,F401  (registers the environments)
+from coaxbatch import BatchPlant  # noqa: E402
+from coaxbatch.flight import world_configs  # noqa: E402
+from coaxbatch.gym_env import HoverEnv  # noqa: E402
+from coaxbatch.gym_vec import HoverVecEnv  # noqa: E402
+from coaxbatch.splice import splice  # noqa: E402
+from vehicle_sim.simulator import Simulator  # noqa: E402
+
+
+def test_a_spliced_world_flies_as_its_scalar_simulator_and_the_others_fly_on():
+    """World 2 replaced after 0.6 s (its gust block of 1 024 steps part drawn); 0.6 s on, past
+    the next block, every state equal."""
+    cfgs = world_configs(5)
+    plant = BatchPlant(cfgs[:4])
+    rng = np.random.default_rng(1)
+    w, d = rng.uniform(380.0, 420.0, (2, 4)), rng.uniform(-0.05, 0.05, (2, 4))
+    ref0 = Simulator(cfgs[0])
+    for _ in range(600):
+        plant.step(w[0], w[1], d[0], d[1])
+        ref0.step_physical(*(float(v) for v in (*w[:, 0], *d[:, 0])))
+    splice(plant, 2, cfgs[4])
+    new = Simulator(cfgs[4])
+    for i in range(600):
+        plant.step(w[0], w[1], d[0], d[1])
+        new.step_physical(*(float(v) for v in (*w[:, 2], *d[:, 2])))
+        ref0.step_physical(*(float(v) for v in (*w[:, 0], *d[:, 0])))
+        assert np.array_equal(plant.x[:, 2], np.array(new.s)), i
+        assert np.array_equal(plant.x[:, 0], np.array(ref0.s)), i
+    assert plant.k0 is not None and plant.k0.tolist() == [0, 0, 600, 0]
+
+
+def _actions(rng: np.random.Generator, n: int) -> np.ndarray:
+    a = rng.uniform(-0.2, 0.6, (n, 4))  # not enough to hover: every world falls within seconds
+    a[:, 2:] *= 0.1
+    return a
+
+
+def test_the_vector_env_is_the_scalar_env_world_by_world_with_next_step_autoreset():
+    n = 3
+    env = gym.make_vec("coaxpilot/Hover-v0", num_envs=n, vectorization_mode="vector_entry_point")
+    assert isinstance(env, HoverVecEnv)
+    obs, _ = env.reset(seed=10)
+    singles = [HoverEnv("rotor") for _ in range(n)]
+    assert np.array_equal(obs, np.array([s.reset(seed=10 + k)[0] for k, s in enumerate(singles)]))
+    rng = np.random.default_rng(0)
+    phase = [0] * n  # 0: first episode, 1: ended (await the autoreset), 2: second episode
+    steps = 0
+    while min(phase) < 2 or steps < 400:
+        a = _actions(rng, n)
+        obs, r, term, trunc, _ = env.step(a)
+        assert env.observation_space.contains(obs)
+        steps += 1
+        for k, s in enumerate(singles):
+            if phase[k] == 1:  # the step after the end: the new episode's first observation
+                o, _ = s.reset()
+                assert np.array_equal(obs[k], o) and r[k] == 0.0 and not term[k] and not trunc[k]
+                phase[k] = 2
+                continue
+            o, rs, *_ = s.step(a[k])
+            if term[k]:  # the batch ends it where the scalar's ground contact would begin
+                assert phase[k] == 0
+                phase[k] = 1
+                continue
+            assert np.array_equal(obs[k], o) and r[k] == rs, (steps, k)
+        assert steps < 1000
+    assert phase == [2, 2, 2]
+
+
+def test_the_vector_env_refuses_what_it_does_not_fly():
+    with pytest.raises(ValueError, match="action='rotor' only"):
+        HoverVecEnv(2, action="position")
+    env = HoverVecEnv(2)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros((2, 4)))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite values"):
+        env.step(np.full((2, 4), np.nan))
+    with pytest.raises(ValueError, match="finite values"):
+        env.step(np.zeros((3, 4)))
