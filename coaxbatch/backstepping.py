@@ -78,7 +78,7 @@ class BatchBackstepping:
         self.obs_r = batch_observer([c.obs_r for c in ctls])
         z = np.zeros(n)
         self.fa0, self.fa1, self.fv0, self.fv1 = z.copy(), z.copy(), z.copy(), z.copy()  # filter x1, x2
-        self._need_filter_init = True
+        self._need_filter_init: Any = True
         self._s: tuple[Any, ...] = ()
         #: (T, φd, θd) arrays of N replacing eq. (34)'s output: the inner (attitude) loop flies a
         #: commanded thrust and attitude (the Gymnasium envs' ``attitude`` actions); None: eq. (34)
@@ -123,10 +123,14 @@ class BatchBackstepping:
         if self.attitude is not None:
             tz, phid_raw, thd_raw = self.attitude
         # Step 3: the command filter (x1 = ηd, x2 = η̇d, ẋ2 = η̈d)
-        if self._need_filter_init:
+        init = self._need_filter_init  # True (every world) or a mask of restarted worlds
+        if init is True:
             self.fa0, self.fa1 = phid_raw, thd_raw
             self.fv0, self.fv1 = np.zeros_like(phid_raw), np.zeros_like(thd_raw)
-            self._need_filter_init = False
+        elif init is not False:
+            self.fa0, self.fa1 = np.where(init, phid_raw, self.fa0), np.where(init, thd_raw, self.fa1)
+            self.fv0, self.fv1 = np.where(init, 0.0, self.fv0), np.where(init, 0.0, self.fv1)
+        self._need_filter_init = False
         kf1 = 2.0 * self.zeta * self.wn
         kf0 = self.wn * self.wn
         ddphid = -kf1 * self.fv0 - kf0 * (self.fa0 - phid_raw)

@@ -91,6 +91,8 @@ class BatchController:
         self._t_last = 0.0
         self.held = np.zeros(n, dtype=bool)
         self.last: BatchMix | None = None
+        #: worlds whose next tick is their first (set by `coaxbatch.splice.restart`); None: none
+        self.restarted: NDArray[np.bool_] | None = None
 
     def tick(self, t: float, pos: F64, vel: F64, eta: F64, rates: F64, ref: BatchReference) -> BatchMix:
         """The mixer's result for every world at time t (inputs (3, N) arrays)."""
@@ -103,6 +105,15 @@ class BatchController:
             dt = self.dt_nominal
         else:
             dt = np.minimum(max(t - self._t_last, 0.0), self.dt_max)
+        pend = self.restarted
+        if pend is not None:  # worlds replaced in the batch (`coaxbatch.splice`): their first tick
+            old = law.states()
+            law.reset(pos, vel, eta, rates)
+            law.restore(old, ~pend)
+            if isinstance(law, BatchBackstepping):
+                law._need_filter_init = pend  # noqa: SLF001 - the law's own per-world flag
+            dt = np.where(pend, self.dt_nominal, dt)
+            self.restarted = None
         self._t_last = t
         self._ticked = True
         old = law.states()

@@ -12,8 +12,10 @@ observations (tests/unit/test_gym_vec.py), except at the end: the batch has no g
 so a world is terminated when a contact point comes within reach of the ground (where the scalar
 env's contact would start, a few steps before the touch that ends the scalar episode).
 
-Only ``action="rotor"`` is vectorised: the ``attitude`` and ``position`` modes need a batched
-controller spliced per world (not done: refused with the reason).
+Every action mode is vectorised: ``attitude`` and ``position`` fly one `BatchController` of
+the worlds' FTDO controllers, a replaced world's controller restarted with it
+(`coaxbatch.splice.restart`: equal to the scalar env to rounding, ≈ 1e-11 relative, as the
+batch's tick dt is computed from the batch clock).
 """
 
 from __future__ import annotations
@@ -25,9 +27,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .gym_env import TILT_MAX, HoverEnv
+from autopilot.control import make_controller
+
+from .control import BatchController, BatchReference
+from .flight import airframe_of
+from .gym_env import ATT_MAX, CONTROL_EVERY, POS_SCALE, TILT_MAX, HoverEnv
 from .plant import BatchPlant
-from .splice import splice
+from .splice import restart, splice
 
 
 class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
@@ -37,14 +43,13 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
     def __init__(self, num_envs: int = 8, action: str = "rotor", scenario: dict[str, Any] | None = None,
                  max_steps: int | None = None, agent_hz: float = 100.0) -> None:
-        if action != "rotor":
-            raise ValueError(f"the vector form flies action='rotor' only (a batched controller per "
-                             f"world is not spliced yet), got {action!r}")
         if num_envs < 1:
             raise ValueError(f"num_envs must be ≥ 1, got {num_envs!r}")
         self.num_envs = num_envs
         # one scalar env per world for its task: configuration, start, target (no physics)
         self._tasks = [HoverEnv(action, scenario, max_steps, agent_hz) for _ in range(num_envs)]
+        self.action = action
+        self.ctl: BatchController | None = None
         t0 = self._tasks[0]
         self.single_action_space = t0.action_space
         self.single_observation_space = t0.observation_space
@@ -82,7 +87,10 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         for task, s in zip(self._tasks, seeds, strict=True):
             if s is not None or task._np_random is None:  # noqa: SLF001
                 task._np_random, _ = seeding.np_random(s)  # noqa: SLF001 - as gym.Env.reset seeds it
-        self.plant = BatchPlant([self._new_world(k) for k in range(n)])
+        cfgs = [self._new_world(k) for k in range(n)]
+        self.plant = BatchPlant(cfgs)
+        if self.action != "rotor":
+            self.ctl = BatchController([make_controller("ftdo", airframe_of(c)) for c in cfgs])
         self._ended[:] = False
         return self._obs(), {}
 
@@ -101,15 +109,21 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         if a.shape != self.action_space.shape or not np.isfinite(a).all():
             raise ValueError(f"actions must be {self.action_space.shape} finite values, got shape {a.shape}")
         a = np.clip(a, -1.0, 1.0).T
-        wm, dm = p.wmax, p.dmax
-        w1 = np.where(self._ended, p.cw1, 0.5 * (a[0] + 1.0) * wm)  # an ended world: its held command
-        w2 = np.where(self._ended, p.cw2, 0.5 * (a[1] + 1.0) * wm)
-        p.command(w1, w2, np.where(self._ended, p.cdx, a[2] * dm), np.where(self._ended, p.cdy, a[3] * dm))
-        for _ in range(self.physics_per_step):
-            p.step()
+        if self.action == "rotor":
+            wm, dm = p.wmax, p.dmax
+            w1 = np.where(self._ended, p.cw1, 0.5 * (a[0] + 1.0) * wm)  # an ended world: its held command
+            w2 = np.where(self._ended, p.cw2, 0.5 * (a[1] + 1.0) * wm)
+            p.command(w1, w2, np.where(self._ended, p.cdx, a[2] * dm), np.where(self._ended, p.cdy, a[3] * dm))
+            for _ in range(self.physics_per_step):
+                p.step()
+        else:
+            self._fly_controlled(p, a)
         self._steps += 1
         for k in np.flatnonzero(self._ended):  # next-step autoreset: the ended worlds start again, now
-            splice(p, int(k), self._new_world(int(k)))
+            cfg = self._new_world(int(k))
+            splice(p, int(k), cfg)
+            if self.ctl is not None:
+                restart(self.ctl, int(k), make_controller("ftdo", airframe_of(cfg)))
         x = p.x
         obs = self._obs()
         err = np.sqrt(((x[0:3] - self.target) ** 2).sum(axis=0))
@@ -125,3 +139,25 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._ended = term | trunc
         info = {"error": err, "t": (p.k - (p.k0 if p.k0 is not None else 0)) * p.h}
         return obs, reward, term, trunc, info
+
+    def _fly_controlled(self, p: BatchPlant, a: np.ndarray) -> None:
+        """The agent step of the ``position`` / ``attitude`` modes: the FTDO at 500 Hz (each
+        world's own step parity is the batch's: worlds start on agent-step boundaries)."""
+        ctl = self.ctl
+        assert ctl is not None
+        zero = np.zeros(p.n)
+        if self.action == "position":
+            t = self.target
+            ref = BatchReference((t[0] + POS_SCALE * a[0], t[1] + POS_SCALE * a[1], t[2] + POS_SCALE * a[2]))
+        else:
+            law = ctl.law
+            law.attitude = (law.m * law.g * (1.0 + a[0]), ATT_MAX * a[1], ATT_MAX * a[2])  # type: ignore[union-attr]
+            yaw = np.pi * a[3]
+        for _ in range(self.physics_per_step):
+            if p.k % CONTROL_EVERY == 0:
+                x = p.x
+                if self.action == "attitude":
+                    ref = BatchReference((x[0].copy(), x[1].copy(), x[2].copy()), yaw=yaw, yaw_rate=zero)
+                m = ctl.tick(p.t, x[0:3], x[3:6], p.euler(), x[10:13], ref)
+                p.command(m.omega1, m.omega2, m.delta_cx, m.delta_cy)
+            p.step()

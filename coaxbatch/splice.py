@@ -16,6 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from autopilot.control.base import Controller
+
+from .backstepping import BatchBackstepping
+from .control import BatchController
 from .disturbances import BatchGust, BatchPaper
 from .plant import BatchPlant
 
@@ -28,7 +32,9 @@ def _copy_columns(dst: Any, src: Any, k: int, n: int) -> None:
     for name, v in vars(dst).items():
         if name in _SKIP or not isinstance(v, np.ndarray) or v.ndim == 0 or v.shape[-1] != n:
             continue
-        v[..., k] = getattr(src, name)[..., 0]
+        w = getattr(src, name, None)
+        if isinstance(w, np.ndarray):  # (state src has not made yet, e.g. before its first tick: skipped)
+            v[..., k] = w[..., 0]
 
 
 def splice(plant: BatchPlant, k: int, cfg: Any) -> None:
@@ -57,3 +63,24 @@ def splice(plant: BatchPlant, k: int, cfg: Any) -> None:
         _copy_columns(a, b, k, n)
         if isinstance(a, BatchPaper):
             a.first = float(a.onsets.min())
+
+
+def restart(ctl: BatchController, k: int, new: Controller) -> None:
+    """World k of a batched controller becomes `new` (a fresh scalar controller of the same
+    type: its gains and nominal airframe), and its next tick is its first: the observers reset on
+    that tick's state, the command filter started on its raw attitude, dt nominal. The tick's dt
+    for the others stays t − t_last of the batch clock, so world k's later dt are the same value
+    as the scalar's computed from another pair of times (equal to rounding, not bit for bit)."""
+    if ctl.backend != "numpy" or not isinstance(ctl.law, BatchBackstepping):
+        raise ValueError("restart: the numpy form of the backstepping controllers only")
+    one = BatchController([new])
+    if one.name != ctl.name:
+        raise ValueError(f"restart: world {k} needs a {ctl.name!r} controller, got {one.name!r}")
+    n = ctl.n
+    law, src = ctl.law, one.law
+    assert isinstance(src, BatchBackstepping)
+    for a, b in ((ctl, one), (law, src), (law.obs_t, src.obs_t), (law.obs_r, src.obs_r), (ctl.mixer, one.mixer)):
+        _copy_columns(a, b, k, n)
+    mask = np.zeros(n, dtype=bool) if ctl.restarted is None else ctl.restarted
+    mask[k] = True
+    ctl.restarted = mask

@@ -47,18 +47,23 @@ def _actions(rng: np.random.Generator, n: int) -> np.ndarray:
     return a
 
 
-def test_the_vector_env_is_the_scalar_env_world_by_world_with_next_step_autoreset():
+@pytest.mark.parametrize("action", ["rotor", "position", "attitude"])
+def test_the_vector_env_is_the_scalar_env_world_by_world_with_next_step_autoreset(action):
+    """The first episodes equal bit for bit; the second (the world and, for the controlled
+    modes, its FTDO restarted inside the running batch) equal to 1e-9 (rotor: bit for bit)."""
     n = 3
-    env = gym.make_vec("coaxpilot/Hover-v0", num_envs=n, vectorization_mode="vector_entry_point")
+    kw = {} if action == "rotor" else {"max_steps": 40}  # the FTDO does not crash: truncated
+    env = gym.make_vec("coaxpilot/Hover-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                       action=action, **kw)
     assert isinstance(env, HoverVecEnv)
     obs, _ = env.reset(seed=10)
-    singles = [HoverEnv("rotor") for _ in range(n)]
+    singles = [HoverEnv(action, **kw) for _ in range(n)]
     assert np.array_equal(obs, np.array([s.reset(seed=10 + k)[0] for k, s in enumerate(singles)]))
     rng = np.random.default_rng(0)
     phase = [0] * n  # 0: first episode, 1: ended (await the autoreset), 2: second episode
     steps = 0
-    while min(phase) < 2 or steps < 400:
-        a = _actions(rng, n)
+    while min(phase) < 2 or steps < 120:
+        a = _actions(rng, n) if action == "rotor" else rng.uniform(-0.3, 0.3, (n, env.single_action_space.shape[0]))
         obs, r, term, trunc, _ = env.step(a)
         assert env.observation_space.contains(obs)
         steps += 1
@@ -68,19 +73,25 @@ def test_the_vector_env_is_the_scalar_env_world_by_world_with_next_step_autorese
                 assert np.array_equal(obs[k], o) and r[k] == 0.0 and not term[k] and not trunc[k]
                 phase[k] = 2
                 continue
-            o, rs, *_ = s.step(a[k])
+            o, rs, ts, us, _ = s.step(a[k])
             if term[k]:  # the batch ends it where the scalar's ground contact would begin
-                assert phase[k] == 0
+                assert phase[k] == 0 and action == "rotor"
                 phase[k] = 1
                 continue
-            assert np.array_equal(obs[k], o) and r[k] == rs, (steps, k)
+            if phase[k] == 0 or action == "rotor":
+                assert np.array_equal(obs[k], o) and r[k] == rs, (steps, k)
+            else:
+                assert np.allclose(obs[k], o, rtol=1e-9, atol=1e-9) and r[k] == pytest.approx(rs, rel=1e-9)
+            assert trunc[k] == us
+            if trunc[k]:
+                phase[k] = 1
         assert steps < 1000
     assert phase == [2, 2, 2]
 
 
 def test_the_vector_env_refuses_what_it_does_not_fly():
-    with pytest.raises(ValueError, match="action='rotor' only"):
-        HoverVecEnv(2, action="position")
+    with pytest.raises(ValueError, match="action must be one of"):
+        HoverVecEnv(2, action="thrust")
     env = HoverVecEnv(2)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros((2, 4)))
