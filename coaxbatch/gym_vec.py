@@ -30,7 +30,7 @@ from gymnasium.vector.utils import batch_space
 from autopilot.control import make_controller
 
 from .control import BatchController, BatchReference
-from .flight import airframe_of
+from .flight import airframe_of, vehicle_dict
 from .gym_env import ATT_MAX, CONTROL_EVERY, POS_SCALE, TILT_MAX, HoverEnv
 from .plant import BatchPlant
 from .splice import restart, splice
@@ -48,6 +48,9 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.num_envs = num_envs
         # one scalar env per world for its task: configuration, start, target (no physics)
         self._tasks = [HoverEnv(action, scenario, max_steps, agent_hz) for _ in range(num_envs)]
+        vehicle = vehicle_dict()  # the packaged vehicle file parsed once, not at every world's reset
+        for task in self._tasks:
+            task._base.setdefault("vehicle", vehicle)  # noqa: SLF001 - (read only: the parse copies)
         self.action = action
         self.ctl: BatchController | None = None
         t0 = self._tasks[0]
