@@ -313,6 +313,6 @@ ENVS = {"coaxpilot/Hover-v0": "HoverEnv", "coaxpilot/Waypoints-v0": "WaypointsEn
 def register() -> None:
     """Register the three environments (done on import of `coaxbatch` when gymnasium is there)."""
     for name, cls in ENVS.items():
-        if name not in gym.registry:  # Hover-v0 has a native vector form (coaxbatch.gym_vec)
-            vec = "coaxbatch.gym_vec:HoverVecEnv" if cls == "HoverEnv" else None
+        if name not in gym.registry:  # Hover-v0 and Track-v0 have a native vector form (coaxbatch.gym_vec)
+            vec = {"HoverEnv": "coaxbatch.gym_vec:HoverVecEnv", "TrackEnv": "coaxbatch.gym_vec:TrackVecEnv"}.get(cls)
             gym.register(id=name, entry_point=f"coaxbatch.gym_env:{cls}", vector_entry_point=vec)

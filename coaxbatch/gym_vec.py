@@ -31,15 +31,26 @@ from autopilot.control import make_controller
 
 from .control import BatchController, BatchReference
 from .flight import airframe_of, vehicle_dict
-from .gym_env import ATT_MAX, CONTROL_EVERY, POS_SCALE, TILT_MAX, HoverEnv
+from .gym_env import ATT_MAX, CONTROL_EVERY, POS_SCALE, TILT_MAX, CoaxEnv, HoverEnv, TrackEnv
 from .plant import BatchPlant
 from .splice import restart, splice
 
+F64 = np.ndarray
+
+
+def _rows(ref: BatchReference, n: int) -> F64:
+    """(3, n) of ξd."""
+    return np.array([np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)) for v in ref.pos])
+
 
 class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
-    """N Hover-v0 worlds stepped as one batch (see the module docstring)."""
+    """N Hover-v0 worlds stepped as one batch (see the module docstring). Subclasses change the
+    task by `task_cls`, `_reference`, `_extra`, `_reward`, and `baseline` (N more worlds flown
+    by the FTDO alone on the task's reference: Track-v0's `info["ftdo_error"]`)."""
 
     metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    task_cls: type[CoaxEnv] = HoverEnv
+    baseline = False
 
     def __init__(self, num_envs: int = 8, action: str = "rotor", scenario: dict[str, Any] | None = None,
                  max_steps: int | None = None, agent_hz: float = 100.0) -> None:
@@ -47,12 +58,13 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             raise ValueError(f"num_envs must be ≥ 1, got {num_envs!r}")
         self.num_envs = num_envs
         # one scalar env per world for its task: configuration, start, target (no physics)
-        self._tasks = [HoverEnv(action, scenario, max_steps, agent_hz) for _ in range(num_envs)]
+        self._tasks = [self.task_cls(action, scenario, max_steps, agent_hz) for _ in range(num_envs)]
         vehicle = vehicle_dict()  # the packaged vehicle file parsed once, not at every world's reset
         for task in self._tasks:
             task._base.setdefault("vehicle", vehicle)  # noqa: SLF001 - (read only: the parse copies)
         self.action = action
         self.ctl: BatchController | None = None
+        self.base_ctl: BatchController | None = None
         t0 = self._tasks[0]
         self.single_action_space = t0.action_space
         self.single_observation_space = t0.observation_space
@@ -68,6 +80,18 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self.target = np.zeros((3, num_envs))
 
+    # the task (Hover-v0): a fixed target per episode
+    def _reference(self, tw: F64) -> BatchReference:
+        """ξd, ξ̇d, ξ̈d, ψd… of the N agent worlds at their own times tw."""
+        t = self.target
+        return BatchReference((t[0], t[1], t[2]))
+
+    def _extra(self, tw: F64) -> list[F64]:
+        return []
+
+    def _reward(self, err: F64, obs: F64) -> F64:
+        return -(err + 0.1 * np.sqrt((obs[:, 3:6] ** 2).sum(axis=1)) + 0.1 * np.sqrt((obs[:, 9:12] ** 2).sum(axis=1)))
+
     def _new_world(self, k: int) -> dict[str, Any]:
         """World k's next episode as the scalar env's reset draws it (its own generator)."""
         task = self._tasks[k]
@@ -81,6 +105,13 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._steps[k] = 0
         return cfg
 
+    def _times(self) -> F64:
+        """Each world's own time (k − k0)·h, agent worlds then baseline worlds."""
+        p = self.plant
+        assert p is not None
+        k = np.full(p.n, p.k) if p.k0 is None else p.k - p.k0
+        return k * p.h
+
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         n = self.num_envs
@@ -91,17 +122,22 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             if s is not None or task._np_random is None:  # noqa: SLF001
                 task._np_random, _ = seeding.np_random(s)  # noqa: SLF001 - as gym.Env.reset seeds it
         cfgs = [self._new_world(k) for k in range(n)]
-        self.plant = BatchPlant(cfgs)
+        self.plant = BatchPlant(cfgs + cfgs if self.baseline else cfgs)
         if self.action != "rotor":
             self.ctl = BatchController([make_controller("ftdo", airframe_of(c)) for c in cfgs])
+        if self.baseline:
+            self.base_ctl = BatchController([make_controller("ftdo", airframe_of(c)) for c in cfgs])
         self._ended[:] = False
-        return self._obs(), {}
+        info: dict[str, Any] = {"ftdo_error": np.zeros(n)} if self.baseline else {}
+        return self._obs(), info
 
     def _obs(self) -> np.ndarray:
         p = self.plant
         assert p is not None
-        x, e = p.x, p.euler()
-        o = np.concatenate([x[0:3] - self.target, x[3:6], e, x[10:13]]).T
+        n = self.num_envs
+        tw = self._times()[:n]
+        x, e = p.x[:, :n], p.euler()[:, :n]
+        o = np.concatenate([x[0:3] - _rows(self._reference(tw), n), x[3:6], e, x[10:13], *self._extra(tw)]).T
         return np.clip(np.nan_to_num(o, nan=0.0), -self._bound, self._bound)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
@@ -111,56 +147,97 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != self.action_space.shape or not np.isfinite(a).all():
             raise ValueError(f"actions must be {self.action_space.shape} finite values, got shape {a.shape}")
-        a = np.clip(a, -1.0, 1.0).T
-        if self.action == "rotor":
-            wm, dm = p.wmax, p.dmax
-            w1 = np.where(self._ended, p.cw1, 0.5 * (a[0] + 1.0) * wm)  # an ended world: its held command
-            w2 = np.where(self._ended, p.cw2, 0.5 * (a[1] + 1.0) * wm)
-            p.command(w1, w2, np.where(self._ended, p.cdx, a[2] * dm), np.where(self._ended, p.cdy, a[3] * dm))
-            for _ in range(self.physics_per_step):
-                p.step()
-        else:
-            self._fly_controlled(p, a)
+        self._fly(p, np.clip(a, -1.0, 1.0).T)
         self._steps += 1
+        n = self.num_envs
         for k in np.flatnonzero(self._ended):  # next-step autoreset: the ended worlds start again, now
-            cfg = self._new_world(int(k))
-            splice(p, int(k), cfg)
+            k = int(k)
+            cfg = self._new_world(k)
+            splice(p, k, cfg)
             if self.ctl is not None:
-                restart(self.ctl, int(k), make_controller("ftdo", airframe_of(cfg)))
-        x = p.x
+                restart(self.ctl, k, make_controller("ftdo", airframe_of(cfg)))
+            if self.base_ctl is not None:
+                splice(p, n + k, cfg)
+                restart(self.base_ctl, k, make_controller("ftdo", airframe_of(cfg)))
+        tw = self._times()
+        x = p.x[:, :n]
         obs = self._obs()
-        err = np.sqrt(((x[0:3] - self.target) ** 2).sum(axis=0))
+        err = np.sqrt(((x[0:3] - _rows(self._reference(tw[:n]), n)) ** 2).sum(axis=0))
         out = np.sqrt(((x[0:3] - self.dome_center) ** 2).sum(axis=0)) > self.dome_radius
         tilt = np.arccos(np.clip(1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8]), -1.0, 1.0))
-        reward = -(err + 0.1 * np.sqrt((obs[:, 3:6] ** 2).sum(axis=1)) + 0.1 * np.sqrt((obs[:, 9:12] ** 2).sum(axis=1)))
-        term = p.terminated | out | (tilt > TILT_MAX) | ~np.isfinite(x).all(axis=0)
+        term = p.terminated[:n] | out | (tilt > TILT_MAX) | ~np.isfinite(x).all(axis=0)
         trunc = self._steps >= self.max_steps
         was = self._ended
-        reward = np.where(was, 0.0, reward)
+        reward = np.where(was, 0.0, self._reward(err, obs))
         term = np.where(was, False, term)
         trunc = np.where(was, False, trunc) & ~term
         self._ended = term | trunc
-        info = {"error": err, "t": (p.k - (p.k0 if p.k0 is not None else 0)) * p.h}
+        info: dict[str, Any] = {"error": err, "t": tw[:n]}
+        if self.baseline:
+            xb = p.x[0:3, n:]
+            info["tracking_error"] = err
+            info["ftdo_error"] = np.sqrt(((xb - _rows(self._reference(tw[n:]), n)) ** 2).sum(axis=0))
         return obs, reward, term, trunc, info
 
-    def _fly_controlled(self, p: BatchPlant, a: np.ndarray) -> None:
-        """The agent step of the ``position`` / ``attitude`` modes: the FTDO at 500 Hz (each
-        world's own step parity is the batch's: worlds start on agent-step boundaries)."""
-        ctl = self.ctl
-        assert ctl is not None
-        zero = np.zeros(p.n)
-        if self.action == "position":
-            t = self.target
-            ref = BatchReference((t[0] + POS_SCALE * a[0], t[1] + POS_SCALE * a[1], t[2] + POS_SCALE * a[2]))
-        else:
-            law = ctl.law
+    def _fly(self, p: BatchPlant, a: np.ndarray) -> None:
+        """One agent step: the physics steps, the FTDO ticks at 500 Hz where a controller flies
+        (each world's own step parity is the batch's: worlds start on agent-step boundaries)."""
+        n = self.num_envs
+        ended = self._ended
+        cmd = [p.cw1.copy(), p.cw2.copy(), p.cdx.copy(), p.cdy.copy()]
+        if self.action == "rotor":  # an ended world keeps its held command
+            wm, dm = p.wmax[:n], p.dmax[:n]
+            for i, v in enumerate((0.5 * (a[0] + 1.0) * wm, 0.5 * (a[1] + 1.0) * wm, a[2] * dm, a[3] * dm)):
+                cmd[i][:n] = np.where(ended, cmd[i][:n], v)
+            p.command(*cmd)
+        elif self.action == "attitude":
+            law = self.ctl.law  # type: ignore[union-attr]
             law.attitude = (law.m * law.g * (1.0 + a[0]), ATT_MAX * a[1], ATT_MAX * a[2])  # type: ignore[union-attr]
-            yaw = np.pi * a[3]
+        ticks = self.ctl is not None or self.base_ctl is not None
         for _ in range(self.physics_per_step):
-            if p.k % CONTROL_EVERY == 0:
-                x = p.x
-                if self.action == "attitude":
-                    ref = BatchReference((x[0].copy(), x[1].copy(), x[2].copy()), yaw=yaw, yaw_rate=zero)
-                m = ctl.tick(p.t, x[0:3], x[3:6], p.euler(), x[10:13], ref)
-                p.command(m.omega1, m.omega2, m.delta_cx, m.delta_cy)
+            if ticks and p.k % CONTROL_EVERY == 0:
+                x, eta, tw = p.x, p.euler(), self._times()
+                if self.ctl is not None:
+                    r = self._reference(tw[:n])
+                    if self.action == "position":
+                        pos = tuple(np.asarray(r.pos[i]) + POS_SCALE * a[i] for i in range(3))
+                        ref = BatchReference(pos, r.vel, r.acc, r.yaw, r.yaw_rate, r.yaw_acc)
+                    else:
+                        ref = BatchReference((x[0, :n].copy(), x[1, :n].copy(), x[2, :n].copy()),
+                                             yaw=np.pi * a[3], yaw_rate=np.zeros(n))
+                    m = self.ctl.tick(p.t, x[0:3, :n], x[3:6, :n], eta[:, :n], x[10:13, :n], ref)
+                    for i, v in enumerate((m.omega1, m.omega2, m.delta_cx, m.delta_cy)):
+                        cmd[i][:n] = v
+                if self.base_ctl is not None:
+                    m = self.base_ctl.tick(p.t, x[0:3, n:], x[3:6, n:], eta[:, n:], x[10:13, n:],
+                                           self._reference(tw[n:]))
+                    for i, v in enumerate((m.omega1, m.omega2, m.delta_cx, m.delta_cy)):
+                        cmd[i][n:] = v
+                p.command(*cmd)
             p.step()
+
+
+def helix_rows(t: F64) -> BatchReference:
+    """`gym_env.helix` at N times (the same expressions on arrays)."""
+    c, s = np.cos(t), np.sin(t)
+    z = np.zeros_like(t)
+    return BatchReference((c - 1.0, s, 0.5 + 0.05 * t), (-s, c, z + 0.05), (-c, -s, z),
+                          0.3 + 0.5 * np.sin(0.5 * t), 0.25 * np.cos(0.5 * t), -0.125 * np.sin(0.5 * t))
+
+
+class TrackVecEnv(HoverVecEnv):
+    """N Track-v0 worlds and their N FTDO baselines in one batch of 2N (`info["ftdo_error"]`,
+    `info["tracking_error"]`: arrays of N)."""
+
+    task_cls = TrackEnv
+    baseline = True
+
+    def _reference(self, tw: F64) -> BatchReference:
+        return helix_rows(tw)
+
+    def _extra(self, tw: F64) -> list[F64]:
+        r = helix_rows(tw)
+        return [np.array([r.vel[0], r.vel[1], r.vel[2], r.yaw])]
+
+    def _reward(self, err: F64, obs: F64) -> F64:
+        return -err

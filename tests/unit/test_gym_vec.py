@@ -13,8 +13,8 @@ gym = pytest.importorskip("gymnasium")
 import coaxbatch  # noqa: E402,F401  (registers the environments)
 from coaxbatch import BatchPlant  # noqa: E402
 from coaxbatch.flight import world_configs  # noqa: E402
-from coaxbatch.gym_env import HoverEnv  # noqa: E402
-from coaxbatch.gym_vec import HoverVecEnv  # noqa: E402
+from coaxbatch.gym_env import HoverEnv, TrackEnv  # noqa: E402
+from coaxbatch.gym_vec import HoverVecEnv, TrackVecEnv  # noqa: E402
 from coaxbatch.splice import splice  # noqa: E402
 from vehicle_sim.simulator import Simulator  # noqa: E402
 
@@ -100,3 +100,35 @@ def test_the_vector_env_refuses_what_it_does_not_fly():
         env.step(np.full((2, 4), np.nan))
     with pytest.raises(ValueError, match="finite values"):
         env.step(np.zeros((3, 4)))
+
+
+@pytest.mark.parametrize("action", ["rotor", "position"])
+def test_the_vector_track_env_and_its_ftdo_baselines_are_the_scalar_track_env(action):
+    """2N worlds: the agents' and the FTDO baselines'; world k's observation, reward, tracking
+    and FTDO errors are the scalar TrackEnv's of seed s + k (first episode bit for bit, then
+    after the autoreset at the time limit within 1e-9)."""
+    n, steps = 2, 30
+    env = gym.make_vec("coaxpilot/Track-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                       action=action, max_steps=steps)
+    assert isinstance(env, TrackVecEnv) and env.unwrapped.plant is None
+    obs, info = env.reset(seed=3)
+    singles = [TrackEnv(action, max_steps=steps) for _ in range(n)]
+    assert np.array_equal(obs, np.array([s.reset(seed=3 + k)[0] for k, s in enumerate(singles)]))
+    assert info["ftdo_error"].tolist() == [0.0, 0.0]
+    rng = np.random.default_rng(2)
+    for i in range(2 * steps + 1):
+        a = rng.uniform(-0.2, 0.2, (n, env.single_action_space.shape[0]))
+        if action == "rotor":
+            a[:, :2] += 0.35  # about hover
+        obs, r, term, trunc, info = env.step(a)
+        for k, s in enumerate(singles):
+            if i == steps:  # the autoreset step
+                o, _ = s.reset()
+                assert np.array_equal(obs[k], o) and r[k] == 0.0
+                continue
+            o, rs, ts, us, si = s.step(a[k])
+            assert not ts and trunc[k] == us
+            exact = i < steps
+            for got, want in ((obs[k], o), (r[k], rs), (info["ftdo_error"][k], si["ftdo_error"]),
+                              (info["tracking_error"][k], si["tracking_error"])):
+                assert np.array_equal(got, want) if exact else np.allclose(got, want, rtol=1e-9, atol=1e-9), (i, k)
