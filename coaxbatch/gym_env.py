@@ -53,6 +53,12 @@ PAPER_D: list[dict[str, Any]] = [
 ]
 
 
+def norm3(x: Any, y: Any, z: Any) -> Any:
+    """√(x² + y² + z²) in this order, for floats or arrays (the vector form's floats are the
+    scalar's: numpy's sum and `np.linalg.norm` may order the terms otherwise, an ulp apart)."""
+    return np.sqrt(x * x + y * y + z * z) if isinstance(x, np.ndarray) else math.sqrt(x * x + y * y + z * z)
+
+
 def helix(t: float) -> Reference:
     """Case d's helix (reading #14): ξd = (cos t − 1, sin t, 0.5 + 0.05 t), ψd = 0.3 + 0.5 sin 0.5t."""
     c, s = math.cos(t), math.sin(t)
@@ -114,7 +120,8 @@ class CoaxEnv(gym.Env[np.ndarray, np.ndarray]):
         return []
 
     def _reward(self, err: float, obs: np.ndarray) -> float:
-        return -(err + 0.1 * float(np.linalg.norm(obs[3:6])) + 0.1 * float(np.linalg.norm(obs[9:12])))
+        o = [float(v) for v in obs]
+        return -(err + 0.1 * norm3(o[3], o[4], o[5]) + 0.1 * norm3(o[9], o[10], o[11]))
 
     def _after_step(self, info: dict[str, Any]) -> bool:
         """Task bookkeeping after an agent step; True: the task is complete (terminated)."""
@@ -192,9 +199,9 @@ class CoaxEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = self._obs()
         s = sim.s
         r = self._reference(sim.t).pos
-        err = math.sqrt((s[0] - r[0]) ** 2 + (s[1] - r[1]) ** 2 + (s[2] - r[2]) ** 2)
+        err = norm3(s[0] - r[0], s[1] - r[1], s[2] - r[2])
         c = self.dome_center
-        out = math.sqrt((s[0] - c[0]) ** 2 + (s[1] - c[1]) ** 2 + (s[2] - c[2]) ** 2) > self.dome_radius
+        out = norm3(s[0] - c[0], s[1] - c[1], s[2] - c[2]) > self.dome_radius
         tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (s[7] * s[7] + s[8] * s[8]))))
         touched = sim.crash != "" or sim.contact_force != (0.0, 0.0, 0.0)
         info: dict[str, Any] = {"t": sim.t, "target": r, "error": err, "crash": sim.crash,
@@ -302,7 +309,7 @@ class TrackEnv(CoaxEnv):
             c = self._base_cmd
             sim.step_physical(c[0], c[1], c[2], c[3], True)
         s, r = sim.s, helix(sim.t).pos
-        info["ftdo_error"] = math.sqrt((s[0] - r[0]) ** 2 + (s[1] - r[1]) ** 2 + (s[2] - r[2]) ** 2)
+        info["ftdo_error"] = norm3(s[0] - r[0], s[1] - r[1], s[2] - r[2])
         info["tracking_error"] = info["error"]
         return False
 
@@ -313,6 +320,6 @@ ENVS = {"coaxpilot/Hover-v0": "HoverEnv", "coaxpilot/Waypoints-v0": "WaypointsEn
 def register() -> None:
     """Register the three environments (done on import of `coaxbatch` when gymnasium is there)."""
     for name, cls in ENVS.items():
-        if name not in gym.registry:  # Hover-v0 and Track-v0 have a native vector form (coaxbatch.gym_vec)
-            vec = {"HoverEnv": "coaxbatch.gym_vec:HoverVecEnv", "TrackEnv": "coaxbatch.gym_vec:TrackVecEnv"}.get(cls)
+        if name not in gym.registry:  # each with its native vector form (coaxbatch.gym_vec)
+            vec = f"coaxbatch.gym_vec:{cls[:-3]}VecEnv"
             gym.register(id=name, entry_point=f"coaxbatch.gym_env:{cls}", vector_entry_point=vec)

@@ -31,7 +31,17 @@ from autopilot.control import make_controller
 
 from .control import BatchController, BatchReference
 from .flight import airframe_of, vehicle_dict
-from .gym_env import ATT_MAX, CONTROL_EVERY, POS_SCALE, TILT_MAX, CoaxEnv, HoverEnv, TrackEnv
+from .gym_env import (
+    ATT_MAX,
+    CONTROL_EVERY,
+    POS_SCALE,
+    TILT_MAX,
+    CoaxEnv,
+    HoverEnv,
+    TrackEnv,
+    WaypointsEnv,
+    norm3,
+)
 from .plant import BatchPlant
 from .splice import restart, splice
 
@@ -90,7 +100,11 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         return []
 
     def _reward(self, err: F64, obs: F64) -> F64:
-        return -(err + 0.1 * np.sqrt((obs[:, 3:6] ** 2).sum(axis=1)) + 0.1 * np.sqrt((obs[:, 9:12] ** 2).sum(axis=1)))
+        return -(err + 0.1 * norm3(obs[:, 3], obs[:, 4], obs[:, 5]) + 0.1 * norm3(obs[:, 9], obs[:, 10], obs[:, 11]))
+
+    def _after_step(self, err: F64, live: F64, info: dict[str, Any]) -> tuple[F64, F64]:
+        """Task bookkeeping of the worlds `live` (not just reset): (bonus, task complete)."""
+        return np.zeros(self.num_envs), np.zeros(self.num_envs, dtype=bool)
 
     def _new_world(self, k: int) -> dict[str, Any]:
         """World k's next episode as the scalar env's reset draws it (its own generator)."""
@@ -162,21 +176,25 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         tw = self._times()
         x = p.x[:, :n]
         obs = self._obs()
-        err = np.sqrt(((x[0:3] - _rows(self._reference(tw[:n]), n)) ** 2).sum(axis=0))
-        out = np.sqrt(((x[0:3] - self.dome_center) ** 2).sum(axis=0)) > self.dome_radius
+        d = x[0:3] - _rows(self._reference(tw[:n]), n)
+        err = norm3(d[0], d[1], d[2])
+        c = x[0:3] - self.dome_center
+        out = norm3(c[0], c[1], c[2]) > self.dome_radius
         tilt = np.arccos(np.clip(1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8]), -1.0, 1.0))
         term = p.terminated[:n] | out | (tilt > TILT_MAX) | ~np.isfinite(x).all(axis=0)
         trunc = self._steps >= self.max_steps
         was = self._ended
-        reward = np.where(was, 0.0, self._reward(err, obs))
-        term = np.where(was, False, term)
+        info: dict[str, Any] = {"error": err, "t": tw[:n]}
+        bonus, done = self._after_step(err, ~was, info)
+        reward = np.where(was, 0.0, self._reward(err, obs) + bonus)
+        term = np.where(was, False, term | done)
         trunc = np.where(was, False, trunc) & ~term
         self._ended = term | trunc
-        info: dict[str, Any] = {"error": err, "t": tw[:n]}
         if self.baseline:
             xb = p.x[0:3, n:]
             info["tracking_error"] = err
-            info["ftdo_error"] = np.sqrt(((xb - _rows(self._reference(tw[n:]), n)) ** 2).sum(axis=0))
+            db = xb - _rows(self._reference(tw[n:]), n)
+            info["ftdo_error"] = norm3(db[0], db[1], db[2])
         return obs, reward, term, trunc, info
 
     def _fly(self, p: BatchPlant, a: np.ndarray) -> None:
@@ -241,3 +259,42 @@ class TrackVecEnv(HoverVecEnv):
 
     def _reward(self, err: F64, obs: F64) -> F64:
         return -err
+
+
+class WaypointsVecEnv(HoverVecEnv):
+    """N Waypoints-v0 worlds (`info["waypoint"]`, `info["bonus"]`: arrays of N)."""
+
+    task_cls = WaypointsEnv
+
+    def __init__(self, num_envs: int = 8, action: str = "rotor", scenario: dict[str, Any] | None = None,
+                 max_steps: int | None = None, agent_hz: float = 100.0) -> None:
+        super().__init__(num_envs, action, scenario, max_steps, agent_hz)
+        self.n_wp = WaypointsEnv.N_WP
+        self.waypoints = np.zeros((num_envs, self.n_wp, 3))
+        self.index = np.zeros(num_envs, dtype=np.int64)
+
+    def _new_world(self, k: int) -> dict[str, Any]:
+        cfg = super()._new_world(k)
+        task = self._tasks[k]
+        assert isinstance(task, WaypointsEnv)
+        self.waypoints[k] = task.waypoints
+        self.index[k] = 0
+        return cfg
+
+    def _extra(self, tw: F64) -> list[F64]:
+        p = self.plant
+        assert p is not None
+        n = self.num_envs
+        nxt = self.waypoints[np.arange(n), np.minimum(self.index + 1, self.n_wp - 1)].T
+        return [nxt - p.x[0:3, :n], (self.n_wp - self.index)[None, :].astype(np.float64)]
+
+    def _after_step(self, err: F64, live: F64, info: dict[str, Any]) -> tuple[F64, F64]:
+        info["waypoint"] = self.index.copy()
+        hit = live & (err <= WaypointsEnv.REACH)
+        self.index = np.where(hit, self.index + 1, self.index)
+        done = self.index >= self.n_wp
+        nxt = self.waypoints[np.arange(self.num_envs), np.minimum(self.index, self.n_wp - 1)].T
+        self.target = np.where(hit & ~done, nxt, self.target)
+        bonus = np.where(hit, WaypointsEnv.BONUS, 0.0)
+        info["bonus"] = bonus
+        return bonus, done

@@ -13,8 +13,8 @@ gym = pytest.importorskip("gymnasium")
 import coaxbatch  # noqa: E402,F401  (registers the environments)
 from coaxbatch import BatchPlant  # noqa: E402
 from coaxbatch.flight import world_configs  # noqa: E402
-from coaxbatch.gym_env import HoverEnv, TrackEnv  # noqa: E402
-from coaxbatch.gym_vec import HoverVecEnv, TrackVecEnv  # noqa: E402
+from coaxbatch.gym_env import HoverEnv, TrackEnv, WaypointsEnv  # noqa: E402
+from coaxbatch.gym_vec import HoverVecEnv, TrackVecEnv, WaypointsVecEnv  # noqa: E402
 from coaxbatch.splice import splice  # noqa: E402
 from vehicle_sim.simulator import Simulator  # noqa: E402
 
@@ -132,3 +132,26 @@ def test_the_vector_track_env_and_its_ftdo_baselines_are_the_scalar_track_env(ac
             for got, want in ((obs[k], o), (r[k], rs), (info["ftdo_error"][k], si["ftdo_error"]),
                               (info["tracking_error"][k], si["tracking_error"])):
                 assert np.array_equal(got, want) if exact else np.allclose(got, want, rtol=1e-9, atol=1e-9), (i, k)
+
+
+def test_the_vector_waypoints_env_is_the_scalar_waypoints_env():
+    """Position actions about zero: the FTDO flies to the waypoints; world k's observations,
+    rewards (bonuses included) and waypoint index are the scalar env's of seed s + k."""
+    n = 2
+    env = gym.make_vec("coaxpilot/Waypoints-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                       action="position")
+    assert isinstance(env, WaypointsVecEnv)
+    obs, _ = env.reset(seed=0)
+    singles = [WaypointsEnv("position") for _ in range(n)]
+    assert np.array_equal(obs, np.array([s.reset(seed=k)[0] for k, s in enumerate(singles)]))
+    rng = np.random.default_rng(4)
+    bonuses = 0
+    for i in range(250):
+        a = rng.uniform(-0.05, 0.05, (n, 3))
+        obs, r, term, trunc, info = env.step(a)
+        for k, s in enumerate(singles):
+            o, rs, ts, us, si = s.step(a[k])
+            assert np.array_equal(obs[k], o) and r[k] == rs and term[k] == ts, (i, k)
+            assert info["waypoint"][k] == si["waypoint"] and info["bonus"][k] == si.get("bonus", 0.0)
+            bonuses += int("bonus" in si)
+    assert bonuses >= 1  # a waypoint reached (and the target moved on) inside the compared flight
