@@ -29,3 +29,19 @@ def test_a_random_policy_runs_1000_steps(name, action):
             obs, _ = env.reset()
     if action == "rotor":  # random rotor commands do not fly: every episode ends early
         assert ends >= 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("action", ACTIONS)
+@pytest.mark.parametrize("name", sorted(ENVS))
+def test_a_random_policy_runs_the_vector_form_for_1000_steps(name, action):
+    """The native vector form, 8 worlds × 125 agent steps = 1 000 env steps, autoreset on."""
+    env = gym.make_vec(name, num_envs=8, vectorization_mode="vector_entry_point", action=action, max_steps=60)
+    env.action_space.seed(7)
+    obs, _ = env.reset(seed=7)
+    ends = 0
+    for _ in range(125):
+        obs, r, term, trunc, _ = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs) and np.isfinite(r).all()
+        ends += int(term.sum() + trunc.sum())
+    assert ends >= 8  # max_steps 60: every world ended (and was reset) at least once
