@@ -21,10 +21,9 @@ import time
 import pytest
 from pymavlink.dialects.v20 import development as M
 from support.attack_record import record
-from support.sitl_support import Proc, pick_instance, stop_all
+from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints, stop_all
 
 from gcs_tools.client import VehicleClient
-from simlink.ports import endpoints
 
 HOVER_ALT = 2.0
 HOVER_TOL_M = 0.5
@@ -36,8 +35,8 @@ class Sitl:
 
     def __init__(self, d, n: int, state) -> None:
         self.d, self.n, self.state = d, n, state
-        self.ep = endpoints(n)
-        self.p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), "--speed", "1",
+        self.ep = sitl_endpoints(n)
+        self.p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), *gcs_port_args(n), "--speed", "1",
                        "--estimator", "truth", "--sensors", "ideal", "--log-level", "WARNING",
                        "--state-dir", str(state), "--log-dir", str(d / "logs")],
                       str(d / f"sitl-{time.monotonic_ns()}.log"), cwd=str(d))

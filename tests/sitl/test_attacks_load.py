@@ -349,9 +349,11 @@ def test_attack_statustext_hiding_flood(tmp_path):
     try:
         r.wait_hover()
         r.clear_inbox()
-        r.send(M.MAVLink_param_set_message(sysid, 1, b"COM_DL_LOSS_T", 2.0, M.MAV_PARAM_TYPE_REAL32))
-        pv = r.wait_msg("PARAM_VALUE", 3, lambda m: m.param_id == "COM_DL_LOSS_T")
-        assert pv is not None and pv.param_value == 2.0
+        # the GCS-loss failsafe on (NAV_DLL_ACT 3 = Return; PX4's default 0 is off), after 2 s
+        for name, value in ((b"NAV_DLL_ACT", 3.0), (b"COM_DL_LOSS_T", 2.0)):
+            r.send(M.MAVLink_param_set_message(sysid, 1, name, value, M.MAV_PARAM_TYPE_REAL32))
+            pv = r.wait_msg("PARAM_VALUE", 3, lambda m, n=name.decode(): m.param_id == n)
+            assert pv is not None and pv.param_value == value, (name, pv)
         flood = [_frames(60) for _ in range(4)]
         floor = r.window(FLOOR_S)
         modes = [FlightMode.POSITION, FlightMode.HOLD] * 2

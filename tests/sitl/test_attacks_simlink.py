@@ -26,11 +26,10 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav2
 from support.attack_record import record
-from support.sitl_support import Proc, pick_instance, stop_all
+from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints, stop_all
 
 from autopilot.mavlink.signing import now_timestamp, sign_client
 from autopilot.mavlink.storage import write_atomic
-from simlink.ports import endpoints
 
 pytestmark = pytest.mark.sitl
 M = mavutil.mavlink
@@ -41,7 +40,7 @@ KEY = hashlib.sha256(b"coaxpilot attack test key").digest()
 
 def start_sitl(tmp: Path, n: int, *extra: str, name: str = "sitl",
                state: Path | None = None, logs: Path | None = None) -> Proc:
-    p = Proc(["-m", "sitl_tools.sitl", "--speed", "2", "--instance", str(n),
+    p = Proc(["-m", "sitl_tools.sitl", "--speed", "2", "--instance", str(n), *gcs_port_args(n),
               "--state-dir", str(state or tmp / "state"), "--log-dir", str(logs or tmp / "logs"),
               *extra], str(tmp / f"{name}.log"), cwd=str(tmp))
     p.wait_text("GCS link", 30)
@@ -169,7 +168,7 @@ class Stranger:
 
 def test_attack_stranger_on_the_simulator_port_is_ignored_while_hovering(tmp_path):
     n = pick_instance(84)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     sitl = start_sitl(tmp_path, n)
     gcs = stranger = None
     try:
@@ -216,7 +215,7 @@ def test_attack_stranger_speaking_before_the_autopilot_starts(tmp_path):
     is started. coax-sitl names its autopilot to the simulator (--autopilot-port), so the
     stranger is never served and the vehicle takes off as usual."""
     n = pick_instance(94)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     stranger = Stranger(ep.sim_port, ep.sysid)
     stop = threading.Event()
 
@@ -276,7 +275,7 @@ def _honest_accepted(port: int) -> bool:
 
 def test_attack_signing_timestamp_a_day_ahead(tmp_path):
     n = pick_instance(88)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     keyfile = tmp_path / "key.hex"
     keyfile.write_text(KEY.hex() + "\n")
     state = tmp_path / "state"
@@ -319,7 +318,7 @@ def test_attack_signing_key_file_left_a_day_ahead_is_repaired(tmp_path):
     """An earlier (unfixed) run stored a timestamp and the honest stream's floor a day ahead:
     the start repairs them, and the honest ground station is obeyed."""
     n = pick_instance(90)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     state = tmp_path / "state"
     ahead = now_timestamp() + DAY
     write_atomic(state / f"signing-{ep.sysid}.json",
@@ -341,7 +340,7 @@ def test_attack_signing_key_file_left_a_day_ahead_is_repaired(tmp_path):
 
 def test_attack_unwritable_state_directory_answered_as_failure_and_flies(tmp_path):
     n = pick_instance(92)
-    ep = endpoints(n)
+    ep = sitl_endpoints(n)
     blocker = tmp_path / "not-a-directory"
     blocker.write_text("a regular file: nothing can be created below it, by root neither\n")
     sitl = start_sitl(tmp_path, n, state=blocker / "state", logs=blocker / "logs")

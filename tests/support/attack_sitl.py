@@ -21,8 +21,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from simlink.ports import endpoints
-from support.sitl_support import Proc, pid_alive, wait_for
+from support.sitl_support import Proc, gcs_port_args, pid_alive, sitl_endpoints, wait_for
 
 HOVER_ALT = 2.0
 #: arms once the EKF is aligned (≈ 1.5 s simulated), climbs to HOVER_ALT and stays
@@ -83,7 +82,7 @@ class Rig:
 
     @property
     def ep(self):
-        return endpoints(self.instance)
+        return sitl_endpoints(self.instance)
 
     @property
     def vehicle(self) -> tuple[str, int]:
@@ -92,12 +91,12 @@ class Rig:
 
     @classmethod
     def start(cls, tmp_path, instance: int, *extra: str, key: bytes | None = None) -> Rig:
-        ep = endpoints(instance)
+        ep = sitl_endpoints(instance)  # its GCS link to a port of its own (not 14550)
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF)
         sock.bind(("127.0.0.1", ep.gcs_remote))
         sock.settimeout(0.1)
-        proc = Proc(["-m", "sitl_tools.sitl", "--speed", "1", "--instance", str(instance),
+        proc = Proc(["-m", "sitl_tools.sitl", "--speed", "1", "--instance", str(instance), *gcs_port_args(instance),
                      "--log-level", "WARNING", "--log-dir", str(tmp_path / "logs"),
                      "--script", SCRIPT, *extra], str(tmp_path / "sitl.log"), cwd=str(tmp_path))
         mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
