@@ -32,6 +32,7 @@ from autopilot.estimation.ground import (
     GroundConstraints,
     attitude_at_rest,
     disagreement,
+    imu_quiet,
     tilt_error,
 )
 from autopilot.estimation.output_predictor import OutputPredictor
@@ -319,10 +320,7 @@ class EkfEstimator:
         st = self.status
         if st.aligned:
             return
-        gx, gy, gz = m.gyro
-        ax, ay, az = m.accel
-        still = (gx * gx + gy * gy + gz * gz < 0.05 ** 2
-                 and abs(math.sqrt(ax * ax + ay * ay + az * az) - 9.80665) < 0.5)
+        still = imu_quiet(m.gyro, m.accel)
         if not still:
             self._still = False
             return

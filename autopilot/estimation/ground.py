@@ -42,6 +42,17 @@ AVG_K = 0.02  # per-sample weight of the averaged specific force (the realignmen
 _NO_GATE = 1e9  # the constraints are not gated: they are what the vehicle does
 
 
+def imu_quiet(gyro: Vec3, accel: Vec3) -> bool:
+    """One IMU sample as a vehicle at rest gives it: |ω| < GYRO_REST, | |f| − g | < ACC_REST.
+    The start-up alignment and the rest share it; ACC_REST is wide enough for an uncalibrated
+    accelerometer's offset (the realistic profiles' turn-on bias is σ 0.2 m/s² an axis: a
+    0.5 m/s² bound left one start in about fifty never aligned, found by the landing campaign)."""
+    gx, gy, gz = gyro
+    ax, ay, az = accel
+    return (gx * gx + gy * gy + gz * gz < GYRO_REST * GYRO_REST
+            and abs(math.sqrt(ax * ax + ay * ay + az * az) - G) < ACC_REST)
+
+
 class GroundConstraints:
     """At-rest state and the two fusions (zero velocity, held position)."""
 
@@ -60,10 +71,8 @@ class GroundConstraints:
         estimate's velocity now: a vehicle still sliding after its touchdown (a wind on the
         ground, a landing with horizontal speed) reads a quiet IMU (friction's deceleration
         hardly changes |f|), but it is not at rest until the estimate has come to a stop."""
-        gx, gy, gz = gyro
         ax, ay, az = accel
-        quiet = (gx * gx + gy * gy + gz * gz < GYRO_REST * GYRO_REST
-                 and abs(math.sqrt(ax * ax + ay * ay + az * az) - G) < ACC_REST)
+        quiet = imu_quiet(gyro, accel)
         if not quiet:
             self.quiet_since = math.nan
         elif self.quiet_since != self.quiet_since:

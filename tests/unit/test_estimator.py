@@ -107,6 +107,20 @@ def test_alignment_at_rest_then_ready():
     assert est.status.aligned
 
 
+def test_alignment_with_an_uncalibrated_accelerometer_offset():
+    """An accelerometer offset of 3σ of the realistic profiles' turn-on bias (0.6 m/s² on z):
+    |f| − g is 0.6 at rest, and the vehicle is still; it aligns as any other (a 0.5 m/s² bound on
+    the sample never let one start in about fifty arm: bench/landing_campaign.py, seed 144)."""
+    syn = SyntheticSensors(ORIGIN, trajectory=hover_trajectory, accel_bias=(0.0, 0.0, 0.6))
+    est = EkfEstimator(EkfSettings(hgt_ref_gps=True, align_t=1.0), ORIGIN)
+    ready = []
+    for m in syn.samples(3.0):
+        est.update(m)
+        if est.status.not_ready_reason() == "":
+            ready.append(m.time_usec * 1e-6)
+    assert ready and 1.0 <= ready[0] < 1.5, est.status.not_ready_reason()
+
+
 def test_gps_outage_dead_reckons_then_resets_without_jumping_the_output():
     """10 s without GPS: the estimate drifts on IMU + baro only (dead reckoning), the output
     stays continuous, and on the GPS's return the position is reset once with the step
