@@ -127,10 +127,14 @@ class BlindDescent:
             demand = self.hover * (1.0 + a / self.g)  # the thrust wanted, level
             tz = demand / tilt
             tz = lo if tz < lo else min(tz, THR_MAX * self.hover)
+            # "not descending": below LND_VZ_MAX and below half the descent's own speed (a slow
+            # FS_BLIND_VZ, e.g. 0.1 m/s, asks for a thrust within REST_TOL of hover: at the
+            # start of the descent, v̂z still ≈ 0, it read as resting and disarmed in the air)
+            vz_rest = min(c.vz_landed, 0.5 * c.vz)
             if self._f_avg == self._f_avg:  # not descending, and the ground carries it
-                resting = abs(self.vz) < c.vz_landed and carried
+                resting = abs(self.vz) < vz_rest and carried
             else:  # no accelerometer: not descending although the demand is at the clamp
-                resting = abs(self.vz) < c.vz_landed and demand <= lo * (1.0 + 1e-9)
+                resting = abs(self.vz) < vz_rest and demand <= lo * (1.0 + 1e-9)
         else:  # (no climb rate: a still gyro too, the vehicle is not tumbling down)
             tz = lo
             resting = (carried and abs(p) < GYRO_STILL and abs(q) < GYRO_STILL
