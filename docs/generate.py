@@ -223,6 +223,23 @@ def attack_table(ns: SimpleNamespace) -> str:  # noqa: ARG001 - reads the tests'
     return "\n".join(rows) + "\n"
 
 
+def failure_table(ns: SimpleNamespace) -> str:  # noqa: ARG001 - reads failure_inject only
+    """MAV_CMD_INJECT_FAILURE's units × types (autopilot.mavlink.failure_inject TABLE / EFFECT)."""
+    from autopilot.mavlink import failure_inject as fi
+
+    mav = fi.M
+    inst = {mav.FAILURE_UNIT_SYSTEM_MOTOR: "1 upper, 2 lower, 0 both",
+            mav.FAILURE_UNIT_SYSTEM_SERVO: "1 δcx, 2 δcy, 0 both"}
+    rows = ["| unit | type | instance | what it does, and what answers it |", "|---|---|---|---|"]
+    for (unit, typ), effect in sorted(fi.EFFECT.items()):
+        u = mav.enums["FAILURE_UNIT"][unit].name.removeprefix("FAILURE_UNIT_")
+        t = mav.enums["FAILURE_TYPE"][typ].name.removeprefix("FAILURE_TYPE_")
+        i = inst.get(unit, "–" if unit == mav.FAILURE_UNIT_SENSOR_GPS else "1 (0 = all)")
+        rows.append(f"| `{u}` | `{t}` | {i} | {_cell(effect)} |")
+    rows.append("| each of these | `OK` | as above | that unit restored (its failures cleared) |")
+    return "\n".join(rows) + "\n"
+
+
 def console_scripts() -> dict[str, str]:
     """``name → module:function`` from pyproject.toml's [project.scripts] (tomllib needs 3.11)."""
     toml = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
@@ -320,6 +337,7 @@ GENERATORS: dict[str, Callable[[SimpleNamespace], str]] = {
     "plant-keys": plant_keys,
     "cli": cli_reference,
     "attacks": attack_table,
+    "failure-injection": failure_table,
     "input-limits": lambda ns: ns.limits_table(),
 }
 

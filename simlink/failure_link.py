@@ -10,6 +10,13 @@ from __future__ import annotations
 SIM_COMPID = 191  # MAV_COMP_ID_ONBOARD_COMPUTER: the simulator's component on its port
 FAILURE_COMMAND = 31011  # MAV_CMD_USER_2
 
-# param1 of the command: 0 clears (param3: the type to clear), 1..9 inject
+# param1 of the command: 0 clears (param3: the type to clear), 1..10 inject
 (CLEAR, ROTOR_EFFICIENCY, SERVO_STUCK, SERVO_SLOW, MEAS_DROPOUT, MEAS_FROZEN, MEAS_BIAS, MEAS_NOISE,
- GPS_LOSS, GPS_DEGRADE) = range(10)
+ GPS_LOSS, GPS_DEGRADE, SENSOR_FAULT) = range(11)
+
+# SENSOR_FAULT's param2 (the sensor) and param3 (the mode); a clear of type SENSOR_FAULT takes
+# the sensor in param4 (NaN: every sensor fault)
+SENSORS = ("accel", "gyro", "mag", "baro", "battery")  # param2 = 1..5
+SENSOR_ACCEL, SENSOR_GYRO, SENSOR_MAG, SENSOR_BARO, SENSOR_BATTERY = range(1, 6)
+SENSOR_MODES = ("off", "stuck", "wrong")  # param3 = 1..3
+MODE_OFF, MODE_STUCK, MODE_WRONG = range(1, 4)

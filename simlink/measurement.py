@@ -14,6 +14,8 @@ One UDP datagram per exchange:
   where that sample is new (MAVLink's HIL_SENSOR_UPDATED_FLAGS). Without a sensor readout
   (`encode(aux=None)`) the mag is a constant Earth field rotated by the measured attitude and the
   barometer the ISA pressure of the true altitude, every bit set (the link before the sensor models).
+  An accelerometer or gyro turned off by a sensor fault has its bits cleared and NaN values;
+  the NaN is what the autopilot reads (a sender that sets no bits at all still has its IMU read).
 - ``HIL_GPS`` when the simulated receiver output a fix since the last exchange: ``time_usec`` is
   the exchange time at which the receiver OUTPUTS it (its position is the receiver's latency old).
 - every `BATTERY_PERIOD_S` of simulated time (and with every forced state): ``BATTERY_STATUS``
@@ -238,13 +240,14 @@ class MeasurementEncoder:
 
     def encode(self, time_usec: int, meas: StateSample, accel: Vec3, gyro: Vec3, true_alt: float,
                force_state: bool = False, battery: object = None,
-               aux: AuxReadout | None = None) -> bytes:
+               aux: AuxReadout | None = None, imu_bits: int = ACCEL_GYRO_BITS) -> bytes:
         """One datagram: HIL_SENSOR (+ HIL_GPS when `aux` has a new fix, + ODOMETRY when the
         state sample is new or forced, + BATTERY_STATUS of `battery` every BATTERY_PERIOD_S or
         when forced).
 
         `meas` has t, pos, vel, euler, rates in NWU/FLU (the simulator's measurement);
-        `accel`/`gyro` are the IMU sample in FLU; `true_alt` is the height above home [m], used
+        `accel`/`gyro` are the IMU sample in FLU (`imu_bits`: their fields_updated bits, fewer
+        when a sensor fault turned one off); `true_alt` is the height above home [m], used
         only without `aux` (the simulated mag / baro / GPS; see the module docstring).
         """
         ax, ay, az = accel[0], -accel[1], -accel[2]  # FLU → FRD (frames.vec_flip)
@@ -266,7 +269,7 @@ class MeasurementEncoder:
             p_alt, p_hpa, temp = aux.baro_alt, aux.baro_pressure * 0.01, aux.baro_temp
             mag = aux.mag
             mx, my, mz = mag[0], -mag[1], -mag[2]  # FLU → FRD
-            bits = ACCEL_GYRO_BITS | (MAG_BITS if mag_new else 0) | (BARO_BITS if baro_new else 0)
+            bits = imu_bits | (MAG_BITS if mag_new else 0) | (BARO_BITS if baro_new else 0)
             if gps_new:
                 fix = aux.gps
                 if fix is not None:

@@ -10,19 +10,22 @@ NED/FRD Euler angles) and converted to the simulator's NWU/FLU here.
 =======  ==================================================================================
 param1   type: 0 clear, 1 rotor efficiency, 2 servo stuck, 3 servo slow, 4 measurement
          dropout, 5 frozen measurement, 6 measurement bias, 7 measurement noise burst,
-         8 GPS loss, 9 GPS degradation
+         8 GPS loss, 9 GPS degradation, 10 sensor fault
 param2   clear: the failure number N (``#N`` in the replies; NaN = any); rotor efficiency:
          rotor 1 (upper), 2 (lower), 0/NaN both; servo: axis 1 = δcx, 2 = δcy, 0/NaN both;
          bias / noise: channel 1 pos [m], 2 vel [m/s], 3 euler [rad], 4 rates [rad/s];
          GPS loss: 1 = silent (no HIL_GPS), 0/NaN = NO_FIX messages; GPS degradation:
-         noise scale (NaN = 10)
+         noise scale (NaN = 10); sensor fault: 1 accel, 2 gyro, 3 mag, 4 baro, 5 battery
 param3   clear: the type 1..7 to clear (NaN = any; with param2 NaN too: every failure, the
          scenario's included); rotor efficiency: e in [0, 1] (thrust and drag torque × e);
          servo stuck: the angle [rad] in [−π/2, π/2] (NaN = where the servo is);
          servo slow: rate limit [rad/s] in (0, 1000] (NaN = the servo's own);
          bias / noise: x component (bias in [−1e3, 1e3]; σ in [0, 100]);
-         GPS degradation: position jump north [m] (param4 east, param5 down; NaN = 0)
-param4   servo slow: lag τ [s] in [0, 100] (NaN = the servo's own); bias / noise: y
+         GPS degradation: position jump north [m] (param4 east, param5 down; NaN = 0);
+         sensor fault: 1 off, 2 stuck, 3 wrong (battery: 1 or 3)
+param4   servo slow: lag τ [s] in [0, 100] (NaN = the servo's own); bias / noise: y;
+         sensor fault: the wrong reading's magnitude (NaN = `sensor_faults.WRONG_DEFAULT`);
+         clear of type 10: the sensor 1..5 (NaN = every sensor fault)
 param5   bias / noise: z
 param6   start delay [s] after the simulated time the command arrives (NaN = 0)
 param7   duration [s] (NaN or 0 = until cleared)
@@ -50,6 +53,9 @@ from simlink.failure_link import (
     MEAS_FROZEN,  # noqa: F401
     MEAS_NOISE,
     ROTOR_EFFICIENCY,
+    SENSOR_FAULT,
+    SENSOR_MODES,
+    SENSORS,
     SERVO_SLOW,
     SERVO_STUCK,
 )
@@ -60,7 +66,7 @@ log = logging.getLogger(__name__)
 
 #: param1 → `vehicle_sim.failures` type (index 0 is the clear command)
 TYPE_OF_KIND = ("clear", "rotor_efficiency", "servo_stuck", "servo_slow", "meas_dropout",
-                "meas_frozen", "meas_bias", "meas_noise", "gps_loss", "gps_degrade")
+                "meas_frozen", "meas_bias", "meas_noise", "gps_loss", "gps_degrade", "sensor_fault")
 CHANNELS = ("pos", "vel", "euler", "rates")  # param2 = 1..4 for bias / noise
 AXES = ("both", "cx", "cy")  # param2 = 0 (or NaN), 1, 2 for the servo failures
 BIAS_LIMIT = 1e3
@@ -151,6 +157,15 @@ class FailureCommand:
             for i, v in enumerate(off):
                 _in(v, f"param{3 + i} offset [m]", -1e4, 1e4)
             spec["offset"] = list(vec_flip(off))  # type: ignore[arg-type]  # NED → NWU
+        elif kind == SENSOR_FAULT:
+            sensor = _int_choice(p[0], "param2 sensor (1 accel, 2 gyro, 3 mag, 4 baro, 5 battery)",
+                                 tuple(range(1, len(SENSORS) + 1)), nan_ok=False)
+            modes = (1, 3) if SENSORS[sensor - 1] == "battery" else (1, 2, 3)  # type: ignore[index]
+            mode = _int_choice(p[1], "param3 mode (1 off, 2 stuck, 3 wrong)", modes, nan_ok=False)
+            spec["sensor"] = SENSORS[sensor - 1]  # type: ignore[index]
+            spec["mode"] = SENSOR_MODES[mode - 1]  # type: ignore[index]
+            if _given(p[2]):
+                spec["magnitude"] = _in(p[2], "param4 magnitude", -1e4, 1e4)
         return spec
 
     def apply(self, kind: int, p: tuple[float, ...]) -> str:
@@ -180,13 +195,18 @@ class FailureCommand:
                 raise FailureRefused(f"param2 failure number {p[0]:g} must be an integer >= 0")
             number = int(p[0])
         kind = _int_choice(p[1], "param3 type", tuple(range(1, len(TYPE_OF_KIND))), nan_ok=True)
+        sensor = None
+        if kind == SENSOR_FAULT:  # param4: which sensor's fault (NaN: all)
+            s = _int_choice(p[2], "param4 sensor", tuple(range(1, len(SENSORS) + 1)), nan_ok=True)
+            sensor = None if s is None else SENSORS[s - 1]
         hit = [f for f in fs.failures
-               if (number is None or f.index == number) and (kind is None or f.type == TYPE_OF_KIND[kind])]
+               if (number is None or f.index == number) and (kind is None or f.type == TYPE_OF_KIND[kind])
+               and (sensor is None or f.sensor == sensor)]
         if not hit:
             if number is None and kind is None:
                 return "no failures to clear"
             have = ", ".join(f"#{f.index} {f.name}" for f in fs.failures) or "none"
-            sel = f"#{number}" if number is not None else TYPE_OF_KIND[kind or 0]
+            sel = f"#{number}" if number is not None else TYPE_OF_KIND[kind or 0] + (f" {sensor}" if sensor else "")
             raise FailureRefused(f"no failure {sel} (failures: {have})")
         names: list[str] = []
         for f in hit:

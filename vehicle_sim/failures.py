@@ -20,11 +20,14 @@ or `duration` [s]):
 | ``meas_noise`` | `pos`, `vel`, `euler`, `rates` (σ, scalar or 3-vector); `stream` | extra white noise (seeded) |
 | ``gps_loss`` | `silent` (default false) | the receiver has no fix: HIL_GPS with fix type NO_FIX (`silent`: no HIL_GPS at all) |
 | ``gps_degrade`` | `noise_scale` (default 10), `offset` [m] NWU (default 0), `sats`, `fix_type` (2–6) | errors and eph/epv × scale, a position jump, fewer satellites, a lower fix |
+| ``sensor_fault`` | `sensor` ``accel``, ``gyro``, ``mag``, ``baro``, ``battery``; `mode` ``off``, ``stuck``, ``wrong`` (battery: off, wrong); `magnitude` (default: `sensor_faults.WRONG_DEFAULT`) | that sensor's output as the autopilot receives it: absent, its last value repeated, or wrong (`vehicle_sim.sensor_faults`) |
 
 The measurement failures act on the full-state measurement (what ODOMETRY carries), not on the
 IMU or the barometer, which is what the autopilot's blind descent relies on. The GPS failures
 act on the simulated receiver only (`vehicle_sim.gps`): fixes sampled while one is active are
 lost or degraded, so the link shows it one receiver latency later, as a real outage would.
+``sensor_fault`` acts on what the IMU, magnetometer, barometer and battery monitor send on the
+link (the models keep running underneath), as a failing sensor or its wiring would.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from typing import Any
 from vehicle_sim.actuators import Actuators, _servo_at
 from vehicle_sim.rng import NormalStream
 from vehicle_sim.schema import ConfigError, Node
+from vehicle_sim.sensor_faults import WRONG_DEFAULT
 from vehicle_sim.sensors import StateMeasurement
 
 log = logging.getLogger("vehicle_sim")
@@ -45,7 +49,9 @@ Vec3 = tuple[float, float, float]
 ZERO3: Vec3 = (0.0, 0.0, 0.0)
 INF = math.inf
 TYPES = ("rotor_efficiency", "servo_stuck", "servo_slow", "meas_dropout", "meas_frozen", "meas_bias",
-         "meas_noise", "gps_loss", "gps_degrade")
+         "meas_noise", "gps_loss", "gps_degrade", "sensor_fault")
+SENSOR_NAMES = ("accel", "gyro", "mag", "baro", "battery")
+SENSOR_MODES = ("off", "stuck", "wrong")
 GPS_TYPES = ("gps_loss", "gps_degrade")
 MEAS_CHANNELS = ("pos", "vel", "euler", "rates")
 
@@ -68,6 +74,9 @@ class Failure:
     stuck_at: dict[str, float] = field(default_factory=dict)
     index: int = -1  # the failure's number in its run (scenario entries first, then injected)
     gps: dict[str, Any] = field(default_factory=dict)  # gps_loss / gps_degrade settings
+    sensor: str = ""  # sensor_fault: which sensor, its mode and the wrong reading's magnitude
+    mode: str = ""
+    magnitude: float = math.nan
 
     def describe(self) -> str:
         if self.type == "rotor_efficiency":
@@ -77,6 +86,9 @@ class Failure:
             return f"servo {'+'.join(self.axes)} stuck" + (f" at {at}" if at else "")
         if self.type == "servo_slow":
             return f"servo {'+'.join(self.axes)} slow (rate ≤ {self.rate_max:g} rad/s, τ = {self.tau:g} s)"
+        if self.type == "sensor_fault":
+            mag = f" {self.magnitude:g}" if self.mode == "wrong" else ""
+            return f"{self.type} {self.sensor} {self.mode}{mag}"
         if self.gps:
             return self.type + " " + ", ".join(f"{k} {v}" for k, v in self.gps.items() if k != "type")
         if self.vectors:
@@ -141,6 +153,11 @@ def parse_failure(n: Node, index: int, seed: int, t_now: float = 0.0) -> Failure
             f.gps["sats"] = n.get_int("sats", lo=0, hi=60)
         if "fix_type" in n:
             f.gps["fix_type"] = n.get_choice_int("fix_type", None, (2, 3, 4, 5, 6))
+    elif typ == "sensor_fault":
+        n.reject_unknown(common | {"sensor", "mode", "magnitude"})
+        f.sensor = n.get_str("sensor", choices=SENSOR_NAMES)
+        f.mode = n.get_str("mode", choices=("off", "wrong") if f.sensor == "battery" else SENSOR_MODES)
+        f.magnitude = n.get_float("magnitude", WRONG_DEFAULT[f.sensor], lo=-1e4, hi=1e4)
     else:
         n.reject_unknown(common)
     return f
@@ -167,6 +184,7 @@ class FailureSet:
         self._count = len(self.failures)
         self.gps_active: list[dict[str, Any]] = []  # settings of the active GPS failures
         self.gps_changed = False  # gps_active changed since the simulator last read it
+        self.sensor_active: dict[str, tuple[str, float]] = {}  # sensor → (mode, magnitude)
 
     # ---- schedule --------------------------------------------------------------------------
     def update(self, t: float, act: Actuators) -> None:
@@ -201,12 +219,15 @@ class FailureSet:
                     g2 *= s
             elif f.type.startswith("servo"):
                 servo = True
-            elif f.type not in GPS_TYPES:
+            elif f.type not in GPS_TYPES and f.type != "sensor_fault":
                 meas = True
         gps = [f.gps for f in self.failures if f.active and f.type in GPS_TYPES]
         if gps != self.gps_active:
             self.gps_active = gps
             self.gps_changed = True
+        # the last one started wins for a sensor with two faults
+        self.sensor_active = {f.sensor: (f.mode, f.magnitude) for f in self.failures
+                              if f.active and f.type == "sensor_fault"}
         self.gain1, self.gain2, self.servo_on = g1, g2, servo
         if meas and not self.meas_on:
             self._held = self._last_out  # None: the first sample seen after the onset

@@ -11,6 +11,7 @@ from simlink.actuation import ActuatorDecoder, ActuatorFrame
 from simlink.events import crash_statustext
 from simlink.home import DEFAULT_HOME
 from simlink.measurement import MeasurementEncoder
+from vehicle_sim.sensor_faults import SensorFaults
 from vehicle_sim.simulator import Simulator
 
 DEFAULT_EXCHANGE_HZ = 500.0
@@ -38,6 +39,7 @@ class SimLinkCore:
         self.time_usec = int(round(sim.t * 1e6))
         self.exchanges = 0
         self.crash_told = False  # the crash STATUSTEXT went out (once, simlink.events)
+        self.faults = SensorFaults()  # the sensor faults' held values (failure type sensor_fault)
 
     @property
     def t(self) -> float:
@@ -47,8 +49,17 @@ class SimLinkCore:
         """The datagram for the pending time (HIL_SENSOR + ODOMETRY when new or forced)."""
         sim = self.sim
         imu = sim.imu
-        data = self.encoder.encode(self.time_usec, sim.measurement, imu.accel, imu.gyro,
-                                   sim.pos[2], force_state, sim.battery, sim.sensor_readout())
+        active = sim.failures.sensor_active
+        if active:  # a sensor fault (vehicle_sim.sensor_faults): its output as it fails
+            accel, gyro, bits, aux, bat = self.faults.apply(active, imu.accel, imu.gyro,
+                                                            sim.sensor_readout(), sim.battery)
+            data = self.encoder.encode(self.time_usec, sim.measurement, accel, gyro, sim.pos[2],
+                                       force_state, bat, aux, bits)
+        else:
+            if self.faults.active:
+                self.faults.apply(active, imu.accel, imu.gyro, None, None)  # forget the held
+            data = self.encoder.encode(self.time_usec, sim.measurement, imu.accel, imu.gyro,
+                                       sim.pos[2], force_state, sim.battery, sim.sensor_readout())
         if not self.crash_told:
             ct = sim.crash_t
             if ct is not None:  # a crash: told once, after the exchange's own messages

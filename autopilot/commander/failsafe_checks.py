@@ -144,6 +144,17 @@ class FailsafeChecks(CommanderState):
         """Rows `gps_loss` (dead reckoning while flying → warn, then COM_GPS_LOSS_ACT after
         COM_GPS_LOSS_T) and `est_fault` (diverged while armed → COM_EST_ACT)."""
         es = self._est_status
+        faults = es.sensor_faults
+        if faults != self._sensor_faults_said:  # the sensor checks' findings: new, and cleared
+            said = self._sensor_faults_said
+            for f in faults:
+                if f not in said:
+                    self._event(f + ("!" if "#0 fail" in f else ""),
+                                SEV_CRIT if "#0 fail" in f else SEV_WARN)
+            for f in said:
+                if f not in faults:
+                    self._event(f"{f.split(' fail')[0]} recovered" if "#0 fail" in f else f"{f}: cleared")
+            self._sensor_faults_said = faults
         fs = self._fs
         dr = flying and es.dead_reckoning
         if dr or fs.state["gps_loss"].active:

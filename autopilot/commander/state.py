@@ -173,6 +173,7 @@ class CommanderState:
         self._ofb_escalated = False
         self._tick_fin: bool | None = None  # this tick's measurement all finite (None: no tick)
         self._est_status: Any = None  # the estimator's status (attach_estimator); None: none attached
+        self._sensor_faults_said: tuple[str, ...] = ()  # the estimator's sensor faults announced
         # why the flight was terminated ('' : it was not): arming is refused until the autopilot
         # restarts, as on PX4 (a termination is latched; docs/safety.md)
         self._terminated_by = ""

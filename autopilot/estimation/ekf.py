@@ -53,6 +53,7 @@ from autopilot.estimation.quat import (
     rotmat,
     wrap_pi,
 )
+from autopilot.estimation.sensor_checks import SensorChecks
 from autopilot.estimation.status import EstimatorStatus
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
@@ -87,6 +88,7 @@ class EkfEstimator:
                                              s.acc_b_noise, s.baro_b_noise))
         self.out = OutputPredictor(s.tau_vel, s.tau_pos)
         self.status.__init__()  # type: ignore[misc]  # every field to its default, in place
+        self.checks = SensorChecks()  # timeouts, stale outputs, innovation failures
         self._decl = math.radians(s.mag_decl_deg)
         # the fusion horizon: the largest delay of a sensor fused (EKF2_GPS_DELAY only with GPS
         # aiding on, EKF2_EV_DELAY only with external vision on)
@@ -137,6 +139,7 @@ class EkfEstimator:
         st = self.status
         ax, ay, az = m.accel
         gx, gy, gz = m.gyro
+        self.checks.update(t, m, st)
         if not (ax - ax == 0.0 and ay - ay == 0.0 and az - az == 0.0 and gx - gx == 0.0
                 and gy - gy == 0.0 and gz - gz == 0.0):  # a non-finite IMU sample
             st.imu_rejects += 1
@@ -374,7 +377,7 @@ class EkfEstimator:
         if s.gps_ctrl & GPS_HPOS:
             if self._fuse_gps_horizontal(t, pos, vel, eph, epv, innov, r_h):
                 return  # the position was reset to the fix
-        if s.gps_height:
+        if s.gps_height or self.checks.baro_lost:  # (the barometer lost: PX4's GPS fallback)
             st.pos_vert_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
         else:  # the barometer is the height reference: the GPS height is only monitored
             st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)

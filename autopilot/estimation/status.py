@@ -53,6 +53,8 @@ class EstimatorStatus:
     inconsistency: str = ""  # at rest: why the estimate disagrees with its sensors ('' : it agrees)
     realign_count: int = 0  # realignments on the ground after an inconsistency (a tumble)
     realign_reason: str = ""
+    # the sensor checks' findings (sensor_checks.py), e.g. "Baro #0 fail: TIMEOUT"
+    sensor_faults: tuple[str, ...] = ()
     imu_rejects: int = 0  # non-finite IMU samples replaced by the last good one (or refused)
     # last innovations (logs, tests)
     gps_pos_innov: Vec3 = (0.0, 0.0, 0.0)

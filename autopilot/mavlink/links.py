@@ -149,6 +149,7 @@ class LinkStats:
     rx_poll_bytes_max: int = 0  # the most bytes one poll parsed (≤ RX_BYTE_BUDGET + 279)
     rx_peer_refused: int = 0  # datagrams from a new address while the peer table was full
     peers_evicted: int = 0
+    tx_muted: int = 0  # messages not sent: the link was down (MAVLink signal failure injected)
 
 
 def _reset_parser(p: mavlink.MAVLink) -> None:
@@ -176,6 +177,7 @@ class Link:
         self.signing = None  # signing.SigningState shared by all links (set by the services)
         self.link_id = 0  # our signing link id on this link
         self.max_peers = MAX_PEERS
+        self.muted = False  # the link is down (failure injection): nothing is sent
         self._carry: list[Peer] = []  # peers whose parser holds the rest of a datagram
         self._evicted: dict[Addr, float] = {}  # address → when it was replaced (insertion order)
         self._enc = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
@@ -375,6 +377,9 @@ class Link:
         return buf
 
     def _sendto(self, buf: bytes, addr: Addr) -> None:
+        if self.muted:  # MAVLink signal failure injected (failure_inject.py): nothing leaves
+            self.stats.tx_muted += 1
+            return
         try:
             self.sock.sendto(buf, addr)
         except OSError as e:

@@ -185,6 +185,7 @@ class MavlinkServices:
         self.logs = LogService(log_dir, self.out, self.text, lambda: self.telemetry.snapshot.armed)
         # MAV_CMD_INJECT_FAILURE, relayed to the simulator at `sim_addr` (failure_inject.py)
         self.failures = FailureInjectService(self.commands, registry, self.text, sim_addr, sysid, clock)
+        self.failures.links = self.links  # MAVLink signal OFF cuts them
         self._add_streams()
         self.handlers: dict[str, Callable[[Link, Peer, object], None]] = {}
         for svc in (
@@ -298,6 +299,8 @@ class MavlinkServices:
         tc = getattr(msg, "target_component", 0)
         if (ts != 0 and ts != self.sysid) or (tc != 0 and tc != self.compid):
             self.stats.rx_other_target += 1
+            return
+        if not self.failures.hears(msg):  # the links cut by a MAVLink signal failure
             return
         name = msg.get_type()
         if self.signing.enabled:

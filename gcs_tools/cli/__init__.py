@@ -195,6 +195,14 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--noise-scale", type=float, default=None,
                     help="failure gps-degrade: GPS errors and eph/epv × S (default 10); --pos N E D "
                     "[m] adds a position jump")
+    sp.add_argument("--sensor", choices=("accel", "gyro", "mag", "baro", "battery"), default=None,
+                    help="failure sensor: which sensor fails")
+    sp.add_argument("--mode", choices=("off", "stuck", "wrong"), default=None,
+                    help="failure sensor: off (no samples), stuck (the last value), wrong "
+                    "(an offset; battery: off or wrong)")
+    sp.add_argument("--magnitude", type=float, default=None,
+                    help="failure sensor wrong: the offset (m/s², rad/s, gauss, m; battery: the "
+                    "fraction of the charge read); default: vehicle_sim.sensor_faults")
     for k, h in (("pos", "N E D [m]"), ("vel", "N E D [m/s]"), ("euler", "ROLL PITCH YAW [deg]"),
                  ("rates", "P Q R [deg/s] (FRD)")):
         sp.add_argument(f"--{k}", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),

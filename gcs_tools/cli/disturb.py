@@ -23,7 +23,7 @@ PAPER_G = (0.3, -0.3, -0.5)  # Γ̄ext amplitudes (0.3, 0.3, 0.5), FRD signs
 
 #: `disturb failure TYPE` → the command's param1 (vehicle_sim.failure_command)
 FAILURE_TYPES = {"rotor": 1, "servo-stuck": 2, "servo-slow": 3, "dropout": 4, "frozen": 5,
-                 "bias": 6, "noise": 7, "gps-loss": 8, "gps-degrade": 9}
+                 "bias": 6, "noise": 7, "gps-loss": 8, "gps-degrade": 9, "sensor": 10}
 FAILURE_CHANNELS = (("pos", 1, 1.0), ("vel", 2, 1.0), ("euler", 3, math.pi / 180.0),
                     ("rates", 4, math.pi / 180.0))  # --flag, param2, CLI unit → SI (deg → rad)
 
@@ -58,6 +58,14 @@ def failure_sends(a) -> list[tuple]:
         return [(k, nan, nan, nan, nan, delay, dur)]
     if a.which == "gps-loss":
         return [(k, 1.0 if a.silent else 0.0, nan, nan, nan, delay, dur)]
+    if a.which == "sensor":
+        from simlink.failure_link import SENSOR_MODES, SENSORS
+
+        if a.sensor is None or a.mode is None:
+            raise CliError("disturb failure sensor needs --sensor (accel, gyro, mag, baro, battery) "
+                           "and --mode (off, stuck, wrong)")
+        mag = a.magnitude if a.magnitude is not None else nan
+        return [(k, SENSORS.index(a.sensor) + 1, SENSOR_MODES.index(a.mode) + 1, mag, nan, delay, dur)]
     if a.which == "gps-degrade":
         off = a.pos if a.pos is not None else (nan, nan, nan)
         return [(k, a.noise_scale if a.noise_scale is not None else nan, *off, delay, dur)]

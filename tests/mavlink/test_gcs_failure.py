@@ -142,12 +142,18 @@ def test_clear_by_number_by_type_and_all(server):
     ((fc.MEAS_NOISE, 2, 0.1, -0.1), "param4 noise sigma -0.1 must be in [0, 100]"),
     ((fc.MEAS_DROPOUT, NAN, NAN, NAN, NAN, -1.0), "param6 delay [s] -1 must be in [0, 1e+06]"),
     ((fc.MEAS_FROZEN, NAN, NAN, NAN, NAN, NAN, math.inf), "param7 duration"),
-    ((10,), "type 10 is not one of 0..9"),
-    ((1.5,), "kind 1.5 is not 0..9"),
+    ((11,), "type 11 is not one of 0..10"),
+    ((1.5,), "kind 1.5 is not 0..10"),
+    ((fc.SENSOR_FAULT, 6, 1), "param2 sensor (1 accel, 2 gyro, 3 mag, 4 baro, 5 battery) 6 is not"),
+    ((fc.SENSOR_FAULT, NAN, 1), "param2 sensor (1 accel, 2 gyro, 3 mag, 4 baro, 5 battery) is required"),
+    ((fc.SENSOR_FAULT, 5, 2), "param3 mode (1 off, 2 stuck, 3 wrong) 2 is not one of 1, 3"),
+    ((fc.SENSOR_FAULT, 4, 1, 1e5), "param4 magnitude 100000 must be in [-10000, 10000]"),
+    ((fc.CLEAR, NAN, fc.SENSOR_FAULT, 9), "param4 sensor 9 is not one of 1, 2, 3, 4, 5"),
+    ((fc.CLEAR, NAN, fc.SENSOR_FAULT, 4), "no failure sensor_fault baro"),
     ((fc.GPS_LOSS, 2), "param2 silent (1: no HIL_GPS, 0: NO_FIX) 2 is not one of 0, 1"),
     ((fc.GPS_DEGRADE, -1.0), "param2 noise scale -1 must be in [0, 1000]"),
     ((fc.CLEAR, 2.5), "param2 failure number 2.5 must be an integer >= 0"),
-    ((fc.CLEAR, NAN, 10), "param3 type 10 is not one of 1, 2, 3, 4, 5, 6, 7, 8, 9"),
+    ((fc.CLEAR, NAN, 11), "param3 type 11 is not one of 1, 2, 3, 4, 5, 6, 7, 8, 9, 10"),
 ])
 def test_refusals_say_why(server, args, needle):
     sim, sc, _ = server

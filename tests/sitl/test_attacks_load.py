@@ -352,7 +352,8 @@ def test_attack_statustext_hiding_flood(tmp_path):
         # the GCS-loss failsafe on (NAV_DLL_ACT 3 = Return; PX4's default 0 is off), after 2 s
         for name, value in ((b"NAV_DLL_ACT", 3.0), (b"COM_DL_LOSS_T", 2.0)):
             r.send(M.MAVLink_param_set_message(sysid, 1, name, value, M.MAV_PARAM_TYPE_REAL32))
-            pv = r.wait_msg("PARAM_VALUE", 3, lambda m, n=name.decode(): m.param_id == n)
+            pid = name.decode()
+            pv = r.wait_msg("PARAM_VALUE", 3, lambda m, n=pid: m.param_id == n)
             assert pv is not None and pv.param_value == value, (name, pv)
         flood = [_frames(60) for _ in range(4)]
         floor = r.window(FLOOR_S)

@@ -20,6 +20,8 @@ from pymavlink.dialects.v20 import development as M  # isort: skip
 NAN = float("nan")
 GPS, BARO, MOTOR, SERVO = (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_UNIT_SENSOR_BARO,
                            M.FAILURE_UNIT_SYSTEM_MOTOR, M.FAILURE_UNIT_SYSTEM_SERVO)
+GYRO, AIRSPEED, LINK = (M.FAILURE_UNIT_SENSOR_GYRO, M.FAILURE_UNIT_SENSOR_AIRSPEED,
+                        M.FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL)
 OK, OFF, STUCK, WRONG = (M.FAILURE_TYPE_OK, M.FAILURE_TYPE_OFF, M.FAILURE_TYPE_STUCK,
                          M.FAILURE_TYPE_WRONG)
 
@@ -79,7 +81,9 @@ def test_inject_failure_px4_semantics(sitl):
 
     # bad input: PX4's codes, a STATUSTEXT, nothing injected
     for args, code, needle in (
-        ((BARO, OFF), M.MAV_RESULT_UNSUPPORTED, "sensor_baro off is not simulated"),
+        ((AIRSPEED, OFF), M.MAV_RESULT_UNSUPPORTED, "sensor_airspeed off is not simulated"),
+        ((BARO, M.FAILURE_TYPE_SLOW), M.MAV_RESULT_UNSUPPORTED, "sensor_baro slow is not simulated"),
+        ((BARO, OFF, 2), M.MAV_RESULT_DENIED, "baro instance 2"),
         ((GPS, M.FAILURE_TYPE_GARBAGE), M.MAV_RESULT_UNSUPPORTED, "sensor_gps garbage is not"),
         ((77, OFF), M.MAV_RESULT_UNSUPPORTED, "77 off is not simulated"),
         ((MOTOR, OFF, 3), M.MAV_RESULT_DENIED, "motor instance 3"),
@@ -155,10 +159,64 @@ def test_mavsdk_failure_injection_flow(sitl):
                     raise
                 time.sleep(0.2)
         with pytest.raises(FailureError, match="UNSUPPORTED"):
-            fail.inject(FailureUnit.SENSOR_BARO, FailureType.OFF, 0)
+            fail.inject(FailureUnit.SENSOR_AIRSPEED, FailureType.OFF, 0)
         fail.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
         wait_for(lambda: p.text().count("failure cleared at") > cleared, 10, "the GPS back")
         assert p.text().count("failure injected at") == before + 1
         prm.set_param_int("SYS_FAILURE_EN", 0)
     finally:
         del sdk
+
+
+def _said(c: VehicleClient, needle: str, since: float, timeout: float, what: str) -> None:
+    c.wait_until(lambda tm: any(needle in t for t in c.recent_text(since, M.MAV_SEVERITY_DEBUG)),
+                 timeout, what)
+
+
+def test_baro_off_gyro_wrong_and_link_off_in_flight(sitl):
+    """In a hover: the barometer off (its timeout said, the height kept from GPS, OK: recovered),
+    the gyro wrong (the heading innovations fail), the MAVLink signal off (nothing arrives on the
+    link, the GCS-loss failsafe acts as on a real loss: Return; OK: the link is back)."""
+    c, p, ep = sitl
+    c.pump(1.0)  # (the PARAM_VALUEs of the test before)
+    assert set_int_as_mavsdk(c, "SYS_FAILURE_EN", 1)[1] == 1
+    assert c.param_set("NAV_DLL_ACT", 3.0) == 3.0  # Return on a GCS loss (PX4's default: off)
+    assert c.param_set("COM_DL_LOSS_T", 3.0) == 3.0  # (simulated s: the SITL may lag --speed)
+    c.wait_ready_to_arm(60.0)
+    c.arm()
+    c.takeoff(3.0)
+    c.wait_until(lambda tm: tm.mode == "Hold" and tm.alt_rel > 2.8, 60, "the take-off")
+
+    since = time.monotonic()
+    r, text = inject(c, BARO, OFF)
+    assert r == M.MAV_RESULT_ACCEPTED and "sensor_fault: baro off" in text, text
+    _said(c, "Baro #0 fail: TIMEOUT", since, 10, "the barometer's timeout")
+    _said(c, "EKF height source: GPS", since, 10, "the GPS height fallback")
+    c.pump(3.0)
+    assert abs(c.tm.alt_rel - 3.0) < 0.5, c.tm.alt_rel  # held on the GPS height
+    since = time.monotonic()
+    r, text = inject(c, BARO, OK)
+    assert r == M.MAV_RESULT_ACCEPTED and "restored" in text, text
+    _said(c, "Baro #0 recovered", since, 10, "the barometer back")
+
+    since = time.monotonic()
+    r, text = inject(c, GYRO, WRONG)
+    assert r == M.MAV_RESULT_ACCEPTED and "sensor_fault: gyro wrong" in text, text
+    _said(c, "Mag heading innovation test failed", since, 15, "the heading innovations")
+    r, text = inject(c, GYRO, OK)
+    assert r == M.MAV_RESULT_ACCEPTED and "restored" in text, text
+    c.pump(2.0)
+
+    r, text = inject(c, LINK, OFF)  # the ACK and its STATUSTEXT leave before the cut
+    assert r == M.MAV_RESULT_ACCEPTED and "failure injected: system_mavlink_signal off" in text
+    c.pump(0.5)
+    heard = c.pump(6.0)  # > COM_DL_LOSS_T
+    assert heard == [], [m.get_type() for m in heard][:10]
+    r = c.command(M.MAV_CMD_INJECT_FAILURE, LINK, OK, 0, check=False)
+    assert r == M.MAV_RESULT_ACCEPTED
+    c.pump(1.0)
+    assert c.tm.mode == "Return", c.tm.mode  # the GCS-loss failsafe acted
+    c.land()
+    c.wait_until(lambda tm: not tm.armed, 90, "landed and disarmed")
+    assert c.param_set("NAV_DLL_ACT", 0.0) == 0.0
+    assert c.param_set("COM_DL_LOSS_T", 10.0) == 10.0
