@@ -21,7 +21,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, cast
 
 from autopilot.flightlog import FlightLog
-from autopilot.flightscript import FlightScript, ScriptError, load_script
+from autopilot.flightscript import EXIT_REFUSED, FlightScript, ScriptError, load_script
 from autopilot.loop import AutopilotCore
 from autopilot.mavlink.links import LinkError
 from autopilot.mavlink.signing import load_key_file
@@ -212,6 +212,8 @@ class AutopilotApp:
                 log.info("reached t=%.3f s; stopping", t_now)
                 break
         flog.close()
+        script = getattr(core, "script", None)
+        refused = script.refused if script is not None and core.quit_requested else []
         if connected and t_now > t_first:
             wall = perf() - w_first
             self.flight_time = (t_now - t_first, wall)
@@ -219,6 +221,11 @@ class AutopilotApp:
             log.info("ran %.3f simulated s in %.3f wall s (%.2f× real time); %d ticks, %d missed, "
                      "compute max %.3f ms", t_now - t_first, wall, (t_now - t_first) / wall,
                      st.ticks, st.missed, st.compute_max * 1e3)
+        if refused:  # the script could not do what it says: not a success (flightscript.py)
+            r = refused[0]
+            log.error("script: %d of %d commands refused (first: %s at t=%.3f: %s)", len(refused),
+                      len(script.results), r.command, r.t, r.reason)
+            return EXIT_REFUSED
         return 0
 
 
@@ -247,8 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "mag) or truth (the simulator's full state); default: EST_TYPE as stored "
                         "in --state-dir, else ekf")
     p.add_argument("--script", default=None,
-                   help='flight script, e.g. "t=0 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; '
-                        't=15 land" or a YAML file (see autopilot.flightscript)')
+                   help='flight script, e.g. "t=3 arm; t=3.5 takeoff 2; t=11 goto 1 1 2; '
+                        't=18 land" or a YAML file (see autopilot.flightscript)')
     p.add_argument("--home", default=format_home(DEFAULT_HOME),
                    help="LAT,LON,ALT of home / the local origin")
     p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")

@@ -6,7 +6,10 @@ same calls a ground station's commands end up in (arm, takeoff, goto_local, land
 Syntax (``--script``): commands separated by ``;`` or newlines, each ``t=SECONDS VERB ARGS``,
 times in simulated seconds after the autopilot's first measurement::
 
-    t=0 arm; t=0.5 takeoff 2; t=8 goto 1 1 2; t=15 land; t=25 quit
+    t=3 arm; t=3.5 takeoff 2; t=11 goto 1 1 2; t=18 land; t=28 quit
+
+(on the default EKF the vehicle can arm once its estimator has aligned, ≈ 1.5 s after start:
+an ``arm`` at t=0 is refused)
 
 (``#`` starts a comment to the end of the line) or a YAML file (``--script flight.yaml``) with a list of ``{t: 0.5, cmd: takeoff, args: [2]}``.
 
@@ -14,7 +17,8 @@ Verbs: ``arm [force]``, ``disarm [force]``, ``takeoff [ALT_REL]``, ``goto NORTH 
 [YAW_DEG]`` (local, metres from home, yaw in degrees clockwise from north as on MAVLink),
 ``land``, ``rtl``, ``hold``, ``quit`` (the autopilot exits cleanly, closing its logs).
 A refused command is logged with the commander's reason and recorded in `results`; it is not
-retried.
+retried, and the autopilot's exit status after the script's ``quit`` is `EXIT_REFUSED` (a script
+that could not do what it says does not end as a success).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from typing import Any
 import yaml
 
 log = logging.getLogger(__name__)
+EXIT_REFUSED = 3  # coax-autopilot's exit status when a script command was refused
 
 # verb → (min args, max args)
 VERBS: dict[str, tuple[int, int]] = {
@@ -149,6 +154,10 @@ class FlightScript:
                 log.info("script %s: accepted at t=%.3f", c, t_rel)
             else:
                 log.warning("script %s: refused at t=%.3f: %s", c, t_rel, reason)
+
+    @property
+    def refused(self) -> list[ScriptResult]:
+        return [r for r in self.results if not r.accepted]
 
     @property
     def done(self) -> bool:

@@ -218,7 +218,10 @@ class Launcher:
     def supervise(self) -> int:
         """Wait for a stop request or a child's exit; return the launcher's exit code. An
         autopilot that finishes (its script's ``quit``) stops its own simulator; the launcher
-        ends 0 when every vehicle has finished. A child that dies stops them all (exit 1)."""
+        ends 0 when every vehicle has finished, 1 when a flight script had refused commands
+        (the autopilot's EXIT_REFUSED). A child that dies stops them all (exit 1)."""
+        from autopilot.flightscript import EXIT_REFUSED
+
         finished: set[int] = set()  # vehicle indices whose autopilot ended with 0
         while not self.stop_requested:
             for i, (name, p) in enumerate(self.children):
@@ -237,6 +240,11 @@ class Launcher:
                         self.stop_all()
                         return 0
                     continue
+                if rc == EXIT_REFUSED and name.startswith("coax-autopilot"):
+                    print(f"coax-sitl: {name}'s flight script had refused commands (its log says "
+                          "which and why); stopping", file=sys.stderr, flush=True)
+                    self.stop_all()
+                    return 1
                 if rc == 0 and self.args.duration is not None:
                     self.stop_all()
                     return 0

@@ -355,6 +355,22 @@ def test_a_dying_child_ends_the_launcher_non_zero(tmp_path):
         pr.kill()
 
 
+def test_a_refused_script_command_ends_the_launcher_non_zero(tmp_path):
+    """A flight script that cannot do what it says is not a success: the EKF refuses an arm at
+    t=0 (still aligning), the script runs on to its quit, the autopilot says which command was
+    refused and why and exits EXIT_REFUSED, coax-sitl says so in one line and exits 1."""
+    n = pick_instance(76)
+    pr = _sitl(tmp_path, n, "--script", "t=0 arm; t=1 quit")
+    try:
+        assert pr.wait(60) == 1
+        text = pr.text()
+        assert "script: 1 of 2 commands refused (first: t=0 arm at t=0.000: Arming denied" in text
+        assert "coax-autopilot's flight script had refused commands" in text
+        assert "died" not in text
+    finally:
+        pr.kill()
+
+
 def test_bad_options_give_one_line_and_start_nothing(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("inertia_scale: -1\n")
