@@ -234,3 +234,25 @@ def test_cli_gps_loss_and_degradation_reach_the_receiver(server, capsys):
     capsys.readouterr()
     d = sim.aux.gps_dev.degradation
     assert d.noise_scale == 4.0 and d.offset == pytest.approx((1.0, -2.0, -3.0)) and not d.lost
+
+
+def test_cli_sensor_faults_reach_the_link(server, capsys):
+    """`disturb failure sensor --sensor S --mode M [--magnitude X]`: the simulator's sensor fault
+    (what MAV_CMD_INJECT_FAILURE's sensor units send), active for the link; `failure-off
+    sensor` clears every one. Bad combinations are refused by the simulator in one line."""
+    sim, _sc, port = server
+    assert cli.main(_gcs(port, "failure", "sensor", "--sensor", "baro", "--mode", "wrong",
+                         "--magnitude", "7")) == 0
+    assert "sensor_fault: baro wrong 7" in capsys.readouterr().out
+    assert sim.failures.sensor_active == {"baro": ("wrong", 7.0)}
+    assert cli.main(_gcs(port, "failure", "sensor", "--sensor", "gyro", "--mode", "off")) == 0
+    capsys.readouterr()
+    assert set(sim.failures.sensor_active) == {"baro", "gyro"}
+    assert cli.main(_gcs(port, "failure-off", "sensor")) == 0
+    assert "failures cleared" in capsys.readouterr().out
+    assert sim.failures.sensor_active == {}
+    assert cli.main(_gcs(port, "failure", "sensor", "--sensor", "battery", "--mode", "stuck")) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "param3 mode (1 off, 2 stuck, 3 wrong) 2 is not one of 1, 3" in err[0], err
+    assert cli.main(_gcs(port, "failure", "sensor", "--mode", "off")) == 1
+    assert "needs --sensor" in capsys.readouterr().err
