@@ -67,6 +67,9 @@ class EstimatorStatus:
             return "estimator not initialised (no IMU)"
         if self.diverged:
             return "estimator diverged"
+        failed = [f for f in self.sensor_faults if "#0 fail" in f]
+        if failed:  # a failed sensor (sensor_checks.py): as PX4's preflight check refuses
+            return f"sensor failure: {', '.join(failed)}"
         if not self.aligned:
             return "estimator aligning (keep the vehicle still)"
         if self.inconsistency:

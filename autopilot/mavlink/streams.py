@@ -61,6 +61,9 @@ CONTROL = (
     | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 )
 PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
+#: the health bit of each sensor the estimator's sensor checks name ("Baro #0 fail: TIMEOUT")
+SENSOR_BIT = {"Accel": M.MAV_SYS_STATUS_SENSOR_3D_ACCEL, "Gyro": M.MAV_SYS_STATUS_SENSOR_3D_GYRO,
+              "Mag": M.MAV_SYS_STATUS_SENSOR_3D_MAG, "Baro": M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE}
 VISION = M.MAV_SYS_STATUS_SENSOR_VISION_POSITION  # the simulator's state sample (truth only)
 
 # HIGHRES_IMU fields_updated groups
@@ -177,6 +180,10 @@ class Builders:
             health &= ~VISION
         elif es is not None and not (es.ev_pos_fusing and not es.diverged):
             health &= ~VISION  # EKF2_EV_CTRL on: healthy while vision is fused
+        if es is not None and es.sensor_faults:  # a failed sensor (estimation/sensor_checks.py)
+            for f in es.sensor_faults:
+                if "#0 fail" in f:
+                    health &= ~SENSOR_BIT.get(f.split(" ", 1)[0], 0)
         mv, ca, pct = self.battery(snap)
         load = 0
         if snap.tick_period > 0.0:

@@ -39,12 +39,12 @@ UNIT = {"accel": M.FAILURE_UNIT_SENSOR_ACCEL, "gyro": M.FAILURE_UNIT_SENSOR_GYRO
 class Flight:
     """The simulator, its link end and command handler, and the EKF autopilot, in lockstep."""
 
-    def __init__(self) -> None:
+    def __init__(self, script: str = "t=12 arm; t=12.5 takeoff 3") -> None:
         self.sim = Simulator(load_sim_config(None, None, "rtk"))
         self.core = SimLinkCore(self.sim, 500.0, 1, DEFAULT_HOME[2], DEFAULT_HOME)
         self.handler = DisturbanceInjector(self.sim, 1)
-        self.parts = build_autopilot(None, "ftdo", None, 500.0, "t=12 arm; t=12.5 takeoff 3",
-                                     speed=0.0, estimator="ekf")
+        self.parts = build_autopilot(None, "ftdo", None, 500.0, script, speed=0.0,
+                                     estimator="ekf")
         self.dec = MeasurementDecoder(SensorInput)
         self.enc = ActuatorEncoder(1)
         self.data = self.core.measurement(force_state=True)
@@ -178,3 +178,17 @@ def test_table_and_effects_cover_the_same_units_and_types():
     for unit in UNIT.values():
         assert (unit, OK) in fi.TABLE
     assert (M.FAILURE_UNIT_SYSTEM_BATTERY, STUCK) not in fi.TABLE  # a battery does not stick
+
+
+def test_arming_is_refused_while_a_sensor_has_failed():
+    """As PX4's preflight checks: a failed sensor refuses arming with its name; OK: it arms."""
+    f = Flight(script="")
+    f.fly(6.0)
+    cmdr = f.parts.commander
+    f.inject(M.FAILURE_UNIT_SENSOR_MAG, OFF)
+    f.fly(1.0)
+    r = cmdr.arm()
+    assert not r.accepted and "sensor failure: Mag #0 fail: TIMEOUT" in r.reason, r
+    f.inject(M.FAILURE_UNIT_SENSOR_MAG, OK)
+    f.fly(1.0)
+    assert cmdr.arm().accepted

@@ -192,12 +192,16 @@ def test_baro_off_gyro_wrong_and_link_off_in_flight(sitl):
     assert r == M.MAV_RESULT_ACCEPTED and "sensor_fault: baro off" in text, text
     _said(c, "Baro #0 fail: TIMEOUT", since, 10, "the barometer's timeout")
     _said(c, "EKF height source: GPS", since, 10, "the GPS height fallback")
-    c.pump(3.0)
+    baro = M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    health = [m.onboard_control_sensors_health for m in c.pump(3.0) if m.get_type() == "SYS_STATUS"]
+    assert health and not health[-1] & baro, health  # SYS_STATUS: the barometer unhealthy
     assert abs(c.tm.alt_rel - 3.0) < 0.5, c.tm.alt_rel  # held on the GPS height
     since = time.monotonic()
     r, text = inject(c, BARO, OK)
     assert r == M.MAV_RESULT_ACCEPTED and "restored" in text, text
     _said(c, "Baro #0 recovered", since, 10, "the barometer back")
+    health = [m.onboard_control_sensors_health for m in c.pump(1.5) if m.get_type() == "SYS_STATUS"]
+    assert health and health[-1] & baro, health
 
     since = time.monotonic()
     r, text = inject(c, GYRO, WRONG)
