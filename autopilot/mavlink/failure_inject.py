@@ -155,7 +155,8 @@ for _u, _s in SENSOR_UNITS.items():
         "; the estimate is lost: the measurement-loss failsafe" if _s in (fl.SENSOR_ACCEL, fl.SENSOR_GYRO) else "")
     EFFECT[(_u, M.FAILURE_TYPE_STUCK)] = f"the last value repeated: `{_id} #0 fail: STALE!`"
     EFFECT[(_u, M.FAILURE_TYPE_WRONG)] = {
-        fl.SENSOR_ACCEL: "+3 m/s² on body z: `GPS velocity innovation test failed` (a climb it does not make)",
+        fl.SENSOR_ACCEL: "+3 m/s² on body z: `GPS velocity innovation test failed`; one IMU, nothing to "
+                         "vote against: in a 3 m hover the vehicle descends into the ground in 1.6 s",
         fl.SENSOR_GYRO: "+0.3 rad/s of yaw rate: `Mag heading innovation test failed`",
         fl.SENSOR_MAG: "a 0.4 G hard-iron offset: `Mag heading innovation test failed`, yaw resets",
         fl.SENSOR_BARO: "20 m too high: `Baro height innovation test failed`",
