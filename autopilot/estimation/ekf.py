@@ -11,13 +11,13 @@ Per control tick (one `SensorInput`):
    are fused, gated, and the output predictor is pulled towards the filter;
 4. on the ground (the landed state handed over, `set_land_state`) the no-motion constraints and
    the consistency checks that realign a tumbled estimate (`ground.py`);
-5. the estimate is written into the state-sample fields (t, pos, vel, euler, rates, have_state)
-   of the same `SensorInput`, which is returned.
+5. the estimate is written into the state-sample fields of the same `SensorInput`, returned
+   (every sensor is checked first: `sensor_checks.py`).
 
 Nothing of the simulator's state sample (ODOMETRY: pos, vel, euler, rates, t, have_state) is
 read here unless external vision is enabled (EKF2_EV_CTRL ≠ 0: the sample is then fused as a
 motion-capture measurement, valid at its own time t), and the estimate overwrites it before any
-other stage runs: with EV off the loop flies only on what a real vehicle's sensors give (why in
+other stage runs: with EV off the loop flies only on what a real vehicle's sensors give (in
 place: no copy of ~30 fields per tick).
 """
 
@@ -88,10 +88,9 @@ class EkfEstimator:
                                              s.acc_b_noise, s.baro_b_noise))
         self.out = OutputPredictor(s.tau_vel, s.tau_pos)
         self.status.__init__()  # type: ignore[misc]  # every field to its default, in place
-        self.checks = SensorChecks()  # timeouts, stale outputs, innovation failures
+        self.checks = SensorChecks()
         self._decl = math.radians(s.mag_decl_deg)
-        # the fusion horizon: the largest delay of a sensor fused (EKF2_GPS_DELAY only with GPS
-        # aiding on, EKF2_EV_DELAY only with external vision on)
+        # the fusion horizon: the largest delay fused (EKF2_GPS_DELAY with GPS, _EV_DELAY with EV on)
         self._horizon = max(s.gps_delay_s if s.gps_ctrl else 0.0, s.baro_delay_s, s.mag_delay_s,
                             s.ev_delay_s if s.ev_ctrl else 0.0)
         self._ev = s.ev_ctrl
