@@ -16,7 +16,7 @@ FAILURE_COMMAND = 31011  # MAV_CMD_USER_2
 
 # SENSOR_FAULT's param2 (the sensor) and param3 (the mode); a clear of type SENSOR_FAULT takes
 # the sensor in param4 (NaN: every sensor fault)
-SENSORS = ("accel", "gyro", "mag", "baro", "battery")  # param2 = 1..5
-SENSOR_ACCEL, SENSOR_GYRO, SENSOR_MAG, SENSOR_BARO, SENSOR_BATTERY = range(1, 6)
+SENSORS = ("accel", "gyro", "mag", "baro", "battery", "gps")  # param2 = 1..6
+SENSOR_ACCEL, SENSOR_GYRO, SENSOR_MAG, SENSOR_BARO, SENSOR_BATTERY, SENSOR_GPS = range(1, 7)
 SENSOR_MODES = ("off", "stuck", "wrong")  # param3 = 1..3
 MODE_OFF, MODE_STUCK, MODE_WRONG = range(1, 4)

@@ -15,17 +15,17 @@ param2   clear: the failure number N (``#N`` in the replies; NaN = any); rotor e
          rotor 1 (upper), 2 (lower), 0/NaN both; servo: axis 1 = δcx, 2 = δcy, 0/NaN both;
          bias / noise: channel 1 pos [m], 2 vel [m/s], 3 euler [rad], 4 rates [rad/s];
          GPS loss: 1 = silent (no HIL_GPS), 0/NaN = NO_FIX messages; GPS degradation:
-         noise scale (NaN = 10); sensor fault: 1 accel, 2 gyro, 3 mag, 4 baro, 5 battery
+         noise scale (NaN = 10); sensor fault: 1 accel, 2 gyro, 3 mag, 4 baro, 5 battery, 6 GPS
 param3   clear: the type 1..7 to clear (NaN = any; with param2 NaN too: every failure, the
          scenario's included); rotor efficiency: e in [0, 1] (thrust and drag torque × e);
          servo stuck: the angle [rad] in [−π/2, π/2] (NaN = where the servo is);
          servo slow: rate limit [rad/s] in (0, 1000] (NaN = the servo's own);
          bias / noise: x component (bias in [−1e3, 1e3]; σ in [0, 100]);
          GPS degradation: position jump north [m] (param4 east, param5 down; NaN = 0);
-         sensor fault: 1 off, 2 stuck, 3 wrong (battery: 1 or 3)
+         sensor fault: 1 off, 2 stuck, 3 wrong (battery: 1 or 3; GPS: 2)
 param4   servo slow: lag τ [s] in [0, 100] (NaN = the servo's own); bias / noise: y;
          sensor fault: the wrong reading's magnitude (NaN = `sensor_faults.WRONG_DEFAULT`);
-         clear of type 10: the sensor 1..5 (NaN = every sensor fault)
+         clear of type 10: the sensor 1..6 (NaN = every sensor fault)
 param5   bias / noise: z
 param6   start delay [s] after the simulated time the command arrives (NaN = 0)
 param7   duration [s] (NaN or 0 = until cleared)
@@ -158,9 +158,9 @@ class FailureCommand:
                 _in(v, f"param{3 + i} offset [m]", -1e4, 1e4)
             spec["offset"] = list(vec_flip(off))  # type: ignore[arg-type]  # NED → NWU
         elif kind == SENSOR_FAULT:
-            sensor = _int_choice(p[0], "param2 sensor (1 accel, 2 gyro, 3 mag, 4 baro, 5 battery)",
+            sensor = _int_choice(p[0], "param2 sensor (1 accel, 2 gyro, 3 mag, 4 baro, 5 battery, 6 gps)",
                                  tuple(range(1, len(SENSORS) + 1)), nan_ok=False)
-            modes = (1, 3) if SENSORS[sensor - 1] == "battery" else (1, 2, 3)  # type: ignore[index]
+            modes = {"battery": (1, 3), "gps": (2,)}.get(SENSORS[sensor - 1], (1, 2, 3))  # type: ignore[index]
             mode = _int_choice(p[1], "param3 mode (1 off, 2 stuck, 3 wrong)", modes, nan_ok=False)
             spec["sensor"] = SENSORS[sensor - 1]  # type: ignore[index]
             spec["mode"] = SENSOR_MODES[mode - 1]  # type: ignore[index]

@@ -20,7 +20,7 @@ or `duration` [s]):
 | ``meas_noise`` | `pos`, `vel`, `euler`, `rates` (σ, scalar or 3-vector); `stream` | extra white noise (seeded) |
 | ``gps_loss`` | `silent` (default false) | the receiver has no fix: HIL_GPS with fix type NO_FIX (`silent`: no HIL_GPS at all) |
 | ``gps_degrade`` | `noise_scale` (default 10), `offset` [m] NWU (default 0), `sats`, `fix_type` (2–6) | errors and eph/epv × scale, a position jump, fewer satellites, a lower fix |
-| ``sensor_fault`` | `sensor` ``accel``, ``gyro``, ``mag``, ``baro``, ``battery``; `mode` ``off``, ``stuck``, ``wrong`` (battery: off, wrong); `magnitude` (default: `sensor_faults.WRONG_DEFAULT`) | that sensor's output as the autopilot receives it: absent, its last value repeated, or wrong (`vehicle_sim.sensor_faults`) |
+| ``sensor_fault`` | `sensor` ``accel``, ``gyro``, ``mag``, ``baro``, ``battery``, ``gps``; `mode` ``off``, ``stuck``, ``wrong`` (battery: off, wrong; gps: stuck); `magnitude` (default: `sensor_faults.WRONG_DEFAULT`) | that sensor's output as the autopilot receives it: absent, its last value repeated, or wrong (`vehicle_sim.sensor_faults`) |
 
 The measurement failures act on the full-state measurement (what ODOMETRY carries), not on the
 IMU or the barometer, which is what the autopilot's blind descent relies on. The GPS failures
@@ -50,7 +50,9 @@ ZERO3: Vec3 = (0.0, 0.0, 0.0)
 INF = math.inf
 TYPES = ("rotor_efficiency", "servo_stuck", "servo_slow", "meas_dropout", "meas_frozen", "meas_bias",
          "meas_noise", "gps_loss", "gps_degrade", "sensor_fault")
-SENSOR_NAMES = ("accel", "gyro", "mag", "baro", "battery")
+SENSOR_NAMES = ("accel", "gyro", "mag", "baro", "battery", "gps")
+#: the modes each sensor fault has (the GPS's off and wrong are gps_loss and gps_degrade)
+SENSOR_MODES_OF = {"battery": ("off", "wrong"), "gps": ("stuck",)}
 SENSOR_MODES = ("off", "stuck", "wrong")
 GPS_TYPES = ("gps_loss", "gps_degrade")
 MEAS_CHANNELS = ("pos", "vel", "euler", "rates")
@@ -156,7 +158,7 @@ def parse_failure(n: Node, index: int, seed: int, t_now: float = 0.0) -> Failure
     elif typ == "sensor_fault":
         n.reject_unknown(common | {"sensor", "mode", "magnitude"})
         f.sensor = n.get_str("sensor", choices=SENSOR_NAMES)
-        f.mode = n.get_str("mode", choices=("off", "wrong") if f.sensor == "battery" else SENSOR_MODES)
+        f.mode = n.get_str("mode", choices=SENSOR_MODES_OF.get(f.sensor, SENSOR_MODES))
         f.magnitude = n.get_float("magnitude", WRONG_DEFAULT[f.sensor], lo=-1e4, hi=1e4)
     else:
         n.reject_unknown(common)

@@ -9,19 +9,20 @@ by the link (`vehicle_sim.link_core`) with the failures' `sensor_active` table.
 | mode | IMU (accel, gyro) | magnetometer, barometer | battery |
 |---|---|---|---|
 | ``off`` | NaN, its HIL_SENSOR ``fields_updated`` bits cleared | no new sample (bits cleared) | reads 0 V, 0 A, 0 % (disconnected) |
-| ``stuck`` | the value at the onset, repeated | the value at the onset, as new samples | — |
+| ``stuck`` | the value at the onset, repeated | the value at the onset, as new samples (the GPS: its fix at the onset, as new fixes) | — |
 | ``wrong`` | + `magnitude` along `WRONG_DIR` | mag + `magnitude` gauss along `WRONG_DIR`; baro altitude + `magnitude` m (pressure to match) | the gauge reads `magnitude` × the charge, the voltage 10 % low |
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 Vec3 = tuple[float, float, float]
 NAN3: Vec3 = (math.nan, math.nan, math.nan)
 #: the wrong reading's default size per sensor: m/s², rad/s, gauss, m, fraction of the charge
-WRONG_DEFAULT = {"accel": 3.0, "gyro": 0.3, "mag": 0.4, "baro": 20.0, "battery": 0.1}
+WRONG_DEFAULT = {"accel": 3.0, "gyro": 0.3, "mag": 0.4, "baro": 20.0, "battery": 0.1, "gps": 0.0}
 #: the direction (body FLU) of a wrong IMU / magnetometer reading: the accelerometer reads a
 #: climb, the gyro a yaw rate (the heading drifts: the magnetometer's innovations see it), the
 #: magnetometer a hard-iron offset that turns its heading
@@ -45,6 +46,8 @@ class FaultyAux:
         f = faults
         self.gps = aux.gps
         self.gps_seq = aux.gps_seq
+        if "gps" in active and aux.gps is not None:  # (stuck: the only GPS sensor fault)
+            self.gps = faults.hold("gps", dataclasses.replace(aux.gps))
         self.mag, self.mag_seq = aux.mag, aux.mag_seq
         if m is not None:
             mode, k = m
@@ -123,7 +126,7 @@ class SensorFaults:
                 accel = v
             else:
                 gyro = v
-        if aux is not None and ("mag" in active or "baro" in active):
+        if aux is not None and ("mag" in active or "baro" in active or "gps" in active):
             aux = FaultyAux(aux, self, active)
         bf = active.get("battery")
         if battery is not None and bf is not None:

@@ -23,7 +23,7 @@ from autopilot.estimation.status import EstimatorStatus
 from autopilot.sensors import SensorInput
 
 #: no sample this long [s]: the sensor has timed out (IMU at the exchange rate, mag / baro ≥ 20 Hz)
-TIMEOUT_S = {"Accel": 0.1, "Gyro": 0.1, "Mag": 0.5, "Baro": 0.5}
+TIMEOUT_S = {"Accel": 0.1, "Gyro": 0.1, "Mag": 0.5, "Baro": 0.5, "GPS": math.inf}
 STALE_SAMPLES = 100  # PX4's data validator: this many equal samples in a row are stale
 NOISY_SAMPLES = 50  # of the first samples, this many must differ for the stale check to apply
 INNOV_FAIL_S = 1.0  # [s] rejected this long: an innovation test failure is announced
@@ -90,6 +90,8 @@ class SensorChecks:
             s["Mag"].sample(t, m.mag)
         if m.baro_fresh and math.isfinite(m.pressure_alt):
             s["Baro"].sample(t, m.pressure_alt)
+        if m.gps_fresh and m.gps_fix >= 3:  # (its loss is the GPS-loss path, not a timeout)
+            s["GPS"].sample(t, (m.gps_lat_e7, m.gps_lon_e7, m.gps_alt_mm, m.gps_vel_nwu))
         faults = [f for f in (x.check(t) for x in s.values()) if f]
         self.baro_lost = s["Baro"].fault.endswith("TIMEOUT")
         lost = {x.name for x in s.values() if x.fault.endswith("TIMEOUT")}

@@ -110,7 +110,9 @@ TABLE: dict[tuple[int, int], Callable[[int], list[Send]]] = {
         lambda i: [(fl.GPS_LOSS, 1.0, NAN, NAN, NAN, NAN, NAN)],  # no HIL_GPS at all
     (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_WRONG):
         lambda i: [(fl.GPS_DEGRADE, 1.0, GPS_WRONG_OFFSET_M, 0.0, 0.0, NAN, NAN)],
-    (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OK): lambda i: _clear(fl.GPS_LOSS, fl.GPS_DEGRADE),
+    (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_STUCK): _sensor_fault(fl.SENSOR_GPS, fl.MODE_STUCK),
+    (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OK):
+        lambda i: _clear(fl.GPS_LOSS, fl.GPS_DEGRADE) + _sensor_ok(fl.SENSOR_GPS)(i),
     (M.FAILURE_UNIT_SYSTEM_MOTOR, M.FAILURE_TYPE_OFF):
         lambda i: [(fl.ROTOR_EFFICIENCY, _rotors(i), 0.0, NAN, NAN, NAN, NAN)],
     (M.FAILURE_UNIT_SYSTEM_MOTOR, M.FAILURE_TYPE_OK): _motor_ok,
@@ -135,6 +137,8 @@ for _u, _s in SENSOR_UNITS.items():
 #: what each (unit, type) does and what answers it (the docs' table; tests check every row)
 EFFECT: dict[tuple[int, int], str] = {
     (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OFF): "no HIL_GPS: dead reckoning, then the GPS-loss failsafe",
+    (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_STUCK):
+        "the fix at the onset repeated as new fixes: `GPS #0 fail: STALE!`, innovations as it moves",
     (M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_WRONG):
         f"the fixes {GPS_WRONG_OFFSET_M:g} m north: `GPS position innovation test failed`, then a reset to them",
     (M.FAILURE_UNIT_SYSTEM_MOTOR, M.FAILURE_TYPE_OFF): "rotor 1 (upper), 2 (lower), 0 both: no thrust",

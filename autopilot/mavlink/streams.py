@@ -63,7 +63,8 @@ CONTROL = (
 PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
 #: the health bit of each sensor the estimator's sensor checks name ("Baro #0 fail: TIMEOUT")
 SENSOR_BIT = {"Accel": M.MAV_SYS_STATUS_SENSOR_3D_ACCEL, "Gyro": M.MAV_SYS_STATUS_SENSOR_3D_GYRO,
-              "Mag": M.MAV_SYS_STATUS_SENSOR_3D_MAG, "Baro": M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE}
+              "Mag": M.MAV_SYS_STATUS_SENSOR_3D_MAG, "Baro": M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
+              "GPS": M.MAV_SYS_STATUS_SENSOR_GPS}
 VISION = M.MAV_SYS_STATUS_SENSOR_VISION_POSITION  # the simulator's state sample (truth only)
 
 # HIGHRES_IMU fields_updated groups

@@ -195,11 +195,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--noise-scale", type=float, default=None,
                     help="failure gps-degrade: GPS errors and eph/epv × S (default 10); --pos N E D "
                     "[m] adds a position jump")
-    sp.add_argument("--sensor", choices=("accel", "gyro", "mag", "baro", "battery"), default=None,
+    sp.add_argument("--sensor", choices=("accel", "gyro", "mag", "baro", "battery", "gps"), default=None,
                     help="failure sensor: which sensor fails")
     sp.add_argument("--mode", choices=("off", "stuck", "wrong"), default=None,
                     help="failure sensor: off (no samples), stuck (the last value), wrong "
-                    "(an offset; battery: off or wrong)")
+                    "(an offset; battery: off or wrong; gps: stuck)")
     sp.add_argument("--magnitude", type=float, default=None,
                     help="failure sensor wrong: the offset (m/s², rad/s, gauss, m; battery: the "
                     "fraction of the charge read); default: vehicle_sim.sensor_faults")

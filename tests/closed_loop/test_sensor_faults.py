@@ -33,7 +33,7 @@ OK, OFF, STUCK, WRONG = (M.FAILURE_TYPE_OK, M.FAILURE_TYPE_OFF, M.FAILURE_TYPE_S
                          M.FAILURE_TYPE_WRONG)
 UNIT = {"accel": M.FAILURE_UNIT_SENSOR_ACCEL, "gyro": M.FAILURE_UNIT_SENSOR_GYRO,
         "mag": M.FAILURE_UNIT_SENSOR_MAG, "baro": M.FAILURE_UNIT_SENSOR_BARO,
-        "battery": M.FAILURE_UNIT_SYSTEM_BATTERY}
+        "battery": M.FAILURE_UNIT_SYSTEM_BATTERY, "gps": M.FAILURE_UNIT_SENSOR_GPS}
 
 
 class Flight:
@@ -50,7 +50,7 @@ class Flight:
         self.data = self.core.measurement(force_state=True)
         self.m: SensorInput = self.dec.decode(self.data)
         self.events: list[str] = []
-        self.fresh = {"mag": 0, "baro": 0}
+        self.fresh = {"mag": 0, "baro": 0, "gps": 0}
         self._mav = M.MAVLink(None, srcSystem=1, srcComponent=1)
 
     def fly(self, seconds: float, until=None) -> bool:
@@ -67,6 +67,7 @@ class Flight:
             self.m = self.dec.decode(self.data)
             self.fresh["mag"] += self.m.mag_fresh
             self.fresh["baro"] += self.m.baro_fresh
+            self.fresh["gps"] += self.m.gps_fresh
             if until is not None and until(self):
                 return True
         return until is None
@@ -110,13 +111,15 @@ CASES = {
     "accel": [(STUCK, "held", "Accel #0 fail: STALE!"), (WRONG, "offset", "GPS velocity innovation test failed"),
               (OFF, "nan", "Accel #0 fail: TIMEOUT!")],
     "battery": [(WRONG, "low", "Failsafe: battery low"), (OFF, "empty", "Failsafe: battery critical")],
+    # (GPS off and wrong: gps_loss / gps_degrade, flown in tests/sitl/test_failure_inject_sitl.py)
+    "gps": [(STUCK, "held", "GPS #0 fail: STALE!")],
 }
 
 
 def _value(f: Flight, sensor: str):
     m = f.m
     return {"accel": m.accel, "gyro": m.gyro, "mag": m.mag, "baro": m.pressure_alt,
-            "battery": m.battery_remaining}[sensor]
+            "battery": m.battery_remaining, "gps": (m.gps_lat_e7, m.gps_lon_e7, m.gps_alt_mm)}[sensor]
 
 
 @pytest.mark.parametrize("sensor", list(CASES))
@@ -150,7 +153,8 @@ def test_each_sensor_failure_is_seen_said_and_restored(sensor):
             assert math.dist(v, before) == pytest.approx(0.4, abs=0.1)
         elif shows == "offset":
             assert v[2] - before[2] == pytest.approx(WRONG_DEFAULT[sensor], abs=0.5 if sensor == "accel" else 0.05)
-        assert f.fly(5.0, lambda f, w=words, n=n: f.said(w, n)), (sensor, typ, f.events[n:])
+        wait = 25.0 if sensor == "gps" else 5.0  # (100 equal fixes at 10 Hz)
+        assert f.fly(wait, lambda f, w=words, n=n: f.said(w, n)), (sensor, typ, f.events[n:])
         if shows == "low":
             assert 0.0 < f.m.battery_remaining < 0.15
         if shows == "empty":
@@ -178,6 +182,7 @@ def test_table_and_effects_cover_the_same_units_and_types():
     for unit in UNIT.values():
         assert (unit, OK) in fi.TABLE
     assert (M.FAILURE_UNIT_SYSTEM_BATTERY, STUCK) not in fi.TABLE  # a battery does not stick
+    assert (M.FAILURE_UNIT_SENSOR_GPS, STUCK) in fi.TABLE
 
 
 def test_arming_is_refused_while_a_sensor_has_failed():
