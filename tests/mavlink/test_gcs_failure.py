@@ -142,12 +142,19 @@ def test_clear_by_number_by_type_and_all(server):
     ((fc.MEAS_NOISE, 2, 0.1, -0.1), "param4 noise sigma -0.1 must be in [0, 100]"),
     ((fc.MEAS_DROPOUT, NAN, NAN, NAN, NAN, -1.0), "param6 delay [s] -1 must be in [0, 1e+06]"),
     ((fc.MEAS_FROZEN, NAN, NAN, NAN, NAN, NAN, math.inf), "param7 duration"),
-    ((10,), "type 10 is not one of 0..9"),
-    ((1.5,), "kind 1.5 is not 0..9"),
+    ((11,), "type 11 is not one of 0..10"),
+    ((1.5,), "kind 1.5 is not 0..10"),
+    ((fc.SENSOR_FAULT, 7, 1), "param2 sensor (1 accel, 2 gyro, 3 mag, 4 baro, 5 battery, 6 gps) 7 is not"),
+    ((fc.SENSOR_FAULT, NAN, 1), "param2 sensor (1 accel, 2 gyro, 3 mag, 4 baro, 5 battery, 6 gps) is required"),
+    ((fc.SENSOR_FAULT, 6, 1), "param3 mode (1 off, 2 stuck, 3 wrong) 1 is not one of 2"),
+    ((fc.SENSOR_FAULT, 5, 2), "param3 mode (1 off, 2 stuck, 3 wrong) 2 is not one of 1, 3"),
+    ((fc.SENSOR_FAULT, 4, 1, 1e5), "param4 magnitude 100000 must be in [-10000, 10000]"),
+    ((fc.CLEAR, NAN, fc.SENSOR_FAULT, 9), "param4 sensor 9 is not one of 1, 2, 3, 4, 5, 6"),
+    ((fc.CLEAR, NAN, fc.SENSOR_FAULT, 4), "no failure sensor_fault baro"),
     ((fc.GPS_LOSS, 2), "param2 silent (1: no HIL_GPS, 0: NO_FIX) 2 is not one of 0, 1"),
     ((fc.GPS_DEGRADE, -1.0), "param2 noise scale -1 must be in [0, 1000]"),
     ((fc.CLEAR, 2.5), "param2 failure number 2.5 must be an integer >= 0"),
-    ((fc.CLEAR, NAN, 10), "param3 type 10 is not one of 1, 2, 3, 4, 5, 6, 7, 8, 9"),
+    ((fc.CLEAR, NAN, 11), "param3 type 11 is not one of 1, 2, 3, 4, 5, 6, 7, 8, 9, 10"),
 ])
 def test_refusals_say_why(server, args, needle):
     sim, sc, _ = server
@@ -228,3 +235,25 @@ def test_cli_gps_loss_and_degradation_reach_the_receiver(server, capsys):
     capsys.readouterr()
     d = sim.aux.gps_dev.degradation
     assert d.noise_scale == 4.0 and d.offset == pytest.approx((1.0, -2.0, -3.0)) and not d.lost
+
+
+def test_cli_sensor_faults_reach_the_link(server, capsys):
+    """`disturb failure sensor --sensor S --mode M [--magnitude X]`: the simulator's sensor fault
+    (what MAV_CMD_INJECT_FAILURE's sensor units send), active for the link; `failure-off
+    sensor` clears every one. Bad combinations are refused by the simulator in one line."""
+    sim, _sc, port = server
+    assert cli.main(_gcs(port, "failure", "sensor", "--sensor", "baro", "--mode", "wrong",
+                         "--magnitude", "7")) == 0
+    assert "sensor_fault: baro wrong 7" in capsys.readouterr().out
+    assert sim.failures.sensor_active == {"baro": ("wrong", 7.0)}
+    assert cli.main(_gcs(port, "failure", "sensor", "--sensor", "gyro", "--mode", "off")) == 0
+    capsys.readouterr()
+    assert set(sim.failures.sensor_active) == {"baro", "gyro"}
+    assert cli.main(_gcs(port, "failure-off", "sensor")) == 0
+    assert "failures cleared" in capsys.readouterr().out
+    assert sim.failures.sensor_active == {}
+    assert cli.main(_gcs(port, "failure", "sensor", "--sensor", "battery", "--mode", "stuck")) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "param3 mode (1 off, 2 stuck, 3 wrong) 2 is not one of 1, 3" in err[0], err
+    assert cli.main(_gcs(port, "failure", "sensor", "--mode", "off")) == 1
+    assert "needs --sensor" in capsys.readouterr().err
