@@ -115,7 +115,12 @@ def run_variation(scn: Scenario, spec: SweepSpec, seed: int) -> dict[str, Any]:
 
     d, params = variation(scn, spec, seed)
     v = load_scenario(d, scn.file, scn.base_dir)
-    m = run_scenario(v, keep_rows=False).metrics
+    return variation_result(params, run_scenario(v, keep_rows=False).metrics, spec)
+
+
+def variation_result(params: dict[str, Any], m: dict[str, Any], spec: SweepSpec) -> dict[str, Any]:
+    """A sweep's result row from a run's metrics: success and ‖RMS‖ (the per-process and the
+    batched sweep, `sitl_tools.sweep_batched`, both score through here)."""
     rms = m["rms_error_m"]
     norm = math.sqrt(sum(x * x for x in rms)) if all(math.isfinite(x) for x in rms) else math.nan
     ok = (not m["diverged"]) and math.isfinite(norm) and norm <= spec.success_rms_m
