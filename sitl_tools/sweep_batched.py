@@ -24,8 +24,10 @@ per-process run's (tests/closed_loop/test_sweep_batched.py: within 1e-6 relative
 Refused (one line, exit 2): an estimator other than `truth`, a state sensor with noise, delay
 or its own rate, failures, a start on the ground, a controller or disturbance the batch does
 not have (docs/batch.md). A world that comes within reach of the ground (the batch has no
-contact physics, docs/batch.md) is flown again by the per-process path, so its row is the
-per-process one; the result lists those seeds (`batched.fallback_seeds`).
+contact physics, docs/batch.md) stops there and is scored as diverged ("reached the ground
+zone"); with `--fallback` it is flown again by the per-process path instead, so its row is the
+per-process one (slow: a minute of flight per process); the result lists those seeds
+(`batched.ground_seeds`, `batched.fallback_seeds`).
 """
 
 from __future__ import annotations
@@ -110,9 +112,10 @@ def _f32(x: F64) -> F64:
     return x.astype(np.float32).astype(np.float64)
 
 
-def link_measurement(x: F64) -> tuple[F64, F64, F64, F64]:
-    """(pos, vel, euler, rates), each (3, N): what the autopilot decodes from the ODOMETRY the
-    simulator encodes for state x (13, N) with the ideal, undelayed state sensor."""
+def link_measurement(x: F64) -> tuple[F64, F64, F64, F64, F64]:
+    """(pos, vel, euler, rates), each (3, N), and the decoded unit quaternion (4, N, FRD → NED):
+    what the autopilot decodes from the ODOMETRY the simulator encodes for state x (13, N) with
+    the ideal, undelayed state sensor."""
     phi, theta, psi = _euler_q(x[6], x[7], x[8], x[9])
     # MeasurementEncoder.encode: q = euler_to_quat(φ, −θ, −ψ)
     th, ps = -theta, -psi
@@ -146,7 +149,7 @@ def link_measurement(x: F64) -> tuple[F64, F64, F64, F64]:
     wz = uz + qw * tz + (qx * ty - qy * tx)
     e0, e1, e2 = _euler_q(qw, qx, qy, qz)
     return (np.array([f[0], -f[1], -f[2]]), np.array([wx, -wy, -wz]), np.array([e0, -e1, -e2]),
-            np.array([f[10], -f[11], -f[12]]))
+            np.array([f[10], -f[11], -f[12]]), np.array([qw, qx, qy, qz]))
 
 
 def true_disturbance(pl: BatchPlant, t: float, eul: tuple[F64, F64, F64]) -> tuple[F64, F64]:
@@ -204,21 +207,35 @@ class BatchFlight:
         return cols
 
     def metrics(self, k: int) -> dict[str, Any]:
-        """World k's metrics: `runner._score`'s fields and `runner.crash_fields` (never crashed:
-        a world that reached the ground zone is `left`, not scored here)."""
+        """World k's metrics: `runner._score`'s fields and `runner.crash_fields`. A world that
+        reached the ground zone (`left`) is scored on its ticks up to there and counted as
+        diverged, its `crashed` unknown (None): the per-process flight would go on with contact."""
         scn = self.scenarios[k]
         n = int(self.rows[k])
         last = [(float(self.t[n - 1]),)] if n else []
+        stopped = stop_reason(last, scn)
+        if self.left[k]:
+            stopped = (f"reached the ground zone at t={float(self.t[n - 1]):.3f} s "
+                       "(the batch has no ground contact)")
         m = compute_metrics(self.table(k), scn.metrics, has_estimates=scn.controller.name in ESTIMATING,
-                            stopped=stop_reason(last, scn), wall_time=self.wall_time / len(self.scenarios))
+                            stopped=stopped, wall_time=self.wall_time / len(self.scenarios))
         m.update(scenario=scn.name, controller=scn.controller.name, estimator=scn.estimator.type,
-                 duration_s=scn.duration, crashed=False, crash_time_s=None, crash_reason=None)
+                 duration_s=scn.duration, crashed=None if self.left[k] else False, crash_time_s=None,
+                 crash_reason="ground zone (batch)" if self.left[k] else None)
         return m
 
 
-def fly(scns: list[Scenario], backend: str = "numpy") -> BatchFlight:
+def backend_for(controller: str) -> str:
+    """'numba' (compiled plant step and, for ftdo, tick) when numba is installed, else 'numpy'."""
+    from coaxbatch import kernel
+
+    return "numba" if kernel.AVAILABLE else "numpy"
+
+
+def fly(scns: list[Scenario], backend: str | None = None) -> BatchFlight:
     """Fly the scenarios (variations of one: the same controller type, rates, reference and
-    duration) as one batch; see the module docstring for what each tick does."""
+    duration) as one batch; see the module docstring for what each tick does. `backend` None:
+    `backend_for` (both forms fly the same bits, docs/batch.md#equality)."""
     s0 = scns[0]
     for s in scns:
         why = refusal(s)
@@ -229,9 +246,15 @@ def fly(scns: list[Scenario], backend: str = "numpy") -> BatchFlight:
                                           s0.data.get("reference"), s0.sim_config.initial):
             raise ValueError("--batched: the worlds of a batch need one controller, rate, duration and reference")
     w0 = time.perf_counter()
+    backend = backend or backend_for(s0.controller.name)
     plant = BatchPlant([s.sim_config for s in scns], backend=backend)
-    ctls = [_controller(s) for s in scns]
-    ctl = BatchController(ctls)
+    # one nominal model and gains for the batch (a variation changes the plant, not the autopilot):
+    # the scalar controller is read, never flown, by BatchController
+    if any((s.vehicle, s.controller) != (s0.vehicle, s0.controller) for s in scns):
+        raise ValueError("--batched: the worlds of a batch need one vehicle model and controller")
+    ctls = [_controller(s0)] * len(scns)
+    compiled = backend == "numba" and s0.controller.name == "ftdo"
+    ctl = BatchController(ctls, backend="numba" if compiled else "numpy")
     af = [c.airframe for c in ctls]
     n = plant.n
     wm_ap = np.array([a.omega_max for a in af])  # the autopilot's normalization (its airframe)
@@ -259,9 +282,15 @@ def fly(scns: list[Scenario], backend: str = "numpy") -> BatchFlight:
             break
         t = tu * 1e-6
         x = plant.x
-        pos, vel, eta, rates = link_measurement(x)
+        pos, vel, eta, rates, qd = link_measurement(x)
         ref = s0.reference.sample(t)
-        mix = ctl.tick(t, pos, vel, eta, rates, BatchReference.of(ref))
+        if compiled:  # the kernel takes a state: the decoded sample, q back in NWU/FLU (its η = eta)
+            xm = np.concatenate([pos, vel, qd[0:2], -qd[2:4], rates])
+            mix = ctl.tick_state(t, xm, ref)
+            th1, th2 = ctl.theta1, ctl.theta2
+        else:
+            mix = ctl.tick(t, pos, vel, eta, rates, BatchReference.of(ref))
+            th1, th2 = ctl.law.theta1, ctl.law.theta2
         # normalize_command (autopilot) → float32 → denormalize_command (simulator)
         u0 = _f32(np.clip(mix.omega1 / wm_ap, 0.0, 1.0))
         u1 = _f32(np.clip(mix.omega2 / wm_ap, 0.0, 1.0))
@@ -279,7 +308,7 @@ def fly(scns: list[Scenario], backend: str = "numpy") -> BatchFlight:
         r[0:6] = x[0:6]
         r[6], r[7], r[8] = teul
         r[9:12], r[12:15], r[15:18] = pos, vel, eta
-        r[18:21], r[21:24] = ctl.law.theta1, ctl.law.theta2
+        r[18:21], r[21:24] = th1, th2
         r[24:27], r[27:30] = fbar, gbar
         sat[i] = mix.mask
         tt[i] = t
@@ -309,34 +338,37 @@ def fly(scns: list[Scenario], backend: str = "numpy") -> BatchFlight:
 
 # ------------------------------------------------------------------------------------------------
 def run_batch(scn: Scenario, spec: Any, seeds: list[int], batch_size: int = DEFAULT_BATCH,
-              backend: str = "numpy") -> list[dict[str, Any]]:
+              fallback: bool = False, backend: str | None = None) -> list[dict[str, Any]]:
     """The sweep's result rows of `seeds` (`sweep.run_variation`'s, in order), flown batched in
-    chunks of `batch_size` worlds; worlds that left the batch are flown per process."""
+    chunks of `batch_size` worlds; with `fallback`, a world that reached the ground zone is flown
+    again per process (its row then is the per-process one; slow), else it is scored as diverged
+    there (`BatchFlight.metrics`)."""
     from sitl_tools.sweep import run_variation, variation, variation_result
 
     out: list[dict[str, Any]] = []
     for c0 in range(0, len(seeds), batch_size):
         chunk = seeds[c0:c0 + batch_size]
         vs = [variation(scn, spec, s) for s in chunk]
-        worlds = [load_scenario(d, scn.file, scn.base_dir) for d, _ in vs]
+        # the nominal vehicle as the mapping already read (not the packaged YAML parsed per world)
+        worlds = [load_scenario({**d, "vehicle": scn.vehicle}, scn.file, scn.base_dir) for d, _ in vs]
         fl = fly(worlds, backend)
         for k, (seed, (_d, params)) in enumerate(zip(chunk, vs, strict=True)):
-            if fl.left[k]:
+            if fl.left[k] and fallback:
                 log.info("seed %d reached the ground zone: flown per process", seed)
                 r = run_variation(scn, spec, seed)
                 r["batched"] = False
             else:
                 r = variation_result(params, fl.metrics(k), spec)
-                r["batched"] = True
+                r["batched"] = "ground" if fl.left[k] else True
             out.append(r)
     return out
 
 
 def run_batch_of(source: tuple[dict[str, Any], str, str | None], spec: Any, seeds: list[int],
-                 batch_size: int = DEFAULT_BATCH) -> list[dict[str, Any]]:
+                 batch_size: int = DEFAULT_BATCH, fallback: bool = False) -> list[dict[str, Any]]:
     """`run_batch` of the scenario loaded from `source` (what a worker process or a Dask worker
     is handed: one batch of seeds, not one run)."""
-    return run_batch(load_scenario(*source), spec, seeds, batch_size)
+    return run_batch(load_scenario(*source), spec, seeds, batch_size, fallback)
 
 
 def split(seeds: list[int], parts: int) -> list[list[int]]:

@@ -8,6 +8,7 @@ the allowed range. This is the only place in the control core that touches files
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -117,6 +118,24 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
+#: the packaged defaults as read (path → (mtime, mapping)): a sweep builds a controller per world
+#: and per scenario check, and the YAML parse was most of it (≈ 20 ms each)
+_PACKAGED: dict[str, tuple[float, dict[str, Any]]] = {}
+
+
+def _packaged(path: Path) -> dict[str, Any]:
+    """`read_yaml` of a packaged defaults file, parsed once per process (a deep copy per call)."""
+    key = str(path)
+    try:
+        mtime = path.stat().st_mtime
+    except OSError:
+        return read_yaml(path)  # its error names the file
+    hit = _PACKAGED.get(key)
+    if hit is None or hit[0] != mtime:
+        hit = _PACKAGED[key] = (mtime, read_yaml(path))
+    return copy.deepcopy(hit[1])
+
+
 def default_gains_path(controller: str) -> Path:
     return DATA_DIR / f"gains_{controller}.yaml"
 
@@ -125,7 +144,7 @@ def load_gains(controller: str, schema: tuple[GainField, ...],
                override: str | Path | Mapping[str, Any] | None = None) -> dict[str, GainValue]:
     """Defaults from the packaged `gains_<controller>.yaml`, then `override` (a path or a dict)."""
     dpath = default_gains_path(controller)
-    defaults = parse_gains(schema, read_yaml(dpath), str(dpath))
+    defaults = parse_gains(schema, _packaged(dpath), str(dpath))
     if override is None:
         return defaults
     if isinstance(override, (str, Path)):
