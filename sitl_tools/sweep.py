@@ -252,7 +252,7 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grid", default=None, metavar="KEY=LO:HI:N[,KEY=LO:HI:N]",
                    help="robustness map on the batched core: success rate and RMS per cell of a "
                         "grid over inertia (J_true/J), mass (m_true/m), amplitude (× every "
-                        "disturbance), e.g. inertia=0.5:2.0:7,mass=0.8:1.2:5 (docs/cli.md)")
+                        "disturbance), e.g. inertia=0.5:2.0:7,mass=0.8:1.2:5 (docs/batch.md#robustness-map)")
     p.add_argument("--controllers", default=None,
                    help="with --grid: comma-separated controllers (default: the scenario's)")
     p.add_argument("--figure", default=None, help="with --grid: write the PNG map here")
@@ -260,7 +260,7 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--address", default=None, help="Dask scheduler HOST:PORT (--engine dask)")
     p.add_argument("--seed-base", type=int, default=None, help="first seed (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print the full result as JSON")
-    p.add_argument("--out", default=None, help="write sweep.json here (a file path)")
+    p.add_argument("--out", default=None, help="write sweep.json here (a file path; with --grid: the map)")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

@@ -93,3 +93,25 @@ def test_summary_counts_diverged_runs_as_failures():
     s = summarise(rs, SweepSpec())
     assert s["success_rate"] == 0.5 and s["diverged"] == 1
     assert s["rms_norm_m"]["p50"] == 0.01
+
+
+def test_dask_batched_hands_each_worker_one_batch(tmp_path):
+    """`--batched --engine dask`: one task (a batch of seeds) per worker of the cluster, and the
+    same results as the local batched sweep."""
+    distributed = pytest.importorskip("distributed", reason="dask[distributed] not installed "
+                                      "(pip install 'coaxpilot[dask]')")
+    d = dict(load_scenario_file(find_scenario("paper_b")).data)
+    d.update(name="sweep_b", duration=6.0, metrics={"window": [2.0, 6.0]})
+    p = tmp_path / "sweep_b.yaml"
+    p.write_text(yaml.safe_dump(d), encoding="utf-8")
+    scn = load_scenario_file(str(p))
+    local = sweep(scn, 4, workers=1, batched=True)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster.scheduler_address) as client, \
+            distributed.get_task_stream(client) as ts:
+        remote = sweep(scn, 4, engine="dask", address=cluster.scheduler_address, batched=True)
+    keys = [str(t["key"]) for t in ts.data]
+    assert len(keys) == 2 and all("run_batch_of" in k for k in keys), keys
+    assert _key(remote["results"]) == _key(local["results"])
+    assert remote["summary"] == local["summary"] and remote["batched"]["worlds"] == 4
