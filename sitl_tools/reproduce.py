@@ -11,7 +11,9 @@ Figures (paper → file): Fig. 3 case a position → fig03_case_a_position.png; 
 position, φd/θd, Ω/δ → fig04…fig06; Figs. 7–9 the same for case c → fig07…fig09; Fig. 10 case d
 without observer / with FTDO / with FTDO and noise → fig10_case_d.png; Fig. 11 FTDO against the
 adaptive backstepping → fig11_case_e.png; plus the FTDO estimates against the injected
-disturbance (fig_estimates_case_b.png) and the RMS comparison (fig_comparison_rms.png).
+disturbance (fig_estimates_case_b.png) and the RMS comparison (fig_comparison_rms.png); without
+`--quick`, the robustness map of case b's plant (`sitl_tools.robustness`, batched core):
+fig_robustness_map.png, robustness.json and a section of the report.
 """
 
 from __future__ import annotations
@@ -40,6 +42,11 @@ ESTIMATOR_RUNS = (("paper_b", "full state (truth)"), ("paper_b_ekf", "EKF, RTK G
 #: (scenario, controller) flown once more: Fig. 10c
 EXTRA = (("paper_d_noise", "ftdo"),)
 QUICK = (("paper_b", "ftdo"), ("paper_b", "none"))
+#: the robustness map of the full report (`sitl_tools.robustness`, on the batched core): case b's
+#: plant over inertia mismatch × disturbance amplitude, every controller, 2 seeds per cell
+MAP_SCENARIO = "paper_b"
+MAP_GRID = "inertia=0.5:2.5:5,amplitude=0:3:4"
+MAP_RUNS = 2
 #: (scenario, controller) whose tables the figures need
 FIGURE_RUNS = {("paper_b", "none"), ("paper_b", "ftdo"), ("paper_b", "adaptive"), ("paper_c", "ftdo"),
                ("paper_d", "none"), ("paper_d", "ftdo"), ("paper_d_noise", "ftdo")}
@@ -312,8 +319,32 @@ def _figures(results: list[tuple[Job, dict[str, Any], Any]], out_dir: str) -> li
     return paths
 
 
+def robustness_section(rmap: dict[str, Any] | None) -> list[str]:
+    """The report's robustness map: where each controller's envelope ends (none with --quick)."""
+    if rmap is None:
+        return []
+    from sitl_tools.robustness import format_map
+
+    return [
+        "## Robustness map",
+        "",
+        f"`coax-sitl sweep {rmap['scenario']} --grid {MAP_GRID} --runs {MAP_RUNS} --controllers "
+        f"{','.join(rmap['controllers'])}` on the batched core ([docs/batch.md](../batch.md#robustness-map)): "
+        "case b's plant with J_true = inertia · J (case b: 1.5) and every disturbance × amplitude "
+        "(case b: 1), the other variations of the sweep seeded per run; each cell is the success "
+        "rate (‖RMS‖ ≤ 5 cm over 15–60 s) and the median ‖RMS‖ in cm of the runs that did not "
+        "diverge, or 'diverged' when every run's error ran away (the 20 m / 1.4 rad bound, or a "
+        "fall into the ground zone). Figure: fig_robustness_map.png.",
+        "",
+        "```",
+        format_map(rmap),
+        "```",
+        "",
+    ]
+
+
 def write_report(results: list[tuple[Job, dict[str, Any], Any]], out_dir: str, wall: float,
-                 workers: int, quick: bool, figures: list[str]) -> str:
+                 workers: int, quick: bool, figures: list[str], rmap: dict[str, Any] | None = None) -> str:
     lines = [
         "# Reproduction of Mokhtari, Cherki & Choukchou Braham (2017): results",
         "",
@@ -350,6 +381,7 @@ def write_report(results: list[tuple[Job, dict[str, Any], Any]], out_dir: str, w
         "",
         estimator_table(results),
         "",
+        *robustness_section(rmap),
         READINGS,
         "## Figures",
         "",
@@ -370,8 +402,18 @@ def reproduce(out_dir: str, quick: bool = False, workers: int = 2, progress: boo
     t0 = time.perf_counter()
     results = run_all(jl, workers, Progress(len(jl)) if progress else None)
     figs = _figures(results, out_dir)
+    rmap = None
+    if not quick:
+        from sitl_tools import robustness
+        from sitl_tools.scenario import find_scenario, load_scenario_file
+
+        rmap = robustness.grid(load_scenario_file(find_scenario(MAP_SCENARIO)), robustness.parse_grid(MAP_GRID),
+                               list(CONTROLLERS), MAP_RUNS, workers)
+        figs.append(robustness.plot_map(rmap, os.path.join(out_dir, "fig_robustness_map.png")))
+        with open(os.path.join(out_dir, "robustness.json"), "w", encoding="utf-8") as fh:
+            json.dump(json_safe(rmap), fh, indent=1)
     wall = time.perf_counter() - t0
-    report = write_report(results, out_dir, wall, workers, quick, figs)
+    report = write_report(results, out_dir, wall, workers, quick, figs, rmap)
     data = [{"scenario": j.scenario, "controller": j.controller, **json_safe(m)} for j, m, _ in results]
     with open(os.path.join(out_dir, "results.json"), "w", encoding="utf-8") as fh:
         json.dump(data, fh, indent=1)

@@ -10,6 +10,7 @@ import json
 import pytest
 import yaml
 
+from sitl_tools.reproduce import robustness_section
 from sitl_tools.robustness import cell_data, parse_grid
 from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
 from sitl_tools.sweep import add_sweep_arguments, cmd_sweep
@@ -67,6 +68,10 @@ def test_a_2x2_map_succeeds_where_sane_and_says_diverged_where_absurd(hover_file
             bad = by[(ctl, 100.0, inertia)]
             assert bad["success_rate"] == 0.0 and bad["status"] == "diverged" and bad["diverged"] == 1
     assert "diverged" in text and "ftdo: amplitude ↓, inertia →" in text
+    # the same map as `coax-sitl reproduce` puts it into its report
+    sec = "\n".join(robustness_section(r))
+    assert sec.startswith("## Robustness map") and "fig_robustness_map.png" in sec and "diverged" in sec
+    assert robustness_section(None) == []
 
 
 def test_grid_bad_input_is_one_line(capsys):
