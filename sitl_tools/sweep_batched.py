@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 
 from autopilot.control import AirframeModel, make_controller
 from coaxbatch import BatchController, BatchPlant, BatchReference
+from sitl_tools import link_kernel
 from sitl_tools.metrics import compute_metrics
 from sitl_tools.runner import ESTIMATING, stop_reason
 from sitl_tools.scenario import Scenario, load_scenario
@@ -254,6 +255,7 @@ def fly(scns: list[Scenario], backend: str | None = None) -> BatchFlight:
         raise ValueError("--batched: the worlds of a batch need one vehicle model and controller")
     ctls = [_controller(s0)] * len(scns)
     compiled = backend == "numba" and s0.controller.name == "ftdo"
+    io = link_kernel.link_io if backend == "numba" and link_kernel.AVAILABLE else None
     ctl = BatchController(ctls, backend="numba" if compiled else "numpy")
     af = [c.airframe for c in ctls]
     n = plant.n
@@ -282,10 +284,17 @@ def fly(scns: list[Scenario], backend: str | None = None) -> BatchFlight:
             break
         t = tu * 1e-6
         x = plant.x
-        pos, vel, eta, rates, qd = link_measurement(x)
+        if io is not None:  # new arrays each tick: a controller may keep its inputs as states
+            meas, xm, teul_a = np.empty((12, n)), np.empty((13, n)), np.empty((3, n))
+            io(x, meas, xm, teul_a)
+            pos, vel, eta, rates = meas[0:3], meas[3:6], meas[6:9], meas[9:12]
+            teul = (teul_a[0], teul_a[1], teul_a[2])
+        else:
+            pos, vel, eta, rates, qd = link_measurement(x)
+            xm = np.concatenate([pos, vel, qd[0:2], -qd[2:4], rates])
+            teul = _euler_q(x[6], x[7], x[8], x[9])
         ref = s0.reference.sample(t)
         if compiled:  # the kernel takes a state: the decoded sample, q back in NWU/FLU (its η = eta)
-            xm = np.concatenate([pos, vel, qd[0:2], -qd[2:4], rates])
             mix = ctl.tick_state(t, xm, ref)
             th1, th2 = ctl.theta1, ctl.theta2
         else:
@@ -302,7 +311,6 @@ def fly(scns: list[Scenario], backend: str | None = None) -> BatchFlight:
             new = tuple(np.where(running, a, b) for a, b in zip(new, cmd, strict=True))
         cmd = new
         # the log row: the tick's measurement, estimates, flags and the plant's truth now
-        teul = _euler_q(x[6], x[7], x[8], x[9])
         fbar, gbar = true_disturbance(plant, t, teul)
         r = rec[i]
         r[0:6] = x[0:6]
