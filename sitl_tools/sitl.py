@@ -23,7 +23,7 @@ from sitl_tools.demo import add_demo_arguments, run_demo
 from sitl_tools.launcher import DEFAULT_HOME, add_start_arguments, cmd_start
 from sitl_tools.reproduce import add_reproduce_arguments, cmd_reproduce
 from sitl_tools.runner import add_run_arguments, cmd_run
-from sitl_tools.sweep import add_sweep_arguments, cmd_sweep
+from sitl_tools.sweep_cli import add_sweep_arguments, cmd_sweep
 
 __all__ = ["DEFAULT_HOME", "SUBCOMMANDS", "build_parser", "main"]
 

@@ -17,11 +17,8 @@ A run succeeds when it did not diverge and ‖RMS error‖ over the metrics wind
 
 from __future__ import annotations
 
-import argparse
 import copy
-import json
 import math
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
@@ -30,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from sitl_tools.metrics import json_safe
-from sitl_tools.scenario import Scenario, find_scenario, load_scenario, load_scenario_file
+from sitl_tools.scenario import Scenario, load_scenario
 from vehicle_sim.disturbances import PaperProfile, parse_disturbances
-from vehicle_sim.schema import ConfigError, Node
+from vehicle_sim.schema import Node
 
 PERCENTILES = (50, 90, 95, 100)
 
@@ -176,132 +173,34 @@ def summarise(results: list[dict], spec: SweepSpec) -> dict[str, Any]:
     }
 
 
-def _run_batched(scn: Scenario, spec: SweepSpec, seeds: list[int], workers: int, engine: str,
-                 address: str | None, batch_size: int, fallback: bool) -> list[dict]:
-    """One batch of seeds per worker (a local process or a Dask worker), not one run each."""
-    from sitl_tools.sweep_batched import check_batchable, run_batch, run_batch_of, split
-
-    check_batchable(scn)
-    src = (scn.data, scn.file, scn.base_dir)
-    if engine == "dask":
-        try:
-            from distributed import Client
-        except ImportError:
-            raise RuntimeError("the dask engine needs dask[distributed]: pip install 'coaxpilot[dask]'") from None
-        with Client(address, timeout="10s") as client:
-            n = max(1, len(client.scheduler_info().get("workers", {})))
-            parts = split(seeds, n)
-            futs = client.map(run_batch_of, [src] * len(parts), [spec] * len(parts), parts,
-                              [batch_size] * len(parts), [fallback] * len(parts), pure=False)
-            got = client.gather(futs)
-    elif workers <= 1:
-        got = [run_batch(scn, spec, seeds, batch_size, fallback)]
-    else:
-        parts = split(seeds, workers)
-        with ProcessPoolExecutor(max_workers=len(parts)) as ex:
-            got = list(ex.map(run_batch_of, [src] * len(parts), [spec] * len(parts), parts,
-                              [batch_size] * len(parts), [fallback] * len(parts)))
-    return [r for part in got for r in part]
-
-
 def sweep(scn: Scenario, runs: int, workers: int = 2, engine: str = "local",
-          address: str | None = None, seed_base: int | None = None, batched: bool = False,
-          batch_size: int = 512, fallback: bool = False) -> dict[str, Any]:
-    """Run the sweep; returns {summary, results, spec, wall_time_s} (and `batched` with
-    `batched`: worlds flown batched, the seeds that reached the ground zone and those of them
-    flown per process, `fallback`)."""
+          address: str | None = None, seed_base: int | None = None) -> dict[str, Any]:
+    """Run the sweep; returns {summary, results, spec, wall_time_s}. (On the batched core:
+    `sitl_tools.sweep_batched.sweep_batched`, the same result.)"""
     spec = SweepSpec.from_node(scn.sweep)
-    base = scn.seed if seed_base is None else seed_base
-    seeds = [base + i for i in range(runs)]
+    seeds = sweep_seeds(scn, runs, seed_base)
     t0 = time.perf_counter()
-    if engine == "dask" and not address:
-        raise ValueError("--engine dask needs --address HOST:PORT of the scheduler")
-    if batched:
-        results = _run_batched(scn, spec, seeds, workers, engine, address, batch_size, fallback)
-    elif engine == "dask":
-        results = _run_dask(scn, spec, seeds, address or "")
+    if engine == "dask":
+        if not address:
+            raise ValueError("--engine dask needs --address HOST:PORT of the scheduler")
+        results = _run_dask(scn, spec, seeds, address)
     else:
         results = _run_local(scn, spec, seeds, workers)
-    out = {"scenario": scn.name, "controller": scn.controller.name, "spec": asdict(spec),
-           "summary": summarise(results, spec), "results": results,
-           "wall_time_s": time.perf_counter() - t0}
-    if batched:
-        how = [(r["seed"], r.pop("batched")) for r in results]
-        out["batched"] = {"worlds": sum(1 for _, b in how if b), "batch_size": batch_size,
-                          "ground_seeds": [s for s, b in how if b == "ground"],
-                          "fallback_seeds": [s for s, b in how if b is False]}
-    return out
+    return sweep_result(scn, spec, results, t0)
 
 
-def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", help="scenario YAML, or the name of a shipped one")
-    p.add_argument("--runs", type=int, default=None,
-                   help="number of seeded variations (with --grid: per cell, default 4)")
-    p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
-    p.add_argument("--batched", action="store_true",
-                   help="fly the variations as one batch of worlds per worker on the batched core "
-                        "(coaxbatch): the controller + plant only, no commander, estimator or link "
-                        "(their arithmetic emulated per tick, the same metrics: docs/batch.md); "
-                        "refuses an EKF, sensor noise/delay, failures, a ground start")
-    p.add_argument("--batch-size", type=int, default=512,
-                   help="with --batched: worlds per batch in one process (≈ 7 MB each per minute "
-                        "flown; default 512)")
-    p.add_argument("--fallback", action="store_true",
-                   help="with --batched: fly a world that reached the ground zone again per process "
-                        "(exact, slow) instead of scoring it as diverged there")
-    p.add_argument("--grid", default=None, metavar="KEY=LO:HI:N[,KEY=LO:HI:N]",
-                   help="robustness map on the batched core: success rate and RMS per cell of a "
-                        "grid over inertia (J_true/J), mass (m_true/m), amplitude (× every "
-                        "disturbance), e.g. inertia=0.5:2.0:7,mass=0.8:1.2:5 (docs/batch.md#robustness-map)")
-    p.add_argument("--controllers", default=None,
-                   help="with --grid: comma-separated controllers (default: the scenario's)")
-    p.add_argument("--figure", default=None, help="with --grid: write the PNG map here")
-    p.add_argument("--engine", choices=("local", "dask"), default="local")
-    p.add_argument("--address", default=None, help="Dask scheduler HOST:PORT (--engine dask)")
-    p.add_argument("--seed-base", type=int, default=None, help="first seed (default: the scenario's)")
-    p.add_argument("--json", action="store_true", help="print the full result as JSON")
-    p.add_argument("--out", default=None, help="write sweep.json here (a file path; with --grid: the map)")
+def sweep_seeds(scn: Scenario, runs: int, seed_base: int | None = None) -> list[int]:
+    """Variation i's seed: base + i (`--seed-base`, default the scenario's seed)."""
+    base = scn.seed if seed_base is None else seed_base
+    return [base + i for i in range(runs)]
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
-    if args.grid is not None:
-        from sitl_tools.robustness import cmd_grid
-
-        return cmd_grid(args)
-    try:
-        if args.runs is None:
-            raise ValueError("--runs is required (or --grid)")
-        if args.runs < 1 or args.workers < 1 or args.batch_size < 1:
-            raise ValueError("--runs, --workers and --batch-size must be ≥ 1")
-        scn = load_scenario_file(find_scenario(args.file))
-        SweepSpec.from_node(scn.sweep)
-        r = sweep(scn, args.runs, args.workers, args.engine, args.address, args.seed_base,
-                  args.batched, args.batch_size, args.fallback)
-    except (ConfigError, ValueError, RuntimeError, OSError) as e:
-        print(f"coax-sitl sweep: error: {e}", file=sys.stderr)
-        return 2
-    if args.out:
-        with open(args.out, "w", encoding="utf-8") as fh:
-            json.dump(json_safe(r), fh, indent=1)
-    if args.json:
-        print(json.dumps(json_safe(r)))
-        return 0
-    s = r["summary"]
-
-    def f(v: float | None) -> str:
-        return "n/a" if v is None else f"{100 * v:.2f}"
-
-    print(f"{r['scenario']} · {r['controller']}: {s['successes']}/{s['runs']} succeeded "
-          f"({100 * s['success_rate']:.0f} %, ‖RMS‖ ≤ {100 * s['success_rms_m']:.1f} cm), "
-          f"{s['diverged']} diverged, {r['wall_time_s']:.1f} s wall")
-    b = r.get("batched")
-    if b is not None:
-        print(f"  batched: {b['worlds']} worlds on the batched core; {len(b['ground_seeds'])} reached the "
-              f"ground zone (scored as diverged there), {len(b['fallback_seeds'])} flown per process")
-    for key in ("rms_norm_m", "max_error_m"):
-        print(f"  {key[:-2]} [cm]: " + "  ".join(f"{k} {f(v)}" for k, v in s[key].items()))
-    return 0
+def sweep_result(scn: Scenario, spec: SweepSpec, results: list[dict], t0: float) -> dict[str, Any]:
+    """{scenario, controller, spec, summary, results, wall_time_s} (`t0`: perf_counter at start)."""
+    return {"scenario": scn.name, "controller": scn.controller.name, "spec": asdict(spec),
+            "summary": summarise(results, spec), "results": results,
+            "wall_time_s": time.perf_counter() - t0}
 
 
-__all__ = ["SweepSpec", "add_sweep_arguments", "cmd_sweep", "run_variation", "summarise", "sweep",
-           "variation"]
+__all__ = ["SweepSpec", "run_variation", "summarise", "sweep", "sweep_result", "sweep_seeds", "variation",
+           "variation_result"]

@@ -35,6 +35,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -391,5 +392,46 @@ def split(seeds: list[int], parts: int) -> list[list[int]]:
     return out
 
 
+def sweep_batched(scn: Scenario, runs: int, workers: int = 2, engine: str = "local",
+                  address: str | None = None, seed_base: int | None = None,
+                  batch_size: int = DEFAULT_BATCH, fallback: bool = False) -> dict[str, Any]:
+    """`sweep.sweep` on the batched core: one batch of seeds per worker (a local process or a
+    Dask worker), not one run each. The result has `sweep.sweep`'s keys and `batched`: worlds
+    flown batched, the seeds that reached the ground zone, those flown per process (`fallback`)."""
+    from sitl_tools.sweep import SweepSpec, sweep_result, sweep_seeds
+
+    spec = SweepSpec.from_node(scn.sweep)
+    seeds = sweep_seeds(scn, runs, seed_base)
+    check_batchable(scn)
+    t0 = time.perf_counter()
+    src = (scn.data, scn.file, scn.base_dir)
+    if engine == "dask":
+        if not address:
+            raise ValueError("--engine dask needs --address HOST:PORT of the scheduler")
+        try:
+            from distributed import Client
+        except ImportError:
+            raise RuntimeError("the dask engine needs dask[distributed]: pip install 'coaxpilot[dask]'") from None
+        with Client(address, timeout="10s") as client:
+            parts = split(seeds, max(1, len(client.scheduler_info().get("workers", {}))))
+            futs = client.map(run_batch_of, [src] * len(parts), [spec] * len(parts), parts,
+                              [batch_size] * len(parts), [fallback] * len(parts), pure=False)
+            got = client.gather(futs)
+    elif workers <= 1:
+        got = [run_batch(scn, spec, seeds, batch_size, fallback)]
+    else:
+        parts = split(seeds, workers)
+        with ProcessPoolExecutor(max_workers=len(parts)) as ex:
+            got = list(ex.map(run_batch_of, [src] * len(parts), [spec] * len(parts), parts,
+                              [batch_size] * len(parts), [fallback] * len(parts)))
+    results = [r for part in got for r in part]
+    how = [(r["seed"], r.pop("batched")) for r in results]
+    out = sweep_result(scn, spec, results, t0)
+    out["batched"] = {"worlds": sum(1 for _, b in how if b), "batch_size": batch_size,
+                      "ground_seeds": [s for s, b in how if b == "ground"],
+                      "fallback_seeds": [s for s, b in how if b is False]}
+    return out
+
+
 __all__ = ["COLS", "BatchFlight", "check_batchable", "fly", "link_measurement", "refusal", "run_batch",
-           "run_batch_of", "split", "true_disturbance"]
+           "run_batch_of", "split", "sweep_batched", "true_disturbance"]

@@ -13,7 +13,7 @@ import yaml
 from sitl_tools.reproduce import robustness_section
 from sitl_tools.robustness import cell_data, parse_grid
 from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
-from sitl_tools.sweep import add_sweep_arguments, cmd_sweep
+from sitl_tools.sweep_cli import add_sweep_arguments, cmd_sweep
 
 
 @pytest.fixture(scope="module")

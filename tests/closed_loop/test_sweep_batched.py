@@ -11,8 +11,9 @@ from typing import Any
 import pytest
 
 from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
-from sitl_tools.sweep import SweepSpec, add_sweep_arguments, cmd_sweep, run_variation, sweep
-from sitl_tools.sweep_batched import run_batch
+from sitl_tools.sweep import SweepSpec, run_variation, sweep
+from sitl_tools.sweep_batched import run_batch, sweep_batched
+from sitl_tools.sweep_cli import add_sweep_arguments, cmd_sweep
 
 #: wall-clock fields (not flight results)
 WALL = {"wall_time_s", "realtime_factor", "batched"}
@@ -63,7 +64,7 @@ def test_batched_metrics_equal_the_per_process_runs(name):
 def test_the_sweep_summary_is_the_same_batched(tmp_path):
     scn = _cut("paper_b", 6.0)
     local = sweep(scn, 3, workers=1)
-    batched = sweep(scn, 3, workers=2, batched=True)
+    batched = sweep_batched(scn, 3, workers=2)
     assert _diffs(local["summary"], batched["summary"]) == []
     assert batched["batched"] == {"worlds": 3, "batch_size": 512, "ground_seeds": [], "fallback_seeds": []}
 

@@ -12,6 +12,7 @@ import yaml
 
 from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
 from sitl_tools.sweep import SweepSpec, summarise, sweep, variation
+from sitl_tools.sweep_batched import sweep_batched
 from vehicle_sim.schema import ConfigError, Node
 
 DETERMINISTIC = ("seed", "mass_scale", "inertia_scale", "success", "rms_norm_m", "rms_error_m",
@@ -105,12 +106,12 @@ def test_dask_batched_hands_each_worker_one_batch(tmp_path):
     p = tmp_path / "sweep_b.yaml"
     p.write_text(yaml.safe_dump(d), encoding="utf-8")
     scn = load_scenario_file(str(p))
-    local = sweep(scn, 4, workers=1, batched=True)
+    local = sweep_batched(scn, 4, workers=1)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster.scheduler_address) as client, \
             distributed.get_task_stream(client) as ts:
-        remote = sweep(scn, 4, engine="dask", address=cluster.scheduler_address, batched=True)
+        remote = sweep_batched(scn, 4, engine="dask", address=cluster.scheduler_address)
     keys = [str(t["key"]) for t in ts.data]
     assert len(keys) == 2 and all("run_batch_of" in k for k in keys), keys
     assert _key(remote["results"]) == _key(local["results"])
