@@ -98,3 +98,21 @@ def test_a_world_reaching_the_ground_zone_is_diverged_or_flown_per_process():
     (f,) = run_batch(scn, spec, [1], fallback=True)
     assert f["batched"] is False and _diffs(run_variation(scn, spec, 1), f) == []
     assert f["crashed"] is not None  # the per-process flight's own ground contact fields
+
+
+@pytest.mark.slow
+def test_paper_b_full_60_s_batched_against_per_process():
+    """The whole 60 s of case b, seeds 1–3: seed 1 falls into the ground zone at ≈ 36 s (a failure
+    both ways: the batch stops it there, the per-process flight hits the ground); seeds 2 and 3
+    are equal in every metric."""
+    scn = load_scenario_file(find_scenario("paper_b"))
+    spec = SweepSpec.from_node(scn.sweep)
+    batched = run_batch(scn, spec, [1, 2, 3])
+    assert [r["batched"] for r in batched] == ["ground", True, True]
+    for seed, b in zip([1, 2, 3], batched, strict=True):
+        p = run_variation(scn, spec, seed)
+        if b["batched"] == "ground":
+            assert not b["success"] and not p["success"] and b["diverged"]
+        else:
+            assert _diffs(p, b) == [], f"seed {seed}"
+            assert p["ticks"] == 30000
