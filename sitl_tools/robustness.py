@@ -241,7 +241,7 @@ def plot_map(r: dict[str, Any], path: str) -> str:
     v0s = axes[0]["values"]
     v1s = axes[1]["values"] if k1 else [None]
     n = len(r["controllers"])
-    fig, axs = plt.subplots(1, n, figsize=(1.2 + 0.9 * len(v1s) * n + 1.5 * n, 1.0 + 0.55 * len(v0s)),
+    fig, axs = plt.subplots(1, n, figsize=(max(6.0, 1.2 + (0.9 * len(v1s) + 1.2) * n), 1.6 + 0.55 * len(v0s)),
                             squeeze=False)
     for ax, name in zip(axs[0], r["controllers"], strict=True):
         img = np.zeros((len(v0s), len(v1s)))
@@ -251,15 +251,15 @@ def plot_map(r: dict[str, Any], path: str) -> str:
                          and (k1 is None or c[k1] == v1))
                 img[i, j] = c["success_rate"]
                 ax.text(j, i, _label(c).replace(" (", "\n("), ha="center", va="center", fontsize=7)
-        ax.imshow(img, cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto", origin="lower")
+        ax.imshow(img, cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto", origin="lower", alpha=0.6)
         ax.set_title(name)
         ax.set_yticks(range(len(v0s)), [f"{v:g}" for v in v0s])
         ax.set_ylabel(k0)
         ax.set_xticks(range(len(v1s)), ["" if v is None else f"{v:g}" for v in v1s])
         if k1:
             ax.set_xlabel(k1)
-    fig.suptitle(f"{r['scenario']}: success rate (‖RMS‖ ≤ {100 * r['spec']['success_rms_m']:.1f} cm), "
-                 f"median ‖RMS‖ [cm]; {r['runs_per_cell']} runs per cell", fontsize=9)
+    fig.suptitle(f"{r['scenario']}: success rate (‖RMS‖ ≤ {100 * r['spec']['success_rms_m']:.1f} cm) and\n"
+                 f"median ‖RMS‖ [cm] per cell, {r['runs_per_cell']} runs per cell", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
