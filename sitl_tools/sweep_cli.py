@@ -80,8 +80,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"{s['diverged']} diverged, {r['wall_time_s']:.1f} s wall")
     b = r.get("batched")
     if b is not None:
-        print(f"  batched: {b['worlds']} worlds on the batched core; {len(b['ground_seeds'])} reached the "
-              f"ground zone (scored as diverged there), {len(b['fallback_seeds'])} flown per process")
+        how = (f"flown again per process ({len(b['fallback_seeds'])})" if b["fallback_seeds"]
+               else "scored as diverged there")
+        print(f"  batched: {b['worlds']} worlds on the batched core; "
+              f"{len(b['ground_seeds']) + len(b['fallback_seeds'])} reached the ground zone: {how}")
     for key in ("rms_norm_m", "max_error_m"):
         print(f"  {key[:-2]} [cm]: " + "  ".join(f"{k} {f(v)}" for k, v in s[key].items()))
     return 0
