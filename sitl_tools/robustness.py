@@ -176,7 +176,10 @@ def grid(scn: Scenario, axes: list[Axis], controllers: list[str], runs: int = DE
     for name in controllers:
         check_batchable(scn if name == scn.controller.name else scn.with_controller(name))
     src = (scn.data, scn.file, scn.base_dir)
-    tasks = [(name, part) for name in controllers for part in split(worlds, workers)]
+    # a controller's worlds split over the workers only in parts of ≥ 64 worlds: a numpy tick
+    # costs about the same for 20 worlds as for 500 (docs/batch.md#figures)
+    per = max(1, min(workers, len(worlds) // 64))
+    tasks = [(name, part) for name in controllers for part in split(worlds, per)]
     t0 = time.perf_counter()
     if workers <= 1:
         got = [fly_cells(src, name, axes, spec, part) for name, part in tasks]
