@@ -4,7 +4,8 @@ including imports inside functions).
     autopilot ─┐            ┌─ vehicle_sim
                └→ simlink ←─┘        (the link contract; imports neither)
     gcs_tools (ground station) ← sitl_tools (SITL tooling)
-    coaxbatch (N worlds as arrays) → autopilot.control, vehicle_sim (imported by neither)
+    coaxbatch (N worlds as arrays) → autopilot.control, vehicle_sim (imported by neither;
+        sitl_tools's batched sweep imports it)
 """
 
 from __future__ import annotations
