@@ -45,7 +45,7 @@ def _diffs(a: Any, b: Any, path: str = "") -> list[str]:
     return [] if a == b else [f"{path}: {a!r} vs {b!r}"]
 
 
-@pytest.mark.parametrize("name", ["paper_b", "paper_e"])
+@pytest.mark.parametrize("name", ["paper_b", "paper_e", "wind_gust"])  # wind_gust: waypoints, wind, gusts, drag
 def test_batched_metrics_equal_the_per_process_runs(name):
     scn = _cut(name, 12.0)
     spec = SweepSpec.from_node(scn.sweep)
