@@ -17,11 +17,8 @@ A run succeeds when it did not diverge and ‖RMS error‖ over the metrics wind
 
 from __future__ import annotations
 
-import argparse
 import copy
-import json
 import math
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
@@ -30,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from sitl_tools.metrics import json_safe
-from sitl_tools.scenario import Scenario, find_scenario, load_scenario, load_scenario_file
+from sitl_tools.scenario import Scenario, load_scenario
 from vehicle_sim.disturbances import PaperProfile, parse_disturbances
-from vehicle_sim.schema import ConfigError, Node
+from vehicle_sim.schema import Node
 
 PERCENTILES = (50, 90, 95, 100)
 
@@ -115,7 +112,12 @@ def run_variation(scn: Scenario, spec: SweepSpec, seed: int) -> dict[str, Any]:
 
     d, params = variation(scn, spec, seed)
     v = load_scenario(d, scn.file, scn.base_dir)
-    m = run_scenario(v, keep_rows=False).metrics
+    return variation_result(params, run_scenario(v, keep_rows=False).metrics, spec)
+
+
+def variation_result(params: dict[str, Any], m: dict[str, Any], spec: SweepSpec) -> dict[str, Any]:
+    """A sweep's result row from a run's metrics: success and ‖RMS‖ (the per-process and the
+    batched sweep, `sitl_tools.sweep_batched`, both score through here)."""
     rms = m["rms_error_m"]
     norm = math.sqrt(sum(x * x for x in rms)) if all(math.isfinite(x) for x in rms) else math.nan
     ok = (not m["diverged"]) and math.isfinite(norm) and norm <= spec.success_rms_m
@@ -173,10 +175,10 @@ def summarise(results: list[dict], spec: SweepSpec) -> dict[str, Any]:
 
 def sweep(scn: Scenario, runs: int, workers: int = 2, engine: str = "local",
           address: str | None = None, seed_base: int | None = None) -> dict[str, Any]:
-    """Run the sweep; returns {summary, results, spec, wall_time_s}."""
+    """Run the sweep; returns {summary, results, spec, wall_time_s}. (On the batched core:
+    `sitl_tools.sweep_batched.sweep_batched`, the same result.)"""
     spec = SweepSpec.from_node(scn.sweep)
-    base = scn.seed if seed_base is None else seed_base
-    seeds = [base + i for i in range(runs)]
+    seeds = sweep_seeds(scn, runs, seed_base)
     t0 = time.perf_counter()
     if engine == "dask":
         if not address:
@@ -184,50 +186,21 @@ def sweep(scn: Scenario, runs: int, workers: int = 2, engine: str = "local",
         results = _run_dask(scn, spec, seeds, address)
     else:
         results = _run_local(scn, spec, seeds, workers)
+    return sweep_result(scn, spec, results, t0)
+
+
+def sweep_seeds(scn: Scenario, runs: int, seed_base: int | None = None) -> list[int]:
+    """Variation i's seed: base + i (`--seed-base`, default the scenario's seed)."""
+    base = scn.seed if seed_base is None else seed_base
+    return [base + i for i in range(runs)]
+
+
+def sweep_result(scn: Scenario, spec: SweepSpec, results: list[dict], t0: float) -> dict[str, Any]:
+    """{scenario, controller, spec, summary, results, wall_time_s} (`t0`: perf_counter at start)."""
     return {"scenario": scn.name, "controller": scn.controller.name, "spec": asdict(spec),
             "summary": summarise(results, spec), "results": results,
             "wall_time_s": time.perf_counter() - t0}
 
 
-def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", help="scenario YAML, or the name of a shipped one")
-    p.add_argument("--runs", type=int, required=True, help="number of seeded variations")
-    p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
-    p.add_argument("--engine", choices=("local", "dask"), default="local")
-    p.add_argument("--address", default=None, help="Dask scheduler HOST:PORT (--engine dask)")
-    p.add_argument("--seed-base", type=int, default=None, help="first seed (default: the scenario's)")
-    p.add_argument("--json", action="store_true", help="print the full result as JSON")
-    p.add_argument("--out", default=None, help="write sweep.json here (a file path)")
-
-
-def cmd_sweep(args: argparse.Namespace) -> int:
-    try:
-        if args.runs < 1 or args.workers < 1:
-            raise ValueError("--runs and --workers must be ≥ 1")
-        scn = load_scenario_file(find_scenario(args.file))
-        SweepSpec.from_node(scn.sweep)
-        r = sweep(scn, args.runs, args.workers, args.engine, args.address, args.seed_base)
-    except (ConfigError, ValueError, RuntimeError, OSError) as e:
-        print(f"coax-sitl sweep: error: {e}", file=sys.stderr)
-        return 2
-    if args.out:
-        with open(args.out, "w", encoding="utf-8") as fh:
-            json.dump(json_safe(r), fh, indent=1)
-    if args.json:
-        print(json.dumps(json_safe(r)))
-        return 0
-    s = r["summary"]
-
-    def f(v: float | None) -> str:
-        return "n/a" if v is None else f"{100 * v:.2f}"
-
-    print(f"{r['scenario']} · {r['controller']}: {s['successes']}/{s['runs']} succeeded "
-          f"({100 * s['success_rate']:.0f} %, ‖RMS‖ ≤ {100 * s['success_rms_m']:.1f} cm), "
-          f"{s['diverged']} diverged, {r['wall_time_s']:.1f} s wall")
-    for key in ("rms_norm_m", "max_error_m"):
-        print(f"  {key[:-2]} [cm]: " + "  ".join(f"{k} {f(v)}" for k, v in s[key].items()))
-    return 0
-
-
-__all__ = ["SweepSpec", "add_sweep_arguments", "cmd_sweep", "run_variation", "summarise", "sweep",
-           "variation"]
+__all__ = ["SweepSpec", "run_variation", "summarise", "sweep", "sweep_result", "sweep_seeds", "variation",
+           "variation_result"]
