@@ -29,6 +29,7 @@ from autopilot.mavlink.wiring import GcsServices
 from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
 from autopilot.ulog.topics import flight_topics
+from simlink.build import BuildVersion
 from simlink.home import DEFAULT_HOME, format_home, parse_home
 from simlink.ports import LOCALHOST, PortError, endpoints
 from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
@@ -224,6 +225,7 @@ class AutopilotApp:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coax-autopilot", description=__doc__.split("\n")[0])
+    p.add_argument("--version", action=BuildVersion)  # which build: asked by coax-sitl --version
     p.add_argument("--instance", type=int, default=0,
                    help="SITL instance N (PX4's port map, docs/mavlink.md#links-and-ports): binds 18570+N "
                         "and 14580+N, simulator 4560+N, MAVLink sysid N + 1")

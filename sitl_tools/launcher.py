@@ -20,6 +20,7 @@ import time
 
 from simlink.home import DEFAULT_HOME as HOME
 from simlink.ports import LOCALHOST, Endpoints, bind_error, endpoints
+from sitl_tools.children import child_command
 from sitl_tools.fleet import FleetVehicle, fleet
 from vehicle_sim.sensor_config import DEFAULT_SENSOR_PROFILE, SENSOR_PROFILES, resolve_sensors
 
@@ -141,7 +142,7 @@ class Launcher:
         self.stop_requested = False
 
     def _spawn(self, name: str, module: str, extra: list[str]) -> None:
-        cmd = [sys.executable, "-m", module, *extra]
+        cmd = child_command(module, *extra)  # the build this process runs, whatever the cwd
         proc = subprocess.Popen(cmd, preexec_fn=_die_with_parent if sys.platform == "linux" else None)
         self.children.append((name, proc))
 

@@ -33,6 +33,7 @@ import yaml
 from autopilot.loop import ROW_COLUMNS
 from simlink.actuation import ActuatorDecoder, ActuatorEncoder
 from simlink.home import DEFAULT_HOME
+from sitl_tools.children import child_command
 from sitl_tools.metrics import TRUTH_COLUMNS, compute_metrics, json_safe
 from sitl_tools.scenario import Scenario, find_scenario, load_scenario_file
 from vehicle_sim.schema import ConfigError
@@ -189,19 +190,20 @@ def run_two_processes(scn: Scenario, work_dir: str, timeout: float = 600.0,
     base_dir = scn.base_dir or os.getcwd()
     log_dir = os.path.join(work_dir, "autopilot_logs")
     inst = _free_instance()
-    py = sys.executable
     w0 = time.perf_counter()
-    sim = subprocess.Popen([py, "-m", "vehicle_sim.server", "--instance", str(inst), "--speed", "0",
-                            "--scenario", plant_path, "--rate", repr(scn.exchange_hz),
-                            "--duration", repr(scn.duration), "--log-level", "WARNING",
-                            # the full-precision home the scenario pilot's estimator uses (the
-                            # server's default is rounded to 6 digits: 4.7 m north of it)
-                            "--home", ",".join(repr(v) for v in DEFAULT_HOME)])
+    # both children run the build this process runs, whatever the cwd (sitl_tools.children)
+    sim = subprocess.Popen(child_command(
+        "vehicle_sim.server", "--instance", str(inst), "--speed", "0",
+        "--scenario", plant_path, "--rate", repr(scn.exchange_hz),
+        "--duration", repr(scn.duration), "--log-level", "WARNING",
+        # the full-precision home the scenario pilot's estimator uses (the
+        # server's default is rounded to 6 digits: 4.7 m north of it)
+        "--home", ",".join(repr(v) for v in DEFAULT_HOME)))
     try:
-        pilot = subprocess.run([py, "-m", "sitl_tools.scenario_pilot", "--scenario", scn_path,
-                                "--base-dir", base_dir, "--instance", str(inst), "--log-dir", log_dir],
-                               timeout=timeout,
-                               check=False)
+        pilot = subprocess.run(child_command(
+            "sitl_tools.scenario_pilot", "--scenario", scn_path,
+            "--base-dir", base_dir, "--instance", str(inst), "--log-dir", log_dir),
+            timeout=timeout, check=False)
         wall = time.perf_counter() - w0
     finally:
         if sim.poll() is None:

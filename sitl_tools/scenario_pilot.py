@@ -34,6 +34,7 @@ from autopilot.loop import AutopilotCore
 from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
 from autopilot.ulog.topics import flight_topics
+from simlink.build import BuildVersion
 from simlink.ports import endpoints
 from simlink.realtime import quiet_gc
 from sitl_tools.scenario import Scenario, load_scenario, load_scenario_file
@@ -85,6 +86,7 @@ def scenario_estimator(scn: Scenario) -> Any:
 def main(argv: list[str] | None = None) -> int:
     """The autopilot process of `coax-sitl run --processes` (no ground-station links)."""
     p = argparse.ArgumentParser(prog="coax-scenario-pilot", description=__doc__.split("\n")[0])
+    p.add_argument("--version", action=BuildVersion)  # which build: asked by coax-sitl --version
     p.add_argument("--scenario", required=True)
     p.add_argument("--base-dir", default=None,
                    help="resolve the scenario's relative paths here (default: its directory)")

@@ -48,7 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Plain `coax-sitl [options]` is `coax-sitl start [options]` "
                "(see `coax-sitl start --help`).")
     p.add_argument("--version", action="store_true",
-                   help="print the version and which build runs (compiled or pure Python), then exit")
+                   help="print the version and which build runs (compiled or pure Python): this "
+                        "process's and each child's own answer (coax-sim, coax-autopilot, the "
+                        "scenario pilot, started as the SITL starts them), then exit")
     sub = p.add_subparsers(dest="command", metavar="{" + ",".join(SUBCOMMANDS) + "}",
                            parser_class=OneLineParser)
     for name, (help_, add, _run) in SUBCOMMANDS.items():
@@ -59,9 +61,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv == ["--version"]:
+        from simlink.build import loaded_build
         from sitl_tools.build import build_info
+        from sitl_tools.children import children_builds
 
         print(build_info().describe())
+        print(loaded_build().describe("coax-sitl"), flush=True)
+        for line in children_builds():
+            print(line)
         return 0
     if not argv or argv[0] not in SUBCOMMANDS and argv[0] not in ("-h", "--help"):
         argv = ["start", *argv]  # plain `coax-sitl [options]` starts the SITL

@@ -31,6 +31,7 @@ import sys
 import time
 from typing import Any
 
+from simlink.build import BuildVersion
 from simlink.codec import LinkError
 from simlink.home import DEFAULT_HOME, format_home, parse_home
 from simlink.ports import LOCALHOST, PortError, bind_error, endpoints
@@ -254,6 +255,7 @@ class SimServer:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coax-sim", description=__doc__.split("\n")[0])
+    p.add_argument("--version", action=BuildVersion)  # which build: asked by coax-sitl --version
     p.add_argument("--instance", type=int, default=0, help="SITL instance N: port 4560+N, sysid N+1")
     p.add_argument("--port", type=int, default=None, help="UDP port (default 4560 + instance)")
     p.add_argument("--host", default=LOCALHOST, help="address to bind (default 127.0.0.1)")
