@@ -77,7 +77,7 @@ def main() -> None:
     for n in CONTROLLER_NAMES:
         med = statistics.median(r[0] for r in res[n])
         mean = statistics.median(r[1] for r in res[n])
-        print(f"{n:10s} {med:10.1f} {mean:9.1f} {med / base:7.2f}")
+        print(f"{n:10s} {med:10.2f} {mean:9.2f} {med / base:7.2f}")
 
 
 if __name__ == "__main__":
