@@ -2,10 +2,11 @@
 
     python bench/install_time.py SRC [SRC ...] [--venv-dir /tmp]
 
-Each SRC (a tree, e.g. `git archive REV | tar -x -C /tmp/rev`; not a checkout with a `build/`
-left from an earlier build, which would be reused) gets its own fresh venv (`pip` upgraded and
-`setuptools>=77` first, not timed), then `pip install SRC` is timed, one after the other (back to
-back, so the shared machine's load is alike). The CPU time (pip and every compiler it starts) is
+Each SRC (a tree, e.g. `git archive REV | tar -x -C /tmp/rev`) is copied first without its
+`build/`, `*.egg-info` and `.mypy_cache` (pip builds in the tree: an earlier build's objects
+would be reused) and gets its own fresh venv (`pip` upgraded and `setuptools>=77` first, not
+timed), then `pip install COPY` is timed, one after the other (back to back, so the shared
+machine's load is alike). The CPU time (pip and every compiler it starts) is
 the figure a loaded machine does not change much; the wall time is what a user waits.
 """
 
@@ -33,11 +34,14 @@ def time_install(src: str, env_dir: Path) -> dict[str, float]:
     pip = str(env_dir / "bin" / "pip")
     subprocess.run([pip, "install", "-q", "-U", "pip", "setuptools>=77"], check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    copy = Path(f"{env_dir}.src")
+    shutil.rmtree(copy, ignore_errors=True)
+    shutil.copytree(src, copy, ignore=shutil.ignore_patterns("build", "*.egg-info", ".mypy_cache"))
     load0 = os.getloadavg()[0]
     c0, t0 = children_cpu(), time.perf_counter()
     with open(f"{env_dir}.log", "w", encoding="utf-8") as log:
-        subprocess.run([pip, "install", src], check=True, stdout=log, stderr=subprocess.STDOUT,
-                       cwd=env_dir.parent)
+        subprocess.run([pip, "install", str(copy)], check=True, stdout=log,
+                       stderr=subprocess.STDOUT, cwd=env_dir.parent)
     return {"wall_s": time.perf_counter() - t0, "cpu_s": children_cpu() - c0,
             "load_start": load0, "load_end": os.getloadavg()[0]}
 
