@@ -101,17 +101,23 @@ def test_one_nan_gyro_sample_in_flight_is_no_failsafe():
     f = Flight(RTK, estimator="ekf")
     f.take_off(2.0, wait=2.0)
     f.run(1.0)
-    decode = f.dec.decode
     bad = {"left": 1}
 
-    def glitch(data):
-        m = decode(data)
-        if bad["left"]:
-            bad["left"] -= 1
-            m.gyro = (NAN, 0.0, 0.0)
-        return m
+    class Glitch:
+        """The decoder, one gyro sample made NaN (a wrapper: the compiled decoder's methods
+        cannot be replaced)."""
 
-    f.dec.decode = glitch
+        def __init__(self, dec) -> None:
+            self._dec = dec
+
+        def decode(self, data):
+            m = self._dec.decode(data)
+            if bad["left"]:
+                bad["left"] -= 1
+                m.gyro = (NAN, 0.0, 0.0)
+            return m
+
+    f.dec = Glitch(f.dec)
     n = len(f.events)
     f.run(5.0)
     st = f.ap.estimator.status

@@ -103,15 +103,23 @@ def test_commands_survive_20pct_loss_each_way_and_act_once(tmp_path):
     the heartbeat shows the vehicle armed; a repeat the vehicle does get finds it armed)."""
     v = Vehicle(tmp_path, [None], pace=1.0)
     arms: list[str] = []
-    cmdr = v.parts.commander
-    real_arm = cmdr.arm
 
-    def counting_arm(force: bool = False):
-        r = real_arm(force)
-        arms.append("again" if r.reason == "already armed" else "armed")
-        return r
+    class CountingArm:
+        """The commander as the action service sees it, its arm counted (a proxy: the compiled
+        Commander's methods cannot be replaced)."""
 
-    cmdr.arm = counting_arm  # the services call commander.arm for ARM_DISARM
+        def __init__(self, commander) -> None:
+            self._c = commander
+
+        def __getattr__(self, name: str):
+            return getattr(self._c, name)
+
+        def arm(self, force: bool = False):
+            r = self._c.arm(force)
+            arms.append("again" if r.reason == "already armed" else "armed")
+            return r
+
+    v.services.actions.c = CountingArm(v.parts.commander)  # ARM_DISARM calls commander.arm
     relay = LossyRelay(("127.0.0.1", v.ports[0]), Impairment(loss=0.2), seed=5,
                        listen=("127.0.0.1", 0)).start()
     v.start()
