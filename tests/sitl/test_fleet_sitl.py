@@ -59,6 +59,18 @@ class GroundStation:
             return []
         return [(m, a) for m in (self.mav.parse_buffer(data) or []) if m.get_type() == type_]
 
+    def drain(self) -> None:
+        """Drop what queued while nobody read (the take-offs): the socket's backlog is older
+        than the flights it is read for."""
+        self.sock.setblocking(False)
+        try:
+            while True:
+                self.sock.recvfrom(65535)
+        except BlockingIOError:
+            pass
+        finally:
+            self.sock.settimeout(0.5)
+
     def send(self, msg, a: tuple[str, int]) -> None:
         self.sock.sendto(msg.pack(self.mav), a)
 
@@ -114,6 +126,7 @@ def test_three_vehicles_one_ground_station_no_cross_talk(tmp_path):
             assert "airborne" in _done(p)
         rel: dict[int, float] = {}
         lon: dict[int, float] = {}
+        gs.drain()
         end = time.monotonic() + 10
         while len(rel) < COUNT and time.monotonic() < end:
             for m, _a in gs.recv("GLOBAL_POSITION_INT"):

@@ -33,8 +33,8 @@ def sitl(tmp_path):
 def test_landing_estimate_stays_on_the_truth(sitl):
     g, d, _p = sitl
     t0 = time.monotonic()
-    g.run("arm")
-    g.run("takeoff", "2", "--wait")
+    g.run("takeoff", "2", "--wait")  # arms it (a separate arm first can time out into the
+    # pre-flight auto-disarm at the compiled build's 75x real time: a second flight, a second log)
     g.run("goto", "--north", "1.5", "--east", "1", "--alt", "2", "--wait")
     g.run("land", "--wait")
     obs = g.obs
