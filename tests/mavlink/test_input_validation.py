@@ -88,10 +88,10 @@ def test_offboard_setpoints_beyond_the_limits_are_refused(vehicle):
             0, 1, 1, M.MAV_FRAME_LOCAL_NED, mask, *pos, *vel, 0.0, 0.0, 0.0, 0.0, 0.0))
         assert c.recv_text(lambda t, n=needle: n in t, 3, since=mark) is not None, needle
         assert ofb.refused == r0 + 1
+    ofb._last_warn = -math.inf  # before the send: the compiled vehicle answers at once
     c.send(M.MAVLink_set_position_target_global_int_message(
         0, 1, 1, M.MAV_FRAME_GLOBAL_INT, pos_only, int(47.3977e7), int(8.5456e7), 1e9,
         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
-    ofb._last_warn = -math.inf
     assert c.recv_text(lambda t: "altitude AMSL" in t, 3) is not None
     assert ofb.accepted == 0 and v.services.errors() == {}
 
