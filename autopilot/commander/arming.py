@@ -9,8 +9,9 @@ from __future__ import annotations
 import logging
 import math
 
+from .common import SEV_CRIT, SEV_WARN, Vec3, finite3
 from .modes import FlightMode
-from .state import SEV_CRIT, SEV_WARN, Ground, Phase, Vec3, finite3
+from .state import Ground, Phase
 from .tasks import FlightTasks
 from .types import CommandResult
 
@@ -47,7 +48,7 @@ class Arming(FlightTasks):
             high = self._home is not None and self._height() >= c.alt_max
             if moving or high:
                 out.append("not landed: vehicle moving or above the ground")
-        es = self._est_status
+        es = self._supervisor.est_status
         if es is not None:
             why = es.not_ready_reason()
             if why:
@@ -58,34 +59,17 @@ class Arming(FlightTasks):
         return out
 
     def _failsafe_refusals(self) -> list[str]:
-        """Arming is refused while a failsafe condition holds."""
-        out: list[str] = []
-        if self._terminated_by:
-            out.append(self._termination_refusal())
-        g = self.params.get_float
-        b = self._battery
-        if math.isfinite(b) and b < g("BAT_LOW_THR"):
-            out.append(f"battery low: {100 * b:.0f} % < BAT_LOW_THR {100 * g('BAT_LOW_THR'):g} %")
-        if (self._gcs_seen and self._t - self._gcs_t > g("COM_DL_LOSS_T")
-                and int(self.params.get("NAV_DLL_ACT")) != 0):  # 0: the GCS-loss check is off
-            out.append(f"GCS link lost: no GCS heartbeat for {self._t - self._gcs_t:.1f} s")
-        m = self._meas
-        if m is not None and finite3(m.pos):
-            why = self._fence.violation(m.pos, self._fence_home(), self.fence_limits())
-            if why is not None:
-                out.append(f"outside the geofence: {why}")
-        if self._fs.state["meas_loss"].active and not any(r.startswith("measurement") for r in out):
-            out.append("measurement lost")
-        return out
+        """Arming is refused while a failsafe condition holds (failsafe_supervisor.py)."""
+        return self._supervisor.refusals(self._t, self._battery, self._meas, self._home)
 
     def _termination_refusal(self) -> str:
-        return f"flight terminated ({self._terminated_by}): restart the autopilot to arm again"
+        return self._supervisor.termination_refusal()
 
     def arm(self, force: bool = False) -> CommandResult:
         """Arm the motors (idle). Refused with the reasons unless `force`."""
         if self._armed:
             return CommandResult.ok("already armed")
-        if self._terminated_by:  # latched: not even a forced arming (PX4 needs a reboot too)
+        if self._supervisor.terminated_by:  # latched: not even a forced arming (PX4 needs a reboot too)
             text = "Arming denied: " + self._termination_refusal()
             self._event(text, SEV_CRIT)
             return CommandResult.denied(text)

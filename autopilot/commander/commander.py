@@ -29,10 +29,11 @@ from autopilot.geo import GeoOrigin
 from autopilot.guidance import OffboardTarget
 from autopilot.sensors import SensorInput
 
+from .common import M, Vec3, finite3, meas_finite
 from .land_detector import LandDetectorConfig
 from .mission_runner import MissionRunner
 from .modes import FlightMode
-from .state import Ground, M, Phase, Vec3, finite3, meas_finite
+from .state import Ground, Phase
 from .types import CommanderStatus, CommandResult, Event, Setpoint
 
 log = logging.getLogger(__name__)
@@ -66,7 +67,7 @@ class Commander(MissionRunner):
     @property
     def gcs_heard_at(self) -> float:
         """Commander time of the last GCS HEARTBEAT (−inf: none yet)."""
-        return self._gcs_t
+        return self._supervisor.gcs_t
 
     @property
     def land_detector_config(self) -> LandDetectorConfig:

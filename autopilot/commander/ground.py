@@ -15,8 +15,9 @@ import logging
 import math
 
 from .arming import Arming
+from .common import M, finite3
 from .modes import FlightMode, LandedState
-from .state import Ground, M, Phase, finite3
+from .state import Ground, Phase
 
 log = logging.getLogger(__name__)
 

@@ -14,6 +14,7 @@ from autopilot.guidance import (
 )
 
 from . import parameters as P
+from .common import SEV_WARN, M, finite3
 from .geofence import FenceCheck
 from .ground import GroundPhases
 from .mission import (
@@ -25,7 +26,7 @@ from .mission import (
     validate_mission,
 )
 from .modes import FlightMode
-from .state import SEV_WARN, Ground, M, Phase, finite3
+from .state import Ground, Phase
 from .types import CommandResult
 
 log = logging.getLogger(__name__)

@@ -19,9 +19,6 @@ from __future__ import annotations
 import logging
 import math
 from enum import Enum
-from typing import Any
-
-from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.control.types import Reference
 from autopilot.geo import GeoOrigin
@@ -31,23 +28,20 @@ from autopilot.sensors import SensorInput
 
 from . import parameters as P
 from .blind import BlindDescent
-from .failsafe import FailsafeMonitor
-from .geofence import Geofence
+from .common import (
+    SEV_INFO,
+    Vec3,
+    finite3,
+)
+from .failsafe_supervisor import FailsafeSupervisor
 from .land_detector import LandDetector, LandDetectorConfig
 from .mission import MissionItem, MissionPlan
 from .modes import FlightMode
 from .types import CommandResult, Event, OrbitState
 
 log = logging.getLogger("autopilot.commander.commander")
-Vec3 = tuple[float, float, float]
-M = mavlink
-SEV_INFO, SEV_WARN, SEV_CRIT = M.MAV_SEVERITY_INFO, M.MAV_SEVERITY_WARNING, M.MAV_SEVERITY_CRITICAL
-SEV_EMERG = M.MAV_SEVERITY_EMERGENCY
-FENCE_PERIOD = 0.05  # [s] of simulated time between geofence checks of the vehicle position
 # parameters read every tick (failsafe rows, ground phases): a plain dict refreshed on any change
-_FS_TICK_PARAMS = ("COM_DL_LOSS_T", "COM_MEAS_TMO", "COM_MEAS_FRZ_T", "COM_MEAS_REC_T", "COM_OF_LOSS_T",
-                   "COM_OBL_RTL_T", "COM_SAT_T", "BAT_LOW_THR", "BAT_CRIT_THR", "COM_SPOOLUP_T",
-                   "COM_DISARM_LAND", "COM_DISARM_PRFLT", "NAV_DLL_ACT")
+_FS_TICK_PARAMS = ("COM_SPOOLUP_T", "COM_DISARM_LAND", "COM_DISARM_PRFLT")
 
 
 class Ground(Enum):
@@ -70,24 +64,6 @@ class Phase(Enum):
     RTL_DELAY = 7
     CLIMB = 8  # climbing to a take-off altitude
     ORBIT = 9  # flying to, then round, the orbit circle (tasks.py)
-
-
-def finite3(v: tuple[float, ...]) -> bool:
-    fin = math.isfinite
-    return fin(v[0]) and fin(v[1]) and fin(v[2])
-
-
-def meas_finite(m: SensorInput) -> bool:
-    """pos, vel, euler and rates all finite: one sum per tick instead of four `_finite3`.
-
-    A finite sum means every term is finite (an inf or NaN term never sums back to a finite
-    value); a non-finite sum (NaN/inf, or a finite overflow) falls back to the exact check.
-    """
-    p, v, e, r = m.pos, m.vel, m.euler, m.rates
-    s = (p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + e[0] + e[1] + e[2] + r[0] + r[1] + r[2])
-    if s - s == 0.0:
-        return True
-    return finite3(p) and finite3(v) and finite3(e) and finite3(r)
 
 
 class CommanderState:
@@ -144,39 +120,18 @@ class CommanderState:
         self._events: list[Event] = []
         self._reached: list[int] = []
         self._detector = LandDetector()
-        # failsafes (autopilot.commander.failsafe: the table), geofence, blind descent
-        self._fs = FailsafeMonitor(params)
+        # the failsafe rows and their state (failsafe_supervisor.py); the action in effect
+        self._supervisor = FailsafeSupervisor(params)
+        self._fs = self._supervisor.monitor
         self._fs_rank = 0.0  # priority of the failsafe action in effect (0: none)
         self._fs_mode: FlightMode | None = None  # the mode that action put us in
-        self._fence = Geofence()
-        self._fence_t = -math.inf  # last geofence check (checked at FENCE_PERIOD)
-        self._fence_breach: str | None = None
-        self._gcs_seen = False
-        self._gcs_t = -math.inf
         self._battery = math.nan  # remaining fraction from the simulator link (NaN: unknown)
         self._saturated = False
-        self._sat_time = 0.0  # leaky saturated time [s]
-        self._meas_bad_since: float | None = None
-        self._meas_good_since: float | None = None
-        self._frz_key: tuple[Vec3, Vec3, Vec3, Vec3] | None = None
-        self._frz_t = math.nan  # sample time of the last state sample
-        self._frz_since = 0.0
-        self._frz_gyro: Vec3 | None = None
-        self._frz_imu_moved = False
         self._blind: BlindDescent | None = None
         self._blind_ctl = BlindDescent(hover_thrust)
         self._open_loop: tuple[float, float, float, float] | None = None
         self._reset_once = False
-        self._last_good: SensorInput | None = None
-        self._fs_last_t = 0.0
-        self._ofb_fs_mode: FlightMode | None = None
-        self._ofb_escalated = False
         self._tick_fin: bool | None = None  # this tick's measurement all finite (None: no tick)
-        self._est_status: Any = None  # the estimator's status (attach_estimator); None: none attached
-        self._sensor_faults_said: tuple[str, ...] = ()  # the estimator's sensor faults announced
-        # why the flight was terminated ('' : it was not): arming is refused until the autopilot
-        # restarts, as on PX4 (a termination is latched; docs/safety.md)
-        self._terminated_by = ""
         self._refresh_cfg()
         params.on_change(None, lambda *_: self._refresh_cfg())
 

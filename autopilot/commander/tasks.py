@@ -23,9 +23,10 @@ from autopilot.guidance.orbit import (
     replan_speed,
 )
 
+from .common import SEV_WARN, Vec3
 from .failsafe_checks import FailsafeChecks
 from .modes import FlightMode
-from .state import SEV_WARN, Phase, Vec3
+from .state import Phase
 from .types import CommandResult, OrbitState
 
 log = logging.getLogger(__name__)

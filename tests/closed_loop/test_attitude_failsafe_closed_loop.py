@@ -30,7 +30,7 @@ def test_failsafe_rotor_loss_flip_on_the_ekf_terminates_where_it_flipped():
     lim = math.radians(c.params.get_float("FD_FAIL_R"))
     ttri = max(c.params.get_float("FD_FAIL_R_TTRI"), c.params.get_float("FD_FAIL_P_TTRI"))
     rec: dict = {"t_lim": None, "t_off": None, "z_off": None, "d_max": 0.0, "crit": []}
-    fd = c._fs.attitude  # noqa: SLF001 (the detector's onset of the excursion that trips it)
+    fd = c.failsafe.monitor.attitude  # the detector's onset of the excursion that trips it
 
     def each(fl: Flight) -> None:
         e = fl.ap.measurement.euler  # what the commander sees (the estimate)
