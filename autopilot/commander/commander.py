@@ -1,23 +1,17 @@
-"""The commander: flight modes and commands over its parts, producing the controller's C²
-reference every tick.
+"""The commander: flight modes and commands, producing the controller's C² reference every tick.
+
+`Commander` is the internal command interface the MAVLink services call (autopilot/mavlink/*):
+each command checks its arguments (mostly in the mode it enters), then switches the mode on the
+core (core.py: the tick's state and order, over the parts that own their fields — ground
+phases, failsafe supervisor, one object per mode, arming checks; docs/architecture.md "The
+commander").
 
 Pure logic: no sockets, no clocks. Time enters through `update(t, ...)`; a command called
 between ticks takes effect from the last tick's time, planned from the reference flown at that
-moment, so no command ever makes the reference jump.
-
-The parts (one job each, all sharing the state declared in `state.py`; one chain of
-subclasses, in this order, the last of them `Commander`: why, in `state.py`):
-
-- `failsafe_checks.py`: the failsafe table's conditions and actions (the table: `failsafe.py`);
-- `tasks.py`: the trajectories flown (go-to, hold, descent, Return);
-- `arming.py`: pre-arm checks, arming, home;
-- `ground.py`: spool-up, lift-off, touchdown, spool-down, auto-disarm;
-- `mission_runner.py`: flying the mission items;
-- here: the modes, the command methods the MAVLink services call, and the tick.
-
-Frames: everything is internal NWU (x north, y west, z up), yaw ψ counter-clockwise from north
-seen from above; the MAVLink layer converts NED and compass headings at its boundary
-(`goto_local` takes north/east/alt as MAVLink users think of them).
+moment, so no command ever makes the reference jump. Frames: everything is internal NWU (x
+north, y west, z up), yaw ψ counter-clockwise from north seen from above; the MAVLink layer
+converts NED and compass headings at its boundary (`goto_local` takes north/east/alt as MAVLink
+users think of them).
 """
 
 from __future__ import annotations
@@ -27,88 +21,155 @@ import math
 
 from autopilot.geo import GeoOrigin
 from autopilot.guidance import OffboardTarget
+from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
-from .common import M, Vec3, finite3, meas_finite
+from . import arming
+from .common import M, Vec3
+from .core import CommanderCore
+from .failsafe_supervisor import FailsafeSupervisor
+from .geofence import FenceLimits, Geofence
+from .ground import Ground
 from .land_detector import LandDetectorConfig
-from .mission_runner import MissionRunner
-from .modes import FlightMode
-from .state import Ground, Phase
-from .types import CommanderStatus, CommandResult, Event, Setpoint
+from .mission import MissionItem
+from .modes import FlightMode, LandedState
+from .types import CommanderStatus, CommandResult, Event, OrbitState, Setpoint
 
 log = logging.getLogger(__name__)
 
 
-class Commander(MissionRunner):
+class Commander:
     """See the module docstring. Public API: the command methods, `status` and `update`."""
+
+    def __init__(self, params: ParamRegistry, hover_thrust: float, origin: GeoOrigin | None = None) -> None:
+        self._core = CommanderCore(params, hover_thrust, origin)
+        self.params = params
+        self.hover_thrust = hover_thrust  # m g [N]
+
+    # ---- what the services read ---------------------------------------------------------------
+    @property
+    def core(self) -> CommanderCore:
+        """The tick's state and parts (read-only use: tests, benchmarks)."""
+        return self._core
+
+    @property
+    def origin(self) -> GeoOrigin | None:
+        return self._core.origin
 
     def set_origin(self, origin: GeoOrigin | None) -> None:
         """The geodetic point of the local frame's (0, 0, 0), for every global ↔ local step."""
-        self.origin = origin
+        self._core.set_origin(origin)
 
     @property
     def armed(self) -> bool:
-        return self._armed
+        return self._core.ground.armed
+
+    @property
+    def airborne(self) -> bool:
+        return self._core.airborne
 
     @property
     def mode(self) -> FlightMode:
-        return self._mode
+        return self._core.mode
 
     @property
     def t(self) -> float:
         """Time of the last tick [s] (commands between ticks take effect from it)."""
-        return self._t
+        return self._core.t
+
+    @property
+    def home(self) -> Vec3 | None:
+        return self._core.home_state.pos
+
+    def home_global(self) -> Vec3 | None:
+        """Home as (lat°, lon°, alt m); cached, since telemetry asks every tick."""
+        return self._core.home_state.global_pos(self._core.origin)
+
+    @property
+    def landed_state(self) -> LandedState:
+        return self._core.landed_state
+
+    @property
+    def failsafe(self) -> FailsafeSupervisor:
+        """The failsafe rows and their state (read-only use: tests, benchmarks)."""
+        return self._core.supervisor
+
+    @property
+    def fence(self) -> Geofence:
+        return self._core.supervisor.fence
+
+    @property
+    def blind_descent(self) -> bool:
+        return self._core.modes.land.blind is not None
 
     @property
     def offboard_target(self) -> OffboardTarget | None:
         """The last accepted offboard setpoint (None: none streamed yet)."""
-        return self._ofb_target
+        return self._core.modes.offboard.setpoint
 
     @property
     def gcs_heard_at(self) -> float:
         """Commander time of the last GCS HEARTBEAT (−inf: none yet)."""
-        return self._supervisor.gcs_t
+        return self._core.supervisor.gcs_t
 
     @property
     def land_detector_config(self) -> LandDetectorConfig:
         """The land detector's thresholds (follow the LND_* parameters live)."""
-        return self._detector.cfg
+        return self._core.ground.detector.cfg
 
-    def status(self) -> CommanderStatus:
-        """A snapshot of the commander now, built when asked (the MAVLink services poll it)."""
-        return CommanderStatus(
-            mode=self._mode,
-            armed=self._armed,
-            landed_state=self.landed_state,
-            home=self._home,
-            home_global=self.home_global(),
-            mission_count=len(self._plan),
-            mission_current=min(self._plan.current, max(len(self._plan) - 1, 0)),
-            mission_finished=self._plan.finished,
-            spooling_up=self._ground == Ground.SPOOLUP,
-            mission_paused=self._mission_paused,
-            failsafes=self._fs.active(),
-            unhealthy_bits=self._fs.unhealthy_bits(),
-            system_status=self._fs.system_status(),
-            blind_descent=self._blind is not None,
-            battery_remaining=self._battery,
-        )
+    @property
+    def mission(self) -> list[MissionItem]:
+        return list(self._core.modes.mission.plan.items)
+
+    @property
+    def mission_paused(self) -> bool:
+        return self._core.modes.mission.paused
 
     @property
     def pending_events(self) -> tuple[Event, ...]:
         """Events since the last tick (commands between ticks), handed over by the next tick."""
-        return tuple(self._events)
+        return self._core.pending_events()
 
+    def orbit_status(self) -> OrbitState | None:
+        """The orbit flown now (None outside Orbit mode, or when not flying)."""
+        c = self._core
+        return c.modes.orbit.orbit if c.mode == FlightMode.ORBIT and c.airborne else None
+
+    def status(self) -> CommanderStatus:
+        """A snapshot of the commander now, built when asked (the MAVLink services poll it)."""
+        c = self._core
+        plan = c.modes.mission.plan
+        fs = c.supervisor.monitor
+        return CommanderStatus(
+            mode=c.mode, armed=c.ground.armed, landed_state=c.landed_state, home=c.home_state.pos,
+            home_global=self.home_global(), mission_count=len(plan),
+            mission_current=min(plan.current, max(len(plan) - 1, 0)), mission_finished=plan.finished,
+            spooling_up=c.ground.state == Ground.SPOOLUP, mission_paused=c.modes.mission.paused,
+            failsafes=fs.active(), unhealthy_bits=fs.unhealthy_bits(), system_status=fs.system_status(),
+            blind_descent=c.modes.land.blind is not None, battery_remaining=c.battery,
+        )
+
+    def update(self, t: float, measurement: SensorInput, link_ok: bool, thrust: float,
+               saturated: bool = False) -> Setpoint:
+        """One commander tick: the setpoint for the controller at time t (core.update)."""
+        return self._core.update(t, measurement, link_ok, thrust, saturated)
+
+    def _failsafe_tick(self, t: float, m: SensorInput) -> None:
+        """The failsafe rows alone (bench/failsafe_tick.py times them)."""
+        self._core.failsafe_tick(t, m)
+
+    # ---- modes --------------------------------------------------------------------------------
     def set_mode(self, mode: FlightMode) -> CommandResult:
         """Switch mode as DO_SET_MODE would (each mode's own entry checks apply)."""
-        refused = self._blind_refusal(f"mode {mode.value}")
+        c = self._core
+        refused = c.blind_refusal(f"mode {mode.value}")
         if refused is not None:
             return refused
         if mode == FlightMode.HOLD:
             return self.hold()
         if mode == FlightMode.POSITION:
-            self._mission_paused = False
-            self._start_hold(FlightMode.POSITION)
+            c.modes.mission.set_paused(False)
+            c.start_hold(FlightMode.POSITION)
             return CommandResult.ok()
         if mode == FlightMode.TAKEOFF:
             return self.takeoff()
@@ -121,83 +182,64 @@ class Commander(MissionRunner):
         if mode == FlightMode.OFFBOARD:
             return self._start_offboard()
         if mode == FlightMode.ORBIT:
-            if self._mode == FlightMode.ORBIT:
+            if c.mode == FlightMode.ORBIT:
                 return CommandResult.ok()
             return CommandResult.denied("Orbit is entered with DO_ORBIT (a centre and a radius)")
         return CommandResult(False, f"mode {mode} unknown", M.MAV_RESULT_UNSUPPORTED)
 
     def hold(self) -> CommandResult:
         """Stop smoothly and hold position (pauses a mission)."""
-        refused = self._blind_refusal("Hold")
+        c = self._core
+        refused = c.blind_refusal("Hold")
         if refused is not None:
             return refused
-        if self._mode == FlightMode.MISSION and self.airborne:
-            self._mission_paused = True
-        self._start_hold(FlightMode.HOLD)
+        if c.mode == FlightMode.MISSION and c.airborne:
+            c.modes.mission.set_paused(True)
+        c.start_hold(FlightMode.HOLD)
         return CommandResult.ok()
 
     def takeoff(self, alt_rel: float | None = None) -> CommandResult:
         """Take off to `alt_rel` metres above home (None or NaN: MIS_TAKEOFF_ALT), then Hold."""
-        if alt_rel is not None and math.isnan(alt_rel):
-            alt_rel = None
-        alt = self.params.get_float("MIS_TAKEOFF_ALT") if alt_rel is None else float(alt_rel)
-        top = self.params.get_float("MIS_ALT_MAX")
-        if not (math.isfinite(alt) and 0.3 <= alt <= top):
-            return CommandResult.denied(f"take-off altitude {alt} m not in [0.3, {top:g}] m above home")
-        ceiling = self.params.get_float("GF_MAX_VER_DIST")
-        if ceiling > 0.0 and alt > ceiling:
-            return CommandResult.denied(f"take-off altitude {alt:g} m above the geofence GF_MAX_VER_DIST {ceiling:g} m")
-        refused = self._blind_refusal("take-off")
+        c = self._core
+        tko = c.modes.takeoff
+        why, alt = tko.check_alt(alt_rel)
+        if why is not None:
+            return why
+        refused = c.blind_refusal("take-off")
         if refused is not None:
             return refused
-        self._mission_paused = False
-        self._set_mode(FlightMode.TAKEOFF)
-        z = self._liftoff_z_for(alt)
-        if self.airborne:
-            self._climbing = False
-            self._fly_to((self._ref.pos[0], self._ref.pos[1], z), None, Phase.CLIMB)
-        elif self._armed and self._ground == Ground.IDLE:
-            self._begin_liftoff(z)
+        c.modes.mission.set_paused(False)
+        c.set_mode(FlightMode.TAKEOFF)
+        z = c.liftoff_z_for(alt)
+        if c.airborne:
+            c.ground.set_climbing(False)
+            tko.climb(c.t, c.ref, z)
+        elif c.ground.armed and c.ground.state == Ground.IDLE:
+            c.ground.begin_liftoff(c.t, z)
+            c.event("Spooling up")
         else:
-            self._pending_alt = alt  # disarmed: take off when armed (home is set then)
+            tko.remember(alt)  # disarmed: take off when armed (home is set then)
         return CommandResult.ok()
 
     def land(self) -> CommandResult:
         """Descend and land where we are; disarms COM_DISARM_LAND after touchdown."""
-        refused = self._blind_refusal("Land")
-        if refused is not None:
-            return refused
-        self._mission_paused = False
-        self._set_mode(FlightMode.LAND)
-        if self.airborne:
-            self._start_descent()
-        elif self._armed and self._ground == Ground.IDLE:
-            self._flown = True  # "landed": COM_DISARM_LAND applies from now
-            self._ground_since = self._t
-        return CommandResult.ok()
+        return self._core.land()
 
     def return_to_launch(self) -> CommandResult:
         """Climb to RTL_RETURN_ALT above home (if lower), fly home, land."""
-        if self._home is None:
-            return CommandResult.denied("Return denied: no home")
-        refused = self._blind_refusal("Return")
-        if refused is not None:
-            return refused
-        self._mission_paused = False
-        self._set_mode(FlightMode.RETURN)
-        if self.airborne:
-            self._start_rtl()
-        return CommandResult.ok()
+        return self._core.return_to_launch()
 
     def goto_local(self, north: float, east: float, alt_rel: float,
                    yaw: float | None = None) -> CommandResult:
         """Fly to local (north, east) [m, local frame] at alt_rel [m above home] and hold there
         (Position mode). NaN keeps the current value; yaw in the internal sense (rad, CCW from
         north), None/NaN keeps the heading."""
-        if not self.airborne:
+        c = self._core
+        if not c.airborne:
             return CommandResult.rejected("go-to rejected: not flying (take off first)")
-        cur = self._ref.pos
-        hz = self._home[2] if self._home is not None else 0.0
+        cur = c.ref.pos
+        home = c.home_state.pos
+        hz = home[2] if home is not None else 0.0
         x = cur[0] if math.isnan(north) else float(north)
         y = cur[1] if math.isnan(east) else -float(east)
         z = cur[2] if math.isnan(alt_rel) else hz + float(alt_rel)
@@ -206,176 +248,184 @@ class Commander(MissionRunner):
     def goto_global(self, lat: float, lon: float, alt: float, yaw: float | None = None,
                     relative_alt: bool = False) -> CommandResult:
         """Fly to a global position (alt AMSL, or above home if `relative_alt`); NaN keeps."""
-        if self.origin is None:
+        c = self._core
+        origin = c.origin
+        if origin is None:
             return CommandResult.denied("go-to denied: no geodetic origin")
-        if not self.airborne:
+        if not c.airborne:
             return CommandResult.rejected("go-to rejected: not flying (take off first)")
-        cur = self._ref.pos
-        if math.isnan(lat) or math.isnan(lon):
-            cg = self.origin.to_global(*cur)
-            lat, lon = cg[0], cg[1]
-        if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
-            return CommandResult.denied(f"go-to denied: lat/lon {lat}, {lon} out of range")
         hg = self.home_global()
-        home_amsl = hg[2] if hg is not None else self.origin.alt
-        if math.isnan(alt):
-            z = cur[2]
-            loc = self.origin.to_local(lat, lon, self.origin.to_global(*cur)[2])
-        else:
-            a = alt + home_amsl if relative_alt else alt
-            loc = self.origin.to_local(lat, lon, a)
-            z = loc[2]
-        return self._goto_checked((loc[0], loc[1], z), yaw)
+        why, target = c.modes.position.global_target(c.ref, origin, hg[2] if hg is not None else origin.alt,
+                                                     lat, lon, alt, relative_alt)
+        return why if why is not None else self._goto_checked(target, yaw)
 
     def _goto_checked(self, target: Vec3, yaw: float | None) -> CommandResult:
-        if not finite3(target):
-            return CommandResult.denied(f"go-to denied: target {target} not finite")
+        c = self._core
+        pos = c.modes.position
+        why = pos.check_target(target)
+        if why is not None:
+            return why
         if yaw is not None and not math.isfinite(yaw):
             yaw = None
-        home = self._home or (0.0, 0.0, 0.0)
-        g = self.params.get_float
-        d = math.hypot(target[0] - home[0], target[1] - home[1])
-        if d > g("MIS_DIST_MAX"):
-            return CommandResult.denied(f"go-to denied: {d:.0f} m from home > MIS_DIST_MAX {g('MIS_DIST_MAX'):g} m")
-        rel = target[2] - home[2]
-        if not (0.0 <= rel <= g("MIS_ALT_MAX")):
-            return CommandResult.denied(f"go-to denied: {rel:.1f} m above home not in [0, MIS_ALT_MAX {g('MIS_ALT_MAX'):g}]")
-        why = self.target_violation(*target)
-        if why is not None:
-            return CommandResult.denied(f"go-to denied: target outside the geofence: {why}")
-        refused = self._blind_refusal("go-to")
+        refused = c.blind_refusal("go-to")
         if refused is not None:
             return refused
-        self._mission_paused = False
-        self._set_mode(FlightMode.POSITION)
-        self._fly_to(target, yaw, Phase.GOTO)
+        c.modes.mission.set_paused(False)
+        c.set_mode(FlightMode.POSITION)
+        pos.goto(c.t, c.ref, target, yaw)
         return CommandResult.ok()
 
-    def offboard_setpoint(
-        self,
-        t: float,
-        pos: Vec3 | None = None,
-        vel: Vec3 | None = None,
-        acc: Vec3 | None = None,
-        yaw: float | None = None,
-        yaw_rate: float | None = None,
-    ) -> CommandResult:
+    def orbit(self, centre: Vec3 | None, radius: float | None, speed: float | None,
+              behaviour: int | None, angle: float | None) -> CommandResult:
+        """Fly round `centre` (local NWU; None keeps the current orbit's centre, or orbits
+        round where the vehicle is). None for any other argument: the current orbit's value, or
+        the default (radius: none; speed: the horizontal speed setting; yaw: towards the centre;
+        angle: forever). docs/mavlink.md#orbit."""
+        c = self._core
+        if not c.airborne:
+            return CommandResult.rejected("Orbit rejected: not flying (take off first)")
+        om = c.modes.orbit
+        why, ask = om.check(c.ref, c.mode == FlightMode.ORBIT, centre, radius, speed, behaviour, angle)
+        if why is not None or ask is None:
+            return why or CommandResult.denied("Orbit denied")
+        refused = c.blind_refusal("Orbit")
+        if refused is not None:
+            return refused
+        c.modes.mission.set_paused(False)
+        c.set_mode(FlightMode.ORBIT)
+        om.start(c.t, c.ref, ask)
+        return CommandResult.ok()
+
+    def set_speed(self, speed: float, speed_type: int = 1) -> CommandResult:
+        """DO_CHANGE_SPEED: speed_type 0/1 horizontal, 2 climb, 3 descent; −1 keep, −2 default."""
+        return self._core.set_speed(speed, speed_type)
+
+    # ---- offboard -----------------------------------------------------------------------------
+    def offboard_setpoint(self, t: float, pos: Vec3 | None = None, vel: Vec3 | None = None,
+                          acc: Vec3 | None = None, yaw: float | None = None,
+                          yaw_rate: float | None = None) -> CommandResult:
         """A streamed setpoint (internal NWU frame, yaw CCW); None = masked out. `t` is the time
         it arrived (the autopilot's clock). Entering Offboard needs a recent one."""
         try:
             target = OffboardTarget(pos, vel, acc, yaw, yaw_rate)
         except ValueError as e:
             return CommandResult.denied(f"offboard setpoint refused: {e}")
+        c = self._core
         if pos is not None:
-            why = self.target_violation(*pos)
+            why = c.target_violation(*pos)
             if why is not None:
                 return CommandResult.denied(f"offboard setpoint refused: outside the geofence: {why}")
-        self._ofb_target = target
-        self._ofb_t = t
-        if self._mode == FlightMode.OFFBOARD:
-            self._ofb.set_target(target, t)
+        c.modes.offboard.accept(t, target, c.mode == FlightMode.OFFBOARD)
         return CommandResult.ok()
 
     def _start_offboard(self) -> CommandResult:
-        if self._ofb_target is None or self._t - self._ofb_t > self.params.get_float("COM_OF_LOSS_T"):
+        c = self._core
+        if not c.modes.offboard.fresh(c.t):
             return CommandResult.rejected("Offboard rejected: no recent setpoints (stream first)")
-        self._mission_paused = False
-        self._set_mode(FlightMode.OFFBOARD)
-        self._phase = Phase.NONE
-        self._traj = None
-        self._ofb.reset(self._t, self._ref)
-        self._ofb.set_target(self._ofb_target, self._ofb_t)
-        if self._armed and self._ground == Ground.IDLE:
-            self._on_ground_armed()
+        c.modes.mission.set_paused(False)
+        c.enter(FlightMode.OFFBOARD)
+        c.on_ground_armed()
         return CommandResult.ok()
 
-    def update(self, t: float, measurement: SensorInput, link_ok: bool, thrust: float,
-               saturated: bool = False) -> Setpoint:
-        """One commander tick: returns the setpoint for the controller at time t.
+    # ---- mission ------------------------------------------------------------------------------
+    def set_mission(self, items: list[MissionItem]) -> tuple[int, str]:
+        """Validate and accept a mission (replacing the old one), or refuse it whole.
 
-        `measurement` is the latest sensor input (internal frame: the state sample, plus the
-        battery fraction for its rows and the IMU and barometer for the blind descent and the
-        frozen-measurement row); `link_ok` says whether the simulator link is healthy; `thrust`
-        is the controller's Tz [N] of the previous tick (land detector); `saturated` whether the
-        mixer saturated on the previous tick (control-authority row).
+        Returns (MAV_MISSION_RESULT, reason). The current item is the one flagged `current`
+        (or 0). A mission being flown is stopped (Hold); start it again with `start_mission`.
         """
-        if self._ticked and t < self._t:
-            log.warning("commander: time went backwards (%.6f < %.6f)", t, self._t)
-        self._t = t
-        self._ticked = True
-        self._meas = measurement
-        self._link_ok = bool(link_ok)
-        # finite, tested as x - x == 0.0 (NaN and ±inf give NaN): math.isfinite is a Python-level
-        # call in the compiled build
-        self._thrust = float(thrust) if thrust - thrust == 0.0 else self._thrust
-        self._saturated = bool(saturated)
-        self._battery = measurement.battery_remaining
-        # one finite check of the measurement for everything in this tick (the object may be
-        # updated in place between ticks, so the flag lives only while update runs): the sum of
-        # state.meas_finite, inlined (a call less per tick), the exact check only if it is not
-        p, v, e, r = measurement.pos, measurement.vel, measurement.euler, measurement.rates
-        s = p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + e[0] + e[1] + e[2] + r[0] + r[1] + r[2]
-        meas_ok = s - s == 0.0 or meas_finite(measurement)
-        self._tick_fin = meas_ok
-        # the blind descent's open-loop demand of this tick, in a local: mypy narrows a field
-        # to None once it is assigned None and keeps that across the calls that set it, and the
-        # compiled build trusts the narrowed type (it raised TypeError on the first blind tick)
-        open_loop: tuple[float, float, float, float] | None = None
-        try:
-            self._failsafe_tick(t, measurement)
-            if not self._armed:
-                self._ref = self._ref_at_measurement()
-                self._spool = 0.0
-            elif self._blind is not None:
-                open_loop = self._blind_tick(t, measurement)
-            else:
-                self._armed_tick(t)
-        finally:
-            self._tick_fin = None
-        self._open_loop = open_loop
-        fs = self._fs
-        if fs._announce:  # the monitor's queue; announcements are rare: no drain() call (and
-            for text, sev in fs.drain():  # no new list) on a quiet tick
-                self._events.append(Event(t, text, sev))
-        events, self._events = self._events, []
-        reached, self._reached = self._reached, []
-        armed = self._armed
-        reset = ((self._ground is not Ground.AIRBORNE or not armed or self._reset_once)
-                 and meas_ok and self._blind is None)
-        self._reset_once = False
-        # positional: (reference, armed, motors_on, spool, reset_controller, mode, events,
-        # reached, open_loop, landed)
-        landed = not armed or self._ground is Ground.IDLE or self._ground is Ground.SPOOLDOWN
-        return Setpoint(self._ref, armed, armed, self._spool, reset, self._mode, events, reached,
-                        open_loop, landed)
+        c = self._core
+        flying_it = c.mode == FlightMode.MISSION and c.airborne
+        ok, result, reason = c.modes.mission.accept(list(items))
+        if ok and flying_it:
+            c.start_hold(FlightMode.HOLD)
+        return result, reason
 
-    def _fly_tick(self, t: float) -> None:
-        # lift-off climb: landed state TAKEOFF until it is done
-        if self._climbing and self._phase is Phase.CLIMB and self._traj is not None and self._traj.done(t):
-            self._climbing = False
-            if self._mode is FlightMode.TAKEOFF:
-                self._event("Take-off complete")
-                self._start_hold(FlightMode.HOLD)
-                return
-            if self._mode is FlightMode.MISSION:
-                self._mission_liftoff_done()
-                return
-        elif self._climbing and self._phase is not Phase.CLIMB:
-            self._climbing = False
-        mode = self._mode
-        if mode is FlightMode.TAKEOFF and self._phase is Phase.CLIMB and self._traj is not None \
-                and self._traj.done(t):
-            self._event("Take-off complete")
-            self._start_hold(FlightMode.HOLD)
-        elif mode is FlightMode.MISSION and not self._mission_paused:
-            self._mission_tick()
-        elif mode is FlightMode.RETURN:
-            self._rtl_tick()
-        elif mode is FlightMode.ORBIT and self._traj is not None and self._traj.done(t):
-            self._event("Orbit complete")  # a finite orbit (DO_ORBIT param4 > 0) swept
-            self._start_hold(FlightMode.HOLD)
-        # Offboard: the filter steps in _armed_tick; a stale stream is the offboard-loss row
-        if self._mode is FlightMode.MISSION and self._phase in (
-            Phase.RTL_CLIMB, Phase.RTL_CRUISE, Phase.RTL_DELAY
-        ):
-            self._rtl_tick()
+    def start_mission(self) -> CommandResult:
+        """Fly the mission from its current item (from the start if it had finished)."""
+        c = self._core
+        mm = c.modes.mission
+        if not mm.plan.items:
+            return CommandResult.denied("Mission denied: no mission")
+        refused = c.blind_refusal("Mission")
+        if refused is not None:
+            return refused
+        resuming = mm.prepare_start()
+        c.set_mode(FlightMode.MISSION)
+        if c.airborne:
+            mm.next_item(c.t, c.ref, resume=resuming)
+        else:
+            c.on_ground_armed()
+        return CommandResult.ok()
+
+    def pause(self) -> CommandResult:
+        """Pause a mission (Hold where it is); `resume` continues the current item."""
+        if self._core.mode != FlightMode.MISSION:
+            return CommandResult.rejected("pause rejected: no mission running")
+        return self.hold()
+
+    def resume(self) -> CommandResult:
+        if not self._core.modes.mission.paused:
+            return CommandResult.rejected("resume rejected: no paused mission")
+        return self.start_mission()
+
+    def set_current_item(self, seq: int) -> CommandResult:
+        """Jump to item `seq` (MISSION_SET_CURRENT); flown at once when in Mission mode."""
+        c = self._core
+        mm = c.modes.mission
+        n = len(mm.plan)
+        if not (0 <= seq < n):
+            return CommandResult.denied(f"item {seq} not in [0, {n - 1}]")
+        mm.set_current(seq)
+        c.event(f"Mission current item {seq}")
+        if c.mode == FlightMode.MISSION and c.airborne:
+            mm.next_item(c.t, c.ref)
+        return CommandResult.ok()
+
+    # ---- failsafes and the geofence -----------------------------------------------------------
+    def gcs_heartbeat(self, t: float | None = None) -> None:
+        """A ground station's HEARTBEAT arrived (the MAVLink layer calls this for MAV_TYPE_GCS
+        senders). `t` is on the commander's clock (simulator time); None = the last tick's time.
+        The GCS-loss row counts from the first one (no GCS ever seen: no GCS failsafe)."""
+        self._core.supervisor.gcs_heartbeat(self._core.t if t is None else float(t))
+
+    def attach_estimator(self, status: object) -> None:
+        """The estimator's `EstimatorStatus` (autopilot.estimation): arming reads whether it is
+        ready, the gps_loss / est_fault rows whether it dead-reckons or diverged."""
+        self._core.supervisor.attach_estimator(status)
+
+    def set_fence(self, items: list[MissionItem]) -> tuple[int, str]:
+        """Validate and accept fence items (mission_type FENCE), replacing the old fence, or
+        refuse them whole: returns (MAV_MISSION_RESULT, reason). An empty list clears it."""
+        c = self._core
+        return c.supervisor.set_fence(items, c.origin, c.fs_host)
+
+    def fence_limits(self) -> FenceLimits:
+        return self._core.supervisor.fence_limits()
+
+    def target_violation(self, x: float, y: float, z: float) -> str | None:
+        """Why a target (local NWU; NaN = that part unknown, not checked) is outside the
+        geofence or its limits around home, or None if it is allowed."""
+        return self._core.target_violation(x, y, z)
+
+    # ---- arming and home (arming.py) -------------------------------------------------------
+    def arming_refusals(self) -> list[str]:
+        """Reasons arming would be refused now (empty: ready to arm): arming.ARMING_CHECKS."""
+        return arming.refusals(self._core)
+
+    def arm(self, force: bool = False) -> CommandResult:
+        """Arm the motors (idle). Refused with the reasons unless `force`; a forced arming in
+        the air flies on from where the vehicle is."""
+        return arming.arm(self._core, force)
+
+    def disarm(self, force: bool = False) -> CommandResult:
+        """Disarm; refused in the air unless `force` (which stops the motors: the vehicle falls)."""
+        return arming.disarm(self._core, force)
+
+    def set_home(self, lat: float | None = None, lon: float | None = None,
+                 alt_amsl: float | None = None) -> CommandResult:
+        """Set home: at the current position (no arguments, or all NaN) or at lat/lon/alt."""
+        return arming.set_home(self._core, lat, lon, alt_amsl)
+
+    def set_home_local(self, pos: Vec3) -> CommandResult:
+        return arming.set_home_local(self._core, pos)

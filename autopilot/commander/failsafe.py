@@ -266,6 +266,10 @@ class FailsafeMonitor:
         act = int(self.params.get(spec.action_param)) if spec.action_param else int(Action.WARN)
         return Due(key, act, st.detail or detail)
 
+    def set_terminated(self, terminated: bool) -> None:
+        """A Terminate was applied (True), or the vehicle was armed again after one (False)."""
+        self.terminated = terminated
+
     def mark_acted(self, key: str, t: float, action: float) -> None:
         st = self.state[key]
         st.acted = True

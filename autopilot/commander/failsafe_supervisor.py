@@ -212,7 +212,7 @@ class FailsafeSupervisor:
         armed = s.armed
         after = host.apply(FailsafeAction(due.key, due.action, due.detail, legacy, force))
         if due.action == Action.TERMINATE and armed:
-            self.monitor.terminated = True  # HEARTBEAT MAV_STATE_FLIGHT_TERMINATION until a restart
+            self.monitor.set_terminated(True)  # HEARTBEAT MAV_STATE_FLIGHT_TERMINATION until a restart
             title = SPECS[due.key].title
             self.terminated_by = f"{title}: {due.detail}" if due.detail else title
         return after
@@ -403,7 +403,7 @@ class FailsafeSupervisor:
         fd = fs.attitude
         t = s.t
         if fs.terminated and s.armed:  # armed again after a termination
-            fs.terminated = False
+            fs.set_terminated(False)
         e = s.meas.euler
         failed = fd.update(t, e[0], e[1], s.flying)
         if failed or fs.state["attitude"].active:

@@ -1,4 +1,5 @@
-"""Ground phases: arming on the ground, spool-up, lift-off, touchdown, spool-down, auto-disarm.
+"""Ground phases: armed or not, idle on the ground, spool-up, lift-off, touchdown, spool-down,
+auto-disarm, and the land detector.
 
 Why: the paper's controller must not run against the ground, and motors should spin up visibly
 before lift-off:
@@ -7,150 +8,150 @@ before lift-off:
     IDLE ──take-off / mission / offboard──▶ SPOOLUP (spool 0→1 over COM_SPOOLUP_T, still reset)
     SPOOLUP ──▶ AIRBORNE (modes fly; landed state TAKEOFF until the lift-off climb is done)
     AIRBORNE ──land detector──▶ SPOOLDOWN (spool 1→0, reset) ──▶ IDLE ──COM_DISARM_LAND──▶ disarmed
+
+`GroundPhases` owns these fields; the commander calls its methods and applies what `step`
+returns (a disarm, a lift-off).
 """
 
 from __future__ import annotations
 
 import logging
 import math
+from enum import Enum, IntEnum
 
-from .arming import Arming
-from .common import M, finite3
-from .modes import FlightMode, LandedState
-from .state import Ground, Phase
+from autopilot.params import ParamRegistry
+from autopilot.sensors import SensorInput
+
+from .common import Vec3, finite3
+from .land_detector import LandDetector, LandDetectorConfig
 
 log = logging.getLogger(__name__)
 
+_TICK_PARAMS = ("COM_SPOOLUP_T", "COM_DISARM_LAND", "COM_DISARM_PRFLT")
 
-class GroundPhases(Arming):
-    """The ground phases (a part of the commander's chain: state.py)."""
+
+class Ground(Enum):
+    IDLE = "idle"
+    SPOOLUP = "spool-up"
+    AIRBORNE = "airborne"
+    SPOOLDOWN = "spool-down"
+
+
+class GroundStep(IntEnum):
+    """What one ground tick asks of the commander."""
+
+    ON_GROUND = 0  # idle, spooling: nothing to fly
+    DISARM = 1  # the auto-disarm timer ran out (`disarm_reason`)
+    LIFTOFF = 2  # the spool-up ended: the mode takes over
+
+
+class GroundPhases:
+    """See the module docstring."""
+
+    def __init__(self, params: ParamRegistry) -> None:
+        self.params = params
+        self.armed = False
+        self.state = Ground.IDLE
+        self.spool = 0.0
+        self._spool_t0 = 0.0
+        self.liftoff_z = 0.0  # the lift-off climb's height (NaN: none, the mode flies at once)
+        self.climbing = False  # lift-off climb in progress (landed state TAKEOFF)
+        self.flown = False  # took off since arming (for the auto-disarm timers)
+        self._since = 0.0  # on the ground since (auto-disarm)
+        self.disarm_reason = ""
+        self.detector = LandDetector()
+        self._p: dict[str, float] = {}
+        self._refresh()
+        params.on_change(None, lambda *_: self._refresh())
+
+    def _refresh(self) -> None:
+        g = self.params.get_float
+        self.detector.configure(LandDetectorConfig(
+            g("LND_VZ_MAX"), g("LND_VXY_MAX"), g("LND_THR_FRAC"), g("LND_ALT_MAX"), g("LND_TRIG_T")
+        ))
+        self._p = {n: g(n) for n in _TICK_PARAMS}
 
     @property
-    def landed_state(self) -> LandedState:
-        if not self._armed or self._ground in (Ground.IDLE, Ground.SPOOLDOWN):
-            return LandedState.ON_GROUND
-        if self._ground == Ground.SPOOLUP or self._climbing:
-            return LandedState.TAKEOFF
-        if self._phase == Phase.LANDING:
-            return LandedState.LANDING
-        return LandedState.IN_AIR
+    def airborne(self) -> bool:
+        return self.armed and self.state == Ground.AIRBORNE
 
-    def _on_ground_armed(self) -> None:
-        """Armed on the ground in a mode that wants to fly: start the spool-up."""
-        if not self._armed or self._ground != Ground.IDLE:
-            return
-        if self._mode == FlightMode.TAKEOFF:
-            self._begin_liftoff(self._liftoff_z_for(self._pending_alt))
-        elif self._mode == FlightMode.MISSION and self._plan.items and not self._plan.finished:
-            idx = self._peek_mission_nav()
-            if idx is None:
-                return
-            it = self._plan.items[idx]
-            if it.command == M.MAV_CMD_NAV_TAKEOFF:
-                self._begin_liftoff(self._mission_z(it))
-            elif it.command in (M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_RETURN_TO_LAUNCH):
-                return
-            else:
-                self._begin_liftoff(self._liftoff_z_for(None))
-        elif self._mode == FlightMode.OFFBOARD:
-            self._begin_liftoff(None)
+    # ---- transitions the commander asks for ------------------------------------------------
+    def arm(self, t: float, in_air: bool) -> None:
+        """Armed: idle on the ground, or (a forced arming in the air) flying from here."""
+        self.armed = True
+        self._since = t
+        self.flown = in_air
+        self.state = Ground.AIRBORNE if in_air else Ground.IDLE
+        self.spool = 1.0 if in_air else 0.0
 
-    def _liftoff_z_for(self, alt_rel: float | None) -> float:
-        alt = self.params.get_float("MIS_TAKEOFF_ALT") if alt_rel is None else alt_rel
-        hz = self._home[2] if self._home is not None else (self._meas.pos[2] if self._meas else 0.0)
-        return hz + alt
+    def disarm(self) -> None:
+        self.armed = False
+        self.state = Ground.IDLE
+        self.spool = 0.0
+        self.climbing = False
 
-    def _begin_liftoff(self, z_target: float | None) -> None:
+    def begin_liftoff(self, t: float, z_target: float | None) -> None:
         """Spool up, then climb to z_target (None: no climb, the mode takes over)."""
-        self._ground = Ground.SPOOLUP
-        self._spool_t0 = self._t
-        self._liftoff_z = math.nan if z_target is None else z_target
-        self._climbing = True
-        self._event("Spooling up")
-
-    def _armed_tick(self, t: float) -> None:
-        if self._ground is not Ground.AIRBORNE:  # idle, spool-up, spool-down (an airborne tick skips these)
-            p = self._fsp
-            T_spool = p["COM_SPOOLUP_T"]
-            if self._ground == Ground.IDLE:
-                self._ref = self._ref_at_measurement()
-                self._spool = 0.0
-                limit = p["COM_DISARM_LAND"] if self._flown else p["COM_DISARM_PRFLT"]
-                if limit >= 0.0 and t - self._ground_since >= limit:
-                    self._disarm("Disarmed: " + ("landed" if self._flown else "no take-off") + f" for {limit:g} s")
-                return
-            if self._ground == Ground.SPOOLUP:
-                self._ref = self._ref_at_measurement()
-                self._spool = min(1.0, (t - self._spool_t0) / T_spool)
-                if self._spool >= 1.0:
-                    self._ground = Ground.AIRBORNE
-                    self._flown = True
-                    self._event("Lift-off")
-                    self._after_spoolup()
-                    if self._ground != Ground.AIRBORNE:
-                        return
-                else:
-                    return
-            if self._ground == Ground.SPOOLDOWN:
-                self._ref = self._ref_at_measurement()
-                self._spool = max(0.0, 1.0 - (t - self._spool_t0) / T_spool)
-                if self._spool <= 0.0:
-                    self._ground = Ground.IDLE
-                    self._ground_since = self._spool_t0
-                return
-        # ---- airborne ----
-        self._spool = 1.0
-        self._fly_tick(t)
-        if self._mode is FlightMode.OFFBOARD:
-            self._ref = self._ofb.step(t)
-        elif self._traj is not None:
-            self._ref = self._traj.sample(t)
-        self._touchdown_check(t)
-
-    def _after_spoolup(self) -> None:
-        if self._mode == FlightMode.OFFBOARD:
-            self._climbing = False
-            self._ofb.reset(self._t, self._ref)
-            if self._ofb_target is not None:
-                self._ofb.set_target(self._ofb_target, self._ofb_t)
-            return
-        if self._mode not in (FlightMode.TAKEOFF, FlightMode.MISSION):
-            # the mode changed during the spool-up (Hold, Land, ...): do not take off
-            self._event("Take-off aborted")
-            self._climbing = False
-            self._ground = Ground.SPOOLDOWN
-            self._spool_t0 = self._t
-            return
-        z = self._liftoff_z
-        if not math.isfinite(z):
-            z = self._liftoff_z_for(None)
-        cur = self._ref.pos
-        self._fly_to((cur[0], cur[1], z), None, Phase.CLIMB)
-        self._climbing = True
-
-    def _touchdown_check(self, t: float) -> None:
-        m = self._meas
-        if m is None or not (self._tick_fin or (finite3(m.pos) and finite3(m.vel))):
-            return
-        if self._climbing:
-            self._detector.reset()
-            return
-        home = self._home  # the height above home of self._height(), inlined (every tick)
-        alt_rel = m.pos[2] - (home[2] if home is not None else 0.0)
-        landed = self._detector.update(t, alt_rel, m.vel, self._thrust, self.hover_thrust, m.rates,
-                                       self._ref.vel[2])
-        if not landed:
-            return
-        self._event("Landed")
-        if self._mode == FlightMode.MISSION and self._plan.items and not self._plan.finished:
-            it = self._plan.items[self._plan.current]
-            if it.command in (M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_RETURN_TO_LAUNCH):
-                self._reached_item(it.seq)
-            self._plan.finished = True
-            self._event("Mission finished")
-        self._ground = Ground.SPOOLDOWN
+        self.state = Ground.SPOOLUP
         self._spool_t0 = t
-        self._traj = None
-        self._phase = Phase.NONE
-        self._ref = self._ref_at_measurement()
-        self._detector.reset()
+        self.liftoff_z = math.nan if z_target is None else z_target
+        self.climbing = True
+
+    def set_climbing(self, climbing: bool) -> None:
+        self.climbing = climbing
+
+    def abort_liftoff(self, t: float) -> None:
+        """The mode changed during the spool-up (Hold, Land, ...): do not take off."""
+        self.climbing = False
+        self.state = Ground.SPOOLDOWN
+        self._spool_t0 = t
+
+    def landed_here(self, t: float) -> None:
+        """Land asked for on the ground: "landed", COM_DISARM_LAND applies from now."""
+        self.flown = True
+        self._since = t
+
+    def touchdown(self, t: float) -> None:
+        self.state = Ground.SPOOLDOWN
+        self._spool_t0 = t
+        self.detector.reset()
+
+    def full_spool(self) -> None:
+        self.spool = 1.0
+
+    # ---- the tick -------------------------------------------------------------------------
+    def step(self, t: float) -> GroundStep:
+        """One tick on the ground (not AIRBORNE): the spool ramps and the auto-disarm timer."""
+        p = self._p
+        T_spool = p["COM_SPOOLUP_T"]
+        if self.state == Ground.IDLE:
+            self.spool = 0.0
+            limit = p["COM_DISARM_LAND"] if self.flown else p["COM_DISARM_PRFLT"]
+            if limit >= 0.0 and t - self._since >= limit:
+                self.disarm_reason = "Disarmed: " + ("landed" if self.flown else "no take-off") + f" for {limit:g} s"
+                return GroundStep.DISARM
+            return GroundStep.ON_GROUND
+        if self.state == Ground.SPOOLUP:
+            self.spool = min(1.0, (t - self._spool_t0) / T_spool)
+            if self.spool >= 1.0:
+                self.state = Ground.AIRBORNE
+                self.flown = True
+                return GroundStep.LIFTOFF
+            return GroundStep.ON_GROUND
+        if self.state == Ground.SPOOLDOWN:
+            self.spool = max(0.0, 1.0 - (t - self._spool_t0) / T_spool)
+            if self.spool <= 0.0:
+                self.state = Ground.IDLE
+                self._since = self._spool_t0
+        return GroundStep.ON_GROUND
+
+    def touchdown_check(self, t: float, m: SensorInput | None, tick_fin: bool | None, home: Vec3 | None,
+                        thrust: float, hover_thrust: float, ref_vz: float) -> bool:
+        """The land detector, airborne: True on the tick it decides the vehicle landed."""
+        if m is None or not (tick_fin or (finite3(m.pos) and finite3(m.vel))):
+            return False
+        if self.climbing:
+            self.detector.reset()
+            return False
+        alt_rel = m.pos[2] - (home[2] if home is not None else 0.0)
+        return self.detector.update(t, alt_rel, m.vel, thrust, hover_thrust, m.rates, ref_vz)

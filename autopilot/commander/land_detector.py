@@ -48,6 +48,10 @@ class LandDetector:
         self.maybe_landed = False
         self.landed = False
 
+    def configure(self, cfg: LandDetectorConfig) -> None:
+        """New thresholds (the LND_* parameters changed)."""
+        self.cfg = cfg
+
     def reset(self) -> None:
         self._contact_since = self._still_since = math.nan
         self.ground_contact = self.maybe_landed = self.landed = False

@@ -154,9 +154,10 @@ class Mode:
         """The spool-up ended in this mode (`z`: the lift-off height asked for)."""
         return Liftoff.ABORT
 
-    def speed_changed(self, t: float, ref: Reference) -> None:
-        """A new speed setting: re-plan a go-to in progress so it applies now."""
-        if self.phase in (Phase.GOTO, Phase.RTL_CRUISE) and self.target is not None:
+    def speed_changed(self, t: float, ref: Reference, horizontal: bool) -> None:
+        """A new speed setting (`horizontal`: the horizontal one): re-plan a go-to in progress
+        so it applies now."""
+        if self.host.airborne and self.phase in (Phase.GOTO, Phase.RTL_CRUISE) and self.target is not None:
             self.traj = plan_goto(t, ref, self.target, self.yaw_target, self.host.limits())
 
     def touched_down(self) -> None:

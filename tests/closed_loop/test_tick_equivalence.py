@@ -17,9 +17,9 @@ from support.flight import Flight
 
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander import FlightMode
+from autopilot.commander.common import finite3 as _finite3
+from autopilot.commander.common import meas_finite as _meas_finite
 from autopilot.commander.modes import custom_mode
-from autopilot.commander.state import finite3 as _finite3
-from autopilot.commander.state import meas_finite as _meas_finite
 from autopilot.control import AirframeModel, Mixer, control_tick, make_controller
 from autopilot.control.observers import FTDO, sig
 from autopilot.control.types import Measurement, Reference

@@ -193,7 +193,7 @@ def test_command_checks():
     r = c.set_mode(FlightMode.OFFBOARD)
     assert not r.accepted and "setpoints" in r.reason
     # above the maximum is clamped (with a warning), as PX4 does; below 0.05 m/s is refused
-    assert c.set_speed(100.0).accepted and c._speed_xy == c.params.get_float("MPC_XY_VEL_MAX")
+    assert c.set_speed(100.0).accepted and c.core.speeds.xy == c.params.get_float("MPC_XY_VEL_MAX")
     assert any("above the maximum" in e.text for e in c.pending_events)
     assert not c.set_speed(0.0).accepted and not c.set_speed(1.0, 7).accepted
     assert c.set_speed(-2.0).accepted  # back to the default
