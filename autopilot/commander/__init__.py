@@ -1,6 +1,10 @@
-"""Commander: flight modes, arming, take-off/landing, Return, missions, offboard (`commander.py`
-over its parts: `ground`, `tasks`, `mission_runner`, `arming`, `failsafe_checks`, sharing
-`state`), with PX4-compatible mode identities in `modes.py`.
+"""Commander: flight modes, arming, take-off/landing, Return, missions, offboard, failsafes.
+
+`Commander` (commander.py) is the command interface over `CommanderCore` (core.py: the tick)
+and its parts, each owning its fields: `GroundPhases` (ground.py), `FailsafeSupervisor`
+(failsafe_supervisor.py), one `Mode` object per flight mode (mode_registry.py), the arming
+checks (arming.py), home and the speed settings (settings.py); PX4-compatible mode identities
+in `modes.py`. docs/architecture.md "Commander and guidance".
 
 The internal command interface the MAVLink services call is the public methods of `Commander`.
 """
