@@ -295,7 +295,8 @@ class CommanderCore:
             if not gr.airborne:  # the mode did not take off (the spool-up was aborted)
                 return
         # ---- airborne ----
-        gr.full_spool()
+        if gr.spool != 1.0:
+            gr.full_spool()
         mode = self.active
         traj = mode.traj
         climb_done = False
@@ -307,10 +308,11 @@ class CommanderCore:
             else:
                 gr.set_climbing(False)
         ref = mode.update(ModeTick(t, m, self.ref, climb_done))
-        nxt = mode.take_handover()
-        if nxt is not None:
-            self.start_hold(nxt)
-            ref = self.active.reference(t)
+        if mode.handover is not None:  # (read first: a call less on the usual tick)
+            nxt = mode.take_handover()
+            if nxt is not None:
+                self.start_hold(nxt)
+                ref = self.active.reference(t)
         if ref is not None:
             self.ref = ref
         if gr.touchdown_check(t, m, self._tick_fin, self.home_state.pos, self._thrust, self.hover_thrust,
