@@ -53,6 +53,8 @@ COMPILED = [
     "simlink/measurement.py",
     "simlink/actuation.py",
     "simlink/channels.py",
+    "simlink/geodesy.py",
+    "simlink/modes.py",
     "autopilot/stages.py",
     "autopilot/loop.py",
     "autopilot/sim_client.py",

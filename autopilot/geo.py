@@ -1,127 +1,21 @@
-"""Global (WGS84 latitude, longitude, altitude) ↔ local NWU around a geodetic origin.
-
-Method: the exact local tangent plane (ENU) of the WGS84 ellipsoid at the origin, through ECEF,
-then re-labelled to the project's internal NWU frame (x north, y west, z up). It is exact, not a
-flat-earth approximation: a round trip global → local → global returns the input to well below a
-millimetre anywhere within tens of kilometres (tested). What it means physically: the local frame
-is a flat plane touching the ellipsoid at the origin, like the simulator's flat world, so a point
-at constant altitude d metres away lies d²/(2R) below the plane's z (0.8 mm at 100 m, 7.8 cm at
-1 km). Altitudes are treated as WGS84 ellipsoidal heights; no geoid model is applied, so "AMSL"
-on MAVLink means height above the ellipsoid in this SITL (it is consistent in both directions).
-
-Not a hot path (telemetry and mission upload rates), but written with the math module only.
-"""
+"""Global ↔ local NWU for the autopilot: the contract's (`simlink.geo`, `simlink.geodesy`), which
+the simulator's GPS and the ground station use too (docs/frames.md); named here for the
+onboard modules."""
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from simlink.geo import GeoOrigin, nwu_to_ned
+from simlink.geodesy import (
+           DEG_E7,
+           E2,
+           A,
+           B,
+           F,
+           deg_e7,
+           ecef_to_geodetic,
+           from_deg_e7,
+           geodetic_to_ecef,
+)
 
-Vec3 = tuple[float, float, float]
-
-# WGS84
-A = 6378137.0
-F = 1.0 / 298.257223563
-E2 = F * (2.0 - F)  # first eccentricity squared
-B = A * (1.0 - F)
-
-DEG_E7 = 1e7
-
-
-def deg_e7(deg: float) -> int:
-    """Degrees → MAVLink integer degE7."""
-    return int(round(deg * DEG_E7))
-
-
-def from_deg_e7(value: int | float) -> float:
-    return float(value) / DEG_E7
-
-
-def geodetic_to_ecef(lat_deg: float, lon_deg: float, h: float) -> Vec3:
-    lat = math.radians(lat_deg)
-    lon = math.radians(lon_deg)
-    sl, cl = math.sin(lat), math.cos(lat)
-    n = A / math.sqrt(1.0 - E2 * sl * sl)  # prime-vertical radius of curvature
-    return ((n + h) * cl * math.cos(lon), (n + h) * cl * math.sin(lon), (n * (1.0 - E2) + h) * sl)
-
-
-def ecef_to_geodetic(x: float, y: float, z: float) -> Vec3:
-    """ECEF → (lat°, lon°, h) by the classic fixed-point iteration on latitude.
-
-    Each pass shrinks the error by about e² ≈ 0.0067, so near the surface it reaches 1e-13 rad
-    (sub-micrometre) within 6 passes.
-    """
-    lon = math.atan2(y, x)
-    p = math.hypot(x, y)
-    lat = math.atan2(z, p * (1.0 - E2))
-    h = 0.0
-    for _ in range(10):
-        sl = math.sin(lat)
-        n = A / math.sqrt(1.0 - E2 * sl * sl)
-        cl = math.cos(lat)
-        h = p / cl - n if abs(cl) > 1e-9 else abs(z) - B
-        lat_new = math.atan2(z, p * (1.0 - E2 * n / (n + h)))
-        done = abs(lat_new - lat) < 1e-14
-        lat = lat_new
-        if done:
-            break
-    return (math.degrees(lat), math.degrees(lon), h)
-
-
-@dataclass(frozen=True)
-class GeoOrigin:
-    """The geodetic point where the local frame's origin (0, 0, 0) sits; altitude in metres."""
-
-    lat: float  # [deg]
-    lon: float  # [deg]
-    alt: float  # [m], ellipsoidal (used as AMSL in this SITL)
-    _ecef: Vec3 = field(init=False, repr=False, compare=False)
-    _rot: tuple[float, ...] = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        for key, val, lo, hi in (("lat", self.lat, -90.0, 90.0), ("lon", self.lon, -180.0, 180.0)):
-            if not (math.isfinite(val) and lo <= val <= hi):
-                raise ValueError(f"geodetic origin {key}={val!r} out of range [{lo}, {hi}] deg")
-        if not math.isfinite(self.alt):
-            raise ValueError(f"geodetic origin alt={self.alt!r} is not finite")
-        object.__setattr__(self, "_ecef", geodetic_to_ecef(self.lat, self.lon, self.alt))
-        la, lo_ = math.radians(self.lat), math.radians(self.lon)
-        sl, cl, so, co = math.sin(la), math.cos(la), math.sin(lo_), math.cos(lo_)
-        # Rows: east, north, up unit vectors in ECEF.
-        object.__setattr__(
-            self, "_rot", (-so, co, 0.0, -sl * co, -sl * so, cl, cl * co, cl * so, sl)
-        )
-
-    # ---- global → local ---------------------------------------------------------------------
-    def to_local(self, lat: float, lon: float, alt: float) -> Vec3:
-        """(lat°, lon°, alt m) → local NWU (x north, y west, z up) [m]."""
-        x, y, z = geodetic_to_ecef(lat, lon, alt)
-        dx, dy, dz = x - self._ecef[0], y - self._ecef[1], z - self._ecef[2]
-        r = self._rot
-        e = r[0] * dx + r[1] * dy + r[2] * dz
-        n = r[3] * dx + r[4] * dy + r[5] * dz
-        u = r[6] * dx + r[7] * dy + r[8] * dz
-        return (n, -e, u)
-
-    def to_local_ned(self, lat: float, lon: float, alt: float) -> Vec3:
-        n, w, u = self.to_local(lat, lon, alt)
-        return (n, -w, -u)
-
-    # ---- local → global ---------------------------------------------------------------------
-    def to_global(self, x: float, y: float, z: float) -> Vec3:
-        """Local NWU [m] → (lat°, lon°, alt m)."""
-        e, n, u = -y, x, z
-        r = self._rot
-        # ECEF offset = Rᵀ (e, n, u)
-        dx = r[0] * e + r[3] * n + r[6] * u
-        dy = r[1] * e + r[4] * n + r[7] * u
-        dz = r[2] * e + r[5] * n + r[8] * u
-        return ecef_to_geodetic(self._ecef[0] + dx, self._ecef[1] + dy, self._ecef[2] + dz)
-
-    def ned_to_global(self, north: float, east: float, down: float) -> Vec3:
-        return self.to_global(north, -east, -down)
-
-
-def nwu_to_ned(p: Vec3) -> Vec3:
-    """Local NWU ↔ NED (the same flip both ways; see simlink.frames)."""
-    return (p[0], -p[1], -p[2])
+__all__ = ["A", "B", "DEG_E7", "E2", "F", "GeoOrigin", "deg_e7", "ecef_to_geodetic", "from_deg_e7",
+           "geodetic_to_ecef", "nwu_to_ned"]

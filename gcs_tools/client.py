@@ -35,8 +35,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import development as mavlink  # noqa: E402
 
-from autopilot.commander.modes import MODE_IDS, FlightMode, mode_from_custom, mode_from_name  # noqa: E402
-from autopilot.geo import GeoOrigin  # noqa: E402
+from simlink.geo import GeoOrigin  # noqa: E402
+from simlink.modes import MODE_IDS, FlightMode, mode_from_custom, mode_from_name  # noqa: E402
 
 log = logging.getLogger(__name__)
 M = mavlink

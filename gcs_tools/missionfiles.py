@@ -483,7 +483,7 @@ def is_global(w: WireItem) -> bool:
 def to_global(mf: MissionFile, home: tuple[float, float, float]) -> MissionFile:
     """The same mission with every local (LOCAL_NED) item placed around `home` (lat, lon, alt
     AMSL) in GLOBAL_RELATIVE_ALT_INT: what QGroundControl and Mission Planner can display."""
-    from autopilot.geo import GeoOrigin
+    from simlink.geo import GeoOrigin
 
     org = GeoOrigin(*home)
     out = MissionFile(fence=list(mf.fence), rally=list(mf.rally), home=home, path=mf.path)

@@ -14,6 +14,10 @@ FAILURE_COMMAND = 31011  # MAV_CMD_USER_2
 (CLEAR, ROTOR_EFFICIENCY, SERVO_STUCK, SERVO_SLOW, MEAS_DROPOUT, MEAS_FROZEN, MEAS_BIAS, MEAS_NOISE,
  GPS_LOSS, GPS_DEGRADE, SENSOR_FAULT) = range(11)
 
+#: param1 → the simulator's failure type name (index 0 is the clear command)
+TYPE_OF_KIND = ("clear", "rotor_efficiency", "servo_stuck", "servo_slow", "meas_dropout",
+                "meas_frozen", "meas_bias", "meas_noise", "gps_loss", "gps_degrade", "sensor_fault")
+
 # SENSOR_FAULT's param2 (the sensor) and param3 (the mode); a clear of type SENSOR_FAULT takes
 # the sensor in param4 (NaN: every sensor fault)
 SENSORS = ("accel", "gyro", "mag", "baro", "battery", "gps")  # param2 = 1..6

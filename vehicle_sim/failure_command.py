@@ -58,15 +58,13 @@ from simlink.failure_link import (
     SENSORS,
     SERVO_SLOW,
     SERVO_STUCK,
+    TYPE_OF_KIND,
 )
 from simlink.frames import vec_flip
 from vehicle_sim.schema import ConfigError
 
 log = logging.getLogger(__name__)
 
-#: param1 → `vehicle_sim.failures` type (index 0 is the clear command)
-TYPE_OF_KIND = ("clear", "rotor_efficiency", "servo_stuck", "servo_slow", "meas_dropout",
-                "meas_frozen", "meas_bias", "meas_noise", "gps_loss", "gps_degrade", "sensor_fault")
 CHANNELS = ("pos", "vel", "euler", "rates")  # param2 = 1..4 for bias / noise
 AXES = ("both", "cx", "cy")  # param2 = 0 (or NaN), 1, 2 for the servo failures
 BIAS_LIMIT = 1e3

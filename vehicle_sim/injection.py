@@ -40,6 +40,21 @@ import math
 from pymavlink.dialects.v20 import common as mavlink
 
 from simlink.frames import vec_flip
+from simlink.injection import (  # the command's encoding: the contract's (ground stations send it)
+    CMD_DISTURB,
+    CMD_FAILURE,
+    FORCE_SINE,
+    FORCE_STEP,
+    GUST,
+    KIND_NAMES,
+    OFF,
+    PAPER_FORCE,
+    PAPER_MOMENT,
+    SIM_COMPID,
+    TORQUE_SINE,
+    TORQUE_STEP,
+    WIND,
+)
 from vehicle_sim.disturbances import INF, Disturbances, Element, Gust, PaperProfile, Until, Window
 from vehicle_sim.failure_command import TYPE_OF_KIND, FailureCommand, FailureRefused
 from vehicle_sim.rng import NormalStream
@@ -47,12 +62,6 @@ from vehicle_sim.rng import NormalStream
 log = logging.getLogger(__name__)
 M = mavlink
 
-CMD_DISTURB = M.MAV_CMD_USER_1  # 31010
-CMD_FAILURE = M.MAV_CMD_USER_2  # 31011, vehicle_sim.failure_command
-SIM_COMPID = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
-OFF, FORCE_STEP, TORQUE_STEP, FORCE_SINE, TORQUE_SINE, WIND, GUST, PAPER_FORCE, PAPER_MOMENT = range(9)
-KIND_NAMES = ("off", "force step", "torque step", "force sine", "torque sine", "wind", "gust",
-              "paper force", "paper moment")
 LIMIT = 1e3  # |vector component| bound, as in the scenario schedule
 PAPER_FORCE_STAGGER = (0.0, 20.0, 30.0)  # onsets 10/30/40 s relative to the first (docs/model.md)
 

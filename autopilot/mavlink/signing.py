@@ -40,7 +40,6 @@ from __future__ import annotations
 import hashlib
 import hmac
 import logging
-import os
 import time
 from dataclasses import dataclass
 from enum import IntEnum
@@ -48,13 +47,24 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import development as mavlink
 
+from simlink.signing import (
+    EPOCH_S,
+    SigningError,
+    load_key_file,
+    now_timestamp,
+    parse_key,
+    sign_client,
+)
+
 from .storage import CorruptFile, load_sealed, quarantine, write_atomic
 
 log = logging.getLogger(__name__)
 M = mavlink
 
-#: 1 January 2015 00:00 UTC: the signing timestamp's epoch (units of 10 µs).
-EPOCH_S = 1420070400
+#: the key format and the client side are the contract's (`simlink.signing`), shared with the
+#: ground station; named here too for the services and tests that read them from this module
+__all__ = ["EPOCH_S", "SigningError", "load_key_file", "now_timestamp", "parse_key", "sign_client"]
+
 #: a new stream may start at most this far behind our timestamp (one minute, in 10 µs units)
 NEW_STREAM_WINDOW = 60 * 100_000
 #: a signed timestamp may be at most this far ahead of our clock (one minute, in 10 µs units)
@@ -88,10 +98,6 @@ UNSIGNED_COMMANDS = frozenset({
 })
 
 
-class SigningError(ValueError):
-    """A bad key file (names the file and what is wrong)."""
-
-
 class Auth(IntEnum):
     """What a received frame's signature says."""
 
@@ -100,45 +106,6 @@ class Auth(IntEnum):
     BAD_SIGNATURE = 2  # signed with another key (or corrupted)
     REPLAY = 3  # valid signature, timestamp not newer than the stream's last
     FUTURE = 4  # valid signature, timestamp more than FUTURE_WINDOW ahead of our clock
-
-
-def now_timestamp(wall: float | None = None) -> int:
-    """The signing clock: 10 µs units since 2015-01-01 UTC."""
-    return int(((time.time() if wall is None else wall) - EPOCH_S) * 100_000)
-
-
-def parse_key(text: str, source: str) -> bytes:
-    """64 hex digits → those 32 bytes; other non-empty text → SHA-256 of it (MAVProxy's way)."""
-    t = text.strip()
-    if not t:
-        raise SigningError(f"{source}: empty signing key")
-    if len(t) == 64:
-        try:
-            return bytes.fromhex(t)
-        except ValueError:
-            pass
-    return hashlib.sha256(t.encode("utf-8")).digest()
-
-
-def load_key_file(path: str | os.PathLike[str]) -> bytes:
-    """Read ``--signing-key FILE`` (see parse_key); SigningError naming the file on failure."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise SigningError(f"--signing-key {p}: cannot read: {getattr(e, 'strerror', None) or e}") from None
-    return parse_key(text, f"--signing-key {p}")
-
-
-def sign_client(mav: mavlink.MAVLink, key: bytes, link_id: int = 0) -> None:
-    """Make a ground station's pymavlink object sign everything it packs with ``key``. It
-    still accepts unsigned messages (a vehicle with signing off, a simulator component):
-    pymavlink would otherwise drop them once it holds a key."""
-    mav.signing.secret_key = key
-    mav.signing.sign_outgoing = True
-    mav.signing.link_id = link_id
-    mav.signing.timestamp = max(mav.signing.timestamp, now_timestamp())
-    mav.signing.allow_unsigned_callback = lambda _mav, _msgid: True
 
 
 @dataclass(slots=True)

@@ -46,7 +46,7 @@ def _print_json(obj) -> None:
 def _client(a: argparse.Namespace) -> VehicleClient:
     key = None
     if getattr(a, "signing_key", None):
-        from autopilot.mavlink.signing import SigningError, load_key_file, sign_client
+        from simlink.signing import SigningError, load_key_file, sign_client
 
         try:
             key = load_key_file(a.signing_key)

@@ -82,7 +82,7 @@ def failure_sends(a) -> list[tuple]:
 def _failure_selector(which: str | None) -> tuple[float, float]:
     """failure-off WHICH → (param2 number, param3 type): ``#N``/``N``/``TYPE#N`` one failure,
     a TYPE (CLI or simulator name) all of that type, nothing or ``all`` every failure."""
-    from vehicle_sim.failure_command import TYPE_OF_KIND
+    from simlink.failure_link import TYPE_OF_KIND
 
     nan = math.nan
     if which is None or which == "all":
@@ -101,7 +101,7 @@ def _failure_selector(which: str | None) -> tuple[float, float]:
 
 
 def cmd_disturb(a) -> int:
-    from vehicle_sim import injection as inj
+    from simlink import injection as inj
 
     nan = math.nan
     if a.kind in ("failure", "failure-off"):

@@ -6,12 +6,12 @@ import math
 import sys
 import time
 
-from autopilot.geo import GeoOrigin
 from gcs_tools.cli.common import CliError, _client, _fmt3
 from gcs_tools.cli.limits import check_altitude
 from gcs_tools.cli.waits import fresh_heartbeat, stalled, watch
 from gcs_tools.client import M as MAV
 from gcs_tools.client import mode_id
+from simlink.geo import GeoOrigin
 
 #: how long arm / takeoff wait for the vehicle's pre-arm checks before sending anyway [s]
 READY_TIMEOUT_S = 30.0
