@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from gcs_tools import missionfiles
 from gcs_tools.client import M as MAV
 from gcs_tools.client import VehicleClient
-from gcs_tools.trajectories import TrackingStats
+from gcs_tools.tracking import TrackingStats
 
 AIRBORNE_M = 0.3  # [m] above home: the flight summary's statistics start above this
 

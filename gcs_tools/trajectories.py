@@ -23,14 +23,10 @@ from typing import Protocol
 from autopilot.control.types import Reference
 from autopilot.guidance import Limits
 from gcs_tools.references import Curve, Phase, Table, Waypoints, Yaw
+from gcs_tools.tracking import TrackingStats, TrajectoryError
 from simlink.frames import vec_flip
 
 Vec3 = tuple[float, float, float]
-KINDS = ("circle", "figure8", "helix", "line", "csv")
-
-
-class TrajectoryError(ValueError):
-    """Bad trajectory options or file; str() names the option or file:line."""
 
 
 class _Sampled(Protocol):
@@ -178,33 +174,6 @@ def _unwrap(a: list[float]) -> list[float]:
         d = (v - out[-1] + math.pi) % (2.0 * math.pi) - math.pi
         out.append(out[-1] + d)
     return out
-
-
-@dataclass
-class TrackingStats:
-    """Tracking error of the vehicle against the streamed trajectory, per axis and 3-D."""
-
-    n: int = 0
-    sq: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    max3: float = 0.0
-
-    def add(self, pos: Vec3, ref: Vec3) -> float:
-        e = (pos[0] - ref[0], pos[1] - ref[1], pos[2] - ref[2])
-        self.n += 1
-        self.sq = (self.sq[0] + e[0] ** 2, self.sq[1] + e[1] ** 2, self.sq[2] + e[2] ** 2)
-        d = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
-        self.max3 = max(self.max3, d)
-        return d
-
-    @property
-    def rms_axes(self) -> Vec3:
-        n = max(self.n, 1)
-        return (math.sqrt(self.sq[0] / n), math.sqrt(self.sq[1] / n), math.sqrt(self.sq[2] / n))
-
-    @property
-    def rms3(self) -> float:
-        n = max(self.n, 1)
-        return math.sqrt(sum(self.sq) / n)
 
 
 class PathTracking:

@@ -26,13 +26,13 @@ import os
 import sys
 
 from gcs_tools import lossy_relay, missionfiles
-from gcs_tools.cli.common import PROG, CliError, OneLineParser, _client, _fmt3, _print_json
-from gcs_tools.cli.disturb import FAILURE_TYPES, _failure_selector, _sim, cmd_disturb, failure_sends
-from gcs_tools.cli.logs import _csv_duration, cmd_log
+from gcs_tools.cli.common import PROG, CliError, OneLineParser
+from gcs_tools.cli.disturb import FAILURE_TYPES, cmd_disturb
+from gcs_tools.cli.logs import cmd_log
 from gcs_tools.cli.mission import cmd_fly, cmd_mission
-from gcs_tools.cli.params import _param_file_read, _param_file_write, cmd_param
-from gcs_tools.cli.status import SAT_BITS, _sat_text, cmd_status, cmd_watch, status_lines
-from gcs_tools.cli.traj import _VehicleClock, cmd_traj
+from gcs_tools.cli.params import cmd_param
+from gcs_tools.cli.status import cmd_status, cmd_watch
+from gcs_tools.cli.traj import cmd_traj
 from gcs_tools.cli.vehicle import (
     cmd_arm,
     cmd_disarm,
@@ -44,18 +44,12 @@ from gcs_tools.cli.vehicle import (
     cmd_takeoff,
 )
 from gcs_tools.client import MODE_NAMES, CommandError, GcsError
-from gcs_tools.flights import AIRBORNE_M, FlightError, FlightSummary, Progress, fly_mission
-from gcs_tools.trajectories import KINDS, TrajectoryError
+from gcs_tools.flights import FlightError
+from gcs_tools.tracking import KINDS, TrajectoryError
 from simlink.ports import LOCALHOST, endpoints
 
-__all__ = [
-    "AIRBORNE_M", "FAILURE_TYPES", "PROG", "SAT_BITS", "CliError", "FlightSummary", "Progress",
-    "_VehicleClock", "_client", "_csv_duration", "_failure_selector", "_fmt3",
-    "_param_file_read", "_param_file_write", "_print_json", "_sat_text", "_sim", "build_parser",
-    "cmd_arm", "cmd_disarm", "cmd_disturb", "cmd_fly", "cmd_goto", "cmd_hold", "cmd_land",
-    "cmd_log", "cmd_mission", "cmd_mode", "cmd_param", "cmd_rtl", "cmd_status", "cmd_takeoff",
-    "cmd_traj", "cmd_watch", "failure_sends", "fly_mission", "main", "status_lines",
-]
+#: the entry points; each command and its helpers are in its own module (gcs_tools.cli.*)
+__all__ = ["build_parser", "main"]
 
 
 def _common(p: argparse.ArgumentParser, suppress: bool) -> None:

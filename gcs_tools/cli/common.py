@@ -24,13 +24,13 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def _fmt3(v, unit: str = "", nd: int = 2) -> str:
+def fmt3(v, unit: str = "", nd: int = 2) -> str:
     if v is None:
         return "—"
     return "(" + ", ".join("nan" if math.isnan(x) else f"{x:+.{nd}f}" for x in v) + f"){unit}"
 
 
-def _print_json(obj) -> None:
+def print_json(obj) -> None:
     def clean(o):
         if isinstance(o, float) and not math.isfinite(o):
             return None
@@ -43,7 +43,7 @@ def _print_json(obj) -> None:
     print(json.dumps(clean(obj), indent=2))
 
 
-def _client(a: argparse.Namespace) -> VehicleClient:
+def open_client(a: argparse.Namespace) -> VehicleClient:
     key = None
     if getattr(a, "signing_key", None):
         from simlink.signing import SigningError, load_key_file, sign_client

@@ -6,7 +6,7 @@ import glob
 import os
 import time
 
-from gcs_tools.cli.common import CliError, _print_json
+from gcs_tools.cli.common import CliError, print_json
 from gcs_tools.flight_csv import open_flight_csv, stem
 
 
@@ -30,7 +30,7 @@ def cmd_log(a) -> int:
                 d["duration_s"] = _ulg_duration(f)
             rows.append(d)
         if a.json:
-            _print_json(rows)
+            print_json(rows)
         elif not rows:
             print(f"no flight logs in {a.dir}")
         else:
@@ -122,14 +122,14 @@ def _to_csv(a) -> int:
 
 def _download(a) -> int:
     """Pull a log off the vehicle (`gcs_tools.logdownload`) and write it to --out."""
-    from gcs_tools.cli.common import _client
+    from gcs_tools.cli.common import open_client
     from gcs_tools.logdownload import LogDownloader, LogDownloadError
 
     if a.latest == (a.file is not None):
         raise CliError("log download needs a log number N or --latest (not both)")
     if a.file is not None and not (a.file.isdigit() and int(a.file) >= 1):
         raise CliError(f"log download: N must be a log number ≥ 1, got {a.file!r}")
-    with _client(a) as c:
+    with open_client(a) as c:
         dl = LogDownloader(c.send, lambda t: c.pump(t), target=c.target)
         try:
             entries = dl.list(timeout=min(a.timeout, 10.0))
@@ -151,7 +151,7 @@ def _download(a) -> int:
     res = {"id": entry.id, "file": out, "bytes": st.size, "seconds": round(st.seconds, 2),
            "requests": st.requests}
     if a.json:
-        _print_json(res)
+        print_json(res)
     else:
         print(f"log {entry.id}: {st.size} B in {st.seconds:.1f} s ({st.requests} requests) -> {out}")
     return 0

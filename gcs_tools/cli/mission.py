@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from gcs_tools import missionfiles
-from gcs_tools.cli.common import CliError, _client, _print_json
+from gcs_tools.cli.common import CliError, open_client, print_json
 from gcs_tools.client import enum_name
 from gcs_tools.flights import fly_mission
 
@@ -13,7 +13,7 @@ def cmd_mission(a) -> int:
         if not a.file:
             raise CliError("mission upload needs a FILE")
         mf = missionfiles.load(a.file)
-        with _client(a) as c:
+        with open_client(a) as c:
             c.mission_upload(mf.items)
             if mf.fence:
                 c.mission_upload(mf.fence, missionfiles.FENCE)
@@ -23,7 +23,7 @@ def cmd_mission(a) -> int:
                   + (f", {len(mf.fence)} fence items" if mf.fence else "")
                   + (f", {len(mf.rally)} rally points" if mf.rally else "") + f" from {a.file}")
         return 0
-    with _client(a) as c:
+    with open_client(a) as c:
         if a.action == "download":
             mf = missionfiles.MissionFile(items=c.mission_download(), home=c.tm.home)
             mf.fence = c.mission_download(missionfiles.FENCE)
@@ -32,7 +32,7 @@ def cmd_mission(a) -> int:
                 missionfiles.save(mf, a.file)
                 print(f"saved {len(mf.items)} items to {a.file}")
             elif a.json:
-                _print_json([vars(w) for w in mf.items])
+                print_json([vars(w) for w in mf.items])
             else:
                 for i, w in enumerate(mf.items):
                     print(f"{i:3d} {enum_name('MAV_CMD', w.command, 'MAV_CMD_'):<20} "
@@ -57,7 +57,7 @@ def cmd_mission(a) -> int:
                  "state": enum_name("MISSION_STATE", tm.mission_state, "MISSION_STATE_"),
                  "mode": tm.mode}
             if a.json:
-                _print_json(d)
+                print_json(d)
             else:
                 print(f"item {d['current']} of {d['total']}, {d['state']}, mode {d['mode']}")
     return 0
@@ -65,14 +65,14 @@ def cmd_mission(a) -> int:
 
 def cmd_fly(a) -> int:
     mf = missionfiles.load(a.file)  # a bad file fails before connecting
-    with _client(a) as c:
+    with open_client(a) as c:
         c.snapshot(2.0)
         if c.tm.armed:
             raise CliError("the vehicle is already armed; fly starts from the ground")
         summ = fly_mission(c, mf, takeoff_alt=a.alt, flight_timeout=a.flight_timeout,
                            progress=not a.json)
         if a.json:
-            _print_json(summ.as_dict())
+            print_json(summ.as_dict())
         else:
             print(summ.table())
     return 0

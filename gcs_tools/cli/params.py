@@ -5,12 +5,12 @@ from __future__ import annotations
 import math
 import os
 
-from gcs_tools.cli.common import CliError, _client, _print_json
+from gcs_tools.cli.common import CliError, open_client, print_json
 from gcs_tools.client import GcsError
 from gcs_tools.client import M as MAV
 
 
-def _param_file_read(path: str) -> list[tuple[int, str, float]]:
+def read_param_file(path: str) -> list[tuple[int, str, float]]:
     """QGC (``sysid compid NAME VALUE TYPE``, tab-separated) or MAVProxy (``NAME VALUE``) lines."""
     try:
         with open(path, encoding="utf-8") as fh:
@@ -42,7 +42,7 @@ def _param_file_read(path: str) -> list[tuple[int, str, float]]:
     return out
 
 
-def _param_file_write(path: str, params: dict[str, float], fmt: str, sysid: int) -> None:
+def write_param_file(path: str, params: dict[str, float], fmt: str, sysid: int) -> None:
     if fmt == "qgc":
         text = [f"# Onboard parameters for Vehicle {sysid}", "#",
                 "# # Vehicle-Id Component-Id Name Value Type"]
@@ -62,15 +62,15 @@ def cmd_param(a) -> int:
     if a.action == "load":
         if not a.name:
             raise CliError("param load needs a FILE")
-        entries = _param_file_read(a.name)  # a bad file fails before connecting
-    with _client(a) as c:
+        entries = read_param_file(a.name)  # a bad file fails before connecting
+    with open_client(a) as c:
         if a.action == "list":
             ps = c.param_list()
             if a.name:
                 pat = a.name.upper()
                 ps = {k: v for k, v in ps.items() if pat in k}
             if a.json:
-                _print_json(ps)
+                print_json(ps)
             else:
                 for k, v in ps.items():
                     print(f"{k:<16} {v:.9g}")
@@ -79,7 +79,7 @@ def cmd_param(a) -> int:
                 raise CliError("param get needs a NAME")
             v = c.param_get(a.name)
             if a.json:
-                _print_json({a.name.upper(): v})
+                print_json({a.name.upper(): v})
             else:
                 print(f"{a.name.upper()} = {v:.9g}")
         elif a.action == "set":
@@ -95,7 +95,7 @@ def cmd_param(a) -> int:
             if not a.name:
                 raise CliError("param save needs a FILE")
             ps = c.param_list()
-            _param_file_write(a.name, ps, a.format, c.sysid)
+            write_param_file(a.name, ps, a.format, c.sysid)
             print(f"saved {len(ps)} parameters to {a.name} ({a.format} format)")
         elif a.action == "load":
             known = c.param_list()

@@ -7,7 +7,7 @@ import math
 import sys
 import time
 
-from gcs_tools.cli.common import CliError, _client, _fmt3, _print_json
+from gcs_tools.cli.common import CliError, fmt3, open_client, print_json
 from gcs_tools.client import Telemetry
 
 SAT_BITS = ((1, "thrust-hi"), (2, "thrust-lo"), (4, "roll"), (8, "pitch"), (16, "yaw"),
@@ -30,13 +30,13 @@ def status_lines(tm: Telemetry) -> list[str]:
     lines = [
         f"mode {tm.mode:<9} {'ARMED' if tm.armed else 'disarmed':<9} landed state "
         f"{d['landed_state']:<10} status {d['system_status']}   t={tm.time_boot_s:.2f} s",
-        f"position NED  {_fmt3(tm.pos_ned, ' m')}   alt {tm.alt_rel:.2f} m above home",
-        f"velocity NED  {_fmt3(tm.vel_ned, ' m/s')}",
+        f"position NED  {fmt3(tm.pos_ned, ' m')}   alt {tm.alt_rel:.2f} m above home",
+        f"velocity NED  {fmt3(tm.vel_ned, ' m/s')}",
         f"attitude      roll {att[0]:+.1f}°  pitch {att[1]:+.1f}°  yaw {att[2]:+.1f}°",
-        f"reference NED {_fmt3(tm.ref_pos_ned, ' m')}",
-        f"track error   {_fmt3(tm.vectors.get('ERR_POS'), ' m', 3)}",
-        f"FTDO ϑ1       {_fmt3(tm.vectors.get('FTDO_TH1'), ' m/s²', 3)}",
-        f"FTDO ϑ2       {_fmt3(tm.vectors.get('FTDO_TH2'), ' rad/s²', 3)}",
+        f"reference NED {fmt3(tm.ref_pos_ned, ' m')}",
+        f"track error   {fmt3(tm.vectors.get('ERR_POS'), ' m', 3)}",
+        f"FTDO ϑ1       {fmt3(tm.vectors.get('FTDO_TH1'), ' m/s²', 3)}",
+        f"FTDO ϑ2       {fmt3(tm.vectors.get('FTDO_TH2'), ' rad/s²', 3)}",
         f"saturation    {_sat_text(tm.values.get('CTL_SAT'))}",
         f"mission       item {tm.mission_seq}/{tm.mission_total} {d['mission']['state']}",
         f"link          {('%.1f %%' % (100 * ql)) if ql == ql else '—'} received, vehicle-side "
@@ -54,17 +54,17 @@ def _late(ms: float) -> str:
 
 
 def cmd_status(a) -> int:
-    with _client(a) as c:
+    with open_client(a) as c:
         tm = c.snapshot(min(a.timeout, 3.0))
         if a.json:
-            _print_json(tm.as_dict())
+            print_json(tm.as_dict())
         else:
             print("\n".join(status_lines(tm)))
     return 0
 
 
 def cmd_watch(a) -> int:
-    with _client(a) as c:
+    with open_client(a) as c:
         n = 0
         period = 1.0 / a.rate
         while a.count <= 0 or n < a.count:

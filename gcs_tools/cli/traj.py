@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 import time
 
-from gcs_tools.cli.common import CliError, _client, _fmt3, _print_json
+from gcs_tools.cli.common import CliError, fmt3, open_client, print_json
 from gcs_tools.client import M as MAV
 from gcs_tools.client import VehicleClient
-from gcs_tools.trajectories import TrajectoryError
+from gcs_tools.tracking import TrajectoryError
 
 
 def cmd_traj(a) -> int:
@@ -18,7 +18,7 @@ def cmd_traj(a) -> int:
         raise CliError(f"--rate must be ≥ 20 Hz, got {a.rate:g}")
     if a.kind == "csv" and not a.file:
         raise CliError("traj csv needs a FILE")
-    with _client(a) as c:
+    with open_client(a) as c:
         c.snapshot(2.0)
         tm = c.tm
         if not tm.armed or tm.landed_state != MAV.MAV_LANDED_STATE_IN_AIR:
@@ -83,7 +83,7 @@ def cmd_traj(a) -> int:
             if not a.json and t - last_print >= 1.0 and stats.n:
                 last_print = t
                 r = stats.rms_axes
-                print(f"t={t:5.1f} s  ref {_fmt3(sp.pos)} m  RMS so far N/E/D "
+                print(f"t={t:5.1f} s  ref {fmt3(sp.pos)} m  RMS so far N/E/D "
                       f"{r[0] * 100:.1f}/{r[1] * 100:.1f}/{r[2] * 100:.1f} cm  3-D "
                       f"{stats.rms3 * 100:.1f} cm", flush=True)
         c.hold()
@@ -94,7 +94,7 @@ def cmd_traj(a) -> int:
                "lead_in_s": traj.lead_in, "slowed": too_much is not None,
                "flown_s": clock.now() - t0}
         if a.json:
-            _print_json(res)
+            print_json(res)
         else:
             print(f"{traj.name}: {traj.duration:.1f} s, tracking RMS N/E/D {r[0] * 100:.1f}/"
                   f"{r[1] * 100:.1f}/{r[2] * 100:.1f} cm, 3-D {stats.rms3 * 100:.1f} cm, max "

@@ -6,7 +6,7 @@ import math
 import sys
 import time
 
-from gcs_tools.cli.common import CliError, _client, _fmt3
+from gcs_tools.cli.common import CliError, fmt3, open_client
 from gcs_tools.cli.limits import check_altitude
 from gcs_tools.cli.waits import fresh_heartbeat, stalled, watch
 from gcs_tools.client import M as MAV
@@ -28,7 +28,7 @@ def wait_ready(c) -> None:
 
 
 def cmd_arm(a) -> int:
-    with _client(a) as c:
+    with open_client(a) as c:
         if not a.force:
             wait_ready(c)
         c.arm(a.force)
@@ -38,7 +38,7 @@ def cmd_arm(a) -> int:
 
 
 def cmd_disarm(a) -> int:
-    with _client(a) as c:
+    with open_client(a) as c:
         c.disarm(a.force)
         c.wait_until(lambda tm: not tm.armed, 5.0, "the heartbeat to show disarmed")
         print("disarmed")
@@ -61,7 +61,7 @@ def arm_for_takeoff(c) -> None:
 def cmd_takeoff(a) -> int:
     if a.alt is not None and not (math.isfinite(a.alt) and 0 < a.alt):
         raise CliError(f"take-off altitude must be > 0 m above home, got {a.alt}")
-    with _client(a) as c:
+    with open_client(a) as c:
         if a.alt is not None:
             check_altitude(c, a.alt, "take-off altitude")  # the vehicle's limit
         arm_for_takeoff(c)
@@ -77,7 +77,7 @@ def cmd_takeoff(a) -> int:
 
 
 def cmd_land(a) -> int:
-    with _client(a) as c:
+    with open_client(a) as c:
         since = time.monotonic()
         c.land()
         print("landing")
@@ -94,14 +94,14 @@ def cmd_land(a) -> int:
 
 
 def cmd_rtl(a) -> int:
-    with _client(a) as c:
+    with open_client(a) as c:
         c.rtl()
         print("returning to launch")
     return 0
 
 
 def cmd_hold(a) -> int:
-    with _client(a) as c:
+    with open_client(a) as c:
         c.hold()
         print("holding")
     return 0
@@ -109,7 +109,7 @@ def cmd_hold(a) -> int:
 
 def cmd_mode(a) -> int:
     mode = mode_id(a.name)  # unknown name: error before connecting
-    with _client(a) as c:
+    with open_client(a) as c:
         c.set_mode(mode)
         c.wait_until(lambda tm: tm.mode == mode.value, 5.0, f"the heartbeat to show {mode.value}")
         print(f"mode {mode.value}")
@@ -126,7 +126,7 @@ def cmd_goto(a) -> int:
     if a.alt is not None and not (0 < a.alt):
         raise CliError(f"--alt must be > 0 m above home, got {a.alt}")
     yaw = math.radians(a.yaw) if a.yaw is not None else None
-    with _client(a) as c:
+    with open_client(a) as c:
         if a.alt is not None:
             check_altitude(c, a.alt, "--alt")  # the vehicle's limit
         c.pump(0.3)
@@ -156,5 +156,5 @@ def cmd_goto(a) -> int:
                   and math.hypot(*tm.vel_ned) < 0.2, a.wait_timeout, "goto", since,
                   frozenset({c.tm.mode}),
                   abort=stalled(lambda tm: math.dist(tm.pos_ned, tgt), max(a.radius, 0.5)))
-            print(f"arrived: {_fmt3(c.tm.pos_ned, ' m')} NED")
+            print(f"arrived: {fmt3(c.tm.pos_ned, ' m')} NED")
     return 0

@@ -3,7 +3,8 @@ including imports inside functions).
 
     autopilot ─┐            ┌─ vehicle_sim
                └→ simlink ←─┘        (the link contract; imports neither)
-    gcs_tools (ground station) ← sitl_tools (SITL tooling)
+                     ↑
+    gcs_tools (ground station: the contract only, no onboard or simulator code) ← sitl_tools
     coaxbatch (N worlds as arrays) → autopilot.control, vehicle_sim (imported by neither;
         sitl_tools's batched sweep imports it)
 """
@@ -11,12 +12,13 @@ including imports inside functions).
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("autopilot", "vehicle_sim", "simlink", "gcs_tools", "sitl_tools", "coaxbatch")
 MAX_LINES = 600
-SIZE_CHECKED = ("autopilot", "vehicle_sim", "simlink", "coaxbatch")
 
 
 def _module_name(path: Path) -> str:
@@ -72,6 +74,7 @@ def test_vehicle_sim_never_imports_autopilot():
 
 
 def test_simlink_imports_none_of_the_sides_nor_the_tools():
+    """The contract (simulator link and ground station alike) imports none of its users."""
     assert _offenders("simlink", ("autopilot", "vehicle_sim", "gcs_tools", "sitl_tools")) == []
 
 
@@ -87,6 +90,47 @@ def test_the_batched_core_imports_only_the_control_core_of_the_autopilot_and_non
 
 def test_the_ground_station_never_imports_the_sitl_tooling():
     assert _offenders("gcs_tools", ("sitl_tools",)) == []
+
+
+#: gcs_tools modules that still build on the onboard C² path math (`autopilot.guidance`,
+#: `autopilot.control.types.Reference`): the Offboard trajectories of ``coax-gcs traj`` and the
+#: scenario references. Loaded only by the ``traj`` command (not by ``import gcs_tools.cli``,
+#: checked below); the list may only shrink.
+ONBOARD_MATH_USERS = ("gcs_tools.references", "gcs_tools.trajectories", "gcs_tools.traj_limits")
+
+
+def test_the_ground_station_imports_no_onboard_nor_simulator_code():
+    """A ground station works against any autopilot: mode ids, geodesy, the signing-key format
+    and the injection encoding come from the contract (`simlink`), never from `autopilot` or
+    `vehicle_sim` (imports inside functions count)."""
+    found = [o for o in _offenders("gcs_tools", ("autopilot", "vehicle_sim"))
+             if o.split(" ")[0] not in ONBOARD_MATH_USERS]
+    assert found == []
+    users = {o.split(" ")[0] for o in _offenders("gcs_tools", ("autopilot",))}
+    assert users <= set(ONBOARD_MATH_USERS)
+
+
+def test_the_ground_station_cli_loads_no_onboard_module():
+    """What `python -X importtime -c "import gcs_tools.cli"` shows, checked in a fresh
+    interpreter: not one `autopilot` or `vehicle_sim` module is loaded."""
+    code = ("import sys, gcs_tools.cli, gcs_tools.client; print(sorted(m for m in sys.modules "
+            "if m.split('.')[0] in ('autopilot', 'vehicle_sim')))")
+    cp = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                        timeout=60)
+    assert cp.returncode == 0, cp.stderr
+    assert cp.stdout.strip() == "[]"
+
+
+def test_no_private_name_in_any_all():
+    """`__all__` is a module's public interface: no `_private` name in it (gcs_tools.cli once
+    exported ten)."""
+    bad = []
+    for m, path in MODULES.items():
+        for node in ast.parse(path.read_text(encoding="utf-8")).body:
+            if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "__all__"
+                                                    for t in node.targets):
+                bad += [f"{m}: {n}" for n in ast.literal_eval(node.value) if n.startswith("_")]
+    assert bad == []
 
 
 def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -123,7 +167,7 @@ def test_no_import_cycle_between_modules():
     assert cycle is None, "import cycle: " + " → ".join(cycle or [])
 
 
-def test_no_module_above_600_lines_in_the_onboard_and_simulator_packages():
-    big = sorted(f"{m}: {n} lines" for m, p in MODULES.items() if _top(m) in SIZE_CHECKED
-                 and (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES)
+def test_no_module_above_600_lines_in_any_package():
+    big = sorted(f"{m}: {n} lines" for m, p in MODULES.items()
+                 if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES)
     assert big == []

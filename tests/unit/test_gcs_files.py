@@ -10,7 +10,8 @@ from pymavlink.dialects.v20 import common as M
 
 from gcs_tools import missionfiles as mf
 from gcs_tools import trajectories as tr
-from gcs_tools.cli import CliError, _param_file_read, _param_file_write
+from gcs_tools.cli.common import CliError
+from gcs_tools.cli.params import read_param_file, write_param_file
 from sitl_tools.demo import demo_mission_path
 from sitl_tools.launcher import DEFAULT_HOME
 
@@ -129,8 +130,8 @@ def test_param_files_both_formats_round_trip(tmp_path):
     ps = {"MPC_XY_VEL_MAX": 3.5, "FTDO_LAMBDA0": 0.125, "COM_DL_LOSS_T": 10.0}
     for fmt in ("qgc", "mavproxy"):
         p = str(tmp_path / f"p.{fmt}")
-        _param_file_write(p, ps, fmt, 1)
-        assert {n: v for _, n, v in _param_file_read(p)} == ps
+        write_param_file(p, ps, fmt, 1)
+        assert {n: v for _, n, v in read_param_file(p)} == ps
     q = (tmp_path / "p.qgc").read_text().splitlines()
     assert q[3].split("\t") == ["1", "1", "MPC_XY_VEL_MAX", "3.5", str(M.MAV_PARAM_TYPE_REAL32)]
 
@@ -139,10 +140,10 @@ def test_param_file_errors(tmp_path):
     p = tmp_path / "bad.params"
     p.write_text("# c\nMPC_XY_VEL_MAX 3\nFOO bar\n")
     with pytest.raises(CliError, match=r"bad.params: line 3: FOO: value 'bar' is not a number"):
-        _param_file_read(str(p))
+        read_param_file(str(p))
     p.write_text("A B C\n")
     with pytest.raises(CliError, match="line 1: expected 'NAME VALUE'"):
-        _param_file_read(str(p))
+        read_param_file(str(p))
 
 
 # ---------------------------------------------------------------------------------- trajectories
