@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 from autopilot.flightlog import FlightLog
 from autopilot.flightscript import EXIT_REFUSED, FlightScript, ScriptError, load_script
+from autopilot.log_options import add_log_options
 from autopilot.loop import AutopilotCore
 from autopilot.mavlink.links import LinkError
 from autopilot.mavlink.signing import load_key_file
@@ -260,13 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
                         't=18 land" or a YAML file (see autopilot.flightscript)')
     p.add_argument("--home", default=format_home(DEFAULT_HOME),
                    help="LAT,LON,ALT of home / the local origin")
-    p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
+    add_log_options(p)
     p.add_argument("--no-logs", action="store_true", help="write no flight logs")
-    p.add_argument("--csv", action="store_true",
-                   help="also write the per-tick CSV of each flight (≈ 3× the .ulg's size; "
-                        "the default record is the .ulg, docs/logs.md)")
-    p.add_argument("--csv-gz", action="store_true",
-                   help="write the per-tick CSV gzip-compressed, as .csv.gz (≈ 2.4× smaller)")
     p.add_argument("--no-gcs", action="store_true", help="open no ground-station links")
     p.add_argument("--mavlink", action="append", default=[], metavar="udp:HOST:PORT",
                    help="extra MAVLink output (repeatable; udpin:HOST:PORT listens instead)")

@@ -18,6 +18,7 @@ import subprocess
 import sys
 import time
 
+from autopilot.log_options import add_log_options
 from simlink.home import DEFAULT_HOME as HOME
 from simlink.ports import LOCALHOST, Endpoints, bind_error, endpoints
 from sitl_tools.children import child_command
@@ -92,12 +93,7 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--script", default=None, help="flight script for the autopilot "
                    "(see coax-autopilot --help)")
     p.add_argument("--controller", default="ftdo")
-    p.add_argument("--log-dir", default="./logs", help="flight logs directory (default ./logs)")
-    p.add_argument("--csv", action="store_true",
-                   help="the autopilot also writes each flight's per-tick CSV (default: the .ulg "
-                        "and .tlog only)")
-    p.add_argument("--csv-gz", action="store_true",
-                   help="the same, gzip-compressed (.csv.gz; ≈ 2.4× smaller)")
+    add_log_options(p)  # the autopilot's own (passed on to it)
     p.add_argument("--duration", type=float, default=None, help="stop at this simulated time [s]")
     p.add_argument("--rt-priority", type=int, default=0,
                    help="SCHED_FIFO priority for both children in paced runs (root/CAP_SYS_NICE)")
