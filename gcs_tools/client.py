@@ -26,8 +26,7 @@ station's clock), whatever the SITL speed.
 
 from __future__ import annotations
 
-from collections import deque
-from collections.abc import Callable
+from typing import Any
 
 from gcs_tools.mavlink.commands import (
     COMMAND_ACK_TIMEOUT_S,
@@ -68,6 +67,21 @@ __all__ = [
     "ParamError", "SimComponent", "Telemetry", "VehicleClient", "WireItem", "cmd_name",
     "enum_name", "mode_id",
 ]
+
+
+class _OfLink:
+    """A `VehicleClient` attribute that is its connection's (read and written through), so the
+    client's state has one owner: the telemetry `tm`, the STATUSTEXT log `texts`, the callbacks
+    `listeners` / `tickers`, the pymavlink `conn` / `mav`, the ids and the timing knobs."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: VehicleClient | None, owner: type | None = None) -> Any:
+        return self if obj is None else getattr(obj.link, self.name)
+
+    def __set__(self, obj: VehicleClient, value: Any) -> None:
+        setattr(obj.link, self.name, value)
 
 
 class VehicleClient:
@@ -120,66 +134,16 @@ class VehicleClient:
         self.close()
 
     # ------------------------------------------------------------------ the connection's state
-    @property
-    def target(self) -> tuple[int, int]:
-        return self.link.target
-
-    @property
-    def tm(self) -> Telemetry:
-        return self.link.tm
-
-    @property
-    def texts(self) -> deque[tuple[float, int, str]]:
-        return self.link.texts
-
-    @property
-    def listeners(self) -> list[Callable[[object], None]]:
-        return self.link.listeners
-
-    @property
-    def tickers(self) -> list[Callable[[], None]]:
-        return self.link.tickers
-
-    @property
-    def conn(self):
-        return self.link.conn
-
-    @property
-    def mav(self):
-        return self.link.mav
-
-    @property
-    def url(self) -> str:
-        return self.link.url
-
-    @property
-    def sysid(self) -> int:
-        return self.link.sysid
-
-    @property
-    def compid(self) -> int:
-        return self.link.compid
-
-    @property
-    def timeout(self) -> float:
-        return self.link.timeout
-
-    @timeout.setter
-    def timeout(self, value: float) -> None:
-        self.link.timeout = value
-
-    @property
-    def heartbeat_s(self) -> float:
-        return self.link.heartbeat_s
-
-    @heartbeat_s.setter
-    def heartbeat_s(self, value: float) -> None:
-        self.link.heartbeat_s = value
-
-    @property
-    def ticker_s(self) -> float:
-        return self.link.ticker_s
-
-    @ticker_s.setter
-    def ticker_s(self, value: float) -> None:
-        self.link.ticker_s = value
+    target = _OfLink()
+    tm = _OfLink()
+    texts = _OfLink()
+    listeners = _OfLink()
+    tickers = _OfLink()
+    conn = _OfLink()
+    mav = _OfLink()
+    url = _OfLink()
+    sysid = _OfLink()
+    compid = _OfLink()
+    timeout = _OfLink()
+    heartbeat_s = _OfLink()
+    ticker_s = _OfLink()

@@ -13,7 +13,7 @@ ids pays for nothing else.
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 #: public name → the module of this package that defines it
 _HOME = {
@@ -28,48 +28,7 @@ _HOME = {
     "CommanderStatus": "types", "CommandResult": "types", "Event": "types", "Setpoint": "types",
 }
 
-__all__ = [
-    "COMMANDER_PARAMS",
-    "CommandResult",
-    "Commander",
-    "CommanderStatus",
-    "Event",
-    "FlightMode",
-    "LandDetector",
-    "LandDetectorConfig",
-    "LandedState",
-    "MODE_IDS",
-    "MissionCheck",
-    "MissionItem",
-    "MissionPlan",
-    "ModeId",
-    "Setpoint",
-    "custom_mode",
-    "define_commander_params",
-    "mode_from_custom",
-    "mode_from_name",
-    "mode_from_px4",
-    "mode_from_standard",
-    "validate_mission",
-]
-
-if TYPE_CHECKING:  # what static tools see; at run time `__getattr__` below imports on demand
-    from .commander import Commander
-    from .land_detector import LandDetector, LandDetectorConfig
-    from .mission import MissionCheck, MissionItem, MissionPlan, validate_mission
-    from .modes import (
-        MODE_IDS,
-        FlightMode,
-        LandedState,
-        ModeId,
-        custom_mode,
-        mode_from_custom,
-        mode_from_name,
-        mode_from_px4,
-        mode_from_standard,
-    )
-    from .parameters import COMMANDER_PARAMS, define_commander_params
-    from .types import CommanderStatus, CommandResult, Event, Setpoint
+__all__ = sorted(_HOME)
 
 
 def __getattr__(name: str) -> Any:

@@ -12,6 +12,7 @@ including imports inside functions).
 from __future__ import annotations
 
 import ast
+import importlib
 import subprocess
 import sys
 from pathlib import Path
@@ -129,7 +130,11 @@ def test_no_private_name_in_any_all():
         for node in ast.parse(path.read_text(encoding="utf-8")).body:
             if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "__all__"
                                                     for t in node.targets):
-                bad += [f"{m}: {n}" for n in ast.literal_eval(node.value) if n.startswith("_")]
+                try:
+                    names = ast.literal_eval(node.value)
+                except ValueError:  # computed (autopilot.commander's): ask the module
+                    names = importlib.import_module(m).__all__
+                bad += [f"{m}: {n}" for n in names if n.startswith("_")]
     assert bad == []
 
 
