@@ -16,73 +16,27 @@ import sysconfig
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the same parser as a package (pyproject's build requires)
+    import tomli as tomllib
+
 from setuptools import setup
 from setuptools.command.build_ext import build_ext
 
-#: The modules compiled (each must be in pyproject's [tool.mypy] files: tests/unit/test_typing.py).
-COMPILED = [
-    "vehicle_sim/rigid_body.py",
-    "vehicle_sim/ground_contact.py",
-    "vehicle_sim/rotor.py",
-    "vehicle_sim/actuators.py",
-    "vehicle_sim/disturbances.py",
-    "vehicle_sim/rng.py",
-    "vehicle_sim/sensors.py",
-    "vehicle_sim/mag_baro.py",
-    "vehicle_sim/geodesy.py",
-    "vehicle_sim/gps.py",
-    "vehicle_sim/sensor_suite.py",
-    "vehicle_sim/battery.py",
-    "vehicle_sim/simulator.py",
-    "vehicle_sim/link_core.py",
-    "autopilot/control/attitude_map.py",
-    "autopilot/control/kinematics.py",
-    "autopilot/control/command_filter.py",
-    "autopilot/control/observers.py",
-    "autopilot/control/types.py",
-    "autopilot/control/mixer.py",
-    "autopilot/control/base.py",
-    "autopilot/control/backstepping.py",
-    "autopilot/control/ftdo.py",
-    "autopilot/control/eso.py",
-    "autopilot/control/adaptive.py",
-    "autopilot/control/pid.py",
-    "autopilot/control/chain.py",
-    "simlink/codec.py",
-    "simlink/frames.py",
-    "simlink/measurement.py",
-    "simlink/actuation.py",
-    "simlink/channels.py",
-    "simlink/geodesy.py",
-    "simlink/modes.py",
-    "autopilot/stages.py",
-    "autopilot/loop.py",
-    "autopilot/sim_client.py",
-    "autopilot/commander/state.py",
-    "autopilot/commander/failsafe_checks.py",
-    "autopilot/commander/tasks.py",
-    "autopilot/commander/arming.py",
-    "autopilot/commander/ground.py",
-    "autopilot/commander/mission_runner.py",
-    "autopilot/commander/commander.py",
-    "autopilot/commander/failsafe.py",
-    "autopilot/commander/failure_detector.py",
-    "autopilot/commander/land_detector.py",
-    "autopilot/commander/types.py",
-    "autopilot/commander/modes.py",
-    "autopilot/estimation/quat.py",
-    "autopilot/estimation/ekf_core.py",
-    "autopilot/estimation/output_predictor.py",
-    "autopilot/estimation/ekf.py",
-    "autopilot/estimation/ground.py",
-    "autopilot/estimation/status.py",
-    "autopilot/estimation/reset_blend.py",
-    "autopilot/estimation/truth.py",
-    "autopilot/ulog/writer.py",
-    "autopilot/ulog/topics.py",
-    "gcs_tools/references.py",
-    "sitl_tools/scenario_commander.py",
-]
+#: The modules compiled: every module of pyproject's [tool.mypy] files (a directory: its .py
+#: files) except [tool.coaxpilot] typed-only, so each compiled module is named once, in the list
+#: mypy checks strictly (tests/unit/test_typing.py). Computed before any `def`: bench/
+#: build_variants.py runs this file's head for it.
+_HERE = os.path.dirname(os.path.abspath(globals().get("__file__", "setup.py")))
+with open(os.path.join(_HERE, "pyproject.toml"), "rb") as _fh:
+    _CFG = tomllib.load(_fh)["tool"]
+_TYPED_ONLY = set(_CFG["coaxpilot"]["typed-only"])
+COMPILED = [m for f in _CFG["mypy"]["files"]
+            for m in ([f] if f.endswith(".py") else sorted(
+                os.path.relpath(os.path.join(d, n), _HERE).replace(os.sep, "/")
+                for d, _, names in os.walk(os.path.join(_HERE, f)) for n in names if n.endswith(".py")))
+            if m not in _TYPED_ONLY]
 
 
 #: gcc's -O level for the compiled modules (mypyc's default, 3; docs/benchmarks.md, "Compiled build")

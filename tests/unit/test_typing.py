@@ -20,16 +20,29 @@ def test_hot_path_is_strictly_typed():
     assert "Success" in cp.stdout, cp.stdout
 
 
-def test_every_compiled_module_is_in_the_strict_list():
-    """setup.py's COMPILED modules are all type-checked (a file or its directory listed)."""
-    import ast
-    import re
+def _compiled() -> list[str]:
+    """setup.py's COMPILED, as bench/build_variants.py reads it (the file's head, before any def)."""
+    ns: dict[str, object] = {"__file__": str(ROOT / "setup.py")}
+    exec((ROOT / "setup.py").read_text().split("\ndef ")[0], ns)
+    return list(ns["COMPILED"])
 
-    tree = ast.parse((ROOT / "setup.py").read_text())
-    compiled = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
-                    and any(getattr(t, "id", "") == "COMPILED" for t in n.targets))
-    block = re.search(r"\[tool\.mypy\]\n(.*?)\n\[", (ROOT / "pyproject.toml").read_text(), re.S)
-    files = re.findall(r'"([\w/.]+)"', re.search(r"files = \[(.*?)\]", block.group(1), re.S).group(1))
-    for mod in compiled:
+
+def test_the_compiled_modules_are_the_strict_list_but_the_typed_only():
+    """One list: setup.py compiles pyproject's [tool.mypy] files except [tool.coaxpilot]
+    typed-only; every entry of either exists (a stale name fails here), and the hot path's
+    anchors are compiled."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
+    files, typed_only = cfg["mypy"]["files"], cfg["coaxpilot"]["typed-only"]
+    compiled = _compiled()
+    for mod in compiled + typed_only:
         assert (ROOT / mod).is_file(), mod
         assert any(mod == f or mod.startswith(f.rstrip("/") + "/") for f in files), mod
+    assert not set(compiled) & set(typed_only)
+    for hot in ("vehicle_sim/simulator.py", "autopilot/loop.py", "simlink/codec.py",
+                "simlink/geodesy.py", "autopilot/estimation/quat.py"):
+        assert hot in compiled, hot
