@@ -1,7 +1,8 @@
 """Can the vehicle fly this path as timed? The check `coax-gcs traj` makes before it streams.
 
 Why here and not only on the vehicle: the vehicle slows a stream it cannot fly along its path
-(autopilot.guidance.stream_timing), which keeps it safe but makes it late; a user who asked
+(autopilot.guidance.stream_timing, on the contract's envelope: simlink.offboard_envelope), which
+keeps it safe but makes it late; a user who asked
 for a 4 s lap should hear before take-off of the stream that it will take 13 s, and why. The
 envelope is the vehicle's own, read from its parameters over MAVLink (CTL_TILT_MAX,
 OFB_ACC_FRAC, MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_UP/DN) and its hover throttle (VFR_HUD: throttle =
@@ -14,9 +15,9 @@ import logging
 import math
 from dataclasses import dataclass
 
-from autopilot.guidance.stream_timing import StreamEnvelope, airframe_accelerations
 from gcs_tools.client import GcsError
 from gcs_tools.trajectories import NedTrajectory
+from simlink.offboard_envelope import StreamEnvelope, airframe_accelerations
 
 log = logging.getLogger(__name__)
 

@@ -22,8 +22,12 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+# the envelope is the contract's: a ground station plans its streams within it (coax-gcs traj)
+from simlink.offboard_envelope import G, StreamEnvelope, airframe_accelerations
+
 Vec3 = tuple[float, float, float]
-G = 9.81  # [m/s²]
+
+__all__ = ["G", "StreamEnvelope", "StreamRetimer", "StreamSample", "airframe_accelerations"]
 
 #: s follows its target with |ṡ| ≤ S_RATE_MAX [1/s], |s̈| ≤ S_ACC_MAX [1/s²] (gains in 1/s)
 S_RATE_MAX = 1.5
@@ -38,53 +42,6 @@ ON_TIME_S = 1e-3  # [s] a lag below this counts as on time
 STREAM_GAP_S = 1.0  # [s] a silence this long ends the stream: the next message starts a new one
 MAX_LAG_S = 120.0  # [s] the buffer never holds more than this much of the past stream
 SUBSTEP_S = 0.01  # [s] integration step of τ and s
-
-
-@dataclass(frozen=True)
-class StreamEnvelope:
-    """The largest speeds and accelerations a stream's feed-forward may ask (all > 0)."""
-
-    v_xy: float  # [m/s]
-    v_up: float  # [m/s]
-    v_down: float  # [m/s]
-    a_xy: float  # [m/s²]
-    a_z: float  # [m/s²]
-
-    def rate_for(self, vel: Vec3, acc: Vec3) -> tuple[float, str]:
-        """The largest clock rate s (may exceed 1) at which (vel, acc) fit, and what binds."""
-        s, why = math.inf, ""
-        vxy = math.hypot(vel[0], vel[1])
-        if vxy > 0.0 and self.v_xy / vxy < s:
-            s, why = self.v_xy / vxy, f"speed {vxy:.2f} > {self.v_xy:.2f} m/s"
-        vz_lim = self.v_up if vel[2] > 0.0 else self.v_down
-        if vel[2] != 0.0 and vz_lim / abs(vel[2]) < s:
-            s, why = vz_lim / abs(vel[2]), f"vertical speed {abs(vel[2]):.2f} > {vz_lim:.2f} m/s"
-        axy = math.hypot(acc[0], acc[1])
-        if axy > 0.0 and math.sqrt(self.a_xy / axy) < s:
-            s, why = math.sqrt(self.a_xy / axy), f"acceleration {axy:.2f} > {self.a_xy:.2f} m/s2"
-        if acc[2] != 0.0 and math.sqrt(self.a_z / abs(acc[2])) < s:
-            s, why = (math.sqrt(self.a_z / abs(acc[2])),
-                      f"vertical acceleration {abs(acc[2]):.2f} > {self.a_z:.2f} m/s2")
-        return s, why
-
-
-def airframe_accelerations(tilt_max: float, thrust_to_weight: float, share: float,
-                           g: float = G) -> tuple[float, float]:
-    """(a_xy, a_z) [m/s²] a stream may ask: `share` of what the airframe can give.
-
-    Horizontal: the thrust may lean at most by the controller's tilt guard (|φd|, |θd| ≤
-    tilt_max; 0 = no guard, the 80° of the attitude map's reach) and at most by acos(W/T_max)
-    with the vertical still balanced, so a_xy = share · g · tan(min of both). Vertical: the thrust
-    margin above hover, a_z = share · g · (T_max/W − 1). The rest is the controller's margin for
-    corrections and disturbances.
-    """
-    tilt = tilt_max if tilt_max > 0.0 else math.radians(80.0)
-    if thrust_to_weight > 1.0:
-        tilt = min(tilt, math.acos(1.0 / thrust_to_weight))
-        a_z = share * g * (thrust_to_weight - 1.0)
-    else:  # unknown or no margin: only the tilt guard is known
-        a_z = share * g
-    return share * g * math.tan(tilt), a_z
 
 
 @dataclass(frozen=True)

@@ -93,11 +93,11 @@ def test_the_ground_station_never_imports_the_sitl_tooling():
     assert _offenders("gcs_tools", ("sitl_tools",)) == []
 
 
-#: gcs_tools modules that still build on the onboard C² path math (`autopilot.guidance`,
-#: `autopilot.control.types.Reference`): the Offboard trajectories of ``coax-gcs traj`` and the
-#: scenario references. Loaded only by the ``traj`` command (not by ``import gcs_tools.cli``,
-#: checked below); the list may only shrink.
-ONBOARD_MATH_USERS = ("gcs_tools.references", "gcs_tools.trajectories", "gcs_tools.traj_limits")
+#: gcs_tools modules that still build on the onboard C² path math (`autopilot.guidance`'s
+#: profiles and line planner, `autopilot.control.types.Reference`): the Offboard trajectories of
+#: ``coax-gcs traj`` and the scenario references. Loaded only by the ``traj`` command (not by
+#: ``import gcs_tools.cli``, checked below); the list may only shrink.
+ONBOARD_MATH_USERS = ("gcs_tools.references", "gcs_tools.trajectories")
 
 
 def test_the_ground_station_imports_no_onboard_nor_simulator_code():
