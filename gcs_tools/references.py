@@ -27,6 +27,11 @@ Vec3 = tuple[float, float, float]
 State1 = tuple[float, float, float]
 
 
+def line_limits(speed: float) -> Limits:
+    """Guidance's default limits with every speed capped at `speed` [m/s] (a line's cruise)."""
+    return Limits().with_speed(speed, speed, speed)
+
+
 # ------------------------------------------------------------------------------------------------
 # time warp and yaw
 # ------------------------------------------------------------------------------------------------

@@ -20,17 +20,24 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
-from autopilot.control.types import Reference
-from autopilot.guidance import Limits
-from gcs_tools.references import Curve, Phase, Table, Waypoints, Yaw
+from gcs_tools.references import Curve, Phase, Table, Waypoints, Yaw, line_limits
 from gcs_tools.tracking import TrackingStats, TrajectoryError
 from simlink.frames import vec_flip
 
 Vec3 = tuple[float, float, float]
 
 
+class _Ref(Protocol):
+    """What a reference sample gives here (the scenario references' `Reference`, NWU)."""
+
+    pos: Vec3
+    vel: Vec3
+    acc: Vec3
+    yaw: float
+
+
 class _Sampled(Protocol):
-    def sample(self, t: float) -> Reference: ...
+    def sample(self, t: float) -> _Ref: ...
 
 
 @dataclass(frozen=True)
@@ -116,7 +123,7 @@ def line(start_ned: Vec3, end_ned: Vec3, yaw_ned: float, speed: float,
          duration: float | None = None) -> NedTrajectory:
     """Rest-to-rest straight line (guidance's smooth trapezoid) from the vehicle to a point."""
     _positive("speed", speed)
-    lim = Limits().with_speed(speed, speed, speed)
+    lim = line_limits(speed)
     wp = Waypoints.plan([vec_flip(start_ned), vec_flip(end_ned)], 0.0, lim, Yaw(-yaw_ned))
     t_end = wp.traj.t_end
     return NedTrajectory(wp, duration if duration is not None else t_end, "line")

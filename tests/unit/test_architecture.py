@@ -94,10 +94,11 @@ def test_the_ground_station_never_imports_the_sitl_tooling():
 
 
 #: gcs_tools modules that still build on the onboard C² path math (`autopilot.guidance`'s
-#: profiles and line planner, `autopilot.control.types.Reference`): the Offboard trajectories of
-#: ``coax-gcs traj`` and the scenario references. Loaded only by the ``traj`` command (not by
-#: ``import gcs_tools.cli``, checked below); the list may only shrink.
-ONBOARD_MATH_USERS = ("gcs_tools.references", "gcs_tools.trajectories")
+#: profiles and line planner, `autopilot.control.types.Reference`): the scenario references,
+#: which the scenario pilot samples onboard every tick (compiled) and ``coax-gcs traj`` plays as
+#: Offboard streams. Loaded only by the ``traj`` command (not by ``import gcs_tools.cli``,
+#: checked below); the list may only shrink.
+ONBOARD_MATH_USERS = ("gcs_tools.references",)
 
 
 def test_the_ground_station_imports_no_onboard_nor_simulator_code():
