@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING, Any, cast
 
 from autopilot.flightlog import FlightLog
 from autopilot.flightscript import EXIT_REFUSED, FlightScript, ScriptError, load_script
-from autopilot.log_options import add_log_options
 from autopilot.loop import AutopilotCore
 from autopilot.mavlink.links import LinkError
 from autopilot.mavlink.signing import load_key_file
 from autopilot.mavlink.wiring import GcsServices
+from autopilot.options import add_log_options, add_port_options
 from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
 from autopilot.ulog.topics import flight_topics
@@ -234,12 +234,7 @@ class AutopilotApp:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coax-autopilot", description=__doc__.split("\n")[0])
     p.add_argument("--version", action=BuildVersion)  # which build: asked by coax-sitl --version
-    p.add_argument("--instance", type=int, default=0,
-                   help="SITL instance N (PX4's port map, docs/mavlink.md#links-and-ports): binds 18570+N "
-                        "and 14580+N, simulator 4560+N, MAVLink sysid N + 1")
-    p.add_argument("--gcs-port", type=int, default=None, metavar="PORT",
-                   help="where the GCS link sends (default 14550, every instance; as PX4's "
-                        "mavlink start -o)")
+    add_port_options(p)
     p.add_argument("--sim-host", default=LOCALHOST)
     p.add_argument("--sim-port", type=int, default=None, help="default 4560 + instance")
     p.add_argument("--sim-local-port", type=int, default=0,

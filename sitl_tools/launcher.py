@@ -18,7 +18,7 @@ import subprocess
 import sys
 import time
 
-from autopilot.log_options import add_log_options
+from autopilot.options import add_log_options, add_port_options
 from simlink.home import DEFAULT_HOME as HOME
 from simlink.ports import LOCALHOST, Endpoints, bind_error, endpoints
 from sitl_tools.children import child_command
@@ -78,12 +78,7 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                         "receiver) or ideal (noise-free); default: the scenario's, "
                         f"{DEFAULT_SENSOR_PROFILE} without --scenario")
     p.add_argument("--home", default=DEFAULT_HOME, help=f"LAT,LON,ALT (default {DEFAULT_HOME})")
-    p.add_argument("--instance", type=int, default=0,
-                   help="instance N (PX4's port map, docs/mavlink.md#links-and-ports): the vehicle binds "
-                        "18570+N, 14580+N, simulator 4560+N; MAVLink sysid N + 1 (default 0)")
-    p.add_argument("--gcs-port", type=int, default=None, metavar="PORT",
-                   help="where the GCS link sends (default 14550 for every instance, as PX4; "
-                        "PX4's mavlink start -o)")
+    add_port_options(p)  # the autopilot's own (passed on to it)
     p.add_argument("--count", type=int, default=1, metavar="N",
                    help="N vehicles: instances --instance .. --instance + N − 1, each its own "
                         "simulator and autopilot (default 1)")
