@@ -3,11 +3,7 @@ the line the CLI prints."""
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MAVLINK20", "1")
-
-from pymavlink.dialects.v20 import development as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import development as mavlink  # MAVLink 2: the package's __init__
 
 M = mavlink
 
