@@ -187,15 +187,18 @@ class FlightTasks(FailsafeChecks):
         """Why the circle cannot be flown (MIS_DIST_MAX, MIS_ALT_MAX, geofence), or None."""
         g = self.params.get_float
         home = self._home or (0.0, 0.0, 0.0)
-        rel = centre[2] - home[2]
-        if not (0.0 <= rel <= g("MIS_ALT_MAX")):
-            return f"{rel:.1f} m above home not in [0, MIS_ALT_MAX {g('MIS_ALT_MAX'):g}]"
-        for k in range(8):
-            a = k * math.pi / 4
-            p = (centre[0] + r * math.cos(a), centre[1] + r * math.sin(a), centre[2])
+        pts = [(centre[0] + r * math.cos(k * math.pi / 4), centre[1] + r * math.sin(k * math.pi / 4), centre[2])
+               for k in range(8)]
+        # the distance first: far away the local frame's height of an AMSL altitude is mostly
+        # the Earth's curvature (-785 m at 100 km), not what was asked for
+        for p in pts:
             d = math.hypot(p[0] - home[0], p[1] - home[1])
             if d > g("MIS_DIST_MAX"):
                 return f"circle reaches {d:.0f} m from home > MIS_DIST_MAX {g('MIS_DIST_MAX'):g} m"
+        rel = centre[2] - home[2]
+        if not (0.0 <= rel <= g("MIS_ALT_MAX")):
+            return f"{rel:.1f} m above home not in [0, MIS_ALT_MAX {g('MIS_ALT_MAX'):g}]"
+        for p in pts:
             why = self.target_violation(*p)
             if why is not None:
                 return f"circle outside the geofence: {why}"

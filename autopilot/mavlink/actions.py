@@ -228,9 +228,9 @@ class ActionService:
     # ------------------------------------------------------------------ orbit
     def orbit(self, link: Link, peer: Peer, a: CommandArgs):
         """DO_ORBIT: param1 radius [m] (> 0 clockwise), param2 tangential speed [m/s], param3
-        ORBIT_YAW_BEHAVIOUR, param4 angle to sweep [rad] (0 forever), centre lat/lon/alt (AMSL;
-        unset: the current orbit's centre or here). NaN: the current orbit's value or the
-        default (docs/mavlink.md#orbit)."""
+        ORBIT_YAW_BEHAVIOUR, param4 angle to sweep [rad] (0 forever), centre lat/lon/alt (AMSL
+        in every global frame, as PX4; unset: the current orbit's centre or here). NaN: the
+        current orbit's value or the default (docs/mavlink.md#orbit)."""
         if a.frame is not None and a.frame not in GLOBAL_FRAMES:
             return M.MAV_RESULT_DENIED, f"frame {a.frame} not supported for an orbit"
         radius, speed, yb, angle = a.opt(1), a.opt(2), a.opt(3), a.opt(4)
@@ -251,8 +251,9 @@ class ActionService:
         if ll is not None:
             if origin is None:
                 return M.MAV_RESULT_DENIED, "orbit centre given but no geodetic origin"
-            if alt is not None and a.frame in RELATIVE_ALT_FRAMES:
-                alt += self.b.home_alt(self.tm.snapshot)
+            # param7 is AMSL whatever the frame, as PX4's FlightTaskOrbit reads it: MAVSDK's
+            # do_orbit sends its absolute_altitude_m in a COMMAND_INT of frame
+            # GLOBAL_RELATIVE_ALT (its default frame), QGC an AMSL one in frame GLOBAL.
             why = first(lat_lon(ll[0], ll[1], "orbit centre"), optional(ALT_AMSL, alt, "orbit altitude (param7, AMSL)"))
             if why is not None:
                 return M.MAV_RESULT_DENIED, why

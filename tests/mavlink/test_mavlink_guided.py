@@ -78,6 +78,75 @@ def test_orbit_refusals_status_and_emergency_stop(vehicle):
     assert c.recv("ORBIT_EXECUTION_STATUS", 1.5) is None  # no longer orbiting: not streamed
 
 
+
+# MAVSDK-Python's examples/do_orbit.py: this centre, 10 m radius, 2 m/s, nose to the centre,
+# at the AMSL altitude read off telemetry on the ground + 10 m.
+MAVSDK_ORBIT_CENTRE = (47.398036222362471, 8.5450146439425509)
+
+
+def _mavsdk_do_orbit(c, radius, speed, yaw, lat, lon, amsl):
+    """ActionImpl::do_orbit_async: a COMMAND_INT with MavlinkCommandSender's default frame
+    GLOBAL_RELATIVE_ALT, current/autocontinue 0, param4 NaN (reserved), x/y degE7 rounded,
+    z = absolute_altitude_m (AMSL although the frame says relative)."""
+    msg = M.MAVLink_command_int_message(1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_CMD_DO_ORBIT, 0, 0,
+                                        radius, speed, float(yaw), NAN, int(round(lat * 1e7)),
+                                        int(round(lon * 1e7)), amsl)
+    c.send(msg)
+    return c.recv("COMMAND_ACK", 5, cond=lambda m: m.command == M.MAV_CMD_DO_ORBIT)
+
+
+def test_orbit_altitude_read_as_px4_from_mavsdk_and_qgc(vehicle):
+    """param7 / z of DO_ORBIT is AMSL in every frame (PX4's FlightTaskOrbit: centre z =
+    alt0 − param7): MAVSDK's frame-RELATIVE_ALT COMMAND_INT, QGC's frame-GLOBAL COMMAND_INT
+    and its COMMAND_LONG fallback all put the centre 10 m above the 488 m home."""
+    v, c = vehicle
+    home = v.home[2]
+    _take_off(v, c)
+    lat, lon = MAVSDK_ORBIT_CENTRE
+    ack = _mavsdk_do_orbit(c, 10.0, 2.0, M.ORBIT_YAW_BEHAVIOUR_HOLD_FRONT_TO_CIRCLE_CENTER, lat, lon, home + 10.0)
+    assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+    assert _mode(c, ORBIT)
+    o = v.parts.commander.orbit_status()
+    assert abs(o.centre[2] - 10.0) < 0.01 and o.radius == 10.0 and o.speed == 2.0
+    st = c.recv("ORBIT_EXECUTION_STATUS", 3)
+    assert abs(st.z - (home + 10.0)) < 0.05
+    assert abs(st.x - round(lat * 1e7)) <= 1 and abs(st.y - round(lon * 1e7)) <= 1
+    # QGC without COMMAND_INT capability: the same fields in a COMMAND_LONG (AMSL param7)
+    lat2, lon2, _ = ORIGIN.to_global(5.0, 0.0, 0.0)
+    assert c.command_long(M.MAV_CMD_DO_ORBIT, 6.0, NAN, M.ORBIT_YAW_BEHAVIOUR_UNCHANGED, NAN,
+                          lat2, lon2, home + 7.0).result == M.MAV_RESULT_ACCEPTED
+    o = v.parts.commander.orbit_status()
+    assert abs(o.centre[2] - 7.0) < 0.01 and o.radius == 6.0
+    # QGC's frame-GLOBAL COMMAND_INT (Vehicle::guidedModeOrbit)
+    assert _orbit(c, 6.0, lat2, lon2, home + 8.0).result == M.MAV_RESULT_ACCEPTED
+    assert abs(v.parts.commander.orbit_status().centre[2] - 8.0) < 0.01
+    # NaN altitude: the current orbit's (PX4: centre z kept when param7 is not finite)
+    assert _mavsdk_do_orbit(c, 6.0, 2.0, 0, lat2, lon2, NAN).result == M.MAV_RESULT_ACCEPTED
+    assert abs(v.parts.commander.orbit_status().centre[2] - 8.0) < 0.01
+
+
+def test_orbit_bad_centre_refused_and_nothing_changed(vehicle):
+    """A centre 100 km away (MAVSDK's bytes), an infinite altitude, a relative-looking
+    altitude (10 m AMSL: 478 m below home): DENIED with a STATUSTEXT each, and the orbit
+    flown before is the one flown after."""
+    v, c = vehicle
+    home = v.home[2]
+    _take_off(v, c)
+    lat, lon, _ = ORIGIN.to_global(5.0, 0.0, 0.0)
+    assert _orbit(c, 5.0, lat, lon, home + 3.0).result == M.MAV_RESULT_ACCEPTED
+    before = v.parts.commander.orbit_status()
+    far_lat, far_lon, _ = ORIGIN.to_global(100_000.0, 0.0, 0.0)
+    for args, needle in (((far_lat, far_lon, home + 10.0), "MIS_DIST_MAX"),
+                         ((lat, lon, math.inf), "param7 is infinite"),
+                         ((lat, lon, 10.0), "above home not in")):
+        mark = c.mark()
+        ack = _mavsdk_do_orbit(c, 10.0, 2.0, 0, *args)
+        assert ack is not None and ack.result == M.MAV_RESULT_DENIED, args
+        text = c.recv_text(lambda t: "ORBIT" in t, since=mark)
+        assert text is not None and needle in text, (args, text)
+        assert v.parts.commander.orbit_status() == before
+    assert _mode(c, ORBIT, 3)
+
 def test_start_pause_continue_mission_as_qgc(vehicle):
     v, c = vehicle
     items = [(M.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0), (M.MAV_CMD_NAV_WAYPOINT, 20.0, 0.0),
