@@ -78,6 +78,7 @@ COMPILED = [
     "autopilot/estimation/truth.py",
     "autopilot/ulog/writer.py",
     "autopilot/ulog/topics.py",
+    "autopilot/ulog/profiles.py",
     "gcs_tools/references.py",
     "sitl_tools/scenario_commander.py",
 ]

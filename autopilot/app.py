@@ -105,6 +105,7 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
     from autopilot.estimation.reset_blend import ResetBlender
     from autopilot.geo import GeoOrigin
     from autopilot.params import ParamRegistry
+    from autopilot.ulog.profiles import LOG_PARAMS
 
     d, src = _vehicle_dict(vehicle)
     airframe = AirframeModel.from_dict(d, source=src)
@@ -119,6 +120,7 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
     cparams = bind_controller_params(core, registry, airframe)
     # defined last: the parameters defined before keep their MAVLink indices
     define_estimator_params(registry)
+    registry.define_all(LOG_PARAMS)  # SDLOG_PROFILE (autopilot/ulog/profiles.py)
     if estimator is not None:
         registry.set("EST_TYPE", estimator_index(estimator))
     core.estimator = make_estimator(EST_NAMES[int(registry.get("EST_TYPE"))], registry, GeoOrigin(*home))

@@ -6,7 +6,7 @@ row is formatted, each timed with perf_counter. The tick's own cost is its `tick
 start → controls encoded). Prints the medians, the ratios to the tick, and the ULog bytes per
 simulated minute.
 
-    python bench/ulog_tick.py [--duration 30]
+    python bench/ulog_tick.py [--duration 30] [--profile 1]   # SDLOG_PROFILE (docs/logs.md)
 """
 
 from __future__ import annotations
@@ -27,8 +27,11 @@ SCRIPT = "t=0 arm; t=0.2 takeoff 2; t=6 goto 2 1 2; t=20 goto 0 0 2; t=26 land"
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--duration", type=float, default=30.0)
+    p.add_argument("--profile", type=int, default=None, help="SDLOG_PROFILE (default: its default)")
     a = p.parse_args()
     parts = build_autopilot(script=SCRIPT, speed=0.0)
+    if a.profile is not None and parts.registry is not None:
+        parts.registry.set("SDLOG_PROFILE", a.profile)
     topics = flight_topics(parts)
     buf = bytearray()
     fmt = _row_format(ROW_COLUMNS)
@@ -55,7 +58,8 @@ def main() -> int:
     res = run_inprocess(a.duration, parts=parts, keep_rows=False, on_row=on_row)
     med_u, med_c, med_t = (statistics.median(x) for x in (ulog_s, csv_s, tick_s))
     per_min = 60.0 / res.sim_time
-    print(f"{len(tick_s)} ticks over {res.sim_time:.1f} simulated s")
+    print(f"{len(tick_s)} ticks over {res.sim_time:.1f} simulated s, SDLOG_PROFILE {topics.profile()}, "
+          f"{len(topics.logged())} topics")
     print(f"tick (controls out) median {med_t * 1e6:7.1f} µs")
     print(f"ULog per tick       median {med_u * 1e6:7.1f} µs  = {med_u / med_t:.2f} × the tick")
     print(f"CSV row per tick    median {med_c * 1e6:7.1f} µs  = {med_c / med_t:.2f} × the tick")

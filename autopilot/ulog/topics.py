@@ -5,7 +5,8 @@ frame) and the loop's last measurement and setpoint. PX4 topics are in PX4's fra
 body FRD, `simlink.frames`: y and z flip, a quaternion (w, x, −y, −z)); our own topics
 (`tracking_errors`, `ftdo_estimates`, `mixer_status`, `tick_timing`) keep the internal frame
 (NWU world, FLU body) in which the paper and the CSV define them. Rates: the control topics every
-tick, the position-level topics at `POSITION_HZ`, the rest slower (docs/logs.md has the table).
+tick at most, each topic at the interval its `SDLOG_PROFILE` gives (PX4's logging profiles,
+`autopilot.ulog.profiles`; docs/logs.md has the table).
 
 Which state is which: `vehicle_local_position` / `vehicle_attitude` / `vehicle_angular_velocity`
 are what the controller flew on (the row); the `*_groundtruth` topics are the simulator's state
@@ -23,11 +24,11 @@ from importlib import metadata
 from typing import Any, Final
 
 from autopilot.loop import ROW_COLUMNS, AutopilotCore, Row
+from autopilot.ulog.profiles import DEFAULT, every_ticks, intervals
 from autopilot.ulog.writer import Topic, ULogWriter, unsubscribed_pack
 from simlink.frames import euler_to_quat
 
-POSITION_HZ = 100.0  # local position, setpoints, groundtruth, sensor_combined
-SLOW_HZ = 10.0  # battery, global position
+SLOW_HZ = 10.0  # what the estimator's flags are published at (at most)
 STATUS_HZ = 2.0  # vehicle_status, vehicle_land_detected (and on every change)
 NAN = math.nan
 
@@ -51,7 +52,7 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                      (F3, "torque"), (F, "thrust_achieved"), (F3, "torque_achieved"),
                      (B, "sat_thrust_upper"), (B, "sat_thrust_lower"), (B, "sat_roll"),
                      (B, "sat_pitch"), (B, "sat_yaw"), (B, "held_last_command")],
-    # -- POSITION_HZ
+    # -- slower (docs/logs.md: each topic's interval by profile)
     "actuator_outputs": [("uint32_t", "noutputs"), ("float[16]", "output")],
     "tracking_errors": [(F3, "delta1"), (F3, "delta2"), (F3, "delta3"), (F3, "delta4")],
     "ftdo_estimates": [(F3, "theta1"), (F3, "theta2")],
@@ -162,9 +163,12 @@ class FlightTopics:
     def __init__(self, ctx: UlogContext) -> None:
         self.ctx = ctx
         rate = 1e6 / ctx.core.period_usec
-        self._every_position = max(1, int(round(rate / POSITION_HZ)))  # ticks between records
         self._every_slow = max(1, int(round(rate / SLOW_HZ)))
         self._every_status = max(1, int(round(rate / STATUS_HZ)))
+        # topic → ticks between its records, 0 = not logged: the flight's SDLOG_PROFILE (begin)
+        self._every: dict[str, int] = {}
+        self._gps_interval_us = 0
+        self._gps_last = -(1 << 62)
         self.w: ULogWriter | None = None
         # built once (their record structs), subscribed anew by each flight's writer
         self.t: dict[str, Topic] = {name: Topic(name, fields) for name, fields in TOPICS.items()}
@@ -184,16 +188,47 @@ class FlightTopics:
         self._att_sp: Callable[..., bytes] = unsubscribed_pack
         self._rates_sp: Callable[..., bytes] = unsubscribed_pack
         self._mixer: Callable[..., bytes] = unsubscribed_pack
+        self._e_att = self._e_rates = self._e_att_sp = self._e_rates_sp = self._e_mixer = 0
 
     # -- start / end ---------------------------------------------------------------------------
+    def profile(self) -> int:
+        """SDLOG_PROFILE now (the default set without a registry: a scenario's run)."""
+        reg = self.ctx.registry
+        if reg is None or "SDLOG_PROFILE" not in reg:
+            return DEFAULT
+        return int(reg.get("SDLOG_PROFILE"))
+
+    def _plan(self) -> None:
+        """Which topics this flight logs, every how many ticks (PX4's logger: a record when the
+        topic's interval passed since its last one)."""
+        period = self.ctx.core.period_usec
+        ms = intervals(self.profile())
+        self._every = {name: every_ticks(ms[name], period) if name in ms else 0 for name in self.t}
+        self._every["estimator_status_flags"] = (max(self._every["estimator_status_flags"], self._every_slow)
+                                                 if self._every["estimator_status_flags"] else 0)
+        self._gps_interval_us = ms.get("vehicle_gps_position", 0) * 1000
+        self._gps_last = -(1 << 62)
+        e = self._every
+        self._e_att, self._e_rates = e["vehicle_attitude"], e["vehicle_angular_velocity"]
+        self._e_att_sp, self._e_rates_sp = e["vehicle_attitude_setpoint"], e["vehicle_rates_setpoint"]
+        self._e_mixer = e["mixer_status"]
+
+    def logged(self) -> list[str]:
+        """The topics of the flight being written (the SDLOG_PROFILE read at its start)."""
+        return [name for name, k in self._every.items() if k > 0]
+
     def begin(self, buf: bytearray, t0: float) -> None:
         w = self.w = ULogWriter(buf)
         self._n = 0
         self._ts = _us(t0)
         self._status_key = None
         self._armed_time = self._ts
-        w.start(self._ts)
+        self._plan()
+        topics = [tp for tp in self.t.values() if self._every[tp.name] > 0]
         for tp in self.t.values():
+            tp.pack = unsubscribed_pack  # a topic of an earlier flight's profile: not this one's
+        w.start(self._ts)
+        for tp in topics:
             w.define(tp)
         w.info("sys_name", "coaxpilot")
         w.info("ver_sw", self._version)
@@ -207,7 +242,7 @@ class FlightTopics:
         if reg is not None:
             for name, value in reg.values().items():
                 w.parameter(name, value)
-        for tp in self.t.values():
+        for tp in topics:
             w.subscribe(tp)
         t = self.t  # the control-rate records, bound once (docs/logs.md: cost per tick)
         self._att = t["vehicle_attitude"].pack
@@ -245,44 +280,55 @@ class FlightTopics:
         ts = _us(r[_T])
         self._ts = ts
         tm = _us(r[_TM])
+        n = self._n
+        self._n = n + 1
         phi: float = r[_EUL]
         theta: float = r[_EUL + 1]
-        psi: float = r[_EUL + 2]
         p: float = r[_RATE]
         q: float = r[_RATE + 1]
         rr: float = r[_RATE + 2]
-        qw, qx, qy, qz = euler_to_quat(phi, theta, psi)
-        buf += self._att(ts, tm, qw, qx, -qy, -qz)
-        buf += self._rates(ts, tm, p, -q, -rr)
+        e = self._e_att
+        if e and n % e == 0:
+            qw, qx, qy, qz = euler_to_quat(phi, theta, r[_EUL + 2])
+            buf += self._att(ts, tm, qw, qx, -qy, -qz)
+        e = self._e_rates
+        if e and n % e == 0:
+            buf += self._rates(ts, tm, p, -q, -rr)
         thr = -r[_THRA] / self.ctx.thrust_max
-        qw, qx, qy, qz = euler_to_quat(r[_ETAD], r[_ETAD + 1], r[_ETAD + 2])
-        buf += self._att_sp(ts, -r[_REFYR], qw, qx, -qy, -qz, 0.0, 0.0, thr)
-        # the backstepping's virtual rate ρ3 = w − δ4 (Euler-angle rates) in body axes:
-        # Ω_d = Ω − W(η) δ4, with Ω = W(η) η̇ (ZYX) (docs/logs.md)
-        d4x: float = r[_D1 + 9]
-        d4y: float = r[_D1 + 10]
-        d4z: float = r[_D1 + 11]
-        sp, cp = math.sin(phi), math.cos(phi)
-        st, ct = math.sin(theta), math.cos(theta)
-        wx = d4x - st * d4z
-        wy = cp * d4y + sp * ct * d4z
-        wz = -sp * d4y + cp * ct * d4z
-        buf += self._rates_sp(ts, p - wx, wy - q, wz - rr, 0.0, 0.0, thr)
-        c, a, b = _CMD, _TQ, _TQA
-        buf += self._mixer(ts, r[c], r[c + 1], r[c + 2], r[c + 3], r[_THR], r[a], r[a + 1],
-                           r[a + 2], r[_THRA], r[b], r[b + 1], r[b + 2], r[_SAT], r[_SAT + 1],
-                           r[_SAT + 2], r[_SAT + 3], r[_SAT + 4], r[_SAT + 5])
-        n = self._n
-        self._n = n + 1
-        if n % self._every_position == 0:
-            self._position(r, ts, tm)
-        slow = n % self._every_slow == 0
-        if slow:
-            self._slow(r, ts)
+        e = self._e_att_sp
+        if e and n % e == 0:
+            qw, qx, qy, qz = euler_to_quat(r[_ETAD], r[_ETAD + 1], r[_ETAD + 2])
+            buf += self._att_sp(ts, -r[_REFYR], qw, qx, -qy, -qz, 0.0, 0.0, thr)
+        e = self._e_rates_sp
+        if e and n % e == 0:
+            # the backstepping's virtual rate ρ3 = w − δ4 (Euler-angle rates) in body axes:
+            # Ω_d = Ω − W(η) δ4, with Ω = W(η) η̇ (ZYX) (docs/logs.md)
+            d4x: float = r[_D1 + 9]
+            d4y: float = r[_D1 + 10]
+            d4z: float = r[_D1 + 11]
+            sp, cp = math.sin(phi), math.cos(phi)
+            st, ct = math.sin(theta), math.cos(theta)
+            wx = d4x - st * d4z
+            wy = cp * d4y + sp * ct * d4z
+            wz = -sp * d4y + cp * ct * d4z
+            buf += self._rates_sp(ts, p - wx, wy - q, wz - rr, 0.0, 0.0, thr)
+        e = self._e_mixer
+        if e and n % e == 0:
+            c, a, b = _CMD, _TQ, _TQA
+            buf += self._mixer(ts, r[c], r[c + 1], r[c + 2], r[c + 3], r[_THR], r[a], r[a + 1],
+                               r[a + 2], r[_THRA], r[b], r[b + 1], r[b + 2], r[_SAT], r[_SAT + 1],
+                               r[_SAT + 2], r[_SAT + 3], r[_SAT + 4], r[_SAT + 5])
+        self._position(r, ts, tm, n)
+        self._slow(r, ts, n)
         self._gps(ts)
-        self._status(r, ts, n % self._every_status == 0)
-        if slow:
-            self._estimator_topics(ts)
+        if self._every["vehicle_status"]:
+            self._status(r, ts, n % self._every_status == 0)
+        self._estimator_topics(ts, n)
+
+    def _due(self, name: str, n: int) -> bool:
+        """Whether tick `n` writes a record of `name` (logged, and its interval passed)."""
+        e = self._every[name]
+        return e > 0 and n % e == 0
 
     def _local_position(self, topic: Topic, ts: int, tsample: int, x: float, y: float,
                         z: float, vx: float, vy: float, vz: float, yaw: float,
@@ -294,51 +340,68 @@ class FlightTopics:
         self._writer().data(topic, ts, tsample, v, v, v, v, x, -y, -z, vx, -vy, -vz, -yaw, g, g,
                             self._armed_time, lat, lon, alt)
 
-    def _position(self, r: Row, ts: int, tm: int) -> None:
+    def _position(self, r: Row, ts: int, tm: int, n: int) -> None:
         t = self.t
         data = self._writer().data
+        due = self._due
         ps, vs = _POS, _VEL
-        self._local_position(t["vehicle_local_position"], ts, tm, r[ps], r[ps + 1], r[ps + 2],
-                             r[vs], r[vs + 1], r[vs + 2], r[_EUL + 2], True)
-        p, v, a = _RPOS, _RVEL, _RACC
-        px, py, pz = r[p], -r[p + 1], -r[p + 2]  # NWU → NED
-        vx, vy, vz = r[v], -r[v + 1], -r[v + 2]
-        ax, ay, az = r[a], -r[a + 1], -r[a + 2]
-        yaw, yr = -r[_REFYAW], -r[_REFYR]
-        data(t["vehicle_local_position_setpoint"], ts, px, py, pz, yaw, yr, vx, vy, vz,
-             ax, ay, az, NAN, NAN, NAN)
-        data(t["trajectory_setpoint"], ts, px, py, pz, vx, vy, vz, ax, ay, az, NAN, NAN, NAN,
-             yaw, yr)
+        if due("vehicle_local_position", n):
+            self._local_position(t["vehicle_local_position"], ts, tm, r[ps], r[ps + 1], r[ps + 2],
+                                 r[vs], r[vs + 1], r[vs + 2], r[_EUL + 2], True)
+        sp, traj = due("vehicle_local_position_setpoint", n), due("trajectory_setpoint", n)
+        if sp or traj:
+            p, v, a = _RPOS, _RVEL, _RACC
+            px, py, pz = r[p], -r[p + 1], -r[p + 2]  # NWU → NED
+            vx, vy, vz = r[v], -r[v + 1], -r[v + 2]
+            ax, ay, az = r[a], -r[a + 1], -r[a + 2]
+            yaw, yr = -r[_REFYAW], -r[_REFYR]
+            if sp:
+                data(t["vehicle_local_position_setpoint"], ts, px, py, pz, yaw, yr, vx, vy, vz,
+                     ax, ay, az, NAN, NAN, NAN)
+            if traj:
+                data(t["trajectory_setpoint"], ts, px, py, pz, vx, vy, vz, ax, ay, az, NAN, NAN,
+                     NAN, yaw, yr)
         u = _U
-        data(t["actuator_outputs"], ts, 4, r[u], r[u + 1], r[u + 2], r[u + 3], *_ZERO12)
-        data(t["tracking_errors"], ts, *r[_D1:_D1 + 12])  # δ1..δ4
-        data(t["ftdo_estimates"], ts, *r[_TH1:_TH1 + 6])  # ϑ1, ϑ2
+        if due("actuator_outputs", n):
+            data(t["actuator_outputs"], ts, 4, r[u], r[u + 1], r[u + 2], r[u + 3], *_ZERO12)
+        if due("tracking_errors", n):
+            data(t["tracking_errors"], ts, *r[_D1:_D1 + 12])  # δ1..δ4
+        if due("ftdo_estimates", n):
+            data(t["ftdo_estimates"], ts, *r[_TH1:_TH1 + 6])  # ϑ1, ϑ2
         k = _TICK
-        data(t["tick_timing"], ts, r[k] * 1e6, r[k + 1] * 1e6, r[k + 2] * 1e6, r[k + 3])
+        if due("tick_timing", n):
+            data(t["tick_timing"], ts, r[k] * 1e6, r[k + 1] * 1e6, r[k + 2] * 1e6, r[k + 3])
         core = self.ctx.core
         m = core.measurement
-        if m is not None:
-            # the simulator's state sample: the measurement itself on `truth`, the sample the
-            # loop kept before the EKF replaced it with its estimate
-            g = core.truth_sample or m
-            mt = _us(g.t)
-            gp, gv, ge, gw = g.pos, g.vel, g.euler, g.rates
+        if m is None:
+            return
+        # the simulator's state sample: the measurement itself on `truth`, the sample the
+        # loop kept before the EKF replaced it with its estimate
+        g = core.truth_sample or m
+        mt = _us(g.t)
+        gp, gv, ge, gw = g.pos, g.vel, g.euler, g.rates
+        if due("vehicle_local_position_groundtruth", n):
             self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, gp[0], gp[1],
                                  gp[2], gv[0], gv[1], gv[2], ge[2], g.have_state)
+        if due("vehicle_attitude_groundtruth", n):
             qw, qx, qy, qz = euler_to_quat(ge[0], ge[1], ge[2])
             data(t["vehicle_attitude_groundtruth"], ts, mt, qw, qx, -qy, -qz)
+        if due("vehicle_angular_velocity_groundtruth", n):
             data(t["vehicle_angular_velocity_groundtruth"], ts, mt, gw[0], -gw[1], -gw[2])
+        if due("sensor_combined", n):
             gy, ac = m.gyro, m.accel
-            dt = core.period_usec * self._every_position
+            dt = core.period_usec * self._every["sensor_combined"]
             data(t["sensor_combined"], ts, gy[0], -gy[1], -gy[2], dt, 0, ac[0], -ac[1], -ac[2], dt)
 
-    def _slow(self, r: Row, ts: int) -> None:
+    def _slow(self, r: Row, ts: int, n: int) -> None:
         t = self.t
         data = self._writer().data
         m = self.ctx.core.measurement
-        if m is not None and m.battery_voltage == m.battery_voltage:
+        if m is not None and m.battery_voltage == m.battery_voltage and self._due("battery_status", n):
             data(t["battery_status"], ts, 1, m.battery_voltage, m.battery_voltage,
                  m.battery_current, m.battery_current, m.battery_consumed_mah, m.battery_remaining)
+        if not self._due("vehicle_global_position", n):
+            return
         o = self.ctx.origin()
         if o is None:
             return
@@ -349,8 +412,10 @@ class FlightTopics:
         """vehicle_gps_position: each fix of the simulated receiver as it arrives (its rate, its
         noise and latency, what the EKF fuses); nothing when the simulator has no receiver."""
         m = self.ctx.core.measurement
-        if m is None or not m.gps_fresh:
+        if m is None or not m.gps_fresh or not self._every["vehicle_gps_position"] \
+                or ts - self._gps_last < self._gps_interval_us:
             return
+        self._gps_last = ts
         vn, ve, vd = m.gps_vel_nwu[0], -m.gps_vel_nwu[1], -m.gps_vel_nwu[2]  # NWU → NED
         valid = vn == vn
         gs = math.hypot(vn, ve) if valid else NAN
@@ -374,9 +439,10 @@ class FlightTopics:
         data(self.t["vehicle_status"], ts, self._armed_time,
              ARMING_STATE_ARMED if armed else ARMING_STATE_STANDBY, NAV_STATE.get(mode, 4),
              VEHICLE_TYPE_ROTARY_WING, 0, 0, 0, 0)
-        data(self.t["vehicle_land_detected"], ts, landed, landed, landed, 0)
+        if self._every["vehicle_land_detected"]:
+            data(self.t["vehicle_land_detected"], ts, landed, landed, landed, 0)
 
-    def _estimator_topics(self, ts: int) -> None:
+    def _estimator_topics(self, ts: int, n: int) -> None:
         """estimator_status (test ratios, accuracies, reset counters) and its flags, at
         SLOW_HZ, while the loop flies on the EKF; the estimate itself is vehicle_local_position
         and vehicle_attitude (the row), the truth the *_groundtruth topics."""
@@ -385,9 +451,12 @@ class FlightTopics:
             return
         s = est.status
         data = self._writer().data
-        data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ratio,
-             s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
-             s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF)
+        if self._due("estimator_status", n):
+            data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ratio,
+                 s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
+                 s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF)
+        if not self._due("estimator_status_flags", n):
+            return
         data(self.t["estimator_status_flags"], ts, s.aligned,
              s.aligned and (s.mag_ok or s.ev_yaw_fusing), s.gps_fusing, s.baro_ok,
              s.mag_ok and not s.ev_yaw_fusing, s.dead_reckoning, s.diverged,

@@ -76,8 +76,35 @@ def test_every_topic_is_there_without_dropouts(flight):
     assert u.msg_info_dict["sys_name"] == "coaxpilot"
     assert {"ver_sw", "ver_hw", "sys_airframe"} <= set(u.msg_info_dict)
     att = u.get_dataset("vehicle_attitude").data["timestamp"]
-    assert len(att) == len(cols["t"])  # a control topic: every tick of the flight
-    assert np.all(np.diff(att) == 2000)
+    # the default profile (SDLOG_PROFILE 1): PX4's 50 ms for vehicle_attitude, 20 ms for the rates
+    assert np.all(np.diff(att) == 50000) and att[0] == round(cols["t"][0] * 1e6)
+    assert np.all(np.diff(u.get_dataset("vehicle_angular_velocity").data["timestamp"]) == 20000)
+    assert np.all(np.diff(u.get_dataset("vehicle_local_position").data["timestamp"]) == 100000)
+
+
+def test_default_profile_is_within_px4s_size(flight):
+    """≤ 3 MB per minute of flight (docs/logs.md, "Sizes"): this flight is 12 s."""
+    _, cols, ulg = flight
+    import os
+
+    per_min = os.path.getsize(ulg) * 60.0 / (cols["t"][-1] - cols["t"][0])
+    assert per_min <= 3e6, per_min
+
+
+def test_high_rate_profile_logs_the_control_topics_every_tick(tmp_path):
+    """SDLOG_PROFILE 1 + 16 (PX4's high-rate bit): the control topics every tick, the rest at
+    the default's rates; bit 16 alone: only the high-rate topics (PX4's logger does the same)."""
+    for profile, rest in ((17, True), (16, False)):
+        parts = build_autopilot(script="t=0 arm; t=0.2 takeoff 1; t=2 land", speed=0.0)
+        parts.registry.set("SDLOG_PROFILE", profile)
+        d = tmp_path / str(profile)
+        res = run_inprocess(3.0, parts=parts, log_dir=str(d), keep_rows=False)
+        u = pyulog.ULog(res.log_paths[0][0][:-4] + ".ulg")
+        names = {x.name for x in u.data_list}
+        for topic in ("vehicle_attitude", "vehicle_rates_setpoint", "mixer_status", "sensor_combined"):
+            assert np.all(np.diff(u.get_dataset(topic).data["timestamp"]) == 2000), (profile, topic)
+        assert ("vehicle_local_position" in names) == rest, profile
+        assert ("vehicle_status" in names) == rest, profile
 
 
 def test_parameters_at_start_and_the_change_in_flight(flight):
@@ -102,7 +129,8 @@ def test_local_position_is_the_csv_flipped_to_ned(flight, topic):
     u, cols, _ = flight
     d = u.get_dataset(topic).data
     i = _at(cols, d["timestamp"])
-    assert len(i) > 900  # 100 Hz over the flight
+    # the default profile: PX4's 100 ms for the estimate, its SYS_HITL 20 ms for the truth
+    assert len(i) >= (600 if topic.endswith("groundtruth") else 120) - 1
     for ned, nwu, sign in (("x", "pos_x", 1), ("y", "pos_y", -1), ("z", "pos_z", -1),
                            ("vx", "vel_x", 1), ("vy", "vel_y", -1), ("vz", "vel_z", -1)):
         np.testing.assert_allclose(d[ned], sign * cols[nwu][i], atol=1e-5, rtol=1e-6)
@@ -124,7 +152,7 @@ def test_attitude_quaternion_is_frd_to_ned(flight):
     dy = np.angle(np.exp(1j * (yaw + cols["yaw"][i])))
     assert np.max(np.abs(dy)) < 1e-5
     r = u.get_dataset("vehicle_angular_velocity").data
-    np.testing.assert_allclose(r["xyz[1]"], -cols["rate_y"][i], atol=1e-5)
+    np.testing.assert_allclose(r["xyz[1]"], -cols["rate_y"][_at(cols, r["timestamp"])], atol=1e-5)
 
 
 def test_the_fields_flight_review_plots(flight):
@@ -162,7 +190,8 @@ def test_log_plot_and_log_csv_read_the_ulg(flight, tmp_path):
 
 
 def test_on_the_ekf_the_estimate_and_its_status_are_logged(tmp_path):
-    """EST_TYPE = ekf on the realistic sensors: estimator_status and its flags at 10 Hz, and
+    """EST_TYPE = ekf on the realistic sensors: estimator_status at 5 Hz (PX4's 200 ms), its
+    flags at 10 Hz, and
     vehicle_local_position is the estimate (close to, but not, the groundtruth)."""
     parts = build_autopilot(script="t=2 arm; t=2.2 takeoff 1.5", speed=0.0, estimator="ekf")
     res = run_inprocess(8.0, parts=parts, scenario={"sensors": {"suite": "realistic", "gps": "rtk"}},
@@ -170,13 +199,16 @@ def test_on_the_ekf_the_estimate_and_its_status_are_logged(tmp_path):
     u = pyulog.ULog(res.log_paths[0][0][:-4] + ".ulg")
     st = u.get_dataset("estimator_status").data
     fl = u.get_dataset("estimator_status_flags").data
-    assert 55 <= len(st["timestamp"]) <= 65  # 10 Hz from arming (t = 2 s) to 8 s
+    assert 28 <= len(st["timestamp"]) <= 32  # 5 Hz from arming (t = 2 s) to 8 s
+    assert 55 <= len(fl["timestamp"]) <= 65  # 10 Hz
     assert np.all(np.isfinite(st["pos_test_ratio"])) and np.all(st["pos_test_ratio"] < 1.0)
     assert fl["cs_tilt_align"][-1] == 1 and fl["cs_gps"][-1] == 1
     assert fl["cs_inertial_dead_reckoning"][-1] == 0
     est = u.get_dataset("vehicle_local_position").data
     tru = u.get_dataset("vehicle_local_position_groundtruth").data
-    dz = est["z"][-50:] - tru["z"][-50:]
+    same = np.isin(tru["timestamp"], est["timestamp"])  # the truth's 20 ms grid holds the 100 ms one
+    assert same.sum() == len(est["timestamp"])
+    dz = est["z"][-10:] - tru["z"][same][-10:]
     assert np.all(np.abs(dz) < 0.05) and np.any(dz != 0.0)
     assert tru["z"][-1] < -1.3  # NED: 1.5 m up, flown on the estimate
     # the receiver's fixes as they arrive (10 Hz, the rtk profile's noise), not the state

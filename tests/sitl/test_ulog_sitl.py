@@ -43,8 +43,8 @@ def test_sigkill_in_flight_leaves_a_readable_ulog(tmp_path):
                "--log-dir", str(logs), "--script", "t=2.1 arm; t=2.5 takeoff 2"],  # once the EKF aligned
               str(tmp_path / "ap.log"), cwd=str(tmp_path))
     try:
-        wait_for(lambda: len(_ulgs(logs)) == 1 and os.path.getsize(_ulgs(logs)[0]) > 700_000, 90,
-                 "4 s of flight in the .ulg")
+        wait_for(lambda: len(_ulgs(logs)) == 1 and os.path.getsize(_ulgs(logs)[0]) > 200_000, 90,
+                 "5 s of flight in the .ulg (the default profile: ≈ 37 kB/s)")
         ap.p.kill()
         ap.p.wait()
         text = sim.wait_text("holding at t=", 10)
@@ -151,7 +151,7 @@ def test_mavproxy_and_coax_gcs_download_flights(tmp_path):
         _settled(ground)
         assert not glob.glob(str(logs / "*.csv"))  # the default record is the .ulg: no CSV without --csv
         want1, want2 = Path(hop).read_bytes(), Path(ground).read_bytes()
-        assert len(want1) > 300_000 and pyulog.ULog(hop).get_dataset(
+        assert len(want1) > 100_000 and pyulog.ULog(hop).get_dataset(
             "vehicle_local_position").data["z"].min() < -0.4  # it flew (NED: up is −z)
 
         mp = _Mavproxy(f"udpin:0.0.0.0:{ep.gcs_remote}", tmp_path, home)

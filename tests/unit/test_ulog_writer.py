@@ -96,3 +96,24 @@ def test_formats_after_the_first_subscription_are_refused():
     w.subscribe(Topic("a", [("float", "x")]))
     with pytest.raises(RuntimeError):
         w.define(Topic("b", [("float", "x")]))
+
+
+def test_log_profiles_apply_in_px4s_bit_order():
+    """SDLOG_PROFILE: bits applied in order, a later profile's interval replacing an earlier's;
+    0 = the default set; a topic's records every ceil(interval / tick) ticks."""
+    from autopilot.ulog.profiles import (
+        DEFAULT,
+        HIGH_RATE,
+        SYSTEM_IDENTIFICATION,
+        every_ticks,
+        intervals,
+    )
+
+    d = intervals(DEFAULT)
+    assert d["vehicle_attitude"] == 50 and d["vehicle_angular_velocity"] == 20
+    assert intervals(0) == d
+    hr = intervals(DEFAULT | HIGH_RATE)
+    assert hr["vehicle_attitude"] == 0 and hr["vehicle_local_position"] == 100
+    assert set(intervals(HIGH_RATE)) < set(hr)
+    assert intervals(SYSTEM_IDENTIFICATION)["vehicle_angular_velocity"] == 0
+    assert [every_ticks(ms, 2000) for ms in (0, 1, 2, 5, 20, 50)] == [1, 1, 1, 3, 10, 25]
