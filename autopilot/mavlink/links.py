@@ -13,10 +13,14 @@ import errno
 import logging
 import math
 import socket
-from collections.abc import Callable
+import struct
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from pymavlink.dialects.v20 import development as mavlink
+
+from simlink.codec import FrameCodec
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +39,9 @@ MAX_PEERS = 8
 PEER_EVICT_S = 2.0
 REJOIN_HOLD_S = 10.0
 MAX_EVICTED_KEPT = 64  # addresses remembered as replaced (oldest forgotten first)
+#: frames per datagram of a bulk transfer (`Link.send_bulk`): 12 LOG_DATA frames are 1332 bytes,
+#: within an Ethernet MTU
+BULK_FRAMES = 12
 #: Per-peer receive rate limit (token bucket over frames): sustained rate [1/s] and burst.
 #: A ground station sends tens of frames per second (MAVSDK offboard 20 Hz + heartbeat +
 #: commands); every frame parsed costs a token and a datagram is read only while the peer has
@@ -181,6 +188,7 @@ class Link:
         self._carry: list[Peer] = []  # peers whose parser holds the rest of a datagram
         self._evicted: dict[Addr, float] = {}  # address → when it was replaced (insertion order)
         self._enc = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._codecs: dict[int, FrameCodec] = {}  # message id → its fast packer (send_bulk)
         self._sysid = sysid
         self._compid = compid
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -375,6 +383,54 @@ class Link:
         buf = msg.pack(self._enc, force_mavlink1=v1)
         self._enc.seq = (self._enc.seq + 1) % 256
         return buf
+
+    def send_bulk(self, peer: Peer, msg_cls: type[Any], packer: struct.Struct,
+                  rows: Sequence[tuple[Any, ...]], build: Callable[..., Any]) -> int:
+        """Send one `msg_cls` per row of fields (wire order, laid out by `packer`: the message's
+        payload size) to `peer`, `BULK_FRAMES` frames to a
+        datagram, as PX4 fills a UDP datagram; return how many went out (a full socket buffer
+        stops it: the rest is for a later poll). Why: a bulk transfer (LOG_DATA) at a frame per
+        datagram through pymavlink costs ≈ 60 µs a frame; packed by a FrameCodec with this link's
+        sequence numbers, a few µs. A MAVLink 1 peer or a signing link gets pymavlink's frames
+        (`build(*row)` is the message), still several to a datagram."""
+        enc = self._enc
+        slow = peer.mavlink1 or enc.signing.sign_outgoing
+        codec = self._codecs.get(msg_cls.id)
+        if codec is None or codec.packer is not packer:
+            codec = self._codecs[msg_cls.id] = FrameCodec(msg_cls, self._sysid, self._compid)
+            codec.packer = packer
+        frames: list[bytes] = []
+        for row in rows:
+            if slow:
+                buf = self._pack(build(*row), peer.mavlink1)
+                if buf is None:
+                    continue
+            else:
+                codec.seq = enc.seq
+                buf = codec.pack(*row)
+                enc.seq = codec.seq
+            frames.append(buf)
+        sent = 0
+        for i in range(0, len(frames), BULK_FRAMES):
+            group = frames[i:i + BULK_FRAMES]
+            if self.muted:
+                self.stats.tx_muted += len(group)
+                sent += len(group)
+                continue
+            data = b"".join(group)
+            try:
+                self.sock.sendto(data, peer.addr)
+            except OSError as e:  # full: the rest waits (never stops the autopilot)
+                self.stats.tx_errors += 1
+                log.debug("link %s: bulk send to %s stopped: %s", self.name, peer.addr, e)
+                break
+            self.stats.tx_messages += len(group)
+            self.stats.tx_bytes += len(data)
+            if self.tap is not None:
+                for f in group:
+                    self.tap(f)
+            sent += len(group)
+        return sent
 
     def _sendto(self, buf: bytes, addr: Addr) -> None:
         if self.muted:  # MAVLink signal failure injected (failure_inject.py): nothing leaves

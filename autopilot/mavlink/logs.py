@@ -12,13 +12,18 @@ came on.
   (the flight being written is one of them) with a STATUSTEXT.
 
 Bounded per poll (the services' budget rule, `autopilot.mavlink.services`): at most `per_poll`
-LOG_ENTRY / LOG_DATA messages and one read of the file per poll. docs/logs.md.
+LOG_ENTRY messages, and LOG_DATA chunks up to `bulk_per_poll` on the ground (`per_poll` while
+armed: the flight comes first), one read of the file per poll. The chunks go out as PX4 sends
+them over UDP, several frames to a datagram, packed by the link's fast frame codec
+(`Link.send_bulk`): at the services' 200 polls a second that is up to ≈ 1.7 MB/s, and a full
+socket buffer stops a poll's sending where it is (the rest at the next poll). docs/logs.md.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import struct
 import time
 from collections import deque
 from collections.abc import Callable
@@ -36,6 +41,8 @@ M = mavlink
 
 CHUNK = 90  # LOG_DATA.data is uint8_t[90]
 MAX_QUEUED = 64  # pending data ranges per download
+BULK_PER_POLL = 192  # LOG_DATA chunks per poll on the ground (16 datagrams of 12)
+_DATA_ROW = struct.Struct("<IHB90s")  # LOG_DATA's wire order (ofs, id, count, data): bytes as one field
 #: an unknown log id rescans the directory at most this often [s]: a flood of bad ids costs a
 #: lookup each, not a directory scan each (docs/safety.md, "Hostile load")
 RESCAN_EVERY_S = 1.0
@@ -64,12 +71,14 @@ class LogService:
     """LOG_* handlers and the bounded sender (see module docstring)."""
 
     def __init__(self, log_dir: str | Path | None, outbox: Outbox, text: StatusTextService,
-                 armed: Callable[[], bool], per_poll: int = 12) -> None:
+                 armed: Callable[[], bool], per_poll: int = 12,
+                 bulk_per_poll: int = BULK_PER_POLL) -> None:
         self.dir = Path(log_dir) if log_dir is not None else None
         self._out = outbox
         self._text = text
         self._armed = armed
         self.per_poll = per_poll
+        self.bulk_per_poll = bulk_per_poll
         self._logs: list[LogFile] = []
         self._entries: deque[tuple[Link, Peer, LogFile | None]] = deque()
         self._ranges: deque[_Range] = deque()
@@ -172,11 +181,14 @@ class LogService:
                 m = M.MAVLink_log_entry_message(lf.id, n, n, lf.time_utc, lf.size)
             self._out.reply(link, peer, m)
             budget -= 1
+        # the entries sent count against the chunks too (one budget of messages per poll)
+        budget = (self.per_poll if self._armed() else self.bulk_per_poll) - (self.per_poll - budget)
         while self._ranges and budget > 0:
             budget = self._send_data(self._ranges[0], budget)
 
     def _send_data(self, r: _Range, budget: int) -> int:
-        """Send up to `budget` chunks of the range (one read); return the budget left."""
+        """Send up to `budget` chunks of the range (one read); return the budget left (0: the
+        link took no more this poll)."""
         fd = self._open(r.log_id)
         if fd is None:
             self._ranges.popleft()
@@ -185,10 +197,15 @@ class LogService:
         stop = min(r.end, size)
         want = min(stop - r.ofs, budget * CHUNK) if r.ofs < stop else 0
         data = os.pread(fd, want, r.ofs) if want > 0 else b""
-        for i in range(0, len(data), CHUNK):
-            part = data[i:i + CHUNK]
-            self._reply(r, r.ofs + i, part)
-            budget -= 1
+        rows = [(r.ofs + i, r.log_id, len(data[i:i + CHUNK]), data[i:i + CHUNK])
+                for i in range(0, len(data), CHUNK)]
+        sent = self._out.reply_bulk(r.link, r.peer, M.MAVLink_log_data_message, _DATA_ROW, rows,
+                                    _data_message) if rows else 0
+        self.sent_data += sent
+        budget -= sent
+        if sent < len(rows):  # the link is full: this chunk and the rest at the next poll
+            r.ofs = rows[sent][0]
+            return 0
         r.ofs += len(data)
         if r.ofs >= stop:
             if r.ofs >= size and len(data) % CHUNK == 0:  # no short chunk said "end"
@@ -226,3 +243,8 @@ class LogService:
 
     def close(self) -> None:
         self._close()
+
+
+def _data_message(ofs: int, log_id: int, count: int, part: bytes):
+    """A row of `_DATA_ROW` as pymavlink's message (Link.send_bulk's slow path)."""
+    return M.MAVLink_log_data_message(log_id, ofs, count, part + bytes(CHUNK - len(part)))

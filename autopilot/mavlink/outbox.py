@@ -24,3 +24,8 @@ class Outbox:
 
     def reply(self, link: Link, peer: Peer, msg) -> None:
         link.send(msg, peer)
+
+    def reply_bulk(self, link: Link, peer: Peer, msg_cls, packer, rows, build) -> int:
+        """Many messages of one type to one peer, several to a datagram (`Link.send_bulk`);
+        how many went out."""
+        return link.send_bulk(peer, msg_cls, packer, rows, build)

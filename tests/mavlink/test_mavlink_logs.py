@@ -172,11 +172,16 @@ class _CountingOutbox(Outbox):
     def reply(self, link, peer, msg) -> None:
         self.sent.append(msg)
 
+    def reply_bulk(self, link, peer, msg_cls, packer, rows, build) -> int:
+        self.sent.extend(build(*row) for row in rows)
+        return len(rows)
+
 
 def test_at_most_per_poll_messages_per_poll(tmp_path):
     files = _logs(tmp_path / "logs")
     out = _CountingOutbox()
-    svc = LogService(tmp_path / "logs", out, StatusTextService(out), lambda: False, per_poll=5)
+    svc = LogService(tmp_path / "logs", out, StatusTextService(out), lambda: False, per_poll=5,
+                     bulk_per_poll=5)
     svc.handlers["LOG_REQUEST_LIST"](None, None, M.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
     svc.handlers["LOG_REQUEST_DATA"](None, None, M.MAVLink_log_request_data_message(1, 1, 3, 0, 0xFFFFFFFF))
     counts = []

@@ -53,6 +53,7 @@ class GcsClient:
         self.vehicle: tuple[str, int] | None = None
         self.sysid, self.compid = sysid, compid
         self.received: list = []  # everything received, in order (for inspection)
+        self._rest: list = []  # the messages of a datagram after the one `recv` returned
         self.raw: list[bytes] = []
 
     def close(self) -> None:
@@ -85,16 +86,18 @@ class GcsClient:
         if isinstance(types, str):
             types = (types,)
         end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            for m in self._read():
+        while self._rest or time.monotonic() < end:
+            batch, self._rest = (self._rest, []) if self._rest else (self._read(), [])
+            for i, m in enumerate(batch):
                 if m.get_type() in types and (cond is None or cond(m)):
+                    self._rest = batch[i + 1:]  # a datagram holds several frames (LOG_DATA)
                     return m
         return None
 
     def drain(self) -> list:
         """Everything already waiting in the socket, without blocking."""
         self.sock.setblocking(False)
-        out = []
+        out, self._rest = self._rest, []
         try:
             while True:
                 try:
