@@ -68,9 +68,12 @@ def mavsdk_download(instance: int, out_dir: Path) -> list[tuple[int, int, float]
     ep = endpoints(instance)
     sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
     sdk.add_any_connection(f"udpin://0.0.0.0:{ep.api_remote}")
-    s = sdk.first_autopilot(15.0)
+    s, end = None, time.monotonic() + 20.0
+    while s is None and time.monotonic() < end:  # ours by system id: other SITLs may send here
+        s = next((x for x in sdk.get_systems() if x.get_system_id() == ep.sysid), None)
+        time.sleep(0.2)
     if s is None:
-        raise RuntimeError("MAVSDK found no vehicle")
+        raise RuntimeError(f"MAVSDK found no vehicle {ep.sysid}")
     lf = LogFiles(s)
     res = []
     for e in lf.get_entries():
