@@ -79,6 +79,7 @@ COMPILED = [
     "autopilot/ulog/writer.py",
     "autopilot/ulog/topics.py",
     "autopilot/ulog/profiles.py",
+    "autopilot/ulog/health.py",
     "gcs_tools/references.py",
     "sitl_tools/scenario_commander.py",
 ]

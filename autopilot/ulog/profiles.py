@@ -38,6 +38,7 @@ _DEFAULT: Final[dict[str, int]] = {
     "vehicle_thrust_setpoint": 20,
     "vehicle_torque_setpoint": 20,
     "actuator_motors": 100,
+    "actuator_servos": 100,
     "actuator_outputs": 100,
     "vehicle_local_position": 100,
     "vehicle_local_position_setpoint": 100,
@@ -82,7 +83,7 @@ _SYSTEM_IDENTIFICATION: Final[dict[str, int]] = {
 _HIGH_RATE: Final[dict[str, int]] = {
     "manual_control_setpoint": 0, "sensor_combined": 0, "vehicle_angular_velocity": 0,
     "vehicle_attitude": 0, "vehicle_attitude_setpoint": 0, "vehicle_rates_setpoint": 0,
-    "actuator_motors": 0, "vehicle_thrust_setpoint": 0, "vehicle_torque_setpoint": 0,
+    "actuator_motors": 0, "actuator_servos": 0, "vehicle_thrust_setpoint": 0, "vehicle_torque_setpoint": 0,
     "mixer_status": 0, "tracking_errors": 0, "ftdo_estimates": 0, "tick_timing": 0,
 }
 #: add_thermal_calibration_topics() / add_sensor_comparison_topics(): raw sensors at 10 Hz

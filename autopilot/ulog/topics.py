@@ -24,6 +24,16 @@ from importlib import metadata
 from typing import Any, Final
 
 from autopilot.loop import ROW_COLUMNS, AutopilotCore, Row
+from autopilot.ulog.health import (
+    BARO_DEVICE_ID,
+    CPULOAD_US,
+    HEALTH_TOPICS,
+    IMU_DEVICE_ID,
+    MAG_DEVICE_ID,
+    CpuLoad,
+    ImuStats,
+    air_density,
+)
 from autopilot.ulog.profiles import DEFAULT, every_ticks, intervals
 from autopilot.ulog.writer import Topic, ULogWriter, unsubscribed_pack
 from simlink.frames import euler_to_quat
@@ -80,23 +90,26 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                              (F, "eph"), (F, "epv"), (F, "vel_m_s"), (F, "vel_n_m_s"),
                              (F, "vel_e_m_s"), (F, "vel_d_m_s"), (F, "cog_rad"),
                              ("int32_t", "noise_per_ms"), ("int32_t", "jamming_indicator"),
-                             (B, "vel_ned_valid"), (U8, "fix_type"), (U8, "satellites_used")],
+                             (B, "vel_ned_valid"), (U8, "fix_type"), (U8, "satellites_used"),
+                             (F, "hdop"), (F, "vdop"), (F, "s_variance_m_s")],
     "vehicle_status": [(U64, "armed_time"), (U8, "arming_state"), (U8, "nav_state"),
                        (U8, "vehicle_type"), (B, "is_vtol"), (B, "in_transition_mode"),
-                       (B, "failsafe"), (B, "rc_signal_lost")],
+                       (B, "failsafe"), (B, "rc_signal_lost"), (B, "failsafe_and_user_took_over")],
     "vehicle_land_detected": [(B, "landed"), (B, "maybe_landed"), (B, "ground_contact"),
                               (B, "freefall")],
     # -- SLOW_HZ, the EKF only (EST_TYPE = ekf; the `truth` pass-through has nothing to log)
     "estimator_status": [(U64, "timestamp_sample"), (F, "vel_test_ratio"), (F, "pos_test_ratio"),
                          (F, "hgt_test_ratio"), (F, "mag_test_ratio"),
                          (F, "pos_horiz_accuracy"), (F, "pos_vert_accuracy"),
-                         (U8, "reset_count_pos_ne"), (U8, "reset_count_quat")],
+                         (U8, "reset_count_pos_ne"), (U8, "reset_count_quat"), (F, "time_slip"),
+                         (U8, "health_flags"), (U8, "timeout_flags")],
     "estimator_status_flags": [(B, "cs_tilt_align"), (B, "cs_yaw_align"), (B, "cs_gps"),
                                (B, "cs_baro_hgt"), (B, "cs_mag_hdg"),
                                (B, "cs_inertial_dead_reckoning"), (B, "fs_bad_pos"),
                                ("uint32_t", "reject_hor_pos"), (B, "cs_ev_pos"), (B, "cs_ev_hgt"),
                                (B, "cs_ev_vel"), (B, "cs_ev_yaw")],
 }
+TOPICS.update(HEALTH_TOPICS)  # the sensors, controls, CPU and failsafe flags (health.py)
 
 #: our FlightMode names → PX4 vehicle_status.nav_state (what Flight Review colours modes by)
 NAV_STATE = {"POSITION": 2, "MISSION": 3, "HOLD": 4, "RETURN": 5, "OFFBOARD": 14,
@@ -135,6 +148,8 @@ _MON: Final = _I["motors_on"]
 _MODE: Final = _I["mode"]
 _TICK: Final = _I["tick_period"]
 _ZERO12: Final = (0.0,) * 12
+_NAN10: Final = (NAN,) * 10  # actuator_motors' unused controls
+_NAN6: Final = (NAN,) * 6  # actuator_servos' unused controls
 # the row's blocks that are logged as they are (δ1..δ4 and ϑ1, ϑ2 follow each other in the row)
 if ROW_COLUMNS[_D1:_D1 + 12] != tuple(f"delta{k}_{a}" for k in (1, 2, 3, 4) for a in "xyz") or \
         ROW_COLUMNS[_TH1:_TH1 + 6] != tuple(f"theta{k}_{a}" for k in (1, 2) for a in "xyz"):
@@ -169,6 +184,9 @@ class FlightTopics:
         self._every: dict[str, int] = {}
         self._gps_interval_us = 0
         self._gps_last = -(1 << 62)
+        self._imu = ImuStats()
+        self._cpu = CpuLoad()
+        self._every_cpu = max(1, -(-CPULOAD_US // ctx.core.period_usec))
         self.w: ULogWriter | None = None
         # built once (their record structs), subscribed anew by each flight's writer
         self.t: dict[str, Topic] = {name: Topic(name, fields) for name, fields in TOPICS.items()}
@@ -324,6 +342,7 @@ class FlightTopics:
         if self._every["vehicle_status"]:
             self._status(r, ts, n % self._every_status == 0)
         self._estimator_topics(ts, n)
+        self._health(r, ts, tm, n)
 
     def _due(self, name: str, n: int) -> bool:
         """Whether tick `n` writes a record of `name` (logged, and its interval passed)."""
@@ -422,7 +441,8 @@ class FlightTopics:
         self._writer().data(
             self.t["vehicle_gps_position"], ts, m.gps_lat_e7,
             m.gps_lon_e7, m.gps_alt_mm, m.gps_eph, m.gps_epv, gs, vn, ve, vd,
-            math.atan2(ve, vn) if valid else NAN, 0, 0, valid, m.gps_fix, m.gps_sats)
+            math.atan2(ve, vn) if valid else NAN, 0, 0, valid, m.gps_fix, m.gps_sats,
+            m.gps_eph, m.gps_epv, NAN)  # HIL_GPS' eph / epv are its HDOP / VDOP (× 100 on the wire)
 
     def _status(self, r: Row, ts: int, due: bool) -> None:
         armed = r[_ARMED]
@@ -438,9 +458,56 @@ class FlightTopics:
         data = self._writer().data
         data(self.t["vehicle_status"], ts, self._armed_time,
              ARMING_STATE_ARMED if armed else ARMING_STATE_STANDBY, NAV_STATE.get(mode, 4),
-             VEHICLE_TYPE_ROTARY_WING, 0, 0, 0, 0)
+             VEHICLE_TYPE_ROTARY_WING, 0, 0, 0, 0, 0)
         if self._every["vehicle_land_detected"]:
             data(self.t["vehicle_land_detected"], ts, landed, landed, landed, 0)
+
+    def _health(self, r: Row, ts: int, tm: int, n: int) -> None:
+        """The topics of `autopilot.ulog.health`: controls, sensors, IMU vibration, CPU, flags."""
+        t, due = self.t, self._due
+        data = self._writer().data
+        tmax = self.ctx.thrust_max
+        if due("vehicle_thrust_setpoint", n):
+            data(t["vehicle_thrust_setpoint"], ts, tm, 0.0, 0.0, -r[_THR] / tmax)  # FRD: up is −z
+        if due("vehicle_torque_setpoint", n):  # [N·m] as the mixer got them (not normalized), FRD
+            a = _TQ
+            data(t["vehicle_torque_setpoint"], ts, tm, r[a], -r[a + 1], -r[a + 2])
+        u = _U
+        if due("actuator_motors", n):  # the two rotors' normalized channels
+            data(t["actuator_motors"], ts, tm, 0, r[u], r[u + 1], *_NAN10)
+        if due("actuator_servos", n):  # the two swashplate servos'
+            data(t["actuator_servos"], ts, tm, r[u + 2], r[u + 3], *_NAN6)
+        m = self.ctx.core.measurement
+        if m is None:
+            return
+        self._imu.add(m.accel, m.gyro)
+        if due("vehicle_imu_status", n):
+            ma, mg, va, vg = self._imu.take()
+            rate = 1e6 / self.ctx.core.period_usec
+            data(t["vehicle_imu_status"], ts, IMU_DEVICE_ID, IMU_DEVICE_ID, 0, 0, 0, 0, 0, 0, 0, 0,
+                 rate, rate, rate, rate, self._imu.accel_vib, self._imu.gyro_vib, 0.0,
+                 ma[0], -ma[1], -ma[2], mg[0], -mg[1], -mg[2], va[0], va[1], va[2], vg[0], vg[1],
+                 vg[2], m.baro_temp, m.baro_temp)
+        mg3 = m.mag
+        if mg3[0] == mg3[0] and due("vehicle_magnetometer", n):
+            data(t["vehicle_magnetometer"], ts, tm, MAG_DEVICE_ID, mg3[0], -mg3[1], -mg3[2], 0)
+        p, tc = m.baro_pressure, m.baro_temp
+        if p == p:
+            if due("vehicle_air_data", n):
+                data(t["vehicle_air_data"], ts, tm, BARO_DEVICE_ID, m.pressure_alt, p, tc, 1,
+                     air_density(p, tc), 0)
+            if due("sensor_baro", n):
+                data(t["sensor_baro"], ts, tm, BARO_DEVICE_ID, p, tc, 0)
+        if self._every["cpuload"] and n % self._every_cpu == 0:
+            load, ram = self._cpu.sample()
+            data(t["cpuload"], ts, load, ram)
+        if self._every["failsafe_flags"] and n % self._every_status == 0:
+            s = self.ctx.core.estimator.status
+            ekf = self.ctx.core.estimator.name != "truth"
+            att_bad = 1 if ekf and not s.aligned else 0
+            pos_bad = 1 if ekf and (s.diverged or not s.aligned) else 0
+            data(t["failsafe_flags"], ts, att_bad, att_bad, pos_bad, pos_bad, pos_bad, pos_bad,
+                 1 if self.ctx.origin() is None else 0, 0, 0, 0, 0, 0, 0)
 
     def _estimator_topics(self, ts: int, n: int) -> None:
         """estimator_status (test ratios, accuracies, reset counters) and its flags, at
@@ -454,7 +521,7 @@ class FlightTopics:
         if self._due("estimator_status", n):
             data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ratio,
                  s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
-                 s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF)
+                 s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF, 0.0, 0, 0)  # EKF2 logs the LPE flags 0
         if not self._due("estimator_status_flags", n):
             return
         data(self.t["estimator_status_flags"], ts, s.aligned,
