@@ -99,7 +99,7 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                               (B, "freefall")],
     # -- SLOW_HZ, the EKF only (EST_TYPE = ekf; the `truth` pass-through has nothing to log)
     "estimator_status": [(U64, "timestamp_sample"), (F, "vel_test_ratio"), (F, "pos_test_ratio"),
-                         (F, "hgt_test_ratio"), (F, "mag_test_ratio"),
+                         (F, "hgt_test_ratio"), (F, "hdg_test_ratio"),  # PX4: the heading (mag) ratio
                          (F, "pos_horiz_accuracy"), (F, "pos_vert_accuracy"),
                          (U8, "reset_count_pos_ne"), (U8, "reset_count_quat"), (F, "time_slip"),
                          (U8, "health_flags"), (U8, "timeout_flags")],
