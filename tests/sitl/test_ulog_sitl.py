@@ -6,9 +6,9 @@ download --latest` does the same."""
 from __future__ import annotations
 
 import glob
+import importlib.util
 import os
 import re
-import shutil
 import subprocess
 import sys
 import threading
@@ -64,11 +64,12 @@ class _Mavproxy:
     """MAVProxy as a process, fed commands on stdin, its output collected by a thread."""
 
     def __init__(self, master: str, cwd: Path, home: Path) -> None:
-        exe = shutil.which("mavproxy.py") or str(Path(sys.executable).with_name("mavproxy.py"))
-        if not os.path.exists(exe):
+        # its module, not the `mavproxy.py` on PATH: under pyenv that is a shell shim, which
+        # this Python cannot run (MAVProxy then printed nothing at all)
+        if importlib.util.find_spec("MAVProxy") is None:
             pytest.skip("MAVProxy not installed")
         self.p = subprocess.Popen(
-            [sys.executable, exe, f"--master={master}", "--default-modules=log",
+            [sys.executable, "-m", "MAVProxy.mavproxy", f"--master={master}", "--default-modules=log",
              f"--state-basedir={cwd / 'mp'}"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             env={**os.environ, "HOME": str(home)}, cwd=str(cwd))
