@@ -6,9 +6,9 @@ download --latest` does the same."""
 from __future__ import annotations
 
 import glob
+import importlib.util
 import os
 import re
-import shutil
 import subprocess
 import sys
 import threading
@@ -43,8 +43,8 @@ def test_sigkill_in_flight_leaves_a_readable_ulog(tmp_path):
                "--log-dir", str(logs), "--script", "t=2.1 arm; t=2.5 takeoff 2"],  # once the EKF aligned
               str(tmp_path / "ap.log"), cwd=str(tmp_path))
     try:
-        wait_for(lambda: len(_ulgs(logs)) == 1 and os.path.getsize(_ulgs(logs)[0]) > 700_000, 90,
-                 "4 s of flight in the .ulg")
+        wait_for(lambda: len(_ulgs(logs)) == 1 and os.path.getsize(_ulgs(logs)[0]) > 200_000, 90,
+                 "5 s of flight in the .ulg (the default profile: ≈ 37 kB/s)")
         ap.p.kill()
         ap.p.wait()
         text = sim.wait_text("holding at t=", 10)
@@ -64,11 +64,12 @@ class _Mavproxy:
     """MAVProxy as a process, fed commands on stdin, its output collected by a thread."""
 
     def __init__(self, master: str, cwd: Path, home: Path) -> None:
-        exe = shutil.which("mavproxy.py") or str(Path(sys.executable).with_name("mavproxy.py"))
-        if not os.path.exists(exe):
+        # its module, not the `mavproxy.py` on PATH: under pyenv that is a shell shim, which
+        # this Python cannot run (MAVProxy then printed nothing at all)
+        if importlib.util.find_spec("MAVProxy") is None:
             pytest.skip("MAVProxy not installed")
         self.p = subprocess.Popen(
-            [sys.executable, exe, f"--master={master}", "--default-modules=log",
+            [sys.executable, "-m", "MAVProxy.mavproxy", f"--master={master}", "--default-modules=log",
              f"--state-basedir={cwd / 'mp'}"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             env={**os.environ, "HOME": str(home)}, cwd=str(cwd))
@@ -151,7 +152,7 @@ def test_mavproxy_and_coax_gcs_download_flights(tmp_path):
         _settled(ground)
         assert not glob.glob(str(logs / "*.csv"))  # the default record is the .ulg: no CSV without --csv
         want1, want2 = Path(hop).read_bytes(), Path(ground).read_bytes()
-        assert len(want1) > 300_000 and pyulog.ULog(hop).get_dataset(
+        assert len(want1) > 100_000 and pyulog.ULog(hop).get_dataset(
             "vehicle_local_position").data["z"].min() < -0.4  # it flew (NED: up is −z)
 
         mp = _Mavproxy(f"udpin:0.0.0.0:{ep.gcs_remote}", tmp_path, home)
