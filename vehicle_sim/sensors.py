@@ -16,7 +16,14 @@ seeded turn-on offset (std `*_bias_sigma`). No delay. The realistic IMU (docs/mo
 adds a bias random walk b_{k+1} = b_k + σ_rw √Δt w_k (own stream), a vibration at the upper
 rotor's once-per-revolution frequency with amplitude ∝ (Ω1/Ω_max)² (seeded phases per axis),
 and clipping at the sensor's full-scale range; with those off the sample is the plain one above,
-operation for operation.
+operation for operation. The `field` IMU (docs/model.md#field-sensors) adds a sensor transfer
+matrix I + S + C (seeded per-axis scale-factor errors S, σ `*_scale_sigma`, and cross-axis /
+misalignment terms C, σ `*_cross_sigma`, own stream ``calib``) applied to the true input, and a
+broadband vibration: per axis a first-order low-pass (cut-off `vibration_bandwidth`, white
+when 0) of white noise GENERATED AT THE PHYSICS RATE (`vib_step` every physics step, own
+stream ``broadband``), stationary σ `*_vibration_bb` × (Ω1/Ω_max)², which the IMU point-samples
+at its own rate: what lies above the IMU's Nyquist frequency aliases into its band, as in an
+IMU without an anti-alias filter.
 """
 
 from __future__ import annotations
@@ -112,12 +119,31 @@ class ImuConfig:
     gyro_vibration: float = 0.0  # [rad/s]
     accel_range: float = math.inf  # full scale [m/s²]: the sample clips at ±range
     gyro_range: float = math.inf  # [rad/s]
+    accel_scale_sigma: float = 0.0  # σ of each axis' scale-factor error (fraction)
+    gyro_scale_sigma: float = 0.0
+    accel_cross_sigma: float = 0.0  # σ of each cross-axis / misalignment term (fraction)
+    gyro_cross_sigma: float = 0.0
+    accel_vibration_bb: float = 0.0  # broadband vibration σ at Ω_max [m/s²] (0: none)
+    gyro_vibration_bb: float = 0.0  # [rad/s]
+    vibration_bandwidth: float = 0.0  # its first-order cut-off [Hz] (0: white at the physics rate)
+
+    @property
+    def calibrated(self) -> bool:
+        """Scale-factor or cross-axis errors configured (the ``calib`` stream)."""
+        return (self.accel_scale_sigma != 0.0 or self.gyro_scale_sigma != 0.0 or self.accel_cross_sigma != 0.0
+                or self.gyro_cross_sigma != 0.0)
+
+    @property
+    def broadband(self) -> bool:
+        """Broadband vibration configured (the ``broadband`` stream, `vib_step` every physics step)."""
+        return self.accel_vibration_bb != 0.0 or self.gyro_vibration_bb != 0.0
 
     @property
     def extended(self) -> bool:
-        """Bias walk, vibration or clipping configured (the realistic sample path)."""
+        """Bias walk, vibration, clipping or the field errors configured (the realistic sample path)."""
         return (self.accel_bias_walk != 0.0 or self.gyro_bias_walk != 0.0 or self.accel_vibration != 0.0
-                or self.gyro_vibration != 0.0 or math.isfinite(self.accel_range) or math.isfinite(self.gyro_range))
+                or self.gyro_vibration != 0.0 or math.isfinite(self.accel_range) or math.isfinite(self.gyro_range)
+                or self.calibrated or self.broadband)
 
 
 def _any_nonzero(v: Vec3) -> bool:
@@ -127,6 +153,18 @@ def _any_nonzero(v: Vec3) -> bool:
 def _add_scaled(b: Vec3, s: float, d: Vec3) -> Vec3:
     """b + s·d per axis (the turn-on bias: configured value plus σ times a draw)."""
     return (b[0] + s * d[0], b[1] + s * d[1], b[2] + s * d[2])
+
+
+def _transfer(scale: float, cross: float, d: list[float]) -> tuple[float, ...]:
+    """I + S + C row-major from 9 draws: 3 scale errors (diagonal), 6 cross terms."""
+    return (1.0 + scale * d[0], cross * d[3], cross * d[4],
+            cross * d[5], 1.0 + scale * d[1], cross * d[6],
+            cross * d[7], cross * d[8], 1.0 + scale * d[2])
+
+
+def _mul(m: tuple[float, ...], v: Vec3) -> Vec3:
+    return (m[0] * v[0] + m[1] * v[1] + m[2] * v[2], m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
+            m[6] * v[0] + m[7] * v[1] + m[8] * v[2])
 
 
 def _outside(v: Vec3, r: float) -> bool:
@@ -212,7 +250,7 @@ class Imu:
     """IMU sample from the true specific force and body rate."""
 
     __slots__ = ("cfg", "every", "ab", "gb", "_ra", "_rg", "latest", "_rw", "_dt", "_phase",
-                 "_vib_phase0", "_vib_phase1", "clipped")
+                 "_vib_phase0", "_vib_phase1", "clipped", "ma", "mg", "_rb", "_bb", "_bb_a", "_bb_b", "_load")
 
     def __init__(self, cfg: ImuConfig, every: int, rngs: dict[str, NormalStream], dt: float = 0.0) -> None:
         self.cfg = cfg
@@ -228,6 +266,20 @@ class Imu:
         self._vib_phase0: Vec3 = (ph[0], ph[1], ph[2])  # accel axes
         self._vib_phase1: Vec3 = (ph[3], ph[4], ph[5])  # gyro axes
         self.clipped = 0  # samples with a clipped axis (a test and a log read it)
+        cal = rngs.get("calib")
+        # the transfer matrices (None: identity); all 18 draws whenever the stream is given
+        self.ma: tuple[float, ...] | None = None
+        self.mg: tuple[float, ...] | None = None
+        if cal is not None:
+            d = [cal.one() for _ in range(18)]
+            self.ma = _transfer(cfg.accel_scale_sigma, cfg.accel_cross_sigma, d[:9])
+            self.mg = _transfer(cfg.gyro_scale_sigma, cfg.gyro_cross_sigma, d[9:])
+        self._rb: NormalStream | None = rngs.get("broadband")
+        self._bb: list[float] = [0.0] * 6  # unit-σ broadband states (accel x y z, gyro x y z)
+        fc = cfg.vibration_bandwidth
+        self._bb_a = math.exp(-TWO_PI * fc * dt) if fc > 0.0 and dt > 0.0 else 0.0
+        self._bb_b = math.sqrt(1.0 - self._bb_a * self._bb_a)
+        self._load = 0.0  # (Ω1/Ω_max)² at the last `vib_step`
         rb = rngs["bias"]
         sa, sg = cfg.accel_bias_sigma, cfg.gyro_bias_sigma
         # Turn-on biases are drawn even when σ = 0 so that changing σ never shifts other streams.
@@ -242,9 +294,24 @@ class Imu:
         """True if a sample draws noise (so every sample must be made, for the streams)."""
         return self.cfg.accel_noise != 0.0 or self.cfg.gyro_noise != 0.0
 
+    def vib_step(self, omega1: float, omega_max: float) -> None:
+        """Advance the broadband vibration by one PHYSICS step (called every step, whatever
+        the IMU rate: the IMU samples the physics-rate signal, and so aliases it)."""
+        rb = self._rb
+        if rb is None:
+            return
+        a, b, x = self._bb_a, self._bb_b, self._bb
+        for i in range(6):
+            x[i] = a * x[i] + b * rb.one()
+        self._load = (omega1 / omega_max) ** 2 if omega_max > 0.0 else 0.0
+
     def sample_extended(self, t: float, f_body: Vec3, rates: Vec3, omega1: float, omega_max: float) -> None:
-        """The realistic sample: the plain one, then bias walk, vibration and clipping."""
+        """The realistic sample: the transfer matrix, the plain sample, then bias walk,
+        vibration and clipping."""
         c = self.cfg
+        if self.ma is not None and self.mg is not None:
+            f_body = _mul(self.ma, f_body)
+            rates = _mul(self.mg, rates)
         rw = self._rw
         if rw is not None and (c.accel_bias_walk != 0.0 or c.gyro_bias_walk != 0.0):
             sq = math.sqrt(self._dt)
@@ -266,6 +333,11 @@ class Imu:
                    acc[2] + va * math.sin(ph + p0[2]))
             gyr = (gyr[0] + vg * math.sin(ph + p1[0]), gyr[1] + vg * math.sin(ph + p1[1]),
                    gyr[2] + vg * math.sin(ph + p1[2]))
+        if self._rb is not None:
+            x, ld = self._bb, self._load
+            va, vg = c.accel_vibration_bb * ld, c.gyro_vibration_bb * ld
+            acc = (acc[0] + va * x[0], acc[1] + va * x[1], acc[2] + va * x[2])
+            gyr = (gyr[0] + vg * x[3], gyr[1] + vg * x[4], gyr[2] + vg * x[5])
         ra, rg = c.accel_range, c.gyro_range
         if _outside(acc, ra) or _outside(gyr, rg):  # an axis is clipped (NaN never is)
             self.clipped += 1

@@ -187,7 +187,9 @@ class Simulator:
         )
         ic = cfg.imu
         self._imu_ext: bool = ic.extended
-        imu_streams = ("accel", "gyro", "bias") + (("bias_walk", "vibration") if ic.extended else ())
+        imu_streams = (("accel", "gyro", "bias") + (("bias_walk", "vibration") if ic.extended else ())
+                       + (("calib",) if ic.calibrated else ()) + (("broadband",) if ic.broadband else ()))
+        self._imu_bb: bool = ic.broadband  # the field vibration: generated every physics step
         self._imu = Imu(
             ic, 1 if ic.rate_hz is None else round(cfg.physics_rate_hz / ic.rate_hz),
             {k: NormalStream(seed, f"sensors.imu.{k}") for k in imu_streams}, self.dt,
@@ -338,6 +340,8 @@ class Simulator:
         k = self.k
         t = self.t = k * h
         sen = self.sensor
+        if self._imu_bb:
+            self._imu.vib_step(act.w1, self.limits.omega_max)
         if visible or not self._skippable:
             if k % sen.every == 0:
                 sen.push_state(k, t, s)
@@ -347,7 +351,7 @@ class Simulator:
                 self._sample_imu()
         aux = self.aux
         if k >= aux.next_k:  # a magnetometer / barometer / GPS sample or a GPS output is due
-            aux.step(k, s, self._thrust_frac())
+            aux.step(k, s, self._thrust_frac(), self.battery.current, self._air)
         if self._fail_on:
             self._meas_out = fl.measurement(sen.latest)
             return self._meas_out

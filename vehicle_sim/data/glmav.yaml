@@ -72,6 +72,56 @@ sensors:
         vel_v: 0.15
         fix_type: 3
         sats: 14
+      field:                   # M8-class single-frequency GNSS as its datasheet states it (docs/model.md#field-sensors)
+        white_h: 0.4           # per-axis σ 2.12 m total = 2.5 m CEP / 1.1774 (u-blox NEO-M8 datasheet: 2.5 m CEP)
+        white_v: 0.7
+        gm_h: 2.085            # √(2.123² − 0.4²): the correlated part of the 2.5 m CEP
+        gm_v: 3.5              # vertical ≈ 1.7 × horizontal (ours: no vertical figure in the datasheet)
+        gm_tau: 60.0           # [s] (PX4 sitl_gazebo gps_plugin, gps_corellation_time default)
+        vel_h: 0.05            # [m/s] (NEO-M8 datasheet: velocity accuracy 0.05 m/s)
+        vel_v: 0.1             # (ours: 2 × horizontal)
+        fix_type: 3
+        sats: 14
+        multipath_rate: 0.0083 # bursts per second: one in 2 min (ours)
+        multipath_sigma: 3.0   # [m] per horizontal axis (ours: metres, as reflected signals give)
+        multipath_duration: 5.0  # mean [s] (ours: seconds long)
+        jitter: 0.02           # latency ± 20 ms (ours)
+      field_rtk:               # RTK (u-blox ZED-F9P class) with float/fix transitions and dropouts
+        white_h: 0.005
+        white_v: 0.01
+        gm_h: 0.008
+        gm_v: 0.015
+        gm_tau: 60.0
+        vel_h: 0.02
+        vel_v: 0.03
+        fix_type: 6
+        sats: 24
+        rtk_float_rate: 0.0056   # fixed → float once in 3 min (ours)
+        rtk_float_duration: 10.0 # mean [s] (ZED-F9P datasheet: RTK convergence time < 10 s)
+        rtk_float_h: 0.25        # float solution σ per horizontal axis [m] (ours: decimetres)
+        rtk_dropout_rate: 0.0017 # no fix once in 10 min (ours)
+        rtk_dropout_duration: 3.0  # mean [s] (ours)
+        jitter: 0.02
+  field:                       # the `field` suite's overlay on the figures above (docs/model.md#field-sensors)
+    imu:
+      accel_scale_sigma: 0.005   # scale-factor error σ (ICM-42688-P datasheet: ±0.5 % sensitivity tolerance)
+      gyro_scale_sigma: 0.005    # (ICM-42688-P datasheet: ±0.5 %)
+      accel_cross_sigma: 0.01    # cross-axis / misalignment σ per term (datasheet cross-axis ±1 % class)
+      gyro_cross_sigma: 0.01
+      accel_vibration: 1.0       # 1/rev tone amplitude at Ω_max [m/s²] (ours)
+      gyro_vibration: 0.02       # [rad/s] (ours)
+      accel_vibration_bb: 4.0    # broadband σ at Ω_max [m/s²]: ≈ 1.8 at hover (ArduPilot "Measuring Vibration": below 30 m/s² acceptable)
+      gyro_vibration_bb: 0.04    # [rad/s] (ours)
+      vibration_bandwidth: 150.0 # [Hz] airframe response (ours), generated at the physics rate
+    mag:
+      hard_iron: [0.02, -0.015, 0.01]  # residual after calibration [gauss] (ours)
+      soft_iron: [1.03, 0.02, -0.01, 0.02, 0.98, 0.015, -0.01, 0.015, 1.01]  # W (ours; ArduPilot COMPASS_DIA/ODI ranges)
+      current_coeff: [0.002, -0.001, 0.0055]  # [gauss/A]: 5 % of the field at hover (4.1 A), 18 % at full power (ArduPilot compassmot: < 30 % acceptable)
+    baro:
+      pcoef_x: -0.15           # Δp / ½ρV² along body x (PX4 EKF2_PCOEF_XP, ArduPilot BARO1_WCF_FWD: ratio in [−1, 1]; ours)
+      pcoef_y: -0.15
+      pcoef_z: 0.1
+      propwash_dp: -4.0        # [Pa] at hover thrust: the altitude reads ≈ 0.33 m high (ours)
 # Landing gear and crash thresholds: OUR ASSUMPTIONS (docs/model.md#ground-contact-ours).
 gear:
   feet:                   # four legs, body FLU [m] from the CoM: footprint half-width 0.1 m, 8 cm below
