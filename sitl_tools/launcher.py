@@ -73,8 +73,10 @@ def add_start_arguments(p: argparse.ArgumentParser) -> None:
                    help="the state the autopilot flies on: ekf (default: the onboard EKF on the "
                         "simulated IMU, GPS, baro, mag) or truth (the simulator's full state)")
     p.add_argument("--sensors", choices=tuple(SENSOR_PROFILES), default=None,
-                   help="simulated sensors: rtk or standard (the realistic suite with that GPS "
-                        "receiver) or ideal (noise-free); default: the scenario's, "
+                   help="simulated sensors: field (the realistic choice: every sensor as a flying "
+                        "vehicle's, an M8-class GPS with correlated error and multipath), field_rtk "
+                        "(the same with RTK float/fix and dropouts), rtk or standard (the datasheet "
+                        "suite with that GPS receiver) or ideal (noise-free); default: the scenario's, "
                         f"{DEFAULT_SENSOR_PROFILE} without --scenario")
     p.add_argument("--home", default=DEFAULT_HOME, help=f"LAT,LON,ALT (default {DEFAULT_HOME})")
     p.add_argument("--instance", type=int, default=0,

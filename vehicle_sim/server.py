@@ -264,8 +264,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default=None, help="scenario YAML (vehicle_sim.sim_config keys)")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     p.add_argument("--sensors", default=None, choices=tuple(SENSOR_PROFILES),
-                   help="simulated sensors: rtk or standard (the realistic suite with that GPS "
-                        "receiver) or ideal (noise-free); default: the scenario's, "
+                   help="simulated sensors: field (the realistic choice: every sensor as a flying "
+                        "vehicle's, an M8-class GPS with correlated error and multipath), field_rtk "
+                        "(the same with RTK float/fix and dropouts), rtk or standard (the datasheet "
+                        "suite with that GPS receiver) or ideal (noise-free); default: the scenario's, "
                         f"{DEFAULT_SENSOR_PROFILE} without --scenario")
     p.add_argument("--home", default=format_home(DEFAULT_HOME), help="LAT,LON,ALT of the origin")
     p.add_argument("--rate", type=float, default=DEFAULT_EXCHANGE_HZ,
