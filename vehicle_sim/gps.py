@@ -189,11 +189,8 @@ class GpsReceiver:
             off = (off[0] + e[0], off[1] + e[1], off[2] + e[2])
             if self.rtk_state == 1:
                 fix_type, eph = min(fix_type, FIX_RTK_FLOAT), math.hypot(eph, c.rtk_float_h)
-            elif self.rtk_state == 2:
-                self._q.append((out, GpsFix(fix=FIX_NONE, sats=min(3, c.sats))))
-                return
-        if d.lost:
-            self._q.append((out, None if d.silent else GpsFix(fix=FIX_NONE, sats=min(3, c.sats))))
+        if d.lost or self.rtk_state == 2:  # a failure (silent: nothing at all) or an RTK dropout
+            self._q.append((out, None if d.lost and d.silent else GpsFix(fix=FIX_NONE, sats=min(3, c.sats))))
             return
         s = d.noise_scale
         p = (pos[0] + s * (g[0] + c.white_h * w0) + off[0],
