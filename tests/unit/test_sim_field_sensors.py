@@ -283,3 +283,21 @@ def test_barometer_dynamic_pressure_with_speed_and_propwash_with_thrust():
     b = Barometer(replace(bc, noise=0.0, drift=0.0), h0, NormalStream(0, "n"), NormalStream(0, "d"), 0.02)
     b.sample(0.0, 0.0, (10.0, 0.0, 0.0))
     assert b.alt - h0 == pytest.approx(-0.5 * rho * bc.pcoef_x * 100.0 / (rho * 9.80665), rel=0.02)
+
+
+def test_field_keys_are_validated_and_a_scenario_overrides_them():
+    from vehicle_sim.sim_config import ConfigError
+
+    for bad, key in (({"mag": {"soft_iron": [1, 0, 0, 0, 1, 0, 0, 0]}}, "sensors.mag.soft_iron"),
+                     ({"gps": {"profile": "field", "multipath_rate": -1}}, "sensors.gps.multipath_rate"),
+                     ({"gps": {"profile": "field_rtk", "jitter": 3.0}}, "sensors.gps.jitter"),
+                     ({"baro": {"pcoef_x": 2.0}}, "sensors.baro.pcoef_x"),
+                     ({"imu": {"accel_scale_sigma": -0.1}}, "sensors.imu.accel_scale_sigma")):
+        with pytest.raises(ConfigError) as e:
+            load_config({"sensors": {"suite": "field", **bad}})
+        assert e.value.key == key, (bad, e.value)
+    c = load_config({"sensors": {"suite": "field", "gps": {"multipath_rate": 0.0}, "mag": {"current_coeff": [0, 0, 0]},
+                                 "imu": {"accel_vibration_bb": 0.0, "gyro_vibration_bb": 0.0}}})
+    assert c.sensor_suite.gps.profile == "field" and c.sensor_suite.gps.multipath_rate == 0.0
+    assert c.sensor_suite.gps.jitter == FIELD.sensor_suite.gps.jitter  # the other field keys stay
+    assert c.sensor_suite.mag.current_coeff == (0.0, 0.0, 0.0) and not c.imu.broadband and c.imu.calibrated
