@@ -301,3 +301,29 @@ def test_field_keys_are_validated_and_a_scenario_overrides_them():
     assert c.sensor_suite.gps.profile == "field" and c.sensor_suite.gps.multipath_rate == 0.0
     assert c.sensor_suite.gps.jitter == FIELD.sensor_suite.gps.jitter  # the other field keys stay
     assert c.sensor_suite.mag.current_coeff == (0.0, 0.0, 0.0) and not c.imu.broadband and c.imu.calibrated
+
+
+def _readouts(sensors: dict, steps: int = 3000) -> list[tuple]:
+    sim = Simulator(load_config({"seed": 4, "sensors": sensors, "initial": {"pos": [0, 0, 5]}}))
+    sim.set_home(DEFAULT_HOME)
+    out = []
+    for i in range(steps):
+        sim.step_physical(sim.act.w1 + (20.0 if i > 500 else 0.0), sim.act.w2, 0.02, 0.0, True)
+        r = sim.sensor_readout()
+        out.append((repr((sim.imu.accel, sim.imu.gyro)), repr(r.mag), repr((r.baro_pressure, r.baro_alt)),
+                    repr((r.gps, r.gps_seq))))
+    return out
+
+
+def test_a_field_effect_on_or_off_shifts_no_other_sensor():
+    base = _readouts({"suite": "field"})
+    no_imu = _readouts({"suite": "field", "imu": {"accel_scale_sigma": 0.0, "gyro_scale_sigma": 0.0,
+                                                  "accel_cross_sigma": 0.0, "gyro_cross_sigma": 0.0,
+                                                  "accel_vibration_bb": 0.0, "gyro_vibration_bb": 0.0}})
+    no_gps = _readouts({"suite": "field", "gps": {"multipath_rate": 0.0, "jitter": 0.0}})
+    for i in (1, 2, 3):  # the IMU's field errors off: mag, baro, GPS as they were
+        assert [r[i] for r in base] == [r[i] for r in no_imu]
+    assert [r[0] for r in base] != [r[0] for r in no_imu]
+    for i in (0, 1, 2):  # the receiver's events off: IMU, mag, baro as they were
+        assert [r[i] for r in base] == [r[i] for r in no_gps]
+    assert [r[3] for r in base] != [r[3] for r in no_gps]
