@@ -11,7 +11,14 @@ import struct
 import time
 
 import pytest
-from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints, wait_for
+from support.sitl_support import (
+    Proc,
+    gcs_port_args,
+    mavsdk_system,
+    pick_instance,
+    sitl_endpoints,
+    wait_for,
+)
 
 from gcs_tools.client import VehicleClient
 
@@ -139,15 +146,7 @@ def test_mavsdk_failure_injection_flow(sitl):
     sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
     try:
         sdk.add_any_connection(f"udpin://0.0.0.0:{ep.api_remote}")
-        # our vehicle among whoever else sends to this port: from instance 10 on every API link
-        # goes to 14549 (PX4's map), and other SITLs may run on the machine
-        s = None
-        end = time.monotonic() + 15
-        while s is None and time.monotonic() < end:
-            s = next((x for x in sdk.get_systems() if x.get_system_id() == ep.sysid
-                      and x.has_autopilot()), None)
-            time.sleep(0.1)
-        assert s is not None, [x.get_system_id() for x in sdk.get_systems()]
+        s = mavsdk_system(sdk, ep.sysid)
         prm, fail = Param(s), Failure(s)
         prm.set_param_int("SYS_FAILURE_EN", 0)
         with pytest.raises(FailureError, match="DENIED|DISABLED"):  # MAVSDK: either

@@ -17,7 +17,14 @@ from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
-from support.sitl_support import Proc, gcs_port_args, pick_instance, sitl_endpoints, wait_for
+from support.sitl_support import (
+    Proc,
+    gcs_port_args,
+    mavsdk_system,
+    pick_instance,
+    sitl_endpoints,
+    wait_for,
+)
 from support.ulog_truth import ERR_MAX, estimate_errors, the_ulog, tlog_texts
 
 from autopilot.geo import GeoOrigin
@@ -63,8 +70,7 @@ def test_mavsdk_flies_everything(tmp_path, identity):
     try:
         sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
         sdk.add_any_connection(f"udpin://0.0.0.0:{ep.api_remote}")
-        s = sdk.first_autopilot(15.0)
-        assert s is not None and s.get_system_id() == ep.sysid
+        s = mavsdk_system(sdk, ep.sysid)
         tel, act = Telemetry(s), Action(s)
         wait_for(lambda: tel.health().is_home_position_ok and tel.health().is_global_position_ok, 20, "health")
         h = tel.health()
@@ -166,8 +172,7 @@ def test_mavsdk_health_ok_only_after_the_ekf_aligned(tmp_path):
     try:
         sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
         sdk.add_any_connection(f"udpin://0.0.0.0:{ep.api_remote}")
-        s = sdk.first_autopilot(15.0)
-        assert s is not None and s.get_system_id() == ep.sysid
+        s = mavsdk_system(sdk, ep.sysid)
         tel, act = Telemetry(s), Action(s)
         # a SYS_STATUS has been read once the gyro is reported calibrated
         wait_for(lambda: tel.health().is_gyrometer_calibration_ok, 15, "a SYS_STATUS")

@@ -105,6 +105,21 @@ def wait_for(pred: Callable[[], bool], timeout: float, what: str) -> None:
         time.sleep(0.02)
 
 
+def mavsdk_system(sdk: object, sysid: int, timeout: float = 15.0) -> object:
+    """Native MAVSDK's System for our vehicle's `sysid`, not whichever autopilot speaks first.
+
+    From instance 10 on every API link goes to 14549 (PX4's map, docs/mavlink.md#links-and-ports),
+    so other SITLs on the machine may be heard on the same port: `first_autopilot` took them."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for s in sdk.get_systems():  # type: ignore[attr-defined]
+            if s.get_system_id() == sysid and s.has_autopilot():
+                return s
+        time.sleep(0.1)
+    seen = [s.get_system_id() for s in sdk.get_systems()]  # type: ignore[attr-defined]
+    raise AssertionError(f"MAVSDK found no autopilot with system id {sysid} in {timeout} s (saw {seen})")
+
+
 def pid_alive(pid: int) -> bool:
     """True if `pid` exists and is not a zombie."""
     try:
