@@ -5,7 +5,10 @@ meaningless. What is still there on the simulator link is the IMU (gyro, acceler
 barometric altitude of HIL_SENSOR, so the descent uses only those:
 
 - attitude: Euler angles η̂ integrated from the gyro from the last good measurement
-  (η̂̇ = Ψ⁻¹(η̂) Ω_gyro, docs/model.md), held level by an angular-acceleration demand
+  (η̂̇ = Ψ⁻¹(η̂) (Ω_gyro − b̂g), docs/model.md), b̂g the gyro bias the good measurements implied
+  (gyro − Ω averaged over GYRO_BIAS_TAU: the EKF's own bias estimate, or bias + noise against
+  a truth measurement; without it 0.75°/s of turn-on bias tilted a 37 s descent by 22° and it
+  flew 900 m away), held level by an angular-acceleration demand
   α = −kp η̂ − kd Ω (roll, pitch; yaw rate damped only); the loop turns α into torque with the
   nominal J (Γa ≈ J α near level flight);
 - vertical: the climb rate v̂z of a third-order complementary filter (height ĥ, v̂z, accelerometer
@@ -49,6 +52,7 @@ THR_MAX = 1.1  # upper thrust clamp, fraction of hover
 REST_TOL = 0.03  # |f|/g − 1 tolerance for "resting" (the ground carries the weight)
 TAU_F = 0.1  # [s] averaging of |f| for that test (the IMU's noise and the rotors' vibration)
 GYRO_STILL = 0.05  # [rad/s]
+GYRO_BIAS_TAU = 5.0  # [s] averaging of gyro − Ω over the good measurements
 
 
 @dataclass(frozen=True)
@@ -77,6 +81,23 @@ class BlindDescent:
         self._rest_since: float | None = None
         self.landed = False
         self.uses_baro = False
+        self.gyro_bias: Vec3 = (0.0, 0.0, 0.0)  # b̂g [rad/s]
+        self._bias_t: float | None = None
+
+    def track_bias(self, t: float, gyro: Vec3 | None, rates: Vec3) -> None:
+        """Average gyro − Ω of a good measurement into b̂g (called while the measurement is good)."""
+        if gyro is None:
+            return
+        e = (gyro[0] - rates[0], gyro[1] - rates[1], gyro[2] - rates[2])
+        if not (math.isfinite(e[0]) and math.isfinite(e[1]) and math.isfinite(e[2])):
+            return
+        if self._bias_t is None:
+            self.gyro_bias = e
+        else:
+            k = min(1.0, max(0.0, t - self._bias_t) / GYRO_BIAS_TAU)
+            b = self.gyro_bias
+            self.gyro_bias = (b[0] + k * (e[0] - b[0]), b[1] + k * (e[1] - b[1]), b[2] + k * (e[2] - b[2]))
+        self._bias_t = t
 
     def start(self, t: float, euler: Vec3, vz: float, cfg: BlindConfig) -> None:
         """Begin from the last good attitude and climb rate."""
@@ -97,8 +118,9 @@ class BlindDescent:
         self._t = t
         c = self.cfg
         if gyro is None or not (math.isfinite(gyro[0]) and math.isfinite(gyro[1]) and math.isfinite(gyro[2])):
-            gyro = (0.0, 0.0, 0.0)
-        p, q, r = gyro
+            gyro = self.gyro_bias  # (no rate: Ω = 0)
+        bg = self.gyro_bias
+        p, q, r = gyro[0] - bg[0], gyro[1] - bg[1], gyro[2] - bg[2]
         phi, theta, _ = self.euler
         # η̂̇ = Ψ⁻¹(η̂) Ω_b (roll and pitch rows)
         sf, cf = math.sin(phi), math.cos(phi)

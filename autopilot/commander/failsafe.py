@@ -164,7 +164,7 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
     FailsafeSpec(
         "est_fault", "estimator diverged",
         "the EKF's state or covariance is non-finite, or its horizontal position variance is above "
-        "EKF2_DIV_VAR, while armed",
+        "EKF2_DIV_VAR while GPS or vision aids it (dead reckoning is the gps_loss row), while armed",
         ("EKF2_DIV_VAR",), "COM_EST_ACT", "Land (the blind descent if the estimate is unusable)",
         "latched until the estimator is healthy again (it is not reset in flight)",
         BIT_AHRS, M.MAV_SEVERITY_EMERGENCY, emergency=True,

@@ -177,6 +177,7 @@ class FailsafeChecks(CommanderState):
             if self._meas_good_since is None:
                 self._meas_good_since = t
             self._last_good = m
+            self._blind_ctl.track_bias(t, m.gyro, m.rates)
         else:
             self._meas_good_since = None
         recovering = (self._blind is not None and bad is None

@@ -136,8 +136,9 @@ class GroundPhases(Arming):
             return
         home = self._home  # the height above home of self._height(), inlined (every tick)
         alt_rel = m.pos[2] - (home[2] if home is not None else 0.0)
+        es = self._est_status
         landed = self._detector.update(t, alt_rel, m.vel, self._thrust, self.hover_thrust, m.rates,
-                                       self._ref.vel[2])
+                                       self._ref.vel[2], es is None or not es.dead_reckoning)
         if not landed:
             return
         self._event("Landed")

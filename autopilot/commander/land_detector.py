@@ -63,12 +63,17 @@ class LandDetector:
         )
 
     def update(self, t: float, alt_rel: float, vel: Vec3, thrust: float,
-               hover_thrust: float, rates: Vec3 = (0.0, 0.0, 0.0), ref_vz: float = 0.0) -> bool:
+               hover_thrust: float, rates: Vec3 = (0.0, 0.0, 0.0), ref_vz: float = 0.0,
+               vxy_valid: bool = True) -> bool:
         """True once landed (the three stages held for LND_TRIG_T in all); `ref_vz` is the
-        reference's vertical velocity [m/s, up] (the "hit ground" contact)."""
+        reference's vertical velocity [m/s, up] (the "hit ground" contact); without a valid
+        horizontal velocity (`vxy_valid` False: the estimator dead-reckons) the horizontal test is
+        left out, as PX4's detector does: an unaided velocity drifts once the gear carries the
+        vehicle, and the landing was never detected."""
         c = self.cfg  # runs every airborne tick: plain comparisons
         vz = abs(vel[2])
-        contact = (vel[0] * vel[0] + vel[1] * vel[1]) < c.vxy_max * c.vxy_max and alt_rel < c.alt_max
+        contact = ((not vxy_valid or (vel[0] * vel[0] + vel[1] * vel[1]) < c.vxy_max * c.vxy_max)
+                   and alt_rel < c.alt_max)
         if contact:
             if thrust < c.thrust_frac * hover_thrust:
                 contact = vz < c.vz_max

@@ -580,7 +580,10 @@ class EkfEstimator:
         vh = d[PO] + d[PO + 1]
         st.pos_horiz_accuracy = math.sqrt(max(vh, 0.0))
         st.pos_vert_accuracy = math.sqrt(max(d[PO + 2], 0.0))
-        if not kf.healthy(d) or vh > self.settings.div_var:
+        # an aided filter whose horizontal variance passes EKF2_DIV_VAR has diverged; an unaided one
+        # is dead reckoning, whose variance grows by design (the gps_loss row acts on it: declaring
+        # it diverged made the measurement unusable and the blind descent fly on gyro attitude)
+        if not kf.healthy(d) or (vh > self.settings.div_var and not st.dead_reckoning):
             st.diverged = True
 
     def _output(self, t: float, m: SensorInput) -> SensorInput:

@@ -59,7 +59,7 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EKF2_TAU_VEL", float, 0.25, 0.05, 5.0, "s", "Output predictor time constant, attitude and velocity"),
     param("EKF2_TAU_POS", float, 0.25, 0.05, 5.0, "s", "Output predictor time constant, position"),
     param("EKF2_ALIGN_T", float, 1.0, 0.1, 30.0, "s", "Alignment: time at rest before the attitude counts as aligned"),
-    param("EKF2_DIV_VAR", float, 100.0, 1.0, 1e6, "m²", "Divergence: horizontal position variance above this"),
+    param("EKF2_DIV_VAR", float, 100.0, 1.0, 1e6, "m²", "Divergence: horizontal position variance above this while aided"),
     param("COM_RST_BLEND_T", float, 3.0, 0.1, 60.0, "s",
           "An estimator reset shifts the references by its step, blended back over this time"),
     # the estimator failsafes (autopilot/commander/failsafe.py rows gps_loss, est_fault)

@@ -197,3 +197,24 @@ def test_arming_is_refused_while_a_sensor_has_failed():
     f.inject(M.FAILURE_UNIT_SENSOR_MAG, OK)
     f.fly(1.0)
     assert cmdr.arm().accepted
+
+
+def test_gps_off_in_a_hover_lands_near_where_it_was_on_the_estimate():
+    """MAVSDK-Python's failure_injection.py: GPS off in a 20 m hover. PX4 dead-reckons, then lands
+    on the estimate (attitude and height still good). The unaided filter's growing horizontal
+    variance once read as 'diverged': the measurement unusable, a blind descent on gyro-integrated
+    attitude that the gyro's bias tilted 22° and flew 900 m away."""
+    f = Flight(script="t=12 arm; t=12.5 takeoff 20")
+    assert f.fly(60, lambda f: "Take-off complete" in f.events), f.events
+    f.fly(3.0)
+    n = len(f.events)
+    x0 = f.sim.pos
+    f.inject(M.FAILURE_UNIT_SENSOR_GPS, OFF)
+    assert f.fly(120, lambda f: not f.parts.commander.armed), f.events[n:]
+    said = f.events[n:]
+    assert any("Position aiding lost" in e for e in said), said
+    assert not any("blind descent" in e or "diverged" in e for e in said), said
+    x1 = f.sim.pos
+    drift = math.hypot(x1[0] - x0[0], x1[1] - x0[1])
+    assert drift < 15.0, (drift, said)
+    assert abs(x1[2]) < 0.3  # on the ground
