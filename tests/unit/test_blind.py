@@ -40,3 +40,19 @@ def test_landed_only_after_the_touchdown(vz):
     assert touchdown is not None, f"never reached the ground at {vz} m/s"
     assert landed is not None and landed > touchdown, (touchdown, landed)
     assert landed - touchdown < 6.0, (touchdown, landed)
+
+
+def test_the_gyro_bias_of_the_good_measurements_is_taken_out():
+    """A turn-on gyro bias of 0.75°/s integrated for 30 s is 22° of believed-level tilt (a GPS-off
+    descent flew 900 m away); the bias the good measurements implied (gyro − Ω) is subtracted."""
+    bias = (0.002, 0.013, -0.004)
+    bd = BlindDescent(hover_thrust=G, g=G)
+    for k in range(5000):  # 10 s of good measurements: the vehicle level and still
+        bd.track_bias(k * DT, bias, (0.0, 0.0, 0.0))
+    bd.start(10.0, (0.0, 0.0, 0.0), 0.0, BlindConfig())
+    for k in range(15000):  # 30 s blind, the vehicle held level (the gyro reads its bias only)
+        _, a_phi, a_theta, _ = bd.step(10.0 + k * DT, bias, (0.0, 0.0, G), 3.0, k % BARO_EVERY == 0)
+    assert abs(bd.euler[0]) < 1e-6 and abs(bd.euler[1]) < 1e-6
+    assert abs(a_phi) < 1e-4 and abs(a_theta) < 1e-4
+    bd.track_bias(40.0, (float("nan"),) * 3, (0.0, 0.0, 0.0))  # a non-finite sample is not taken in
+    assert bd.gyro_bias == pytest.approx(bias)
