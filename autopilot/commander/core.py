@@ -315,8 +315,9 @@ class CommanderCore:
                 ref = self.active.reference(t)
         if ref is not None:
             self.ref = ref
+        es = self.supervisor.est_status  # (dead reckoning: no valid horizontal velocity)
         if gr.touchdown_check(t, m, self._tick_fin, self.home_state.pos, self._thrust, self.hover_thrust,
-                              self.ref.vel[2]):
+                              self.ref.vel[2], es is None or not es.dead_reckoning):
             self.event("Landed")
             self.active.touched_down()
             gr.touchdown(t)
@@ -384,7 +385,7 @@ class CommanderCore:
 
     def start_blind(self) -> None:
         land = self.modes.land
-        land.start_blind(self.t, self.supervisor.last_good)
+        land.start_blind(self.t, self.supervisor.last_good, self.supervisor.gyro_bias.bias)
         self.set_mode(FlightMode.LAND)
         self.ground.set_climbing(False)
         land.announce_blind()

@@ -20,6 +20,7 @@ from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
 from . import parameters as P
+from .blind import GyroBias
 from .common import FENCE_PERIOD, SEV_CRIT, SEV_INFO, SEV_WARN, M, Vec3, finite3, meas_finite
 from .failsafe import SPECS, Action, Due, FailsafeMonitor
 from .geofence import FenceLimits, Geofence, parse_fence
@@ -102,6 +103,7 @@ class FailsafeSupervisor:
         self._frz_gyro: Vec3 | None = None
         self._frz_imu_moved = False
         self.last_good: SensorInput | None = None  # the blind descent starts from it
+        self.gyro_bias = GyroBias()  # b̂g of the good measurements (the blind descent takes it out)
         self._last_t = 0.0
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
@@ -255,6 +257,7 @@ class FailsafeSupervisor:
             if self._meas_good_since is None:
                 self._meas_good_since = t
             self.last_good = m
+            self.gyro_bias.update(t, m.gyro, m.rates)
         else:
             self._meas_good_since = None
         recovering = (s.blind and bad is None

@@ -141,13 +141,14 @@ class LandMode(Mode):
         if self.host.airborne:
             self.descend(t, from_ref)
 
-    def start_blind(self, t: float, last_good: SensorInput | None) -> None:
+    def start_blind(self, t: float, last_good: SensorInput | None,
+                    gyro_bias: Vec3 = (0.0, 0.0, 0.0)) -> None:
         """Fly down open-loop (blind.py) from the last good measurement's attitude."""
         g = self.host.params.get_float
         euler = last_good.euler if last_good is not None else (0.0, 0.0, 0.0)
         vz = last_good.vel[2] if last_good is not None else 0.0
         cfg = BlindConfig(g("FS_BLIND_THR"), g("FS_BLIND_VZ"), g("LND_VZ_MAX"), g("LND_TRIG_T"))
-        self._blind_ctl.start(t, euler, vz, cfg)
+        self._blind_ctl.start(t, euler, vz, cfg, gyro_bias)
         self.blind = self._blind_ctl
         self.phase = Phase.LANDING
         self.traj = None

@@ -146,12 +146,13 @@ class GroundPhases:
         return GroundStep.ON_GROUND
 
     def touchdown_check(self, t: float, m: SensorInput | None, tick_fin: bool | None, home: Vec3 | None,
-                        thrust: float, hover_thrust: float, ref_vz: float) -> bool:
-        """The land detector, airborne: True on the tick it decides the vehicle landed."""
+                        thrust: float, hover_thrust: float, ref_vz: float, vxy_valid: bool = True) -> bool:
+        """The land detector, airborne: True on the tick it decides the vehicle landed
+        (`vxy_valid` False: the estimator dead-reckons, the horizontal test is left out)."""
         if m is None or not (tick_fin or (finite3(m.pos) and finite3(m.vel))):
             return False
         if self.climbing:
             self.detector.reset()
             return False
         alt_rel = m.pos[2] - (home[2] if home is not None else 0.0)
-        return self.detector.update(t, alt_rel, m.vel, thrust, hover_thrust, m.rates, ref_vz)
+        return self.detector.update(t, alt_rel, m.vel, thrust, hover_thrust, m.rates, ref_vz, vxy_valid)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from autopilot.commander.blind import BlindConfig, BlindDescent
+from autopilot.commander.blind import BlindConfig, BlindDescent, GyroBias
 
 G = 9.81
 DT = 0.002  # the control tick
@@ -40,3 +40,20 @@ def test_landed_only_after_the_touchdown(vz):
     assert touchdown is not None, f"never reached the ground at {vz} m/s"
     assert landed is not None and landed > touchdown, (touchdown, landed)
     assert landed - touchdown < 6.0, (touchdown, landed)
+
+
+def test_the_gyro_bias_of_the_good_measurements_is_taken_out():
+    """A turn-on gyro bias of 0.75°/s integrated for 30 s is 22° of believed-level tilt (a GPS-off
+    descent flew 900 m away); the bias the good measurements implied (gyro − Ω) is subtracted."""
+    bias = (0.002, 0.013, -0.004)
+    tracker = GyroBias()
+    for k in range(5000):  # 10 s of good measurements: the vehicle level and still
+        tracker.update(k * DT, bias, (0.0, 0.0, 0.0))
+    tracker.update(10.0, (float("nan"),) * 3, (0.0, 0.0, 0.0))  # a non-finite sample is not taken in
+    assert tracker.bias == pytest.approx(bias)
+    bd = BlindDescent(hover_thrust=G, g=G)
+    bd.start(10.0, (0.0, 0.0, 0.0), 0.0, BlindConfig(), tracker.bias)
+    for k in range(15000):  # 30 s blind, the vehicle held level (the gyro reads its bias only)
+        _, a_phi, a_theta, _ = bd.step(10.0 + k * DT, bias, (0.0, 0.0, G), 3.0, k % BARO_EVERY == 0)
+    assert abs(bd.euler[0]) < 1e-6 and abs(bd.euler[1]) < 1e-6
+    assert abs(a_phi) < 1e-4 and abs(a_theta) < 1e-4
