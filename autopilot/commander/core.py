@@ -77,6 +77,8 @@ class CommanderCore:
         self.modes = ModeSet(_ModeHost(self), hover_thrust)
         self.mode = FlightMode.HOLD
         self.active: Mode = self.modes.get(FlightMode.HOLD)
+        self._land = self.modes.land  # read every tick (the blind descent)
+        self._offboard = self.modes.offboard  # read every tick (the offboard-loss row's clock)
 
     @property
     def airborne(self) -> bool:
@@ -162,7 +164,7 @@ class CommanderCore:
         self.enter(mode)
 
     def blind_refusal(self, what: str) -> CommandResult | None:
-        if self.modes.land.blind is None:
+        if self._land.blind is None:
             return None
         return CommandResult.rejected(f"{what} rejected: blind descent (measurement lost)")
 
@@ -257,7 +259,7 @@ class CommanderCore:
             self.failsafe_tick(t, measurement)
             if not gr.armed:
                 self.ref = self.ref_at_measurement()  # (the spool is 0 from the disarm on)
-            elif self.modes.land.blind is not None:
+            elif self._land.blind is not None:
                 open_loop = self.blind_tick(t, measurement)
             else:
                 self.armed_tick(t, measurement)
@@ -272,7 +274,7 @@ class CommanderCore:
         armed = gr.armed
         state = gr.state
         reset = ((state is not Ground.AIRBORNE or not armed or self._reset_once)
-                 and meas_ok and self.modes.land.blind is None)
+                 and meas_ok and self._land.blind is None)
         self._reset_once = False
         # positional: (reference, armed, motors_on, spool, reset_controller, mode, events,
         # reached, open_loop, landed)
@@ -334,8 +336,8 @@ class CommanderCore:
         gr = self.ground
         return FailsafeTick(t, m, self._tick_fin, self.link_ok, gr.armed,
                             gr.armed and gr.state is Ground.AIRBORNE, self.mode, self.home_state.pos,
-                            self.battery, self._saturated, self.modes.land.blind is not None,
-                            self.modes.offboard.setpoint_t)
+                            self.battery, self._saturated, self._land.blind is not None,
+                            self._offboard.setpoint_t)
 
     def failsafe_tick(self, t: float, m: SensorInput) -> None:
         """Hand the supervisor this tick's snapshot (it calls `apply_failsafe` for what is due)."""
@@ -357,7 +359,7 @@ class CommanderCore:
             return self.fs_snapshot(self.t, m)
         title = a.legacy or spec.title[0].upper() + spec.title[1:]
         name = "blind descent" if blind else ACTION_NAMES[act]
-        in_blind = self.modes.land.blind is not None
+        in_blind = self._land.blind is not None
         in_effect = self._fs_rank if (self.mode == self._fs_mode or in_blind) else 0.0
         if rank <= in_effect and not a.force:
             self.event(f"{title}: {name} not applied, a failsafe {ACTION_NAMES.get(int(in_effect), 'action')} "
@@ -391,8 +393,8 @@ class CommanderCore:
 
     def blind_tick(self, t: float, m: SensorInput) -> tuple[float, float, float, float] | None:
         self.ground.full_spool()
-        ol = self.modes.land.blind_step(t, m)
-        if self.modes.land.blind is None:
+        ol = self._land.blind_step(t, m)
+        if self._land.blind is None:
             self.event("Blind descent: on the ground", SEV_CRIT)
             self.disarm("Disarmed: landed blind")
         return ol

@@ -126,7 +126,8 @@ class Mode:
     def update(self, tick: ModeTick) -> Reference | None:
         """One airborne tick: advance the phases; the reference to fly (None: keep the last, or
         `handover` is set and the next mode flies)."""
-        return self.reference(tick.t)
+        traj = self.traj  # `reference`, inlined (every tick)
+        return traj.sample(tick.t) if traj is not None else None
 
     def reference(self, t: float) -> Reference | None:
         traj = self.traj
