@@ -72,6 +72,8 @@ COMPILED = [
     "autopilot/estimation/status.py",
     "autopilot/estimation/reset_blend.py",
     "autopilot/estimation/truth.py",
+    "autopilot/estimation/faults.py",
+    "autopilot/estimation/vision.py",
     "autopilot/ulog/writer.py",
     "autopilot/ulog/topics.py",
     "gcs_tools/references.py",

@@ -244,7 +244,9 @@ class AutopilotCore:
             self.mag_samples += 1
         if m.baro_fresh:
             self.baro_samples += 1
-        if self._keep_truth:
+        if self._keep_truth and m.state_fresh:  # a new ODOMETRY: the decoder's object holds
+            # the simulator's sample only in the exchange that brought it (in the others, the
+            # estimate the EKF wrote into it the exchange before)
             self.truth_sample = TruthSample(m.t, m.pos, m.vel, m.euler, m.rates, m.have_state)
         m = self._estimator.update(m)  # truth: m itself; ekf: the estimate in m's state sample
         if self._next_tick is None or tu < self._next_tick - self.period_usec:

@@ -28,6 +28,13 @@ from collections import deque
 from collections.abc import Callable
 
 from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, G, ProcessNoise
+from autopilot.estimation.faults import (
+    FAULT_GPS_POS,
+    FAULT_GPS_VEL,
+    FAULT_HGT,
+    FAULT_MAG,
+    InnovationFaults,
+)
 from autopilot.estimation.ground import (
     GroundConstraints,
     attitude_at_rest,
@@ -37,7 +44,6 @@ from autopilot.estimation.ground import (
 from autopilot.estimation.output_predictor import OutputPredictor
 from autopilot.estimation.params import (
     EV_HPOS,
-    EV_VEL,
     EV_VPOS,
     EV_YAW,
     GPS_HPOS,
@@ -50,10 +56,10 @@ from autopilot.estimation.quat import (
     qexp,
     qrot,
     quat_of_euler,
-    rotmat,
     wrap_pi,
 )
 from autopilot.estimation.status import EstimatorStatus
+from autopilot.estimation.vision import VisionFusion
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
 
@@ -61,9 +67,10 @@ Vec3 = tuple[float, float, float]
 _FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
 REALIGN_T = 1.0  # [s] inconsistent this long at rest while disarmed: realign
 IMU_HOLD_MAX = 50  # non-finite IMU samples in a row bridged by the last good one (0.1 s at 500 Hz)
+_NAN3: Vec3 = (math.nan, math.nan, math.nan)
 
 
-class EkfEstimator:
+class EkfEstimator(VisionFusion):
     """The estimator stage of `AutopilotCore` (`EstimatorStage`)."""
 
     name = "ekf"
@@ -87,6 +94,7 @@ class EkfEstimator:
                                              s.acc_b_noise, s.baro_b_noise))
         self.out = OutputPredictor(s.tau_vel, s.tau_pos)
         self.status.__init__()  # type: ignore[misc]  # every field to its default, in place
+        self.faults = InnovationFaults(s.fault_t)
         self._decl = math.radians(s.mag_decl_deg)
         # the fusion horizon: the largest delay of a sensor fused (EKF2_GPS_DELAY only with GPS
         # aiding on, EKF2_EV_DELAY only with external vision on)
@@ -142,8 +150,7 @@ class EkfEstimator:
             st.imu_rejects += 1
             self._imu_bad += 1
             if not st.initialised or self._imu_bad > IMU_HOLD_MAX:  # no sample to hold, or
-                m.have_state = False  # the IMU is lost: no estimate (the measurement-loss row)
-                return m
+                return self._no_estimate(t, m)  # the IMU is lost (the measurement-loss row)
             # one bad sample (a driver glitch): the last good one stands in, so the prediction
             # and the output predictor go on; one NaN would make P NaN and latch `diverged`
             m.accel, m.gyro = self._imu_last
@@ -184,6 +191,20 @@ class EkfEstimator:
         self._run_horizon(t)
         self._ground_checks(t, m)
         return self._output(t, m)
+
+    def _no_estimate(self, t: float, m: SensorInput) -> SensorInput:
+        """No estimate for this exchange (no IMU sample to predict with): have_state False and
+        the filter's last output (NaN before it started) in the state-sample fields, never the
+        simulator's ODOMETRY that the decoder left in them (the loop flies on these fields)."""
+        if self.status.initialised:
+            out, bg, g = self.out, self.kf.bg, self._imu_last[1]
+            m.pos, m.vel, m.euler = out.p, out.v, euler_of(out.q)
+            m.rates = (g[0] - bg[0], g[1] - bg[1], g[2] - bg[2])
+        else:
+            m.pos = m.vel = m.euler = m.rates = _NAN3
+        m.t = t
+        m.have_state = False
+        return m
 
     def set_land_state(self, landed: bool, armed: bool) -> None:
         """The commander's landed state and arming of the last tick (the loop hands them over,
@@ -286,7 +307,12 @@ class EkfEstimator:
         s = self.settings
         st = self.status
         if m.gps_fresh:
-            ok = (m.gps_fix >= 3 and m.gps_sats >= s.req_nsats and m.gps_eph <= s.req_eph
+            gv = m.gps_vel_nwu
+            finite = (m.gps_eph - m.gps_eph == 0.0 and m.gps_epv - m.gps_epv == 0.0
+                      and gv[0] - gv[0] == 0.0 and gv[1] - gv[1] == 0.0 and gv[2] - gv[2] == 0.0)
+            if not finite:
+                st.gps_nonfinite += 1
+            ok = (finite and m.gps_fix >= 3 and m.gps_sats >= s.req_nsats and m.gps_eph <= s.req_eph
                   and m.gps_epv <= s.req_epv)
             st.gps_ok = ok
             if ok:
@@ -294,17 +320,24 @@ class EkfEstimator:
             if ok and s.gps_ctrl:
                 self._gps_obs.append((m.gps_time_usec * 1e-6 - s.gps_delay_s, self._gps_local(m),
                                       m.gps_vel_nwu, m.gps_eph, m.gps_epv))
-        if m.baro_fresh and math.isfinite(m.pressure_alt):
+        if m.baro_fresh and not math.isfinite(m.pressure_alt):
+            st.baro_nonfinite += 1
+        elif m.baro_fresh:
             h = m.pressure_alt - self.origin.alt
             self._baro_obs.append((t - s.baro_delay_s, h))
             st.baro_ok = True
             # averaged while at rest (the realignment's height; τ ≈ 0.4 s at 50 Hz)
             a = self._baro_rest
             self._baro_rest = a + 0.05 * (h - a) if self.ground.at_rest and a == a else h
-        if m.mag_fresh and math.isfinite(m.mag[0]):
-            self._mag_obs.append((t - s.mag_delay_s, m.mag))
+        mb = m.mag
+        if m.mag_fresh and not math.isfinite(mb[0] + mb[1] + mb[2]):
+            st.mag_nonfinite += 1
+        elif m.mag_fresh:
+            self._mag_obs.append((t - s.mag_delay_s, mb))
             st.mag_ok = True
         if self._ev and m.state_fresh and m.have_state:
+            if not math.isfinite(sum(m.pos) + sum(m.vel) + m.euler[2]):
+                st.ev_nonfinite += 1  # (the fusion skips the parts that are not finite)
             # the state sample is valid at its own time t (ODOMETRY.time_usec, the time the
             # vehicle was seen); it arrives EKF2_EV_DELAY later, which the horizon allows for
             self._ev_obs.append((m.t, m.pos, m.vel, m.euler[2]))
@@ -347,7 +380,7 @@ class EkfEstimator:
                 self._fuse_gps(te, g_pos, g_vel, eph, epv)
                 kf.inject()
             while baro and baro[0][0] <= lim:
-                self._fuse_baro(baro.popleft()[1])
+                self._fuse_baro(te, baro.popleft()[1])
                 kf.inject()
             while mag and mag[0][0] <= lim:
                 self._fuse_mag(te, mag.popleft()[1])
@@ -375,7 +408,8 @@ class EkfEstimator:
             if self._fuse_gps_horizontal(t, pos, vel, eph, epv, innov, r_h):
                 return  # the position was reset to the fix
         if s.gps_height:
-            st.pos_vert_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
+            st.pos_vert_ratio = st.hgt_ref_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
+            self.faults.ratio(FAULT_HGT, t, st.pos_vert_ratio)
         else:  # the barometer is the height reference: the GPS height is only monitored
             st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
         if math.isfinite(vel[0]):
@@ -383,6 +417,7 @@ class EkfEstimator:
             v = kf.v
             ratios = [kf.fuse(((VE + i, 1.0),), vel[i] - v[i], r, s.gps_v_gate).ratio for i in range(3)]
             st.vel_ratio = max(ratios)
+            self.faults.ratio(FAULT_GPS_VEL, t, st.vel_ratio)
 
     def _fuse_gps_horizontal(self, t: float, pos: Vec3, vel: Vec3, eph: float, epv: float,
                              innov: Vec3, r_h: float) -> bool:
@@ -399,6 +434,7 @@ class EkfEstimator:
         rx = kf.gate_ratio(((PO, 1.0),), innov[0], r_h, s.gps_p_gate)
         ry = kf.gate_ratio(((PO + 1, 1.0),), innov[1], r_h, s.gps_p_gate)
         st.pos_horiz_ratio = max(rx, ry)
+        self.faults.ratio(FAULT_GPS_POS, t, st.pos_horiz_ratio)
         if st.pos_horiz_ratio <= 1.0:
             kf.fuse(((PO, 1.0),), innov[0], r_h, s.gps_p_gate, force=True)
             kf.fuse(((PO + 1, 1.0),), innov[1], r_h, s.gps_p_gate, force=True)
@@ -410,6 +446,7 @@ class EkfEstimator:
             if self._gps_reject_since is None:
                 self._gps_reject_since = t
             elif t - self._gps_reject_since > s.rst_tout:  # a GPS jump that persists
+                self.faults.forced_reset(FAULT_GPS_POS, t)
                 self._reset_position(pos, vel, eph, epv)
                 self._gps_reject_since = None
                 self._last_gps_fuse = t
@@ -430,10 +467,13 @@ class EkfEstimator:
         st.pos_reset_count += 1
         st.pos_reset_delta = d
 
-    def _fuse_baro(self, h: float) -> None:
+    def _fuse_baro(self, t: float, h: float) -> None:
         kf, s, st = self.kf, self.settings, self.status
         f = kf.fuse(((PO + 2, 1.0), (BB, 1.0)), h - (kf.p[2] + kf.bb), s.baro_noise ** 2, s.baro_gate)
         st.hgt_ratio = f.ratio
+        if not s.gps_height:  # the barometer is the height reference
+            st.hgt_ref_ratio = f.ratio
+            self.faults.ratio(FAULT_HGT, t, f.ratio)
 
     def _fuse_mag(self, t: float, mag: Vec3) -> None:
         """Heading from the magnetometer (docs/estimation.md, "Heading"): the sample is rotated
@@ -465,105 +505,19 @@ class EkfEstimator:
         h = ((TH, bx * bz / h2), (TH + 1, by * bz / h2), (TH + 2, -1.0))
         f = kf.fuse(h, innov, s.head_noise ** 2, s.hdg_gate)
         st.mag_ratio = f.ratio
+        self.faults.ratio(FAULT_MAG, t, f.ratio)
         if f.fused:
             self._mag_reject_since = None
         elif self._mag_reject_since is None:
             self._mag_reject_since = t
         elif t - self._mag_reject_since > s.rst_tout:  # heading inconsistent: reset the yaw
+            self.faults.forced_reset(FAULT_MAG, t)
             kf.inject()
             kf.reset_yaw(-innov, s.head_noise)
             self.out.shift(qexp((0.0, 0.0, -innov)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
             st.yaw_reset_count += 1
             st.yaw_reset_delta = -innov
             self._mag_reject_since = None
-
-    def _fuse_ev(self, t: float, pos: Vec3, vel: Vec3, yaw: float) -> None:
-        """External vision (motion capture): position, velocity and yaw in the local frame
-        (the vision frame is the EKF's NWU world, its origin at home), gated by EKF2_EV_GATE,
-        with resets as for GPS (back after EKF2_NOAID_TOUT, rejected for EKF2_RST_TOUT)."""
-        kf, s, st = self.kf, self.settings, self.status
-        ctl = self._ev
-        if ctl & (EV_HPOS | EV_VPOS) and math.isfinite(pos[0] + pos[1] + pos[2]):
-            r = s.evp_noise ** 2
-            p = kf.p
-            since = t - max(self._last_gps_fuse, self._last_ev_pos)
-            if ctl & EV_HPOS and self._aided_once and since > s.noaid_tout:
-                self._reset_to_ev(t, pos, vel)
-            else:
-                if ctl & EV_HPOS:
-                    innov = (pos[0] - p[0], pos[1] - p[1])
-                    rx = kf.gate_ratio(((PO, 1.0),), innov[0], r, s.ev_gate)
-                    ry = kf.gate_ratio(((PO + 1, 1.0),), innov[1], r, s.ev_gate)
-                    st.ev_pos_ratio = max(rx, ry)
-                    if st.ev_pos_ratio <= 1.0:  # x and y gated together, as the GPS
-                        kf.fuse(((PO, 1.0),), innov[0], r, s.ev_gate, force=True)
-                        kf.fuse(((PO + 1, 1.0),), innov[1], r, s.ev_gate, force=True)
-                        self._last_ev_pos = t
-                        self._aided_once = True
-                        self._ev_reject_since = None
-                    else:
-                        st.ev_rejects += 1
-                        if self._ev_reject_since is None:
-                            self._ev_reject_since = t
-                        elif t - self._ev_reject_since > s.rst_tout:  # a jump that persists
-                            self._reset_to_ev(t, pos, vel)
-                            return
-                if ctl & EV_VPOS:
-                    if kf.fuse(((PO + 2, 1.0),), pos[2] - p[2], r, s.ev_gate).fused:
-                        self._last_ev_hgt = t
-        if ctl & EV_VEL and math.isfinite(vel[0] + vel[1] + vel[2]):
-            r = s.evv_noise ** 2
-            v = kf.v
-            fused = [kf.fuse(((VE + i, 1.0),), vel[i] - v[i], r, s.ev_gate).fused for i in range(3)]
-            if all(fused):
-                self._last_ev_vel = t
-        if ctl & EV_YAW and math.isfinite(yaw):
-            self._fuse_ev_yaw(t, yaw)
-
-    def _fuse_ev_yaw(self, t: float, yaw: float) -> None:
-        """ψ_ev against the ZYX yaw of the estimate, ψ = atan2(R₁₀, R₀₀). With q = exp(δθ) q̂
-        (δR = [δθ]× R): δψ = δθ_z − R₂₀ (R₀₀ δθ_x + R₁₀ δθ_y) / (R₀₀² + R₁₀²)."""
-        kf, s, st = self.kf, self.settings, self.status
-        R = rotmat(kf.q)
-        r00, r10, r20 = R[0][0], R[1][0], R[2][0]
-        h2 = r00 * r00 + r10 * r10
-        if not h2 > 1e-6:  # pitched ±90°: the yaw is undefined
-            return
-        innov = wrap_pi(yaw - math.atan2(r10, r00))
-        h = ((TH, -r20 * r00 / h2), (TH + 1, -r20 * r10 / h2), (TH + 2, 1.0))
-        f = kf.fuse(h, innov, s.eva_noise ** 2, s.ev_gate)
-        st.ev_yaw_ratio = f.ratio
-        st.heading_innov = innov
-        if f.fused:
-            self._last_ev_yaw = t
-            self._ev_yaw_reject_since = None
-        elif self._ev_yaw_reject_since is None:
-            self._ev_yaw_reject_since = t
-        elif t - self._ev_yaw_reject_since > s.rst_tout:  # yaw inconsistent: reset it to EV
-            kf.inject()
-            kf.reset_yaw(innov, s.eva_noise)
-            self.out.shift(qexp((0.0, 0.0, innov)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-            st.yaw_reset_count += 1
-            st.yaw_reset_delta = innov
-            self._ev_yaw_reject_since = None
-            self._last_ev_yaw = t
-
-    def _reset_to_ev(self, t: float, pos: Vec3, vel: Vec3) -> None:
-        """Position (and velocity with EV velocity on) reset to the vision sample."""
-        kf, s, st = self.kf, self.settings, self.status
-        kf.inject()
-        d = kf.reset_position((pos[0], pos[1]), pos[2] if self._ev & EV_VPOS else None,
-                              s.evp_noise, s.evp_noise)
-        dv = (0.0, 0.0, 0.0)
-        if self._ev & EV_VEL and math.isfinite(vel[0] + vel[1] + vel[2]):
-            v0 = kf.v
-            kf.reset_velocity(vel, s.evv_noise)
-            dv = (vel[0] - v0[0], vel[1] - v0[1], vel[2] - v0[2])
-        self.out.shift(None, dv, d)
-        st.pos_reset_count += 1
-        st.pos_reset_delta = d
-        self._ev_reject_since = None
-        self._last_ev_pos = t
 
     def _health(self, t: float) -> None:
         kf, st = self.kf, self.status
@@ -577,6 +531,7 @@ class EkfEstimator:
             st.ev_vel_fusing = kf.t - self._last_ev_vel < 1.0
             st.ev_yaw_fusing = kf.t - self._last_ev_yaw < 1.0
         st.dead_reckoning = self._aided_once and not (st.gps_fusing or st.ev_pos_fusing)
+        st.faults = self.faults.mask
         vh = d[PO] + d[PO + 1]
         st.pos_horiz_accuracy = math.sqrt(max(vh, 0.0))
         st.pos_vert_accuracy = math.sqrt(max(d[PO + 2], 0.0))

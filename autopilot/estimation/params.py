@@ -79,6 +79,10 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EKF2_EVV_NOISE", float, 0.1, 0.001, 10.0, "m/s", "External vision velocity noise"),
     param("EKF2_EVA_NOISE", float, 0.05, 0.0001, 1.0, "rad", "External vision yaw (angle) noise"),
     param("EKF2_EV_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the external vision innovations"),
+    # faults from the innovations (autopilot/estimation/faults.py); ours, PX4 has no such name
+    param("EST_FAULT_T", float, 2.0, 0.1, 60.0, "s", (
+        "A sensor whose innovation test ratio stays above 1 this long is faulty (flagged, "
+        "STATUSTEXT, arming refused; a GPS fault is the position-aiding-lost failsafe)")),
 )
 
 #: EKF2_EV_CTRL bits (PX4's order)
@@ -132,6 +136,7 @@ class EkfSettings:
     evv_noise: float = 0.1
     eva_noise: float = 0.05
     ev_gate: float = 5.0
+    fault_t: float = 2.0
 
     @property
     def gps_height(self) -> bool:
@@ -159,5 +164,5 @@ class EkfSettings:
             align_t=g("EKF2_ALIGN_T"), div_var=g("EKF2_DIV_VAR"),
             ev_ctrl=int(reg.get("EKF2_EV_CTRL")), ev_delay_s=g("EKF2_EV_DELAY") * 1e-3,
             evp_noise=g("EKF2_EVP_NOISE"), evv_noise=g("EKF2_EVV_NOISE"),
-            eva_noise=g("EKF2_EVA_NOISE"), ev_gate=g("EKF2_EV_GATE"),
+            eva_noise=g("EKF2_EVA_NOISE"), ev_gate=g("EKF2_EV_GATE"), fault_t=g("EST_FAULT_T"),
         )

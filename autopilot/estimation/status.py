@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from autopilot.estimation.faults import fault_text
+
 Vec3 = tuple[float, float, float]
 
 
@@ -28,7 +30,8 @@ class EstimatorStatus:
     pos_horiz_ratio: float = 0.0
     pos_vert_ratio: float = 0.0
     mag_ratio: float = 0.0
-    hgt_ratio: float = 0.0
+    hgt_ratio: float = 0.0  # the barometer's
+    hgt_ref_ratio: float = 0.0  # the height reference's (PX4's hgt_test_ratio): baro or GPS height
     pos_horiz_accuracy: float = math.nan  # 1σ [m]
     pos_vert_accuracy: float = math.nan
     # resets (guidance and the commander shift their references by the deltas)
@@ -54,6 +57,13 @@ class EstimatorStatus:
     realign_count: int = 0  # realignments on the ground after an inconsistency (a tumble)
     realign_reason: str = ""
     imu_rejects: int = 0  # non-finite IMU samples replaced by the last good one (or refused)
+    # non-finite samples of the aiding sensors, refused (a fresh sample with a NaN/inf field)
+    gps_nonfinite: int = 0
+    baro_nonfinite: int = 0
+    mag_nonfinite: int = 0
+    ev_nonfinite: int = 0
+    # faults from the innovations (faults.py): FAULT_* bits of the sensors faulty now
+    faults: int = 0
     # last innovations (logs, tests)
     gps_pos_innov: Vec3 = (0.0, 0.0, 0.0)
     heading_innov: float = 0.0
@@ -69,6 +79,8 @@ class EstimatorStatus:
             return "estimator aligning (keep the vehicle still)"
         if self.inconsistency:
             return f"estimate inconsistent: {self.inconsistency} (realigning)"
+        if self.faults:  # PX4 refuses to arm on a failing innovation check too
+            return f"estimator sensor fault: {fault_text(self.faults)}"
         if self.ev_pos_fusing:  # external vision aids the position: no GPS needed
             return ""
         if not self.gps_ok:

@@ -184,12 +184,14 @@ class FlightTopics:
         self._att_sp: Callable[..., bytes] = unsubscribed_pack
         self._rates_sp: Callable[..., bytes] = unsubscribed_pack
         self._mixer: Callable[..., bytes] = unsubscribed_pack
+        self._truth_logged = -1  # timestamp_sample of the last groundtruth record [µs]
 
     # -- start / end ---------------------------------------------------------------------------
     def begin(self, buf: bytearray, t0: float) -> None:
         w = self.w = ULogWriter(buf)
         self._n = 0
         self._ts = _us(t0)
+        self._truth_logged = -1
         self._status_key = None
         self._armed_time = self._ts
         w.start(self._ts)
@@ -320,14 +322,18 @@ class FlightTopics:
         if m is not None:
             # the simulator's state sample: the measurement itself on `truth`, the sample the
             # loop kept before the EKF replaced it with its estimate
-            g = core.truth_sample or m
-            mt = _us(g.t)
-            gp, gv, ge, gw = g.pos, g.vel, g.euler, g.rates
-            self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, gp[0], gp[1],
-                                 gp[2], gv[0], gv[1], gv[2], ge[2], g.have_state)
-            qw, qx, qy, qz = euler_to_quat(ge[0], ge[1], ge[2])
-            data(t["vehicle_attitude_groundtruth"], ts, mt, qw, qx, -qy, -qz)
-            data(t["vehicle_angular_velocity_groundtruth"], ts, mt, gw[0], -gw[1], -gw[2])
+            # loop kept before the EKF replaced it with its estimate; each sample logged once
+            # (a state sample slower than the log: only the records that have a new one)
+            g = m if core.estimator.name == "truth" else core.truth_sample
+            mt = _us(g.t) if g is not None else -1
+            if g is not None and mt != self._truth_logged:
+                self._truth_logged = mt
+                gp, gv, ge, gw = g.pos, g.vel, g.euler, g.rates
+                self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, gp[0], gp[1],
+                                     gp[2], gv[0], gv[1], gv[2], ge[2], g.have_state)
+                qw, qx, qy, qz = euler_to_quat(ge[0], ge[1], ge[2])
+                data(t["vehicle_attitude_groundtruth"], ts, mt, qw, qx, -qy, -qz)
+                data(t["vehicle_angular_velocity_groundtruth"], ts, mt, gw[0], -gw[1], -gw[2])
             gy, ac = m.gyro, m.accel
             dt = core.period_usec * self._every_position
             data(t["sensor_combined"], ts, gy[0], -gy[1], -gy[2], dt, 0, ac[0], -ac[1], -ac[2], dt)
