@@ -1,0 +1,87 @@
+"""The flight log's groundtruth is the simulator's truth, and a clean hover raises no estimator
+fault (issue 29): one in-process flight on the EKF each, the ULog read back with pyulog."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pyulog = pytest.importorskip("pyulog")
+
+from autopilot.app import build_autopilot  # noqa: E402
+from simlink.frames import euler_to_quat  # noqa: E402
+from sitl_tools.inprocess import run_inprocess  # noqa: E402
+
+
+class RecordingEstimator:
+    """The loop's estimator stage, recording every fresh ODOMETRY sample (the simulator's
+    truth, as the decoder hands it over) before the EKF writes its estimate into the fields."""
+
+    def __init__(self, inner, seen: dict[int, tuple]) -> None:
+        self.inner, self.seen = inner, seen
+        self.name, self.status = inner.name, inner.status
+
+    def update(self, m):
+        if m.state_fresh:
+            self.seen[int(round(m.t * 1e6))] = (m.pos, m.vel, m.euler, m.rates)
+        return self.inner.update(m)
+
+    def set_land_state(self, landed: bool, armed: bool) -> None:
+        self.inner.set_land_state(landed, armed)
+
+
+def test_groundtruth_is_the_simulator_truth_with_a_100_hz_state_sample(tmp_path):
+    """State sample at 100 Hz, exchanges at 500 Hz: before the fix, 399 of 500 records held the
+    EKF's previous estimate (the decoder's object is reused). Now every groundtruth record is
+    one of the simulator's samples, at its own time, and each sample is logged (once)."""
+    parts = build_autopilot(script="t=2 arm; t=2.2 takeoff 1.5", speed=0.0, estimator="ekf")
+    seen: dict[int, tuple] = {}
+    parts.core.estimator = RecordingEstimator(parts.core.estimator, seen)
+    scenario = {"sensors": {"suite": "realistic", "gps": "rtk", "state": {"rate_hz": 100}}}
+    res = run_inprocess(6.0, parts=parts, scenario=scenario, log_dir=str(tmp_path), keep_rows=False)
+    u = pyulog.ULog(res.log_paths[0][0][:-4] + ".ulg")
+    lp = u.get_dataset("vehicle_local_position_groundtruth").data
+    att = u.get_dataset("vehicle_attitude_groundtruth").data
+    rate = u.get_dataset("vehicle_angular_velocity_groundtruth").data
+    ts = lp["timestamp_sample"]
+    assert len(ts) > 380 and len(set(ts)) == len(ts)  # 100 Hz from arming (2 s) to 6 s, none twice
+    assert set(ts) <= set(seen), "a groundtruth record at a time the simulator sent no sample"
+    assert len(ts) >= 0.98 * len([k for k in seen if ts[0] <= k <= ts[-1]])
+    truth = [seen[int(k)] for k in ts]
+    pos = np.array([p for p, _v, _e, _w in truth])
+    vel = np.array([v for _p, v, _e, _w in truth])
+    np.testing.assert_allclose(lp["x"], pos[:, 0], atol=1e-5)  # NWU → NED
+    np.testing.assert_allclose(lp["y"], -pos[:, 1], atol=1e-5)
+    np.testing.assert_allclose(lp["z"], -pos[:, 2], atol=1e-5)
+    np.testing.assert_allclose(lp["vz"], -vel[:, 2], atol=1e-5)
+    q = np.array([euler_to_quat(*e) for _p, _v, e, _w in truth])
+    np.testing.assert_array_equal(att["timestamp_sample"], ts)
+    np.testing.assert_allclose(att["q[0]"], q[:, 0], atol=1e-6)
+    np.testing.assert_allclose(att["q[3]"], -q[:, 3], atol=1e-6)
+    w = np.array([r for _p, _v, _e, r in truth])
+    np.testing.assert_allclose(rate["xyz[0]"], w[:, 0], atol=1e-6)
+    # and the estimate is not the truth (the records are the EKF's in vehicle_local_position)
+    est = u.get_dataset("vehicle_local_position").data
+    assert not np.array_equal(est["z"][-100:], lp["z"][-100:])
+
+
+def test_a_clean_hover_on_standard_sensors_raises_no_estimator_fault():
+    """60 s: take-off, hover at 1.5 m on the `standard` receiver: no sensor fault, no
+    estimator failsafe, no fault STATUSTEXT."""
+    parts = build_autopilot(script="t=2 arm; t=2.2 takeoff 1.5", speed=0.0, estimator="ekf")
+    seen_faults: list[int] = []
+    active: set[str] = set()
+    fs = parts.commander._fs  # noqa: SLF001 (the failsafe table's episodes)
+
+    def on_row(row) -> None:
+        st = parts.core.estimator.status
+        if st.faults:
+            seen_faults.append(st.faults)
+        active.update(fs.active())
+
+    run_inprocess(60.0, parts=parts, scenario={"sensors": {"suite": "realistic", "gps": "standard"}},
+                  keep_rows=False, on_row=on_row)
+    st = parts.core.estimator.status
+    assert st.initialised and not st.diverged and st.gps_fusing
+    assert seen_faults == []
+    assert active == set()
