@@ -155,11 +155,23 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
     # the estimator rows (docs/estimation.md): they hold only with the `ekf` estimator
     FailsafeSpec(
         "gps_loss", "position aiding lost",
-        "the EKF dead-reckons (no GPS position fused for 1 s) while flying: warned at once, the "
-        "action after COM_GPS_LOSS_T of dead reckoning",
+        "the EKF dead-reckons (no GPS position fused for 1 s), or its GPS (or external vision) "
+        "is faulty (innovations rejected for EST_FAULT_T, or a reset forced by them: PX4's "
+        "position-invalid failsafe), while flying: warned at once, the action after "
+        "COM_GPS_LOSS_T",
         ("COM_GPS_LOSS_T",), "COM_GPS_LOSS_ACT", "warn (the mission flies on), then Land",
-        "GPS fused again (the estimate is reset to it and guidance shifts by the step)",
+        "GPS fused again and not faulty (its innovations in their gate for 5 s; the estimate is "
+        "reset to it and guidance shifts by the step)",
         BIT_GPS, M.MAV_SEVERITY_CRITICAL, delay_param="COM_GPS_LOSS_T",
+    ),
+    FailsafeSpec(
+        "est_sensor", "estimator sensor fault",
+        "the magnetometer heading or the height reference (baro, or GPS height) innovations "
+        "rejected for EST_FAULT_T, or a yaw reset forced by them, while armed (PX4: a health "
+        "warning in flight, arming refused: COM_ARM_EKF_YAW / _HGT)",
+        ("EST_FAULT_T",), None, "warn",
+        "its innovations in their gate for 5 s",
+        BIT_AHRS, M.MAV_SEVERITY_WARNING,
     ),
     FailsafeSpec(
         "est_fault", "estimator diverged",

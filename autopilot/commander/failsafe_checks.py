@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 
+from autopilot.estimation.faults import FAULT_POSITION, fault_text
 from autopilot.sensors import SensorInput
 
 from . import parameters as P
@@ -145,9 +146,19 @@ class FailsafeChecks(CommanderState):
         COM_GPS_LOSS_T) and `est_fault` (diverged while armed → COM_EST_ACT)."""
         es = self._est_status
         fs = self._fs
+        faults: int = es.faults
+        pos_fault = flying and faults & FAULT_POSITION != 0
         dr = flying and es.dead_reckoning
-        if dr or fs.state["gps_loss"].active:
-            due = fs.condition("gps_loss", t, dr, f"dead reckoning for {es.aiding_lost_s:.1f} s" if dr else "")
+        if dr or pos_fault or fs.state["gps_loss"].active:
+            why = (f"dead reckoning for {es.aiding_lost_s:.1f} s" if dr else
+                   f"{fault_text(faults & FAULT_POSITION)} faulty" if pos_fault else "")
+            due = fs.condition("gps_loss", t, dr or pos_fault, why)
+            if due is not None:
+                self._apply_failsafe(due)
+        other = self._armed and faults & ~FAULT_POSITION != 0
+        if other or fs.state["est_sensor"].active:
+            due = fs.condition("est_sensor", t, other,
+                               f"{fault_text(faults & ~FAULT_POSITION)} innovations rejected" if other else "")
             if due is not None:
                 self._apply_failsafe(due)
         bad = self._armed and es.diverged

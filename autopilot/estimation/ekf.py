@@ -29,9 +29,10 @@ from collections.abc import Callable
 
 from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, G, ProcessNoise
 from autopilot.estimation.faults import (
+    FAULT_BARO,
+    FAULT_GPS_HGT,
     FAULT_GPS_POS,
     FAULT_GPS_VEL,
-    FAULT_HGT,
     FAULT_MAG,
     InnovationFaults,
 )
@@ -409,7 +410,7 @@ class EkfEstimator(VisionFusion):
                 return  # the position was reset to the fix
         if s.gps_height:
             st.pos_vert_ratio = st.hgt_ref_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
-            self.faults.ratio(FAULT_HGT, t, st.pos_vert_ratio)
+            self.faults.ratio(FAULT_GPS_HGT, t, st.pos_vert_ratio)
         else:  # the barometer is the height reference: the GPS height is only monitored
             st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
         if math.isfinite(vel[0]):
@@ -473,7 +474,7 @@ class EkfEstimator(VisionFusion):
         st.hgt_ratio = f.ratio
         if not s.gps_height:  # the barometer is the height reference
             st.hgt_ref_ratio = f.ratio
-            self.faults.ratio(FAULT_HGT, t, f.ratio)
+            self.faults.ratio(FAULT_BARO, t, f.ratio)
 
     def _fuse_mag(self, t: float, mag: Vec3) -> None:
         """Heading from the magnetometer (docs/estimation.md, "Heading"): the sample is rotated

@@ -18,13 +18,15 @@ from __future__ import annotations
 # the bits of `EstimatorStatus.faults` (one per aiding sensor)
 FAULT_GPS_POS = 1
 FAULT_GPS_VEL = 2
-FAULT_HGT = 4  # the height reference: the barometer, or the GPS height with EKF2_HGT_REF = GPS
+FAULT_BARO = 4  # the barometer as the height reference (EKF2_HGT_REF = Baro)
 FAULT_MAG = 8
 FAULT_EV = 16  # external vision position or yaw
+FAULT_GPS_HGT = 32  # the GPS height as the height reference (EKF2_HGT_REF = GPS)
 FAULT_NAMES: tuple[tuple[int, str], ...] = (
-    (FAULT_GPS_POS, "GPS position"), (FAULT_GPS_VEL, "GPS velocity"), (FAULT_HGT, "height"),
-    (FAULT_MAG, "magnetometer heading"), (FAULT_EV, "external vision"))
+    (FAULT_GPS_POS, "GPS position"), (FAULT_GPS_VEL, "GPS velocity"), (FAULT_BARO, "baro height"),
+    (FAULT_MAG, "magnetometer heading"), (FAULT_EV, "external vision"), (FAULT_GPS_HGT, "GPS height"))
 FAULT_GPS = FAULT_GPS_POS | FAULT_GPS_VEL
+FAULT_POSITION = FAULT_GPS | FAULT_EV  # the position aiding (the commander's gps_loss row)
 CLEAR_T = 5.0  # [s] passing its gate this long clears a sensor's fault
 _NAN = float("nan")
 
@@ -42,8 +44,8 @@ class InnovationFaults:
     def __init__(self, fault_t: float) -> None:
         self.fault_t = fault_t
         self.mask = 0
-        self._bad_since = [_NAN, _NAN, _NAN, _NAN, _NAN]  # ratio > 1 since (NaN: it passes)
-        self._good_since = [_NAN, _NAN, _NAN, _NAN, _NAN]  # a faulty sensor passing since
+        self._bad_since = [_NAN] * 6  # ratio > 1 since (NaN: it passes)
+        self._good_since = [_NAN] * 6  # a faulty sensor passing since
 
     def ratio(self, bit: int, t: float, ratio: float) -> None:
         """The test ratio of one fusion attempt of sensor `bit` at (horizon) time t."""

@@ -35,6 +35,7 @@ import math
 from pymavlink.dialects.v20 import development as mavlink
 
 from autopilot.commander.failsafe import MONITORED_BITS
+from autopilot.estimation.faults import FAULT_GPS
 from autopilot.geo import GeoOrigin
 from simlink.frames import euler_flip, euler_to_quat, euler_world_to_body, vec_flip
 
@@ -343,14 +344,16 @@ class Builders:
                           | (M.ESTIMATOR_VELOCITY_HORIZ if es.ev_vel_fusing else 0))
             elif es.dead_reckoning:
                 flags |= M.ESTIMATOR_CONST_POS_MODE
-        if es.gps_rejects and es.pos_horiz_ratio > 1.0:
+        # PX4's rule: a GPS position or velocity test ratio above 1 is a glitch; and while the
+        # GPS is declared faulty (docs/estimation.md, "Faults")
+        if es.pos_horiz_ratio > 1.0 or es.vel_ratio > 1.0 or es.faults & FAULT_GPS:
             flags |= M.ESTIMATOR_GPS_GLITCH
 
         def f(x: float) -> float:
             return float(x) if math.isfinite(x) else 0.0
 
         return M.MAVLink_estimator_status_message(
-            _us(snap.t), flags, f(es.vel_ratio), f(es.pos_horiz_ratio), f(es.pos_vert_ratio),
+            _us(snap.t), flags, f(es.vel_ratio), f(es.pos_horiz_ratio), f(es.hgt_ref_ratio),
             f(es.mag_ratio), 0.0, 0.0, f(es.pos_horiz_accuracy), f(es.pos_vert_accuracy),
         )
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Any, Final
 
+from autopilot.estimation.faults import FAULT_BARO, FAULT_EV, FAULT_GPS, FAULT_GPS_HGT, FAULT_MAG
 from autopilot.loop import ROW_COLUMNS, AutopilotCore, Row
 from autopilot.ulog.writer import Topic, ULogWriter, unsubscribed_pack
 from simlink.frames import euler_to_quat
@@ -94,7 +95,11 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                                (B, "cs_baro_hgt"), (B, "cs_mag_hdg"),
                                (B, "cs_inertial_dead_reckoning"), (B, "fs_bad_pos"),
                                ("uint32_t", "reject_hor_pos"), (B, "cs_ev_pos"), (B, "cs_ev_hgt"),
-                               (B, "cs_ev_vel"), (B, "cs_ev_yaw")],
+                               (B, "cs_ev_vel"), (B, "cs_ev_yaw"),
+                               # the faults from the innovations (PX4's names; estimation/faults.py)
+                               (B, "cs_gnss_fault"), (B, "cs_baro_fault"), (B, "cs_mag_fault"),
+                               (B, "cs_gnss_hgt_fault"), (B, "cs_ev_fault"), (B, "reject_hor_vel"),
+                               (B, "reject_ver_pos"), (B, "reject_yaw")],
 }
 
 #: our FlightMode names → PX4 vehicle_status.nav_state (what Flight Review colours modes by)
@@ -390,15 +395,18 @@ class FlightTopics:
         if est.name == "truth":
             return
         s = est.status
+        f: int = s.faults
         data = self._writer().data
-        data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ratio,
+        data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ref_ratio,
              s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
              s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF)
         data(self.t["estimator_status_flags"], ts, s.aligned,
              s.aligned and (s.mag_ok or s.ev_yaw_fusing), s.gps_fusing, s.baro_ok,
              s.mag_ok and not s.ev_yaw_fusing, s.dead_reckoning, s.diverged,
              s.gps_rejects & 0xFFFFFFFF, s.ev_pos_fusing, s.ev_hgt_fusing, s.ev_vel_fusing,
-             s.ev_yaw_fusing)
+             s.ev_yaw_fusing, f & FAULT_GPS != 0, f & FAULT_BARO != 0, f & FAULT_MAG != 0,
+             f & FAULT_GPS_HGT != 0, f & FAULT_EV != 0, s.vel_ratio > 1.0, s.hgt_ref_ratio > 1.0,
+             s.mag_ratio > 1.0)
 
 
 def _self_check() -> None:  # every topic's record packs (fields ↔ struct codes)

@@ -85,3 +85,45 @@ def test_a_clean_hover_on_standard_sensors_raises_no_estimator_fault():
     assert st.initialised and not st.diverged and st.gps_fusing
     assert seen_faults == []
     assert active == set()
+
+
+class MagStep:
+    """The estimator stage with a magnetic disturbance on the sensor: from `t_step` the body
+    field read by the magnetometer is offset by `step` [gauss] (what a current-carrying wire
+    next to the compass does), before the EKF sees it."""
+
+    def __init__(self, inner, t_step: float, step: tuple[float, float, float]) -> None:
+        self.inner, self.t_step, self.step = inner, t_step, step
+        self.name, self.status = inner.name, inner.status
+
+    def update(self, m):
+        if m.mag_fresh and m.time_usec * 1e-6 >= self.t_step:
+            b, s = m.mag, self.step
+            m.mag = (b[0] + s[0], b[1] + s[1], b[2] + s[2])
+        return self.inner.update(m)
+
+    def set_land_state(self, landed: bool, armed: bool) -> None:
+        self.inner.set_land_state(landed, armed)
+
+
+def test_a_magnetometer_step_in_flight_is_announced_once_and_the_vehicle_flies_on():
+    """Hover on the EKF (rtk); a 0.3 G step on the magnetometer: within 5 s the commander's
+    `est_sensor` row announces it (one STATUSTEXT), PX4's reaction is a warning: the vehicle
+    holds on, armed, in Hold."""
+    from support.flight import Flight
+
+    from autopilot.commander import FlightMode
+    from vehicle_sim.sensor_config import SENSOR_PROFILES
+
+    f = Flight({"sensors": dict(SENSOR_PROFILES["rtk"])}, estimator="ekf")
+    f.take_off(1.5, wait=2.0)
+    f.run(2.0)
+    t_step = f.t + 0.5
+    f.ap.estimator = MagStep(f.ap.estimator, t_step, (0.0, 0.3, 0.0))
+    n0 = len(f.events)
+    flagged: list[float] = []
+    f.run(8.0, each=lambda fl: flagged.append(fl.t) if fl.ap.estimator.status.faults else None)
+    said = [e for e in f.events[n0:] if "estimator sensor fault" in e]
+    assert said == ["Failsafe: estimator sensor fault (magnetometer heading innovations rejected)"], f.events[n0:]
+    assert flagged and flagged[0] - t_step < 5.0
+    assert f.cmdr.armed and f.cmdr.mode is FlightMode.HOLD
