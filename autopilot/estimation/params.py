@@ -26,7 +26,9 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
         choices=EST_NAMES),
     param("EKF2_HGT_REF", "enum", 0, description=(
         "Height reference: Baro (GPS height not fused; the baro offset fixed at start-up) or GPS "
-        "(GPS height fused, the baro offset estimated: RTK receivers)"), choices={0: "Baro", 1: "GPS"}),
+        "(GPS height fused, the baro offset estimated: RTK receivers). Ours is Baro, PX4's GPS: on the "
+        "standard receiver's metre of vertical error a hover at 1 m hits the ground (docs/estimation.md)"),
+        choices={0: "Baro", 1: "GPS"}),
     param("EKF2_PREDICT_US", int, 10000, 2000, 20000, "µs", "EKF prediction period (IMU downsampled to it)"),
     param("EKF2_GPS_CTRL", int, 7, 0, 7, "", (
         "GPS aiding, bitmask: 1 horizontal position, 2 height (fused with EKF2_HGT_REF = GPS), "
@@ -37,20 +39,20 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EKF2_MAG_DELAY", float, 0.0, 0.0, 300.0, "ms", "Magnetometer delay relative to the IMU"),
     param("EKF2_GYR_NOISE", float, 0.015, 0.0001, 0.1, "rad/s", "Rate gyro noise for the covariance prediction"),
     param("EKF2_ACC_NOISE", float, 0.35, 0.01, 1.0, "m/s²", "Accelerometer noise for the covariance prediction"),
-    param("EKF2_GYR_B_NOISE", float, 1e-4, 0.0, 0.01, "rad/s/√s", "Gyro bias random walk (density)"),
-    param("EKF2_ACC_B_NOISE", float, 6e-3, 0.0, 0.1, "m/s²/√s", "Accelerometer bias random walk (density)"),
+    param("EKF2_GYR_B_NOISE", float, 1e-3, 0.0, 0.01, "rad/s/√s", "Gyro bias random walk (density)"),
+    param("EKF2_ACC_B_NOISE", float, 3e-3, 0.0, 0.1, "m/s²/√s", "Accelerometer bias random walk (density)"),
     param("EKF2_BARO_BNOISE", float, 0.02, 0.0, 1.0, "m/√s", "Barometer offset random walk (baro drift, density)"),
-    param("EKF2_GBIAS_INIT", float, 0.01, 0.0, 0.2, "rad/s", "1σ of the gyro bias at start-up"),
+    param("EKF2_GBIAS_INIT", float, 0.1, 0.0, 0.2, "rad/s", "1σ of the gyro bias at start-up"),
     param("EKF2_ABIAS_INIT", float, 0.2, 0.0, 0.5, "m/s²", "1σ of the accelerometer bias at start-up (calibrated IMU: smaller)"),
-    param("EKF2_GPS_P_NOISE", float, 0.01, 0.005, 10.0, "m", "GPS position noise floor (the receiver's eph/epv if larger)"),
-    param("EKF2_GPS_V_NOISE", float, 0.05, 0.01, 5.0, "m/s", "GPS velocity noise"),
-    param("EKF2_BARO_NOISE", float, 0.3, 0.01, 15.0, "m", "Barometric height noise"),
-    param("EKF2_HEAD_NOISE", float, 0.05, 0.01, 1.0, "rad", "Magnetic heading noise"),
+    param("EKF2_GPS_P_NOISE", float, 0.5, 0.005, 10.0, "m", "GPS position noise floor (the receiver's eph/epv if larger; PX4's 0.5 is a standard receiver's, an RTK user lowers it)"),
+    param("EKF2_GPS_V_NOISE", float, 0.3, 0.01, 5.0, "m/s", "GPS velocity noise"),
+    param("EKF2_BARO_NOISE", float, 3.5, 0.01, 15.0, "m", "Barometric height noise"),
+    param("EKF2_HEAD_NOISE", float, 0.3, 0.01, 1.0, "rad", "Magnetic heading noise"),
     param("EKF2_MAG_DECL", float, DEFAULT_MAG_DECL_DEG, -180.0, 180.0, "deg", "Magnetic declination (east positive) at home"),
     param("EKF2_GPS_P_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS position innovations"),
     param("EKF2_GPS_V_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS velocity innovations"),
     param("EKF2_BARO_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the baro height innovations"),
-    param("EKF2_HDG_GATE", float, 3.0, 1.0, 20.0, "SD", "Gate of the heading innovations"),
+    param("EKF2_HDG_GATE", float, 2.6, 1.0, 20.0, "SD", "Gate of the heading innovations"),
     param("EKF2_REQ_EPH", float, 3.0, 0.01, 100.0, "m", "GPS usable: horizontal accuracy below this"),
     param("EKF2_REQ_EPV", float, 5.0, 0.01, 100.0, "m", "GPS usable: vertical accuracy below this"),
     param("EKF2_REQ_NSATS", int, 6, 4, 50, "", "GPS usable: at least this many satellites"),
@@ -77,13 +79,20 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "External vision delay: how old its samples are when they arrive (sets the fusion horizon)"),
     param("EKF2_EVP_NOISE", float, 0.1, 0.001, 10.0, "m", "External vision position noise"),
     param("EKF2_EVV_NOISE", float, 0.1, 0.001, 10.0, "m/s", "External vision velocity noise"),
-    param("EKF2_EVA_NOISE", float, 0.05, 0.0001, 1.0, "rad", "External vision yaw (angle) noise"),
+    param("EKF2_EVA_NOISE", float, 0.1, 0.0001, 1.0, "rad", "External vision yaw (angle) noise"),
     param("EKF2_EV_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the external vision innovations"),
     # faults from the innovations (autopilot/estimation/faults.py); ours, PX4 has no such name
     param("EST_FAULT_T", float, 2.0, 0.1, 60.0, "s", (
         "A sensor whose innovation test ratio stays above 1 this long is faulty (flagged, "
         "STATUSTEXT, arming refused; a GPS fault is the position-aiding-lost failsafe)")),
 )
+
+#: what a user of an RTK receiver sets over PX4's defaults (docs/estimation.md, "EKF2 defaults";
+#: `paper_b_ekf` flies with it): the receiver's own 1σ (eph/epv ≈ 1–2 cm fixed) weighs the fix
+#: instead of PX4's floor for a standard receiver (0.5 m), PX4's minimum 0.01 m as the floor;
+#: the velocity noise at about twice the F9P-class receiver's 0.02–0.03 m/s (our filter takes no
+#: speed accuracy from the receiver, PX4 would take the larger of the two)
+RTK_TUNING: dict[str, float] = {"EKF2_GPS_P_NOISE": 0.01, "EKF2_GPS_V_NOISE": 0.05}
 
 #: EKF2_EV_CTRL bits (PX4's order)
 EV_HPOS, EV_VPOS, EV_VEL, EV_YAW = 1, 2, 4, 8
@@ -107,20 +116,20 @@ class EkfSettings:
     mag_delay_s: float = 0.0
     gyr_noise: float = 0.015
     acc_noise: float = 0.35
-    gyr_b_noise: float = 1e-4
-    acc_b_noise: float = 6e-3
+    gyr_b_noise: float = 1e-3
+    acc_b_noise: float = 3e-3
     baro_b_noise: float = 0.02
-    gbias_init: float = 0.01
+    gbias_init: float = 0.1
     abias_init: float = 0.2
-    gps_p_noise: float = 0.01
-    gps_v_noise: float = 0.05
-    baro_noise: float = 0.3
-    head_noise: float = 0.05
+    gps_p_noise: float = 0.5
+    gps_v_noise: float = 0.3
+    baro_noise: float = 3.5
+    head_noise: float = 0.3
     mag_decl_deg: float = DEFAULT_MAG_DECL_DEG
     gps_p_gate: float = 5.0
     gps_v_gate: float = 5.0
     baro_gate: float = 5.0
-    hdg_gate: float = 3.0
+    hdg_gate: float = 2.6
     req_eph: float = 3.0
     req_epv: float = 5.0
     req_nsats: int = 6
@@ -134,7 +143,7 @@ class EkfSettings:
     ev_delay_s: float = 0.0
     evp_noise: float = 0.1
     evv_noise: float = 0.1
-    eva_noise: float = 0.05
+    eva_noise: float = 0.1
     ev_gate: float = 5.0
     fault_t: float = 2.0
 

@@ -11,7 +11,12 @@ import pytest
 from support.synthetic_sensors import SyntheticSensors, hover_trajectory
 
 from autopilot.estimation import EkfEstimator, TruthEstimator, make_estimator
-from autopilot.estimation.params import DEFAULT_GPS_DELAY_MS, EkfSettings, define_estimator_params
+from autopilot.estimation.params import (
+    DEFAULT_GPS_DELAY_MS,
+    RTK_TUNING,
+    EkfSettings,
+    define_estimator_params,
+)
 from autopilot.estimation.quat import euler_of, heading_from_mag, qrot_inv, quat_of_euler
 from autopilot.geo import GeoOrigin
 from autopilot.params import ParamRegistry
@@ -70,9 +75,12 @@ def test_hover_with_mag_noise_does_not_walk_the_tilt():
 
 def test_rtk_circle_accuracy():
     """A 1.5 m circle at 0.6 m/s, RTK-grade GPS 110 ms late, MEMS-grade IMU with biases: the
-    estimate at the current time is within the issue's paper_b_ekf figures."""
+    estimate at the current time is within the issue's paper_b_ekf figures, with the RTK
+    tuning (RTK_TUNING; on PX4's standard-receiver floor the yaw error was 0.503° on 12-24)."""
     syn = SyntheticSensors(ORIGIN)
-    est, e = _fly(syn, 30.0, t_from=10.0)  # the start in motion misaligns the tilt: let it settle
+    rtk = EkfSettings(hgt_ref_gps=True, gps_delay_s=syn.gps_delay, gps_p_noise=RTK_TUNING["EKF2_GPS_P_NOISE"],
+                      gps_v_noise=RTK_TUNING["EKF2_GPS_V_NOISE"])
+    est, e = _fly(syn, 30.0, rtk, t_from=10.0)  # the start in motion misaligns the tilt: let it settle
     pos, att = _rms(e[:, 1:4]), _rms(e[:, 7:10])
     assert np.hypot(pos[0], pos[1]) < 0.02 and pos[2] < 0.03, pos
     assert np.degrees(np.max(att)) < 0.5, np.degrees(att)

@@ -11,6 +11,7 @@ import pytest
 from support.flight import Flight
 
 from autopilot.commander import FlightMode
+from autopilot.estimation.params import RTK_TUNING
 from gcs_tools import trajectories as tr
 
 RATE_HZ = 30.0  # coax-gcs traj's default --rate
@@ -20,10 +21,10 @@ def _nwu(v):
     return (v[0], -v[1], -v[2])
 
 
-def _fly_line(scenario: dict | None, estimator: str) -> dict[str, float]:
+def _fly_line(scenario: dict | None, estimator: str, params: dict | None = None) -> dict[str, float]:
     """RMS over the line of (what the loop flew on − stream), (truth − stream), (flown on − truth),
     each 3-D and along the track (x)."""
-    f = Flight(scenario, estimator=estimator)
+    f = Flight(scenario, estimator=estimator, params=params)
     c = f.cmdr
     f.take_off(3.0, wait=1.8)
     f.run(3.0)
@@ -63,7 +64,9 @@ def _fly_line(scenario: dict | None, estimator: str) -> dict[str, float]:
 @pytest.mark.slow
 def test_the_ekf_adds_nothing_along_an_offboard_line():
     full = _fly_line(None, "truth")
-    ekf = _fly_line({"sensors": {"suite": "realistic", "gps": "rtk"}}, "ekf")
+    # on the rtk receiver with the RTK tuning (RTK_TUNING: with PX4's standard-receiver floor
+    # EKF2_GPS_P_NOISE 0.5 the estimate error along the track was 1.17 cm on 12-24)
+    ekf = _fly_line({"sensors": {"suite": "realistic", "gps": "rtk"}}, "ekf", dict(RTK_TUNING))
     # measured on 12-17: full state 0.054 m; EKF 0.053 flown on, 0.060 true (0.054 along the
     # track), estimate error 2.3 cm (height and cross-track), 0.45 cm along the track
     assert ekf["flown"] <= full["flown"] + 0.01, (ekf, full)

@@ -23,7 +23,9 @@ disturbances:
   - {type: paper_moment, reading: normalized, onsets: [10.0, 10.0, 10.0], amplitude: [0.3, 0.3, 0.5], omega: 0.1, start: absolute}
 estimator:
   type: ekf
-  params: {EKF2_ABIAS_INIT: 0.02, EKF2_HGT_REF: 1}  # calibrated accelerometer; RTK height
+  # calibrated accelerometer; RTK height; the RTK tuning over PX4's standard-receiver noise
+  # floors (autopilot.estimation.params.RTK_TUNING, docs/estimation.md#ekf2-defaults)
+  params: {EKF2_ABIAS_INIT: 0.02, EKF2_HGT_REF: 1, EKF2_GPS_P_NOISE: 0.01, EKF2_GPS_V_NOISE: 0.05}
 controller: {name: ftdo, rate_hz: 500}
 reference: {type: setpoint, pos: [1.0, 1.0, 1.0], yaw: 0.0}
 metrics: {window: [15.0, 60.0], settle_band: 0.05}
