@@ -28,9 +28,9 @@ from sitl_tools.metrics import json_safe
 from sitl_tools.runner import run_scenario
 from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
 
-#: the EKF2_* defaults before issue 29 (docs/parameters.md says why each now is PX4's)
+#: the EKF2_* defaults before issue 29 that are PX4's now (docs/estimation.md, "EKF2 defaults")
 OLD_DEFAULTS: dict[str, float] = {
-    "EKF2_GPS_P_NOISE": 0.01, "EKF2_GPS_V_NOISE": 0.05, "EKF2_BARO_NOISE": 0.3,
+    "EKF2_GPS_P_NOISE": 0.01, "EKF2_GPS_V_NOISE": 0.05,
     "EKF2_HEAD_NOISE": 0.05, "EKF2_HDG_GATE": 3.0, "EKF2_GYR_B_NOISE": 1e-4,
     "EKF2_ACC_B_NOISE": 6e-3, "EKF2_GBIAS_INIT": 0.01, "EKF2_EVA_NOISE": 0.05,
 }

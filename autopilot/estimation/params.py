@@ -46,7 +46,9 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EKF2_ABIAS_INIT", float, 0.2, 0.0, 0.5, "m/s²", "1σ of the accelerometer bias at start-up (calibrated IMU: smaller)"),
     param("EKF2_GPS_P_NOISE", float, 0.5, 0.005, 10.0, "m", "GPS position noise floor (the receiver's eph/epv if larger; PX4's 0.5 is a standard receiver's, an RTK user lowers it)"),
     param("EKF2_GPS_V_NOISE", float, 0.3, 0.01, 5.0, "m/s", "GPS velocity noise"),
-    param("EKF2_BARO_NOISE", float, 3.5, 0.01, 15.0, "m", "Barometric height noise"),
+    param("EKF2_BARO_NOISE", float, 0.3, 0.01, 15.0, "m", (
+        "Barometric height noise. Ours is 0.3, PX4's 3.5: on the barometer as the height reference, 3.5 "
+        "leaves the height 18 cm off through a landing (issue 28's 10 cm check, docs/estimation.md)")),
     param("EKF2_HEAD_NOISE", float, 0.3, 0.01, 1.0, "rad", "Magnetic heading noise"),
     param("EKF2_MAG_DECL", float, DEFAULT_MAG_DECL_DEG, -180.0, 180.0, "deg", "Magnetic declination (east positive) at home"),
     param("EKF2_GPS_P_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS position innovations"),
@@ -123,7 +125,7 @@ class EkfSettings:
     abias_init: float = 0.2
     gps_p_noise: float = 0.5
     gps_v_noise: float = 0.3
-    baro_noise: float = 3.5
+    baro_noise: float = 0.3
     head_noise: float = 0.3
     mag_decl_deg: float = DEFAULT_MAG_DECL_DEG
     gps_p_gate: float = 5.0
