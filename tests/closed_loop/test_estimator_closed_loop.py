@@ -156,12 +156,13 @@ def test_external_vision_off_ignores_a_fresh_state_sample():
 ROTOR = {"type": "rotor_efficiency", "rotor": 1}
 
 
-def _rotor_loss_flight(scenario: dict | None, estimator: str, efficiency: float, seconds: float):
+def _rotor_loss_flight(scenario: dict | None, estimator: str, efficiency: float, seconds: float,
+                       params: dict | None = None):
     """Hover at 3 m, rotor 1 at `efficiency`; per tick (true position, estimate position, true
     ZYX Euler angles, estimated) for `seconds` after the injection."""
     from simlink.frames import quat_to_euler
 
-    f = Flight(scenario, estimator=estimator)
+    f = Flight(scenario, estimator=estimator, params=params)
     f.take_off(3.0, wait=1.8)
     f.run(5.0)
     f.sim.inject_failure({**ROTOR, "efficiency": efficiency})
@@ -180,8 +181,11 @@ def test_rotor_loss_the_estimate_follows_the_transient():
     """Rotor 1 at 90 % on the EKF (rtk): the vehicle flips within 2.5 s (the control loop, not the
     estimator: the test below), and all the while the estimate stays within 5 cm and 3° of the
     truth (measured on 12-17: 2.9 cm; roll 0.9°, pitch 0.7°, yaw 1.8°; the true tilt reached
-    165°): no rejected GPS, no runaway before the vehicle hits the ground."""
-    rows = _rotor_loss_flight(SENSORS, "ekf", 0.9, 2.5)
+    165°): no rejected GPS, no runaway before the vehicle hits the ground. With the RTK tuning
+    (RTK_TUNING; on PX4's standard-receiver floors 5.1 cm on 12-24)."""
+    from autopilot.estimation.params import RTK_TUNING
+
+    rows = _rotor_loss_flight(SENSORS, "ekf", 0.9, 2.5, dict(RTK_TUNING))
     tilt = max(max(abs(e[0]), abs(e[1])) for _p, _q, e, _f in rows)
     assert tilt > math.radians(30.0), math.degrees(tilt)  # the transient this test is about
     pos_err = max(math.dist(p, q) for p, q, _e, _f in rows)
