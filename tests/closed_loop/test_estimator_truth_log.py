@@ -127,3 +127,44 @@ def test_a_magnetometer_step_in_flight_is_announced_once_and_the_vehicle_flies_o
     assert said == ["Failsafe: estimator sensor fault (magnetometer heading innovations rejected)"], f.events[n0:]
     assert flagged and flagged[0] - t_step < 5.0
     assert f.cmdr.armed and f.cmdr.mode is FlightMode.HOLD
+
+
+def test_a_gps_jump_in_flight_is_a_gps_fault_on_mavlink_and_the_position_loss_row():
+    """Hover on the EKF (rtk); the receiver's fixes jump 5 m north (the simulator's gps_degrade
+    failure): the GPS position is declared faulty, ESTIMATOR_STATUS carries GPS_GLITCH and the
+    commander's position-aiding-lost row (PX4's position-invalid failsafe) warns once; once the
+    estimate has been reset onto the fixes and they pass their gate for 5 s the fault clears
+    and so does the row."""
+    from pymavlink.dialects.v20 import common as mavlink
+    from support.flight import Flight
+
+    from autopilot.app import DEFAULT_HOME
+    from autopilot.estimation.faults import FAULT_GPS_POS
+    from autopilot.mavlink.adapter import CoreSnapshotSource
+    from autopilot.mavlink.modes import ModeTable
+    from autopilot.mavlink.streams import Builders
+    from vehicle_sim.sensor_config import SENSOR_PROFILES
+
+    f = Flight({"sensors": dict(SENSOR_PROFILES["rtk"])}, estimator="ekf")
+    src = CoreSnapshotSource(f.ap, f.cmdr, DEFAULT_HOME)
+    b = Builders(ModeTable(), 10.0)
+    f.take_off(1.5, wait=2.0)
+    f.run(2.0)
+    assert not b.estimator_status(src()).flags & mavlink.ESTIMATOR_GPS_GLITCH
+    n0 = len(f.events)
+    f.sim.inject_failure({"type": "gps_degrade", "name": "jump", "offset": [5.0, 0.0, 0.0], "noise_scale": 1.0})
+    glitch: list[float] = []
+    t0 = f.t
+
+    def each(fl) -> None:
+        if fl.ap.estimator.status.faults & FAULT_GPS_POS and b.estimator_status(src()).flags & mavlink.ESTIMATOR_GPS_GLITCH:
+            glitch.append(fl.t)
+
+    f.run(4.0, each=each)
+    assert glitch and glitch[0] - t0 < 0.11 + 2.5, glitch[:1]  # the latency, then EST_FAULT_T
+    said = [e for e in f.events[n0:] if e.startswith("Failsafe: position aiding lost")]
+    # one episode: it opens with the dead reckoning (no fix fused for 1 s), the fault keeps it
+    assert len(said) == 1, f.events[n0:]
+    f.run(8.0)
+    assert f.ap.estimator.status.faults == 0 and "Position aiding lost: cleared" in f.events[n0:]
+    assert f.cmdr.armed
