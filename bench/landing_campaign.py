@@ -22,6 +22,10 @@ any landing fails a check.
     python bench/landing_campaign.py               # the 50 landings
     python bench/landing_campaign.py --quick       # 6 corners of the grid
     python bench/landing_campaign.py --sensors standard
+    python bench/landing_campaign.py --px4-floors  # rtk on PX4's GPS noise (17 of 50 over 10 cm)
+
+On `rtk` the autopilot gets `RTK_TUNING` (EKF2_GPS_P_NOISE 0.01, EKF2_GPS_V_NOISE 0.05), what
+a PX4 user of an RTK receiver sets over PX4's defaults (docs/estimation.md, "EKF2 defaults").
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from typing import Any
 
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.commander import FlightMode
+from autopilot.estimation.params import RTK_TUNING
 from autopilot.sensors import SensorInput
 from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
@@ -93,11 +98,13 @@ class _Flight:
     """The two cores exchanging the simulator-link datagrams through memory (as
     sitl_tools.inprocess), stepped tick by tick so the stream and the checks run between."""
 
-    def __init__(self, sensors: str, seed: int) -> None:
+    def __init__(self, sensors: str, seed: int, params: dict[str, float] | None = None) -> None:
         self.sim = Simulator(load_config({"sensors": dict(SENSOR_PROFILES[sensors]), "seed": seed}))
         self.core = SimLinkCore(self.sim, DEFAULT_EXCHANGE_HZ, 1, DEFAULT_HOME[2])
         self.parts = build_autopilot(None, "ftdo", None, 500.0, None, speed=0.0, home=DEFAULT_HOME,
                                      estimator="ekf")
+        for k, v in (params or {}).items():  # read by the EKF at its first sample (stored params)
+            self.parts.registry.set(k, v)
         self.cmdr, self.ap = self.parts.commander, self.parts.core
         self.dec = MeasurementDecoder(SensorInput)
         self.enc = ActuatorEncoder(1)
@@ -143,8 +150,8 @@ def _trace(f: _Flight, est: Any) -> None:
 
 
 def fly(vd: float, vh: float, r: float, sensors: str = "rtk", seed: int = 1,
-        trace: bool = False) -> Landing:
-    f = _Flight(sensors, seed)
+        trace: bool = False, params: dict[str, float] | None = None) -> Landing:
+    f = _Flight(sensors, seed, params)
     c = f.cmdr
     out = Landing(vd, vh, r, disarm_expected=c.params.get_float("COM_DISARM_LAND"))
     est = f.ap.estimator
@@ -229,11 +236,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sensors", default="rtk", choices=("rtk", "standard"))
     ap.add_argument("--quick", action="store_true", help="6 corners of the grid only")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--px4-floors", action="store_true",
+                    help="on rtk: PX4's GPS noise defaults, not RTK_TUNING (docs/estimation.md, EKF2 defaults)")
     ap.add_argument("--trace", nargs=3, type=float, metavar=("VD", "VH", "R"),
                     help="fly one landing and print the estimate, the truth and the detector every 20 ms")
     a = ap.parse_args(argv)
+    # an RTK receiver is flown with the RTK tuning, as a PX4 user of one sets it (issue 29)
+    params = dict(RTK_TUNING) if a.sensors == "rtk" and not a.px4_floors else {}
     if a.trace:
-        ld = fly(*a.trace, sensors=a.sensors, seed=a.seed, trace=True)
+        ld = fly(*a.trace, sensors=a.sensors, seed=a.seed, trace=True, params=params)
         print(ld, ld.failures())
         return 0
     grid = list(itertools.product(VD, VH, YAW_RATE))
@@ -245,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'v_d':>5} {'v_h':>5} {'r':>4} | {'landed after':>12} {'disarm after':>12} "
           f"{'err xy':>7} {'err z':>7} {'td xy':>6} {'td z':>6} | result")
     for i, (vd, vh, r) in enumerate(grid):
-        ld = fly(vd, vh, r, a.sensors, a.seed + i)
+        ld = fly(vd, vh, r, a.sensors, a.seed + i, params=params)
         rows.append(ld)
         bad = ld.failures()
         print(f"{vd:5.2f} {vh:5.2f} {r:4.1f} | {ld.landed_after:10.2f} s {ld.disarmed - ld.landed:10.2f} s "
