@@ -337,7 +337,8 @@ class EkfEstimator(VisionFusion):
             self._mag_obs.append((t - s.mag_delay_s, mb))
             st.mag_ok = True
         if self._ev and m.state_fresh and m.have_state:
-            if not math.isfinite(sum(m.pos) + sum(m.vel) + m.euler[2]):
+            ep, ev = m.pos, m.vel
+            if not math.isfinite(ep[0] + ep[1] + ep[2] + ev[0] + ev[1] + ev[2] + m.euler[2]):
                 st.ev_nonfinite += 1  # (the fusion skips the parts that are not finite)
             # the state sample is valid at its own time t (ODOMETRY.time_usec, the time the
             # vehicle was seen); it arrives EKF2_EV_DELAY later, which the horizon allows for

@@ -113,11 +113,12 @@ def test_non_finite_aiding_samples_are_refused_and_counted():
 
 
 def _mag_step(step_at: float, step: tuple[float, float, float], duration: float,
-              settings: EkfSettings) -> tuple[EkfEstimator, float | None, list[float]]:
+              settings: EkfSettings) -> tuple[EkfEstimator, float | None, list[float], str]:
     """Hover; from `step_at` the body field offset by `step` [gauss]. (estimator, time the mag
-    fault was first flagged, times any fault was flagged before the step)."""
+    fault was first flagged, times any fault was flagged before the step, the arming refusal
+    then)."""
     est = EkfEstimator(settings, ORIGIN)
-    first, early = None, []
+    first, early, reason = None, [], ""
     for m in SyntheticSensors(ORIGIN, trajectory=hover_trajectory).samples(duration):
         t = m.time_usec * 1e-6
         if t >= step_at:
@@ -128,8 +129,8 @@ def _mag_step(step_at: float, step: tuple[float, float, float], duration: float,
                 early.append(t)
             elif first is None and est.status.faults & FAULT_MAG:
                 first = t
-                est.flagged_reason = est.status.not_ready_reason()  # type: ignore[attr-defined]
-    return est, first, early
+                reason = est.status.not_ready_reason()
+    return est, first, early, reason
 
 
 @pytest.mark.parametrize("settings", [EkfSettings(hgt_ref_gps=True),
@@ -139,14 +140,14 @@ def test_a_magnetometer_step_the_filter_cannot_explain_is_flagged_within_5_s(set
     """A 0.3 G body-field step at 20 s turns the measured heading by ≈ 68°: rejected, flagged
     within 5 s (after EST_FAULT_T of rejection, or at the yaw reset EKF2_RST_TOUT forces,
     whichever comes first), nothing flagged in the 20 s before."""
-    est, first, early = _mag_step(20.0, (0.0, 0.3, 0.0), 30.0, settings)
+    est, first, early, reason = _mag_step(20.0, (0.0, 0.3, 0.0), 30.0, settings)
     assert early == []
     assert first is not None and first - 20.0 < 5.0, first
-    assert est.flagged_reason == "estimator sensor fault: magnetometer heading"
+    assert reason == "estimator sensor fault: magnetometer heading"
 
 
 def test_a_clean_hover_raises_no_fault_over_60_s():
-    est, first, early = _mag_step(1e9, (0.0, 0.0, 0.0), 60.0, EkfSettings(hgt_ref_gps=True))
+    est, first, early, _ = _mag_step(1e9, (0.0, 0.0, 0.0), 60.0, EkfSettings(hgt_ref_gps=True))
     assert early == [] and est.status.faults == 0
     assert est.status.mag_ratio < 1.0
 
