@@ -92,6 +92,9 @@ class ErrorStateEkf:
         self.bg: Vec3 = (0.0, 0.0, 0.0)
         self.ba: Vec3 = (0.0, 0.0, 0.0)
         self.bb = 0.0
+        # |each gyro bias axis| learnt at most this (PX4's EKF2_GYR_B_LIM): a larger rate offset
+        # is a gyro fault the heading innovations must show, not a bias to absorb
+        self.bg_lim = math.inf
         self.P: Mat = np.zeros((N, N))
         self.t = 0.0  # time of the state (the fusion horizon) [s]
         self._dx: list[float] = [0.0] * N  # error accumulated by one sensor's fusions, not yet injected
@@ -237,7 +240,9 @@ class ErrorStateEkf:
         self.q = qnorm(qmul(qexp((dx[0], dx[1], dx[2])), self.q))
         self.v = (self.v[0] + dx[3], self.v[1] + dx[4], self.v[2] + dx[5])
         self.p = (self.p[0] + dx[6], self.p[1] + dx[7], self.p[2] + dx[8])
-        self.bg = (self.bg[0] + dx[9], self.bg[1] + dx[10], self.bg[2] + dx[11])
+        lim = self.bg_lim
+        self.bg = (min(lim, max(-lim, self.bg[0] + dx[9])), min(lim, max(-lim, self.bg[1] + dx[10])),
+                   min(lim, max(-lim, self.bg[2] + dx[11])))
         self.ba = (self.ba[0] + dx[12], self.ba[1] + dx[13], self.ba[2] + dx[14])
         self.bb += dx[15]
         self._dx = [0.0] * N

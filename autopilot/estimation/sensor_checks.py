@@ -12,13 +12,26 @@ announces when they appear and when they clear; `baro_lost` switches the height 
   "absent"; mag and baro: no new sample) for `TIMEOUT_S`;
 - stale: `STALE_SAMPLES` consecutive samples all equal, for a sensor whose noise made its first
   `NOISY_SAMPLES` samples differ (an ideal, noise-free sensor at rest repeats itself honestly);
-- innovation: the test ratio of a sensor's fusion above 1 (rejected) for `INNOV_FAIL_S`.
+- innovation: not timed here. The innovation faults (`faults.py`: a test ratio above 1 for
+  EST_FAULT_T, or a reset forced by rejection) are the one mechanism; this module only names
+  the faulty sensors' bits for the commander (``Mag heading innovation test failed``) and drops
+  the bit of a sensor that timed out (its timeout is the fault then, and it has no innovations
+  to pass its gate with and clear it).
 """
 
 from __future__ import annotations
 
 import math
 
+from autopilot.estimation.faults import (
+    FAULT_BARO,
+    FAULT_EV,
+    FAULT_GPS_HGT,
+    FAULT_GPS_POS,
+    FAULT_GPS_VEL,
+    FAULT_MAG,
+    InnovationFaults,
+)
 from autopilot.estimation.status import EstimatorStatus
 from autopilot.sensors import SensorInput
 
@@ -26,11 +39,10 @@ from autopilot.sensors import SensorInput
 TIMEOUT_S = {"Accel": 0.1, "Gyro": 0.1, "Mag": 0.5, "Baro": 0.5, "GPS": math.inf}
 STALE_SAMPLES = 100  # PX4's data validator: this many equal samples in a row are stale
 NOISY_SAMPLES = 50  # of the first samples, this many must differ for the stale check to apply
-INNOV_FAIL_S = 1.0  # [s] rejected this long: an innovation test failure is announced
-#: (status ratio, what it tests) of the innovation checks
-INNOVATIONS = (("hgt_ratio", "Baro height"), ("mag_ratio", "Mag heading"),
-               ("vel_ratio", "GPS velocity"), ("pos_horiz_ratio", "GPS position"),
-               ("pos_vert_ratio", "GPS height"))
+#: (fault bit, what it tests) of the innovation faults, in the order they are said
+INNOVATIONS = ((FAULT_BARO, "Baro height"), (FAULT_MAG, "Mag heading"),
+               (FAULT_GPS_VEL, "GPS velocity"), (FAULT_GPS_POS, "GPS position"),
+               (FAULT_GPS_HGT, "GPS height"), (FAULT_EV, "External vision"))
 
 
 class _Sensor:
@@ -72,14 +84,14 @@ class _Sensor:
 class SensorChecks:
     """Per-exchange checks of one estimator's sensors (module doc)."""
 
-    def __init__(self) -> None:
+    def __init__(self, faults: InnovationFaults) -> None:
         self.sensors = {n: _Sensor(n) for n in TIMEOUT_S}
-        self._rejected_since = {key: math.nan for key, _ in INNOVATIONS}
+        self.faults = faults  # the estimator's innovation faults (named here, timed there)
         self.baro_lost = False  # the barometer timed out: the height from the GPS
 
     def update(self, t: float, m: SensorInput, st: EstimatorStatus) -> None:
         """Feed the exchange's samples (before the estimator holds a bad IMU sample) and write
-        `st.sensor_faults` (the status of the previous filter step gives the ratios)."""
+        `st.sensor_faults` (the innovation faults as the previous filter step left them)."""
         s = self.sensors
         a, g = m.accel, m.gyro
         if a[0] - a[0] == 0.0 and a[1] - a[1] == 0.0 and a[2] - a[2] == 0.0:
@@ -94,17 +106,12 @@ class SensorChecks:
             s["GPS"].sample(t, (m.gps_lat_e7, m.gps_lon_e7, m.gps_alt_mm, m.gps_vel_nwu))
         faults = [f for f in (x.check(t) for x in s.values()) if f]
         self.baro_lost = s["Baro"].fault.endswith("TIMEOUT")
-        lost = {x.name for x in s.values() if x.fault.endswith("TIMEOUT")}
-        for key, what in INNOVATIONS:
-            since = self._rejected_since[key]
-            if getattr(st, key) > 1.0 and not (what.startswith("Baro") and "Baro" in lost) \
-                    and not (what.startswith("Mag") and "Mag" in lost):
-                if since != since:
-                    self._rejected_since[key] = t
-                elif t - since >= INNOV_FAIL_S:
-                    faults.append(f"{what} innovation test failed")
-            else:
-                self._rejected_since[key] = math.nan
+        if self.baro_lost:
+            self.faults.clear(FAULT_BARO)
+        if s["Mag"].fault.endswith("TIMEOUT"):
+            self.faults.clear(FAULT_MAG)
+        mask = self.faults.mask
+        faults += [f"{what} innovation test failed" for bit, what in INNOVATIONS if mask & bit]
         if self.baro_lost:
             faults.append("EKF height source: GPS (baro lost)")
         st.sensor_faults = tuple(faults)
