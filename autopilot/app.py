@@ -17,7 +17,7 @@ import math
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, cast
 
 from autopilot.flightlog import FlightLog
@@ -87,8 +87,12 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
                     gains: str | dict | None = None, rate_hz: float = 500.0,
                     script: str | list | None = None, speed: float = 0.0,
                     home: tuple[float, float, float] = DEFAULT_HOME,
-                    estimator: str | None = "truth") -> AutopilotParts:
+                    estimator: str | None = "truth",
+                    param_defaults: Mapping[str, float] | None = None) -> AutopilotParts:
     """Airframe model, controller, parameter registry, commander, estimator and the loop core.
+
+    `param_defaults` replace parameters' defaults before the estimator is built (an airframe's
+    `param set-default`: `coax-sitl` on the `rtk` profile passes `RTK_TUNING`).
 
     `estimator` (truth | ekf) sets EST_TYPE; None keeps the parameter's value (default ekf, what
     `coax-autopilot` flies). This function's own default is truth: the in-process harnesses,
@@ -119,6 +123,8 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
     cparams = bind_controller_params(core, registry, airframe)
     # defined last: the parameters defined before keep their MAVLink indices
     define_estimator_params(registry)
+    for name, value in (param_defaults or {}).items():
+        registry.set_default(name, value)
     if estimator is not None:
         registry.set("EST_TYPE", estimator_index(estimator))
     core.estimator = make_estimator(EST_NAMES[int(registry.get("EST_TYPE"))], registry, GeoOrigin(*home))
@@ -255,6 +261,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="state estimator for this run: ekf (the onboard EKF on the IMU, GPS, baro, "
                         "mag) or truth (the simulator's full state); default: EST_TYPE as stored "
                         "in --state-dir, else ekf")
+    p.add_argument("--param-default", action="append", default=[], metavar="NAME=VALUE",
+                   help="replace a parameter's default (PX4's param set-default in an airframe "
+                        "file; a stored value still wins; repeatable). coax-sitl passes RTK_TUNING "
+                        "on the rtk sensors (docs/parameters.md)")
     p.add_argument("--script", default=None,
                    help='flight script, e.g. "t=3 arm; t=3.5 takeoff 2; t=11 goto 1 1 2; '
                         't=18 land" or a YAML file (see autopilot.flightscript)')
@@ -305,6 +315,20 @@ def _spin_s(spin: float | None, shared_core: bool) -> float:
     return 0.5 if shared_core else 0.0003
 
 
+def parse_param_defaults(items: list[str]) -> dict[str, float]:
+    """``NAME=VALUE`` items of --param-default (ValueError: one line naming the bad one)."""
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, raw = item.partition("=")
+        try:
+            if not sep or not name:
+                raise ValueError
+            out[name.strip().upper()] = float(raw)
+        except ValueError:
+            raise ValueError(f"--param-default {item!r}: expected NAME=VALUE (a number)") from None
+    return out
+
+
 def start_estimator(args: argparse.Namespace, sysid: int) -> str:
     """`--estimator`, else the EST_TYPE stored by an earlier run (PX4 applies its estimator
     selection at the next boot; without ground-station links no store is loaded), else ekf."""
@@ -338,7 +362,8 @@ def main(argv: list[str] | None = None) -> int:
         if not (math.isfinite(args.speed) and args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0, got {args.speed}")
         parts = build_autopilot(args.vehicle, args.controller, args.gains, args.rate,
-                                args.script, args.speed, home, start_estimator(args, ep.sysid))
+                                args.script, args.speed, home, start_estimator(args, ep.sysid),
+                                parse_param_defaults(args.param_default))
         flog = FlightLog(args.log_dir, ep.sysid, enabled=not args.no_logs,
                          csv=args.csv, csv_gzip=args.csv_gz,
                          ulog=flight_topics(parts))

@@ -18,7 +18,7 @@ import math
 import os
 import re
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
 from typing import Any
@@ -281,6 +281,17 @@ class ParamRegistry:
             return old
         self._values[name] = new
         self._notify(name, old, new)
+        return new
+
+    def set_default(self, name: str, value: Any) -> Value:
+        """Replace `name`'s default (PX4's `param set-default` in an airframe file): the value
+        follows when it was at the old default. Stores save what differs from the default, so
+        an airframe's default is not written into a user's parameter file."""
+        p = self.spec(name)
+        new = p.coerce(value)
+        self._defs[name] = replace(p, default=new)
+        if self._values[name] == p.default:
+            self.set(name, new)
         return new
 
     def reset(self, name: str) -> Value:

@@ -129,6 +129,18 @@ def start_sensors(a: argparse.Namespace) -> str | None:
     return sensors
 
 
+def profile_param_defaults(a: argparse.Namespace) -> dict[str, float]:
+    """The autopilot parameter defaults of the sensor profile flown (as a PX4 airframe sets its
+    own): on ``rtk`` the RTK receiver's tuning, `RTK_TUNING`, what a PX4 user of an RTK receiver
+    sets (docs/parameters.md); PX4's defaults on every other profile. With a scenario and no
+    --sensors nothing is passed (its sensors are the simulator's to read)."""
+    from autopilot.estimation.params import RTK_TUNING
+
+    if resolve_sensors(a.scenario, start_sensors(a)) == "rtk":
+        return dict(RTK_TUNING)
+    return {}
+
+
 class Launcher:
     """The child processes (a simulator and an autopilot per vehicle) and the rules for
     stopping them."""
@@ -176,6 +188,8 @@ class Launcher:
               "--estimator", getattr(a, "estimator", "ekf"), "--sim-local-port", str(port)]
         if getattr(a, "gcs_port", None) is not None:
             ap += ["--gcs-port", str(a.gcs_port)]
+        for name, value in profile_param_defaults(a).items():
+            ap += ["--param-default", f"{name}={value!r}"]
         if a.script:
             ap += ["--script", a.script]
         if getattr(a, "csv", False):

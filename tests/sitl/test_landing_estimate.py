@@ -19,6 +19,8 @@ from support.gcs_cli import sitl_with_observer
 from support.sitl_support import pick_instance
 from support.ulog_truth import ERR_MAX, estimate_errors, the_ulog
 
+from autopilot.estimation.params import RTK_TUNING
+
 pyulog = pytest.importorskip("pyulog")
 pytestmark = pytest.mark.sitl
 
@@ -56,3 +58,7 @@ def test_landing_estimate_stays_on_the_truth(sitl):
     assert not any("aiding lost" in s for s in texts), texts
     assert eh <= ERR_MAX and ez <= ERR_MAX, (eh, ez)
     assert after_h <= ERR_MAX and after_z <= ERR_MAX, (after_h, after_z)
+    # flown on the rtk profile's defaults (coax-sitl --param-default RTK_TUNING), not PX4's floors
+    for name, value in RTK_TUNING.items():
+        out = g.run("param", "get", name).stdout
+        assert float(out.split()[-1]) == pytest.approx(value), out
