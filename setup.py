@@ -78,6 +78,7 @@ COMPILED = [
     "autopilot/estimation/truth.py",
     "autopilot/estimation/faults.py",
     "autopilot/estimation/vision.py",
+    "autopilot/estimation/mag3d.py",
     "autopilot/ulog/writer.py",
     "autopilot/ulog/topics.py",
     "gcs_tools/references.py",

@@ -33,7 +33,6 @@ from autopilot.estimation.faults import (
     FAULT_GPS_HGT,
     FAULT_GPS_POS,
     FAULT_GPS_VEL,
-    FAULT_MAG,
     InnovationFaults,
 )
 from autopilot.estimation.ground import (
@@ -43,6 +42,7 @@ from autopilot.estimation.ground import (
     imu_quiet,
     tilt_error,
 )
+from autopilot.estimation.mag3d import MAG_3D, MagFusion
 from autopilot.estimation.output_predictor import OutputPredictor
 from autopilot.estimation.params import (
     EV_HPOS,
@@ -55,25 +55,22 @@ from autopilot.estimation.params import (
 from autopilot.estimation.quat import (
     euler_of,
     heading_from_mag,
-    qexp,
-    qrot,
     quat_of_euler,
-    wrap_pi,
 )
 from autopilot.estimation.sensor_checks import SensorChecks
 from autopilot.estimation.status import EstimatorStatus
 from autopilot.estimation.vision import VisionFusion
+from autopilot.estimation.wmm import reference_field
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
 
 Vec3 = tuple[float, float, float]
-_FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
 REALIGN_T = 1.0  # [s] inconsistent this long at rest while disarmed: realign
 IMU_HOLD_MAX = 50  # non-finite IMU samples in a row bridged by the last good one (0.1 s at 500 Hz)
 _NAN3: Vec3 = (math.nan, math.nan, math.nan)
 
 
-class EkfEstimator(VisionFusion):
+class EkfEstimator(MagFusion, VisionFusion):
     """The estimator stage of `AutopilotCore` (`EstimatorStage`)."""
 
     name = "ekf"
@@ -94,13 +91,21 @@ class EkfEstimator(VisionFusion):
         the commander and the reset blender hold it."""
         s = self.settings = settings
         self.kf = ErrorStateEkf(ProcessNoise(s.gyr_noise, s.acc_noise, s.gyr_b_noise,
-                                             s.acc_b_noise, s.baro_b_noise))
+                                             s.acc_b_noise, s.baro_b_noise, s.mag_e_noise,
+                                             s.mag_b_noise))
         self.kf.bg_lim = s.gyr_b_lim
         self.out = OutputPredictor(s.tau_vel, s.tau_pos)
         self.status.__init__()  # type: ignore[misc]  # every field to its default, in place
         self.faults = InnovationFaults(s.fault_t)
         self.checks = SensorChecks(self.faults)  # timeouts, stale samples; the faults' texts
         self._decl = math.radians(s.mag_decl_deg)
+        self._mag3d_started = False
+        self._ref_nwu, self._ref_incl, self._ref_strength = (0.0, 0.0, 0.0), 0.0, 0.0
+        if s.mag_type == MAG_3D:  # the world magnetic model at home: the field and declination
+            ref = reference_field(self.origin.lat, self.origin.lon, self.origin.alt)
+            self._ref_nwu, self._ref_strength = ref.nwu, ref.strength
+            self._ref_incl = math.radians(ref.incl_deg)
+            self._decl = math.radians(ref.decl_deg)
         # the fusion horizon: the largest delay fused (EKF2_GPS_DELAY with GPS, _EV_DELAY with EV on)
         self._horizon = max(s.gps_delay_s if s.gps_ctrl else 0.0, s.baro_delay_s, s.mag_delay_s,
                             s.ev_delay_s if s.ev_ctrl else 0.0)
@@ -252,6 +257,7 @@ class EkfEstimator(VisionFusion):
                            sig_ba=self.settings.abias_init,
                            sig_bb=0.5 if self.settings.hgt_ref_gps else 0.01)
         self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
+        self._mag3d_started = False  # (the field states from the next sample)
         self.status.initialised = True
 
     def _ground_checks(self, t: float, m: SensorInput) -> None:
@@ -296,6 +302,7 @@ class EkfEstimator(VisionFusion):
                       sig_pos=(0.5, 0.5, 0.5), sig_vel=0.1, sig_bg=s.gbias_init,
                       sig_ba=s.abias_init, sig_bb=0.5 if s.hgt_ref_gps else 0.01)
         self.out.reset(t, q, (0.0, 0.0, 0.0), pos)
+        self._mag3d_started = False  # (the field states from the next sample)
         for b in (self._imu, self._gps_obs, self._baro_obs, self._mag_obs):
             b.clear()  # (the samples between the horizon and now are not re-predicted)
         self._acc_dang, self._acc_dvel, self._acc_dt = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0
@@ -477,50 +484,6 @@ class EkfEstimator(VisionFusion):
         if not s.gps_height:  # the barometer is the height reference
             st.hgt_ref_ratio = f.ratio
             self.faults.ratio(FAULT_BARO, t, f.ratio)
-
-    def _fuse_mag(self, t: float, mag: Vec3) -> None:
-        """Heading from the magnetometer (docs/estimation.md, "Heading"): the sample is rotated
-        into the world by the estimated attitude, m_w = R(q̂) m_b; its horizontal angle α should
-        be −D (declination D east). With q = exp(δθ) q̂, m_w = B − δθ × B, so the residual
-        r = α + D = (B_x B_z δθ_x + B_y B_z δθ_y)/B_h² − δθ_z: a tilt error moves the measured
-        heading through the large vertical field, and H says so (a yaw-only H would let the
-        heading fusion pull roll and pitch off). B in H is an average of m_w, not the sample:
-        an H made of the noisy sample correlates with the innovation's noise and walks the
-        unobservable tilt / accelerometer-bias direction off in hover."""
-        kf, s, st = self.kf, self.settings, self.status
-        if t - self._last_ev_yaw < 1.0:  # external vision gives the yaw: mag not fused
-            return
-        mx, my, mz = qrot(kf.q, mag)
-        if not mx * mx + my * my > 1e-6:
-            return
-        if not self._have_field:
-            b = (mx, my, mz)
-            self._have_field = True
-        else:
-            b = self._field
-            a = min(1.0, (t - self._field_t) / _FIELD_TAU)
-            b = (b[0] + a * (mx - b[0]), b[1] + a * (my - b[1]), b[2] + a * (mz - b[2]))
-        self._field, self._field_t = b, t
-        bx, by, bz = b
-        h2 = bx * bx + by * by
-        innov = wrap_pi(math.atan2(my, mx) + self._decl)
-        st.heading_innov = innov
-        h = ((TH, bx * bz / h2), (TH + 1, by * bz / h2), (TH + 2, -1.0))
-        f = kf.fuse(h, innov, s.head_noise ** 2, s.hdg_gate)
-        st.mag_ratio = f.ratio
-        self.faults.ratio(FAULT_MAG, t, f.ratio)
-        if f.fused:
-            self._mag_reject_since = None
-        elif self._mag_reject_since is None:
-            self._mag_reject_since = t
-        elif t - self._mag_reject_since > s.rst_tout:  # heading inconsistent: reset the yaw
-            self.faults.forced_reset(FAULT_MAG, t)
-            kf.inject()
-            kf.reset_yaw(-innov, s.head_noise)
-            self.out.shift(qexp((0.0, 0.0, -innov)), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-            st.yaw_reset_count += 1
-            st.yaw_reset_delta = -innov
-            self._mag_reject_since = None
 
     def _health(self, t: float) -> None:
         kf, st = self.kf, self.status

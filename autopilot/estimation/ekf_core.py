@@ -1,8 +1,11 @@
 """The error-state Kalman filter at the fusion time horizon (docs/estimation.md, "The filter").
 
 Nominal state: attitude q (body FLU → world NWU), velocity v and position p (NWU, local origin at
-home), gyro bias b_g [rad/s], accelerometer bias b_a [m/s²], barometer offset b_b [m]. Error
-state (16): δθ (world-frame attitude error), δv, δp, δb_g, δb_a, δb_b; covariance P (16×16).
+home), gyro bias b_g [rad/s], accelerometer bias b_a [m/s²], barometer offset b_b [m], the
+earth magnetic field m_e (world NWU) and the magnetometer's body bias m_b [gauss] (PX4's mag_I,
+mag_B: fused by the 3-axis magnetometer fusion, mag3d.py; random walks, untouched otherwise).
+Error state (22): δθ (world-frame attitude error), δv, δp, δb_g, δb_a, δb_b, δm_e, δm_b;
+covariance P (22×22).
 
 Why an error state: the attitude error is a 3-vector without the quaternion's norm constraint,
 small by construction, so the linearisation holds between fusions; why a world-frame δθ: its
@@ -26,7 +29,7 @@ import numpy as np
 
 from autopilot.estimation.quat import Quat, Vec3, qexp, qmul, qnorm, qrot, rotmat
 
-N: Final = 16
+N: Final = 22
 # first index of each error block
 TH: Final = 0
 VE: Final = 3
@@ -34,6 +37,8 @@ PO: Final = 6
 BG: Final = 9
 BA: Final = 12
 BB: Final = 15
+ME: Final = 16  # earth field, world NWU [gauss]
+MB: Final = 19  # magnetometer body bias, FLU [gauss]
 G: Final = 9.80665  # [m/s²], gravity acts along −z (NWU)
 #: a numpy float64 array (Any: mypyc's build environment has no numpy to type it with)
 Mat = Any
@@ -48,6 +53,8 @@ class ProcessNoise:
     gyro_bias: float = 1e-3  # EKF2_GYR_B_NOISE [rad/s²]
     accel_bias: float = 3e-3  # EKF2_ACC_B_NOISE [m/s³]
     baro_bias: float = 0.005  # EKF2_BARO_BNOISE [m/s]
+    mag_earth: float = 1e-3  # EKF2_MAG_E_NOISE [gauss/s] (PX4: (σ Δt)² per prediction)
+    mag_body: float = 1e-4  # EKF2_MAG_B_NOISE [gauss/s]
 
 
 class Fusion:
@@ -65,7 +72,7 @@ class Fusion:
 
 
 def _flat_index(r0: int, c0: int) -> list[int]:
-    """Flat indices into a 16×16 row-major matrix of the 3×3 block at (r0, c0)."""
+    """Flat indices into an N×N row-major matrix of the 3×3 block at (r0, c0)."""
     return [(r0 + i) * N + c0 + j for i in range(3) for j in range(3)]
 
 
@@ -78,7 +85,7 @@ _F_INDEX = (_flat_index(TH, BG) + _flat_index(VE, TH) + _flat_index(VE, BA)
 class ErrorStateEkf:
     """The delayed-horizon filter: nominal state + covariance, predict and scalar fusions.
 
-    P is a numpy 16×16 (its F P Fᵀ is two BLAS products); the error δx accumulated between
+    P is a numpy N×N (its F P Fᵀ is two BLAS products); the error δx accumulated between
     injections, the innovations and the gains are plain floats. The numpy calls per prediction
     and fusion are few (each costs about a microsecond whatever its size): F is written by one
     scatter, the products go into arrays kept for them, and Q is added through a view of the
@@ -92,6 +99,8 @@ class ErrorStateEkf:
         self.bg: Vec3 = (0.0, 0.0, 0.0)
         self.ba: Vec3 = (0.0, 0.0, 0.0)
         self.bb = 0.0
+        self.me: Vec3 = (0.0, 0.0, 0.0)
+        self.mb: Vec3 = (0.0, 0.0, 0.0)
         # |each gyro bias axis| learnt at most this (PX4's EKF2_GYR_B_LIM): a larger rate offset
         # is a gyro fault the heading innovations must show, not a bias to absorb
         self.bg_lim = math.inf
@@ -112,9 +121,11 @@ class ErrorStateEkf:
     # -- set-up -------------------------------------------------------------------------------
     def initialise(self, t: float, q: Quat, p: Vec3, v: Vec3, bb: float, sig_att: float,
                    sig_pos: Vec3, sig_vel: float, sig_bg: float, sig_ba: float,
-                   sig_bb: float) -> None:
+                   sig_bb: float, me: Vec3 = (0.0, 0.0, 0.0), sig_me: float = 0.0,
+                   mb: Vec3 = (0.0, 0.0, 0.0), sig_mb: float = 0.0) -> None:
         self.t, self.q, self.p, self.v, self.bb = t, qnorm(q), p, v, bb
         self.bg = self.ba = (0.0, 0.0, 0.0)
+        self.me, self.mb = me, mb
         d = np.zeros(N)
         d[TH:TH + 3] = sig_att ** 2
         d[VE:VE + 3] = sig_vel ** 2
@@ -122,6 +133,8 @@ class ErrorStateEkf:
         d[BG:BG + 3] = sig_bg ** 2
         d[BA:BA + 3] = sig_ba ** 2
         d[BB] = sig_bb ** 2
+        d[ME:ME + 3] = sig_me ** 2
+        d[MB:MB + 3] = sig_mb ** 2
         self.P = np.diag(d)
         self._dx = [0.0] * N
 
@@ -170,8 +183,10 @@ class ErrorStateEkf:
             n = self.noise
             a, v = (n.gyro * dt) ** 2, (n.accel * dt) ** 2
             g, b, z = n.gyro_bias ** 2 * dt, n.accel_bias ** 2 * dt, n.baro_bias ** 2 * dt
+            e, m = (n.mag_earth * dt) ** 2, (n.mag_body * dt) ** 2
             self._q_dt = dt
-            self._q = np.array((a, a, a, v, v, v, 0.0, 0.0, 0.0, g, g, g, b, b, b, z))
+            self._q = np.array((a, a, a, v, v, v, 0.0, 0.0, 0.0, g, g, g, b, b, b, z,
+                                e, e, e, m, m, m))
         return self._q
 
     # -- fusion -------------------------------------------------------------------------------
@@ -245,6 +260,8 @@ class ErrorStateEkf:
                    min(lim, max(-lim, self.bg[2] + dx[11])))
         self.ba = (self.ba[0] + dx[12], self.ba[1] + dx[13], self.ba[2] + dx[14])
         self.bb += dx[15]
+        self.me = (self.me[0] + dx[16], self.me[1] + dx[17], self.me[2] + dx[18])
+        self.mb = (self.mb[0] + dx[19], self.mb[1] + dx[20], self.mb[2] + dx[21])
         self._dx = [0.0] * N
         P = self.P
         S = np.add(P, P.T)
@@ -283,6 +300,15 @@ class ErrorStateEkf:
         self.P[i, :] = 0.0
         self.P[:, i] = 0.0
         self.P[i, i] = sig * sig
+
+    def reset_mag(self, me: Vec3, sig_me: float, mb: Vec3, sig_mb: float) -> None:
+        """Set the earth field and the body bias states, their correlations cleared (the start
+        of 3-axis fusion, a yaw reset: PX4's resetMagStates)."""
+        self.me, self.mb = me, mb
+        for i in range(ME, N):
+            self.P[i, :] = 0.0
+            self.P[:, i] = 0.0
+            self.P[i, i] = (sig_me if i < MB else sig_mb) ** 2
 
     # -- health -------------------------------------------------------------------------------
     def variances(self) -> Mat:

@@ -57,6 +57,21 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
         "the 3-axis field by default): on 0.3 a 0.3 rad/s gyro offset is never flagged and the "
         "vehicle flies off and tips over, a 0.4 G hard-iron step is absorbed (docs/parameters.md)")),
     param("EKF2_MAG_DECL", float, DEFAULT_MAG_DECL_DEG, -180.0, 180.0, "deg", "Magnetic declination (east positive) at home"),
+    param("EKF2_MAG_TYPE", "enum", 1, description=(
+        "Magnetometer fusion: 0 3-axis (the field in the body, earth-field and body-bias states, "
+        "the reference field from the world magnetic model at home: PX4's Automatic in flight), "
+        "1 heading only (the sample's horizontal angle against EKF2_MAG_DECL). Ours is 1, PX4's 0 "
+        "(docs/estimation.md, 'Heading')"), choices={0: "3-axis", 1: "Heading"}),
+    param("EKF2_MAG_NOISE", float, 0.05, 0.001, 1.0, "gauss", "Magnetometer noise per axis (3-axis fusion)"),
+    param("EKF2_MAG_E_NOISE", float, 1e-3, 0.0, 0.1, "gauss/s", "Earth magnetic field process noise (3-axis)"),
+    param("EKF2_MAG_B_NOISE", float, 0.3, 0.0, 1.0, "gauss/s", "Magnetometer body bias process noise (3-axis)"),
+    param("EKF2_MAG_GATE", float, 3.0, 1.0, 20.0, "SD", "Gate of the 3-axis magnetometer innovations"),
+    param("EKF2_MAG_CHECK", int, 1, 0, 3, "", (
+        "Field checks against the world magnetic model, bitmask: 1 strength within "
+        "EKF2_MAG_CHK_STR, 2 inclination within EKF2_MAG_CHK_INC; a failing sample is not fused "
+        "and counts as a failed magnetometer test (3-axis fusion)")),
+    param("EKF2_MAG_CHK_STR", float, 0.2, 0.0, 1.0, "gauss", "Field strength check tolerance"),
+    param("EKF2_MAG_CHK_INC", float, 20.0, 0.0, 90.0, "deg", "Field inclination check tolerance"),
     param("EKF2_GPS_P_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS position innovations"),
     param("EKF2_GPS_V_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the GPS velocity innovations"),
     param("EKF2_BARO_GATE", float, 5.0, 1.0, 20.0, "SD", "Gate of the baro height innovations"),
@@ -135,6 +150,14 @@ class EkfSettings:
     baro_noise: float = 0.3
     head_noise: float = 0.05
     mag_decl_deg: float = DEFAULT_MAG_DECL_DEG
+    mag_type: int = 1
+    mag_noise: float = 0.05
+    mag_e_noise: float = 1e-3
+    mag_b_noise: float = 0.3
+    mag_gate: float = 3.0
+    mag_check: int = 1
+    mag_chk_str: float = 0.2
+    mag_chk_inc_deg: float = 20.0
     gps_p_gate: float = 5.0
     gps_v_gate: float = 5.0
     baro_gate: float = 5.0
@@ -174,7 +197,11 @@ class EkfSettings:
             gbias_init=g("EKF2_GBIAS_INIT"), gyr_b_lim=g("EKF2_GYR_B_LIM"), abias_init=g("EKF2_ABIAS_INIT"),
             gps_p_noise=g("EKF2_GPS_P_NOISE"), gps_v_noise=g("EKF2_GPS_V_NOISE"),
             baro_noise=g("EKF2_BARO_NOISE"), head_noise=g("EKF2_HEAD_NOISE"),
-            mag_decl_deg=g("EKF2_MAG_DECL"), gps_p_gate=g("EKF2_GPS_P_GATE"),
+            mag_decl_deg=g("EKF2_MAG_DECL"), mag_type=int(reg.get("EKF2_MAG_TYPE")),
+            mag_noise=g("EKF2_MAG_NOISE"), mag_e_noise=g("EKF2_MAG_E_NOISE"),
+            mag_b_noise=g("EKF2_MAG_B_NOISE"), mag_gate=g("EKF2_MAG_GATE"),
+            mag_check=int(reg.get("EKF2_MAG_CHECK")), mag_chk_str=g("EKF2_MAG_CHK_STR"),
+            mag_chk_inc_deg=g("EKF2_MAG_CHK_INC"), gps_p_gate=g("EKF2_GPS_P_GATE"),
             gps_v_gate=g("EKF2_GPS_V_GATE"), baro_gate=g("EKF2_BARO_GATE"),
             hdg_gate=g("EKF2_HDG_GATE"), req_eph=g("EKF2_REQ_EPH"), req_epv=g("EKF2_REQ_EPV"),
             req_nsats=int(reg.get("EKF2_REQ_NSATS")), noaid_tout=g("EKF2_NOAID_TOUT"),

@@ -182,3 +182,17 @@ def test_fault_timers():
     h = InnovationFaults(60.0)
     h.forced_reset(FAULT_MAG, 1.0)
     assert h.mask == FAULT_MAG
+
+
+def test_the_reference_field_is_the_world_magnetic_models_at_home():
+    """WMM2025 at the default home (Zurich; NOAA's calculator: D ≈ 3.7° E, I ≈ 63.5°, F ≈ 48 400
+    nT in 2026), the field the 3-axis fusion starts from and checks against (mag3d.py)."""
+    from autopilot.estimation.wmm import reference_field
+    from simlink.home import DEFAULT_HOME
+
+    r = reference_field(DEFAULT_HOME[0], DEFAULT_HOME[1], DEFAULT_HOME[2], 2026.0)
+    assert 3.0 < r.decl_deg < 4.5 and 63.0 < r.incl_deg < 64.0 and 0.47 < r.strength < 0.50
+    n, w, u = r.nwu
+    assert math.hypot(n, w, u) == pytest.approx(r.strength)
+    assert math.degrees(math.atan2(-w, n)) == pytest.approx(r.decl_deg)  # east of north
+    assert u < 0.0  # the field points down in the northern hemisphere
