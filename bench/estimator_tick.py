@@ -31,11 +31,16 @@ from sitl_tools.scenario import find_scenario, load_scenario, load_scenario_file
 from sitl_tools.scenario_pilot import build_scenario_autopilot, scenario_estimator
 from vehicle_sim.simulator import Simulator
 
+#: estimator parameters set over the scenario's (--set NAME=VALUE), e.g. EKF2_MAG_TYPE=0
+OVERRIDES: dict[str, float] = {}
+
 
 def _scenario(name: str, duration: float):
     scn = load_scenario_file(find_scenario(name))
     d = copy.deepcopy(scn.data)
     d["duration"] = duration
+    if OVERRIDES and isinstance(d.get("estimator"), dict):
+        d["estimator"]["params"] = {**(d["estimator"].get("params") or {}), **OVERRIDES}
     d["metrics"] = {"window": [0.25 * duration, duration]}
     return load_scenario(d, scn.file, scn.base_dir)
 
@@ -109,7 +114,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per flight")
     ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="an estimator parameter over the ekf scenario's (e.g. EKF2_MAG_TYPE=0)")
     a = ap.parse_args(argv)
+    for item in a.set:
+        name, sep, raw = item.partition("=")
+        if not sep:
+            ap.error(f"--set {item!r}: expected NAME=VALUE")
+        OVERRIDES[name.strip().upper()] = float(raw)
     rtf: dict[str, list[float]] = {"paper_b": [], "paper_b_ekf": []}
     for _ in range(a.runs):
         for name in rtf:
