@@ -59,7 +59,6 @@ from autopilot.estimation.quat import (
 )
 from autopilot.estimation.sensor_checks import SensorChecks
 from autopilot.estimation.status import EstimatorStatus
-from autopilot.estimation.vision import VisionFusion
 from autopilot.estimation.wmm import reference_field
 from autopilot.geo import GeoOrigin
 from autopilot.sensors import SensorInput
@@ -70,7 +69,7 @@ IMU_HOLD_MAX = 50  # non-finite IMU samples in a row bridged by the last good on
 _NAN3: Vec3 = (math.nan, math.nan, math.nan)
 
 
-class EkfEstimator(MagFusion, VisionFusion):
+class EkfEstimator(MagFusion):
     """The estimator stage of `AutopilotCore` (`EstimatorStage`)."""
 
     name = "ekf"

@@ -21,12 +21,10 @@ from __future__ import annotations
 
 import math
 
-from autopilot.estimation.ekf_core import MB, ME, TH, ErrorStateEkf
-from autopilot.estimation.faults import FAULT_MAG, InnovationFaults
-from autopilot.estimation.output_predictor import OutputPredictor
-from autopilot.estimation.params import EkfSettings
+from autopilot.estimation.ekf_core import MB, ME, TH
+from autopilot.estimation.faults import FAULT_MAG
 from autopilot.estimation.quat import qexp, qrot, qrot_inv, rotmat, wrap_pi
-from autopilot.estimation.status import EstimatorStatus
+from autopilot.estimation.vision import VisionFusion
 
 Vec3 = tuple[float, float, float]
 _FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
@@ -39,16 +37,11 @@ MAG_3D = 0  # EKF2_MAG_TYPE values
 MAG_HEADING = 1
 
 
-class MagFusion:
-    """Heading-only and 3-axis magnetometer fusion, with the field checks and the yaw reset."""
+class MagFusion(VisionFusion):
+    """Heading-only and 3-axis magnetometer fusion, with the field checks and the yaw reset.
+    (A chain of bases, not two: the compiled build's classes take one non-trait base.)"""
 
-    kf: ErrorStateEkf
-    out: OutputPredictor
-    settings: EkfSettings
-    status: EstimatorStatus
-    faults: InnovationFaults
     _decl: float
-    _last_ev_yaw: float
     _mag_reject_since: float | None
     _have_field: bool
     _field: Vec3
