@@ -20,6 +20,8 @@ from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
 from . import parameters as P
+from autopilot.estimation.faults import FAULT_POSITION, fault_text
+
 from .blind import GyroBias
 from .common import FENCE_PERIOD, SEV_CRIT, SEV_INFO, SEV_WARN, M, Vec3, finite3, meas_finite
 from .failsafe import SPECS, Action, Due, FailsafeMonitor
@@ -223,20 +225,30 @@ class FailsafeSupervisor:
         """Rows `gps_loss` (dead reckoning while flying → warn, then COM_GPS_LOSS_ACT after
         COM_GPS_LOSS_T) and `est_fault` (diverged while armed → COM_EST_ACT)."""
         es = self.est_status
-        faults = es.sensor_faults
-        if faults != self._sensor_faults_said:  # the sensor checks' findings: new, and cleared
+        texts = es.sensor_faults
+        if texts != self._sensor_faults_said:  # the sensor checks' findings: new, and cleared
             said = self._sensor_faults_said
-            for f in faults:
+            for f in texts:
                 if f not in said:
                     host.event(f + ("!" if "#0 fail" in f else ""), SEV_CRIT if "#0 fail" in f else SEV_WARN)
             for f in said:
-                if f not in faults:
+                if f not in texts:
                     host.event(f"{f.split(' fail')[0]} recovered" if "#0 fail" in f else f"{f}: cleared", SEV_INFO)
-            self._sensor_faults_said = faults
+            self._sensor_faults_said = texts
         fs = self.monitor
+        faults: int = es.faults
+        pos_fault = s.flying and faults & FAULT_POSITION != 0
         dr = s.flying and es.dead_reckoning
-        if dr or fs.state["gps_loss"].active:
-            due = fs.condition("gps_loss", s.t, dr, f"dead reckoning for {es.aiding_lost_s:.1f} s" if dr else "")
+        if dr or pos_fault or fs.state["gps_loss"].active:
+            why = (f"dead reckoning for {es.aiding_lost_s:.1f} s" if dr else
+                   f"{fault_text(faults & FAULT_POSITION)} faulty" if pos_fault else "")
+            due = fs.condition("gps_loss", s.t, dr or pos_fault, why)
+            if due is not None:
+                s = self._act(host, s, due)
+        other = s.armed and faults & ~FAULT_POSITION != 0
+        if other or fs.state["est_sensor"].active:
+            due = fs.condition("est_sensor", s.t, other,
+                               f"{fault_text(faults & ~FAULT_POSITION)} innovations rejected" if other else "")
             if due is not None:
                 s = self._act(host, s, due)
         bad = s.armed and es.diverged

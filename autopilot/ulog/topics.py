@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Any, Final
 
+from autopilot.estimation.faults import FAULT_BARO, FAULT_EV, FAULT_GPS, FAULT_GPS_HGT, FAULT_MAG
 from autopilot.loop import ROW_COLUMNS, AutopilotCore, Row
 from autopilot.ulog.health import (
     BARO_DEVICE_ID,
@@ -107,7 +108,11 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                                (B, "cs_baro_hgt"), (B, "cs_mag_hdg"),
                                (B, "cs_inertial_dead_reckoning"), (B, "fs_bad_pos"),
                                ("uint32_t", "reject_hor_pos"), (B, "cs_ev_pos"), (B, "cs_ev_hgt"),
-                               (B, "cs_ev_vel"), (B, "cs_ev_yaw")],
+                               (B, "cs_ev_vel"), (B, "cs_ev_yaw"),
+                               # the faults from the innovations (PX4's names; estimation/faults.py)
+                               (B, "cs_gnss_fault"), (B, "cs_baro_fault"), (B, "cs_mag_fault"),
+                               (B, "cs_gnss_hgt_fault"), (B, "cs_ev_fault"), (B, "reject_hor_vel"),
+                               (B, "reject_ver_pos"), (B, "reject_yaw")],
 }
 TOPICS.update(HEALTH_TOPICS)  # the sensors, controls, CPU and failsafe flags (health.py)
 
@@ -207,6 +212,7 @@ class FlightTopics:
         self._rates_sp: Callable[..., bytes] = unsubscribed_pack
         self._mixer: Callable[..., bytes] = unsubscribed_pack
         self._e_att = self._e_rates = self._e_att_sp = self._e_rates_sp = self._e_mixer = 0
+        self._truth_logged: dict[str, int] = {}  # topic → timestamp_sample of its last groundtruth record [µs]
 
     # -- start / end ---------------------------------------------------------------------------
     def profile(self) -> int:
@@ -239,6 +245,7 @@ class FlightTopics:
         w = self.w = ULogWriter(buf)
         self._n = 0
         self._ts = _us(t0)
+        self._truth_logged = {}
         self._status_key = None
         self._armed_time = self._ts
         self._plan()
@@ -395,18 +402,27 @@ class FlightTopics:
         if m is None:
             return
         # the simulator's state sample: the measurement itself on `truth`, the sample the
-        # loop kept before the EKF replaced it with its estimate
-        g = core.truth_sample or m
-        mt = _us(g.t)
-        gp, gv, ge, gw = g.pos, g.vel, g.euler, g.rates
-        if due("vehicle_local_position_groundtruth", n):
-            self._local_position(t["vehicle_local_position_groundtruth"], ts, mt, gp[0], gp[1],
-                                 gp[2], gv[0], gv[1], gv[2], ge[2], g.have_state)
-        if due("vehicle_attitude_groundtruth", n):
-            qw, qx, qy, qz = euler_to_quat(ge[0], ge[1], ge[2])
-            data(t["vehicle_attitude_groundtruth"], ts, mt, qw, qx, -qy, -qz)
-        if due("vehicle_angular_velocity_groundtruth", n):
-            data(t["vehicle_angular_velocity_groundtruth"], ts, mt, gw[0], -gw[1], -gw[2])
+        # loop kept before the EKF replaced it with its estimate; each sample logged once per
+        # topic (a state sample slower than the log: only the records that have a new one)
+        g = m if core.estimator.name == "truth" else core.truth_sample
+        if g is not None:
+            mt = _us(g.t)
+            gp, gv, ge, gw = g.pos, g.vel, g.euler, g.rates
+            seen = self._truth_logged
+            name = "vehicle_local_position_groundtruth"
+            if due(name, n) and seen.get(name) != mt:
+                seen[name] = mt
+                self._local_position(t[name], ts, mt, gp[0], gp[1], gp[2], gv[0], gv[1], gv[2],
+                                     ge[2], g.have_state)
+            name = "vehicle_attitude_groundtruth"
+            if due(name, n) and seen.get(name) != mt:
+                seen[name] = mt
+                qw, qx, qy, qz = euler_to_quat(ge[0], ge[1], ge[2])
+                data(t[name], ts, mt, qw, qx, -qy, -qz)
+            name = "vehicle_angular_velocity_groundtruth"
+            if due(name, n) and seen.get(name) != mt:
+                seen[name] = mt
+                data(t[name], ts, mt, gw[0], -gw[1], -gw[2])
         if due("sensor_combined", n):
             gy, ac = m.gyro, m.accel
             dt = core.period_usec * self._every["sensor_combined"]
@@ -517,9 +533,10 @@ class FlightTopics:
         if est.name == "truth":
             return
         s = est.status
+        f: int = s.faults
         data = self._writer().data
         if self._due("estimator_status", n):
-            data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ratio,
+            data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ref_ratio,
                  s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
                  s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF, 0.0, 0, 0)  # EKF2 logs the LPE flags 0
         if not self._due("estimator_status_flags", n):
@@ -528,7 +545,9 @@ class FlightTopics:
              s.aligned and (s.mag_ok or s.ev_yaw_fusing), s.gps_fusing, s.baro_ok,
              s.mag_ok and not s.ev_yaw_fusing, s.dead_reckoning, s.diverged,
              s.gps_rejects & 0xFFFFFFFF, s.ev_pos_fusing, s.ev_hgt_fusing, s.ev_vel_fusing,
-             s.ev_yaw_fusing)
+             s.ev_yaw_fusing, f & FAULT_GPS != 0, f & FAULT_BARO != 0, f & FAULT_MAG != 0,
+             f & FAULT_GPS_HGT != 0, f & FAULT_EV != 0, s.vel_ratio > 1.0, s.hgt_ref_ratio > 1.0,
+             s.mag_ratio > 1.0)
 
 
 def _self_check() -> None:  # every topic's record packs (fields ↔ struct codes)
