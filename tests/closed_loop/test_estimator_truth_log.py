@@ -43,22 +43,25 @@ def test_groundtruth_is_the_simulator_truth_with_a_100_hz_state_sample(tmp_path)
     lp = u.get_dataset("vehicle_local_position_groundtruth").data
     att = u.get_dataset("vehicle_attitude_groundtruth").data
     rate = u.get_dataset("vehicle_angular_velocity_groundtruth").data
-    ts = lp["timestamp_sample"]
-    assert len(ts) > 380 and len(set(ts)) == len(ts)  # 100 Hz from arming (2 s) to 6 s, none twice
-    assert set(ts) <= set(seen), "a groundtruth record at a time the simulator sent no sample"
-    assert len(ts) >= 0.98 * len([k for k in seen if ts[0] <= k <= ts[-1]])
-    truth = [seen[int(k)] for k in ts]
+    # the default log profile: position groundtruth every 20 ms, attitude and rates every 10 ms
+    # (PX4's SYS_HITL intervals): 50 and 100 records a second of a 100 Hz sample, each one fresh
+    for data, per_s in ((lp, 50), (att, 100), (rate, 100)):
+        ts = data["timestamp_sample"]
+        assert len(ts) > 3.8 * per_s and len(set(ts)) == len(ts)  # from arming (2 s) to 6 s, none twice
+        assert set(ts) <= set(seen), "a groundtruth record at a time the simulator sent no sample"
+        in_range = len([k for k in seen if ts[0] <= k <= ts[-1]])
+        assert len(ts) >= 0.98 * in_range * per_s / 100
+    truth = [seen[int(k)] for k in lp["timestamp_sample"]]
     pos = np.array([p for p, _v, _e, _w in truth])
     vel = np.array([v for _p, v, _e, _w in truth])
     np.testing.assert_allclose(lp["x"], pos[:, 0], atol=1e-5)  # NWU → NED
     np.testing.assert_allclose(lp["y"], -pos[:, 1], atol=1e-5)
     np.testing.assert_allclose(lp["z"], -pos[:, 2], atol=1e-5)
     np.testing.assert_allclose(lp["vz"], -vel[:, 2], atol=1e-5)
-    q = np.array([euler_to_quat(*e) for _p, _v, e, _w in truth])
-    np.testing.assert_array_equal(att["timestamp_sample"], ts)
+    q = np.array([euler_to_quat(*seen[int(k)][2]) for k in att["timestamp_sample"]])
     np.testing.assert_allclose(att["q[0]"], q[:, 0], atol=1e-6)
     np.testing.assert_allclose(att["q[3]"], -q[:, 3], atol=1e-6)
-    w = np.array([r for _p, _v, _e, r in truth])
+    w = np.array([seen[int(k)][3] for k in rate["timestamp_sample"]])
     np.testing.assert_allclose(rate["xyz[0]"], w[:, 0], atol=1e-6)
     # and the estimate is not the truth (the records are the EKF's in vehicle_local_position)
     est = u.get_dataset("vehicle_local_position").data
@@ -71,7 +74,7 @@ def test_a_clean_hover_on_standard_sensors_raises_no_estimator_fault():
     parts = build_autopilot(script="t=2 arm; t=2.2 takeoff 1.5", speed=0.0, estimator="ekf")
     seen_faults: list[int] = []
     active: set[str] = set()
-    fs = parts.commander._fs  # noqa: SLF001 (the failsafe table's episodes)
+    fs = parts.commander.core.supervisor.monitor  # the failsafe table's episodes
 
     def on_row(row) -> None:
         st = parts.core.estimator.status

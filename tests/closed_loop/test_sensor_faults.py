@@ -216,5 +216,8 @@ def test_gps_off_in_a_hover_lands_near_where_it_was_on_the_estimate():
     assert not any("blind descent" in e or "diverged" in e for e in said), said
     x1 = f.sim.pos
     drift = math.hypot(x1[0] - x0[0], x1[1] - x0[1])
-    assert drift < 15.0, (drift, said)
+    # unaided, an accelerometer-bias error is flown as a position hold (6 m on the tuned rtk
+    # figures, 27 m on PX4's EKF2 noise defaults over the 15 s hold and the descent); the
+    # fly-away this guards against went 900 m
+    assert drift < 50.0, (drift, said)
     assert abs(x1[2]) < 0.3  # on the ground

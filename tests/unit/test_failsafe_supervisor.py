@@ -207,6 +207,7 @@ class _Est:
     dead_reckoning: bool = False
     diverged: bool = False
     aiding_lost_s: float = 0.0
+    faults: int = 0  # the innovation faults' bits (autopilot.estimation.faults)
 
 
 def test_estimator_rows_and_sensor_fault_announcements():
