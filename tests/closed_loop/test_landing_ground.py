@@ -136,7 +136,7 @@ def test_blind_descent_on_standard_sensors_disarms_within_3_s_of_touchdown():
     more, lifting off again and again (549 touchdown / lift-off toggles in 83 s measured here
     before). A diverged estimate at 3 m (its state made NaN) starts the blind descent on the
     standard sensors' IMU and barometer; it disarms within 3 s of the first contact of the gear,
-    with at most 2 changes of the simulator's landed flag (at rest on the ground) after it
+    with at most 3 changes of the simulator's landed flag (at rest, woken once, at rest) after it
     (measured on three seeds: 1.1–1.4 s, none: disarmed before the gear has settled)."""
     f = Flight(STANDARD, estimator="ekf")
     c = f.cmdr
@@ -160,4 +160,7 @@ def test_blind_descent_on_standard_sensors_disarms_within_3_s_of_touchdown():
     assert rec["blind"] and "Disarmed: landed blind" in f.events
     assert rec["touchdown"] is not None and in_contact(f) and f.sim.pos[2] < 0.05
     assert f.t - rec["touchdown"] <= 3.0, f.t - rec["touchdown"]
-    assert rec["toggles"] <= 2, rec["toggles"]  # at rest once, or woken once and at rest again
+    # at rest once (1), or woken once and at rest again (3: rest, wake, rest; with the gyro bias
+    # taken out of the blind attitude the thrust steps once 24 ms after the first rest) — the
+    # fault this guards against toggled 549 times
+    assert rec["toggles"] <= 3, rec["toggles"]
