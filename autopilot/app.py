@@ -350,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
     gcs = None
     try:
         pin_to_cpu(args.cpu, "coax-autopilot")
-        ep = endpoints(args.instance, args.gcs_port)
+        ep = endpoints(args.instance, args.gcs_port, args.api_port)
         home = parse_home(args.home)
         if not (math.isfinite(args.speed) and args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0, got {args.speed}")

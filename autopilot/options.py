@@ -20,7 +20,7 @@ def add_log_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_port_options(p: argparse.ArgumentParser) -> None:
-    """--instance, --gcs-port (PX4's port map, docs/mavlink.md#links-and-ports)."""
+    """--instance, --gcs-port, --api-port (PX4's port map, docs/mavlink.md#links-and-ports)."""
     p.add_argument("--instance", type=int, default=0,
                    help="SITL instance N (PX4's port map, docs/mavlink.md#links-and-ports): the "
                         "vehicle binds 18570+N and 14580+N, simulator 4560+N, MAVLink sysid N + 1 "
@@ -28,3 +28,6 @@ def add_port_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gcs-port", type=int, default=None, metavar="PORT",
                    help="where the GCS link sends (default 14550 for every instance, as PX4's "
                         "mavlink start -o)")
+    p.add_argument("--api-port", type=int, default=None, metavar="PORT",
+                   help="where the API link sends (default 14540+N, 14549 from instance 10 on, "
+                        "PX4's map; a port of its own keeps side-by-side SITLs apart)")

@@ -74,20 +74,23 @@ def all_bound_ports() -> frozenset[int]:
     return frozenset(out)
 
 
-def check_gcs_port(port: object) -> int:
-    """A `--gcs-port` (where the GCS link sends instead of 14550): a UDP port that is no port of
-    the map (a bound port or an API remote), else ValueError with one line."""
+def check_gcs_port(port: object, option: str = "--gcs-port") -> int:
+    """A `--gcs-port` / `--api-port` (where the GCS / API link sends instead of PX4's 14550 /
+    14540 + N): a UDP port that is no port of the map (a bound port or an API remote), else
+    ValueError with one line."""
     if not isinstance(port, int) or isinstance(port, bool) or not 1 <= port <= 65535:
-        raise ValueError(f"--gcs-port must be a UDP port in [1, 65535], got {port!r}")
-    if API_REMOTE_PORT <= port <= API_REMOTE_LAST or port in all_bound_ports():
-        raise ValueError(f"--gcs-port {port} is a port of the SITL port map (14540-14549, "
+        raise ValueError(f"{option} must be a UDP port in [1, 65535], got {port!r}")
+    taken = API_REMOTE_PORT <= port <= API_REMOTE_LAST or port in all_bound_ports()
+    if taken or (option == "--api-port" and port == GCS_REMOTE_PORT):
+        raise ValueError(f"{option} {port} is a port of the SITL port map (14540-14550, "
                          f"4560/14580/18570 + instance); pick another")
     return port
 
 
-def endpoints(instance: int = 0, gcs_port: int | None = None) -> Endpoints:
-    """Ports and sysid of instance N (PX4's map, module doc); `gcs_port` replaces 14550 as the
-    GCS link's remote (`--gcs-port`, as PX4's ``mavlink start -o``)."""
+def endpoints(instance: int = 0, gcs_port: int | None = None, api_port: int | None = None) -> Endpoints:
+    """Ports and sysid of instance N (PX4's map, module doc); `gcs_port` / `api_port` replace
+    14550 / 14540 + N as the GCS / API link's remote (`--gcs-port`, `--api-port`, as PX4's
+    ``mavlink start -o``; the tests give each SITL ports of its own)."""
     n = check_instance(instance)
     return Endpoints(
         instance=n,
@@ -95,7 +98,8 @@ def endpoints(instance: int = 0, gcs_port: int | None = None) -> Endpoints:
         gcs_local=GCS_LOCAL_PORT + n,
         gcs_remote=GCS_REMOTE_PORT if gcs_port is None else check_gcs_port(gcs_port),
         api_local=API_LOCAL_PORT + n,
-        api_remote=API_REMOTE_PORT + n if n <= API_REMOTE_LAST - API_REMOTE_PORT else API_REMOTE_LAST,
+        api_remote=(check_gcs_port(api_port, "--api-port") if api_port is not None
+                    else API_REMOTE_PORT + n if n <= API_REMOTE_LAST - API_REMOTE_PORT else API_REMOTE_LAST),
         sysid=n + 1,
     )
 

@@ -26,7 +26,7 @@ class FleetVehicle:
 
 
 def fleet(first: int, count: int, spacing: float, home: Home,
-          gcs_port: int | None = None) -> list[FleetVehicle]:
+          gcs_port: int | None = None, api_port: int | None = None) -> list[FleetVehicle]:
     """Instances first .. first + count − 1, vehicle k placed k · spacing metres east of `home`
     (the first one at home); ValueError with one line for a set beyond the port map."""
     check_instance(first)
@@ -42,5 +42,5 @@ def fleet(first: int, count: int, spacing: float, home: Home,
     for k in range(count):
         lat, lon, _ = origin.ned_to_global(0.0, k * spacing, 0.0)
         text = ",".join(f"{v:.10g}" for v in (lat, lon, home[2]))  # same ground altitude
-        out.append(FleetVehicle(endpoints(first + k, gcs_port), text))
+        out.append(FleetVehicle(endpoints(first + k, gcs_port, api_port), text))
     return out

@@ -181,6 +181,8 @@ class Launcher:
               "--estimator", getattr(a, "estimator", "ekf"), "--sim-local-port", str(port)]
         if getattr(a, "gcs_port", None) is not None:
             ap += ["--gcs-port", str(a.gcs_port)]
+        if getattr(a, "api_port", None) is not None:
+            ap += ["--api-port", str(a.api_port)]
         for name, value in profile_param_defaults(a).items():
             ap += ["--param-default", f"{name}={value!r}"]
         if a.script:
@@ -290,7 +292,7 @@ def shipped_plant(name: str, log_dir: str) -> str:
 
 def cmd_start(args: argparse.Namespace) -> int:
     try:
-        ep = endpoints(args.instance, getattr(args, "gcs_port", None))
+        ep = endpoints(args.instance, getattr(args, "gcs_port", None), getattr(args, "api_port", None))
         if not (args.speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {args.speed}")
         from autopilot.flightscript import ScriptError, load_script
@@ -300,7 +302,8 @@ def cmd_start(args: argparse.Namespace) -> int:
         from vehicle_sim.sim_config import load_sim_config
 
         vehicles = fleet(args.instance, getattr(args, "count", 1), getattr(args, "spacing", 0.0),
-                         parse_home(args.home), getattr(args, "gcs_port", None))
+                         parse_home(args.home), getattr(args, "gcs_port", None),
+                         getattr(args, "api_port", None))
         if args.cpu is not None:
             check_cpu(args.cpu)
             if len(vehicles) > 1:

@@ -15,7 +15,15 @@ import subprocess
 import time
 
 from pymavlink import mavutil
-from support.sitl_support import PY, TEST_GCS_PORT, Proc, pid_alive, ports_free, wait_for
+from support.sitl_support import (
+    PY,
+    TEST_API_PORT,
+    TEST_GCS_PORT,
+    Proc,
+    pid_alive,
+    ports_free,
+    wait_for,
+)
 
 from gcs_tools.client import VehicleClient
 from simlink.ports import endpoints
@@ -89,7 +97,8 @@ def test_three_vehicles_one_ground_station_no_cross_talk(tmp_path):
     sysids = [endpoints(n + k).sysid for k in range(COUNT)]
     d = str(tmp_path)
     la = Proc(["-m", "sitl_tools.sitl", "--count", str(COUNT), "--spacing", "3", "--instance",
-               str(n), "--gcs-port", str(gcs_port), "--speed", "2", "--log-level", "WARNING",
+               str(n), "--gcs-port", str(gcs_port), "--api-port", str(TEST_API_PORT + n),
+               "--speed", "2", "--log-level", "WARNING",
                "--log-dir", str(tmp_path / "logs")], str(tmp_path / "sitl.log"), cwd=d)
     gs = GroundStation(gcs_port)
     try:

@@ -24,18 +24,22 @@ PY = sys.executable
 WALL = WALL_COLUMNS  # wall-clock columns: differ between runs of one flight
 
 
-#: a test SITL's GCS link sends to TEST_GCS_PORT + N (outside PX4's map)
+#: a test SITL's GCS link sends to TEST_GCS_PORT + N, its API link to TEST_API_PORT + N (outside
+#: PX4's map: from instance 10 on PX4's API links all go to 14549, so two test files flying side
+#: by side would hear each other's vehicles there and find no instance whose 14549 is free)
 TEST_GCS_PORT = 24550
+TEST_API_PORT = 34540
 
 
 def sitl_endpoints(instance: int) -> Endpoints:
     """Instance N's ports as a test starts it (`gcs_port_args`)."""
-    return endpoints(instance, gcs_port=TEST_GCS_PORT + instance)
+    return endpoints(instance, gcs_port=TEST_GCS_PORT + instance, api_port=TEST_API_PORT + instance)
 
 
 def gcs_port_args(instance: int) -> list[str]:
-    """The option that sends a test SITL's GCS link to its own port (coax-sitl, coax-autopilot)."""
-    return ["--gcs-port", str(TEST_GCS_PORT + instance)]
+    """The options that send a test SITL's GCS and API links to ports of its own (coax-sitl,
+    coax-autopilot)."""
+    return ["--gcs-port", str(TEST_GCS_PORT + instance), "--api-port", str(TEST_API_PORT + instance)]
 
 
 def ports_free(instance: int) -> bool:

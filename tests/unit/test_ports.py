@@ -45,3 +45,13 @@ def test_gcs_port_override():
     for bad in (14545, 18570, 14583, 4600, 0, 70000):
         with pytest.raises(ValueError, match="--gcs-port"):
             ports.endpoints(0, gcs_port=bad)
+
+
+def test_api_port_override():
+    """--api-port: the API link's remote of its own (PX4 sends instances ≥ 10 all to 14549)."""
+    assert ports.endpoints(12).api_remote == 14549
+    ep = ports.endpoints(12, api_port=34552)
+    assert ep.api_remote == 34552 and ep.api_local == 14592 and ep.gcs_remote == 14550
+    for bad in (14545, 14550, 18570, 14583, 4600, 0, 70000):
+        with pytest.raises(ValueError, match="--api-port"):
+            ports.endpoints(0, api_port=bad)
