@@ -16,12 +16,11 @@ import logging
 import math
 from typing import Any, Protocol
 
+from autopilot.estimation.faults import FAULT_POSITION, fault_text
 from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
 from . import parameters as P
-from autopilot.estimation.faults import FAULT_POSITION, fault_text
-
 from .blind import GyroBias
 from .common import FENCE_PERIOD, SEV_CRIT, SEV_INFO, SEV_WARN, M, Vec3, finite3, meas_finite
 from .failsafe import SPECS, Action, Due, FailsafeMonitor
