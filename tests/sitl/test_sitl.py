@@ -424,7 +424,9 @@ def test_shared_core_real_time_pins_both_children_and_flies(tmp_path):
     z = -u.get_dataset("vehicle_local_position").data["z"]  # NED: up is −z
     assert max(z) > 0.9 and abs(z[-1] - 1.0) < 0.05  # took off to 1 m and holds it
     late = [v for v in u.get_dataset("tick_timing").data["lateness_us"] if v == v]
-    assert len(late) > 200  # paced ticks were timed (lateness is NaN only when unpaced; 100 Hz)
+    # paced ticks were timed (lateness is NaN only when unpaced); the default log profile keeps
+    # tick_timing every 100 ms: ≈ 40 records over the 4 s flown after the take-off command
+    assert len(late) >= 30, len(late)
 
 
 def test_shared_core_autopilot_started_before_the_simulator_finds_it(tmp_path):

@@ -53,9 +53,11 @@ keep = [i for i, c in enumerate(res.columns) if c not in WALL]
 out["flights"]["meas_dropout"] = {"columns": [res.columns[i] for i in keep],
                                   "rows": [[repr(r[i]) for i in keep] for r in res.rows]}
 # the flight's ULog topics (the compiled writer and topics), each field by its hash; tick_timing
-# keeps only its timestamps (its values are wall-clock durations)
+# and cpuload keep only their timestamps (their values are wall-clock durations and the
+# process's own CPU load and memory)
+WALL_TOPICS = ("tick_timing", "cpuload")
 out["ulog"] = {f"{d.name}.{k}": hashlib.sha256(v.tobytes()).hexdigest() for d in ulg.data_list
-               for k, v in d.data.items() if d.name != "tick_timing" or k == "timestamp"}
+               for k, v in d.data.items() if d.name not in WALL_TOPICS or k == "timestamp"}
 json.dump(out, sys.stdout)
 """
 
