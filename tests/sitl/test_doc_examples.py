@@ -34,7 +34,7 @@ BIN = Path(sys.executable).parent  # the console scripts of this environment
 SKIP = {
     # installs into the environment and runs the whole suite (this test among them)
     "pip install . && coax-sitl demo": "installs; the demo is tests/sitl/test_demo.py (60 s)",
-    "pip install '.[test]' && pytest -q": "installs and runs the whole suite",
+    "pip install '.[test]' && pytest -q -n 3 --dist loadfile": "installs and runs the whole suite",
     'pytest -m "not sitl"': "the test suite itself",
     "pytest tests/unit": "the test suite itself",
     "coax-sitl demo": "tests/sitl/test_demo.py flies it (60 s wall)",
