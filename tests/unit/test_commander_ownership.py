@@ -29,9 +29,9 @@ def _classes() -> dict[str, tuple[Path, ast.ClassDef]]:
     return out
 
 
-def _self_writes(fn: ast.AST) -> list[tuple[str, int]]:
-    """(field, line) of every `self.x = / self.x: T = / self.x += ...` in a function."""
-    out: list[tuple[str, int]] = []
+def _assigned(fn: ast.AST):
+    """(attribute target, line) of every assignment (=, annotated, augmented) in a function,
+    tuples and lists unpacked."""
     for n in ast.walk(fn):
         targets: list[ast.expr] = []
         if isinstance(n, ast.Assign):
@@ -42,27 +42,22 @@ def _self_writes(fn: ast.AST) -> list[tuple[str, int]]:
             t = targets.pop()
             if isinstance(t, (ast.Tuple, ast.List)):
                 targets.extend(t.elts)
-            elif isinstance(t, ast.Attribute) and isinstance(t.value, ast.Name) and t.value.id == "self":
-                out.append((t.attr, n.lineno))
-    return out
+            elif isinstance(t, ast.Attribute):
+                yield t, n.lineno
+
+
+def _is_self(e: ast.expr) -> bool:
+    return isinstance(e, ast.Name) and e.id == "self"
+
+
+def _self_writes(fn: ast.AST) -> list[tuple[str, int]]:
+    """(field, line) of every `self.x = / self.x: T = / self.x += ...` in a function."""
+    return [(t.attr, line) for t, line in _assigned(fn) if _is_self(t.value)]
 
 
 def _foreign_writes(fn: ast.AST) -> list[tuple[str, str, int]]:
     """(object, field, line) of every `a.b = ...` / `self.a.b = ...` whose object is not self."""
-    out: list[tuple[str, str, int]] = []
-    for n in ast.walk(fn):
-        targets: list[ast.expr] = []
-        if isinstance(n, ast.Assign):
-            targets = list(n.targets)
-        elif isinstance(n, (ast.AnnAssign, ast.AugAssign)):
-            targets = [n.target]
-        while targets:
-            t = targets.pop()
-            if isinstance(t, (ast.Tuple, ast.List)):
-                targets.extend(t.elts)
-            elif isinstance(t, ast.Attribute) and not (isinstance(t.value, ast.Name) and t.value.id == "self"):
-                out.append((ast.unparse(t.value), t.attr, n.lineno))
-    return out
+    return [(ast.unparse(t.value), t.attr, line) for t, line in _assigned(fn) if not _is_self(t.value)]
 
 
 def _init_fields(cls: ast.ClassDef) -> set[str]:
