@@ -13,7 +13,9 @@ A second marker, ``slow``, set by decorator (``@pytest.mark.slow``), tags the in
 of tens of simulated seconds (the paper's 60 s cases, the long commander and failsafe flights,
 the fuzz, the flight through 20 % loss): they keep the ``not sitl`` tier far above a minute, so
 ``python -m pytest -m "not sitl and not slow"`` is the quick check while working; ``not sitl``
-still excludes only the sitl tier. Shared helpers live in the
+still excludes only the sitl tier. A third, ``realtime`` (set per file, ``pytestmark``), tags a
+file whose figures hang on the wall clock: in a parallel run it runs alone
+(``support.realtime``). Shared helpers live in the
 package ``support`` (tests/ is on the path through pyproject's ``pythonpath``); no test module
 imports another.
 """
@@ -23,8 +25,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from support import realtime
 
 SITL_DIR = Path(__file__).resolve().parent / "sitl"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    realtime.register(config)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

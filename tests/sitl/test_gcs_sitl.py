@@ -15,6 +15,8 @@ from support.sitl_support import PY, pick_instance
 
 from gcs_tools import missionfiles as mf
 
+pytestmark = pytest.mark.realtime  # its tracking figures hang on the wall clock (support/realtime.py)
+
 
 @pytest.fixture(scope="module")
 def sitl(tmp_path_factory):

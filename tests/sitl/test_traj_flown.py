@@ -17,6 +17,8 @@ from support.sitl_support import PY, pick_instance
 from gcs_tools.client import VehicleClient
 from simlink.ports import endpoints
 
+pytestmark = pytest.mark.realtime  # its tracking figures hang on the wall clock (support/realtime.py)
+
 RMS3, MAX = 0.10, 0.30  # [m] on time, no disturbance
 # 2× real time: the stream comes from another process at wall-clock times, and at 4× the four
 # processes on two cores (simulator, autopilot, coax-gcs, the test's observer) jittered it enough
