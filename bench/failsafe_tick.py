@@ -1,9 +1,11 @@
 """Cost of the failsafe table per control tick, against the whole commander update.
 
 A vehicle is flown in one process (simulator core + autopilot core) to a hover in Hold with a
-geofence, a GCS heartbeat and the battery on the link; then, on that live state, the commander's
-`_failsafe_tick` and its full `update` are timed. Prints medians of several runs and the ratio
-measured in the same run.  Usage: python bench/failsafe_tick.py [--runs 7] [--n 20000]
+geofence, a GCS heartbeat and the battery on the link; then, on that live state, the
+supervisor's tick (`CommanderCore.failsafe_tick`), the gyro-bias tracker it updates on every
+good tick (`GyroBias.update`) and the full `Commander.update` are timed. Prints medians of
+several runs and the shares measured in the same run.
+Usage: python bench/failsafe_tick.py [--runs 7] [--n 20000]
 """
 
 from __future__ import annotations
@@ -15,11 +17,18 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # after site-packages: an installed build first
 
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 from support.flight import Flight  # noqa: E402
 
 from autopilot.commander import FlightMode, MissionItem  # noqa: E402
+
+
+def _compiled(cls: type) -> bool:
+    """A mypyc class's module is an extension (.so), not a .py file."""
+    mod = sys.modules[cls.__module__]
+    return not str(getattr(mod, "__file__", "")).endswith(".py")
 
 
 def main() -> int:
@@ -39,19 +48,28 @@ def main() -> int:
     f.until(lambda: c.mode is FlightMode.HOLD, 20.0)
     m = f.dec.m
     t = c.t
-    fs, upd = [], []
+    core = c._core  # noqa: SLF001 (a bench looks inside)
+    bias = core.supervisor.gyro_bias
+    gyro, rates = (m.gyro or (0.0, 0.0, 0.0)), m.rates
+    fs, gb, upd = [], [], []
     for _ in range(a.runs):
         t0 = time.perf_counter()
         for _ in range(a.n):
-            c._failsafe_tick(t, m)
+            core.failsafe_tick(t, m)
         fs.append((time.perf_counter() - t0) / a.n)
+        t0 = time.perf_counter()
+        for _ in range(a.n):
+            bias.update(t, gyro, rates)
+        gb.append((time.perf_counter() - t0) / a.n)
         t0 = time.perf_counter()
         for _ in range(a.n):
             c.update(t, m, True, 4.0, False)
         upd.append((time.perf_counter() - t0) / a.n)
-    mf, mu = statistics.median(fs), statistics.median(upd)
-    print(f"failsafe tick: {mf * 1e6:.2f} µs   commander update: {mu * 1e6:.2f} µs   "
-          f"share: {100 * mf / mu:.0f} %   (median of {a.runs} × {a.n})")
+    mf, mg, mu = statistics.median(fs), statistics.median(gb), statistics.median(upd)
+    print(f"failsafe tick: {mf * 1e6:.2f} µs   gyro bias update: {mg * 1e6:.2f} µs   "
+          f"commander update: {mu * 1e6:.2f} µs   shares of the update: {100 * mf / mu:.0f} %, "
+          f"{100 * mg / mu:.0f} %   (median of {a.runs} × {a.n}; {type(bias).__module__} "
+          f"{'compiled' if _compiled(type(bias)) else 'pure'})")
     return 0
 
 

@@ -6,7 +6,7 @@ barometric altitude of HIL_SENSOR, so the descent uses only those:
 
 - attitude: Euler angles η̂ integrated from the gyro from the last good measurement
   (η̂̇ = Ψ⁻¹(η̂) (Ω_gyro − b̂g), docs/model.md), b̂g the gyro bias the good measurements implied
-  (gyro − Ω averaged over GYRO_BIAS_TAU: the EKF's own bias estimate, or bias + noise against
+  (gyro_bias.py: gyro − Ω averaged over GYRO_BIAS_TAU: the EKF's own bias estimate, or bias + noise against
   a truth measurement; without it 0.75°/s of turn-on bias tilted a 37 s descent by 22° and it
   flew 900 m away), held level by an angular-acceleration demand
   α = −kp η̂ − kd Ω (roll, pitch; yaw rate damped only); the loop turns α into torque with the
@@ -52,30 +52,6 @@ THR_MAX = 1.1  # upper thrust clamp, fraction of hover
 REST_TOL = 0.03  # |f|/g − 1 tolerance for "resting" (the ground carries the weight)
 TAU_F = 0.1  # [s] averaging of |f| for that test (the IMU's noise and the rotors' vibration)
 GYRO_STILL = 0.05  # [rad/s]
-GYRO_BIAS_TAU = 5.0  # [s] averaging of gyro − Ω over the good measurements
-
-
-class GyroBias:
-    """b̂g: gyro − Ω of the good measurements averaged over GYRO_BIAS_TAU (the EKF's own bias
-    estimate; bias + noise against a truth measurement), for the blind descent to take out."""
-
-    def __init__(self) -> None:
-        self.bias: Vec3 = (0.0, 0.0, 0.0)
-        self._t: float | None = None
-
-    def update(self, t: float, gyro: Vec3 | None, rates: Vec3) -> None:
-        if gyro is None:
-            return
-        e = (gyro[0] - rates[0], gyro[1] - rates[1], gyro[2] - rates[2])
-        if not (math.isfinite(e[0]) and math.isfinite(e[1]) and math.isfinite(e[2])):
-            return
-        if self._t is None:
-            self.bias = e
-        else:
-            k = min(1.0, max(0.0, t - self._t) / GYRO_BIAS_TAU)
-            b = self.bias
-            self.bias = (b[0] + k * (e[0] - b[0]), b[1] + k * (e[1] - b[1]), b[2] + k * (e[2] - b[2]))
-        self._t = t
 
 
 @dataclass(frozen=True)

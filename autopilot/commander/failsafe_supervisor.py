@@ -21,10 +21,10 @@ from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
 from . import parameters as P
-from .blind import GyroBias
 from .common import FENCE_PERIOD, SEV_CRIT, SEV_INFO, SEV_WARN, M, Vec3, finite3, meas_finite
 from .failsafe import SPECS, Action, Due, FailsafeMonitor
 from .geofence import FenceLimits, Geofence, parse_fence
+from .gyro_bias import GyroBias
 from .mission import MissionItem
 from .modes import FlightMode
 

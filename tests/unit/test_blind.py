@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from autopilot.commander.blind import BlindConfig, BlindDescent, GyroBias
+from autopilot.commander.blind import BlindConfig, BlindDescent
+from autopilot.commander.gyro_bias import GyroBias
 
 G = 9.81
 DT = 0.002  # the control tick
