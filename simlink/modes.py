@@ -25,6 +25,7 @@ class FlightMode(Enum):
     MISSION = "Mission"
     OFFBOARD = "Offboard"
     ORBIT = "Orbit"
+    ALTITUDE = "Altitude"
 
 
 class LandedState(Enum):
@@ -38,9 +39,15 @@ class LandedState(Enum):
 
 
 # PX4 main modes (px4_custom_mode.h) and AUTO sub modes
+PX4_MAIN_MANUAL = 1
+PX4_MAIN_ALTCTL = 2
 PX4_MAIN_POSCTL = 3
 PX4_MAIN_AUTO = 4
+PX4_MAIN_ACRO = 5
 PX4_MAIN_OFFBOARD = 6
+PX4_MAIN_STABILIZED = 7
+#: PX4 main modes this vehicle does not fly (yet), by name: a request is refused with the name
+PX4_UNFLOWN = {PX4_MAIN_MANUAL: "Manual", PX4_MAIN_ACRO: "Acro", PX4_MAIN_STABILIZED: "Stabilized"}
 PX4_SUB_AUTO_TAKEOFF = 2
 PX4_SUB_AUTO_LOITER = 3
 PX4_SUB_AUTO_MISSION = 4
@@ -69,6 +76,7 @@ MODE_IDS: dict[FlightMode, ModeId] = {
     FlightMode.MISSION: ModeId(PX4_MAIN_AUTO, PX4_SUB_AUTO_MISSION, mavlink.MAV_STANDARD_MODE_MISSION),
     FlightMode.OFFBOARD: ModeId(PX4_MAIN_OFFBOARD, 0, 0),
     FlightMode.ORBIT: ModeId(PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT, 0),
+    FlightMode.ALTITUDE: ModeId(PX4_MAIN_ALTCTL, 0, mavlink.MAV_STANDARD_MODE_ALTITUDE_HOLD),
 }
 
 

@@ -31,6 +31,7 @@ from .failsafe_supervisor import FailsafeSupervisor
 from .geofence import FenceLimits, Geofence
 from .ground import Ground
 from .land_detector import LandDetectorConfig
+from .manual_input import from_manual_control
 from .mission import MissionItem
 from .modes import FlightMode, LandedState
 from .types import CommanderStatus, CommandResult, Event, OrbitState, Setpoint
@@ -154,8 +155,7 @@ class Commander:
         """One commander tick: the setpoint for the controller at time t (core.update)."""
         return self._core.update(t, measurement, link_ok, thrust, saturated)
 
-    def _failsafe_tick(self, t: float, m: SensorInput) -> None:
-        """The failsafe rows alone (bench/failsafe_tick.py times them)."""
+    def _failsafe_tick(self, t: float, m: SensorInput) -> None:  # bench/failsafe_tick.py times the rows
         self._core.failsafe_tick(t, m)
 
     # ---- modes --------------------------------------------------------------------------------
@@ -167,9 +167,11 @@ class Commander:
             return refused
         if mode == FlightMode.HOLD:
             return self.hold()
-        if mode == FlightMode.POSITION:
+        if mode in (FlightMode.POSITION, FlightMode.ALTITUDE):  # PX4: only with manual input
+            if c.manual.current(c.t) is None:
+                return CommandResult.denied(f"Switching to {mode.value} is currently not possible: No manual control input")
             c.modes.mission.set_paused(False)
-            c.start_hold(FlightMode.POSITION)
+            c.start_hold(mode)
             return CommandResult.ok()
         if mode == FlightMode.TAKEOFF:
             return self.takeoff()
@@ -299,6 +301,13 @@ class Commander:
     def set_speed(self, speed: float, speed_type: int = 1) -> CommandResult:
         """DO_CHANGE_SPEED: speed_type 0/1 horizontal, 2 climb, 3 descent; −1 keep, −2 default."""
         return self._core.set_speed(speed, speed_type)
+
+    # ---- sticks and offboard ------------------------------------------------------------------
+    def manual_control(self, t: float, x: float, y: float, z: float, r: float) -> CommandResult:
+        """MANUAL_CONTROL's axes at `t` (manual_input.py); refused, nothing changed, if out of range."""
+        inp = from_manual_control(x, y, z, r, t)
+        why = inp if isinstance(inp, str) else self._core.manual.accept(inp)
+        return CommandResult.ok() if why is None else CommandResult.denied(f"manual control ignored: {why}")
 
     # ---- offboard -----------------------------------------------------------------------------
     def offboard_setpoint(self, t: float, pos: Vec3 | None = None, vel: Vec3 | None = None,

@@ -35,6 +35,7 @@ from .failsafe_supervisor import (
     FailsafeTick,
 )
 from .ground import Ground, GroundPhases, GroundStep
+from .manual_input import ManualControl, ManualInput
 from .mission import FrameContext
 from .mode_base import Liftoff, Mode, ModeTick, Phase
 from .mode_registry import ModeSet
@@ -73,6 +74,7 @@ class CommanderCore:
         self.speeds = SpeedSettings()
         self.ground = GroundPhases(params)
         self.supervisor = FailsafeSupervisor(params)
+        self.manual = ManualControl(params)  # the stick input (manual_input.py)
         self.fs_host: FailsafeHost = _FailsafeHost(self)
         self.modes = ModeSet(_ModeHost(self), hover_thrust)
         self.mode = FlightMode.HOLD
@@ -338,7 +340,12 @@ class CommanderCore:
         return FailsafeTick(t, m, self._tick_fin, self.link_ok, gr.armed,
                             gr.armed and gr.state is Ground.AIRBORNE, self.mode, self.home_state.pos,
                             self.battery, self._saturated, self._land.blind is not None,
-                            self._offboard.setpoint_t)
+                            self._offboard.setpoint_t, self.manual.last_t(), self.flies_sticks())
+
+    def flies_sticks(self) -> bool:
+        """The active mode flies the sticks (the RC-loss row acts only then, as PX4)."""
+        mode = self.mode
+        return mode is FlightMode.ALTITUDE or (mode is FlightMode.POSITION and self.modes.position.piloted)
 
     def failsafe_tick(self, t: float, m: SensorInput) -> None:
         """Hand the supervisor this tick's snapshot (it calls `apply_failsafe` for what is due)."""
@@ -471,6 +478,9 @@ class _ModeHost:
 
     def liftoff_z_for(self, alt_rel: float | None) -> float:
         return self.core.liftoff_z_for(alt_rel)
+
+    def sticks(self) -> ManualInput | None:
+        return self.core.manual.current(self.core.t)
 
 
 class _FailsafeHost:

@@ -55,6 +55,7 @@ BLIND_RANK = 4.5
 # SYS_STATUS bits each row clears from onboard_control_sensors_health while active
 BIT_GCS = 0  # no MAVLink bit for the telemetry link; announced by system_status and text only
 BIT_OFFBOARD = M.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+BIT_RC = M.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
 BIT_FENCE = M.MAV_SYS_STATUS_GEOFENCE
 BIT_BATTERY = M.MAV_SYS_STATUS_SENSOR_BATTERY
 BIT_MEAS = (M.MAV_SYS_STATUS_SENSOR_VISION_POSITION | M.MAV_SYS_STATUS_SENSOR_GPS
@@ -103,6 +104,15 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
         ("COM_OF_LOSS_T", "COM_OBL_RTL_T"), "COM_OBL_ACT", "Hold, then Return",
         "the pilot commands a mode (Offboard again needs a fresh stream)",
         BIT_OFFBOARD, M.MAV_SEVERITY_WARNING,
+    ),
+    FailsafeSpec(
+        "rc_loss", "manual control lost",
+        "in a mode that flies the sticks (Position with sticks, Altitude), no stick input "
+        "(MANUAL_CONTROL) for COM_RC_LOSS_T while flying; still none in the fallback it put us in",
+        ("COM_RC_LOSS_T",), "NAV_RCL_ACT", "Return (PX4's values: 0 disabled, 1 Hold, 2 Return, 3 Land, 5 Terminate)",
+        "stick input again (\"Manual control regained after … s\"); the action continues until the pilot "
+        "commands another mode",
+        BIT_RC, M.MAV_SEVERITY_CRITICAL,
     ),
     FailsafeSpec(
         "geofence", "geofence breach",

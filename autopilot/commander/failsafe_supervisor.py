@@ -25,6 +25,7 @@ from .blind import GyroBias
 from .common import FENCE_PERIOD, SEV_CRIT, SEV_INFO, SEV_WARN, M, Vec3, finite3, meas_finite
 from .failsafe import SPECS, Action, Due, FailsafeMonitor
 from .geofence import FenceLimits, Geofence, parse_fence
+from .manual_input import RCL_HOLD, RCL_LAND, RCL_RETURN, RCL_TERMINATE, define_manual_params
 from .mission import MissionItem
 from .modes import FlightMode
 
@@ -32,7 +33,11 @@ log = logging.getLogger(__name__)
 
 # parameters the rows read every tick: a plain dict refreshed on any change
 _TICK_PARAMS = ("COM_DL_LOSS_T", "COM_MEAS_TMO", "COM_MEAS_FRZ_T", "COM_MEAS_REC_T", "COM_OF_LOSS_T",
-                "COM_OBL_RTL_T", "COM_SAT_T", "BAT_LOW_THR", "BAT_CRIT_THR", "NAV_DLL_ACT")
+                "COM_OBL_RTL_T", "COM_SAT_T", "BAT_LOW_THR", "BAT_CRIT_THR", "NAV_DLL_ACT", "COM_RC_LOSS_T",
+                "NAV_RCL_ACT")
+#: NAV_RCL_ACT (PX4's values) → the table's action
+_RCL_ACTIONS = {RCL_HOLD: Action.HOLD, RCL_RETURN: Action.RETURN, RCL_LAND: Action.LAND,
+                RCL_TERMINATE: Action.TERMINATE}
 
 END_BLIND = "end_blind"  # FailsafeAction.key: the measurement is good again, end the blind descent
 
@@ -41,11 +46,11 @@ class FailsafeTick:
     """What the rows read of the commander, at the start of a tick or right after an action."""
 
     __slots__ = ("t", "meas", "tick_fin", "link_ok", "armed", "flying", "mode", "home", "battery",
-                 "saturated", "blind", "ofb_t")
+                 "saturated", "blind", "ofb_t", "rc_t", "sticks")
 
     def __init__(self, t: float, meas: SensorInput, tick_fin: bool | None, link_ok: bool, armed: bool,
                  flying: bool, mode: FlightMode, home: Vec3 | None, battery: float, saturated: bool,
-                 blind: bool, ofb_t: float) -> None:
+                 blind: bool, ofb_t: float, rc_t: float = -math.inf, sticks: bool = False) -> None:
         self.t = t
         self.meas = meas
         self.tick_fin = tick_fin  # the measurement all finite (None: not checked in a tick)
@@ -58,6 +63,8 @@ class FailsafeTick:
         self.saturated = saturated
         self.blind = blind  # a blind descent is flown
         self.ofb_t = ofb_t  # when the last offboard setpoint arrived
+        self.rc_t = rc_t  # when the last stick input arrived (−inf: never)
+        self.sticks = sticks  # the mode flies the sticks (Position piloted, Altitude)
 
 
 class FailsafeAction:
@@ -90,6 +97,7 @@ class FailsafeSupervisor:
 
     def __init__(self, params: ParamRegistry) -> None:
         self.params = params
+        define_manual_params(params)  # COM_RC_LOSS_T, NAV_RCL_ACT (manual_input.py)
         self.monitor = FailsafeMonitor(params)  # the episodes (failsafe.py)
         self.fence = Geofence()
         self._fence_t = -math.inf  # last geofence check (checked at FENCE_PERIOD)
@@ -108,6 +116,7 @@ class FailsafeSupervisor:
         self._last_t = 0.0
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
+        self._rcl_fs_mode: FlightMode | None = None  # the mode the RC-loss action put us in
         self.est_status: Any = None  # the estimator's status (attach_estimator); None: none attached
         self._sensor_faults_said: tuple[str, ...] = ()  # the estimator's sensor faults announced
         # why the flight was terminated ('' : it was not): arming is refused until the autopilot
@@ -191,6 +200,9 @@ class FailsafeSupervisor:
         ofb = st["offboard_loss"]
         if ofb.active or ofb.acted or s.mode is FlightMode.OFFBOARD:
             s = self._row_offboard_loss(s, host)
+        rcl = st["rc_loss"]
+        if rcl.active or s.sticks:
+            s = self._row_rc_loss(s, host)
         fence_t = self._fence_t
         if not (flying and s.tick_fin and self._fence_breach is None and fence_t <= t
                 and t - fence_t < FENCE_PERIOD and not st["geofence"].active):
@@ -353,6 +365,27 @@ class FailsafeSupervisor:
             s = self._act(host, s, Due("offboard_loss", Action.RETURN, "still lost"),
                           legacy="Offboard setpoints still lost", force=True)
             self._ofb_fs_mode = s.mode
+        return s
+
+    def _row_rc_loss(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
+        """Row `rc_loss` (PX4's manual control loss): in a mode that flies the sticks (or in the
+        fallback it put us in), no stick input for COM_RC_LOSS_T while flying → NAV_RCL_ACT."""
+        p = self._p
+        fs = self.monitor
+        st = fs.state["rc_loss"]
+        t = s.t
+        act = int(p["NAV_RCL_ACT"])
+        age = t - s.rc_t
+        stale = age > p["COM_RC_LOSS_T"]
+        holds = (s.flying and stale and act in _RCL_ACTIONS
+                 and (s.sticks or (st.acted and s.mode == self._rcl_fs_mode)))
+        if st.active and not stale:
+            host.event(f"Manual control regained after {t - st.since:.1f} s", SEV_INFO)
+        if holds or st.active:
+            due = fs.condition("rc_loss", t, holds, f"no stick input for {min(age, 1e9):.1f} s" if holds else "")
+            if due is not None:
+                s = self._act(host, s, Due(due.key, _RCL_ACTIONS[act], due.detail), legacy="Manual control lost")
+                self._rcl_fs_mode = s.mode
         return s
 
     def _row_geofence(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:

@@ -21,6 +21,7 @@ from autopilot.sensors import SensorInput
 
 from .blind import BlindConfig, BlindDescent
 from .common import SEV_EMERG, SEV_WARN, Vec3, finite3
+from .manual_modes import StickFlight, deflected
 from .mode_base import Liftoff, Mode, ModeHost, ModeTick, Phase
 from .modes import FlightMode
 from .types import CommandResult, OrbitState
@@ -38,10 +39,50 @@ class HoldMode(Mode):
 
 
 class PositionMode(Mode):
-    """Position: hold, or fly to a go-to target and hold there."""
+    """Position (PX4's POSCTL): the sticks when the pilot has them (manual_modes.py: velocity,
+    climb rate, yaw rate; centred, brake and hold), else hold, or fly to a go-to target and hold
+    there. A stick moved out of MPC_HOLD_DZ during a go-to takes over from it."""
 
     def __init__(self, host: ModeHost) -> None:
         super().__init__(FlightMode.POSITION, host)
+        self.sticks = StickFlight(host.params, tilt=False)
+        self.piloted = False  # the sticks fly (entered with sticks, or taken over by them)
+
+    def activate(self, t: float, from_ref: Reference) -> None:
+        self.piloted = self.host.sticks() is not None
+        self.sticks.stop()
+        if self.piloted:
+            self.phase = Phase.LOITER
+            self.traj = None
+            self.target = None
+            if self.host.airborne:
+                self.sticks.start(t, from_ref)
+        else:
+            self.hold_here(t, from_ref)
+
+    def update(self, tick: ModeTick) -> Reference | None:
+        inp = self.host.sticks()
+        if not self.piloted:
+            if inp is None or not deflected(inp, self.host.params.get_float("MPC_HOLD_DZ")):
+                traj = self.traj
+                return traj.sample(tick.t) if traj is not None else None
+            self.piloted = True  # the pilot takes over from the go-to
+            self.phase = Phase.LOITER
+            self.traj = None
+            self.target = None
+            self.host.event("Position: sticks take over")
+        if not self.sticks.running:
+            self.sticks.start(tick.t, tick.ref)
+        return self.sticks.step(tick.t, inp)
+
+    def reference(self, t: float) -> Reference | None:
+        if self.piloted:
+            return self.sticks.step(t, self.host.sticks()) if self.sticks.running else None
+        return super().reference(t)
+
+    def stop(self) -> None:
+        super().stop()
+        self.sticks.stop()
 
     def check_target(self, target: Vec3) -> CommandResult | None:
         """Why a go-to target is refused (None: it may be flown)."""
@@ -79,6 +120,8 @@ class PositionMode(Mode):
         return None, (loc[0], loc[1], loc[2])
 
     def goto(self, t: float, ref: Reference, target: Vec3, yaw: float | None) -> None:
+        self.piloted = False
+        self.sticks.stop()
         self.fly_to(t, ref, target, yaw, Phase.GOTO)
 
 

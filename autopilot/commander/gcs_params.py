@@ -5,7 +5,8 @@ Why the fixed ones exist: with the PX4 identity QGC asks for these by name, and 
 vehicle does not have is reported to the user in a "parameters are missing" message. Each is
 answered with the one value that is true of this vehicle, and fixed (min = max, or a single enum
 choice): a PARAM_SET to any other value is refused with a STATUSTEXT rather than accepted and
-ignored. The parameters that act (battery, link loss, Return) are the vehicle's own (docs/safety.md).
+ignored. The parameters that act (battery, link loss, Return; the sticks' COM_RC_IN_MODE,
+COM_RC_LOSS_T, NAV_RCL_ACT: commander/manual_input.py) are the vehicle's own (docs/safety.md).
 """
 
 from __future__ import annotations
@@ -31,10 +32,7 @@ GCS_PARAMS: tuple[Param, ...] = (
     _fixed("CAL_ACC0_ID", 1310988, "", "accelerometer id (the simulated IMU needs no calibration)"),
     _fixed("CAL_GYRO0_ID", 1310988, "", "gyroscope id (the simulated IMU needs no calibration)"),
     _fixed("CAL_MAG0_ID", 197388, "", "magnetometer id (the heading is measured, no calibration)"),
-    _fixed("COM_RC_IN_MODE", 1, "", "1 = MAVLink only: there is no RC receiver"),
     # safety and battery pages
-    _fixed("NAV_RCL_ACT", 0, "", "RC loss action 0 = disabled: no RC link (GCS link loss: NAV_DLL_ACT)"),
-    _fixed("COM_RC_LOSS_T", 0.5, "s", "RC loss timeout (no RC link: unused)"),
     _fixed("COM_LOW_BAT_ACT", 3, "", "3 = Return, then land: the battery rows' actions are "
            "BAT_LOW_ACT and BAT_CRIT_ACT"),
     _fixed("BAT_EMERGEN_THR", 0.05, "", "emergency level; the critical row (BAT_CRIT_THR) already lands"),

@@ -3,7 +3,7 @@
 returns the reference to fly (None: keep the last one).
 
 Why objects: a mode is tested alone (tests/unit/test_modes_*.py build no `Commander`), and a new
-mode is a new class registered in `modes_registry.py`, not an edit of shared state. What a mode
+mode is a new class registered in `mode_registry.py`, not an edit of shared state. What a mode
 needs of the rest of the commander (the clock, home, the speed limits, events, the geofence) it
 asks through `ModeHost`. Each task plans a C² trajectory from the reference flown now (never from
 the measurement), so entering a mode never makes the reference jump.
@@ -26,6 +26,7 @@ from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
 from .common import SEV_INFO, SEV_WARN, Vec3
+from .manual_input import ManualInput
 from .mission import FrameContext
 from .modes import FlightMode
 
@@ -87,6 +88,10 @@ class ModeHost(Protocol):
     def frame_ctx(self) -> FrameContext: ...
 
     def liftoff_z_for(self, alt_rel: float | None) -> float: ...
+
+    def sticks(self) -> ManualInput | None:
+        """The stick input to fly now (None: none, or lost: older than COM_RC_LOSS_T)."""
+        ...
 
 
 class ModeTick:

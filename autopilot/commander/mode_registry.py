@@ -1,6 +1,6 @@
 """The mode registry: one object per flight mode, looked up by its id.
 
-Adding a mode (the manual Position/Altitude/Stabilized modes of issue 32, say) means writing a
+Adding a mode (the Stabilized mode of issue 32, say) means writing a
 `Mode` subclass (mode_base.py) and adding it to `ModeSet.__init__`'s table; nothing else holds
 a mode's state. The typed attributes are for the commander's few mode-specific commands
 (go-to, orbit, mission, offboard, the blind descent); everything else goes through `get`.
@@ -9,6 +9,7 @@ a mode's state. The typed attributes are for the commander's few mode-specific c
 from __future__ import annotations
 
 from .flight_modes import HoldMode, LandMode, OrbitMode, PositionMode, ReturnMode, TakeoffMode
+from .manual_modes import AltitudeMode
 from .mission_mode import MissionMode
 from .mode_base import Mode, ModeHost
 from .modes import FlightMode
@@ -27,9 +28,10 @@ class ModeSet:
         self.orbit = OrbitMode(host)
         self.mission = MissionMode(host)
         self.offboard = OffboardMode(host)
+        self.altitude = AltitudeMode(host)
         self._by_id: dict[FlightMode, Mode] = {
             m.mode_id: m for m in (self.hold, self.position, self.takeoff, self.land, self.rtl, self.orbit,
-                                   self.mission, self.offboard)
+                                   self.mission, self.offboard, self.altitude)
         }
 
     def get(self, mode: FlightMode) -> Mode:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from simlink.modes import (
     MODE_IDS,
+    PX4_MAIN_ALTCTL,
     PX4_MAIN_AUTO,
     PX4_MAIN_OFFBOARD,
     PX4_MAIN_POSCTL,
@@ -14,6 +15,7 @@ from simlink.modes import (
     PX4_SUB_AUTO_RTL,
     PX4_SUB_AUTO_TAKEOFF,
     PX4_SUB_POSCTL_ORBIT,
+    PX4_UNFLOWN,
     FlightMode,
     LandedState,
     ModeId,
@@ -26,6 +28,7 @@ from simlink.modes import (
 
 __all__ = [
     "MODE_IDS",
+    "PX4_MAIN_ALTCTL",
     "PX4_MAIN_AUTO",
     "PX4_MAIN_OFFBOARD",
     "PX4_MAIN_POSCTL",
@@ -35,6 +38,7 @@ __all__ = [
     "PX4_SUB_AUTO_RTL",
     "PX4_SUB_AUTO_TAKEOFF",
     "PX4_SUB_POSCTL_ORBIT",
+    "PX4_UNFLOWN",
     "FlightMode",
     "LandedState",
     "ModeId",

@@ -125,8 +125,12 @@ class ActionService:
         return _res(self.c.return_to_launch())
 
     # ------------------------------------------------------------------ modes
-    def _mode(self, mode: FlightMode | None, what: str):
+    def _mode(self, mode: FlightMode | None, what: str, main: float = -1.0):
         if mode is None:
+            unflown = self.modes.unflown_name(main)
+            if unflown is not None:  # PX4's Manual, Acro, Stabilized: named, and why not
+                return M.MAV_RESULT_DENIED, (f"{unflown} mode not supported: fly Position or Altitude "
+                                             "with the sticks (MANUAL_CONTROL)")
             names = ", ".join(e.name for e in self.modes.entries)
             return M.MAV_RESULT_DENIED, f"{what}: not a mode of this vehicle (modes: {names})"
         return _res(self.c.set_mode(mode))
@@ -135,11 +139,12 @@ class ActionService:
         p1 = a.opt(1)
         if p1 is not None and not int(p1) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return M.MAV_RESULT_DENIED, "only custom modes (base mode flag 1) are supported"
-        return self._mode(self.modes.from_set_mode(a.p[1], a.p[2]), f"mode {a.p[1]:g}/{a.p[2]:g}")
+        return self._mode(self.modes.from_set_mode(a.p[1], a.p[2]), f"mode {a.p[1]:g}/{a.p[2]:g}", a.p[1])
 
     def _on_set_mode_msg(self, link: Link, peer: Peer, m) -> None:
         """The old SET_MODE message (no ack exists for it: refusals are said in STATUSTEXT)."""
-        res, reason = self._mode(self.modes.from_set_mode(float(m.custom_mode), 0.0), f"SET_MODE {m.custom_mode}")
+        res, reason = self._mode(self.modes.from_set_mode(float(m.custom_mode), 0.0), f"SET_MODE {m.custom_mode}",
+                                 float(m.custom_mode))
         if res != M.MAV_RESULT_ACCEPTED:
             self.text.warning(f"SET_MODE refused: {reason}")
 

@@ -17,6 +17,7 @@ from autopilot.commander.modes import (
     MODE_IDS,
     PX4_MAIN_AUTO,
     PX4_MAIN_OFFBOARD,
+    PX4_UNFLOWN,
     FlightMode,
     custom_mode,
     mode_from_custom,
@@ -82,6 +83,14 @@ class ModeTable:
             return mode_from_custom(int(p2))
         sub = 0 if p3 != p3 else int(p3)
         return mode_from_px4(int(p2), sub)
+
+    def unflown_name(self, p2: float) -> str | None:
+        """DO_SET_MODE param2 (a main mode, or a whole custom_mode) naming one of PX4's modes
+        this vehicle does not fly (Manual, Acro, Stabilized) → its name, else None."""
+        if p2 != p2 or p2 < 0:
+            return None
+        main = (int(p2) >> 16) & 0xFF if p2 >= 65536 else int(p2)
+        return PX4_UNFLOWN.get(main)
 
     def from_standard(self, std: float) -> FlightMode | None:
         if std != std:

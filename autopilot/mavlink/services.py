@@ -47,6 +47,7 @@ from .outbox import Outbox
 from .params import ParamService
 from .signing import Auth, SigningError, SigningState, allowed_unsigned, setup_refusal_text
 from .statustext import StatusTextService
+from .sticks import ManualControlService
 from .storage import BackgroundWriter
 from .streams import Builders
 from .telemetry import TelemetryService
@@ -176,6 +177,7 @@ class MavlinkServices:
             commander, self.commands, self.telemetry, self.builders, self.modes, self.params, self.text
         )
         self.offboard = OffboardService(commander, self.text, self.telemetry, self.builders)
+        self.sticks = ManualControlService(commander, self.text, self.telemetry, sysid)
         # component metadata (parameter docs for the GCS), served over read-only FTP (ftp.py)
         self.metadata = MetadataService(registry, self.telemetry, compid, metadata_dir)
         if self.metadata.problem:  # the state directory is not writable: said once, flying on
@@ -196,6 +198,7 @@ class MavlinkServices:
             self.missions,
             self.actions,
             self.offboard,
+            self.sticks,
             self.ftp,
             self.logs,
         ):

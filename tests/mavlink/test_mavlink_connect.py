@@ -200,9 +200,11 @@ def test_qgc_px4_plugin_parameters_answered(vehicle):
         c.send(M.MAVLink_param_request_read_message(1, 1, name.encode(), -1))
         m = c.recv("PARAM_VALUE", 2, cond=lambda m, name=name: m.param_id == name)
         assert m is not None, f"{name} not answered"
-    # the setup checks count as done (non-zero ids, no RC)
-    assert v.parts.registry.get_float("SYS_AUTOSTART") != 0 and v.parts.registry.get_float("COM_RC_IN_MODE") == 1
+    # the setup checks count as done (non-zero ids); the stick input as PX4's default (3: RC or
+    # joystick, the first seen), the RC-loss action PX4's (2: Return)
+    reg = v.parts.registry
+    assert reg.get_float("SYS_AUTOSTART") != 0 and reg.get("COM_RC_IN_MODE") == 3 and reg.get("NAV_RCL_ACT") == 2
     # a fixed one refuses another value (old value echoed, STATUSTEXT says why)
-    c.send(M.MAVLink_param_set_message(1, 1, b"NAV_RCL_ACT", 2.0, M.MAV_PARAM_TYPE_REAL32))
-    assert c.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "NAV_RCL_ACT").param_value == 0.0
-    assert c.recv("STATUSTEXT", 2, cond=lambda m: "NAV_RCL_ACT" in m.text) is not None
+    c.send(M.MAVLink_param_set_message(1, 1, b"COM_LOW_BAT_ACT", 1.0, M.MAV_PARAM_TYPE_REAL32))
+    assert c.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "COM_LOW_BAT_ACT").param_value == 3.0
+    assert c.recv("STATUSTEXT", 2, cond=lambda m: "COM_LOW_BAT_ACT" in m.text) is not None

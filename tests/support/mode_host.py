@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from autopilot.commander.common import SEV_INFO, Vec3
 from autopilot.commander.failsafe import define_failsafe_params
+from autopilot.commander.manual_input import ManualInput
 from autopilot.commander.mission import FrameContext
 from autopilot.commander.mode_base import Mode, ModeTick
 from autopilot.commander.modes import FlightMode
@@ -33,6 +34,7 @@ class FakeHost:
         self.reached: list[int] = []
         self.landings = 0
         self.fence_ceiling: float | None = None  # z above which target_violation refuses
+        self.stick_input: ManualInput | None = None  # what `sticks()` answers (None: no sticks)
 
     @property
     def params(self) -> ParamRegistry:
@@ -78,6 +80,9 @@ class FakeHost:
 
     def frame_ctx(self) -> FrameContext:
         return FrameContext(None, self._home or (0.0, 0.0, 0.0), 0.0)
+
+    def sticks(self) -> ManualInput | None:
+        return self.stick_input
 
     def liftoff_z_for(self, alt_rel: float | None) -> float:
         alt = self._params.get_float("MIS_TAKEOFF_ALT") if alt_rel is None else alt_rel

@@ -1,0 +1,167 @@
+"""The stick modes' flight: sticks → a moving setpoint → the offboard filter's C² reference, and
+the Altitude mode (ALTCTL). Position (POSCTL) is `flight_modes.PositionMode`, which flies the
+sticks with a `StickFlight` when the pilot has them and a go-to otherwise.
+
+Why a moving setpoint (a "carrot") rather than the sticks straight into the filter: the filter
+(autopilot/guidance/offboard.py) tracks a position with velocity and acceleration feed-forward
+and holds its own corrections to the planner's limits, so a carrot that moves as the sticks ask
+gives a C² reference that never jumps, and a carrot that stops gives PX4's "brake, then hold":
+the carrot's velocity slews to the stick's at MPC_ACC_HOR (MPC_ACC_VERT vertically), and where
+it stops is the position (altitude) held. PX4's semantics (FlightTaskManualPosition /
+ManualAltitude, read, not copied):
+
+- Position: forward/right sticks → horizontal velocity up to MPC_VEL_MANUAL (within
+  MPC_XY_VEL_MAX) in the heading frame; throttle → climb up to MPC_Z_VEL_MAX_UP / descent up
+  to MPC_Z_VEL_MAX_DN (0.5 the centre); yaw stick → yaw rate up to MPC_MAN_Y_MAX; each axis
+  through MPC_HOLD_DZ and its expo (MPC_XY_MAN_EXPO, MPC_Z_MAN_EXPO, MPC_YAW_EXPO); centred,
+  the axis brakes and holds.
+- Altitude: the throttle and the yaw as in Position; the horizontal sticks are a tilt, up to
+  MPC_MAN_TILT_MAX (within the controller's CTL_TILT_MAX), i.e. a horizontal acceleration
+  g tan(tilt), against a drag that makes MPC_VEL_MANUAL the full-stick speed. Centred, the
+  vehicle coasts and slows by that drag: no position hold (it stops where the drag stops it).
+
+A lost input (None) is flown as centred sticks; the RC-loss failsafe row acts after
+COM_RC_LOSS_T (failsafe_supervisor.py). The Stabilized mode (sticks → attitude and thrust) is
+not here: it needs the inner-loop attitude path, and will read the same `ManualInput`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from autopilot.control.types import Reference
+from autopilot.guidance import Limits, OffboardFilter, OffboardTarget
+from autopilot.params import ParamRegistry
+
+from . import parameters as P
+from .manual_input import ManualInput, define_manual_params, expo_deadzone
+from .mode_base import Mode, ModeHost, ModeTick, Phase
+from .modes import FlightMode
+
+GRAVITY = 9.80665  # [m/s²]
+
+
+def manual_limits(params: ParamRegistry) -> Limits:
+    """The filter's limits in a stick mode: the offboard ones, with the manual yaw rate."""
+    lim = P.offboard_limits(params)
+    yaw_rate = max(lim.yaw_rate, math.radians(params.get_float("MPC_MAN_Y_MAX")))
+    return Limits(lim.v_xy, lim.v_up, lim.v_down, lim.a_xy, lim.a_z, lim.j_max, yaw_rate, lim.yaw_acc)
+
+
+def _slew(cur: float, want: float, step: float) -> float:
+    d = want - cur
+    return want if abs(d) <= step else cur + math.copysign(step, d)
+
+
+class StickFlight:
+    """Sticks → carrot → filter (see the module docstring); `tilt`: Altitude's horizontal axes."""
+
+    def __init__(self, params: ParamRegistry, tilt: bool) -> None:
+        define_manual_params(params)
+        self.params = params
+        self.tilt = tilt
+        self.filter = OffboardFilter(manual_limits(params), params.get_float("OFB_FILT_W"))
+        self.running = False
+        self.t = 0.0
+        self.p: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the carrot
+        self.v: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.yaw = 0.0
+        self.yaw_rate = 0.0
+
+    def start(self, t: float, ref: Reference) -> None:
+        """Start from the reference flown now (its motion too: a moving entry brakes)."""
+        self.filter.limits = manual_limits(self.params)
+        self.filter.omega = self.params.get_float("OFB_FILT_W")
+        self.filter.reset(t, ref)
+        self.running = True
+        self.t = t
+        self.p = ref.pos
+        self.v = ref.vel
+        self.yaw = ref.yaw
+        self.yaw_rate = ref.yaw_rate
+
+    def stop(self) -> None:
+        self.running = False
+
+    def step(self, t: float, inp: ManualInput | None) -> Reference:
+        """Advance the carrot by the sticks to time t; the reference there."""
+        if not self.running:
+            raise RuntimeError("StickFlight.step before start")
+        dt = t - self.t if t > self.t else 0.0
+        self.t = t
+        g = self.params.get_float
+        dz = g("MPC_HOLD_DZ")
+        roll, pitch, yaw, climb = (inp.roll, inp.pitch, inp.yaw, inp.climb) if inp is not None else (0.0,) * 4
+        sx = expo_deadzone(pitch, g("MPC_XY_MAN_EXPO"), dz)  # forward
+        sy = expo_deadzone(roll, g("MPC_XY_MAN_EXPO"), dz)  # right
+        n = math.hypot(sx, sy)
+        if n > 1.0:
+            sx, sy = sx / n, sy / n
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        # NWU, yaw counter-clockwise: forward (cos ψ, sin ψ), right (sin ψ, −cos ψ)
+        ux, uy = sx * c + sy * s, sx * s - sy * c
+        v_max = min(g("MPC_VEL_MANUAL"), g("MPC_XY_VEL_MAX"))
+        vx, vy, vz = self.v
+        if self.tilt:
+            tilt = math.radians(g("MPC_MAN_TILT_MAX"))
+            if "CTL_TILT_MAX" in self.params and g("CTL_TILT_MAX") > 0.0:
+                tilt = min(tilt, g("CTL_TILT_MAX"))
+            a_max = GRAVITY * math.tan(tilt)
+            drag = a_max / v_max
+            ax, ay = a_max * ux - drag * vx, a_max * uy - drag * vy
+        else:
+            wx, wy = v_max * ux - vx, v_max * uy - vy
+            dv = math.hypot(wx, wy)
+            a_h = g("MPC_ACC_HOR")
+            k = a_h / dv if dv > 0.0 else 0.0
+            ax, ay = wx * k, wy * k
+            if dv <= a_h * dt:  # reached the stick's velocity within this tick
+                ax, ay = (wx / dt, wy / dt) if dt > 0.0 else (0.0, 0.0)
+        sz = expo_deadzone(climb, g("MPC_Z_MAN_EXPO"), dz)
+        vz_want = sz * (g("MPC_Z_VEL_MAX_UP") if sz > 0.0 else g("MPC_Z_VEL_MAX_DN"))
+        vz_new = _slew(vz, vz_want, g("MPC_ACC_VERT") * dt)
+        az = (vz_new - vz) / dt if dt > 0.0 else 0.0
+        nvx, nvy = vx + ax * dt, vy + ay * dt
+        p = self.p
+        self.p = (p[0] + 0.5 * (vx + nvx) * dt, p[1] + 0.5 * (vy + nvy) * dt, p[2] + 0.5 * (vz + vz_new) * dt)
+        self.v = (nvx, nvy, vz_new)
+        # yaw: a clockwise stick is a negative (counter-clockwise) rate in NWU
+        sr = expo_deadzone(yaw, g("MPC_YAW_EXPO"), dz)
+        r_new = _slew(self.yaw_rate, -sr * math.radians(g("MPC_MAN_Y_MAX")), g("MPC_YAW_ACC") * dt)
+        self.yaw = math.remainder(self.yaw + 0.5 * (self.yaw_rate + r_new) * dt, 2.0 * math.pi)
+        self.yaw_rate = r_new
+        self.filter.set_target(OffboardTarget(self.p, self.v, (ax, ay, az), self.yaw, r_new), t)
+        return self.filter.step(t)
+
+
+def deflected(inp: ManualInput, dz: float) -> bool:
+    """A stick out of its deadzone (the throttle out of the centre's)."""
+    return abs(inp.roll) > dz or abs(inp.pitch) > dz or abs(inp.yaw) > dz or abs(inp.climb) > dz
+
+
+class AltitudeMode(Mode):
+    """Altitude (PX4's ALTCTL): the sticks as the module docstring says; entered only with
+    manual input present (Commander.set_mode)."""
+
+    def __init__(self, host: ModeHost) -> None:
+        super().__init__(FlightMode.ALTITUDE, host)
+        self.sticks = StickFlight(host.params, tilt=True)
+
+    def activate(self, t: float, from_ref: Reference) -> None:
+        self.phase = Phase.LOITER
+        self.traj = None
+        self.target = None
+        if self.host.airborne:
+            self.sticks.start(t, from_ref)
+
+    def update(self, tick: ModeTick) -> Reference | None:
+        if not self.sticks.running:
+            self.sticks.start(tick.t, tick.ref)
+        return self.sticks.step(tick.t, self.host.sticks())
+
+    def reference(self, t: float) -> Reference | None:
+        return self.sticks.step(t, self.host.sticks()) if self.sticks.running else None
+
+    def stop(self) -> None:
+        super().stop()
+        self.sticks.stop()
