@@ -53,6 +53,16 @@ def _slew(cur: float, want: float, step: float) -> float:
     return want if abs(d) <= step else cur + math.copysign(step, d)
 
 
+def _towards(wx: float, wy: float, a_max: float, j_max: float, k: float) -> tuple[float, float]:
+    """The acceleration that closes a velocity error (wx, wy) without overshoot under a jerk
+    limit: along the error, min(a_max, √(2 j_max |w|), k |w|) (linear near zero: no chatter)."""
+    w = math.hypot(wx, wy)
+    if w <= 0.0:
+        return 0.0, 0.0
+    a = min(a_max, math.sqrt(2.0 * j_max * w), k * w) / w
+    return a * wx, a * wy
+
+
 class StickFlight:
     """Sticks → carrot → filter (see the module docstring); `tilt`: Altitude's horizontal axes."""
 
@@ -65,6 +75,7 @@ class StickFlight:
         self.t = 0.0
         self.p: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the carrot
         self.v: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.a: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.yaw = 0.0
         self.yaw_rate = 0.0
 
@@ -77,6 +88,7 @@ class StickFlight:
         self.t = t
         self.p = ref.pos
         self.v = ref.vel
+        self.a = ref.acc
         self.yaw = ref.yaw
         self.yaw_rate = ref.yaw_rate
 
@@ -101,36 +113,37 @@ class StickFlight:
         # NWU, yaw counter-clockwise: forward (cos ψ, sin ψ), right (sin ψ, −cos ψ)
         ux, uy = sx * c + sy * s, sx * s - sy * c
         v_max = min(g("MPC_VEL_MANUAL"), g("MPC_XY_VEL_MAX"))
+        j_max = g("MPC_JERK_MAX")
         vx, vy, vz = self.v
-        if self.tilt:
+        ax0, ay0, az0 = self.a
+        if self.tilt:  # the tilt's acceleration against a drag (full stick: v_max)
             tilt = math.radians(g("MPC_MAN_TILT_MAX"))
             if "CTL_TILT_MAX" in self.params and g("CTL_TILT_MAX") > 0.0:
                 tilt = min(tilt, g("CTL_TILT_MAX"))
-            a_max = GRAVITY * math.tan(tilt)
-            drag = a_max / v_max
-            ax, ay = a_max * ux - drag * vx, a_max * uy - drag * vy
-        else:
-            wx, wy = v_max * ux - vx, v_max * uy - vy
-            dv = math.hypot(wx, wy)
-            a_h = g("MPC_ACC_HOR")
-            k = a_h / dv if dv > 0.0 else 0.0
-            ax, ay = wx * k, wy * k
-            if dv <= a_h * dt:  # reached the stick's velocity within this tick
-                ax, ay = (wx / dt, wy / dt) if dt > 0.0 else (0.0, 0.0)
+            a_tilt = GRAVITY * math.tan(tilt)
+            drag = a_tilt / v_max
+            awx, awy = a_tilt * ux - drag * vx, a_tilt * uy - drag * vy
+        else:  # towards the stick's velocity
+            awx, awy = _towards(v_max * ux - vx, v_max * uy - vy, g("MPC_ACC_HOR"), j_max, self.filter.omega)
         sz = expo_deadzone(climb, g("MPC_Z_MAN_EXPO"), dz)
         vz_want = sz * (g("MPC_Z_VEL_MAX_UP") if sz > 0.0 else g("MPC_Z_VEL_MAX_DN"))
-        vz_new = _slew(vz, vz_want, g("MPC_ACC_VERT") * dt)
-        az = (vz_new - vz) / dt if dt > 0.0 else 0.0
-        nvx, nvy = vx + ax * dt, vy + ay * dt
+        awz, _ = _towards(vz_want - vz, 0.0, g("MPC_ACC_VERT"), j_max, self.filter.omega)
+        # the carrot's acceleration turns at MPC_JERK_MAX (as an attitude would): C² all along
+        wx, wy, wz = awx - ax0, awy - ay0, awz - az0
+        da = math.sqrt(wx * wx + wy * wy + wz * wz)
+        k = min(1.0, j_max * dt / da) if da > 0.0 else 0.0
+        ax, ay, az = ax0 + k * wx, ay0 + k * wy, az0 + k * wz
+        nvx, nvy, nvz = vx + 0.5 * (ax0 + ax) * dt, vy + 0.5 * (ay0 + ay) * dt, vz + 0.5 * (az0 + az) * dt
         p = self.p
-        self.p = (p[0] + 0.5 * (vx + nvx) * dt, p[1] + 0.5 * (vy + nvy) * dt, p[2] + 0.5 * (vz + vz_new) * dt)
-        self.v = (nvx, nvy, vz_new)
+        self.p = (p[0] + 0.5 * (vx + nvx) * dt, p[1] + 0.5 * (vy + nvy) * dt, p[2] + 0.5 * (vz + nvz) * dt)
+        self.v = (nvx, nvy, nvz)
+        self.a = (ax, ay, az)
         # yaw: a clockwise stick is a negative (counter-clockwise) rate in NWU
         sr = expo_deadzone(yaw, g("MPC_YAW_EXPO"), dz)
         r_new = _slew(self.yaw_rate, -sr * math.radians(g("MPC_MAN_Y_MAX")), g("MPC_YAW_ACC") * dt)
         self.yaw = math.remainder(self.yaw + 0.5 * (self.yaw_rate + r_new) * dt, 2.0 * math.pi)
         self.yaw_rate = r_new
-        self.filter.set_target(OffboardTarget(self.p, self.v, (ax, ay, az), self.yaw, r_new), t)
+        self.filter.set_target(OffboardTarget(self.p, self.v, self.a, self.yaw, r_new), t)
         return self.filter.step(t)
 
 

@@ -232,3 +232,41 @@ def test_arming_refusals_of_the_failsafe_rows():
     assert sup.refusals(0.0, 0.1, None, None)[0].startswith("battery low")
     sup.gcs_heartbeat(0.0)
     assert sup.refusals(2.0, math.nan, None, None)[0].startswith("GCS link lost")
+
+
+def _rc_run(sup: FailsafeSupervisor, host: Host, t0: float, t1: float, rc_t: float, sticks: bool,
+            mode: FlightMode = FlightMode.POSITION, dt: float = 0.01) -> None:
+    n = int(round((t1 - t0) / dt))
+    for i in range(n + 1):
+        t = t0 + i * dt
+        m = SensorInput(t=t, pos=(0.0, 0.0, 2.0))
+        s = FailsafeTick(t, m, None, True, True, True, mode, (0.0, 0.0, 0.0), math.nan, False, False, -math.inf,
+                         t if rc_t is None else rc_t, sticks)
+        host.snap = s
+        sup.tick(s, host)
+
+
+def test_rc_loss_acts_nav_rcl_act_after_com_rc_loss_t_only_in_a_stick_mode():
+    """PX4's values: NAV_RCL_ACT 2 = Return, 3 = Land; 0 disables the row; a mode that does not
+    fly the sticks (Hold) never triggers it."""
+    sup, host = _sup(COM_RC_LOSS_T=0.5), Host()
+    _rc_run(sup, host, 0.0, 1.0, None, True)  # sticks streaming (rc_t = t)
+    _rc_run(sup, host, 1.01, 1.5, 1.0, True)  # stopped at 1.0: not yet COM_RC_LOSS_T
+    assert host.actions == []
+    _rc_run(sup, host, 1.51, 2.0, 1.0, True)
+    assert _keys(host) == [("rc_loss", int(Action.RETURN))]
+    assert any(t.startswith("Failsafe: manual control lost") for t, _ in sup.monitor.drain())
+    # back: regained (said), cleared; the action is not undone
+    _rc_run(sup, host, 2.01, 2.1, None, False, mode=FlightMode.RETURN)
+    assert any(t.startswith("Manual control regained after") for t, _ in host.events)
+    assert sup.monitor.active() == () and len(host.actions) == 1
+    for act, want in ((3, Action.LAND), (1, Action.HOLD)):
+        sup, host = _sup(COM_RC_LOSS_T=0.5, NAV_RCL_ACT=act), Host()
+        _rc_run(sup, host, 0.0, 2.0, 0.0, True, mode=FlightMode.ALTITUDE)
+        assert _keys(host) == [("rc_loss", int(want))]
+    sup, host = _sup(NAV_RCL_ACT=0), Host()
+    _rc_run(sup, host, 0.0, 2.0, 0.0, True)
+    assert host.actions == [] and sup.monitor.active() == ()
+    sup, host = _sup(), Host()
+    _rc_run(sup, host, 0.0, 2.0, 0.0, False, mode=FlightMode.HOLD)
+    assert host.actions == [] and sup.monitor.active() == ()
