@@ -11,7 +11,7 @@ line ``coax-gcs: error: ...`` on failure (2 for a usage error); read commands ta
 
 Commands: status, watch, arm, disarm, takeoff, land, rtl, hold, mode, goto, mission
 {upload,download,clear,start,status}, fly, traj {circle,figure8,helix,line,csv}, param
-{list,get,set,save,load}, disturb {force,torque,force-sine,torque-sine,wind,gust,paper,off,
+{list,get,set,save,load}, sticks, disturb {force,torque,force-sine,torque-sine,wind,gust,paper,off,
 failure,failure-off}, relay, log {list,plot,csv,download}. ``coax-gcs COMMAND --help`` explains
 each.
 
@@ -32,6 +32,7 @@ from gcs_tools.cli.logs import cmd_log
 from gcs_tools.cli.mission import cmd_fly, cmd_mission
 from gcs_tools.cli.params import cmd_param
 from gcs_tools.cli.status import cmd_status, cmd_watch
+from gcs_tools.cli.sticks import QGC_RATE_HZ, cmd_sticks
 from gcs_tools.cli.traj import cmd_traj
 from gcs_tools.cli.vehicle import (
     cmd_arm,
@@ -116,6 +117,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--wait", action="store_true", help="wait until arrived (local goto)")
     sp.add_argument("--radius", type=float, default=0.15, help="arrival radius [m] for --wait")
     sp.add_argument("--wait-timeout", type=float, default=120.0)
+    sp = add("sticks", cmd_sticks, "send a scripted stick input (MANUAL_CONTROL at QGC's 25 Hz): "
+             '--script "t=0 pitch=0.5; t=2 pitch=0" (roll, pitch, yaw in ±1, throttle 0..1)')
+    sp.add_argument("--script", required=True, help="segments 't=S key=V ...' separated by ';', or @FILE")
+    sp.add_argument("--duration", type=float, default=None, help="[s] (default: last t + 1)")
+    sp.add_argument("--rate", type=float, default=QGC_RATE_HZ, help="messages per second (default 25)")
+    sp.add_argument("--mode", default=None, help="switch to this mode once the sticks flow (position, altitude)")
+    sp.add_argument("--then", default="hold", help="switch to this mode at the end (default hold; '' none)")
     sp = add("mission", cmd_mission, "mission upload FILE | download [FILE] | clear | start | status",
              True)
     sp.add_argument("action", choices=("upload", "download", "clear", "start", "status"))
