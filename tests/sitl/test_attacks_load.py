@@ -350,7 +350,9 @@ def test_attack_statustext_hiding_flood(tmp_path):
         r.wait_hover()
         r.clear_inbox()
         # the GCS-loss failsafe on (NAV_DLL_ACT 3 = Return; PX4's default 0 is off), after 2 s
-        for name, value in ((b"NAV_DLL_ACT", 3.0), (b"COM_DL_LOSS_T", 2.0)):
+        # Position needs stick input (PX4): one centred MANUAL_CONTROL before each switch, and
+        # the RC-loss action off (NAV_RCL_ACT 0) so Position holds once the sticks stop
+        for name, value in ((b"NAV_DLL_ACT", 3.0), (b"COM_DL_LOSS_T", 2.0), (b"NAV_RCL_ACT", 0.0)):
             r.send(M.MAVLink_param_set_message(sysid, 1, name, value, M.MAV_PARAM_TYPE_REAL32))
             pid = name.decode()
             pv = r.wait_msg("PARAM_VALUE", 3, lambda m, n=pid: m.param_id == n)
@@ -362,6 +364,7 @@ def test_attack_statustext_hiding_flood(tmp_path):
             t0 = time.monotonic()
             for mode in modes:
                 r.clear_inbox()
+                r.send(M.MAVLink_manual_control_message(sysid, 0, 0, 500, 0, 0))
                 r.send(M.MAVLink_command_long_message(sysid, 1, M.MAV_CMD_DO_SET_MODE, 0, 1,
                                                       float(custom_mode(mode)), 0, 0, 0, 0, 0))
                 ack = r.wait_msg("COMMAND_ACK", 2, lambda m: m.command == M.MAV_CMD_DO_SET_MODE)

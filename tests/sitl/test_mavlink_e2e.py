@@ -241,7 +241,7 @@ def test_mavproxy_params_wp_load_and_back_and_mode_names(tmp_path):
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             env={**os.environ, "HOME": str(home)}, cwd=str(tmp_path))
         script = [(6, f"wp load {tmp_path / 'wp.txt'}"), (4, "wp list"), (4, f"wp save {back}"),
-                  (2, "mode POSITION"), (2, "param show MIS_TAKEOFF_ALT"), (2, "")]
+                  (2, "mode LAND"), (2, "param show MIS_TAKEOFF_ALT"), (2, "")]
         try:
             for delay, cmd in script:
                 time.sleep(delay)
@@ -257,7 +257,7 @@ def test_mavproxy_params_wp_load_and_back_and_mode_names(tmp_path):
         assert count >= 30
         assert "Got MISSION_ACK: TYPE_MISSION: ACCEPTED" in out, out[-4000:]
         assert "HOLD>" in out  # the mode map names the heartbeat's custom_mode
-        assert "Mode POSITION" in out and "DO_SET_MODE: ACCEPTED" in out
+        assert "Mode LAND" in out and "DO_SET_MODE: ACCEPTED" in out
         assert "MIS_TAKEOFF_ALT" in out
         got, sent = _wpl_rows(back.read_text()), _wpl_rows(WPL)
         assert len(got) == len(sent)
@@ -285,7 +285,8 @@ def test_mavproxy_px4_mode_names_without_a_map_file(tmp_path):
             env={**os.environ, "HOME": str(home)}, cwd=str(tmp_path))
         # `mode POSCTL` goes through pymavlink's set_mode with px4_map's tuple, which this
         # pymavlink cannot pack (struct.error, a client bug); `long DO_SET_MODE` is the same
-        # command by hand: base mode 1, main mode 3 (POSCTL), then 4/3 (AUTO.LOITER: Hold)
+        # command by hand: base mode 1, main mode 3 (POSCTL: denied, as PX4 without manual
+        # control input, said in a STATUSTEXT), then 4/3 (AUTO.LOITER: Hold)
         script = [(12, "mode"), (2, "mode POSCTL"), (3, "long DO_SET_MODE 1 3 0"), (4, ""),
                   (1, "long DO_SET_MODE 1 4 3"), (4, "")]
         try:
@@ -299,7 +300,8 @@ def test_mavproxy_px4_mode_names_without_a_map_file(tmp_path):
             out, _ = mp.communicate()
         assert "LOITER>" in out, out[-3000:]  # Hold in pymavlink's PX4 names, from the HEARTBEAT
         assert "POSCTL, LOITER, MISSION, RTL, LAND" in out  # `mode` lists pymavlink's px4_map
-        assert "POSCTL>" in out and "DO_SET_MODE: ACCEPTED" in out
+        assert "DO_SET_MODE: DENIED" in out and "No manual control input" in out
+        assert "DO_SET_MODE: ACCEPTED" in out
         c = _connect(ep)  # pymavlink itself: set_mode by PX4 name, as a script would
         c.set_mode("LOITER")
         hb = c.recv_match(type="HEARTBEAT", blocking=True, timeout=5,

@@ -146,9 +146,11 @@ def test_qgc_guided_actions_fly(tmp_path, identity):
         # a refused action: a plain disarm in the air (QGC's Disarm) → DENIED and a STATUSTEXT
         assert q.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 0, 0, 0, 0, 0) == M.MAV_RESULT_DENIED
         q.phase(2, lambda: any("in the air" in t for t in q.texts), "the refusal's STATUSTEXT")
-        # the flight-mode menu's Altitude (ALTCTL, main mode 2): not a mode here, refused aloud
+        # the flight-mode menu's Altitude (ALTCTL, main mode 2) without a joystick: refused
+        # aloud, as PX4 refuses it without manual control input
         q.set_mode(2 << 16)
-        q.phase(3, lambda: any("SET_MODE refused" in t for t in q.texts), "SET_MODE refusal")
+        q.phase(3, lambda: any("SET_MODE refused" in t and "No manual control input" in t for t in q.texts),
+                "SET_MODE refusal")
 
         # Go to location — PX4FirmwarePlugin::guidedModeGotoLocation: DO_REPOSITION as COMMAND_INT,
         # frame GLOBAL, param1 −1 (speed unchanged), param2 CHANGE_MODE, NaN yaw, altitude AMSL now
