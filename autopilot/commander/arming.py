@@ -32,11 +32,11 @@ class ArmingState:
     """What the checks read, taken when arming is asked for (or the refusals are polled)."""
 
     __slots__ = ("t", "params", "link_ok", "meas", "ticked", "landing_cfg", "home", "origin",
-                 "battery", "supervisor")
+                 "battery", "supervisor", "sticks_missing")
 
     def __init__(self, t: float, params: ParamRegistry, link_ok: bool, meas: SensorInput | None,
                  ticked: bool, landing_cfg: LandDetectorConfig, home: Vec3 | None, origin: GeoOrigin | None,
-                 battery: float, supervisor: FailsafeSupervisor) -> None:
+                 battery: float, supervisor: FailsafeSupervisor, sticks_missing: bool = False) -> None:
         self.t = t
         self.params = params
         self.link_ok = link_ok
@@ -47,6 +47,7 @@ class ArmingState:
         self.origin = origin
         self.battery = battery
         self.supervisor = supervisor
+        self.sticks_missing = sticks_missing  # the mode flies the sticks and there are none
 
     def height(self) -> float:
         """Height above home (or above the first measured position when there is no home)."""
@@ -117,13 +118,22 @@ class HomePossible(ArmingCheck):
             out.append("no home: no geodetic origin to place home")
 
 
+class ManualControlPresent(ArmingCheck):
+    """PX4's mode check: a mode that flies the sticks does not arm without them."""
+
+    def reasons(self, s: ArmingState, out: list[str]) -> None:
+        if s.sticks_missing:
+            out.append("No manual control input")
+
+
 class FailsafeClear(ArmingCheck):
     def reasons(self, s: ArmingState, out: list[str]) -> None:
         out.extend(s.supervisor.refusals(s.t, s.battery, s.meas, s.home))
 
 
 ARMING_CHECKS: tuple[ArmingCheck, ...] = (LinkHealthy(), MeasurementFresh(), Level(), Landed(),
-                                          EstimatorReady(), HomePossible(), FailsafeClear())
+                                          EstimatorReady(), HomePossible(), ManualControlPresent(),
+                                          FailsafeClear())
 
 
 def arming_refusals(s: ArmingState, checks: tuple[ArmingCheck, ...] = ARMING_CHECKS) -> list[str]:
@@ -138,7 +148,8 @@ def arming_refusals(s: ArmingState, checks: tuple[ArmingCheck, ...] = ARMING_CHE
 def refusals(c: CommanderCore) -> list[str]:
     """Reasons arming would be refused now (empty: ready to arm): arming.ARMING_CHECKS."""
     return arming_refusals(ArmingState(c.t, c.params, c.link_ok, c.meas, c.ticked, c.ground.detector.cfg,
-                                       c.home_state.pos, c.origin, c.battery, c.supervisor))
+                                       c.home_state.pos, c.origin, c.battery, c.supervisor,
+                                       c.flies_sticks() and c.manual.current(c.t) is None))
 
 
 def arm(c: CommanderCore, force: bool = False) -> CommandResult:

@@ -292,6 +292,8 @@ class CommanderCore:
             if step == GroundStep.DISARM:
                 self.disarm(gr.disarm_reason)
                 return
+            if gr.state is Ground.IDLE and self.flies_sticks():
+                self.on_ground_armed()  # a stick mode lifts off on the throttle (as PX4)
             if step != GroundStep.LIFTOFF:
                 return
             self.event("Lift-off")

@@ -84,6 +84,13 @@ class PositionMode(Mode):
         super().stop()
         self.sticks.stop()
 
+    def liftoff_z(self) -> float | None:
+        return self.sticks.liftoff_z(self.host.sticks()) if self.piloted else None
+
+    def lifted_off(self, t: float, ref: Reference, z: float) -> Liftoff:
+        self.sticks.start(t, ref)
+        return Liftoff.FLY
+
     def check_target(self, target: Vec3) -> CommandResult | None:
         """Why a go-to target is refused (None: it may be flown)."""
         if not finite3(target):

@@ -35,7 +35,7 @@ from autopilot.params import ParamRegistry
 
 from . import parameters as P
 from .manual_input import ManualInput, define_manual_params, expo_deadzone
-from .mode_base import Mode, ModeHost, ModeTick, Phase
+from .mode_base import Liftoff, Mode, ModeHost, ModeTick, Phase
 from .modes import FlightMode
 
 GRAVITY = 9.80665  # [m/s²]
@@ -94,6 +94,11 @@ class StickFlight:
 
     def stop(self) -> None:
         self.running = False
+
+    def liftoff_z(self, inp: ManualInput | None) -> float | None:
+        """Armed on the ground: lift off (NaN: no climb of its own, the throttle climbs) once the
+        throttle is above the centre's deadzone, as PX4's stick modes take off."""
+        return math.nan if inp is not None and inp.climb > self.params.get_float("MPC_HOLD_DZ") else None
 
     def step(self, t: float, inp: ManualInput | None) -> Reference:
         """Advance the carrot by the sticks to time t; the reference there."""
@@ -178,3 +183,10 @@ class AltitudeMode(Mode):
     def stop(self) -> None:
         super().stop()
         self.sticks.stop()
+
+    def liftoff_z(self) -> float | None:
+        return self.sticks.liftoff_z(self.host.sticks())
+
+    def lifted_off(self, t: float, ref: Reference, z: float) -> Liftoff:
+        self.sticks.start(t, ref)
+        return Liftoff.FLY

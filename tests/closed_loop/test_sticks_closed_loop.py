@@ -78,3 +78,39 @@ def test_position_rc_loss_lands_with_nav_rcl_act_land():
     print(f"RC loss: Land {t_land - t_off:.2f} s after the last stick message, disarmed at "
           f"{f.t - t_off:.1f} s, {math.hypot(f.sim.pos[0], f.sim.pos[1]):.2f} m from home")
     assert 0.5 <= t_land - t_off < 0.6 and abs(f.sim.pos[2]) < 0.05
+
+
+@pytest.mark.slow
+def test_position_takes_off_on_the_throttle_holds_and_lands_on_it():
+    """As PX4's stick modes: armed in Position on the ground (refused without sticks), the
+    throttle above the centre lifts off and climbs, centred it holds, down it descends, lands and
+    disarms (COM_DISARM_LAND)."""
+    f = Flight()
+    f.run(0.5)
+    sticks = Sticks()
+    f.run(0.3, sticks)
+    assert f.cmdr.set_mode(FlightMode.POSITION).accepted
+    sticks.on = False
+    f.run(1.0)  # the sticks gone (older than COM_RC_LOSS_T): Position does not arm without them
+    r = f.cmdr.arm()
+    assert not r.accepted and "No manual control input" in r.reason
+    sticks.on = True
+    f.run(0.2, sticks)
+    assert f.cmdr.arm().accepted
+    f.run(1.0, sticks)
+    assert f.sim.pos[2] < 0.01  # centred throttle on the ground: no lift-off
+    sticks.axes = (0, 0, 800, 0)
+    f.run(5.0, sticks)
+    z_climb = f.sim.pos[2]
+    assert "Lift-off" in f.events and z_climb > 1.0
+    sticks.axes = (0, 0, 500, 0)
+    f.run(4.0, sticks)
+    z_hold = f.sim.pos[2]
+    f.run(2.0, sticks)
+    hold_dev = abs(f.sim.pos[2] - z_hold)
+    assert hold_dev < 0.03
+    sticks.axes = (0, 0, 0, 0)
+    f.until(lambda: not f.cmdr.armed, 30.0)
+    print(f"Position on the throttle: lifted to {z_climb:.2f} m in 5 s, held at {z_hold:.2f} m "
+          f"({hold_dev * 100:.1f} cm in 2 s), landed and disarmed at t={f.t:.1f} s")
+    assert "Landed" in f.events and f.sim.pos[2] < 0.05
