@@ -149,8 +149,8 @@ def test_qgc_guided_actions_fly(tmp_path, identity):
         # the flight-mode menu's Altitude (ALTCTL, main mode 2) without a joystick: refused
         # aloud, as PX4 refuses it without manual control input
         q.set_mode(2 << 16)
-        q.phase(3, lambda: any("SET_MODE refused" in t and "No manual control input" in t for t in q.texts),
-                "SET_MODE refusal")
+        q.phase(3, lambda: any(t.startswith("SET_MODE refused: Switching to Altitude") for t in q.texts)
+                and any("No manual control input" in t for t in q.texts), "SET_MODE refusal")
 
         # Go to location — PX4FirmwarePlugin::guidedModeGotoLocation: DO_REPOSITION as COMMAND_INT,
         # frame GLOBAL, param1 −1 (speed unchanged), param2 CHANGE_MODE, NaN yaw, altitude AMSL now
