@@ -15,8 +15,10 @@ from pymavlink.dialects.v20 import development as mavlink
 
 from autopilot.commander.modes import (
     MODE_IDS,
+    PX4_MAIN_ALTCTL,
     PX4_MAIN_AUTO,
     PX4_MAIN_OFFBOARD,
+    PX4_MAIN_POSCTL,
     PX4_UNFLOWN,
     FlightMode,
     custom_mode,
@@ -70,6 +72,10 @@ class ModeTable:
             flags |= M.MAV_MODE_FLAG_AUTO_ENABLED | M.MAV_MODE_FLAG_GUIDED_ENABLED
         elif main == PX4_MAIN_OFFBOARD:
             flags |= M.MAV_MODE_FLAG_GUIDED_ENABLED
+        elif main == PX4_MAIN_POSCTL and (value >> 24) & 0xFF == 0:  # Position (not Orbit)
+            flags |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | M.MAV_MODE_FLAG_GUIDED_ENABLED
+        elif main == PX4_MAIN_ALTCTL:
+            flags |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
         return flags
 
     def is_mission(self, value: int) -> bool:

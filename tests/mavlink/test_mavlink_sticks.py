@@ -48,4 +48,5 @@ def test_modes_need_sticks_and_bad_sticks_change_nothing(vehicle):
         _sticks(c)
         ack = c.command_long(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, 0)
         assert ack.result == M.MAV_RESULT_ACCEPTED
-        assert c.recv("HEARTBEAT", 3, cond=lambda m, cm=custom: m.custom_mode == cm) is not None
+        hb = c.recv("HEARTBEAT", 3, cond=lambda m, cm=custom: m.custom_mode == cm)
+        assert hb is not None and hb.base_mode & M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED  # as PX4
