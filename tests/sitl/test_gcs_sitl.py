@@ -217,6 +217,6 @@ def test_help_lists_every_command():
                         timeout=30)
     assert cp.returncode == 0
     for c in ("status", "watch", "arm", "disarm", "takeoff", "land", "rtl", "hold", "mode", "goto",
-              "mission", "fly", "traj", "param", "disturb", "log"):
+              "mission", "fly", "traj", "param", "disturb", "log", "sticks"):
         assert c in cp.stdout
     assert sys.executable  # (PY is this interpreter)

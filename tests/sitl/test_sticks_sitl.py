@@ -148,3 +148,29 @@ def test_qgc_virtual_joystick_flies_position_and_rc_loss_returns(tmp_path):
     u = pyulog.ULog(the_ulog(str(tmp_path / "logs")))
     names = {d.name for d in u.data_list}
     assert "vehicle_local_position_groundtruth" in names
+
+
+def test_coax_gcs_sticks_flies_a_script_in_position(tmp_path):
+    """`coax-gcs sticks` as a process: half forward stick for 3 s in Position (switched once the
+    sticks flow), Hold at the end; 25 messages a second; a bad script is one line, exit 1."""
+    import re
+
+    from support.gcs_cli import sitl_with_observer
+
+    gen = sitl_with_observer(tmp_path, pick_instance(2), speed=1.0)
+    g, _d, _p = next(gen)
+    try:
+        g.fails("sticks", "--script", "t=0 pitch=2", needle="--script: pitch=2 not in [-1, 1]")
+        g.fails("sticks", "--script", "t=0 pitch=0.1; t=1 speed=3", needle="unknown key 'speed'")
+        g.run("takeoff", "3", "--wait")
+        before = g.json("status")
+        out = g.run("sticks", "--script", "t=0 pitch=0.5; t=3 pitch=0", "--mode", "position",
+                    "--duration", "7").stdout
+        after = g.json("status")
+        sent = int(re.search(r"sent (\d+) MANUAL_CONTROL in ([\d.]+) s", out).group(1))
+        north = after["position_ned_m"][0] - before["position_ned_m"][0]
+        print(f"coax-gcs sticks: {sent} messages, {north:.2f} m north, then {after['mode']}")
+        assert "mode Position" in out and "mode Hold" in out and after["mode"] == "Hold"
+        assert 150 <= sent <= 195 and north > 2.0 and after["armed"]  # 25 Hz over 7.3 s
+    finally:
+        gen.close()
