@@ -119,7 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--wait-timeout", type=float, default=120.0)
     sp = add("sticks", cmd_sticks, "send a scripted stick input (MANUAL_CONTROL at QGC's 25 Hz): "
              '--script "t=0 pitch=0.5; t=2 pitch=0" (roll, pitch, yaw in ±1, throttle 0..1)')
-    sp.add_argument("--script", required=True, help="segments 't=S key=V ...' separated by ';', or @FILE")
+    sp.add_argument("--script", default=None, help="segments 't=S key=V ...' separated by ';', or @FILE")
+    sp.add_argument("--keys", action="store_true", help="interactive: w/s pitch, a/d roll, q/e yaw, "
+                    "r/f throttle (a step per key), space centre, x end")
     sp.add_argument("--duration", type=float, default=None, help="[s] (default: last t + 1)")
     sp.add_argument("--rate", type=float, default=QGC_RATE_HZ, help="messages per second (default 25)")
     sp.add_argument("--mode", default=None, help="switch to this mode once the sticks flow (position, altitude)")
