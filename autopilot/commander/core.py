@@ -81,6 +81,7 @@ class CommanderCore:
         self.active: Mode = self.modes.get(FlightMode.HOLD)
         self._land = self.modes.land  # read every tick (the blind descent)
         self._offboard = self.modes.offboard  # read every tick (the offboard-loss row's clock)
+        self._position = self.modes.position  # read every tick (the RC-loss row: piloted)
 
     @property
     def airborne(self) -> bool:
@@ -339,15 +340,18 @@ class CommanderCore:
 
     def fs_snapshot(self, t: float, m: SensorInput) -> FailsafeTick:
         gr = self.ground
+        mode = self.mode
+        sticks = mode is FlightMode.ALTITUDE or (mode is FlightMode.POSITION and self._position.piloted)
+        inp = self.manual.latest  # (ManualControl.last_t, inlined: every tick)
         return FailsafeTick(t, m, self._tick_fin, self.link_ok, gr.armed,
-                            gr.armed and gr.state is Ground.AIRBORNE, self.mode, self.home_state.pos,
+                            gr.armed and gr.state is Ground.AIRBORNE, mode, self.home_state.pos,
                             self.battery, self._saturated, self._land.blind is not None,
-                            self._offboard.setpoint_t, self.manual.last_t(), self.flies_sticks())
+                            self._offboard.setpoint_t, inp.t if inp is not None else -math.inf, sticks)
 
     def flies_sticks(self) -> bool:
         """The active mode flies the sticks (the RC-loss row acts only then, as PX4)."""
         mode = self.mode
-        return mode is FlightMode.ALTITUDE or (mode is FlightMode.POSITION and self.modes.position.piloted)
+        return mode is FlightMode.ALTITUDE or (mode is FlightMode.POSITION and self._position.piloted)
 
     def failsafe_tick(self, t: float, m: SensorInput) -> None:
         """Hand the supervisor this tick's snapshot (it calls `apply_failsafe` for what is due)."""

@@ -117,6 +117,7 @@ class FailsafeSupervisor:
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
         self._rcl_fs_mode: FlightMode | None = None  # the mode the RC-loss action put us in
+        self._rcl = self.monitor.state["rc_loss"]  # its row's state (read every tick)
         self.est_status: Any = None  # the estimator's status (attach_estimator); None: none attached
         self._sensor_faults_said: tuple[str, ...] = ()  # the estimator's sensor faults announced
         # why the flight was terminated ('' : it was not): arming is refused until the autopilot
@@ -200,8 +201,7 @@ class FailsafeSupervisor:
         ofb = st["offboard_loss"]
         if ofb.active or ofb.acted or s.mode is FlightMode.OFFBOARD:
             s = self._row_offboard_loss(s, host)
-        rcl = st["rc_loss"]
-        if rcl.active or s.sticks:
+        if s.sticks or self._rcl.active:
             s = self._row_rc_loss(s, host)
         fence_t = self._fence_t
         if not (flying and s.tick_fin and self._fence_breach is None and fence_t <= t
