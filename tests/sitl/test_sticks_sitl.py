@@ -35,7 +35,7 @@ class Joystick:
         self.on = True
         self._hb = self._js = 0.0
         self.sent = 0
-        self.t0 = time.monotonic()
+        self.t0 = self.last_sent = time.monotonic()
 
     def pump(self, seconds: float, cond=None, what: str = "") -> None:
         end = time.monotonic() + seconds
@@ -44,12 +44,13 @@ class Joystick:
             if now - self._hb > 1.0:
                 self.c.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
                 self._hb = now
-            if self.on and now - self._js >= 0.04:
+            if self.on and now >= self._js:  # every 40 ms (a late one does not shift the rest)
                 roll, pitch, thr, yaw = self.sticks
                 self.c.mav.manual_control_send(self.c.target_system, int(pitch * 1000), int(roll * 1000),
                                                int(thr * 1000), int(yaw * 1000), 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
-                self._js = now
+                self._js = max(self._js + 0.04, now - 0.04)
                 self.sent += 1
+                self.last_sent = now
             m = self.c.recv_match(blocking=True, timeout=0.01)
             if m is not None:
                 self.last[m.get_type()] = m
@@ -124,7 +125,7 @@ def test_qgc_virtual_joystick_flies_position_and_rc_loss_returns(tmp_path):
         assert z_hold < start[2] - 0.5 and abs(q.ned()[2] - z_hold) < 0.1
         # the joystick falls silent: COM_RC_LOSS_T (0.5 s) later, the failsafe and Return
         q.on = False
-        t_off = time.monotonic()
+        t_off = q.last_sent
         q.pump(5, lambda: q.mode() == RETURN, "Return on RC loss")
         def said(text: str) -> list[float]:
             return [t for t, s in q.texts if t > t_off and s.startswith(text)]
