@@ -6,8 +6,9 @@ Why a moving setpoint (a "carrot") rather than the sticks straight into the filt
 (autopilot/guidance/offboard.py) tracks a position with velocity and acceleration feed-forward
 and holds its own corrections to the planner's limits, so a carrot that moves as the sticks ask
 gives a C² reference that never jumps, and a carrot that stops gives PX4's "brake, then hold":
-the carrot's velocity slews to the stick's at MPC_ACC_HOR (MPC_ACC_VERT vertically), and where
-it stops is the position (altitude) held. PX4's semantics (FlightTaskManualPosition /
+the carrot's velocity goes to the stick's at up to MPC_ACC_HOR (MPC_ACC_VERT vertically; a √
+law near the end, so it does not overshoot), its acceleration turning at MPC_JERK_MAX and
+passed to the filter as feed-forward, and where it stops is the position (altitude) held. PX4's semantics (FlightTaskManualPosition /
 ManualAltitude, read, not copied):
 
 - Position: forward/right sticks → horizontal velocity up to MPC_VEL_MANUAL (within
