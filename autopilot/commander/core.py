@@ -35,6 +35,7 @@ from .failsafe_supervisor import (
     FailsafeTick,
 )
 from .ground import Ground, GroundPhases, GroundStep
+from .manual_input import ManualControl, ManualInput
 from .mission import FrameContext
 from .mode_base import Liftoff, Mode, ModeTick, Phase
 from .mode_registry import ModeSet
@@ -73,12 +74,14 @@ class CommanderCore:
         self.speeds = SpeedSettings()
         self.ground = GroundPhases(params)
         self.supervisor = FailsafeSupervisor(params)
+        self.manual = ManualControl(params)  # the stick input (manual_input.py)
         self.fs_host: FailsafeHost = _FailsafeHost(self)
         self.modes = ModeSet(_ModeHost(self), hover_thrust)
         self.mode = FlightMode.HOLD
         self.active: Mode = self.modes.get(FlightMode.HOLD)
         self._land = self.modes.land  # read every tick (the blind descent)
         self._offboard = self.modes.offboard  # read every tick (the offboard-loss row's clock)
+        self._position = self.modes.position  # read every tick (the RC-loss row: piloted)
 
     @property
     def airborne(self) -> bool:
@@ -290,6 +293,8 @@ class CommanderCore:
             if step == GroundStep.DISARM:
                 self.disarm(gr.disarm_reason)
                 return
+            if gr.state is Ground.IDLE and self.flies_sticks():
+                self.on_ground_armed()  # a stick mode lifts off on the throttle (as PX4)
             if step != GroundStep.LIFTOFF:
                 return
             self.event("Lift-off")
@@ -335,10 +340,18 @@ class CommanderCore:
 
     def fs_snapshot(self, t: float, m: SensorInput) -> FailsafeTick:
         gr = self.ground
+        mode = self.mode
+        sticks = mode is FlightMode.ALTITUDE or (mode is FlightMode.POSITION and self._position.piloted)
+        inp = self.manual.latest  # (ManualControl.last_t, inlined: every tick)
         return FailsafeTick(t, m, self._tick_fin, self.link_ok, gr.armed,
-                            gr.armed and gr.state is Ground.AIRBORNE, self.mode, self.home_state.pos,
+                            gr.armed and gr.state is Ground.AIRBORNE, mode, self.home_state.pos,
                             self.battery, self._saturated, self._land.blind is not None,
-                            self._offboard.setpoint_t)
+                            self._offboard.setpoint_t, inp.t if inp is not None else -math.inf, sticks)
+
+    def flies_sticks(self) -> bool:
+        """The active mode flies the sticks (the RC-loss row acts only then, as PX4)."""
+        mode = self.mode
+        return mode is FlightMode.ALTITUDE or (mode is FlightMode.POSITION and self._position.piloted)
 
     def failsafe_tick(self, t: float, m: SensorInput) -> None:
         """Hand the supervisor this tick's snapshot (it calls `apply_failsafe` for what is due)."""
@@ -471,6 +484,9 @@ class _ModeHost:
 
     def liftoff_z_for(self, alt_rel: float | None) -> float:
         return self.core.liftoff_z_for(alt_rel)
+
+    def sticks(self) -> ManualInput | None:
+        return self.core.manual.current(self.core.t)
 
 
 class _FailsafeHost:
