@@ -32,7 +32,7 @@ from typing import Any, Final
 
 from autopilot.commander.types import Event, Setpoint
 from autopilot.control.airframe import AirframeModel
-from autopilot.control.chain import control_tick
+from autopilot.control.chain import attitude_tick, control_tick
 from autopilot.control.mixer import Mixer
 from autopilot.control.types import ActuatorCommand, Wrench
 from autopilot.estimation.reset_blend import ResetBlender
@@ -294,7 +294,9 @@ class AutopilotCore:
         if sp.motors_on:
             ol = sp.open_loop
             if ol is None:
-                mix = control_tick(ctl, mixer, t, m, sp.reference)
+                att = sp.attitude
+                mix = (control_tick(ctl, mixer, t, m, sp.reference) if att is None
+                       else attitude_tick(ctl, mixer, t, m, att))
                 if mix is None:  # the controller cannot run on this input: hold
                     w1, w2, dcx, dcy = self._held
                 else:

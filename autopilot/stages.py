@@ -7,6 +7,7 @@ estimator in front of the commander) without the loop or the other stages readin
     sensors ─► estimator ─► measurement (the state sample flown on: truth or the EKF's estimate)
     measurement ─► commander (modes, guidance) ─► Setpoint
     Setpoint.reference ─► controller.update ─► Wrench wanted
+      (or Setpoint.attitude ─► controller.update_attitude: the inner loop alone)
     Wrench ─► mixer.allocate ─► MixResult (actuator set-points, achieved wrench, limit flags)
     MixResult ─► controller.commit (the observers integrate what was achieved)
     MixResult ─► spool-up, normalization ─► actuator channels
@@ -21,7 +22,13 @@ from typing import Any, Protocol
 
 from autopilot.commander.types import Setpoint
 from autopilot.control.mixer import MixerSettings, MixResult
-from autopilot.control.types import ActuatorCommand, ControllerInternals, Reference, Wrench
+from autopilot.control.types import (
+    ActuatorCommand,
+    AttitudeTarget,
+    ControllerInternals,
+    Reference,
+    Wrench,
+)
 from autopilot.sensors import SensorInput
 
 
@@ -72,6 +79,16 @@ class ControllerStage(Protocol):
 
     def update(self, t: float, measurement: SensorInput, reference: Reference) -> Wrench | None:
         """The wrench wanted at time t, or None to hold the last command (non-finite input)."""
+        ...
+
+    def update_attitude(self, t: float, measurement: SensorInput,
+                        target: AttitudeTarget) -> Wrench | None:
+        """The wrench that flies an attitude target with the inner loop (None: hold)."""
+        ...
+
+    @property
+    def attitude_capable(self) -> bool:
+        """Whether `update_attitude` flies (a controller with an inner attitude loop)."""
         ...
 
     def commit(self, mix: MixResult) -> None:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.control.types import Reference
+from autopilot.control.types import AttitudeTarget, Reference
 from autopilot.guidance.orbit import OrbitPos, OrbitYaw
 
 from .modes import FlightMode, LandedState
@@ -104,6 +104,10 @@ class Setpoint:
     - `open_loop`: None normally. During a blind descent (measurement lost) it is
       (Tz [N], αφ, αθ, αψ [rad/s²]): the loop bypasses the controller and mixes Tz with
       Γa = J α (nominal J), because the controller cannot run without a measurement.
+    - `attitude`: None normally. An `AttitudeTarget` when the mode flies the inner loop itself
+      (Offboard on SET_ATTITUDE_TARGET; a Stabilized mode): the loop hands it to
+      `controller.update_attitude` instead of the reference, which then only follows the
+      measurement (so a switch back to a position mode starts from where the vehicle is).
     - `landed`: the land detector's verdict, the vehicle rests on the ground (disarmed, idle or
       spooling down after a touchdown); the loop hands it to the estimator (its ground
       constraints, docs/estimation.md "On the ground").
@@ -113,13 +117,13 @@ class Setpoint:
     # built every tick: a plain class with its own __init__, not a dataclass (the compiled
     # build would call the __init__ that `dataclasses` generates, interpreted: docs/benchmarks.md)
     __slots__ = ("reference", "armed", "motors_on", "spool", "reset_controller", "mode", "events",
-                 "reached", "open_loop", "landed")
+                 "reached", "open_loop", "landed", "attitude")
 
     def __init__(self, reference: Reference, armed: bool, motors_on: bool, spool: float,
                  reset_controller: bool, mode: FlightMode | str = "",
                  events: list[Event] | None = None, reached: list[int] | None = None,
                  open_loop: tuple[float, float, float, float] | None = None,
-                 landed: bool = False) -> None:
+                 landed: bool = False, attitude: AttitudeTarget | None = None) -> None:
         self.reference = reference
         self.armed = armed
         self.motors_on = motors_on
@@ -130,6 +134,7 @@ class Setpoint:
         self.reached: list[int] = [] if reached is None else reached
         self.open_loop = open_loop
         self.landed = landed
+        self.attitude = attitude
 
     def __repr__(self) -> str:
         return (f"Setpoint(reference={self.reference!r}, armed={self.armed}, motors_on={self.motors_on}, "

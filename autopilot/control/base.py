@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 from .airframe import AirframeModel
 from .gains import GainField, GainValue, load_gains, parse_gains, scalar
 from .mixer import MixerSettings, MixResult, flags_from_mask
-from .types import ZERO3, ControllerInternals, Measurement, Reference, Vec3, Wrench
+from .types import ZERO3, AttitudeTarget, ControllerInternals, Measurement, Reference, Vec3, Wrench
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +52,8 @@ class Controller(ABC):
 
     name: ClassVar[str] = "base"
     schema: ClassVar[tuple[GainField, ...]] = COMMON_GAINS
+    #: flies an `AttitudeTarget` (`update_attitude`): its structure has an inner attitude loop
+    attitude_capable: ClassVar[bool] = False
 
     def __init__(self, airframe: AirframeModel,
                  gains: str | Path | Mapping[str, Any] | None = None) -> None:
@@ -68,6 +70,8 @@ class Controller(ABC):
         self._last_in: tuple[Vec3, Vec3, Vec3, Vec3, Reference] = (
             ZERO3, ZERO3, ZERO3, ZERO3, Reference())
         self._have_last_in = False
+        self._last_att: AttitudeTarget | None = None  # the last tick's attitude target, if any
+        self._att_on = False  # the last tick flew an attitude target (not a reference)
         self._holding = False
         self._reset_done = False
         # `internals.saturation` was last filled from this mask (skip rewriting equal flags)
@@ -132,7 +136,9 @@ class Controller(ABC):
         if not self._have_last_in:
             return None
         pos, vel, eta, rates, ref = self._last_in
-        u = self._control(0.0, pos, vel, eta, rates, ref)
+        att = self._last_att
+        u = (self._control(0.0, pos, vel, eta, rates, ref) if att is None
+             else self._control_attitude(0.0, pos, vel, eta, rates, att))
         return u if math.isfinite(u[0] + u[1] + u[2] + u[3]) else None
 
     # ----------------------------------------------------------------------------- ticks
@@ -147,6 +153,8 @@ class Controller(ABC):
         self._bump_on = False
         self._holding = False
         self._have_last_in = False
+        self._att_on = False
+        self._last_att = None
         self.internals = ControllerInternals()
         self._reset(t, m.pos, m.vel, m.euler, m.rates)
         self._reset_done = True
@@ -174,6 +182,44 @@ class Controller(ABC):
             return None
         if not self._reset_done:
             self.reset(t, m)
+        dt = self._tick_dt(t)
+        self._att_on = False
+        self._last_att = None
+        u0, u1, u2, u3 = self._control(dt, pos, vel, eta, rates, r)
+        return self._finish(t, dt, u0, u1, u2, u3, pos, vel, eta, rates, r)
+
+    def update_attitude(self, t: float, measurement: Any, target: AttitudeTarget) -> Wrench | None:
+        """One tick on an attitude target (the inner loop only; `AttitudeTarget`): the wrench
+        wanted, or None to hold (non-finite input, or a controller without an attitude path)."""
+        m = measurement
+        pos: Vec3
+        vel: Vec3
+        eta: Vec3
+        rates: Vec3
+        if isinstance(m, Measurement):
+            pos, vel, eta, rates = m.pos, m.vel, m.euler, m.rates
+        else:
+            pos, vel, eta, rates = m.pos, m.vel, m.euler, m.rates
+        e, w = target.euler, target.rates
+        chk = (t + pos[0] + pos[1] + pos[2] + vel[0] + vel[1] + vel[2] + eta[0] + eta[1]
+               + eta[2] + rates[0] + rates[1] + rates[2] + e[0] + e[1] + e[2] + w[0] + w[1]
+               + w[2] + target.thrust)
+        if chk - chk != 0.0:
+            self._hold(t, "non-finite measurement or attitude target")
+            return None
+        if not self.attitude_capable:
+            self._hold(t, "no attitude path in this controller")
+            return None
+        if not self._reset_done:
+            self.reset(t, m)
+        dt = self._tick_dt(t)
+        u0, u1, u2, u3 = self._control_attitude(dt, pos, vel, eta, rates, target)
+        self._att_on = True
+        self._last_att = target
+        return self._finish(t, dt, u0, u1, u2, u3, pos, vel, eta, rates, self._last_in[4])
+
+    def _tick_dt(self, t: float) -> float:
+        """dt of this tick (dt_nominal after a reset, clipped to [0, dt_max]); the clock moves on."""
         if not self._ticked:
             dt = self._dt_nominal
         else:
@@ -184,7 +230,11 @@ class Controller(ABC):
                 dt = self._dt_max
         self._t_last = t
         self._ticked = True
-        u0, u1, u2, u3 = self._control(dt, pos, vel, eta, rates, r)
+        return dt
+
+    def _finish(self, t: float, dt: float, u0: float, u1: float, u2: float, u3: float,
+                pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3, r: Reference) -> Wrench | None:
+        """The bumpless offset, the finite check of the command, the internals."""
         if self._bump_on:
             b = self._bump
             u0 += b[0]
@@ -249,6 +299,11 @@ class Controller(ABC):
     def _control(self, dt: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3,
                  ref: Reference) -> tuple[float, float, float, float]:
         """(Tz, τφ, τθ, τψ) requested; must not change persistent state (scratch only)."""
+
+    def _control_attitude(self, dt: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3,
+                          target: AttitudeTarget) -> tuple[float, float, float, float]:
+        """(Tz, τφ, τθ, τψ) for an attitude target (controllers with `attitude_capable`)."""
+        raise NotImplementedError(f"{self.name}: no attitude path")
 
     @abstractmethod
     def _commit(self, dt: float, tz_a: float, tx_a: float, ty_a: float, tp_a: float,

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from .base import Controller
 from .mixer import Mixer, MixResult
-from .types import Reference
+from .types import AttitudeTarget, Reference
 
 if TYPE_CHECKING:  # the stage interfaces; the control core does not import them at run time
     from autopilot.stages import ControllerStage, MixerStage
@@ -39,6 +39,25 @@ def _native_tick(controller: Controller, mixer: Mixer, t: float, measurement: An
                  reference: Reference) -> MixResult | None:
     """`control_tick` on the concrete classes: the same three calls."""
     wrench = controller.update(t, measurement, reference)
+    if wrench is None:
+        return None
+    mix = mixer.allocate(wrench)
+    controller.commit(mix)
+    return mix
+
+
+def attitude_tick(controller: ControllerStage, mixer: MixerStage, t: float, measurement: Any,
+                  target: AttitudeTarget) -> MixResult | None:
+    """`control_tick` on an attitude target (the controller's inner loop only,
+    `Controller.update_attitude`): the same three steps, None when the controller holds."""
+    if isinstance(controller, Controller) and isinstance(mixer, Mixer):
+        wrench = controller.update_attitude(t, measurement, target)
+        if wrench is None:
+            return None
+        mix = mixer.allocate(wrench)
+        controller.commit(mix)
+        return mix
+    wrench = controller.update_attitude(t, measurement, target)
     if wrench is None:
         return None
     mix = mixer.allocate(wrench)

@@ -7,6 +7,7 @@ because the control tick is a hot path (small numpy arrays cost more than the ma
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 Vec3 = tuple[float, float, float]
@@ -123,3 +124,59 @@ class ControllerInternals:
     torque_achieved: Vec3 = ZERO3  # Γa after saturation [N·m]
     saturation: SaturationFlags = field(default_factory=SaturationFlags)
     held_last_command: bool = False  # True when non-finite input made it hold the last command
+
+
+class AttitudeTarget:
+    """An inner-loop target: the attitude ηd and/or the body rates Ω_d, with the collective Tz.
+
+    What a mode hands the controller instead of a position `Reference` when it flies the
+    attitude loop itself (docs/controller.md, "The attitude path"): Offboard builds one per
+    SET_ATTITUDE_TARGET, a Stabilized mode would build one from the sticks. The controller skips
+    the translational loop (steps 1–2, eq. (34)) and flies its inner (attitude) backstepping loop
+    with the rotational observer ϑ2 on it:
+
+    - `use_attitude`: ηd = `euler` (φd, θd, ψd) [rad], smoothed by the command filter (ηd, η̇d,
+      η̈d); `rates` are not used (PX4's attitude setpoint takes no roll/pitch rates).
+    - `use_rates` alone: ηd is integrated from w_d = Ψ^{-1}(η) Ω_d, with η̇d = w_d (acro).
+    - `thrust`: Tz [N] along body z, flown as given (the mixer saturates it).
+
+    A plain class for the reason `Reference` is one (read every tick). Build it with `make`,
+    which checks it; `__init__` does not (the compiled path builds none per tick, but tests and
+    modes may).
+    """
+
+    __slots__ = ("euler", "rates", "thrust", "use_attitude", "use_rates")
+
+    def __init__(self, euler: Vec3 = ZERO3, rates: Vec3 = ZERO3, thrust: float = 0.0,
+                 use_attitude: bool = True, use_rates: bool = False) -> None:
+        self.euler = euler  # ηd = (φd, θd, ψd) [rad], ZYX, NWU/FLU
+        self.rates = rates  # Ω_d = (p, q, r) [rad/s], body FLU
+        self.thrust = thrust  # Tz [N]
+        self.use_attitude = use_attitude
+        self.use_rates = use_rates
+
+    @staticmethod
+    def make(euler: Vec3 | None = None, rates: Vec3 | None = None,
+             thrust: float = 0.0) -> AttitudeTarget:
+        """A checked target: the attitude, the rates or both (None: not given), Tz ≥ 0 [N]; all
+        finite, else ValueError (the caller refuses the setpoint and keeps flying)."""
+        if euler is None and rates is None:
+            raise ValueError("attitude target gives neither an attitude nor body rates")
+        for name, v in (("attitude", euler), ("body rates", rates)):
+            if v is not None and (len(v) != 3 or not all(math.isfinite(c) for c in v)):
+                raise ValueError(f"{name} {v!r} must be 3 finite numbers")
+        if not (math.isfinite(thrust) and thrust >= 0.0):
+            raise ValueError(f"thrust {thrust!r} must be finite and ≥ 0 N")
+        e = (float(euler[0]), float(euler[1]), float(euler[2])) if euler is not None else ZERO3
+        r = (float(rates[0]), float(rates[1]), float(rates[2])) if rates is not None else ZERO3
+        return AttitudeTarget(e, r, float(thrust), euler is not None, euler is None)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, AttitudeTarget) and (
+            self.euler, self.rates, self.thrust, self.use_attitude, self.use_rates) == (
+            other.euler, other.rates, other.thrust, other.use_attitude, other.use_rates)
+
+    def __repr__(self) -> str:
+        return (f"AttitudeTarget(euler={self.euler!r}, rates={self.rates!r}, "
+                f"thrust={self.thrust!r}, use_attitude={self.use_attitude!r}, "
+                f"use_rates={self.use_rates!r})")
