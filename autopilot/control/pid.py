@@ -23,7 +23,7 @@ from .attitude_map import thrust_and_attitude
 from .base import COMMON_GAINS, Controller
 from .gains import GainField, GainValue
 from .mixer import SAT_PITCH, SAT_ROLL, SAT_THRUST_LOWER, SAT_THRUST_UPPER, SAT_YAW
-from .types import Reference, Vec3
+from .types import AttitudeTarget, Reference, Vec3
 
 PID_GAINS: tuple[GainField, ...] = COMMON_GAINS + (
     GainField("pos_p", 3, 0.0, 1e3, "position P [1/s]"),
@@ -86,6 +86,7 @@ class PidController(Controller):
 
     name: ClassVar[str] = "pid"
     schema: ClassVar[tuple[GainField, ...]] = PID_GAINS
+    attitude_capable: ClassVar[bool] = True  # the attitude → rate loops (`_control_attitude`)
 
     def _apply_gains(self, new: Mapping[str, GainValue],
                      old: Mapping[str, GainValue] | None) -> None:
@@ -157,6 +158,19 @@ class PidController(Controller):
         osp0 = wsp0 - sth * wsp2
         osp1 = cphi * wsp1 + sphi * cth * wsp2
         osp2 = -sphi * wsp1 + cphi * cth * wsp2
+        tphi, ttheta, tpsi = self._rate_loop(osp0, osp1, osp2, rates, kf, dt, have)
+        self._ev, self._dv_new = (ex, ey, ez), (dx, dy, dz)
+        self._limited = limited
+        self._etad = (phid, thd, ref.yaw)
+        self._rates = rates
+        self._mu = (ax, ay, az)
+        self._d1 = (pos[0] - rp[0], pos[1] - rp[1], pos[2] - rp[2])
+        return tz, tphi, ttheta, tpsi
+
+    def _rate_loop(self, osp0: float, osp1: float, osp2: float, rates: Vec3, kf: float,
+                   dt: float, have: bool) -> tuple[float, float, float]:
+        """α = rate PID of Ω_sp − Ω_b, then Γa = J α + Ω × JΩ (both paths share it)."""
+        a = self.airframe
         kr, krd = self._rate_p, self._rate_d
         ir, dom, omp = self._ir, self._dom, self._om_prev
         p, q, r = rates
@@ -164,18 +178,45 @@ class PidController(Controller):
         ery, dpy, al1 = _rate_axis(osp1, q, kr[1], ir[1], krd[1], dom[1], omp[1], kf, dt, have)
         erz, dpz, al2 = _rate_axis(osp2, r, kr[2], ir[2], krd[2], dom[2], omp[2], kf, dt, have)
         jx, jy, jz = a.J
-        # Γa = J α + Ω × JΩ
-        tphi = jx * al0 + (jz - jy) * q * r
-        ttheta = jy * al1 + (jx - jz) * r * p
-        tpsi = jz * al2 + (jy - jx) * p * q
-        self._ev, self._dv_new = (ex, ey, ez), (dx, dy, dz)
         self._er, self._dom_new = (erx, ery, erz), (dpx, dpy, dpz)
-        self._limited = limited
-        self._etad = (phid, thd, ref.yaw)
+        # Γa = J α + Ω × JΩ
+        return (jx * al0 + (jz - jy) * q * r, jy * al1 + (jx - jz) * r * p,
+                jz * al2 + (jy - jx) * p * q)
+
+    def _control_attitude(self, dt: float, pos: Vec3, vel: Vec3, eta: Vec3, rates: Vec3,
+                          target: AttitudeTarget) -> tuple[float, float, float, float]:
+        """The attitude and rate loops alone: ηd from the target (w_sp = Kp,att (ηd − η)) or,
+        body rates alone, Ω_sp = Ω_d; Tz as given. The velocity loop's states stay as they were
+        (its integrators frozen), so a return to the position path continues from them."""
+        kf = dt / (self._tau_d + dt) if dt > 0.0 else 0.0
+        have = self._have_prev and dt > 0.0
+        phi, th, psi = eta
+        if target.use_attitude:
+            phid, thd, psid = target.euler
+            tilt = self._tilt_max
+            if tilt > 0.0:
+                phid = max(-tilt, min(tilt, phid))
+                thd = max(-tilt, min(tilt, thd))
+            ka = self._att_p
+            wsp0 = ka[0] * (phid - phi)
+            wsp1 = ka[1] * (thd - th)
+            wsp2 = ka[2] * ((psid - psi + math.pi) % (2.0 * math.pi) - math.pi)
+            sphi, cphi = math.sin(phi), math.cos(phi)
+            sth, cth = math.sin(th), math.cos(th)
+            osp0 = wsp0 - sth * wsp2  # Ω_sp = Ψ(η) w_sp
+            osp1 = cphi * wsp1 + sphi * cth * wsp2
+            osp2 = -sphi * wsp1 + cphi * cth * wsp2
+        else:
+            phid, thd, psid = eta
+            osp0, osp1, osp2 = target.rates
+        tphi, ttheta, tpsi = self._rate_loop(osp0, osp1, osp2, rates, kf, dt, have)
+        self._ev, self._dv_new = self._ev_prev, self._dv  # the velocity loop as it was
+        self._limited = True  # (freezes its integrators in _commit)
+        self._etad = (phid, thd, psid)
         self._rates = rates
-        self._mu = (ax, ay, az)
-        self._d1 = (pos[0] - rp[0], pos[1] - rp[1], pos[2] - rp[2])
-        return tz, tphi, ttheta, tpsi
+        self._mu = _ZERO3
+        self._d1 = _ZERO3
+        return target.thrust, tphi, ttheta, tpsi
 
     def _commit(self, dt: float, tz_a: float, tx_a: float, ty_a: float, tp_a: float,
                 mask: int) -> None:

@@ -42,7 +42,7 @@ def _fly(name: str, targets, hover_s: float = 1.0, scenario: dict | None = None)
     return out, ctl
 
 
-@pytest.mark.parametrize("name", ["ftdo", "none", "eso", "adaptive"])
+@pytest.mark.parametrize("name", ["ftdo", "none", "eso", "adaptive", "pid"])
 def test_attitude_target_is_tracked(name):
     af = _airframe()
     hover = af.mass * af.g
@@ -73,11 +73,12 @@ def test_ftdo_rejects_a_moment_on_the_inner_loop():
     assert errs["ftdo"] < 0.01 and errs["none"] > 2.0 * errs["ftdo"], errs
 
 
-def test_body_rates_alone_are_integrated():
+@pytest.mark.parametrize("name", ["ftdo", "pid"])
+def test_body_rates_alone_are_integrated(name):
     af = _airframe()
     r = 0.5  # [rad/s] yaw rate, level
     tgt = AttitudeTarget.make(rates=(0.0, 0.0, r), thrust=af.mass * af.g)
-    out, _ = _fly("ftdo", lambda t: tgt)
+    out, _ = _fly(name, lambda t: tgt)
     # the yaw axis is the slow one (K3, K4 z): on the integrated ψd = r t after ~3 s
     late = [(t, e, w) for (t, e, w, _) in out if 3.5 <= t <= 4.0]
     assert max(abs(w[2] - r) for _, _, w in late) < 0.02
@@ -85,23 +86,13 @@ def test_body_rates_alone_are_integrated():
     assert max(abs(e[0]) + abs(e[1]) for _, e, _ in late) < 0.01
 
 
-def test_entering_the_attitude_path_is_continuous():
+@pytest.mark.parametrize("name", ["ftdo", "pid"])
+def test_entering_the_attitude_path_is_continuous(name):
     """A target equal to the hover just flown: nothing moves (no jump of ηd at the switch)."""
     af = _airframe()
     tgt = AttitudeTarget.make(euler=(0.0, 0.0, 0.0), thrust=af.mass * af.g)
-    out, _ = _fly("ftdo", lambda t: tgt)
+    out, _ = _fly(name, lambda t: tgt)
     assert max(abs(e[0]) + abs(e[1]) + abs(e[2]) for (t, e, _, _) in out if t >= 0.0) < 2e-3
-
-
-def test_pid_has_no_attitude_path_yet_and_holds():
-    af = _airframe()
-    ctl = make_controller("pid", af)
-    assert not ctl.attitude_capable
-    sim = Simulator({"seed": 1, "initial": {"pos": [0.0, 0.0, 5.0]}})
-    m = sim.measurement
-    ctl.reset(m.t, m)
-    assert ctl.update_attitude(m.t, m, AttitudeTarget.make(euler=(0, 0, 0), thrust=4.0)) is None
-    assert ctl.internals.held_last_command
 
 
 @pytest.mark.parametrize("kw", [dict(), dict(euler=(math.nan, 0, 0)), dict(rates=(0, math.inf, 0)),
