@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import math
 
+from autopilot.control.registry import CONTROLLER_NAMES, attitude_capable
 from autopilot.geo import GeoOrigin
 from autopilot.guidance import OffboardTarget
 from autopilot.params import ParamRegistry
@@ -36,6 +37,16 @@ from .modes import FlightMode, LandedState
 from .types import CommanderStatus, CommandResult, Event, OrbitState, Setpoint
 
 log = logging.getLogger(__name__)
+
+
+def no_attitude_path(params: ParamRegistry) -> str | None:
+    """Why the controller flying now (CTL_TYPE) cannot fly an attitude target, or None (also
+    None without CTL_TYPE: a commander without the controller's parameters, in tests)."""
+    if "CTL_TYPE" not in params:
+        return None
+    i = int(params.get("CTL_TYPE"))
+    name = CONTROLLER_NAMES[i] if 0 <= i < len(CONTROLLER_NAMES) else str(i)
+    return None if attitude_capable(name) else f"the controller {name!r} has no attitude path"
 
 
 class Commander:
@@ -318,10 +329,19 @@ class Commander:
         c.modes.offboard.accept(t, target, c.mode == FlightMode.OFFBOARD)
         return CommandResult.ok()
 
+    def offboard_attitude_setpoint(self, t: float, euler: Vec3 | None = None, rates: Vec3 | None = None,
+                                   thrust: float | None = None) -> CommandResult:
+        """SET_ATTITUDE_TARGET's setpoint, for the inner loop (`OffboardMode.accept_attitude`)."""
+        c = self._core
+        why = no_attitude_path(self.params) or c.modes.offboard.accept_attitude(t, euler, rates, thrust, c.mode == FlightMode.OFFBOARD)
+        return CommandResult.ok() if why is None else CommandResult.denied(f"offboard attitude refused: {why}")
+
     def _start_offboard(self) -> CommandResult:
         c = self._core
         if not c.modes.offboard.fresh(c.t):
             return CommandResult.rejected("Offboard rejected: no recent setpoints (stream first)")
+        if c.modes.offboard.att_setpoint is not None and (why := no_attitude_path(self.params)):
+            return CommandResult.denied(f"Offboard denied: {why}")
         c.modes.mission.set_paused(False)
         c.enter(FlightMode.OFFBOARD)
         c.on_ground_armed()

@@ -20,7 +20,7 @@ import math
 from enum import Enum, IntEnum
 from typing import Protocol
 
-from autopilot.control.types import Reference
+from autopilot.control.types import AttitudeTarget, Reference
 from autopilot.guidance import Limits, Trajectory, plan_descent, plan_goto, plan_hold
 from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
@@ -117,6 +117,10 @@ class Mode:
         self.acc_rad = 0.0
         self.phase_until = math.inf
         self.handover: FlightMode | None = None  # the mode to switch to, asked by `update`
+        # a mode that flies the controller's inner loop itself (Offboard on attitude setpoints,
+        # a Stabilized mode) sets this; the commander hands it to the loop while airborne
+        # (`Setpoint.attitude`), and its reference then only follows the measurement
+        self.attitude: AttitudeTarget | None = None
 
     # ---- the life of a mode -----------------------------------------------------------------
     def activate(self, t: float, from_ref: Reference) -> None:

@@ -26,7 +26,7 @@ class ModeSet:
         self.rtl = ReturnMode(host)
         self.orbit = OrbitMode(host)
         self.mission = MissionMode(host)
-        self.offboard = OffboardMode(host)
+        self.offboard = OffboardMode(host, hover_thrust)
         self._by_id: dict[FlightMode, Mode] = {
             m.mode_id: m for m in (self.hold, self.position, self.takeoff, self.land, self.rtl, self.orbit,
                                    self.mission, self.offboard)

@@ -32,3 +32,9 @@ def make_controller(name: str, airframe: AirframeModel,
     except KeyError:
         raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}") from None
     return cls(airframe, gains)
+
+
+def attitude_capable(name: str) -> bool:
+    """Whether controller `name` flies an `AttitudeTarget` (has an inner attitude loop)."""
+    cls = _CLASSES.get(name)
+    return cls is not None and cls.attitude_capable
