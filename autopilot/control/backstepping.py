@@ -44,6 +44,8 @@ _SAT_TILT_YAW: Final = SAT_ROLL | SAT_PITCH | SAT_YAW
 #: saturated axis does not wind the attitude error up; θd within ±_RATE_PITCH_MAX (det Ψ = cθ)
 _RATE_LEASH: Final = 0.35
 _RATE_PITCH_MAX: Final = 1.2
+#: |φd|, |θd| of an attitude target are held within this [rad] (69°: θ away from det Ψ = 0)
+_ATT_TILT_LIMIT: Final = 1.2
 
 BACKSTEPPING_GAINS: tuple[GainField, ...] = COMMON_GAINS + (
     GainField("K1", 3, 0.0, 1e3, "position error gain K1", lo_open=True),
@@ -195,7 +197,7 @@ class BacksteppingController(Controller):
                           target: AttitudeTarget) -> tuple[float, float, float, float]:
         """The attitude path: steps 1–2 skipped (Tz given), ηd from the target, then `_inner`.
 
-        Attitude: raw (φd, θd) held to ±tilt_max, through the command filter as eq. (34)'s
+        Attitude: raw (φd, θd) held to ±_ATT_TILT_LIMIT, through the command filter as eq. (34)'s
         are; ψd through `yaw_filter` (unwrapped next to its state), so η̇d, η̈d exist. Body
         rates alone (acro): ηd integrated from w_d = Ψ^{-1}(η) Ω_d, η̇d = w_d, η̈d = 0 (the
         integration and the leash in `_commit`). ϑ1 keeps estimating (with δ2 = 0), so a
@@ -214,10 +216,12 @@ class BacksteppingController(Controller):
         limited = False
         if target.use_attitude:
             phr, thr, psr = target.euler
-            tilt = self._tilt_max
-            if tilt > 0.0 and (abs(phr) > tilt or abs(thr) > tilt):
-                phr = max(-tilt, min(tilt, phr))
-                thr = max(-tilt, min(tilt, thr))
+            # not tilt_max: that is the position loop's guard (PX4's MPC_TILT_MAX applies in its
+            # position modes only); a mode that wants a tilt limit applies its own
+            lim = _ATT_TILT_LIMIT
+            if abs(phr) > lim or abs(thr) > lim:
+                phr = max(-lim, min(lim, phr))
+                thr = max(-lim, min(lim, thr))
                 limited = True
             psr = yf.a0 + (psr - yf.a0 + _PI) % _TWO_PI - _PI  # unwrapped next to ψd
             phid, thd, dphid, dthd, ddphid, ddthd = filt.evaluate(phr, thr)

@@ -77,6 +77,7 @@ def _rate_axis(osp: float, rate: float, kr: float, ki_term: float, krd: float, d
 
 
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
+_ATT_TILT_LIMIT = 1.2  # [rad] |φd|, |θd| of an attitude target (backstepping.py's)
 
 
 class PidController(Controller):
@@ -193,10 +194,9 @@ class PidController(Controller):
         phi, th, psi = eta
         if target.use_attitude:
             phid, thd, psid = target.euler
-            tilt = self._tilt_max
-            if tilt > 0.0:
-                phid = max(-tilt, min(tilt, phid))
-                thd = max(-tilt, min(tilt, thd))
+            lim = _ATT_TILT_LIMIT  # as the backstepping's attitude path (not the position loop's tilt_max)
+            phid = max(-lim, min(lim, phid))
+            thd = max(-lim, min(lim, thd))
             ka = self._att_p
             wsp0 = ka[0] * (phid - phi)
             wsp1 = ka[1] * (thd - th)

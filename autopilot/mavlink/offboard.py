@@ -1,4 +1,5 @@
-"""Offboard setpoints: SET_POSITION_TARGET_LOCAL_NED and SET_POSITION_TARGET_GLOBAL_INT.
+"""Offboard setpoints: SET_POSITION_TARGET_LOCAL_NED, SET_POSITION_TARGET_GLOBAL_INT and
+SET_ATTITUDE_TARGET.
 
 Why type_mask matters: MAVSDK and other offboard clients name only the quantities they set
 (position, velocity, acceleration, yaw, yaw rate); the rest is "ignore". Each given group is
@@ -12,6 +13,15 @@ and BODY_FRD (vectors rotated by the current yaw; positions relative to the vehi
 offset/FRD frames). Global: GLOBAL_INT (AMSL), GLOBAL_RELATIVE_ALT_INT (above home). Anything
 else, a force setpoint, or a field that is ±inf (or NaN in only part of a vector) is refused and
 counted, with a STATUSTEXT at most every 5 s.
+
+SET_ATTITUDE_TARGET (docs/mavlink.md#attitude-setpoints) as PX4's receiver reads it: the
+attitude quaternion (NED/FRD → NWU/FLU) unless ATTITUDE_IGNORE; else the body rates when roll
+and pitch rates are both given (an ignored yaw rate is 0); the thrust, normalized 0..1, is
+Tz = thrust · T_max with T_max = (κα + κβ) Ω_max² (VFR_HUD's 100 %), unless THROTTLE_IGNORE
+(then the last thrust given is kept). A non-finite or non-unit quaternion (‖q‖ off 1 by more
+than ATT_Q_NORM_TOL), non-finite rates, a thrust outside [0, 1], THRUST_BODY_SET (no 3D thrust
+on a coaxial vehicle) or a message that sets neither attitude nor rates is refused and counted,
+with the same rate-limited STATUSTEXT; the vehicle keeps flying the last accepted setpoint.
 
 A stream of moving points (position + velocity, optionally acceleration) the airframe cannot fly
 as sent is slowed along its path (`autopilot.guidance.stream_timing`): its clock runs slower
@@ -33,7 +43,7 @@ from autopilot.guidance.stream_timing import (
     StreamSample,
     airframe_accelerations,
 )
-from simlink.frames import vec_flip, wrap_pi
+from simlink.frames import quat_flip, quat_to_euler, vec_flip, wrap_pi
 
 from .links import Link, Peer
 from .statustext import StatusTextService
@@ -73,6 +83,20 @@ LOCAL_FRAMES = {
 }
 GLOBAL_FRAMES = {M.MAV_FRAME_GLOBAL_INT: False, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: True}
 
+
+ATT_ROLL_RATE_IGNORE = M.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+ATT_PITCH_RATE_IGNORE = M.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+ATT_YAW_RATE_IGNORE = M.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+ATT_THRUST_BODY_SET = 32  # ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET (MAVLink common; older pymavlink lack it)
+ATT_THROTTLE_IGNORE = M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
+ATT_ATTITUDE_IGNORE = M.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE
+ATT_KNOWN_BITS = (ATT_ROLL_RATE_IGNORE | ATT_PITCH_RATE_IGNORE | ATT_YAW_RATE_IGNORE
+                  | ATT_THRUST_BODY_SET | ATT_THROTTLE_IGNORE | ATT_ATTITUDE_IGNORE)
+#: |‖q‖ − 1| accepted (then q is normalized): a float32 quaternion from Euler angles is well
+#: within it; a quaternion further off is a sender's bug, not an attitude
+ATT_Q_NORM_TOL = 1e-2
+#: largest body rate accepted [rad/s] (PX4's MC_*RATE_MAX reach 1800 °/s; more is not a command)
+ATT_RATE_MAX = math.radians(1800.0)
 
 LIMIT_SAY_PERIOD_S = 5.0  # [s] at most one "stream slowed" STATUSTEXT this often
 
@@ -137,6 +161,7 @@ class OffboardService:
         self.handlers = {
             "SET_POSITION_TARGET_LOCAL_NED": self._on_local,
             "SET_POSITION_TARGET_GLOBAL_INT": self._on_global,
+            "SET_ATTITUDE_TARGET": self._on_attitude,
         }
 
     def _on_param(self, *_args) -> None:
@@ -210,6 +235,50 @@ class OffboardService:
             self._refuse(str(e))
             return
         self._send(pos_nwu, vel, acc, yaw, rate)
+
+    def _on_attitude(self, link: Link, peer: Peer, m) -> None:
+        try:
+            euler, rates, thrust = self._attitude_fields(m)
+        except _Refused as e:
+            self._refuse(str(e))
+            return
+        t = self.tm.snapshot.t
+        r = self.commander.offboard_attitude_setpoint(t, euler=euler, rates=rates, thrust=thrust)
+        if not r.accepted:
+            self._refuse(r.reason)
+            return
+        self.accepted += 1
+
+    def _attitude_fields(self, m) -> tuple[Vec3 | None, Vec3 | None, float | None]:
+        """(ηd NWU/FLU, Ω_d FLU, Tz [N]) of a SET_ATTITUDE_TARGET, None = not given (module doc)."""
+        mask = m.type_mask
+        if mask & ~ATT_KNOWN_BITS:
+            raise _Refused(f"attitude type_mask 0x{mask:x} has bits we do not implement")
+        if mask & ATT_THRUST_BODY_SET:
+            raise _Refused("3D body thrust (THRUST_BODY_SET) not supported: collective only")
+        euler = rates = None
+        if not mask & ATT_ATTITUDE_IGNORE:
+            q = tuple(float(c) for c in m.q)
+            n = math.sqrt(sum(c * c for c in q))
+            if not math.isfinite(n) or abs(n - 1.0) > ATT_Q_NORM_TOL:
+                raise _Refused(f"attitude quaternion {q} is not a unit quaternion")
+            w, x, y, z = quat_flip((q[0] / n, q[1] / n, q[2] / n, q[3] / n))  # NED/FRD → NWU/FLU
+            euler = quat_to_euler(w, x, y, z)
+        elif not mask & (ATT_ROLL_RATE_IGNORE | ATT_PITCH_RATE_IGNORE):
+            yaw_rate = 0.0 if mask & ATT_YAW_RATE_IGNORE else m.body_yaw_rate
+            frd = (m.body_roll_rate, m.body_pitch_rate, yaw_rate)
+            if not all(math.isfinite(c) and abs(c) <= ATT_RATE_MAX for c in frd):
+                raise _Refused(f"body rates {frd} not finite or beyond {ATT_RATE_MAX:.1f} rad/s")
+            rates = vec_flip(frd)  # FRD → FLU
+        else:
+            raise _Refused("attitude setpoint sets neither the attitude nor roll and pitch rates")
+        thrust = None
+        if not mask & ATT_THROTTLE_IGNORE:
+            u = m.thrust
+            if not (math.isfinite(u) and 0.0 <= u <= 1.0):
+                raise _Refused(f"thrust {u} outside [0, 1]")
+            thrust = u * self.builders.thrust_max
+        return euler, rates, thrust
 
     def _send(self, pos_nwu, vel_ned, acc_ned, yaw_ned, rate_ned) -> None:
         if pos_nwu is None and vel_ned is None and acc_ned is None and yaw_ned is None and rate_ned is None:
