@@ -103,8 +103,13 @@ class OffboardMode(Mode):
         return Liftoff.FLY
 
     def _ref_at_measurement(self) -> Reference | None:
-        """The reference while the inner loop flies: the measured position and velocity and
-        yaw (what a switch to a position-level mode starts from), None when not finite."""
+        """The reference while the inner loop flies: the measured position, velocity and yaw
+        (what a switch to a position-level mode plans from, without a jump), None when not
+        finite. Not at rest, nor the velocity cut to the planners' limits: tried on
+        offboard_attitude.py, a reference at rest made the position loop brake a 19 m/s climb
+        with a 5 m/s drift at the thrust floor and lose the attitude (roll −136°, terminated);
+        cut to MPC_Z_VEL_MAX_UP it braked at the thrust floor for 1.5 s. The price: a plan from
+        a fast climb brakes at MPC_ACC_VERT (docs/mavlink.md#attitude-setpoints)."""
         m = self.host.meas
         if m is None:
             return None
