@@ -183,9 +183,9 @@ class Controller(ABC):
         if not self._reset_done:
             self.reset(t, m)
         dt = self._tick_dt(t)
-        self._att_on = False
-        self._last_att = None
         u0, u1, u2, u3 = self._control(dt, pos, vel, eta, rates, r)
+        self._att_on = False  # (a switch back takes no offset: docs/controller.md#the-attitude-path)
+        self._last_att = None
         return self._finish(t, dt, u0, u1, u2, u3, pos, vel, eta, rates, r)
 
     def update_attitude(self, t: float, measurement: Any, target: AttitudeTarget) -> Wrench | None:

@@ -110,3 +110,38 @@ def test_non_finite_target_holds():
     m = sim.measurement
     ctl.reset(m.t, m)
     assert ctl.update_attitude(m.t, m, AttitudeTarget((math.nan, 0.0, 0.0))) is None
+
+
+@pytest.mark.parametrize("name", ["ftdo", "pid"])
+def test_back_to_the_position_path_without_a_kick(name):
+    """Attitude target for 1 s (a 0.1 rad roll), then the position reference where the vehicle is
+    (what the commander hands over): the attitude levels out, the torque steps no more than the
+    command filter's step response."""
+    af = _airframe()
+    sim = Simulator({"seed": 1, "initial": {"pos": [0.0, 0.0, 5.0]}})
+    ctl = make_controller(name, af)
+    mixer = Mixer(af)
+    m = sim.measurement
+    ctl.reset(m.t, m)
+    tgt = AttitudeTarget.make(euler=(0.1, 0.0, 0.0), thrust=af.mass * af.g / math.cos(0.1))
+    ref = None
+    torques, rolls = [], []
+    while m.t < 5.0:
+        if m.t < 1.0:
+            mix = attitude_tick(ctl, mixer, m.t, m, tgt)
+        else:
+            if ref is None:  # the measured state, as OffboardMode's reference
+                ref = Reference(pos=m.pos, vel=m.vel, yaw=m.euler[2])
+            mix = control_tick(ctl, mixer, m.t, m, ref)
+        assert mix is not None
+        torques.append(mix.tau_phi)
+        rolls.append(m.euler[0])
+        sim.step(mix.command)
+        m = sim.step(mix.command)
+    k = 500  # the switch (500 Hz)
+    # the switch is a step of the command filter's input (the target's φd → eq. (34)'s): its η̈d
+    # steps by ωn² Δφd, a torque step of Jx ωn² Δφd = 1.383e-3 · 100 · 0.1 ≈ 0.014 N·m, and no
+    # more (an offset hiding it, as a gain change's, was tried: it rolled the vehicle to 0.84 rad)
+    jump = max(abs(torques[i + 1] - torques[i]) for i in range(k - 5, k + 5))
+    assert jump < 0.02, jump
+    assert max(abs(r) for r in rolls[k:]) < 0.15 and abs(rolls[-1]) < 0.02
