@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from support.ideal_plant import HOVER, IdealPlant, make
+from support.ideal_plant import HOVER, IdealPlant, M, make
 
 from autopilot.commander import FlightMode
 from autopilot.control.types import AttitudeTarget
@@ -92,3 +92,19 @@ def test_on_the_ground_the_target_waits_for_the_lift_off():
         p.run(0.05)
     assert "Lift-off" in p.events
     assert p.sp.attitude is not None and p.sp.attitude.thrust == 0.0
+
+
+def test_a_controller_without_an_attitude_path_is_refused():
+    """CTL_TYPE naming a controller the registry does not know as attitude-capable (every
+    packaged one is): attitude setpoints are refused, entering Offboard on them is denied."""
+    from autopilot.control.registry import CONTROLLER_NAMES
+
+    c, p = _hovering()
+    c.params.define("CTL_TYPE", "enum", 0, choices={**dict(enumerate(CONTROLLER_NAMES)), 99: "other"})
+    assert c.offboard_attitude_setpoint(p.t, euler=(0.0, 0.0, 0.0), thrust=HOVER).accepted
+    c.params.set("CTL_TYPE", 99)
+    r = c.offboard_attitude_setpoint(p.t, euler=(0.0, 0.0, 0.0), thrust=HOVER)
+    assert not r.accepted and "has no attitude path" in r.reason
+    r = c.set_mode(FlightMode.OFFBOARD)
+    assert not r.accepted and r.mav_result == M.MAV_RESULT_DENIED and "no attitude path" in r.reason
+    assert c.mode is FlightMode.HOLD
