@@ -95,14 +95,15 @@ def test_attitude_offboard_flight_as_mavsdk_does(vehicle):
     v, c = vehicle
     with v.lock:
         v.parts.registry.set("COM_DISARM_PRFLT", -1.0)
-        v.parts.registry.set("COM_OF_LOSS_T", 5.0)  # the harness runs faster than real time
+        # the harness runs faster than real time (the compiled build ~75×): a 50 Hz wall stream
+        # is a setpoint every ~1.5 simulated s there
+        v.parts.registry.set("COM_OF_LOSS_T", 20.0)
         tmax = thrust_max(v.parts.airframe)
         hover_u = v.parts.airframe.mass * v.parts.airframe.g / tmax
     c.heartbeat()
     assert c.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
     assert c.command_long(M.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == M.MAV_RESULT_TEMPORARILY_REJECTED
-    c.send(_att(RATES_IGNORE, thrust=0.0))
-    time.sleep(0.05)
+    c.send(_att(RATES_IGNORE, thrust=0.0))  # handled before the command that follows it
     assert c.command_long(M.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == M.MAV_RESULT_ACCEPTED
 
     def stream(q, thrust, sim_s):
@@ -126,7 +127,7 @@ def test_attitude_offboard_flight_as_mavsdk_does(vehicle):
     t_end = v.t + 1.0
     while v.t < t_end:
         c.send(_att(RATES_IGNORE, q=euler_to_quat(roll, 0.0, 0.0), thrust=hover_u / math.cos(roll)))
-        time.sleep(0.01)
+        time.sleep(0.002)
         e = truth()[1]
         errs.append((round(v.t, 2), round(e[0] - roll, 4), round(e[1], 4), round(e[2], 4)))
     errs = [max(abs(x) for x in r[1:]) for r in errs]
