@@ -41,10 +41,10 @@ _TWO_PI: Final = 2.0 * math.pi
 _SAT_THRUST: Final = SAT_THRUST_UPPER | SAT_THRUST_LOWER
 _SAT_TILT_YAW: Final = SAT_ROLL | SAT_PITCH | SAT_YAW
 #: acro (body rates alone): the integrated ηd is kept within this of η per axis [rad], so a
-#: saturated axis does not wind the attitude error up; θd within ±_RATE_PITCH_MAX (det Ψ = cθ)
+#: saturated axis does not wind the attitude error up
 _RATE_LEASH: Final = 0.35
-_RATE_PITCH_MAX: Final = 1.2
-#: |φd|, |θd| of an attitude target are held within this [rad] (69°: θ away from det Ψ = 0)
+#: |φd|, |θd| of an attitude target, and of acro's integrated ηd, are held within this [rad]
+#: (69°: θ away from det Ψ = cθ = 0, and no flips, φ and θ being Euler angles)
 _ATT_TILT_LIMIT: Final = 1.2
 
 BACKSTEPPING_GAINS: tuple[GainField, ...] = COMMON_GAINS + (
@@ -238,9 +238,8 @@ class BacksteppingController(Controller):
             self._att_s = (True, ei, wd)
         tphi, ttheta, tpsi = self._inner(eta, rates, phid, thd, psid, dphid, dthd, dpsid,
                                          ddphid, ddthd, ddpsid)
-        self._s = (th1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                   (phid, thd, psid) if target.use_rates and not target.use_attitude
-                   else self._att_s[1], limited)
+        self._s = (th1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), self._att_s[1],
+                   limited)
         return target.thrust, tphi, ttheta, tpsi
 
     def _commit(self, dt: float, tz_a: float, tx_a: float, ty_a: float, tp_a: float,
@@ -298,9 +297,11 @@ class BacksteppingController(Controller):
             for i in range(3):
                 lo, hi = eta[i] - _RATE_LEASH, eta[i] + _RATE_LEASH
                 n[i] = lo if n[i] < lo else (hi if n[i] > hi else n[i])
-            n1 = max(-_RATE_PITCH_MAX, min(_RATE_PITCH_MAX, n[1]))
-            filt.a0, filt.a1, filt.v0, filt.v1 = n[0], n1, wd[0], wd[1]
+            # roll and pitch within the attitude limit (no flips: φ, θ are Euler angles here)
+            n0 = max(-_ATT_TILT_LIMIT, min(_ATT_TILT_LIMIT, n[0]))
+            n1 = max(-_ATT_TILT_LIMIT, min(_ATT_TILT_LIMIT, n[1]))
+            filt.a0, filt.a1, filt.v0, filt.v1 = n0, n1, wd[0], wd[1]
             yf.a0, yf.v0 = n[2], wd[2]
-            self._att_s = (True, (n[0], n1, n[2]), wd)
+            self._att_s = (True, (n0, n1, n[2]), wd)
         if yf.a0 > _PI or yf.a0 < -_PI:  # ψd's state kept in [−π, π) (the loop wraps δ3)
             yf.a0 = (yf.a0 + _PI) % _TWO_PI - _PI
