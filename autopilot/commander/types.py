@@ -139,4 +139,5 @@ class Setpoint:
     def __repr__(self) -> str:
         return (f"Setpoint(reference={self.reference!r}, armed={self.armed}, motors_on={self.motors_on}, "
                 f"spool={self.spool}, reset_controller={self.reset_controller}, mode={self.mode!r}, "
-                f"events={self.events!r}, reached={self.reached!r}, open_loop={self.open_loop!r})")
+                f"events={self.events!r}, reached={self.reached!r}, open_loop={self.open_loop!r}, "
+                f"attitude={self.attitude!r})")
