@@ -30,7 +30,18 @@ M = mavutil.mavlink
 OFFBOARD = 6 << 16
 RATES_IGNORE = 7  # ATTITUDE_TARGET_TYPEMASK_BODY_{ROLL,PITCH,YAW}_RATE_IGNORE (MAVSDK set_attitude)
 ATTITUDE_IGNORE = 128
-HOVER_U = 0.466  # m g / ((κα + κβ) Ω_max²) of the packaged airframe (docs/mavlink.md)
+
+def _hover_u() -> float:
+    """m g / T_max of the packaged airframe: SET_ATTITUDE_TARGET's hover thrust (docs/mavlink.md)."""
+    from autopilot.app import _vehicle_dict
+    from autopilot.control import AirframeModel
+    from autopilot.mavlink.wiring import thrust_max
+
+    af = AirframeModel.from_dict(_vehicle_dict(None)[0])
+    return af.mass * af.g / thrust_max(af)
+
+
+HOVER_U = _hover_u()
 #: the paper's inner-loop gains (K3 = K4 = 1) settle a 20° step in ~3 s, the 40° reversal in
 #: ~4 s (measured: docs/mavlink.md#attitude-setpoints): the error is measured over each phase's
 #: last SETTLED_S
