@@ -108,8 +108,8 @@ class OffboardMode(Mode):
         finite. Not at rest, nor the velocity cut to the planners' limits: tried on
         offboard_attitude.py, a reference at rest made the position loop brake a 19 m/s climb
         with a 5 m/s drift at the thrust floor and lose the attitude (roll −136°, terminated);
-        cut to MPC_Z_VEL_MAX_UP it braked at the thrust floor for 1.5 s. The price: a plan from
-        a fast climb brakes at MPC_ACC_VERT (docs/mavlink.md#attitude-setpoints)."""
+        cut to MPC_Z_VEL_MAX_UP it braked at the thrust floor for 1.5 s. A plan from beyond the
+        speed limits brakes harder instead (guidance/planner.py, OVERSPEED)."""
         m = self.host.meas
         if m is None:
             return None

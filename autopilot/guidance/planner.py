@@ -130,11 +130,35 @@ def yaw_at_rest(ref: Reference) -> bool:
 
 
 # ------------------------------------------------------------------------------------------------
+#: a reference faster than OVERSPEED × the speed limits (what only the inner loop flies: an
+#: attitude-level Offboard stream handing over to Hold or Land) is braked at that many times the
+#: acceleration limit, so it stops in the time it would from the limit speed, up to
+#: OVERSPEED_ACC_MAX (PX4's MPC_ACC_UP_MAX default): from a 19 m/s climb 67 m instead of 330 m
+OVERSPEED = 1.5
+OVERSPEED_ACC_MAX = 4.0  # [m/s²]
+
+
+def _overspeed_limits(v: Vec3, lim: Limits) -> Limits:
+    """`lim` with the acceleration of an axis group raised for a speed beyond OVERSPEED × its
+    limit (see OVERSPEED); `lim` itself otherwise."""
+    vxy = _norm2(v[0], v[1])
+    vz_lim = lim.v_up if v[2] > 0.0 else lim.v_down
+    a_xy, a_z = lim.a_xy, lim.a_z
+    if vxy > OVERSPEED * lim.v_xy:
+        a_xy = max(a_xy, min(OVERSPEED_ACC_MAX, a_xy * vxy / lim.v_xy))
+    if abs(v[2]) > OVERSPEED * vz_lim:
+        a_z = max(a_z, min(OVERSPEED_ACC_MAX, a_z * abs(v[2]) / vz_lim))
+    if a_xy == lim.a_xy and a_z == lim.a_z:
+        return lim
+    return Limits(lim.v_xy, lim.v_up, lim.v_down, a_xy, a_z, lim.j_max, lim.yaw_rate, lim.yaw_acc)
+
+
 def plan_brake(t: float, ref: Reference, lim: Limits) -> Brake3 | None:
     """Smoothest stop from the current reference state, or None if already at rest."""
     if at_rest(ref):
         return None
     v, a = ref.vel, ref.acc
+    lim = _overspeed_limits(v, lim)
     vxy, vz = _norm2(v[0], v[1]), abs(v[2])
     speed = math.sqrt(vxy * vxy + vz * vz)
     T = max(

@@ -133,3 +133,44 @@ def test_attitude_offboard_flight_as_mavsdk_does(vehicle):
     errs = [max(abs(x) for x in r[1:]) for r in errs]
     print(f"attitude error over 1 s after 3 s at 30° roll: {max(errs):.4f} rad")
     assert max(errs) < 0.02, f"attitude error {max(errs):.4f} rad"
+
+
+def test_hold_after_a_fast_attitude_climb_brakes_within_its_limit(vehicle):
+    """An attitude stream climbing beyond every speed limit (what offboard_attitude.py does at
+    60 %), then Hold: the Hold plan brakes that climb at up to OVERSPEED_ACC_MAX instead of
+    MPC_ACC_VERT (a 19 m/s climb rose 330 m more before it)."""
+    from autopilot.guidance.planner import OVERSPEED_ACC_MAX
+
+    v, c = vehicle
+    with v.lock:
+        v.parts.registry.set("COM_DISARM_PRFLT", -1.0)
+        v.parts.registry.set("COM_OF_LOSS_T", 20.0)
+    c.heartbeat()
+    assert c.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
+    c.send(_att(RATES_IGNORE, thrust=0.9))
+    assert c.command_long(M.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == M.MAV_RESULT_ACCEPTED
+
+    def truth():
+        with v.lock:
+            r = v.sim.truth_row()
+        return r[2], r[5]  # z, vz (NWU)
+
+    while truth()[1] < 10.0:
+        c.send(_att(RATES_IGNORE, thrust=0.9))
+        time.sleep(0.01)
+        assert v.t < 30.0, "no fast climb"
+    assert c.command_long(M.MAV_CMD_DO_SET_MODE, 1, 4, 3).result == M.MAV_RESULT_ACCEPTED  # Hold
+    z0, vz0 = truth()
+    peak, t_end = z0, v.t + 20.0
+    while v.t < t_end:
+        z, vz = truth()
+        peak = max(peak, z)
+        if vz < -0.1:
+            break
+        time.sleep(0.01)
+    # the quartic brake's distance is v0 T / 2 with T ≥ 1.5 v0 / a and √(6 v0 / j_max), plus
+    # margin for the tracking lag: 29.3 m from 10.6 m/s measured; 98.7 m at MPC_ACC_VERT
+    brake = 0.5 * vz0 * max(1.5 * vz0 / OVERSPEED_ACC_MAX, math.sqrt(6.0 * vz0 / 3.0))
+    bound = 1.3 * brake + 0.5 * vz0
+    print(f"Hold from a {vz0:.1f} m/s climb: {peak - z0:.1f} m higher (bound {bound:.1f} m)")
+    assert peak - z0 < bound
