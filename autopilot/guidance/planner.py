@@ -158,7 +158,9 @@ def plan_brake(t: float, ref: Reference, lim: Limits) -> Brake3 | None:
     if at_rest(ref):
         return None
     v, a = ref.vel, ref.acc
-    lim = _overspeed_limits(v, lim)
+    over = _overspeed_limits(v, lim)
+    if over is not lim:  # beyond the speed limits: each axis group stops in its own time
+        return _brake_split(t, ref, over)
     vxy, vz = _norm2(v[0], v[1]), abs(v[2])
     speed = math.sqrt(vxy * vxy + vz * vz)
     T = max(
@@ -174,6 +176,36 @@ def plan_brake(t: float, ref: Reference, lim: Limits) -> Brake3 | None:
             break
         T *= 1.1
     return Brake3(t, axes)  # type: ignore[arg-type]
+
+
+def _brake_split(t: float, ref: Reference, lim: Limits) -> Brake3:
+    """An overspeed brake (OVERSPEED): the horizontal pair and the vertical axis each braked in
+    the shortest time within their own acceleration and the jerk limit (one shared time would
+    stretch a fast climb's stop to a slow drift's)."""
+    p, v, a = ref.pos, ref.vel, ref.acc
+    T_xy = _group_time((p[0], p[1]), (v[0], v[1]), (a[0], a[1]), lim.a_xy, lim.j_max)
+    T_z = _group_time((p[2],), (v[2],), (a[2],), lim.a_z, lim.j_max)
+    return Brake3(t, (Quartic1.brake(p[0], v[0], a[0], T_xy), Quartic1.brake(p[1], v[1], a[1], T_xy),
+                      Quartic1.brake(p[2], v[2], a[2], T_z)))
+
+
+def _group_time(p: tuple[float, ...], v: tuple[float, ...], a: tuple[float, ...], a_lim: float,
+                j_max: float) -> float:
+    """The shortest quartic-brake time of one axis group within a_lim and j_max (as plan_brake)."""
+    speed = math.sqrt(sum(c * c for c in v))
+    acc = math.sqrt(sum(c * c for c in a))
+    T = max(1.5 * speed / a_lim, math.sqrt(6.0 * speed / j_max), acc / j_max * 2.0, 0.05)
+    for _ in range(80):
+        qs = [Quartic1.brake(p[i], v[i], a[i], T) for i in range(len(p))]
+        lim_a = max(a_lim, math.sqrt(sum((q.c[2] * 2.0) ** 2 for q in qs))) * 1.001
+        ok = all(math.sqrt(sum(q.eval(T * k / 40)[2] ** 2 for q in qs)) <= lim_a for k in range(41))
+        for tau in (0.0, T):
+            j = math.sqrt(sum((6 * q.c[3] + 24 * q.c[4] * tau) ** 2 for q in qs))
+            ok = ok and j <= j_max * 1.001
+        if ok:
+            return T
+        T *= 1.1
+    return T
 
 
 def _brake_ok(axes: tuple[Quartic1, Quartic1, Quartic1], lim: Limits, T: float) -> bool:

@@ -193,7 +193,9 @@ class LineMove:
 
 @dataclass
 class Brake3:
-    """Smooth stop from any (p, v, a): one Quartic1 per axis, all with the same duration."""
+    """Smooth stop from any (p, v, a): one Quartic1 per axis, all with the same duration (but
+    an overspeed brake, planner.plan_brake: the horizontal pair and the vertical axis each their
+    own; the stop ends with the longer)."""
 
     settles: ClassVar[bool] = True  # constant from max(t0, t_end) on (Trajectory.sample)
 
@@ -202,7 +204,8 @@ class Brake3:
 
     @property
     def t_end(self) -> float:
-        return self.t0 + self.axes[0].T
+        a = self.axes
+        return self.t0 + max(a[0].T, a[2].T)  # (the horizontal pair shares one duration)
 
     @property
     def p_stop(self) -> Vec3:
