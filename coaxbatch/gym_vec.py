@@ -8,9 +8,8 @@ with reward 0, the world replaced in the running batch by `coaxbatch.splice`.
 
 World k with seed s is the scalar `HoverEnv` reset with seed s: the same scenario, start,
 target and random streams from the same generator, and under the same actions the same
-observations (tests/unit/test_gym_vec.py), except at the end: the batch has no ground contact,
-so a world is terminated when a contact point comes within reach of the ground (where the scalar
-env's contact would start, a few steps before the touch that ends the scalar episode).
+observations and terminations (tests/unit/test_gym_vec.py): the batch has the scalar's ground
+contact (`coaxbatch.ground`), so a world ends on the same touch of the ground as the scalar env.
 
 Every action mode is vectorised: ``attitude`` and ``position`` fly one `BatchController` of
 the worlds' FTDO controllers, a replaced world's controller restarted with it
@@ -181,7 +180,8 @@ class HoverVecEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         c = x[0:3] - self.dome_center
         out = norm3(c[0], c[1], c[2]) > self.dome_radius
         tilt = np.arccos(np.clip(1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8]), -1.0, 1.0))
-        term = p.terminated[:n] | out | (tilt > TILT_MAX) | ~np.isfinite(x).all(axis=0)
+        # as the scalar env: a crash or any ground contact ends the episode
+        term = p.terminated[:n] | p.touched()[:n] | out | (tilt > TILT_MAX) | ~np.isfinite(x).all(axis=0)
         trunc = self._steps >= self.max_steps
         was = self._ended
         info: dict[str, Any] = {"error": err, "t": tw[:n]}

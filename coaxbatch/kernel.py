@@ -81,7 +81,8 @@ def _deriv(out: Any, vx: float, vy: float, vz: float, qw: float, qx: float, qy: 
 
 
 def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, gn: Any,
-          has_air: bool, has_gn: bool, zc: Any, term: Any, h: float, wr_end: Any) -> None:
+          has_air: bool, has_gn: bool, term: Any, h: float, wr_end: Any, t_end: float, pb: Any,
+          npt: Any, gp: Any, pa: Any, pf: Any, cf: Any, ci: Any) -> None:
     """One physics step of every world, in place.
 
     act (17, N): rows 0–3 Ω1, Ω2, δcx, δcy now; 4–7 the held commands; 8–11 the mid-step
@@ -89,9 +90,15 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
     par (17, N): m, g, Jx, Jy, Jz, κα, κβ, d, γ1, γ2, Σ sign, servo rate, c_drag, and the
     battery's capacity [A·s], OCV(0), dOCV, 1/η. bat (8, N): P_av, R_int, charge, consumed mAh,
     Wh, P, V, I. wr_end (6, N): the wrench at the step end, kept for the next step's start.
-    zc (N): the height below which a contact point may reach the ground (−∞: no ground).
+    t_end: the time at the step end (a crash's time). pb … ci: the ground contact's arrays
+    (`contact_kernel`); a world with its ground on that is asleep, in contact or within reach of
+    the ground takes `contact_kernel.contact_world` (`Simulator._advance`'s branches) instead of
+    the plain RK4 below. A non-finite state terminates the world (frozen on its last state).
     """
     n = x.shape[1]
+    sv = np.empty(13)
+    wa0, wah, wa1 = np.empty(6), np.empty(6), np.empty(6)
+    fea, tea, aira, gna, bp = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(5)
     k1 = np.empty(10)
     k2 = np.empty(10)
     k3 = np.empty(10)
@@ -143,8 +150,31 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
             bat[4, i] += pw * h / 3600.0
             c = bat[2, i] - cur * h / par[13, i]
             bat[2, i] = c if c > 0.0 else 0.0
-        # rigid body (`RigidBody.rk4`)
         m, g, jx, jy, jz, cd = par[0, i], par[1, i], par[2, i], par[3, i], par[4, i], par[12, i]
+        vz0 = x[5, i]
+        if gp[13, i] != 0.0 and (ci[0, i] != 0 or ci[1, i] != 0  # ground on: active, asleep,
+                                 or not x[2, i] - gp[10, i] > 2.0 * h * (vz0 if vz0 > 0.0 else -vz0)):  # near
+            for j in range(13):
+                sv[j] = x[j, i]
+            wa0[0], wa0[1], wa0[2], wa0[3], wa0[4], wa0[5] = s0, s1, s2, s3, s4, s5
+            wah[0], wah[1], wah[2], wah[3], wah[4], wah[5] = h0, h1, h2_, h3, h4, h5
+            wa1[0], wa1[1], wa1[2], wa1[3], wa1[4], wa1[5] = e0, e1, e2, e3, e4, e5
+            for j in range(3):
+                fea[j], tea[j], aira[j], gna[j] = fext[j, i], text[j, i], air[j, i], gn[j, i]
+            bp[0], bp[1], bp[2], bp[3], bp[4] = m, g, jx, jy, jz
+            _contact_world(i, sv, h, wa0, wah, wa1, fea, tea, aira, bp, cd if has_air else 0.0, has_gn,
+                           gna, t_end, pb, npt, gp, pa, pf, cf, ci)
+            ok = True
+            for j in range(13):
+                if not math.isfinite(sv[j]):
+                    ok = False
+            if not ok:
+                term[i] = True
+                continue
+            for j in range(13):
+                x[j, i] = sv[j]
+            continue
+        # rigid body (`RigidBody.rk4`)
         fe0, fe1, fe2 = fext[0, i], fext[1, i], fext[2, i]
         te0, te1, te2 = text[0, i], text[1, i], text[2, i]
         ar0, ar1, ar2 = air[0, i], air[1, i], air[2, i]
@@ -188,9 +218,6 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
         for j in range(13):
             if not math.isfinite(new[j]):
                 ok = False
-        vz0 = x[5, i]
-        if not x[2, i] - zc[i] > 2.0 * h * (vz0 if vz0 > 0.0 else -vz0):  # the contact zone (plant.py)
-            ok = False
         if not ok:
             term[i] = True
             continue
@@ -201,6 +228,9 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
 if AVAILABLE:
     _servo = numba.njit(cache=True)(_servo)
     _deriv = numba.njit(cache=True)(_deriv)
+    # after _deriv is compiled: contact_kernel imports it (the package imports this module first)
+    from .contact_kernel import contact_world as _contact_world
+
     step_worlds = numba.njit(cache=True)(_step)
 else:  # pragma: no cover
     step_worlds = None

@@ -12,10 +12,11 @@ arrays for floats, in the same operation order (IEEE float64 operations give the
 elementwise; numpy's sin/cos/exp/asin/atan2/pow equal `math`'s on the build this was measured
 on, docs/batch.md#equality), and branches become `np.where` on both sides' values.
 
-Not batched: ground contact (`vehicle_sim.ground_contact`; a world with `ground` on that comes
-near enough for a contact point to reach the ground, where the scalar starts its contact
-physics, or with a non-finite state, is flagged in `terminated` and frozen), sensors (the measurement is the true state,
-as the scalar's ideal, undelayed state sensor delivers it), failures, runtime injection.
+Ground contact (`vehicle_sim.ground_contact`) as the scalar has it, for every world with `ground`
+on: `coaxbatch.ground` (the numpy form steps each world's scalar `GroundContact` itself, the
+numba form its port inside the compiled step). A world with a non-finite state is flagged in
+`terminated` and frozen. Not batched: sensors (the measurement is the true state, as the
+scalar's ideal, undelayed state sensor delivers it), failures, runtime injection.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from vehicle_sim.simulator import Simulator
 
 from . import kernel
 from .disturbances import BatchDisturbances
+from .ground import BatchGround
 
 F64 = NDArray[np.float64]
 
@@ -61,8 +63,6 @@ class BatchPlant:
         if len(dts) != 1:
             raise ValueError(f"every world needs the same physics step, got {sorted(dts)}")
         for k, s in enumerate(sims):
-            if s.landed:
-                raise ValueError(f"world {k}: starts on the ground (batch worlds are airborne)")
             if s._fail_on:  # noqa: SLF001 - a read of the scalar's own flag
                 raise ValueError(f"world {k}: failures are not batched")
         self.n = n = len(sims)
@@ -109,10 +109,11 @@ class BatchPlant:
         # state (13, N)
         self.x: F64 = np.array([s.s for s in sims], dtype=np.float64).T.copy()
         self.ground = np.array([s.ground for s in sims], dtype=bool)
-        # the scalar's contact test (`Simulator.step_physical`): below z_clear + 2h|υz| a contact
-        # point may reach the ground and the contact physics starts; the batch has none, so such a
-        # world is terminated there, on the last state the scalar also reaches (−∞: no ground)
-        self.zc = np.array([s._z_clear if s.ground else -math.inf for s in sims])  # noqa: SLF001
+        # the contact state of each world (its scalar GroundContact and, for numba, its arrays)
+        self.gnd = BatchGround(sims, self.h)
+        #: the scalar's contact test (`Simulator._advance`): below zc + 2h|υz| a contact point may
+        #: reach the ground and the contact physics runs (inf: no ground)
+        self.zc = self.gnd.zc
         self.terminated = np.zeros(n, dtype=bool)
         # disturbances, parsed again per world with fresh streams (as `Simulator.reset` does)
         scheds = [parse_disturbances(s.cfg.disturbances_node, s.mass, s.cfg.seed, s.dt) for s in sims]
@@ -147,6 +148,23 @@ class BatchPlant:
                               self.ocv0, self.docv, self.inv_eff])
 
     # ---------------------------------------------------------------- views
+    @property
+    def landed(self) -> NDArray[np.bool_]:
+        """(N,) in contact with the ground and at rest (`Simulator.landed`)."""
+        return self.gnd.landed_now(self.backend == "numba")
+
+    def touched(self) -> NDArray[np.bool_]:
+        """(N,) crashed or in contact with the ground now (`Simulator.crash`, `contact_force`)."""
+        return self.gnd.touched(self.backend == "numba")
+
+    def crash(self, k: int) -> str:
+        """World k's crash as `Simulator.crash` words it: an impact or a tip-over ("" none)."""
+        return self.gnd.crash(k, self.backend == "numba")
+
+    def crash_t(self, k: int) -> float | None:
+        """When world k crashed [s] (`Simulator.crash_t`; None: it has not)."""
+        return self.gnd.crash_t(k, self.backend == "numba")
+
     @property
     def state(self) -> F64:
         """(N, 13): world k's (ξ, υ, q, Ω_b) in row k (a view of the (13, N) arrays)."""
@@ -243,8 +261,10 @@ class BatchPlant:
         self._battery(h, self.hw1, self.hw2)
         old = self.x
         new = rk4(self, old, h, wr0, wrh, wr1)
-        contact = ~(old[2] - self.zc > 2.0 * h * np.abs(old[5]))
-        bad = ~np.isfinite(new).all(axis=0) | contact
+        if self.gnd.on.any():
+            t_end = self.t + h if self.k0 is None else (self.k - self.k0) * h + h
+            self.gnd.step_numpy(self, old, new, wr0, wrh, wr1, t_end)
+        bad = ~np.isfinite(new).all(axis=0)
         self.terminated |= bad
         if self.terminated.any():
             new = np.where(self.terminated, old, new)
@@ -269,10 +289,11 @@ class BatchPlant:
         wr = np.array(self.wr_end)
         x = self.x.copy()  # a new array per step, as the numpy form makes
         gn = self.gnorm if self.gnorm is not None else self.text
+        c = self.gnd.arrays
         kernel.step_worlds(x, act, self._par, bat, np.ascontiguousarray(self.fext),
                            np.ascontiguousarray(self.text), np.ascontiguousarray(self.air),
                            np.ascontiguousarray(gn), self.dist.has_air, self.gnorm is not None,
-                           self.zc, self.terminated, h, wr)
+                           self.terminated, h, wr, self.t + h, c.pb, c.npt, c.gp, c.pa, c.pf, c.cf, c.ci)
         self.x = x
         self.aw1, self.aw2, self.adx, self.ady = act[0], act[1], act[2], act[3]
         self.hw1, self.hw2, self.hdx, self.hdy = act[8], act[9], act[10], act[11]

@@ -49,6 +49,7 @@ def splice(plant: BatchPlant, k: int, cfg: Any) -> None:
     # arrays replaced by each step (x, commands, actuator outputs): writable copies of their own
     _copy_columns(plant, new, k, n)
     plant.wr_end = tuple(np.where(np.arange(n) == k, b[0], a) for a, b in zip(plant.wr_end, new.wr_end, strict=True))
+    plant.gnd.replace(k, new.gnd)  # its scalar GroundContact (zc, the plant's view, copied above)
     plant.seeds[k] = new.seeds[0]
     if plant.k0 is None:
         plant.k0 = np.zeros(n, dtype=np.int64)
