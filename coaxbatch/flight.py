@@ -73,6 +73,16 @@ def world_configs(n: int, disturbances: bool = True, z0: float = 20.0) -> list[d
     return out
 
 
+def ground_world(k: int = 0) -> dict[str, Any]:
+    """World k of `world_configs` with its ground on, started 0.12 m up sinking at 2 m/s and
+    drifting at 1 m/s: it touches down within 0.1 s (feet spring, friction sliding) before its
+    controller pulls it up (the equality tests' world that touches the ground)."""
+    cfg = world_configs(k + 1)[k]
+    cfg["ground"] = True
+    cfg["initial"] = {"pos": [0.0, 0.0, 0.12], "vel": [1.0, 0.0, -2.0], "euler": [0.05, 0.0, 0.0]}
+    return cfg
+
+
 def airframe_of(cfg: dict[str, Any]) -> AirframeModel:
     """The controller's nominal model of a world: its vehicle file (nominal inertia: the plant's
     ΔJ is the scenario's `inertia_scale`, which the controller does not know)."""

@@ -125,6 +125,13 @@ class BatchGround:
         for name in ("on", "zc", "engaged", "landed"):
             getattr(self, name)[k] = getattr(other, name)[0]
 
+    def impact_speed(self, k: int, compiled: bool) -> float:
+        """`GroundContact.impact_speed` of world k (0 without a ground)."""
+        g = self.gcs[k]
+        if compiled:
+            return float(self.arrays.cf[ck.IMPACT, k])
+        return 0.0 if g is None else g.impact_speed
+
     def landed_now(self, compiled: bool) -> NDArray[np.bool_]:
         """(N,) in contact and at rest (`Simulator.landed`)."""
         return self.arrays.ci[ck.LANDED] != 0 if compiled else self.landed.copy()

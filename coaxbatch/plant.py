@@ -157,6 +157,10 @@ class BatchPlant:
         """(N,) crashed or in contact with the ground now (`Simulator.crash`, `contact_force`)."""
         return self.gnd.touched(self.backend == "numba")
 
+    def impact_speed(self, k: int) -> float:
+        """World k's fastest touchdown so far [m/s] (downwards positive; 0: never touched)."""
+        return self.gnd.impact_speed(k, self.backend == "numba")
+
     def crash(self, k: int) -> str:
         """World k's crash as `Simulator.crash` words it: an impact or a tip-over ("" none)."""
         return self.gnd.crash(k, self.backend == "numba")

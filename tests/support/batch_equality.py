@@ -1,6 +1,8 @@
 """World k of a batch beside the scalar core: the flights and the bound shared by the equality
 tests (tests/unit/test_batch_equality.py: a short flight per controller in the fast tier;
-tests/closed_loop/test_batch_equality_20s.py: the issue's 20 s per controller)."""
+tests/closed_loop/test_batch_equality_20s.py: the issue's 20 s per controller). Per controller,
+three airborne worlds and one that touches down (its ground on, `ground_world`: feet springs,
+friction, then the climb away), so the ground contact is checked for every controller."""
 
 from __future__ import annotations
 
@@ -17,11 +19,17 @@ from coaxbatch.flight import (
     fly_batch,
     fly_batches,
     fly_scalar,
+    ground_world,
     world_configs,
 )
 
 RTOL = 1e-9
-WORLDS = 3  # per controller
+WORLDS = 4  # per controller: three airborne (world_configs), the last touches the ground (ground_world)
+
+
+def configs() -> list[dict]:
+    """One controller's worlds."""
+    return [*world_configs(WORLDS - 1), ground_world(1)]
 
 
 def rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -35,12 +43,12 @@ def rel(a: np.ndarray, b: np.ndarray) -> float:
 @functools.cache
 def scalar(name: str, steps: int) -> list[np.ndarray]:
     """The controller's worlds flown by the scalar core, one after the other (once per run)."""
-    return [fly_scalar(c, make_controller(name, airframe_of(c)), steps, circle()) for c in world_configs(WORLDS)]
+    return [fly_scalar(c, make_controller(name, airframe_of(c)), steps, circle()) for c in configs()]
 
 
 def batch_all(steps: int) -> tuple[np.ndarray, BatchPlant]:
     """All controllers' worlds in one plant (the physics stepped once), each controller on its slice."""
-    cfgs = world_configs(WORLDS)
+    cfgs = configs()
     plant = BatchPlant([c for _ in CONTROLLER_NAMES for c in cfgs])
     parts = [(BatchController(controllers(name, cfgs)), slice(i * WORLDS, (i + 1) * WORLDS))
              for i, name in enumerate(CONTROLLER_NAMES)]
@@ -51,7 +59,7 @@ def batch_all(steps: int) -> tuple[np.ndarray, BatchPlant]:
 
 def batch_numba_ftdo(steps: int) -> tuple[np.ndarray, BatchPlant]:
     """backend 'numba': the compiled plant step and the compiled ftdo tick."""
-    cfgs = world_configs(WORLDS)
+    cfgs = configs()
     plant = BatchPlant(cfgs, backend="numba")
     xs = fly_batch(plant, BatchController(controllers("ftdo", cfgs), backend="numba"), steps, circle())
     assert xs is not None
@@ -65,5 +73,9 @@ def check_flights(xs: np.ndarray, plant: BatchPlant, want: list[np.ndarray], fir
     assert not plant.terminated.any()
     for k in range(WORLDS):
         assert rel(xs[:, :, first + k], want[k]) <= RTOL, f"{what} world {k}"
+    # the last world touched down (the CoM below its rest height: the feet compressed) in both
+    g = first + WORLDS - 1
+    assert want[-1][:, 2].min() < -0.005 and xs[:, 2, g].min() < -0.005, f"{what}: no touchdown"
+    assert plant.impact_speed(g) > 1.0 and want[-1][-1, 2] > 0.5  # a real touchdown, then the climb
     assert np.abs(want[0][-1] - want[1][-1]).max() > 1e-4 and np.abs(want[1][-1] - want[2][-1]).max() > 1e-4
     assert abs(xs[-1, 1, first]) > min_y

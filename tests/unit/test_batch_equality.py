@@ -81,35 +81,49 @@ def test_plant_alone_under_commands_that_rate_limit_the_servos_and_drain_the_bat
     assert (plant.charge == 0.0).any(), "a battery ran empty"
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_a_world_reaching_the_ground_is_terminated_where_the_scalars_contact_starts(backend):
-    """No ground contact in the batch (docs/batch.md): a falling world flies as the scalar
-    `Simulator` with its ground on up to the step where the scalar's contact physics would start
-    (a contact point within reach of the ground), is terminated there and frozen on that state;
-    the other world hovers on."""
-    cfgs = world_configs(2, disturbances=False, z0=0.3)
+def _ground_worlds(disturbances: bool) -> list[dict]:
+    """Worlds that meet the ground in every way the contact model has."""
+    cfgs = world_configs(5, disturbances=disturbances, z0=0.3)
     for c in cfgs:
         c["ground"] = True
+    cfgs[1]["initial"]["vel"] = [1.5, -0.5, 0.0]  # lands sliding, then sticks
+    cfgs[2]["initial"]["euler"] = [0.6, 0.2, 0.0]  # lands on one side: tips over
+    cfgs[3]["initial"]["pos"] = [0.0, 0.0, 1.2]  # falls 1.2 m: an impact crash (> 3 m/s)
+    cfgs[4]["initial"]["pos"] = [0.0, 0.0, 0.0]  # starts resting on the ground (asleep)
+    return cfgs
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("disturbances", [False, True])
+def test_worlds_meeting_the_ground_fly_as_the_scalar_simulator_with_its_contact(backend, disturbances):
+    """The ground contact as the scalar has it (docs/batch.md#ground-contact): five worlds with
+    rotor commands too weak to hover fall, land, bounce, slide, stick, tip over, crash on
+    impact, sleep and, at 2 s, wake and climb
+    away at 90 % throttle; every step's state, `landed`, the crash and its time, the contact
+    (force ≠ 0) equal the scalar `Simulator`'s (numpy form: each world's scalar `GroundContact`;
+    numba: its port, `coaxbatch.contact_kernel`)."""
+    cfgs = _ground_worlds(disturbances)
     plant = BatchPlant(cfgs, backend=backend)
-    sim = Simulator(cfgs[0])
-    w1, w2 = plant.aw1.copy(), plant.aw2.copy()
-    w1[0] *= 0.5  # world 0 falls
-    last = None
-    for _ in range(800):
-        plant.step(w1, w2, 0.0, 0.0)
-        if plant.terminated[0]:
-            break
-        sim.step_physical(float(w1[0]), float(w2[0]), 0.0, 0.0)
-        assert rel(plant.x[:, 0], np.array(sim.s)) <= RTOL
-        last = plant.x[:, 0].copy()
-    assert plant.terminated.tolist() == [True, False] and last is not None
-    assert np.array_equal(plant.x[:, 0], last)  # frozen on the last state the scalar also reached
-    # falling, in the air, within the scalar's contact reach (`Simulator._z_clear` + 2h|υz|)
-    assert last[2] > 0.0 and last[5] < -0.5 and not last[2] - plant.zc[0] > 2.0 * plant.h * abs(last[5])
-    for _ in range(100):
-        plant.step()
-    assert np.array_equal(plant.x[:, 0], last)
-    assert abs(plant.x[2, 1] - 0.3) < 0.01  # world 1 hovers on
+    sims = [Simulator(c) for c in cfgs]
+    w = np.array([0.3, 0.0, 0.5, 0.0, 0.0]) * plant.wmax
+    asleep = [False] * 5
+    for i in range(2600):
+        ww = w if i < 2000 else 0.9 * plant.wmax
+        plant.step(ww, ww, 0.0, 0.0)
+        got = plant.x
+        for k, s in enumerate(sims):
+            s.step_physical(float(ww[k]), float(ww[k]), 0.0, 0.0)
+            assert rel(got[:, k], np.array(s.s)) <= RTOL, (i, k)
+            asleep[k] |= s.asleep
+        assert plant.landed.tolist() == [s.landed for s in sims], i
+        assert plant.touched().tolist() == [s.crash != "" or s.contact_force != (0.0, 0.0, 0.0) for s in sims], i
+    assert [plant.crash(k) for k in range(5)] == [s.crash for s in sims]
+    assert [plant.crash_t(k) for k in range(5)] == [s.crash_t for s in sims]
+    assert sims[2].crash == "tip-over" and sims[3].crash.startswith("impact at 4.")
+    # (with the gust on, only the lightest worlds rest quietly enough to sleep)
+    assert asleep == ([True, True, False, True, True] if not disturbances else [True, False, False, False, True]), asleep
+    assert all(s.pos[2] > 0.3 for k, s in enumerate(sims) if k != 2)  # woke and climbed away
+    assert not plant.terminated.any()
 
 
 def test_non_finite_input_holds_that_world_only():
@@ -135,10 +149,6 @@ def test_unbatchable_configurations_are_refused_with_the_reason():
     other[1]["disturbances"] = other[1]["disturbances"][:2]
     with pytest.raises(ValueError, match="world 1: disturbance schedule"):
         BatchPlant(other)
-    landed = copy.deepcopy(cfgs)
-    landed[0].update(ground=True, initial={"pos": [0.0, 0.0, 0.0]})
-    with pytest.raises(ValueError, match="world 0: starts on the ground"):
-        BatchPlant(landed)
     rate = copy.deepcopy(cfgs)
     rate[1]["physics_rate_hz"] = 500.0
     with pytest.raises(ValueError, match="same physics step"):
