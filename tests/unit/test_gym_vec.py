@@ -74,8 +74,10 @@ def test_the_vector_env_is_the_scalar_env_world_by_world_with_next_step_autorese
                 phase[k] = 2
                 continue
             o, rs, ts, us, _ = s.step(a[k])
-            if term[k]:  # the batch ends it where the scalar's ground contact would begin
+            assert term[k] == ts, (steps, k)  # the same touch of the ground ends both (ground contact)
+            if term[k]:
                 assert phase[k] == 0 and action == "rotor"
+                assert np.array_equal(obs[k], o) and r[k] == rs, (steps, k)
                 phase[k] = 1
                 continue
             if phase[k] == 0 or action == "rotor":
