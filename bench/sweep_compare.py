@@ -6,7 +6,7 @@
 
 Prints the summary (`sweep.summarise`) of each over the common seeds, side by side, then per run:
 how many runs agree in every metric within 1e-6 relative (wall-clock fields aside), and for the
-runs the first result flew into the batch's ground zone, what the second result's flight did.
+runs the batch terminated (a non-finite state), what the second result's flight did.
 """
 
 from __future__ import annotations
@@ -59,18 +59,19 @@ def main() -> None:
             va, vb = sa[key][q], sb[key][q]
             rel = abs(va - vb) / max(abs(vb), 1e-300) if va is not None and vb is not None else None
             print(f"  {key} {q}: {va} | {vb}" + ("" if rel is None else f"  (rel {rel:.2g})"))
-    ground = set((ra.get("batched") or {}).get("ground_seeds", []))
+    left = set((ra.get("batched") or {}).get("left_seeds", []))  # terminated by the batch (non-finite)
     same, other = 0, []
     for x, y in zip(xa, xb, strict=True):
-        if x["seed"] in ground:
-            print(f"  seed {x['seed']}: ground zone in {args.a}; in {args.b}: success {y['success']}, "
+        if x["seed"] in left:
+            print(f"  seed {x['seed']}: non-finite in {args.a}; in {args.b}: success {y['success']}, "
                   f"diverged {y['diverged']}, crashed {y.get('crashed')}, ‖RMS‖ {y['rms_norm_m']}")
         elif differs(y, x):
             other.append(x["seed"])
         else:
             same += 1
-    print(f"  runs clear of the ground zone: {same} equal in every metric within 1e-6, {len(other)} differ "
-          f"{other[:10]}; ground-zone runs {len(ground & common)}")
+    crashed = sum(1 for y in xb if y.get("crashed"))
+    print(f"  runs: {same} equal in every metric within 1e-6, {len(other)} differ {other[:10]}; "
+          f"terminated by the batch {len(left & common)}; crashed in {args.b}: {crashed}")
     print(f"  wall: {ra['wall_time_s']:.1f} s ({len(ra['results'])} runs) | {rb['wall_time_s']:.1f} s "
           f"({len(rb['results'])} runs)")
 

@@ -142,7 +142,7 @@ class BatchGround:
         """Replace column k of `new` (the batched plain RK4 of `old`) by the scalar contact step
         for each world whose ground matters; t_end: the time at the step end (per world or one)."""
         h = self.h
-        near = self.on & (self.engaged | ~(old[2] - self.zc > 2.0 * h * np.abs(old[5])))
+        near = self.on & ~pl.terminated & (self.engaged | ~(old[2] - self.zc > 2.0 * h * np.abs(old[5])))
         if not near.any():
             return
         gn_all = pl.gnorm

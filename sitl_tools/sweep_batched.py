@@ -15,19 +15,22 @@ scenario path (`sitl_tools.runner.run_one_process`):
   over the exchange's physics steps (ZOH);
 - `ScenarioMonitor`: a world whose *measured* error exceeds `divergence_m` or whose tilt exceeds
   `tilt_limit` stops logging at that tick, as the pilot ends that flight;
-- the truth columns of `Simulator.truth_row` (ξ, υ, η, F̄ext, Γ̄ext at the tick's time).
+- the truth columns of `Simulator.truth_row` (ξ, υ, η, F̄ext, Γ̄ext at the tick's time);
+- the ground contact as the simulator has it (`coaxbatch.ground`), and `runner.crash_fields`
+  read from the world's contact state where the per-process flight ends (the monitor's stop
+  tick or the duration); a stopped world is frozen from then on.
 
 Each world's table is then scored by `sitl_tools.metrics.compute_metrics` and turned into the
 sweep's result row by `sitl_tools.sweep.variation_result`, so a batched run's metrics are the
 per-process run's (tests/closed_loop/test_sweep_batched.py: within 1e-6 relative).
 
 Refused (one line, exit 2): an estimator other than `truth`, a state sensor with noise, delay
-or its own rate, failures, a start on the ground, a controller or disturbance the batch does
-not have (docs/batch.md). A world that comes within reach of the ground (the batch has no
-contact physics, docs/batch.md) stops there and is scored as diverged ("reached the ground
-zone"); with `--fallback` it is flown again by the per-process path instead, so its row is the
-per-process one (slow: a minute of flight per process); the result lists those seeds
-(`batched.ground_seeds`, `batched.fallback_seeds`).
+or its own rate, failures, a start on the ground (the per-process flight arms and takes off
+through the commander, which the batch does not fly), a controller or disturbance the batch does
+not have (docs/batch.md). A world whose plant state becomes non-finite is frozen there and
+scored as diverged; with `--fallback` it is flown again by the per-process path instead, so its
+row is the per-process one (slow: a minute of flight per process); the result lists those
+seeds (`batched.left_seeds`, `batched.fallback_seeds`).
 """
 
 from __future__ import annotations
@@ -77,7 +80,8 @@ def refusal(scn: Scenario) -> str | None:
     if scn.data.get("failures"):
         return "failures are not batched"
     if scn.sim_config.initial.pos[2] <= 0.0 and scn.sim_config.ground:
-        return "the scenario starts on the ground: batch worlds are airborne (no ground contact)"
+        return ("the scenario starts on the ground: the batched sweep flies airborne starts (no "
+                "commander to arm and take off)")
     return None
 
 
@@ -192,8 +196,10 @@ class BatchFlight:
     rec: F64
     sat: NDArray[np.int64]
     rows: NDArray[np.int64]  # ticks logged per world (the monitor's stop tick + 1, or all)
-    left: NDArray[np.bool_]  # terminated by the plant (ground zone, non-finite) while still logging
+    left: NDArray[np.bool_]  # terminated by the plant (a non-finite state) while still logging
     wall_time: float
+    crash: list[str]  # per world, where its flight ended: `Simulator.crash` ("" none)
+    crash_t: list[float | None]  # `Simulator.crash_t`
 
     def table(self, k: int) -> dict[str, Any]:
         """World k's columns, as `compute_metrics` reads them."""
@@ -209,21 +215,21 @@ class BatchFlight:
         return cols
 
     def metrics(self, k: int) -> dict[str, Any]:
-        """World k's metrics: `runner._score`'s fields and `runner.crash_fields`. A world that
-        reached the ground zone (`left`) is scored on its ticks up to there and counted as
-        diverged, its `crashed` unknown (None): the per-process flight would go on with contact."""
+        """World k's metrics: `runner._score`'s fields and `runner.crash_fields`. A world whose
+        state became non-finite (`left`) is scored on its ticks up to there and counted as
+        diverged, its `crashed` unknown (None)."""
         scn = self.scenarios[k]
         n = int(self.rows[k])
         last = [(float(self.t[n - 1]),)] if n else []
         stopped = stop_reason(last, scn)
         if self.left[k]:
-            stopped = (f"reached the ground zone at t={float(self.t[n - 1]):.3f} s "
-                       "(the batch has no ground contact)")
+            stopped = f"the plant's state became non-finite at t={float(self.t[n - 1]):.3f} s (batch)"
         m = compute_metrics(self.table(k), scn.metrics, has_estimates=scn.controller.name in ESTIMATING,
                             stopped=stopped, wall_time=self.wall_time / len(self.scenarios))
         m.update(scenario=scn.name, controller=scn.controller.name, estimator=scn.estimator.type,
-                 duration_s=scn.duration, crashed=None if self.left[k] else False, crash_time_s=None,
-                 crash_reason="ground zone (batch)" if self.left[k] else None)
+                 duration_s=scn.duration, crashed=None if self.left[k] else self.crash_t[k] is not None,
+                 crash_time_s=None if self.left[k] else self.crash_t[k],
+                 crash_reason="non-finite (batch)" if self.left[k] else (self.crash[k] or None))
         return m
 
 
@@ -277,6 +283,15 @@ def fly(scns: list[Scenario], backend: str | None = None) -> BatchFlight:
     rows = np.full(n, ticks, dtype=np.int64)
     running = np.ones(n, dtype=bool)
     left = np.zeros(n, dtype=bool)
+    crash: list[str] = [""] * n
+    crash_t: list[float | None] = [None] * n
+
+    def ended(which: NDArray[np.bool_]) -> None:
+        """The per-process flight of these worlds ends here: read their crash fields, freeze them."""
+        for k in np.flatnonzero(which).tolist():
+            crash[k], crash_t[k] = plant.crash(k), plant.crash_t(k)
+        plant.terminated |= which
+
     cmd = None
     for i in range(ticks):
         tu = int(round(plant.t * 1e6))  # SimLinkCore.time_usec = round(sim.t · 1e6)
@@ -330,6 +345,7 @@ def fly(scns: list[Scenario], backend: str | None = None) -> BatchFlight:
         if stop.any():
             rows[stop] = i + 1
             running &= ~stop
+            ended(stop)
         if not running.any():
             rows = np.minimum(rows, i + 1)
             break
@@ -342,14 +358,15 @@ def fly(scns: list[Scenario], backend: str | None = None) -> BatchFlight:
             left |= gone
             rows[gone] = i + 1
             running &= ~gone
-    return BatchFlight(scns, tt, refp, rec, sat, rows, left, time.perf_counter() - w0)
+    ended(running)
+    return BatchFlight(scns, tt, refp, rec, sat, rows, left, time.perf_counter() - w0, crash, crash_t)
 
 
 # ------------------------------------------------------------------------------------------------
 def run_batch(scn: Scenario, spec: Any, seeds: list[int], batch_size: int = DEFAULT_BATCH,
               fallback: bool = False, backend: str | None = None) -> list[dict[str, Any]]:
     """The sweep's result rows of `seeds` (`sweep.run_variation`'s, in order), flown batched in
-    chunks of `batch_size` worlds; with `fallback`, a world that reached the ground zone is flown
+    chunks of `batch_size` worlds; with `fallback`, a world whose state became non-finite is flown
     again per process (its row then is the per-process one; slow), else it is scored as diverged
     there (`BatchFlight.metrics`)."""
     from sitl_tools.sweep import run_variation, variation, variation_result
@@ -363,12 +380,12 @@ def run_batch(scn: Scenario, spec: Any, seeds: list[int], batch_size: int = DEFA
         fl = fly(worlds, backend)
         for k, (seed, (_d, params)) in enumerate(zip(chunk, vs, strict=True)):
             if fl.left[k] and fallback:
-                log.info("seed %d reached the ground zone: flown per process", seed)
+                log.info("seed %d: non-finite plant state: flown per process", seed)
                 r = run_variation(scn, spec, seed)
                 r["batched"] = False
             else:
                 r = variation_result(params, fl.metrics(k), spec)
-                r["batched"] = "ground" if fl.left[k] else True
+                r["batched"] = "left" if fl.left[k] else True
             out.append(r)
     return out
 
@@ -397,7 +414,7 @@ def sweep_batched(scn: Scenario, runs: int, workers: int = 2, engine: str = "loc
                   batch_size: int = DEFAULT_BATCH, fallback: bool = False) -> dict[str, Any]:
     """`sweep.sweep` on the batched core: one batch of seeds per worker (a local process or a
     Dask worker), not one run each. The result has `sweep.sweep`'s keys and `batched`: worlds
-    flown batched, the seeds that reached the ground zone, those flown per process (`fallback`)."""
+    flown batched, the seeds the plant terminated (non-finite), those flown per process (`fallback`)."""
     from sitl_tools.sweep import SweepSpec, sweep_result, sweep_seeds
 
     spec = SweepSpec.from_node(scn.sweep)
@@ -428,7 +445,7 @@ def sweep_batched(scn: Scenario, runs: int, workers: int = 2, engine: str = "loc
     how = [(r["seed"], r.pop("batched")) for r in results]
     out = sweep_result(scn, spec, results, t0)
     out["batched"] = {"worlds": sum(1 for _, b in how if b), "batch_size": batch_size,
-                      "ground_seeds": [s for s, b in how if b == "ground"],
+                      "left_seeds": [s for s, b in how if b == "left"],
                       "fallback_seeds": [s for s, b in how if b is False]}
     return out
 

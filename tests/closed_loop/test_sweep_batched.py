@@ -66,7 +66,7 @@ def test_the_sweep_summary_is_the_same_batched(tmp_path):
     local = sweep(scn, 3, workers=1)
     batched = sweep_batched(scn, 3, workers=2)
     assert _diffs(local["summary"], batched["summary"]) == []
-    assert batched["batched"] == {"worlds": 3, "batch_size": 512, "ground_seeds": [], "fallback_seeds": []}
+    assert batched["batched"] == {"worlds": 3, "batch_size": 512, "left_seeds": [], "fallback_seeds": []}
 
 
 def _cli(argv: list[str]) -> int:
@@ -85,34 +85,32 @@ def test_scenarios_the_batch_cannot_fly_are_refused_in_one_line(name, why, capsy
     assert err.count("\n") == 0 and why in err and err.startswith("coax-sitl sweep: error: --batched:")
 
 
-def test_a_world_reaching_the_ground_zone_is_diverged_or_flown_per_process():
+def test_a_world_flown_into_the_ground_scores_as_the_per_process_flight_with_its_contact():
+    """The batch has the simulator's ground contact (docs/batch.md#ground-contact): a set-point
+    below the ground flies the vehicle into it; the batched run's metrics, crash fields
+    included, equal the per-process run's (which flies the real autopilot and simulator)."""
     scn = _cut("paper_b", 6.0)
     d = dict(scn.data)
     d["reference"] = {"type": "setpoint", "pos": [0.0, 0.0, -1.0], "yaw": 0.0}  # into the ground
     scn = load_scenario(d, scn.file, scn.base_dir)
     spec = SweepSpec.from_node(scn.sweep)
     (r,) = run_batch(scn, spec, [1])
-    assert r["batched"] == "ground" and r["diverged"] and not r["success"]
-    assert r["stop_reason"].startswith("reached the ground zone at t=") and r["crashed"] is None
-    assert 0.0 < r["sim_time_s"] < 6.0
-    (f,) = run_batch(scn, spec, [1], fallback=True)
-    assert f["batched"] is False and _diffs(run_variation(scn, spec, 1), f) == []
-    assert f["crashed"] is not None  # the per-process flight's own ground contact fields
+    assert r["batched"] is True
+    p = run_variation(scn, spec, 1)
+    assert _diffs(p, r) == []
+    # not vacuous: the whole 6 s flown, the ground holding it 1 m above the set-point (no crash)
+    assert p["ticks"] == 3000 and p["crashed"] is False and 0.99 < r["rms_norm_m"] < 1.01
 
 
 @pytest.mark.slow
 def test_paper_b_full_60_s_batched_against_per_process():
-    """The whole 60 s of case b, seeds 1–3: seed 1 falls into the ground zone at ≈ 36 s (a failure
-    both ways: the batch stops it there, the per-process flight hits the ground); seeds 2 and 3
-    are equal in every metric."""
+    """The whole 60 s of case b, seeds 1–3: seed 1 hits the ground at ≈ 36 s (a failure both
+    ways, flown on with the ground contact in both); all three equal in every metric."""
     scn = load_scenario_file(find_scenario("paper_b"))
     spec = SweepSpec.from_node(scn.sweep)
     batched = run_batch(scn, spec, [1, 2, 3])
-    assert [r["batched"] for r in batched] == ["ground", True, True]
+    assert [r["batched"] for r in batched] == [True, True, True]
     for seed, b in zip([1, 2, 3], batched, strict=True):
         p = run_variation(scn, spec, seed)
-        if b["batched"] == "ground":
-            assert not b["success"] and not p["success"] and b["diverged"]
-        else:
-            assert _diffs(p, b) == [], f"seed {seed}"
-            assert p["ticks"] == 30000
+        assert _diffs(p, b) == [], f"seed {seed}"
+    assert not batched[0]["success"] and batched[1]["ticks"] == 30000
