@@ -334,7 +334,7 @@ def robustness_section(rmap: dict[str, Any] | None) -> list[str]:
         "(case b: 1), the other variations of the sweep seeded per run; each cell is the success "
         "rate (‖RMS‖ ≤ 5 cm over 15–60 s) and the median ‖RMS‖ in cm of the runs that did not "
         "diverge, or 'diverged' when every run's error ran away (the 20 m / 1.4 rad bound, or a "
-        "fall into the ground zone). Figure: fig_robustness_map.png.",
+        "non-finite state). Figure: fig_robustness_map.png.",
         "",
         "```",
         format_map(rmap),

@@ -15,8 +15,9 @@ A gridded quantity is not varied again by the seeds (its `SweepSpec` error is 0 
 the others vary as in `coax-sitl sweep` (onsets, the other amplitudes, the gust streams).
 
 A run diverged when its error ran away: the monitor's bound (measured ‖ξ − ξd‖ > `divergence_m`
-or tilt > `tilt_limit`), a non-finite state, or a fall into the ground zone, where the batch stops
-(docs/batch.md; counted apart as `ground` too); the others are scored by the sweep's success rule
+or tilt > `tilt_limit`) or a non-finite state; a run that hit the ground flies on with the
+simulator's ground contact (docs/batch.md#ground-contact), and one the simulator judged a crash
+(impact or tip-over) is counted apart as `crashed`; the others are scored by the sweep's success rule
 (‖RMS‖ ≤ `success_rms_m`). A cell is `ok` (every run succeeded), `diverged` (every run diverged),
 `failed` (none succeeded) or `partial`.
 Writes the map as JSON (`--out`) and a PNG (`--figure`, matplotlib's Agg backend).
@@ -147,7 +148,7 @@ def fly_cells(source: tuple[dict[str, Any], str, str | None], controller: str, a
             r = variation_result(params, fl.metrics(k), spec)
             out.append({"cell": c, "seed": s, "success": r["success"], "rms_norm_m": r["rms_norm_m"],
                         "max_error_m": r["max_error_m"], "diverged": r["diverged"],
-                        "ground": bool(fl.left[k]), "stop_reason": r["stop_reason"]})
+                        "crashed": bool(r["crashed"]), "stop_reason": r["stop_reason"]})
     return out
 
 
@@ -155,12 +156,12 @@ def _cell_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     n = len(rows)
     ok = sum(r["success"] for r in rows)
     div = sum(r["diverged"] for r in rows)
-    gnd = sum(r["ground"] for r in rows)
+    crashed = sum(r["crashed"] for r in rows)
     fin = [r["rms_norm_m"] for r in rows if not r["diverged"]
            and r["rms_norm_m"] is not None and math.isfinite(r["rms_norm_m"])]
     status = "ok" if ok == n else "diverged" if div == n else "failed" if ok == 0 else "partial"
     return {"runs": n, "successes": ok, "success_rate": ok / n if n else 0.0, "diverged": div,
-            "ground": gnd, "rms_norm_p50_m": float(np.median(fin)) if fin else None,
+            "crashed": crashed, "rms_norm_p50_m": float(np.median(fin)) if fin else None,
             "rms_norm_max_m": max(fin) if fin else None, "status": status}
 
 

@@ -30,7 +30,7 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --batched: worlds per batch in one process (≈ 7 MB each per minute "
                         "flown; default 512)")
     p.add_argument("--fallback", action="store_true",
-                   help="with --batched: fly a world that reached the ground zone again per process "
+                   help="with --batched: fly a world whose plant state became non-finite again per process "
                         "(exact, slow) instead of scoring it as diverged there")
     p.add_argument("--grid", default=None, metavar="KEY=LO:HI:N[,KEY=LO:HI:N]",
                    help="robustness map on the batched core: success rate and RMS per cell of a "
@@ -82,8 +82,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if b is not None:
         how = (f"flown again per process ({len(b['fallback_seeds'])})" if b["fallback_seeds"]
                else "scored as diverged there")
-        print(f"  batched: {b['worlds']} worlds on the batched core; "
-              f"{len(b['ground_seeds']) + len(b['fallback_seeds'])} reached the ground zone: {how}")
+        print(f"  batched: {b['worlds']} worlds on the batched core (with the ground contact); "
+              f"{len(b['left_seeds']) + len(b['fallback_seeds'])} terminated (non-finite): {how}")
     for key in ("rms_norm_m", "max_error_m"):
         print(f"  {key[:-2]} [cm]: " + "  ".join(f"{k} {f(v)}" for k, v in s[key].items()))
     return 0
