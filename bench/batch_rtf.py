@@ -18,7 +18,8 @@ machine the wall clock counts the time other jobs held the core). Memory per wor
 (tracemalloc), divided by N, and the same for one scalar world (Simulator + controller + mixer).
 
 Run: `python bench/batch_rtf.py [--worlds N] [--steps S] [--repeats R] [--scalar-worlds M]
-[--cpu C]` (pinned to CPU C, default 0: one core, as `taskset -c 0`).
+[--cpu C] [--ground]` (pinned to CPU C, default 0: one core, as `taskset -c 0`; `--ground`: the
+worlds' ground contact on, far below them).
 """
 
 from __future__ import annotations
@@ -132,16 +133,21 @@ def main() -> None:
     ap.add_argument("--scalar-worlds", type=int, default=8, help="M worlds timed for the scalar estimate")
     ap.add_argument("--cpu", type=int, default=0, help="CPU to pin to (-1: no pinning)")
     ap.add_argument("--cases", default="ftdo,rotor")
+    ap.add_argument("--ground", action="store_true",
+                    help="the worlds' ground on (20 m up: the contact's clearance test only, what "
+                         "the ground contact costs a world in the air)")
     ap.add_argument("--backends", default="numpy,numba" if kernel.AVAILABLE else "numpy",
                     help="the plant step's forms to time (numba: the compiled loop, if installed)")
     a = ap.parse_args()
     if a.cpu >= 0:
         os.sched_setaffinity(0, {a.cpu})
     cfgs = world_configs(a.worlds)
+    for c in cfgs:
+        c["ground"] = a.ground
     sub = cfgs[: a.scalar_worlds]
     n = a.worlds
     print(f"batch of {n} worlds, {a.steps} physics steps (1 kHz) per run, {a.repeats} repeats, "
-          f"scalar estimate from {len(sub)} worlds; CPU {a.cpu}; numpy {np.__version__}")
+          f"scalar estimate from {len(sub)} worlds; CPU {a.cpu}; numpy {np.__version__}; ground {a.ground}")
     floors = []
     backends = a.backends.split(",")
     for case in a.cases.split(","):
