@@ -29,7 +29,19 @@ from typing import Any
 
 import numpy as np
 
-from .kernel import _deriv, numba
+# the scalar's sleep, wake and rest thresholds, the same constants
+from vehicle_sim.ground_contact import (
+    REST_RATE,
+    REST_SPEED,
+    SLEEP_ACCEL,
+    SLEEP_ANG_ACCEL,
+    SLEEP_RATE,
+    SLEEP_SPEED,
+    WAKE_FORCE,
+    WAKE_TORQUE,
+)
+
+from .body_kernel import _deriv, numba
 
 # gp rows
 K, C, KT, CT, MUS, MUK, VSLIP, CRASH_V, COS_TILT, Z0, ZCLEAR, NSUB, SLEEP_STEPS, GON = range(14)
@@ -40,17 +52,6 @@ CF_ROWS = 27
 # ci rows
 ACTIVE, ASLEEP, QUIET, TOUCHING, CRASH, LANDED, NEW_CRASH = range(7)
 CI_ROWS = 7
-#: the scalar's sleep and wake thresholds (`vehicle_sim.ground_contact`, read at import)
-from vehicle_sim.ground_contact import (  # noqa: E402
-    REST_RATE,
-    REST_SPEED,
-    SLEEP_ACCEL,
-    SLEEP_ANG_ACCEL,
-    SLEEP_RATE,
-    SLEEP_SPEED,
-    WAKE_FORCE,
-    WAKE_TORQUE,
-)
 
 
 def _reset_points(i: int, s: Any, pb: Any, npt: Any, gp: Any, pa: Any, pf: Any, ci: Any) -> None:

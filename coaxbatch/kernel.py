@@ -20,10 +20,8 @@ from typing import Any
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - the optional extra
-    numba = None
+from .body_kernel import _deriv, numba
+from .contact_kernel import contact_world as _contact_world
 
 AVAILABLE = numba is not None
 
@@ -39,45 +37,6 @@ def _servo(d0: float, dc: float, s: float, e_s: float, tau: float, rmax: float) 
     if s <= t_sw:
         return d0 + sgn * rmax * s
     return dc - sgn * band * math.exp(-(s - t_sw) / tau)
-
-
-def _deriv(out: Any, vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
-           p: float, q: float, r: float, fx: float, fy: float, fz: float, lx: float, ly: float,
-           lz: float, m: float, g: float, jx: float, jy: float, jz: float, fe0: float, fe1: float,
-           fe2: float, te0: float, te1: float, te2: float, a0: float, a1: float, a2: float,
-           c_drag: float, has_air: bool, has_gn: bool, g1: float, g2: float, g3: float) -> None:
-    """`RigidBody._f` into out[0:10]."""
-    qyy, qzz, qxx = qy * qy, qz * qz, qx * qx
-    qxy, qxz, qyz = qx * qy, qx * qz, qy * qz
-    qwx, qwy, qwz = qw * qx, qw * qy, qw * qz
-    ax = (1.0 - 2.0 * (qyy + qzz)) * fx + 2.0 * (qxy - qwz) * fy + 2.0 * (qxz + qwy) * fz + fe0
-    ay = 2.0 * (qxy + qwz) * fx + (1.0 - 2.0 * (qxx + qzz)) * fy + 2.0 * (qyz - qwx) * fz + fe1
-    az = 2.0 * (qxz - qwy) * fx + 2.0 * (qyz + qwx) * fy + (1.0 - 2.0 * (qxx + qyy)) * fz + fe2
-    if has_air and c_drag != 0.0:
-        rx, ry, rz = vx - a0, vy - a1, vz - a2
-        k = -c_drag * math.sqrt(rx * rx + ry * ry + rz * rz)
-        ax += k * rx
-        ay += k * ry
-        az += k * rz
-    if has_gn:
-        r20 = 2.0 * (qxz - qwy)
-        r21 = 2.0 * (qyz + qwx)
-        r22 = 1.0 - 2.0 * (qxx + qyy)
-        ct = math.sqrt(r21 * r21 + r22 * r22)
-        lx = lx + jx * (g1 + r20 * g3)
-        ly = ly + jy * ((r22 * g2) / ct + r21 * g3)
-        lz = lz + jz * ((-r21 * g2) / ct + r22 * g3)
-    hx, hy, hz = jx * p, jy * q, jz * r
-    out[0] = ax / m
-    out[1] = ay / m
-    out[2] = az / m - g
-    out[3] = 0.5 * (-qx * p - qy * q - qz * r)
-    out[4] = 0.5 * (qw * p + qy * r - qz * q)
-    out[5] = 0.5 * (qw * q + qz * p - qx * r)
-    out[6] = 0.5 * (qw * r + qx * q - qy * p)
-    out[7] = (lx + te0 - (q * hz - r * hy)) / jx
-    out[8] = (ly + te1 - (r * hx - p * hz)) / jy
-    out[9] = (lz + te2 - (p * hy - q * hx)) / jz
 
 
 def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, gn: Any,
@@ -227,10 +186,6 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
 
 if AVAILABLE:
     _servo = numba.njit(cache=True)(_servo)
-    _deriv = numba.njit(cache=True)(_deriv)
-    # after _deriv is compiled: contact_kernel imports it (the package imports this module first)
-    from .contact_kernel import contact_world as _contact_world
-
     step_worlds = numba.njit(cache=True)(_step)
 else:  # pragma: no cover
     step_worlds = None
