@@ -43,7 +43,8 @@ def main() -> int:
     cmd = np.zeros((a.worlds, 1, 4))
     cmd[..., 3] = 0.3  # collective thrust [N]: about the cf21B's hover
     sim.attitude_control(cmd)
-    sim.step(10)  # compile
+    for _ in range(a.calls):  # compile, and one untimed run (the first ran 20x slower here)
+        sim.step(10)
     jax.block_until_ready(sim.data)
     wall, cpu = [], []
     for _ in range(a.repeats):
