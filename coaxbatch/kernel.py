@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .body_kernel import _deriv, numba
+from .contact_kernel import ACTIVE, ASLEEP, GON, ZCLEAR
 from .contact_kernel import contact_world as _contact_world
 
 AVAILABLE = numba is not None
@@ -111,8 +112,8 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
             bat[2, i] = c if c > 0.0 else 0.0
         m, g, jx, jy, jz, cd = par[0, i], par[1, i], par[2, i], par[3, i], par[4, i], par[12, i]
         vz0 = x[5, i]
-        if gp[13, i] != 0.0 and (ci[0, i] != 0 or ci[1, i] != 0  # ground on: active, asleep,
-                                 or not x[2, i] - gp[10, i] > 2.0 * h * (vz0 if vz0 > 0.0 else -vz0)):  # near
+        if gp[GON, i] != 0.0 and (ci[ACTIVE, i] != 0 or ci[ASLEEP, i] != 0  # ground on: in contact, asleep
+                                  or not x[2, i] - gp[ZCLEAR, i] > 2.0 * h * (vz0 if vz0 > 0.0 else -vz0)):  # or near
             for j in range(13):
                 sv[j] = x[j, i]
             wa0[0], wa0[1], wa0[2], wa0[3], wa0[4], wa0[5] = s0, s1, s2, s3, s4, s5
