@@ -1,7 +1,7 @@
 """N worlds of the coaxial vehicle stepped at once as numpy arrays (docs/batch.md).
 
 `BatchPlant` is the simulator's plant (actuators → rotor wrench → disturbances → rigid body RK4,
-battery) for N airborne worlds; `BatchController` the backstepping controllers (FTDO, none, ESO,
+ground contact, battery) for N worlds; `BatchController` the backstepping controllers (FTDO, none, ESO,
 adaptive) and the PID baseline with the mixer. Both are built from the scalar objects'
 configurations (`Simulator`, `make_controller`), and tests/unit/test_batch_equality.py flies world
 k beside the scalar core to keep the two forms equal. Importing the package registers the

@@ -1,5 +1,6 @@
-"""The simulator's plant for N airborne worlds at once: `vehicle_sim.simulator.Simulator._advance`
-(actuators → rotor wrench → disturbances → rigid-body RK4 → battery) on numpy arrays.
+"""The simulator's plant for N worlds at once: `vehicle_sim.simulator.Simulator._advance`
+(actuators → rotor wrench → disturbances → rigid-body RK4 → ground contact → battery) on numpy
+arrays.
 
 Layout (docs/batch.md#layout): the state is held as (13, N), one contiguous row per state
 variable (ξ, υ, q, Ω_b in `vehicle_sim.rigid_body`'s order), because every operation of the step
