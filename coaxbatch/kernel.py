@@ -20,10 +20,9 @@ from typing import Any
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - the optional extra
-    numba = None
+from .body_kernel import _deriv, numba
+from .contact_kernel import ACTIVE, ASLEEP, GON, ZCLEAR
+from .contact_kernel import contact_world as _contact_world
 
 AVAILABLE = numba is not None
 
@@ -41,47 +40,9 @@ def _servo(d0: float, dc: float, s: float, e_s: float, tau: float, rmax: float) 
     return dc - sgn * band * math.exp(-(s - t_sw) / tau)
 
 
-def _deriv(out: Any, vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
-           p: float, q: float, r: float, fx: float, fy: float, fz: float, lx: float, ly: float,
-           lz: float, m: float, g: float, jx: float, jy: float, jz: float, fe0: float, fe1: float,
-           fe2: float, te0: float, te1: float, te2: float, a0: float, a1: float, a2: float,
-           c_drag: float, has_air: bool, has_gn: bool, g1: float, g2: float, g3: float) -> None:
-    """`RigidBody._f` into out[0:10]."""
-    qyy, qzz, qxx = qy * qy, qz * qz, qx * qx
-    qxy, qxz, qyz = qx * qy, qx * qz, qy * qz
-    qwx, qwy, qwz = qw * qx, qw * qy, qw * qz
-    ax = (1.0 - 2.0 * (qyy + qzz)) * fx + 2.0 * (qxy - qwz) * fy + 2.0 * (qxz + qwy) * fz + fe0
-    ay = 2.0 * (qxy + qwz) * fx + (1.0 - 2.0 * (qxx + qzz)) * fy + 2.0 * (qyz - qwx) * fz + fe1
-    az = 2.0 * (qxz - qwy) * fx + 2.0 * (qyz + qwx) * fy + (1.0 - 2.0 * (qxx + qyy)) * fz + fe2
-    if has_air and c_drag != 0.0:
-        rx, ry, rz = vx - a0, vy - a1, vz - a2
-        k = -c_drag * math.sqrt(rx * rx + ry * ry + rz * rz)
-        ax += k * rx
-        ay += k * ry
-        az += k * rz
-    if has_gn:
-        r20 = 2.0 * (qxz - qwy)
-        r21 = 2.0 * (qyz + qwx)
-        r22 = 1.0 - 2.0 * (qxx + qyy)
-        ct = math.sqrt(r21 * r21 + r22 * r22)
-        lx = lx + jx * (g1 + r20 * g3)
-        ly = ly + jy * ((r22 * g2) / ct + r21 * g3)
-        lz = lz + jz * ((-r21 * g2) / ct + r22 * g3)
-    hx, hy, hz = jx * p, jy * q, jz * r
-    out[0] = ax / m
-    out[1] = ay / m
-    out[2] = az / m - g
-    out[3] = 0.5 * (-qx * p - qy * q - qz * r)
-    out[4] = 0.5 * (qw * p + qy * r - qz * q)
-    out[5] = 0.5 * (qw * q + qz * p - qx * r)
-    out[6] = 0.5 * (qw * r + qx * q - qy * p)
-    out[7] = (lx + te0 - (q * hz - r * hy)) / jx
-    out[8] = (ly + te1 - (r * hx - p * hz)) / jy
-    out[9] = (lz + te2 - (p * hy - q * hx)) / jz
-
-
 def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, gn: Any,
-          has_air: bool, has_gn: bool, zc: Any, term: Any, h: float, wr_end: Any) -> None:
+          has_air: bool, has_gn: bool, term: Any, h: float, wr_end: Any, t_end: float, pb: Any,
+          npt: Any, gp: Any, pa: Any, pf: Any, cf: Any, ci: Any) -> None:
     """One physics step of every world, in place.
 
     act (17, N): rows 0–3 Ω1, Ω2, δcx, δcy now; 4–7 the held commands; 8–11 the mid-step
@@ -89,9 +50,15 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
     par (17, N): m, g, Jx, Jy, Jz, κα, κβ, d, γ1, γ2, Σ sign, servo rate, c_drag, and the
     battery's capacity [A·s], OCV(0), dOCV, 1/η. bat (8, N): P_av, R_int, charge, consumed mAh,
     Wh, P, V, I. wr_end (6, N): the wrench at the step end, kept for the next step's start.
-    zc (N): the height below which a contact point may reach the ground (−∞: no ground).
+    t_end: the time at the step end (a crash's time). pb … ci: the ground contact's arrays
+    (`contact_kernel`); a world with its ground on that is asleep, in contact or within reach of
+    the ground takes `contact_kernel.contact_world` (`Simulator._advance`'s branches) instead of
+    the plain RK4 below. A non-finite state terminates the world (frozen on its last state).
     """
     n = x.shape[1]
+    sv = np.empty(13)
+    wa0, wah, wa1 = np.empty(6), np.empty(6), np.empty(6)
+    fea, tea, aira, gna, bp = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(5)
     k1 = np.empty(10)
     k2 = np.empty(10)
     k3 = np.empty(10)
@@ -143,8 +110,31 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
             bat[4, i] += pw * h / 3600.0
             c = bat[2, i] - cur * h / par[13, i]
             bat[2, i] = c if c > 0.0 else 0.0
-        # rigid body (`RigidBody.rk4`)
         m, g, jx, jy, jz, cd = par[0, i], par[1, i], par[2, i], par[3, i], par[4, i], par[12, i]
+        vz0 = x[5, i]
+        if gp[GON, i] != 0.0 and (ci[ACTIVE, i] != 0 or ci[ASLEEP, i] != 0  # ground on: in contact, asleep
+                                  or not x[2, i] - gp[ZCLEAR, i] > 2.0 * h * (vz0 if vz0 > 0.0 else -vz0)):  # or near
+            for j in range(13):
+                sv[j] = x[j, i]
+            wa0[0], wa0[1], wa0[2], wa0[3], wa0[4], wa0[5] = s0, s1, s2, s3, s4, s5
+            wah[0], wah[1], wah[2], wah[3], wah[4], wah[5] = h0, h1, h2_, h3, h4, h5
+            wa1[0], wa1[1], wa1[2], wa1[3], wa1[4], wa1[5] = e0, e1, e2, e3, e4, e5
+            for j in range(3):
+                fea[j], tea[j], aira[j], gna[j] = fext[j, i], text[j, i], air[j, i], gn[j, i]
+            bp[0], bp[1], bp[2], bp[3], bp[4] = m, g, jx, jy, jz
+            _contact_world(i, sv, h, wa0, wah, wa1, fea, tea, aira, bp, cd if has_air else 0.0, has_gn,
+                           gna, t_end, pb, npt, gp, pa, pf, cf, ci)
+            ok = True
+            for j in range(13):
+                if not math.isfinite(sv[j]):
+                    ok = False
+            if not ok:
+                term[i] = True
+                continue
+            for j in range(13):
+                x[j, i] = sv[j]
+            continue
+        # rigid body (`RigidBody.rk4`)
         fe0, fe1, fe2 = fext[0, i], fext[1, i], fext[2, i]
         te0, te1, te2 = text[0, i], text[1, i], text[2, i]
         ar0, ar1, ar2 = air[0, i], air[1, i], air[2, i]
@@ -188,9 +178,6 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
         for j in range(13):
             if not math.isfinite(new[j]):
                 ok = False
-        vz0 = x[5, i]
-        if not x[2, i] - zc[i] > 2.0 * h * (vz0 if vz0 > 0.0 else -vz0):  # the contact zone (plant.py)
-            ok = False
         if not ok:
             term[i] = True
             continue
@@ -200,7 +187,6 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
 
 if AVAILABLE:
     _servo = numba.njit(cache=True)(_servo)
-    _deriv = numba.njit(cache=True)(_deriv)
     step_worlds = numba.njit(cache=True)(_step)
 else:  # pragma: no cover
     step_worlds = None
