@@ -19,7 +19,6 @@ from __future__ import annotations
 import logging
 import math
 
-from autopilot.control.registry import CONTROLLER_NAMES, attitude_capable
 from autopilot.geo import GeoOrigin
 from autopilot.guidance import OffboardTarget
 from autopilot.params import ParamRegistry
@@ -32,22 +31,12 @@ from .failsafe_supervisor import FailsafeSupervisor
 from .geofence import FenceLimits, Geofence
 from .ground import Ground
 from .land_detector import LandDetectorConfig
-from .manual_input import from_manual_control
 from .mission import MissionItem
 from .modes import FlightMode, LandedState
+from .streams import StreamedInputs, no_attitude_path
 from .types import CommanderStatus, CommandResult, Event, OrbitState, Setpoint
 
 log = logging.getLogger(__name__)
-
-
-def no_attitude_path(params: ParamRegistry) -> str | None:
-    """Why the controller flying now (CTL_TYPE) cannot fly an attitude target, or None (also
-    None without CTL_TYPE: a commander without the controller's parameters, in tests)."""
-    if "CTL_TYPE" not in params:
-        return None
-    i = int(params.get("CTL_TYPE"))
-    name = CONTROLLER_NAMES[i] if 0 <= i < len(CONTROLLER_NAMES) else str(i)
-    return None if attitude_capable(name) else f"the controller {name!r} has no attitude path"
 
 
 class Commander:
@@ -55,6 +44,7 @@ class Commander:
 
     def __init__(self, params: ParamRegistry, hover_thrust: float, origin: GeoOrigin | None = None) -> None:
         self._core = CommanderCore(params, hover_thrust, origin)
+        self._streams = StreamedInputs(self._core, params)
         self.params = params
         self.hover_thrust = hover_thrust  # m g [N]
 
@@ -313,37 +303,22 @@ class Commander:
         """DO_CHANGE_SPEED: speed_type 0/1 horizontal, 2 climb, 3 descent; −1 keep, −2 default."""
         return self._core.set_speed(speed, speed_type)
 
-    # ---- sticks and offboard ------------------------------------------------------------------
+    # ---- what a ground station streams (streams.py) -------------------------------------------
     def manual_control(self, t: float, x: float, y: float, z: float, r: float) -> CommandResult:
-        """MANUAL_CONTROL's axes at `t` (manual_input.py); refused, nothing changed, if out of range."""
-        inp = from_manual_control(x, y, z, r, t)
-        why = inp if isinstance(inp, str) else self._core.manual.accept(inp)
-        return CommandResult.ok() if why is None else CommandResult.denied(f"manual control ignored: {why}")
+        """MANUAL_CONTROL's axes at `t`; refused, nothing changed, if out of range."""
+        return self._streams.manual_control(t, x, y, z, r)
 
-    # ---- offboard -----------------------------------------------------------------------------
     def offboard_setpoint(self, t: float, pos: Vec3 | None = None, vel: Vec3 | None = None,
                           acc: Vec3 | None = None, yaw: float | None = None,
                           yaw_rate: float | None = None) -> CommandResult:
         """A streamed setpoint (internal NWU frame, yaw CCW); None = masked out. `t` is the time
         it arrived (the autopilot's clock). Entering Offboard needs a recent one."""
-        try:
-            target = OffboardTarget(pos, vel, acc, yaw, yaw_rate)
-        except ValueError as e:
-            return CommandResult.denied(f"offboard setpoint refused: {e}")
-        c = self._core
-        if pos is not None:
-            why = c.target_violation(*pos)
-            if why is not None:
-                return CommandResult.denied(f"offboard setpoint refused: outside the geofence: {why}")
-        c.modes.offboard.accept(t, target, c.mode == FlightMode.OFFBOARD)
-        return CommandResult.ok()
+        return self._streams.offboard_setpoint(t, pos, vel, acc, yaw, yaw_rate)
 
     def offboard_attitude_setpoint(self, t: float, euler: Vec3 | None = None, rates: Vec3 | None = None,
                                    thrust: float | None = None) -> CommandResult:
-        """SET_ATTITUDE_TARGET's setpoint, for the inner loop (`OffboardMode.accept_attitude`)."""
-        c = self._core
-        why = no_attitude_path(self.params) or c.modes.offboard.accept_attitude(t, euler, rates, thrust, c.mode == FlightMode.OFFBOARD)
-        return CommandResult.ok() if why is None else CommandResult.denied(f"offboard attitude refused: {why}")
+        """SET_ATTITUDE_TARGET's setpoint, for the inner loop."""
+        return self._streams.offboard_attitude_setpoint(t, euler, rates, thrust)
 
     def _start_offboard(self) -> CommandResult:
         c = self._core
