@@ -175,7 +175,11 @@ class TelemetryService:
             return M.MAV_RESULT_UNSUPPORTED
         msgs = self.build(int(msgid), a.opt(2))
         if not msgs:
-            return M.MAV_RESULT_TEMPORARILY_REJECTED, f"message {int(msgid)} not available yet"
+            # PX4's answer (MavlinkReceiver::handle_request_message_command): DENIED in the
+            # COMMAND_ACK and nothing else. No STATUSTEXT: MAVSDK asks for HOME_POSITION every
+            # 2 s until home is set, and each refusal said so on the ground station's screen
+            log.debug("REQUEST_MESSAGE %d: nothing to send yet", int(msgid))
+            return M.MAV_RESULT_DENIED
         # The COMMAND_ACK is sent by the dispatcher right after; the message follows it.
         self.send_after_ack(link, peer, msgs)
         return M.MAV_RESULT_ACCEPTED

@@ -140,10 +140,19 @@ def test_request_message_for_any_stream_and_unavailable(bench):
     bench.deliver()
     assert a.recv("COMMAND_ACK", 1).result == M.MAV_RESULT_ACCEPTED
     assert a.recv("BATTERY_STATUS", 1) is not None
-    # HOME_POSITION without a home: temporarily rejected (MAVSDK asks again every 2 s)
-    a.send(M.MAVLink_command_long_message(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
-    bench.deliver()
-    assert a.recv("COMMAND_ACK", 1).result == M.MAV_RESULT_TEMPORARILY_REJECTED
+    # HOME_POSITION without a home: PX4's DENIED, and no STATUSTEXT (MAVSDK asks again every
+    # 2 s until home is set: five requests at start-up put five lines on the ground station)
+    for _ in range(5):
+        a.send(M.MAVLink_command_long_message(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
+        bench.deliver()
+        ack = a.recv("COMMAND_ACK", 1)
+        assert ack.command == M.MAV_CMD_REQUEST_MESSAGE and ack.result == M.MAV_RESULT_DENIED
+    bench.run(0.05)
+    assert a.recv_text(timeout=0.5) is None
+    # the harness does see a STATUSTEXT sent at this point (the check above can fail)
+    bench.svc.statustext(M.MAV_SEVERITY_WARNING, "marker")
+    bench.run(0.01)
+    assert a.recv_text(timeout=1) == "marker"
 
 
 def test_statustext_chunks(bench):
