@@ -294,18 +294,24 @@ def build_parser() -> argparse.ArgumentParser:
                         "(give coax-sim the same --cpu: lowest jitter in real time)")
     p.add_argument("--spin", type=float, default=None,
                    help="busy-poll the simulator link this long [s] before sleeping "
-                        "(default 0.0003; paced runs spin around the expected arrival only)")
+                        "(default: 0.0003 unpaced; 0 paced, sleeping until the datagram wakes "
+                        "it; a paced run given --spin polls around the expected arrival only)")
     p.add_argument("--log-level", default="INFO")
     return p
 
 
-def _spin_s(spin: float | None, shared_core: bool) -> float:
-    """How long the simulator link busy-polls before sleeping: 0.3 ms by default; sharing a
-    core with the simulator (`--cpu`), up to 0.5 s (the receive timeout), handing the core over
-    with sched_yield meanwhile (`simlink.realtime.pin_to_cpu` says why)."""
+def _spin_s(spin: float | None, shared_core: bool, paced: bool = False) -> float:
+    """How long the simulator link busy-polls before sleeping: 0.3 ms unpaced (the reply comes
+    within ~100 µs); sharing a core with the simulator (`--cpu`), up to 0.5 s (the receive
+    timeout), handing the core over with sched_yield meanwhile (`simlink.realtime.pin_to_cpu`
+    says why); paced on cores of its own, 0: the datagram wakes it. A paced poll around each
+    expected arrival was 0.3 ms of every 2 ms period, 15 % of a core per vehicle, the largest
+    share of the autopilot's CPU (docs/benchmarks.md, "Ten vehicles at real time")."""
     if spin is not None:
         return spin
-    return 0.5 if shared_core else 0.0003
+    if shared_core:
+        return 0.5
+    return 0.0 if paced else 0.0003
 
 
 def parse_param_defaults(items: list[str]) -> dict[str, float]:
@@ -372,7 +378,7 @@ def main(argv: list[str] | None = None) -> int:
             gcs.services.text.listeners.append(flog.statustext)
         link = SimLinkClient(args.sim_port if args.sim_port is not None else ep.sim_port,
                              ep.sysid, args.sim_host,
-                             spin_s=_spin_s(args.spin, args.cpu is not None),
+                             spin_s=_spin_s(args.spin, args.cpu is not None, args.speed > 0),
                              spin_yield=args.speed == 0 or args.cpu is not None,
                              local_port=args.sim_local_port)
     except (ValueError, ScriptError, PortError, OSError, LinkError) as e:

@@ -37,9 +37,11 @@ def main() -> int:
     p.add_argument("--window", type=float, default=20.0)
     p.add_argument("--speed", type=float, default=1.0)
     p.add_argument("--instance", type=int, default=37)
+    p.add_argument("--cprofile", action="store_true",
+                   help="also cProfile gcs.service (CPU clock) and print its top functions")
     a = p.parse_args()
     work = tempfile.mkdtemp(prefix="pair-sections-")
-    env = dict(os.environ, PAIR_SECTIONS_OUT=work,
+    env = dict(os.environ, PAIR_SECTIONS_OUT=work, PAIR_SECTIONS_CPROFILE="1" if a.cprofile else "",
                PYTHONPATH=os.pathsep.join([HOOK, os.path.abspath(a.tree)]))
     clock = Clock(endpoints(a.instance).api_remote)
     sitl = subprocess.Popen([a.python, "-m", "sitl_tools.sitl", "--instance", str(a.instance),
@@ -89,6 +91,12 @@ def main() -> int:
             print(f"    {1e6 * rest / (d['sim_s'] * 500.0):8.1f}  (the rest of the main thread's loop)")
             print(f"    {1e6 * (proc * sim_s - d['cpu_total'] * sim_s / d['sim_s']) / n:8.1f}  "
                   "(other threads)")
+        prof = os.path.join(work, "gcs.prof")
+        if os.path.exists(prof):
+            import pstats
+
+            print("  gcs.service under cProfile (CPU clock; its own overhead included):")
+            pstats.Stats(prof, stream=sys.stdout).sort_stats("tottime").print_stats(25)
         return 0
     finally:
         if sitl.poll() is None:

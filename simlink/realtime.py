@@ -76,3 +76,27 @@ def set_realtime_priority(priority: int, who: str) -> bool:
         return False
     logging.getLogger(who).info("running with SCHED_FIFO priority %d", priority)
     return True
+
+
+#: prctl(2) option that sets the calling thread's timer slack [ns]
+PR_SET_TIMERSLACK = 29
+
+
+def tight_timer_slack(who: str, slack_ns: int = 1000) -> bool:
+    """Best effort: this thread's timer slack to `slack_ns` (Linux; default 50 µs), for paced loops.
+
+    Why: a paced loop that sleeps to each release time (instead of busy-waiting the last 0.3 ms,
+    15 % of a core at 500 Hz) wakes up to the slack late on top of the wake-up itself: with
+    50 µs, every release would be 50 µs or more late, and jitter with it. Returns False where
+    prctl is not available.
+    """
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        ok = libc.prctl(PR_SET_TIMERSLACK, ctypes.c_ulong(slack_ns), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        ok = False
+    if ok:
+        logging.getLogger(who).debug("timer slack %d ns", slack_ns)
+    return ok

@@ -35,7 +35,7 @@ from simlink.build import BuildVersion
 from simlink.codec import LinkError
 from simlink.home import DEFAULT_HOME, format_home, parse_home
 from simlink.ports import LOCALHOST, PortError, bind_error, endpoints
-from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority
+from simlink.realtime import pin_to_cpu, quiet_gc, set_realtime_priority, tight_timer_slack
 from vehicle_sim.injection import DisturbanceInjector
 from vehicle_sim.link_core import DEFAULT_EXCHANGE_HZ, SimLinkCore
 from vehicle_sim.peer_gate import PeerGate, Verdict
@@ -55,7 +55,7 @@ class SimServer:
     def __init__(self, core: SimLinkCore, port: int, host: str = LOCALHOST, speed: float = 1.0,
                  hold_after: float = 1.0, resend_s: float = 0.1, spin_s: float = 0.0003,
                  shared_core: bool = False, peer_timeout: float = 2.0,
-                 autopilot_port: int | None = None) -> None:
+                 autopilot_port: int | None = None, release_spin_s: float = 0.0) -> None:
         if not (math.isfinite(speed) and speed >= 0):
             raise ValueError(f"--speed must be ≥ 0 (0 = as fast as possible), got {speed!r}")
         # who is served; strangers are ignored (vehicle_sim.peer_gate); checks peer_timeout
@@ -81,6 +81,12 @@ class SimServer:
         # Sharing one core with the autopilot (`--cpu`, simlink.realtime.pin_to_cpu): never
         # sleep, hand the core over with sched_yield while waiting (also for the paced release).
         self.shared_core = shared_core
+        # Paced: busy-wait this long before each release time, after sleeping to it. Default
+        # 0: sleep to the release itself (with a 1 µs timer slack, simlink.realtime), since a
+        # busy-wait of 0.3 ms per 2 ms period was 15 % of a core per vehicle, and ten vehicles'
+        # twenty processes spinning left the machine no core for the work (docs/benchmarks.md,
+        # "Ten vehicles at real time").
+        self.release_spin_s = release_spin_s
         if shared_core:
             self.spin_s = max(spin_s, resend_s)
         self.peer: tuple[str, int] | None = None
@@ -133,6 +139,7 @@ class SimServer:
 
         decode = core.decoder.decode
         speed = self.speed
+        release_spin = self.release_spin_s
         log.info("simulator link on udp %s:%d; waiting for the autopilot (t=%.3f s)",
                  *sock.getsockname(), core.t)
         last_heard = time.monotonic()
@@ -199,10 +206,11 @@ class SimServer:
                     while mono() < due:  # the autopilot may use the core meanwhile
                         sched_yield()  # type: ignore[misc]
                 elif due > now:
-                    # sleep to just before the release time, then poll the clock: sleep() alone
-                    # overshoots by 50–100 µs (more under load)
-                    if due - now > spin_s + 0.0001:
-                        time.sleep(due - now - spin_s)
+                    # sleep to the release time (or to release_spin before it, then poll the
+                    # clock); the timer slack set in main() keeps the sleep's overshoot to the
+                    # wake-up itself
+                    if due - now > release_spin:
+                        time.sleep(due - now - release_spin)
                     while mono() < due:
                         pass
                 elif now - due > 0.002:
@@ -289,7 +297,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "(give the autopilot the same --cpu: lowest jitter in real time)")
     p.add_argument("--spin", type=float, default=0.0003,
                    help="busy-poll for the controls this long [s] before sleeping, in unpaced "
-                        "and --cpu runs; paced, wake this long before each release (default 0.0003)")
+                        "and --cpu runs (default 0.0003)")
+    p.add_argument("--release-spin", type=float, default=0.0,
+                   help="paced: wake this long [s] before each release and busy-wait to it "
+                        "(default 0: sleep to the release, with a 1 µs timer slack)")
     p.add_argument("--log-level", default="INFO")
     return p
 
@@ -310,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
         server = SimServer(core, args.port if args.port is not None else ep.sim_port, args.host,
                            args.speed, args.hold_after, spin_s=args.spin,
                            shared_core=args.cpu is not None, peer_timeout=args.peer_timeout,
-                           autopilot_port=args.autopilot_port)
+                           autopilot_port=args.autopilot_port, release_spin_s=args.release_spin)
     except (ConfigError, ValueError, PortError, OSError) as e:
         msg = str(e)
         print(msg if msg.startswith("coax-sim") else f"coax-sim: error: {msg}", file=sys.stderr)
@@ -318,6 +329,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, server.stop)
     signal.signal(signal.SIGINT, server.stop)
     set_realtime_priority(args.rt_priority, "coax-sim")
+    if args.speed > 0 and args.cpu is None:
+        tight_timer_slack("coax-sim")
     try:
         with quiet_gc():
             server.serve(args.duration)

@@ -52,6 +52,10 @@ def _patch_autopilot(mod) -> None:
         pace = core.period_usec * 1e-6 / self.speed if self.speed > 0 else 0.0
         expect_at = None
         c_start, t_first, t_now = T(), None, 0.0
+        prof = None
+        if os.environ.get("PAIR_SECTIONS_CPROFILE"):  # cProfile of gcs.service, by CPU time
+            import cProfile
+            prof = cProfile.Profile(T)
         n = 0
         while not self.stopping:
             a = T()
@@ -69,6 +73,8 @@ def _patch_autopilot(mod) -> None:
             if window["reset"]:
                 window["reset"] = False
                 t_first, n, c_start = m.time_usec * 1e-6, 0, T()
+                if prof is not None:
+                    prof.clear()
             if t_first is None:
                 t_first = m.time_usec * 1e-6
             u0, u1, u2, u3, armed = on_measurement(m, w0)
@@ -83,13 +89,20 @@ def _patch_autopilot(mod) -> None:
             e = T()
             _add("after_tick + flight log", e - d)
             if gcs is not None:
-                gcs.service(w0)
+                if prof is not None:
+                    prof.enable()
+                    gcs.service(w0)
+                    prof.disable()
+                else:
+                    gcs.service(w0)
             f = T()
             _add("gcs.service (MAVLink links)", f - e)
             n += 1
             t_now = m.time_usec * 1e-6
         flog.close()
         count["exchanges"] = n
+        if prof is not None:
+            prof.dump_stats(os.path.join(OUT, "gcs.prof"))
         _dump("autopilot", {"cpu_total": T() - c_start,
                             "sim_s": t_now - (t_first or 0.0)})
         return 0

@@ -117,3 +117,37 @@ def test_lockstep_flight_of_many_exchanges_and_a_new_client_takes_over(sim):
         assert pr.text().count("ignoring 127.0.0.1:") == 1  # one line per stranger
     finally:
         c2.close()
+
+
+def test_paced_releases_are_never_early_when_slept_to(tmp_path):
+    """--speed 1 with the default --release-spin 0: the simulator sleeps to each release time
+    instead of busy-waiting its last 0.3 ms (docs/benchmarks.md, "Ten vehicles at real time").
+    A sleep that returned early would release an exchange before its wall-clock time: no
+    exchange may arrive before anchor + t_sim (late ones are the machine's load, allowed)."""
+    import time
+
+    n = pick_instance(80)
+    pr = Proc(["-m", "vehicle_sim.server", "--speed", "1", "--instance", str(n)],
+              str(tmp_path / "sim.log"), cwd=str(tmp_path))
+    try:
+        pr.wait_text("waiting for the autopilot", 20)
+        c = Client(endpoints(n).sim_port)
+        try:
+            w0 = time.monotonic()  # before the simulator anchors its clock at our heartbeat
+            c.heartbeat()
+            t = c.exchange()["HIL_SENSOR"].time_usec
+            c.controls(t)
+            early = []
+            for _ in range(250):  # 0.5 s of simulated time at real time
+                m = c.exchange()
+                arrived = time.monotonic() - w0
+                t = m["HIL_SENSOR"].time_usec
+                if arrived < t * 1e-6:  # released at anchor + t, the anchor after w0
+                    early.append((t, arrived))
+                c.controls(t)
+            assert not early, f"released early: {early[:5]}"
+            assert t == 500_000
+        finally:
+            c.close()
+    finally:
+        stop_all(pr)
