@@ -78,6 +78,11 @@ class SimLinkClient:
         if expect_at is not None and spin > 0.0 and expect_at - spin > t:
             select.select([sock], [], [], min(expect_at - spin - t, timeout))  # early if data
             spin_until = now() + 2.0 * spin
+        elif expect_at is not None and spin <= 0.0 and expect_at > t:
+            # paced, no poll: asleep until the datagram comes (or the next announce is due),
+            # so the recv below finds it instead of failing once per exchange first
+            select.select([sock], [], [], max(0.0, min(deadline, self._last_announce + self.announce_s) - t))
+            spin_until = t
         else:
             spin_until = t + spin
         data: bytes | None

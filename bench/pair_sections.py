@@ -96,7 +96,9 @@ def main() -> int:
             import pstats
 
             print("  gcs.service under cProfile (CPU clock; its own overhead included):")
-            pstats.Stats(prof, stream=sys.stdout).sort_stats("tottime").print_stats(25)
+            st = pstats.Stats(prof, stream=sys.stdout)
+            st.sort_stats("tottime").print_stats(25)
+            st.sort_stats("cumulative").print_stats(40)
         return 0
     finally:
         if sitl.poll() is None:

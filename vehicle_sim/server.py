@@ -123,16 +123,18 @@ class SimServer:
         reply_spin = spin_s if self.speed == 0.0 or shared else 0.0
 
         def recv_spin() -> tuple[bytes, Any]:
-            """Next datagram: busy-poll for reply_spin, then sleep in select() up to resend_s."""
-            until = mono() + reply_spin
-            while True:
-                try:
-                    return recvfrom(65535, dontwait)
-                except BlockingIOError:
-                    if mono() >= until:
-                        break
-                    if sched_yield is not None:
-                        sched_yield()
+            """Next datagram: busy-poll for reply_spin, then sleep in select() up to resend_s
+            (paced: select() at once; right after a release the reply is never there yet)."""
+            if reply_spin > 0.0:
+                until = mono() + reply_spin
+                while True:
+                    try:
+                        return recvfrom(65535, dontwait)
+                    except BlockingIOError:
+                        if mono() >= until:
+                            break
+                        if sched_yield is not None:
+                            sched_yield()
             if not select([sock], [], [], resend_s)[0]:
                 raise TimeoutError
             return recvfrom(65535, dontwait)

@@ -80,6 +80,14 @@ class Fitter:
         n = 0
         for name, lo, hi, is_float, is_array in plan:
             v = getattr(msg, name)
+            # the common case first, without a call: a float or an int that already fits
+            # (NaN fails both comparisons and takes the full path, which keeps it). Every
+            # streamed message passes here, 350 a second at real time (docs/benchmarks.md)
+            if is_float:
+                if type(v) is float and -FLT_MAX <= v <= FLT_MAX:
+                    continue
+            elif type(v) is int and lo <= v <= hi:
+                continue
             if is_array and isinstance(v, (list, tuple)):
                 new = [_clamp(c, lo, hi, is_float) for c in v]
                 changed = sum(1 for a, b in zip(new, v, strict=True) if a is not b)

@@ -61,6 +61,40 @@ def test_fit_clamps_what_pack_cannot_hold():
     assert f.fit(ok) == 0  # NaN and ±inf floats are valid IEEE: untouched
 
 
+def test_fit_fast_path_equals_the_per_field_clamp():
+    """fit() skips the call for a float or int that fits; every value, edge or not, must come
+    out as `_clamp` makes it (random values at and beyond each field's edges, bools, ints in
+    float fields, NaN, ±inf), with the same count of changed fields."""
+    import random
+
+    from autopilot.mavlink.fit import _clamp, _plan
+
+    rnd = random.Random(31)
+    classes = [M.MAVLink_global_position_int_message, M.MAVLink_servo_output_raw_message,
+               M.MAVLink_attitude_message, M.MAVLink_sys_status_message,
+               M.MAVLink_highres_imu_message, M.MAVLink_vfr_hud_message]
+    changed_total = 0
+    for _ in range(400):
+        cls = rnd.choice(classes)
+        msg = cls(*[0] * len(cls.fieldnames))
+        want, changed = {}, 0
+        for name, lo, hi, is_float, is_array in _plan(cls):
+            if is_array:
+                continue
+            pool = ([0.0, -1.5, FLT_MAX, -FLT_MAX, 1e39, -1e39, math.nan, math.inf, 3, True]
+                    if is_float else [lo, hi, lo - 1, hi + 1, 0, True, 2.5, -1e30, math.nan, math.inf])
+            v = rnd.choice(pool)
+            setattr(msg, name, v)
+            want[name] = _clamp(v, lo, hi, is_float)
+            changed += want[name] is not v
+        assert Fitter().fit(msg) == changed
+        for k, w in want.items():
+            g = getattr(msg, k)
+            assert type(g) is type(w) and (g == w or (g != g and w != w)), (cls.__name__, k, g, w)
+        changed_total += changed
+    assert changed_total > 100  # the edges were hit
+
+
 @pytest.mark.parametrize("frame, x, code", [
     (M.MAV_FRAME_MISSION, 1e30, M.MAV_MISSION_INVALID_PARAM5_X),
     (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, 1e30, M.MAV_MISSION_INVALID_PARAM5_X),
