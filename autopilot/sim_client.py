@@ -11,6 +11,7 @@ import logging
 import os
 import select
 import socket
+import struct
 import time
 
 from autopilot.sensors import SensorInput
@@ -52,6 +53,15 @@ class SimLinkClient:
         self.spin_yield = spin_yield
         self._last_announce = -1e18
         self.bad_datagrams = 0
+        # No poll at all (paced on cores of its own): one blocking recv per exchange, bounded
+        # by the kernel's receive timeout (the announce period), instead of a select() and then
+        # a recv: a system call costs ~15 µs of CPU on this virtual machine, and an exchange
+        # made seven of them (docs/benchmarks.md, "Ten vehicles at real time")
+        self._blocking = spin_s <= 0.0
+        if self._blocking:
+            whole = int(announce_s)
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                                 struct.pack("ll", whole, int((announce_s - whole) * 1e6)))
         self._recv = self.sock.recv
         self._send = self.sock.send
 
@@ -68,6 +78,8 @@ class SimLinkClient:
         `expect_at` (time.monotonic) is when a paced simulator will release it: sleep until
         `spin_s` before, then busy-poll, so the tick starts without a scheduler wake-up delay.
         """
+        if self._blocking:
+            return self._receive_blocking(timeout)
         sock = self.sock
         recv = self._recv
         now = time.monotonic
@@ -116,6 +128,35 @@ class SimLinkClient:
                 return None
             wait = min(deadline, self._last_announce + self.announce_s) - t
             select.select([sock], [], [], max(wait, 0.0))
+
+    def _receive_blocking(self, timeout: float) -> SensorInput | None:
+        """`receive` without a poll: blocking recvs of at most `announce_s` each (announcing
+        after each that timed out), until a measurement or `timeout` (rounded up to the next
+        announce period)."""
+        recv = self._recv
+        now = time.monotonic
+        deadline = now() + timeout
+        data: bytes | None
+        while True:
+            try:
+                data = recv(65535)
+            except (BlockingIOError, ConnectionRefusedError):  # the receive timeout, or ICMP
+                data = None
+            if data is not None:
+                try:
+                    m: SensorInput | None = self.decoder.decode(data)
+                except LinkError as e:
+                    self.bad_datagrams += 1
+                    log.warning("simulator link: dropped a bad datagram (%s)", e)
+                    continue
+                if m is not None:
+                    return m
+                continue
+            t = now()
+            if t - self._last_announce >= self.announce_s:
+                self.announce()
+            if t >= deadline:
+                return None
 
     def send_controls(self, time_usec: int, u0: float, u1: float, u2: float, u3: float,
                       armed: bool) -> None:

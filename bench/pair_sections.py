@@ -39,9 +39,12 @@ def main() -> int:
     p.add_argument("--instance", type=int, default=37)
     p.add_argument("--cprofile", action="store_true",
                    help="also cProfile gcs.service (CPU clock) and print its top functions")
+    p.add_argument("--gcs-parts", action="store_true",
+                   help="also time the parts of gcs.service (listed indented, inside its total)")
     a = p.parse_args()
     work = tempfile.mkdtemp(prefix="pair-sections-")
     env = dict(os.environ, PAIR_SECTIONS_OUT=work, PAIR_SECTIONS_CPROFILE="1" if a.cprofile else "",
+               PAIR_SECTIONS_GCS="1" if a.gcs_parts else "",
                PYTHONPATH=os.pathsep.join([HOOK, os.path.abspath(a.tree)]))
     clock = Clock(endpoints(a.instance).api_remote)
     sitl = subprocess.Popen([a.python, "-m", "sitl_tools.sitl", "--instance", str(a.instance),
@@ -84,8 +87,8 @@ def main() -> int:
             print(f"  {role}: {proc:.4f} CPU s per sim s (whole process, /proc), main thread "
                   f"{main_cpu:.4f}; µs per exchange:")
             covered = 0.0
-            for name, v in sorted(d["sections"].items(), key=lambda kv: -kv[1]):
-                covered += v
+            for name, v in sorted(d["sections"].items(), key=lambda kv: (kv[0].startswith(" "), -kv[1])):
+                covered += 0.0 if name.startswith(" ") else v
                 print(f"    {1e6 * v / (d['sim_s'] * 500.0):8.1f}  {name}")
             rest = d["cpu_total"] - covered
             print(f"    {1e6 * rest / (d['sim_s'] * 500.0):8.1f}  (the rest of the main thread's loop)")

@@ -27,6 +27,7 @@ import os
 import select as _select
 import signal
 import socket
+import struct
 import sys
 import time
 from typing import Any
@@ -122,9 +123,22 @@ class SimServer:
         # a period away.
         reply_spin = spin_s if self.speed == 0.0 or shared else 0.0
 
+        if reply_spin <= 0.0:
+            # paced: one blocking recvfrom per exchange, bounded by the kernel's receive
+            # timeout, instead of a select() and then a recvfrom (a system call costs ~15 µs of
+            # CPU here: docs/benchmarks.md, "Ten vehicles at real time")
+            sock.setblocking(True)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                            struct.pack("ll", int(resend_s), int((resend_s - int(resend_s)) * 1e6)))
+
         def recv_spin() -> tuple[bytes, Any]:
             """Next datagram: busy-poll for reply_spin, then sleep in select() up to resend_s
-            (paced: select() at once; right after a release the reply is never there yet)."""
+            (paced: a blocking recvfrom, the socket's receive timeout resend_s)."""
+            if reply_spin <= 0.0:
+                try:
+                    return recvfrom(65535)
+                except BlockingIOError:
+                    raise TimeoutError from None
             if reply_spin > 0.0:
                 until = mono() + reply_spin
                 while True:

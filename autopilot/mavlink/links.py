@@ -20,7 +20,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import development as mavlink
 
-from simlink.codec import FrameCodec
+from simlink.codec import FrameCodec, crc16
 
 log = logging.getLogger(__name__)
 
@@ -68,6 +68,37 @@ RX_DATAGRAM_CAP = 2048
 #: a hundred times what a ground station sends.
 RX_FRAME_BUDGET = 32
 RX_BYTE_BUDGET = 4096
+
+
+
+_HDR_V2 = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sysid, compid, msgid
+
+
+def _payload_of(mav, crc_extra: int, payload: bytes, force_mavlink1: bool = False) -> tuple[int, bytes]:
+    """Stands in for `MAVLink_message._pack` on one message (`frame_v2`): what it was given."""
+    return crc_extra, payload
+
+
+def frame_v2(msg, seq: int, sysid: int, compid: int) -> bytes:
+    """`msg` as the unsigned MAVLink 2 frame pymavlink's `pack` makes, byte for byte, without
+    its generic `_pack` (a header object, a bytearray grown three times, a CRC object).
+
+    Why: every streamed message is packed, ≈ 350 a second per vehicle at real time, and that
+    generic part was most of pymavlink's packing time (docs/benchmarks.md, "Ten vehicles at real
+    time"). Each generated `pack` packs its own payload and hands it to `self._pack`: an instance
+    attribute of that name, set for this one call, receives it. tests/unit/test_mavlink_frame.py
+    compares the bytes with pymavlink's for every message the services stream.
+    """
+    msg._pack = _payload_of
+    try:
+        crc_extra, payload = msg.pack(None)
+    finally:
+        del msg._pack
+    p = payload.rstrip(b"\0") or payload[:1]  # MAVLink 2 drops trailing zeros (one kept)
+    mid = msg.get_msgId()
+    head = _HDR_V2.pack(0xFD, len(p), 0, 0, seq, sysid, compid, mid & 0xFFFF, mid >> 16)
+    crc = crc16(bytes((crc_extra,)), crc16(p, crc16(head[1:])))
+    return head + p + struct.pack("<H", crc)
 
 
 class LinkError(RuntimeError):
@@ -380,8 +411,12 @@ class Link:
         if v1 and msg.get_msgId() > 255:
             self.stats.tx_skipped_v1 += 1
             return None
-        buf = msg.pack(self._enc, force_mavlink1=v1)
-        self._enc.seq = (self._enc.seq + 1) % 256
+        enc = self._enc
+        if v1 or enc.signing.sign_outgoing:
+            buf = msg.pack(enc, force_mavlink1=v1)
+        else:
+            buf = frame_v2(msg, enc.seq, enc.srcSystem, enc.srcComponent)
+        enc.seq = (enc.seq + 1) % 256
         return buf
 
     def send_bulk(self, peer: Peer, msg_cls: type[Any], packer: struct.Struct,

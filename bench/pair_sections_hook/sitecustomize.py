@@ -39,11 +39,37 @@ def _dump(role: str, extra: dict) -> None:
             json.dump({"sections": acc, "count": count, **extra}, fh)
 
 
+def _timed(name: str, fn):
+    def wrapper(*a, **k):
+        t = T()
+        try:
+            return fn(*a, **k)
+        finally:
+            _add(name, T() - t)
+    return wrapper
+
+
+def _time_services(gcs) -> None:
+    """Parts of gcs.service, each timed as "  gcs: PART" (instance attributes: pure Python)."""
+    svc = gcs.services
+    for part in ("identity", "missions", "telemetry", "params", "ftp", "logs", "failures", "text"):
+        obj = getattr(svc, part, None)
+        if obj is not None and hasattr(obj, "poll"):
+            obj.poll = _timed(f"  gcs: {part}.poll", obj.poll)
+    svc.vehicle = _timed("  gcs: vehicle snapshot", svc.vehicle)
+    svc._update_comm_counters = _timed("  gcs: counters", svc._update_comm_counters)
+    for ln in svc.links:
+        ln.receive = _timed("  gcs: links' receive", ln.receive)
+        ln.send = _timed("  gcs: links' send (pack, sendto, tlog)", ln.send)
+
+
 def _patch_autopilot(mod) -> None:
     App = mod.AutopilotApp
 
     def run(self) -> int:
         signal.signal(signal.SIGUSR1, _on_usr1)
+        if self.gcs is not None and os.environ.get("PAIR_SECTIONS_GCS"):
+            _time_services(self.gcs)
         core, link, flog, gcs = self.parts.core, self.link, self.flightlog, self.gcs
         perf = time.perf_counter
         receive, send = link.receive, link.send_controls
