@@ -55,8 +55,8 @@ class SimLinkClient:
         self.bad_datagrams = 0
         # No poll at all (paced on cores of its own): one blocking recv per exchange, bounded
         # by the kernel's receive timeout (the announce period), instead of a select() and then
-        # a recv: a system call costs ~15 µs of CPU on this virtual machine, and an exchange
-        # made seven of them (docs/benchmarks.md, "Ten vehicles at real time")
+        # a recv: a system call costs 5–7 µs of CPU on this virtual machine (bench/gcs_send.py),
+        # and an exchange made seven of them (docs/benchmarks.md, "Ten vehicles at real time")
         self._blocking = spin_s <= 0.0
         if self._blocking:
             whole = int(announce_s)

@@ -125,8 +125,8 @@ class SimServer:
 
         if reply_spin <= 0.0:
             # paced: one blocking recvfrom per exchange, bounded by the kernel's receive
-            # timeout, instead of a select() and then a recvfrom (a system call costs ~15 µs of
-            # CPU here: docs/benchmarks.md, "Ten vehicles at real time")
+            # timeout, instead of a select() and then a recvfrom (a system call costs 5–7 µs of
+            # CPU here, bench/gcs_send.py: docs/benchmarks.md, "Ten vehicles at real time")
             sock.setblocking(True)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
                             struct.pack("ll", int(resend_s), int((resend_s - int(resend_s)) * 1e6)))
