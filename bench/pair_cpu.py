@@ -82,7 +82,8 @@ def children(pid: int) -> dict[str, int]:
 class Clock:
     """The vehicle's simulated clock, from the API link's ATTITUDE.time_boot_ms."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, sysid: int) -> None:
+        self.sysid = sysid  # the bounded port map shares 14540 + N with another instance
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", port))
         self.sock.settimeout(0.1)
@@ -98,7 +99,7 @@ class Clock:
             except TimeoutError:
                 continue
             for m in self.mav.parse_buffer(data) or []:
-                if m.get_type() == "ATTITUDE":
+                if m.get_type() == "ATTITUDE" and m.get_srcSystem() == self.sysid:
                     self.boot_ms = m.time_boot_ms
 
     def now(self) -> float:
@@ -127,8 +128,9 @@ def lateness(logs: str, t0: float, t1: float) -> tuple[float, float, int]:
 def run_once(v: Variant, a: argparse.Namespace, profile: str | None = None) -> dict[str, float]:
     """One flight of variant `v`: {'sim': CPU s per sim s, 'autopilot': ..., 'speed': sim/wall}."""
     work = tempfile.mkdtemp(prefix="pair-cpu-")
-    api = endpoints(a.instance).api_remote  # PX4's map: 14540 + N, bounded (simlink/ports.py)
-    clock = Clock(api)
+    ep = endpoints(a.instance)
+    api = ep.api_remote  # PX4's map: 14540 + N, bounded (simlink/ports.py)
+    clock = Clock(api, ep.sysid)
     env = v.env()
     sitl = subprocess.Popen([v.python, "-m", "sitl_tools.sitl", "--instance", str(a.instance),
                              "--speed", str(a.speed), "--log-dir", os.path.join(work, "logs"),

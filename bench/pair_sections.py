@@ -46,7 +46,8 @@ def main() -> int:
     env = dict(os.environ, PAIR_SECTIONS_OUT=work, PAIR_SECTIONS_CPROFILE="1" if a.cprofile else "",
                PAIR_SECTIONS_GCS="1" if a.gcs_parts else "",
                PYTHONPATH=os.pathsep.join([HOOK, os.path.abspath(a.tree)]))
-    clock = Clock(endpoints(a.instance).api_remote)
+    ep = endpoints(a.instance)
+    clock = Clock(ep.api_remote, ep.sysid)
     sitl = subprocess.Popen([a.python, "-m", "sitl_tools.sitl", "--instance", str(a.instance),
                              "--speed", str(a.speed), "--log-dir", os.path.join(work, "logs"),
                              "--state-dir", os.path.join(work, "state")], cwd=work, env=env,
