@@ -16,6 +16,7 @@ variant; its CPU figures include py-spy's sampling and are not printed as measur
     python bench/pair_cpu.py --rounds 3 --window 20
     python bench/pair_cpu.py --rounds 3 --tree /tmp/ref --tree .     # before / after, same run
     python bench/pair_cpu.py --rounds 1 --profile /tmp/prof           # where the time goes
+    python bench/pair_cpu.py --rounds 3 --tree /tmp/ref --tree . --rt-priority 10   # loaded machine
 """
 
 from __future__ import annotations
@@ -133,7 +134,8 @@ def run_once(v: Variant, a: argparse.Namespace, profile: str | None = None) -> d
     clock = Clock(api, ep.sysid)
     env = v.env()
     sitl = subprocess.Popen([v.python, "-m", "sitl_tools.sitl", "--instance", str(a.instance),
-                             "--speed", str(a.speed), "--log-dir", os.path.join(work, "logs"),
+                             "--speed", str(a.speed), "--rt-priority", str(a.rt_priority),
+                             "--log-dir", os.path.join(work, "logs"),
                              "--state-dir", os.path.join(work, "state")], cwd=work, env=env,
                             stdout=subprocess.DEVNULL, stderr=open(os.path.join(work, "sitl.log"), "wb"))
     try:
@@ -218,6 +220,10 @@ def main() -> int:
     p.add_argument("--speed", type=float, default=1.0)
     p.add_argument("--instance", type=int, default=37, help="ports of their own (default 37)")
     p.add_argument("--ground", action="store_true", help="stay on the ground (no take-off)")
+    p.add_argument("--rt-priority", type=int, default=0,
+                   help="coax-sitl --rt-priority (root): SCHED_FIFO ahead of the machine's other "
+                        "jobs, so that a loaded machine gives the pair a core when it wakes, as a "
+                        "quiet one does (its waits then spin as they would there)")
     p.add_argument("--profile", default=None, metavar="DIR", help="py-spy both processes instead")
     a = p.parse_args()
     vs = [Variant(f"tree:{t}", sys.executable, os.path.abspath(t)) for t in a.tree]

@@ -39,6 +39,8 @@ def main() -> int:
     p.add_argument("--instance", type=int, default=37)
     p.add_argument("--cprofile", action="store_true",
                    help="also cProfile gcs.service (CPU clock) and print its top functions")
+    p.add_argument("--rt-priority", type=int, default=0,
+                   help="coax-sitl --rt-priority (root): as bench/pair_cpu.py's, for a loaded machine")
     p.add_argument("--gcs-parts", action="store_true",
                    help="also time the parts of gcs.service (listed indented, inside its total)")
     a = p.parse_args()
@@ -49,7 +51,8 @@ def main() -> int:
     ep = endpoints(a.instance)
     clock = Clock(ep.api_remote, ep.sysid)
     sitl = subprocess.Popen([a.python, "-m", "sitl_tools.sitl", "--instance", str(a.instance),
-                             "--speed", str(a.speed), "--log-dir", os.path.join(work, "logs"),
+                             "--speed", str(a.speed), "--rt-priority", str(a.rt_priority),
+                             "--log-dir", os.path.join(work, "logs"),
                              "--state-dir", os.path.join(work, "state")], cwd=work, env=env,
                             stdout=subprocess.DEVNULL, stderr=open(os.path.join(work, "sitl.log"), "wb"))
     try:
