@@ -42,7 +42,8 @@ def _bin(name: str) -> str:
 class Listener:
     """One UDP socket on 14550: per system id, the last ATTITUDE time and altitude."""
 
-    def __init__(self) -> None:
+    def __init__(self, sysids: range) -> None:
+        self.sysids = sysids  # ours only: other SITLs on this machine send to 14550 too
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("0.0.0.0", GCS_PORT))
         self.sock.settimeout(0.2)
@@ -60,6 +61,8 @@ class Listener:
                 continue
             for m in self.mav.parse_buffer(data) or []:
                 sid = m.get_srcSystem()
+                if sid not in self.sysids:
+                    continue
                 if m.get_type() == "ATTITUDE":
                     self.boot_ms[sid] = (time.monotonic(), m.time_boot_ms)
                 elif m.get_type() == "GLOBAL_POSITION_INT":
@@ -78,11 +81,16 @@ def main() -> int:
     p.add_argument("--count", type=int, default=10)
     p.add_argument("--speed", type=float, default=1.0)
     p.add_argument("--hover", type=float, default=20.0, help="wall seconds of hover measured")
+    p.add_argument("--instance", type=int, default=0,
+                   help="the first instance (default 0; another for ports of their own)")
+    p.add_argument("--rt-priority", type=int, default=0,
+                   help="coax-sitl --rt-priority (root: SCHED_FIFO, for a machine loaded by other jobs)")
     a = p.parse_args()
     work = tempfile.mkdtemp(prefix="fleet-rtf-")
     logs = os.path.join(work, "logs")
-    lis = Listener()
+    lis = Listener(range(a.instance + 1, a.instance + a.count + 1))
     sitl = subprocess.Popen([_bin("coax-sitl"), "--count", str(a.count), "--speed", str(a.speed),
+                             "--instance", str(a.instance), "--rt-priority", str(a.rt_priority),
                              "--log-dir", logs], cwd=work, stdout=subprocess.DEVNULL,
                             stderr=open(os.path.join(work, "sitl.log"), "wb"))
     try:
@@ -91,7 +99,8 @@ def main() -> int:
             lis.pump(0.5)
         seen = sorted(lis.boot_ms)
         print(f"listener on {GCS_PORT}: system ids {seen}")
-        gcs = [subprocess.Popen([_bin("coax-gcs"), "--instance", str(k), "takeoff", f"{1.0 + 0.5 * k:g}",
+        gcs = [subprocess.Popen([_bin("coax-gcs"), "--instance", str(a.instance + k), "takeoff",
+                                 f"{1.0 + 0.5 * k:g}",
                                  "--wait"], cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True) for k in range(a.count)]
         while any(g.poll() is None for g in gcs):
@@ -99,7 +108,7 @@ def main() -> int:
         rcs = [g.returncode for g in gcs]
         for k, g in enumerate(gcs):
             if g.returncode != 0:
-                print(f"instance {k}: coax-gcs takeoff rc {g.returncode}: {(g.stdout.read() or '').strip()}")
+                print(f"instance {a.instance + k}: coax-gcs takeoff rc {g.returncode}: {(g.stdout.read() or '').strip()}")
         t0 = dict(lis.boot_ms)
         lis.pump(a.hover)
         t1 = dict(lis.boot_ms)
