@@ -110,6 +110,7 @@ class FailsafeSupervisor:
         self._ofb_escalated = False
         self.est_status: Any = None  # the estimator's status (attach_estimator); None: none attached
         self._sensor_faults_said: tuple[str, ...] = ()  # the estimator's sensor faults announced
+        self._gsf_resets_said = 0  # the estimator's emergency yaw resets announced
         # why the flight was terminated ('' : it was not): arming is refused until the autopilot
         # restarts, as on PX4 (a termination is latched; docs/safety.md)
         self.terminated_by = ""
@@ -234,6 +235,10 @@ class FailsafeSupervisor:
                 if f not in texts:
                     host.event(f"{f.split(' fail')[0]} recovered" if "#0 fail" in f else f"{f}: cleared", SEV_INFO)
             self._sensor_faults_said = texts
+        if es.gsf_reset_count != self._gsf_resets_said:  # a yaw reset to the GSF (emergency_yaw.py)
+            if es.gsf_reset_count > self._gsf_resets_said:
+                host.event(es.gsf_reset_text, SEV_WARN)
+            self._gsf_resets_said = es.gsf_reset_count
         fs = self.monitor
         faults: int = es.faults
         pos_fault = s.flying and faults & FAULT_POSITION != 0

@@ -146,6 +146,7 @@ class EkfEstimator(MagFusion):
         self._bb_consistent = math.nan  # the baro offset when the estimate began to disagree
         self._field: Vec3 = (0.0, 0.0, 0.0)  # averaged world-frame magnetic field [gauss]
         self._field_t = 0.0
+        self._gsf_start()  # the emergency yaw estimator (emergency_yaw.py)
 
     # -- the stage ----------------------------------------------------------------------------
     def update(self, m: SensorInput) -> SensorInput:
@@ -382,6 +383,7 @@ class EkfEstimator(MagFusion):
         while imu and imu[0][0] <= horizon + 1e-7:
             te, dang, dvel, dt = imu.popleft()
             kf.predict(dang, dvel, dt)
+            self._gsf_predict(dang, dvel, dt)
             kf.t = te
             lim = te + 1e-7
             while gps and gps[0][0] <= lim:
@@ -402,12 +404,16 @@ class EkfEstimator(MagFusion):
             self.out.correct(te, kf.q, kf.v, kf.p, dt)
             stepped = True
         if stepped:
+            self._gsf_checks(kf.t)
             self._health(t)
 
     def _fuse_gps(self, t: float, pos: Vec3, vel: Vec3, eph: float, epv: float) -> None:
         kf, s, st = self.kf, self.settings, self.status
         r_h = max(eph, s.gps_p_noise) ** 2
         r_v = max(epv, s.gps_p_noise) ** 2
+        self._gsf_fuse(t, vel)
+        if self._gsf_gps_check(t, pos, vel, eph, epv):
+            return  # the yaw reset to the GSF's, velocity and position to the fix
         p = kf.p
         innov = (pos[0] - p[0], pos[1] - p[1], pos[2] - p[2])
         st.gps_pos_innov = innov
@@ -427,6 +433,10 @@ class EkfEstimator(MagFusion):
             ratios = [kf.fuse(((VE + i, 1.0),), vel[i] - v[i], r, s.gps_v_gate).ratio for i in range(3)]
             st.vel_ratio = max(ratios)
             self.faults.ratio(FAULT_GPS_VEL, t, st.vel_ratio)
+            if st.vel_ratio <= 1.0:
+                self._vel_reject_since = math.nan
+            elif self._vel_reject_since != self._vel_reject_since:
+                self._vel_reject_since = t
 
     def _fuse_gps_horizontal(self, t: float, pos: Vec3, vel: Vec3, eph: float, epv: float,
                              innov: Vec3, r_h: float) -> bool:
@@ -497,6 +507,7 @@ class EkfEstimator(MagFusion):
             st.ev_yaw_fusing = kf.t - self._last_ev_yaw < 1.0
         st.dead_reckoning = self._aided_once and not (st.gps_fusing or st.ev_pos_fusing)
         st.faults = self.faults.mask
+        st.mag_stopped = self._mag_stopped
         vh = d[PO] + d[PO + 1]
         st.pos_horiz_accuracy = math.sqrt(max(vh, 0.0))
         st.pos_vert_accuracy = math.sqrt(max(d[PO + 2], 0.0))

@@ -24,7 +24,7 @@ import math
 from autopilot.estimation.ekf_core import MB, ME, TH
 from autopilot.estimation.faults import FAULT_MAG
 from autopilot.estimation.quat import qexp, qrot, qrot_inv, rotmat, wrap_pi
-from autopilot.estimation.vision import VisionFusion
+from autopilot.estimation.emergency_yaw import EmergencyYaw
 
 Vec3 = tuple[float, float, float]
 _FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
@@ -37,7 +37,7 @@ MAG_3D = 0  # EKF2_MAG_TYPE values
 MAG_HEADING = 1
 
 
-class MagFusion(VisionFusion):
+class MagFusion(EmergencyYaw):
     """Heading-only and 3-axis magnetometer fusion, with the field checks and the yaw reset.
     (A chain of bases, not two: the compiled build's classes take one non-trait base.)"""
 
@@ -52,6 +52,7 @@ class MagFusion(VisionFusion):
     _mag3d_started: bool  # the ME / MB states hold a field (set at the first 3-axis sample)
 
     def _fuse_mag(self, t: float, mag: Vec3) -> None:
+        self._last_mag_sample = t
         if t - self._last_ev_yaw < 1.0:  # external vision gives the yaw: mag not fused
             return
         if self.settings.mag_type == MAG_3D:
@@ -110,13 +111,18 @@ class MagFusion(VisionFusion):
         st.heading_innov = wrap_pi(math.atan2(w[1], w[0]) - math.atan2(self._ref_nwu[1], self._ref_nwu[0]))
         st.mag_ratio = ratio
         self.faults.ratio(FAULT_MAG, t, ratio)
+        if self._mag_stopped:  # after an emergency yaw reset: tested, not fused
+            return
         if ratio <= 1.0:  # all three pass (PX4 fuses the axes together or not at all)
             for i in range(3):
                 kf.fuse(rows[i], innovs[i], r, s.mag_gate, force=True)
             self._mag_reject_since = None
+            self._last_mag_fuse = t
             return
         if self._mag_reject_since is None:
             self._mag_reject_since = t
+        elif t - self._mag_reject_since > s.rst_tout and self._mag_rejected_reset(t):
+            self._mag_reject_since = None  # the GSF decided (emergency_yaw.py)
         elif t - self._mag_reject_since > s.rst_tout and check <= 1.0:
             # the innovations, not the field, are wrong for EKF2_RST_TOUT: yaw to the corrected
             # heading, the field states to the model (a field that fails its checks is not a
@@ -161,13 +167,20 @@ class MagFusion(VisionFusion):
         innov = wrap_pi(math.atan2(my, mx) + self._decl)
         st.heading_innov = innov
         h = ((TH, bx * bz / h2), (TH + 1, by * bz / h2), (TH + 2, -1.0))
+        if self._mag_stopped:  # after an emergency yaw reset: tested, not fused
+            st.mag_ratio = kf.gate_ratio(h, innov, s.head_noise ** 2, s.hdg_gate)
+            self.faults.ratio(FAULT_MAG, t, st.mag_ratio)
+            return
         f = kf.fuse(h, innov, s.head_noise ** 2, s.hdg_gate)
         st.mag_ratio = f.ratio
         self.faults.ratio(FAULT_MAG, t, f.ratio)
         if f.fused:
             self._mag_reject_since = None
+            self._last_mag_fuse = t
         elif self._mag_reject_since is None:
             self._mag_reject_since = t
+        elif t - self._mag_reject_since > s.rst_tout and self._mag_rejected_reset(t):
+            self._mag_reject_since = None  # the GSF decided (emergency_yaw.py)
         elif t - self._mag_reject_since > s.rst_tout:  # heading inconsistent: reset the yaw
             self.faults.forced_reset(FAULT_MAG, t)
             self._reset_yaw(-innov)

@@ -66,6 +66,17 @@ class EstimatorStatus:
     ev_nonfinite: int = 0
     # faults from the innovations (faults.py): FAULT_* bits of the sensors faulty now
     faults: int = 0
+    # the emergency yaw estimator (gsf.py, emergency_yaw.py), as of its last GPS velocity
+    gsf_yaw: float = 0.0  # composite yaw (NWU) [rad]
+    gsf_yaw_var: float = math.inf  # [rad²]
+    gsf_valid: bool = False  # its variance small enough to reset to
+    gsf_yaws: tuple[float, ...] = (0.0,) * 5  # per model: yaw, velocity innovations (x, y), weight
+    gsf_innov_x: tuple[float, ...] = (0.0,) * 5
+    gsf_innov_y: tuple[float, ...] = (0.0,) * 5
+    gsf_weights: tuple[float, ...] = (0.2,) * 5
+    gsf_reset_count: int = 0  # yaw resets to it (also counted in yaw_reset_count)
+    gsf_reset_text: str = ""  # the last one's STATUSTEXT
+    mag_stopped: bool = False  # the magnetometer not fused after an emergency reset (until landed)
     # last innovations (logs, tests)
     gps_pos_innov: Vec3 = (0.0, 0.0, 0.0)
     heading_innov: float = 0.0
