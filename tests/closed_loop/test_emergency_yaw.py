@@ -19,11 +19,11 @@ import pytest
 from test_sensor_faults import Flight
 
 from autopilot.estimation.quat import euler_of
+from simlink.home import DEFAULT_HOME
+from vehicle_sim.injection import DisturbanceInjector
 from vehicle_sim.link_core import SimLinkCore
 from vehicle_sim.sim_config import load_sim_config
 from vehicle_sim.simulator import Simulator
-from simlink.home import DEFAULT_HOME
-from vehicle_sim.injection import DisturbanceInjector
 
 pytestmark = pytest.mark.slow
 LEGS = "t=12 arm; t=12.5 takeoff 3; t=20 goto 6 0 3; t=25 goto 6 6 3; t=30 goto 0 6 3; t=35 goto 0 0 3"
@@ -76,3 +76,79 @@ class YawFlight(Flight):
     def yaw_error_deg(self) -> float:
         e = euler_of(self.est.out.q)[2] - self.sim.euler[2]
         return math.degrees((e + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+SEEDS = (0, 1, 2, 3)
+END = 42.0  # [s] of the script: the legs flown, back over home
+#: "corrected": |yaw error| below this for good. Not 5°: the GSF itself is off by 5-9° right after
+#: the legs that the wrong heading bent into curves (its attitude references level on the
+#: specific force, so an acceleration that keeps turning turns them: tests/unit/test_gsf.py),
+#: and the filter, which fuses the GSF's yaw once the magnetometer is stopped, follows it; the
+#: error left after 10 s is asserted below and reported
+CORRECTED_DEG = 10.0
+
+
+def _flight(rot_deg: float, seed: int) -> dict:
+    """(the yaw error every 0.1 s from the first leg, the estimator's counters, the events)."""
+    f = YawFlight(rot_deg, seed)
+    assert f.fly(30, lambda f: "Take-off complete" in f.events), f.events
+    f.fly(LEGS_START - f.sim.t)
+    st = f.est.status
+    resets0 = st.yaw_reset_count
+    rows = []
+    reset_t = math.nan
+    while f.sim.t < END:
+        f.fly(0.1)
+        if st.gsf_reset_count and reset_t != reset_t:
+            reset_t = f.sim.t - LEGS_START
+        rows.append((f.sim.t - LEGS_START, f.yaw_error_deg(), math.dist(f.est.out.p, f.sim.pos)))
+    bad5 = [r[0] for r in rows if abs(r[1]) >= 5.0]
+    bad10 = [r[0] for r in rows if abs(r[1]) >= CORRECTED_DEG]
+    return {"rows": rows, "reset_t": reset_t, "corrected_t": max(bad10) + 0.1 if bad10 else 0.0,
+            "within5_t": max(bad5) + 0.1 if bad5 else 0.0,
+            "gsf_resets": st.gsf_reset_count, "yaw_resets": st.yaw_reset_count - resets0,
+            "gsf_sd": math.degrees(math.sqrt(st.gsf_yaw_var)), "events": list(f.events),
+            "initial_err": rows[0][1]}
+
+
+def _spread(xs: list[float]) -> str:
+    return f"{statistics.fmean(xs):.2f} ± {statistics.pstdev(xs):.2f} (min {min(xs):.2f}, max {max(xs):.2f})"
+
+
+@pytest.fixture(scope="module")
+def wrong_mag() -> list[dict]:
+    return [_flight(30.0, s) for s in SEEDS]
+
+
+def test_a_30_deg_yaw_error_is_corrected_by_the_gsf_within_10_s(wrong_mag):
+    for r in wrong_mag:
+        assert abs(r["initial_err"]) > 25.0, r["initial_err"]  # the error this test is about
+        assert r["gsf_resets"] == 1, r["events"]
+        assert "Emergency yaw reset - mag use stopped" in r["events"], r["events"]
+        assert r["corrected_t"] < 10.0, (r["corrected_t"], r["rows"][::10])
+        assert max(p for _t, _e, p in r["rows"]) < 1.0  # the position estimate holds meanwhile
+    late = [abs(e) for r in wrong_mag for t, e, _p in r["rows"] if t >= 10.0]
+    assert max(late) < 7.0
+    print(f"30° mag rotation, {len(SEEDS)} seeds: initial yaw error "
+          f"{_spread([r['initial_err'] for r in wrong_mag])}°; GSF reset "
+          f"{_spread([r['reset_t'] for r in wrong_mag])} s after the first leg; |yaw error| < "
+          f"{CORRECTED_DEG:.0f}° for good from {_spread([r['corrected_t'] for r in wrong_mag])} s, "
+          f"< 5° from {_spread([r['within5_t'] for r in wrong_mag])} s; from 10 s on "
+          f"|yaw error| mean {statistics.fmean(late):.2f}°, max {max(late):.2f}°")
+
+
+@pytest.fixture(scope="module")
+def right_mag() -> list[dict]:
+    return [_flight(0.0, s) for s in SEEDS[:2]]
+
+
+def test_a_normal_flight_makes_no_reset(right_mag):
+    """The same legs, the magnetometer right: the GSF converges and agrees; no reset."""
+    for r in right_mag:
+        assert r["gsf_resets"] == 0 and r["yaw_resets"] == 0, r["events"]
+        assert not any("yaw" in e.lower() for e in r["events"]), r["events"]
+        assert r["gsf_sd"] < 15.0  # it did converge: the check had something to compare with
+        assert max(abs(e) for _t, e, _p in r["rows"]) < 5.0
+    print(f"normal flight, {len(right_mag)} seeds: GSF σ at the end "
+          f"{_spread([r['gsf_sd'] for r in right_mag])}°, max |yaw error| "
+          f"{_spread([max(abs(e) for _t, e, _p in r['rows']) for r in right_mag])}°")
