@@ -91,12 +91,15 @@ def _fly(name: str, duration: float, time_ticks: bool,
     return res.real_time_factor, est_us, tick_us
 
 
-def _replay(name: str, duration: float, inputs: list[Any], rounds: int = 5) -> float:
-    """CPU µs per `update` of a fresh estimator fed `inputs` again, best of `rounds`."""
+def _replay(name: str, duration: float, inputs: list[Any], rounds: int = 5,
+            gsf: bool = True) -> float:
+    """CPU µs per `update` of a fresh estimator fed `inputs` again, best of `rounds`; `gsf`
+    False: without the emergency yaw estimator (its cost: the difference)."""
     scn = _scenario(name, duration)
     best = math.inf
     for _ in range(rounds):
         est = scenario_estimator(scn)
+        est.gsf_on = gsf
         ms = [copy.copy(m) for m in inputs]
         t0 = time.thread_time()
         for m in ms:
@@ -130,8 +133,12 @@ def main(argv: list[str] | None = None) -> int:
     _, est_us, tick_us = _fly("paper_b_ekf", a.duration, time_ticks=True, inputs=inputs)
     print(f"estimator (ekf) per exchange: mean {statistics.fmean(est_us):.1f} µs, "
           f"median {statistics.median(est_us):.0f} µs, p99 {_q(est_us, 0.99):.0f} µs, max {max(est_us):.0f} µs ({len(est_us)} exchanges)")
-    print(f"estimator (ekf) replayed: {_replay('paper_b_ekf', a.duration, inputs):.1f} µs CPU "
-          f"per update (best of 5, {len(inputs)} updates)")
+    with_gsf = without = math.inf
+    for _ in range(5):  # alternated, so that the machine's load reaches both alike
+        with_gsf = min(with_gsf, _replay('paper_b_ekf', a.duration, inputs, rounds=1))
+        without = min(without, _replay('paper_b_ekf', a.duration, inputs, rounds=1, gsf=False))
+    print(f"estimator (ekf) replayed: {with_gsf:.1f} µs CPU per update (best of 5, "
+          f"{len(inputs)} updates); without the GSF {without:.1f} µs: ×{with_gsf / without:.2f}")
     print(f"whole control tick on the ekf: median {statistics.median(tick_us):.0f} µs, "
           f"p99 {_q(tick_us, 0.99):.0f} µs")
     for name, v in rtf.items():

@@ -83,6 +83,7 @@ class EkfEstimator(MagFusion):
         # parameters at boot. None: `settings` as given.
         self._settings_source = settings_source
         self.status = EstimatorStatus()
+        self.gsf_on = True
         self._start(settings)
 
     def _start(self, settings: EkfSettings) -> None:

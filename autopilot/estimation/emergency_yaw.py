@@ -57,6 +57,7 @@ class EmergencyYaw(VisionFusion):
     """The GSF beside the filter, and the resets to its yaw (module doc)."""
 
     gsf: YawGsf
+    gsf_on: bool  # the GSF runs (False: bench/estimator_tick.py's cost without it, nothing else)
     ground: GroundConstraints
     _gsf_last_vel: float  # time of the last GPS velocity given to the GSF
     _gsf_reset_t: float  # time of the last reset to the GSF
@@ -80,6 +81,8 @@ class EmergencyYaw(VisionFusion):
 
     def _gsf_predict(self, dang: Vec3, dvel: Vec3, dt: float) -> None:
         """With the filter's prediction (the same downsampled sample, at the horizon)."""
+        if not self.gsf_on:
+            return
         g = self.gsf
         if not g.active:
             g.set_gyro_bias(self.kf.bg)
@@ -90,7 +93,7 @@ class EmergencyYaw(VisionFusion):
 
     def _gsf_fuse(self, t: float, vel: Vec3) -> None:
         """A GPS velocity (world NWU) at the horizon time t."""
-        if not (vel[0] - vel[0] == 0.0 and vel[1] - vel[1] == 0.0):
+        if not (self.gsf_on and vel[0] - vel[0] == 0.0 and vel[1] - vel[1] == 0.0):
             return
         g = self.gsf
         if t - self._gsf_last_vel > GSF_GPS_TIMEOUT:

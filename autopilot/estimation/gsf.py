@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.estimation.quat import Quat, Vec3, qexp, qmul, qnorm
+from autopilot.estimation.quat import Quat, Vec3, qmul, qnorm
 
 N_MODELS = 5
 GYRO_NOISE = 0.1  # [rad/s] yaw rate noise of the covariance prediction
@@ -137,8 +137,17 @@ class YawGsf:
             m.bx = min(lim, max(-lim, m.bx - cx * g))
             m.by = min(lim, max(-lim, m.by - cy * g))
             m.bz = min(lim, max(-lim, m.bz - cz * g))
-        q = qnorm(qmul(m.q, qexp((dang[0] + (cx - m.bx) * dt, dang[1] + (cy - m.by) * dt,
-                                  dang[2] + (cz - m.bz) * dt))))
+        # q ← q ⊗ exp(δ), first order (|δ| ≤ a few mrad per EKF step: the error is O(|δ|³)),
+        # written out: the function calls cost more than the arithmetic here
+        hx = 0.5 * (dang[0] + (cx - m.bx) * dt)
+        hy = 0.5 * (dang[1] + (cy - m.by) * dt)
+        hz = 0.5 * (dang[2] + (cz - m.bz) * dt)
+        qw = w - x * hx - y * hy - z * hz
+        qx = x + w * hx + y * hz - z * hy
+        qy = y + w * hy - x * hz + z * hx
+        qz = z + w * hz + x * hy - y * hx
+        n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        q = (qw * n, qx * n, qy * n, qz * n)
         m.q = q
         if not active:
             return

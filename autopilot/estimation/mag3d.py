@@ -22,9 +22,9 @@ from __future__ import annotations
 import math
 
 from autopilot.estimation.ekf_core import MB, ME, TH
+from autopilot.estimation.emergency_yaw import EmergencyYaw
 from autopilot.estimation.faults import FAULT_MAG
 from autopilot.estimation.quat import qexp, qrot, qrot_inv, rotmat, wrap_pi
-from autopilot.estimation.emergency_yaw import EmergencyYaw
 
 Vec3 = tuple[float, float, float]
 _FIELD_TAU = 10.0  # [s] averaging of the world-frame field that the heading Jacobian uses
