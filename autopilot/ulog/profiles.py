@@ -58,6 +58,7 @@ _DEFAULT: Final[dict[str, int]] = {
     "cpuload": 0,
     "estimator_status": 200,
     "estimator_status_flags": 10,
+    "yaw_estimator_status": 1000,
     "manual_control_setpoint": 200,
     # SYS_HITL (simulation) ground truth
     "vehicle_angular_velocity_groundtruth": 10,

@@ -113,6 +113,10 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
                                (B, "cs_gnss_fault"), (B, "cs_baro_fault"), (B, "cs_mag_fault"),
                                (B, "cs_gnss_hgt_fault"), (B, "cs_ev_fault"), (B, "reject_hor_vel"),
                                (B, "reject_ver_pos"), (B, "reject_yaw")],
+    # the emergency yaw estimator (estimation/gsf.py), once it runs: PX4's EKF-GSF record
+    "yaw_estimator_status": [(U64, "timestamp_sample"), (F, "yaw_composite"), (F, "yaw_variance"),
+                             (B, "yaw_composite_valid"), ("float[5]", "yaw"), ("float[5]", "innov_vn"),
+                             ("float[5]", "innov_ve"), ("float[5]", "weight")],
 }
 TOPICS.update(HEALTH_TOPICS)  # the sensors, controls, CPU and failsafe flags (health.py)
 
@@ -539,6 +543,11 @@ class FlightTopics:
             data(self.t["estimator_status"], ts, ts, s.vel_ratio, s.pos_horiz_ratio, s.hgt_ref_ratio,
                  s.mag_ratio, s.pos_horiz_accuracy, s.pos_vert_accuracy,
                  s.pos_reset_count & 0xFF, s.yaw_reset_count & 0xFF, 0.0, 0, 0)  # EKF2 logs the LPE flags 0
+        if self._due("yaw_estimator_status", n) and s.gsf_yaw_var < math.inf:
+            # NED yaw (clockwise) and east innovations: the NWU values' signs flipped
+            data(self.t["yaw_estimator_status"], ts, ts, -s.gsf_yaw, s.gsf_yaw_var, s.gsf_valid,
+                 *[-y for y in s.gsf_yaws], *s.gsf_innov_x, *[-v for v in s.gsf_innov_y],
+                 *s.gsf_weights)
         if not self._due("estimator_status_flags", n):
             return
         data(self.t["estimator_status_flags"], ts, s.aligned,

@@ -65,7 +65,7 @@ def flight(tmp_path_factory):
     return pyulog.ULog(ulg), cols, ulg
 
 
-EKF_ONLY = {"estimator_status", "estimator_status_flags"}
+EKF_ONLY = {"estimator_status", "estimator_status_flags", "yaw_estimator_status"}
 
 
 def test_every_topic_is_there_without_dropouts(flight):
@@ -217,3 +217,9 @@ def test_on_the_ekf_the_estimate_and_its_status_are_logged(tmp_path):
     assert np.all(gps["eph"] > 0) and np.all(gps["eph"] < 0.1)
     lat = gps["lat"] * 1e-7
     assert 0 < np.std(lat[-20:]) * 111_000 < 0.1  # metres: noisy, at the centimetre level
+    # the emergency yaw estimator once it runs (in the air): 1 Hz, its weights a distribution,
+    # and in a hover it does not claim to know the yaw (not valid: no horizontal acceleration)
+    gsf = u.get_dataset("yaw_estimator_status").data
+    assert 3 <= len(gsf["timestamp"]) <= 7 and np.all(np.diff(gsf["timestamp"]) == 1_000_000)
+    w = np.column_stack([gsf[f"weight[{i}]"] for i in range(5)])
+    assert np.allclose(w.sum(axis=1), 1.0, atol=1e-5) and not gsf["yaw_composite_valid"].any()
