@@ -39,6 +39,7 @@ from autopilot.estimation.vision import VisionFusion
 Vec3 = tuple[float, float, float]
 GSF_YAW_ERR_MAX = 0.262  # [rad] the GSF's 1σ below which its yaw can be reset to
 YAW_FAILURE = math.radians(25.0)  # [rad] the filter's yaw this far from the GSF's: failing
+YAW_FAIL_STEADY = math.radians(5.0)  # [rad] how much that disagreement may move while it persists
 GSF_RESET_COUNT_LIMIT = 3
 GSF_RESET_INTERVAL = 5.0  # [s] between two resets (the GSF improves meanwhile)
 GSF_RESET_DELAY = 1.0  # [s] GPS velocity rejected this long (with the yaw failing): reset
@@ -67,6 +68,7 @@ class EmergencyYaw(VisionFusion):
     _last_mag_sample: float  # the last magnetometer sample at the horizon (fused or not)
     _vel_reject_since: float  # GPS velocity rejected since (NaN: it passes)
     _yaw_fail_since: float  # the filter's yaw failing (against the GSF's) since (NaN: it is not)
+    _yaw_fail_d: float  # the disagreement then [rad]
     _gps_reject_since: float | None
 
     def _gsf_start(self) -> None:
@@ -77,15 +79,17 @@ class EmergencyYaw(VisionFusion):
         self._mag_stopped = False
         self._last_mag_fuse = self._last_mag_sample = -math.inf
         self._vel_reject_since = math.nan
-        self._yaw_fail_since = math.nan
+        self._yaw_fail_since = self._yaw_fail_d = math.nan
 
     def _gsf_predict(self, dang: Vec3, dvel: Vec3, dt: float) -> None:
         """With the filter's prediction (the same downsampled sample, at the horizon)."""
         if not self.gsf_on:
             return
         g = self.gsf
-        if not g.active:
-            g.set_gyro_bias(self.kf.bg)
+        if not self._gsf_available():
+            # (ours: PX4 takes it until its models start; the filter's bias of its first
+            # seconds, in motion, is a transient that the GSF would keep and turn its models by)
+            g.set_gyro_bias(self.kf.bg, force=True)
         ba = self.kf.ba  # (ours: the filter's accelerometer bias taken out, PX4 feeds the raw Δv;
         # a horizontal bias b turns the yaw by ≈ b / a during an acceleration a)
         g.predict(dang, (dvel[0] - ba[0] * dt, dvel[1] - ba[1] * dt, dvel[2] - ba[2] * dt), dt,
@@ -99,7 +103,7 @@ class EmergencyYaw(VisionFusion):
         if t - self._gsf_last_vel > GSF_GPS_TIMEOUT:
             g.reset()
         self._gsf_last_vel = t
-        g.fuse_velocity(vel[0], vel[1], self.settings.gps_v_noise, not self.ground.landed)
+        g.fuse_velocity(t, vel[0], vel[1], self.settings.gps_v_noise, not self.ground.landed)
         st = self.status
         st.gsf_yaw, st.gsf_yaw_var = g.yaw, g.yaw_var
         st.gsf_valid = self._gsf_available()
@@ -147,10 +151,14 @@ class EmergencyYaw(VisionFusion):
             self._yaw_fail_since = math.nan
             return
         failing = self._yaw_failing()
+        d = wrap_pi(euler_of(self.kf.q)[2] - self.gsf.yaw)
         if not failing:
             self._yaw_fail_since = math.nan
-        elif self._yaw_fail_since != self._yaw_fail_since:
-            self._yaw_fail_since = t
+        elif self._yaw_fail_since != self._yaw_fail_since or \
+                abs(wrap_pi(d - self._yaw_fail_d)) > YAW_FAIL_STEADY:
+            # (a disagreement that drifts is the GSF's own error, a gyro bias turning its
+            # models, not a wrong heading: a wrong magnetometer's is steady)
+            self._yaw_fail_since, self._yaw_fail_d = t, d
         if not self._gsf_reset_allowed(t) or not self._gsf_available():
             return
         if self._no_mag(t):

@@ -9,11 +9,16 @@ filter resets its yaw to this estimate when its heading or its GPS fusion fails 
 N_MODELS models, each:
 
 - an attitude reference (AHRS): a complementary filter on the gyro with the tilt corrected
-  towards the low-passed specific force, ω_c = k_a (f × u_b) / |f| (u_b = R(q)ᵀ e_z, the world
-  up in the body; f ≈ g u_b at rest: the cross product turns the estimated up onto the measured
-  one), k_a = TILT_GAIN (1 − min(2 |(|f| − g)/g|, 1))² (less trust in f away from 1 g), a gyro
-  bias integrated from ω_c below 10°/s (GYRO_BIAS_GAIN, clamped at ±GYRO_BIAS_LIM);
-  q ← q ⊗ exp(Δθ + (ω_c − b) Δt);
+  towards gravity, ω_c = k_a (f_g × u_b) / |f_g| (u_b = R(q)ᵀ e_z, the world up in the body;
+  f_g ≈ g u_b: the cross product turns the estimated up onto the measured one),
+  k_a = TILT_GAIN (1 − min(2 |(|f_g| − g)/g|, 1))² (less trust away from 1 g), a gyro bias
+  integrated from ω_c below 10°/s (GYRO_BIAS_GAIN, clamped at ±GYRO_BIAS_LIM);
+  q ← q ⊗ exp(Δθ + (ω_c − b) Δt). f_g = f − R(q)ᵀ a: the low-passed specific force with the
+  horizontal acceleration a that the GPS velocity measures (differenced between fixes) taken
+  out, in each model's own yaw. Ours: PX4 takes f_g = f (a correction for fixed wings only, the
+  centripetal acceleration from EKF2_GSF_TAS), and on a rotorcraft, whose specific force is its
+  thrust, an acceleration that keeps turning tilts every reference the same way: the composite
+  yaw turned by the levelling's phase lead, 10-30° (tests/unit/test_gsf.py);
 - a 3-state EKF x = (v_x, v_y, ψ) in the world (NWU) whose yaw is the AHRS's: per IMU sample
   v ← v + w (w = the horizontal part of R(q) Δv), and with δψ the yaw error,
   δv⁺ = δv + ∂(Rz(ψ) d)/∂ψ δψ = δv + (−w_y, w_x) δψ, so F = [[1, 0, −w_y], [0, 1, w_x], [0, 0, 1]]
@@ -83,16 +88,21 @@ class YawGsf:
         self.tilt_aligned = False
         self.active = False  # the EKFs run (velocity fused, in the air or moving)
         self._fx = self._fy = self._fz = 0.0  # low-passed specific force (body) [m/s²]
+        # low-passed horizontal acceleration from the GPS velocity (world) [m/s²], the time and
+        # velocity of the last fix (ours: the tilt correction's manoeuvre compensation)
+        self._awx = self._awy = 0.0
+        self._v_t = -1.0
+        self._vx = self._vy = 0.0
 
     def reset(self) -> None:
         """Stop the EKF part (GPS lost): it starts again, hypotheses spread, at the next fix."""
         self.active = False
         self.yaw_var = math.inf
 
-    def set_gyro_bias(self, b: Vec3) -> None:
-        """The main filter's gyro bias, taken until the models run (a large z bias would turn
-        every hypothesis alike before the velocity can tell)."""
-        if self.active and self.tilt_aligned:
+    def set_gyro_bias(self, b: Vec3, force: bool = False) -> None:
+        """The main filter's gyro bias, taken until the models run, or whenever `force` (a
+        large z bias would turn every hypothesis alike before the velocity can tell)."""
+        if self.active and self.tilt_aligned and not force:
             return
         for m in self.models:
             m.bx, m.by, m.bz = b
@@ -115,20 +125,29 @@ class YawGsf:
                 return
             self._align_tilt(ax, ay, az)
             self.tilt_aligned = True
-        gain = TILT_GAIN * (1.0 - min(2.0 * abs(fn - G) / G, 1.0)) ** 2
-        k = gain / fn if fn > 1e-3 else 0.0
         dvar = ((ACCEL_NOISE if in_air else 2.0 * ACCEL_NOISE) * dt) ** 2
         avar = (GYRO_NOISE * dt) ** 2
         active = self.active
+        awx, awy = (self._awx, self._awy) if active else (0.0, 0.0)
         for m in self.models:
-            self._predict_model(m, dang, dvel, dt, fx, fy, fz, k, active, dvar, avar)
+            self._predict_model(m, dang, dvel, dt, fx, fy, fz, awx, awy, active, dvar, avar)
 
     def _predict_model(self, m: YawModel, dang: Vec3, dvel: Vec3, dt: float, fx: float,
-                       fy: float, fz: float, k: float, active: bool, dvar: float,
+                       fy: float, fz: float, awx: float, awy: float, active: bool, dvar: float,
                        avar: float) -> None:
         w, x, y, z = m.q
         # the world up in the body: R(q)ᵀ e_z, the third row of R
         ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+        if awx != 0.0 or awy != 0.0:
+            # the manoeuvre's acceleration taken out of the specific force (in this model's
+            # body: its own yaw), so that what is levelled on is gravity: the first two rows of
+            # R make Rᵀ a for a horizontal a
+            fx -= (1.0 - 2.0 * (y * y + z * z)) * awx + 2.0 * (x * y + w * z) * awy
+            fy -= 2.0 * (x * y - w * z) * awx + (1.0 - 2.0 * (x * x + z * z)) * awy
+            fz -= 2.0 * (x * z + w * y) * awx + 2.0 * (y * z - w * x) * awy
+        fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+        gain = TILT_GAIN * (1.0 - min(2.0 * abs(fn - G) / G, 1.0)) ** 2
+        k = gain / fn if fn > 1e-3 else 0.0
         cx, cy, cz = k * (fy * uz - fz * uy), k * (fz * ux - fx * uz), k * (fx * uy - fy * ux)
         rx, ry, rz = dang[0] / dt - m.bx, dang[1] / dt - m.by, dang[2] / dt - m.bz
         if rx * rx + ry * ry + rz * rz < _SPIN_MAX * _SPIN_MAX:
@@ -180,11 +199,22 @@ class YawGsf:
             m.q = q
 
     # -- velocity fusion ------------------------------------------------------------------------
-    def fuse_velocity(self, vx: float, vy: float, accuracy: float, in_air: bool) -> None:
-        """A GPS horizontal velocity (world NWU [m/s], 1σ accuracy [m/s])."""
+    def fuse_velocity(self, t: float, vx: float, vy: float, accuracy: float, in_air: bool) -> None:
+        """A GPS horizontal velocity valid at t [s] (world NWU [m/s], 1σ accuracy [m/s])."""
         if not self.tilt_aligned:
             return
         r = max(accuracy, 0.01) ** 2
+        dtv = t - self._v_t
+        if 0.0 < dtv < 0.5:  # the acceleration between the last two fixes, held until the next
+            # (not low-passed: the body-frame specific force of a rotorcraft is its thrust, along
+            # body z whatever the manoeuvre, so its low pass does not lag the manoeuvre, and a
+            # lagged acceleration would turn the tilt correction by the lag's phase; its noise,
+            # σ_v √2 / Δt, is averaged by the 5 s of the tilt gain)
+            self._awx = (vx - self._vx) / dtv
+            self._awy = (vy - self._vy) / dtv
+        else:
+            self._awx = self._awy = 0.0
+        self._v_t, self._vx, self._vy = t, vx, vy
         if not self.active:
             self._start(vx, vy, r)
             if in_air or vx * vx + vy * vy > accuracy * accuracy:

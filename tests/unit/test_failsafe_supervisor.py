@@ -208,6 +208,8 @@ class _Est:
     diverged: bool = False
     aiding_lost_s: float = 0.0
     faults: int = 0  # the innovation faults' bits (autopilot.estimation.faults)
+    gsf_reset_count: int = 0  # the emergency yaw resets (autopilot/estimation/emergency_yaw.py)
+    gsf_reset_text: str = ""
 
 
 def test_estimator_rows_and_sensor_fault_announcements():
@@ -224,6 +226,10 @@ def test_estimator_rows_and_sensor_fault_announcements():
     _run(sup, host, 0.61, 0.62)
     assert ("GPS #0 recovered", M.MAV_SEVERITY_INFO) in host.events
     assert host.actions[-1].key == "est_fault"
+    # an emergency yaw reset is said once, with the estimator's text (a warning, as PX4's)
+    est.gsf_reset_count, est.gsf_reset_text = 1, "GPS emergency yaw reset"
+    _run(sup, host, 0.63, 0.7)
+    assert host.events.count(("GPS emergency yaw reset", M.MAV_SEVERITY_WARNING)) == 1
 
 
 def test_arming_refusals_of_the_failsafe_rows():

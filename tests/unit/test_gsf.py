@@ -28,17 +28,18 @@ def _attitude(acc: tuple[float, float], yaw: float):
 
 
 def _fly(yaw: float, seconds: float, amp: float, gsf: YawGsf | None = None,
-         turning: bool = False) -> YawGsf:
+         turning: bool = False, period: float = 4.0, hover: float = 0.0) -> YawGsf:
     """Back and forth along a line 30° from north, acceleration amplitude `amp` [m/s²], period
-    4 s (or, `turning`, the acceleration turning in a circle); GPS velocity at 10 Hz."""
+    `period` [s] (or, `turning`, the acceleration turning in a circle), after `hover` seconds
+    of hover; GPS velocity at 10 Hz."""
     gsf = gsf or YawGsf()
     v = [0.0, 0.0]
     q0 = _attitude((0.0, 0.0), yaw)
     n = int(seconds / DT)
     for k in range(n):
-        t = k * DT
-        w = 2.0 * math.pi / 4.0
-        a = ((amp * math.cos(w * t), amp * math.sin(w * t)) if turning else
+        t = k * DT - hover
+        w = 2.0 * math.pi / period
+        a = (0.0, 0.0) if t < 0.0 else ((amp * math.cos(w * t), amp * math.sin(w * t)) if turning else
              (amp * math.cos(w * t) * math.cos(0.5236), amp * math.cos(w * t) * math.sin(0.5236)))
         q1 = _attitude(a, yaw)
         # delta angle: the body-frame rotation from q0 to q1 (q1 = q0 ⊗ exp(Δθ))
@@ -50,7 +51,7 @@ def _fly(yaw: float, seconds: float, amp: float, gsf: YawGsf | None = None,
         v[0] += a[0] * DT
         v[1] += a[1] * DT
         if k % 10 == 9:
-            gsf.fuse_velocity(v[0], v[1], 0.3, True)
+            gsf.fuse_velocity(k * DT, v[0], v[1], 0.3, True)
         q0 = q1
     return gsf
 
@@ -79,12 +80,15 @@ def test_not_started_without_velocity_and_reset():
     assert not g.active and math.isinf(g.yaw_var)
 
 
-def test_a_sustained_turning_acceleration_biases_it():
-    """The limitation of the design (PX4's too): each model's attitude levels on the specific
-    force with the tilt gain's 5 s time constant, so an acceleration that keeps turning one
-    way (a circle at 2 m/s², period 4 s) tilts every AHRS the same way and turns the composite
-    yaw by ≈ 10° (PX4 corrects the centripetal part only for fixed wings, from EKF2_GSF_TAS)."""
-    g = _fly(0.0, 20.0, 2.0, turning=True)
+@pytest.mark.parametrize("period", [4.0, 16.0])
+def test_a_turning_acceleration_does_not_turn_it(period):
+    """An acceleration that keeps turning one way (a circle at 2 m/s²): each model's attitude
+    reference levels on the specific force with the tilt gain's 5 s time constant, and with
+    PX4's design (the specific force taken as gravity) that turned the composite yaw by 9.6°
+    (period 4 s) and 30° (16 s): the phase lead of the levelling at the circle's frequency.
+    With the GPS-measured acceleration taken out of the specific force first (ours): 0.0° and
+    0.5° (after a hover, where a real vehicle aligns)."""
+    g = _fly(0.0, 25.0, 2.0, turning=True, period=period, hover=5.0)
     err = math.degrees(g.yaw)
-    print(f"circling: GSF yaw error {err:.2f}°")
-    assert 5.0 < abs(err) < 15.0
+    print(f"circling, period {period:.0f} s: GSF yaw error {err:.2f}°")
+    assert abs(err) < 1.5
