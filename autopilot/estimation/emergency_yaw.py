@@ -39,7 +39,10 @@ from autopilot.estimation.vision import VisionFusion
 Vec3 = tuple[float, float, float]
 GSF_YAW_ERR_MAX = 0.262  # [rad] the GSF's 1σ below which its yaw can be reset to
 YAW_FAILURE = math.radians(25.0)  # [rad] the filter's yaw this far from the GSF's: failing
-YAW_FAIL_STEADY = math.radians(5.0)  # [rad] how much that disagreement may move while it persists
+#: [rad] the filter's yaw this far from the GSF's, steadily (within YAW_FAIL_STEADY) for
+#: EKF2_RST_TOUT: the heading is wrong (ours; PX4 waits for its GPS fusion to fail)
+YAW_DISAGREE = math.radians(15.0)
+YAW_FAIL_STEADY = math.radians(5.0)
 GSF_RESET_COUNT_LIMIT = 3
 GSF_RESET_INTERVAL = 5.0  # [s] between two resets (the GSF improves meanwhile)
 GSF_RESET_DELAY = 1.0  # [s] GPS velocity rejected this long (with the yaw failing): reset
@@ -152,19 +155,19 @@ class EmergencyYaw(VisionFusion):
             return
         failing = self._yaw_failing()
         d = wrap_pi(euler_of(self.kf.q)[2] - self.gsf.yaw)
-        if not failing:
+        if not (self._gsf_available() and abs(d) > YAW_DISAGREE):
             self._yaw_fail_since = math.nan
         elif self._yaw_fail_since != self._yaw_fail_since or \
                 abs(wrap_pi(d - self._yaw_fail_d)) > YAW_FAIL_STEADY:
-            # (a disagreement that drifts is the GSF's own error, a gyro bias turning its
-            # models, not a wrong heading: a wrong magnetometer's is steady)
+            # (a disagreement that drifts is the GSF's own error, not a wrong heading: a wrong
+            # magnetometer's is steady)
             self._yaw_fail_since, self._yaw_fail_d = t, d
         if not self._gsf_reset_allowed(t) or not self._gsf_available():
             return
         if self._no_mag(t):
             if not self._gsf_aligned or failing:
                 self._reset_yaw_to_gsf(t, TEXT_NO_MAG)
-        elif failing and t - self._yaw_fail_since > self.settings.rst_tout:
+        elif t - self._yaw_fail_since > self.settings.rst_tout:  # (NaN compares False)
             # (ours: PX4 waits for the GPS fusion to fail; a magnetometer that is consistently
             # wrong, a mis-set rotation, never makes it fail while the filter is pinned to it)
             self._reset_yaw_to_gsf(t, TEXT_MAG)
