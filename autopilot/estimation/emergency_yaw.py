@@ -89,14 +89,17 @@ class EmergencyYaw(VisionFusion):
         if not self.gsf_on:
             return
         g = self.gsf
-        if not self._gsf_available():
-            # (ours: PX4 takes it until its models start; the filter's bias of its first
-            # seconds, in motion, is a transient that the GSF would keep and turn its models by)
-            g.set_gyro_bias(self.kf.bg, force=True)
-        ba = self.kf.ba  # (ours: the filter's accelerometer bias taken out, PX4 feeds the raw Δv;
-        # a horizontal bias b turns the yaw by ≈ b / a during an acceleration a)
-        g.predict(dang, (dvel[0] - ba[0] * dt, dvel[1] - ba[1] * dt, dvel[2] - ba[2] * dt), dt,
-                  not self.ground.landed)
+        # the filter's gyro bias until the models start, and whenever at rest (PX4's): taken
+        # later it would carry the filter's own error (a trial took it until the GSF was
+        # usable: a wrong magnetometer's pull on the filter's z bias then turned the GSF 0.7°/s)
+        # (ours: only once the filter is aligned, at rest for EKF2_ALIGN_T: a filter started in
+        # motion has a bias transient of 0.04 rad/s in its first second, which the GSF would
+        # keep and turn every model by)
+        if self.status.aligned:
+            g.set_gyro_bias(self.kf.bg, force=self.ground.at_rest)
+        # the raw Δv, as PX4: the filter's accelerometer bias would carry the filter's own yaw
+        # error into the GSF (a trial took it out: the GSF then 10-14° off on 3-axis fusion)
+        g.predict(dang, dvel, dt, not self.ground.landed)
 
     def _gsf_fuse(self, t: float, vel: Vec3) -> None:
         """A GPS velocity (world NWU) at the horizon time t."""
