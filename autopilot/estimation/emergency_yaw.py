@@ -6,24 +6,26 @@ The GSF runs beside the filter at its horizon: each downsampled IMU sample the f
 with is predicted by the GSF, each GPS velocity the filter fuses is fused by it. Its yaw is
 *available* once its variance is below GSF_YAW_ERR_MAX² (PX4's EKFGSF_yaw_err_max, 15°), and
 the filter's yaw is *failing* when it is available and the two differ by more than
-YAW_FAILURE (PX4's isYawFailure, 25°). In the air with GPS velocity, as PX4's EKF2 does:
+YAW_FAILURE (PX4's isYawFailure, 25°). In the air with GPS velocity:
 
-- the heading rejected for EKF2_RST_TOUT (mag3d.py's reset): the yaw goes to the GSF's when it
-  is available and the filter's yaw is failing ("Emergency yaw reset - mag use stopped"), the
-  magnetometer is then not fused until the vehicle lands (its innovations still tested, so its
-  fault is flagged and clears); when the GSF is available and agrees with the filter's yaw, the
-  magnetometer is the one that is wrong: no reset at all (the yaw is not reset *into* a
-  disturbed field); the GSF not available (no horizontal acceleration yet): the magnetometer
-  reset as before;
-- the GPS failing (position rejected for EKF2_RST_TOUT, or velocity for GSF_RESET_DELAY) with
-  the yaw failing: the yaw to the GSF's, then velocity and position to the receiver's
-  ("GPS emergency yaw reset");
-- no magnetometer fused (none, timed out, or stopped by an earlier reset) and the yaw failing
-  (or never aligned by the GSF): the yaw to the GSF's ("Yaw aligned using IMU and GPS").
+- the filter's yaw and the GSF's differ by more than YAW_DISAGREE (15°), steadily (within
+  YAW_FAIL_STEADY) for EKF2_RST_TOUT: the yaw goes to the GSF's and the magnetometer is not
+  fused until the vehicle lands ("Emergency yaw reset - mag use stopped"; ours: PX4 waits for
+  its GPS fusion to fail, which a consistently wrong magnetometer never makes happen);
+- the heading rejected for EKF2_RST_TOUT (mag3d.py's reset), the GSF available: the yaw to
+  the GSF's if failing, else no reset at all (the magnetometer is the one that is wrong: the
+  yaw is not reset *into* a disturbed field); the GSF not available (no horizontal
+  acceleration yet): the magnetometer reset as before;
+- the GPS failing (velocity rejected for GSF_RESET_DELAY, position for EKF2_RST_TOUT) with
+  the yaw failing: the yaw to the GSF's, velocity and position to the receiver's ("GPS
+  emergency yaw reset"), as PX4;
+- no magnetometer sample (none, timed out) or it stopped: the yaw to the GSF's once and
+  whenever failing ("Yaw aligned using IMU and GPS"), and the GSF's yaw fused as the heading.
 
-At most GSF_RESET_COUNT_LIMIT resets per filter start, GSF_RESET_INTERVAL apart (PX4's limits,
-compiled-in constants there too: PX4 has no parameter for them; EKF2_GSF_TAS, its only GSF
-parameter, is the fixed-wing centripetal correction's airspeed, not used by a rotorcraft).
+While stopped, the magnetometer's innovations are still tested (its fault is flagged and
+clears). At most GSF_RESET_COUNT_LIMIT resets per filter start, GSF_RESET_INTERVAL apart (PX4's
+limits, compiled-in constants there too: PX4 has no parameter for them; EKF2_GSF_TAS, its only
+GSF parameter, is the fixed-wing centripetal correction's airspeed, not used by a rotorcraft).
 """
 
 from __future__ import annotations
