@@ -29,16 +29,20 @@ from vehicle_sim.simulator import Simulator
 
 pytestmark = pytest.mark.slow
 NAN = float("nan")
+CALIBRATED_ACCEL_SIGMA = 0.0196  # [m/s²] sitl_tools/data/scenarios/paper_b_ekf.yaml's
 
 
 class MagFlight(Flight):
     """`Flight` on 3-axis magnetometer fusion, optionally with a hard iron on the magnetometer."""
 
-    def __init__(self, hard_iron: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+    def __init__(self, hard_iron: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 calibrated_accel: bool = False) -> None:
         super().__init__()
         cfg = load_sim_config(None, None, "rtk")
         suite = cfg.sensor_suite
         cfg = replace(cfg, sensor_suite=replace(suite, mag=replace(suite.mag, hard_iron=hard_iron)))
+        if calibrated_accel:  # paper_b_ekf's: a residual turn-on offset σ 2 mg, not ±20 mg
+            cfg = replace(cfg, imu=replace(cfg.imu, accel_bias_sigma=CALIBRATED_ACCEL_SIGMA))
         self.sim = Simulator(cfg)
         self.core = SimLinkCore(self.sim, 500.0, 1, DEFAULT_HOME[2], DEFAULT_HOME)
         self.handler = DisturbanceInjector(self.sim, 1)
@@ -47,6 +51,8 @@ class MagFlight(Flight):
         reg = self.parts.registry
         assert reg is not None
         reg.set("EKF2_MAG_TYPE", 0)  # read at the filter's start (the first exchange)
+        if calibrated_accel:
+            reg.set("EKF2_ABIAS_INIT", 0.02)  # (paper_b_ekf's: the filter knows it)
         self.est = self.parts.core.estimator
 
     def yaw_error_deg(self) -> float:
@@ -115,17 +121,25 @@ def test_a_step_the_model_cannot_explain_is_flagged_within_5_s():
 HARD_IRON = (0.03 * WRONG_DIR["mag"][0], 0.03 * WRONG_DIR["mag"][1], 0.0)
 
 
-@pytest.fixture(scope="module")
-def hard_iron_flight() -> tuple[float, tuple[float, float, float]]:
+def _hard_iron_flight(calibrated_accel: bool) -> tuple[float, tuple[float, float, float]]:
     """A flight with a static 0.03 G hard iron: (yaw RMS [°] over 10 s after 28 s, the bias)."""
-    f = MagFlight(hard_iron=HARD_IRON)
+    f = MagFlight(hard_iron=HARD_IRON, calibrated_accel=calibrated_accel)
     _take_off(f)
     f.fly(25.0)
     rows = f.fly_sampled(10.0)
     rms = math.sqrt(sum(r[1] ** 2 for r in rows) / len(rows))
-    print(f"0.03 G hard iron: yaw RMS {rms:.2f}° over 10 s after 28 s of flight; bias learnt "
-          f"{f.est.kf.mb} of {HARD_IRON}")
+    mean = sum(r[1] for r in rows) / len(rows)
+    tilt = [math.degrees(a - b) for a, b in zip(euler_of(f.est.out.q)[:2], f.sim.euler[:2], strict=True)]
+    print(f"0.03 G hard iron, accelerometer {'calibrated' if calibrated_accel else 'uncalibrated'}: "
+          f"yaw RMS {rms:.2f}° (mean {mean:.2f}°) over 10 s after 28 s of flight; roll / pitch "
+          f"error {tilt[0]:.2f}° / {tilt[1]:.2f}°; the filter's yaw σ "
+          f"{math.degrees(math.sqrt(f.est.kf.P[2, 2])):.1f}°; bias learnt {f.est.kf.mb} of {HARD_IRON}")
     return rms, f.est.kf.mb
+
+
+@pytest.fixture(scope="module")
+def hard_iron_flight() -> tuple[float, tuple[float, float, float]]:
+    return _hard_iron_flight(calibrated_accel=False)
 
 
 def test_a_static_hard_iron_is_learnt_into_the_bias(hard_iron_flight):
@@ -133,11 +147,24 @@ def test_a_static_hard_iron_is_learnt_into_the_bias(hard_iron_flight):
     assert math.dist(b[:2], HARD_IRON[:2]) < 0.01
 
 
+def test_a_static_hard_iron_yaw_rms_below_2_deg_on_a_calibrated_accelerometer():
+    """Issue 29's yaw RMS < 2° with a 0.03 G hard iron, on the accelerometer a flight controller
+    flies after its calibration (paper_b_ekf's, docs/estimation.md#observability): 0.91°
+    measured (12-24). On the uncalibrated one (below) the hover's tilt error, which cannot be
+    told from the accelerometer's offset, turns the yaw through the 63.5° inclination."""
+    rms, b = _hard_iron_flight(calibrated_accel=True)
+    assert rms < 2.0
+    assert math.dist(b[:2], HARD_IRON[:2]) < 0.01
+
+
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 29's yaw RMS < 2° with a 0.03 G hard iron is not met: 2.91° measured (12-24); the "
-    "same flight without the hard iron has 5.56° on 3-axis fusion (EKF2_MAG_B_NOISE 0.3 keeps "
-    "the bias loose, so the field anchors the yaw weakly), 1.6° at rest on heading fusion (the "
-    "accelerometer bias's tilt error through the 63.5° inclination); docs/estimation.md"))
+    "on the uncalibrated accelerometer (±20 mg) the yaw RMS is 2.93° (12-24): a bias of the "
+    "mean (−2.91°, σ 0.39°), not noise. In hover the tilt cannot be told from the "
+    "accelerometer's offset (roll error 1.01°), and on 3-axis fusion a tilt error turns the "
+    "yaw through the 63.5° inclination (×tan I ≈ 2); the yaw itself is not anchored in hover "
+    "(the filter's own yaw σ 39°: a body bias across the horizontal field is a yaw rotation). "
+    "The simulated field's rounded declination (3.0° against the model's 3.67°) is 0.4° of it. "
+    "Calibrated: 0.91° (the test above); docs/estimation.md"))
 def test_a_static_hard_iron_yaw_rms_below_2_deg(hard_iron_flight):
     rms, _b = hard_iron_flight
     assert rms < 2.0
