@@ -240,7 +240,9 @@ class ErrorStateEkf:
                 hp = hp + c2 * pji
             s = s + c * hp
         s = s + r
-        return innov * innov / (gate * gate * s) if s > 0 else math.inf
+        # (a Python float: in the pure build P's elements are numpy scalars, and a numpy bool
+        # of `ratio > 1` is no integer to the ULog's record packer)
+        return float(innov * innov / (gate * gate * s)) if s > 0 else math.inf
 
     def inject(self) -> None:
         """Move the accumulated error into the nominal state (after one sensor's fusions)."""
