@@ -16,6 +16,7 @@ import statistics
 import time
 
 import pytest
+from pymavlink.dialects.v20 import development as M
 from test_sensor_faults import Flight
 
 from autopilot.estimation.quat import euler_of
@@ -160,3 +161,32 @@ def test_a_normal_flight_makes_no_reset(right_mag):
     print(f"normal flight, {sensors} sensors, {len(runs)} seeds: GSF σ at the end "
           f"{_spread([r['gsf_sd'] for r in runs])}°, max |yaw error| "
           f"{_spread([max(abs(e) for _t, e, _p in r['rows']) for r in runs])}°")
+
+
+def test_without_a_magnetometer_the_yaw_is_aligned_to_the_gsf():
+    """The magnetometer 30° off at the start, then off (the simulator's mag OFF: no samples,
+    `Mag #0 fail: TIMEOUT`) before the legs: nothing but the GSF can correct the yaw; once the
+    legs make it usable the yaw is aligned to it ("Yaw aligned using IMU and GPS", PX4's text)
+    and then follows it (its yaw fused as the heading)."""
+    f = YawFlight(30.0, 0)
+    assert f.fly(30, lambda f: "Take-off complete" in f.events), f.events
+    f.fly(LEGS_START - 2.0 - f.sim.t)
+    n = len(f.events)
+    texts = f.inject(M.FAILURE_UNIT_SENSOR_MAG, M.FAILURE_TYPE_OFF)
+    assert any("mag off" in t for t in texts), texts
+    f.fly(LEGS_START - f.sim.t)
+    err0 = f.yaw_error_deg()
+    assert abs(err0) > 25.0  # (the error the magnetometer left)
+    rows = []
+    while f.sim.t < END:
+        f.fly(0.1)
+        rows.append((f.sim.t - LEGS_START, f.yaw_error_deg()))
+    new = f.events[n:]
+    assert new.count("Yaw aligned using IMU and GPS") == 1, new
+    assert any("Mag #0 fail: TIMEOUT" in e for e in new), new
+    bad = [t for t, e in rows if abs(e) >= 5.0]
+    corrected = max(bad) + 0.1 if bad else 0.0
+    late = [abs(e) for t, e in rows if t >= 10.0]
+    print(f"no magnetometer: yaw error {err0:.2f}° at the first leg, < 5° for good from "
+          f"{corrected:.2f} s; from 10 s on mean {statistics.fmean(late):.2f}°, max {max(late):.2f}°")
+    assert corrected < 10.0 and max(late) < 5.0
