@@ -134,10 +134,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"estimator (ekf) per exchange: mean {statistics.fmean(est_us):.1f} µs, "
           f"median {statistics.median(est_us):.0f} µs, p99 {_q(est_us, 0.99):.0f} µs, max {max(est_us):.0f} µs ({len(est_us)} exchanges)")
     with_gsf = without = math.inf
-    for _ in range(5):  # alternated, so that the machine's load reaches both alike
-        with_gsf = min(with_gsf, _replay('paper_b_ekf', a.duration, inputs, rounds=1))
-        without = min(without, _replay('paper_b_ekf', a.duration, inputs, rounds=1, gsf=False))
-    print(f"estimator (ekf) replayed: {with_gsf:.1f} µs CPU per update (best of 5, "
+    for k in range(6):  # alternated, each first in turn, so that the load reaches both alike
+        for on in ((True, False) if k % 2 == 0 else (False, True)):
+            us = _replay('paper_b_ekf', a.duration, inputs, rounds=1, gsf=on)
+            if on:
+                with_gsf = min(with_gsf, us)
+            else:
+                without = min(without, us)
+    print(f"estimator (ekf) replayed: {with_gsf:.1f} µs CPU per update (best of 6, "
           f"{len(inputs)} updates); without the GSF {without:.1f} µs: ×{with_gsf / without:.2f}")
     print(f"whole control tick on the ekf: median {statistics.median(tick_us):.0f} µs, "
           f"p99 {_q(tick_us, 0.99):.0f} µs")
