@@ -26,6 +26,7 @@ class FlightMode(Enum):
     OFFBOARD = "Offboard"
     ORBIT = "Orbit"
     ALTITUDE = "Altitude"
+    STABILIZED = "Stabilized"
 
 
 class LandedState(Enum):
@@ -47,7 +48,7 @@ PX4_MAIN_ACRO = 5
 PX4_MAIN_OFFBOARD = 6
 PX4_MAIN_STABILIZED = 7
 #: PX4 main modes this vehicle does not fly (yet), by name: a request is refused with the name
-PX4_UNFLOWN = {PX4_MAIN_MANUAL: "Manual", PX4_MAIN_ACRO: "Acro", PX4_MAIN_STABILIZED: "Stabilized"}
+PX4_UNFLOWN = {PX4_MAIN_MANUAL: "Manual", PX4_MAIN_ACRO: "Acro"}
 PX4_SUB_AUTO_TAKEOFF = 2
 PX4_SUB_AUTO_LOITER = 3
 PX4_SUB_AUTO_MISSION = 4
@@ -77,6 +78,7 @@ MODE_IDS: dict[FlightMode, ModeId] = {
     FlightMode.OFFBOARD: ModeId(PX4_MAIN_OFFBOARD, 0, 0),
     FlightMode.ORBIT: ModeId(PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT, 0),
     FlightMode.ALTITUDE: ModeId(PX4_MAIN_ALTCTL, 0, mavlink.MAV_STANDARD_MODE_ALTITUDE_HOLD),
+    FlightMode.STABILIZED: ModeId(PX4_MAIN_STABILIZED, 0, 0),
 }
 
 

@@ -42,8 +42,9 @@ log = logging.getLogger(__name__)
 class Commander:
     """See the module docstring. Public API: the command methods, `status` and `update`."""
 
-    def __init__(self, params: ParamRegistry, hover_thrust: float, origin: GeoOrigin | None = None) -> None:
-        self._core = CommanderCore(params, hover_thrust, origin)
+    def __init__(self, params: ParamRegistry, hover_thrust: float, origin: GeoOrigin | None = None,
+                 thrust_max: float | None = None) -> None:
+        self._core = CommanderCore(params, hover_thrust, origin, thrust_max)
         self._streams = StreamedInputs(self._core, params)
         self.params = params
         self.hover_thrust = hover_thrust  # m g [N]
@@ -168,9 +169,11 @@ class Commander:
             return refused
         if mode == FlightMode.HOLD:
             return self.hold()
-        if mode in (FlightMode.POSITION, FlightMode.ALTITUDE):  # PX4: only with manual input
+        if mode in (FlightMode.POSITION, FlightMode.ALTITUDE, FlightMode.STABILIZED):  # PX4: only with sticks
             if c.manual.current(c.t) is None:
                 return CommandResult.denied(f"Switching to {mode.value} is currently not possible: No manual control input")
+            if mode is FlightMode.STABILIZED and (why := no_attitude_path(self.params)):
+                return CommandResult.denied(f"Stabilized denied: {why}")
             c.modes.mission.set_paused(False)
             c.start_hold(mode)
             return CommandResult.ok()

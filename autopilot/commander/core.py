@@ -49,9 +49,15 @@ log = logging.getLogger("autopilot.commander.commander")
 class CommanderCore:
     """See the module docstring."""
 
-    def __init__(self, params: ParamRegistry, hover_thrust: float, origin: GeoOrigin | None = None) -> None:
+    def __init__(self, params: ParamRegistry, hover_thrust: float, origin: GeoOrigin | None = None,
+                 thrust_max: float | None = None) -> None:
         if not (math.isfinite(hover_thrust) and hover_thrust > 0.0):
             raise ValueError(f"hover_thrust {hover_thrust!r} must be > 0 N")
+        # the largest thrust [N] (Stabilized's throttle curve); unknown: twice the hover thrust,
+        # PX4's default MPC_THR_HOVER of 0.5
+        t_max = 2.0 * hover_thrust if thrust_max is None else thrust_max
+        if not (math.isfinite(t_max) and t_max > hover_thrust):
+            raise ValueError(f"thrust_max {thrust_max!r} must exceed the hover thrust {hover_thrust} N")
         P.define_commander_params(params)
         self.params = params
         self.hover_thrust = hover_thrust  # m g [N]
@@ -76,7 +82,7 @@ class CommanderCore:
         self.supervisor = FailsafeSupervisor(params)
         self.manual = ManualControl(params)  # the stick input (manual_input.py)
         self.fs_host: FailsafeHost = _FailsafeHost(self)
-        self.modes = ModeSet(_ModeHost(self), hover_thrust)
+        self.modes = ModeSet(_ModeHost(self), hover_thrust, t_max)
         self.mode = FlightMode.HOLD
         self.active: Mode = self.modes.get(FlightMode.HOLD)
         self._land = self.modes.land  # read every tick (the blind descent)
@@ -343,7 +349,7 @@ class CommanderCore:
     def fs_snapshot(self, t: float, m: SensorInput) -> FailsafeTick:
         gr = self.ground
         mode = self.mode
-        sticks = mode is FlightMode.ALTITUDE or (mode is FlightMode.POSITION and self._position.piloted)
+        sticks = self.flies_sticks()
         inp = self.manual.latest  # (ManualControl.last_t, inlined: every tick)
         return FailsafeTick(t, m, self._tick_fin, self.link_ok, gr.armed,
                             gr.armed and gr.state is Ground.AIRBORNE, mode, self.home_state.pos,
@@ -353,7 +359,8 @@ class CommanderCore:
     def flies_sticks(self) -> bool:
         """The active mode flies the sticks (the RC-loss row acts only then, as PX4)."""
         mode = self.mode
-        return mode is FlightMode.ALTITUDE or (mode is FlightMode.POSITION and self._position.piloted)
+        return (mode is FlightMode.ALTITUDE or mode is FlightMode.STABILIZED
+                or (mode is FlightMode.POSITION and self._position.piloted))
 
     def failsafe_tick(self, t: float, m: SensorInput) -> None:
         """Hand the supervisor this tick's snapshot (it calls `apply_failsafe` for what is due)."""

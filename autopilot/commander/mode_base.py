@@ -56,6 +56,24 @@ class Liftoff(IntEnum):
     FLY = 2  # fly at once (no climb)
 
 
+def measured_reference(m: SensorInput | None) -> Reference | None:
+    """The reference while the inner loop flies (Offboard on attitude setpoints, Stabilized):
+    the measured position, velocity and yaw (what a switch to a position-level mode plans from,
+    without a jump), None when not finite. Not at rest, nor the velocity cut to the planners'
+    limits: tried on offboard_attitude.py, a reference at rest made the position loop brake a
+    19 m/s climb with a 5 m/s drift at the thrust floor and lose the attitude (roll −136°,
+    terminated); cut to MPC_Z_VEL_MAX_UP it braked at the thrust floor for 1.5 s. A plan from
+    beyond the speed limits brakes harder instead (guidance/planner.py, OVERSPEED)."""
+    if m is None:
+        return None
+    p, v, e = m.pos, m.vel, m.euler
+    s = p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + e[2]
+    if s - s != 0.0:
+        return None
+    yaw = (e[2] + math.pi) % (2.0 * math.pi) - math.pi
+    return Reference((p[0], p[1], p[2]), (v[0], v[1], v[2]), (0.0, 0.0, 0.0), yaw, 0.0, 0.0)
+
+
 class ModeHost(Protocol):
     """What a mode asks of the commander (the commander's adapter; a small fake in tests)."""
 

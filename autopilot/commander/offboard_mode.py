@@ -17,7 +17,7 @@ from autopilot.guidance import OffboardFilter, OffboardTarget
 
 from . import parameters as P
 from .common import Vec3
-from .mode_base import Liftoff, Mode, ModeHost, ModeTick, Phase
+from .mode_base import Liftoff, Mode, ModeHost, ModeTick, Phase, measured_reference
 from .modes import FlightMode
 
 log = logging.getLogger(__name__)
@@ -50,7 +50,7 @@ class OffboardMode(Mode):
         if active:
             if was_attitude:  # back from the inner loop: the filter starts where the vehicle is
                 self.attitude = None
-                ref = self._ref_at_measurement()
+                ref = measured_reference(self.host.meas)
                 if ref is not None:
                     self.filter.reset(t, ref)
             self.filter.set_target(target, t)
@@ -102,30 +102,12 @@ class OffboardMode(Mode):
         self._restart(t, ref)
         return Liftoff.FLY
 
-    def _ref_at_measurement(self) -> Reference | None:
-        """The reference while the inner loop flies: the measured position, velocity and yaw
-        (what a switch to a position-level mode plans from, without a jump), None when not
-        finite. Not at rest, nor the velocity cut to the planners' limits: tried on
-        offboard_attitude.py, a reference at rest made the position loop brake a 19 m/s climb
-        with a 5 m/s drift at the thrust floor and lose the attitude (roll −136°, terminated);
-        cut to MPC_Z_VEL_MAX_UP it braked at the thrust floor for 1.5 s. A plan from beyond the
-        speed limits brakes harder instead (guidance/planner.py, OVERSPEED)."""
-        m = self.host.meas
-        if m is None:
-            return None
-        p, v, e = m.pos, m.vel, m.euler
-        s = p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + e[2]
-        if s - s != 0.0:
-            return None
-        yaw = (e[2] + math.pi) % (2.0 * math.pi) - math.pi
-        return Reference((p[0], p[1], p[2]), (v[0], v[1], v[2]), (0.0, 0.0, 0.0), yaw, 0.0, 0.0)
-
     def reference(self, t: float) -> Reference | None:
         if self.attitude is not None:
-            return self._ref_at_measurement()
+            return measured_reference(self.host.meas)
         return self.filter.step(t)
 
     def update(self, tick: ModeTick) -> Reference | None:
         if self.attitude is not None:
-            return self._ref_at_measurement()
+            return measured_reference(self.host.meas)
         return self.filter.step(tick.t)

@@ -128,9 +128,9 @@ class ActionService:
     def _mode(self, mode: FlightMode | None, what: str, main: float = -1.0):
         if mode is None:
             unflown = self.modes.unflown_name(main)
-            if unflown is not None:  # PX4's Manual, Acro, Stabilized: named, and why not
-                return M.MAV_RESULT_DENIED, (f"{unflown} mode not supported: fly Position or Altitude "
-                                             "with the sticks (MANUAL_CONTROL)")
+            if unflown is not None:  # PX4's Manual, Acro: named, and why not
+                return M.MAV_RESULT_DENIED, (f"{unflown} mode not supported: fly Position, Altitude or "
+                                             "Stabilized with the sticks (MANUAL_CONTROL)")
             names = ", ".join(e.name for e in self.modes.entries)
             return M.MAV_RESULT_DENIED, f"{what}: not a mode of this vehicle (modes: {names})"
         return _res(self.c.set_mode(mode))

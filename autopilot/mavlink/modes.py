@@ -19,6 +19,7 @@ from autopilot.commander.modes import (
     PX4_MAIN_AUTO,
     PX4_MAIN_OFFBOARD,
     PX4_MAIN_POSCTL,
+    PX4_MAIN_STABILIZED,
     PX4_UNFLOWN,
     FlightMode,
     custom_mode,
@@ -74,7 +75,7 @@ class ModeTable:
             flags |= M.MAV_MODE_FLAG_GUIDED_ENABLED
         elif main == PX4_MAIN_POSCTL and (value >> 24) & 0xFF == 0:  # Position (not Orbit)
             flags |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | M.MAV_MODE_FLAG_GUIDED_ENABLED
-        elif main == PX4_MAIN_ALTCTL:
+        elif main in (PX4_MAIN_ALTCTL, PX4_MAIN_STABILIZED):
             flags |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
         return flags
 
@@ -92,7 +93,7 @@ class ModeTable:
 
     def unflown_name(self, p2: float) -> str | None:
         """DO_SET_MODE param2 (a main mode, or a whole custom_mode) naming one of PX4's modes
-        this vehicle does not fly (Manual, Acro, Stabilized) → its name, else None."""
+        this vehicle does not fly (Manual, Acro) → its name, else None."""
         if p2 != p2 or p2 < 0:
             return None
         main = (int(p2) >> 16) & 0xFF if p2 >= 65536 else int(p2)
