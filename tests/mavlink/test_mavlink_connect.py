@@ -58,10 +58,11 @@ def test_qgc_connect_sequence_gets_every_answer(vehicle):
     ack = c.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AVAILABLE_MODES, 0)
     assert ack.result == M.MAV_RESULT_ACCEPTED
     modes = c.collect("AVAILABLE_MODES", 0.5)
-    assert len(modes) == modes[0].number_modes == 9
-    assert [m.mode_index for m in modes] == list(range(1, 10))
+    assert len(modes) == modes[0].number_modes == 10
+    assert [m.mode_index for m in modes] == list(range(1, 11))
     names = {m.mode_name for m in modes}
-    assert {"Position", "Hold", "Takeoff", "Land", "Return", "Mission", "Offboard", "Orbit", "Altitude"} == names
+    assert {"Position", "Hold", "Takeoff", "Land", "Return", "Mission", "Offboard", "Orbit", "Altitude",
+            "Stabilized"} == names
     orbit = next(m for m in modes if m.mode_name == "Orbit")  # PX4's POSCTL sub mode 1
     assert orbit.custom_mode == (3 << 16) | (1 << 24)
     assert orbit.properties & M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
