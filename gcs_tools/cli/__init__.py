@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "r/f throttle (a step per key), space centre, x end")
     sp.add_argument("--duration", type=float, default=None, help="[s] (default: last t + 1)")
     sp.add_argument("--rate", type=float, default=QGC_RATE_HZ, help="messages per second (default 25)")
-    sp.add_argument("--mode", default=None, help="switch to this mode once the sticks flow (position, altitude)")
+    sp.add_argument("--mode", default=None, help="switch to this mode once the sticks flow (position, altitude, stabilized)")
     sp.add_argument("--then", default="hold", help="switch to this mode at the end (default hold; '' none)")
     sp = add("mission", cmd_mission, "mission upload FILE | download [FILE] | clear | start | status",
              True)
