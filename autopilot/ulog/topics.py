@@ -121,8 +121,8 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
 TOPICS.update(HEALTH_TOPICS)  # the sensors, controls, CPU and failsafe flags (health.py)
 
 #: our FlightMode names → PX4 vehicle_status.nav_state (what Flight Review colours modes by)
-NAV_STATE = {"POSITION": 2, "MISSION": 3, "HOLD": 4, "RETURN": 5, "OFFBOARD": 14,
-             "TAKEOFF": 17, "LAND": 18}
+NAV_STATE = {"ALTITUDE": 1, "POSITION": 2, "MISSION": 3, "HOLD": 4, "RETURN": 5, "OFFBOARD": 14,
+             "STABILIZED": 15, "TAKEOFF": 17, "LAND": 18, "ORBIT": 21}
 ARMING_STATE_STANDBY, ARMING_STATE_ARMED = 1, 2
 VEHICLE_TYPE_ROTARY_WING = 1
 
