@@ -25,7 +25,7 @@ from autopilot.flightscript import EXIT_REFUSED, FlightScript, ScriptError, load
 from autopilot.loop import AutopilotCore
 from autopilot.mavlink.links import LinkError
 from autopilot.mavlink.signing import load_key_file
-from autopilot.mavlink.wiring import GcsServices, thrust_max
+from autopilot.mavlink.wiring import GcsServices
 from autopilot.options import add_log_options, add_port_options
 from autopilot.parts import AutopilotParts
 from autopilot.sim_client import SimLinkClient
@@ -117,7 +117,7 @@ def build_autopilot(vehicle: str | None = None, controller: str = "ftdo",
     ctl = make_controller(controller, airframe, gains)
     registry = ParamRegistry()
     commander = Commander(registry, hover_thrust=airframe.mass * airframe.g,
-                          origin=GeoOrigin(*home), thrust_max=thrust_max(airframe))
+                          origin=GeoOrigin(*home), thrust_max=airframe.thrust_max)
     if isinstance(script, str):
         script = load_script(script)
     fs = FlightScript(list(script)) if script else None

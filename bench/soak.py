@@ -35,7 +35,6 @@ from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.geo import GeoOrigin
 from autopilot.mavlink import Endpoint, MavlinkServices
 from autopilot.mavlink.adapter import CoreSnapshotSource
-from autopilot.mavlink.wiring import thrust_max
 from autopilot.sensors import SensorInput
 from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
@@ -198,7 +197,7 @@ def run(sim_s: float, window_s: float, state_dir: Path) -> list[Window]:
     services = MavlinkServices(
         parts.registry, parts.commander, src, [Endpoint("gcs", ("127.0.0.1", 0), None)],
         param_file=state_dir / "params.yaml", mission_file=state_dir / "missions.json",
-        signing_file=state_dir / "signing.json", thrust_max=thrust_max(parts.airframe))
+        signing_file=state_dir / "signing.json", thrust_max=parts.airframe.thrust_max)
     ground = Ground(services.links[0].local_port, GeoOrigin(*DEFAULT_HOME))
     core = parts.core
     perf = time.perf_counter

@@ -286,12 +286,12 @@ class CommanderCore:
                  and meas_ok and self._land.blind is None)
         self._reset_once = False
         # positional: (reference, armed, motors_on, spool, reset_controller, mode, events,
-        # reached, open_loop, landed, attitude)
+        # reached, open_loop, landed, attitude, sticks)
         landed = not armed or state is Ground.IDLE or state is Ground.SPOOLDOWN
         # the inner-loop target of a mode that flies one (Offboard attitude), only airborne
         att = self.active.attitude if state is Ground.AIRBORNE and armed and open_loop is None else None
         return Setpoint(self.ref, armed, armed, gr.spool, reset, self.mode, events, reached,
-                        open_loop, landed, att)
+                        open_loop, landed, att, self.manual.latest)
 
     def armed_tick(self, t: float, m: SensorInput) -> None:
         gr = self.ground

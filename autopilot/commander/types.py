@@ -9,6 +9,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from autopilot.control.types import AttitudeTarget, Reference
 from autopilot.guidance.orbit import OrbitPos, OrbitYaw
 
+from .manual_input import ManualInput
 from .modes import FlightMode, LandedState
 
 Vec3 = tuple[float, float, float]
@@ -111,19 +112,22 @@ class Setpoint:
     - `landed`: the land detector's verdict, the vehicle rests on the ground (disarmed, idle or
       spooling down after a touchdown); the loop hands it to the estimator (its ground
       constraints, docs/estimation.md "On the ground").
+    - `sticks`: the latest stick input accepted (MANUAL_CONTROL), None before any: for the
+      flight log's manual_control_setpoint (its age says whether it is lost).
     """
 
 
     # built every tick: a plain class with its own __init__, not a dataclass (the compiled
     # build would call the __init__ that `dataclasses` generates, interpreted: docs/benchmarks.md)
     __slots__ = ("reference", "armed", "motors_on", "spool", "reset_controller", "mode", "events",
-                 "reached", "open_loop", "landed", "attitude")
+                 "reached", "open_loop", "landed", "attitude", "sticks")
 
     def __init__(self, reference: Reference, armed: bool, motors_on: bool, spool: float,
                  reset_controller: bool, mode: FlightMode | str = "",
                  events: list[Event] | None = None, reached: list[int] | None = None,
                  open_loop: tuple[float, float, float, float] | None = None,
-                 landed: bool = False, attitude: AttitudeTarget | None = None) -> None:
+                 landed: bool = False, attitude: AttitudeTarget | None = None,
+                 sticks: ManualInput | None = None) -> None:
         self.reference = reference
         self.armed = armed
         self.motors_on = motors_on
@@ -135,6 +139,7 @@ class Setpoint:
         self.open_loop = open_loop
         self.landed = landed
         self.attitude = attitude
+        self.sticks = sticks
 
     def __repr__(self) -> str:
         return (f"Setpoint(reference={self.reference!r}, armed={self.armed}, motors_on={self.motors_on}, "

@@ -94,3 +94,9 @@ class AirframeModel:
     def weight(self) -> float:
         """m g [N]."""
         return self.mass * self.g
+
+    @property
+    def thrust_max(self) -> float:
+        """The largest thrust (κα + κβ) Ω_max² [N]: 100 % (VFR_HUD's throttle, the ULog's
+        normalized thrust, SET_ATTITUDE_TARGET's and Stabilized's thrust scale)."""
+        return (self.kappa_alpha + self.kappa_beta) * self.omega_max ** 2

@@ -23,16 +23,10 @@ from .links import Endpoint, Link, LinkError, parse_endpoint
 from .services import API_LINK_NAME, MavlinkServices
 
 if TYPE_CHECKING:
-    from autopilot.control import AirframeModel
     from autopilot.parts import AutopilotParts
     from simlink.ports import Endpoints
 
 log = logging.getLogger(__name__)
-
-
-def thrust_max(airframe: AirframeModel) -> float:
-    """The largest thrust (κα + κβ) Ω_max² [N], the 100 % of VFR_HUD's throttle."""
-    return (airframe.kappa_alpha + airframe.kappa_beta) * airframe.omega_max**2
 
 
 #: the services run at most this often (wall clock) [s]. Why not every 500 Hz tick: a pass
@@ -114,7 +108,7 @@ class GcsServices:
             metadata_dir=state / f"metadata-{ep.sysid}",
             signing_key=signing_key,
             signing_trusted=trusted,
-            thrust_max=thrust_max(parts.airframe),
+            thrust_max=parts.airframe.thrust_max,
             tap=tap,
             log_dir=log_dir,
             sim_addr=sim_addr if sim_addr is not None else (LOCALHOST, ep.sim_port),

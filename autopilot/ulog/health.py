@@ -46,6 +46,13 @@ HEALTH_TOPICS: Final[dict[str, list[tuple[str, str]]]] = {
                            (F3, "mean_accel"), (F3, "mean_gyro"), (F3, "var_accel"), (F3, "var_gyro"),
                            (F, "temperature_accel"), (F, "temperature_gyro")],
     "cpuload": [(F, "load"), (F, "ram_usage")],
+    # the sticks (Flight Review's "Manual Control Inputs"): PX4's axes, throttle in [−1, 1]
+    "manual_control_setpoint": [(U64, "timestamp_sample"), (B, "valid"), (U8, "data_source"),
+                                (F, "roll"), (F, "pitch"), (F, "yaw"), (F, "throttle"), (F, "flaps"),
+                                (F, "aux1"), (F, "aux2"), (B, "sticks_moving")],
+    # no switches are mapped (a joystick through MAVLink): mode slot and kill switch "none"
+    "manual_control_switches": [(U64, "timestamp_sample"), (U8, "mode_slot"), (U8, "kill_switch"),
+                                (U32, "switch_changes")],
     "failsafe_flags": [(B, "angular_velocity_invalid"), (B, "attitude_invalid"),
                        (B, "local_altitude_invalid"), (B, "local_position_invalid"),
                        (B, "local_velocity_invalid"), (B, "global_position_invalid"),
@@ -54,6 +61,7 @@ HEALTH_TOPICS: Final[dict[str, list[tuple[str, str]]]] = {
                        (B, "fd_critical_failure"), (B, "geofence_breached")],
 }
 CPULOAD_US: Final = 500_000  # PX4's load_mon publishes cpuload at 2 Hz
+SOURCE_MAVLINK_0: Final = 2  # manual_control_setpoint.data_source: MAVLink instance 0
 
 
 def air_density(pressure_pa: float, temp_c: float) -> float:

@@ -60,6 +60,7 @@ _DEFAULT: Final[dict[str, int]] = {
     "estimator_status_flags": 10,
     "yaw_estimator_status": 1000,
     "manual_control_setpoint": 200,
+    "manual_control_switches": 0,  # on change: here once, when the first sticks arrive
     # SYS_HITL (simulation) ground truth
     "vehicle_angular_velocity_groundtruth": 10,
     "vehicle_attitude_groundtruth": 10,

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Any, Final
 
+from autopilot.commander.manual_input import ManualInput
 from autopilot.estimation.faults import FAULT_BARO, FAULT_EV, FAULT_GPS, FAULT_GPS_HGT, FAULT_MAG
 from autopilot.loop import ROW_COLUMNS, AutopilotCore, Row
 from autopilot.ulog.health import (
@@ -31,6 +32,7 @@ from autopilot.ulog.health import (
     HEALTH_TOPICS,
     IMU_DEVICE_ID,
     MAG_DEVICE_ID,
+    SOURCE_MAVLINK_0,
     CpuLoad,
     ImuStats,
     air_density,
@@ -195,6 +197,7 @@ class FlightTopics:
         self._gps_last = -(1 << 62)
         self._imu = ImuStats()
         self._cpu = CpuLoad()
+        self._switches_logged = False  # manual_control_switches written (once, at the first sticks)
         self._every_cpu = max(1, -(-CPULOAD_US // ctx.core.period_usec))
         self.w: ULogWriter | None = None
         # built once (their record structs), subscribed anew by each flight's writer
@@ -250,6 +253,7 @@ class FlightTopics:
         self._n = 0
         self._ts = _us(t0)
         self._truth_logged = {}
+        self._switches_logged = False
         self._status_key = None
         self._armed_time = self._ts
         self._plan()
@@ -521,6 +525,9 @@ class FlightTopics:
         if self._every["cpuload"] and n % self._every_cpu == 0:
             load, ram = self._cpu.sample()
             data(t["cpuload"], ts, load, ram)
+        sp = self.ctx.core.setpoint
+        if sp is not None and sp.sticks is not None:
+            self._sticks(r, ts, n, sp.sticks)
         if self._every["failsafe_flags"] and n % self._every_status == 0:
             s = self.ctx.core.estimator.status
             ekf = self.ctx.core.estimator.name != "truth"
@@ -528,6 +535,22 @@ class FlightTopics:
             pos_bad = 1 if ekf and (s.diverged or not s.aligned) else 0
             data(t["failsafe_flags"], ts, att_bad, att_bad, pos_bad, pos_bad, pos_bad, pos_bad,
                  1 if self.ctx.origin() is None else 0, 0, 0, 0, 0, 0, 0)
+
+    def _sticks(self, r: Row, ts: int, n: int, s: ManualInput) -> None:
+        """manual_control_setpoint (PX4's axes, throttle 2 z − 1; valid within COM_RC_LOSS_T), the switches once."""
+        data = self._writer().data
+        if not self._switches_logged and self._every["manual_control_switches"]:
+            self._switches_logged = True
+            data(self.t["manual_control_switches"], ts, _us(s.t), 0, 0, 0)
+        if not self._due("manual_control_setpoint", n):
+            return
+        reg = self.ctx.registry
+        have = reg is not None and "COM_RC_LOSS_T" in reg
+        valid = r[_T] - s.t <= (reg.get_float("COM_RC_LOSS_T") if have else 0.5)
+        dz = reg.get_float("MPC_HOLD_DZ") if have else 0.1  # out of the deadzone: "moving"
+        moving = max(abs(s.roll), abs(s.pitch), abs(s.yaw), abs(s.climb)) > dz
+        data(self.t["manual_control_setpoint"], ts, _us(s.t), valid, SOURCE_MAVLINK_0, s.roll, s.pitch,
+             s.yaw, s.climb, NAN, NAN, NAN, moving)
 
     def _estimator_topics(self, ts: int, n: int) -> None:
         """estimator_status (test ratios, accuracies, reset counters) and its flags, at
@@ -571,8 +594,7 @@ __all__ = ["FlightTopics", "TOPICS", "UlogContext"]
 def flight_topics(parts: Any) -> FlightTopics:
     """The topics of an `AutopilotParts` (core, commander's origin, registry, airframe)."""
     af = parts.airframe
-    thrust_max = (af.kappa_alpha + af.kappa_beta) * af.omega_max ** 2  # 100 % thrust [N]
     src = getattr(af, "source", "") or ""
     return FlightTopics(UlogContext(
         core=parts.core, origin=lambda: getattr(parts.commander, "origin", None),
-        thrust_max=thrust_max, airframe=str(src).rsplit("/", 1)[-1], registry=parts.registry))
+        thrust_max=af.thrust_max, airframe=str(src).rsplit("/", 1)[-1], registry=parts.registry))

@@ -37,7 +37,7 @@ EXPECTED = {
     "Vibration Metrics", "Acceleration Power Spectral Density", "Raw Angular Speed (Gyroscope)",
     "Raw Magnetic Field Strength", "GPS Uncertainty", "GPS Noise & Jamming",
     "Thrust and Magnetic Field", "Power", "Temperature", "Estimator Flags", "Failsafe Flags",
-    "CPU & RAM", "Sampling Regularity of Sensor Data",
+    "CPU & RAM", "Sampling Regularity of Sensor Data", "Manual Control Inputs (Radio or Joystick)",
 }
 #: what it looks for and the vehicle has no sensor for: a range finder, a battery thermometer
 NO_SENSOR = ("'dist_bottom'", "(battery_status): 'temperature'")
@@ -46,8 +46,16 @@ NO_SENSOR = ("'dist_bottom'", "(battery_status): 'temperature'")
 def test_flight_review_draws_every_plot_the_vehicle_has_data_for(tmp_path):
     parts = build_autopilot(script="t=2 arm; t=2.2 takeoff 2; t=5 goto 2 1 2; t=9 land", speed=0.0,
                             estimator="ekf")
+    last = [-1.0]
+
+    def sticks(row):  # a joystick at QGC's 25 Hz, centred (a go-to is not taken over)
+        t = row[0]
+        if 3.0 <= t <= 8.0 and t - last[0] >= 0.04 - 1e-9:
+            last[0] = t
+            parts.commander.manual_control(t, 0, 0, 500, 0)
+
     res = run_inprocess(14.0, parts=parts, scenario={"sensors": {"suite": "realistic", "gps": "rtk"}},
-                        log_dir=str(tmp_path), keep_rows=False)
+                        log_dir=str(tmp_path), keep_rows=False, on_row=sticks)
     ulg = res.log_paths[0][0][:-4] + ".ulg"
     cp = subprocess.run([FR_PY, str(RUNNER), ulg], capture_output=True, text=True, timeout=280,
                         env=dict(os.environ, FLIGHT_REVIEW_DIR=FR_DIR))

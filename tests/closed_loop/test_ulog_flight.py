@@ -66,12 +66,13 @@ def flight(tmp_path_factory):
 
 
 EKF_ONLY = {"estimator_status", "estimator_status_flags", "yaw_estimator_status"}
+STICKS_ONLY = {"manual_control_setpoint", "manual_control_switches"}  # logged once sticks arrive
 
 
 def test_every_topic_is_there_without_dropouts(flight):
     u, cols, _ = flight
     names = {d.name for d in u.data_list}
-    assert names == set(TOPICS) - EKF_ONLY  # this flight flies on the truth
+    assert names == set(TOPICS) - EKF_ONLY - STICKS_ONLY  # on the truth, no sticks
     assert u.dropouts == []
     assert u.msg_info_dict["sys_name"] == "coaxpilot"
     assert {"ver_sw", "ver_hw", "sys_airframe"} <= set(u.msg_info_dict)
@@ -223,3 +224,30 @@ def test_on_the_ekf_the_estimate_and_its_status_are_logged(tmp_path):
     assert 3 <= len(gsf["timestamp"]) <= 7 and np.all(np.diff(gsf["timestamp"]) == 1_000_000)
     w = np.column_stack([gsf[f"weight[{i}]"] for i in range(5)])
     assert np.allclose(w.sum(axis=1), 1.0, atol=1e-5) and not gsf["yaw_composite_valid"].any()
+
+
+def test_sticks_are_logged_as_pxs_manual_control_setpoint(tmp_path):
+    """MANUAL_CONTROL's axes (here handed to the commander every 40 ms from 3 s to 5 s) in
+    manual_control_setpoint at PX4's 200 ms, valid until COM_RC_LOSS_T after the last one; the
+    switches once (Flight Review's "Manual Control Inputs" reads both)."""
+    parts = build_autopilot(script="t=0 arm; t=0.2 takeoff 2", speed=0.0)
+    last = [-1.0]
+
+    def on_row(row):
+        t = row[0]
+        if 3.0 <= t <= 5.0 and t - last[0] >= 0.04 - 1e-9:
+            last[0] = t
+            assert parts.commander.manual_control(t, 200, 300, 750, -100).accepted
+
+    res = run_inprocess(7.0, parts=parts, log_dir=str(tmp_path), keep_rows=False, on_row=on_row)
+    u = pyulog.ULog(res.log_paths[0][0][:-4] + ".ulg")
+    m = u.get_dataset("manual_control_setpoint").data
+    assert np.all(np.diff(m["timestamp"]) == 200000)
+    on = m["valid"] == 1
+    assert np.all(m["roll"] == np.float32(0.3)) and np.all(m["pitch"] == np.float32(0.2))
+    assert np.all(m["yaw"] == np.float32(-0.1)) and np.all(m["throttle"] == np.float32(0.5))
+    assert np.all(m["data_source"] == 2) and np.all(m["sticks_moving"] == 1)
+    t_on = m["timestamp"][on] * 1e-6
+    assert 3.0 <= t_on.min() and t_on.max() <= 5.5 and not on[-1]  # lost 0.5 s after 5 s
+    sw = u.get_dataset("manual_control_switches").data
+    assert len(sw["timestamp"]) == 1 and sw["mode_slot"][0] == 0 and sw["kill_switch"][0] == 0

@@ -18,7 +18,6 @@ from autopilot.mavlink.offboard import (
     ATT_THRUST_BODY_SET,
     ATT_YAW_RATE_IGNORE,
 )
-from autopilot.mavlink.wiring import thrust_max
 from simlink.frames import euler_to_quat
 
 RATES_IGNORE = ATT_ROLL_RATE_IGNORE | ATT_PITCH_RATE_IGNORE | ATT_YAW_RATE_IGNORE  # MAVSDK set_attitude
@@ -44,7 +43,7 @@ def _sent(v, c, msg):
 
 def test_attitude_rates_and_thrust_to_the_inner_loop_target(vehicle):
     v, c = vehicle
-    tmax = thrust_max(v.parts.airframe)
+    tmax = v.parts.airframe.thrust_max
     # roll 30°, pitch 10°, yaw 90° (east) in NED/FRD → NWU/FLU (φ, −θ, −ψ); thrust 0.5 → 0.5 T_max
     q = euler_to_quat(math.radians(30), math.radians(10), math.radians(90))
     _sent(v, c, _att(RATES_IGNORE, q=q, thrust=0.5))
@@ -98,7 +97,7 @@ def test_attitude_offboard_flight_as_mavsdk_does(vehicle):
         # the harness runs faster than real time (the compiled build ~75×): a 50 Hz wall stream
         # is a setpoint every ~1.5 simulated s there
         v.parts.registry.set("COM_OF_LOSS_T", 20.0)
-        tmax = thrust_max(v.parts.airframe)
+        tmax = v.parts.airframe.thrust_max
         hover_u = v.parts.airframe.mass * v.parts.airframe.g / tmax
     c.heartbeat()
     assert c.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED

@@ -35,10 +35,9 @@ def _hover_u() -> float:
     """m g / T_max of the packaged airframe: SET_ATTITUDE_TARGET's hover thrust (docs/mavlink.md)."""
     from autopilot.app import _vehicle_dict
     from autopilot.control import AirframeModel
-    from autopilot.mavlink.wiring import thrust_max
 
     af = AirframeModel.from_dict(_vehicle_dict(None)[0])
-    return af.mass * af.g / thrust_max(af)
+    return af.mass * af.g / af.thrust_max
 
 
 HOVER_U = _hover_u()

@@ -20,7 +20,6 @@ from pymavlink.dialects.v20 import development as mavlink
 from autopilot.app import DEFAULT_HOME, build_autopilot
 from autopilot.mavlink import Endpoint, MavlinkServices
 from autopilot.mavlink.adapter import CoreSnapshotSource
-from autopilot.mavlink.wiring import thrust_max
 from autopilot.sensors import SensorInput
 from simlink.actuation import ActuatorEncoder
 from simlink.measurement import MeasurementDecoder
@@ -207,7 +206,7 @@ class Vehicle:
             sysid=sysid,
             param_file=param_file if param_file is not None else tmp / "params.yaml",
             mission_file=mission_file if mission_file is not None else tmp / "missions.json",
-            thrust_max=thrust_max(self.parts.airframe),
+            thrust_max=self.parts.airframe.thrust_max,
             **services_kw,  # e.g. signing_file, signing_key
         )
         self.pace = pace  # simulated seconds per wall second (0 = as fast as possible)
