@@ -191,4 +191,5 @@ def test_mavproxy_mode_map_file_matches_the_mode_table():
     data = json.loads(path.read_text())
     assert data == ModeTable().mavproxy_map()
     names = set(data[str(M.MAV_TYPE_COAXIAL)].values())
-    assert {"HOLD", "POSITION", "MISSION", "RETURN", "LAND", "OFFBOARD", "TAKEOFF", "ORBIT", "ALTITUDE"} == names
+    assert {"HOLD", "POSITION", "MISSION", "RETURN", "LAND", "OFFBOARD", "TAKEOFF", "ORBIT", "ALTITUDE",
+            "STABILIZED"} == names

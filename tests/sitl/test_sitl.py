@@ -289,6 +289,11 @@ def test_clean_shutdown_leaves_no_orphans(tmp_path, sig):
         pids = _child_pids(pr)
         assert len(pids) == 2 and all(pid_alive(p) for p in pids)
         wait_for(lambda: len(_ulgs(tmp_path / "logs_sitl")) == 1, 30, "the flight to start")
+        # and a flush of flight records after the file's first (a signal right at the start
+        # left one attitude record: CI on 12-24, a loaded run)
+        size0 = os.path.getsize(_ulgs(tmp_path / "logs_sitl")[0])
+        wait_for(lambda: os.path.getsize(_ulgs(tmp_path / "logs_sitl")[0]) > size0, 30,
+                 "the flight's records to reach the file")
         pr.signal(sig)
         assert pr.wait(10) == 0
         wait_for(lambda: not any(pid_alive(p) for p in pids), 5, "both children to exit")
