@@ -110,12 +110,7 @@ class SimLinkClient:
             except ConnectionRefusedError:  # ICMP: the simulator's port is closed right now
                 data = None
             if data is not None:
-                try:
-                    m: SensorInput | None = self.decoder.decode(data)
-                except LinkError as e:
-                    self.bad_datagrams += 1
-                    log.warning("simulator link: dropped a bad datagram (%s)", e)
-                    continue
+                m = self._decode(data)
                 if m is not None:
                     return m
                 continue
@@ -128,6 +123,15 @@ class SimLinkClient:
                 return None
             wait = min(deadline, self._last_announce + self.announce_s) - t
             select.select([sock], [], [], max(wait, 0.0))
+
+    def _decode(self, data: bytes) -> SensorInput | None:
+        """A datagram's measurement, or None: not one (a reply), or a bad datagram (counted)."""
+        try:
+            return self.decoder.decode(data)
+        except LinkError as e:
+            self.bad_datagrams += 1
+            log.warning("simulator link: dropped a bad datagram (%s)", e)
+            return None
 
     def _receive_blocking(self, timeout: float) -> SensorInput | None:
         """`receive` without a poll: blocking recvs of at most `announce_s` each (announcing
@@ -143,12 +147,7 @@ class SimLinkClient:
             except (BlockingIOError, ConnectionRefusedError):  # the receive timeout, or ICMP
                 data = None
             if data is not None:
-                try:
-                    m: SensorInput | None = self.decoder.decode(data)
-                except LinkError as e:
-                    self.bad_datagrams += 1
-                    log.warning("simulator link: dropped a bad datagram (%s)", e)
-                    continue
+                m = self._decode(data)
                 if m is not None:
                     return m
                 continue

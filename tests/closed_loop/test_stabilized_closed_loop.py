@@ -10,25 +10,10 @@ from __future__ import annotations
 import math
 
 from support.flight import Flight
+from support.sticks import Sticks
 
 from autopilot.commander import FlightMode
 from autopilot.commander.stabilized_mode import throttle_curve
-
-STICK_PERIOD = 0.04  # [s] QGroundControl's joystick timer
-
-
-class Sticks:
-    """MANUAL_CONTROL's x, y, z, r (PX4's scaling) handed to the commander every 40 ms."""
-
-    def __init__(self) -> None:
-        self.axes = (0, 0, 500, 0)
-        self.on = True
-        self.last = -math.inf
-
-    def __call__(self, f: Flight) -> None:
-        if self.on and f.t - self.last >= STICK_PERIOD - 1e-9:
-            self.last = f.t
-            assert f.cmdr.manual_control(f.t, *self.axes).accepted
 
 
 def _stabilized(alt: float) -> tuple[Flight, Sticks]:
