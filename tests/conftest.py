@@ -14,10 +14,9 @@ of tens of simulated seconds (the paper's 60 s cases, the long commander and fai
 the fuzz, the flight through 20 % loss): they keep the ``not sitl`` tier far above a minute, so
 ``python -m pytest -m "not sitl and not slow"`` is the quick check while working; ``not sitl``
 still excludes only the sitl tier. A third, ``realtime`` (set per file, ``pytestmark``), tags a
-file whose figures hang on the wall clock: in a parallel run it runs alone
-(``support.realtime``). Shared helpers live in the
-package ``support`` (tests/ is on the path through pyproject's ``pythonpath``); no test module
-imports another.
+file whose figures hang on the wall clock: in a parallel run it runs with at most one other
+file beside it (``support.realtime``). Shared helpers live in the package ``support`` (tests/
+is on the path through pyproject's ``pythonpath``); no test module imports another.
 """
 
 from __future__ import annotations
