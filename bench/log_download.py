@@ -8,17 +8,26 @@ MAVSDK's `log_files` (the native `mavsdk` package) and `coax-gcs log download` f
 over loopback; each copy is compared byte for byte.
 
     python bench/log_download.py [--instance 23] [--profiles 1,17]
+
+`--serve FILE` (repeatable; `random:BYTES` for random bytes) skips the flights and serves those
+files; `--repeat N` downloads each N times with MAVSDK (the median is printed); `--no-gcs` skips
+`coax-gcs`. While MAVSDK downloads, a pymavlink listener on the GCS link reads the autopilot's own
+tick statistics (NAMED_VALUE_FLOAT `TICK_LATMX`, `TICK_MISS`), so the control loop's lateness
+during a download is measured in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from simlink.ports import endpoints
@@ -60,8 +69,10 @@ def fly(instance: int, profile: int, root: Path) -> tuple[Path, float]:
     return ulg, _armed_seconds(ulg)
 
 
-def mavsdk_download(instance: int, out_dir: Path) -> list[tuple[int, int, float]]:
-    """(id, bytes, seconds) of each log MAVSDK's log_files downloads."""
+def mavsdk_download(instance: int, out_dir: Path,
+                    repeat: int = 1) -> Iterator[tuple[int, int, float, float, float]]:
+    """(id, bytes, seconds, wall start, wall end) of each download by MAVSDK's log_files, as
+    each one ends: every log, `repeat` times each."""
     import mavsdk
     from mavsdk.plugins.log_files import LogFiles, LogFilesResult
 
@@ -75,26 +86,82 @@ def mavsdk_download(instance: int, out_dir: Path) -> list[tuple[int, int, float]
     if s is None:
         raise RuntimeError(f"MAVSDK found no vehicle {ep.sysid}")
     lf = LogFiles(s)
-    res = []
+    res: list[tuple[int, int, float, float, float]] = []
     for e in lf.get_entries():
-        done = threading.Event()
-        result: list[LogFilesResult] = []
+        for _k in range(repeat):
+            done = threading.Event()
+            result: list[LogFilesResult] = []
 
-        def cb(r, progress, _ud, done=done, result=result):
-            if r != LogFilesResult.NEXT:
-                result.append(r)
-                done.set()
+            def cb(r, progress, _ud, done=done, result=result):
+                if r != LogFilesResult.NEXT:
+                    result.append(r)
+                    done.set()
 
-        path = out_dir / f"mavsdk_{e.id}.ulg"
-        t0 = time.perf_counter()
-        lf.download_log_file_async(e, str(path), cb)
-        if not done.wait(300):
-            raise RuntimeError(f"MAVSDK: log {e.id} not downloaded in 300 s")
-        dt = time.perf_counter() - t0
-        if result[0] != LogFilesResult.SUCCESS:
-            raise RuntimeError(f"MAVSDK: log {e.id}: {result[0]}")
-        res.append((e.id, path.stat().st_size, dt))
-    return res
+            path = out_dir / f"mavsdk_{e.id}.ulg"
+            path.unlink(missing_ok=True)
+            w0 = time.monotonic()
+            t0 = time.perf_counter()
+            lf.download_log_file_async(e, str(path), cb)
+            if not done.wait(300):
+                raise RuntimeError(f"MAVSDK: log {e.id} not downloaded in 300 s")
+            dt = time.perf_counter() - t0
+            if result[0] != LogFilesResult.SUCCESS:
+                raise RuntimeError(f"MAVSDK: log {e.id}: {result[0]}")
+            res.append((e.id, path.stat().st_size, dt, w0, time.monotonic()))
+            yield res[-1]
+            time.sleep(1.0)  # the tick statistics of the next download start after this one's
+
+
+class TickWatch:
+    """The autopilot's tick lateness while it serves a download: its TICK_LATMX (max lateness
+    over each report window, ms) and TICK_MISS (missed ticks since start) on the GCS link."""
+
+    def __init__(self, instance: int) -> None:
+        from pymavlink import mavutil
+
+        ep = endpoints(instance)
+        self._m = mavutil.mavlink_connection(f"udpout:127.0.0.1:{ep.gcs_local}", source_system=250)
+        self.samples: list[tuple[float, float, float, float]] = []  # (wall, latmx ms, missed, ticks)
+        self._miss = math.nan
+        self._ticks = math.nan
+        self._stop = threading.Event()
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    def _run(self) -> None:
+        last_hb = 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if now - last_hb > 0.5:
+                self._m.mav.heartbeat_send(6, 8, 0, 0, 0)
+                last_hb = now
+            m = self._m.recv_match(type="NAMED_VALUE_FLOAT", blocking=True, timeout=0.2)
+            if m is None:
+                continue
+            name = m.name if isinstance(m.name, str) else m.name.decode()
+            if name.startswith("TICK_MISS"):
+                self._miss = m.value
+            elif name.startswith("TICK_N"):
+                self._ticks = m.value
+            elif name.startswith("TICK_LATMX"):
+                self.samples.append((time.monotonic(), m.value, self._miss, self._ticks))
+
+    def between(self, t0: float, t1: float) -> str:
+        """The loop within [t0, t1]: max lateness, the median of the report windows' max,
+        ticks missed, ticks per wall second."""
+        got = [s for s in self.samples if t0 <= s[0] <= t1 and s[3] == s[3]]
+        if len(got) < 2:
+            return "no tick statistics"
+        lat = [s[1] for s in got]
+        rate = (got[-1][3] - got[0][3]) / (got[-1][0] - got[0][0])
+        return (f"tick lateness max {max(lat):.2f} ms (median of the report windows' max "
+                f"{statistics.median(lat):.2f} ms), {int(got[-1][2] - got[0][2])} ticks missed, "
+                f"{rate:.0f} ticks per second")
+
+    def close(self) -> None:
+        self._stop.set()
+        self._t.join(2.0)
+        self._m.close()
 
 
 def gcs_download(instance: int, log_id: int, out: Path) -> float:
@@ -104,44 +171,78 @@ def gcs_download(instance: int, log_id: int, out: Path) -> float:
     return time.perf_counter() - t0
 
 
+def _served(a: argparse.Namespace, root: Path, serve: Path) -> list[Path]:
+    """The files the SITL serves, ids in this order (oldest first: modification time)."""
+    out = []
+    if a.serve:
+        for i, src in enumerate(a.serve):
+            dst = serve / f"served_{i + 1}.ulg"
+            if src.startswith("random:"):
+                dst.write_bytes(os.urandom(int(src.split(":", 1)[1])))
+            else:
+                dst.write_bytes(Path(src).read_bytes())
+            out.append(dst)
+    else:
+        profiles = [int(x) for x in a.profiles.split(",")]
+        flights = {pr: fly(a.instance, pr, root) for pr in profiles}
+        for pr, (ulg, armed) in flights.items():
+            size = ulg.stat().st_size
+            print(f"SDLOG_PROFILE {pr:3d}: {size:10d} B over {armed:5.1f} s armed = "
+                  f"{size * 60.0 / armed / 1e6:5.2f} MB per minute of flight", flush=True)
+            dst = serve / ulg.name.replace(".ulg", f"_p{pr}.ulg")
+            dst.write_bytes(ulg.read_bytes())
+            out.append(dst)
+    for i, dst in enumerate(out):
+        os.utime(dst, (1e9 + i, 1e9 + i))
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--instance", type=int, default=23)
     ap.add_argument("--profiles", default="1,17")
+    ap.add_argument("--serve", action="append", help="a file to serve instead of the flights "
+                    "(repeatable; random:BYTES for random bytes)")
+    ap.add_argument("--repeat", type=int, default=1, help="MAVSDK downloads per log")
+    ap.add_argument("--idle", type=float, default=5.0, help="seconds of tick statistics before "
+                    "the downloads (the loop's lateness without one)")
+    ap.add_argument("--no-gcs", action="store_true", help="skip coax-gcs log download")
     a = ap.parse_args()
-    profiles = [int(x) for x in a.profiles.split(",")]
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        flights = {pr: fly(a.instance, pr, root) for pr in profiles}
         serve = root / "serve"
         serve.mkdir()
-        for i, pr in enumerate(profiles):  # ids in this order: oldest first (modification time)
-            ulg = flights[pr][0]
-            dst = serve / ulg.name.replace(".ulg", f"_p{pr}.ulg")
-            dst.write_bytes(ulg.read_bytes())
-            os.utime(dst, (1e9 + i, 1e9 + i))
-        for pr, (ulg, armed) in flights.items():
-            size = ulg.stat().st_size
-            print(f"SDLOG_PROFILE {pr:3d}: {size:10d} B over {armed:5.1f} s armed = "
-                  f"{size * 60.0 / armed / 1e6:5.2f} MB per minute of flight")
+        files = _served(a, root, serve)
         state = root / "state_serve"
         state.mkdir()
-        p = _sitl(a.instance, serve, state, "1", None, root / "serve.txt")
+        p = _sitl(a.instance, serve, state, "1", None, Path(os.environ.get("S34A_SERVE_OUT", root / "serve.txt")))
+        watch = None
         try:
             time.sleep(3.0)
-            for log_id, size, dt in mavsdk_download(a.instance, root):
-                want = sorted(serve.glob("*.ulg"))[log_id - 1].read_bytes()
-                same = (root / f"mavsdk_{log_id}.ulg").read_bytes() == want
+            watch = TickWatch(a.instance)
+            w0 = time.monotonic()
+            time.sleep(a.idle)
+            print(f"no download, {a.idle:.0f} s: {watch.between(w0, time.monotonic())}", flush=True)
+            rates: dict[int, list[float]] = {}
+            for log_id, size, dt, w0, w1 in mavsdk_download(a.instance, root, a.repeat):
+                same = (root / f"mavsdk_{log_id}.ulg").read_bytes() == files[log_id - 1].read_bytes()
+                rates.setdefault(log_id, []).append(size / dt / 1e6)
                 print(f"MAVSDK log_files: log {log_id} {size:10d} B in {dt:6.2f} s = "
-                      f"{size / dt / 1e6:5.2f} MB/s, byte-exact {same}")
-            for log_id in range(1, len(profiles) + 1):
+                      f"{size / dt / 1e6:5.2f} MB/s, byte-exact {same}; {watch.between(w0, w1)}",
+                      flush=True)
+            for log_id, r in rates.items():
+                print(f"MAVSDK log_files: log {log_id} median of {len(r)}: "
+                      f"{statistics.median(r):5.2f} MB/s", flush=True)
+            for log_id in ([] if a.no_gcs else range(1, len(files) + 1)):
                 out = root / f"gcs_{log_id}.ulg"
                 dt = gcs_download(a.instance, log_id, out)
-                want = sorted(serve.glob("*.ulg"))[log_id - 1].read_bytes()
+                want = files[log_id - 1].read_bytes()
                 print(f"coax-gcs log download: log {log_id} {out.stat().st_size:10d} B in {dt:6.2f} s = "
                       f"{out.stat().st_size / dt / 1e6:5.2f} MB/s (process start included), "
-                      f"byte-exact {out.read_bytes() == want}")
+                      f"byte-exact {out.read_bytes() == want}", flush=True)
         finally:
+            if watch is not None:
+                watch.close()
             p.terminate()
             p.wait(timeout=20)
     return 0

@@ -13,10 +13,18 @@ came on.
 
 Bounded per poll (the services' budget rule, `autopilot.mavlink.services`): at most `per_poll`
 LOG_ENTRY messages, and LOG_DATA chunks up to `bulk_per_poll` on the ground (`per_poll` while
-armed: the flight comes first), one read of the file per poll. The chunks go out as PX4 sends
-them over UDP, several frames to a datagram, packed by the link's fast frame codec
-(`Link.send_bulk`): at the services' 200 polls a second that is up to ≈ 1.7 MB/s, and a full
-socket buffer stops a poll's sending where it is (the rest at the next poll). docs/logs.md.
+armed: the flight comes first) and within `send_budget_s` of wall time, read from the file
+`SLICE` chunks at a time. The chunks go out as PX4 sends them over UDP, several frames to a
+datagram, packed by the link's fast frame codec (`Link.send_bulk`); a full socket buffer stops
+a poll's sending where it is (the rest at the next poll).
+
+Why the time budget and `download_link`: a client such as MAVSDK's log_files asks for 128
+chunks (11.5 KB), waits for all of them, then asks for the next: the rate is one request per
+round trip, and a request that waits for the next full services pass (every 5 ms) halves it.
+So while a download is under way on the ground the loop reads that one link and sends its
+chunks every control tick, after the tick's controls went out (`MavlinkServices.poll_downloads`),
+each pass bounded by `send_budget_s` so that a download never takes more than that from a tick
+period. docs/logs.md.
 """
 
 from __future__ import annotations
@@ -42,6 +50,13 @@ M = mavlink
 CHUNK = 90  # LOG_DATA.data is uint8_t[90]
 MAX_QUEUED = 64  # pending data ranges per download
 BULK_PER_POLL = 192  # LOG_DATA chunks per poll on the ground (16 datagrams of 12)
+SLICE = 48  # chunks per file read and per send_bulk call (4 datagrams), between clock checks
+#: wall time a poll may spend sending LOG_DATA [s]: a third of a 500 Hz tick period (the chunks go
+#: out after the tick's controls, so a tick is never delayed by more than this)
+SEND_BUDGET_S = 0.0007
+#: a download counts as under way this long after its last LOG_REQUEST_DATA [s] (the client's
+#: next request is read every tick meanwhile, not at the next services pass)
+ACTIVE_S = 0.5
 _DATA_ROW = struct.Struct("<IHB90s")  # LOG_DATA's wire order (ofs, id, count, data): bytes as one field
 #: an unknown log id rescans the directory at most this often [s]: a flood of bad ids costs a
 #: lookup each, not a directory scan each (docs/safety.md, "Hostile load")
@@ -72,13 +87,16 @@ class LogService:
 
     def __init__(self, log_dir: str | Path | None, outbox: Outbox, text: StatusTextService,
                  armed: Callable[[], bool], per_poll: int = 12,
-                 bulk_per_poll: int = BULK_PER_POLL) -> None:
+                 bulk_per_poll: int = BULK_PER_POLL, send_budget_s: float = SEND_BUDGET_S) -> None:
         self.dir = Path(log_dir) if log_dir is not None else None
         self._out = outbox
         self._text = text
         self._armed = armed
         self.per_poll = per_poll
         self.bulk_per_poll = bulk_per_poll
+        self.send_budget_s = send_budget_s
+        self.timer: Callable[[], float] = time.perf_counter  # the send budget's clock
+        self._active: tuple[Link, float] | None = None  # the link of the last data request, when
         self._logs: list[LogFile] = []
         self._entries: deque[tuple[Link, Peer, LogFile | None]] = deque()
         self._ranges: deque[_Range] = deque()
@@ -144,9 +162,22 @@ class LogService:
             self._ranges.popleft()
         end = msg.ofs + msg.count if msg.count else msg.ofs
         self._ranges.append(_Range(link, peer, msg.id, msg.ofs, min(end, 1 << 40)))
+        self._active = (link, self.clock())
+
+    def download_link(self) -> Link | None:
+        """The link a download is under way on, on the ground (chunks queued, or a data request
+        within ACTIVE_S); None otherwise, and always while armed."""
+        if self._active is None or self._armed():
+            return None
+        link, at = self._active
+        if self._ranges or self.clock() - at < ACTIVE_S:
+            return link
+        self._active = None
+        return None
 
     def _on_end(self, link: Link, peer: Peer, msg) -> None:
         self._ranges.clear()
+        self._active = None
         self._close()
 
     def _on_erase(self, link: Link, peer: Peer, msg) -> None:
@@ -183,22 +214,28 @@ class LogService:
             budget -= 1
         # the entries sent count against the chunks too (one budget of messages per poll)
         budget = (self.per_poll if self._armed() else self.bulk_per_poll) - (self.per_poll - budget)
+        if not self._ranges or budget <= 0:
+            return
+        deadline = self.timer() + self.send_budget_s
         while self._ranges and budget > 0:
             budget = self._send_data(self._ranges[0], budget)
+            if self.timer() >= deadline:
+                break
 
     def _send_data(self, r: _Range, budget: int) -> int:
-        """Send up to `budget` chunks of the range (one read); return the budget left (0: the
-        link took no more this poll)."""
+        """Send up to min(`budget`, SLICE) chunks of the range (one read); return the budget
+        left (0: the link took no more this poll)."""
         fd = self._open(r.log_id)
         if fd is None:
             self._ranges.popleft()
             return budget
         size = os.fstat(fd).st_size
         stop = min(r.end, size)
-        want = min(stop - r.ofs, budget * CHUNK) if r.ofs < stop else 0
+        want = min(stop - r.ofs, min(budget, SLICE) * CHUNK) if r.ofs < stop else 0
         data = os.pread(fd, want, r.ofs) if want > 0 else b""
-        rows = [(r.ofs + i, r.log_id, len(data[i:i + CHUNK]), data[i:i + CHUNK])
-                for i in range(0, len(data), CHUNK)]
+        ofs, log_id = r.ofs, r.log_id
+        rows = [(ofs + i, log_id, len(part), part)
+                for i, part in ((i, data[i:i + CHUNK]) for i in range(0, len(data), CHUNK))]
         sent = self._out.reply_bulk(r.link, r.peer, M.MAVLink_log_data_message, _DATA_ROW, rows,
                                     _data_message) if rows else 0
         self.sent_data += sent

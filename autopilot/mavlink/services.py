@@ -293,6 +293,29 @@ class MavlinkServices:
             for link in self.links:
                 link.expire_peers(now)
 
+    def poll_downloads(self, now: float | None = None) -> bool:
+        """Between two full passes, while a log download is under way on the ground: receive
+        on that one link (bounded as in `poll`, every message dispatched as there) and send its
+        LOG_DATA within the log service's time budget. Why: a client that asks for the next
+        chunks only once it has the last ones (MAVSDK's log_files) is served at the loop's tick
+        rate instead of at the 5 ms services pass (autopilot/mavlink/logs.py). False, and
+        nothing read, when no download is under way."""
+        link = self.logs.download_link()
+        if link is None:
+            return False
+        if now is None:
+            now = self.clock()
+        self.offboard.now = now
+        self.missions.now = now
+        self.ftp.now = now
+        try:
+            for peer, msg in link.receive(now, self.max_rx):
+                self._dispatch(link, peer, msg)
+        except Exception:
+            self.poll_failures.record(f"receive on {link.name}")
+        self._guarded("logs", self.logs.poll)
+        return True
+
     def _dispatch(self, link: Link, peer: Peer, msg) -> None:
         hdr = msg.get_header()
         if hdr.srcSystem == self.sysid and hdr.srcComponent == self.compid:

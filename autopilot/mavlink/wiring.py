@@ -126,6 +126,7 @@ class GcsServices:
         the vehicle's state when they need it; an arming or mode change sends a HEARTBEAT at once
         (IdentityService.poll), so each flight's .tlog starts with one."""
         if wall - self._last_poll < POLL_PERIOD_S and wall >= self._last_poll:
+            self.services.poll_downloads(wall)  # a log download's link, every tick (logs.py)
             return
         self._last_poll = wall
         self.services.poll(wall)

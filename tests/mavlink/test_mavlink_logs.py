@@ -1,7 +1,7 @@
 """Log download over MAVLink against the in-process vehicle (real UDP, pymavlink framing): the
 list, byte-for-byte downloads (a size on a chunk boundary ends with an empty LOG_DATA), queued
 re-asked ranges through a 20 % lossy relay, erase (refused while armed), an unknown id, and the
-per-poll budget."""
+per-poll budget, the send time budget and a download served between the services' passes."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import time
 import pytest
 from support.mavlink_harness import GcsClient, M, Vehicle, connect
 
-from autopilot.mavlink.logs import CHUNK, LogService
+from autopilot.mavlink.logs import ACTIVE_S, CHUNK, SLICE, LogService
 from autopilot.mavlink.outbox import Outbox
 from autopilot.mavlink.statustext import StatusTextService
 from gcs_tools.logdownload import LogDownloader, LogDownloadError
@@ -211,3 +211,95 @@ def test_a_list_still_partial_at_the_timeout_is_an_error_not_a_shorter_list():
     dl = LogDownloader(lambda m: asked.append((m.start, m.end)), recv)
     with pytest.raises(LogDownloadError, match="2 of 3 entries"):
         dl.list(timeout=1.5, round_s=0.2)
+
+
+class _Clock:
+    """A clock a test moves: the send budget's timer advances `step` per reading."""
+
+    def __init__(self, step: float = 0.0) -> None:
+        self.t = 0.0
+        self.step = step
+
+    def __call__(self) -> float:
+        self.t += self.step
+        return self.t
+
+
+def test_a_poll_sends_within_its_time_budget(tmp_path):
+    """The chunks of a pass stop at the send budget (checked every SLICE chunks): a big download
+    takes at most that from the loop per pass, however many chunks the count budget allows."""
+    files = _logs(tmp_path / "logs")
+    out = _CountingOutbox()
+    svc = LogService(tmp_path / "logs", out, StatusTextService(out), lambda: False,
+                     bulk_per_poll=10_000, send_budget_s=0.001)
+    svc.timer = _Clock(step=0.0004)  # each slice "takes" 0.4 ms: the third ends the pass
+    svc.handlers["LOG_REQUEST_LIST"](None, None, M.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
+    svc.handlers["LOG_REQUEST_DATA"](None, None, M.MAVLink_log_request_data_message(1, 1, 3, 0, 0xFFFFFFFF))
+
+    def data() -> list:
+        return [m for m in out.sent if m.get_type() == "LOG_DATA"]
+
+    svc.poll()
+    assert len(data()) == 3 * SLICE  # 1.2 ms: the pass ended at the first check past 1 ms
+    svc.timer = _Clock(step=0.0)  # a budget never reached: the rest (679 chunks) in one pass
+    svc.poll()
+    assert not svc._ranges
+    assert b"".join(bytes(m.data[:m.count]) for m in data()) == files["c"].read_bytes()
+
+
+def test_download_link_is_the_requests_link_on_the_ground_only(tmp_path):
+    _logs(tmp_path / "logs")
+    out = _CountingOutbox()
+    armed = [False]
+    svc = LogService(tmp_path / "logs", out, StatusTextService(out), lambda: armed[0])
+    now = [100.0]
+    svc.clock = lambda: now[0]
+    link = object()
+    assert svc.download_link() is None
+    svc.handlers["LOG_REQUEST_LIST"](None, None, M.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
+    svc.handlers["LOG_REQUEST_DATA"](link, None, M.MAVLink_log_request_data_message(1, 1, 1, 0, 90))
+    assert svc.download_link() is link
+    armed[0] = True
+    assert svc.download_link() is None  # in flight the 5 ms passes serve it (12 a pass)
+    armed[0] = False
+    svc.poll()  # the range is sent: the link stays watched for the client's next request
+    assert not svc._ranges and svc.download_link() is link
+    now[0] += ACTIVE_S + 0.01
+    assert svc.download_link() is None
+
+
+def test_a_download_is_served_by_poll_downloads_alone(tmp_path):
+    """Real UDP: after one full services pass, LOG_REQUEST_DATA is read and answered by the
+    per-tick `poll_downloads`, which reads nothing when no download is under way."""
+    files = _logs(tmp_path / "logs")
+    c = GcsClient()
+    v = Vehicle(tmp_path, [c.addr], log_dir=tmp_path / "logs")
+    c.vehicle = ("127.0.0.1", v.ports[0])
+    try:
+        svc = v.services
+        svc.poll()
+        c.send(M.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
+        assert not svc.poll_downloads()  # no download: the request waits for the full pass
+        end = time.monotonic() + 5
+        while not any(m.get_type() == "LOG_ENTRY" for m in c._read()):
+            svc.poll()
+            assert time.monotonic() < end
+        want = files["c"].read_bytes()
+        c.send(M.MAVLink_log_request_data_message(1, 1, 3, 0, len(want)))
+        got: dict[int, bytes] = {}
+        end = time.monotonic() + 10
+        served = 0
+        while sum(len(b) for b in got.values()) < len(want):
+            assert time.monotonic() < end
+            if not svc.logs.download_link():
+                svc.poll()  # only until the request is read
+            else:
+                served += svc.poll_downloads()
+            for m in c._read():
+                if m.get_type() == "LOG_DATA":
+                    got[m.ofs] = bytes(m.data[:m.count])
+        assert served > 0
+        assert b"".join(got[k] for k in sorted(got)) == want
+    finally:
+        c.close()
+        v.services.close()
