@@ -69,22 +69,21 @@ def fly(instance: int, profile: int, root: Path) -> tuple[Path, float]:
     return ulg, _armed_seconds(ulg)
 
 
-def mavsdk_download(instance: int, out_dir: Path,
+def mavsdk_download(port: int, sysid: int, out_dir: Path,
                     repeat: int = 1) -> Iterator[tuple[int, int, float, float, float]]:
     """(id, bytes, seconds, wall start, wall end) of each download by MAVSDK's log_files, as
     each one ends: every log, `repeat` times each."""
     import mavsdk
     from mavsdk.plugins.log_files import LogFiles, LogFilesResult
 
-    ep = endpoints(instance)
     sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
-    sdk.add_any_connection(f"udpin://0.0.0.0:{ep.api_remote}")
+    sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
     s, end = None, time.monotonic() + 20.0
     while s is None and time.monotonic() < end:  # ours by system id: other SITLs may send here
-        s = next((x for x in sdk.get_systems() if x.get_system_id() == ep.sysid), None)
+        s = next((x for x in sdk.get_systems() if x.get_system_id() == sysid), None)
         time.sleep(0.2)
     if s is None:
-        raise RuntimeError(f"MAVSDK found no vehicle {ep.sysid}")
+        raise RuntimeError(f"MAVSDK found no vehicle {sysid}")
     lf = LogFiles(s)
     res: list[tuple[int, int, float, float, float]] = []
     for e in lf.get_entries():
@@ -97,7 +96,7 @@ def mavsdk_download(instance: int, out_dir: Path,
                     result.append(r)
                     done.set()
 
-            path = out_dir / f"mavsdk_{e.id}.ulg"
+            path = out_dir / f"mavsdk_{sysid}_{e.id}.ulg"
             path.unlink(missing_ok=True)
             w0 = time.monotonic()
             t0 = time.perf_counter()
@@ -164,6 +163,30 @@ class TickWatch:
         self._m.close()
 
 
+IDEAL_PORT = 24999  # where bench/log_serve_ideal.py sends (MAVSDK listens)
+IDEAL_SYSID = 77
+
+
+def ideal_download(file: Path, root: Path, repeat: int, watch: TickWatch) -> None:
+    """MAVSDK's log_files from the reference server (bench/log_serve_ideal.py), `repeat` times,
+    while the SITL idles: the rate a server that answers at once gets on this machine now."""
+    srv = subprocess.Popen([sys.executable, str(Path(__file__).with_name("log_serve_ideal.py")),
+                            str(file), str(IDEAL_PORT), str(IDEAL_SYSID)])
+    try:
+        rates = []
+        for _id, size, dt, w0, w1 in mavsdk_download(IDEAL_PORT, IDEAL_SYSID, root, repeat):
+            same = (root / f"mavsdk_{IDEAL_SYSID}_1.ulg").read_bytes() == file.read_bytes()
+            rates.append(size / dt / 1e6)
+            print(f"MAVSDK log_files from the reference server: {size:10d} B in {dt:6.2f} s = "
+                  f"{size / dt / 1e6:5.2f} MB/s, byte-exact {same}; the SITL meanwhile: "
+                  f"{watch.between(w0, w1)}", flush=True)
+        print(f"MAVSDK log_files from the reference server: median of {len(rates)}: "
+              f"{statistics.median(rates):5.2f} MB/s", flush=True)
+    finally:
+        srv.terminate()
+        srv.wait(timeout=10)
+
+
 def gcs_download(instance: int, log_id: int, out: Path) -> float:
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "gcs_tools.cli", "log", "download", str(log_id),
@@ -206,6 +229,8 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=1, help="MAVSDK downloads per log")
     ap.add_argument("--idle", type=float, default=5.0, help="seconds of tick statistics before "
                     "the downloads (the loop's lateness without one)")
+    ap.add_argument("--ideal", action="store_true", help="then the first file from "
+                    "bench/log_serve_ideal.py (MAVSDK's ceiling), the SITL idling meanwhile")
     ap.add_argument("--no-gcs", action="store_true", help="skip coax-gcs log download")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -215,7 +240,8 @@ def main() -> int:
         files = _served(a, root, serve)
         state = root / "state_serve"
         state.mkdir()
-        p = _sitl(a.instance, serve, state, "1", None, Path(os.environ.get("S34A_SERVE_OUT", root / "serve.txt")))
+        serve_log = root / "serve.txt"
+        p = _sitl(a.instance, serve, state, "1", None, serve_log)
         watch = None
         try:
             time.sleep(3.0)
@@ -224,8 +250,9 @@ def main() -> int:
             time.sleep(a.idle)
             print(f"no download, {a.idle:.0f} s: {watch.between(w0, time.monotonic())}", flush=True)
             rates: dict[int, list[float]] = {}
-            for log_id, size, dt, w0, w1 in mavsdk_download(a.instance, root, a.repeat):
-                same = (root / f"mavsdk_{log_id}.ulg").read_bytes() == files[log_id - 1].read_bytes()
+            ep = endpoints(a.instance)
+            for log_id, size, dt, w0, w1 in mavsdk_download(ep.api_remote, ep.sysid, root, a.repeat):
+                same = (root / f"mavsdk_{ep.sysid}_{log_id}.ulg").read_bytes() == files[log_id - 1].read_bytes()
                 rates.setdefault(log_id, []).append(size / dt / 1e6)
                 print(f"MAVSDK log_files: log {log_id} {size:10d} B in {dt:6.2f} s = "
                       f"{size / dt / 1e6:5.2f} MB/s, byte-exact {same}; {watch.between(w0, w1)}",
@@ -233,6 +260,8 @@ def main() -> int:
             for log_id, r in rates.items():
                 print(f"MAVSDK log_files: log {log_id} median of {len(r)}: "
                       f"{statistics.median(r):5.2f} MB/s", flush=True)
+            if a.ideal:
+                ideal_download(files[0], root, a.repeat, watch)
             for log_id in ([] if a.no_gcs else range(1, len(files) + 1)):
                 out = root / f"gcs_{log_id}.ulg"
                 dt = gcs_download(a.instance, log_id, out)
@@ -245,6 +274,9 @@ def main() -> int:
                 watch.close()
             p.terminate()
             p.wait(timeout=20)
+        for line in serve_log.read_text(errors="replace").splitlines():  # the autopilot's own view
+            if "sent to its end" in line:
+                print("autopilot:", line.split("INFO", 1)[-1].strip(" :"), flush=True)
     return 0
 
 

@@ -80,6 +80,8 @@ class _Range:
     log_id: int
     ofs: int
     end: int  # exclusive (ofs + count)
+    asked: float = 0.0  # LogService.timer() when the request came
+
 
 
 class LogService:
@@ -97,6 +99,9 @@ class LogService:
         self.send_budget_s = send_budget_s
         self.timer: Callable[[], float] = time.perf_counter  # the send budget's clock
         self._active: tuple[Link, float] | None = None  # the link of the last data request, when
+        #: request → its last chunk sent [s], per range served since the last end of file (said
+        #: in the log at the end of each file: how long a client waited on us, docs/logs.md)
+        self.serve_times: list[float] = []
         self._logs: list[LogFile] = []
         self._entries: deque[tuple[Link, Peer, LogFile | None]] = deque()
         self._ranges: deque[_Range] = deque()
@@ -161,7 +166,7 @@ class LogService:
         if len(self._ranges) >= MAX_QUEUED:
             self._ranges.popleft()
         end = msg.ofs + msg.count if msg.count else msg.ofs
-        self._ranges.append(_Range(link, peer, msg.id, msg.ofs, min(end, 1 << 40)))
+        self._ranges.append(_Range(link, peer, msg.id, msg.ofs, min(end, 1 << 40), self.timer()))
         self._active = (link, self.clock())
 
     def download_link(self) -> Link | None:
@@ -251,7 +256,20 @@ class LogService:
                 self._reply(r, r.ofs, b"")  # end of file: a chunk of 0 bytes
                 budget -= 1
             self._ranges.popleft()
+            self._served(r, size)
         return budget
+
+    def _served(self, r: _Range, size: int) -> None:
+        """A range is sent: keep its serve time; at the end of the file, say them once."""
+        times = self.serve_times
+        if len(times) < 100_000:
+            times.append(self.timer() - r.asked)
+        if r.ofs >= size and times:
+            times.sort()
+            log.info("log %d: sent to its end (%d B); %d requests, each served %.2f ms (median), "
+                     "%.2f ms (max) after it came", r.log_id, size, len(times),
+                     times[len(times) // 2] * 1e3, times[-1] * 1e3)
+            times.clear()
 
     def _reply(self, r: _Range, ofs: int, part: bytes) -> None:
         buf = part + bytes(CHUNK - len(part))

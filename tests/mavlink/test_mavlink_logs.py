@@ -225,7 +225,7 @@ class _Clock:
         return self.t
 
 
-def test_a_poll_sends_within_its_time_budget(tmp_path):
+def test_a_poll_sends_within_its_time_budget(tmp_path, caplog):
     """The chunks of a pass stop at the send budget (checked every SLICE chunks): a big download
     takes at most that from the loop per pass, however many chunks the count budget allows."""
     files = _logs(tmp_path / "logs")
@@ -242,9 +242,14 @@ def test_a_poll_sends_within_its_time_budget(tmp_path):
     svc.poll()
     assert len(data()) == 3 * SLICE  # 1.2 ms: the pass ended at the first check past 1 ms
     svc.timer = _Clock(step=0.0)  # a budget never reached: the rest (679 chunks) in one pass
-    svc.poll()
+    with caplog.at_level("INFO", logger="autopilot.mavlink.logs"):
+        svc.poll()
     assert not svc._ranges
     assert b"".join(bytes(m.data[:m.count]) for m in data()) == files["c"].read_bytes()
+    # the serve times are said once, at the end of the file (their values are the test clocks')
+    (said,) = [r.getMessage() for r in caplog.records if "sent to its end" in r.getMessage()]
+    assert "log 3: sent to its end (61111 B); 1 requests" in said
+    assert not svc.serve_times
 
 
 def test_download_link_is_the_requests_link_on_the_ground_only(tmp_path):
