@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import select
 import signal
 import sys
 import time
@@ -179,6 +180,13 @@ class AutopilotApp:
         link.announce()
         log.info("autopilot sysid %d: simulator link to udp %s:%d", link.encoder.sysid,
                  *link.sim_addr)
+        sim_sock = link.sock
+
+        def behind() -> bool:
+            """The simulator's next exchange is already here: the loop has no time to spare for
+            a log download's extra pass (GcsServices.service)."""
+            return bool(select.select([sim_sock], [], [], 0.0)[0])
+
         t_now = t_first = w_first = 0.0
         # a paced simulator releases exchanges every period/speed: expect the next one then
         pace = core.period_usec * 1e-6 / self.speed if self.speed > 0 else 0.0
@@ -214,7 +222,7 @@ class AutopilotApp:
                     on_row(row)
             t_now = m.time_usec * 1e-6
             if gcs is not None:
-                gcs.service(w0)
+                gcs.service(w0, behind)
             if core.quit_requested:
                 log.info("script: quit at t=%.3f s", t_now)
                 break

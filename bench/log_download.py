@@ -27,7 +27,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from simlink.ports import endpoints
@@ -69,8 +69,9 @@ def fly(instance: int, profile: int, root: Path) -> tuple[Path, float]:
     return ulg, _armed_seconds(ulg)
 
 
-def mavsdk_download(port: int, sysid: int, out_dir: Path,
-                    repeat: int = 1) -> Iterator[tuple[int, int, float, float, float]]:
+def mavsdk_download(port: int, sysid: int, out_dir: Path, repeat: int = 1,
+                    on_start: Callable[[], object] | None = None,
+                    ) -> Iterator[tuple[int, int, float, float, float]]:
     """(id, bytes, seconds, wall start, wall end) of each download by MAVSDK's log_files, as
     each one ends: every log, `repeat` times each."""
     import mavsdk
@@ -98,6 +99,8 @@ def mavsdk_download(port: int, sysid: int, out_dir: Path,
 
             path = out_dir / f"mavsdk_{sysid}_{e.id}.ulg"
             path.unlink(missing_ok=True)
+            if on_start is not None:
+                on_start()
             w0 = time.monotonic()
             t0 = time.perf_counter()
             lf.download_log_file_async(e, str(path), cb)
@@ -163,23 +166,69 @@ class TickWatch:
         self._m.close()
 
 
+class ProcCpu:
+    """CPU time of a SITL's processes (its children: the simulator and the autopilot), from
+    /proc: what a download costs each, next to the tick statistics."""
+
+    def __init__(self, sitl_pid: int) -> None:
+        self.pid = sitl_pid
+        self._tick = os.sysconf("SC_CLK_TCK")
+        self.at_start: dict[str, float] = {}
+
+    def _children(self) -> dict[str, int]:
+        try:
+            kids = Path(f"/proc/{self.pid}/task/{self.pid}/children").read_text().split()
+        except OSError:
+            return {}
+        out = {}
+        for k in kids:
+            try:
+                cmd = Path(f"/proc/{k}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except OSError:
+                continue
+            out["autopilot" if "autopilot.app" in cmd else "simulator" if "vehicle_sim" in cmd else k] = int(k)
+        return out
+
+    def sample(self) -> dict[str, float]:
+        """CPU seconds so far, per process name, and the wall time ("wall")."""
+        out = {"wall": time.monotonic()}
+        for name, pid in self._children().items():
+            try:
+                f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            out[name] = (int(f[11]) + int(f[12])) / self._tick  # utime + stime
+        return out
+
+    @staticmethod
+    def share(a: dict[str, float], b: dict[str, float]) -> str:
+        """CPU of each process between two samples, in % of a core."""
+        dt = b["wall"] - a["wall"]
+        return ", ".join(f"{k} {100 * (b[k] - a[k]) / dt:.0f} % of a core"
+                         for k in sorted(b) if k in a and k != "wall")
+
+    def start(self) -> None:
+        self.at_start = self.sample()
+
+
 IDEAL_PORT = 24999  # where bench/log_serve_ideal.py sends (MAVSDK listens)
 IDEAL_SYSID = 77
 
 
-def ideal_download(file: Path, root: Path, repeat: int, watch: TickWatch) -> None:
+def ideal_download(file: Path, root: Path, repeat: int, watch: TickWatch, cpu: ProcCpu) -> None:
     """MAVSDK's log_files from the reference server (bench/log_serve_ideal.py), `repeat` times,
     while the SITL idles: the rate a server that answers at once gets on this machine now."""
     srv = subprocess.Popen([sys.executable, str(Path(__file__).with_name("log_serve_ideal.py")),
                             str(file), str(IDEAL_PORT), str(IDEAL_SYSID)])
     try:
         rates = []
-        for _id, size, dt, w0, w1 in mavsdk_download(IDEAL_PORT, IDEAL_SYSID, root, repeat):
+        for _id, size, dt, w0, w1 in mavsdk_download(IDEAL_PORT, IDEAL_SYSID, root, repeat, cpu.start):
+            c1 = cpu.sample()
             same = (root / f"mavsdk_{IDEAL_SYSID}_1.ulg").read_bytes() == file.read_bytes()
             rates.append(size / dt / 1e6)
             print(f"MAVSDK log_files from the reference server: {size:10d} B in {dt:6.2f} s = "
                   f"{size / dt / 1e6:5.2f} MB/s, byte-exact {same}; the SITL meanwhile: "
-                  f"{watch.between(w0, w1)}", flush=True)
+                  f"{watch.between(w0, w1)}; {cpu.share(cpu.at_start, c1)}", flush=True)
         print(f"MAVSDK log_files from the reference server: median of {len(rates)}: "
               f"{statistics.median(rates):5.2f} MB/s", flush=True)
     finally:
@@ -246,22 +295,27 @@ def main() -> int:
         try:
             time.sleep(3.0)
             watch = TickWatch(a.instance)
-            w0 = time.monotonic()
+            cpu = ProcCpu(p.pid)
+            time.sleep(1.0)
+            w0, c0 = time.monotonic(), cpu.sample()
             time.sleep(a.idle)
-            print(f"no download, {a.idle:.0f} s: {watch.between(w0, time.monotonic())}", flush=True)
+            print(f"no download, {a.idle:.0f} s: {watch.between(w0, time.monotonic())}; "
+                  f"{cpu.share(c0, cpu.sample())}", flush=True)
             rates: dict[int, list[float]] = {}
             ep = endpoints(a.instance)
-            for log_id, size, dt, w0, w1 in mavsdk_download(ep.api_remote, ep.sysid, root, a.repeat):
+            for log_id, size, dt, w0, w1 in mavsdk_download(ep.api_remote, ep.sysid, root, a.repeat,
+                                                            cpu.start):
+                c1 = cpu.sample()
                 same = (root / f"mavsdk_{ep.sysid}_{log_id}.ulg").read_bytes() == files[log_id - 1].read_bytes()
                 rates.setdefault(log_id, []).append(size / dt / 1e6)
                 print(f"MAVSDK log_files: log {log_id} {size:10d} B in {dt:6.2f} s = "
-                      f"{size / dt / 1e6:5.2f} MB/s, byte-exact {same}; {watch.between(w0, w1)}",
-                      flush=True)
+                      f"{size / dt / 1e6:5.2f} MB/s, byte-exact {same}; {watch.between(w0, w1)}; "
+                      f"{cpu.share(cpu.at_start, c1)}", flush=True)
             for log_id, r in rates.items():
                 print(f"MAVSDK log_files: log {log_id} median of {len(r)}: "
                       f"{statistics.median(r):5.2f} MB/s", flush=True)
             if a.ideal:
-                ideal_download(files[0], root, a.repeat, watch)
+                ideal_download(files[0], root, a.repeat, watch, cpu)
             for log_id in ([] if a.no_gcs else range(1, len(files) + 1)):
                 out = root / f"gcs_{log_id}.ulg"
                 dt = gcs_download(a.instance, log_id, out)

@@ -102,6 +102,7 @@ class LogService:
         #: request → its last chunk sent [s], per range served since the last end of file (said
         #: in the log at the end of each file: how long a client waited on us, docs/logs.md)
         self.serve_times: list[float] = []
+        self.deferred = 0  # per-tick download passes skipped: the loop was late (since the last file)
         self._logs: list[LogFile] = []
         self._entries: deque[tuple[Link, Peer, LogFile | None]] = deque()
         self._ranges: deque[_Range] = deque()
@@ -266,10 +267,12 @@ class LogService:
             times.append(self.timer() - r.asked)
         if r.ofs >= size and times:
             times.sort()
-            log.info("log %d: sent to its end (%d B); %d requests, each served %.2f ms (median), "
-                     "%.2f ms (max) after it came", r.log_id, size, len(times),
-                     times[len(times) // 2] * 1e3, times[-1] * 1e3)
+            log.info("log %d: sent to its end (%d B); %d requests, request to its last chunk "
+                     "sent %.2f ms (median), %.2f ms (max); %d tick passes left out (the loop was "
+                     "late)", r.log_id, size, len(times), times[len(times) // 2] * 1e3,
+                     times[-1] * 1e3, self.deferred)
             times.clear()
+            self.deferred = 0
 
     def _reply(self, r: _Range, ofs: int, part: bytes) -> None:
         buf = part + bytes(CHUNK - len(part))

@@ -293,15 +293,20 @@ class MavlinkServices:
             for link in self.links:
                 link.expire_peers(now)
 
-    def poll_downloads(self, now: float | None = None) -> bool:
+    def poll_downloads(self, now: float | None = None,
+                       behind: Callable[[], bool] | None = None) -> bool:
         """Between two full passes, while a log download is under way on the ground: receive
         on that one link (bounded as in `poll`, every message dispatched as there) and send its
         LOG_DATA within the log service's time budget. Why: a client that asks for the next
         chunks only once it has the last ones (MAVSDK's log_files) is served at the loop's tick
         rate instead of at the 5 ms services pass (autopilot/mavlink/logs.py). False, and
-        nothing read, when no download is under way."""
+        nothing read, when no download is under way or `behind()` (asked only then) says the
+        control loop is late."""
         link = self.logs.download_link()
         if link is None:
+            return False
+        if behind is not None and behind():
+            self.logs.deferred += 1
             return False
         if now is None:
             now = self.clock()

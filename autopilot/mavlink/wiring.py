@@ -120,13 +120,16 @@ class GcsServices:
             log.info("MAVLink %s: udp :%d%s", ln.name, ln.local_port,
                      f" -> {remote[0]}:{remote[1]}" if remote else " (answers whoever speaks)")
 
-    def service(self, wall: float) -> None:
+    def service(self, wall: float, behind: Callable[[], bool] | None = None) -> None:
         """One bounded pass of every service (receive, answer, stream), at most every
         POLL_PERIOD_S of wall time; call once per control tick (and while idle). The services pull
         the vehicle's state when they need it; an arming or mode change sends a HEARTBEAT at once
-        (IdentityService.poll), so each flight's .tlog starts with one."""
+        (IdentityService.poll), so each flight's .tlog starts with one. Between the passes a log
+        download's link is served (`MavlinkServices.poll_downloads`) unless `behind()` says the
+        loop is late (the simulator's next exchange already waits): the download then gets only
+        the full passes, and the ticks catch up first."""
         if wall - self._last_poll < POLL_PERIOD_S and wall >= self._last_poll:
-            self.services.poll_downloads(wall)  # a log download's link, every tick (logs.py)
+            self.services.poll_downloads(wall, behind)
             return
         self._last_poll = wall
         self.services.poll(wall)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import random
 import time
+from collections.abc import Callable
 
 import pytest
 from support.mavlink_harness import GcsClient, M, Vehicle, connect
@@ -305,6 +306,34 @@ def test_a_download_is_served_by_poll_downloads_alone(tmp_path):
                     got[m.ofs] = bytes(m.data[:m.count])
         assert served > 0
         assert b"".join(got[k] for k in sorted(got)) == want
+        # a loop that is late (the simulator's next exchange waits) leaves the extra pass out;
+        # the service's clock stands still, so the download stays "under way" however slow
+        # this machine is
+        svc.logs.clock = lambda: 1e6
+
+        def log_data() -> list:  # every datagram waiting
+            out, end = [], time.monotonic() + 0.2
+            while time.monotonic() < end:
+                got = c._read()
+                out += got
+                if not got:
+                    break
+            return [m for m in out if m.get_type() == "LOG_DATA"]
+
+        def one_chunk(serve: Callable[[], object]) -> list:
+            c.send(M.MAVLink_log_request_data_message(1, 1, 3, CHUNK, CHUNK))
+            time.sleep(0.05)
+            serve()
+            time.sleep(0.05)
+            return log_data()
+
+        assert len(one_chunk(svc.poll)) == 1  # a full pass: the download is under way again
+        assert len(one_chunk(lambda: svc.poll_downloads(behind=lambda: False))) == 1
+        assert one_chunk(lambda: svc.poll_downloads(behind=lambda: True)) == []
+        assert svc.logs.deferred == 1  # the request is left in the socket
+        assert svc.poll_downloads(behind=lambda: False)
+        time.sleep(0.05)
+        assert len(log_data()) == 1  # served at the next pass with time to spare
     finally:
         c.close()
         v.services.close()
