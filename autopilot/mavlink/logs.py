@@ -20,11 +20,12 @@ a poll's sending where it is (the rest at the next poll).
 
 Why the time budget and `download_link`: a client such as MAVSDK's log_files asks for 128
 chunks (11.5 KB), waits for all of them, then asks for the next: the rate is one request per
-round trip, and a request that waits for the next full services pass (every 5 ms) halves it.
+round trip (11.5 ms at 1 MB/s), and a request that waits for the next full services pass waits
+up to 5 ms of it.
 So while a download is under way on the ground the loop reads that one link and sends its
 chunks every control tick, after the tick's controls went out (`MavlinkServices.poll_downloads`),
-each pass bounded by `send_budget_s` so that a download never takes more than that from a tick
-period. docs/logs.md.
+each pass bounded by `send_budget_s`, and not at all while the loop is late (the simulator's
+next exchange already waiting: `GcsServices.service`). docs/logs.md.
 """
 
 from __future__ import annotations
@@ -51,8 +52,9 @@ CHUNK = 90  # LOG_DATA.data is uint8_t[90]
 MAX_QUEUED = 64  # pending data ranges per download
 BULK_PER_POLL = 192  # LOG_DATA chunks per poll on the ground (16 datagrams of 12)
 SLICE = 48  # chunks per file read and per send_bulk call (4 datagrams), between clock checks
-#: wall time a poll may spend sending LOG_DATA [s]: a third of a 500 Hz tick period (the chunks go
-#: out after the tick's controls, so a tick is never delayed by more than this)
+#: wall time a poll may spend sending LOG_DATA [s], about a third of a 500 Hz tick period: the
+#: chunks go out after the tick's controls, and a pass ends at the first check (every SLICE
+#: chunks) past it
 SEND_BUDGET_S = 0.0007
 #: a download counts as under way this long after its last LOG_REQUEST_DATA [s] (the client's
 #: next request is read every tick meanwhile, not at the next services pass)
@@ -81,7 +83,6 @@ class _Range:
     ofs: int
     end: int  # exclusive (ofs + count)
     asked: float = 0.0  # LogService.timer() when the request came
-
 
 
 class LogService:
