@@ -11,9 +11,13 @@ over loopback; each copy is compared byte for byte.
 
 `--serve FILE` (repeatable; `random:BYTES` for random bytes) skips the flights and serves those
 files; `--repeat N` downloads each N times with MAVSDK (the median is printed); `--no-gcs` skips
-`coax-gcs`. While MAVSDK downloads, a pymavlink listener on the GCS link reads the autopilot's own
-tick statistics (NAMED_VALUE_FLOAT `TICK_LATMX`, `TICK_MISS`), so the control loop's lateness
-during a download is measured in the same run.
+`coax-gcs`; `--ideal` then downloads the first file from `bench/log_serve_ideal.py` (a process
+that only answers) while the SITL idles: the ceiling MAVSDK and the machine allow at that
+moment. While MAVSDK downloads, a pymavlink listener on the GCS link reads the autopilot's own
+tick statistics (NAMED_VALUE_FLOAT `TICK_LATMX`, `TICK_MISS`, `TICK_N`) and /proc the CPU of the
+SITL's processes, so the control loop's lateness and ticks per second during a download are
+measured in the same run; the autopilot's serve times (its log, at each file's end) are printed
+at the end. docs/logs.md, "Sizes", was made with `--repeat 3 --ideal`.
 """
 
 from __future__ import annotations
