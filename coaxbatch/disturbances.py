@@ -178,6 +178,15 @@ class BatchDisturbances:
         self.has_air = scheds[0].has_air
         self.has_norm_torque = scheds[0].has_norm_torque
         self.acc: F64 = np.zeros((12, self.n))
+        self._packed: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], F64] | None = None
+
+    def packed(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], F64]:
+        """The elements as `fused_kernel.pack` lays them out (made once)."""
+        if self._packed is None:
+            from .fused_kernel import pack
+
+            self._packed = pack(self)
+        return self._packed
 
     def advance(self) -> None:
         for g in self.gusts:

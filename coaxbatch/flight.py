@@ -24,7 +24,9 @@ from autopilot.control.base import Controller
 from autopilot.control.types import Reference
 from vehicle_sim.simulator import Simulator
 
+from . import fused_kernel
 from .control import BatchController, BatchReference
+from .mixer import BatchMix
 from .plant import BatchPlant
 
 F64 = NDArray[np.float64]
@@ -130,10 +132,16 @@ def fly_batch(plant: BatchPlant, ctl: BatchController | None, steps: int, ref: R
 
 
 def fly_batches(plant: BatchPlant, parts: list[tuple[BatchController, slice]], steps: int,
-                ref: RefFn | None, every: int = 2, record: bool = True) -> F64 | None:
+                ref: RefFn | None, every: int = 2, record: bool = True, fused: bool = True) -> F64 | None:
     """`fly_batch` with several controllers, each flying its slice of the plant's worlds (one
-    plant for a comparison of controllers: the physics is stepped once for all)."""
+    plant for a comparison of controllers: the physics is stepped once for all). One numba
+    `ftdo` controller flying every world of a numba plant takes the fused loop
+    (`coaxbatch.fused_kernel`, the same bits) unless `fused` is off (the stepwise loop, timed
+    beside it by bench/batch_rtf.py)."""
     out = np.empty((steps, 13, plant.n)) if record else None
+    if fused and ref is not None and _fusable(plant, parts):
+        fly_fused(plant, parts[0][0], steps, ref, every, out)
+        return out
     cmd = [plant.cw1.copy(), plant.cw2.copy(), plant.cdx.copy(), plant.cdy.copy()]
     for i in range(steps):
         if parts and ref is not None and i % every == 0:
@@ -154,3 +162,74 @@ def fly_batches(plant: BatchPlant, parts: list[tuple[BatchController, slice]], s
         if out is not None:
             out[i] = plant.x
     return out
+
+
+#: physics steps per fused call (a multiple of the tick's period): the gusts' normals of a block
+#: are drawn ahead, 3 × 8 bytes per world and step
+FUSED_BLOCK = 512
+
+
+def _fusable(plant: BatchPlant, parts: list[tuple[BatchController, slice]]) -> bool:
+    if len(parts) != 1 or not fused_kernel.AVAILABLE:
+        return False
+    ctl, sl = parts[0]
+    return (ctl.backend == "numba" and plant.backend == "numba" and plant.k0 is None
+            and ctl.restarted is None and range(plant.n)[sl] == range(plant.n))
+
+
+def fly_fused(plant: BatchPlant, ctl: BatchController, steps: int, ref: RefFn, every: int,
+              out: F64 | None) -> None:
+    """`fly_batches`' loop for one numba ftdo controller on every world: blocks of FUSED_BLOCK
+    steps, each one `fused_kernel.fly` call (the plant's and controller's arrays packed before,
+    unpacked after, as `BatchPlant._step_compiled` and `BatchController.tick_state` do)."""
+    h, n = plant.h, plant.n
+    dist = plant.dist
+    kind, off, cont, dp = dist.packed()
+    lim = np.array([plant.wmin, plant.wmax, plant.dmax, np.ones(n)])
+    c = plant.gnd.arrays
+    block = every * max(1, FUSED_BLOCK // every)
+    acc = np.zeros((12, n))
+    done = 0
+    while done < steps:
+        k = min(block, steps - done)
+        k0 = plant.k
+        refs = np.array([[*r.pos, *r.vel, *r.acc, r.yaw, r.yaw_rate, r.yaw_acc]
+                         for r in (ref((k0 + j) * h) for j in range(0, k, every))])
+        gu = np.array([g.u for g in dist.gusts]).reshape(len(dist.gusts), 3, n)
+        gn = fused_kernel.gust_normals(dist.gusts, n, k)
+        act = np.array([plant.aw1, plant.aw2, plant.adx, plant.ady, plant.cw1, plant.cw2, plant.cdx,
+                        plant.cdy, plant.hw1, plant.hw2, plant.hdx, plant.hdy, plant.em_h, plant.em_1,
+                        plant.es_h, plant.es_1, plant.stau])
+        bat = np.array([plant.p_av, plant.r_int, plant.charge, plant.consumed_mah, plant.consumed_wh,
+                        plant.power, plant.voltage, plant.current])
+        wr = np.array(plant.wr_end)
+        x = plant.x.copy()
+        rec = out[done:done + k] if out is not None else np.empty((0, 13, n))
+        t_last, j_bad, w_bad = fused_kernel.fly(
+            k, k0, every, h, refs, x, act, plant._par, bat, wr, plant.terminated, dist.has_air,  # noqa: SLF001
+            dist.has_norm_torque, c.pb, c.npt, c.gp, c.pa, c.pf, c.cf, c.ci, kind, off, cont, dp, gu, gn,
+            acc, ctl._kg, ctl._ks, ctl._ko, ctl.held, ctl.dt_nominal, ctl.dt_max, ctl._t_last,  # noqa: SLF001
+            not ctl._ticked, lim, rec, out is not None)  # noqa: SLF001
+        ran = k if j_bad < 0 else j_bad
+        for g, u in zip(dist.gusts, gu, strict=True):
+            g.u[...] = u
+        plant.x = x
+        plant.aw1, plant.aw2, plant.adx, plant.ady = act[0], act[1], act[2], act[3]
+        plant.cw1, plant.cw2, plant.cdx, plant.cdy = act[4], act[5], act[6], act[7]
+        plant.hw1, plant.hw2, plant.hdx, plant.hdy = act[8], act[9], act[10], act[11]
+        plant.charge, plant.consumed_mah, plant.consumed_wh = bat[2], bat[3], bat[4]
+        plant.power, plant.voltage, plant.current = bat[5], bat[6], bat[7]
+        plant.wr_end = (wr[0], wr[1], wr[2], wr[3], wr[4], wr[5])
+        plant.k += ran
+        plant.t = plant.k * h
+        ctl._t_last, ctl._ticked = t_last, True  # noqa: SLF001
+        o = ctl._ko  # noqa: SLF001
+        ctl.last = BatchMix(o[0].copy(), o[1].copy(), o[2].copy(), o[3].copy(), o[4].copy(), o[5].copy(),
+                            o[6].copy(), o[7].copy(), o[14].astype(np.int64))
+        ctl.theta1, ctl.theta2 = o[8:11].copy(), o[11:14].copy()
+        if j_bad >= 0:
+            bad = np.flatnonzero(~np.isfinite(o[0] + o[1] + o[2] + o[3]))
+            raise ValueError(f"non-finite actuator command in worlds {bad.tolist()[:10]}")
+        done += k
+    if plant.k > 0 and dist.elements:  # the schedule's arrays as the stepwise loop leaves them
+        plant._eval_disturbance((plant.k - 1) * h + 0.5 * h)  # noqa: SLF001
