@@ -39,6 +39,8 @@ def _tick(x: Any, ref: Any, g: Any, s: Any, out: Any, held: Any, dt: Any, init: 
     n = x.shape[1]
     rpx, rpy, rpz, rvx, rvy, rvz, rax, ray, raz = ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8]
     psid, dpsid, ddpsid = ref[9], ref[10], ref[11]
+    sps0 = math.sin(psid)  # ψd is every world's: its sine and cosine once per tick
+    cps0 = math.cos(psid)
     for i in range(n):
         h = dt[i]
         px, py, pz, vx, vy, vz = x[0, i], x[1, i], x[2, i], x[3, i], x[4, i], x[5, i]
@@ -86,8 +88,6 @@ def _tick(x: Any, ref: Any, g: Any, s: Any, out: Any, held: Any, dt: Any, init: 
         if az < minv:
             az = minv
             limited = True
-        sps0 = math.sin(psid)
-        cps0 = math.cos(psid)
         norm = math.sqrt(mux * mux + muy * muy + az * az)
         sa = (mux * sps0 - muy * cps0) / norm
         sa = 1.0 if sa > 1.0 else (-1.0 if sa < -1.0 else sa)
