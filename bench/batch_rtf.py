@@ -5,7 +5,10 @@ Two cases, each for a batch of N worlds (default 1 024) with the paper's profile
 gust on and the worlds' parameters spread as a sweep's (`coaxbatch.flight.world_configs`):
 
 - ``ftdo``: the closed loop, physics 1 kHz, the FTDO backstepping controller + mixer at 500 Hz on
-  the true state (`fly_batch` / `fly_scalar`);
+  the true state (`fly_batch` / `fly_scalar`); with numba in two forms, "stepwise" (a compiled
+  tick and a compiled plant step per call from Python, the disturbance schedule in numpy: the
+  form before `coaxbatch.fused_kernel`) and "numba" (the fused loop, one call per block), so a
+  run gives the before and after under the same load;
 - ``rotor``: the plant alone, a new rotor/swashplate command for every world at every step
   (what an RL agent's "rotor" actions give).
 
@@ -43,7 +46,12 @@ CRAZYFLOW_RK4_ONE_CORE = 1.30e6  # world-steps/s quoted in issue 33 (JAX quadrot
 
 
 def batch_runner(cfgs: list[dict], case: str, backend: str) -> Callable[[int], tuple[float, float]]:
-    """A function timing `steps` more physics steps of the whole batch (built once, not timed)."""
+    """A function timing `steps` more physics steps of the whole batch (built once, not timed).
+    `backend` "stepwise": numba, the loop stepped from Python (one compiled tick and one
+    compiled plant step per call, the disturbance schedule in numpy); "numba": the fused loop
+    (`coaxbatch.fused_kernel`, one call per block of steps)."""
+    fused = backend != "stepwise"
+    backend = "numba" if backend == "stepwise" else backend
     plant = BatchPlant(cfgs, backend=backend)
     if case == "ftdo":
         ctl = BatchController(controllers("ftdo", cfgs), backend=backend)  # numba: the compiled tick too
@@ -51,7 +59,7 @@ def batch_runner(cfgs: list[dict], case: str, backend: str) -> Callable[[int], t
 
         def run(steps: int) -> tuple[float, float]:
             t0, c0 = time.perf_counter(), time.process_time()
-            fly_batch(plant, ctl, steps, ref, record=False)
+            fly_batch(plant, ctl, steps, ref, record=False, fused=fused)
             return time.perf_counter() - t0, time.process_time() - c0
         return run
     w1, w2 = plant.aw1.copy(), plant.aw2.copy()
@@ -136,8 +144,9 @@ def main() -> None:
     ap.add_argument("--ground", action="store_true",
                     help="the worlds' ground on (20 m up: the contact's clearance test only, what "
                          "the ground contact costs a world in the air)")
-    ap.add_argument("--backends", default="numpy,numba" if kernel.AVAILABLE else "numpy",
-                    help="the plant step's forms to time (numba: the compiled loop, if installed)")
+    ap.add_argument("--backends", default="numpy,stepwise,numba" if kernel.AVAILABLE else "numpy",
+                    help="the loop's forms to time (numba: the fused compiled loop; stepwise: numba "
+                         "stepped from Python, the form before the fused loop; if numba is installed)")
     a = ap.parse_args()
     if a.cpu >= 0:
         os.sched_setaffinity(0, {a.cpu})
@@ -151,8 +160,10 @@ def main() -> None:
     floors = []
     backends = a.backends.split(",")
     for case in a.cases.split(","):
-        runs = {b: batch_runner(cfgs, case, b) for b in backends}
-        times: dict[str, list[tuple[float, float]]] = {b: [] for b in [*backends, "scalar"]}
+        # the rotor case has no loop to fuse: its numba form is the compiled plant step alone
+        bs = [b for b in backends if not (case == "rotor" and b == "stepwise")]
+        runs = {b: batch_runner(cfgs, case, b) for b in bs}
+        times: dict[str, list[tuple[float, float]]] = {b: [] for b in [*bs, "scalar"]}
         for r in runs.values():
             r(2)  # the first tick's lazily made arrays (and numba's compilation)
         for _ in range(a.repeats):  # interleaved: the machine's load falls on every form
@@ -165,11 +176,11 @@ def main() -> None:
             s_rate = len(sub) * a.steps / med_s
             print(f"{case:6s} [{kind:4s}] scalar core, {len(sub)} worlds one after the other: {s_rate / 1e6:8.4f} M "
                   f"world-steps/s ({1e6 / s_rate:6.1f} µs per world-step)")
-            for b in backends:
+            for b in bs:
                 med = statistics.median(x[col] for x in times[b])
                 b_rate = n * a.steps / med
                 runs_s = ", ".join(f"{n * a.steps / x[col] / 1e6:.3f}" for x in times[b])
-                print(f"{case:6s} [{kind:4s}] batched, {b:5s}: {b_rate / 1e6:8.3f} M world-steps/s ({med / a.steps * 1e6:8.0f} µs "
+                print(f"{case:6s} [{kind:4s}] batched, {b:8s}: {b_rate / 1e6:8.3f} M world-steps/s ({med / a.steps * 1e6:8.0f} µs "
                       f"per step of {n}; runs {runs_s})   ratio to scalar {b_rate / s_rate:6.1f}×   "
                       f"to Crazyflow's 1.30 M/s {b_rate / CRAZYFLOW_RK4_ONE_CORE:5.2f}×")
     print(f"numpy floor: one multiply of two arrays of {n}: median {statistics.median(floors):.2f} µs")

@@ -124,11 +124,11 @@ def fly_scalar(cfg: Any, ctl: Controller, steps: int, ref: RefFn, every: int = 2
 
 
 def fly_batch(plant: BatchPlant, ctl: BatchController | None, steps: int, ref: RefFn | None,
-              every: int = 2, record: bool = True) -> F64 | None:
+              every: int = 2, record: bool = True, fused: bool = True) -> F64 | None:
     """(steps, 13, N) states of the batched loop (or None with `record` off); `ctl` None: the
     plant alone under its held command (the "rotor actions" case)."""
     parts = [] if ctl is None else [(ctl, slice(0, plant.n))]
-    return fly_batches(plant, parts, steps, ref, every, record)
+    return fly_batches(plant, parts, steps, ref, every, record, fused)
 
 
 def fly_batches(plant: BatchPlant, parts: list[tuple[BatchController, slice]], steps: int,
