@@ -14,12 +14,14 @@ except ImportError:  # pragma: no cover - the optional extra
     numba = None
 
 
-def _deriv(out: Any, vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
+def _deriv_t(vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
            p: float, q: float, r: float, fx: float, fy: float, fz: float, lx: float, ly: float,
            lz: float, m: float, g: float, jx: float, jy: float, jz: float, fe0: float, fe1: float,
            fe2: float, te0: float, te1: float, te2: float, a0: float, a1: float, a2: float,
-           c_drag: float, has_air: bool, has_gn: bool, g1: float, g2: float, g3: float) -> None:
-    """`RigidBody._f` into out[0:10]."""
+           c_drag: float, has_air: bool, has_gn: bool, g1: float, g2: float,
+           g3: float) -> tuple[float, float, float, float, float, float, float, float, float, float]:
+    """`RigidBody._f`: (υ̇, q̇, Ω̇_b), returned by value (no array argument: a compiled call
+    with an array pays its reference counting, ≈ 50 ns a call in the plant step's loop)."""
     qyy, qzz, qxx = qy * qy, qz * qz, qx * qx
     qxy, qxz, qyz = qx * qy, qx * qz, qy * qz
     qwx, qwy, qwz = qw * qx, qw * qy, qw * qz
@@ -41,17 +43,27 @@ def _deriv(out: Any, vx: float, vy: float, vz: float, qw: float, qx: float, qy: 
         ly = ly + jy * ((r22 * g2) / ct + r21 * g3)
         lz = lz + jz * ((-r21 * g2) / ct + r22 * g3)
     hx, hy, hz = jx * p, jy * q, jz * r
-    out[0] = ax / m
-    out[1] = ay / m
-    out[2] = az / m - g
-    out[3] = 0.5 * (-qx * p - qy * q - qz * r)
-    out[4] = 0.5 * (qw * p + qy * r - qz * q)
-    out[5] = 0.5 * (qw * q + qz * p - qx * r)
-    out[6] = 0.5 * (qw * r + qx * q - qy * p)
-    out[7] = (lx + te0 - (q * hz - r * hy)) / jx
-    out[8] = (ly + te1 - (r * hx - p * hz)) / jy
-    out[9] = (lz + te2 - (p * hy - q * hx)) / jz
+    return (ax / m, ay / m, az / m - g,
+            0.5 * (-qx * p - qy * q - qz * r),
+            0.5 * (qw * p + qy * r - qz * q),
+            0.5 * (qw * q + qz * p - qx * r),
+            0.5 * (qw * r + qx * q - qy * p),
+            (lx + te0 - (q * hz - r * hy)) / jx,
+            (ly + te1 - (r * hx - p * hz)) / jy,
+            (lz + te2 - (p * hy - q * hx)) / jz)
 
+
+def _deriv(out: Any, vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
+           p: float, q: float, r: float, fx: float, fy: float, fz: float, lx: float, ly: float,
+           lz: float, m: float, g: float, jx: float, jy: float, jz: float, fe0: float, fe1: float,
+           fe2: float, te0: float, te1: float, te2: float, a0: float, a1: float, a2: float,
+           c_drag: float, has_air: bool, has_gn: bool, g1: float, g2: float, g3: float) -> None:
+    """`_deriv_t` into out[0:10] (the ground contact's form)."""
+    d = _deriv_t(vx, vy, vz, qw, qx, qy, qz, p, q, r, fx, fy, fz, lx, ly, lz, m, g, jx, jy, jz, fe0,
+                 fe1, fe2, te0, te1, te2, a0, a1, a2, c_drag, has_air, has_gn, g1, g2, g3)
+    for j in range(10):
+        out[j] = d[j]
 
 if numba is not None:
+    _deriv_t = numba.njit(cache=True)(_deriv_t)
     _deriv = numba.njit(cache=True)(_deriv)

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .body_kernel import _deriv, numba
+from .body_kernel import _deriv_t, numba
 from .contact_kernel import ACTIVE, ASLEEP, GON, ZCLEAR
 from .contact_kernel import contact_world as _contact_world
 
@@ -59,10 +59,6 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
     sv = np.empty(13)
     wa0, wah, wa1 = np.empty(6), np.empty(6), np.empty(6)
     fea, tea, aira, gna, bp = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(5)
-    k1 = np.empty(10)
-    k2 = np.empty(10)
-    k3 = np.empty(10)
-    k4 = np.empty(10)
     for i in range(n):
         if term[i]:
             continue
@@ -142,18 +138,18 @@ def _step(x: Any, act: Any, par: Any, bat: Any, fext: Any, text: Any, air: Any, 
         px, py, pz, vx, vy, vz = x[0, i], x[1, i], x[2, i], x[3, i], x[4, i], x[5, i]
         qw, qx, qy, qz, p, q, r = x[6, i], x[7, i], x[8, i], x[9, i], x[10, i], x[11, i], x[12, i]
         hh = 0.5 * h
-        _deriv(k1, vx, vy, vz, qw, qx, qy, qz, p, q, r, s0, s1, s2, s3, s4, s5, m, g, jx, jy, jz,
+        k1 = _deriv_t(vx, vy, vz, qw, qx, qy, qz, p, q, r, s0, s1, s2, s3, s4, s5, m, g, jx, jy, jz,
                fe0, fe1, fe2, te0, te1, te2, ar0, ar1, ar2, cd, has_air, has_gn, gg1, gg2, gg3)
         vx2, vy2, vz2 = vx + hh * k1[0], vy + hh * k1[1], vz + hh * k1[2]
-        _deriv(k2, vx2, vy2, vz2, qw + hh * k1[3], qx + hh * k1[4], qy + hh * k1[5], qz + hh * k1[6],
+        k2 = _deriv_t(vx2, vy2, vz2, qw + hh * k1[3], qx + hh * k1[4], qy + hh * k1[5], qz + hh * k1[6],
                p + hh * k1[7], q + hh * k1[8], r + hh * k1[9], h0, h1, h2_, h3, h4, h5, m, g, jx, jy,
                jz, fe0, fe1, fe2, te0, te1, te2, ar0, ar1, ar2, cd, has_air, has_gn, gg1, gg2, gg3)
         vx3, vy3, vz3 = vx + hh * k2[0], vy + hh * k2[1], vz + hh * k2[2]
-        _deriv(k3, vx3, vy3, vz3, qw + hh * k2[3], qx + hh * k2[4], qy + hh * k2[5], qz + hh * k2[6],
+        k3 = _deriv_t(vx3, vy3, vz3, qw + hh * k2[3], qx + hh * k2[4], qy + hh * k2[5], qz + hh * k2[6],
                p + hh * k2[7], q + hh * k2[8], r + hh * k2[9], h0, h1, h2_, h3, h4, h5, m, g, jx, jy,
                jz, fe0, fe1, fe2, te0, te1, te2, ar0, ar1, ar2, cd, has_air, has_gn, gg1, gg2, gg3)
         vx4, vy4, vz4 = vx + h * k3[0], vy + h * k3[1], vz + h * k3[2]
-        _deriv(k4, vx4, vy4, vz4, qw + h * k3[3], qx + h * k3[4], qy + h * k3[5], qz + h * k3[6],
+        k4 = _deriv_t(vx4, vy4, vz4, qw + h * k3[3], qx + h * k3[4], qy + h * k3[5], qz + h * k3[6],
                p + h * k3[7], q + h * k3[8], r + h * k3[9], e0, e1, e2, e3, e4, e5, m, g, jx, jy,
                jz, fe0, fe1, fe2, te0, te1, te2, ar0, ar1, ar2, cd, has_air, has_gn, gg1, gg2, gg3)
         h6 = h / 6.0
