@@ -116,23 +116,25 @@ class BatchGust:
         self._gens = [np.random.Generator(np.random.PCG64(seed_for(s, n))) for s, n in zip(seeds, names, strict=True)]
         for g in self._gens:
             g.standard_normal(3)  # the three the scalar element's initial u used
-        self._buf: F64 = np.empty((3, len(els), 0))
-        self._i = 0
+        #: (N, 3·B): world k's next B steps of normals in row k, step j's axis ax at 3j + ax (the
+        #: order its stream draws them: no reordering copy); `BatchDisturbances` makes it a view
+        #: of its (G, N, 3·B) array, which the fused loop reads in place
+        self._buf: F64 = np.empty((len(els), 3 * GUST_BLOCK))
+        self._i = GUST_BLOCK  # the next step's index in the block (empty: the first advance refills)
 
     def _refill(self) -> None:
-        # (N, 3·B) per world, reordered to (3, N, B): axis, world, step
-        blk = np.stack([g.standard_normal(3 * GUST_BLOCK) for g in self._gens])
-        self._buf = np.ascontiguousarray(blk.reshape(len(self._gens), GUST_BLOCK, 3).transpose(2, 0, 1))
+        for g, row in zip(self._gens, self._buf, strict=True):
+            g.standard_normal(out=row)
         self._i = 0
 
     def advance(self) -> None:
-        if self._i >= self._buf.shape[2]:
+        if self._i >= GUST_BLOCK:
             self._refill()
-        i = self._i
-        self._i = i + 1
+        c = 3 * self._i
+        self._i += 1
         a, b, u, s, n = self.a, self.b, self.u, self.sigma, self._buf
         for ax in range(3):
-            u[ax] = a * u[ax] + s[ax] * b * n[ax, :, i]
+            u[ax] = a * u[ax] + s[ax] * b * n[:, c + ax]
 
     def add(self, t: float | F64, acc: F64) -> None:
         on = (self.t0 <= t) & (t < self.t1)
@@ -175,6 +177,11 @@ class BatchDisturbances:
                 self.gusts.append(g)
             else:
                 raise ValueError(f"disturbance element {type(e0).__name__} is not batched")
+        #: the gusts' blocks of normals, one array (`BatchGust._buf` a view of row e)
+        self.gbuf: F64 = np.empty((len(self.gusts), self.n, 3 * GUST_BLOCK))
+        for e, g in enumerate(self.gusts):
+            self.gbuf[e] = g._buf  # noqa: SLF001 - (unfilled: nothing drawn yet)
+            g._buf = self.gbuf[e]  # noqa: SLF001
         self.has_air = scheds[0].has_air
         self.has_norm_torque = scheds[0].has_norm_torque
         self.acc: F64 = np.zeros((12, self.n))

@@ -26,6 +26,7 @@ from vehicle_sim.simulator import Simulator
 
 from . import fused_kernel
 from .control import BatchController, BatchReference
+from .disturbances import GUST_BLOCK
 from .mixer import BatchMix
 from .plant import BatchPlant
 
@@ -164,8 +165,7 @@ def fly_batches(plant: BatchPlant, parts: list[tuple[BatchController, slice]], s
     return out
 
 
-#: physics steps per fused call (a multiple of the tick's period): the gusts' normals of a block
-#: are drawn ahead, 3 × 8 bytes per world and step
+#: physics steps per fused call at most (a call also ends where the gusts' block of normals does)
 FUSED_BLOCK = 512
 
 
@@ -187,16 +187,23 @@ def fly_fused(plant: BatchPlant, ctl: BatchController, steps: int, ref: RefFn, e
     kind, off, cont, dp = dist.packed()
     lim = np.array([plant.wmin, plant.wmax, plant.dmax, np.ones(n)])
     c = plant.gnd.arrays
-    block = every * max(1, FUSED_BLOCK // every)
     acc = np.zeros((12, n))
+    gusts = dist.gusts
     done = 0
     while done < steps:
-        k = min(block, steps - done)
+        k = min(FUSED_BLOCK, steps - done)
+        g0 = 0
+        if gusts:
+            if gusts[0]._i >= GUST_BLOCK:  # noqa: SLF001 - the gusts advance together
+                for g in gusts:
+                    g._refill()  # noqa: SLF001
+            g0 = gusts[0]._i  # noqa: SLF001
+            assert all(g._i == g0 for g in gusts)  # noqa: SLF001
+            k = min(k, GUST_BLOCK - g0)
         k0 = plant.k
         refs = np.array([[*r.pos, *r.vel, *r.acc, r.yaw, r.yaw_rate, r.yaw_acc]
-                         for r in (ref((k0 + j) * h) for j in range(0, k, every))])
-        gu = np.array([g.u for g in dist.gusts]).reshape(len(dist.gusts), 3, n)
-        gn = fused_kernel.gust_normals(dist.gusts, n, k)
+                         for r in (ref((k0 + j) * h) for j in range(k) if (done + j) % every == 0)]).reshape(-1, 12)
+        gu = np.array([g.u for g in gusts]).reshape(len(gusts), 3, n)
         act = np.array([plant.aw1, plant.aw2, plant.adx, plant.ady, plant.cw1, plant.cw2, plant.cdx,
                         plant.cdy, plant.hw1, plant.hw2, plant.hdx, plant.hdy, plant.em_h, plant.em_1,
                         plant.es_h, plant.es_1, plant.stau])
@@ -206,13 +213,14 @@ def fly_fused(plant: BatchPlant, ctl: BatchController, steps: int, ref: RefFn, e
         x = plant.x.copy()
         rec = out[done:done + k] if out is not None else np.empty((0, 13, n))
         t_last, j_bad, w_bad = fused_kernel.fly(
-            k, k0, every, h, refs, x, act, plant._par, bat, wr, plant.terminated, dist.has_air,  # noqa: SLF001
-            dist.has_norm_torque, c.pb, c.npt, c.gp, c.pa, c.pf, c.cf, c.ci, kind, off, cont, dp, gu, gn,
+            k, k0, done, every, 3 * g0, h, refs, x, act, plant._par, bat, wr, plant.terminated, dist.has_air,  # noqa: SLF001
+            dist.has_norm_torque, c.pb, c.npt, c.gp, c.pa, c.pf, c.cf, c.ci, kind, off, cont, dp, gu, dist.gbuf,
             acc, ctl._kg, ctl._ks, ctl._ko, ctl.held, ctl.dt_nominal, ctl.dt_max, ctl._t_last,  # noqa: SLF001
             not ctl._ticked, lim, rec, out is not None)  # noqa: SLF001
         ran = k if j_bad < 0 else j_bad
-        for g, u in zip(dist.gusts, gu, strict=True):
+        for g, u in zip(gusts, gu, strict=True):
             g.u[...] = u
+            g._i += ran  # noqa: SLF001
         plant.x = x
         plant.aw1, plant.aw2, plant.adx, plant.ady = act[0], act[1], act[2], act[3]
         plant.cw1, plant.cw2, plant.cdx, plant.cdy = act[4], act[5], act[6], act[7]

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import ftdo_kernel, kernel
-from .disturbances import BatchDisturbances, BatchGust, BatchPaper, BatchWindow
+from .disturbances import BatchDisturbances, BatchPaper, BatchWindow
 from .kernel import numba
 
 AVAILABLE = numba is not None
@@ -56,8 +56,9 @@ def pack(d: BatchDisturbances) -> tuple[I64, I64, I64, F64]:
     return kind, off, cont, par
 
 
-def _schedule(t: float, j: int, kind: Any, off: Any, cont: Any, dp: Any, gu: Any, gn: Any, acc: Any) -> None:
-    """The gusts' update with their normals of step j, then the (12, N) accumulator at t."""
+def _schedule(t: float, c: int, kind: Any, off: Any, cont: Any, dp: Any, gu: Any, gn: Any, acc: Any) -> None:
+    """The gusts' update with their normals at columns c … c + 2 of `gn` (G, N, 3·B), then the
+    (12, N) accumulator at t."""
     n = acc.shape[1]
     ne = kind.shape[0]
     gi = 0
@@ -65,7 +66,7 @@ def _schedule(t: float, j: int, kind: Any, off: Any, cont: Any, dp: Any, gu: Any
         if kind[e] == GUST:
             for ax in range(3):
                 for i in range(n):
-                    gu[gi, ax, i] = dp[e, 3, i] * gu[gi, ax, i] + dp[e, ax, i] * dp[e, 4, i] * gn[gi, ax, i, j]
+                    gu[gi, ax, i] = dp[e, 3, i] * gu[gi, ax, i] + dp[e, ax, i] * dp[e, 4, i] * gn[gi, i, c + ax]
             gi += 1
     for r in range(12):
         for i in range(n):
@@ -102,20 +103,21 @@ def _schedule(t: float, j: int, kind: Any, off: Any, cont: Any, dp: Any, gu: Any
             gi += 1
 
 
-def _fly(steps: int, k0: int, every: int, h: float, refs: Any, x: Any, act: Any, par: Any, bat: Any,
+def _fly(steps: int, k0: int, j0: int, every: int, c0: int, h: float, refs: Any, x: Any, act: Any, par: Any, bat: Any,
          wr: Any, term: Any, has_air: bool, has_gn: bool, pb: Any, npt: Any, gp: Any, pa: Any, pf: Any,
          cf: Any, ci: Any, kind: Any, off: Any, cont: Any, dp: Any, gu: Any, gn: Any, acc: Any, g: Any,
          s: Any, out: Any, held: Any, dtn: Any, dtm: Any, t_last: float, init: bool, lim: Any,
          rec: Any, record: bool) -> tuple[float, int, int]:
-    """`steps` physics steps from step k0 (a tick at every `every`-th, refs[m] the m-th tick's
-    reference), in place; returns (the last tick's time, −1 or the step, the world of a
+    """`steps` physics steps from step k0, the loop's j0-th (a tick where j0 + j is a multiple of
+    `every`, refs[m] the m-th tick's reference; the gusts' normals from column c0 of gn), in
+    place; returns (the last tick's time, −1 or the step, the world of a
     non-finite command). lim (4, N): Ω_min, Ω_max, δ_max, armed."""
     n = x.shape[1]
     dt = np.empty(n)
     m = 0
     for j in range(steps):
         t = (k0 + j) * h
-        if j % every == 0:
+        if (j0 + j) % every == 0:
             if init:
                 for i in range(n):
                     dt[i] = dtn[i]
@@ -137,7 +139,7 @@ def _fly(steps: int, k0: int, every: int, h: float, refs: Any, x: Any, act: Any,
                 act[5, i] = min(max(w2, lo), hi) if arm else 0.0
                 act[6, i] = min(max(dx, -dm), dm) if arm else 0.0
                 act[7, i] = min(max(dy, -dm), dm) if arm else 0.0
-        _schedule(t + 0.5 * h, j, kind, off, cont, dp, gu, gn, acc)
+        _schedule(t + 0.5 * h, c0 + 3 * j, kind, off, cont, dp, gu, gn, acc)
         kernel.step_worlds(x, act, par, bat, acc[0:3], acc[3:6], acc[9:12], acc[6:9], has_air, has_gn,
                            term, h, wr, t + h, pb, npt, gp, pa, pf, cf, ci)
         if record:
@@ -152,18 +154,3 @@ if AVAILABLE:
     fly = numba.njit(cache=True)(_fly)
 else:  # pragma: no cover
     fly = None
-
-
-def gust_normals(gusts: list[BatchGust], n: int, k: int) -> F64:
-    """(G, 3, N, k): each gust's next k steps of normals (taken from its stream as `advance` does)."""
-    out = np.empty((len(gusts), 3, n, k))
-    for e, gst in enumerate(gusts):
-        got = 0
-        while got < k:
-            if gst._i >= gst._buf.shape[2]:  # noqa: SLF001 - the gust's own buffer
-                gst._refill()  # noqa: SLF001
-            take = min(k - got, gst._buf.shape[2] - gst._i)  # noqa: SLF001
-            out[e, :, :, got:got + take] = gst._buf[:, :, gst._i:gst._i + take]  # noqa: SLF001
-            gst._i += take  # noqa: SLF001
-            got += take
-    return out

@@ -23,7 +23,7 @@ from .control import BatchController
 from .disturbances import BatchGust, BatchPaper
 from .plant import BatchPlant
 
-#: never copied by column: the gust's block of normals is (3, N, B), its last axis steps
+#: never copied by column: the gust's block of normals (N, 3·B), replaced below
 _SKIP = frozenset({"k0", "_buf"})
 
 
@@ -58,9 +58,9 @@ def splice(plant: BatchPlant, k: int, cfg: Any) -> None:
     for a, b in zip(mine, theirs, strict=True):
         if isinstance(a, BatchGust) and isinstance(b, BatchGust):
             a._gens[k] = g = b._gens[0]  # noqa: SLF001 - the streams are the gust's own
-            i, blk = a._i, a._buf.shape[2]  # noqa: SLF001
+            i, blk = a._i, a._buf.shape[1] // 3  # noqa: SLF001
             if i < blk:  # the rest of the current block, from the new world's stream
-                a._buf[:, k, i:] = g.standard_normal(3 * (blk - i)).reshape(blk - i, 3).T  # noqa: SLF001
+                a._buf[k, 3 * i:] = g.standard_normal(3 * (blk - i))  # noqa: SLF001
         _copy_columns(a, b, k, n)
         if isinstance(a, BatchPaper):
             a.first = float(a.onsets.min())

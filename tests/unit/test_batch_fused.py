@@ -34,7 +34,7 @@ def schedule(k: int) -> list[dict]:
 
 
 def test_the_compiled_schedule_equals_the_numpy_schedule_for_every_element():
-    from coaxbatch.disturbances import BatchDisturbances
+    from coaxbatch.disturbances import GUST_BLOCK, BatchDisturbances
     from vehicle_sim.disturbances import parse_disturbances
     from vehicle_sim.schema import Node
 
@@ -48,7 +48,6 @@ def test_the_compiled_schedule_equals_the_numpy_schedule_for_every_element():
     want, got = batch(), batch()
     kind, off, cont, dp = got.packed()
     steps = 120  # past every onset, window start and end
-    gn = fused_kernel.gust_normals(got.gusts, n, steps)
     gu = np.array([g.u for g in got.gusts])
     acc = np.zeros((12, n))
     nonzero = np.zeros(12, dtype=bool)
@@ -56,7 +55,12 @@ def test_the_compiled_schedule_equals_the_numpy_schedule_for_every_element():
         t = j * dt + 0.5 * dt
         want.advance()
         ref = want.evaluate(t)
-        fused_kernel._schedule(t, j, kind, off, cont, dp, gu, gn, acc)
+        if got.gusts[0]._i >= GUST_BLOCK:  # the fused loop's refill (flight.fly_fused)
+            for g in got.gusts:
+                g._refill()
+        fused_kernel._schedule(t, 3 * got.gusts[0]._i, kind, off, cont, dp, gu, got.gbuf, acc)
+        for g in got.gusts:
+            g._i += 1
         assert np.array_equal(acc, ref), j
         nonzero |= (ref != 0.0).any(axis=1)
     assert nonzero.all()  # every row of the accumulator was exercised
@@ -64,10 +68,11 @@ def test_the_compiled_schedule_equals_the_numpy_schedule_for_every_element():
 
 
 def test_the_fused_loop_flies_the_stepwise_loops_bits_across_blocks():
-    """Four worlds (one touching the ground) for 1.2 s: three blocks of FUSED_BLOCK steps and a
-    partial one, through the force profile's first onset (1.0 s); the fused path is the one taken."""
+    """Four worlds (one touching the ground) for 2.3 s: blocks of FUSED_BLOCK steps, the calls cut
+    where the gusts' blocks of normals end (GUST_BLOCK), through the force profile's first onset
+    (1.0 s); the fused path is the one taken."""
     cfgs = configs()
-    steps = 2 * fl.FUSED_BLOCK + 200
+    steps = 2300
     runs = []
     for fused in (False, True):
         plant = BatchPlant(cfgs, backend="numba")
