@@ -74,10 +74,16 @@ def _schedule(t: float, c: int, kind: Any, off: Any, cont: Any, dp: Any, gu: Any
     gi = 0
     for e in range(ne):  # `evaluate`: each element's `add`, the scalar's expressions
         kd, o = kind[e], off[e]
+        arg, val = math.nan, 0.0  # the last sine's argument and value: worlds sharing ω share it
         for i in range(n):
             if kd == PAPER:
                 w, k = dp[e, 7, i], dp[e, 0, i]
-                sn = 0.0 if cont[e] else math.sin(w * t)
+                sn = 0.0
+                if not cont[e] and (t >= dp[e, 1, i] or t >= dp[e, 2, i] or t >= dp[e, 3, i]):
+                    a = w * t
+                    if a != arg:
+                        arg, val = a, math.sin(a)
+                    sn = val
                 for ax in range(3):
                     ti = dp[e, 1 + ax, i]
                     if t >= ti:
