@@ -23,6 +23,7 @@ from vehicle_sim.rng import seed_for
 from vehicle_sim.schema import Node
 
 F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
 
 #: gust normals drawn per world at a time (3 per step): 3·GUST_BLOCK floats per world
 GUST_BLOCK = 1024
@@ -144,6 +145,10 @@ class BatchGust:
 
 BatchElement = BatchPaper | BatchWindow | BatchGust
 
+#: the element kinds of `BatchDisturbances.packed` (coaxbatch/fused_kernel.py)
+PAPER, STEP, RAMP, SINE, GUST = range(5)
+NP_ROWS = 12
+
 
 def _stream_name(node: Node, index: int) -> str:
     """The gust's stream name as `parse_element` reads it (default ``disturbances[i]``)."""
@@ -188,11 +193,10 @@ class BatchDisturbances:
         self._packed: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], F64] | None = None
 
     def packed(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], F64]:
-        """The elements as `fused_kernel.pack` lays them out (made once)."""
+        """(kind, offset, continuous, params (E, NP_ROWS, N)) of the elements, the layout
+        `fused_kernel` reads (its docstring; made once)."""
         if self._packed is None:
-            from .fused_kernel import pack
-
-            self._packed = pack(self)
+            self._packed = _pack(self)
         return self._packed
 
     def advance(self) -> None:
@@ -205,3 +209,23 @@ class BatchDisturbances:
         for e in self.elements:
             e.add(t, acc)
         return acc
+
+
+def _pack(d: BatchDisturbances) -> tuple[I64, I64, I64, F64]:
+    """`BatchDisturbances.packed`."""
+    ne, n = len(d.elements), d.n
+    kind, off, cont = np.zeros(ne, np.int64), np.zeros(ne, np.int64), np.zeros(ne, np.int64)
+    par = np.zeros((ne, NP_ROWS, n))
+    for e, el in enumerate(d.elements):
+        p = par[e]
+        if isinstance(el, BatchPaper):
+            kind[e], off[e], cont[e] = PAPER, el.offset, int(el.continuous)
+            p[0], p[1:4], p[4:7], p[7] = el.scale, el.onsets, el.amp, el.omega
+        elif isinstance(el, BatchWindow):
+            kind[e], off[e] = {"step": STEP, "ramp": RAMP, "sine": SINE}[el.shape], el.offset
+            p[0:3], p[3:6], p[6], p[7], p[8], p[9] = el.value, el.bias, el.t0, el.t1, el.dur, el._dur_safe
+            p[10], p[11] = el.freq, el.phase
+        else:
+            kind[e], off[e] = GUST, 9
+            p[0:3], p[3], p[4], p[5], p[6] = el.sigma, el.a, el.b, el.t0, el.t1
+    return kind, off, cont, par

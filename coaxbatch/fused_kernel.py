@@ -11,7 +11,7 @@ the same per-world expressions as `vehicle_sim.disturbances`, in the elements' o
 plant step (`kernel.step_worlds`). The same functions, the same arithmetic (no fast-math): the
 flight is bit for bit the stepwise one (tests/unit/test_batch_equality.py).
 
-The schedule's packed form (`pack`): per element its kind (PAPER, STEP, RAMP, SINE, GUST), its
+The schedule's packed form (`BatchDisturbances.packed`): per element its kind (PAPER, STEP, RAMP, SINE, GUST), its
 accumulator offset, the paper profile's continuous flag and its rows of parameters per world
 (paper: scale, onsets 1–3, amplitudes 4–6, ω 7; window: value 0–2, bias 3–5, t_start 6,
 t_end 7, duration 8, duration or 1 9, f 10, phase 11; gust: σ 0–2, a 3, b 4, t_start 5, t_end 6).
@@ -23,37 +23,12 @@ import math
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from . import ftdo_kernel, kernel
-from .disturbances import BatchDisturbances, BatchPaper, BatchWindow
+from .disturbances import GUST, PAPER, RAMP, STEP  # the kinds of `BatchDisturbances.packed`
 from .kernel import numba
 
 AVAILABLE = numba is not None
-PAPER, STEP, RAMP, SINE, GUST = range(5)
-NP_ROWS = 12
-F64 = NDArray[np.float64]
-I64 = NDArray[np.int64]
-
-
-def pack(d: BatchDisturbances) -> tuple[I64, I64, I64, F64]:
-    """(kind, offset, continuous, params (E, NP_ROWS, N)) of the schedule's elements."""
-    ne, n = len(d.elements), d.n
-    kind, off, cont = np.zeros(ne, np.int64), np.zeros(ne, np.int64), np.zeros(ne, np.int64)
-    par = np.zeros((ne, NP_ROWS, n))
-    for e, el in enumerate(d.elements):
-        p = par[e]
-        if isinstance(el, BatchPaper):
-            kind[e], off[e], cont[e] = PAPER, el.offset, int(el.continuous)
-            p[0], p[1:4], p[4:7], p[7] = el.scale, el.onsets, el.amp, el.omega
-        elif isinstance(el, BatchWindow):
-            kind[e], off[e] = {"step": STEP, "ramp": RAMP, "sine": SINE}[el.shape], el.offset
-            p[0:3], p[3:6], p[6], p[7], p[8], p[9] = el.value, el.bias, el.t0, el.t1, el.dur, el._dur_safe
-            p[10], p[11] = el.freq, el.phase
-        else:
-            kind[e], off[e] = GUST, 9
-            p[0:3], p[3], p[4], p[5], p[6] = el.sigma, el.a, el.b, el.t0, el.t1
-    return kind, off, cont, par
 
 
 def _schedule(t: float, c: int, kind: Any, off: Any, cont: Any, dp: Any, gu: Any, gn: Any, acc: Any) -> None:
