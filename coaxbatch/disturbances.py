@@ -23,6 +23,7 @@ from vehicle_sim.rng import seed_for
 from vehicle_sim.schema import Node
 
 F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
 
 #: gust normals drawn per world at a time (3 per step): 3·GUST_BLOCK floats per world
 GUST_BLOCK = 1024
@@ -116,23 +117,25 @@ class BatchGust:
         self._gens = [np.random.Generator(np.random.PCG64(seed_for(s, n))) for s, n in zip(seeds, names, strict=True)]
         for g in self._gens:
             g.standard_normal(3)  # the three the scalar element's initial u used
-        self._buf: F64 = np.empty((3, len(els), 0))
-        self._i = 0
+        #: (N, 3·B): world k's next B steps of normals in row k, step j's axis ax at 3j + ax (the
+        #: order its stream draws them: no reordering copy); `BatchDisturbances` makes it a view
+        #: of its (G, N, 3·B) array, which the fused loop reads in place
+        self._buf: F64 = np.empty((len(els), 3 * GUST_BLOCK))
+        self._i = GUST_BLOCK  # the next step's index in the block (empty: the first advance refills)
 
     def _refill(self) -> None:
-        # (N, 3·B) per world, reordered to (3, N, B): axis, world, step
-        blk = np.stack([g.standard_normal(3 * GUST_BLOCK) for g in self._gens])
-        self._buf = np.ascontiguousarray(blk.reshape(len(self._gens), GUST_BLOCK, 3).transpose(2, 0, 1))
+        for g, row in zip(self._gens, self._buf, strict=True):
+            g.standard_normal(out=row)
         self._i = 0
 
     def advance(self) -> None:
-        if self._i >= self._buf.shape[2]:
+        if self._i >= GUST_BLOCK:
             self._refill()
-        i = self._i
-        self._i = i + 1
+        c = 3 * self._i
+        self._i += 1
         a, b, u, s, n = self.a, self.b, self.u, self.sigma, self._buf
         for ax in range(3):
-            u[ax] = a * u[ax] + s[ax] * b * n[ax, :, i]
+            u[ax] = a * u[ax] + s[ax] * b * n[:, c + ax]
 
     def add(self, t: float | F64, acc: F64) -> None:
         on = (self.t0 <= t) & (t < self.t1)
@@ -141,6 +144,10 @@ class BatchGust:
 
 
 BatchElement = BatchPaper | BatchWindow | BatchGust
+
+#: the element kinds of `BatchDisturbances.packed` (coaxbatch/fused_kernel.py)
+PAPER, STEP, RAMP, SINE, GUST = range(5)
+NP_ROWS = 12
 
 
 def _stream_name(node: Node, index: int) -> str:
@@ -175,9 +182,22 @@ class BatchDisturbances:
                 self.gusts.append(g)
             else:
                 raise ValueError(f"disturbance element {type(e0).__name__} is not batched")
+        #: the gusts' blocks of normals, one array (`BatchGust._buf` a view of row e)
+        self.gbuf: F64 = np.empty((len(self.gusts), self.n, 3 * GUST_BLOCK))
+        for e, g in enumerate(self.gusts):
+            self.gbuf[e] = g._buf  # noqa: SLF001 - (unfilled: nothing drawn yet)
+            g._buf = self.gbuf[e]  # noqa: SLF001
         self.has_air = scheds[0].has_air
         self.has_norm_torque = scheds[0].has_norm_torque
         self.acc: F64 = np.zeros((12, self.n))
+        self._packed: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], F64] | None = None
+
+    def packed(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], F64]:
+        """(kind, offset, continuous, params (E, NP_ROWS, N)) of the elements, the layout
+        `fused_kernel` reads (its docstring; made once)."""
+        if self._packed is None:
+            self._packed = _pack(self)
+        return self._packed
 
     def advance(self) -> None:
         for g in self.gusts:
@@ -189,3 +209,23 @@ class BatchDisturbances:
         for e in self.elements:
             e.add(t, acc)
         return acc
+
+
+def _pack(d: BatchDisturbances) -> tuple[I64, I64, I64, F64]:
+    """`BatchDisturbances.packed`."""
+    ne, n = len(d.elements), d.n
+    kind, off, cont = np.zeros(ne, np.int64), np.zeros(ne, np.int64), np.zeros(ne, np.int64)
+    par = np.zeros((ne, NP_ROWS, n))
+    for e, el in enumerate(d.elements):
+        p = par[e]
+        if isinstance(el, BatchPaper):
+            kind[e], off[e], cont[e] = PAPER, el.offset, int(el.continuous)
+            p[0], p[1:4], p[4:7], p[7] = el.scale, el.onsets, el.amp, el.omega
+        elif isinstance(el, BatchWindow):
+            kind[e], off[e] = {"step": STEP, "ramp": RAMP, "sine": SINE}[el.shape], el.offset
+            p[0:3], p[3:6], p[6], p[7], p[8], p[9] = el.value, el.bias, el.t0, el.t1, el.dur, el._dur_safe
+            p[10], p[11] = el.freq, el.phase
+        else:
+            kind[e], off[e] = GUST, 9
+            p[0:3], p[3], p[4], p[5], p[6] = el.sigma, el.a, el.b, el.t0, el.t1
+    return kind, off, cont, par
