@@ -56,12 +56,13 @@ class NeesRun:
     err_h_rms_m: float  # actual horizontal error RMS of the horizon state
     sigma_v_mps: float  # mean reported horizontal velocity σ
     err_vh_rms_mps: float
+    parts: dict[str, float]  # diagnostics: the horizontal (2 dof) and vertical (1 dof) NEES apart
     metrics: dict[str, Any]
 
     def as_dict(self) -> dict[str, Any]:
         return {"nees_pos": self.nees_pos, "nees_vel": self.nees_vel, "samples": self.samples,
                 "sigma_h_m": self.sigma_h_m, "err_h_rms_m": self.err_h_rms_m,
-                "sigma_vh_mps": self.sigma_v_mps, "err_vh_rms_mps": self.err_vh_rms_mps}
+                "sigma_vh_mps": self.sigma_v_mps, "err_vh_rms_mps": self.err_vh_rms_mps, **self.parts}
 
 
 class _Truth:
@@ -105,7 +106,8 @@ def nees_flight(scn: Scenario) -> NeesRun:
     truth = _Truth()
     t0, t1 = scn.metrics.window
     rows: list[tuple] = []
-    acc = {"p": 0.0, "v": 0.0, "n": 0, "sh": 0.0, "eh": 0.0, "sv": 0.0, "ev": 0.0}
+    acc = {"p": 0.0, "v": 0.0, "n": 0, "sh": 0.0, "eh": 0.0, "sv": 0.0, "ev": 0.0,
+           "nees_pos_h": 0.0, "nees_pos_z": 0.0, "nees_vel_h": 0.0, "nees_vel_z": 0.0}
     truth_row = sim.truth_row
 
     def on_row(row: tuple) -> None:
@@ -127,6 +129,10 @@ def nees_flight(scn: Scenario) -> NeesRun:
         acc["p"] += float(ep @ np.linalg.solve(Ppp, ep))
         acc["v"] += float(ev @ np.linalg.solve(Pvv, ev))
         acc["n"] += 1
+        acc["nees_pos_h"] += float(ep[0:2] @ np.linalg.solve(Ppp[0:2, 0:2], ep[0:2]))
+        acc["nees_pos_z"] += float(ep[2] ** 2 / Ppp[2, 2])
+        acc["nees_vel_h"] += float(ev[0:2] @ np.linalg.solve(Pvv[0:2, 0:2], ev[0:2]))
+        acc["nees_vel_z"] += float(ev[2] ** 2 / Pvv[2, 2])
         acc["sh"] += math.sqrt(max(P[PO, PO] + P[PO + 1, PO + 1], 0.0))
         acc["eh"] += ep[0] ** 2 + ep[1] ** 2
         acc["sv"] += math.sqrt(max(P[VE, VE] + P[VE + 1, VE + 1], 0.0))
@@ -142,6 +148,7 @@ def nees_flight(scn: Scenario) -> NeesRun:
         nees_pos=acc["p"] / n if n else nan, nees_vel=acc["v"] / n if n else nan, samples=n,
         sigma_h_m=acc["sh"] / n if n else nan, err_h_rms_m=math.sqrt(acc["eh"] / n) if n else nan,
         sigma_v_mps=acc["sv"] / n if n else nan, err_vh_rms_mps=math.sqrt(acc["ev"] / n) if n else nan,
+        parts={k: acc[k] / n if n else nan for k in ("nees_pos_h", "nees_pos_z", "nees_vel_h", "nees_vel_z")},
         metrics=m)
 
 

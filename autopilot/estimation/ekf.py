@@ -27,7 +27,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 
-from autopilot.estimation.ekf_core import BB, PO, TH, VE, ErrorStateEkf, G, ProcessNoise
+from autopilot.estimation.ekf_core import BB, GB, PO, TH, VE, ErrorStateEkf, G, ProcessNoise
 from autopilot.estimation.faults import (
     FAULT_BARO,
     FAULT_GPS_HGT,
@@ -94,6 +94,7 @@ class EkfEstimator(MagFusion):
                                              s.acc_b_noise, s.baro_b_noise, s.mag_e_noise,
                                              s.mag_b_noise))
         self.kf.bg_lim = s.gyr_b_lim
+        self.kf.gps_b_tau = s.gps_b_tau
         self.out = OutputPredictor(s.tau_vel, s.tau_pos)
         self.status.__init__()  # type: ignore[misc]  # every field to its default, in place
         self.faults = InnovationFaults(s.fault_t)
@@ -408,15 +409,26 @@ class EkfEstimator(MagFusion):
             self._gsf_checks(kf.t)
             self._health(t)
 
+    def _gps_split(self, acc: float) -> tuple[float, float]:
+        """(white variance R, correlated variance σ_b²) [m²] of a fix of accuracy `acc` (eph or
+        epv, 1σ): EKF2_GPS_P_NOISE is the white part, what the receiver reports above it the
+        correlated part the b_p states carry (EKF2_GPS_B_TAU 0: all white, as PX4 fuses it)."""
+        floor = self.settings.gps_p_noise
+        if self.settings.gps_b_tau > 0.0 and acc > floor:
+            return floor * floor, acc * acc - floor * floor
+        a = max(acc, floor)
+        return a * a, 0.0
+
     def _fuse_gps(self, t: float, pos: Vec3, vel: Vec3, eph: float, epv: float) -> None:
         kf, s, st = self.kf, self.settings, self.status
-        r_h = max(eph, s.gps_p_noise) ** 2
-        r_v = max(epv, s.gps_p_noise) ** 2
+        r_h, b_h = self._gps_split(eph)
+        r_v, b_v = self._gps_split(epv)
+        kf.set_gps_bias(b_h, b_v)
         self._gsf_fuse(t, vel)
         if self._gsf_gps_check(t, pos, vel, eph, epv):
             return  # the yaw reset to the GSF's, velocity and position to the fix
-        p = kf.p
-        innov = (pos[0] - p[0], pos[1] - p[1], pos[2] - p[2])
+        p, bp = kf.p, kf.bp  # the fix observes p + b_p
+        innov = (pos[0] - p[0] - bp[0], pos[1] - p[1] - bp[1], pos[2] - p[2] - bp[2])
         st.gps_pos_innov = innov
         if not s.gps_ctrl & GPS_VEL:
             vel = (math.nan, math.nan, math.nan)  # neither fused nor reset from
@@ -424,10 +436,11 @@ class EkfEstimator(MagFusion):
             if self._fuse_gps_horizontal(t, pos, vel, eph, epv, innov, r_h):
                 return  # the position was reset to the fix
         if s.gps_height or self.checks.baro_lost:  # (the barometer lost: PX4's GPS fallback)
-            st.pos_vert_ratio = st.hgt_ref_ratio = kf.fuse(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate).ratio
+            st.pos_vert_ratio = st.hgt_ref_ratio = kf.fuse(((PO + 2, 1.0), (GB + 2, 1.0)), innov[2], r_v,
+                                                           s.gps_p_gate).ratio
             self.faults.ratio(FAULT_GPS_HGT, t, st.pos_vert_ratio)
         else:  # the barometer is the height reference: the GPS height is only monitored
-            st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0),), innov[2], r_v, s.gps_p_gate)
+            st.pos_vert_ratio = kf.gate_ratio(((PO + 2, 1.0), (GB + 2, 1.0)), innov[2], r_v, s.gps_p_gate)
         if math.isfinite(vel[0]):
             r = s.gps_v_noise ** 2
             v = kf.v
@@ -451,13 +464,14 @@ class EkfEstimator(MagFusion):
             self._reset_position(pos, (vel[0], vel[1], vel[2]), eph, epv)
             self._last_gps_fuse = t
             return True
-        rx = kf.gate_ratio(((PO, 1.0),), innov[0], r_h, s.gps_p_gate)
-        ry = kf.gate_ratio(((PO + 1, 1.0),), innov[1], r_h, s.gps_p_gate)
+        hx, hy = ((PO, 1.0), (GB, 1.0)), ((PO + 1, 1.0), (GB + 1, 1.0))
+        rx = kf.gate_ratio(hx, innov[0], r_h, s.gps_p_gate)
+        ry = kf.gate_ratio(hy, innov[1], r_h, s.gps_p_gate)
         st.pos_horiz_ratio = max(rx, ry)
         self.faults.ratio(FAULT_GPS_POS, t, st.pos_horiz_ratio)
         if st.pos_horiz_ratio <= 1.0:
-            kf.fuse(((PO, 1.0),), innov[0], r_h, s.gps_p_gate, force=True)
-            kf.fuse(((PO + 1, 1.0),), innov[1], r_h, s.gps_p_gate, force=True)
+            kf.fuse(hx, innov[0], r_h, s.gps_p_gate, force=True)
+            kf.fuse(hy, innov[1], r_h, s.gps_p_gate, force=True)
             self._last_gps_fuse = t
             self._aided_once = True
             self._gps_reject_since = None
@@ -478,6 +492,7 @@ class EkfEstimator(MagFusion):
         kf.inject()
         d = kf.reset_position((pos[0], pos[1]), pos[2] if s.gps_height else None,
                               max(eph, s.gps_p_noise), max(epv, s.gps_p_noise))
+        kf.reset_gps_bias(True, s.gps_height)  # the position now carries the fix's whole error
         dv = (0.0, 0.0, 0.0)
         if math.isfinite(vel[0]):
             v0 = kf.v

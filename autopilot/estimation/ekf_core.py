@@ -3,9 +3,16 @@
 Nominal state: attitude q (body FLU → world NWU), velocity v and position p (NWU, local origin at
 home), gyro bias b_g [rad/s], accelerometer bias b_a [m/s²], barometer offset b_b [m], the
 earth magnetic field m_e (world NWU) and the magnetometer's body bias m_b [gauss] (PX4's mag_I,
-mag_B: fused by the 3-axis magnetometer fusion, mag3d.py; random walks, untouched otherwise).
-Error state (22): δθ (world-frame attitude error), δv, δp, δb_g, δb_a, δb_b, δm_e, δm_b;
-covariance P (22×22).
+mag_B: fused by the 3-axis magnetometer fusion, mag3d.py; random walks, untouched otherwise),
+and the GPS receiver's correlated position error b_p [m] (NWU; ours, not PX4's: a first-order
+Gauss–Markov process of time constant `gps_b_tau` and stationary variances `gps_b_var_h/_v`,
+the part of the receiver's eph/epv above EKF2_GPS_P_NOISE; fused as z = p + b_p + white noise,
+so the reported position σ includes the error the receiver's solution wanders by, which
+fused as white noise it did not: docs/estimation.md, "Consistency"). With no correlated part
+(eph at or below the floor, or the time constant 0) b_p stays 0 with zero variance, and the
+filter is the one without it.
+Error state (25): δθ (world-frame attitude error), δv, δp, δb_g, δb_a, δb_b, δm_e, δm_b, δb_p;
+covariance P (25×25).
 
 Why an error state: the attitude error is a 3-vector without the quaternion's norm constraint,
 small by construction, so the linearisation holds between fusions; why a world-frame δθ: its
@@ -15,6 +22,7 @@ Prediction from a downsampled IMU sample (Δθ, Δv over Δt, the delta angle / 
 IMU driver integrates), per Δt:
     q ← q ⊗ exp(Δθ − b_g Δt);  v ← v + R (Δv − b_a Δt) + g Δt;  p ← p + ½ (v + v⁺) Δt
     δθ⁺ = δθ − R Δt δb_g;  δv⁺ = δv − [R Δv]× δθ − R Δt δb_a;  δp⁺ = δp + Δt δv
+    b_p ← a b_p, δb_p⁺ = a δb_p + w, a = exp(−Δt/τ), Var w = σ_b² (1 − a²)
 Observations are fused one scalar at a time (z = h(x) + H δx + n), each gated by its test ratio
 innov² / (gate² · S) ≤ 1 (PX4's EKF2_*_GATE in standard deviations).
 """
@@ -29,7 +37,7 @@ import numpy as np
 
 from autopilot.estimation.quat import Quat, Vec3, qexp, qmul, qnorm, qrot, rotmat
 
-N: Final = 22
+N: Final = 25
 # first index of each error block
 TH: Final = 0
 VE: Final = 3
@@ -39,6 +47,7 @@ BA: Final = 12
 BB: Final = 15
 ME: Final = 16  # earth field, world NWU [gauss]
 MB: Final = 19  # magnetometer body bias, FLU [gauss]
+GB: Final = 22  # GPS position error (correlated part), world NWU [m]
 G: Final = 9.80665  # [m/s²], gravity acts along −z (NWU)
 #: a numpy float64 array (Any: mypyc's build environment has no numpy to type it with)
 Mat = Any
@@ -101,6 +110,12 @@ class ErrorStateEkf:
         self.bb = 0.0
         self.me: Vec3 = (0.0, 0.0, 0.0)
         self.mb: Vec3 = (0.0, 0.0, 0.0)
+        self.bp: Vec3 = (0.0, 0.0, 0.0)  # the GPS position error b_p
+        # its Gauss–Markov time constant [s] (0: no correlated error) and stationary variances
+        # [m²] horizontal / vertical (`set_gps_bias`, from each fix's eph/epv)
+        self.gps_b_tau = 0.0
+        self.gps_b_var_h = 0.0
+        self.gps_b_var_v = 0.0
         # |each gyro bias axis| learnt at most this (PX4's EKF2_GYR_B_LIM): a larger rate offset
         # is a gyro fault the heading innovations must show, not a bias to absorb
         self.bg_lim = math.inf
@@ -116,6 +131,7 @@ class ErrorStateEkf:
         self._FPF_T: Mat = self._FPF.T
         self._FPF_diag: Mat = self._FPF.reshape(-1)[::N + 1]  # a view of its diagonal
         self._q_dt = math.nan
+        self._q_bh = self._q_bv = 0.0  # the b_p variances `_q` was computed with
         self._q: Mat = np.zeros(N)
 
     # -- set-up -------------------------------------------------------------------------------
@@ -126,6 +142,7 @@ class ErrorStateEkf:
         self.t, self.q, self.p, self.v, self.bb = t, qnorm(q), p, v, bb
         self.bg = self.ba = (0.0, 0.0, 0.0)
         self.me, self.mb = me, mb
+        self.bp = (0.0, 0.0, 0.0)  # its variance from the next fix (`set_gps_bias`)
         d = np.zeros(N)
         d[TH:TH + 3] = sig_att ** 2
         d[VE:VE + 3] = sig_vel ** 2
@@ -179,14 +196,20 @@ class ErrorStateEkf:
     def _qdiag(self, dt: float) -> Mat:
         """The diagonal of Q for a prediction over dt (kept for the next one: dt is the EKF
         period, give or take the last bit of the summed IMU intervals)."""
-        if dt != self._q_dt:
+        bh, bv = self.gps_b_var_h, self.gps_b_var_v
+        if dt != self._q_dt or bh != self._q_bh or bv != self._q_bv:
             n = self.noise
             a, v = (n.gyro * dt) ** 2, (n.accel * dt) ** 2
             g, b, z = n.gyro_bias ** 2 * dt, n.accel_bias ** 2 * dt, n.baro_bias ** 2 * dt
             e, m = (n.mag_earth * dt) ** 2, (n.mag_body * dt) ** 2
-            self._q_dt = dt
+            tau = self.gps_b_tau
+            ab = math.exp(-dt / tau) if tau > 0.0 else 1.0  # b_p's decay per prediction
+            for i in range(GB, GB + 3):
+                self._F[i, i] = ab
+            wb = 1.0 - ab * ab
+            self._q_dt, self._q_bh, self._q_bv = dt, bh, bv
             self._q = np.array((a, a, a, v, v, v, 0.0, 0.0, 0.0, g, g, g, b, b, b, z,
-                                e, e, e, m, m, m))
+                                e, e, e, m, m, m, bh * wb, bh * wb, bv * wb))
         return self._q
 
     # -- fusion -------------------------------------------------------------------------------
@@ -264,6 +287,7 @@ class ErrorStateEkf:
         self.bb += dx[15]
         self.me = (self.me[0] + dx[16], self.me[1] + dx[17], self.me[2] + dx[18])
         self.mb = (self.mb[0] + dx[19], self.mb[1] + dx[20], self.mb[2] + dx[21])
+        self.bp = (self.bp[0] + dx[22], self.bp[1] + dx[23], self.bp[2] + dx[24])
         self._dx = [0.0] * N
         P = self.P
         S = np.add(P, P.T)
@@ -288,6 +312,31 @@ class ErrorStateEkf:
                 self.P[i, i] = s * s
         return d
 
+    def set_gps_bias(self, var_h: float, var_v: float) -> None:
+        """The stationary variances of b_p [m²] from the fix being fused: its process noise;
+        an axis that had none (zero variance) starts from them, uncorrelated."""
+        self.gps_b_var_h, self.gps_b_var_v = var_h, var_v
+        P = self.P
+        for i, var in ((GB, var_h), (GB + 1, var_h), (GB + 2, var_v)):
+            pii: float = P[i, i]
+            if var > 0.0 and pii <= 0.0:
+                P[i, i] = var
+
+    def reset_gps_bias(self, xy: bool, z: bool) -> None:
+        """b_p set to 0 on the axes whose position was just reset to a fix (`reset_position`):
+        the position then carries the fix's whole error, of which b_p is the correlated part
+        (Var δp = σ_w² + σ_b², Var δb_p = σ_b², Cov = −σ_b²: p = z − b_p − w)."""
+        bp = self.bp
+        self.bp = (0.0 if xy else bp[0], 0.0 if xy else bp[1], 0.0 if z else bp[2])
+        P = self.P
+        for k, on, var in ((0, xy, self.gps_b_var_h), (1, xy, self.gps_b_var_h), (2, z, self.gps_b_var_v)):
+            if on:
+                i = GB + k
+                P[i, :] = 0.0
+                P[:, i] = 0.0
+                P[i, i] = var
+                P[PO + k, i] = P[i, PO + k] = -var
+
     def reset_velocity(self, v: Vec3, sig: float) -> None:
         self.v = v
         for i in range(VE, VE + 3):
@@ -307,7 +356,7 @@ class ErrorStateEkf:
         """Set the earth field and the body bias states, their correlations cleared (the start
         of 3-axis fusion, a yaw reset: PX4's resetMagStates)."""
         self.me, self.mb = me, mb
-        for i in range(ME, N):
+        for i in range(ME, MB + 3):
             self.P[i, :] = 0.0
             self.P[:, i] = 0.0
             self.P[i, i] = (sig_me if i < MB else sig_mb) ** 2

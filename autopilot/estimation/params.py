@@ -49,6 +49,10 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EKF2_ABIAS_INIT", float, 0.2, 0.0, 0.5, "m/s²", "1σ of the accelerometer bias at start-up (calibrated IMU: smaller)"),
     param("EKF2_GPS_P_NOISE", float, 0.5, 0.005, 10.0, "m", "GPS position noise floor (the receiver's eph/epv if larger; PX4's 0.5 is a standard receiver's, an RTK user lowers it)"),
     param("EKF2_GPS_V_NOISE", float, 0.3, 0.01, 5.0, "m/s", "GPS velocity noise"),
+    param("EKF2_GPS_B_TAU", float, 60.0, 0.0, 600.0, "s", (
+        "Ours, not PX4's: correlation time of the GPS position error above EKF2_GPS_P_NOISE (the part "
+        "of the receiver's eph/epv above the floor, estimated as a Gauss-Markov error state instead of "
+        "fused as white noise, so the reported position σ is true; 0: all white, as PX4)")),
     param("EKF2_BARO_NOISE", float, 0.3, 0.01, 15.0, "m", (
         "Barometric height noise. Ours is 0.3, PX4's 3.5: on the barometer as the height reference, 3.5 "
         "leaves the height 18 cm off through a landing (issue 28's 10 cm check, docs/estimation.md)")),
@@ -147,6 +151,7 @@ class EkfSettings:
     abias_init: float = 0.2
     gps_p_noise: float = 0.5
     gps_v_noise: float = 0.3
+    gps_b_tau: float = 60.0
     baro_noise: float = 0.3
     head_noise: float = 0.05
     mag_decl_deg: float = DEFAULT_MAG_DECL_DEG
@@ -196,6 +201,7 @@ class EkfSettings:
             acc_b_noise=g("EKF2_ACC_B_NOISE"), baro_b_noise=g("EKF2_BARO_BNOISE"),
             gbias_init=g("EKF2_GBIAS_INIT"), gyr_b_lim=g("EKF2_GYR_B_LIM"), abias_init=g("EKF2_ABIAS_INIT"),
             gps_p_noise=g("EKF2_GPS_P_NOISE"), gps_v_noise=g("EKF2_GPS_V_NOISE"),
+            gps_b_tau=g("EKF2_GPS_B_TAU"),
             baro_noise=g("EKF2_BARO_NOISE"), head_noise=g("EKF2_HEAD_NOISE"),
             mag_decl_deg=g("EKF2_MAG_DECL"), mag_type=int(reg.get("EKF2_MAG_TYPE")),
             mag_noise=g("EKF2_MAG_NOISE"), mag_e_noise=g("EKF2_MAG_E_NOISE"),
