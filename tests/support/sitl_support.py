@@ -6,6 +6,7 @@ by side would hear each other there, so a test's SITL sends its GCS link to a po
 
 from __future__ import annotations
 
+import atexit
 import csv
 import glob
 import os
@@ -64,13 +65,21 @@ def pick_instance(start: int) -> int:
 
 
 class Proc:
-    """A child process with its stderr in a file (read while it runs) and certain cleanup."""
+    """A child process with its stderr in a file (read while it runs) and certain cleanup.
+
+    Certain: a start that fails (`wait_text` timing out before the caller holds the process in
+    its try/finally) stops it, and the worker stops any still running when it exits. Why: a
+    SITL whose start timed out under load once kept flying at --speed 2 to the end of the run,
+    four of them, each a fifth of a core, loading every test after them."""
+
+    running: set[Proc] = set()  # started and not yet killed (`kill`)
 
     def __init__(self, args: list[str], log_path: str, cwd: str | None = None) -> None:
         self.log_path = log_path
         self._fh = open(log_path, "wb")
         self.p = subprocess.Popen([PY, *args], stdout=self._fh, stderr=subprocess.STDOUT, cwd=cwd,
                                   env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        Proc.running.add(self)
 
     @property
     def pid(self) -> int:
@@ -81,7 +90,11 @@ class Proc:
             return fh.read()
 
     def wait_text(self, needle: str, timeout: float = 30.0) -> str:
-        wait_for(lambda: needle in self.text(), timeout, f"{needle!r} in {self.log_path}")
+        try:
+            wait_for(lambda: needle in self.text(), timeout, f"{needle!r} in {self.log_path}")
+        except AssertionError:
+            stop_all(self)  # the caller may not hold it yet: no process outlives its test
+            raise
         return self.text()
 
     def wait(self, timeout: float = 60.0) -> int:
@@ -96,6 +109,7 @@ class Proc:
             self.p.kill()
             self.p.wait()
         self._fh.close()
+        Proc.running.discard(self)
 
     def signal(self, sig: int) -> None:
         self.p.send_signal(sig)
@@ -152,6 +166,13 @@ def column(header: list[str], rows: list[list[str]], name: str) -> list[float]:
 def without_wall(header: list[str], rows: list[list[str]]) -> list[tuple[str, ...]]:
     keep = [i for i, h in enumerate(header) if h not in WALL]
     return [tuple(r[i] for i in keep) for r in rows]
+
+
+@atexit.register
+def _stop_the_rest() -> None:
+    """At the worker's exit: what a test left running (a SIGTERM lets coax-sitl stop its own
+    children; then SIGKILL)."""
+    stop_all(*list(Proc.running))
 
 
 def stop_all(*procs: Proc) -> None:
