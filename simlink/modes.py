@@ -27,6 +27,9 @@ class FlightMode(Enum):
     ORBIT = "Orbit"
     ALTITUDE = "Altitude"
     STABILIZED = "Stabilized"
+    # PX4's Descend (nav_state 12): a failsafe mode, never selected; on the wire it is Land
+    # (PX4 reports AUTO / LAND for it), so it is listed after Land and decodes as Land
+    DESCEND = "Descend"
 
 
 class LandedState(Enum):
@@ -79,7 +82,10 @@ MODE_IDS: dict[FlightMode, ModeId] = {
     FlightMode.ORBIT: ModeId(PX4_MAIN_POSCTL, PX4_SUB_POSCTL_ORBIT, 0),
     FlightMode.ALTITUDE: ModeId(PX4_MAIN_ALTCTL, 0, mavlink.MAV_STANDARD_MODE_ALTITUDE_HOLD),
     FlightMode.STABILIZED: ModeId(PX4_MAIN_STABILIZED, 0, 0),
+    FlightMode.DESCEND: ModeId(PX4_MAIN_AUTO, PX4_SUB_AUTO_LAND, 0),
 }
+#: the modes a ground station is offered and may ask for (Descend shares Land's custom_mode)
+SELECTABLE: tuple[FlightMode, ...] = tuple(m for m in MODE_IDS if m is not FlightMode.DESCEND)
 
 
 def custom_mode(mode: FlightMode) -> int:
@@ -116,8 +122,9 @@ def mode_from_standard(std: int) -> FlightMode | None:
 
 
 def mode_from_name(name: str) -> FlightMode | None:
-    """Case-insensitive name ("hold", "Return", ...) → FlightMode (CLI convenience)."""
-    for mode in FlightMode:
+    """Case-insensitive name ("hold", "Return", ...) → FlightMode (CLI convenience; the
+    selectable modes only)."""
+    for mode in SELECTABLE:
         if mode.value.lower() == name.strip().lower() or mode.name.lower() == name.strip().lower():
             return mode
     return None

@@ -54,6 +54,13 @@ TAU_F = 0.1  # [s] averaging of |f| for that test (the IMU's noise and the rotor
 GYRO_STILL = 0.05  # [rad/s]
 
 
+def vz_demand(hover: float, g: float, vz_d: float, vz: float) -> float:
+    """The level thrust [N] that holds the climb rate vz_d against v̂z [m/s, up]:
+    m g (1 + KV (vz_d − v̂z) / g). Shared with Descend (descend_mode.py), which flies it on the
+    estimator's climb rate instead of this module's filter; divide by cφ cθ when tilted."""
+    return hover * (1.0 + KV * (vz_d - vz) / g)
+
+
 @dataclass(frozen=True)
 class BlindConfig:
     thr_min: float = 0.9  # FS_BLIND_THR
@@ -130,8 +137,7 @@ class BlindDescent:
         if math.isfinite(baro_alt):
             self.uses_baro = True
             self._climb_rate(t, dt, phi, theta, accel, baro_alt, baro_fresh)
-            a = KV * (-c.vz - self.vz)  # m/s² demanded
-            demand = self.hover * (1.0 + a / self.g)  # the thrust wanted, level
+            demand = vz_demand(self.hover, self.g, -c.vz, self.vz)  # the thrust wanted, level
             tz = demand / tilt
             tz = lo if tz < lo else min(tz, THR_MAX * self.hover)
             # "not descending": below LND_VZ_MAX and below half the descent's own speed (a slow

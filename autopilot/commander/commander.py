@@ -25,7 +25,7 @@ from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
 from . import arming
-from .common import M, Vec3
+from .common import M, Vec3, no_attitude_path
 from .core import CommanderCore
 from .failsafe_supervisor import FailsafeSupervisor
 from .geofence import FenceLimits, Geofence
@@ -33,7 +33,7 @@ from .ground import Ground
 from .land_detector import LandDetectorConfig
 from .mission import MissionItem
 from .modes import FlightMode, LandedState
-from .streams import StreamedInputs, no_attitude_path
+from .streams import StreamedInputs
 from .types import CommanderStatus, CommandResult, Event, OrbitState, Setpoint
 
 log = logging.getLogger(__name__)
@@ -164,7 +164,8 @@ class Commander:
     def set_mode(self, mode: FlightMode) -> CommandResult:
         """Switch mode as DO_SET_MODE would (each mode's own entry checks apply)."""
         c = self._core
-        refused = c.blind_refusal(f"mode {mode.value}")
+        refused = c.blind_refusal(f"mode {mode.value}",
+                                  mode is not FlightMode.ALTITUDE and mode is not FlightMode.STABILIZED)
         if refused is not None:
             return refused
         if mode == FlightMode.HOLD:

@@ -1,5 +1,6 @@
 """Small things every part of the commander uses: the vector alias, the STATUSTEXT severities,
-the geofence check period, and the finite checks of a measurement.
+the geofence check period, the finite checks of a measurement, and whether the controller
+has an attitude path (the modes that fly one: Stabilized, Offboard attitude, Descend).
 
 Frames: everything is internal NWU (x north, y west, z up), yaw ψ counter-clockwise from north
 seen from above; the MAVLink layer converts NED and compass headings at its boundary.
@@ -11,6 +12,8 @@ import math
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.control.registry import CONTROLLER_NAMES, attitude_capable
+from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
 Vec3 = tuple[float, float, float]
@@ -36,3 +39,13 @@ def meas_finite(m: SensorInput) -> bool:
     if s - s == 0.0:
         return True
     return finite3(p) and finite3(v) and finite3(e) and finite3(r)
+
+
+def no_attitude_path(params: ParamRegistry) -> str | None:
+    """Why the controller flying now (CTL_TYPE) cannot fly an attitude target, or None (also
+    None without CTL_TYPE: a commander without the controller's parameters, in tests)."""
+    if "CTL_TYPE" not in params:
+        return None
+    i = int(params.get("CTL_TYPE"))
+    name = CONTROLLER_NAMES[i] if 0 <= i < len(CONTROLLER_NAMES) else str(i)
+    return None if attitude_capable(name) else f"the controller {name!r} has no attitude path"

@@ -25,10 +25,11 @@ from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
 
 from . import parameters as P
-from .common import SEV_CRIT, SEV_INFO, SEV_WARN, Vec3, finite3, meas_finite
-from .failsafe import ACTION_NAMES, BLIND_RANK, SPECS, Action
+from .common import SEV_CRIT, SEV_INFO, SEV_WARN, Vec3, finite3, meas_finite, no_attitude_path
+from .failsafe import ACTION_NAMES, BLIND_RANK, DESCEND_RANK, SPECS, Action
 from .failsafe_supervisor import (
     END_BLIND,
+    END_DESCEND,
     FailsafeAction,
     FailsafeHost,
     FailsafeSupervisor,
@@ -172,10 +173,21 @@ class CommanderCore:
     def start_hold(self, mode: FlightMode) -> None:
         self.enter(mode)
 
-    def blind_refusal(self, what: str) -> CommandResult | None:
-        if self._land.blind is None:
-            return None
-        return CommandResult.rejected(f"{what} rejected: blind descent (measurement lost)")
+    def blind_refusal(self, what: str, needs_position: bool = True) -> CommandResult | None:
+        """A command refused during a blind descent, or (`needs_position`) while Descend flies
+        for want of a horizontal position (PX4 refuses a mode it cannot run)."""
+        if self._land.blind is not None:
+            return CommandResult.rejected(f"{what} rejected: blind descent (measurement lost)")
+        if needs_position and self.mode is FlightMode.DESCEND and self.supervisor.position_lost():
+            return CommandResult.rejected(f"{what} rejected: no horizontal position (Descend)")
+        return None
+
+    def needs_position(self) -> bool:
+        """The active mode flies on the horizontal position (not Altitude, Stabilized, Offboard
+        on attitude setpoints, Descend)."""
+        mode = self.mode
+        return not (mode is FlightMode.ALTITUDE or mode is FlightMode.STABILIZED
+                    or mode is FlightMode.DESCEND or self.active.attitude is not None)
 
     def on_ground_armed(self) -> None:
         """Armed on the ground in a mode that wants to fly: start the spool-up."""
@@ -374,19 +386,27 @@ class CommanderCore:
         if a.key == END_BLIND:
             self.end_blind()
             return self.fs_snapshot(self.t, m)
+        if a.key == END_DESCEND:
+            self.end_descend()
+            return self.fs_snapshot(self.t, m)
         spec = SPECS[a.key]
         act = Action(a.action)
         blind = a.key == "meas_loss" and act == Action.LAND
-        rank = BLIND_RANK if blind else float(act)
+        # a Land without a horizontal position is a Descend (PX4's fallback of Land)
+        descend = not blind and act == Action.LAND and (a.key == "pos_invalid" or self.supervisor.position_lost())
+        rank = BLIND_RANK if blind else DESCEND_RANK if descend else float(act)
         if act <= Action.WARN or not self.ground.armed:
             return self.fs_snapshot(self.t, m)
         title = a.legacy or spec.title[0].upper() + spec.title[1:]
-        name = "blind descent" if blind else ACTION_NAMES[act]
+        if a.key == "pos_invalid" and self.airborne and not self.needs_position():
+            self.event(f"{title}: {self.mode.value} flies on without it", SEV_WARN)
+            return self.fs_snapshot(self.t, m)
+        name = "blind descent" if blind else "Descend" if descend else ACTION_NAMES[act]
         in_blind = self._land.blind is not None
         in_effect = self._fs_rank if (self.mode == self._fs_mode or in_blind) else 0.0
         if rank <= in_effect and not a.force:
-            self.event(f"{title}: {name} not applied, a failsafe {ACTION_NAMES.get(int(in_effect), 'action')} "
-                        "is in effect", SEV_WARN)
+            said = "Descend" if in_effect == DESCEND_RANK else ACTION_NAMES.get(int(in_effect), "action")
+            self.event(f"{title}: {name} not applied, a failsafe {said} is in effect", SEV_WARN)
             return self.fs_snapshot(self.t, m)
         self.event(f"{title}: {name}", spec.severity)
         if act == Action.TERMINATE:
@@ -397,6 +417,8 @@ class CommanderCore:
         else:
             if blind:
                 self.start_blind()
+            elif descend:
+                rank = self.start_descend()
             elif act == Action.LAND or (act == Action.RETURN and self.home_state.pos is None):
                 self.land()
             elif act == Action.RETURN:
@@ -413,6 +435,27 @@ class CommanderCore:
         self.set_mode(FlightMode.LAND)
         self.ground.set_climbing(False)
         land.announce_blind()
+
+    def start_descend(self) -> float:
+        """Descend (descend_mode.py) where the position is lost; Land, as before, with a
+        controller that cannot fly an attitude target. Returns the rank now in effect."""
+        why = no_attitude_path(self.params)
+        if why is not None:
+            self.event(f"Descend impossible ({why}): landing on the estimate", SEV_CRIT)
+            self.land()
+            return float(Action.LAND)
+        self.modes.mission.set_paused(False)
+        self.modes.descend.trim = self.supervisor.level_trim.value
+        self.enter(FlightMode.DESCEND)
+        self.ground.set_climbing(False)
+        return DESCEND_RANK
+
+    def end_descend(self) -> None:
+        """The position is valid again during a Descend: land there on it (a normal Land)."""
+        self.event("Local position back: Descend ends, landing", SEV_WARN)
+        self.land()
+        self._fs_rank = float(Action.LAND)
+        self._fs_mode = self.mode
 
     def blind_tick(self, t: float, m: SensorInput) -> tuple[float, float, float, float] | None:
         self.ground.full_spool()

@@ -16,7 +16,7 @@ Life of one failsafe (one "episode"):
                         decides what to do next, as in PX4)
 
 Priority: an action is applied only if it is stronger than the failsafe action still in
-effect (NONE < WARN < HOLD < RETURN < LAND < blind descent < TERMINATE), so a GCS loss does
+effect (NONE < WARN < HOLD < RETURN < LAND < Descend < blind descent < TERMINATE), so a GCS loss does
 not turn a battery-critical landing back into a Return. The pilot overrides a failsafe action
 by commanding another mode; a later, new episode acts again.
 """
@@ -51,6 +51,9 @@ class Action(IntEnum):
 ACTION_NAMES = {a.value: a.name.capitalize() for a in Action}
 #: rank of the blind descent between LAND and TERMINATE (not a parameter value)
 BLIND_RANK = 4.5
+#: rank of Descend (the landing without a horizontal position, descend_mode.py): above a Land,
+#: which needs the position, below the blind descent, which needs no estimate at all
+DESCEND_RANK = 4.2
 
 # SYS_STATUS bits each row clears from onboard_control_sensors_health while active
 BIT_GCS = 0  # no MAVLink bit for the telemetry link; announced by system_status and text only
@@ -173,6 +176,18 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
         "GPS fused again and not faulty (its innovations in their gate for 5 s; the estimate is "
         "reset to it and guidance shifts by the step)",
         BIT_GPS, M.MAV_SEVERITY_CRITICAL, delay_param="COM_GPS_LOSS_T",
+    ),
+    FailsafeSpec(
+        "pos_invalid", "local position lost",
+        "the EKF dead-reckoned longer than EKF2_NOAID_TOUT (PX4: the local position's xy_valid "
+        "drops), while armed; it acts in a mode that needs the position (all but Altitude, "
+        "Stabilized, Offboard on attitude setpoints), and a Land any row asks for meanwhile is a "
+        "Descend",
+        ("EKF2_NOAID_TOUT",), None,
+        "Descend (PX4's nav_state 12): level attitude, MPC_LAND_SPEED on the height estimate, yaw "
+        "held, disarm after the touchdown (Land if the controller has no attitude path)",
+        "GPS (or vision) fused again: a Descend in progress becomes a Land there",
+        BIT_GPS, M.MAV_SEVERITY_CRITICAL,
     ),
     FailsafeSpec(
         "est_sensor", "estimator sensor fault",

@@ -22,6 +22,7 @@ from autopilot.sensors import SensorInput
 
 from . import parameters as P
 from .common import FENCE_PERIOD, SEV_CRIT, SEV_INFO, SEV_WARN, M, Vec3, finite3, meas_finite
+from .descend_mode import LevelTrim
 from .failsafe import SPECS, Action, Due, FailsafeMonitor
 from .geofence import FenceLimits, Geofence, parse_fence
 from .gyro_bias import GyroBias
@@ -40,6 +41,7 @@ _RCL_ACTIONS = {RCL_HOLD: Action.HOLD, RCL_RETURN: Action.RETURN, RCL_LAND: Acti
                 RCL_TERMINATE: Action.TERMINATE}
 
 END_BLIND = "end_blind"  # FailsafeAction.key: the measurement is good again, end the blind descent
+END_DESCEND = "end_descend"  # FailsafeAction.key: the position is valid again, Descend becomes Land
 
 
 class FailsafeTick:
@@ -113,6 +115,7 @@ class FailsafeSupervisor:
         self._frz_imu_moved = False
         self.last_good: SensorInput | None = None  # the blind descent starts from it
         self.gyro_bias = GyroBias()  # b̂g of the good measurements (the blind descent takes it out)
+        self.level_trim = LevelTrim()  # "level" in the estimate while the position is valid (Descend)
         self._last_t = 0.0
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
@@ -235,7 +238,8 @@ class FailsafeSupervisor:
 
     def _row_estimator(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
         """Rows `gps_loss` (dead reckoning while flying → warn, then COM_GPS_LOSS_ACT after
-        COM_GPS_LOSS_T) and `est_fault` (diverged while armed → COM_EST_ACT)."""
+        COM_GPS_LOSS_T), `pos_invalid` (beyond EKF2_NOAID_TOUT → Descend), `est_sensor` and
+        `est_fault` (diverged while armed → COM_EST_ACT)."""
         es = self.est_status
         texts = es.sensor_faults
         if texts != self._sensor_faults_said:  # the sensor checks' findings: new, and cleared
@@ -261,6 +265,7 @@ class FailsafeSupervisor:
             due = fs.condition("gps_loss", s.t, dr or pos_fault, why)
             if due is not None:
                 s = self._act(host, s, due)
+        s = self._row_pos_invalid(s, host)
         other = s.armed and faults & ~FAULT_POSITION != 0
         if other or fs.state["est_sensor"].active:
             due = fs.condition("est_sensor", s.t, other,
@@ -273,6 +278,32 @@ class FailsafeSupervisor:
             if due is not None:
                 s = self._act(host, s, due)
         return s
+
+    def _row_pos_invalid(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
+        """Row `pos_invalid` (PX4: the local position's xy_valid drops after EKF2_NOAID_TOUT of
+        dead reckoning): the host flies Descend where a mode needs the position; valid again
+        while descending: Land there (END_DESCEND)."""
+        es = self.est_status
+        st = self.monitor.state["pos_invalid"]
+        lost = (s.armed and es.dead_reckoning
+                and es.aiding_lost_s > self.params.get_float("EKF2_NOAID_TOUT"))
+        if not (lost or st.active):
+            if s.flying and not es.dead_reckoning and s.tick_fin:
+                m = s.meas
+                self.level_trim.update(s.t, m.euler[0], m.euler[1], m.vel[0], m.vel[1])
+            return s
+        was = st.active
+        due = self.monitor.condition("pos_invalid", s.t, lost,
+                                     f"dead reckoning for {es.aiding_lost_s:.1f} s" if lost else "")
+        if due is not None:
+            s = self._act(host, s, Due(due.key, Action.LAND, due.detail))
+        elif was and not lost and s.flying and s.mode is FlightMode.DESCEND:
+            s = host.apply(FailsafeAction(END_DESCEND, int(Action.LAND), ""))
+        return s
+
+    def position_lost(self) -> bool:
+        """The `pos_invalid` row holds: no horizontal position to fly on."""
+        return self.monitor.state["pos_invalid"].active
 
     def _row_meas_loss(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
         """Row `meas_loss`: stale, non-finite or frozen measurement → blind descent in the air,

@@ -8,6 +8,7 @@ a mode's state. The typed attributes are for the commander's few mode-specific c
 
 from __future__ import annotations
 
+from .descend_mode import DescendMode
 from .flight_modes import HoldMode, LandMode, OrbitMode, PositionMode, ReturnMode, TakeoffMode
 from .manual_modes import AltitudeMode
 from .mission_mode import MissionMode
@@ -31,9 +32,11 @@ class ModeSet:
         self.offboard = OffboardMode(host, hover_thrust)
         self.altitude = AltitudeMode(host)
         self.stabilized = StabilizedMode(host, hover_thrust, thrust_max)
+        self.descend = DescendMode(host, hover_thrust)
         self._by_id: dict[FlightMode, Mode] = {
             m.mode_id: m for m in (self.hold, self.position, self.takeoff, self.land, self.rtl, self.orbit,
-                                   self.mission, self.offboard, self.altitude, self.stabilized)
+                                   self.mission, self.offboard, self.altitude, self.stabilized,
+                                   self.descend)
         }
 
     def get(self, mode: FlightMode) -> Mode:

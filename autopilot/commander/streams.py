@@ -9,25 +9,14 @@ checks of their own (the geofence, the controller's attitude path, the sticks' r
 
 from __future__ import annotations
 
-from autopilot.control.registry import CONTROLLER_NAMES, attitude_capable
 from autopilot.guidance import OffboardTarget
 from autopilot.params import ParamRegistry
 
-from .common import Vec3
+from .common import Vec3, no_attitude_path
 from .core import CommanderCore
 from .manual_input import from_manual_control
 from .modes import FlightMode
 from .types import CommandResult
-
-
-def no_attitude_path(params: ParamRegistry) -> str | None:
-    """Why the controller flying now (CTL_TYPE) cannot fly an attitude target, or None (also
-    None without CTL_TYPE: a commander without the controller's parameters, in tests)."""
-    if "CTL_TYPE" not in params:
-        return None
-    i = int(params.get("CTL_TYPE"))
-    name = CONTROLLER_NAMES[i] if 0 <= i < len(CONTROLLER_NAMES) else str(i)
-    return None if attitude_capable(name) else f"the controller {name!r} has no attitude path"
 
 
 class StreamedInputs:

@@ -36,6 +36,7 @@ from autopilot.estimation.faults import (
     InnovationFaults,
 )
 from autopilot.estimation.ground import (
+    HOLD_PERIOD,
     GroundConstraints,
     attitude_at_rest,
     disagreement,
@@ -132,6 +133,9 @@ class EkfEstimator(MagFusion):
         self._ev_reject_since: float | None = None
         self._ev_yaw_reject_since: float | None = None
         self._aided_once = False
+        # PX4's fake position in the air (`_fuse_fake_pos`): where it is held (NaN: not held)
+        self._fake_x = self._fake_y = math.nan
+        self._fake_t = -math.inf
         self._gps_reject_since: float | None = None
         self._mag_reject_since: float | None = None
         self._still = False  # at rest since `_still_since`
@@ -402,11 +406,39 @@ class EkfEstimator(MagFusion):
                 self._fuse_ev(te, e_pos, e_vel, e_yaw)
                 kf.inject()
             self.ground.fuse(kf, te)
+            self._fuse_fake_pos(te)
             self.out.correct(te, kf.q, kf.v, kf.p, dt)
             stepped = True
         if stepped:
             self._gsf_checks(kf.t)
             self._health(t)
+
+    def _fuse_fake_pos(self, t: float) -> None:
+        """PX4's EKF2 fake position (controlFakePosFusion): unaided for longer than
+        EKF2_NOAID_TOUT in the air, the horizontal position where that began is fused at 5 Hz
+        with σ = EKF2_NOAID_NOISE. Why: unaided, nothing observes the horizontal velocity, and
+        with it the tilt and the accelerometer offsets; tried without (a GPS off in a 20 m
+        hover, tests/closed_loop/test_sensor_faults.py), the velocity estimate ran to −51 m/s
+        and the attitude estimate 20° off the truth within 40 s, and the vehicle tipped over on
+        landing. Weak (10 m): it holds the estimate's drift, not the vehicle; GPS back resets."""
+        s = self.settings
+        since = t - max(self._last_gps_fuse, self._last_ev_pos)
+        if not self._aided_once or since <= s.noaid_tout or self.ground.at_rest:
+            self._fake_x = self._fake_y = math.nan
+            return
+        kf = self.kf
+        p = kf.p
+        if self._fake_x != self._fake_x:
+            self._fake_x, self._fake_y = p[0], p[1]
+            self._fake_t = t
+            return
+        if t - self._fake_t < HOLD_PERIOD:
+            return
+        self._fake_t = t
+        r = s.noaid_noise * s.noaid_noise
+        kf.fuse(((PO, 1.0),), self._fake_x - p[0], r, 1e9, force=True)
+        kf.fuse(((PO + 1, 1.0),), self._fake_y - p[1], r, 1e9, force=True)
+        kf.inject()
 
     def _fuse_gps(self, t: float, pos: Vec3, vel: Vec3, eph: float, epv: float) -> None:
         kf, s, st = self.kf, self.settings, self.status

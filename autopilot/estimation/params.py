@@ -80,6 +80,8 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     param("EKF2_REQ_EPV", float, 5.0, 0.01, 100.0, "m", "GPS usable: vertical accuracy below this"),
     param("EKF2_REQ_NSATS", int, 6, 4, 50, "", "GPS usable: at least this many satellites"),
     param("EKF2_NOAID_TOUT", float, 5.0, 0.5, 60.0, "s", "Position reset to GPS when it returns after this long without aiding"),
+    param("EKF2_NOAID_NOISE", float, 10.0, 0.5, 50.0, "m",
+          "Unaided beyond EKF2_NOAID_TOUT: the held position fused with this σ (PX4's fake position)"),
     param("EKF2_RST_TOUT", float, 2.0, 0.2, 60.0, "s", "Position / yaw reset after innovations rejected this long (GPS jump, mag)"),
     param("EKF2_TAU_VEL", float, 0.25, 0.05, 5.0, "s", "Output predictor time constant, attitude and velocity"),
     param("EKF2_TAU_POS", float, 0.25, 0.05, 5.0, "s", "Output predictor time constant, position"),
@@ -166,6 +168,7 @@ class EkfSettings:
     req_epv: float = 5.0
     req_nsats: int = 6
     noaid_tout: float = 5.0
+    noaid_noise: float = 10.0
     rst_tout: float = 2.0
     tau_vel: float = 0.25
     tau_pos: float = 0.25
@@ -205,6 +208,7 @@ class EkfSettings:
             gps_v_gate=g("EKF2_GPS_V_GATE"), baro_gate=g("EKF2_BARO_GATE"),
             hdg_gate=g("EKF2_HDG_GATE"), req_eph=g("EKF2_REQ_EPH"), req_epv=g("EKF2_REQ_EPV"),
             req_nsats=int(reg.get("EKF2_REQ_NSATS")), noaid_tout=g("EKF2_NOAID_TOUT"),
+            noaid_noise=g("EKF2_NOAID_NOISE"),
             rst_tout=g("EKF2_RST_TOUT"), tau_vel=g("EKF2_TAU_VEL"), tau_pos=g("EKF2_TAU_POS"),
             align_t=g("EKF2_ALIGN_T"), div_var=g("EKF2_DIV_VAR"),
             ev_ctrl=int(reg.get("EKF2_EV_CTRL")), ev_delay_s=g("EKF2_EV_DELAY") * 1e-3,

@@ -55,6 +55,7 @@ class ModeTable:
                 if mode in (FlightMode.TAKEOFF, FlightMode.ORBIT) else 0,
             )
             for mode, mid in MODE_IDS.items()
+            if mode is not FlightMode.DESCEND  # (Land's custom_mode, as PX4: not offered)
         ]
         self._by_custom = {e.custom_mode: e for e in self.entries}
 

@@ -124,7 +124,7 @@ TOPICS.update(HEALTH_TOPICS)  # the sensors, controls, CPU and failsafe flags (h
 
 #: our FlightMode names → PX4 vehicle_status.nav_state (what Flight Review colours modes by)
 NAV_STATE = {"ALTITUDE": 1, "POSITION": 2, "MISSION": 3, "HOLD": 4, "RETURN": 5, "OFFBOARD": 14,
-             "STABILIZED": 15, "TAKEOFF": 17, "LAND": 18, "ORBIT": 21}
+             "STABILIZED": 15, "TAKEOFF": 17, "LAND": 18, "ORBIT": 21, "DESCEND": 12}
 ARMING_STATE_STANDBY, ARMING_STATE_ARMED = 1, 2
 VEHICLE_TYPE_ROTARY_WING = 1
 

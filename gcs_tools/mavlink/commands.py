@@ -13,7 +13,7 @@ from gcs_tools.mavlink.connection import Connection
 from gcs_tools.mavlink.errors import CommandError, GcsError, M, cmd_name, enum_name
 from gcs_tools.mavlink.telemetry import Telemetry
 from simlink.geo import GeoOrigin
-from simlink.modes import MODE_IDS, FlightMode, mode_from_name
+from simlink.modes import MODE_IDS, SELECTABLE, FlightMode, mode_from_name
 
 log = logging.getLogger(__name__)
 
@@ -21,7 +21,7 @@ log = logging.getLogger(__name__)
 COMMAND_TRIES = 10
 COMMAND_ACK_TIMEOUT_S = 0.7
 
-MODE_NAMES = [m.value for m in FlightMode]
+MODE_NAMES = [m.value for m in SELECTABLE]
 
 
 def mode_id(name: str) -> FlightMode:

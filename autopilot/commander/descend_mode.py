@@ -1,0 +1,124 @@
+"""Descend (PX4's NAVIGATION_STATE_DESCEND, nav_state 12): the landing when the horizontal
+position estimate is lost but the height estimate is not (the failsafe row `pos_invalid`,
+docs/safety.md).
+
+Why a mode of its own and not Land: Land flies the position loop on the estimate, and after a
+GPS loss that estimate is dead reckoning, drifting without bound; holding it, the vehicle flew
+wherever the drift went (≈ 70 m from where the GPS was lost, at 20 m). PX4's FlightTaskDescend
+(read, not copied) asks for no horizontal acceleration (level attitude), the landing speed
+MPC_LAND_SPEED on the height estimate and the yaw held; so does this mode, through the
+controller's attitude path (`AttitudeTarget`, as Stabilized): ηd = (0, 0, ψ held), Tz from the
+climb-rate law of the blind descent (blind.vz_demand) on the estimator's v̂z, which the barometer
+keeps (PX4: a valid z velocity; without one, a thrust a little below hover, as PX4's constant
+acceleration "crash landing"). What drifts now is only what the level attitude's error and the
+wind make, not the estimate.
+
+The reference (what a later mode plans from, the land detector's "hit ground" test, the flight
+log's setpoint) is the measured position with the commanded descent speed; the land detector
+then sees the touchdown as in Land and the commander disarms after COM_DISARM_LAND. On the wire
+Descend is AUTO / LAND, as PX4 reports it (HEARTBEAT custom_mode 100925440); the flight log's
+vehicle_status.nav_state says 12.
+"""
+
+from __future__ import annotations
+
+import math
+
+from autopilot.control.types import AttitudeTarget, Reference
+
+from .blind import THR_MAX, vz_demand
+from .mode_base import Mode, ModeHost, ModeTick, Phase
+from .modes import FlightMode
+
+G = 9.81
+THR_MIN = 0.5  # lower thrust clamp, fraction of hover (the climb rate is measured: room to brake)
+NO_VZ_THR = 0.9  # thrust without a climb rate, fraction of hover (PX4: a slow constant descent)
+
+
+class LevelTrim:
+    """What "level" reads in the estimate: (φ̂, θ̂) averaged (τ = TAU) while the position is
+    valid and the vehicle nearly still (|v̂_xy| < V_STILL), so the position loop is holding the
+    truth level. Why: in a hover an accelerometer offset and a tilt are the same to the EKF, so its
+    attitude can be a degree off the truth (0.8° roll on the rtk profile's turn-on bias, measured
+    in tests/closed_loop/test_sensor_faults.py's hover); held level on that estimate, the vehicle
+    accelerated at g tan 0.8° and landed 118 m away. PX4's Descend has no trim: its EKF2's tilt
+    is better (and its vehicles drift with the wind anyway)."""
+
+    TAU = 3.0  # [s]
+    V_STILL = 1.0  # [m/s]
+
+    def __init__(self) -> None:
+        self.value: tuple[float, float] = (0.0, 0.0)
+        self._t = math.nan
+        self._n = 0.0  # the weight gathered [s] (a short average is the mean so far)
+
+    def update(self, t: float, phi: float, theta: float, vx: float, vy: float) -> None:
+        dt = t - self._t if t > self._t else 0.0
+        self._t = t
+        if not (vx * vx + vy * vy < self.V_STILL * self.V_STILL) or not (abs(phi) + abs(theta) < 0.3):
+            return
+        self._n = min(self._n + dt, self.TAU)
+        if self._n <= 0.0:
+            return
+        k = dt / self._n
+        v = self.value
+        self.value = (v[0] + k * (phi - v[0]), v[1] + k * (theta - v[1]))
+
+    def reset(self) -> None:
+        self.value = (0.0, 0.0)
+        self._t = math.nan
+        self._n = 0.0
+
+
+class DescendMode(Mode):
+    """See the module docstring. `hover_thrust`: m g [N]."""
+
+    def __init__(self, host: ModeHost, hover_thrust: float) -> None:
+        super().__init__(FlightMode.DESCEND, host)
+        self.hover = hover_thrust
+        self.yaw_sp = 0.0  # ψ held [rad]
+        self.trim: tuple[float, float] = (0.0, 0.0)  # (φ, θ) "level" in the estimate (LevelTrim)
+        self._ref: Reference | None = None
+
+    def activate(self, t: float, from_ref: Reference) -> None:
+        self.phase = Phase.LANDING
+        self.traj = None
+        self.target = None
+        m = self.host.meas
+        yaw = m.euler[2] if m is not None else math.nan
+        self.yaw_sp = yaw if math.isfinite(yaw) else from_ref.yaw
+        self.attitude = None
+        self._ref = None
+        if self.host.airborne:
+            self.host.landing_started()
+            self.host.event(f"Descending at {self.host.params.get_float('MPC_LAND_SPEED'):g} m/s, "
+                            "level, without a horizontal position")
+
+    def stop(self) -> None:
+        super().stop()
+        self.attitude = None
+        self._ref = None
+
+    def update(self, tick: ModeTick) -> Reference | None:
+        m = tick.meas
+        if m is None:
+            return None
+        v_land = self.host.params.get_float("MPC_LAND_SPEED")
+        phi, theta = m.euler[0], m.euler[1]
+        tilt = math.cos(phi) * math.cos(theta) if math.isfinite(phi + theta) else 1.0
+        vz = m.vel[2]
+        if math.isfinite(vz):
+            tz = vz_demand(self.hover, G, -v_land, vz) / max(0.5, tilt)
+            tz = min(max(tz, THR_MIN * self.hover), THR_MAX * self.hover)
+        else:
+            tz = NO_VZ_THR * self.hover
+        tr = self.trim
+        self.attitude = AttitudeTarget((tr[0], tr[1], self.yaw_sp), (0.0, 0.0, 0.0), tz, True, False)
+        p, v = m.pos, m.vel
+        if math.isfinite(p[0] + p[1] + p[2] + v[0] + v[1]):
+            self._ref = Reference((p[0], p[1], p[2]), (v[0], v[1], -v_land), (0.0, 0.0, 0.0),
+                                  self.yaw_sp, 0.0, 0.0)
+        return self._ref
+
+    def reference(self, t: float) -> Reference | None:
+        return self._ref
