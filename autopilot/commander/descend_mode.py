@@ -33,6 +33,7 @@ from .modes import FlightMode
 G = 9.81
 THR_MIN = 0.5  # lower thrust clamp, fraction of hover (the climb rate is measured: room to brake)
 NO_VZ_THR = 0.9  # thrust without a climb rate, fraction of hover (PX4: a slow constant descent)
+K_H = 1.0  # [1/s] descent speed per metre above MPC_LAND_ALT1 (the blend to MPC_LAND_SPEED)
 
 
 class LevelTrim:
@@ -44,7 +45,7 @@ class LevelTrim:
     accelerated at g tan 0.8° and landed 118 m away. PX4's Descend has no trim: its EKF2's tilt
     is better (and its vehicles drift with the wind anyway)."""
 
-    TAU = 3.0  # [s]
+    TAU = 10.0  # [s]
     V_STILL = 1.0  # [m/s]
 
     def __init__(self) -> None:
@@ -78,6 +79,8 @@ class DescendMode(Mode):
         self.hover = hover_thrust
         self.yaw_sp = 0.0  # ψ held [rad]
         self.trim: tuple[float, float] = (0.0, 0.0)  # (φ, θ) "level" in the estimate (LevelTrim)
+        self.v_sp = 0.0  # descent speed set-point [m/s, down]
+        self._t = 0.0
         self._ref: Reference | None = None
 
     def activate(self, t: float, from_ref: Reference) -> None:
@@ -89,10 +92,12 @@ class DescendMode(Mode):
         self.yaw_sp = yaw if math.isfinite(yaw) else from_ref.yaw
         self.attitude = None
         self._ref = None
+        self._t = t
+        vz = m.vel[2] if m is not None else math.nan
+        self.v_sp = max(0.0, -vz) if math.isfinite(vz) else 0.0
         if self.host.airborne:
             self.host.landing_started()
-            self.host.event(f"Descending at {self.host.params.get_float('MPC_LAND_SPEED'):g} m/s, "
-                            "level, without a horizontal position")
+            self.host.event("Descending level, without a horizontal position")
 
     def stop(self) -> None:
         super().stop()
@@ -103,12 +108,23 @@ class DescendMode(Mode):
         m = tick.meas
         if m is None:
             return None
-        v_land = self.host.params.get_float("MPC_LAND_SPEED")
+        h = self.host
+        g = h.params.get_float
+        v_land = g("MPC_LAND_SPEED")
+        # Land's height profile on the height estimate: MPC_Z_VEL_MAX_DN down to MPC_LAND_ALT1
+        # (blended over K_H), MPC_LAND_SPEED below; the set-point slews at the vertical
+        # acceleration limit (no thrust step at the entry)
+        v_target = min(g("MPC_Z_VEL_MAX_DN"), max(v_land, v_land + K_H * (h.height() - g("MPC_LAND_ALT1"))))
+        dt = tick.t - self._t if tick.t > self._t else 0.0
+        self._t = tick.t
+        step = h.limits().a_z * dt
+        v_sp = self.v_sp
+        self.v_sp = v_sp = min(v_sp + step, v_target) if v_sp < v_target else max(v_sp - step, v_target)
         phi, theta = m.euler[0], m.euler[1]
         tilt = math.cos(phi) * math.cos(theta) if math.isfinite(phi + theta) else 1.0
         vz = m.vel[2]
         if math.isfinite(vz):
-            tz = vz_demand(self.hover, G, -v_land, vz) / max(0.5, tilt)
+            tz = vz_demand(self.hover, G, -v_sp, vz) / max(0.5, tilt)
             tz = min(max(tz, THR_MIN * self.hover), THR_MAX * self.hover)
         else:
             tz = NO_VZ_THR * self.hover
@@ -116,7 +132,7 @@ class DescendMode(Mode):
         self.attitude = AttitudeTarget((tr[0], tr[1], self.yaw_sp), (0.0, 0.0, 0.0), tz, True, False)
         p, v = m.pos, m.vel
         if math.isfinite(p[0] + p[1] + p[2] + v[0] + v[1]):
-            self._ref = Reference((p[0], p[1], p[2]), (v[0], v[1], -v_land), (0.0, 0.0, 0.0),
+            self._ref = Reference((p[0], p[1], p[2]), (v[0], v[1], -v_sp), (0.0, 0.0, 0.0),
                                   self.yaw_sp, 0.0, 0.0)
         return self._ref
 

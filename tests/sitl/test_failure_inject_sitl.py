@@ -7,7 +7,6 @@ calls), skipped when it is not installed."""
 
 from __future__ import annotations
 
-import struct
 import time
 
 import pytest
@@ -16,6 +15,7 @@ from support.sitl_support import (
     gcs_port_args,
     mavsdk_system,
     pick_instance,
+    set_int_as_mavsdk,
     sitl_endpoints,
     wait_for,
 )
@@ -60,20 +60,6 @@ def inject(c: VehicleClient, unit: float, typ: float, instance: float = 0.0):
     r = c.command(M.MAV_CMD_INJECT_FAILURE, unit, typ, instance, check=False)
     c.pump(1.0)
     return r, " | ".join(c.recent_text(since, M.MAV_SEVERITY_DEBUG))
-
-
-def set_int_as_mavsdk(c: VehicleClient, name: str, value: int) -> tuple[int, int]:
-    """PARAM_SET as MAVSDK's set_param_int: MAV_PARAM_TYPE_INT32, the int's bytes in the float;
-    returns the answering PARAM_VALUE's (type, value decoded bytewise)."""
-    f = struct.unpack("<f", struct.pack("<i", value))[0]
-    c.send(M.MAVLink_param_set_message(c.target[0], c.target[1], name.encode(), f,
-                                       M.MAV_PARAM_TYPE_INT32))
-    end = time.monotonic() + 3
-    while time.monotonic() < end:
-        for m in c.pump(0.05):
-            if m.get_type() == "PARAM_VALUE" and m.param_id == name:
-                return m.param_type, struct.unpack("<i", struct.pack("<f", m.param_value))[0]
-    raise AssertionError(f"no PARAM_VALUE {name}")
 
 
 def test_inject_failure_px4_semantics(sitl):

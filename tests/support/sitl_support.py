@@ -11,14 +11,18 @@ import glob
 import os
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import time
 from collections.abc import Callable
+from typing import Any
 
 from autopilot.loop import WALL_COLUMNS
 from gcs_tools.flight_csv import open_flight_csv
 from simlink.ports import Endpoints, endpoints
+
+from pymavlink.dialects.v20 import development as M  # isort: skip
 
 PY = sys.executable
 WALL = WALL_COLUMNS  # wall-clock columns: differ between runs of one flight
@@ -164,3 +168,17 @@ def stop_all(*procs: Proc) -> None:
         except subprocess.TimeoutExpired:
             pass
         pr.kill()
+
+
+def set_int_as_mavsdk(c: Any, name: str, value: int) -> tuple[int, int]:
+    """(`c`: a gcs_tools VehicleClient) PARAM_SET as MAVSDK's set_param_int: MAV_PARAM_TYPE_INT32, the int's bytes in the float;
+    returns the answering PARAM_VALUE's (type, value decoded bytewise)."""
+    f = struct.unpack("<f", struct.pack("<i", value))[0]
+    c.send(M.MAVLink_param_set_message(c.target[0], c.target[1], name.encode(), f,
+                                       M.MAV_PARAM_TYPE_INT32))
+    end = time.monotonic() + 3
+    while time.monotonic() < end:
+        for m in c.pump(0.05):
+            if m.get_type() == "PARAM_VALUE" and m.param_id == name:
+                return m.param_type, struct.unpack("<i", struct.pack("<f", m.param_value))[0]
+    raise AssertionError(f"no PARAM_VALUE {name}")
