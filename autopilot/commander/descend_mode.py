@@ -3,15 +3,17 @@ position estimate is lost but the height estimate is not (the failsafe row `pos_
 docs/safety.md).
 
 Why a mode of its own and not Land: Land flies the position loop on the estimate, and after a
-GPS loss that estimate is dead reckoning, drifting without bound; holding it, the vehicle flew
-wherever the drift went (≈ 70 m from where the GPS was lost, at 20 m). PX4's FlightTaskDescend
-(read, not copied) asks for no horizontal acceleration (level attitude), the landing speed
+GPS loss that estimate is dead reckoning; holding it, the vehicle flew wherever the drift went
+(16.6–33.5 m from where the GPS went off at 20 m, three SITL seeds, docs/safety.md "Descend").
+PX4's FlightTaskDescend (read, not copied) asks for no horizontal acceleration (level attitude),
 MPC_LAND_SPEED on the height estimate and the yaw held; so does this mode, through the
-controller's attitude path (`AttitudeTarget`, as Stabilized): ηd = (0, 0, ψ held), Tz from the
-climb-rate law of the blind descent (blind.vz_demand) on the estimator's v̂z, which the barometer
-keeps (PX4: a valid z velocity; without one, a thrust a little below hover, as PX4's constant
-acceleration "crash landing"). What drifts now is only what the level attitude's error and the
-wind make, not the estimate.
+controller's attitude path (`AttitudeTarget`, as Stabilized): ηd = (the trim, ψ held), Tz from
+the climb-rate law of the blind descent (blind.vz_demand) on the estimator's v̂z, which the
+barometer keeps (without one: a thrust a little below hover, as PX4's constant-acceleration
+"crash landing"). Two deviations, each measured (docs/safety.md): "level" is `LevelTrim`'s
+(the estimate's hover attitude, below), and the speed is Land's profile (MPC_Z_VEL_MAX_DN down
+to MPC_LAND_ALT1, then MPC_LAND_SPEED), since the tilt error nothing observes grows with the time
+aloft: 191 m at 0.4 m/s from 20 m, 3.3 m at 1.5 m/s.
 
 The reference (what a later mode plans from, the land detector's "hit ground" test, the flight
 log's setpoint) is the measured position with the commanded descent speed; the land detector

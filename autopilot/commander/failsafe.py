@@ -184,8 +184,10 @@ FAILSAFES: tuple[FailsafeSpec, ...] = (
         "Stabilized, Offboard on attitude setpoints), and a Land any row asks for meanwhile is a "
         "Descend",
         ("EKF2_NOAID_TOUT",), None,
-        "Descend (PX4's nav_state 12): level attitude, MPC_LAND_SPEED on the height estimate, yaw "
-        "held, disarm after the touchdown (Land if the controller has no attitude path)",
+        "Descend (PX4's nav_state 12, HEARTBEAT AUTO / LAND): level attitude (the estimate's hover "
+        "trim), Land's descent speeds on the height estimate (MPC_Z_VEL_MAX_DN, MPC_LAND_SPEED below "
+        "MPC_LAND_ALT1), yaw held, disarm after the touchdown (Land if the controller has no "
+        "attitude path)",
         "GPS (or vision) fused again: a Descend in progress becomes a Land there",
         BIT_GPS, M.MAV_SEVERITY_CRITICAL,
     ),

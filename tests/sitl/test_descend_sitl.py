@@ -39,8 +39,9 @@ DRIFT_MAX = 10.0  # [m] horizontally, the truth's touchdown from where the GPS w
 SEEDS = tuple(int(x) for x in os.environ.get("DESCEND_SEEDS", "1").split(","))
 
 
-def descend_flight(d, seed: int) -> dict[str, float]:
-    """One flight at `seed`: take off to ALT, GPS off, wait for the disarm; the ULog's figures."""
+def descend_flight(d, seed: int, params: dict[str, float] | None = None) -> str:
+    """One flight at `seed` (with `params` set first): take off to ALT, GPS off, wait for the
+    disarm; its ULog."""
     n = pick_instance(70)
     p = Proc(["-m", "sitl_tools.sitl", "--instance", str(n), *gcs_port_args(n), "--speed", "0",
               "--seed", str(seed), "--log-level", "WARNING", "--log-dir", str(d / "logs")],
@@ -51,6 +52,8 @@ def descend_flight(d, seed: int) -> dict[str, float]:
         c.connect(60.0)
         c.wait_ready_to_arm(60.0)
         assert set_int_as_mavsdk(c, "SYS_FAILURE_EN", 1)[1] == 1
+        for name, value in (params or {}).items():
+            c.param_set(name, value)
         c.arm()
         c.takeoff(ALT)
         c.wait_until(lambda tm: tm.mode == "Hold" and tm.alt_rel > ALT - 0.3, 120, "the take-off")
@@ -67,7 +70,7 @@ def descend_flight(d, seed: int) -> dict[str, float]:
             p.wait(15)
         finally:
             p.kill()
-    return ulog_figures(the_ulog(os.path.join(str(d), "logs")))
+    return the_ulog(os.path.join(str(d), "logs"))
 
 
 def ulog_figures(ulg: str) -> dict[str, float]:
@@ -95,7 +98,7 @@ def ulog_figures(ulg: str) -> dict[str, float]:
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_gps_off_at_20_m_descends_near_where_it_was_and_disarms(tmp_path, seed):
-    f = descend_flight(tmp_path, seed)
+    f = ulog_figures(descend_flight(tmp_path, seed))
     print(f"descend seed {seed}: drift {f['drift']:.2f} m from where the GPS went off at "
           f"{f['alt_lost']:.1f} m, {f['descend_s']:.1f} s in Descend, end z {f['z_end']:.2f} m")
     assert f["alt_lost"] > ALT - 1.0, f
