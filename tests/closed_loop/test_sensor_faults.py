@@ -199,11 +199,12 @@ def test_arming_is_refused_while_a_sensor_has_failed():
     assert cmdr.arm().accepted
 
 
-def test_gps_off_in_a_hover_lands_near_where_it_was_on_the_estimate():
-    """MAVSDK-Python's failure_injection.py: GPS off in a 20 m hover. PX4 dead-reckons, then lands
-    on the estimate (attitude and height still good). The unaided filter's growing horizontal
-    variance once read as 'diverged': the measurement unusable, a blind descent on gyro-integrated
-    attitude that the gyro's bias tilted 22° and flew 900 m away."""
+def test_gps_off_in_a_hover_descends_near_where_it_was():
+    """MAVSDK-Python's failure_injection.py: GPS off in a 20 m hover. PX4 dead-reckons for
+    EKF2_NOAID_TOUT, then flies Descend (level, the height estimate; docs/safety.md "Descend").
+    The unaided filter's growing horizontal variance once read as 'diverged': the measurement
+    unusable, a blind descent on gyro-integrated attitude that the gyro's bias tilted 22° and flew
+    900 m away; then Land on the dead-reckoned estimate landed 26.6 m away here."""
     f = Flight(script="t=12 arm; t=12.5 takeoff 20")
     assert f.fly(60, lambda f: "Take-off complete" in f.events), f.events
     f.fly(3.0)
@@ -213,11 +214,9 @@ def test_gps_off_in_a_hover_lands_near_where_it_was_on_the_estimate():
     assert f.fly(120, lambda f: not f.parts.commander.armed), f.events[n:]
     said = f.events[n:]
     assert any("Position aiding lost" in e for e in said), said
+    assert "Local position lost: Descend" in said and "Mode Descend" in said, said
     assert not any("blind descent" in e or "diverged" in e for e in said), said
     x1 = f.sim.pos
     drift = math.hypot(x1[0] - x0[0], x1[1] - x0[1])
-    # unaided, an accelerometer-bias error is flown as a position hold (6 m on the tuned rtk
-    # figures, 27 m on PX4's EKF2 noise defaults over the 15 s hold and the descent); the
-    # fly-away this guards against went 900 m
-    assert drift < 50.0, (drift, said)
+    assert drift < 10.0, (drift, said)  # 3.4 m measured (12-24)
     assert abs(x1[2]) < 0.3  # on the ground
