@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import math
 
+from support.failsafe_host import FakeEst, Host, make_sup, run
 from support.ideal_plant import HOVER, ORIGIN, IdealPlant
-from test_failsafe_supervisor import Host, _Est, _run, _sup
 
 from autopilot.commander import Commander
 from autopilot.commander.descend_mode import LevelTrim
@@ -22,17 +22,17 @@ from autopilot.ulog.topics import NAV_STATE
 
 
 def test_the_row_acts_after_ekf2_noaid_tout_and_hands_back_when_aided():
-    sup, host = _sup(EKF2_NOAID_TOUT=2.0), Host()
-    est = _Est(dead_reckoning=True, aiding_lost_s=1.9)
+    sup, host = make_sup(EKF2_NOAID_TOUT=2.0), Host()
+    est = FakeEst(dead_reckoning=True, aiding_lost_s=1.9)
     sup.attach_estimator(est)
-    _run(sup, host, 0.0, 0.5)
+    run(sup, host, 0.0, 0.5)
     assert [a.key for a in host.actions] == [] and not sup.position_lost()
     est.aiding_lost_s = 2.1
-    _run(sup, host, 0.51, 1.0)
+    run(sup, host, 0.51, 1.0)
     assert [(a.key, a.action) for a in host.actions] == [("pos_invalid", int(Action.LAND))]
     assert sup.position_lost()
     est.dead_reckoning, est.aiding_lost_s = False, 0.0
-    _run(sup, host, 1.01, 1.02, mode=FlightMode.DESCEND)
+    run(sup, host, 1.01, 1.02, mode=FlightMode.DESCEND)
     assert host.actions[-1].key == END_DESCEND and not sup.position_lost()
 
 
@@ -57,7 +57,7 @@ def test_commander_descends_level_refuses_position_modes_and_lands_when_aided_ag
     reg = ParamRegistry()
     define_estimator_params(reg)  # the estimator rows' parameters
     c = Commander(reg, HOVER, ORIGIN)
-    est = _Est()
+    est = FakeEst()
     p = IdealPlant(c)
     p.run(0.1)
     assert c.arm().accepted

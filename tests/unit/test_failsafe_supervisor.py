@@ -4,9 +4,9 @@ host, no `Commander` (autopilot/commander/failsafe_supervisor.py)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as M
+from support.failsafe_host import FakeEst, Host, make_sup, run, snap
 
 from autopilot.commander import MissionItem
 from autopilot.commander.failsafe import Action
@@ -17,57 +17,7 @@ from autopilot.commander.failsafe_supervisor import (
     FailsafeTick,
 )
 from autopilot.commander.modes import FlightMode
-from autopilot.commander.parameters import define_commander_params
-from autopilot.estimation.params import define_estimator_params
-from autopilot.params import ParamRegistry
 from autopilot.sensors import SensorInput
-
-
-class Host:
-    """Records the actions and events; an action may change what the next rows see."""
-
-    def __init__(self, after=None) -> None:
-        self.actions: list[FailsafeAction] = []
-        self.events: list[tuple[str, int]] = []
-        self.after = after  # action -> FailsafeTick (None: the snapshot given to tick)
-        self.snap: FailsafeTick | None = None
-
-    def apply(self, action: FailsafeAction) -> FailsafeTick:
-        self.actions.append(action)
-        if self.after is not None:
-            return self.after(action)
-        assert self.snap is not None
-        return self.snap
-
-    def event(self, text: str, severity: int) -> None:
-        self.events.append((text, severity))
-
-
-def _sup(**params: float) -> FailsafeSupervisor:
-    reg = ParamRegistry()
-    define_commander_params(reg)
-    define_estimator_params(reg)  # the estimator rows' parameters (COM_GPS_LOSS_T, ...)
-    sup = FailsafeSupervisor(reg)
-    for k, v in params.items():
-        reg.set(k, v)
-    return sup
-
-
-def _snap(t: float, *, meas: SensorInput | None = None, armed: bool = True, flying: bool = True,
-          mode: FlightMode = FlightMode.HOLD, home=(0.0, 0.0, 0.0), battery: float = math.nan,
-          saturated: bool = False, blind: bool = False, ofb_t: float = -math.inf,
-          link_ok: bool = True) -> FailsafeTick:
-    m = meas if meas is not None else SensorInput(t=t, pos=(0.0, 0.0, 2.0))
-    return FailsafeTick(t, m, None, link_ok, armed, flying, mode, home, battery, saturated, blind, ofb_t)
-
-
-def _run(sup: FailsafeSupervisor, host: Host, t0: float, t1: float, dt: float = 0.01, **kw) -> None:
-    n = int(round((t1 - t0) / dt))
-    for i in range(n + 1):
-        t = t0 + i * dt
-        s = _snap(t, **kw)
-        host.snap = s
-        sup.tick(s, host)
 
 
 def _keys(host: Host) -> list[tuple[str, int]]:
@@ -75,36 +25,36 @@ def _keys(host: Host) -> list[tuple[str, int]]:
 
 
 def test_quiet_hover_asks_for_nothing():
-    sup, host = _sup(), Host()
-    _run(sup, host, 0.0, 2.0)
+    sup, host = make_sup(), Host()
+    run(sup, host, 0.0, 2.0)
     assert host.actions == [] and sup.monitor.active() == ()
 
 
 def test_meas_loss_link_down_in_the_air_asks_for_the_blind_descent_once():
-    sup, host = _sup(), Host()
-    _run(sup, host, 0.0, 0.5)
-    _run(sup, host, 0.51, 1.0, link_ok=False)
+    sup, host = make_sup(), Host()
+    run(sup, host, 0.0, 0.5)
+    run(sup, host, 0.51, 1.0, link_ok=False)
     assert _keys(host) == [("meas_loss", int(Action.LAND))]
     assert sup.last_good is not None and sup.last_good.t == 0.5  # the last good measurement
 
 
 def test_meas_loss_recovered_ends_the_blind_descent_after_com_meas_rec_t():
-    sup, host = _sup(COM_MEAS_REC_T=0.3), Host()
-    _run(sup, host, 0.0, 0.1, link_ok=False)
+    sup, host = make_sup(COM_MEAS_REC_T=0.3), Host()
+    run(sup, host, 0.0, 0.1, link_ok=False)
     assert _keys(host) == [("meas_loss", int(Action.LAND))]
-    _run(sup, host, 0.11, 0.3, blind=True)  # good again, but not for long enough
+    run(sup, host, 0.11, 0.3, blind=True)  # good again, but not for long enough
     assert [a.key for a in host.actions] == ["meas_loss"]
-    _run(sup, host, 0.31, 0.5, blind=True)
+    run(sup, host, 0.31, 0.5, blind=True)
     assert host.actions[-1].key == END_BLIND
 
 
 def test_frozen_measurement_while_the_imu_moves_is_lost():
-    sup, host = _sup(COM_MEAS_FRZ_T=0.2), Host()
+    sup, host = make_sup(COM_MEAS_FRZ_T=0.2), Host()
     frozen = SensorInput(t=0.0, pos=(0.0, 0.0, 2.0))
     for i in range(40):  # same state sample values, new sample times, the gyro changing
         t = 0.01 * i
         m = SensorInput(t=t, pos=frozen.pos, gyro=(0.01 * i, 0.0, 0.0))
-        s = _snap(t, meas=m)
+        s = snap(t, meas=m)
         host.snap = s
         sup.tick(s, host)
     assert _keys(host) == [("meas_loss", int(Action.LAND))]
@@ -112,29 +62,29 @@ def test_frozen_measurement_while_the_imu_moves_is_lost():
 
 
 def test_gcs_loss_only_once_a_gcs_was_seen_and_only_when_enabled():
-    sup, host = _sup(COM_DL_LOSS_T=1.0), Host()
-    _run(sup, host, 0.0, 3.0)
+    sup, host = make_sup(COM_DL_LOSS_T=1.0), Host()
+    run(sup, host, 0.0, 3.0)
     assert host.actions == []  # no GCS ever seen
     sup.gcs_heartbeat(3.0)
-    _run(sup, host, 3.0, 5.0)
+    run(sup, host, 3.0, 5.0)
     assert host.actions == []  # NAV_DLL_ACT = 0: disabled
     sup.params.set("NAV_DLL_ACT", int(Action.RETURN))
-    _run(sup, host, 5.0, 5.1)
+    run(sup, host, 5.0, 5.1)
     assert _keys(host) == [("gcs_loss", int(Action.RETURN))]
 
 
 def test_offboard_loss_holds_then_returns_after_com_obl_rtl_t():
-    sup = _sup(COM_OF_LOSS_T=0.5, COM_OBL_RTL_T=1.0)
+    sup = make_sup(COM_OF_LOSS_T=0.5, COM_OBL_RTL_T=1.0)
     mode = {"m": FlightMode.OFFBOARD}
 
     def after(a: FailsafeAction) -> FailsafeTick:
         mode["m"] = FlightMode.HOLD if a.action == Action.HOLD else FlightMode.RETURN
-        return _snap(host.snap.t, mode=mode["m"], ofb_t=0.0)
+        return snap(host.snap.t, mode=mode["m"], ofb_t=0.0)
 
     host = Host(after)
     for i in range(300):
         t = 0.01 * i
-        s = _snap(t, mode=mode["m"], ofb_t=0.0)
+        s = snap(t, mode=mode["m"], ofb_t=0.0)
         host.snap = s
         sup.tick(s, host)
     assert _keys(host) == [("offboard_loss", int(Action.HOLD)), ("offboard_loss", int(Action.RETURN))]
@@ -142,21 +92,21 @@ def test_offboard_loss_holds_then_returns_after_com_obl_rtl_t():
 
 
 def test_geofence_breach_returns_and_above_the_ceiling_lands():
-    sup, host = _sup(GF_MAX_HOR_DIST=5.0), Host()
+    sup, host = make_sup(GF_MAX_HOR_DIST=5.0), Host()
     far = SensorInput(t=0.0, pos=(6.0, 0.0, 2.0))
-    s = _snap(0.0, meas=far)
+    s = snap(0.0, meas=far)
     host.snap = s
     sup.tick(s, host)
     assert _keys(host) == [("geofence", int(Action.RETURN))]
-    sup2, host2 = _sup(GF_MAX_VER_DIST=3.0), Host()
-    s = _snap(0.0, meas=SensorInput(t=0.0, pos=(0.0, 0.0, 4.0)))
+    sup2, host2 = make_sup(GF_MAX_VER_DIST=3.0), Host()
+    s = snap(0.0, meas=SensorInput(t=0.0, pos=(0.0, 0.0, 4.0)))
     host2.snap = s
     sup2.tick(s, host2)
     assert _keys(host2) == [("geofence", int(Action.LAND))]  # a Return would climb
 
 
 def test_target_violation_and_fence_items():
-    sup, host = _sup(GF_MAX_VER_DIST=10.0), Host()
+    sup, host = make_sup(GF_MAX_VER_DIST=10.0), Host()
     assert sup.target_violation(0.0, 0.0, 11.0, (0.0, 0.0, 0.0)) is not None
     assert sup.target_violation(0.0, 0.0, 9.0, (0.0, 0.0, 0.0)) is None
     fence = [MissionItem(0, M.MAV_FRAME_LOCAL_NED, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, param1=5.0,
@@ -167,31 +117,31 @@ def test_target_violation_and_fence_items():
 
 
 def test_battery_low_warns_then_acts_after_com_bat_act_t_and_latches_while_armed():
-    sup, host = _sup(COM_BAT_ACT_T=1.0), Host()
-    _run(sup, host, 0.0, 0.9, battery=0.1)
+    sup, host = make_sup(COM_BAT_ACT_T=1.0), Host()
+    run(sup, host, 0.0, 0.9, battery=0.1)
     assert host.actions == [] and "battery_low" in sup.monitor.active()
-    _run(sup, host, 0.91, 1.1, battery=0.1)
+    run(sup, host, 0.91, 1.1, battery=0.1)
     assert _keys(host) == [("battery_low", int(Action.RETURN))]
-    _run(sup, host, 1.11, 1.5, battery=0.5)  # the charge reads higher: still latched
+    run(sup, host, 1.11, 1.5, battery=0.5)  # the charge reads higher: still latched
     assert "battery_low" in sup.monitor.active()
-    _run(sup, host, 1.51, 1.6, battery=0.5, armed=False, flying=False)
+    run(sup, host, 1.51, 1.6, battery=0.5, armed=False, flying=False)
     assert "battery_low" not in sup.monitor.active()
 
 
 def test_authority_after_com_sat_t_of_saturation():
-    sup, host = _sup(COM_SAT_T=0.5, COM_SAT_ACT=int(Action.LAND)), Host()
-    _run(sup, host, 0.0, 0.45, saturated=True)
+    sup, host = make_sup(COM_SAT_T=0.5, COM_SAT_ACT=int(Action.LAND)), Host()
+    run(sup, host, 0.0, 0.45, saturated=True)
     assert host.actions == []
-    _run(sup, host, 0.46, 0.6, saturated=True)
+    run(sup, host, 0.46, 0.6, saturated=True)
     assert _keys(host) == [("authority", int(Action.LAND))]
 
 
 def test_attitude_failure_terminates_and_latches_the_refusal():
-    sup, host = _sup(), Host()
+    sup, host = make_sup(), Host()
     for i in range(100):  # rolled 86° for a second (disarmed by the Terminate the host applies)
         t = 0.01 * i
         armed = not host.actions
-        s = _snap(t, meas=SensorInput(t=t, pos=(0.0, 0.0, 2.0), euler=(1.5, 0.0, 0.0)), armed=armed,
+        s = snap(t, meas=SensorInput(t=t, pos=(0.0, 0.0, 2.0), euler=(1.5, 0.0, 0.0)), armed=armed,
                   flying=armed)
         host.snap = s
         sup.tick(s, host)
@@ -201,39 +151,28 @@ def test_attitude_failure_terminates_and_latches_the_refusal():
     assert why and why[0].startswith("flight terminated")
 
 
-@dataclass
-class _Est:
-    sensor_faults: tuple[str, ...] = ()
-    dead_reckoning: bool = False
-    diverged: bool = False
-    aiding_lost_s: float = 0.0
-    faults: int = 0  # the innovation faults' bits (autopilot.estimation.faults)
-    gsf_reset_count: int = 0  # the emergency yaw resets (autopilot/estimation/emergency_yaw.py)
-    gsf_reset_text: str = ""
-
-
 def test_estimator_rows_and_sensor_fault_announcements():
-    sup, host = _sup(COM_GPS_LOSS_T=0.5), Host()
-    est = _Est()
+    sup, host = make_sup(COM_GPS_LOSS_T=0.5), Host()
+    est = FakeEst()
     sup.attach_estimator(est)
     est.sensor_faults = ("GPS #0 fail: no fix",)
     est.dead_reckoning = True
-    _run(sup, host, 0.0, 0.6)
+    run(sup, host, 0.0, 0.6)
     assert ("GPS #0 fail: no fix!", M.MAV_SEVERITY_CRITICAL) in host.events
     assert host.actions[0].key == "gps_loss"
     est.sensor_faults = ()
     est.diverged = True
-    _run(sup, host, 0.61, 0.62)
+    run(sup, host, 0.61, 0.62)
     assert ("GPS #0 recovered", M.MAV_SEVERITY_INFO) in host.events
     assert host.actions[-1].key == "est_fault"
     # an emergency yaw reset is said once, with the estimator's text (a warning, as PX4's)
     est.gsf_reset_count, est.gsf_reset_text = 1, "GPS emergency yaw reset"
-    _run(sup, host, 0.63, 0.7)
+    run(sup, host, 0.63, 0.7)
     assert host.events.count(("GPS emergency yaw reset", M.MAV_SEVERITY_WARNING)) == 1
 
 
 def test_arming_refusals_of_the_failsafe_rows():
-    sup = _sup(NAV_DLL_ACT=int(Action.RETURN), COM_DL_LOSS_T=1.0)
+    sup = make_sup(NAV_DLL_ACT=int(Action.RETURN), COM_DL_LOSS_T=1.0)
     assert sup.refusals(0.0, math.nan, None, None) == []
     assert sup.refusals(0.0, 0.1, None, None)[0].startswith("battery low")
     sup.gcs_heartbeat(0.0)
@@ -255,7 +194,7 @@ def _rc_run(sup: FailsafeSupervisor, host: Host, t0: float, t1: float, rc_t: flo
 def test_rc_loss_acts_nav_rcl_act_after_com_rc_loss_t_only_in_a_stick_mode():
     """PX4's values: NAV_RCL_ACT 2 = Return, 3 = Land; 0 disables the row; a mode that does not
     fly the sticks (Hold) never triggers it."""
-    sup, host = _sup(COM_RC_LOSS_T=0.5), Host()
+    sup, host = make_sup(COM_RC_LOSS_T=0.5), Host()
     _rc_run(sup, host, 0.0, 1.0, None, True)  # sticks streaming (rc_t = t)
     _rc_run(sup, host, 1.01, 1.5, 1.0, True)  # stopped at 1.0: not yet COM_RC_LOSS_T
     assert host.actions == []
@@ -267,12 +206,12 @@ def test_rc_loss_acts_nav_rcl_act_after_com_rc_loss_t_only_in_a_stick_mode():
     assert any(t.startswith("Manual control regained after") for t, _ in host.events)
     assert sup.monitor.active() == () and len(host.actions) == 1
     for act, want in ((3, Action.LAND), (1, Action.HOLD)):
-        sup, host = _sup(COM_RC_LOSS_T=0.5, NAV_RCL_ACT=act), Host()
+        sup, host = make_sup(COM_RC_LOSS_T=0.5, NAV_RCL_ACT=act), Host()
         _rc_run(sup, host, 0.0, 2.0, 0.0, True, mode=FlightMode.ALTITUDE)
         assert _keys(host) == [("rc_loss", int(want))]
-    sup, host = _sup(NAV_RCL_ACT=0), Host()
+    sup, host = make_sup(NAV_RCL_ACT=0), Host()
     _rc_run(sup, host, 0.0, 2.0, 0.0, True)
     assert host.actions == [] and sup.monitor.active() == ()
-    sup, host = _sup(), Host()
+    sup, host = make_sup(), Host()
     _rc_run(sup, host, 0.0, 2.0, 0.0, False, mode=FlightMode.HOLD)
     assert host.actions == [] and sup.monitor.active() == ()
