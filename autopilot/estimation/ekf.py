@@ -419,7 +419,7 @@ class EkfEstimator(MagFusion):
         with σ = EKF2_NOAID_NOISE. Why: unaided, nothing observes the horizontal velocity, and
         with it the tilt and the accelerometer offsets; tried without (a GPS off in a 20 m
         hover, tests/closed_loop/test_sensor_faults.py), the velocity estimate ran to −51 m/s
-        and the attitude estimate 20° off the truth within 40 s, and the vehicle tipped over on
+        and the attitude estimate 20° off the truth within 43 s, and the vehicle tipped over on
         landing. Weak (10 m): it holds the estimate's drift, not the vehicle; GPS back resets."""
         s = self.settings
         since = t - max(self._last_gps_fuse, self._last_ev_pos)
