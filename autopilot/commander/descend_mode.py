@@ -4,7 +4,7 @@ docs/safety.md).
 
 Why a mode of its own and not Land: Land flies the position loop on the estimate, and after a
 GPS loss that estimate is dead reckoning; holding it, the vehicle flew wherever the drift went
-(3.3–34 m from where the GPS went off at 20 m in six SITL flights, docs/safety.md "Descend").
+(3.3–33.5 m from where the GPS went off at 20 m in six SITL flights, docs/safety.md "Descend").
 PX4's FlightTaskDescend (read, not copied) asks for no horizontal acceleration (level attitude),
 MPC_LAND_SPEED on the height estimate and the yaw held; so does this mode, through the
 controller's attitude path (`AttitudeTarget`, as Stabilized): ηd = (the trim, ψ held), Tz from
