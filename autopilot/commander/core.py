@@ -174,11 +174,11 @@ class CommanderCore:
         self.enter(mode)
 
     def blind_refusal(self, what: str, needs_position: bool = True) -> CommandResult | None:
-        """A command refused during a blind descent, or (`needs_position`) while Descend flies
-        for want of a horizontal position (PX4 refuses a mode it cannot run)."""
+        """A command refused during a blind descent, or (`needs_position`) while the horizontal
+        position is lost (the `pos_invalid` row holds: PX4 refuses a mode it cannot run)."""
         if self._land.blind is not None:
             return CommandResult.rejected(f"{what} rejected: blind descent (measurement lost)")
-        if needs_position and self.mode is FlightMode.DESCEND and self.supervisor.position_lost():
+        if needs_position and self.supervisor.position_lost():
             return CommandResult.rejected(f"{what} rejected: no horizontal position (Descend)")
         return None
 
@@ -442,7 +442,8 @@ class CommanderCore:
         why = no_attitude_path(self.params)
         if why is not None:
             self.event(f"Descend impossible ({why}): landing on the estimate", SEV_CRIT)
-            self.land()
+            self.modes.mission.set_paused(False)
+            self.enter(FlightMode.LAND)  # (not `land`: it refuses while the position is lost)
             return float(Action.LAND)
         self.modes.mission.set_paused(False)
         self.modes.descend.trim = self.supervisor.level_trim.value

@@ -77,6 +77,7 @@ def test_commander_descends_level_refuses_position_modes_and_lands_when_aided_ag
     assert 0.5 * HOVER <= p.sp.attitude.thrust <= 1.1 * HOVER
     for refused in (c.hold(), c.return_to_launch(), c.set_mode(FlightMode.POSITION)):
         assert not refused.accepted and "no horizontal position (Descend)" in refused.reason
+    assert not c.land().accepted  # (Land needs the position too: Descend is the Land now)
     est.dead_reckoning, est.aiding_lost_s = False, 0.0
     p.run(0.1)
     assert c.mode is FlightMode.LAND and "Local position back: Descend ends, landing" in p.events
