@@ -128,7 +128,29 @@ class ManualControlPresent(ArmingCheck):
 
 class FailsafeClear(ArmingCheck):
     def reasons(self, s: ArmingState, out: list[str]) -> None:
-        out.extend(s.supervisor.refusals(s.t, s.battery, s.meas, s.home))
+        out.extend(failsafe_refusals(s.supervisor, s.t, s.battery, s.meas, s.home))
+
+
+def failsafe_refusals(sup: FailsafeSupervisor, t: float, battery: float, meas: SensorInput | None,
+                      home: Vec3 | None) -> list[str]:
+    """Arming is refused while a failsafe condition holds (the check `FailsafeClear`)."""
+    out: list[str] = []
+    if sup.terminated_by:
+        out.append(sup.termination_refusal())
+    g = sup.params.get_float
+    b = battery
+    if math.isfinite(b) and b < g("BAT_LOW_THR"):
+        out.append(f"battery low: {100 * b:.0f} % < BAT_LOW_THR {100 * g('BAT_LOW_THR'):g} %")
+    if (sup.gcs_seen and t - sup.gcs_t > g("COM_DL_LOSS_T")
+            and int(sup.params.get("NAV_DLL_ACT")) != 0):  # 0: the GCS-loss check is off
+        out.append(f"GCS link lost: no GCS heartbeat for {t - sup.gcs_t:.1f} s")
+    if meas is not None and finite3(meas.pos):
+        why = sup.fence.violation(meas.pos, sup.fence_home(home, meas), sup.fence_limits())
+        if why is not None:
+            out.append(f"outside the geofence: {why}")
+    if sup.monitor.state["meas_loss"].active and not any(r.startswith("measurement") for r in out):
+        out.append("measurement lost")
+    return out
 
 
 ARMING_CHECKS: tuple[ArmingCheck, ...] = (LinkHealthy(), MeasurementFresh(), Level(), Landed(),

@@ -4,7 +4,7 @@ the active mode) and its order, over parts that each own their fields (docs/arch
 
 - `GroundPhases` (ground.py): armed, spool-up, lift-off, touchdown, spool-down, auto-disarm;
 - `FailsafeSupervisor` (failsafe_supervisor.py): the failsafe rows and the geofence; it hands
-  the actions due to `apply_failsafe` here, which applies them with the priority in effect;
+  the actions due to `_FailsafeHost.apply` here, which applies them with the priority in effect;
 - one `Mode` object per flight mode (mode_registry.py): its phase, target and trajectory;
 - home and the speed settings (settings.py).
 
@@ -31,7 +31,6 @@ from .failsafe_supervisor import (
     END_BLIND,
     END_DESCEND,
     FailsafeAction,
-    FailsafeHost,
     FailsafeSupervisor,
     FailsafeTick,
 )
@@ -75,14 +74,12 @@ class CommanderCore:
         self._reset_once = False
         self._events: list[Event] = []
         self._reached: list[int] = []
-        self._fs_rank = 0.0  # priority of the failsafe action in effect (0: none)
-        self._fs_mode: FlightMode | None = None  # the mode that action put us in
         self.home_state = Home()
         self.speeds = SpeedSettings()
         self.ground = GroundPhases(params)
         self.supervisor = FailsafeSupervisor(params)
         self.manual = ManualControl(params)  # the stick input (manual_input.py)
-        self.fs_host: FailsafeHost = _FailsafeHost(self)
+        self.fs_host = _FailsafeHost(self)  # applies the supervisor's actions
         self.modes = ModeSet(_ModeHost(self), hover_thrust, t_max)
         self.mode = FlightMode.HOLD
         self.active: Mode = self.modes.get(FlightMode.HOLD)
@@ -375,59 +372,9 @@ class CommanderCore:
                 or (mode is FlightMode.POSITION and self._position.piloted))
 
     def failsafe_tick(self, t: float, m: SensorInput) -> None:
-        """Hand the supervisor this tick's snapshot (it calls `apply_failsafe` for what is due)."""
+        """Hand the supervisor this tick's snapshot (it calls `fs_host.apply` for what is due)."""
         self.supervisor.tick(self.fs_snapshot(t, m), self.fs_host)
 
-    def apply_failsafe(self, a: FailsafeAction) -> FailsafeTick:
-        """Apply a due action once, unless a stronger failsafe action is already in effect;
-        return the snapshot after it (the rows after it read it)."""
-        m = self.meas
-        assert m is not None
-        if a.key == END_BLIND:
-            self.end_blind()
-            return self.fs_snapshot(self.t, m)
-        if a.key == END_DESCEND:
-            self.end_descend()
-            return self.fs_snapshot(self.t, m)
-        spec = SPECS[a.key]
-        act = Action(a.action)
-        blind = a.key == "meas_loss" and act == Action.LAND
-        # a Land without a horizontal position is a Descend (PX4's fallback of Land)
-        descend = not blind and act == Action.LAND and (a.key == "pos_invalid" or self.supervisor.position_lost())
-        rank = BLIND_RANK if blind else DESCEND_RANK if descend else float(act)
-        if act <= Action.WARN or not self.ground.armed:
-            return self.fs_snapshot(self.t, m)
-        title = a.legacy or spec.title[0].upper() + spec.title[1:]
-        if a.key == "pos_invalid" and self.airborne and not self.needs_position():
-            self.event(f"{title}: {self.mode.value} flies on without it", SEV_WARN)
-            return self.fs_snapshot(self.t, m)
-        name = "blind descent" if blind else "Descend" if descend else ACTION_NAMES[act]
-        in_blind = self._land.blind is not None
-        in_effect = self._fs_rank if (self.mode == self._fs_mode or in_blind) else 0.0
-        if rank <= in_effect and not a.force:
-            said = "Descend" if in_effect == DESCEND_RANK else ACTION_NAMES.get(int(in_effect), "action")
-            self.event(f"{title}: {name} not applied, a failsafe {said} is in effect", SEV_WARN)
-            return self.fs_snapshot(self.t, m)
-        self.event(f"{title}: {name}", spec.severity)
-        if act == Action.TERMINATE:
-            self.disarm(f"Flight termination: {spec.title}")  # latched by the supervisor
-        elif not self.airborne:
-            if a.key == "meas_loss":
-                self.disarm("Disarmed: measurement lost on the ground")
-        else:
-            if blind:
-                self.start_blind()
-            elif descend:
-                rank = self.start_descend()
-            elif act == Action.LAND or (act == Action.RETURN and self.home_state.pos is None):
-                self.land()
-            elif act == Action.RETURN:
-                self.return_to_launch()
-            elif act == Action.HOLD:
-                self.start_hold(FlightMode.HOLD)
-            self._fs_rank = rank
-            self._fs_mode = self.mode
-        return self.fs_snapshot(self.t, m)
 
     def start_blind(self) -> None:
         land = self.modes.land
@@ -446,7 +393,7 @@ class CommanderCore:
             self.enter(FlightMode.LAND)  # (not `land`: it refuses while the position is lost)
             return float(Action.LAND)
         self.modes.mission.set_paused(False)
-        self.modes.descend.trim = self.supervisor.level_trim.value
+        self.modes.descend.hold_level(self.supervisor.level_trim.value)
         self.enter(FlightMode.DESCEND)
         self.ground.set_climbing(False)
         return DESCEND_RANK
@@ -455,8 +402,7 @@ class CommanderCore:
         """The position is valid again during a Descend: land there on it (a normal Land)."""
         self.event("Local position back: Descend ends, landing", SEV_WARN)
         self.land()
-        self._fs_rank = float(Action.LAND)
-        self._fs_mode = self.mode
+        self.fs_host.in_effect(float(Action.LAND), self.mode)
 
     def blind_tick(self, t: float, m: SensorInput) -> tuple[float, float, float, float] | None:
         self.ground.full_spool()
@@ -473,13 +419,11 @@ class CommanderCore:
         self._reset_once = True
         self.event("Measurement back: blind descent ends, landing", SEV_WARN)
         self.land()
-        self._fs_rank = float(Action.LAND)
-        self._fs_mode = self.mode
+        self.fs_host.in_effect(float(Action.LAND), self.mode)
 
     def disarm(self, text: str) -> None:
         self.modes.land.end_blind()
-        self._fs_rank = 0.0
-        self._fs_mode = None
+        self.fs_host.in_effect(0.0, None)
         self.ground.disarm()
         self.active.stop()
         self.event(text)
@@ -494,6 +438,8 @@ class _ModeHost:
 
     def __init__(self, core: CommanderCore) -> None:
         self.core = core
+        self.rank = 0.0  # priority of the failsafe action in effect (0: none)
+        self.mode: FlightMode | None = None  # the mode that action put us in
 
     @property
     def params(self) -> ParamRegistry:
@@ -543,13 +489,69 @@ class _ModeHost:
 
 
 class _FailsafeHost:
-    """The failsafe supervisor's `FailsafeHost`: the core applies its actions."""
+    """The failsafe supervisor's `FailsafeHost`: applies its actions to the core, with the
+    priority of the action in effect (which it owns: the core sets it only through `in_effect`)."""
 
     def __init__(self, core: CommanderCore) -> None:
         self.core = core
+        self.rank = 0.0  # priority of the failsafe action in effect (0: none)
+        self.fs_mode: FlightMode | None = None  # the mode that action put us in
 
-    def apply(self, action: FailsafeAction) -> FailsafeTick:
-        return self.core.apply_failsafe(action)
+    def apply(self, a: FailsafeAction) -> FailsafeTick:
+        """Apply a due action once, unless a stronger failsafe action is already in effect;
+        return the snapshot after it (the rows after it read it)."""
+        c = self.core
+        m = c.meas
+        assert m is not None
+        if a.key == END_BLIND:
+            c.end_blind()
+            return c.fs_snapshot(c.t, m)
+        if a.key == END_DESCEND:
+            c.end_descend()
+            return c.fs_snapshot(c.t, m)
+        spec = SPECS[a.key]
+        act = Action(a.action)
+        blind = a.key == "meas_loss" and act == Action.LAND
+        # a Land without a horizontal position is a Descend (PX4's fallback of Land)
+        descend = not blind and act == Action.LAND and (a.key == "pos_invalid" or c.supervisor.position_lost())
+        rank = BLIND_RANK if blind else DESCEND_RANK if descend else float(act)
+        if act <= Action.WARN or not c.ground.armed:
+            return c.fs_snapshot(c.t, m)
+        title = a.legacy or spec.title[0].upper() + spec.title[1:]
+        if a.key == "pos_invalid" and c.airborne and not c.needs_position():
+            c.event(f"{title}: {c.mode.value} flies on without it", SEV_WARN)
+            return c.fs_snapshot(c.t, m)
+        name = "blind descent" if blind else "Descend" if descend else ACTION_NAMES[act]
+        in_blind = c._land.blind is not None
+        in_effect = self.rank if (c.mode == self.fs_mode or in_blind) else 0.0
+        if rank <= in_effect and not a.force:
+            said = "Descend" if in_effect == DESCEND_RANK else ACTION_NAMES.get(int(in_effect), "action")
+            c.event(f"{title}: {name} not applied, a failsafe {said} is in effect", SEV_WARN)
+            return c.fs_snapshot(c.t, m)
+        c.event(f"{title}: {name}", spec.severity)
+        if act == Action.TERMINATE:
+            c.disarm(f"Flight termination: {spec.title}")  # latched by the supervisor
+        elif not c.airborne:
+            if a.key == "meas_loss":
+                c.disarm("Disarmed: measurement lost on the ground")
+        else:
+            if blind:
+                c.start_blind()
+            elif descend:
+                rank = c.start_descend()
+            elif act == Action.LAND or (act == Action.RETURN and c.home_state.pos is None):
+                c.land()
+            elif act == Action.RETURN:
+                c.return_to_launch()
+            elif act == Action.HOLD:
+                c.start_hold(FlightMode.HOLD)
+            self.in_effect(rank, c.mode)
+        return c.fs_snapshot(c.t, m)
+
+    def in_effect(self, rank: float, mode: FlightMode | None) -> None:
+        """The failsafe action now in effect: its priority (0: none) and the mode it put us in."""
+        self.rank = rank
+        self.fs_mode = mode
 
     def event(self, text: str, severity: int) -> None:
         self.core.event(text, severity)

@@ -101,6 +101,10 @@ class DescendMode(Mode):
             self.host.landing_started()
             self.host.event("Descending level, without a horizontal position")
 
+    def hold_level(self, trim: tuple[float, float]) -> None:
+        """The (φ, θ) this Descend holds as level (`LevelTrim.value`, kept by the supervisor)."""
+        self.trim = trim
+
     def stop(self) -> None:
         super().stop()
         self.attitude = None

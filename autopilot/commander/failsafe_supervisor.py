@@ -44,6 +44,33 @@ END_BLIND = "end_blind"  # FailsafeAction.key: the measurement is good again, en
 END_DESCEND = "end_descend"  # FailsafeAction.key: the position is valid again, Descend becomes Land
 
 
+class FrozenMeasurement:
+    """The frozen-measurement test of row `meas_loss`: how long the state sample has not changed
+    while the IMU has (a simulator link repeating one sample while the vehicle moves)."""
+
+    def __init__(self) -> None:
+        self._key: tuple[Vec3, Vec3, Vec3, Vec3] | None = None  # (pos, vel, euler, rates) last changed
+        self._t = math.nan  # sample time of the last state sample
+        self._since = 0.0
+        self._gyro: Vec3 | None = None
+        self._imu_moved = False
+
+    def frozen_for(self, t: float, m: SensorInput) -> float:
+        """[s] the state has been frozen while the IMU moved (0 when it has not moved)."""
+        gyro = m.gyro
+        if m.t != self._t:  # a new state sample
+            self._t = m.t
+            k = self._key
+            if k is None or m.pos != k[0] or m.vel != k[1] or m.euler != k[2] or m.rates != k[3]:
+                self._key = (m.pos, m.vel, m.euler, m.rates)
+                self._since = t
+                self._gyro = gyro
+                self._imu_moved = False
+        if gyro is not None and gyro != self._gyro:
+            self._imu_moved = True
+        return t - self._since if self._imu_moved else 0.0
+
+
 class FailsafeTick:
     """What the rows read of the commander, at the start of a tick or right after an action."""
 
@@ -108,11 +135,7 @@ class FailsafeSupervisor:
         self.gcs_t = -math.inf
         self._sat_time = 0.0  # leaky saturated time [s]
         self._meas_good_since: float | None = None
-        self._frz_key: tuple[Vec3, Vec3, Vec3, Vec3] | None = None
-        self._frz_t = math.nan  # sample time of the last state sample
-        self._frz_since = 0.0
-        self._frz_gyro: Vec3 | None = None
-        self._frz_imu_moved = False
+        self._frozen = FrozenMeasurement()
         self.last_good: SensorInput | None = None  # the blind descent starts from it
         self.gyro_bias = GyroBias()  # b̂g of the good measurements (the blind descent takes it out)
         self.level_trim = LevelTrim()  # "level" in the estimate while the position is valid (Descend)
@@ -345,19 +368,9 @@ class FailsafeSupervisor:
         age = t - m.t
         if age > p["COM_MEAS_TMO"]:
             return f"stale: {age:.2f} s old > COM_MEAS_TMO {p['COM_MEAS_TMO']:g} s"
-        gyro = m.gyro
-        if m.t != self._frz_t:  # a new state sample
-            self._frz_t = m.t
-            k = self._frz_key  # (pos, vel, euler, rates) of the last changed sample
-            if k is None or m.pos != k[0] or m.vel != k[1] or m.euler != k[2] or m.rates != k[3]:
-                self._frz_key = (m.pos, m.vel, m.euler, m.rates)
-                self._frz_since = t
-                self._frz_gyro = gyro
-                self._frz_imu_moved = False
-        if gyro is not None and gyro != self._frz_gyro:
-            self._frz_imu_moved = True
-        if self._frz_imu_moved and s.flying and t - self._frz_since >= p["COM_MEAS_FRZ_T"]:
-            return f"frozen for {t - self._frz_since:.2f} s while the IMU moves"
+        frozen = self._frozen.frozen_for(t, m)
+        if s.flying and frozen >= p["COM_MEAS_FRZ_T"]:
+            return f"frozen for {frozen:.2f} s while the IMU moves"
         return None
 
     def _row_gcs_loss(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
@@ -498,25 +511,5 @@ class FailsafeSupervisor:
         return s
 
     # ---- arming ---------------------------------------------------------------------------
-    def refusals(self, t: float, battery: float, meas: SensorInput | None, home: Vec3 | None) -> list[str]:
-        """Arming is refused while a failsafe condition holds (the arming check `FailsafeClear`)."""
-        out: list[str] = []
-        if self.terminated_by:
-            out.append(self.termination_refusal())
-        g = self.params.get_float
-        b = battery
-        if math.isfinite(b) and b < g("BAT_LOW_THR"):
-            out.append(f"battery low: {100 * b:.0f} % < BAT_LOW_THR {100 * g('BAT_LOW_THR'):g} %")
-        if (self.gcs_seen and t - self.gcs_t > g("COM_DL_LOSS_T")
-                and int(self.params.get("NAV_DLL_ACT")) != 0):  # 0: the GCS-loss check is off
-            out.append(f"GCS link lost: no GCS heartbeat for {t - self.gcs_t:.1f} s")
-        if meas is not None and finite3(meas.pos):
-            why = self.fence.violation(meas.pos, self.fence_home(home, meas), self.fence_limits())
-            if why is not None:
-                out.append(f"outside the geofence: {why}")
-        if self.monitor.state["meas_loss"].active and not any(r.startswith("measurement") for r in out):
-            out.append("measurement lost")
-        return out
-
     def termination_refusal(self) -> str:
         return f"flight terminated ({self.terminated_by}): restart the autopilot to arm again"

@@ -56,7 +56,9 @@ def test_gps_lost_in_flight_dead_reckons_then_lands():
     t_loss = f.t
     f.until(lambda: any(e.startswith("Failsafe: position aiding lost") for e in f.events), 3.0)
     assert c.mode is FlightMode.HOLD  # warned only: dead reckoning holds position
-    f.until(lambda: c.mode is FlightMode.LAND, 8.0)
+    # Land at COM_GPS_LOSS_T; Descend once dead reckoning passes EKF2_NOAID_TOUT (5 s, the same
+    # tick or the next: PX4's fallback of a Land without a horizontal position)
+    f.until(lambda: c.mode in (FlightMode.LAND, FlightMode.DESCEND), 8.0)
     assert f.t - t_loss >= 4.0  # not before COM_GPS_LOSS_T of dead reckoning
     assert "Position aiding lost: Land" in f.events
     f.until(lambda: not c.armed, 30.0)

@@ -34,7 +34,10 @@ pyulog = pytest.importorskip("pyulog")
 pytestmark = pytest.mark.sitl
 
 ALT = 20.0
-DRIFT_MAX = 10.0  # [m] horizontally, the truth's touchdown from where the GPS went off
+#: [m] horizontally, the truth's touchdown from where the GPS went off. Not "a few metres": 2.6 to
+#: 14.6 m in seven flights (the tilt nothing observes without GPS, docs/safety.md "Descend"); the
+#: bound catches the runaway the level trim and Land's speeds removed (118 m, 191 m)
+DRIFT_MAX = 25.0
 #: the simulator seeds flown (DESCEND_SEEDS=1,2,3 for the figure of docs/safety.md)
 SEEDS = tuple(int(x) for x in os.environ.get("DESCEND_SEEDS", "1").split(","))
 

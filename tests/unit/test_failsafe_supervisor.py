@@ -9,6 +9,7 @@ from pymavlink.dialects.v20 import common as M
 from support.failsafe_host import FakeEst, Host, make_sup, run, snap
 
 from autopilot.commander import MissionItem
+from autopilot.commander.arming import failsafe_refusals
 from autopilot.commander.failsafe import Action
 from autopilot.commander.failsafe_supervisor import (
     END_BLIND,
@@ -147,7 +148,7 @@ def test_attitude_failure_terminates_and_latches_the_refusal():
         sup.tick(s, host)
     assert _keys(host) == [("attitude", int(Action.TERMINATE))]
     assert sup.monitor.terminated and sup.terminated_by.startswith("attitude failure")
-    why = sup.refusals(1.0, math.nan, None, None)
+    why = failsafe_refusals(sup, 1.0, math.nan, None, None)
     assert why and why[0].startswith("flight terminated")
 
 
@@ -173,10 +174,10 @@ def test_estimator_rows_and_sensor_fault_announcements():
 
 def test_arming_refusals_of_the_failsafe_rows():
     sup = make_sup(NAV_DLL_ACT=int(Action.RETURN), COM_DL_LOSS_T=1.0)
-    assert sup.refusals(0.0, math.nan, None, None) == []
-    assert sup.refusals(0.0, 0.1, None, None)[0].startswith("battery low")
+    assert failsafe_refusals(sup, 0.0, math.nan, None, None) == []
+    assert failsafe_refusals(sup, 0.0, 0.1, None, None)[0].startswith("battery low")
     sup.gcs_heartbeat(0.0)
-    assert sup.refusals(2.0, math.nan, None, None)[0].startswith("GCS link lost")
+    assert failsafe_refusals(sup, 2.0, math.nan, None, None)[0].startswith("GCS link lost")
 
 
 def _rc_run(sup: FailsafeSupervisor, host: Host, t0: float, t1: float, rc_t: float, sticks: bool,
