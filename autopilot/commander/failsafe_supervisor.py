@@ -22,6 +22,7 @@ from autopilot.sensors import SensorInput
 
 from . import parameters as P
 from .common import FENCE_PERIOD, SEV_CRIT, SEV_INFO, SEV_WARN, M, Vec3, finite3, meas_finite
+from .descend_mode import LevelTrim
 from .failsafe import SPECS, Action, Due, FailsafeMonitor
 from .geofence import FenceLimits, Geofence, parse_fence
 from .gyro_bias import GyroBias
@@ -40,6 +41,34 @@ _RCL_ACTIONS = {RCL_HOLD: Action.HOLD, RCL_RETURN: Action.RETURN, RCL_LAND: Acti
                 RCL_TERMINATE: Action.TERMINATE}
 
 END_BLIND = "end_blind"  # FailsafeAction.key: the measurement is good again, end the blind descent
+END_DESCEND = "end_descend"  # FailsafeAction.key: the position is valid again, Descend becomes Land
+
+
+class FrozenMeasurement:
+    """The frozen-measurement test of row `meas_loss`: how long the state sample has not changed
+    while the IMU has (a simulator link repeating one sample while the vehicle moves)."""
+
+    def __init__(self) -> None:
+        self._key: tuple[Vec3, Vec3, Vec3, Vec3] | None = None  # (pos, vel, euler, rates) last changed
+        self._t = math.nan  # sample time of the last state sample
+        self._since = 0.0
+        self._gyro: Vec3 | None = None
+        self._imu_moved = False
+
+    def frozen_for(self, t: float, m: SensorInput) -> float:
+        """[s] the state has been frozen while the IMU moved (0 when it has not moved)."""
+        gyro = m.gyro
+        if m.t != self._t:  # a new state sample
+            self._t = m.t
+            k = self._key
+            if k is None or m.pos != k[0] or m.vel != k[1] or m.euler != k[2] or m.rates != k[3]:
+                self._key = (m.pos, m.vel, m.euler, m.rates)
+                self._since = t
+                self._gyro = gyro
+                self._imu_moved = False
+        if gyro is not None and gyro != self._gyro:
+            self._imu_moved = True
+        return t - self._since if self._imu_moved else 0.0
 
 
 class FailsafeTick:
@@ -106,13 +135,10 @@ class FailsafeSupervisor:
         self.gcs_t = -math.inf
         self._sat_time = 0.0  # leaky saturated time [s]
         self._meas_good_since: float | None = None
-        self._frz_key: tuple[Vec3, Vec3, Vec3, Vec3] | None = None
-        self._frz_t = math.nan  # sample time of the last state sample
-        self._frz_since = 0.0
-        self._frz_gyro: Vec3 | None = None
-        self._frz_imu_moved = False
+        self._frozen = FrozenMeasurement()
         self.last_good: SensorInput | None = None  # the blind descent starts from it
         self.gyro_bias = GyroBias()  # b̂g of the good measurements (the blind descent takes it out)
+        self.level_trim = LevelTrim()  # "level" in the estimate while the position is valid (Descend)
         self._last_t = 0.0
         self._ofb_fs_mode: FlightMode | None = None
         self._ofb_escalated = False
@@ -235,7 +261,8 @@ class FailsafeSupervisor:
 
     def _row_estimator(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
         """Rows `gps_loss` (dead reckoning while flying → warn, then COM_GPS_LOSS_ACT after
-        COM_GPS_LOSS_T) and `est_fault` (diverged while armed → COM_EST_ACT)."""
+        COM_GPS_LOSS_T), `pos_invalid` (beyond EKF2_NOAID_TOUT → Descend), `est_sensor` and
+        `est_fault` (diverged while armed → COM_EST_ACT)."""
         es = self.est_status
         texts = es.sensor_faults
         if texts != self._sensor_faults_said:  # the sensor checks' findings: new, and cleared
@@ -261,6 +288,7 @@ class FailsafeSupervisor:
             due = fs.condition("gps_loss", s.t, dr or pos_fault, why)
             if due is not None:
                 s = self._act(host, s, due)
+        s = self._row_pos_invalid(s, host)
         other = s.armed and faults & ~FAULT_POSITION != 0
         if other or fs.state["est_sensor"].active:
             due = fs.condition("est_sensor", s.t, other,
@@ -273,6 +301,32 @@ class FailsafeSupervisor:
             if due is not None:
                 s = self._act(host, s, due)
         return s
+
+    def _row_pos_invalid(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
+        """Row `pos_invalid` (PX4: the local position's xy_valid drops after EKF2_NOAID_TOUT of
+        dead reckoning): the host flies Descend where a mode needs the position; valid again
+        while descending: Land there (END_DESCEND)."""
+        es = self.est_status
+        st = self.monitor.state["pos_invalid"]
+        lost = (s.armed and es.dead_reckoning
+                and es.aiding_lost_s > self.params.get_float("EKF2_NOAID_TOUT"))
+        if not (lost or st.active):
+            if s.flying and not es.dead_reckoning and s.tick_fin:
+                m = s.meas
+                self.level_trim.update(s.t, m.euler[0], m.euler[1], m.vel[0], m.vel[1])
+            return s
+        was = st.active
+        due = self.monitor.condition("pos_invalid", s.t, lost,
+                                     f"dead reckoning for {es.aiding_lost_s:.1f} s" if lost else "")
+        if due is not None:
+            s = self._act(host, s, Due(due.key, Action.LAND, due.detail))
+        elif was and not lost and s.flying and s.mode is FlightMode.DESCEND:
+            s = host.apply(FailsafeAction(END_DESCEND, int(Action.LAND), ""))
+        return s
+
+    def position_lost(self) -> bool:
+        """The `pos_invalid` row holds: no horizontal position to fly on."""
+        return self.monitor.state["pos_invalid"].active
 
     def _row_meas_loss(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
         """Row `meas_loss`: stale, non-finite or frozen measurement → blind descent in the air,
@@ -314,19 +368,9 @@ class FailsafeSupervisor:
         age = t - m.t
         if age > p["COM_MEAS_TMO"]:
             return f"stale: {age:.2f} s old > COM_MEAS_TMO {p['COM_MEAS_TMO']:g} s"
-        gyro = m.gyro
-        if m.t != self._frz_t:  # a new state sample
-            self._frz_t = m.t
-            k = self._frz_key  # (pos, vel, euler, rates) of the last changed sample
-            if k is None or m.pos != k[0] or m.vel != k[1] or m.euler != k[2] or m.rates != k[3]:
-                self._frz_key = (m.pos, m.vel, m.euler, m.rates)
-                self._frz_since = t
-                self._frz_gyro = gyro
-                self._frz_imu_moved = False
-        if gyro is not None and gyro != self._frz_gyro:
-            self._frz_imu_moved = True
-        if self._frz_imu_moved and s.flying and t - self._frz_since >= p["COM_MEAS_FRZ_T"]:
-            return f"frozen for {t - self._frz_since:.2f} s while the IMU moves"
+        frozen = self._frozen.frozen_for(t, m)
+        if s.flying and frozen >= p["COM_MEAS_FRZ_T"]:
+            return f"frozen for {frozen:.2f} s while the IMU moves"
         return None
 
     def _row_gcs_loss(self, s: FailsafeTick, host: FailsafeHost) -> FailsafeTick:
@@ -467,25 +511,5 @@ class FailsafeSupervisor:
         return s
 
     # ---- arming ---------------------------------------------------------------------------
-    def refusals(self, t: float, battery: float, meas: SensorInput | None, home: Vec3 | None) -> list[str]:
-        """Arming is refused while a failsafe condition holds (the arming check `FailsafeClear`)."""
-        out: list[str] = []
-        if self.terminated_by:
-            out.append(self.termination_refusal())
-        g = self.params.get_float
-        b = battery
-        if math.isfinite(b) and b < g("BAT_LOW_THR"):
-            out.append(f"battery low: {100 * b:.0f} % < BAT_LOW_THR {100 * g('BAT_LOW_THR'):g} %")
-        if (self.gcs_seen and t - self.gcs_t > g("COM_DL_LOSS_T")
-                and int(self.params.get("NAV_DLL_ACT")) != 0):  # 0: the GCS-loss check is off
-            out.append(f"GCS link lost: no GCS heartbeat for {t - self.gcs_t:.1f} s")
-        if meas is not None and finite3(meas.pos):
-            why = self.fence.violation(meas.pos, self.fence_home(home, meas), self.fence_limits())
-            if why is not None:
-                out.append(f"outside the geofence: {why}")
-        if self.monitor.state["meas_loss"].active and not any(r.startswith("measurement") for r in out):
-            out.append("measurement lost")
-        return out
-
     def termination_refusal(self) -> str:
         return f"flight terminated ({self.terminated_by}): restart the autopilot to arm again"
