@@ -27,6 +27,24 @@ RTOL = 1e-9
 WORLDS = 4  # per controller: three airborne (world_configs), the last touches the ground (ground_world)
 
 
+def schedule(k: int) -> list[dict]:
+    """A disturbance schedule with every element kind and reading, world k's values (the
+    schedule tests of test_batch_equality.py and test_batch_fused.py)."""
+    f = 0.1 * k
+    return [
+        {"type": "paper_force", "reading": "physical", "start": "continuous", "onsets": [0.01 + f, 0.02, 0.03]},
+        {"type": "paper_moment", "onsets": [0.02, 0.0, 0.05 - f / 4], "amplitude": [0.3 + f, 0.2, 0.1]},
+        {"type": "paper_moment", "reading": "physical", "omega": 3.0 + f},
+        {"type": "force_step", "value": [1.0, -2.0 + f, 0.5], "t_start": 0.01 * k, "t_end": 0.07},
+        {"type": "torque_ramp", "value": [0.01, 0.02 * (1 + k), -0.01], "t_start": 0.02, "duration": 0.03 * k},
+        {"type": "force_sine", "amplitude": [0.5, 0.0, 0.2], "offset": [0.1, 0.0, 0.0], "freq_hz": 7.0 + k, "phase": 0.3},
+        {"type": "torque_sine", "amplitude": [0.01, 0.01, 0.0], "freq_hz": 2.0, "t_start": 0.04},
+        {"type": "wind", "velocity": [2.0, -1.0 + f, 0.0], "t_start": 0.03},
+        {"type": "gust", "sigma": [1.0 + f, 0.5, 0.2], "stream": f"g{k}", "t_end": 0.08},
+        {"type": "gust", "sigma": [0.3, 0.2 + f, 0.1]},
+    ]
+
+
 def configs() -> list[dict]:
     """One controller's worlds."""
     return [*world_configs(WORLDS - 1), ground_world(1)]

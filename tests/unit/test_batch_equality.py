@@ -25,6 +25,7 @@ from support.batch_equality import (
     check_flights,
     rel,
     scalar,
+    schedule,
 )
 
 from autopilot.control import CONTROLLER_NAMES, make_controller
@@ -173,21 +174,8 @@ def test_every_disturbance_element_evaluates_as_the_scalar_schedule():
     from vehicle_sim.disturbances import parse_disturbances
     from vehicle_sim.schema import Node
 
-    def sched(k: int) -> list[dict]:
-        f = 0.1 * k
-        return [
-            {"type": "paper_force", "reading": "physical", "start": "continuous", "onsets": [0.01 + f, 0.02, 0.03]},
-            {"type": "paper_moment", "onsets": [0.02, 0.0, 0.05 - f / 4], "amplitude": [0.3 + f, 0.2, 0.1]},
-            {"type": "paper_moment", "reading": "physical", "omega": 3.0 + f},
-            {"type": "force_step", "value": [1.0, -2.0 + f, 0.5], "t_start": 0.01 * k, "t_end": 0.07},
-            {"type": "torque_ramp", "value": [0.01, 0.02 * (1 + k), -0.01], "t_start": 0.02, "duration": 0.03 * k},
-            {"type": "force_sine", "amplitude": [0.5, 0.0, 0.2], "offset": [0.1, 0.0, 0.0], "freq_hz": 7.0 + k, "phase": 0.3},
-            {"type": "torque_sine", "amplitude": [0.01, 0.01, 0.0], "freq_hz": 2.0, "t_start": 0.04},
-            {"type": "wind", "velocity": [2.0, -1.0 + f, 0.0], "t_start": 0.03},
-            {"type": "gust", "sigma": [1.0 + f, 0.5, 0.2], "stream": f"g{k}", "t_end": 0.08},
-        ]
     n, dt = 3, 0.001
-    roots = [Node.root({"disturbances": sched(k)}) for k in range(n)]
+    roots = [Node.root({"disturbances": schedule(k)[:-1]}) for k in range(n)]  # (one gust)
     scalar = [parse_disturbances(r, 1.0 + 0.1 * k, k, dt) for k, r in enumerate(roots)]
     batch = BatchDisturbances([parse_disturbances(r, 1.0 + 0.1 * k, k, dt) for k, r in enumerate(roots)],
                               roots, list(range(n)))

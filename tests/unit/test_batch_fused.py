@@ -8,29 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from support.batch_equality import configs
+from support.batch_equality import configs, schedule
 
 from coaxbatch import BatchController, BatchPlant, fused_kernel
 from coaxbatch import flight as fl
 
 pytestmark = pytest.mark.skipif(not fused_kernel.AVAILABLE, reason="numba not installed (extra 'batch')")
-
-
-def schedule(k: int) -> list[dict]:
-    """Every element kind and reading, world k's values (as test_batch_equality's schedule)."""
-    f = 0.1 * k
-    return [
-        {"type": "paper_force", "reading": "physical", "start": "continuous", "onsets": [0.01 + f, 0.02, 0.03]},
-        {"type": "paper_moment", "onsets": [0.02, 0.0, 0.05 - f / 4], "amplitude": [0.3 + f, 0.2, 0.1]},
-        {"type": "paper_moment", "reading": "physical", "omega": 3.0 + f},
-        {"type": "force_step", "value": [1.0, -2.0 + f, 0.5], "t_start": 0.01 * k, "t_end": 0.07},
-        {"type": "torque_ramp", "value": [0.01, 0.02 * (1 + k), -0.01], "t_start": 0.02, "duration": 0.03 * k},
-        {"type": "force_sine", "amplitude": [0.5, 0.0, 0.2], "offset": [0.1, 0.0, 0.0], "freq_hz": 7.0 + k, "phase": 0.3},
-        {"type": "torque_sine", "amplitude": [0.01, 0.01, 0.0], "freq_hz": 2.0, "t_start": 0.04},
-        {"type": "wind", "velocity": [2.0, -1.0 + f, 0.0], "t_start": 0.03},
-        {"type": "gust", "sigma": [1.0 + f, 0.5, 0.2], "stream": f"g{k}", "t_end": 0.08},
-        {"type": "gust", "sigma": [0.3, 0.2 + f, 0.1]},
-    ]
 
 
 def test_the_compiled_schedule_equals_the_numpy_schedule_for_every_element():
